@@ -14,11 +14,11 @@ pub const HORIZON: usize = 8usize;
 /// Step length (s).
 pub const DT: f64 = 0.25;
 /// Decision variables.
-pub const N_X: usize = 267usize;
+pub const N_X: usize = 275usize;
 /// Parameters.
-pub const N_P: usize = 294usize;
+pub const N_P: usize = 310usize;
 /// Constraint rows.
-pub const N_G: usize = 355usize;
+pub const N_G: usize = 371usize;
 /// `init_eval`: `x: [f64; 11]`, `p: [f64; 126]` -> `out: [f64; 12]` (34 DAG nodes).
 #[allow(
     clippy::approx_constant,
@@ -2048,7 +2048,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 21]`, `p: [f64; 140]` -> `out: [f64; 19]` (1428 DAG nodes).
+/// `human_eval`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 21]` (1426 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2061,7 +2061,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 21 && p.len() == 140 && out.len() == 19,
+        x.len() == 22 && p.len() == 142 && out.len() == 21,
         "human_eval: wrong slice lengths"
     );
     out[0] = 0.0;
@@ -2072,284 +2072,280 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t2 = p[13] - x[8];
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
     let t4 = t3 / 0.25;
-    let t5 = t1 * t1;
-    let t6 = t5 * t5;
-    let t7 = t4 * t4;
-    let t8 = t7 * t7;
-    let t9 = (t6 * t6 + t8 * t8 + 1e-40).sqrt().sqrt().sqrt();
-    let t10 = t1 * t4 / t9 / t3;
-    let t11 = x[20] * 2.0;
-    let t12 = p[125] * p[126];
-    let t13 = p[11] + p[114];
-    let t14 = p[103] + p[114] + t13;
-    let t15 = t14 * t14;
-    let t16 = x[0] - x[7];
-    let t17 = x[1] - x[8];
-    let t18 = t16 * t16 + t17 * t17;
-    let t20 = if t12 != 0.0 { p[127] } else { if t15 < t18 { 1.0 } else { 0.0 } };
-    let t21 = x[9] - x[3] * x[2].cos();
-    let t22 = t21 - p[110] * t16;
-    let t23 = x[10] - x[3] * x[2].sin();
-    let t24 = t23 - p[110] * t17;
-    let t25 = t16 * t22 + t17 * t24;
-    let t26 = t22 * t22 + t24 * t24;
-    let t31 = if t12 != 0.0 {
+    let t5 = if t4 < t1 { t4 } else { t1 };
+    let t6 = t5 / t3;
+    let t7 = x[20] * 2.0;
+    let t8 = p[125] * p[126];
+    let t9 = p[11] + p[114];
+    let t10 = p[103] + p[114] + t9;
+    let t11 = t10 * t10;
+    let t12 = x[0] - x[7];
+    let t13 = x[1] - x[8];
+    let t14 = t12 * t12 + t13 * t13;
+    let t16 = if t8 != 0.0 { p[127] } else { if t11 < t14 { 1.0 } else { 0.0 } };
+    let t17 = x[9] - x[3] * x[2].cos();
+    let t18 = t17 - p[110] * t12;
+    let t19 = x[10] - x[3] * x[2].sin();
+    let t20 = t19 - p[110] * t13;
+    let t21 = t12 * t18 + t13 * t20;
+    let t22 = t18 * t18 + t20 * t20;
+    let t27 = if t8 != 0.0 {
         p[128]
     } else {
-        if t25 < 0.0 {
-            let t27 = t15 * t26;
-            let t28 = t25 * t25;
-            if t27 < t28 { 1.0 } else { 0.0 }
+        if t21 < 0.0 {
+            let t23 = t11 * t22;
+            let t24 = t21 * t21;
+            if t23 < t24 { 1.0 } else { 0.0 }
         } else {
             0.0
         }
     };
-    let t32 = if 1e-24 > t26 { 1e-24 } else { t26 };
-    let t33 = t32.sqrt();
-    let t34 = if 1e-12 > t33 { 1e-12 } else { t33 };
-    let t35 = 1.0 / t34;
-    let t36 = t22 * t35;
-    let t38 = t16 * t24;
-    let t39 = t17 * t22;
-    let t40 = t38 - t39;
-    let t42 = if t12 != 0.0 { p[129] } else { if 0.0 < t40 { 1.0 } else { 0.0 } };
-    let t43 = if 1e-20 > t18 { 1e-20 } else { t18 };
-    let t44 = 1.0 / t43;
-    let t45 = t18 - t15;
-    let t46 = if 1e-24 > t45 { 1e-24 } else { t45 };
-    let t47 = t46.sqrt();
-    let t48 = t17 * t47;
-    let t50 = x[7] - x[0];
-    let t52 = if t42 != 0.0 {
-        t44 * (t16 * t14 + t48)
+    let t28 = if 1e-24 > t22 { 1e-24 } else { t22 };
+    let t29 = t28.sqrt();
+    let t30 = if 1e-12 > t29 { 1e-12 } else { t29 };
+    let t31 = 1.0 / t30;
+    let t32 = t18 * t31;
+    let t34 = t12 * t20;
+    let t35 = t13 * t18;
+    let t36 = t34 - t35;
+    let t38 = if t8 != 0.0 { p[129] } else { if 0.0 < t36 { 1.0 } else { 0.0 } };
+    let t39 = if 1e-20 > t14 { 1e-20 } else { t14 };
+    let t40 = 1.0 / t39;
+    let t41 = t14 - t11;
+    let t42 = if 1e-24 > t41 { 1e-24 } else { t41 };
+    let t43 = t42.sqrt();
+    let t44 = t13 * t43;
+    let t46 = x[7] - x[0];
+    let t48 = if t38 != 0.0 {
+        t40 * (t12 * t10 + t44)
     } else {
-        t44 * -(t48 + t14 * t50)
+        t40 * -(t44 + t10 * t46)
     };
-    let t54 = t21 - 4.0 * t16;
-    let t55 = t23 - 4.0 * t17;
-    let t56 = t54 * t54 + t55 * t55;
-    let t57 = if 1e-24 > t56 { 1e-24 } else { t56 };
-    let t58 = t57.sqrt();
-    let t59: f64 = if 1e-12 < t58 { 1.0 } else { 0.0 };
-    let t60 = if 1e-12 > t58 { 1e-12 } else { t58 };
-    let t61 = 1.0 / t60;
-    let t63 = x[8] - x[1];
-    let t64 = t50 * t50 + t63 * t63;
-    let t65 = if 1e-24 > t64 { 1e-24 } else { t64 };
-    let t66 = t65.sqrt();
-    let t67: f64 = if 1e-12 < t66 { 1.0 } else { 0.0 };
-    let t68 = if 1e-12 > t66 { 1e-12 } else { t66 };
-    let t69 = 1.0 / t68;
-    let t72 = if t59 != 0.0 {
-        t54 * t61
+    let t50 = t17 - 4.0 * t12;
+    let t51 = t19 - 4.0 * t13;
+    let t52 = t50 * t50 + t51 * t51;
+    let t53 = if 1e-24 > t52 { 1e-24 } else { t52 };
+    let t54 = t53.sqrt();
+    let t55: f64 = if 1e-12 < t54 { 1.0 } else { 0.0 };
+    let t56 = if 1e-12 > t54 { 1e-12 } else { t54 };
+    let t57 = 1.0 / t56;
+    let t59 = x[8] - x[1];
+    let t60 = t46 * t46 + t59 * t59;
+    let t61 = if 1e-24 > t60 { 1e-24 } else { t60 };
+    let t62 = t61.sqrt();
+    let t63: f64 = if 1e-12 < t62 { 1.0 } else { 0.0 };
+    let t64 = if 1e-12 > t62 { 1e-12 } else { t62 };
+    let t65 = 1.0 / t64;
+    let t68 = if t55 != 0.0 {
+        t50 * t57
     } else {
-        if t67 != 0.0 { t50 * t69 } else { -1.0 }
+        if t63 != 0.0 { t46 * t65 } else { -1.0 }
     };
-    let t74 = if t20 != 0.0 { if t31 != 0.0 { -t36 } else { t52 } } else { -t72 };
-    let t75 = -t74;
-    let t76 = if p[15] != 0.0 { t75 } else { 0.0 };
-    let t77 = 2.0 * (x[13] - t0 * t10) + x[13] * t11 - x[16] * t76;
-    let t78 = p[18] - p[16];
-    let t79 = p[19] - p[17];
-    let t80 = t78 * t78 + t79 * t79;
-    let t81: f64 = if t80 < 1e-20 { 1.0 } else { 0.0 };
-    let t82 = p[17] - x[8];
-    let t83 = t79 * (p[16] - x[7]) - t78 * t82;
-    let t84: f64 = if t83 < 0.0 { 1.0 } else { 0.0 };
-    let t85 = if t81 != 0.0 { 1.0 } else { t84 };
-    let t89 = if t85 != 0.0 {
+    let t70 = if t16 != 0.0 { if t27 != 0.0 { -t32 } else { t48 } } else { -t68 };
+    let t71 = -t70;
+    let t72 = if p[15] != 0.0 { t71 } else { 0.0 };
+    let t73 = 2.0 * (x[13] - t0 * t6) + x[13] * t7 - x[16] * t72;
+    let t74 = p[18] - p[16];
+    let t75 = p[19] - p[17];
+    let t76 = t74 * t74 + t75 * t75;
+    let t77: f64 = if t76 < 1e-20 { 1.0 } else { 0.0 };
+    let t78 = p[17] - x[8];
+    let t79 = t75 * (p[16] - x[7]) - t74 * t78;
+    let t80: f64 = if t79 < 0.0 { 1.0 } else { 0.0 };
+    let t81 = if t77 != 0.0 { 1.0 } else { t80 };
+    let t85 = if t81 != 0.0 {
         1.0
     } else {
-        let t86 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
-        if t86 < 0.0 { if t84 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        let t82 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
+        if t82 < 0.0 { if t80 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t90 = if t85 != 0.0 { p[18] } else { p[16] };
-    let t91 = if t85 != 0.0 { p[16] } else { p[18] };
-    let t92 = t90 - t91;
-    let t93 = if t85 != 0.0 { p[19] } else { p[17] };
-    let t94 = if t85 != 0.0 { p[17] } else { p[19] };
-    let t95 = t93 - t94;
-    let t96 = t92 * t92 + t95 * t95;
-    let t97: f64 = if t96 < 1e-20 { 1.0 } else { 0.0 };
-    let t98 = t91 - x[7];
-    let t99 = t94 - x[8];
-    let t102 = if t97 != 0.0 {
+    let t86 = if t81 != 0.0 { p[18] } else { p[16] };
+    let t87 = if t81 != 0.0 { p[16] } else { p[18] };
+    let t88 = t86 - t87;
+    let t89 = if t81 != 0.0 { p[19] } else { p[17] };
+    let t90 = if t81 != 0.0 { p[17] } else { p[19] };
+    let t91 = t89 - t90;
+    let t92 = t88 * t88 + t91 * t91;
+    let t93: f64 = if t92 < 1e-20 { 1.0 } else { 0.0 };
+    let t94 = t87 - x[7];
+    let t95 = t90 - x[8];
+    let t98 = if t93 != 0.0 {
         0.0
     } else {
-        let t100 = if 1e-20 > t96 { 1e-20 } else { t96 };
-        -(t98 * t92 + t99 * t95) / t100
+        let t96 = if 1e-20 > t92 { 1e-20 } else { t92 };
+        -(t94 * t88 + t95 * t91) / t96
     };
-    let t103: f64 = if t102 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = t98 * t98;
-    let t106 = t13 * t13;
-    let t108 = if t103 != 0.0 {
-        let t105 = t104 + t99 * t99;
-        if t105 <= t106 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t109: f64 = if 1.0 < t102 { 1.0 } else { 0.0 };
-    let t110 = t90 - x[7];
-    let t111 = t110 * t110;
-    let t112 = t93 - x[8];
-    let t115 = if t109 != 0.0 {
-        let t113 = t111 + t112 * t112;
-        if t113 <= t106 { 1.0 } else { 0.0 }
+    let t99: f64 = if t98 < 0.0 { 1.0 } else { 0.0 };
+    let t100 = t94 * t94;
+    let t102 = t9 * t9;
+    let t104 = if t99 != 0.0 {
+        let t101 = t100 + t95 * t95;
+        if t101 <= t102 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t116 = x[7] - p[16];
-    let t117 = t82 * t82 + t116 * t116;
-    let t118 = if 1e-24 > t117 { 1e-24 } else { t117 };
-    let t119 = t118.sqrt();
-    let t120: f64 = if 1e-12 < t119 { 1.0 } else { 0.0 };
-    let t121 = if 1e-12 > t119 { 1e-12 } else { t119 };
-    let t122 = 1.0 / t121;
-    let t125 = if 1e-24 > t80 { 1e-24 } else { t80 };
-    let t126 = t125.sqrt();
-    let t127: f64 = if 1e-12 < t126 { 1.0 } else { 0.0 };
-    let t128 = if 1e-12 > t126 { 1e-12 } else { t126 };
-    let t129 = 1.0 / t128;
-    let t134 = if t81 != 0.0 {
-        if t120 != 0.0 { t116 * t122 } else { -1.0 }
+    let t105: f64 = if 1.0 < t98 { 1.0 } else { 0.0 };
+    let t106 = t86 - x[7];
+    let t107 = t106 * t106;
+    let t108 = t89 - x[8];
+    let t111 = if t105 != 0.0 {
+        let t109 = t107 + t108 * t108;
+        if t109 <= t102 { 1.0 } else { 0.0 }
     } else {
-        let t131 = if t127 != 0.0 { t79 * t129 } else { 0.0 };
-        if t84 != 0.0 { t131 } else { -t131 }
+        0.0
     };
-    let t135 = -t134;
-    let t142 = if t81 != 0.0 {
-        if t120 != 0.0 { t82 * t122 } else { 0.0 }
+    let t112 = x[7] - p[16];
+    let t113 = t78 * t78 + t112 * t112;
+    let t114 = if 1e-24 > t113 { 1e-24 } else { t113 };
+    let t115 = t114.sqrt();
+    let t116: f64 = if 1e-12 < t115 { 1.0 } else { 0.0 };
+    let t117 = if 1e-12 > t115 { 1e-12 } else { t115 };
+    let t118 = 1.0 / t117;
+    let t121 = if 1e-24 > t76 { 1e-24 } else { t76 };
+    let t122 = t121.sqrt();
+    let t123: f64 = if 1e-12 < t122 { 1.0 } else { 0.0 };
+    let t124 = if 1e-12 > t122 { 1e-12 } else { t122 };
+    let t125 = 1.0 / t124;
+    let t130 = if t77 != 0.0 {
+        if t116 != 0.0 { t112 * t118 } else { -1.0 }
     } else {
-        let t139 = if t127 != 0.0 { t78 * t129 } else { 1.0 };
-        if t84 != 0.0 { t139 } else { -t139 }
+        let t127 = if t123 != 0.0 { t75 * t125 } else { 0.0 };
+        if t80 != 0.0 { t127 } else { -t127 }
     };
-    let t143 = -t142;
-    let t147 = if 0.0 <= t102 { if t102 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t148 = x[7] - t91 - t92 * t102;
-    let t149 = x[8] - t94;
-    let t150 = t149 - t95 * t102;
-    let t151 = t148 * t148 + t150 * t150;
-    let t152: f64 = if t151 <= t106 { 1.0 } else { 0.0 };
-    let t153 = if t147 != 0.0 { t152 } else { 0.0 };
-    let t154 = if t103 != 0.0 { t152 } else { 0.0 };
-    let t155 = if t109 != 0.0 { t152 } else { 0.0 };
-    let t157 = if t155 != 0.0 { if t154 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    let t158 = if t154 != 0.0 { 1.0 } else { t157 };
-    let t159 = if t158 != 0.0 { 1.0 } else { t97 };
-    let t160 = if t154 != 0.0 { t91 } else { t90 };
-    let t161 = t160 - x[7];
-    let t162 = p[111] * t161;
-    let t163 = if t157 != 0.0 { t90 } else { t91 };
-    let t164 = t163 - x[7];
-    let t165 = p[111] * t164;
-    let t166 = t162 - t165;
-    let t167 = x[9] - t165;
-    let t168 = if t154 != 0.0 { t94 } else { t93 };
-    let t169 = t168 - x[8];
-    let t170 = p[111] * t169;
-    let t171 = if t157 != 0.0 { t93 } else { t94 };
-    let t172 = t171 - x[8];
-    let t173 = p[111] * t172;
-    let t174 = t170 - t173;
-    let t175 = x[10] - t173;
-    let t179 = if t159 != 0.0 {
+    let t131 = -t130;
+    let t138 = if t77 != 0.0 {
+        if t116 != 0.0 { t78 * t118 } else { 0.0 }
+    } else {
+        let t135 = if t123 != 0.0 { t74 * t125 } else { 1.0 };
+        if t80 != 0.0 { t135 } else { -t135 }
+    };
+    let t139 = -t138;
+    let t143 = if 0.0 <= t98 { if t98 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t144 = x[7] - t87 - t88 * t98;
+    let t145 = x[8] - t90;
+    let t146 = t145 - t91 * t98;
+    let t147 = t144 * t144 + t146 * t146;
+    let t148: f64 = if t147 <= t102 { 1.0 } else { 0.0 };
+    let t149 = if t143 != 0.0 { t148 } else { 0.0 };
+    let t150 = if t99 != 0.0 { t148 } else { 0.0 };
+    let t151 = if t105 != 0.0 { t148 } else { 0.0 };
+    let t153 = if t151 != 0.0 { if t150 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    let t154 = if t150 != 0.0 { 1.0 } else { t153 };
+    let t155 = if t154 != 0.0 { 1.0 } else { t93 };
+    let t156 = if t150 != 0.0 { t87 } else { t86 };
+    let t157 = t156 - x[7];
+    let t158 = p[111] * t157;
+    let t159 = if t153 != 0.0 { t86 } else { t87 };
+    let t160 = t159 - x[7];
+    let t161 = p[111] * t160;
+    let t162 = t158 - t161;
+    let t163 = x[9] - t161;
+    let t164 = if t150 != 0.0 { t90 } else { t89 };
+    let t165 = t164 - x[8];
+    let t166 = p[111] * t165;
+    let t167 = if t153 != 0.0 { t89 } else { t90 };
+    let t168 = t167 - x[8];
+    let t169 = p[111] * t168;
+    let t170 = t166 - t169;
+    let t171 = x[10] - t169;
+    let t175 = if t155 != 0.0 {
         0.5
     } else {
-        let t176 = t166 * t166 + t174 * t174;
-        let t177 = if 1e-20 > t176 { 1e-20 } else { t176 };
-        (t166 * t167 + t174 * t175) / t177
+        let t172 = t162 * t162 + t170 * t170;
+        let t173 = if 1e-20 > t172 { 1e-20 } else { t172 };
+        (t162 * t163 + t170 * t171) / t173
     };
-    let t180: f64 = if t179 < 0.0 { 1.0 } else { 0.0 };
-    let t181 = t164 * t164 + t172 * t172;
-    let t182 = if 1e-20 > t181 { 1e-20 } else { t181 };
-    let t183 = 1.0 / t182;
-    let t184 = t181 - t106;
-    let t185 = if 1e-24 > t184 { 1e-24 } else { t184 };
-    let t186 = t185.sqrt();
-    let t187 = t183 * (t164 * t186 - t13 * t172);
-    let t188 = if t157 != 0.0 { t134 } else { t135 };
-    let t189 = -t188;
-    let t190 = t183 * (t13 * t164 + t172 * t186);
-    let t191 = if t157 != 0.0 { t142 } else { t143 };
-    let t192 = -t191;
-    let t193 = t187 * t189 - t190 * t192;
-    let t194: f64 = if 0.0 <= t193 { 1.0 } else { 0.0 };
-    let t195 = if t194 != 0.0 { t192 } else { t187 };
-    let t196 = if t194 != 0.0 { t189 } else { t190 };
-    let t197 = t195 * t167 + t196 * t175;
-    let t198: f64 = if t197 < 0.0 { 1.0 } else { 0.0 };
-    let t199 = if t180 != 0.0 { t198 } else { 0.0 };
-    let t201 = if t154 != 0.0 { t134 } else { t135 };
-    let t202 = t161 * t161 + t169 * t169;
-    let t203 = if 1e-20 > t202 { 1e-20 } else { t202 };
-    let t204 = 1.0 / t203;
-    let t205 = t202 - t106;
-    let t206 = if 1e-24 > t205 { 1e-24 } else { t205 };
-    let t207 = t206.sqrt();
-    let t208 = t204 * (t161 * t207 + t13 * t169);
-    let t209 = if t154 != 0.0 { t142 } else { t143 };
-    let t210 = t204 * (t13 * (x[7] - t160) + t169 * t207);
-    let t211 = t201 * t208 - t209 * t210;
-    let t212: f64 = if t211 <= 0.0 { 1.0 } else { 0.0 };
-    let t213 = if t212 != 0.0 { t209 } else { t208 };
-    let t214 = x[9] - t162;
-    let t215 = if t212 != 0.0 { t201 } else { t210 };
-    let t216 = x[10] - t170;
-    let t217 = t213 * t214 + t215 * t216;
-    let t218: f64 = if t217 < 0.0 { 1.0 } else { 0.0 };
-    let t220 = if t199 != 0.0 {
+    let t176: f64 = if t175 < 0.0 { 1.0 } else { 0.0 };
+    let t177 = t160 * t160 + t168 * t168;
+    let t178 = if 1e-20 > t177 { 1e-20 } else { t177 };
+    let t179 = 1.0 / t178;
+    let t180 = t177 - t102;
+    let t181 = if 1e-24 > t180 { 1e-24 } else { t180 };
+    let t182 = t181.sqrt();
+    let t183 = t179 * (t160 * t182 - t9 * t168);
+    let t184 = if t153 != 0.0 { t130 } else { t131 };
+    let t185 = -t184;
+    let t186 = t179 * (t9 * t160 + t168 * t182);
+    let t187 = if t153 != 0.0 { t138 } else { t139 };
+    let t188 = -t187;
+    let t189 = t183 * t185 - t186 * t188;
+    let t190: f64 = if 0.0 <= t189 { 1.0 } else { 0.0 };
+    let t191 = if t190 != 0.0 { t188 } else { t183 };
+    let t192 = if t190 != 0.0 { t185 } else { t186 };
+    let t193 = t191 * t163 + t192 * t171;
+    let t194: f64 = if t193 < 0.0 { 1.0 } else { 0.0 };
+    let t195 = if t176 != 0.0 { t194 } else { 0.0 };
+    let t197 = if t150 != 0.0 { t130 } else { t131 };
+    let t198 = t157 * t157 + t165 * t165;
+    let t199 = if 1e-20 > t198 { 1e-20 } else { t198 };
+    let t200 = 1.0 / t199;
+    let t201 = t198 - t102;
+    let t202 = if 1e-24 > t201 { 1e-24 } else { t201 };
+    let t203 = t202.sqrt();
+    let t204 = t200 * (t157 * t203 + t9 * t165);
+    let t205 = if t150 != 0.0 { t138 } else { t139 };
+    let t206 = t200 * (t9 * (x[7] - t156) + t165 * t203);
+    let t207 = t197 * t204 - t205 * t206;
+    let t208: f64 = if t207 <= 0.0 { 1.0 } else { 0.0 };
+    let t209 = if t208 != 0.0 { t205 } else { t204 };
+    let t210 = x[9] - t158;
+    let t211 = if t208 != 0.0 { t197 } else { t206 };
+    let t212 = x[10] - t166;
+    let t213 = t209 * t210 + t211 * t212;
+    let t214: f64 = if t213 < 0.0 { 1.0 } else { 0.0 };
+    let t216 = if t195 != 0.0 {
         1.0
     } else {
-        let t200 = if t159 != 0.0 { t198 } else { 0.0 };
-        if t200 != 0.0 { t218 } else { 0.0 }
+        let t196 = if t155 != 0.0 { t194 } else { 0.0 };
+        if t196 != 0.0 { t214 } else { 0.0 }
     };
-    let t221: f64 = if 1.0 < t179 { 1.0 } else { 0.0 };
-    let t222 = if t221 != 0.0 { t218 } else { 0.0 };
-    let t224 = if t180 != 0.0 { 1.0 } else { t221 };
-    let t225 = if t224 != 0.0 { 1.0 } else { t159 };
-    let t229 = if t225 != 0.0 {
+    let t217: f64 = if 1.0 < t175 { 1.0 } else { 0.0 };
+    let t218 = if t217 != 0.0 { t214 } else { 0.0 };
+    let t220 = if t176 != 0.0 { 1.0 } else { t217 };
+    let t221 = if t220 != 0.0 { 1.0 } else { t155 };
+    let t225 = if t221 != 0.0 {
         1e300
     } else {
-        let t226 = x[9] - (t165 + t166 * t179);
-        let t227 = x[10] - (t173 + t174 * t179);
+        let t222 = x[9] - (t161 + t162 * t175);
+        let t223 = x[10] - (t169 + t170 * t175);
+        t222 * t222 + t223 * t223
+    };
+    let t229 = if t194 != 0.0 {
+        1e300
+    } else {
+        let t226 = x[9] - (t161 + t191 * t193);
+        let t227 = x[10] - (t169 + t192 * t193);
         t226 * t226 + t227 * t227
     };
-    let t233 = if t198 != 0.0 {
+    let t233 = if t214 != 0.0 {
         1e300
     } else {
-        let t230 = x[9] - (t165 + t195 * t197);
-        let t231 = x[10] - (t173 + t196 * t197);
+        let t230 = x[9] - (t158 + t209 * t213);
+        let t231 = x[10] - (t166 + t211 * t213);
         t230 * t230 + t231 * t231
     };
-    let t237 = if t218 != 0.0 {
-        1e300
-    } else {
-        let t234 = x[9] - (t162 + t213 * t217);
-        let t235 = x[10] - (t170 + t215 * t217);
-        t234 * t234 + t235 * t235
-    };
-    let t239 = if t229 <= t233 { if t229 <= t237 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t241: f64 = if t233 <= t237 { 1.0 } else { 0.0 };
-    let t249 = if t89 != 0.0 {
-        if t108 != 0.0 {
+    let t235 = if t225 <= t229 { if t225 <= t233 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t237: f64 = if t229 <= t233 { 1.0 } else { 0.0 };
+    let t245 = if t85 != 0.0 {
+        if t104 != 0.0 {
             1.0
         } else {
-            if t115 != 0.0 {
-                let t144 = t135 * t110 - t143 * t112;
-                if 0.0 <= t144 { 1.0 } else { 0.0 }
+            if t111 != 0.0 {
+                let t140 = t131 * t106 - t139 * t108;
+                if 0.0 <= t140 { 1.0 } else { 0.0 }
             } else {
-                if t153 != 0.0 {
+                if t149 != 0.0 {
                     1.0
                 } else {
-                    let t223 = if t220 != 0.0 { 1.0 } else { t222 };
-                    let t240 = if t223 != 0.0 { 1.0 } else { t239 };
-                    if t240 != 0.0 {
+                    let t219 = if t216 != 0.0 { 1.0 } else { t218 };
+                    let t236 = if t219 != 0.0 { 1.0 } else { t235 };
+                    if t236 != 0.0 {
                         1.0
                     } else {
-                        if t241 != 0.0 {
-                            if t194 != 0.0 { 0.0 } else { 1.0 }
+                        if t237 != 0.0 {
+                            if t190 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t212 != 0.0 { 0.0 } else { 1.0 }
+                            if t208 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -2358,261 +2354,261 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t250 = t249 * (p[15] * p[20]);
-    let t251 = t104 + t149 * t149;
-    let t252 = if 1e-24 > t251 { 1e-24 } else { t251 };
-    let t253 = t252.sqrt();
-    let t254: f64 = if 1e-12 < t253 { 1.0 } else { 0.0 };
-    let t255 = if 1e-12 > t253 { 1e-12 } else { t253 };
-    let t256 = 1.0 / t255;
-    let t259 = x[8] - t93;
-    let t260 = t111 + t259 * t259;
-    let t261 = if 1e-24 > t260 { 1e-24 } else { t260 };
-    let t262 = t261.sqrt();
-    let t263: f64 = if 1e-12 < t262 { 1.0 } else { 0.0 };
-    let t264 = if 1e-12 > t262 { 1e-12 } else { t262 };
-    let t265 = 1.0 / t264;
-    let t268 = t167 * t167 + t175 * t175;
-    let t269 = if 1e-24 > t268 { 1e-24 } else { t268 };
-    let t270 = t269.sqrt();
-    let t271: f64 = if 1e-12 < t270 { 1.0 } else { 0.0 };
-    let t272 = if 1e-12 > t270 { 1e-12 } else { t270 };
-    let t273 = 1.0 / t272;
-    let t275 = if t271 != 0.0 { t167 * t273 } else { t135 };
-    let t277 = t214 * t214 + t216 * t216;
-    let t278 = if 1e-24 > t277 { 1e-24 } else { t277 };
-    let t279 = t278.sqrt();
-    let t280: f64 = if 1e-12 < t279 { 1.0 } else { 0.0 };
-    let t281 = if 1e-12 > t279 { 1e-12 } else { t279 };
-    let t282 = 1.0 / t281;
-    let t284 = if t280 != 0.0 { t214 * t282 } else { t135 };
-    let t293 = if t108 != 0.0 {
-        if t254 != 0.0 { t98 * t256 } else { t135 }
+    let t246 = t245 * (p[15] * p[20]);
+    let t247 = t100 + t145 * t145;
+    let t248 = if 1e-24 > t247 { 1e-24 } else { t247 };
+    let t249 = t248.sqrt();
+    let t250: f64 = if 1e-12 < t249 { 1.0 } else { 0.0 };
+    let t251 = if 1e-12 > t249 { 1e-12 } else { t249 };
+    let t252 = 1.0 / t251;
+    let t255 = x[8] - t89;
+    let t256 = t107 + t255 * t255;
+    let t257 = if 1e-24 > t256 { 1e-24 } else { t256 };
+    let t258 = t257.sqrt();
+    let t259: f64 = if 1e-12 < t258 { 1.0 } else { 0.0 };
+    let t260 = if 1e-12 > t258 { 1e-12 } else { t258 };
+    let t261 = 1.0 / t260;
+    let t264 = t163 * t163 + t171 * t171;
+    let t265 = if 1e-24 > t264 { 1e-24 } else { t264 };
+    let t266 = t265.sqrt();
+    let t267: f64 = if 1e-12 < t266 { 1.0 } else { 0.0 };
+    let t268 = if 1e-12 > t266 { 1e-12 } else { t266 };
+    let t269 = 1.0 / t268;
+    let t271 = if t267 != 0.0 { t163 * t269 } else { t131 };
+    let t273 = t210 * t210 + t212 * t212;
+    let t274 = if 1e-24 > t273 { 1e-24 } else { t273 };
+    let t275 = t274.sqrt();
+    let t276: f64 = if 1e-12 < t275 { 1.0 } else { 0.0 };
+    let t277 = if 1e-12 > t275 { 1e-12 } else { t275 };
+    let t278 = 1.0 / t277;
+    let t280 = if t276 != 0.0 { t210 * t278 } else { t131 };
+    let t289 = if t104 != 0.0 {
+        if t250 != 0.0 { t94 * t252 } else { t131 }
     } else {
-        if t115 != 0.0 {
-            if t263 != 0.0 { t110 * t265 } else { t135 }
+        if t111 != 0.0 {
+            if t259 != 0.0 { t106 * t261 } else { t131 }
         } else {
-            if t153 != 0.0 {
-                t135
+            if t149 != 0.0 {
+                t131
             } else {
-                if t220 != 0.0 {
-                    -t275
+                if t216 != 0.0 {
+                    -t271
                 } else {
-                    if t222 != 0.0 {
-                        -t284
+                    if t218 != 0.0 {
+                        -t280
                     } else {
-                        if t239 != 0.0 {
-                            t135
+                        if t235 != 0.0 {
+                            t131
                         } else {
-                            if t241 != 0.0 { t196 } else { -t215 }
+                            if t237 != 0.0 { t192 } else { -t211 }
                         }
                     }
                 }
             }
         }
     };
-    let t294 = -t293;
-    let t295 = if t250 != 0.0 { t294 } else { 0.0 };
-    let t296 = p[23] - p[21];
-    let t297 = p[24] - p[22];
-    let t298 = t296 * t296 + t297 * t297;
-    let t299: f64 = if t298 < 1e-20 { 1.0 } else { 0.0 };
-    let t300 = p[22] - x[8];
-    let t301 = t297 * (p[21] - x[7]) - t296 * t300;
-    let t302: f64 = if t301 < 0.0 { 1.0 } else { 0.0 };
-    let t303 = if t299 != 0.0 { 1.0 } else { t302 };
-    let t307 = if t303 != 0.0 {
+    let t290 = -t289;
+    let t291 = if t246 != 0.0 { t290 } else { 0.0 };
+    let t292 = p[23] - p[21];
+    let t293 = p[24] - p[22];
+    let t294 = t292 * t292 + t293 * t293;
+    let t295: f64 = if t294 < 1e-20 { 1.0 } else { 0.0 };
+    let t296 = p[22] - x[8];
+    let t297 = t293 * (p[21] - x[7]) - t292 * t296;
+    let t298: f64 = if t297 < 0.0 { 1.0 } else { 0.0 };
+    let t299 = if t295 != 0.0 { 1.0 } else { t298 };
+    let t303 = if t299 != 0.0 {
         1.0
     } else {
-        let t304 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
-        if t304 < 0.0 { if t302 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        let t300 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
+        if t300 < 0.0 { if t298 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t308 = if t303 != 0.0 { p[23] } else { p[21] };
-    let t309 = if t303 != 0.0 { p[21] } else { p[23] };
-    let t310 = t308 - t309;
-    let t311 = if t303 != 0.0 { p[24] } else { p[22] };
-    let t312 = if t303 != 0.0 { p[22] } else { p[24] };
-    let t313 = t311 - t312;
-    let t314 = t310 * t310 + t313 * t313;
-    let t315: f64 = if t314 < 1e-20 { 1.0 } else { 0.0 };
-    let t316 = t309 - x[7];
-    let t317 = t312 - x[8];
-    let t320 = if t315 != 0.0 {
+    let t304 = if t299 != 0.0 { p[23] } else { p[21] };
+    let t305 = if t299 != 0.0 { p[21] } else { p[23] };
+    let t306 = t304 - t305;
+    let t307 = if t299 != 0.0 { p[24] } else { p[22] };
+    let t308 = if t299 != 0.0 { p[22] } else { p[24] };
+    let t309 = t307 - t308;
+    let t310 = t306 * t306 + t309 * t309;
+    let t311: f64 = if t310 < 1e-20 { 1.0 } else { 0.0 };
+    let t312 = t305 - x[7];
+    let t313 = t308 - x[8];
+    let t316 = if t311 != 0.0 {
         0.0
     } else {
-        let t318 = if 1e-20 > t314 { 1e-20 } else { t314 };
-        -(t316 * t310 + t317 * t313) / t318
+        let t314 = if 1e-20 > t310 { 1e-20 } else { t310 };
+        -(t312 * t306 + t313 * t309) / t314
     };
-    let t321: f64 = if t320 < 0.0 { 1.0 } else { 0.0 };
-    let t322 = t316 * t316;
-    let t325 = if t321 != 0.0 {
-        let t323 = t322 + t317 * t317;
-        if t323 <= t106 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t326: f64 = if 1.0 < t320 { 1.0 } else { 0.0 };
-    let t327 = t308 - x[7];
-    let t328 = t327 * t327;
-    let t329 = t311 - x[8];
-    let t332 = if t326 != 0.0 {
-        let t330 = t328 + t329 * t329;
-        if t330 <= t106 { 1.0 } else { 0.0 }
+    let t317: f64 = if t316 < 0.0 { 1.0 } else { 0.0 };
+    let t318 = t312 * t312;
+    let t321 = if t317 != 0.0 {
+        let t319 = t318 + t313 * t313;
+        if t319 <= t102 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t333 = x[7] - p[21];
-    let t334 = t300 * t300 + t333 * t333;
-    let t335 = if 1e-24 > t334 { 1e-24 } else { t334 };
-    let t336 = t335.sqrt();
-    let t337: f64 = if 1e-12 < t336 { 1.0 } else { 0.0 };
-    let t338 = if 1e-12 > t336 { 1e-12 } else { t336 };
-    let t339 = 1.0 / t338;
-    let t342 = if 1e-24 > t298 { 1e-24 } else { t298 };
-    let t343 = t342.sqrt();
-    let t344: f64 = if 1e-12 < t343 { 1.0 } else { 0.0 };
-    let t345 = if 1e-12 > t343 { 1e-12 } else { t343 };
-    let t346 = 1.0 / t345;
-    let t351 = if t299 != 0.0 {
-        if t337 != 0.0 { t333 * t339 } else { -1.0 }
+    let t322: f64 = if 1.0 < t316 { 1.0 } else { 0.0 };
+    let t323 = t304 - x[7];
+    let t324 = t323 * t323;
+    let t325 = t307 - x[8];
+    let t328 = if t322 != 0.0 {
+        let t326 = t324 + t325 * t325;
+        if t326 <= t102 { 1.0 } else { 0.0 }
     } else {
-        let t348 = if t344 != 0.0 { t297 * t346 } else { 0.0 };
-        if t302 != 0.0 { t348 } else { -t348 }
+        0.0
     };
-    let t352 = -t351;
-    let t359 = if t299 != 0.0 {
-        if t337 != 0.0 { t300 * t339 } else { 0.0 }
+    let t329 = x[7] - p[21];
+    let t330 = t296 * t296 + t329 * t329;
+    let t331 = if 1e-24 > t330 { 1e-24 } else { t330 };
+    let t332 = t331.sqrt();
+    let t333: f64 = if 1e-12 < t332 { 1.0 } else { 0.0 };
+    let t334 = if 1e-12 > t332 { 1e-12 } else { t332 };
+    let t335 = 1.0 / t334;
+    let t338 = if 1e-24 > t294 { 1e-24 } else { t294 };
+    let t339 = t338.sqrt();
+    let t340: f64 = if 1e-12 < t339 { 1.0 } else { 0.0 };
+    let t341 = if 1e-12 > t339 { 1e-12 } else { t339 };
+    let t342 = 1.0 / t341;
+    let t347 = if t295 != 0.0 {
+        if t333 != 0.0 { t329 * t335 } else { -1.0 }
     } else {
-        let t356 = if t344 != 0.0 { t296 * t346 } else { 1.0 };
-        if t302 != 0.0 { t356 } else { -t356 }
+        let t344 = if t340 != 0.0 { t293 * t342 } else { 0.0 };
+        if t298 != 0.0 { t344 } else { -t344 }
     };
-    let t360 = -t359;
-    let t364 = if 0.0 <= t320 { if t320 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t365 = x[7] - t309 - t310 * t320;
-    let t366 = x[8] - t312;
-    let t367 = t366 - t313 * t320;
-    let t368 = t365 * t365 + t367 * t367;
-    let t369: f64 = if t368 <= t106 { 1.0 } else { 0.0 };
-    let t370 = if t364 != 0.0 { t369 } else { 0.0 };
-    let t371 = if t321 != 0.0 { t369 } else { 0.0 };
-    let t372 = if t326 != 0.0 { t369 } else { 0.0 };
-    let t374 = if t372 != 0.0 { if t371 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    let t375 = if t371 != 0.0 { 1.0 } else { t374 };
-    let t376 = if t375 != 0.0 { 1.0 } else { t315 };
-    let t377 = if t371 != 0.0 { t309 } else { t308 };
-    let t378 = t377 - x[7];
-    let t379 = p[111] * t378;
-    let t380 = if t374 != 0.0 { t308 } else { t309 };
-    let t381 = t380 - x[7];
-    let t382 = p[111] * t381;
-    let t383 = t379 - t382;
-    let t384 = x[9] - t382;
-    let t385 = if t371 != 0.0 { t312 } else { t311 };
-    let t386 = t385 - x[8];
-    let t387 = p[111] * t386;
-    let t388 = if t374 != 0.0 { t311 } else { t312 };
-    let t389 = t388 - x[8];
-    let t390 = p[111] * t389;
-    let t391 = t387 - t390;
-    let t392 = x[10] - t390;
-    let t396 = if t376 != 0.0 {
+    let t348 = -t347;
+    let t355 = if t295 != 0.0 {
+        if t333 != 0.0 { t296 * t335 } else { 0.0 }
+    } else {
+        let t352 = if t340 != 0.0 { t292 * t342 } else { 1.0 };
+        if t298 != 0.0 { t352 } else { -t352 }
+    };
+    let t356 = -t355;
+    let t360 = if 0.0 <= t316 { if t316 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t361 = x[7] - t305 - t306 * t316;
+    let t362 = x[8] - t308;
+    let t363 = t362 - t309 * t316;
+    let t364 = t361 * t361 + t363 * t363;
+    let t365: f64 = if t364 <= t102 { 1.0 } else { 0.0 };
+    let t366 = if t360 != 0.0 { t365 } else { 0.0 };
+    let t367 = if t317 != 0.0 { t365 } else { 0.0 };
+    let t368 = if t322 != 0.0 { t365 } else { 0.0 };
+    let t370 = if t368 != 0.0 { if t367 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    let t371 = if t367 != 0.0 { 1.0 } else { t370 };
+    let t372 = if t371 != 0.0 { 1.0 } else { t311 };
+    let t373 = if t367 != 0.0 { t305 } else { t304 };
+    let t374 = t373 - x[7];
+    let t375 = p[111] * t374;
+    let t376 = if t370 != 0.0 { t304 } else { t305 };
+    let t377 = t376 - x[7];
+    let t378 = p[111] * t377;
+    let t379 = t375 - t378;
+    let t380 = x[9] - t378;
+    let t381 = if t367 != 0.0 { t308 } else { t307 };
+    let t382 = t381 - x[8];
+    let t383 = p[111] * t382;
+    let t384 = if t370 != 0.0 { t307 } else { t308 };
+    let t385 = t384 - x[8];
+    let t386 = p[111] * t385;
+    let t387 = t383 - t386;
+    let t388 = x[10] - t386;
+    let t392 = if t372 != 0.0 {
         0.5
     } else {
-        let t393 = t383 * t383 + t391 * t391;
-        let t394 = if 1e-20 > t393 { 1e-20 } else { t393 };
-        (t383 * t384 + t391 * t392) / t394
+        let t389 = t379 * t379 + t387 * t387;
+        let t390 = if 1e-20 > t389 { 1e-20 } else { t389 };
+        (t379 * t380 + t387 * t388) / t390
     };
-    let t397: f64 = if t396 < 0.0 { 1.0 } else { 0.0 };
-    let t398 = t381 * t381 + t389 * t389;
-    let t399 = if 1e-20 > t398 { 1e-20 } else { t398 };
-    let t400 = 1.0 / t399;
-    let t401 = t398 - t106;
-    let t402 = if 1e-24 > t401 { 1e-24 } else { t401 };
-    let t403 = t402.sqrt();
-    let t404 = t400 * (t381 * t403 - t13 * t389);
-    let t405 = if t374 != 0.0 { t351 } else { t352 };
-    let t406 = -t405;
-    let t407 = t400 * (t13 * t381 + t389 * t403);
-    let t408 = if t374 != 0.0 { t359 } else { t360 };
-    let t409 = -t408;
-    let t410 = t404 * t406 - t407 * t409;
-    let t411: f64 = if 0.0 <= t410 { 1.0 } else { 0.0 };
-    let t412 = if t411 != 0.0 { t409 } else { t404 };
-    let t413 = if t411 != 0.0 { t406 } else { t407 };
-    let t414 = t412 * t384 + t413 * t392;
-    let t415: f64 = if t414 < 0.0 { 1.0 } else { 0.0 };
-    let t416 = if t397 != 0.0 { t415 } else { 0.0 };
-    let t418 = if t371 != 0.0 { t351 } else { t352 };
-    let t419 = t378 * t378 + t386 * t386;
-    let t420 = if 1e-20 > t419 { 1e-20 } else { t419 };
-    let t421 = 1.0 / t420;
-    let t422 = t419 - t106;
-    let t423 = if 1e-24 > t422 { 1e-24 } else { t422 };
-    let t424 = t423.sqrt();
-    let t425 = t421 * (t378 * t424 + t13 * t386);
-    let t426 = if t371 != 0.0 { t359 } else { t360 };
-    let t427 = t421 * (t13 * (x[7] - t377) + t386 * t424);
-    let t428 = t418 * t425 - t426 * t427;
-    let t429: f64 = if t428 <= 0.0 { 1.0 } else { 0.0 };
-    let t430 = if t429 != 0.0 { t426 } else { t425 };
-    let t431 = x[9] - t379;
-    let t432 = if t429 != 0.0 { t418 } else { t427 };
-    let t433 = x[10] - t387;
-    let t434 = t430 * t431 + t432 * t433;
-    let t435: f64 = if t434 < 0.0 { 1.0 } else { 0.0 };
-    let t437 = if t416 != 0.0 {
+    let t393: f64 = if t392 < 0.0 { 1.0 } else { 0.0 };
+    let t394 = t377 * t377 + t385 * t385;
+    let t395 = if 1e-20 > t394 { 1e-20 } else { t394 };
+    let t396 = 1.0 / t395;
+    let t397 = t394 - t102;
+    let t398 = if 1e-24 > t397 { 1e-24 } else { t397 };
+    let t399 = t398.sqrt();
+    let t400 = t396 * (t377 * t399 - t9 * t385);
+    let t401 = if t370 != 0.0 { t347 } else { t348 };
+    let t402 = -t401;
+    let t403 = t396 * (t9 * t377 + t385 * t399);
+    let t404 = if t370 != 0.0 { t355 } else { t356 };
+    let t405 = -t404;
+    let t406 = t400 * t402 - t403 * t405;
+    let t407: f64 = if 0.0 <= t406 { 1.0 } else { 0.0 };
+    let t408 = if t407 != 0.0 { t405 } else { t400 };
+    let t409 = if t407 != 0.0 { t402 } else { t403 };
+    let t410 = t408 * t380 + t409 * t388;
+    let t411: f64 = if t410 < 0.0 { 1.0 } else { 0.0 };
+    let t412 = if t393 != 0.0 { t411 } else { 0.0 };
+    let t414 = if t367 != 0.0 { t347 } else { t348 };
+    let t415 = t374 * t374 + t382 * t382;
+    let t416 = if 1e-20 > t415 { 1e-20 } else { t415 };
+    let t417 = 1.0 / t416;
+    let t418 = t415 - t102;
+    let t419 = if 1e-24 > t418 { 1e-24 } else { t418 };
+    let t420 = t419.sqrt();
+    let t421 = t417 * (t374 * t420 + t9 * t382);
+    let t422 = if t367 != 0.0 { t355 } else { t356 };
+    let t423 = t417 * (t9 * (x[7] - t373) + t382 * t420);
+    let t424 = t414 * t421 - t422 * t423;
+    let t425: f64 = if t424 <= 0.0 { 1.0 } else { 0.0 };
+    let t426 = if t425 != 0.0 { t422 } else { t421 };
+    let t427 = x[9] - t375;
+    let t428 = if t425 != 0.0 { t414 } else { t423 };
+    let t429 = x[10] - t383;
+    let t430 = t426 * t427 + t428 * t429;
+    let t431: f64 = if t430 < 0.0 { 1.0 } else { 0.0 };
+    let t433 = if t412 != 0.0 {
         1.0
     } else {
-        let t417 = if t376 != 0.0 { t415 } else { 0.0 };
-        if t417 != 0.0 { t435 } else { 0.0 }
+        let t413 = if t372 != 0.0 { t411 } else { 0.0 };
+        if t413 != 0.0 { t431 } else { 0.0 }
     };
-    let t438: f64 = if 1.0 < t396 { 1.0 } else { 0.0 };
-    let t439 = if t438 != 0.0 { t435 } else { 0.0 };
-    let t441 = if t397 != 0.0 { 1.0 } else { t438 };
-    let t442 = if t441 != 0.0 { 1.0 } else { t376 };
-    let t446 = if t442 != 0.0 {
+    let t434: f64 = if 1.0 < t392 { 1.0 } else { 0.0 };
+    let t435 = if t434 != 0.0 { t431 } else { 0.0 };
+    let t437 = if t393 != 0.0 { 1.0 } else { t434 };
+    let t438 = if t437 != 0.0 { 1.0 } else { t372 };
+    let t442 = if t438 != 0.0 {
         1e300
     } else {
-        let t443 = x[9] - (t382 + t383 * t396);
-        let t444 = x[10] - (t390 + t391 * t396);
+        let t439 = x[9] - (t378 + t379 * t392);
+        let t440 = x[10] - (t386 + t387 * t392);
+        t439 * t439 + t440 * t440
+    };
+    let t446 = if t411 != 0.0 {
+        1e300
+    } else {
+        let t443 = x[9] - (t378 + t408 * t410);
+        let t444 = x[10] - (t386 + t409 * t410);
         t443 * t443 + t444 * t444
     };
-    let t450 = if t415 != 0.0 {
+    let t450 = if t431 != 0.0 {
         1e300
     } else {
-        let t447 = x[9] - (t382 + t412 * t414);
-        let t448 = x[10] - (t390 + t413 * t414);
+        let t447 = x[9] - (t375 + t426 * t430);
+        let t448 = x[10] - (t383 + t428 * t430);
         t447 * t447 + t448 * t448
     };
-    let t454 = if t435 != 0.0 {
-        1e300
-    } else {
-        let t451 = x[9] - (t379 + t430 * t434);
-        let t452 = x[10] - (t387 + t432 * t434);
-        t451 * t451 + t452 * t452
-    };
-    let t456 = if t446 <= t450 { if t446 <= t454 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t458: f64 = if t450 <= t454 { 1.0 } else { 0.0 };
-    let t466 = if t307 != 0.0 {
-        if t325 != 0.0 {
+    let t452 = if t442 <= t446 { if t442 <= t450 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t454: f64 = if t446 <= t450 { 1.0 } else { 0.0 };
+    let t462 = if t303 != 0.0 {
+        if t321 != 0.0 {
             1.0
         } else {
-            if t332 != 0.0 {
-                let t361 = t352 * t327 - t360 * t329;
-                if 0.0 <= t361 { 1.0 } else { 0.0 }
+            if t328 != 0.0 {
+                let t357 = t348 * t323 - t356 * t325;
+                if 0.0 <= t357 { 1.0 } else { 0.0 }
             } else {
-                if t370 != 0.0 {
+                if t366 != 0.0 {
                     1.0
                 } else {
-                    let t440 = if t437 != 0.0 { 1.0 } else { t439 };
-                    let t457 = if t440 != 0.0 { 1.0 } else { t456 };
-                    if t457 != 0.0 {
+                    let t436 = if t433 != 0.0 { 1.0 } else { t435 };
+                    let t453 = if t436 != 0.0 { 1.0 } else { t452 };
+                    if t453 != 0.0 {
                         1.0
                     } else {
-                        if t458 != 0.0 {
-                            if t411 != 0.0 { 0.0 } else { 1.0 }
+                        if t454 != 0.0 {
+                            if t407 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t429 != 0.0 { 0.0 } else { 1.0 }
+                            if t425 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -2621,261 +2617,261 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t467 = t466 * (p[15] * p[25]);
-    let t468 = t322 + t366 * t366;
-    let t469 = if 1e-24 > t468 { 1e-24 } else { t468 };
-    let t470 = t469.sqrt();
-    let t471: f64 = if 1e-12 < t470 { 1.0 } else { 0.0 };
-    let t472 = if 1e-12 > t470 { 1e-12 } else { t470 };
-    let t473 = 1.0 / t472;
-    let t476 = x[8] - t311;
-    let t477 = t328 + t476 * t476;
-    let t478 = if 1e-24 > t477 { 1e-24 } else { t477 };
-    let t479 = t478.sqrt();
-    let t480: f64 = if 1e-12 < t479 { 1.0 } else { 0.0 };
-    let t481 = if 1e-12 > t479 { 1e-12 } else { t479 };
-    let t482 = 1.0 / t481;
-    let t485 = t384 * t384 + t392 * t392;
-    let t486 = if 1e-24 > t485 { 1e-24 } else { t485 };
-    let t487 = t486.sqrt();
-    let t488: f64 = if 1e-12 < t487 { 1.0 } else { 0.0 };
-    let t489 = if 1e-12 > t487 { 1e-12 } else { t487 };
-    let t490 = 1.0 / t489;
-    let t492 = if t488 != 0.0 { t384 * t490 } else { t352 };
-    let t494 = t431 * t431 + t433 * t433;
-    let t495 = if 1e-24 > t494 { 1e-24 } else { t494 };
-    let t496 = t495.sqrt();
-    let t497: f64 = if 1e-12 < t496 { 1.0 } else { 0.0 };
-    let t498 = if 1e-12 > t496 { 1e-12 } else { t496 };
-    let t499 = 1.0 / t498;
-    let t501 = if t497 != 0.0 { t431 * t499 } else { t352 };
-    let t510 = if t325 != 0.0 {
-        if t471 != 0.0 { t316 * t473 } else { t352 }
+    let t463 = t462 * (p[15] * p[25]);
+    let t464 = t318 + t362 * t362;
+    let t465 = if 1e-24 > t464 { 1e-24 } else { t464 };
+    let t466 = t465.sqrt();
+    let t467: f64 = if 1e-12 < t466 { 1.0 } else { 0.0 };
+    let t468 = if 1e-12 > t466 { 1e-12 } else { t466 };
+    let t469 = 1.0 / t468;
+    let t472 = x[8] - t307;
+    let t473 = t324 + t472 * t472;
+    let t474 = if 1e-24 > t473 { 1e-24 } else { t473 };
+    let t475 = t474.sqrt();
+    let t476: f64 = if 1e-12 < t475 { 1.0 } else { 0.0 };
+    let t477 = if 1e-12 > t475 { 1e-12 } else { t475 };
+    let t478 = 1.0 / t477;
+    let t481 = t380 * t380 + t388 * t388;
+    let t482 = if 1e-24 > t481 { 1e-24 } else { t481 };
+    let t483 = t482.sqrt();
+    let t484: f64 = if 1e-12 < t483 { 1.0 } else { 0.0 };
+    let t485 = if 1e-12 > t483 { 1e-12 } else { t483 };
+    let t486 = 1.0 / t485;
+    let t488 = if t484 != 0.0 { t380 * t486 } else { t348 };
+    let t490 = t427 * t427 + t429 * t429;
+    let t491 = if 1e-24 > t490 { 1e-24 } else { t490 };
+    let t492 = t491.sqrt();
+    let t493: f64 = if 1e-12 < t492 { 1.0 } else { 0.0 };
+    let t494 = if 1e-12 > t492 { 1e-12 } else { t492 };
+    let t495 = 1.0 / t494;
+    let t497 = if t493 != 0.0 { t427 * t495 } else { t348 };
+    let t506 = if t321 != 0.0 {
+        if t467 != 0.0 { t312 * t469 } else { t348 }
     } else {
-        if t332 != 0.0 {
-            if t480 != 0.0 { t327 * t482 } else { t352 }
+        if t328 != 0.0 {
+            if t476 != 0.0 { t323 * t478 } else { t348 }
         } else {
-            if t370 != 0.0 {
-                t352
+            if t366 != 0.0 {
+                t348
             } else {
-                if t437 != 0.0 {
-                    -t492
+                if t433 != 0.0 {
+                    -t488
                 } else {
-                    if t439 != 0.0 {
-                        -t501
+                    if t435 != 0.0 {
+                        -t497
                     } else {
-                        if t456 != 0.0 {
-                            t352
+                        if t452 != 0.0 {
+                            t348
                         } else {
-                            if t458 != 0.0 { t413 } else { -t432 }
+                            if t454 != 0.0 { t409 } else { -t428 }
                         }
                     }
                 }
             }
         }
     };
-    let t511 = -t510;
-    let t512 = if t467 != 0.0 { t511 } else { 0.0 };
-    let t513 = p[28] - p[26];
-    let t514 = p[29] - p[27];
-    let t515 = t513 * t513 + t514 * t514;
-    let t516: f64 = if t515 < 1e-20 { 1.0 } else { 0.0 };
-    let t517 = p[27] - x[8];
-    let t518 = t514 * (p[26] - x[7]) - t513 * t517;
-    let t519: f64 = if t518 < 0.0 { 1.0 } else { 0.0 };
-    let t520 = if t516 != 0.0 { 1.0 } else { t519 };
-    let t524 = if t520 != 0.0 {
+    let t507 = -t506;
+    let t508 = if t463 != 0.0 { t507 } else { 0.0 };
+    let t509 = p[28] - p[26];
+    let t510 = p[29] - p[27];
+    let t511 = t509 * t509 + t510 * t510;
+    let t512: f64 = if t511 < 1e-20 { 1.0 } else { 0.0 };
+    let t513 = p[27] - x[8];
+    let t514 = t510 * (p[26] - x[7]) - t509 * t513;
+    let t515: f64 = if t514 < 0.0 { 1.0 } else { 0.0 };
+    let t516 = if t512 != 0.0 { 1.0 } else { t515 };
+    let t520 = if t516 != 0.0 {
         1.0
     } else {
-        let t521 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
-        if t521 < 0.0 { if t519 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        let t517 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
+        if t517 < 0.0 { if t515 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t525 = if t520 != 0.0 { p[28] } else { p[26] };
-    let t526 = if t520 != 0.0 { p[26] } else { p[28] };
-    let t527 = t525 - t526;
-    let t528 = if t520 != 0.0 { p[29] } else { p[27] };
-    let t529 = if t520 != 0.0 { p[27] } else { p[29] };
-    let t530 = t528 - t529;
-    let t531 = t527 * t527 + t530 * t530;
-    let t532: f64 = if t531 < 1e-20 { 1.0 } else { 0.0 };
-    let t533 = t526 - x[7];
-    let t534 = t529 - x[8];
-    let t537 = if t532 != 0.0 {
+    let t521 = if t516 != 0.0 { p[28] } else { p[26] };
+    let t522 = if t516 != 0.0 { p[26] } else { p[28] };
+    let t523 = t521 - t522;
+    let t524 = if t516 != 0.0 { p[29] } else { p[27] };
+    let t525 = if t516 != 0.0 { p[27] } else { p[29] };
+    let t526 = t524 - t525;
+    let t527 = t523 * t523 + t526 * t526;
+    let t528: f64 = if t527 < 1e-20 { 1.0 } else { 0.0 };
+    let t529 = t522 - x[7];
+    let t530 = t525 - x[8];
+    let t533 = if t528 != 0.0 {
         0.0
     } else {
-        let t535 = if 1e-20 > t531 { 1e-20 } else { t531 };
-        -(t533 * t527 + t534 * t530) / t535
+        let t531 = if 1e-20 > t527 { 1e-20 } else { t527 };
+        -(t529 * t523 + t530 * t526) / t531
     };
-    let t538: f64 = if t537 < 0.0 { 1.0 } else { 0.0 };
-    let t539 = t533 * t533;
-    let t542 = if t538 != 0.0 {
-        let t540 = t539 + t534 * t534;
-        if t540 <= t106 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t543: f64 = if 1.0 < t537 { 1.0 } else { 0.0 };
-    let t544 = t525 - x[7];
-    let t545 = t544 * t544;
-    let t546 = t528 - x[8];
-    let t549 = if t543 != 0.0 {
-        let t547 = t545 + t546 * t546;
-        if t547 <= t106 { 1.0 } else { 0.0 }
+    let t534: f64 = if t533 < 0.0 { 1.0 } else { 0.0 };
+    let t535 = t529 * t529;
+    let t538 = if t534 != 0.0 {
+        let t536 = t535 + t530 * t530;
+        if t536 <= t102 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t550 = x[7] - p[26];
-    let t551 = t517 * t517 + t550 * t550;
-    let t552 = if 1e-24 > t551 { 1e-24 } else { t551 };
-    let t553 = t552.sqrt();
-    let t554: f64 = if 1e-12 < t553 { 1.0 } else { 0.0 };
-    let t555 = if 1e-12 > t553 { 1e-12 } else { t553 };
-    let t556 = 1.0 / t555;
-    let t559 = if 1e-24 > t515 { 1e-24 } else { t515 };
-    let t560 = t559.sqrt();
-    let t561: f64 = if 1e-12 < t560 { 1.0 } else { 0.0 };
-    let t562 = if 1e-12 > t560 { 1e-12 } else { t560 };
-    let t563 = 1.0 / t562;
-    let t568 = if t516 != 0.0 {
-        if t554 != 0.0 { t550 * t556 } else { -1.0 }
+    let t539: f64 = if 1.0 < t533 { 1.0 } else { 0.0 };
+    let t540 = t521 - x[7];
+    let t541 = t540 * t540;
+    let t542 = t524 - x[8];
+    let t545 = if t539 != 0.0 {
+        let t543 = t541 + t542 * t542;
+        if t543 <= t102 { 1.0 } else { 0.0 }
     } else {
-        let t565 = if t561 != 0.0 { t514 * t563 } else { 0.0 };
-        if t519 != 0.0 { t565 } else { -t565 }
+        0.0
     };
-    let t569 = -t568;
-    let t576 = if t516 != 0.0 {
-        if t554 != 0.0 { t517 * t556 } else { 0.0 }
+    let t546 = x[7] - p[26];
+    let t547 = t513 * t513 + t546 * t546;
+    let t548 = if 1e-24 > t547 { 1e-24 } else { t547 };
+    let t549 = t548.sqrt();
+    let t550: f64 = if 1e-12 < t549 { 1.0 } else { 0.0 };
+    let t551 = if 1e-12 > t549 { 1e-12 } else { t549 };
+    let t552 = 1.0 / t551;
+    let t555 = if 1e-24 > t511 { 1e-24 } else { t511 };
+    let t556 = t555.sqrt();
+    let t557: f64 = if 1e-12 < t556 { 1.0 } else { 0.0 };
+    let t558 = if 1e-12 > t556 { 1e-12 } else { t556 };
+    let t559 = 1.0 / t558;
+    let t564 = if t512 != 0.0 {
+        if t550 != 0.0 { t546 * t552 } else { -1.0 }
     } else {
-        let t573 = if t561 != 0.0 { t513 * t563 } else { 1.0 };
-        if t519 != 0.0 { t573 } else { -t573 }
+        let t561 = if t557 != 0.0 { t510 * t559 } else { 0.0 };
+        if t515 != 0.0 { t561 } else { -t561 }
     };
-    let t577 = -t576;
-    let t581 = if 0.0 <= t537 { if t537 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t582 = x[7] - t526 - t527 * t537;
-    let t583 = x[8] - t529;
-    let t584 = t583 - t530 * t537;
-    let t585 = t582 * t582 + t584 * t584;
-    let t586: f64 = if t585 <= t106 { 1.0 } else { 0.0 };
-    let t587 = if t581 != 0.0 { t586 } else { 0.0 };
-    let t588 = if t538 != 0.0 { t586 } else { 0.0 };
-    let t589 = if t543 != 0.0 { t586 } else { 0.0 };
-    let t591 = if t589 != 0.0 { if t588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    let t592 = if t588 != 0.0 { 1.0 } else { t591 };
-    let t593 = if t592 != 0.0 { 1.0 } else { t532 };
-    let t594 = if t588 != 0.0 { t526 } else { t525 };
-    let t595 = t594 - x[7];
-    let t596 = p[111] * t595;
-    let t597 = if t591 != 0.0 { t525 } else { t526 };
-    let t598 = t597 - x[7];
-    let t599 = p[111] * t598;
-    let t600 = t596 - t599;
-    let t601 = x[9] - t599;
-    let t602 = if t588 != 0.0 { t529 } else { t528 };
-    let t603 = t602 - x[8];
-    let t604 = p[111] * t603;
-    let t605 = if t591 != 0.0 { t528 } else { t529 };
-    let t606 = t605 - x[8];
-    let t607 = p[111] * t606;
-    let t608 = t604 - t607;
-    let t609 = x[10] - t607;
-    let t613 = if t593 != 0.0 {
+    let t565 = -t564;
+    let t572 = if t512 != 0.0 {
+        if t550 != 0.0 { t513 * t552 } else { 0.0 }
+    } else {
+        let t569 = if t557 != 0.0 { t509 * t559 } else { 1.0 };
+        if t515 != 0.0 { t569 } else { -t569 }
+    };
+    let t573 = -t572;
+    let t577 = if 0.0 <= t533 { if t533 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t578 = x[7] - t522 - t523 * t533;
+    let t579 = x[8] - t525;
+    let t580 = t579 - t526 * t533;
+    let t581 = t578 * t578 + t580 * t580;
+    let t582: f64 = if t581 <= t102 { 1.0 } else { 0.0 };
+    let t583 = if t577 != 0.0 { t582 } else { 0.0 };
+    let t584 = if t534 != 0.0 { t582 } else { 0.0 };
+    let t585 = if t539 != 0.0 { t582 } else { 0.0 };
+    let t587 = if t585 != 0.0 { if t584 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    let t588 = if t584 != 0.0 { 1.0 } else { t587 };
+    let t589 = if t588 != 0.0 { 1.0 } else { t528 };
+    let t590 = if t584 != 0.0 { t522 } else { t521 };
+    let t591 = t590 - x[7];
+    let t592 = p[111] * t591;
+    let t593 = if t587 != 0.0 { t521 } else { t522 };
+    let t594 = t593 - x[7];
+    let t595 = p[111] * t594;
+    let t596 = t592 - t595;
+    let t597 = x[9] - t595;
+    let t598 = if t584 != 0.0 { t525 } else { t524 };
+    let t599 = t598 - x[8];
+    let t600 = p[111] * t599;
+    let t601 = if t587 != 0.0 { t524 } else { t525 };
+    let t602 = t601 - x[8];
+    let t603 = p[111] * t602;
+    let t604 = t600 - t603;
+    let t605 = x[10] - t603;
+    let t609 = if t589 != 0.0 {
         0.5
     } else {
-        let t610 = t600 * t600 + t608 * t608;
-        let t611 = if 1e-20 > t610 { 1e-20 } else { t610 };
-        (t600 * t601 + t608 * t609) / t611
+        let t606 = t596 * t596 + t604 * t604;
+        let t607 = if 1e-20 > t606 { 1e-20 } else { t606 };
+        (t596 * t597 + t604 * t605) / t607
     };
-    let t614: f64 = if t613 < 0.0 { 1.0 } else { 0.0 };
-    let t615 = t598 * t598 + t606 * t606;
-    let t616 = if 1e-20 > t615 { 1e-20 } else { t615 };
-    let t617 = 1.0 / t616;
-    let t618 = t615 - t106;
-    let t619 = if 1e-24 > t618 { 1e-24 } else { t618 };
-    let t620 = t619.sqrt();
-    let t621 = t617 * (t598 * t620 - t13 * t606);
-    let t622 = if t591 != 0.0 { t568 } else { t569 };
-    let t623 = -t622;
-    let t624 = t617 * (t13 * t598 + t606 * t620);
-    let t625 = if t591 != 0.0 { t576 } else { t577 };
-    let t626 = -t625;
-    let t627 = t621 * t623 - t624 * t626;
-    let t628: f64 = if 0.0 <= t627 { 1.0 } else { 0.0 };
-    let t629 = if t628 != 0.0 { t626 } else { t621 };
-    let t630 = if t628 != 0.0 { t623 } else { t624 };
-    let t631 = t629 * t601 + t630 * t609;
-    let t632: f64 = if t631 < 0.0 { 1.0 } else { 0.0 };
-    let t633 = if t614 != 0.0 { t632 } else { 0.0 };
-    let t635 = if t588 != 0.0 { t568 } else { t569 };
-    let t636 = t595 * t595 + t603 * t603;
-    let t637 = if 1e-20 > t636 { 1e-20 } else { t636 };
-    let t638 = 1.0 / t637;
-    let t639 = t636 - t106;
-    let t640 = if 1e-24 > t639 { 1e-24 } else { t639 };
-    let t641 = t640.sqrt();
-    let t642 = t638 * (t595 * t641 + t13 * t603);
-    let t643 = if t588 != 0.0 { t576 } else { t577 };
-    let t644 = t638 * (t13 * (x[7] - t594) + t603 * t641);
-    let t645 = t635 * t642 - t643 * t644;
-    let t646: f64 = if t645 <= 0.0 { 1.0 } else { 0.0 };
-    let t647 = if t646 != 0.0 { t643 } else { t642 };
-    let t648 = x[9] - t596;
-    let t649 = if t646 != 0.0 { t635 } else { t644 };
-    let t650 = x[10] - t604;
-    let t651 = t647 * t648 + t649 * t650;
-    let t652: f64 = if t651 < 0.0 { 1.0 } else { 0.0 };
-    let t654 = if t633 != 0.0 {
+    let t610: f64 = if t609 < 0.0 { 1.0 } else { 0.0 };
+    let t611 = t594 * t594 + t602 * t602;
+    let t612 = if 1e-20 > t611 { 1e-20 } else { t611 };
+    let t613 = 1.0 / t612;
+    let t614 = t611 - t102;
+    let t615 = if 1e-24 > t614 { 1e-24 } else { t614 };
+    let t616 = t615.sqrt();
+    let t617 = t613 * (t594 * t616 - t9 * t602);
+    let t618 = if t587 != 0.0 { t564 } else { t565 };
+    let t619 = -t618;
+    let t620 = t613 * (t9 * t594 + t602 * t616);
+    let t621 = if t587 != 0.0 { t572 } else { t573 };
+    let t622 = -t621;
+    let t623 = t617 * t619 - t620 * t622;
+    let t624: f64 = if 0.0 <= t623 { 1.0 } else { 0.0 };
+    let t625 = if t624 != 0.0 { t622 } else { t617 };
+    let t626 = if t624 != 0.0 { t619 } else { t620 };
+    let t627 = t625 * t597 + t626 * t605;
+    let t628: f64 = if t627 < 0.0 { 1.0 } else { 0.0 };
+    let t629 = if t610 != 0.0 { t628 } else { 0.0 };
+    let t631 = if t584 != 0.0 { t564 } else { t565 };
+    let t632 = t591 * t591 + t599 * t599;
+    let t633 = if 1e-20 > t632 { 1e-20 } else { t632 };
+    let t634 = 1.0 / t633;
+    let t635 = t632 - t102;
+    let t636 = if 1e-24 > t635 { 1e-24 } else { t635 };
+    let t637 = t636.sqrt();
+    let t638 = t634 * (t591 * t637 + t9 * t599);
+    let t639 = if t584 != 0.0 { t572 } else { t573 };
+    let t640 = t634 * (t9 * (x[7] - t590) + t599 * t637);
+    let t641 = t631 * t638 - t639 * t640;
+    let t642: f64 = if t641 <= 0.0 { 1.0 } else { 0.0 };
+    let t643 = if t642 != 0.0 { t639 } else { t638 };
+    let t644 = x[9] - t592;
+    let t645 = if t642 != 0.0 { t631 } else { t640 };
+    let t646 = x[10] - t600;
+    let t647 = t643 * t644 + t645 * t646;
+    let t648: f64 = if t647 < 0.0 { 1.0 } else { 0.0 };
+    let t650 = if t629 != 0.0 {
         1.0
     } else {
-        let t634 = if t593 != 0.0 { t632 } else { 0.0 };
-        if t634 != 0.0 { t652 } else { 0.0 }
+        let t630 = if t589 != 0.0 { t628 } else { 0.0 };
+        if t630 != 0.0 { t648 } else { 0.0 }
     };
-    let t655: f64 = if 1.0 < t613 { 1.0 } else { 0.0 };
-    let t656 = if t655 != 0.0 { t652 } else { 0.0 };
-    let t658 = if t614 != 0.0 { 1.0 } else { t655 };
-    let t659 = if t658 != 0.0 { 1.0 } else { t593 };
-    let t663 = if t659 != 0.0 {
+    let t651: f64 = if 1.0 < t609 { 1.0 } else { 0.0 };
+    let t652 = if t651 != 0.0 { t648 } else { 0.0 };
+    let t654 = if t610 != 0.0 { 1.0 } else { t651 };
+    let t655 = if t654 != 0.0 { 1.0 } else { t589 };
+    let t659 = if t655 != 0.0 {
         1e300
     } else {
-        let t660 = x[9] - (t599 + t600 * t613);
-        let t661 = x[10] - (t607 + t608 * t613);
+        let t656 = x[9] - (t595 + t596 * t609);
+        let t657 = x[10] - (t603 + t604 * t609);
+        t656 * t656 + t657 * t657
+    };
+    let t663 = if t628 != 0.0 {
+        1e300
+    } else {
+        let t660 = x[9] - (t595 + t625 * t627);
+        let t661 = x[10] - (t603 + t626 * t627);
         t660 * t660 + t661 * t661
     };
-    let t667 = if t632 != 0.0 {
+    let t667 = if t648 != 0.0 {
         1e300
     } else {
-        let t664 = x[9] - (t599 + t629 * t631);
-        let t665 = x[10] - (t607 + t630 * t631);
+        let t664 = x[9] - (t592 + t643 * t647);
+        let t665 = x[10] - (t600 + t645 * t647);
         t664 * t664 + t665 * t665
     };
-    let t671 = if t652 != 0.0 {
-        1e300
-    } else {
-        let t668 = x[9] - (t596 + t647 * t651);
-        let t669 = x[10] - (t604 + t649 * t651);
-        t668 * t668 + t669 * t669
-    };
-    let t673 = if t663 <= t667 { if t663 <= t671 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t675: f64 = if t667 <= t671 { 1.0 } else { 0.0 };
-    let t683 = if t524 != 0.0 {
-        if t542 != 0.0 {
+    let t669 = if t659 <= t663 { if t659 <= t667 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t671: f64 = if t663 <= t667 { 1.0 } else { 0.0 };
+    let t679 = if t520 != 0.0 {
+        if t538 != 0.0 {
             1.0
         } else {
-            if t549 != 0.0 {
-                let t578 = t569 * t544 - t577 * t546;
-                if 0.0 <= t578 { 1.0 } else { 0.0 }
+            if t545 != 0.0 {
+                let t574 = t565 * t540 - t573 * t542;
+                if 0.0 <= t574 { 1.0 } else { 0.0 }
             } else {
-                if t587 != 0.0 {
+                if t583 != 0.0 {
                     1.0
                 } else {
-                    let t657 = if t654 != 0.0 { 1.0 } else { t656 };
-                    let t674 = if t657 != 0.0 { 1.0 } else { t673 };
-                    if t674 != 0.0 {
+                    let t653 = if t650 != 0.0 { 1.0 } else { t652 };
+                    let t670 = if t653 != 0.0 { 1.0 } else { t669 };
+                    if t670 != 0.0 {
                         1.0
                     } else {
-                        if t675 != 0.0 {
-                            if t628 != 0.0 { 0.0 } else { 1.0 }
+                        if t671 != 0.0 {
+                            if t624 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t646 != 0.0 { 0.0 } else { 1.0 }
+                            if t642 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -2884,215 +2880,215 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t684 = t683 * (p[15] * p[30]);
-    let t685 = t539 + t583 * t583;
-    let t686 = if 1e-24 > t685 { 1e-24 } else { t685 };
-    let t687 = t686.sqrt();
-    let t688: f64 = if 1e-12 < t687 { 1.0 } else { 0.0 };
-    let t689 = if 1e-12 > t687 { 1e-12 } else { t687 };
-    let t690 = 1.0 / t689;
-    let t693 = x[8] - t528;
-    let t694 = t545 + t693 * t693;
-    let t695 = if 1e-24 > t694 { 1e-24 } else { t694 };
-    let t696 = t695.sqrt();
-    let t697: f64 = if 1e-12 < t696 { 1.0 } else { 0.0 };
-    let t698 = if 1e-12 > t696 { 1e-12 } else { t696 };
-    let t699 = 1.0 / t698;
-    let t702 = t601 * t601 + t609 * t609;
-    let t703 = if 1e-24 > t702 { 1e-24 } else { t702 };
-    let t704 = t703.sqrt();
-    let t705: f64 = if 1e-12 < t704 { 1.0 } else { 0.0 };
-    let t706 = if 1e-12 > t704 { 1e-12 } else { t704 };
-    let t707 = 1.0 / t706;
-    let t709 = if t705 != 0.0 { t601 * t707 } else { t569 };
-    let t711 = t648 * t648 + t650 * t650;
-    let t712 = if 1e-24 > t711 { 1e-24 } else { t711 };
-    let t713 = t712.sqrt();
-    let t714: f64 = if 1e-12 < t713 { 1.0 } else { 0.0 };
-    let t715 = if 1e-12 > t713 { 1e-12 } else { t713 };
-    let t716 = 1.0 / t715;
-    let t718 = if t714 != 0.0 { t648 * t716 } else { t569 };
-    let t727 = if t542 != 0.0 {
-        if t688 != 0.0 { t533 * t690 } else { t569 }
+    let t680 = t679 * (p[15] * p[30]);
+    let t681 = t535 + t579 * t579;
+    let t682 = if 1e-24 > t681 { 1e-24 } else { t681 };
+    let t683 = t682.sqrt();
+    let t684: f64 = if 1e-12 < t683 { 1.0 } else { 0.0 };
+    let t685 = if 1e-12 > t683 { 1e-12 } else { t683 };
+    let t686 = 1.0 / t685;
+    let t689 = x[8] - t524;
+    let t690 = t541 + t689 * t689;
+    let t691 = if 1e-24 > t690 { 1e-24 } else { t690 };
+    let t692 = t691.sqrt();
+    let t693: f64 = if 1e-12 < t692 { 1.0 } else { 0.0 };
+    let t694 = if 1e-12 > t692 { 1e-12 } else { t692 };
+    let t695 = 1.0 / t694;
+    let t698 = t597 * t597 + t605 * t605;
+    let t699 = if 1e-24 > t698 { 1e-24 } else { t698 };
+    let t700 = t699.sqrt();
+    let t701: f64 = if 1e-12 < t700 { 1.0 } else { 0.0 };
+    let t702 = if 1e-12 > t700 { 1e-12 } else { t700 };
+    let t703 = 1.0 / t702;
+    let t705 = if t701 != 0.0 { t597 * t703 } else { t565 };
+    let t707 = t644 * t644 + t646 * t646;
+    let t708 = if 1e-24 > t707 { 1e-24 } else { t707 };
+    let t709 = t708.sqrt();
+    let t710: f64 = if 1e-12 < t709 { 1.0 } else { 0.0 };
+    let t711 = if 1e-12 > t709 { 1e-12 } else { t709 };
+    let t712 = 1.0 / t711;
+    let t714 = if t710 != 0.0 { t644 * t712 } else { t565 };
+    let t723 = if t538 != 0.0 {
+        if t684 != 0.0 { t529 * t686 } else { t565 }
     } else {
-        if t549 != 0.0 {
-            if t697 != 0.0 { t544 * t699 } else { t569 }
+        if t545 != 0.0 {
+            if t693 != 0.0 { t540 * t695 } else { t565 }
         } else {
-            if t587 != 0.0 {
-                t569
+            if t583 != 0.0 {
+                t565
             } else {
-                if t654 != 0.0 {
-                    -t709
+                if t650 != 0.0 {
+                    -t705
                 } else {
-                    if t656 != 0.0 {
-                        -t718
+                    if t652 != 0.0 {
+                        -t714
                     } else {
-                        if t673 != 0.0 {
-                            t569
+                        if t669 != 0.0 {
+                            t565
                         } else {
-                            if t675 != 0.0 { t630 } else { -t649 }
+                            if t671 != 0.0 { t626 } else { -t645 }
                         }
                     }
                 }
             }
         }
     };
-    let t728 = -t727;
-    let t729 = if t684 != 0.0 { t728 } else { 0.0 };
-    out[3] = t77 - x[17] * t295 - x[18] * t512 - x[19] * t729;
-    let t730 = t24 * t35;
-    let t731 = t16 * t47;
-    let t732 = t17 * t14;
-    let t735 = if t42 != 0.0 { t44 * (t731 - t732) } else { t44 * -(t731 + t732) };
-    let t740 = if t59 != 0.0 {
-        t55 * t61
+    let t724 = -t723;
+    let t725 = if t680 != 0.0 { t724 } else { 0.0 };
+    out[3] = t73 - x[17] * t291 - x[18] * t508 - x[19] * t725;
+    let t726 = t20 * t31;
+    let t727 = t12 * t43;
+    let t728 = t13 * t10;
+    let t731 = if t38 != 0.0 { t40 * (t727 - t728) } else { t40 * -(t727 + t728) };
+    let t736 = if t55 != 0.0 {
+        t51 * t57
     } else {
-        if t67 != 0.0 { t63 * t69 } else { 0.0 }
+        if t63 != 0.0 { t59 * t65 } else { 0.0 }
     };
-    let t741 = if t20 != 0.0 { if t31 != 0.0 { t730 } else { t735 } } else { t740 };
-    let t742 = if p[15] != 0.0 { t741 } else { 0.0 };
-    let t743 = 2.0 * (x[14] - t2 * t10) + x[14] * t11 - x[16] * t742;
-    let t749 = if t271 != 0.0 { t175 * t273 } else { t142 };
-    let t751 = if t280 != 0.0 { t216 * t282 } else { t142 };
-    let t752 = -t213;
-    let t759 = if t108 != 0.0 {
-        if t254 != 0.0 { t149 * t256 } else { t143 }
+    let t737 = if t16 != 0.0 { if t27 != 0.0 { t726 } else { t731 } } else { t736 };
+    let t738 = if p[15] != 0.0 { t737 } else { 0.0 };
+    let t739 = 2.0 * (x[14] - t2 * t6) + x[14] * t7 - x[16] * t738;
+    let t745 = if t267 != 0.0 { t171 * t269 } else { t138 };
+    let t747 = if t276 != 0.0 { t212 * t278 } else { t138 };
+    let t748 = -t209;
+    let t755 = if t104 != 0.0 {
+        if t250 != 0.0 { t145 * t252 } else { t139 }
     } else {
-        if t115 != 0.0 {
-            if t263 != 0.0 { t259 * t265 } else { t143 }
+        if t111 != 0.0 {
+            if t259 != 0.0 { t255 * t261 } else { t139 }
         } else {
-            if t153 != 0.0 {
-                t143
+            if t149 != 0.0 {
+                t139
             } else {
-                if t220 != 0.0 {
-                    t749
+                if t216 != 0.0 {
+                    t745
                 } else {
-                    if t222 != 0.0 {
-                        t751
+                    if t218 != 0.0 {
+                        t747
                     } else {
-                        if t239 != 0.0 {
-                            t143
+                        if t235 != 0.0 {
+                            t139
                         } else {
-                            if t241 != 0.0 { t195 } else { t752 }
+                            if t237 != 0.0 { t191 } else { t748 }
                         }
                     }
                 }
             }
         }
     };
-    let t760 = if t250 != 0.0 { t759 } else { 0.0 };
-    let t766 = if t488 != 0.0 { t392 * t490 } else { t359 };
-    let t768 = if t497 != 0.0 { t433 * t499 } else { t359 };
-    let t769 = -t430;
-    let t776 = if t325 != 0.0 {
-        if t471 != 0.0 { t366 * t473 } else { t360 }
+    let t756 = if t246 != 0.0 { t755 } else { 0.0 };
+    let t762 = if t484 != 0.0 { t388 * t486 } else { t355 };
+    let t764 = if t493 != 0.0 { t429 * t495 } else { t355 };
+    let t765 = -t426;
+    let t772 = if t321 != 0.0 {
+        if t467 != 0.0 { t362 * t469 } else { t356 }
     } else {
-        if t332 != 0.0 {
-            if t480 != 0.0 { t476 * t482 } else { t360 }
+        if t328 != 0.0 {
+            if t476 != 0.0 { t472 * t478 } else { t356 }
         } else {
-            if t370 != 0.0 {
-                t360
+            if t366 != 0.0 {
+                t356
             } else {
-                if t437 != 0.0 {
-                    t766
+                if t433 != 0.0 {
+                    t762
                 } else {
-                    if t439 != 0.0 {
-                        t768
+                    if t435 != 0.0 {
+                        t764
                     } else {
-                        if t456 != 0.0 {
-                            t360
+                        if t452 != 0.0 {
+                            t356
                         } else {
-                            if t458 != 0.0 { t412 } else { t769 }
+                            if t454 != 0.0 { t408 } else { t765 }
                         }
                     }
                 }
             }
         }
     };
-    let t777 = if t467 != 0.0 { t776 } else { 0.0 };
-    let t783 = if t705 != 0.0 { t609 * t707 } else { t576 };
-    let t785 = if t714 != 0.0 { t650 * t716 } else { t576 };
-    let t786 = -t647;
-    let t793 = if t542 != 0.0 {
-        if t688 != 0.0 { t583 * t690 } else { t577 }
+    let t773 = if t463 != 0.0 { t772 } else { 0.0 };
+    let t779 = if t701 != 0.0 { t605 * t703 } else { t572 };
+    let t781 = if t710 != 0.0 { t646 * t712 } else { t572 };
+    let t782 = -t643;
+    let t789 = if t538 != 0.0 {
+        if t684 != 0.0 { t579 * t686 } else { t573 }
     } else {
-        if t549 != 0.0 {
-            if t697 != 0.0 { t693 * t699 } else { t577 }
+        if t545 != 0.0 {
+            if t693 != 0.0 { t689 * t695 } else { t573 }
         } else {
-            if t587 != 0.0 {
-                t577
+            if t583 != 0.0 {
+                t573
             } else {
-                if t654 != 0.0 {
-                    t783
+                if t650 != 0.0 {
+                    t779
                 } else {
-                    if t656 != 0.0 {
-                        t785
+                    if t652 != 0.0 {
+                        t781
                     } else {
-                        if t673 != 0.0 {
-                            t577
+                        if t669 != 0.0 {
+                            t573
                         } else {
-                            if t675 != 0.0 { t629 } else { t786 }
+                            if t671 != 0.0 { t625 } else { t782 }
                         }
                     }
                 }
             }
         }
     };
-    let t794 = if t684 != 0.0 { t793 } else { 0.0 };
-    out[4] = t743 - x[17] * t760 - x[18] * t777 - x[19] * t794;
-    let t795: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    out[5] = x[15] * (p[113] * 2.0) - x[16] * t795;
-    let t796 = p[125] * p[130];
-    let t812 = if p[15] != 0.0 {
-        let t797 = p[110] * t14 - t33;
-        let t799 = t21 * t735 + t23 * t52;
-        let t802 = 4.0 * t14 - t58;
-        let t804 = if t20 != 0.0 {
-            if t31 != 0.0 { t36 * t797 } else { t735 * t799 - t21 }
+    let t790 = if t680 != 0.0 { t789 } else { 0.0 };
+    out[4] = t739 - x[17] * t756 - x[18] * t773 - x[19] * t790;
+    let t791: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
+    out[5] = x[15] * (p[113] * 2.0) - x[21] - x[16] * t791;
+    let t792 = p[125] * p[130];
+    let t808 = if p[15] != 0.0 {
+        let t793 = p[110] * t10 - t29;
+        let t795 = t17 * t731 + t19 * t48;
+        let t798 = 4.0 * t10 - t54;
+        let t800 = if t16 != 0.0 {
+            if t27 != 0.0 { t32 * t793 } else { t731 * t795 - t17 }
         } else {
-            t72 * t802
+            t68 * t798
         };
-        let t809 = if t20 != 0.0 {
-            if t31 != 0.0 { t730 * t797 } else { t52 * t799 - t23 }
+        let t805 = if t16 != 0.0 {
+            if t27 != 0.0 { t726 * t793 } else { t48 * t795 - t19 }
         } else {
-            t740 * t802
+            t736 * t798
         };
-        let t810 = (x[9] + p[112] * t804) * t75 + t741 * (x[10] + p[112] * t809);
-        -t810
+        let t806 = (x[9] + p[112] * t800) * t71 + t737 * (x[10] + p[112] * t805);
+        -t806
     } else {
         1.0
     };
-    let t813 = t812 + (x[13] * t76 + x[14] * t742 + x[15] * t795);
-    out[6] = if t796 != 0.0 {
-        if p[131] != 0.0 { t813 } else { x[16] }
+    let t809 = t808 + (x[13] * t72 + x[14] * t738 + x[15] * t791);
+    out[6] = if t792 != 0.0 {
+        if p[131] != 0.0 { t809 } else { x[16] }
     } else {
-        x[16] * t813 - p[116]
+        x[16] * t809 - p[116]
     };
-    let t816 = p[125] * p[132];
-    let t817 = p[111] * t13;
-    let t843 = if t250 != 0.0 {
-        let t829 = if t108 != 0.0 {
+    let t812 = p[125] * p[132];
+    let t813 = p[111] * t9;
+    let t839 = if t246 != 0.0 {
+        let t825 = if t104 != 0.0 {
             0.0
         } else {
-            if t115 != 0.0 {
+            if t111 != 0.0 {
                 0.0
             } else {
-                if t153 != 0.0 {
+                if t149 != 0.0 {
                     0.0
                 } else {
-                    if t220 != 0.0 {
-                        t165 + t817 * t275
+                    if t216 != 0.0 {
+                        t161 + t813 * t271
                     } else {
-                        if t222 != 0.0 {
-                            t162 + t817 * t284
+                        if t218 != 0.0 {
+                            t158 + t813 * t280
                         } else {
-                            if t239 != 0.0 {
-                                t165 + t134 * t817
+                            if t235 != 0.0 {
+                                t161 + t130 * t813
                             } else {
-                                if t241 != 0.0 {
-                                    t165 + t817 * -t196
+                                if t237 != 0.0 {
+                                    t161 + t813 * -t192
                                 } else {
-                                    t162 + t215 * t817
+                                    t158 + t211 * t813
                                 }
                             }
                         }
@@ -3100,28 +3096,28 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
                 }
             }
         };
-        let t841 = if t108 != 0.0 {
+        let t837 = if t104 != 0.0 {
             0.0
         } else {
-            if t115 != 0.0 {
+            if t111 != 0.0 {
                 0.0
             } else {
-                if t153 != 0.0 {
+                if t149 != 0.0 {
                     0.0
                 } else {
-                    if t220 != 0.0 {
-                        t173 + t817 * t749
+                    if t216 != 0.0 {
+                        t169 + t813 * t745
                     } else {
-                        if t222 != 0.0 {
-                            t170 + t817 * t751
+                        if t218 != 0.0 {
+                            t166 + t813 * t747
                         } else {
-                            if t239 != 0.0 {
-                                t173 + t143 * t817
+                            if t235 != 0.0 {
+                                t169 + t139 * t813
                             } else {
-                                if t241 != 0.0 {
-                                    t173 + t195 * t817
+                                if t237 != 0.0 {
+                                    t169 + t191 * t813
                                 } else {
-                                    t170 + t817 * t752
+                                    t166 + t813 * t748
                                 }
                             }
                         }
@@ -3129,40 +3125,40 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
                 }
             }
         };
-        -(t829 * t294 + t841 * t759)
+        -(t825 * t290 + t837 * t755)
     } else {
         1.0
     };
-    let t844 = t843 + (x[13] * t295 + x[14] * t760);
-    out[7] = if t816 != 0.0 {
-        if p[133] != 0.0 { t844 } else { x[17] }
+    let t840 = t839 + (x[13] * t291 + x[14] * t756);
+    out[7] = if t812 != 0.0 {
+        if p[133] != 0.0 { t840 } else { x[17] }
     } else {
-        x[17] * t844 - p[116]
+        x[17] * t840 - p[116]
     };
-    let t847 = p[125] * p[134];
-    let t873 = if t467 != 0.0 {
-        let t859 = if t325 != 0.0 {
+    let t843 = p[125] * p[134];
+    let t869 = if t463 != 0.0 {
+        let t855 = if t321 != 0.0 {
             0.0
         } else {
-            if t332 != 0.0 {
+            if t328 != 0.0 {
                 0.0
             } else {
-                if t370 != 0.0 {
+                if t366 != 0.0 {
                     0.0
                 } else {
-                    if t437 != 0.0 {
-                        t382 + t817 * t492
+                    if t433 != 0.0 {
+                        t378 + t813 * t488
                     } else {
-                        if t439 != 0.0 {
-                            t379 + t817 * t501
+                        if t435 != 0.0 {
+                            t375 + t813 * t497
                         } else {
-                            if t456 != 0.0 {
-                                t382 + t817 * t351
+                            if t452 != 0.0 {
+                                t378 + t813 * t347
                             } else {
-                                if t458 != 0.0 {
-                                    t382 + t817 * -t413
+                                if t454 != 0.0 {
+                                    t378 + t813 * -t409
                                 } else {
-                                    t379 + t817 * t432
+                                    t375 + t813 * t428
                                 }
                             }
                         }
@@ -3170,28 +3166,28 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
                 }
             }
         };
-        let t871 = if t325 != 0.0 {
+        let t867 = if t321 != 0.0 {
             0.0
         } else {
-            if t332 != 0.0 {
+            if t328 != 0.0 {
                 0.0
             } else {
-                if t370 != 0.0 {
+                if t366 != 0.0 {
                     0.0
                 } else {
-                    if t437 != 0.0 {
-                        t390 + t817 * t766
+                    if t433 != 0.0 {
+                        t386 + t813 * t762
                     } else {
-                        if t439 != 0.0 {
-                            t387 + t817 * t768
+                        if t435 != 0.0 {
+                            t383 + t813 * t764
                         } else {
-                            if t456 != 0.0 {
-                                t390 + t817 * t360
+                            if t452 != 0.0 {
+                                t386 + t813 * t356
                             } else {
-                                if t458 != 0.0 {
-                                    t390 + t817 * t412
+                                if t454 != 0.0 {
+                                    t386 + t813 * t408
                                 } else {
-                                    t387 + t817 * t769
+                                    t383 + t813 * t765
                                 }
                             }
                         }
@@ -3199,40 +3195,40 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
                 }
             }
         };
-        -(t859 * t511 + t871 * t776)
+        -(t855 * t507 + t867 * t772)
     } else {
         1.0
     };
-    let t874 = t873 + (x[13] * t512 + x[14] * t777);
-    out[8] = if t847 != 0.0 {
-        if p[135] != 0.0 { t874 } else { x[18] }
+    let t870 = t869 + (x[13] * t508 + x[14] * t773);
+    out[8] = if t843 != 0.0 {
+        if p[135] != 0.0 { t870 } else { x[18] }
     } else {
-        x[18] * t874 - p[116]
+        x[18] * t870 - p[116]
     };
-    let t877 = p[125] * p[136];
-    let t903 = if t684 != 0.0 {
-        let t889 = if t542 != 0.0 {
+    let t873 = p[125] * p[136];
+    let t899 = if t680 != 0.0 {
+        let t885 = if t538 != 0.0 {
             0.0
         } else {
-            if t549 != 0.0 {
+            if t545 != 0.0 {
                 0.0
             } else {
-                if t587 != 0.0 {
+                if t583 != 0.0 {
                     0.0
                 } else {
-                    if t654 != 0.0 {
-                        t599 + t817 * t709
+                    if t650 != 0.0 {
+                        t595 + t813 * t705
                     } else {
-                        if t656 != 0.0 {
-                            t596 + t817 * t718
+                        if t652 != 0.0 {
+                            t592 + t813 * t714
                         } else {
-                            if t673 != 0.0 {
-                                t599 + t817 * t568
+                            if t669 != 0.0 {
+                                t595 + t813 * t564
                             } else {
-                                if t675 != 0.0 {
-                                    t599 + t817 * -t630
+                                if t671 != 0.0 {
+                                    t595 + t813 * -t626
                                 } else {
-                                    t596 + t817 * t649
+                                    t592 + t813 * t645
                                 }
                             }
                         }
@@ -3240,28 +3236,28 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
                 }
             }
         };
-        let t901 = if t542 != 0.0 {
+        let t897 = if t538 != 0.0 {
             0.0
         } else {
-            if t549 != 0.0 {
+            if t545 != 0.0 {
                 0.0
             } else {
-                if t587 != 0.0 {
+                if t583 != 0.0 {
                     0.0
                 } else {
-                    if t654 != 0.0 {
-                        t607 + t817 * t783
+                    if t650 != 0.0 {
+                        t603 + t813 * t779
                     } else {
-                        if t656 != 0.0 {
-                            t604 + t817 * t785
+                        if t652 != 0.0 {
+                            t600 + t813 * t781
                         } else {
-                            if t673 != 0.0 {
-                                t607 + t817 * t577
+                            if t669 != 0.0 {
+                                t603 + t813 * t573
                             } else {
-                                if t675 != 0.0 {
-                                    t607 + t817 * t629
+                                if t671 != 0.0 {
+                                    t603 + t813 * t625
                                 } else {
-                                    t604 + t817 * t786
+                                    t600 + t813 * t782
                                 }
                             }
                         }
@@ -3269,54 +3265,62 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
                 }
             }
         };
-        -(t889 * t728 + t901 * t793)
+        -(t885 * t724 + t897 * t789)
     } else {
         1.0
     };
-    let t904 = t903 + (x[13] * t729 + x[14] * t794);
-    out[9] = if t877 != 0.0 {
-        if p[137] != 0.0 { t904 } else { x[19] }
+    let t900 = t899 + (x[13] * t725 + x[14] * t790);
+    out[9] = if t873 != 0.0 {
+        if p[137] != 0.0 { t900 } else { x[19] }
     } else {
-        x[19] * t904 - p[116]
+        x[19] * t900 - p[116]
     };
-    let t907 = p[125] * p[138];
-    let t908 = p[115] * p[115] - (x[13] * x[13] + x[14] * x[14]);
-    out[10] = if t907 != 0.0 {
-        if p[139] != 0.0 { t908 } else { x[20] }
+    let t903 = p[125] * p[138];
+    let t904 = p[115] * p[115] - (x[13] * x[13] + x[14] * x[14]);
+    out[10] = if t903 != 0.0 {
+        if p[139] != 0.0 { t904 } else { x[20] }
     } else {
-        x[20] * t908 - p[116]
+        x[20] * t904 - p[116]
     };
-    let t911 = p[131] * t796;
-    out[11] = if t911 != 0.0 { 1.0 } else { t813 };
-    let t912 = p[133] * t816;
-    out[12] = if t912 != 0.0 { 1.0 } else { t844 };
-    let t913 = p[135] * t847;
-    out[13] = if t913 != 0.0 { 1.0 } else { t874 };
-    let t914 = p[137] * t877;
-    out[14] = if t914 != 0.0 { 1.0 } else { t904 };
-    let t915 = p[139] * t907;
-    out[15] = if t915 != 0.0 { 1.0 } else { t908 };
-    let t916 = p[15] * t12;
-    out[16] = if t916 != 0.0 {
-        if p[127] != 0.0 { t45 - 1e-6 } else { t15 - t18 - 1e-6 }
+    let t907 = p[125] * p[140];
+    out[11] = if t907 != 0.0 {
+        if p[141] != 0.0 { x[15] } else { x[21] }
+    } else {
+        x[15] * x[21] - p[116]
+    };
+    let t910 = p[131] * t792;
+    out[12] = if t910 != 0.0 { 1.0 } else { t809 };
+    let t911 = p[133] * t812;
+    out[13] = if t911 != 0.0 { 1.0 } else { t840 };
+    let t912 = p[135] * t843;
+    out[14] = if t912 != 0.0 { 1.0 } else { t870 };
+    let t913 = p[137] * t873;
+    out[15] = if t913 != 0.0 { 1.0 } else { t900 };
+    let t914 = p[139] * t903;
+    out[16] = if t914 != 0.0 { 1.0 } else { t904 };
+    let t915 = p[141] * t907;
+    out[17] = if t915 != 0.0 { 1.0 } else { x[15] };
+    let t916 = p[15] * t8;
+    out[18] = if t916 != 0.0 {
+        if p[127] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
     let t920 = p[127] * t916;
-    out[17] = if t920 != 0.0 {
-        let t921 = t25 + t14 * t33;
+    out[19] = if t920 != 0.0 {
+        let t921 = t21 + t10 * t29;
         if p[128] != 0.0 { -t921 } else { t921 }
     } else {
         1.0
     };
     let t924 = t920 * (1.0 - p[128]);
-    out[18] = if t924 != 0.0 {
-        if p[129] != 0.0 { t40 - 1e-6 } else { t39 - t38 - 1e-6 }
+    out[20] = if t924 != 0.0 {
+        if p[129] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
 }
-/// `human_grad`: `x: [f64; 21]`, `p: [f64; 140]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `human_grad`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -3329,11 +3333,11 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 21 && p.len() == 140 && out.is_empty(),
+        x.len() == 22 && p.len() == 142 && out.is_empty(),
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 21]`, `p: [f64; 140]` -> `out: [f64; 123]` (3942 DAG nodes).
+/// `human_jac`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 127]` (3910 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -3346,10 +3350,10 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 21 && p.len() == 140 && out.len() == 123,
+        x.len() == 22 && p.len() == 142 && out.len() == 127,
         "human_jac: wrong slice lengths"
     );
-    let mut w = [0.0f64; 361];
+    let mut w = [0.0f64; 370];
     human_jac_part_0(x, p, &mut w, out);
     human_jac_part_1(x, p, &mut w, out);
     human_jac_part_2(x, p, &mut w, out);
@@ -3367,9 +3371,10 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
+fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     out[0] = -1.0;
     out[3] = -1.0;
+    out[36] = -1.0;
     out[1] = 1.0;
     out[4] = 1.0;
     out[2] = -0.25;
@@ -3705,370 +3710,347 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     w[97] = t197;
     out[9] = -(x[16] * t197);
     let t198 = if p[115] < p[14] { p[115] } else { p[14] };
-    w[98] = t198;
     let t199 = p[12] - x[7];
-    w[99] = t199;
+    w[98] = t199;
     let t200 = p[13] - x[8];
-    w[100] = t200;
+    w[99] = t200;
     let t201 = (1e-12 + (t199 * t199 + t200 * t200)).sqrt();
     let t202 = t201 / 0.25;
-    w[101] = t202;
-    let t203 = t198 * t198;
-    let t204 = t203 * t203;
-    let t205 = t202 * t202;
-    w[102] = t205;
-    let t206 = t205 * t205;
-    w[103] = t206;
-    let t207 = (t204 * t204 + t206 * t206 + 1e-40).sqrt();
-    let t208 = t207.sqrt();
-    let t209 = t208.sqrt();
-    let t210 = t198 * t202 / t209;
-    let t211 = t210 / t201;
-    w[104] = t211;
-    let t212 = x[7] - p[12];
-    let t213 = 0.5 / t201;
+    let t203 = if t202 < t198 { t202 } else { t198 };
+    let t204 = t203 / t201;
+    w[100] = t204;
+    let t205: f64 = if t202 < t198 { 1.0 } else { 0.0 };
+    w[101] = t205;
+    let t206 = x[7] - p[12];
+    let t207 = 0.5 / t201;
+    w[102] = t207;
+    let t208 = (t206 + t206) * t207;
+    let t210 = if t205 != 0.0 { 4.0 * t208 } else { 0.0 };
+    let t211 = 1.0 / t201;
+    w[103] = t211;
+    let t212 = -(t204 / t201);
+    w[104] = t212;
+    let t213 = t210 * t211 + t208 * t212;
     w[105] = t213;
-    let t214 = (t212 + t212) * t213;
-    let t215 = 4.0 * t214;
-    let t216 = 1.0 / t209;
-    w[106] = t216;
-    let t217 = t202 * t215;
-    let t218 = t205 * (t217 + t217);
-    let t219 = t206 * (t218 + t218);
-    let t220 = 0.5 / t207;
-    w[107] = t220;
-    let t221 = 0.5 / t208;
-    w[108] = t221;
-    let t222 = 0.5 / t209;
-    w[109] = t222;
-    let t223 = -(t210 / t209);
+    let t214 = p[110] * t28;
+    w[106] = t214;
+    let t217 = if t32 != 0.0 {
+        0.0
+    } else {
+        let t215 = p[110] * t13;
+        t215 + t215
+    };
+    let t218 = t217 * t36;
+    w[107] = t218;
+    let t219 = if t31 != 0.0 { 0.0 } else { t218 };
+    let t220 = t219 * t39;
+    w[108] = t220;
+    let t221 = t214 + t13 * t220;
+    w[109] = t221;
+    let t223 = t64 + t64;
     w[110] = t223;
-    let t224 = t198 * t215 * t216 + (t219 + t219) * t220 * t221 * t222 * t223;
-    let t225 = 1.0 / t201;
+    let t224 = if t51 != 0.0 { 0.0 } else { t223 };
+    let t225 = t224 * t56;
     w[111] = t225;
-    let t226 = -(t211 / t201);
-    w[112] = t226;
-    let t227 = t224 * t225 + t214 * t226;
-    w[113] = t227;
-    let t228 = p[110] * t28;
-    w[114] = t228;
-    let t231 = if t32 != 0.0 {
+    let t226 = if t58 != 0.0 { 0.0 } else { t223 };
+    let t227 = t226 * t60;
+    w[112] = t227;
+    let t228 = t5 * t227;
+    let t231 = if t45 != 0.0 {
+        t50 * t225 + t55 * (t228 - t2)
+    } else {
+        t65 * t225 + t55 * -(t2 + t228)
+    };
+    w[113] = t231;
+    let t233 = 4.0 * t76;
+    w[114] = t233;
+    let t236 = if t79 != 0.0 {
         0.0
     } else {
-        let t229 = p[110] * t13;
-        t229 + t229
+        let t234 = 4.0 * t69;
+        t234 + t234
     };
-    let t232 = t231 * t36;
-    w[115] = t232;
-    let t233 = if t31 != 0.0 { 0.0 } else { t232 };
-    let t234 = t233 * t39;
-    w[116] = t234;
-    let t235 = t228 + t13 * t234;
-    w[117] = t235;
-    let t237 = t64 + t64;
-    w[118] = t237;
-    let t238 = if t51 != 0.0 { 0.0 } else { t237 };
-    let t239 = t238 * t56;
-    w[119] = t239;
-    let t240 = if t58 != 0.0 { 0.0 } else { t237 };
-    let t241 = t240 * t60;
-    w[120] = t241;
-    let t242 = t5 * t241;
-    let t245 = if t45 != 0.0 {
-        t50 * t239 + t55 * (t242 - t2)
-    } else {
-        t65 * t239 + t55 * -(t2 + t242)
-    };
-    w[121] = t245;
-    let t247 = 4.0 * t76;
-    w[122] = t247;
-    let t250 = if t79 != 0.0 {
+    let t237 = t236 * t83;
+    w[115] = t237;
+    let t238 = if t78 != 0.0 { 0.0 } else { t237 };
+    let t239 = t238 * t86;
+    w[116] = t239;
+    let t243 = if t94 != 0.0 {
         0.0
     } else {
-        let t248 = 4.0 * t69;
-        t248 + t248
+        let t241 = if t95 != 0.0 { 0.0 } else { t223 };
+        t241 * t97
     };
-    let t251 = t250 * t83;
-    w[123] = t251;
-    let t252 = if t78 != 0.0 { 0.0 } else { t251 };
-    let t253 = t252 * t86;
-    w[124] = t253;
-    let t257 = if t94 != 0.0 {
-        0.0
+    let t244 = t243 * t102;
+    w[117] = t244;
+    let t247 = if t74 != 0.0 {
+        t233 + t69 * t239
     } else {
-        let t255 = if t95 != 0.0 { 0.0 } else { t237 };
-        t255 * t97
+        if t93 != 0.0 { t101 + t64 * t244 } else { 0.0 }
     };
-    let t258 = t257 * t102;
-    w[125] = t258;
-    let t261 = if t74 != 0.0 {
-        t247 + t69 * t253
-    } else {
-        if t93 != 0.0 { t101 + t64 * t258 } else { 0.0 }
-    };
-    w[126] = t261;
-    let t263 = if t8 != 0.0 { if t24 != 0.0 { -t235 } else { t245 } } else { -t261 };
-    let t264 = -t263;
-    w[127] = t264;
-    let t265 = if p[15] != 0.0 { t264 } else { 0.0 };
-    w[128] = t265;
-    let t266 = p[18] - p[16];
-    let t267 = p[19] - p[17];
-    let t268 = t266 * t266 + t267 * t267;
-    let t269: f64 = if t268 < 1e-20 { 1.0 } else { 0.0 };
-    w[129] = t269;
-    let t270 = p[17] - x[8];
-    w[130] = t270;
-    let t271 = t267 * (p[16] - x[7]) - t266 * t270;
-    let t272: f64 = if t271 < 0.0 { 1.0 } else { 0.0 };
-    let t273 = if t269 != 0.0 { 1.0 } else { t272 };
-    let t277 = if t273 != 0.0 {
+    w[118] = t247;
+    let t249 = if t8 != 0.0 { if t24 != 0.0 { -t221 } else { t231 } } else { -t247 };
+    let t250 = -t249;
+    w[119] = t250;
+    let t251 = if p[15] != 0.0 { t250 } else { 0.0 };
+    w[120] = t251;
+    let t252 = p[18] - p[16];
+    let t253 = p[19] - p[17];
+    let t254 = t252 * t252 + t253 * t253;
+    let t255: f64 = if t254 < 1e-20 { 1.0 } else { 0.0 };
+    w[121] = t255;
+    let t256 = p[17] - x[8];
+    w[122] = t256;
+    let t257 = t253 * (p[16] - x[7]) - t252 * t256;
+    let t258: f64 = if t257 < 0.0 { 1.0 } else { 0.0 };
+    let t259 = if t255 != 0.0 { 1.0 } else { t258 };
+    let t263 = if t259 != 0.0 {
         1.0
     } else {
-        let t274 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
-        if t274 < 0.0 { if t272 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        let t260 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
+        if t260 < 0.0 { if t258 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t278 = if t273 != 0.0 { p[18] } else { p[16] };
-    let t279 = if t273 != 0.0 { p[16] } else { p[18] };
-    let t280 = t278 - t279;
-    let t281 = if t273 != 0.0 { p[19] } else { p[17] };
-    let t282 = if t273 != 0.0 { p[17] } else { p[19] };
-    let t283 = t281 - t282;
-    let t284 = t280 * t280 + t283 * t283;
-    let t285: f64 = if t284 < 1e-20 { 1.0 } else { 0.0 };
-    let t286 = t279 - x[7];
-    w[131] = t286;
-    let t287 = t282 - x[8];
-    let t290 = if t285 != 0.0 {
+    let t264 = if t259 != 0.0 { p[18] } else { p[16] };
+    let t265 = if t259 != 0.0 { p[16] } else { p[18] };
+    let t266 = t264 - t265;
+    let t267 = if t259 != 0.0 { p[19] } else { p[17] };
+    let t268 = if t259 != 0.0 { p[17] } else { p[19] };
+    let t269 = t267 - t268;
+    let t270 = t266 * t266 + t269 * t269;
+    let t271: f64 = if t270 < 1e-20 { 1.0 } else { 0.0 };
+    let t272 = t265 - x[7];
+    w[123] = t272;
+    let t273 = t268 - x[8];
+    let t276 = if t271 != 0.0 {
         0.0
     } else {
-        let t288 = if 1e-20 > t284 { 1e-20 } else { t284 };
-        -(t286 * t280 + t287 * t283) / t288
+        let t274 = if 1e-20 > t270 { 1e-20 } else { t270 };
+        -(t272 * t266 + t273 * t269) / t274
     };
-    let t291: f64 = if t290 < 0.0 { 1.0 } else { 0.0 };
-    let t292 = t286 * t286;
-    let t294 = t1 * t1;
-    w[132] = t294;
-    let t296 = if t291 != 0.0 {
-        let t293 = t292 + t287 * t287;
-        if t293 <= t294 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[133] = t296;
-    let t297: f64 = if 1.0 < t290 { 1.0 } else { 0.0 };
-    let t298 = t278 - x[7];
-    w[134] = t298;
-    let t299 = t298 * t298;
-    let t300 = t281 - x[8];
-    let t303 = if t297 != 0.0 {
-        let t301 = t299 + t300 * t300;
-        if t301 <= t294 { 1.0 } else { 0.0 }
+    let t277: f64 = if t276 < 0.0 { 1.0 } else { 0.0 };
+    let t278 = t272 * t272;
+    let t280 = t1 * t1;
+    w[124] = t280;
+    let t282 = if t277 != 0.0 {
+        let t279 = t278 + t273 * t273;
+        if t279 <= t280 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    w[135] = t303;
-    let t304 = x[7] - p[16];
-    w[136] = t304;
-    let t305 = t270 * t270 + t304 * t304;
-    let t306 = if 1e-24 > t305 { 1e-24 } else { t305 };
-    let t307 = t306.sqrt();
-    let t308: f64 = if 1e-12 < t307 { 1.0 } else { 0.0 };
-    w[137] = t308;
-    let t309 = if 1e-12 > t307 { 1e-12 } else { t307 };
-    let t310 = 1.0 / t309;
-    w[138] = t310;
-    let t313 = if 1e-24 > t268 { 1e-24 } else { t268 };
-    let t314 = t313.sqrt();
-    let t315: f64 = if 1e-12 < t314 { 1.0 } else { 0.0 };
-    let t316 = if 1e-12 > t314 { 1e-12 } else { t314 };
-    let t317 = 1.0 / t316;
-    let t322 = if t269 != 0.0 {
-        if t308 != 0.0 { t304 * t310 } else { -1.0 }
+    w[125] = t282;
+    let t283: f64 = if 1.0 < t276 { 1.0 } else { 0.0 };
+    let t284 = t264 - x[7];
+    w[126] = t284;
+    let t285 = t284 * t284;
+    let t286 = t267 - x[8];
+    let t289 = if t283 != 0.0 {
+        let t287 = t285 + t286 * t286;
+        if t287 <= t280 { 1.0 } else { 0.0 }
     } else {
-        let t319 = if t315 != 0.0 { t267 * t317 } else { 0.0 };
-        if t272 != 0.0 { t319 } else { -t319 }
+        0.0
     };
-    w[139] = t322;
-    let t323 = -t322;
-    w[140] = t323;
-    let t330 = if t269 != 0.0 {
-        if t308 != 0.0 { t270 * t310 } else { 0.0 }
+    w[127] = t289;
+    let t290 = x[7] - p[16];
+    w[128] = t290;
+    let t291 = t256 * t256 + t290 * t290;
+    let t292 = if 1e-24 > t291 { 1e-24 } else { t291 };
+    let t293 = t292.sqrt();
+    let t294: f64 = if 1e-12 < t293 { 1.0 } else { 0.0 };
+    w[129] = t294;
+    let t295 = if 1e-12 > t293 { 1e-12 } else { t293 };
+    let t296 = 1.0 / t295;
+    w[130] = t296;
+    let t299 = if 1e-24 > t254 { 1e-24 } else { t254 };
+    let t300 = t299.sqrt();
+    let t301: f64 = if 1e-12 < t300 { 1.0 } else { 0.0 };
+    let t302 = if 1e-12 > t300 { 1e-12 } else { t300 };
+    let t303 = 1.0 / t302;
+    let t308 = if t255 != 0.0 {
+        if t294 != 0.0 { t290 * t296 } else { -1.0 }
     } else {
-        let t327 = if t315 != 0.0 { t266 * t317 } else { 1.0 };
-        if t272 != 0.0 { t327 } else { -t327 }
+        let t305 = if t301 != 0.0 { t253 * t303 } else { 0.0 };
+        if t258 != 0.0 { t305 } else { -t305 }
     };
-    w[141] = t330;
-    let t331 = -t330;
-    w[142] = t331;
-    let t335 = if 0.0 <= t290 { if t290 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t336 = x[7] - t279;
-    let t337 = t336 - t280 * t290;
-    let t338 = x[8] - t282;
-    w[143] = t338;
-    let t339 = t338 - t283 * t290;
-    let t340 = t337 * t337 + t339 * t339;
-    let t341: f64 = if t340 <= t294 { 1.0 } else { 0.0 };
-    let t342 = if t335 != 0.0 { t341 } else { 0.0 };
-    w[144] = t342;
-    let t343 = if t291 != 0.0 { t341 } else { 0.0 };
-    w[145] = t343;
-    let t344 = if t297 != 0.0 { t341 } else { 0.0 };
-    let t346 = if t344 != 0.0 { if t343 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[146] = t346;
-    let t347 = if t343 != 0.0 { 1.0 } else { t346 };
-    let t348 = if t347 != 0.0 { 1.0 } else { t285 };
-    let t349 = if t343 != 0.0 { t279 } else { t278 };
-    let t350 = t349 - x[7];
-    w[147] = t350;
-    let t351 = p[111] * t350;
-    w[148] = t351;
-    let t352 = if t346 != 0.0 { t278 } else { t279 };
-    let t353 = t352 - x[7];
-    w[149] = t353;
-    let t354 = p[111] * t353;
-    w[150] = t354;
-    let t355 = t351 - t354;
-    let t356 = x[9] - t354;
-    w[151] = t356;
-    let t357 = if t343 != 0.0 { t282 } else { t281 };
-    w[152] = t357;
-    let t358 = t357 - x[8];
-    w[153] = t358;
-    let t359 = p[111] * t358;
-    w[154] = t359;
-    let t360 = if t346 != 0.0 { t281 } else { t282 };
-    w[155] = t360;
-    let t361 = t360 - x[8];
-    w[156] = t361;
-    let t362 = p[111] * t361;
-    w[157] = t362;
-    let t363 = t359 - t362;
-    let t364 = x[10] - t362;
-    w[158] = t364;
-    let t368 = if t348 != 0.0 {
+    w[131] = t308;
+    let t309 = -t308;
+    w[132] = t309;
+    let t316 = if t255 != 0.0 {
+        if t294 != 0.0 { t256 * t296 } else { 0.0 }
+    } else {
+        let t313 = if t301 != 0.0 { t252 * t303 } else { 1.0 };
+        if t258 != 0.0 { t313 } else { -t313 }
+    };
+    w[133] = t316;
+    let t317 = -t316;
+    w[134] = t317;
+    let t321 = if 0.0 <= t276 { if t276 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t322 = x[7] - t265;
+    let t323 = t322 - t266 * t276;
+    let t324 = x[8] - t268;
+    w[135] = t324;
+    let t325 = t324 - t269 * t276;
+    let t326 = t323 * t323 + t325 * t325;
+    let t327: f64 = if t326 <= t280 { 1.0 } else { 0.0 };
+    let t328 = if t321 != 0.0 { t327 } else { 0.0 };
+    w[136] = t328;
+    let t329 = if t277 != 0.0 { t327 } else { 0.0 };
+    w[137] = t329;
+    let t330 = if t283 != 0.0 { t327 } else { 0.0 };
+    let t332 = if t330 != 0.0 { if t329 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[138] = t332;
+    let t333 = if t329 != 0.0 { 1.0 } else { t332 };
+    let t334 = if t333 != 0.0 { 1.0 } else { t271 };
+    let t335 = if t329 != 0.0 { t265 } else { t264 };
+    let t336 = t335 - x[7];
+    w[139] = t336;
+    let t337 = p[111] * t336;
+    w[140] = t337;
+    let t338 = if t332 != 0.0 { t264 } else { t265 };
+    let t339 = t338 - x[7];
+    w[141] = t339;
+    let t340 = p[111] * t339;
+    w[142] = t340;
+    let t341 = t337 - t340;
+    let t342 = x[9] - t340;
+    w[143] = t342;
+    let t343 = if t329 != 0.0 { t268 } else { t267 };
+    w[144] = t343;
+    let t344 = t343 - x[8];
+    w[145] = t344;
+    let t345 = p[111] * t344;
+    w[146] = t345;
+    let t346 = if t332 != 0.0 { t267 } else { t268 };
+    w[147] = t346;
+    let t347 = t346 - x[8];
+    w[148] = t347;
+    let t348 = p[111] * t347;
+    w[149] = t348;
+    let t349 = t345 - t348;
+    let t350 = x[10] - t348;
+    w[150] = t350;
+    let t354 = if t334 != 0.0 {
         0.5
     } else {
-        let t365 = t355 * t355 + t363 * t363;
-        let t366 = if 1e-20 > t365 { 1e-20 } else { t365 };
-        (t355 * t356 + t363 * t364) / t366
+        let t351 = t341 * t341 + t349 * t349;
+        let t352 = if 1e-20 > t351 { 1e-20 } else { t351 };
+        (t341 * t342 + t349 * t350) / t352
     };
-    let t369: f64 = if t368 < 0.0 { 1.0 } else { 0.0 };
-    let t370 = t353 * t353 + t361 * t361;
-    let t371 = if 1e-20 > t370 { 1e-20 } else { t370 };
-    let t372 = 1.0 / t371;
-    w[159] = t372;
-    let t373 = t370 - t294;
-    let t374 = if 1e-24 > t373 { 1e-24 } else { t373 };
-    let t375 = t374.sqrt();
-    w[160] = t375;
-    let t376 = t353 * t375 - t1 * t361;
-    w[161] = t376;
-    let t377 = t372 * t376;
-    let t378 = if t346 != 0.0 { t322 } else { t323 };
-    let t379 = -t378;
-    let t380 = t1 * t353 + t361 * t375;
-    w[162] = t380;
-    let t381 = t372 * t380;
-    let t382 = if t346 != 0.0 { t330 } else { t331 };
-    let t383 = -t382;
-    let t384 = t377 * t379 - t381 * t383;
-    let t385: f64 = if 0.0 <= t384 { 1.0 } else { 0.0 };
-    w[163] = t385;
-    let t386 = if t385 != 0.0 { t383 } else { t377 };
-    w[164] = t386;
-    let t387 = if t385 != 0.0 { t379 } else { t381 };
-    w[165] = t387;
-    let t388 = t386 * t356 + t387 * t364;
-    let t389: f64 = if t388 < 0.0 { 1.0 } else { 0.0 };
-    let t390 = if t369 != 0.0 { t389 } else { 0.0 };
-    let t392 = if t343 != 0.0 { t322 } else { t323 };
-    let t393 = t350 * t350 + t358 * t358;
-    let t394 = if 1e-20 > t393 { 1e-20 } else { t393 };
-    let t395 = 1.0 / t394;
-    w[166] = t395;
-    let t396 = t393 - t294;
-    let t397 = if 1e-24 > t396 { 1e-24 } else { t396 };
-    let t398 = t397.sqrt();
-    w[167] = t398;
-    let t399 = t350 * t398 + t1 * t358;
-    w[168] = t399;
-    let t400 = t395 * t399;
-    let t401 = if t343 != 0.0 { t330 } else { t331 };
-    let t402 = x[7] - t349;
-    let t403 = t1 * t402 + t358 * t398;
-    w[169] = t403;
-    let t404 = t395 * t403;
-    let t405 = t392 * t400 - t401 * t404;
-    let t406: f64 = if t405 <= 0.0 { 1.0 } else { 0.0 };
-    w[170] = t406;
-    let t407 = if t406 != 0.0 { t401 } else { t400 };
-    w[171] = t407;
-    let t408 = x[9] - t351;
-    w[172] = t408;
-    let t409 = if t406 != 0.0 { t392 } else { t404 };
-    w[173] = t409;
-    let t410 = x[10] - t359;
-    w[174] = t410;
-    let t411 = t407 * t408 + t409 * t410;
-    let t412: f64 = if t411 < 0.0 { 1.0 } else { 0.0 };
-    let t414 = if t390 != 0.0 {
+    let t355: f64 = if t354 < 0.0 { 1.0 } else { 0.0 };
+    let t356 = t339 * t339 + t347 * t347;
+    let t357 = if 1e-20 > t356 { 1e-20 } else { t356 };
+    let t358 = 1.0 / t357;
+    w[151] = t358;
+    let t359 = t356 - t280;
+    let t360 = if 1e-24 > t359 { 1e-24 } else { t359 };
+    let t361 = t360.sqrt();
+    w[152] = t361;
+    let t362 = t339 * t361 - t1 * t347;
+    w[153] = t362;
+    let t363 = t358 * t362;
+    let t364 = if t332 != 0.0 { t308 } else { t309 };
+    let t365 = -t364;
+    let t366 = t1 * t339 + t347 * t361;
+    w[154] = t366;
+    let t367 = t358 * t366;
+    let t368 = if t332 != 0.0 { t316 } else { t317 };
+    let t369 = -t368;
+    let t370 = t363 * t365 - t367 * t369;
+    let t371: f64 = if 0.0 <= t370 { 1.0 } else { 0.0 };
+    w[155] = t371;
+    let t372 = if t371 != 0.0 { t369 } else { t363 };
+    w[156] = t372;
+    let t373 = if t371 != 0.0 { t365 } else { t367 };
+    w[157] = t373;
+    let t374 = t372 * t342 + t373 * t350;
+    let t375: f64 = if t374 < 0.0 { 1.0 } else { 0.0 };
+    let t376 = if t355 != 0.0 { t375 } else { 0.0 };
+    let t378 = if t329 != 0.0 { t308 } else { t309 };
+    let t379 = t336 * t336 + t344 * t344;
+    let t380 = if 1e-20 > t379 { 1e-20 } else { t379 };
+    let t381 = 1.0 / t380;
+    w[158] = t381;
+    let t382 = t379 - t280;
+    let t383 = if 1e-24 > t382 { 1e-24 } else { t382 };
+    let t384 = t383.sqrt();
+    w[159] = t384;
+    let t385 = t336 * t384 + t1 * t344;
+    w[160] = t385;
+    let t386 = t381 * t385;
+    let t387 = if t329 != 0.0 { t316 } else { t317 };
+    let t388 = x[7] - t335;
+    let t389 = t1 * t388 + t344 * t384;
+    w[161] = t389;
+    let t390 = t381 * t389;
+    let t391 = t378 * t386 - t387 * t390;
+    let t392: f64 = if t391 <= 0.0 { 1.0 } else { 0.0 };
+    w[162] = t392;
+    let t393 = if t392 != 0.0 { t387 } else { t386 };
+    w[163] = t393;
+    let t394 = x[9] - t337;
+    w[164] = t394;
+    let t395 = if t392 != 0.0 { t378 } else { t390 };
+    w[165] = t395;
+    let t396 = x[10] - t345;
+    w[166] = t396;
+    let t397 = t393 * t394 + t395 * t396;
+    let t398: f64 = if t397 < 0.0 { 1.0 } else { 0.0 };
+    let t400 = if t376 != 0.0 {
         1.0
     } else {
-        let t391 = if t348 != 0.0 { t389 } else { 0.0 };
-        if t391 != 0.0 { t412 } else { 0.0 }
+        let t377 = if t334 != 0.0 { t375 } else { 0.0 };
+        if t377 != 0.0 { t398 } else { 0.0 }
     };
-    w[175] = t414;
-    let t415: f64 = if 1.0 < t368 { 1.0 } else { 0.0 };
-    let t416 = if t415 != 0.0 { t412 } else { 0.0 };
-    w[176] = t416;
-    let t418 = if t369 != 0.0 { 1.0 } else { t415 };
-    let t419 = if t418 != 0.0 { 1.0 } else { t348 };
-    let t423 = if t419 != 0.0 {
+    w[167] = t400;
+    let t401: f64 = if 1.0 < t354 { 1.0 } else { 0.0 };
+    let t402 = if t401 != 0.0 { t398 } else { 0.0 };
+    w[168] = t402;
+    let t404 = if t355 != 0.0 { 1.0 } else { t401 };
+    let t405 = if t404 != 0.0 { 1.0 } else { t334 };
+    let t409 = if t405 != 0.0 {
         1e300
     } else {
-        let t420 = x[9] - (t354 + t355 * t368);
-        let t421 = x[10] - (t362 + t363 * t368);
-        t420 * t420 + t421 * t421
+        let t406 = x[9] - (t340 + t341 * t354);
+        let t407 = x[10] - (t348 + t349 * t354);
+        t406 * t406 + t407 * t407
     };
-    let t427 = if t389 != 0.0 {
+    let t413 = if t375 != 0.0 {
         1e300
     } else {
-        let t424 = x[9] - (t354 + t386 * t388);
-        let t425 = x[10] - (t362 + t387 * t388);
-        t424 * t424 + t425 * t425
+        let t410 = x[9] - (t340 + t372 * t374);
+        let t411 = x[10] - (t348 + t373 * t374);
+        t410 * t410 + t411 * t411
     };
-    let t431 = if t412 != 0.0 {
+    let t417 = if t398 != 0.0 {
         1e300
     } else {
-        let t428 = x[9] - (t351 + t407 * t411);
-        let t429 = x[10] - (t359 + t409 * t411);
-        t428 * t428 + t429 * t429
+        let t414 = x[9] - (t337 + t393 * t397);
+        let t415 = x[10] - (t345 + t395 * t397);
+        t414 * t414 + t415 * t415
     };
-    let t433 = if t423 <= t427 { if t423 <= t431 { 1.0 } else { 0.0 } } else { 0.0 };
-    w[177] = t433;
-    let t435: f64 = if t427 <= t431 { 1.0 } else { 0.0 };
-    w[178] = t435;
-    let t443 = if t277 != 0.0 {
-        if t296 != 0.0 {
+    let t419 = if t409 <= t413 { if t409 <= t417 { 1.0 } else { 0.0 } } else { 0.0 };
+    w[169] = t419;
+    let t421: f64 = if t413 <= t417 { 1.0 } else { 0.0 };
+    w[170] = t421;
+    let t429 = if t263 != 0.0 {
+        if t282 != 0.0 {
             1.0
         } else {
-            if t303 != 0.0 {
-                let t332 = t323 * t298 - t331 * t300;
-                if 0.0 <= t332 { 1.0 } else { 0.0 }
+            if t289 != 0.0 {
+                let t318 = t309 * t284 - t317 * t286;
+                if 0.0 <= t318 { 1.0 } else { 0.0 }
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     1.0
                 } else {
-                    let t417 = if t414 != 0.0 { 1.0 } else { t416 };
-                    let t434 = if t417 != 0.0 { 1.0 } else { t433 };
-                    if t434 != 0.0 {
+                    let t403 = if t400 != 0.0 { 1.0 } else { t402 };
+                    let t420 = if t403 != 0.0 { 1.0 } else { t419 };
+                    if t420 != 0.0 {
                         1.0
                     } else {
-                        if t435 != 0.0 {
-                            if t385 != 0.0 { 0.0 } else { 1.0 }
+                        if t421 != 0.0 {
+                            if t371 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t406 != 0.0 { 0.0 } else { 1.0 }
+                            if t392 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -4077,490 +4059,488 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t444 = t443 * (p[15] * p[20]);
-    w[179] = t444;
-    let t445 = t292 + t338 * t338;
-    let t446 = if 1e-24 > t445 { 1e-24 } else { t445 };
-    let t447 = t446.sqrt();
-    let t448: f64 = if 1e-12 < t447 { 1.0 } else { 0.0 };
+    let t430 = t429 * (p[15] * p[20]);
+    w[171] = t430;
+    let t431 = t278 + t324 * t324;
+    let t432 = if 1e-24 > t431 { 1e-24 } else { t431 };
+    let t433 = t432.sqrt();
+    let t434: f64 = if 1e-12 < t433 { 1.0 } else { 0.0 };
+    w[172] = t434;
+    let t435: f64 = if t433 < 1e-12 { 1.0 } else { 0.0 };
+    w[173] = t435;
+    let t436: f64 = if t431 < 1e-24 { 1.0 } else { 0.0 };
+    w[174] = t436;
+    let t439 = 0.5 / t433;
+    w[175] = t439;
+    let t441 = if t435 != 0.0 {
+        0.0
+    } else {
+        let t438 = if t436 != 0.0 { 0.0 } else { t322 + t322 };
+        t438 * t439
+    };
+    let t442 = if 1e-12 > t433 { 1e-12 } else { t433 };
+    let t443 = 1.0 / t442;
+    w[176] = t443;
+    let t444 = -(t443 / t442);
+    w[177] = t444;
+    let t445 = t441 * t444;
+    w[178] = t445;
+    let t447: f64 = if t293 < 1e-12 { 1.0 } else { 0.0 };
+    w[179] = t447;
+    let t448: f64 = if t291 < 1e-24 { 1.0 } else { 0.0 };
     w[180] = t448;
-    let t449: f64 = if t447 < 1e-12 { 1.0 } else { 0.0 };
-    w[181] = t449;
-    let t450: f64 = if t445 < 1e-24 { 1.0 } else { 0.0 };
-    w[182] = t450;
-    let t453 = 0.5 / t447;
-    w[183] = t453;
-    let t455 = if t449 != 0.0 {
+    let t451 = 0.5 / t293;
+    w[181] = t451;
+    let t453 = if t447 != 0.0 {
         0.0
     } else {
-        let t452 = if t450 != 0.0 { 0.0 } else { t336 + t336 };
-        t452 * t453
+        let t450 = if t448 != 0.0 { 0.0 } else { t290 + t290 };
+        t450 * t451
     };
-    let t456 = if 1e-12 > t447 { 1e-12 } else { t447 };
-    let t457 = 1.0 / t456;
-    w[184] = t457;
-    let t458 = -(t457 / t456);
-    w[185] = t458;
-    let t459 = t455 * t458;
-    w[186] = t459;
-    let t461: f64 = if t307 < 1e-12 { 1.0 } else { 0.0 };
-    w[187] = t461;
-    let t462: f64 = if t305 < 1e-24 { 1.0 } else { 0.0 };
-    w[188] = t462;
-    let t465 = 0.5 / t307;
-    w[189] = t465;
-    let t467 = if t461 != 0.0 {
-        0.0
-    } else {
-        let t464 = if t462 != 0.0 { 0.0 } else { t304 + t304 };
-        t464 * t465
-    };
-    let t468 = -(t310 / t309);
-    w[190] = t468;
-    let t469 = t467 * t468;
-    w[191] = t469;
-    let t472 = if t269 != 0.0 {
-        if t308 != 0.0 { t310 + t304 * t469 } else { 0.0 }
+    let t454 = -(t296 / t295);
+    w[182] = t454;
+    let t455 = t453 * t454;
+    w[183] = t455;
+    let t458 = if t255 != 0.0 {
+        if t294 != 0.0 { t296 + t290 * t455 } else { 0.0 }
     } else {
         0.0
     };
-    w[192] = t472;
-    let t473 = -t472;
-    let t475 = x[8] - t281;
-    w[193] = t475;
-    let t476 = t299 + t475 * t475;
-    let t477 = if 1e-24 > t476 { 1e-24 } else { t476 };
-    let t478 = t477.sqrt();
-    let t479: f64 = if 1e-12 < t478 { 1.0 } else { 0.0 };
-    w[194] = t479;
-    let t480: f64 = if t478 < 1e-12 { 1.0 } else { 0.0 };
-    w[195] = t480;
-    let t481: f64 = if t476 < 1e-24 { 1.0 } else { 0.0 };
-    w[196] = t481;
-    let t485 = 0.5 / t478;
-    w[197] = t485;
-    let t487 = if t480 != 0.0 {
+    w[184] = t458;
+    let t459 = -t458;
+    let t461 = x[8] - t267;
+    w[185] = t461;
+    let t462 = t285 + t461 * t461;
+    let t463 = if 1e-24 > t462 { 1e-24 } else { t462 };
+    let t464 = t463.sqrt();
+    let t465: f64 = if 1e-12 < t464 { 1.0 } else { 0.0 };
+    w[186] = t465;
+    let t466: f64 = if t464 < 1e-12 { 1.0 } else { 0.0 };
+    w[187] = t466;
+    let t467: f64 = if t462 < 1e-24 { 1.0 } else { 0.0 };
+    w[188] = t467;
+    let t471 = 0.5 / t464;
+    w[189] = t471;
+    let t473 = if t466 != 0.0 {
         0.0
     } else {
-        let t484 = if t481 != 0.0 {
+        let t470 = if t467 != 0.0 {
             0.0
         } else {
-            let t482 = x[7] - t278;
-            t482 + t482
+            let t468 = x[7] - t264;
+            t468 + t468
         };
-        t484 * t485
+        t470 * t471
     };
-    let t488 = if 1e-12 > t478 { 1e-12 } else { t478 };
-    let t489 = 1.0 / t488;
-    w[198] = t489;
-    let t490 = -(t489 / t488);
-    w[199] = t490;
-    let t491 = t487 * t490;
-    w[200] = t491;
-    let t494 = t356 * t356 + t364 * t364;
-    let t495 = if 1e-24 > t494 { 1e-24 } else { t494 };
-    let t496 = t495.sqrt();
-    let t497: f64 = if 1e-12 < t496 { 1.0 } else { 0.0 };
-    w[201] = t497;
-    let t498 = if 1e-12 > t496 { 1e-12 } else { t496 };
-    let t499 = 1.0 / t498;
-    w[202] = t499;
-    let t500 = p[111] * t499;
-    w[203] = t500;
-    let t501: f64 = if t496 < 1e-12 { 1.0 } else { 0.0 };
-    w[204] = t501;
-    let t502: f64 = if t494 < 1e-24 { 1.0 } else { 0.0 };
-    w[205] = t502;
-    let t506 = 0.5 / t496;
-    w[206] = t506;
-    let t508 = if t501 != 0.0 {
+    let t474 = if 1e-12 > t464 { 1e-12 } else { t464 };
+    let t475 = 1.0 / t474;
+    w[190] = t475;
+    let t476 = -(t475 / t474);
+    w[191] = t476;
+    let t477 = t473 * t476;
+    w[192] = t477;
+    let t480 = t342 * t342 + t350 * t350;
+    let t481 = if 1e-24 > t480 { 1e-24 } else { t480 };
+    let t482 = t481.sqrt();
+    let t483: f64 = if 1e-12 < t482 { 1.0 } else { 0.0 };
+    w[193] = t483;
+    let t484 = if 1e-12 > t482 { 1e-12 } else { t482 };
+    let t485 = 1.0 / t484;
+    w[194] = t485;
+    let t486 = p[111] * t485;
+    w[195] = t486;
+    let t487: f64 = if t482 < 1e-12 { 1.0 } else { 0.0 };
+    w[196] = t487;
+    let t488: f64 = if t480 < 1e-24 { 1.0 } else { 0.0 };
+    w[197] = t488;
+    let t492 = 0.5 / t482;
+    w[198] = t492;
+    let t494 = if t487 != 0.0 {
         0.0
     } else {
-        let t505 = if t502 != 0.0 {
+        let t491 = if t488 != 0.0 {
             0.0
         } else {
-            let t503 = p[111] * t356;
-            t503 + t503
+            let t489 = p[111] * t342;
+            t489 + t489
         };
-        t505 * t506
+        t491 * t492
     };
-    let t509 = -(t499 / t498);
-    w[207] = t509;
-    let t510 = t508 * t509;
-    w[208] = t510;
-    let t512 = if t497 != 0.0 { t500 + t356 * t510 } else { t473 };
-    w[209] = t512;
-    let t514 = t408 * t408 + t410 * t410;
-    let t515 = if 1e-24 > t514 { 1e-24 } else { t514 };
-    let t516 = t515.sqrt();
-    let t517: f64 = if 1e-12 < t516 { 1.0 } else { 0.0 };
-    w[210] = t517;
-    let t518 = if 1e-12 > t516 { 1e-12 } else { t516 };
-    let t519 = 1.0 / t518;
-    w[211] = t519;
-    let t520 = p[111] * t519;
-    w[212] = t520;
-    let t521: f64 = if t516 < 1e-12 { 1.0 } else { 0.0 };
-    w[213] = t521;
-    let t522: f64 = if t514 < 1e-24 { 1.0 } else { 0.0 };
-    w[214] = t522;
-    let t526 = 0.5 / t516;
-    w[215] = t526;
-    let t528 = if t521 != 0.0 {
+    let t495 = -(t485 / t484);
+    w[199] = t495;
+    let t496 = t494 * t495;
+    w[200] = t496;
+    let t498 = if t483 != 0.0 { t486 + t342 * t496 } else { t459 };
+    w[201] = t498;
+    let t500 = t394 * t394 + t396 * t396;
+    let t501 = if 1e-24 > t500 { 1e-24 } else { t500 };
+    let t502 = t501.sqrt();
+    let t503: f64 = if 1e-12 < t502 { 1.0 } else { 0.0 };
+    w[202] = t503;
+    let t504 = if 1e-12 > t502 { 1e-12 } else { t502 };
+    let t505 = 1.0 / t504;
+    w[203] = t505;
+    let t506 = p[111] * t505;
+    w[204] = t506;
+    let t507: f64 = if t502 < 1e-12 { 1.0 } else { 0.0 };
+    w[205] = t507;
+    let t508: f64 = if t500 < 1e-24 { 1.0 } else { 0.0 };
+    w[206] = t508;
+    let t512 = 0.5 / t502;
+    w[207] = t512;
+    let t514 = if t507 != 0.0 {
         0.0
     } else {
-        let t525 = if t522 != 0.0 {
+        let t511 = if t508 != 0.0 {
             0.0
         } else {
-            let t523 = p[111] * t408;
-            t523 + t523
+            let t509 = p[111] * t394;
+            t509 + t509
         };
-        t525 * t526
+        t511 * t512
     };
-    let t529 = -(t519 / t518);
-    w[216] = t529;
-    let t530 = t528 * t529;
-    w[217] = t530;
-    let t532 = if t517 != 0.0 { t520 + t408 * t530 } else { t473 };
-    w[218] = t532;
-    let t536: f64 = if t370 < 1e-20 { 1.0 } else { 0.0 };
-    w[219] = t536;
-    let t537 = x[7] - t352;
-    let t538 = t537 + t537;
-    let t539 = if t536 != 0.0 { 0.0 } else { t538 };
-    let t540 = -(t372 / t371);
-    w[220] = t540;
-    let t541 = t539 * t540;
-    w[221] = t541;
-    let t542: f64 = if t373 < 1e-24 { 1.0 } else { 0.0 };
+    let t515 = -(t505 / t504);
+    w[208] = t515;
+    let t516 = t514 * t515;
+    w[209] = t516;
+    let t518 = if t503 != 0.0 { t506 + t394 * t516 } else { t459 };
+    w[210] = t518;
+    let t522: f64 = if t356 < 1e-20 { 1.0 } else { 0.0 };
+    w[211] = t522;
+    let t523 = x[7] - t338;
+    let t524 = t523 + t523;
+    let t525 = if t522 != 0.0 { 0.0 } else { t524 };
+    let t526 = -(t358 / t357);
+    w[212] = t526;
+    let t527 = t525 * t526;
+    w[213] = t527;
+    let t528: f64 = if t359 < 1e-24 { 1.0 } else { 0.0 };
+    w[214] = t528;
+    let t529 = if t528 != 0.0 { 0.0 } else { t524 };
+    let t530 = 0.5 / t361;
+    w[215] = t530;
+    let t531 = t529 * t530;
+    w[216] = t531;
+    let t533 = if t371 != 0.0 {
+        let t520 = if t332 != 0.0 { t458 } else { t459 };
+        -t520
+    } else {
+        t366 * t527 + t358 * (t347 * t531 - t1)
+    };
+    w[217] = t533;
+    let t535: f64 = if t379 < 1e-20 { 1.0 } else { 0.0 };
+    w[218] = t535;
+    let t536 = t388 + t388;
+    let t537 = if t535 != 0.0 { 0.0 } else { t536 };
+    let t538 = -(t381 / t380);
+    w[219] = t538;
+    let t539 = t537 * t538;
+    w[220] = t539;
+    let t540: f64 = if t382 < 1e-24 { 1.0 } else { 0.0 };
+    w[221] = t540;
+    let t541 = if t540 != 0.0 { 0.0 } else { t536 };
+    let t542 = 0.5 / t384;
     w[222] = t542;
-    let t543 = if t542 != 0.0 { 0.0 } else { t538 };
-    let t544 = 0.5 / t375;
-    w[223] = t544;
-    let t545 = t543 * t544;
+    let t543 = t541 * t542;
+    w[223] = t543;
+    let t545 = if t392 != 0.0 {
+        if t329 != 0.0 { t458 } else { t459 }
+    } else {
+        t389 * t539 + t381 * (t1 + t344 * t543)
+    };
     w[224] = t545;
-    let t547 = if t385 != 0.0 {
-        let t534 = if t346 != 0.0 { t472 } else { t473 };
-        -t534
+    let t553 = if t282 != 0.0 {
+        if t434 != 0.0 { t272 * t445 - t443 } else { t459 }
     } else {
-        t380 * t541 + t372 * (t361 * t545 - t1)
-    };
-    w[225] = t547;
-    let t549: f64 = if t393 < 1e-20 { 1.0 } else { 0.0 };
-    w[226] = t549;
-    let t550 = t402 + t402;
-    let t551 = if t549 != 0.0 { 0.0 } else { t550 };
-    let t552 = -(t395 / t394);
-    w[227] = t552;
-    let t553 = t551 * t552;
-    w[228] = t553;
-    let t554: f64 = if t396 < 1e-24 { 1.0 } else { 0.0 };
-    w[229] = t554;
-    let t555 = if t554 != 0.0 { 0.0 } else { t550 };
-    let t556 = 0.5 / t398;
-    w[230] = t556;
-    let t557 = t555 * t556;
-    w[231] = t557;
-    let t559 = if t406 != 0.0 {
-        if t343 != 0.0 { t472 } else { t473 }
-    } else {
-        t403 * t553 + t395 * (t1 + t358 * t557)
-    };
-    w[232] = t559;
-    let t567 = if t296 != 0.0 {
-        if t448 != 0.0 { t286 * t459 - t457 } else { t473 }
-    } else {
-        if t303 != 0.0 {
-            if t479 != 0.0 { t298 * t491 - t489 } else { t473 }
+        if t289 != 0.0 {
+            if t465 != 0.0 { t284 * t477 - t475 } else { t459 }
         } else {
-            if t342 != 0.0 {
-                t473
+            if t328 != 0.0 {
+                t459
             } else {
-                if t414 != 0.0 {
-                    -t512
+                if t400 != 0.0 {
+                    -t498
                 } else {
-                    if t416 != 0.0 {
-                        -t532
+                    if t402 != 0.0 {
+                        -t518
                     } else {
-                        if t433 != 0.0 {
-                            t473
+                        if t419 != 0.0 {
+                            t459
                         } else {
-                            if t435 != 0.0 { t547 } else { -t559 }
+                            if t421 != 0.0 { t533 } else { -t545 }
                         }
                     }
                 }
             }
         }
     };
-    let t568 = -t567;
-    w[233] = t568;
-    let t569 = if t444 != 0.0 { t568 } else { 0.0 };
-    w[234] = t569;
-    let t570 = 2.0 * (t211 - t199 * t227) - x[16] * t265 - x[17] * t569;
-    w[235] = t570;
-    let t571 = p[23] - p[21];
-    let t572 = p[24] - p[22];
-    let t573 = t571 * t571 + t572 * t572;
-    let t574: f64 = if t573 < 1e-20 { 1.0 } else { 0.0 };
-    w[236] = t574;
-    let t575 = p[22] - x[8];
-    w[237] = t575;
-    let t576 = t572 * (p[21] - x[7]) - t571 * t575;
-    let t577: f64 = if t576 < 0.0 { 1.0 } else { 0.0 };
-    let t578 = if t574 != 0.0 { 1.0 } else { t577 };
-    let t582 = if t578 != 0.0 {
+    let t554 = -t553;
+    w[225] = t554;
+    let t555 = if t430 != 0.0 { t554 } else { 0.0 };
+    w[226] = t555;
+    let t556 = 2.0 * (t204 - t199 * t213) - x[16] * t251 - x[17] * t555;
+    w[227] = t556;
+    let t557 = p[23] - p[21];
+    let t558 = p[24] - p[22];
+    let t559 = t557 * t557 + t558 * t558;
+    let t560: f64 = if t559 < 1e-20 { 1.0 } else { 0.0 };
+    w[228] = t560;
+    let t561 = p[22] - x[8];
+    w[229] = t561;
+    let t562 = t558 * (p[21] - x[7]) - t557 * t561;
+    let t563: f64 = if t562 < 0.0 { 1.0 } else { 0.0 };
+    let t564 = if t560 != 0.0 { 1.0 } else { t563 };
+    let t568 = if t564 != 0.0 {
         1.0
     } else {
-        let t579 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
-        if t579 < 0.0 { if t577 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        let t565 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
+        if t565 < 0.0 { if t563 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t583 = if t578 != 0.0 { p[23] } else { p[21] };
-    let t584 = if t578 != 0.0 { p[21] } else { p[23] };
-    let t585 = t583 - t584;
-    let t586 = if t578 != 0.0 { p[24] } else { p[22] };
-    let t587 = if t578 != 0.0 { p[22] } else { p[24] };
-    let t588 = t586 - t587;
-    let t589 = t585 * t585 + t588 * t588;
-    let t590: f64 = if t589 < 1e-20 { 1.0 } else { 0.0 };
-    let t591 = t584 - x[7];
-    w[238] = t591;
-    let t592 = t587 - x[8];
-    let t595 = if t590 != 0.0 {
+    let t569 = if t564 != 0.0 { p[23] } else { p[21] };
+    let t570 = if t564 != 0.0 { p[21] } else { p[23] };
+    let t571 = t569 - t570;
+    let t572 = if t564 != 0.0 { p[24] } else { p[22] };
+    let t573 = if t564 != 0.0 { p[22] } else { p[24] };
+    let t574 = t572 - t573;
+    let t575 = t571 * t571 + t574 * t574;
+    let t576: f64 = if t575 < 1e-20 { 1.0 } else { 0.0 };
+    let t577 = t570 - x[7];
+    w[230] = t577;
+    let t578 = t573 - x[8];
+    let t581 = if t576 != 0.0 {
         0.0
     } else {
-        let t593 = if 1e-20 > t589 { 1e-20 } else { t589 };
-        -(t591 * t585 + t592 * t588) / t593
+        let t579 = if 1e-20 > t575 { 1e-20 } else { t575 };
+        -(t577 * t571 + t578 * t574) / t579
     };
-    let t596: f64 = if t595 < 0.0 { 1.0 } else { 0.0 };
-    let t597 = t591 * t591;
-    let t600 = if t596 != 0.0 {
-        let t598 = t597 + t592 * t592;
-        if t598 <= t294 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[239] = t600;
-    let t601: f64 = if 1.0 < t595 { 1.0 } else { 0.0 };
-    let t602 = t583 - x[7];
-    w[240] = t602;
-    let t603 = t602 * t602;
-    let t604 = t586 - x[8];
-    let t607 = if t601 != 0.0 {
-        let t605 = t603 + t604 * t604;
-        if t605 <= t294 { 1.0 } else { 0.0 }
+    let t582: f64 = if t581 < 0.0 { 1.0 } else { 0.0 };
+    let t583 = t577 * t577;
+    let t586 = if t582 != 0.0 {
+        let t584 = t583 + t578 * t578;
+        if t584 <= t280 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    w[241] = t607;
-    let t608 = x[7] - p[21];
-    w[242] = t608;
-    let t609 = t575 * t575 + t608 * t608;
-    let t610 = if 1e-24 > t609 { 1e-24 } else { t609 };
-    let t611 = t610.sqrt();
-    let t612: f64 = if 1e-12 < t611 { 1.0 } else { 0.0 };
-    w[243] = t612;
-    let t613 = if 1e-12 > t611 { 1e-12 } else { t611 };
-    let t614 = 1.0 / t613;
-    w[244] = t614;
-    let t617 = if 1e-24 > t573 { 1e-24 } else { t573 };
-    let t618 = t617.sqrt();
-    let t619: f64 = if 1e-12 < t618 { 1.0 } else { 0.0 };
-    let t620 = if 1e-12 > t618 { 1e-12 } else { t618 };
-    let t621 = 1.0 / t620;
-    let t626 = if t574 != 0.0 {
-        if t612 != 0.0 { t608 * t614 } else { -1.0 }
+    w[231] = t586;
+    let t587: f64 = if 1.0 < t581 { 1.0 } else { 0.0 };
+    let t588 = t569 - x[7];
+    w[232] = t588;
+    let t589 = t588 * t588;
+    let t590 = t572 - x[8];
+    let t593 = if t587 != 0.0 {
+        let t591 = t589 + t590 * t590;
+        if t591 <= t280 { 1.0 } else { 0.0 }
     } else {
-        let t623 = if t619 != 0.0 { t572 * t621 } else { 0.0 };
-        if t577 != 0.0 { t623 } else { -t623 }
+        0.0
     };
-    w[245] = t626;
-    let t627 = -t626;
-    w[246] = t627;
-    let t634 = if t574 != 0.0 {
-        if t612 != 0.0 { t575 * t614 } else { 0.0 }
+    w[233] = t593;
+    let t594 = x[7] - p[21];
+    w[234] = t594;
+    let t595 = t561 * t561 + t594 * t594;
+    let t596 = if 1e-24 > t595 { 1e-24 } else { t595 };
+    let t597 = t596.sqrt();
+    let t598: f64 = if 1e-12 < t597 { 1.0 } else { 0.0 };
+    w[235] = t598;
+    let t599 = if 1e-12 > t597 { 1e-12 } else { t597 };
+    let t600 = 1.0 / t599;
+    w[236] = t600;
+    let t603 = if 1e-24 > t559 { 1e-24 } else { t559 };
+    let t604 = t603.sqrt();
+    let t605: f64 = if 1e-12 < t604 { 1.0 } else { 0.0 };
+    let t606 = if 1e-12 > t604 { 1e-12 } else { t604 };
+    let t607 = 1.0 / t606;
+    let t612 = if t560 != 0.0 {
+        if t598 != 0.0 { t594 * t600 } else { -1.0 }
     } else {
-        let t631 = if t619 != 0.0 { t571 * t621 } else { 1.0 };
-        if t577 != 0.0 { t631 } else { -t631 }
+        let t609 = if t605 != 0.0 { t558 * t607 } else { 0.0 };
+        if t563 != 0.0 { t609 } else { -t609 }
     };
-    w[247] = t634;
-    let t635 = -t634;
-    w[248] = t635;
-    let t639 = if 0.0 <= t595 { if t595 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t640 = x[7] - t584;
-    let t641 = t640 - t585 * t595;
-    let t642 = x[8] - t587;
-    w[249] = t642;
-    let t643 = t642 - t588 * t595;
-    let t644 = t641 * t641 + t643 * t643;
-    let t645: f64 = if t644 <= t294 { 1.0 } else { 0.0 };
-    let t646 = if t639 != 0.0 { t645 } else { 0.0 };
-    w[250] = t646;
-    let t647 = if t596 != 0.0 { t645 } else { 0.0 };
-    w[251] = t647;
-    let t648 = if t601 != 0.0 { t645 } else { 0.0 };
-    let t650 = if t648 != 0.0 { if t647 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[252] = t650;
-    let t651 = if t647 != 0.0 { 1.0 } else { t650 };
-    let t652 = if t651 != 0.0 { 1.0 } else { t590 };
-    let t653 = if t647 != 0.0 { t584 } else { t583 };
-    let t654 = t653 - x[7];
-    w[253] = t654;
-    let t655 = p[111] * t654;
-    w[254] = t655;
-    let t656 = if t650 != 0.0 { t583 } else { t584 };
-    w[255] = t656;
-    let t657 = t656 - x[7];
-    w[256] = t657;
-    let t658 = p[111] * t657;
-    w[257] = t658;
-    let t659 = t655 - t658;
-    let t660 = x[9] - t658;
-    w[258] = t660;
-    let t661 = if t647 != 0.0 { t587 } else { t586 };
-    w[259] = t661;
-    let t662 = t661 - x[8];
-    w[260] = t662;
-    let t663 = p[111] * t662;
-    w[261] = t663;
-    let t664 = if t650 != 0.0 { t586 } else { t587 };
-    w[262] = t664;
-    let t665 = t664 - x[8];
-    w[263] = t665;
-    let t666 = p[111] * t665;
-    w[264] = t666;
-    let t667 = t663 - t666;
-    let t668 = x[10] - t666;
-    w[265] = t668;
-    let t672 = if t652 != 0.0 {
+    w[237] = t612;
+    let t613 = -t612;
+    w[238] = t613;
+    let t620 = if t560 != 0.0 {
+        if t598 != 0.0 { t561 * t600 } else { 0.0 }
+    } else {
+        let t617 = if t605 != 0.0 { t557 * t607 } else { 1.0 };
+        if t563 != 0.0 { t617 } else { -t617 }
+    };
+    w[239] = t620;
+    let t621 = -t620;
+    w[240] = t621;
+    let t625 = if 0.0 <= t581 { if t581 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t626 = x[7] - t570;
+    let t627 = t626 - t571 * t581;
+    let t628 = x[8] - t573;
+    w[241] = t628;
+    let t629 = t628 - t574 * t581;
+    let t630 = t627 * t627 + t629 * t629;
+    let t631: f64 = if t630 <= t280 { 1.0 } else { 0.0 };
+    let t632 = if t625 != 0.0 { t631 } else { 0.0 };
+    w[242] = t632;
+    let t633 = if t582 != 0.0 { t631 } else { 0.0 };
+    w[243] = t633;
+    let t634 = if t587 != 0.0 { t631 } else { 0.0 };
+    let t636 = if t634 != 0.0 { if t633 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[244] = t636;
+    let t637 = if t633 != 0.0 { 1.0 } else { t636 };
+    let t638 = if t637 != 0.0 { 1.0 } else { t576 };
+    let t639 = if t633 != 0.0 { t570 } else { t569 };
+    let t640 = t639 - x[7];
+    w[245] = t640;
+    let t641 = p[111] * t640;
+    w[246] = t641;
+    let t642 = if t636 != 0.0 { t569 } else { t570 };
+    let t643 = t642 - x[7];
+    w[247] = t643;
+    let t644 = p[111] * t643;
+    w[248] = t644;
+    let t645 = t641 - t644;
+    let t646 = x[9] - t644;
+    w[249] = t646;
+    let t647 = if t633 != 0.0 { t573 } else { t572 };
+    w[250] = t647;
+    let t648 = t647 - x[8];
+    w[251] = t648;
+    let t649 = p[111] * t648;
+    w[252] = t649;
+    let t650 = if t636 != 0.0 { t572 } else { t573 };
+    w[253] = t650;
+    let t651 = t650 - x[8];
+    w[254] = t651;
+    let t652 = p[111] * t651;
+    w[255] = t652;
+    let t653 = t649 - t652;
+    let t654 = x[10] - t652;
+    w[256] = t654;
+    let t658 = if t638 != 0.0 {
         0.5
     } else {
-        let t669 = t659 * t659 + t667 * t667;
-        let t670 = if 1e-20 > t669 { 1e-20 } else { t669 };
-        (t659 * t660 + t667 * t668) / t670
+        let t655 = t645 * t645 + t653 * t653;
+        let t656 = if 1e-20 > t655 { 1e-20 } else { t655 };
+        (t645 * t646 + t653 * t654) / t656
     };
-    let t673: f64 = if t672 < 0.0 { 1.0 } else { 0.0 };
-    let t674 = t657 * t657 + t665 * t665;
-    w[266] = t674;
-    let t675 = if 1e-20 > t674 { 1e-20 } else { t674 };
-    w[267] = t675;
-    let t676 = 1.0 / t675;
-    w[268] = t676;
-    let t677 = t674 - t294;
-    w[269] = t677;
-    let t678 = if 1e-24 > t677 { 1e-24 } else { t677 };
-    let t679 = t678.sqrt();
-    w[270] = t679;
-    let t680 = t657 * t679 - t1 * t665;
-    w[271] = t680;
-    let t681 = t676 * t680;
-    let t682 = if t650 != 0.0 { t626 } else { t627 };
-    let t683 = -t682;
-    let t684 = t1 * t657 + t665 * t679;
-    w[272] = t684;
-    let t685 = t676 * t684;
-    let t686 = if t650 != 0.0 { t634 } else { t635 };
-    let t687 = -t686;
-    let t688 = t681 * t683 - t685 * t687;
-    let t689: f64 = if 0.0 <= t688 { 1.0 } else { 0.0 };
-    w[273] = t689;
-    let t690 = if t689 != 0.0 { t687 } else { t681 };
-    w[274] = t690;
-    let t691 = if t689 != 0.0 { t683 } else { t685 };
-    w[275] = t691;
-    let t692 = t690 * t660 + t691 * t668;
-    let t693: f64 = if t692 < 0.0 { 1.0 } else { 0.0 };
-    let t694 = if t673 != 0.0 { t693 } else { 0.0 };
-    let t696 = if t647 != 0.0 { t626 } else { t627 };
-    let t697 = t654 * t654 + t662 * t662;
-    w[276] = t697;
-    let t698 = if 1e-20 > t697 { 1e-20 } else { t697 };
-    w[277] = t698;
-    let t699 = 1.0 / t698;
-    w[278] = t699;
-    let t700 = t697 - t294;
-    w[279] = t700;
-    let t701 = if 1e-24 > t700 { 1e-24 } else { t700 };
-    let t702 = t701.sqrt();
-    w[280] = t702;
-    let t703 = t654 * t702 + t1 * t662;
-    w[281] = t703;
-    let t704 = t699 * t703;
-    let t705 = if t647 != 0.0 { t634 } else { t635 };
-    let t706 = x[7] - t653;
-    w[282] = t706;
-    let t707 = t1 * t706 + t662 * t702;
-    w[283] = t707;
-    let t708 = t699 * t707;
-    let t709 = t696 * t704 - t705 * t708;
-    let t710: f64 = if t709 <= 0.0 { 1.0 } else { 0.0 };
-    w[284] = t710;
-    let t711 = if t710 != 0.0 { t705 } else { t704 };
-    w[285] = t711;
-    let t712 = x[9] - t655;
-    w[286] = t712;
-    let t713 = if t710 != 0.0 { t696 } else { t708 };
-    w[287] = t713;
-    let t714 = x[10] - t663;
-    w[288] = t714;
-    let t715 = t711 * t712 + t713 * t714;
-    let t716: f64 = if t715 < 0.0 { 1.0 } else { 0.0 };
-    let t718 = if t694 != 0.0 {
+    let t659: f64 = if t658 < 0.0 { 1.0 } else { 0.0 };
+    let t660 = t643 * t643 + t651 * t651;
+    let t661 = if 1e-20 > t660 { 1e-20 } else { t660 };
+    w[257] = t661;
+    let t662 = 1.0 / t661;
+    w[258] = t662;
+    let t663 = t660 - t280;
+    w[259] = t663;
+    let t664 = if 1e-24 > t663 { 1e-24 } else { t663 };
+    let t665 = t664.sqrt();
+    w[260] = t665;
+    let t666 = t643 * t665 - t1 * t651;
+    w[261] = t666;
+    let t667 = t662 * t666;
+    let t668 = if t636 != 0.0 { t612 } else { t613 };
+    let t669 = -t668;
+    let t670 = t1 * t643 + t651 * t665;
+    w[262] = t670;
+    let t671 = t662 * t670;
+    let t672 = if t636 != 0.0 { t620 } else { t621 };
+    let t673 = -t672;
+    let t674 = t667 * t669 - t671 * t673;
+    let t675: f64 = if 0.0 <= t674 { 1.0 } else { 0.0 };
+    w[263] = t675;
+    let t676 = if t675 != 0.0 { t673 } else { t667 };
+    w[264] = t676;
+    let t677 = if t675 != 0.0 { t669 } else { t671 };
+    w[265] = t677;
+    let t678 = t676 * t646 + t677 * t654;
+    let t679: f64 = if t678 < 0.0 { 1.0 } else { 0.0 };
+    let t680 = if t659 != 0.0 { t679 } else { 0.0 };
+    let t682 = if t633 != 0.0 { t612 } else { t613 };
+    let t683 = t640 * t640 + t648 * t648;
+    w[266] = t683;
+    let t684 = if 1e-20 > t683 { 1e-20 } else { t683 };
+    w[267] = t684;
+    let t685 = 1.0 / t684;
+    w[268] = t685;
+    let t686 = t683 - t280;
+    w[269] = t686;
+    let t687 = if 1e-24 > t686 { 1e-24 } else { t686 };
+    let t688 = t687.sqrt();
+    w[270] = t688;
+    let t689 = t640 * t688 + t1 * t648;
+    w[271] = t689;
+    let t690 = t685 * t689;
+    let t691 = if t633 != 0.0 { t620 } else { t621 };
+    let t692 = x[7] - t639;
+    w[272] = t692;
+    let t693 = t1 * t692 + t648 * t688;
+    w[273] = t693;
+    let t694 = t685 * t693;
+    let t695 = t682 * t690 - t691 * t694;
+    let t696: f64 = if t695 <= 0.0 { 1.0 } else { 0.0 };
+    w[274] = t696;
+    let t697 = if t696 != 0.0 { t691 } else { t690 };
+    w[275] = t697;
+    let t698 = x[9] - t641;
+    w[276] = t698;
+    let t699 = if t696 != 0.0 { t682 } else { t694 };
+    w[277] = t699;
+    let t700 = x[10] - t649;
+    w[278] = t700;
+    let t701 = t697 * t698 + t699 * t700;
+    let t702: f64 = if t701 < 0.0 { 1.0 } else { 0.0 };
+    let t704 = if t680 != 0.0 {
         1.0
     } else {
-        let t695 = if t652 != 0.0 { t693 } else { 0.0 };
-        if t695 != 0.0 { t716 } else { 0.0 }
+        let t681 = if t638 != 0.0 { t679 } else { 0.0 };
+        if t681 != 0.0 { t702 } else { 0.0 }
     };
-    w[289] = t718;
-    let t719: f64 = if 1.0 < t672 { 1.0 } else { 0.0 };
-    let t720 = if t719 != 0.0 { t716 } else { 0.0 };
-    w[290] = t720;
-    let t722 = if t673 != 0.0 { 1.0 } else { t719 };
-    let t723 = if t722 != 0.0 { 1.0 } else { t652 };
-    let t727 = if t723 != 0.0 {
+    w[279] = t704;
+    let t705: f64 = if 1.0 < t658 { 1.0 } else { 0.0 };
+    let t706 = if t705 != 0.0 { t702 } else { 0.0 };
+    w[280] = t706;
+    let t708 = if t659 != 0.0 { 1.0 } else { t705 };
+    let t709 = if t708 != 0.0 { 1.0 } else { t638 };
+    let t713 = if t709 != 0.0 {
         1e300
     } else {
-        let t724 = x[9] - (t658 + t659 * t672);
-        let t725 = x[10] - (t666 + t667 * t672);
-        t724 * t724 + t725 * t725
+        let t710 = x[9] - (t644 + t645 * t658);
+        let t711 = x[10] - (t652 + t653 * t658);
+        t710 * t710 + t711 * t711
     };
-    let t731 = if t693 != 0.0 {
+    let t717 = if t679 != 0.0 {
         1e300
     } else {
-        let t728 = x[9] - (t658 + t690 * t692);
-        let t729 = x[10] - (t666 + t691 * t692);
-        t728 * t728 + t729 * t729
+        let t714 = x[9] - (t644 + t676 * t678);
+        let t715 = x[10] - (t652 + t677 * t678);
+        t714 * t714 + t715 * t715
     };
-    let t735 = if t716 != 0.0 {
+    let t721 = if t702 != 0.0 {
         1e300
     } else {
-        let t732 = x[9] - (t655 + t711 * t715);
-        let t733 = x[10] - (t663 + t713 * t715);
-        t732 * t732 + t733 * t733
+        let t718 = x[9] - (t641 + t697 * t701);
+        let t719 = x[10] - (t649 + t699 * t701);
+        t718 * t718 + t719 * t719
     };
-    let t737 = if t727 <= t731 { if t727 <= t735 { 1.0 } else { 0.0 } } else { 0.0 };
-    w[291] = t737;
-    let t739: f64 = if t731 <= t735 { 1.0 } else { 0.0 };
-    w[292] = t739;
-    let t747 = if t582 != 0.0 {
-        if t600 != 0.0 {
+    let t723 = if t713 <= t717 { if t713 <= t721 { 1.0 } else { 0.0 } } else { 0.0 };
+    w[281] = t723;
+    let t725: f64 = if t717 <= t721 { 1.0 } else { 0.0 };
+    w[282] = t725;
+    let t733 = if t568 != 0.0 {
+        if t586 != 0.0 {
             1.0
         } else {
-            if t607 != 0.0 {
-                let t636 = t627 * t602 - t635 * t604;
-                if 0.0 <= t636 { 1.0 } else { 0.0 }
+            if t593 != 0.0 {
+                let t622 = t613 * t588 - t621 * t590;
+                if 0.0 <= t622 { 1.0 } else { 0.0 }
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     1.0
                 } else {
-                    let t721 = if t718 != 0.0 { 1.0 } else { t720 };
-                    let t738 = if t721 != 0.0 { 1.0 } else { t737 };
-                    if t738 != 0.0 {
+                    let t707 = if t704 != 0.0 { 1.0 } else { t706 };
+                    let t724 = if t707 != 0.0 { 1.0 } else { t723 };
+                    if t724 != 0.0 {
                         1.0
                     } else {
-                        if t739 != 0.0 {
-                            if t689 != 0.0 { 0.0 } else { 1.0 }
+                        if t725 != 0.0 {
+                            if t675 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t710 != 0.0 { 0.0 } else { 1.0 }
+                            if t696 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -4569,124 +4549,157 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t748 = t747 * (p[15] * p[25]);
-    w[293] = t748;
-    let t749 = t597 + t642 * t642;
-    let t750 = if 1e-24 > t749 { 1e-24 } else { t749 };
-    let t751 = t750.sqrt();
-    let t752: f64 = if 1e-12 < t751 { 1.0 } else { 0.0 };
-    w[294] = t752;
-    let t753: f64 = if t751 < 1e-12 { 1.0 } else { 0.0 };
-    w[295] = t753;
-    let t754: f64 = if t749 < 1e-24 { 1.0 } else { 0.0 };
-    w[296] = t754;
-    let t757 = 0.5 / t751;
-    w[297] = t757;
-    let t759 = if t753 != 0.0 {
+    let t734 = t733 * (p[15] * p[25]);
+    w[283] = t734;
+    let t735 = t583 + t628 * t628;
+    let t736 = if 1e-24 > t735 { 1e-24 } else { t735 };
+    let t737 = t736.sqrt();
+    let t738: f64 = if 1e-12 < t737 { 1.0 } else { 0.0 };
+    w[284] = t738;
+    let t739: f64 = if t737 < 1e-12 { 1.0 } else { 0.0 };
+    w[285] = t739;
+    let t740: f64 = if t735 < 1e-24 { 1.0 } else { 0.0 };
+    w[286] = t740;
+    let t743 = 0.5 / t737;
+    w[287] = t743;
+    let t745 = if t739 != 0.0 {
         0.0
     } else {
-        let t756 = if t754 != 0.0 { 0.0 } else { t640 + t640 };
-        t756 * t757
+        let t742 = if t740 != 0.0 { 0.0 } else { t626 + t626 };
+        t742 * t743
     };
-    let t760 = if 1e-12 > t751 { 1e-12 } else { t751 };
-    let t761 = 1.0 / t760;
-    w[298] = t761;
-    let t762 = -(t761 / t760);
-    w[299] = t762;
-    let t763 = t759 * t762;
-    w[300] = t763;
-    let t765: f64 = if t611 < 1e-12 { 1.0 } else { 0.0 };
-    w[301] = t765;
-    let t766: f64 = if t609 < 1e-24 { 1.0 } else { 0.0 };
-    w[302] = t766;
-    let t769 = 0.5 / t611;
-    w[303] = t769;
-    let t771 = if t765 != 0.0 {
+    let t746 = if 1e-12 > t737 { 1e-12 } else { t737 };
+    let t747 = 1.0 / t746;
+    w[288] = t747;
+    let t748 = -(t747 / t746);
+    w[289] = t748;
+    let t749 = t745 * t748;
+    w[290] = t749;
+    let t751: f64 = if t597 < 1e-12 { 1.0 } else { 0.0 };
+    w[291] = t751;
+    let t752: f64 = if t595 < 1e-24 { 1.0 } else { 0.0 };
+    w[292] = t752;
+    let t755 = 0.5 / t597;
+    w[293] = t755;
+    let t757 = if t751 != 0.0 {
         0.0
     } else {
-        let t768 = if t766 != 0.0 { 0.0 } else { t608 + t608 };
-        t768 * t769
+        let t754 = if t752 != 0.0 { 0.0 } else { t594 + t594 };
+        t754 * t755
     };
-    let t772 = -(t614 / t613);
-    w[304] = t772;
-    let t773 = t771 * t772;
-    w[305] = t773;
-    let t776 = if t574 != 0.0 {
-        if t612 != 0.0 { t614 + t608 * t773 } else { 0.0 }
+    let t758 = -(t600 / t599);
+    w[294] = t758;
+    let t759 = t757 * t758;
+    w[295] = t759;
+    let t762 = if t560 != 0.0 {
+        if t598 != 0.0 { t600 + t594 * t759 } else { 0.0 }
     } else {
         0.0
     };
-    w[306] = t776;
-    let t777 = -t776;
-    w[307] = t777;
-    let t779 = x[8] - t586;
-    w[308] = t779;
-    let t780 = t603 + t779 * t779;
-    let t781 = if 1e-24 > t780 { 1e-24 } else { t780 };
-    let t782 = t781.sqrt();
-    let t783: f64 = if 1e-12 < t782 { 1.0 } else { 0.0 };
-    w[309] = t783;
-    let t784: f64 = if t782 < 1e-12 { 1.0 } else { 0.0 };
-    w[310] = t784;
-    let t785: f64 = if t780 < 1e-24 { 1.0 } else { 0.0 };
-    w[311] = t785;
-    let t789 = 0.5 / t782;
-    w[312] = t789;
-    let t791 = if t784 != 0.0 {
+    w[296] = t762;
+    let t763 = -t762;
+    w[297] = t763;
+    let t765 = x[8] - t572;
+    w[298] = t765;
+    let t766 = t589 + t765 * t765;
+    let t767 = if 1e-24 > t766 { 1e-24 } else { t766 };
+    let t768 = t767.sqrt();
+    let t769: f64 = if 1e-12 < t768 { 1.0 } else { 0.0 };
+    w[299] = t769;
+    let t770: f64 = if t768 < 1e-12 { 1.0 } else { 0.0 };
+    w[300] = t770;
+    let t771: f64 = if t766 < 1e-24 { 1.0 } else { 0.0 };
+    w[301] = t771;
+    let t775 = 0.5 / t768;
+    w[302] = t775;
+    let t777 = if t770 != 0.0 {
         0.0
     } else {
-        let t788 = if t785 != 0.0 {
+        let t774 = if t771 != 0.0 {
             0.0
         } else {
-            let t786 = x[7] - t583;
-            t786 + t786
+            let t772 = x[7] - t569;
+            t772 + t772
         };
-        t788 * t789
+        t774 * t775
     };
-    let t792 = if 1e-12 > t782 { 1e-12 } else { t782 };
-    let t793 = 1.0 / t792;
-    w[313] = t793;
-    let t794 = -(t793 / t792);
-    w[314] = t794;
-    let t795 = t791 * t794;
-    w[315] = t795;
-    let t798 = t660 * t660 + t668 * t668;
-    let t799 = if 1e-24 > t798 { 1e-24 } else { t798 };
-    let t800 = t799.sqrt();
-    let t801: f64 = if 1e-12 < t800 { 1.0 } else { 0.0 };
-    w[316] = t801;
-    let t802 = if 1e-12 > t800 { 1e-12 } else { t800 };
-    let t803 = 1.0 / t802;
-    w[317] = t803;
-    let t804 = p[111] * t803;
-    w[318] = t804;
-    let t805: f64 = if t800 < 1e-12 { 1.0 } else { 0.0 };
-    w[319] = t805;
-    let t806: f64 = if t798 < 1e-24 { 1.0 } else { 0.0 };
-    w[320] = t806;
-    let t810 = 0.5 / t800;
-    w[321] = t810;
-    let t812 = if t805 != 0.0 {
+    let t778 = if 1e-12 > t768 { 1e-12 } else { t768 };
+    let t779 = 1.0 / t778;
+    w[303] = t779;
+    let t780 = -(t779 / t778);
+    w[304] = t780;
+    let t781 = t777 * t780;
+    w[305] = t781;
+    let t784 = t646 * t646 + t654 * t654;
+    let t785 = if 1e-24 > t784 { 1e-24 } else { t784 };
+    let t786 = t785.sqrt();
+    let t787: f64 = if 1e-12 < t786 { 1.0 } else { 0.0 };
+    w[306] = t787;
+    let t788 = if 1e-12 > t786 { 1e-12 } else { t786 };
+    let t789 = 1.0 / t788;
+    w[307] = t789;
+    let t790 = p[111] * t789;
+    w[308] = t790;
+    let t791: f64 = if t786 < 1e-12 { 1.0 } else { 0.0 };
+    w[309] = t791;
+    let t792: f64 = if t784 < 1e-24 { 1.0 } else { 0.0 };
+    w[310] = t792;
+    let t796 = 0.5 / t786;
+    w[311] = t796;
+    let t798 = if t791 != 0.0 {
         0.0
     } else {
-        let t809 = if t806 != 0.0 {
+        let t795 = if t792 != 0.0 {
             0.0
         } else {
-            let t807 = p[111] * t660;
-            t807 + t807
+            let t793 = p[111] * t646;
+            t793 + t793
         };
-        t809 * t810
+        t795 * t796
     };
-    let t813 = -(t803 / t802);
-    w[322] = t813;
-    let t814 = t812 * t813;
-    w[323] = t814;
-    let t816 = if t801 != 0.0 { t804 + t660 * t814 } else { t777 };
-    w[324] = t816;
-    let t818 = t712 * t712 + t714 * t714;
-    w[325] = t818;
-    let t819 = if 1e-24 > t818 { 1e-24 } else { t818 };
-    w[326] = t819;
+    let t799 = -(t789 / t788);
+    w[312] = t799;
+    let t800 = t798 * t799;
+    w[313] = t800;
+    let t802 = if t787 != 0.0 { t790 + t646 * t800 } else { t763 };
+    w[314] = t802;
+    let t804 = t698 * t698 + t700 * t700;
+    let t805 = if 1e-24 > t804 { 1e-24 } else { t804 };
+    let t806 = t805.sqrt();
+    let t807: f64 = if 1e-12 < t806 { 1.0 } else { 0.0 };
+    w[315] = t807;
+    let t808 = if 1e-12 > t806 { 1e-12 } else { t806 };
+    let t809 = 1.0 / t808;
+    w[316] = t809;
+    let t810 = p[111] * t809;
+    w[317] = t810;
+    let t811: f64 = if t806 < 1e-12 { 1.0 } else { 0.0 };
+    w[318] = t811;
+    let t812: f64 = if t804 < 1e-24 { 1.0 } else { 0.0 };
+    w[319] = t812;
+    let t816 = 0.5 / t806;
+    w[320] = t816;
+    let t818 = if t811 != 0.0 {
+        0.0
+    } else {
+        let t815 = if t812 != 0.0 {
+            0.0
+        } else {
+            let t813 = p[111] * t698;
+            t813 + t813
+        };
+        t815 * t816
+    };
+    let t819 = -(t809 / t808);
+    w[321] = t819;
+    let t820 = t818 * t819;
+    w[322] = t820;
+    let t822 = if t807 != 0.0 { t810 + t698 * t820 } else { t763 };
+    w[323] = t822;
+    let t826: f64 = if t660 < 1e-20 { 1.0 } else { 0.0 };
+    w[324] = t826;
+    let t827 = x[7] - t642;
+    w[325] = t827;
 }
 /// Part 1 of [`human_jac`] (its statements 600..1200).
 #[inline(never)]
@@ -4701,7 +4714,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
+fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     let t1 = w[1];
     let t2 = w[2];
     let t4 = w[3];
@@ -4758,519 +4771,491 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     let t167 = w[85];
     let t181 = w[91];
     let t191 = w[94];
-    let t198 = w[98];
-    let t199 = w[99];
-    let t200 = w[100];
-    let t202 = w[101];
-    let t205 = w[102];
-    let t206 = w[103];
-    let t211 = w[104];
+    let t199 = w[98];
+    let t200 = w[99];
+    let t204 = w[100];
+    let t205 = w[101];
+    let t207 = w[102];
+    let t211 = w[103];
+    let t212 = w[104];
     let t213 = w[105];
-    let t216 = w[106];
-    let t220 = w[107];
-    let t221 = w[108];
-    let t222 = w[109];
-    let t223 = w[110];
+    let t214 = w[106];
+    let t220 = w[108];
     let t225 = w[111];
-    let t226 = w[112];
-    let t227 = w[113];
-    let t228 = w[114];
-    let t234 = w[116];
-    let t239 = w[119];
-    let t241 = w[120];
-    let t247 = w[122];
-    let t253 = w[124];
-    let t258 = w[125];
-    let t269 = w[129];
-    let t270 = w[130];
-    let t286 = w[131];
-    let t294 = w[132];
-    let t296 = w[133];
-    let t298 = w[134];
-    let t303 = w[135];
-    let t304 = w[136];
-    let t308 = w[137];
-    let t310 = w[138];
-    let t323 = w[140];
-    let t338 = w[143];
-    let t342 = w[144];
-    let t343 = w[145];
-    let t346 = w[146];
-    let t350 = w[147];
-    let t353 = w[149];
-    let t356 = w[151];
-    let t357 = w[152];
-    let t358 = w[153];
-    let t360 = w[155];
-    let t361 = w[156];
-    let t364 = w[158];
-    let t372 = w[159];
-    let t375 = w[160];
-    let t376 = w[161];
-    let t380 = w[162];
-    let t385 = w[163];
-    let t387 = w[165];
-    let t395 = w[166];
-    let t398 = w[167];
-    let t399 = w[168];
-    let t403 = w[169];
-    let t406 = w[170];
-    let t408 = w[172];
-    let t409 = w[173];
-    let t410 = w[174];
-    let t414 = w[175];
-    let t416 = w[176];
-    let t433 = w[177];
-    let t435 = w[178];
-    let t444 = w[179];
+    let t227 = w[112];
+    let t233 = w[114];
+    let t239 = w[116];
+    let t244 = w[117];
+    let t255 = w[121];
+    let t256 = w[122];
+    let t272 = w[123];
+    let t280 = w[124];
+    let t282 = w[125];
+    let t284 = w[126];
+    let t289 = w[127];
+    let t290 = w[128];
+    let t294 = w[129];
+    let t296 = w[130];
+    let t309 = w[132];
+    let t324 = w[135];
+    let t328 = w[136];
+    let t329 = w[137];
+    let t332 = w[138];
+    let t336 = w[139];
+    let t339 = w[141];
+    let t342 = w[143];
+    let t343 = w[144];
+    let t344 = w[145];
+    let t346 = w[147];
+    let t347 = w[148];
+    let t350 = w[150];
+    let t358 = w[151];
+    let t361 = w[152];
+    let t362 = w[153];
+    let t366 = w[154];
+    let t371 = w[155];
+    let t373 = w[157];
+    let t381 = w[158];
+    let t384 = w[159];
+    let t385 = w[160];
+    let t389 = w[161];
+    let t392 = w[162];
+    let t394 = w[164];
+    let t395 = w[165];
+    let t396 = w[166];
+    let t400 = w[167];
+    let t402 = w[168];
+    let t419 = w[169];
+    let t421 = w[170];
+    let t430 = w[171];
+    let t434 = w[172];
+    let t435 = w[173];
+    let t436 = w[174];
+    let t439 = w[175];
+    let t443 = w[176];
+    let t444 = w[177];
+    let t445 = w[178];
+    let t447 = w[179];
     let t448 = w[180];
-    let t449 = w[181];
-    let t450 = w[182];
-    let t453 = w[183];
-    let t457 = w[184];
-    let t458 = w[185];
-    let t459 = w[186];
-    let t461 = w[187];
-    let t462 = w[188];
-    let t465 = w[189];
-    let t468 = w[190];
-    let t469 = w[191];
-    let t475 = w[193];
-    let t479 = w[194];
-    let t480 = w[195];
-    let t481 = w[196];
-    let t485 = w[197];
-    let t489 = w[198];
-    let t490 = w[199];
-    let t491 = w[200];
-    let t497 = w[201];
-    let t499 = w[202];
-    let t500 = w[203];
-    let t501 = w[204];
-    let t502 = w[205];
-    let t506 = w[206];
-    let t509 = w[207];
-    let t510 = w[208];
-    let t517 = w[210];
-    let t519 = w[211];
-    let t520 = w[212];
-    let t521 = w[213];
-    let t522 = w[214];
-    let t526 = w[215];
-    let t529 = w[216];
-    let t530 = w[217];
-    let t536 = w[219];
-    let t540 = w[220];
-    let t541 = w[221];
+    let t451 = w[181];
+    let t454 = w[182];
+    let t455 = w[183];
+    let t461 = w[185];
+    let t465 = w[186];
+    let t466 = w[187];
+    let t467 = w[188];
+    let t471 = w[189];
+    let t475 = w[190];
+    let t476 = w[191];
+    let t477 = w[192];
+    let t483 = w[193];
+    let t485 = w[194];
+    let t486 = w[195];
+    let t487 = w[196];
+    let t488 = w[197];
+    let t492 = w[198];
+    let t495 = w[199];
+    let t496 = w[200];
+    let t503 = w[202];
+    let t505 = w[203];
+    let t506 = w[204];
+    let t507 = w[205];
+    let t508 = w[206];
+    let t512 = w[207];
+    let t515 = w[208];
+    let t516 = w[209];
+    let t522 = w[211];
+    let t526 = w[212];
+    let t527 = w[213];
+    let t528 = w[214];
+    let t530 = w[215];
+    let t531 = w[216];
+    let t535 = w[218];
+    let t538 = w[219];
+    let t539 = w[220];
+    let t540 = w[221];
     let t542 = w[222];
-    let t544 = w[223];
-    let t545 = w[224];
-    let t549 = w[226];
-    let t552 = w[227];
-    let t553 = w[228];
-    let t554 = w[229];
-    let t556 = w[230];
-    let t557 = w[231];
-    let t570 = w[235];
-    let t574 = w[236];
-    let t575 = w[237];
-    let t591 = w[238];
-    let t600 = w[239];
-    let t602 = w[240];
-    let t607 = w[241];
-    let t608 = w[242];
-    let t612 = w[243];
-    let t614 = w[244];
-    let t627 = w[246];
-    let t642 = w[249];
-    let t646 = w[250];
-    let t647 = w[251];
-    let t650 = w[252];
-    let t654 = w[253];
-    let t656 = w[255];
-    let t657 = w[256];
-    let t660 = w[258];
-    let t661 = w[259];
-    let t662 = w[260];
-    let t664 = w[262];
-    let t665 = w[263];
-    let t668 = w[265];
-    let t674 = w[266];
-    let t675 = w[267];
-    let t676 = w[268];
-    let t677 = w[269];
-    let t679 = w[270];
-    let t680 = w[271];
-    let t684 = w[272];
-    let t689 = w[273];
-    let t691 = w[275];
-    let t697 = w[276];
-    let t698 = w[277];
-    let t699 = w[278];
-    let t700 = w[279];
-    let t702 = w[280];
-    let t703 = w[281];
-    let t706 = w[282];
-    let t707 = w[283];
-    let t710 = w[284];
-    let t712 = w[286];
-    let t713 = w[287];
-    let t714 = w[288];
-    let t718 = w[289];
-    let t720 = w[290];
-    let t737 = w[291];
-    let t739 = w[292];
-    let t748 = w[293];
-    let t752 = w[294];
-    let t753 = w[295];
-    let t754 = w[296];
-    let t757 = w[297];
-    let t761 = w[298];
-    let t762 = w[299];
-    let t763 = w[300];
-    let t765 = w[301];
-    let t766 = w[302];
-    let t769 = w[303];
-    let t772 = w[304];
-    let t773 = w[305];
-    let t776 = w[306];
-    let t777 = w[307];
-    let t779 = w[308];
-    let t783 = w[309];
-    let t784 = w[310];
-    let t785 = w[311];
-    let t789 = w[312];
-    let t793 = w[313];
-    let t794 = w[314];
-    let t795 = w[315];
-    let t801 = w[316];
-    let t803 = w[317];
-    let t804 = w[318];
-    let t805 = w[319];
-    let t806 = w[320];
-    let t810 = w[321];
-    let t813 = w[322];
-    let t814 = w[323];
-    let t816 = w[324];
-    let t818 = w[325];
-    let t819 = w[326];
-    let t820 = t819.sqrt();
-    let t821: f64 = if 1e-12 < t820 { 1.0 } else { 0.0 };
-    w[19] = t821;
-    let t822 = if 1e-12 > t820 { 1e-12 } else { t820 };
-    let t823 = 1.0 / t822;
-    w[20] = t823;
-    let t824 = p[111] * t823;
-    let t825: f64 = if t820 < 1e-12 { 1.0 } else { 0.0 };
-    let t826: f64 = if t818 < 1e-24 { 1.0 } else { 0.0 };
-    let t830 = 0.5 / t820;
-    let t832 = if t825 != 0.0 {
-        0.0
+    let t543 = w[223];
+    let t556 = w[227];
+    let t560 = w[228];
+    let t561 = w[229];
+    let t577 = w[230];
+    let t586 = w[231];
+    let t588 = w[232];
+    let t593 = w[233];
+    let t594 = w[234];
+    let t598 = w[235];
+    let t600 = w[236];
+    let t613 = w[238];
+    let t628 = w[241];
+    let t632 = w[242];
+    let t633 = w[243];
+    let t636 = w[244];
+    let t640 = w[245];
+    let t643 = w[247];
+    let t646 = w[249];
+    let t647 = w[250];
+    let t648 = w[251];
+    let t650 = w[253];
+    let t651 = w[254];
+    let t654 = w[256];
+    let t661 = w[257];
+    let t662 = w[258];
+    let t663 = w[259];
+    let t665 = w[260];
+    let t666 = w[261];
+    let t670 = w[262];
+    let t675 = w[263];
+    let t677 = w[265];
+    let t683 = w[266];
+    let t684 = w[267];
+    let t685 = w[268];
+    let t686 = w[269];
+    let t688 = w[270];
+    let t689 = w[271];
+    let t692 = w[272];
+    let t693 = w[273];
+    let t696 = w[274];
+    let t698 = w[276];
+    let t699 = w[277];
+    let t700 = w[278];
+    let t704 = w[279];
+    let t706 = w[280];
+    let t723 = w[281];
+    let t725 = w[282];
+    let t734 = w[283];
+    let t738 = w[284];
+    let t739 = w[285];
+    let t740 = w[286];
+    let t743 = w[287];
+    let t747 = w[288];
+    let t748 = w[289];
+    let t749 = w[290];
+    let t751 = w[291];
+    let t752 = w[292];
+    let t755 = w[293];
+    let t758 = w[294];
+    let t759 = w[295];
+    let t762 = w[296];
+    let t763 = w[297];
+    let t765 = w[298];
+    let t769 = w[299];
+    let t770 = w[300];
+    let t771 = w[301];
+    let t775 = w[302];
+    let t779 = w[303];
+    let t780 = w[304];
+    let t781 = w[305];
+    let t787 = w[306];
+    let t789 = w[307];
+    let t790 = w[308];
+    let t791 = w[309];
+    let t792 = w[310];
+    let t796 = w[311];
+    let t799 = w[312];
+    let t800 = w[313];
+    let t802 = w[314];
+    let t807 = w[315];
+    let t809 = w[316];
+    let t810 = w[317];
+    let t811 = w[318];
+    let t812 = w[319];
+    let t816 = w[320];
+    let t819 = w[321];
+    let t820 = w[322];
+    let t822 = w[323];
+    let t826 = w[324];
+    let t827 = w[325];
+    let t828 = t827 + t827;
+    let t829 = if t826 != 0.0 { 0.0 } else { t828 };
+    let t830 = -(t662 / t661);
+    let t831 = t829 * t830;
+    let t832: f64 = if t663 < 1e-24 { 1.0 } else { 0.0 };
+    let t833 = if t832 != 0.0 { 0.0 } else { t828 };
+    let t834 = 0.5 / t665;
+    let t835 = t833 * t834;
+    let t837 = if t675 != 0.0 {
+        let t824 = if t636 != 0.0 { t762 } else { t763 };
+        -t824
     } else {
-        let t829 = if t826 != 0.0 {
-            0.0
+        t670 * t831 + t662 * (t651 * t835 - t1)
+    };
+    w[19] = t837;
+    let t839: f64 = if t683 < 1e-20 { 1.0 } else { 0.0 };
+    let t840 = t692 + t692;
+    let t841 = if t839 != 0.0 { 0.0 } else { t840 };
+    let t842 = -(t685 / t684);
+    let t843 = t841 * t842;
+    let t844: f64 = if t686 < 1e-24 { 1.0 } else { 0.0 };
+    let t845 = if t844 != 0.0 { 0.0 } else { t840 };
+    let t846 = 0.5 / t688;
+    let t847 = t845 * t846;
+    let t849 = if t696 != 0.0 {
+        if t633 != 0.0 { t762 } else { t763 }
+    } else {
+        t693 * t843 + t685 * (t1 + t648 * t847)
+    };
+    w[20] = t849;
+    let t857 = if t586 != 0.0 {
+        if t738 != 0.0 { t577 * t749 - t747 } else { t763 }
+    } else {
+        if t593 != 0.0 {
+            if t769 != 0.0 { t588 * t781 - t779 } else { t763 }
         } else {
-            let t827 = p[111] * t712;
-            t827 + t827
-        };
-        t829 * t830
-    };
-    let t833 = -(t823 / t822);
-    let t834 = t832 * t833;
-    let t836 = if t821 != 0.0 { t824 + t712 * t834 } else { t777 };
-    w[21] = t836;
-    let t840: f64 = if t674 < 1e-20 { 1.0 } else { 0.0 };
-    let t841 = x[7] - t656;
-    let t842 = t841 + t841;
-    let t843 = if t840 != 0.0 { 0.0 } else { t842 };
-    let t844 = -(t676 / t675);
-    let t845 = t843 * t844;
-    let t846: f64 = if t677 < 1e-24 { 1.0 } else { 0.0 };
-    let t847 = if t846 != 0.0 { 0.0 } else { t842 };
-    let t848 = 0.5 / t679;
-    let t849 = t847 * t848;
-    let t851 = if t689 != 0.0 {
-        let t838 = if t650 != 0.0 { t776 } else { t777 };
-        -t838
-    } else {
-        t684 * t845 + t676 * (t665 * t849 - t1)
-    };
-    w[22] = t851;
-    let t853: f64 = if t697 < 1e-20 { 1.0 } else { 0.0 };
-    let t854 = t706 + t706;
-    let t855 = if t853 != 0.0 { 0.0 } else { t854 };
-    let t856 = -(t699 / t698);
-    let t857 = t855 * t856;
-    let t858: f64 = if t700 < 1e-24 { 1.0 } else { 0.0 };
-    let t859 = if t858 != 0.0 { 0.0 } else { t854 };
-    let t860 = 0.5 / t702;
-    let t861 = t859 * t860;
-    let t863 = if t710 != 0.0 {
-        if t647 != 0.0 { t776 } else { t777 }
-    } else {
-        t707 * t857 + t699 * (t1 + t662 * t861)
-    };
-    w[24] = t863;
-    let t871 = if t600 != 0.0 {
-        if t752 != 0.0 { t591 * t763 - t761 } else { t777 }
-    } else {
-        if t607 != 0.0 {
-            if t783 != 0.0 { t602 * t795 - t793 } else { t777 }
-        } else {
-            if t646 != 0.0 {
-                t777
+            if t632 != 0.0 {
+                t763
             } else {
-                if t718 != 0.0 {
-                    -t816
+                if t704 != 0.0 {
+                    -t802
                 } else {
-                    if t720 != 0.0 {
-                        -t836
+                    if t706 != 0.0 {
+                        -t822
                     } else {
-                        if t737 != 0.0 {
-                            t777
+                        if t723 != 0.0 {
+                            t763
                         } else {
-                            if t739 != 0.0 { t851 } else { -t863 }
+                            if t725 != 0.0 { t837 } else { -t849 }
                         }
                     }
                 }
             }
         }
     };
-    let t872 = -t871;
-    w[25] = t872;
-    let t873 = if t748 != 0.0 { t872 } else { 0.0 };
-    w[28] = t873;
-    let t874 = p[28] - p[26];
-    let t875 = p[29] - p[27];
-    let t876 = t874 * t874 + t875 * t875;
-    let t877: f64 = if t876 < 1e-20 { 1.0 } else { 0.0 };
-    let t878 = p[27] - x[8];
-    let t879 = t875 * (p[26] - x[7]) - t874 * t878;
-    let t880: f64 = if t879 < 0.0 { 1.0 } else { 0.0 };
-    let t881 = if t877 != 0.0 { 1.0 } else { t880 };
-    let t885 = if t881 != 0.0 {
+    let t858 = -t857;
+    w[21] = t858;
+    let t859 = if t734 != 0.0 { t858 } else { 0.0 };
+    w[22] = t859;
+    let t860 = p[28] - p[26];
+    let t861 = p[29] - p[27];
+    let t862 = t860 * t860 + t861 * t861;
+    let t863: f64 = if t862 < 1e-20 { 1.0 } else { 0.0 };
+    let t864 = p[27] - x[8];
+    let t865 = t861 * (p[26] - x[7]) - t860 * t864;
+    let t866: f64 = if t865 < 0.0 { 1.0 } else { 0.0 };
+    let t867 = if t863 != 0.0 { 1.0 } else { t866 };
+    let t871 = if t867 != 0.0 {
         1.0
     } else {
-        let t882 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
-        if t882 < 0.0 { if t880 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        let t868 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
+        if t868 < 0.0 { if t866 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
     };
-    let t886 = if t881 != 0.0 { p[28] } else { p[26] };
-    let t887 = if t881 != 0.0 { p[26] } else { p[28] };
-    let t888 = t886 - t887;
-    let t889 = if t881 != 0.0 { p[29] } else { p[27] };
-    let t890 = if t881 != 0.0 { p[27] } else { p[29] };
-    let t891 = t889 - t890;
-    let t892 = t888 * t888 + t891 * t891;
-    let t893: f64 = if t892 < 1e-20 { 1.0 } else { 0.0 };
-    let t894 = t887 - x[7];
-    let t895 = t890 - x[8];
-    let t898 = if t893 != 0.0 {
+    let t872 = if t867 != 0.0 { p[28] } else { p[26] };
+    let t873 = if t867 != 0.0 { p[26] } else { p[28] };
+    let t874 = t872 - t873;
+    let t875 = if t867 != 0.0 { p[29] } else { p[27] };
+    let t876 = if t867 != 0.0 { p[27] } else { p[29] };
+    let t877 = t875 - t876;
+    let t878 = t874 * t874 + t877 * t877;
+    let t879: f64 = if t878 < 1e-20 { 1.0 } else { 0.0 };
+    let t880 = t873 - x[7];
+    let t881 = t876 - x[8];
+    let t884 = if t879 != 0.0 {
         0.0
     } else {
-        let t896 = if 1e-20 > t892 { 1e-20 } else { t892 };
-        -(t894 * t888 + t895 * t891) / t896
+        let t882 = if 1e-20 > t878 { 1e-20 } else { t878 };
+        -(t880 * t874 + t881 * t877) / t882
     };
-    let t899: f64 = if t898 < 0.0 { 1.0 } else { 0.0 };
-    let t900 = t894 * t894;
-    let t903 = if t899 != 0.0 {
-        let t901 = t900 + t895 * t895;
-        if t901 <= t294 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[29] = t903;
-    let t904: f64 = if 1.0 < t898 { 1.0 } else { 0.0 };
-    let t905 = t886 - x[7];
-    let t906 = t905 * t905;
-    let t907 = t889 - x[8];
-    let t910 = if t904 != 0.0 {
-        let t908 = t906 + t907 * t907;
-        if t908 <= t294 { 1.0 } else { 0.0 }
+    let t885: f64 = if t884 < 0.0 { 1.0 } else { 0.0 };
+    let t886 = t880 * t880;
+    let t889 = if t885 != 0.0 {
+        let t887 = t886 + t881 * t881;
+        if t887 <= t280 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    w[30] = t910;
-    let t911 = x[7] - p[26];
-    let t912 = t878 * t878 + t911 * t911;
-    let t913 = if 1e-24 > t912 { 1e-24 } else { t912 };
-    let t914 = t913.sqrt();
-    let t915: f64 = if 1e-12 < t914 { 1.0 } else { 0.0 };
-    let t916 = if 1e-12 > t914 { 1e-12 } else { t914 };
-    let t917 = 1.0 / t916;
-    let t920 = if 1e-24 > t876 { 1e-24 } else { t876 };
-    let t921 = t920.sqrt();
-    let t922: f64 = if 1e-12 < t921 { 1.0 } else { 0.0 };
-    let t923 = if 1e-12 > t921 { 1e-12 } else { t921 };
-    let t924 = 1.0 / t923;
-    let t929 = if t877 != 0.0 {
-        if t915 != 0.0 { t911 * t917 } else { -1.0 }
+    w[24] = t889;
+    let t890: f64 = if 1.0 < t884 { 1.0 } else { 0.0 };
+    let t891 = t872 - x[7];
+    let t892 = t891 * t891;
+    let t893 = t875 - x[8];
+    let t896 = if t890 != 0.0 {
+        let t894 = t892 + t893 * t893;
+        if t894 <= t280 { 1.0 } else { 0.0 }
     } else {
-        let t926 = if t922 != 0.0 { t875 * t924 } else { 0.0 };
-        if t880 != 0.0 { t926 } else { -t926 }
+        0.0
     };
-    w[33] = t929;
-    let t930 = -t929;
-    let t937 = if t877 != 0.0 {
-        if t915 != 0.0 { t878 * t917 } else { 0.0 }
+    w[25] = t896;
+    let t897 = x[7] - p[26];
+    let t898 = t864 * t864 + t897 * t897;
+    let t899 = if 1e-24 > t898 { 1e-24 } else { t898 };
+    let t900 = t899.sqrt();
+    let t901: f64 = if 1e-12 < t900 { 1.0 } else { 0.0 };
+    let t902 = if 1e-12 > t900 { 1e-12 } else { t900 };
+    let t903 = 1.0 / t902;
+    let t906 = if 1e-24 > t862 { 1e-24 } else { t862 };
+    let t907 = t906.sqrt();
+    let t908: f64 = if 1e-12 < t907 { 1.0 } else { 0.0 };
+    let t909 = if 1e-12 > t907 { 1e-12 } else { t907 };
+    let t910 = 1.0 / t909;
+    let t915 = if t863 != 0.0 {
+        if t901 != 0.0 { t897 * t903 } else { -1.0 }
     } else {
-        let t934 = if t922 != 0.0 { t874 * t924 } else { 1.0 };
-        if t880 != 0.0 { t934 } else { -t934 }
+        let t912 = if t908 != 0.0 { t861 * t910 } else { 0.0 };
+        if t866 != 0.0 { t912 } else { -t912 }
     };
-    w[34] = t937;
-    let t938 = -t937;
-    w[35] = t938;
-    let t942 = if 0.0 <= t898 { if t898 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t943 = x[7] - t887;
-    let t944 = t943 - t888 * t898;
-    let t945 = x[8] - t890;
-    w[36] = t945;
-    let t946 = t945 - t891 * t898;
-    let t947 = t944 * t944 + t946 * t946;
-    let t948: f64 = if t947 <= t294 { 1.0 } else { 0.0 };
-    let t949 = if t942 != 0.0 { t948 } else { 0.0 };
-    w[37] = t949;
-    let t950 = if t899 != 0.0 { t948 } else { 0.0 };
-    let t951 = if t904 != 0.0 { t948 } else { 0.0 };
-    let t953 = if t951 != 0.0 { if t950 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    let t954 = if t950 != 0.0 { 1.0 } else { t953 };
-    let t955 = if t954 != 0.0 { 1.0 } else { t893 };
-    let t956 = if t950 != 0.0 { t887 } else { t886 };
-    let t957 = t956 - x[7];
-    let t958 = p[111] * t957;
-    w[39] = t958;
-    let t959 = if t953 != 0.0 { t886 } else { t887 };
-    let t960 = t959 - x[7];
-    let t961 = p[111] * t960;
-    w[41] = t961;
-    let t962 = t958 - t961;
-    let t963 = x[9] - t961;
-    let t964 = if t950 != 0.0 { t890 } else { t889 };
-    let t965 = t964 - x[8];
-    let t966 = p[111] * t965;
-    w[46] = t966;
-    let t967 = if t953 != 0.0 { t889 } else { t890 };
-    let t968 = t967 - x[8];
-    let t969 = p[111] * t968;
-    w[47] = t969;
-    let t970 = t966 - t969;
-    let t971 = x[10] - t969;
-    w[48] = t971;
-    let t975 = if t955 != 0.0 {
+    w[28] = t915;
+    let t916 = -t915;
+    let t923 = if t863 != 0.0 {
+        if t901 != 0.0 { t864 * t903 } else { 0.0 }
+    } else {
+        let t920 = if t908 != 0.0 { t860 * t910 } else { 1.0 };
+        if t866 != 0.0 { t920 } else { -t920 }
+    };
+    w[29] = t923;
+    let t924 = -t923;
+    w[30] = t924;
+    let t928 = if 0.0 <= t884 { if t884 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t929 = x[7] - t873;
+    let t930 = t929 - t874 * t884;
+    let t931 = x[8] - t876;
+    w[33] = t931;
+    let t932 = t931 - t877 * t884;
+    let t933 = t930 * t930 + t932 * t932;
+    let t934: f64 = if t933 <= t280 { 1.0 } else { 0.0 };
+    let t935 = if t928 != 0.0 { t934 } else { 0.0 };
+    w[34] = t935;
+    let t936 = if t885 != 0.0 { t934 } else { 0.0 };
+    let t937 = if t890 != 0.0 { t934 } else { 0.0 };
+    let t939 = if t937 != 0.0 { if t936 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    let t940 = if t936 != 0.0 { 1.0 } else { t939 };
+    let t941 = if t940 != 0.0 { 1.0 } else { t879 };
+    let t942 = if t936 != 0.0 { t873 } else { t872 };
+    let t943 = t942 - x[7];
+    let t944 = p[111] * t943;
+    w[35] = t944;
+    let t945 = if t939 != 0.0 { t872 } else { t873 };
+    let t946 = t945 - x[7];
+    let t947 = p[111] * t946;
+    w[36] = t947;
+    let t948 = t944 - t947;
+    let t949 = x[9] - t947;
+    let t950 = if t936 != 0.0 { t876 } else { t875 };
+    let t951 = t950 - x[8];
+    let t952 = p[111] * t951;
+    w[37] = t952;
+    let t953 = if t939 != 0.0 { t875 } else { t876 };
+    let t954 = t953 - x[8];
+    let t955 = p[111] * t954;
+    w[39] = t955;
+    let t956 = t952 - t955;
+    let t957 = x[10] - t955;
+    w[41] = t957;
+    let t961 = if t941 != 0.0 {
         0.5
     } else {
-        let t972 = t962 * t962 + t970 * t970;
-        let t973 = if 1e-20 > t972 { 1e-20 } else { t972 };
-        (t962 * t963 + t970 * t971) / t973
+        let t958 = t948 * t948 + t956 * t956;
+        let t959 = if 1e-20 > t958 { 1e-20 } else { t958 };
+        (t948 * t949 + t956 * t957) / t959
     };
-    let t976: f64 = if t975 < 0.0 { 1.0 } else { 0.0 };
-    let t977 = t960 * t960 + t968 * t968;
-    let t978 = if 1e-20 > t977 { 1e-20 } else { t977 };
-    let t979 = 1.0 / t978;
-    let t980 = t977 - t294;
-    let t981 = if 1e-24 > t980 { 1e-24 } else { t980 };
-    let t982 = t981.sqrt();
-    let t983 = t960 * t982 - t1 * t968;
-    let t984 = t979 * t983;
-    let t985 = if t953 != 0.0 { t929 } else { t930 };
-    let t986 = -t985;
-    let t987 = t1 * t960 + t968 * t982;
-    let t988 = t979 * t987;
-    let t989 = if t953 != 0.0 { t937 } else { t938 };
-    let t990 = -t989;
-    let t991 = t984 * t986 - t988 * t990;
-    let t992: f64 = if 0.0 <= t991 { 1.0 } else { 0.0 };
-    let t993 = if t992 != 0.0 { t990 } else { t984 };
-    w[49] = t993;
-    let t994 = if t992 != 0.0 { t986 } else { t988 };
-    w[51] = t994;
-    let t995 = t993 * t963 + t994 * t971;
-    let t996: f64 = if t995 < 0.0 { 1.0 } else { 0.0 };
-    let t997 = if t976 != 0.0 { t996 } else { 0.0 };
-    let t999 = if t950 != 0.0 { t929 } else { t930 };
-    let t1000 = t957 * t957 + t965 * t965;
-    let t1001 = if 1e-20 > t1000 { 1e-20 } else { t1000 };
-    let t1002 = 1.0 / t1001;
-    let t1003 = t1000 - t294;
-    let t1004 = if 1e-24 > t1003 { 1e-24 } else { t1003 };
-    let t1005 = t1004.sqrt();
-    let t1006 = t957 * t1005 + t1 * t965;
-    let t1007 = t1002 * t1006;
-    let t1008 = if t950 != 0.0 { t937 } else { t938 };
-    let t1009 = x[7] - t956;
-    let t1010 = t1 * t1009 + t965 * t1005;
-    let t1011 = t1002 * t1010;
-    let t1012 = t999 * t1007 - t1008 * t1011;
-    let t1013: f64 = if t1012 <= 0.0 { 1.0 } else { 0.0 };
-    let t1014 = if t1013 != 0.0 { t1008 } else { t1007 };
-    w[52] = t1014;
-    let t1015 = x[9] - t958;
-    let t1016 = if t1013 != 0.0 { t999 } else { t1011 };
-    w[55] = t1016;
-    let t1017 = x[10] - t966;
-    w[56] = t1017;
-    let t1018 = t1014 * t1015 + t1016 * t1017;
-    let t1019: f64 = if t1018 < 0.0 { 1.0 } else { 0.0 };
-    let t1021 = if t997 != 0.0 {
+    let t962: f64 = if t961 < 0.0 { 1.0 } else { 0.0 };
+    let t963 = t946 * t946 + t954 * t954;
+    let t964 = if 1e-20 > t963 { 1e-20 } else { t963 };
+    let t965 = 1.0 / t964;
+    let t966 = t963 - t280;
+    let t967 = if 1e-24 > t966 { 1e-24 } else { t966 };
+    let t968 = t967.sqrt();
+    let t969 = t946 * t968 - t1 * t954;
+    let t970 = t965 * t969;
+    let t971 = if t939 != 0.0 { t915 } else { t916 };
+    let t972 = -t971;
+    let t973 = t1 * t946 + t954 * t968;
+    let t974 = t965 * t973;
+    let t975 = if t939 != 0.0 { t923 } else { t924 };
+    let t976 = -t975;
+    let t977 = t970 * t972 - t974 * t976;
+    let t978: f64 = if 0.0 <= t977 { 1.0 } else { 0.0 };
+    let t979 = if t978 != 0.0 { t976 } else { t970 };
+    w[46] = t979;
+    let t980 = if t978 != 0.0 { t972 } else { t974 };
+    w[47] = t980;
+    let t981 = t979 * t949 + t980 * t957;
+    let t982: f64 = if t981 < 0.0 { 1.0 } else { 0.0 };
+    let t983 = if t962 != 0.0 { t982 } else { 0.0 };
+    let t985 = if t936 != 0.0 { t915 } else { t916 };
+    let t986 = t943 * t943 + t951 * t951;
+    let t987 = if 1e-20 > t986 { 1e-20 } else { t986 };
+    let t988 = 1.0 / t987;
+    let t989 = t986 - t280;
+    let t990 = if 1e-24 > t989 { 1e-24 } else { t989 };
+    let t991 = t990.sqrt();
+    let t992 = t943 * t991 + t1 * t951;
+    let t993 = t988 * t992;
+    let t994 = if t936 != 0.0 { t923 } else { t924 };
+    let t995 = x[7] - t942;
+    let t996 = t1 * t995 + t951 * t991;
+    let t997 = t988 * t996;
+    let t998 = t985 * t993 - t994 * t997;
+    let t999: f64 = if t998 <= 0.0 { 1.0 } else { 0.0 };
+    let t1000 = if t999 != 0.0 { t994 } else { t993 };
+    w[48] = t1000;
+    let t1001 = x[9] - t944;
+    let t1002 = if t999 != 0.0 { t985 } else { t997 };
+    w[49] = t1002;
+    let t1003 = x[10] - t952;
+    w[51] = t1003;
+    let t1004 = t1000 * t1001 + t1002 * t1003;
+    let t1005: f64 = if t1004 < 0.0 { 1.0 } else { 0.0 };
+    let t1007 = if t983 != 0.0 {
         1.0
     } else {
-        let t998 = if t955 != 0.0 { t996 } else { 0.0 };
-        if t998 != 0.0 { t1019 } else { 0.0 }
+        let t984 = if t941 != 0.0 { t982 } else { 0.0 };
+        if t984 != 0.0 { t1005 } else { 0.0 }
     };
-    w[57] = t1021;
-    let t1022: f64 = if 1.0 < t975 { 1.0 } else { 0.0 };
-    let t1023 = if t1022 != 0.0 { t1019 } else { 0.0 };
-    w[59] = t1023;
-    let t1025 = if t976 != 0.0 { 1.0 } else { t1022 };
-    let t1026 = if t1025 != 0.0 { 1.0 } else { t955 };
-    let t1030 = if t1026 != 0.0 {
+    w[52] = t1007;
+    let t1008: f64 = if 1.0 < t961 { 1.0 } else { 0.0 };
+    let t1009 = if t1008 != 0.0 { t1005 } else { 0.0 };
+    w[55] = t1009;
+    let t1011 = if t962 != 0.0 { 1.0 } else { t1008 };
+    let t1012 = if t1011 != 0.0 { 1.0 } else { t941 };
+    let t1016 = if t1012 != 0.0 {
         1e300
     } else {
-        let t1027 = x[9] - (t961 + t962 * t975);
-        let t1028 = x[10] - (t969 + t970 * t975);
-        t1027 * t1027 + t1028 * t1028
+        let t1013 = x[9] - (t947 + t948 * t961);
+        let t1014 = x[10] - (t955 + t956 * t961);
+        t1013 * t1013 + t1014 * t1014
     };
-    let t1034 = if t996 != 0.0 {
+    let t1020 = if t982 != 0.0 {
         1e300
     } else {
-        let t1031 = x[9] - (t961 + t993 * t995);
-        let t1032 = x[10] - (t969 + t994 * t995);
-        t1031 * t1031 + t1032 * t1032
+        let t1017 = x[9] - (t947 + t979 * t981);
+        let t1018 = x[10] - (t955 + t980 * t981);
+        t1017 * t1017 + t1018 * t1018
     };
-    let t1038 = if t1019 != 0.0 {
+    let t1024 = if t1005 != 0.0 {
         1e300
     } else {
-        let t1035 = x[9] - (t958 + t1014 * t1018);
-        let t1036 = x[10] - (t966 + t1016 * t1018);
-        t1035 * t1035 + t1036 * t1036
+        let t1021 = x[9] - (t944 + t1000 * t1004);
+        let t1022 = x[10] - (t952 + t1002 * t1004);
+        t1021 * t1021 + t1022 * t1022
     };
-    let t1040 = if t1030 <= t1034 {
-        if t1030 <= t1038 { 1.0 } else { 0.0 }
+    let t1026 = if t1016 <= t1020 {
+        if t1016 <= t1024 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    w[60] = t1040;
-    let t1042: f64 = if t1034 <= t1038 { 1.0 } else { 0.0 };
-    w[65] = t1042;
-    let t1050 = if t885 != 0.0 {
-        if t903 != 0.0 {
+    w[56] = t1026;
+    let t1028: f64 = if t1020 <= t1024 { 1.0 } else { 0.0 };
+    w[57] = t1028;
+    let t1036 = if t871 != 0.0 {
+        if t889 != 0.0 {
             1.0
         } else {
-            if t910 != 0.0 {
-                let t939 = t930 * t905 - t938 * t907;
-                if 0.0 <= t939 { 1.0 } else { 0.0 }
+            if t896 != 0.0 {
+                let t925 = t916 * t891 - t924 * t893;
+                if 0.0 <= t925 { 1.0 } else { 0.0 }
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     1.0
                 } else {
-                    let t1024 = if t1021 != 0.0 { 1.0 } else { t1023 };
-                    let t1041 = if t1024 != 0.0 { 1.0 } else { t1040 };
-                    if t1041 != 0.0 {
+                    let t1010 = if t1007 != 0.0 { 1.0 } else { t1009 };
+                    let t1027 = if t1010 != 0.0 { 1.0 } else { t1026 };
+                    if t1027 != 0.0 {
                         1.0
                     } else {
-                        if t1042 != 0.0 {
-                            if t992 != 0.0 { 0.0 } else { 1.0 }
+                        if t1028 != 0.0 {
+                            if t978 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t1013 != 0.0 { 0.0 } else { 1.0 }
+                            if t999 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -5279,1475 +5264,1534 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[30]);
-    w[68] = t1051;
-    let t1052 = t900 + t945 * t945;
-    let t1053 = if 1e-24 > t1052 { 1e-24 } else { t1052 };
-    let t1054 = t1053.sqrt();
-    let t1055: f64 = if 1e-12 < t1054 { 1.0 } else { 0.0 };
-    w[69] = t1055;
-    let t1056: f64 = if t1054 < 1e-12 { 1.0 } else { 0.0 };
-    let t1057: f64 = if t1052 < 1e-24 { 1.0 } else { 0.0 };
-    let t1060 = 0.5 / t1054;
-    let t1062 = if t1056 != 0.0 {
+    let t1037 = t1036 * (p[15] * p[30]);
+    w[59] = t1037;
+    let t1038 = t886 + t931 * t931;
+    let t1039 = if 1e-24 > t1038 { 1e-24 } else { t1038 };
+    let t1040 = t1039.sqrt();
+    let t1041: f64 = if 1e-12 < t1040 { 1.0 } else { 0.0 };
+    w[60] = t1041;
+    let t1042: f64 = if t1040 < 1e-12 { 1.0 } else { 0.0 };
+    let t1043: f64 = if t1038 < 1e-24 { 1.0 } else { 0.0 };
+    let t1046 = 0.5 / t1040;
+    let t1048 = if t1042 != 0.0 {
         0.0
     } else {
-        let t1059 = if t1057 != 0.0 { 0.0 } else { t943 + t943 };
-        t1059 * t1060
+        let t1045 = if t1043 != 0.0 { 0.0 } else { t929 + t929 };
+        t1045 * t1046
     };
-    let t1063 = if 1e-12 > t1054 { 1e-12 } else { t1054 };
-    let t1064 = 1.0 / t1063;
-    w[72] = t1064;
-    let t1065 = -(t1064 / t1063);
-    let t1066 = t1062 * t1065;
-    let t1068: f64 = if t914 < 1e-12 { 1.0 } else { 0.0 };
-    let t1069: f64 = if t912 < 1e-24 { 1.0 } else { 0.0 };
-    let t1072 = 0.5 / t914;
-    let t1074 = if t1068 != 0.0 {
+    let t1049 = if 1e-12 > t1040 { 1e-12 } else { t1040 };
+    let t1050 = 1.0 / t1049;
+    w[65] = t1050;
+    let t1051 = -(t1050 / t1049);
+    let t1052 = t1048 * t1051;
+    let t1054: f64 = if t900 < 1e-12 { 1.0 } else { 0.0 };
+    let t1055: f64 = if t898 < 1e-24 { 1.0 } else { 0.0 };
+    let t1058 = 0.5 / t900;
+    let t1060 = if t1054 != 0.0 {
         0.0
     } else {
-        let t1071 = if t1069 != 0.0 { 0.0 } else { t911 + t911 };
-        t1071 * t1072
+        let t1057 = if t1055 != 0.0 { 0.0 } else { t897 + t897 };
+        t1057 * t1058
     };
-    let t1075 = -(t917 / t916);
-    let t1076 = t1074 * t1075;
-    let t1079 = if t877 != 0.0 {
-        if t915 != 0.0 { t917 + t911 * t1076 } else { 0.0 }
+    let t1061 = -(t903 / t902);
+    let t1062 = t1060 * t1061;
+    let t1065 = if t863 != 0.0 {
+        if t901 != 0.0 { t903 + t897 * t1062 } else { 0.0 }
     } else {
         0.0
     };
-    w[73] = t1079;
-    let t1080 = -t1079;
-    let t1082 = x[8] - t889;
-    w[82] = t1082;
-    let t1083 = t906 + t1082 * t1082;
-    let t1084 = if 1e-24 > t1083 { 1e-24 } else { t1083 };
-    let t1085 = t1084.sqrt();
-    let t1086: f64 = if 1e-12 < t1085 { 1.0 } else { 0.0 };
-    w[85] = t1086;
-    let t1087: f64 = if t1085 < 1e-12 { 1.0 } else { 0.0 };
-    let t1088: f64 = if t1083 < 1e-24 { 1.0 } else { 0.0 };
-    let t1092 = 0.5 / t1085;
-    let t1094 = if t1087 != 0.0 {
+    w[68] = t1065;
+    let t1066 = -t1065;
+    let t1068 = x[8] - t875;
+    w[69] = t1068;
+    let t1069 = t892 + t1068 * t1068;
+    let t1070 = if 1e-24 > t1069 { 1e-24 } else { t1069 };
+    let t1071 = t1070.sqrt();
+    let t1072: f64 = if 1e-12 < t1071 { 1.0 } else { 0.0 };
+    w[72] = t1072;
+    let t1073: f64 = if t1071 < 1e-12 { 1.0 } else { 0.0 };
+    let t1074: f64 = if t1069 < 1e-24 { 1.0 } else { 0.0 };
+    let t1078 = 0.5 / t1071;
+    let t1080 = if t1073 != 0.0 {
         0.0
     } else {
-        let t1091 = if t1088 != 0.0 {
+        let t1077 = if t1074 != 0.0 {
             0.0
         } else {
-            let t1089 = x[7] - t886;
-            t1089 + t1089
+            let t1075 = x[7] - t872;
+            t1075 + t1075
         };
-        t1091 * t1092
+        t1077 * t1078
     };
-    let t1095 = if 1e-12 > t1085 { 1e-12 } else { t1085 };
-    let t1096 = 1.0 / t1095;
-    w[91] = t1096;
-    let t1097 = -(t1096 / t1095);
-    let t1098 = t1094 * t1097;
-    let t1101 = t963 * t963 + t971 * t971;
-    let t1102 = if 1e-24 > t1101 { 1e-24 } else { t1101 };
-    let t1103 = t1102.sqrt();
-    let t1104: f64 = if 1e-12 < t1103 { 1.0 } else { 0.0 };
-    w[94] = t1104;
-    let t1105 = if 1e-12 > t1103 { 1e-12 } else { t1103 };
-    let t1106 = 1.0 / t1105;
-    w[98] = t1106;
-    let t1107 = p[111] * t1106;
-    let t1108: f64 = if t1103 < 1e-12 { 1.0 } else { 0.0 };
-    let t1109: f64 = if t1101 < 1e-24 { 1.0 } else { 0.0 };
-    let t1113 = 0.5 / t1103;
-    let t1115 = if t1108 != 0.0 {
+    let t1081 = if 1e-12 > t1071 { 1e-12 } else { t1071 };
+    let t1082 = 1.0 / t1081;
+    w[73] = t1082;
+    let t1083 = -(t1082 / t1081);
+    let t1084 = t1080 * t1083;
+    let t1087 = t949 * t949 + t957 * t957;
+    let t1088 = if 1e-24 > t1087 { 1e-24 } else { t1087 };
+    let t1089 = t1088.sqrt();
+    let t1090: f64 = if 1e-12 < t1089 { 1.0 } else { 0.0 };
+    w[82] = t1090;
+    let t1091 = if 1e-12 > t1089 { 1e-12 } else { t1089 };
+    let t1092 = 1.0 / t1091;
+    w[85] = t1092;
+    let t1093 = p[111] * t1092;
+    let t1094: f64 = if t1089 < 1e-12 { 1.0 } else { 0.0 };
+    let t1095: f64 = if t1087 < 1e-24 { 1.0 } else { 0.0 };
+    let t1099 = 0.5 / t1089;
+    let t1101 = if t1094 != 0.0 {
         0.0
     } else {
-        let t1112 = if t1109 != 0.0 {
+        let t1098 = if t1095 != 0.0 {
             0.0
         } else {
-            let t1110 = p[111] * t963;
-            t1110 + t1110
+            let t1096 = p[111] * t949;
+            t1096 + t1096
         };
-        t1112 * t1113
+        t1098 * t1099
     };
-    let t1116 = -(t1106 / t1105);
-    let t1117 = t1115 * t1116;
-    let t1119 = if t1104 != 0.0 { t1107 + t963 * t1117 } else { t1080 };
-    w[99] = t1119;
-    let t1121 = t1015 * t1015 + t1017 * t1017;
-    let t1122 = if 1e-24 > t1121 { 1e-24 } else { t1121 };
-    let t1123 = t1122.sqrt();
-    let t1124: f64 = if 1e-12 < t1123 { 1.0 } else { 0.0 };
-    w[100] = t1124;
-    let t1125 = if 1e-12 > t1123 { 1e-12 } else { t1123 };
-    let t1126 = 1.0 / t1125;
-    w[101] = t1126;
-    let t1127 = p[111] * t1126;
-    let t1128: f64 = if t1123 < 1e-12 { 1.0 } else { 0.0 };
-    let t1129: f64 = if t1121 < 1e-24 { 1.0 } else { 0.0 };
-    let t1133 = 0.5 / t1123;
-    let t1135 = if t1128 != 0.0 {
+    let t1102 = -(t1092 / t1091);
+    let t1103 = t1101 * t1102;
+    let t1105 = if t1090 != 0.0 { t1093 + t949 * t1103 } else { t1066 };
+    w[91] = t1105;
+    let t1107 = t1001 * t1001 + t1003 * t1003;
+    let t1108 = if 1e-24 > t1107 { 1e-24 } else { t1107 };
+    let t1109 = t1108.sqrt();
+    let t1110: f64 = if 1e-12 < t1109 { 1.0 } else { 0.0 };
+    w[94] = t1110;
+    let t1111 = if 1e-12 > t1109 { 1e-12 } else { t1109 };
+    let t1112 = 1.0 / t1111;
+    w[98] = t1112;
+    let t1113 = p[111] * t1112;
+    let t1114: f64 = if t1109 < 1e-12 { 1.0 } else { 0.0 };
+    let t1115: f64 = if t1107 < 1e-24 { 1.0 } else { 0.0 };
+    let t1119 = 0.5 / t1109;
+    let t1121 = if t1114 != 0.0 {
         0.0
     } else {
-        let t1132 = if t1129 != 0.0 {
+        let t1118 = if t1115 != 0.0 {
             0.0
         } else {
-            let t1130 = p[111] * t1015;
-            t1130 + t1130
+            let t1116 = p[111] * t1001;
+            t1116 + t1116
         };
-        t1132 * t1133
+        t1118 * t1119
     };
-    let t1136 = -(t1126 / t1125);
-    let t1137 = t1135 * t1136;
-    let t1139 = if t1124 != 0.0 { t1127 + t1015 * t1137 } else { t1080 };
-    w[102] = t1139;
-    let t1143: f64 = if t977 < 1e-20 { 1.0 } else { 0.0 };
-    let t1144 = x[7] - t959;
-    let t1145 = t1144 + t1144;
-    let t1146 = if t1143 != 0.0 { 0.0 } else { t1145 };
-    let t1147 = -(t979 / t978);
-    let t1148 = t1146 * t1147;
-    let t1149: f64 = if t980 < 1e-24 { 1.0 } else { 0.0 };
-    let t1150 = if t1149 != 0.0 { 0.0 } else { t1145 };
-    let t1151 = 0.5 / t982;
-    let t1152 = t1150 * t1151;
-    let t1154 = if t992 != 0.0 {
-        let t1141 = if t953 != 0.0 { t1079 } else { t1080 };
-        -t1141
+    let t1122 = -(t1112 / t1111);
+    let t1123 = t1121 * t1122;
+    let t1125 = if t1110 != 0.0 { t1113 + t1001 * t1123 } else { t1066 };
+    w[99] = t1125;
+    let t1129: f64 = if t963 < 1e-20 { 1.0 } else { 0.0 };
+    let t1130 = x[7] - t945;
+    let t1131 = t1130 + t1130;
+    let t1132 = if t1129 != 0.0 { 0.0 } else { t1131 };
+    let t1133 = -(t965 / t964);
+    let t1134 = t1132 * t1133;
+    let t1135: f64 = if t966 < 1e-24 { 1.0 } else { 0.0 };
+    let t1136 = if t1135 != 0.0 { 0.0 } else { t1131 };
+    let t1137 = 0.5 / t968;
+    let t1138 = t1136 * t1137;
+    let t1140 = if t978 != 0.0 {
+        let t1127 = if t939 != 0.0 { t1065 } else { t1066 };
+        -t1127
     } else {
-        t987 * t1148 + t979 * (t968 * t1152 - t1)
+        t973 * t1134 + t965 * (t954 * t1138 - t1)
     };
-    w[103] = t1154;
-    let t1156: f64 = if t1000 < 1e-20 { 1.0 } else { 0.0 };
-    let t1157 = t1009 + t1009;
-    let t1158 = if t1156 != 0.0 { 0.0 } else { t1157 };
-    let t1159 = -(t1002 / t1001);
-    let t1160 = t1158 * t1159;
-    let t1161: f64 = if t1003 < 1e-24 { 1.0 } else { 0.0 };
-    let t1162 = if t1161 != 0.0 { 0.0 } else { t1157 };
-    let t1163 = 0.5 / t1005;
-    let t1164 = t1162 * t1163;
-    let t1166 = if t1013 != 0.0 {
-        if t950 != 0.0 { t1079 } else { t1080 }
+    w[100] = t1140;
+    let t1142: f64 = if t986 < 1e-20 { 1.0 } else { 0.0 };
+    let t1143 = t995 + t995;
+    let t1144 = if t1142 != 0.0 { 0.0 } else { t1143 };
+    let t1145 = -(t988 / t987);
+    let t1146 = t1144 * t1145;
+    let t1147: f64 = if t989 < 1e-24 { 1.0 } else { 0.0 };
+    let t1148 = if t1147 != 0.0 { 0.0 } else { t1143 };
+    let t1149 = 0.5 / t991;
+    let t1150 = t1148 * t1149;
+    let t1152 = if t999 != 0.0 {
+        if t936 != 0.0 { t1065 } else { t1066 }
     } else {
-        t1010 * t1160 + t1002 * (t1 + t965 * t1164)
+        t996 * t1146 + t988 * (t1 + t951 * t1150)
     };
-    w[104] = t1166;
-    let t1174 = if t903 != 0.0 {
-        if t1055 != 0.0 { t894 * t1066 - t1064 } else { t1080 }
+    w[101] = t1152;
+    let t1160 = if t889 != 0.0 {
+        if t1041 != 0.0 { t880 * t1052 - t1050 } else { t1066 }
     } else {
-        if t910 != 0.0 {
-            if t1086 != 0.0 { t905 * t1098 - t1096 } else { t1080 }
+        if t896 != 0.0 {
+            if t1072 != 0.0 { t891 * t1084 - t1082 } else { t1066 }
         } else {
-            if t949 != 0.0 {
-                t1080
+            if t935 != 0.0 {
+                t1066
             } else {
-                if t1021 != 0.0 {
-                    -t1119
+                if t1007 != 0.0 {
+                    -t1105
                 } else {
-                    if t1023 != 0.0 {
-                        -t1139
+                    if t1009 != 0.0 {
+                        -t1125
                     } else {
-                        if t1040 != 0.0 {
-                            t1080
+                        if t1026 != 0.0 {
+                            t1066
                         } else {
-                            if t1042 != 0.0 { t1154 } else { -t1166 }
+                            if t1028 != 0.0 { t1140 } else { -t1152 }
                         }
                     }
                 }
             }
         }
     };
-    let t1175 = -t1174;
-    w[105] = t1175;
-    let t1176 = if t1051 != 0.0 { t1175 } else { 0.0 };
+    let t1161 = -t1160;
+    w[102] = t1161;
+    let t1162 = if t1037 != 0.0 { t1161 } else { 0.0 };
+    w[103] = t1162;
+    out[10] = t556 - x[18] * t859 - x[19] * t1162;
+    let t1163 = x[8] - p[13];
+    let t1164 = (t1163 + t1163) * t207;
+    let t1166 = if t205 != 0.0 { 4.0 * t1164 } else { 0.0 };
+    let t1167 = t1166 * t211 + t1164 * t212;
+    let t1170 = if t32 != 0.0 {
+        0.0
+    } else {
+        let t1168 = p[110] * t17;
+        t1168 + t1168
+    };
+    let t1171 = t1170 * t36;
+    w[104] = t1171;
+    let t1172 = if t31 != 0.0 { 0.0 } else { t1171 };
+    let t1173 = t1172 * t39;
+    let t1174 = t13 * t1173;
+    w[105] = t1174;
+    let t1176 = t89 + t89;
     w[106] = t1176;
-    out[10] = t570 - x[18] * t873 - x[19] * t1176;
-    let t1177 = x[8] - p[13];
-    let t1178 = (t1177 + t1177) * t213;
-    let t1179 = 4.0 * t1178;
-    let t1180 = t202 * t1179;
-    let t1181 = t205 * (t1180 + t1180);
-    let t1182 = t206 * (t1181 + t1181);
-    let t1183 = t198 * t1179 * t216 + (t1182 + t1182) * t220 * t221 * t222 * t223;
-    let t1184 = t1183 * t225 + t1178 * t226;
-    let t1187 = if t32 != 0.0 {
+    let t1177 = if t51 != 0.0 { 0.0 } else { t1176 };
+    let t1178 = t1177 * t56;
+    let t1179 = if t58 != 0.0 { 0.0 } else { t1176 };
+    let t1180 = t1179 * t60;
+    let t1181 = t5 * t1180;
+    let t1184 = if t45 != 0.0 {
+        t50 * t1178 + t55 * (t1181 - t48)
+    } else {
+        t65 * t1178 + t55 * (t48 - t1181)
+    };
+    w[108] = t1184;
+    let t1188 = if t79 != 0.0 {
         0.0
     } else {
-        let t1185 = p[110] * t17;
-        t1185 + t1185
+        let t1186 = 4.0 * t70;
+        t1186 + t1186
     };
-    let t1188 = t1187 * t36;
-    w[107] = t1188;
-    let t1189 = if t31 != 0.0 { 0.0 } else { t1188 };
-    let t1190 = t1189 * t39;
-    let t1191 = t13 * t1190;
-    w[108] = t1191;
-    let t1193 = t89 + t89;
-    w[109] = t1193;
-    let t1194 = if t51 != 0.0 { 0.0 } else { t1193 };
-    let t1195 = t1194 * t56;
-    let t1196 = if t58 != 0.0 { 0.0 } else { t1193 };
-    let t1197 = t1196 * t60;
-    let t1198 = t5 * t1197;
-    let t1201 = if t45 != 0.0 {
-        t50 * t1195 + t55 * (t1198 - t48)
-    } else {
-        t65 * t1195 + t55 * (t48 - t1198)
-    };
-    w[110] = t1201;
-    let t1205 = if t79 != 0.0 {
+    let t1189 = t1188 * t83;
+    w[111] = t1189;
+    let t1190 = if t78 != 0.0 { 0.0 } else { t1189 };
+    let t1191 = t1190 * t86;
+    let t1195 = if t94 != 0.0 {
         0.0
     } else {
-        let t1203 = 4.0 * t70;
-        t1203 + t1203
+        let t1193 = if t95 != 0.0 { 0.0 } else { t1176 };
+        t1193 * t97
     };
-    let t1206 = t1205 * t83;
-    w[111] = t1206;
-    let t1207 = if t78 != 0.0 { 0.0 } else { t1206 };
-    let t1208 = t1207 * t86;
-    let t1212 = if t94 != 0.0 {
+    let t1196 = t1195 * t102;
+    let t1199 = if t74 != 0.0 {
+        t69 * t1191
+    } else {
+        if t93 != 0.0 { t64 * t1196 } else { 0.0 }
+    };
+    w[112] = t1199;
+    let t1201 = if t8 != 0.0 { if t24 != 0.0 { -t1174 } else { t1184 } } else { -t1199 };
+    let t1202 = -t1201;
+    w[114] = t1202;
+    let t1203 = if p[15] != 0.0 { t1202 } else { 0.0 };
+    w[116] = t1203;
+    let t1207 = if t435 != 0.0 {
         0.0
     } else {
-        let t1210 = if t95 != 0.0 { 0.0 } else { t1193 };
-        t1210 * t97
+        let t1205 = if t436 != 0.0 { 0.0 } else { t324 + t324 };
+        t1205 * t439
     };
-    let t1213 = t1212 * t102;
-    let t1216 = if t74 != 0.0 {
-        t69 * t1208
+    let t1208 = t1207 * t444;
+    let t1214 = if t447 != 0.0 {
+        0.0
     } else {
-        if t93 != 0.0 { t64 * t1213 } else { 0.0 }
+        let t1212 = if t448 != 0.0 {
+            0.0
+        } else {
+            let t1210 = x[8] - p[17];
+            t1210 + t1210
+        };
+        t1212 * t451
     };
-    w[112] = t1216;
-    let t1218 = if t8 != 0.0 { if t24 != 0.0 { -t1191 } else { t1201 } } else { -t1216 };
+    let t1215 = t1214 * t454;
+    let t1218 = if t255 != 0.0 {
+        if t294 != 0.0 { t290 * t1215 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[117] = t1218;
     let t1219 = -t1218;
-    w[113] = t1219;
-    let t1220 = if p[15] != 0.0 { t1219 } else { 0.0 };
-    w[114] = t1220;
-    let t1224 = if t449 != 0.0 {
+    let t1224 = if t466 != 0.0 {
         0.0
     } else {
-        let t1222 = if t450 != 0.0 { 0.0 } else { t338 + t338 };
-        t1222 * t453
+        let t1222 = if t467 != 0.0 { 0.0 } else { t461 + t461 };
+        t1222 * t471
     };
-    let t1225 = t1224 * t458;
-    let t1231 = if t461 != 0.0 {
+    let t1225 = t1224 * t476;
+    let t1232 = if t487 != 0.0 {
         0.0
     } else {
-        let t1229 = if t462 != 0.0 {
+        let t1230 = if t488 != 0.0 {
             0.0
         } else {
-            let t1227 = x[8] - p[17];
-            t1227 + t1227
+            let t1228 = p[111] * t350;
+            t1228 + t1228
         };
-        t1229 * t465
+        t1230 * t492
     };
-    let t1232 = t1231 * t468;
-    let t1235 = if t269 != 0.0 {
-        if t308 != 0.0 { t304 * t1232 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[116] = t1235;
-    let t1236 = -t1235;
-    let t1241 = if t480 != 0.0 {
+    let t1233 = t1232 * t495;
+    let t1235 = if t483 != 0.0 { t342 * t1233 } else { t1219 };
+    w[121] = t1235;
+    let t1241 = if t507 != 0.0 {
         0.0
     } else {
-        let t1239 = if t481 != 0.0 { 0.0 } else { t475 + t475 };
-        t1239 * t485
-    };
-    let t1242 = t1241 * t490;
-    let t1249 = if t501 != 0.0 {
-        0.0
-    } else {
-        let t1247 = if t502 != 0.0 {
+        let t1239 = if t508 != 0.0 {
             0.0
         } else {
-            let t1245 = p[111] * t364;
-            t1245 + t1245
+            let t1237 = p[111] * t396;
+            t1237 + t1237
         };
-        t1247 * t506
+        t1239 * t512
     };
-    let t1250 = t1249 * t509;
-    let t1252 = if t497 != 0.0 { t356 * t1250 } else { t1236 };
-    w[119] = t1252;
-    let t1258 = if t521 != 0.0 {
-        0.0
+    let t1242 = t1241 * t515;
+    let t1244 = if t503 != 0.0 { t394 * t1242 } else { t1219 };
+    w[122] = t1244;
+    let t1248 = x[8] - t346;
+    let t1249 = t1248 + t1248;
+    let t1250 = if t522 != 0.0 { 0.0 } else { t1249 };
+    let t1251 = t1250 * t526;
+    let t1252 = if t528 != 0.0 { 0.0 } else { t1249 };
+    let t1253 = t1252 * t530;
+    let t1255 = if t371 != 0.0 {
+        let t1246 = if t332 != 0.0 { t1218 } else { t1219 };
+        -t1246
     } else {
-        let t1256 = if t522 != 0.0 {
-            0.0
+        t366 * t1251 + t358 * (t347 * t1253 - t361)
+    };
+    w[123] = t1255;
+    let t1257 = x[8] - t343;
+    let t1258 = t1257 + t1257;
+    let t1259 = if t535 != 0.0 { 0.0 } else { t1258 };
+    let t1260 = t1259 * t538;
+    let t1261 = if t540 != 0.0 { 0.0 } else { t1258 };
+    let t1262 = t1261 * t542;
+    let t1264 = if t392 != 0.0 {
+        if t329 != 0.0 { t1218 } else { t1219 }
+    } else {
+        t389 * t1260 + t381 * (t344 * t1262 - t384)
+    };
+    w[124] = t1264;
+    let t1272 = if t282 != 0.0 {
+        if t434 != 0.0 { t272 * t1208 } else { t1219 }
+    } else {
+        if t289 != 0.0 {
+            if t465 != 0.0 { t284 * t1225 } else { t1219 }
         } else {
-            let t1254 = p[111] * t410;
-            t1254 + t1254
-        };
-        t1256 * t526
-    };
-    let t1259 = t1258 * t529;
-    let t1261 = if t517 != 0.0 { t408 * t1259 } else { t1236 };
-    w[120] = t1261;
-    let t1265 = x[8] - t360;
-    let t1266 = t1265 + t1265;
-    let t1267 = if t536 != 0.0 { 0.0 } else { t1266 };
-    let t1268 = t1267 * t540;
-    let t1269 = if t542 != 0.0 { 0.0 } else { t1266 };
-    let t1270 = t1269 * t544;
-    let t1272 = if t385 != 0.0 {
-        let t1263 = if t346 != 0.0 { t1235 } else { t1236 };
-        -t1263
-    } else {
-        t380 * t1268 + t372 * (t361 * t1270 - t375)
-    };
-    w[122] = t1272;
-    let t1274 = x[8] - t357;
-    let t1275 = t1274 + t1274;
-    let t1276 = if t549 != 0.0 { 0.0 } else { t1275 };
-    let t1277 = t1276 * t552;
-    let t1278 = if t554 != 0.0 { 0.0 } else { t1275 };
-    let t1279 = t1278 * t556;
-    let t1281 = if t406 != 0.0 {
-        if t343 != 0.0 { t1235 } else { t1236 }
-    } else {
-        t403 * t1277 + t395 * (t358 * t1279 - t398)
-    };
-    w[124] = t1281;
-    let t1289 = if t296 != 0.0 {
-        if t448 != 0.0 { t286 * t1225 } else { t1236 }
-    } else {
-        if t303 != 0.0 {
-            if t479 != 0.0 { t298 * t1242 } else { t1236 }
-        } else {
-            if t342 != 0.0 {
-                t1236
+            if t328 != 0.0 {
+                t1219
             } else {
-                if t414 != 0.0 {
-                    -t1252
+                if t400 != 0.0 {
+                    -t1235
                 } else {
-                    if t416 != 0.0 {
-                        -t1261
+                    if t402 != 0.0 {
+                        -t1244
                     } else {
-                        if t433 != 0.0 {
-                            t1236
+                        if t419 != 0.0 {
+                            t1219
                         } else {
-                            if t435 != 0.0 { t1272 } else { -t1281 }
+                            if t421 != 0.0 { t1255 } else { -t1264 }
                         }
                     }
                 }
             }
         }
     };
-    let t1290 = -t1289;
-    w[125] = t1290;
-    let t1291 = if t444 != 0.0 { t1290 } else { 0.0 };
-    w[129] = t1291;
-    let t1292 = 2.0 * -(t199 * t1184) - x[16] * t1220 - x[17] * t1291;
-    let t1296 = if t753 != 0.0 {
+    let t1273 = -t1272;
+    w[126] = t1273;
+    let t1274 = if t430 != 0.0 { t1273 } else { 0.0 };
+    w[128] = t1274;
+    let t1275 = 2.0 * -(t199 * t1167) - x[16] * t1203 - x[17] * t1274;
+    let t1279 = if t739 != 0.0 {
         0.0
     } else {
-        let t1294 = if t754 != 0.0 { 0.0 } else { t642 + t642 };
-        t1294 * t757
+        let t1277 = if t740 != 0.0 { 0.0 } else { t628 + t628 };
+        t1277 * t743
     };
-    let t1297 = t1296 * t762;
-    let t1303 = if t765 != 0.0 {
+    let t1280 = t1279 * t748;
+    let t1286 = if t751 != 0.0 {
         0.0
     } else {
-        let t1301 = if t766 != 0.0 {
+        let t1284 = if t752 != 0.0 {
             0.0
         } else {
-            let t1299 = x[8] - p[22];
-            t1299 + t1299
+            let t1282 = x[8] - p[22];
+            t1282 + t1282
         };
-        t1301 * t769
+        t1284 * t755
     };
-    let t1304 = t1303 * t772;
-    let t1307 = if t574 != 0.0 {
-        if t612 != 0.0 { t608 * t1304 } else { 0.0 }
+    let t1287 = t1286 * t758;
+    let t1290 = if t560 != 0.0 {
+        if t598 != 0.0 { t594 * t1287 } else { 0.0 }
     } else {
         0.0
     };
+    w[129] = t1290;
+    let t1291 = -t1290;
+    let t1296 = if t770 != 0.0 {
+        0.0
+    } else {
+        let t1294 = if t771 != 0.0 { 0.0 } else { t765 + t765 };
+        t1294 * t775
+    };
+    let t1297 = t1296 * t780;
+    let t1304 = if t791 != 0.0 {
+        0.0
+    } else {
+        let t1302 = if t792 != 0.0 {
+            0.0
+        } else {
+            let t1300 = p[111] * t654;
+            t1300 + t1300
+        };
+        t1302 * t796
+    };
+    let t1305 = t1304 * t799;
+    let t1307 = if t787 != 0.0 { t646 * t1305 } else { t1291 };
     w[130] = t1307;
-    let t1308 = -t1307;
-    let t1313 = if t784 != 0.0 {
+    let t1313 = if t811 != 0.0 {
         0.0
     } else {
-        let t1311 = if t785 != 0.0 { 0.0 } else { t779 + t779 };
-        t1311 * t789
-    };
-    let t1314 = t1313 * t794;
-    let t1321 = if t805 != 0.0 {
-        0.0
-    } else {
-        let t1319 = if t806 != 0.0 {
+        let t1311 = if t812 != 0.0 {
             0.0
         } else {
-            let t1317 = p[111] * t668;
-            t1317 + t1317
+            let t1309 = p[111] * t700;
+            t1309 + t1309
         };
-        t1319 * t810
+        t1311 * t816
     };
-    let t1322 = t1321 * t813;
-    let t1324 = if t801 != 0.0 { t660 * t1322 } else { t1308 };
-    w[131] = t1324;
-    let t1330 = if t825 != 0.0 {
-        0.0
+    let t1314 = t1313 * t819;
+    let t1316 = if t807 != 0.0 { t698 * t1314 } else { t1291 };
+    w[132] = t1316;
+    let t1320 = x[8] - t650;
+    let t1321 = t1320 + t1320;
+    let t1322 = if t826 != 0.0 { 0.0 } else { t1321 };
+    let t1323 = t1322 * t830;
+    let t1324 = if t832 != 0.0 { 0.0 } else { t1321 };
+    let t1325 = t1324 * t834;
+    let t1327 = if t675 != 0.0 {
+        let t1318 = if t636 != 0.0 { t1290 } else { t1291 };
+        -t1318
     } else {
-        let t1328 = if t826 != 0.0 {
-            0.0
+        t670 * t1323 + t662 * (t651 * t1325 - t665)
+    };
+    w[137] = t1327;
+    let t1329 = x[8] - t647;
+    let t1330 = t1329 + t1329;
+    let t1331 = if t839 != 0.0 { 0.0 } else { t1330 };
+    let t1332 = t1331 * t842;
+    let t1333 = if t844 != 0.0 { 0.0 } else { t1330 };
+    let t1334 = t1333 * t846;
+    let t1336 = if t696 != 0.0 {
+        if t633 != 0.0 { t1290 } else { t1291 }
+    } else {
+        t693 * t1332 + t685 * (t648 * t1334 - t688)
+    };
+    w[138] = t1336;
+    let t1344 = if t586 != 0.0 {
+        if t738 != 0.0 { t577 * t1280 } else { t1291 }
+    } else {
+        if t593 != 0.0 {
+            if t769 != 0.0 { t588 * t1297 } else { t1291 }
         } else {
-            let t1326 = p[111] * t714;
-            t1326 + t1326
-        };
-        t1328 * t830
-    };
-    let t1331 = t1330 * t833;
-    let t1333 = if t821 != 0.0 { t712 * t1331 } else { t1308 };
-    w[132] = t1333;
-    let t1337 = x[8] - t664;
-    let t1338 = t1337 + t1337;
-    let t1339 = if t840 != 0.0 { 0.0 } else { t1338 };
-    let t1340 = t1339 * t844;
-    let t1341 = if t846 != 0.0 { 0.0 } else { t1338 };
-    let t1342 = t1341 * t848;
-    let t1344 = if t689 != 0.0 {
-        let t1335 = if t650 != 0.0 { t1307 } else { t1308 };
-        -t1335
-    } else {
-        t684 * t1340 + t676 * (t665 * t1342 - t679)
-    };
-    w[134] = t1344;
-    let t1346 = x[8] - t661;
-    let t1347 = t1346 + t1346;
-    let t1348 = if t853 != 0.0 { 0.0 } else { t1347 };
-    let t1349 = t1348 * t856;
-    let t1350 = if t858 != 0.0 { 0.0 } else { t1347 };
-    let t1351 = t1350 * t860;
-    let t1353 = if t710 != 0.0 {
-        if t647 != 0.0 { t1307 } else { t1308 }
-    } else {
-        t707 * t1349 + t699 * (t662 * t1351 - t702)
-    };
-    w[136] = t1353;
-    let t1361 = if t600 != 0.0 {
-        if t752 != 0.0 { t591 * t1297 } else { t1308 }
-    } else {
-        if t607 != 0.0 {
-            if t783 != 0.0 { t602 * t1314 } else { t1308 }
-        } else {
-            if t646 != 0.0 {
-                t1308
+            if t632 != 0.0 {
+                t1291
             } else {
-                if t718 != 0.0 {
-                    -t1324
+                if t704 != 0.0 {
+                    -t1307
                 } else {
-                    if t720 != 0.0 {
-                        -t1333
+                    if t706 != 0.0 {
+                        -t1316
                     } else {
-                        if t737 != 0.0 {
-                            t1308
+                        if t723 != 0.0 {
+                            t1291
                         } else {
-                            if t739 != 0.0 { t1344 } else { -t1353 }
+                            if t725 != 0.0 { t1327 } else { -t1336 }
                         }
                     }
                 }
             }
         }
     };
+    let t1345 = -t1344;
+    w[139] = t1345;
+    let t1346 = if t734 != 0.0 { t1345 } else { 0.0 };
+    w[141] = t1346;
+    let t1350 = if t1042 != 0.0 {
+        0.0
+    } else {
+        let t1348 = if t1043 != 0.0 { 0.0 } else { t931 + t931 };
+        t1348 * t1046
+    };
+    let t1351 = t1350 * t1051;
+    let t1357 = if t1054 != 0.0 {
+        0.0
+    } else {
+        let t1355 = if t1055 != 0.0 {
+            0.0
+        } else {
+            let t1353 = x[8] - p[27];
+            t1353 + t1353
+        };
+        t1355 * t1058
+    };
+    let t1358 = t1357 * t1061;
+    let t1361 = if t863 != 0.0 {
+        if t901 != 0.0 { t897 * t1358 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[143] = t1361;
     let t1362 = -t1361;
-    w[137] = t1362;
-    let t1363 = if t748 != 0.0 { t1362 } else { 0.0 };
-    w[138] = t1363;
-    let t1367 = if t1056 != 0.0 {
+    let t1367 = if t1073 != 0.0 {
         0.0
     } else {
-        let t1365 = if t1057 != 0.0 { 0.0 } else { t945 + t945 };
-        t1365 * t1060
+        let t1365 = if t1074 != 0.0 { 0.0 } else { t1068 + t1068 };
+        t1365 * t1078
     };
-    let t1368 = t1367 * t1065;
-    let t1374 = if t1068 != 0.0 {
+    let t1368 = t1367 * t1083;
+    let t1375 = if t1094 != 0.0 {
         0.0
     } else {
-        let t1372 = if t1069 != 0.0 {
+        let t1373 = if t1095 != 0.0 {
             0.0
         } else {
-            let t1370 = x[8] - p[27];
-            t1370 + t1370
+            let t1371 = p[111] * t957;
+            t1371 + t1371
         };
-        t1372 * t1072
+        t1373 * t1099
     };
-    let t1375 = t1374 * t1075;
-    let t1378 = if t877 != 0.0 {
-        if t915 != 0.0 { t911 * t1375 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[140] = t1378;
-    let t1379 = -t1378;
-    let t1384 = if t1087 != 0.0 {
+    let t1376 = t1375 * t1102;
+    let t1378 = if t1090 != 0.0 { t949 * t1376 } else { t1362 };
+    w[144] = t1378;
+    let t1384 = if t1114 != 0.0 {
         0.0
     } else {
-        let t1382 = if t1088 != 0.0 { 0.0 } else { t1082 + t1082 };
-        t1382 * t1092
-    };
-    let t1385 = t1384 * t1097;
-    let t1392 = if t1108 != 0.0 {
-        0.0
-    } else {
-        let t1390 = if t1109 != 0.0 {
+        let t1382 = if t1115 != 0.0 {
             0.0
         } else {
-            let t1388 = p[111] * t971;
-            t1388 + t1388
+            let t1380 = p[111] * t1003;
+            t1380 + t1380
         };
-        t1390 * t1113
+        t1382 * t1119
     };
-    let t1393 = t1392 * t1116;
-    let t1395 = if t1104 != 0.0 { t963 * t1393 } else { t1379 };
-    w[145] = t1395;
-    let t1401 = if t1128 != 0.0 {
-        0.0
+    let t1385 = t1384 * t1122;
+    let t1387 = if t1110 != 0.0 { t1001 * t1385 } else { t1362 };
+    w[145] = t1387;
+    let t1391 = x[8] - t953;
+    let t1392 = t1391 + t1391;
+    let t1393 = if t1129 != 0.0 { 0.0 } else { t1392 };
+    let t1394 = t1393 * t1133;
+    let t1395 = if t1135 != 0.0 { 0.0 } else { t1392 };
+    let t1396 = t1395 * t1137;
+    let t1398 = if t978 != 0.0 {
+        let t1389 = if t939 != 0.0 { t1361 } else { t1362 };
+        -t1389
     } else {
-        let t1399 = if t1129 != 0.0 {
-            0.0
+        t973 * t1394 + t965 * (t954 * t1396 - t968)
+    };
+    w[147] = t1398;
+    let t1400 = x[8] - t950;
+    let t1401 = t1400 + t1400;
+    let t1402 = if t1142 != 0.0 { 0.0 } else { t1401 };
+    let t1403 = t1402 * t1145;
+    let t1404 = if t1147 != 0.0 { 0.0 } else { t1401 };
+    let t1405 = t1404 * t1149;
+    let t1407 = if t999 != 0.0 {
+        if t936 != 0.0 { t1361 } else { t1362 }
+    } else {
+        t996 * t1403 + t988 * (t951 * t1405 - t991)
+    };
+    w[148] = t1407;
+    let t1415 = if t889 != 0.0 {
+        if t1041 != 0.0 { t880 * t1351 } else { t1362 }
+    } else {
+        if t896 != 0.0 {
+            if t1072 != 0.0 { t891 * t1368 } else { t1362 }
         } else {
-            let t1397 = p[111] * t1017;
-            t1397 + t1397
-        };
-        t1399 * t1133
-    };
-    let t1402 = t1401 * t1136;
-    let t1404 = if t1124 != 0.0 { t1015 * t1402 } else { t1379 };
-    w[146] = t1404;
-    let t1408 = x[8] - t967;
-    let t1409 = t1408 + t1408;
-    let t1410 = if t1143 != 0.0 { 0.0 } else { t1409 };
-    let t1411 = t1410 * t1147;
-    let t1412 = if t1149 != 0.0 { 0.0 } else { t1409 };
-    let t1413 = t1412 * t1151;
-    let t1415 = if t992 != 0.0 {
-        let t1406 = if t953 != 0.0 { t1378 } else { t1379 };
-        -t1406
-    } else {
-        t987 * t1411 + t979 * (t968 * t1413 - t982)
-    };
-    w[147] = t1415;
-    let t1417 = x[8] - t964;
-    let t1418 = t1417 + t1417;
-    let t1419 = if t1156 != 0.0 { 0.0 } else { t1418 };
-    let t1420 = t1419 * t1159;
-    let t1421 = if t1161 != 0.0 { 0.0 } else { t1418 };
-    let t1422 = t1421 * t1163;
-    let t1424 = if t1013 != 0.0 {
-        if t950 != 0.0 { t1378 } else { t1379 }
-    } else {
-        t1010 * t1420 + t1002 * (t965 * t1422 - t1005)
-    };
-    w[149] = t1424;
-    let t1432 = if t903 != 0.0 {
-        if t1055 != 0.0 { t894 * t1368 } else { t1379 }
-    } else {
-        if t910 != 0.0 {
-            if t1086 != 0.0 { t905 * t1385 } else { t1379 }
-        } else {
-            if t949 != 0.0 {
-                t1379
+            if t935 != 0.0 {
+                t1362
             } else {
-                if t1021 != 0.0 {
-                    -t1395
+                if t1007 != 0.0 {
+                    -t1378
                 } else {
-                    if t1023 != 0.0 {
-                        -t1404
+                    if t1009 != 0.0 {
+                        -t1387
                     } else {
-                        if t1040 != 0.0 {
-                            t1379
+                        if t1026 != 0.0 {
+                            t1362
                         } else {
-                            if t1042 != 0.0 { t1415 } else { -t1424 }
+                            if t1028 != 0.0 { t1398 } else { -t1407 }
                         }
                     }
                 }
             }
         }
     };
-    let t1433 = -t1432;
-    w[151] = t1433;
-    let t1434 = if t1051 != 0.0 { t1433 } else { 0.0 };
-    w[152] = t1434;
-    out[11] = t1292 - x[18] * t1363 - x[19] * t1434;
-    let t1436 = if t32 != 0.0 { 0.0 } else { t13 + t13 };
-    let t1437 = t1436 * t36;
-    w[153] = t1437;
-    let t1438 = if t31 != 0.0 { 0.0 } else { t1437 };
-    let t1439 = t1438 * t39;
-    let t1440 = t28 + t13 * t1439;
-    w[155] = t1440;
-    let t1444 = if t79 != 0.0 { 0.0 } else { t69 + t69 };
-    let t1445 = t1444 * t83;
-    w[156] = t1445;
-    let t1446 = if t78 != 0.0 { 0.0 } else { t1445 };
-    let t1447 = t1446 * t86;
-    let t1449 = if t74 != 0.0 { t76 + t69 * t1447 } else { 0.0 };
-    w[159] = t1449;
-    let t1451 = if t8 != 0.0 { if t24 != 0.0 { -t1440 } else { 0.0 } } else { -t1449 };
-    let t1452 = -t1451;
-    w[160] = t1452;
-    let t1453 = if p[15] != 0.0 { t1452 } else { 0.0 };
-    w[161] = t1453;
-    let t1457 = if t501 != 0.0 {
+    let t1416 = -t1415;
+    w[151] = t1416;
+    let t1417 = if t1037 != 0.0 { t1416 } else { 0.0 };
+    w[152] = t1417;
+    out[11] = t1275 - x[18] * t1346 - x[19] * t1417;
+    let t1419 = if t32 != 0.0 { 0.0 } else { t13 + t13 };
+    let t1420 = t1419 * t36;
+    w[153] = t1420;
+    let t1421 = if t31 != 0.0 { 0.0 } else { t1420 };
+    let t1422 = t1421 * t39;
+    let t1423 = t28 + t13 * t1422;
+    w[154] = t1423;
+    let t1427 = if t79 != 0.0 { 0.0 } else { t69 + t69 };
+    let t1428 = t1427 * t83;
+    w[155] = t1428;
+    let t1429 = if t78 != 0.0 { 0.0 } else { t1428 };
+    let t1430 = t1429 * t86;
+    let t1432 = if t74 != 0.0 { t76 + t69 * t1430 } else { 0.0 };
+    w[158] = t1432;
+    let t1434 = if t8 != 0.0 { if t24 != 0.0 { -t1423 } else { 0.0 } } else { -t1432 };
+    let t1435 = -t1434;
+    w[159] = t1435;
+    let t1436 = if p[15] != 0.0 { t1435 } else { 0.0 };
+    w[160] = t1436;
+    let t1440 = if t487 != 0.0 {
         0.0
     } else {
-        let t1455 = if t502 != 0.0 { 0.0 } else { t356 + t356 };
-        t1455 * t506
+        let t1438 = if t488 != 0.0 { 0.0 } else { t342 + t342 };
+        t1438 * t492
     };
-    let t1458 = t1457 * t509;
-    let t1460 = if t497 != 0.0 { t499 + t356 * t1458 } else { 0.0 };
-    w[162] = t1460;
-    let t1465 = if t521 != 0.0 {
+    let t1441 = t1440 * t495;
+    let t1443 = if t483 != 0.0 { t485 + t342 * t1441 } else { 0.0 };
+    w[161] = t1443;
+    let t1448 = if t507 != 0.0 {
         0.0
     } else {
-        let t1463 = if t522 != 0.0 { 0.0 } else { t408 + t408 };
-        t1463 * t526
+        let t1446 = if t508 != 0.0 { 0.0 } else { t394 + t394 };
+        t1446 * t512
     };
-    let t1466 = t1465 * t529;
-    let t1468 = if t517 != 0.0 { t519 + t408 * t1466 } else { 0.0 };
-    w[163] = t1468;
-    let t1474 = if t296 != 0.0 {
+    let t1449 = t1448 * t515;
+    let t1451 = if t503 != 0.0 { t505 + t394 * t1449 } else { 0.0 };
+    w[162] = t1451;
+    let t1457 = if t282 != 0.0 {
         0.0
     } else {
-        if t303 != 0.0 {
+        if t289 != 0.0 {
             0.0
         } else {
-            if t342 != 0.0 {
+            if t328 != 0.0 {
                 0.0
             } else {
-                if t414 != 0.0 { -t1460 } else { if t416 != 0.0 { -t1468 } else { 0.0 } }
+                if t400 != 0.0 { -t1443 } else { if t402 != 0.0 { -t1451 } else { 0.0 } }
             }
         }
     };
-    let t1475 = -t1474;
-    w[166] = t1475;
-    let t1476 = if t444 != 0.0 { t1475 } else { 0.0 };
-    w[167] = t1476;
-    let t1480 = if t805 != 0.0 {
+    let t1458 = -t1457;
+    w[164] = t1458;
+    let t1459 = if t430 != 0.0 { t1458 } else { 0.0 };
+    w[173] = t1459;
+    let t1463 = if t791 != 0.0 {
         0.0
     } else {
-        let t1478 = if t806 != 0.0 { 0.0 } else { t660 + t660 };
-        t1478 * t810
+        let t1461 = if t792 != 0.0 { 0.0 } else { t646 + t646 };
+        t1461 * t796
     };
-    let t1481 = t1480 * t813;
-    let t1483 = if t801 != 0.0 { t803 + t660 * t1481 } else { 0.0 };
-    w[168] = t1483;
-    let t1488 = if t825 != 0.0 {
+    let t1464 = t1463 * t799;
+    let t1466 = if t787 != 0.0 { t789 + t646 * t1464 } else { 0.0 };
+    w[174] = t1466;
+    let t1471 = if t811 != 0.0 {
         0.0
     } else {
-        let t1486 = if t826 != 0.0 { 0.0 } else { t712 + t712 };
-        t1486 * t830
+        let t1469 = if t812 != 0.0 { 0.0 } else { t698 + t698 };
+        t1469 * t816
     };
-    let t1489 = t1488 * t833;
-    let t1491 = if t821 != 0.0 { t823 + t712 * t1489 } else { 0.0 };
-    w[169] = t1491;
-    let t1497 = if t600 != 0.0 {
+    let t1472 = t1471 * t819;
+    let t1474 = if t807 != 0.0 { t809 + t698 * t1472 } else { 0.0 };
+    w[175] = t1474;
+    let t1480 = if t586 != 0.0 {
         0.0
     } else {
-        if t607 != 0.0 {
+        if t593 != 0.0 {
             0.0
         } else {
-            if t646 != 0.0 {
+            if t632 != 0.0 {
                 0.0
             } else {
-                if t718 != 0.0 { -t1483 } else { if t720 != 0.0 { -t1491 } else { 0.0 } }
+                if t704 != 0.0 { -t1466 } else { if t706 != 0.0 { -t1474 } else { 0.0 } }
             }
         }
     };
-    let t1498 = -t1497;
-    w[170] = t1498;
-    let t1499 = if t748 != 0.0 { t1498 } else { 0.0 };
-    w[172] = t1499;
-    let t1503 = if t1108 != 0.0 {
+    let t1481 = -t1480;
+    w[177] = t1481;
+    let t1482 = if t734 != 0.0 { t1481 } else { 0.0 };
+    w[178] = t1482;
+    let t1486 = if t1094 != 0.0 {
         0.0
     } else {
-        let t1501 = if t1109 != 0.0 { 0.0 } else { t963 + t963 };
-        t1501 * t1113
+        let t1484 = if t1095 != 0.0 { 0.0 } else { t949 + t949 };
+        t1484 * t1099
     };
-    let t1504 = t1503 * t1116;
-    let t1506 = if t1104 != 0.0 { t1106 + t963 * t1504 } else { 0.0 };
-    w[181] = t1506;
-    let t1511 = if t1128 != 0.0 {
+    let t1487 = t1486 * t1102;
+    let t1489 = if t1090 != 0.0 { t1092 + t949 * t1487 } else { 0.0 };
+    w[179] = t1489;
+    let t1494 = if t1114 != 0.0 {
         0.0
     } else {
-        let t1509 = if t1129 != 0.0 { 0.0 } else { t1015 + t1015 };
-        t1509 * t1133
+        let t1492 = if t1115 != 0.0 { 0.0 } else { t1001 + t1001 };
+        t1492 * t1119
     };
-    let t1512 = t1511 * t1136;
-    let t1514 = if t1124 != 0.0 { t1126 + t1015 * t1512 } else { 0.0 };
-    w[182] = t1514;
-    let t1520 = if t903 != 0.0 {
+    let t1495 = t1494 * t1122;
+    let t1497 = if t1110 != 0.0 { t1112 + t1001 * t1495 } else { 0.0 };
+    w[180] = t1497;
+    let t1503 = if t889 != 0.0 {
         0.0
     } else {
-        if t910 != 0.0 {
+        if t896 != 0.0 {
             0.0
         } else {
-            if t949 != 0.0 {
+            if t935 != 0.0 {
                 0.0
             } else {
-                if t1021 != 0.0 {
-                    -t1506
+                if t1007 != 0.0 {
+                    -t1489
                 } else {
-                    if t1023 != 0.0 { -t1514 } else { 0.0 }
+                    if t1009 != 0.0 { -t1497 } else { 0.0 }
                 }
             }
         }
     };
-    let t1521 = -t1520;
-    w[183] = t1521;
-    let t1522 = if t1051 != 0.0 { t1521 } else { 0.0 };
-    w[185] = t1522;
-    out[12] = -(x[16] * t1453) - x[17] * t1476 - x[18] * t1499 - x[19] * t1522;
-    let t1524 = if t32 != 0.0 { 0.0 } else { t17 + t17 };
-    let t1525 = t1524 * t36;
-    w[186] = t1525;
-    let t1526 = if t31 != 0.0 { 0.0 } else { t1525 };
-    let t1527 = t1526 * t39;
-    w[187] = t1527;
-    let t1528 = t13 * t1527;
-    w[188] = t1528;
-    let t1532 = if t79 != 0.0 { 0.0 } else { t70 + t70 };
-    let t1533 = t1532 * t83;
-    w[189] = t1533;
-    let t1534 = if t78 != 0.0 { 0.0 } else { t1533 };
-    let t1535 = t1534 * t86;
-    w[190] = t1535;
-    let t1537 = if t74 != 0.0 { t69 * t1535 } else { 0.0 };
-    w[191] = t1537;
-    let t1539 = if t8 != 0.0 { if t24 != 0.0 { -t1528 } else { 0.0 } } else { -t1537 };
-    let t1540 = -t1539;
-    w[195] = t1540;
-    let t1541 = if p[15] != 0.0 { t1540 } else { 0.0 };
-    w[196] = t1541;
-    let t1545 = if t501 != 0.0 {
+    let t1504 = -t1503;
+    w[181] = t1504;
+    let t1505 = if t1037 != 0.0 { t1504 } else { 0.0 };
+    w[182] = t1505;
+    out[12] = -(x[16] * t1436) - x[17] * t1459 - x[18] * t1482 - x[19] * t1505;
+    let t1507 = if t32 != 0.0 { 0.0 } else { t17 + t17 };
+    let t1508 = t1507 * t36;
+    w[183] = t1508;
+    let t1509 = if t31 != 0.0 { 0.0 } else { t1508 };
+    let t1510 = t1509 * t39;
+    let t1511 = t13 * t1510;
+    w[187] = t1511;
+    let t1515 = if t79 != 0.0 { 0.0 } else { t70 + t70 };
+    let t1516 = t1515 * t83;
+    w[188] = t1516;
+    let t1517 = if t78 != 0.0 { 0.0 } else { t1516 };
+    let t1518 = t1517 * t86;
+    let t1520 = if t74 != 0.0 { t69 * t1518 } else { 0.0 };
+    w[189] = t1520;
+    let t1522 = if t8 != 0.0 { if t24 != 0.0 { -t1511 } else { 0.0 } } else { -t1520 };
+    let t1523 = -t1522;
+    w[191] = t1523;
+    let t1524 = if p[15] != 0.0 { t1523 } else { 0.0 };
+    w[192] = t1524;
+    let t1528 = if t487 != 0.0 {
         0.0
     } else {
-        let t1543 = if t502 != 0.0 { 0.0 } else { t364 + t364 };
-        t1543 * t506
+        let t1526 = if t488 != 0.0 { 0.0 } else { t350 + t350 };
+        t1526 * t492
     };
-    let t1546 = t1545 * t509;
+    let t1529 = t1528 * t495;
+    let t1531 = if t483 != 0.0 { t342 * t1529 } else { 0.0 };
+    w[195] = t1531;
+    let t1536 = if t507 != 0.0 {
+        0.0
+    } else {
+        let t1534 = if t508 != 0.0 { 0.0 } else { t396 + t396 };
+        t1534 * t512
+    };
+    let t1537 = t1536 * t515;
+    let t1539 = if t503 != 0.0 { t394 * t1537 } else { 0.0 };
+    w[196] = t1539;
+    let t1545 = if t282 != 0.0 {
+        0.0
+    } else {
+        if t289 != 0.0 {
+            0.0
+        } else {
+            if t328 != 0.0 {
+                0.0
+            } else {
+                if t400 != 0.0 { -t1531 } else { if t402 != 0.0 { -t1539 } else { 0.0 } }
+            }
+        }
+    };
+    let t1546 = -t1545;
     w[197] = t1546;
-    let t1548 = if t497 != 0.0 { t356 * t1546 } else { 0.0 };
-    w[199] = t1548;
-    let t1553 = if t521 != 0.0 {
+    let t1547 = if t430 != 0.0 { t1546 } else { 0.0 };
+    w[198] = t1547;
+    let t1551 = if t791 != 0.0 {
         0.0
     } else {
-        let t1551 = if t522 != 0.0 { 0.0 } else { t410 + t410 };
-        t1551 * t526
+        let t1549 = if t792 != 0.0 { 0.0 } else { t654 + t654 };
+        t1549 * t796
     };
-    let t1554 = t1553 * t529;
-    w[200] = t1554;
-    let t1556 = if t517 != 0.0 { t408 * t1554 } else { 0.0 };
-    w[203] = t1556;
-    let t1562 = if t296 != 0.0 {
+    let t1552 = t1551 * t799;
+    let t1554 = if t787 != 0.0 { t646 * t1552 } else { 0.0 };
+    w[199] = t1554;
+    let t1559 = if t811 != 0.0 {
         0.0
     } else {
-        if t303 != 0.0 {
+        let t1557 = if t812 != 0.0 { 0.0 } else { t700 + t700 };
+        t1557 * t816
+    };
+    let t1560 = t1559 * t819;
+    let t1562 = if t807 != 0.0 { t698 * t1560 } else { 0.0 };
+    w[200] = t1562;
+    let t1568 = if t586 != 0.0 {
+        0.0
+    } else {
+        if t593 != 0.0 {
             0.0
         } else {
-            if t342 != 0.0 {
+            if t632 != 0.0 {
                 0.0
             } else {
-                if t414 != 0.0 { -t1548 } else { if t416 != 0.0 { -t1556 } else { 0.0 } }
+                if t704 != 0.0 { -t1554 } else { if t706 != 0.0 { -t1562 } else { 0.0 } }
             }
         }
     };
-    let t1563 = -t1562;
-    w[204] = t1563;
-    let t1564 = if t444 != 0.0 { t1563 } else { 0.0 };
-    w[205] = t1564;
-    let t1568 = if t805 != 0.0 {
+    let t1569 = -t1568;
+    w[204] = t1569;
+    let t1570 = if t734 != 0.0 { t1569 } else { 0.0 };
+    w[205] = t1570;
+    let t1574 = if t1094 != 0.0 {
         0.0
     } else {
-        let t1566 = if t806 != 0.0 { 0.0 } else { t668 + t668 };
-        t1566 * t810
+        let t1572 = if t1095 != 0.0 { 0.0 } else { t957 + t957 };
+        t1572 * t1099
     };
-    let t1569 = t1568 * t813;
-    w[206] = t1569;
-    let t1571 = if t801 != 0.0 { t660 * t1569 } else { 0.0 };
-    w[207] = t1571;
-    let t1576 = if t825 != 0.0 {
+    let t1575 = t1574 * t1102;
+    let t1577 = if t1090 != 0.0 { t949 * t1575 } else { 0.0 };
+    w[206] = t1577;
+    let t1582 = if t1114 != 0.0 {
         0.0
     } else {
-        let t1574 = if t826 != 0.0 { 0.0 } else { t714 + t714 };
-        t1574 * t830
+        let t1580 = if t1115 != 0.0 { 0.0 } else { t1003 + t1003 };
+        t1580 * t1119
     };
-    let t1577 = t1576 * t833;
-    w[208] = t1577;
-    let t1579 = if t821 != 0.0 { t712 * t1577 } else { 0.0 };
-    w[212] = t1579;
-    let t1585 = if t600 != 0.0 {
+    let t1583 = t1582 * t1122;
+    let t1585 = if t1110 != 0.0 { t1001 * t1583 } else { 0.0 };
+    w[207] = t1585;
+    let t1591 = if t889 != 0.0 {
         0.0
     } else {
-        if t607 != 0.0 {
+        if t896 != 0.0 {
             0.0
         } else {
-            if t646 != 0.0 {
+            if t935 != 0.0 {
                 0.0
             } else {
-                if t718 != 0.0 { -t1571 } else { if t720 != 0.0 { -t1579 } else { 0.0 } }
-            }
-        }
-    };
-    let t1586 = -t1585;
-    w[213] = t1586;
-    let t1587 = if t748 != 0.0 { t1586 } else { 0.0 };
-    w[214] = t1587;
-    let t1591 = if t1108 != 0.0 {
-        0.0
-    } else {
-        let t1589 = if t1109 != 0.0 { 0.0 } else { t971 + t971 };
-        t1589 * t1113
-    };
-    let t1592 = t1591 * t1116;
-    w[215] = t1592;
-    let t1594 = if t1104 != 0.0 { t963 * t1592 } else { 0.0 };
-    w[216] = t1594;
-    let t1599 = if t1128 != 0.0 {
-        0.0
-    } else {
-        let t1597 = if t1129 != 0.0 { 0.0 } else { t1017 + t1017 };
-        t1597 * t1133
-    };
-    let t1600 = t1599 * t1136;
-    w[217] = t1600;
-    let t1602 = if t1124 != 0.0 { t1015 * t1600 } else { 0.0 };
-    w[219] = t1602;
-    let t1608 = if t903 != 0.0 {
-        0.0
-    } else {
-        if t910 != 0.0 {
-            0.0
-        } else {
-            if t949 != 0.0 {
-                0.0
-            } else {
-                if t1021 != 0.0 {
-                    -t1594
+                if t1007 != 0.0 {
+                    -t1577
                 } else {
-                    if t1023 != 0.0 { -t1602 } else { 0.0 }
+                    if t1009 != 0.0 { -t1585 } else { 0.0 }
                 }
             }
         }
     };
-    let t1609 = -t1608;
-    w[220] = t1609;
-    let t1610 = if t1051 != 0.0 { t1609 } else { 0.0 };
-    w[221] = t1610;
-    out[13] = -(x[16] * t1541) - x[17] * t1564 - x[18] * t1587 - x[19] * t1610;
-    let t1611 = 2.0 + x[20] * 2.0;
-    out[14] = t1611;
-    out[28] = t1611;
-    let t1612 = t13 * t28;
-    w[222] = t1612;
-    let t1616 = if t45 != 0.0 { t55 * t50 } else { t55 * t65 };
-    w[223] = t1616;
-    let t1621 = if t74 != 0.0 {
+    let t1592 = -t1591;
+    w[208] = t1592;
+    let t1593 = if t1037 != 0.0 { t1592 } else { 0.0 };
+    w[209] = t1593;
+    out[13] = -(x[16] * t1524) - x[17] * t1547 - x[18] * t1570 - x[19] * t1593;
+    let t1594 = 2.0 + x[20] * 2.0;
+    out[14] = t1594;
+    out[28] = t1594;
+    let t1595 = t13 * t28;
+    w[211] = t1595;
+    let t1599 = if t45 != 0.0 { t55 * t50 } else { t55 * t65 };
+    w[212] = t1599;
+    let t1604 = if t74 != 0.0 {
         t69 * t76
     } else {
         if t93 != 0.0 { t64 * t101 } else { -1.0 }
     };
-    w[224] = t1621;
-    let t1623 = if t8 != 0.0 { if t24 != 0.0 { -t1612 } else { t1616 } } else { -t1621 };
-    let t1624 = -t1623;
-    w[226] = t1624;
-    let t1625 = if p[15] != 0.0 { t1624 } else { 0.0 };
-    w[227] = t1625;
-    out[15] = -t1625;
-    let t1631 = if t497 != 0.0 { t356 * t499 } else { t323 };
-    w[228] = t1631;
-    let t1634 = if t517 != 0.0 { t408 * t519 } else { t323 };
-    w[229] = t1634;
-    let t1643 = if t296 != 0.0 {
-        if t448 != 0.0 { t286 * t457 } else { t323 }
+    w[213] = t1604;
+    let t1606 = if t8 != 0.0 { if t24 != 0.0 { -t1595 } else { t1599 } } else { -t1604 };
+    let t1607 = -t1606;
+    w[214] = t1607;
+    let t1608 = if p[15] != 0.0 { t1607 } else { 0.0 };
+    w[215] = t1608;
+    out[15] = -t1608;
+    let t1614 = if t483 != 0.0 { t342 * t485 } else { t309 };
+    w[216] = t1614;
+    let t1617 = if t503 != 0.0 { t394 * t505 } else { t309 };
+    w[218] = t1617;
+    let t1626 = if t282 != 0.0 {
+        if t434 != 0.0 { t272 * t443 } else { t309 }
     } else {
-        if t303 != 0.0 {
-            if t479 != 0.0 { t298 * t489 } else { t323 }
+        if t289 != 0.0 {
+            if t465 != 0.0 { t284 * t475 } else { t309 }
         } else {
-            if t342 != 0.0 {
-                t323
+            if t328 != 0.0 {
+                t309
             } else {
-                if t414 != 0.0 {
-                    -t1631
+                if t400 != 0.0 {
+                    -t1614
                 } else {
-                    if t416 != 0.0 {
-                        -t1634
+                    if t402 != 0.0 {
+                        -t1617
                     } else {
-                        if t433 != 0.0 {
-                            t323
+                        if t419 != 0.0 {
+                            t309
                         } else {
-                            if t435 != 0.0 { t387 } else { -t409 }
+                            if t421 != 0.0 { t373 } else { -t395 }
                         }
                     }
                 }
             }
         }
     };
-    let t1644 = -t1643;
-    w[230] = t1644;
-    let t1645 = if t444 != 0.0 { t1644 } else { 0.0 };
-    w[231] = t1645;
-    out[16] = -t1645;
-    let t1651 = if t801 != 0.0 { t660 * t803 } else { t627 };
-    w[235] = t1651;
-    let t1654 = if t821 != 0.0 { t712 * t823 } else { t627 };
-    w[236] = t1654;
-    let t1663 = if t600 != 0.0 {
-        if t752 != 0.0 { t591 * t761 } else { t627 }
+    let t1627 = -t1626;
+    w[219] = t1627;
+    let t1628 = if t430 != 0.0 { t1627 } else { 0.0 };
+    w[220] = t1628;
+    out[16] = -t1628;
+    let t1634 = if t787 != 0.0 { t646 * t789 } else { t613 };
+    w[221] = t1634;
+    let t1637 = if t807 != 0.0 { t698 * t809 } else { t613 };
+    w[222] = t1637;
+    let t1646 = if t586 != 0.0 {
+        if t738 != 0.0 { t577 * t747 } else { t613 }
     } else {
-        if t607 != 0.0 {
-            if t783 != 0.0 { t602 * t793 } else { t627 }
+        if t593 != 0.0 {
+            if t769 != 0.0 { t588 * t779 } else { t613 }
         } else {
-            if t646 != 0.0 {
-                t627
+            if t632 != 0.0 {
+                t613
             } else {
-                if t718 != 0.0 {
-                    -t1651
+                if t704 != 0.0 {
+                    -t1634
                 } else {
-                    if t720 != 0.0 {
-                        -t1654
+                    if t706 != 0.0 {
+                        -t1637
                     } else {
-                        if t737 != 0.0 {
-                            t627
+                        if t723 != 0.0 {
+                            t613
                         } else {
-                            if t739 != 0.0 { t691 } else { -t713 }
+                            if t725 != 0.0 { t677 } else { -t699 }
                         }
                     }
                 }
             }
         }
     };
-    let t1664 = -t1663;
-    w[237] = t1664;
-    let t1665 = if t748 != 0.0 { t1664 } else { 0.0 };
-    w[238] = t1665;
-    out[17] = -t1665;
-    let t1671 = if t1104 != 0.0 { t963 * t1106 } else { t930 };
-    w[240] = t1671;
-    let t1674 = if t1124 != 0.0 { t1015 * t1126 } else { t930 };
-    w[242] = t1674;
-    let t1683 = if t903 != 0.0 {
-        if t1055 != 0.0 { t894 * t1064 } else { t930 }
+    let t1647 = -t1646;
+    w[223] = t1647;
+    let t1648 = if t734 != 0.0 { t1647 } else { 0.0 };
+    w[227] = t1648;
+    out[17] = -t1648;
+    let t1654 = if t1090 != 0.0 { t949 * t1092 } else { t916 };
+    w[228] = t1654;
+    let t1657 = if t1110 != 0.0 { t1001 * t1112 } else { t916 };
+    w[229] = t1657;
+    let t1666 = if t889 != 0.0 {
+        if t1041 != 0.0 { t880 * t1050 } else { t916 }
     } else {
-        if t910 != 0.0 {
-            if t1086 != 0.0 { t905 * t1096 } else { t930 }
+        if t896 != 0.0 {
+            if t1072 != 0.0 { t891 * t1082 } else { t916 }
         } else {
-            if t949 != 0.0 {
-                t930
+            if t935 != 0.0 {
+                t916
             } else {
-                if t1021 != 0.0 {
-                    -t1671
+                if t1007 != 0.0 {
+                    -t1654
                 } else {
-                    if t1023 != 0.0 {
-                        -t1674
+                    if t1009 != 0.0 {
+                        -t1657
                     } else {
-                        if t1040 != 0.0 {
-                            t930
+                        if t1026 != 0.0 {
+                            t916
                         } else {
-                            if t1042 != 0.0 { t994 } else { -t1016 }
+                            if t1028 != 0.0 { t980 } else { -t1002 }
                         }
                     }
                 }
             }
         }
     };
-    let t1684 = -t1683;
-    w[243] = t1684;
-    let t1685 = if t1051 != 0.0 { t1684 } else { 0.0 };
-    w[244] = t1685;
-    out[18] = -t1685;
+    let t1667 = -t1666;
+    w[230] = t1667;
+    let t1668 = if t1037 != 0.0 { t1667 } else { 0.0 };
+    w[232] = t1668;
+    out[18] = -t1668;
     out[19] = x[13] * 2.0;
-    let t1686 = t17 * t40;
-    w[246] = t1686;
-    let t1687 = t4 * t48;
-    let t1688 = t5 * t2;
-    let t1689 = t1687 - t1688;
-    w[251] = t1689;
-    let t1690 = t48 + t4 * t61;
-    let t1692 = -(t1687 + t1688);
-    w[252] = t1692;
-    let t1694 = if t45 != 0.0 {
-        t1689 * t57 + t55 * t1690
+    let t1669 = t17 * t40;
+    w[234] = t1669;
+    let t1670 = t4 * t48;
+    let t1671 = t5 * t2;
+    let t1672 = t1670 - t1671;
+    w[235] = t1672;
+    let t1673 = t48 + t4 * t61;
+    let t1675 = -(t1670 + t1671);
+    w[236] = t1675;
+    let t1677 = if t45 != 0.0 {
+        t1672 * t57 + t55 * t1673
     } else {
-        t1692 * t57 + t55 * -t1690
+        t1675 * t57 + t55 * -t1673
     };
-    w[253] = t1694;
-    let t1699 = if t74 != 0.0 {
+    w[238] = t1677;
+    let t1682 = if t74 != 0.0 {
         t70 * t87
     } else {
         if t93 != 0.0 { t89 * t103 } else { 0.0 }
     };
-    w[255] = t1699;
-    let t1700 = if t8 != 0.0 { if t24 != 0.0 { t1686 } else { t1694 } } else { t1699 };
-    w[256] = t1700;
-    let t1701 = if p[15] != 0.0 { t1700 } else { 0.0 };
-    w[258] = t1701;
-    out[20] = -(x[16] * t1701);
-    let t1702 = t30 + t17 * t116;
-    w[259] = t1702;
-    let t1703 = t4 * t123;
-    let t1706 = if t45 != 0.0 {
-        t1689 * t121 + t55 * (t1703 - t2)
+    w[243] = t1682;
+    let t1683 = if t8 != 0.0 { if t24 != 0.0 { t1669 } else { t1677 } } else { t1682 };
+    w[244] = t1683;
+    let t1684 = if p[15] != 0.0 { t1683 } else { 0.0 };
+    w[245] = t1684;
+    out[20] = -(x[16] * t1684);
+    let t1685 = t30 + t17 * t116;
+    w[247] = t1685;
+    let t1686 = t4 * t123;
+    let t1689 = if t45 != 0.0 {
+        t1672 * t121 + t55 * (t1686 - t2)
     } else {
-        t1692 * t121 + t55 * -(t2 + t1703)
+        t1675 * t121 + t55 * -(t2 + t1686)
     };
-    w[260] = t1706;
-    let t1711 = if t74 != 0.0 {
+    w[249] = t1689;
+    let t1694 = if t74 != 0.0 {
         t77 + t70 * t134
     } else {
         if t93 != 0.0 { t89 * t139 - t101 } else { 0.0 }
     };
-    w[262] = t1711;
-    let t1712 = if t8 != 0.0 { if t24 != 0.0 { t1702 } else { t1706 } } else { t1711 };
-    w[263] = t1712;
-    let t1713 = if p[15] != 0.0 { t1712 } else { 0.0 };
-    w[266] = t1713;
-    out[21] = -(x[16] * t1713);
-    let t1714 = t28 * t151 + t17 * t157;
-    w[267] = t1714;
-    let t1717 = if t74 != 0.0 { t76 * t151 + t70 * t167 } else { 0.0 };
-    w[268] = t1717;
-    let t1718 = if t8 != 0.0 { if t24 != 0.0 { t1714 } else { 0.0 } } else { t1717 };
-    w[269] = t1718;
-    let t1719 = if p[15] != 0.0 { t1718 } else { 0.0 };
-    w[270] = t1719;
-    out[22] = -(x[16] * t1719);
-    let t1720 = t28 * t147 + t17 * t181;
-    w[271] = t1720;
-    let t1723 = if t74 != 0.0 { t76 * t147 + t70 * t191 } else { 0.0 };
-    w[272] = t1723;
-    let t1724 = if t8 != 0.0 { if t24 != 0.0 { t1720 } else { 0.0 } } else { t1723 };
-    w[273] = t1724;
-    let t1725 = if p[15] != 0.0 { t1724 } else { 0.0 };
-    w[276] = t1725;
-    out[23] = -(x[16] * t1725);
-    let t1726 = t17 * t234;
-    w[277] = t1726;
-    let t1727 = t4 * t241;
-    let t1730 = if t45 != 0.0 {
-        t1689 * t239 + t55 * (t1727 - t48)
+    w[250] = t1694;
+    let t1695 = if t8 != 0.0 { if t24 != 0.0 { t1685 } else { t1689 } } else { t1694 };
+    w[251] = t1695;
+    let t1696 = if p[15] != 0.0 { t1695 } else { 0.0 };
+    w[253] = t1696;
+    out[21] = -(x[16] * t1696);
+    let t1697 = t28 * t151 + t17 * t157;
+    w[254] = t1697;
+    let t1700 = if t74 != 0.0 { t76 * t151 + t70 * t167 } else { 0.0 };
+    w[257] = t1700;
+    let t1701 = if t8 != 0.0 { if t24 != 0.0 { t1697 } else { 0.0 } } else { t1700 };
+    w[258] = t1701;
+    let t1702 = if p[15] != 0.0 { t1701 } else { 0.0 };
+    w[259] = t1702;
+    out[22] = -(x[16] * t1702);
+    let t1703 = t28 * t147 + t17 * t181;
+    w[260] = t1703;
+    let t1706 = if t74 != 0.0 { t76 * t147 + t70 * t191 } else { 0.0 };
+    w[261] = t1706;
+    let t1707 = if t8 != 0.0 { if t24 != 0.0 { t1703 } else { 0.0 } } else { t1706 };
+    w[262] = t1707;
+    let t1708 = if p[15] != 0.0 { t1707 } else { 0.0 };
+    w[263] = t1708;
+    out[23] = -(x[16] * t1708);
+    let t1709 = t17 * t220;
+    w[266] = t1709;
+    let t1710 = t4 * t227;
+    let t1713 = if t45 != 0.0 {
+        t1672 * t225 + t55 * (t1710 - t48)
     } else {
-        t1692 * t239 + t55 * (t48 - t1727)
+        t1675 * t225 + t55 * (t48 - t1710)
     };
-    w[278] = t1730;
-    let t1735 = if t74 != 0.0 {
-        t70 * t253
+    w[267] = t1713;
+    let t1718 = if t74 != 0.0 {
+        t70 * t239
     } else {
-        if t93 != 0.0 { t89 * t258 } else { 0.0 }
+        if t93 != 0.0 { t89 * t244 } else { 0.0 }
     };
-    w[279] = t1735;
-    let t1736 = if t8 != 0.0 { if t24 != 0.0 { t1726 } else { t1730 } } else { t1735 };
-    w[280] = t1736;
-    let t1737 = if p[15] != 0.0 { t1736 } else { 0.0 };
-    w[281] = t1737;
-    let t1741 = if t269 != 0.0 {
-        if t308 != 0.0 { t270 * t469 } else { 0.0 }
+    w[268] = t1718;
+    let t1719 = if t8 != 0.0 { if t24 != 0.0 { t1709 } else { t1713 } } else { t1718 };
+    w[269] = t1719;
+    let t1720 = if p[15] != 0.0 { t1719 } else { 0.0 };
+    w[270] = t1720;
+    let t1724 = if t255 != 0.0 {
+        if t294 != 0.0 { t256 * t455 } else { 0.0 }
     } else {
         0.0
     };
-    let t1742 = -t1741;
-    w[282] = t1742;
-    let t1747 = if t497 != 0.0 { t364 * t510 } else { t1741 };
-    w[283] = t1747;
-    let t1749 = if t517 != 0.0 { t410 * t530 } else { t1741 };
-    w[284] = t1749;
-    let t1753 = if t385 != 0.0 {
-        let t1750 = if t346 != 0.0 { t1741 } else { t1742 };
-        -t1750
+    let t1725 = -t1724;
+    w[271] = t1725;
+    let t1730 = if t483 != 0.0 { t350 * t496 } else { t1724 };
+    w[272] = t1730;
+    let t1732 = if t503 != 0.0 { t396 * t516 } else { t1724 };
+    w[273] = t1732;
+    let t1736 = if t371 != 0.0 {
+        let t1733 = if t332 != 0.0 { t1724 } else { t1725 };
+        -t1733
     } else {
-        t376 * t541 + t372 * (t353 * t545 - t375)
+        t362 * t527 + t358 * (t339 * t531 - t361)
     };
-    w[286] = t1753;
-    let t1756 = if t406 != 0.0 {
-        if t343 != 0.0 { t1741 } else { t1742 }
+    w[274] = t1736;
+    let t1739 = if t392 != 0.0 {
+        if t329 != 0.0 { t1724 } else { t1725 }
     } else {
-        t399 * t553 + t395 * (t350 * t557 - t398)
+        t385 * t539 + t381 * (t336 * t543 - t384)
     };
-    let t1757 = -t1756;
-    w[295] = t1757;
-    let t1764 = if t296 != 0.0 {
-        if t448 != 0.0 { t338 * t459 } else { t1742 }
+    let t1740 = -t1739;
+    w[276] = t1740;
+    let t1747 = if t282 != 0.0 {
+        if t434 != 0.0 { t324 * t445 } else { t1725 }
     } else {
-        if t303 != 0.0 {
-            if t479 != 0.0 { t475 * t491 } else { t1742 }
+        if t289 != 0.0 {
+            if t465 != 0.0 { t461 * t477 } else { t1725 }
         } else {
-            if t342 != 0.0 {
-                t1742
+            if t328 != 0.0 {
+                t1725
             } else {
-                if t414 != 0.0 {
-                    t1747
+                if t400 != 0.0 {
+                    t1730
                 } else {
-                    if t416 != 0.0 {
-                        t1749
+                    if t402 != 0.0 {
+                        t1732
                     } else {
-                        if t433 != 0.0 {
-                            t1742
+                        if t419 != 0.0 {
+                            t1725
                         } else {
-                            if t435 != 0.0 { t1753 } else { t1757 }
+                            if t421 != 0.0 { t1736 } else { t1740 }
                         }
                     }
                 }
             }
         }
     };
-    w[296] = t1764;
-    let t1765 = if t444 != 0.0 { t1764 } else { 0.0 };
-    w[297] = t1765;
-    let t1766 = 2.0 * -(t200 * t227) - x[16] * t1737 - x[17] * t1765;
-    let t1770 = if t574 != 0.0 {
-        if t612 != 0.0 { t575 * t773 } else { 0.0 }
+    w[285] = t1747;
+    let t1748 = if t430 != 0.0 { t1747 } else { 0.0 };
+    w[286] = t1748;
+    let t1749 = 2.0 * -(t200 * t213) - x[16] * t1720 - x[17] * t1748;
+    let t1753 = if t560 != 0.0 {
+        if t598 != 0.0 { t561 * t759 } else { 0.0 }
     } else {
         0.0
     };
-    let t1771 = -t1770;
-    w[299] = t1771;
-    let t1776 = if t801 != 0.0 { t668 * t814 } else { t1770 };
-    w[300] = t1776;
-    let t1778 = if t821 != 0.0 { t714 * t834 } else { t1770 };
-    w[301] = t1778;
-    let t1782 = if t689 != 0.0 {
-        let t1779 = if t650 != 0.0 { t1770 } else { t1771 };
-        -t1779
+    let t1754 = -t1753;
+    w[287] = t1754;
+    let t1759 = if t787 != 0.0 { t654 * t800 } else { t1753 };
+    w[289] = t1759;
+    let t1761 = if t807 != 0.0 { t700 * t820 } else { t1753 };
+    w[290] = t1761;
+    let t1765 = if t675 != 0.0 {
+        let t1762 = if t636 != 0.0 { t1753 } else { t1754 };
+        -t1762
     } else {
-        t680 * t845 + t676 * (t657 * t849 - t679)
+        t666 * t831 + t662 * (t643 * t835 - t665)
     };
-    w[302] = t1782;
-    let t1785 = if t710 != 0.0 {
-        if t647 != 0.0 { t1770 } else { t1771 }
+    w[291] = t1765;
+    let t1768 = if t696 != 0.0 {
+        if t633 != 0.0 { t1753 } else { t1754 }
     } else {
-        t703 * t857 + t699 * (t654 * t861 - t702)
+        t689 * t843 + t685 * (t640 * t847 - t688)
     };
-    let t1786 = -t1785;
-    w[303] = t1786;
-    let t1793 = if t600 != 0.0 {
-        if t752 != 0.0 { t642 * t763 } else { t1771 }
+    let t1769 = -t1768;
+    w[292] = t1769;
+    let t1776 = if t586 != 0.0 {
+        if t738 != 0.0 { t628 * t749 } else { t1754 }
     } else {
-        if t607 != 0.0 {
-            if t783 != 0.0 { t779 * t795 } else { t1771 }
+        if t593 != 0.0 {
+            if t769 != 0.0 { t765 * t781 } else { t1754 }
         } else {
-            if t646 != 0.0 {
-                t1771
+            if t632 != 0.0 {
+                t1754
             } else {
-                if t718 != 0.0 {
-                    t1776
+                if t704 != 0.0 {
+                    t1759
                 } else {
-                    if t720 != 0.0 {
-                        t1778
+                    if t706 != 0.0 {
+                        t1761
                     } else {
-                        if t737 != 0.0 {
-                            t1771
+                        if t723 != 0.0 {
+                            t1754
                         } else {
-                            if t739 != 0.0 { t1782 } else { t1786 }
+                            if t725 != 0.0 { t1765 } else { t1769 }
                         }
                     }
                 }
             }
         }
     };
-    w[304] = t1793;
-    let t1794 = if t748 != 0.0 { t1793 } else { 0.0 };
-    w[305] = t1794;
-    let t1798 = if t877 != 0.0 {
-        if t915 != 0.0 { t878 * t1076 } else { 0.0 }
+    w[293] = t1776;
+    let t1777 = if t734 != 0.0 { t1776 } else { 0.0 };
+    w[294] = t1777;
+    let t1781 = if t863 != 0.0 {
+        if t901 != 0.0 { t864 * t1062 } else { 0.0 }
     } else {
         0.0
     };
-    let t1799 = -t1798;
-    w[307] = t1799;
-    let t1804 = if t1104 != 0.0 { t971 * t1117 } else { t1798 };
-    w[310] = t1804;
-    let t1806 = if t1124 != 0.0 { t1017 * t1137 } else { t1798 };
-    w[311] = t1806;
-    let t1810 = if t992 != 0.0 {
-        let t1807 = if t953 != 0.0 { t1798 } else { t1799 };
-        -t1807
+    let t1782 = -t1781;
+    w[295] = t1782;
+    let t1787 = if t1090 != 0.0 { t957 * t1103 } else { t1781 };
+    w[297] = t1787;
+    let t1789 = if t1110 != 0.0 { t1003 * t1123 } else { t1781 };
+    w[300] = t1789;
+    let t1793 = if t978 != 0.0 {
+        let t1790 = if t939 != 0.0 { t1781 } else { t1782 };
+        -t1790
     } else {
-        t983 * t1148 + t979 * (t960 * t1152 - t982)
+        t969 * t1134 + t965 * (t946 * t1138 - t968)
     };
-    w[312] = t1810;
-    let t1813 = if t1013 != 0.0 {
-        if t950 != 0.0 { t1798 } else { t1799 }
+    w[301] = t1793;
+    let t1796 = if t999 != 0.0 {
+        if t936 != 0.0 { t1781 } else { t1782 }
     } else {
-        t1006 * t1160 + t1002 * (t957 * t1164 - t1005)
+        t992 * t1146 + t988 * (t943 * t1150 - t991)
     };
-    let t1814 = -t1813;
-    w[314] = t1814;
-    let t1821 = if t903 != 0.0 {
-        if t1055 != 0.0 { t945 * t1066 } else { t1799 }
+    let t1797 = -t1796;
+    w[302] = t1797;
+    let t1804 = if t889 != 0.0 {
+        if t1041 != 0.0 { t931 * t1052 } else { t1782 }
     } else {
-        if t910 != 0.0 {
-            if t1086 != 0.0 { t1082 * t1098 } else { t1799 }
+        if t896 != 0.0 {
+            if t1072 != 0.0 { t1068 * t1084 } else { t1782 }
         } else {
-            if t949 != 0.0 {
-                t1799
+            if t935 != 0.0 {
+                t1782
             } else {
-                if t1021 != 0.0 {
-                    t1804
+                if t1007 != 0.0 {
+                    t1787
                 } else {
-                    if t1023 != 0.0 {
-                        t1806
+                    if t1009 != 0.0 {
+                        t1789
                     } else {
-                        if t1040 != 0.0 {
-                            t1799
+                        if t1026 != 0.0 {
+                            t1782
                         } else {
-                            if t1042 != 0.0 { t1810 } else { t1814 }
+                            if t1028 != 0.0 { t1793 } else { t1797 }
                         }
                     }
                 }
             }
         }
     };
-    w[315] = t1821;
-    let t1822 = if t1051 != 0.0 { t1821 } else { 0.0 };
-    w[318] = t1822;
-    out[24] = t1766 - x[18] * t1794 - x[19] * t1822;
-    let t1823 = t228 + t17 * t1190;
-    w[319] = t1823;
-    let t1824 = t4 * t1197;
-    let t1827 = if t45 != 0.0 {
-        t1689 * t1195 + t55 * (t2 + t1824)
+    w[304] = t1804;
+    let t1805 = if t1037 != 0.0 { t1804 } else { 0.0 };
+    w[305] = t1805;
+    out[24] = t1749 - x[18] * t1777 - x[19] * t1805;
+    let t1806 = t214 + t17 * t1173;
+    w[308] = t1806;
+    let t1807 = t4 * t1180;
+    let t1810 = if t45 != 0.0 {
+        t1672 * t1178 + t55 * (t2 + t1807)
     } else {
-        t1692 * t1195 + t55 * (t2 - t1824)
+        t1675 * t1178 + t55 * (t2 - t1807)
     };
-    w[320] = t1827;
-    let t1832 = if t74 != 0.0 {
-        t247 + t70 * t1208
+    w[309] = t1810;
+    let t1815 = if t74 != 0.0 {
+        t233 + t70 * t1191
     } else {
-        if t93 != 0.0 { t101 + t89 * t1213 } else { 0.0 }
+        if t93 != 0.0 { t101 + t89 * t1196 } else { 0.0 }
     };
-    w[321] = t1832;
-    let t1833 = if t8 != 0.0 { if t24 != 0.0 { t1823 } else { t1827 } } else { t1832 };
-    w[322] = t1833;
-    let t1834 = if p[15] != 0.0 { t1833 } else { 0.0 };
-    w[323] = t1834;
-    let t1838 = if t269 != 0.0 {
-        if t308 != 0.0 { t270 * t1232 - t310 } else { 0.0 }
+    w[310] = t1815;
+    let t1816 = if t8 != 0.0 { if t24 != 0.0 { t1806 } else { t1810 } } else { t1815 };
+    w[311] = t1816;
+    let t1817 = if p[15] != 0.0 { t1816 } else { 0.0 };
+    w[312] = t1817;
+    let t1821 = if t255 != 0.0 {
+        if t294 != 0.0 { t256 * t1215 - t296 } else { 0.0 }
     } else {
         0.0
     };
-    let t1839 = -t1838;
-    w[325] = t1839;
-    let t1844 = if t497 != 0.0 { t500 + t364 * t1250 } else { t1838 };
-    w[326] = t1844;
-    let t1846 = if t517 != 0.0 { t520 + t410 * t1259 } else { t1838 };
-    w[327] = t1846;
-    let t1850 = if t385 != 0.0 {
-        let t1847 = if t346 != 0.0 { t1838 } else { t1839 };
-        -t1847
+    let t1822 = -t1821;
+    w[313] = t1822;
+    let t1827 = if t483 != 0.0 { t486 + t350 * t1233 } else { t1821 };
+    w[317] = t1827;
+    let t1829 = if t503 != 0.0 { t506 + t396 * t1242 } else { t1821 };
+    w[318] = t1829;
+    let t1833 = if t371 != 0.0 {
+        let t1830 = if t332 != 0.0 { t1821 } else { t1822 };
+        -t1830
     } else {
-        t376 * t1268 + t372 * (t1 + t353 * t1270)
+        t362 * t1251 + t358 * (t1 + t339 * t1253)
     };
-    w[328] = t1850;
-    let t1853 = if t406 != 0.0 {
-        if t343 != 0.0 { t1838 } else { t1839 }
+    w[319] = t1833;
+    let t1836 = if t392 != 0.0 {
+        if t329 != 0.0 { t1821 } else { t1822 }
     } else {
-        t399 * t1277 + t395 * (t350 * t1279 - t1)
+        t385 * t1260 + t381 * (t336 * t1262 - t1)
     };
-    let t1854 = -t1853;
-    w[329] = t1854;
-    let t1861 = if t296 != 0.0 {
-        if t448 != 0.0 { t457 + t338 * t1225 } else { t1839 }
+    let t1837 = -t1836;
+    w[320] = t1837;
+    let t1844 = if t282 != 0.0 {
+        if t434 != 0.0 { t443 + t324 * t1208 } else { t1822 }
     } else {
-        if t303 != 0.0 {
-            if t479 != 0.0 { t489 + t475 * t1242 } else { t1839 }
+        if t289 != 0.0 {
+            if t465 != 0.0 { t475 + t461 * t1225 } else { t1822 }
         } else {
-            if t342 != 0.0 {
-                t1839
+            if t328 != 0.0 {
+                t1822
             } else {
-                if t414 != 0.0 {
-                    t1844
+                if t400 != 0.0 {
+                    t1827
                 } else {
-                    if t416 != 0.0 {
-                        t1846
+                    if t402 != 0.0 {
+                        t1829
                     } else {
-                        if t433 != 0.0 {
-                            t1839
+                        if t419 != 0.0 {
+                            t1822
                         } else {
-                            if t435 != 0.0 { t1850 } else { t1854 }
+                            if t421 != 0.0 { t1833 } else { t1837 }
                         }
                     }
                 }
             }
         }
     };
-    w[330] = t1861;
-    let t1862 = if t444 != 0.0 { t1861 } else { 0.0 };
-    w[331] = t1862;
-    let t1863 = 2.0 * (t211 - t200 * t1184) - x[16] * t1834 - x[17] * t1862;
-    let t1867 = if t574 != 0.0 {
-        if t612 != 0.0 { t575 * t1304 - t614 } else { 0.0 }
+    w[321] = t1844;
+    let t1845 = if t430 != 0.0 { t1844 } else { 0.0 };
+    w[322] = t1845;
+    let t1846 = 2.0 * (t204 - t200 * t1167) - x[16] * t1817 - x[17] * t1845;
+    let t1850 = if t560 != 0.0 {
+        if t598 != 0.0 { t561 * t1287 - t600 } else { 0.0 }
     } else {
         0.0
     };
-    let t1868 = -t1867;
-    w[332] = t1868;
-    let t1873 = if t801 != 0.0 { t804 + t668 * t1322 } else { t1867 };
-    w[333] = t1873;
-    let t1875 = if t821 != 0.0 { t824 + t714 * t1331 } else { t1867 };
-    w[334] = t1875;
-    let t1879 = if t689 != 0.0 {
-        let t1876 = if t650 != 0.0 { t1867 } else { t1868 };
-        -t1876
+    let t1851 = -t1850;
+    w[324] = t1851;
+    let t1856 = if t787 != 0.0 { t790 + t654 * t1305 } else { t1850 };
+    w[325] = t1856;
+    let t1858 = if t807 != 0.0 { t810 + t700 * t1314 } else { t1850 };
+    w[326] = t1858;
+    let t1862 = if t675 != 0.0 {
+        let t1859 = if t636 != 0.0 { t1850 } else { t1851 };
+        -t1859
     } else {
-        t680 * t1340 + t676 * (t1 + t657 * t1342)
+        t666 * t1323 + t662 * (t1 + t643 * t1325)
     };
-    w[335] = t1879;
-    let t1882 = if t710 != 0.0 {
-        if t647 != 0.0 { t1867 } else { t1868 }
+    w[327] = t1862;
+    let t1865 = if t696 != 0.0 {
+        if t633 != 0.0 { t1850 } else { t1851 }
     } else {
-        t703 * t1349 + t699 * (t654 * t1351 - t1)
+        t689 * t1332 + t685 * (t640 * t1334 - t1)
     };
-    let t1883 = -t1882;
-    w[336] = t1883;
-    let t1890 = if t600 != 0.0 {
-        if t752 != 0.0 { t761 + t642 * t1297 } else { t1868 }
+    let t1866 = -t1865;
+    w[328] = t1866;
+    let t1873 = if t586 != 0.0 {
+        if t738 != 0.0 { t747 + t628 * t1280 } else { t1851 }
     } else {
-        if t607 != 0.0 {
-            if t783 != 0.0 { t793 + t779 * t1314 } else { t1868 }
+        if t593 != 0.0 {
+            if t769 != 0.0 { t779 + t765 * t1297 } else { t1851 }
         } else {
-            if t646 != 0.0 {
-                t1868
+            if t632 != 0.0 {
+                t1851
             } else {
-                if t718 != 0.0 {
-                    t1873
+                if t704 != 0.0 {
+                    t1856
                 } else {
-                    if t720 != 0.0 {
-                        t1875
+                    if t706 != 0.0 {
+                        t1858
                     } else {
-                        if t737 != 0.0 {
-                            t1868
+                        if t723 != 0.0 {
+                            t1851
                         } else {
-                            if t739 != 0.0 { t1879 } else { t1883 }
+                            if t725 != 0.0 { t1862 } else { t1866 }
                         }
                     }
                 }
             }
         }
     };
-    w[337] = t1890;
-    let t1891 = if t748 != 0.0 { t1890 } else { 0.0 };
-    w[338] = t1891;
-    let t1895 = if t877 != 0.0 {
-        if t915 != 0.0 { t878 * t1375 - t917 } else { 0.0 }
+    w[329] = t1873;
+    let t1874 = if t734 != 0.0 { t1873 } else { 0.0 };
+    w[330] = t1874;
+    let t1878 = if t863 != 0.0 {
+        if t901 != 0.0 { t864 * t1358 - t903 } else { 0.0 }
     } else {
         0.0
     };
-    let t1896 = -t1895;
-    w[339] = t1896;
-    let t1901 = if t1104 != 0.0 { t1107 + t971 * t1393 } else { t1895 };
-    w[340] = t1901;
-    let t1903 = if t1124 != 0.0 { t1127 + t1017 * t1402 } else { t1895 };
-    w[341] = t1903;
-    let t1907 = if t992 != 0.0 {
-        let t1904 = if t953 != 0.0 { t1895 } else { t1896 };
-        -t1904
+    let t1879 = -t1878;
+    w[331] = t1879;
+    let t1884 = if t1090 != 0.0 { t1093 + t957 * t1376 } else { t1878 };
+    w[332] = t1884;
+    let t1886 = if t1110 != 0.0 { t1113 + t1003 * t1385 } else { t1878 };
+    w[333] = t1886;
+    let t1890 = if t978 != 0.0 {
+        let t1887 = if t939 != 0.0 { t1878 } else { t1879 };
+        -t1887
     } else {
-        t983 * t1411 + t979 * (t1 + t960 * t1413)
+        t969 * t1394 + t965 * (t1 + t946 * t1396)
     };
-    w[342] = t1907;
-    let t1910 = if t1013 != 0.0 {
-        if t950 != 0.0 { t1895 } else { t1896 }
+    w[334] = t1890;
+    let t1893 = if t999 != 0.0 {
+        if t936 != 0.0 { t1878 } else { t1879 }
     } else {
-        t1006 * t1420 + t1002 * (t957 * t1422 - t1)
+        t992 * t1403 + t988 * (t943 * t1405 - t1)
     };
-    let t1911 = -t1910;
-    w[343] = t1911;
-    let t1918 = if t903 != 0.0 {
-        if t1055 != 0.0 { t1064 + t945 * t1368 } else { t1896 }
+    let t1894 = -t1893;
+    w[335] = t1894;
+    let t1901 = if t889 != 0.0 {
+        if t1041 != 0.0 { t1050 + t931 * t1351 } else { t1879 }
     } else {
-        if t910 != 0.0 {
-            if t1086 != 0.0 { t1096 + t1082 * t1385 } else { t1896 }
+        if t896 != 0.0 {
+            if t1072 != 0.0 { t1082 + t1068 * t1368 } else { t1879 }
         } else {
-            if t949 != 0.0 {
-                t1896
+            if t935 != 0.0 {
+                t1879
             } else {
-                if t1021 != 0.0 {
-                    t1901
+                if t1007 != 0.0 {
+                    t1884
                 } else {
-                    if t1023 != 0.0 {
-                        t1903
+                    if t1009 != 0.0 {
+                        t1886
                     } else {
-                        if t1040 != 0.0 {
-                            t1896
+                        if t1026 != 0.0 {
+                            t1879
                         } else {
-                            if t1042 != 0.0 { t1907 } else { t1911 }
+                            if t1028 != 0.0 { t1890 } else { t1894 }
                         }
                     }
                 }
             }
         }
     };
-    w[344] = t1918;
-    let t1919 = if t1051 != 0.0 { t1918 } else { 0.0 };
-    w[345] = t1919;
-    out[25] = t1863 - x[18] * t1891 - x[19] * t1919;
-    let t1920 = t17 * t1439;
+    w[336] = t1901;
+    let t1902 = if t1037 != 0.0 { t1901 } else { 0.0 };
+    w[337] = t1902;
+    out[25] = t1846 - x[18] * t1874 - x[19] * t1902;
+    let t1903 = t17 * t1422;
+    w[338] = t1903;
+    let t1906 = if t74 != 0.0 { t70 * t1430 } else { 0.0 };
+    w[339] = t1906;
+    let t1907 = if t8 != 0.0 { if t24 != 0.0 { t1903 } else { 0.0 } } else { t1906 };
+    w[340] = t1907;
+    let t1908 = if p[15] != 0.0 { t1907 } else { 0.0 };
+    w[341] = t1908;
+    let t1910 = if t483 != 0.0 { t350 * t1441 } else { 0.0 };
+    w[342] = t1910;
+    let t1912 = if t503 != 0.0 { t396 * t1449 } else { 0.0 };
+    w[343] = t1912;
+    let t1917 = if t282 != 0.0 {
+        0.0
+    } else {
+        if t289 != 0.0 {
+            0.0
+        } else {
+            if t328 != 0.0 {
+                0.0
+            } else {
+                if t400 != 0.0 { t1910 } else { if t402 != 0.0 { t1912 } else { 0.0 } }
+            }
+        }
+    };
+    w[344] = t1917;
+    let t1918 = if t430 != 0.0 { t1917 } else { 0.0 };
+    w[345] = t1918;
+    let t1920 = if t787 != 0.0 { t654 * t1464 } else { 0.0 };
     w[346] = t1920;
-    let t1923 = if t74 != 0.0 { t70 * t1447 } else { 0.0 };
-    w[347] = t1923;
-    let t1924 = if t8 != 0.0 { if t24 != 0.0 { t1920 } else { 0.0 } } else { t1923 };
-    w[348] = t1924;
-    let t1925 = if p[15] != 0.0 { t1924 } else { 0.0 };
-    w[349] = t1925;
-    let t1927 = if t497 != 0.0 { t364 * t1458 } else { 0.0 };
-    w[350] = t1927;
-    let t1929 = if t517 != 0.0 { t410 * t1466 } else { 0.0 };
-    w[351] = t1929;
-    let t1934 = if t296 != 0.0 {
+    let t1922 = if t807 != 0.0 { t700 * t1472 } else { 0.0 };
+    w[347] = t1922;
+    let t1927 = if t586 != 0.0 {
         0.0
     } else {
-        if t303 != 0.0 {
+        if t593 != 0.0 {
             0.0
         } else {
-            if t342 != 0.0 {
+            if t632 != 0.0 {
                 0.0
             } else {
-                if t414 != 0.0 { t1927 } else { if t416 != 0.0 { t1929 } else { 0.0 } }
+                if t704 != 0.0 { t1920 } else { if t706 != 0.0 { t1922 } else { 0.0 } }
             }
         }
     };
-    w[352] = t1934;
-    let t1935 = if t444 != 0.0 { t1934 } else { 0.0 };
-    w[353] = t1935;
-    let t1937 = if t801 != 0.0 { t668 * t1481 } else { 0.0 };
-    w[354] = t1937;
-    let t1939 = if t821 != 0.0 { t714 * t1489 } else { 0.0 };
-    w[355] = t1939;
-    let t1944 = if t600 != 0.0 {
+    w[348] = t1927;
+    let t1928 = if t734 != 0.0 { t1927 } else { 0.0 };
+    w[349] = t1928;
+    let t1930 = if t1090 != 0.0 { t957 * t1487 } else { 0.0 };
+    w[350] = t1930;
+    let t1932 = if t1110 != 0.0 { t1003 * t1495 } else { 0.0 };
+    w[351] = t1932;
+    let t1937 = if t889 != 0.0 {
         0.0
     } else {
-        if t607 != 0.0 {
+        if t896 != 0.0 {
             0.0
         } else {
-            if t646 != 0.0 {
+            if t935 != 0.0 {
                 0.0
             } else {
-                if t718 != 0.0 { t1937 } else { if t720 != 0.0 { t1939 } else { 0.0 } }
+                if t1007 != 0.0 { t1930 } else { if t1009 != 0.0 { t1932 } else { 0.0 } }
             }
         }
     };
-    w[356] = t1944;
-    let t1945 = if t748 != 0.0 { t1944 } else { 0.0 };
-    w[357] = t1945;
-    let t1947 = if t1104 != 0.0 { t971 * t1504 } else { 0.0 };
-    w[358] = t1947;
-    let t1949 = if t1124 != 0.0 { t1017 * t1512 } else { 0.0 };
-    w[359] = t1949;
-    let t1954 = if t903 != 0.0 {
+    w[352] = t1937;
+    let t1938 = if t1037 != 0.0 { t1937 } else { 0.0 };
+    w[353] = t1938;
+    out[26] = -(x[16] * t1908) - x[17] * t1918 - x[18] * t1928 - x[19] * t1938;
+    let t1939 = t28 + t17 * t1510;
+    w[354] = t1939;
+    let t1942 = if t74 != 0.0 { t76 + t70 * t1518 } else { 0.0 };
+    w[355] = t1942;
+    let t1943 = if t8 != 0.0 { if t24 != 0.0 { t1939 } else { 0.0 } } else { t1942 };
+    w[356] = t1943;
+    let t1944 = if p[15] != 0.0 { t1943 } else { 0.0 };
+    w[357] = t1944;
+    let t1946 = if t483 != 0.0 { t485 + t350 * t1529 } else { 0.0 };
+    w[358] = t1946;
+    let t1948 = if t503 != 0.0 { t505 + t396 * t1537 } else { 0.0 };
+    w[359] = t1948;
+    let t1953 = if t282 != 0.0 {
         0.0
     } else {
-        if t910 != 0.0 {
+        if t289 != 0.0 {
             0.0
         } else {
-            if t949 != 0.0 {
+            if t328 != 0.0 {
                 0.0
             } else {
-                if t1021 != 0.0 { t1947 } else { if t1023 != 0.0 { t1949 } else { 0.0 } }
+                if t400 != 0.0 { t1946 } else { if t402 != 0.0 { t1948 } else { 0.0 } }
             }
         }
     };
-    w[360] = t1954;
+    w[360] = t1953;
+    let t1954 = if t430 != 0.0 { t1953 } else { 0.0 };
+    w[361] = t1954;
+    let t1956 = if t787 != 0.0 { t789 + t654 * t1552 } else { 0.0 };
+    w[362] = t1956;
+    let t1958 = if t807 != 0.0 { t809 + t700 * t1560 } else { 0.0 };
+    w[363] = t1958;
+    let t1963 = if t586 != 0.0 {
+        0.0
+    } else {
+        if t593 != 0.0 {
+            0.0
+        } else {
+            if t632 != 0.0 {
+                0.0
+            } else {
+                if t704 != 0.0 { t1956 } else { if t706 != 0.0 { t1958 } else { 0.0 } }
+            }
+        }
+    };
+    w[364] = t1963;
+    let t1964 = if t734 != 0.0 { t1963 } else { 0.0 };
+    w[365] = t1964;
+    let t1966 = if t1090 != 0.0 { t1092 + t957 * t1575 } else { 0.0 };
+    w[366] = t1966;
+    let t1968 = if t1110 != 0.0 { t1112 + t1003 * t1583 } else { 0.0 };
+    w[367] = t1968;
+    let t1973 = if t889 != 0.0 {
+        0.0
+    } else {
+        if t896 != 0.0 {
+            0.0
+        } else {
+            if t935 != 0.0 {
+                0.0
+            } else {
+                if t1007 != 0.0 { t1966 } else { if t1009 != 0.0 { t1968 } else { 0.0 } }
+            }
+        }
+    };
+    w[368] = t1973;
+    let t1974 = if t1037 != 0.0 { t1973 } else { 0.0 };
+    w[369] = t1974;
 }
-/// Part 2 of [`human_jac`] (its statements 1200..1410).
+/// Part 2 of [`human_jac`] (its statements 1200..1397).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -6760,7 +6804,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
+fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     let t0 = w[0];
     let t1 = w[1];
     let t2 = w[2];
@@ -6823,764 +6867,719 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
     let t193 = w[95];
     let t196 = w[96];
     let t197 = w[97];
-    let t232 = w[115];
-    let t235 = w[117];
-    let t237 = w[118];
-    let t245 = w[121];
-    let t251 = w[123];
-    let t261 = w[126];
-    let t264 = w[127];
-    let t265 = w[128];
-    let t296 = w[133];
-    let t303 = w[135];
-    let t322 = w[139];
-    let t330 = w[141];
-    let t331 = w[142];
-    let t338 = w[143];
-    let t342 = w[144];
-    let t351 = w[148];
-    let t354 = w[150];
-    let t359 = w[154];
-    let t362 = w[157];
-    let t364 = w[158];
-    let t386 = w[164];
-    let t387 = w[165];
-    let t407 = w[171];
-    let t409 = w[173];
-    let t410 = w[174];
-    let t414 = w[175];
-    let t416 = w[176];
-    let t433 = w[177];
-    let t435 = w[178];
-    let t444 = w[179];
-    let t448 = w[180];
-    let t457 = w[184];
-    let t472 = w[192];
-    let t475 = w[193];
-    let t479 = w[194];
-    let t489 = w[198];
-    let t497 = w[201];
-    let t499 = w[202];
-    let t512 = w[209];
-    let t517 = w[210];
-    let t519 = w[211];
-    let t532 = w[218];
-    let t547 = w[225];
-    let t559 = w[232];
-    let t568 = w[233];
-    let t569 = w[234];
-    let t600 = w[239];
-    let t607 = w[241];
-    let t626 = w[245];
-    let t634 = w[247];
-    let t635 = w[248];
-    let t642 = w[249];
-    let t646 = w[250];
-    let t655 = w[254];
-    let t658 = w[257];
-    let t663 = w[261];
-    let t666 = w[264];
-    let t668 = w[265];
-    let t690 = w[274];
-    let t691 = w[275];
-    let t711 = w[285];
-    let t713 = w[287];
-    let t714 = w[288];
-    let t718 = w[289];
-    let t720 = w[290];
-    let t737 = w[291];
-    let t739 = w[292];
-    let t748 = w[293];
-    let t752 = w[294];
-    let t761 = w[298];
-    let t776 = w[306];
-    let t779 = w[308];
-    let t783 = w[309];
-    let t793 = w[313];
-    let t801 = w[316];
-    let t803 = w[317];
-    let t816 = w[324];
-    let t821 = w[19];
-    let t823 = w[20];
-    let t836 = w[21];
-    let t851 = w[22];
-    let t863 = w[24];
-    let t872 = w[25];
-    let t873 = w[28];
-    let t903 = w[29];
-    let t910 = w[30];
-    let t929 = w[33];
-    let t937 = w[34];
-    let t938 = w[35];
-    let t945 = w[36];
-    let t949 = w[37];
-    let t958 = w[39];
-    let t961 = w[41];
-    let t966 = w[46];
-    let t969 = w[47];
-    let t971 = w[48];
-    let t993 = w[49];
-    let t994 = w[51];
-    let t1014 = w[52];
-    let t1016 = w[55];
-    let t1017 = w[56];
-    let t1021 = w[57];
-    let t1023 = w[59];
-    let t1040 = w[60];
-    let t1042 = w[65];
-    let t1051 = w[68];
-    let t1055 = w[69];
-    let t1064 = w[72];
-    let t1079 = w[73];
-    let t1082 = w[82];
-    let t1086 = w[85];
-    let t1096 = w[91];
-    let t1104 = w[94];
-    let t1106 = w[98];
-    let t1119 = w[99];
-    let t1124 = w[100];
-    let t1126 = w[101];
-    let t1139 = w[102];
-    let t1154 = w[103];
-    let t1166 = w[104];
-    let t1175 = w[105];
+    let t218 = w[107];
+    let t221 = w[109];
+    let t223 = w[110];
+    let t231 = w[113];
+    let t237 = w[115];
+    let t247 = w[118];
+    let t250 = w[119];
+    let t251 = w[120];
+    let t282 = w[125];
+    let t289 = w[127];
+    let t308 = w[131];
+    let t316 = w[133];
+    let t317 = w[134];
+    let t324 = w[135];
+    let t328 = w[136];
+    let t337 = w[140];
+    let t340 = w[142];
+    let t345 = w[146];
+    let t348 = w[149];
+    let t350 = w[150];
+    let t372 = w[156];
+    let t373 = w[157];
+    let t393 = w[163];
+    let t395 = w[165];
+    let t396 = w[166];
+    let t400 = w[167];
+    let t402 = w[168];
+    let t419 = w[169];
+    let t421 = w[170];
+    let t430 = w[171];
+    let t434 = w[172];
+    let t443 = w[176];
+    let t458 = w[184];
+    let t461 = w[185];
+    let t465 = w[186];
+    let t475 = w[190];
+    let t483 = w[193];
+    let t485 = w[194];
+    let t498 = w[201];
+    let t503 = w[202];
+    let t505 = w[203];
+    let t518 = w[210];
+    let t533 = w[217];
+    let t545 = w[224];
+    let t554 = w[225];
+    let t555 = w[226];
+    let t586 = w[231];
+    let t593 = w[233];
+    let t612 = w[237];
+    let t620 = w[239];
+    let t621 = w[240];
+    let t628 = w[241];
+    let t632 = w[242];
+    let t641 = w[246];
+    let t644 = w[248];
+    let t649 = w[252];
+    let t652 = w[255];
+    let t654 = w[256];
+    let t676 = w[264];
+    let t677 = w[265];
+    let t697 = w[275];
+    let t699 = w[277];
+    let t700 = w[278];
+    let t704 = w[279];
+    let t706 = w[280];
+    let t723 = w[281];
+    let t725 = w[282];
+    let t734 = w[283];
+    let t738 = w[284];
+    let t747 = w[288];
+    let t762 = w[296];
+    let t765 = w[298];
+    let t769 = w[299];
+    let t779 = w[303];
+    let t787 = w[306];
+    let t789 = w[307];
+    let t802 = w[314];
+    let t807 = w[315];
+    let t809 = w[316];
+    let t822 = w[323];
+    let t837 = w[19];
+    let t849 = w[20];
+    let t858 = w[21];
+    let t859 = w[22];
+    let t889 = w[24];
+    let t896 = w[25];
+    let t915 = w[28];
+    let t923 = w[29];
+    let t924 = w[30];
+    let t931 = w[33];
+    let t935 = w[34];
+    let t944 = w[35];
+    let t947 = w[36];
+    let t952 = w[37];
+    let t955 = w[39];
+    let t957 = w[41];
+    let t979 = w[46];
+    let t980 = w[47];
+    let t1000 = w[48];
+    let t1002 = w[49];
+    let t1003 = w[51];
+    let t1007 = w[52];
+    let t1009 = w[55];
+    let t1026 = w[56];
+    let t1028 = w[57];
+    let t1037 = w[59];
+    let t1041 = w[60];
+    let t1050 = w[65];
+    let t1065 = w[68];
+    let t1068 = w[69];
+    let t1072 = w[72];
+    let t1082 = w[73];
+    let t1090 = w[82];
+    let t1092 = w[85];
+    let t1105 = w[91];
+    let t1110 = w[94];
+    let t1112 = w[98];
+    let t1125 = w[99];
+    let t1140 = w[100];
+    let t1152 = w[101];
+    let t1161 = w[102];
+    let t1162 = w[103];
+    let t1171 = w[104];
+    let t1174 = w[105];
     let t1176 = w[106];
-    let t1188 = w[107];
-    let t1191 = w[108];
-    let t1193 = w[109];
-    let t1201 = w[110];
-    let t1206 = w[111];
-    let t1216 = w[112];
-    let t1219 = w[113];
-    let t1220 = w[114];
-    let t1235 = w[116];
-    let t1252 = w[119];
-    let t1261 = w[120];
-    let t1272 = w[122];
-    let t1281 = w[124];
-    let t1290 = w[125];
-    let t1291 = w[129];
+    let t1184 = w[108];
+    let t1189 = w[111];
+    let t1199 = w[112];
+    let t1202 = w[114];
+    let t1203 = w[116];
+    let t1218 = w[117];
+    let t1235 = w[121];
+    let t1244 = w[122];
+    let t1255 = w[123];
+    let t1264 = w[124];
+    let t1273 = w[126];
+    let t1274 = w[128];
+    let t1290 = w[129];
     let t1307 = w[130];
-    let t1324 = w[131];
-    let t1333 = w[132];
-    let t1344 = w[134];
-    let t1353 = w[136];
-    let t1362 = w[137];
-    let t1363 = w[138];
-    let t1378 = w[140];
-    let t1395 = w[145];
-    let t1404 = w[146];
-    let t1415 = w[147];
-    let t1424 = w[149];
-    let t1433 = w[151];
-    let t1434 = w[152];
-    let t1437 = w[153];
-    let t1440 = w[155];
-    let t1445 = w[156];
-    let t1449 = w[159];
-    let t1452 = w[160];
-    let t1453 = w[161];
-    let t1460 = w[162];
-    let t1468 = w[163];
-    let t1475 = w[166];
-    let t1476 = w[167];
-    let t1483 = w[168];
-    let t1491 = w[169];
-    let t1498 = w[170];
-    let t1499 = w[172];
-    let t1506 = w[181];
-    let t1514 = w[182];
-    let t1521 = w[183];
-    let t1522 = w[185];
-    let t1525 = w[186];
-    let t1527 = w[187];
-    let t1528 = w[188];
-    let t1533 = w[189];
-    let t1535 = w[190];
-    let t1537 = w[191];
-    let t1540 = w[195];
-    let t1541 = w[196];
+    let t1316 = w[132];
+    let t1327 = w[137];
+    let t1336 = w[138];
+    let t1345 = w[139];
+    let t1346 = w[141];
+    let t1361 = w[143];
+    let t1378 = w[144];
+    let t1387 = w[145];
+    let t1398 = w[147];
+    let t1407 = w[148];
+    let t1416 = w[151];
+    let t1417 = w[152];
+    let t1420 = w[153];
+    let t1423 = w[154];
+    let t1428 = w[155];
+    let t1432 = w[158];
+    let t1435 = w[159];
+    let t1436 = w[160];
+    let t1443 = w[161];
+    let t1451 = w[162];
+    let t1458 = w[164];
+    let t1459 = w[173];
+    let t1466 = w[174];
+    let t1474 = w[175];
+    let t1481 = w[177];
+    let t1482 = w[178];
+    let t1489 = w[179];
+    let t1497 = w[180];
+    let t1504 = w[181];
+    let t1505 = w[182];
+    let t1508 = w[183];
+    let t1511 = w[187];
+    let t1516 = w[188];
+    let t1520 = w[189];
+    let t1523 = w[191];
+    let t1524 = w[192];
+    let t1531 = w[195];
+    let t1539 = w[196];
     let t1546 = w[197];
-    let t1548 = w[199];
-    let t1554 = w[200];
-    let t1556 = w[203];
-    let t1563 = w[204];
-    let t1564 = w[205];
-    let t1569 = w[206];
-    let t1571 = w[207];
-    let t1577 = w[208];
-    let t1579 = w[212];
-    let t1586 = w[213];
-    let t1587 = w[214];
-    let t1592 = w[215];
-    let t1594 = w[216];
-    let t1600 = w[217];
-    let t1602 = w[219];
-    let t1609 = w[220];
-    let t1610 = w[221];
-    let t1612 = w[222];
-    let t1616 = w[223];
-    let t1621 = w[224];
-    let t1624 = w[226];
-    let t1625 = w[227];
-    let t1631 = w[228];
-    let t1634 = w[229];
-    let t1644 = w[230];
-    let t1645 = w[231];
-    let t1651 = w[235];
-    let t1654 = w[236];
-    let t1664 = w[237];
-    let t1665 = w[238];
-    let t1671 = w[240];
-    let t1674 = w[242];
-    let t1684 = w[243];
-    let t1685 = w[244];
-    let t1686 = w[246];
-    let t1689 = w[251];
-    let t1692 = w[252];
-    let t1694 = w[253];
-    let t1699 = w[255];
-    let t1700 = w[256];
+    let t1547 = w[198];
+    let t1554 = w[199];
+    let t1562 = w[200];
+    let t1569 = w[204];
+    let t1570 = w[205];
+    let t1577 = w[206];
+    let t1585 = w[207];
+    let t1592 = w[208];
+    let t1593 = w[209];
+    let t1595 = w[211];
+    let t1599 = w[212];
+    let t1604 = w[213];
+    let t1607 = w[214];
+    let t1608 = w[215];
+    let t1614 = w[216];
+    let t1617 = w[218];
+    let t1627 = w[219];
+    let t1628 = w[220];
+    let t1634 = w[221];
+    let t1637 = w[222];
+    let t1647 = w[223];
+    let t1648 = w[227];
+    let t1654 = w[228];
+    let t1657 = w[229];
+    let t1667 = w[230];
+    let t1668 = w[232];
+    let t1669 = w[234];
+    let t1672 = w[235];
+    let t1675 = w[236];
+    let t1677 = w[238];
+    let t1682 = w[243];
+    let t1683 = w[244];
+    let t1684 = w[245];
+    let t1685 = w[247];
+    let t1689 = w[249];
+    let t1694 = w[250];
+    let t1695 = w[251];
+    let t1696 = w[253];
+    let t1697 = w[254];
+    let t1700 = w[257];
     let t1701 = w[258];
     let t1702 = w[259];
-    let t1706 = w[260];
-    let t1711 = w[262];
-    let t1712 = w[263];
-    let t1713 = w[266];
-    let t1714 = w[267];
-    let t1717 = w[268];
-    let t1718 = w[269];
-    let t1719 = w[270];
-    let t1720 = w[271];
-    let t1723 = w[272];
-    let t1724 = w[273];
-    let t1725 = w[276];
-    let t1726 = w[277];
-    let t1730 = w[278];
-    let t1735 = w[279];
-    let t1736 = w[280];
-    let t1737 = w[281];
-    let t1742 = w[282];
-    let t1747 = w[283];
-    let t1749 = w[284];
-    let t1753 = w[286];
-    let t1757 = w[295];
-    let t1764 = w[296];
-    let t1765 = w[297];
-    let t1771 = w[299];
-    let t1776 = w[300];
-    let t1778 = w[301];
-    let t1782 = w[302];
-    let t1786 = w[303];
-    let t1793 = w[304];
-    let t1794 = w[305];
-    let t1799 = w[307];
-    let t1804 = w[310];
-    let t1806 = w[311];
-    let t1810 = w[312];
-    let t1814 = w[314];
-    let t1821 = w[315];
-    let t1822 = w[318];
-    let t1823 = w[319];
-    let t1827 = w[320];
-    let t1832 = w[321];
-    let t1833 = w[322];
-    let t1834 = w[323];
-    let t1839 = w[325];
-    let t1844 = w[326];
-    let t1846 = w[327];
-    let t1850 = w[328];
-    let t1854 = w[329];
-    let t1861 = w[330];
-    let t1862 = w[331];
-    let t1868 = w[332];
-    let t1873 = w[333];
-    let t1875 = w[334];
-    let t1879 = w[335];
-    let t1883 = w[336];
-    let t1890 = w[337];
-    let t1891 = w[338];
-    let t1896 = w[339];
-    let t1901 = w[340];
-    let t1903 = w[341];
-    let t1907 = w[342];
-    let t1911 = w[343];
-    let t1918 = w[344];
-    let t1919 = w[345];
+    let t1703 = w[260];
+    let t1706 = w[261];
+    let t1707 = w[262];
+    let t1708 = w[263];
+    let t1709 = w[266];
+    let t1713 = w[267];
+    let t1718 = w[268];
+    let t1719 = w[269];
+    let t1720 = w[270];
+    let t1725 = w[271];
+    let t1730 = w[272];
+    let t1732 = w[273];
+    let t1736 = w[274];
+    let t1740 = w[276];
+    let t1747 = w[285];
+    let t1748 = w[286];
+    let t1754 = w[287];
+    let t1759 = w[289];
+    let t1761 = w[290];
+    let t1765 = w[291];
+    let t1769 = w[292];
+    let t1776 = w[293];
+    let t1777 = w[294];
+    let t1782 = w[295];
+    let t1787 = w[297];
+    let t1789 = w[300];
+    let t1793 = w[301];
+    let t1797 = w[302];
+    let t1804 = w[304];
+    let t1805 = w[305];
+    let t1806 = w[308];
+    let t1810 = w[309];
+    let t1815 = w[310];
+    let t1816 = w[311];
+    let t1817 = w[312];
+    let t1822 = w[313];
+    let t1827 = w[317];
+    let t1829 = w[318];
+    let t1833 = w[319];
+    let t1837 = w[320];
+    let t1844 = w[321];
+    let t1845 = w[322];
+    let t1851 = w[324];
+    let t1856 = w[325];
+    let t1858 = w[326];
+    let t1862 = w[327];
+    let t1866 = w[328];
+    let t1873 = w[329];
+    let t1874 = w[330];
+    let t1879 = w[331];
+    let t1884 = w[332];
+    let t1886 = w[333];
+    let t1890 = w[334];
+    let t1894 = w[335];
+    let t1901 = w[336];
+    let t1902 = w[337];
+    let t1903 = w[338];
+    let t1906 = w[339];
+    let t1907 = w[340];
+    let t1908 = w[341];
+    let t1910 = w[342];
+    let t1912 = w[343];
+    let t1917 = w[344];
+    let t1918 = w[345];
     let t1920 = w[346];
-    let t1923 = w[347];
-    let t1924 = w[348];
-    let t1925 = w[349];
-    let t1927 = w[350];
-    let t1929 = w[351];
-    let t1934 = w[352];
-    let t1935 = w[353];
-    let t1937 = w[354];
-    let t1939 = w[355];
-    let t1944 = w[356];
-    let t1945 = w[357];
-    let t1947 = w[358];
-    let t1949 = w[359];
-    let t1954 = w[360];
-    let t1955 = if t1051 != 0.0 { t1954 } else { 0.0 };
-    out[26] = -(x[16] * t1925) - x[17] * t1935 - x[18] * t1945 - x[19] * t1955;
-    let t1956 = t28 + t17 * t1527;
-    let t1959 = if t74 != 0.0 { t76 + t70 * t1535 } else { 0.0 };
-    let t1960 = if t8 != 0.0 { if t24 != 0.0 { t1956 } else { 0.0 } } else { t1959 };
-    let t1961 = if p[15] != 0.0 { t1960 } else { 0.0 };
-    let t1963 = if t497 != 0.0 { t499 + t364 * t1546 } else { 0.0 };
-    let t1965 = if t517 != 0.0 { t519 + t410 * t1554 } else { 0.0 };
-    let t1970 = if t296 != 0.0 {
-        0.0
-    } else {
-        if t303 != 0.0 {
-            0.0
-        } else {
-            if t342 != 0.0 {
-                0.0
-            } else {
-                if t414 != 0.0 { t1963 } else { if t416 != 0.0 { t1965 } else { 0.0 } }
-            }
-        }
-    };
-    let t1971 = if t444 != 0.0 { t1970 } else { 0.0 };
-    let t1973 = if t801 != 0.0 { t803 + t668 * t1569 } else { 0.0 };
-    let t1975 = if t821 != 0.0 { t823 + t714 * t1577 } else { 0.0 };
-    let t1980 = if t600 != 0.0 {
-        0.0
-    } else {
-        if t607 != 0.0 {
-            0.0
-        } else {
-            if t646 != 0.0 {
-                0.0
-            } else {
-                if t718 != 0.0 { t1973 } else { if t720 != 0.0 { t1975 } else { 0.0 } }
-            }
-        }
-    };
-    let t1981 = if t748 != 0.0 { t1980 } else { 0.0 };
-    let t1983 = if t1104 != 0.0 { t1106 + t971 * t1592 } else { 0.0 };
-    let t1985 = if t1124 != 0.0 { t1126 + t1017 * t1600 } else { 0.0 };
-    let t1990 = if t903 != 0.0 {
-        0.0
-    } else {
-        if t910 != 0.0 {
-            0.0
-        } else {
-            if t949 != 0.0 {
-                0.0
-            } else {
-                if t1021 != 0.0 { t1983 } else { if t1023 != 0.0 { t1985 } else { 0.0 } }
-            }
-        }
-    };
-    let t1991 = if t1051 != 0.0 { t1990 } else { 0.0 };
-    out[27] = -(x[16] * t1961) - x[17] * t1971 - x[18] * t1981 - x[19] * t1991;
-    let t1992 = t17 * t28;
-    let t1995 = if t45 != 0.0 { t55 * t1689 } else { t55 * t1692 };
-    let t2000 = if t74 != 0.0 {
+    let t1922 = w[347];
+    let t1927 = w[348];
+    let t1928 = w[349];
+    let t1930 = w[350];
+    let t1932 = w[351];
+    let t1937 = w[352];
+    let t1938 = w[353];
+    let t1939 = w[354];
+    let t1942 = w[355];
+    let t1943 = w[356];
+    let t1944 = w[357];
+    let t1946 = w[358];
+    let t1948 = w[359];
+    let t1953 = w[360];
+    let t1954 = w[361];
+    let t1956 = w[362];
+    let t1958 = w[363];
+    let t1963 = w[364];
+    let t1964 = w[365];
+    let t1966 = w[366];
+    let t1968 = w[367];
+    let t1973 = w[368];
+    let t1974 = w[369];
+    out[27] = -(x[16] * t1944) - x[17] * t1954 - x[18] * t1964 - x[19] * t1974;
+    let t1975 = t17 * t28;
+    let t1978 = if t45 != 0.0 { t55 * t1672 } else { t55 * t1675 };
+    let t1983 = if t74 != 0.0 {
         t70 * t76
     } else {
         if t93 != 0.0 { t89 * t101 } else { 0.0 }
     };
-    let t2001 = if t8 != 0.0 { if t24 != 0.0 { t1992 } else { t1995 } } else { t2000 };
-    let t2002 = if p[15] != 0.0 { t2001 } else { 0.0 };
-    out[29] = -t2002;
-    let t2008 = if t497 != 0.0 { t364 * t499 } else { t330 };
-    let t2010 = if t517 != 0.0 { t410 * t519 } else { t330 };
-    let t2011 = -t407;
-    let t2018 = if t296 != 0.0 {
-        if t448 != 0.0 { t338 * t457 } else { t331 }
+    let t1984 = if t8 != 0.0 { if t24 != 0.0 { t1975 } else { t1978 } } else { t1983 };
+    let t1985 = if p[15] != 0.0 { t1984 } else { 0.0 };
+    out[29] = -t1985;
+    let t1991 = if t483 != 0.0 { t350 * t485 } else { t316 };
+    let t1993 = if t503 != 0.0 { t396 * t505 } else { t316 };
+    let t1994 = -t393;
+    let t2001 = if t282 != 0.0 {
+        if t434 != 0.0 { t324 * t443 } else { t317 }
     } else {
-        if t303 != 0.0 {
-            if t479 != 0.0 { t475 * t489 } else { t331 }
+        if t289 != 0.0 {
+            if t465 != 0.0 { t461 * t475 } else { t317 }
         } else {
-            if t342 != 0.0 {
-                t331
+            if t328 != 0.0 {
+                t317
             } else {
-                if t414 != 0.0 {
+                if t400 != 0.0 {
+                    t1991
+                } else {
+                    if t402 != 0.0 {
+                        t1993
+                    } else {
+                        if t419 != 0.0 {
+                            t317
+                        } else {
+                            if t421 != 0.0 { t372 } else { t1994 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    let t2002 = if t430 != 0.0 { t2001 } else { 0.0 };
+    out[30] = -t2002;
+    let t2008 = if t787 != 0.0 { t654 * t789 } else { t620 };
+    let t2010 = if t807 != 0.0 { t700 * t809 } else { t620 };
+    let t2011 = -t697;
+    let t2018 = if t586 != 0.0 {
+        if t738 != 0.0 { t628 * t747 } else { t621 }
+    } else {
+        if t593 != 0.0 {
+            if t769 != 0.0 { t765 * t779 } else { t621 }
+        } else {
+            if t632 != 0.0 {
+                t621
+            } else {
+                if t704 != 0.0 {
                     t2008
                 } else {
-                    if t416 != 0.0 {
+                    if t706 != 0.0 {
                         t2010
                     } else {
-                        if t433 != 0.0 {
-                            t331
+                        if t723 != 0.0 {
+                            t621
                         } else {
-                            if t435 != 0.0 { t386 } else { t2011 }
+                            if t725 != 0.0 { t676 } else { t2011 }
                         }
                     }
                 }
             }
         }
     };
-    let t2019 = if t444 != 0.0 { t2018 } else { 0.0 };
-    out[30] = -t2019;
-    let t2025 = if t801 != 0.0 { t668 * t803 } else { t634 };
-    let t2027 = if t821 != 0.0 { t714 * t823 } else { t634 };
-    let t2028 = -t711;
-    let t2035 = if t600 != 0.0 {
-        if t752 != 0.0 { t642 * t761 } else { t635 }
+    let t2019 = if t734 != 0.0 { t2018 } else { 0.0 };
+    out[31] = -t2019;
+    let t2025 = if t1090 != 0.0 { t957 * t1092 } else { t923 };
+    let t2027 = if t1110 != 0.0 { t1003 * t1112 } else { t923 };
+    let t2028 = -t1000;
+    let t2035 = if t889 != 0.0 {
+        if t1041 != 0.0 { t931 * t1050 } else { t924 }
     } else {
-        if t607 != 0.0 {
-            if t783 != 0.0 { t779 * t793 } else { t635 }
+        if t896 != 0.0 {
+            if t1072 != 0.0 { t1068 * t1082 } else { t924 }
         } else {
-            if t646 != 0.0 {
-                t635
+            if t935 != 0.0 {
+                t924
             } else {
-                if t718 != 0.0 {
+                if t1007 != 0.0 {
                     t2025
                 } else {
-                    if t720 != 0.0 {
+                    if t1009 != 0.0 {
                         t2027
                     } else {
-                        if t737 != 0.0 {
-                            t635
+                        if t1026 != 0.0 {
+                            t924
                         } else {
-                            if t739 != 0.0 { t690 } else { t2028 }
+                            if t1028 != 0.0 { t979 } else { t2028 }
                         }
                     }
                 }
             }
         }
     };
-    let t2036 = if t748 != 0.0 { t2035 } else { 0.0 };
-    out[31] = -t2036;
-    let t2042 = if t1104 != 0.0 { t971 * t1106 } else { t937 };
-    let t2044 = if t1124 != 0.0 { t1017 * t1126 } else { t937 };
-    let t2045 = -t1014;
-    let t2052 = if t903 != 0.0 {
-        if t1055 != 0.0 { t945 * t1064 } else { t938 }
-    } else {
-        if t910 != 0.0 {
-            if t1086 != 0.0 { t1082 * t1096 } else { t938 }
-        } else {
-            if t949 != 0.0 {
-                t938
-            } else {
-                if t1021 != 0.0 {
-                    t2042
-                } else {
-                    if t1023 != 0.0 {
-                        t2044
-                    } else {
-                        if t1040 != 0.0 {
-                            t938
-                        } else {
-                            if t1042 != 0.0 { t993 } else { t2045 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t2053 = if t1051 != 0.0 { t2052 } else { 0.0 };
-    out[32] = -t2053;
+    let t2036 = if t1037 != 0.0 { t2035 } else { 0.0 };
+    out[32] = -t2036;
     out[33] = x[14] * 2.0;
     out[34] = p[113] * 2.0;
-    let t2054: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    out[35] = -t2054;
-    let t2055 = p[125] * p[130];
-    let t2056 = p[110] * t2 - t26;
-    let t2059 = t11 * t1995 + t15 * t1616;
-    let t2063 = 4.0 * t2 - t73;
-    let t2071 = if t8 != 0.0 {
-        if t24 != 0.0 { t1612 * t2056 } else { t1995 * t2059 - t11 }
+    let t2037: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
+    out[35] = -t2037;
+    let t2038 = p[125] * p[130];
+    let t2039 = p[110] * t2 - t26;
+    let t2042 = t11 * t1978 + t15 * t1599;
+    let t2046 = 4.0 * t2 - t73;
+    let t2054 = if t8 != 0.0 {
+        if t24 != 0.0 { t1595 * t2039 } else { t1978 * t2042 - t11 }
     } else {
-        t1621 * t2063
+        t1604 * t2046
     };
-    let t2072 = x[9] + p[112] * t2071;
-    let t2077 = if t8 != 0.0 {
-        if t24 != 0.0 { t1992 * t2056 } else { t1616 * t2059 - t15 }
+    let t2055 = x[9] + p[112] * t2054;
+    let t2060 = if t8 != 0.0 {
+        if t24 != 0.0 { t1975 * t2039 } else { t1599 * t2042 - t15 }
     } else {
-        t2000 * t2063
+        t1983 * t2046
     };
-    let t2078 = x[10] + p[112] * t2077;
-    let t2086 = if p[15] != 0.0 {
-        let t2057 = -t37;
-        let t2060 = t11 * t1694 + t15 * t67;
-        let t2064 = -t84;
+    let t2061 = x[10] + p[112] * t2060;
+    let t2069 = if p[15] != 0.0 {
+        let t2040 = -t37;
+        let t2043 = t11 * t1677 + t15 * t67;
+        let t2047 = -t84;
+        let t2049 = if t8 != 0.0 {
+            if t24 != 0.0 {
+                t2039 * t41 + t1595 * t2040
+            } else {
+                t2042 * t1677 + t1978 * t2043
+            }
+        } else {
+            t2046 * t106 + t1604 * t2047
+        };
         let t2066 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t41 + t1612 * t2057
+                t2039 * t1669 + t1975 * t2040
             } else {
-                t2059 * t1694 + t1995 * t2060
+                t2042 * t67 + t1599 * t2043
             }
         } else {
-            t2063 * t106 + t1621 * t2064
+            t2046 * t1682 + t1983 * t2047
         };
-        let t2083 = if t8 != 0.0 {
-            if t24 != 0.0 {
-                t2056 * t1686 + t1992 * t2057
-            } else {
-                t2059 * t67 + t1616 * t2060
-            }
-        } else {
-            t2063 * t1699 + t2000 * t2064
-        };
-        let t2084 = t1624 * (p[112] * t2066) + t2072 * t109
-            + (t2078 * t1700 + t2001 * (p[112] * t2083));
-        -t2084
+        let t2067 = t1607 * (p[112] * t2049) + t2055 * t109
+            + (t2061 * t1683 + t1984 * (p[112] * t2066));
+        -t2067
     } else {
         0.0
     };
-    let t2087 = t2086 + (x[13] * t110 + x[14] * t1701);
-    out[36] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2087 } else { 0.0 }
+    let t2070 = t2069 + (x[13] * t110 + x[14] * t1684);
+    out[37] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2070 } else { 0.0 }
     } else {
-        x[16] * t2087
+        x[16] * t2070
     };
-    let t2105 = if p[15] != 0.0 {
-        let t2090 = -t114;
-        let t2092 = t11 * t1706 + t15 * t127;
-        let t2095 = -t132;
-        let t2097 = if t8 != 0.0 {
+    let t2088 = if p[15] != 0.0 {
+        let t2073 = -t114;
+        let t2075 = t11 * t1689 + t15 * t127;
+        let t2078 = -t132;
+        let t2080 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t117 + t1612 * t2090
+                t2039 * t117 + t1595 * t2073
             } else {
-                t2059 * t1706 + t1995 * t2092
+                t2042 * t1689 + t1978 * t2075
             }
         } else {
-            t2063 * t142 + t1621 * t2095
+            t2046 * t142 + t1604 * t2078
         };
-        let t2102 = if t8 != 0.0 {
+        let t2085 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t1702 + t1992 * t2090
+                t2039 * t1685 + t1975 * t2073
             } else {
-                t2059 * t127 + t1616 * t2092
+                t2042 * t127 + t1599 * t2075
             }
         } else {
-            t2063 * t1711 + t2000 * t2095
+            t2046 * t1694 + t1983 * t2078
         };
-        let t2103 = t1624 * (p[112] * t2097) + t2072 * t145
-            + (t2078 * t1712 + t2001 * (p[112] * t2102));
-        -t2103
+        let t2086 = t1607 * (p[112] * t2080) + t2055 * t145
+            + (t2061 * t1695 + t1984 * (p[112] * t2085));
+        -t2086
     } else {
         0.0
     };
-    let t2106 = t2105 + (x[13] * t146 + x[14] * t1713);
-    out[37] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2106 } else { 0.0 }
+    let t2089 = t2088 + (x[13] * t146 + x[14] * t1696);
+    out[38] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2089 } else { 0.0 }
     } else {
-        x[16] * t2106
+        x[16] * t2089
     };
-    let t2124 = if p[15] != 0.0 {
-        let t2109 = -t155;
-        let t2111 = t1995 * t149 + t1616 * t151;
-        let t2114 = -t165;
-        let t2116 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t158 + t1612 * t2109 } else { t148 + t1995 * t2111 }
+    let t2107 = if p[15] != 0.0 {
+        let t2092 = -t155;
+        let t2094 = t1978 * t149 + t1599 * t151;
+        let t2097 = -t165;
+        let t2099 = if t8 != 0.0 {
+            if t24 != 0.0 { t2039 * t158 + t1595 * t2092 } else { t148 + t1978 * t2094 }
         } else {
-            t2063 * t169 + t1621 * t2114
+            t2046 * t169 + t1604 * t2097
         };
-        let t2121 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t1714 + t1992 * t2109 } else { t10 + t1616 * t2111 }
+        let t2104 = if t8 != 0.0 {
+            if t24 != 0.0 { t2039 * t1697 + t1975 * t2092 } else { t10 + t1599 * t2094 }
         } else {
-            t2063 * t1717 + t2000 * t2114
+            t2046 * t1700 + t1983 * t2097
         };
-        let t2122 = t1624 * (p[112] * t2116) + t2072 * t172
-            + (t2078 * t1718 + t2001 * (p[112] * t2121));
-        -t2122
+        let t2105 = t1607 * (p[112] * t2099) + t2055 * t172
+            + (t2061 * t1701 + t1984 * (p[112] * t2104));
+        -t2105
     } else {
         0.0
     };
-    let t2125 = t2124 + (x[13] * t173 + x[14] * t1719);
-    out[38] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2125 } else { 0.0 }
+    let t2108 = t2107 + (x[13] * t173 + x[14] * t1702);
+    out[39] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2108 } else { 0.0 }
     } else {
-        x[16] * t2125
+        x[16] * t2108
     };
-    let t2143 = if p[15] != 0.0 {
-        let t2128 = -t179;
-        let t2130 = t1995 * t174 + t1616 * t147;
-        let t2133 = -t189;
-        let t2135 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t182 + t1612 * t2128 } else { t9 + t1995 * t2130 }
+    let t2126 = if p[15] != 0.0 {
+        let t2111 = -t179;
+        let t2113 = t1978 * t174 + t1599 * t147;
+        let t2116 = -t189;
+        let t2118 = if t8 != 0.0 {
+            if t24 != 0.0 { t2039 * t182 + t1595 * t2111 } else { t9 + t1978 * t2113 }
         } else {
-            t2063 * t193 + t1621 * t2133
+            t2046 * t193 + t1604 * t2116
         };
-        let t2140 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t1720 + t1992 * t2128 } else { t14 + t1616 * t2130 }
+        let t2123 = if t8 != 0.0 {
+            if t24 != 0.0 { t2039 * t1703 + t1975 * t2111 } else { t14 + t1599 * t2113 }
         } else {
-            t2063 * t1723 + t2000 * t2133
+            t2046 * t1706 + t1983 * t2116
         };
-        let t2141 = t1624 * (p[112] * t2135) + t2072 * t196
-            + (t2078 * t1724 + t2001 * (p[112] * t2140));
-        -t2141
+        let t2124 = t1607 * (p[112] * t2118) + t2055 * t196
+            + (t2061 * t1707 + t1984 * (p[112] * t2123));
+        -t2124
     } else {
         0.0
     };
-    let t2144 = t2143 + (x[13] * t197 + x[14] * t1725);
-    out[39] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2144 } else { 0.0 }
+    let t2127 = t2126 + (x[13] * t197 + x[14] * t1708);
+    out[40] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2127 } else { 0.0 }
     } else {
-        x[16] * t2144
+        x[16] * t2127
     };
-    let t2162 = if p[15] != 0.0 {
-        let t2147 = -t232;
-        let t2149 = t11 * t1730 + t15 * t245;
-        let t2152 = -t251;
-        let t2154 = if t8 != 0.0 {
+    let t2145 = if p[15] != 0.0 {
+        let t2130 = -t218;
+        let t2132 = t11 * t1713 + t15 * t231;
+        let t2135 = -t237;
+        let t2137 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t235 + t1612 * t2147
+                t2039 * t221 + t1595 * t2130
             } else {
-                t2059 * t1730 + t1995 * t2149
+                t2042 * t1713 + t1978 * t2132
             }
         } else {
-            t2063 * t261 + t1621 * t2152
+            t2046 * t247 + t1604 * t2135
         };
-        let t2159 = if t8 != 0.0 {
+        let t2142 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t1726 + t1992 * t2147
+                t2039 * t1709 + t1975 * t2130
             } else {
-                t2059 * t245 + t1616 * t2149
+                t2042 * t231 + t1599 * t2132
             }
         } else {
-            t2063 * t1735 + t2000 * t2152
+            t2046 * t1718 + t1983 * t2135
         };
-        let t2160 = t1624 * (p[112] * t2154) + t2072 * t264
-            + (t2078 * t1736 + t2001 * (p[112] * t2159));
-        -t2160
+        let t2143 = t1607 * (p[112] * t2137) + t2055 * t250
+            + (t2061 * t1719 + t1984 * (p[112] * t2142));
+        -t2143
     } else {
         0.0
     };
-    let t2163 = t2162 + (x[13] * t265 + x[14] * t1737);
-    out[40] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2163 } else { 0.0 }
+    let t2146 = t2145 + (x[13] * t251 + x[14] * t1720);
+    out[41] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2146 } else { 0.0 }
     } else {
-        x[16] * t2163
+        x[16] * t2146
     };
-    let t2181 = if p[15] != 0.0 {
-        let t2166 = -t1188;
-        let t2168 = t11 * t1827 + t15 * t1201;
-        let t2171 = -t1206;
-        let t2173 = if t8 != 0.0 {
+    let t2164 = if p[15] != 0.0 {
+        let t2149 = -t1171;
+        let t2151 = t11 * t1810 + t15 * t1184;
+        let t2154 = -t1189;
+        let t2156 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t1191 + t1612 * t2166
+                t2039 * t1174 + t1595 * t2149
             } else {
-                t2059 * t1827 + t1995 * t2168
+                t2042 * t1810 + t1978 * t2151
             }
         } else {
-            t2063 * t1216 + t1621 * t2171
+            t2046 * t1199 + t1604 * t2154
         };
-        let t2178 = if t8 != 0.0 {
+        let t2161 = if t8 != 0.0 {
             if t24 != 0.0 {
-                t2056 * t1823 + t1992 * t2166
+                t2039 * t1806 + t1975 * t2149
             } else {
-                t2059 * t1201 + t1616 * t2168
+                t2042 * t1184 + t1599 * t2151
             }
         } else {
-            t2063 * t1832 + t2000 * t2171
+            t2046 * t1815 + t1983 * t2154
         };
-        let t2179 = t1624 * (p[112] * t2173) + t2072 * t1219
-            + (t2078 * t1833 + t2001 * (p[112] * t2178));
-        -t2179
+        let t2162 = t1607 * (p[112] * t2156) + t2055 * t1202
+            + (t2061 * t1816 + t1984 * (p[112] * t2161));
+        -t2162
     } else {
         0.0
     };
-    let t2182 = t2181 + (x[13] * t1220 + x[14] * t1834);
-    out[41] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2182 } else { 0.0 }
+    let t2165 = t2164 + (x[13] * t1203 + x[14] * t1817);
+    out[42] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2165 } else { 0.0 }
     } else {
-        x[16] * t2182
+        x[16] * t2165
     };
-    let t2193 = t1616 * t1995;
+    let t2176 = t1599 * t1978;
+    let t2182 = if p[15] != 0.0 {
+        let t2168 = -t1420;
+        let t2172 = -t1428;
+        let t2174 = if t8 != 0.0 {
+            if t24 != 0.0 { t2039 * t1423 + t1595 * t2168 } else { t1978 * t1978 - 1.0 }
+        } else {
+            t2046 * t1432 + t1604 * t2172
+        };
+        let t2179 = if t8 != 0.0 {
+            if t24 != 0.0 { t2039 * t1903 + t1975 * t2168 } else { t2176 }
+        } else {
+            t2046 * t1906 + t1983 * t2172
+        };
+        let t2180 = t1607 * (1.0 + p[112] * t2174) + t2055 * t1435
+            + (t2061 * t1907 + t1984 * (p[112] * t2179));
+        -t2180
+    } else {
+        0.0
+    };
+    let t2183 = t2182 + (x[13] * t1436 + x[14] * t1908);
+    out[43] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2183 } else { 0.0 }
+    } else {
+        x[16] * t2183
+    };
     let t2199 = if p[15] != 0.0 {
-        let t2185 = -t1437;
-        let t2189 = -t1445;
+        let t2186 = -t1508;
+        let t2189 = -t1516;
         let t2191 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t1440 + t1612 * t2185 } else { t1995 * t1995 - 1.0 }
+            if t24 != 0.0 { t2039 * t1511 + t1595 * t2186 } else { t2176 }
         } else {
-            t2063 * t1449 + t1621 * t2189
+            t2046 * t1520 + t1604 * t2189
         };
         let t2196 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t1920 + t1992 * t2185 } else { t2193 }
+            if t24 != 0.0 { t2039 * t1939 + t1975 * t2186 } else { t1599 * t1599 - 1.0 }
         } else {
-            t2063 * t1923 + t2000 * t2189
+            t2046 * t1942 + t1983 * t2189
         };
-        let t2197 = t1624 * (1.0 + p[112] * t2191) + t2072 * t1452
-            + (t2078 * t1924 + t2001 * (p[112] * t2196));
+        let t2197 = t1607 * (p[112] * t2191) + t2055 * t1523
+            + (t2061 * t1943 + t1984 * (1.0 + p[112] * t2196));
         -t2197
     } else {
         0.0
     };
-    let t2200 = t2199 + (x[13] * t1453 + x[14] * t1925);
-    out[42] = if t2055 != 0.0 {
+    let t2200 = t2199 + (x[13] * t1524 + x[14] * t1944);
+    out[44] = if t2038 != 0.0 {
         if p[131] != 0.0 { t2200 } else { 0.0 }
     } else {
         x[16] * t2200
     };
-    let t2216 = if p[15] != 0.0 {
-        let t2203 = -t1525;
-        let t2206 = -t1533;
-        let t2208 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t1528 + t1612 * t2203 } else { t2193 }
-        } else {
-            t2063 * t1537 + t1621 * t2206
-        };
-        let t2213 = if t8 != 0.0 {
-            if t24 != 0.0 { t2056 * t1956 + t1992 * t2203 } else { t1616 * t1616 - 1.0 }
-        } else {
-            t2063 * t1959 + t2000 * t2206
-        };
-        let t2214 = t1624 * (p[112] * t2208) + t2072 * t1540
-            + (t2078 * t1960 + t2001 * (1.0 + p[112] * t2213));
-        -t2214
+    out[45] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t1608 } else { 0.0 }
     } else {
-        0.0
+        x[16] * t1608
     };
-    let t2217 = t2216 + (x[13] * t1541 + x[14] * t1961);
-    out[43] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2217 } else { 0.0 }
+    out[46] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t1985 } else { 0.0 }
     } else {
-        x[16] * t2217
+        x[16] * t1985
     };
-    out[44] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t1625 } else { 0.0 }
+    out[47] = if t2038 != 0.0 {
+        if p[131] != 0.0 { t2037 } else { 0.0 }
     } else {
-        x[16] * t1625
+        x[16] * t2037
     };
-    out[45] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2002 } else { 0.0 }
-    } else {
-        x[16] * t2002
-    };
-    out[46] = if t2055 != 0.0 {
-        if p[131] != 0.0 { t2054 } else { 0.0 }
-    } else {
-        x[16] * t2054
-    };
-    out[47] = if t2055 != 0.0 {
+    out[48] = if t2038 != 0.0 {
         if p[131] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        let t2228 = if p[15] != 0.0 { -(t2072 * t1624 + t2001 * t2078) } else { 1.0 };
-        t2228 + (x[13] * t1625 + x[14] * t2002 + x[15] * t2054)
+        let t2211 = if p[15] != 0.0 { -(t2055 * t1607 + t1984 * t2061) } else { 1.0 };
+        t2211 + (x[13] * t1608 + x[14] * t1985 + x[15] * t2037)
     };
-    let t2230 = p[125] * p[132];
-    let t2231 = p[111] * t1;
-    let t2255 = if t296 != 0.0 {
+    let t2213 = p[125] * p[132];
+    let t2214 = p[111] * t1;
+    let t2238 = if t282 != 0.0 {
         0.0
     } else {
-        if t303 != 0.0 {
+        if t289 != 0.0 {
             0.0
         } else {
-            if t342 != 0.0 {
+            if t328 != 0.0 {
                 0.0
             } else {
-                if t414 != 0.0 {
-                    t354 + t2231 * t1631
+                if t400 != 0.0 {
+                    t340 + t2214 * t1614
                 } else {
-                    if t416 != 0.0 {
-                        t351 + t2231 * t1634
+                    if t402 != 0.0 {
+                        t337 + t2214 * t1617
                     } else {
-                        if t433 != 0.0 {
-                            t354 + t322 * t2231
+                        if t419 != 0.0 {
+                            t340 + t308 * t2214
                         } else {
-                            if t435 != 0.0 {
-                                t354 + t2231 * -t387
+                            if t421 != 0.0 {
+                                t340 + t2214 * -t373
                             } else {
-                                t351 + t409 * t2231
+                                t337 + t395 * t2214
                             }
                         }
                     }
@@ -7588,28 +7587,28 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
             }
         }
     };
-    let t2279 = if t296 != 0.0 {
+    let t2262 = if t282 != 0.0 {
         0.0
     } else {
-        if t303 != 0.0 {
+        if t289 != 0.0 {
             0.0
         } else {
-            if t342 != 0.0 {
+            if t328 != 0.0 {
                 0.0
             } else {
-                if t414 != 0.0 {
-                    t362 + t2231 * t2008
+                if t400 != 0.0 {
+                    t348 + t2214 * t1991
                 } else {
-                    if t416 != 0.0 {
-                        t359 + t2231 * t2010
+                    if t402 != 0.0 {
+                        t345 + t2214 * t1993
                     } else {
-                        if t433 != 0.0 {
-                            t362 + t331 * t2231
+                        if t419 != 0.0 {
+                            t348 + t317 * t2214
                         } else {
-                            if t435 != 0.0 {
-                                t362 + t386 * t2231
+                            if t421 != 0.0 {
+                                t348 + t372 * t2214
                             } else {
-                                t359 + t2231 * t2011
+                                t345 + t2214 * t1994
                             }
                         }
                     }
@@ -7617,29 +7616,29 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
             }
         }
     };
-    let t2282 = if t444 != 0.0 {
-        let t2243 = if t296 != 0.0 {
+    let t2265 = if t430 != 0.0 {
+        let t2226 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t512 - p[111]
+                    if t400 != 0.0 {
+                        t2214 * t498 - p[111]
                     } else {
-                        if t416 != 0.0 {
-                            t2231 * t532 - p[111]
+                        if t402 != 0.0 {
+                            t2214 * t518 - p[111]
                         } else {
-                            if t433 != 0.0 {
-                                t2231 * t472 - p[111]
+                            if t419 != 0.0 {
+                                t2214 * t458 - p[111]
                             } else {
-                                if t435 != 0.0 {
-                                    t2231 * -t547 - p[111]
+                                if t421 != 0.0 {
+                                    t2214 * -t533 - p[111]
                                 } else {
-                                    t2231 * t559 - p[111]
+                                    t2214 * t545 - p[111]
                                 }
                             }
                         }
@@ -7647,90 +7646,90 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
                 }
             }
         };
-        let t2267 = if t296 != 0.0 {
+        let t2250 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1747
+                    if t400 != 0.0 {
+                        t2214 * t1730
                     } else {
-                        if t416 != 0.0 {
-                            t2231 * t1749
+                        if t402 != 0.0 {
+                            t2214 * t1732
                         } else {
-                            if t433 != 0.0 {
-                                t2231 * t1742
+                            if t419 != 0.0 {
+                                t2214 * t1725
                             } else {
-                                if t435 != 0.0 { t2231 * t1753 } else { t2231 * t1757 }
+                                if t421 != 0.0 { t2214 * t1736 } else { t2214 * t1740 }
                             }
                         }
                     }
                 }
             }
         };
-        let t2280 = t1644 * t2243 + t2255 * t568 + (t2018 * t2267 + t2279 * t1764);
-        -t2280
+        let t2263 = t1627 * t2226 + t2238 * t554 + (t2001 * t2250 + t2262 * t1747);
+        -t2263
     } else {
         0.0
     };
-    let t2283 = t2282 + (x[13] * t569 + x[14] * t1765);
-    out[48] = if t2230 != 0.0 {
-        if p[133] != 0.0 { t2283 } else { 0.0 }
+    let t2266 = t2265 + (x[13] * t555 + x[14] * t1748);
+    out[49] = if t2213 != 0.0 {
+        if p[133] != 0.0 { t2266 } else { 0.0 }
     } else {
-        x[17] * t2283
+        x[17] * t2266
     };
-    let t2312 = if t444 != 0.0 {
-        let t2297 = if t296 != 0.0 {
+    let t2295 = if t430 != 0.0 {
+        let t2280 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1252
+                    if t400 != 0.0 {
+                        t2214 * t1235
                     } else {
-                        if t416 != 0.0 {
-                            t2231 * t1261
+                        if t402 != 0.0 {
+                            t2214 * t1244
                         } else {
-                            if t433 != 0.0 {
-                                t2231 * t1235
+                            if t419 != 0.0 {
+                                t2214 * t1218
                             } else {
-                                if t435 != 0.0 { t2231 * -t1272 } else { t2231 * t1281 }
+                                if t421 != 0.0 { t2214 * -t1255 } else { t2214 * t1264 }
                             }
                         }
                     }
                 }
             }
         };
-        let t2309 = if t296 != 0.0 {
+        let t2292 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1844 - p[111]
+                    if t400 != 0.0 {
+                        t2214 * t1827 - p[111]
                     } else {
-                        if t416 != 0.0 {
-                            t2231 * t1846 - p[111]
+                        if t402 != 0.0 {
+                            t2214 * t1829 - p[111]
                         } else {
-                            if t433 != 0.0 {
-                                t2231 * t1839 - p[111]
+                            if t419 != 0.0 {
+                                t2214 * t1822 - p[111]
                             } else {
-                                if t435 != 0.0 {
-                                    t2231 * t1850 - p[111]
+                                if t421 != 0.0 {
+                                    t2214 * t1833 - p[111]
                                 } else {
-                                    t2231 * t1854 - p[111]
+                                    t2214 * t1837 - p[111]
                                 }
                             }
                         }
@@ -7738,148 +7737,148 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
                 }
             }
         };
-        let t2310 = t1644 * t2297 + t2255 * t1290 + (t2018 * t2309 + t2279 * t1861);
-        -t2310
+        let t2293 = t1627 * t2280 + t2238 * t1273 + (t2001 * t2292 + t2262 * t1844);
+        -t2293
     } else {
         0.0
     };
-    let t2313 = t2312 + (x[13] * t1291 + x[14] * t1862);
-    out[49] = if t2230 != 0.0 {
-        if p[133] != 0.0 { t2313 } else { 0.0 }
+    let t2296 = t2295 + (x[13] * t1274 + x[14] * t1845);
+    out[50] = if t2213 != 0.0 {
+        if p[133] != 0.0 { t2296 } else { 0.0 }
     } else {
-        x[17] * t2313
+        x[17] * t2296
     };
-    let t2332 = if t444 != 0.0 {
-        let t2322 = if t296 != 0.0 {
+    let t2315 = if t430 != 0.0 {
+        let t2305 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1460
+                    if t400 != 0.0 {
+                        t2214 * t1443
                     } else {
-                        if t416 != 0.0 { t2231 * t1468 } else { 0.0 }
+                        if t402 != 0.0 { t2214 * t1451 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2329 = if t296 != 0.0 {
+        let t2312 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1927
+                    if t400 != 0.0 {
+                        t2214 * t1910
                     } else {
-                        if t416 != 0.0 { t2231 * t1929 } else { 0.0 }
+                        if t402 != 0.0 { t2214 * t1912 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2330 = t1644 * t2322 + t2255 * t1475 + (t2018 * t2329 + t2279 * t1934);
-        -t2330
+        let t2313 = t1627 * t2305 + t2238 * t1458 + (t2001 * t2312 + t2262 * t1917);
+        -t2313
     } else {
         0.0
     };
-    let t2333 = t2332 + (x[13] * t1476 + x[14] * t1935);
-    out[50] = if t2230 != 0.0 {
-        if p[133] != 0.0 { t2333 } else { 0.0 }
+    let t2316 = t2315 + (x[13] * t1459 + x[14] * t1918);
+    out[51] = if t2213 != 0.0 {
+        if p[133] != 0.0 { t2316 } else { 0.0 }
     } else {
-        x[17] * t2333
+        x[17] * t2316
     };
-    let t2352 = if t444 != 0.0 {
-        let t2342 = if t296 != 0.0 {
+    let t2335 = if t430 != 0.0 {
+        let t2325 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1548
+                    if t400 != 0.0 {
+                        t2214 * t1531
                     } else {
-                        if t416 != 0.0 { t2231 * t1556 } else { 0.0 }
+                        if t402 != 0.0 { t2214 * t1539 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2349 = if t296 != 0.0 {
+        let t2332 = if t282 != 0.0 {
             0.0
         } else {
-            if t303 != 0.0 {
+            if t289 != 0.0 {
                 0.0
             } else {
-                if t342 != 0.0 {
+                if t328 != 0.0 {
                     0.0
                 } else {
-                    if t414 != 0.0 {
-                        t2231 * t1963
+                    if t400 != 0.0 {
+                        t2214 * t1946
                     } else {
-                        if t416 != 0.0 { t2231 * t1965 } else { 0.0 }
+                        if t402 != 0.0 { t2214 * t1948 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2350 = t1644 * t2342 + t2255 * t1563 + (t2018 * t2349 + t2279 * t1970);
-        -t2350
+        let t2333 = t1627 * t2325 + t2238 * t1546 + (t2001 * t2332 + t2262 * t1953);
+        -t2333
     } else {
         0.0
     };
-    let t2353 = t2352 + (x[13] * t1564 + x[14] * t1971);
-    out[51] = if t2230 != 0.0 {
-        if p[133] != 0.0 { t2353 } else { 0.0 }
+    let t2336 = t2335 + (x[13] * t1547 + x[14] * t1954);
+    out[52] = if t2213 != 0.0 {
+        if p[133] != 0.0 { t2336 } else { 0.0 }
     } else {
-        x[17] * t2353
+        x[17] * t2336
     };
-    out[52] = if t2230 != 0.0 {
-        if p[133] != 0.0 { t1645 } else { 0.0 }
+    out[53] = if t2213 != 0.0 {
+        if p[133] != 0.0 { t1628 } else { 0.0 }
     } else {
-        x[17] * t1645
+        x[17] * t1628
     };
-    out[53] = if t2230 != 0.0 {
-        if p[133] != 0.0 { t2019 } else { 0.0 }
+    out[54] = if t2213 != 0.0 {
+        if p[133] != 0.0 { t2002 } else { 0.0 }
     } else {
-        x[17] * t2019
+        x[17] * t2002
     };
-    out[54] = if t2230 != 0.0 {
+    out[55] = if t2213 != 0.0 {
         if p[133] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        let t2362 = if t444 != 0.0 { -(t2255 * t1644 + t2279 * t2018) } else { 1.0 };
-        t2362 + (x[13] * t1645 + x[14] * t2019)
+        let t2345 = if t430 != 0.0 { -(t2238 * t1627 + t2262 * t2001) } else { 1.0 };
+        t2345 + (x[13] * t1628 + x[14] * t2002)
     };
-    let t2364 = p[125] * p[134];
-    let t2388 = if t600 != 0.0 {
+    let t2347 = p[125] * p[134];
+    let t2371 = if t586 != 0.0 {
         0.0
     } else {
-        if t607 != 0.0 {
+        if t593 != 0.0 {
             0.0
         } else {
-            if t646 != 0.0 {
+            if t632 != 0.0 {
                 0.0
             } else {
-                if t718 != 0.0 {
-                    t658 + t2231 * t1651
+                if t704 != 0.0 {
+                    t644 + t2214 * t1634
                 } else {
-                    if t720 != 0.0 {
-                        t655 + t2231 * t1654
+                    if t706 != 0.0 {
+                        t641 + t2214 * t1637
                     } else {
-                        if t737 != 0.0 {
-                            t658 + t2231 * t626
+                        if t723 != 0.0 {
+                            t644 + t2214 * t612
                         } else {
-                            if t739 != 0.0 {
-                                t658 + t2231 * -t691
+                            if t725 != 0.0 {
+                                t644 + t2214 * -t677
                             } else {
-                                t655 + t2231 * t713
+                                t641 + t2214 * t699
                             }
                         }
                     }
@@ -7887,28 +7886,28 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
             }
         }
     };
-    let t2412 = if t600 != 0.0 {
+    let t2395 = if t586 != 0.0 {
         0.0
     } else {
-        if t607 != 0.0 {
+        if t593 != 0.0 {
             0.0
         } else {
-            if t646 != 0.0 {
+            if t632 != 0.0 {
                 0.0
             } else {
-                if t718 != 0.0 {
-                    t666 + t2231 * t2025
+                if t704 != 0.0 {
+                    t652 + t2214 * t2008
                 } else {
-                    if t720 != 0.0 {
-                        t663 + t2231 * t2027
+                    if t706 != 0.0 {
+                        t649 + t2214 * t2010
                     } else {
-                        if t737 != 0.0 {
-                            t666 + t2231 * t635
+                        if t723 != 0.0 {
+                            t652 + t2214 * t621
                         } else {
-                            if t739 != 0.0 {
-                                t666 + t2231 * t690
+                            if t725 != 0.0 {
+                                t652 + t2214 * t676
                             } else {
-                                t663 + t2231 * t2028
+                                t649 + t2214 * t2011
                             }
                         }
                     }
@@ -7916,29 +7915,29 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
             }
         }
     };
-    let t2415 = if t748 != 0.0 {
-        let t2376 = if t600 != 0.0 {
+    let t2398 = if t734 != 0.0 {
+        let t2359 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t816 - p[111]
+                    if t704 != 0.0 {
+                        t2214 * t802 - p[111]
                     } else {
-                        if t720 != 0.0 {
-                            t2231 * t836 - p[111]
+                        if t706 != 0.0 {
+                            t2214 * t822 - p[111]
                         } else {
-                            if t737 != 0.0 {
-                                t2231 * t776 - p[111]
+                            if t723 != 0.0 {
+                                t2214 * t762 - p[111]
                             } else {
-                                if t739 != 0.0 {
-                                    t2231 * -t851 - p[111]
+                                if t725 != 0.0 {
+                                    t2214 * -t837 - p[111]
                                 } else {
-                                    t2231 * t863 - p[111]
+                                    t2214 * t849 - p[111]
                                 }
                             }
                         }
@@ -7946,90 +7945,90 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
                 }
             }
         };
-        let t2400 = if t600 != 0.0 {
+        let t2383 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1776
+                    if t704 != 0.0 {
+                        t2214 * t1759
                     } else {
-                        if t720 != 0.0 {
-                            t2231 * t1778
+                        if t706 != 0.0 {
+                            t2214 * t1761
                         } else {
-                            if t737 != 0.0 {
-                                t2231 * t1771
+                            if t723 != 0.0 {
+                                t2214 * t1754
                             } else {
-                                if t739 != 0.0 { t2231 * t1782 } else { t2231 * t1786 }
+                                if t725 != 0.0 { t2214 * t1765 } else { t2214 * t1769 }
                             }
                         }
                     }
                 }
             }
         };
-        let t2413 = t1664 * t2376 + t2388 * t872 + (t2035 * t2400 + t2412 * t1793);
-        -t2413
+        let t2396 = t1647 * t2359 + t2371 * t858 + (t2018 * t2383 + t2395 * t1776);
+        -t2396
     } else {
         0.0
     };
-    let t2416 = t2415 + (x[13] * t873 + x[14] * t1794);
-    out[55] = if t2364 != 0.0 {
-        if p[135] != 0.0 { t2416 } else { 0.0 }
+    let t2399 = t2398 + (x[13] * t859 + x[14] * t1777);
+    out[56] = if t2347 != 0.0 {
+        if p[135] != 0.0 { t2399 } else { 0.0 }
     } else {
-        x[18] * t2416
+        x[18] * t2399
     };
-    let t2445 = if t748 != 0.0 {
-        let t2430 = if t600 != 0.0 {
+    let t2428 = if t734 != 0.0 {
+        let t2413 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1324
+                    if t704 != 0.0 {
+                        t2214 * t1307
                     } else {
-                        if t720 != 0.0 {
-                            t2231 * t1333
+                        if t706 != 0.0 {
+                            t2214 * t1316
                         } else {
-                            if t737 != 0.0 {
-                                t2231 * t1307
+                            if t723 != 0.0 {
+                                t2214 * t1290
                             } else {
-                                if t739 != 0.0 { t2231 * -t1344 } else { t2231 * t1353 }
+                                if t725 != 0.0 { t2214 * -t1327 } else { t2214 * t1336 }
                             }
                         }
                     }
                 }
             }
         };
-        let t2442 = if t600 != 0.0 {
+        let t2425 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1873 - p[111]
+                    if t704 != 0.0 {
+                        t2214 * t1856 - p[111]
                     } else {
-                        if t720 != 0.0 {
-                            t2231 * t1875 - p[111]
+                        if t706 != 0.0 {
+                            t2214 * t1858 - p[111]
                         } else {
-                            if t737 != 0.0 {
-                                t2231 * t1868 - p[111]
+                            if t723 != 0.0 {
+                                t2214 * t1851 - p[111]
                             } else {
-                                if t739 != 0.0 {
-                                    t2231 * t1879 - p[111]
+                                if t725 != 0.0 {
+                                    t2214 * t1862 - p[111]
                                 } else {
-                                    t2231 * t1883 - p[111]
+                                    t2214 * t1866 - p[111]
                                 }
                             }
                         }
@@ -8037,148 +8036,148 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
                 }
             }
         };
-        let t2443 = t1664 * t2430 + t2388 * t1362 + (t2035 * t2442 + t2412 * t1890);
-        -t2443
+        let t2426 = t1647 * t2413 + t2371 * t1345 + (t2018 * t2425 + t2395 * t1873);
+        -t2426
     } else {
         0.0
     };
-    let t2446 = t2445 + (x[13] * t1363 + x[14] * t1891);
-    out[56] = if t2364 != 0.0 {
-        if p[135] != 0.0 { t2446 } else { 0.0 }
+    let t2429 = t2428 + (x[13] * t1346 + x[14] * t1874);
+    out[57] = if t2347 != 0.0 {
+        if p[135] != 0.0 { t2429 } else { 0.0 }
     } else {
-        x[18] * t2446
+        x[18] * t2429
     };
-    let t2465 = if t748 != 0.0 {
-        let t2455 = if t600 != 0.0 {
+    let t2448 = if t734 != 0.0 {
+        let t2438 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1483
+                    if t704 != 0.0 {
+                        t2214 * t1466
                     } else {
-                        if t720 != 0.0 { t2231 * t1491 } else { 0.0 }
+                        if t706 != 0.0 { t2214 * t1474 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2462 = if t600 != 0.0 {
+        let t2445 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1937
+                    if t704 != 0.0 {
+                        t2214 * t1920
                     } else {
-                        if t720 != 0.0 { t2231 * t1939 } else { 0.0 }
+                        if t706 != 0.0 { t2214 * t1922 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2463 = t1664 * t2455 + t2388 * t1498 + (t2035 * t2462 + t2412 * t1944);
-        -t2463
+        let t2446 = t1647 * t2438 + t2371 * t1481 + (t2018 * t2445 + t2395 * t1927);
+        -t2446
     } else {
         0.0
     };
-    let t2466 = t2465 + (x[13] * t1499 + x[14] * t1945);
-    out[57] = if t2364 != 0.0 {
-        if p[135] != 0.0 { t2466 } else { 0.0 }
+    let t2449 = t2448 + (x[13] * t1482 + x[14] * t1928);
+    out[58] = if t2347 != 0.0 {
+        if p[135] != 0.0 { t2449 } else { 0.0 }
     } else {
-        x[18] * t2466
+        x[18] * t2449
     };
-    let t2485 = if t748 != 0.0 {
-        let t2475 = if t600 != 0.0 {
+    let t2468 = if t734 != 0.0 {
+        let t2458 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1571
+                    if t704 != 0.0 {
+                        t2214 * t1554
                     } else {
-                        if t720 != 0.0 { t2231 * t1579 } else { 0.0 }
+                        if t706 != 0.0 { t2214 * t1562 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2482 = if t600 != 0.0 {
+        let t2465 = if t586 != 0.0 {
             0.0
         } else {
-            if t607 != 0.0 {
+            if t593 != 0.0 {
                 0.0
             } else {
-                if t646 != 0.0 {
+                if t632 != 0.0 {
                     0.0
                 } else {
-                    if t718 != 0.0 {
-                        t2231 * t1973
+                    if t704 != 0.0 {
+                        t2214 * t1956
                     } else {
-                        if t720 != 0.0 { t2231 * t1975 } else { 0.0 }
+                        if t706 != 0.0 { t2214 * t1958 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2483 = t1664 * t2475 + t2388 * t1586 + (t2035 * t2482 + t2412 * t1980);
-        -t2483
+        let t2466 = t1647 * t2458 + t2371 * t1569 + (t2018 * t2465 + t2395 * t1963);
+        -t2466
     } else {
         0.0
     };
-    let t2486 = t2485 + (x[13] * t1587 + x[14] * t1981);
-    out[58] = if t2364 != 0.0 {
-        if p[135] != 0.0 { t2486 } else { 0.0 }
+    let t2469 = t2468 + (x[13] * t1570 + x[14] * t1964);
+    out[59] = if t2347 != 0.0 {
+        if p[135] != 0.0 { t2469 } else { 0.0 }
     } else {
-        x[18] * t2486
+        x[18] * t2469
     };
-    out[59] = if t2364 != 0.0 {
-        if p[135] != 0.0 { t1665 } else { 0.0 }
+    out[60] = if t2347 != 0.0 {
+        if p[135] != 0.0 { t1648 } else { 0.0 }
     } else {
-        x[18] * t1665
+        x[18] * t1648
     };
-    out[60] = if t2364 != 0.0 {
-        if p[135] != 0.0 { t2036 } else { 0.0 }
+    out[61] = if t2347 != 0.0 {
+        if p[135] != 0.0 { t2019 } else { 0.0 }
     } else {
-        x[18] * t2036
+        x[18] * t2019
     };
-    out[61] = if t2364 != 0.0 {
+    out[62] = if t2347 != 0.0 {
         if p[135] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        let t2495 = if t748 != 0.0 { -(t2388 * t1664 + t2412 * t2035) } else { 1.0 };
-        t2495 + (x[13] * t1665 + x[14] * t2036)
+        let t2478 = if t734 != 0.0 { -(t2371 * t1647 + t2395 * t2018) } else { 1.0 };
+        t2478 + (x[13] * t1648 + x[14] * t2019)
     };
-    let t2497 = p[125] * p[136];
-    let t2521 = if t903 != 0.0 {
+    let t2480 = p[125] * p[136];
+    let t2504 = if t889 != 0.0 {
         0.0
     } else {
-        if t910 != 0.0 {
+        if t896 != 0.0 {
             0.0
         } else {
-            if t949 != 0.0 {
+            if t935 != 0.0 {
                 0.0
             } else {
-                if t1021 != 0.0 {
-                    t961 + t2231 * t1671
+                if t1007 != 0.0 {
+                    t947 + t2214 * t1654
                 } else {
-                    if t1023 != 0.0 {
-                        t958 + t2231 * t1674
+                    if t1009 != 0.0 {
+                        t944 + t2214 * t1657
                     } else {
-                        if t1040 != 0.0 {
-                            t961 + t2231 * t929
+                        if t1026 != 0.0 {
+                            t947 + t2214 * t915
                         } else {
-                            if t1042 != 0.0 {
-                                t961 + t2231 * -t994
+                            if t1028 != 0.0 {
+                                t947 + t2214 * -t980
                             } else {
-                                t958 + t2231 * t1016
+                                t944 + t2214 * t1002
                             }
                         }
                     }
@@ -8186,28 +8185,28 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
             }
         }
     };
-    let t2545 = if t903 != 0.0 {
+    let t2528 = if t889 != 0.0 {
         0.0
     } else {
-        if t910 != 0.0 {
+        if t896 != 0.0 {
             0.0
         } else {
-            if t949 != 0.0 {
+            if t935 != 0.0 {
                 0.0
             } else {
-                if t1021 != 0.0 {
-                    t969 + t2231 * t2042
+                if t1007 != 0.0 {
+                    t955 + t2214 * t2025
                 } else {
-                    if t1023 != 0.0 {
-                        t966 + t2231 * t2044
+                    if t1009 != 0.0 {
+                        t952 + t2214 * t2027
                     } else {
-                        if t1040 != 0.0 {
-                            t969 + t2231 * t938
+                        if t1026 != 0.0 {
+                            t955 + t2214 * t924
                         } else {
-                            if t1042 != 0.0 {
-                                t969 + t2231 * t993
+                            if t1028 != 0.0 {
+                                t955 + t2214 * t979
                             } else {
-                                t966 + t2231 * t2045
+                                t952 + t2214 * t2028
                             }
                         }
                     }
@@ -8215,29 +8214,29 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
             }
         }
     };
-    let t2548 = if t1051 != 0.0 {
-        let t2509 = if t903 != 0.0 {
+    let t2531 = if t1037 != 0.0 {
+        let t2492 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1119 - p[111]
+                    if t1007 != 0.0 {
+                        t2214 * t1105 - p[111]
                     } else {
-                        if t1023 != 0.0 {
-                            t2231 * t1139 - p[111]
+                        if t1009 != 0.0 {
+                            t2214 * t1125 - p[111]
                         } else {
-                            if t1040 != 0.0 {
-                                t2231 * t1079 - p[111]
+                            if t1026 != 0.0 {
+                                t2214 * t1065 - p[111]
                             } else {
-                                if t1042 != 0.0 {
-                                    t2231 * -t1154 - p[111]
+                                if t1028 != 0.0 {
+                                    t2214 * -t1140 - p[111]
                                 } else {
-                                    t2231 * t1166 - p[111]
+                                    t2214 * t1152 - p[111]
                                 }
                             }
                         }
@@ -8245,90 +8244,90 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
                 }
             }
         };
-        let t2533 = if t903 != 0.0 {
+        let t2516 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1804
+                    if t1007 != 0.0 {
+                        t2214 * t1787
                     } else {
-                        if t1023 != 0.0 {
-                            t2231 * t1806
+                        if t1009 != 0.0 {
+                            t2214 * t1789
                         } else {
-                            if t1040 != 0.0 {
-                                t2231 * t1799
+                            if t1026 != 0.0 {
+                                t2214 * t1782
                             } else {
-                                if t1042 != 0.0 { t2231 * t1810 } else { t2231 * t1814 }
+                                if t1028 != 0.0 { t2214 * t1793 } else { t2214 * t1797 }
                             }
                         }
                     }
                 }
             }
         };
-        let t2546 = t1684 * t2509 + t2521 * t1175 + (t2052 * t2533 + t2545 * t1821);
-        -t2546
+        let t2529 = t1667 * t2492 + t2504 * t1161 + (t2035 * t2516 + t2528 * t1804);
+        -t2529
     } else {
         0.0
     };
-    let t2549 = t2548 + (x[13] * t1176 + x[14] * t1822);
-    out[62] = if t2497 != 0.0 {
-        if p[137] != 0.0 { t2549 } else { 0.0 }
+    let t2532 = t2531 + (x[13] * t1162 + x[14] * t1805);
+    out[63] = if t2480 != 0.0 {
+        if p[137] != 0.0 { t2532 } else { 0.0 }
     } else {
-        x[19] * t2549
+        x[19] * t2532
     };
-    let t2578 = if t1051 != 0.0 {
-        let t2563 = if t903 != 0.0 {
+    let t2561 = if t1037 != 0.0 {
+        let t2546 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1395
+                    if t1007 != 0.0 {
+                        t2214 * t1378
                     } else {
-                        if t1023 != 0.0 {
-                            t2231 * t1404
+                        if t1009 != 0.0 {
+                            t2214 * t1387
                         } else {
-                            if t1040 != 0.0 {
-                                t2231 * t1378
+                            if t1026 != 0.0 {
+                                t2214 * t1361
                             } else {
-                                if t1042 != 0.0 { t2231 * -t1415 } else { t2231 * t1424 }
+                                if t1028 != 0.0 { t2214 * -t1398 } else { t2214 * t1407 }
                             }
                         }
                     }
                 }
             }
         };
-        let t2575 = if t903 != 0.0 {
+        let t2558 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1901 - p[111]
+                    if t1007 != 0.0 {
+                        t2214 * t1884 - p[111]
                     } else {
-                        if t1023 != 0.0 {
-                            t2231 * t1903 - p[111]
+                        if t1009 != 0.0 {
+                            t2214 * t1886 - p[111]
                         } else {
-                            if t1040 != 0.0 {
-                                t2231 * t1896 - p[111]
+                            if t1026 != 0.0 {
+                                t2214 * t1879 - p[111]
                             } else {
-                                if t1042 != 0.0 {
-                                    t2231 * t1907 - p[111]
+                                if t1028 != 0.0 {
+                                    t2214 * t1890 - p[111]
                                 } else {
-                                    t2231 * t1911 - p[111]
+                                    t2214 * t1894 - p[111]
                                 }
                             }
                         }
@@ -8336,282 +8335,287 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
                 }
             }
         };
-        let t2576 = t1684 * t2563 + t2521 * t1433 + (t2052 * t2575 + t2545 * t1918);
-        -t2576
+        let t2559 = t1667 * t2546 + t2504 * t1416 + (t2035 * t2558 + t2528 * t1901);
+        -t2559
     } else {
         0.0
     };
-    let t2579 = t2578 + (x[13] * t1434 + x[14] * t1919);
-    out[63] = if t2497 != 0.0 {
-        if p[137] != 0.0 { t2579 } else { 0.0 }
+    let t2562 = t2561 + (x[13] * t1417 + x[14] * t1902);
+    out[64] = if t2480 != 0.0 {
+        if p[137] != 0.0 { t2562 } else { 0.0 }
     } else {
-        x[19] * t2579
+        x[19] * t2562
     };
-    let t2598 = if t1051 != 0.0 {
-        let t2588 = if t903 != 0.0 {
+    let t2581 = if t1037 != 0.0 {
+        let t2571 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1506
+                    if t1007 != 0.0 {
+                        t2214 * t1489
                     } else {
-                        if t1023 != 0.0 { t2231 * t1514 } else { 0.0 }
+                        if t1009 != 0.0 { t2214 * t1497 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2595 = if t903 != 0.0 {
+        let t2578 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1947
+                    if t1007 != 0.0 {
+                        t2214 * t1930
                     } else {
-                        if t1023 != 0.0 { t2231 * t1949 } else { 0.0 }
+                        if t1009 != 0.0 { t2214 * t1932 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2596 = t1684 * t2588 + t2521 * t1521 + (t2052 * t2595 + t2545 * t1954);
-        -t2596
+        let t2579 = t1667 * t2571 + t2504 * t1504 + (t2035 * t2578 + t2528 * t1937);
+        -t2579
     } else {
         0.0
     };
-    let t2599 = t2598 + (x[13] * t1522 + x[14] * t1955);
-    out[64] = if t2497 != 0.0 {
-        if p[137] != 0.0 { t2599 } else { 0.0 }
+    let t2582 = t2581 + (x[13] * t1505 + x[14] * t1938);
+    out[65] = if t2480 != 0.0 {
+        if p[137] != 0.0 { t2582 } else { 0.0 }
     } else {
-        x[19] * t2599
+        x[19] * t2582
     };
-    let t2618 = if t1051 != 0.0 {
-        let t2608 = if t903 != 0.0 {
+    let t2601 = if t1037 != 0.0 {
+        let t2591 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1594
+                    if t1007 != 0.0 {
+                        t2214 * t1577
                     } else {
-                        if t1023 != 0.0 { t2231 * t1602 } else { 0.0 }
+                        if t1009 != 0.0 { t2214 * t1585 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2615 = if t903 != 0.0 {
+        let t2598 = if t889 != 0.0 {
             0.0
         } else {
-            if t910 != 0.0 {
+            if t896 != 0.0 {
                 0.0
             } else {
-                if t949 != 0.0 {
+                if t935 != 0.0 {
                     0.0
                 } else {
-                    if t1021 != 0.0 {
-                        t2231 * t1983
+                    if t1007 != 0.0 {
+                        t2214 * t1966
                     } else {
-                        if t1023 != 0.0 { t2231 * t1985 } else { 0.0 }
+                        if t1009 != 0.0 { t2214 * t1968 } else { 0.0 }
                     }
                 }
             }
         };
-        let t2616 = t1684 * t2608 + t2521 * t1609 + (t2052 * t2615 + t2545 * t1990);
-        -t2616
+        let t2599 = t1667 * t2591 + t2504 * t1592 + (t2035 * t2598 + t2528 * t1973);
+        -t2599
     } else {
         0.0
     };
-    let t2619 = t2618 + (x[13] * t1610 + x[14] * t1991);
-    out[65] = if t2497 != 0.0 {
-        if p[137] != 0.0 { t2619 } else { 0.0 }
+    let t2602 = t2601 + (x[13] * t1593 + x[14] * t1974);
+    out[66] = if t2480 != 0.0 {
+        if p[137] != 0.0 { t2602 } else { 0.0 }
     } else {
-        x[19] * t2619
+        x[19] * t2602
     };
-    out[66] = if t2497 != 0.0 {
-        if p[137] != 0.0 { t1685 } else { 0.0 }
+    out[67] = if t2480 != 0.0 {
+        if p[137] != 0.0 { t1668 } else { 0.0 }
     } else {
-        x[19] * t1685
+        x[19] * t1668
     };
-    out[67] = if t2497 != 0.0 {
-        if p[137] != 0.0 { t2053 } else { 0.0 }
+    out[68] = if t2480 != 0.0 {
+        if p[137] != 0.0 { t2036 } else { 0.0 }
     } else {
-        x[19] * t2053
+        x[19] * t2036
     };
-    out[68] = if t2497 != 0.0 {
+    out[69] = if t2480 != 0.0 {
         if p[137] != 0.0 { 0.0 } else { 1.0 }
     } else {
-        let t2628 = if t1051 != 0.0 { -(t2521 * t1684 + t2545 * t2052) } else { 1.0 };
-        t2628 + (x[13] * t1685 + x[14] * t2053)
+        let t2611 = if t1037 != 0.0 { -(t2504 * t1667 + t2528 * t2035) } else { 1.0 };
+        t2611 + (x[13] * t1668 + x[14] * t2036)
     };
-    let t2630 = p[125] * p[138];
-    let t2631 = -(x[13] + x[13]);
-    out[69] = if t2630 != 0.0 {
-        if p[139] != 0.0 { t2631 } else { 0.0 }
+    let t2613 = p[125] * p[138];
+    let t2614 = -(x[13] + x[13]);
+    out[70] = if t2613 != 0.0 {
+        if p[139] != 0.0 { t2614 } else { 0.0 }
     } else {
-        x[20] * t2631
+        x[20] * t2614
     };
-    let t2634 = -(x[14] + x[14]);
-    out[70] = if t2630 != 0.0 {
-        if p[139] != 0.0 { t2634 } else { 0.0 }
+    let t2617 = -(x[14] + x[14]);
+    out[71] = if t2613 != 0.0 {
+        if p[139] != 0.0 { t2617 } else { 0.0 }
     } else {
-        x[20] * t2634
+        x[20] * t2617
     };
-    out[71] = if t2630 != 0.0 {
+    out[72] = if t2613 != 0.0 {
         if p[139] != 0.0 { 0.0 } else { 1.0 }
     } else {
         p[115] * p[115] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t2639 = p[131] * t2055;
-    out[72] = if t2639 != 0.0 { 0.0 } else { t2087 };
-    out[73] = if t2639 != 0.0 { 0.0 } else { t2106 };
-    out[74] = if t2639 != 0.0 { 0.0 } else { t2125 };
-    out[75] = if t2639 != 0.0 { 0.0 } else { t2144 };
-    out[76] = if t2639 != 0.0 { 0.0 } else { t2163 };
-    out[77] = if t2639 != 0.0 { 0.0 } else { t2182 };
-    out[78] = if t2639 != 0.0 { 0.0 } else { t2200 };
-    out[79] = if t2639 != 0.0 { 0.0 } else { t2217 };
-    out[80] = if t2639 != 0.0 { 0.0 } else { t1625 };
-    out[81] = if t2639 != 0.0 { 0.0 } else { t2002 };
-    out[82] = if t2639 != 0.0 { 0.0 } else { t2054 };
-    let t2640 = p[133] * t2230;
-    out[83] = if t2640 != 0.0 { 0.0 } else { t2283 };
-    out[84] = if t2640 != 0.0 { 0.0 } else { t2313 };
-    out[85] = if t2640 != 0.0 { 0.0 } else { t2333 };
-    out[86] = if t2640 != 0.0 { 0.0 } else { t2353 };
-    out[87] = if t2640 != 0.0 { 0.0 } else { t1645 };
-    out[88] = if t2640 != 0.0 { 0.0 } else { t2019 };
-    let t2641 = p[135] * t2364;
-    out[89] = if t2641 != 0.0 { 0.0 } else { t2416 };
-    out[90] = if t2641 != 0.0 { 0.0 } else { t2446 };
-    out[91] = if t2641 != 0.0 { 0.0 } else { t2466 };
-    out[92] = if t2641 != 0.0 { 0.0 } else { t2486 };
-    out[93] = if t2641 != 0.0 { 0.0 } else { t1665 };
-    out[94] = if t2641 != 0.0 { 0.0 } else { t2036 };
-    let t2642 = p[137] * t2497;
-    out[95] = if t2642 != 0.0 { 0.0 } else { t2549 };
-    out[96] = if t2642 != 0.0 { 0.0 } else { t2579 };
-    out[97] = if t2642 != 0.0 { 0.0 } else { t2599 };
-    out[98] = if t2642 != 0.0 { 0.0 } else { t2619 };
-    out[99] = if t2642 != 0.0 { 0.0 } else { t1685 };
-    out[100] = if t2642 != 0.0 { 0.0 } else { t2053 };
-    let t2643 = p[139] * t2630;
-    out[101] = if t2643 != 0.0 { 0.0 } else { t2631 };
-    out[102] = if t2643 != 0.0 { 0.0 } else { t2634 };
-    let t2644 = p[15] * t0;
-    out[103] = if t2644 != 0.0 { if p[127] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[104] = if t2644 != 0.0 { if p[127] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[105] = if t2644 != 0.0 { if p[127] != 0.0 { t237 } else { -t237 } } else { 0.0 };
-    out[106] = if t2644 != 0.0 {
-        if p[127] != 0.0 { t1193 } else { -t1193 }
+    let t2622 = p[125] * p[140];
+    out[73] = if t2622 != 0.0 { if p[141] != 0.0 { 1.0 } else { 0.0 } } else { x[21] };
+    out[74] = if t2622 != 0.0 { if p[141] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t2625 = p[131] * t2038;
+    out[75] = if t2625 != 0.0 { 0.0 } else { t2070 };
+    out[76] = if t2625 != 0.0 { 0.0 } else { t2089 };
+    out[77] = if t2625 != 0.0 { 0.0 } else { t2108 };
+    out[78] = if t2625 != 0.0 { 0.0 } else { t2127 };
+    out[79] = if t2625 != 0.0 { 0.0 } else { t2146 };
+    out[80] = if t2625 != 0.0 { 0.0 } else { t2165 };
+    out[81] = if t2625 != 0.0 { 0.0 } else { t2183 };
+    out[82] = if t2625 != 0.0 { 0.0 } else { t2200 };
+    out[83] = if t2625 != 0.0 { 0.0 } else { t1608 };
+    out[84] = if t2625 != 0.0 { 0.0 } else { t1985 };
+    out[85] = if t2625 != 0.0 { 0.0 } else { t2037 };
+    let t2626 = p[133] * t2213;
+    out[86] = if t2626 != 0.0 { 0.0 } else { t2266 };
+    out[87] = if t2626 != 0.0 { 0.0 } else { t2296 };
+    out[88] = if t2626 != 0.0 { 0.0 } else { t2316 };
+    out[89] = if t2626 != 0.0 { 0.0 } else { t2336 };
+    out[90] = if t2626 != 0.0 { 0.0 } else { t1628 };
+    out[91] = if t2626 != 0.0 { 0.0 } else { t2002 };
+    let t2627 = p[135] * t2347;
+    out[92] = if t2627 != 0.0 { 0.0 } else { t2399 };
+    out[93] = if t2627 != 0.0 { 0.0 } else { t2429 };
+    out[94] = if t2627 != 0.0 { 0.0 } else { t2449 };
+    out[95] = if t2627 != 0.0 { 0.0 } else { t2469 };
+    out[96] = if t2627 != 0.0 { 0.0 } else { t1648 };
+    out[97] = if t2627 != 0.0 { 0.0 } else { t2019 };
+    let t2628 = p[137] * t2480;
+    out[98] = if t2628 != 0.0 { 0.0 } else { t2532 };
+    out[99] = if t2628 != 0.0 { 0.0 } else { t2562 };
+    out[100] = if t2628 != 0.0 { 0.0 } else { t2582 };
+    out[101] = if t2628 != 0.0 { 0.0 } else { t2602 };
+    out[102] = if t2628 != 0.0 { 0.0 } else { t1668 };
+    out[103] = if t2628 != 0.0 { 0.0 } else { t2036 };
+    let t2629 = p[139] * t2613;
+    out[104] = if t2629 != 0.0 { 0.0 } else { t2614 };
+    out[105] = if t2629 != 0.0 { 0.0 } else { t2617 };
+    let t2630 = p[141] * t2622;
+    out[106] = if t2630 != 0.0 { 0.0 } else { 1.0 };
+    let t2631 = p[15] * t0;
+    out[107] = if t2631 != 0.0 { if p[127] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[108] = if t2631 != 0.0 { if p[127] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[109] = if t2631 != 0.0 { if p[127] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[110] = if t2631 != 0.0 {
+        if p[127] != 0.0 { t1176 } else { -t1176 }
     } else {
         0.0
     };
-    let t2653 = p[127] * t2644;
-    let t2654 = t4 * t29;
-    out[107] = if t2653 != 0.0 {
-        let t2655 = t13 + t2654 + t2 * t37;
-        if p[128] != 0.0 { -t2655 } else { t2655 }
+    let t2640 = p[127] * t2631;
+    let t2641 = t4 * t29;
+    out[111] = if t2640 != 0.0 {
+        let t2642 = t13 + t2641 + t2 * t37;
+        if p[128] != 0.0 { -t2642 } else { t2642 }
     } else {
         0.0
     };
-    let t2658 = t5 * t29;
-    out[108] = if t2653 != 0.0 {
-        let t2659 = t17 + t2658 + t2 * t114;
-        if p[128] != 0.0 { -t2659 } else { t2659 }
+    let t2645 = t5 * t29;
+    out[112] = if t2640 != 0.0 {
+        let t2646 = t17 + t2645 + t2 * t114;
+        if p[128] != 0.0 { -t2646 } else { t2646 }
     } else {
         0.0
     };
-    out[109] = if t2653 != 0.0 {
-        let t2662 = t4 * t149 + t5 * t151 + t2 * t155;
+    out[113] = if t2640 != 0.0 {
+        let t2649 = t4 * t149 + t5 * t151 + t2 * t155;
+        if p[128] != 0.0 { -t2649 } else { t2649 }
+    } else {
+        0.0
+    };
+    out[114] = if t2640 != 0.0 {
+        let t2652 = t4 * t174 + t5 * t147 + t2 * t179;
+        if p[128] != 0.0 { -t2652 } else { t2652 }
+    } else {
+        0.0
+    };
+    let t2655 = t12 - t11;
+    let t2656 = t4 * p[110];
+    out[115] = if t2640 != 0.0 {
+        let t2657 = t2655 + t2656 + t2 * t218;
+        if p[128] != 0.0 { -t2657 } else { t2657 }
+    } else {
+        0.0
+    };
+    let t2660 = t16 - t15;
+    let t2661 = t5 * p[110];
+    out[116] = if t2640 != 0.0 {
+        let t2662 = t2660 + t2661 + t2 * t1171;
         if p[128] != 0.0 { -t2662 } else { t2662 }
     } else {
         0.0
     };
-    out[110] = if t2653 != 0.0 {
-        let t2665 = t4 * t174 + t5 * t147 + t2 * t179;
+    out[117] = if t2640 != 0.0 {
+        let t2665 = t4 + t2 * t1420;
         if p[128] != 0.0 { -t2665 } else { t2665 }
     } else {
         0.0
     };
-    let t2668 = t12 - t11;
-    let t2669 = t4 * p[110];
-    out[111] = if t2653 != 0.0 {
-        let t2670 = t2668 + t2669 + t2 * t232;
-        if p[128] != 0.0 { -t2670 } else { t2670 }
+    out[118] = if t2640 != 0.0 {
+        let t2668 = t5 + t2 * t1508;
+        if p[128] != 0.0 { -t2668 } else { t2668 }
     } else {
         0.0
     };
-    let t2673 = t16 - t15;
-    let t2674 = t5 * p[110];
-    out[112] = if t2653 != 0.0 {
-        let t2675 = t2673 + t2674 + t2 * t1188;
-        if p[128] != 0.0 { -t2675 } else { t2675 }
+    let t2671 = t2640 * (1.0 - p[128]);
+    out[119] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t17 - t2645 } else { t2660 + t2645 }
     } else {
         0.0
     };
-    out[113] = if t2653 != 0.0 {
-        let t2678 = t4 + t2 * t1437;
-        if p[128] != 0.0 { -t2678 } else { t2678 }
+    out[120] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t2655 + t2641 } else { t13 - t2641 }
     } else {
         0.0
     };
-    out[114] = if t2653 != 0.0 {
-        let t2681 = t5 + t2 * t1525;
-        if p[128] != 0.0 { -t2681 } else { t2681 }
+    out[121] = if t2671 != 0.0 {
+        let t2678 = t4 * t151;
+        let t2679 = t5 * t149;
+        if p[129] != 0.0 { t2678 - t2679 } else { t2679 - t2678 }
     } else {
         0.0
     };
-    let t2684 = t2653 * (1.0 - p[128]);
-    out[115] = if t2684 != 0.0 {
-        if p[129] != 0.0 { t17 - t2658 } else { t2673 + t2658 }
+    out[122] = if t2671 != 0.0 {
+        let t2683 = t4 * t147;
+        let t2684 = t5 * t174;
+        if p[129] != 0.0 { t2683 - t2684 } else { t2684 - t2683 }
     } else {
         0.0
     };
-    out[116] = if t2684 != 0.0 {
-        if p[129] != 0.0 { t2668 + t2654 } else { t13 - t2654 }
+    out[123] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t2660 - t2661 } else { t17 + t2661 }
     } else {
         0.0
     };
-    out[117] = if t2684 != 0.0 {
-        let t2691 = t4 * t151;
-        let t2692 = t5 * t149;
-        if p[129] != 0.0 { t2691 - t2692 } else { t2692 - t2691 }
+    out[124] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t13 + t2656 } else { t2655 - t2656 }
     } else {
         0.0
     };
-    out[118] = if t2684 != 0.0 {
-        let t2696 = t4 * t147;
-        let t2697 = t5 * t174;
-        if p[129] != 0.0 { t2696 - t2697 } else { t2697 - t2696 }
-    } else {
-        0.0
-    };
-    out[119] = if t2684 != 0.0 {
-        if p[129] != 0.0 { t2673 - t2674 } else { t17 + t2674 }
-    } else {
-        0.0
-    };
-    out[120] = if t2684 != 0.0 {
-        if p[129] != 0.0 { t13 + t2669 } else { t2668 - t2669 }
-    } else {
-        0.0
-    };
-    out[121] = if t2684 != 0.0 { if p[129] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[122] = if t2684 != 0.0 { if p[129] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[125] = if t2671 != 0.0 { if p[129] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[126] = if t2671 != 0.0 { if p[129] != 0.0 { t4 } else { t64 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 21]`, `p: [f64; 159]` -> `out: [f64; 85]` (9624 DAG nodes).
+/// `human_hess`: `x: [f64; 22]`, `p: [f64; 163]` -> `out: [f64; 86]` (9492 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -8624,10 +8628,10 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 361], out: &mut [f64]) {
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 21 && p.len() == 159 && out.len() == 85,
+        x.len() == 22 && p.len() == 163 && out.len() == 86,
         "human_hess: wrong slice lengths"
     );
-    let mut w = [0.0f64; 592];
+    let mut w = [0.0f64; 590];
     human_hess_part_0(x, p, &mut w, out);
     human_hess_part_1(x, p, &mut w, out);
     human_hess_part_2(x, p, &mut w, out);
@@ -8648,10 +8652,10 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) {
+fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
     let t0 = p[125] * p[126];
     let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[156] } else { 0.0 };
+    let t2 = if t1 != 0.0 { p[160] } else { 0.0 };
     let t3 = if p[127] != 0.0 { t2 } else { 0.0 };
     let t4 = x[0] - x[7];
     w[0] = t4;
@@ -8765,10 +8769,10 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
     let t78 = p[125] * p[130];
     let t79 = p[131] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[151] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[146] };
+    let t80 = if t79 != 0.0 { 0.0 } else { p[154] };
+    let t81 = if t78 != 0.0 { 0.0 } else { p[148] };
     w[34] = t81;
-    let t83 = if p[131] != 0.0 { if t78 != 0.0 { p[146] } else { 0.0 } } else { 0.0 };
+    let t83 = if p[131] != 0.0 { if t78 != 0.0 { p[148] } else { 0.0 } } else { 0.0 };
     let t84 = t80 + x[16] * t81 + t83;
     w[35] = t84;
     let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
@@ -8806,7 +8810,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     };
     let t108 = x[10] + p[112] * t107;
     w[46] = t108;
-    let t109 = -p[144];
+    let t109 = -p[146];
     w[47] = t109;
     let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
     let t112 = t108 * t96 + t111;
@@ -8830,7 +8834,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     };
     let t126 = x[9] + p[112] * t125;
     w[53] = t126;
-    let t127 = -p[143];
+    let t127 = -p[145];
     w[54] = t127;
     let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
     let t130 = -(t126 * t96 + t129);
@@ -9057,7 +9061,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
     let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
     let t302 = p[127] * t1;
-    let t303 = if t302 != 0.0 { p[157] } else { 0.0 };
+    let t303 = if t302 != 0.0 { p[161] } else { 0.0 };
     let t304 = if p[128] != 0.0 { 0.0 } else { t303 };
     w[89] = t304;
     let t305 = if p[128] != 0.0 { t303 } else { 0.0 };
@@ -9143,7 +9147,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
     let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
     let t362 = t302 * (1.0 - p[128]);
-    let t363 = if t362 != 0.0 { p[158] } else { 0.0 };
+    let t363 = if t362 != 0.0 { p[162] } else { 0.0 };
     let t364 = if p[129] != 0.0 { 0.0 } else { t363 };
     let t365 = if p[129] != 0.0 { t363 } else { 0.0 };
     let t366 = t364 - t365;
@@ -9685,7 +9689,7 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) {
+fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
     let t4 = w[0];
     let t5 = w[1];
     let t7 = w[2];
@@ -10185,11 +10189,11 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     w[158] = t1051;
     let t1052 = p[125] * p[136];
     let t1053 = p[137] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[154] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[149] };
+    let t1054 = if t1053 != 0.0 { 0.0 } else { p[157] };
+    let t1055 = if t1052 != 0.0 { 0.0 } else { p[151] };
     w[159] = t1055;
     let t1057 = if p[137] != 0.0 {
-        if t1052 != 0.0 { p[149] } else { 0.0 }
+        if t1052 != 0.0 { p[151] } else { 0.0 }
     } else {
         0.0
     };
@@ -11177,7 +11181,7 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) {
+fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
     let t7 = w[2];
     let t109 = w[47];
     let t127 = w[54];
@@ -11442,11 +11446,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     w[317] = t1802;
     let t1803 = p[125] * p[134];
     let t1804 = p[135] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[153] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[148] };
+    let t1805 = if t1804 != 0.0 { 0.0 } else { p[156] };
+    let t1806 = if t1803 != 0.0 { 0.0 } else { p[150] };
     w[318] = t1806;
     let t1808 = if p[135] != 0.0 {
-        if t1803 != 0.0 { p[148] } else { 0.0 }
+        if t1803 != 0.0 { p[150] } else { 0.0 }
     } else {
         0.0
     };
@@ -12620,11 +12624,11 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     w[522] = t2553;
     let t2554 = p[125] * p[132];
     let t2555 = p[133] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[152] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[147] };
+    let t2556 = if t2555 != 0.0 { 0.0 } else { p[155] };
+    let t2557 = if t2554 != 0.0 { 0.0 } else { p[149] };
     w[523] = t2557;
     let t2559 = if p[133] != 0.0 {
-        if t2554 != 0.0 { p[147] } else { 0.0 }
+        if t2554 != 0.0 { p[149] } else { 0.0 }
     } else {
         0.0
     };
@@ -12773,7 +12777,7 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) {
+fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
     let t4 = w[0];
     let t5 = w[1];
     let t7 = w[2];
@@ -12880,12 +12884,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t355 = w[107];
     let t366 = w[108];
     let t381 = w[111];
+    let t832 = w[6];
     let t833 = w[9];
     let t853 = w[112];
+    let t863 = w[116];
     let t865 = w[117];
     let t883 = w[120];
     let t889 = w[122];
     let t906 = w[126];
+    let t913 = w[129];
     let t914 = w[130];
     let t920 = w[132];
     let t936 = w[137];
@@ -12893,7 +12900,9 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t997 = w[149];
     let t1000 = w[150];
     let t1006 = w[152];
+    let t1012 = w[153];
     let t1014 = w[154];
+    let t1021 = w[155];
     let t1023 = w[156];
     let t1034 = w[157];
     let t1051 = w[158];
@@ -12901,10 +12910,28 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1058 = w[160];
     let t1079 = w[162];
     let t1108 = w[171];
+    let t1111 = w[172];
+    let t1112 = w[173];
+    let t1113 = w[174];
+    let t1114 = w[175];
     let t1119 = w[176];
     let t1135 = w[181];
+    let t1138 = w[182];
+    let t1140 = w[183];
+    let t1141 = w[184];
+    let t1142 = w[185];
+    let t1143 = w[186];
     let t1149 = w[187];
+    let t1153 = w[188];
+    let t1155 = w[189];
+    let t1156 = w[190];
+    let t1157 = w[191];
+    let t1158 = w[192];
     let t1164 = w[193];
+    let t1171 = w[194];
+    let t1172 = w[195];
+    let t1177 = w[196];
+    let t1178 = w[197];
     let t1180 = w[198];
     let t1188 = w[201];
     let t1199 = w[202];
@@ -12945,8 +12972,10 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1577 = w[278];
     let t1585 = w[281];
     let t1586 = w[282];
+    let t1598 = w[288];
     let t1606 = w[293];
     let t1610 = w[295];
+    let t1611 = w[296];
     let t1615 = w[299];
     let t1617 = w[301];
     let t1633 = w[305];
@@ -12955,6 +12984,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1638 = w[310];
     let t1641 = w[312];
     let t1642 = w[313];
+    let t1654 = w[319];
     let t1657 = w[321];
     let t1661 = w[323];
     let t1663 = w[325];
@@ -12963,8 +12993,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1668 = w[330];
     let t1671 = w[332];
     let t1672 = w[333];
+    let t1676 = w[113];
     let t1681 = w[280];
+    let t1684 = w[283];
     let t1687 = w[284];
+    let t1696 = w[285];
     let t1699 = w[286];
     let t1706 = w[287];
     let t1724 = w[289];
@@ -12973,6 +13006,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1732 = w[292];
     let t1738 = w[297];
     let t1742 = w[298];
+    let t1746 = w[300];
     let t1748 = w[302];
     let t1751 = w[303];
     let t1757 = w[308];
@@ -12988,6 +13022,10 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1831 = w[328];
     let t1845 = w[331];
     let t1846 = w[334];
+    let t1851 = w[335];
+    let t1852 = w[336];
+    let t1853 = w[337];
+    let t1854 = w[338];
     let t1859 = w[339];
     let t1862 = w[340];
     let t1863 = w[341];
@@ -13050,7 +13088,12 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2312 = w[438];
     let t2316 = w[440];
     let t2319 = w[441];
+    let t2320 = w[442];
+    let t2321 = w[443];
+    let t2325 = w[444];
+    let t2326 = w[445];
     let t2328 = w[446];
+    let t2330 = w[447];
     let t2332 = w[448];
     let t2336 = w[449];
     let t2337 = w[450];
@@ -13212,7 +13255,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2659 = 0.5 / t2522;
     w[108] = t2659;
     let t2660: f64 = if t2520 < 1e-24 { 1.0 } else { 0.0 };
-    w[157] = t2660;
+    w[129] = t2660;
     let t2663 = if t2660 != 0.0 {
         0.0
     } else {
@@ -13225,17 +13268,17 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2668 = if t2523 != 0.0 { t2655 + t2447 * t2666 } else { t2625 };
     let t2672 = t2419 / t2418;
     let t2673 = -t2672;
-    w[171] = t2673;
+    w[157] = t2673;
     let t2674: f64 = if t2417 < 1e-20 { 1.0 } else { 0.0 };
-    w[176] = t2674;
+    w[171] = t2674;
     let t2675 = x[7] - t2413;
     let t2676 = t2675 + t2675;
     let t2677 = if t2674 != 0.0 { 0.0 } else { t2676 };
     let t2678 = t2673 * t2677;
     let t2679 = 0.5 / t2422;
-    w[181] = t2679;
+    w[176] = t2679;
     let t2680: f64 = if t2420 < 1e-24 { 1.0 } else { 0.0 };
-    w[187] = t2680;
+    w[181] = t2680;
     let t2681 = if t2680 != 0.0 { 0.0 } else { t2676 };
     let t2682 = t2679 * t2681;
     let t2683 = t2416 * t2682 - t7;
@@ -13246,9 +13289,9 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
         t2427 * t2678 + t2419 * t2683
     };
     let t2687 = 0.5 / t2392;
-    w[193] = t2687;
+    w[182] = t2687;
     let t2688: f64 = if t2390 < 1e-24 { 1.0 } else { 0.0 };
-    w[198] = t2688;
+    w[187] = t2688;
     let t2689 = if t2688 != 0.0 { 0.0 } else { t2598 };
     let t2690 = t2687 * t2689;
     let t2691 = t7 + t2386 * t2690;
@@ -13335,7 +13378,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2734 = if t2457 != 0.0 { t2568 } else { 0.0 };
     let t2735 = t2733 - t906 * t2734;
     let t2736 = if t2432 != 0.0 { 0.0 } else { t2735 };
-    w[201] = t2736;
+    w[188] = t2736;
     let t2737 = if t2457 != 0.0 { t2728 } else { 0.0 };
     let t2738 = if t2457 != 0.0 { t2708 } else { 0.0 };
     let t2739 = t2737 - t906 * t2738;
@@ -13369,7 +13412,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             }
         }
     };
-    w[202] = t2757;
+    w[193] = t2757;
     let t2761 = if t2483 != 0.0 {
         0.0
     } else {
@@ -13408,7 +13451,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             }
         }
     };
-    w[203] = t2777;
+    w[198] = t2777;
     let t2779 = if t2553 != 0.0 { x[14] * t2560 + x[17] * t109 } else { 0.0 };
     let t2780 = t2777 * t2582 + t2779;
     let t2781 = if t2493 != 0.0 { 0.0 } else { t2780 };
@@ -13420,7 +13463,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2787 = if t2457 != 0.0 { t2786 } else { 0.0 };
     let t2788 = t906 * t2765 + t2787;
     let t2789 = if t2432 != 0.0 { 0.0 } else { t2788 };
-    w[204] = t2789;
+    w[201] = t2789;
     let t2793 = if t2336 != 0.0 {
         if t2366 != 0.0 { t2337 * t2621 } else { 0.0 }
     } else {
@@ -13515,20 +13558,20 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2849 = t2789 * t2678 + t2419 * t2848;
     let t2850 = t2419 * t2789;
     let t2851 = t2419 * t2736;
-    w[206] = t2851;
+    w[202] = t2851;
     let t2852 = t2416 * t2851 + t2414 * t2850;
-    w[210] = t2852;
+    w[203] = t2852;
     let t2853 = -(t2679 / t2422);
-    w[211] = t2853;
+    w[204] = t2853;
     let t2855 = if t2680 != 0.0 {
         0.0
     } else {
         t2679 * (t2416 * t2741 + (t2414 * t2849 - t2850)) + t2852 * (t2682 * t2853)
     };
     let t2857 = t2427 * t2736 + t2423 * t2789;
-    w[212] = t2857;
+    w[206] = t2857;
     let t2858 = -(t2672 / t2418);
-    w[213] = t2858;
+    w[210] = t2858;
     let t2860 = if t2674 != 0.0 {
         0.0
     } else {
@@ -13539,7 +13582,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2863 = if t2680 != 0.0 { 0.0 } else { t2852 * t2679 };
     let t2865 = if t2674 != 0.0 { 0.0 } else { t2857 * t2673 };
     let t2866 = t2863 + t2865;
-    w[219] = t2866;
+    w[211] = t2866;
     let t2867 = t2414 * t2861 - t2866;
     let t2868 = t2867 + (t7 * t2741 + (t2850 * t2682 + t2422 * t2849) + t2867);
     let t2869 = if t2480 != 0.0 { t2705 } else { 0.0 };
@@ -13548,20 +13591,20 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2872 = if t2480 != 0.0 { t2783 } else { 0.0 };
     let t2873 = t906 * t2871 + t2872;
     let t2874 = if t2514 != 0.0 { t2873 } else { 0.0 };
-    w[227] = t2874;
+    w[212] = t2874;
     let t2875 = if t2480 != 0.0 { t2565 } else { 0.0 };
     let t2876 = if t2480 != 0.0 { t2588 } else { 0.0 };
     let t2877 = t906 * t2875 - t2876;
     let t2878 = if t2514 != 0.0 { t2877 } else { 0.0 };
-    w[228] = t2878;
+    w[213] = t2878;
     let t2879 = t2438 * t2874 + t2435 * t2878;
-    w[231] = t2879;
+    w[219] = t2879;
     let t2881 = if t2643 != 0.0 { 0.0 } else { t2879 * t2642 };
-    w[232] = t2881;
+    w[227] = t2881;
     let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
-    w[234] = t2883;
+    w[228] = t2883;
     let t2884 = p[111] * t2883;
-    w[235] = t2884;
+    w[231] = t2884;
     let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
     let t2886 = if t2480 != 0.0 { t2842 } else { 0.0 };
     let t2887 = t906 * t2885 + t2886;
@@ -13570,9 +13613,9 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2890 = t906 * t2869 - t2889;
     let t2891 = if t2514 != 0.0 { t2890 } else { 0.0 };
     let t2892 = -(t2641 / t2515);
-    w[241] = t2892;
+    w[232] = t2892;
     let t2895 = -(t2644 / t2513);
-    w[249] = t2895;
+    w[234] = t2895;
     let t2897 = if t2645 != 0.0 {
         0.0
     } else {
@@ -13592,7 +13635,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
     let t2903 = -(t906 * t2901 + t2902);
     let t2904 = if t2408 != 0.0 { 0.0 } else { t2903 };
-    w[250] = t2904;
+    w[235] = t2904;
     let t2905 = if t2457 != 0.0 { 0.0 } else { t2825 };
     let t2906 = if t2457 != 0.0 { 0.0 } else { t2845 };
     let t2907 = -(t906 * t2905 + t2906);
@@ -13600,20 +13643,20 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2909 = t2904 * t2600 + t2389 * t2908;
     let t2910 = t2389 * t2904;
     let t2911 = t2389 * t2594;
-    w[253] = t2911;
+    w[241] = t2911;
     let t2912 = t2386 * t2911 + t2384 * t2910;
-    w[254] = t2912;
+    w[249] = t2912;
     let t2913 = -(t2687 / t2392);
-    w[259] = t2913;
+    w[250] = t2913;
     let t2915 = if t2688 != 0.0 {
         0.0
     } else {
         t2687 * (t2386 * t2732 + (t2384 * t2909 - t2910)) + t2912 * (t2690 * t2913)
     };
     let t2917 = t2405 * t2594 + t2393 * t2904;
-    w[260] = t2917;
+    w[253] = t2917;
     let t2918 = -(t2595 / t2388);
-    w[263] = t2918;
+    w[254] = t2918;
     let t2920 = if t2597 != 0.0 {
         0.0
     } else {
@@ -13624,27 +13667,27 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2923 = if t2688 != 0.0 { 0.0 } else { t2912 * t2687 };
     let t2925 = if t2597 != 0.0 { 0.0 } else { t2917 * t2596 };
     let t2926 = t2923 + t2925;
-    w[264] = t2926;
+    w[259] = t2926;
     let t2927 = t2384 * t2921 - t2926;
     let t2928 = if t2476 != 0.0 { t2706 } else { 0.0 };
     let t2929 = if t2476 != 0.0 { t2762 } else { 0.0 };
     let t2930 = if t2476 != 0.0 { t2784 } else { 0.0 };
     let t2931 = t906 * t2929 + t2930;
     let t2932 = if t2523 != 0.0 { t2931 } else { 0.0 };
-    w[270] = t2932;
+    w[260] = t2932;
     let t2933 = if t2476 != 0.0 { t2566 } else { 0.0 };
     let t2934 = if t2476 != 0.0 { t2589 } else { 0.0 };
     let t2935 = t906 * t2933 - t2934;
     let t2936 = if t2523 != 0.0 { t2935 } else { 0.0 };
-    w[272] = t2936;
+    w[263] = t2936;
     let t2937 = t2450 * t2932 + t2447 * t2936;
-    w[278] = t2937;
+    w[264] = t2937;
     let t2939 = if t2658 != 0.0 { 0.0 } else { t2937 * t2657 };
-    w[306] = t2939;
+    w[270] = t2939;
     let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
-    w[316] = t2941;
+    w[272] = t2941;
     let t2942 = p[111] * t2941;
-    w[326] = t2942;
+    w[278] = t2942;
     let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
     let t2944 = if t2476 != 0.0 { t2843 } else { 0.0 };
     let t2945 = t906 * t2943 + t2944;
@@ -13653,9 +13696,9 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2948 = t906 * t2928 - t2947;
     let t2949 = if t2523 != 0.0 { t2948 } else { 0.0 };
     let t2950 = -(t2656 / t2524);
-    w[339] = t2950;
+    w[306] = t2950;
     let t2953 = -(t2659 / t2522);
-    w[344] = t2953;
+    w[316] = t2953;
     let t2955 = if t2660 != 0.0 {
         0.0
     } else {
@@ -13697,7 +13740,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     } else {
         0.0
     };
-    w[349] = t2978;
+    w[326] = t2978;
     let t2989 = if t2489 != 0.0 { t2586 } else { 0.0 };
     let t2991 = if t2493 != 0.0 { t2585 } else { 0.0 };
     let t2998 = if t2366 != 0.0 {
@@ -13725,11 +13768,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
         0.0
     };
     let t2999 = t2337 * t2978 + t2362 * t2998;
-    w[350] = t2999;
+    w[335] = t2999;
     let t3001 = if t2614 != 0.0 { 0.0 } else { t2999 * t2613 };
-    w[355] = t3001;
+    w[336] = t3001;
     let t3003 = if t2616 != 0.0 { 0.0 } else { t3001 * t2615 };
-    w[356] = t3003;
+    w[337] = t3003;
     let t3011 = if t2475 != 0.0 { t2824 } else { 0.0 };
     let t3014 = if t2489 != 0.0 { t2840 } else { 0.0 };
     let t3016 = if t2493 != 0.0 { t2839 } else { 0.0 };
@@ -13782,9 +13825,9 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
         0.0
     };
     let t3043 = -(t2612 / t2367);
-    w[361] = t3043;
+    w[338] = t3043;
     let t3046 = -(t2615 / t2365);
-    w[366] = t3046;
+    w[339] = t3046;
     let t3048 = if t2616 != 0.0 {
         0.0
     } else {
@@ -13802,15 +13845,15 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t3052 = if t2506 != 0.0 { t3033 } else { 0.0 };
     let t3053 = if t2506 != 0.0 { t2989 } else { 0.0 };
     let t3054 = if t2506 != 0.0 { t2969 } else { 0.0 };
-    w[369] = t3054;
+    w[344] = t3054;
     let t3055 = t2502 * t3054 + t2484 * t3053;
-    w[370] = t3055;
+    w[349] = t3055;
     let t3056 = -(t2627 / t2507);
-    w[371] = t3056;
+    w[350] = t3056;
     let t3060 = if t2629 != 0.0 { 0.0 } else { t3055 * t2628 };
-    w[372] = t3060;
+    w[355] = t3060;
     let t3061 = -(t2630 / t2505);
-    w[374] = t3061;
+    w[356] = t3061;
     let t3063 = if t2631 != 0.0 {
         0.0
     } else {
@@ -13823,13 +13866,13 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
         t2630 * t3058 + t3060 * (t2635 * t3061)
     };
     let t3065 = if t2631 != 0.0 { 0.0 } else { t3060 * t2630 };
-    w[378] = t3065;
+    w[361] = t3065;
     let t3066 = t2484 * t3063 - t3065;
     let t3067 = if t2497 != 0.0 { t3016 } else { 0.0 };
     let t3068 = if t2497 != 0.0 { t3035 } else { 0.0 };
     let t3069 = if t2497 != 0.0 { t2991 } else { 0.0 };
     let t3070 = if t2497 != 0.0 { t2971 } else { 0.0 };
-    w[379] = t3070;
+    w[366] = t3070;
     let t3071 = t2357 * t3070 + t2349 * t3069;
     let t3072 = -(t2601 / t2498);
     let t3076 = if t2603 != 0.0 { 0.0 } else { t3071 * t2602 };
@@ -13916,10 +13959,10 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t3138 = t269 * t3088 + t105 * t3121 + t3137;
     let t3140 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t3138 } } else { 0.0 };
     let t3141 = p[110] * t53;
-    w[380] = t3141;
+    w[369] = t3141;
     let t3142 = t3141 + t20 * t3094;
     let t3145 = 4.0 * t64;
-    w[381] = t3145;
+    w[370] = t3145;
     let t3149 = if t62 != 0.0 {
         t3145 + t57 * t3109
     } else {
@@ -13992,7 +14035,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t3199 = t3194 + t3198;
     let t3200 = t4 * t3199 - t150;
     let t3201 = 4.0 * t282;
-    w[387] = t3201;
+    w[371] = t3201;
     let t3202 = if t62 != 0.0 { t3138 } else { 0.0 };
     let t3203 = if t62 != 0.0 { t3163 } else { 0.0 };
     let t3208 = if t189 != 0.0 {
@@ -14011,9 +14054,9 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t3210 = t3209 + (t276 * t3109 + t64 * t3203 + t3209);
     let t3211 = t120 * t3100 + t25 * t3189 + 4.0 * -t3210 + t8 * t3191;
     let t3212 = p[110] * t306;
-    w[395] = t3212;
+    w[372] = t3212;
     let t3213 = p[110] * t319;
-    w[396] = t3213;
+    w[374] = t3213;
     let t3214 = if t47 != 0.0 { t3171 } else { 0.0 };
     let t3215 = if t47 != 0.0 { t3182 } else { 0.0 };
     let t3216 = t308 * t3122 + t101 * t3214 + t3215;
@@ -14034,315 +14077,253 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     };
     let t3225 = t3213 + t20 * t3224;
     let t3226 = t305 - t304;
-    w[399] = t3226;
+    w[378] = t3226;
     let t3227 = t3225 + (t313 * t3094 + t53 * t3219 + t3225) + t3226;
     let t3228 = t3083 + t3181 - (t3200 + (t3211 + t3212 + p[110] * -t3227 + t3200));
     let t3229 = p[12] - x[7];
     let t3230 = p[13] - x[8];
-    w[400] = t3230;
+    w[379] = t3230;
     let t3231 = (1e-12 + (t3229 * t3229 + t3230 * t3230)).sqrt();
     let t3232 = 0.5 / t3231;
-    w[402] = t3232;
-    let t3233 = 2.0 * p[143];
-    w[403] = t3233;
+    w[380] = t3232;
+    let t3233 = 2.0 * p[145];
+    w[381] = t3233;
     let t3234 = if p[115] < p[14] { p[115] } else { p[14] };
-    w[409] = t3234;
     let t3235 = t3231 / 0.25;
-    w[417] = t3235;
-    let t3236 = t3234 * t3234;
-    let t3237 = t3236 * t3236;
-    let t3238 = t3235 * t3235;
-    w[418] = t3238;
-    let t3239 = t3238 * t3238;
-    w[421] = t3239;
-    let t3240 = (t3237 * t3237 + t3239 * t3239 + 1e-40).sqrt();
-    let t3241 = t3240.sqrt();
-    let t3242 = t3241.sqrt();
-    let t3243 = t3234 * t3235 / t3242;
-    let t3244 = t3243 / t3231 / t3231;
-    let t3245 = -t3244;
-    w[422] = t3245;
-    let t3246 = 2.0 * p[144];
-    w[427] = t3246;
-    let t3247 = -t3246;
-    w[428] = t3247;
-    let t3248 = -t3233;
-    let t3249 = t3230 * t3247 + t3229 * t3248;
-    w[431] = t3249;
-    let t3250 = 1.0 / t3231;
-    w[432] = t3250;
-    let t3251 = 1.0 / t3242;
-    w[438] = t3251;
-    let t3252 = x[7] - p[12];
-    let t3253 = t3232 * (t3252 + t3252);
-    let t3254 = 4.0 * t3253;
-    let t3255 = t3243 / t3242;
-    let t3256 = -t3255;
-    w[440] = t3256;
-    let t3257 = 0.5 / t3242;
-    w[446] = t3257;
-    let t3258 = 0.5 / t3241;
-    w[448] = t3258;
-    let t3259 = 0.5 / t3240;
-    w[451] = t3259;
-    let t3260 = t3235 * t3254;
-    let t3261 = t3260 + t3260;
-    let t3262 = t3238 * t3261;
-    let t3263 = t3262 + t3262;
-    let t3264 = t3239 * t3263;
-    let t3265 = t3259 * (t3264 + t3264);
-    let t3266 = t3258 * t3265;
-    let t3267 = t3257 * t3266;
-    let t3268 = t3251 * (t3234 * t3254) + t3256 * t3267;
-    let t3269 = t3250 * t3268 + t3245 * t3253;
-    let t3270 = -(t3244 / t3231);
-    w[456] = t3270;
-    let t3271 = t3233 * t3245 + t3249 * -(t3250 * t3269 + t3253 * t3270);
-    let t3272 = t3249 * t3250;
-    w[458] = t3272;
-    let t3273 = t3272 * t3256;
-    w[461] = t3273;
-    let t3274 = t3273 * t3257;
-    w[463] = t3274;
-    let t3275 = t3274 * t3258;
-    w[465] = t3275;
-    let t3276 = t3275 * t3259;
-    w[468] = t3276;
-    let t3277 = t3239 * t3276;
-    let t3278 = t3277 + t3277;
-    w[469] = t3278;
-    let t3279 = t3238 * t3278;
-    let t3280 = t3279 + t3279;
-    w[473] = t3280;
-    let t3281 = -(t3250 / t3231);
-    w[475] = t3281;
-    let t3282 = t3233 * t3250 + t3249 * (t3253 * t3281);
-    let t3283 = -(t3255 / t3242);
-    w[477] = t3283;
-    let t3284 = t3256 * t3282 + t3272 * -(t3251 * t3268 + t3267 * t3283);
-    let t3285 = -(t3257 / t3242);
-    w[478] = t3285;
-    let t3286 = -(t3258 / t3241);
-    w[480] = t3286;
-    let t3287 = t3258 * (t3257 * t3284 + t3273 * (t3267 * t3285))
-        + t3274 * (t3266 * t3286);
-    let t3288 = -(t3259 / t3240);
-    w[485] = t3288;
-    let t3289 = t3276 * t3263 + t3239 * (t3259 * t3287 + t3275 * (t3265 * t3288));
-    let t3290 = t3278 * t3261 + t3238 * (t3289 + t3289);
-    let t3291 = t3280 * t3254 + t3235 * (t3290 + t3290);
-    let t3292 = -(t3251 / t3242);
-    w[487] = t3292;
-    let t3293 = t3291 + t3291 + t3234 * (t3251 * t3282 + t3272 * (t3267 * t3292));
-    let t3294 = t3235 * t3280;
-    let t3295 = t3249 * t3245 + 4.0 * (t3294 + t3294 + t3234 * (t3272 * t3251));
-    w[489] = t3295;
-    let t3296 = -(t3232 / t3231);
-    w[491] = t3296;
-    let t3297 = t3232 * (t3271 + 4.0 * t3293) + t3295 * (t3253 * t3296);
-    let t3298 = t3295 * t3232;
-    w[501] = t3298;
-    let t3299 = t3229 * t3297 - t3298;
-    out[38] = t3228 - (t3299 + (t3248 * t3269 + t3299));
-    let t3300 = t2357 * t3079;
-    let t3301 = t1606 * t2328;
-    let t3302 = t853 * t1577;
-    let t3303 = t1000 * t1561;
-    let t3304 = t914 * t1359;
-    let t3305 = t1349 * t1180 + t920 * t1239 + t7 * -t1347 + t3304;
-    let t3306 = t936 * t1395;
-    let t3307 = t3306 + (t1372 * t1149 + t1014 * t1386 + t3306);
-    let t3308 = t3303 + (t1552 * t1135 + t1006 * t1549 + t3303)
-        - (t3304 + t3305 + p[111] * (t1383 + (t1509 + t1324) - t3307));
-    let t3309 = t883 * t1419;
-    let t3310 = t3309 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t3309);
-    let t3311 = t948 * t1453;
-    let t3312 = t3311 + (t1430 * t1164 + t1023 * t1444 + t3311);
-    let t3313 = t3302 + (t1568 * t1108 + t997 * t1565 + t3302)
-        + (t3308 - (t3310 + p[111] * (t1441 + t1403 - t3312)));
-    let t3314 = t833 * t1546;
-    let t3315 = t1751 * t2312;
-    let t3316 = t3313 - (t3314 + (t1476 * t1119 + t865 * t1521 + t3314))
-        + (t3315 + (t2303 * t1886 + t1757 * t2300 + t3315));
-    let t3317 = t1665 * t2110;
-    let t3318 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t3317;
-    let t3319 = t1687 * t2146;
-    let t3320 = t3319 + (t2123 * t1900 + t1765 * t2137 + t3319);
-    let t3321 = t3316 - (t3317 + t3318 + p[111] * (t2134 + (t2260 + t2075) - t3320));
-    let t3322 = t1635 * t2170;
-    let t3323 = t3322 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t3322);
-    let t3324 = t1699 * t2204;
-    let t3325 = t3324 + (t2181 * t1915 + t1774 * t2195 + t3324);
-    let t3326 = t3301 + (t2319 * t1859 + t1748 * t2316 + t3301)
-        + (t3321 - (t3323 + p[111] * (t2192 + t2154 - t3325)));
-    let t3327 = t1586 * t2297;
-    let t3328 = t2502 * t3063;
-    let t3329 = t3326 - (t3327 + (t2227 * t1870 + t1617 * t2272 + t3327))
-        + (t3328 + (t3054 * t2637 + t2508 * t3051 + t3328));
-    let t3330 = t2416 * t2861;
-    let t3331 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t3330;
-    let t3332 = t2438 * t2897;
-    let t3333 = t3332 + (t2874 * t2651 + t2516 * t2888 + t3332);
-    let t3334 = t3329 - (t3330 + t3331 + p[111] * (t2885 + (t3011 + t2826) - t3333));
-    let t3335 = t2386 * t2921;
-    let t3336 = t3335 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t3335);
-    let t3337 = t2450 * t2955;
-    let t3338 = t3337 + (t2932 * t2666 + t2525 * t2946 + t3337);
-    let t3339 = t3300 + (t3070 * t2610 + t2499 * t3067 + t3300)
-        + (t3334 - (t3336 + p[111] * (t2943 + t2905 - t3338)));
-    let t3340 = t2337 * t3048;
-    let t3341 = t66 * t3169;
-    let t3342 = t3339 - (t3340 + (t2978 * t2621 + t2368 * t3023 + t3340))
-        + (t3341 + (t344 * t3114 + t72 * t3140 + t3341));
-    let t3343 = t5 * t3199;
-    let t3344 = t58 * t3208;
-    let t3345 = t3344 + (t272 * t3109 + t64 * t3202 + t3344);
-    let t3346 = t8 * (-t3188 - t3186) + 4.0 * -t3345 + (t138 * t3100 + t25 * t3192);
-    let t3347 = t16 * t3224;
-    let t3348 = t3347 + (t366 + (t311 * t3094 + t53 * t3216) + t3347);
-    let t3349 = t3343 + (t3346 + p[110] * t366 + p[110] * -t3348 + t3343);
-    let t3350 = t3230 * t3297;
-    out[39] = t3342 - t3349 - (t3350 + (t3247 * t3269 + t3350));
+    let t3236 = if t3235 < t3234 { t3235 } else { t3234 };
+    let t3237 = t3236 / t3231 / t3231;
+    let t3238 = -t3237;
+    w[387] = t3238;
+    let t3239 = 2.0 * p[146];
+    w[395] = t3239;
+    let t3240 = -t3239;
+    w[396] = t3240;
+    let t3241 = -t3233;
+    let t3242 = t3230 * t3240 + t3229 * t3241;
+    w[399] = t3242;
+    let t3243 = 1.0 / t3231;
+    w[400] = t3243;
+    let t3244: f64 = if t3235 < t3234 { 1.0 } else { 0.0 };
+    w[402] = t3244;
+    let t3245 = x[7] - p[12];
+    let t3246 = t3232 * (t3245 + t3245);
+    let t3248 = if t3244 != 0.0 { 4.0 * t3246 } else { 0.0 };
+    let t3249 = t3243 * t3248 + t3238 * t3246;
+    let t3250 = -(t3237 / t3231);
+    w[403] = t3250;
+    let t3251 = t3233 * t3238 + t3242 * -(t3243 * t3249 + t3246 * t3250);
+    let t3252 = -(t3243 / t3231);
+    w[409] = t3252;
+    let t3254 = if t3244 != 0.0 { t3233 * t3243 + t3242 * (t3246 * t3252) } else { 0.0 };
+    let t3256 = if t3244 != 0.0 { t3242 * t3243 } else { 0.0 };
+    let t3257 = t3242 * t3238 + 4.0 * t3256;
+    w[417] = t3257;
+    let t3258 = -(t3232 / t3231);
+    w[418] = t3258;
+    let t3259 = t3232 * (t3251 + 4.0 * t3254) + t3257 * (t3246 * t3258);
+    let t3260 = t3257 * t3232;
+    w[421] = t3260;
+    let t3261 = t3229 * t3259 - t3260;
+    out[38] = t3228 - (t3261 + (t3241 * t3249 + t3261));
+    let t3262 = t2357 * t3079;
+    let t3263 = t1606 * t2328;
+    let t3264 = t853 * t1577;
+    let t3265 = t1000 * t1561;
+    let t3266 = t914 * t1359;
+    let t3267 = t1349 * t1180 + t920 * t1239 + t7 * -t1347 + t3266;
+    let t3268 = t936 * t1395;
+    let t3269 = t3268 + (t1372 * t1149 + t1014 * t1386 + t3268);
+    let t3270 = t3265 + (t1552 * t1135 + t1006 * t1549 + t3265)
+        - (t3266 + t3267 + p[111] * (t1383 + (t1509 + t1324) - t3269));
+    let t3271 = t883 * t1419;
+    let t3272 = t3271 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t3271);
+    let t3273 = t948 * t1453;
+    let t3274 = t3273 + (t1430 * t1164 + t1023 * t1444 + t3273);
+    let t3275 = t3264 + (t1568 * t1108 + t997 * t1565 + t3264)
+        + (t3270 - (t3272 + p[111] * (t1441 + t1403 - t3274)));
+    let t3276 = t833 * t1546;
+    let t3277 = t1751 * t2312;
+    let t3278 = t3275 - (t3276 + (t1476 * t1119 + t865 * t1521 + t3276))
+        + (t3277 + (t2303 * t1886 + t1757 * t2300 + t3277));
+    let t3279 = t1665 * t2110;
+    let t3280 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t3279;
+    let t3281 = t1687 * t2146;
+    let t3282 = t3281 + (t2123 * t1900 + t1765 * t2137 + t3281);
+    let t3283 = t3278 - (t3279 + t3280 + p[111] * (t2134 + (t2260 + t2075) - t3282));
+    let t3284 = t1635 * t2170;
+    let t3285 = t3284 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t3284);
+    let t3286 = t1699 * t2204;
+    let t3287 = t3286 + (t2181 * t1915 + t1774 * t2195 + t3286);
+    let t3288 = t3263 + (t2319 * t1859 + t1748 * t2316 + t3263)
+        + (t3283 - (t3285 + p[111] * (t2192 + t2154 - t3287)));
+    let t3289 = t1586 * t2297;
+    let t3290 = t2502 * t3063;
+    let t3291 = t3288 - (t3289 + (t2227 * t1870 + t1617 * t2272 + t3289))
+        + (t3290 + (t3054 * t2637 + t2508 * t3051 + t3290));
+    let t3292 = t2416 * t2861;
+    let t3293 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t3292;
+    let t3294 = t2438 * t2897;
+    let t3295 = t3294 + (t2874 * t2651 + t2516 * t2888 + t3294);
+    let t3296 = t3291 - (t3292 + t3293 + p[111] * (t2885 + (t3011 + t2826) - t3295));
+    let t3297 = t2386 * t2921;
+    let t3298 = t3297 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t3297);
+    let t3299 = t2450 * t2955;
+    let t3300 = t3299 + (t2932 * t2666 + t2525 * t2946 + t3299);
+    let t3301 = t3262 + (t3070 * t2610 + t2499 * t3067 + t3262)
+        + (t3296 - (t3298 + p[111] * (t2943 + t2905 - t3300)));
+    let t3302 = t2337 * t3048;
+    let t3303 = t66 * t3169;
+    let t3304 = t3301 - (t3302 + (t2978 * t2621 + t2368 * t3023 + t3302))
+        + (t3303 + (t344 * t3114 + t72 * t3140 + t3303));
+    let t3305 = t5 * t3199;
+    let t3306 = t58 * t3208;
+    let t3307 = t3306 + (t272 * t3109 + t64 * t3202 + t3306);
+    let t3308 = t8 * (-t3188 - t3186) + 4.0 * -t3307 + (t138 * t3100 + t25 * t3192);
+    let t3309 = t16 * t3224;
+    let t3310 = t3309 + (t366 + (t311 * t3094 + t53 * t3216) + t3309);
+    let t3311 = t3305 + (t3308 + p[110] * t366 + p[110] * -t3310 + t3305);
+    let t3312 = t3230 * t3259;
+    out[39] = t3304 - t3311 - (t3312 + (t3240 * t3249 + t3312));
     out[40] = t2899 + (t2148 + (t1397 + (t3152 + t1455) + t2206) + t2957)
         + (t100 * t3106 + t32 * t3175 - t3174 + t3210 + t3227);
-    out[41] = t3333 + (t3320 + (t3307 + (t3119 + t3312) + t3325) + t3338)
-        + (t100 * t3129 + t39 * t3175 - t3172 + t3345 + t3348);
-    let t3351 = -t1199;
-    let t3352 = if t1051 != 0.0 { t3351 } else { 0.0 };
-    let t3353 = -t1950;
-    let t3354 = if t1802 != 0.0 { t3353 } else { 0.0 };
-    let t3355 = -t2701;
-    let t3356 = if t2553 != 0.0 { t3355 } else { 0.0 };
-    let t3357 = -t3151;
-    let t3358 = if p[15] != 0.0 { t3357 } else { 0.0 };
-    out[42] = t1058 * t3352 + t1809 * t3354 + t2560 * t3356 + t84 * t3358;
-    let t3359 = if t1051 != 0.0 { t1316 } else { 0.0 };
-    let t3360 = if t1802 != 0.0 { t2067 } else { 0.0 };
-    let t3361 = if t2553 != 0.0 { t2818 } else { 0.0 };
-    let t3362 = if p[15] != 0.0 { t3118 } else { 0.0 };
-    out[43] = t1058 * t3359 + t1809 * t3360 + t2560 * t3361 + t84 * t3362;
-    let t3365 = if p[15] != 0.0 {
-        let t3363 = t381 * t3160 + t126 * t3357 + (t108 * t3118 + t95 * t3135);
-        -t3363
+    out[41] = t3295 + (t3282 + (t3269 + (t3119 + t3274) + t3287) + t3300)
+        + (t100 * t3129 + t39 * t3175 - t3172 + t3307 + t3310);
+    let t3313 = -t1199;
+    let t3314 = if t1051 != 0.0 { t3313 } else { 0.0 };
+    let t3315 = -t1950;
+    let t3316 = if t1802 != 0.0 { t3315 } else { 0.0 };
+    let t3317 = -t2701;
+    let t3318 = if t2553 != 0.0 { t3317 } else { 0.0 };
+    let t3319 = -t3151;
+    let t3320 = if p[15] != 0.0 { t3319 } else { 0.0 };
+    out[42] = t1058 * t3314 + t1809 * t3316 + t2560 * t3318 + t84 * t3320;
+    let t3321 = if t1051 != 0.0 { t1316 } else { 0.0 };
+    let t3322 = if t1802 != 0.0 { t2067 } else { 0.0 };
+    let t3323 = if t2553 != 0.0 { t2818 } else { 0.0 };
+    let t3324 = if p[15] != 0.0 { t3118 } else { 0.0 };
+    out[43] = t1058 * t3321 + t1809 * t3322 + t2560 * t3323 + t84 * t3324;
+    let t3327 = if p[15] != 0.0 {
+        let t3325 = t381 * t3160 + t126 * t3319 + (t108 * t3118 + t95 * t3135);
+        -t3325
     } else {
         0.0
     };
-    let t3366 = t81 * (t3365 + (x[13] * t3358 + x[14] * t3362)) + t109 * t3362;
-    out[44] = t3366 + t127 * t3358;
-    let t3367 = -t2536;
-    w[503] = t3367;
-    let t3370 = if t2553 != 0.0 {
-        let t3368 = t3367 * t2721 + t2581 * t3355 + (t2757 * t2838 + t2777 * t2818);
-        -t3368
+    let t3328 = t81 * (t3327 + (x[13] * t3320 + x[14] * t3324)) + t109 * t3324;
+    out[44] = t3328 + t127 * t3320;
+    let t3329 = -t2536;
+    w[422] = t3329;
+    let t3332 = if t2553 != 0.0 {
+        let t3330 = t3329 * t2721 + t2581 * t3317 + (t2757 * t2838 + t2777 * t2818);
+        -t3330
     } else {
         0.0
     };
-    let t3371 = t2557 * (t3370 + (x[13] * t3356 + x[14] * t3361)) + t109 * t3361;
-    out[45] = t3371 + t127 * t3356;
-    let t3372 = -t1785;
-    w[506] = t3372;
-    let t3375 = if t1802 != 0.0 {
-        let t3373 = t3372 * t1970 + t1830 * t3353 + (t2006 * t2087 + t2026 * t2067);
+    let t3333 = t2557 * (t3332 + (x[13] * t3318 + x[14] * t3323)) + t109 * t3323;
+    out[45] = t3333 + t127 * t3318;
+    let t3334 = -t1785;
+    w[427] = t3334;
+    let t3337 = if t1802 != 0.0 {
+        let t3335 = t3334 * t1970 + t1830 * t3315 + (t2006 * t2087 + t2026 * t2067);
+        -t3335
+    } else {
+        0.0
+    };
+    let t3338 = t1806 * (t3337 + (x[13] * t3316 + x[14] * t3322)) + t109 * t3322;
+    out[46] = t3338 + t127 * t3316;
+    let t3339 = -t1034;
+    w[428] = t3339;
+    let t3342 = if t1051 != 0.0 {
+        let t3340 = t3339 * t1219 + t1079 * t3313 + (t1255 * t1336 + t1275 * t1316);
+        -t3340
+    } else {
+        0.0
+    };
+    let t3343 = t1055 * (t3342 + (x[13] * t3314 + x[14] * t3321)) + t109 * t3321;
+    out[47] = t3343 + t127 * t3314;
+    let t3346 = if t2645 != 0.0 {
+        0.0
+    } else {
+        let t3344 = p[111] * t2438;
+        t3344 + t3344
+    };
+    let t3347 = t2644 * t3346;
+    w[431] = t3347;
+    let t3348 = if t2643 != 0.0 { 0.0 } else { t3347 };
+    w[432] = t3348;
+    let t3349 = t2642 * t3348;
+    w[438] = t3349;
+    let t3353 = if t2616 != 0.0 {
+        0.0
+    } else {
+        let t3351 = x[8] - p[17];
+        t3351 + t3351
+    };
+    let t3354 = t2615 * t3353;
+    w[440] = t3354;
+    let t3355 = if t2614 != 0.0 { 0.0 } else { t3354 };
+    w[442] = t3355;
+    let t3356 = t2613 * t3355;
+    w[443] = t3356;
+    let t3359 = if t2336 != 0.0 {
+        if t2366 != 0.0 { t2337 * t3356 - t2368 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3360 = if t2514 != 0.0 { t2640 + t2438 * t3349 } else { t3359 };
+    w[444] = t3360;
+    let t3364 = if t2660 != 0.0 {
+        0.0
+    } else {
+        let t3362 = p[111] * t2450;
+        t3362 + t3362
+    };
+    let t3365 = t2659 * t3364;
+    w[445] = t3365;
+    let t3366 = if t2658 != 0.0 { 0.0 } else { t3365 };
+    w[446] = t3366;
+    let t3367 = t2657 * t3366;
+    w[447] = t3367;
+    let t3369 = if t2523 != 0.0 { t2655 + t2450 * t3367 } else { t3359 };
+    w[448] = t3369;
+    let t3371 = -t3359;
+    w[451] = t3371;
+    let t3375 = x[8] - t2415;
+    let t3376 = t3375 + t3375;
+    let t3377 = if t2674 != 0.0 { 0.0 } else { t3376 };
+    w[456] = t3377;
+    let t3378 = t2673 * t3377;
+    w[458] = t3378;
+    let t3379 = if t2680 != 0.0 { 0.0 } else { t3376 };
+    let t3380 = t2679 * t3379;
+    w[461] = t3380;
+    let t3381 = t7 + t2414 * t3380;
+    w[463] = t3381;
+    let t3383 = if t2432 != 0.0 {
+        let t3373 = if t2412 != 0.0 { t3359 } else { t3371 };
         -t3373
     } else {
-        0.0
+        t2423 * t3378 + t2419 * t3381
     };
-    let t3376 = t1806 * (t3375 + (x[13] * t3354 + x[14] * t3360)) + t109 * t3360;
-    out[46] = t3376 + t127 * t3354;
-    let t3377 = -t1034;
-    w[507] = t3377;
-    let t3380 = if t1051 != 0.0 {
-        let t3378 = t3377 * t1219 + t1079 * t3351 + (t1255 * t1336 + t1275 * t1316);
-        -t3378
+    w[465] = t3383;
+    let t3386 = x[8] - t2385;
+    let t3387 = t3386 + t3386;
+    let t3388 = if t2597 != 0.0 { 0.0 } else { t3387 };
+    w[468] = t3388;
+    let t3389 = t2596 * t3388;
+    w[469] = t3389;
+    let t3390 = if t2688 != 0.0 { 0.0 } else { t3387 };
+    let t3391 = t2687 * t3390;
+    w[473] = t3391;
+    let t3392 = t2384 * t3391 - t7;
+    w[475] = t3392;
+    let t3394 = if t2408 != 0.0 {
+        if t2361 != 0.0 { t3359 } else { t3371 }
     } else {
-        0.0
+        t2393 * t3389 + t2389 * t3392
     };
-    let t3381 = t1055 * (t3380 + (x[13] * t3352 + x[14] * t3359)) + t109 * t3359;
-    out[47] = t3381 + t127 * t3352;
-    let t3384 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t3382 = p[111] * t2438;
-        t3382 + t3382
-    };
-    let t3385 = t2644 * t3384;
-    w[509] = t3385;
-    let t3386 = if t2643 != 0.0 { 0.0 } else { t3385 };
-    w[511] = t3386;
-    let t3387 = t2642 * t3386;
-    w[512] = t3387;
-    let t3391 = if t2616 != 0.0 {
-        0.0
-    } else {
-        let t3389 = x[8] - p[17];
-        t3389 + t3389
-    };
-    let t3392 = t2615 * t3391;
-    w[514] = t3392;
-    let t3393 = if t2614 != 0.0 { 0.0 } else { t3392 };
-    w[516] = t3393;
-    let t3394 = t2613 * t3393;
-    w[517] = t3394;
-    let t3397 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t3394 - t2368 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3398 = if t2514 != 0.0 { t2640 + t2438 * t3387 } else { t3397 };
-    w[519] = t3398;
-    let t3402 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t3400 = p[111] * t2450;
-        t3400 + t3400
-    };
-    let t3403 = t2659 * t3402;
-    w[521] = t3403;
-    let t3404 = if t2658 != 0.0 { 0.0 } else { t3403 };
-    w[526] = t3404;
-    let t3405 = t2657 * t3404;
-    w[527] = t3405;
-    let t3407 = if t2523 != 0.0 { t2655 + t2450 * t3405 } else { t3397 };
-    w[528] = t3407;
-    let t3409 = -t3397;
-    w[529] = t3409;
-    let t3413 = x[8] - t2415;
-    let t3414 = t3413 + t3413;
-    let t3415 = if t2674 != 0.0 { 0.0 } else { t3414 };
-    w[532] = t3415;
-    let t3416 = t2673 * t3415;
-    w[533] = t3416;
-    let t3417 = if t2680 != 0.0 { 0.0 } else { t3414 };
-    let t3418 = t2679 * t3417;
-    w[534] = t3418;
-    let t3419 = t7 + t2414 * t3418;
-    w[535] = t3419;
-    let t3421 = if t2432 != 0.0 {
-        let t3411 = if t2412 != 0.0 { t3397 } else { t3409 };
-        -t3411
-    } else {
-        t2423 * t3416 + t2419 * t3419
-    };
-    w[536] = t3421;
-    let t3424 = x[8] - t2385;
-    let t3425 = t3424 + t3424;
-    let t3426 = if t2597 != 0.0 { 0.0 } else { t3425 };
-    w[537] = t3426;
-    let t3427 = t2596 * t3426;
-    w[538] = t3427;
-    let t3428 = if t2688 != 0.0 { 0.0 } else { t3425 };
-    let t3429 = t2687 * t3428;
-    w[539] = t3429;
-    let t3430 = t2384 * t3429 - t7;
-    w[541] = t3430;
-    let t3432 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t3397 } else { t3409 }
-    } else {
-        t2393 * t3427 + t2389 * t3430
-    };
-    let t3433 = -t3432;
-    w[544] = t3433;
-    let t3441 = if t2493 != 0.0 {
+    let t3395 = -t3394;
+    w[477] = t3395;
+    let t3403 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -14352,18 +14333,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t3398 - p[111]
+                    t906 * t3360 - p[111]
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t3407 - p[111]
+                        t906 * t3369 - p[111]
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t3409 - p[111]
+                            t906 * t3371 - p[111]
                         } else {
                             if t2457 != 0.0 {
-                                t906 * t3421 - p[111]
+                                t906 * t3383 - p[111]
                             } else {
-                                t906 * t3433 - p[111]
+                                t906 * t3395 - p[111]
                             }
                         }
                     }
@@ -14371,42 +14352,42 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             }
         }
     };
-    w[545] = t3441;
-    let t3442 = t2582 * t3441;
-    w[546] = t3442;
-    let t3443 = if t2493 != 0.0 { t3442 } else { 0.0 };
-    w[547] = t3443;
-    let t3444 = if t2497 != 0.0 { t3443 } else { 0.0 };
-    w[548] = t3444;
-    let t3448 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2362 * t3394 } else { 0.0 }
+    w[478] = t3403;
+    let t3404 = t2582 * t3403;
+    w[480] = t3404;
+    let t3405 = if t2493 != 0.0 { t3404 } else { 0.0 };
+    w[485] = t3405;
+    let t3406 = if t2497 != 0.0 { t3405 } else { 0.0 };
+    w[487] = t3406;
+    let t3410 = if t2336 != 0.0 {
+        if t2366 != 0.0 { t2362 * t3356 } else { 0.0 }
     } else {
         0.0
     };
-    let t3449 = -t3448;
-    w[549] = t3449;
-    let t3450 = if t2514 != 0.0 { t2435 * t3387 } else { t3449 };
-    w[550] = t3450;
-    let t3453 = if t2523 != 0.0 { t2447 * t3405 } else { t3449 };
-    w[551] = t3453;
-    let t3458 = t2416 * t3418 - t2422;
-    w[552] = t3458;
-    let t3460 = if t2432 != 0.0 {
-        let t3456 = if t2412 != 0.0 { t3448 } else { t3449 };
-        -t3456
+    let t3411 = -t3410;
+    w[489] = t3411;
+    let t3412 = if t2514 != 0.0 { t2435 * t3349 } else { t3411 };
+    w[491] = t3412;
+    let t3415 = if t2523 != 0.0 { t2447 * t3367 } else { t3411 };
+    w[501] = t3415;
+    let t3420 = t2416 * t3380 - t2422;
+    w[503] = t3420;
+    let t3422 = if t2432 != 0.0 {
+        let t3418 = if t2412 != 0.0 { t3410 } else { t3411 };
+        -t3418
     } else {
-        t2427 * t3416 + t2419 * t3458
+        t2427 * t3378 + t2419 * t3420
     };
-    w[553] = t3460;
-    let t3463 = t2386 * t3429 - t2392;
-    w[554] = t3463;
-    let t3465 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t3448 } else { t3449 }
+    w[506] = t3422;
+    let t3425 = t2386 * t3391 - t2392;
+    w[507] = t3425;
+    let t3427 = if t2408 != 0.0 {
+        if t2361 != 0.0 { t3410 } else { t3411 }
     } else {
-        t2405 * t3427 + t2389 * t3463
+        t2405 * t3389 + t2389 * t3425
     };
-    w[555] = t3465;
-    let t3473 = if t2493 != 0.0 {
+    w[509] = t3427;
+    let t3435 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -14416,129 +14397,129 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t3450
+                    t906 * t3412
                 } else {
                     if t2476 != 0.0 {
-                        t906 * t3453
+                        t906 * t3415
                     } else {
                         if t2475 != 0.0 {
-                            t906 * t3448
+                            t906 * t3410
                         } else {
-                            if t2457 != 0.0 { t906 * -t3460 } else { t906 * t3465 }
+                            if t2457 != 0.0 { t906 * -t3422 } else { t906 * t3427 }
                         }
                     }
                 }
             }
         }
     };
-    w[560] = t3473;
-    let t3474 = -(t2582 * t3473);
-    w[561] = t3474;
-    let t3475 = if t2493 != 0.0 { t3474 } else { 0.0 };
-    w[562] = t3475;
-    let t3478 = if t2605 != 0.0 { 0.0 } else { t2357 + t2357 };
-    let t3479 = t2604 * t3478;
-    let t3480 = if t2603 != 0.0 { 0.0 } else { t3479 };
-    let t3481 = t2602 * t3480;
-    w[563] = t3481;
-    let t3485 = if t2605 != 0.0 {
+    w[511] = t3435;
+    let t3436 = -(t2582 * t3435);
+    w[512] = t3436;
+    let t3437 = if t2493 != 0.0 { t3436 } else { 0.0 };
+    w[514] = t3437;
+    let t3440 = if t2605 != 0.0 { 0.0 } else { t2357 + t2357 };
+    let t3441 = t2604 * t3440;
+    let t3442 = if t2603 != 0.0 { 0.0 } else { t3441 };
+    let t3443 = t2602 * t3442;
+    w[516] = t3443;
+    let t3447 = if t2605 != 0.0 {
         0.0
     } else {
-        let t3483 = if t2603 != 0.0 {
+        let t3445 = if t2603 != 0.0 {
             0.0
         } else {
-            let t3476 = if t2497 != 0.0 { t3475 } else { 0.0 };
-            t2602 * (t3070 + t2357 * t3444 + t2349 * t3476)
-                + t3071 * -(t2499 * t3481 + t3480 * t3072)
+            let t3438 = if t2497 != 0.0 { t3437 } else { 0.0 };
+            t2602 * (t3070 + t2357 * t3406 + t2349 * t3438)
+                + t3071 * -(t2499 * t3443 + t3442 * t3072)
         };
-        t2604 * t3483 + t3076 * (t3479 * t3077)
+        t2604 * t3445 + t3076 * (t3441 * t3077)
     };
-    let t3486 = t3081 + t2357 * t3485;
-    w[564] = t3486;
-    let t3489 = if t1894 != 0.0 {
+    let t3448 = t3081 + t2357 * t3447;
+    w[517] = t3448;
+    let t3451 = if t1894 != 0.0 {
         0.0
     } else {
-        let t3487 = p[111] * t1687;
-        t3487 + t3487
+        let t3449 = p[111] * t1687;
+        t3449 + t3449
     };
-    let t3490 = t1893 * t3489;
-    w[565] = t3490;
-    let t3491 = if t1892 != 0.0 { 0.0 } else { t3490 };
-    w[569] = t3491;
-    let t3492 = t1891 * t3491;
-    w[570] = t3492;
-    let t3496 = if t1865 != 0.0 {
+    let t3452 = t1893 * t3451;
+    w[519] = t3452;
+    let t3453 = if t1892 != 0.0 { 0.0 } else { t3452 };
+    w[521] = t3453;
+    let t3454 = t1891 * t3453;
+    w[526] = t3454;
+    let t3458 = if t1865 != 0.0 {
         0.0
     } else {
-        let t3494 = x[8] - p[22];
-        t3494 + t3494
+        let t3456 = x[8] - p[22];
+        t3456 + t3456
     };
-    let t3497 = t1864 * t3496;
-    w[571] = t3497;
-    let t3498 = if t1863 != 0.0 { 0.0 } else { t3497 };
-    w[572] = t3498;
-    let t3499 = t1862 * t3498;
-    w[573] = t3499;
-    let t3502 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t3499 - t1617 } else { 0.0 }
+    let t3459 = t1864 * t3458;
+    w[527] = t3459;
+    let t3460 = if t1863 != 0.0 { 0.0 } else { t3459 };
+    w[528] = t3460;
+    let t3461 = t1862 * t3460;
+    w[529] = t3461;
+    let t3464 = if t1585 != 0.0 {
+        if t1615 != 0.0 { t1586 * t3461 - t1617 } else { 0.0 }
     } else {
         0.0
     };
-    let t3503 = if t1763 != 0.0 { t1889 + t1687 * t3492 } else { t3502 };
-    w[574] = t3503;
-    let t3507 = if t1909 != 0.0 {
+    let t3465 = if t1763 != 0.0 { t1889 + t1687 * t3454 } else { t3464 };
+    w[532] = t3465;
+    let t3469 = if t1909 != 0.0 {
         0.0
     } else {
-        let t3505 = p[111] * t1699;
-        t3505 + t3505
+        let t3467 = p[111] * t1699;
+        t3467 + t3467
     };
-    let t3508 = t1908 * t3507;
-    w[575] = t3508;
-    let t3509 = if t1907 != 0.0 { 0.0 } else { t3508 };
-    w[576] = t3509;
-    let t3510 = t1906 * t3509;
-    w[577] = t3510;
-    let t3512 = if t1772 != 0.0 { t1904 + t1699 * t3510 } else { t3502 };
-    w[578] = t3512;
-    let t3514 = -t3502;
-    w[579] = t3514;
-    let t3518 = x[8] - t1664;
-    let t3519 = t3518 + t3518;
-    let t3520 = if t1923 != 0.0 { 0.0 } else { t3519 };
-    w[580] = t3520;
-    let t3521 = t1922 * t3520;
-    w[581] = t3521;
-    let t3522 = if t1929 != 0.0 { 0.0 } else { t3519 };
-    let t3523 = t1928 * t3522;
-    w[582] = t3523;
-    let t3524 = t7 + t1663 * t3523;
-    w[583] = t3524;
-    let t3526 = if t1681 != 0.0 {
-        let t3516 = if t1661 != 0.0 { t3502 } else { t3514 };
-        -t3516
+    let t3470 = t1908 * t3469;
+    w[533] = t3470;
+    let t3471 = if t1907 != 0.0 { 0.0 } else { t3470 };
+    w[534] = t3471;
+    let t3472 = t1906 * t3471;
+    w[535] = t3472;
+    let t3474 = if t1772 != 0.0 { t1904 + t1699 * t3472 } else { t3464 };
+    w[536] = t3474;
+    let t3476 = -t3464;
+    w[537] = t3476;
+    let t3480 = x[8] - t1664;
+    let t3481 = t3480 + t3480;
+    let t3482 = if t1923 != 0.0 { 0.0 } else { t3481 };
+    w[538] = t3482;
+    let t3483 = t1922 * t3482;
+    w[539] = t3483;
+    let t3484 = if t1929 != 0.0 { 0.0 } else { t3481 };
+    let t3485 = t1928 * t3484;
+    w[541] = t3485;
+    let t3486 = t7 + t1663 * t3485;
+    w[544] = t3486;
+    let t3488 = if t1681 != 0.0 {
+        let t3478 = if t1661 != 0.0 { t3464 } else { t3476 };
+        -t3478
     } else {
-        t1672 * t3521 + t1668 * t3524
+        t1672 * t3483 + t1668 * t3486
     };
-    w[584] = t3526;
-    let t3529 = x[8] - t1634;
-    let t3530 = t3529 + t3529;
-    let t3531 = if t1846 != 0.0 { 0.0 } else { t3530 };
-    w[585] = t3531;
-    let t3532 = t1845 * t3531;
-    w[586] = t3532;
-    let t3533 = if t1937 != 0.0 { 0.0 } else { t3530 };
-    let t3534 = t1936 * t3533;
-    w[587] = t3534;
-    let t3535 = t1633 * t3534 - t7;
-    w[588] = t3535;
-    let t3537 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t3502 } else { t3514 }
+    w[545] = t3488;
+    let t3491 = x[8] - t1634;
+    let t3492 = t3491 + t3491;
+    let t3493 = if t1846 != 0.0 { 0.0 } else { t3492 };
+    w[546] = t3493;
+    let t3494 = t1845 * t3493;
+    w[547] = t3494;
+    let t3495 = if t1937 != 0.0 { 0.0 } else { t3492 };
+    let t3496 = t1936 * t3495;
+    w[548] = t3496;
+    let t3497 = t1633 * t3496 - t7;
+    w[549] = t3497;
+    let t3499 = if t1657 != 0.0 {
+        if t1610 != 0.0 { t3464 } else { t3476 }
     } else {
-        t1642 * t3532 + t1638 * t3535
+        t1642 * t3494 + t1638 * t3497
     };
-    let t3538 = -t3537;
-    w[589] = t3538;
-    let t3546 = if t1742 != 0.0 {
+    let t3500 = -t3499;
+    w[550] = t3500;
+    let t3508 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -14548,18 +14529,18 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t3503 - p[111]
+                    t906 * t3465 - p[111]
                 } else {
                     if t1725 != 0.0 {
-                        t906 * t3512 - p[111]
+                        t906 * t3474 - p[111]
                     } else {
                         if t1724 != 0.0 {
-                            t906 * t3514 - p[111]
+                            t906 * t3476 - p[111]
                         } else {
                             if t1706 != 0.0 {
-                                t906 * t3526 - p[111]
+                                t906 * t3488 - p[111]
                             } else {
-                                t906 * t3538 - p[111]
+                                t906 * t3500 - p[111]
                             }
                         }
                     }
@@ -14567,9 +14548,147 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             }
         }
     };
-    w[590] = t3546;
-    let t3547 = t1831 * t3546;
-    w[591] = t3547;
+    w[551] = t3508;
+    let t3509 = t1831 * t3508;
+    w[552] = t3509;
+    let t3510 = if t1742 != 0.0 { t3509 } else { 0.0 };
+    w[553] = t3510;
+    let t3511 = if t1746 != 0.0 { t3510 } else { 0.0 };
+    w[554] = t3511;
+    let t3515 = if t1585 != 0.0 {
+        if t1615 != 0.0 { t1611 * t3461 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3516 = -t3515;
+    w[555] = t3516;
+    let t3517 = if t1763 != 0.0 { t1684 * t3454 } else { t3516 };
+    w[560] = t3517;
+    let t3520 = if t1772 != 0.0 { t1696 * t3472 } else { t3516 };
+    w[561] = t3520;
+    let t3525 = t1665 * t3485 - t1671;
+    w[562] = t3525;
+    let t3527 = if t1681 != 0.0 {
+        let t3523 = if t1661 != 0.0 { t3515 } else { t3516 };
+        -t3523
+    } else {
+        t1676 * t3483 + t1668 * t3525
+    };
+    w[563] = t3527;
+    let t3530 = t1635 * t3496 - t1641;
+    w[564] = t3530;
+    let t3532 = if t1657 != 0.0 {
+        if t1610 != 0.0 { t3515 } else { t3516 }
+    } else {
+        t1654 * t3494 + t1638 * t3530
+    };
+    w[565] = t3532;
+    let t3540 = if t1742 != 0.0 {
+        0.0
+    } else {
+        if t1738 != 0.0 {
+            0.0
+        } else {
+            if t1732 != 0.0 {
+                0.0
+            } else {
+                if t1729 != 0.0 {
+                    t906 * t3517
+                } else {
+                    if t1725 != 0.0 {
+                        t906 * t3520
+                    } else {
+                        if t1724 != 0.0 {
+                            t906 * t3515
+                        } else {
+                            if t1706 != 0.0 { t906 * -t3527 } else { t906 * t3532 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[569] = t3540;
+    let t3541 = -(t1831 * t3540);
+    w[570] = t3541;
+    let t3542 = if t1742 != 0.0 { t3541 } else { 0.0 };
+    w[571] = t3542;
+    let t3545 = if t1854 != 0.0 { 0.0 } else { t1606 + t1606 };
+    let t3546 = t1853 * t3545;
+    let t3547 = if t1852 != 0.0 { 0.0 } else { t3546 };
+    let t3548 = t1851 * t3547;
+    w[572] = t3548;
+    let t3552 = if t1854 != 0.0 {
+        0.0
+    } else {
+        let t3550 = if t1852 != 0.0 {
+            0.0
+        } else {
+            let t3543 = if t1746 != 0.0 { t3542 } else { 0.0 };
+            t1851 * (t2319 + t1606 * t3511 + t1598 * t3543)
+                + t2320 * -(t1748 * t3548 + t3547 * t2321)
+        };
+        t1853 * t3550 + t2325 * (t3546 * t2326)
+    };
+    let t3553 = t2330 + t1606 * t3552;
+    w[573] = t3553;
+    let t3556 = if t1143 != 0.0 {
+        0.0
+    } else {
+        let t3554 = p[111] * t936;
+        t3554 + t3554
+    };
+    let t3557 = t1142 * t3556;
+    w[574] = t3557;
+    let t3558 = if t1141 != 0.0 { 0.0 } else { t3557 };
+    w[575] = t3558;
+    let t3559 = t1140 * t3558;
+    w[576] = t3559;
+    let t3563 = if t1114 != 0.0 {
+        0.0
+    } else {
+        let t3561 = x[8] - p[27];
+        t3561 + t3561
+    };
+    let t3564 = t1113 * t3563;
+    w[577] = t3564;
+    let t3565 = if t1112 != 0.0 { 0.0 } else { t3564 };
+    w[578] = t3565;
+    let t3566 = t1111 * t3565;
+    w[579] = t3566;
+    let t3569 = if t832 != 0.0 {
+        if t863 != 0.0 { t833 * t3566 - t865 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[580] = t3569;
+    let t3570 = if t1012 != 0.0 { t1138 + t936 * t3559 } else { t3569 };
+    w[581] = t3570;
+    let t3574 = if t1158 != 0.0 {
+        0.0
+    } else {
+        let t3572 = p[111] * t948;
+        t3572 + t3572
+    };
+    let t3575 = t1157 * t3574;
+    w[582] = t3575;
+    let t3576 = if t1156 != 0.0 { 0.0 } else { t3575 };
+    w[583] = t3576;
+    let t3577 = t1155 * t3576;
+    w[584] = t3577;
+    let t3579 = if t1021 != 0.0 { t1153 + t948 * t3577 } else { t3569 };
+    w[585] = t3579;
+    let t3581 = -t3569;
+    w[586] = t3581;
+    let t3585 = x[8] - t913;
+    let t3586 = t3585 + t3585;
+    let t3587 = if t1172 != 0.0 { 0.0 } else { t3586 };
+    w[587] = t3587;
+    let t3588 = t1171 * t3587;
+    w[588] = t3588;
+    let t3589 = if t1178 != 0.0 { 0.0 } else { t3586 };
+    let t3590 = t1177 * t3589;
+    w[589] = t3590;
 }
 /// Part 4 of [`human_hess`] (its statements 2400..3000).
 #[inline(never)]
@@ -14584,7 +14703,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) {
+fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
     let t4 = w[0];
     let t5 = w[1];
     let t7 = w[2];
@@ -14666,6 +14785,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t276 = w[83];
     let t277 = w[84];
     let t280 = w[85];
+    let t282 = w[86];
     let t292 = w[87];
     let t296 = w[88];
     let t308 = w[92];
@@ -14674,6 +14794,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t313 = w[95];
     let t314 = w[96];
     let t317 = w[97];
+    let t319 = w[98];
     let t327 = w[99];
     let t331 = w[100];
     let t344 = w[102];
@@ -14703,7 +14824,6 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t906 = w[126];
     let t910 = w[127];
     let t912 = w[128];
-    let t913 = w[129];
     let t914 = w[130];
     let t917 = w[131];
     let t920 = w[132];
@@ -14752,12 +14872,10 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1127 = w[178];
     let t1128 = w[179];
     let t1129 = w[180];
-    let t1138 = w[182];
     let t1140 = w[183];
     let t1141 = w[184];
     let t1142 = w[185];
     let t1143 = w[186];
-    let t1153 = w[188];
     let t1155 = w[189];
     let t1156 = w[190];
     let t1157 = w[191];
@@ -14872,10 +14990,6 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t1843 = w[329];
     let t1845 = w[331];
     let t1846 = w[334];
-    let t1851 = w[335];
-    let t1852 = w[336];
-    let t1853 = w[337];
-    let t1854 = w[338];
     let t1862 = w[340];
     let t1863 = w[341];
     let t1864 = w[342];
@@ -14944,11 +15058,6 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2310 = w[437];
     let t2314 = w[439];
     let t2319 = w[441];
-    let t2320 = w[442];
-    let t2321 = w[443];
-    let t2325 = w[444];
-    let t2326 = w[445];
-    let t2330 = w[447];
     let t2336 = w[449];
     let t2337 = w[450];
     let t2349 = w[452];
@@ -15017,292 +15126,194 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2657 = w[91];
     let t2658 = w[101];
     let t2659 = w[108];
-    let t2660 = w[157];
-    let t2673 = w[171];
-    let t2674 = w[176];
-    let t2679 = w[181];
-    let t2680 = w[187];
-    let t2687 = w[193];
-    let t2688 = w[198];
-    let t2736 = w[201];
-    let t2757 = w[202];
-    let t2777 = w[203];
-    let t2789 = w[204];
-    let t2851 = w[206];
-    let t2852 = w[210];
-    let t2853 = w[211];
-    let t2857 = w[212];
-    let t2858 = w[213];
-    let t2866 = w[219];
-    let t2874 = w[227];
-    let t2878 = w[228];
-    let t2879 = w[231];
-    let t2881 = w[232];
-    let t2883 = w[234];
-    let t2884 = w[235];
-    let t2892 = w[241];
-    let t2895 = w[249];
-    let t2904 = w[250];
-    let t2911 = w[253];
-    let t2912 = w[254];
-    let t2913 = w[259];
-    let t2917 = w[260];
-    let t2918 = w[263];
-    let t2926 = w[264];
-    let t2932 = w[270];
-    let t2936 = w[272];
-    let t2937 = w[278];
-    let t2939 = w[306];
-    let t2941 = w[316];
-    let t2942 = w[326];
-    let t2950 = w[339];
-    let t2953 = w[344];
-    let t2978 = w[349];
-    let t2999 = w[350];
-    let t3001 = w[355];
-    let t3003 = w[356];
-    let t3043 = w[361];
-    let t3046 = w[366];
-    let t3054 = w[369];
-    let t3055 = w[370];
-    let t3056 = w[371];
-    let t3060 = w[372];
-    let t3061 = w[374];
-    let t3065 = w[378];
-    let t3070 = w[379];
-    let t3141 = w[380];
-    let t3145 = w[381];
-    let t3201 = w[387];
-    let t3212 = w[395];
-    let t3213 = w[396];
-    let t3226 = w[399];
-    let t3230 = w[400];
-    let t3232 = w[402];
-    let t3234 = w[409];
-    let t3235 = w[417];
-    let t3238 = w[418];
-    let t3239 = w[421];
-    let t3245 = w[422];
-    let t3246 = w[427];
-    let t3247 = w[428];
-    let t3249 = w[431];
-    let t3250 = w[432];
-    let t3251 = w[438];
-    let t3256 = w[440];
-    let t3257 = w[446];
-    let t3258 = w[448];
-    let t3259 = w[451];
-    let t3270 = w[456];
-    let t3272 = w[458];
-    let t3273 = w[461];
-    let t3274 = w[463];
-    let t3275 = w[465];
-    let t3276 = w[468];
-    let t3278 = w[469];
-    let t3280 = w[473];
-    let t3281 = w[475];
-    let t3283 = w[477];
-    let t3285 = w[478];
-    let t3286 = w[480];
-    let t3288 = w[485];
-    let t3292 = w[487];
-    let t3295 = w[489];
-    let t3296 = w[491];
-    let t3298 = w[501];
-    let t3367 = w[503];
-    let t3372 = w[506];
-    let t3377 = w[507];
-    let t3385 = w[509];
-    let t3386 = w[511];
-    let t3387 = w[512];
-    let t3392 = w[514];
-    let t3393 = w[516];
-    let t3394 = w[517];
-    let t3398 = w[519];
-    let t3403 = w[521];
-    let t3404 = w[526];
-    let t3405 = w[527];
-    let t3407 = w[528];
-    let t3409 = w[529];
-    let t3415 = w[532];
-    let t3416 = w[533];
-    let t3418 = w[534];
-    let t3419 = w[535];
-    let t3421 = w[536];
-    let t3426 = w[537];
-    let t3427 = w[538];
-    let t3429 = w[539];
-    let t3430 = w[541];
-    let t3433 = w[544];
-    let t3441 = w[545];
-    let t3442 = w[546];
-    let t3443 = w[547];
-    let t3444 = w[548];
-    let t3449 = w[549];
-    let t3450 = w[550];
-    let t3453 = w[551];
-    let t3458 = w[552];
-    let t3460 = w[553];
-    let t3463 = w[554];
-    let t3465 = w[555];
-    let t3473 = w[560];
-    let t3474 = w[561];
-    let t3475 = w[562];
-    let t3481 = w[563];
-    let t3486 = w[564];
-    let t3490 = w[565];
-    let t3491 = w[569];
-    let t3492 = w[570];
-    let t3497 = w[571];
-    let t3498 = w[572];
-    let t3499 = w[573];
-    let t3503 = w[574];
-    let t3508 = w[575];
-    let t3509 = w[576];
-    let t3510 = w[577];
-    let t3512 = w[578];
-    let t3514 = w[579];
-    let t3520 = w[580];
-    let t3521 = w[581];
-    let t3523 = w[582];
-    let t3524 = w[583];
-    let t3526 = w[584];
-    let t3531 = w[585];
-    let t3532 = w[586];
-    let t3534 = w[587];
-    let t3535 = w[588];
-    let t3538 = w[589];
-    let t3546 = w[590];
-    let t3547 = w[591];
-    let t3548 = if t1742 != 0.0 { t3547 } else { 0.0 };
-    let t3549 = if t1746 != 0.0 { t3548 } else { 0.0 };
-    let t3553 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1611 * t3499 } else { 0.0 }
+    let t2660 = w[129];
+    let t2673 = w[157];
+    let t2674 = w[171];
+    let t2679 = w[176];
+    let t2680 = w[181];
+    let t2687 = w[182];
+    let t2688 = w[187];
+    let t2736 = w[188];
+    let t2757 = w[193];
+    let t2777 = w[198];
+    let t2789 = w[201];
+    let t2851 = w[202];
+    let t2852 = w[203];
+    let t2853 = w[204];
+    let t2857 = w[206];
+    let t2858 = w[210];
+    let t2866 = w[211];
+    let t2874 = w[212];
+    let t2878 = w[213];
+    let t2879 = w[219];
+    let t2881 = w[227];
+    let t2883 = w[228];
+    let t2884 = w[231];
+    let t2892 = w[232];
+    let t2895 = w[234];
+    let t2904 = w[235];
+    let t2911 = w[241];
+    let t2912 = w[249];
+    let t2913 = w[250];
+    let t2917 = w[253];
+    let t2918 = w[254];
+    let t2926 = w[259];
+    let t2932 = w[260];
+    let t2936 = w[263];
+    let t2937 = w[264];
+    let t2939 = w[270];
+    let t2941 = w[272];
+    let t2942 = w[278];
+    let t2950 = w[306];
+    let t2953 = w[316];
+    let t2978 = w[326];
+    let t2999 = w[335];
+    let t3001 = w[336];
+    let t3003 = w[337];
+    let t3043 = w[338];
+    let t3046 = w[339];
+    let t3054 = w[344];
+    let t3055 = w[349];
+    let t3056 = w[350];
+    let t3060 = w[355];
+    let t3061 = w[356];
+    let t3065 = w[361];
+    let t3070 = w[366];
+    let t3141 = w[369];
+    let t3145 = w[370];
+    let t3201 = w[371];
+    let t3212 = w[372];
+    let t3213 = w[374];
+    let t3226 = w[378];
+    let t3230 = w[379];
+    let t3232 = w[380];
+    let t3238 = w[387];
+    let t3239 = w[395];
+    let t3240 = w[396];
+    let t3242 = w[399];
+    let t3243 = w[400];
+    let t3244 = w[402];
+    let t3250 = w[403];
+    let t3252 = w[409];
+    let t3257 = w[417];
+    let t3258 = w[418];
+    let t3260 = w[421];
+    let t3329 = w[422];
+    let t3334 = w[427];
+    let t3339 = w[428];
+    let t3347 = w[431];
+    let t3348 = w[432];
+    let t3349 = w[438];
+    let t3354 = w[440];
+    let t3355 = w[442];
+    let t3356 = w[443];
+    let t3360 = w[444];
+    let t3365 = w[445];
+    let t3366 = w[446];
+    let t3367 = w[447];
+    let t3369 = w[448];
+    let t3371 = w[451];
+    let t3377 = w[456];
+    let t3378 = w[458];
+    let t3380 = w[461];
+    let t3381 = w[463];
+    let t3383 = w[465];
+    let t3388 = w[468];
+    let t3389 = w[469];
+    let t3391 = w[473];
+    let t3392 = w[475];
+    let t3395 = w[477];
+    let t3403 = w[478];
+    let t3404 = w[480];
+    let t3405 = w[485];
+    let t3406 = w[487];
+    let t3411 = w[489];
+    let t3412 = w[491];
+    let t3415 = w[501];
+    let t3420 = w[503];
+    let t3422 = w[506];
+    let t3425 = w[507];
+    let t3427 = w[509];
+    let t3435 = w[511];
+    let t3436 = w[512];
+    let t3437 = w[514];
+    let t3443 = w[516];
+    let t3448 = w[517];
+    let t3452 = w[519];
+    let t3453 = w[521];
+    let t3454 = w[526];
+    let t3459 = w[527];
+    let t3460 = w[528];
+    let t3461 = w[529];
+    let t3465 = w[532];
+    let t3470 = w[533];
+    let t3471 = w[534];
+    let t3472 = w[535];
+    let t3474 = w[536];
+    let t3476 = w[537];
+    let t3482 = w[538];
+    let t3483 = w[539];
+    let t3485 = w[541];
+    let t3486 = w[544];
+    let t3488 = w[545];
+    let t3493 = w[546];
+    let t3494 = w[547];
+    let t3496 = w[548];
+    let t3497 = w[549];
+    let t3500 = w[550];
+    let t3508 = w[551];
+    let t3509 = w[552];
+    let t3510 = w[553];
+    let t3511 = w[554];
+    let t3516 = w[555];
+    let t3517 = w[560];
+    let t3520 = w[561];
+    let t3525 = w[562];
+    let t3527 = w[563];
+    let t3530 = w[564];
+    let t3532 = w[565];
+    let t3540 = w[569];
+    let t3541 = w[570];
+    let t3542 = w[571];
+    let t3548 = w[572];
+    let t3553 = w[573];
+    let t3557 = w[574];
+    let t3558 = w[575];
+    let t3559 = w[576];
+    let t3564 = w[577];
+    let t3565 = w[578];
+    let t3566 = w[579];
+    let t3569 = w[580];
+    let t3570 = w[581];
+    let t3575 = w[582];
+    let t3576 = w[583];
+    let t3577 = w[584];
+    let t3579 = w[585];
+    let t3581 = w[586];
+    let t3587 = w[587];
+    let t3588 = w[588];
+    let t3590 = w[589];
+    let t3591 = t7 + t912 * t3590;
+    let t3593 = if t930 != 0.0 {
+        let t3583 = if t910 != 0.0 { t3569 } else { t3581 };
+        -t3583
     } else {
-        0.0
+        t921 * t3588 + t917 * t3591
     };
-    let t3554 = -t3553;
-    let t3555 = if t1763 != 0.0 { t1684 * t3492 } else { t3554 };
-    let t3558 = if t1772 != 0.0 { t1696 * t3510 } else { t3554 };
-    let t3563 = t1665 * t3523 - t1671;
-    let t3565 = if t1681 != 0.0 {
-        let t3561 = if t1661 != 0.0 { t3553 } else { t3554 };
-        -t3561
+    let t3596 = x[8] - t882;
+    let t3597 = t3596 + t3596;
+    let t3598 = if t1095 != 0.0 { 0.0 } else { t3597 };
+    let t3599 = t1094 * t3598;
+    let t3600 = if t1186 != 0.0 { 0.0 } else { t3597 };
+    let t3601 = t1185 * t3600;
+    let t3602 = t881 * t3601 - t7;
+    let t3604 = if t905 != 0.0 {
+        if t858 != 0.0 { t3569 } else { t3581 }
     } else {
-        t1676 * t3521 + t1668 * t3563
+        t890 * t3599 + t886 * t3602
     };
-    let t3568 = t1635 * t3534 - t1641;
-    let t3570 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t3553 } else { t3554 }
-    } else {
-        t1654 * t3532 + t1638 * t3568
-    };
-    let t3578 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t3555
-                } else {
-                    if t1725 != 0.0 {
-                        t906 * t3558
-                    } else {
-                        if t1724 != 0.0 {
-                            t906 * t3553
-                        } else {
-                            if t1706 != 0.0 { t906 * -t3565 } else { t906 * t3570 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3579 = -(t1831 * t3578);
-    let t3580 = if t1742 != 0.0 { t3579 } else { 0.0 };
-    let t3583 = if t1854 != 0.0 { 0.0 } else { t1606 + t1606 };
-    let t3584 = t1853 * t3583;
-    let t3585 = if t1852 != 0.0 { 0.0 } else { t3584 };
-    let t3586 = t1851 * t3585;
-    let t3590 = if t1854 != 0.0 {
-        0.0
-    } else {
-        let t3588 = if t1852 != 0.0 {
-            0.0
-        } else {
-            let t3581 = if t1746 != 0.0 { t3580 } else { 0.0 };
-            t1851 * (t2319 + t1606 * t3549 + t1598 * t3581)
-                + t2320 * -(t1748 * t3586 + t3585 * t2321)
-        };
-        t1853 * t3588 + t2325 * (t3584 * t2326)
-    };
-    let t3591 = t2330 + t1606 * t3590;
-    let t3594 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t3592 = p[111] * t936;
-        t3592 + t3592
-    };
-    let t3595 = t1142 * t3594;
-    let t3596 = if t1141 != 0.0 { 0.0 } else { t3595 };
-    let t3597 = t1140 * t3596;
-    let t3601 = if t1114 != 0.0 {
-        0.0
-    } else {
-        let t3599 = x[8] - p[27];
-        t3599 + t3599
-    };
-    let t3602 = t1113 * t3601;
-    let t3603 = if t1112 != 0.0 { 0.0 } else { t3602 };
-    let t3604 = t1111 * t3603;
-    let t3607 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t3604 - t865 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3608 = if t1012 != 0.0 { t1138 + t936 * t3597 } else { t3607 };
-    let t3612 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t3610 = p[111] * t948;
-        t3610 + t3610
-    };
-    let t3613 = t1157 * t3612;
-    let t3614 = if t1156 != 0.0 { 0.0 } else { t3613 };
-    let t3615 = t1155 * t3614;
-    let t3617 = if t1021 != 0.0 { t1153 + t948 * t3615 } else { t3607 };
-    let t3619 = -t3607;
-    let t3623 = x[8] - t913;
-    let t3624 = t3623 + t3623;
-    let t3625 = if t1172 != 0.0 { 0.0 } else { t3624 };
-    let t3626 = t1171 * t3625;
-    let t3627 = if t1178 != 0.0 { 0.0 } else { t3624 };
-    let t3628 = t1177 * t3627;
-    let t3629 = t7 + t912 * t3628;
-    let t3631 = if t930 != 0.0 {
-        let t3621 = if t910 != 0.0 { t3607 } else { t3619 };
-        -t3621
-    } else {
-        t921 * t3626 + t917 * t3629
-    };
-    let t3634 = x[8] - t882;
-    let t3635 = t3634 + t3634;
-    let t3636 = if t1095 != 0.0 { 0.0 } else { t3635 };
-    let t3637 = t1094 * t3636;
-    let t3638 = if t1186 != 0.0 { 0.0 } else { t3635 };
-    let t3639 = t1185 * t3638;
-    let t3640 = t881 * t3639 - t7;
-    let t3642 = if t905 != 0.0 {
-        if t858 != 0.0 { t3607 } else { t3619 }
-    } else {
-        t890 * t3637 + t886 * t3640
-    };
-    let t3643 = -t3642;
-    let t3651 = if t991 != 0.0 {
+    let t3605 = -t3604;
+    let t3613 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -15312,18 +15323,18 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t3608 - p[111]
+                    t906 * t3570 - p[111]
                 } else {
                     if t974 != 0.0 {
-                        t906 * t3617 - p[111]
+                        t906 * t3579 - p[111]
                     } else {
                         if t973 != 0.0 {
-                            t906 * t3619 - p[111]
+                            t906 * t3581 - p[111]
                         } else {
                             if t955 != 0.0 {
-                                t906 * t3631 - p[111]
+                                t906 * t3593 - p[111]
                             } else {
-                                t906 * t3643 - p[111]
+                                t906 * t3605 - p[111]
                             }
                         }
                     }
@@ -15331,31 +15342,31 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             }
         }
     };
-    let t3652 = t1080 * t3651;
-    let t3653 = if t991 != 0.0 { t3652 } else { 0.0 };
-    let t3654 = if t995 != 0.0 { t3653 } else { 0.0 };
-    let t3658 = if t832 != 0.0 {
-        if t863 != 0.0 { t859 * t3604 } else { 0.0 }
+    let t3614 = t1080 * t3613;
+    let t3615 = if t991 != 0.0 { t3614 } else { 0.0 };
+    let t3616 = if t995 != 0.0 { t3615 } else { 0.0 };
+    let t3620 = if t832 != 0.0 {
+        if t863 != 0.0 { t859 * t3566 } else { 0.0 }
     } else {
         0.0
     };
-    let t3659 = -t3658;
-    let t3660 = if t1012 != 0.0 { t933 * t3597 } else { t3659 };
-    let t3663 = if t1021 != 0.0 { t945 * t3615 } else { t3659 };
-    let t3668 = t914 * t3628 - t920;
-    let t3670 = if t930 != 0.0 {
-        let t3666 = if t910 != 0.0 { t3658 } else { t3659 };
-        -t3666
+    let t3621 = -t3620;
+    let t3622 = if t1012 != 0.0 { t933 * t3559 } else { t3621 };
+    let t3625 = if t1021 != 0.0 { t945 * t3577 } else { t3621 };
+    let t3630 = t914 * t3590 - t920;
+    let t3632 = if t930 != 0.0 {
+        let t3628 = if t910 != 0.0 { t3620 } else { t3621 };
+        -t3628
     } else {
-        t925 * t3626 + t917 * t3668
+        t925 * t3588 + t917 * t3630
     };
-    let t3673 = t883 * t3639 - t889;
-    let t3675 = if t905 != 0.0 {
-        if t858 != 0.0 { t3658 } else { t3659 }
+    let t3635 = t883 * t3601 - t889;
+    let t3637 = if t905 != 0.0 {
+        if t858 != 0.0 { t3620 } else { t3621 }
     } else {
-        t902 * t3637 + t886 * t3673
+        t902 * t3599 + t886 * t3635
     };
-    let t3683 = if t991 != 0.0 {
+    let t3645 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -15365,1077 +15376,1059 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t3660
+                    t906 * t3622
                 } else {
                     if t974 != 0.0 {
-                        t906 * t3663
+                        t906 * t3625
                     } else {
                         if t973 != 0.0 {
-                            t906 * t3658
+                            t906 * t3620
                         } else {
-                            if t955 != 0.0 { t906 * -t3670 } else { t906 * t3675 }
+                            if t955 != 0.0 { t906 * -t3632 } else { t906 * t3637 }
                         }
                     }
                 }
             }
         }
     };
-    let t3684 = -(t1080 * t3683);
-    let t3685 = if t991 != 0.0 { t3684 } else { 0.0 };
-    let t3688 = if t1103 != 0.0 { 0.0 } else { t853 + t853 };
-    let t3689 = t1102 * t3688;
-    let t3690 = if t1101 != 0.0 { 0.0 } else { t3689 };
-    let t3691 = t1100 * t3690;
-    let t3695 = if t1103 != 0.0 {
+    let t3646 = -(t1080 * t3645);
+    let t3647 = if t991 != 0.0 { t3646 } else { 0.0 };
+    let t3650 = if t1103 != 0.0 { 0.0 } else { t853 + t853 };
+    let t3651 = t1102 * t3650;
+    let t3652 = if t1101 != 0.0 { 0.0 } else { t3651 };
+    let t3653 = t1100 * t3652;
+    let t3657 = if t1103 != 0.0 {
         0.0
     } else {
-        let t3693 = if t1101 != 0.0 {
+        let t3655 = if t1101 != 0.0 {
             0.0
         } else {
-            let t3686 = if t995 != 0.0 { t3685 } else { 0.0 };
-            t1100 * (t1568 + t853 * t3654 + t845 * t3686)
-                + t1569 * -(t997 * t3691 + t3690 * t1570)
+            let t3648 = if t995 != 0.0 { t3647 } else { 0.0 };
+            t1100 * (t1568 + t853 * t3616 + t845 * t3648)
+                + t1569 * -(t997 * t3653 + t3652 * t1570)
         };
-        t1102 * t3693 + t1574 * (t3689 * t1575)
+        t1102 * t3655 + t1574 * (t3651 * t1575)
     };
-    let t3696 = t1579 + t853 * t3695;
-    let t3697 = if t991 != 0.0 { 0.0 } else { t3652 };
-    let t3698 = if t987 != 0.0 { t3697 } else { 0.0 };
-    let t3699 = if t1004 != 0.0 { t3698 } else { 0.0 };
-    let t3700 = if t991 != 0.0 { 0.0 } else { t3684 };
-    let t3701 = if t987 != 0.0 { t3700 } else { 0.0 };
-    let t3704 = if t1129 != 0.0 { 0.0 } else { t1000 + t1000 };
-    let t3705 = t1128 * t3704;
-    let t3706 = if t1127 != 0.0 { 0.0 } else { t3705 };
-    let t3707 = t1126 * t3706;
-    let t3711 = if t1129 != 0.0 {
+    let t3658 = t1579 + t853 * t3657;
+    let t3659 = if t991 != 0.0 { 0.0 } else { t3614 };
+    let t3660 = if t987 != 0.0 { t3659 } else { 0.0 };
+    let t3661 = if t1004 != 0.0 { t3660 } else { 0.0 };
+    let t3662 = if t991 != 0.0 { 0.0 } else { t3646 };
+    let t3663 = if t987 != 0.0 { t3662 } else { 0.0 };
+    let t3666 = if t1129 != 0.0 { 0.0 } else { t1000 + t1000 };
+    let t3667 = t1128 * t3666;
+    let t3668 = if t1127 != 0.0 { 0.0 } else { t3667 };
+    let t3669 = t1126 * t3668;
+    let t3673 = if t1129 != 0.0 {
         0.0
     } else {
-        let t3709 = if t1127 != 0.0 {
+        let t3671 = if t1127 != 0.0 {
             0.0
         } else {
-            let t3702 = if t1004 != 0.0 { t3701 } else { 0.0 };
-            t1126 * (t1552 + t1000 * t3699 + t982 * t3702)
-                + t1553 * -(t1006 * t3707 + t3706 * t1554)
+            let t3664 = if t1004 != 0.0 { t3663 } else { 0.0 };
+            t1126 * (t1552 + t1000 * t3661 + t982 * t3664)
+                + t1553 * -(t1006 * t3669 + t3668 * t1554)
         };
-        t1128 * t3709 + t1558 * (t3705 * t1559)
+        t1128 * t3671 + t1558 * (t3667 * t1559)
     };
-    let t3712 = t1563 + t1000 * t3711;
-    let t3713 = if t987 != 0.0 { 0.0 } else { t3700 };
-    let t3714 = if t981 != 0.0 { 0.0 } else { t3713 };
-    let t3715 = if t978 != 0.0 { 0.0 } else { t3714 };
-    let t3716 = if t974 != 0.0 { 0.0 } else { t3715 };
-    let t3717 = if t973 != 0.0 { 0.0 } else { t3716 };
-    let t3718 = if t955 != 0.0 { t3717 } else { 0.0 };
-    let t3732 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t3691 } else { t3659 }
+    let t3674 = t1563 + t1000 * t3673;
+    let t3675 = if t987 != 0.0 { 0.0 } else { t3662 };
+    let t3676 = if t981 != 0.0 { 0.0 } else { t3675 };
+    let t3677 = if t978 != 0.0 { 0.0 } else { t3676 };
+    let t3678 = if t974 != 0.0 { 0.0 } else { t3677 };
+    let t3679 = if t973 != 0.0 { 0.0 } else { t3678 };
+    let t3680 = if t955 != 0.0 { t3679 } else { 0.0 };
+    let t3694 = if t991 != 0.0 {
+        if t995 != 0.0 { t845 * t3653 } else { t3621 }
     } else {
         if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t3707 } else { t3659 }
+            if t1004 != 0.0 { t982 * t3669 } else { t3621 }
         } else {
             if t981 != 0.0 {
-                t3659
+                t3621
             } else {
                 if t978 != 0.0 {
-                    -t3660
+                    -t3622
                 } else {
                     if t974 != 0.0 {
-                        -t3663
+                        -t3625
                     } else {
                         if t973 != 0.0 {
-                            t3659
+                            t3621
                         } else {
-                            if t955 != 0.0 { t3670 } else { -t3675 }
+                            if t955 != 0.0 { t3632 } else { -t3637 }
                         }
                     }
                 }
             }
         }
     };
-    let t3736 = if t981 != 0.0 {
+    let t3698 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t3732 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t3694 } }
     };
-    let t3737 = if t978 != 0.0 { 0.0 } else { t3736 };
-    let t3738 = if t974 != 0.0 { 0.0 } else { t3737 };
-    let t3739 = if t973 != 0.0 { 0.0 } else { t3738 };
-    let t3740 = if t955 != 0.0 { t3739 } else { 0.0 };
-    let t3741 = t3718 - t906 * t3740;
-    let t3742 = if t930 != 0.0 { 0.0 } else { t3741 };
-    let t3743 = t1234 * t3626 + t917 * t3742;
-    let t3754 = if t991 != 0.0 {
-        if t995 != 0.0 { t997 + t853 * t3691 } else { t3619 }
+    let t3699 = if t978 != 0.0 { 0.0 } else { t3698 };
+    let t3700 = if t974 != 0.0 { 0.0 } else { t3699 };
+    let t3701 = if t973 != 0.0 { 0.0 } else { t3700 };
+    let t3702 = if t955 != 0.0 { t3701 } else { 0.0 };
+    let t3703 = t3680 - t906 * t3702;
+    let t3704 = if t930 != 0.0 { 0.0 } else { t3703 };
+    let t3705 = t1234 * t3588 + t917 * t3704;
+    let t3716 = if t991 != 0.0 {
+        if t995 != 0.0 { t997 + t853 * t3653 } else { t3581 }
     } else {
         if t987 != 0.0 {
-            if t1004 != 0.0 { t1006 + t1000 * t3707 } else { t3619 }
+            if t1004 != 0.0 { t1006 + t1000 * t3669 } else { t3581 }
         } else {
             if t981 != 0.0 {
-                t3619
+                t3581
             } else {
                 if t978 != 0.0 {
-                    t3608
+                    t3570
                 } else {
                     if t974 != 0.0 {
-                        t3617
+                        t3579
                     } else {
                         if t973 != 0.0 {
-                            t3619
+                            t3581
                         } else {
-                            if t955 != 0.0 { t3631 } else { t3643 }
+                            if t955 != 0.0 { t3593 } else { t3605 }
                         }
                     }
                 }
             }
         }
     };
-    let t3758 = if t981 != 0.0 {
+    let t3720 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t3754 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t3716 } }
     };
-    let t3759 = if t978 != 0.0 { 0.0 } else { t3758 };
-    let t3760 = if t974 != 0.0 { 0.0 } else { t3759 };
-    let t3761 = if t973 != 0.0 { 0.0 } else { t3760 };
-    let t3762 = if t955 != 0.0 { t3761 } else { 0.0 };
-    let t3763 = if t987 != 0.0 { 0.0 } else { t3697 };
-    let t3764 = if t981 != 0.0 { 0.0 } else { t3763 };
-    let t3765 = if t978 != 0.0 { 0.0 } else { t3764 };
-    let t3766 = if t974 != 0.0 { 0.0 } else { t3765 };
-    let t3767 = if t973 != 0.0 { 0.0 } else { t3766 };
-    let t3768 = if t955 != 0.0 { t3767 } else { 0.0 };
-    let t3769 = t906 * t3762 + t3768;
-    let t3770 = if t930 != 0.0 { 0.0 } else { t3769 };
-    let t3771 = t1287 * t3626 + t917 * t3770;
-    let t3773 = if t1178 != 0.0 {
+    let t3721 = if t978 != 0.0 { 0.0 } else { t3720 };
+    let t3722 = if t974 != 0.0 { 0.0 } else { t3721 };
+    let t3723 = if t973 != 0.0 { 0.0 } else { t3722 };
+    let t3724 = if t955 != 0.0 { t3723 } else { 0.0 };
+    let t3725 = if t987 != 0.0 { 0.0 } else { t3659 };
+    let t3726 = if t981 != 0.0 { 0.0 } else { t3725 };
+    let t3727 = if t978 != 0.0 { 0.0 } else { t3726 };
+    let t3728 = if t974 != 0.0 { 0.0 } else { t3727 };
+    let t3729 = if t973 != 0.0 { 0.0 } else { t3728 };
+    let t3730 = if t955 != 0.0 { t3729 } else { 0.0 };
+    let t3731 = t906 * t3724 + t3730;
+    let t3732 = if t930 != 0.0 { 0.0 } else { t3731 };
+    let t3733 = t1287 * t3588 + t917 * t3732;
+    let t3735 = if t1178 != 0.0 {
         0.0
     } else {
-        t1177 * (t914 * t3743 - t1349 + t912 * t3771) + t1350 * (t3628 * t1351)
+        t1177 * (t914 * t3705 - t1349 + t912 * t3733) + t1350 * (t3590 * t1351)
     };
-    let t3776 = if t1172 != 0.0 {
+    let t3738 = if t1172 != 0.0 {
         0.0
     } else {
-        let t3774 = t1234 * t3668 + t925 * t3742 + (t1287 * t3629 + t921 * t3770);
-        t1171 * t3774 + t1355 * -(t917 * t3626 + t3625 * t1356)
+        let t3736 = t1234 * t3630 + t925 * t3704 + (t1287 * t3591 + t921 * t3732);
+        t1171 * t3736 + t1355 * -(t917 * t3588 + t3587 * t1356)
     };
-    let t3777 = t914 * (t3773 + t3776) - t1364;
-    let t3778 = t1349 * t3628 + t920 * t3743 + t7 * -t3771 + t3777;
-    let t3779 = if t978 != 0.0 { t3758 } else { 0.0 };
-    let t3780 = if t973 != 0.0 { t3760 } else { 0.0 };
-    let t3781 = if t978 != 0.0 { t3764 } else { 0.0 };
-    let t3782 = t906 * t3779 + t3781;
-    let t3783 = if t1012 != 0.0 { t3782 } else { 0.0 };
-    let t3784 = if t978 != 0.0 { t3736 } else { 0.0 };
-    let t3785 = if t978 != 0.0 { t3714 } else { 0.0 };
-    let t3786 = t906 * t3784 - t3785;
-    let t3787 = if t1012 != 0.0 { t3786 } else { 0.0 };
-    let t3791 = if t1143 != 0.0 {
+    let t3739 = t914 * (t3735 + t3738) - t1364;
+    let t3740 = t1349 * t3590 + t920 * t3705 + t7 * -t3733 + t3739;
+    let t3741 = if t978 != 0.0 { t3720 } else { 0.0 };
+    let t3742 = if t973 != 0.0 { t3722 } else { 0.0 };
+    let t3743 = if t978 != 0.0 { t3726 } else { 0.0 };
+    let t3744 = t906 * t3741 + t3743;
+    let t3745 = if t1012 != 0.0 { t3744 } else { 0.0 };
+    let t3746 = if t978 != 0.0 { t3698 } else { 0.0 };
+    let t3747 = if t978 != 0.0 { t3676 } else { 0.0 };
+    let t3748 = t906 * t3746 - t3747;
+    let t3749 = if t1012 != 0.0 { t3748 } else { 0.0 };
+    let t3753 = if t1143 != 0.0 {
         0.0
     } else {
-        let t3789 = if t1141 != 0.0 {
+        let t3751 = if t1141 != 0.0 {
             0.0
         } else {
-            t1140 * (p[111] * t1372 + t936 * t3783 + t933 * t3787)
-                + t1377 * -(t1014 * t3597 + t3596 * t1390)
+            t1140 * (p[111] * t1372 + t936 * t3745 + t933 * t3749)
+                + t1377 * -(t1014 * t3559 + t3558 * t1390)
         };
-        t1142 * t3789 + t1379 * (t3595 * t1393)
+        t1142 * t3751 + t1379 * (t3557 * t1393)
     };
-    let t3792 = t1382 + t936 * t3791;
-    let t3793 = t3792 + (t1372 * t3597 + t1014 * t3783 + t3792);
-    let t3794 = t3712 + (t1552 * t3707 + t1006 * t3699 + t3712)
-        - (t3777 + t3778 + p[111] * (t3779 + (t3780 + t3762) - t3793));
-    let t3795 = if t955 != 0.0 { 0.0 } else { t3739 };
-    let t3796 = if t955 != 0.0 { 0.0 } else { t3717 };
-    let t3797 = t906 * t3795 - t3796;
-    let t3798 = if t905 != 0.0 { 0.0 } else { t3797 };
-    let t3799 = t1092 * t3637 + t886 * t3798;
-    let t3800 = if t955 != 0.0 { 0.0 } else { t3761 };
-    let t3801 = if t955 != 0.0 { 0.0 } else { t3767 };
-    let t3802 = -(t906 * t3800 + t3801);
-    let t3803 = if t905 != 0.0 { 0.0 } else { t3802 };
-    let t3804 = t1402 * t3637 + t886 * t3803;
-    let t3806 = if t1186 != 0.0 {
+    let t3754 = t1382 + t936 * t3753;
+    let t3755 = t3754 + (t1372 * t3559 + t1014 * t3745 + t3754);
+    let t3756 = t3674 + (t1552 * t3669 + t1006 * t3661 + t3674)
+        - (t3739 + t3740 + p[111] * (t3741 + (t3742 + t3724) - t3755));
+    let t3757 = if t955 != 0.0 { 0.0 } else { t3701 };
+    let t3758 = if t955 != 0.0 { 0.0 } else { t3679 };
+    let t3759 = t906 * t3757 - t3758;
+    let t3760 = if t905 != 0.0 { 0.0 } else { t3759 };
+    let t3761 = t1092 * t3599 + t886 * t3760;
+    let t3762 = if t955 != 0.0 { 0.0 } else { t3723 };
+    let t3763 = if t955 != 0.0 { 0.0 } else { t3729 };
+    let t3764 = -(t906 * t3762 + t3763);
+    let t3765 = if t905 != 0.0 { 0.0 } else { t3764 };
+    let t3766 = t1402 * t3599 + t886 * t3765;
+    let t3768 = if t1186 != 0.0 {
         0.0
     } else {
-        t1185 * (t883 * t3799 - t1409 + t881 * t3804) + t1410 * (t3639 * t1411)
+        t1185 * (t883 * t3761 - t1409 + t881 * t3766) + t1410 * (t3601 * t1411)
     };
-    let t3809 = if t1095 != 0.0 {
+    let t3771 = if t1095 != 0.0 {
         0.0
     } else {
-        let t3807 = t1092 * t3673 + t902 * t3798 + (t1402 * t3640 + t890 * t3803);
-        t1094 * t3807 + t1415 * -(t886 * t3637 + t3636 * t1416)
+        let t3769 = t1092 * t3635 + t902 * t3760 + (t1402 * t3602 + t890 * t3765);
+        t1094 * t3769 + t1415 * -(t886 * t3599 + t3598 * t1416)
     };
-    let t3810 = t883 * (t3806 + t3809) - t1424;
-    let t3811 = t3810 + (t1409 * t3639 + t889 * t3799 + t7 * t3804 + t3810);
-    let t3812 = if t974 != 0.0 { t3759 } else { 0.0 };
-    let t3813 = if t974 != 0.0 { t3765 } else { 0.0 };
-    let t3814 = t906 * t3812 + t3813;
-    let t3815 = if t1021 != 0.0 { t3814 } else { 0.0 };
-    let t3816 = if t974 != 0.0 { t3737 } else { 0.0 };
-    let t3817 = if t974 != 0.0 { t3715 } else { 0.0 };
-    let t3818 = t906 * t3816 - t3817;
-    let t3819 = if t1021 != 0.0 { t3818 } else { 0.0 };
-    let t3823 = if t1158 != 0.0 {
+    let t3772 = t883 * (t3768 + t3771) - t1424;
+    let t3773 = t3772 + (t1409 * t3601 + t889 * t3761 + t7 * t3766 + t3772);
+    let t3774 = if t974 != 0.0 { t3721 } else { 0.0 };
+    let t3775 = if t974 != 0.0 { t3727 } else { 0.0 };
+    let t3776 = t906 * t3774 + t3775;
+    let t3777 = if t1021 != 0.0 { t3776 } else { 0.0 };
+    let t3778 = if t974 != 0.0 { t3699 } else { 0.0 };
+    let t3779 = if t974 != 0.0 { t3677 } else { 0.0 };
+    let t3780 = t906 * t3778 - t3779;
+    let t3781 = if t1021 != 0.0 { t3780 } else { 0.0 };
+    let t3785 = if t1158 != 0.0 {
         0.0
     } else {
-        let t3821 = if t1156 != 0.0 {
+        let t3783 = if t1156 != 0.0 {
             0.0
         } else {
-            t1155 * (p[111] * t1430 + t948 * t3815 + t945 * t3819)
-                + t1435 * -(t1023 * t3615 + t3614 * t1448)
+            t1155 * (p[111] * t1430 + t948 * t3777 + t945 * t3781)
+                + t1435 * -(t1023 * t3577 + t3576 * t1448)
         };
-        t1157 * t3821 + t1437 * (t3613 * t1451)
+        t1157 * t3783 + t1437 * (t3575 * t1451)
     };
-    let t3824 = t1440 + t948 * t3823;
-    let t3825 = t3824 + (t1430 * t3615 + t1023 * t3815 + t3824);
-    let t3826 = t3696 + (t1568 * t3691 + t997 * t3654 + t3696)
-        + (t3794 - (t3811 + p[111] * (t3812 + t3800 - t3825)));
-    let t3843 = if t863 != 0.0 {
+    let t3786 = t1440 + t948 * t3785;
+    let t3787 = t3786 + (t1430 * t3577 + t1023 * t3777 + t3786);
+    let t3788 = t3658 + (t1568 * t3653 + t997 * t3616 + t3658)
+        + (t3756 - (t3773 + p[111] * (t3774 + t3762 - t3787)));
+    let t3805 = if t863 != 0.0 {
         if t832 != 0.0 {
-            let t3827 = if t1021 != 0.0 { 0.0 } else { t3814 };
-            let t3828 = if t1012 != 0.0 { 0.0 } else { t3782 };
-            let t3829 = if t905 != 0.0 { t3802 } else { 0.0 };
-            let t3830 = if t858 != 0.0 { t3829 } else { 0.0 };
-            let t3831 = if t930 != 0.0 { t3769 } else { 0.0 };
-            let t3832 = -t3831;
-            let t3833 = if t910 != 0.0 { t3832 } else { 0.0 };
-            let t3834 = if t981 != 0.0 { t3763 } else { 0.0 };
-            let t3835 = if t973 != 0.0 { t3766 } else { 0.0 };
-            let t3836 = if t1004 != 0.0 { 0.0 } else { t3698 };
-            let t3837 = if t995 != 0.0 { 0.0 } else { t3653 };
-            let t3838 = if t858 != 0.0 { 0.0 } else { t3829 };
-            let t3839 = if t910 != 0.0 { 0.0 } else { t3832 };
-            let t3840 = t906 * t3780 + t3834 + t3835 + t3836 + t3837 + t3838 + t3839;
-            t3827 + t3828 + t3830 + t3833 - t3840
+            let t3789 = if t1021 != 0.0 { 0.0 } else { t3776 };
+            let t3790 = if t1012 != 0.0 { 0.0 } else { t3744 };
+            let t3791 = if t905 != 0.0 { t3764 } else { 0.0 };
+            let t3792 = if t858 != 0.0 { t3791 } else { 0.0 };
+            let t3793 = if t930 != 0.0 { t3731 } else { 0.0 };
+            let t3794 = -t3793;
+            let t3795 = if t910 != 0.0 { t3794 } else { 0.0 };
+            let t3796 = if t981 != 0.0 { t3725 } else { 0.0 };
+            let t3797 = if t973 != 0.0 { t3728 } else { 0.0 };
+            let t3798 = if t1004 != 0.0 { 0.0 } else { t3660 };
+            let t3799 = if t995 != 0.0 { 0.0 } else { t3615 };
+            let t3800 = if t858 != 0.0 { 0.0 } else { t3791 };
+            let t3801 = if t910 != 0.0 { 0.0 } else { t3794 };
+            let t3802 = t906 * t3742 + t3796 + t3797 + t3798 + t3799 + t3800 + t3801;
+            t3789 + t3790 + t3792 + t3795 - t3802
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t3865 = if t1114 != 0.0 {
+    let t3827 = if t1114 != 0.0 {
         0.0
     } else {
-        let t3863 = if t1112 != 0.0 {
+        let t3825 = if t1112 != 0.0 {
             0.0
         } else {
-            let t3861 = if t863 != 0.0 {
+            let t3823 = if t863 != 0.0 {
                 if t832 != 0.0 {
-                    let t3844 = if t973 != 0.0 { t3738 } else { 0.0 };
-                    let t3845 = if t905 != 0.0 { t3797 } else { 0.0 };
-                    let t3846 = if t858 != 0.0 { t3845 } else { 0.0 };
-                    let t3847 = if t930 != 0.0 { t3741 } else { 0.0 };
-                    let t3848 = -t3847;
-                    let t3849 = if t910 != 0.0 { t3848 } else { 0.0 };
-                    let t3850 = if t981 != 0.0 { t3713 } else { 0.0 };
-                    let t3851 = if t973 != 0.0 { t3716 } else { 0.0 };
-                    let t3852 = if t1021 != 0.0 { 0.0 } else { t3818 };
-                    let t3853 = if t1012 != 0.0 { 0.0 } else { t3786 };
-                    let t3854 = if t1004 != 0.0 { 0.0 } else { t3701 };
-                    let t3855 = if t995 != 0.0 { 0.0 } else { t3685 };
-                    let t3856 = if t858 != 0.0 { 0.0 } else { t3845 };
-                    let t3857 = if t910 != 0.0 { 0.0 } else { t3848 };
-                    let t3858 = t3850 + t3851 + t3852 + t3853 + t3854 + t3855 + t3856
-                        + t3857;
-                    t906 * t3844 + t3846 + t3849 - t3858
+                    let t3806 = if t973 != 0.0 { t3700 } else { 0.0 };
+                    let t3807 = if t905 != 0.0 { t3759 } else { 0.0 };
+                    let t3808 = if t858 != 0.0 { t3807 } else { 0.0 };
+                    let t3809 = if t930 != 0.0 { t3703 } else { 0.0 };
+                    let t3810 = -t3809;
+                    let t3811 = if t910 != 0.0 { t3810 } else { 0.0 };
+                    let t3812 = if t981 != 0.0 { t3675 } else { 0.0 };
+                    let t3813 = if t973 != 0.0 { t3678 } else { 0.0 };
+                    let t3814 = if t1021 != 0.0 { 0.0 } else { t3780 };
+                    let t3815 = if t1012 != 0.0 { 0.0 } else { t3748 };
+                    let t3816 = if t1004 != 0.0 { 0.0 } else { t3663 };
+                    let t3817 = if t995 != 0.0 { 0.0 } else { t3647 };
+                    let t3818 = if t858 != 0.0 { 0.0 } else { t3807 };
+                    let t3819 = if t910 != 0.0 { 0.0 } else { t3810 };
+                    let t3820 = t3812 + t3813 + t3814 + t3815 + t3816 + t3817 + t3818
+                        + t3819;
+                    t906 * t3806 + t3808 + t3811 - t3820
                 } else {
                     0.0
                 }
             } else {
                 0.0
             };
-            t1111 * (t833 * t3843 - t1476 + t859 * t3861)
-                + t1497 * -(t865 * t3604 + t3603 * t1541)
+            t1111 * (t833 * t3805 - t1476 + t859 * t3823)
+                + t1497 * -(t865 * t3566 + t3565 * t1541)
         };
-        t1113 * t3863 + t1499 * (t3602 * t1544)
+        t1113 * t3825 + t1499 * (t3564 * t1544)
     };
-    let t3866 = t833 * t3865 - t1501;
-    let t3867 = if t1742 != 0.0 { 0.0 } else { t3547 };
-    let t3868 = if t1738 != 0.0 { t3867 } else { 0.0 };
-    let t3869 = if t1755 != 0.0 { t3868 } else { 0.0 };
-    let t3870 = if t1742 != 0.0 { 0.0 } else { t3579 };
-    let t3871 = if t1738 != 0.0 { t3870 } else { 0.0 };
-    let t3874 = if t1880 != 0.0 { 0.0 } else { t1751 + t1751 };
-    let t3875 = t1879 * t3874;
-    let t3876 = if t1878 != 0.0 { 0.0 } else { t3875 };
-    let t3877 = t1877 * t3876;
-    let t3881 = if t1880 != 0.0 {
+    let t3828 = t833 * t3827 - t1501;
+    let t3829 = if t1742 != 0.0 { 0.0 } else { t3509 };
+    let t3830 = if t1738 != 0.0 { t3829 } else { 0.0 };
+    let t3831 = if t1755 != 0.0 { t3830 } else { 0.0 };
+    let t3832 = if t1742 != 0.0 { 0.0 } else { t3541 };
+    let t3833 = if t1738 != 0.0 { t3832 } else { 0.0 };
+    let t3836 = if t1880 != 0.0 { 0.0 } else { t1751 + t1751 };
+    let t3837 = t1879 * t3836;
+    let t3838 = if t1878 != 0.0 { 0.0 } else { t3837 };
+    let t3839 = t1877 * t3838;
+    let t3843 = if t1880 != 0.0 {
         0.0
     } else {
-        let t3879 = if t1878 != 0.0 {
+        let t3841 = if t1878 != 0.0 {
             0.0
         } else {
-            let t3872 = if t1755 != 0.0 { t3871 } else { 0.0 };
-            t1877 * (t2303 + t1751 * t3869 + t1733 * t3872)
-                + t2304 * -(t1757 * t3877 + t3876 * t2305)
+            let t3834 = if t1755 != 0.0 { t3833 } else { 0.0 };
+            t1877 * (t2303 + t1751 * t3831 + t1733 * t3834)
+                + t2304 * -(t1757 * t3839 + t3838 * t2305)
         };
-        t1879 * t3879 + t2309 * (t3875 * t2310)
+        t1879 * t3841 + t2309 * (t3837 * t2310)
     };
-    let t3882 = t2314 + t1751 * t3881;
-    let t3883 = t3826 - (t3866 + (t1476 * t3604 + t865 * t3843 + t3866))
-        + (t3882 + (t2303 * t3877 + t1757 * t3869 + t3882));
-    let t3884 = if t1738 != 0.0 { 0.0 } else { t3870 };
-    let t3885 = if t1732 != 0.0 { 0.0 } else { t3884 };
-    let t3886 = if t1729 != 0.0 { 0.0 } else { t3885 };
-    let t3887 = if t1725 != 0.0 { 0.0 } else { t3886 };
-    let t3888 = if t1724 != 0.0 { 0.0 } else { t3887 };
-    let t3889 = if t1706 != 0.0 { t3888 } else { 0.0 };
-    let t3903 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t3586 } else { t3554 }
+    let t3844 = t2314 + t1751 * t3843;
+    let t3845 = t3788 - (t3828 + (t1476 * t3566 + t865 * t3805 + t3828))
+        + (t3844 + (t2303 * t3839 + t1757 * t3831 + t3844));
+    let t3846 = if t1738 != 0.0 { 0.0 } else { t3832 };
+    let t3847 = if t1732 != 0.0 { 0.0 } else { t3846 };
+    let t3848 = if t1729 != 0.0 { 0.0 } else { t3847 };
+    let t3849 = if t1725 != 0.0 { 0.0 } else { t3848 };
+    let t3850 = if t1724 != 0.0 { 0.0 } else { t3849 };
+    let t3851 = if t1706 != 0.0 { t3850 } else { 0.0 };
+    let t3865 = if t1742 != 0.0 {
+        if t1746 != 0.0 { t1598 * t3548 } else { t3516 }
     } else {
         if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t3877 } else { t3554 }
+            if t1755 != 0.0 { t1733 * t3839 } else { t3516 }
         } else {
             if t1732 != 0.0 {
-                t3554
+                t3516
             } else {
                 if t1729 != 0.0 {
-                    -t3555
+                    -t3517
                 } else {
                     if t1725 != 0.0 {
-                        -t3558
+                        -t3520
                     } else {
                         if t1724 != 0.0 {
-                            t3554
+                            t3516
                         } else {
-                            if t1706 != 0.0 { t3565 } else { -t3570 }
+                            if t1706 != 0.0 { t3527 } else { -t3532 }
                         }
                     }
                 }
             }
         }
     };
-    let t3907 = if t1732 != 0.0 {
+    let t3869 = if t1732 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t3903 } }
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t3865 } }
     };
-    let t3908 = if t1729 != 0.0 { 0.0 } else { t3907 };
-    let t3909 = if t1725 != 0.0 { 0.0 } else { t3908 };
-    let t3910 = if t1724 != 0.0 { 0.0 } else { t3909 };
-    let t3911 = if t1706 != 0.0 { t3910 } else { 0.0 };
-    let t3912 = t3889 - t906 * t3911;
-    let t3913 = if t1681 != 0.0 { 0.0 } else { t3912 };
-    let t3914 = t1985 * t3521 + t1668 * t3913;
-    let t3925 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1748 + t1606 * t3586 } else { t3514 }
+    let t3870 = if t1729 != 0.0 { 0.0 } else { t3869 };
+    let t3871 = if t1725 != 0.0 { 0.0 } else { t3870 };
+    let t3872 = if t1724 != 0.0 { 0.0 } else { t3871 };
+    let t3873 = if t1706 != 0.0 { t3872 } else { 0.0 };
+    let t3874 = t3851 - t906 * t3873;
+    let t3875 = if t1681 != 0.0 { 0.0 } else { t3874 };
+    let t3876 = t1985 * t3483 + t1668 * t3875;
+    let t3887 = if t1742 != 0.0 {
+        if t1746 != 0.0 { t1748 + t1606 * t3548 } else { t3476 }
     } else {
         if t1738 != 0.0 {
-            if t1755 != 0.0 { t1757 + t1751 * t3877 } else { t3514 }
+            if t1755 != 0.0 { t1757 + t1751 * t3839 } else { t3476 }
         } else {
             if t1732 != 0.0 {
-                t3514
+                t3476
             } else {
                 if t1729 != 0.0 {
-                    t3503
+                    t3465
                 } else {
                     if t1725 != 0.0 {
-                        t3512
+                        t3474
                     } else {
                         if t1724 != 0.0 {
-                            t3514
+                            t3476
                         } else {
-                            if t1706 != 0.0 { t3526 } else { t3538 }
+                            if t1706 != 0.0 { t3488 } else { t3500 }
                         }
                     }
                 }
             }
         }
     };
-    let t3929 = if t1732 != 0.0 {
+    let t3891 = if t1732 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t3925 } }
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t3887 } }
     };
-    let t3930 = if t1729 != 0.0 { 0.0 } else { t3929 };
-    let t3931 = if t1725 != 0.0 { 0.0 } else { t3930 };
-    let t3932 = if t1724 != 0.0 { 0.0 } else { t3931 };
-    let t3933 = if t1706 != 0.0 { t3932 } else { 0.0 };
-    let t3934 = if t1738 != 0.0 { 0.0 } else { t3867 };
-    let t3935 = if t1732 != 0.0 { 0.0 } else { t3934 };
-    let t3936 = if t1729 != 0.0 { 0.0 } else { t3935 };
-    let t3937 = if t1725 != 0.0 { 0.0 } else { t3936 };
-    let t3938 = if t1724 != 0.0 { 0.0 } else { t3937 };
-    let t3939 = if t1706 != 0.0 { t3938 } else { 0.0 };
-    let t3940 = t906 * t3933 + t3939;
-    let t3941 = if t1681 != 0.0 { 0.0 } else { t3940 };
-    let t3942 = t2038 * t3521 + t1668 * t3941;
-    let t3944 = if t1929 != 0.0 {
+    let t3892 = if t1729 != 0.0 { 0.0 } else { t3891 };
+    let t3893 = if t1725 != 0.0 { 0.0 } else { t3892 };
+    let t3894 = if t1724 != 0.0 { 0.0 } else { t3893 };
+    let t3895 = if t1706 != 0.0 { t3894 } else { 0.0 };
+    let t3896 = if t1738 != 0.0 { 0.0 } else { t3829 };
+    let t3897 = if t1732 != 0.0 { 0.0 } else { t3896 };
+    let t3898 = if t1729 != 0.0 { 0.0 } else { t3897 };
+    let t3899 = if t1725 != 0.0 { 0.0 } else { t3898 };
+    let t3900 = if t1724 != 0.0 { 0.0 } else { t3899 };
+    let t3901 = if t1706 != 0.0 { t3900 } else { 0.0 };
+    let t3902 = t906 * t3895 + t3901;
+    let t3903 = if t1681 != 0.0 { 0.0 } else { t3902 };
+    let t3904 = t2038 * t3483 + t1668 * t3903;
+    let t3906 = if t1929 != 0.0 {
         0.0
     } else {
-        t1928 * (t1665 * t3914 - t2100 + t1663 * t3942) + t2101 * (t3523 * t2102)
+        t1928 * (t1665 * t3876 - t2100 + t1663 * t3904) + t2101 * (t3485 * t2102)
     };
-    let t3947 = if t1923 != 0.0 {
+    let t3909 = if t1923 != 0.0 {
         0.0
     } else {
-        let t3945 = t1985 * t3563 + t1676 * t3913 + (t2038 * t3524 + t1672 * t3941);
-        t1922 * t3945 + t2106 * -(t1668 * t3521 + t3520 * t2107)
+        let t3907 = t1985 * t3525 + t1676 * t3875 + (t2038 * t3486 + t1672 * t3903);
+        t1922 * t3907 + t2106 * -(t1668 * t3483 + t3482 * t2107)
     };
-    let t3948 = t1665 * (t3944 + t3947) - t2115;
-    let t3949 = t2100 * t3523 + t1671 * t3914 + t7 * -t3942 + t3948;
-    let t3950 = if t1729 != 0.0 { t3929 } else { 0.0 };
-    let t3951 = if t1724 != 0.0 { t3931 } else { 0.0 };
-    let t3952 = if t1729 != 0.0 { t3935 } else { 0.0 };
-    let t3953 = t906 * t3950 + t3952;
-    let t3954 = if t1763 != 0.0 { t3953 } else { 0.0 };
-    let t3955 = if t1729 != 0.0 { t3907 } else { 0.0 };
-    let t3956 = if t1729 != 0.0 { t3885 } else { 0.0 };
-    let t3957 = t906 * t3955 - t3956;
-    let t3958 = if t1763 != 0.0 { t3957 } else { 0.0 };
-    let t3962 = if t1894 != 0.0 {
+    let t3910 = t1665 * (t3906 + t3909) - t2115;
+    let t3911 = t2100 * t3485 + t1671 * t3876 + t7 * -t3904 + t3910;
+    let t3912 = if t1729 != 0.0 { t3891 } else { 0.0 };
+    let t3913 = if t1724 != 0.0 { t3893 } else { 0.0 };
+    let t3914 = if t1729 != 0.0 { t3897 } else { 0.0 };
+    let t3915 = t906 * t3912 + t3914;
+    let t3916 = if t1763 != 0.0 { t3915 } else { 0.0 };
+    let t3917 = if t1729 != 0.0 { t3869 } else { 0.0 };
+    let t3918 = if t1729 != 0.0 { t3847 } else { 0.0 };
+    let t3919 = t906 * t3917 - t3918;
+    let t3920 = if t1763 != 0.0 { t3919 } else { 0.0 };
+    let t3924 = if t1894 != 0.0 {
         0.0
     } else {
-        let t3960 = if t1892 != 0.0 {
+        let t3922 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (p[111] * t2123 + t1687 * t3954 + t1684 * t3958)
-                + t2128 * -(t1765 * t3492 + t3491 * t2141)
+            t1891 * (p[111] * t2123 + t1687 * t3916 + t1684 * t3920)
+                + t2128 * -(t1765 * t3454 + t3453 * t2141)
         };
-        t1893 * t3960 + t2130 * (t3490 * t2144)
+        t1893 * t3922 + t2130 * (t3452 * t2144)
     };
-    let t3963 = t2133 + t1687 * t3962;
-    let t3964 = t3963 + (t2123 * t3492 + t1765 * t3954 + t3963);
-    let t3965 = t3883 - (t3948 + t3949 + p[111] * (t3950 + (t3951 + t3933) - t3964));
-    let t3966 = if t1706 != 0.0 { 0.0 } else { t3910 };
-    let t3967 = if t1706 != 0.0 { 0.0 } else { t3888 };
-    let t3968 = t906 * t3966 - t3967;
-    let t3969 = if t1657 != 0.0 { 0.0 } else { t3968 };
-    let t3970 = t1843 * t3532 + t1638 * t3969;
-    let t3971 = if t1706 != 0.0 { 0.0 } else { t3932 };
-    let t3972 = if t1706 != 0.0 { 0.0 } else { t3938 };
-    let t3973 = -(t906 * t3971 + t3972);
-    let t3974 = if t1657 != 0.0 { 0.0 } else { t3973 };
-    let t3975 = t2153 * t3532 + t1638 * t3974;
-    let t3977 = if t1937 != 0.0 {
+    let t3925 = t2133 + t1687 * t3924;
+    let t3926 = t3925 + (t2123 * t3454 + t1765 * t3916 + t3925);
+    let t3927 = t3845 - (t3910 + t3911 + p[111] * (t3912 + (t3913 + t3895) - t3926));
+    let t3928 = if t1706 != 0.0 { 0.0 } else { t3872 };
+    let t3929 = if t1706 != 0.0 { 0.0 } else { t3850 };
+    let t3930 = t906 * t3928 - t3929;
+    let t3931 = if t1657 != 0.0 { 0.0 } else { t3930 };
+    let t3932 = t1843 * t3494 + t1638 * t3931;
+    let t3933 = if t1706 != 0.0 { 0.0 } else { t3894 };
+    let t3934 = if t1706 != 0.0 { 0.0 } else { t3900 };
+    let t3935 = -(t906 * t3933 + t3934);
+    let t3936 = if t1657 != 0.0 { 0.0 } else { t3935 };
+    let t3937 = t2153 * t3494 + t1638 * t3936;
+    let t3939 = if t1937 != 0.0 {
         0.0
     } else {
-        t1936 * (t1635 * t3970 - t2160 + t1633 * t3975) + t2161 * (t3534 * t2162)
+        t1936 * (t1635 * t3932 - t2160 + t1633 * t3937) + t2161 * (t3496 * t2162)
     };
-    let t3980 = if t1846 != 0.0 {
+    let t3942 = if t1846 != 0.0 {
         0.0
     } else {
-        let t3978 = t1843 * t3568 + t1654 * t3969 + (t2153 * t3535 + t1642 * t3974);
-        t1845 * t3978 + t2166 * -(t1638 * t3532 + t3531 * t2167)
+        let t3940 = t1843 * t3530 + t1654 * t3931 + (t2153 * t3497 + t1642 * t3936);
+        t1845 * t3940 + t2166 * -(t1638 * t3494 + t3493 * t2167)
     };
-    let t3981 = t1635 * (t3977 + t3980) - t2175;
-    let t3982 = t3981 + (t2160 * t3534 + t1641 * t3970 + t7 * t3975 + t3981);
-    let t3983 = if t1725 != 0.0 { t3930 } else { 0.0 };
-    let t3984 = if t1725 != 0.0 { t3936 } else { 0.0 };
-    let t3985 = t906 * t3983 + t3984;
-    let t3986 = if t1772 != 0.0 { t3985 } else { 0.0 };
-    let t3987 = if t1725 != 0.0 { t3908 } else { 0.0 };
-    let t3988 = if t1725 != 0.0 { t3886 } else { 0.0 };
-    let t3989 = t906 * t3987 - t3988;
-    let t3990 = if t1772 != 0.0 { t3989 } else { 0.0 };
-    let t3994 = if t1909 != 0.0 {
+    let t3943 = t1635 * (t3939 + t3942) - t2175;
+    let t3944 = t3943 + (t2160 * t3496 + t1641 * t3932 + t7 * t3937 + t3943);
+    let t3945 = if t1725 != 0.0 { t3892 } else { 0.0 };
+    let t3946 = if t1725 != 0.0 { t3898 } else { 0.0 };
+    let t3947 = t906 * t3945 + t3946;
+    let t3948 = if t1772 != 0.0 { t3947 } else { 0.0 };
+    let t3949 = if t1725 != 0.0 { t3870 } else { 0.0 };
+    let t3950 = if t1725 != 0.0 { t3848 } else { 0.0 };
+    let t3951 = t906 * t3949 - t3950;
+    let t3952 = if t1772 != 0.0 { t3951 } else { 0.0 };
+    let t3956 = if t1909 != 0.0 {
         0.0
     } else {
-        let t3992 = if t1907 != 0.0 {
+        let t3954 = if t1907 != 0.0 {
             0.0
         } else {
-            t1906 * (p[111] * t2181 + t1699 * t3986 + t1696 * t3990)
-                + t2186 * -(t1774 * t3510 + t3509 * t2199)
+            t1906 * (p[111] * t2181 + t1699 * t3948 + t1696 * t3952)
+                + t2186 * -(t1774 * t3472 + t3471 * t2199)
         };
-        t1908 * t3992 + t2188 * (t3508 * t2202)
+        t1908 * t3954 + t2188 * (t3470 * t2202)
     };
-    let t3995 = t2191 + t1699 * t3994;
-    let t3996 = t3995 + (t2181 * t3510 + t1774 * t3986 + t3995);
-    let t3997 = t3591 + (t2319 * t3586 + t1748 * t3549 + t3591)
-        + (t3965 - (t3982 + p[111] * (t3983 + t3971 - t3996)));
-    let t4014 = if t1615 != 0.0 {
+    let t3957 = t2191 + t1699 * t3956;
+    let t3958 = t3957 + (t2181 * t3472 + t1774 * t3948 + t3957);
+    let t3959 = t3553 + (t2319 * t3548 + t1748 * t3511 + t3553)
+        + (t3927 - (t3944 + p[111] * (t3945 + t3933 - t3958)));
+    let t3976 = if t1615 != 0.0 {
         if t1585 != 0.0 {
-            let t3998 = if t1772 != 0.0 { 0.0 } else { t3985 };
-            let t3999 = if t1763 != 0.0 { 0.0 } else { t3953 };
-            let t4000 = if t1657 != 0.0 { t3973 } else { 0.0 };
-            let t4001 = if t1610 != 0.0 { t4000 } else { 0.0 };
-            let t4002 = if t1681 != 0.0 { t3940 } else { 0.0 };
-            let t4003 = -t4002;
-            let t4004 = if t1661 != 0.0 { t4003 } else { 0.0 };
-            let t4005 = if t1732 != 0.0 { t3934 } else { 0.0 };
-            let t4006 = if t1724 != 0.0 { t3937 } else { 0.0 };
-            let t4007 = if t1755 != 0.0 { 0.0 } else { t3868 };
-            let t4008 = if t1746 != 0.0 { 0.0 } else { t3548 };
-            let t4009 = if t1610 != 0.0 { 0.0 } else { t4000 };
-            let t4010 = if t1661 != 0.0 { 0.0 } else { t4003 };
-            let t4011 = t906 * t3951 + t4005 + t4006 + t4007 + t4008 + t4009 + t4010;
-            t3998 + t3999 + t4001 + t4004 - t4011
+            let t3960 = if t1772 != 0.0 { 0.0 } else { t3947 };
+            let t3961 = if t1763 != 0.0 { 0.0 } else { t3915 };
+            let t3962 = if t1657 != 0.0 { t3935 } else { 0.0 };
+            let t3963 = if t1610 != 0.0 { t3962 } else { 0.0 };
+            let t3964 = if t1681 != 0.0 { t3902 } else { 0.0 };
+            let t3965 = -t3964;
+            let t3966 = if t1661 != 0.0 { t3965 } else { 0.0 };
+            let t3967 = if t1732 != 0.0 { t3896 } else { 0.0 };
+            let t3968 = if t1724 != 0.0 { t3899 } else { 0.0 };
+            let t3969 = if t1755 != 0.0 { 0.0 } else { t3830 };
+            let t3970 = if t1746 != 0.0 { 0.0 } else { t3510 };
+            let t3971 = if t1610 != 0.0 { 0.0 } else { t3962 };
+            let t3972 = if t1661 != 0.0 { 0.0 } else { t3965 };
+            let t3973 = t906 * t3913 + t3967 + t3968 + t3969 + t3970 + t3971 + t3972;
+            t3960 + t3961 + t3963 + t3966 - t3973
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t4036 = if t1865 != 0.0 {
+    let t3998 = if t1865 != 0.0 {
         0.0
     } else {
-        let t4034 = if t1863 != 0.0 {
+        let t3996 = if t1863 != 0.0 {
             0.0
         } else {
-            let t4032 = if t1615 != 0.0 {
+            let t3994 = if t1615 != 0.0 {
                 if t1585 != 0.0 {
-                    let t4015 = if t1724 != 0.0 { t3909 } else { 0.0 };
-                    let t4016 = if t1657 != 0.0 { t3968 } else { 0.0 };
-                    let t4017 = if t1610 != 0.0 { t4016 } else { 0.0 };
-                    let t4018 = if t1681 != 0.0 { t3912 } else { 0.0 };
-                    let t4019 = -t4018;
-                    let t4020 = if t1661 != 0.0 { t4019 } else { 0.0 };
-                    let t4021 = if t1732 != 0.0 { t3884 } else { 0.0 };
-                    let t4022 = if t1724 != 0.0 { t3887 } else { 0.0 };
-                    let t4023 = if t1772 != 0.0 { 0.0 } else { t3989 };
-                    let t4024 = if t1763 != 0.0 { 0.0 } else { t3957 };
-                    let t4025 = if t1755 != 0.0 { 0.0 } else { t3871 };
-                    let t4026 = if t1746 != 0.0 { 0.0 } else { t3580 };
-                    let t4027 = if t1610 != 0.0 { 0.0 } else { t4016 };
-                    let t4028 = if t1661 != 0.0 { 0.0 } else { t4019 };
-                    let t4029 = t4021 + t4022 + t4023 + t4024 + t4025 + t4026 + t4027
-                        + t4028;
-                    t906 * t4015 + t4017 + t4020 - t4029
+                    let t3977 = if t1724 != 0.0 { t3871 } else { 0.0 };
+                    let t3978 = if t1657 != 0.0 { t3930 } else { 0.0 };
+                    let t3979 = if t1610 != 0.0 { t3978 } else { 0.0 };
+                    let t3980 = if t1681 != 0.0 { t3874 } else { 0.0 };
+                    let t3981 = -t3980;
+                    let t3982 = if t1661 != 0.0 { t3981 } else { 0.0 };
+                    let t3983 = if t1732 != 0.0 { t3846 } else { 0.0 };
+                    let t3984 = if t1724 != 0.0 { t3849 } else { 0.0 };
+                    let t3985 = if t1772 != 0.0 { 0.0 } else { t3951 };
+                    let t3986 = if t1763 != 0.0 { 0.0 } else { t3919 };
+                    let t3987 = if t1755 != 0.0 { 0.0 } else { t3833 };
+                    let t3988 = if t1746 != 0.0 { 0.0 } else { t3542 };
+                    let t3989 = if t1610 != 0.0 { 0.0 } else { t3978 };
+                    let t3990 = if t1661 != 0.0 { 0.0 } else { t3981 };
+                    let t3991 = t3983 + t3984 + t3985 + t3986 + t3987 + t3988 + t3989
+                        + t3990;
+                    t906 * t3977 + t3979 + t3982 - t3991
                 } else {
                     0.0
                 }
             } else {
                 0.0
             };
-            t1862 * (t1586 * t4014 - t2227 + t1611 * t4032)
-                + t2248 * -(t1617 * t3499 + t3498 * t2292)
+            t1862 * (t1586 * t3976 - t2227 + t1611 * t3994)
+                + t2248 * -(t1617 * t3461 + t3460 * t2292)
         };
-        t1864 * t4034 + t2250 * (t3497 * t2295)
+        t1864 * t3996 + t2250 * (t3459 * t2295)
     };
-    let t4037 = t1586 * t4036 - t2252;
-    let t4038 = if t2493 != 0.0 { 0.0 } else { t3442 };
-    let t4039 = if t2489 != 0.0 { t4038 } else { 0.0 };
-    let t4040 = if t2506 != 0.0 { t4039 } else { 0.0 };
-    let t4041 = if t2493 != 0.0 { 0.0 } else { t3474 };
-    let t4042 = if t2489 != 0.0 { t4041 } else { 0.0 };
-    let t4045 = if t2631 != 0.0 { 0.0 } else { t2502 + t2502 };
-    let t4046 = t2630 * t4045;
-    let t4047 = if t2629 != 0.0 { 0.0 } else { t4046 };
-    let t4048 = t2628 * t4047;
-    let t4052 = if t2631 != 0.0 {
+    let t3999 = t1586 * t3998 - t2252;
+    let t4000 = if t2493 != 0.0 { 0.0 } else { t3404 };
+    let t4001 = if t2489 != 0.0 { t4000 } else { 0.0 };
+    let t4002 = if t2506 != 0.0 { t4001 } else { 0.0 };
+    let t4003 = if t2493 != 0.0 { 0.0 } else { t3436 };
+    let t4004 = if t2489 != 0.0 { t4003 } else { 0.0 };
+    let t4007 = if t2631 != 0.0 { 0.0 } else { t2502 + t2502 };
+    let t4008 = t2630 * t4007;
+    let t4009 = if t2629 != 0.0 { 0.0 } else { t4008 };
+    let t4010 = t2628 * t4009;
+    let t4014 = if t2631 != 0.0 {
         0.0
     } else {
-        let t4050 = if t2629 != 0.0 {
+        let t4012 = if t2629 != 0.0 {
             0.0
         } else {
-            let t4043 = if t2506 != 0.0 { t4042 } else { 0.0 };
-            t2628 * (t3054 + t2502 * t4040 + t2484 * t4043)
-                + t3055 * -(t2508 * t4048 + t4047 * t3056)
+            let t4005 = if t2506 != 0.0 { t4004 } else { 0.0 };
+            t2628 * (t3054 + t2502 * t4002 + t2484 * t4005)
+                + t3055 * -(t2508 * t4010 + t4009 * t3056)
         };
-        t2630 * t4050 + t3060 * (t4046 * t3061)
+        t2630 * t4012 + t3060 * (t4008 * t3061)
     };
-    let t4053 = t3065 + t2502 * t4052;
-    let t4054 = t3997 - (t4037 + (t2227 * t3499 + t1617 * t4014 + t4037))
-        + (t4053 + (t3054 * t4048 + t2508 * t4040 + t4053));
-    let t4055 = if t2489 != 0.0 { 0.0 } else { t4041 };
-    let t4056 = if t2483 != 0.0 { 0.0 } else { t4055 };
-    let t4057 = if t2480 != 0.0 { 0.0 } else { t4056 };
-    let t4058 = if t2476 != 0.0 { 0.0 } else { t4057 };
-    let t4059 = if t2475 != 0.0 { 0.0 } else { t4058 };
-    let t4060 = if t2457 != 0.0 { t4059 } else { 0.0 };
-    let t4074 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t3481 } else { t3449 }
+    let t4015 = t3065 + t2502 * t4014;
+    let t4016 = t3959 - (t3999 + (t2227 * t3461 + t1617 * t3976 + t3999))
+        + (t4015 + (t3054 * t4010 + t2508 * t4002 + t4015));
+    let t4017 = if t2489 != 0.0 { 0.0 } else { t4003 };
+    let t4018 = if t2483 != 0.0 { 0.0 } else { t4017 };
+    let t4019 = if t2480 != 0.0 { 0.0 } else { t4018 };
+    let t4020 = if t2476 != 0.0 { 0.0 } else { t4019 };
+    let t4021 = if t2475 != 0.0 { 0.0 } else { t4020 };
+    let t4022 = if t2457 != 0.0 { t4021 } else { 0.0 };
+    let t4036 = if t2493 != 0.0 {
+        if t2497 != 0.0 { t2349 * t3443 } else { t3411 }
     } else {
         if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t4048 } else { t3449 }
+            if t2506 != 0.0 { t2484 * t4010 } else { t3411 }
         } else {
             if t2483 != 0.0 {
-                t3449
+                t3411
             } else {
                 if t2480 != 0.0 {
-                    -t3450
+                    -t3412
                 } else {
                     if t2476 != 0.0 {
-                        -t3453
+                        -t3415
                     } else {
                         if t2475 != 0.0 {
-                            t3449
+                            t3411
                         } else {
-                            if t2457 != 0.0 { t3460 } else { -t3465 }
+                            if t2457 != 0.0 { t3422 } else { -t3427 }
                         }
                     }
                 }
             }
         }
     };
-    let t4078 = if t2483 != 0.0 {
+    let t4040 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4074 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4036 } }
     };
-    let t4079 = if t2480 != 0.0 { 0.0 } else { t4078 };
-    let t4080 = if t2476 != 0.0 { 0.0 } else { t4079 };
-    let t4081 = if t2475 != 0.0 { 0.0 } else { t4080 };
-    let t4082 = if t2457 != 0.0 { t4081 } else { 0.0 };
-    let t4083 = t4060 - t906 * t4082;
-    let t4084 = if t2432 != 0.0 { 0.0 } else { t4083 };
-    let t4085 = t2736 * t3416 + t2419 * t4084;
-    let t4096 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2499 + t2357 * t3481 } else { t3409 }
+    let t4041 = if t2480 != 0.0 { 0.0 } else { t4040 };
+    let t4042 = if t2476 != 0.0 { 0.0 } else { t4041 };
+    let t4043 = if t2475 != 0.0 { 0.0 } else { t4042 };
+    let t4044 = if t2457 != 0.0 { t4043 } else { 0.0 };
+    let t4045 = t4022 - t906 * t4044;
+    let t4046 = if t2432 != 0.0 { 0.0 } else { t4045 };
+    let t4047 = t2736 * t3378 + t2419 * t4046;
+    let t4058 = if t2493 != 0.0 {
+        if t2497 != 0.0 { t2499 + t2357 * t3443 } else { t3371 }
     } else {
         if t2489 != 0.0 {
-            if t2506 != 0.0 { t2508 + t2502 * t4048 } else { t3409 }
+            if t2506 != 0.0 { t2508 + t2502 * t4010 } else { t3371 }
         } else {
             if t2483 != 0.0 {
-                t3409
+                t3371
             } else {
                 if t2480 != 0.0 {
-                    t3398
+                    t3360
                 } else {
                     if t2476 != 0.0 {
-                        t3407
+                        t3369
                     } else {
                         if t2475 != 0.0 {
-                            t3409
+                            t3371
                         } else {
-                            if t2457 != 0.0 { t3421 } else { t3433 }
+                            if t2457 != 0.0 { t3383 } else { t3395 }
                         }
                     }
                 }
             }
         }
     };
-    let t4100 = if t2483 != 0.0 {
+    let t4062 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4096 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4058 } }
     };
-    let t4101 = if t2480 != 0.0 { 0.0 } else { t4100 };
-    let t4102 = if t2476 != 0.0 { 0.0 } else { t4101 };
-    let t4103 = if t2475 != 0.0 { 0.0 } else { t4102 };
-    let t4104 = if t2457 != 0.0 { t4103 } else { 0.0 };
-    let t4105 = if t2489 != 0.0 { 0.0 } else { t4038 };
-    let t4106 = if t2483 != 0.0 { 0.0 } else { t4105 };
-    let t4107 = if t2480 != 0.0 { 0.0 } else { t4106 };
-    let t4108 = if t2476 != 0.0 { 0.0 } else { t4107 };
-    let t4109 = if t2475 != 0.0 { 0.0 } else { t4108 };
-    let t4110 = if t2457 != 0.0 { t4109 } else { 0.0 };
-    let t4111 = t906 * t4104 + t4110;
-    let t4112 = if t2432 != 0.0 { 0.0 } else { t4111 };
-    let t4113 = t2789 * t3416 + t2419 * t4112;
-    let t4115 = if t2680 != 0.0 {
+    let t4063 = if t2480 != 0.0 { 0.0 } else { t4062 };
+    let t4064 = if t2476 != 0.0 { 0.0 } else { t4063 };
+    let t4065 = if t2475 != 0.0 { 0.0 } else { t4064 };
+    let t4066 = if t2457 != 0.0 { t4065 } else { 0.0 };
+    let t4067 = if t2489 != 0.0 { 0.0 } else { t4000 };
+    let t4068 = if t2483 != 0.0 { 0.0 } else { t4067 };
+    let t4069 = if t2480 != 0.0 { 0.0 } else { t4068 };
+    let t4070 = if t2476 != 0.0 { 0.0 } else { t4069 };
+    let t4071 = if t2475 != 0.0 { 0.0 } else { t4070 };
+    let t4072 = if t2457 != 0.0 { t4071 } else { 0.0 };
+    let t4073 = t906 * t4066 + t4072;
+    let t4074 = if t2432 != 0.0 { 0.0 } else { t4073 };
+    let t4075 = t2789 * t3378 + t2419 * t4074;
+    let t4077 = if t2680 != 0.0 {
         0.0
     } else {
-        t2679 * (t2416 * t4085 - t2851 + t2414 * t4113) + t2852 * (t3418 * t2853)
+        t2679 * (t2416 * t4047 - t2851 + t2414 * t4075) + t2852 * (t3380 * t2853)
     };
-    let t4118 = if t2674 != 0.0 {
+    let t4080 = if t2674 != 0.0 {
         0.0
     } else {
-        let t4116 = t2736 * t3458 + t2427 * t4084 + (t2789 * t3419 + t2423 * t4112);
-        t2673 * t4116 + t2857 * -(t2419 * t3416 + t3415 * t2858)
+        let t4078 = t2736 * t3420 + t2427 * t4046 + (t2789 * t3381 + t2423 * t4074);
+        t2673 * t4078 + t2857 * -(t2419 * t3378 + t3377 * t2858)
     };
-    let t4119 = t2416 * (t4115 + t4118) - t2866;
-    let t4120 = t2851 * t3418 + t2422 * t4085 + t7 * -t4113 + t4119;
-    let t4121 = if t2480 != 0.0 { t4100 } else { 0.0 };
-    let t4122 = if t2475 != 0.0 { t4102 } else { 0.0 };
-    let t4123 = if t2480 != 0.0 { t4106 } else { 0.0 };
-    let t4124 = t906 * t4121 + t4123;
-    let t4125 = if t2514 != 0.0 { t4124 } else { 0.0 };
-    let t4126 = if t2480 != 0.0 { t4078 } else { 0.0 };
-    let t4127 = if t2480 != 0.0 { t4056 } else { 0.0 };
-    let t4128 = t906 * t4126 - t4127;
-    let t4129 = if t2514 != 0.0 { t4128 } else { 0.0 };
-    let t4133 = if t2645 != 0.0 {
+    let t4081 = t2416 * (t4077 + t4080) - t2866;
+    let t4082 = t2851 * t3380 + t2422 * t4047 + t7 * -t4075 + t4081;
+    let t4083 = if t2480 != 0.0 { t4062 } else { 0.0 };
+    let t4084 = if t2475 != 0.0 { t4064 } else { 0.0 };
+    let t4085 = if t2480 != 0.0 { t4068 } else { 0.0 };
+    let t4086 = t906 * t4083 + t4085;
+    let t4087 = if t2514 != 0.0 { t4086 } else { 0.0 };
+    let t4088 = if t2480 != 0.0 { t4040 } else { 0.0 };
+    let t4089 = if t2480 != 0.0 { t4018 } else { 0.0 };
+    let t4090 = t906 * t4088 - t4089;
+    let t4091 = if t2514 != 0.0 { t4090 } else { 0.0 };
+    let t4095 = if t2645 != 0.0 {
         0.0
     } else {
-        let t4131 = if t2643 != 0.0 {
+        let t4093 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (p[111] * t2874 + t2438 * t4125 + t2435 * t4129)
-                + t2879 * -(t2516 * t3387 + t3386 * t2892)
+            t2642 * (p[111] * t2874 + t2438 * t4087 + t2435 * t4091)
+                + t2879 * -(t2516 * t3349 + t3348 * t2892)
         };
-        t2644 * t4131 + t2881 * (t3385 * t2895)
+        t2644 * t4093 + t2881 * (t3347 * t2895)
     };
-    let t4134 = t2884 + t2438 * t4133;
-    let t4135 = t4134 + (t2874 * t3387 + t2516 * t4125 + t4134);
-    let t4136 = t4054 - (t4119 + t4120 + p[111] * (t4121 + (t4122 + t4104) - t4135));
-    let t4137 = if t2457 != 0.0 { 0.0 } else { t4081 };
-    let t4138 = if t2457 != 0.0 { 0.0 } else { t4059 };
-    let t4139 = t906 * t4137 - t4138;
-    let t4140 = if t2408 != 0.0 { 0.0 } else { t4139 };
-    let t4141 = t2594 * t3427 + t2389 * t4140;
-    let t4142 = if t2457 != 0.0 { 0.0 } else { t4103 };
-    let t4143 = if t2457 != 0.0 { 0.0 } else { t4109 };
-    let t4144 = -(t906 * t4142 + t4143);
-    let t4145 = if t2408 != 0.0 { 0.0 } else { t4144 };
-    let t4146 = t2904 * t3427 + t2389 * t4145;
-    let t4148 = if t2688 != 0.0 {
+    let t4096 = t2884 + t2438 * t4095;
+    let t4097 = t4096 + (t2874 * t3349 + t2516 * t4087 + t4096);
+    let t4098 = t4016 - (t4081 + t4082 + p[111] * (t4083 + (t4084 + t4066) - t4097));
+    let t4099 = if t2457 != 0.0 { 0.0 } else { t4043 };
+    let t4100 = if t2457 != 0.0 { 0.0 } else { t4021 };
+    let t4101 = t906 * t4099 - t4100;
+    let t4102 = if t2408 != 0.0 { 0.0 } else { t4101 };
+    let t4103 = t2594 * t3389 + t2389 * t4102;
+    let t4104 = if t2457 != 0.0 { 0.0 } else { t4065 };
+    let t4105 = if t2457 != 0.0 { 0.0 } else { t4071 };
+    let t4106 = -(t906 * t4104 + t4105);
+    let t4107 = if t2408 != 0.0 { 0.0 } else { t4106 };
+    let t4108 = t2904 * t3389 + t2389 * t4107;
+    let t4110 = if t2688 != 0.0 {
         0.0
     } else {
-        t2687 * (t2386 * t4141 - t2911 + t2384 * t4146) + t2912 * (t3429 * t2913)
+        t2687 * (t2386 * t4103 - t2911 + t2384 * t4108) + t2912 * (t3391 * t2913)
     };
-    let t4151 = if t2597 != 0.0 {
+    let t4113 = if t2597 != 0.0 {
         0.0
     } else {
-        let t4149 = t2594 * t3463 + t2405 * t4140 + (t2904 * t3430 + t2393 * t4145);
-        t2596 * t4149 + t2917 * -(t2389 * t3427 + t3426 * t2918)
+        let t4111 = t2594 * t3425 + t2405 * t4102 + (t2904 * t3392 + t2393 * t4107);
+        t2596 * t4111 + t2917 * -(t2389 * t3389 + t3388 * t2918)
     };
-    let t4152 = t2386 * (t4148 + t4151) - t2926;
-    let t4153 = t4152 + (t2911 * t3429 + t2392 * t4141 + t7 * t4146 + t4152);
-    let t4154 = if t2476 != 0.0 { t4101 } else { 0.0 };
-    let t4155 = if t2476 != 0.0 { t4107 } else { 0.0 };
-    let t4156 = t906 * t4154 + t4155;
-    let t4157 = if t2523 != 0.0 { t4156 } else { 0.0 };
-    let t4158 = if t2476 != 0.0 { t4079 } else { 0.0 };
-    let t4159 = if t2476 != 0.0 { t4057 } else { 0.0 };
-    let t4160 = t906 * t4158 - t4159;
-    let t4161 = if t2523 != 0.0 { t4160 } else { 0.0 };
-    let t4165 = if t2660 != 0.0 {
+    let t4114 = t2386 * (t4110 + t4113) - t2926;
+    let t4115 = t4114 + (t2911 * t3391 + t2392 * t4103 + t7 * t4108 + t4114);
+    let t4116 = if t2476 != 0.0 { t4063 } else { 0.0 };
+    let t4117 = if t2476 != 0.0 { t4069 } else { 0.0 };
+    let t4118 = t906 * t4116 + t4117;
+    let t4119 = if t2523 != 0.0 { t4118 } else { 0.0 };
+    let t4120 = if t2476 != 0.0 { t4041 } else { 0.0 };
+    let t4121 = if t2476 != 0.0 { t4019 } else { 0.0 };
+    let t4122 = t906 * t4120 - t4121;
+    let t4123 = if t2523 != 0.0 { t4122 } else { 0.0 };
+    let t4127 = if t2660 != 0.0 {
         0.0
     } else {
-        let t4163 = if t2658 != 0.0 {
+        let t4125 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (p[111] * t2932 + t2450 * t4157 + t2447 * t4161)
-                + t2937 * -(t2525 * t3405 + t3404 * t2950)
+            t2657 * (p[111] * t2932 + t2450 * t4119 + t2447 * t4123)
+                + t2937 * -(t2525 * t3367 + t3366 * t2950)
         };
-        t2659 * t4163 + t2939 * (t3403 * t2953)
+        t2659 * t4125 + t2939 * (t3365 * t2953)
     };
-    let t4166 = t2942 + t2450 * t4165;
-    let t4167 = t4166 + (t2932 * t3405 + t2525 * t4157 + t4166);
-    let t4168 = t3486 + (t3070 * t3481 + t2499 * t3444 + t3486)
-        + (t4136 - (t4153 + p[111] * (t4154 + t4142 - t4167)));
-    let t4185 = if t2366 != 0.0 {
+    let t4128 = t2942 + t2450 * t4127;
+    let t4129 = t4128 + (t2932 * t3367 + t2525 * t4119 + t4128);
+    let t4130 = t3448 + (t3070 * t3443 + t2499 * t3406 + t3448)
+        + (t4098 - (t4115 + p[111] * (t4116 + t4104 - t4129)));
+    let t4147 = if t2366 != 0.0 {
         if t2336 != 0.0 {
-            let t4169 = if t2523 != 0.0 { 0.0 } else { t4156 };
-            let t4170 = if t2514 != 0.0 { 0.0 } else { t4124 };
-            let t4171 = if t2408 != 0.0 { t4144 } else { 0.0 };
-            let t4172 = if t2361 != 0.0 { t4171 } else { 0.0 };
-            let t4173 = if t2432 != 0.0 { t4111 } else { 0.0 };
-            let t4174 = -t4173;
-            let t4175 = if t2412 != 0.0 { t4174 } else { 0.0 };
-            let t4176 = if t2483 != 0.0 { t4105 } else { 0.0 };
-            let t4177 = if t2475 != 0.0 { t4108 } else { 0.0 };
-            let t4178 = if t2506 != 0.0 { 0.0 } else { t4039 };
-            let t4179 = if t2497 != 0.0 { 0.0 } else { t3443 };
-            let t4180 = if t2361 != 0.0 { 0.0 } else { t4171 };
-            let t4181 = if t2412 != 0.0 { 0.0 } else { t4174 };
-            let t4182 = t906 * t4122 + t4176 + t4177 + t4178 + t4179 + t4180 + t4181;
-            t4169 + t4170 + t4172 + t4175 - t4182
+            let t4131 = if t2523 != 0.0 { 0.0 } else { t4118 };
+            let t4132 = if t2514 != 0.0 { 0.0 } else { t4086 };
+            let t4133 = if t2408 != 0.0 { t4106 } else { 0.0 };
+            let t4134 = if t2361 != 0.0 { t4133 } else { 0.0 };
+            let t4135 = if t2432 != 0.0 { t4073 } else { 0.0 };
+            let t4136 = -t4135;
+            let t4137 = if t2412 != 0.0 { t4136 } else { 0.0 };
+            let t4138 = if t2483 != 0.0 { t4067 } else { 0.0 };
+            let t4139 = if t2475 != 0.0 { t4070 } else { 0.0 };
+            let t4140 = if t2506 != 0.0 { 0.0 } else { t4001 };
+            let t4141 = if t2497 != 0.0 { 0.0 } else { t3405 };
+            let t4142 = if t2361 != 0.0 { 0.0 } else { t4133 };
+            let t4143 = if t2412 != 0.0 { 0.0 } else { t4136 };
+            let t4144 = t906 * t4084 + t4138 + t4139 + t4140 + t4141 + t4142 + t4143;
+            t4131 + t4132 + t4134 + t4137 - t4144
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t4207 = if t2616 != 0.0 {
+    let t4169 = if t2616 != 0.0 {
         0.0
     } else {
-        let t4205 = if t2614 != 0.0 {
+        let t4167 = if t2614 != 0.0 {
             0.0
         } else {
-            let t4203 = if t2366 != 0.0 {
+            let t4165 = if t2366 != 0.0 {
                 if t2336 != 0.0 {
-                    let t4186 = if t2475 != 0.0 { t4080 } else { 0.0 };
-                    let t4187 = if t2408 != 0.0 { t4139 } else { 0.0 };
-                    let t4188 = if t2361 != 0.0 { t4187 } else { 0.0 };
-                    let t4189 = if t2432 != 0.0 { t4083 } else { 0.0 };
-                    let t4190 = -t4189;
-                    let t4191 = if t2412 != 0.0 { t4190 } else { 0.0 };
-                    let t4192 = if t2483 != 0.0 { t4055 } else { 0.0 };
-                    let t4193 = if t2475 != 0.0 { t4058 } else { 0.0 };
-                    let t4194 = if t2523 != 0.0 { 0.0 } else { t4160 };
-                    let t4195 = if t2514 != 0.0 { 0.0 } else { t4128 };
-                    let t4196 = if t2506 != 0.0 { 0.0 } else { t4042 };
-                    let t4197 = if t2497 != 0.0 { 0.0 } else { t3475 };
-                    let t4198 = if t2361 != 0.0 { 0.0 } else { t4187 };
-                    let t4199 = if t2412 != 0.0 { 0.0 } else { t4190 };
-                    let t4200 = t4192 + t4193 + t4194 + t4195 + t4196 + t4197 + t4198
-                        + t4199;
-                    t906 * t4186 + t4188 + t4191 - t4200
+                    let t4148 = if t2475 != 0.0 { t4042 } else { 0.0 };
+                    let t4149 = if t2408 != 0.0 { t4101 } else { 0.0 };
+                    let t4150 = if t2361 != 0.0 { t4149 } else { 0.0 };
+                    let t4151 = if t2432 != 0.0 { t4045 } else { 0.0 };
+                    let t4152 = -t4151;
+                    let t4153 = if t2412 != 0.0 { t4152 } else { 0.0 };
+                    let t4154 = if t2483 != 0.0 { t4017 } else { 0.0 };
+                    let t4155 = if t2475 != 0.0 { t4020 } else { 0.0 };
+                    let t4156 = if t2523 != 0.0 { 0.0 } else { t4122 };
+                    let t4157 = if t2514 != 0.0 { 0.0 } else { t4090 };
+                    let t4158 = if t2506 != 0.0 { 0.0 } else { t4004 };
+                    let t4159 = if t2497 != 0.0 { 0.0 } else { t3437 };
+                    let t4160 = if t2361 != 0.0 { 0.0 } else { t4149 };
+                    let t4161 = if t2412 != 0.0 { 0.0 } else { t4152 };
+                    let t4162 = t4154 + t4155 + t4156 + t4157 + t4158 + t4159 + t4160
+                        + t4161;
+                    t906 * t4148 + t4150 + t4153 - t4162
                 } else {
                     0.0
                 }
             } else {
                 0.0
             };
-            t2613 * (t2337 * t4185 - t2978 + t2362 * t4203)
-                + t2999 * -(t2368 * t3394 + t3393 * t3043)
+            t2613 * (t2337 * t4147 - t2978 + t2362 * t4165)
+                + t2999 * -(t2368 * t3356 + t3355 * t3043)
         };
-        t2615 * t4205 + t3001 * (t3392 * t3046)
+        t2615 * t4167 + t3001 * (t3354 * t3046)
     };
-    let t4208 = t2337 * t4207 - t3003;
-    let t4211 = if t189 != 0.0 {
+    let t4170 = t2337 * t4169 - t3003;
+    let t4173 = if t189 != 0.0 {
         0.0
     } else {
-        let t4209 = 4.0 * t58;
-        t4209 + t4209
+        let t4171 = 4.0 * t58;
+        t4171 + t4171
     };
-    let t4212 = t188 * t4211;
-    let t4213 = -t4212;
-    let t4216 = if t174 != 0.0 {
+    let t4174 = t188 * t4173;
+    let t4175 = -t4174;
+    let t4178 = if t174 != 0.0 {
         0.0
     } else {
-        let t4214 = p[110] * t16;
-        t4214 + t4214
+        let t4176 = p[110] * t16;
+        t4176 + t4176
     };
-    let t4217 = t173 * t4216;
-    let t4218 = if t172 != 0.0 { 0.0 } else { t4217 };
-    let t4219 = t171 * t4218;
-    let t4220 = t3141 + t16 * t4219;
-    let t4221 = t66 + t66;
-    let t4222 = if t144 != 0.0 { 0.0 } else { t4221 };
-    let t4223 = t147 * t4222;
-    let t4224 = if t11 != 0.0 { 0.0 } else { t4221 };
-    let t4225 = t140 * t4224;
-    let t4226 = t4 * t4225;
-    let t4227 = t8 + t4226;
-    let t4229 = t8 - t4226;
-    let t4231 = if t23 != 0.0 {
-        t28 * t4223 + t13 * t4227
+    let t4179 = t173 * t4178;
+    let t4180 = if t172 != 0.0 { 0.0 } else { t4179 };
+    let t4181 = t171 * t4180;
+    let t4182 = t3141 + t16 * t4181;
+    let t4183 = t66 + t66;
+    let t4184 = if t144 != 0.0 { 0.0 } else { t4183 };
+    let t4185 = t147 * t4184;
+    let t4186 = if t11 != 0.0 { 0.0 } else { t4183 };
+    let t4187 = t140 * t4186;
+    let t4188 = t4 * t4187;
+    let t4189 = t8 + t4188;
+    let t4191 = t8 - t4188;
+    let t4193 = if t23 != 0.0 {
+        t28 * t4185 + t13 * t4189
     } else {
-        t30 * t4223 + t13 * t4229
+        t30 * t4185 + t13 * t4191
     };
-    let t4233 = if t187 != 0.0 { 0.0 } else { t4212 };
-    let t4234 = t186 * t4233;
-    let t4236 = if t201 != 0.0 { 0.0 } else { t4221 };
-    let t4237 = t200 * t4236;
-    let t4238 = if t199 != 0.0 { 0.0 } else { t4237 };
-    let t4239 = t198 * t4238;
-    let t4242 = if t62 != 0.0 {
-        t3145 + t58 * t4234
+    let t4195 = if t187 != 0.0 { 0.0 } else { t4174 };
+    let t4196 = t186 * t4195;
+    let t4198 = if t201 != 0.0 { 0.0 } else { t4183 };
+    let t4199 = t200 * t4198;
+    let t4200 = if t199 != 0.0 { 0.0 } else { t4199 };
+    let t4201 = t198 * t4200;
+    let t4204 = if t62 != 0.0 {
+        t3145 + t58 * t4196
     } else {
-        if t70 != 0.0 { t72 + t66 * t4239 } else { 0.0 }
+        if t70 != 0.0 { t72 + t66 * t4201 } else { 0.0 }
     };
-    let t4243 = if t49 != 0.0 { if t47 != 0.0 { t4220 } else { t4231 } } else { t4242 };
-    let t4244 = t96 * t4243;
+    let t4205 = if t49 != 0.0 { if t47 != 0.0 { t4182 } else { t4193 } } else { t4204 };
+    let t4206 = t96 * t4205;
+    let t4207 = p[112] * t4206;
+    let t4208 = if t49 != 0.0 { 0.0 } else { t4207 };
+    let t4209 = -t4179;
+    let t4211 = t5 * t4187;
+    let t4212 = t4211 - t25;
+    let t4214 = t25 - t4211;
+    let t4216 = if t23 != 0.0 {
+        t34 * t4185 + t13 * t4212
+    } else {
+        t37 * t4185 + t13 * t4214
+    };
+    let t4217 = t19 * t4193 + t15 * t4216;
+    let t4221 = if t49 != 0.0 {
+        if t47 != 0.0 { t101 * t4182 + t89 * t4209 } else { t40 * t4216 + t39 * t4217 }
+    } else {
+        t105 * t4204 + t94 * t4175
+    };
+    let t4222 = p[112] * t4221;
+    let t4223 = t96 * t4222;
+    let t4224 = if t49 != 0.0 { 0.0 } else { t4223 };
+    let t4225 = t269 * t4175 + t105 * t4208 + t4224;
+    let t4227 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t4225 } } else { 0.0 };
+    let t4228 = t20 * t4181;
+    let t4234 = if t62 != 0.0 {
+        t57 * t4196
+    } else {
+        if t70 != 0.0 { t36 * t4201 } else { 0.0 }
+    };
+    let t4236 = if t49 != 0.0 {
+        if t47 != 0.0 { -t4228 } else { t4216 }
+    } else {
+        -t4234
+    };
+    let t4237 = t85 * t4236;
+    let t4238 = p[112] * t4237;
+    let t4239 = if t49 != 0.0 { 0.0 } else { t4238 };
+    let t4244 = if t49 != 0.0 {
+        if t47 != 0.0 { t101 * t4228 + t54 * t4209 } else { t40 * t4193 + t32 * t4217 }
+    } else {
+        t105 * t4234 + t75 * t4175
+    };
     let t4245 = p[112] * t4244;
-    let t4246 = if t49 != 0.0 { 0.0 } else { t4245 };
-    let t4247 = -t4217;
-    let t4249 = t5 * t4225;
-    let t4250 = t4249 - t25;
-    let t4252 = t25 - t4249;
-    let t4254 = if t23 != 0.0 {
-        t34 * t4223 + t13 * t4250
-    } else {
-        t37 * t4223 + t13 * t4252
-    };
-    let t4255 = t19 * t4231 + t15 * t4254;
-    let t4259 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4220 + t89 * t4247 } else { t40 * t4254 + t39 * t4255 }
-    } else {
-        t105 * t4242 + t94 * t4213
-    };
-    let t4260 = p[112] * t4259;
-    let t4261 = t96 * t4260;
-    let t4262 = if t49 != 0.0 { 0.0 } else { t4261 };
-    let t4263 = t269 * t4213 + t105 * t4246 + t4262;
-    let t4265 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t4263 } } else { 0.0 };
-    let t4266 = t20 * t4219;
-    let t4272 = if t62 != 0.0 {
-        t57 * t4234
-    } else {
-        if t70 != 0.0 { t36 * t4239 } else { 0.0 }
-    };
-    let t4274 = if t49 != 0.0 {
-        if t47 != 0.0 { -t4266 } else { t4254 }
-    } else {
-        -t4272
-    };
-    let t4275 = t85 * t4274;
-    let t4276 = p[112] * t4275;
-    let t4277 = if t49 != 0.0 { 0.0 } else { t4276 };
-    let t4282 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4266 + t54 * t4247 } else { t40 * t4231 + t32 * t4255 }
-    } else {
-        t105 * t4272 + t75 * t4213
-    };
-    let t4283 = p[112] * t4282;
-    let t4284 = -(t96 * t4283);
-    let t4285 = if t49 != 0.0 { 0.0 } else { t4284 };
-    let t4286 = t273 * t4213 + t105 * t4277 - t4285;
-    let t4292 = if t201 != 0.0 {
+    let t4246 = -(t96 * t4245);
+    let t4247 = if t49 != 0.0 { 0.0 } else { t4246 };
+    let t4248 = t273 * t4175 + t105 * t4239 - t4247;
+    let t4254 = if t201 != 0.0 {
         0.0
     } else {
-        let t4290 = if t199 != 0.0 {
+        let t4252 = if t199 != 0.0 {
             0.0
         } else {
-            let t4288 = if t70 != 0.0 {
-                if t62 != 0.0 { 0.0 } else { t4286 }
+            let t4250 = if t70 != 0.0 {
+                if t62 != 0.0 { 0.0 } else { t4248 }
             } else {
                 0.0
             };
-            t198 * (t344 + t66 * t4265 + t36 * t4288)
-                + t345 * -(t72 * t4239 + t4238 * t346)
+            t198 * (t344 + t66 * t4227 + t36 * t4250)
+                + t345 * -(t72 * t4201 + t4200 * t346)
         };
-        t200 * t4290 + t350 * (t4237 * t351)
+        t200 * t4252 + t350 * (t4199 * t351)
     };
-    let t4293 = t355 + t66 * t4292;
-    let t4294 = t4168 - (t4208 + (t2978 * t3394 + t2368 * t4185 + t4208))
-        + (t4293 + (t344 * t4239 + t72 * t4265 + t4293));
-    let t4295 = if t49 != 0.0 { t4276 } else { 0.0 };
-    let t4296 = if t47 != 0.0 { 0.0 } else { t4295 };
-    let t4297 = if t49 != 0.0 { t4245 } else { 0.0 };
-    let t4298 = if t47 != 0.0 { 0.0 } else { t4297 };
-    let t4299 = t99 * t4254 + t39 * t4298 + (t88 * t4231 + t32 * t4296);
-    let t4300 = if t49 != 0.0 { t4261 } else { 0.0 };
-    let t4301 = if t47 != 0.0 { 0.0 } else { t4300 };
-    let t4302 = t88 * t4255 + t40 * t4296 + t19 * t4299 + t4301;
-    let t4303 = if t23 != 0.0 { t4302 } else { 0.0 };
-    let t4304 = t116 * t4223 + t13 * t4303;
-    let t4305 = if t23 != 0.0 { 0.0 } else { t4302 };
-    let t4306 = t118 * t4223 + t13 * t4305;
-    let t4307 = if t49 != 0.0 { t4284 } else { 0.0 };
-    let t4308 = if t47 != 0.0 { 0.0 } else { t4307 };
-    let t4309 = t99 * t4255 + t40 * t4298 + t15 * t4299 + t4308;
-    let t4310 = if t23 != 0.0 { t4309 } else { 0.0 };
-    let t4311 = if t23 != 0.0 { 0.0 } else { t4309 };
-    let t4312 = t134 * t4223 + t13 * t4310 - (t136 * t4223 + t13 * t4311);
-    let t4315 = if t11 != 0.0 {
+    let t4255 = t355 + t66 * t4254;
+    let t4256 = t4130 - (t4170 + (t2978 * t3356 + t2368 * t4147 + t4170))
+        + (t4255 + (t344 * t4201 + t72 * t4227 + t4255));
+    let t4257 = if t49 != 0.0 { t4238 } else { 0.0 };
+    let t4258 = if t47 != 0.0 { 0.0 } else { t4257 };
+    let t4259 = if t49 != 0.0 { t4207 } else { 0.0 };
+    let t4260 = if t47 != 0.0 { 0.0 } else { t4259 };
+    let t4261 = t99 * t4216 + t39 * t4260 + (t88 * t4193 + t32 * t4258);
+    let t4262 = if t49 != 0.0 { t4223 } else { 0.0 };
+    let t4263 = if t47 != 0.0 { 0.0 } else { t4262 };
+    let t4264 = t88 * t4217 + t40 * t4258 + t19 * t4261 + t4263;
+    let t4265 = if t23 != 0.0 { t4264 } else { 0.0 };
+    let t4266 = t116 * t4185 + t13 * t4265;
+    let t4267 = if t23 != 0.0 { 0.0 } else { t4264 };
+    let t4268 = t118 * t4185 + t13 * t4267;
+    let t4269 = if t49 != 0.0 { t4246 } else { 0.0 };
+    let t4270 = if t47 != 0.0 { 0.0 } else { t4269 };
+    let t4271 = t99 * t4217 + t40 * t4260 + t15 * t4261 + t4270;
+    let t4272 = if t23 != 0.0 { t4271 } else { 0.0 };
+    let t4273 = if t23 != 0.0 { 0.0 } else { t4271 };
+    let t4274 = t134 * t4185 + t13 * t4272 - (t136 * t4185 + t13 * t4273);
+    let t4277 = if t11 != 0.0 {
         0.0
     } else {
-        let t4313 = t140 * (t4 * (t4304 - t4306) + (t137 - t135 + t5 * t4312));
-        t4313 + t139 * (t4225 * t259)
+        let t4275 = t140 * (t4 * (t4266 - t4268) + (t137 - t135 + t5 * t4274));
+        t4275 + t139 * (t4187 * t259)
     };
-    let t4319 = if t144 != 0.0 {
+    let t4281 = if t144 != 0.0 {
         0.0
     } else {
-        let t4316 = t118 * t4229 + t30 * t4305 + (t116 * t4227 + t28 * t4303);
-        let t4317 = t4316 + (t136 * t4252 + t37 * t4311) + (t134 * t4250 + t34 * t4310);
-        t147 * t4317 + t145 * -(t13 * t4223 + t4222 * t264)
+        let t4278 = t118 * t4191 + t30 * t4267 + (t116 * t4189 + t28 * t4265);
+        let t4279 = t4278 + (t136 * t4214 + t37 * t4273) + (t134 * t4212 + t34 * t4272);
+        t147 * t4279 + t145 * -(t13 * t4185 + t4184 * t264)
     };
-    let t4320 = t5 * (t4315 + t4319) - t150;
-    let t4321 = if t62 != 0.0 { t4263 } else { 0.0 };
-    let t4322 = if t62 != 0.0 { t4286 } else { 0.0 };
-    let t4327 = if t189 != 0.0 {
+    let t4282 = t5 * (t4277 + t4281) - t150;
+    let t4283 = if t62 != 0.0 { t4225 } else { 0.0 };
+    let t4284 = if t62 != 0.0 { t4248 } else { 0.0 };
+    let t4289 = if t189 != 0.0 {
         0.0
     } else {
-        let t4324 = if t187 != 0.0 {
+        let t4286 = if t187 != 0.0 {
             0.0
         } else {
-            t186 * (4.0 * t272 + t58 * t4321 + t57 * t4322)
-                + t277 * -(t64 * t4234 + t4233 * t292)
+            t186 * (4.0 * t272 + t58 * t4283 + t57 * t4284)
+                + t277 * -(t64 * t4196 + t4195 * t292)
         };
-        let t4325 = t269 * t4242 + t94 * t4246 + (t273 * t4272 + t75 * t4277);
-        t188 * (t4324 - t4325) + t280 * (t4212 * t296)
+        let t4287 = t269 * t4204 + t94 * t4208 + (t273 * t4234 + t75 * t4239);
+        t188 * (t4286 - t4287) + t280 * (t4174 * t296)
     };
-    let t4328 = t3201 + t58 * t4327;
-    let t4329 = t4328 + (t272 * t4234 + t64 * t4321 + t4328);
-    let t4330 = t8 * (-t4306 - t4304) + 4.0 * -t4329 + (t138 * t4225 + t25 * t4312);
-    let t4331 = if t47 != 0.0 { t4297 } else { 0.0 };
-    let t4332 = if t47 != 0.0 { t4300 } else { 0.0 };
-    let t4333 = t308 * t4247 + t101 * t4331 + t4332;
-    let t4334 = if t47 != 0.0 { t4295 } else { 0.0 };
-    let t4335 = if t47 != 0.0 { t4307 } else { 0.0 };
-    let t4336 = t309 * t4247 + t101 * t4334 - t4335;
-    let t4341 = if t174 != 0.0 {
+    let t4290 = t3201 + t58 * t4289;
+    let t4291 = t4290 + (t272 * t4196 + t64 * t4283 + t4290);
+    let t4292 = t8 * (-t4268 - t4266) + 4.0 * -t4291 + (t138 * t4187 + t25 * t4274);
+    let t4293 = if t47 != 0.0 { t4259 } else { 0.0 };
+    let t4294 = if t47 != 0.0 { t4262 } else { 0.0 };
+    let t4295 = t308 * t4209 + t101 * t4293 + t4294;
+    let t4296 = if t47 != 0.0 { t4257 } else { 0.0 };
+    let t4297 = if t47 != 0.0 { t4269 } else { 0.0 };
+    let t4298 = t309 * t4209 + t101 * t4296 - t4297;
+    let t4303 = if t174 != 0.0 {
         0.0
     } else {
-        let t4338 = if t172 != 0.0 {
+        let t4300 = if t172 != 0.0 {
             0.0
         } else {
-            t171 * (p[110] * t311 + t16 * t4333 + t20 * t4336)
-                + t314 * -(t53 * t4219 + t4218 * t327)
+            t171 * (p[110] * t311 + t16 * t4295 + t20 * t4298)
+                + t314 * -(t53 * t4181 + t4180 * t327)
         };
-        let t4339 = t308 * t4220 + t89 * t4331 + (t309 * t4266 + t54 * t4334);
-        t173 * (t4338 - t4339) + t317 * (t4217 * t331)
+        let t4301 = t308 * t4182 + t89 * t4293 + (t309 * t4228 + t54 * t4296);
+        t173 * (t4300 - t4301) + t317 * (t4179 * t331)
     };
-    let t4342 = t3213 + t16 * t4341;
-    let t4343 = t4342 + (t311 * t4219 + t53 * t4333 + t4342) + t3226;
-    let t4344 = t4294 - (t4320 + (t4330 + t3212 + p[110] * -t4343 + t4320));
-    let t4345 = x[8] - p[13];
-    let t4346 = t3232 * (t4345 + t4345);
-    let t4347 = 4.0 * t4346;
-    let t4348 = t3235 * t4347;
-    let t4349 = t4348 + t4348;
-    let t4350 = t3238 * t4349;
-    let t4351 = t4350 + t4350;
-    let t4352 = t3239 * t4351;
-    let t4353 = t3259 * (t4352 + t4352);
-    let t4354 = t3258 * t4353;
-    let t4355 = t3257 * t4354;
-    let t4356 = t3251 * (t3234 * t4347) + t3256 * t4355;
-    let t4357 = t3250 * t4356 + t3245 * t4346;
-    let t4358 = t3246 * t3245 + t3249 * -(t3250 * t4357 + t4346 * t3270);
-    let t4359 = t3246 * t3250 + t3249 * (t4346 * t3281);
-    let t4360 = t3256 * t4359 + t3272 * -(t3251 * t4356 + t4355 * t3283);
-    let t4361 = t3258 * (t3257 * t4360 + t3273 * (t4355 * t3285))
-        + t3274 * (t4354 * t3286);
-    let t4362 = t3276 * t4351 + t3239 * (t3259 * t4361 + t3275 * (t4353 * t3288));
-    let t4363 = t3278 * t4349 + t3238 * (t4362 + t4362);
-    let t4364 = t3280 * t4347 + t3235 * (t4363 + t4363);
-    let t4365 = t4364 + t4364 + t3234 * (t3251 * t4359 + t3272 * (t4355 * t3292));
-    let t4366 = t3230 * (t3232 * (t4358 + 4.0 * t4365) + t3295 * (t4346 * t3296));
-    let t4367 = t4366 - t3298;
-    out[48] = t4344 - (t4367 + (t3247 * t4357 + t4367));
-    let t4368 = t2435 * t4133;
-    let t4369 = t1684 * t3962;
-    let t4370 = t933 * t3791;
-    let t4371 = t945 * t3823;
-    let t4372 = t4370 + (t1376 * t3597 + t1014 * t3787 + t4370)
-        + (t4275 + (t4371 + (t1434 * t3615 + t1023 * t3819 + t4371)));
-    let t4373 = t1696 * t3994;
-    let t4374 = t4369 + (t2127 * t3492 + t1765 * t3958 + t4369)
-        + (t4372 + (t4373 + (t2185 * t3510 + t1774 * t3990 + t4373)));
-    let t4375 = t2447 * t4165;
-    let t4376 = t4368 + (t2878 * t3387 + t2516 * t4129 + t4368)
-        + (t4374 + (t4375 + (t2936 * t3405 + t2525 * t4161 + t4375)));
-    let t4377 = t57 * t4327;
-    let t4378 = t100 * t4231 + t32 * t4299 - t4296
-        + (t4377 + (t276 * t4234 + t64 * t4322 + t4377));
-    let t4379 = t20 * t4341;
-    let t4380 = t4378 + (t4379 + (t368 + (t313 * t4219 + t53 * t4336) + t4379));
-    out[49] = t4376 + t4380;
-    out[50] = t4135 + (t3964 + (t3793 + (t4244 + t3825) + t3996) + t4167)
-        + (t100 * t4254 + t39 * t4299 - t4298 + t4329 + t4343);
-    let t4381 = -t3732;
-    let t4382 = if t1051 != 0.0 { t4381 } else { 0.0 };
-    let t4383 = -t3903;
-    let t4384 = if t1802 != 0.0 { t4383 } else { 0.0 };
-    let t4385 = -t4074;
-    let t4386 = if t2553 != 0.0 { t4385 } else { 0.0 };
-    let t4387 = -t4274;
-    let t4388 = if p[15] != 0.0 { t4387 } else { 0.0 };
-    out[51] = t1058 * t4382 + t1809 * t4384 + t2560 * t4386 + t84 * t4388;
-    let t4389 = if t1051 != 0.0 { t3754 } else { 0.0 };
-    let t4390 = if t1802 != 0.0 { t3925 } else { 0.0 };
-    let t4391 = if t2553 != 0.0 { t4096 } else { 0.0 };
-    let t4392 = if p[15] != 0.0 { t4243 } else { 0.0 };
-    out[52] = t1058 * t4389 + t1809 * t4390 + t2560 * t4391 + t84 * t4392;
-    let t4395 = if p[15] != 0.0 {
-        let t4393 = t381 * t4283 + t126 * t4387 + (t108 * t4243 + t95 * t4260);
-        -t4393
+    let t4304 = t3213 + t16 * t4303;
+    let t4305 = t4304 + (t311 * t4181 + t53 * t4295 + t4304) + t3226;
+    let t4306 = t4256 - (t4282 + (t4292 + t3212 + p[110] * -t4305 + t4282));
+    let t4307 = x[8] - p[13];
+    let t4308 = t3232 * (t4307 + t4307);
+    let t4310 = if t3244 != 0.0 { 4.0 * t4308 } else { 0.0 };
+    let t4311 = t3243 * t4310 + t3238 * t4308;
+    let t4312 = t3239 * t3238 + t3242 * -(t3243 * t4311 + t4308 * t3250);
+    let t4314 = if t3244 != 0.0 { t3239 * t3243 + t3242 * (t4308 * t3252) } else { 0.0 };
+    let t4315 = t3230 * (t3232 * (t4312 + 4.0 * t4314) + t3257 * (t4308 * t3258));
+    let t4316 = t4315 - t3260;
+    out[48] = t4306 - (t4316 + (t3240 * t4311 + t4316));
+    let t4317 = t2435 * t4095;
+    let t4318 = t1684 * t3924;
+    let t4319 = t933 * t3753;
+    let t4320 = t945 * t3785;
+    let t4321 = t4319 + (t1376 * t3559 + t1014 * t3749 + t4319)
+        + (t4237 + (t4320 + (t1434 * t3577 + t1023 * t3781 + t4320)));
+    let t4322 = t1696 * t3956;
+    let t4323 = t4318 + (t2127 * t3454 + t1765 * t3920 + t4318)
+        + (t4321 + (t4322 + (t2185 * t3472 + t1774 * t3952 + t4322)));
+    let t4324 = t2447 * t4127;
+    let t4325 = t4317 + (t2878 * t3349 + t2516 * t4091 + t4317)
+        + (t4323 + (t4324 + (t2936 * t3367 + t2525 * t4123 + t4324)));
+    let t4326 = t57 * t4289;
+    let t4327 = t100 * t4193 + t32 * t4261 - t4258
+        + (t4326 + (t276 * t4196 + t64 * t4284 + t4326));
+    let t4328 = t20 * t4303;
+    let t4329 = t4327 + (t4328 + (t368 + (t313 * t4181 + t53 * t4298) + t4328));
+    out[49] = t4325 + t4329;
+    out[50] = t4097 + (t3926 + (t3755 + (t4206 + t3787) + t3958) + t4129)
+        + (t100 * t4216 + t39 * t4261 - t4260 + t4291 + t4305);
+    let t4330 = -t3694;
+    let t4331 = if t1051 != 0.0 { t4330 } else { 0.0 };
+    let t4332 = -t3865;
+    let t4333 = if t1802 != 0.0 { t4332 } else { 0.0 };
+    let t4334 = -t4036;
+    let t4335 = if t2553 != 0.0 { t4334 } else { 0.0 };
+    let t4336 = -t4236;
+    let t4337 = if p[15] != 0.0 { t4336 } else { 0.0 };
+    out[51] = t1058 * t4331 + t1809 * t4333 + t2560 * t4335 + t84 * t4337;
+    let t4338 = if t1051 != 0.0 { t3716 } else { 0.0 };
+    let t4339 = if t1802 != 0.0 { t3887 } else { 0.0 };
+    let t4340 = if t2553 != 0.0 { t4058 } else { 0.0 };
+    let t4341 = if p[15] != 0.0 { t4205 } else { 0.0 };
+    out[52] = t1058 * t4338 + t1809 * t4339 + t2560 * t4340 + t84 * t4341;
+    let t4344 = if p[15] != 0.0 {
+        let t4342 = t381 * t4245 + t126 * t4336 + (t108 * t4205 + t95 * t4222);
+        -t4342
     } else {
         0.0
     };
-    let t4396 = t81 * (t4395 + (x[13] * t4388 + x[14] * t4392)) + t109 * t4392;
-    out[53] = t4396 + t127 * t4388;
-    let t4399 = if t2553 != 0.0 {
-        let t4397 = t3367 * t3473 + t2581 * t4385 + (t2757 * t3441 + t2777 * t4096);
-        -t4397
+    let t4345 = t81 * (t4344 + (x[13] * t4337 + x[14] * t4341)) + t109 * t4341;
+    out[53] = t4345 + t127 * t4337;
+    let t4348 = if t2553 != 0.0 {
+        let t4346 = t3329 * t3435 + t2581 * t4334 + (t2757 * t3403 + t2777 * t4058);
+        -t4346
     } else {
         0.0
     };
-    let t4400 = t2557 * (t4399 + (x[13] * t4386 + x[14] * t4391)) + t109 * t4391;
-    out[54] = t4400 + t127 * t4386;
-    let t4403 = if t1802 != 0.0 {
-        let t4401 = t3372 * t3578 + t1830 * t4383 + (t2006 * t3546 + t2026 * t3925);
-        -t4401
+    let t4349 = t2557 * (t4348 + (x[13] * t4335 + x[14] * t4340)) + t109 * t4340;
+    out[54] = t4349 + t127 * t4335;
+    let t4352 = if t1802 != 0.0 {
+        let t4350 = t3334 * t3540 + t1830 * t4332 + (t2006 * t3508 + t2026 * t3887);
+        -t4350
     } else {
         0.0
     };
-    let t4404 = t1806 * (t4403 + (x[13] * t4384 + x[14] * t4390)) + t109 * t4390;
-    out[55] = t4404 + t127 * t4384;
-    let t4407 = if t1051 != 0.0 {
-        let t4405 = t3377 * t3683 + t1079 * t4381 + (t1255 * t3651 + t1275 * t3754);
-        -t4405
+    let t4353 = t1806 * (t4352 + (x[13] * t4333 + x[14] * t4339)) + t109 * t4339;
+    out[55] = t4353 + t127 * t4333;
+    let t4356 = if t1051 != 0.0 {
+        let t4354 = t3339 * t3645 + t1079 * t4330 + (t1255 * t3613 + t1275 * t3716);
+        -t4354
     } else {
         0.0
     };
-    let t4408 = t1055 * (t4407 + (x[13] * t4382 + x[14] * t4389)) + t109 * t4389;
-    out[56] = t4408 + t127 * t4382;
-    let t4410 = if t2645 != 0.0 { 0.0 } else { t2435 + t2435 };
-    let t4411 = t2644 * t4410;
-    let t4412 = if t2643 != 0.0 { 0.0 } else { t4411 };
-    let t4413 = t2642 * t4412;
-    w[0] = t4413;
-    let t4415 = if t2514 != 0.0 { t2438 * t4413 } else { 0.0 };
-    let t4417 = if t2660 != 0.0 { 0.0 } else { t2447 + t2447 };
-    let t4418 = t2659 * t4417;
-    let t4419 = if t2658 != 0.0 { 0.0 } else { t4418 };
-    let t4420 = t2657 * t4419;
-    w[1] = t4420;
-    let t4422 = if t2523 != 0.0 { t2450 * t4420 } else { 0.0 };
-    let t4427 = if t2493 != 0.0 {
+    let t4357 = t1055 * (t4356 + (x[13] * t4331 + x[14] * t4338)) + t109 * t4338;
+    out[56] = t4357 + t127 * t4331;
+    let t4359 = if t2645 != 0.0 { 0.0 } else { t2435 + t2435 };
+    let t4360 = t2644 * t4359;
+    let t4361 = if t2643 != 0.0 { 0.0 } else { t4360 };
+    let t4362 = t2642 * t4361;
+    let t4364 = if t2514 != 0.0 { t2438 * t4362 } else { 0.0 };
+    let t4366 = if t2660 != 0.0 { 0.0 } else { t2447 + t2447 };
+    let t4367 = t2659 * t4366;
+    let t4368 = if t2658 != 0.0 { 0.0 } else { t4367 };
+    let t4369 = t2657 * t4368;
+    let t4371 = if t2523 != 0.0 { t2450 * t4369 } else { 0.0 };
+    let t4376 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -16444,17 +16437,17 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t2483 != 0.0 {
                 0.0
             } else {
-                if t2480 != 0.0 { t4415 } else { if t2476 != 0.0 { t4422 } else { 0.0 } }
+                if t2480 != 0.0 { t4364 } else { if t2476 != 0.0 { t4371 } else { 0.0 } }
             }
         }
     };
-    w[2] = t4427;
-    let t4431 = if t2483 != 0.0 {
+    w[0] = t4376;
+    let t4380 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4427 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4376 } }
     };
-    let t4439 = if t2493 != 0.0 {
+    let t4388 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -16464,30 +16457,29 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t4415
+                    t906 * t4364
                 } else {
-                    if t2476 != 0.0 { t906 * t4422 } else { 0.0 }
+                    if t2476 != 0.0 { t906 * t4371 } else { 0.0 }
                 }
             }
         }
     };
-    w[3] = t4439;
-    let t4443 = if t2483 != 0.0 {
+    w[1] = t4388;
+    let t4392 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4439 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4388 } }
     };
-    let t4446 = if t2514 != 0.0 {
-        let t4432 = if t2480 != 0.0 { t4431 } else { 0.0 };
-        let t4444 = if t2480 != 0.0 { t4443 } else { 0.0 };
-        t906 * t4432 + t4444
+    let t4395 = if t2514 != 0.0 {
+        let t4381 = if t2480 != 0.0 { t4380 } else { 0.0 };
+        let t4393 = if t2480 != 0.0 { t4392 } else { 0.0 };
+        t906 * t4381 + t4393
     } else {
         0.0
     };
-    w[4] = t4446;
-    let t4448 = if t2514 != 0.0 { t2516 + t2435 * t4413 } else { 0.0 };
-    let t4451 = if t2523 != 0.0 { t2525 + t2447 * t4420 } else { 0.0 };
-    let t4457 = if t2493 != 0.0 {
+    let t4397 = if t2514 != 0.0 { t2516 + t2435 * t4362 } else { 0.0 };
+    let t4400 = if t2523 != 0.0 { t2525 + t2447 * t4369 } else { 0.0 };
+    let t4406 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -16497,20 +16489,19 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    -t4448
+                    -t4397
                 } else {
-                    if t2476 != 0.0 { -t4451 } else { 0.0 }
+                    if t2476 != 0.0 { -t4400 } else { 0.0 }
                 }
             }
         }
     };
-    w[5] = t4457;
-    let t4461 = if t2483 != 0.0 {
+    let t4410 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4457 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4406 } }
     };
-    let t4469 = if t2493 != 0.0 {
+    let t4418 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -16520,56 +16511,53 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t4448
+                    t906 * t4397
                 } else {
-                    if t2476 != 0.0 { t906 * t4451 } else { 0.0 }
+                    if t2476 != 0.0 { t906 * t4400 } else { 0.0 }
                 }
             }
         }
     };
-    w[6] = t4469;
-    let t4473 = if t2483 != 0.0 {
+    w[2] = t4418;
+    let t4422 = if t2483 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
             0.0
         } else {
-            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4469) }
+            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4418) }
         }
     };
-    let t4476 = if t2514 != 0.0 {
-        let t4462 = if t2480 != 0.0 { t4461 } else { 0.0 };
-        let t4474 = if t2480 != 0.0 { t4473 } else { 0.0 };
-        t906 * t4462 - t4474
+    let t4425 = if t2514 != 0.0 {
+        let t4411 = if t2480 != 0.0 { t4410 } else { 0.0 };
+        let t4423 = if t2480 != 0.0 { t4422 } else { 0.0 };
+        t906 * t4411 - t4423
     } else {
         0.0
     };
-    let t4480 = if t2645 != 0.0 {
+    let t4429 = if t2645 != 0.0 {
         0.0
     } else {
-        let t4478 = if t2643 != 0.0 {
+        let t4427 = if t2643 != 0.0 {
             0.0
         } else {
-            t2642 * (t2438 * t4446 + (t2878 + t2435 * t4476))
-                + t2879 * -(t2516 * t4413 + t4412 * t2892)
+            t2642 * (t2438 * t4395 + (t2878 + t2435 * t4425))
+                + t2879 * -(t2516 * t4362 + t4361 * t2892)
         };
-        t2644 * t4478 + t2881 * (t4411 * t2895)
+        t2644 * t4427 + t2881 * (t4360 * t2895)
     };
-    w[7] = t4480;
-    let t4481 = t2883 + t2435 * t4480;
-    let t4483 = if t1894 != 0.0 { 0.0 } else { t1684 + t1684 };
-    let t4484 = t1893 * t4483;
-    let t4485 = if t1892 != 0.0 { 0.0 } else { t4484 };
-    let t4486 = t1891 * t4485;
-    w[9] = t4486;
-    let t4488 = if t1763 != 0.0 { t1687 * t4486 } else { 0.0 };
-    let t4490 = if t1909 != 0.0 { 0.0 } else { t1696 + t1696 };
-    let t4491 = t1908 * t4490;
-    let t4492 = if t1907 != 0.0 { 0.0 } else { t4491 };
-    let t4493 = t1906 * t4492;
-    w[10] = t4493;
-    let t4495 = if t1772 != 0.0 { t1699 * t4493 } else { 0.0 };
-    let t4500 = if t1742 != 0.0 {
+    let t4430 = t2883 + t2435 * t4429;
+    let t4432 = if t1894 != 0.0 { 0.0 } else { t1684 + t1684 };
+    let t4433 = t1893 * t4432;
+    let t4434 = if t1892 != 0.0 { 0.0 } else { t4433 };
+    let t4435 = t1891 * t4434;
+    let t4437 = if t1763 != 0.0 { t1687 * t4435 } else { 0.0 };
+    let t4439 = if t1909 != 0.0 { 0.0 } else { t1696 + t1696 };
+    let t4440 = t1908 * t4439;
+    let t4441 = if t1907 != 0.0 { 0.0 } else { t4440 };
+    let t4442 = t1906 * t4441;
+    let t4444 = if t1772 != 0.0 { t1699 * t4442 } else { 0.0 };
+    let t4449 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -16578,50 +16566,17 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t1732 != 0.0 {
                 0.0
             } else {
-                if t1729 != 0.0 { t4488 } else { if t1725 != 0.0 { t4495 } else { 0.0 } }
+                if t1729 != 0.0 { t4437 } else { if t1725 != 0.0 { t4444 } else { 0.0 } }
             }
         }
     };
-    w[12] = t4500;
-    let t4504 = if t1732 != 0.0 {
+    w[3] = t4449;
+    let t4453 = if t1732 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4500 } }
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4449 } }
     };
-    let t4512 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4488
-                } else {
-                    if t1725 != 0.0 { t906 * t4495 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[13] = t4512;
-    let t4516 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4512 } }
-    };
-    let t4519 = if t1763 != 0.0 {
-        let t4505 = if t1729 != 0.0 { t4504 } else { 0.0 };
-        let t4517 = if t1729 != 0.0 { t4516 } else { 0.0 };
-        t906 * t4505 + t4517
-    } else {
-        0.0
-    };
-    w[14] = t4519;
-    let t4521 = if t1763 != 0.0 { t1765 + t1684 * t4486 } else { 0.0 };
-    let t4524 = if t1772 != 0.0 { t1774 + t1696 * t4493 } else { 0.0 };
-    let t4530 = if t1742 != 0.0 {
+    let t4461 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -16631,20 +16586,29 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    -t4521
+                    t906 * t4437
                 } else {
-                    if t1725 != 0.0 { -t4524 } else { 0.0 }
+                    if t1725 != 0.0 { t906 * t4444 } else { 0.0 }
                 }
             }
         }
     };
-    w[15] = t4530;
-    let t4534 = if t1732 != 0.0 {
+    w[4] = t4461;
+    let t4465 = if t1732 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4530 } }
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4461 } }
     };
-    let t4542 = if t1742 != 0.0 {
+    let t4468 = if t1763 != 0.0 {
+        let t4454 = if t1729 != 0.0 { t4453 } else { 0.0 };
+        let t4466 = if t1729 != 0.0 { t4465 } else { 0.0 };
+        t906 * t4454 + t4466
+    } else {
+        0.0
+    };
+    let t4470 = if t1763 != 0.0 { t1765 + t1684 * t4435 } else { 0.0 };
+    let t4473 = if t1772 != 0.0 { t1774 + t1696 * t4442 } else { 0.0 };
+    let t4479 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -16654,56 +16618,75 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t4521
+                    -t4470
                 } else {
-                    if t1725 != 0.0 { t906 * t4524 } else { 0.0 }
+                    if t1725 != 0.0 { -t4473 } else { 0.0 }
                 }
             }
         }
     };
-    w[17] = t4542;
-    let t4546 = if t1732 != 0.0 {
+    let t4483 = if t1732 != 0.0 {
+        0.0
+    } else {
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4479 } }
+    };
+    let t4491 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
             0.0
         } else {
-            if t1742 != 0.0 { 0.0 } else { -(t1831 * t4542) }
+            if t1732 != 0.0 {
+                0.0
+            } else {
+                if t1729 != 0.0 {
+                    t906 * t4470
+                } else {
+                    if t1725 != 0.0 { t906 * t4473 } else { 0.0 }
+                }
+            }
         }
     };
-    let t4549 = if t1763 != 0.0 {
-        let t4535 = if t1729 != 0.0 { t4534 } else { 0.0 };
-        let t4547 = if t1729 != 0.0 { t4546 } else { 0.0 };
-        t906 * t4535 - t4547
+    w[5] = t4491;
+    let t4495 = if t1732 != 0.0 {
+        0.0
+    } else {
+        if t1738 != 0.0 {
+            0.0
+        } else {
+            if t1742 != 0.0 { 0.0 } else { -(t1831 * t4491) }
+        }
+    };
+    let t4498 = if t1763 != 0.0 {
+        let t4484 = if t1729 != 0.0 { t4483 } else { 0.0 };
+        let t4496 = if t1729 != 0.0 { t4495 } else { 0.0 };
+        t906 * t4484 - t4496
     } else {
         0.0
     };
-    let t4553 = if t1894 != 0.0 {
+    let t4502 = if t1894 != 0.0 {
         0.0
     } else {
-        let t4551 = if t1892 != 0.0 {
+        let t4500 = if t1892 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t4519 + (t2127 + t1684 * t4549))
-                + t2128 * -(t1765 * t4486 + t4485 * t2141)
+            t1891 * (t1687 * t4468 + (t2127 + t1684 * t4498))
+                + t2128 * -(t1765 * t4435 + t4434 * t2141)
         };
-        t1893 * t4551 + t2130 * (t4484 * t2144)
+        t1893 * t4500 + t2130 * (t4433 * t2144)
     };
-    w[18] = t4553;
-    let t4554 = t2132 + t1684 * t4553;
-    let t4556 = if t1143 != 0.0 { 0.0 } else { t933 + t933 };
-    let t4557 = t1142 * t4556;
-    let t4558 = if t1141 != 0.0 { 0.0 } else { t4557 };
-    let t4559 = t1140 * t4558;
-    w[19] = t4559;
-    let t4561 = if t1012 != 0.0 { t936 * t4559 } else { 0.0 };
-    let t4563 = if t1158 != 0.0 { 0.0 } else { t945 + t945 };
-    let t4564 = t1157 * t4563;
-    let t4565 = if t1156 != 0.0 { 0.0 } else { t4564 };
-    let t4566 = t1155 * t4565;
-    w[21] = t4566;
-    let t4568 = if t1021 != 0.0 { t948 * t4566 } else { 0.0 };
-    let t4573 = if t991 != 0.0 {
+    let t4503 = t2132 + t1684 * t4502;
+    let t4505 = if t1143 != 0.0 { 0.0 } else { t933 + t933 };
+    let t4506 = t1142 * t4505;
+    let t4507 = if t1141 != 0.0 { 0.0 } else { t4506 };
+    let t4508 = t1140 * t4507;
+    let t4510 = if t1012 != 0.0 { t936 * t4508 } else { 0.0 };
+    let t4512 = if t1158 != 0.0 { 0.0 } else { t945 + t945 };
+    let t4513 = t1157 * t4512;
+    let t4514 = if t1156 != 0.0 { 0.0 } else { t4513 };
+    let t4515 = t1155 * t4514;
+    let t4517 = if t1021 != 0.0 { t948 * t4515 } else { 0.0 };
+    let t4522 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -16712,17 +16695,17 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t981 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 { t4561 } else { if t974 != 0.0 { t4568 } else { 0.0 } }
+                if t978 != 0.0 { t4510 } else { if t974 != 0.0 { t4517 } else { 0.0 } }
             }
         }
     };
-    w[30] = t4573;
-    let t4577 = if t981 != 0.0 {
+    w[6] = t4522;
+    let t4526 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4573 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4522 } }
     };
-    let t4585 = if t991 != 0.0 {
+    let t4534 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -16732,30 +16715,29 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t4561
+                    t906 * t4510
                 } else {
-                    if t974 != 0.0 { t906 * t4568 } else { 0.0 }
+                    if t974 != 0.0 { t906 * t4517 } else { 0.0 }
                 }
             }
         }
     };
-    w[31] = t4585;
-    let t4589 = if t981 != 0.0 {
+    w[7] = t4534;
+    let t4538 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4585 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4534 } }
     };
-    let t4592 = if t1012 != 0.0 {
-        let t4578 = if t978 != 0.0 { t4577 } else { 0.0 };
-        let t4590 = if t978 != 0.0 { t4589 } else { 0.0 };
-        t906 * t4578 + t4590
+    let t4541 = if t1012 != 0.0 {
+        let t4527 = if t978 != 0.0 { t4526 } else { 0.0 };
+        let t4539 = if t978 != 0.0 { t4538 } else { 0.0 };
+        t906 * t4527 + t4539
     } else {
         0.0
     };
-    w[32] = t4592;
-    let t4594 = if t1012 != 0.0 { t1014 + t933 * t4559 } else { 0.0 };
-    let t4597 = if t1021 != 0.0 { t1023 + t945 * t4566 } else { 0.0 };
-    let t4603 = if t991 != 0.0 {
+    let t4543 = if t1012 != 0.0 { t1014 + t933 * t4508 } else { 0.0 };
+    let t4546 = if t1021 != 0.0 { t1023 + t945 * t4515 } else { 0.0 };
+    let t4552 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -16764,17 +16746,16 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t981 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 { -t4594 } else { if t974 != 0.0 { -t4597 } else { 0.0 } }
+                if t978 != 0.0 { -t4543 } else { if t974 != 0.0 { -t4546 } else { 0.0 } }
             }
         }
     };
-    w[37] = t4603;
-    let t4607 = if t981 != 0.0 {
+    let t4556 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4603 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4552 } }
     };
-    let t4615 = if t991 != 0.0 {
+    let t4564 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -16784,219 +16765,309 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t4594
+                    t906 * t4543
                 } else {
-                    if t974 != 0.0 { t906 * t4597 } else { 0.0 }
+                    if t974 != 0.0 { t906 * t4546 } else { 0.0 }
                 }
             }
         }
     };
-    w[42] = t4615;
-    let t4619 = if t981 != 0.0 {
+    w[9] = t4564;
+    let t4568 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t4615) } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t4564) } }
     };
-    let t4622 = if t1012 != 0.0 {
-        let t4608 = if t978 != 0.0 { t4607 } else { 0.0 };
-        let t4620 = if t978 != 0.0 { t4619 } else { 0.0 };
-        t906 * t4608 - t4620
-    } else {
-        0.0
-    };
-    let t4626 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t4624 = if t1141 != 0.0 {
-            0.0
-        } else {
-            t1140 * (t936 * t4592 + (t1376 + t933 * t4622))
-                + t1377 * -(t1014 * t4559 + t4558 * t1390)
-        };
-        t1142 * t4624 + t1379 * (t4557 * t1393)
-    };
-    w[43] = t4626;
-    let t4627 = t1381 + t933 * t4626;
-    let t4629 = if t174 != 0.0 { 0.0 } else { t20 + t20 };
-    let t4630 = t173 * t4629;
-    w[48] = t4630;
-    let t4631 = if t172 != 0.0 { 0.0 } else { t4630 };
-    w[49] = t4631;
-    let t4632 = t171 * t4631;
-    w[50] = t4632;
-    let t4633 = t53 + t20 * t4632;
-    w[55] = t4633;
-    let t4637 = if t189 != 0.0 { 0.0 } else { t57 + t57 };
-    let t4638 = t188 * t4637;
-    w[56] = t4638;
-    let t4639 = if t187 != 0.0 { 0.0 } else { t4638 };
-    w[57] = t4639;
-    let t4640 = t186 * t4639;
-    w[58] = t4640;
-    let t4642 = if t62 != 0.0 { t64 + t57 * t4640 } else { 0.0 };
-    w[59] = t4642;
-    let t4644 = if t49 != 0.0 { if t47 != 0.0 { -t4633 } else { 0.0 } } else { -t4642 };
-    w[60] = t4644;
-    let t4645 = t85 * t4644;
-    let t4651 = if t1021 != 0.0 {
-        let t4647 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4577 }
-        } else {
-            0.0
-        };
-        let t4649 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4589 }
-        } else {
-            0.0
-        };
-        t906 * t4647 + t4649
+    let t4571 = if t1012 != 0.0 {
+        let t4557 = if t978 != 0.0 { t4556 } else { 0.0 };
+        let t4569 = if t978 != 0.0 { t4568 } else { 0.0 };
+        t906 * t4557 - t4569
     } else {
         0.0
     };
-    w[61] = t4651;
-    let t4657 = if t1021 != 0.0 {
-        let t4653 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4607 }
+    let t4575 = if t1143 != 0.0 {
+        0.0
+    } else {
+        let t4573 = if t1141 != 0.0 {
+            0.0
+        } else {
+            t1140 * (t936 * t4541 + (t1376 + t933 * t4571))
+                + t1377 * -(t1014 * t4508 + t4507 * t1390)
+        };
+        t1142 * t4573 + t1379 * (t4506 * t1393)
+    };
+    let t4576 = t1381 + t933 * t4575;
+    let t4578 = if t174 != 0.0 { 0.0 } else { t20 + t20 };
+    let t4579 = t173 * t4578;
+    let t4580 = if t172 != 0.0 { 0.0 } else { t4579 };
+    let t4581 = t171 * t4580;
+    let t4582 = t53 + t20 * t4581;
+    let t4586 = if t189 != 0.0 { 0.0 } else { t57 + t57 };
+    let t4587 = t188 * t4586;
+    let t4588 = if t187 != 0.0 { 0.0 } else { t4587 };
+    let t4589 = t186 * t4588;
+    let t4591 = if t62 != 0.0 { t64 + t57 * t4589 } else { 0.0 };
+    let t4593 = if t49 != 0.0 { if t47 != 0.0 { -t4582 } else { 0.0 } } else { -t4591 };
+    let t4594 = t85 * t4593;
+    let t4600 = if t1021 != 0.0 {
+        let t4596 = if t974 != 0.0 {
+            if t978 != 0.0 { 0.0 } else { t4526 }
         } else {
             0.0
         };
-        let t4655 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4619 }
+        let t4598 = if t974 != 0.0 {
+            if t978 != 0.0 { 0.0 } else { t4538 }
         } else {
             0.0
         };
-        t906 * t4653 - t4655
+        t906 * t4596 + t4598
     } else {
         0.0
     };
-    let t4661 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t4659 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (t948 * t4651 + (t1434 + t945 * t4657))
-                + t1435 * -(t1023 * t4566 + t4565 * t1448)
-        };
-        t1157 * t4659 + t1437 * (t4564 * t1451)
-    };
-    w[62] = t4661;
-    let t4662 = t1439 + t945 * t4661;
-    let t4663 = t4627 + (t1376 * t4559 + t1014 * t4622 + t4627)
-        + (t4645 + (t4662 + (t1434 * t4566 + t1023 * t4657 + t4662)));
-    let t4669 = if t1772 != 0.0 {
-        let t4665 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4504 }
+    let t4606 = if t1021 != 0.0 {
+        let t4602 = if t974 != 0.0 {
+            if t978 != 0.0 { 0.0 } else { t4556 }
         } else {
             0.0
         };
-        let t4667 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4516 }
+        let t4604 = if t974 != 0.0 {
+            if t978 != 0.0 { 0.0 } else { t4568 }
         } else {
             0.0
         };
-        t906 * t4665 + t4667
+        t906 * t4602 - t4604
     } else {
         0.0
     };
-    w[63] = t4669;
-    let t4675 = if t1772 != 0.0 {
-        let t4671 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4534 }
+    let t4610 = if t1158 != 0.0 {
+        0.0
+    } else {
+        let t4608 = if t1156 != 0.0 {
+            0.0
+        } else {
+            t1155 * (t948 * t4600 + (t1434 + t945 * t4606))
+                + t1435 * -(t1023 * t4515 + t4514 * t1448)
+        };
+        t1157 * t4608 + t1437 * (t4513 * t1451)
+    };
+    let t4611 = t1439 + t945 * t4610;
+    let t4612 = t4576 + (t1376 * t4508 + t1014 * t4571 + t4576)
+        + (t4594 + (t4611 + (t1434 * t4515 + t1023 * t4606 + t4611)));
+    let t4618 = if t1772 != 0.0 {
+        let t4614 = if t1725 != 0.0 {
+            if t1729 != 0.0 { 0.0 } else { t4453 }
         } else {
             0.0
         };
-        let t4673 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4546 }
+        let t4616 = if t1725 != 0.0 {
+            if t1729 != 0.0 { 0.0 } else { t4465 }
         } else {
             0.0
         };
-        t906 * t4671 - t4673
+        t906 * t4614 + t4616
     } else {
         0.0
     };
-    let t4679 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t4677 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (t1699 * t4669 + (t2185 + t1696 * t4675))
-                + t2186 * -(t1774 * t4493 + t4492 * t2199)
-        };
-        t1908 * t4677 + t2188 * (t4491 * t2202)
-    };
-    w[64] = t4679;
-    let t4680 = t2190 + t1696 * t4679;
-    let t4681 = t4554 + (t2127 * t4486 + t1765 * t4549 + t4554)
-        + (t4663 + (t4680 + (t2185 * t4493 + t1774 * t4675 + t4680)));
-    let t4687 = if t2523 != 0.0 {
-        let t4683 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4431 }
+    let t4624 = if t1772 != 0.0 {
+        let t4620 = if t1725 != 0.0 {
+            if t1729 != 0.0 { 0.0 } else { t4483 }
         } else {
             0.0
         };
-        let t4685 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4443 }
+        let t4622 = if t1725 != 0.0 {
+            if t1729 != 0.0 { 0.0 } else { t4495 }
         } else {
             0.0
         };
-        t906 * t4683 + t4685
+        t906 * t4620 - t4622
     } else {
         0.0
     };
-    w[65] = t4687;
-    let t4693 = if t2523 != 0.0 {
-        let t4689 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4461 }
+    let t4628 = if t1909 != 0.0 {
+        0.0
+    } else {
+        let t4626 = if t1907 != 0.0 {
+            0.0
+        } else {
+            t1906 * (t1699 * t4618 + (t2185 + t1696 * t4624))
+                + t2186 * -(t1774 * t4442 + t4441 * t2199)
+        };
+        t1908 * t4626 + t2188 * (t4440 * t2202)
+    };
+    let t4629 = t2190 + t1696 * t4628;
+    let t4630 = t4503 + (t2127 * t4435 + t1765 * t4498 + t4503)
+        + (t4612 + (t4629 + (t2185 * t4442 + t1774 * t4624 + t4629)));
+    let t4636 = if t2523 != 0.0 {
+        let t4632 = if t2476 != 0.0 {
+            if t2480 != 0.0 { 0.0 } else { t4380 }
         } else {
             0.0
         };
-        let t4691 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4473 }
+        let t4634 = if t2476 != 0.0 {
+            if t2480 != 0.0 { 0.0 } else { t4392 }
         } else {
             0.0
         };
-        t906 * t4689 - t4691
+        t906 * t4632 + t4634
     } else {
         0.0
     };
-    let t4697 = if t2660 != 0.0 {
+    let t4642 = if t2523 != 0.0 {
+        let t4638 = if t2476 != 0.0 {
+            if t2480 != 0.0 { 0.0 } else { t4410 }
+        } else {
+            0.0
+        };
+        let t4640 = if t2476 != 0.0 {
+            if t2480 != 0.0 { 0.0 } else { t4422 }
+        } else {
+            0.0
+        };
+        t906 * t4638 - t4640
+    } else {
+        0.0
+    };
+    let t4646 = if t2660 != 0.0 {
         0.0
     } else {
-        let t4695 = if t2658 != 0.0 {
+        let t4644 = if t2658 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t4687 + (t2936 + t2447 * t4693))
-                + t2937 * -(t2525 * t4420 + t4419 * t2950)
+            t2657 * (t2450 * t4636 + (t2936 + t2447 * t4642))
+                + t2937 * -(t2525 * t4369 + t4368 * t2950)
         };
-        t2659 * t4695 + t2939 * (t4418 * t2953)
+        t2659 * t4644 + t2939 * (t4367 * t2953)
     };
-    w[74] = t4697;
-    let t4698 = t2941 + t2447 * t4697;
-    let t4699 = t4481 + (t2878 * t4413 + t2516 * t4476 + t4481)
-        + (t4681 + (t4698 + (t2936 * t4420 + t2525 * t4693 + t4698)));
-    w[75] = t4699;
-    let t4700 = t16 * t4632;
-    w[76] = t4700;
-    let t4703 = if t62 != 0.0 { t58 * t4640 } else { 0.0 };
-    w[77] = t4703;
-    let t4704 = if t49 != 0.0 { if t47 != 0.0 { t4700 } else { 0.0 } } else { t4703 };
-    w[78] = t4704;
-    let t4705 = t96 * t4704;
-    w[79] = t4705;
-    let t4706 = p[112] * t4705;
-    w[102] = t4706;
-    let t4707 = if t49 != 0.0 { t4706 } else { 0.0 };
-    w[103] = t4707;
-    let t4708 = if t47 != 0.0 { 0.0 } else { t4707 };
-    w[104] = t4708;
-    let t4709 = p[112] * t4645;
-    w[105] = t4709;
-    let t4710 = if t49 != 0.0 { t4709 } else { 0.0 };
-    w[106] = t4710;
+    let t4647 = t2941 + t2447 * t4646;
+    let t4648 = t4430 + (t2878 * t4362 + t2516 * t4425 + t4430)
+        + (t4630 + (t4647 + (t2936 * t4369 + t2525 * t4642 + t4647)));
+    let t4649 = t16 * t4581;
+    let t4652 = if t62 != 0.0 { t58 * t4589 } else { 0.0 };
+    let t4653 = if t49 != 0.0 { if t47 != 0.0 { t4649 } else { 0.0 } } else { t4652 };
+    let t4654 = t96 * t4653;
+    let t4655 = p[112] * t4654;
+    let t4656 = if t49 != 0.0 { t4655 } else { 0.0 };
+    let t4657 = if t47 != 0.0 { 0.0 } else { t4656 };
+    let t4658 = p[112] * t4594;
+    let t4659 = if t49 != 0.0 { t4658 } else { 0.0 };
+    let t4660 = if t47 != 0.0 { 0.0 } else { t4659 };
+    let t4661 = t39 * t4657 + t32 * t4660;
+    let t4662 = -t4587;
+    let t4663 = if t49 != 0.0 { 0.0 } else { t4655 };
+    let t4664 = -t4579;
+    let t4666 = t39 * t32;
+    w[10] = t4666;
+    let t4669 = if t49 != 0.0 {
+        if t47 != 0.0 { t101 * t4649 + t89 * t4664 } else { t4666 }
+    } else {
+        t105 * t4652 + t94 * t4662
+    };
+    let t4670 = p[112] * t4669;
+    let t4671 = t96 * t4670;
+    let t4674 = if t62 != 0.0 {
+        let t4672 = if t49 != 0.0 { 0.0 } else { t4671 };
+        t269 * t4662 + t105 * t4663 + t4672
+    } else {
+        0.0
+    };
+    let t4675 = if t49 != 0.0 { 0.0 } else { t4658 };
+    let t4680 = if t49 != 0.0 {
+        if t47 != 0.0 { t101 * t4582 + t54 * t4664 } else { t32 * t32 - 1.0 }
+    } else {
+        t105 * t4591 + t75 * t4662
+    };
+    let t4681 = 1.0 + p[112] * t4680;
+    let t4682 = -(t96 * t4681);
+    let t4685 = if t62 != 0.0 {
+        let t4683 = if t49 != 0.0 { 0.0 } else { t4682 };
+        t273 * t4662 + t105 * t4675 - t4683
+    } else {
+        0.0
+    };
+    let t4690 = if t189 != 0.0 {
+        0.0
+    } else {
+        let t4687 = if t187 != 0.0 {
+            0.0
+        } else {
+            t186 * (t58 * t4674 + (t276 + t57 * t4685))
+                + t277 * -(t64 * t4589 + t4588 * t292)
+        };
+        let t4688 = t269 * t4652 + t94 * t4663 + (t273 * t4591 + t75 * t4675);
+        t188 * (t4687 - t4688) + t280 * (t4587 * t296)
+    };
+    let t4691 = t282 + t57 * t4690;
+    let t4692 = t32 * t4661 - t4660 + (t4691 + (t276 * t4589 + t64 * t4685 + t4691));
+    let t4693 = if t47 != 0.0 { t4656 } else { 0.0 };
+    let t4695 = if t47 != 0.0 { if t49 != 0.0 { t4671 } else { 0.0 } } else { 0.0 };
+    let t4696 = t308 * t4664 + t101 * t4693 + t4695;
+    let t4697 = if t47 != 0.0 { t4659 } else { 0.0 };
+    let t4699 = if t47 != 0.0 { if t49 != 0.0 { t4682 } else { 0.0 } } else { 0.0 };
+    let t4700 = t309 * t4664 + t101 * t4697 - t4699;
+    let t4705 = if t174 != 0.0 {
+        0.0
+    } else {
+        let t4702 = if t172 != 0.0 {
+            0.0
+        } else {
+            t171 * (t16 * t4696 + (t313 + t20 * t4700))
+                + t314 * -(t53 * t4581 + t4580 * t327)
+        };
+        let t4703 = t308 * t4649 + t89 * t4693 + (t309 * t4582 + t54 * t4697);
+        t173 * (t4702 - t4703) + t317 * (t4579 * t331)
+    };
+    let t4706 = t319 + t20 * t4705;
+    out[57] = t4648 + (t4692 + (t4706 + (t313 * t4581 + t53 * t4700 + t4706)));
+    let t4707 = t2438 * t4429;
+    let t4708 = t1687 * t4502;
+    let t4709 = t936 * t4575;
+    let t4710 = t948 * t4610;
+    let t4711 = t4709 + (t1372 * t4508 + t1014 * t4541 + t4709)
+        + (t4654 + (t4710 + (t1430 * t4515 + t1023 * t4600 + t4710)));
+    let t4712 = t1699 * t4628;
+    let t4713 = t4708 + (t2123 * t4435 + t1765 * t4468 + t4708)
+        + (t4711 + (t4712 + (t2181 * t4442 + t1774 * t4618 + t4712)));
+    let t4714 = t2450 * t4646;
+    let t4715 = t4707 + (t2874 * t4362 + t2516 * t4395 + t4707)
+        + (t4713 + (t4714 + (t2932 * t4369 + t2525 * t4636 + t4714)));
+    let t4716 = t58 * t4690;
+    let t4717 = t39 * t4661 - t4657 + (t4716 + (t272 * t4589 + t64 * t4674 + t4716));
+    let t4718 = t16 * t4705;
+    out[58] = t4715 + (t4717 + (t4718 + (t311 * t4581 + t53 * t4696 + t4718)));
+    let t4719 = -t4552;
+    w[12] = t4719;
+    let t4720 = if t1051 != 0.0 { t4719 } else { 0.0 };
+    w[13] = t4720;
+    let t4721 = -t4479;
+    w[14] = t4721;
+    let t4722 = if t1802 != 0.0 { t4721 } else { 0.0 };
+    w[15] = t4722;
+    let t4723 = -t4406;
+    w[17] = t4723;
+    let t4724 = if t2553 != 0.0 { t4723 } else { 0.0 };
+    w[18] = t4724;
+    let t4725 = -t4593;
+    let t4726 = if p[15] != 0.0 { t4725 } else { 0.0 };
+    w[19] = t4726;
+    out[59] = t1058 * t4720 + t1809 * t4722 + t2560 * t4724 + t84 * t4726;
+    let t4727 = if t1051 != 0.0 { t4522 } else { 0.0 };
+    w[21] = t4727;
+    let t4728 = if t1802 != 0.0 { t4449 } else { 0.0 };
+    w[30] = t4728;
+    let t4729 = if t2553 != 0.0 { t4376 } else { 0.0 };
+    w[31] = t4729;
+    let t4730 = if p[15] != 0.0 { t4653 } else { 0.0 };
+    out[60] = t1058 * t4727 + t1809 * t4728 + t2560 * t4729 + t84 * t4730;
+    let t4733 = if p[15] != 0.0 {
+        let t4731 = t381 * t4681 + t126 * t4725 + (t108 * t4653 + t95 * t4670);
+        -t4731
+    } else {
+        0.0
+    };
+    let t4734 = t81 * (t4733 + (x[13] * t4726 + x[14] * t4730)) + t109 * t4730;
+    w[32] = t4734;
 }
-/// Part 5 of [`human_hess`] (its statements 3000..3242).
+/// Part 5 of [`human_hess`] (its statements 3000..3188).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -17009,7 +17080,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) {
+fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
     let t16 = w[8];
     let t20 = w[11];
     let t32 = w[16];
@@ -17047,7 +17118,6 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t269 = w[80];
     let t272 = w[81];
     let t273 = w[82];
-    let t276 = w[83];
     let t277 = w[84];
     let t280 = w[85];
     let t282 = w[86];
@@ -17056,7 +17126,6 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t308 = w[92];
     let t309 = w[93];
     let t311 = w[94];
-    let t313 = w[95];
     let t314 = w[96];
     let t317 = w[97];
     let t319 = w[98];
@@ -17172,215 +17241,83 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
     let t2657 = w[91];
     let t2658 = w[101];
     let t2659 = w[108];
-    let t2660 = w[157];
-    let t2757 = w[202];
-    let t2777 = w[203];
-    let t2874 = w[227];
-    let t2879 = w[231];
-    let t2881 = w[232];
-    let t2883 = w[234];
-    let t2892 = w[241];
-    let t2895 = w[249];
-    let t2932 = w[270];
-    let t2937 = w[278];
-    let t2939 = w[306];
-    let t2941 = w[316];
-    let t2950 = w[339];
-    let t2953 = w[344];
-    let t3233 = w[403];
-    let t3246 = w[427];
-    let t3367 = w[503];
-    let t3372 = w[506];
-    let t3377 = w[507];
-    let t4413 = w[0];
-    let t4420 = w[1];
-    let t4427 = w[2];
-    let t4439 = w[3];
-    let t4446 = w[4];
-    let t4457 = w[5];
-    let t4469 = w[6];
-    let t4480 = w[7];
-    let t4486 = w[9];
-    let t4493 = w[10];
-    let t4500 = w[12];
-    let t4512 = w[13];
-    let t4519 = w[14];
-    let t4530 = w[15];
-    let t4542 = w[17];
-    let t4553 = w[18];
-    let t4559 = w[19];
-    let t4566 = w[21];
-    let t4573 = w[30];
-    let t4585 = w[31];
-    let t4592 = w[32];
-    let t4603 = w[37];
-    let t4615 = w[42];
-    let t4626 = w[43];
-    let t4630 = w[48];
-    let t4631 = w[49];
-    let t4632 = w[50];
-    let t4633 = w[55];
-    let t4638 = w[56];
-    let t4639 = w[57];
-    let t4640 = w[58];
-    let t4642 = w[59];
-    let t4644 = w[60];
-    let t4651 = w[61];
-    let t4661 = w[62];
-    let t4669 = w[63];
-    let t4679 = w[64];
-    let t4687 = w[65];
-    let t4697 = w[74];
-    let t4699 = w[75];
-    let t4700 = w[76];
-    let t4703 = w[77];
-    let t4704 = w[78];
-    let t4705 = w[79];
-    let t4706 = w[102];
-    let t4707 = w[103];
-    let t4708 = w[104];
-    let t4709 = w[105];
-    let t4710 = w[106];
-    let t4711 = if t47 != 0.0 { 0.0 } else { t4710 };
-    let t4712 = t39 * t4708 + t32 * t4711;
-    let t4713 = -t4638;
-    let t4714 = if t49 != 0.0 { 0.0 } else { t4706 };
-    let t4715 = -t4630;
-    let t4717 = t39 * t32;
-    let t4720 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4700 + t89 * t4715 } else { t4717 }
-    } else {
-        t105 * t4703 + t94 * t4713
-    };
-    let t4721 = p[112] * t4720;
-    let t4722 = t96 * t4721;
-    let t4725 = if t62 != 0.0 {
-        let t4723 = if t49 != 0.0 { 0.0 } else { t4722 };
-        t269 * t4713 + t105 * t4714 + t4723
+    let t2660 = w[129];
+    let t2757 = w[193];
+    let t2777 = w[198];
+    let t2874 = w[212];
+    let t2879 = w[219];
+    let t2881 = w[227];
+    let t2883 = w[228];
+    let t2892 = w[232];
+    let t2895 = w[234];
+    let t2932 = w[260];
+    let t2937 = w[264];
+    let t2939 = w[270];
+    let t2941 = w[272];
+    let t2950 = w[306];
+    let t2953 = w[316];
+    let t3233 = w[381];
+    let t3239 = w[395];
+    let t3329 = w[422];
+    let t3334 = w[427];
+    let t3339 = w[428];
+    let t4376 = w[0];
+    let t4388 = w[1];
+    let t4418 = w[2];
+    let t4449 = w[3];
+    let t4461 = w[4];
+    let t4491 = w[5];
+    let t4522 = w[6];
+    let t4534 = w[7];
+    let t4564 = w[9];
+    let t4666 = w[10];
+    let t4719 = w[12];
+    let t4720 = w[13];
+    let t4721 = w[14];
+    let t4722 = w[15];
+    let t4723 = w[17];
+    let t4724 = w[18];
+    let t4726 = w[19];
+    let t4727 = w[21];
+    let t4728 = w[30];
+    let t4729 = w[31];
+    let t4734 = w[32];
+    out[61] = t4734 + t127 * t4726;
+    let t4737 = if t2553 != 0.0 {
+        let t4735 = t3329 * t4418 + t2581 * t4723 + (t2757 * t4388 + t2777 * t4376);
+        -t4735
     } else {
         0.0
     };
-    let t4726 = if t49 != 0.0 { 0.0 } else { t4709 };
-    let t4731 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4633 + t54 * t4715 } else { t32 * t32 - 1.0 }
-    } else {
-        t105 * t4642 + t75 * t4713
-    };
-    let t4732 = 1.0 + p[112] * t4731;
-    let t4733 = -(t96 * t4732);
-    let t4736 = if t62 != 0.0 {
-        let t4734 = if t49 != 0.0 { 0.0 } else { t4733 };
-        t273 * t4713 + t105 * t4726 - t4734
+    let t4738 = t2557 * (t4737 + (x[13] * t4724 + x[14] * t4729)) + t109 * t4729;
+    out[62] = t4738 + t127 * t4724;
+    let t4741 = if t1802 != 0.0 {
+        let t4739 = t3334 * t4491 + t1830 * t4721 + (t2006 * t4461 + t2026 * t4449);
+        -t4739
     } else {
         0.0
     };
-    let t4741 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t4738 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t58 * t4725 + (t276 + t57 * t4736))
-                + t277 * -(t64 * t4640 + t4639 * t292)
-        };
-        let t4739 = t269 * t4703 + t94 * t4714 + (t273 * t4642 + t75 * t4726);
-        t188 * (t4738 - t4739) + t280 * (t4638 * t296)
-    };
-    let t4742 = t282 + t57 * t4741;
-    let t4743 = t32 * t4712 - t4711 + (t4742 + (t276 * t4640 + t64 * t4736 + t4742));
-    let t4744 = if t47 != 0.0 { t4707 } else { 0.0 };
-    let t4746 = if t47 != 0.0 { if t49 != 0.0 { t4722 } else { 0.0 } } else { 0.0 };
-    let t4747 = t308 * t4715 + t101 * t4744 + t4746;
-    let t4748 = if t47 != 0.0 { t4710 } else { 0.0 };
-    let t4750 = if t47 != 0.0 { if t49 != 0.0 { t4733 } else { 0.0 } } else { 0.0 };
-    let t4751 = t309 * t4715 + t101 * t4748 - t4750;
-    let t4756 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t4753 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t16 * t4747 + (t313 + t20 * t4751))
-                + t314 * -(t53 * t4632 + t4631 * t327)
-        };
-        let t4754 = t308 * t4700 + t89 * t4744 + (t309 * t4633 + t54 * t4748);
-        t173 * (t4753 - t4754) + t317 * (t4630 * t331)
-    };
-    let t4757 = t319 + t20 * t4756;
-    out[57] = t4699 + (t4743 + (t4757 + (t313 * t4632 + t53 * t4751 + t4757)));
-    let t4758 = t2438 * t4480;
-    let t4759 = t1687 * t4553;
-    let t4760 = t936 * t4626;
-    let t4761 = t948 * t4661;
-    let t4762 = t4760 + (t1372 * t4559 + t1014 * t4592 + t4760)
-        + (t4705 + (t4761 + (t1430 * t4566 + t1023 * t4651 + t4761)));
-    let t4763 = t1699 * t4679;
-    let t4764 = t4759 + (t2123 * t4486 + t1765 * t4519 + t4759)
-        + (t4762 + (t4763 + (t2181 * t4493 + t1774 * t4669 + t4763)));
-    let t4765 = t2450 * t4697;
-    let t4766 = t4758 + (t2874 * t4413 + t2516 * t4446 + t4758)
-        + (t4764 + (t4765 + (t2932 * t4420 + t2525 * t4687 + t4765)));
-    let t4767 = t58 * t4741;
-    let t4768 = t39 * t4712 - t4708 + (t4767 + (t272 * t4640 + t64 * t4725 + t4767));
-    let t4769 = t16 * t4756;
-    out[58] = t4766 + (t4768 + (t4769 + (t311 * t4632 + t53 * t4747 + t4769)));
-    let t4770 = -t4603;
-    let t4771 = if t1051 != 0.0 { t4770 } else { 0.0 };
-    let t4772 = -t4530;
-    let t4773 = if t1802 != 0.0 { t4772 } else { 0.0 };
-    let t4774 = -t4457;
-    let t4775 = if t2553 != 0.0 { t4774 } else { 0.0 };
-    let t4776 = -t4644;
-    let t4777 = if p[15] != 0.0 { t4776 } else { 0.0 };
-    out[59] = t1058 * t4771 + t1809 * t4773 + t2560 * t4775 + t84 * t4777;
-    let t4778 = if t1051 != 0.0 { t4573 } else { 0.0 };
-    let t4779 = if t1802 != 0.0 { t4500 } else { 0.0 };
-    let t4780 = if t2553 != 0.0 { t4427 } else { 0.0 };
-    let t4781 = if p[15] != 0.0 { t4704 } else { 0.0 };
-    out[60] = t1058 * t4778 + t1809 * t4779 + t2560 * t4780 + t84 * t4781;
-    let t4784 = if p[15] != 0.0 {
-        let t4782 = t381 * t4732 + t126 * t4776 + (t108 * t4704 + t95 * t4721);
-        -t4782
+    let t4742 = t1806 * (t4741 + (x[13] * t4722 + x[14] * t4728)) + t109 * t4728;
+    out[63] = t4742 + t127 * t4722;
+    let t4745 = if t1051 != 0.0 {
+        let t4743 = t3339 * t4564 + t1079 * t4719 + (t1255 * t4534 + t1275 * t4522);
+        -t4743
     } else {
         0.0
     };
-    let t4785 = t81 * (t4784 + (x[13] * t4777 + x[14] * t4781)) + t109 * t4781;
-    out[61] = t4785 + t127 * t4777;
-    let t4788 = if t2553 != 0.0 {
-        let t4786 = t3367 * t4469 + t2581 * t4774 + (t2757 * t4439 + t2777 * t4427);
-        -t4786
-    } else {
-        0.0
-    };
-    let t4789 = t2557 * (t4788 + (x[13] * t4775 + x[14] * t4780)) + t109 * t4780;
-    out[62] = t4789 + t127 * t4775;
-    let t4792 = if t1802 != 0.0 {
-        let t4790 = t3372 * t4542 + t1830 * t4772 + (t2006 * t4512 + t2026 * t4500);
-        -t4790
-    } else {
-        0.0
-    };
-    let t4793 = t1806 * (t4792 + (x[13] * t4773 + x[14] * t4779)) + t109 * t4779;
-    out[63] = t4793 + t127 * t4773;
-    let t4796 = if t1051 != 0.0 {
-        let t4794 = t3377 * t4615 + t1079 * t4770 + (t1255 * t4585 + t1275 * t4573);
-        -t4794
-    } else {
-        0.0
-    };
-    let t4797 = t1055 * (t4796 + (x[13] * t4771 + x[14] * t4778)) + t109 * t4778;
-    out[64] = t4797 + t127 * t4771;
-    let t4799 = if t2645 != 0.0 { 0.0 } else { t2438 + t2438 };
-    let t4800 = t2644 * t4799;
-    let t4801 = if t2643 != 0.0 { 0.0 } else { t4800 };
-    let t4802 = t2642 * t4801;
-    let t4804 = if t2514 != 0.0 { t2516 + t2438 * t4802 } else { 0.0 };
-    let t4806 = if t2660 != 0.0 { 0.0 } else { t2450 + t2450 };
-    let t4807 = t2659 * t4806;
-    let t4808 = if t2658 != 0.0 { 0.0 } else { t4807 };
-    let t4809 = t2657 * t4808;
-    let t4811 = if t2523 != 0.0 { t2525 + t2450 * t4809 } else { 0.0 };
-    let t4816 = if t2493 != 0.0 {
+    let t4746 = t1055 * (t4745 + (x[13] * t4720 + x[14] * t4727)) + t109 * t4727;
+    out[64] = t4746 + t127 * t4720;
+    let t4748 = if t2645 != 0.0 { 0.0 } else { t2438 + t2438 };
+    let t4749 = t2644 * t4748;
+    let t4750 = if t2643 != 0.0 { 0.0 } else { t4749 };
+    let t4751 = t2642 * t4750;
+    let t4753 = if t2514 != 0.0 { t2516 + t2438 * t4751 } else { 0.0 };
+    let t4755 = if t2660 != 0.0 { 0.0 } else { t2450 + t2450 };
+    let t4756 = t2659 * t4755;
+    let t4757 = if t2658 != 0.0 { 0.0 } else { t4756 };
+    let t4758 = t2657 * t4757;
+    let t4760 = if t2523 != 0.0 { t2525 + t2450 * t4758 } else { 0.0 };
+    let t4765 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -17389,16 +17326,16 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t2483 != 0.0 {
                 0.0
             } else {
-                if t2480 != 0.0 { t4804 } else { if t2476 != 0.0 { t4811 } else { 0.0 } }
+                if t2480 != 0.0 { t4753 } else { if t2476 != 0.0 { t4760 } else { 0.0 } }
             }
         }
     };
-    let t4820 = if t2483 != 0.0 {
+    let t4769 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4816 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4765 } }
     };
-    let t4828 = if t2493 != 0.0 {
+    let t4777 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -17408,28 +17345,28 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t4804
+                    t906 * t4753
                 } else {
-                    if t2476 != 0.0 { t906 * t4811 } else { 0.0 }
+                    if t2476 != 0.0 { t906 * t4760 } else { 0.0 }
                 }
             }
         }
     };
-    let t4832 = if t2483 != 0.0 {
+    let t4781 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4828 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4777 } }
     };
-    let t4835 = if t2514 != 0.0 {
-        let t4821 = if t2480 != 0.0 { t4820 } else { 0.0 };
-        let t4833 = if t2480 != 0.0 { t4832 } else { 0.0 };
-        t906 * t4821 + t4833
+    let t4784 = if t2514 != 0.0 {
+        let t4770 = if t2480 != 0.0 { t4769 } else { 0.0 };
+        let t4782 = if t2480 != 0.0 { t4781 } else { 0.0 };
+        t906 * t4770 + t4782
     } else {
         0.0
     };
-    let t4837 = if t2514 != 0.0 { t2435 * t4802 } else { 0.0 };
-    let t4840 = if t2523 != 0.0 { t2447 * t4809 } else { 0.0 };
-    let t4846 = if t2493 != 0.0 {
+    let t4786 = if t2514 != 0.0 { t2435 * t4751 } else { 0.0 };
+    let t4789 = if t2523 != 0.0 { t2447 * t4758 } else { 0.0 };
+    let t4795 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -17439,19 +17376,19 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    -t4837
+                    -t4786
                 } else {
-                    if t2476 != 0.0 { -t4840 } else { 0.0 }
+                    if t2476 != 0.0 { -t4789 } else { 0.0 }
                 }
             }
         }
     };
-    let t4850 = if t2483 != 0.0 {
+    let t4799 = if t2483 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4846 } }
+        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4795 } }
     };
-    let t4858 = if t2493 != 0.0 {
+    let t4807 = if t2493 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
@@ -17461,52 +17398,52 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t2480 != 0.0 {
-                    t906 * t4837
+                    t906 * t4786
                 } else {
-                    if t2476 != 0.0 { t906 * t4840 } else { 0.0 }
+                    if t2476 != 0.0 { t906 * t4789 } else { 0.0 }
                 }
             }
         }
     };
-    let t4862 = if t2483 != 0.0 {
+    let t4811 = if t2483 != 0.0 {
         0.0
     } else {
         if t2489 != 0.0 {
             0.0
         } else {
-            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4858) }
+            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4807) }
         }
     };
-    let t4869 = if t2645 != 0.0 {
+    let t4818 = if t2645 != 0.0 {
         0.0
     } else {
-        let t4867 = if t2643 != 0.0 {
+        let t4816 = if t2643 != 0.0 {
             0.0
         } else {
-            let t4865 = if t2514 != 0.0 {
-                let t4851 = if t2480 != 0.0 { t4850 } else { 0.0 };
-                let t4863 = if t2480 != 0.0 { t4862 } else { 0.0 };
-                t906 * t4851 - t4863
+            let t4814 = if t2514 != 0.0 {
+                let t4800 = if t2480 != 0.0 { t4799 } else { 0.0 };
+                let t4812 = if t2480 != 0.0 { t4811 } else { 0.0 };
+                t906 * t4800 - t4812
             } else {
                 0.0
             };
-            t2642 * (t2874 + t2438 * t4835 + t2435 * t4865)
-                + t2879 * -(t2516 * t4802 + t4801 * t2892)
+            t2642 * (t2874 + t2438 * t4784 + t2435 * t4814)
+                + t2879 * -(t2516 * t4751 + t4750 * t2892)
         };
-        t2644 * t4867 + t2881 * (t4800 * t2895)
+        t2644 * t4816 + t2881 * (t4749 * t2895)
     };
-    let t4870 = t2883 + t2438 * t4869;
-    let t4872 = if t1894 != 0.0 { 0.0 } else { t1687 + t1687 };
-    let t4873 = t1893 * t4872;
-    let t4874 = if t1892 != 0.0 { 0.0 } else { t4873 };
-    let t4875 = t1891 * t4874;
-    let t4877 = if t1763 != 0.0 { t1765 + t1687 * t4875 } else { 0.0 };
-    let t4879 = if t1909 != 0.0 { 0.0 } else { t1699 + t1699 };
-    let t4880 = t1908 * t4879;
-    let t4881 = if t1907 != 0.0 { 0.0 } else { t4880 };
-    let t4882 = t1906 * t4881;
-    let t4884 = if t1772 != 0.0 { t1774 + t1699 * t4882 } else { 0.0 };
-    let t4889 = if t1742 != 0.0 {
+    let t4819 = t2883 + t2438 * t4818;
+    let t4821 = if t1894 != 0.0 { 0.0 } else { t1687 + t1687 };
+    let t4822 = t1893 * t4821;
+    let t4823 = if t1892 != 0.0 { 0.0 } else { t4822 };
+    let t4824 = t1891 * t4823;
+    let t4826 = if t1763 != 0.0 { t1765 + t1687 * t4824 } else { 0.0 };
+    let t4828 = if t1909 != 0.0 { 0.0 } else { t1699 + t1699 };
+    let t4829 = t1908 * t4828;
+    let t4830 = if t1907 != 0.0 { 0.0 } else { t4829 };
+    let t4831 = t1906 * t4830;
+    let t4833 = if t1772 != 0.0 { t1774 + t1699 * t4831 } else { 0.0 };
+    let t4838 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -17515,47 +17452,16 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t1732 != 0.0 {
                 0.0
             } else {
-                if t1729 != 0.0 { t4877 } else { if t1725 != 0.0 { t4884 } else { 0.0 } }
+                if t1729 != 0.0 { t4826 } else { if t1725 != 0.0 { t4833 } else { 0.0 } }
             }
         }
     };
-    let t4893 = if t1732 != 0.0 {
+    let t4842 = if t1732 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4889 } }
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4838 } }
     };
-    let t4901 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4877
-                } else {
-                    if t1725 != 0.0 { t906 * t4884 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4905 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4901 } }
-    };
-    let t4908 = if t1763 != 0.0 {
-        let t4894 = if t1729 != 0.0 { t4893 } else { 0.0 };
-        let t4906 = if t1729 != 0.0 { t4905 } else { 0.0 };
-        t906 * t4894 + t4906
-    } else {
-        0.0
-    };
-    let t4910 = if t1763 != 0.0 { t1684 * t4875 } else { 0.0 };
-    let t4913 = if t1772 != 0.0 { t1696 * t4882 } else { 0.0 };
-    let t4919 = if t1742 != 0.0 {
+    let t4850 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -17565,19 +17471,28 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    -t4910
+                    t906 * t4826
                 } else {
-                    if t1725 != 0.0 { -t4913 } else { 0.0 }
+                    if t1725 != 0.0 { t906 * t4833 } else { 0.0 }
                 }
             }
         }
     };
-    let t4923 = if t1732 != 0.0 {
+    let t4854 = if t1732 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4919 } }
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4850 } }
     };
-    let t4931 = if t1742 != 0.0 {
+    let t4857 = if t1763 != 0.0 {
+        let t4843 = if t1729 != 0.0 { t4842 } else { 0.0 };
+        let t4855 = if t1729 != 0.0 { t4854 } else { 0.0 };
+        t906 * t4843 + t4855
+    } else {
+        0.0
+    };
+    let t4859 = if t1763 != 0.0 { t1684 * t4824 } else { 0.0 };
+    let t4862 = if t1772 != 0.0 { t1696 * t4831 } else { 0.0 };
+    let t4868 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
@@ -17587,52 +17502,74 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t1729 != 0.0 {
-                    t906 * t4910
+                    -t4859
                 } else {
-                    if t1725 != 0.0 { t906 * t4913 } else { 0.0 }
+                    if t1725 != 0.0 { -t4862 } else { 0.0 }
                 }
             }
         }
     };
-    let t4935 = if t1732 != 0.0 {
+    let t4872 = if t1732 != 0.0 {
+        0.0
+    } else {
+        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4868 } }
+    };
+    let t4880 = if t1742 != 0.0 {
         0.0
     } else {
         if t1738 != 0.0 {
             0.0
         } else {
-            if t1742 != 0.0 { 0.0 } else { -(t1831 * t4931) }
+            if t1732 != 0.0 {
+                0.0
+            } else {
+                if t1729 != 0.0 {
+                    t906 * t4859
+                } else {
+                    if t1725 != 0.0 { t906 * t4862 } else { 0.0 }
+                }
+            }
         }
     };
-    let t4942 = if t1894 != 0.0 {
+    let t4884 = if t1732 != 0.0 {
         0.0
     } else {
-        let t4940 = if t1892 != 0.0 {
+        if t1738 != 0.0 {
             0.0
         } else {
-            let t4938 = if t1763 != 0.0 {
-                let t4924 = if t1729 != 0.0 { t4923 } else { 0.0 };
-                let t4936 = if t1729 != 0.0 { t4935 } else { 0.0 };
-                t906 * t4924 - t4936
+            if t1742 != 0.0 { 0.0 } else { -(t1831 * t4880) }
+        }
+    };
+    let t4891 = if t1894 != 0.0 {
+        0.0
+    } else {
+        let t4889 = if t1892 != 0.0 {
+            0.0
+        } else {
+            let t4887 = if t1763 != 0.0 {
+                let t4873 = if t1729 != 0.0 { t4872 } else { 0.0 };
+                let t4885 = if t1729 != 0.0 { t4884 } else { 0.0 };
+                t906 * t4873 - t4885
             } else {
                 0.0
             };
-            t1891 * (t2123 + t1687 * t4908 + t1684 * t4938)
-                + t2128 * -(t1765 * t4875 + t4874 * t2141)
+            t1891 * (t2123 + t1687 * t4857 + t1684 * t4887)
+                + t2128 * -(t1765 * t4824 + t4823 * t2141)
         };
-        t1893 * t4940 + t2130 * (t4873 * t2144)
+        t1893 * t4889 + t2130 * (t4822 * t2144)
     };
-    let t4943 = t2132 + t1687 * t4942;
-    let t4945 = if t1143 != 0.0 { 0.0 } else { t936 + t936 };
-    let t4946 = t1142 * t4945;
-    let t4947 = if t1141 != 0.0 { 0.0 } else { t4946 };
-    let t4948 = t1140 * t4947;
-    let t4950 = if t1012 != 0.0 { t1014 + t936 * t4948 } else { 0.0 };
-    let t4952 = if t1158 != 0.0 { 0.0 } else { t948 + t948 };
-    let t4953 = t1157 * t4952;
-    let t4954 = if t1156 != 0.0 { 0.0 } else { t4953 };
-    let t4955 = t1155 * t4954;
-    let t4957 = if t1021 != 0.0 { t1023 + t948 * t4955 } else { 0.0 };
-    let t4962 = if t991 != 0.0 {
+    let t4892 = t2132 + t1687 * t4891;
+    let t4894 = if t1143 != 0.0 { 0.0 } else { t936 + t936 };
+    let t4895 = t1142 * t4894;
+    let t4896 = if t1141 != 0.0 { 0.0 } else { t4895 };
+    let t4897 = t1140 * t4896;
+    let t4899 = if t1012 != 0.0 { t1014 + t936 * t4897 } else { 0.0 };
+    let t4901 = if t1158 != 0.0 { 0.0 } else { t948 + t948 };
+    let t4902 = t1157 * t4901;
+    let t4903 = if t1156 != 0.0 { 0.0 } else { t4902 };
+    let t4904 = t1155 * t4903;
+    let t4906 = if t1021 != 0.0 { t1023 + t948 * t4904 } else { 0.0 };
+    let t4911 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -17641,16 +17578,16 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t981 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 { t4950 } else { if t974 != 0.0 { t4957 } else { 0.0 } }
+                if t978 != 0.0 { t4899 } else { if t974 != 0.0 { t4906 } else { 0.0 } }
             }
         }
     };
-    let t4966 = if t981 != 0.0 {
+    let t4915 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4962 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4911 } }
     };
-    let t4974 = if t991 != 0.0 {
+    let t4923 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -17660,28 +17597,28 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t4950
+                    t906 * t4899
                 } else {
-                    if t974 != 0.0 { t906 * t4957 } else { 0.0 }
+                    if t974 != 0.0 { t906 * t4906 } else { 0.0 }
                 }
             }
         }
     };
-    let t4978 = if t981 != 0.0 {
+    let t4927 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4974 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4923 } }
     };
-    let t4981 = if t1012 != 0.0 {
-        let t4967 = if t978 != 0.0 { t4966 } else { 0.0 };
-        let t4979 = if t978 != 0.0 { t4978 } else { 0.0 };
-        t906 * t4967 + t4979
+    let t4930 = if t1012 != 0.0 {
+        let t4916 = if t978 != 0.0 { t4915 } else { 0.0 };
+        let t4928 = if t978 != 0.0 { t4927 } else { 0.0 };
+        t906 * t4916 + t4928
     } else {
         0.0
     };
-    let t4983 = if t1012 != 0.0 { t933 * t4948 } else { 0.0 };
-    let t4986 = if t1021 != 0.0 { t945 * t4955 } else { 0.0 };
-    let t4992 = if t991 != 0.0 {
+    let t4932 = if t1012 != 0.0 { t933 * t4897 } else { 0.0 };
+    let t4935 = if t1021 != 0.0 { t945 * t4904 } else { 0.0 };
+    let t4941 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -17690,16 +17627,16 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
             if t981 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 { -t4983 } else { if t974 != 0.0 { -t4986 } else { 0.0 } }
+                if t978 != 0.0 { -t4932 } else { if t974 != 0.0 { -t4935 } else { 0.0 } }
             }
         }
     };
-    let t4996 = if t981 != 0.0 {
+    let t4945 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4992 } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4941 } }
     };
-    let t5004 = if t991 != 0.0 {
+    let t4953 = if t991 != 0.0 {
         0.0
     } else {
         if t987 != 0.0 {
@@ -17709,369 +17646,373 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 592], out: &mut [f64]) 
                 0.0
             } else {
                 if t978 != 0.0 {
-                    t906 * t4983
+                    t906 * t4932
                 } else {
-                    if t974 != 0.0 { t906 * t4986 } else { 0.0 }
+                    if t974 != 0.0 { t906 * t4935 } else { 0.0 }
                 }
             }
         }
     };
-    let t5008 = if t981 != 0.0 {
+    let t4957 = if t981 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t5004) } }
+        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t4953) } }
     };
-    let t5015 = if t1143 != 0.0 {
+    let t4964 = if t1143 != 0.0 {
         0.0
     } else {
-        let t5013 = if t1141 != 0.0 {
+        let t4962 = if t1141 != 0.0 {
             0.0
         } else {
-            let t5011 = if t1012 != 0.0 {
-                let t4997 = if t978 != 0.0 { t4996 } else { 0.0 };
-                let t5009 = if t978 != 0.0 { t5008 } else { 0.0 };
-                t906 * t4997 - t5009
+            let t4960 = if t1012 != 0.0 {
+                let t4946 = if t978 != 0.0 { t4945 } else { 0.0 };
+                let t4958 = if t978 != 0.0 { t4957 } else { 0.0 };
+                t906 * t4946 - t4958
             } else {
                 0.0
             };
-            t1140 * (t1372 + t936 * t4981 + t933 * t5011)
-                + t1377 * -(t1014 * t4948 + t4947 * t1390)
+            t1140 * (t1372 + t936 * t4930 + t933 * t4960)
+                + t1377 * -(t1014 * t4897 + t4896 * t1390)
         };
-        t1142 * t5013 + t1379 * (t4946 * t1393)
+        t1142 * t4962 + t1379 * (t4895 * t1393)
     };
-    let t5016 = t1381 + t936 * t5015;
-    let t5018 = if t174 != 0.0 { 0.0 } else { t16 + t16 };
-    let t5019 = t173 * t5018;
-    let t5020 = if t172 != 0.0 { 0.0 } else { t5019 };
-    let t5021 = t171 * t5020;
-    let t5022 = t53 + t16 * t5021;
-    let t5025 = if t189 != 0.0 { 0.0 } else { t58 + t58 };
-    let t5026 = t188 * t5025;
-    let t5027 = if t187 != 0.0 { 0.0 } else { t5026 };
-    let t5028 = t186 * t5027;
-    let t5030 = if t62 != 0.0 { t64 + t58 * t5028 } else { 0.0 };
-    let t5031 = if t49 != 0.0 { if t47 != 0.0 { t5022 } else { 0.0 } } else { t5030 };
-    let t5032 = t96 * t5031;
-    let t5038 = if t1021 != 0.0 {
-        let t5034 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4966 }
+    let t4965 = t1381 + t936 * t4964;
+    let t4967 = if t174 != 0.0 { 0.0 } else { t16 + t16 };
+    let t4968 = t173 * t4967;
+    let t4969 = if t172 != 0.0 { 0.0 } else { t4968 };
+    let t4970 = t171 * t4969;
+    let t4971 = t53 + t16 * t4970;
+    let t4974 = if t189 != 0.0 { 0.0 } else { t58 + t58 };
+    let t4975 = t188 * t4974;
+    let t4976 = if t187 != 0.0 { 0.0 } else { t4975 };
+    let t4977 = t186 * t4976;
+    let t4979 = if t62 != 0.0 { t64 + t58 * t4977 } else { 0.0 };
+    let t4980 = if t49 != 0.0 { if t47 != 0.0 { t4971 } else { 0.0 } } else { t4979 };
+    let t4981 = t96 * t4980;
+    let t4987 = if t1021 != 0.0 {
+        let t4983 = if t974 != 0.0 {
+            if t978 != 0.0 { 0.0 } else { t4915 }
         } else {
             0.0
         };
-        let t5036 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4978 }
+        let t4985 = if t974 != 0.0 {
+            if t978 != 0.0 { 0.0 } else { t4927 }
         } else {
             0.0
         };
-        t906 * t5034 + t5036
+        t906 * t4983 + t4985
     } else {
         0.0
     };
-    let t5048 = if t1158 != 0.0 {
+    let t4997 = if t1158 != 0.0 {
         0.0
     } else {
-        let t5046 = if t1156 != 0.0 {
+        let t4995 = if t1156 != 0.0 {
             0.0
         } else {
-            let t5044 = if t1021 != 0.0 {
-                let t5040 = if t974 != 0.0 {
-                    if t978 != 0.0 { 0.0 } else { t4996 }
+            let t4993 = if t1021 != 0.0 {
+                let t4989 = if t974 != 0.0 {
+                    if t978 != 0.0 { 0.0 } else { t4945 }
                 } else {
                     0.0
                 };
-                let t5042 = if t974 != 0.0 {
-                    if t978 != 0.0 { 0.0 } else { t5008 }
+                let t4991 = if t974 != 0.0 {
+                    if t978 != 0.0 { 0.0 } else { t4957 }
                 } else {
                     0.0
                 };
-                t906 * t5040 - t5042
+                t906 * t4989 - t4991
             } else {
                 0.0
             };
-            t1155 * (t1430 + t948 * t5038 + t945 * t5044)
-                + t1435 * -(t1023 * t4955 + t4954 * t1448)
+            t1155 * (t1430 + t948 * t4987 + t945 * t4993)
+                + t1435 * -(t1023 * t4904 + t4903 * t1448)
         };
-        t1157 * t5046 + t1437 * (t4953 * t1451)
+        t1157 * t4995 + t1437 * (t4902 * t1451)
     };
-    let t5049 = t1439 + t948 * t5048;
-    let t5050 = t5016 + (t1372 * t4948 + t1014 * t4981 + t5016)
-        + (t5032 + (t5049 + (t1430 * t4955 + t1023 * t5038 + t5049)));
-    let t5056 = if t1772 != 0.0 {
-        let t5052 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4893 }
+    let t4998 = t1439 + t948 * t4997;
+    let t4999 = t4965 + (t1372 * t4897 + t1014 * t4930 + t4965)
+        + (t4981 + (t4998 + (t1430 * t4904 + t1023 * t4987 + t4998)));
+    let t5005 = if t1772 != 0.0 {
+        let t5001 = if t1725 != 0.0 {
+            if t1729 != 0.0 { 0.0 } else { t4842 }
         } else {
             0.0
         };
-        let t5054 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4905 }
+        let t5003 = if t1725 != 0.0 {
+            if t1729 != 0.0 { 0.0 } else { t4854 }
         } else {
             0.0
         };
-        t906 * t5052 + t5054
+        t906 * t5001 + t5003
     } else {
         0.0
     };
-    let t5066 = if t1909 != 0.0 {
+    let t5015 = if t1909 != 0.0 {
         0.0
     } else {
-        let t5064 = if t1907 != 0.0 {
+        let t5013 = if t1907 != 0.0 {
             0.0
         } else {
-            let t5062 = if t1772 != 0.0 {
-                let t5058 = if t1725 != 0.0 {
-                    if t1729 != 0.0 { 0.0 } else { t4923 }
+            let t5011 = if t1772 != 0.0 {
+                let t5007 = if t1725 != 0.0 {
+                    if t1729 != 0.0 { 0.0 } else { t4872 }
                 } else {
                     0.0
                 };
-                let t5060 = if t1725 != 0.0 {
-                    if t1729 != 0.0 { 0.0 } else { t4935 }
+                let t5009 = if t1725 != 0.0 {
+                    if t1729 != 0.0 { 0.0 } else { t4884 }
                 } else {
                     0.0
                 };
-                t906 * t5058 - t5060
+                t906 * t5007 - t5009
             } else {
                 0.0
             };
-            t1906 * (t2181 + t1699 * t5056 + t1696 * t5062)
-                + t2186 * -(t1774 * t4882 + t4881 * t2199)
+            t1906 * (t2181 + t1699 * t5005 + t1696 * t5011)
+                + t2186 * -(t1774 * t4831 + t4830 * t2199)
         };
-        t1908 * t5064 + t2188 * (t4880 * t2202)
+        t1908 * t5013 + t2188 * (t4829 * t2202)
     };
-    let t5067 = t2190 + t1699 * t5066;
-    let t5068 = t4943 + (t2123 * t4875 + t1765 * t4908 + t4943)
-        + (t5050 + (t5067 + (t2181 * t4882 + t1774 * t5056 + t5067)));
-    let t5074 = if t2523 != 0.0 {
-        let t5070 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4820 }
+    let t5016 = t2190 + t1699 * t5015;
+    let t5017 = t4892 + (t2123 * t4824 + t1765 * t4857 + t4892)
+        + (t4999 + (t5016 + (t2181 * t4831 + t1774 * t5005 + t5016)));
+    let t5023 = if t2523 != 0.0 {
+        let t5019 = if t2476 != 0.0 {
+            if t2480 != 0.0 { 0.0 } else { t4769 }
         } else {
             0.0
         };
-        let t5072 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4832 }
+        let t5021 = if t2476 != 0.0 {
+            if t2480 != 0.0 { 0.0 } else { t4781 }
         } else {
             0.0
         };
-        t906 * t5070 + t5072
+        t906 * t5019 + t5021
     } else {
         0.0
     };
-    let t5084 = if t2660 != 0.0 {
+    let t5033 = if t2660 != 0.0 {
         0.0
     } else {
-        let t5082 = if t2658 != 0.0 {
+        let t5031 = if t2658 != 0.0 {
             0.0
         } else {
-            let t5080 = if t2523 != 0.0 {
-                let t5076 = if t2476 != 0.0 {
-                    if t2480 != 0.0 { 0.0 } else { t4850 }
+            let t5029 = if t2523 != 0.0 {
+                let t5025 = if t2476 != 0.0 {
+                    if t2480 != 0.0 { 0.0 } else { t4799 }
                 } else {
                     0.0
                 };
-                let t5078 = if t2476 != 0.0 {
-                    if t2480 != 0.0 { 0.0 } else { t4862 }
+                let t5027 = if t2476 != 0.0 {
+                    if t2480 != 0.0 { 0.0 } else { t4811 }
                 } else {
                     0.0
                 };
-                t906 * t5076 - t5078
+                t906 * t5025 - t5027
             } else {
                 0.0
             };
-            t2657 * (t2932 + t2450 * t5074 + t2447 * t5080)
-                + t2937 * -(t2525 * t4809 + t4808 * t2950)
+            t2657 * (t2932 + t2450 * t5023 + t2447 * t5029)
+                + t2937 * -(t2525 * t4758 + t4757 * t2950)
         };
-        t2659 * t5082 + t2939 * (t4807 * t2953)
+        t2659 * t5031 + t2939 * (t4756 * t2953)
     };
-    let t5085 = t2941 + t2450 * t5084;
-    let t5086 = t4870 + (t2874 * t4802 + t2516 * t4835 + t4870)
-        + (t5068 + (t5085 + (t2932 * t4809 + t2525 * t5074 + t5085)));
-    let t5087 = p[112] * t5032;
-    let t5088 = if t49 != 0.0 { t5087 } else { 0.0 };
-    let t5089 = if t47 != 0.0 { 0.0 } else { t5088 };
-    let t5090 = t20 * t5021;
-    let t5094 = if t62 != 0.0 { t57 * t5028 } else { 0.0 };
-    let t5096 = if t49 != 0.0 { if t47 != 0.0 { -t5090 } else { 0.0 } } else { -t5094 };
-    let t5097 = p[112] * (t85 * t5096);
-    let t5098 = if t49 != 0.0 { t5097 } else { 0.0 };
-    let t5099 = if t47 != 0.0 { 0.0 } else { t5098 };
-    let t5100 = -t5026;
-    let t5101 = if t49 != 0.0 { 0.0 } else { t5087 };
-    let t5102 = -t5019;
-    let t5107 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5022 + t89 * t5102 } else { t39 * t39 - 1.0 }
+    let t5034 = t2941 + t2450 * t5033;
+    let t5035 = t4819 + (t2874 * t4751 + t2516 * t4784 + t4819)
+        + (t5017 + (t5034 + (t2932 * t4758 + t2525 * t5023 + t5034)));
+    let t5036 = p[112] * t4981;
+    let t5037 = if t49 != 0.0 { t5036 } else { 0.0 };
+    let t5038 = if t47 != 0.0 { 0.0 } else { t5037 };
+    let t5039 = t20 * t4970;
+    let t5043 = if t62 != 0.0 { t57 * t4977 } else { 0.0 };
+    let t5045 = if t49 != 0.0 { if t47 != 0.0 { -t5039 } else { 0.0 } } else { -t5043 };
+    let t5046 = p[112] * (t85 * t5045);
+    let t5047 = if t49 != 0.0 { t5046 } else { 0.0 };
+    let t5048 = if t47 != 0.0 { 0.0 } else { t5047 };
+    let t5049 = -t4975;
+    let t5050 = if t49 != 0.0 { 0.0 } else { t5036 };
+    let t5051 = -t4968;
+    let t5056 = if t49 != 0.0 {
+        if t47 != 0.0 { t101 * t4971 + t89 * t5051 } else { t39 * t39 - 1.0 }
     } else {
-        t105 * t5030 + t94 * t5100
+        t105 * t4979 + t94 * t5049
     };
-    let t5108 = 1.0 + p[112] * t5107;
-    let t5109 = t96 * t5108;
-    let t5112 = if t62 != 0.0 {
-        let t5110 = if t49 != 0.0 { 0.0 } else { t5109 };
-        t269 * t5100 + t105 * t5101 + t5110
+    let t5057 = 1.0 + p[112] * t5056;
+    let t5058 = t96 * t5057;
+    let t5061 = if t62 != 0.0 {
+        let t5059 = if t49 != 0.0 { 0.0 } else { t5058 };
+        t269 * t5049 + t105 * t5050 + t5059
     } else {
         0.0
     };
-    let t5117 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5090 + t54 * t5102 } else { t4717 }
+    let t5066 = if t49 != 0.0 {
+        if t47 != 0.0 { t101 * t5039 + t54 * t5051 } else { t4666 }
     } else {
-        t105 * t5094 + t75 * t5100
+        t105 * t5043 + t75 * t5049
     };
-    let t5118 = p[112] * t5117;
-    let t5119 = -(t96 * t5118);
-    let t5127 = if t189 != 0.0 {
+    let t5067 = p[112] * t5066;
+    let t5068 = -(t96 * t5067);
+    let t5076 = if t189 != 0.0 {
         0.0
     } else {
-        let t5113 = if t49 != 0.0 { 0.0 } else { t5097 };
-        let t5124 = if t187 != 0.0 {
+        let t5062 = if t49 != 0.0 { 0.0 } else { t5046 };
+        let t5073 = if t187 != 0.0 {
             0.0
         } else {
-            let t5122 = if t62 != 0.0 {
-                let t5120 = if t49 != 0.0 { 0.0 } else { t5119 };
-                t273 * t5100 + t105 * t5113 - t5120
+            let t5071 = if t62 != 0.0 {
+                let t5069 = if t49 != 0.0 { 0.0 } else { t5068 };
+                t273 * t5049 + t105 * t5062 - t5069
             } else {
                 0.0
             };
-            t186 * (t272 + t58 * t5112 + t57 * t5122)
-                + t277 * -(t64 * t5028 + t5027 * t292)
+            t186 * (t272 + t58 * t5061 + t57 * t5071)
+                + t277 * -(t64 * t4977 + t4976 * t292)
         };
-        let t5125 = t269 * t5030 + t94 * t5101 + (t273 * t5094 + t75 * t5113);
-        t188 * (t5124 - t5125) + t280 * (t5026 * t296)
+        let t5074 = t269 * t4979 + t94 * t5050 + (t273 * t5043 + t75 * t5062);
+        t188 * (t5073 - t5074) + t280 * (t4975 * t296)
     };
-    let t5128 = t282 + t58 * t5127;
-    let t5129 = t39 * (t39 * t5089 + t32 * t5099) - t5089
-        + (t5128 + (t272 * t5028 + t64 * t5112 + t5128));
-    let t5130 = if t47 != 0.0 { t5088 } else { 0.0 };
-    let t5132 = if t47 != 0.0 { if t49 != 0.0 { t5109 } else { 0.0 } } else { 0.0 };
-    let t5133 = t308 * t5102 + t101 * t5130 + t5132;
-    let t5142 = if t174 != 0.0 {
+    let t5077 = t282 + t58 * t5076;
+    let t5078 = t39 * (t39 * t5038 + t32 * t5048) - t5038
+        + (t5077 + (t272 * t4977 + t64 * t5061 + t5077));
+    let t5079 = if t47 != 0.0 { t5037 } else { 0.0 };
+    let t5081 = if t47 != 0.0 { if t49 != 0.0 { t5058 } else { 0.0 } } else { 0.0 };
+    let t5082 = t308 * t5051 + t101 * t5079 + t5081;
+    let t5091 = if t174 != 0.0 {
         0.0
     } else {
-        let t5134 = if t47 != 0.0 { t5098 } else { 0.0 };
-        let t5139 = if t172 != 0.0 {
+        let t5083 = if t47 != 0.0 { t5047 } else { 0.0 };
+        let t5088 = if t172 != 0.0 {
             0.0
         } else {
-            let t5136 = if t47 != 0.0 {
-                if t49 != 0.0 { t5119 } else { 0.0 }
+            let t5085 = if t47 != 0.0 {
+                if t49 != 0.0 { t5068 } else { 0.0 }
             } else {
                 0.0
             };
-            let t5137 = t311 + t16 * t5133 + t20 * (t309 * t5102 + t101 * t5134 - t5136);
-            t171 * t5137 + t314 * -(t53 * t5021 + t5020 * t327)
+            let t5086 = t311 + t16 * t5082 + t20 * (t309 * t5051 + t101 * t5083 - t5085);
+            t171 * t5086 + t314 * -(t53 * t4970 + t4969 * t327)
         };
-        let t5140 = t308 * t5022 + t89 * t5130 + (t309 * t5090 + t54 * t5134);
-        t173 * (t5139 - t5140) + t317 * (t5019 * t331)
+        let t5089 = t308 * t4971 + t89 * t5079 + (t309 * t5039 + t54 * t5083);
+        t173 * (t5088 - t5089) + t317 * (t4968 * t331)
     };
-    let t5143 = t319 + t16 * t5142;
-    out[65] = t5086 + (t5129 + (t5143 + (t311 * t5021 + t53 * t5133 + t5143)));
-    let t5144 = -t4992;
-    let t5145 = if t1051 != 0.0 { t5144 } else { 0.0 };
-    let t5146 = -t4919;
-    let t5147 = if t1802 != 0.0 { t5146 } else { 0.0 };
-    let t5148 = -t4846;
-    let t5149 = if t2553 != 0.0 { t5148 } else { 0.0 };
-    let t5150 = -t5096;
-    let t5151 = if p[15] != 0.0 { t5150 } else { 0.0 };
-    out[66] = t1058 * t5145 + t1809 * t5147 + t2560 * t5149 + t84 * t5151;
-    let t5152 = if t1051 != 0.0 { t4962 } else { 0.0 };
-    let t5153 = if t1802 != 0.0 { t4889 } else { 0.0 };
-    let t5154 = if t2553 != 0.0 { t4816 } else { 0.0 };
-    let t5155 = if p[15] != 0.0 { t5031 } else { 0.0 };
-    out[67] = t1058 * t5152 + t1809 * t5153 + t2560 * t5154 + t84 * t5155;
-    let t5158 = if p[15] != 0.0 {
-        let t5156 = t381 * t5118 + t126 * t5150 + (t108 * t5031 + t95 * t5108);
-        -t5156
+    let t5092 = t319 + t16 * t5091;
+    out[65] = t5035 + (t5078 + (t5092 + (t311 * t4970 + t53 * t5082 + t5092)));
+    let t5093 = -t4941;
+    let t5094 = if t1051 != 0.0 { t5093 } else { 0.0 };
+    let t5095 = -t4868;
+    let t5096 = if t1802 != 0.0 { t5095 } else { 0.0 };
+    let t5097 = -t4795;
+    let t5098 = if t2553 != 0.0 { t5097 } else { 0.0 };
+    let t5099 = -t5045;
+    let t5100 = if p[15] != 0.0 { t5099 } else { 0.0 };
+    out[66] = t1058 * t5094 + t1809 * t5096 + t2560 * t5098 + t84 * t5100;
+    let t5101 = if t1051 != 0.0 { t4911 } else { 0.0 };
+    let t5102 = if t1802 != 0.0 { t4838 } else { 0.0 };
+    let t5103 = if t2553 != 0.0 { t4765 } else { 0.0 };
+    let t5104 = if p[15] != 0.0 { t4980 } else { 0.0 };
+    out[67] = t1058 * t5101 + t1809 * t5102 + t2560 * t5103 + t84 * t5104;
+    let t5107 = if p[15] != 0.0 {
+        let t5105 = t381 * t5067 + t126 * t5099 + (t108 * t4980 + t95 * t5057);
+        -t5105
     } else {
         0.0
     };
-    let t5159 = t81 * (t5158 + (x[13] * t5151 + x[14] * t5155)) + t109 * t5155;
-    out[68] = t5159 + t127 * t5151;
-    let t5162 = if t2553 != 0.0 {
-        let t5160 = t3367 * t4858 + t2581 * t5148 + (t2757 * t4828 + t2777 * t4816);
-        -t5160
+    let t5108 = t81 * (t5107 + (x[13] * t5100 + x[14] * t5104)) + t109 * t5104;
+    out[68] = t5108 + t127 * t5100;
+    let t5111 = if t2553 != 0.0 {
+        let t5109 = t3329 * t4807 + t2581 * t5097 + (t2757 * t4777 + t2777 * t4765);
+        -t5109
     } else {
         0.0
     };
-    let t5163 = t2557 * (t5162 + (x[13] * t5149 + x[14] * t5154)) + t109 * t5154;
-    out[69] = t5163 + t127 * t5149;
-    let t5166 = if t1802 != 0.0 {
-        let t5164 = t3372 * t4931 + t1830 * t5146 + (t2006 * t4901 + t2026 * t4889);
-        -t5164
+    let t5112 = t2557 * (t5111 + (x[13] * t5098 + x[14] * t5103)) + t109 * t5103;
+    out[69] = t5112 + t127 * t5098;
+    let t5115 = if t1802 != 0.0 {
+        let t5113 = t3334 * t4880 + t1830 * t5095 + (t2006 * t4850 + t2026 * t4838);
+        -t5113
     } else {
         0.0
     };
-    let t5167 = t1806 * (t5166 + (x[13] * t5147 + x[14] * t5153)) + t109 * t5153;
-    out[70] = t5167 + t127 * t5147;
-    let t5170 = if t1051 != 0.0 {
-        let t5168 = t3377 * t5004 + t1079 * t5144 + (t1255 * t4974 + t1275 * t4962);
-        -t5168
+    let t5116 = t1806 * (t5115 + (x[13] * t5096 + x[14] * t5102)) + t109 * t5102;
+    out[70] = t5116 + t127 * t5096;
+    let t5119 = if t1051 != 0.0 {
+        let t5117 = t3339 * t4953 + t1079 * t5093 + (t1255 * t4923 + t1275 * t4911);
+        -t5117
     } else {
         0.0
     };
-    let t5171 = t1055 * (t5170 + (x[13] * t5145 + x[14] * t5152)) + t109 * t5152;
-    out[71] = t5171 + t127 * t5145;
-    let t5172 = p[125] * p[138];
-    let t5173 = p[139] * t5172;
-    let t5174 = if t5173 != 0.0 { 0.0 } else { p[155] };
-    let t5175 = if t5172 != 0.0 { 0.0 } else { p[150] };
-    let t5177 = if p[139] != 0.0 {
-        if t5172 != 0.0 { p[150] } else { 0.0 }
+    let t5120 = t1055 * (t5119 + (x[13] * t5094 + x[14] * t5101)) + t109 * t5101;
+    out[71] = t5120 + t127 * t5094;
+    let t5121 = p[125] * p[138];
+    let t5122 = p[139] * t5121;
+    let t5123 = if t5122 != 0.0 { 0.0 } else { p[158] };
+    let t5124 = if t5121 != 0.0 { 0.0 } else { p[152] };
+    let t5126 = if p[139] != 0.0 {
+        if t5121 != 0.0 { p[152] } else { 0.0 }
     } else {
         0.0
     };
-    let t5178 = t5174 + x[20] * t5175 + t5177;
-    let t5179 = -t5178 - t5178;
-    out[72] = t5179;
-    out[78] = t5179;
-    let t5180 = if p[15] != 0.0 { t381 } else { 0.0 };
-    out[73] = t5180 * t81;
-    let t5181 = if t2553 != 0.0 { t3367 } else { 0.0 };
-    out[74] = t5181 * t2557;
-    let t5182 = if t1802 != 0.0 { t3372 } else { 0.0 };
-    out[75] = t5182 * t1806;
-    let t5183 = if t1051 != 0.0 { t3377 } else { 0.0 };
-    out[76] = t5183 * t1055;
-    out[77] = t3233 + t5175 * -(x[13] + x[13]);
-    let t5184 = if p[15] != 0.0 { t95 } else { 0.0 };
-    out[79] = t5184 * t81;
-    let t5185 = if t2553 != 0.0 { t2757 } else { 0.0 };
-    out[80] = t5185 * t2557;
-    let t5186 = if t1802 != 0.0 { t2006 } else { 0.0 };
-    out[81] = t5186 * t1806;
-    let t5187 = if t1051 != 0.0 { t1255 } else { 0.0 };
-    out[82] = t5187 * t1055;
-    out[83] = t3246 + t5175 * -(x[14] + x[14]);
-    let t5188: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    out[84] = t5188 * t81;
+    let t5127 = t5123 + x[20] * t5124 + t5126;
+    let t5128 = -t5127 - t5127;
+    out[72] = t5128;
+    out[78] = t5128;
+    let t5129 = if p[15] != 0.0 { t381 } else { 0.0 };
+    out[73] = t5129 * t81;
+    let t5130 = if t2553 != 0.0 { t3329 } else { 0.0 };
+    out[74] = t5130 * t2557;
+    let t5131 = if t1802 != 0.0 { t3334 } else { 0.0 };
+    out[75] = t5131 * t1806;
+    let t5132 = if t1051 != 0.0 { t3339 } else { 0.0 };
+    out[76] = t5132 * t1055;
+    out[77] = t3233 + t5124 * -(x[13] + x[13]);
+    let t5133 = if p[15] != 0.0 { t95 } else { 0.0 };
+    out[79] = t5133 * t81;
+    let t5134 = if t2553 != 0.0 { t2757 } else { 0.0 };
+    out[80] = t5134 * t2557;
+    let t5135 = if t1802 != 0.0 { t2006 } else { 0.0 };
+    out[81] = t5135 * t1806;
+    let t5136 = if t1051 != 0.0 { t1255 } else { 0.0 };
+    out[82] = t5136 * t1055;
+    out[83] = t3239 + t5124 * -(x[14] + x[14]);
+    let t5137: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
+    out[84] = t5137 * t81;
+    let t5138 = p[125] * p[140];
+    out[85] = if t5138 != 0.0 { 0.0 } else { p[153] };
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
-pub static HUMAN_JAC_ROWS: [u32; 123usize] = [
+pub static HUMAN_JAC_ROWS: [u32; 127usize] = [
     0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3, 3, 3,
-    3, 3, 3, 3, 3, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 6, 6, 6, 6, 6, 6, 6, 7,
-    7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10,
-    10, 10, 11, 11, 11, 11, 11, 11, 12, 12, 12, 12, 12, 12, 13, 13, 13, 13, 13, 13, 14,
-    14, 15, 15, 15, 15, 16, 16, 16, 16, 16, 16, 16, 16, 17, 17, 17, 17, 17, 17, 17, 17,
+    3, 3, 3, 3, 3, 3, 4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 6, 6, 6, 6, 6, 6, 6,
+    7, 7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 11, 11, 11, 11, 11, 11,
+    11, 11, 11, 11, 11, 12, 12, 12, 12, 12, 12, 13, 13, 13, 13, 13, 13, 14, 14, 14, 14,
+    14, 14, 15, 15, 16, 17, 17, 17, 17, 18, 18, 18, 18, 18, 18, 18, 18, 19, 19, 19, 19,
+    19, 19, 19, 19,
 ];
-pub static HUMAN_JAC_COLS: [u32; 123usize] = [
+pub static HUMAN_JAC_COLS: [u32; 127usize] = [
     7, 11, 13, 8, 12, 14, 0, 1, 2, 3, 7, 8, 9, 10, 13, 16, 17, 18, 19, 20, 0, 1, 2, 3, 7,
-    8, 9, 10, 14, 16, 17, 18, 19, 20, 15, 16, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 16, 7,
-    8, 9, 10, 13, 14, 17, 7, 8, 9, 10, 13, 14, 18, 7, 8, 9, 10, 13, 14, 19, 13, 14, 20,
-    0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 7, 8,
-    9, 10, 13, 14, 13, 14, 0, 1, 7, 8, 0, 1, 2, 3, 7, 8, 9, 10, 0, 1, 2, 3, 7, 8, 9, 10,
+    8, 9, 10, 14, 16, 17, 18, 19, 20, 15, 16, 21, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15,
+    16, 7, 8, 9, 10, 13, 14, 17, 7, 8, 9, 10, 13, 14, 18, 7, 8, 9, 10, 13, 14, 19, 13,
+    14, 20, 15, 21, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 7, 8, 9, 10, 13, 14, 7, 8, 9,
+    10, 13, 14, 7, 8, 9, 10, 13, 14, 13, 14, 15, 0, 1, 7, 8, 0, 1, 2, 3, 7, 8, 9, 10, 0,
+    1, 2, 3, 7, 8, 9, 10,
 ];
-pub static HUMAN_HESS_ROWS: [u32; 85usize] = [
+pub static HUMAN_HESS_ROWS: [u32; 86usize] = [
     0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 16, 1, 2, 3, 7, 8, 9, 10, 13, 14, 16, 2, 3, 7, 8, 9,
     10, 13, 14, 16, 3, 7, 8, 9, 10, 13, 14, 16, 7, 8, 9, 10, 13, 14, 16, 17, 18, 19, 8,
     9, 10, 13, 14, 16, 17, 18, 19, 9, 10, 13, 14, 16, 17, 18, 19, 10, 13, 14, 16, 17, 18,
-    19, 13, 16, 17, 18, 19, 20, 14, 16, 17, 18, 19, 20, 16,
+    19, 13, 16, 17, 18, 19, 20, 14, 16, 17, 18, 19, 20, 16, 21,
 ];
-pub static HUMAN_HESS_COLS: [u32; 85usize] = [
+pub static HUMAN_HESS_COLS: [u32; 86usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
     2, 2, 3, 3, 3, 3, 3, 3, 3, 3, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 8,
     8, 9, 9, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 13, 13, 13, 13, 13, 13, 14,
-    14, 14, 14, 14, 14, 15,
+    14, 14, 14, 14, 14, 15, 15,
 ];
-pub static HUMAN_ROW_KINDS: [u8; 18usize] = [
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1,
+pub static HUMAN_ROW_KINDS: [u8; 20usize] = [
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1,
 ];
-pub static HUMAN_ROW_NAMES: [&str; 18usize] = [
+pub static HUMAN_ROW_NAMES: [&str; 20usize] = [
     "human dynamics x",
     "human dynamics y",
     "ORCA stationarity vx",
@@ -18082,16 +18023,18 @@ pub static HUMAN_ROW_NAMES: [&str; 18usize] = [
     "ORCA vs segment 1 complementarity",
     "ORCA vs segment 2 complementarity",
     "ORCA speed complementarity",
+    "ORCA slack complementarity",
     "ORCA vs robot feasibility",
     "ORCA vs segment 0 feasibility",
     "ORCA vs segment 1 feasibility",
     "ORCA vs segment 2 feasibility",
     "ORCA speed feasibility",
+    "ORCA slack feasibility",
     "ORCA vs robot case region (collision)",
     "ORCA vs robot case region (cut-off circle)",
     "ORCA vs robot case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 294]` -> `out: [f64; 534]` (254 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 310]` -> `out: [f64; 550]` (302 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -18104,9 +18047,27 @@ pub static HUMAN_ROW_NAMES: [&str; 18usize] = [
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.is_empty() && p.len() == 294 && out.len() == 534,
+        x.is_empty() && p.len() == 310 && out.len() == 550,
         "bounds_eval: wrong slice lengths"
     );
+    let mut w = [0.0f64; 1];
+    bounds_eval_part_0(x, p, &mut w, out);
+    bounds_eval_part_1(x, p, &mut w, out);
+}
+/// Part 0 of [`bounds_eval`] (its statements 0..600).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[0] = -2e19;
     out[1] = -2e19;
     out[2] = -2e19;
@@ -18119,112 +18080,111 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[9] = -2e19;
     out[10] = -2e19;
     out[13] = -2e19;
-    out[32] = -2e19;
     out[33] = -2e19;
     out[34] = -2e19;
     out[35] = -2e19;
     out[36] = -2e19;
-    out[39] = -2e19;
+    out[37] = -2e19;
     out[40] = -2e19;
     out[41] = -2e19;
     out[42] = -2e19;
-    out[45] = -2e19;
-    out[64] = -2e19;
-    out[65] = -2e19;
+    out[43] = -2e19;
+    out[46] = -2e19;
     out[66] = -2e19;
     out[67] = -2e19;
     out[68] = -2e19;
-    out[71] = -2e19;
-    out[72] = -2e19;
+    out[69] = -2e19;
+    out[70] = -2e19;
     out[73] = -2e19;
     out[74] = -2e19;
-    out[77] = -2e19;
-    out[96] = -2e19;
-    out[97] = -2e19;
-    out[98] = -2e19;
+    out[75] = -2e19;
+    out[76] = -2e19;
+    out[79] = -2e19;
     out[99] = -2e19;
     out[100] = -2e19;
+    out[101] = -2e19;
+    out[102] = -2e19;
     out[103] = -2e19;
-    out[104] = -2e19;
-    out[105] = -2e19;
     out[106] = -2e19;
+    out[107] = -2e19;
+    out[108] = -2e19;
     out[109] = -2e19;
-    out[128] = -2e19;
-    out[129] = -2e19;
-    out[130] = -2e19;
-    out[131] = -2e19;
+    out[112] = -2e19;
     out[132] = -2e19;
+    out[133] = -2e19;
+    out[134] = -2e19;
     out[135] = -2e19;
     out[136] = -2e19;
-    out[137] = -2e19;
-    out[138] = -2e19;
+    out[139] = -2e19;
+    out[140] = -2e19;
     out[141] = -2e19;
-    out[160] = -2e19;
-    out[161] = -2e19;
-    out[162] = -2e19;
-    out[163] = -2e19;
-    out[164] = -2e19;
+    out[142] = -2e19;
+    out[145] = -2e19;
+    out[165] = -2e19;
+    out[166] = -2e19;
     out[167] = -2e19;
     out[168] = -2e19;
     out[169] = -2e19;
-    out[170] = -2e19;
+    out[172] = -2e19;
     out[173] = -2e19;
-    out[192] = -2e19;
-    out[193] = -2e19;
-    out[194] = -2e19;
-    out[195] = -2e19;
-    out[196] = -2e19;
+    out[174] = -2e19;
+    out[175] = -2e19;
+    out[178] = -2e19;
+    out[198] = -2e19;
     out[199] = -2e19;
     out[200] = -2e19;
     out[201] = -2e19;
     out[202] = -2e19;
     out[205] = -2e19;
-    out[224] = -2e19;
-    out[225] = -2e19;
-    out[226] = -2e19;
-    out[227] = -2e19;
-    out[228] = -2e19;
+    out[206] = -2e19;
+    out[207] = -2e19;
+    out[208] = -2e19;
+    out[211] = -2e19;
     out[231] = -2e19;
     out[232] = -2e19;
     out[233] = -2e19;
     out[234] = -2e19;
-    out[237] = -2e19;
-    out[256] = -2e19;
-    out[257] = -2e19;
-    out[258] = -2e19;
-    out[259] = -2e19;
-    out[260] = -2e19;
-    out[263] = -2e19;
+    out[235] = -2e19;
+    out[238] = -2e19;
+    out[239] = -2e19;
+    out[240] = -2e19;
+    out[241] = -2e19;
+    out[244] = -2e19;
     out[264] = -2e19;
     out[265] = -2e19;
     out[266] = -2e19;
+    out[267] = -2e19;
+    out[268] = -2e19;
+    out[271] = -2e19;
+    out[272] = -2e19;
+    out[273] = -2e19;
+    out[274] = -2e19;
     out[11] = p[104];
-    out[43] = p[104];
-    out[75] = p[104];
-    out[107] = p[104];
-    out[139] = p[104];
-    out[171] = p[104];
-    out[203] = p[104];
-    out[235] = p[104];
-    out[279] = p[106];
-    out[311] = p[106];
-    out[343] = p[106];
-    out[375] = p[106];
-    out[407] = p[106];
-    out[439] = p[106];
-    out[471] = p[106];
-    out[503] = p[106];
+    out[44] = p[104];
+    out[77] = p[104];
+    out[110] = p[104];
+    out[143] = p[104];
+    out[176] = p[104];
+    out[209] = p[104];
+    out[242] = p[104];
+    out[287] = p[106];
+    out[320] = p[106];
+    out[353] = p[106];
+    out[386] = p[106];
+    out[419] = p[106];
+    out[452] = p[106];
+    out[485] = p[106];
+    out[518] = p[106];
     let t0 = -p[106];
     out[12] = t0;
-    out[44] = t0;
-    out[76] = t0;
-    out[108] = t0;
-    out[140] = t0;
-    out[172] = t0;
-    out[204] = t0;
-    out[236] = t0;
+    out[45] = t0;
+    out[78] = t0;
+    out[111] = t0;
+    out[144] = t0;
+    out[177] = t0;
+    out[210] = t0;
+    out[243] = t0;
     let t1 = p[125] * p[186] * (1.0 - p[187]);
-    out[19] = 0.0;
     out[20] = 0.0;
     out[21] = 0.0;
     out[22] = 0.0;
@@ -18237,8 +18197,7 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[29] = 0.0;
     out[30] = 0.0;
     out[31] = 0.0;
-    out[51] = 0.0;
-    out[52] = 0.0;
+    out[32] = 0.0;
     out[53] = 0.0;
     out[54] = 0.0;
     out[55] = 0.0;
@@ -18250,9 +18209,8 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[61] = 0.0;
     out[62] = 0.0;
     out[63] = 0.0;
-    out[83] = 0.0;
-    out[84] = 0.0;
-    out[85] = 0.0;
+    out[64] = 0.0;
+    out[65] = 0.0;
     out[86] = 0.0;
     out[87] = 0.0;
     out[88] = 0.0;
@@ -18263,10 +18221,9 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[93] = 0.0;
     out[94] = 0.0;
     out[95] = 0.0;
-    out[115] = 0.0;
-    out[116] = 0.0;
-    out[117] = 0.0;
-    out[118] = 0.0;
+    out[96] = 0.0;
+    out[97] = 0.0;
+    out[98] = 0.0;
     out[119] = 0.0;
     out[120] = 0.0;
     out[121] = 0.0;
@@ -18276,11 +18233,10 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[125] = 0.0;
     out[126] = 0.0;
     out[127] = 0.0;
-    out[147] = 0.0;
-    out[148] = 0.0;
-    out[149] = 0.0;
-    out[150] = 0.0;
-    out[151] = 0.0;
+    out[128] = 0.0;
+    out[129] = 0.0;
+    out[130] = 0.0;
+    out[131] = 0.0;
     out[152] = 0.0;
     out[153] = 0.0;
     out[154] = 0.0;
@@ -18289,12 +18245,11 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[157] = 0.0;
     out[158] = 0.0;
     out[159] = 0.0;
-    out[179] = 0.0;
-    out[180] = 0.0;
-    out[181] = 0.0;
-    out[182] = 0.0;
-    out[183] = 0.0;
-    out[184] = 0.0;
+    out[160] = 0.0;
+    out[161] = 0.0;
+    out[162] = 0.0;
+    out[163] = 0.0;
+    out[164] = 0.0;
     out[185] = 0.0;
     out[186] = 0.0;
     out[187] = 0.0;
@@ -18302,32 +18257,38 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[189] = 0.0;
     out[190] = 0.0;
     out[191] = 0.0;
-    out[211] = 0.0;
-    out[212] = 0.0;
-    out[213] = 0.0;
-    out[214] = 0.0;
-    out[215] = 0.0;
-    out[216] = 0.0;
-    out[217] = 0.0;
+    out[192] = 0.0;
+    out[193] = 0.0;
+    out[194] = 0.0;
+    out[195] = 0.0;
+    out[196] = 0.0;
+    out[197] = 0.0;
     out[218] = 0.0;
     out[219] = 0.0;
     out[220] = 0.0;
     out[221] = 0.0;
     out[222] = 0.0;
     out[223] = 0.0;
-    out[243] = 0.0;
-    out[244] = 0.0;
-    out[245] = 0.0;
-    out[246] = 0.0;
-    out[247] = 0.0;
-    out[248] = 0.0;
-    out[249] = 0.0;
-    out[250] = 0.0;
+    out[224] = 0.0;
+    out[225] = 0.0;
+    out[226] = 0.0;
+    out[227] = 0.0;
+    out[228] = 0.0;
+    out[229] = 0.0;
+    out[230] = 0.0;
     out[251] = 0.0;
     out[252] = 0.0;
     out[253] = 0.0;
     out[254] = 0.0;
     out[255] = 0.0;
+    out[256] = 0.0;
+    out[257] = 0.0;
+    out[258] = 0.0;
+    out[259] = 0.0;
+    out[260] = 0.0;
+    out[261] = 0.0;
+    out[262] = 0.0;
+    out[263] = 0.0;
     out[14] = if t1 != 0.0 { -2e19 } else { 0.0 };
     let t2 = p[125] * p[188] * (1.0 - p[189]);
     out[15] = if t2 != 0.0 { -2e19 } else { 0.0 };
@@ -18337,34 +18298,34 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[17] = if t4 != 0.0 { -2e19 } else { 0.0 };
     let t5 = p[125] * p[194] * (1.0 - p[195]);
     out[18] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = -p[108];
-    out[37] = t6;
-    out[69] = t6;
-    out[101] = t6;
-    out[133] = t6;
-    out[165] = t6;
-    out[197] = t6;
-    out[229] = t6;
-    out[261] = t6;
-    out[305] = p[109];
-    out[337] = p[109];
-    out[369] = p[109];
-    out[401] = p[109];
-    out[433] = p[109];
-    out[465] = p[109];
-    out[497] = p[109];
-    out[529] = p[109];
-    let t7 = -p[109];
+    let t6 = p[125] * p[196] * (1.0 - p[197]);
+    out[19] = if t6 != 0.0 { -2e19 } else { 0.0 };
+    let t7 = -p[108];
     out[38] = t7;
-    out[70] = t7;
-    out[102] = t7;
-    out[134] = t7;
-    out[166] = t7;
-    out[198] = t7;
-    out[230] = t7;
-    out[262] = t7;
-    let t8 = p[125] * p[200] * (1.0 - p[201]);
-    out[46] = if t8 != 0.0 { -2e19 } else { 0.0 };
+    out[71] = t7;
+    out[104] = t7;
+    out[137] = t7;
+    out[170] = t7;
+    out[203] = t7;
+    out[236] = t7;
+    out[269] = t7;
+    out[314] = p[109];
+    out[347] = p[109];
+    out[380] = p[109];
+    out[413] = p[109];
+    out[446] = p[109];
+    out[479] = p[109];
+    out[512] = p[109];
+    out[545] = p[109];
+    let t8 = -p[109];
+    out[39] = t8;
+    out[72] = t8;
+    out[105] = t8;
+    out[138] = t8;
+    out[171] = t8;
+    out[204] = t8;
+    out[237] = t8;
+    out[270] = t8;
     let t9 = p[125] * p[202] * (1.0 - p[203]);
     out[47] = if t9 != 0.0 { -2e19 } else { 0.0 };
     let t10 = p[125] * p[204] * (1.0 - p[205]);
@@ -18373,85 +18334,93 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[49] = if t11 != 0.0 { -2e19 } else { 0.0 };
     let t12 = p[125] * p[208] * (1.0 - p[209]);
     out[50] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[125] * p[214] * (1.0 - p[215]);
-    out[78] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[125] * p[216] * (1.0 - p[217]);
-    out[79] = if t14 != 0.0 { -2e19 } else { 0.0 };
+    let t13 = p[125] * p[210] * (1.0 - p[211]);
+    out[51] = if t13 != 0.0 { -2e19 } else { 0.0 };
+    let t14 = p[125] * p[212] * (1.0 - p[213]);
+    out[52] = if t14 != 0.0 { -2e19 } else { 0.0 };
     let t15 = p[125] * p[218] * (1.0 - p[219]);
     out[80] = if t15 != 0.0 { -2e19 } else { 0.0 };
     let t16 = p[125] * p[220] * (1.0 - p[221]);
     out[81] = if t16 != 0.0 { -2e19 } else { 0.0 };
     let t17 = p[125] * p[222] * (1.0 - p[223]);
     out[82] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[125] * p[228] * (1.0 - p[229]);
-    out[110] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[125] * p[230] * (1.0 - p[231]);
-    out[111] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[125] * p[232] * (1.0 - p[233]);
-    out[112] = if t20 != 0.0 { -2e19 } else { 0.0 };
+    let t18 = p[125] * p[224] * (1.0 - p[225]);
+    out[83] = if t18 != 0.0 { -2e19 } else { 0.0 };
+    let t19 = p[125] * p[226] * (1.0 - p[227]);
+    out[84] = if t19 != 0.0 { -2e19 } else { 0.0 };
+    let t20 = p[125] * p[228] * (1.0 - p[229]);
+    out[85] = if t20 != 0.0 { -2e19 } else { 0.0 };
     let t21 = p[125] * p[234] * (1.0 - p[235]);
     out[113] = if t21 != 0.0 { -2e19 } else { 0.0 };
     let t22 = p[125] * p[236] * (1.0 - p[237]);
     out[114] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[125] * p[242] * (1.0 - p[243]);
-    out[142] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[125] * p[244] * (1.0 - p[245]);
-    out[143] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[125] * p[246] * (1.0 - p[247]);
-    out[144] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[125] * p[248] * (1.0 - p[249]);
-    out[145] = if t26 != 0.0 { -2e19 } else { 0.0 };
+    let t23 = p[125] * p[238] * (1.0 - p[239]);
+    out[115] = if t23 != 0.0 { -2e19 } else { 0.0 };
+    let t24 = p[125] * p[240] * (1.0 - p[241]);
+    out[116] = if t24 != 0.0 { -2e19 } else { 0.0 };
+    let t25 = p[125] * p[242] * (1.0 - p[243]);
+    out[117] = if t25 != 0.0 { -2e19 } else { 0.0 };
+    let t26 = p[125] * p[244] * (1.0 - p[245]);
+    out[118] = if t26 != 0.0 { -2e19 } else { 0.0 };
     let t27 = p[125] * p[250] * (1.0 - p[251]);
     out[146] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[125] * p[256] * (1.0 - p[257]);
-    out[174] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[125] * p[258] * (1.0 - p[259]);
-    out[175] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[125] * p[260] * (1.0 - p[261]);
-    out[176] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[125] * p[262] * (1.0 - p[263]);
-    out[177] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[125] * p[264] * (1.0 - p[265]);
-    out[178] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[125] * p[270] * (1.0 - p[271]);
-    out[206] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[125] * p[272] * (1.0 - p[273]);
-    out[207] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[125] * p[274] * (1.0 - p[275]);
-    out[208] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[125] * p[276] * (1.0 - p[277]);
-    out[209] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[125] * p[278] * (1.0 - p[279]);
-    out[210] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[125] * p[284] * (1.0 - p[285]);
-    out[238] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[125] * p[286] * (1.0 - p[287]);
-    out[239] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[125] * p[288] * (1.0 - p[289]);
-    out[240] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[125] * p[290] * (1.0 - p[291]);
-    out[241] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[125] * p[292] * (1.0 - p[293]);
-    out[242] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    out[267] = 2e19;
-    out[268] = 2e19;
-    out[269] = 2e19;
-    out[270] = 2e19;
-    out[271] = 2e19;
-    out[272] = 2e19;
-    out[273] = 2e19;
-    out[274] = 2e19;
+    let t28 = p[125] * p[252] * (1.0 - p[253]);
+    out[147] = if t28 != 0.0 { -2e19 } else { 0.0 };
+    let t29 = p[125] * p[254] * (1.0 - p[255]);
+    out[148] = if t29 != 0.0 { -2e19 } else { 0.0 };
+    let t30 = p[125] * p[256] * (1.0 - p[257]);
+    out[149] = if t30 != 0.0 { -2e19 } else { 0.0 };
+    let t31 = p[125] * p[258] * (1.0 - p[259]);
+    out[150] = if t31 != 0.0 { -2e19 } else { 0.0 };
+    let t32 = p[125] * p[260] * (1.0 - p[261]);
+    out[151] = if t32 != 0.0 { -2e19 } else { 0.0 };
+    let t33 = p[125] * p[266] * (1.0 - p[267]);
+    out[179] = if t33 != 0.0 { -2e19 } else { 0.0 };
+    let t34 = p[125] * p[268] * (1.0 - p[269]);
+    out[180] = if t34 != 0.0 { -2e19 } else { 0.0 };
+    let t35 = p[125] * p[270] * (1.0 - p[271]);
+    out[181] = if t35 != 0.0 { -2e19 } else { 0.0 };
+    let t36 = p[125] * p[272] * (1.0 - p[273]);
+    out[182] = if t36 != 0.0 { -2e19 } else { 0.0 };
+    let t37 = p[125] * p[274] * (1.0 - p[275]);
+    out[183] = if t37 != 0.0 { -2e19 } else { 0.0 };
+    let t38 = p[125] * p[276] * (1.0 - p[277]);
+    out[184] = if t38 != 0.0 { -2e19 } else { 0.0 };
+    let t39 = p[125] * p[282] * (1.0 - p[283]);
+    out[212] = if t39 != 0.0 { -2e19 } else { 0.0 };
+    let t40 = p[125] * p[284] * (1.0 - p[285]);
+    out[213] = if t40 != 0.0 { -2e19 } else { 0.0 };
+    let t41 = p[125] * p[286] * (1.0 - p[287]);
+    out[214] = if t41 != 0.0 { -2e19 } else { 0.0 };
+    let t42 = p[125] * p[288] * (1.0 - p[289]);
+    out[215] = if t42 != 0.0 { -2e19 } else { 0.0 };
+    let t43 = p[125] * p[290] * (1.0 - p[291]);
+    out[216] = if t43 != 0.0 { -2e19 } else { 0.0 };
+    let t44 = p[125] * p[292] * (1.0 - p[293]);
+    out[217] = if t44 != 0.0 { -2e19 } else { 0.0 };
+    let t45 = p[125] * p[298] * (1.0 - p[299]);
+    out[245] = if t45 != 0.0 { -2e19 } else { 0.0 };
+    let t46 = p[125] * p[300] * (1.0 - p[301]);
+    out[246] = if t46 != 0.0 { -2e19 } else { 0.0 };
+    let t47 = p[125] * p[302] * (1.0 - p[303]);
+    out[247] = if t47 != 0.0 { -2e19 } else { 0.0 };
+    let t48 = p[125] * p[304] * (1.0 - p[305]);
+    out[248] = if t48 != 0.0 { -2e19 } else { 0.0 };
+    let t49 = p[125] * p[306] * (1.0 - p[307]);
+    out[249] = if t49 != 0.0 { -2e19 } else { 0.0 };
+    let t50 = p[125] * p[308] * (1.0 - p[309]);
+    out[250] = if t50 != 0.0 { -2e19 } else { 0.0 };
     out[275] = 2e19;
     out[276] = 2e19;
     out[277] = 2e19;
+    out[278] = 2e19;
+    out[279] = 2e19;
     out[280] = 2e19;
     out[281] = 2e19;
     out[282] = 2e19;
     out[283] = 2e19;
     out[284] = 2e19;
     out[285] = 2e19;
-    out[286] = 2e19;
-    out[287] = 2e19;
     out[288] = 2e19;
     out[289] = 2e19;
     out[290] = 2e19;
@@ -18468,19 +18437,19 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[301] = 2e19;
     out[302] = 2e19;
     out[303] = 2e19;
+    out[304] = 2e19;
+    out[305] = 2e19;
     out[306] = 2e19;
     out[307] = 2e19;
     out[308] = 2e19;
     out[309] = 2e19;
+    out[310] = 2e19;
+    out[311] = 2e19;
     out[312] = 2e19;
-    out[313] = 2e19;
-    out[314] = 2e19;
     out[315] = 2e19;
     out[316] = 2e19;
     out[317] = 2e19;
     out[318] = 2e19;
-    out[319] = 2e19;
-    out[320] = 2e19;
     out[321] = 2e19;
     out[322] = 2e19;
     out[323] = 2e19;
@@ -18496,20 +18465,20 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[333] = 2e19;
     out[334] = 2e19;
     out[335] = 2e19;
+    out[336] = 2e19;
+    out[337] = 2e19;
     out[338] = 2e19;
     out[339] = 2e19;
     out[340] = 2e19;
     out[341] = 2e19;
+    out[342] = 2e19;
+    out[343] = 2e19;
     out[344] = 2e19;
     out[345] = 2e19;
-    out[346] = 2e19;
-    out[347] = 2e19;
     out[348] = 2e19;
     out[349] = 2e19;
     out[350] = 2e19;
     out[351] = 2e19;
-    out[352] = 2e19;
-    out[353] = 2e19;
     out[354] = 2e19;
     out[355] = 2e19;
     out[356] = 2e19;
@@ -18524,21 +18493,21 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[365] = 2e19;
     out[366] = 2e19;
     out[367] = 2e19;
+    out[368] = 2e19;
+    out[369] = 2e19;
     out[370] = 2e19;
     out[371] = 2e19;
     out[372] = 2e19;
     out[373] = 2e19;
+    out[374] = 2e19;
+    out[375] = 2e19;
     out[376] = 2e19;
     out[377] = 2e19;
     out[378] = 2e19;
-    out[379] = 2e19;
-    out[380] = 2e19;
     out[381] = 2e19;
     out[382] = 2e19;
     out[383] = 2e19;
     out[384] = 2e19;
-    out[385] = 2e19;
-    out[386] = 2e19;
     out[387] = 2e19;
     out[388] = 2e19;
     out[389] = 2e19;
@@ -18552,22 +18521,22 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[397] = 2e19;
     out[398] = 2e19;
     out[399] = 2e19;
+    out[400] = 2e19;
+    out[401] = 2e19;
     out[402] = 2e19;
     out[403] = 2e19;
     out[404] = 2e19;
     out[405] = 2e19;
+    out[406] = 2e19;
+    out[407] = 2e19;
     out[408] = 2e19;
     out[409] = 2e19;
     out[410] = 2e19;
     out[411] = 2e19;
-    out[412] = 2e19;
-    out[413] = 2e19;
     out[414] = 2e19;
     out[415] = 2e19;
     out[416] = 2e19;
     out[417] = 2e19;
-    out[418] = 2e19;
-    out[419] = 2e19;
     out[420] = 2e19;
     out[421] = 2e19;
     out[422] = 2e19;
@@ -18580,23 +18549,23 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[429] = 2e19;
     out[430] = 2e19;
     out[431] = 2e19;
+    out[432] = 2e19;
+    out[433] = 2e19;
     out[434] = 2e19;
     out[435] = 2e19;
     out[436] = 2e19;
     out[437] = 2e19;
+    out[438] = 2e19;
+    out[439] = 2e19;
     out[440] = 2e19;
     out[441] = 2e19;
     out[442] = 2e19;
     out[443] = 2e19;
     out[444] = 2e19;
-    out[445] = 2e19;
-    out[446] = 2e19;
     out[447] = 2e19;
     out[448] = 2e19;
     out[449] = 2e19;
     out[450] = 2e19;
-    out[451] = 2e19;
-    out[452] = 2e19;
     out[453] = 2e19;
     out[454] = 2e19;
     out[455] = 2e19;
@@ -18608,24 +18577,24 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[461] = 2e19;
     out[462] = 2e19;
     out[463] = 2e19;
+    out[464] = 2e19;
+    out[465] = 2e19;
     out[466] = 2e19;
     out[467] = 2e19;
     out[468] = 2e19;
     out[469] = 2e19;
+    out[470] = 2e19;
+    out[471] = 2e19;
     out[472] = 2e19;
     out[473] = 2e19;
     out[474] = 2e19;
     out[475] = 2e19;
     out[476] = 2e19;
     out[477] = 2e19;
-    out[478] = 2e19;
-    out[479] = 2e19;
     out[480] = 2e19;
     out[481] = 2e19;
     out[482] = 2e19;
     out[483] = 2e19;
-    out[484] = 2e19;
-    out[485] = 2e19;
     out[486] = 2e19;
     out[487] = 2e19;
     out[488] = 2e19;
@@ -18636,10 +18605,14 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[493] = 2e19;
     out[494] = 2e19;
     out[495] = 2e19;
+    out[496] = 2e19;
+    out[497] = 2e19;
     out[498] = 2e19;
     out[499] = 2e19;
     out[500] = 2e19;
     out[501] = 2e19;
+    out[502] = 2e19;
+    out[503] = 2e19;
     out[504] = 2e19;
     out[505] = 2e19;
     out[506] = 2e19;
@@ -18647,14 +18620,10 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[508] = 2e19;
     out[509] = 2e19;
     out[510] = 2e19;
-    out[511] = 2e19;
-    out[512] = 2e19;
     out[513] = 2e19;
     out[514] = 2e19;
     out[515] = 2e19;
     out[516] = 2e19;
-    out[517] = 2e19;
-    out[518] = 2e19;
     out[519] = 2e19;
     out[520] = 2e19;
     out[521] = 2e19;
@@ -18664,26 +18633,57 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[525] = 2e19;
     out[526] = 2e19;
     out[527] = 2e19;
+    out[528] = 2e19;
+    out[529] = 2e19;
     out[530] = 2e19;
     out[531] = 2e19;
     out[532] = 2e19;
     out[533] = 2e19;
-    out[278] = p[105];
-    out[310] = p[105];
-    out[342] = p[105];
-    out[374] = p[105];
-    out[406] = p[105];
-    out[438] = p[105];
-    out[470] = p[105];
-    out[502] = p[105];
-    out[304] = p[107];
-    out[336] = p[107];
-    out[368] = p[107];
-    out[400] = p[107];
-    out[432] = p[107];
-    out[464] = p[107];
-    out[496] = p[107];
-    out[528] = p[107];
+    out[534] = 2e19;
+    out[535] = 2e19;
+    out[536] = 2e19;
+    out[537] = 2e19;
+    out[538] = 2e19;
+    out[539] = 2e19;
+    out[540] = 2e19;
+    out[541] = 2e19;
+    out[542] = 2e19;
+    out[543] = 2e19;
+    out[546] = 2e19;
+    out[547] = 2e19;
+    out[548] = 2e19;
+    out[549] = 2e19;
+    out[286] = p[105];
+    out[319] = p[105];
+    out[352] = p[105];
+    out[385] = p[105];
+    out[418] = p[105];
+    out[451] = p[105];
+    out[484] = p[105];
+    out[517] = p[105];
+    out[313] = p[107];
+    out[346] = p[107];
+    out[379] = p[107];
+    out[412] = p[107];
+    out[445] = p[107];
+    out[478] = p[107];
+    out[511] = p[107];
+}
+/// Part 1 of [`bounds_eval`] (its statements 600..601).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
+    out[544] = p[107];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
     let mut out = [0.0; 2 * N_X];
@@ -18702,8 +18702,8 @@ pub static PAR_MAP_0: [u32; 126usize] = [
     123, 124, 125,
 ];
 pub static VAR_MAP_1: [u32; 33usize] = [
-    0, 1, 2, 3, 4, 5, 6, 11, 12, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 19, 20, 21,
-    22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
+    0, 1, 2, 3, 4, 5, 6, 11, 12, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 20, 21, 22,
+    23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
 ];
 pub static PAR_MAP_1: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18714,10 +18714,10 @@ pub static PAR_MAP_1: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 126, 127, 128, 129, 130, 131, 132,
 ];
-pub static VAR_MAP_2: [u32; 21usize] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 39, 40, 41, 42, 13, 14, 15, 16, 17, 18,
+pub static VAR_MAP_2: [u32; 22usize] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41, 42, 43, 13, 14, 15, 16, 17, 18, 19,
 ];
-pub static PAR_MAP_2: [u32; 140usize] = [
+pub static PAR_MAP_2: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
@@ -18725,10 +18725,11 @@ pub static PAR_MAP_2: [u32; 140usize] = [
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195,
+    196, 197,
 ];
 pub static VAR_MAP_3: [u32; 33usize] = [
-    32, 33, 34, 35, 36, 37, 38, 43, 44, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 51,
-    52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63,
+    33, 34, 35, 36, 37, 38, 39, 44, 45, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 53,
+    54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
 ];
 pub static PAR_MAP_3: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18739,21 +18740,23 @@ pub static PAR_MAP_3: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 133, 134, 135, 136, 137, 138, 139,
 ];
-pub static VAR_MAP_4: [u32; 21usize] = [
-    32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 71, 72, 73, 74, 45, 46, 47, 48, 49, 50,
+pub static VAR_MAP_4: [u32; 22usize] = [
+    33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 73, 74, 75, 76, 46, 47, 48, 49, 50, 51,
+    52,
 ];
-pub static PAR_MAP_4: [u32; 140usize] = [
+pub static PAR_MAP_4: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 196, 197, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209,
+    123, 124, 125, 198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211,
+    212, 213,
 ];
 pub static VAR_MAP_5: [u32; 33usize] = [
-    64, 65, 66, 67, 68, 69, 70, 75, 76, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
-    106, 83, 84, 85, 86, 87, 88, 89, 90, 91, 92, 93, 94, 95,
+    66, 67, 68, 69, 70, 71, 72, 77, 78, 99, 100, 101, 102, 103, 104, 105, 106, 107, 108,
+    109, 86, 87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98,
 ];
 pub static PAR_MAP_5: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18764,22 +18767,23 @@ pub static PAR_MAP_5: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 140, 141, 142, 143, 144, 145, 146,
 ];
-pub static VAR_MAP_6: [u32; 21usize] = [
-    64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 103, 104, 105, 106, 77, 78, 79, 80, 81,
-    82,
+pub static VAR_MAP_6: [u32; 22usize] = [
+    66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 106, 107, 108, 109, 79, 80, 81, 82, 83,
+    84, 85,
 ];
-pub static PAR_MAP_6: [u32; 140usize] = [
+pub static PAR_MAP_6: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223,
+    123, 124, 125, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227,
+    228, 229,
 ];
 pub static VAR_MAP_7: [u32; 33usize] = [
-    96, 97, 98, 99, 100, 101, 102, 107, 108, 128, 129, 130, 131, 132, 133, 134, 135, 136,
-    137, 138, 115, 116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127,
+    99, 100, 101, 102, 103, 104, 105, 110, 111, 132, 133, 134, 135, 136, 137, 138, 139,
+    140, 141, 142, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
 ];
 pub static PAR_MAP_7: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18790,22 +18794,23 @@ pub static PAR_MAP_7: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 147, 148, 149, 150, 151, 152, 153,
 ];
-pub static VAR_MAP_8: [u32; 21usize] = [
-    96, 97, 98, 99, 100, 101, 102, 103, 104, 105, 106, 135, 136, 137, 138, 109, 110, 111,
-    112, 113, 114,
+pub static VAR_MAP_8: [u32; 22usize] = [
+    99, 100, 101, 102, 103, 104, 105, 106, 107, 108, 109, 139, 140, 141, 142, 112, 113,
+    114, 115, 116, 117, 118,
 ];
-pub static PAR_MAP_8: [u32; 140usize] = [
+pub static PAR_MAP_8: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 235, 236, 237,
+    123, 124, 125, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 242, 243,
+    244, 245,
 ];
 pub static VAR_MAP_9: [u32; 33usize] = [
-    128, 129, 130, 131, 132, 133, 134, 139, 140, 160, 161, 162, 163, 164, 165, 166, 167,
-    168, 169, 170, 147, 148, 149, 150, 151, 152, 153, 154, 155, 156, 157, 158, 159,
+    132, 133, 134, 135, 136, 137, 138, 143, 144, 165, 166, 167, 168, 169, 170, 171, 172,
+    173, 174, 175, 152, 153, 154, 155, 156, 157, 158, 159, 160, 161, 162, 163, 164,
 ];
 pub static PAR_MAP_9: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18816,22 +18821,23 @@ pub static PAR_MAP_9: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 154, 155, 156, 157, 158, 159, 160,
 ];
-pub static VAR_MAP_10: [u32; 21usize] = [
-    128, 129, 130, 131, 132, 133, 134, 135, 136, 137, 138, 167, 168, 169, 170, 141, 142,
-    143, 144, 145, 146,
+pub static VAR_MAP_10: [u32; 22usize] = [
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 172, 173, 174, 175, 145, 146,
+    147, 148, 149, 150, 151,
 ];
-pub static PAR_MAP_10: [u32; 140usize] = [
+pub static PAR_MAP_10: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251,
+    123, 124, 125, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255, 256, 257, 258, 259,
+    260, 261,
 ];
 pub static VAR_MAP_11: [u32; 33usize] = [
-    160, 161, 162, 163, 164, 165, 166, 171, 172, 192, 193, 194, 195, 196, 197, 198, 199,
-    200, 201, 202, 179, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190, 191,
+    165, 166, 167, 168, 169, 170, 171, 176, 177, 198, 199, 200, 201, 202, 203, 204, 205,
+    206, 207, 208, 185, 186, 187, 188, 189, 190, 191, 192, 193, 194, 195, 196, 197,
 ];
 pub static PAR_MAP_11: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18842,22 +18848,23 @@ pub static PAR_MAP_11: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 161, 162, 163, 164, 165, 166, 167,
 ];
-pub static VAR_MAP_12: [u32; 21usize] = [
-    160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170, 199, 200, 201, 202, 173, 174,
-    175, 176, 177, 178,
+pub static VAR_MAP_12: [u32; 22usize] = [
+    165, 166, 167, 168, 169, 170, 171, 172, 173, 174, 175, 205, 206, 207, 208, 178, 179,
+    180, 181, 182, 183, 184,
 ];
-pub static PAR_MAP_12: [u32; 140usize] = [
+pub static PAR_MAP_12: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265,
+    123, 124, 125, 262, 263, 264, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275,
+    276, 277,
 ];
 pub static VAR_MAP_13: [u32; 33usize] = [
-    192, 193, 194, 195, 196, 197, 198, 203, 204, 224, 225, 226, 227, 228, 229, 230, 231,
-    232, 233, 234, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 222, 223,
+    198, 199, 200, 201, 202, 203, 204, 209, 210, 231, 232, 233, 234, 235, 236, 237, 238,
+    239, 240, 241, 218, 219, 220, 221, 222, 223, 224, 225, 226, 227, 228, 229, 230,
 ];
 pub static PAR_MAP_13: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18868,22 +18875,23 @@ pub static PAR_MAP_13: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 168, 169, 170, 171, 172, 173, 174,
 ];
-pub static VAR_MAP_14: [u32; 21usize] = [
-    192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 231, 232, 233, 234, 205, 206,
-    207, 208, 209, 210,
+pub static VAR_MAP_14: [u32; 22usize] = [
+    198, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 238, 239, 240, 241, 211, 212,
+    213, 214, 215, 216, 217,
 ];
-pub static PAR_MAP_14: [u32; 140usize] = [
+pub static PAR_MAP_14: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279,
+    123, 124, 125, 278, 279, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291,
+    292, 293,
 ];
 pub static VAR_MAP_15: [u32; 33usize] = [
-    224, 225, 226, 227, 228, 229, 230, 235, 236, 256, 257, 258, 259, 260, 261, 262, 263,
-    264, 265, 266, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 254, 255,
+    231, 232, 233, 234, 235, 236, 237, 242, 243, 264, 265, 266, 267, 268, 269, 270, 271,
+    272, 273, 274, 251, 252, 253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263,
 ];
 pub static PAR_MAP_15: [u32; 133usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -18894,569 +18902,585 @@ pub static PAR_MAP_15: [u32; 133usize] = [
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
     123, 124, 125, 175, 176, 177, 178, 179, 180, 181,
 ];
-pub static VAR_MAP_16: [u32; 21usize] = [
-    224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 234, 263, 264, 265, 266, 237, 238,
-    239, 240, 241, 242,
+pub static VAR_MAP_16: [u32; 22usize] = [
+    231, 232, 233, 234, 235, 236, 237, 238, 239, 240, 241, 271, 272, 273, 274, 244, 245,
+    246, 247, 248, 249, 250,
 ];
-pub static PAR_MAP_16: [u32; 140usize] = [
+pub static PAR_MAP_16: [u32; 142usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
     24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44,
     45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65,
     66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 80, 81, 82, 83, 84, 85, 86,
     87, 88, 89, 90, 91, 92, 93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 104, 105,
     106, 107, 108, 109, 110, 111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122,
-    123, 124, 125, 280, 281, 282, 283, 284, 285, 286, 287, 288, 289, 290, 291, 292, 293,
+    123, 124, 125, 294, 295, 296, 297, 298, 299, 300, 301, 302, 303, 304, 305, 306, 307,
+    308, 309,
 ];
-pub static KKT_PERM: [u32; 622usize] = [
-    274, 303, 275, 304, 307, 13, 276, 277, 316, 315, 314, 311, 310, 317, 312, 18, 309,
-    15, 16, 17, 318, 320, 319, 306, 305, 9, 14, 308, 313, 10, 8, 7, 19, 361, 285, 286,
-    281, 37, 270, 283, 278, 269, 280, 271, 4, 38, 284, 70, 327, 36, 282, 20, 31, 30, 29,
-    28, 27, 26, 25, 24, 295, 296, 297, 298, 299, 300, 301, 302, 287, 21, 289, 22, 291,
-    267, 268, 23, 293, 294, 292, 290, 288, 279, 12, 11, 0, 1, 2, 3, 350, 45, 346, 321,
-    324, 69, 326, 52, 63, 62, 61, 60, 59, 58, 57, 56, 338, 339, 340, 341, 342, 343, 344,
-    345, 330, 53, 332, 54, 334, 55, 336, 337, 335, 333, 331, 322, 43, 51, 404, 328, 329,
-    347, 323, 389, 102, 370, 68, 325, 364, 367, 101, 369, 84, 95, 94, 93, 92, 91, 90, 89,
-    88, 381, 382, 383, 384, 385, 386, 387, 388, 373, 85, 375, 86, 377, 87, 379, 380, 378,
-    376, 374, 365, 75, 83, 447, 371, 372, 390, 366, 432, 433, 134, 413, 100, 368, 409,
-    166, 456, 132, 411, 407, 410, 133, 412, 116, 127, 126, 125, 124, 123, 122, 121, 120,
-    424, 425, 426, 427, 428, 429, 430, 431, 416, 117, 418, 118, 420, 119, 422, 423, 421,
-    419, 417, 408, 107, 108, 115, 490, 414, 415, 475, 450, 453, 165, 455, 148, 159, 158,
-    157, 156, 155, 154, 153, 152, 467, 468, 469, 470, 471, 472, 473, 474, 459, 149, 461,
-    150, 463, 151, 465, 466, 464, 462, 460, 451, 139, 147, 533, 457, 458, 476, 452, 518,
-    519, 198, 499, 164, 454, 495, 230, 542, 196, 497, 493, 496, 197, 498, 180, 191, 190,
-    189, 188, 187, 186, 185, 184, 510, 511, 512, 513, 514, 515, 516, 517, 502, 181, 504,
-    182, 506, 183, 508, 509, 507, 505, 503, 494, 171, 172, 179, 576, 500, 501, 561, 536,
-    539, 229, 541, 212, 223, 222, 221, 220, 219, 218, 217, 216, 553, 554, 555, 556, 557,
-    558, 559, 560, 545, 213, 547, 214, 549, 215, 551, 552, 550, 548, 546, 537, 203, 211,
-    619, 543, 544, 562, 538, 244, 255, 254, 253, 252, 251, 250, 249, 248, 596, 597, 598,
-    599, 600, 601, 602, 603, 588, 245, 590, 246, 592, 247, 594, 595, 593, 591, 589, 261,
-    259, 582, 584, 262, 585, 228, 540, 258, 260, 583, 581, 236, 235, 580, 579, 604, 605,
-    243, 586, 264, 587, 263, 257, 256, 608, 237, 617, 616, 615, 612, 611, 618, 613, 242,
-    610, 239, 240, 241, 621, 620, 607, 606, 238, 614, 609, 266, 265, 226, 232, 224, 225,
-    227, 231, 565, 205, 574, 573, 572, 569, 568, 575, 570, 210, 567, 207, 208, 209, 578,
-    577, 564, 563, 206, 571, 566, 233, 234, 192, 193, 194, 195, 204, 200, 199, 522, 173,
-    531, 530, 529, 526, 525, 532, 527, 178, 524, 175, 176, 177, 535, 534, 521, 520, 174,
-    528, 523, 201, 202, 162, 168, 160, 161, 163, 167, 479, 141, 488, 487, 486, 483, 482,
-    489, 484, 146, 481, 143, 144, 145, 492, 491, 478, 477, 142, 485, 480, 169, 170, 128,
-    129, 130, 131, 140, 136, 135, 436, 109, 445, 444, 443, 440, 439, 446, 441, 114, 438,
-    111, 112, 113, 449, 448, 435, 434, 110, 442, 437, 137, 138, 98, 104, 96, 97, 99, 76,
-    103, 393, 77, 402, 401, 400, 397, 396, 403, 398, 82, 395, 79, 80, 81, 406, 405, 392,
-    391, 78, 399, 394, 105, 106, 66, 72, 64, 65, 67, 71, 359, 358, 357, 354, 353, 360,
-    355, 50, 352, 47, 48, 49, 363, 362, 349, 348, 32, 33, 34, 35, 40, 41, 42, 44, 46, 73,
-    74, 351, 356, 39, 5, 272, 6, 273,
+pub static KKT_PERM: [u32; 646usize] = [
+    282, 311, 283, 312, 327, 321, 19, 315, 13, 284, 285, 325, 324, 323, 319, 318, 326,
+    320, 18, 317, 15, 16, 17, 328, 330, 329, 314, 313, 9, 14, 316, 322, 10, 8, 7, 20,
+    373, 293, 294, 289, 38, 278, 291, 286, 277, 288, 279, 4, 39, 292, 72, 337, 37, 290,
+    21, 32, 31, 30, 29, 28, 27, 26, 25, 303, 304, 305, 306, 307, 308, 309, 310, 295, 22,
+    297, 23, 299, 275, 276, 24, 301, 302, 300, 298, 296, 287, 12, 11, 0, 1, 2, 3, 372,
+    366, 52, 360, 46, 356, 331, 334, 71, 336, 54, 65, 64, 63, 62, 61, 60, 59, 58, 348,
+    349, 350, 351, 352, 353, 354, 355, 340, 55, 342, 56, 344, 57, 346, 347, 345, 343,
+    341, 332, 44, 53, 418, 338, 339, 357, 333, 401, 105, 382, 70, 335, 376, 379, 104,
+    381, 87, 98, 97, 96, 95, 94, 93, 92, 91, 393, 394, 395, 396, 397, 398, 399, 400, 385,
+    88, 387, 89, 389, 90, 391, 392, 390, 388, 386, 377, 77, 86, 463, 383, 384, 402, 378,
+    446, 447, 138, 427, 103, 380, 423, 171, 472, 136, 425, 421, 424, 137, 426, 120, 131,
+    130, 129, 128, 127, 126, 125, 124, 438, 439, 440, 441, 442, 443, 444, 445, 430, 121,
+    432, 122, 434, 123, 436, 437, 435, 433, 431, 422, 110, 111, 119, 508, 428, 429, 491,
+    466, 469, 170, 471, 153, 164, 163, 162, 161, 160, 159, 158, 157, 483, 484, 485, 486,
+    487, 488, 489, 490, 475, 154, 477, 155, 479, 156, 481, 482, 480, 478, 476, 467, 143,
+    152, 553, 473, 474, 492, 468, 536, 537, 204, 517, 169, 470, 513, 237, 562, 202, 515,
+    511, 514, 203, 516, 186, 197, 196, 195, 194, 193, 192, 191, 190, 528, 529, 530, 531,
+    532, 533, 534, 535, 520, 187, 522, 188, 524, 189, 526, 527, 525, 523, 521, 512, 176,
+    177, 185, 598, 518, 519, 581, 556, 559, 236, 561, 219, 230, 229, 228, 227, 226, 225,
+    224, 223, 573, 574, 575, 576, 577, 578, 579, 580, 565, 220, 567, 221, 569, 222, 571,
+    572, 570, 568, 566, 557, 209, 218, 643, 563, 564, 582, 558, 252, 263, 262, 261, 260,
+    259, 258, 257, 256, 618, 619, 620, 621, 622, 623, 624, 625, 610, 253, 612, 254, 614,
+    255, 616, 617, 615, 613, 611, 269, 267, 604, 606, 270, 607, 235, 560, 266, 268, 605,
+    603, 243, 242, 602, 601, 626, 627, 251, 608, 272, 609, 271, 265, 264, 642, 636, 250,
+    630, 244, 640, 639, 638, 634, 633, 641, 635, 249, 632, 246, 247, 248, 645, 644, 629,
+    628, 245, 631, 637, 274, 273, 233, 239, 231, 232, 234, 238, 597, 591, 217, 585, 211,
+    595, 594, 593, 589, 588, 596, 590, 216, 587, 213, 214, 215, 600, 599, 584, 583, 212,
+    586, 592, 240, 241, 198, 199, 200, 201, 210, 206, 205, 552, 546, 184, 540, 178, 550,
+    549, 548, 544, 543, 551, 545, 183, 542, 180, 181, 182, 555, 554, 539, 538, 179, 541,
+    547, 207, 208, 167, 173, 165, 166, 168, 172, 507, 501, 151, 495, 145, 505, 504, 503,
+    499, 498, 506, 500, 150, 497, 147, 148, 149, 510, 509, 494, 493, 146, 496, 502, 174,
+    175, 132, 133, 134, 135, 144, 140, 139, 462, 456, 118, 450, 112, 460, 459, 458, 454,
+    453, 461, 455, 117, 452, 114, 115, 116, 465, 464, 449, 448, 113, 451, 457, 141, 142,
+    101, 107, 99, 100, 102, 78, 106, 417, 411, 85, 405, 79, 415, 414, 413, 409, 408, 416,
+    410, 84, 407, 81, 82, 83, 420, 419, 404, 403, 80, 406, 412, 108, 109, 68, 74, 66, 67,
+    69, 73, 370, 369, 368, 364, 363, 371, 365, 51, 362, 48, 49, 50, 375, 374, 359, 358,
+    33, 34, 35, 36, 41, 42, 43, 45, 47, 75, 76, 361, 367, 40, 5, 280, 6, 281,
 ];
-pub static KKT_AP: [u32; 623usize] = [
-    0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 18, 19, 21, 23, 25, 26, 27,
-    28, 33, 38, 53, 59, 63, 66, 85, 107, 130, 131, 132, 134, 136, 137, 138, 139, 141,
-    142, 143, 144, 145, 147, 148, 151, 152, 154, 156, 158, 159, 160, 161, 162, 163, 164,
-    165, 166, 167, 169, 171, 173, 175, 177, 179, 181, 183, 185, 186, 188, 189, 191, 192,
-    193, 194, 196, 198, 200, 202, 204, 205, 211, 217, 237, 258, 278, 295, 296, 298, 299,
-    300, 301, 302, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 315, 317, 319, 321,
-    323, 325, 327, 329, 331, 332, 334, 335, 337, 338, 340, 342, 344, 346, 348, 349, 354,
-    355, 356, 358, 360, 361, 362, 363, 364, 366, 368, 370, 371, 372, 373, 375, 376, 377,
-    378, 379, 380, 381, 382, 383, 384, 386, 388, 390, 392, 394, 396, 398, 400, 402, 403,
-    405, 406, 408, 409, 411, 413, 415, 417, 419, 420, 425, 426, 427, 429, 431, 432, 433,
-    434, 435, 436, 438, 440, 442, 443, 444, 446, 448, 450, 451, 452, 453, 455, 456, 457,
-    458, 459, 460, 461, 462, 463, 464, 466, 468, 470, 472, 474, 476, 478, 480, 482, 483,
-    485, 486, 488, 489, 491, 493, 495, 497, 499, 500, 505, 512, 513, 514, 516, 518, 519,
-    520, 521, 522, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 535, 537, 539, 541,
-    543, 545, 547, 549, 551, 552, 554, 555, 557, 558, 560, 562, 564, 566, 568, 569, 574,
-    575, 576, 578, 580, 581, 582, 583, 584, 585, 587, 589, 591, 592, 593, 595, 597, 599,
-    600, 601, 602, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 615, 617, 619, 621,
-    623, 625, 627, 629, 631, 632, 634, 635, 637, 638, 640, 642, 644, 646, 648, 649, 654,
-    661, 662, 663, 665, 667, 668, 669, 670, 671, 673, 674, 675, 676, 677, 678, 679, 680,
-    681, 682, 684, 686, 688, 690, 692, 694, 696, 698, 700, 701, 703, 704, 706, 707, 709,
-    711, 713, 715, 717, 718, 723, 724, 725, 727, 729, 730, 731, 732, 733, 734, 735, 736,
-    737, 738, 739, 740, 742, 744, 746, 748, 750, 752, 754, 756, 758, 759, 761, 762, 764,
-    765, 767, 769, 771, 773, 775, 776, 777, 779, 781, 782, 784, 786, 788, 789, 790, 792,
-    794, 798, 802, 805, 808, 809, 810, 811, 813, 816, 819, 823, 844, 866, 867, 869, 870,
-    871, 872, 873, 874, 875, 876, 878, 879, 881, 883, 885, 886, 887, 892, 897, 902, 904,
-    907, 928, 949, 965, 990, 1030, 1071, 1087, 1116, 1117, 1119, 1120, 1121, 1122, 1123,
-    1124, 1125, 1126, 1128, 1129, 1131, 1133, 1135, 1136, 1137, 1142, 1147, 1152, 1154,
-    1157, 1200, 1244, 1282, 1321, 1338, 1353, 1361, 1389, 1418, 1419, 1421, 1422, 1423,
-    1424, 1425, 1426, 1427, 1428, 1430, 1431, 1433, 1435, 1437, 1438, 1439, 1444, 1449,
-    1454, 1456, 1459, 1502, 1546, 1562, 1587, 1627, 1668, 1684, 1713, 1714, 1716, 1717,
-    1718, 1719, 1720, 1721, 1722, 1723, 1725, 1726, 1728, 1730, 1732, 1733, 1734, 1739,
-    1744, 1749, 1751, 1754, 1797, 1841, 1879, 1918, 1935, 1950, 1958, 1986, 2015, 2016,
-    2018, 2019, 2020, 2021, 2022, 2023, 2024, 2025, 2027, 2028, 2030, 2032, 2034, 2035,
-    2036, 2041, 2046, 2051, 2053, 2056, 2099, 2143, 2159, 2184, 2224, 2265, 2281, 2288,
-    2317, 2318, 2320, 2321, 2322, 2323, 2324, 2325, 2326, 2327, 2329, 2330, 2332, 2334,
-    2336, 2337, 2338, 2343, 2348, 2353, 2355, 2358, 2401, 2445, 2461, 2486, 2526, 2567,
-    2583, 2612, 2613, 2614, 2615, 2616, 2617, 2618, 2619, 2621, 2622, 2624, 2626, 2628,
-    2629, 2630, 2635, 2640, 2674, 2709, 2721, 2731, 2755, 2800, 2846, 2854, 2866, 2914,
-    2963, 2975, 2986, 3018, 3019, 3021, 3022, 3024,
+pub static KKT_AP: [u32; 647usize] = [
+    0, 1, 2, 3, 4, 5, 6, 8, 10, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 26, 27, 29, 31,
+    33, 34, 35, 36, 41, 46, 61, 67, 71, 74, 93, 115, 138, 139, 140, 142, 144, 145, 146,
+    147, 149, 150, 151, 152, 153, 155, 156, 159, 160, 162, 164, 166, 167, 168, 169, 170,
+    171, 172, 173, 174, 175, 177, 179, 181, 183, 185, 187, 189, 191, 193, 194, 196, 197,
+    199, 200, 201, 202, 204, 206, 208, 210, 212, 213, 219, 225, 245, 266, 286, 303, 304,
+    305, 307, 309, 314, 315, 316, 317, 318, 320, 321, 322, 323, 324, 325, 326, 327, 328,
+    329, 331, 333, 335, 337, 339, 341, 343, 345, 347, 348, 350, 351, 353, 354, 356, 358,
+    360, 362, 364, 365, 370, 371, 372, 374, 376, 377, 378, 379, 380, 382, 384, 386, 387,
+    388, 389, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 402, 404, 406, 408, 410,
+    412, 414, 416, 418, 419, 421, 422, 424, 425, 427, 429, 431, 433, 435, 436, 441, 442,
+    443, 445, 447, 448, 449, 450, 451, 452, 454, 456, 458, 459, 460, 462, 464, 466, 467,
+    468, 469, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 482, 484, 486, 488, 490,
+    492, 494, 496, 498, 499, 501, 502, 504, 505, 507, 509, 511, 513, 515, 516, 521, 528,
+    529, 530, 532, 534, 535, 536, 537, 538, 540, 541, 542, 543, 544, 545, 546, 547, 548,
+    549, 551, 553, 555, 557, 559, 561, 563, 565, 567, 568, 570, 571, 573, 574, 576, 578,
+    580, 582, 584, 585, 590, 591, 592, 594, 596, 597, 598, 599, 600, 601, 603, 605, 607,
+    608, 609, 611, 613, 615, 616, 617, 618, 620, 621, 622, 623, 624, 625, 626, 627, 628,
+    629, 631, 633, 635, 637, 639, 641, 643, 645, 647, 648, 650, 651, 653, 654, 656, 658,
+    660, 662, 664, 665, 670, 677, 678, 679, 681, 683, 684, 685, 686, 687, 689, 690, 691,
+    692, 693, 694, 695, 696, 697, 698, 700, 702, 704, 706, 708, 710, 712, 714, 716, 717,
+    719, 720, 722, 723, 725, 727, 729, 731, 733, 734, 739, 740, 741, 743, 745, 746, 747,
+    748, 749, 750, 751, 752, 753, 754, 755, 756, 758, 760, 762, 764, 766, 768, 770, 772,
+    774, 775, 777, 778, 780, 781, 783, 785, 787, 789, 791, 792, 793, 795, 797, 798, 800,
+    802, 804, 805, 806, 808, 810, 814, 818, 821, 824, 825, 826, 827, 829, 832, 835, 839,
+    860, 882, 883, 884, 886, 888, 893, 894, 895, 896, 897, 898, 899, 900, 902, 903, 905,
+    907, 909, 910, 911, 916, 921, 926, 929, 931, 952, 973, 989, 1014, 1054, 1095, 1111,
+    1140, 1141, 1142, 1144, 1146, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1160,
+    1161, 1163, 1165, 1167, 1168, 1169, 1174, 1179, 1184, 1187, 1189, 1232, 1276, 1314,
+    1353, 1370, 1385, 1393, 1421, 1450, 1451, 1452, 1454, 1456, 1461, 1462, 1463, 1464,
+    1465, 1466, 1467, 1468, 1470, 1471, 1473, 1475, 1477, 1478, 1479, 1484, 1489, 1494,
+    1497, 1499, 1542, 1586, 1602, 1627, 1667, 1708, 1724, 1753, 1754, 1755, 1757, 1759,
+    1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1773, 1774, 1776, 1778, 1780, 1781,
+    1782, 1787, 1792, 1797, 1800, 1802, 1845, 1889, 1927, 1966, 1983, 1998, 2006, 2034,
+    2063, 2064, 2065, 2067, 2069, 2074, 2075, 2076, 2077, 2078, 2079, 2080, 2081, 2083,
+    2084, 2086, 2088, 2090, 2091, 2092, 2097, 2102, 2107, 2110, 2112, 2155, 2199, 2215,
+    2240, 2280, 2321, 2337, 2344, 2373, 2374, 2375, 2377, 2379, 2384, 2385, 2386, 2387,
+    2388, 2389, 2390, 2391, 2393, 2394, 2396, 2398, 2400, 2401, 2402, 2407, 2412, 2417,
+    2420, 2422, 2465, 2509, 2525, 2550, 2590, 2631, 2647, 2676, 2677, 2678, 2679, 2680,
+    2681, 2682, 2683, 2685, 2686, 2688, 2690, 2692, 2693, 2694, 2699, 2704, 2738, 2773,
+    2785, 2795, 2819, 2864, 2910, 2918, 2930, 2978, 3027, 3039, 3050, 3082, 3083, 3085,
+    3086, 3088,
 ];
-pub static KKT_AI: [u32; 3024usize] = [
-    0, 1, 2, 3, 4, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 14, 15, 16, 16, 17, 12, 18, 11,
-    19, 20, 21, 22, 15, 17, 18, 19, 23, 15, 17, 18, 19, 24, 6, 8, 9, 10, 11, 12, 16, 17,
-    18, 19, 21, 22, 23, 24, 25, 4, 5, 23, 24, 25, 26, 5, 25, 26, 27, 5, 25, 28, 7, 8, 9,
-    10, 11, 12, 16, 17, 18, 19, 21, 22, 23, 24, 25, 26, 27, 28, 29, 2, 3, 8, 9, 10, 11,
-    12, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 0, 1, 8, 9, 10, 11,
-    12, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 32, 34,
-    32, 35, 36, 37, 38, 37, 39, 40, 41, 42, 43, 43, 44, 45, 44, 45, 46, 47, 47, 48, 48,
-    49, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 59, 60, 58, 61, 57, 62, 56, 63, 55,
-    64, 54, 65, 53, 66, 52, 67, 51, 68, 69, 69, 70, 71, 71, 72, 73, 74, 75, 75, 76, 75,
-    77, 71, 78, 69, 79, 51, 80, 81, 40, 42, 46, 50, 81, 82, 36, 39, 40, 81, 82, 83, 20,
-    21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 35, 40, 73, 77, 78, 79, 80, 84, 20, 21,
-    22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 35, 74, 77, 78, 79, 80, 81, 84, 85, 21, 22,
-    23, 24, 25, 26, 27, 28, 29, 30, 31, 40, 41, 42, 81, 82, 83, 84, 85, 86, 21, 22, 23,
-    24, 25, 26, 27, 28, 29, 30, 31, 38, 39, 84, 85, 86, 87, 88, 88, 89, 90, 91, 92, 93,
-    93, 94, 95, 96, 97, 98, 99, 100, 101, 102, 103, 103, 104, 102, 105, 101, 106, 100,
-    107, 99, 108, 98, 109, 97, 110, 96, 111, 95, 112, 113, 113, 114, 115, 115, 116, 117,
-    117, 118, 117, 119, 115, 120, 113, 121, 95, 122, 123, 91, 92, 94, 123, 124, 125, 126,
-    125, 127, 125, 128, 129, 130, 131, 132, 132, 133, 133, 134, 134, 135, 136, 137, 138,
-    138, 139, 140, 141, 142, 143, 144, 145, 146, 147, 148, 148, 149, 147, 150, 146, 151,
-    145, 152, 144, 153, 143, 154, 142, 155, 141, 156, 140, 157, 158, 158, 159, 160, 160,
-    161, 162, 162, 163, 162, 164, 160, 165, 158, 166, 140, 167, 168, 136, 137, 139, 168,
-    169, 170, 171, 170, 172, 170, 173, 174, 175, 176, 177, 178, 178, 179, 179, 180, 180,
-    181, 182, 183, 183, 184, 184, 185, 185, 186, 187, 188, 189, 189, 190, 191, 192, 193,
-    194, 195, 196, 197, 198, 199, 199, 200, 198, 201, 197, 202, 196, 203, 195, 204, 194,
-    205, 193, 206, 192, 207, 191, 208, 209, 209, 210, 211, 211, 212, 213, 213, 214, 213,
-    215, 211, 216, 209, 217, 191, 218, 219, 187, 188, 190, 219, 220, 179, 182, 186, 187,
-    219, 220, 221, 222, 223, 222, 224, 222, 225, 226, 227, 228, 229, 229, 230, 231, 232,
-    233, 234, 235, 236, 237, 238, 239, 239, 240, 238, 241, 237, 242, 236, 243, 235, 244,
-    234, 245, 233, 246, 232, 247, 231, 248, 249, 249, 250, 251, 251, 252, 253, 253, 254,
-    253, 255, 251, 256, 249, 257, 231, 258, 259, 227, 228, 230, 259, 260, 261, 262, 261,
-    263, 261, 264, 265, 266, 267, 268, 269, 269, 270, 270, 271, 271, 272, 273, 274, 274,
-    275, 275, 276, 276, 277, 278, 279, 280, 280, 281, 282, 283, 284, 285, 286, 287, 288,
-    289, 290, 290, 291, 289, 292, 288, 293, 287, 294, 286, 295, 285, 296, 284, 297, 283,
-    298, 282, 299, 300, 300, 301, 302, 302, 303, 304, 304, 305, 304, 306, 302, 307, 300,
-    308, 282, 309, 310, 278, 279, 281, 310, 311, 270, 273, 277, 278, 310, 311, 312, 313,
-    314, 313, 315, 313, 316, 317, 318, 319, 320, 320, 321, 322, 323, 324, 325, 326, 327,
-    328, 329, 330, 330, 331, 329, 332, 328, 333, 327, 334, 326, 335, 325, 336, 324, 337,
-    323, 338, 322, 339, 340, 340, 341, 342, 342, 343, 344, 344, 345, 344, 346, 342, 347,
-    340, 348, 322, 349, 350, 318, 319, 321, 350, 351, 352, 353, 352, 354, 352, 355, 356,
-    357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 366, 367, 365, 368, 364, 369, 363,
-    370, 362, 371, 361, 372, 360, 373, 359, 374, 358, 375, 376, 376, 377, 378, 378, 379,
-    380, 380, 381, 380, 382, 378, 383, 376, 384, 358, 385, 386, 387, 387, 388, 386, 389,
-    390, 390, 391, 391, 392, 392, 393, 394, 395, 395, 396, 394, 397, 391, 396, 397, 398,
-    388, 389, 398, 399, 398, 399, 400, 398, 399, 401, 402, 403, 404, 404, 405, 403, 405,
-    406, 404, 406, 407, 402, 405, 407, 408, 367, 368, 369, 370, 371, 372, 373, 374, 375,
-    377, 379, 381, 382, 383, 384, 385, 400, 405, 406, 407, 409, 367, 368, 369, 370, 371,
-    372, 373, 374, 375, 377, 379, 381, 382, 383, 384, 385, 401, 405, 407, 408, 409, 410,
-    411, 411, 412, 413, 414, 415, 416, 417, 418, 419, 419, 420, 421, 421, 422, 417, 423,
-    416, 424, 425, 426, 420, 422, 423, 424, 427, 420, 422, 423, 424, 428, 411, 412, 427,
-    428, 429, 412, 430, 412, 429, 431, 403, 406, 407, 409, 413, 414, 415, 416, 417, 418,
-    419, 420, 421, 422, 423, 424, 427, 429, 430, 431, 432, 402, 407, 408, 410, 413, 414,
-    415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 428, 429, 430, 431, 433, 357, 397,
-    398, 399, 400, 401, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 353, 354, 355,
-    356, 403, 413, 414, 415, 416, 417, 421, 422, 423, 424, 425, 426, 427, 428, 429, 430,
-    431, 432, 433, 434, 435, 318, 331, 332, 333, 334, 335, 336, 337, 338, 339, 341, 343,
-    345, 346, 347, 348, 349, 353, 354, 355, 382, 383, 384, 385, 401, 407, 408, 410, 425,
-    426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 331, 332, 333, 334, 335, 336,
-    337, 338, 339, 341, 343, 345, 346, 347, 348, 349, 350, 353, 354, 355, 382, 383, 384,
-    385, 400, 406, 407, 409, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436,
-    437, 319, 389, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438,
-    317, 353, 354, 355, 402, 413, 414, 415, 416, 417, 421, 422, 423, 424, 425, 426, 427,
-    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 440, 441, 442, 443,
-    444, 445, 446, 447, 448, 448, 449, 450, 450, 451, 446, 452, 445, 453, 454, 455, 449,
-    451, 452, 453, 456, 449, 451, 452, 453, 457, 440, 441, 456, 457, 458, 441, 459, 441,
-    458, 460, 317, 355, 413, 414, 415, 416, 417, 421, 422, 423, 424, 425, 426, 427, 428,
-    429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 442, 443, 444, 445, 446, 447,
-    448, 449, 450, 451, 452, 453, 457, 458, 459, 460, 461, 355, 356, 413, 414, 415, 416,
-    417, 421, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436,
-    437, 438, 439, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 456, 458,
-    459, 460, 461, 462, 278, 291, 292, 293, 294, 295, 296, 297, 298, 299, 301, 303, 305,
-    306, 307, 308, 309, 314, 315, 316, 318, 346, 347, 348, 349, 355, 436, 439, 454, 455,
-    456, 457, 458, 459, 460, 461, 462, 463, 291, 292, 293, 294, 295, 296, 297, 298, 299,
-    301, 303, 305, 306, 307, 308, 309, 310, 314, 315, 316, 346, 347, 348, 349, 350, 355,
-    435, 437, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 273, 318, 350, 351,
-    357, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 279, 321, 454, 455,
-    456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 275, 318, 350, 351, 357, 393,
-    465, 467, 268, 314, 315, 316, 356, 442, 443, 444, 445, 446, 450, 451, 452, 453, 454,
-    455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 468, 267, 314, 315, 316,
-    317, 442, 443, 444, 445, 446, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460,
-    461, 462, 463, 464, 465, 466, 468, 469, 470, 470, 471, 472, 473, 474, 475, 476, 477,
-    478, 478, 479, 480, 480, 481, 476, 482, 475, 483, 484, 485, 479, 481, 482, 483, 486,
-    479, 481, 482, 483, 487, 470, 471, 486, 487, 488, 471, 489, 471, 488, 490, 267, 316,
-    442, 443, 444, 445, 446, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461,
-    462, 463, 464, 465, 466, 468, 469, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481,
-    482, 483, 487, 488, 489, 490, 491, 268, 316, 442, 443, 444, 445, 446, 450, 451, 452,
-    453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 466, 468, 469, 472,
-    473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 486, 488, 489, 490, 491, 492,
-    266, 273, 278, 310, 311, 312, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 262,
-    263, 264, 265, 268, 472, 473, 474, 475, 476, 480, 481, 482, 483, 484, 485, 486, 487,
-    488, 489, 490, 491, 492, 493, 494, 227, 240, 241, 242, 243, 244, 245, 246, 247, 248,
-    250, 252, 254, 255, 256, 257, 258, 262, 263, 264, 278, 306, 307, 308, 309, 316, 463,
-    469, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 240, 241, 242, 243,
-    244, 245, 246, 247, 248, 250, 252, 254, 255, 256, 257, 258, 259, 262, 263, 264, 306,
-    307, 308, 309, 310, 316, 464, 468, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493,
-    494, 495, 496, 228, 281, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495,
-    496, 497, 226, 262, 263, 264, 267, 472, 473, 474, 475, 476, 480, 481, 482, 483, 484,
-    485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 499, 500,
-    501, 502, 503, 504, 505, 506, 507, 507, 508, 509, 509, 510, 505, 511, 504, 512, 513,
-    514, 508, 510, 511, 512, 515, 508, 510, 511, 512, 516, 499, 500, 515, 516, 517, 500,
-    518, 500, 517, 519, 226, 264, 472, 473, 474, 475, 476, 480, 481, 482, 483, 484, 485,
-    486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 501, 502, 503, 504,
-    505, 506, 507, 508, 509, 510, 511, 512, 516, 517, 518, 519, 520, 264, 265, 472, 473,
-    474, 475, 476, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493,
-    494, 495, 496, 497, 498, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 512,
-    515, 517, 518, 519, 520, 521, 187, 200, 201, 202, 203, 204, 205, 206, 207, 208, 210,
-    212, 214, 215, 216, 217, 218, 223, 224, 225, 227, 255, 256, 257, 258, 264, 495, 498,
-    513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 200, 201, 202, 203, 204, 205, 206,
-    207, 208, 210, 212, 214, 215, 216, 217, 218, 219, 223, 224, 225, 255, 256, 257, 258,
-    259, 264, 494, 496, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 182, 227,
-    259, 260, 266, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 188, 230,
-    513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 184, 227, 259, 260,
-    266, 272, 524, 526, 177, 223, 224, 225, 265, 501, 502, 503, 504, 505, 509, 510, 511,
-    512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 527, 176, 223,
-    224, 225, 226, 501, 502, 503, 504, 505, 509, 510, 511, 512, 513, 514, 515, 516, 517,
-    518, 519, 520, 521, 522, 523, 524, 525, 527, 528, 529, 529, 530, 531, 532, 533, 534,
-    535, 536, 537, 537, 538, 539, 539, 540, 535, 541, 534, 542, 543, 544, 538, 540, 541,
-    542, 545, 538, 540, 541, 542, 546, 529, 530, 545, 546, 547, 530, 548, 530, 547, 549,
-    176, 225, 501, 502, 503, 504, 505, 509, 510, 511, 512, 513, 514, 515, 516, 517, 518,
-    519, 520, 521, 522, 523, 524, 525, 527, 528, 531, 532, 533, 534, 535, 536, 537, 538,
-    539, 540, 541, 542, 546, 547, 548, 549, 550, 177, 225, 501, 502, 503, 504, 505, 509,
-    510, 511, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 527,
-    528, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 545, 547, 548, 549,
-    550, 551, 175, 182, 187, 219, 220, 221, 543, 544, 545, 546, 547, 548, 549, 550, 551,
-    552, 171, 172, 173, 174, 177, 531, 532, 533, 534, 535, 539, 540, 541, 542, 543, 544,
-    545, 546, 547, 548, 549, 550, 551, 552, 553, 136, 149, 150, 151, 152, 153, 154, 155,
-    156, 157, 159, 161, 163, 164, 165, 166, 167, 171, 172, 173, 187, 215, 216, 217, 218,
-    225, 522, 528, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 149, 150,
-    151, 152, 153, 154, 155, 156, 157, 159, 161, 163, 164, 165, 166, 167, 168, 171, 172,
-    173, 215, 216, 217, 218, 219, 225, 523, 527, 543, 544, 545, 546, 547, 548, 549, 550,
-    551, 552, 553, 554, 555, 137, 190, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552,
-    553, 554, 555, 556, 133, 136, 168, 169, 175, 181, 557, 131, 171, 172, 173, 176, 531,
-    532, 533, 534, 535, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
-    552, 553, 554, 555, 556, 558, 559, 559, 560, 561, 562, 563, 564, 565, 566, 567, 567,
-    568, 569, 569, 570, 565, 571, 564, 572, 573, 574, 568, 570, 571, 572, 575, 568, 570,
-    571, 572, 576, 559, 560, 575, 576, 577, 560, 578, 560, 577, 579, 131, 173, 531, 532,
-    533, 534, 535, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552,
-    553, 554, 555, 556, 558, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572,
-    576, 577, 578, 579, 580, 173, 174, 531, 532, 533, 534, 535, 539, 540, 541, 542, 543,
-    544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 558, 561, 562, 563,
-    564, 565, 566, 567, 568, 569, 570, 571, 572, 575, 577, 578, 579, 580, 581, 130, 136,
-    168, 169, 175, 557, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 126, 127, 128,
-    129, 174, 561, 562, 563, 564, 565, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578,
-    579, 580, 581, 582, 583, 91, 104, 105, 106, 107, 108, 109, 110, 111, 112, 114, 116,
-    118, 119, 120, 121, 122, 126, 127, 128, 136, 164, 165, 166, 167, 173, 554, 558, 573,
-    574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 104, 105, 106, 107, 108, 109,
-    110, 111, 112, 114, 116, 118, 119, 120, 121, 122, 123, 126, 127, 128, 164, 165, 166,
-    167, 168, 173, 553, 555, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584,
-    585, 92, 139, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586,
-    90, 126, 127, 128, 131, 561, 562, 563, 564, 565, 569, 570, 571, 572, 573, 574, 575,
-    576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592,
-    593, 594, 594, 595, 596, 596, 597, 592, 598, 591, 599, 600, 601, 595, 597, 598, 599,
-    602, 595, 597, 598, 599, 603, 33, 34, 35, 40, 60, 61, 62, 63, 64, 65, 66, 67, 68, 70,
-    72, 76, 77, 78, 79, 80, 84, 91, 119, 120, 121, 122, 128, 584, 587, 600, 601, 602,
-    603, 604, 33, 34, 35, 60, 61, 62, 63, 64, 65, 66, 67, 68, 70, 72, 76, 77, 78, 79, 80,
-    81, 85, 119, 120, 121, 122, 123, 128, 583, 585, 600, 601, 602, 603, 604, 605, 42, 91,
-    123, 124, 130, 600, 601, 602, 603, 604, 605, 606, 36, 94, 600, 601, 602, 603, 604,
-    605, 606, 607, 3, 33, 34, 35, 85, 129, 588, 589, 590, 591, 592, 596, 597, 598, 599,
-    600, 601, 602, 603, 604, 605, 606, 607, 608, 1, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17,
-    18, 19, 24, 25, 26, 27, 28, 29, 30, 31, 35, 84, 85, 86, 87, 588, 589, 590, 591, 592,
-    596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 3, 8, 9, 10,
-    11, 12, 13, 14, 15, 16, 17, 18, 19, 23, 25, 26, 27, 28, 29, 30, 31, 35, 84, 85, 86,
-    87, 588, 589, 590, 591, 592, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606,
-    607, 608, 609, 610, 48, 91, 123, 124, 130, 135, 606, 611, 88, 89, 602, 603, 604, 605,
-    606, 607, 608, 609, 610, 612, 90, 128, 561, 562, 563, 564, 565, 569, 570, 571, 572,
-    573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589,
-    590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 603, 604, 605, 606, 607, 608, 609,
-    610, 612, 613, 128, 129, 561, 562, 563, 564, 565, 569, 570, 571, 572, 573, 574, 575,
-    576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592,
-    593, 594, 595, 596, 597, 598, 599, 602, 604, 605, 606, 607, 608, 609, 610, 612, 613,
-    614, 89, 604, 605, 606, 607, 608, 609, 610, 612, 613, 614, 615, 89, 604, 605, 606,
-    607, 608, 609, 610, 613, 614, 616, 1, 33, 34, 35, 84, 90, 588, 589, 590, 591, 592,
-    596, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 612, 613,
-    614, 615, 616, 617, 618, 618, 619, 620, 620, 621,
+pub static KKT_AI: [u32; 3088usize] = [
+    0, 1, 2, 3, 4, 5, 5, 6, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 17,
+    18, 19, 19, 20, 15, 21, 14, 22, 23, 24, 25, 18, 20, 21, 22, 26, 18, 20, 21, 22, 27,
+    9, 11, 12, 13, 14, 15, 19, 20, 21, 22, 24, 25, 26, 27, 28, 7, 8, 26, 27, 28, 29, 8,
+    28, 29, 30, 8, 28, 31, 10, 11, 12, 13, 14, 15, 19, 20, 21, 22, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 2, 3, 11, 12, 13, 14, 15, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
+    30, 31, 32, 33, 0, 1, 11, 12, 13, 14, 15, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
+    30, 31, 32, 33, 34, 35, 36, 35, 37, 35, 38, 39, 40, 41, 40, 42, 43, 44, 45, 46, 46,
+    47, 48, 47, 48, 49, 50, 50, 51, 51, 52, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62,
+    62, 63, 61, 64, 60, 65, 59, 66, 58, 67, 57, 68, 56, 69, 55, 70, 54, 71, 72, 72, 73,
+    74, 74, 75, 76, 77, 78, 78, 79, 78, 80, 74, 81, 72, 82, 54, 83, 84, 43, 45, 49, 53,
+    84, 85, 39, 42, 43, 84, 85, 86, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 38,
+    43, 76, 80, 81, 82, 83, 87, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 38, 77,
+    80, 81, 82, 83, 84, 87, 88, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 43, 44, 45,
+    84, 85, 86, 87, 88, 89, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 41, 42, 87, 88,
+    89, 90, 91, 92, 92, 93, 93, 94, 91, 92, 93, 94, 95, 96, 97, 98, 99, 99, 100, 101,
+    102, 103, 104, 105, 106, 107, 108, 109, 109, 110, 108, 111, 107, 112, 106, 113, 105,
+    114, 104, 115, 103, 116, 102, 117, 101, 118, 119, 119, 120, 121, 121, 122, 123, 123,
+    124, 123, 125, 121, 126, 119, 127, 101, 128, 129, 97, 98, 100, 129, 130, 131, 132,
+    131, 133, 131, 134, 135, 136, 137, 138, 138, 139, 139, 140, 140, 141, 142, 143, 144,
+    144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 154, 155, 153, 156, 152, 157,
+    151, 158, 150, 159, 149, 160, 148, 161, 147, 162, 146, 163, 164, 164, 165, 166, 166,
+    167, 168, 168, 169, 168, 170, 166, 171, 164, 172, 146, 173, 174, 142, 143, 145, 174,
+    175, 176, 177, 176, 178, 176, 179, 180, 181, 182, 183, 184, 184, 185, 185, 186, 186,
+    187, 188, 189, 189, 190, 190, 191, 191, 192, 193, 194, 195, 195, 196, 197, 198, 199,
+    200, 201, 202, 203, 204, 205, 205, 206, 204, 207, 203, 208, 202, 209, 201, 210, 200,
+    211, 199, 212, 198, 213, 197, 214, 215, 215, 216, 217, 217, 218, 219, 219, 220, 219,
+    221, 217, 222, 215, 223, 197, 224, 225, 193, 194, 196, 225, 226, 185, 188, 192, 193,
+    225, 226, 227, 228, 229, 228, 230, 228, 231, 232, 233, 234, 235, 235, 236, 237, 238,
+    239, 240, 241, 242, 243, 244, 245, 245, 246, 244, 247, 243, 248, 242, 249, 241, 250,
+    240, 251, 239, 252, 238, 253, 237, 254, 255, 255, 256, 257, 257, 258, 259, 259, 260,
+    259, 261, 257, 262, 255, 263, 237, 264, 265, 233, 234, 236, 265, 266, 267, 268, 267,
+    269, 267, 270, 271, 272, 273, 274, 275, 275, 276, 276, 277, 277, 278, 279, 280, 280,
+    281, 281, 282, 282, 283, 284, 285, 286, 286, 287, 288, 289, 290, 291, 292, 293, 294,
+    295, 296, 296, 297, 295, 298, 294, 299, 293, 300, 292, 301, 291, 302, 290, 303, 289,
+    304, 288, 305, 306, 306, 307, 308, 308, 309, 310, 310, 311, 310, 312, 308, 313, 306,
+    314, 288, 315, 316, 284, 285, 287, 316, 317, 276, 279, 283, 284, 316, 317, 318, 319,
+    320, 319, 321, 319, 322, 323, 324, 325, 326, 326, 327, 328, 329, 330, 331, 332, 333,
+    334, 335, 336, 336, 337, 335, 338, 334, 339, 333, 340, 332, 341, 331, 342, 330, 343,
+    329, 344, 328, 345, 346, 346, 347, 348, 348, 349, 350, 350, 351, 350, 352, 348, 353,
+    346, 354, 328, 355, 356, 324, 325, 327, 356, 357, 358, 359, 358, 360, 358, 361, 362,
+    363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 372, 373, 371, 374, 370, 375, 369,
+    376, 368, 377, 367, 378, 366, 379, 365, 380, 364, 381, 382, 382, 383, 384, 384, 385,
+    386, 386, 387, 386, 388, 384, 389, 382, 390, 364, 391, 392, 393, 393, 394, 392, 395,
+    396, 396, 397, 397, 398, 398, 399, 400, 401, 401, 402, 400, 403, 397, 402, 403, 404,
+    394, 395, 404, 405, 404, 405, 406, 404, 405, 407, 408, 409, 410, 410, 411, 409, 411,
+    412, 410, 412, 413, 408, 411, 413, 414, 373, 374, 375, 376, 377, 378, 379, 380, 381,
+    383, 385, 387, 388, 389, 390, 391, 406, 411, 412, 413, 415, 373, 374, 375, 376, 377,
+    378, 379, 380, 381, 383, 385, 387, 388, 389, 390, 391, 407, 411, 413, 414, 415, 416,
+    417, 418, 418, 419, 419, 420, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427,
+    428, 428, 429, 430, 430, 431, 426, 432, 425, 433, 434, 435, 429, 431, 432, 433, 436,
+    429, 431, 432, 433, 437, 420, 421, 436, 437, 438, 421, 438, 439, 421, 440, 409, 412,
+    413, 415, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 436, 438, 439,
+    440, 441, 408, 413, 414, 416, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432,
+    433, 437, 438, 439, 440, 442, 363, 403, 404, 405, 406, 407, 434, 435, 436, 437, 438,
+    439, 440, 441, 442, 443, 359, 360, 361, 362, 409, 422, 423, 424, 425, 426, 430, 431,
+    432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 324, 337, 338, 339,
+    340, 341, 342, 343, 344, 345, 347, 349, 351, 352, 353, 354, 355, 359, 360, 361, 388,
+    389, 390, 391, 407, 413, 414, 416, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
+    444, 445, 337, 338, 339, 340, 341, 342, 343, 344, 345, 347, 349, 351, 352, 353, 354,
+    355, 356, 359, 360, 361, 388, 389, 390, 391, 406, 412, 413, 415, 434, 435, 436, 437,
+    438, 439, 440, 441, 442, 443, 444, 445, 446, 325, 395, 434, 435, 436, 437, 438, 439,
+    440, 441, 442, 443, 444, 445, 446, 447, 323, 359, 360, 361, 408, 422, 423, 424, 425,
+    426, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445,
+    446, 447, 448, 449, 450, 450, 451, 451, 452, 449, 450, 451, 452, 453, 454, 455, 456,
+    457, 458, 459, 460, 460, 461, 462, 462, 463, 458, 464, 457, 465, 466, 467, 461, 463,
+    464, 465, 468, 461, 463, 464, 465, 469, 452, 453, 468, 469, 470, 453, 470, 471, 453,
+    472, 323, 361, 422, 423, 424, 425, 426, 430, 431, 432, 433, 434, 435, 436, 437, 438,
+    439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 454, 455, 456, 457, 458, 459, 460,
+    461, 462, 463, 464, 465, 469, 470, 471, 472, 473, 361, 362, 422, 423, 424, 425, 426,
+    430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446,
+    447, 448, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 468, 470, 471,
+    472, 473, 474, 284, 297, 298, 299, 300, 301, 302, 303, 304, 305, 307, 309, 311, 312,
+    313, 314, 315, 320, 321, 322, 324, 352, 353, 354, 355, 361, 445, 448, 466, 467, 468,
+    469, 470, 471, 472, 473, 474, 475, 297, 298, 299, 300, 301, 302, 303, 304, 305, 307,
+    309, 311, 312, 313, 314, 315, 316, 320, 321, 322, 352, 353, 354, 355, 356, 361, 444,
+    446, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 279, 324, 356, 357, 363,
+    466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 285, 327, 466, 467, 468,
+    469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 281, 324, 356, 357, 363, 399, 477,
+    479, 274, 320, 321, 322, 362, 454, 455, 456, 457, 458, 462, 463, 464, 465, 466, 467,
+    468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 480, 273, 320, 321, 322, 323,
+    454, 455, 456, 457, 458, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473,
+    474, 475, 476, 477, 478, 480, 481, 482, 483, 483, 484, 484, 485, 482, 483, 484, 485,
+    486, 487, 488, 489, 490, 491, 492, 493, 493, 494, 495, 495, 496, 491, 497, 490, 498,
+    499, 500, 494, 496, 497, 498, 501, 494, 496, 497, 498, 502, 485, 486, 501, 502, 503,
+    486, 503, 504, 486, 505, 273, 322, 454, 455, 456, 457, 458, 462, 463, 464, 465, 466,
+    467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 480, 481, 487, 488, 489,
+    490, 491, 492, 493, 494, 495, 496, 497, 498, 502, 503, 504, 505, 506, 274, 322, 454,
+    455, 456, 457, 458, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474,
+    475, 476, 477, 478, 480, 481, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497,
+    498, 501, 503, 504, 505, 506, 507, 272, 279, 284, 316, 317, 318, 499, 500, 501, 502,
+    503, 504, 505, 506, 507, 508, 268, 269, 270, 271, 274, 487, 488, 489, 490, 491, 495,
+    496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 233, 246, 247,
+    248, 249, 250, 251, 252, 253, 254, 256, 258, 260, 261, 262, 263, 264, 268, 269, 270,
+    284, 312, 313, 314, 315, 322, 475, 481, 499, 500, 501, 502, 503, 504, 505, 506, 507,
+    508, 509, 510, 246, 247, 248, 249, 250, 251, 252, 253, 254, 256, 258, 260, 261, 262,
+    263, 264, 265, 268, 269, 270, 312, 313, 314, 315, 316, 322, 476, 480, 499, 500, 501,
+    502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 234, 287, 499, 500, 501, 502, 503,
+    504, 505, 506, 507, 508, 509, 510, 511, 512, 232, 268, 269, 270, 273, 487, 488, 489,
+    490, 491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509,
+    510, 511, 512, 513, 514, 515, 515, 516, 516, 517, 514, 515, 516, 517, 518, 519, 520,
+    521, 522, 523, 524, 525, 525, 526, 527, 527, 528, 523, 529, 522, 530, 531, 532, 526,
+    528, 529, 530, 533, 526, 528, 529, 530, 534, 517, 518, 533, 534, 535, 518, 535, 536,
+    518, 537, 232, 270, 487, 488, 489, 490, 491, 495, 496, 497, 498, 499, 500, 501, 502,
+    503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 519, 520, 521, 522, 523, 524,
+    525, 526, 527, 528, 529, 530, 534, 535, 536, 537, 538, 270, 271, 487, 488, 489, 490,
+    491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510,
+    511, 512, 513, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 533, 535,
+    536, 537, 538, 539, 193, 206, 207, 208, 209, 210, 211, 212, 213, 214, 216, 218, 220,
+    221, 222, 223, 224, 229, 230, 231, 233, 261, 262, 263, 264, 270, 510, 513, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 206, 207, 208, 209, 210, 211, 212, 213, 214,
+    216, 218, 220, 221, 222, 223, 224, 225, 229, 230, 231, 261, 262, 263, 264, 265, 270,
+    509, 511, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 188, 233, 265, 266,
+    272, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 194, 236, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 190, 233, 265, 266, 272, 278,
+    542, 544, 183, 229, 230, 231, 271, 519, 520, 521, 522, 523, 527, 528, 529, 530, 531,
+    532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 545, 182, 229, 230, 231,
+    232, 519, 520, 521, 522, 523, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537,
+    538, 539, 540, 541, 542, 543, 545, 546, 547, 548, 548, 549, 549, 550, 547, 548, 549,
+    550, 551, 552, 553, 554, 555, 556, 557, 558, 558, 559, 560, 560, 561, 556, 562, 555,
+    563, 564, 565, 559, 561, 562, 563, 566, 559, 561, 562, 563, 567, 550, 551, 566, 567,
+    568, 551, 568, 569, 551, 570, 182, 231, 519, 520, 521, 522, 523, 527, 528, 529, 530,
+    531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 545, 546, 552, 553,
+    554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 567, 568, 569, 570, 571, 183, 231,
+    519, 520, 521, 522, 523, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538,
+    539, 540, 541, 542, 543, 545, 546, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561,
+    562, 563, 566, 568, 569, 570, 571, 572, 181, 188, 193, 225, 226, 227, 564, 565, 566,
+    567, 568, 569, 570, 571, 572, 573, 177, 178, 179, 180, 183, 552, 553, 554, 555, 556,
+    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 142, 155,
+    156, 157, 158, 159, 160, 161, 162, 163, 165, 167, 169, 170, 171, 172, 173, 177, 178,
+    179, 193, 221, 222, 223, 224, 231, 540, 546, 564, 565, 566, 567, 568, 569, 570, 571,
+    572, 573, 574, 575, 155, 156, 157, 158, 159, 160, 161, 162, 163, 165, 167, 169, 170,
+    171, 172, 173, 174, 177, 178, 179, 221, 222, 223, 224, 225, 231, 541, 545, 564, 565,
+    566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 143, 196, 564, 565, 566, 567,
+    568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 139, 142, 174, 175, 181, 187, 578,
+    137, 177, 178, 179, 182, 552, 553, 554, 555, 556, 560, 561, 562, 563, 564, 565, 566,
+    567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 579, 580, 581, 581, 582, 582,
+    583, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 591, 592, 593, 593,
+    594, 589, 595, 588, 596, 597, 598, 592, 594, 595, 596, 599, 592, 594, 595, 596, 600,
+    583, 584, 599, 600, 601, 584, 601, 602, 584, 603, 137, 179, 552, 553, 554, 555, 556,
+    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576,
+    577, 579, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 600, 601, 602,
+    603, 604, 179, 180, 552, 553, 554, 555, 556, 560, 561, 562, 563, 564, 565, 566, 567,
+    568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 579, 585, 586, 587, 588, 589, 590,
+    591, 592, 593, 594, 595, 596, 599, 601, 602, 603, 604, 605, 136, 142, 174, 175, 181,
+    578, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 132, 133, 134, 135, 180, 585,
+    586, 587, 588, 589, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605,
+    606, 607, 97, 110, 111, 112, 113, 114, 115, 116, 117, 118, 120, 122, 124, 125, 126,
+    127, 128, 132, 133, 134, 142, 170, 171, 172, 173, 179, 575, 579, 597, 598, 599, 600,
+    601, 602, 603, 604, 605, 606, 607, 608, 110, 111, 112, 113, 114, 115, 116, 117, 118,
+    120, 122, 124, 125, 126, 127, 128, 129, 132, 133, 134, 170, 171, 172, 173, 174, 179,
+    574, 576, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 98, 145,
+    597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 96, 132, 133,
+    134, 137, 585, 586, 587, 588, 589, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602,
+    603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 618,
+    619, 620, 620, 621, 616, 622, 615, 623, 624, 625, 619, 621, 622, 623, 626, 619, 621,
+    622, 623, 627, 36, 37, 38, 43, 63, 64, 65, 66, 67, 68, 69, 70, 71, 73, 75, 79, 80,
+    81, 82, 83, 87, 97, 125, 126, 127, 128, 134, 608, 611, 624, 625, 626, 627, 628, 36,
+    37, 38, 63, 64, 65, 66, 67, 68, 69, 70, 71, 73, 75, 79, 80, 81, 82, 83, 84, 88, 125,
+    126, 127, 128, 129, 134, 607, 609, 624, 625, 626, 627, 628, 629, 45, 97, 129, 130,
+    136, 624, 625, 626, 627, 628, 629, 630, 39, 100, 624, 625, 626, 627, 628, 629, 630,
+    631, 3, 36, 37, 38, 88, 135, 612, 613, 614, 615, 616, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 632, 1, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    27, 28, 29, 30, 31, 32, 33, 34, 38, 87, 88, 89, 90, 612, 613, 614, 615, 616, 620,
+    621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 3, 11, 12, 13, 14,
+    15, 16, 17, 18, 19, 20, 21, 22, 26, 28, 29, 30, 31, 32, 33, 34, 38, 87, 88, 89, 90,
+    612, 613, 614, 615, 616, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
+    632, 633, 634, 51, 97, 129, 130, 136, 141, 630, 635, 94, 95, 626, 627, 628, 629, 630,
+    631, 632, 633, 634, 636, 96, 134, 585, 586, 587, 588, 589, 593, 594, 595, 596, 597,
+    598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
+    615, 616, 617, 618, 619, 620, 621, 622, 623, 627, 628, 629, 630, 631, 632, 633, 634,
+    636, 637, 134, 135, 585, 586, 587, 588, 589, 593, 594, 595, 596, 597, 598, 599, 600,
+    601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617,
+    618, 619, 620, 621, 622, 623, 626, 628, 629, 630, 631, 632, 633, 634, 636, 637, 638,
+    95, 628, 629, 630, 631, 632, 633, 634, 636, 637, 638, 639, 95, 628, 629, 630, 631,
+    632, 633, 634, 637, 638, 640, 1, 36, 37, 38, 87, 96, 612, 613, 614, 615, 616, 620,
+    621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 636, 637, 638,
+    639, 640, 641, 642, 642, 643, 644, 644, 645,
 ];
-pub static KKT_ETREE: [u32; 622usize] = [
-    31, 31, 30, 30, 5, 26, 25, 29, 25, 25, 25, 19, 18, 609, 15, 23, 17, 23, 23, 23, 30,
-    25, 25, 24, 25, 26, 27, 28, 29, 30, 31, 84, 34, 604, 35, 84, 83, 39, 87, 83, 82, 86,
-    82, 44, 46, 46, 82, 48, 49, 50, 82, 68, 67, 66, 65, 64, 63, 62, 61, 60, 604, 604,
-    604, 604, 604, 604, 604, 604, 80, 70, 79, 72, 78, 84, 85, 76, 77, 84, 84, 84, 84, 82,
-    83, 84, 85, 86, 87, 604, 89, 612, 587, 124, 124, 94, 124, 112, 111, 110, 109, 108,
-    107, 106, 105, 104, 584, 584, 584, 584, 584, 584, 584, 584, 122, 114, 121, 116, 120,
-    118, 119, 584, 584, 584, 584, 124, 584, 127, 583, 128, 583, 583, 582, 558, 133, 134,
-    135, 557, 169, 169, 139, 169, 157, 156, 155, 154, 153, 152, 151, 150, 149, 554, 554,
-    554, 554, 554, 554, 554, 554, 167, 159, 166, 161, 165, 163, 164, 554, 554, 554, 554,
-    169, 554, 172, 553, 173, 553, 553, 552, 528, 527, 179, 180, 181, 221, 221, 184, 185,
-    186, 221, 220, 220, 190, 220, 208, 207, 206, 205, 204, 203, 202, 201, 200, 522, 522,
-    522, 522, 522, 522, 522, 522, 218, 210, 217, 212, 216, 214, 215, 522, 522, 522, 522,
-    220, 221, 522, 224, 522, 225, 522, 498, 260, 260, 230, 260, 248, 247, 246, 245, 244,
-    243, 242, 241, 240, 495, 495, 495, 495, 495, 495, 495, 495, 258, 250, 257, 252, 256,
-    254, 255, 495, 495, 495, 495, 260, 495, 263, 494, 264, 494, 494, 493, 469, 468, 270,
-    271, 272, 312, 312, 275, 276, 277, 312, 311, 311, 281, 311, 299, 298, 297, 296, 295,
-    294, 293, 292, 291, 463, 463, 463, 463, 463, 463, 463, 463, 309, 301, 308, 303, 307,
-    305, 306, 463, 463, 463, 463, 311, 312, 463, 315, 463, 316, 463, 439, 351, 351, 321,
-    351, 339, 338, 337, 336, 335, 334, 333, 332, 331, 436, 436, 436, 436, 436, 436, 436,
-    436, 349, 341, 348, 343, 347, 345, 346, 436, 436, 436, 436, 351, 436, 354, 435, 355,
-    435, 435, 434, 375, 374, 373, 372, 371, 370, 369, 368, 367, 409, 409, 409, 409, 409,
-    409, 409, 409, 385, 377, 384, 379, 383, 381, 382, 409, 409, 409, 409, 389, 388, 399,
-    399, 391, 392, 393, 398, 397, 396, 398, 398, 399, 400, 401, 409, 408, 406, 405, 406,
-    407, 408, 409, 410, 432, 412, 429, 432, 432, 432, 424, 423, 432, 420, 427, 422, 427,
-    427, 427, 434, 434, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 461,
-    441, 458, 461, 461, 461, 453, 452, 461, 449, 456, 451, 456, 456, 456, 463, 463, 457,
-    458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 468, 469, 491, 471, 488, 491, 491,
-    491, 483, 482, 491, 479, 486, 481, 486, 486, 486, 493, 493, 487, 488, 489, 490, 491,
-    492, 493, 494, 495, 496, 497, 498, 520, 500, 517, 520, 520, 520, 512, 511, 520, 508,
-    515, 510, 515, 515, 515, 522, 522, 516, 517, 518, 519, 520, 521, 522, 523, 524, 525,
-    526, 527, 528, 550, 530, 547, 550, 550, 550, 542, 541, 550, 538, 545, 540, 545, 545,
-    545, 552, 552, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 580,
-    560, 577, 580, 580, 580, 572, 571, 580, 568, 575, 570, 575, 575, 575, 582, 582, 576,
-    577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 604, 608, 608, 608, 599, 598,
-    613, 595, 602, 597, 602, 602, 602, 604, 604, 603, 604, 605, 606, 607, 608, 609, 610,
-    611, 612, 613, 614, 615, 616, 617, 4294967295, 619, 4294967295, 621, 4294967295,
+pub static KKT_ETREE: [u32; 646usize] = [
+    34, 34, 33, 33, 8, 6, 7, 8, 29, 28, 32, 28, 28, 28, 22, 21, 633, 18, 26, 20, 26, 26,
+    26, 33, 28, 28, 27, 28, 29, 30, 31, 32, 33, 34, 87, 37, 628, 38, 87, 86, 42, 90, 86,
+    85, 89, 85, 47, 49, 49, 85, 51, 52, 53, 85, 71, 70, 69, 68, 67, 66, 65, 64, 63, 628,
+    628, 628, 628, 628, 628, 628, 628, 83, 73, 82, 75, 81, 87, 88, 79, 80, 87, 87, 87,
+    87, 85, 86, 87, 88, 89, 90, 628, 95, 93, 94, 95, 636, 611, 130, 130, 100, 130, 118,
+    117, 116, 115, 114, 113, 112, 111, 110, 608, 608, 608, 608, 608, 608, 608, 608, 128,
+    120, 127, 122, 126, 124, 125, 608, 608, 608, 608, 130, 608, 133, 607, 134, 607, 607,
+    606, 579, 139, 140, 141, 578, 175, 175, 145, 175, 163, 162, 161, 160, 159, 158, 157,
+    156, 155, 575, 575, 575, 575, 575, 575, 575, 575, 173, 165, 172, 167, 171, 169, 170,
+    575, 575, 575, 575, 175, 575, 178, 574, 179, 574, 574, 573, 546, 545, 185, 186, 187,
+    227, 227, 190, 191, 192, 227, 226, 226, 196, 226, 214, 213, 212, 211, 210, 209, 208,
+    207, 206, 540, 540, 540, 540, 540, 540, 540, 540, 224, 216, 223, 218, 222, 220, 221,
+    540, 540, 540, 540, 226, 227, 540, 230, 540, 231, 540, 513, 266, 266, 236, 266, 254,
+    253, 252, 251, 250, 249, 248, 247, 246, 510, 510, 510, 510, 510, 510, 510, 510, 264,
+    256, 263, 258, 262, 260, 261, 510, 510, 510, 510, 266, 510, 269, 509, 270, 509, 509,
+    508, 481, 480, 276, 277, 278, 318, 318, 281, 282, 283, 318, 317, 317, 287, 317, 305,
+    304, 303, 302, 301, 300, 299, 298, 297, 475, 475, 475, 475, 475, 475, 475, 475, 315,
+    307, 314, 309, 313, 311, 312, 475, 475, 475, 475, 317, 318, 475, 321, 475, 322, 475,
+    448, 357, 357, 327, 357, 345, 344, 343, 342, 341, 340, 339, 338, 337, 445, 445, 445,
+    445, 445, 445, 445, 445, 355, 347, 354, 349, 353, 351, 352, 445, 445, 445, 445, 357,
+    445, 360, 444, 361, 444, 444, 443, 381, 380, 379, 378, 377, 376, 375, 374, 373, 415,
+    415, 415, 415, 415, 415, 415, 415, 391, 383, 390, 385, 389, 387, 388, 415, 415, 415,
+    415, 395, 394, 405, 405, 397, 398, 399, 404, 403, 402, 404, 404, 405, 406, 407, 415,
+    414, 412, 411, 412, 413, 414, 415, 416, 441, 421, 419, 420, 421, 438, 441, 441, 441,
+    433, 432, 441, 429, 436, 431, 436, 436, 436, 443, 443, 437, 438, 439, 440, 441, 442,
+    443, 444, 445, 446, 447, 448, 473, 453, 451, 452, 453, 470, 473, 473, 473, 465, 464,
+    473, 461, 468, 463, 468, 468, 468, 475, 475, 469, 470, 471, 472, 473, 474, 475, 476,
+    477, 478, 479, 480, 481, 506, 486, 484, 485, 486, 503, 506, 506, 506, 498, 497, 506,
+    494, 501, 496, 501, 501, 501, 508, 508, 502, 503, 504, 505, 506, 507, 508, 509, 510,
+    511, 512, 513, 538, 518, 516, 517, 518, 535, 538, 538, 538, 530, 529, 538, 526, 533,
+    528, 533, 533, 533, 540, 540, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544,
+    545, 546, 571, 551, 549, 550, 551, 568, 571, 571, 571, 563, 562, 571, 559, 566, 561,
+    566, 566, 566, 573, 573, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578,
+    579, 604, 584, 582, 583, 584, 601, 604, 604, 604, 596, 595, 604, 592, 599, 594, 599,
+    599, 599, 606, 606, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 628,
+    632, 632, 632, 623, 622, 637, 619, 626, 621, 626, 626, 626, 628, 628, 627, 628, 629,
+    630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 4294967295, 643,
+    4294967295, 645, 4294967295,
 ];
-pub static KKT_LNZ: [u32; 622usize] = [
-    1, 3, 1, 3, 2, 3, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 12, 11, 12, 11,
-    10, 9, 8, 8, 8, 2, 4, 5, 8, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1,
-    1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8,
-    9, 12, 11, 10, 9, 2, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
-    2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 1, 2, 2, 2, 5, 2,
-    1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
-    4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1,
-    1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10,
-    2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2,
-    3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2,
-    5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3,
-    4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2,
-    2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 2, 1, 1, 1,
-    1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2,
-    1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 10, 9, 2, 3, 6, 6, 6, 7, 7,
-    2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 2, 3, 6,
-    6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 13, 12, 11, 10, 9,
-    9, 9, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9,
-    11, 11, 10, 9, 9, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10,
-    10, 9, 13, 12, 11, 10, 9, 9, 9, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12,
-    11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 9, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 6, 6, 6, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 12, 11, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
+pub static KKT_LNZ: [u32; 646usize] = [
+    1, 3, 1, 3, 1, 2, 2, 2, 3, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 12, 11,
+    12, 11, 10, 9, 8, 8, 8, 2, 4, 5, 8, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4,
+    4, 5, 8, 9, 12, 11, 10, 9, 1, 2, 2, 2, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1,
+    2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3,
+    1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3,
+    2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5,
+    2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4,
+    4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2,
+    2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2,
+    2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3,
+    2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8,
+    3, 3, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 10, 9, 1,
+    2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9,
+    11, 11, 10, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11,
+    12, 11, 10, 10, 9, 13, 12, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 1, 2, 2, 2, 3, 6, 6,
+    6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 13, 12, 11, 10, 9, 9,
+    9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10,
+    9, 9, 11, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
+    12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 12, 11, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 1024usize] = [
-    236, 2660, 2990, 2777, 257, 2694, 2735, 2823, 277, 274, 273, 215, 210, 2673, 2707,
-    3005, 2794, 2708, 2751, 2840, 2720, 155, 137, 147, 3017, 3010, 2754, 2843, 2799,
-    2845, 130, 158, 185, 188, 193, 166, 165, 164, 163, 162, 161, 160, 159, 236, 256, 275,
-    291, 228, 227, 222, 226, 2777, 2822, 223, 257, 276, 292, 248, 247, 242, 246, 2778,
-    2823, 243, 277, 293, 268, 267, 262, 266, 2779, 2824, 263, 294, 288, 287, 282, 286,
-    2780, 2825, 283, 129, 128, 123, 127, 2775, 2820, 124, 115, 116, 117, 106, 101, 105,
-    2774, 2819, 102, 93, 94, 95, 52, 80, 2769, 2814, 57, 45, 46, 47, 84, 2773, 2818, 81,
-    73, 74, 75, 2799, 2770, 2765, 2766, 2767, 2763, 2845, 2815, 2810, 2811, 2812, 2808,
-    54, 2673, 2667, 2668, 2905, 2708, 2702, 2701, 2954, 2720, 2712, 2852, 2849, 2853,
-    2525, 2565, 2608, 2888, 2566, 2564, 2937, 2460, 367, 301, 151, 2611, 2891, 2485,
-    2935, 2913, 2962, 354, 304, 331, 334, 337, 312, 311, 310, 309, 308, 307, 306, 305,
-    2673, 2707, 2718, 2727, 3005, 2750, 2794, 2839, 2905, 2953, 2858, 2708, 2719, 2728,
-    3006, 2751, 2795, 2840, 2906, 2954, 2859, 2720, 2729, 3007, 2752, 2796, 2841, 2907,
-    2955, 2860, 2730, 3008, 2753, 2797, 2842, 2908, 2956, 2861, 3017, 3009, 3010, 3011,
-    3013, 3014, 3012, 2998, 2999, 3000, 2754, 2798, 2843, 2909, 2957, 2862, 2743, 2744,
-    2745, 2799, 2844, 2910, 2958, 2863, 2787, 2788, 2789, 2845, 2911, 2959, 2864, 2832,
-    2833, 2834, 2913, 2912, 2901, 2902, 2903, 2899, 2962, 2960, 2949, 2950, 2951, 2947,
-    2855, 2525, 2512, 2513, 2521, 2566, 2553, 2552, 2562, 2460, 2448, 2450, 2284, 2287,
-    2223, 2263, 2313, 2380, 2264, 2262, 2424, 2158, 439, 372, 363, 2316, 2383, 2183,
-    2422, 2400, 2444, 425, 375, 402, 405, 408, 383, 382, 381, 380, 379, 378, 377, 376,
-    2525, 2565, 2523, 2580, 2608, 2524, 2888, 2936, 2521, 2522, 2518, 2566, 2563, 2581,
-    2609, 2564, 2889, 2937, 2561, 2562, 2558, 2460, 2578, 2606, 2484, 2886, 2934, 2458,
-    2459, 2455, 2582, 2610, 2579, 2890, 2938, 2576, 2577, 2573, 2611, 2607, 2891, 2939,
-    2604, 2605, 2601, 2594, 2595, 2596, 2485, 2887, 2935, 2482, 2483, 2479, 2472, 2473,
-    2474, 2913, 2961, 2884, 2885, 2881, 2874, 2875, 2876, 2962, 2932, 2933, 2929, 2922,
-    2923, 2924, 2400, 2397, 2393, 2394, 2395, 2391, 2444, 2440, 2436, 2437, 2438, 2434,
-    2349, 2223, 2210, 2211, 2219, 2264, 2250, 2251, 2260, 2158, 2147, 2148, 510, 511,
-    1878, 1916, 2009, 2076, 1917, 1982, 2120, 1934, 447, 452, 435, 2014, 2081, 1985,
-    2123, 2098, 2142, 512, 455, 482, 485, 488, 463, 462, 461, 460, 459, 458, 457, 456,
-    2223, 2263, 2221, 2278, 2313, 2222, 2380, 2423, 2219, 2220, 2216, 2264, 2261, 2279,
-    2314, 2262, 2381, 2424, 2259, 2260, 2256, 2158, 2276, 2311, 2182, 2378, 2421, 2156,
-    2157, 2153, 2280, 2315, 2277, 2382, 2425, 2274, 2275, 2271, 2316, 2312, 2383, 2426,
-    2309, 2310, 2306, 2299, 2300, 2301, 2183, 2379, 2422, 2180, 2181, 2177, 2170, 2171,
-    2172, 2400, 2443, 2376, 2377, 2373, 2366, 2367, 2368, 2444, 2419, 2420, 2416, 2409,
-    2410, 2411, 2098, 2095, 2091, 2092, 2093, 2089, 2142, 2138, 2134, 2135, 2136, 2132,
-    2047, 1878, 1867, 1868, 1876, 1917, 1906, 1905, 1915, 1934, 1921, 1956, 1953, 1957,
-    1626, 1666, 1709, 1776, 1667, 1665, 1820, 1561, 588, 521, 443, 1712, 1779, 1586,
-    1818, 1796, 1840, 574, 524, 551, 554, 557, 532, 531, 530, 529, 528, 527, 526, 525,
-    1878, 1916, 1932, 1946, 2009, 1981, 2076, 2119, 1876, 1877, 1873, 1917, 1933, 1947,
-    2010, 1982, 2077, 2120, 1914, 1915, 1911, 1934, 1948, 2011, 1983, 2078, 2121, 1930,
-    1931, 1927, 1949, 2012, 1984, 2079, 2122, 1944, 1945, 1941, 2014, 2013, 2081, 2124,
-    2007, 2008, 2004, 1997, 1998, 1999, 1985, 2080, 2123, 1979, 1980, 1976, 1969, 1970,
-    1971, 2098, 2141, 2074, 2075, 2071, 2064, 2065, 2066, 2142, 2117, 2118, 2114, 2107,
-    2108, 2109, 1796, 1793, 1789, 1790, 1791, 1787, 1840, 1836, 1832, 1833, 1834, 1830,
-    1745, 1626, 1613, 1614, 1622, 1667, 1653, 1654, 1663, 1561, 1550, 1551, 659, 660,
-    1281, 1319, 1412, 1479, 1320, 1385, 1523, 1337, 596, 601, 584, 1417, 1484, 1388,
-    1526, 1501, 1545, 661, 604, 631, 634, 637, 612, 611, 610, 609, 608, 607, 606, 605,
-    1626, 1666, 1624, 1681, 1709, 1625, 1776, 1819, 1622, 1623, 1619, 1667, 1664, 1682,
-    1710, 1665, 1777, 1820, 1662, 1663, 1659, 1561, 1679, 1707, 1585, 1774, 1817, 1559,
-    1560, 1556, 1683, 1711, 1680, 1778, 1821, 1677, 1678, 1674, 1712, 1708, 1779, 1822,
-    1705, 1706, 1702, 1695, 1696, 1697, 1586, 1775, 1818, 1583, 1584, 1580, 1573, 1574,
-    1575, 1796, 1839, 1772, 1773, 1769, 1762, 1763, 1764, 1840, 1815, 1816, 1812, 1805,
-    1806, 1807, 1501, 1498, 1494, 1495, 1496, 1492, 1545, 1541, 1537, 1538, 1539, 1535,
-    1450, 1281, 1270, 1271, 1279, 1320, 1309, 1308, 1318, 1337, 1324, 1359, 1356, 1360,
-    1029, 1069, 1112, 1179, 1070, 1068, 1223, 964, 785, 670, 592, 1115, 1182, 989, 1221,
-    1199, 1243, 723, 673, 700, 703, 706, 681, 680, 679, 678, 677, 676, 675, 674, 1281,
-    1319, 1335, 1349, 1412, 1384, 1479, 1522, 1279, 1280, 1276, 1320, 1336, 1350, 1413,
-    1385, 1480, 1523, 1317, 1318, 1314, 1337, 1351, 1414, 1386, 1481, 1524, 1333, 1334,
-    1330, 1352, 1415, 1387, 1482, 1525, 1347, 1348, 1344, 1417, 1416, 1484, 1527, 1410,
-    1411, 1407, 1400, 1401, 1402, 1388, 1483, 1526, 1382, 1383, 1379, 1372, 1373, 1374,
-    1501, 1544, 1477, 1478, 1474, 1467, 1468, 1469, 1545, 1520, 1521, 1517, 1510, 1511,
-    1512, 1199, 1196, 1192, 1193, 1194, 1190, 1243, 1239, 1235, 1236, 1237, 1233, 1148,
-    1029, 1017, 1016, 1026, 1070, 1057, 1055, 1065, 964, 952, 951, 800, 797, 865, 864,
-    863, 931, 843, 841, 910, 788, 789, 775, 781, 822, 930, 815, 908, 948, 927, 810, 731,
-    758, 761, 764, 739, 738, 737, 736, 735, 734, 733, 732, 1029, 1069, 1027, 1084, 1112,
-    1028, 1179, 1222, 1026, 1025, 1022, 1070, 1067, 1085, 1113, 1068, 1180, 1223, 1066,
-    1065, 1062, 964, 1082, 1110, 988, 1177, 1220, 963, 962, 959, 1086, 1114, 1083, 1181,
-    1224, 1081, 1080, 1077, 1115, 1111, 1182, 1225, 1109, 1108, 1105, 1098, 1099, 1100,
-    989, 1178, 1221, 987, 986, 983, 976, 977, 978, 1199, 1242, 1176, 1175, 1172, 1165,
-    1166, 1167, 1243, 1219, 1218, 1215, 1208, 1209, 1210, 948, 945, 941, 942, 943, 939,
-    927, 924, 920, 921, 922, 918, 898,
+pub static KKT_HESS_POS: [u32; 1032usize] = [
+    244, 2724, 3054, 2841, 265, 2758, 2799, 2887, 285, 282, 281, 223, 218, 2737, 2771,
+    3069, 2858, 2772, 2815, 2904, 2784, 163, 145, 155, 3081, 3074, 2818, 2907, 2863,
+    2909, 138, 166, 193, 196, 201, 174, 173, 172, 171, 170, 169, 168, 167, 244, 264, 283,
+    299, 236, 235, 230, 234, 2841, 2886, 231, 265, 284, 300, 256, 255, 250, 254, 2842,
+    2887, 251, 285, 301, 276, 275, 270, 274, 2843, 2888, 271, 302, 296, 295, 290, 294,
+    2844, 2889, 291, 137, 136, 131, 135, 2839, 2884, 132, 123, 124, 125, 114, 109, 113,
+    2838, 2883, 110, 101, 102, 103, 60, 88, 2833, 2878, 65, 53, 54, 55, 92, 2837, 2882,
+    89, 81, 82, 83, 2863, 2834, 2829, 2830, 2831, 2827, 2909, 2879, 2874, 2875, 2876,
+    2872, 62, 12, 2737, 2731, 2732, 2969, 2772, 2766, 2765, 3018, 2784, 2776, 2916, 2913,
+    2917, 2589, 2629, 2672, 2952, 2630, 2628, 3001, 2524, 383, 317, 159, 2675, 2955,
+    2549, 2999, 2977, 3026, 370, 320, 347, 350, 353, 328, 327, 326, 325, 324, 323, 322,
+    321, 2737, 2771, 2782, 2791, 3069, 2814, 2858, 2903, 2969, 3017, 2922, 2772, 2783,
+    2792, 3070, 2815, 2859, 2904, 2970, 3018, 2923, 2784, 2793, 3071, 2816, 2860, 2905,
+    2971, 3019, 2924, 2794, 3072, 2817, 2861, 2906, 2972, 3020, 2925, 3081, 3073, 3074,
+    3075, 3077, 3078, 3076, 3062, 3063, 3064, 2818, 2862, 2907, 2973, 3021, 2926, 2807,
+    2808, 2809, 2863, 2908, 2974, 3022, 2927, 2851, 2852, 2853, 2909, 2975, 3023, 2928,
+    2896, 2897, 2898, 2977, 2976, 2965, 2966, 2967, 2963, 3026, 3024, 3013, 3014, 3015,
+    3011, 2919, 311, 2589, 2576, 2577, 2585, 2630, 2617, 2616, 2626, 2524, 2512, 2514,
+    2340, 2343, 2279, 2319, 2369, 2444, 2320, 2318, 2488, 2214, 455, 388, 379, 2372,
+    2447, 2239, 2486, 2464, 2508, 441, 391, 418, 421, 424, 399, 398, 397, 396, 395, 394,
+    393, 392, 2589, 2629, 2587, 2644, 2672, 2588, 2952, 3000, 2585, 2586, 2582, 2630,
+    2627, 2645, 2673, 2628, 2953, 3001, 2625, 2626, 2622, 2524, 2642, 2670, 2548, 2950,
+    2998, 2522, 2523, 2519, 2646, 2674, 2643, 2954, 3002, 2640, 2641, 2637, 2675, 2671,
+    2955, 3003, 2668, 2669, 2665, 2658, 2659, 2660, 2549, 2951, 2999, 2546, 2547, 2543,
+    2536, 2537, 2538, 2977, 3025, 2948, 2949, 2945, 2938, 2939, 2940, 3026, 2996, 2997,
+    2993, 2986, 2987, 2988, 2464, 2461, 2457, 2458, 2459, 2455, 2508, 2504, 2500, 2501,
+    2502, 2498, 2413, 2381, 2279, 2266, 2267, 2275, 2320, 2306, 2307, 2316, 2214, 2203,
+    2204, 526, 527, 1926, 1964, 2057, 2132, 1965, 2030, 2176, 1982, 463, 468, 451, 2062,
+    2137, 2033, 2179, 2154, 2198, 528, 471, 498, 501, 504, 479, 478, 477, 476, 475, 474,
+    473, 472, 2279, 2319, 2277, 2334, 2369, 2278, 2444, 2487, 2275, 2276, 2272, 2320,
+    2317, 2335, 2370, 2318, 2445, 2488, 2315, 2316, 2312, 2214, 2332, 2367, 2238, 2442,
+    2485, 2212, 2213, 2209, 2336, 2371, 2333, 2446, 2489, 2330, 2331, 2327, 2372, 2368,
+    2447, 2490, 2365, 2366, 2362, 2355, 2356, 2357, 2239, 2443, 2486, 2236, 2237, 2233,
+    2226, 2227, 2228, 2464, 2507, 2440, 2441, 2437, 2430, 2431, 2432, 2508, 2483, 2484,
+    2480, 2473, 2474, 2475, 2154, 2151, 2147, 2148, 2149, 2145, 2198, 2194, 2190, 2191,
+    2192, 2188, 2103, 2071, 1926, 1915, 1916, 1924, 1965, 1954, 1953, 1963, 1982, 1969,
+    2004, 2001, 2005, 1666, 1706, 1749, 1824, 1707, 1705, 1868, 1601, 604, 537, 459,
+    1752, 1827, 1626, 1866, 1844, 1888, 590, 540, 567, 570, 573, 548, 547, 546, 545, 544,
+    543, 542, 541, 1926, 1964, 1980, 1994, 2057, 2029, 2132, 2175, 1924, 1925, 1921,
+    1965, 1981, 1995, 2058, 2030, 2133, 2176, 1962, 1963, 1959, 1982, 1996, 2059, 2031,
+    2134, 2177, 1978, 1979, 1975, 1997, 2060, 2032, 2135, 2178, 1992, 1993, 1989, 2062,
+    2061, 2137, 2180, 2055, 2056, 2052, 2045, 2046, 2047, 2033, 2136, 2179, 2027, 2028,
+    2024, 2017, 2018, 2019, 2154, 2197, 2130, 2131, 2127, 2120, 2121, 2122, 2198, 2173,
+    2174, 2170, 2163, 2164, 2165, 1844, 1841, 1837, 1838, 1839, 1835, 1888, 1884, 1880,
+    1881, 1882, 1878, 1793, 1761, 1666, 1653, 1654, 1662, 1707, 1693, 1694, 1703, 1601,
+    1590, 1591, 675, 676, 1313, 1351, 1444, 1519, 1352, 1417, 1563, 1369, 612, 617, 600,
+    1449, 1524, 1420, 1566, 1541, 1585, 677, 620, 647, 650, 653, 628, 627, 626, 625, 624,
+    623, 622, 621, 1666, 1706, 1664, 1721, 1749, 1665, 1824, 1867, 1662, 1663, 1659,
+    1707, 1704, 1722, 1750, 1705, 1825, 1868, 1702, 1703, 1699, 1601, 1719, 1747, 1625,
+    1822, 1865, 1599, 1600, 1596, 1723, 1751, 1720, 1826, 1869, 1717, 1718, 1714, 1752,
+    1748, 1827, 1870, 1745, 1746, 1742, 1735, 1736, 1737, 1626, 1823, 1866, 1623, 1624,
+    1620, 1613, 1614, 1615, 1844, 1887, 1820, 1821, 1817, 1810, 1811, 1812, 1888, 1863,
+    1864, 1860, 1853, 1854, 1855, 1541, 1538, 1534, 1535, 1536, 1532, 1585, 1581, 1577,
+    1578, 1579, 1575, 1490, 1458, 1313, 1302, 1303, 1311, 1352, 1341, 1340, 1350, 1369,
+    1356, 1391, 1388, 1392, 1053, 1093, 1136, 1211, 1094, 1092, 1255, 988, 801, 686, 608,
+    1139, 1214, 1013, 1253, 1231, 1275, 739, 689, 716, 719, 722, 697, 696, 695, 694, 693,
+    692, 691, 690, 1313, 1351, 1367, 1381, 1444, 1416, 1519, 1562, 1311, 1312, 1308,
+    1352, 1368, 1382, 1445, 1417, 1520, 1563, 1349, 1350, 1346, 1369, 1383, 1446, 1418,
+    1521, 1564, 1365, 1366, 1362, 1384, 1447, 1419, 1522, 1565, 1379, 1380, 1376, 1449,
+    1448, 1524, 1567, 1442, 1443, 1439, 1432, 1433, 1434, 1420, 1523, 1566, 1414, 1415,
+    1411, 1404, 1405, 1406, 1541, 1584, 1517, 1518, 1514, 1507, 1508, 1509, 1585, 1560,
+    1561, 1557, 1550, 1551, 1552, 1231, 1228, 1224, 1225, 1226, 1222, 1275, 1271, 1267,
+    1268, 1269, 1265, 1180, 1148, 1053, 1041, 1040, 1050, 1094, 1081, 1079, 1089, 988,
+    976, 975, 816, 813, 881, 880, 879, 955, 859, 857, 934, 804, 805, 791, 797, 838, 954,
+    831, 932, 972, 951, 826, 747, 774, 777, 780, 755, 754, 753, 752, 751, 750, 749, 748,
+    1053, 1093, 1051, 1108, 1136, 1052, 1211, 1254, 1050, 1049, 1046, 1094, 1091, 1109,
+    1137, 1092, 1212, 1255, 1090, 1089, 1086, 988, 1106, 1134, 1012, 1209, 1252, 987,
+    986, 983, 1110, 1138, 1107, 1213, 1256, 1105, 1104, 1101, 1139, 1135, 1214, 1257,
+    1133, 1132, 1129, 1122, 1123, 1124, 1013, 1210, 1253, 1011, 1010, 1007, 1000, 1001,
+    1002, 1231, 1274, 1208, 1207, 1204, 1197, 1198, 1199, 1275, 1251, 1250, 1247, 1240,
+    1241, 1242, 972, 969, 965, 966, 967, 963, 951, 948, 944, 945, 946, 942, 922, 890,
 ];
-pub static KKT_JAC_POS: [u32; 1739usize] = [
-    231, 250, 270, 289, 145, 3019, 3022, 107, 85, 38, 66, 230, 269, 213, 205, 2643, 255,
-    272, 214, 209, 2693, 271, 206, 2709, 211, 2721, 208, 156, 290, 212, 139, 148, 207,
-    149, 2641, 2675, 2988, 2733, 132, 229, 249, 2642, 2676, 2989, 2734, 2776, 2821, 134,
-    2652, 2685, 183, 235, 254, 2659, 2692, 202, 2653, 2686, 186, 234, 253, 2658, 2691,
-    200, 2654, 2687, 189, 233, 252, 2657, 2690, 198, 2655, 2688, 194, 232, 251, 2656,
-    2689, 196, 2644, 2677, 167, 2645, 2678, 169, 2646, 2679, 171, 2647, 2680, 173, 2648,
-    2681, 175, 2649, 2682, 177, 2650, 2683, 179, 2651, 2684, 181, 108, 2986, 2755, 86,
-    2731, 2800, 221, 241, 261, 281, 122, 100, 51, 79, 2768, 56, 34, 35, 36, 33, 220, 240,
-    260, 280, 121, 99, 50, 78, 2813, 55, 29, 30, 31, 28, 5, 53, 224, 244, 264, 284, 125,
-    103, 60, 82, 2771, 2816, 59, 61, 114, 92, 44, 72, 2764, 2809, 19, 113, 91, 43, 71,
-    2760, 2805, 21, 112, 90, 42, 70, 2759, 2804, 23, 2762, 2807, 16, 225, 245, 265, 285,
-    126, 104, 64, 83, 2772, 2817, 63, 111, 89, 41, 69, 2758, 2803, 110, 88, 40, 68, 2757,
-    2802, 109, 87, 39, 67, 2756, 2801, 2761, 2806, 217, 237, 118, 96, 219, 239, 259, 279,
-    120, 98, 49, 77, 218, 238, 258, 278, 119, 97, 48, 76, 2661, 2710, 349, 2847, 2486,
-    2699, 2711, 352, 2848, 2542, 2713, 2850, 2445, 350, 2567, 2851, 368, 2722, 351, 302,
-    154, 2846, 152, 2504, 2544, 2585, 2462, 356, 2666, 2700, 2505, 2545, 2586, 2463,
-    2867, 2914, 358, 2495, 2534, 329, 2665, 2698, 2502, 2541, 346, 2496, 2535, 332, 2664,
-    2697, 2501, 2540, 344, 2497, 2536, 335, 2663, 2696, 2500, 2539, 342, 2498, 2537, 338,
-    2662, 2695, 2499, 2538, 340, 2487, 2526, 313, 2488, 2527, 315, 2489, 2528, 317, 2490,
-    2529, 319, 2491, 2530, 321, 2492, 2531, 323, 2493, 2532, 325, 2494, 2533, 327, 2991,
-    2583, 2866, 2736, 2464, 2915, 2672, 2706, 2717, 2726, 3004, 2749, 2793, 2838, 2904,
-    2857, 2636, 2637, 2638, 2635, 2671, 2705, 2716, 2725, 3003, 2748, 2792, 2837, 2952,
-    2856, 2631, 2632, 2633, 2630, 296, 2854, 2964, 2965, 2966, 2967, 3015, 2968, 2969,
-    2970, 2972, 2973, 2963, 2971, 2997, 2742, 2786, 2831, 2900, 2948, 2622, 2996, 2741,
-    2785, 2830, 2896, 2944, 2624, 2995, 2740, 2784, 2829, 2895, 2943, 2626, 2898, 2946,
-    2619, 2976, 2977, 2978, 2979, 3016, 2980, 2981, 2982, 2983, 2984, 2975, 2994, 2739,
-    2783, 2828, 2894, 2942, 2993, 2738, 2782, 2827, 2893, 2941, 2992, 2737, 2781, 2826,
-    2892, 2940, 2897, 2945, 2640, 2674, 2987, 2732, 2670, 2704, 2715, 2724, 3002, 2747,
-    2791, 2836, 2669, 2703, 2714, 2723, 3001, 2746, 2790, 2835, 2506, 2446, 420, 2282,
-    2184, 2550, 2447, 423, 2283, 2240, 2449, 2285, 2143, 421, 2265, 2286, 440, 2568, 422,
-    373, 366, 2281, 364, 2202, 2242, 2290, 2160, 427, 2511, 2551, 2203, 2243, 2291, 2161,
-    2359, 2401, 429, 2193, 2232, 400, 2510, 2549, 2200, 2239, 417, 2194, 2233, 403, 2509,
-    2548, 2199, 2238, 415, 2195, 2234, 406, 2508, 2547, 2198, 2237, 413, 2196, 2235, 409,
-    2507, 2546, 2197, 2236, 411, 2185, 2224, 384, 2186, 2225, 386, 2187, 2226, 388, 2188,
-    2227, 390, 2189, 2228, 392, 2190, 2229, 394, 2191, 2230, 396, 2192, 2231, 398, 2587,
-    2288, 2358, 2465, 2162, 2402, 2517, 2557, 2454, 2572, 2600, 2478, 2880, 2928, 2396,
-    2351, 2344, 2345, 2346, 2343, 2516, 2556, 2453, 2571, 2599, 2477, 2879, 2927, 2439,
-    2350, 2339, 2340, 2341, 2338, 2318, 2348, 2520, 2560, 2457, 2575, 2603, 2481, 2883,
-    2931, 2399, 2442, 2355, 2356, 2593, 2471, 2873, 2921, 2392, 2435, 2330, 2592, 2470,
-    2872, 2920, 2388, 2431, 2332, 2591, 2469, 2871, 2919, 2387, 2430, 2334, 2390, 2433,
-    2327, 2519, 2559, 2456, 2574, 2602, 2480, 2882, 2930, 2398, 2441, 2353, 2590, 2468,
-    2870, 2918, 2386, 2429, 2589, 2467, 2869, 2917, 2385, 2428, 2588, 2466, 2868, 2916,
-    2384, 2427, 2389, 2432, 2503, 2543, 2584, 2461, 2515, 2555, 2452, 2570, 2598, 2476,
-    2878, 2926, 2514, 2554, 2451, 2569, 2597, 2475, 2877, 2925, 2204, 2145, 500, 508,
-    1841, 2248, 2146, 503, 509, 1895, 2144, 506, 1918, 501, 1935, 507, 448, 2266, 502,
-    453, 438, 505, 436, 1859, 1897, 1988, 1960, 514, 2209, 2249, 1860, 1898, 1989, 1961,
-    2057, 2100, 516, 1850, 1887, 480, 2208, 2247, 1857, 1894, 497, 1851, 1888, 483, 2207,
-    2246, 1856, 1893, 495, 1852, 1889, 486, 2206, 2245, 1855, 1892, 493, 1853, 1890, 489,
-    2205, 2244, 1854, 1891, 491, 1842, 1879, 464, 1843, 1880, 466, 1844, 1881, 468, 1845,
-    1882, 470, 1846, 1883, 472, 1847, 1884, 474, 1848, 1885, 476, 1849, 1886, 478, 2292,
-    1986, 2056, 2163, 1958, 2099, 2215, 2255, 2152, 2270, 2305, 2176, 2372, 2415, 2094,
-    2049, 2042, 2043, 2044, 2041, 2214, 2254, 2151, 2269, 2304, 2175, 2371, 2414, 2137,
-    2048, 2037, 2038, 2039, 2036, 2016, 2046, 2218, 2258, 2155, 2273, 2308, 2179, 2375,
-    2418, 2097, 2140, 2053, 2054, 2298, 2169, 2365, 2408, 2090, 2133, 2028, 2297, 2168,
-    2364, 2407, 2086, 2129, 2030, 2296, 2167, 2363, 2406, 2085, 2128, 2032, 2088, 2131,
-    2025, 2217, 2257, 2154, 2272, 2307, 2178, 2374, 2417, 2096, 2139, 2051, 2295, 2166,
-    2362, 2405, 2084, 2127, 2294, 2165, 2361, 2404, 2083, 2126, 2293, 2164, 2360, 2403,
-    2082, 2125, 2087, 2130, 2201, 2241, 2289, 2159, 2213, 2253, 2150, 2268, 2303, 2174,
-    2370, 2413, 2212, 2252, 2149, 2267, 2302, 2173, 2369, 2412, 1861, 1919, 569, 1951,
-    1587, 1903, 1920, 572, 1952, 1643, 1922, 1954, 1546, 570, 1668, 1955, 589, 1936, 571,
-    522, 446, 1950, 444, 1605, 1645, 1686, 1563, 576, 1866, 1904, 1606, 1646, 1687, 1564,
-    1755, 1797, 578, 1596, 1635, 549, 1865, 1902, 1603, 1642, 566, 1597, 1636, 552, 1864,
-    1901, 1602, 1641, 564, 1598, 1637, 555, 1863, 1900, 1601, 1640, 562, 1599, 1638, 558,
-    1862, 1899, 1600, 1639, 560, 1588, 1627, 533, 1589, 1628, 535, 1590, 1629, 537, 1591,
-    1630, 539, 1592, 1631, 541, 1593, 1632, 543, 1594, 1633, 545, 1595, 1634, 547, 1990,
-    1684, 1754, 1962, 1565, 1798, 1872, 1910, 1926, 1940, 2003, 1975, 2070, 2113, 1792,
-    1747, 1740, 1741, 1742, 1739, 1871, 1909, 1925, 1939, 2002, 1974, 2069, 2112, 1835,
-    1746, 1735, 1736, 1737, 1734, 1714, 1744, 1875, 1913, 1929, 1943, 2006, 1978, 2073,
-    2116, 1795, 1838, 1751, 1752, 1996, 1968, 2063, 2106, 1788, 1831, 1726, 1995, 1967,
-    2062, 2105, 1784, 1827, 1728, 1994, 1966, 2061, 2104, 1783, 1826, 1730, 1786, 1829,
-    1723, 1874, 1912, 1928, 1942, 2005, 1977, 2072, 2115, 1794, 1837, 1749, 1993, 1965,
-    2060, 2103, 1782, 1825, 1992, 1964, 2059, 2102, 1781, 1824, 1991, 1963, 2058, 2101,
-    1780, 1823, 1785, 1828, 1858, 1896, 1987, 1959, 1870, 1908, 1924, 1938, 2001, 1973,
-    2068, 2111, 1869, 1907, 1923, 1937, 2000, 1972, 2067, 2110, 1607, 1548, 649, 657,
-    1244, 1651, 1549, 652, 658, 1298, 1547, 655, 1321, 650, 1338, 656, 597, 1669, 651,
-    602, 587, 654, 585, 1262, 1300, 1391, 1363, 663, 1612, 1652, 1263, 1301, 1392, 1364,
-    1460, 1503, 665, 1253, 1290, 629, 1611, 1650, 1260, 1297, 646, 1254, 1291, 632, 1610,
-    1649, 1259, 1296, 644, 1255, 1292, 635, 1609, 1648, 1258, 1295, 642, 1256, 1293, 638,
-    1608, 1647, 1257, 1294, 640, 1245, 1282, 613, 1246, 1283, 615, 1247, 1284, 617, 1248,
-    1285, 619, 1249, 1286, 621, 1250, 1287, 623, 1251, 1288, 625, 1252, 1289, 627, 1688,
-    1389, 1459, 1566, 1361, 1502, 1618, 1658, 1555, 1673, 1701, 1579, 1768, 1811, 1497,
-    1452, 1445, 1446, 1447, 1444, 1617, 1657, 1554, 1672, 1700, 1578, 1767, 1810, 1540,
-    1451, 1440, 1441, 1442, 1439, 1419, 1449, 1621, 1661, 1558, 1676, 1704, 1582, 1771,
-    1814, 1500, 1543, 1456, 1457, 1694, 1572, 1761, 1804, 1493, 1536, 1431, 1693, 1571,
-    1760, 1803, 1489, 1532, 1433, 1692, 1570, 1759, 1802, 1488, 1531, 1435, 1491, 1534,
-    1428, 1620, 1660, 1557, 1675, 1703, 1581, 1770, 1813, 1499, 1542, 1454, 1691, 1569,
-    1758, 1801, 1487, 1530, 1690, 1568, 1757, 1800, 1486, 1529, 1689, 1567, 1756, 1799,
-    1485, 1528, 1490, 1533, 1604, 1644, 1685, 1562, 1616, 1656, 1553, 1671, 1699, 1577,
-    1766, 1809, 1615, 1655, 1552, 1670, 1698, 1576, 1765, 1808, 1264, 1322, 718, 1354,
-    990, 1306, 1323, 721, 1355, 1046, 1325, 1357, 949, 719, 1071, 1358, 786, 1339, 720,
-    671, 595, 1353, 593, 1008, 1048, 1089, 966, 725, 1269, 1307, 1009, 1049, 1090, 967,
-    1158, 1200, 727, 999, 1038, 698, 1268, 1305, 1006, 1045, 715, 1000, 1039, 701, 1267,
-    1304, 1005, 1044, 713, 1001, 1040, 704, 1266, 1303, 1004, 1043, 711, 1002, 1041, 707,
-    1265, 1302, 1003, 1042, 709, 991, 1030, 682, 992, 1031, 684, 993, 1032, 686, 994,
-    1033, 688, 995, 1034, 690, 996, 1035, 692, 997, 1036, 694, 998, 1037, 696, 1393,
-    1087, 1157, 1365, 968, 1201, 1275, 1313, 1329, 1343, 1406, 1378, 1473, 1516, 1195,
-    1150, 1143, 1144, 1145, 1142, 1274, 1312, 1328, 1342, 1405, 1377, 1472, 1515, 1238,
-    1149, 1138, 1139, 1140, 1137, 1117, 1147, 1278, 1316, 1332, 1346, 1409, 1381, 1476,
-    1519, 1198, 1241, 1154, 1155, 1399, 1371, 1466, 1509, 1191, 1234, 1129, 1398, 1370,
-    1465, 1508, 1187, 1230, 1131, 1397, 1369, 1464, 1507, 1186, 1229, 1133, 1189, 1232,
-    1126, 1277, 1315, 1331, 1345, 1408, 1380, 1475, 1518, 1197, 1240, 1152, 1396, 1368,
-    1463, 1506, 1185, 1228, 1395, 1367, 1462, 1505, 1184, 1227, 1394, 1366, 1461, 1504,
-    1183, 1226, 1188, 1231, 1261, 1299, 1390, 1362, 1273, 1311, 1327, 1341, 1404, 1376,
-    1471, 1514, 1272, 1310, 1326, 1340, 1403, 1375, 1470, 1513, 1014, 954, 806, 805, 860,
-    1054, 953, 803, 802, 839, 950, 796, 792, 798, 777, 795, 790, 1072, 799, 779, 784,
-    794, 782, 861, 840, 820, 814, 811, 1015, 1056, 862, 842, 821, 817, 929, 909, 816,
-    852, 831, 756, 1013, 1053, 859, 838, 773, 853, 832, 759, 1012, 1052, 858, 837, 771,
-    854, 833, 762, 1011, 1051, 857, 836, 769, 855, 834, 765, 1010, 1050, 856, 835, 767,
-    844, 823, 740, 845, 824, 742, 846, 825, 744, 847, 826, 746, 848, 827, 748, 849, 828,
-    750, 850, 829, 752, 851, 830, 754, 1091, 819, 928, 969, 813, 907, 1021, 1061, 958,
-    1076, 1104, 982, 1171, 1214, 944, 900, 893, 894, 895, 892, 1020, 1060, 957, 1075,
-    1103, 981, 1170, 1213, 923, 899, 888, 889, 890, 887, 867, 897, 1024, 1064, 961, 1079,
-    1107, 985, 1174, 1217, 947, 926, 904, 905, 1097, 975, 1164, 1207, 940, 919, 879,
-    1096, 974, 1163, 1206, 936, 915, 881, 1095, 973, 1162, 1205, 935, 914, 883, 938, 917,
-    876, 1023, 1063, 960, 1078, 1106, 984, 1173, 1216, 946, 925, 902, 1094, 972, 1161,
-    1204, 934, 913, 1093, 971, 1160, 1203, 933, 912, 1092, 970, 1159, 1202, 932, 911,
-    937, 916, 1007, 1047, 1088, 965, 1019, 1059, 956, 1074, 1102, 980, 1169, 1212, 1018,
-    1058, 955, 1073, 1101, 979, 1168, 1211,
+pub static KKT_JAC_POS: [u32; 1771usize] = [
+    239, 258, 278, 297, 153, 3083, 3086, 115, 93, 46, 74, 238, 277, 221, 213, 2707, 263,
+    280, 222, 217, 2757, 279, 214, 2773, 219, 2785, 216, 164, 298, 220, 147, 156, 215,
+    157, 2705, 2739, 3052, 2797, 140, 237, 257, 2706, 2740, 3053, 2798, 2840, 2885, 142,
+    2716, 2749, 191, 243, 262, 2723, 2756, 210, 2717, 2750, 194, 242, 261, 2722, 2755,
+    208, 2718, 2751, 197, 241, 260, 2721, 2754, 206, 2719, 2752, 202, 240, 259, 2720,
+    2753, 204, 2708, 2741, 175, 2709, 2742, 177, 2710, 2743, 179, 2711, 2744, 181, 2712,
+    2745, 183, 2713, 2746, 185, 2714, 2747, 187, 2715, 2748, 189, 116, 3050, 2819, 94,
+    2795, 2864, 229, 249, 269, 289, 130, 108, 59, 87, 2832, 64, 42, 43, 44, 41, 228, 248,
+    268, 288, 129, 107, 58, 86, 2877, 63, 37, 38, 39, 36, 13, 61, 8, 232, 252, 272, 292,
+    133, 111, 68, 90, 2835, 2880, 67, 69, 122, 100, 52, 80, 2828, 2873, 27, 121, 99, 51,
+    79, 2824, 2869, 29, 120, 98, 50, 78, 2823, 2868, 31, 2826, 2871, 24, 11, 6, 233, 253,
+    273, 293, 134, 112, 72, 91, 2836, 2881, 71, 119, 97, 49, 77, 2822, 2867, 118, 96, 48,
+    76, 2821, 2866, 117, 95, 47, 75, 2820, 2865, 2825, 2870, 10, 225, 245, 126, 104, 227,
+    247, 267, 287, 128, 106, 57, 85, 226, 246, 266, 286, 127, 105, 56, 84, 2725, 2774,
+    365, 2911, 2550, 2763, 2775, 368, 2912, 2606, 2777, 2914, 2509, 366, 2631, 2915, 384,
+    2786, 367, 318, 162, 2910, 160, 2568, 2608, 2649, 2526, 372, 2730, 2764, 2569, 2609,
+    2650, 2527, 2931, 2978, 374, 2559, 2598, 345, 2729, 2762, 2566, 2605, 362, 2560,
+    2599, 348, 2728, 2761, 2565, 2604, 360, 2561, 2600, 351, 2727, 2760, 2564, 2603, 358,
+    2562, 2601, 354, 2726, 2759, 2563, 2602, 356, 2551, 2590, 329, 2552, 2591, 331, 2553,
+    2592, 333, 2554, 2593, 335, 2555, 2594, 337, 2556, 2595, 339, 2557, 2596, 341, 2558,
+    2597, 343, 3055, 2647, 2930, 2800, 2528, 2979, 2736, 2770, 2781, 2790, 3068, 2813,
+    2857, 2902, 2968, 2921, 2700, 2701, 2702, 2699, 2735, 2769, 2780, 2789, 3067, 2812,
+    2856, 2901, 3016, 2920, 2695, 2696, 2697, 2694, 312, 2918, 307, 3028, 3029, 3030,
+    3031, 3079, 3032, 3033, 3034, 3036, 3037, 3027, 3035, 3061, 2806, 2850, 2895, 2964,
+    3012, 2686, 3060, 2805, 2849, 2894, 2960, 3008, 2688, 3059, 2804, 2848, 2893, 2959,
+    3007, 2690, 2962, 3010, 2683, 310, 305, 3040, 3041, 3042, 3043, 3080, 3044, 3045,
+    3046, 3047, 3048, 3039, 3058, 2803, 2847, 2892, 2958, 3006, 3057, 2802, 2846, 2891,
+    2957, 3005, 3056, 2801, 2845, 2890, 2956, 3004, 2961, 3009, 309, 2704, 2738, 3051,
+    2796, 2734, 2768, 2779, 2788, 3066, 2811, 2855, 2900, 2733, 2767, 2778, 2787, 3065,
+    2810, 2854, 2899, 2570, 2510, 436, 2338, 2240, 2614, 2511, 439, 2339, 2296, 2513,
+    2341, 2199, 437, 2321, 2342, 456, 2632, 438, 389, 382, 2337, 380, 2258, 2298, 2346,
+    2216, 443, 2575, 2615, 2259, 2299, 2347, 2217, 2423, 2465, 445, 2249, 2288, 416,
+    2574, 2613, 2256, 2295, 433, 2250, 2289, 419, 2573, 2612, 2255, 2294, 431, 2251,
+    2290, 422, 2572, 2611, 2254, 2293, 429, 2252, 2291, 425, 2571, 2610, 2253, 2292, 427,
+    2241, 2280, 400, 2242, 2281, 402, 2243, 2282, 404, 2244, 2283, 406, 2245, 2284, 408,
+    2246, 2285, 410, 2247, 2286, 412, 2248, 2287, 414, 2651, 2344, 2422, 2529, 2218,
+    2466, 2581, 2621, 2518, 2636, 2664, 2542, 2944, 2992, 2460, 2415, 2408, 2409, 2410,
+    2407, 2580, 2620, 2517, 2635, 2663, 2541, 2943, 2991, 2503, 2414, 2403, 2404, 2405,
+    2402, 2382, 2412, 2377, 2583, 2623, 2520, 2638, 2666, 2544, 2946, 2994, 2462, 2505,
+    2417, 2418, 2657, 2535, 2937, 2985, 2456, 2499, 2394, 2656, 2534, 2936, 2984, 2452,
+    2495, 2396, 2655, 2533, 2935, 2983, 2451, 2494, 2398, 2454, 2497, 2391, 2380, 2375,
+    2584, 2624, 2521, 2639, 2667, 2545, 2947, 2995, 2463, 2506, 2420, 2654, 2532, 2934,
+    2982, 2450, 2493, 2653, 2531, 2933, 2981, 2449, 2492, 2652, 2530, 2932, 2980, 2448,
+    2491, 2453, 2496, 2379, 2567, 2607, 2648, 2525, 2579, 2619, 2516, 2634, 2662, 2540,
+    2942, 2990, 2578, 2618, 2515, 2633, 2661, 2539, 2941, 2989, 2260, 2201, 516, 524,
+    1889, 2304, 2202, 519, 525, 1943, 2200, 522, 1966, 517, 1983, 523, 464, 2322, 518,
+    469, 454, 521, 452, 1907, 1945, 2036, 2008, 530, 2265, 2305, 1908, 1946, 2037, 2009,
+    2113, 2156, 532, 1898, 1935, 496, 2264, 2303, 1905, 1942, 513, 1899, 1936, 499, 2263,
+    2302, 1904, 1941, 511, 1900, 1937, 502, 2262, 2301, 1903, 1940, 509, 1901, 1938, 505,
+    2261, 2300, 1902, 1939, 507, 1890, 1927, 480, 1891, 1928, 482, 1892, 1929, 484, 1893,
+    1930, 486, 1894, 1931, 488, 1895, 1932, 490, 1896, 1933, 492, 1897, 1934, 494, 2348,
+    2034, 2112, 2219, 2006, 2155, 2271, 2311, 2208, 2326, 2361, 2232, 2436, 2479, 2150,
+    2105, 2098, 2099, 2100, 2097, 2270, 2310, 2207, 2325, 2360, 2231, 2435, 2478, 2193,
+    2104, 2093, 2094, 2095, 2092, 2072, 2102, 2067, 2273, 2313, 2210, 2328, 2363, 2234,
+    2438, 2481, 2152, 2195, 2107, 2108, 2354, 2225, 2429, 2472, 2146, 2189, 2084, 2353,
+    2224, 2428, 2471, 2142, 2185, 2086, 2352, 2223, 2427, 2470, 2141, 2184, 2088, 2144,
+    2187, 2081, 2070, 2065, 2274, 2314, 2211, 2329, 2364, 2235, 2439, 2482, 2153, 2196,
+    2110, 2351, 2222, 2426, 2469, 2140, 2183, 2350, 2221, 2425, 2468, 2139, 2182, 2349,
+    2220, 2424, 2467, 2138, 2181, 2143, 2186, 2069, 2257, 2297, 2345, 2215, 2269, 2309,
+    2206, 2324, 2359, 2230, 2434, 2477, 2268, 2308, 2205, 2323, 2358, 2229, 2433, 2476,
+    1909, 1967, 585, 1999, 1627, 1951, 1968, 588, 2000, 1683, 1970, 2002, 1586, 586,
+    1708, 2003, 605, 1984, 587, 538, 462, 1998, 460, 1645, 1685, 1726, 1603, 592, 1914,
+    1952, 1646, 1686, 1727, 1604, 1803, 1845, 594, 1636, 1675, 565, 1913, 1950, 1643,
+    1682, 582, 1637, 1676, 568, 1912, 1949, 1642, 1681, 580, 1638, 1677, 571, 1911, 1948,
+    1641, 1680, 578, 1639, 1678, 574, 1910, 1947, 1640, 1679, 576, 1628, 1667, 549, 1629,
+    1668, 551, 1630, 1669, 553, 1631, 1670, 555, 1632, 1671, 557, 1633, 1672, 559, 1634,
+    1673, 561, 1635, 1674, 563, 2038, 1724, 1802, 2010, 1605, 1846, 1920, 1958, 1974,
+    1988, 2051, 2023, 2126, 2169, 1840, 1795, 1788, 1789, 1790, 1787, 1919, 1957, 1973,
+    1987, 2050, 2022, 2125, 2168, 1883, 1794, 1783, 1784, 1785, 1782, 1762, 1792, 1757,
+    1922, 1960, 1976, 1990, 2053, 2025, 2128, 2171, 1842, 1885, 1797, 1798, 2044, 2016,
+    2119, 2162, 1836, 1879, 1774, 2043, 2015, 2118, 2161, 1832, 1875, 1776, 2042, 2014,
+    2117, 2160, 1831, 1874, 1778, 1834, 1877, 1771, 1760, 1755, 1923, 1961, 1977, 1991,
+    2054, 2026, 2129, 2172, 1843, 1886, 1800, 2041, 2013, 2116, 2159, 1830, 1873, 2040,
+    2012, 2115, 2158, 1829, 1872, 2039, 2011, 2114, 2157, 1828, 1871, 1833, 1876, 1759,
+    1906, 1944, 2035, 2007, 1918, 1956, 1972, 1986, 2049, 2021, 2124, 2167, 1917, 1955,
+    1971, 1985, 2048, 2020, 2123, 2166, 1647, 1588, 665, 673, 1276, 1691, 1589, 668, 674,
+    1330, 1587, 671, 1353, 666, 1370, 672, 613, 1709, 667, 618, 603, 670, 601, 1294,
+    1332, 1423, 1395, 679, 1652, 1692, 1295, 1333, 1424, 1396, 1500, 1543, 681, 1285,
+    1322, 645, 1651, 1690, 1292, 1329, 662, 1286, 1323, 648, 1650, 1689, 1291, 1328, 660,
+    1287, 1324, 651, 1649, 1688, 1290, 1327, 658, 1288, 1325, 654, 1648, 1687, 1289,
+    1326, 656, 1277, 1314, 629, 1278, 1315, 631, 1279, 1316, 633, 1280, 1317, 635, 1281,
+    1318, 637, 1282, 1319, 639, 1283, 1320, 641, 1284, 1321, 643, 1728, 1421, 1499, 1606,
+    1393, 1542, 1658, 1698, 1595, 1713, 1741, 1619, 1816, 1859, 1537, 1492, 1485, 1486,
+    1487, 1484, 1657, 1697, 1594, 1712, 1740, 1618, 1815, 1858, 1580, 1491, 1480, 1481,
+    1482, 1479, 1459, 1489, 1454, 1660, 1700, 1597, 1715, 1743, 1621, 1818, 1861, 1539,
+    1582, 1494, 1495, 1734, 1612, 1809, 1852, 1533, 1576, 1471, 1733, 1611, 1808, 1851,
+    1529, 1572, 1473, 1732, 1610, 1807, 1850, 1528, 1571, 1475, 1531, 1574, 1468, 1457,
+    1452, 1661, 1701, 1598, 1716, 1744, 1622, 1819, 1862, 1540, 1583, 1497, 1731, 1609,
+    1806, 1849, 1527, 1570, 1730, 1608, 1805, 1848, 1526, 1569, 1729, 1607, 1804, 1847,
+    1525, 1568, 1530, 1573, 1456, 1644, 1684, 1725, 1602, 1656, 1696, 1593, 1711, 1739,
+    1617, 1814, 1857, 1655, 1695, 1592, 1710, 1738, 1616, 1813, 1856, 1296, 1354, 734,
+    1386, 1014, 1338, 1355, 737, 1387, 1070, 1357, 1389, 973, 735, 1095, 1390, 802, 1371,
+    736, 687, 611, 1385, 609, 1032, 1072, 1113, 990, 741, 1301, 1339, 1033, 1073, 1114,
+    991, 1190, 1232, 743, 1023, 1062, 714, 1300, 1337, 1030, 1069, 731, 1024, 1063, 717,
+    1299, 1336, 1029, 1068, 729, 1025, 1064, 720, 1298, 1335, 1028, 1067, 727, 1026,
+    1065, 723, 1297, 1334, 1027, 1066, 725, 1015, 1054, 698, 1016, 1055, 700, 1017, 1056,
+    702, 1018, 1057, 704, 1019, 1058, 706, 1020, 1059, 708, 1021, 1060, 710, 1022, 1061,
+    712, 1425, 1111, 1189, 1397, 992, 1233, 1307, 1345, 1361, 1375, 1438, 1410, 1513,
+    1556, 1227, 1182, 1175, 1176, 1177, 1174, 1306, 1344, 1360, 1374, 1437, 1409, 1512,
+    1555, 1270, 1181, 1170, 1171, 1172, 1169, 1149, 1179, 1144, 1309, 1347, 1363, 1377,
+    1440, 1412, 1515, 1558, 1229, 1272, 1184, 1185, 1431, 1403, 1506, 1549, 1223, 1266,
+    1161, 1430, 1402, 1505, 1548, 1219, 1262, 1163, 1429, 1401, 1504, 1547, 1218, 1261,
+    1165, 1221, 1264, 1158, 1147, 1142, 1310, 1348, 1364, 1378, 1441, 1413, 1516, 1559,
+    1230, 1273, 1187, 1428, 1400, 1503, 1546, 1217, 1260, 1427, 1399, 1502, 1545, 1216,
+    1259, 1426, 1398, 1501, 1544, 1215, 1258, 1220, 1263, 1146, 1293, 1331, 1422, 1394,
+    1305, 1343, 1359, 1373, 1436, 1408, 1511, 1554, 1304, 1342, 1358, 1372, 1435, 1407,
+    1510, 1553, 1038, 978, 822, 821, 876, 1078, 977, 819, 818, 855, 974, 812, 808, 814,
+    793, 811, 806, 1096, 815, 795, 800, 810, 798, 877, 856, 836, 830, 827, 1039, 1080,
+    878, 858, 837, 833, 953, 933, 832, 868, 847, 772, 1037, 1077, 875, 854, 789, 869,
+    848, 775, 1036, 1076, 874, 853, 787, 870, 849, 778, 1035, 1075, 873, 852, 785, 871,
+    850, 781, 1034, 1074, 872, 851, 783, 860, 839, 756, 861, 840, 758, 862, 841, 760,
+    863, 842, 762, 864, 843, 764, 865, 844, 766, 866, 845, 768, 867, 846, 770, 1115, 835,
+    952, 993, 829, 931, 1045, 1085, 982, 1100, 1128, 1006, 1203, 1246, 968, 924, 917,
+    918, 919, 916, 1044, 1084, 981, 1099, 1127, 1005, 1202, 1245, 947, 923, 912, 913,
+    914, 911, 891, 921, 886, 1047, 1087, 984, 1102, 1130, 1008, 1205, 1248, 970, 949,
+    926, 927, 1121, 999, 1196, 1239, 964, 943, 903, 1120, 998, 1195, 1238, 960, 939, 905,
+    1119, 997, 1194, 1237, 959, 938, 907, 962, 941, 900, 889, 884, 1048, 1088, 985, 1103,
+    1131, 1009, 1206, 1249, 971, 950, 929, 1118, 996, 1193, 1236, 958, 937, 1117, 995,
+    1192, 1235, 957, 936, 1116, 994, 1191, 1234, 956, 935, 961, 940, 888, 1031, 1071,
+    1112, 989, 1043, 1083, 980, 1098, 1126, 1004, 1201, 1244, 1042, 1082, 979, 1097,
+    1125, 1003, 1200, 1243,
 ];
-pub static KKT_DIAG_POS: [u32; 622usize] = [
-    236, 257, 277, 294, 146, 3018, 3021, 129, 106, 52, 84, 216, 210, 6, 58, 20, 22, 24,
-    17, 130, 158, 185, 188, 193, 166, 165, 164, 163, 162, 161, 160, 159, 2673, 2708,
-    2720, 2730, 155, 137, 147, 3017, 2754, 2799, 2845, 353, 2853, 297, 2865, 2623, 2625,
-    2627, 2620, 354, 304, 331, 334, 337, 312, 311, 310, 309, 308, 307, 306, 305, 2525,
-    2566, 2460, 2582, 367, 301, 151, 2611, 2485, 2913, 2962, 424, 2287, 2319, 2352, 2331,
-    2333, 2335, 2328, 425, 375, 402, 405, 408, 383, 382, 381, 380, 379, 378, 377, 376,
-    2223, 2264, 2158, 2280, 439, 372, 363, 2316, 2183, 2400, 2444, 504, 511, 2017, 2050,
-    2029, 2031, 2033, 2026, 512, 455, 482, 485, 488, 463, 462, 461, 460, 459, 458, 457,
-    456, 1878, 1917, 1934, 1949, 447, 452, 435, 2014, 1985, 2098, 2142, 573, 1957, 1715,
-    1748, 1727, 1729, 1731, 1724, 574, 524, 551, 554, 557, 532, 531, 530, 529, 528, 527,
-    526, 525, 1626, 1667, 1561, 1683, 588, 521, 443, 1712, 1586, 1796, 1840, 653, 660,
-    1420, 1453, 1432, 1434, 1436, 1429, 661, 604, 631, 634, 637, 612, 611, 610, 609, 608,
-    607, 606, 605, 1281, 1320, 1337, 1352, 596, 601, 584, 1417, 1388, 1501, 1545, 722,
-    1360, 1118, 1151, 1130, 1132, 1134, 1127, 723, 673, 700, 703, 706, 681, 680, 679,
-    678, 677, 676, 675, 674, 1029, 1070, 964, 1086, 785, 670, 592, 1115, 989, 1199, 1243,
-    801, 797, 868, 901, 880, 882, 884, 877, 810, 731, 758, 761, 764, 739, 738, 737, 736,
-    735, 734, 733, 732, 865, 843, 788, 776, 789, 775, 781, 822, 815, 948, 927, 191, 192,
-    142, 138, 144, 3020, 3023, 0, 2, 7, 8, 141, 204, 143, 136, 157, 140, 150, 133, 135,
-    184, 203, 187, 201, 190, 199, 195, 197, 168, 170, 172, 174, 176, 178, 180, 182, 1, 3,
-    37, 32, 4, 62, 18, 13, 12, 15, 65, 11, 10, 9, 14, 25, 27, 26, 299, 348, 361, 300,
-    369, 303, 153, 357, 359, 330, 347, 333, 345, 336, 343, 339, 341, 314, 316, 318, 320,
-    322, 324, 326, 328, 298, 360, 2639, 2634, 295, 2974, 2621, 2616, 2615, 2618, 2985,
-    2614, 2613, 2612, 2617, 131, 2629, 2628, 370, 419, 432, 371, 441, 374, 365, 428, 430,
-    401, 418, 404, 416, 407, 414, 410, 412, 385, 387, 389, 391, 393, 395, 397, 399, 362,
-    431, 2347, 2342, 2317, 2357, 2329, 2324, 2323, 2326, 2354, 2322, 2321, 2320, 2325,
-    355, 2337, 2336, 450, 499, 442, 451, 449, 454, 437, 515, 517, 481, 498, 484, 496,
-    487, 494, 490, 492, 465, 467, 469, 471, 473, 475, 477, 479, 433, 434, 2045, 2040,
-    2015, 2055, 2027, 2022, 2021, 2024, 2052, 2020, 2019, 2018, 2023, 426, 2035, 2034,
-    519, 568, 581, 520, 590, 523, 445, 577, 579, 550, 567, 553, 565, 556, 563, 559, 561,
-    534, 536, 538, 540, 542, 544, 546, 548, 518, 580, 1743, 1738, 1713, 1753, 1725, 1720,
-    1719, 1722, 1750, 1718, 1717, 1716, 1721, 513, 1733, 1732, 599, 648, 591, 600, 598,
-    603, 586, 664, 666, 630, 647, 633, 645, 636, 643, 639, 641, 614, 616, 618, 620, 622,
-    624, 626, 628, 582, 583, 1448, 1443, 1418, 1458, 1430, 1425, 1424, 1427, 1455, 1423,
-    1422, 1421, 1426, 575, 1438, 1437, 668, 717, 730, 669, 787, 672, 594, 726, 728, 699,
-    716, 702, 714, 705, 712, 708, 710, 683, 685, 687, 689, 691, 693, 695, 697, 667, 729,
-    1146, 1141, 1116, 1156, 1128, 1123, 1122, 1125, 1153, 1121, 1120, 1119, 1124, 662,
-    1136, 1135, 807, 804, 793, 778, 791, 780, 783, 812, 818, 757, 774, 760, 772, 763,
-    770, 766, 768, 741, 743, 745, 747, 749, 751, 753, 755, 808, 809, 896, 891, 866, 906,
-    878, 873, 872, 875, 903, 871, 870, 869, 874, 724, 886, 885,
+pub static KKT_DIAG_POS: [u32; 646usize] = [
+    244, 265, 285, 302, 154, 3082, 3085, 137, 114, 60, 92, 224, 218, 14, 66, 28, 30, 32,
+    25, 7, 138, 166, 193, 196, 201, 174, 173, 172, 171, 170, 169, 168, 167, 2737, 2772,
+    2784, 2794, 163, 145, 155, 3081, 2818, 2863, 2909, 369, 2917, 313, 2929, 2687, 2689,
+    2691, 2684, 306, 370, 320, 347, 350, 353, 328, 327, 326, 325, 324, 323, 322, 321,
+    2589, 2630, 2524, 2646, 383, 317, 159, 2675, 2549, 2977, 3026, 440, 2343, 2383, 2416,
+    2395, 2397, 2399, 2392, 2376, 441, 391, 418, 421, 424, 399, 398, 397, 396, 395, 394,
+    393, 392, 2279, 2320, 2214, 2336, 455, 388, 379, 2372, 2239, 2464, 2508, 520, 527,
+    2073, 2106, 2085, 2087, 2089, 2082, 2066, 528, 471, 498, 501, 504, 479, 478, 477,
+    476, 475, 474, 473, 472, 1926, 1965, 1982, 1997, 463, 468, 451, 2062, 2033, 2154,
+    2198, 589, 2005, 1763, 1796, 1775, 1777, 1779, 1772, 1756, 590, 540, 567, 570, 573,
+    548, 547, 546, 545, 544, 543, 542, 541, 1666, 1707, 1601, 1723, 604, 537, 459, 1752,
+    1626, 1844, 1888, 669, 676, 1460, 1493, 1472, 1474, 1476, 1469, 1453, 677, 620, 647,
+    650, 653, 628, 627, 626, 625, 624, 623, 622, 621, 1313, 1352, 1369, 1384, 612, 617,
+    600, 1449, 1420, 1541, 1585, 738, 1392, 1150, 1183, 1162, 1164, 1166, 1159, 1143,
+    739, 689, 716, 719, 722, 697, 696, 695, 694, 693, 692, 691, 690, 1053, 1094, 988,
+    1110, 801, 686, 608, 1139, 1013, 1231, 1275, 817, 813, 892, 925, 904, 906, 908, 901,
+    885, 826, 747, 774, 777, 780, 755, 754, 753, 752, 751, 750, 749, 748, 881, 859, 804,
+    792, 805, 791, 797, 838, 831, 972, 951, 199, 200, 150, 146, 152, 3084, 3087, 0, 2,
+    15, 16, 149, 212, 151, 144, 165, 148, 158, 141, 143, 192, 211, 195, 209, 198, 207,
+    203, 205, 176, 178, 180, 182, 184, 186, 188, 190, 1, 3, 45, 40, 9, 70, 26, 21, 20,
+    23, 5, 73, 19, 18, 17, 22, 4, 33, 35, 34, 315, 364, 377, 316, 385, 319, 161, 373,
+    375, 346, 363, 349, 361, 352, 359, 355, 357, 330, 332, 334, 336, 338, 340, 342, 344,
+    314, 376, 2703, 2698, 308, 3038, 2685, 2680, 2679, 2682, 304, 3049, 2678, 2677, 2676,
+    2681, 303, 139, 2693, 2692, 386, 435, 448, 387, 457, 390, 381, 444, 446, 417, 434,
+    420, 432, 423, 430, 426, 428, 401, 403, 405, 407, 409, 411, 413, 415, 378, 447, 2411,
+    2406, 2378, 2419, 2393, 2388, 2387, 2390, 2374, 2421, 2386, 2385, 2384, 2389, 2373,
+    371, 2401, 2400, 466, 515, 458, 467, 465, 470, 453, 531, 533, 497, 514, 500, 512,
+    503, 510, 506, 508, 481, 483, 485, 487, 489, 491, 493, 495, 449, 450, 2101, 2096,
+    2068, 2109, 2083, 2078, 2077, 2080, 2064, 2111, 2076, 2075, 2074, 2079, 2063, 442,
+    2091, 2090, 535, 584, 597, 536, 606, 539, 461, 593, 595, 566, 583, 569, 581, 572,
+    579, 575, 577, 550, 552, 554, 556, 558, 560, 562, 564, 534, 596, 1791, 1786, 1758,
+    1799, 1773, 1768, 1767, 1770, 1754, 1801, 1766, 1765, 1764, 1769, 1753, 529, 1781,
+    1780, 615, 664, 607, 616, 614, 619, 602, 680, 682, 646, 663, 649, 661, 652, 659, 655,
+    657, 630, 632, 634, 636, 638, 640, 642, 644, 598, 599, 1488, 1483, 1455, 1496, 1470,
+    1465, 1464, 1467, 1451, 1498, 1463, 1462, 1461, 1466, 1450, 591, 1478, 1477, 684,
+    733, 746, 685, 803, 688, 610, 742, 744, 715, 732, 718, 730, 721, 728, 724, 726, 699,
+    701, 703, 705, 707, 709, 711, 713, 683, 745, 1178, 1173, 1145, 1186, 1160, 1155,
+    1154, 1157, 1141, 1188, 1153, 1152, 1151, 1156, 1140, 678, 1168, 1167, 823, 820, 809,
+    794, 807, 796, 799, 828, 834, 773, 790, 776, 788, 779, 786, 782, 784, 757, 759, 761,
+    763, 765, 767, 769, 771, 824, 825, 920, 915, 887, 928, 902, 897, 896, 899, 883, 930,
+    895, 894, 893, 898, 882, 740, 910, 909,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -19466,8 +19490,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 1739usize,
-    hess_nnz: 1024usize,
+    jac_nnz: 1771usize,
+    hess_nnz: 1032usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -19505,9 +19529,9 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
         },
         BlockKind {
             name: "human",
-            n_x: 21usize,
-            n_p: 140usize,
-            n_g: 18usize,
+            n_x: 22usize,
+            n_p: 142usize,
+            n_g: 20usize,
             eval: human_eval,
             grad: human_grad,
             grad_cols: &HUMAN_GRAD_COLS,
@@ -19554,131 +19578,131 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             name: "step 1",
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
-            row_offset: 54usize,
-            jac_offset: 227usize,
-            hess_offset: 128usize,
+            row_offset: 56usize,
+            jac_offset: 231usize,
+            hess_offset: 129usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 1 human 0",
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
-            row_offset: 79usize,
-            jac_offset: 320usize,
-            hess_offset: 171usize,
+            row_offset: 81usize,
+            jac_offset: 324usize,
+            hess_offset: 172usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 2",
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
-            row_offset: 97usize,
-            jac_offset: 443usize,
-            hess_offset: 256usize,
+            row_offset: 101usize,
+            jac_offset: 451usize,
+            hess_offset: 258usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 2 human 0",
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
-            row_offset: 122usize,
-            jac_offset: 536usize,
-            hess_offset: 299usize,
+            row_offset: 126usize,
+            jac_offset: 544usize,
+            hess_offset: 301usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 3",
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
-            row_offset: 140usize,
-            jac_offset: 659usize,
-            hess_offset: 384usize,
+            row_offset: 146usize,
+            jac_offset: 671usize,
+            hess_offset: 387usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 3 human 0",
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
-            row_offset: 165usize,
-            jac_offset: 752usize,
-            hess_offset: 427usize,
+            row_offset: 171usize,
+            jac_offset: 764usize,
+            hess_offset: 430usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 4",
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
-            row_offset: 183usize,
-            jac_offset: 875usize,
-            hess_offset: 512usize,
+            row_offset: 191usize,
+            jac_offset: 891usize,
+            hess_offset: 516usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 4 human 0",
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
-            row_offset: 208usize,
-            jac_offset: 968usize,
-            hess_offset: 555usize,
+            row_offset: 216usize,
+            jac_offset: 984usize,
+            hess_offset: 559usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 5",
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
-            row_offset: 226usize,
-            jac_offset: 1091usize,
-            hess_offset: 640usize,
+            row_offset: 236usize,
+            jac_offset: 1111usize,
+            hess_offset: 645usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 5 human 0",
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
-            row_offset: 251usize,
-            jac_offset: 1184usize,
-            hess_offset: 683usize,
+            row_offset: 261usize,
+            jac_offset: 1204usize,
+            hess_offset: 688usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 6",
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
-            row_offset: 269usize,
-            jac_offset: 1307usize,
-            hess_offset: 768usize,
+            row_offset: 281usize,
+            jac_offset: 1331usize,
+            hess_offset: 774usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 6 human 0",
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
-            row_offset: 294usize,
-            jac_offset: 1400usize,
-            hess_offset: 811usize,
+            row_offset: 306usize,
+            jac_offset: 1424usize,
+            hess_offset: 817usize,
         },
         BlockInstance {
             kind: 1usize,
             name: "step 7",
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
-            row_offset: 312usize,
-            jac_offset: 1523usize,
-            hess_offset: 896usize,
+            row_offset: 326usize,
+            jac_offset: 1551usize,
+            hess_offset: 903usize,
         },
         BlockInstance {
             kind: 2usize,
             name: "step 7 human 0",
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
-            row_offset: 337usize,
-            jac_offset: 1616usize,
-            hess_offset: 939usize,
+            row_offset: 351usize,
+            jac_offset: 1644usize,
+            hess_offset: 946usize,
         },
     ],
     bounds,
     kkt: KktPattern {
-        n: 622usize,
+        n: 646usize,
         perm: &KKT_PERM,
         ap: &KKT_AP,
         ai: &KKT_AI,

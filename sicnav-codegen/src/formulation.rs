@@ -19,12 +19,10 @@
 //! # Lower level (each ORCA human `j`, each step), replaced by its KKT conditions
 //! `v* = argmin |v - v_pref|^2 + w_xi xi^2` s.t. `g_i(v, xi) >= 0` with
 //! `g = n.v - b + xi` (robot, other ORCA humans), `g = n.v - b` (segments),
-//! `g = v_max^2 - |v|^2` (problem.md's `xi >= 0` is implied: stationarity in
-//! `xi` gives `xi = sum_agents lambda_i / (2 w_xi)`, so it is left out; see
-//! [`Layout::n_ll`]). The velocity variable is the human's next
+//! `g = v_max^2 - |v|^2`, `g = xi`. The velocity variable is the human's next
 //! state velocity `v_{t+1}`; `p_{t+1} = p_t + dt v_{t+1}`. KKT rows:
 //! stationarity `2(v - v_pref) - sum lambda_i a_i + 2 lambda_speed v = 0`,
-//! `2 w_xi xi - sum_{agents} lambda_i = 0`, relaxed
+//! `2 w_xi xi - sum_{agents} lambda_i - lambda_xi = 0`, relaxed
 //! complementarity `lambda_i g_i - tau = 0` (the solver drives `tau` to its
 //! final value), `g_i >= 0`, and `lambda_i >= 0` (a bound). Disabled slots
 //! (inactive human or segment, or RVO2 adding no line) become `g_i = 1`.
@@ -388,11 +386,12 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     // stationarity
     let n_aff = aff.len();
     let lam_speed = lam[n_aff];
+    let lam_xi = lam[n_aff + 1];
     let mut st = [
         two * (v[0] - vpref[0]) + two * lam_speed * v[0],
         two * (v[1] - vpref[1]) + two * lam_speed * v[1],
     ];
-    let mut st_xi = two * p[c.slack_weight] * xi;
+    let mut st_xi = two * p[c.slack_weight] * xi - lam_xi;
     for (i, g) in aff.iter().enumerate() {
         st[0] = st[0] - lam[i] * g.a[0];
         st[1] = st[1] - lam[i] * g.a[1];
@@ -408,6 +407,7 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
         .map(|g| (v2::dot(g.a, v) + g.a_xi * xi + g.c, g.name))
         .collect();
     gs.push((vmax.sq() - v2::norm_sq(v), "ORCA speed".to_string()));
+    gs.push((xi, "ORCA slack".to_string()));
     // Complementarity: relaxed `lambda_i g_i = tau` where the active set is
     // live; in a frozen active set `g_i = 0` (active; `lambda_i >= 0` stays a
     // bound) or `lambda_i = 0` (inactive; `g_i >= 0` stays a constraint), so

@@ -99,15 +99,7 @@ pub struct Layout {
     /// Segments in each ORCA human's lower level (its nearest, chosen per
     /// human at packing time; at most `n_seg`).
     pub n_seg_orca: usize,
-    /// Lower-level constraints (= multipliers) per ORCA human and step: the
-    /// other ORCA humans and the robot, the human's segments, the speed.
-    /// The lower level's `xi >= 0` is not among them: stationarity in `xi`
-    /// gives `xi = sum_agents lambda_i / (2 w_xi) >= 0`, so the bound is
-    /// redundant, and its multiplier is 0 at every lower-level optimum.
-    /// Kept, it was biactive (`xi = lambda_xi = 0`) whenever no agent line
-    /// binds, i.e. almost always: a degenerate complementarity (relaxed, or a
-    /// frozen piece where `xi >= 0` has an empty interior) that pushed its
-    /// multipliers to ~1e4 and cost interior-point iterations.
+    /// Lower-level constraints (= multipliers) per ORCA human and step.
     pub n_ll: usize,
     /// Clearance constraints per step.
     pub n_coll: usize,
@@ -145,7 +137,7 @@ impl Layout {
     ) -> Layout {
         let n_seg_orca = n_seg_orca.min(n_seg);
         let n_ll = if n_orca > 0 {
-            n_orca + n_seg_orca + 1
+            n_orca + n_seg_orca + 2
         } else {
             0
         };

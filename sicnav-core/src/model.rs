@@ -98,54 +98,17 @@ pub fn segment_side(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// Preferred velocity of a human at `pos` heading to its intended `goal` at
-/// `speed`, capped by `v_max` and, so that it does not overshoot the goal,
-/// by `dist / dt` through the smooth minimum [`soft_min8`].
-///
-/// The arrival cap is smooth because it depends on the predicted position:
-/// with the intent horizon equal to the MPC horizon (2 s both), a human
-/// walking unobstructed reaches `dist = speed dt` exactly at the last step,
-/// so a hard `min` put a kink of the lower level's data at the optimum of
-/// most problems; Newton's method then alternated between the two branches
-/// (stationarity Jacobian `2/dt` or ~0) without converging. The smooth cap
-/// is at most 8.3 % below the hard one (at the tie) and within 0.5 % once
-/// the two differ by half.
+/// `speed`, capped by `v_max` and by arriving within one step `dt`.
 pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt: f64) -> [S; 2] {
     let d = v2::sub(goal, pos);
     let dist = (v2::norm_sq(d) + S::cst(1e-12)).sqrt();
-    let s = soft_min8(speed.min(v_max), dist / S::cst(dt));
+    let s = speed.min(v_max).min(dist / S::cst(dt));
     v2::scale(s / dist, d)
-}
-
-/// A smooth minimum of two non-negative numbers, `a b / (a^8 + b^8)^(1/8)`:
-/// 0 where either is 0, `min(a, b) (1 - O((min/max)^8))` elsewhere,
-/// `a / 2^(1/8)` at `a = b`.
-pub fn soft_min8<S: Real>(a: S, b: S) -> S {
-    let p8 = |v: S| v.sq().sq().sq();
-    a * b / (p8(a) + p8(b) + S::cst(1e-40)).sqrt().sqrt().sqrt()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_soft_minimum_is_close_to_the_minimum_and_smooth_at_the_tie() {
-        assert_eq!(soft_min8(0.0, 1.0), 0.0);
-        assert_eq!(soft_min8(0.0, 0.0), 0.0);
-        let tie = soft_min8(1.2, 1.2);
-        assert!((tie / 1.2 - 2f64.powf(-0.125)).abs() < 1e-12, "{tie}");
-        for (a, b) in [(1.0, 1.5), (1.5, 1.0), (0.5, 1.0), (1.0, 3.0)] {
-            let s: f64 = soft_min8(a, b);
-            let m = f64::min(a, b);
-            assert!(s <= m && s >= 0.995 * m, "{a} {b} {s}");
-        }
-        // continuous derivative through the tie (the hard min jumps from 1 to 0)
-        let d = |b: f64| (soft_min8(1.0, b + 1e-6) - soft_min8(1.0, b - 1e-6)) / 2e-6;
-        assert!((d(1.0 - 1e-4) - d(1.0 + 1e-4)).abs() < 1e-2);
-        // the preferred velocity still stops at the goal
-        let v = pref_velocity([0.0, 0.0], [0.01, 0.0], 1.0, 1.5, 0.25);
-        assert!(v[0] > 0.0 && v[0] * 0.25 <= 0.01 + 1e-12, "{v:?}");
-    }
 
     #[test]
     fn midpoints_catch_a_pass_between_two_instants() {
@@ -237,9 +200,8 @@ mod tests {
     fn preferred_velocity_is_capped() {
         let v = pref_velocity([0.0, 0.0], [10.0, 0.0], 2.0, 1.5, 0.25);
         assert!((v[0] - 1.5).abs() < 1e-9 && v[1].abs() < 1e-12);
-        // arrival cap dist / dt = 0.4 (smooth minimum: 1e-4 relative here)
         let v = pref_velocity([0.0, 0.0], [0.1, 0.0], 1.0, 1.5, 0.25);
-        assert!(v[0] <= 0.4 && (v[0] - 0.4).abs() < 4e-5, "{v:?}");
+        assert!((v[0] - 0.4).abs() < 1e-6);
         let v = pref_velocity([1.0, 1.0], [1.0, 1.0], 1.0, 1.5, 0.25);
         assert!(v[0].is_finite() && v[0].abs() < 1e-5);
     }

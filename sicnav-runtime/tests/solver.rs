@@ -258,3 +258,50 @@ fn a_robot_pushed_into_a_wall_keeps_its_side() {
     let _ = f.solve(&at(0.9), false);
     assert_eq!(side(&f), -inside);
 }
+
+/// A re-solve from a solution converges in fewer iterations when the solver
+/// also gets that solution's bound duals (`Ipm::warm_bound_duals`, what the
+/// MPC's warm start passes, shifted by a step) than from `mu / distance`.
+#[test]
+fn bound_duals_shorten_a_warm_re_solve() {
+    use sicnav_runtime::solver::{Ipm, Settings};
+    let mut mpc = Mpc::new("cvmm_k8").unwrap();
+    let obs = situation(1, 3);
+    mpc.prepare(&obs, false);
+    let nlp = mpc.nlp();
+    let set = Settings {
+        deadline: None,
+        ..mpc.settings.clone()
+    };
+    let warm = Settings {
+        mu_init: mpc.warm_settings.mu_init,
+        bound_push: mpc.warm_settings.bound_push,
+        ..set.clone()
+    };
+    let (p, x, y) = mpc.iterate_mut();
+    let (p, mut x, mut y) = (p.to_vec(), x.to_vec(), y.to_vec());
+    let mut ipm = Ipm::new(nlp).unwrap();
+    let (s0, _) = ipm.solve(&p, &mut x, &mut y, &set);
+    assert_eq!(s0, Status::Converged);
+    let (zl, zu) = {
+        let (a, b) = ipm.bound_duals();
+        (a.to_vec(), b.to_vec())
+    };
+    assert!(zl.iter().chain(&zu).any(|&z| z > 1e-2), "no active bound");
+    let (mut x1, mut y1) = (x.clone(), y.clone());
+    let (s1, i1) = ipm.solve(&p, &mut x1, &mut y1, &warm);
+    let (mut x2, mut y2) = (x.clone(), y.clone());
+    ipm.warm_bound_duals(&zl, &zu);
+    let (s2, i2) = ipm.solve(&p, &mut x2, &mut y2, &warm);
+    assert_eq!((s1, s2), (Status::Converged, Status::Converged));
+    assert!(
+        i2.iterations < i1.iterations,
+        "with bound duals {} iterations, without {}",
+        i2.iterations,
+        i1.iterations
+    );
+    // the given duals are used once: the next solve starts from mu / d again
+    let (mut x3, mut y3) = (x.clone(), y.clone());
+    let (_, i3) = ipm.solve(&p, &mut x3, &mut y3, &warm);
+    assert_eq!(i3.iterations, i1.iterations);
+}

@@ -713,6 +713,7 @@ impl Mpc {
             .map(|g| g.a[0] * sol.v[0] + g.a[1] * sol.v[1] + g.a_xi * sol.xi + g.c)
             .collect();
         gs.push(qp.v_max.powi(2) - sol.v[0].powi(2) - sol.v[1].powi(2));
+        gs.push(sol.xi);
         (qp, gs, sol)
     }
 
@@ -904,8 +905,17 @@ impl Mpc {
                     let (dst, src) = (l.u(t), l.u((t + 1).min(l.horizon - 1)));
                     zl[dst..dst + l.n_step].copy_from_slice(&prev.z.0[src..src + l.n_step]);
                     zu[dst..dst + l.n_step].copy_from_slice(&prev.z.1[src..src + l.n_step]);
+                    if !same_humans {
+                        // another human in a slot: its lower level's
+                        // multipliers start from the central path
+                        for j in 0..l.n_orca {
+                            let r = l.xi(j, t)..l.lam(j, t) + l.n_ll;
+                            zl[r.clone()].fill(0.0);
+                            zu[r].fill(0.0);
+                        }
+                    }
                 }
-                self.ipm.warm_bound_duals(Some((zl, zu)));
+                self.ipm.warm_bound_duals(zl, zu);
             }
         }
         Prepared {
@@ -1213,10 +1223,8 @@ impl Mpc {
                                 full[n_agents + i] = lam[n_agents + s];
                             }
                         }
-                        // the speed multiplier; xi >= 0 is implied in the
-                        // lower level (see Layout::n_ll): its multiplier is 0
                         let tail = full.len() - 2;
-                        full[tail] = lam[l.n_ll - 1];
+                        full[tail..].copy_from_slice(&lam[l.n_ll - 2..]);
                         mults.push(full);
                         // rows of instance "step t human j": dyn 2, stationarity 3, compl n_ll, feas n_ll
                         let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];

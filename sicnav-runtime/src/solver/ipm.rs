@@ -286,22 +286,19 @@ impl Ipm {
         (&self.zl, &self.zu)
     }
 
-    /// Starts the next solve from these bound duals (`None`: from the last
-    /// iterate's, for a re-solve of a nearby problem) instead of
-    /// `mu / distance to the bound`. A warm start needs them: reset to
-    /// `mu / d`, the duals of active bounds (the robot's acceleration
-    /// limits) are orders of magnitude too small, the Newton step drives the
-    /// variable through its bound, and the fraction-to-the-boundary rule cut
-    /// a third of all steps below 0.1. Each value is raised to at least
-    /// `mu / d` at the start; non-finite values are replaced by it.
+    /// Starts the next solve from these bound duals instead of
+    /// `mu / (distance to the bound)`, which for a bound active in the
+    /// previous solution (an acceleration limit, a multiplier's `>= 0`) is
+    /// orders of magnitude too small: the first Newton steps then drive the
+    /// variable through its bound and the fraction-to-the-boundary rule cuts
+    /// them short. Each value is raised to at least `mu / d` at the start;
+    /// a non-finite one is replaced by it. Used by the next solve only.
     ///
     /// # Panics
     /// If a slice does not have length `n_x` (API misuse).
-    pub fn warm_bound_duals(&mut self, z: Option<(&[f64], &[f64])>) {
-        if let Some((zl, zu)) = z {
-            self.zl.copy_from_slice(zl);
-            self.zu.copy_from_slice(zu);
-        }
+    pub fn warm_bound_duals(&mut self, zl: &[f64], zu: &[f64]) {
+        self.zl.copy_from_slice(zl);
+        self.zu.copy_from_slice(zu);
         self.z_given = true;
     }
 
