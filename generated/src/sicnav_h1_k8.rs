@@ -2048,7 +2048,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 21]` (1426 DAG nodes).
+/// `human_eval`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 21]` (1427 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2071,7 +2071,7 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let t1 = if p[115] < p[14] { p[115] } else { p[14] };
     let t2 = p[13] - x[8];
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
-    let t4 = t3 / 0.25;
+    let t4 = t3 * 5.0;
     let t5 = if t4 < t1 { t4 } else { t1 };
     let t6 = t5 / t3;
     let t7 = x[20] * 2.0;
@@ -3715,7 +3715,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     let t200 = p[13] - x[8];
     w[99] = t200;
     let t201 = (1e-12 + (t199 * t199 + t200 * t200)).sqrt();
-    let t202 = t201 / 0.25;
+    let t202 = t201 * 5.0;
     let t203 = if t202 < t198 { t202 } else { t198 };
     let t204 = t203 / t201;
     w[100] = t204;
@@ -3725,7 +3725,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     let t207 = 0.5 / t201;
     w[102] = t207;
     let t208 = (t206 + t206) * t207;
-    let t210 = if t205 != 0.0 { 4.0 * t208 } else { 0.0 };
+    let t210 = if t205 != 0.0 { 5.0 * t208 } else { 0.0 };
     let t211 = 1.0 / t201;
     w[103] = t211;
     let t212 = -(t204 / t201);
@@ -5447,7 +5447,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     out[10] = t556 - x[18] * t859 - x[19] * t1162;
     let t1163 = x[8] - p[13];
     let t1164 = (t1163 + t1163) * t207;
-    let t1166 = if t205 != 0.0 { 4.0 * t1164 } else { 0.0 };
+    let t1166 = if t205 != 0.0 { 5.0 * t1164 } else { 0.0 };
     let t1167 = t1166 * t211 + t1164 * t212;
     let t1170 = if t32 != 0.0 {
         0.0
@@ -14089,7 +14089,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     let t3233 = 2.0 * p[145];
     w[381] = t3233;
     let t3234 = if p[115] < p[14] { p[115] } else { p[14] };
-    let t3235 = t3231 / 0.25;
+    let t3235 = t3231 * 5.0;
     let t3236 = if t3235 < t3234 { t3235 } else { t3234 };
     let t3237 = t3236 / t3231 / t3231;
     let t3238 = -t3237;
@@ -14107,7 +14107,7 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     w[402] = t3244;
     let t3245 = x[7] - p[12];
     let t3246 = t3232 * (t3245 + t3245);
-    let t3248 = if t3244 != 0.0 { 4.0 * t3246 } else { 0.0 };
+    let t3248 = if t3244 != 0.0 { 5.0 * t3246 } else { 0.0 };
     let t3249 = t3243 * t3248 + t3238 * t3246;
     let t3250 = -(t3237 / t3231);
     w[403] = t3250;
@@ -14116,11 +14116,11 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     w[409] = t3252;
     let t3254 = if t3244 != 0.0 { t3233 * t3243 + t3242 * (t3246 * t3252) } else { 0.0 };
     let t3256 = if t3244 != 0.0 { t3242 * t3243 } else { 0.0 };
-    let t3257 = t3242 * t3238 + 4.0 * t3256;
+    let t3257 = t3242 * t3238 + 5.0 * t3256;
     w[417] = t3257;
     let t3258 = -(t3232 / t3231);
     w[418] = t3258;
-    let t3259 = t3232 * (t3251 + 4.0 * t3254) + t3257 * (t3246 * t3258);
+    let t3259 = t3232 * (t3251 + 5.0 * t3254) + t3257 * (t3246 * t3258);
     let t3260 = t3257 * t3232;
     w[421] = t3260;
     let t3261 = t3229 * t3259 - t3260;
@@ -16345,11 +16345,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     let t4306 = t4256 - (t4282 + (t4292 + t3212 + p[110] * -t4305 + t4282));
     let t4307 = x[8] - p[13];
     let t4308 = t3232 * (t4307 + t4307);
-    let t4310 = if t3244 != 0.0 { 4.0 * t4308 } else { 0.0 };
+    let t4310 = if t3244 != 0.0 { 5.0 * t4308 } else { 0.0 };
     let t4311 = t3243 * t4310 + t3238 * t4308;
     let t4312 = t3239 * t3238 + t3242 * -(t3243 * t4311 + t4308 * t3250);
     let t4314 = if t3244 != 0.0 { t3239 * t3243 + t3242 * (t4308 * t3252) } else { 0.0 };
-    let t4315 = t3230 * (t3232 * (t4312 + 4.0 * t4314) + t3257 * (t4308 * t3258));
+    let t4315 = t3230 * (t3232 * (t4312 + 5.0 * t4314) + t3257 * (t4308 * t3258));
     let t4316 = t4315 - t3260;
     out[48] = t4306 - (t4316 + (t3240 * t4311 + t4316));
     let t4317 = t2435 * t4095;

@@ -2216,7 +2216,7 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 27]`, `p: [f64; 172]` -> `out: [f64; 26]` (1608 DAG nodes).
+/// `human_eval`: `x: [f64; 27]`, `p: [f64; 172]` -> `out: [f64; 26]` (1609 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2257,7 +2257,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 140], out: &mut [f64]) 
     let t1 = if p[139] < p[14] { p[139] } else { p[14] };
     let t2 = p[13] - x[8];
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
-    let t4 = t3 / 0.25;
+    let t4 = t3 * 5.0;
     let t5 = if t4 < t1 { t4 } else { t1 };
     let t6 = t5 / t3;
     let t7 = x[21] * 2.0;
@@ -4324,7 +4324,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     let t200 = p[13] - x[8];
     w[99] = t200;
     let t201 = (1e-12 + (t199 * t199 + t200 * t200)).sqrt();
-    let t202 = t201 / 0.25;
+    let t202 = t201 * 5.0;
     let t203 = if t202 < t198 { t202 } else { t198 };
     let t204 = t203 / t201;
     w[100] = t204;
@@ -4334,7 +4334,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     let t207 = 0.5 / t201;
     w[102] = t207;
     let t208 = (t206 + t206) * t207;
-    let t210 = if t205 != 0.0 { 4.0 * t208 } else { 0.0 };
+    let t210 = if t205 != 0.0 { 5.0 * t208 } else { 0.0 };
     let t211 = 1.0 / t201;
     w[103] = t211;
     let t212 = -(t204 / t201);
@@ -6240,7 +6240,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     out[10] = t361 - x[18] * t665 - x[19] * t968 - x[20] * t1271;
     let t1272 = x[8] - p[13];
     let t1273 = (t1272 + t1272) * t207;
-    let t1275 = if t205 != 0.0 { 4.0 * t1273 } else { 0.0 };
+    let t1275 = if t205 != 0.0 { 5.0 * t1273 } else { 0.0 };
     let t1276 = t1275 * t211 + t1273 * t212;
     w[364] = t1276;
     let t1279 = if t32 != 0.0 {
@@ -16841,7 +16841,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     let t3594 = 2.0 * p[175];
     w[90] = t3594;
     let t3595 = if p[139] < p[14] { p[139] } else { p[14] };
-    let t3596 = t3592 / 0.25;
+    let t3596 = t3592 * 5.0;
     let t3597 = if t3596 < t3595 { t3596 } else { t3595 };
     let t3598 = t3597 / t3592 / t3592;
     let t3599 = -t3598;
@@ -16859,7 +16859,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     w[113] = t3605;
     let t3606 = x[7] - p[12];
     let t3607 = t3593 * (t3606 + t3606);
-    let t3609 = if t3605 != 0.0 { 4.0 * t3607 } else { 0.0 };
+    let t3609 = if t3605 != 0.0 { 5.0 * t3607 } else { 0.0 };
     let t3610 = t3604 * t3609 + t3599 * t3607;
     let t3611 = -(t3598 / t3592);
     w[114] = t3611;
@@ -16868,11 +16868,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     w[115] = t3613;
     let t3615 = if t3605 != 0.0 { t3594 * t3604 + t3603 * (t3607 * t3613) } else { 0.0 };
     let t3617 = if t3605 != 0.0 { t3603 * t3604 } else { 0.0 };
-    let t3618 = t3603 * t3599 + 4.0 * t3617;
+    let t3618 = t3603 * t3599 + 5.0 * t3617;
     w[116] = t3618;
     let t3619 = -(t3593 / t3592);
     w[117] = t3619;
-    let t3620 = t3593 * (t3612 + 4.0 * t3615) + t3618 * (t3607 * t3619);
+    let t3620 = t3593 * (t3612 + 5.0 * t3615) + t3618 * (t3607 * t3619);
     let t3621 = t3618 * t3593;
     w[118] = t3621;
     let t3622 = t3590 * t3620 - t3621;
@@ -19131,11 +19131,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     let t4836 = t4786 - (t4812 + (t4822 + t3573 + p[134] * -t4835 + t4812));
     let t4837 = x[8] - p[13];
     let t4838 = t3593 * (t4837 + t4837);
-    let t4840 = if t3605 != 0.0 { 4.0 * t4838 } else { 0.0 };
+    let t4840 = if t3605 != 0.0 { 5.0 * t4838 } else { 0.0 };
     let t4841 = t3604 * t4840 + t3599 * t4838;
     let t4842 = t3600 * t3599 + t3603 * -(t3604 * t4841 + t4838 * t3611);
     let t4844 = if t3605 != 0.0 { t3600 * t3604 + t3603 * (t4838 * t3613) } else { 0.0 };
-    let t4845 = t3591 * (t3593 * (t4842 + 4.0 * t4844) + t3618 * (t4838 * t3619));
+    let t4845 = t3591 * (t3593 * (t4842 + 5.0 * t4844) + t3618 * (t4838 * t3619));
     let t4846 = t4845 - t3621;
     out[53] = t4836 - (t4846 + (t3601 * t4841 + t4846));
     let t4847 = t2435 * t4485;

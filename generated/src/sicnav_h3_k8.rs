@@ -2381,7 +2381,7 @@ pub static STAGE_ROW_NAMES: [&str; 29usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 32]`, `p: [f64; 202]` -> `out: [f64; 31]` (1790 DAG nodes).
+/// `human_eval`: `x: [f64; 32]`, `p: [f64; 202]` -> `out: [f64; 31]` (1791 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2423,7 +2423,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 207], out: &mut [f64]) 
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
-    let t4 = t3 / 0.25;
+    let t4 = t3 * 5.0;
     let t5 = if t4 < t1 { t4 } else { t1 };
     let t6 = t5 / t3;
     w[1] = t6;
@@ -4755,7 +4755,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t200 = p[13] - x[8];
     w[99] = t200;
     let t201 = (1e-12 + (t199 * t199 + t200 * t200)).sqrt();
-    let t202 = t201 / 0.25;
+    let t202 = t201 * 5.0;
     let t203 = if t202 < t198 { t202 } else { t198 };
     let t204 = t203 / t201;
     w[100] = t204;
@@ -4765,7 +4765,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t207 = 0.5 / t201;
     w[102] = t207;
     let t208 = (t206 + t206) * t207;
-    let t210 = if t205 != 0.0 { 4.0 * t208 } else { 0.0 };
+    let t210 = if t205 != 0.0 { 5.0 * t208 } else { 0.0 };
     let t211 = 1.0 / t201;
     w[103] = t211;
     let t212 = -(t204 / t201);
@@ -6834,7 +6834,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     out[10] = t361 - x[18] * t470 - x[19] * t774 - x[20] * t1077 - x[21] * t1380;
     let t1381 = x[8] - p[13];
     let t1382 = (t1381 + t1381) * t207;
-    let t1384 = if t205 != 0.0 { 4.0 * t1382 } else { 0.0 };
+    let t1384 = if t205 != 0.0 { 5.0 * t1382 } else { 0.0 };
     let t1385 = t1384 * t211 + t1382 * t212;
     w[466] = t1385;
     let t1388 = if t32 != 0.0 {
@@ -19255,7 +19255,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 825], out: &mut [f64]) 
     let t3955 = 2.0 * p[205];
     w[422] = t3955;
     let t3956 = if p[163] < p[14] { p[163] } else { p[14] };
-    let t3957 = t3953 / 0.25;
+    let t3957 = t3953 * 5.0;
     let t3958 = if t3957 < t3956 { t3957 } else { t3956 };
     let t3959 = t3958 / t3953 / t3953;
     let t3960 = -t3959;
@@ -19273,7 +19273,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 825], out: &mut [f64]) 
     w[439] = t3966;
     let t3967 = x[7] - p[12];
     let t3968 = t3954 * (t3967 + t3967);
-    let t3970 = if t3966 != 0.0 { 4.0 * t3968 } else { 0.0 };
+    let t3970 = if t3966 != 0.0 { 5.0 * t3968 } else { 0.0 };
     let t3971 = t3965 * t3970 + t3960 * t3968;
     let t3972 = -(t3959 / t3953);
     w[441] = t3972;
@@ -19282,11 +19282,11 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 825], out: &mut [f64]) 
     w[443] = t3974;
     let t3976 = if t3966 != 0.0 { t3955 * t3965 + t3964 * (t3968 * t3974) } else { 0.0 };
     let t3978 = if t3966 != 0.0 { t3964 * t3965 } else { 0.0 };
-    let t3979 = t3964 * t3960 + 4.0 * t3978;
+    let t3979 = t3964 * t3960 + 5.0 * t3978;
     w[444] = t3979;
     let t3980 = -(t3954 / t3953);
     w[445] = t3980;
-    let t3981 = t3954 * (t3973 + 4.0 * t3976) + t3979 * (t3968 * t3980);
+    let t3981 = t3954 * (t3973 + 5.0 * t3976) + t3979 * (t3968 * t3980);
     let t3982 = t3979 * t3954;
     w[446] = t3982;
     let t3983 = t3951 * t3981 - t3982;
@@ -22197,11 +22197,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 825], out: &mut [f64]) 
     let t5360 = t5310 - (t5336 + (t5346 + t3934 + p[158] * -t5359 + t5336));
     let t5361 = x[8] - p[13];
     let t5362 = t3954 * (t5361 + t5361);
-    let t5364 = if t3966 != 0.0 { 4.0 * t5362 } else { 0.0 };
+    let t5364 = if t3966 != 0.0 { 5.0 * t5362 } else { 0.0 };
     let t5365 = t3965 * t5364 + t3960 * t5362;
     let t5366 = t3961 * t3960 + t3964 * -(t3965 * t5365 + t5362 * t3972);
     let t5368 = if t3966 != 0.0 { t3961 * t3965 + t3964 * (t5362 * t3974) } else { 0.0 };
-    let t5369 = t3952 * (t3954 * (t5366 + 4.0 * t5368) + t3979 * (t5362 * t3980));
+    let t5369 = t3952 * (t3954 * (t5366 + 5.0 * t5368) + t3979 * (t5362 * t3980));
     let t5370 = t5369 - t3982;
     out[58] = t5360 - (t5370 + (t3962 * t5365 + t5370));
     let t5371 = t2435 * t4870;

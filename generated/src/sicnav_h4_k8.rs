@@ -2542,7 +2542,7 @@ pub static STAGE_ROW_NAMES: [&str; 31usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 37]`, `p: [f64; 232]` -> `out: [f64; 36]` (1972 DAG nodes).
+/// `human_eval`: `x: [f64; 37]`, `p: [f64; 232]` -> `out: [f64; 36]` (1973 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2584,7 +2584,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 246], out: &mut [f64]) 
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
-    let t4 = t3 / 0.25;
+    let t4 = t3 * 5.0;
     let t5 = if t4 < t1 { t4 } else { t1 };
     let t6 = t5 / t3;
     w[1] = t6;
@@ -5123,7 +5123,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 796], out: &mut [f64]) {
     let t200 = p[13] - x[8];
     w[99] = t200;
     let t201 = (1e-12 + (t199 * t199 + t200 * t200)).sqrt();
-    let t202 = t201 / 0.25;
+    let t202 = t201 * 5.0;
     let t203 = if t202 < t198 { t202 } else { t198 };
     let t204 = t203 / t201;
     w[100] = t204;
@@ -5133,7 +5133,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 796], out: &mut [f64]) {
     let t207 = 0.5 / t201;
     w[102] = t207;
     let t208 = (t206 + t206) * t207;
-    let t210 = if t205 != 0.0 { 4.0 * t208 } else { 0.0 };
+    let t210 = if t205 != 0.0 { 5.0 * t208 } else { 0.0 };
     let t211 = 1.0 / t201;
     w[103] = t211;
     let t212 = -(t204 / t201);
@@ -7446,7 +7446,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 796], out: &mut [f64]) {
     out[10] = t1187 - x[22] * t1490;
     let t1491 = x[8] - p[13];
     let t1492 = (t1491 + t1491) * t207;
-    let t1494 = if t205 != 0.0 { 4.0 * t1492 } else { 0.0 };
+    let t1494 = if t205 != 0.0 { 5.0 * t1492 } else { 0.0 };
     let t1495 = t1494 * t211 + t1492 * t212;
     w[596] = t1495;
     let t1498 = if t32 != 0.0 {
@@ -21103,7 +21103,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 1094], out: &mut [f64])
     let t4317 = 2.0 * p[235];
     w[1084] = t4317;
     let t4318 = if p[187] < p[14] { p[187] } else { p[14] };
-    let t4319 = t4315 / 0.25;
+    let t4319 = t4315 * 5.0;
     let t4320 = if t4319 < t4318 { t4319 } else { t4318 };
     let t4321 = t4320 / t4315 / t4315;
     w[1085] = t4321;
@@ -21851,7 +21851,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1094], out: &mut [f64])
     let t4327 = w[1091];
     let t4328 = w[1092];
     let t4330 = w[1093];
-    let t4332 = if t4328 != 0.0 { 4.0 * t4330 } else { 0.0 };
+    let t4332 = if t4328 != 0.0 { 5.0 * t4330 } else { 0.0 };
     let t4333 = t4327 * t4332 + t4322 * t4330;
     let t4334 = -(t4321 / t4315);
     w[2] = t4334;
@@ -21860,11 +21860,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1094], out: &mut [f64])
     w[6] = t4336;
     let t4338 = if t4328 != 0.0 { t4317 * t4327 + t4326 * (t4330 * t4336) } else { 0.0 };
     let t4340 = if t4328 != 0.0 { t4326 * t4327 } else { 0.0 };
-    let t4341 = t4326 * t4322 + 4.0 * t4340;
+    let t4341 = t4326 * t4322 + 5.0 * t4340;
     w[9] = t4341;
     let t4342 = -(t4316 / t4315);
     w[109] = t4342;
-    let t4343 = t4316 * (t4335 + 4.0 * t4338) + t4341 * (t4330 * t4342);
+    let t4343 = t4316 * (t4335 + 5.0 * t4338) + t4341 * (t4330 * t4342);
     let t4344 = t4341 * t4316;
     w[111] = t4344;
     let t4345 = t4313 * t4343 - t4344;
@@ -24805,11 +24805,11 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 1094], out: &mut [f64])
     let t5885 = t5835 - (t5861 + (t5871 + t4296 + p[182] * -t5884 + t5861));
     let t5886 = x[8] - p[13];
     let t5887 = t4316 * (t5886 + t5886);
-    let t5889 = if t4328 != 0.0 { 4.0 * t5887 } else { 0.0 };
+    let t5889 = if t4328 != 0.0 { 5.0 * t5887 } else { 0.0 };
     let t5890 = t4327 * t5889 + t4322 * t5887;
     let t5891 = t4323 * t4322 + t4326 * -(t4327 * t5890 + t5887 * t4334);
     let t5893 = if t4328 != 0.0 { t4323 * t4327 + t4326 * (t5887 * t4336) } else { 0.0 };
-    let t5894 = t4314 * (t4316 * (t5891 + 4.0 * t5893) + t4341 * (t5887 * t4342));
+    let t5894 = t4314 * (t4316 * (t5891 + 5.0 * t5893) + t4341 * (t5887 * t4342));
     let t5895 = t5894 - t4344;
     out[63] = t5885 - (t5895 + (t4324 * t5890 + t5895));
     let t5896 = t2435 * t5256;

@@ -2869,7 +2869,7 @@ pub static STAGE_ROW_NAMES: [&str; 35usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 47]`, `p: [f64; 292]` -> `out: [f64; 46]` (2336 DAG nodes).
+/// `human_eval`: `x: [f64; 47]`, `p: [f64; 292]` -> `out: [f64; 46]` (2337 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2911,7 +2911,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 275], out: &mut [f64]) 
     let t2 = p[13] - x[8];
     w[0] = t2;
     let t3 = (1e-12 + (t0 * t0 + t2 * t2)).sqrt();
-    let t4 = t3 / 0.25;
+    let t4 = t3 * 5.0;
     let t5 = if t4 < t1 { t4 } else { t1 };
     let t6 = t5 / t3;
     w[1] = t6;
@@ -5801,7 +5801,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 979], out: &mut [f64]) {
     let t200 = p[13] - x[8];
     w[99] = t200;
     let t201 = (1e-12 + (t199 * t199 + t200 * t200)).sqrt();
-    let t202 = t201 / 0.25;
+    let t202 = t201 * 5.0;
     let t203 = if t202 < t198 { t202 } else { t198 };
     let t204 = t203 / t201;
     w[100] = t204;
@@ -5811,7 +5811,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 979], out: &mut [f64]) {
     let t207 = 0.5 / t201;
     w[102] = t207;
     let t208 = (t206 + t206) * t207;
-    let t210 = if t205 != 0.0 { 4.0 * t208 } else { 0.0 };
+    let t210 = if t205 != 0.0 { 5.0 * t208 } else { 0.0 };
     let t211 = 1.0 / t201;
     w[103] = t211;
     let t212 = -(t204 / t201);
@@ -8749,7 +8749,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 979], out: &mut [f64]) {
     out[10] = t798 - x[22] * t1102 - x[23] * t1405 - x[24] * t1708;
     let t1709 = x[8] - p[13];
     let t1710 = (t1709 + t1709) * t207;
-    let t1712 = if t205 != 0.0 { 4.0 * t1710 } else { 0.0 };
+    let t1712 = if t205 != 0.0 { 5.0 * t1710 } else { 0.0 };
     let t1713 = t1712 * t211 + t1710 * t212;
     w[431] = t1713;
     let t1716 = if t32 != 0.0 {
@@ -25909,7 +25909,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1319], out: &mut [f64])
     let t5039 = 2.0 * p[295];
     w[1297] = t5039;
     let t5040 = if p[235] < p[14] { p[235] } else { p[14] };
-    let t5041 = t5037 / 0.25;
+    let t5041 = t5037 * 5.0;
     let t5042 = if t5041 < t5040 { t5041 } else { t5040 };
     let t5043 = t5042 / t5037 / t5037;
     let t5044 = -t5043;
@@ -25927,7 +25927,7 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1319], out: &mut [f64])
     w[1303] = t5050;
     let t5051 = x[7] - p[12];
     let t5052 = t5038 * (t5051 + t5051);
-    let t5054 = if t5050 != 0.0 { 4.0 * t5052 } else { 0.0 };
+    let t5054 = if t5050 != 0.0 { 5.0 * t5052 } else { 0.0 };
     let t5055 = t5049 * t5054 + t5044 * t5052;
     w[1304] = t5055;
     let t5056 = -(t5043 / t5037);
@@ -25937,11 +25937,11 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 1319], out: &mut [f64])
     w[1306] = t5058;
     let t5060 = if t5050 != 0.0 { t5039 * t5049 + t5048 * (t5052 * t5058) } else { 0.0 };
     let t5062 = if t5050 != 0.0 { t5048 * t5049 } else { 0.0 };
-    let t5063 = t5048 * t5044 + 4.0 * t5062;
+    let t5063 = t5048 * t5044 + 5.0 * t5062;
     w[1307] = t5063;
     let t5064 = -(t5038 / t5037);
     w[1308] = t5064;
-    let t5065 = t5038 * (t5057 + 4.0 * t5060) + t5063 * (t5052 * t5064);
+    let t5065 = t5038 * (t5057 + 5.0 * t5060) + t5063 * (t5052 * t5064);
     w[1309] = t5065;
     let t5066 = t5063 * t5038;
     w[1310] = t5066;
@@ -30284,11 +30284,11 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 1319], out: &mut [f64])
     let t6939 = t6889 - (t6915 + (t6925 + t5018 + p[230] * -t6938 + t6915));
     let t6940 = x[8] - p[13];
     let t6941 = t5038 * (t6940 + t6940);
-    let t6943 = if t5050 != 0.0 { 4.0 * t6941 } else { 0.0 };
+    let t6943 = if t5050 != 0.0 { 5.0 * t6941 } else { 0.0 };
     let t6944 = t5049 * t6943 + t5044 * t6941;
     let t6945 = t5045 * t5044 + t5048 * -(t5049 * t6944 + t6941 * t5056);
     let t6947 = if t5050 != 0.0 { t5045 * t5049 + t5048 * (t6941 * t5058) } else { 0.0 };
-    let t6948 = t5036 * (t5038 * (t6945 + 4.0 * t6947) + t5063 * (t6941 * t5064));
+    let t6948 = t5036 * (t5038 * (t6945 + 5.0 * t6947) + t5063 * (t6941 * t5064));
     let t6949 = t6948 - t5066;
     out[73] = t6939 - (t6949 + (t5046 * t6944 + t6949));
     let t6950 = t2435 * t6031;

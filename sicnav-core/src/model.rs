@@ -98,13 +98,28 @@ pub fn segment_side(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// Preferred velocity of a human at `pos` heading to its intended `goal` at
-/// `speed`, capped by `v_max` and by arriving within one step `dt`.
+/// `speed`, capped by `v_max` and, near the goal, by
+/// `ARRIVAL_CAP * dist / dt` (it slows down instead of walking past).
 pub fn pref_velocity<S: Real>(pos: [S; 2], goal: [S; 2], speed: S, v_max: S, dt: f64) -> [S; 2] {
     let d = v2::sub(goal, pos);
     let dist = (v2::norm_sq(d) + S::cst(1e-12)).sqrt();
-    let s = speed.min(v_max).min(dist / S::cst(dt));
+    let s = speed.min(v_max).min(S::cst(ARRIVAL_CAP / dt) * dist);
     v2::scale(s / dist, d)
 }
+
+/// Factor of the arrival cap `ARRIVAL_CAP * dist / dt` of [`pref_velocity`].
+///
+/// Not 1: the intended goal is `p + T_intent v` with `T_intent` (2 s) equal to
+/// the MPC horizon, so a human walking unobstructed at its speed is exactly
+/// `speed * dt` from its goal at the last step, where a cap `dist / dt` ties
+/// with `speed`. The optimum of most problems then sat on the kink of the
+/// `min` (its derivative jumps from ~0 to `-1/dt`), and Newton's method could
+/// alternate between the two branches without converging. With 1.25 the cap
+/// binds only for a human more than a fifth of a step ahead of its schedule
+/// (ORCA slows humans down, it rarely speeds them up), and the values are
+/// those of a cap at 1 wherever neither binds; a human the cap does catch
+/// steps a quarter of the remaining distance past its goal and comes back.
+pub const ARRIVAL_CAP: f64 = 1.25;
 
 #[cfg(test)]
 mod tests {
@@ -201,7 +216,10 @@ mod tests {
         let v = pref_velocity([0.0, 0.0], [10.0, 0.0], 2.0, 1.5, 0.25);
         assert!((v[0] - 1.5).abs() < 1e-9 && v[1].abs() < 1e-12);
         let v = pref_velocity([0.0, 0.0], [0.1, 0.0], 1.0, 1.5, 0.25);
-        assert!((v[0] - 0.4).abs() < 1e-6);
+        assert!((v[0] - 0.4 * ARRIVAL_CAP).abs() < 1e-6);
+        // a human exactly one step of its speed away is not capped (no tie)
+        let v = pref_velocity([0.0, 0.0], [0.25, 0.0], 1.0, 1.5, 0.25);
+        assert!((v[0] - 1.0).abs() < 1e-9);
         let v = pref_velocity([1.0, 1.0], [1.0, 1.0], 1.0, 1.5, 0.25);
         assert!(v[0].is_finite() && v[0].abs() < 1e-5);
     }
