@@ -85,6 +85,15 @@ pub struct EpisodeMetrics {
     pub unconverged_cycles: u32,
     /// Cycles answered by the fallback.
     pub fallback_cycles: u32,
+    /// Of the unconverged cycles: those that ended at the iteration cap.
+    #[serde(default)]
+    pub max_iterations_cycles: u32,
+    /// Of the unconverged cycles: those that ended at the deadline.
+    #[serde(default)]
+    pub deadline_cycles: u32,
+    /// Of the unconverged cycles: numerical failures.
+    #[serde(default)]
+    pub numerical_failure_cycles: u32,
     #[serde(skip)]
     solve_time_sum: f64,
 }
@@ -119,6 +128,9 @@ impl EpisodeMetrics {
             solve_time_max: 0.0,
             unconverged_cycles: 0,
             fallback_cycles: 0,
+            max_iterations_cycles: 0,
+            deadline_cycles: 0,
+            numerical_failure_cycles: 0,
             solve_time_sum: 0.0,
         }
     }
@@ -128,12 +140,14 @@ impl EpisodeMetrics {
         self.cycles += 1;
         self.solve_time_sum += solve_time;
         self.solve_time_max = self.solve_time_max.max(solve_time);
-        if status != PlanStatus::Converged {
-            self.unconverged_cycles += 1;
+        match status {
+            PlanStatus::Converged => return,
+            PlanStatus::Fallback => self.fallback_cycles += 1,
+            PlanStatus::MaxIterations => self.max_iterations_cycles += 1,
+            PlanStatus::Deadline => self.deadline_cycles += 1,
+            PlanStatus::NumericalFailure => self.numerical_failure_cycles += 1,
         }
-        if status == PlanStatus::Fallback {
-            self.fallback_cycles += 1;
-        }
+        self.unconverged_cycles += 1;
     }
 
     /// Finalises the derived fields.
@@ -387,6 +401,26 @@ mod tests {
         a.record_solve(0.01, PlanStatus::Converged);
         a.record_solve(0.03, PlanStatus::Fallback);
         a.finish();
+        let mut c = EpisodeMetrics::new(&s, "x");
+        for st in [
+            PlanStatus::MaxIterations,
+            PlanStatus::MaxIterations,
+            PlanStatus::Deadline,
+            PlanStatus::NumericalFailure,
+            PlanStatus::Converged,
+        ] {
+            c.record_solve(0.01, st);
+        }
+        assert_eq!(
+            (
+                c.unconverged_cycles,
+                c.max_iterations_cycles,
+                c.deadline_cycles,
+                c.numerical_failure_cycles,
+                c.fallback_cycles
+            ),
+            (4, 2, 1, 1, 0)
+        );
         assert!((a.solve_time_mean - 0.02).abs() < 1e-12);
         let mut b = EpisodeMetrics::new(&s, "x");
         b.wall_collisions = 3;
