@@ -895,12 +895,12 @@ impl Mpc {
                 }
                 // the bound duals of each step's variables (inputs,
                 // accelerations, multipliers, clearance slacks) from the
-                // next step of the previous solution; the initial block has
-                // no bounds
+                // next step of the previous solution; the step blocks cover
+                // everything after the initial block, which has no bounds
                 let l = &self.lay;
                 let (zl, zu) = (&mut self.zl_warm, &mut self.zu_warm);
-                zl.copy_from_slice(&prev.z.0);
-                zu.copy_from_slice(&prev.z.1);
+                zl[..l.n_init].copy_from_slice(&prev.z.0[..l.n_init]);
+                zu[..l.n_init].copy_from_slice(&prev.z.1[..l.n_init]);
                 for t in 0..l.horizon {
                     let (dst, src) = (l.u(t), l.u((t + 1).min(l.horizon - 1)));
                     zl[dst..dst + l.n_step].copy_from_slice(&prev.z.0[src..src + l.n_step]);
