@@ -35,7 +35,7 @@
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{pref_velocity, robot_step, sided_dist_sq_point_segment, step_midpoints};
 use sicnav_core::orca::{
-    agent_case, agent_case_margins, agent_line_in_case, segment_line, AgentCase,
+    agent_case, agent_case_margins, agent_line_in_case, segment_line, AgentCase, REGION_EPS,
 };
 use sicnav_core::problem::{EQ, INEQ};
 use sicnav_core::real::v2;
@@ -435,10 +435,6 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     }
     rows
 }
-
-/// Distance kept from the boundary of a frozen ORCA case where the
-/// half-plane jumps (collision test in m^2, leg side in m^2/s).
-pub const REGION_EPS: f64 = 1e-6;
 
 /// Variable bounds `[xl (n_x), xu (n_x)]` as functions of the parameters.
 pub fn bounds<S: Real>(l: &Layout, p: &[S]) -> Vec<S> {

@@ -286,6 +286,26 @@ pub fn agent_case_margins<S: Real>(
     ]
 }
 
+/// Distance kept from the boundary of a frozen ORCA case where the
+/// half-plane jumps (collision test in m^2, leg side in m^2/s).
+pub const REGION_EPS: f64 = 1e-6;
+
+/// The smallest value of the rows that keep a frozen `case` (the
+/// predictor's case-region rows, [`REGION_EPS`] included) at the margins `m`
+/// of [`agent_case_margins`]; negative where the state lies outside the
+/// region the piece would require (on a boundary, to rounding).
+pub fn case_region_slack(case: &AgentCase<f64>, m: [f64; 3]) -> f64 {
+    let side = |flag: f64, m: f64, e: f64| if flag != 0.0 { m - e } else { -m - e };
+    let mut v = side(case.no_collision, m[0], REGION_EPS);
+    if case.no_collision != 0.0 {
+        v = v.min(side(case.on_circle, m[1], 0.0));
+        if case.on_circle == 0.0 {
+            v = v.min(side(case.is_left, m[2], REGION_EPS));
+        }
+    }
+    v
+}
+
 /// [`agent_line`] in a given branch: the formulas of `case`, whether or not
 /// the arguments lie in that branch's region (every branch is finite
 /// everywhere). With `case = agent_case(..)` it is [`agent_line`]; the
@@ -614,6 +634,37 @@ pub fn segment_line<S: Real>(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn case_region_slack_is_the_smallest_kept_margin() {
+        let case = |nc: f64, circ: f64, left: f64| AgentCase {
+            no_collision: nc,
+            on_circle: circ,
+            is_left: left,
+        };
+        // a collision: only the collision margin counts, with REGION_EPS
+        assert_eq!(
+            case_region_slack(&case(0.0, 1.0, 1.0), [-0.5, 9.0, 9.0]),
+            0.5 - REGION_EPS
+        );
+        // cut-off circle: the circle margin has no eps
+        assert_eq!(
+            case_region_slack(&case(1.0, 1.0, 0.0), [2.0, 0.25, -9.0]),
+            0.25
+        );
+        // a left leg: collision, circle (on the leg side) and leg margins
+        assert_eq!(
+            case_region_slack(&case(1.0, 0.0, 1.0), [2.0, -0.5, 0.1]),
+            0.1 - REGION_EPS
+        );
+        // exactly on the collision boundary: outside the frozen region
+        assert!(case_region_slack(&case(1.0, 1.0, 0.0), [0.0, 1.0, 0.0]) < 0.0);
+        // agrees in sign with the case of the state wherever it is clear
+        let (p, v, r, q, w) = ([0.0, 0.0], [1.0, 0.0], 0.3, [3.0, 0.2], [-1.0, 0.0]);
+        let m = agent_case_margins(p, v, r, q, w, r, 0.5);
+        let c = agent_case(p, v, r, q, w, r, 0.5);
+        assert!(case_region_slack(&c, m) > 0.0);
+    }
+
     use super::*;
 
     fn close(a: f64, b: f64, tol: f64) -> bool {

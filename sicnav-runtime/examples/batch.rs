@@ -54,7 +54,10 @@ fn main() {
                 continue;
             }
         }
-        let mut obs = situation(1, i);
+        let seed: u64 = std::env::var("SEED")
+            .map(|s| s.parse().unwrap())
+            .unwrap_or(1);
+        let mut obs = situation(seed, i);
         if std::env::var_os("NO_SEGS").is_some() {
             obs.segments.clear();
         }

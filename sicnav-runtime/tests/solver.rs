@@ -305,3 +305,38 @@ fn bound_duals_shorten_a_warm_re_solve() {
     let (_, i3) = ipm.solve(&p, &mut x3, &mut y3, &warm);
     assert_eq!(i3.iterations, i1.iterations);
 }
+
+/// The warm-started re-solve of bench situation `i` (seed 1) one control
+/// period later, without a deadline (the bench's `--warm` instances).
+fn warm_resolve(i: u64) -> MpcResult {
+    use sicnav_runtime::situations::next_period;
+    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut mpc);
+    mpc.settings.max_iter = 500;
+    mpc.warm_settings.max_iter = 500;
+    let obs = situation(1, i);
+    let r = mpc.solve(&obs, false);
+    let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
+    mpc.solve(&next, true)
+}
+
+/// Bench situation 128: at step 0 the robot line of human 1 sits on the
+/// boundary of its cut-off-circle case to rounding. Frozen, that case's
+/// region row (a function of the fixed initial states alone) held every
+/// piece at a primal residual of 1.3e-8 (the initial rows) until the
+/// iteration cap; such a line now stays live.
+#[test]
+fn a_step0_case_on_its_boundary_does_not_stall_the_solve() {
+    let r = warm_resolve(128);
+    assert_eq!(r.status, Status::Converged, "{:?}", r.info);
+}
+
+/// Bench situation 8: the warm-started piece fails (iteration cap); every
+/// later piece used to start again from the iterate it failed at and failed
+/// the same way (five identical failures). The first failure of a warm
+/// solve now restarts from the cold guess, which converges.
+#[test]
+fn a_failed_warm_piece_restarts_from_the_cold_guess() {
+    let r = warm_resolve(8);
+    assert_eq!(r.status, Status::Converged, "{:?}", r.info);
+}

@@ -19,7 +19,7 @@ use sicnav_core::model::{
     step_midpoints,
 };
 use sicnav_core::nav::{HumanObs, Observation, Segment};
-use sicnav_core::orca::agent_case;
+use sicnav_core::orca::{agent_case, agent_case_margins, case_region_slack};
 use sicnav_core::problem::NlpDescriptor;
 use sicnav_core::real::v2;
 use std::time::Duration;
@@ -37,6 +37,9 @@ pub const CASE_CHANGES_TO_UNFREEZE: u8 = 2;
 /// A lower-level constraint is frozen active when its exact multiplier
 /// exceeds both this and its value.
 pub const ACTIVE_EPS: f64 = 1e-9;
+/// A step-0 ORCA line whose case-region rows are below this at the data
+/// (on a case boundary to rounding) is left live rather than frozen.
+const REGION_TIE: f64 = 1e-6;
 
 /// Where the robot inputs of a rollout come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -944,12 +947,28 @@ impl Mpc {
                 // the agent lines in slot order: robot, then the other humans
                 let cases: Vec<_> = std::iter::once(self.robot_agent(&self.x, t))
                     .chain(l.others(j).map(|k| self.human_agent(&self.x, t, k)))
-                    .map(|(op, ov, orad)| agent_case(hp, hv, rj, op, ov, orad, inv_tau))
+                    .map(|(op, ov, orad)| {
+                        let case = agent_case(hp, hv, rj, op, ov, orad, inv_tau);
+                        let m = agent_case_margins(hp, hv, rj, op, ov, orad, inv_tau);
+                        (case, case_region_slack(&case, m))
+                    })
                     .collect();
                 let p = &mut self.p;
-                for (k, case) in cases.into_iter().enumerate() {
+                for (k, (case, region)) in cases.into_iter().enumerate() {
                     let q = l.p_case(j, t) + CASE_FLAGS * k;
-                    let new = [1.0, case.no_collision, case.on_circle, case.is_left];
+                    // Step 0's lines depend on the data alone, so their case
+                    // is known. One within rounding of a region boundary
+                    // stays live: frozen, its region rows (functions of the
+                    // fixed initial states alone) could only be met, or
+                    // relieved of their multipliers, by moving the initial
+                    // state, which the initial rows fix (a stall at a primal
+                    // residual ~1e-8 until the iteration cap).
+                    let freeze = if t == 0 && region < REGION_TIE {
+                        0.0
+                    } else {
+                        1.0
+                    };
+                    let new = [freeze, case.no_collision, case.on_circle, case.is_left];
                     let frozen = p[q] != 0.0;
                     let differs = p[q + 1..q + CASE_FLAGS] != new[1..];
                     match how {
@@ -1045,6 +1064,7 @@ impl Mpc {
         }
         let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
         let mut round = 0;
+        let mut restarted_cold = false;
         let trace = self.settings.trace;
         while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
@@ -1104,10 +1124,23 @@ impl Mpc {
             again.max_iter = left.min(piece_iter);
             set = again;
             let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-            self.robot_rollout(&x0, InputSource::Current);
+            // The first failure of a warm-started solve restarts from the
+            // cold guess (straight ahead): a piece started again from the
+            // iterate it failed at fails the same way.
+            let restart = !converged && prep.warm && !restarted_cold;
+            if restart {
+                restarted_cold = true;
+                self.robot_rollout(&x0, InputSource::Straight);
+            } else {
+                self.robot_rollout(&x0, InputSource::Current);
+            }
             self.human_guess(set.mu_init);
             self.sigma_guess();
-            self.freeze_cases(CaseUpdate::Rolled);
+            self.freeze_cases(if restart {
+                CaseUpdate::Start
+            } else {
+                CaseUpdate::Rolled
+            });
             let (s2, i2) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
             status = s2;
             info = Info {
