@@ -259,6 +259,12 @@ pub struct SolverSettings {
     /// solved within it is left for the next one, rolled out from its last
     /// iterate.
     pub piece_max_iter: usize,
+    /// After the first failed piece of a warm-started solve, a piece from
+    /// the cold guess (straight ahead) runs beside the one continued from
+    /// the failed iterate; its solution is kept when the continued one did
+    /// not converge, or when its objective is below this fraction of the
+    /// continued one's (in [0, 1]; 0: only when the continued one failed).
+    pub cold_restart_gain: f64,
 }
 
 impl Default for SolverSettings {
@@ -275,6 +281,7 @@ impl Default for SolverSettings {
             case_rounds: 4,
             mu_init_case: 1e-2,
             piece_max_iter: 40,
+            cold_restart_gain: 0.5,
         }
     }
 }
@@ -475,6 +482,12 @@ impl ModelConfig {
         }
         pos("solver.deadline_s", v.deadline_s)?;
         pos("solver.mu_init_case", v.mu_init_case)?;
+        if !(0.0..=1.0).contains(&v.cold_restart_gain) {
+            return Err((
+                "solver.cold_restart_gain".into(),
+                format!("must be in [0, 1] (got {})", v.cold_restart_gain),
+            ));
+        }
         Ok(())
     }
 }
@@ -493,6 +506,24 @@ n_orca = 2
 n_cv = 2
 n_seg = 4
 "#;
+
+    #[test]
+    fn cold_restart_gain_is_a_fraction() {
+        for bad in ["-0.1", "1.5", "nan"] {
+            let e = ModelConfig::from_str_named(
+                &format!("{OK}\n[solver]\ncold_restart_gain = {bad}\n"),
+                "m.toml",
+            )
+            .unwrap_err();
+            assert_eq!(e.field, "solver.cold_restart_gain", "{bad}");
+        }
+        let c = ModelConfig::from_str_named(
+            &format!("{OK}\n[solver]\ncold_restart_gain = 0\n"),
+            "m.toml",
+        )
+        .unwrap();
+        assert_eq!(c.solver.cold_restart_gain, 0.0);
+    }
 
     #[test]
     fn parses_with_defaults() {

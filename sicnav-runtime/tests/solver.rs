@@ -308,9 +308,10 @@ fn bound_duals_shorten_a_warm_re_solve() {
 
 /// The warm-started re-solve of bench situation `i` (seed 1) one control
 /// period later, without a deadline (the bench's `--warm` instances).
-fn warm_resolve(i: u64) -> MpcResult {
+fn warm_resolve(i: u64, cold_restart_gain: f64) -> MpcResult {
     use sicnav_runtime::situations::next_period;
     let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    mpc.config_mut().solver.cold_restart_gain = cold_restart_gain;
     no_deadline(&mut mpc);
     mpc.settings.max_iter = 500;
     mpc.warm_settings.max_iter = 500;
@@ -327,16 +328,19 @@ fn warm_resolve(i: u64) -> MpcResult {
 /// iteration cap; such a line now stays live.
 #[test]
 fn a_step0_case_on_its_boundary_does_not_stall_the_solve() {
-    let r = warm_resolve(128);
+    let r = warm_resolve(128, 0.5);
     assert_eq!(r.status, Status::Converged, "{:?}", r.info);
 }
 
 /// Bench situation 8: the warm-started piece fails (iteration cap); every
 /// later piece used to start again from the iterate it failed at and failed
 /// the same way (five identical failures). The first failure of a warm
-/// solve now restarts from the cold guess, which converges.
+/// solve now also runs a piece from the cold guess, which converges and is
+/// kept (the continued piece fails), whatever `solver.cold_restart_gain`.
 #[test]
 fn a_failed_warm_piece_restarts_from_the_cold_guess() {
-    let r = warm_resolve(8);
-    assert_eq!(r.status, Status::Converged, "{:?}", r.info);
+    for gain in [0.0, 0.5] {
+        let r = warm_resolve(8, gain);
+        assert_eq!(r.status, Status::Converged, "gain {gain}: {:?}", r.info);
+    }
 }

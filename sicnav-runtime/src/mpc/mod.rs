@@ -52,6 +52,17 @@ enum InputSource {
     Current,
 }
 
+/// An iterate kept while another piece runs.
+struct Saved {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    p: Vec<f64>,
+    z: (Vec<f64>, Vec<f64>),
+    case_changes: Vec<u8>,
+    status: Status,
+    info: Info,
+}
+
 /// How [`Mpc::freeze_cases`] updates the case flags.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CaseUpdate {
@@ -1065,6 +1076,8 @@ impl Mpc {
         let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
         let mut round = 0;
         let mut restarted_cold = false;
+        // the iterate is a saved one (restored): its parameters are in `p`
+        let mut restored = false;
         let trace = self.settings.trace;
         while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
@@ -1124,36 +1137,114 @@ impl Mpc {
             again.max_iter = left.min(piece_iter);
             set = again;
             let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-            // The first failure of a warm-started solve restarts from the
-            // cold guess (straight ahead): a piece started again from the
-            // iterate it failed at fails the same way.
-            let restart = !converged && prep.warm && !restarted_cold;
-            if restart {
+            let add = |a: &Info, b: &Info| Info {
+                iterations: a.iterations + b.iterations,
+                time_eval: a.time_eval + b.time_eval,
+                time_factor: a.time_factor + b.time_factor,
+                time_total: a.time_total + b.time_total,
+                regularisations: a.regularisations + b.regularisations,
+                ..b.clone()
+            };
+            restored = false;
+            let (sa, ia) = self.piece(&x0, InputSource::Current, CaseUpdate::Rolled, &set);
+            let mut total = add(&info, &ia);
+            (status, info) = (sa, ia.clone());
+            if !converged && prep.warm && !restarted_cold {
+                // The first failure of a warm-started solve also tries the
+                // cold guess (straight ahead), kept where the continued piece
+                // failed or the cold one costs less than
+                // `solver.cold_restart_gain` times as much: the warm iterate
+                // carries the last plan's local solution, which can be a
+                // robot waiting for a human to pass where going ahead is far
+                // cheaper (and reachable from the cold guess); a margin,
+                // because under observation noise switching between near-
+                // equal solutions makes the robot erratic.
                 restarted_cold = true;
-                self.robot_rollout(&x0, InputSource::Straight);
-            } else {
-                self.robot_rollout(&x0, InputSource::Current);
+                let left = total_iter.saturating_sub(total.iterations);
+                let rest = match self.settings.deadline {
+                    Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
+                    None => Some(Duration::MAX),
+                };
+                if let (true, Some(rest)) = (left > 0, rest) {
+                    let mut cold = set.clone();
+                    cold.max_iter = left.min(piece_iter);
+                    cold.deadline = self.settings.deadline.map(|_| rest);
+                    let a = self.save(status, info.clone());
+                    self.y.fill(0.0);
+                    let (sb, ib) = self.piece(&x0, InputSource::Straight, CaseUpdate::Start, &cold);
+                    total = add(&total, &ib);
+                    let keep_cold = sb == Status::Converged
+                        && (sa != Status::Converged
+                            || ib.objective < self.cfg.solver.cold_restart_gain * ia.objective);
+                    if trace {
+                        eprintln!(
+                            "round {round}: warm iterate {sa:?} f {:.4e}, cold guess {sb:?} f {:.4e}: keep {}",
+                            ia.objective,
+                            ib.objective,
+                            if keep_cold { "cold" } else { "warm" }
+                        );
+                    }
+                    if keep_cold {
+                        (status, info) = (sb, ib);
+                    } else {
+                        self.restore(&a);
+                        (status, info) = (a.status, a.info);
+                        restored = true;
+                    }
+                }
             }
-            self.human_guess(set.mu_init);
-            self.sigma_guess();
-            self.freeze_cases(if restart {
-                CaseUpdate::Start
-            } else {
-                CaseUpdate::Rolled
-            });
-            let (s2, i2) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
-            status = s2;
             info = Info {
-                iterations: info.iterations + i2.iterations,
-                time_eval: info.time_eval + i2.time_eval,
-                time_factor: info.time_factor + i2.time_factor,
-                time_total: info.time_total + i2.time_total,
-                regularisations: info.regularisations + i2.regularisations,
-                ..i2
+                iterations: total.iterations,
+                time_eval: total.time_eval,
+                time_factor: total.time_factor,
+                time_total: total.time_total,
+                regularisations: total.regularisations,
+                ..info
             };
         }
-        self.p.copy_from_slice(self.ipm.params());
+        if !restored {
+            self.p.copy_from_slice(self.ipm.params());
+        }
         self.finish(obs, prep, status, info)
+    }
+
+    /// One more piece from `src` (the robot plan rolled out from `x0`, the
+    /// humans' lower levels solved exactly along it, cases frozen by `how`).
+    fn piece(
+        &mut self,
+        x0: &[f64; 7],
+        src: InputSource,
+        how: CaseUpdate,
+        set: &Settings,
+    ) -> (Status, Info) {
+        self.robot_rollout(x0, src);
+        self.human_guess(set.mu_init);
+        self.sigma_guess();
+        self.freeze_cases(how);
+        self.ipm.solve(&self.p, &mut self.x, &mut self.y, set)
+    }
+
+    /// The current iterate, to come back to.
+    fn save(&self, status: Status, info: Info) -> Saved {
+        let (zl, zu) = self.ipm.bound_duals();
+        Saved {
+            x: self.x.clone(),
+            y: self.y.clone(),
+            p: self.ipm.params().to_vec(),
+            z: (zl.to_vec(), zu.to_vec()),
+            case_changes: self.case_changes.clone(),
+            status,
+            info,
+        }
+    }
+
+    /// Comes back to a saved iterate.
+    fn restore(&mut self, s: &Saved) {
+        self.x.copy_from_slice(&s.x);
+        self.y.copy_from_slice(&s.y);
+        self.p.copy_from_slice(&s.p);
+        self.ipm.set_bound_duals(&s.z.0, &s.z.1);
+        self.case_changes.clone_from(&s.case_changes);
     }
 
     /// The current iterate `(p, x, y)`, for an external solver.

@@ -302,6 +302,17 @@ impl Ipm {
         self.z_given = true;
     }
 
+    /// Sets the bound duals [`Self::bound_duals`] reports (an earlier
+    /// iterate restored); the next solve starts from its own guess of them
+    /// unless [`Self::warm_bound_duals`] is called.
+    ///
+    /// # Panics
+    /// If a slice does not have length `n_x` (API misuse).
+    pub fn set_bound_duals(&mut self, zl: &[f64], zu: &[f64]) {
+        self.zl.copy_from_slice(zl);
+        self.zu.copy_from_slice(zu);
+    }
+
     /// The parameter vector of the last solve (with the final homotopy value).
     pub fn params(&self) -> &[f64] {
         &self.p
