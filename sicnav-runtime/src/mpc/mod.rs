@@ -1269,12 +1269,24 @@ impl Mpc {
             Status::Converged | Status::MaxIterations | Status::Deadline
         ) {
             let (zl, zu) = self.ipm.bound_duals();
-            self.prev = Some(Prev {
-                x: self.x.clone(),
-                y: self.y.clone(),
-                z: (zl.to_vec(), zu.to_vec()),
-                ids: prep.ids,
-            });
+            match &mut self.prev {
+                // the buffers of the last one, reused
+                Some(prev) => {
+                    prev.x.copy_from_slice(&self.x);
+                    prev.y.copy_from_slice(&self.y);
+                    prev.z.0.copy_from_slice(zl);
+                    prev.z.1.copy_from_slice(zu);
+                    prev.ids = prep.ids;
+                }
+                None => {
+                    self.prev = Some(Prev {
+                        x: self.x.clone(),
+                        y: self.y.clone(),
+                        z: (zl.to_vec(), zu.to_vec()),
+                        ids: prep.ids,
+                    })
+                }
+            }
         } else {
             self.prev = None;
         }
