@@ -35,7 +35,7 @@
 use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{pref_velocity, robot_step, sided_dist_sq_point_segment, step_midpoints};
 use sicnav_core::orca::{
-    agent_case, agent_case_margins, agent_line_in_case, segment_line, AgentCase, REGION_EPS,
+    agent_case, agent_case_margins, agent_line_in_case, case_region_rows, segment_line, AgentCase,
 };
 use sicnav_core::problem::{EQ, INEQ};
 use sicnav_core::real::v2;
@@ -310,22 +310,13 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             is_left: S::if_else(frozen, p[f + 3], live.is_left),
         };
         let m = agent_case_margins(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
-        let eps = S::cst(REGION_EPS);
-        let side = |flag: S, m: S, e: S| S::if_else(flag, m - e, -m - e);
-        let fz = on * frozen;
-        let (nc, circ) = (p[f + 1], p[f + 2]);
-        region.push((
-            S::if_else(fz, side(nc, m[0], eps), one),
-            format!("{name} case region (collision)"),
-        ));
-        region.push((
-            S::if_else(fz * nc, side(circ, m[1], zero), one),
-            format!("{name} case region (cut-off circle)"),
-        ));
-        region.push((
-            S::if_else(fz * nc * (one - circ), side(p[f + 3], m[2], eps), one),
-            format!("{name} case region (leg side)"),
-        ));
+        let rows = case_region_rows(on * frozen, [p[f + 1], p[f + 2], p[f + 3]], m);
+        for (r, test) in rows
+            .into_iter()
+            .zip(["collision", "cut-off circle", "leg side"])
+        {
+            region.push((r, format!("{name} case region ({test})")));
+        }
         let line = agent_line_in_case(
             pos,
             vel,

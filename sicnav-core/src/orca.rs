@@ -290,20 +290,33 @@ pub fn agent_case_margins<S: Real>(
 /// half-plane jumps (collision test in m^2, leg side in m^2/s).
 pub const REGION_EPS: f64 = 1e-6;
 
-/// The smallest value of the rows that keep a frozen `case` (the
-/// predictor's case-region rows, [`REGION_EPS`] included) at the margins `m`
-/// of [`agent_case_margins`]; negative where the state lies outside the
-/// region the piece would require (on a boundary, to rounding).
+/// The rows that keep a frozen case, each `>= 0` inside its region: the
+/// collision test's margin (`REGION_EPS` off its boundary), given no
+/// collision the cut-off-circle test's, given a leg the leg side's
+/// (`REGION_EPS` off), from the margins `m` of [`agent_case_margins`] and the
+/// case flags `[no_collision, on_circle, is_left]`. A row that does not
+/// apply, and every row where `on` is 0, is 1. The predictor's region
+/// constraints (symbolic `S`) and the runtime's check of a case at the data
+/// (`f64`, [`case_region_slack`]) both use it.
+pub fn case_region_rows<S: Real>(on: S, flags: [S; 3], m: [S; 3]) -> [S; 3] {
+    let (one, zero) = (S::cst(1.0), S::cst(0.0));
+    let eps = S::cst(REGION_EPS);
+    let side = |flag: S, m: S, e: S| S::if_else(flag, m - e, -m - e);
+    let [nc, circ, left] = flags;
+    [
+        S::if_else(on, side(nc, m[0], eps), one),
+        S::if_else(on * nc, side(circ, m[1], zero), one),
+        S::if_else(on * nc * (one - circ), side(left, m[2], eps), one),
+    ]
+}
+
+/// The smallest of the rows of [`case_region_rows`] that keep a frozen
+/// `case` at the margins `m` (at most 1); negative where the state lies
+/// outside the region the piece would require (on a boundary, to rounding).
 pub fn case_region_slack(case: &AgentCase<f64>, m: [f64; 3]) -> f64 {
-    let side = |flag: f64, m: f64, e: f64| if flag != 0.0 { m - e } else { -m - e };
-    let mut v = side(case.no_collision, m[0], REGION_EPS);
-    if case.no_collision != 0.0 {
-        v = v.min(side(case.on_circle, m[1], 0.0));
-        if case.on_circle == 0.0 {
-            v = v.min(side(case.is_left, m[2], REGION_EPS));
-        }
-    }
-    v
+    let flags = [case.no_collision, case.on_circle, case.is_left];
+    let [a, b, c] = case_region_rows(1.0, flags, m);
+    a.min(b).min(c)
 }
 
 /// [`agent_line`] in a given branch: the formulas of `case`, whether or not

@@ -48,15 +48,15 @@ fn main() {
     let mut times = vec![];
     let mut its = vec![];
     let mut wall: Vec<f64> = vec![];
+    let seed: u64 = std::env::var("SEED")
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(1);
     for i in 0..n {
         if let Ok(o) = std::env::var("ONLY") {
             if o.parse::<u64>().unwrap() != i {
                 continue;
             }
         }
-        let seed: u64 = std::env::var("SEED")
-            .map(|s| s.parse().unwrap())
-            .unwrap_or(1);
         let mut obs = situation(seed, i);
         if std::env::var_os("NO_SEGS").is_some() {
             obs.segments.clear();

@@ -960,8 +960,14 @@ impl Mpc {
                     .chain(l.others(j).map(|k| self.human_agent(&self.x, t, k)))
                     .map(|(op, ov, orad)| {
                         let case = agent_case(hp, hv, rj, op, ov, orad, inv_tau);
-                        let m = agent_case_margins(hp, hv, rj, op, ov, orad, inv_tau);
-                        (case, case_region_slack(&case, m))
+                        // only step 0's lines are checked (below)
+                        let region = if t == 0 {
+                            let m = agent_case_margins(hp, hv, rj, op, ov, orad, inv_tau);
+                            case_region_slack(&case, m)
+                        } else {
+                            f64::INFINITY
+                        };
+                        (case, region)
                     })
                     .collect();
                 let p = &mut self.p;
@@ -974,11 +980,7 @@ impl Mpc {
                     // relieved of their multipliers, by moving the initial
                     // state, which the initial rows fix (a stall at a primal
                     // residual ~1e-8 until the iteration cap).
-                    let freeze = if t == 0 && region < REGION_TIE {
-                        0.0
-                    } else {
-                        1.0
-                    };
+                    let freeze = if region < REGION_TIE { 0.0 } else { 1.0 };
                     let new = [freeze, case.no_collision, case.on_circle, case.is_left];
                     let frozen = p[q] != 0.0;
                     let differs = p[q + 1..q + CASE_FLAGS] != new[1..];
@@ -1073,11 +1075,9 @@ impl Mpc {
             self.freeze_cases(CaseUpdate::Start);
             set.max_iter = total_iter.min(piece_iter);
         }
-        let (mut status, mut info) = self.ipm.solve(&self.p, &mut self.x, &mut self.y, &set);
+        let (mut status, mut info) = self.solve_piece(&set);
         let mut round = 0;
         let mut restarted_cold = false;
-        // the iterate is a saved one (restored): its parameters are in `p`
-        let mut restored = false;
         let trace = self.settings.trace;
         while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
@@ -1118,16 +1118,14 @@ impl Mpc {
                 self.y.fill(0.0);
                 self.settings.clone()
             };
-            if let Some(d) = self.settings.deadline {
-                // the whole cycle counts: guesses and checks between pieces too
-                match d.checked_sub(t_start.elapsed()) {
-                    Some(rest) if !rest.is_zero() => again.deadline = Some(rest),
-                    _ => {
-                        if converged {
-                            status = Status::Deadline;
-                        }
-                        break;
+            // the whole cycle counts: guesses and checks between pieces too
+            match self.time_left(t_start) {
+                Some(rest) => again.deadline = self.settings.deadline.map(|_| rest),
+                None => {
+                    if converged {
+                        status = Status::Deadline;
                     }
+                    break;
                 }
             }
             let left = total_iter.saturating_sub(info.iterations);
@@ -1145,10 +1143,10 @@ impl Mpc {
                 regularisations: a.regularisations + b.regularisations,
                 ..b.clone()
             };
-            restored = false;
             let (sa, ia) = self.piece(&x0, InputSource::Current, CaseUpdate::Rolled, &set);
             let mut total = add(&info, &ia);
-            (status, info) = (sa, ia.clone());
+            let f_warm = ia.objective;
+            (status, info) = (sa, ia);
             if !converged && prep.warm && !restarted_cold {
                 // The first failure of a warm-started solve also tries the
                 // cold guess (straight ahead), kept where the continued piece
@@ -1161,11 +1159,7 @@ impl Mpc {
                 // equal solutions makes the robot erratic.
                 restarted_cold = true;
                 let left = total_iter.saturating_sub(total.iterations);
-                let rest = match self.settings.deadline {
-                    Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
-                    None => Some(Duration::MAX),
-                };
-                if let (true, Some(rest)) = (left > 0, rest) {
+                if let (true, Some(rest)) = (left > 0, self.time_left(t_start)) {
                     let mut cold = set.clone();
                     cold.max_iter = left.min(piece_iter);
                     cold.deadline = self.settings.deadline.map(|_| rest);
@@ -1175,11 +1169,11 @@ impl Mpc {
                     total = add(&total, &ib);
                     let keep_cold = sb == Status::Converged
                         && (sa != Status::Converged
-                            || ib.objective < self.cfg.solver.cold_restart_gain * ia.objective);
+                            || ib.objective < self.cfg.solver.cold_restart_gain * f_warm);
                     if trace {
                         eprintln!(
                             "round {round}: warm iterate {sa:?} f {:.4e}, cold guess {sb:?} f {:.4e}: keep {}",
-                            ia.objective,
+                            f_warm,
                             ib.objective,
                             if keep_cold { "cold" } else { "warm" }
                         );
@@ -1189,7 +1183,6 @@ impl Mpc {
                     } else {
                         self.restore(&a);
                         (status, info) = (a.status, a.info);
-                        restored = true;
                     }
                 }
             }
@@ -1201,9 +1194,6 @@ impl Mpc {
                 regularisations: total.regularisations,
                 ..info
             };
-        }
-        if !restored {
-            self.p.copy_from_slice(self.ipm.params());
         }
         self.finish(obs, prep, status, info)
     }
@@ -1221,7 +1211,24 @@ impl Mpc {
         self.human_guess(set.mu_init);
         self.sigma_guess();
         self.freeze_cases(how);
-        self.ipm.solve(&self.p, &mut self.x, &mut self.y, set)
+        self.solve_piece(set)
+    }
+
+    /// Solves the NLP from the current guess; `p` then holds the solve's
+    /// parameters (with the final homotopy value).
+    fn solve_piece(&mut self, set: &Settings) -> (Status, Info) {
+        let r = self.ipm.solve(&self.p, &mut self.x, &mut self.y, set);
+        self.p.copy_from_slice(self.ipm.params());
+        r
+    }
+
+    /// Time left of the cycle's deadline (`Duration::MAX` without one);
+    /// `None` once it has passed.
+    fn time_left(&self, t_start: std::time::Instant) -> Option<Duration> {
+        match self.settings.deadline {
+            Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
+            None => Some(Duration::MAX),
+        }
     }
 
     /// The current iterate, to come back to.
@@ -1230,7 +1237,7 @@ impl Mpc {
         Saved {
             x: self.x.clone(),
             y: self.y.clone(),
-            p: self.ipm.params().to_vec(),
+            p: self.p.clone(),
             z: (zl.to_vec(), zu.to_vec()),
             case_changes: self.case_changes.clone(),
             status,
