@@ -155,23 +155,27 @@ impl LdlNumeric {
         let n = self.n;
         debug_assert_eq!(ap.len(), n + 1);
         let mut positive = 0;
+        let y = &mut self.y[..n];
         for k in 0..n {
             let mut dk = 0.0;
-            for p in ap[k] as usize..ap[k + 1] as usize {
-                let b = ai[p] as usize;
-                if b == k {
-                    dk = ax[p];
+            let (a, b) = (ap[k] as usize, ap[k + 1] as usize);
+            for (&i, &v) in ai[a..b].iter().zip(&ax[a..b]) {
+                let i = i as usize;
+                if i == k {
+                    dk = v;
                 } else {
-                    self.y[b] = ax[p];
+                    y[i] = v;
                 }
             }
-            for q in self.row_ptr[k]..self.row_ptr[k + 1] {
-                let c = self.row_col[q] as usize;
-                let pos = self.row_pos[q] as usize;
-                let yc = self.y[c];
-                self.y[c] = 0.0;
-                for j in self.lp[c]..pos {
-                    self.y[self.li[j] as usize] -= self.lx[j] * yc;
+            let (r0, r1) = (self.row_ptr[k], self.row_ptr[k + 1]);
+            for (&c, &pos) in self.row_col[r0..r1].iter().zip(&self.row_pos[r0..r1]) {
+                let (c, pos) = (c as usize, pos as usize);
+                let yc = y[c];
+                y[c] = 0.0;
+                let start = self.lp[c];
+                // the entries of column c above row k: rows < k, all in y
+                for (&i, &l) in self.li[start..pos].iter().zip(&self.lx[start..pos]) {
+                    y[i as usize] -= l * yc;
                 }
                 let l = yc * self.dinv[c];
                 self.lx[pos] = l;
@@ -192,19 +196,22 @@ impl LdlNumeric {
     /// Solves `L D L^T x = b` in place (after a successful [`Self::factor`]).
     pub fn solve(&self, x: &mut [f64]) {
         let n = self.n;
+        let x = &mut x[..n];
         for i in 0..n {
             let xi = x[i];
-            for j in self.lp[i]..self.lp[i + 1] {
-                x[self.li[j] as usize] -= self.lx[j] * xi;
+            let (a, b) = (self.lp[i], self.lp[i + 1]);
+            for (&r, &l) in self.li[a..b].iter().zip(&self.lx[a..b]) {
+                x[r as usize] -= l * xi;
             }
         }
         for (xi, di) in x.iter_mut().zip(&self.dinv) {
             *xi *= di;
         }
         for i in (0..n).rev() {
+            let (a, b) = (self.lp[i], self.lp[i + 1]);
             let mut s = x[i];
-            for j in self.lp[i]..self.lp[i + 1] {
-                s -= self.lx[j] * x[self.li[j] as usize];
+            for (&r, &l) in self.li[a..b].iter().zip(&self.lx[a..b]) {
+                s -= l * x[r as usize];
             }
             x[i] = s;
         }

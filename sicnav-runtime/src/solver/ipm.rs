@@ -134,6 +134,33 @@ pub struct Info {
     pub regularisations: usize,
 }
 
+impl Info {
+    /// `self` with the work of `earlier` solves (iterations, regularisations,
+    /// times) added; residuals and objective stay `self`'s.
+    pub fn after(&self, earlier: &Info) -> Info {
+        Info {
+            iterations: earlier.iterations + self.iterations,
+            time_eval: earlier.time_eval + self.time_eval,
+            time_factor: earlier.time_factor + self.time_factor,
+            time_total: earlier.time_total + self.time_total,
+            regularisations: earlier.regularisations + self.regularisations,
+            ..self.clone()
+        }
+    }
+
+    /// `self` with the work counters of `totals` instead of its own.
+    pub fn with_work_of(self, totals: &Info) -> Info {
+        Info {
+            iterations: totals.iterations,
+            time_eval: totals.time_eval,
+            time_factor: totals.time_factor,
+            time_total: totals.time_total,
+            regularisations: totals.regularisations,
+            ..self
+        }
+    }
+}
+
 /// Setup errors.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SetupError {
@@ -216,6 +243,14 @@ impl Ipm {
         }
         if k.hess_pos.len() != nlp.hess_nnz || k.jac_pos.len() != nlp.jac_nnz {
             return Err(bad("KKT maps".into()));
+        }
+        // kkt_mul relies on each column ending with its diagonal entry
+        let ends_on_diag = |c: usize| {
+            let (a, b) = (k.ap[c] as usize, k.ap[c + 1] as usize);
+            a < b && b <= k.ai.len() && k.ai[b - 1] as usize == c
+        };
+        if !(0..k.n).all(ends_on_diag) {
+            return Err(bad("KKT columns must end with their diagonal entry".into()));
         }
         let ev = Evaluator::new(nlp);
         let kinds = ev.row_kinds();
@@ -354,14 +389,16 @@ impl Ipm {
         let k = &self.nlp.kkt;
         out.fill(0.0);
         for c in 0..k.n {
-            for q in k.ap[c] as usize..k.ap[c + 1] as usize {
-                let r = k.ai[q] as usize;
-                let a = self.ax[q];
-                out[r] += a * xin[c];
-                if r != c {
-                    out[c] += a * xin[r];
-                }
+            // rows sorted in the upper triangle: the diagonal is the last entry
+            let (a0, a1) = (k.ap[c] as usize, k.ap[c + 1] as usize - 1);
+            let xc = xin[c];
+            let mut acc = self.ax[a1] * xc;
+            for (&r, &a) in k.ai[a0..a1].iter().zip(&self.ax[a0..a1]) {
+                let r = r as usize;
+                out[r] += a * xc;
+                acc += a * xin[r];
             }
+            out[c] += acc;
         }
     }
 
@@ -459,6 +496,7 @@ impl Ipm {
             }
         };
         set_tau(&mut self.p, mu);
+        self.ev.load_params(&self.p);
 
         // push x inside its bounds
         for i in 0..n {
@@ -481,7 +519,7 @@ impl Ipm {
             }
         }
         let te = Instant::now();
-        self.ev.eval_fg(x, &self.p, &mut self.g);
+        self.ev.eval_fg_loaded(x, &mut self.g);
         info.time_eval += te.elapsed();
         for r in 0..m {
             if self.kinds[r] != EQ {
@@ -537,10 +575,10 @@ impl Ipm {
             // ---- evaluate
             let te = Instant::now();
             if !have_fg {
-                f = self.ev.eval_fg(x, &self.p, &mut self.g);
+                f = self.ev.eval_fg_loaded(x, &mut self.g);
             }
-            self.ev.eval_grad(x, &self.p, &mut self.grad);
-            self.ev.eval_jac(x, &self.p, &mut self.jac);
+            self.ev.eval_grad_loaded(x, &mut self.grad);
+            self.ev.eval_jac_loaded(x, &mut self.jac);
             info.time_eval += te.elapsed();
             if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
                 status = Status::NumericalFailure;
@@ -637,7 +675,8 @@ impl Ipm {
                     set_tau(&mut self.p, mu);
                     // the homotopy parameter changed => g changed
                     if set.homotopy.is_some() {
-                        f = self.ev.eval_fg(x, &self.p, &mut self.g);
+                        self.ev.load_params(&self.p);
+                        f = self.ev.eval_fg_loaded(x, &mut self.g);
                     }
                 }
             }
@@ -645,7 +684,7 @@ impl Ipm {
 
             // ---- Hessian and KKT
             let te = Instant::now();
-            self.ev.eval_hess(x, &self.p, 1.0, y, &mut self.hess);
+            self.ev.eval_hess_loaded(x, 1.0, y, &mut self.hess);
             info.time_eval += te.elapsed();
             let tf = Instant::now();
             for i in 0..n {
@@ -863,7 +902,7 @@ impl Ipm {
                     self.st[r] = self.s[r] + alpha * self.ds[r];
                 }
                 let te = Instant::now();
-                let ft = self.ev.eval_fg(&self.xt, &self.p, &mut self.gt);
+                let ft = self.ev.eval_fg_loaded(&self.xt, &mut self.gt);
                 f_trial = ft;
                 info.time_eval += te.elapsed();
                 let th_t = self.c_norm1(&self.gt, &self.st);
@@ -910,7 +949,7 @@ impl Ipm {
                     for r in 0..m {
                         self.st[r] = self.s[r] + al * self.ds[r];
                     }
-                    self.ev.eval_fg(&self.xt, &self.p, &mut self.gt);
+                    self.ev.eval_fg_loaded(&self.xt, &mut self.gt);
                     let th_t = self.c_norm1(&self.gt, &self.st);
                     // predicted (linear) theta change per row vs actual
                     if k == 6 {
@@ -1020,5 +1059,46 @@ impl Ipm {
         info.objective = f;
         info.time_total = t0.elapsed();
         (status, info)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Info;
+    use std::time::Duration;
+
+    #[test]
+    fn work_counters_add_up_over_pieces_and_residuals_stay_the_last() {
+        let ms = Duration::from_millis;
+        let a = Info {
+            iterations: 3,
+            objective: 1.0,
+            primal: 1e-3,
+            time_eval: ms(1),
+            time_factor: ms(2),
+            time_total: ms(4),
+            regularisations: 1,
+            ..Info::default()
+        };
+        let b = Info {
+            iterations: 5,
+            objective: 2.0,
+            primal: 1e-9,
+            time_eval: ms(10),
+            time_factor: ms(20),
+            time_total: ms(40),
+            regularisations: 2,
+            ..Info::default()
+        };
+        let t = b.after(&a);
+        assert_eq!((t.iterations, t.regularisations), (8, 3));
+        assert_eq!(
+            (t.time_eval, t.time_factor, t.time_total),
+            (ms(11), ms(22), ms(44))
+        );
+        assert_eq!((t.objective, t.primal), (2.0, 1e-9));
+        let kept = a.clone().with_work_of(&t);
+        assert_eq!((kept.iterations, kept.time_total), (8, ms(44)));
+        assert_eq!((kept.objective, kept.primal), (1.0, 1e-3));
     }
 }
