@@ -6,6 +6,16 @@
 //! observation (the truth at noise 0). Prints the prediction errors and, for
 //! every instant that starts inside a human, what the previous cycle expected.
 //!
+//! It also attributes every control period in which the robot touches a
+//! human (continuously, not only at the instants): over the period it
+//! compares four pairs of motions, each sampled 50 times: the true robot (the
+//! simulator's arc under the command) against the true human (linear between
+//! the two observations), the plan's robot (its first chord) against the
+//! plan's prediction of the human, and the two crossings. A period whose
+//! *plan* already touches the human is a contact the MPC chose or could not
+//! avoid (its clearance slack used); otherwise the crossings tell whether the
+//! robot's model (arc vs chord) or the human's prediction made the contact.
+//!
 //! `cargo run --release --example contact_diag -- [model] [scenarios]`
 use sicnav_core::nav::{Observation, PlanOutput, Planner};
 use sicnav_sim::scenario::ScenarioKind;
@@ -64,6 +74,8 @@ fn main() {
     let cfg = WorldConfig::default();
     let (mut robot_err, mut human_err, mut human_err_near) = (vec![], vec![], vec![]);
     let mut contacts = 0;
+    // contact periods: [planned, robot model only, human prediction only, both, neither]
+    let mut periods = [0usize; 5];
     // freezing cycles (|v_cmd| < 0.04 m/s, more than r_r from the goal) by status
     let mut freeze: std::collections::BTreeMap<String, usize> = Default::default();
     let mut freeze_near = vec![];
@@ -119,6 +131,9 @@ fn main() {
         }
         for w in rec.log.windows(2) {
             let ((o0, out), (o1, _)) = (&w[0], &w[1]);
+            if let Some(k) = attribute_period(o0, out, o1, i) {
+                periods[k] += 1;
+            }
             let r1 = [o1.robot.x, o1.robot.y];
             let plan1 = out.robot_plan.get(1).copied();
             if let Some(p) = plan1 {
@@ -163,6 +178,15 @@ fn main() {
         }
     }
     println!("instants inside a human: {contacts}");
+    println!(
+        "periods with a robot-human contact: {} (plan touches the human: {}; plan clear, made by the robot model only: {}, by the human prediction only: {}, by both: {}, by neither alone: {})",
+        periods.iter().sum::<usize>(),
+        periods[0],
+        periods[1],
+        periods[2],
+        periods[3],
+        periods[4]
+    );
     println!("freezing cycles by status: {freeze:?}");
     println!(
         "  clearance to the nearest human then: {}",
@@ -176,4 +200,71 @@ fn main() {
         quantiles(human_err)
     );
     println!("  of humans within 1.5 m: {}", quantiles(human_err_near));
+}
+
+/// Classifies one control period `o0 -> o1` with a robot-human contact (see
+/// the module documentation): index into the `periods` counters, or `None`
+/// without a contact or a plan. Prints one line per contact period (its
+/// deepest human).
+fn attribute_period(
+    o0: &Observation,
+    out: &PlanOutput,
+    o1: &Observation,
+    scenario: usize,
+) -> Option<usize> {
+    let (a0, a1) = (*out.robot_plan.first()?, *out.robot_plan.get(1)?);
+    let dt = o1.time - o0.time;
+    let lerp =
+        |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])];
+    let start = [o0.robot.x, o0.robot.y, o0.robot.theta];
+    let mut worst: Option<(usize, [f64; 4], u64)> = None;
+    for h1 in &o1.humans {
+        let Some(h0) = o0.humans.iter().find(|g| g.id == h1.id) else {
+            continue;
+        };
+        let pred = out
+            .human_predictions
+            .iter()
+            .find(|(id, _)| *id == h1.id)
+            .and_then(|(_, ps)| Some((*ps.first()?, *ps.get(1)?)));
+        let rs = o1.robot_radius + h1.radius;
+        // min clearance: [true/true, plan/plan, plan robot/true human, true robot/plan human]
+        let mut c = [f64::INFINITY; 4];
+        for k in 0..=50 {
+            let s = k as f64 / 50.0;
+            let ra = sicnav_sim::world::unicycle(start, out.command.v, out.command.omega, s * dt);
+            let ra = [ra[0], ra[1]];
+            let ha = lerp(h0.position, h1.position, s);
+            let rp = lerp(a0, a1, s);
+            c[0] = c[0].min(dist(ra, ha) - rs);
+            c[2] = c[2].min(dist(rp, ha) - rs);
+            if let Some((q0, q1)) = pred {
+                let hp = lerp(q0, q1, s);
+                c[1] = c[1].min(dist(rp, hp) - rs);
+                c[3] = c[3].min(dist(ra, hp) - rs);
+            }
+        }
+        if c[0] >= 0.0 || pred.is_none() {
+            continue;
+        }
+        let k = if c[1] < 0.0 {
+            0
+        } else {
+            match (c[3] < 0.0, c[2] < 0.0) {
+                (true, false) => 1,
+                (false, true) => 2,
+                (true, true) => 3,
+                (false, false) => 4,
+            }
+        };
+        if worst.is_none_or(|w| c[0] < w.1[0]) {
+            worst = Some((k, c, h1.id));
+        }
+    }
+    let (k, c, id) = worst?;
+    println!(
+        "scenario {scenario} t {:.2} human {id}: contact period, min clearance true {:.3} | plan {:.3} | plan robot vs true human {:.3} | true robot vs predicted human {:.3} | {:?} cmd {:.2} {:.2}",
+        o0.time, c[0], c[1], c[2], c[3], out.status, out.command.v, out.command.omega
+    );
+    Some(k)
 }

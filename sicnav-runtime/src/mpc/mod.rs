@@ -52,7 +52,8 @@ enum InputSource {
     Current,
 }
 
-/// An iterate kept while another piece runs.
+/// An iterate kept while another piece runs (buffers allocated once, with
+/// the MPC).
 struct Saved {
     x: Vec<f64>,
     y: Vec<f64>,
@@ -172,6 +173,8 @@ pub struct Mpc {
     zu_warm: Vec<f64>,
     prev: Option<Prev>,
     case_changes: Vec<u8>,
+    /// The warm iterate while a piece from the cold guess runs.
+    saved: Saved,
     /// Per ORCA slot: the indices (into the segments used) of its
     /// lower-level segments, in its slot order.
     human_segs: Vec<Vec<usize>>,
@@ -282,6 +285,15 @@ impl Mpc {
             warm_settings,
             prev: None,
             case_changes: Vec::new(),
+            saved: Saved {
+                x: vec![0.0; nlp.n_x],
+                y: vec![0.0; nlp.n_g],
+                p: vec![0.0; nlp.n_p],
+                z: (vec![0.0; nlp.n_x], vec![0.0; nlp.n_x]),
+                case_changes: Vec::new(),
+                status: Status::MaxIterations,
+                info: Info::default(),
+            },
             human_segs: Vec::new(),
             last_sides: Vec::new(),
         })
@@ -1135,16 +1147,8 @@ impl Mpc {
             again.max_iter = left.min(piece_iter);
             set = again;
             let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-            let add = |a: &Info, b: &Info| Info {
-                iterations: a.iterations + b.iterations,
-                time_eval: a.time_eval + b.time_eval,
-                time_factor: a.time_factor + b.time_factor,
-                time_total: a.time_total + b.time_total,
-                regularisations: a.regularisations + b.regularisations,
-                ..b.clone()
-            };
             let (sa, ia) = self.piece(&x0, InputSource::Current, CaseUpdate::Rolled, &set);
-            let mut total = add(&info, &ia);
+            let mut total = ia.after(&info);
             let f_warm = ia.objective;
             (status, info) = (sa, ia);
             if !converged && prep.warm && !restarted_cold {
@@ -1163,10 +1167,10 @@ impl Mpc {
                     let mut cold = set.clone();
                     cold.max_iter = left.min(piece_iter);
                     cold.deadline = self.settings.deadline.map(|_| rest);
-                    let a = self.save(status, info.clone());
+                    self.save(status, &info);
                     self.y.fill(0.0);
                     let (sb, ib) = self.piece(&x0, InputSource::Straight, CaseUpdate::Start, &cold);
-                    total = add(&total, &ib);
+                    total = ib.after(&total);
                     let keep_cold = sb == Status::Converged
                         && (sa != Status::Converged
                             || ib.objective < self.cfg.solver.cold_restart_gain * f_warm);
@@ -1181,19 +1185,12 @@ impl Mpc {
                     if keep_cold {
                         (status, info) = (sb, ib);
                     } else {
-                        self.restore(&a);
-                        (status, info) = (a.status, a.info);
+                        self.restore();
+                        (status, info) = (self.saved.status, self.saved.info.clone());
                     }
                 }
             }
-            info = Info {
-                iterations: total.iterations,
-                time_eval: total.time_eval,
-                time_factor: total.time_factor,
-                time_total: total.time_total,
-                regularisations: total.regularisations,
-                ..info
-            };
+            info = info.with_work_of(&total);
         }
         self.finish(obs, prep, status, info)
     }
@@ -1232,21 +1229,22 @@ impl Mpc {
     }
 
     /// The current iterate, to come back to.
-    fn save(&self, status: Status, info: Info) -> Saved {
+    fn save(&mut self, status: Status, info: &Info) {
         let (zl, zu) = self.ipm.bound_duals();
-        Saved {
-            x: self.x.clone(),
-            y: self.y.clone(),
-            p: self.p.clone(),
-            z: (zl.to_vec(), zu.to_vec()),
-            case_changes: self.case_changes.clone(),
-            status,
-            info,
-        }
+        let s = &mut self.saved;
+        s.x.copy_from_slice(&self.x);
+        s.y.copy_from_slice(&self.y);
+        s.p.copy_from_slice(&self.p);
+        s.z.0.copy_from_slice(zl);
+        s.z.1.copy_from_slice(zu);
+        s.case_changes.clone_from(&self.case_changes);
+        s.status = status;
+        s.info.clone_from(info);
     }
 
-    /// Comes back to a saved iterate.
-    fn restore(&mut self, s: &Saved) {
+    /// Comes back to the iterate of the last [`Self::save`].
+    fn restore(&mut self) {
+        let s = &self.saved;
         self.x.copy_from_slice(&s.x);
         self.y.copy_from_slice(&s.y);
         self.p.copy_from_slice(&s.p);
