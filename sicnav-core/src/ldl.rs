@@ -152,9 +152,23 @@ impl LdlNumeric {
     /// returns the number of positive pivots of D (the inertia: positive
     /// count, the rest negative).
     pub fn factor(&mut self, ap: &[u32], ai: &[u32], ax: &[f64]) -> Result<usize, ZeroPivot> {
+        self.factor_inertia(ap, ai, ax, usize::MAX)
+    }
+
+    /// [`Self::factor`] that stops once more than `max_negative` pivots are
+    /// negative (the inertia is then known to be wrong); returns the positive
+    /// pivots counted so far, and the factor is then unusable.
+    pub fn factor_inertia(
+        &mut self,
+        ap: &[u32],
+        ai: &[u32],
+        ax: &[f64],
+        max_negative: usize,
+    ) -> Result<usize, ZeroPivot> {
         let n = self.n;
         debug_assert_eq!(ap.len(), n + 1);
         let mut positive = 0;
+        let mut negative = 0;
         let y = &mut self.y[..n];
         for k in 0..n {
             let mut dk = 0.0;
@@ -187,6 +201,13 @@ impl LdlNumeric {
             }
             if dk > 0.0 {
                 positive += 1;
+            } else {
+                negative += 1;
+                if negative > max_negative {
+                    // row k's pattern in y is consumed (zeroed) by now:
+                    // the workspace stays clean for the next factorisation
+                    return Ok(positive);
+                }
             }
             self.dinv[k] = 1.0 / dk;
         }
@@ -283,6 +304,15 @@ mod tests {
             let (ap, ai, ax) = to_upper_csc(&a);
             let (tree, lnz) = etree(n, &ap, &ai).unwrap();
             let mut f = LdlNumeric::new(&tree, &lnz, &ap, &ai);
+            // one primal pivot made negative: inertia (n1 - 1, n2 + 1); the
+            // factorisation stopped at the surplus negative pivot reports too
+            // few positive pivots and leaves a clean workspace
+            let mut bad = a.clone();
+            bad[0][0] = -bad[0][0] - 10.0 * n as f64;
+            let (bp, bi, bx) = to_upper_csc(&bad);
+            assert_eq!((&bp, &bi), (&ap, &ai));
+            let early = f.factor_inertia(&ap, &ai, &bx, n2).unwrap();
+            assert!(early < n1, "{trial}: stopped with {early} of {n1} positive");
             let pos = f.factor(&ap, &ai, &ax).unwrap();
             assert_eq!(pos, n1, "inertia");
             let b: Vec<f64> = (0..n).map(|_| r.next()).collect();

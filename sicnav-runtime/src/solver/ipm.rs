@@ -457,7 +457,7 @@ impl Ipm {
         for r in 0..self.m {
             self.ax[k.diag_pos[self.n + r] as usize] += self.diag[self.n + r] - dc;
         }
-        self.ldl.factor(k.ap, k.ai, &self.ax).ok()
+        self.ldl.factor_inertia(k.ap, k.ai, &self.ax, self.m).ok()
     }
 
     /// Solves from the initial guess `x` (length `n_x`) and multipliers `y`
