@@ -11,7 +11,9 @@ mod planner;
 pub use planner::MpcPlanner;
 
 use crate::solver::{Info, Ipm, Settings, SetupError, Status};
-use orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene, OrcaSolution};
+use orca_qp::{
+    affine_constraints, solve_orca_qp, solve_orca_qp_exact, OrcaQp, OrcaScene, OrcaSolution,
+};
 use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
 use sicnav_core::layout::{Layout, CASE_FLAGS, HSEG_PARAMS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{
@@ -728,11 +730,13 @@ impl Mpc {
             v_max: p[c.human_max_speed],
             w_xi: p[c.slack_weight],
         };
-        let sol = solve_orca_qp(&qp).unwrap_or(OrcaSolution {
-            v: [0.0, 0.0],
-            xi: 0.0,
-            lambda: vec![0.0; l.n_ll],
-        });
+        let sol = solve_orca_qp_exact(&qp)
+            .or_else(|| solve_orca_qp(&qp))
+            .unwrap_or(OrcaSolution {
+                v: [0.0, 0.0],
+                xi: 0.0,
+                lambda: vec![0.0; l.n_ll],
+            });
         let mut gs: Vec<f64> = qp
             .affine
             .iter()
