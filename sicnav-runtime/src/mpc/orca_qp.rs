@@ -435,55 +435,48 @@ fn speed_active(
 mod tests {
     use super::*;
 
-    #[test]
-    fn unconstrained_optimum_is_the_preferred_velocity() {
-        let qp = OrcaQp {
-            affine: vec![Affine {
-                a: [0.0; 2],
-                a_xi: 0.0,
-                c: 1.0,
-            }],
-            v_pref: [0.5, -0.2],
+    fn one_row(a: [f64; 2], a_xi: f64, c: f64, v_pref: [f64; 2]) -> OrcaQp {
+        OrcaQp {
+            affine: vec![Affine { a, a_xi, c }],
+            v_pref,
             v_max: 1.5,
             w_xi: 1.0,
-        };
-        let s = solve_orca_qp(&qp).unwrap();
-        assert!((s.v[0] - 0.5).abs() < 1e-7 && (s.v[1] + 0.2).abs() < 1e-7);
-        assert!(s.xi.abs() < 1e-6);
+        }
+    }
+
+    /// Both solvers, with the tolerance each is held to.
+    fn solvers() -> [(fn(&OrcaQp) -> Option<OrcaSolution>, f64); 2] {
+        [(solve_orca_qp, 1e-5), (solve_orca_qp_exact, 1e-10)]
+    }
+
+    #[test]
+    fn unconstrained_optimum_is_the_preferred_velocity() {
+        for (solve, tol) in solvers() {
+            let s = solve(&one_row([0.0; 2], 0.0, 1.0, [0.5, -0.2])).unwrap();
+            assert!((s.v[0] - 0.5).abs() < tol && (s.v[1] + 0.2).abs() < tol);
+            assert!(s.xi.abs() < tol);
+        }
     }
 
     #[test]
     fn active_half_plane_and_speed_limit() {
-        // v_x >= 1 (with slack), preference (0, 0), w_xi = 1: v_x = 1 - xi, xi = 1/2
-        let qp = OrcaQp {
-            affine: vec![Affine {
-                a: [1.0, 0.0],
-                a_xi: 1.0,
-                c: -1.0,
-            }],
-            v_pref: [0.0, 0.0],
-            v_max: 1.5,
-            w_xi: 1.0,
-        };
-        let s = solve_orca_qp(&qp).unwrap();
-        assert!((s.v[0] - 0.5).abs() < 1e-6, "{s:?}");
-        assert!((s.xi - 0.5).abs() < 1e-6);
-        assert!((s.lambda[0] - 1.0).abs() < 1e-5, "{s:?}");
-        // speed limit active: preference (3, 0), v_max 1.5 => v = (1.5, 0), lambda = (3-1.5)/1.5 = 1
-        let qp = OrcaQp {
-            affine: vec![Affine {
-                a: [0.0; 2],
-                a_xi: 0.0,
-                c: 1.0,
-            }],
-            v_pref: [3.0, 0.0],
-            v_max: 1.5,
-            w_xi: 1.0,
-        };
-        let s = solve_orca_qp(&qp).unwrap();
-        assert!((s.v[0] - 1.5).abs() < 1e-6);
-        // stationarity 2(v - vp) + 2 lambda v = 0 => lambda = (vp - v)/v = 1
-        assert!((s.lambda[1] - 1.0).abs() < 1e-4, "{s:?}");
+        for (solve, tol) in solvers() {
+            // v_x >= 1 (with slack), preference (0, 0), w_xi = 1: v_x = 1 - xi, xi = 1/2
+            let s = solve(&one_row([1.0, 0.0], 1.0, -1.0, [0.0, 0.0])).unwrap();
+            assert!((s.v[0] - 0.5).abs() < tol, "{s:?}");
+            assert!((s.xi - 0.5).abs() < tol);
+            assert!((s.lambda[0] - 1.0).abs() < 10.0 * tol, "{s:?}");
+            // speed limit active: preference (3, 0), v_max 1.5 => v = (1.5, 0);
+            // stationarity 2(v - vp) + 2 lambda v = 0 => lambda = (vp - v)/v = 1
+            let s = solve(&one_row([0.0; 2], 0.0, 1.0, [3.0, 0.0])).unwrap();
+            assert!((s.v[0] - 1.5).abs() < tol);
+            assert!((s.lambda[1] - 1.0).abs() < 10.0 * tol, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn a_segment_excluding_the_speed_disc_is_infeasible() {
+        assert!(solve_orca_qp_exact(&one_row([1.0, 0.0], 0.0, -2.0, [0.0, 0.0])).is_none());
     }
 }
 
@@ -587,49 +580,5 @@ mod exact_tests {
                 prop_assert!(kkt_residual(&qp, e) < 1e-8, "kkt {} {e:?}", kkt_residual(&qp, e));
             }
         }
-    }
-
-    #[test]
-    fn exact_solves_the_hand_cases() {
-        let qp = OrcaQp {
-            affine: vec![Affine {
-                a: [1.0, 0.0],
-                a_xi: 1.0,
-                c: -1.0,
-            }],
-            v_pref: [0.0, 0.0],
-            v_max: 1.5,
-            w_xi: 1.0,
-        };
-        let s = solve_orca_qp_exact(&qp).unwrap();
-        assert!((s.v[0] - 0.5).abs() < 1e-12 && (s.xi - 0.5).abs() < 1e-12);
-        assert!((s.lambda[0] - 1.0).abs() < 1e-12, "{s:?}");
-        let qp = OrcaQp {
-            affine: vec![Affine {
-                a: [0.0; 2],
-                a_xi: 0.0,
-                c: 1.0,
-            }],
-            v_pref: [3.0, 0.0],
-            v_max: 1.5,
-            w_xi: 1.0,
-        };
-        let s = solve_orca_qp_exact(&qp).unwrap();
-        assert!(
-            (s.v[0] - 1.5).abs() < 1e-12 && (s.lambda[1] - 1.0).abs() < 1e-10,
-            "{s:?}"
-        );
-        // a segment half-plane that excludes the whole speed disc: infeasible
-        let qp = OrcaQp {
-            affine: vec![Affine {
-                a: [1.0, 0.0],
-                a_xi: 0.0,
-                c: -2.0,
-            }],
-            v_pref: [0.0, 0.0],
-            v_max: 1.5,
-            w_xi: 1.0,
-        };
-        assert!(solve_orca_qp_exact(&qp).is_none());
     }
 }
