@@ -5,10 +5,18 @@
 //! use the non-interactive MPC's solution; otherwise run the previous plan
 //! shifted by one step if it is still collision-free; otherwise brake at the
 //! deceleration limit. The command is always finite.
+//!
+//! The solver deadline (`solver.deadline_s`) is the budget of the whole
+//! cycle: the retry and the backup get only what is left of it, and are
+//! skipped with less than [`MIN_STEP`] left.
 use super::{clearance_violation, Mpc, MpcError, MpcResult, Role};
 use crate::solver::Status;
 use sicnav_core::nav::{Command, Observation, PlanOutput, PlanStatus, Planner};
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// A solving step of the ladder (cold retry, backup MPC) is not started with
+/// less than this left of the cycle's budget.
+pub const MIN_STEP: Duration = Duration::from_millis(5);
 
 /// Counters of the fallback ladder.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -21,6 +29,8 @@ pub struct LadderStats {
     pub accepted_unconverged: usize,
     /// Cold retries.
     pub retries: usize,
+    /// Solving steps (retry, backup) skipped for lack of time.
+    pub skipped: usize,
     /// Commands from the non-interactive MPC (when the bilevel solve failed).
     pub backup: usize,
     /// Shifted previous plans used.
@@ -76,6 +86,40 @@ impl MpcPlanner {
     /// The MPC.
     pub fn mpc(&mut self) -> &mut Mpc {
         &mut self.mpc
+    }
+
+    /// What is left of the cycle's budget (`None`: no deadline), or `Err`
+    /// with less than [`MIN_STEP`] left.
+    fn time_left(budget: Option<Duration>, t0: Instant) -> Result<Option<Duration>, ()> {
+        match budget {
+            None => Ok(None),
+            Some(d) => {
+                let rest = d.saturating_sub(t0.elapsed());
+                if rest >= MIN_STEP {
+                    Ok(Some(rest))
+                } else {
+                    Err(())
+                }
+            }
+        }
+    }
+
+    /// `mpc.solve` with the deadline `rest` for this solve alone.
+    fn solve_within(
+        mpc: &mut Mpc,
+        obs: &Observation,
+        warm: bool,
+        rest: Option<Duration>,
+    ) -> MpcResult {
+        let (d, dw) = (mpc.settings.deadline, mpc.warm_settings.deadline);
+        if rest.is_some() {
+            mpc.settings.deadline = rest;
+            mpc.warm_settings.deadline = rest;
+        }
+        let r = mpc.solve(obs, warm);
+        mpc.settings.deadline = d;
+        mpc.warm_settings.deadline = dw;
+        r
     }
 
     fn acceptable(r: &MpcResult) -> bool {
@@ -150,12 +194,19 @@ impl Planner for MpcPlanner {
 
     fn plan(&mut self, obs: &Observation) -> PlanOutput {
         let t0 = Instant::now();
+        let budget = self.mpc.settings.deadline;
         self.stats.cycles += 1;
         let mut r = self.mpc.solve(obs, true);
         if !Self::acceptable(&r) && r.warm {
-            self.stats.retries += 1;
+            // the next cycle starts cold either way
             self.mpc.reset();
-            r = self.mpc.solve(obs, false);
+            match Self::time_left(budget, t0) {
+                Ok(rest) => {
+                    self.stats.retries += 1;
+                    r = Self::solve_within(&mut self.mpc, obs, false, rest);
+                }
+                Err(()) => self.stats.skipped += 1,
+            }
         }
         let cfg = self.mpc.config().clone();
         if Self::acceptable(&r) {
@@ -185,8 +236,16 @@ impl Planner for MpcPlanner {
             return out;
         }
         // the non-interactive MPC, if there is one
-        if let Some(b) = self.backup.as_mut() {
-            let rb = b.solve(obs, true);
+        let backup = match (self.backup.as_mut(), Self::time_left(budget, t0)) {
+            (Some(b), Ok(rest)) => Some((b, rest)),
+            (Some(_), Err(())) => {
+                self.stats.skipped += 1;
+                None
+            }
+            (None, _) => None,
+        };
+        if let Some((b, rest)) = backup {
+            let rb = Self::solve_within(b, obs, true, rest);
             if Self::acceptable(&rb) {
                 self.stats.backup += 1;
                 let u = rb.robot_inputs[0];
@@ -241,5 +300,43 @@ impl Planner for MpcPlanner {
         let out = output(cmd, PlanStatus::Fallback, t0, Some(&r));
         self.last = Some(r);
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ladder_steps_get_what_is_left_of_the_cycle_budget() {
+        let now = Instant::now();
+        let budget = Some(Duration::from_millis(100));
+        // just started: (almost) the whole budget
+        let rest = MpcPlanner::time_left(budget, now).unwrap().unwrap();
+        assert!(rest <= Duration::from_millis(100) && rest > Duration::from_millis(50));
+        // 97 ms in: less than MIN_STEP left, the step is skipped
+        if let Some(t0) = now.checked_sub(Duration::from_millis(97)) {
+            assert!(MpcPlanner::time_left(budget, t0).is_err());
+        }
+        // no deadline: no limit
+        assert_eq!(MpcPlanner::time_left(None, now), Ok(None));
+    }
+
+    #[test]
+    fn a_zero_budget_skips_the_retry_and_still_commands() {
+        let mut p = MpcPlanner::new("sicnav_h2_k8").expect("model");
+        p.mpc().settings.deadline = Some(Duration::ZERO);
+        p.mpc().warm_settings.deadline = Some(Duration::ZERO);
+        let obs = crate::situations::situation(1, 3);
+        for _ in 0..3 {
+            let out = p.plan(&obs);
+            assert!(out.command.v.is_finite() && out.command.omega.is_finite());
+        }
+        assert_eq!(p.stats.retries, 0, "{:?}", p.stats);
+        assert!(
+            p.stats.skipped >= 1,
+            "the warm cycles failed and skipped their retry: {:?}",
+            p.stats
+        );
     }
 }
