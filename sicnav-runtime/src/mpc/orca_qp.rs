@@ -444,8 +444,10 @@ mod tests {
         }
     }
 
+    type Solver = fn(&OrcaQp) -> Option<OrcaSolution>;
+
     /// Both solvers, with the tolerance each is held to.
-    fn solvers() -> [(fn(&OrcaQp) -> Option<OrcaSolution>, f64); 2] {
+    fn solvers() -> [(Solver, f64); 2] {
         [(solve_orca_qp, 1e-5), (solve_orca_qp_exact, 1e-10)]
     }
 
