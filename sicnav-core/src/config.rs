@@ -265,6 +265,11 @@ pub struct SolverSettings {
     /// not converge, or when its objective is below this fraction of the
     /// continued one's (in [0, 1]; 0: only when the continued one failed).
     pub cold_restart_gain: f64,
+    /// The barrier parameter is lowered once the optimality error of the
+    /// barrier problem is at most this factor times `mu` (IPOPT's
+    /// `barrier_tol_factor`, 10 there). Larger: fewer iterations spent
+    /// centring at each `mu`.
+    pub barrier_tol_factor: f64,
 }
 
 impl Default for SolverSettings {
@@ -282,6 +287,7 @@ impl Default for SolverSettings {
             mu_init_case: 1e-2,
             piece_max_iter: 40,
             cold_restart_gain: 0.5,
+            barrier_tol_factor: 1e4,
         }
     }
 }
@@ -482,6 +488,7 @@ impl ModelConfig {
         }
         pos("solver.deadline_s", v.deadline_s)?;
         pos("solver.mu_init_case", v.mu_init_case)?;
+        pos("solver.barrier_tol_factor", v.barrier_tol_factor)?;
         if !(0.0..=1.0).contains(&v.cold_restart_gain) {
             return Err((
                 "solver.cold_restart_gain".into(),
@@ -523,6 +530,20 @@ n_seg = 4
         )
         .unwrap();
         assert_eq!(c.solver.cold_restart_gain, 0.0);
+    }
+
+    #[test]
+    fn barrier_tol_factor_is_positive() {
+        for bad in ["0", "-1", "nan"] {
+            let e = ModelConfig::from_str_named(
+                &format!("{OK}\n[solver]\nbarrier_tol_factor = {bad}\n"),
+                "m.toml",
+            )
+            .unwrap_err();
+            assert_eq!(e.field, "solver.barrier_tol_factor", "{bad}");
+        }
+        let c = ModelConfig::from_str_named(OK, "m.toml").unwrap();
+        assert_eq!(c.solver.barrier_tol_factor, 1e4);
     }
 
     #[test]

@@ -267,6 +267,7 @@ impl Mpc {
             homotopy: Some((lay.common.tau_relax, s.tau_final)),
             bound_push: 1e-2,
             trace: std::env::var_os("SICNAV_IPM_TRACE").is_some(),
+            barrier_tol_factor: s.barrier_tol_factor,
         };
         let warm_settings = Settings {
             mu_init: s.mu_init_warm,

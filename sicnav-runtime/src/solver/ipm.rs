@@ -54,6 +54,9 @@ pub struct Settings {
     pub bound_push: f64,
     /// Print one line per iteration to stderr (debugging).
     pub trace: bool,
+    /// The barrier parameter is lowered once the barrier problem's
+    /// optimality error is at most this times `mu` (`kappa_eps`).
+    pub barrier_tol_factor: f64,
 }
 
 impl Default for Settings {
@@ -68,6 +71,7 @@ impl Default for Settings {
             homotopy: None,
             bound_push: 1e-2,
             trace: false,
+            barrier_tol_factor: 1e4,
         }
     }
 }
@@ -80,6 +84,7 @@ impl Settings {
             ("tol_dual", self.tol_dual),
             ("mu_final", self.mu_final),
             ("mu_init", self.mu_init),
+            ("barrier_tol_factor", self.barrier_tol_factor),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!(
@@ -565,7 +570,7 @@ impl Ipm {
         let mut theta_max = 1e4;
         let mut ls_failures = 0usize;
         let status;
-        let kappa_eps = 10.0;
+        let kappa_eps = set.barrier_tol_factor;
         let mut f;
         let mut it = 0;
         // f and g at x are known after an accepted trial point (`have_fg`)
