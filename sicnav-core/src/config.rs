@@ -514,32 +514,25 @@ n_cv = 2
 n_seg = 4
 "#;
 
+    /// `OK` with one `[solver]` line added.
+    fn with_solver(line: &str) -> Result<ModelConfig, ConfigError> {
+        ModelConfig::from_str_named(&format!("{OK}\n[solver]\n{line}\n"), "m.toml")
+    }
+
     #[test]
     fn cold_restart_gain_is_a_fraction() {
         for bad in ["-0.1", "1.5", "nan"] {
-            let e = ModelConfig::from_str_named(
-                &format!("{OK}\n[solver]\ncold_restart_gain = {bad}\n"),
-                "m.toml",
-            )
-            .unwrap_err();
+            let e = with_solver(&format!("cold_restart_gain = {bad}")).unwrap_err();
             assert_eq!(e.field, "solver.cold_restart_gain", "{bad}");
         }
-        let c = ModelConfig::from_str_named(
-            &format!("{OK}\n[solver]\ncold_restart_gain = 0\n"),
-            "m.toml",
-        )
-        .unwrap();
+        let c = with_solver("cold_restart_gain = 0").unwrap();
         assert_eq!(c.solver.cold_restart_gain, 0.0);
     }
 
     #[test]
     fn barrier_tol_factor_is_positive() {
         for bad in ["0", "-1", "nan"] {
-            let e = ModelConfig::from_str_named(
-                &format!("{OK}\n[solver]\nbarrier_tol_factor = {bad}\n"),
-                "m.toml",
-            )
-            .unwrap_err();
+            let e = with_solver(&format!("barrier_tol_factor = {bad}")).unwrap_err();
             assert_eq!(e.field, "solver.barrier_tol_factor", "{bad}");
         }
         let c = ModelConfig::from_str_named(OK, "m.toml").unwrap();

@@ -54,6 +54,15 @@ enum InputSource {
     Current,
 }
 
+/// Time left of a cycle that started at `t_start` with the deadline
+/// `budget` (`Duration::MAX` without one); `None` once it has passed.
+fn time_left(t_start: std::time::Instant, budget: Option<Duration>) -> Option<Duration> {
+    match budget {
+        Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
+        None => Some(Duration::MAX),
+    }
+}
+
 /// An iterate kept while another piece runs (buffers allocated once, with
 /// the MPC).
 struct Saved {
@@ -1075,7 +1084,32 @@ impl Mpc {
     /// at most `case_rounds` times within the deadline. A solution whose
     /// cases still differ is reported as [`Status::MaxIterations`].
     pub fn solve(&mut self, obs: &Observation, warm: bool) -> MpcResult {
-        let t_start = std::time::Instant::now();
+        self.solve_from(obs, warm, std::time::Instant::now(), None)
+    }
+
+    /// [`Self::solve`] as one step of a caller's control cycle that started
+    /// at `t_start` and has `budget` in all (instead of the settings'
+    /// deadlines, counted from now): for callers with fallbacks of their own
+    /// within the same cycle (the planner's ladder).
+    pub fn solve_in_cycle(
+        &mut self,
+        obs: &Observation,
+        warm: bool,
+        t_start: std::time::Instant,
+        budget: Duration,
+    ) -> MpcResult {
+        self.solve_from(obs, warm, t_start, Some(budget))
+    }
+
+    /// The solve; `budget` of the cycle started at `t_start`, or (`None`)
+    /// the settings' deadlines.
+    fn solve_from(
+        &mut self,
+        obs: &Observation,
+        warm: bool,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+    ) -> MpcResult {
         let prep = self.prepare(obs, warm);
         let mut set = if prep.warm {
             self.warm_settings.clone()
@@ -1083,9 +1117,11 @@ impl Mpc {
             self.settings.clone()
         };
         let rounds = self.case_rounds();
-        if let Some(d) = set.deadline {
-            set.deadline = Some(d.saturating_sub(t_start.elapsed()));
-        }
+        // the first piece's deadline, then the whole cycle's for the others
+        set.deadline = budget
+            .or(set.deadline)
+            .map(|d| d.saturating_sub(t_start.elapsed()));
+        let budget = budget.or(self.settings.deadline);
         let total_iter = set.max_iter;
         let piece_iter = self.cfg.solver.piece_max_iter;
         if rounds > 0 {
@@ -1136,8 +1172,8 @@ impl Mpc {
                 self.settings.clone()
             };
             // the whole cycle counts: guesses and checks between pieces too
-            match self.time_left(t_start) {
-                Some(rest) => again.deadline = self.settings.deadline.map(|_| rest),
+            match time_left(t_start, budget) {
+                Some(rest) => again.deadline = budget.map(|_| rest),
                 None => {
                     if converged {
                         status = Status::Deadline;
@@ -1168,10 +1204,10 @@ impl Mpc {
                 // equal solutions makes the robot erratic.
                 restarted_cold = true;
                 let left = total_iter.saturating_sub(total.iterations);
-                if let (true, Some(rest)) = (left > 0, self.time_left(t_start)) {
+                if let (true, Some(rest)) = (left > 0, time_left(t_start, budget)) {
                     let mut cold = set.clone();
                     cold.max_iter = left.min(piece_iter);
-                    cold.deadline = self.settings.deadline.map(|_| rest);
+                    cold.deadline = budget.map(|_| rest);
                     self.save(status, &info);
                     self.y.fill(0.0);
                     let (sb, ib) = self.piece(&x0, InputSource::Straight, CaseUpdate::Start, &cold);
@@ -1222,15 +1258,6 @@ impl Mpc {
         let r = self.ipm.solve(&self.p, &mut self.x, &mut self.y, set);
         self.p.copy_from_slice(self.ipm.params());
         r
-    }
-
-    /// Time left of the cycle's deadline (`Duration::MAX` without one);
-    /// `None` once it has passed.
-    fn time_left(&self, t_start: std::time::Instant) -> Option<Duration> {
-        match self.settings.deadline {
-            Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
-            None => Some(Duration::MAX),
-        }
     }
 
     /// The current iterate, to come back to.

@@ -104,22 +104,19 @@ impl MpcPlanner {
         }
     }
 
-    /// `mpc.solve` with the deadline `rest` for this solve alone.
-    fn solve_within(
+    /// A ladder step's solve: within what is left of the cycle's `budget`
+    /// (from `t0`), or with the MPC's own settings when there is none.
+    fn solve_step(
         mpc: &mut Mpc,
         obs: &Observation,
         warm: bool,
-        rest: Option<Duration>,
+        t0: Instant,
+        budget: Option<Duration>,
     ) -> MpcResult {
-        let (d, dw) = (mpc.settings.deadline, mpc.warm_settings.deadline);
-        if rest.is_some() {
-            mpc.settings.deadline = rest;
-            mpc.warm_settings.deadline = rest;
+        match budget {
+            Some(b) => mpc.solve_in_cycle(obs, warm, t0, b),
+            None => mpc.solve(obs, warm),
         }
-        let r = mpc.solve(obs, warm);
-        mpc.settings.deadline = d;
-        mpc.warm_settings.deadline = dw;
-        r
     }
 
     fn acceptable(r: &MpcResult) -> bool {
@@ -201,9 +198,9 @@ impl Planner for MpcPlanner {
             // the next cycle starts cold either way
             self.mpc.reset();
             match Self::time_left(budget, t0) {
-                Ok(rest) => {
+                Ok(_) => {
                     self.stats.retries += 1;
-                    r = Self::solve_within(&mut self.mpc, obs, false, rest);
+                    r = Self::solve_step(&mut self.mpc, obs, false, t0, budget);
                 }
                 Err(()) => self.stats.skipped += 1,
             }
@@ -237,15 +234,15 @@ impl Planner for MpcPlanner {
         }
         // the non-interactive MPC, if there is one
         let backup = match (self.backup.as_mut(), Self::time_left(budget, t0)) {
-            (Some(b), Ok(rest)) => Some((b, rest)),
+            (Some(b), Ok(_)) => Some(b),
             (Some(_), Err(())) => {
                 self.stats.skipped += 1;
                 None
             }
             (None, _) => None,
         };
-        if let Some((b, rest)) = backup {
-            let rb = Self::solve_within(b, obs, true, rest);
+        if let Some(b) = backup {
+            let rb = Self::solve_step(b, obs, true, t0, budget);
             if Self::acceptable(&rb) {
                 self.stats.backup += 1;
                 let u = rb.robot_inputs[0];
