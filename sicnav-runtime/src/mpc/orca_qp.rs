@@ -491,6 +491,16 @@ mod exact_tests {
         (s.v[0] - qp.v_pref[0]).powi(2) + (s.v[1] - qp.v_pref[1]).powi(2) + qp.w_xi * s.xi * s.xi
     }
 
+    /// The largest constraint violation of `s` (affine rows, speed, `xi >= 0`).
+    fn violation(qp: &OrcaQp, s: &OrcaSolution) -> f64 {
+        let speed = qp.v_max.powi(2) - s.v[0].powi(2) - s.v[1].powi(2);
+        qp.affine
+            .iter()
+            .map(|g| g.a[0] * s.v[0] + g.a[1] * s.v[1] + g.a_xi * s.xi + g.c)
+            .chain([speed, s.xi])
+            .fold(0.0f64, |m, g| m.max(-g))
+    }
+
     /// The KKT conditions of `s` (model order of the multipliers): max residual.
     fn kkt_residual(qp: &OrcaQp, s: &OrcaSolution) -> f64 {
         let na = qp.affine.len();
@@ -572,8 +582,14 @@ mod exact_tests {
                 // Clarabel stops early where xi is weakly weighted (xi = 9e-4
                 // at w_xi = 0.1 instead of 0): compare the objectives, and
                 // the velocities loosely; the exact KKT residual is the proof
+                // Clarabel's point may also violate a constraint a little
+                // (the speed limit by 1.1e-6 in one case), which can buy it a
+                // lower objective: by at most the multipliers times the
+                // violation, to first order
                 let (fe, fr) = (objective(&qp, e), objective(&qp, r));
-                prop_assert!(fe <= fr + 1e-7 * (1.0 + fr), "{fe} vs {fr}: {e:?} vs {r:?}");
+                let bought = e.lambda.iter().sum::<f64>() * violation(&qp, r);
+                prop_assert!(fe <= fr + 1e-7 * (1.0 + fr) + 2.0 * bought,
+                    "{fe} vs {fr}: {e:?} vs {r:?}");
                 prop_assert!((e.v[0] - r.v[0]).abs() < 1e-3 && (e.v[1] - r.v[1]).abs() < 1e-3,
                     "{e:?} vs {r:?}");
                 prop_assert!(kkt_residual(&qp, e) < 1e-8, "kkt {} {e:?}", kkt_residual(&qp, e));
