@@ -2048,7 +2048,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 21]` (1418 DAG nodes).
+/// `human_eval`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 21]` (1427 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2100,7 +2100,6 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
             0.0
         }
     };
-    out[17] = 1.0;
     let t28 = if 1e-24 > t22 { 1e-24 } else { t22 };
     let t29 = t28.sqrt();
     let t30 = if 1e-12 > t29 { 1e-12 } else { t29 };
@@ -3037,7 +3036,6 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     };
     let t790 = if t680 != 0.0 { t789 } else { 0.0 };
     out[4] = t739 - x[17] * t756 - x[18] * t773 - x[19] * t790;
-    out[11] = x[21];
     let t791: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[5] = x[15] * (p[113] * 2.0) - x[21] - x[16] * t791;
     let t792 = p[125] * p[130];
@@ -3284,31 +3282,39 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     } else {
         x[20] * t904 - p[116]
     };
-    let t907 = p[131] * t792;
-    out[12] = if t907 != 0.0 { 1.0 } else { t809 };
-    let t908 = p[133] * t812;
-    out[13] = if t908 != 0.0 { 1.0 } else { t840 };
-    let t909 = p[135] * t843;
-    out[14] = if t909 != 0.0 { 1.0 } else { t870 };
-    let t910 = p[137] * t873;
-    out[15] = if t910 != 0.0 { 1.0 } else { t900 };
-    let t911 = p[139] * t903;
-    out[16] = if t911 != 0.0 { 1.0 } else { t904 };
-    let t912 = p[15] * t8;
-    out[18] = if t912 != 0.0 {
+    let t907 = p[125] * p[140];
+    out[11] = if t907 != 0.0 {
+        if p[141] != 0.0 { x[15] } else { x[21] }
+    } else {
+        x[15] * x[21] - p[116]
+    };
+    let t910 = p[131] * t792;
+    out[12] = if t910 != 0.0 { 1.0 } else { t809 };
+    let t911 = p[133] * t812;
+    out[13] = if t911 != 0.0 { 1.0 } else { t840 };
+    let t912 = p[135] * t843;
+    out[14] = if t912 != 0.0 { 1.0 } else { t870 };
+    let t913 = p[137] * t873;
+    out[15] = if t913 != 0.0 { 1.0 } else { t900 };
+    let t914 = p[139] * t903;
+    out[16] = if t914 != 0.0 { 1.0 } else { t904 };
+    let t915 = p[141] * t907;
+    out[17] = if t915 != 0.0 { 1.0 } else { x[15] };
+    let t916 = p[15] * t8;
+    out[18] = if t916 != 0.0 {
         if p[127] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t916 = p[127] * t912;
-    out[19] = if t916 != 0.0 {
-        let t917 = t21 + t10 * t29;
-        if p[128] != 0.0 { -t917 } else { t917 }
+    let t920 = p[127] * t916;
+    out[19] = if t920 != 0.0 {
+        let t921 = t21 + t10 * t29;
+        if p[128] != 0.0 { -t921 } else { t921 }
     } else {
         1.0
     };
-    let t920 = t916 * (1.0 - p[128]);
-    out[20] = if t920 != 0.0 {
+    let t924 = t920 * (1.0 - p[128]);
+    out[20] = if t924 != 0.0 {
         if p[129] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
@@ -3331,7 +3337,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 125]` (3900 DAG nodes).
+/// `human_jac`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 127]` (3910 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -3344,10 +3350,10 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 22 && p.len() == 142 && out.len() == 125,
+        x.len() == 22 && p.len() == 142 && out.len() == 127,
         "human_jac: wrong slice lengths"
     );
-    let mut w = [0.0f64; 369];
+    let mut w = [0.0f64; 370];
     human_jac_part_0(x, p, &mut w, out);
     human_jac_part_1(x, p, &mut w, out);
     human_jac_part_2(x, p, &mut w, out);
@@ -3365,13 +3371,12 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
+fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     out[0] = -1.0;
     out[3] = -1.0;
     out[36] = -1.0;
     out[1] = 1.0;
     out[4] = 1.0;
-    out[73] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
     let t0 = p[125] * p[126];
@@ -4385,29 +4390,28 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t641 = p[111] * t640;
     w[246] = t641;
     let t642 = if t636 != 0.0 { t569 } else { t570 };
-    w[247] = t642;
     let t643 = t642 - x[7];
-    w[248] = t643;
+    w[247] = t643;
     let t644 = p[111] * t643;
-    w[249] = t644;
+    w[248] = t644;
     let t645 = t641 - t644;
     let t646 = x[9] - t644;
-    w[250] = t646;
+    w[249] = t646;
     let t647 = if t633 != 0.0 { t573 } else { t572 };
-    w[251] = t647;
+    w[250] = t647;
     let t648 = t647 - x[8];
-    w[252] = t648;
+    w[251] = t648;
     let t649 = p[111] * t648;
-    w[253] = t649;
+    w[252] = t649;
     let t650 = if t636 != 0.0 { t572 } else { t573 };
-    w[254] = t650;
+    w[253] = t650;
     let t651 = t650 - x[8];
-    w[255] = t651;
+    w[254] = t651;
     let t652 = p[111] * t651;
-    w[256] = t652;
+    w[255] = t652;
     let t653 = t649 - t652;
     let t654 = x[10] - t652;
-    w[257] = t654;
+    w[256] = t654;
     let t658 = if t638 != 0.0 {
         0.5
     } else {
@@ -4418,66 +4422,66 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t659: f64 = if t658 < 0.0 { 1.0 } else { 0.0 };
     let t660 = t643 * t643 + t651 * t651;
     let t661 = if 1e-20 > t660 { 1e-20 } else { t660 };
-    w[258] = t661;
+    w[257] = t661;
     let t662 = 1.0 / t661;
-    w[259] = t662;
+    w[258] = t662;
     let t663 = t660 - t280;
-    w[260] = t663;
+    w[259] = t663;
     let t664 = if 1e-24 > t663 { 1e-24 } else { t663 };
     let t665 = t664.sqrt();
-    w[261] = t665;
+    w[260] = t665;
     let t666 = t643 * t665 - t1 * t651;
-    w[262] = t666;
+    w[261] = t666;
     let t667 = t662 * t666;
     let t668 = if t636 != 0.0 { t612 } else { t613 };
     let t669 = -t668;
     let t670 = t1 * t643 + t651 * t665;
-    w[263] = t670;
+    w[262] = t670;
     let t671 = t662 * t670;
     let t672 = if t636 != 0.0 { t620 } else { t621 };
     let t673 = -t672;
     let t674 = t667 * t669 - t671 * t673;
     let t675: f64 = if 0.0 <= t674 { 1.0 } else { 0.0 };
-    w[264] = t675;
+    w[263] = t675;
     let t676 = if t675 != 0.0 { t673 } else { t667 };
-    w[265] = t676;
+    w[264] = t676;
     let t677 = if t675 != 0.0 { t669 } else { t671 };
-    w[266] = t677;
+    w[265] = t677;
     let t678 = t676 * t646 + t677 * t654;
     let t679: f64 = if t678 < 0.0 { 1.0 } else { 0.0 };
     let t680 = if t659 != 0.0 { t679 } else { 0.0 };
     let t682 = if t633 != 0.0 { t612 } else { t613 };
     let t683 = t640 * t640 + t648 * t648;
-    w[267] = t683;
+    w[266] = t683;
     let t684 = if 1e-20 > t683 { 1e-20 } else { t683 };
-    w[268] = t684;
+    w[267] = t684;
     let t685 = 1.0 / t684;
-    w[269] = t685;
+    w[268] = t685;
     let t686 = t683 - t280;
-    w[270] = t686;
+    w[269] = t686;
     let t687 = if 1e-24 > t686 { 1e-24 } else { t686 };
     let t688 = t687.sqrt();
-    w[271] = t688;
+    w[270] = t688;
     let t689 = t640 * t688 + t1 * t648;
-    w[272] = t689;
+    w[271] = t689;
     let t690 = t685 * t689;
     let t691 = if t633 != 0.0 { t620 } else { t621 };
     let t692 = x[7] - t639;
-    w[273] = t692;
+    w[272] = t692;
     let t693 = t1 * t692 + t648 * t688;
-    w[274] = t693;
+    w[273] = t693;
     let t694 = t685 * t693;
     let t695 = t682 * t690 - t691 * t694;
     let t696: f64 = if t695 <= 0.0 { 1.0 } else { 0.0 };
-    w[275] = t696;
+    w[274] = t696;
     let t697 = if t696 != 0.0 { t691 } else { t690 };
-    w[276] = t697;
+    w[275] = t697;
     let t698 = x[9] - t641;
-    w[277] = t698;
+    w[276] = t698;
     let t699 = if t696 != 0.0 { t682 } else { t694 };
-    w[278] = t699;
+    w[277] = t699;
     let t700 = x[10] - t649;
-    w[279] = t700;
+    w[278] = t700;
     let t701 = t697 * t698 + t699 * t700;
     let t702: f64 = if t701 < 0.0 { 1.0 } else { 0.0 };
     let t704 = if t680 != 0.0 {
@@ -4486,10 +4490,10 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         let t681 = if t638 != 0.0 { t679 } else { 0.0 };
         if t681 != 0.0 { t702 } else { 0.0 }
     };
-    w[280] = t704;
+    w[279] = t704;
     let t705: f64 = if 1.0 < t658 { 1.0 } else { 0.0 };
     let t706 = if t705 != 0.0 { t702 } else { 0.0 };
-    w[281] = t706;
+    w[280] = t706;
     let t708 = if t659 != 0.0 { 1.0 } else { t705 };
     let t709 = if t708 != 0.0 { 1.0 } else { t638 };
     let t713 = if t709 != 0.0 {
@@ -4514,9 +4518,9 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         t718 * t718 + t719 * t719
     };
     let t723 = if t713 <= t717 { if t713 <= t721 { 1.0 } else { 0.0 } } else { 0.0 };
-    w[282] = t723;
+    w[281] = t723;
     let t725: f64 = if t717 <= t721 { 1.0 } else { 0.0 };
-    w[283] = t725;
+    w[282] = t725;
     let t733 = if t568 != 0.0 {
         if t586 != 0.0 {
             1.0
@@ -4546,18 +4550,18 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         0.0
     };
     let t734 = t733 * (p[15] * p[25]);
-    w[284] = t734;
+    w[283] = t734;
     let t735 = t583 + t628 * t628;
     let t736 = if 1e-24 > t735 { 1e-24 } else { t735 };
     let t737 = t736.sqrt();
     let t738: f64 = if 1e-12 < t737 { 1.0 } else { 0.0 };
-    w[285] = t738;
+    w[284] = t738;
     let t739: f64 = if t737 < 1e-12 { 1.0 } else { 0.0 };
-    w[286] = t739;
+    w[285] = t739;
     let t740: f64 = if t735 < 1e-24 { 1.0 } else { 0.0 };
-    w[287] = t740;
+    w[286] = t740;
     let t743 = 0.5 / t737;
-    w[288] = t743;
+    w[287] = t743;
     let t745 = if t739 != 0.0 {
         0.0
     } else {
@@ -4566,17 +4570,17 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     };
     let t746 = if 1e-12 > t737 { 1e-12 } else { t737 };
     let t747 = 1.0 / t746;
-    w[289] = t747;
+    w[288] = t747;
     let t748 = -(t747 / t746);
-    w[290] = t748;
+    w[289] = t748;
     let t749 = t745 * t748;
-    w[291] = t749;
+    w[290] = t749;
     let t751: f64 = if t597 < 1e-12 { 1.0 } else { 0.0 };
-    w[292] = t751;
+    w[291] = t751;
     let t752: f64 = if t595 < 1e-24 { 1.0 } else { 0.0 };
-    w[293] = t752;
+    w[292] = t752;
     let t755 = 0.5 / t597;
-    w[294] = t755;
+    w[293] = t755;
     let t757 = if t751 != 0.0 {
         0.0
     } else {
@@ -4584,30 +4588,30 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         t754 * t755
     };
     let t758 = -(t600 / t599);
-    w[295] = t758;
+    w[294] = t758;
     let t759 = t757 * t758;
-    w[296] = t759;
+    w[295] = t759;
     let t762 = if t560 != 0.0 {
         if t598 != 0.0 { t600 + t594 * t759 } else { 0.0 }
     } else {
         0.0
     };
-    w[297] = t762;
+    w[296] = t762;
     let t763 = -t762;
-    w[298] = t763;
+    w[297] = t763;
     let t765 = x[8] - t572;
-    w[299] = t765;
+    w[298] = t765;
     let t766 = t589 + t765 * t765;
     let t767 = if 1e-24 > t766 { 1e-24 } else { t766 };
     let t768 = t767.sqrt();
     let t769: f64 = if 1e-12 < t768 { 1.0 } else { 0.0 };
-    w[300] = t769;
+    w[299] = t769;
     let t770: f64 = if t768 < 1e-12 { 1.0 } else { 0.0 };
-    w[301] = t770;
+    w[300] = t770;
     let t771: f64 = if t766 < 1e-24 { 1.0 } else { 0.0 };
-    w[302] = t771;
+    w[301] = t771;
     let t775 = 0.5 / t768;
-    w[303] = t775;
+    w[302] = t775;
     let t777 = if t770 != 0.0 {
         0.0
     } else {
@@ -4621,27 +4625,27 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     };
     let t778 = if 1e-12 > t768 { 1e-12 } else { t768 };
     let t779 = 1.0 / t778;
-    w[304] = t779;
+    w[303] = t779;
     let t780 = -(t779 / t778);
-    w[305] = t780;
+    w[304] = t780;
     let t781 = t777 * t780;
-    w[306] = t781;
+    w[305] = t781;
     let t784 = t646 * t646 + t654 * t654;
     let t785 = if 1e-24 > t784 { 1e-24 } else { t784 };
     let t786 = t785.sqrt();
     let t787: f64 = if 1e-12 < t786 { 1.0 } else { 0.0 };
-    w[307] = t787;
+    w[306] = t787;
     let t788 = if 1e-12 > t786 { 1e-12 } else { t786 };
     let t789 = 1.0 / t788;
-    w[308] = t789;
+    w[307] = t789;
     let t790 = p[111] * t789;
-    w[309] = t790;
+    w[308] = t790;
     let t791: f64 = if t786 < 1e-12 { 1.0 } else { 0.0 };
-    w[310] = t791;
+    w[309] = t791;
     let t792: f64 = if t784 < 1e-24 { 1.0 } else { 0.0 };
-    w[311] = t792;
+    w[310] = t792;
     let t796 = 0.5 / t786;
-    w[312] = t796;
+    w[311] = t796;
     let t798 = if t791 != 0.0 {
         0.0
     } else {
@@ -4654,27 +4658,27 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         t795 * t796
     };
     let t799 = -(t789 / t788);
-    w[313] = t799;
+    w[312] = t799;
     let t800 = t798 * t799;
-    w[314] = t800;
+    w[313] = t800;
     let t802 = if t787 != 0.0 { t790 + t646 * t800 } else { t763 };
-    w[315] = t802;
+    w[314] = t802;
     let t804 = t698 * t698 + t700 * t700;
     let t805 = if 1e-24 > t804 { 1e-24 } else { t804 };
     let t806 = t805.sqrt();
     let t807: f64 = if 1e-12 < t806 { 1.0 } else { 0.0 };
-    w[316] = t807;
+    w[315] = t807;
     let t808 = if 1e-12 > t806 { 1e-12 } else { t806 };
     let t809 = 1.0 / t808;
-    w[317] = t809;
+    w[316] = t809;
     let t810 = p[111] * t809;
-    w[318] = t810;
+    w[317] = t810;
     let t811: f64 = if t806 < 1e-12 { 1.0 } else { 0.0 };
-    w[319] = t811;
+    w[318] = t811;
     let t812: f64 = if t804 < 1e-24 { 1.0 } else { 0.0 };
-    w[320] = t812;
+    w[319] = t812;
     let t816 = 0.5 / t806;
-    w[321] = t816;
+    w[320] = t816;
     let t818 = if t811 != 0.0 {
         0.0
     } else {
@@ -4687,13 +4691,15 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         t815 * t816
     };
     let t819 = -(t809 / t808);
-    w[322] = t819;
+    w[321] = t819;
     let t820 = t818 * t819;
-    w[323] = t820;
+    w[322] = t820;
     let t822 = if t807 != 0.0 { t810 + t698 * t820 } else { t763 };
-    w[324] = t822;
+    w[323] = t822;
     let t826: f64 = if t660 < 1e-20 { 1.0 } else { 0.0 };
-    w[325] = t826;
+    w[324] = t826;
+    let t827 = x[7] - t642;
+    w[325] = t827;
 }
 /// Part 1 of [`human_jac`] (its statements 600..1200).
 #[inline(never)]
@@ -4708,7 +4714,7 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
+fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     let t1 = w[1];
     let t2 = w[2];
     let t4 = w[3];
@@ -4886,81 +4892,80 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t633 = w[243];
     let t636 = w[244];
     let t640 = w[245];
-    let t642 = w[247];
-    let t643 = w[248];
-    let t646 = w[250];
-    let t647 = w[251];
-    let t648 = w[252];
-    let t650 = w[254];
-    let t651 = w[255];
-    let t654 = w[257];
-    let t661 = w[258];
-    let t662 = w[259];
-    let t663 = w[260];
-    let t665 = w[261];
-    let t666 = w[262];
-    let t670 = w[263];
-    let t675 = w[264];
-    let t677 = w[266];
-    let t683 = w[267];
-    let t684 = w[268];
-    let t685 = w[269];
-    let t686 = w[270];
-    let t688 = w[271];
-    let t689 = w[272];
-    let t692 = w[273];
-    let t693 = w[274];
-    let t696 = w[275];
-    let t698 = w[277];
-    let t699 = w[278];
-    let t700 = w[279];
-    let t704 = w[280];
-    let t706 = w[281];
-    let t723 = w[282];
-    let t725 = w[283];
-    let t734 = w[284];
-    let t738 = w[285];
-    let t739 = w[286];
-    let t740 = w[287];
-    let t743 = w[288];
-    let t747 = w[289];
-    let t748 = w[290];
-    let t749 = w[291];
-    let t751 = w[292];
-    let t752 = w[293];
-    let t755 = w[294];
-    let t758 = w[295];
-    let t759 = w[296];
-    let t762 = w[297];
-    let t763 = w[298];
-    let t765 = w[299];
-    let t769 = w[300];
-    let t770 = w[301];
-    let t771 = w[302];
-    let t775 = w[303];
-    let t779 = w[304];
-    let t780 = w[305];
-    let t781 = w[306];
-    let t787 = w[307];
-    let t789 = w[308];
-    let t790 = w[309];
-    let t791 = w[310];
-    let t792 = w[311];
-    let t796 = w[312];
-    let t799 = w[313];
-    let t800 = w[314];
-    let t802 = w[315];
-    let t807 = w[316];
-    let t809 = w[317];
-    let t810 = w[318];
-    let t811 = w[319];
-    let t812 = w[320];
-    let t816 = w[321];
-    let t819 = w[322];
-    let t820 = w[323];
-    let t822 = w[324];
-    let t826 = w[325];
-    let t827 = x[7] - t642;
+    let t643 = w[247];
+    let t646 = w[249];
+    let t647 = w[250];
+    let t648 = w[251];
+    let t650 = w[253];
+    let t651 = w[254];
+    let t654 = w[256];
+    let t661 = w[257];
+    let t662 = w[258];
+    let t663 = w[259];
+    let t665 = w[260];
+    let t666 = w[261];
+    let t670 = w[262];
+    let t675 = w[263];
+    let t677 = w[265];
+    let t683 = w[266];
+    let t684 = w[267];
+    let t685 = w[268];
+    let t686 = w[269];
+    let t688 = w[270];
+    let t689 = w[271];
+    let t692 = w[272];
+    let t693 = w[273];
+    let t696 = w[274];
+    let t698 = w[276];
+    let t699 = w[277];
+    let t700 = w[278];
+    let t704 = w[279];
+    let t706 = w[280];
+    let t723 = w[281];
+    let t725 = w[282];
+    let t734 = w[283];
+    let t738 = w[284];
+    let t739 = w[285];
+    let t740 = w[286];
+    let t743 = w[287];
+    let t747 = w[288];
+    let t748 = w[289];
+    let t749 = w[290];
+    let t751 = w[291];
+    let t752 = w[292];
+    let t755 = w[293];
+    let t758 = w[294];
+    let t759 = w[295];
+    let t762 = w[296];
+    let t763 = w[297];
+    let t765 = w[298];
+    let t769 = w[299];
+    let t770 = w[300];
+    let t771 = w[301];
+    let t775 = w[302];
+    let t779 = w[303];
+    let t780 = w[304];
+    let t781 = w[305];
+    let t787 = w[306];
+    let t789 = w[307];
+    let t790 = w[308];
+    let t791 = w[309];
+    let t792 = w[310];
+    let t796 = w[311];
+    let t799 = w[312];
+    let t800 = w[313];
+    let t802 = w[314];
+    let t807 = w[315];
+    let t809 = w[316];
+    let t810 = w[317];
+    let t811 = w[318];
+    let t812 = w[319];
+    let t816 = w[320];
+    let t819 = w[321];
+    let t820 = w[322];
+    let t822 = w[323];
+    let t826 = w[324];
+    let t827 = w[325];
     let t828 = t827 + t827;
     let t829 = if t826 != 0.0 { 0.0 } else { t828 };
     let t830 = -(t662 / t661);
@@ -6258,7 +6263,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     } else {
         t1675 * t121 + t55 * -(t2 + t1686)
     };
-    w[248] = t1689;
+    w[249] = t1689;
     let t1694 = if t74 != 0.0 {
         t77 + t70 * t134
     } else {
@@ -6268,12 +6273,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1695 = if t8 != 0.0 { if t24 != 0.0 { t1685 } else { t1689 } } else { t1694 };
     w[251] = t1695;
     let t1696 = if p[15] != 0.0 { t1695 } else { 0.0 };
-    w[252] = t1696;
+    w[253] = t1696;
     out[21] = -(x[16] * t1696);
     let t1697 = t28 * t151 + t17 * t157;
     w[254] = t1697;
     let t1700 = if t74 != 0.0 { t76 * t151 + t70 * t167 } else { 0.0 };
-    w[255] = t1700;
+    w[257] = t1700;
     let t1701 = if t8 != 0.0 { if t24 != 0.0 { t1697 } else { 0.0 } } else { t1700 };
     w[258] = t1701;
     let t1702 = if p[15] != 0.0 { t1701 } else { 0.0 };
@@ -6289,7 +6294,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     w[263] = t1708;
     out[23] = -(x[16] * t1708);
     let t1709 = t17 * t220;
-    w[264] = t1709;
+    w[266] = t1709;
     let t1710 = t4 * t227;
     let t1713 = if t45 != 0.0 {
         t1672 * t225 + t55 * (t1710 - t48)
@@ -6331,7 +6336,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         t385 * t539 + t381 * (t336 * t543 - t384)
     };
     let t1740 = -t1739;
-    w[275] = t1740;
+    w[276] = t1740;
     let t1747 = if t282 != 0.0 {
         if t434 != 0.0 { t324 * t445 } else { t1725 }
     } else {
@@ -6357,7 +6362,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
             }
         }
     };
-    w[277] = t1747;
+    w[285] = t1747;
     let t1748 = if t430 != 0.0 { t1747 } else { 0.0 };
     w[286] = t1748;
     let t1749 = 2.0 * -(t200 * t213) - x[16] * t1720 - x[17] * t1748;
@@ -6369,7 +6374,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1754 = -t1753;
     w[287] = t1754;
     let t1759 = if t787 != 0.0 { t654 * t800 } else { t1753 };
-    w[288] = t1759;
+    w[289] = t1759;
     let t1761 = if t807 != 0.0 { t700 * t820 } else { t1753 };
     w[290] = t1761;
     let t1765 = if t675 != 0.0 {
@@ -6422,9 +6427,9 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1782 = -t1781;
     w[295] = t1782;
     let t1787 = if t1090 != 0.0 { t957 * t1103 } else { t1781 };
-    w[296] = t1787;
+    w[297] = t1787;
     let t1789 = if t1110 != 0.0 { t1003 * t1123 } else { t1781 };
-    w[298] = t1789;
+    w[300] = t1789;
     let t1793 = if t978 != 0.0 {
         let t1790 = if t939 != 0.0 { t1781 } else { t1782 };
         -t1790
@@ -6464,12 +6469,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
             }
         }
     };
-    w[303] = t1804;
+    w[304] = t1804;
     let t1805 = if t1037 != 0.0 { t1804 } else { 0.0 };
     w[305] = t1805;
     out[24] = t1749 - x[18] * t1777 - x[19] * t1805;
     let t1806 = t214 + t17 * t1173;
-    w[306] = t1806;
+    w[308] = t1806;
     let t1807 = t4 * t1180;
     let t1810 = if t45 != 0.0 {
         t1672 * t1178 + t55 * (t2 + t1807)
@@ -6495,7 +6500,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1822 = -t1821;
     w[313] = t1822;
     let t1827 = if t483 != 0.0 { t486 + t350 * t1233 } else { t1821 };
-    w[314] = t1827;
+    w[317] = t1827;
     let t1829 = if t503 != 0.0 { t506 + t396 * t1242 } else { t1821 };
     w[318] = t1829;
     let t1833 = if t371 != 0.0 {
@@ -6547,7 +6552,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         0.0
     };
     let t1851 = -t1850;
-    w[323] = t1851;
+    w[324] = t1851;
     let t1856 = if t787 != 0.0 { t790 + t654 * t1305 } else { t1850 };
     w[325] = t1856;
     let t1858 = if t807 != 0.0 { t810 + t700 * t1314 } else { t1850 };
@@ -6783,8 +6788,10 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
         }
     };
     w[368] = t1973;
+    let t1974 = if t1037 != 0.0 { t1973 } else { 0.0 };
+    w[369] = t1974;
 }
-/// Part 2 of [`human_jac`] (its statements 1200..1393).
+/// Part 2 of [`human_jac`] (its statements 1200..1397).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -6797,7 +6804,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
+fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     let t0 = w[0];
     let t1 = w[1];
     let t2 = w[2];
@@ -6914,32 +6921,32 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t628 = w[241];
     let t632 = w[242];
     let t641 = w[246];
-    let t644 = w[249];
-    let t649 = w[253];
-    let t652 = w[256];
-    let t654 = w[257];
-    let t676 = w[265];
-    let t677 = w[266];
-    let t697 = w[276];
-    let t699 = w[278];
-    let t700 = w[279];
-    let t704 = w[280];
-    let t706 = w[281];
-    let t723 = w[282];
-    let t725 = w[283];
-    let t734 = w[284];
-    let t738 = w[285];
-    let t747 = w[289];
-    let t762 = w[297];
-    let t765 = w[299];
-    let t769 = w[300];
-    let t779 = w[304];
-    let t787 = w[307];
-    let t789 = w[308];
-    let t802 = w[315];
-    let t807 = w[316];
-    let t809 = w[317];
-    let t822 = w[324];
+    let t644 = w[248];
+    let t649 = w[252];
+    let t652 = w[255];
+    let t654 = w[256];
+    let t676 = w[264];
+    let t677 = w[265];
+    let t697 = w[275];
+    let t699 = w[277];
+    let t700 = w[278];
+    let t704 = w[279];
+    let t706 = w[280];
+    let t723 = w[281];
+    let t725 = w[282];
+    let t734 = w[283];
+    let t738 = w[284];
+    let t747 = w[288];
+    let t762 = w[296];
+    let t765 = w[298];
+    let t769 = w[299];
+    let t779 = w[303];
+    let t787 = w[306];
+    let t789 = w[307];
+    let t802 = w[314];
+    let t807 = w[315];
+    let t809 = w[316];
+    let t822 = w[323];
     let t837 = w[19];
     let t849 = w[20];
     let t858 = w[21];
@@ -7072,19 +7079,19 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1683 = w[244];
     let t1684 = w[245];
     let t1685 = w[247];
-    let t1689 = w[248];
+    let t1689 = w[249];
     let t1694 = w[250];
     let t1695 = w[251];
-    let t1696 = w[252];
+    let t1696 = w[253];
     let t1697 = w[254];
-    let t1700 = w[255];
+    let t1700 = w[257];
     let t1701 = w[258];
     let t1702 = w[259];
     let t1703 = w[260];
     let t1706 = w[261];
     let t1707 = w[262];
     let t1708 = w[263];
-    let t1709 = w[264];
+    let t1709 = w[266];
     let t1713 = w[267];
     let t1718 = w[268];
     let t1719 = w[269];
@@ -7093,36 +7100,36 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1730 = w[272];
     let t1732 = w[273];
     let t1736 = w[274];
-    let t1740 = w[275];
-    let t1747 = w[277];
+    let t1740 = w[276];
+    let t1747 = w[285];
     let t1748 = w[286];
     let t1754 = w[287];
-    let t1759 = w[288];
+    let t1759 = w[289];
     let t1761 = w[290];
     let t1765 = w[291];
     let t1769 = w[292];
     let t1776 = w[293];
     let t1777 = w[294];
     let t1782 = w[295];
-    let t1787 = w[296];
-    let t1789 = w[298];
+    let t1787 = w[297];
+    let t1789 = w[300];
     let t1793 = w[301];
     let t1797 = w[302];
-    let t1804 = w[303];
+    let t1804 = w[304];
     let t1805 = w[305];
-    let t1806 = w[306];
+    let t1806 = w[308];
     let t1810 = w[309];
     let t1815 = w[310];
     let t1816 = w[311];
     let t1817 = w[312];
     let t1822 = w[313];
-    let t1827 = w[314];
+    let t1827 = w[317];
     let t1829 = w[318];
     let t1833 = w[319];
     let t1837 = w[320];
     let t1844 = w[321];
     let t1845 = w[322];
-    let t1851 = w[323];
+    let t1851 = w[324];
     let t1856 = w[325];
     let t1858 = w[326];
     let t1862 = w[327];
@@ -7167,7 +7174,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     let t1966 = w[366];
     let t1968 = w[367];
     let t1973 = w[368];
-    let t1974 = if t1037 != 0.0 { t1973 } else { 0.0 };
+    let t1974 = w[369];
     out[27] = -(x[16] * t1944) - x[17] * t1954 - x[18] * t1964 - x[19] * t1974;
     let t1975 = t17 * t28;
     let t1978 = if t45 != 0.0 { t55 * t1672 } else { t55 * t1675 };
@@ -8465,145 +8472,150 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
     } else {
         p[115] * p[115] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t2622 = p[131] * t2038;
-    out[74] = if t2622 != 0.0 { 0.0 } else { t2070 };
-    out[75] = if t2622 != 0.0 { 0.0 } else { t2089 };
-    out[76] = if t2622 != 0.0 { 0.0 } else { t2108 };
-    out[77] = if t2622 != 0.0 { 0.0 } else { t2127 };
-    out[78] = if t2622 != 0.0 { 0.0 } else { t2146 };
-    out[79] = if t2622 != 0.0 { 0.0 } else { t2165 };
-    out[80] = if t2622 != 0.0 { 0.0 } else { t2183 };
-    out[81] = if t2622 != 0.0 { 0.0 } else { t2200 };
-    out[82] = if t2622 != 0.0 { 0.0 } else { t1608 };
-    out[83] = if t2622 != 0.0 { 0.0 } else { t1985 };
-    out[84] = if t2622 != 0.0 { 0.0 } else { t2037 };
-    let t2623 = p[133] * t2213;
-    out[85] = if t2623 != 0.0 { 0.0 } else { t2266 };
-    out[86] = if t2623 != 0.0 { 0.0 } else { t2296 };
-    out[87] = if t2623 != 0.0 { 0.0 } else { t2316 };
-    out[88] = if t2623 != 0.0 { 0.0 } else { t2336 };
-    out[89] = if t2623 != 0.0 { 0.0 } else { t1628 };
-    out[90] = if t2623 != 0.0 { 0.0 } else { t2002 };
-    let t2624 = p[135] * t2347;
-    out[91] = if t2624 != 0.0 { 0.0 } else { t2399 };
-    out[92] = if t2624 != 0.0 { 0.0 } else { t2429 };
-    out[93] = if t2624 != 0.0 { 0.0 } else { t2449 };
-    out[94] = if t2624 != 0.0 { 0.0 } else { t2469 };
-    out[95] = if t2624 != 0.0 { 0.0 } else { t1648 };
-    out[96] = if t2624 != 0.0 { 0.0 } else { t2019 };
-    let t2625 = p[137] * t2480;
-    out[97] = if t2625 != 0.0 { 0.0 } else { t2532 };
-    out[98] = if t2625 != 0.0 { 0.0 } else { t2562 };
-    out[99] = if t2625 != 0.0 { 0.0 } else { t2582 };
-    out[100] = if t2625 != 0.0 { 0.0 } else { t2602 };
-    out[101] = if t2625 != 0.0 { 0.0 } else { t1668 };
-    out[102] = if t2625 != 0.0 { 0.0 } else { t2036 };
-    let t2626 = p[139] * t2613;
-    out[103] = if t2626 != 0.0 { 0.0 } else { t2614 };
-    out[104] = if t2626 != 0.0 { 0.0 } else { t2617 };
-    let t2627 = p[15] * t0;
-    out[105] = if t2627 != 0.0 { if p[127] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[106] = if t2627 != 0.0 { if p[127] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[107] = if t2627 != 0.0 { if p[127] != 0.0 { t223 } else { -t223 } } else { 0.0 };
-    out[108] = if t2627 != 0.0 {
+    let t2622 = p[125] * p[140];
+    out[73] = if t2622 != 0.0 { if p[141] != 0.0 { 1.0 } else { 0.0 } } else { x[21] };
+    out[74] = if t2622 != 0.0 { if p[141] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t2625 = p[131] * t2038;
+    out[75] = if t2625 != 0.0 { 0.0 } else { t2070 };
+    out[76] = if t2625 != 0.0 { 0.0 } else { t2089 };
+    out[77] = if t2625 != 0.0 { 0.0 } else { t2108 };
+    out[78] = if t2625 != 0.0 { 0.0 } else { t2127 };
+    out[79] = if t2625 != 0.0 { 0.0 } else { t2146 };
+    out[80] = if t2625 != 0.0 { 0.0 } else { t2165 };
+    out[81] = if t2625 != 0.0 { 0.0 } else { t2183 };
+    out[82] = if t2625 != 0.0 { 0.0 } else { t2200 };
+    out[83] = if t2625 != 0.0 { 0.0 } else { t1608 };
+    out[84] = if t2625 != 0.0 { 0.0 } else { t1985 };
+    out[85] = if t2625 != 0.0 { 0.0 } else { t2037 };
+    let t2626 = p[133] * t2213;
+    out[86] = if t2626 != 0.0 { 0.0 } else { t2266 };
+    out[87] = if t2626 != 0.0 { 0.0 } else { t2296 };
+    out[88] = if t2626 != 0.0 { 0.0 } else { t2316 };
+    out[89] = if t2626 != 0.0 { 0.0 } else { t2336 };
+    out[90] = if t2626 != 0.0 { 0.0 } else { t1628 };
+    out[91] = if t2626 != 0.0 { 0.0 } else { t2002 };
+    let t2627 = p[135] * t2347;
+    out[92] = if t2627 != 0.0 { 0.0 } else { t2399 };
+    out[93] = if t2627 != 0.0 { 0.0 } else { t2429 };
+    out[94] = if t2627 != 0.0 { 0.0 } else { t2449 };
+    out[95] = if t2627 != 0.0 { 0.0 } else { t2469 };
+    out[96] = if t2627 != 0.0 { 0.0 } else { t1648 };
+    out[97] = if t2627 != 0.0 { 0.0 } else { t2019 };
+    let t2628 = p[137] * t2480;
+    out[98] = if t2628 != 0.0 { 0.0 } else { t2532 };
+    out[99] = if t2628 != 0.0 { 0.0 } else { t2562 };
+    out[100] = if t2628 != 0.0 { 0.0 } else { t2582 };
+    out[101] = if t2628 != 0.0 { 0.0 } else { t2602 };
+    out[102] = if t2628 != 0.0 { 0.0 } else { t1668 };
+    out[103] = if t2628 != 0.0 { 0.0 } else { t2036 };
+    let t2629 = p[139] * t2613;
+    out[104] = if t2629 != 0.0 { 0.0 } else { t2614 };
+    out[105] = if t2629 != 0.0 { 0.0 } else { t2617 };
+    let t2630 = p[141] * t2622;
+    out[106] = if t2630 != 0.0 { 0.0 } else { 1.0 };
+    let t2631 = p[15] * t0;
+    out[107] = if t2631 != 0.0 { if p[127] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[108] = if t2631 != 0.0 { if p[127] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[109] = if t2631 != 0.0 { if p[127] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[110] = if t2631 != 0.0 {
         if p[127] != 0.0 { t1176 } else { -t1176 }
     } else {
         0.0
     };
-    let t2636 = p[127] * t2627;
-    let t2637 = t4 * t29;
-    out[109] = if t2636 != 0.0 {
-        let t2638 = t13 + t2637 + t2 * t37;
-        if p[128] != 0.0 { -t2638 } else { t2638 }
-    } else {
-        0.0
-    };
-    let t2641 = t5 * t29;
-    out[110] = if t2636 != 0.0 {
-        let t2642 = t17 + t2641 + t2 * t114;
+    let t2640 = p[127] * t2631;
+    let t2641 = t4 * t29;
+    out[111] = if t2640 != 0.0 {
+        let t2642 = t13 + t2641 + t2 * t37;
         if p[128] != 0.0 { -t2642 } else { t2642 }
     } else {
         0.0
     };
-    out[111] = if t2636 != 0.0 {
-        let t2645 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[128] != 0.0 { -t2645 } else { t2645 }
+    let t2645 = t5 * t29;
+    out[112] = if t2640 != 0.0 {
+        let t2646 = t17 + t2645 + t2 * t114;
+        if p[128] != 0.0 { -t2646 } else { t2646 }
     } else {
         0.0
     };
-    out[112] = if t2636 != 0.0 {
-        let t2648 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[128] != 0.0 { -t2648 } else { t2648 }
+    out[113] = if t2640 != 0.0 {
+        let t2649 = t4 * t149 + t5 * t151 + t2 * t155;
+        if p[128] != 0.0 { -t2649 } else { t2649 }
     } else {
         0.0
     };
-    let t2651 = t12 - t11;
-    let t2652 = t4 * p[110];
-    out[113] = if t2636 != 0.0 {
-        let t2653 = t2651 + t2652 + t2 * t218;
-        if p[128] != 0.0 { -t2653 } else { t2653 }
+    out[114] = if t2640 != 0.0 {
+        let t2652 = t4 * t174 + t5 * t147 + t2 * t179;
+        if p[128] != 0.0 { -t2652 } else { t2652 }
     } else {
         0.0
     };
-    let t2656 = t16 - t15;
-    let t2657 = t5 * p[110];
-    out[114] = if t2636 != 0.0 {
-        let t2658 = t2656 + t2657 + t2 * t1171;
-        if p[128] != 0.0 { -t2658 } else { t2658 }
+    let t2655 = t12 - t11;
+    let t2656 = t4 * p[110];
+    out[115] = if t2640 != 0.0 {
+        let t2657 = t2655 + t2656 + t2 * t218;
+        if p[128] != 0.0 { -t2657 } else { t2657 }
     } else {
         0.0
     };
-    out[115] = if t2636 != 0.0 {
-        let t2661 = t4 + t2 * t1420;
-        if p[128] != 0.0 { -t2661 } else { t2661 }
+    let t2660 = t16 - t15;
+    let t2661 = t5 * p[110];
+    out[116] = if t2640 != 0.0 {
+        let t2662 = t2660 + t2661 + t2 * t1171;
+        if p[128] != 0.0 { -t2662 } else { t2662 }
     } else {
         0.0
     };
-    out[116] = if t2636 != 0.0 {
-        let t2664 = t5 + t2 * t1508;
-        if p[128] != 0.0 { -t2664 } else { t2664 }
+    out[117] = if t2640 != 0.0 {
+        let t2665 = t4 + t2 * t1420;
+        if p[128] != 0.0 { -t2665 } else { t2665 }
     } else {
         0.0
     };
-    let t2667 = t2636 * (1.0 - p[128]);
-    out[117] = if t2667 != 0.0 {
-        if p[129] != 0.0 { t17 - t2641 } else { t2656 + t2641 }
+    out[118] = if t2640 != 0.0 {
+        let t2668 = t5 + t2 * t1508;
+        if p[128] != 0.0 { -t2668 } else { t2668 }
     } else {
         0.0
     };
-    out[118] = if t2667 != 0.0 {
-        if p[129] != 0.0 { t2651 + t2637 } else { t13 - t2637 }
+    let t2671 = t2640 * (1.0 - p[128]);
+    out[119] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t17 - t2645 } else { t2660 + t2645 }
     } else {
         0.0
     };
-    out[119] = if t2667 != 0.0 {
-        let t2674 = t4 * t151;
-        let t2675 = t5 * t149;
-        if p[129] != 0.0 { t2674 - t2675 } else { t2675 - t2674 }
+    out[120] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t2655 + t2641 } else { t13 - t2641 }
     } else {
         0.0
     };
-    out[120] = if t2667 != 0.0 {
-        let t2679 = t4 * t147;
-        let t2680 = t5 * t174;
-        if p[129] != 0.0 { t2679 - t2680 } else { t2680 - t2679 }
+    out[121] = if t2671 != 0.0 {
+        let t2678 = t4 * t151;
+        let t2679 = t5 * t149;
+        if p[129] != 0.0 { t2678 - t2679 } else { t2679 - t2678 }
     } else {
         0.0
     };
-    out[121] = if t2667 != 0.0 {
-        if p[129] != 0.0 { t2656 - t2657 } else { t17 + t2657 }
+    out[122] = if t2671 != 0.0 {
+        let t2683 = t4 * t147;
+        let t2684 = t5 * t174;
+        if p[129] != 0.0 { t2683 - t2684 } else { t2684 - t2683 }
     } else {
         0.0
     };
-    out[122] = if t2667 != 0.0 {
-        if p[129] != 0.0 { t13 + t2652 } else { t2651 - t2652 }
+    out[123] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t2660 - t2661 } else { t17 + t2661 }
     } else {
         0.0
     };
-    out[123] = if t2667 != 0.0 { if p[129] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[124] = if t2667 != 0.0 { if p[129] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    out[124] = if t2671 != 0.0 {
+        if p[129] != 0.0 { t13 + t2656 } else { t2655 - t2656 }
+    } else {
+        0.0
+    };
+    out[125] = if t2671 != 0.0 { if p[129] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[126] = if t2671 != 0.0 { if p[129] != 0.0 { t4 } else { t64 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 22]`, `p: [f64; 163]` -> `out: [f64; 85]` (9488 DAG nodes).
+/// `human_hess`: `x: [f64; 22]`, `p: [f64; 163]` -> `out: [f64; 86]` (9492 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -8616,7 +8628,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 369], out: &mut [f64]) {
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 22 && p.len() == 163 && out.len() == 85,
+        x.len() == 22 && p.len() == 163 && out.len() == 86,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 590];
@@ -17055,7 +17067,7 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     let t4734 = t81 * (t4733 + (x[13] * t4726 + x[14] * t4730)) + t109 * t4730;
     w[32] = t4734;
 }
-/// Part 5 of [`human_hess`] (its statements 3000..3186).
+/// Part 5 of [`human_hess`] (its statements 3000..3188).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -17965,35 +17977,37 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     out[83] = t3239 + t5124 * -(x[14] + x[14]);
     let t5137: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     out[84] = t5137 * t81;
+    let t5138 = p[125] * p[140];
+    out[85] = if t5138 != 0.0 { 0.0 } else { p[153] };
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
-pub static HUMAN_JAC_ROWS: [u32; 125usize] = [
+pub static HUMAN_JAC_ROWS: [u32; 127usize] = [
     0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3, 4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 6, 6, 6, 6, 6, 6, 6,
-    7, 7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 10, 11, 11, 11, 11, 11, 11, 11,
-    11, 11, 11, 11, 12, 12, 12, 12, 12, 12, 13, 13, 13, 13, 13, 13, 14, 14, 14, 14, 14,
-    14, 15, 15, 17, 17, 17, 17, 18, 18, 18, 18, 18, 18, 18, 18, 19, 19, 19, 19, 19, 19,
-    19, 19,
+    7, 7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 10, 10, 11, 11, 11, 11, 11, 11,
+    11, 11, 11, 11, 11, 12, 12, 12, 12, 12, 12, 13, 13, 13, 13, 13, 13, 14, 14, 14, 14,
+    14, 14, 15, 15, 16, 17, 17, 17, 17, 18, 18, 18, 18, 18, 18, 18, 18, 19, 19, 19, 19,
+    19, 19, 19, 19,
 ];
-pub static HUMAN_JAC_COLS: [u32; 125usize] = [
+pub static HUMAN_JAC_COLS: [u32; 127usize] = [
     7, 11, 13, 8, 12, 14, 0, 1, 2, 3, 7, 8, 9, 10, 13, 16, 17, 18, 19, 20, 0, 1, 2, 3, 7,
     8, 9, 10, 14, 16, 17, 18, 19, 20, 15, 16, 21, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15,
     16, 7, 8, 9, 10, 13, 14, 17, 7, 8, 9, 10, 13, 14, 18, 7, 8, 9, 10, 13, 14, 19, 13,
-    14, 20, 21, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10,
-    13, 14, 7, 8, 9, 10, 13, 14, 13, 14, 0, 1, 7, 8, 0, 1, 2, 3, 7, 8, 9, 10, 0, 1, 2, 3,
-    7, 8, 9, 10,
+    14, 20, 15, 21, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 7, 8, 9, 10, 13, 14, 7, 8, 9,
+    10, 13, 14, 7, 8, 9, 10, 13, 14, 13, 14, 15, 0, 1, 7, 8, 0, 1, 2, 3, 7, 8, 9, 10, 0,
+    1, 2, 3, 7, 8, 9, 10,
 ];
-pub static HUMAN_HESS_ROWS: [u32; 85usize] = [
+pub static HUMAN_HESS_ROWS: [u32; 86usize] = [
     0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 16, 1, 2, 3, 7, 8, 9, 10, 13, 14, 16, 2, 3, 7, 8, 9,
     10, 13, 14, 16, 3, 7, 8, 9, 10, 13, 14, 16, 7, 8, 9, 10, 13, 14, 16, 17, 18, 19, 8,
     9, 10, 13, 14, 16, 17, 18, 19, 9, 10, 13, 14, 16, 17, 18, 19, 10, 13, 14, 16, 17, 18,
-    19, 13, 16, 17, 18, 19, 20, 14, 16, 17, 18, 19, 20, 16,
+    19, 13, 16, 17, 18, 19, 20, 14, 16, 17, 18, 19, 20, 16, 21,
 ];
-pub static HUMAN_HESS_COLS: [u32; 85usize] = [
+pub static HUMAN_HESS_COLS: [u32; 86usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
     2, 2, 3, 3, 3, 3, 3, 3, 3, 3, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 8,
     8, 9, 9, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 13, 13, 13, 13, 13, 13, 14,
-    14, 14, 14, 14, 14, 15,
+    14, 14, 14, 14, 14, 15, 15,
 ];
 pub static HUMAN_ROW_KINDS: [u8; 20usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -18009,18 +18023,18 @@ pub static HUMAN_ROW_NAMES: [&str; 20usize] = [
     "ORCA vs segment 1 complementarity",
     "ORCA vs segment 2 complementarity",
     "ORCA speed complementarity",
-    "ORCA slack multiplier (xi >= 0 redundant)",
+    "ORCA slack complementarity",
     "ORCA vs robot feasibility",
     "ORCA vs segment 0 feasibility",
     "ORCA vs segment 1 feasibility",
     "ORCA vs segment 2 feasibility",
     "ORCA speed feasibility",
-    "ORCA slack feasibility (redundant)",
+    "ORCA slack feasibility",
     "ORCA vs robot case region (collision)",
     "ORCA vs robot case region (cut-off circle)",
     "ORCA vs robot case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 310]` -> `out: [f64; 550]` (254 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 310]` -> `out: [f64; 550]` (302 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -18036,6 +18050,24 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.is_empty() && p.len() == 310 && out.len() == 550,
         "bounds_eval: wrong slice lengths"
     );
+    let mut w = [0.0f64; 1];
+    bounds_eval_part_0(x, p, &mut w, out);
+    bounds_eval_part_1(x, p, &mut w, out);
+}
+/// Part 0 of [`bounds_eval`] (its statements 0..600).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[0] = -2e19;
     out[1] = -2e19;
     out[2] = -2e19;
@@ -18048,7 +18080,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[9] = -2e19;
     out[10] = -2e19;
     out[13] = -2e19;
-    out[19] = -2e19;
     out[33] = -2e19;
     out[34] = -2e19;
     out[35] = -2e19;
@@ -18059,7 +18090,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[42] = -2e19;
     out[43] = -2e19;
     out[46] = -2e19;
-    out[52] = -2e19;
     out[66] = -2e19;
     out[67] = -2e19;
     out[68] = -2e19;
@@ -18070,7 +18100,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[75] = -2e19;
     out[76] = -2e19;
     out[79] = -2e19;
-    out[85] = -2e19;
     out[99] = -2e19;
     out[100] = -2e19;
     out[101] = -2e19;
@@ -18081,7 +18110,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[108] = -2e19;
     out[109] = -2e19;
     out[112] = -2e19;
-    out[118] = -2e19;
     out[132] = -2e19;
     out[133] = -2e19;
     out[134] = -2e19;
@@ -18092,7 +18120,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[141] = -2e19;
     out[142] = -2e19;
     out[145] = -2e19;
-    out[151] = -2e19;
     out[165] = -2e19;
     out[166] = -2e19;
     out[167] = -2e19;
@@ -18103,7 +18130,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[174] = -2e19;
     out[175] = -2e19;
     out[178] = -2e19;
-    out[184] = -2e19;
     out[198] = -2e19;
     out[199] = -2e19;
     out[200] = -2e19;
@@ -18114,7 +18140,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[207] = -2e19;
     out[208] = -2e19;
     out[211] = -2e19;
-    out[217] = -2e19;
     out[231] = -2e19;
     out[232] = -2e19;
     out[233] = -2e19;
@@ -18125,7 +18150,6 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[240] = -2e19;
     out[241] = -2e19;
     out[244] = -2e19;
-    out[250] = -2e19;
     out[264] = -2e19;
     out[265] = -2e19;
     out[266] = -2e19;
@@ -18274,15 +18298,17 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[17] = if t4 != 0.0 { -2e19 } else { 0.0 };
     let t5 = p[125] * p[194] * (1.0 - p[195]);
     out[18] = if t5 != 0.0 { -2e19 } else { 0.0 };
-    let t6 = -p[108];
-    out[38] = t6;
-    out[71] = t6;
-    out[104] = t6;
-    out[137] = t6;
-    out[170] = t6;
-    out[203] = t6;
-    out[236] = t6;
-    out[269] = t6;
+    let t6 = p[125] * p[196] * (1.0 - p[197]);
+    out[19] = if t6 != 0.0 { -2e19 } else { 0.0 };
+    let t7 = -p[108];
+    out[38] = t7;
+    out[71] = t7;
+    out[104] = t7;
+    out[137] = t7;
+    out[170] = t7;
+    out[203] = t7;
+    out[236] = t7;
+    out[269] = t7;
     out[314] = p[109];
     out[347] = p[109];
     out[380] = p[109];
@@ -18291,85 +18317,99 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[479] = p[109];
     out[512] = p[109];
     out[545] = p[109];
-    let t7 = -p[109];
-    out[39] = t7;
-    out[72] = t7;
-    out[105] = t7;
-    out[138] = t7;
-    out[171] = t7;
-    out[204] = t7;
-    out[237] = t7;
-    out[270] = t7;
-    let t8 = p[125] * p[202] * (1.0 - p[203]);
-    out[47] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[125] * p[204] * (1.0 - p[205]);
-    out[48] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[125] * p[206] * (1.0 - p[207]);
-    out[49] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[125] * p[208] * (1.0 - p[209]);
-    out[50] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[125] * p[210] * (1.0 - p[211]);
-    out[51] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[125] * p[218] * (1.0 - p[219]);
-    out[80] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[125] * p[220] * (1.0 - p[221]);
-    out[81] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[125] * p[222] * (1.0 - p[223]);
-    out[82] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[125] * p[224] * (1.0 - p[225]);
-    out[83] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[125] * p[226] * (1.0 - p[227]);
-    out[84] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[125] * p[234] * (1.0 - p[235]);
-    out[113] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[125] * p[236] * (1.0 - p[237]);
-    out[114] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[125] * p[238] * (1.0 - p[239]);
-    out[115] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[125] * p[240] * (1.0 - p[241]);
-    out[116] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = p[125] * p[242] * (1.0 - p[243]);
-    out[117] = if t22 != 0.0 { -2e19 } else { 0.0 };
-    let t23 = p[125] * p[250] * (1.0 - p[251]);
-    out[146] = if t23 != 0.0 { -2e19 } else { 0.0 };
-    let t24 = p[125] * p[252] * (1.0 - p[253]);
-    out[147] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[125] * p[254] * (1.0 - p[255]);
-    out[148] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[125] * p[256] * (1.0 - p[257]);
-    out[149] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[125] * p[258] * (1.0 - p[259]);
-    out[150] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[125] * p[266] * (1.0 - p[267]);
-    out[179] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[125] * p[268] * (1.0 - p[269]);
-    out[180] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[125] * p[270] * (1.0 - p[271]);
-    out[181] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[125] * p[272] * (1.0 - p[273]);
-    out[182] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[125] * p[274] * (1.0 - p[275]);
-    out[183] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[125] * p[282] * (1.0 - p[283]);
-    out[212] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[125] * p[284] * (1.0 - p[285]);
-    out[213] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[125] * p[286] * (1.0 - p[287]);
-    out[214] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[125] * p[288] * (1.0 - p[289]);
-    out[215] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[125] * p[290] * (1.0 - p[291]);
-    out[216] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[125] * p[298] * (1.0 - p[299]);
-    out[245] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[125] * p[300] * (1.0 - p[301]);
-    out[246] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[125] * p[302] * (1.0 - p[303]);
-    out[247] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[125] * p[304] * (1.0 - p[305]);
-    out[248] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[125] * p[306] * (1.0 - p[307]);
-    out[249] = if t42 != 0.0 { -2e19 } else { 0.0 };
+    let t8 = -p[109];
+    out[39] = t8;
+    out[72] = t8;
+    out[105] = t8;
+    out[138] = t8;
+    out[171] = t8;
+    out[204] = t8;
+    out[237] = t8;
+    out[270] = t8;
+    let t9 = p[125] * p[202] * (1.0 - p[203]);
+    out[47] = if t9 != 0.0 { -2e19 } else { 0.0 };
+    let t10 = p[125] * p[204] * (1.0 - p[205]);
+    out[48] = if t10 != 0.0 { -2e19 } else { 0.0 };
+    let t11 = p[125] * p[206] * (1.0 - p[207]);
+    out[49] = if t11 != 0.0 { -2e19 } else { 0.0 };
+    let t12 = p[125] * p[208] * (1.0 - p[209]);
+    out[50] = if t12 != 0.0 { -2e19 } else { 0.0 };
+    let t13 = p[125] * p[210] * (1.0 - p[211]);
+    out[51] = if t13 != 0.0 { -2e19 } else { 0.0 };
+    let t14 = p[125] * p[212] * (1.0 - p[213]);
+    out[52] = if t14 != 0.0 { -2e19 } else { 0.0 };
+    let t15 = p[125] * p[218] * (1.0 - p[219]);
+    out[80] = if t15 != 0.0 { -2e19 } else { 0.0 };
+    let t16 = p[125] * p[220] * (1.0 - p[221]);
+    out[81] = if t16 != 0.0 { -2e19 } else { 0.0 };
+    let t17 = p[125] * p[222] * (1.0 - p[223]);
+    out[82] = if t17 != 0.0 { -2e19 } else { 0.0 };
+    let t18 = p[125] * p[224] * (1.0 - p[225]);
+    out[83] = if t18 != 0.0 { -2e19 } else { 0.0 };
+    let t19 = p[125] * p[226] * (1.0 - p[227]);
+    out[84] = if t19 != 0.0 { -2e19 } else { 0.0 };
+    let t20 = p[125] * p[228] * (1.0 - p[229]);
+    out[85] = if t20 != 0.0 { -2e19 } else { 0.0 };
+    let t21 = p[125] * p[234] * (1.0 - p[235]);
+    out[113] = if t21 != 0.0 { -2e19 } else { 0.0 };
+    let t22 = p[125] * p[236] * (1.0 - p[237]);
+    out[114] = if t22 != 0.0 { -2e19 } else { 0.0 };
+    let t23 = p[125] * p[238] * (1.0 - p[239]);
+    out[115] = if t23 != 0.0 { -2e19 } else { 0.0 };
+    let t24 = p[125] * p[240] * (1.0 - p[241]);
+    out[116] = if t24 != 0.0 { -2e19 } else { 0.0 };
+    let t25 = p[125] * p[242] * (1.0 - p[243]);
+    out[117] = if t25 != 0.0 { -2e19 } else { 0.0 };
+    let t26 = p[125] * p[244] * (1.0 - p[245]);
+    out[118] = if t26 != 0.0 { -2e19 } else { 0.0 };
+    let t27 = p[125] * p[250] * (1.0 - p[251]);
+    out[146] = if t27 != 0.0 { -2e19 } else { 0.0 };
+    let t28 = p[125] * p[252] * (1.0 - p[253]);
+    out[147] = if t28 != 0.0 { -2e19 } else { 0.0 };
+    let t29 = p[125] * p[254] * (1.0 - p[255]);
+    out[148] = if t29 != 0.0 { -2e19 } else { 0.0 };
+    let t30 = p[125] * p[256] * (1.0 - p[257]);
+    out[149] = if t30 != 0.0 { -2e19 } else { 0.0 };
+    let t31 = p[125] * p[258] * (1.0 - p[259]);
+    out[150] = if t31 != 0.0 { -2e19 } else { 0.0 };
+    let t32 = p[125] * p[260] * (1.0 - p[261]);
+    out[151] = if t32 != 0.0 { -2e19 } else { 0.0 };
+    let t33 = p[125] * p[266] * (1.0 - p[267]);
+    out[179] = if t33 != 0.0 { -2e19 } else { 0.0 };
+    let t34 = p[125] * p[268] * (1.0 - p[269]);
+    out[180] = if t34 != 0.0 { -2e19 } else { 0.0 };
+    let t35 = p[125] * p[270] * (1.0 - p[271]);
+    out[181] = if t35 != 0.0 { -2e19 } else { 0.0 };
+    let t36 = p[125] * p[272] * (1.0 - p[273]);
+    out[182] = if t36 != 0.0 { -2e19 } else { 0.0 };
+    let t37 = p[125] * p[274] * (1.0 - p[275]);
+    out[183] = if t37 != 0.0 { -2e19 } else { 0.0 };
+    let t38 = p[125] * p[276] * (1.0 - p[277]);
+    out[184] = if t38 != 0.0 { -2e19 } else { 0.0 };
+    let t39 = p[125] * p[282] * (1.0 - p[283]);
+    out[212] = if t39 != 0.0 { -2e19 } else { 0.0 };
+    let t40 = p[125] * p[284] * (1.0 - p[285]);
+    out[213] = if t40 != 0.0 { -2e19 } else { 0.0 };
+    let t41 = p[125] * p[286] * (1.0 - p[287]);
+    out[214] = if t41 != 0.0 { -2e19 } else { 0.0 };
+    let t42 = p[125] * p[288] * (1.0 - p[289]);
+    out[215] = if t42 != 0.0 { -2e19 } else { 0.0 };
+    let t43 = p[125] * p[290] * (1.0 - p[291]);
+    out[216] = if t43 != 0.0 { -2e19 } else { 0.0 };
+    let t44 = p[125] * p[292] * (1.0 - p[293]);
+    out[217] = if t44 != 0.0 { -2e19 } else { 0.0 };
+    let t45 = p[125] * p[298] * (1.0 - p[299]);
+    out[245] = if t45 != 0.0 { -2e19 } else { 0.0 };
+    let t46 = p[125] * p[300] * (1.0 - p[301]);
+    out[246] = if t46 != 0.0 { -2e19 } else { 0.0 };
+    let t47 = p[125] * p[302] * (1.0 - p[303]);
+    out[247] = if t47 != 0.0 { -2e19 } else { 0.0 };
+    let t48 = p[125] * p[304] * (1.0 - p[305]);
+    out[248] = if t48 != 0.0 { -2e19 } else { 0.0 };
+    let t49 = p[125] * p[306] * (1.0 - p[307]);
+    out[249] = if t49 != 0.0 { -2e19 } else { 0.0 };
+    let t50 = p[125] * p[308] * (1.0 - p[309]);
+    out[250] = if t50 != 0.0 { -2e19 } else { 0.0 };
     out[275] = 2e19;
     out[276] = 2e19;
     out[277] = 2e19;
@@ -18628,6 +18668,21 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[445] = p[107];
     out[478] = p[107];
     out[511] = p[107];
+}
+/// Part 1 of [`bounds_eval`] (its statements 600..601).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[544] = p[107];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
@@ -18862,567 +18917,570 @@ pub static PAR_MAP_16: [u32; 142usize] = [
     308, 309,
 ];
 pub static KKT_PERM: [u32; 646usize] = [
-    558, 556, 559, 236, 561, 219, 230, 229, 228, 227, 226, 225, 224, 223, 573, 574, 575,
-    576, 577, 578, 579, 580, 565, 220, 567, 221, 569, 222, 571, 572, 570, 568, 566, 557,
-    209, 218, 643, 563, 564, 581, 582, 591, 217, 585, 211, 595, 594, 593, 589, 588, 596,
-    590, 216, 587, 213, 214, 215, 600, 599, 584, 583, 212, 592, 586, 536, 537, 468, 466,
-    469, 170, 471, 153, 164, 163, 162, 161, 160, 159, 158, 157, 483, 484, 485, 486, 487,
-    488, 489, 490, 475, 154, 477, 155, 479, 156, 481, 482, 480, 478, 476, 467, 143, 152,
-    553, 473, 474, 491, 492, 501, 151, 495, 145, 505, 504, 503, 499, 498, 506, 500, 150,
-    497, 147, 148, 149, 510, 509, 494, 493, 146, 502, 496, 446, 447, 378, 376, 379, 104,
-    381, 87, 98, 97, 96, 95, 94, 93, 92, 91, 393, 394, 395, 396, 397, 398, 399, 400, 385,
-    88, 387, 89, 389, 90, 391, 392, 390, 388, 386, 377, 77, 86, 463, 383, 384, 401, 402,
-    105, 382, 70, 335, 333, 331, 334, 71, 336, 54, 65, 64, 63, 62, 61, 60, 59, 58, 348,
+    282, 311, 283, 312, 327, 321, 19, 315, 13, 284, 285, 325, 324, 323, 319, 318, 326,
+    320, 18, 317, 15, 16, 17, 328, 330, 329, 314, 313, 9, 14, 316, 322, 10, 8, 7, 20,
+    373, 293, 294, 289, 38, 278, 291, 286, 277, 288, 279, 4, 39, 292, 72, 337, 37, 290,
+    21, 32, 31, 30, 29, 28, 27, 26, 25, 303, 304, 305, 306, 307, 308, 309, 310, 295, 22,
+    297, 23, 299, 275, 276, 24, 301, 302, 300, 298, 296, 287, 12, 11, 0, 1, 2, 3, 372,
+    366, 52, 360, 46, 356, 331, 334, 71, 336, 54, 65, 64, 63, 62, 61, 60, 59, 58, 348,
     349, 350, 351, 352, 353, 354, 355, 340, 55, 342, 56, 344, 57, 346, 347, 345, 343,
-    341, 332, 44, 53, 418, 338, 339, 356, 357, 282, 311, 283, 312, 321, 19, 315, 13, 284,
-    285, 325, 324, 323, 319, 318, 326, 320, 18, 317, 15, 16, 17, 328, 330, 329, 314, 313,
-    9, 14, 316, 322, 10, 8, 7, 20, 373, 293, 294, 289, 38, 278, 291, 286, 277, 288, 279,
-    4, 39, 292, 72, 337, 37, 290, 21, 32, 31, 30, 29, 28, 27, 26, 25, 303, 304, 305, 306,
-    307, 308, 309, 310, 295, 22, 297, 23, 299, 275, 276, 24, 301, 302, 300, 298, 296,
-    287, 12, 11, 0, 1, 2, 3, 366, 52, 360, 46, 370, 369, 368, 364, 363, 371, 365, 51,
-    362, 48, 49, 50, 375, 374, 359, 358, 47, 367, 361, 42, 43, 41, 40, 33, 34, 36, 35,
-    45, 411, 85, 405, 79, 415, 414, 413, 409, 408, 416, 410, 84, 407, 81, 82, 83, 420,
-    419, 404, 403, 80, 412, 406, 75, 76, 74, 73, 66, 67, 69, 68, 456, 118, 450, 112, 460,
-    459, 458, 454, 453, 461, 455, 117, 452, 114, 115, 116, 465, 464, 449, 448, 113, 457,
-    451, 108, 109, 107, 106, 119, 508, 428, 429, 138, 427, 103, 380, 423, 171, 472, 136,
-    425, 421, 424, 137, 426, 120, 131, 130, 129, 128, 127, 126, 125, 124, 438, 439, 440,
-    441, 442, 443, 444, 445, 430, 121, 432, 122, 434, 123, 436, 437, 435, 433, 431, 422,
-    110, 111, 99, 100, 101, 102, 78, 141, 142, 140, 139, 132, 133, 135, 134, 546, 184,
-    540, 178, 550, 549, 548, 544, 543, 551, 545, 183, 542, 180, 181, 182, 555, 554, 539,
-    538, 179, 547, 541, 174, 175, 173, 172, 185, 598, 518, 519, 204, 517, 169, 470, 513,
-    237, 562, 202, 515, 511, 514, 203, 516, 186, 197, 196, 195, 194, 193, 192, 191, 190,
-    528, 529, 530, 531, 532, 533, 534, 535, 520, 187, 522, 188, 524, 189, 526, 527, 525,
-    523, 521, 512, 176, 177, 165, 166, 167, 168, 144, 207, 208, 206, 205, 198, 199, 201,
-    200, 636, 250, 630, 244, 252, 263, 262, 261, 260, 259, 258, 257, 256, 618, 619, 620,
-    621, 622, 623, 624, 625, 610, 253, 612, 254, 614, 255, 616, 617, 615, 613, 611, 269,
-    267, 604, 606, 270, 607, 235, 560, 266, 268, 605, 603, 243, 242, 602, 601, 626, 627,
-    251, 608, 272, 609, 271, 265, 264, 640, 639, 638, 634, 633, 641, 635, 249, 632, 246,
-    247, 248, 645, 644, 629, 628, 210, 231, 232, 234, 238, 239, 240, 241, 245, 273, 274,
-    631, 637, 233, 5, 280, 6, 281, 327, 372, 417, 462, 507, 552, 597, 642,
+    341, 332, 44, 53, 418, 338, 339, 357, 333, 401, 105, 382, 70, 335, 376, 379, 104,
+    381, 87, 98, 97, 96, 95, 94, 93, 92, 91, 393, 394, 395, 396, 397, 398, 399, 400, 385,
+    88, 387, 89, 389, 90, 391, 392, 390, 388, 386, 377, 77, 86, 463, 383, 384, 402, 378,
+    446, 447, 138, 427, 103, 380, 423, 171, 472, 136, 425, 421, 424, 137, 426, 120, 131,
+    130, 129, 128, 127, 126, 125, 124, 438, 439, 440, 441, 442, 443, 444, 445, 430, 121,
+    432, 122, 434, 123, 436, 437, 435, 433, 431, 422, 110, 111, 119, 508, 428, 429, 491,
+    466, 469, 170, 471, 153, 164, 163, 162, 161, 160, 159, 158, 157, 483, 484, 485, 486,
+    487, 488, 489, 490, 475, 154, 477, 155, 479, 156, 481, 482, 480, 478, 476, 467, 143,
+    152, 553, 473, 474, 492, 468, 536, 537, 204, 517, 169, 470, 513, 237, 562, 202, 515,
+    511, 514, 203, 516, 186, 197, 196, 195, 194, 193, 192, 191, 190, 528, 529, 530, 531,
+    532, 533, 534, 535, 520, 187, 522, 188, 524, 189, 526, 527, 525, 523, 521, 512, 176,
+    177, 185, 598, 518, 519, 581, 556, 559, 236, 561, 219, 230, 229, 228, 227, 226, 225,
+    224, 223, 573, 574, 575, 576, 577, 578, 579, 580, 565, 220, 567, 221, 569, 222, 571,
+    572, 570, 568, 566, 557, 209, 218, 643, 563, 564, 582, 558, 252, 263, 262, 261, 260,
+    259, 258, 257, 256, 618, 619, 620, 621, 622, 623, 624, 625, 610, 253, 612, 254, 614,
+    255, 616, 617, 615, 613, 611, 269, 267, 604, 606, 270, 607, 235, 560, 266, 268, 605,
+    603, 243, 242, 602, 601, 626, 627, 251, 608, 272, 609, 271, 265, 264, 642, 636, 250,
+    630, 244, 640, 639, 638, 634, 633, 641, 635, 249, 632, 246, 247, 248, 645, 644, 629,
+    628, 245, 631, 637, 274, 273, 233, 239, 231, 232, 234, 238, 597, 591, 217, 585, 211,
+    595, 594, 593, 589, 588, 596, 590, 216, 587, 213, 214, 215, 600, 599, 584, 583, 212,
+    586, 592, 240, 241, 198, 199, 200, 201, 210, 206, 205, 552, 546, 184, 540, 178, 550,
+    549, 548, 544, 543, 551, 545, 183, 542, 180, 181, 182, 555, 554, 539, 538, 179, 541,
+    547, 207, 208, 167, 173, 165, 166, 168, 172, 507, 501, 151, 495, 145, 505, 504, 503,
+    499, 498, 506, 500, 150, 497, 147, 148, 149, 510, 509, 494, 493, 146, 496, 502, 174,
+    175, 132, 133, 134, 135, 144, 140, 139, 462, 456, 118, 450, 112, 460, 459, 458, 454,
+    453, 461, 455, 117, 452, 114, 115, 116, 465, 464, 449, 448, 113, 451, 457, 141, 142,
+    101, 107, 99, 100, 102, 78, 106, 417, 411, 85, 405, 79, 415, 414, 413, 409, 408, 416,
+    410, 84, 407, 81, 82, 83, 420, 419, 404, 403, 80, 406, 412, 108, 109, 68, 74, 66, 67,
+    69, 73, 370, 369, 368, 364, 363, 371, 365, 51, 362, 48, 49, 50, 375, 374, 359, 358,
+    33, 34, 35, 36, 41, 42, 43, 45, 47, 75, 76, 361, 367, 40, 5, 280, 6, 281,
 ];
 pub static KKT_AP: [u32; 647usize] = [
-    0, 1, 2, 3, 4, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 17, 19, 21, 23, 25, 27, 29, 31,
-    33, 34, 36, 37, 39, 40, 42, 44, 46, 48, 50, 51, 56, 57, 58, 60, 62, 63, 64, 65, 67,
-    69, 71, 72, 73, 74, 75, 76, 77, 78, 80, 81, 83, 85, 87, 88, 89, 94, 99, 104, 106,
-    109, 110, 111, 112, 113, 114, 115, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126,
-    128, 130, 132, 134, 136, 138, 140, 142, 144, 145, 147, 148, 150, 151, 153, 155, 157,
-    159, 161, 162, 167, 168, 169, 171, 173, 174, 175, 176, 178, 180, 182, 183, 184, 185,
-    186, 187, 188, 189, 191, 192, 194, 196, 198, 199, 200, 205, 210, 215, 217, 220, 221,
-    222, 223, 224, 225, 226, 228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 239, 241,
-    243, 245, 247, 249, 251, 253, 255, 256, 258, 259, 261, 262, 264, 266, 268, 270, 272,
-    273, 278, 279, 280, 282, 284, 285, 286, 287, 289, 291, 293, 294, 295, 296, 297, 299,
-    300, 301, 302, 303, 304, 305, 306, 307, 308, 310, 312, 314, 316, 318, 320, 322, 324,
-    326, 327, 329, 330, 332, 333, 335, 337, 339, 341, 343, 344, 349, 350, 351, 353, 355,
-    356, 357, 358, 359, 360, 361, 362, 364, 366, 368, 369, 370, 371, 372, 373, 374, 375,
-    376, 377, 379, 380, 382, 384, 386, 387, 388, 389, 394, 399, 414, 420, 424, 427, 446,
-    468, 491, 492, 493, 495, 497, 498, 499, 500, 502, 503, 504, 505, 506, 508, 509, 512,
-    513, 515, 517, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 530, 532, 534, 536,
-    538, 540, 542, 544, 546, 547, 549, 550, 552, 553, 554, 555, 557, 559, 561, 563, 565,
-    566, 572, 578, 598, 619, 639, 656, 657, 659, 661, 663, 664, 665, 666, 667, 668, 669,
-    670, 672, 673, 675, 677, 679, 680, 681, 686, 691, 696, 698, 701, 744, 788, 813, 839,
-    878, 918, 934, 954, 962, 963, 965, 967, 969, 970, 971, 972, 973, 974, 975, 976, 978,
-    979, 981, 983, 985, 986, 987, 992, 997, 1002, 1004, 1007, 1050, 1094, 1119, 1145,
-    1184, 1224, 1240, 1260, 1261, 1263, 1265, 1267, 1268, 1269, 1270, 1271, 1272, 1273,
-    1274, 1276, 1277, 1279, 1281, 1283, 1284, 1285, 1290, 1295, 1300, 1302, 1305, 1348,
-    1392, 1417, 1443, 1444, 1445, 1447, 1449, 1450, 1452, 1454, 1456, 1457, 1458, 1460,
-    1462, 1464, 1465, 1466, 1467, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477,
-    1478, 1480, 1482, 1484, 1486, 1488, 1490, 1492, 1494, 1496, 1497, 1499, 1500, 1502,
-    1503, 1505, 1507, 1509, 1511, 1513, 1514, 1519, 1526, 1565, 1605, 1625, 1642, 1650,
-    1693, 1737, 1762, 1788, 1827, 1867, 1883, 1903, 1904, 1906, 1908, 1910, 1911, 1912,
-    1913, 1914, 1915, 1916, 1917, 1919, 1920, 1922, 1924, 1926, 1927, 1928, 1933, 1938,
-    1943, 1945, 1948, 1991, 2035, 2060, 2086, 2087, 2088, 2090, 2092, 2093, 2095, 2097,
-    2099, 2100, 2101, 2103, 2105, 2107, 2108, 2109, 2110, 2112, 2113, 2114, 2115, 2116,
-    2117, 2118, 2119, 2120, 2121, 2123, 2125, 2127, 2129, 2131, 2133, 2135, 2137, 2139,
-    2140, 2142, 2143, 2145, 2146, 2148, 2150, 2152, 2154, 2156, 2157, 2162, 2169, 2208,
-    2248, 2268, 2285, 2293, 2336, 2380, 2405, 2431, 2470, 2510, 2526, 2546, 2547, 2549,
-    2551, 2553, 2554, 2555, 2556, 2557, 2558, 2559, 2560, 2561, 2562, 2564, 2566, 2568,
-    2570, 2572, 2574, 2576, 2578, 2580, 2581, 2583, 2584, 2586, 2587, 2589, 2591, 2593,
-    2595, 2597, 2598, 2599, 2601, 2603, 2604, 2606, 2608, 2610, 2611, 2612, 2614, 2616,
-    2620, 2624, 2627, 2630, 2631, 2632, 2633, 2635, 2638, 2641, 2645, 2666, 2688, 2689,
-    2690, 2691, 2692, 2693, 2694, 2695, 2697, 2698, 2700, 2702, 2704, 2705, 2706, 2711,
-    2716, 2724, 2758, 2793, 2802, 2825, 2849, 2894, 2940, 2952, 2978, 3004, 3016, 3027,
-    3050, 3051, 3053, 3054, 3056, 3057, 3058, 3059, 3060, 3061, 3062, 3063, 3064,
+    0, 1, 2, 3, 4, 5, 6, 8, 10, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 26, 27, 29, 31,
+    33, 34, 35, 36, 41, 46, 61, 67, 71, 74, 93, 115, 138, 139, 140, 142, 144, 145, 146,
+    147, 149, 150, 151, 152, 153, 155, 156, 159, 160, 162, 164, 166, 167, 168, 169, 170,
+    171, 172, 173, 174, 175, 177, 179, 181, 183, 185, 187, 189, 191, 193, 194, 196, 197,
+    199, 200, 201, 202, 204, 206, 208, 210, 212, 213, 219, 225, 245, 266, 286, 303, 304,
+    305, 307, 309, 314, 315, 316, 317, 318, 320, 321, 322, 323, 324, 325, 326, 327, 328,
+    329, 331, 333, 335, 337, 339, 341, 343, 345, 347, 348, 350, 351, 353, 354, 356, 358,
+    360, 362, 364, 365, 370, 371, 372, 374, 376, 377, 378, 379, 380, 382, 384, 386, 387,
+    388, 389, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 402, 404, 406, 408, 410,
+    412, 414, 416, 418, 419, 421, 422, 424, 425, 427, 429, 431, 433, 435, 436, 441, 442,
+    443, 445, 447, 448, 449, 450, 451, 452, 454, 456, 458, 459, 460, 462, 464, 466, 467,
+    468, 469, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 482, 484, 486, 488, 490,
+    492, 494, 496, 498, 499, 501, 502, 504, 505, 507, 509, 511, 513, 515, 516, 521, 528,
+    529, 530, 532, 534, 535, 536, 537, 538, 540, 541, 542, 543, 544, 545, 546, 547, 548,
+    549, 551, 553, 555, 557, 559, 561, 563, 565, 567, 568, 570, 571, 573, 574, 576, 578,
+    580, 582, 584, 585, 590, 591, 592, 594, 596, 597, 598, 599, 600, 601, 603, 605, 607,
+    608, 609, 611, 613, 615, 616, 617, 618, 620, 621, 622, 623, 624, 625, 626, 627, 628,
+    629, 631, 633, 635, 637, 639, 641, 643, 645, 647, 648, 650, 651, 653, 654, 656, 658,
+    660, 662, 664, 665, 670, 677, 678, 679, 681, 683, 684, 685, 686, 687, 689, 690, 691,
+    692, 693, 694, 695, 696, 697, 698, 700, 702, 704, 706, 708, 710, 712, 714, 716, 717,
+    719, 720, 722, 723, 725, 727, 729, 731, 733, 734, 739, 740, 741, 743, 745, 746, 747,
+    748, 749, 750, 751, 752, 753, 754, 755, 756, 758, 760, 762, 764, 766, 768, 770, 772,
+    774, 775, 777, 778, 780, 781, 783, 785, 787, 789, 791, 792, 793, 795, 797, 798, 800,
+    802, 804, 805, 806, 808, 810, 814, 818, 821, 824, 825, 826, 827, 829, 832, 835, 839,
+    860, 882, 883, 884, 886, 888, 893, 894, 895, 896, 897, 898, 899, 900, 902, 903, 905,
+    907, 909, 910, 911, 916, 921, 926, 929, 931, 952, 973, 989, 1014, 1054, 1095, 1111,
+    1140, 1141, 1142, 1144, 1146, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1160,
+    1161, 1163, 1165, 1167, 1168, 1169, 1174, 1179, 1184, 1187, 1189, 1232, 1276, 1314,
+    1353, 1370, 1385, 1393, 1421, 1450, 1451, 1452, 1454, 1456, 1461, 1462, 1463, 1464,
+    1465, 1466, 1467, 1468, 1470, 1471, 1473, 1475, 1477, 1478, 1479, 1484, 1489, 1494,
+    1497, 1499, 1542, 1586, 1602, 1627, 1667, 1708, 1724, 1753, 1754, 1755, 1757, 1759,
+    1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1773, 1774, 1776, 1778, 1780, 1781,
+    1782, 1787, 1792, 1797, 1800, 1802, 1845, 1889, 1927, 1966, 1983, 1998, 2006, 2034,
+    2063, 2064, 2065, 2067, 2069, 2074, 2075, 2076, 2077, 2078, 2079, 2080, 2081, 2083,
+    2084, 2086, 2088, 2090, 2091, 2092, 2097, 2102, 2107, 2110, 2112, 2155, 2199, 2215,
+    2240, 2280, 2321, 2337, 2344, 2373, 2374, 2375, 2377, 2379, 2384, 2385, 2386, 2387,
+    2388, 2389, 2390, 2391, 2393, 2394, 2396, 2398, 2400, 2401, 2402, 2407, 2412, 2417,
+    2420, 2422, 2465, 2509, 2525, 2550, 2590, 2631, 2647, 2676, 2677, 2678, 2679, 2680,
+    2681, 2682, 2683, 2685, 2686, 2688, 2690, 2692, 2693, 2694, 2699, 2704, 2738, 2773,
+    2785, 2795, 2819, 2864, 2910, 2918, 2930, 2978, 3027, 3039, 3050, 3082, 3083, 3085,
+    3086, 3088,
 ];
-pub static KKT_AI: [u32; 3064usize] = [
-    0, 1, 2, 3, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 13, 14, 12, 15, 11, 16, 10, 17, 9,
-    18, 8, 19, 7, 20, 6, 21, 5, 22, 23, 23, 24, 25, 25, 26, 27, 27, 28, 27, 29, 25, 30,
-    23, 31, 5, 32, 33, 1, 2, 4, 33, 34, 35, 36, 35, 37, 35, 38, 39, 40, 41, 41, 42, 42,
-    43, 43, 44, 45, 46, 47, 48, 49, 50, 51, 51, 52, 53, 53, 54, 49, 55, 48, 56, 57, 58,
-    52, 54, 55, 56, 59, 52, 54, 55, 56, 60, 43, 44, 59, 60, 61, 44, 62, 44, 61, 63, 64,
-    65, 66, 67, 68, 69, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79, 79, 80, 78, 81, 77,
-    82, 76, 83, 75, 84, 74, 85, 73, 86, 72, 87, 71, 88, 89, 89, 90, 91, 91, 92, 93, 93,
-    94, 93, 95, 91, 96, 89, 97, 71, 98, 99, 67, 68, 70, 99, 100, 101, 102, 101, 103, 101,
-    104, 105, 106, 107, 107, 108, 108, 109, 109, 110, 111, 112, 113, 114, 115, 116, 117,
-    117, 118, 119, 119, 120, 115, 121, 114, 122, 123, 124, 118, 120, 121, 122, 125, 118,
-    120, 121, 122, 126, 109, 110, 125, 126, 127, 110, 128, 110, 127, 129, 130, 131, 132,
-    133, 134, 135, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 145, 146, 144,
-    147, 143, 148, 142, 149, 141, 150, 140, 151, 139, 152, 138, 153, 137, 154, 155, 155,
-    156, 157, 157, 158, 159, 159, 160, 159, 161, 157, 162, 155, 163, 137, 164, 165, 133,
-    134, 136, 165, 166, 167, 168, 167, 169, 167, 170, 171, 172, 173, 173, 174, 174, 175,
-    175, 176, 177, 178, 179, 180, 180, 181, 182, 183, 184, 185, 186, 187, 188, 189, 190,
-    190, 191, 189, 192, 188, 193, 187, 194, 186, 195, 185, 196, 184, 197, 183, 198, 182,
-    199, 200, 200, 201, 202, 202, 203, 204, 204, 205, 204, 206, 202, 207, 200, 208, 182,
-    209, 210, 178, 179, 181, 210, 211, 212, 213, 212, 214, 212, 215, 216, 217, 218, 219,
-    220, 221, 222, 222, 223, 223, 224, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233,
-    234, 234, 235, 236, 236, 237, 232, 238, 231, 239, 240, 241, 242, 235, 237, 238, 239,
-    243, 235, 237, 238, 239, 244, 226, 228, 229, 230, 231, 232, 236, 237, 238, 239, 241,
-    242, 243, 244, 245, 224, 225, 243, 244, 245, 246, 225, 245, 246, 247, 225, 245, 248,
-    227, 228, 229, 230, 231, 232, 236, 237, 238, 239, 241, 242, 243, 244, 245, 246, 247,
-    248, 249, 220, 221, 228, 229, 230, 231, 232, 236, 237, 238, 239, 240, 241, 242, 243,
-    244, 245, 246, 247, 248, 249, 250, 218, 219, 228, 229, 230, 231, 232, 236, 237, 238,
-    239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 252, 253, 252, 254,
-    252, 255, 256, 257, 258, 257, 259, 260, 261, 262, 263, 263, 264, 265, 264, 265, 266,
-    267, 267, 268, 268, 269, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278, 279, 279,
-    280, 278, 281, 277, 282, 276, 283, 275, 284, 274, 285, 273, 286, 272, 287, 271, 288,
-    289, 289, 290, 291, 291, 292, 293, 294, 295, 295, 296, 295, 297, 291, 298, 289, 299,
-    271, 300, 301, 260, 262, 266, 270, 301, 302, 256, 259, 260, 301, 302, 303, 240, 241,
-    242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 255, 260, 293, 297, 298, 299, 300,
-    304, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 255, 294, 297, 298,
-    299, 300, 301, 304, 305, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 260,
-    261, 262, 301, 302, 303, 304, 305, 306, 241, 242, 243, 244, 245, 246, 247, 248, 249,
-    250, 251, 258, 259, 304, 305, 306, 307, 308, 308, 309, 309, 310, 310, 311, 312, 313,
-    314, 315, 316, 317, 318, 318, 319, 320, 320, 321, 316, 322, 315, 323, 324, 325, 319,
-    321, 322, 323, 326, 319, 321, 322, 323, 327, 310, 311, 326, 327, 328, 311, 329, 311,
-    328, 330, 219, 228, 229, 230, 231, 232, 233, 234, 235, 236, 237, 238, 239, 244, 245,
-    246, 247, 248, 249, 250, 251, 255, 304, 305, 306, 307, 312, 313, 314, 315, 316, 320,
-    321, 322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 221, 228, 229, 230, 231, 232,
-    233, 234, 235, 236, 237, 238, 239, 243, 245, 246, 247, 248, 249, 250, 251, 255, 304,
-    305, 306, 307, 312, 313, 314, 315, 316, 320, 321, 322, 323, 324, 325, 326, 327, 328,
-    329, 330, 331, 332, 217, 221, 253, 254, 255, 305, 312, 313, 314, 315, 316, 320, 321,
-    322, 323, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 216, 219, 253, 254, 255,
-    304, 312, 313, 314, 315, 316, 320, 321, 322, 323, 324, 325, 326, 327, 328, 329, 330,
-    331, 332, 333, 334, 178, 206, 207, 208, 209, 215, 253, 254, 255, 260, 280, 281, 282,
-    283, 284, 285, 286, 287, 288, 290, 292, 296, 297, 298, 299, 300, 304, 324, 325, 326,
-    327, 328, 329, 330, 331, 332, 333, 334, 335, 206, 207, 208, 209, 210, 215, 253, 254,
-    255, 280, 281, 282, 283, 284, 285, 286, 287, 288, 290, 292, 296, 297, 298, 299, 300,
-    301, 305, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 181, 256,
-    324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 177, 178, 210,
-    211, 262, 324, 325, 326, 327, 328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338,
-    176, 177, 178, 210, 211, 268, 338, 339, 340, 340, 341, 341, 342, 342, 343, 344, 345,
-    346, 347, 348, 349, 350, 350, 351, 352, 352, 353, 348, 354, 347, 355, 356, 357, 351,
-    353, 354, 355, 358, 351, 353, 354, 355, 359, 342, 343, 358, 359, 360, 343, 361, 343,
-    360, 362, 215, 216, 312, 313, 314, 315, 316, 317, 318, 319, 320, 321, 322, 323, 327,
-    328, 329, 330, 331, 332, 333, 334, 335, 336, 337, 338, 344, 345, 346, 347, 348, 352,
-    353, 354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 215, 217, 312, 313, 314, 315,
-    316, 317, 318, 319, 320, 321, 322, 323, 326, 328, 329, 330, 331, 332, 333, 334, 335,
-    336, 337, 338, 344, 345, 346, 347, 348, 352, 353, 354, 355, 356, 357, 358, 359, 360,
-    361, 362, 363, 364, 172, 213, 214, 215, 217, 336, 344, 345, 346, 347, 348, 352, 353,
-    354, 355, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365, 171, 213, 214, 215, 216,
-    335, 344, 345, 346, 347, 348, 352, 353, 354, 355, 356, 357, 358, 359, 360, 361, 362,
-    363, 364, 365, 366, 133, 161, 162, 163, 164, 170, 178, 191, 192, 193, 194, 195, 196,
-    197, 198, 199, 201, 203, 205, 206, 207, 208, 209, 213, 214, 215, 335, 356, 357, 358,
-    359, 360, 361, 362, 363, 364, 365, 366, 367, 161, 162, 163, 164, 165, 170, 191, 192,
-    193, 194, 195, 196, 197, 198, 199, 201, 203, 205, 206, 207, 208, 209, 210, 213, 214,
-    215, 336, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 136, 179,
-    356, 357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 132, 133, 165,
-    166, 177, 356, 357, 358, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370,
-    371, 371, 372, 372, 373, 373, 374, 375, 376, 377, 378, 379, 380, 381, 381, 382, 383,
-    383, 384, 379, 385, 378, 386, 387, 388, 382, 384, 385, 386, 389, 382, 384, 385, 386,
-    390, 373, 374, 389, 390, 391, 374, 392, 374, 391, 393, 170, 171, 344, 345, 346, 347,
-    348, 349, 350, 351, 352, 353, 354, 355, 359, 360, 361, 362, 363, 364, 365, 366, 367,
-    368, 369, 370, 375, 376, 377, 378, 379, 383, 384, 385, 386, 387, 388, 389, 390, 391,
-    392, 393, 394, 170, 172, 344, 345, 346, 347, 348, 349, 350, 351, 352, 353, 354, 355,
-    358, 360, 361, 362, 363, 364, 365, 366, 367, 368, 369, 370, 375, 376, 377, 378, 379,
-    383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 131, 168, 169, 170,
-    172, 368, 375, 376, 377, 378, 379, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392,
-    393, 394, 395, 396, 130, 168, 169, 170, 171, 367, 375, 376, 377, 378, 379, 383, 384,
-    385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 398, 400,
-    398, 401, 402, 402, 403, 403, 404, 404, 405, 406, 407, 407, 408, 408, 409, 409, 410,
-    411, 412, 413, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 423, 424, 422,
-    425, 421, 426, 420, 427, 419, 428, 418, 429, 417, 430, 416, 431, 415, 432, 433, 433,
-    434, 435, 435, 436, 437, 437, 438, 437, 439, 435, 440, 433, 441, 415, 442, 443, 411,
-    412, 414, 443, 444, 403, 406, 410, 411, 443, 444, 445, 133, 146, 147, 148, 149, 150,
-    151, 152, 153, 154, 156, 158, 160, 161, 162, 163, 164, 168, 169, 170, 367, 387, 388,
-    389, 390, 391, 392, 393, 394, 395, 396, 397, 401, 411, 439, 440, 441, 442, 446, 146,
-    147, 148, 149, 150, 151, 152, 153, 154, 156, 158, 160, 161, 162, 163, 164, 165, 168,
-    169, 170, 368, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 401, 439, 440,
-    441, 442, 443, 446, 447, 132, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397,
-    406, 411, 443, 444, 445, 446, 447, 448, 134, 387, 388, 389, 390, 391, 392, 393, 394,
-    395, 396, 397, 414, 446, 447, 448, 449, 132, 133, 165, 166, 174, 370, 405, 450, 111,
-    112, 113, 114, 115, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 375,
-    376, 377, 378, 379, 380, 381, 382, 383, 384, 385, 386, 390, 391, 392, 393, 394, 395,
-    396, 397, 401, 446, 447, 448, 449, 451, 111, 112, 113, 114, 115, 119, 120, 121, 122,
-    123, 124, 125, 126, 127, 128, 129, 131, 375, 376, 377, 378, 379, 380, 381, 382, 383,
-    384, 385, 386, 389, 391, 392, 393, 394, 395, 396, 397, 401, 446, 447, 448, 449, 451,
-    452, 106, 111, 112, 113, 114, 115, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128,
-    129, 131, 399, 400, 401, 447, 451, 452, 453, 105, 111, 112, 113, 114, 115, 119, 120,
-    121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 399, 400, 401, 446, 451, 452, 453,
-    454, 67, 95, 96, 97, 98, 104, 123, 124, 125, 126, 127, 128, 129, 399, 400, 401, 411,
-    424, 425, 426, 427, 428, 429, 430, 431, 432, 434, 436, 438, 439, 440, 441, 442, 446,
-    451, 452, 453, 454, 455, 95, 96, 97, 98, 99, 104, 123, 124, 125, 126, 127, 128, 129,
-    399, 400, 401, 424, 425, 426, 427, 428, 429, 430, 431, 432, 434, 436, 438, 439, 440,
-    441, 442, 443, 447, 451, 452, 453, 454, 455, 456, 70, 123, 124, 125, 126, 127, 128,
-    129, 412, 451, 452, 453, 454, 455, 456, 457, 66, 67, 99, 100, 123, 124, 125, 126,
-    127, 128, 129, 406, 451, 452, 453, 454, 455, 456, 457, 458, 459, 459, 460, 460, 461,
-    461, 462, 463, 464, 465, 466, 467, 468, 469, 469, 470, 471, 471, 472, 467, 473, 466,
-    474, 475, 476, 470, 472, 473, 474, 477, 470, 472, 473, 474, 478, 461, 462, 477, 478,
-    479, 462, 480, 462, 479, 481, 104, 105, 111, 112, 113, 114, 115, 116, 117, 118, 119,
-    120, 121, 122, 126, 127, 128, 129, 451, 452, 453, 454, 455, 456, 457, 458, 463, 464,
-    465, 466, 467, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 104, 106,
-    111, 112, 113, 114, 115, 116, 117, 118, 119, 120, 121, 122, 125, 127, 128, 129, 451,
-    452, 453, 454, 455, 456, 457, 458, 463, 464, 465, 466, 467, 471, 472, 473, 474, 475,
-    476, 477, 478, 479, 480, 481, 482, 483, 65, 102, 103, 104, 106, 456, 463, 464, 465,
-    466, 467, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484, 64,
-    102, 103, 104, 105, 455, 463, 464, 465, 466, 467, 471, 472, 473, 474, 475, 476, 477,
-    478, 479, 480, 481, 482, 483, 484, 485, 486, 487, 486, 488, 486, 489, 490, 490, 491,
-    491, 492, 492, 493, 494, 495, 495, 496, 496, 497, 497, 498, 499, 500, 501, 501, 502,
-    503, 504, 505, 506, 507, 508, 509, 510, 511, 511, 512, 510, 513, 509, 514, 508, 515,
-    507, 516, 506, 517, 505, 518, 504, 519, 503, 520, 521, 521, 522, 523, 523, 524, 525,
-    525, 526, 525, 527, 523, 528, 521, 529, 503, 530, 531, 499, 500, 502, 531, 532, 491,
-    494, 498, 499, 531, 532, 533, 67, 80, 81, 82, 83, 84, 85, 86, 87, 88, 90, 92, 94, 95,
-    96, 97, 98, 102, 103, 104, 455, 475, 476, 477, 478, 479, 480, 481, 482, 483, 484,
-    485, 489, 499, 527, 528, 529, 530, 534, 80, 81, 82, 83, 84, 85, 86, 87, 88, 90, 92,
-    94, 95, 96, 97, 98, 99, 102, 103, 104, 456, 475, 476, 477, 478, 479, 480, 481, 482,
-    483, 484, 485, 489, 527, 528, 529, 530, 531, 534, 535, 66, 475, 476, 477, 478, 479,
-    480, 481, 482, 483, 484, 485, 494, 499, 531, 532, 533, 534, 535, 536, 68, 475, 476,
-    477, 478, 479, 480, 481, 482, 483, 484, 485, 502, 534, 535, 536, 537, 66, 67, 99,
-    100, 408, 458, 493, 538, 45, 46, 47, 48, 49, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62,
-    63, 64, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 478, 479, 480,
-    481, 482, 483, 484, 485, 489, 534, 535, 536, 537, 539, 45, 46, 47, 48, 49, 53, 54,
-    55, 56, 57, 58, 59, 60, 61, 62, 63, 65, 463, 464, 465, 466, 467, 468, 469, 470, 471,
-    472, 473, 474, 477, 479, 480, 481, 482, 483, 484, 485, 489, 534, 535, 536, 537, 539,
-    540, 40, 45, 46, 47, 48, 49, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 65, 487,
-    488, 489, 535, 539, 540, 541, 39, 45, 46, 47, 48, 49, 53, 54, 55, 56, 57, 58, 59, 60,
-    61, 62, 63, 64, 487, 488, 489, 534, 539, 540, 541, 542, 1, 29, 30, 31, 32, 38, 57,
-    58, 59, 60, 61, 62, 63, 487, 488, 489, 499, 512, 513, 514, 515, 516, 517, 518, 519,
-    520, 522, 524, 526, 527, 528, 529, 530, 534, 539, 540, 541, 542, 543, 29, 30, 31, 32,
-    33, 38, 57, 58, 59, 60, 61, 62, 63, 487, 488, 489, 512, 513, 514, 515, 516, 517, 518,
-    519, 520, 522, 524, 526, 527, 528, 529, 530, 531, 535, 539, 540, 541, 542, 543, 544,
-    4, 57, 58, 59, 60, 61, 62, 63, 500, 539, 540, 541, 542, 543, 544, 545, 0, 1, 33, 34,
-    57, 58, 59, 60, 61, 62, 63, 494, 539, 540, 541, 542, 543, 544, 545, 546, 547, 547,
-    548, 548, 549, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 559, 560, 558,
-    561, 557, 562, 556, 563, 555, 564, 554, 565, 553, 566, 552, 567, 551, 568, 569, 569,
-    570, 571, 571, 572, 573, 573, 574, 573, 575, 571, 576, 569, 577, 551, 578, 579, 580,
-    580, 581, 579, 582, 583, 583, 584, 584, 585, 585, 586, 587, 588, 588, 589, 587, 590,
-    584, 589, 590, 591, 581, 582, 591, 592, 591, 592, 593, 591, 592, 594, 595, 596, 597,
-    597, 598, 596, 598, 599, 597, 599, 600, 595, 598, 600, 601, 560, 561, 562, 563, 564,
-    565, 566, 567, 568, 570, 572, 574, 575, 576, 577, 578, 593, 598, 599, 600, 602, 560,
-    561, 562, 563, 564, 565, 566, 567, 568, 570, 572, 574, 575, 576, 577, 578, 594, 598,
-    600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 610, 611, 612, 612, 613, 608,
-    614, 607, 615, 616, 617, 611, 613, 614, 615, 618, 611, 613, 614, 615, 619, 0, 1, 33,
-    34, 496, 546, 586, 620, 1, 14, 15, 16, 17, 18, 19, 20, 21, 22, 24, 26, 28, 29, 30,
-    31, 32, 36, 37, 38, 543, 575, 576, 577, 578, 594, 600, 601, 603, 616, 617, 618, 619,
-    621, 14, 15, 16, 17, 18, 19, 20, 21, 22, 24, 26, 28, 29, 30, 31, 32, 33, 36, 37, 38,
-    544, 575, 576, 577, 578, 593, 599, 600, 602, 616, 617, 618, 619, 621, 622, 2, 582,
-    616, 617, 618, 619, 621, 622, 623, 36, 37, 38, 39, 543, 595, 604, 605, 606, 607, 608,
-    612, 613, 614, 615, 616, 617, 618, 619, 621, 622, 623, 624, 36, 37, 38, 40, 544, 596,
-    604, 605, 606, 607, 608, 612, 613, 614, 615, 616, 617, 618, 619, 621, 622, 623, 624,
-    625, 38, 39, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 60, 61, 62, 63, 539,
-    540, 541, 542, 543, 544, 545, 546, 604, 605, 606, 607, 608, 612, 613, 614, 615, 616,
-    617, 618, 619, 621, 622, 623, 624, 625, 626, 38, 40, 45, 46, 47, 48, 49, 50, 51, 52,
-    53, 54, 55, 56, 59, 61, 62, 63, 539, 540, 541, 542, 543, 544, 545, 546, 604, 605,
-    606, 607, 608, 612, 613, 614, 615, 616, 617, 618, 619, 621, 622, 623, 624, 625, 626,
-    627, 549, 550, 618, 619, 621, 622, 623, 624, 625, 626, 627, 628, 595, 600, 601, 603,
-    604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 619, 621, 622, 623, 624,
-    625, 626, 627, 628, 629, 596, 599, 600, 602, 604, 605, 606, 607, 608, 609, 610, 611,
-    612, 613, 614, 615, 618, 621, 622, 623, 624, 625, 626, 627, 628, 630, 550, 621, 622,
-    623, 624, 625, 626, 627, 628, 629, 630, 631, 550, 621, 622, 623, 624, 625, 626, 627,
-    629, 630, 632, 0, 590, 591, 592, 593, 594, 616, 617, 618, 619, 621, 622, 623, 624,
-    625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 634, 635, 636, 636, 637, 638, 639,
-    640, 641, 642, 643, 644, 645,
+pub static KKT_AI: [u32; 3088usize] = [
+    0, 1, 2, 3, 4, 5, 5, 6, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 17,
+    18, 19, 19, 20, 15, 21, 14, 22, 23, 24, 25, 18, 20, 21, 22, 26, 18, 20, 21, 22, 27,
+    9, 11, 12, 13, 14, 15, 19, 20, 21, 22, 24, 25, 26, 27, 28, 7, 8, 26, 27, 28, 29, 8,
+    28, 29, 30, 8, 28, 31, 10, 11, 12, 13, 14, 15, 19, 20, 21, 22, 24, 25, 26, 27, 28,
+    29, 30, 31, 32, 2, 3, 11, 12, 13, 14, 15, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
+    30, 31, 32, 33, 0, 1, 11, 12, 13, 14, 15, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
+    30, 31, 32, 33, 34, 35, 36, 35, 37, 35, 38, 39, 40, 41, 40, 42, 43, 44, 45, 46, 46,
+    47, 48, 47, 48, 49, 50, 50, 51, 51, 52, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62,
+    62, 63, 61, 64, 60, 65, 59, 66, 58, 67, 57, 68, 56, 69, 55, 70, 54, 71, 72, 72, 73,
+    74, 74, 75, 76, 77, 78, 78, 79, 78, 80, 74, 81, 72, 82, 54, 83, 84, 43, 45, 49, 53,
+    84, 85, 39, 42, 43, 84, 85, 86, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 38,
+    43, 76, 80, 81, 82, 83, 87, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 38, 77,
+    80, 81, 82, 83, 84, 87, 88, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 43, 44, 45,
+    84, 85, 86, 87, 88, 89, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 41, 42, 87, 88,
+    89, 90, 91, 92, 92, 93, 93, 94, 91, 92, 93, 94, 95, 96, 97, 98, 99, 99, 100, 101,
+    102, 103, 104, 105, 106, 107, 108, 109, 109, 110, 108, 111, 107, 112, 106, 113, 105,
+    114, 104, 115, 103, 116, 102, 117, 101, 118, 119, 119, 120, 121, 121, 122, 123, 123,
+    124, 123, 125, 121, 126, 119, 127, 101, 128, 129, 97, 98, 100, 129, 130, 131, 132,
+    131, 133, 131, 134, 135, 136, 137, 138, 138, 139, 139, 140, 140, 141, 142, 143, 144,
+    144, 145, 146, 147, 148, 149, 150, 151, 152, 153, 154, 154, 155, 153, 156, 152, 157,
+    151, 158, 150, 159, 149, 160, 148, 161, 147, 162, 146, 163, 164, 164, 165, 166, 166,
+    167, 168, 168, 169, 168, 170, 166, 171, 164, 172, 146, 173, 174, 142, 143, 145, 174,
+    175, 176, 177, 176, 178, 176, 179, 180, 181, 182, 183, 184, 184, 185, 185, 186, 186,
+    187, 188, 189, 189, 190, 190, 191, 191, 192, 193, 194, 195, 195, 196, 197, 198, 199,
+    200, 201, 202, 203, 204, 205, 205, 206, 204, 207, 203, 208, 202, 209, 201, 210, 200,
+    211, 199, 212, 198, 213, 197, 214, 215, 215, 216, 217, 217, 218, 219, 219, 220, 219,
+    221, 217, 222, 215, 223, 197, 224, 225, 193, 194, 196, 225, 226, 185, 188, 192, 193,
+    225, 226, 227, 228, 229, 228, 230, 228, 231, 232, 233, 234, 235, 235, 236, 237, 238,
+    239, 240, 241, 242, 243, 244, 245, 245, 246, 244, 247, 243, 248, 242, 249, 241, 250,
+    240, 251, 239, 252, 238, 253, 237, 254, 255, 255, 256, 257, 257, 258, 259, 259, 260,
+    259, 261, 257, 262, 255, 263, 237, 264, 265, 233, 234, 236, 265, 266, 267, 268, 267,
+    269, 267, 270, 271, 272, 273, 274, 275, 275, 276, 276, 277, 277, 278, 279, 280, 280,
+    281, 281, 282, 282, 283, 284, 285, 286, 286, 287, 288, 289, 290, 291, 292, 293, 294,
+    295, 296, 296, 297, 295, 298, 294, 299, 293, 300, 292, 301, 291, 302, 290, 303, 289,
+    304, 288, 305, 306, 306, 307, 308, 308, 309, 310, 310, 311, 310, 312, 308, 313, 306,
+    314, 288, 315, 316, 284, 285, 287, 316, 317, 276, 279, 283, 284, 316, 317, 318, 319,
+    320, 319, 321, 319, 322, 323, 324, 325, 326, 326, 327, 328, 329, 330, 331, 332, 333,
+    334, 335, 336, 336, 337, 335, 338, 334, 339, 333, 340, 332, 341, 331, 342, 330, 343,
+    329, 344, 328, 345, 346, 346, 347, 348, 348, 349, 350, 350, 351, 350, 352, 348, 353,
+    346, 354, 328, 355, 356, 324, 325, 327, 356, 357, 358, 359, 358, 360, 358, 361, 362,
+    363, 364, 365, 366, 367, 368, 369, 370, 371, 372, 372, 373, 371, 374, 370, 375, 369,
+    376, 368, 377, 367, 378, 366, 379, 365, 380, 364, 381, 382, 382, 383, 384, 384, 385,
+    386, 386, 387, 386, 388, 384, 389, 382, 390, 364, 391, 392, 393, 393, 394, 392, 395,
+    396, 396, 397, 397, 398, 398, 399, 400, 401, 401, 402, 400, 403, 397, 402, 403, 404,
+    394, 395, 404, 405, 404, 405, 406, 404, 405, 407, 408, 409, 410, 410, 411, 409, 411,
+    412, 410, 412, 413, 408, 411, 413, 414, 373, 374, 375, 376, 377, 378, 379, 380, 381,
+    383, 385, 387, 388, 389, 390, 391, 406, 411, 412, 413, 415, 373, 374, 375, 376, 377,
+    378, 379, 380, 381, 383, 385, 387, 388, 389, 390, 391, 407, 411, 413, 414, 415, 416,
+    417, 418, 418, 419, 419, 420, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427,
+    428, 428, 429, 430, 430, 431, 426, 432, 425, 433, 434, 435, 429, 431, 432, 433, 436,
+    429, 431, 432, 433, 437, 420, 421, 436, 437, 438, 421, 438, 439, 421, 440, 409, 412,
+    413, 415, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 436, 438, 439,
+    440, 441, 408, 413, 414, 416, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432,
+    433, 437, 438, 439, 440, 442, 363, 403, 404, 405, 406, 407, 434, 435, 436, 437, 438,
+    439, 440, 441, 442, 443, 359, 360, 361, 362, 409, 422, 423, 424, 425, 426, 430, 431,
+    432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 324, 337, 338, 339,
+    340, 341, 342, 343, 344, 345, 347, 349, 351, 352, 353, 354, 355, 359, 360, 361, 388,
+    389, 390, 391, 407, 413, 414, 416, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443,
+    444, 445, 337, 338, 339, 340, 341, 342, 343, 344, 345, 347, 349, 351, 352, 353, 354,
+    355, 356, 359, 360, 361, 388, 389, 390, 391, 406, 412, 413, 415, 434, 435, 436, 437,
+    438, 439, 440, 441, 442, 443, 444, 445, 446, 325, 395, 434, 435, 436, 437, 438, 439,
+    440, 441, 442, 443, 444, 445, 446, 447, 323, 359, 360, 361, 408, 422, 423, 424, 425,
+    426, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445,
+    446, 447, 448, 449, 450, 450, 451, 451, 452, 449, 450, 451, 452, 453, 454, 455, 456,
+    457, 458, 459, 460, 460, 461, 462, 462, 463, 458, 464, 457, 465, 466, 467, 461, 463,
+    464, 465, 468, 461, 463, 464, 465, 469, 452, 453, 468, 469, 470, 453, 470, 471, 453,
+    472, 323, 361, 422, 423, 424, 425, 426, 430, 431, 432, 433, 434, 435, 436, 437, 438,
+    439, 440, 441, 442, 443, 444, 445, 446, 447, 448, 454, 455, 456, 457, 458, 459, 460,
+    461, 462, 463, 464, 465, 469, 470, 471, 472, 473, 361, 362, 422, 423, 424, 425, 426,
+    430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 441, 442, 443, 444, 445, 446,
+    447, 448, 454, 455, 456, 457, 458, 459, 460, 461, 462, 463, 464, 465, 468, 470, 471,
+    472, 473, 474, 284, 297, 298, 299, 300, 301, 302, 303, 304, 305, 307, 309, 311, 312,
+    313, 314, 315, 320, 321, 322, 324, 352, 353, 354, 355, 361, 445, 448, 466, 467, 468,
+    469, 470, 471, 472, 473, 474, 475, 297, 298, 299, 300, 301, 302, 303, 304, 305, 307,
+    309, 311, 312, 313, 314, 315, 316, 320, 321, 322, 352, 353, 354, 355, 356, 361, 444,
+    446, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 279, 324, 356, 357, 363,
+    466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 285, 327, 466, 467, 468,
+    469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 281, 324, 356, 357, 363, 399, 477,
+    479, 274, 320, 321, 322, 362, 454, 455, 456, 457, 458, 462, 463, 464, 465, 466, 467,
+    468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 480, 273, 320, 321, 322, 323,
+    454, 455, 456, 457, 458, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473,
+    474, 475, 476, 477, 478, 480, 481, 482, 483, 483, 484, 484, 485, 482, 483, 484, 485,
+    486, 487, 488, 489, 490, 491, 492, 493, 493, 494, 495, 495, 496, 491, 497, 490, 498,
+    499, 500, 494, 496, 497, 498, 501, 494, 496, 497, 498, 502, 485, 486, 501, 502, 503,
+    486, 503, 504, 486, 505, 273, 322, 454, 455, 456, 457, 458, 462, 463, 464, 465, 466,
+    467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 480, 481, 487, 488, 489,
+    490, 491, 492, 493, 494, 495, 496, 497, 498, 502, 503, 504, 505, 506, 274, 322, 454,
+    455, 456, 457, 458, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474,
+    475, 476, 477, 478, 480, 481, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497,
+    498, 501, 503, 504, 505, 506, 507, 272, 279, 284, 316, 317, 318, 499, 500, 501, 502,
+    503, 504, 505, 506, 507, 508, 268, 269, 270, 271, 274, 487, 488, 489, 490, 491, 495,
+    496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 233, 246, 247,
+    248, 249, 250, 251, 252, 253, 254, 256, 258, 260, 261, 262, 263, 264, 268, 269, 270,
+    284, 312, 313, 314, 315, 322, 475, 481, 499, 500, 501, 502, 503, 504, 505, 506, 507,
+    508, 509, 510, 246, 247, 248, 249, 250, 251, 252, 253, 254, 256, 258, 260, 261, 262,
+    263, 264, 265, 268, 269, 270, 312, 313, 314, 315, 316, 322, 476, 480, 499, 500, 501,
+    502, 503, 504, 505, 506, 507, 508, 509, 510, 511, 234, 287, 499, 500, 501, 502, 503,
+    504, 505, 506, 507, 508, 509, 510, 511, 512, 232, 268, 269, 270, 273, 487, 488, 489,
+    490, 491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509,
+    510, 511, 512, 513, 514, 515, 515, 516, 516, 517, 514, 515, 516, 517, 518, 519, 520,
+    521, 522, 523, 524, 525, 525, 526, 527, 527, 528, 523, 529, 522, 530, 531, 532, 526,
+    528, 529, 530, 533, 526, 528, 529, 530, 534, 517, 518, 533, 534, 535, 518, 535, 536,
+    518, 537, 232, 270, 487, 488, 489, 490, 491, 495, 496, 497, 498, 499, 500, 501, 502,
+    503, 504, 505, 506, 507, 508, 509, 510, 511, 512, 513, 519, 520, 521, 522, 523, 524,
+    525, 526, 527, 528, 529, 530, 534, 535, 536, 537, 538, 270, 271, 487, 488, 489, 490,
+    491, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 505, 506, 507, 508, 509, 510,
+    511, 512, 513, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 533, 535,
+    536, 537, 538, 539, 193, 206, 207, 208, 209, 210, 211, 212, 213, 214, 216, 218, 220,
+    221, 222, 223, 224, 229, 230, 231, 233, 261, 262, 263, 264, 270, 510, 513, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 206, 207, 208, 209, 210, 211, 212, 213, 214,
+    216, 218, 220, 221, 222, 223, 224, 225, 229, 230, 231, 261, 262, 263, 264, 265, 270,
+    509, 511, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 188, 233, 265, 266,
+    272, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 194, 236, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 190, 233, 265, 266, 272, 278,
+    542, 544, 183, 229, 230, 231, 271, 519, 520, 521, 522, 523, 527, 528, 529, 530, 531,
+    532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 545, 182, 229, 230, 231,
+    232, 519, 520, 521, 522, 523, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537,
+    538, 539, 540, 541, 542, 543, 545, 546, 547, 548, 548, 549, 549, 550, 547, 548, 549,
+    550, 551, 552, 553, 554, 555, 556, 557, 558, 558, 559, 560, 560, 561, 556, 562, 555,
+    563, 564, 565, 559, 561, 562, 563, 566, 559, 561, 562, 563, 567, 550, 551, 566, 567,
+    568, 551, 568, 569, 551, 570, 182, 231, 519, 520, 521, 522, 523, 527, 528, 529, 530,
+    531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 545, 546, 552, 553,
+    554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 567, 568, 569, 570, 571, 183, 231,
+    519, 520, 521, 522, 523, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538,
+    539, 540, 541, 542, 543, 545, 546, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561,
+    562, 563, 566, 568, 569, 570, 571, 572, 181, 188, 193, 225, 226, 227, 564, 565, 566,
+    567, 568, 569, 570, 571, 572, 573, 177, 178, 179, 180, 183, 552, 553, 554, 555, 556,
+    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 142, 155,
+    156, 157, 158, 159, 160, 161, 162, 163, 165, 167, 169, 170, 171, 172, 173, 177, 178,
+    179, 193, 221, 222, 223, 224, 231, 540, 546, 564, 565, 566, 567, 568, 569, 570, 571,
+    572, 573, 574, 575, 155, 156, 157, 158, 159, 160, 161, 162, 163, 165, 167, 169, 170,
+    171, 172, 173, 174, 177, 178, 179, 221, 222, 223, 224, 225, 231, 541, 545, 564, 565,
+    566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 143, 196, 564, 565, 566, 567,
+    568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 139, 142, 174, 175, 181, 187, 578,
+    137, 177, 178, 179, 182, 552, 553, 554, 555, 556, 560, 561, 562, 563, 564, 565, 566,
+    567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 579, 580, 581, 581, 582, 582,
+    583, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 591, 592, 593, 593,
+    594, 589, 595, 588, 596, 597, 598, 592, 594, 595, 596, 599, 592, 594, 595, 596, 600,
+    583, 584, 599, 600, 601, 584, 601, 602, 584, 603, 137, 179, 552, 553, 554, 555, 556,
+    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576,
+    577, 579, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 600, 601, 602,
+    603, 604, 179, 180, 552, 553, 554, 555, 556, 560, 561, 562, 563, 564, 565, 566, 567,
+    568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 579, 585, 586, 587, 588, 589, 590,
+    591, 592, 593, 594, 595, 596, 599, 601, 602, 603, 604, 605, 136, 142, 174, 175, 181,
+    578, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 132, 133, 134, 135, 180, 585,
+    586, 587, 588, 589, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603, 604, 605,
+    606, 607, 97, 110, 111, 112, 113, 114, 115, 116, 117, 118, 120, 122, 124, 125, 126,
+    127, 128, 132, 133, 134, 142, 170, 171, 172, 173, 179, 575, 579, 597, 598, 599, 600,
+    601, 602, 603, 604, 605, 606, 607, 608, 110, 111, 112, 113, 114, 115, 116, 117, 118,
+    120, 122, 124, 125, 126, 127, 128, 129, 132, 133, 134, 170, 171, 172, 173, 174, 179,
+    574, 576, 597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 98, 145,
+    597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 96, 132, 133,
+    134, 137, 585, 586, 587, 588, 589, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602,
+    603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 618,
+    619, 620, 620, 621, 616, 622, 615, 623, 624, 625, 619, 621, 622, 623, 626, 619, 621,
+    622, 623, 627, 36, 37, 38, 43, 63, 64, 65, 66, 67, 68, 69, 70, 71, 73, 75, 79, 80,
+    81, 82, 83, 87, 97, 125, 126, 127, 128, 134, 608, 611, 624, 625, 626, 627, 628, 36,
+    37, 38, 63, 64, 65, 66, 67, 68, 69, 70, 71, 73, 75, 79, 80, 81, 82, 83, 84, 88, 125,
+    126, 127, 128, 129, 134, 607, 609, 624, 625, 626, 627, 628, 629, 45, 97, 129, 130,
+    136, 624, 625, 626, 627, 628, 629, 630, 39, 100, 624, 625, 626, 627, 628, 629, 630,
+    631, 3, 36, 37, 38, 88, 135, 612, 613, 614, 615, 616, 620, 621, 622, 623, 624, 625,
+    626, 627, 628, 629, 630, 631, 632, 1, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+    27, 28, 29, 30, 31, 32, 33, 34, 38, 87, 88, 89, 90, 612, 613, 614, 615, 616, 620,
+    621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 3, 11, 12, 13, 14,
+    15, 16, 17, 18, 19, 20, 21, 22, 26, 28, 29, 30, 31, 32, 33, 34, 38, 87, 88, 89, 90,
+    612, 613, 614, 615, 616, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631,
+    632, 633, 634, 51, 97, 129, 130, 136, 141, 630, 635, 94, 95, 626, 627, 628, 629, 630,
+    631, 632, 633, 634, 636, 96, 134, 585, 586, 587, 588, 589, 593, 594, 595, 596, 597,
+    598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614,
+    615, 616, 617, 618, 619, 620, 621, 622, 623, 627, 628, 629, 630, 631, 632, 633, 634,
+    636, 637, 134, 135, 585, 586, 587, 588, 589, 593, 594, 595, 596, 597, 598, 599, 600,
+    601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617,
+    618, 619, 620, 621, 622, 623, 626, 628, 629, 630, 631, 632, 633, 634, 636, 637, 638,
+    95, 628, 629, 630, 631, 632, 633, 634, 636, 637, 638, 639, 95, 628, 629, 630, 631,
+    632, 633, 634, 637, 638, 640, 1, 36, 37, 38, 87, 96, 612, 613, 614, 615, 616, 620,
+    621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 636, 637, 638,
+    639, 640, 641, 642, 642, 643, 644, 644, 645,
 ];
 pub static KKT_ETREE: [u32; 646usize] = [
-    546, 34, 34, 4, 34, 22, 21, 20, 19, 18, 17, 16, 15, 14, 621, 621, 621, 621, 621, 621,
-    621, 621, 32, 24, 31, 26, 30, 28, 29, 543, 543, 543, 543, 34, 543, 37, 621, 38, 543,
-    542, 541, 42, 43, 44, 61, 539, 539, 539, 56, 55, 626, 52, 59, 54, 59, 59, 59, 539,
-    539, 60, 61, 62, 63, 539, 485, 484, 458, 100, 100, 70, 100, 88, 87, 86, 85, 84, 83,
-    82, 81, 80, 534, 534, 534, 534, 534, 534, 534, 534, 98, 90, 97, 92, 96, 94, 95, 455,
-    455, 455, 455, 100, 455, 103, 484, 104, 455, 454, 453, 108, 109, 110, 127, 451, 451,
-    451, 122, 121, 482, 118, 125, 120, 125, 125, 125, 451, 451, 126, 127, 128, 129, 451,
-    397, 396, 370, 166, 166, 136, 166, 154, 153, 152, 151, 150, 149, 148, 147, 146, 446,
-    446, 446, 446, 446, 446, 446, 446, 164, 156, 163, 158, 162, 160, 161, 367, 367, 367,
-    367, 166, 367, 169, 396, 170, 367, 366, 365, 174, 175, 176, 339, 338, 211, 211, 181,
-    211, 199, 198, 197, 196, 195, 194, 193, 192, 191, 367, 367, 367, 367, 367, 367, 367,
-    367, 209, 201, 208, 203, 207, 205, 206, 335, 335, 335, 335, 211, 335, 214, 365, 215,
-    335, 334, 333, 251, 251, 250, 250, 223, 224, 225, 246, 245, 249, 245, 245, 245, 239,
-    238, 331, 235, 243, 237, 243, 243, 243, 250, 245, 245, 244, 245, 246, 247, 248, 249,
-    250, 251, 304, 254, 333, 255, 304, 303, 259, 307, 303, 302, 306, 302, 264, 266, 266,
-    302, 268, 269, 270, 302, 288, 287, 286, 285, 284, 283, 282, 281, 280, 335, 335, 335,
-    335, 335, 335, 335, 335, 300, 290, 299, 292, 298, 304, 305, 296, 297, 304, 304, 304,
-    304, 302, 303, 304, 305, 306, 307, 331, 309, 310, 311, 328, 331, 331, 331, 323, 322,
-    363, 319, 326, 321, 326, 326, 326, 331, 331, 327, 328, 329, 330, 331, 332, 333, 334,
-    335, 336, 337, 338, 339, 363, 341, 342, 343, 360, 363, 363, 363, 355, 354, 394, 351,
-    358, 353, 358, 358, 358, 363, 363, 359, 360, 361, 362, 363, 364, 365, 366, 367, 368,
-    369, 370, 394, 372, 373, 374, 391, 394, 394, 394, 386, 385, 451, 382, 389, 384, 389,
-    389, 389, 394, 394, 390, 391, 392, 393, 394, 395, 396, 397, 446, 400, 453, 401, 446,
-    403, 404, 405, 445, 445, 408, 409, 410, 445, 444, 444, 414, 444, 432, 431, 430, 429,
-    428, 427, 426, 425, 424, 455, 455, 455, 455, 455, 455, 455, 455, 442, 434, 441, 436,
-    440, 438, 439, 446, 446, 446, 446, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453,
-    454, 455, 456, 457, 458, 482, 460, 461, 462, 479, 482, 482, 482, 474, 473, 539, 470,
-    477, 472, 477, 477, 477, 482, 482, 478, 479, 480, 481, 482, 483, 484, 485, 534, 488,
-    541, 489, 534, 491, 492, 493, 533, 533, 496, 497, 498, 533, 532, 532, 502, 532, 520,
-    519, 518, 517, 516, 515, 514, 513, 512, 543, 543, 543, 543, 543, 543, 543, 543, 530,
-    522, 529, 524, 528, 526, 527, 534, 534, 534, 534, 532, 533, 534, 535, 536, 537, 538,
-    539, 540, 541, 542, 543, 544, 545, 546, 620, 548, 549, 550, 628, 568, 567, 566, 565,
-    564, 563, 562, 561, 560, 602, 602, 602, 602, 602, 602, 602, 602, 578, 570, 577, 572,
-    576, 574, 575, 602, 602, 602, 602, 582, 581, 592, 592, 584, 585, 586, 591, 590, 589,
-    591, 591, 592, 593, 594, 602, 601, 599, 598, 599, 600, 601, 602, 603, 620, 624, 624,
-    624, 615, 614, 629, 611, 618, 613, 618, 618, 618, 621, 621, 619, 621, 621, 622, 623,
-    624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 4294967295, 635, 4294967295, 637,
-    4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295,
-    4294967295, 4294967295,
+    34, 34, 33, 33, 8, 6, 7, 8, 29, 28, 32, 28, 28, 28, 22, 21, 633, 18, 26, 20, 26, 26,
+    26, 33, 28, 28, 27, 28, 29, 30, 31, 32, 33, 34, 87, 37, 628, 38, 87, 86, 42, 90, 86,
+    85, 89, 85, 47, 49, 49, 85, 51, 52, 53, 85, 71, 70, 69, 68, 67, 66, 65, 64, 63, 628,
+    628, 628, 628, 628, 628, 628, 628, 83, 73, 82, 75, 81, 87, 88, 79, 80, 87, 87, 87,
+    87, 85, 86, 87, 88, 89, 90, 628, 95, 93, 94, 95, 636, 611, 130, 130, 100, 130, 118,
+    117, 116, 115, 114, 113, 112, 111, 110, 608, 608, 608, 608, 608, 608, 608, 608, 128,
+    120, 127, 122, 126, 124, 125, 608, 608, 608, 608, 130, 608, 133, 607, 134, 607, 607,
+    606, 579, 139, 140, 141, 578, 175, 175, 145, 175, 163, 162, 161, 160, 159, 158, 157,
+    156, 155, 575, 575, 575, 575, 575, 575, 575, 575, 173, 165, 172, 167, 171, 169, 170,
+    575, 575, 575, 575, 175, 575, 178, 574, 179, 574, 574, 573, 546, 545, 185, 186, 187,
+    227, 227, 190, 191, 192, 227, 226, 226, 196, 226, 214, 213, 212, 211, 210, 209, 208,
+    207, 206, 540, 540, 540, 540, 540, 540, 540, 540, 224, 216, 223, 218, 222, 220, 221,
+    540, 540, 540, 540, 226, 227, 540, 230, 540, 231, 540, 513, 266, 266, 236, 266, 254,
+    253, 252, 251, 250, 249, 248, 247, 246, 510, 510, 510, 510, 510, 510, 510, 510, 264,
+    256, 263, 258, 262, 260, 261, 510, 510, 510, 510, 266, 510, 269, 509, 270, 509, 509,
+    508, 481, 480, 276, 277, 278, 318, 318, 281, 282, 283, 318, 317, 317, 287, 317, 305,
+    304, 303, 302, 301, 300, 299, 298, 297, 475, 475, 475, 475, 475, 475, 475, 475, 315,
+    307, 314, 309, 313, 311, 312, 475, 475, 475, 475, 317, 318, 475, 321, 475, 322, 475,
+    448, 357, 357, 327, 357, 345, 344, 343, 342, 341, 340, 339, 338, 337, 445, 445, 445,
+    445, 445, 445, 445, 445, 355, 347, 354, 349, 353, 351, 352, 445, 445, 445, 445, 357,
+    445, 360, 444, 361, 444, 444, 443, 381, 380, 379, 378, 377, 376, 375, 374, 373, 415,
+    415, 415, 415, 415, 415, 415, 415, 391, 383, 390, 385, 389, 387, 388, 415, 415, 415,
+    415, 395, 394, 405, 405, 397, 398, 399, 404, 403, 402, 404, 404, 405, 406, 407, 415,
+    414, 412, 411, 412, 413, 414, 415, 416, 441, 421, 419, 420, 421, 438, 441, 441, 441,
+    433, 432, 441, 429, 436, 431, 436, 436, 436, 443, 443, 437, 438, 439, 440, 441, 442,
+    443, 444, 445, 446, 447, 448, 473, 453, 451, 452, 453, 470, 473, 473, 473, 465, 464,
+    473, 461, 468, 463, 468, 468, 468, 475, 475, 469, 470, 471, 472, 473, 474, 475, 476,
+    477, 478, 479, 480, 481, 506, 486, 484, 485, 486, 503, 506, 506, 506, 498, 497, 506,
+    494, 501, 496, 501, 501, 501, 508, 508, 502, 503, 504, 505, 506, 507, 508, 509, 510,
+    511, 512, 513, 538, 518, 516, 517, 518, 535, 538, 538, 538, 530, 529, 538, 526, 533,
+    528, 533, 533, 533, 540, 540, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544,
+    545, 546, 571, 551, 549, 550, 551, 568, 571, 571, 571, 563, 562, 571, 559, 566, 561,
+    566, 566, 566, 573, 573, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578,
+    579, 604, 584, 582, 583, 584, 601, 604, 604, 604, 596, 595, 604, 592, 599, 594, 599,
+    599, 599, 606, 606, 600, 601, 602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 628,
+    632, 632, 632, 623, 622, 637, 619, 626, 621, 626, 626, 626, 628, 628, 627, 628, 629,
+    630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 4294967295, 643,
+    4294967295, 645, 4294967295,
 ];
 pub static KKT_LNZ: [u32; 646usize] = [
-    3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2,
-    3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 1, 1, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8,
-    8, 8, 8, 12, 11, 12, 11, 10, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2,
-    2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 1, 1, 2, 3,
-    6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 3, 3, 3, 5, 2, 1, 2, 2,
-    1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5,
-    8, 2, 4, 5, 8, 3, 3, 1, 2, 2, 2, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2,
-    2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 1, 3, 1, 3,
-    1, 1, 2, 3, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 12, 11, 12, 11, 10, 9,
-    8, 8, 8, 2, 4, 5, 8, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1,
-    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 12,
-    11, 10, 9, 1, 1, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10,
-    10, 9, 9, 9, 11, 10, 9, 9, 9, 1, 1, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
-    12, 11, 12, 11, 10, 10, 9, 9, 9, 11, 10, 9, 9, 1, 1, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 9, 2, 4, 5, 8, 1, 2, 2, 2, 3, 1, 2, 2,
-    2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2,
-    3, 4, 4, 4, 4, 5, 8, 10, 13, 12, 11, 10, 9, 10, 9, 9, 9, 11, 10, 9, 9, 1, 1, 2, 3, 6,
-    6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 9, 2, 4, 5, 8,
-    1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
-    2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 13, 12, 11, 10, 9, 10, 9, 9, 9, 11,
-    10, 9, 9, 1, 1, 2, 3, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2,
-    3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7,
-    8, 8, 10, 9, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 10, 12, 11, 10, 9, 8,
-    7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    1, 3, 1, 3, 1, 2, 2, 2, 3, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 12, 11,
+    12, 11, 10, 9, 8, 8, 8, 2, 4, 5, 8, 2, 1, 1, 2, 5, 1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4,
+    4, 5, 8, 9, 12, 11, 10, 9, 1, 2, 2, 2, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1,
+    2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3,
+    1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3,
+    2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5,
+    2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4,
+    4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2,
+    2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 1, 2, 2,
+    2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3,
+    2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 2, 4, 5, 8, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8,
+    3, 3, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4,
+    4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 10, 9, 1,
+    2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9,
+    11, 11, 10, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11,
+    12, 11, 10, 10, 9, 13, 12, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 1, 2, 2, 2, 3, 6, 6,
+    6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10, 9, 13, 12, 11, 10, 9, 9,
+    9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 12, 11, 12, 11, 10, 10,
+    9, 9, 11, 11, 10, 9, 9, 9, 1, 2, 2, 2, 3, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8,
+    12, 11, 12, 11, 10, 10, 9, 9, 11, 11, 10, 9, 9, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8,
+    8, 8, 12, 11, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 1024usize] = [
-    597, 865, 818, 723, 618, 904, 793, 767, 638, 635, 634, 576, 571, 877, 916, 876, 873,
-    917, 914, 913, 953, 516, 498, 508, 838, 835, 812, 811, 743, 787, 491, 519, 546, 549,
-    554, 527, 526, 525, 524, 523, 522, 521, 520, 597, 617, 636, 652, 589, 588, 583, 587,
-    723, 766, 584, 618, 637, 653, 609, 608, 603, 607, 724, 767, 604, 638, 654, 629, 628,
-    623, 627, 725, 768, 624, 655, 649, 648, 643, 647, 726, 769, 644, 490, 489, 484, 488,
-    721, 764, 485, 476, 477, 478, 467, 462, 466, 720, 763, 463, 454, 455, 456, 413, 441,
-    715, 758, 418, 406, 407, 408, 445, 719, 762, 442, 434, 435, 436, 743, 716, 711, 712,
-    713, 709, 787, 759, 754, 755, 756, 752, 415, 877, 1171, 1124, 1029, 917, 1210, 1099,
-    1073, 953, 937, 960, 958, 961, 1183, 1222, 1182, 1179, 1223, 1220, 1219, 1259, 290,
-    296, 512, 1144, 1141, 1118, 1117, 1049, 1093, 349, 299, 326, 329, 332, 307, 306, 305,
-    304, 303, 302, 301, 300, 877, 916, 950, 931, 876, 875, 873, 874, 1029, 1072, 870,
-    917, 951, 932, 915, 914, 912, 913, 1030, 1073, 909, 953, 952, 949, 948, 946, 947,
-    1032, 1075, 943, 933, 930, 929, 927, 928, 1031, 1074, 924, 838, 837, 835, 836, 1028,
-    1071, 832, 825, 826, 827, 812, 810, 811, 1027, 1070, 807, 800, 801, 802, 743, 786,
-    1025, 1068, 740, 733, 734, 735, 787, 1026, 1069, 783, 776, 777, 778, 1049, 1022,
-    1018, 1019, 1020, 1016, 1093, 1065, 1061, 1062, 1063, 1059, 692, 1183, 1546, 1422,
-    1327, 1223, 1585, 1397, 1371, 1259, 1243, 1647, 1645, 1649, 1564, 1603, 1557, 1554,
-    1604, 1595, 1594, 1624, 1453, 225, 286, 1442, 1439, 1416, 1415, 1347, 1391, 278, 228,
-    255, 258, 261, 236, 235, 234, 233, 232, 231, 230, 229, 1183, 1222, 1256, 1237, 1182,
-    1181, 1179, 1180, 1327, 1370, 1176, 1223, 1257, 1238, 1221, 1220, 1218, 1219, 1328,
-    1371, 1215, 1259, 1258, 1255, 1254, 1252, 1253, 1330, 1373, 1249, 1239, 1236, 1235,
-    1233, 1234, 1329, 1372, 1230, 1144, 1143, 1141, 1142, 1326, 1369, 1138, 1131, 1132,
-    1133, 1118, 1116, 1117, 1325, 1368, 1113, 1106, 1107, 1108, 1049, 1092, 1323, 1366,
-    1046, 1039, 1040, 1041, 1093, 1324, 1367, 1089, 1082, 1083, 1084, 1347, 1320, 1316,
-    1317, 1318, 1314, 1391, 1363, 1359, 1360, 1361, 1357, 998, 1564, 1821, 1783, 1688,
-    1604, 1860, 1758, 1732, 1624, 1620, 1621, 1524, 1525, 1826, 1865, 1825, 1822, 1866,
-    1863, 1862, 1902, 1461, 1466, 1449, 1787, 1784, 1761, 1760, 1692, 1736, 1443, 1469,
-    1496, 1499, 1502, 1477, 1476, 1475, 1474, 1473, 1472, 1471, 1470, 1564, 1603, 1622,
-    1638, 1557, 1556, 1554, 1555, 1688, 1731, 1551, 1604, 1623, 1639, 1596, 1595, 1593,
-    1594, 1689, 1732, 1590, 1624, 1640, 1616, 1615, 1613, 1614, 1690, 1733, 1610, 1641,
-    1636, 1635, 1633, 1634, 1691, 1734, 1630, 1442, 1441, 1439, 1440, 1686, 1729, 1436,
-    1429, 1430, 1431, 1416, 1414, 1415, 1685, 1728, 1411, 1404, 1405, 1406, 1347, 1390,
-    1683, 1726, 1344, 1337, 1338, 1339, 1391, 1684, 1727, 1387, 1380, 1381, 1382, 1692,
-    1680, 1676, 1677, 1678, 1674, 1736, 1723, 1719, 1720, 1721, 1717, 1296, 1826, 2189,
-    2065, 1970, 1866, 2228, 2040, 2014, 1902, 1886, 2290, 2288, 2292, 2207, 2246, 2200,
-    2197, 2247, 2238, 2237, 2267, 2096, 114, 1457, 2085, 2082, 2059, 2058, 1990, 2034,
-    167, 117, 144, 147, 150, 125, 124, 123, 122, 121, 120, 119, 118, 1826, 1865, 1899,
-    1880, 1825, 1824, 1822, 1823, 1970, 2013, 1798, 1866, 1900, 1881, 1864, 1863, 1861,
-    1862, 1971, 2014, 1837, 1902, 1901, 1898, 1897, 1895, 1896, 1973, 2016, 1891, 1882,
-    1879, 1878, 1876, 1877, 1972, 2015, 1872, 1787, 1786, 1784, 1785, 1969, 2012, 1776,
-    1769, 1770, 1771, 1761, 1759, 1760, 1968, 2011, 1751, 1744, 1745, 1746, 1692, 1735,
-    1966, 2009, 1663, 1656, 1657, 1658, 1736, 1967, 2010, 1706, 1699, 1700, 1701, 1990,
-    1963, 1959, 1960, 1961, 1957, 2034, 2006, 2002, 2003, 2004, 2000, 211, 2207, 2464,
-    2426, 2331, 2247, 2503, 2401, 2375, 2267, 2263, 2264, 2167, 2168, 2469, 2508, 2468,
-    2465, 2509, 2506, 2505, 2545, 2104, 2109, 2092, 2430, 2427, 2404, 2403, 2335, 2379,
-    2086, 2112, 2139, 2142, 2145, 2120, 2119, 2118, 2117, 2116, 2115, 2114, 2113, 2207,
-    2246, 2265, 2281, 2200, 2199, 2197, 2198, 2331, 2374, 2194, 2247, 2266, 2282, 2239,
-    2238, 2236, 2237, 2332, 2375, 2233, 2267, 2283, 2259, 2258, 2256, 2257, 2333, 2376,
-    2253, 2284, 2279, 2278, 2276, 2277, 2334, 2377, 2273, 2085, 2084, 2082, 2083, 2329,
-    2372, 2079, 2072, 2073, 2074, 2059, 2057, 2058, 2328, 2371, 2054, 2047, 2048, 2049,
-    1990, 2033, 2326, 2369, 1987, 1980, 1981, 1982, 2034, 2327, 2370, 2030, 2023, 2024,
-    2025, 2335, 2323, 2319, 2320, 2321, 2317, 2379, 2366, 2362, 2363, 2364, 2360, 1939,
-    2469, 2744, 2806, 2871, 2509, 2778, 2829, 2917, 2545, 2529, 2721, 2719, 2723, 2757,
-    2791, 2821, 2888, 2792, 2845, 2934, 3049, 2607, 3, 2100, 2824, 2891, 2848, 2937,
-    2893, 2939, 56, 6, 33, 36, 39, 14, 13, 12, 11, 10, 9, 8, 7, 2469, 2508, 2542, 2523,
-    2468, 2467, 2465, 2466, 2871, 2916, 2441, 2509, 2543, 2524, 2507, 2506, 2504, 2505,
-    2872, 2917, 2480, 2545, 2544, 2541, 2540, 2538, 2539, 2874, 2919, 2534, 2525, 2522,
-    2521, 2519, 2520, 2873, 2918, 2515, 2430, 2429, 2427, 2428, 2870, 2915, 2419, 2412,
-    2413, 2414, 2404, 2402, 2403, 2869, 2914, 2394, 2387, 2388, 2389, 2335, 2378, 2867,
-    2912, 2306, 2299, 2300, 2301, 2379, 2868, 2913, 2349, 2342, 2343, 2344, 2893, 2864,
-    2860, 2861, 2862, 2858, 2939, 2909, 2905, 2906, 2907, 2903, 100, 2757, 2752, 2751,
-    2969, 2792, 2786, 2784, 2996, 3049, 3030, 3029, 2622, 2619, 2687, 2686, 2685, 2955,
-    2665, 2663, 2981, 2610, 2611, 2597, 2603, 2644, 2954, 2637, 2979, 2977, 3003, 2632,
-    2553, 2580, 2583, 2586, 2561, 2560, 2559, 2558, 2557, 2556, 2555, 2554, 2757, 2791,
-    3037, 2799, 2821, 2844, 2888, 2933, 2969, 2995, 2944, 2792, 3038, 2800, 2822, 2845,
-    2889, 2934, 2970, 2996, 2945, 3049, 3039, 3040, 3041, 3042, 3043, 3045, 3046, 3044,
-    2801, 2823, 2846, 2890, 2935, 2971, 2997, 2946, 2824, 2847, 2891, 2936, 2972, 2998,
-    2947, 2814, 2815, 2816, 2848, 2892, 2937, 2973, 2999, 2948, 2837, 2838, 2839, 2893,
-    2938, 2974, 3000, 2949, 2881, 2882, 2883, 2939, 2975, 3001, 2950, 2926, 2927, 2928,
-    2977, 2976, 2965, 2966, 2967, 2963, 3003, 3002, 2991, 2992, 2993, 2989, 2941,
+pub static KKT_HESS_POS: [u32; 1032usize] = [
+    244, 2724, 3054, 2841, 265, 2758, 2799, 2887, 285, 282, 281, 223, 218, 2737, 2771,
+    3069, 2858, 2772, 2815, 2904, 2784, 163, 145, 155, 3081, 3074, 2818, 2907, 2863,
+    2909, 138, 166, 193, 196, 201, 174, 173, 172, 171, 170, 169, 168, 167, 244, 264, 283,
+    299, 236, 235, 230, 234, 2841, 2886, 231, 265, 284, 300, 256, 255, 250, 254, 2842,
+    2887, 251, 285, 301, 276, 275, 270, 274, 2843, 2888, 271, 302, 296, 295, 290, 294,
+    2844, 2889, 291, 137, 136, 131, 135, 2839, 2884, 132, 123, 124, 125, 114, 109, 113,
+    2838, 2883, 110, 101, 102, 103, 60, 88, 2833, 2878, 65, 53, 54, 55, 92, 2837, 2882,
+    89, 81, 82, 83, 2863, 2834, 2829, 2830, 2831, 2827, 2909, 2879, 2874, 2875, 2876,
+    2872, 62, 12, 2737, 2731, 2732, 2969, 2772, 2766, 2765, 3018, 2784, 2776, 2916, 2913,
+    2917, 2589, 2629, 2672, 2952, 2630, 2628, 3001, 2524, 383, 317, 159, 2675, 2955,
+    2549, 2999, 2977, 3026, 370, 320, 347, 350, 353, 328, 327, 326, 325, 324, 323, 322,
+    321, 2737, 2771, 2782, 2791, 3069, 2814, 2858, 2903, 2969, 3017, 2922, 2772, 2783,
+    2792, 3070, 2815, 2859, 2904, 2970, 3018, 2923, 2784, 2793, 3071, 2816, 2860, 2905,
+    2971, 3019, 2924, 2794, 3072, 2817, 2861, 2906, 2972, 3020, 2925, 3081, 3073, 3074,
+    3075, 3077, 3078, 3076, 3062, 3063, 3064, 2818, 2862, 2907, 2973, 3021, 2926, 2807,
+    2808, 2809, 2863, 2908, 2974, 3022, 2927, 2851, 2852, 2853, 2909, 2975, 3023, 2928,
+    2896, 2897, 2898, 2977, 2976, 2965, 2966, 2967, 2963, 3026, 3024, 3013, 3014, 3015,
+    3011, 2919, 311, 2589, 2576, 2577, 2585, 2630, 2617, 2616, 2626, 2524, 2512, 2514,
+    2340, 2343, 2279, 2319, 2369, 2444, 2320, 2318, 2488, 2214, 455, 388, 379, 2372,
+    2447, 2239, 2486, 2464, 2508, 441, 391, 418, 421, 424, 399, 398, 397, 396, 395, 394,
+    393, 392, 2589, 2629, 2587, 2644, 2672, 2588, 2952, 3000, 2585, 2586, 2582, 2630,
+    2627, 2645, 2673, 2628, 2953, 3001, 2625, 2626, 2622, 2524, 2642, 2670, 2548, 2950,
+    2998, 2522, 2523, 2519, 2646, 2674, 2643, 2954, 3002, 2640, 2641, 2637, 2675, 2671,
+    2955, 3003, 2668, 2669, 2665, 2658, 2659, 2660, 2549, 2951, 2999, 2546, 2547, 2543,
+    2536, 2537, 2538, 2977, 3025, 2948, 2949, 2945, 2938, 2939, 2940, 3026, 2996, 2997,
+    2993, 2986, 2987, 2988, 2464, 2461, 2457, 2458, 2459, 2455, 2508, 2504, 2500, 2501,
+    2502, 2498, 2413, 2381, 2279, 2266, 2267, 2275, 2320, 2306, 2307, 2316, 2214, 2203,
+    2204, 526, 527, 1926, 1964, 2057, 2132, 1965, 2030, 2176, 1982, 463, 468, 451, 2062,
+    2137, 2033, 2179, 2154, 2198, 528, 471, 498, 501, 504, 479, 478, 477, 476, 475, 474,
+    473, 472, 2279, 2319, 2277, 2334, 2369, 2278, 2444, 2487, 2275, 2276, 2272, 2320,
+    2317, 2335, 2370, 2318, 2445, 2488, 2315, 2316, 2312, 2214, 2332, 2367, 2238, 2442,
+    2485, 2212, 2213, 2209, 2336, 2371, 2333, 2446, 2489, 2330, 2331, 2327, 2372, 2368,
+    2447, 2490, 2365, 2366, 2362, 2355, 2356, 2357, 2239, 2443, 2486, 2236, 2237, 2233,
+    2226, 2227, 2228, 2464, 2507, 2440, 2441, 2437, 2430, 2431, 2432, 2508, 2483, 2484,
+    2480, 2473, 2474, 2475, 2154, 2151, 2147, 2148, 2149, 2145, 2198, 2194, 2190, 2191,
+    2192, 2188, 2103, 2071, 1926, 1915, 1916, 1924, 1965, 1954, 1953, 1963, 1982, 1969,
+    2004, 2001, 2005, 1666, 1706, 1749, 1824, 1707, 1705, 1868, 1601, 604, 537, 459,
+    1752, 1827, 1626, 1866, 1844, 1888, 590, 540, 567, 570, 573, 548, 547, 546, 545, 544,
+    543, 542, 541, 1926, 1964, 1980, 1994, 2057, 2029, 2132, 2175, 1924, 1925, 1921,
+    1965, 1981, 1995, 2058, 2030, 2133, 2176, 1962, 1963, 1959, 1982, 1996, 2059, 2031,
+    2134, 2177, 1978, 1979, 1975, 1997, 2060, 2032, 2135, 2178, 1992, 1993, 1989, 2062,
+    2061, 2137, 2180, 2055, 2056, 2052, 2045, 2046, 2047, 2033, 2136, 2179, 2027, 2028,
+    2024, 2017, 2018, 2019, 2154, 2197, 2130, 2131, 2127, 2120, 2121, 2122, 2198, 2173,
+    2174, 2170, 2163, 2164, 2165, 1844, 1841, 1837, 1838, 1839, 1835, 1888, 1884, 1880,
+    1881, 1882, 1878, 1793, 1761, 1666, 1653, 1654, 1662, 1707, 1693, 1694, 1703, 1601,
+    1590, 1591, 675, 676, 1313, 1351, 1444, 1519, 1352, 1417, 1563, 1369, 612, 617, 600,
+    1449, 1524, 1420, 1566, 1541, 1585, 677, 620, 647, 650, 653, 628, 627, 626, 625, 624,
+    623, 622, 621, 1666, 1706, 1664, 1721, 1749, 1665, 1824, 1867, 1662, 1663, 1659,
+    1707, 1704, 1722, 1750, 1705, 1825, 1868, 1702, 1703, 1699, 1601, 1719, 1747, 1625,
+    1822, 1865, 1599, 1600, 1596, 1723, 1751, 1720, 1826, 1869, 1717, 1718, 1714, 1752,
+    1748, 1827, 1870, 1745, 1746, 1742, 1735, 1736, 1737, 1626, 1823, 1866, 1623, 1624,
+    1620, 1613, 1614, 1615, 1844, 1887, 1820, 1821, 1817, 1810, 1811, 1812, 1888, 1863,
+    1864, 1860, 1853, 1854, 1855, 1541, 1538, 1534, 1535, 1536, 1532, 1585, 1581, 1577,
+    1578, 1579, 1575, 1490, 1458, 1313, 1302, 1303, 1311, 1352, 1341, 1340, 1350, 1369,
+    1356, 1391, 1388, 1392, 1053, 1093, 1136, 1211, 1094, 1092, 1255, 988, 801, 686, 608,
+    1139, 1214, 1013, 1253, 1231, 1275, 739, 689, 716, 719, 722, 697, 696, 695, 694, 693,
+    692, 691, 690, 1313, 1351, 1367, 1381, 1444, 1416, 1519, 1562, 1311, 1312, 1308,
+    1352, 1368, 1382, 1445, 1417, 1520, 1563, 1349, 1350, 1346, 1369, 1383, 1446, 1418,
+    1521, 1564, 1365, 1366, 1362, 1384, 1447, 1419, 1522, 1565, 1379, 1380, 1376, 1449,
+    1448, 1524, 1567, 1442, 1443, 1439, 1432, 1433, 1434, 1420, 1523, 1566, 1414, 1415,
+    1411, 1404, 1405, 1406, 1541, 1584, 1517, 1518, 1514, 1507, 1508, 1509, 1585, 1560,
+    1561, 1557, 1550, 1551, 1552, 1231, 1228, 1224, 1225, 1226, 1222, 1275, 1271, 1267,
+    1268, 1269, 1265, 1180, 1148, 1053, 1041, 1040, 1050, 1094, 1081, 1079, 1089, 988,
+    976, 975, 816, 813, 881, 880, 879, 955, 859, 857, 934, 804, 805, 791, 797, 838, 954,
+    831, 932, 972, 951, 826, 747, 774, 777, 780, 755, 754, 753, 752, 751, 750, 749, 748,
+    1053, 1093, 1051, 1108, 1136, 1052, 1211, 1254, 1050, 1049, 1046, 1094, 1091, 1109,
+    1137, 1092, 1212, 1255, 1090, 1089, 1086, 988, 1106, 1134, 1012, 1209, 1252, 987,
+    986, 983, 1110, 1138, 1107, 1213, 1256, 1105, 1104, 1101, 1139, 1135, 1214, 1257,
+    1133, 1132, 1129, 1122, 1123, 1124, 1013, 1210, 1253, 1011, 1010, 1007, 1000, 1001,
+    1002, 1231, 1274, 1208, 1207, 1204, 1197, 1198, 1199, 1275, 1251, 1250, 1247, 1240,
+    1241, 1242, 972, 969, 965, 966, 967, 963, 951, 948, 944, 945, 946, 942, 922, 890,
 ];
-pub static KKT_JAC_POS: [u32; 1755usize] = [
-    592, 611, 631, 650, 506, 3051, 3054, 468, 446, 399, 427, 591, 630, 574, 566, 848,
-    616, 633, 575, 570, 903, 632, 567, 938, 572, 919, 569, 517, 651, 573, 500, 509, 568,
-    510, 846, 885, 816, 791, 493, 590, 610, 847, 886, 817, 792, 722, 765, 495, 857, 895,
-    544, 596, 615, 864, 902, 563, 858, 896, 547, 595, 614, 863, 901, 561, 859, 897, 550,
-    594, 613, 862, 900, 559, 860, 898, 555, 593, 612, 861, 899, 557, 849, 887, 528, 850,
-    888, 530, 851, 889, 532, 852, 890, 534, 853, 891, 536, 854, 892, 538, 855, 893, 540,
-    856, 894, 542, 469, 814, 701, 447, 789, 744, 582, 602, 622, 642, 483, 461, 412, 440,
-    714, 417, 395, 396, 397, 394, 581, 601, 621, 641, 482, 460, 411, 439, 757, 416, 390,
-    391, 392, 389, 366, 414, 364, 585, 605, 625, 645, 486, 464, 421, 443, 717, 760, 420,
-    422, 475, 453, 405, 433, 710, 753, 380, 474, 452, 404, 432, 706, 749, 382, 473, 451,
-    403, 431, 705, 748, 384, 708, 751, 377, 362, 586, 606, 626, 646, 487, 465, 425, 444,
-    718, 761, 424, 472, 450, 402, 430, 704, 747, 471, 449, 401, 429, 703, 746, 470, 448,
-    400, 428, 702, 745, 707, 750, 578, 598, 479, 457, 580, 600, 620, 640, 481, 459, 410,
-    438, 579, 599, 619, 639, 480, 458, 409, 437, 839, 935, 344, 956, 1151, 882, 936, 347,
-    957, 1206, 934, 955, 1244, 345, 1225, 954, 291, 918, 346, 297, 515, 959, 513, 1169,
-    1208, 1121, 1096, 351, 844, 883, 1170, 1209, 1122, 1097, 1007, 1050, 353, 1160, 1198,
-    324, 843, 881, 1167, 1205, 341, 1161, 1199, 327, 842, 880, 1166, 1204, 339, 1162,
-    1200, 330, 841, 879, 1165, 1203, 337, 1163, 1201, 333, 840, 878, 1164, 1202, 335,
-    1152, 1190, 308, 1153, 1191, 310, 1154, 1192, 312, 1155, 1193, 314, 1156, 1194, 316,
-    1157, 1195, 318, 1158, 1196, 320, 1159, 1197, 322, 813, 1123, 1008, 788, 1098, 1051,
-    869, 908, 942, 923, 831, 806, 739, 782, 1021, 694, 687, 688, 689, 686, 868, 907, 941,
-    922, 830, 805, 738, 781, 1064, 693, 682, 683, 684, 681, 661, 691, 659, 872, 911, 945,
-    926, 834, 809, 742, 785, 1024, 1067, 698, 699, 824, 799, 732, 775, 1017, 1060, 673,
-    823, 798, 731, 774, 1013, 1056, 675, 822, 797, 730, 773, 1012, 1055, 677, 1015, 1058,
-    670, 657, 871, 910, 944, 925, 833, 808, 741, 784, 1023, 1066, 696, 821, 796, 729,
-    772, 1011, 1054, 820, 795, 728, 771, 1010, 1053, 819, 794, 727, 770, 1009, 1052,
-    1014, 1057, 845, 884, 815, 790, 867, 906, 940, 921, 829, 804, 737, 780, 866, 905,
-    939, 920, 828, 803, 736, 779, 1145, 1241, 273, 1643, 1526, 1188, 1242, 276, 1644,
-    1581, 1240, 1642, 1605, 274, 1625, 1648, 1454, 1224, 275, 226, 289, 1646, 287, 1544,
-    1583, 1419, 1394, 280, 1150, 1189, 1545, 1584, 1420, 1395, 1305, 1348, 282, 1535,
-    1573, 253, 1149, 1187, 1542, 1580, 270, 1536, 1574, 256, 1148, 1186, 1541, 1579, 268,
-    1537, 1575, 259, 1147, 1185, 1540, 1578, 266, 1538, 1576, 262, 1146, 1184, 1539,
-    1577, 264, 1527, 1565, 237, 1528, 1566, 239, 1529, 1567, 241, 1530, 1568, 243, 1531,
-    1569, 245, 1532, 1570, 247, 1533, 1571, 249, 1534, 1572, 251, 1119, 1421, 1306, 1094,
-    1396, 1349, 1175, 1214, 1248, 1229, 1137, 1112, 1045, 1088, 1319, 1000, 993, 994,
-    995, 992, 1174, 1213, 1247, 1228, 1136, 1111, 1044, 1087, 1362, 999, 988, 989, 990,
-    987, 967, 997, 965, 1178, 1217, 1251, 1232, 1140, 1115, 1048, 1091, 1322, 1365, 1004,
-    1005, 1130, 1105, 1038, 1081, 1315, 1358, 979, 1129, 1104, 1037, 1080, 1311, 1354,
-    981, 1128, 1103, 1036, 1079, 1310, 1353, 983, 1313, 1356, 976, 963, 1177, 1216, 1250,
-    1231, 1139, 1114, 1047, 1090, 1321, 1364, 1002, 1127, 1102, 1035, 1078, 1309, 1352,
-    1126, 1101, 1034, 1077, 1308, 1351, 1125, 1100, 1033, 1076, 1307, 1350, 1312, 1355,
-    1168, 1207, 1120, 1095, 1173, 1212, 1246, 1227, 1135, 1110, 1043, 1086, 1172, 1211,
-    1245, 1226, 1134, 1109, 1042, 1085, 1559, 1618, 1514, 1522, 1804, 1602, 1619, 1517,
-    1523, 1859, 1617, 1520, 1894, 1515, 1875, 1521, 1462, 1637, 1516, 1467, 1452, 1519,
-    1450, 1802, 1841, 1781, 1756, 1445, 1558, 1597, 1803, 1842, 1782, 1757, 1687, 1730,
-    1447, 1813, 1851, 1494, 1563, 1601, 1820, 1858, 1511, 1814, 1852, 1497, 1562, 1600,
-    1819, 1857, 1509, 1815, 1853, 1500, 1561, 1599, 1818, 1856, 1507, 1816, 1854, 1503,
-    1560, 1598, 1817, 1855, 1505, 1805, 1843, 1478, 1806, 1844, 1480, 1807, 1845, 1482,
-    1808, 1846, 1484, 1809, 1847, 1486, 1810, 1848, 1488, 1811, 1849, 1490, 1812, 1850,
-    1492, 1417, 1779, 1666, 1392, 1754, 1709, 1550, 1589, 1609, 1629, 1435, 1410, 1343,
-    1386, 1679, 1298, 1291, 1292, 1293, 1290, 1549, 1588, 1608, 1628, 1434, 1409, 1342,
-    1385, 1722, 1297, 1286, 1287, 1288, 1285, 1265, 1295, 1263, 1553, 1592, 1612, 1632,
-    1438, 1413, 1346, 1389, 1682, 1725, 1302, 1303, 1428, 1403, 1336, 1379, 1675, 1718,
-    1277, 1427, 1402, 1335, 1378, 1671, 1714, 1279, 1426, 1401, 1334, 1377, 1670, 1713,
-    1281, 1673, 1716, 1274, 1261, 1552, 1591, 1611, 1631, 1437, 1412, 1345, 1388, 1681,
-    1724, 1300, 1425, 1400, 1333, 1376, 1669, 1712, 1424, 1399, 1332, 1375, 1668, 1711,
-    1423, 1398, 1331, 1374, 1667, 1710, 1672, 1715, 1543, 1582, 1418, 1393, 1548, 1587,
-    1607, 1627, 1433, 1408, 1341, 1384, 1547, 1586, 1606, 1626, 1432, 1407, 1340, 1383,
-    1788, 1884, 162, 2286, 2169, 1831, 1885, 165, 2287, 2224, 1883, 2285, 2248, 163,
-    2268, 2291, 2097, 1867, 164, 115, 1460, 2289, 1458, 2187, 2226, 2062, 2037, 169,
-    1793, 1832, 2188, 2227, 2063, 2038, 1948, 1991, 171, 2178, 2216, 142, 1792, 1830,
-    2185, 2223, 159, 2179, 2217, 145, 1791, 1829, 2184, 2222, 157, 2180, 2218, 148, 1790,
-    1828, 2183, 2221, 155, 2181, 2219, 151, 1789, 1827, 2182, 2220, 153, 2170, 2208, 126,
-    2171, 2209, 128, 2172, 2210, 130, 2173, 2211, 132, 2174, 2212, 134, 2175, 2213, 136,
-    2176, 2214, 138, 2177, 2215, 140, 1762, 2064, 1949, 1737, 2039, 1992, 1797, 1836,
-    1890, 1871, 1775, 1750, 1662, 1705, 1962, 213, 206, 207, 208, 205, 1796, 1835, 1889,
-    1870, 1774, 1749, 1661, 1704, 2005, 212, 201, 202, 203, 200, 180, 210, 178, 1800,
-    1839, 1893, 1874, 1778, 1753, 1665, 1708, 1965, 2008, 217, 218, 1768, 1743, 1655,
-    1698, 1958, 2001, 192, 1767, 1742, 1654, 1697, 1954, 1997, 194, 1766, 1741, 1653,
-    1696, 1953, 1996, 196, 1956, 1999, 189, 176, 1799, 1838, 1892, 1873, 1777, 1752,
-    1664, 1707, 1964, 2007, 215, 1765, 1740, 1652, 1695, 1952, 1995, 1764, 1739, 1651,
-    1694, 1951, 1994, 1763, 1738, 1650, 1693, 1950, 1993, 1955, 1998, 1801, 1840, 1780,
-    1755, 1795, 1834, 1888, 1869, 1773, 1748, 1660, 1703, 1794, 1833, 1887, 1868, 1772,
-    1747, 1659, 1702, 2202, 2261, 2157, 2165, 2447, 2245, 2262, 2160, 2166, 2502, 2260,
-    2163, 2537, 2158, 2518, 2164, 2105, 2280, 2159, 2110, 2095, 2162, 2093, 2445, 2484,
-    2424, 2399, 2088, 2201, 2240, 2446, 2485, 2425, 2400, 2330, 2373, 2090, 2456, 2494,
-    2137, 2206, 2244, 2463, 2501, 2154, 2457, 2495, 2140, 2205, 2243, 2462, 2500, 2152,
-    2458, 2496, 2143, 2204, 2242, 2461, 2499, 2150, 2459, 2497, 2146, 2203, 2241, 2460,
-    2498, 2148, 2448, 2486, 2121, 2449, 2487, 2123, 2450, 2488, 2125, 2451, 2489, 2127,
-    2452, 2490, 2129, 2453, 2491, 2131, 2454, 2492, 2133, 2455, 2493, 2135, 2060, 2422,
-    2309, 2035, 2397, 2352, 2193, 2232, 2252, 2272, 2078, 2053, 1986, 2029, 2322, 1941,
-    1934, 1935, 1936, 1933, 2192, 2231, 2251, 2271, 2077, 2052, 1985, 2028, 2365, 1940,
-    1929, 1930, 1931, 1928, 1908, 1938, 1906, 2196, 2235, 2255, 2275, 2081, 2056, 1989,
-    2032, 2325, 2368, 1945, 1946, 2071, 2046, 1979, 2022, 2318, 2361, 1920, 2070, 2045,
-    1978, 2021, 2314, 2357, 1922, 2069, 2044, 1977, 2020, 2313, 2356, 1924, 2316, 2359,
-    1917, 1904, 2195, 2234, 2254, 2274, 2080, 2055, 1988, 2031, 2324, 2367, 1943, 2068,
-    2043, 1976, 2019, 2312, 2355, 2067, 2042, 1975, 2018, 2311, 2354, 2066, 2041, 1974,
-    2017, 2310, 2353, 2315, 2358, 2186, 2225, 2061, 2036, 2191, 2230, 2250, 2270, 2076,
-    2051, 1984, 2027, 2190, 2229, 2249, 2269, 2075, 2050, 1983, 2026, 2431, 2527, 51,
-    2717, 2724, 2474, 2528, 54, 2718, 2774, 2526, 2716, 3027, 52, 2793, 2722, 2608, 2510,
-    53, 4, 2103, 2720, 2101, 2742, 2776, 2803, 2826, 58, 2436, 2475, 2743, 2777, 2804,
-    2827, 2849, 2894, 60, 2733, 2766, 31, 2435, 2473, 2740, 2773, 48, 2734, 2767, 34,
-    2434, 2472, 2739, 2772, 46, 2735, 2768, 37, 2433, 2471, 2738, 2771, 44, 2736, 2769,
-    40, 2432, 2470, 2737, 2770, 42, 2725, 2758, 15, 2726, 2759, 17, 2727, 2760, 19, 2728,
-    2761, 21, 2729, 2762, 23, 2730, 2763, 25, 2731, 2764, 27, 2732, 2765, 29, 2405, 2805,
-    2850, 2380, 2828, 2895, 2440, 2479, 2533, 2514, 2418, 2393, 2305, 2348, 2863, 102,
-    95, 96, 97, 94, 2439, 2478, 2532, 2513, 2417, 2392, 2304, 2347, 2908, 101, 90, 91,
-    92, 89, 69, 99, 67, 2443, 2482, 2536, 2517, 2421, 2396, 2308, 2351, 2866, 2911, 106,
-    107, 2411, 2386, 2298, 2341, 2859, 2904, 81, 2410, 2385, 2297, 2340, 2855, 2900, 83,
-    2409, 2384, 2296, 2339, 2854, 2899, 85, 2857, 2902, 78, 65, 2442, 2481, 2535, 2516,
-    2420, 2395, 2307, 2350, 2865, 2910, 104, 2408, 2383, 2295, 2338, 2853, 2898, 2407,
-    2382, 2294, 2337, 2852, 2897, 2406, 2381, 2293, 2336, 2851, 2896, 2856, 2901, 2444,
-    2483, 2423, 2398, 2438, 2477, 2531, 2512, 2416, 2391, 2303, 2346, 2437, 2476, 2530,
-    2511, 2415, 2390, 2302, 2345, 2749, 3032, 2628, 2627, 2682, 2783, 3031, 2625, 2624,
-    2661, 3028, 2618, 2614, 2620, 2599, 2617, 2612, 2794, 2621, 2601, 2606, 2616, 2604,
-    2683, 2662, 2642, 2636, 2633, 2750, 2785, 2684, 2664, 2643, 2639, 2953, 2980, 2638,
-    2674, 2653, 2578, 2748, 2782, 2681, 2660, 2595, 2675, 2654, 2581, 2747, 2781, 2680,
-    2659, 2593, 2676, 2655, 2584, 2746, 2780, 2679, 2658, 2591, 2677, 2656, 2587, 2745,
-    2779, 2678, 2657, 2589, 2666, 2645, 2562, 2667, 2646, 2564, 2668, 2647, 2566, 2669,
-    2648, 2568, 2670, 2649, 2570, 2671, 2650, 2572, 2672, 2651, 2574, 2673, 2652, 2576,
-    2807, 2641, 2952, 2830, 2635, 2978, 2756, 2790, 3036, 2798, 2820, 2843, 2887, 2932,
-    2968, 2943, 2712, 2713, 2714, 2711, 2755, 2789, 3035, 2797, 2819, 2842, 2886, 2931,
-    2994, 2942, 2707, 2708, 2709, 2706, 2551, 2940, 2549, 3005, 3006, 3047, 3007, 3008,
-    3009, 3010, 3011, 3013, 3014, 3004, 3012, 2813, 2836, 2880, 2925, 2964, 2990, 2698,
-    2812, 2835, 2879, 2924, 2960, 2986, 2700, 2811, 2834, 2878, 2923, 2959, 2985, 2702,
-    2962, 2988, 2695, 2547, 3017, 3018, 3048, 3019, 3020, 3021, 3022, 3023, 3024, 3025,
-    3016, 2810, 2833, 2877, 2922, 2958, 2984, 2809, 2832, 2876, 2921, 2957, 2983, 2808,
-    2831, 2875, 2920, 2956, 2982, 2961, 2987, 2741, 2775, 2802, 2825, 2754, 2788, 3034,
-    2796, 2818, 2841, 2885, 2930, 2753, 2787, 3033, 2795, 2817, 2840, 2884, 2929,
+pub static KKT_JAC_POS: [u32; 1771usize] = [
+    239, 258, 278, 297, 153, 3083, 3086, 115, 93, 46, 74, 238, 277, 221, 213, 2707, 263,
+    280, 222, 217, 2757, 279, 214, 2773, 219, 2785, 216, 164, 298, 220, 147, 156, 215,
+    157, 2705, 2739, 3052, 2797, 140, 237, 257, 2706, 2740, 3053, 2798, 2840, 2885, 142,
+    2716, 2749, 191, 243, 262, 2723, 2756, 210, 2717, 2750, 194, 242, 261, 2722, 2755,
+    208, 2718, 2751, 197, 241, 260, 2721, 2754, 206, 2719, 2752, 202, 240, 259, 2720,
+    2753, 204, 2708, 2741, 175, 2709, 2742, 177, 2710, 2743, 179, 2711, 2744, 181, 2712,
+    2745, 183, 2713, 2746, 185, 2714, 2747, 187, 2715, 2748, 189, 116, 3050, 2819, 94,
+    2795, 2864, 229, 249, 269, 289, 130, 108, 59, 87, 2832, 64, 42, 43, 44, 41, 228, 248,
+    268, 288, 129, 107, 58, 86, 2877, 63, 37, 38, 39, 36, 13, 61, 8, 232, 252, 272, 292,
+    133, 111, 68, 90, 2835, 2880, 67, 69, 122, 100, 52, 80, 2828, 2873, 27, 121, 99, 51,
+    79, 2824, 2869, 29, 120, 98, 50, 78, 2823, 2868, 31, 2826, 2871, 24, 11, 6, 233, 253,
+    273, 293, 134, 112, 72, 91, 2836, 2881, 71, 119, 97, 49, 77, 2822, 2867, 118, 96, 48,
+    76, 2821, 2866, 117, 95, 47, 75, 2820, 2865, 2825, 2870, 10, 225, 245, 126, 104, 227,
+    247, 267, 287, 128, 106, 57, 85, 226, 246, 266, 286, 127, 105, 56, 84, 2725, 2774,
+    365, 2911, 2550, 2763, 2775, 368, 2912, 2606, 2777, 2914, 2509, 366, 2631, 2915, 384,
+    2786, 367, 318, 162, 2910, 160, 2568, 2608, 2649, 2526, 372, 2730, 2764, 2569, 2609,
+    2650, 2527, 2931, 2978, 374, 2559, 2598, 345, 2729, 2762, 2566, 2605, 362, 2560,
+    2599, 348, 2728, 2761, 2565, 2604, 360, 2561, 2600, 351, 2727, 2760, 2564, 2603, 358,
+    2562, 2601, 354, 2726, 2759, 2563, 2602, 356, 2551, 2590, 329, 2552, 2591, 331, 2553,
+    2592, 333, 2554, 2593, 335, 2555, 2594, 337, 2556, 2595, 339, 2557, 2596, 341, 2558,
+    2597, 343, 3055, 2647, 2930, 2800, 2528, 2979, 2736, 2770, 2781, 2790, 3068, 2813,
+    2857, 2902, 2968, 2921, 2700, 2701, 2702, 2699, 2735, 2769, 2780, 2789, 3067, 2812,
+    2856, 2901, 3016, 2920, 2695, 2696, 2697, 2694, 312, 2918, 307, 3028, 3029, 3030,
+    3031, 3079, 3032, 3033, 3034, 3036, 3037, 3027, 3035, 3061, 2806, 2850, 2895, 2964,
+    3012, 2686, 3060, 2805, 2849, 2894, 2960, 3008, 2688, 3059, 2804, 2848, 2893, 2959,
+    3007, 2690, 2962, 3010, 2683, 310, 305, 3040, 3041, 3042, 3043, 3080, 3044, 3045,
+    3046, 3047, 3048, 3039, 3058, 2803, 2847, 2892, 2958, 3006, 3057, 2802, 2846, 2891,
+    2957, 3005, 3056, 2801, 2845, 2890, 2956, 3004, 2961, 3009, 309, 2704, 2738, 3051,
+    2796, 2734, 2768, 2779, 2788, 3066, 2811, 2855, 2900, 2733, 2767, 2778, 2787, 3065,
+    2810, 2854, 2899, 2570, 2510, 436, 2338, 2240, 2614, 2511, 439, 2339, 2296, 2513,
+    2341, 2199, 437, 2321, 2342, 456, 2632, 438, 389, 382, 2337, 380, 2258, 2298, 2346,
+    2216, 443, 2575, 2615, 2259, 2299, 2347, 2217, 2423, 2465, 445, 2249, 2288, 416,
+    2574, 2613, 2256, 2295, 433, 2250, 2289, 419, 2573, 2612, 2255, 2294, 431, 2251,
+    2290, 422, 2572, 2611, 2254, 2293, 429, 2252, 2291, 425, 2571, 2610, 2253, 2292, 427,
+    2241, 2280, 400, 2242, 2281, 402, 2243, 2282, 404, 2244, 2283, 406, 2245, 2284, 408,
+    2246, 2285, 410, 2247, 2286, 412, 2248, 2287, 414, 2651, 2344, 2422, 2529, 2218,
+    2466, 2581, 2621, 2518, 2636, 2664, 2542, 2944, 2992, 2460, 2415, 2408, 2409, 2410,
+    2407, 2580, 2620, 2517, 2635, 2663, 2541, 2943, 2991, 2503, 2414, 2403, 2404, 2405,
+    2402, 2382, 2412, 2377, 2583, 2623, 2520, 2638, 2666, 2544, 2946, 2994, 2462, 2505,
+    2417, 2418, 2657, 2535, 2937, 2985, 2456, 2499, 2394, 2656, 2534, 2936, 2984, 2452,
+    2495, 2396, 2655, 2533, 2935, 2983, 2451, 2494, 2398, 2454, 2497, 2391, 2380, 2375,
+    2584, 2624, 2521, 2639, 2667, 2545, 2947, 2995, 2463, 2506, 2420, 2654, 2532, 2934,
+    2982, 2450, 2493, 2653, 2531, 2933, 2981, 2449, 2492, 2652, 2530, 2932, 2980, 2448,
+    2491, 2453, 2496, 2379, 2567, 2607, 2648, 2525, 2579, 2619, 2516, 2634, 2662, 2540,
+    2942, 2990, 2578, 2618, 2515, 2633, 2661, 2539, 2941, 2989, 2260, 2201, 516, 524,
+    1889, 2304, 2202, 519, 525, 1943, 2200, 522, 1966, 517, 1983, 523, 464, 2322, 518,
+    469, 454, 521, 452, 1907, 1945, 2036, 2008, 530, 2265, 2305, 1908, 1946, 2037, 2009,
+    2113, 2156, 532, 1898, 1935, 496, 2264, 2303, 1905, 1942, 513, 1899, 1936, 499, 2263,
+    2302, 1904, 1941, 511, 1900, 1937, 502, 2262, 2301, 1903, 1940, 509, 1901, 1938, 505,
+    2261, 2300, 1902, 1939, 507, 1890, 1927, 480, 1891, 1928, 482, 1892, 1929, 484, 1893,
+    1930, 486, 1894, 1931, 488, 1895, 1932, 490, 1896, 1933, 492, 1897, 1934, 494, 2348,
+    2034, 2112, 2219, 2006, 2155, 2271, 2311, 2208, 2326, 2361, 2232, 2436, 2479, 2150,
+    2105, 2098, 2099, 2100, 2097, 2270, 2310, 2207, 2325, 2360, 2231, 2435, 2478, 2193,
+    2104, 2093, 2094, 2095, 2092, 2072, 2102, 2067, 2273, 2313, 2210, 2328, 2363, 2234,
+    2438, 2481, 2152, 2195, 2107, 2108, 2354, 2225, 2429, 2472, 2146, 2189, 2084, 2353,
+    2224, 2428, 2471, 2142, 2185, 2086, 2352, 2223, 2427, 2470, 2141, 2184, 2088, 2144,
+    2187, 2081, 2070, 2065, 2274, 2314, 2211, 2329, 2364, 2235, 2439, 2482, 2153, 2196,
+    2110, 2351, 2222, 2426, 2469, 2140, 2183, 2350, 2221, 2425, 2468, 2139, 2182, 2349,
+    2220, 2424, 2467, 2138, 2181, 2143, 2186, 2069, 2257, 2297, 2345, 2215, 2269, 2309,
+    2206, 2324, 2359, 2230, 2434, 2477, 2268, 2308, 2205, 2323, 2358, 2229, 2433, 2476,
+    1909, 1967, 585, 1999, 1627, 1951, 1968, 588, 2000, 1683, 1970, 2002, 1586, 586,
+    1708, 2003, 605, 1984, 587, 538, 462, 1998, 460, 1645, 1685, 1726, 1603, 592, 1914,
+    1952, 1646, 1686, 1727, 1604, 1803, 1845, 594, 1636, 1675, 565, 1913, 1950, 1643,
+    1682, 582, 1637, 1676, 568, 1912, 1949, 1642, 1681, 580, 1638, 1677, 571, 1911, 1948,
+    1641, 1680, 578, 1639, 1678, 574, 1910, 1947, 1640, 1679, 576, 1628, 1667, 549, 1629,
+    1668, 551, 1630, 1669, 553, 1631, 1670, 555, 1632, 1671, 557, 1633, 1672, 559, 1634,
+    1673, 561, 1635, 1674, 563, 2038, 1724, 1802, 2010, 1605, 1846, 1920, 1958, 1974,
+    1988, 2051, 2023, 2126, 2169, 1840, 1795, 1788, 1789, 1790, 1787, 1919, 1957, 1973,
+    1987, 2050, 2022, 2125, 2168, 1883, 1794, 1783, 1784, 1785, 1782, 1762, 1792, 1757,
+    1922, 1960, 1976, 1990, 2053, 2025, 2128, 2171, 1842, 1885, 1797, 1798, 2044, 2016,
+    2119, 2162, 1836, 1879, 1774, 2043, 2015, 2118, 2161, 1832, 1875, 1776, 2042, 2014,
+    2117, 2160, 1831, 1874, 1778, 1834, 1877, 1771, 1760, 1755, 1923, 1961, 1977, 1991,
+    2054, 2026, 2129, 2172, 1843, 1886, 1800, 2041, 2013, 2116, 2159, 1830, 1873, 2040,
+    2012, 2115, 2158, 1829, 1872, 2039, 2011, 2114, 2157, 1828, 1871, 1833, 1876, 1759,
+    1906, 1944, 2035, 2007, 1918, 1956, 1972, 1986, 2049, 2021, 2124, 2167, 1917, 1955,
+    1971, 1985, 2048, 2020, 2123, 2166, 1647, 1588, 665, 673, 1276, 1691, 1589, 668, 674,
+    1330, 1587, 671, 1353, 666, 1370, 672, 613, 1709, 667, 618, 603, 670, 601, 1294,
+    1332, 1423, 1395, 679, 1652, 1692, 1295, 1333, 1424, 1396, 1500, 1543, 681, 1285,
+    1322, 645, 1651, 1690, 1292, 1329, 662, 1286, 1323, 648, 1650, 1689, 1291, 1328, 660,
+    1287, 1324, 651, 1649, 1688, 1290, 1327, 658, 1288, 1325, 654, 1648, 1687, 1289,
+    1326, 656, 1277, 1314, 629, 1278, 1315, 631, 1279, 1316, 633, 1280, 1317, 635, 1281,
+    1318, 637, 1282, 1319, 639, 1283, 1320, 641, 1284, 1321, 643, 1728, 1421, 1499, 1606,
+    1393, 1542, 1658, 1698, 1595, 1713, 1741, 1619, 1816, 1859, 1537, 1492, 1485, 1486,
+    1487, 1484, 1657, 1697, 1594, 1712, 1740, 1618, 1815, 1858, 1580, 1491, 1480, 1481,
+    1482, 1479, 1459, 1489, 1454, 1660, 1700, 1597, 1715, 1743, 1621, 1818, 1861, 1539,
+    1582, 1494, 1495, 1734, 1612, 1809, 1852, 1533, 1576, 1471, 1733, 1611, 1808, 1851,
+    1529, 1572, 1473, 1732, 1610, 1807, 1850, 1528, 1571, 1475, 1531, 1574, 1468, 1457,
+    1452, 1661, 1701, 1598, 1716, 1744, 1622, 1819, 1862, 1540, 1583, 1497, 1731, 1609,
+    1806, 1849, 1527, 1570, 1730, 1608, 1805, 1848, 1526, 1569, 1729, 1607, 1804, 1847,
+    1525, 1568, 1530, 1573, 1456, 1644, 1684, 1725, 1602, 1656, 1696, 1593, 1711, 1739,
+    1617, 1814, 1857, 1655, 1695, 1592, 1710, 1738, 1616, 1813, 1856, 1296, 1354, 734,
+    1386, 1014, 1338, 1355, 737, 1387, 1070, 1357, 1389, 973, 735, 1095, 1390, 802, 1371,
+    736, 687, 611, 1385, 609, 1032, 1072, 1113, 990, 741, 1301, 1339, 1033, 1073, 1114,
+    991, 1190, 1232, 743, 1023, 1062, 714, 1300, 1337, 1030, 1069, 731, 1024, 1063, 717,
+    1299, 1336, 1029, 1068, 729, 1025, 1064, 720, 1298, 1335, 1028, 1067, 727, 1026,
+    1065, 723, 1297, 1334, 1027, 1066, 725, 1015, 1054, 698, 1016, 1055, 700, 1017, 1056,
+    702, 1018, 1057, 704, 1019, 1058, 706, 1020, 1059, 708, 1021, 1060, 710, 1022, 1061,
+    712, 1425, 1111, 1189, 1397, 992, 1233, 1307, 1345, 1361, 1375, 1438, 1410, 1513,
+    1556, 1227, 1182, 1175, 1176, 1177, 1174, 1306, 1344, 1360, 1374, 1437, 1409, 1512,
+    1555, 1270, 1181, 1170, 1171, 1172, 1169, 1149, 1179, 1144, 1309, 1347, 1363, 1377,
+    1440, 1412, 1515, 1558, 1229, 1272, 1184, 1185, 1431, 1403, 1506, 1549, 1223, 1266,
+    1161, 1430, 1402, 1505, 1548, 1219, 1262, 1163, 1429, 1401, 1504, 1547, 1218, 1261,
+    1165, 1221, 1264, 1158, 1147, 1142, 1310, 1348, 1364, 1378, 1441, 1413, 1516, 1559,
+    1230, 1273, 1187, 1428, 1400, 1503, 1546, 1217, 1260, 1427, 1399, 1502, 1545, 1216,
+    1259, 1426, 1398, 1501, 1544, 1215, 1258, 1220, 1263, 1146, 1293, 1331, 1422, 1394,
+    1305, 1343, 1359, 1373, 1436, 1408, 1511, 1554, 1304, 1342, 1358, 1372, 1435, 1407,
+    1510, 1553, 1038, 978, 822, 821, 876, 1078, 977, 819, 818, 855, 974, 812, 808, 814,
+    793, 811, 806, 1096, 815, 795, 800, 810, 798, 877, 856, 836, 830, 827, 1039, 1080,
+    878, 858, 837, 833, 953, 933, 832, 868, 847, 772, 1037, 1077, 875, 854, 789, 869,
+    848, 775, 1036, 1076, 874, 853, 787, 870, 849, 778, 1035, 1075, 873, 852, 785, 871,
+    850, 781, 1034, 1074, 872, 851, 783, 860, 839, 756, 861, 840, 758, 862, 841, 760,
+    863, 842, 762, 864, 843, 764, 865, 844, 766, 866, 845, 768, 867, 846, 770, 1115, 835,
+    952, 993, 829, 931, 1045, 1085, 982, 1100, 1128, 1006, 1203, 1246, 968, 924, 917,
+    918, 919, 916, 1044, 1084, 981, 1099, 1127, 1005, 1202, 1245, 947, 923, 912, 913,
+    914, 911, 891, 921, 886, 1047, 1087, 984, 1102, 1130, 1008, 1205, 1248, 970, 949,
+    926, 927, 1121, 999, 1196, 1239, 964, 943, 903, 1120, 998, 1195, 1238, 960, 939, 905,
+    1119, 997, 1194, 1237, 959, 938, 907, 962, 941, 900, 889, 884, 1048, 1088, 985, 1103,
+    1131, 1009, 1206, 1249, 971, 950, 929, 1118, 996, 1193, 1236, 958, 937, 1117, 995,
+    1192, 1235, 957, 936, 1116, 994, 1191, 1234, 956, 935, 961, 940, 888, 1031, 1071,
+    1112, 989, 1043, 1083, 980, 1098, 1126, 1004, 1201, 1244, 1042, 1082, 979, 1097,
+    1125, 1003, 1200, 1243,
 ];
 pub static KKT_DIAG_POS: [u32; 646usize] = [
-    597, 618, 638, 655, 507, 3050, 3053, 490, 467, 413, 445, 577, 571, 367, 419, 381,
-    383, 385, 378, 363, 491, 519, 546, 549, 554, 527, 526, 525, 524, 523, 522, 521, 520,
-    877, 917, 953, 933, 516, 498, 508, 838, 812, 743, 787, 348, 961, 662, 695, 674, 676,
-    678, 671, 658, 349, 299, 326, 329, 332, 307, 306, 305, 304, 303, 302, 301, 300, 1183,
-    1223, 1259, 1239, 290, 296, 512, 1144, 1118, 1049, 1093, 277, 1649, 968, 1001, 980,
-    982, 984, 977, 964, 278, 228, 255, 258, 261, 236, 235, 234, 233, 232, 231, 230, 229,
-    1564, 1604, 1624, 1641, 1453, 225, 286, 1442, 1416, 1347, 1391, 1518, 1525, 1266,
-    1299, 1278, 1280, 1282, 1275, 1262, 1443, 1469, 1496, 1499, 1502, 1477, 1476, 1475,
-    1474, 1473, 1472, 1471, 1470, 1826, 1866, 1902, 1882, 1461, 1466, 1449, 1787, 1761,
-    1692, 1736, 166, 2292, 181, 214, 193, 195, 197, 190, 177, 167, 117, 144, 147, 150,
-    125, 124, 123, 122, 121, 120, 119, 118, 2207, 2247, 2267, 2284, 2096, 114, 1457,
-    2085, 2059, 1990, 2034, 2161, 2168, 1909, 1942, 1921, 1923, 1925, 1918, 1905, 2086,
-    2112, 2139, 2142, 2145, 2120, 2119, 2118, 2117, 2116, 2115, 2114, 2113, 2469, 2509,
-    2545, 2525, 2104, 2109, 2092, 2430, 2404, 2335, 2379, 55, 2723, 70, 103, 82, 84, 86,
-    79, 66, 56, 6, 33, 36, 39, 14, 13, 12, 11, 10, 9, 8, 7, 2757, 2792, 3049, 2801, 2607,
-    3, 2100, 2824, 2848, 2893, 2939, 2623, 2619, 2552, 2951, 2699, 2701, 2703, 2696,
-    2548, 2632, 2553, 2580, 2583, 2586, 2561, 2560, 2559, 2558, 2557, 2556, 2555, 2554,
-    2687, 2665, 2610, 2598, 2611, 2597, 2603, 2644, 2637, 2977, 3003, 552, 553, 503, 499,
-    505, 3052, 3055, 357, 359, 368, 369, 502, 565, 504, 497, 518, 501, 511, 494, 496,
-    545, 564, 548, 562, 551, 560, 556, 558, 529, 531, 533, 535, 537, 539, 541, 543, 358,
-    360, 398, 393, 365, 423, 379, 374, 373, 376, 361, 426, 372, 371, 370, 375, 3056, 386,
-    388, 387, 294, 343, 293, 295, 292, 298, 514, 352, 354, 325, 342, 328, 340, 331, 338,
-    334, 336, 309, 311, 313, 315, 317, 319, 321, 323, 355, 356, 690, 685, 660, 700, 672,
-    667, 666, 669, 656, 697, 665, 664, 663, 668, 3057, 492, 680, 679, 223, 272, 222, 224,
-    1455, 227, 288, 281, 283, 254, 271, 257, 269, 260, 267, 263, 265, 238, 240, 242, 244,
-    246, 248, 250, 252, 284, 285, 996, 991, 966, 1006, 978, 973, 972, 975, 962, 1003,
-    971, 970, 969, 974, 3058, 350, 986, 985, 1464, 1513, 1456, 1465, 1463, 1468, 1451,
-    1446, 1448, 1495, 1512, 1498, 1510, 1501, 1508, 1504, 1506, 1479, 1481, 1483, 1485,
-    1487, 1489, 1491, 1493, 220, 221, 1294, 1289, 1264, 1304, 1276, 1271, 1270, 1273,
-    1260, 1301, 1269, 1268, 1267, 1272, 3059, 279, 1284, 1283, 112, 161, 111, 113, 2098,
-    116, 1459, 170, 172, 143, 160, 146, 158, 149, 156, 152, 154, 127, 129, 131, 133, 135,
-    137, 139, 141, 173, 174, 209, 204, 179, 219, 191, 186, 185, 188, 175, 216, 184, 183,
-    182, 187, 3060, 1444, 199, 198, 2107, 2156, 2099, 2108, 2106, 2111, 2094, 2089, 2091,
-    2138, 2155, 2141, 2153, 2144, 2151, 2147, 2149, 2122, 2124, 2126, 2128, 2130, 2132,
-    2134, 2136, 109, 110, 1937, 1932, 1907, 1947, 1919, 1914, 1913, 1916, 1903, 1944,
-    1912, 1911, 1910, 1915, 3061, 168, 1927, 1926, 1, 50, 0, 2, 2609, 5, 2102, 59, 61,
-    32, 49, 35, 47, 38, 45, 41, 43, 16, 18, 20, 22, 24, 26, 28, 30, 62, 63, 98, 93, 68,
-    108, 80, 75, 74, 77, 64, 105, 73, 72, 71, 76, 3062, 2087, 88, 87, 2629, 2626, 2615,
-    2600, 2613, 2602, 2605, 2634, 2640, 2579, 2596, 2582, 2594, 2585, 2592, 2588, 2590,
-    2563, 2565, 2567, 2569, 2571, 2573, 2575, 2577, 2630, 2631, 2715, 2710, 2550, 3015,
-    2697, 2692, 2691, 2694, 2546, 3026, 2690, 2689, 2688, 2693, 3063, 57, 2705, 2704,
+    244, 265, 285, 302, 154, 3082, 3085, 137, 114, 60, 92, 224, 218, 14, 66, 28, 30, 32,
+    25, 7, 138, 166, 193, 196, 201, 174, 173, 172, 171, 170, 169, 168, 167, 2737, 2772,
+    2784, 2794, 163, 145, 155, 3081, 2818, 2863, 2909, 369, 2917, 313, 2929, 2687, 2689,
+    2691, 2684, 306, 370, 320, 347, 350, 353, 328, 327, 326, 325, 324, 323, 322, 321,
+    2589, 2630, 2524, 2646, 383, 317, 159, 2675, 2549, 2977, 3026, 440, 2343, 2383, 2416,
+    2395, 2397, 2399, 2392, 2376, 441, 391, 418, 421, 424, 399, 398, 397, 396, 395, 394,
+    393, 392, 2279, 2320, 2214, 2336, 455, 388, 379, 2372, 2239, 2464, 2508, 520, 527,
+    2073, 2106, 2085, 2087, 2089, 2082, 2066, 528, 471, 498, 501, 504, 479, 478, 477,
+    476, 475, 474, 473, 472, 1926, 1965, 1982, 1997, 463, 468, 451, 2062, 2033, 2154,
+    2198, 589, 2005, 1763, 1796, 1775, 1777, 1779, 1772, 1756, 590, 540, 567, 570, 573,
+    548, 547, 546, 545, 544, 543, 542, 541, 1666, 1707, 1601, 1723, 604, 537, 459, 1752,
+    1626, 1844, 1888, 669, 676, 1460, 1493, 1472, 1474, 1476, 1469, 1453, 677, 620, 647,
+    650, 653, 628, 627, 626, 625, 624, 623, 622, 621, 1313, 1352, 1369, 1384, 612, 617,
+    600, 1449, 1420, 1541, 1585, 738, 1392, 1150, 1183, 1162, 1164, 1166, 1159, 1143,
+    739, 689, 716, 719, 722, 697, 696, 695, 694, 693, 692, 691, 690, 1053, 1094, 988,
+    1110, 801, 686, 608, 1139, 1013, 1231, 1275, 817, 813, 892, 925, 904, 906, 908, 901,
+    885, 826, 747, 774, 777, 780, 755, 754, 753, 752, 751, 750, 749, 748, 881, 859, 804,
+    792, 805, 791, 797, 838, 831, 972, 951, 199, 200, 150, 146, 152, 3084, 3087, 0, 2,
+    15, 16, 149, 212, 151, 144, 165, 148, 158, 141, 143, 192, 211, 195, 209, 198, 207,
+    203, 205, 176, 178, 180, 182, 184, 186, 188, 190, 1, 3, 45, 40, 9, 70, 26, 21, 20,
+    23, 5, 73, 19, 18, 17, 22, 4, 33, 35, 34, 315, 364, 377, 316, 385, 319, 161, 373,
+    375, 346, 363, 349, 361, 352, 359, 355, 357, 330, 332, 334, 336, 338, 340, 342, 344,
+    314, 376, 2703, 2698, 308, 3038, 2685, 2680, 2679, 2682, 304, 3049, 2678, 2677, 2676,
+    2681, 303, 139, 2693, 2692, 386, 435, 448, 387, 457, 390, 381, 444, 446, 417, 434,
+    420, 432, 423, 430, 426, 428, 401, 403, 405, 407, 409, 411, 413, 415, 378, 447, 2411,
+    2406, 2378, 2419, 2393, 2388, 2387, 2390, 2374, 2421, 2386, 2385, 2384, 2389, 2373,
+    371, 2401, 2400, 466, 515, 458, 467, 465, 470, 453, 531, 533, 497, 514, 500, 512,
+    503, 510, 506, 508, 481, 483, 485, 487, 489, 491, 493, 495, 449, 450, 2101, 2096,
+    2068, 2109, 2083, 2078, 2077, 2080, 2064, 2111, 2076, 2075, 2074, 2079, 2063, 442,
+    2091, 2090, 535, 584, 597, 536, 606, 539, 461, 593, 595, 566, 583, 569, 581, 572,
+    579, 575, 577, 550, 552, 554, 556, 558, 560, 562, 564, 534, 596, 1791, 1786, 1758,
+    1799, 1773, 1768, 1767, 1770, 1754, 1801, 1766, 1765, 1764, 1769, 1753, 529, 1781,
+    1780, 615, 664, 607, 616, 614, 619, 602, 680, 682, 646, 663, 649, 661, 652, 659, 655,
+    657, 630, 632, 634, 636, 638, 640, 642, 644, 598, 599, 1488, 1483, 1455, 1496, 1470,
+    1465, 1464, 1467, 1451, 1498, 1463, 1462, 1461, 1466, 1450, 591, 1478, 1477, 684,
+    733, 746, 685, 803, 688, 610, 742, 744, 715, 732, 718, 730, 721, 728, 724, 726, 699,
+    701, 703, 705, 707, 709, 711, 713, 683, 745, 1178, 1173, 1145, 1186, 1160, 1155,
+    1154, 1157, 1141, 1188, 1153, 1152, 1151, 1156, 1140, 678, 1168, 1167, 823, 820, 809,
+    794, 807, 796, 799, 828, 834, 773, 790, 776, 788, 779, 786, 782, 784, 757, 759, 761,
+    763, 765, 767, 769, 771, 824, 825, 920, 915, 887, 928, 902, 897, 896, 899, 883, 930,
+    895, 894, 893, 898, 882, 740, 910, 909,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -19432,8 +19490,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 1755usize,
-    hess_nnz: 1024usize,
+    jac_nnz: 1771usize,
+    hess_nnz: 1032usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -19521,8 +19579,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
             row_offset: 56usize,
-            jac_offset: 229usize,
-            hess_offset: 128usize,
+            jac_offset: 231usize,
+            hess_offset: 129usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19530,8 +19588,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
             row_offset: 81usize,
-            jac_offset: 322usize,
-            hess_offset: 171usize,
+            jac_offset: 324usize,
+            hess_offset: 172usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19539,8 +19597,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
             row_offset: 101usize,
-            jac_offset: 447usize,
-            hess_offset: 256usize,
+            jac_offset: 451usize,
+            hess_offset: 258usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19548,8 +19606,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
             row_offset: 126usize,
-            jac_offset: 540usize,
-            hess_offset: 299usize,
+            jac_offset: 544usize,
+            hess_offset: 301usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19557,8 +19615,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
             row_offset: 146usize,
-            jac_offset: 665usize,
-            hess_offset: 384usize,
+            jac_offset: 671usize,
+            hess_offset: 387usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19566,8 +19624,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
             row_offset: 171usize,
-            jac_offset: 758usize,
-            hess_offset: 427usize,
+            jac_offset: 764usize,
+            hess_offset: 430usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19575,8 +19633,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
             row_offset: 191usize,
-            jac_offset: 883usize,
-            hess_offset: 512usize,
+            jac_offset: 891usize,
+            hess_offset: 516usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19584,8 +19642,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
             row_offset: 216usize,
-            jac_offset: 976usize,
-            hess_offset: 555usize,
+            jac_offset: 984usize,
+            hess_offset: 559usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19593,8 +19651,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
             row_offset: 236usize,
-            jac_offset: 1101usize,
-            hess_offset: 640usize,
+            jac_offset: 1111usize,
+            hess_offset: 645usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19602,8 +19660,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
             row_offset: 261usize,
-            jac_offset: 1194usize,
-            hess_offset: 683usize,
+            jac_offset: 1204usize,
+            hess_offset: 688usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19611,8 +19669,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
             row_offset: 281usize,
-            jac_offset: 1319usize,
-            hess_offset: 768usize,
+            jac_offset: 1331usize,
+            hess_offset: 774usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19620,8 +19678,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
             row_offset: 306usize,
-            jac_offset: 1412usize,
-            hess_offset: 811usize,
+            jac_offset: 1424usize,
+            hess_offset: 817usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -19629,8 +19687,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
             row_offset: 326usize,
-            jac_offset: 1537usize,
-            hess_offset: 896usize,
+            jac_offset: 1551usize,
+            hess_offset: 903usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -19638,8 +19696,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
             row_offset: 351usize,
-            jac_offset: 1630usize,
-            hess_offset: 939usize,
+            jac_offset: 1644usize,
+            hess_offset: 946usize,
         },
     ],
     bounds,

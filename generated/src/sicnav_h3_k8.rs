@@ -2381,7 +2381,7 @@ pub static STAGE_ROW_NAMES: [&str; 29usize] = [
     "clearance robot-segment 6",
     "clearance robot-segment 7",
 ];
-/// `human_eval`: `x: [f64; 32]`, `p: [f64; 202]` -> `out: [f64; 31]` (1782 DAG nodes).
+/// `human_eval`: `x: [f64; 32]`, `p: [f64; 202]` -> `out: [f64; 31]` (1791 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -2397,7 +2397,7 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
         x.len() == 32 && p.len() == 202 && out.len() == 31,
         "human_eval: wrong slice lengths"
     );
-    let mut w = [0.0f64; 206];
+    let mut w = [0.0f64; 207];
     human_eval_part_0(x, p, &mut w, out);
     human_eval_part_1(x, p, &mut w, out);
 }
@@ -2414,7 +2414,7 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) {
+fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 207], out: &mut [f64]) {
     out[0] = 0.0;
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
@@ -2467,7 +2467,6 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) 
         }
     };
     w[15] = t27;
-    out[21] = 1.0;
     let t28 = if 1e-24 > t22 { 1e-24 } else { t22 };
     let t29 = t28.sqrt();
     w[16] = t29;
@@ -3581,8 +3580,10 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) 
     let t813 = if 1e-24 > t812 { 1e-24 } else { t812 };
     let t814 = t813.sqrt();
     w[205] = t814;
+    let t815: f64 = if 1e-12 < t814 { 1.0 } else { 0.0 };
+    w[206] = t815;
 }
-/// Part 1 of [`human_eval`] (its statements 600..733).
+/// Part 1 of [`human_eval`] (its statements 600..735).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -3595,7 +3596,7 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) {
+fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 207], out: &mut [f64]) {
     let t2 = w[0];
     let t6 = w[1];
     let t7 = w[2];
@@ -3802,7 +3803,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) 
     let t802 = w[203];
     let t811 = w[204];
     let t814 = w[205];
-    let t815: f64 = if 1e-12 < t814 { 1.0 } else { 0.0 };
+    let t815 = w[206];
     let t816 = if 1e-12 > t814 { 1e-12 } else { t814 };
     let t817 = 1.0 / t816;
     let t820 = x[8] - t655;
@@ -3977,7 +3978,6 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) 
     };
     let t948 = if t811 != 0.0 { t947 } else { 0.0 };
     out[4] = t931 - x[21] * t948;
-    out[13] = x[23];
     let t949: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
     let t950: f64 = if t74 != 0.0 { 1.0 } else { 0.0 };
     let t951 = x[15] * (p[161] * 2.0) - x[23] - x[16] * t949 - x[17] * t950;
@@ -4279,73 +4279,81 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 206], out: &mut [f64]) 
     } else {
         x[22] * t1105 - p[164]
     };
-    let t1108 = p[187] * t953;
-    out[14] = if t1108 != 0.0 { 1.0 } else { t970 };
-    let t1109 = p[189] * t973;
-    out[15] = if t1109 != 0.0 { 1.0 } else { t990 };
-    let t1110 = p[191] * t993;
-    out[16] = if t1110 != 0.0 { 1.0 } else { t1010 };
-    let t1111 = p[193] * t1013;
-    out[17] = if t1111 != 0.0 { 1.0 } else { t1041 };
-    let t1112 = p[195] * t1044;
-    out[18] = if t1112 != 0.0 { 1.0 } else { t1071 };
-    let t1113 = p[197] * t1074;
-    out[19] = if t1113 != 0.0 { 1.0 } else { t1101 };
-    let t1114 = p[199] * t1104;
-    out[20] = if t1114 != 0.0 { 1.0 } else { t1105 };
-    let t1115 = p[15] * t8;
-    out[22] = if t1115 != 0.0 {
+    let t1108 = p[173] * p[200];
+    out[13] = if t1108 != 0.0 {
+        if p[201] != 0.0 { x[15] } else { x[23] }
+    } else {
+        x[15] * x[23] - p[164]
+    };
+    let t1111 = p[187] * t953;
+    out[14] = if t1111 != 0.0 { 1.0 } else { t970 };
+    let t1112 = p[189] * t973;
+    out[15] = if t1112 != 0.0 { 1.0 } else { t990 };
+    let t1113 = p[191] * t993;
+    out[16] = if t1113 != 0.0 { 1.0 } else { t1010 };
+    let t1114 = p[193] * t1013;
+    out[17] = if t1114 != 0.0 { 1.0 } else { t1041 };
+    let t1115 = p[195] * t1044;
+    out[18] = if t1115 != 0.0 { 1.0 } else { t1071 };
+    let t1116 = p[197] * t1074;
+    out[19] = if t1116 != 0.0 { 1.0 } else { t1101 };
+    let t1117 = p[199] * t1104;
+    out[20] = if t1117 != 0.0 { 1.0 } else { t1105 };
+    let t1118 = p[201] * t1108;
+    out[21] = if t1118 != 0.0 { 1.0 } else { x[15] };
+    let t1119 = p[15] * t8;
+    out[22] = if t1119 != 0.0 {
         if p[175] != 0.0 { t41 - 1e-6 } else { t11 - t14 - 1e-6 }
     } else {
         1.0
     };
-    let t1119 = p[175] * t1115;
-    out[23] = if t1119 != 0.0 {
-        let t1120 = t21 + t10 * t29;
-        if p[176] != 0.0 { -t1120 } else { t1120 }
+    let t1123 = p[175] * t1119;
+    out[23] = if t1123 != 0.0 {
+        let t1124 = t21 + t10 * t29;
+        if p[176] != 0.0 { -t1124 } else { t1124 }
     } else {
         1.0
     };
-    let t1123 = t1119 * (1.0 - p[176]);
-    out[24] = if t1123 != 0.0 {
+    let t1127 = t1123 * (1.0 - p[176]);
+    out[24] = if t1127 != 0.0 {
         if p[177] != 0.0 { t36 - 1e-6 } else { t35 - t34 - 1e-6 }
     } else {
         1.0
     };
-    let t1127 = t74 * t75;
-    out[25] = if t1127 != 0.0 {
+    let t1131 = t74 * t75;
+    out[25] = if t1131 != 0.0 {
         if p[179] != 0.0 { t107 - 1e-6 } else { t77 - t80 - 1e-6 }
     } else {
         1.0
     };
-    let t1131 = p[179] * t1127;
-    out[26] = if t1131 != 0.0 {
-        let t1132 = t87 + t76 * t95;
-        if p[180] != 0.0 { -t1132 } else { t1132 }
+    let t1135 = p[179] * t1131;
+    out[26] = if t1135 != 0.0 {
+        let t1136 = t87 + t76 * t95;
+        if p[180] != 0.0 { -t1136 } else { t1136 }
     } else {
         1.0
     };
-    let t1135 = t1131 * (1.0 - p[180]);
-    out[27] = if t1135 != 0.0 {
+    let t1139 = t1135 * (1.0 - p[180]);
+    out[27] = if t1139 != 0.0 {
         if p[181] != 0.0 { t102 - 1e-6 } else { t101 - t100 - 1e-6 }
     } else {
         1.0
     };
-    let t1139 = t139 * t140;
-    out[28] = if t1139 != 0.0 {
+    let t1143 = t139 * t140;
+    out[28] = if t1143 != 0.0 {
         if p[183] != 0.0 { t172 - 1e-6 } else { t142 - t145 - 1e-6 }
     } else {
         1.0
     };
-    let t1143 = p[183] * t1139;
-    out[29] = if t1143 != 0.0 {
-        let t1144 = t152 + t141 * t160;
-        if p[184] != 0.0 { -t1144 } else { t1144 }
+    let t1147 = p[183] * t1143;
+    out[29] = if t1147 != 0.0 {
+        let t1148 = t152 + t141 * t160;
+        if p[184] != 0.0 { -t1148 } else { t1148 }
     } else {
         1.0
     };
-    let t1147 = t1143 * (1.0 - p[184]);
-    out[30] = if t1147 != 0.0 {
+    let t1151 = t1147 * (1.0 - p[184]);
+    out[30] = if t1151 != 0.0 {
         if p[185] != 0.0 { t167 - 1e-6 } else { t166 - t165 - 1e-6 }
     } else {
         1.0
@@ -4368,7 +4376,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
         "human_grad: wrong slice lengths"
     );
 }
-/// `human_jac`: `x: [f64; 32]`, `p: [f64; 202]` -> `out: [f64; 233]` (5948 DAG nodes).
+/// `human_jac`: `x: [f64; 32]`, `p: [f64; 202]` -> `out: [f64; 235]` (5958 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -4381,7 +4389,7 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 202 && out.len() == 233,
+        x.len() == 32 && p.len() == 202 && out.len() == 235,
         "human_jac: wrong slice lengths"
     );
     let mut w = [0.0f64; 569];
@@ -4409,7 +4417,6 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     out[58] = -1.0;
     out[1] = 1.0;
     out[4] = 1.0;
-    out[119] = 1.0;
     out[2] = -0.25;
     out[5] = -0.25;
     let t0 = p[173] * p[174];
@@ -5726,6 +5733,8 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     w[365] = t793;
     let t794: f64 = if t793 < 1e-20 { 1.0 } else { 0.0 };
     w[366] = t794;
+    let t795 = t788 - x[7];
+    w[367] = t795;
 }
 /// Part 1 of [`human_jac`] (its statements 600..1200).
 #[inline(never)]
@@ -5933,8 +5942,7 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t792 = w[364];
     let t793 = w[365];
     let t794 = w[366];
-    let t795 = t788 - x[7];
-    w[30] = t795;
+    let t795 = w[367];
     let t796 = t791 - x[8];
     let t799 = if t794 != 0.0 {
         0.0
@@ -5950,10 +5958,10 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         0.0
     };
-    w[33] = t804;
+    w[30] = t804;
     let t805: f64 = if 1.0 < t799 { 1.0 } else { 0.0 };
     let t806 = t787 - x[7];
-    w[35] = t806;
+    w[33] = t806;
     let t807 = t806 * t806;
     let t808 = t790 - x[8];
     let t811 = if t805 != 0.0 {
@@ -5962,16 +5970,16 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         0.0
     };
-    w[36] = t811;
+    w[35] = t811;
     let t812 = x[7] - p[21];
     let t813 = t779 * t779 + t812 * t812;
     let t814 = if 1e-24 > t813 { 1e-24 } else { t813 };
     let t815 = t814.sqrt();
     let t816: f64 = if 1e-12 < t815 { 1.0 } else { 0.0 };
-    w[55] = t816;
+    w[36] = t816;
     let t817 = if 1e-12 > t815 { 1e-12 } else { t815 };
     let t818 = 1.0 / t817;
-    w[56] = t818;
+    w[55] = t818;
     let t821 = if 1e-24 > t777 { 1e-24 } else { t777 };
     let t822 = t821.sqrt();
     let t823: f64 = if 1e-12 < t822 { 1.0 } else { 0.0 };
@@ -5983,59 +5991,59 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         let t827 = if t823 != 0.0 { t776 * t825 } else { 0.0 };
         if t781 != 0.0 { t827 } else { -t827 }
     };
-    w[57] = t830;
+    w[56] = t830;
     let t831 = -t830;
-    w[59] = t831;
+    w[57] = t831;
     let t838 = if t778 != 0.0 {
         if t816 != 0.0 { t779 * t818 } else { 0.0 }
     } else {
         let t835 = if t823 != 0.0 { t775 * t825 } else { 1.0 };
         if t781 != 0.0 { t835 } else { -t835 }
     };
-    w[98] = t838;
+    w[59] = t838;
     let t839 = -t838;
-    w[101] = t839;
+    w[98] = t839;
     let t843 = if 0.0 <= t799 { if t799 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
     let t844 = x[7] - t788;
     let t845 = t844 - t789 * t799;
     let t846 = x[8] - t791;
-    w[102] = t846;
+    w[101] = t846;
     let t847 = t846 - t792 * t799;
     let t848 = t845 * t845 + t847 * t847;
     let t849: f64 = if t848 <= t499 { 1.0 } else { 0.0 };
     let t850 = if t843 != 0.0 { t849 } else { 0.0 };
-    w[103] = t850;
+    w[102] = t850;
     let t851 = if t800 != 0.0 { t849 } else { 0.0 };
-    w[104] = t851;
+    w[103] = t851;
     let t852 = if t805 != 0.0 { t849 } else { 0.0 };
     let t854 = if t852 != 0.0 { if t851 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[183] = t854;
+    w[104] = t854;
     let t855 = if t851 != 0.0 { 1.0 } else { t854 };
     let t856 = if t855 != 0.0 { 1.0 } else { t794 };
     let t857 = if t851 != 0.0 { t788 } else { t787 };
     let t858 = t857 - x[7];
-    w[249] = t858;
+    w[183] = t858;
     let t859 = p[159] * t858;
-    w[253] = t859;
+    w[249] = t859;
     let t860 = if t854 != 0.0 { t787 } else { t788 };
     let t861 = t860 - x[7];
-    w[269] = t861;
+    w[253] = t861;
     let t862 = p[159] * t861;
-    w[270] = t862;
+    w[269] = t862;
     let t863 = t859 - t862;
     let t864 = x[9] - t862;
-    w[272] = t864;
+    w[270] = t864;
     let t865 = if t851 != 0.0 { t791 } else { t790 };
     let t866 = t865 - x[8];
     let t867 = p[159] * t866;
-    w[273] = t867;
+    w[272] = t867;
     let t868 = if t854 != 0.0 { t790 } else { t791 };
     let t869 = t868 - x[8];
     let t870 = p[159] * t869;
-    w[279] = t870;
+    w[273] = t870;
     let t871 = t867 - t870;
     let t872 = x[10] - t870;
-    w[286] = t872;
+    w[279] = t872;
     let t876 = if t856 != 0.0 {
         0.5
     } else {
@@ -6047,13 +6055,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t878 = t861 * t861 + t869 * t869;
     let t879 = if 1e-20 > t878 { 1e-20 } else { t878 };
     let t880 = 1.0 / t879;
-    w[298] = t880;
+    w[286] = t880;
     let t881 = t878 - t499;
     let t882 = if 1e-24 > t881 { 1e-24 } else { t881 };
     let t883 = t882.sqrt();
-    w[299] = t883;
+    w[298] = t883;
     let t884 = t861 * t883 - t1 * t869;
-    w[300] = t884;
+    w[299] = t884;
     let t885 = t880 * t884;
     let t886 = if t854 != 0.0 { t830 } else { t831 };
     let t887 = -t886;
@@ -6063,11 +6071,11 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t891 = -t890;
     let t892 = t885 * t887 - t889 * t891;
     let t893: f64 = if 0.0 <= t892 { 1.0 } else { 0.0 };
-    w[302] = t893;
+    w[300] = t893;
     let t894 = if t893 != 0.0 { t891 } else { t885 };
-    w[304] = t894;
+    w[302] = t894;
     let t895 = if t893 != 0.0 { t887 } else { t889 };
-    w[305] = t895;
+    w[304] = t895;
     let t896 = t894 * t864 + t895 * t872;
     let t897: f64 = if t896 < 0.0 { 1.0 } else { 0.0 };
     let t898 = if t877 != 0.0 { t897 } else { 0.0 };
@@ -6075,13 +6083,13 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t901 = t858 * t858 + t866 * t866;
     let t902 = if 1e-20 > t901 { 1e-20 } else { t901 };
     let t903 = 1.0 / t902;
-    w[306] = t903;
+    w[305] = t903;
     let t904 = t901 - t499;
     let t905 = if 1e-24 > t904 { 1e-24 } else { t904 };
     let t906 = t905.sqrt();
-    w[307] = t906;
+    w[306] = t906;
     let t907 = t858 * t906 + t1 * t866;
-    w[312] = t907;
+    w[307] = t907;
     let t908 = t903 * t907;
     let t909 = if t851 != 0.0 { t838 } else { t839 };
     let t910 = x[7] - t857;
@@ -6089,15 +6097,15 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t912 = t903 * t911;
     let t913 = t900 * t908 - t909 * t912;
     let t914: f64 = if t913 <= 0.0 { 1.0 } else { 0.0 };
-    w[313] = t914;
+    w[312] = t914;
     let t915 = if t914 != 0.0 { t909 } else { t908 };
-    w[314] = t915;
+    w[313] = t915;
     let t916 = x[9] - t859;
-    w[316] = t916;
+    w[314] = t916;
     let t917 = if t914 != 0.0 { t900 } else { t912 };
-    w[336] = t917;
+    w[316] = t917;
     let t918 = x[10] - t867;
-    w[337] = t918;
+    w[336] = t918;
     let t919 = t915 * t916 + t917 * t918;
     let t920: f64 = if t919 < 0.0 { 1.0 } else { 0.0 };
     let t922 = if t898 != 0.0 {
@@ -6106,10 +6114,10 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         let t899 = if t856 != 0.0 { t897 } else { 0.0 };
         if t899 != 0.0 { t920 } else { 0.0 }
     };
-    w[339] = t922;
+    w[337] = t922;
     let t923: f64 = if 1.0 < t876 { 1.0 } else { 0.0 };
     let t924 = if t923 != 0.0 { t920 } else { 0.0 };
-    w[340] = t924;
+    w[339] = t924;
     let t926 = if t877 != 0.0 { 1.0 } else { t923 };
     let t927 = if t926 != 0.0 { 1.0 } else { t856 };
     let t931 = if t927 != 0.0 {
@@ -6134,9 +6142,9 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t936 * t936 + t937 * t937
     };
     let t941 = if t931 <= t935 { if t931 <= t939 { 1.0 } else { 0.0 } } else { 0.0 };
-    w[343] = t941;
+    w[340] = t941;
     let t943: f64 = if t935 <= t939 { 1.0 } else { 0.0 };
-    w[344] = t943;
+    w[343] = t943;
     let t951 = if t786 != 0.0 {
         if t804 != 0.0 {
             1.0
@@ -6166,12 +6174,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         0.0
     };
     let t952 = t951 * (p[15] * p[25]);
-    w[346] = t952;
+    w[344] = t952;
     let t953 = t801 + t846 * t846;
     let t954 = if 1e-24 > t953 { 1e-24 } else { t953 };
     let t955 = t954.sqrt();
     let t956: f64 = if 1e-12 < t955 { 1.0 } else { 0.0 };
-    w[347] = t956;
+    w[346] = t956;
     let t957: f64 = if t955 < 1e-12 { 1.0 } else { 0.0 };
     let t958: f64 = if t953 < 1e-24 { 1.0 } else { 0.0 };
     let t961 = 0.5 / t955;
@@ -6183,10 +6191,10 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t964 = if 1e-12 > t955 { 1e-12 } else { t955 };
     let t965 = 1.0 / t964;
-    w[352] = t965;
+    w[347] = t965;
     let t966 = -(t965 / t964);
     let t967 = t963 * t966;
-    w[353] = t967;
+    w[352] = t967;
     let t969: f64 = if t815 < 1e-12 { 1.0 } else { 0.0 };
     let t970: f64 = if t813 < 1e-24 { 1.0 } else { 0.0 };
     let t973 = 0.5 / t815;
@@ -6198,21 +6206,21 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t976 = -(t818 / t817);
     let t977 = t975 * t976;
-    w[354] = t977;
+    w[353] = t977;
     let t980 = if t778 != 0.0 {
         if t816 != 0.0 { t818 + t812 * t977 } else { 0.0 }
     } else {
         0.0
     };
-    w[357] = t980;
+    w[354] = t980;
     let t981 = -t980;
     let t983 = x[8] - t790;
-    w[358] = t983;
+    w[357] = t983;
     let t984 = t807 + t983 * t983;
     let t985 = if 1e-24 > t984 { 1e-24 } else { t984 };
     let t986 = t985.sqrt();
     let t987: f64 = if 1e-12 < t986 { 1.0 } else { 0.0 };
-    w[359] = t987;
+    w[358] = t987;
     let t988: f64 = if t986 < 1e-12 { 1.0 } else { 0.0 };
     let t989: f64 = if t984 < 1e-24 { 1.0 } else { 0.0 };
     let t993 = 0.5 / t986;
@@ -6229,26 +6237,26 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t996 = if 1e-12 > t986 { 1e-12 } else { t986 };
     let t997 = 1.0 / t996;
-    w[360] = t997;
+    w[359] = t997;
     let t998 = -(t997 / t996);
     let t999 = t995 * t998;
-    w[361] = t999;
+    w[360] = t999;
     let t1002 = t864 * t864 + t872 * t872;
     let t1003 = if 1e-24 > t1002 { 1e-24 } else { t1002 };
     let t1004 = t1003.sqrt();
     let t1005: f64 = if 1e-12 < t1004 { 1.0 } else { 0.0 };
-    w[362] = t1005;
+    w[361] = t1005;
     let t1006 = if 1e-12 > t1004 { 1e-12 } else { t1004 };
     let t1007 = 1.0 / t1006;
-    w[363] = t1007;
+    w[362] = t1007;
     let t1008 = p[159] * t1007;
-    w[364] = t1008;
+    w[363] = t1008;
     let t1009: f64 = if t1004 < 1e-12 { 1.0 } else { 0.0 };
-    w[365] = t1009;
+    w[364] = t1009;
     let t1010: f64 = if t1002 < 1e-24 { 1.0 } else { 0.0 };
-    w[366] = t1010;
+    w[365] = t1010;
     let t1014 = 0.5 / t1004;
-    w[367] = t1014;
+    w[366] = t1014;
     let t1016 = if t1009 != 0.0 {
         0.0
     } else {
@@ -7422,6 +7430,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     w[566] = t1739;
     let t1741 = if t324 != 0.0 { t326 + t318 * t1739 } else { 0.0 };
     w[567] = t1741;
+    let t1743 = if t260 != 0.0 {
+        if t273 != 0.0 { -t1732 } else { 0.0 }
+    } else {
+        -t1741
+    };
+    w[568] = t1743;
 }
 /// Part 2 of [`human_jac`] (its statements 1200..1800).
 #[inline(never)]
@@ -7442,6 +7456,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t4 = w[3];
     let t5 = w[4];
     let t8 = w[5];
+    let t10 = w[7];
     let t11 = w[8];
     let t13 = w[10];
     let t15 = w[12];
@@ -7499,9 +7514,16 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t145 = w[75];
     let t146 = w[76];
     let t147 = w[77];
+    let t148 = w[78];
+    let t149 = w[79];
     let t151 = w[80];
+    let t155 = w[81];
     let t157 = w[82];
+    let t158 = w[83];
+    let t165 = w[84];
     let t167 = w[85];
+    let t169 = w[86];
+    let t172 = w[87];
     let t181 = w[91];
     let t191 = w[94];
     let t200 = w[99];
@@ -7684,56 +7706,56 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t762 = w[348];
     let t778 = w[355];
     let t779 = w[356];
-    let t795 = w[30];
-    let t804 = w[33];
-    let t806 = w[35];
-    let t811 = w[36];
-    let t816 = w[55];
-    let t818 = w[56];
-    let t831 = w[59];
-    let t838 = w[98];
-    let t839 = w[101];
-    let t846 = w[102];
-    let t850 = w[103];
-    let t851 = w[104];
-    let t854 = w[183];
-    let t858 = w[249];
-    let t861 = w[269];
-    let t864 = w[272];
-    let t872 = w[286];
-    let t880 = w[298];
-    let t883 = w[299];
-    let t884 = w[300];
-    let t893 = w[302];
-    let t894 = w[304];
-    let t895 = w[305];
-    let t903 = w[306];
-    let t906 = w[307];
-    let t907 = w[312];
-    let t914 = w[313];
-    let t915 = w[314];
-    let t916 = w[316];
-    let t917 = w[336];
-    let t918 = w[337];
-    let t922 = w[339];
-    let t924 = w[340];
-    let t941 = w[343];
-    let t943 = w[344];
-    let t952 = w[346];
-    let t956 = w[347];
-    let t965 = w[352];
-    let t967 = w[353];
-    let t977 = w[354];
-    let t983 = w[358];
-    let t987 = w[359];
-    let t997 = w[360];
-    let t999 = w[361];
-    let t1005 = w[362];
-    let t1007 = w[363];
-    let t1008 = w[364];
-    let t1009 = w[365];
-    let t1010 = w[366];
-    let t1014 = w[367];
+    let t795 = w[367];
+    let t804 = w[30];
+    let t806 = w[33];
+    let t811 = w[35];
+    let t816 = w[36];
+    let t818 = w[55];
+    let t831 = w[57];
+    let t838 = w[59];
+    let t839 = w[98];
+    let t846 = w[101];
+    let t850 = w[102];
+    let t851 = w[103];
+    let t854 = w[104];
+    let t858 = w[183];
+    let t861 = w[253];
+    let t864 = w[270];
+    let t872 = w[279];
+    let t880 = w[286];
+    let t883 = w[298];
+    let t884 = w[299];
+    let t893 = w[300];
+    let t894 = w[302];
+    let t895 = w[304];
+    let t903 = w[305];
+    let t906 = w[306];
+    let t907 = w[307];
+    let t914 = w[312];
+    let t915 = w[313];
+    let t916 = w[314];
+    let t917 = w[316];
+    let t918 = w[336];
+    let t922 = w[337];
+    let t924 = w[339];
+    let t941 = w[340];
+    let t943 = w[343];
+    let t952 = w[344];
+    let t956 = w[346];
+    let t965 = w[347];
+    let t967 = w[352];
+    let t977 = w[353];
+    let t983 = w[357];
+    let t987 = w[358];
+    let t997 = w[359];
+    let t999 = w[360];
+    let t1005 = w[361];
+    let t1007 = w[362];
+    let t1008 = w[363];
+    let t1009 = w[364];
+    let t1010 = w[365];
+    let t1014 = w[366];
     let t1017 = w[368];
     let t1018 = w[369];
     let t1025 = w[371];
@@ -7861,41 +7883,35 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t1720 = w[558];
     let t1726 = w[561];
     let t1731 = w[563];
-    let t1732 = w[564];
     let t1739 = w[566];
-    let t1741 = w[567];
-    let t1743 = if t260 != 0.0 {
-        if t273 != 0.0 { -t1732 } else { 0.0 }
-    } else {
-        -t1741
-    };
+    let t1743 = w[568];
     let t1744 = -t1743;
-    w[16] = t1744;
+    w[7] = t1744;
     let t1745 = if t252 != 0.0 { t1744 } else { 0.0 };
-    w[17] = t1745;
+    w[16] = t1745;
     let t1747 = if t390 != 0.0 { 0.0 } else { t373 + t373 };
     let t1748 = t1747 * t394;
-    w[19] = t1748;
+    w[17] = t1748;
     let t1749 = if t389 != 0.0 { 0.0 } else { t1748 };
     let t1750 = t1749 * t397;
     let t1751 = t387 + t373 * t1750;
-    w[20] = t1751;
+    w[19] = t1751;
     let t1755 = if t439 != 0.0 { 0.0 } else { t428 + t428 };
     let t1756 = t1755 * t443;
-    w[21] = t1756;
+    w[20] = t1756;
     let t1757 = if t438 != 0.0 { 0.0 } else { t1756 };
     let t1758 = t1757 * t446;
     let t1760 = if t434 != 0.0 { t436 + t428 * t1758 } else { 0.0 };
-    w[22] = t1760;
+    w[21] = t1760;
     let t1762 = if t370 != 0.0 {
         if t383 != 0.0 { -t1751 } else { 0.0 }
     } else {
         -t1760
     };
     let t1763 = -t1762;
-    w[24] = t1763;
+    w[22] = t1763;
     let t1764 = if t362 != 0.0 { t1763 } else { 0.0 };
-    w[25] = t1764;
+    w[24] = t1764;
     let t1768 = if t706 != 0.0 {
         0.0
     } else {
@@ -7904,7 +7920,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1769 = t1768 * t714;
     let t1771 = if t702 != 0.0 { t704 + t561 * t1769 } else { 0.0 };
-    w[26] = t1771;
+    w[25] = t1771;
     let t1776 = if t726 != 0.0 {
         0.0
     } else {
@@ -7913,7 +7929,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1777 = t1776 * t734;
     let t1779 = if t722 != 0.0 { t724 + t613 * t1777 } else { 0.0 };
-    w[27] = t1779;
+    w[26] = t1779;
     let t1785 = if t501 != 0.0 {
         0.0
     } else {
@@ -7928,9 +7944,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t1786 = -t1785;
-    w[28] = t1786;
+    w[27] = t1786;
     let t1787 = if t649 != 0.0 { t1786 } else { 0.0 };
-    w[29] = t1787;
+    w[28] = t1787;
     let t1788 = -(x[16] * t1726) - x[17] * t1745 - x[18] * t1764 - x[19] * t1787;
     let t1792 = if t1009 != 0.0 {
         0.0
@@ -7940,7 +7956,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1793 = t1792 * t1017;
     let t1795 = if t1005 != 0.0 { t1007 + t864 * t1793 } else { 0.0 };
-    w[30] = t1795;
+    w[29] = t1795;
     let t1800 = if t1029 != 0.0 {
         0.0
     } else {
@@ -7964,9 +7980,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t1810 = -t1809;
-    w[34] = t1810;
+    w[33] = t1810;
     let t1811 = if t952 != 0.0 { t1810 } else { 0.0 };
-    w[35] = t1811;
+    w[34] = t1811;
     let t1815 = if t1312 != 0.0 {
         0.0
     } else {
@@ -7975,7 +7991,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1816 = t1815 * t1320;
     let t1818 = if t1308 != 0.0 { t1310 + t1167 * t1816 } else { 0.0 };
-    w[37] = t1818;
+    w[36] = t1818;
     let t1823 = if t1332 != 0.0 {
         0.0
     } else {
@@ -7984,7 +8000,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1824 = t1823 * t1340;
     let t1826 = if t1328 != 0.0 { t1330 + t1219 * t1824 } else { 0.0 };
-    w[39] = t1826;
+    w[37] = t1826;
     let t1832 = if t1107 != 0.0 {
         0.0
     } else {
@@ -8003,75 +8019,75 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t1833 = -t1832;
-    w[40] = t1833;
+    w[39] = t1833;
     let t1834 = if t1255 != 0.0 { t1833 } else { 0.0 };
-    w[41] = t1834;
+    w[40] = t1834;
     out[12] = t1788 - x[20] * t1811 - x[21] * t1834;
     let t1836 = if t32 != 0.0 { 0.0 } else { t17 + t17 };
     let t1837 = t1836 * t36;
-    w[42] = t1837;
+    w[41] = t1837;
     let t1838 = if t31 != 0.0 { 0.0 } else { t1837 };
     let t1839 = t1838 * t39;
     let t1840 = t13 * t1839;
-    w[43] = t1840;
+    w[42] = t1840;
     let t1844 = if t79 != 0.0 { 0.0 } else { t70 + t70 };
     let t1845 = t1844 * t83;
-    w[44] = t1845;
+    w[43] = t1845;
     let t1846 = if t78 != 0.0 { 0.0 } else { t1845 };
     let t1847 = t1846 * t86;
     let t1849 = if t74 != 0.0 { t69 * t1847 } else { 0.0 };
-    w[45] = t1849;
+    w[44] = t1849;
     let t1851 = if t8 != 0.0 { if t24 != 0.0 { -t1840 } else { 0.0 } } else { -t1849 };
     let t1852 = -t1851;
-    w[46] = t1852;
+    w[45] = t1852;
     let t1853 = if p[15] != 0.0 { t1852 } else { 0.0 };
-    w[47] = t1853;
+    w[46] = t1853;
     let t1855 = if t280 != 0.0 { 0.0 } else { t266 + t266 };
     let t1856 = t1855 * t284;
-    w[48] = t1856;
+    w[47] = t1856;
     let t1857 = if t279 != 0.0 { 0.0 } else { t1856 };
     let t1858 = t1857 * t287;
     let t1859 = t263 * t1858;
-    w[49] = t1859;
+    w[48] = t1859;
     let t1863 = if t329 != 0.0 { 0.0 } else { t320 + t320 };
     let t1864 = t1863 * t333;
-    w[50] = t1864;
+    w[49] = t1864;
     let t1865 = if t328 != 0.0 { 0.0 } else { t1864 };
     let t1866 = t1865 * t336;
     let t1868 = if t324 != 0.0 { t318 * t1866 } else { 0.0 };
-    w[51] = t1868;
+    w[50] = t1868;
     let t1870 = if t260 != 0.0 {
         if t273 != 0.0 { -t1859 } else { 0.0 }
     } else {
         -t1868
     };
     let t1871 = -t1870;
-    w[52] = t1871;
+    w[51] = t1871;
     let t1872 = if t252 != 0.0 { t1871 } else { 0.0 };
-    w[54] = t1872;
+    w[52] = t1872;
     let t1874 = if t390 != 0.0 { 0.0 } else { t376 + t376 };
     let t1875 = t1874 * t394;
-    w[55] = t1875;
+    w[54] = t1875;
     let t1876 = if t389 != 0.0 { 0.0 } else { t1875 };
     let t1877 = t1876 * t397;
     let t1878 = t373 * t1877;
-    w[56] = t1878;
+    w[55] = t1878;
     let t1882 = if t439 != 0.0 { 0.0 } else { t430 + t430 };
     let t1883 = t1882 * t443;
-    w[58] = t1883;
+    w[57] = t1883;
     let t1884 = if t438 != 0.0 { 0.0 } else { t1883 };
     let t1885 = t1884 * t446;
     let t1887 = if t434 != 0.0 { t428 * t1885 } else { 0.0 };
-    w[59] = t1887;
+    w[58] = t1887;
     let t1889 = if t370 != 0.0 {
         if t383 != 0.0 { -t1878 } else { 0.0 }
     } else {
         -t1887
     };
     let t1890 = -t1889;
-    w[60] = t1890;
+    w[59] = t1890;
     let t1891 = if t362 != 0.0 { t1890 } else { 0.0 };
-    w[61] = t1891;
+    w[60] = t1891;
     let t1895 = if t706 != 0.0 {
         0.0
     } else {
@@ -8080,7 +8096,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1896 = t1895 * t714;
     let t1898 = if t702 != 0.0 { t561 * t1896 } else { 0.0 };
-    w[62] = t1898;
+    w[61] = t1898;
     let t1903 = if t726 != 0.0 {
         0.0
     } else {
@@ -8089,7 +8105,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1904 = t1903 * t734;
     let t1906 = if t722 != 0.0 { t613 * t1904 } else { 0.0 };
-    w[63] = t1906;
+    w[62] = t1906;
     let t1912 = if t501 != 0.0 {
         0.0
     } else {
@@ -8104,9 +8120,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t1913 = -t1912;
-    w[65] = t1913;
+    w[63] = t1913;
     let t1914 = if t649 != 0.0 { t1913 } else { 0.0 };
-    w[66] = t1914;
+    w[65] = t1914;
     let t1915 = -(x[16] * t1853) - x[17] * t1872 - x[18] * t1891 - x[19] * t1914;
     let t1919 = if t1009 != 0.0 {
         0.0
@@ -8116,7 +8132,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1920 = t1919 * t1017;
     let t1922 = if t1005 != 0.0 { t864 * t1920 } else { 0.0 };
-    w[68] = t1922;
+    w[66] = t1922;
     let t1927 = if t1029 != 0.0 {
         0.0
     } else {
@@ -8125,7 +8141,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1928 = t1927 * t1037;
     let t1930 = if t1025 != 0.0 { t916 * t1928 } else { 0.0 };
-    w[69] = t1930;
+    w[68] = t1930;
     let t1936 = if t804 != 0.0 {
         0.0
     } else {
@@ -8140,9 +8156,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t1937 = -t1936;
-    w[70] = t1937;
+    w[69] = t1937;
     let t1938 = if t952 != 0.0 { t1937 } else { 0.0 };
-    w[71] = t1938;
+    w[70] = t1938;
     let t1942 = if t1312 != 0.0 {
         0.0
     } else {
@@ -8151,7 +8167,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1943 = t1942 * t1320;
     let t1945 = if t1308 != 0.0 { t1167 * t1943 } else { 0.0 };
-    w[72] = t1945;
+    w[71] = t1945;
     let t1950 = if t1332 != 0.0 {
         0.0
     } else {
@@ -8160,7 +8176,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     };
     let t1951 = t1950 * t1340;
     let t1953 = if t1328 != 0.0 { t1219 * t1951 } else { 0.0 };
-    w[73] = t1953;
+    w[72] = t1953;
     let t1959 = if t1107 != 0.0 {
         0.0
     } else {
@@ -8179,73 +8195,73 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t1960 = -t1959;
-    w[74] = t1960;
+    w[73] = t1960;
     let t1961 = if t1255 != 0.0 { t1960 } else { 0.0 };
-    w[75] = t1961;
+    w[74] = t1961;
     out[13] = t1915 - x[20] * t1938 - x[21] * t1961;
     let t1962 = 2.0 + x[22] * 2.0;
     out[14] = t1962;
     out[38] = t1962;
     let t1963 = t13 * t28;
-    w[76] = t1963;
+    w[75] = t1963;
     let t1967 = if t45 != 0.0 { t55 * t50 } else { t55 * t65 };
-    w[82] = t1967;
+    w[76] = t1967;
     let t1972 = if t74 != 0.0 {
         t69 * t76
     } else {
         if t93 != 0.0 { t64 * t101 } else { -1.0 }
     };
-    w[85] = t1972;
+    w[78] = t1972;
     let t1974 = if t8 != 0.0 { if t24 != 0.0 { -t1963 } else { t1967 } } else { -t1972 };
     let t1975 = -t1974;
-    w[91] = t1975;
+    w[82] = t1975;
     let t1976 = if p[15] != 0.0 { t1975 } else { 0.0 };
-    w[94] = t1976;
+    w[83] = t1976;
     out[15] = -t1976;
     let t1977 = t263 * t277;
-    w[98] = t1977;
+    w[84] = t1977;
     let t1981 = if t293 != 0.0 { t304 * t298 } else { t304 * t313 };
-    w[99] = t1981;
+    w[85] = t1981;
     let t1986 = if t324 != 0.0 {
         t318 * t326
     } else {
         if t343 != 0.0 { t300 * t345 } else { -1.0 }
     };
-    w[100] = t1986;
+    w[86] = t1986;
     let t1988 = if t260 != 0.0 {
         if t273 != 0.0 { -t1977 } else { t1981 }
     } else {
         -t1986
     };
     let t1989 = -t1988;
-    w[102] = t1989;
+    w[87] = t1989;
     let t1990 = if t252 != 0.0 { t1989 } else { 0.0 };
-    w[104] = t1990;
+    w[91] = t1990;
     out[16] = -t1990;
     let t1991 = t373 * t387;
-    w[105] = t1991;
+    w[94] = t1991;
     let t1995 = if t403 != 0.0 { t414 * t408 } else { t414 * t423 };
-    w[106] = t1995;
+    w[99] = t1995;
     let t2000 = if t434 != 0.0 {
         t428 * t436
     } else {
         if t453 != 0.0 { t410 * t455 } else { -1.0 }
     };
-    w[108] = t2000;
+    w[100] = t2000;
     let t2002 = if t370 != 0.0 {
         if t383 != 0.0 { -t1991 } else { t1995 }
     } else {
         -t2000
     };
     let t2003 = -t2002;
-    w[111] = t2003;
+    w[101] = t2003;
     let t2004 = if t362 != 0.0 { t2003 } else { 0.0 };
-    w[112] = t2004;
+    w[103] = t2004;
     out[17] = -t2004;
     let t2010 = if t702 != 0.0 { t561 * t704 } else { t528 };
-    w[114] = t2010;
+    w[104] = t2010;
     let t2013 = if t722 != 0.0 { t613 * t724 } else { t528 };
-    w[116] = t2013;
+    w[105] = t2013;
     let t2022 = if t501 != 0.0 {
         if t653 != 0.0 { t491 * t662 } else { t528 }
     } else {
@@ -8272,14 +8288,14 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t2023 = -t2022;
-    w[117] = t2023;
+    w[106] = t2023;
     let t2024 = if t649 != 0.0 { t2023 } else { 0.0 };
-    w[136] = t2024;
+    w[108] = t2024;
     out[18] = -t2024;
     let t2030 = if t1005 != 0.0 { t864 * t1007 } else { t831 };
-    w[137] = t2030;
+    w[111] = t2030;
     let t2033 = if t1025 != 0.0 { t916 * t1027 } else { t831 };
-    w[138] = t2033;
+    w[112] = t2033;
     let t2042 = if t804 != 0.0 {
         if t956 != 0.0 { t795 * t965 } else { t831 }
     } else {
@@ -8306,14 +8322,14 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t2043 = -t2042;
-    w[139] = t2043;
+    w[114] = t2043;
     let t2044 = if t952 != 0.0 { t2043 } else { 0.0 };
-    w[141] = t2044;
+    w[116] = t2044;
     out[19] = -t2044;
     let t2050 = if t1308 != 0.0 { t1167 * t1310 } else { t1134 };
-    w[142] = t2050;
+    w[117] = t2050;
     let t2053 = if t1328 != 0.0 { t1219 * t1330 } else { t1134 };
-    w[144] = t2053;
+    w[136] = t2053;
     let t2062 = if t1107 != 0.0 {
         if t1259 != 0.0 { t1098 * t1268 } else { t1134 }
     } else {
@@ -8340,9 +8356,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         }
     };
     let t2063 = -t2062;
-    w[145] = t2063;
+    w[137] = t2063;
     let t2064 = if t1255 != 0.0 { t2063 } else { 0.0 };
-    w[146] = t2064;
+    w[138] = t2064;
     out[20] = -t2064;
     out[21] = x[13] * 2.0;
     let t2065 = t277 * t29;
@@ -8353,13 +8369,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2066 + t2066
     };
     let t2069 = t2068 * t284;
-    w[147] = t2069;
+    w[139] = t2069;
     let t2070 = if t279 != 0.0 { 0.0 } else { t2069 };
     let t2071 = t2070 * t287;
     let t2072 = t2065 + t263 * t2071;
-    w[150] = t2072;
+    w[141] = t2072;
     let t2074 = t256 + t256;
-    w[151] = t2074;
+    w[142] = t2074;
     let t2075 = if t299 != 0.0 { 0.0 } else { t2074 };
     let t2076 = t2075 * t305;
     let t2077 = if t307 != 0.0 { 0.0 } else { t2074 };
@@ -8370,7 +8386,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         t313 * t2076 + t304 * (t254 - t2079)
     };
-    w[152] = t2082;
+    w[144] = t2082;
     let t2084 = t326 * -4.0;
     let t2087 = if t329 != 0.0 {
         0.0
@@ -8379,7 +8395,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2085 + t2085
     };
     let t2088 = t2087 * t333;
-    w[153] = t2088;
+    w[145] = t2088;
     let t2089 = if t328 != 0.0 { 0.0 } else { t2088 };
     let t2090 = t2089 * t336;
     let t2094 = if t346 != 0.0 {
@@ -8394,16 +8410,16 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         if t343 != 0.0 { t300 * t2095 - t345 } else { 0.0 }
     };
-    w[154] = t2098;
+    w[146] = t2098;
     let t2100 = if t260 != 0.0 {
         if t273 != 0.0 { -t2072 } else { t2082 }
     } else {
         -t2098
     };
     let t2101 = -t2100;
-    w[155] = t2101;
+    w[147] = t2101;
     let t2102 = if t252 != 0.0 { t2101 } else { 0.0 };
-    w[156] = t2102;
+    w[150] = t2102;
     out[22] = -(x[17] * t2102);
     let t2105 = if t280 != 0.0 {
         0.0
@@ -8412,13 +8428,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2103 + t2103
     };
     let t2106 = t2105 * t284;
-    w[158] = t2106;
+    w[151] = t2106;
     let t2107 = if t279 != 0.0 { 0.0 } else { t2106 };
     let t2108 = t2107 * t287;
     let t2109 = t263 * t2108;
-    w[159] = t2109;
+    w[152] = t2109;
     let t2111 = t257 + t257;
-    w[160] = t2111;
+    w[153] = t2111;
     let t2112 = if t299 != 0.0 { 0.0 } else { t2111 };
     let t2113 = t2112 * t305;
     let t2114 = if t307 != 0.0 { 0.0 } else { t2111 };
@@ -8429,7 +8445,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         t313 * t2113 + t304 * -t2116
     };
-    w[161] = t2119;
+    w[154] = t2119;
     let t2123 = if t329 != 0.0 {
         0.0
     } else {
@@ -8437,7 +8453,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2121 + t2121
     };
     let t2124 = t2123 * t333;
-    w[163] = t2124;
+    w[155] = t2124;
     let t2125 = if t328 != 0.0 { 0.0 } else { t2124 };
     let t2126 = t2125 * t336;
     let t2130 = if t346 != 0.0 {
@@ -8452,26 +8468,26 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         if t343 != 0.0 { t300 * t2131 } else { 0.0 }
     };
-    w[164] = t2134;
+    w[156] = t2134;
     let t2136 = if t260 != 0.0 {
         if t273 != 0.0 { -t2109 } else { t2119 }
     } else {
         -t2134
     };
     let t2137 = -t2136;
-    w[165] = t2137;
+    w[158] = t2137;
     let t2138 = if t252 != 0.0 { t2137 } else { 0.0 };
-    w[166] = t2138;
+    w[159] = t2138;
     out[23] = -(x[17] * t2138);
     let t2139 = t262 - t261;
-    w[167] = t2139;
+    w[160] = t2139;
     let t2141 = if t280 != 0.0 { 0.0 } else { t2139 + t2139 };
     let t2142 = t2141 * t284;
-    w[168] = t2142;
+    w[161] = t2142;
     let t2143 = if t279 != 0.0 { 0.0 } else { t2142 };
     let t2144 = t2143 * t287;
     let t2145 = t263 * t2144;
-    w[170] = t2145;
+    w[163] = t2145;
     let t2150 = if t329 != 0.0 {
         0.0
     } else {
@@ -8479,30 +8495,30 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2148 + t2148
     };
     let t2151 = t2150 * t333;
-    w[171] = t2151;
+    w[164] = t2151;
     let t2152 = if t328 != 0.0 { 0.0 } else { t2151 };
     let t2153 = t2152 * t336;
     let t2155 = if t324 != 0.0 { t318 * t2153 - t326 } else { 0.0 };
-    w[173] = t2155;
+    w[165] = t2155;
     let t2157 = if t260 != 0.0 {
         if t273 != 0.0 { t277 - t2145 } else { 0.0 }
     } else {
         -t2155
     };
     let t2158 = -t2157;
-    w[174] = t2158;
+    w[166] = t2158;
     let t2159 = if t252 != 0.0 { t2158 } else { 0.0 };
-    w[175] = t2159;
+    w[167] = t2159;
     out[24] = -(x[17] * t2159);
     let t2160 = t265 - t264;
-    w[176] = t2160;
+    w[168] = t2160;
     let t2162 = if t280 != 0.0 { 0.0 } else { t2160 + t2160 };
     let t2163 = t2162 * t284;
-    w[177] = t2163;
+    w[170] = t2163;
     let t2164 = if t279 != 0.0 { 0.0 } else { t2163 };
     let t2165 = t2164 * t287;
     let t2166 = t263 * t2165;
-    w[178] = t2166;
+    w[171] = t2166;
     let t2171 = if t329 != 0.0 {
         0.0
     } else {
@@ -8510,20 +8526,20 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2169 + t2169
     };
     let t2172 = t2171 * t333;
-    w[179] = t2172;
+    w[173] = t2172;
     let t2173 = if t328 != 0.0 { 0.0 } else { t2172 };
     let t2174 = t2173 * t336;
     let t2176 = if t324 != 0.0 { t318 * t2174 } else { 0.0 };
-    w[183] = t2176;
+    w[174] = t2176;
     let t2178 = if t260 != 0.0 {
         if t273 != 0.0 { -t2166 } else { 0.0 }
     } else {
         -t2176
     };
     let t2179 = -t2178;
-    w[199] = t2179;
+    w[175] = t2179;
     let t2180 = if t252 != 0.0 { t2179 } else { 0.0 };
-    w[200] = t2180;
+    w[176] = t2180;
     out[25] = -(x[17] * t2180);
     let t2181 = t387 * t29;
     let t2184 = if t390 != 0.0 {
@@ -8533,13 +8549,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2182 + t2182
     };
     let t2185 = t2184 * t394;
-    w[201] = t2185;
+    w[177] = t2185;
     let t2186 = if t389 != 0.0 { 0.0 } else { t2185 };
     let t2187 = t2186 * t397;
     let t2188 = t2181 + t373 * t2187;
-    w[202] = t2188;
+    w[178] = t2188;
     let t2190 = t366 + t366;
-    w[204] = t2190;
+    w[179] = t2190;
     let t2191 = if t409 != 0.0 { 0.0 } else { t2190 };
     let t2192 = t2191 * t415;
     let t2193 = if t417 != 0.0 { 0.0 } else { t2190 };
@@ -8550,7 +8566,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         t423 * t2192 + t414 * (t364 - t2195)
     };
-    w[205] = t2198;
+    w[183] = t2198;
     let t2200 = t436 * -4.0;
     let t2203 = if t439 != 0.0 {
         0.0
@@ -8559,7 +8575,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2201 + t2201
     };
     let t2204 = t2203 * t443;
-    w[207] = t2204;
+    w[199] = t2204;
     let t2205 = if t438 != 0.0 { 0.0 } else { t2204 };
     let t2206 = t2205 * t446;
     let t2210 = if t456 != 0.0 {
@@ -8574,16 +8590,16 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         if t453 != 0.0 { t410 * t2211 - t455 } else { 0.0 }
     };
-    w[208] = t2214;
+    w[200] = t2214;
     let t2216 = if t370 != 0.0 {
         if t383 != 0.0 { -t2188 } else { t2198 }
     } else {
         -t2214
     };
     let t2217 = -t2216;
-    w[209] = t2217;
+    w[201] = t2217;
     let t2218 = if t362 != 0.0 { t2217 } else { 0.0 };
-    w[210] = t2218;
+    w[202] = t2218;
     out[26] = -(x[18] * t2218);
     let t2221 = if t390 != 0.0 {
         0.0
@@ -8592,13 +8608,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2219 + t2219
     };
     let t2222 = t2221 * t394;
-    w[213] = t2222;
+    w[204] = t2222;
     let t2223 = if t389 != 0.0 { 0.0 } else { t2222 };
     let t2224 = t2223 * t397;
     let t2225 = t373 * t2224;
-    w[214] = t2225;
+    w[205] = t2225;
     let t2227 = t367 + t367;
-    w[215] = t2227;
+    w[207] = t2227;
     let t2228 = if t409 != 0.0 { 0.0 } else { t2227 };
     let t2229 = t2228 * t415;
     let t2230 = if t417 != 0.0 { 0.0 } else { t2227 };
@@ -8609,7 +8625,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         t423 * t2229 + t414 * -t2232
     };
-    w[216] = t2235;
+    w[208] = t2235;
     let t2239 = if t439 != 0.0 {
         0.0
     } else {
@@ -8617,7 +8633,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2237 + t2237
     };
     let t2240 = t2239 * t443;
-    w[217] = t2240;
+    w[209] = t2240;
     let t2241 = if t438 != 0.0 { 0.0 } else { t2240 };
     let t2242 = t2241 * t446;
     let t2246 = if t456 != 0.0 {
@@ -8632,26 +8648,26 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         if t453 != 0.0 { t410 * t2247 } else { 0.0 }
     };
-    w[218] = t2250;
+    w[210] = t2250;
     let t2252 = if t370 != 0.0 {
         if t383 != 0.0 { -t2225 } else { t2235 }
     } else {
         -t2250
     };
     let t2253 = -t2252;
-    w[219] = t2253;
+    w[213] = t2253;
     let t2254 = if t362 != 0.0 { t2253 } else { 0.0 };
-    w[221] = t2254;
+    w[214] = t2254;
     out[27] = -(x[18] * t2254);
     let t2255 = t372 - t371;
-    w[222] = t2255;
+    w[215] = t2255;
     let t2257 = if t390 != 0.0 { 0.0 } else { t2255 + t2255 };
     let t2258 = t2257 * t394;
-    w[223] = t2258;
+    w[216] = t2258;
     let t2259 = if t389 != 0.0 { 0.0 } else { t2258 };
     let t2260 = t2259 * t397;
     let t2261 = t373 * t2260;
-    w[224] = t2261;
+    w[217] = t2261;
     let t2266 = if t439 != 0.0 {
         0.0
     } else {
@@ -8659,30 +8675,30 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2264 + t2264
     };
     let t2267 = t2266 * t443;
-    w[226] = t2267;
+    w[218] = t2267;
     let t2268 = if t438 != 0.0 { 0.0 } else { t2267 };
     let t2269 = t2268 * t446;
     let t2271 = if t434 != 0.0 { t428 * t2269 - t436 } else { 0.0 };
-    w[227] = t2271;
+    w[219] = t2271;
     let t2273 = if t370 != 0.0 {
         if t383 != 0.0 { t387 - t2261 } else { 0.0 }
     } else {
         -t2271
     };
     let t2274 = -t2273;
-    w[228] = t2274;
+    w[221] = t2274;
     let t2275 = if t362 != 0.0 { t2274 } else { 0.0 };
-    w[229] = t2275;
+    w[222] = t2275;
     out[28] = -(x[18] * t2275);
     let t2276 = t375 - t374;
-    w[230] = t2276;
+    w[223] = t2276;
     let t2278 = if t390 != 0.0 { 0.0 } else { t2276 + t2276 };
     let t2279 = t2278 * t394;
-    w[231] = t2279;
+    w[224] = t2279;
     let t2280 = if t389 != 0.0 { 0.0 } else { t2279 };
     let t2281 = t2280 * t397;
     let t2282 = t373 * t2281;
-    w[233] = t2282;
+    w[226] = t2282;
     let t2287 = if t439 != 0.0 {
         0.0
     } else {
@@ -8690,20 +8706,20 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         t2285 + t2285
     };
     let t2288 = t2287 * t443;
-    w[234] = t2288;
+    w[227] = t2288;
     let t2289 = if t438 != 0.0 { 0.0 } else { t2288 };
     let t2290 = t2289 * t446;
     let t2292 = if t434 != 0.0 { t428 * t2290 } else { 0.0 };
-    w[236] = t2292;
+    w[228] = t2292;
     let t2294 = if t370 != 0.0 {
         if t383 != 0.0 { -t2282 } else { 0.0 }
     } else {
         -t2292
     };
     let t2295 = -t2294;
-    w[237] = t2295;
+    w[229] = t2295;
     let t2296 = if t362 != 0.0 { t2295 } else { 0.0 };
-    w[238] = t2296;
+    w[230] = t2296;
     out[29] = -(x[18] * t2296);
     let t2297 = t17 * t40;
     let t2298 = t4 * t48;
@@ -8740,44 +8756,41 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t2324 = if p[15] != 0.0 { t2323 } else { 0.0 };
     out[31] = -(x[16] * t2324);
     let t2325 = t28 * t151 + t17 * t157;
-    w[239] = t2325;
     let t2328 = if t74 != 0.0 { t76 * t151 + t70 * t167 } else { 0.0 };
-    w[240] = t2328;
     let t2329 = if t8 != 0.0 { if t24 != 0.0 { t2325 } else { 0.0 } } else { t2328 };
-    w[241] = t2329;
     let t2330 = if p[15] != 0.0 { t2329 } else { 0.0 };
-    w[242] = t2330;
+    w[231] = t2330;
     out[32] = -(x[16] * t2330);
     let t2331 = t28 * t147 + t17 * t181;
-    w[246] = t2331;
+    w[233] = t2331;
     let t2334 = if t74 != 0.0 { t76 * t147 + t70 * t191 } else { 0.0 };
-    w[247] = t2334;
+    w[234] = t2334;
     let t2335 = if t8 != 0.0 { if t24 != 0.0 { t2331 } else { 0.0 } } else { t2334 };
-    w[248] = t2335;
+    w[236] = t2335;
     let t2336 = if p[15] != 0.0 { t2335 } else { 0.0 };
-    w[249] = t2336;
+    w[237] = t2336;
     out[33] = -(x[16] * t2336);
     let t2337 = t17 * t220;
-    w[251] = t2337;
+    w[238] = t2337;
     let t2338 = t4 * t227;
     let t2341 = if t45 != 0.0 {
         t2300 * t225 + t55 * (t2338 - t48)
     } else {
         t2303 * t225 + t55 * (t48 - t2338)
     };
-    w[254] = t2341;
+    w[239] = t2341;
     let t2346 = if t74 != 0.0 {
         t70 * t239
     } else {
         if t93 != 0.0 { t89 * t244 } else { 0.0 }
     };
-    w[255] = t2346;
+    w[240] = t2346;
     let t2347 = if t8 != 0.0 { if t24 != 0.0 { t2337 } else { t2341 } } else { t2346 };
-    w[257] = t2347;
+    w[241] = t2347;
     let t2348 = if p[15] != 0.0 { t2347 } else { 0.0 };
-    w[258] = t2348;
+    w[242] = t2348;
     let t2349 = t266 * t288;
-    w[260] = t2349;
+    w[246] = t2349;
     let t2350 = t256 * t296;
     let t2351 = t257 * t254;
     let t2352 = t2350 - t2351;
@@ -8788,24 +8801,24 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         t2355 * t306 + t304 * (t296 - t2353)
     };
-    w[262] = t2357;
+    w[247] = t2357;
     let t2362 = if t324 != 0.0 {
         t320 * t337
     } else {
         if t343 != 0.0 { t339 * t353 } else { 0.0 }
     };
-    w[263] = t2362;
+    w[248] = t2362;
     let t2363 = if t260 != 0.0 {
         if t273 != 0.0 { t2349 } else { t2357 }
     } else {
         t2362
     };
-    w[264] = t2363;
+    w[251] = t2363;
     let t2364 = if t252 != 0.0 { t2363 } else { 0.0 };
-    w[266] = t2364;
+    w[253] = t2364;
     let t2365 = 2.0 * -(t200 * t213) - x[16] * t2348 - x[17] * t2364;
     let t2366 = t376 * t398;
-    w[268] = t2366;
+    w[254] = t2366;
     let t2367 = t366 * t406;
     let t2368 = t367 * t364;
     let t2369 = t2367 - t2368;
@@ -8816,46 +8829,46 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         t2372 * t416 + t414 * (t406 - t2370)
     };
-    w[269] = t2374;
+    w[255] = t2374;
     let t2379 = if t434 != 0.0 {
         t430 * t447
     } else {
         if t453 != 0.0 { t449 * t463 } else { 0.0 }
     };
-    w[272] = t2379;
+    w[257] = t2379;
     let t2380 = if t370 != 0.0 {
         if t383 != 0.0 { t2366 } else { t2374 }
     } else {
         t2379
     };
-    w[275] = t2380;
+    w[258] = t2380;
     let t2381 = if t362 != 0.0 { t2380 } else { 0.0 };
-    w[276] = t2381;
+    w[260] = t2381;
     let t2385 = if t474 != 0.0 {
         if t513 != 0.0 { t475 * t674 } else { 0.0 }
     } else {
         0.0
     };
     let t2386 = -t2385;
-    w[277] = t2386;
+    w[262] = t2386;
     let t2391 = if t702 != 0.0 { t569 * t715 } else { t2385 };
-    w[278] = t2391;
+    w[263] = t2391;
     let t2393 = if t722 != 0.0 { t615 * t735 } else { t2385 };
-    w[280] = t2393;
+    w[264] = t2393;
     let t2397 = if t590 != 0.0 {
         let t2394 = if t551 != 0.0 { t2385 } else { t2386 };
         -t2394
     } else {
         t581 * t746 + t577 * (t558 * t750 - t580)
     };
-    w[283] = t2397;
+    w[266] = t2397;
     let t2400 = if t611 != 0.0 {
         if t548 != 0.0 { t2385 } else { t2386 }
     } else {
         t604 * t758 + t600 * (t555 * t762 - t603)
     };
     let t2401 = -t2400;
-    w[284] = t2401;
+    w[268] = t2401;
     let t2408 = if t501 != 0.0 {
         if t653 != 0.0 { t543 * t664 } else { t2386 }
     } else {
@@ -8881,34 +8894,34 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[285] = t2408;
+    w[270] = t2408;
     let t2409 = if t649 != 0.0 { t2408 } else { 0.0 };
-    w[286] = t2409;
+    w[275] = t2409;
     let t2413 = if t778 != 0.0 {
         if t816 != 0.0 { t779 * t977 } else { 0.0 }
     } else {
         0.0
     };
     let t2414 = -t2413;
-    w[287] = t2414;
+    w[276] = t2414;
     let t2419 = if t1005 != 0.0 { t872 * t1018 } else { t2413 };
-    w[288] = t2419;
+    w[277] = t2419;
     let t2421 = if t1025 != 0.0 { t918 * t1038 } else { t2413 };
-    w[289] = t2421;
+    w[278] = t2421;
     let t2425 = if t893 != 0.0 {
         let t2422 = if t854 != 0.0 { t2413 } else { t2414 };
         -t2422
     } else {
         t884 * t1049 + t880 * (t861 * t1053 - t883)
     };
-    w[291] = t2425;
+    w[279] = t2425;
     let t2428 = if t914 != 0.0 {
         if t851 != 0.0 { t2413 } else { t2414 }
     } else {
         t907 * t1061 + t903 * (t858 * t1065 - t906)
     };
     let t2429 = -t2428;
-    w[297] = t2429;
+    w[280] = t2429;
     let t2436 = if t804 != 0.0 {
         if t956 != 0.0 { t846 * t967 } else { t2414 }
     } else {
@@ -8934,34 +8947,34 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[298] = t2436;
+    w[283] = t2436;
     let t2437 = if t952 != 0.0 { t2436 } else { 0.0 };
-    w[299] = t2437;
+    w[284] = t2437;
     let t2441 = if t1081 != 0.0 {
         if t1119 != 0.0 { t1082 * t1280 } else { 0.0 }
     } else {
         0.0
     };
     let t2442 = -t2441;
-    w[300] = t2442;
+    w[285] = t2442;
     let t2447 = if t1308 != 0.0 { t1175 * t1321 } else { t2441 };
-    w[301] = t2447;
+    w[286] = t2447;
     let t2449 = if t1328 != 0.0 { t1221 * t1341 } else { t2441 };
-    w[302] = t2449;
+    w[287] = t2449;
     let t2453 = if t1196 != 0.0 {
         let t2450 = if t1157 != 0.0 { t2441 } else { t2442 };
         -t2450
     } else {
         t1187 * t1352 + t1183 * (t1164 * t1356 - t1186)
     };
-    w[303] = t2453;
+    w[288] = t2453;
     let t2456 = if t1217 != 0.0 {
         if t1154 != 0.0 { t2441 } else { t2442 }
     } else {
         t1210 * t1364 + t1206 * (t1161 * t1368 - t1209)
     };
     let t2457 = -t2456;
-    w[306] = t2457;
+    w[289] = t2457;
     let t2464 = if t1107 != 0.0 {
         if t1259 != 0.0 { t1149 * t1270 } else { t2442 }
     } else {
@@ -8987,101 +9000,101 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[307] = t2464;
+    w[291] = t2464;
     let t2465 = if t1255 != 0.0 { t2464 } else { 0.0 };
-    w[308] = t2465;
+    w[297] = t2465;
     out[34] = t2365 - x[18] * t2381 - x[19] * t2409 - x[20] * t2437 - x[21] * t2465;
     let t2466 = t214 + t17 * t1391;
-    w[310] = t2466;
+    w[298] = t2466;
     let t2467 = t4 * t1398;
     let t2470 = if t45 != 0.0 {
         t2300 * t1396 + t55 * (t2 + t2467)
     } else {
         t2303 * t1396 + t55 * (t2 - t2467)
     };
-    w[311] = t2470;
+    w[299] = t2470;
     let t2475 = if t74 != 0.0 {
         t233 + t70 * t1409
     } else {
         if t93 != 0.0 { t101 + t89 * t1414 } else { 0.0 }
     };
-    w[312] = t2475;
+    w[300] = t2475;
     let t2476 = if t8 != 0.0 { if t24 != 0.0 { t2466 } else { t2470 } } else { t2475 };
-    w[313] = t2476;
+    w[301] = t2476;
     let t2477 = if p[15] != 0.0 { t2476 } else { 0.0 };
-    w[314] = t2477;
+    w[303] = t2477;
     let t2478 = t278 + t266 * t1427;
-    w[315] = t2478;
+    w[305] = t2478;
     let t2479 = t256 * t1434;
     let t2482 = if t293 != 0.0 {
         t2352 * t1432 + t304 * (t254 + t2479)
     } else {
         t2355 * t1432 + t304 * (t254 - t2479)
     };
-    w[316] = t2482;
+    w[306] = t2482;
     let t2487 = if t324 != 0.0 {
         t327 + t320 * t1445
     } else {
         if t343 != 0.0 { t345 + t339 * t1450 } else { 0.0 }
     };
-    w[317] = t2487;
+    w[307] = t2487;
     let t2488 = if t260 != 0.0 {
         if t273 != 0.0 { t2478 } else { t2482 }
     } else {
         t2487
     };
-    w[318] = t2488;
+    w[308] = t2488;
     let t2489 = if t252 != 0.0 { t2488 } else { 0.0 };
-    w[319] = t2489;
+    w[310] = t2489;
     let t2490 = 2.0 * (t204 - t200 * t1385) - x[16] * t2477 - x[17] * t2489;
     let t2491 = t388 + t376 * t1464;
-    w[320] = t2491;
+    w[311] = t2491;
     let t2492 = t366 * t1471;
     let t2495 = if t403 != 0.0 {
         t2369 * t1469 + t414 * (t364 + t2492)
     } else {
         t2372 * t1469 + t414 * (t364 - t2492)
     };
-    w[321] = t2495;
+    w[312] = t2495;
     let t2500 = if t434 != 0.0 {
         t437 + t430 * t1482
     } else {
         if t453 != 0.0 { t455 + t449 * t1487 } else { 0.0 }
     };
-    w[322] = t2500;
+    w[313] = t2500;
     let t2501 = if t370 != 0.0 {
         if t383 != 0.0 { t2491 } else { t2495 }
     } else {
         t2500
     };
-    w[323] = t2501;
+    w[314] = t2501;
     let t2502 = if t362 != 0.0 { t2501 } else { 0.0 };
-    w[324] = t2502;
+    w[315] = t2502;
     let t2506 = if t474 != 0.0 {
         if t513 != 0.0 { t475 * t1506 - t515 } else { 0.0 }
     } else {
         0.0
     };
     let t2507 = -t2506;
-    w[325] = t2507;
+    w[317] = t2507;
     let t2512 = if t702 != 0.0 { t705 + t569 * t1524 } else { t2506 };
-    w[327] = t2512;
+    w[318] = t2512;
     let t2514 = if t722 != 0.0 { t725 + t615 * t1533 } else { t2506 };
-    w[328] = t2514;
+    w[319] = t2514;
     let t2518 = if t590 != 0.0 {
         let t2515 = if t551 != 0.0 { t2506 } else { t2507 };
         -t2515
     } else {
         t581 * t1542 + t577 * (t1 + t558 * t1544)
     };
-    w[329] = t2518;
+    w[320] = t2518;
     let t2521 = if t611 != 0.0 {
         if t548 != 0.0 { t2506 } else { t2507 }
     } else {
         t604 * t1551 + t600 * (t555 * t1553 - t1)
     };
     let t2522 = -t2521;
-    w[330] = t2522;
+    w[321] = t2522;
     let t2529 = if t501 != 0.0 {
         if t653 != 0.0 { t662 + t543 * t1499 } else { t2507 }
     } else {
@@ -9107,34 +9120,34 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[331] = t2529;
+    w[322] = t2529;
     let t2530 = if t649 != 0.0 { t2529 } else { 0.0 };
-    w[332] = t2530;
+    w[323] = t2530;
     let t2534 = if t778 != 0.0 {
         if t816 != 0.0 { t779 * t1577 - t818 } else { 0.0 }
     } else {
         0.0
     };
     let t2535 = -t2534;
-    w[333] = t2535;
+    w[324] = t2535;
     let t2540 = if t1005 != 0.0 { t1008 + t872 * t1595 } else { t2534 };
-    w[334] = t2540;
+    w[325] = t2540;
     let t2542 = if t1025 != 0.0 { t1028 + t918 * t1604 } else { t2534 };
-    w[337] = t2542;
+    w[327] = t2542;
     let t2546 = if t893 != 0.0 {
         let t2543 = if t854 != 0.0 { t2534 } else { t2535 };
         -t2543
     } else {
         t884 * t1613 + t880 * (t1 + t861 * t1615)
     };
-    w[338] = t2546;
+    w[328] = t2546;
     let t2549 = if t914 != 0.0 {
         if t851 != 0.0 { t2534 } else { t2535 }
     } else {
         t907 * t1622 + t903 * (t858 * t1624 - t1)
     };
     let t2550 = -t2549;
-    w[341] = t2550;
+    w[329] = t2550;
     let t2557 = if t804 != 0.0 {
         if t956 != 0.0 { t965 + t846 * t1570 } else { t2535 }
     } else {
@@ -9160,34 +9173,34 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[345] = t2557;
+    w[330] = t2557;
     let t2558 = if t952 != 0.0 { t2557 } else { 0.0 };
-    w[347] = t2558;
+    w[331] = t2558;
     let t2562 = if t1081 != 0.0 {
         if t1119 != 0.0 { t1082 * t1648 - t1121 } else { 0.0 }
     } else {
         0.0
     };
     let t2563 = -t2562;
-    w[348] = t2563;
+    w[332] = t2563;
     let t2568 = if t1308 != 0.0 { t1311 + t1175 * t1666 } else { t2562 };
-    w[352] = t2568;
+    w[333] = t2568;
     let t2570 = if t1328 != 0.0 { t1331 + t1221 * t1675 } else { t2562 };
-    w[353] = t2570;
+    w[334] = t2570;
     let t2574 = if t1196 != 0.0 {
         let t2571 = if t1157 != 0.0 { t2562 } else { t2563 };
         -t2571
     } else {
         t1187 * t1684 + t1183 * (t1 + t1164 * t1686)
     };
-    w[354] = t2574;
+    w[336] = t2574;
     let t2577 = if t1217 != 0.0 {
         if t1154 != 0.0 { t2562 } else { t2563 }
     } else {
         t1210 * t1693 + t1206 * (t1161 * t1695 - t1)
     };
     let t2578 = -t2577;
-    w[355] = t2578;
+    w[338] = t2578;
     let t2585 = if t1107 != 0.0 {
         if t1259 != 0.0 { t1268 + t1149 * t1641 } else { t2563 }
     } else {
@@ -9213,38 +9226,38 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[356] = t2585;
+    w[341] = t2585;
     let t2586 = if t1255 != 0.0 { t2585 } else { 0.0 };
-    w[358] = t2586;
+    w[345] = t2586;
     out[35] = t2490 - x[18] * t2502 - x[19] * t2530 - x[20] * t2558 - x[21] * t2586;
     let t2587 = t17 * t1712;
-    w[359] = t2587;
+    w[346] = t2587;
     let t2590 = if t74 != 0.0 { t70 * t1720 } else { 0.0 };
-    w[360] = t2590;
+    w[347] = t2590;
     let t2591 = if t8 != 0.0 { if t24 != 0.0 { t2587 } else { 0.0 } } else { t2590 };
-    w[361] = t2591;
+    w[348] = t2591;
     let t2592 = if p[15] != 0.0 { t2591 } else { 0.0 };
-    w[362] = t2592;
+    w[352] = t2592;
     let t2593 = t266 * t1731;
-    w[363] = t2593;
+    w[353] = t2593;
     let t2596 = if t324 != 0.0 { t320 * t1739 } else { 0.0 };
-    w[364] = t2596;
+    w[355] = t2596;
     let t2597 = if t260 != 0.0 { if t273 != 0.0 { t2593 } else { 0.0 } } else { t2596 };
-    w[365] = t2597;
+    w[356] = t2597;
     let t2598 = if t252 != 0.0 { t2597 } else { 0.0 };
-    w[366] = t2598;
+    w[357] = t2598;
     let t2599 = t376 * t1750;
-    w[367] = t2599;
+    w[358] = t2599;
     let t2602 = if t434 != 0.0 { t430 * t1758 } else { 0.0 };
-    w[368] = t2602;
+    w[359] = t2602;
     let t2603 = if t370 != 0.0 { if t383 != 0.0 { t2599 } else { 0.0 } } else { t2602 };
-    w[369] = t2603;
+    w[360] = t2603;
     let t2604 = if t362 != 0.0 { t2603 } else { 0.0 };
-    w[371] = t2604;
+    w[361] = t2604;
     let t2606 = if t702 != 0.0 { t569 * t1769 } else { 0.0 };
-    w[372] = t2606;
+    w[362] = t2606;
     let t2608 = if t722 != 0.0 { t615 * t1777 } else { 0.0 };
-    w[373] = t2608;
+    w[363] = t2608;
     let t2613 = if t501 != 0.0 {
         0.0
     } else {
@@ -9258,14 +9271,14 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[374] = t2613;
+    w[364] = t2613;
     let t2614 = if t649 != 0.0 { t2613 } else { 0.0 };
-    w[375] = t2614;
+    w[365] = t2614;
     let t2615 = -(x[16] * t2592) - x[17] * t2598 - x[18] * t2604 - x[19] * t2614;
     let t2617 = if t1005 != 0.0 { t872 * t1793 } else { 0.0 };
-    w[376] = t2617;
+    w[366] = t2617;
     let t2619 = if t1025 != 0.0 { t918 * t1801 } else { 0.0 };
-    w[377] = t2619;
+    w[367] = t2619;
     let t2624 = if t804 != 0.0 {
         0.0
     } else {
@@ -9279,13 +9292,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[378] = t2624;
+    w[368] = t2624;
     let t2625 = if t952 != 0.0 { t2624 } else { 0.0 };
-    w[380] = t2625;
+    w[369] = t2625;
     let t2627 = if t1308 != 0.0 { t1175 * t1816 } else { 0.0 };
-    w[381] = t2627;
+    w[371] = t2627;
     let t2629 = if t1328 != 0.0 { t1221 * t1824 } else { 0.0 };
-    w[383] = t2629;
+    w[372] = t2629;
     let t2634 = if t1107 != 0.0 {
         0.0
     } else {
@@ -9299,38 +9312,38 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[384] = t2634;
+    w[373] = t2634;
     let t2635 = if t1255 != 0.0 { t2634 } else { 0.0 };
-    w[388] = t2635;
+    w[374] = t2635;
     out[36] = t2615 - x[20] * t2625 - x[21] * t2635;
     let t2636 = t28 + t17 * t1839;
-    w[389] = t2636;
+    w[375] = t2636;
     let t2639 = if t74 != 0.0 { t76 + t70 * t1847 } else { 0.0 };
-    w[390] = t2639;
+    w[376] = t2639;
     let t2640 = if t8 != 0.0 { if t24 != 0.0 { t2636 } else { 0.0 } } else { t2639 };
-    w[392] = t2640;
+    w[377] = t2640;
     let t2641 = if p[15] != 0.0 { t2640 } else { 0.0 };
-    w[394] = t2641;
+    w[378] = t2641;
     let t2642 = t277 + t266 * t1858;
-    w[395] = t2642;
+    w[380] = t2642;
     let t2645 = if t324 != 0.0 { t326 + t320 * t1866 } else { 0.0 };
-    w[397] = t2645;
+    w[381] = t2645;
     let t2646 = if t260 != 0.0 { if t273 != 0.0 { t2642 } else { 0.0 } } else { t2645 };
-    w[398] = t2646;
+    w[383] = t2646;
     let t2647 = if t252 != 0.0 { t2646 } else { 0.0 };
-    w[400] = t2647;
+    w[384] = t2647;
     let t2648 = t387 + t376 * t1877;
-    w[402] = t2648;
+    w[388] = t2648;
     let t2651 = if t434 != 0.0 { t436 + t430 * t1885 } else { 0.0 };
-    w[403] = t2651;
+    w[389] = t2651;
     let t2652 = if t370 != 0.0 { if t383 != 0.0 { t2648 } else { 0.0 } } else { t2651 };
-    w[404] = t2652;
+    w[390] = t2652;
     let t2653 = if t362 != 0.0 { t2652 } else { 0.0 };
-    w[406] = t2653;
+    w[392] = t2653;
     let t2655 = if t702 != 0.0 { t704 + t569 * t1896 } else { 0.0 };
-    w[408] = t2655;
+    w[394] = t2655;
     let t2657 = if t722 != 0.0 { t724 + t615 * t1904 } else { 0.0 };
-    w[411] = t2657;
+    w[395] = t2657;
     let t2662 = if t501 != 0.0 {
         0.0
     } else {
@@ -9344,14 +9357,14 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[412] = t2662;
+    w[397] = t2662;
     let t2663 = if t649 != 0.0 { t2662 } else { 0.0 };
-    w[413] = t2663;
+    w[398] = t2663;
     let t2664 = -(x[16] * t2641) - x[17] * t2647 - x[18] * t2653 - x[19] * t2663;
     let t2666 = if t1005 != 0.0 { t1007 + t872 * t1920 } else { 0.0 };
-    w[414] = t2666;
+    w[400] = t2666;
     let t2668 = if t1025 != 0.0 { t1027 + t918 * t1928 } else { 0.0 };
-    w[415] = t2668;
+    w[402] = t2668;
     let t2673 = if t804 != 0.0 {
         0.0
     } else {
@@ -9365,13 +9378,13 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[418] = t2673;
+    w[403] = t2673;
     let t2674 = if t952 != 0.0 { t2673 } else { 0.0 };
-    w[419] = t2674;
+    w[404] = t2674;
     let t2676 = if t1308 != 0.0 { t1310 + t1175 * t1943 } else { 0.0 };
-    w[420] = t2676;
+    w[406] = t2676;
     let t2678 = if t1328 != 0.0 { t1330 + t1221 * t1951 } else { 0.0 };
-    w[421] = t2678;
+    w[408] = t2678;
     let t2683 = if t1107 != 0.0 {
         0.0
     } else {
@@ -9385,69 +9398,69 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[422] = t2683;
+    w[411] = t2683;
     let t2684 = if t1255 != 0.0 { t2683 } else { 0.0 };
-    w[423] = t2684;
+    w[412] = t2684;
     out[37] = t2664 - x[20] * t2674 - x[21] * t2684;
     let t2685 = t17 * t28;
-    w[425] = t2685;
+    w[413] = t2685;
     let t2688 = if t45 != 0.0 { t55 * t2300 } else { t55 * t2303 };
-    w[431] = t2688;
+    w[414] = t2688;
     let t2693 = if t74 != 0.0 {
         t70 * t76
     } else {
         if t93 != 0.0 { t89 * t101 } else { 0.0 }
     };
-    w[432] = t2693;
+    w[415] = t2693;
     let t2694 = if t8 != 0.0 { if t24 != 0.0 { t2685 } else { t2688 } } else { t2693 };
-    w[433] = t2694;
+    w[418] = t2694;
     let t2695 = if p[15] != 0.0 { t2694 } else { 0.0 };
-    w[434] = t2695;
+    w[419] = t2695;
     out[39] = -t2695;
     let t2696 = t266 * t277;
-    w[436] = t2696;
+    w[420] = t2696;
     let t2699 = if t293 != 0.0 { t304 * t2352 } else { t304 * t2355 };
-    w[437] = t2699;
+    w[421] = t2699;
     let t2704 = if t324 != 0.0 {
         t320 * t326
     } else {
         if t343 != 0.0 { t339 * t345 } else { 0.0 }
     };
-    w[438] = t2704;
+    w[422] = t2704;
     let t2705 = if t260 != 0.0 {
         if t273 != 0.0 { t2696 } else { t2699 }
     } else {
         t2704
     };
-    w[439] = t2705;
+    w[423] = t2705;
     let t2706 = if t252 != 0.0 { t2705 } else { 0.0 };
-    w[440] = t2706;
+    w[425] = t2706;
     out[40] = -t2706;
     let t2707 = t376 * t387;
-    w[441] = t2707;
+    w[431] = t2707;
     let t2710 = if t403 != 0.0 { t414 * t2369 } else { t414 * t2372 };
-    w[442] = t2710;
+    w[432] = t2710;
     let t2715 = if t434 != 0.0 {
         t430 * t436
     } else {
         if t453 != 0.0 { t449 * t455 } else { 0.0 }
     };
-    w[443] = t2715;
+    w[433] = t2715;
     let t2716 = if t370 != 0.0 {
         if t383 != 0.0 { t2707 } else { t2710 }
     } else {
         t2715
     };
-    w[444] = t2716;
+    w[434] = t2716;
     let t2717 = if t362 != 0.0 { t2716 } else { 0.0 };
-    w[445] = t2717;
+    w[436] = t2717;
     out[41] = -t2717;
     let t2723 = if t702 != 0.0 { t569 * t704 } else { t535 };
-    w[446] = t2723;
+    w[437] = t2723;
     let t2725 = if t722 != 0.0 { t615 * t724 } else { t535 };
-    w[447] = t2725;
+    w[438] = t2725;
     let t2726 = -t612;
-    w[449] = t2726;
+    w[439] = t2726;
     let t2733 = if t501 != 0.0 {
         if t653 != 0.0 { t543 * t662 } else { t536 }
     } else {
@@ -9473,16 +9486,16 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[450] = t2733;
+    w[440] = t2733;
     let t2734 = if t649 != 0.0 { t2733 } else { 0.0 };
-    w[451] = t2734;
+    w[441] = t2734;
     out[42] = -t2734;
     let t2740 = if t1005 != 0.0 { t872 * t1007 } else { t838 };
-    w[452] = t2740;
+    w[442] = t2740;
     let t2742 = if t1025 != 0.0 { t918 * t1027 } else { t838 };
-    w[453] = t2742;
+    w[443] = t2742;
     let t2743 = -t915;
-    w[454] = t2743;
+    w[444] = t2743;
     let t2750 = if t804 != 0.0 {
         if t956 != 0.0 { t846 * t965 } else { t839 }
     } else {
@@ -9508,16 +9521,16 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[455] = t2750;
+    w[445] = t2750;
     let t2751 = if t952 != 0.0 { t2750 } else { 0.0 };
-    w[456] = t2751;
+    w[446] = t2751;
     out[43] = -t2751;
     let t2757 = if t1308 != 0.0 { t1175 * t1310 } else { t1141 };
-    w[458] = t2757;
+    w[447] = t2757;
     let t2759 = if t1328 != 0.0 { t1221 * t1330 } else { t1141 };
-    w[459] = t2759;
+    w[449] = t2759;
     let t2760 = -t1218;
-    w[461] = t2760;
+    w[450] = t2760;
     let t2767 = if t1107 != 0.0 {
         if t1259 != 0.0 { t1149 * t1268 } else { t1142 }
     } else {
@@ -9543,175 +9556,175 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
             }
         }
     };
-    w[462] = t2767;
+    w[451] = t2767;
     let t2768 = if t1255 != 0.0 { t2767 } else { 0.0 };
-    w[466] = t2768;
+    w[452] = t2768;
     out[44] = -t2768;
     out[45] = x[14] * 2.0;
     let t2769 = t266 * t2071;
-    w[468] = t2769;
+    w[453] = t2769;
     let t2770 = t296 + t256 * t2078;
     let t2773 = if t293 != 0.0 {
         t2352 * t2076 + t304 * t2770
     } else {
         t2355 * t2076 + t304 * -t2770
     };
-    w[471] = t2773;
+    w[454] = t2773;
     let t2778 = if t324 != 0.0 {
         t320 * t2090
     } else {
         if t343 != 0.0 { t339 * t2095 } else { 0.0 }
     };
-    w[472] = t2778;
+    w[455] = t2778;
     let t2779 = if t260 != 0.0 {
         if t273 != 0.0 { t2769 } else { t2773 }
     } else {
         t2778
     };
-    w[475] = t2779;
+    w[456] = t2779;
     let t2780 = if t252 != 0.0 { t2779 } else { 0.0 };
-    w[476] = t2780;
+    w[458] = t2780;
     out[46] = -(x[17] * t2780);
     let t2781 = t2065 + t266 * t2108;
-    w[481] = t2781;
+    w[459] = t2781;
     let t2782 = t256 * t2115;
     let t2785 = if t293 != 0.0 {
         t2352 * t2113 + t304 * (t2782 - t254)
     } else {
         t2355 * t2113 + t304 * -(t254 + t2782)
     };
-    w[484] = t2785;
+    w[461] = t2785;
     let t2790 = if t324 != 0.0 {
         t2084 + t320 * t2126
     } else {
         if t343 != 0.0 { t339 * t2131 - t345 } else { 0.0 }
     };
-    w[485] = t2790;
+    w[462] = t2790;
     let t2791 = if t260 != 0.0 {
         if t273 != 0.0 { t2781 } else { t2785 }
     } else {
         t2790
     };
-    w[488] = t2791;
+    w[466] = t2791;
     let t2792 = if t252 != 0.0 { t2791 } else { 0.0 };
-    w[489] = t2792;
+    w[468] = t2792;
     out[47] = -(x[17] * t2792);
     let t2793 = t266 * t2144;
-    w[494] = t2793;
+    w[471] = t2793;
     let t2796 = if t324 != 0.0 { t320 * t2153 } else { 0.0 };
-    w[497] = t2796;
+    w[472] = t2796;
     let t2797 = if t260 != 0.0 { if t273 != 0.0 { t2793 } else { 0.0 } } else { t2796 };
-    w[498] = t2797;
+    w[475] = t2797;
     let t2798 = if t252 != 0.0 { t2797 } else { 0.0 };
-    w[501] = t2798;
+    w[476] = t2798;
     out[48] = -(x[17] * t2798);
     let t2799 = t266 * t2165 - t277;
-    w[502] = t2799;
+    w[481] = t2799;
     let t2802 = if t324 != 0.0 { t320 * t2174 - t326 } else { 0.0 };
-    w[506] = t2802;
+    w[484] = t2802;
     let t2803 = if t260 != 0.0 { if t273 != 0.0 { t2799 } else { 0.0 } } else { t2802 };
-    w[507] = t2803;
+    w[485] = t2803;
     let t2804 = if t252 != 0.0 { t2803 } else { 0.0 };
-    w[509] = t2804;
+    w[488] = t2804;
     out[49] = -(x[17] * t2804);
     let t2805 = t376 * t2187;
-    w[510] = t2805;
+    w[489] = t2805;
     let t2806 = t406 + t366 * t2194;
     let t2809 = if t403 != 0.0 {
         t2369 * t2192 + t414 * t2806
     } else {
         t2372 * t2192 + t414 * -t2806
     };
-    w[512] = t2809;
+    w[494] = t2809;
     let t2814 = if t434 != 0.0 {
         t430 * t2206
     } else {
         if t453 != 0.0 { t449 * t2211 } else { 0.0 }
     };
-    w[514] = t2814;
+    w[497] = t2814;
     let t2815 = if t370 != 0.0 {
         if t383 != 0.0 { t2805 } else { t2809 }
     } else {
         t2814
     };
-    w[515] = t2815;
+    w[498] = t2815;
     let t2816 = if t362 != 0.0 { t2815 } else { 0.0 };
-    w[517] = t2816;
+    w[501] = t2816;
     out[50] = -(x[18] * t2816);
     let t2817 = t2181 + t376 * t2224;
-    w[518] = t2817;
+    w[502] = t2817;
     let t2818 = t366 * t2231;
     let t2821 = if t403 != 0.0 {
         t2369 * t2229 + t414 * (t2818 - t364)
     } else {
         t2372 * t2229 + t414 * -(t364 + t2818)
     };
-    w[522] = t2821;
+    w[506] = t2821;
     let t2826 = if t434 != 0.0 {
         t2200 + t430 * t2242
     } else {
         if t453 != 0.0 { t449 * t2247 - t455 } else { 0.0 }
     };
-    w[523] = t2826;
+    w[507] = t2826;
     let t2827 = if t370 != 0.0 {
         if t383 != 0.0 { t2817 } else { t2821 }
     } else {
         t2826
     };
-    w[525] = t2827;
+    w[509] = t2827;
     let t2828 = if t362 != 0.0 { t2827 } else { 0.0 };
-    w[526] = t2828;
+    w[510] = t2828;
     out[51] = -(x[18] * t2828);
     let t2829 = t376 * t2260;
-    w[528] = t2829;
+    w[512] = t2829;
     let t2832 = if t434 != 0.0 { t430 * t2269 } else { 0.0 };
-    w[530] = t2832;
+    w[514] = t2832;
     let t2833 = if t370 != 0.0 { if t383 != 0.0 { t2829 } else { 0.0 } } else { t2832 };
-    w[531] = t2833;
+    w[515] = t2833;
     let t2834 = if t362 != 0.0 { t2833 } else { 0.0 };
-    w[533] = t2834;
+    w[517] = t2834;
     out[52] = -(x[18] * t2834);
     let t2835 = t376 * t2281 - t387;
-    w[534] = t2835;
+    w[518] = t2835;
     let t2838 = if t434 != 0.0 { t430 * t2290 - t436 } else { 0.0 };
-    w[538] = t2838;
+    w[522] = t2838;
     let t2839 = if t370 != 0.0 { if t383 != 0.0 { t2835 } else { 0.0 } } else { t2838 };
-    w[539] = t2839;
+    w[523] = t2839;
     let t2840 = if t362 != 0.0 { t2839 } else { 0.0 };
-    w[541] = t2840;
+    w[525] = t2840;
     out[53] = -(x[18] * t2840);
     out[54] = p[161] * 2.0;
     let t2841: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    w[542] = t2841;
+    w[526] = t2841;
     out[55] = -t2841;
     let t2842: f64 = if t252 != 0.0 { 1.0 } else { 0.0 };
-    w[544] = t2842;
+    w[528] = t2842;
     out[56] = -t2842;
     let t2843: f64 = if t362 != 0.0 { 1.0 } else { 0.0 };
-    w[546] = t2843;
+    w[530] = t2843;
     out[57] = -t2843;
     let t2844 = p[173] * p[186];
-    w[547] = t2844;
+    w[531] = t2844;
     let t2845 = p[158] * t2 - t26;
-    w[549] = t2845;
+    w[533] = t2845;
     let t2848 = t11 * t2688 + t15 * t1967;
-    w[550] = t2848;
+    w[534] = t2848;
     let t2852 = 4.0 * t2 - t73;
-    w[555] = t2852;
+    w[538] = t2852;
     let t2860 = if t8 != 0.0 {
         if t24 != 0.0 { t1963 * t2845 } else { t2688 * t2848 - t11 }
     } else {
         t1972 * t2852
     };
     let t2861 = x[9] + p[160] * t2860;
-    w[558] = t2861;
+    w[539] = t2861;
     let t2866 = if t8 != 0.0 {
         if t24 != 0.0 { t2685 * t2845 } else { t1967 * t2848 - t15 }
     } else {
         t2693 * t2852
     };
     let t2867 = x[10] + p[160] * t2866;
-    w[563] = t2867;
+    w[541] = t2867;
     let t2875 = if p[15] != 0.0 {
         let t2846 = -t37;
         let t2849 = t11 * t2305 + t15 * t67;
@@ -9741,7 +9754,7 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         0.0
     };
     let t2876 = t2875 + (x[13] * t110 + x[14] * t2312);
-    w[566] = t2876;
+    w[542] = t2876;
     out[59] = if t2844 != 0.0 {
         if p[187] != 0.0 { t2876 } else { 0.0 }
     } else {
@@ -9776,14 +9789,35 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
         0.0
     };
     let t2895 = t2894 + (x[13] * t146 + x[14] * t2324);
-    w[568] = t2895;
+    w[544] = t2895;
     out[60] = if t2844 != 0.0 {
         if p[187] != 0.0 { t2895 } else { 0.0 }
     } else {
         x[16] * t2895
     };
+    let t2913 = if p[15] != 0.0 {
+        let t2898 = -t155;
+        let t2900 = t2688 * t149 + t1967 * t151;
+        let t2903 = -t165;
+        let t2905 = if t8 != 0.0 {
+            if t24 != 0.0 { t2845 * t158 + t1963 * t2898 } else { t148 + t2688 * t2900 }
+        } else {
+            t2852 * t169 + t1972 * t2903
+        };
+        let t2910 = if t8 != 0.0 {
+            if t24 != 0.0 { t2845 * t2325 + t2685 * t2898 } else { t10 + t1967 * t2900 }
+        } else {
+            t2852 * t2328 + t2693 * t2903
+        };
+        let t2911 = t1975 * (p[160] * t2905) + t2861 * t172
+            + (t2867 * t2329 + t2694 * (p[160] * t2910));
+        -t2911
+    } else {
+        0.0
+    };
+    w[546] = t2913;
 }
-/// Part 3 of [`human_jac`] (its statements 1800..2097).
+/// Part 3 of [`human_jac`] (its statements 1800..2101).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -9804,7 +9838,6 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t5 = w[4];
     let t8 = w[5];
     let t9 = w[6];
-    let t10 = w[7];
     let t11 = w[8];
     let t12 = w[9];
     let t13 = w[10];
@@ -9821,14 +9854,9 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t114 = w[64];
     let t119 = w[67];
     let t147 = w[77];
-    let t148 = w[78];
     let t149 = w[79];
     let t151 = w[80];
     let t155 = w[81];
-    let t158 = w[83];
-    let t165 = w[84];
-    let t169 = w[86];
-    let t172 = w[87];
     let t173 = w[88];
     let t174 = w[89];
     let t179 = w[90];
@@ -9921,24 +9949,24 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t764 = w[349];
     let t773 = w[350];
     let t774 = w[351];
-    let t804 = w[33];
-    let t811 = w[36];
-    let t830 = w[57];
-    let t839 = w[101];
-    let t850 = w[103];
-    let t859 = w[253];
-    let t862 = w[270];
-    let t867 = w[273];
-    let t870 = w[279];
-    let t894 = w[304];
-    let t895 = w[305];
-    let t917 = w[336];
-    let t922 = w[339];
-    let t924 = w[340];
-    let t941 = w[343];
-    let t943 = w[344];
-    let t952 = w[346];
-    let t980 = w[357];
+    let t804 = w[30];
+    let t811 = w[35];
+    let t830 = w[56];
+    let t839 = w[98];
+    let t850 = w[102];
+    let t859 = w[249];
+    let t862 = w[269];
+    let t867 = w[272];
+    let t870 = w[273];
+    let t894 = w[302];
+    let t895 = w[304];
+    let t917 = w[316];
+    let t922 = w[337];
+    let t924 = w[339];
+    let t941 = w[340];
+    let t943 = w[343];
+    let t952 = w[344];
+    let t980 = w[354];
     let t1020 = w[370];
     let t1040 = w[379];
     let t1055 = w[382];
@@ -10024,368 +10052,346 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     let t1732 = w[564];
     let t1737 = w[565];
     let t1741 = w[567];
-    let t1744 = w[16];
-    let t1745 = w[17];
-    let t1748 = w[19];
-    let t1751 = w[20];
-    let t1756 = w[21];
-    let t1760 = w[22];
-    let t1763 = w[24];
-    let t1764 = w[25];
-    let t1771 = w[26];
-    let t1779 = w[27];
-    let t1786 = w[28];
-    let t1787 = w[29];
-    let t1795 = w[30];
+    let t1744 = w[7];
+    let t1745 = w[16];
+    let t1748 = w[17];
+    let t1751 = w[19];
+    let t1756 = w[20];
+    let t1760 = w[21];
+    let t1763 = w[22];
+    let t1764 = w[24];
+    let t1771 = w[25];
+    let t1779 = w[26];
+    let t1786 = w[27];
+    let t1787 = w[28];
+    let t1795 = w[29];
     let t1803 = w[32];
-    let t1810 = w[34];
-    let t1811 = w[35];
-    let t1818 = w[37];
-    let t1826 = w[39];
-    let t1833 = w[40];
-    let t1834 = w[41];
-    let t1837 = w[42];
-    let t1840 = w[43];
-    let t1845 = w[44];
-    let t1849 = w[45];
-    let t1852 = w[46];
-    let t1853 = w[47];
-    let t1856 = w[48];
-    let t1859 = w[49];
-    let t1864 = w[50];
-    let t1868 = w[51];
-    let t1871 = w[52];
-    let t1872 = w[54];
-    let t1875 = w[55];
-    let t1878 = w[56];
-    let t1883 = w[58];
-    let t1887 = w[59];
-    let t1890 = w[60];
-    let t1891 = w[61];
-    let t1898 = w[62];
-    let t1906 = w[63];
-    let t1913 = w[65];
-    let t1914 = w[66];
-    let t1922 = w[68];
-    let t1930 = w[69];
-    let t1937 = w[70];
-    let t1938 = w[71];
-    let t1945 = w[72];
-    let t1953 = w[73];
-    let t1960 = w[74];
-    let t1961 = w[75];
-    let t1963 = w[76];
-    let t1967 = w[82];
-    let t1972 = w[85];
-    let t1975 = w[91];
-    let t1976 = w[94];
-    let t1977 = w[98];
-    let t1981 = w[99];
-    let t1986 = w[100];
-    let t1989 = w[102];
-    let t1990 = w[104];
-    let t1991 = w[105];
-    let t1995 = w[106];
-    let t2000 = w[108];
-    let t2003 = w[111];
-    let t2004 = w[112];
-    let t2010 = w[114];
-    let t2013 = w[116];
-    let t2023 = w[117];
-    let t2024 = w[136];
-    let t2030 = w[137];
-    let t2033 = w[138];
-    let t2043 = w[139];
-    let t2044 = w[141];
-    let t2050 = w[142];
-    let t2053 = w[144];
-    let t2063 = w[145];
-    let t2064 = w[146];
-    let t2069 = w[147];
-    let t2072 = w[150];
-    let t2074 = w[151];
-    let t2082 = w[152];
-    let t2088 = w[153];
-    let t2098 = w[154];
-    let t2101 = w[155];
-    let t2102 = w[156];
-    let t2106 = w[158];
-    let t2109 = w[159];
-    let t2111 = w[160];
-    let t2119 = w[161];
-    let t2124 = w[163];
-    let t2134 = w[164];
-    let t2137 = w[165];
-    let t2138 = w[166];
-    let t2139 = w[167];
-    let t2142 = w[168];
-    let t2145 = w[170];
-    let t2151 = w[171];
-    let t2155 = w[173];
-    let t2158 = w[174];
-    let t2159 = w[175];
-    let t2160 = w[176];
-    let t2163 = w[177];
-    let t2166 = w[178];
-    let t2172 = w[179];
-    let t2176 = w[183];
-    let t2179 = w[199];
-    let t2180 = w[200];
-    let t2185 = w[201];
-    let t2188 = w[202];
-    let t2190 = w[204];
-    let t2198 = w[205];
-    let t2204 = w[207];
-    let t2214 = w[208];
-    let t2217 = w[209];
-    let t2218 = w[210];
-    let t2222 = w[213];
-    let t2225 = w[214];
-    let t2227 = w[215];
-    let t2235 = w[216];
-    let t2240 = w[217];
-    let t2250 = w[218];
-    let t2253 = w[219];
-    let t2254 = w[221];
-    let t2255 = w[222];
-    let t2258 = w[223];
-    let t2261 = w[224];
-    let t2267 = w[226];
-    let t2271 = w[227];
-    let t2274 = w[228];
-    let t2275 = w[229];
-    let t2276 = w[230];
-    let t2279 = w[231];
-    let t2282 = w[233];
-    let t2288 = w[234];
-    let t2292 = w[236];
-    let t2295 = w[237];
-    let t2296 = w[238];
-    let t2325 = w[239];
-    let t2328 = w[240];
-    let t2329 = w[241];
-    let t2330 = w[242];
-    let t2331 = w[246];
-    let t2334 = w[247];
-    let t2335 = w[248];
-    let t2336 = w[249];
-    let t2337 = w[251];
-    let t2341 = w[254];
-    let t2346 = w[255];
-    let t2347 = w[257];
-    let t2348 = w[258];
-    let t2349 = w[260];
-    let t2357 = w[262];
-    let t2362 = w[263];
-    let t2363 = w[264];
-    let t2364 = w[266];
-    let t2366 = w[268];
-    let t2374 = w[269];
-    let t2379 = w[272];
-    let t2380 = w[275];
-    let t2381 = w[276];
-    let t2386 = w[277];
-    let t2391 = w[278];
-    let t2393 = w[280];
-    let t2397 = w[283];
-    let t2401 = w[284];
-    let t2408 = w[285];
-    let t2409 = w[286];
-    let t2414 = w[287];
-    let t2419 = w[288];
-    let t2421 = w[289];
-    let t2425 = w[291];
-    let t2429 = w[297];
-    let t2436 = w[298];
-    let t2437 = w[299];
-    let t2442 = w[300];
-    let t2447 = w[301];
-    let t2449 = w[302];
-    let t2453 = w[303];
-    let t2457 = w[306];
-    let t2464 = w[307];
-    let t2465 = w[308];
-    let t2466 = w[310];
-    let t2470 = w[311];
-    let t2475 = w[312];
-    let t2476 = w[313];
-    let t2477 = w[314];
-    let t2478 = w[315];
-    let t2482 = w[316];
-    let t2487 = w[317];
-    let t2488 = w[318];
-    let t2489 = w[319];
-    let t2491 = w[320];
-    let t2495 = w[321];
-    let t2500 = w[322];
-    let t2501 = w[323];
-    let t2502 = w[324];
-    let t2507 = w[325];
-    let t2512 = w[327];
-    let t2514 = w[328];
-    let t2518 = w[329];
-    let t2522 = w[330];
-    let t2529 = w[331];
-    let t2530 = w[332];
-    let t2535 = w[333];
-    let t2540 = w[334];
-    let t2542 = w[337];
-    let t2546 = w[338];
-    let t2550 = w[341];
-    let t2557 = w[345];
-    let t2558 = w[347];
-    let t2563 = w[348];
-    let t2568 = w[352];
-    let t2570 = w[353];
-    let t2574 = w[354];
-    let t2578 = w[355];
-    let t2585 = w[356];
-    let t2586 = w[358];
-    let t2587 = w[359];
-    let t2590 = w[360];
-    let t2591 = w[361];
-    let t2592 = w[362];
-    let t2593 = w[363];
-    let t2596 = w[364];
-    let t2597 = w[365];
-    let t2598 = w[366];
-    let t2599 = w[367];
-    let t2602 = w[368];
-    let t2603 = w[369];
-    let t2604 = w[371];
-    let t2606 = w[372];
-    let t2608 = w[373];
-    let t2613 = w[374];
-    let t2614 = w[375];
-    let t2617 = w[376];
-    let t2619 = w[377];
-    let t2624 = w[378];
-    let t2625 = w[380];
-    let t2627 = w[381];
-    let t2629 = w[383];
-    let t2634 = w[384];
-    let t2635 = w[388];
-    let t2636 = w[389];
-    let t2639 = w[390];
-    let t2640 = w[392];
-    let t2641 = w[394];
-    let t2642 = w[395];
-    let t2645 = w[397];
-    let t2646 = w[398];
-    let t2647 = w[400];
-    let t2648 = w[402];
-    let t2651 = w[403];
-    let t2652 = w[404];
-    let t2653 = w[406];
-    let t2655 = w[408];
-    let t2657 = w[411];
-    let t2662 = w[412];
-    let t2663 = w[413];
-    let t2666 = w[414];
-    let t2668 = w[415];
-    let t2673 = w[418];
-    let t2674 = w[419];
-    let t2676 = w[420];
-    let t2678 = w[421];
-    let t2683 = w[422];
-    let t2684 = w[423];
-    let t2685 = w[425];
-    let t2688 = w[431];
-    let t2693 = w[432];
-    let t2694 = w[433];
-    let t2695 = w[434];
-    let t2696 = w[436];
-    let t2699 = w[437];
-    let t2704 = w[438];
-    let t2705 = w[439];
-    let t2706 = w[440];
-    let t2707 = w[441];
-    let t2710 = w[442];
-    let t2715 = w[443];
-    let t2716 = w[444];
-    let t2717 = w[445];
-    let t2723 = w[446];
-    let t2725 = w[447];
-    let t2726 = w[449];
-    let t2733 = w[450];
-    let t2734 = w[451];
-    let t2740 = w[452];
-    let t2742 = w[453];
-    let t2743 = w[454];
-    let t2750 = w[455];
-    let t2751 = w[456];
-    let t2757 = w[458];
-    let t2759 = w[459];
-    let t2760 = w[461];
-    let t2767 = w[462];
-    let t2768 = w[466];
-    let t2769 = w[468];
-    let t2773 = w[471];
-    let t2778 = w[472];
-    let t2779 = w[475];
-    let t2780 = w[476];
-    let t2781 = w[481];
-    let t2785 = w[484];
-    let t2790 = w[485];
-    let t2791 = w[488];
-    let t2792 = w[489];
-    let t2793 = w[494];
-    let t2796 = w[497];
-    let t2797 = w[498];
-    let t2798 = w[501];
-    let t2799 = w[502];
-    let t2802 = w[506];
-    let t2803 = w[507];
-    let t2804 = w[509];
-    let t2805 = w[510];
-    let t2809 = w[512];
-    let t2814 = w[514];
-    let t2815 = w[515];
-    let t2816 = w[517];
-    let t2817 = w[518];
-    let t2821 = w[522];
-    let t2826 = w[523];
-    let t2827 = w[525];
-    let t2828 = w[526];
-    let t2829 = w[528];
-    let t2832 = w[530];
-    let t2833 = w[531];
-    let t2834 = w[533];
-    let t2835 = w[534];
-    let t2838 = w[538];
-    let t2839 = w[539];
-    let t2840 = w[541];
-    let t2841 = w[542];
-    let t2842 = w[544];
-    let t2843 = w[546];
-    let t2844 = w[547];
-    let t2845 = w[549];
-    let t2848 = w[550];
-    let t2852 = w[555];
-    let t2861 = w[558];
-    let t2867 = w[563];
-    let t2876 = w[566];
-    let t2895 = w[568];
-    let t2913 = if p[15] != 0.0 {
-        let t2898 = -t155;
-        let t2900 = t2688 * t149 + t1967 * t151;
-        let t2903 = -t165;
-        let t2905 = if t8 != 0.0 {
-            if t24 != 0.0 { t2845 * t158 + t1963 * t2898 } else { t148 + t2688 * t2900 }
-        } else {
-            t2852 * t169 + t1972 * t2903
-        };
-        let t2910 = if t8 != 0.0 {
-            if t24 != 0.0 { t2845 * t2325 + t2685 * t2898 } else { t10 + t1967 * t2900 }
-        } else {
-            t2852 * t2328 + t2693 * t2903
-        };
-        let t2911 = t1975 * (p[160] * t2905) + t2861 * t172
-            + (t2867 * t2329 + t2694 * (p[160] * t2910));
-        -t2911
-    } else {
-        0.0
-    };
+    let t1810 = w[33];
+    let t1811 = w[34];
+    let t1818 = w[36];
+    let t1826 = w[37];
+    let t1833 = w[39];
+    let t1834 = w[40];
+    let t1837 = w[41];
+    let t1840 = w[42];
+    let t1845 = w[43];
+    let t1849 = w[44];
+    let t1852 = w[45];
+    let t1853 = w[46];
+    let t1856 = w[47];
+    let t1859 = w[48];
+    let t1864 = w[49];
+    let t1868 = w[50];
+    let t1871 = w[51];
+    let t1872 = w[52];
+    let t1875 = w[54];
+    let t1878 = w[55];
+    let t1883 = w[57];
+    let t1887 = w[58];
+    let t1890 = w[59];
+    let t1891 = w[60];
+    let t1898 = w[61];
+    let t1906 = w[62];
+    let t1913 = w[63];
+    let t1914 = w[65];
+    let t1922 = w[66];
+    let t1930 = w[68];
+    let t1937 = w[69];
+    let t1938 = w[70];
+    let t1945 = w[71];
+    let t1953 = w[72];
+    let t1960 = w[73];
+    let t1961 = w[74];
+    let t1963 = w[75];
+    let t1967 = w[76];
+    let t1972 = w[78];
+    let t1975 = w[82];
+    let t1976 = w[83];
+    let t1977 = w[84];
+    let t1981 = w[85];
+    let t1986 = w[86];
+    let t1989 = w[87];
+    let t1990 = w[91];
+    let t1991 = w[94];
+    let t1995 = w[99];
+    let t2000 = w[100];
+    let t2003 = w[101];
+    let t2004 = w[103];
+    let t2010 = w[104];
+    let t2013 = w[105];
+    let t2023 = w[106];
+    let t2024 = w[108];
+    let t2030 = w[111];
+    let t2033 = w[112];
+    let t2043 = w[114];
+    let t2044 = w[116];
+    let t2050 = w[117];
+    let t2053 = w[136];
+    let t2063 = w[137];
+    let t2064 = w[138];
+    let t2069 = w[139];
+    let t2072 = w[141];
+    let t2074 = w[142];
+    let t2082 = w[144];
+    let t2088 = w[145];
+    let t2098 = w[146];
+    let t2101 = w[147];
+    let t2102 = w[150];
+    let t2106 = w[151];
+    let t2109 = w[152];
+    let t2111 = w[153];
+    let t2119 = w[154];
+    let t2124 = w[155];
+    let t2134 = w[156];
+    let t2137 = w[158];
+    let t2138 = w[159];
+    let t2139 = w[160];
+    let t2142 = w[161];
+    let t2145 = w[163];
+    let t2151 = w[164];
+    let t2155 = w[165];
+    let t2158 = w[166];
+    let t2159 = w[167];
+    let t2160 = w[168];
+    let t2163 = w[170];
+    let t2166 = w[171];
+    let t2172 = w[173];
+    let t2176 = w[174];
+    let t2179 = w[175];
+    let t2180 = w[176];
+    let t2185 = w[177];
+    let t2188 = w[178];
+    let t2190 = w[179];
+    let t2198 = w[183];
+    let t2204 = w[199];
+    let t2214 = w[200];
+    let t2217 = w[201];
+    let t2218 = w[202];
+    let t2222 = w[204];
+    let t2225 = w[205];
+    let t2227 = w[207];
+    let t2235 = w[208];
+    let t2240 = w[209];
+    let t2250 = w[210];
+    let t2253 = w[213];
+    let t2254 = w[214];
+    let t2255 = w[215];
+    let t2258 = w[216];
+    let t2261 = w[217];
+    let t2267 = w[218];
+    let t2271 = w[219];
+    let t2274 = w[221];
+    let t2275 = w[222];
+    let t2276 = w[223];
+    let t2279 = w[224];
+    let t2282 = w[226];
+    let t2288 = w[227];
+    let t2292 = w[228];
+    let t2295 = w[229];
+    let t2296 = w[230];
+    let t2330 = w[231];
+    let t2331 = w[233];
+    let t2334 = w[234];
+    let t2335 = w[236];
+    let t2336 = w[237];
+    let t2337 = w[238];
+    let t2341 = w[239];
+    let t2346 = w[240];
+    let t2347 = w[241];
+    let t2348 = w[242];
+    let t2349 = w[246];
+    let t2357 = w[247];
+    let t2362 = w[248];
+    let t2363 = w[251];
+    let t2364 = w[253];
+    let t2366 = w[254];
+    let t2374 = w[255];
+    let t2379 = w[257];
+    let t2380 = w[258];
+    let t2381 = w[260];
+    let t2386 = w[262];
+    let t2391 = w[263];
+    let t2393 = w[264];
+    let t2397 = w[266];
+    let t2401 = w[268];
+    let t2408 = w[270];
+    let t2409 = w[275];
+    let t2414 = w[276];
+    let t2419 = w[277];
+    let t2421 = w[278];
+    let t2425 = w[279];
+    let t2429 = w[280];
+    let t2436 = w[283];
+    let t2437 = w[284];
+    let t2442 = w[285];
+    let t2447 = w[286];
+    let t2449 = w[287];
+    let t2453 = w[288];
+    let t2457 = w[289];
+    let t2464 = w[291];
+    let t2465 = w[297];
+    let t2466 = w[298];
+    let t2470 = w[299];
+    let t2475 = w[300];
+    let t2476 = w[301];
+    let t2477 = w[303];
+    let t2478 = w[305];
+    let t2482 = w[306];
+    let t2487 = w[307];
+    let t2488 = w[308];
+    let t2489 = w[310];
+    let t2491 = w[311];
+    let t2495 = w[312];
+    let t2500 = w[313];
+    let t2501 = w[314];
+    let t2502 = w[315];
+    let t2507 = w[317];
+    let t2512 = w[318];
+    let t2514 = w[319];
+    let t2518 = w[320];
+    let t2522 = w[321];
+    let t2529 = w[322];
+    let t2530 = w[323];
+    let t2535 = w[324];
+    let t2540 = w[325];
+    let t2542 = w[327];
+    let t2546 = w[328];
+    let t2550 = w[329];
+    let t2557 = w[330];
+    let t2558 = w[331];
+    let t2563 = w[332];
+    let t2568 = w[333];
+    let t2570 = w[334];
+    let t2574 = w[336];
+    let t2578 = w[338];
+    let t2585 = w[341];
+    let t2586 = w[345];
+    let t2587 = w[346];
+    let t2590 = w[347];
+    let t2591 = w[348];
+    let t2592 = w[352];
+    let t2593 = w[353];
+    let t2596 = w[355];
+    let t2597 = w[356];
+    let t2598 = w[357];
+    let t2599 = w[358];
+    let t2602 = w[359];
+    let t2603 = w[360];
+    let t2604 = w[361];
+    let t2606 = w[362];
+    let t2608 = w[363];
+    let t2613 = w[364];
+    let t2614 = w[365];
+    let t2617 = w[366];
+    let t2619 = w[367];
+    let t2624 = w[368];
+    let t2625 = w[369];
+    let t2627 = w[371];
+    let t2629 = w[372];
+    let t2634 = w[373];
+    let t2635 = w[374];
+    let t2636 = w[375];
+    let t2639 = w[376];
+    let t2640 = w[377];
+    let t2641 = w[378];
+    let t2642 = w[380];
+    let t2645 = w[381];
+    let t2646 = w[383];
+    let t2647 = w[384];
+    let t2648 = w[388];
+    let t2651 = w[389];
+    let t2652 = w[390];
+    let t2653 = w[392];
+    let t2655 = w[394];
+    let t2657 = w[395];
+    let t2662 = w[397];
+    let t2663 = w[398];
+    let t2666 = w[400];
+    let t2668 = w[402];
+    let t2673 = w[403];
+    let t2674 = w[404];
+    let t2676 = w[406];
+    let t2678 = w[408];
+    let t2683 = w[411];
+    let t2684 = w[412];
+    let t2685 = w[413];
+    let t2688 = w[414];
+    let t2693 = w[415];
+    let t2694 = w[418];
+    let t2695 = w[419];
+    let t2696 = w[420];
+    let t2699 = w[421];
+    let t2704 = w[422];
+    let t2705 = w[423];
+    let t2706 = w[425];
+    let t2707 = w[431];
+    let t2710 = w[432];
+    let t2715 = w[433];
+    let t2716 = w[434];
+    let t2717 = w[436];
+    let t2723 = w[437];
+    let t2725 = w[438];
+    let t2726 = w[439];
+    let t2733 = w[440];
+    let t2734 = w[441];
+    let t2740 = w[442];
+    let t2742 = w[443];
+    let t2743 = w[444];
+    let t2750 = w[445];
+    let t2751 = w[446];
+    let t2757 = w[447];
+    let t2759 = w[449];
+    let t2760 = w[450];
+    let t2767 = w[451];
+    let t2768 = w[452];
+    let t2769 = w[453];
+    let t2773 = w[454];
+    let t2778 = w[455];
+    let t2779 = w[456];
+    let t2780 = w[458];
+    let t2781 = w[459];
+    let t2785 = w[461];
+    let t2790 = w[462];
+    let t2791 = w[466];
+    let t2792 = w[468];
+    let t2793 = w[471];
+    let t2796 = w[472];
+    let t2797 = w[475];
+    let t2798 = w[476];
+    let t2799 = w[481];
+    let t2802 = w[484];
+    let t2803 = w[485];
+    let t2804 = w[488];
+    let t2805 = w[489];
+    let t2809 = w[494];
+    let t2814 = w[497];
+    let t2815 = w[498];
+    let t2816 = w[501];
+    let t2817 = w[502];
+    let t2821 = w[506];
+    let t2826 = w[507];
+    let t2827 = w[509];
+    let t2828 = w[510];
+    let t2829 = w[512];
+    let t2832 = w[514];
+    let t2833 = w[515];
+    let t2834 = w[517];
+    let t2835 = w[518];
+    let t2838 = w[522];
+    let t2839 = w[523];
+    let t2840 = w[525];
+    let t2841 = w[526];
+    let t2842 = w[528];
+    let t2843 = w[530];
+    let t2844 = w[531];
+    let t2845 = w[533];
+    let t2848 = w[534];
+    let t2852 = w[538];
+    let t2861 = w[539];
+    let t2867 = w[541];
+    let t2876 = w[542];
+    let t2895 = w[544];
+    let t2913 = w[546];
     let t2914 = t2913 + (x[13] * t173 + x[14] * t2330);
     out[61] = if t2844 != 0.0 {
         if p[187] != 0.0 { t2914 } else { 0.0 }
@@ -12034,355 +12040,360 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
     } else {
         p[163] * p[163] - (x[13] * x[13] + x[14] * x[14])
     };
-    let t3778 = p[187] * t2844;
-    out[120] = if t3778 != 0.0 { 0.0 } else { t2876 };
-    out[121] = if t3778 != 0.0 { 0.0 } else { t2895 };
-    out[122] = if t3778 != 0.0 { 0.0 } else { t2914 };
-    out[123] = if t3778 != 0.0 { 0.0 } else { t2933 };
-    out[124] = if t3778 != 0.0 { 0.0 } else { t2952 };
-    out[125] = if t3778 != 0.0 { 0.0 } else { t2971 };
-    out[126] = if t3778 != 0.0 { 0.0 } else { t2989 };
-    out[127] = if t3778 != 0.0 { 0.0 } else { t3006 };
-    out[128] = if t3778 != 0.0 { 0.0 } else { t1976 };
-    out[129] = if t3778 != 0.0 { 0.0 } else { t2695 };
-    out[130] = if t3778 != 0.0 { 0.0 } else { t2841 };
-    let t3779 = p[189] * t3019;
-    out[131] = if t3779 != 0.0 { 0.0 } else { t3051 };
-    out[132] = if t3779 != 0.0 { 0.0 } else { t3070 };
-    out[133] = if t3779 != 0.0 { 0.0 } else { t3088 };
-    out[134] = if t3779 != 0.0 { 0.0 } else { t3105 };
-    out[135] = if t3779 != 0.0 { 0.0 } else { t1990 };
-    out[136] = if t3779 != 0.0 { 0.0 } else { t2706 };
-    out[137] = if t3779 != 0.0 { 0.0 } else { t2842 };
-    out[138] = if t3779 != 0.0 { 0.0 } else { t3134 };
-    out[139] = if t3779 != 0.0 { 0.0 } else { t3153 };
-    out[140] = if t3779 != 0.0 { 0.0 } else { t3172 };
-    out[141] = if t3779 != 0.0 { 0.0 } else { t3191 };
-    let t3780 = p[191] * t3194;
-    out[142] = if t3780 != 0.0 { 0.0 } else { t3226 };
-    out[143] = if t3780 != 0.0 { 0.0 } else { t3245 };
-    out[144] = if t3780 != 0.0 { 0.0 } else { t3263 };
-    out[145] = if t3780 != 0.0 { 0.0 } else { t3280 };
-    out[146] = if t3780 != 0.0 { 0.0 } else { t2004 };
-    out[147] = if t3780 != 0.0 { 0.0 } else { t2717 };
-    out[148] = if t3780 != 0.0 { 0.0 } else { t2843 };
-    out[149] = if t3780 != 0.0 { 0.0 } else { t3309 };
-    out[150] = if t3780 != 0.0 { 0.0 } else { t3328 };
-    out[151] = if t3780 != 0.0 { 0.0 } else { t3347 };
-    out[152] = if t3780 != 0.0 { 0.0 } else { t3366 };
-    let t3781 = p[193] * t3369;
-    out[153] = if t3781 != 0.0 { 0.0 } else { t3422 };
-    out[154] = if t3781 != 0.0 { 0.0 } else { t3452 };
-    out[155] = if t3781 != 0.0 { 0.0 } else { t3472 };
-    out[156] = if t3781 != 0.0 { 0.0 } else { t3492 };
-    out[157] = if t3781 != 0.0 { 0.0 } else { t2024 };
-    out[158] = if t3781 != 0.0 { 0.0 } else { t2734 };
-    let t3782 = p[195] * t3503;
-    out[159] = if t3782 != 0.0 { 0.0 } else { t3555 };
-    out[160] = if t3782 != 0.0 { 0.0 } else { t3585 };
-    out[161] = if t3782 != 0.0 { 0.0 } else { t3605 };
-    out[162] = if t3782 != 0.0 { 0.0 } else { t3625 };
-    out[163] = if t3782 != 0.0 { 0.0 } else { t2044 };
-    out[164] = if t3782 != 0.0 { 0.0 } else { t2751 };
-    let t3783 = p[197] * t3636;
-    out[165] = if t3783 != 0.0 { 0.0 } else { t3688 };
-    out[166] = if t3783 != 0.0 { 0.0 } else { t3718 };
-    out[167] = if t3783 != 0.0 { 0.0 } else { t3738 };
-    out[168] = if t3783 != 0.0 { 0.0 } else { t3758 };
-    out[169] = if t3783 != 0.0 { 0.0 } else { t2064 };
-    out[170] = if t3783 != 0.0 { 0.0 } else { t2768 };
-    let t3784 = p[199] * t3769;
-    out[171] = if t3784 != 0.0 { 0.0 } else { t3770 };
-    out[172] = if t3784 != 0.0 { 0.0 } else { t3773 };
-    let t3785 = p[15] * t0;
-    out[173] = if t3785 != 0.0 { if p[175] != 0.0 { t52 } else { -t52 } } else { 0.0 };
-    out[174] = if t3785 != 0.0 { if p[175] != 0.0 { t119 } else { -t119 } } else { 0.0 };
-    out[175] = if t3785 != 0.0 { if p[175] != 0.0 { t223 } else { -t223 } } else { 0.0 };
-    out[176] = if t3785 != 0.0 {
+    let t3778 = p[173] * p[200];
+    out[119] = if t3778 != 0.0 { if p[201] != 0.0 { 1.0 } else { 0.0 } } else { x[23] };
+    out[120] = if t3778 != 0.0 { if p[201] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t3781 = p[187] * t2844;
+    out[121] = if t3781 != 0.0 { 0.0 } else { t2876 };
+    out[122] = if t3781 != 0.0 { 0.0 } else { t2895 };
+    out[123] = if t3781 != 0.0 { 0.0 } else { t2914 };
+    out[124] = if t3781 != 0.0 { 0.0 } else { t2933 };
+    out[125] = if t3781 != 0.0 { 0.0 } else { t2952 };
+    out[126] = if t3781 != 0.0 { 0.0 } else { t2971 };
+    out[127] = if t3781 != 0.0 { 0.0 } else { t2989 };
+    out[128] = if t3781 != 0.0 { 0.0 } else { t3006 };
+    out[129] = if t3781 != 0.0 { 0.0 } else { t1976 };
+    out[130] = if t3781 != 0.0 { 0.0 } else { t2695 };
+    out[131] = if t3781 != 0.0 { 0.0 } else { t2841 };
+    let t3782 = p[189] * t3019;
+    out[132] = if t3782 != 0.0 { 0.0 } else { t3051 };
+    out[133] = if t3782 != 0.0 { 0.0 } else { t3070 };
+    out[134] = if t3782 != 0.0 { 0.0 } else { t3088 };
+    out[135] = if t3782 != 0.0 { 0.0 } else { t3105 };
+    out[136] = if t3782 != 0.0 { 0.0 } else { t1990 };
+    out[137] = if t3782 != 0.0 { 0.0 } else { t2706 };
+    out[138] = if t3782 != 0.0 { 0.0 } else { t2842 };
+    out[139] = if t3782 != 0.0 { 0.0 } else { t3134 };
+    out[140] = if t3782 != 0.0 { 0.0 } else { t3153 };
+    out[141] = if t3782 != 0.0 { 0.0 } else { t3172 };
+    out[142] = if t3782 != 0.0 { 0.0 } else { t3191 };
+    let t3783 = p[191] * t3194;
+    out[143] = if t3783 != 0.0 { 0.0 } else { t3226 };
+    out[144] = if t3783 != 0.0 { 0.0 } else { t3245 };
+    out[145] = if t3783 != 0.0 { 0.0 } else { t3263 };
+    out[146] = if t3783 != 0.0 { 0.0 } else { t3280 };
+    out[147] = if t3783 != 0.0 { 0.0 } else { t2004 };
+    out[148] = if t3783 != 0.0 { 0.0 } else { t2717 };
+    out[149] = if t3783 != 0.0 { 0.0 } else { t2843 };
+    out[150] = if t3783 != 0.0 { 0.0 } else { t3309 };
+    out[151] = if t3783 != 0.0 { 0.0 } else { t3328 };
+    out[152] = if t3783 != 0.0 { 0.0 } else { t3347 };
+    out[153] = if t3783 != 0.0 { 0.0 } else { t3366 };
+    let t3784 = p[193] * t3369;
+    out[154] = if t3784 != 0.0 { 0.0 } else { t3422 };
+    out[155] = if t3784 != 0.0 { 0.0 } else { t3452 };
+    out[156] = if t3784 != 0.0 { 0.0 } else { t3472 };
+    out[157] = if t3784 != 0.0 { 0.0 } else { t3492 };
+    out[158] = if t3784 != 0.0 { 0.0 } else { t2024 };
+    out[159] = if t3784 != 0.0 { 0.0 } else { t2734 };
+    let t3785 = p[195] * t3503;
+    out[160] = if t3785 != 0.0 { 0.0 } else { t3555 };
+    out[161] = if t3785 != 0.0 { 0.0 } else { t3585 };
+    out[162] = if t3785 != 0.0 { 0.0 } else { t3605 };
+    out[163] = if t3785 != 0.0 { 0.0 } else { t3625 };
+    out[164] = if t3785 != 0.0 { 0.0 } else { t2044 };
+    out[165] = if t3785 != 0.0 { 0.0 } else { t2751 };
+    let t3786 = p[197] * t3636;
+    out[166] = if t3786 != 0.0 { 0.0 } else { t3688 };
+    out[167] = if t3786 != 0.0 { 0.0 } else { t3718 };
+    out[168] = if t3786 != 0.0 { 0.0 } else { t3738 };
+    out[169] = if t3786 != 0.0 { 0.0 } else { t3758 };
+    out[170] = if t3786 != 0.0 { 0.0 } else { t2064 };
+    out[171] = if t3786 != 0.0 { 0.0 } else { t2768 };
+    let t3787 = p[199] * t3769;
+    out[172] = if t3787 != 0.0 { 0.0 } else { t3770 };
+    out[173] = if t3787 != 0.0 { 0.0 } else { t3773 };
+    let t3788 = p[201] * t3778;
+    out[174] = if t3788 != 0.0 { 0.0 } else { 1.0 };
+    let t3789 = p[15] * t0;
+    out[175] = if t3789 != 0.0 { if p[175] != 0.0 { t52 } else { -t52 } } else { 0.0 };
+    out[176] = if t3789 != 0.0 { if p[175] != 0.0 { t119 } else { -t119 } } else { 0.0 };
+    out[177] = if t3789 != 0.0 { if p[175] != 0.0 { t223 } else { -t223 } } else { 0.0 };
+    out[178] = if t3789 != 0.0 {
         if p[175] != 0.0 { t1394 } else { -t1394 }
     } else {
         0.0
     };
-    let t3794 = p[175] * t3785;
-    let t3795 = t4 * t29;
-    out[177] = if t3794 != 0.0 {
-        let t3796 = t13 + t3795 + t2 * t37;
-        if p[176] != 0.0 { -t3796 } else { t3796 }
-    } else {
-        0.0
-    };
-    let t3799 = t5 * t29;
-    out[178] = if t3794 != 0.0 {
-        let t3800 = t17 + t3799 + t2 * t114;
+    let t3798 = p[175] * t3789;
+    let t3799 = t4 * t29;
+    out[179] = if t3798 != 0.0 {
+        let t3800 = t13 + t3799 + t2 * t37;
         if p[176] != 0.0 { -t3800 } else { t3800 }
     } else {
         0.0
     };
-    out[179] = if t3794 != 0.0 {
-        let t3803 = t4 * t149 + t5 * t151 + t2 * t155;
-        if p[176] != 0.0 { -t3803 } else { t3803 }
+    let t3803 = t5 * t29;
+    out[180] = if t3798 != 0.0 {
+        let t3804 = t17 + t3803 + t2 * t114;
+        if p[176] != 0.0 { -t3804 } else { t3804 }
     } else {
         0.0
     };
-    out[180] = if t3794 != 0.0 {
-        let t3806 = t4 * t174 + t5 * t147 + t2 * t179;
-        if p[176] != 0.0 { -t3806 } else { t3806 }
+    out[181] = if t3798 != 0.0 {
+        let t3807 = t4 * t149 + t5 * t151 + t2 * t155;
+        if p[176] != 0.0 { -t3807 } else { t3807 }
     } else {
         0.0
     };
-    let t3809 = t12 - t11;
-    let t3810 = t4 * p[158];
-    out[181] = if t3794 != 0.0 {
-        let t3811 = t3809 + t3810 + t2 * t218;
-        if p[176] != 0.0 { -t3811 } else { t3811 }
+    out[182] = if t3798 != 0.0 {
+        let t3810 = t4 * t174 + t5 * t147 + t2 * t179;
+        if p[176] != 0.0 { -t3810 } else { t3810 }
     } else {
         0.0
     };
-    let t3814 = t16 - t15;
-    let t3815 = t5 * p[158];
-    out[182] = if t3794 != 0.0 {
-        let t3816 = t3814 + t3815 + t2 * t1389;
-        if p[176] != 0.0 { -t3816 } else { t3816 }
+    let t3813 = t12 - t11;
+    let t3814 = t4 * p[158];
+    out[183] = if t3798 != 0.0 {
+        let t3815 = t3813 + t3814 + t2 * t218;
+        if p[176] != 0.0 { -t3815 } else { t3815 }
     } else {
         0.0
     };
-    out[183] = if t3794 != 0.0 {
-        let t3819 = t4 + t2 * t1710;
-        if p[176] != 0.0 { -t3819 } else { t3819 }
+    let t3818 = t16 - t15;
+    let t3819 = t5 * p[158];
+    out[184] = if t3798 != 0.0 {
+        let t3820 = t3818 + t3819 + t2 * t1389;
+        if p[176] != 0.0 { -t3820 } else { t3820 }
     } else {
         0.0
     };
-    out[184] = if t3794 != 0.0 {
-        let t3822 = t5 + t2 * t1837;
-        if p[176] != 0.0 { -t3822 } else { t3822 }
+    out[185] = if t3798 != 0.0 {
+        let t3823 = t4 + t2 * t1710;
+        if p[176] != 0.0 { -t3823 } else { t3823 }
     } else {
         0.0
     };
-    let t3825 = t3794 * (1.0 - p[176]);
-    out[185] = if t3825 != 0.0 {
-        if p[177] != 0.0 { t17 - t3799 } else { t3814 + t3799 }
+    out[186] = if t3798 != 0.0 {
+        let t3826 = t5 + t2 * t1837;
+        if p[176] != 0.0 { -t3826 } else { t3826 }
     } else {
         0.0
     };
-    out[186] = if t3825 != 0.0 {
-        if p[177] != 0.0 { t3809 + t3795 } else { t13 - t3795 }
+    let t3829 = t3798 * (1.0 - p[176]);
+    out[187] = if t3829 != 0.0 {
+        if p[177] != 0.0 { t17 - t3803 } else { t3818 + t3803 }
     } else {
         0.0
     };
-    out[187] = if t3825 != 0.0 {
-        let t3832 = t4 * t151;
-        let t3833 = t5 * t149;
-        if p[177] != 0.0 { t3832 - t3833 } else { t3833 - t3832 }
+    out[188] = if t3829 != 0.0 {
+        if p[177] != 0.0 { t3813 + t3799 } else { t13 - t3799 }
     } else {
         0.0
     };
-    out[188] = if t3825 != 0.0 {
-        let t3837 = t4 * t147;
-        let t3838 = t5 * t174;
-        if p[177] != 0.0 { t3837 - t3838 } else { t3838 - t3837 }
+    out[189] = if t3829 != 0.0 {
+        let t3836 = t4 * t151;
+        let t3837 = t5 * t149;
+        if p[177] != 0.0 { t3836 - t3837 } else { t3837 - t3836 }
     } else {
         0.0
     };
-    out[189] = if t3825 != 0.0 {
-        if p[177] != 0.0 { t3814 - t3815 } else { t17 + t3815 }
+    out[190] = if t3829 != 0.0 {
+        let t3841 = t4 * t147;
+        let t3842 = t5 * t174;
+        if p[177] != 0.0 { t3841 - t3842 } else { t3842 - t3841 }
     } else {
         0.0
     };
-    out[190] = if t3825 != 0.0 {
-        if p[177] != 0.0 { t13 + t3810 } else { t3809 - t3810 }
+    out[191] = if t3829 != 0.0 {
+        if p[177] != 0.0 { t3818 - t3819 } else { t17 + t3819 }
     } else {
         0.0
     };
-    out[191] = if t3825 != 0.0 { if p[177] != 0.0 { t89 } else { t5 } } else { 0.0 };
-    out[192] = if t3825 != 0.0 { if p[177] != 0.0 { t4 } else { t64 } } else { 0.0 };
-    let t3850 = t252 * t253;
-    out[193] = if t3850 != 0.0 { if p[179] != 0.0 { t301 } else { -t301 } } else { 0.0 };
-    out[194] = if t3850 != 0.0 {
+    out[192] = if t3829 != 0.0 {
+        if p[177] != 0.0 { t13 + t3814 } else { t3813 - t3814 }
+    } else {
+        0.0
+    };
+    out[193] = if t3829 != 0.0 { if p[177] != 0.0 { t89 } else { t5 } } else { 0.0 };
+    out[194] = if t3829 != 0.0 { if p[177] != 0.0 { t4 } else { t64 } } else { 0.0 };
+    let t3854 = t252 * t253;
+    out[195] = if t3854 != 0.0 { if p[179] != 0.0 { t301 } else { -t301 } } else { 0.0 };
+    out[196] = if t3854 != 0.0 {
         if p[179] != 0.0 { t1430 } else { -t1430 }
     } else {
         0.0
     };
-    out[195] = if t3850 != 0.0 {
+    out[197] = if t3854 != 0.0 {
         if p[179] != 0.0 { t2074 } else { -t2074 }
     } else {
         0.0
     };
-    out[196] = if t3850 != 0.0 {
+    out[198] = if t3854 != 0.0 {
         if p[179] != 0.0 { t2111 } else { -t2111 }
     } else {
         0.0
     };
-    let t3859 = p[179] * t3850;
-    out[197] = if t3859 != 0.0 {
-        let t3860 = t262 + t2139 + t254 * t285;
-        if p[180] != 0.0 { -t3860 } else { t3860 }
+    let t3863 = p[179] * t3854;
+    out[199] = if t3863 != 0.0 {
+        let t3864 = t262 + t2139 + t254 * t285;
+        if p[180] != 0.0 { -t3864 } else { t3864 }
     } else {
         0.0
     };
-    out[198] = if t3859 != 0.0 {
-        let t3863 = t265 + t2160 + t254 * t1425;
-        if p[180] != 0.0 { -t3863 } else { t3863 }
+    out[200] = if t3863 != 0.0 {
+        let t3867 = t265 + t2160 + t254 * t1425;
+        if p[180] != 0.0 { -t3867 } else { t3867 }
     } else {
         0.0
     };
-    out[199] = if t3859 != 0.0 {
-        let t3866 = t256 + t254 * t1729;
-        if p[180] != 0.0 { -t3866 } else { t3866 }
+    out[201] = if t3863 != 0.0 {
+        let t3870 = t256 + t254 * t1729;
+        if p[180] != 0.0 { -t3870 } else { t3870 }
     } else {
         0.0
     };
-    out[200] = if t3859 != 0.0 {
-        let t3869 = t257 + t254 * t1856;
-        if p[180] != 0.0 { -t3869 } else { t3869 }
-    } else {
-        0.0
-    };
-    let t3872 = t256 * t29;
-    out[201] = if t3859 != 0.0 {
-        let t3873 = t263 + t3872 + t254 * t2069;
+    out[202] = if t3863 != 0.0 {
+        let t3873 = t257 + t254 * t1856;
         if p[180] != 0.0 { -t3873 } else { t3873 }
     } else {
         0.0
     };
-    let t3876 = t257 * t29;
-    out[202] = if t3859 != 0.0 {
-        let t3877 = t266 + t3876 + t254 * t2106;
+    let t3876 = t256 * t29;
+    out[203] = if t3863 != 0.0 {
+        let t3877 = t263 + t3876 + t254 * t2069;
         if p[180] != 0.0 { -t3877 } else { t3877 }
     } else {
         0.0
     };
-    out[203] = if t3859 != 0.0 {
-        let t3880 = t300 + t254 * t2142;
-        if p[180] != 0.0 { -t3880 } else { t3880 }
+    let t3880 = t257 * t29;
+    out[204] = if t3863 != 0.0 {
+        let t3881 = t266 + t3880 + t254 * t2106;
+        if p[180] != 0.0 { -t3881 } else { t3881 }
     } else {
         0.0
     };
-    out[204] = if t3859 != 0.0 {
-        let t3883 = t339 + t254 * t2163;
-        if p[180] != 0.0 { -t3883 } else { t3883 }
+    out[205] = if t3863 != 0.0 {
+        let t3884 = t300 + t254 * t2142;
+        if p[180] != 0.0 { -t3884 } else { t3884 }
     } else {
         0.0
     };
-    let t3886 = t3859 * (1.0 - p[180]);
-    out[205] = if t3886 != 0.0 {
+    out[206] = if t3863 != 0.0 {
+        let t3887 = t339 + t254 * t2163;
+        if p[180] != 0.0 { -t3887 } else { t3887 }
+    } else {
+        0.0
+    };
+    let t3890 = t3863 * (1.0 - p[180]);
+    out[207] = if t3890 != 0.0 {
         if p[181] != 0.0 { t2160 - t265 } else { t265 + t266 }
     } else {
         0.0
     };
-    out[206] = if t3886 != 0.0 {
+    out[208] = if t3890 != 0.0 {
         if p[181] != 0.0 { t262 + t263 } else { t2139 - t262 }
     } else {
         0.0
     };
-    out[207] = if t3886 != 0.0 { if p[181] != 0.0 { t339 } else { t257 } } else { 0.0 };
-    out[208] = if t3886 != 0.0 { if p[181] != 0.0 { t256 } else { t300 } } else { 0.0 };
-    out[209] = if t3886 != 0.0 {
-        if p[181] != 0.0 { t266 - t3876 } else { t2160 + t3876 }
+    out[209] = if t3890 != 0.0 { if p[181] != 0.0 { t339 } else { t257 } } else { 0.0 };
+    out[210] = if t3890 != 0.0 { if p[181] != 0.0 { t256 } else { t300 } } else { 0.0 };
+    out[211] = if t3890 != 0.0 {
+        if p[181] != 0.0 { t266 - t3880 } else { t2160 + t3880 }
     } else {
         0.0
     };
-    out[210] = if t3886 != 0.0 {
-        if p[181] != 0.0 { t2139 + t3872 } else { t263 - t3872 }
+    out[212] = if t3890 != 0.0 {
+        if p[181] != 0.0 { t2139 + t3876 } else { t263 - t3876 }
     } else {
         0.0
     };
-    out[211] = if t3886 != 0.0 { if p[181] != 0.0 { t257 } else { t339 } } else { 0.0 };
-    out[212] = if t3886 != 0.0 { if p[181] != 0.0 { t300 } else { t256 } } else { 0.0 };
-    let t3903 = t362 * t363;
-    out[213] = if t3903 != 0.0 { if p[183] != 0.0 { t411 } else { -t411 } } else { 0.0 };
-    out[214] = if t3903 != 0.0 {
+    out[213] = if t3890 != 0.0 { if p[181] != 0.0 { t257 } else { t339 } } else { 0.0 };
+    out[214] = if t3890 != 0.0 { if p[181] != 0.0 { t300 } else { t256 } } else { 0.0 };
+    let t3907 = t362 * t363;
+    out[215] = if t3907 != 0.0 { if p[183] != 0.0 { t411 } else { -t411 } } else { 0.0 };
+    out[216] = if t3907 != 0.0 {
         if p[183] != 0.0 { t1467 } else { -t1467 }
     } else {
         0.0
     };
-    out[215] = if t3903 != 0.0 {
+    out[217] = if t3907 != 0.0 {
         if p[183] != 0.0 { t2190 } else { -t2190 }
     } else {
         0.0
     };
-    out[216] = if t3903 != 0.0 {
+    out[218] = if t3907 != 0.0 {
         if p[183] != 0.0 { t2227 } else { -t2227 }
     } else {
         0.0
     };
-    let t3912 = p[183] * t3903;
-    out[217] = if t3912 != 0.0 {
-        let t3913 = t372 + t2255 + t364 * t395;
-        if p[184] != 0.0 { -t3913 } else { t3913 }
+    let t3916 = p[183] * t3907;
+    out[219] = if t3916 != 0.0 {
+        let t3917 = t372 + t2255 + t364 * t395;
+        if p[184] != 0.0 { -t3917 } else { t3917 }
     } else {
         0.0
     };
-    out[218] = if t3912 != 0.0 {
-        let t3916 = t375 + t2276 + t364 * t1462;
-        if p[184] != 0.0 { -t3916 } else { t3916 }
+    out[220] = if t3916 != 0.0 {
+        let t3920 = t375 + t2276 + t364 * t1462;
+        if p[184] != 0.0 { -t3920 } else { t3920 }
     } else {
         0.0
     };
-    out[219] = if t3912 != 0.0 {
-        let t3919 = t366 + t364 * t1748;
-        if p[184] != 0.0 { -t3919 } else { t3919 }
+    out[221] = if t3916 != 0.0 {
+        let t3923 = t366 + t364 * t1748;
+        if p[184] != 0.0 { -t3923 } else { t3923 }
     } else {
         0.0
     };
-    out[220] = if t3912 != 0.0 {
-        let t3922 = t367 + t364 * t1875;
-        if p[184] != 0.0 { -t3922 } else { t3922 }
-    } else {
-        0.0
-    };
-    let t3925 = t366 * t29;
-    out[221] = if t3912 != 0.0 {
-        let t3926 = t373 + t3925 + t364 * t2185;
+    out[222] = if t3916 != 0.0 {
+        let t3926 = t367 + t364 * t1875;
         if p[184] != 0.0 { -t3926 } else { t3926 }
     } else {
         0.0
     };
-    let t3929 = t367 * t29;
-    out[222] = if t3912 != 0.0 {
-        let t3930 = t376 + t3929 + t364 * t2222;
+    let t3929 = t366 * t29;
+    out[223] = if t3916 != 0.0 {
+        let t3930 = t373 + t3929 + t364 * t2185;
         if p[184] != 0.0 { -t3930 } else { t3930 }
     } else {
         0.0
     };
-    out[223] = if t3912 != 0.0 {
-        let t3933 = t410 + t364 * t2258;
-        if p[184] != 0.0 { -t3933 } else { t3933 }
+    let t3933 = t367 * t29;
+    out[224] = if t3916 != 0.0 {
+        let t3934 = t376 + t3933 + t364 * t2222;
+        if p[184] != 0.0 { -t3934 } else { t3934 }
     } else {
         0.0
     };
-    out[224] = if t3912 != 0.0 {
-        let t3936 = t449 + t364 * t2279;
-        if p[184] != 0.0 { -t3936 } else { t3936 }
+    out[225] = if t3916 != 0.0 {
+        let t3937 = t410 + t364 * t2258;
+        if p[184] != 0.0 { -t3937 } else { t3937 }
     } else {
         0.0
     };
-    let t3939 = t3912 * (1.0 - p[184]);
-    out[225] = if t3939 != 0.0 {
+    out[226] = if t3916 != 0.0 {
+        let t3940 = t449 + t364 * t2279;
+        if p[184] != 0.0 { -t3940 } else { t3940 }
+    } else {
+        0.0
+    };
+    let t3943 = t3916 * (1.0 - p[184]);
+    out[227] = if t3943 != 0.0 {
         if p[185] != 0.0 { t2276 - t375 } else { t375 + t376 }
     } else {
         0.0
     };
-    out[226] = if t3939 != 0.0 {
+    out[228] = if t3943 != 0.0 {
         if p[185] != 0.0 { t372 + t373 } else { t2255 - t372 }
     } else {
         0.0
     };
-    out[227] = if t3939 != 0.0 { if p[185] != 0.0 { t449 } else { t367 } } else { 0.0 };
-    out[228] = if t3939 != 0.0 { if p[185] != 0.0 { t366 } else { t410 } } else { 0.0 };
-    out[229] = if t3939 != 0.0 {
-        if p[185] != 0.0 { t376 - t3929 } else { t2276 + t3929 }
+    out[229] = if t3943 != 0.0 { if p[185] != 0.0 { t449 } else { t367 } } else { 0.0 };
+    out[230] = if t3943 != 0.0 { if p[185] != 0.0 { t366 } else { t410 } } else { 0.0 };
+    out[231] = if t3943 != 0.0 {
+        if p[185] != 0.0 { t376 - t3933 } else { t2276 + t3933 }
     } else {
         0.0
     };
-    out[230] = if t3939 != 0.0 {
-        if p[185] != 0.0 { t2255 + t3925 } else { t373 - t3925 }
+    out[232] = if t3943 != 0.0 {
+        if p[185] != 0.0 { t2255 + t3929 } else { t373 - t3929 }
     } else {
         0.0
     };
-    out[231] = if t3939 != 0.0 { if p[185] != 0.0 { t367 } else { t449 } } else { 0.0 };
-    out[232] = if t3939 != 0.0 { if p[185] != 0.0 { t410 } else { t366 } } else { 0.0 };
+    out[233] = if t3943 != 0.0 { if p[185] != 0.0 { t367 } else { t449 } } else { 0.0 };
+    out[234] = if t3943 != 0.0 { if p[185] != 0.0 { t410 } else { t366 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 32]`, `p: [f64; 233]` -> `out: [f64; 175]` (15728 DAG nodes).
+/// `human_hess`: `x: [f64; 32]`, `p: [f64; 233]` -> `out: [f64; 176]` (15732 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -12395,7 +12406,7 @@ fn human_jac_part_3(x: &[f64], p: &[f64], w: &mut [f64; 569], out: &mut [f64]) {
 )]
 pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     debug_assert!(
-        x.len() == 32 && p.len() == 233 && out.len() == 175,
+        x.len() == 32 && p.len() == 233 && out.len() == 176,
         "human_hess: wrong slice lengths"
     );
     let mut w = [0.0f64; 825];
@@ -25356,408 +25367,408 @@ fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 825], out: &mut [f64]) 
     out[145] = t6911 * t3517;
     let t6912: f64 = if t3152 != 0.0 { 1.0 } else { 0.0 };
     out[146] = t6912 * t3156;
-    let t6913 = if t3513 != 0.0 { t3517 } else { 0.0 };
-    let t6914 = p[160] * (t3554 * t6913);
-    let t6915 = if t3471 != 0.0 { t6914 } else { 0.0 };
-    let t6916 = if t3482 != 0.0 { 0.0 } else { t6915 };
-    let t6917 = -t6913;
-    let t6918 = p[160] * (t3512 * t6917);
-    let t6919 = if t3471 != 0.0 { t6918 } else { 0.0 };
-    let t6920 = if t3482 != 0.0 { 0.0 } else { t6919 };
-    let t6921 = t3532 * t6920 + t3502 * t6916;
-    let t6923 = if t3513 != 0.0 { x[14] * t3517 - p[206] } else { 0.0 };
-    let t6924 = t3538 * t6917 + t6923;
-    let t6925 = if t3471 != 0.0 { t6924 } else { 0.0 };
-    let t6926 = if t3482 != 0.0 { 0.0 } else { t6925 };
-    let t6927 = t3533 * t6916 + t3453 * t6921 + t6926;
-    let t6928 = if t3490 != 0.0 { t6927 } else { 0.0 };
-    let t6929 = t3492 * t6928;
-    let t6930 = if t3490 != 0.0 { 0.0 } else { t6927 };
-    let t6931 = t3492 * t6930;
-    let t6932 = t6929 - t6931;
-    let t6934 = if t3513 != 0.0 { x[13] * t3517 - p[205] } else { 0.0 };
-    let t6935 = -(t3562 * t6917 + t6934);
-    let t6936 = if t3471 != 0.0 { t6935 } else { 0.0 };
-    let t6937 = if t3482 != 0.0 { 0.0 } else { t6936 };
-    let t6938 = t3533 * t6920 + t3457 * t6921 + t6937;
-    let t6939 = if t3490 != 0.0 { t6938 } else { 0.0 };
-    let t6940 = t3492 * t6939;
-    let t6941 = if t3490 != 0.0 { 0.0 } else { t6938 };
-    let t6942 = t3492 * t6941;
-    let t6943 = t6940 - t6942;
-    let t6945 = if t3604 != 0.0 { 0.0 } else { t3603 * (t3454 * t6932 + t3458 * t6943) };
-    let t6948 = if t3599 != 0.0 {
+    let t6913 = p[173] * p[200];
+    out[147] = if t6913 != 0.0 { 0.0 } else { p[215] };
+    let t6914 = if t3513 != 0.0 { t3517 } else { 0.0 };
+    let t6915 = p[160] * (t3554 * t6914);
+    let t6916 = if t3471 != 0.0 { t6915 } else { 0.0 };
+    let t6917 = if t3482 != 0.0 { 0.0 } else { t6916 };
+    let t6918 = -t6914;
+    let t6919 = p[160] * (t3512 * t6918);
+    let t6920 = if t3471 != 0.0 { t6919 } else { 0.0 };
+    let t6921 = if t3482 != 0.0 { 0.0 } else { t6920 };
+    let t6922 = t3532 * t6921 + t3502 * t6917;
+    let t6924 = if t3513 != 0.0 { x[14] * t3517 - p[206] } else { 0.0 };
+    let t6925 = t3538 * t6918 + t6924;
+    let t6926 = if t3471 != 0.0 { t6925 } else { 0.0 };
+    let t6927 = if t3482 != 0.0 { 0.0 } else { t6926 };
+    let t6928 = t3533 * t6917 + t3453 * t6922 + t6927;
+    let t6929 = if t3490 != 0.0 { t6928 } else { 0.0 };
+    let t6930 = t3492 * t6929;
+    let t6931 = if t3490 != 0.0 { 0.0 } else { t6928 };
+    let t6932 = t3492 * t6931;
+    let t6933 = t6930 - t6932;
+    let t6935 = if t3513 != 0.0 { x[13] * t3517 - p[205] } else { 0.0 };
+    let t6936 = -(t3562 * t6918 + t6935);
+    let t6937 = if t3471 != 0.0 { t6936 } else { 0.0 };
+    let t6938 = if t3482 != 0.0 { 0.0 } else { t6937 };
+    let t6939 = t3533 * t6921 + t3457 * t6922 + t6938;
+    let t6940 = if t3490 != 0.0 { t6939 } else { 0.0 };
+    let t6941 = t3492 * t6940;
+    let t6942 = if t3490 != 0.0 { 0.0 } else { t6939 };
+    let t6943 = t3492 * t6942;
+    let t6944 = t6941 - t6943;
+    let t6946 = if t3604 != 0.0 { 0.0 } else { t3603 * (t3454 * t6933 + t3458 * t6944) };
+    let t6949 = if t3599 != 0.0 {
         0.0
     } else {
-        let t6946 = t3500 * t6930 + t3498 * t6928 + t3530 * t6941 + t3528 * t6939;
-        t3598 * t6946
+        let t6947 = t3500 * t6931 + t3498 * t6929 + t3530 * t6942 + t3528 * t6940;
+        t3598 * t6947
     };
-    let t6949 = t6945 + t6948;
-    let t6950 = t3454 * t6949;
-    let t6951 = if t3471 != 0.0 { 0.0 } else { t6918 };
-    let t6952 = if t3471 != 0.0 { 0.0 } else { t6924 };
-    let t6953 = t3466 * t6951 + t6952;
-    let t6954 = if t3464 != 0.0 { t6953 } else { 0.0 };
-    let t6955 = if t3471 != 0.0 { 0.0 } else { t6914 };
-    let t6956 = if t3471 != 0.0 { 0.0 } else { t6935 };
-    let t6957 = t3466 * t6955 - t6956;
-    let t6958 = if t3464 != 0.0 { t6957 } else { 0.0 };
-    let t6962 = if t3579 != 0.0 {
+    let t6950 = t6946 + t6949;
+    let t6951 = t3454 * t6950;
+    let t6952 = if t3471 != 0.0 { 0.0 } else { t6919 };
+    let t6953 = if t3471 != 0.0 { 0.0 } else { t6925 };
+    let t6954 = t3466 * t6952 + t6953;
+    let t6955 = if t3464 != 0.0 { t6954 } else { 0.0 };
+    let t6956 = if t3471 != 0.0 { 0.0 } else { t6915 };
+    let t6957 = if t3471 != 0.0 { 0.0 } else { t6936 };
+    let t6958 = t3466 * t6956 - t6957;
+    let t6959 = if t3464 != 0.0 { t6958 } else { 0.0 };
+    let t6963 = if t3579 != 0.0 {
         0.0
     } else {
-        let t6960 = if t3616 != 0.0 {
+        let t6961 = if t3616 != 0.0 {
             0.0
         } else {
-            t3615 * (t3460 * t6954 + t3456 * t6958)
+            t3615 * (t3460 * t6955 + t3456 * t6959)
         };
-        t3578 * (t6960 - (t3511 * t6951 + t3552 * t6955))
+        t3578 * (t6961 - (t3511 * t6952 + t3552 * t6956))
     };
-    let t6963 = t3456 * t6962;
-    let t6964 = t6963 + (t3505 * t6958 + t6963);
-    let t6965 = if t3482 != 0.0 { t6919 } else { 0.0 };
-    let t6966 = if t3482 != 0.0 { t6925 } else { 0.0 };
-    let t6967 = t3525 * t6965 + t6966;
-    let t6968 = if t3482 != 0.0 { t6915 } else { 0.0 };
-    let t6969 = if t3482 != 0.0 { t6936 } else { 0.0 };
-    let t6970 = t3525 * t6968 - t6969;
-    let t6974 = if t3589 != 0.0 {
+    let t6964 = t3456 * t6963;
+    let t6965 = t6964 + (t3505 * t6959 + t6964);
+    let t6966 = if t3482 != 0.0 { t6920 } else { 0.0 };
+    let t6967 = if t3482 != 0.0 { t6926 } else { 0.0 };
+    let t6968 = t3525 * t6966 + t6967;
+    let t6969 = if t3482 != 0.0 { t6916 } else { 0.0 };
+    let t6970 = if t3482 != 0.0 { t6937 } else { 0.0 };
+    let t6971 = t3525 * t6969 - t6970;
+    let t6975 = if t3589 != 0.0 {
         0.0
     } else {
-        let t6972 = if t3587 != 0.0 {
+        let t6973 = if t3587 != 0.0 {
             0.0
         } else {
-            t3586 * (t3475 * t6967 + t3473 * t6970)
+            t3586 * (t3475 * t6968 + t3473 * t6971)
         };
-        t3588 * (t6972 - (t3487 * t6965 + t3546 * t6968))
+        t3588 * (t6973 - (t3487 * t6966 + t3546 * t6969))
     };
-    let t6975 = t3473 * t6974;
-    let t6976 = t6975 + (t3486 * t6970 + t6975);
-    let t6977 = t3495 * t6932 + 4.0 * -t6964 + t3465 * t6940 + p[158] * -t6976;
-    let t6979 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t6953 } } else { 0.0 };
-    let t6981 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t6957 } } else { 0.0 };
-    let t6985 = if t3448 != 0.0 {
+    let t6976 = t3473 * t6975;
+    let t6977 = t6976 + (t3486 * t6971 + t6976);
+    let t6978 = t3495 * t6933 + 4.0 * -t6965 + t3465 * t6941 + p[158] * -t6977;
+    let t6980 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t6954 } } else { 0.0 };
+    let t6982 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t6958 } } else { 0.0 };
+    let t6986 = if t3448 != 0.0 {
         0.0
     } else {
-        let t6983 = if t3451 != 0.0 {
+        let t6984 = if t3451 != 0.0 {
             0.0
         } else {
-            t3572 * (t3446 * t6979 + t3445 * t6981)
+            t3572 * (t3446 * t6980 + t3445 * t6982)
         };
-        t3575 * t6983
+        t3575 * t6984
     };
-    let t6986 = t3445 * t6985;
-    out[147] = t6950 + (t6977 + t6950)
-        - (t6986 + (t3508 * t6981 + t6986) + t3465 * -t6942);
-    let t6987 = t3458 * t6949;
-    let t6988 = t3460 * t6962;
-    let t6989 = t6988 + (t3505 * t6954 + t6988);
-    let t6990 = t3465 * (-t6931 - t6929) + 4.0 * -t6989 + t3495 * t6943;
-    let t6991 = t3475 * t6974;
-    let t6992 = t6991 + (t3486 * t6967 + t6991);
-    let t6993 = t3446 * t6985;
-    out[148] = t6987 + (t6990 + p[158] * -t6992 + t6987)
-        - (t6993 + (t3508 * t6979 + t6993));
-    out[149] = -(t3502 * t6921 - t6916 + t6964 + t6976);
-    out[150] = -(t3532 * t6921 - t6920 + t6989 + t6992);
-    let t6994 = if t3152 != 0.0 { t3156 } else { 0.0 };
-    let t6995 = p[160] * (t3193 * t6994);
-    let t6996 = if t3110 != 0.0 { t6995 } else { 0.0 };
-    let t6997 = if t3121 != 0.0 { 0.0 } else { t6996 };
-    let t6998 = -t6994;
-    let t6999 = p[160] * (t3151 * t6998);
-    let t7000 = if t3110 != 0.0 { t6999 } else { 0.0 };
-    let t7001 = if t3121 != 0.0 { 0.0 } else { t7000 };
-    let t7002 = t3171 * t7001 + t3141 * t6997;
-    let t7004 = if t3152 != 0.0 { x[14] * t3156 - p[206] } else { 0.0 };
-    let t7005 = t3177 * t6998 + t7004;
-    let t7006 = if t3110 != 0.0 { t7005 } else { 0.0 };
-    let t7007 = if t3121 != 0.0 { 0.0 } else { t7006 };
-    let t7008 = t3172 * t6997 + t3092 * t7002 + t7007;
-    let t7009 = if t3129 != 0.0 { t7008 } else { 0.0 };
-    let t7010 = t3131 * t7009;
-    let t7011 = if t3129 != 0.0 { 0.0 } else { t7008 };
-    let t7012 = t3131 * t7011;
-    let t7013 = t7010 - t7012;
-    let t7015 = if t3152 != 0.0 { x[13] * t3156 - p[205] } else { 0.0 };
-    let t7016 = -(t3201 * t6998 + t7015);
-    let t7017 = if t3110 != 0.0 { t7016 } else { 0.0 };
-    let t7018 = if t3121 != 0.0 { 0.0 } else { t7017 };
-    let t7019 = t3172 * t7001 + t3096 * t7002 + t7018;
-    let t7020 = if t3129 != 0.0 { t7019 } else { 0.0 };
-    let t7021 = t3131 * t7020;
-    let t7022 = if t3129 != 0.0 { 0.0 } else { t7019 };
-    let t7023 = t3131 * t7022;
-    let t7024 = t7021 - t7023;
-    let t7026 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3093 * t7013 + t3097 * t7024) };
-    let t7029 = if t3238 != 0.0 {
+    let t6987 = t3445 * t6986;
+    out[148] = t6951 + (t6978 + t6951)
+        - (t6987 + (t3508 * t6982 + t6987) + t3465 * -t6943);
+    let t6988 = t3458 * t6950;
+    let t6989 = t3460 * t6963;
+    let t6990 = t6989 + (t3505 * t6955 + t6989);
+    let t6991 = t3465 * (-t6932 - t6930) + 4.0 * -t6990 + t3495 * t6944;
+    let t6992 = t3475 * t6975;
+    let t6993 = t6992 + (t3486 * t6968 + t6992);
+    let t6994 = t3446 * t6986;
+    out[149] = t6988 + (t6991 + p[158] * -t6993 + t6988)
+        - (t6994 + (t3508 * t6980 + t6994));
+    out[150] = -(t3502 * t6922 - t6917 + t6965 + t6977);
+    out[151] = -(t3532 * t6922 - t6921 + t6990 + t6993);
+    let t6995 = if t3152 != 0.0 { t3156 } else { 0.0 };
+    let t6996 = p[160] * (t3193 * t6995);
+    let t6997 = if t3110 != 0.0 { t6996 } else { 0.0 };
+    let t6998 = if t3121 != 0.0 { 0.0 } else { t6997 };
+    let t6999 = -t6995;
+    let t7000 = p[160] * (t3151 * t6999);
+    let t7001 = if t3110 != 0.0 { t7000 } else { 0.0 };
+    let t7002 = if t3121 != 0.0 { 0.0 } else { t7001 };
+    let t7003 = t3171 * t7002 + t3141 * t6998;
+    let t7005 = if t3152 != 0.0 { x[14] * t3156 - p[206] } else { 0.0 };
+    let t7006 = t3177 * t6999 + t7005;
+    let t7007 = if t3110 != 0.0 { t7006 } else { 0.0 };
+    let t7008 = if t3121 != 0.0 { 0.0 } else { t7007 };
+    let t7009 = t3172 * t6998 + t3092 * t7003 + t7008;
+    let t7010 = if t3129 != 0.0 { t7009 } else { 0.0 };
+    let t7011 = t3131 * t7010;
+    let t7012 = if t3129 != 0.0 { 0.0 } else { t7009 };
+    let t7013 = t3131 * t7012;
+    let t7014 = t7011 - t7013;
+    let t7016 = if t3152 != 0.0 { x[13] * t3156 - p[205] } else { 0.0 };
+    let t7017 = -(t3201 * t6999 + t7016);
+    let t7018 = if t3110 != 0.0 { t7017 } else { 0.0 };
+    let t7019 = if t3121 != 0.0 { 0.0 } else { t7018 };
+    let t7020 = t3172 * t7002 + t3096 * t7003 + t7019;
+    let t7021 = if t3129 != 0.0 { t7020 } else { 0.0 };
+    let t7022 = t3131 * t7021;
+    let t7023 = if t3129 != 0.0 { 0.0 } else { t7020 };
+    let t7024 = t3131 * t7023;
+    let t7025 = t7022 - t7024;
+    let t7027 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3093 * t7014 + t3097 * t7025) };
+    let t7030 = if t3238 != 0.0 {
         0.0
     } else {
-        let t7027 = t3139 * t7011 + t3137 * t7009 + t3169 * t7022 + t3167 * t7020;
-        t3237 * t7027
+        let t7028 = t3139 * t7012 + t3137 * t7010 + t3169 * t7023 + t3167 * t7021;
+        t3237 * t7028
     };
-    let t7030 = t7026 + t7029;
-    let t7031 = t3093 * t7030;
-    let t7032 = if t3110 != 0.0 { 0.0 } else { t6999 };
-    let t7033 = if t3110 != 0.0 { 0.0 } else { t7005 };
-    let t7034 = t3105 * t7032 + t7033;
-    let t7035 = if t3103 != 0.0 { t7034 } else { 0.0 };
-    let t7036 = if t3110 != 0.0 { 0.0 } else { t6995 };
-    let t7037 = if t3110 != 0.0 { 0.0 } else { t7016 };
-    let t7038 = t3105 * t7036 - t7037;
-    let t7039 = if t3103 != 0.0 { t7038 } else { 0.0 };
-    let t7043 = if t3218 != 0.0 {
+    let t7031 = t7027 + t7030;
+    let t7032 = t3093 * t7031;
+    let t7033 = if t3110 != 0.0 { 0.0 } else { t7000 };
+    let t7034 = if t3110 != 0.0 { 0.0 } else { t7006 };
+    let t7035 = t3105 * t7033 + t7034;
+    let t7036 = if t3103 != 0.0 { t7035 } else { 0.0 };
+    let t7037 = if t3110 != 0.0 { 0.0 } else { t6996 };
+    let t7038 = if t3110 != 0.0 { 0.0 } else { t7017 };
+    let t7039 = t3105 * t7037 - t7038;
+    let t7040 = if t3103 != 0.0 { t7039 } else { 0.0 };
+    let t7044 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7041 = if t3255 != 0.0 {
+        let t7042 = if t3255 != 0.0 {
             0.0
         } else {
-            t3254 * (t3099 * t7035 + t3095 * t7039)
+            t3254 * (t3099 * t7036 + t3095 * t7040)
         };
-        t3217 * (t7041 - (t3150 * t7032 + t3191 * t7036))
+        t3217 * (t7042 - (t3150 * t7033 + t3191 * t7037))
     };
-    let t7044 = t3095 * t7043;
-    let t7045 = t7044 + (t3144 * t7039 + t7044);
-    let t7046 = if t3121 != 0.0 { t7000 } else { 0.0 };
-    let t7047 = if t3121 != 0.0 { t7006 } else { 0.0 };
-    let t7048 = t3164 * t7046 + t7047;
-    let t7049 = if t3121 != 0.0 { t6996 } else { 0.0 };
-    let t7050 = if t3121 != 0.0 { t7017 } else { 0.0 };
-    let t7051 = t3164 * t7049 - t7050;
-    let t7055 = if t3228 != 0.0 {
+    let t7045 = t3095 * t7044;
+    let t7046 = t7045 + (t3144 * t7040 + t7045);
+    let t7047 = if t3121 != 0.0 { t7001 } else { 0.0 };
+    let t7048 = if t3121 != 0.0 { t7007 } else { 0.0 };
+    let t7049 = t3164 * t7047 + t7048;
+    let t7050 = if t3121 != 0.0 { t6997 } else { 0.0 };
+    let t7051 = if t3121 != 0.0 { t7018 } else { 0.0 };
+    let t7052 = t3164 * t7050 - t7051;
+    let t7056 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7053 = if t3226 != 0.0 {
+        let t7054 = if t3226 != 0.0 {
             0.0
         } else {
-            t3225 * (t3114 * t7048 + t3112 * t7051)
+            t3225 * (t3114 * t7049 + t3112 * t7052)
         };
-        t3227 * (t7053 - (t3126 * t7046 + t3185 * t7049))
+        t3227 * (t7054 - (t3126 * t7047 + t3185 * t7050))
     };
-    let t7056 = t3112 * t7055;
-    let t7057 = t7056 + (t3125 * t7051 + t7056);
-    let t7058 = t3134 * t7013 + 4.0 * -t7045 + t3104 * t7021 + p[158] * -t7057;
-    let t7060 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7034 } } else { 0.0 };
-    let t7062 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7038 } } else { 0.0 };
-    let t7066 = if t3087 != 0.0 {
+    let t7057 = t3112 * t7056;
+    let t7058 = t7057 + (t3125 * t7052 + t7057);
+    let t7059 = t3134 * t7014 + 4.0 * -t7046 + t3104 * t7022 + p[158] * -t7058;
+    let t7061 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7035 } } else { 0.0 };
+    let t7063 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7039 } } else { 0.0 };
+    let t7067 = if t3087 != 0.0 {
         0.0
     } else {
-        let t7064 = if t3090 != 0.0 {
+        let t7065 = if t3090 != 0.0 {
             0.0
         } else {
-            t3211 * (t3085 * t7060 + t3084 * t7062)
+            t3211 * (t3085 * t7061 + t3084 * t7063)
         };
-        t3214 * t7064
+        t3214 * t7065
     };
-    let t7067 = t3084 * t7066;
-    out[151] = t7031 + (t7058 + t7031)
-        - (t7067 + (t3147 * t7062 + t7067) + t3104 * -t7023);
-    let t7068 = t3097 * t7030;
-    let t7069 = t3099 * t7043;
-    let t7070 = t7069 + (t3144 * t7035 + t7069);
-    let t7071 = t3104 * (-t7012 - t7010) + 4.0 * -t7070 + t3134 * t7024;
-    let t7072 = t3114 * t7055;
-    let t7073 = t7072 + (t3125 * t7048 + t7072);
-    let t7074 = t3085 * t7066;
-    out[152] = t7068 + (t7071 + p[158] * -t7073 + t7068)
-        - (t7074 + (t3147 * t7060 + t7074));
-    out[153] = -(t3141 * t7002 - t6997 + t7045 + t7057);
-    out[154] = -(t3171 * t7002 - t7001 + t7070 + t7073);
-    let t7075 = t3454 + t3454;
-    let t7076 = if t3599 != 0.0 { 0.0 } else { t7075 };
-    let t7077 = t3598 * t7076;
-    let t7078 = if t3604 != 0.0 { 0.0 } else { t7075 };
-    let t7079 = t3603 * t7078;
-    w[2] = t7079;
-    let t7080 = t3495 + t3454 * t7079;
-    let t7082 = -t7080;
-    let t7084 = if t3490 != 0.0 {
-        t3498 * t7077 + t3492 * t7080
+    let t7068 = t3084 * t7067;
+    out[152] = t7032 + (t7059 + t7032)
+        - (t7068 + (t3147 * t7063 + t7068) + t3104 * -t7024);
+    let t7069 = t3097 * t7031;
+    let t7070 = t3099 * t7044;
+    let t7071 = t7070 + (t3144 * t7036 + t7070);
+    let t7072 = t3104 * (-t7013 - t7011) + 4.0 * -t7071 + t3134 * t7025;
+    let t7073 = t3114 * t7056;
+    let t7074 = t7073 + (t3125 * t7049 + t7073);
+    let t7075 = t3085 * t7067;
+    out[153] = t7069 + (t7072 + p[158] * -t7074 + t7069)
+        - (t7075 + (t3147 * t7061 + t7075));
+    out[154] = -(t3141 * t7003 - t6998 + t7046 + t7058);
+    out[155] = -(t3171 * t7003 - t7002 + t7071 + t7074);
+    let t7076 = t3454 + t3454;
+    let t7077 = if t3599 != 0.0 { 0.0 } else { t7076 };
+    let t7078 = t3598 * t7077;
+    let t7079 = if t3604 != 0.0 { 0.0 } else { t7076 };
+    let t7080 = t3603 * t7079;
+    w[2] = t7080;
+    let t7081 = t3495 + t3454 * t7080;
+    let t7083 = -t7081;
+    let t7085 = if t3490 != 0.0 {
+        t3498 * t7078 + t3492 * t7081
     } else {
-        t3500 * t7077 + t3492 * t7082
+        t3500 * t7078 + t3492 * t7083
     };
-    w[3] = t7084;
-    let t7085 = t3458 * t7079;
-    let t7086 = t3465 + t7085;
-    let t7088 = t3465 - t7085;
-    let t7090 = if t3490 != 0.0 {
-        t3528 * t7077 + t3492 * t7086
+    w[3] = t7085;
+    let t7086 = t3458 * t7080;
+    let t7087 = t3465 + t7086;
+    let t7089 = t3465 - t7086;
+    let t7091 = if t3490 != 0.0 {
+        t3528 * t7078 + t3492 * t7087
     } else {
-        t3530 * t7077 + t3492 * t7088
+        t3530 * t7078 + t3492 * t7089
     };
-    w[4] = t7090;
-    let t7091 = t3453 * t7084 + t3457 * t7090;
-    let t7092 = t3486 * t168;
-    w[5] = t7092;
-    let t7095 = if t3589 != 0.0 {
+    w[4] = t7091;
+    let t7092 = t3453 * t7085 + t3457 * t7091;
+    let t7093 = t3486 * t168;
+    w[5] = t7093;
+    let t7096 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7093 = t3473 * t168;
-        t7093 + t7093
+        let t7094 = t3473 * t168;
+        t7094 + t7094
     };
-    let t7096 = t3588 * t7095;
-    w[6] = t7096;
-    let t7097 = if t3587 != 0.0 { 0.0 } else { t7096 };
-    w[7] = t7097;
-    let t7098 = t3586 * t7097;
-    w[8] = t7098;
-    let t7099 = t7092 + t3473 * t7098;
-    w[9] = t7099;
-    let t7102 = t3505 * -4.0;
-    w[10] = t7102;
-    let t7105 = if t3579 != 0.0 {
+    let t7097 = t3588 * t7096;
+    w[6] = t7097;
+    let t7098 = if t3587 != 0.0 { 0.0 } else { t7097 };
+    w[7] = t7098;
+    let t7099 = t3586 * t7098;
+    w[8] = t7099;
+    let t7100 = t7093 + t3473 * t7099;
+    w[9] = t7100;
+    let t7103 = t3505 * -4.0;
+    w[10] = t7103;
+    let t7106 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7103 = t3456 * -4.0;
-        t7103 + t7103
+        let t7104 = t3456 * -4.0;
+        t7104 + t7104
     };
-    let t7106 = t3578 * t7105;
-    let t7107 = if t3616 != 0.0 { 0.0 } else { t7106 };
-    let t7108 = t3615 * t7107;
-    w[11] = t7108;
-    let t7110 = if t3448 != 0.0 { 0.0 } else { t7075 };
-    let t7111 = t3575 * t7110;
-    w[12] = t7111;
-    let t7112 = if t3451 != 0.0 { 0.0 } else { t7111 };
-    w[13] = t7112;
-    let t7113 = t3572 * t7112;
-    w[14] = t7113;
-    let t7116 = if t3464 != 0.0 {
-        t7102 + t3456 * t7108
+    let t7107 = t3578 * t7106;
+    let t7108 = if t3616 != 0.0 { 0.0 } else { t7107 };
+    let t7109 = t3615 * t7108;
+    w[11] = t7109;
+    let t7111 = if t3448 != 0.0 { 0.0 } else { t7076 };
+    let t7112 = t3575 * t7111;
+    w[12] = t7112;
+    let t7113 = if t3451 != 0.0 { 0.0 } else { t7112 };
+    w[13] = t7113;
+    let t7114 = t3572 * t7113;
+    w[14] = t7114;
+    let t7117 = if t3464 != 0.0 {
+        t7103 + t3456 * t7109
     } else {
-        if t3452 != 0.0 { t3445 * t7113 - t3508 } else { 0.0 }
+        if t3452 != 0.0 { t3445 * t7114 - t3508 } else { 0.0 }
     };
-    let t7118 = if t3471 != 0.0 {
-        if t3482 != 0.0 { -t7099 } else { t7090 }
+    let t7119 = if t3471 != 0.0 {
+        if t3482 != 0.0 { -t7100 } else { t7091 }
     } else {
-        -t7116
+        -t7117
     };
-    let t7119 = p[160] * (t3521 * t7118);
-    let t7120 = if t3471 != 0.0 { t7119 } else { 0.0 };
-    let t7121 = if t3482 != 0.0 { 0.0 } else { t7120 };
+    let t7120 = p[160] * (t3521 * t7119);
+    let t7121 = if t3471 != 0.0 { t7120 } else { 0.0 };
     w[15] = t7121;
-    let t7122 = t3475 * t7098;
+    let t7122 = if t3482 != 0.0 { 0.0 } else { t7121 };
     w[16] = t7122;
-    let t7127 = if t3464 != 0.0 {
-        t3460 * t7108
+    let t7123 = t3475 * t7099;
+    w[17] = t7123;
+    let t7128 = if t3464 != 0.0 {
+        t3460 * t7109
     } else {
-        if t3452 != 0.0 { t3446 * t7113 } else { 0.0 }
+        if t3452 != 0.0 { t3446 * t7114 } else { 0.0 }
     };
-    let t7128 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t7122 } else { t7084 }
+    let t7129 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t7123 } else { t7085 }
     } else {
-        t7127
+        t7128
     };
-    let t7129 = p[160] * (t3522 * t7128);
-    let t7130 = if t3471 != 0.0 { t7129 } else { 0.0 };
-    let t7131 = if t3482 != 0.0 { 0.0 } else { t7130 };
-    w[17] = t7131;
-    let t7132 = t3683 * t7090 + t3532 * t7131 + (t3686 * t7084 + t3502 * t7121);
+    let t7130 = p[160] * (t3522 * t7129);
+    let t7131 = if t3471 != 0.0 { t7130 } else { 0.0 };
+    let t7132 = if t3482 != 0.0 { 0.0 } else { t7131 };
     w[18] = t7132;
-    let t7133 = -t7096;
+    let t7133 = t3683 * t7091 + t3532 * t7132 + (t3686 * t7085 + t3502 * t7122);
     w[19] = t7133;
-    let t7137 = -t7106;
-    let t7139 = if t3471 != 0.0 {
+    let t7134 = -t7097;
+    w[20] = t7134;
+    let t7138 = -t7107;
+    let t7140 = if t3471 != 0.0 {
         if t3482 != 0.0 {
-            t3525 * t7122 + t3487 * t7133
+            t3525 * t7123 + t3487 * t7134
         } else {
-            t3533 * t7090 + t3532 * t7091
+            t3533 * t7091 + t3532 * t7092
         }
     } else {
-        t3466 * t7127 + t3511 * t7137
+        t3466 * t7128 + t3511 * t7138
     };
-    let t7140 = t3522 * (p[160] * t7139);
-    let t7141 = if t3471 != 0.0 { t7140 } else { 0.0 };
-    let t7142 = if t3482 != 0.0 { 0.0 } else { t7141 };
-    let t7143 = t3686 * t7091 + t3533 * t7121 + t3453 * t7132 + t7142;
-    let t7144 = if t3490 != 0.0 { t7143 } else { 0.0 };
-    let t7145 = t3709 * t7077 + t3492 * t7144;
-    w[20] = t7145;
-    let t7146 = if t3490 != 0.0 { 0.0 } else { t7143 };
-    let t7147 = t3707 * t7077 + t3492 * t7146;
-    w[21] = t7147;
-    let t7148 = t7145 - t7147;
-    let t7153 = if t3471 != 0.0 {
+    let t7141 = t3522 * (p[160] * t7140);
+    let t7142 = if t3471 != 0.0 { t7141 } else { 0.0 };
+    let t7143 = if t3482 != 0.0 { 0.0 } else { t7142 };
+    let t7144 = t3686 * t7092 + t3533 * t7122 + t3453 * t7133 + t7143;
+    let t7145 = if t3490 != 0.0 { t7144 } else { 0.0 };
+    let t7146 = t3709 * t7078 + t3492 * t7145;
+    w[21] = t7146;
+    let t7147 = if t3490 != 0.0 { 0.0 } else { t7144 };
+    let t7148 = t3707 * t7078 + t3492 * t7147;
+    w[22] = t7148;
+    let t7149 = t7146 - t7148;
+    let t7154 = if t3471 != 0.0 {
         if t3482 != 0.0 {
-            t3525 * t7099 + t3546 * t7133
+            t3525 * t7100 + t3546 * t7134
         } else {
-            t3533 * t7084 + t3502 * t7091
+            t3533 * t7085 + t3502 * t7092
         }
     } else {
-        t3466 * t7116 + t3552 * t7137
+        t3466 * t7117 + t3552 * t7138
     };
-    let t7154 = -(t3522 * (p[160] * t7153));
-    let t7155 = if t3471 != 0.0 { t7154 } else { 0.0 };
-    w[22] = t7155;
-    let t7156 = if t3482 != 0.0 { 0.0 } else { t7155 };
-    let t7157 = t3683 * t7091 + t3533 * t7131 + t3457 * t7132 + t7156;
-    let t7158 = if t3490 != 0.0 { t7157 } else { 0.0 };
-    let t7159 = t3719 * t7077 + t3492 * t7158;
-    let t7160 = if t3490 != 0.0 { 0.0 } else { t7157 };
-    let t7161 = t3692 * t7077 + t3492 * t7160;
-    w[23] = t7161;
-    let t7162 = t7159 - t7161;
+    let t7155 = -(t3522 * (p[160] * t7154));
+    let t7156 = if t3471 != 0.0 { t7155 } else { 0.0 };
+    w[23] = t7156;
+    let t7157 = if t3482 != 0.0 { 0.0 } else { t7156 };
+    let t7158 = t3683 * t7092 + t3533 * t7132 + t3457 * t7133 + t7157;
+    let t7159 = if t3490 != 0.0 { t7158 } else { 0.0 };
+    let t7160 = t3719 * t7078 + t3492 * t7159;
+    let t7161 = if t3490 != 0.0 { 0.0 } else { t7158 };
+    let t7162 = t3692 * t7078 + t3492 * t7161;
     w[24] = t7162;
-    let t7164 = if t3604 != 0.0 {
+    let t7163 = t7160 - t7162;
+    w[25] = t7163;
+    let t7165 = if t3604 != 0.0 {
         0.0
     } else {
-        t3603 * (t3723 + t3454 * t7148 + t3458 * t7162) + t3727 * (t7079 * t3728)
+        t3603 * (t3723 + t3454 * t7149 + t3458 * t7163) + t3727 * (t7080 * t3728)
     };
-    let t7168 = if t3599 != 0.0 {
+    let t7169 = if t3599 != 0.0 {
         0.0
     } else {
-        let t7165 = t3707 * t7082 + t3500 * t7146 + (t3709 * t7080 + t3498 * t7144);
-        let t7166 = t7165 + (t3692 * t7088 + t3530 * t7160)
-            + (t3719 * t7086 + t3528 * t7158);
-        t3598 * t7166 + t3733 * -(t3492 * t7077 + t7076 * t3734)
+        let t7166 = t3707 * t7083 + t3500 * t7147 + (t3709 * t7081 + t3498 * t7145);
+        let t7167 = t7166 + (t3692 * t7089 + t3530 * t7161)
+            + (t3719 * t7087 + t3528 * t7159);
+        t3598 * t7167 + t3733 * -(t3492 * t7078 + t7077 * t3734)
     };
-    let t7169 = t7164 + t7168;
-    w[25] = t7169;
-    let t7170 = t3746 + t3454 * t7169;
+    let t7170 = t7165 + t7169;
     w[26] = t7170;
-    let t7171 = t3755 * -4.0;
+    let t7171 = t3746 + t3454 * t7170;
     w[27] = t7171;
-    let t7172 = if t3471 != 0.0 { 0.0 } else { t7129 };
-    let t7173 = if t3471 != 0.0 { 0.0 } else { t7140 };
-    let t7174 = t3524 * t7137 + t3466 * t7172 + t7173;
-    w[28] = t7174;
-    let t7175 = if t3464 != 0.0 { t7174 } else { 0.0 };
+    let t7172 = t3755 * -4.0;
+    w[28] = t7172;
+    let t7173 = if t3471 != 0.0 { 0.0 } else { t7130 };
+    let t7174 = if t3471 != 0.0 { 0.0 } else { t7141 };
+    let t7175 = t3524 * t7138 + t3466 * t7173 + t7174;
     w[29] = t7175;
-    let t7176 = if t3471 != 0.0 { 0.0 } else { t7119 };
-    let t7177 = if t3471 != 0.0 { 0.0 } else { t7154 };
-    let t7178 = t3556 * t7137 + t3466 * t7176 - t7177;
-    w[30] = t7178;
-    let t7179 = if t3464 != 0.0 { t7178 } else { 0.0 };
-    let t7184 = if t3579 != 0.0 {
+    let t7176 = if t3464 != 0.0 { t7175 } else { 0.0 };
+    w[30] = t7176;
+    let t7177 = if t3471 != 0.0 { 0.0 } else { t7120 };
+    let t7178 = if t3471 != 0.0 { 0.0 } else { t7155 };
+    let t7179 = t3556 * t7138 + t3466 * t7177 - t7178;
+    w[31] = t7179;
+    let t7180 = if t3464 != 0.0 { t7179 } else { 0.0 };
+    let t7185 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7181 = if t3616 != 0.0 {
+        let t7182 = if t3616 != 0.0 {
             0.0
         } else {
-            t3615 * (t3460 * t7175 + (t3749 * -4.0 + t3456 * t7179))
-                + t3750 * -(t3505 * t7108 + t7107 * t3759)
+            t3615 * (t3460 * t7176 + (t3749 * -4.0 + t3456 * t7180))
+                + t3750 * -(t3505 * t7109 + t7108 * t3759)
         };
-        let t7182 = t3524 * t7127 + t3511 * t7172 + (t3556 * t7116 + t3552 * t7176);
-        t3578 * (t7181 - t7182) + t3753 * (t7106 * t3763)
+        let t7183 = t3524 * t7128 + t3511 * t7173 + (t3556 * t7117 + t3552 * t7177);
+        t3578 * (t7182 - t7183) + t3753 * (t7107 * t3763)
     };
-    w[31] = t7184;
-    let t7185 = t7171 + t3456 * t7184;
-    let t7186 = t7185 + (t3749 * t7108 + t3505 * t7179 + t7185);
-    w[32] = t7186;
-    let t7187 = t3723 * t7079 + t3495 * t7148 + 4.0 * -t7186 + t3465 * t7159;
+    w[32] = t7185;
+    let t7186 = t7172 + t3456 * t7185;
+    let t7187 = t7186 + (t3749 * t7109 + t3505 * t7180 + t7186);
     w[33] = t7187;
-    let t7188 = t3773 * t168;
+    let t7188 = t3723 * t7080 + t3495 * t7149 + 4.0 * -t7187 + t3465 * t7160;
     w[34] = t7188;
-    let t7189 = t3787 * t168;
+    let t7189 = t3773 * t168;
     w[35] = t7189;
-    let t7190 = if t3482 != 0.0 { t7130 } else { 0.0 };
+    let t7190 = t3787 * t168;
     w[36] = t7190;
-    let t7191 = if t3482 != 0.0 { t7141 } else { 0.0 };
-    let t7192 = t3775 * t7133 + t3525 * t7190 + t7191;
-    w[37] = t7192;
-    let t7193 = if t3482 != 0.0 { t7120 } else { 0.0 };
-    w[38] = t7193;
+    let t7191 = if t3482 != 0.0 { t7131 } else { 0.0 };
+    w[37] = t7191;
+    let t7192 = if t3482 != 0.0 { t7142 } else { 0.0 };
+    w[38] = t7192;
 }
-/// Part 8 of [`human_hess`] (its statements 4800..5285).
+/// Part 8 of [`human_hess`] (its statements 4800..5287).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -25971,1149 +25982,1151 @@ fn human_hess_part_8(x: &[f64], p: &[f64], w: &mut [f64; 825], out: &mut [f64]) 
     let t4050 = w[470];
     let t5383 = w[0];
     let t5390 = w[1];
-    let t7079 = w[2];
-    let t7084 = w[3];
-    let t7090 = w[4];
-    let t7092 = w[5];
-    let t7096 = w[6];
-    let t7097 = w[7];
-    let t7098 = w[8];
-    let t7099 = w[9];
-    let t7102 = w[10];
-    let t7108 = w[11];
-    let t7111 = w[12];
-    let t7112 = w[13];
-    let t7113 = w[14];
+    let t7080 = w[2];
+    let t7085 = w[3];
+    let t7091 = w[4];
+    let t7093 = w[5];
+    let t7097 = w[6];
+    let t7098 = w[7];
+    let t7099 = w[8];
+    let t7100 = w[9];
+    let t7103 = w[10];
+    let t7109 = w[11];
+    let t7112 = w[12];
+    let t7113 = w[13];
+    let t7114 = w[14];
     let t7121 = w[15];
     let t7122 = w[16];
-    let t7131 = w[17];
+    let t7123 = w[17];
     let t7132 = w[18];
     let t7133 = w[19];
-    let t7145 = w[20];
-    let t7147 = w[21];
-    let t7155 = w[22];
-    let t7161 = w[23];
+    let t7134 = w[20];
+    let t7146 = w[21];
+    let t7148 = w[22];
+    let t7156 = w[23];
     let t7162 = w[24];
-    let t7169 = w[25];
+    let t7163 = w[25];
     let t7170 = w[26];
     let t7171 = w[27];
-    let t7174 = w[28];
+    let t7172 = w[28];
     let t7175 = w[29];
-    let t7178 = w[30];
-    let t7184 = w[31];
-    let t7186 = w[32];
+    let t7176 = w[30];
+    let t7179 = w[31];
+    let t7185 = w[32];
     let t7187 = w[33];
     let t7188 = w[34];
     let t7189 = w[35];
     let t7190 = w[36];
-    let t7192 = w[37];
-    let t7193 = w[38];
-    let t7194 = if t3482 != 0.0 { t7155 } else { 0.0 };
-    let t7195 = t3776 * t7133 + t3525 * t7193 - t7194;
-    let t7200 = if t3589 != 0.0 {
+    let t7191 = w[37];
+    let t7192 = w[38];
+    let t7193 = t3775 * t7134 + t3525 * t7191 + t7192;
+    let t7194 = if t3482 != 0.0 { t7121 } else { 0.0 };
+    let t7195 = if t3482 != 0.0 { t7156 } else { 0.0 };
+    let t7196 = t3776 * t7134 + t3525 * t7194 - t7195;
+    let t7201 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7197 = if t3587 != 0.0 {
+        let t7198 = if t3587 != 0.0 {
             0.0
         } else {
-            t3586 * (t3475 * t7192 + (t3781 * t168 + t3473 * t7195))
-                + t3782 * -(t3486 * t7098 + t7097 * t3795)
+            t3586 * (t3475 * t7193 + (t3781 * t168 + t3473 * t7196))
+                + t3782 * -(t3486 * t7099 + t7098 * t3795)
         };
-        let t7198 = t3775 * t7122 + t3487 * t7190 + (t3776 * t7099 + t3546 * t7193);
-        t3588 * (t7197 - t7198) + t3785 * (t7096 * t3799)
+        let t7199 = t3775 * t7123 + t3487 * t7191 + (t3776 * t7100 + t3546 * t7194);
+        t3588 * (t7198 - t7199) + t3785 * (t7097 * t3799)
     };
-    let t7201 = t7189 + t3473 * t7200;
-    let t7202 = t3773 + (t7201 + (t3781 * t7098 + t3486 * t7195 + t7201));
-    let t7204 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t7174 } } else { 0.0 };
-    let t7206 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t7178 } } else { 0.0 };
-    let t7210 = if t3448 != 0.0 {
+    let t7202 = t7190 + t3473 * t7201;
+    let t7203 = t3773 + (t7202 + (t3781 * t7099 + t3486 * t7196 + t7202));
+    let t7205 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t7175 } } else { 0.0 };
+    let t7207 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t7179 } } else { 0.0 };
+    let t7211 = if t3448 != 0.0 {
         0.0
     } else {
-        let t7208 = if t3451 != 0.0 {
+        let t7209 = if t3451 != 0.0 {
             0.0
         } else {
-            t3572 * (t3446 * t7204 + (t3445 * t7206 - t3569))
-                + t3570 * -(t3508 * t7113 + t7112 * t3675)
+            t3572 * (t3446 * t7205 + (t3445 * t7207 - t3569))
+                + t3570 * -(t3508 * t7114 + t7113 * t3675)
         };
-        t3575 * t7208 + t3574 * (t7111 * t3678)
+        t3575 * t7209 + t3574 * (t7112 * t3678)
     };
-    let t7211 = t3445 * t7210 - t3577;
-    let t7212 = t7211 + (t3569 * t7113 + t3508 * t7206 + t7211) + t3465 * -t7161;
-    out[155] = t7170 + (t7187 + t7188 + p[158] * -t7202 + t7170) - t7212;
-    let t7213 = t3458 * t7169;
-    let t7214 = t3460 * t7184;
-    let t7215 = t7214 + (t3748 * t7108 + t3505 * t7175 + t7214);
-    let t7216 = t3465 * (-t7147 - t7145) + 4.0 * -t7215
-        + (t3726 * t7079 + t3495 * t7162);
-    let t7217 = t3475 * t7200;
-    let t7218 = t7217 + (t5390 + (t3778 * t7098 + t3486 * t7192) + t7217);
-    let t7219 = t7213 + (t7216 + t4050 * t168 + p[158] * -t7218 + t7213);
-    let t7220 = t3446 * t7210;
-    out[156] = t7219 - (t7220 + (t3545 * t7113 + t3508 * t7204 + t7220));
-    out[157] = -(t3688 * t7084 + t3502 * t7132 - t7121 + t7186 + t7202);
-    out[158] = -(t3688 * t7090 + t3532 * t7132 - t7131 + t7215 + t7218);
-    let t7221 = t3458 + t3458;
-    let t7222 = if t3599 != 0.0 { 0.0 } else { t7221 };
-    let t7223 = t3598 * t7222;
-    let t7224 = if t3604 != 0.0 { 0.0 } else { t7221 };
-    let t7225 = t3603 * t7224;
-    let t7226 = t3454 * t7225;
-    let t7227 = t7226 - t3465;
-    let t7229 = -(t3465 + t7226);
-    let t7231 = if t3490 != 0.0 {
-        t3498 * t7223 + t3492 * t7227
+    let t7212 = t3445 * t7211 - t3577;
+    let t7213 = t7212 + (t3569 * t7114 + t3508 * t7207 + t7212) + t3465 * -t7162;
+    out[156] = t7171 + (t7188 + t7189 + p[158] * -t7203 + t7171) - t7213;
+    let t7214 = t3458 * t7170;
+    let t7215 = t3460 * t7185;
+    let t7216 = t7215 + (t3748 * t7109 + t3505 * t7176 + t7215);
+    let t7217 = t3465 * (-t7148 - t7146) + 4.0 * -t7216
+        + (t3726 * t7080 + t3495 * t7163);
+    let t7218 = t3475 * t7201;
+    let t7219 = t7218 + (t5390 + (t3778 * t7099 + t3486 * t7193) + t7218);
+    let t7220 = t7214 + (t7217 + t4050 * t168 + p[158] * -t7219 + t7214);
+    let t7221 = t3446 * t7211;
+    out[157] = t7220 - (t7221 + (t3545 * t7114 + t3508 * t7205 + t7221));
+    out[158] = -(t3688 * t7085 + t3502 * t7133 - t7122 + t7187 + t7203);
+    out[159] = -(t3688 * t7091 + t3532 * t7133 - t7132 + t7216 + t7219);
+    let t7222 = t3458 + t3458;
+    let t7223 = if t3599 != 0.0 { 0.0 } else { t7222 };
+    let t7224 = t3598 * t7223;
+    let t7225 = if t3604 != 0.0 { 0.0 } else { t7222 };
+    let t7226 = t3603 * t7225;
+    let t7227 = t3454 * t7226;
+    let t7228 = t7227 - t3465;
+    let t7230 = -(t3465 + t7227);
+    let t7232 = if t3490 != 0.0 {
+        t3498 * t7224 + t3492 * t7228
     } else {
-        t3500 * t7223 + t3492 * t7229
+        t3500 * t7224 + t3492 * t7230
     };
-    let t7232 = t3495 + t3458 * t7225;
-    let t7234 = -t7232;
-    let t7236 = if t3490 != 0.0 {
-        t3528 * t7223 + t3492 * t7232
+    let t7233 = t3495 + t3458 * t7226;
+    let t7235 = -t7233;
+    let t7237 = if t3490 != 0.0 {
+        t3528 * t7224 + t3492 * t7233
     } else {
-        t3530 * t7223 + t3492 * t7234
+        t3530 * t7224 + t3492 * t7235
     };
-    let t7237 = t3453 * t7231 + t3457 * t7236;
-    let t7240 = if t3589 != 0.0 {
+    let t7238 = t3453 * t7232 + t3457 * t7237;
+    let t7241 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7238 = t3475 * t168;
-        t7238 + t7238
+        let t7239 = t3475 * t168;
+        t7239 + t7239
     };
-    let t7241 = t3588 * t7240;
-    let t7242 = if t3587 != 0.0 { 0.0 } else { t7241 };
-    let t7243 = t3586 * t7242;
-    let t7244 = t3473 * t7243;
-    let t7249 = if t3579 != 0.0 {
+    let t7242 = t3588 * t7241;
+    let t7243 = if t3587 != 0.0 { 0.0 } else { t7242 };
+    let t7244 = t3586 * t7243;
+    let t7245 = t3473 * t7244;
+    let t7250 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7247 = t3460 * -4.0;
-        t7247 + t7247
+        let t7248 = t3460 * -4.0;
+        t7248 + t7248
     };
-    let t7250 = t3578 * t7249;
-    let t7251 = if t3616 != 0.0 { 0.0 } else { t7250 };
-    let t7252 = t3615 * t7251;
-    let t7254 = if t3448 != 0.0 { 0.0 } else { t7221 };
-    let t7255 = t3575 * t7254;
-    let t7256 = if t3451 != 0.0 { 0.0 } else { t7255 };
-    let t7257 = t3572 * t7256;
-    let t7260 = if t3464 != 0.0 {
-        t3456 * t7252
+    let t7251 = t3578 * t7250;
+    let t7252 = if t3616 != 0.0 { 0.0 } else { t7251 };
+    let t7253 = t3615 * t7252;
+    let t7255 = if t3448 != 0.0 { 0.0 } else { t7222 };
+    let t7256 = t3575 * t7255;
+    let t7257 = if t3451 != 0.0 { 0.0 } else { t7256 };
+    let t7258 = t3572 * t7257;
+    let t7261 = if t3464 != 0.0 {
+        t3456 * t7253
     } else {
-        if t3452 != 0.0 { t3445 * t7257 } else { 0.0 }
+        if t3452 != 0.0 { t3445 * t7258 } else { 0.0 }
     };
-    let t7262 = if t3471 != 0.0 {
-        if t3482 != 0.0 { -t7244 } else { t7236 }
+    let t7263 = if t3471 != 0.0 {
+        if t3482 != 0.0 { -t7245 } else { t7237 }
     } else {
-        -t7260
+        -t7261
     };
-    let t7263 = p[160] * (t3521 * t7262);
-    let t7264 = if t3471 != 0.0 { t7263 } else { 0.0 };
-    let t7265 = if t3482 != 0.0 { 0.0 } else { t7264 };
-    let t7266 = t7092 + t3475 * t7243;
-    let t7271 = if t3464 != 0.0 {
-        t7102 + t3460 * t7252
+    let t7264 = p[160] * (t3521 * t7263);
+    let t7265 = if t3471 != 0.0 { t7264 } else { 0.0 };
+    let t7266 = if t3482 != 0.0 { 0.0 } else { t7265 };
+    let t7267 = t7093 + t3475 * t7244;
+    let t7272 = if t3464 != 0.0 {
+        t7103 + t3460 * t7253
     } else {
-        if t3452 != 0.0 { t3446 * t7257 - t3508 } else { 0.0 }
+        if t3452 != 0.0 { t3446 * t7258 - t3508 } else { 0.0 }
     };
-    let t7272 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t7266 } else { t7231 }
+    let t7273 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t7267 } else { t7232 }
     } else {
-        t7271
+        t7272
     };
-    let t7273 = p[160] * (t3522 * t7272);
-    let t7274 = if t3471 != 0.0 { t7273 } else { 0.0 };
-    let t7275 = if t3482 != 0.0 { 0.0 } else { t7274 };
-    let t7276 = t3683 * t7236 + t3532 * t7275 + (t3686 * t7231 + t3502 * t7265);
-    let t7277 = -t7241;
-    let t7281 = -t7250;
-    let t7283 = if t3471 != 0.0 {
+    let t7274 = p[160] * (t3522 * t7273);
+    let t7275 = if t3471 != 0.0 { t7274 } else { 0.0 };
+    let t7276 = if t3482 != 0.0 { 0.0 } else { t7275 };
+    let t7277 = t3683 * t7237 + t3532 * t7276 + (t3686 * t7232 + t3502 * t7266);
+    let t7278 = -t7242;
+    let t7282 = -t7251;
+    let t7284 = if t3471 != 0.0 {
         if t3482 != 0.0 {
-            t3525 * t7266 + t3487 * t7277
+            t3525 * t7267 + t3487 * t7278
         } else {
-            t3533 * t7236 + t3532 * t7237
+            t3533 * t7237 + t3532 * t7238
         }
     } else {
-        t3466 * t7271 + t3511 * t7281
+        t3466 * t7272 + t3511 * t7282
     };
-    let t7284 = t3522 * (p[160] * t7283);
-    let t7285 = if t3471 != 0.0 { t7284 } else { 0.0 };
-    let t7286 = if t3482 != 0.0 { 0.0 } else { t7285 };
-    let t7287 = t3686 * t7237 + t3533 * t7265 + t3453 * t7276 + t7286;
-    let t7288 = if t3490 != 0.0 { t7287 } else { 0.0 };
-    let t7289 = t3709 * t7223 + t3492 * t7288;
-    let t7290 = if t3490 != 0.0 { 0.0 } else { t7287 };
-    let t7291 = t3707 * t7223 + t3492 * t7290;
-    let t7296 = if t3471 != 0.0 {
+    let t7285 = t3522 * (p[160] * t7284);
+    let t7286 = if t3471 != 0.0 { t7285 } else { 0.0 };
+    let t7287 = if t3482 != 0.0 { 0.0 } else { t7286 };
+    let t7288 = t3686 * t7238 + t3533 * t7266 + t3453 * t7277 + t7287;
+    let t7289 = if t3490 != 0.0 { t7288 } else { 0.0 };
+    let t7290 = t3709 * t7224 + t3492 * t7289;
+    let t7291 = if t3490 != 0.0 { 0.0 } else { t7288 };
+    let t7292 = t3707 * t7224 + t3492 * t7291;
+    let t7297 = if t3471 != 0.0 {
         if t3482 != 0.0 {
-            t3525 * t7244 + t3546 * t7277
+            t3525 * t7245 + t3546 * t7278
         } else {
-            t3533 * t7231 + t3502 * t7237
+            t3533 * t7232 + t3502 * t7238
         }
     } else {
-        t3466 * t7260 + t3552 * t7281
+        t3466 * t7261 + t3552 * t7282
     };
-    let t7297 = -(t3522 * (p[160] * t7296));
-    let t7298 = if t3471 != 0.0 { t7297 } else { 0.0 };
-    let t7299 = if t3482 != 0.0 { 0.0 } else { t7298 };
-    let t7300 = t3683 * t7237 + t3533 * t7275 + t3457 * t7276 + t7299;
-    let t7301 = if t3490 != 0.0 { t7300 } else { 0.0 };
-    let t7302 = if t3490 != 0.0 { 0.0 } else { t7300 };
-    let t7303 = t3719 * t7223 + t3492 * t7301 - (t3692 * t7223 + t3492 * t7302);
-    let t7305 = if t3604 != 0.0 {
+    let t7298 = -(t3522 * (p[160] * t7297));
+    let t7299 = if t3471 != 0.0 { t7298 } else { 0.0 };
+    let t7300 = if t3482 != 0.0 { 0.0 } else { t7299 };
+    let t7301 = t3683 * t7238 + t3533 * t7276 + t3457 * t7277 + t7300;
+    let t7302 = if t3490 != 0.0 { t7301 } else { 0.0 };
+    let t7303 = if t3490 != 0.0 { 0.0 } else { t7301 };
+    let t7304 = t3719 * t7224 + t3492 * t7302 - (t3692 * t7224 + t3492 * t7303);
+    let t7306 = if t3604 != 0.0 {
         0.0
     } else {
-        t3603 * (t3454 * (t7289 - t7291) + (t3726 + t3458 * t7303))
-            + t3727 * (t7225 * t3728)
+        t3603 * (t3454 * (t7290 - t7292) + (t3726 + t3458 * t7304))
+            + t3727 * (t7226 * t3728)
     };
-    let t7309 = if t3599 != 0.0 {
+    let t7310 = if t3599 != 0.0 {
         0.0
     } else {
-        let t7306 = t3707 * t7229 + t3500 * t7290 + (t3709 * t7227 + t3498 * t7288);
-        let t7307 = t7306 + (t3692 * t7234 + t3530 * t7302)
-            + (t3719 * t7232 + t3528 * t7301);
-        t3598 * t7307 + t3733 * -(t3492 * t7223 + t7222 * t3734)
+        let t7307 = t3707 * t7230 + t3500 * t7291 + (t3709 * t7228 + t3498 * t7289);
+        let t7308 = t7307 + (t3692 * t7235 + t3530 * t7303)
+            + (t3719 * t7233 + t3528 * t7302);
+        t3598 * t7308 + t3733 * -(t3492 * t7224 + t7223 * t3734)
     };
-    let t7310 = t3746 + t3458 * (t7305 + t7309);
-    let t7311 = if t3471 != 0.0 { 0.0 } else { t7273 };
-    let t7312 = if t3471 != 0.0 { 0.0 } else { t7284 };
-    let t7313 = t3524 * t7281 + t3466 * t7311 + t7312;
-    let t7314 = if t3464 != 0.0 { t7313 } else { 0.0 };
-    let t7315 = if t3471 != 0.0 { 0.0 } else { t7263 };
-    let t7316 = if t3471 != 0.0 { 0.0 } else { t7297 };
-    let t7317 = t3556 * t7281 + t3466 * t7315 - t7316;
-    let t7318 = if t3464 != 0.0 { t7317 } else { 0.0 };
-    let t7323 = if t3579 != 0.0 {
+    let t7311 = t3746 + t3458 * (t7306 + t7310);
+    let t7312 = if t3471 != 0.0 { 0.0 } else { t7274 };
+    let t7313 = if t3471 != 0.0 { 0.0 } else { t7285 };
+    let t7314 = t3524 * t7282 + t3466 * t7312 + t7313;
+    let t7315 = if t3464 != 0.0 { t7314 } else { 0.0 };
+    let t7316 = if t3471 != 0.0 { 0.0 } else { t7264 };
+    let t7317 = if t3471 != 0.0 { 0.0 } else { t7298 };
+    let t7318 = t3556 * t7282 + t3466 * t7316 - t7317;
+    let t7319 = if t3464 != 0.0 { t7318 } else { 0.0 };
+    let t7324 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7320 = if t3616 != 0.0 {
+        let t7321 = if t3616 != 0.0 {
             0.0
         } else {
-            t3615 * (t3748 * -4.0 + t3460 * t7314 + t3456 * t7318)
-                + t3750 * -(t3505 * t7252 + t7251 * t3759)
+            t3615 * (t3748 * -4.0 + t3460 * t7315 + t3456 * t7319)
+                + t3750 * -(t3505 * t7253 + t7252 * t3759)
         };
-        let t7321 = t3524 * t7271 + t3511 * t7311 + (t3556 * t7260 + t3552 * t7315);
-        t3578 * (t7320 - t7321) + t3753 * (t7250 * t3763)
+        let t7322 = t3524 * t7272 + t3511 * t7312 + (t3556 * t7261 + t3552 * t7316);
+        t3578 * (t7321 - t7322) + t3753 * (t7251 * t3763)
     };
-    let t7324 = t7171 + t3460 * t7323;
-    let t7325 = t7324 + (t3748 * t7252 + t3505 * t7314 + t7324);
-    let t7326 = t3465 * (-t7291 - t7289) + 4.0 * -t7325
-        + (t3726 * t7225 + t3495 * t7303);
-    let t7327 = if t3482 != 0.0 { t7274 } else { 0.0 };
-    let t7328 = if t3482 != 0.0 { t7285 } else { 0.0 };
-    let t7329 = t3775 * t7277 + t3525 * t7327 + t7328;
-    let t7330 = if t3482 != 0.0 { t7264 } else { 0.0 };
-    let t7331 = if t3482 != 0.0 { t7298 } else { 0.0 };
-    let t7332 = t3776 * t7277 + t3525 * t7330 - t7331;
-    let t7337 = if t3589 != 0.0 {
+    let t7325 = t7172 + t3460 * t7324;
+    let t7326 = t7325 + (t3748 * t7253 + t3505 * t7315 + t7325);
+    let t7327 = t3465 * (-t7292 - t7290) + 4.0 * -t7326
+        + (t3726 * t7226 + t3495 * t7304);
+    let t7328 = if t3482 != 0.0 { t7275 } else { 0.0 };
+    let t7329 = if t3482 != 0.0 { t7286 } else { 0.0 };
+    let t7330 = t3775 * t7278 + t3525 * t7328 + t7329;
+    let t7331 = if t3482 != 0.0 { t7265 } else { 0.0 };
+    let t7332 = if t3482 != 0.0 { t7299 } else { 0.0 };
+    let t7333 = t3776 * t7278 + t3525 * t7331 - t7332;
+    let t7338 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7334 = if t3587 != 0.0 {
+        let t7335 = if t3587 != 0.0 {
             0.0
         } else {
-            t3586 * (t3778 * t168 + t3475 * t7329 + t3473 * t7332)
-                + t3782 * -(t3486 * t7243 + t7242 * t3795)
+            t3586 * (t3778 * t168 + t3475 * t7330 + t3473 * t7333)
+                + t3782 * -(t3486 * t7244 + t7243 * t3795)
         };
-        let t7335 = t3775 * t7266 + t3487 * t7327 + (t3776 * t7244 + t3546 * t7330);
-        t3588 * (t7334 - t7335) + t3785 * (t7241 * t3799)
+        let t7336 = t3775 * t7267 + t3487 * t7328 + (t3776 * t7245 + t3546 * t7331);
+        t3588 * (t7335 - t7336) + t3785 * (t7242 * t3799)
     };
-    let t7338 = t7189 + t3475 * t7337;
-    let t7339 = t3773 + (t7338 + (t3778 * t7243 + t3486 * t7329 + t7338));
-    let t7341 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t7313 } } else { 0.0 };
-    let t7347 = if t3448 != 0.0 {
+    let t7339 = t7190 + t3475 * t7338;
+    let t7340 = t3773 + (t7339 + (t3778 * t7244 + t3486 * t7330 + t7339));
+    let t7342 = if t3452 != 0.0 { if t3464 != 0.0 { 0.0 } else { t7314 } } else { 0.0 };
+    let t7348 = if t3448 != 0.0 {
         0.0
     } else {
-        let t7345 = if t3451 != 0.0 {
+        let t7346 = if t3451 != 0.0 {
             0.0
         } else {
-            let t7343 = if t3452 != 0.0 {
-                if t3464 != 0.0 { 0.0 } else { t7317 }
+            let t7344 = if t3452 != 0.0 {
+                if t3464 != 0.0 { 0.0 } else { t7318 }
             } else {
                 0.0
             };
-            t3572 * (t3446 * t7341 - t3545 + t3445 * t7343)
-                + t3570 * -(t3508 * t7257 + t7256 * t3675)
+            t3572 * (t3446 * t7342 - t3545 + t3445 * t7344)
+                + t3570 * -(t3508 * t7258 + t7257 * t3675)
         };
-        t3575 * t7345 + t3574 * (t7255 * t3678)
+        t3575 * t7346 + t3574 * (t7256 * t3678)
     };
-    let t7348 = t3446 * t7347 - t3577;
-    out[159] = t7310 + (t7326 + t7188 + p[158] * -t7339 + t7310)
-        - (t7348 + (t3545 * t7257 + t3508 * t7341 + t7348));
-    let t7349 = t3456 * t7323;
-    let t7350 = t3688 * t7231 + t3502 * t7276 - t7265
-        + (t7349 + (t3749 * t7252 + t3505 * t7318 + t7349));
-    let t7351 = t3473 * t7337;
-    let t7352 = t7350 + (t7351 + (t4050 + (t3781 * t7243 + t3486 * t7332) + t7351));
-    out[160] = -t7352;
-    out[161] = -(t3688 * t7236 + t3532 * t7276 - t7275 + t7325 + t7339);
-    let t7355 = if t3589 != 0.0 {
+    let t7349 = t3446 * t7348 - t3577;
+    out[160] = t7311 + (t7327 + t7189 + p[158] * -t7340 + t7311)
+        - (t7349 + (t3545 * t7258 + t3508 * t7342 + t7349));
+    let t7350 = t3456 * t7324;
+    let t7351 = t3688 * t7232 + t3502 * t7277 - t7266
+        + (t7350 + (t3749 * t7253 + t3505 * t7319 + t7350));
+    let t7352 = t3473 * t7338;
+    let t7353 = t7351 + (t7352 + (t4050 + (t3781 * t7244 + t3486 * t7333) + t7352));
+    out[161] = -t7353;
+    out[162] = -(t3688 * t7237 + t3532 * t7277 - t7276 + t7326 + t7340);
+    let t7356 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7353 = t3472 - t3453;
-        t7353 + t7353
+        let t7354 = t3472 - t3453;
+        t7354 + t7354
     };
-    let t7356 = t3588 * t7355;
-    let t7357 = if t3587 != 0.0 { 0.0 } else { t7356 };
-    let t7358 = t3586 * t7357;
-    let t7359 = t3475 * t7358;
-    let t7363 = if t3579 != 0.0 {
+    let t7357 = t3588 * t7356;
+    let t7358 = if t3587 != 0.0 { 0.0 } else { t7357 };
+    let t7359 = t3586 * t7358;
+    let t7360 = t3475 * t7359;
+    let t7364 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7361 = t3455 - t3453;
-        t7361 + t7361
+        let t7362 = t3455 - t3453;
+        t7362 + t7362
     };
-    let t7364 = t3578 * t7363;
-    let t7365 = if t3616 != 0.0 { 0.0 } else { t7364 };
-    let t7366 = t3615 * t7365;
-    let t7368 = if t3464 != 0.0 { t3460 * t7366 } else { 0.0 };
-    let t7369 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t7359 } else { 0.0 }
+    let t7365 = t3578 * t7364;
+    let t7366 = if t3616 != 0.0 { 0.0 } else { t7365 };
+    let t7367 = t3615 * t7366;
+    let t7369 = if t3464 != 0.0 { t3460 * t7367 } else { 0.0 };
+    let t7370 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t7360 } else { 0.0 }
     } else {
-        t7368
+        t7369
     };
-    let t7370 = p[160] * (t3522 * t7369);
-    let t7371 = if t3471 != 0.0 { t7370 } else { 0.0 };
-    let t7372 = if t3482 != 0.0 { 0.0 } else { t7371 };
-    let t7373 = t3473 * t7358;
-    let t7377 = if t3464 != 0.0 { t3456 * t7366 - t3505 } else { 0.0 };
-    let t7379 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t3486 - t7373 } else { 0.0 }
+    let t7371 = p[160] * (t3522 * t7370);
+    let t7372 = if t3471 != 0.0 { t7371 } else { 0.0 };
+    let t7373 = if t3482 != 0.0 { 0.0 } else { t7372 };
+    let t7374 = t3473 * t7359;
+    let t7378 = if t3464 != 0.0 { t3456 * t7367 - t3505 } else { 0.0 };
+    let t7380 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t3486 - t7374 } else { 0.0 }
     } else {
-        -t7377
+        -t7378
     };
-    let t7380 = p[160] * (t3521 * t7379);
-    let t7381 = if t3471 != 0.0 { t7380 } else { 0.0 };
-    let t7382 = if t3482 != 0.0 { 0.0 } else { t7381 };
-    let t7383 = t3532 * t7372 + t3502 * t7382;
-    let t7384 = -t7364;
-    let t7385 = if t3471 != 0.0 { 0.0 } else { t7370 };
-    let t7386 = -t7356;
-    let t7388 = -t3502;
-    let t7392 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t3525 * t7359 + t3487 * t7386 } else { t3532 * t7388 }
+    let t7381 = p[160] * (t3521 * t7380);
+    let t7382 = if t3471 != 0.0 { t7381 } else { 0.0 };
+    let t7383 = if t3482 != 0.0 { 0.0 } else { t7382 };
+    let t7384 = t3532 * t7373 + t3502 * t7383;
+    let t7385 = -t7365;
+    let t7386 = if t3471 != 0.0 { 0.0 } else { t7371 };
+    let t7387 = -t7357;
+    let t7389 = -t3502;
+    let t7393 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t3525 * t7360 + t3487 * t7387 } else { t3532 * t7389 }
     } else {
-        t3466 * t7368 + t3511 * t7384
+        t3466 * t7369 + t3511 * t7385
     };
-    let t7393 = t3522 * (p[160] * t7392);
-    let t7396 = if t3464 != 0.0 {
-        let t7394 = if t3471 != 0.0 { 0.0 } else { t7393 };
-        t3524 * t7384 + t3466 * t7385 + t7394
-    } else {
-        0.0
-    };
-    let t7397 = if t3471 != 0.0 { 0.0 } else { t7380 };
-    let t7398 = t7373 - t3486;
-    let t7403 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t3525 * t7398 + t3546 * t7386 } else { 1.0 + t3502 * t7388 }
-    } else {
-        t3466 * t7377 + t3552 * t7384
-    };
-    let t7404 = -(t3522 * (p[160] * t7403));
-    let t7407 = if t3464 != 0.0 {
-        let t7405 = if t3471 != 0.0 { 0.0 } else { t7404 };
-        t3556 * t7384 + t3466 * t7397 - t7405
+    let t7394 = t3522 * (p[160] * t7393);
+    let t7397 = if t3464 != 0.0 {
+        let t7395 = if t3471 != 0.0 { 0.0 } else { t7394 };
+        t3524 * t7385 + t3466 * t7386 + t7395
     } else {
         0.0
     };
-    let t7412 = if t3579 != 0.0 {
+    let t7398 = if t3471 != 0.0 { 0.0 } else { t7381 };
+    let t7399 = t7374 - t3486;
+    let t7404 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t3525 * t7399 + t3546 * t7387 } else { 1.0 + t3502 * t7389 }
+    } else {
+        t3466 * t7378 + t3552 * t7385
+    };
+    let t7405 = -(t3522 * (p[160] * t7404));
+    let t7408 = if t3464 != 0.0 {
+        let t7406 = if t3471 != 0.0 { 0.0 } else { t7405 };
+        t3556 * t7385 + t3466 * t7398 - t7406
+    } else {
+        0.0
+    };
+    let t7413 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7409 = if t3616 != 0.0 {
+        let t7410 = if t3616 != 0.0 {
             0.0
         } else {
-            t3615 * (t3460 * t7396 + (t3456 * t7407 - t3749))
-                + t3750 * -(t3505 * t7366 + t7365 * t3759)
+            t3615 * (t3460 * t7397 + (t3456 * t7408 - t3749))
+                + t3750 * -(t3505 * t7367 + t7366 * t3759)
         };
-        let t7410 = t3524 * t7368 + t3511 * t7385 + (t3556 * t7377 + t3552 * t7397);
-        t3578 * (t7409 - t7410) + t3753 * (t7364 * t3763)
+        let t7411 = t3524 * t7369 + t3511 * t7386 + (t3556 * t7378 + t3552 * t7398);
+        t3578 * (t7410 - t7411) + t3753 * (t7365 * t3763)
     };
-    let t7413 = t3456 * t7412 - t3755;
-    let t7414 = t3502 * t7383 - t7382
-        + (t7413 + (t3749 * t7366 + t3505 * t7407 + t7413));
-    let t7415 = if t3482 != 0.0 { t7371 } else { 0.0 };
-    let t7417 = if t3482 != 0.0 { if t3471 != 0.0 { t7393 } else { 0.0 } } else { 0.0 };
-    let t7418 = t3775 * t7386 + t3525 * t7415 + t7417;
-    let t7419 = if t3482 != 0.0 { t7381 } else { 0.0 };
-    let t7421 = if t3482 != 0.0 { if t3471 != 0.0 { t7404 } else { 0.0 } } else { 0.0 };
-    let t7422 = t3776 * t7386 + t3525 * t7419 - t7421;
-    let t7427 = if t3589 != 0.0 {
+    let t7414 = t3456 * t7413 - t3755;
+    let t7415 = t3502 * t7384 - t7383
+        + (t7414 + (t3749 * t7367 + t3505 * t7408 + t7414));
+    let t7416 = if t3482 != 0.0 { t7372 } else { 0.0 };
+    let t7418 = if t3482 != 0.0 { if t3471 != 0.0 { t7394 } else { 0.0 } } else { 0.0 };
+    let t7419 = t3775 * t7387 + t3525 * t7416 + t7418;
+    let t7420 = if t3482 != 0.0 { t7382 } else { 0.0 };
+    let t7422 = if t3482 != 0.0 { if t3471 != 0.0 { t7405 } else { 0.0 } } else { 0.0 };
+    let t7423 = t3776 * t7387 + t3525 * t7420 - t7422;
+    let t7428 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7424 = if t3587 != 0.0 {
+        let t7425 = if t3587 != 0.0 {
             0.0
         } else {
-            t3586 * (t3475 * t7418 + (t3780 - t3779 + t3473 * t7422))
-                + t3782 * -(t3486 * t7358 + t7357 * t3795)
+            t3586 * (t3475 * t7419 + (t3780 - t3779 + t3473 * t7423))
+                + t3782 * -(t3486 * t7359 + t7358 * t3795)
         };
-        let t7425 = t3775 * t7359 + t3487 * t7415 + (t3776 * t7398 + t3546 * t7419);
-        t3588 * (t7424 - t7425) + t3785 * (t7356 * t3799)
+        let t7426 = t3775 * t7360 + t3487 * t7416 + (t3776 * t7399 + t3546 * t7420);
+        t3588 * (t7425 - t7426) + t3785 * (t7357 * t3799)
     };
-    let t7428 = t3473 * t7427 - t3787;
-    out[162] = -(t7414 + (t7428 + (t3781 * t7358 + t3486 * t7422 + t7428)));
-    let t7429 = t3460 * t7412;
-    let t7430 = t3532 * t7383 - t7372
-        + (t7429 + (t3748 * t7366 + t3505 * t7396 + t7429));
-    let t7431 = t3475 * t7427;
-    out[163] = -(t7430 + (t7431 + (t3778 * t7358 + t3486 * t7418 + t7431)));
-    let t7434 = if t3589 != 0.0 {
+    let t7429 = t3473 * t7428 - t3787;
+    out[163] = -(t7415 + (t7429 + (t3781 * t7359 + t3486 * t7423 + t7429)));
+    let t7430 = t3460 * t7413;
+    let t7431 = t3532 * t7384 - t7373
+        + (t7430 + (t3748 * t7367 + t3505 * t7397 + t7430));
+    let t7432 = t3475 * t7428;
+    out[164] = -(t7431 + (t7432 + (t3778 * t7359 + t3486 * t7419 + t7432)));
+    let t7435 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7432 = t3474 - t3457;
-        t7432 + t7432
+        let t7433 = t3474 - t3457;
+        t7433 + t7433
     };
-    let t7435 = t3588 * t7434;
-    let t7436 = if t3587 != 0.0 { 0.0 } else { t7435 };
-    let t7437 = t3586 * t7436;
-    let t7438 = t3475 * t7437 - t3486;
-    let t7442 = if t3579 != 0.0 {
+    let t7436 = t3588 * t7435;
+    let t7437 = if t3587 != 0.0 { 0.0 } else { t7436 };
+    let t7438 = t3586 * t7437;
+    let t7439 = t3475 * t7438 - t3486;
+    let t7443 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7440 = t3459 - t3457;
-        t7440 + t7440
+        let t7441 = t3459 - t3457;
+        t7441 + t7441
     };
-    let t7443 = t3578 * t7442;
-    let t7444 = if t3616 != 0.0 { 0.0 } else { t7443 };
-    let t7445 = t3615 * t7444;
-    let t7447 = if t3464 != 0.0 { t3460 * t7445 - t3505 } else { 0.0 };
-    let t7448 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t7438 } else { 0.0 }
+    let t7444 = t3578 * t7443;
+    let t7445 = if t3616 != 0.0 { 0.0 } else { t7444 };
+    let t7446 = t3615 * t7445;
+    let t7448 = if t3464 != 0.0 { t3460 * t7446 - t3505 } else { 0.0 };
+    let t7449 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t7439 } else { 0.0 }
     } else {
-        t7447
+        t7448
     };
-    let t7449 = p[160] * (t3522 * t7448);
-    let t7450 = if t3471 != 0.0 { t7449 } else { 0.0 };
-    let t7451 = if t3482 != 0.0 { 0.0 } else { t7450 };
-    let t7452 = t3473 * t7437;
-    let t7456 = if t3464 != 0.0 { t3456 * t7445 } else { 0.0 };
-    let t7458 = if t3471 != 0.0 {
-        if t3482 != 0.0 { -t7452 } else { 0.0 }
+    let t7450 = p[160] * (t3522 * t7449);
+    let t7451 = if t3471 != 0.0 { t7450 } else { 0.0 };
+    let t7452 = if t3482 != 0.0 { 0.0 } else { t7451 };
+    let t7453 = t3473 * t7438;
+    let t7457 = if t3464 != 0.0 { t3456 * t7446 } else { 0.0 };
+    let t7459 = if t3471 != 0.0 {
+        if t3482 != 0.0 { -t7453 } else { 0.0 }
     } else {
-        -t7456
+        -t7457
     };
-    let t7459 = p[160] * (t3521 * t7458);
-    let t7460 = if t3471 != 0.0 { t7459 } else { 0.0 };
-    let t7461 = if t3482 != 0.0 { 0.0 } else { t7460 };
-    let t7462 = -t7443;
-    let t7463 = if t3471 != 0.0 { 0.0 } else { t7449 };
-    let t7464 = -t7435;
-    let t7466 = -t3532;
-    let t7470 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t3525 * t7438 + t3487 * t7464 } else { 1.0 + t3532 * t7466 }
+    let t7460 = p[160] * (t3521 * t7459);
+    let t7461 = if t3471 != 0.0 { t7460 } else { 0.0 };
+    let t7462 = if t3482 != 0.0 { 0.0 } else { t7461 };
+    let t7463 = -t7444;
+    let t7464 = if t3471 != 0.0 { 0.0 } else { t7450 };
+    let t7465 = -t7436;
+    let t7467 = -t3532;
+    let t7471 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t3525 * t7439 + t3487 * t7465 } else { 1.0 + t3532 * t7467 }
     } else {
-        t3466 * t7447 + t3511 * t7462
+        t3466 * t7448 + t3511 * t7463
     };
-    let t7471 = t3522 * (p[160] * t7470);
-    let t7474 = if t3464 != 0.0 {
-        let t7472 = if t3471 != 0.0 { 0.0 } else { t7471 };
-        t3524 * t7462 + t3466 * t7463 + t7472
+    let t7472 = t3522 * (p[160] * t7471);
+    let t7475 = if t3464 != 0.0 {
+        let t7473 = if t3471 != 0.0 { 0.0 } else { t7472 };
+        t3524 * t7463 + t3466 * t7464 + t7473
     } else {
         0.0
     };
-    let t7480 = if t3471 != 0.0 {
-        if t3482 != 0.0 { t3525 * t7452 + t3546 * t7464 } else { t3502 * t7466 }
+    let t7481 = if t3471 != 0.0 {
+        if t3482 != 0.0 { t3525 * t7453 + t3546 * t7465 } else { t3502 * t7467 }
     } else {
-        t3466 * t7456 + t3552 * t7462
+        t3466 * t7457 + t3552 * t7463
     };
-    let t7481 = -(t3522 * (p[160] * t7480));
-    let t7489 = if t3579 != 0.0 {
+    let t7482 = -(t3522 * (p[160] * t7481));
+    let t7490 = if t3579 != 0.0 {
         0.0
     } else {
-        let t7475 = if t3471 != 0.0 { 0.0 } else { t7459 };
-        let t7486 = if t3616 != 0.0 {
+        let t7476 = if t3471 != 0.0 { 0.0 } else { t7460 };
+        let t7487 = if t3616 != 0.0 {
             0.0
         } else {
-            let t7484 = if t3464 != 0.0 {
-                let t7482 = if t3471 != 0.0 { 0.0 } else { t7481 };
-                t3556 * t7462 + t3466 * t7475 - t7482
+            let t7485 = if t3464 != 0.0 {
+                let t7483 = if t3471 != 0.0 { 0.0 } else { t7482 };
+                t3556 * t7463 + t3466 * t7476 - t7483
             } else {
                 0.0
             };
-            t3615 * (t3460 * t7474 - t3748 + t3456 * t7484)
-                + t3750 * -(t3505 * t7445 + t7444 * t3759)
+            t3615 * (t3460 * t7475 - t3748 + t3456 * t7485)
+                + t3750 * -(t3505 * t7446 + t7445 * t3759)
         };
-        let t7487 = t3524 * t7447 + t3511 * t7463 + (t3556 * t7456 + t3552 * t7475);
-        t3578 * (t7486 - t7487) + t3753 * (t7443 * t3763)
+        let t7488 = t3524 * t7448 + t3511 * t7464 + (t3556 * t7457 + t3552 * t7476);
+        t3578 * (t7487 - t7488) + t3753 * (t7444 * t3763)
     };
-    let t7490 = t3460 * t7489 - t3755;
-    let t7491 = t3532 * (t3532 * t7451 + t3502 * t7461) - t7451
-        + (t7490 + (t3748 * t7445 + t3505 * t7474 + t7490));
-    let t7492 = if t3482 != 0.0 { t7450 } else { 0.0 };
-    let t7494 = if t3482 != 0.0 { if t3471 != 0.0 { t7471 } else { 0.0 } } else { 0.0 };
-    let t7495 = t3775 * t7464 + t3525 * t7492 + t7494;
-    let t7504 = if t3589 != 0.0 {
+    let t7491 = t3460 * t7490 - t3755;
+    let t7492 = t3532 * (t3532 * t7452 + t3502 * t7462) - t7452
+        + (t7491 + (t3748 * t7446 + t3505 * t7475 + t7491));
+    let t7493 = if t3482 != 0.0 { t7451 } else { 0.0 };
+    let t7495 = if t3482 != 0.0 { if t3471 != 0.0 { t7472 } else { 0.0 } } else { 0.0 };
+    let t7496 = t3775 * t7465 + t3525 * t7493 + t7495;
+    let t7505 = if t3589 != 0.0 {
         0.0
     } else {
-        let t7496 = if t3482 != 0.0 { t7460 } else { 0.0 };
-        let t7501 = if t3587 != 0.0 {
+        let t7497 = if t3482 != 0.0 { t7461 } else { 0.0 };
+        let t7502 = if t3587 != 0.0 {
             0.0
         } else {
-            let t7498 = if t3482 != 0.0 {
-                if t3471 != 0.0 { t7481 } else { 0.0 }
+            let t7499 = if t3482 != 0.0 {
+                if t3471 != 0.0 { t7482 } else { 0.0 }
             } else {
                 0.0
             };
-            let t7499 = t3475 * t7495 - t3778
-                + t3473 * (t3776 * t7464 + t3525 * t7496 - t7498);
-            t3586 * t7499 + t3782 * -(t3486 * t7437 + t7436 * t3795)
+            let t7500 = t3475 * t7496 - t3778
+                + t3473 * (t3776 * t7465 + t3525 * t7497 - t7499);
+            t3586 * t7500 + t3782 * -(t3486 * t7438 + t7437 * t3795)
         };
-        let t7502 = t3775 * t7438 + t3487 * t7492 + (t3776 * t7452 + t3546 * t7496);
-        t3588 * (t7501 - t7502) + t3785 * (t7435 * t3799)
+        let t7503 = t3775 * t7439 + t3487 * t7493 + (t3776 * t7453 + t3546 * t7497);
+        t3588 * (t7502 - t7503) + t3785 * (t7436 * t3799)
     };
-    let t7505 = t3475 * t7504 - t3787;
-    out[164] = -(t7491 + (t7505 + (t3778 * t7437 + t3486 * t7495 + t7505)));
-    let t7506 = t3093 + t3093;
-    let t7507 = if t3238 != 0.0 { 0.0 } else { t7506 };
-    let t7508 = t3237 * t7507;
-    let t7509 = if t3243 != 0.0 { 0.0 } else { t7506 };
-    let t7510 = t3242 * t7509;
-    let t7511 = t3134 + t3093 * t7510;
-    let t7513 = -t7511;
-    let t7515 = if t3129 != 0.0 {
-        t3137 * t7508 + t3131 * t7511
+    let t7506 = t3475 * t7505 - t3787;
+    out[165] = -(t7492 + (t7506 + (t3778 * t7438 + t3486 * t7496 + t7506)));
+    let t7507 = t3093 + t3093;
+    let t7508 = if t3238 != 0.0 { 0.0 } else { t7507 };
+    let t7509 = t3237 * t7508;
+    let t7510 = if t3243 != 0.0 { 0.0 } else { t7507 };
+    let t7511 = t3242 * t7510;
+    let t7512 = t3134 + t3093 * t7511;
+    let t7514 = -t7512;
+    let t7516 = if t3129 != 0.0 {
+        t3137 * t7509 + t3131 * t7512
     } else {
-        t3139 * t7508 + t3131 * t7513
+        t3139 * t7509 + t3131 * t7514
     };
-    let t7516 = t3097 * t7510;
-    let t7517 = t3104 + t7516;
-    let t7519 = t3104 - t7516;
-    let t7521 = if t3129 != 0.0 {
-        t3167 * t7508 + t3131 * t7517
+    let t7517 = t3097 * t7511;
+    let t7518 = t3104 + t7517;
+    let t7520 = t3104 - t7517;
+    let t7522 = if t3129 != 0.0 {
+        t3167 * t7509 + t3131 * t7518
     } else {
-        t3169 * t7508 + t3131 * t7519
+        t3169 * t7509 + t3131 * t7520
     };
-    let t7522 = t3092 * t7515 + t3096 * t7521;
-    let t7523 = t3125 * t168;
-    let t7526 = if t3228 != 0.0 {
+    let t7523 = t3092 * t7516 + t3096 * t7522;
+    let t7524 = t3125 * t168;
+    let t7527 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7524 = t3112 * t168;
-        t7524 + t7524
+        let t7525 = t3112 * t168;
+        t7525 + t7525
     };
-    let t7527 = t3227 * t7526;
-    let t7528 = if t3226 != 0.0 { 0.0 } else { t7527 };
-    let t7529 = t3225 * t7528;
-    let t7530 = t7523 + t3112 * t7529;
-    let t7533 = t3144 * -4.0;
-    let t7536 = if t3218 != 0.0 {
+    let t7528 = t3227 * t7527;
+    let t7529 = if t3226 != 0.0 { 0.0 } else { t7528 };
+    let t7530 = t3225 * t7529;
+    let t7531 = t7524 + t3112 * t7530;
+    let t7534 = t3144 * -4.0;
+    let t7537 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7534 = t3095 * -4.0;
-        t7534 + t7534
+        let t7535 = t3095 * -4.0;
+        t7535 + t7535
     };
-    let t7537 = t3217 * t7536;
-    let t7538 = if t3255 != 0.0 { 0.0 } else { t7537 };
-    let t7539 = t3254 * t7538;
-    let t7541 = if t3087 != 0.0 { 0.0 } else { t7506 };
-    let t7542 = t3214 * t7541;
-    let t7543 = if t3090 != 0.0 { 0.0 } else { t7542 };
-    let t7544 = t3211 * t7543;
-    let t7547 = if t3103 != 0.0 {
-        t7533 + t3095 * t7539
+    let t7538 = t3217 * t7537;
+    let t7539 = if t3255 != 0.0 { 0.0 } else { t7538 };
+    let t7540 = t3254 * t7539;
+    let t7542 = if t3087 != 0.0 { 0.0 } else { t7507 };
+    let t7543 = t3214 * t7542;
+    let t7544 = if t3090 != 0.0 { 0.0 } else { t7543 };
+    let t7545 = t3211 * t7544;
+    let t7548 = if t3103 != 0.0 {
+        t7534 + t3095 * t7540
     } else {
-        if t3091 != 0.0 { t3084 * t7544 - t3147 } else { 0.0 }
+        if t3091 != 0.0 { t3084 * t7545 - t3147 } else { 0.0 }
     };
-    let t7549 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t7530 } else { t7521 }
+    let t7550 = if t3110 != 0.0 {
+        if t3121 != 0.0 { -t7531 } else { t7522 }
     } else {
-        -t7547
+        -t7548
     };
-    let t7550 = p[160] * (t3160 * t7549);
-    let t7551 = if t3110 != 0.0 { t7550 } else { 0.0 };
-    let t7552 = if t3121 != 0.0 { 0.0 } else { t7551 };
-    let t7553 = t3114 * t7529;
-    let t7558 = if t3103 != 0.0 {
-        t3099 * t7539
+    let t7551 = p[160] * (t3160 * t7550);
+    let t7552 = if t3110 != 0.0 { t7551 } else { 0.0 };
+    let t7553 = if t3121 != 0.0 { 0.0 } else { t7552 };
+    let t7554 = t3114 * t7530;
+    let t7559 = if t3103 != 0.0 {
+        t3099 * t7540
     } else {
-        if t3091 != 0.0 { t3085 * t7544 } else { 0.0 }
+        if t3091 != 0.0 { t3085 * t7545 } else { 0.0 }
     };
-    let t7559 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t7553 } else { t7515 }
+    let t7560 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t7554 } else { t7516 }
     } else {
-        t7558
+        t7559
     };
-    let t7560 = p[160] * (t3161 * t7559);
-    let t7561 = if t3110 != 0.0 { t7560 } else { 0.0 };
-    let t7562 = if t3121 != 0.0 { 0.0 } else { t7561 };
-    let t7563 = t3322 * t7521 + t3171 * t7562 + (t3325 * t7515 + t3141 * t7552);
-    let t7564 = -t7527;
-    let t7568 = -t7537;
-    let t7570 = if t3110 != 0.0 {
+    let t7561 = p[160] * (t3161 * t7560);
+    let t7562 = if t3110 != 0.0 { t7561 } else { 0.0 };
+    let t7563 = if t3121 != 0.0 { 0.0 } else { t7562 };
+    let t7564 = t3322 * t7522 + t3171 * t7563 + (t3325 * t7516 + t3141 * t7553);
+    let t7565 = -t7528;
+    let t7569 = -t7538;
+    let t7571 = if t3110 != 0.0 {
         if t3121 != 0.0 {
-            t3164 * t7553 + t3126 * t7564
+            t3164 * t7554 + t3126 * t7565
         } else {
-            t3172 * t7521 + t3171 * t7522
+            t3172 * t7522 + t3171 * t7523
         }
     } else {
-        t3105 * t7558 + t3150 * t7568
+        t3105 * t7559 + t3150 * t7569
     };
-    let t7571 = t3161 * (p[160] * t7570);
-    let t7572 = if t3110 != 0.0 { t7571 } else { 0.0 };
-    let t7573 = if t3121 != 0.0 { 0.0 } else { t7572 };
-    let t7574 = t3325 * t7522 + t3172 * t7552 + t3092 * t7563 + t7573;
-    let t7575 = if t3129 != 0.0 { t7574 } else { 0.0 };
-    let t7576 = t3348 * t7508 + t3131 * t7575;
-    let t7577 = if t3129 != 0.0 { 0.0 } else { t7574 };
-    let t7578 = t3346 * t7508 + t3131 * t7577;
-    let t7579 = t7576 - t7578;
-    let t7584 = if t3110 != 0.0 {
+    let t7572 = t3161 * (p[160] * t7571);
+    let t7573 = if t3110 != 0.0 { t7572 } else { 0.0 };
+    let t7574 = if t3121 != 0.0 { 0.0 } else { t7573 };
+    let t7575 = t3325 * t7523 + t3172 * t7553 + t3092 * t7564 + t7574;
+    let t7576 = if t3129 != 0.0 { t7575 } else { 0.0 };
+    let t7577 = t3348 * t7509 + t3131 * t7576;
+    let t7578 = if t3129 != 0.0 { 0.0 } else { t7575 };
+    let t7579 = t3346 * t7509 + t3131 * t7578;
+    let t7580 = t7577 - t7579;
+    let t7585 = if t3110 != 0.0 {
         if t3121 != 0.0 {
-            t3164 * t7530 + t3185 * t7564
+            t3164 * t7531 + t3185 * t7565
         } else {
-            t3172 * t7515 + t3141 * t7522
+            t3172 * t7516 + t3141 * t7523
         }
     } else {
-        t3105 * t7547 + t3191 * t7568
+        t3105 * t7548 + t3191 * t7569
     };
-    let t7585 = -(t3161 * (p[160] * t7584));
-    let t7586 = if t3110 != 0.0 { t7585 } else { 0.0 };
-    let t7587 = if t3121 != 0.0 { 0.0 } else { t7586 };
-    let t7588 = t3322 * t7522 + t3172 * t7562 + t3096 * t7563 + t7587;
-    let t7589 = if t3129 != 0.0 { t7588 } else { 0.0 };
-    let t7590 = t3358 * t7508 + t3131 * t7589;
-    let t7591 = if t3129 != 0.0 { 0.0 } else { t7588 };
-    let t7592 = t3331 * t7508 + t3131 * t7591;
-    let t7593 = t7590 - t7592;
-    let t7595 = if t3243 != 0.0 {
+    let t7586 = -(t3161 * (p[160] * t7585));
+    let t7587 = if t3110 != 0.0 { t7586 } else { 0.0 };
+    let t7588 = if t3121 != 0.0 { 0.0 } else { t7587 };
+    let t7589 = t3322 * t7523 + t3172 * t7563 + t3096 * t7564 + t7588;
+    let t7590 = if t3129 != 0.0 { t7589 } else { 0.0 };
+    let t7591 = t3358 * t7509 + t3131 * t7590;
+    let t7592 = if t3129 != 0.0 { 0.0 } else { t7589 };
+    let t7593 = t3331 * t7509 + t3131 * t7592;
+    let t7594 = t7591 - t7593;
+    let t7596 = if t3243 != 0.0 {
         0.0
     } else {
-        t3242 * (t3362 + t3093 * t7579 + t3097 * t7593) + t3366 * (t7510 * t3367)
+        t3242 * (t3362 + t3093 * t7580 + t3097 * t7594) + t3366 * (t7511 * t3367)
     };
-    let t7599 = if t3238 != 0.0 {
+    let t7600 = if t3238 != 0.0 {
         0.0
     } else {
-        let t7596 = t3346 * t7513 + t3139 * t7577 + (t3348 * t7511 + t3137 * t7575);
-        let t7597 = t7596 + (t3331 * t7519 + t3169 * t7591)
-            + (t3358 * t7517 + t3167 * t7589);
-        t3237 * t7597 + t3372 * -(t3131 * t7508 + t7507 * t3373)
+        let t7597 = t3346 * t7514 + t3139 * t7578 + (t3348 * t7512 + t3137 * t7576);
+        let t7598 = t7597 + (t3331 * t7520 + t3169 * t7592)
+            + (t3358 * t7518 + t3167 * t7590);
+        t3237 * t7598 + t3372 * -(t3131 * t7509 + t7508 * t3373)
     };
-    let t7600 = t7595 + t7599;
-    let t7601 = t3385 + t3093 * t7600;
-    let t7602 = t3394 * -4.0;
-    let t7603 = if t3110 != 0.0 { 0.0 } else { t7560 };
-    let t7604 = if t3110 != 0.0 { 0.0 } else { t7571 };
-    let t7605 = t3163 * t7568 + t3105 * t7603 + t7604;
-    let t7606 = if t3103 != 0.0 { t7605 } else { 0.0 };
-    let t7607 = if t3110 != 0.0 { 0.0 } else { t7550 };
-    let t7608 = if t3110 != 0.0 { 0.0 } else { t7585 };
-    let t7609 = t3195 * t7568 + t3105 * t7607 - t7608;
-    let t7610 = if t3103 != 0.0 { t7609 } else { 0.0 };
-    let t7615 = if t3218 != 0.0 {
+    let t7601 = t7596 + t7600;
+    let t7602 = t3385 + t3093 * t7601;
+    let t7603 = t3394 * -4.0;
+    let t7604 = if t3110 != 0.0 { 0.0 } else { t7561 };
+    let t7605 = if t3110 != 0.0 { 0.0 } else { t7572 };
+    let t7606 = t3163 * t7569 + t3105 * t7604 + t7605;
+    let t7607 = if t3103 != 0.0 { t7606 } else { 0.0 };
+    let t7608 = if t3110 != 0.0 { 0.0 } else { t7551 };
+    let t7609 = if t3110 != 0.0 { 0.0 } else { t7586 };
+    let t7610 = t3195 * t7569 + t3105 * t7608 - t7609;
+    let t7611 = if t3103 != 0.0 { t7610 } else { 0.0 };
+    let t7616 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7612 = if t3255 != 0.0 {
+        let t7613 = if t3255 != 0.0 {
             0.0
         } else {
-            t3254 * (t3099 * t7606 + (t3388 * -4.0 + t3095 * t7610))
-                + t3389 * -(t3144 * t7539 + t7538 * t3398)
+            t3254 * (t3099 * t7607 + (t3388 * -4.0 + t3095 * t7611))
+                + t3389 * -(t3144 * t7540 + t7539 * t3398)
         };
-        let t7613 = t3163 * t7558 + t3150 * t7603 + (t3195 * t7547 + t3191 * t7607);
-        t3217 * (t7612 - t7613) + t3392 * (t7537 * t3402)
+        let t7614 = t3163 * t7559 + t3150 * t7604 + (t3195 * t7548 + t3191 * t7608);
+        t3217 * (t7613 - t7614) + t3392 * (t7538 * t3402)
     };
-    let t7616 = t7602 + t3095 * t7615;
-    let t7617 = t7616 + (t3388 * t7539 + t3144 * t7610 + t7616);
-    let t7618 = t3362 * t7510 + t3134 * t7579 + 4.0 * -t7617 + t3104 * t7590;
-    let t7619 = t3412 * t168;
-    let t7620 = t3426 * t168;
-    let t7621 = if t3121 != 0.0 { t7561 } else { 0.0 };
-    let t7622 = if t3121 != 0.0 { t7572 } else { 0.0 };
-    let t7623 = t3414 * t7564 + t3164 * t7621 + t7622;
-    let t7624 = if t3121 != 0.0 { t7551 } else { 0.0 };
-    let t7625 = if t3121 != 0.0 { t7586 } else { 0.0 };
-    let t7626 = t3415 * t7564 + t3164 * t7624 - t7625;
-    let t7631 = if t3228 != 0.0 {
+    let t7617 = t7603 + t3095 * t7616;
+    let t7618 = t7617 + (t3388 * t7540 + t3144 * t7611 + t7617);
+    let t7619 = t3362 * t7511 + t3134 * t7580 + 4.0 * -t7618 + t3104 * t7591;
+    let t7620 = t3412 * t168;
+    let t7621 = t3426 * t168;
+    let t7622 = if t3121 != 0.0 { t7562 } else { 0.0 };
+    let t7623 = if t3121 != 0.0 { t7573 } else { 0.0 };
+    let t7624 = t3414 * t7565 + t3164 * t7622 + t7623;
+    let t7625 = if t3121 != 0.0 { t7552 } else { 0.0 };
+    let t7626 = if t3121 != 0.0 { t7587 } else { 0.0 };
+    let t7627 = t3415 * t7565 + t3164 * t7625 - t7626;
+    let t7632 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7628 = if t3226 != 0.0 {
+        let t7629 = if t3226 != 0.0 {
             0.0
         } else {
-            t3225 * (t3114 * t7623 + (t3420 * t168 + t3112 * t7626))
-                + t3421 * -(t3125 * t7529 + t7528 * t3434)
+            t3225 * (t3114 * t7624 + (t3420 * t168 + t3112 * t7627))
+                + t3421 * -(t3125 * t7530 + t7529 * t3434)
         };
-        let t7629 = t3414 * t7553 + t3126 * t7621 + (t3415 * t7530 + t3185 * t7624);
-        t3227 * (t7628 - t7629) + t3424 * (t7527 * t3438)
+        let t7630 = t3414 * t7554 + t3126 * t7622 + (t3415 * t7531 + t3185 * t7625);
+        t3227 * (t7629 - t7630) + t3424 * (t7528 * t3438)
     };
-    let t7632 = t7620 + t3112 * t7631;
-    let t7633 = t3412 + (t7632 + (t3420 * t7529 + t3125 * t7626 + t7632));
-    let t7635 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7605 } } else { 0.0 };
-    let t7637 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7609 } } else { 0.0 };
-    let t7641 = if t3087 != 0.0 {
+    let t7633 = t7621 + t3112 * t7632;
+    let t7634 = t3412 + (t7633 + (t3420 * t7530 + t3125 * t7627 + t7633));
+    let t7636 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7606 } } else { 0.0 };
+    let t7638 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7610 } } else { 0.0 };
+    let t7642 = if t3087 != 0.0 {
         0.0
     } else {
-        let t7639 = if t3090 != 0.0 {
+        let t7640 = if t3090 != 0.0 {
             0.0
         } else {
-            t3211 * (t3085 * t7635 + (t3084 * t7637 - t3208))
-                + t3209 * -(t3147 * t7544 + t7543 * t3314)
+            t3211 * (t3085 * t7636 + (t3084 * t7638 - t3208))
+                + t3209 * -(t3147 * t7545 + t7544 * t3314)
         };
-        t3214 * t7639 + t3213 * (t7542 * t3317)
+        t3214 * t7640 + t3213 * (t7543 * t3317)
     };
-    let t7642 = t3084 * t7641 - t3216;
-    let t7643 = t7642 + (t3208 * t7544 + t3147 * t7637 + t7642) + t3104 * -t7592;
-    out[165] = t7601 + (t7618 + t7619 + p[158] * -t7633 + t7601) - t7643;
-    let t7644 = t3097 * t7600;
-    let t7645 = t3099 * t7615;
-    let t7646 = t7645 + (t3387 * t7539 + t3144 * t7606 + t7645);
-    let t7647 = t3104 * (-t7578 - t7576) + 4.0 * -t7646
-        + (t3365 * t7510 + t3134 * t7593);
-    let t7648 = t3114 * t7631;
-    let t7649 = t7648 + (t5383 + (t3417 * t7529 + t3125 * t7623) + t7648);
-    let t7650 = t7644 + (t7647 + t4036 * t168 + p[158] * -t7649 + t7644);
-    let t7651 = t3085 * t7641;
-    out[166] = t7650 - (t7651 + (t3184 * t7544 + t3147 * t7635 + t7651));
-    out[167] = -(t3327 * t7515 + t3141 * t7563 - t7552 + t7617 + t7633);
-    out[168] = -(t3327 * t7521 + t3171 * t7563 - t7562 + t7646 + t7649);
-    let t7652 = t3097 + t3097;
-    let t7653 = if t3238 != 0.0 { 0.0 } else { t7652 };
-    let t7654 = t3237 * t7653;
-    let t7655 = if t3243 != 0.0 { 0.0 } else { t7652 };
-    let t7656 = t3242 * t7655;
-    let t7657 = t3093 * t7656;
-    let t7658 = t7657 - t3104;
-    let t7660 = -(t3104 + t7657);
-    let t7662 = if t3129 != 0.0 {
-        t3137 * t7654 + t3131 * t7658
+    let t7643 = t3084 * t7642 - t3216;
+    let t7644 = t7643 + (t3208 * t7545 + t3147 * t7638 + t7643) + t3104 * -t7593;
+    out[166] = t7602 + (t7619 + t7620 + p[158] * -t7634 + t7602) - t7644;
+    let t7645 = t3097 * t7601;
+    let t7646 = t3099 * t7616;
+    let t7647 = t7646 + (t3387 * t7540 + t3144 * t7607 + t7646);
+    let t7648 = t3104 * (-t7579 - t7577) + 4.0 * -t7647
+        + (t3365 * t7511 + t3134 * t7594);
+    let t7649 = t3114 * t7632;
+    let t7650 = t7649 + (t5383 + (t3417 * t7530 + t3125 * t7624) + t7649);
+    let t7651 = t7645 + (t7648 + t4036 * t168 + p[158] * -t7650 + t7645);
+    let t7652 = t3085 * t7642;
+    out[167] = t7651 - (t7652 + (t3184 * t7545 + t3147 * t7636 + t7652));
+    out[168] = -(t3327 * t7516 + t3141 * t7564 - t7553 + t7618 + t7634);
+    out[169] = -(t3327 * t7522 + t3171 * t7564 - t7563 + t7647 + t7650);
+    let t7653 = t3097 + t3097;
+    let t7654 = if t3238 != 0.0 { 0.0 } else { t7653 };
+    let t7655 = t3237 * t7654;
+    let t7656 = if t3243 != 0.0 { 0.0 } else { t7653 };
+    let t7657 = t3242 * t7656;
+    let t7658 = t3093 * t7657;
+    let t7659 = t7658 - t3104;
+    let t7661 = -(t3104 + t7658);
+    let t7663 = if t3129 != 0.0 {
+        t3137 * t7655 + t3131 * t7659
     } else {
-        t3139 * t7654 + t3131 * t7660
+        t3139 * t7655 + t3131 * t7661
     };
-    let t7663 = t3134 + t3097 * t7656;
-    let t7665 = -t7663;
-    let t7667 = if t3129 != 0.0 {
-        t3167 * t7654 + t3131 * t7663
+    let t7664 = t3134 + t3097 * t7657;
+    let t7666 = -t7664;
+    let t7668 = if t3129 != 0.0 {
+        t3167 * t7655 + t3131 * t7664
     } else {
-        t3169 * t7654 + t3131 * t7665
+        t3169 * t7655 + t3131 * t7666
     };
-    let t7668 = t3092 * t7662 + t3096 * t7667;
-    let t7671 = if t3228 != 0.0 {
+    let t7669 = t3092 * t7663 + t3096 * t7668;
+    let t7672 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7669 = t3114 * t168;
-        t7669 + t7669
+        let t7670 = t3114 * t168;
+        t7670 + t7670
     };
-    let t7672 = t3227 * t7671;
-    let t7673 = if t3226 != 0.0 { 0.0 } else { t7672 };
-    let t7674 = t3225 * t7673;
-    let t7675 = t3112 * t7674;
-    let t7680 = if t3218 != 0.0 {
+    let t7673 = t3227 * t7672;
+    let t7674 = if t3226 != 0.0 { 0.0 } else { t7673 };
+    let t7675 = t3225 * t7674;
+    let t7676 = t3112 * t7675;
+    let t7681 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7678 = t3099 * -4.0;
-        t7678 + t7678
+        let t7679 = t3099 * -4.0;
+        t7679 + t7679
     };
-    let t7681 = t3217 * t7680;
-    let t7682 = if t3255 != 0.0 { 0.0 } else { t7681 };
-    let t7683 = t3254 * t7682;
-    let t7685 = if t3087 != 0.0 { 0.0 } else { t7652 };
-    let t7686 = t3214 * t7685;
-    let t7687 = if t3090 != 0.0 { 0.0 } else { t7686 };
-    let t7688 = t3211 * t7687;
-    let t7691 = if t3103 != 0.0 {
-        t3095 * t7683
+    let t7682 = t3217 * t7681;
+    let t7683 = if t3255 != 0.0 { 0.0 } else { t7682 };
+    let t7684 = t3254 * t7683;
+    let t7686 = if t3087 != 0.0 { 0.0 } else { t7653 };
+    let t7687 = t3214 * t7686;
+    let t7688 = if t3090 != 0.0 { 0.0 } else { t7687 };
+    let t7689 = t3211 * t7688;
+    let t7692 = if t3103 != 0.0 {
+        t3095 * t7684
     } else {
-        if t3091 != 0.0 { t3084 * t7688 } else { 0.0 }
+        if t3091 != 0.0 { t3084 * t7689 } else { 0.0 }
     };
-    let t7693 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t7675 } else { t7667 }
+    let t7694 = if t3110 != 0.0 {
+        if t3121 != 0.0 { -t7676 } else { t7668 }
     } else {
-        -t7691
+        -t7692
     };
-    let t7694 = p[160] * (t3160 * t7693);
-    let t7695 = if t3110 != 0.0 { t7694 } else { 0.0 };
-    let t7696 = if t3121 != 0.0 { 0.0 } else { t7695 };
-    let t7697 = t7523 + t3114 * t7674;
-    let t7702 = if t3103 != 0.0 {
-        t7533 + t3099 * t7683
+    let t7695 = p[160] * (t3160 * t7694);
+    let t7696 = if t3110 != 0.0 { t7695 } else { 0.0 };
+    let t7697 = if t3121 != 0.0 { 0.0 } else { t7696 };
+    let t7698 = t7524 + t3114 * t7675;
+    let t7703 = if t3103 != 0.0 {
+        t7534 + t3099 * t7684
     } else {
-        if t3091 != 0.0 { t3085 * t7688 - t3147 } else { 0.0 }
+        if t3091 != 0.0 { t3085 * t7689 - t3147 } else { 0.0 }
     };
-    let t7703 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t7697 } else { t7662 }
+    let t7704 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t7698 } else { t7663 }
     } else {
-        t7702
+        t7703
     };
-    let t7704 = p[160] * (t3161 * t7703);
-    let t7705 = if t3110 != 0.0 { t7704 } else { 0.0 };
-    let t7706 = if t3121 != 0.0 { 0.0 } else { t7705 };
-    let t7707 = t3322 * t7667 + t3171 * t7706 + (t3325 * t7662 + t3141 * t7696);
-    let t7708 = -t7672;
-    let t7712 = -t7681;
-    let t7714 = if t3110 != 0.0 {
+    let t7705 = p[160] * (t3161 * t7704);
+    let t7706 = if t3110 != 0.0 { t7705 } else { 0.0 };
+    let t7707 = if t3121 != 0.0 { 0.0 } else { t7706 };
+    let t7708 = t3322 * t7668 + t3171 * t7707 + (t3325 * t7663 + t3141 * t7697);
+    let t7709 = -t7673;
+    let t7713 = -t7682;
+    let t7715 = if t3110 != 0.0 {
         if t3121 != 0.0 {
-            t3164 * t7697 + t3126 * t7708
+            t3164 * t7698 + t3126 * t7709
         } else {
-            t3172 * t7667 + t3171 * t7668
+            t3172 * t7668 + t3171 * t7669
         }
     } else {
-        t3105 * t7702 + t3150 * t7712
+        t3105 * t7703 + t3150 * t7713
     };
-    let t7715 = t3161 * (p[160] * t7714);
-    let t7716 = if t3110 != 0.0 { t7715 } else { 0.0 };
-    let t7717 = if t3121 != 0.0 { 0.0 } else { t7716 };
-    let t7718 = t3325 * t7668 + t3172 * t7696 + t3092 * t7707 + t7717;
-    let t7719 = if t3129 != 0.0 { t7718 } else { 0.0 };
-    let t7720 = t3348 * t7654 + t3131 * t7719;
-    let t7721 = if t3129 != 0.0 { 0.0 } else { t7718 };
-    let t7722 = t3346 * t7654 + t3131 * t7721;
-    let t7727 = if t3110 != 0.0 {
+    let t7716 = t3161 * (p[160] * t7715);
+    let t7717 = if t3110 != 0.0 { t7716 } else { 0.0 };
+    let t7718 = if t3121 != 0.0 { 0.0 } else { t7717 };
+    let t7719 = t3325 * t7669 + t3172 * t7697 + t3092 * t7708 + t7718;
+    let t7720 = if t3129 != 0.0 { t7719 } else { 0.0 };
+    let t7721 = t3348 * t7655 + t3131 * t7720;
+    let t7722 = if t3129 != 0.0 { 0.0 } else { t7719 };
+    let t7723 = t3346 * t7655 + t3131 * t7722;
+    let t7728 = if t3110 != 0.0 {
         if t3121 != 0.0 {
-            t3164 * t7675 + t3185 * t7708
+            t3164 * t7676 + t3185 * t7709
         } else {
-            t3172 * t7662 + t3141 * t7668
+            t3172 * t7663 + t3141 * t7669
         }
     } else {
-        t3105 * t7691 + t3191 * t7712
+        t3105 * t7692 + t3191 * t7713
     };
-    let t7728 = -(t3161 * (p[160] * t7727));
-    let t7729 = if t3110 != 0.0 { t7728 } else { 0.0 };
-    let t7730 = if t3121 != 0.0 { 0.0 } else { t7729 };
-    let t7731 = t3322 * t7668 + t3172 * t7706 + t3096 * t7707 + t7730;
-    let t7732 = if t3129 != 0.0 { t7731 } else { 0.0 };
-    let t7733 = if t3129 != 0.0 { 0.0 } else { t7731 };
-    let t7734 = t3358 * t7654 + t3131 * t7732 - (t3331 * t7654 + t3131 * t7733);
-    let t7736 = if t3243 != 0.0 {
+    let t7729 = -(t3161 * (p[160] * t7728));
+    let t7730 = if t3110 != 0.0 { t7729 } else { 0.0 };
+    let t7731 = if t3121 != 0.0 { 0.0 } else { t7730 };
+    let t7732 = t3322 * t7669 + t3172 * t7707 + t3096 * t7708 + t7731;
+    let t7733 = if t3129 != 0.0 { t7732 } else { 0.0 };
+    let t7734 = if t3129 != 0.0 { 0.0 } else { t7732 };
+    let t7735 = t3358 * t7655 + t3131 * t7733 - (t3331 * t7655 + t3131 * t7734);
+    let t7737 = if t3243 != 0.0 {
         0.0
     } else {
-        t3242 * (t3093 * (t7720 - t7722) + (t3365 + t3097 * t7734))
-            + t3366 * (t7656 * t3367)
+        t3242 * (t3093 * (t7721 - t7723) + (t3365 + t3097 * t7735))
+            + t3366 * (t7657 * t3367)
     };
-    let t7740 = if t3238 != 0.0 {
+    let t7741 = if t3238 != 0.0 {
         0.0
     } else {
-        let t7737 = t3346 * t7660 + t3139 * t7721 + (t3348 * t7658 + t3137 * t7719);
-        let t7738 = t7737 + (t3331 * t7665 + t3169 * t7733)
-            + (t3358 * t7663 + t3167 * t7732);
-        t3237 * t7738 + t3372 * -(t3131 * t7654 + t7653 * t3373)
+        let t7738 = t3346 * t7661 + t3139 * t7722 + (t3348 * t7659 + t3137 * t7720);
+        let t7739 = t7738 + (t3331 * t7666 + t3169 * t7734)
+            + (t3358 * t7664 + t3167 * t7733);
+        t3237 * t7739 + t3372 * -(t3131 * t7655 + t7654 * t3373)
     };
-    let t7741 = t3385 + t3097 * (t7736 + t7740);
-    let t7742 = if t3110 != 0.0 { 0.0 } else { t7704 };
-    let t7743 = if t3110 != 0.0 { 0.0 } else { t7715 };
-    let t7744 = t3163 * t7712 + t3105 * t7742 + t7743;
-    let t7745 = if t3103 != 0.0 { t7744 } else { 0.0 };
-    let t7746 = if t3110 != 0.0 { 0.0 } else { t7694 };
-    let t7747 = if t3110 != 0.0 { 0.0 } else { t7728 };
-    let t7748 = t3195 * t7712 + t3105 * t7746 - t7747;
-    let t7749 = if t3103 != 0.0 { t7748 } else { 0.0 };
-    let t7754 = if t3218 != 0.0 {
+    let t7742 = t3385 + t3097 * (t7737 + t7741);
+    let t7743 = if t3110 != 0.0 { 0.0 } else { t7705 };
+    let t7744 = if t3110 != 0.0 { 0.0 } else { t7716 };
+    let t7745 = t3163 * t7713 + t3105 * t7743 + t7744;
+    let t7746 = if t3103 != 0.0 { t7745 } else { 0.0 };
+    let t7747 = if t3110 != 0.0 { 0.0 } else { t7695 };
+    let t7748 = if t3110 != 0.0 { 0.0 } else { t7729 };
+    let t7749 = t3195 * t7713 + t3105 * t7747 - t7748;
+    let t7750 = if t3103 != 0.0 { t7749 } else { 0.0 };
+    let t7755 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7751 = if t3255 != 0.0 {
+        let t7752 = if t3255 != 0.0 {
             0.0
         } else {
-            t3254 * (t3387 * -4.0 + t3099 * t7745 + t3095 * t7749)
-                + t3389 * -(t3144 * t7683 + t7682 * t3398)
+            t3254 * (t3387 * -4.0 + t3099 * t7746 + t3095 * t7750)
+                + t3389 * -(t3144 * t7684 + t7683 * t3398)
         };
-        let t7752 = t3163 * t7702 + t3150 * t7742 + (t3195 * t7691 + t3191 * t7746);
-        t3217 * (t7751 - t7752) + t3392 * (t7681 * t3402)
+        let t7753 = t3163 * t7703 + t3150 * t7743 + (t3195 * t7692 + t3191 * t7747);
+        t3217 * (t7752 - t7753) + t3392 * (t7682 * t3402)
     };
-    let t7755 = t7602 + t3099 * t7754;
-    let t7756 = t7755 + (t3387 * t7683 + t3144 * t7745 + t7755);
-    let t7757 = t3104 * (-t7722 - t7720) + 4.0 * -t7756
-        + (t3365 * t7656 + t3134 * t7734);
-    let t7758 = if t3121 != 0.0 { t7705 } else { 0.0 };
-    let t7759 = if t3121 != 0.0 { t7716 } else { 0.0 };
-    let t7760 = t3414 * t7708 + t3164 * t7758 + t7759;
-    let t7761 = if t3121 != 0.0 { t7695 } else { 0.0 };
-    let t7762 = if t3121 != 0.0 { t7729 } else { 0.0 };
-    let t7763 = t3415 * t7708 + t3164 * t7761 - t7762;
-    let t7768 = if t3228 != 0.0 {
+    let t7756 = t7603 + t3099 * t7755;
+    let t7757 = t7756 + (t3387 * t7684 + t3144 * t7746 + t7756);
+    let t7758 = t3104 * (-t7723 - t7721) + 4.0 * -t7757
+        + (t3365 * t7657 + t3134 * t7735);
+    let t7759 = if t3121 != 0.0 { t7706 } else { 0.0 };
+    let t7760 = if t3121 != 0.0 { t7717 } else { 0.0 };
+    let t7761 = t3414 * t7709 + t3164 * t7759 + t7760;
+    let t7762 = if t3121 != 0.0 { t7696 } else { 0.0 };
+    let t7763 = if t3121 != 0.0 { t7730 } else { 0.0 };
+    let t7764 = t3415 * t7709 + t3164 * t7762 - t7763;
+    let t7769 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7765 = if t3226 != 0.0 {
+        let t7766 = if t3226 != 0.0 {
             0.0
         } else {
-            t3225 * (t3417 * t168 + t3114 * t7760 + t3112 * t7763)
-                + t3421 * -(t3125 * t7674 + t7673 * t3434)
+            t3225 * (t3417 * t168 + t3114 * t7761 + t3112 * t7764)
+                + t3421 * -(t3125 * t7675 + t7674 * t3434)
         };
-        let t7766 = t3414 * t7697 + t3126 * t7758 + (t3415 * t7675 + t3185 * t7761);
-        t3227 * (t7765 - t7766) + t3424 * (t7672 * t3438)
+        let t7767 = t3414 * t7698 + t3126 * t7759 + (t3415 * t7676 + t3185 * t7762);
+        t3227 * (t7766 - t7767) + t3424 * (t7673 * t3438)
     };
-    let t7769 = t7620 + t3114 * t7768;
-    let t7770 = t3412 + (t7769 + (t3417 * t7674 + t3125 * t7760 + t7769));
-    let t7772 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7744 } } else { 0.0 };
-    let t7778 = if t3087 != 0.0 {
+    let t7770 = t7621 + t3114 * t7769;
+    let t7771 = t3412 + (t7770 + (t3417 * t7675 + t3125 * t7761 + t7770));
+    let t7773 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t7745 } } else { 0.0 };
+    let t7779 = if t3087 != 0.0 {
         0.0
     } else {
-        let t7776 = if t3090 != 0.0 {
+        let t7777 = if t3090 != 0.0 {
             0.0
         } else {
-            let t7774 = if t3091 != 0.0 {
-                if t3103 != 0.0 { 0.0 } else { t7748 }
+            let t7775 = if t3091 != 0.0 {
+                if t3103 != 0.0 { 0.0 } else { t7749 }
             } else {
                 0.0
             };
-            t3211 * (t3085 * t7772 - t3184 + t3084 * t7774)
-                + t3209 * -(t3147 * t7688 + t7687 * t3314)
+            t3211 * (t3085 * t7773 - t3184 + t3084 * t7775)
+                + t3209 * -(t3147 * t7689 + t7688 * t3314)
         };
-        t3214 * t7776 + t3213 * (t7686 * t3317)
+        t3214 * t7777 + t3213 * (t7687 * t3317)
     };
-    let t7779 = t3085 * t7778 - t3216;
-    out[169] = t7741 + (t7757 + t7619 + p[158] * -t7770 + t7741)
-        - (t7779 + (t3184 * t7688 + t3147 * t7772 + t7779));
-    let t7780 = t3095 * t7754;
-    let t7781 = t3327 * t7662 + t3141 * t7707 - t7696
-        + (t7780 + (t3388 * t7683 + t3144 * t7749 + t7780));
-    let t7782 = t3112 * t7768;
-    let t7783 = t7781 + (t7782 + (t4036 + (t3420 * t7674 + t3125 * t7763) + t7782));
-    out[170] = -t7783;
-    out[171] = -(t3327 * t7667 + t3171 * t7707 - t7706 + t7756 + t7770);
-    let t7786 = if t3228 != 0.0 {
+    let t7780 = t3085 * t7779 - t3216;
+    out[170] = t7742 + (t7758 + t7620 + p[158] * -t7771 + t7742)
+        - (t7780 + (t3184 * t7689 + t3147 * t7773 + t7780));
+    let t7781 = t3095 * t7755;
+    let t7782 = t3327 * t7663 + t3141 * t7708 - t7697
+        + (t7781 + (t3388 * t7684 + t3144 * t7750 + t7781));
+    let t7783 = t3112 * t7769;
+    let t7784 = t7782 + (t7783 + (t4036 + (t3420 * t7675 + t3125 * t7764) + t7783));
+    out[171] = -t7784;
+    out[172] = -(t3327 * t7668 + t3171 * t7708 - t7707 + t7757 + t7771);
+    let t7787 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7784 = t3111 - t3092;
-        t7784 + t7784
+        let t7785 = t3111 - t3092;
+        t7785 + t7785
     };
-    let t7787 = t3227 * t7786;
-    let t7788 = if t3226 != 0.0 { 0.0 } else { t7787 };
-    let t7789 = t3225 * t7788;
-    let t7790 = t3114 * t7789;
-    let t7794 = if t3218 != 0.0 {
+    let t7788 = t3227 * t7787;
+    let t7789 = if t3226 != 0.0 { 0.0 } else { t7788 };
+    let t7790 = t3225 * t7789;
+    let t7791 = t3114 * t7790;
+    let t7795 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7792 = t3094 - t3092;
-        t7792 + t7792
+        let t7793 = t3094 - t3092;
+        t7793 + t7793
     };
-    let t7795 = t3217 * t7794;
-    let t7796 = if t3255 != 0.0 { 0.0 } else { t7795 };
-    let t7797 = t3254 * t7796;
-    let t7799 = if t3103 != 0.0 { t3099 * t7797 } else { 0.0 };
-    let t7800 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t7790 } else { 0.0 }
+    let t7796 = t3217 * t7795;
+    let t7797 = if t3255 != 0.0 { 0.0 } else { t7796 };
+    let t7798 = t3254 * t7797;
+    let t7800 = if t3103 != 0.0 { t3099 * t7798 } else { 0.0 };
+    let t7801 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t7791 } else { 0.0 }
     } else {
-        t7799
+        t7800
     };
-    let t7801 = p[160] * (t3161 * t7800);
-    let t7802 = if t3110 != 0.0 { t7801 } else { 0.0 };
-    let t7803 = if t3121 != 0.0 { 0.0 } else { t7802 };
-    let t7804 = t3112 * t7789;
-    let t7808 = if t3103 != 0.0 { t3095 * t7797 - t3144 } else { 0.0 };
-    let t7810 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3125 - t7804 } else { 0.0 }
+    let t7802 = p[160] * (t3161 * t7801);
+    let t7803 = if t3110 != 0.0 { t7802 } else { 0.0 };
+    let t7804 = if t3121 != 0.0 { 0.0 } else { t7803 };
+    let t7805 = t3112 * t7790;
+    let t7809 = if t3103 != 0.0 { t3095 * t7798 - t3144 } else { 0.0 };
+    let t7811 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t3125 - t7805 } else { 0.0 }
     } else {
-        -t7808
+        -t7809
     };
-    let t7811 = p[160] * (t3160 * t7810);
-    let t7812 = if t3110 != 0.0 { t7811 } else { 0.0 };
-    let t7813 = if t3121 != 0.0 { 0.0 } else { t7812 };
-    let t7814 = t3171 * t7803 + t3141 * t7813;
-    let t7815 = -t7795;
-    let t7816 = if t3110 != 0.0 { 0.0 } else { t7801 };
-    let t7817 = -t7787;
-    let t7819 = -t3141;
-    let t7823 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t7790 + t3126 * t7817 } else { t3171 * t7819 }
+    let t7812 = p[160] * (t3160 * t7811);
+    let t7813 = if t3110 != 0.0 { t7812 } else { 0.0 };
+    let t7814 = if t3121 != 0.0 { 0.0 } else { t7813 };
+    let t7815 = t3171 * t7804 + t3141 * t7814;
+    let t7816 = -t7796;
+    let t7817 = if t3110 != 0.0 { 0.0 } else { t7802 };
+    let t7818 = -t7788;
+    let t7820 = -t3141;
+    let t7824 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t3164 * t7791 + t3126 * t7818 } else { t3171 * t7820 }
     } else {
-        t3105 * t7799 + t3150 * t7815
+        t3105 * t7800 + t3150 * t7816
     };
-    let t7824 = t3161 * (p[160] * t7823);
-    let t7827 = if t3103 != 0.0 {
-        let t7825 = if t3110 != 0.0 { 0.0 } else { t7824 };
-        t3163 * t7815 + t3105 * t7816 + t7825
-    } else {
-        0.0
-    };
-    let t7828 = if t3110 != 0.0 { 0.0 } else { t7811 };
-    let t7829 = t7804 - t3125;
-    let t7834 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t7829 + t3185 * t7817 } else { 1.0 + t3141 * t7819 }
-    } else {
-        t3105 * t7808 + t3191 * t7815
-    };
-    let t7835 = -(t3161 * (p[160] * t7834));
-    let t7838 = if t3103 != 0.0 {
-        let t7836 = if t3110 != 0.0 { 0.0 } else { t7835 };
-        t3195 * t7815 + t3105 * t7828 - t7836
+    let t7825 = t3161 * (p[160] * t7824);
+    let t7828 = if t3103 != 0.0 {
+        let t7826 = if t3110 != 0.0 { 0.0 } else { t7825 };
+        t3163 * t7816 + t3105 * t7817 + t7826
     } else {
         0.0
     };
-    let t7843 = if t3218 != 0.0 {
+    let t7829 = if t3110 != 0.0 { 0.0 } else { t7812 };
+    let t7830 = t7805 - t3125;
+    let t7835 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t3164 * t7830 + t3185 * t7818 } else { 1.0 + t3141 * t7820 }
+    } else {
+        t3105 * t7809 + t3191 * t7816
+    };
+    let t7836 = -(t3161 * (p[160] * t7835));
+    let t7839 = if t3103 != 0.0 {
+        let t7837 = if t3110 != 0.0 { 0.0 } else { t7836 };
+        t3195 * t7816 + t3105 * t7829 - t7837
+    } else {
+        0.0
+    };
+    let t7844 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7840 = if t3255 != 0.0 {
+        let t7841 = if t3255 != 0.0 {
             0.0
         } else {
-            t3254 * (t3099 * t7827 + (t3095 * t7838 - t3388))
-                + t3389 * -(t3144 * t7797 + t7796 * t3398)
+            t3254 * (t3099 * t7828 + (t3095 * t7839 - t3388))
+                + t3389 * -(t3144 * t7798 + t7797 * t3398)
         };
-        let t7841 = t3163 * t7799 + t3150 * t7816 + (t3195 * t7808 + t3191 * t7828);
-        t3217 * (t7840 - t7841) + t3392 * (t7795 * t3402)
+        let t7842 = t3163 * t7800 + t3150 * t7817 + (t3195 * t7809 + t3191 * t7829);
+        t3217 * (t7841 - t7842) + t3392 * (t7796 * t3402)
     };
-    let t7844 = t3095 * t7843 - t3394;
-    let t7845 = t3141 * t7814 - t7813
-        + (t7844 + (t3388 * t7797 + t3144 * t7838 + t7844));
-    let t7846 = if t3121 != 0.0 { t7802 } else { 0.0 };
-    let t7848 = if t3121 != 0.0 { if t3110 != 0.0 { t7824 } else { 0.0 } } else { 0.0 };
-    let t7849 = t3414 * t7817 + t3164 * t7846 + t7848;
-    let t7850 = if t3121 != 0.0 { t7812 } else { 0.0 };
-    let t7852 = if t3121 != 0.0 { if t3110 != 0.0 { t7835 } else { 0.0 } } else { 0.0 };
-    let t7853 = t3415 * t7817 + t3164 * t7850 - t7852;
-    let t7858 = if t3228 != 0.0 {
+    let t7845 = t3095 * t7844 - t3394;
+    let t7846 = t3141 * t7815 - t7814
+        + (t7845 + (t3388 * t7798 + t3144 * t7839 + t7845));
+    let t7847 = if t3121 != 0.0 { t7803 } else { 0.0 };
+    let t7849 = if t3121 != 0.0 { if t3110 != 0.0 { t7825 } else { 0.0 } } else { 0.0 };
+    let t7850 = t3414 * t7818 + t3164 * t7847 + t7849;
+    let t7851 = if t3121 != 0.0 { t7813 } else { 0.0 };
+    let t7853 = if t3121 != 0.0 { if t3110 != 0.0 { t7836 } else { 0.0 } } else { 0.0 };
+    let t7854 = t3415 * t7818 + t3164 * t7851 - t7853;
+    let t7859 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7855 = if t3226 != 0.0 {
+        let t7856 = if t3226 != 0.0 {
             0.0
         } else {
-            t3225 * (t3114 * t7849 + (t3419 - t3418 + t3112 * t7853))
-                + t3421 * -(t3125 * t7789 + t7788 * t3434)
+            t3225 * (t3114 * t7850 + (t3419 - t3418 + t3112 * t7854))
+                + t3421 * -(t3125 * t7790 + t7789 * t3434)
         };
-        let t7856 = t3414 * t7790 + t3126 * t7846 + (t3415 * t7829 + t3185 * t7850);
-        t3227 * (t7855 - t7856) + t3424 * (t7787 * t3438)
+        let t7857 = t3414 * t7791 + t3126 * t7847 + (t3415 * t7830 + t3185 * t7851);
+        t3227 * (t7856 - t7857) + t3424 * (t7788 * t3438)
     };
-    let t7859 = t3112 * t7858 - t3426;
-    out[172] = -(t7845 + (t7859 + (t3420 * t7789 + t3125 * t7853 + t7859)));
-    let t7860 = t3099 * t7843;
-    let t7861 = t3171 * t7814 - t7803
-        + (t7860 + (t3387 * t7797 + t3144 * t7827 + t7860));
-    let t7862 = t3114 * t7858;
-    out[173] = -(t7861 + (t7862 + (t3417 * t7789 + t3125 * t7849 + t7862)));
-    let t7865 = if t3228 != 0.0 {
+    let t7860 = t3112 * t7859 - t3426;
+    out[173] = -(t7846 + (t7860 + (t3420 * t7790 + t3125 * t7854 + t7860)));
+    let t7861 = t3099 * t7844;
+    let t7862 = t3171 * t7815 - t7804
+        + (t7861 + (t3387 * t7798 + t3144 * t7828 + t7861));
+    let t7863 = t3114 * t7859;
+    out[174] = -(t7862 + (t7863 + (t3417 * t7790 + t3125 * t7850 + t7863)));
+    let t7866 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7863 = t3113 - t3096;
-        t7863 + t7863
+        let t7864 = t3113 - t3096;
+        t7864 + t7864
     };
-    let t7866 = t3227 * t7865;
-    let t7867 = if t3226 != 0.0 { 0.0 } else { t7866 };
-    let t7868 = t3225 * t7867;
-    let t7869 = t3114 * t7868 - t3125;
-    let t7873 = if t3218 != 0.0 {
+    let t7867 = t3227 * t7866;
+    let t7868 = if t3226 != 0.0 { 0.0 } else { t7867 };
+    let t7869 = t3225 * t7868;
+    let t7870 = t3114 * t7869 - t3125;
+    let t7874 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7871 = t3098 - t3096;
-        t7871 + t7871
+        let t7872 = t3098 - t3096;
+        t7872 + t7872
     };
-    let t7874 = t3217 * t7873;
-    let t7875 = if t3255 != 0.0 { 0.0 } else { t7874 };
-    let t7876 = t3254 * t7875;
-    let t7878 = if t3103 != 0.0 { t3099 * t7876 - t3144 } else { 0.0 };
-    let t7879 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t7869 } else { 0.0 }
+    let t7875 = t3217 * t7874;
+    let t7876 = if t3255 != 0.0 { 0.0 } else { t7875 };
+    let t7877 = t3254 * t7876;
+    let t7879 = if t3103 != 0.0 { t3099 * t7877 - t3144 } else { 0.0 };
+    let t7880 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t7870 } else { 0.0 }
     } else {
-        t7878
+        t7879
     };
-    let t7880 = p[160] * (t3161 * t7879);
-    let t7881 = if t3110 != 0.0 { t7880 } else { 0.0 };
-    let t7882 = if t3121 != 0.0 { 0.0 } else { t7881 };
-    let t7883 = t3112 * t7868;
-    let t7887 = if t3103 != 0.0 { t3095 * t7876 } else { 0.0 };
-    let t7889 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t7883 } else { 0.0 }
+    let t7881 = p[160] * (t3161 * t7880);
+    let t7882 = if t3110 != 0.0 { t7881 } else { 0.0 };
+    let t7883 = if t3121 != 0.0 { 0.0 } else { t7882 };
+    let t7884 = t3112 * t7869;
+    let t7888 = if t3103 != 0.0 { t3095 * t7877 } else { 0.0 };
+    let t7890 = if t3110 != 0.0 {
+        if t3121 != 0.0 { -t7884 } else { 0.0 }
     } else {
-        -t7887
+        -t7888
     };
-    let t7890 = p[160] * (t3160 * t7889);
-    let t7891 = if t3110 != 0.0 { t7890 } else { 0.0 };
-    let t7892 = if t3121 != 0.0 { 0.0 } else { t7891 };
-    let t7893 = -t7874;
-    let t7894 = if t3110 != 0.0 { 0.0 } else { t7880 };
-    let t7895 = -t7866;
-    let t7897 = -t3171;
-    let t7901 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t7869 + t3126 * t7895 } else { 1.0 + t3171 * t7897 }
+    let t7891 = p[160] * (t3160 * t7890);
+    let t7892 = if t3110 != 0.0 { t7891 } else { 0.0 };
+    let t7893 = if t3121 != 0.0 { 0.0 } else { t7892 };
+    let t7894 = -t7875;
+    let t7895 = if t3110 != 0.0 { 0.0 } else { t7881 };
+    let t7896 = -t7867;
+    let t7898 = -t3171;
+    let t7902 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t3164 * t7870 + t3126 * t7896 } else { 1.0 + t3171 * t7898 }
     } else {
-        t3105 * t7878 + t3150 * t7893
+        t3105 * t7879 + t3150 * t7894
     };
-    let t7902 = t3161 * (p[160] * t7901);
-    let t7905 = if t3103 != 0.0 {
-        let t7903 = if t3110 != 0.0 { 0.0 } else { t7902 };
-        t3163 * t7893 + t3105 * t7894 + t7903
+    let t7903 = t3161 * (p[160] * t7902);
+    let t7906 = if t3103 != 0.0 {
+        let t7904 = if t3110 != 0.0 { 0.0 } else { t7903 };
+        t3163 * t7894 + t3105 * t7895 + t7904
     } else {
         0.0
     };
-    let t7911 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t7883 + t3185 * t7895 } else { t3141 * t7897 }
+    let t7912 = if t3110 != 0.0 {
+        if t3121 != 0.0 { t3164 * t7884 + t3185 * t7896 } else { t3141 * t7898 }
     } else {
-        t3105 * t7887 + t3191 * t7893
+        t3105 * t7888 + t3191 * t7894
     };
-    let t7912 = -(t3161 * (p[160] * t7911));
-    let t7920 = if t3218 != 0.0 {
+    let t7913 = -(t3161 * (p[160] * t7912));
+    let t7921 = if t3218 != 0.0 {
         0.0
     } else {
-        let t7906 = if t3110 != 0.0 { 0.0 } else { t7890 };
-        let t7917 = if t3255 != 0.0 {
+        let t7907 = if t3110 != 0.0 { 0.0 } else { t7891 };
+        let t7918 = if t3255 != 0.0 {
             0.0
         } else {
-            let t7915 = if t3103 != 0.0 {
-                let t7913 = if t3110 != 0.0 { 0.0 } else { t7912 };
-                t3195 * t7893 + t3105 * t7906 - t7913
+            let t7916 = if t3103 != 0.0 {
+                let t7914 = if t3110 != 0.0 { 0.0 } else { t7913 };
+                t3195 * t7894 + t3105 * t7907 - t7914
             } else {
                 0.0
             };
-            t3254 * (t3099 * t7905 - t3387 + t3095 * t7915)
-                + t3389 * -(t3144 * t7876 + t7875 * t3398)
+            t3254 * (t3099 * t7906 - t3387 + t3095 * t7916)
+                + t3389 * -(t3144 * t7877 + t7876 * t3398)
         };
-        let t7918 = t3163 * t7878 + t3150 * t7894 + (t3195 * t7887 + t3191 * t7906);
-        t3217 * (t7917 - t7918) + t3392 * (t7874 * t3402)
+        let t7919 = t3163 * t7879 + t3150 * t7895 + (t3195 * t7888 + t3191 * t7907);
+        t3217 * (t7918 - t7919) + t3392 * (t7875 * t3402)
     };
-    let t7921 = t3099 * t7920 - t3394;
-    let t7922 = t3171 * (t3171 * t7882 + t3141 * t7892) - t7882
-        + (t7921 + (t3387 * t7876 + t3144 * t7905 + t7921));
-    let t7923 = if t3121 != 0.0 { t7881 } else { 0.0 };
-    let t7925 = if t3121 != 0.0 { if t3110 != 0.0 { t7902 } else { 0.0 } } else { 0.0 };
-    let t7926 = t3414 * t7895 + t3164 * t7923 + t7925;
-    let t7935 = if t3228 != 0.0 {
+    let t7922 = t3099 * t7921 - t3394;
+    let t7923 = t3171 * (t3171 * t7883 + t3141 * t7893) - t7883
+        + (t7922 + (t3387 * t7877 + t3144 * t7906 + t7922));
+    let t7924 = if t3121 != 0.0 { t7882 } else { 0.0 };
+    let t7926 = if t3121 != 0.0 { if t3110 != 0.0 { t7903 } else { 0.0 } } else { 0.0 };
+    let t7927 = t3414 * t7896 + t3164 * t7924 + t7926;
+    let t7936 = if t3228 != 0.0 {
         0.0
     } else {
-        let t7927 = if t3121 != 0.0 { t7891 } else { 0.0 };
-        let t7932 = if t3226 != 0.0 {
+        let t7928 = if t3121 != 0.0 { t7892 } else { 0.0 };
+        let t7933 = if t3226 != 0.0 {
             0.0
         } else {
-            let t7929 = if t3121 != 0.0 {
-                if t3110 != 0.0 { t7912 } else { 0.0 }
+            let t7930 = if t3121 != 0.0 {
+                if t3110 != 0.0 { t7913 } else { 0.0 }
             } else {
                 0.0
             };
-            let t7930 = t3114 * t7926 - t3417
-                + t3112 * (t3415 * t7895 + t3164 * t7927 - t7929);
-            t3225 * t7930 + t3421 * -(t3125 * t7868 + t7867 * t3434)
+            let t7931 = t3114 * t7927 - t3417
+                + t3112 * (t3415 * t7896 + t3164 * t7928 - t7930);
+            t3225 * t7931 + t3421 * -(t3125 * t7869 + t7868 * t3434)
         };
-        let t7933 = t3414 * t7869 + t3126 * t7923 + (t3415 * t7883 + t3185 * t7927);
-        t3227 * (t7932 - t7933) + t3424 * (t7866 * t3438)
+        let t7934 = t3414 * t7870 + t3126 * t7924 + (t3415 * t7884 + t3185 * t7928);
+        t3227 * (t7933 - t7934) + t3424 * (t7867 * t3438)
     };
-    let t7936 = t3114 * t7935 - t3426;
-    out[174] = -(t7922 + (t7936 + (t3417 * t7868 + t3125 * t7926 + t7936)));
+    let t7937 = t3114 * t7936 - t3426;
+    out[175] = -(t7923 + (t7937 + (t3417 * t7869 + t3125 * t7927 + t7937)));
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
-pub static HUMAN_JAC_ROWS: [u32; 233usize] = [
+pub static HUMAN_JAC_ROWS: [u32; 235usize] = [
     0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
     2, 2, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 4, 4,
     4, 4, 4, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 5, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 7,
     7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 9, 9, 10, 10,
-    10, 10, 10, 10, 10, 11, 11, 11, 12, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 14,
-    14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15,
-    16, 16, 16, 16, 16, 16, 17, 17, 17, 17, 17, 17, 18, 18, 18, 18, 18, 18, 19, 19, 21,
-    21, 21, 21, 22, 22, 22, 22, 22, 22, 22, 22, 23, 23, 23, 23, 23, 23, 23, 23, 24, 24,
-    24, 24, 25, 25, 25, 25, 25, 25, 25, 25, 26, 26, 26, 26, 26, 26, 26, 26, 27, 27, 27,
-    27, 28, 28, 28, 28, 28, 28, 28, 28, 29, 29, 29, 29, 29, 29, 29, 29,
+    10, 10, 10, 10, 10, 11, 11, 11, 12, 12, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13,
+    14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 15, 15, 15, 15, 15, 15, 15, 15, 15, 15,
+    15, 16, 16, 16, 16, 16, 16, 17, 17, 17, 17, 17, 17, 18, 18, 18, 18, 18, 18, 19, 19,
+    20, 21, 21, 21, 21, 22, 22, 22, 22, 22, 22, 22, 22, 23, 23, 23, 23, 23, 23, 23, 23,
+    24, 24, 24, 24, 25, 25, 25, 25, 25, 25, 25, 25, 26, 26, 26, 26, 26, 26, 26, 26, 27,
+    27, 27, 27, 28, 28, 28, 28, 28, 28, 28, 28, 29, 29, 29, 29, 29, 29, 29, 29,
 ];
-pub static HUMAN_JAC_COLS: [u32; 233usize] = [
+pub static HUMAN_JAC_COLS: [u32; 235usize] = [
     7, 11, 13, 8, 12, 14, 0, 1, 2, 3, 7, 8, 9, 10, 13, 16, 17, 18, 19, 20, 21, 22, 24,
     25, 26, 27, 28, 29, 30, 31, 0, 1, 2, 3, 7, 8, 9, 10, 14, 16, 17, 18, 19, 20, 21, 22,
     24, 25, 26, 27, 28, 29, 30, 31, 15, 16, 17, 18, 23, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14,
     15, 16, 7, 8, 9, 10, 13, 14, 15, 17, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 15, 18, 28,
     29, 30, 31, 7, 8, 9, 10, 13, 14, 19, 7, 8, 9, 10, 13, 14, 20, 7, 8, 9, 10, 13, 14,
-    21, 13, 14, 22, 23, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 7, 8, 9, 10, 13, 14, 15, 24,
-    25, 26, 27, 7, 8, 9, 10, 13, 14, 15, 28, 29, 30, 31, 7, 8, 9, 10, 13, 14, 7, 8, 9,
-    10, 13, 14, 7, 8, 9, 10, 13, 14, 13, 14, 0, 1, 7, 8, 0, 1, 2, 3, 7, 8, 9, 10, 0, 1,
-    2, 3, 7, 8, 9, 10, 7, 8, 24, 25, 7, 8, 9, 10, 24, 25, 26, 27, 7, 8, 9, 10, 24, 25,
-    26, 27, 7, 8, 28, 29, 7, 8, 9, 10, 28, 29, 30, 31, 7, 8, 9, 10, 28, 29, 30, 31,
+    21, 13, 14, 22, 15, 23, 0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 15, 7, 8, 9, 10, 13, 14, 15,
+    24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 15, 28, 29, 30, 31, 7, 8, 9, 10, 13, 14, 7, 8,
+    9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 13, 14, 15, 0, 1, 7, 8, 0, 1, 2, 3, 7, 8, 9, 10,
+    0, 1, 2, 3, 7, 8, 9, 10, 7, 8, 24, 25, 7, 8, 9, 10, 24, 25, 26, 27, 7, 8, 9, 10, 24,
+    25, 26, 27, 7, 8, 28, 29, 7, 8, 9, 10, 28, 29, 30, 31, 7, 8, 9, 10, 28, 29, 30, 31,
 ];
-pub static HUMAN_HESS_ROWS: [u32; 175usize] = [
+pub static HUMAN_HESS_ROWS: [u32; 176usize] = [
     0, 1, 2, 3, 7, 8, 9, 10, 13, 14, 16, 1, 2, 3, 7, 8, 9, 10, 13, 14, 16, 2, 3, 7, 8, 9,
     10, 13, 14, 16, 3, 7, 8, 9, 10, 13, 14, 16, 7, 8, 9, 10, 13, 14, 16, 17, 18, 19, 20,
     21, 24, 25, 26, 27, 28, 29, 30, 31, 8, 9, 10, 13, 14, 16, 17, 18, 19, 20, 21, 24, 25,
     26, 27, 28, 29, 30, 31, 9, 10, 13, 14, 16, 17, 18, 19, 20, 21, 24, 25, 26, 27, 28,
     29, 30, 31, 10, 13, 14, 16, 17, 18, 19, 20, 21, 24, 25, 26, 27, 28, 29, 30, 31, 13,
     16, 17, 18, 19, 20, 21, 22, 24, 25, 26, 27, 28, 29, 30, 31, 14, 16, 17, 18, 19, 20,
-    21, 22, 24, 25, 26, 27, 28, 29, 30, 31, 16, 17, 18, 24, 25, 26, 27, 28, 29, 30, 31,
-    24, 25, 26, 27, 25, 26, 27, 26, 27, 27, 28, 29, 30, 31, 29, 30, 31, 30, 31, 31,
+    21, 22, 24, 25, 26, 27, 28, 29, 30, 31, 16, 17, 18, 23, 24, 25, 26, 27, 28, 29, 30,
+    31, 24, 25, 26, 27, 25, 26, 27, 26, 27, 27, 28, 29, 30, 31, 29, 30, 31, 30, 31, 31,
 ];
-pub static HUMAN_HESS_COLS: [u32; 175usize] = [
+pub static HUMAN_HESS_COLS: [u32; 176usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
     2, 2, 3, 3, 3, 3, 3, 3, 3, 3, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7,
     7, 7, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 9, 9, 9, 9, 9, 9, 9,
     9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 10, 10, 10, 10, 10, 10, 10, 10, 10, 10, 10, 10, 10,
     10, 10, 10, 10, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 13, 14,
-    14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 15, 15, 15, 17, 17, 17,
-    17, 18, 18, 18, 18, 24, 24, 24, 24, 25, 25, 25, 26, 26, 27, 28, 28, 28, 28, 29, 29,
-    29, 30, 30, 31,
+    14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 14, 15, 15, 15, 15, 17, 17,
+    17, 17, 18, 18, 18, 18, 24, 24, 24, 24, 25, 25, 25, 26, 26, 27, 28, 28, 28, 28, 29,
+    29, 29, 30, 30, 31,
 ];
 pub static HUMAN_ROW_KINDS: [u8; 30usize] = [
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
@@ -27132,7 +27145,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
     "ORCA vs segment 1 complementarity",
     "ORCA vs segment 2 complementarity",
     "ORCA speed complementarity",
-    "ORCA slack multiplier (xi >= 0 redundant)",
+    "ORCA slack complementarity",
     "ORCA vs robot feasibility",
     "ORCA vs other human 0 feasibility",
     "ORCA vs other human 1 feasibility",
@@ -27140,7 +27153,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
     "ORCA vs segment 1 feasibility",
     "ORCA vs segment 2 feasibility",
     "ORCA speed feasibility",
-    "ORCA slack feasibility (redundant)",
+    "ORCA slack feasibility",
     "ORCA vs robot case region (collision)",
     "ORCA vs robot case region (cut-off circle)",
     "ORCA vs robot case region (leg side)",
@@ -27151,7 +27164,7 @@ pub static HUMAN_ROW_NAMES: [&str; 30usize] = [
     "ORCA vs other human 1 case region (cut-off circle)",
     "ORCA vs other human 1 case region (leg side)",
 ];
-/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 902]` -> `out: [f64; 1046]` (1022 DAG nodes).
+/// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 902]` -> `out: [f64; 1046]` (1166 DAG nodes).
 #[allow(
     clippy::approx_constant,
     clippy::excessive_precision,
@@ -27206,11 +27219,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[17] = -2e19;
     out[18] = -2e19;
     out[21] = -2e19;
-    out[29] = -2e19;
     out[30] = -2e19;
-    out[38] = -2e19;
     out[39] = -2e19;
-    out[47] = -2e19;
     out[63] = -2e19;
     out[64] = -2e19;
     out[65] = -2e19;
@@ -27229,11 +27239,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[80] = -2e19;
     out[81] = -2e19;
     out[84] = -2e19;
-    out[92] = -2e19;
     out[93] = -2e19;
-    out[101] = -2e19;
     out[102] = -2e19;
-    out[110] = -2e19;
     out[126] = -2e19;
     out[127] = -2e19;
     out[128] = -2e19;
@@ -27252,11 +27259,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[143] = -2e19;
     out[144] = -2e19;
     out[147] = -2e19;
-    out[155] = -2e19;
     out[156] = -2e19;
-    out[164] = -2e19;
     out[165] = -2e19;
-    out[173] = -2e19;
     out[189] = -2e19;
     out[190] = -2e19;
     out[191] = -2e19;
@@ -27275,11 +27279,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[206] = -2e19;
     out[207] = -2e19;
     out[210] = -2e19;
-    out[218] = -2e19;
     out[219] = -2e19;
-    out[227] = -2e19;
     out[228] = -2e19;
-    out[236] = -2e19;
     out[252] = -2e19;
     out[253] = -2e19;
     out[254] = -2e19;
@@ -27298,11 +27299,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[269] = -2e19;
     out[270] = -2e19;
     out[273] = -2e19;
-    out[281] = -2e19;
     out[282] = -2e19;
-    out[290] = -2e19;
     out[291] = -2e19;
-    out[299] = -2e19;
     out[315] = -2e19;
     out[316] = -2e19;
     out[317] = -2e19;
@@ -27321,11 +27319,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[332] = -2e19;
     out[333] = -2e19;
     out[336] = -2e19;
-    out[344] = -2e19;
     out[345] = -2e19;
-    out[353] = -2e19;
     out[354] = -2e19;
-    out[362] = -2e19;
     out[378] = -2e19;
     out[379] = -2e19;
     out[380] = -2e19;
@@ -27344,11 +27339,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[395] = -2e19;
     out[396] = -2e19;
     out[399] = -2e19;
-    out[407] = -2e19;
     out[408] = -2e19;
-    out[416] = -2e19;
     out[417] = -2e19;
-    out[425] = -2e19;
     out[441] = -2e19;
     out[442] = -2e19;
     out[443] = -2e19;
@@ -27367,11 +27359,8 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[458] = -2e19;
     out[459] = -2e19;
     out[462] = -2e19;
-    out[470] = -2e19;
     out[471] = -2e19;
-    out[479] = -2e19;
     out[480] = -2e19;
-    out[488] = -2e19;
     out[504] = -2e19;
     out[505] = -2e19;
     out[506] = -2e19;
@@ -27548,43 +27537,49 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[27] = if t6 != 0.0 { -2e19 } else { 0.0 };
     let t7 = p[173] * p[254] * (1.0 - p[255]);
     out[28] = if t7 != 0.0 { -2e19 } else { 0.0 };
-    let t8 = p[173] * p[270] * (1.0 - p[271]);
-    out[31] = if t8 != 0.0 { -2e19 } else { 0.0 };
-    let t9 = p[173] * p[272] * (1.0 - p[273]);
-    out[32] = if t9 != 0.0 { -2e19 } else { 0.0 };
-    let t10 = p[173] * p[274] * (1.0 - p[275]);
-    out[33] = if t10 != 0.0 { -2e19 } else { 0.0 };
-    let t11 = p[173] * p[276] * (1.0 - p[277]);
-    out[34] = if t11 != 0.0 { -2e19 } else { 0.0 };
-    let t12 = p[173] * p[278] * (1.0 - p[279]);
-    out[35] = if t12 != 0.0 { -2e19 } else { 0.0 };
-    let t13 = p[173] * p[280] * (1.0 - p[281]);
-    out[36] = if t13 != 0.0 { -2e19 } else { 0.0 };
-    let t14 = p[173] * p[282] * (1.0 - p[283]);
-    out[37] = if t14 != 0.0 { -2e19 } else { 0.0 };
-    let t15 = p[173] * p[298] * (1.0 - p[299]);
-    out[40] = if t15 != 0.0 { -2e19 } else { 0.0 };
-    let t16 = p[173] * p[300] * (1.0 - p[301]);
-    out[41] = if t16 != 0.0 { -2e19 } else { 0.0 };
-    let t17 = p[173] * p[302] * (1.0 - p[303]);
-    out[42] = if t17 != 0.0 { -2e19 } else { 0.0 };
-    let t18 = p[173] * p[304] * (1.0 - p[305]);
-    out[43] = if t18 != 0.0 { -2e19 } else { 0.0 };
-    let t19 = p[173] * p[306] * (1.0 - p[307]);
-    out[44] = if t19 != 0.0 { -2e19 } else { 0.0 };
-    let t20 = p[173] * p[308] * (1.0 - p[309]);
-    out[45] = if t20 != 0.0 { -2e19 } else { 0.0 };
-    let t21 = p[173] * p[310] * (1.0 - p[311]);
-    out[46] = if t21 != 0.0 { -2e19 } else { 0.0 };
-    let t22 = -p[156];
-    out[68] = t22;
-    out[131] = t22;
-    out[194] = t22;
-    out[257] = t22;
-    out[320] = t22;
-    out[383] = t22;
-    out[446] = t22;
-    out[509] = t22;
+    let t8 = p[173] * p[256] * (1.0 - p[257]);
+    out[29] = if t8 != 0.0 { -2e19 } else { 0.0 };
+    let t9 = p[173] * p[270] * (1.0 - p[271]);
+    out[31] = if t9 != 0.0 { -2e19 } else { 0.0 };
+    let t10 = p[173] * p[272] * (1.0 - p[273]);
+    out[32] = if t10 != 0.0 { -2e19 } else { 0.0 };
+    let t11 = p[173] * p[274] * (1.0 - p[275]);
+    out[33] = if t11 != 0.0 { -2e19 } else { 0.0 };
+    let t12 = p[173] * p[276] * (1.0 - p[277]);
+    out[34] = if t12 != 0.0 { -2e19 } else { 0.0 };
+    let t13 = p[173] * p[278] * (1.0 - p[279]);
+    out[35] = if t13 != 0.0 { -2e19 } else { 0.0 };
+    let t14 = p[173] * p[280] * (1.0 - p[281]);
+    out[36] = if t14 != 0.0 { -2e19 } else { 0.0 };
+    let t15 = p[173] * p[282] * (1.0 - p[283]);
+    out[37] = if t15 != 0.0 { -2e19 } else { 0.0 };
+    let t16 = p[173] * p[284] * (1.0 - p[285]);
+    out[38] = if t16 != 0.0 { -2e19 } else { 0.0 };
+    let t17 = p[173] * p[298] * (1.0 - p[299]);
+    out[40] = if t17 != 0.0 { -2e19 } else { 0.0 };
+    let t18 = p[173] * p[300] * (1.0 - p[301]);
+    out[41] = if t18 != 0.0 { -2e19 } else { 0.0 };
+    let t19 = p[173] * p[302] * (1.0 - p[303]);
+    out[42] = if t19 != 0.0 { -2e19 } else { 0.0 };
+    let t20 = p[173] * p[304] * (1.0 - p[305]);
+    out[43] = if t20 != 0.0 { -2e19 } else { 0.0 };
+    let t21 = p[173] * p[306] * (1.0 - p[307]);
+    out[44] = if t21 != 0.0 { -2e19 } else { 0.0 };
+    let t22 = p[173] * p[308] * (1.0 - p[309]);
+    out[45] = if t22 != 0.0 { -2e19 } else { 0.0 };
+    let t23 = p[173] * p[310] * (1.0 - p[311]);
+    out[46] = if t23 != 0.0 { -2e19 } else { 0.0 };
+    let t24 = p[173] * p[312] * (1.0 - p[313]);
+    out[47] = if t24 != 0.0 { -2e19 } else { 0.0 };
+    let t25 = -p[156];
+    out[68] = t25;
+    out[131] = t25;
+    out[194] = t25;
+    out[257] = t25;
+    out[320] = t25;
+    out[383] = t25;
+    out[446] = t25;
+    out[509] = t25;
     out[592] = p[157];
     out[655] = p[157];
     out[718] = p[157];
@@ -27593,199 +27588,217 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[907] = p[157];
     out[970] = p[157];
     out[1033] = p[157];
-    let t23 = -p[157];
-    out[69] = t23;
-    out[132] = t23;
-    out[195] = t23;
-    out[258] = t23;
-    out[321] = t23;
-    out[384] = t23;
-    out[447] = t23;
-    out[510] = t23;
-    let t24 = p[173] * p[326] * (1.0 - p[327]);
-    out[85] = if t24 != 0.0 { -2e19 } else { 0.0 };
-    let t25 = p[173] * p[328] * (1.0 - p[329]);
-    out[86] = if t25 != 0.0 { -2e19 } else { 0.0 };
-    let t26 = p[173] * p[330] * (1.0 - p[331]);
-    out[87] = if t26 != 0.0 { -2e19 } else { 0.0 };
-    let t27 = p[173] * p[332] * (1.0 - p[333]);
-    out[88] = if t27 != 0.0 { -2e19 } else { 0.0 };
-    let t28 = p[173] * p[334] * (1.0 - p[335]);
-    out[89] = if t28 != 0.0 { -2e19 } else { 0.0 };
-    let t29 = p[173] * p[336] * (1.0 - p[337]);
-    out[90] = if t29 != 0.0 { -2e19 } else { 0.0 };
-    let t30 = p[173] * p[338] * (1.0 - p[339]);
-    out[91] = if t30 != 0.0 { -2e19 } else { 0.0 };
-    let t31 = p[173] * p[354] * (1.0 - p[355]);
-    out[94] = if t31 != 0.0 { -2e19 } else { 0.0 };
-    let t32 = p[173] * p[356] * (1.0 - p[357]);
-    out[95] = if t32 != 0.0 { -2e19 } else { 0.0 };
-    let t33 = p[173] * p[358] * (1.0 - p[359]);
-    out[96] = if t33 != 0.0 { -2e19 } else { 0.0 };
-    let t34 = p[173] * p[360] * (1.0 - p[361]);
-    out[97] = if t34 != 0.0 { -2e19 } else { 0.0 };
-    let t35 = p[173] * p[362] * (1.0 - p[363]);
-    out[98] = if t35 != 0.0 { -2e19 } else { 0.0 };
-    let t36 = p[173] * p[364] * (1.0 - p[365]);
-    out[99] = if t36 != 0.0 { -2e19 } else { 0.0 };
-    let t37 = p[173] * p[366] * (1.0 - p[367]);
-    out[100] = if t37 != 0.0 { -2e19 } else { 0.0 };
-    let t38 = p[173] * p[382] * (1.0 - p[383]);
-    out[103] = if t38 != 0.0 { -2e19 } else { 0.0 };
-    let t39 = p[173] * p[384] * (1.0 - p[385]);
-    out[104] = if t39 != 0.0 { -2e19 } else { 0.0 };
-    let t40 = p[173] * p[386] * (1.0 - p[387]);
-    out[105] = if t40 != 0.0 { -2e19 } else { 0.0 };
-    let t41 = p[173] * p[388] * (1.0 - p[389]);
-    out[106] = if t41 != 0.0 { -2e19 } else { 0.0 };
-    let t42 = p[173] * p[390] * (1.0 - p[391]);
-    out[107] = if t42 != 0.0 { -2e19 } else { 0.0 };
-    let t43 = p[173] * p[392] * (1.0 - p[393]);
-    out[108] = if t43 != 0.0 { -2e19 } else { 0.0 };
-    let t44 = p[173] * p[394] * (1.0 - p[395]);
-    out[109] = if t44 != 0.0 { -2e19 } else { 0.0 };
-    let t45 = p[173] * p[410] * (1.0 - p[411]);
-    out[148] = if t45 != 0.0 { -2e19 } else { 0.0 };
-    let t46 = p[173] * p[412] * (1.0 - p[413]);
-    out[149] = if t46 != 0.0 { -2e19 } else { 0.0 };
-    let t47 = p[173] * p[414] * (1.0 - p[415]);
-    out[150] = if t47 != 0.0 { -2e19 } else { 0.0 };
-    let t48 = p[173] * p[416] * (1.0 - p[417]);
-    out[151] = if t48 != 0.0 { -2e19 } else { 0.0 };
-    let t49 = p[173] * p[418] * (1.0 - p[419]);
-    out[152] = if t49 != 0.0 { -2e19 } else { 0.0 };
-    let t50 = p[173] * p[420] * (1.0 - p[421]);
-    out[153] = if t50 != 0.0 { -2e19 } else { 0.0 };
-    let t51 = p[173] * p[422] * (1.0 - p[423]);
-    out[154] = if t51 != 0.0 { -2e19 } else { 0.0 };
-    let t52 = p[173] * p[438] * (1.0 - p[439]);
-    out[157] = if t52 != 0.0 { -2e19 } else { 0.0 };
-    let t53 = p[173] * p[440] * (1.0 - p[441]);
-    out[158] = if t53 != 0.0 { -2e19 } else { 0.0 };
-    let t54 = p[173] * p[442] * (1.0 - p[443]);
-    out[159] = if t54 != 0.0 { -2e19 } else { 0.0 };
-    let t55 = p[173] * p[444] * (1.0 - p[445]);
-    out[160] = if t55 != 0.0 { -2e19 } else { 0.0 };
-    let t56 = p[173] * p[446] * (1.0 - p[447]);
-    out[161] = if t56 != 0.0 { -2e19 } else { 0.0 };
-    let t57 = p[173] * p[448] * (1.0 - p[449]);
-    out[162] = if t57 != 0.0 { -2e19 } else { 0.0 };
-    let t58 = p[173] * p[450] * (1.0 - p[451]);
-    out[163] = if t58 != 0.0 { -2e19 } else { 0.0 };
-    let t59 = p[173] * p[466] * (1.0 - p[467]);
-    out[166] = if t59 != 0.0 { -2e19 } else { 0.0 };
-    let t60 = p[173] * p[468] * (1.0 - p[469]);
-    out[167] = if t60 != 0.0 { -2e19 } else { 0.0 };
-    let t61 = p[173] * p[470] * (1.0 - p[471]);
-    out[168] = if t61 != 0.0 { -2e19 } else { 0.0 };
-    let t62 = p[173] * p[472] * (1.0 - p[473]);
-    out[169] = if t62 != 0.0 { -2e19 } else { 0.0 };
-    let t63 = p[173] * p[474] * (1.0 - p[475]);
-    out[170] = if t63 != 0.0 { -2e19 } else { 0.0 };
-    let t64 = p[173] * p[476] * (1.0 - p[477]);
-    out[171] = if t64 != 0.0 { -2e19 } else { 0.0 };
-    let t65 = p[173] * p[478] * (1.0 - p[479]);
-    out[172] = if t65 != 0.0 { -2e19 } else { 0.0 };
-    let t66 = p[173] * p[494] * (1.0 - p[495]);
-    out[211] = if t66 != 0.0 { -2e19 } else { 0.0 };
-    let t67 = p[173] * p[496] * (1.0 - p[497]);
-    out[212] = if t67 != 0.0 { -2e19 } else { 0.0 };
-    let t68 = p[173] * p[498] * (1.0 - p[499]);
-    out[213] = if t68 != 0.0 { -2e19 } else { 0.0 };
-    let t69 = p[173] * p[500] * (1.0 - p[501]);
-    out[214] = if t69 != 0.0 { -2e19 } else { 0.0 };
-    let t70 = p[173] * p[502] * (1.0 - p[503]);
-    out[215] = if t70 != 0.0 { -2e19 } else { 0.0 };
-    let t71 = p[173] * p[504] * (1.0 - p[505]);
-    out[216] = if t71 != 0.0 { -2e19 } else { 0.0 };
-    let t72 = p[173] * p[506] * (1.0 - p[507]);
-    out[217] = if t72 != 0.0 { -2e19 } else { 0.0 };
-    let t73 = p[173] * p[522] * (1.0 - p[523]);
-    out[220] = if t73 != 0.0 { -2e19 } else { 0.0 };
-    let t74 = p[173] * p[524] * (1.0 - p[525]);
-    out[221] = if t74 != 0.0 { -2e19 } else { 0.0 };
-    let t75 = p[173] * p[526] * (1.0 - p[527]);
-    out[222] = if t75 != 0.0 { -2e19 } else { 0.0 };
-    let t76 = p[173] * p[528] * (1.0 - p[529]);
-    out[223] = if t76 != 0.0 { -2e19 } else { 0.0 };
-    let t77 = p[173] * p[530] * (1.0 - p[531]);
-    out[224] = if t77 != 0.0 { -2e19 } else { 0.0 };
-    let t78 = p[173] * p[532] * (1.0 - p[533]);
-    out[225] = if t78 != 0.0 { -2e19 } else { 0.0 };
-    let t79 = p[173] * p[534] * (1.0 - p[535]);
-    out[226] = if t79 != 0.0 { -2e19 } else { 0.0 };
-    let t80 = p[173] * p[550] * (1.0 - p[551]);
-    out[229] = if t80 != 0.0 { -2e19 } else { 0.0 };
-    let t81 = p[173] * p[552] * (1.0 - p[553]);
-    out[230] = if t81 != 0.0 { -2e19 } else { 0.0 };
-    let t82 = p[173] * p[554] * (1.0 - p[555]);
-    out[231] = if t82 != 0.0 { -2e19 } else { 0.0 };
-    let t83 = p[173] * p[556] * (1.0 - p[557]);
-    out[232] = if t83 != 0.0 { -2e19 } else { 0.0 };
-    let t84 = p[173] * p[558] * (1.0 - p[559]);
-    out[233] = if t84 != 0.0 { -2e19 } else { 0.0 };
-    let t85 = p[173] * p[560] * (1.0 - p[561]);
-    out[234] = if t85 != 0.0 { -2e19 } else { 0.0 };
-    let t86 = p[173] * p[562] * (1.0 - p[563]);
-    out[235] = if t86 != 0.0 { -2e19 } else { 0.0 };
-    let t87 = p[173] * p[578] * (1.0 - p[579]);
-    out[274] = if t87 != 0.0 { -2e19 } else { 0.0 };
-    let t88 = p[173] * p[580] * (1.0 - p[581]);
-    out[275] = if t88 != 0.0 { -2e19 } else { 0.0 };
-    let t89 = p[173] * p[582] * (1.0 - p[583]);
-    out[276] = if t89 != 0.0 { -2e19 } else { 0.0 };
-    let t90 = p[173] * p[584] * (1.0 - p[585]);
-    out[277] = if t90 != 0.0 { -2e19 } else { 0.0 };
-    let t91 = p[173] * p[586] * (1.0 - p[587]);
-    out[278] = if t91 != 0.0 { -2e19 } else { 0.0 };
-    let t92 = p[173] * p[588] * (1.0 - p[589]);
-    out[279] = if t92 != 0.0 { -2e19 } else { 0.0 };
-    let t93 = p[173] * p[590] * (1.0 - p[591]);
-    out[280] = if t93 != 0.0 { -2e19 } else { 0.0 };
-    let t94 = p[173] * p[606] * (1.0 - p[607]);
-    out[283] = if t94 != 0.0 { -2e19 } else { 0.0 };
-    let t95 = p[173] * p[608] * (1.0 - p[609]);
-    out[284] = if t95 != 0.0 { -2e19 } else { 0.0 };
-    let t96 = p[173] * p[610] * (1.0 - p[611]);
-    out[285] = if t96 != 0.0 { -2e19 } else { 0.0 };
-    let t97 = p[173] * p[612] * (1.0 - p[613]);
-    out[286] = if t97 != 0.0 { -2e19 } else { 0.0 };
-    let t98 = p[173] * p[614] * (1.0 - p[615]);
-    out[287] = if t98 != 0.0 { -2e19 } else { 0.0 };
-    let t99 = p[173] * p[616] * (1.0 - p[617]);
-    out[288] = if t99 != 0.0 { -2e19 } else { 0.0 };
-    let t100 = p[173] * p[618] * (1.0 - p[619]);
-    out[289] = if t100 != 0.0 { -2e19 } else { 0.0 };
-    let t101 = p[173] * p[634] * (1.0 - p[635]);
-    out[292] = if t101 != 0.0 { -2e19 } else { 0.0 };
-    let t102 = p[173] * p[636] * (1.0 - p[637]);
-    out[293] = if t102 != 0.0 { -2e19 } else { 0.0 };
-    let t103 = p[173] * p[638] * (1.0 - p[639]);
-    out[294] = if t103 != 0.0 { -2e19 } else { 0.0 };
-    let t104 = p[173] * p[640] * (1.0 - p[641]);
-    out[295] = if t104 != 0.0 { -2e19 } else { 0.0 };
-    let t105 = p[173] * p[642] * (1.0 - p[643]);
-    out[296] = if t105 != 0.0 { -2e19 } else { 0.0 };
-    let t106 = p[173] * p[644] * (1.0 - p[645]);
-    out[297] = if t106 != 0.0 { -2e19 } else { 0.0 };
-    let t107 = p[173] * p[646] * (1.0 - p[647]);
-    out[298] = if t107 != 0.0 { -2e19 } else { 0.0 };
-    let t108 = p[173] * p[662] * (1.0 - p[663]);
-    out[337] = if t108 != 0.0 { -2e19 } else { 0.0 };
-    let t109 = p[173] * p[664] * (1.0 - p[665]);
-    out[338] = if t109 != 0.0 { -2e19 } else { 0.0 };
-    let t110 = p[173] * p[666] * (1.0 - p[667]);
-    out[339] = if t110 != 0.0 { -2e19 } else { 0.0 };
-    let t111 = p[173] * p[668] * (1.0 - p[669]);
-    out[340] = if t111 != 0.0 { -2e19 } else { 0.0 };
-    let t112 = p[173] * p[670] * (1.0 - p[671]);
-    out[341] = if t112 != 0.0 { -2e19 } else { 0.0 };
-    let t113 = p[173] * p[672] * (1.0 - p[673]);
-    out[342] = if t113 != 0.0 { -2e19 } else { 0.0 };
-    let t114 = p[173] * p[674] * (1.0 - p[675]);
-    out[343] = if t114 != 0.0 { -2e19 } else { 0.0 };
-    let t115 = p[173] * p[690] * (1.0 - p[691]);
-    out[346] = if t115 != 0.0 { -2e19 } else { 0.0 };
+    let t26 = -p[157];
+    out[69] = t26;
+    out[132] = t26;
+    out[195] = t26;
+    out[258] = t26;
+    out[321] = t26;
+    out[384] = t26;
+    out[447] = t26;
+    out[510] = t26;
+    let t27 = p[173] * p[326] * (1.0 - p[327]);
+    out[85] = if t27 != 0.0 { -2e19 } else { 0.0 };
+    let t28 = p[173] * p[328] * (1.0 - p[329]);
+    out[86] = if t28 != 0.0 { -2e19 } else { 0.0 };
+    let t29 = p[173] * p[330] * (1.0 - p[331]);
+    out[87] = if t29 != 0.0 { -2e19 } else { 0.0 };
+    let t30 = p[173] * p[332] * (1.0 - p[333]);
+    out[88] = if t30 != 0.0 { -2e19 } else { 0.0 };
+    let t31 = p[173] * p[334] * (1.0 - p[335]);
+    out[89] = if t31 != 0.0 { -2e19 } else { 0.0 };
+    let t32 = p[173] * p[336] * (1.0 - p[337]);
+    out[90] = if t32 != 0.0 { -2e19 } else { 0.0 };
+    let t33 = p[173] * p[338] * (1.0 - p[339]);
+    out[91] = if t33 != 0.0 { -2e19 } else { 0.0 };
+    let t34 = p[173] * p[340] * (1.0 - p[341]);
+    out[92] = if t34 != 0.0 { -2e19 } else { 0.0 };
+    let t35 = p[173] * p[354] * (1.0 - p[355]);
+    out[94] = if t35 != 0.0 { -2e19 } else { 0.0 };
+    let t36 = p[173] * p[356] * (1.0 - p[357]);
+    out[95] = if t36 != 0.0 { -2e19 } else { 0.0 };
+    let t37 = p[173] * p[358] * (1.0 - p[359]);
+    out[96] = if t37 != 0.0 { -2e19 } else { 0.0 };
+    let t38 = p[173] * p[360] * (1.0 - p[361]);
+    out[97] = if t38 != 0.0 { -2e19 } else { 0.0 };
+    let t39 = p[173] * p[362] * (1.0 - p[363]);
+    out[98] = if t39 != 0.0 { -2e19 } else { 0.0 };
+    let t40 = p[173] * p[364] * (1.0 - p[365]);
+    out[99] = if t40 != 0.0 { -2e19 } else { 0.0 };
+    let t41 = p[173] * p[366] * (1.0 - p[367]);
+    out[100] = if t41 != 0.0 { -2e19 } else { 0.0 };
+    let t42 = p[173] * p[368] * (1.0 - p[369]);
+    out[101] = if t42 != 0.0 { -2e19 } else { 0.0 };
+    let t43 = p[173] * p[382] * (1.0 - p[383]);
+    out[103] = if t43 != 0.0 { -2e19 } else { 0.0 };
+    let t44 = p[173] * p[384] * (1.0 - p[385]);
+    out[104] = if t44 != 0.0 { -2e19 } else { 0.0 };
+    let t45 = p[173] * p[386] * (1.0 - p[387]);
+    out[105] = if t45 != 0.0 { -2e19 } else { 0.0 };
+    let t46 = p[173] * p[388] * (1.0 - p[389]);
+    out[106] = if t46 != 0.0 { -2e19 } else { 0.0 };
+    let t47 = p[173] * p[390] * (1.0 - p[391]);
+    out[107] = if t47 != 0.0 { -2e19 } else { 0.0 };
+    let t48 = p[173] * p[392] * (1.0 - p[393]);
+    out[108] = if t48 != 0.0 { -2e19 } else { 0.0 };
+    let t49 = p[173] * p[394] * (1.0 - p[395]);
+    out[109] = if t49 != 0.0 { -2e19 } else { 0.0 };
+    let t50 = p[173] * p[396] * (1.0 - p[397]);
+    out[110] = if t50 != 0.0 { -2e19 } else { 0.0 };
+    let t51 = p[173] * p[410] * (1.0 - p[411]);
+    out[148] = if t51 != 0.0 { -2e19 } else { 0.0 };
+    let t52 = p[173] * p[412] * (1.0 - p[413]);
+    out[149] = if t52 != 0.0 { -2e19 } else { 0.0 };
+    let t53 = p[173] * p[414] * (1.0 - p[415]);
+    out[150] = if t53 != 0.0 { -2e19 } else { 0.0 };
+    let t54 = p[173] * p[416] * (1.0 - p[417]);
+    out[151] = if t54 != 0.0 { -2e19 } else { 0.0 };
+    let t55 = p[173] * p[418] * (1.0 - p[419]);
+    out[152] = if t55 != 0.0 { -2e19 } else { 0.0 };
+    let t56 = p[173] * p[420] * (1.0 - p[421]);
+    out[153] = if t56 != 0.0 { -2e19 } else { 0.0 };
+    let t57 = p[173] * p[422] * (1.0 - p[423]);
+    out[154] = if t57 != 0.0 { -2e19 } else { 0.0 };
+    let t58 = p[173] * p[424] * (1.0 - p[425]);
+    out[155] = if t58 != 0.0 { -2e19 } else { 0.0 };
+    let t59 = p[173] * p[438] * (1.0 - p[439]);
+    out[157] = if t59 != 0.0 { -2e19 } else { 0.0 };
+    let t60 = p[173] * p[440] * (1.0 - p[441]);
+    out[158] = if t60 != 0.0 { -2e19 } else { 0.0 };
+    let t61 = p[173] * p[442] * (1.0 - p[443]);
+    out[159] = if t61 != 0.0 { -2e19 } else { 0.0 };
+    let t62 = p[173] * p[444] * (1.0 - p[445]);
+    out[160] = if t62 != 0.0 { -2e19 } else { 0.0 };
+    let t63 = p[173] * p[446] * (1.0 - p[447]);
+    out[161] = if t63 != 0.0 { -2e19 } else { 0.0 };
+    let t64 = p[173] * p[448] * (1.0 - p[449]);
+    out[162] = if t64 != 0.0 { -2e19 } else { 0.0 };
+    let t65 = p[173] * p[450] * (1.0 - p[451]);
+    out[163] = if t65 != 0.0 { -2e19 } else { 0.0 };
+    let t66 = p[173] * p[452] * (1.0 - p[453]);
+    out[164] = if t66 != 0.0 { -2e19 } else { 0.0 };
+    let t67 = p[173] * p[466] * (1.0 - p[467]);
+    out[166] = if t67 != 0.0 { -2e19 } else { 0.0 };
+    let t68 = p[173] * p[468] * (1.0 - p[469]);
+    out[167] = if t68 != 0.0 { -2e19 } else { 0.0 };
+    let t69 = p[173] * p[470] * (1.0 - p[471]);
+    out[168] = if t69 != 0.0 { -2e19 } else { 0.0 };
+    let t70 = p[173] * p[472] * (1.0 - p[473]);
+    out[169] = if t70 != 0.0 { -2e19 } else { 0.0 };
+    let t71 = p[173] * p[474] * (1.0 - p[475]);
+    out[170] = if t71 != 0.0 { -2e19 } else { 0.0 };
+    let t72 = p[173] * p[476] * (1.0 - p[477]);
+    out[171] = if t72 != 0.0 { -2e19 } else { 0.0 };
+    let t73 = p[173] * p[478] * (1.0 - p[479]);
+    out[172] = if t73 != 0.0 { -2e19 } else { 0.0 };
+    let t74 = p[173] * p[480] * (1.0 - p[481]);
+    out[173] = if t74 != 0.0 { -2e19 } else { 0.0 };
+    let t75 = p[173] * p[494] * (1.0 - p[495]);
+    out[211] = if t75 != 0.0 { -2e19 } else { 0.0 };
+    let t76 = p[173] * p[496] * (1.0 - p[497]);
+    out[212] = if t76 != 0.0 { -2e19 } else { 0.0 };
+    let t77 = p[173] * p[498] * (1.0 - p[499]);
+    out[213] = if t77 != 0.0 { -2e19 } else { 0.0 };
+    let t78 = p[173] * p[500] * (1.0 - p[501]);
+    out[214] = if t78 != 0.0 { -2e19 } else { 0.0 };
+    let t79 = p[173] * p[502] * (1.0 - p[503]);
+    out[215] = if t79 != 0.0 { -2e19 } else { 0.0 };
+    let t80 = p[173] * p[504] * (1.0 - p[505]);
+    out[216] = if t80 != 0.0 { -2e19 } else { 0.0 };
+    let t81 = p[173] * p[506] * (1.0 - p[507]);
+    out[217] = if t81 != 0.0 { -2e19 } else { 0.0 };
+    let t82 = p[173] * p[508] * (1.0 - p[509]);
+    out[218] = if t82 != 0.0 { -2e19 } else { 0.0 };
+    let t83 = p[173] * p[522] * (1.0 - p[523]);
+    out[220] = if t83 != 0.0 { -2e19 } else { 0.0 };
+    let t84 = p[173] * p[524] * (1.0 - p[525]);
+    out[221] = if t84 != 0.0 { -2e19 } else { 0.0 };
+    let t85 = p[173] * p[526] * (1.0 - p[527]);
+    out[222] = if t85 != 0.0 { -2e19 } else { 0.0 };
+    let t86 = p[173] * p[528] * (1.0 - p[529]);
+    out[223] = if t86 != 0.0 { -2e19 } else { 0.0 };
+    let t87 = p[173] * p[530] * (1.0 - p[531]);
+    out[224] = if t87 != 0.0 { -2e19 } else { 0.0 };
+    let t88 = p[173] * p[532] * (1.0 - p[533]);
+    out[225] = if t88 != 0.0 { -2e19 } else { 0.0 };
+    let t89 = p[173] * p[534] * (1.0 - p[535]);
+    out[226] = if t89 != 0.0 { -2e19 } else { 0.0 };
+    let t90 = p[173] * p[536] * (1.0 - p[537]);
+    out[227] = if t90 != 0.0 { -2e19 } else { 0.0 };
+    let t91 = p[173] * p[550] * (1.0 - p[551]);
+    out[229] = if t91 != 0.0 { -2e19 } else { 0.0 };
+    let t92 = p[173] * p[552] * (1.0 - p[553]);
+    out[230] = if t92 != 0.0 { -2e19 } else { 0.0 };
+    let t93 = p[173] * p[554] * (1.0 - p[555]);
+    out[231] = if t93 != 0.0 { -2e19 } else { 0.0 };
+    let t94 = p[173] * p[556] * (1.0 - p[557]);
+    out[232] = if t94 != 0.0 { -2e19 } else { 0.0 };
+    let t95 = p[173] * p[558] * (1.0 - p[559]);
+    out[233] = if t95 != 0.0 { -2e19 } else { 0.0 };
+    let t96 = p[173] * p[560] * (1.0 - p[561]);
+    out[234] = if t96 != 0.0 { -2e19 } else { 0.0 };
+    let t97 = p[173] * p[562] * (1.0 - p[563]);
+    out[235] = if t97 != 0.0 { -2e19 } else { 0.0 };
+    let t98 = p[173] * p[564] * (1.0 - p[565]);
+    out[236] = if t98 != 0.0 { -2e19 } else { 0.0 };
+    let t99 = p[173] * p[578] * (1.0 - p[579]);
+    out[274] = if t99 != 0.0 { -2e19 } else { 0.0 };
+    let t100 = p[173] * p[580] * (1.0 - p[581]);
+    out[275] = if t100 != 0.0 { -2e19 } else { 0.0 };
+    let t101 = p[173] * p[582] * (1.0 - p[583]);
+    out[276] = if t101 != 0.0 { -2e19 } else { 0.0 };
+    let t102 = p[173] * p[584] * (1.0 - p[585]);
+    out[277] = if t102 != 0.0 { -2e19 } else { 0.0 };
+    let t103 = p[173] * p[586] * (1.0 - p[587]);
+    out[278] = if t103 != 0.0 { -2e19 } else { 0.0 };
+    let t104 = p[173] * p[588] * (1.0 - p[589]);
+    out[279] = if t104 != 0.0 { -2e19 } else { 0.0 };
+    let t105 = p[173] * p[590] * (1.0 - p[591]);
+    out[280] = if t105 != 0.0 { -2e19 } else { 0.0 };
+    let t106 = p[173] * p[592] * (1.0 - p[593]);
+    out[281] = if t106 != 0.0 { -2e19 } else { 0.0 };
+    let t107 = p[173] * p[606] * (1.0 - p[607]);
+    out[283] = if t107 != 0.0 { -2e19 } else { 0.0 };
+    let t108 = p[173] * p[608] * (1.0 - p[609]);
+    out[284] = if t108 != 0.0 { -2e19 } else { 0.0 };
+    let t109 = p[173] * p[610] * (1.0 - p[611]);
+    out[285] = if t109 != 0.0 { -2e19 } else { 0.0 };
+    let t110 = p[173] * p[612] * (1.0 - p[613]);
+    out[286] = if t110 != 0.0 { -2e19 } else { 0.0 };
+    let t111 = p[173] * p[614] * (1.0 - p[615]);
+    out[287] = if t111 != 0.0 { -2e19 } else { 0.0 };
+    let t112 = p[173] * p[616] * (1.0 - p[617]);
+    out[288] = if t112 != 0.0 { -2e19 } else { 0.0 };
+    let t113 = p[173] * p[618] * (1.0 - p[619]);
+    out[289] = if t113 != 0.0 { -2e19 } else { 0.0 };
+    let t114 = p[173] * p[620] * (1.0 - p[621]);
+    out[290] = if t114 != 0.0 { -2e19 } else { 0.0 };
+    let t115 = p[173] * p[634] * (1.0 - p[635]);
+    out[292] = if t115 != 0.0 { -2e19 } else { 0.0 };
+    let t116 = p[173] * p[636] * (1.0 - p[637]);
+    out[293] = if t116 != 0.0 { -2e19 } else { 0.0 };
+    let t117 = p[173] * p[638] * (1.0 - p[639]);
+    out[294] = if t117 != 0.0 { -2e19 } else { 0.0 };
+    let t118 = p[173] * p[640] * (1.0 - p[641]);
+    out[295] = if t118 != 0.0 { -2e19 } else { 0.0 };
+    let t119 = p[173] * p[642] * (1.0 - p[643]);
+    out[296] = if t119 != 0.0 { -2e19 } else { 0.0 };
+    let t120 = p[173] * p[644] * (1.0 - p[645]);
+    out[297] = if t120 != 0.0 { -2e19 } else { 0.0 };
+    let t121 = p[173] * p[646] * (1.0 - p[647]);
+    out[298] = if t121 != 0.0 { -2e19 } else { 0.0 };
+    let t122 = p[173] * p[648] * (1.0 - p[649]);
+    out[299] = if t122 != 0.0 { -2e19 } else { 0.0 };
+    let t123 = p[173] * p[662] * (1.0 - p[663]);
+    out[337] = if t123 != 0.0 { -2e19 } else { 0.0 };
+    let t124 = p[173] * p[664] * (1.0 - p[665]);
+    out[338] = if t124 != 0.0 { -2e19 } else { 0.0 };
+    let t125 = p[173] * p[666] * (1.0 - p[667]);
+    out[339] = if t125 != 0.0 { -2e19 } else { 0.0 };
+    let t126 = p[173] * p[668] * (1.0 - p[669]);
+    out[340] = if t126 != 0.0 { -2e19 } else { 0.0 };
+    let t127 = p[173] * p[670] * (1.0 - p[671]);
+    out[341] = if t127 != 0.0 { -2e19 } else { 0.0 };
 }
 /// Part 1 of [`bounds_eval`] (its statements 600..1200).
 #[inline(never)]
@@ -27801,116 +27814,140 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
-    let t116 = p[173] * p[692] * (1.0 - p[693]);
-    out[347] = if t116 != 0.0 { -2e19 } else { 0.0 };
-    let t117 = p[173] * p[694] * (1.0 - p[695]);
-    out[348] = if t117 != 0.0 { -2e19 } else { 0.0 };
-    let t118 = p[173] * p[696] * (1.0 - p[697]);
-    out[349] = if t118 != 0.0 { -2e19 } else { 0.0 };
-    let t119 = p[173] * p[698] * (1.0 - p[699]);
-    out[350] = if t119 != 0.0 { -2e19 } else { 0.0 };
-    let t120 = p[173] * p[700] * (1.0 - p[701]);
-    out[351] = if t120 != 0.0 { -2e19 } else { 0.0 };
-    let t121 = p[173] * p[702] * (1.0 - p[703]);
-    out[352] = if t121 != 0.0 { -2e19 } else { 0.0 };
-    let t122 = p[173] * p[718] * (1.0 - p[719]);
-    out[355] = if t122 != 0.0 { -2e19 } else { 0.0 };
-    let t123 = p[173] * p[720] * (1.0 - p[721]);
-    out[356] = if t123 != 0.0 { -2e19 } else { 0.0 };
-    let t124 = p[173] * p[722] * (1.0 - p[723]);
-    out[357] = if t124 != 0.0 { -2e19 } else { 0.0 };
-    let t125 = p[173] * p[724] * (1.0 - p[725]);
-    out[358] = if t125 != 0.0 { -2e19 } else { 0.0 };
-    let t126 = p[173] * p[726] * (1.0 - p[727]);
-    out[359] = if t126 != 0.0 { -2e19 } else { 0.0 };
-    let t127 = p[173] * p[728] * (1.0 - p[729]);
-    out[360] = if t127 != 0.0 { -2e19 } else { 0.0 };
-    let t128 = p[173] * p[730] * (1.0 - p[731]);
-    out[361] = if t128 != 0.0 { -2e19 } else { 0.0 };
-    let t129 = p[173] * p[746] * (1.0 - p[747]);
-    out[400] = if t129 != 0.0 { -2e19 } else { 0.0 };
-    let t130 = p[173] * p[748] * (1.0 - p[749]);
-    out[401] = if t130 != 0.0 { -2e19 } else { 0.0 };
-    let t131 = p[173] * p[750] * (1.0 - p[751]);
-    out[402] = if t131 != 0.0 { -2e19 } else { 0.0 };
-    let t132 = p[173] * p[752] * (1.0 - p[753]);
-    out[403] = if t132 != 0.0 { -2e19 } else { 0.0 };
-    let t133 = p[173] * p[754] * (1.0 - p[755]);
-    out[404] = if t133 != 0.0 { -2e19 } else { 0.0 };
-    let t134 = p[173] * p[756] * (1.0 - p[757]);
-    out[405] = if t134 != 0.0 { -2e19 } else { 0.0 };
-    let t135 = p[173] * p[758] * (1.0 - p[759]);
-    out[406] = if t135 != 0.0 { -2e19 } else { 0.0 };
-    let t136 = p[173] * p[774] * (1.0 - p[775]);
-    out[409] = if t136 != 0.0 { -2e19 } else { 0.0 };
-    let t137 = p[173] * p[776] * (1.0 - p[777]);
-    out[410] = if t137 != 0.0 { -2e19 } else { 0.0 };
-    let t138 = p[173] * p[778] * (1.0 - p[779]);
-    out[411] = if t138 != 0.0 { -2e19 } else { 0.0 };
-    let t139 = p[173] * p[780] * (1.0 - p[781]);
-    out[412] = if t139 != 0.0 { -2e19 } else { 0.0 };
-    let t140 = p[173] * p[782] * (1.0 - p[783]);
-    out[413] = if t140 != 0.0 { -2e19 } else { 0.0 };
-    let t141 = p[173] * p[784] * (1.0 - p[785]);
-    out[414] = if t141 != 0.0 { -2e19 } else { 0.0 };
-    let t142 = p[173] * p[786] * (1.0 - p[787]);
-    out[415] = if t142 != 0.0 { -2e19 } else { 0.0 };
-    let t143 = p[173] * p[802] * (1.0 - p[803]);
-    out[418] = if t143 != 0.0 { -2e19 } else { 0.0 };
-    let t144 = p[173] * p[804] * (1.0 - p[805]);
-    out[419] = if t144 != 0.0 { -2e19 } else { 0.0 };
-    let t145 = p[173] * p[806] * (1.0 - p[807]);
-    out[420] = if t145 != 0.0 { -2e19 } else { 0.0 };
-    let t146 = p[173] * p[808] * (1.0 - p[809]);
-    out[421] = if t146 != 0.0 { -2e19 } else { 0.0 };
-    let t147 = p[173] * p[810] * (1.0 - p[811]);
-    out[422] = if t147 != 0.0 { -2e19 } else { 0.0 };
-    let t148 = p[173] * p[812] * (1.0 - p[813]);
-    out[423] = if t148 != 0.0 { -2e19 } else { 0.0 };
-    let t149 = p[173] * p[814] * (1.0 - p[815]);
-    out[424] = if t149 != 0.0 { -2e19 } else { 0.0 };
-    let t150 = p[173] * p[830] * (1.0 - p[831]);
-    out[463] = if t150 != 0.0 { -2e19 } else { 0.0 };
-    let t151 = p[173] * p[832] * (1.0 - p[833]);
-    out[464] = if t151 != 0.0 { -2e19 } else { 0.0 };
-    let t152 = p[173] * p[834] * (1.0 - p[835]);
-    out[465] = if t152 != 0.0 { -2e19 } else { 0.0 };
-    let t153 = p[173] * p[836] * (1.0 - p[837]);
-    out[466] = if t153 != 0.0 { -2e19 } else { 0.0 };
-    let t154 = p[173] * p[838] * (1.0 - p[839]);
-    out[467] = if t154 != 0.0 { -2e19 } else { 0.0 };
-    let t155 = p[173] * p[840] * (1.0 - p[841]);
-    out[468] = if t155 != 0.0 { -2e19 } else { 0.0 };
-    let t156 = p[173] * p[842] * (1.0 - p[843]);
-    out[469] = if t156 != 0.0 { -2e19 } else { 0.0 };
-    let t157 = p[173] * p[858] * (1.0 - p[859]);
-    out[472] = if t157 != 0.0 { -2e19 } else { 0.0 };
-    let t158 = p[173] * p[860] * (1.0 - p[861]);
-    out[473] = if t158 != 0.0 { -2e19 } else { 0.0 };
-    let t159 = p[173] * p[862] * (1.0 - p[863]);
-    out[474] = if t159 != 0.0 { -2e19 } else { 0.0 };
-    let t160 = p[173] * p[864] * (1.0 - p[865]);
-    out[475] = if t160 != 0.0 { -2e19 } else { 0.0 };
-    let t161 = p[173] * p[866] * (1.0 - p[867]);
-    out[476] = if t161 != 0.0 { -2e19 } else { 0.0 };
-    let t162 = p[173] * p[868] * (1.0 - p[869]);
-    out[477] = if t162 != 0.0 { -2e19 } else { 0.0 };
-    let t163 = p[173] * p[870] * (1.0 - p[871]);
-    out[478] = if t163 != 0.0 { -2e19 } else { 0.0 };
-    let t164 = p[173] * p[886] * (1.0 - p[887]);
-    out[481] = if t164 != 0.0 { -2e19 } else { 0.0 };
-    let t165 = p[173] * p[888] * (1.0 - p[889]);
-    out[482] = if t165 != 0.0 { -2e19 } else { 0.0 };
-    let t166 = p[173] * p[890] * (1.0 - p[891]);
-    out[483] = if t166 != 0.0 { -2e19 } else { 0.0 };
-    let t167 = p[173] * p[892] * (1.0 - p[893]);
-    out[484] = if t167 != 0.0 { -2e19 } else { 0.0 };
-    let t168 = p[173] * p[894] * (1.0 - p[895]);
-    out[485] = if t168 != 0.0 { -2e19 } else { 0.0 };
-    let t169 = p[173] * p[896] * (1.0 - p[897]);
-    out[486] = if t169 != 0.0 { -2e19 } else { 0.0 };
-    let t170 = p[173] * p[898] * (1.0 - p[899]);
-    out[487] = if t170 != 0.0 { -2e19 } else { 0.0 };
+    let t128 = p[173] * p[672] * (1.0 - p[673]);
+    out[342] = if t128 != 0.0 { -2e19 } else { 0.0 };
+    let t129 = p[173] * p[674] * (1.0 - p[675]);
+    out[343] = if t129 != 0.0 { -2e19 } else { 0.0 };
+    let t130 = p[173] * p[676] * (1.0 - p[677]);
+    out[344] = if t130 != 0.0 { -2e19 } else { 0.0 };
+    let t131 = p[173] * p[690] * (1.0 - p[691]);
+    out[346] = if t131 != 0.0 { -2e19 } else { 0.0 };
+    let t132 = p[173] * p[692] * (1.0 - p[693]);
+    out[347] = if t132 != 0.0 { -2e19 } else { 0.0 };
+    let t133 = p[173] * p[694] * (1.0 - p[695]);
+    out[348] = if t133 != 0.0 { -2e19 } else { 0.0 };
+    let t134 = p[173] * p[696] * (1.0 - p[697]);
+    out[349] = if t134 != 0.0 { -2e19 } else { 0.0 };
+    let t135 = p[173] * p[698] * (1.0 - p[699]);
+    out[350] = if t135 != 0.0 { -2e19 } else { 0.0 };
+    let t136 = p[173] * p[700] * (1.0 - p[701]);
+    out[351] = if t136 != 0.0 { -2e19 } else { 0.0 };
+    let t137 = p[173] * p[702] * (1.0 - p[703]);
+    out[352] = if t137 != 0.0 { -2e19 } else { 0.0 };
+    let t138 = p[173] * p[704] * (1.0 - p[705]);
+    out[353] = if t138 != 0.0 { -2e19 } else { 0.0 };
+    let t139 = p[173] * p[718] * (1.0 - p[719]);
+    out[355] = if t139 != 0.0 { -2e19 } else { 0.0 };
+    let t140 = p[173] * p[720] * (1.0 - p[721]);
+    out[356] = if t140 != 0.0 { -2e19 } else { 0.0 };
+    let t141 = p[173] * p[722] * (1.0 - p[723]);
+    out[357] = if t141 != 0.0 { -2e19 } else { 0.0 };
+    let t142 = p[173] * p[724] * (1.0 - p[725]);
+    out[358] = if t142 != 0.0 { -2e19 } else { 0.0 };
+    let t143 = p[173] * p[726] * (1.0 - p[727]);
+    out[359] = if t143 != 0.0 { -2e19 } else { 0.0 };
+    let t144 = p[173] * p[728] * (1.0 - p[729]);
+    out[360] = if t144 != 0.0 { -2e19 } else { 0.0 };
+    let t145 = p[173] * p[730] * (1.0 - p[731]);
+    out[361] = if t145 != 0.0 { -2e19 } else { 0.0 };
+    let t146 = p[173] * p[732] * (1.0 - p[733]);
+    out[362] = if t146 != 0.0 { -2e19 } else { 0.0 };
+    let t147 = p[173] * p[746] * (1.0 - p[747]);
+    out[400] = if t147 != 0.0 { -2e19 } else { 0.0 };
+    let t148 = p[173] * p[748] * (1.0 - p[749]);
+    out[401] = if t148 != 0.0 { -2e19 } else { 0.0 };
+    let t149 = p[173] * p[750] * (1.0 - p[751]);
+    out[402] = if t149 != 0.0 { -2e19 } else { 0.0 };
+    let t150 = p[173] * p[752] * (1.0 - p[753]);
+    out[403] = if t150 != 0.0 { -2e19 } else { 0.0 };
+    let t151 = p[173] * p[754] * (1.0 - p[755]);
+    out[404] = if t151 != 0.0 { -2e19 } else { 0.0 };
+    let t152 = p[173] * p[756] * (1.0 - p[757]);
+    out[405] = if t152 != 0.0 { -2e19 } else { 0.0 };
+    let t153 = p[173] * p[758] * (1.0 - p[759]);
+    out[406] = if t153 != 0.0 { -2e19 } else { 0.0 };
+    let t154 = p[173] * p[760] * (1.0 - p[761]);
+    out[407] = if t154 != 0.0 { -2e19 } else { 0.0 };
+    let t155 = p[173] * p[774] * (1.0 - p[775]);
+    out[409] = if t155 != 0.0 { -2e19 } else { 0.0 };
+    let t156 = p[173] * p[776] * (1.0 - p[777]);
+    out[410] = if t156 != 0.0 { -2e19 } else { 0.0 };
+    let t157 = p[173] * p[778] * (1.0 - p[779]);
+    out[411] = if t157 != 0.0 { -2e19 } else { 0.0 };
+    let t158 = p[173] * p[780] * (1.0 - p[781]);
+    out[412] = if t158 != 0.0 { -2e19 } else { 0.0 };
+    let t159 = p[173] * p[782] * (1.0 - p[783]);
+    out[413] = if t159 != 0.0 { -2e19 } else { 0.0 };
+    let t160 = p[173] * p[784] * (1.0 - p[785]);
+    out[414] = if t160 != 0.0 { -2e19 } else { 0.0 };
+    let t161 = p[173] * p[786] * (1.0 - p[787]);
+    out[415] = if t161 != 0.0 { -2e19 } else { 0.0 };
+    let t162 = p[173] * p[788] * (1.0 - p[789]);
+    out[416] = if t162 != 0.0 { -2e19 } else { 0.0 };
+    let t163 = p[173] * p[802] * (1.0 - p[803]);
+    out[418] = if t163 != 0.0 { -2e19 } else { 0.0 };
+    let t164 = p[173] * p[804] * (1.0 - p[805]);
+    out[419] = if t164 != 0.0 { -2e19 } else { 0.0 };
+    let t165 = p[173] * p[806] * (1.0 - p[807]);
+    out[420] = if t165 != 0.0 { -2e19 } else { 0.0 };
+    let t166 = p[173] * p[808] * (1.0 - p[809]);
+    out[421] = if t166 != 0.0 { -2e19 } else { 0.0 };
+    let t167 = p[173] * p[810] * (1.0 - p[811]);
+    out[422] = if t167 != 0.0 { -2e19 } else { 0.0 };
+    let t168 = p[173] * p[812] * (1.0 - p[813]);
+    out[423] = if t168 != 0.0 { -2e19 } else { 0.0 };
+    let t169 = p[173] * p[814] * (1.0 - p[815]);
+    out[424] = if t169 != 0.0 { -2e19 } else { 0.0 };
+    let t170 = p[173] * p[816] * (1.0 - p[817]);
+    out[425] = if t170 != 0.0 { -2e19 } else { 0.0 };
+    let t171 = p[173] * p[830] * (1.0 - p[831]);
+    out[463] = if t171 != 0.0 { -2e19 } else { 0.0 };
+    let t172 = p[173] * p[832] * (1.0 - p[833]);
+    out[464] = if t172 != 0.0 { -2e19 } else { 0.0 };
+    let t173 = p[173] * p[834] * (1.0 - p[835]);
+    out[465] = if t173 != 0.0 { -2e19 } else { 0.0 };
+    let t174 = p[173] * p[836] * (1.0 - p[837]);
+    out[466] = if t174 != 0.0 { -2e19 } else { 0.0 };
+    let t175 = p[173] * p[838] * (1.0 - p[839]);
+    out[467] = if t175 != 0.0 { -2e19 } else { 0.0 };
+    let t176 = p[173] * p[840] * (1.0 - p[841]);
+    out[468] = if t176 != 0.0 { -2e19 } else { 0.0 };
+    let t177 = p[173] * p[842] * (1.0 - p[843]);
+    out[469] = if t177 != 0.0 { -2e19 } else { 0.0 };
+    let t178 = p[173] * p[844] * (1.0 - p[845]);
+    out[470] = if t178 != 0.0 { -2e19 } else { 0.0 };
+    let t179 = p[173] * p[858] * (1.0 - p[859]);
+    out[472] = if t179 != 0.0 { -2e19 } else { 0.0 };
+    let t180 = p[173] * p[860] * (1.0 - p[861]);
+    out[473] = if t180 != 0.0 { -2e19 } else { 0.0 };
+    let t181 = p[173] * p[862] * (1.0 - p[863]);
+    out[474] = if t181 != 0.0 { -2e19 } else { 0.0 };
+    let t182 = p[173] * p[864] * (1.0 - p[865]);
+    out[475] = if t182 != 0.0 { -2e19 } else { 0.0 };
+    let t183 = p[173] * p[866] * (1.0 - p[867]);
+    out[476] = if t183 != 0.0 { -2e19 } else { 0.0 };
+    let t184 = p[173] * p[868] * (1.0 - p[869]);
+    out[477] = if t184 != 0.0 { -2e19 } else { 0.0 };
+    let t185 = p[173] * p[870] * (1.0 - p[871]);
+    out[478] = if t185 != 0.0 { -2e19 } else { 0.0 };
+    let t186 = p[173] * p[872] * (1.0 - p[873]);
+    out[479] = if t186 != 0.0 { -2e19 } else { 0.0 };
+    let t187 = p[173] * p[886] * (1.0 - p[887]);
+    out[481] = if t187 != 0.0 { -2e19 } else { 0.0 };
+    let t188 = p[173] * p[888] * (1.0 - p[889]);
+    out[482] = if t188 != 0.0 { -2e19 } else { 0.0 };
+    let t189 = p[173] * p[890] * (1.0 - p[891]);
+    out[483] = if t189 != 0.0 { -2e19 } else { 0.0 };
+    let t190 = p[173] * p[892] * (1.0 - p[893]);
+    out[484] = if t190 != 0.0 { -2e19 } else { 0.0 };
+    let t191 = p[173] * p[894] * (1.0 - p[895]);
+    out[485] = if t191 != 0.0 { -2e19 } else { 0.0 };
+    let t192 = p[173] * p[896] * (1.0 - p[897]);
+    out[486] = if t192 != 0.0 { -2e19 } else { 0.0 };
+    let t193 = p[173] * p[898] * (1.0 - p[899]);
+    out[487] = if t193 != 0.0 { -2e19 } else { 0.0 };
+    let t194 = p[173] * p[900] * (1.0 - p[901]);
+    out[488] = if t194 != 0.0 { -2e19 } else { 0.0 };
     out[523] = 2e19;
     out[524] = 2e19;
     out[525] = 2e19;
@@ -28377,6 +28414,21 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1016] = 2e19;
     out[1017] = 2e19;
     out[1018] = 2e19;
+}
+/// Part 2 of [`bounds_eval`] (its statements 1200..1241).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1019] = 2e19;
     out[1020] = 2e19;
     out[1021] = 2e19;
@@ -28401,21 +28453,6 @@ fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1042] = 2e19;
     out[1043] = 2e19;
     out[1044] = 2e19;
-}
-/// Part 2 of [`bounds_eval`] (its statements 1200..1217).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn bounds_eval_part_2(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     out[1045] = 2e19;
     out[542] = p[153];
     out[605] = p[153];
@@ -29010,88 +29047,87 @@ pub static KKT_PERM: [u32; 1494usize] = [
     793, 178, 795, 179, 797, 180, 799, 800, 798, 796, 794, 781, 145, 174, 949, 787, 788,
     175, 979, 789, 790, 176, 1009, 791, 792, 869, 870, 839, 840, 809, 810, 111, 830, 668,
     669, 690, 691, 112, 860, 670, 671, 721, 720, 113, 890, 672, 673, 751, 750, 708, 707,
-    706, 700, 699, 709, 701, 91, 698, 88, 89, 90, 713, 712, 702, 92, 694, 84, 703, 695,
-    85, 87, 697, 705, 86, 693, 696, 704, 692, 738, 737, 736, 730, 729, 739, 731, 100,
-    728, 97, 98, 99, 743, 742, 732, 101, 724, 93, 733, 725, 94, 96, 727, 735, 95, 723,
-    726, 734, 722, 768, 767, 766, 760, 759, 769, 761, 109, 758, 106, 107, 108, 773, 772,
-    762, 110, 754, 102, 763, 755, 103, 105, 757, 765, 104, 753, 756, 764, 752, 661, 664,
-    131, 666, 114, 125, 124, 123, 122, 121, 120, 119, 118, 682, 683, 684, 685, 686, 687,
-    688, 689, 674, 115, 676, 116, 678, 117, 680, 681, 679, 677, 675, 662, 82, 663, 195,
-    786, 130, 665, 545, 68, 526, 547, 542, 525, 544, 527, 4, 69, 548, 132, 667, 67, 546,
-    51, 62, 61, 60, 59, 58, 57, 56, 55, 563, 564, 565, 566, 567, 568, 569, 570, 555, 52,
-    557, 53, 559, 523, 524, 54, 561, 562, 560, 558, 556, 543, 20, 19, 83, 48, 711, 549,
-    550, 49, 741, 551, 552, 50, 771, 553, 554, 538, 631, 774, 717, 776, 775, 719, 718,
-    777, 747, 779, 778, 749, 748, 539, 632, 534, 601, 744, 714, 746, 745, 716, 715, 535,
-    602, 530, 571, 531, 572, 625, 595, 627, 626, 597, 596, 658, 628, 660, 659, 630, 629,
-    655, 598, 657, 656, 600, 599, 532, 533, 589, 588, 587, 581, 580, 590, 582, 28, 579,
-    25, 26, 27, 592, 594, 593, 583, 29, 575, 21, 584, 576, 22, 24, 578, 586, 23, 574,
-    577, 585, 573, 536, 537, 619, 618, 617, 611, 610, 620, 612, 37, 609, 34, 35, 36, 622,
-    624, 623, 613, 38, 605, 30, 614, 606, 31, 33, 608, 616, 32, 604, 607, 615, 603, 540,
-    541, 649, 648, 647, 641, 640, 650, 642, 46, 639, 43, 44, 45, 652, 654, 653, 643, 47,
-    635, 39, 644, 636, 40, 42, 638, 646, 41, 634, 637, 645, 633, 9, 13, 14, 17, 18, 10,
-    8, 7, 12, 11, 16, 15, 0, 1, 2, 3, 65, 72, 73, 76, 77, 80, 81, 66, 78, 79, 74, 75, 63,
-    70, 71, 64, 863, 833, 865, 864, 835, 834, 896, 866, 898, 897, 868, 867, 893, 836,
-    895, 894, 838, 837, 827, 826, 825, 819, 818, 828, 820, 154, 817, 151, 152, 153, 832,
-    831, 821, 155, 813, 147, 822, 814, 148, 150, 816, 824, 149, 812, 815, 823, 811, 857,
-    856, 855, 849, 848, 858, 850, 163, 847, 160, 161, 162, 862, 861, 851, 164, 843, 156,
-    852, 844, 157, 159, 846, 854, 158, 842, 845, 853, 841, 887, 886, 885, 879, 878, 888,
-    880, 172, 877, 169, 170, 171, 892, 891, 881, 173, 873, 165, 882, 874, 166, 168, 876,
-    884, 167, 872, 875, 883, 871, 135, 136, 139, 140, 143, 144, 134, 133, 138, 137, 142,
-    141, 126, 127, 129, 128, 982, 952, 984, 983, 954, 953, 1015, 985, 1017, 1016, 987,
-    986, 1012, 955, 1014, 1013, 957, 956, 946, 945, 944, 938, 937, 947, 939, 217, 936,
-    214, 215, 216, 951, 950, 940, 218, 932, 210, 941, 933, 211, 213, 935, 943, 212, 931,
-    934, 942, 930, 976, 975, 974, 968, 967, 977, 969, 226, 966, 223, 224, 225, 981, 980,
-    970, 227, 962, 219, 971, 963, 220, 222, 965, 973, 221, 961, 964, 972, 960, 1006,
-    1005, 1004, 998, 997, 1007, 999, 235, 996, 232, 233, 234, 1011, 1010, 1000, 236, 992,
-    228, 1001, 993, 229, 231, 995, 1003, 230, 991, 994, 1002, 990, 198, 202, 203, 206,
-    207, 199, 204, 205, 200, 201, 196, 197, 146, 189, 190, 192, 191, 1101, 1071, 1103,
-    1102, 1073, 1072, 1134, 1104, 1136, 1135, 1106, 1105, 1131, 1074, 1133, 1132, 1076,
-    1075, 1065, 1064, 1063, 1057, 1056, 1066, 1058, 280, 1055, 277, 278, 279, 1070, 1069,
-    1059, 281, 1051, 273, 1060, 1052, 274, 276, 1054, 1062, 275, 1050, 1053, 1061, 1049,
-    1095, 1094, 1093, 1087, 1086, 1096, 1088, 289, 1085, 286, 287, 288, 1100, 1099, 1089,
-    290, 1081, 282, 1090, 1082, 283, 285, 1084, 1092, 284, 1080, 1083, 1091, 1079, 1125,
-    1124, 1123, 1117, 1116, 1126, 1118, 298, 1115, 295, 296, 297, 1130, 1129, 1119, 299,
-    1111, 291, 1120, 1112, 292, 294, 1114, 1122, 293, 1110, 1113, 1121, 1109, 261, 262,
-    265, 266, 269, 270, 260, 259, 264, 263, 268, 267, 252, 253, 255, 254, 1220, 1190,
-    1222, 1221, 1192, 1191, 1253, 1223, 1255, 1254, 1225, 1224, 1250, 1193, 1252, 1251,
-    1195, 1194, 1184, 1183, 1182, 1176, 1175, 1185, 1177, 343, 1174, 340, 341, 342, 1189,
-    1188, 1178, 344, 1170, 336, 1179, 1171, 337, 339, 1173, 1181, 338, 1169, 1172, 1180,
+    706, 700, 699, 709, 701, 91, 698, 88, 89, 90, 713, 712, 710, 702, 92, 694, 84, 703,
+    695, 85, 87, 697, 705, 86, 693, 696, 704, 692, 738, 737, 736, 730, 729, 739, 731,
+    100, 728, 97, 98, 99, 743, 742, 740, 732, 101, 724, 93, 733, 725, 94, 96, 727, 735,
+    95, 723, 726, 734, 722, 768, 767, 766, 760, 759, 769, 761, 109, 758, 106, 107, 108,
+    773, 772, 770, 762, 110, 754, 102, 763, 755, 103, 105, 757, 765, 104, 753, 756, 764,
+    752, 661, 664, 131, 666, 114, 125, 124, 123, 122, 121, 120, 119, 118, 682, 683, 684,
+    685, 686, 687, 688, 689, 674, 115, 676, 116, 678, 117, 680, 681, 679, 677, 675, 662,
+    82, 663, 195, 786, 130, 665, 545, 68, 526, 547, 542, 525, 544, 527, 4, 69, 548, 132,
+    667, 67, 546, 51, 62, 61, 60, 59, 58, 57, 56, 55, 563, 564, 565, 566, 567, 568, 569,
+    570, 555, 52, 557, 53, 559, 523, 524, 54, 561, 562, 560, 558, 556, 543, 20, 19, 83,
+    48, 711, 549, 550, 49, 741, 551, 552, 50, 771, 553, 554, 538, 631, 774, 717, 776,
+    775, 719, 718, 777, 747, 779, 778, 749, 748, 539, 632, 534, 601, 744, 714, 746, 745,
+    716, 715, 535, 602, 530, 571, 531, 572, 625, 595, 627, 626, 597, 596, 658, 628, 660,
+    659, 630, 629, 655, 598, 657, 656, 600, 599, 532, 533, 589, 588, 587, 581, 580, 590,
+    582, 28, 579, 25, 26, 27, 592, 594, 593, 591, 583, 29, 575, 21, 584, 576, 22, 24,
+    578, 586, 23, 574, 577, 585, 573, 536, 537, 619, 618, 617, 611, 610, 620, 612, 37,
+    609, 34, 35, 36, 622, 624, 623, 621, 613, 38, 605, 30, 614, 606, 31, 33, 608, 616,
+    32, 604, 607, 615, 603, 540, 541, 649, 648, 647, 641, 640, 650, 642, 46, 639, 43, 44,
+    45, 652, 654, 653, 651, 643, 47, 635, 39, 644, 636, 40, 42, 638, 646, 41, 634, 637,
+    645, 633, 9, 13, 14, 17, 18, 10, 8, 7, 12, 11, 16, 15, 0, 1, 2, 3, 65, 72, 73, 76,
+    77, 80, 81, 66, 78, 79, 74, 75, 63, 70, 71, 64, 863, 833, 865, 864, 835, 834, 896,
+    866, 898, 897, 868, 867, 893, 836, 895, 894, 838, 837, 827, 826, 825, 819, 818, 828,
+    820, 154, 817, 151, 152, 153, 832, 831, 829, 821, 155, 813, 147, 822, 814, 148, 150,
+    816, 824, 149, 812, 815, 823, 811, 857, 856, 855, 849, 848, 858, 850, 163, 847, 160,
+    161, 162, 862, 861, 859, 851, 164, 843, 156, 852, 844, 157, 159, 846, 854, 158, 842,
+    845, 853, 841, 887, 886, 885, 879, 878, 888, 880, 172, 877, 169, 170, 171, 892, 891,
+    889, 881, 173, 873, 165, 882, 874, 166, 168, 876, 884, 167, 872, 875, 883, 871, 135,
+    136, 139, 140, 143, 144, 134, 133, 138, 137, 142, 141, 126, 127, 129, 128, 982, 952,
+    984, 983, 954, 953, 1015, 985, 1017, 1016, 987, 986, 1012, 955, 1014, 1013, 957, 956,
+    946, 945, 944, 938, 937, 947, 939, 217, 936, 214, 215, 216, 951, 950, 948, 940, 218,
+    932, 210, 941, 933, 211, 213, 935, 943, 212, 931, 934, 942, 930, 976, 975, 974, 968,
+    967, 977, 969, 226, 966, 223, 224, 225, 981, 980, 978, 970, 227, 962, 219, 971, 963,
+    220, 222, 965, 973, 221, 961, 964, 972, 960, 1006, 1005, 1004, 998, 997, 1007, 999,
+    235, 996, 232, 233, 234, 1011, 1010, 1008, 1000, 236, 992, 228, 1001, 993, 229, 231,
+    995, 1003, 230, 991, 994, 1002, 990, 198, 202, 203, 206, 207, 199, 204, 205, 200,
+    201, 196, 197, 146, 189, 190, 192, 191, 1101, 1071, 1103, 1102, 1073, 1072, 1134,
+    1104, 1136, 1135, 1106, 1105, 1131, 1074, 1133, 1132, 1076, 1075, 1065, 1064, 1063,
+    1057, 1056, 1066, 1058, 280, 1055, 277, 278, 279, 1070, 1069, 1067, 1059, 281, 1051,
+    273, 1060, 1052, 274, 276, 1054, 1062, 275, 1050, 1053, 1061, 1049, 1095, 1094, 1093,
+    1087, 1086, 1096, 1088, 289, 1085, 286, 287, 288, 1100, 1099, 1097, 1089, 290, 1081,
+    282, 1090, 1082, 283, 285, 1084, 1092, 284, 1080, 1083, 1091, 1079, 1125, 1124, 1123,
+    1117, 1116, 1126, 1118, 298, 1115, 295, 296, 297, 1130, 1129, 1127, 1119, 299, 1111,
+    291, 1120, 1112, 292, 294, 1114, 1122, 293, 1110, 1113, 1121, 1109, 261, 262, 265,
+    266, 269, 270, 260, 259, 264, 263, 268, 267, 252, 253, 255, 254, 1220, 1190, 1222,
+    1221, 1192, 1191, 1253, 1223, 1255, 1254, 1225, 1224, 1250, 1193, 1252, 1251, 1195,
+    1194, 1184, 1183, 1182, 1176, 1175, 1185, 1177, 343, 1174, 340, 341, 342, 1189, 1188,
+    1186, 1178, 344, 1170, 336, 1179, 1171, 337, 339, 1173, 1181, 338, 1169, 1172, 1180,
     1168, 1214, 1213, 1212, 1206, 1205, 1215, 1207, 352, 1204, 349, 350, 351, 1219, 1218,
-    1208, 353, 1200, 345, 1209, 1201, 346, 348, 1203, 1211, 347, 1199, 1202, 1210, 1198,
-    1244, 1243, 1242, 1236, 1235, 1245, 1237, 361, 1234, 358, 359, 360, 1249, 1248, 1238,
-    362, 1230, 354, 1239, 1231, 355, 357, 1233, 1241, 356, 1229, 1232, 1240, 1228, 324,
-    325, 328, 332, 333, 329, 330, 331, 326, 327, 322, 323, 384, 1143, 319, 1022, 1139,
-    447, 1262, 382, 1141, 1137, 1140, 383, 1142, 366, 377, 376, 375, 374, 373, 372, 371,
-    370, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1150, 367, 1152, 368, 1154, 369,
-    1156, 1157, 1155, 1153, 1151, 1138, 334, 335, 1345, 1346, 1315, 1316, 1285, 1256,
-    1259, 446, 1261, 429, 440, 439, 438, 437, 436, 435, 434, 433, 1277, 1278, 1279, 1280,
-    1281, 1282, 1283, 1284, 1269, 430, 1271, 431, 1273, 432, 1275, 1276, 1274, 1272,
-    1270, 1257, 397, 426, 1425, 1263, 1264, 427, 1455, 1265, 1266, 428, 1485, 1267, 1268,
-    1286, 1258, 1404, 1405, 489, 1382, 512, 1383, 511, 1434, 1435, 490, 1384, 516, 1385,
-    515, 492, 503, 502, 501, 500, 499, 498, 497, 496, 1396, 1397, 1398, 1399, 1400, 1401,
-    1402, 1403, 1388, 493, 1390, 494, 1392, 495, 1394, 1395, 1393, 1391, 1389, 509, 507,
-    1378, 1380, 510, 1381, 445, 1260, 506, 508, 1379, 1377, 461, 460, 1376, 1375, 1464,
-    1465, 491, 1386, 520, 1387, 519, 505, 504, 1458, 1428, 1460, 1459, 1430, 1429, 1491,
-    1461, 1493, 1492, 1463, 1462, 1488, 1431, 1490, 1489, 1433, 1432, 1422, 1421, 1420,
-    1414, 1413, 1423, 1415, 469, 1412, 466, 467, 468, 1427, 1426, 1416, 470, 1408, 462,
-    1417, 1409, 463, 465, 1411, 1419, 464, 1407, 1410, 1418, 1406, 1452, 1451, 1450,
-    1444, 1443, 1453, 1445, 478, 1442, 475, 476, 477, 1457, 1456, 1446, 479, 1438, 471,
-    1447, 1439, 472, 474, 1441, 1449, 473, 1437, 1440, 1448, 1436, 1482, 1481, 1480,
-    1474, 1473, 1483, 1475, 487, 1472, 484, 485, 486, 1487, 1486, 1476, 488, 1468, 480,
-    1477, 1469, 481, 483, 1471, 1479, 482, 1467, 1470, 1478, 1466, 513, 514, 517, 518,
-    522, 521, 443, 449, 441, 444, 442, 448, 453, 452, 457, 456, 398, 363, 1306, 1144,
-    1145, 364, 1336, 1146, 1147, 365, 1366, 1148, 1149, 1339, 1309, 1341, 1340, 1311,
-    1310, 1372, 1342, 1374, 1373, 1344, 1343, 1369, 1312, 1371, 1370, 1314, 1313, 1303,
-    1302, 1301, 1295, 1294, 1304, 1296, 406, 1293, 403, 404, 405, 1308, 1307, 1297, 407,
-    1289, 399, 1298, 1290, 400, 402, 1292, 1300, 401, 1288, 1291, 1299, 1287, 1333, 1332,
-    1331, 1325, 1324, 1334, 1326, 415, 1323, 412, 413, 414, 1338, 1337, 1327, 416, 1319,
-    408, 1328, 1320, 409, 411, 1322, 1330, 410, 1318, 1321, 1329, 1317, 1363, 1362, 1361,
-    1355, 1354, 1364, 1356, 424, 1353, 421, 422, 423, 1368, 1367, 1357, 425, 1349, 417,
-    1358, 1350, 418, 420, 1352, 1360, 419, 1348, 1351, 1359, 1347, 272, 315, 316, 318,
-    378, 379, 380, 381, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 450,
-    451, 454, 455, 458, 459, 317, 5, 528, 6, 529, 591, 621, 651, 710, 740, 770, 829, 859,
-    889, 948, 978, 1008, 1067, 1097, 1127, 1186, 1216, 1246, 1305, 1335, 1365, 1424,
-    1454, 1484,
+    1216, 1208, 353, 1200, 345, 1209, 1201, 346, 348, 1203, 1211, 347, 1199, 1202, 1210,
+    1198, 1244, 1243, 1242, 1236, 1235, 1245, 1237, 361, 1234, 358, 359, 360, 1249, 1248,
+    1246, 1238, 362, 1230, 354, 1239, 1231, 355, 357, 1233, 1241, 356, 1229, 1232, 1240,
+    1228, 324, 325, 328, 332, 333, 329, 330, 331, 326, 327, 322, 323, 384, 1143, 319,
+    1022, 1139, 447, 1262, 382, 1141, 1137, 1140, 383, 1142, 366, 377, 376, 375, 374,
+    373, 372, 371, 370, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1165, 1150, 367, 1152,
+    368, 1154, 369, 1156, 1157, 1155, 1153, 1151, 1138, 334, 335, 1345, 1346, 1315, 1316,
+    1285, 1256, 1259, 446, 1261, 429, 440, 439, 438, 437, 436, 435, 434, 433, 1277, 1278,
+    1279, 1280, 1281, 1282, 1283, 1284, 1269, 430, 1271, 431, 1273, 432, 1275, 1276,
+    1274, 1272, 1270, 1257, 397, 426, 1425, 1263, 1264, 427, 1455, 1265, 1266, 428, 1485,
+    1267, 1268, 1286, 1258, 1404, 1405, 489, 1382, 512, 1383, 511, 1434, 1435, 490, 1384,
+    516, 1385, 515, 492, 503, 502, 501, 500, 499, 498, 497, 496, 1396, 1397, 1398, 1399,
+    1400, 1401, 1402, 1403, 1388, 493, 1390, 494, 1392, 495, 1394, 1395, 1393, 1391,
+    1389, 509, 507, 1378, 1380, 510, 1381, 445, 1260, 506, 508, 1379, 1377, 461, 460,
+    1376, 1375, 1464, 1465, 491, 1386, 520, 1387, 519, 505, 504, 1458, 1428, 1460, 1459,
+    1430, 1429, 1491, 1461, 1493, 1492, 1463, 1462, 1488, 1431, 1490, 1489, 1433, 1432,
+    1422, 1421, 1420, 1414, 1413, 1423, 1415, 469, 1412, 466, 467, 468, 1427, 1426, 1424,
+    1416, 470, 1408, 462, 1417, 1409, 463, 465, 1411, 1419, 464, 1407, 1410, 1418, 1406,
+    1452, 1451, 1450, 1444, 1443, 1453, 1445, 478, 1442, 475, 476, 477, 1457, 1456, 1454,
+    1446, 479, 1438, 471, 1447, 1439, 472, 474, 1441, 1449, 473, 1437, 1440, 1448, 1436,
+    1482, 1481, 1480, 1474, 1473, 1483, 1475, 487, 1472, 484, 485, 486, 1487, 1486, 1484,
+    1476, 488, 1468, 480, 1477, 1469, 481, 483, 1471, 1479, 482, 1467, 1470, 1478, 1466,
+    513, 514, 517, 518, 522, 521, 443, 449, 441, 444, 442, 448, 453, 452, 457, 456, 398,
+    363, 1306, 1144, 1145, 364, 1336, 1146, 1147, 365, 1366, 1148, 1149, 1339, 1309,
+    1341, 1340, 1311, 1310, 1372, 1342, 1374, 1373, 1344, 1343, 1369, 1312, 1371, 1370,
+    1314, 1313, 1303, 1302, 1301, 1295, 1294, 1304, 1296, 406, 1293, 403, 404, 405, 1308,
+    1307, 1305, 1297, 407, 1289, 399, 1298, 1290, 400, 402, 1292, 1300, 401, 1288, 1291,
+    1299, 1287, 1333, 1332, 1331, 1325, 1324, 1334, 1326, 415, 1323, 412, 413, 414, 1338,
+    1337, 1335, 1327, 416, 1319, 408, 1328, 1320, 409, 411, 1322, 1330, 410, 1318, 1321,
+    1329, 1317, 1363, 1362, 1361, 1355, 1354, 1364, 1356, 424, 1353, 421, 422, 423, 1368,
+    1367, 1365, 1357, 425, 1349, 417, 1358, 1350, 418, 420, 1352, 1360, 419, 1348, 1351,
+    1359, 1347, 272, 315, 316, 318, 378, 379, 380, 381, 385, 386, 387, 388, 389, 390,
+    391, 392, 393, 394, 395, 396, 450, 451, 454, 455, 458, 459, 317, 5, 528, 6, 529,
 ];
 pub static KKT_AP: [u32; 1495usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 23, 25, 27,
@@ -29105,97 +29141,97 @@ pub static KKT_AP: [u32; 1495usize] = [
     231, 233, 235, 237, 238, 243, 244, 245, 247, 249, 250, 251, 253, 255, 256, 257, 259,
     261, 262, 263, 264, 265, 266, 267, 268, 269, 271, 273, 274, 275, 276, 277, 279, 281,
     282, 283, 284, 285, 287, 289, 290, 291, 292, 293, 294, 295, 296, 297, 298, 300, 301,
-    303, 305, 307, 308, 309, 310, 312, 314, 316, 318, 320, 324, 327, 330, 332, 335, 343,
-    346, 348, 356, 357, 358, 359, 360, 361, 362, 363, 365, 366, 368, 370, 372, 373, 374,
-    375, 377, 379, 381, 383, 385, 389, 392, 395, 397, 400, 408, 411, 413, 421, 422, 423,
-    424, 425, 426, 427, 428, 430, 431, 433, 435, 437, 438, 439, 440, 442, 444, 446, 448,
-    450, 454, 457, 460, 462, 465, 473, 476, 478, 486, 487, 488, 489, 491, 492, 493, 494,
-    495, 496, 497, 498, 499, 500, 502, 504, 506, 508, 510, 512, 514, 516, 518, 519, 521,
-    522, 524, 525, 527, 529, 531, 533, 535, 536, 541, 542, 543, 545, 547, 549, 550, 551,
-    552, 554, 555, 556, 557, 558, 560, 561, 564, 565, 567, 569, 571, 572, 573, 574, 575,
-    576, 577, 578, 579, 580, 582, 584, 586, 588, 590, 592, 594, 596, 598, 599, 601, 602,
-    604, 605, 606, 607, 609, 611, 613, 615, 617, 618, 624, 630, 637, 638, 639, 641, 643,
-    644, 645, 647, 649, 650, 651, 653, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664,
-    665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681,
-    682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698,
-    699, 700, 701, 702, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 714, 715, 717,
-    719, 721, 722, 723, 724, 725, 727, 729, 731, 733, 735, 739, 742, 745, 747, 750, 758,
-    761, 763, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 782, 783, 785, 787, 789,
-    790, 791, 792, 793, 795, 797, 799, 801, 803, 807, 810, 813, 815, 818, 826, 829, 831,
-    839, 840, 841, 842, 843, 844, 845, 846, 847, 848, 850, 851, 853, 855, 857, 858, 859,
-    860, 861, 863, 865, 867, 869, 871, 875, 878, 881, 883, 886, 894, 897, 899, 907, 949,
-    992, 1036, 1081, 1127, 1174, 1228, 1283, 1339, 1396, 1454, 1513, 1559, 1606, 1648,
-    1687, 1715, 1797, 1880, 1964, 2049, 2135, 2222, 2253, 2312, 2372, 2433, 2495, 2564,
-    2628, 2693, 2765, 2766, 2767, 2768, 2769, 2770, 2771, 2772, 2773, 2774, 2775, 2776,
-    2777, 2778, 2779, 2780, 2781, 2782, 2783, 2784, 2785, 2786, 2787, 2788, 2789, 2790,
-    2792, 2793, 2795, 2797, 2799, 2800, 2801, 2802, 2804, 2806, 2808, 2810, 2812, 2816,
-    2819, 2822, 2824, 2827, 2835, 2838, 2840, 2848, 2849, 2850, 2851, 2852, 2853, 2854,
-    2855, 2857, 2858, 2860, 2862, 2864, 2865, 2866, 2867, 2869, 2871, 2873, 2875, 2877,
-    2881, 2884, 2887, 2889, 2892, 2900, 2903, 2905, 2913, 2914, 2915, 2916, 2917, 2918,
-    2919, 2920, 2922, 2923, 2925, 2927, 2929, 2930, 2931, 2932, 2934, 2936, 2938, 2940,
-    2942, 2946, 2949, 2952, 2954, 2957, 2965, 2968, 2970, 2978, 3059, 3141, 3224, 3308,
-    3393, 3479, 3536, 3594, 3653, 3713, 3774, 3836, 3905, 3975, 4013, 4055, 4056, 4057,
-    4058, 4059, 4060, 4061, 4062, 4063, 4064, 4065, 4066, 4067, 4068, 4069, 4070, 4071,
-    4072, 4073, 4074, 4075, 4076, 4077, 4078, 4079, 4080, 4082, 4083, 4085, 4087, 4089,
-    4090, 4091, 4092, 4094, 4096, 4098, 4100, 4102, 4106, 4109, 4112, 4114, 4117, 4125,
-    4128, 4130, 4138, 4139, 4140, 4141, 4142, 4143, 4144, 4145, 4147, 4148, 4150, 4152,
-    4154, 4155, 4156, 4157, 4159, 4161, 4163, 4165, 4167, 4171, 4174, 4177, 4179, 4182,
-    4190, 4193, 4195, 4203, 4204, 4205, 4206, 4207, 4208, 4209, 4210, 4212, 4213, 4215,
-    4217, 4219, 4220, 4221, 4222, 4224, 4226, 4228, 4230, 4232, 4236, 4239, 4242, 4244,
-    4247, 4255, 4258, 4260, 4268, 4349, 4431, 4514, 4598, 4683, 4769, 4826, 4884, 4943,
-    5003, 5064, 5126, 5134, 5203, 5273, 5311, 5354, 5355, 5356, 5357, 5358, 5359, 5360,
-    5361, 5362, 5363, 5364, 5365, 5366, 5367, 5368, 5369, 5370, 5371, 5372, 5373, 5374,
-    5375, 5376, 5377, 5378, 5379, 5381, 5382, 5384, 5386, 5388, 5389, 5390, 5391, 5393,
-    5395, 5397, 5399, 5401, 5405, 5408, 5411, 5413, 5416, 5424, 5427, 5429, 5437, 5438,
-    5439, 5440, 5441, 5442, 5443, 5444, 5446, 5447, 5449, 5451, 5453, 5454, 5455, 5456,
-    5458, 5460, 5462, 5464, 5466, 5470, 5473, 5476, 5478, 5481, 5489, 5492, 5494, 5502,
-    5503, 5504, 5505, 5506, 5507, 5508, 5509, 5511, 5512, 5514, 5516, 5518, 5519, 5520,
-    5521, 5523, 5525, 5527, 5529, 5531, 5535, 5538, 5541, 5543, 5546, 5554, 5557, 5559,
-    5567, 5648, 5730, 5813, 5897, 5982, 6068, 6125, 6183, 6242, 6302, 6363, 6425, 6494,
-    6564, 6602, 6644, 6645, 6646, 6647, 6648, 6649, 6650, 6651, 6652, 6653, 6654, 6655,
-    6656, 6657, 6658, 6659, 6660, 6661, 6662, 6663, 6664, 6665, 6666, 6667, 6668, 6669,
-    6671, 6672, 6674, 6676, 6678, 6679, 6680, 6681, 6683, 6685, 6687, 6689, 6691, 6695,
-    6698, 6701, 6703, 6706, 6714, 6717, 6719, 6727, 6728, 6729, 6730, 6731, 6732, 6733,
-    6734, 6736, 6737, 6739, 6741, 6743, 6744, 6745, 6746, 6748, 6750, 6752, 6754, 6756,
-    6760, 6763, 6766, 6768, 6771, 6779, 6782, 6784, 6792, 6793, 6794, 6795, 6796, 6797,
-    6798, 6799, 6801, 6802, 6804, 6806, 6808, 6809, 6810, 6811, 6813, 6815, 6817, 6819,
-    6821, 6825, 6828, 6831, 6833, 6836, 6844, 6847, 6849, 6857, 6938, 7020, 7103, 7187,
-    7272, 7358, 7415, 7473, 7532, 7592, 7653, 7715, 7716, 7718, 7720, 7722, 7723, 7724,
-    7726, 7728, 7730, 7731, 7732, 7733, 7735, 7736, 7737, 7738, 7739, 7740, 7741, 7742,
-    7743, 7744, 7746, 7748, 7750, 7752, 7754, 7756, 7758, 7760, 7762, 7763, 7765, 7766,
-    7768, 7769, 7771, 7773, 7775, 7777, 7779, 7780, 7785, 7792, 7793, 7794, 7795, 7796,
-    7797, 7798, 7799, 7800, 7802, 7803, 7804, 7805, 7806, 7807, 7808, 7809, 7810, 7811,
-    7813, 7815, 7817, 7819, 7821, 7823, 7825, 7827, 7829, 7830, 7832, 7833, 7835, 7836,
-    7838, 7840, 7842, 7844, 7846, 7847, 7852, 7853, 7854, 7856, 7858, 7859, 7860, 7862,
-    7864, 7865, 7866, 7868, 7870, 7871, 7872, 7873, 7874, 7875, 7877, 7880, 7883, 7887,
-    7888, 7889, 7890, 7892, 7895, 7898, 7902, 7903, 7904, 7905, 7906, 7907, 7908, 7909,
-    7910, 7911, 7913, 7915, 7917, 7919, 7921, 7923, 7925, 7927, 7929, 7930, 7932, 7933,
-    7935, 7936, 7938, 7940, 7942, 7944, 7946, 7947, 7948, 7950, 7952, 7953, 7955, 7957,
-    7959, 7960, 7961, 7963, 7965, 7969, 7973, 7976, 7979, 7980, 7981, 7982, 7984, 7987,
-    7990, 7994, 8021, 8049, 8050, 8051, 8052, 8053, 8054, 8055, 8056, 8057, 8058, 8059,
-    8060, 8061, 8062, 8063, 8064, 8065, 8066, 8067, 8068, 8069, 8070, 8071, 8072, 8073,
-    8074, 8076, 8077, 8079, 8081, 8083, 8084, 8085, 8086, 8088, 8090, 8092, 8094, 8096,
-    8100, 8103, 8106, 8108, 8111, 8119, 8122, 8124, 8132, 8133, 8134, 8135, 8136, 8137,
-    8138, 8139, 8141, 8142, 8144, 8146, 8148, 8149, 8150, 8151, 8153, 8155, 8157, 8159,
-    8161, 8165, 8168, 8171, 8173, 8176, 8184, 8187, 8189, 8197, 8198, 8199, 8200, 8201,
-    8202, 8203, 8204, 8206, 8207, 8209, 8211, 8213, 8214, 8215, 8216, 8218, 8220, 8222,
-    8224, 8226, 8230, 8233, 8236, 8238, 8241, 8249, 8252, 8254, 8262, 8289, 8316, 8343,
-    8370, 8397, 8424, 8458, 8515, 8583, 8616, 8686, 8747, 8809, 8872, 8936, 9001, 9008,
-    9009, 9010, 9012, 9014, 9015, 9016, 9018, 9020, 9021, 9022, 9024, 9026, 9027, 9028,
-    9029, 9030, 9031, 9032, 9033, 9034, 9035, 9036, 9037, 9038, 9039, 9040, 9041, 9042,
-    9043, 9044, 9045, 9046, 9047, 9048, 9049, 9050, 9051, 9053, 9054, 9056, 9058, 9060,
-    9061, 9062, 9063, 9065, 9067, 9069, 9071, 9073, 9077, 9080, 9083, 9085, 9088, 9096,
-    9099, 9101, 9109, 9110, 9111, 9112, 9113, 9114, 9115, 9116, 9118, 9119, 9121, 9123,
-    9125, 9126, 9127, 9128, 9130, 9132, 9134, 9136, 9138, 9142, 9145, 9148, 9150, 9153,
-    9161, 9164, 9166, 9174, 9175, 9176, 9177, 9178, 9179, 9180, 9181, 9183, 9184, 9186,
-    9188, 9190, 9191, 9192, 9193, 9195, 9197, 9199, 9201, 9203, 9207, 9210, 9213, 9215,
-    9218, 9226, 9229, 9231, 9239, 9247, 9316, 9386, 9424, 9485, 9547, 9577, 9604, 9659,
-    9715, 9801, 9888, 9947, 10007, 10097, 10188, 10251, 10315, 10409, 10504, 10601,
-    10699, 10798, 10898, 10999, 11101, 11150, 11151, 11153, 11154, 11156, 11157, 11158,
-    11159, 11160, 11161, 11162, 11163, 11164, 11165, 11166, 11167, 11168, 11169, 11170,
-    11171, 11172, 11173, 11174, 11175, 11176, 11177, 11178, 11179, 11180,
+    303, 305, 307, 308, 309, 310, 311, 313, 315, 320, 322, 324, 328, 331, 334, 336, 339,
+    347, 350, 352, 360, 361, 362, 363, 364, 365, 366, 367, 369, 370, 372, 374, 376, 377,
+    378, 379, 380, 382, 384, 389, 391, 393, 397, 400, 403, 405, 408, 416, 419, 421, 429,
+    430, 431, 432, 433, 434, 435, 436, 438, 439, 441, 443, 445, 446, 447, 448, 449, 451,
+    453, 458, 460, 462, 466, 469, 472, 474, 477, 485, 488, 490, 498, 499, 500, 501, 503,
+    504, 505, 506, 507, 508, 509, 510, 511, 512, 514, 516, 518, 520, 522, 524, 526, 528,
+    530, 531, 533, 534, 536, 537, 539, 541, 543, 545, 547, 548, 553, 554, 555, 557, 559,
+    561, 562, 563, 564, 566, 567, 568, 569, 570, 572, 573, 576, 577, 579, 581, 583, 584,
+    585, 586, 587, 588, 589, 590, 591, 592, 594, 596, 598, 600, 602, 604, 606, 608, 610,
+    611, 613, 614, 616, 617, 618, 619, 621, 623, 625, 627, 629, 630, 636, 642, 649, 650,
+    651, 653, 655, 656, 657, 659, 661, 662, 663, 665, 667, 668, 669, 670, 671, 672, 673,
+    674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 690,
+    691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706, 707,
+    708, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 723, 724,
+    726, 727, 729, 731, 733, 734, 735, 736, 737, 738, 740, 742, 747, 749, 751, 755, 758,
+    761, 763, 766, 774, 777, 779, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 798,
+    799, 801, 803, 805, 806, 807, 808, 809, 810, 812, 814, 819, 821, 823, 827, 830, 833,
+    835, 838, 846, 849, 851, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 870, 871,
+    873, 875, 877, 878, 879, 880, 881, 882, 884, 886, 891, 893, 895, 899, 902, 905, 907,
+    910, 918, 921, 923, 931, 973, 1016, 1060, 1105, 1151, 1198, 1252, 1307, 1363, 1420,
+    1478, 1537, 1583, 1630, 1672, 1711, 1739, 1821, 1904, 1988, 2073, 2159, 2246, 2277,
+    2336, 2396, 2457, 2519, 2588, 2652, 2717, 2789, 2790, 2791, 2792, 2793, 2794, 2795,
+    2796, 2797, 2798, 2799, 2800, 2801, 2802, 2803, 2804, 2805, 2806, 2807, 2808, 2809,
+    2810, 2811, 2812, 2813, 2814, 2816, 2817, 2819, 2821, 2823, 2824, 2825, 2826, 2827,
+    2829, 2831, 2836, 2838, 2840, 2844, 2847, 2850, 2852, 2855, 2863, 2866, 2868, 2876,
+    2877, 2878, 2879, 2880, 2881, 2882, 2883, 2885, 2886, 2888, 2890, 2892, 2893, 2894,
+    2895, 2896, 2898, 2900, 2905, 2907, 2909, 2913, 2916, 2919, 2921, 2924, 2932, 2935,
+    2937, 2945, 2946, 2947, 2948, 2949, 2950, 2951, 2952, 2954, 2955, 2957, 2959, 2961,
+    2962, 2963, 2964, 2965, 2967, 2969, 2974, 2976, 2978, 2982, 2985, 2988, 2990, 2993,
+    3001, 3004, 3006, 3014, 3095, 3177, 3260, 3344, 3429, 3515, 3572, 3630, 3689, 3749,
+    3810, 3872, 3941, 4011, 4049, 4091, 4092, 4093, 4094, 4095, 4096, 4097, 4098, 4099,
+    4100, 4101, 4102, 4103, 4104, 4105, 4106, 4107, 4108, 4109, 4110, 4111, 4112, 4113,
+    4114, 4115, 4116, 4118, 4119, 4121, 4123, 4125, 4126, 4127, 4128, 4129, 4131, 4133,
+    4138, 4140, 4142, 4146, 4149, 4152, 4154, 4157, 4165, 4168, 4170, 4178, 4179, 4180,
+    4181, 4182, 4183, 4184, 4185, 4187, 4188, 4190, 4192, 4194, 4195, 4196, 4197, 4198,
+    4200, 4202, 4207, 4209, 4211, 4215, 4218, 4221, 4223, 4226, 4234, 4237, 4239, 4247,
+    4248, 4249, 4250, 4251, 4252, 4253, 4254, 4256, 4257, 4259, 4261, 4263, 4264, 4265,
+    4266, 4267, 4269, 4271, 4276, 4278, 4280, 4284, 4287, 4290, 4292, 4295, 4303, 4306,
+    4308, 4316, 4397, 4479, 4562, 4646, 4731, 4817, 4874, 4932, 4991, 5051, 5112, 5174,
+    5182, 5251, 5321, 5359, 5402, 5403, 5404, 5405, 5406, 5407, 5408, 5409, 5410, 5411,
+    5412, 5413, 5414, 5415, 5416, 5417, 5418, 5419, 5420, 5421, 5422, 5423, 5424, 5425,
+    5426, 5427, 5429, 5430, 5432, 5434, 5436, 5437, 5438, 5439, 5440, 5442, 5444, 5449,
+    5451, 5453, 5457, 5460, 5463, 5465, 5468, 5476, 5479, 5481, 5489, 5490, 5491, 5492,
+    5493, 5494, 5495, 5496, 5498, 5499, 5501, 5503, 5505, 5506, 5507, 5508, 5509, 5511,
+    5513, 5518, 5520, 5522, 5526, 5529, 5532, 5534, 5537, 5545, 5548, 5550, 5558, 5559,
+    5560, 5561, 5562, 5563, 5564, 5565, 5567, 5568, 5570, 5572, 5574, 5575, 5576, 5577,
+    5578, 5580, 5582, 5587, 5589, 5591, 5595, 5598, 5601, 5603, 5606, 5614, 5617, 5619,
+    5627, 5708, 5790, 5873, 5957, 6042, 6128, 6185, 6243, 6302, 6362, 6423, 6485, 6554,
+    6624, 6662, 6704, 6705, 6706, 6707, 6708, 6709, 6710, 6711, 6712, 6713, 6714, 6715,
+    6716, 6717, 6718, 6719, 6720, 6721, 6722, 6723, 6724, 6725, 6726, 6727, 6728, 6729,
+    6731, 6732, 6734, 6736, 6738, 6739, 6740, 6741, 6742, 6744, 6746, 6751, 6753, 6755,
+    6759, 6762, 6765, 6767, 6770, 6778, 6781, 6783, 6791, 6792, 6793, 6794, 6795, 6796,
+    6797, 6798, 6800, 6801, 6803, 6805, 6807, 6808, 6809, 6810, 6811, 6813, 6815, 6820,
+    6822, 6824, 6828, 6831, 6834, 6836, 6839, 6847, 6850, 6852, 6860, 6861, 6862, 6863,
+    6864, 6865, 6866, 6867, 6869, 6870, 6872, 6874, 6876, 6877, 6878, 6879, 6880, 6882,
+    6884, 6889, 6891, 6893, 6897, 6900, 6903, 6905, 6908, 6916, 6919, 6921, 6929, 7010,
+    7092, 7175, 7259, 7344, 7430, 7487, 7545, 7604, 7664, 7725, 7787, 7788, 7790, 7792,
+    7794, 7795, 7796, 7798, 7800, 7802, 7803, 7804, 7805, 7807, 7808, 7809, 7810, 7811,
+    7812, 7813, 7814, 7815, 7816, 7818, 7820, 7822, 7824, 7826, 7828, 7830, 7832, 7834,
+    7835, 7837, 7838, 7840, 7841, 7843, 7845, 7847, 7849, 7851, 7852, 7857, 7864, 7865,
+    7866, 7867, 7868, 7869, 7870, 7871, 7872, 7874, 7875, 7876, 7877, 7878, 7879, 7880,
+    7881, 7882, 7883, 7885, 7887, 7889, 7891, 7893, 7895, 7897, 7899, 7901, 7902, 7904,
+    7905, 7907, 7908, 7910, 7912, 7914, 7916, 7918, 7919, 7924, 7925, 7926, 7928, 7930,
+    7931, 7932, 7934, 7936, 7937, 7938, 7940, 7942, 7943, 7944, 7945, 7946, 7947, 7949,
+    7952, 7955, 7959, 7960, 7961, 7962, 7964, 7967, 7970, 7974, 7975, 7976, 7977, 7978,
+    7979, 7980, 7981, 7982, 7983, 7985, 7987, 7989, 7991, 7993, 7995, 7997, 7999, 8001,
+    8002, 8004, 8005, 8007, 8008, 8010, 8012, 8014, 8016, 8018, 8019, 8020, 8022, 8024,
+    8025, 8027, 8029, 8031, 8032, 8033, 8035, 8037, 8041, 8045, 8048, 8051, 8052, 8053,
+    8054, 8056, 8059, 8062, 8066, 8093, 8121, 8122, 8123, 8124, 8125, 8126, 8127, 8128,
+    8129, 8130, 8131, 8132, 8133, 8134, 8135, 8136, 8137, 8138, 8139, 8140, 8141, 8142,
+    8143, 8144, 8145, 8146, 8148, 8149, 8151, 8153, 8155, 8156, 8157, 8158, 8159, 8161,
+    8163, 8168, 8170, 8172, 8176, 8179, 8182, 8184, 8187, 8195, 8198, 8200, 8208, 8209,
+    8210, 8211, 8212, 8213, 8214, 8215, 8217, 8218, 8220, 8222, 8224, 8225, 8226, 8227,
+    8228, 8230, 8232, 8237, 8239, 8241, 8245, 8248, 8251, 8253, 8256, 8264, 8267, 8269,
+    8277, 8278, 8279, 8280, 8281, 8282, 8283, 8284, 8286, 8287, 8289, 8291, 8293, 8294,
+    8295, 8296, 8297, 8299, 8301, 8306, 8308, 8310, 8314, 8317, 8320, 8322, 8325, 8333,
+    8336, 8338, 8346, 8373, 8400, 8427, 8454, 8481, 8508, 8542, 8599, 8667, 8700, 8770,
+    8831, 8893, 8956, 9020, 9085, 9092, 9093, 9094, 9096, 9098, 9099, 9100, 9102, 9104,
+    9105, 9106, 9108, 9110, 9111, 9112, 9113, 9114, 9115, 9116, 9117, 9118, 9119, 9120,
+    9121, 9122, 9123, 9124, 9125, 9126, 9127, 9128, 9129, 9130, 9131, 9132, 9133, 9134,
+    9135, 9137, 9138, 9140, 9142, 9144, 9145, 9146, 9147, 9148, 9150, 9152, 9157, 9159,
+    9161, 9165, 9168, 9171, 9173, 9176, 9184, 9187, 9189, 9197, 9198, 9199, 9200, 9201,
+    9202, 9203, 9204, 9206, 9207, 9209, 9211, 9213, 9214, 9215, 9216, 9217, 9219, 9221,
+    9226, 9228, 9230, 9234, 9237, 9240, 9242, 9245, 9253, 9256, 9258, 9266, 9267, 9268,
+    9269, 9270, 9271, 9272, 9273, 9275, 9276, 9278, 9280, 9282, 9283, 9284, 9285, 9286,
+    9288, 9290, 9295, 9297, 9299, 9303, 9306, 9309, 9311, 9314, 9322, 9325, 9327, 9335,
+    9343, 9412, 9482, 9520, 9581, 9643, 9673, 9700, 9755, 9811, 9897, 9984, 10043, 10103,
+    10193, 10284, 10347, 10411, 10505, 10600, 10697, 10795, 10894, 10994, 11095, 11197,
+    11246, 11247, 11249, 11250, 11252,
 ];
-pub static KKT_AI: [u32; 11180usize] = [
+pub static KKT_AI: [u32; 11252usize] = [
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 19, 20, 18,
     21, 17, 22, 16, 23, 15, 24, 14, 25, 13, 26, 12, 27, 11, 28, 29, 29, 30, 31, 31, 32,
     33, 33, 34, 33, 35, 31, 36, 29, 37, 11, 38, 39, 7, 8, 10, 39, 40, 41, 42, 41, 43, 41,
@@ -29212,787 +29248,792 @@ pub static KKT_AI: [u32; 11180usize] = [
     163, 164, 165, 164, 166, 164, 167, 168, 169, 170, 171, 172, 173, 174, 175, 174, 176,
     174, 177, 178, 179, 180, 181, 180, 182, 180, 183, 184, 185, 186, 187, 186, 188, 186,
     189, 190, 191, 192, 193, 194, 195, 196, 197, 198, 198, 199, 200, 200, 201, 196, 202,
-    195, 203, 204, 205, 206, 206, 207, 207, 208, 208, 209, 209, 210, 209, 211, 208, 209,
-    211, 212, 208, 209, 213, 209, 213, 214, 209, 215, 208, 209, 216, 199, 201, 202, 203,
-    212, 213, 216, 217, 209, 216, 218, 209, 219, 199, 201, 202, 203, 212, 213, 216, 220,
-    221, 222, 223, 224, 225, 226, 227, 227, 228, 229, 229, 230, 225, 231, 224, 232, 233,
-    234, 235, 235, 236, 236, 237, 237, 238, 238, 239, 238, 240, 237, 238, 240, 241, 237,
-    238, 242, 238, 242, 243, 238, 244, 237, 238, 245, 228, 230, 231, 232, 241, 242, 245,
-    246, 238, 245, 247, 238, 248, 228, 230, 231, 232, 241, 242, 245, 249, 250, 251, 252,
-    253, 254, 255, 256, 256, 257, 258, 258, 259, 254, 260, 253, 261, 262, 263, 264, 264,
-    265, 265, 266, 266, 267, 267, 268, 267, 269, 266, 267, 269, 270, 266, 267, 271, 267,
-    271, 272, 267, 273, 266, 267, 274, 257, 259, 260, 261, 270, 271, 274, 275, 267, 274,
-    276, 267, 277, 257, 259, 260, 261, 270, 271, 274, 278, 279, 280, 281, 281, 282, 283,
-    284, 285, 286, 287, 288, 289, 290, 291, 291, 292, 290, 293, 289, 294, 288, 295, 287,
-    296, 286, 297, 285, 298, 284, 299, 283, 300, 301, 301, 302, 303, 303, 304, 305, 305,
-    306, 305, 307, 303, 308, 301, 309, 283, 310, 311, 279, 280, 282, 311, 312, 313, 314,
-    314, 315, 315, 316, 316, 317, 318, 319, 320, 319, 321, 322, 323, 324, 325, 325, 326,
-    327, 326, 327, 328, 329, 329, 330, 330, 331, 331, 332, 333, 334, 335, 336, 337, 338,
-    339, 340, 341, 341, 342, 340, 343, 339, 344, 338, 345, 337, 346, 336, 347, 335, 348,
-    334, 349, 333, 350, 351, 351, 352, 353, 353, 354, 355, 356, 357, 357, 358, 357, 359,
-    353, 360, 351, 361, 333, 362, 363, 322, 324, 328, 332, 363, 364, 318, 321, 322, 363,
-    364, 365, 279, 311, 312, 313, 317, 330, 366, 367, 368, 367, 369, 367, 370, 371, 372,
-    371, 373, 371, 374, 375, 376, 375, 377, 375, 378, 379, 380, 381, 382, 383, 384, 385,
-    386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 396, 397, 398, 399, 400, 401, 402,
-    403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419,
-    420, 421, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 435,
-    436, 437, 437, 438, 433, 439, 432, 440, 441, 442, 443, 444, 444, 445, 445, 446, 446,
-    447, 447, 448, 447, 449, 446, 447, 449, 450, 446, 447, 451, 447, 451, 452, 447, 453,
-    446, 447, 454, 436, 438, 439, 440, 450, 451, 454, 455, 447, 454, 456, 447, 457, 436,
-    438, 439, 440, 450, 451, 454, 458, 459, 460, 461, 462, 463, 464, 465, 466, 467, 467,
-    468, 469, 469, 470, 465, 471, 464, 472, 473, 474, 475, 476, 476, 477, 477, 478, 478,
-    479, 479, 480, 479, 481, 478, 479, 481, 482, 478, 479, 483, 479, 483, 484, 479, 485,
-    478, 479, 486, 468, 470, 471, 472, 482, 483, 486, 487, 479, 486, 488, 479, 489, 468,
-    470, 471, 472, 482, 483, 486, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 499,
-    500, 501, 501, 502, 497, 503, 496, 504, 505, 506, 507, 508, 508, 509, 509, 510, 510,
-    511, 511, 512, 511, 513, 510, 511, 513, 514, 510, 511, 515, 511, 515, 516, 511, 517,
-    510, 511, 518, 500, 502, 503, 504, 514, 515, 518, 519, 511, 518, 520, 511, 521, 500,
-    502, 503, 504, 514, 515, 518, 522, 411, 412, 413, 414, 423, 424, 425, 426, 427, 429,
-    430, 431, 432, 433, 437, 438, 439, 440, 442, 443, 448, 449, 450, 451, 452, 453, 454,
-    455, 456, 457, 458, 486, 487, 488, 489, 490, 518, 519, 520, 521, 522, 523, 411, 412,
-    413, 414, 417, 418, 419, 420, 454, 455, 456, 457, 458, 459, 461, 462, 463, 464, 465,
-    469, 470, 471, 472, 474, 475, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490,
-    515, 516, 517, 519, 522, 523, 524, 411, 412, 413, 414, 417, 418, 419, 420, 454, 455,
-    456, 457, 458, 460, 461, 462, 463, 464, 465, 469, 470, 471, 472, 474, 475, 480, 481,
-    482, 483, 484, 485, 486, 487, 488, 489, 490, 515, 516, 517, 519, 522, 523, 524, 525,
-    417, 418, 419, 420, 423, 424, 425, 426, 451, 452, 453, 455, 458, 483, 484, 485, 487,
-    490, 491, 493, 494, 495, 496, 497, 501, 502, 503, 504, 506, 507, 512, 513, 514, 515,
-    516, 517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 417, 418, 419, 420, 423, 424,
-    425, 426, 451, 452, 453, 455, 458, 483, 484, 485, 487, 490, 492, 493, 494, 495, 496,
-    497, 501, 502, 503, 504, 506, 507, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521,
-    522, 523, 524, 525, 526, 527, 411, 412, 413, 414, 423, 424, 425, 426, 428, 429, 430,
-    431, 432, 433, 437, 438, 439, 440, 442, 443, 448, 449, 450, 451, 452, 453, 454, 455,
-    456, 457, 458, 486, 487, 488, 489, 490, 518, 519, 520, 521, 522, 523, 524, 525, 526,
-    527, 528, 407, 408, 409, 410, 411, 412, 413, 414, 421, 422, 423, 424, 425, 426, 429,
-    430, 431, 432, 433, 437, 438, 439, 440, 441, 442, 443, 448, 449, 450, 451, 452, 453,
-    454, 455, 456, 457, 458, 486, 487, 488, 489, 490, 518, 519, 520, 521, 522, 523, 524,
-    525, 526, 527, 528, 529, 405, 406, 409, 410, 411, 412, 413, 414, 421, 422, 423, 424,
-    425, 426, 429, 430, 431, 432, 433, 437, 438, 439, 440, 441, 442, 443, 448, 449, 450,
-    451, 452, 453, 454, 455, 456, 457, 458, 486, 487, 488, 489, 490, 518, 519, 520, 521,
-    522, 523, 524, 525, 526, 527, 528, 529, 530, 403, 404, 409, 410, 411, 412, 413, 414,
-    415, 416, 417, 418, 419, 420, 454, 455, 456, 457, 458, 461, 462, 463, 464, 465, 469,
-    470, 471, 472, 473, 474, 475, 480, 481, 482, 483, 484, 485, 486, 487, 488, 489, 490,
-    515, 516, 517, 519, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 395, 396, 409,
-    410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 454, 455, 456, 457, 458, 461,
-    462, 463, 464, 465, 469, 470, 471, 472, 473, 474, 475, 480, 481, 482, 483, 484, 485,
-    486, 487, 488, 489, 490, 515, 516, 517, 519, 522, 523, 524, 525, 526, 527, 528, 529,
-    530, 531, 532, 393, 394, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426,
-    451, 452, 453, 455, 458, 483, 484, 485, 487, 490, 493, 494, 495, 496, 497, 501, 502,
-    503, 504, 505, 506, 507, 512, 513, 514, 515, 516, 517, 518, 519, 520, 521, 522, 523,
-    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 379, 380, 415, 416, 417, 418, 419,
-    420, 421, 422, 423, 424, 425, 426, 451, 452, 453, 455, 458, 483, 484, 485, 487, 490,
-    493, 494, 495, 496, 497, 501, 502, 503, 504, 505, 506, 507, 512, 513, 514, 515, 516,
-    517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
-    534, 322, 355, 359, 360, 361, 362, 370, 374, 378, 441, 442, 443, 448, 449, 450, 455,
-    458, 473, 474, 475, 480, 481, 482, 487, 490, 505, 506, 507, 512, 513, 514, 519, 522,
-    523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 356, 359, 360, 361,
-    362, 363, 370, 374, 378, 441, 442, 443, 448, 449, 450, 455, 458, 473, 474, 475, 480,
-    481, 482, 487, 490, 505, 506, 507, 512, 513, 514, 519, 522, 523, 524, 525, 526, 527,
-    528, 529, 530, 531, 532, 533, 534, 535, 536, 322, 323, 324, 363, 364, 365, 442, 443,
-    448, 449, 450, 455, 458, 474, 475, 480, 481, 482, 487, 490, 506, 507, 512, 513, 514,
-    519, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537,
-    320, 321, 442, 443, 448, 449, 450, 455, 458, 474, 475, 480, 481, 482, 487, 490, 506,
-    507, 512, 513, 514, 519, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
-    534, 535, 536, 537, 538, 204, 205, 210, 211, 212, 217, 220, 233, 234, 239, 240, 241,
-    246, 249, 262, 263, 268, 269, 270, 275, 278, 279, 311, 312, 313, 324, 366, 539, 192,
-    193, 194, 195, 196, 200, 201, 202, 203, 204, 205, 210, 211, 212, 213, 214, 215, 216,
-    217, 218, 219, 220, 245, 246, 247, 248, 249, 274, 275, 276, 277, 278, 370, 383, 384,
-    385, 386, 399, 400, 401, 402, 406, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438,
-    439, 440, 448, 449, 450, 451, 452, 453, 454, 456, 457, 458, 523, 524, 525, 526, 527,
-    528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 192, 193, 194, 195,
-    196, 200, 201, 202, 203, 204, 205, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219,
-    220, 245, 246, 247, 248, 249, 274, 275, 276, 277, 278, 370, 383, 384, 385, 386, 399,
-    400, 401, 402, 408, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440, 448,
-    449, 450, 451, 452, 453, 454, 455, 456, 457, 523, 524, 525, 526, 527, 528, 529, 530,
-    531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 216, 217, 218, 219, 220, 221,
-    222, 223, 224, 225, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 243, 244, 245,
-    246, 247, 248, 249, 271, 272, 273, 275, 278, 374, 389, 390, 391, 392, 396, 399, 400,
-    401, 402, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 480, 481, 482,
-    483, 484, 485, 486, 488, 489, 490, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532,
-    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 216, 217, 218, 219, 220, 221, 222,
-    223, 224, 225, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 243, 244, 245, 246,
-    247, 248, 249, 271, 272, 273, 275, 278, 374, 389, 390, 391, 392, 399, 400, 401, 402,
-    404, 461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 480, 481, 482, 483,
-    484, 485, 486, 487, 488, 489, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
-    534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 213, 214, 215, 217, 220, 242, 243,
-    244, 246, 249, 250, 251, 252, 253, 254, 258, 259, 260, 261, 262, 263, 268, 269, 270,
-    271, 272, 273, 274, 275, 276, 277, 278, 378, 380, 383, 384, 385, 386, 389, 390, 391,
-    392, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 512, 513, 514, 515,
-    516, 517, 518, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
-    534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 213, 214, 215, 217, 220, 242,
-    243, 244, 246, 249, 250, 251, 252, 253, 254, 258, 259, 260, 261, 262, 263, 268, 269,
-    270, 271, 272, 273, 274, 275, 276, 277, 278, 378, 383, 384, 385, 386, 389, 390, 391,
-    392, 394, 493, 494, 495, 496, 497, 498, 499, 500, 501, 502, 503, 504, 512, 513, 514,
-    515, 516, 517, 518, 519, 520, 521, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532,
-    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 204, 205, 210, 211,
-    212, 217, 220, 233, 234, 239, 240, 241, 246, 249, 262, 263, 268, 269, 270, 275, 278,
-    282, 318, 539, 540, 541, 542, 543, 544, 545, 546, 191, 213, 214, 215, 217, 220, 242,
-    243, 244, 246, 249, 250, 251, 252, 253, 254, 258, 259, 260, 261, 262, 263, 268, 269,
-    270, 271, 272, 273, 274, 275, 276, 277, 278, 376, 377, 378, 380, 381, 382, 383, 384,
-    385, 386, 387, 388, 389, 390, 391, 392, 535, 539, 540, 541, 542, 543, 544, 545, 546,
-    547, 190, 213, 214, 215, 217, 220, 242, 243, 244, 246, 249, 250, 251, 252, 253, 254,
-    258, 259, 260, 261, 262, 263, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
-    376, 377, 378, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 394, 536,
-    539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 185, 216, 217, 218, 219, 220, 221,
-    222, 223, 224, 225, 229, 230, 231, 232, 233, 234, 239, 240, 241, 242, 243, 244, 245,
-    246, 247, 248, 249, 271, 272, 273, 275, 278, 372, 373, 374, 387, 388, 389, 390, 391,
-    392, 396, 397, 398, 399, 400, 401, 402, 535, 539, 540, 541, 542, 543, 544, 545, 546,
-    547, 548, 549, 184, 216, 217, 218, 219, 220, 221, 222, 223, 224, 225, 229, 230, 231,
-    232, 233, 234, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 271, 272, 273,
-    275, 278, 372, 373, 374, 387, 388, 389, 390, 391, 392, 397, 398, 399, 400, 401, 402,
-    404, 536, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 177, 183, 189,
-    204, 205, 210, 211, 212, 217, 220, 233, 234, 239, 240, 241, 246, 249, 262, 263, 268,
-    269, 270, 275, 278, 279, 307, 308, 309, 310, 322, 342, 343, 344, 345, 346, 347, 348,
-    349, 350, 352, 354, 358, 359, 360, 361, 362, 368, 369, 370, 372, 373, 374, 376, 377,
-    378, 535, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 178, 192,
-    193, 194, 195, 196, 200, 201, 202, 203, 204, 205, 210, 211, 212, 213, 214, 215, 216,
-    217, 218, 219, 220, 245, 246, 247, 248, 249, 274, 275, 276, 277, 278, 368, 369, 370,
-    381, 382, 383, 384, 385, 386, 397, 398, 399, 400, 401, 402, 406, 535, 539, 540, 541,
-    542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 179, 192, 193, 194, 195, 196,
-    200, 201, 202, 203, 204, 205, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219, 220,
-    245, 246, 247, 248, 249, 274, 275, 276, 277, 278, 368, 369, 370, 381, 382, 383, 384,
-    385, 386, 397, 398, 399, 400, 401, 402, 408, 536, 539, 540, 541, 542, 543, 544, 545,
-    546, 547, 548, 549, 550, 551, 552, 553, 177, 183, 189, 204, 205, 210, 211, 212, 217,
-    220, 233, 234, 239, 240, 241, 246, 249, 262, 263, 268, 269, 270, 275, 278, 307, 308,
-    309, 310, 311, 342, 343, 344, 345, 346, 347, 348, 349, 350, 352, 354, 358, 359, 360,
-    361, 362, 363, 368, 369, 370, 372, 373, 374, 376, 377, 378, 536, 539, 540, 541, 542,
-    543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559,
-    560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576,
-    577, 578, 579, 579, 580, 581, 581, 582, 577, 583, 576, 584, 585, 586, 587, 587, 588,
-    588, 589, 589, 590, 590, 591, 590, 592, 589, 590, 592, 593, 589, 590, 594, 590, 594,
-    595, 590, 596, 589, 590, 597, 580, 582, 583, 584, 593, 594, 597, 598, 590, 597, 599,
-    590, 600, 580, 582, 583, 584, 593, 594, 597, 601, 602, 603, 604, 605, 606, 607, 608,
-    608, 609, 610, 610, 611, 606, 612, 605, 613, 614, 615, 616, 616, 617, 617, 618, 618,
-    619, 619, 620, 619, 621, 618, 619, 621, 622, 618, 619, 623, 619, 623, 624, 619, 625,
-    618, 619, 626, 609, 611, 612, 613, 622, 623, 626, 627, 619, 626, 628, 619, 629, 609,
-    611, 612, 613, 622, 623, 626, 630, 631, 632, 633, 634, 635, 636, 637, 637, 638, 639,
-    639, 640, 635, 641, 634, 642, 643, 644, 645, 645, 646, 646, 647, 647, 648, 648, 649,
-    648, 650, 647, 648, 650, 651, 647, 648, 652, 648, 652, 653, 648, 654, 647, 648, 655,
-    638, 640, 641, 642, 651, 652, 655, 656, 648, 655, 657, 648, 658, 638, 640, 641, 642,
-    651, 652, 655, 659, 177, 178, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202,
-    203, 210, 211, 212, 213, 214, 215, 216, 218, 219, 220, 539, 540, 541, 542, 543, 544,
-    545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 557, 558, 559, 560, 569, 570, 571,
-    572, 573, 574, 575, 576, 577, 581, 582, 583, 584, 585, 586, 591, 592, 593, 594, 595,
-    596, 597, 598, 599, 600, 601, 626, 627, 628, 629, 630, 655, 656, 657, 658, 659, 660,
-    177, 179, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 210, 211, 212,
-    213, 214, 215, 216, 217, 218, 219, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548,
-    549, 550, 551, 552, 553, 554, 557, 558, 559, 560, 569, 570, 571, 572, 573, 574, 575,
-    576, 577, 581, 582, 583, 584, 585, 586, 591, 592, 593, 594, 595, 596, 597, 598, 599,
-    600, 601, 626, 627, 628, 629, 630, 655, 656, 657, 658, 659, 660, 661, 183, 185, 221,
-    222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 239, 240, 241, 242, 243, 244,
-    245, 247, 248, 249, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551,
-    552, 553, 554, 557, 558, 559, 560, 563, 564, 565, 566, 597, 598, 599, 600, 601, 602,
-    603, 604, 605, 606, 610, 611, 612, 613, 614, 615, 620, 621, 622, 623, 624, 625, 626,
-    627, 628, 629, 630, 652, 653, 654, 656, 659, 660, 661, 662, 183, 184, 221, 222, 223,
-    224, 225, 226, 227, 228, 229, 230, 231, 232, 239, 240, 241, 242, 243, 244, 245, 246,
-    247, 248, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553,
-    554, 557, 558, 559, 560, 563, 564, 565, 566, 597, 598, 599, 600, 601, 602, 603, 604,
-    605, 606, 610, 611, 612, 613, 614, 615, 620, 621, 622, 623, 624, 625, 626, 627, 628,
-    629, 630, 652, 653, 654, 656, 659, 660, 661, 662, 663, 189, 191, 250, 251, 252, 253,
-    254, 255, 256, 257, 258, 259, 260, 261, 268, 269, 270, 271, 272, 273, 274, 276, 277,
-    278, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554,
-    563, 564, 565, 566, 569, 570, 571, 572, 594, 595, 596, 598, 601, 623, 624, 625, 627,
-    630, 631, 632, 633, 634, 635, 639, 640, 641, 642, 643, 644, 649, 650, 651, 652, 653,
-    654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 189, 190, 250, 251, 252, 253,
-    254, 255, 256, 257, 258, 259, 260, 261, 268, 269, 270, 271, 272, 273, 274, 275, 276,
-    277, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554,
-    563, 564, 565, 566, 569, 570, 571, 572, 594, 595, 596, 598, 601, 623, 624, 625, 627,
-    630, 631, 632, 633, 634, 635, 639, 640, 641, 642, 643, 644, 649, 650, 651, 652, 653,
-    654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 173, 175, 176, 177, 179,
-    554, 555, 556, 557, 558, 559, 560, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576,
-    577, 581, 582, 583, 584, 585, 586, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600,
-    601, 626, 627, 628, 629, 630, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665,
-    666, 172, 175, 176, 177, 178, 551, 555, 556, 557, 558, 559, 560, 567, 568, 569, 570,
-    571, 572, 573, 574, 575, 576, 577, 581, 582, 583, 584, 585, 586, 591, 592, 593, 594,
-    595, 596, 597, 598, 599, 600, 601, 626, 627, 628, 629, 630, 655, 656, 657, 658, 659,
-    660, 661, 662, 663, 664, 665, 666, 667, 171, 181, 182, 183, 184, 554, 555, 556, 557,
-    558, 559, 560, 561, 562, 563, 564, 565, 566, 597, 598, 599, 600, 601, 602, 603, 604,
-    605, 606, 610, 611, 612, 613, 614, 615, 620, 621, 622, 623, 624, 625, 626, 627, 628,
-    629, 630, 652, 653, 654, 656, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 170,
-    181, 182, 183, 185, 551, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566,
-    597, 598, 599, 600, 601, 602, 603, 604, 605, 606, 610, 611, 612, 613, 614, 615, 620,
-    621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 652, 653, 654, 656, 659, 660, 661,
-    662, 663, 664, 665, 666, 667, 668, 669, 169, 187, 188, 189, 190, 554, 561, 562, 563,
-    564, 565, 566, 567, 568, 569, 570, 571, 572, 594, 595, 596, 598, 601, 623, 624, 625,
-    627, 630, 631, 632, 633, 634, 635, 639, 640, 641, 642, 643, 644, 649, 650, 651, 652,
-    653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669,
-    670, 168, 187, 188, 189, 191, 551, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
-    571, 572, 594, 595, 596, 598, 601, 623, 624, 625, 627, 630, 631, 632, 633, 634, 635,
-    639, 640, 641, 642, 643, 644, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659,
-    660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 122, 150, 151, 152, 153,
-    159, 163, 167, 175, 176, 177, 181, 182, 183, 187, 188, 189, 279, 292, 293, 294, 295,
-    296, 297, 298, 299, 300, 302, 304, 306, 307, 308, 309, 310, 551, 585, 586, 591, 592,
-    593, 598, 601, 614, 615, 620, 621, 622, 627, 630, 643, 644, 649, 650, 651, 656, 659,
-    660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 150, 151, 152, 153,
-    154, 159, 163, 167, 175, 176, 177, 181, 182, 183, 187, 188, 189, 292, 293, 294, 295,
-    296, 297, 298, 299, 300, 302, 304, 306, 307, 308, 309, 310, 311, 554, 585, 586, 591,
-    592, 593, 598, 601, 614, 615, 620, 621, 622, 627, 630, 643, 644, 649, 650, 651, 656,
-    659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 125, 280,
-    585, 586, 591, 592, 593, 598, 601, 614, 615, 620, 621, 622, 627, 630, 643, 644, 649,
-    650, 651, 656, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672,
-    673, 674, 121, 122, 154, 155, 313, 585, 586, 591, 592, 593, 598, 601, 614, 615, 620,
-    621, 622, 627, 630, 643, 644, 649, 650, 651, 656, 659, 660, 661, 662, 663, 664, 665,
-    666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682,
-    683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 699,
-    700, 700, 701, 702, 702, 703, 698, 704, 697, 705, 706, 707, 708, 708, 709, 709, 710,
-    710, 711, 711, 712, 711, 713, 710, 711, 713, 714, 710, 711, 715, 711, 715, 716, 711,
-    717, 710, 711, 718, 701, 703, 704, 705, 714, 715, 718, 719, 711, 718, 720, 711, 721,
-    701, 703, 704, 705, 714, 715, 718, 722, 723, 724, 725, 726, 727, 728, 729, 729, 730,
-    731, 731, 732, 727, 733, 726, 734, 735, 736, 737, 737, 738, 738, 739, 739, 740, 740,
-    741, 740, 742, 739, 740, 742, 743, 739, 740, 744, 740, 744, 745, 740, 746, 739, 740,
-    747, 730, 732, 733, 734, 743, 744, 747, 748, 740, 747, 749, 740, 750, 730, 732, 733,
-    734, 743, 744, 747, 751, 752, 753, 754, 755, 756, 757, 758, 758, 759, 760, 760, 761,
-    756, 762, 755, 763, 764, 765, 766, 766, 767, 767, 768, 768, 769, 769, 770, 769, 771,
-    768, 769, 771, 772, 768, 769, 773, 769, 773, 774, 769, 775, 768, 769, 776, 759, 761,
-    762, 763, 772, 773, 776, 777, 769, 776, 778, 769, 779, 759, 761, 762, 763, 772, 773,
-    776, 780, 159, 172, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 591,
-    592, 593, 594, 595, 596, 597, 599, 600, 601, 660, 661, 662, 663, 664, 665, 666, 667,
-    668, 669, 670, 671, 672, 673, 674, 675, 678, 679, 680, 681, 690, 691, 692, 693, 694,
-    695, 696, 697, 698, 702, 703, 704, 705, 706, 707, 712, 713, 714, 715, 716, 717, 718,
-    719, 720, 721, 722, 747, 748, 749, 750, 751, 776, 777, 778, 779, 780, 781, 163, 170,
-    602, 603, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 620, 621, 622, 623, 624,
-    625, 626, 628, 629, 630, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671,
-    672, 673, 674, 675, 678, 679, 680, 681, 684, 685, 686, 687, 718, 719, 720, 721, 722,
-    723, 724, 725, 726, 727, 731, 732, 733, 734, 735, 736, 741, 742, 743, 744, 745, 746,
-    747, 748, 749, 750, 751, 773, 774, 775, 777, 780, 781, 782, 163, 171, 602, 603, 604,
-    605, 606, 607, 608, 609, 610, 611, 612, 613, 620, 621, 622, 623, 624, 625, 626, 627,
-    628, 629, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674,
-    675, 678, 679, 680, 681, 684, 685, 686, 687, 718, 719, 720, 721, 722, 723, 724, 725,
-    726, 727, 731, 732, 733, 734, 735, 736, 741, 742, 743, 744, 745, 746, 747, 748, 749,
-    750, 751, 773, 774, 775, 777, 780, 781, 782, 783, 167, 168, 631, 632, 633, 634, 635,
-    636, 637, 638, 639, 640, 641, 642, 649, 650, 651, 652, 653, 654, 655, 657, 658, 659,
-    660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 684,
-    685, 686, 687, 690, 691, 692, 693, 715, 716, 717, 719, 722, 744, 745, 746, 748, 751,
-    752, 753, 754, 755, 756, 760, 761, 762, 763, 764, 765, 770, 771, 772, 773, 774, 775,
-    776, 777, 778, 779, 780, 781, 782, 783, 784, 167, 169, 631, 632, 633, 634, 635, 636,
-    637, 638, 639, 640, 641, 642, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 660,
-    661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 684, 685,
-    686, 687, 690, 691, 692, 693, 715, 716, 717, 719, 722, 744, 745, 746, 748, 751, 752,
-    753, 754, 755, 756, 760, 761, 762, 763, 764, 765, 770, 771, 772, 773, 774, 775, 776,
-    777, 778, 779, 780, 781, 782, 783, 784, 785, 159, 173, 573, 574, 575, 576, 577, 578,
-    579, 580, 581, 582, 583, 584, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 660,
-    661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 678, 679,
-    680, 681, 690, 691, 692, 693, 694, 695, 696, 697, 698, 702, 703, 704, 705, 706, 707,
-    712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 747, 748, 749, 750, 751, 776,
-    777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 120, 165, 166, 167, 168, 672, 682,
-    683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693, 715, 716, 717, 719, 722, 744,
-    745, 746, 748, 751, 752, 753, 754, 755, 756, 760, 761, 762, 763, 764, 765, 770, 771,
-    772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 119,
-    165, 166, 167, 169, 673, 682, 683, 684, 685, 686, 687, 688, 689, 690, 691, 692, 693,
-    715, 716, 717, 719, 722, 744, 745, 746, 748, 751, 752, 753, 754, 755, 756, 760, 761,
-    762, 763, 764, 765, 770, 771, 772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782,
-    783, 784, 785, 786, 787, 788, 118, 161, 162, 163, 170, 672, 676, 677, 678, 679, 680,
-    681, 682, 683, 684, 685, 686, 687, 718, 719, 720, 721, 722, 723, 724, 725, 726, 727,
-    731, 732, 733, 734, 735, 736, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751,
-    773, 774, 775, 777, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 117, 161, 162,
-    163, 171, 673, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 718, 719,
-    720, 721, 722, 723, 724, 725, 726, 727, 731, 732, 733, 734, 735, 736, 741, 742, 743,
-    744, 745, 746, 747, 748, 749, 750, 751, 773, 774, 775, 777, 780, 781, 782, 783, 784,
-    785, 786, 787, 788, 789, 790, 116, 157, 158, 159, 172, 672, 676, 677, 678, 679, 680,
-    681, 688, 689, 690, 691, 692, 693, 694, 695, 696, 697, 698, 702, 703, 704, 705, 706,
-    707, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 722, 747, 748, 749, 750, 751,
-    776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 115,
-    157, 158, 159, 173, 673, 676, 677, 678, 679, 680, 681, 688, 689, 690, 691, 692, 693,
-    694, 695, 696, 697, 698, 702, 703, 704, 705, 706, 707, 712, 713, 714, 715, 716, 717,
-    718, 719, 720, 721, 722, 747, 748, 749, 750, 751, 776, 777, 778, 779, 780, 781, 782,
-    783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 62, 121, 122, 154, 155, 315, 675,
-    793, 68, 96, 97, 98, 99, 106, 110, 114, 122, 135, 136, 137, 138, 139, 140, 141, 142,
-    143, 145, 147, 149, 150, 151, 152, 153, 157, 158, 159, 161, 162, 163, 165, 166, 167,
-    672, 706, 707, 712, 713, 714, 719, 722, 735, 736, 741, 742, 743, 748, 751, 764, 765,
-    770, 771, 772, 777, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792,
-    794, 96, 97, 98, 99, 100, 106, 110, 114, 135, 136, 137, 138, 139, 140, 141, 142, 143,
-    145, 147, 149, 150, 151, 152, 153, 154, 157, 158, 159, 161, 162, 163, 165, 166, 167,
-    673, 706, 707, 712, 713, 714, 719, 722, 735, 736, 741, 742, 743, 748, 751, 764, 765,
-    770, 771, 772, 777, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792,
-    794, 795, 71, 123, 706, 707, 712, 713, 714, 719, 722, 735, 736, 741, 742, 743, 748,
-    751, 764, 765, 770, 771, 772, 777, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789,
-    790, 791, 792, 794, 795, 796, 63, 68, 100, 101, 102, 121, 706, 707, 712, 713, 714,
-    719, 722, 735, 736, 741, 742, 743, 748, 751, 764, 765, 770, 771, 772, 777, 780, 781,
-    782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 794, 795, 796, 797, 798, 799,
-    800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 816,
-    817, 818, 819, 820, 821, 822, 822, 823, 824, 824, 825, 820, 826, 819, 827, 828, 829,
-    830, 830, 831, 831, 832, 832, 833, 833, 834, 833, 835, 832, 833, 835, 836, 832, 833,
-    837, 833, 837, 838, 833, 839, 832, 833, 840, 823, 825, 826, 827, 836, 837, 840, 841,
-    833, 840, 842, 833, 843, 823, 825, 826, 827, 836, 837, 840, 844, 845, 846, 847, 848,
-    849, 850, 851, 851, 852, 853, 853, 854, 849, 855, 848, 856, 857, 858, 859, 859, 860,
-    860, 861, 861, 862, 862, 863, 862, 864, 861, 862, 864, 865, 861, 862, 866, 862, 866,
-    867, 862, 868, 861, 862, 869, 852, 854, 855, 856, 865, 866, 869, 870, 862, 869, 871,
-    862, 872, 852, 854, 855, 856, 865, 866, 869, 873, 874, 875, 876, 877, 878, 879, 880,
-    880, 881, 882, 882, 883, 878, 884, 877, 885, 886, 887, 888, 888, 889, 889, 890, 890,
-    891, 891, 892, 891, 893, 890, 891, 893, 894, 890, 891, 895, 891, 895, 896, 891, 897,
-    890, 891, 898, 881, 883, 884, 885, 894, 895, 898, 899, 891, 898, 900, 891, 901, 881,
-    883, 884, 885, 894, 895, 898, 902, 106, 116, 694, 695, 696, 697, 698, 699, 700, 701,
-    702, 703, 704, 705, 712, 713, 714, 715, 716, 717, 718, 720, 721, 722, 781, 782, 783,
-    784, 785, 786, 787, 788, 789, 790, 791, 792, 794, 795, 796, 797, 800, 801, 802, 803,
-    812, 813, 814, 815, 816, 817, 818, 819, 820, 824, 825, 826, 827, 828, 829, 834, 835,
-    836, 837, 838, 839, 840, 841, 842, 843, 844, 869, 870, 871, 872, 873, 898, 899, 900,
-    901, 902, 903, 106, 115, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705,
-    712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 781, 782, 783, 784, 785, 786, 787,
-    788, 789, 790, 791, 792, 794, 795, 796, 797, 800, 801, 802, 803, 812, 813, 814, 815,
-    816, 817, 818, 819, 820, 824, 825, 826, 827, 828, 829, 834, 835, 836, 837, 838, 839,
-    840, 841, 842, 843, 844, 869, 870, 871, 872, 873, 898, 899, 900, 901, 902, 903, 904,
-    110, 118, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 741, 742, 743,
-    744, 745, 746, 747, 749, 750, 751, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790,
-    791, 792, 794, 795, 796, 797, 800, 801, 802, 803, 806, 807, 808, 809, 840, 841, 842,
-    843, 844, 845, 846, 847, 848, 849, 853, 854, 855, 856, 857, 858, 863, 864, 865, 866,
-    867, 868, 869, 870, 871, 872, 873, 895, 896, 897, 899, 902, 903, 904, 905, 110, 117,
-    723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 733, 734, 741, 742, 743, 744, 745,
-    746, 747, 748, 749, 750, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792,
-    794, 795, 796, 797, 800, 801, 802, 803, 806, 807, 808, 809, 840, 841, 842, 843, 844,
-    845, 846, 847, 848, 849, 853, 854, 855, 856, 857, 858, 863, 864, 865, 866, 867, 868,
-    869, 870, 871, 872, 873, 895, 896, 897, 899, 902, 903, 904, 905, 906, 114, 120, 752,
-    753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 770, 771, 772, 773, 774, 775,
-    776, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 794,
-    795, 796, 797, 806, 807, 808, 809, 812, 813, 814, 815, 837, 838, 839, 841, 844, 866,
-    867, 868, 870, 873, 874, 875, 876, 877, 878, 882, 883, 884, 885, 886, 887, 892, 893,
-    894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 114, 119, 752,
-    753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 770, 771, 772, 773, 774, 775,
-    776, 777, 778, 779, 781, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 794,
-    795, 796, 797, 806, 807, 808, 809, 812, 813, 814, 815, 837, 838, 839, 841, 844, 866,
-    867, 868, 870, 873, 874, 875, 876, 877, 878, 882, 883, 884, 885, 886, 887, 892, 893,
-    894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 58, 104,
-    105, 106, 115, 795, 798, 799, 800, 801, 802, 803, 810, 811, 812, 813, 814, 815, 816,
-    817, 818, 819, 820, 824, 825, 826, 827, 828, 829, 834, 835, 836, 837, 838, 839, 840,
-    841, 842, 843, 844, 869, 870, 871, 872, 873, 898, 899, 900, 901, 902, 903, 904, 905,
-    906, 907, 908, 909, 57, 104, 105, 106, 116, 794, 798, 799, 800, 801, 802, 803, 810,
-    811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 824, 825, 826, 827, 828, 829, 834,
-    835, 836, 837, 838, 839, 840, 841, 842, 843, 844, 869, 870, 871, 872, 873, 898, 899,
-    900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 56, 108, 109, 110, 117, 795,
-    798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 840, 841, 842, 843, 844,
-    845, 846, 847, 848, 849, 853, 854, 855, 856, 857, 858, 863, 864, 865, 866, 867, 868,
-    869, 870, 871, 872, 873, 895, 896, 897, 899, 902, 903, 904, 905, 906, 907, 908, 909,
-    910, 911, 55, 108, 109, 110, 118, 794, 798, 799, 800, 801, 802, 803, 804, 805, 806,
-    807, 808, 809, 840, 841, 842, 843, 844, 845, 846, 847, 848, 849, 853, 854, 855, 856,
-    857, 858, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 895, 896, 897, 899,
-    902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 54, 112, 113, 114, 119, 795,
-    804, 805, 806, 807, 808, 809, 810, 811, 812, 813, 814, 815, 837, 838, 839, 841, 844,
-    866, 867, 868, 870, 873, 874, 875, 876, 877, 878, 882, 883, 884, 885, 886, 887, 892,
-    893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909,
-    910, 911, 912, 913, 53, 112, 113, 114, 120, 794, 804, 805, 806, 807, 808, 809, 810,
-    811, 812, 813, 814, 815, 837, 838, 839, 841, 844, 866, 867, 868, 870, 873, 874, 875,
-    876, 877, 878, 882, 883, 884, 885, 886, 887, 892, 893, 894, 895, 896, 897, 898, 899,
-    900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 7, 35, 36,
-    37, 38, 44, 48, 52, 68, 81, 82, 83, 84, 85, 86, 87, 88, 89, 91, 93, 95, 96, 97, 98,
-    99, 104, 105, 106, 108, 109, 110, 112, 113, 114, 794, 828, 829, 834, 835, 836, 841,
-    844, 857, 858, 863, 864, 865, 870, 873, 886, 887, 892, 893, 894, 899, 902, 903, 904,
-    905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 35, 36, 37, 38, 39, 44, 48,
-    52, 81, 82, 83, 84, 85, 86, 87, 88, 89, 91, 93, 95, 96, 97, 98, 99, 100, 104, 105,
-    106, 108, 109, 110, 112, 113, 114, 795, 828, 829, 834, 835, 836, 841, 844, 857, 858,
-    863, 864, 865, 870, 873, 886, 887, 892, 893, 894, 899, 902, 903, 904, 905, 906, 907,
-    908, 909, 910, 911, 912, 913, 914, 915, 916, 10, 69, 828, 829, 834, 835, 836, 841,
-    844, 857, 858, 863, 864, 865, 870, 873, 886, 887, 892, 893, 894, 899, 902, 903, 904,
-    905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 6, 7, 39, 40, 63,
-    828, 829, 834, 835, 836, 841, 844, 857, 858, 863, 864, 865, 870, 873, 886, 887, 892,
-    893, 894, 899, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915,
-    916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932,
-    933, 934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 943, 944, 945, 945, 946, 941,
-    947, 940, 948, 949, 950, 951, 951, 952, 952, 953, 953, 954, 954, 955, 954, 956, 953,
-    954, 956, 957, 953, 954, 958, 954, 958, 959, 954, 960, 953, 954, 961, 944, 946, 947,
-    948, 957, 958, 961, 962, 954, 961, 963, 954, 964, 944, 946, 947, 948, 957, 958, 961,
-    965, 966, 967, 968, 969, 970, 971, 972, 972, 973, 974, 974, 975, 970, 976, 969, 977,
-    978, 979, 980, 980, 981, 981, 982, 982, 983, 983, 984, 983, 985, 982, 983, 985, 986,
-    982, 983, 987, 983, 987, 988, 983, 989, 982, 983, 990, 973, 975, 976, 977, 986, 987,
-    990, 991, 983, 990, 992, 983, 993, 973, 975, 976, 977, 986, 987, 990, 994, 995, 996,
-    997, 998, 999, 1000, 1001, 1001, 1002, 1003, 1003, 1004, 999, 1005, 998, 1006, 1007,
-    1008, 1009, 1009, 1010, 1010, 1011, 1011, 1012, 1012, 1013, 1012, 1014, 1011, 1012,
-    1014, 1015, 1011, 1012, 1016, 1012, 1016, 1017, 1012, 1018, 1011, 1012, 1019, 1002,
-    1004, 1005, 1006, 1015, 1016, 1019, 1020, 1012, 1019, 1021, 1012, 1022, 1002, 1004,
-    1005, 1006, 1015, 1016, 1019, 1023, 44, 57, 816, 817, 818, 819, 820, 821, 822, 823,
-    824, 825, 826, 827, 834, 835, 836, 837, 838, 839, 840, 842, 843, 844, 903, 904, 905,
-    906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 921, 922, 923, 924,
-    933, 934, 935, 936, 937, 938, 939, 940, 941, 945, 946, 947, 948, 949, 950, 955, 956,
-    957, 958, 959, 960, 961, 962, 963, 964, 965, 990, 991, 992, 993, 994, 1019, 1020,
-    1021, 1022, 1023, 1024, 44, 58, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825,
-    826, 827, 834, 835, 836, 837, 838, 839, 840, 841, 842, 843, 903, 904, 905, 906, 907,
-    908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 921, 922, 923, 924, 933, 934,
-    935, 936, 937, 938, 939, 940, 941, 945, 946, 947, 948, 949, 950, 955, 956, 957, 958,
-    959, 960, 961, 962, 963, 964, 965, 990, 991, 992, 993, 994, 1019, 1020, 1021, 1022,
-    1023, 1024, 1025, 48, 55, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856,
-    863, 864, 865, 866, 867, 868, 869, 871, 872, 873, 903, 904, 905, 906, 907, 908, 909,
-    910, 911, 912, 913, 914, 915, 916, 917, 918, 921, 922, 923, 924, 927, 928, 929, 930,
-    961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 974, 975, 976, 977, 978, 979, 984,
-    985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 1016, 1017, 1018, 1020, 1023, 1024,
-    1025, 1026, 52, 53, 874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 892,
-    893, 894, 895, 896, 897, 898, 900, 901, 902, 903, 904, 905, 906, 907, 908, 909, 910,
-    911, 912, 913, 914, 915, 916, 917, 918, 927, 928, 929, 930, 933, 934, 935, 936, 958,
-    959, 960, 962, 965, 987, 988, 989, 991, 994, 995, 996, 997, 998, 999, 1003, 1004,
-    1005, 1006, 1007, 1008, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022,
-    1023, 1024, 1025, 1026, 1027, 52, 54, 874, 875, 876, 877, 878, 879, 880, 881, 882,
-    883, 884, 885, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 903, 904, 905, 906,
-    907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 927, 928, 929, 930, 933,
-    934, 935, 936, 958, 959, 960, 962, 965, 987, 988, 989, 991, 994, 995, 996, 997, 998,
-    999, 1003, 1004, 1005, 1006, 1007, 1008, 1013, 1014, 1015, 1016, 1017, 1018, 1019,
-    1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 48, 56, 845, 846, 847, 848,
-    849, 850, 851, 852, 853, 854, 855, 856, 863, 864, 865, 866, 867, 868, 869, 870, 871,
-    872, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918,
-    921, 922, 923, 924, 927, 928, 929, 930, 961, 962, 963, 964, 965, 966, 967, 968, 969,
-    970, 974, 975, 976, 977, 978, 979, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993,
-    994, 1016, 1017, 1018, 1020, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 5, 50, 51, 52,
-    53, 915, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 958, 959, 960,
-    962, 965, 987, 988, 989, 991, 994, 995, 996, 997, 998, 999, 1003, 1004, 1005, 1006,
-    1007, 1008, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024,
-    1025, 1026, 1027, 1028, 1029, 1030, 4, 50, 51, 52, 54, 916, 925, 926, 927, 928, 929,
-    930, 931, 932, 933, 934, 935, 936, 958, 959, 960, 962, 965, 987, 988, 989, 991, 994,
-    995, 996, 997, 998, 999, 1003, 1004, 1005, 1006, 1007, 1008, 1013, 1014, 1015, 1016,
-    1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030,
-    1031, 3, 46, 47, 48, 55, 915, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929,
-    930, 961, 962, 963, 964, 965, 966, 967, 968, 969, 970, 974, 975, 976, 977, 978, 979,
-    984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 994, 1016, 1017, 1018, 1020, 1023,
-    1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 2, 46, 47, 48, 56, 916, 919,
-    920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 961, 962, 963, 964, 965, 966,
-    967, 968, 969, 970, 974, 975, 976, 977, 978, 979, 984, 985, 986, 987, 988, 989, 990,
-    991, 992, 993, 994, 1016, 1017, 1018, 1020, 1023, 1024, 1025, 1026, 1027, 1028, 1029,
-    1030, 1031, 1032, 1033, 1, 42, 43, 44, 57, 915, 919, 920, 921, 922, 923, 924, 931,
-    932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 945, 946, 947, 948, 949, 950, 955,
-    956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 990, 991, 992, 993, 994, 1019,
-    1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033,
-    1034, 0, 42, 43, 44, 58, 916, 919, 920, 921, 922, 923, 924, 931, 932, 933, 934, 935,
-    936, 937, 938, 939, 940, 941, 945, 946, 947, 948, 949, 950, 955, 956, 957, 958, 959,
-    960, 961, 962, 963, 964, 965, 990, 991, 992, 993, 994, 1019, 1020, 1021, 1022, 1023,
-    1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1036,
-    1037, 1037, 1038, 1038, 1039, 1040, 1041, 1041, 1042, 1042, 1043, 1043, 1044, 1045,
-    1046, 1047, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1056, 1057, 1057,
-    1058, 1056, 1059, 1055, 1060, 1054, 1061, 1053, 1062, 1052, 1063, 1051, 1064, 1050,
-    1065, 1049, 1066, 1067, 1067, 1068, 1069, 1069, 1070, 1071, 1071, 1072, 1071, 1073,
-    1069, 1074, 1067, 1075, 1049, 1076, 1077, 1045, 1046, 1048, 1077, 1078, 1037, 1040,
-    1044, 1045, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1085, 1086, 1087, 1087,
-    1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1097, 1098, 1096, 1099,
-    1095, 1100, 1094, 1101, 1093, 1102, 1092, 1103, 1091, 1104, 1090, 1105, 1089, 1106,
-    1107, 1107, 1108, 1109, 1109, 1110, 1111, 1111, 1112, 1111, 1113, 1109, 1114, 1107,
-    1115, 1089, 1116, 1117, 1085, 1086, 1088, 1117, 1118, 1119, 1120, 1119, 1121, 1119,
-    1122, 1123, 1124, 1123, 1125, 1123, 1126, 1127, 1128, 1127, 1129, 1127, 1130, 1131,
-    1132, 1133, 1134, 1135, 1135, 1136, 1134, 1136, 1137, 1135, 1137, 1138, 1133, 1136,
-    1138, 1139, 1140, 1141, 1142, 1142, 1143, 1141, 1143, 1144, 1142, 1144, 1145, 1140,
-    1143, 1145, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1155, 1156,
-    1154, 1157, 1153, 1158, 1152, 1159, 1151, 1160, 1150, 1161, 1149, 1162, 1148, 1163,
-    1147, 1164, 1165, 1165, 1166, 1167, 1167, 1168, 1169, 1169, 1170, 1169, 1171, 1167,
-    1172, 1165, 1173, 1147, 1174, 1175, 1176, 1176, 1177, 1175, 1178, 1179, 1179, 1180,
-    1180, 1181, 1181, 1182, 1183, 1184, 1184, 1185, 1183, 1186, 1180, 1185, 1186, 1187,
-    1177, 1178, 1187, 1188, 1187, 1188, 1189, 1187, 1188, 1190, 1191, 1192, 1193, 1193,
-    1194, 1192, 1194, 1195, 1193, 1195, 1196, 1191, 1194, 1196, 1197, 1136, 1137, 1138,
-    1143, 1144, 1145, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1166, 1168,
-    1170, 1171, 1172, 1173, 1174, 1189, 1194, 1195, 1196, 1198, 1136, 1138, 1139, 1143,
-    1145, 1146, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1164, 1166, 1168, 1170,
-    1171, 1172, 1173, 1174, 1190, 1194, 1196, 1197, 1198, 1199, 1200, 1201, 1202, 1203,
-    1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217,
-    1218, 1219, 1220, 1221, 1222, 1223, 1224, 1224, 1225, 1226, 1226, 1227, 1222, 1228,
-    1221, 1229, 1230, 1231, 1232, 1232, 1233, 1233, 1234, 1234, 1235, 1235, 1236, 1235,
-    1237, 1234, 1235, 1237, 1238, 1234, 1235, 1239, 1235, 1239, 1240, 1235, 1241, 1234,
-    1235, 1242, 1225, 1227, 1228, 1229, 1238, 1239, 1242, 1243, 1235, 1242, 1244, 1235,
-    1245, 1225, 1227, 1228, 1229, 1238, 1239, 1242, 1246, 1247, 1248, 1249, 1250, 1251,
-    1252, 1253, 1253, 1254, 1255, 1255, 1256, 1251, 1257, 1250, 1258, 1259, 1260, 1261,
-    1261, 1262, 1262, 1263, 1263, 1264, 1264, 1265, 1264, 1266, 1263, 1264, 1266, 1267,
-    1263, 1264, 1268, 1264, 1268, 1269, 1264, 1270, 1263, 1264, 1271, 1254, 1256, 1257,
-    1258, 1267, 1268, 1271, 1272, 1264, 1271, 1273, 1264, 1274, 1254, 1256, 1257, 1258,
-    1267, 1268, 1271, 1275, 1276, 1277, 1278, 1279, 1280, 1281, 1282, 1282, 1283, 1284,
-    1284, 1285, 1280, 1286, 1279, 1287, 1288, 1289, 1290, 1290, 1291, 1291, 1292, 1292,
-    1293, 1293, 1294, 1293, 1295, 1292, 1293, 1295, 1296, 1292, 1293, 1297, 1293, 1297,
-    1298, 1293, 1299, 1292, 1293, 1300, 1283, 1285, 1286, 1287, 1296, 1297, 1300, 1301,
-    1293, 1300, 1302, 1293, 1303, 1283, 1285, 1286, 1287, 1296, 1297, 1300, 1304, 1133,
-    1138, 1139, 1199, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228,
-    1229, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1244, 1245, 1246, 1305, 1134, 1137,
-    1138, 1198, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229,
-    1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1306, 1140, 1145, 1146,
-    1199, 1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1265,
-    1266, 1267, 1268, 1269, 1270, 1271, 1273, 1274, 1275, 1307, 1141, 1144, 1145, 1198,
-    1247, 1248, 1249, 1250, 1251, 1252, 1253, 1254, 1255, 1256, 1257, 1258, 1265, 1266,
-    1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1308, 1192, 1195, 1196, 1198, 1276,
-    1277, 1278, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1294, 1295, 1296,
-    1297, 1298, 1299, 1300, 1301, 1302, 1303, 1309, 1191, 1196, 1197, 1199, 1276, 1277,
-    1278, 1279, 1280, 1281, 1282, 1283, 1284, 1285, 1286, 1287, 1294, 1295, 1296, 1297,
-    1298, 1299, 1300, 1302, 1303, 1304, 1310, 1132, 1186, 1187, 1188, 1189, 1190, 1230,
-    1231, 1236, 1237, 1238, 1243, 1246, 1259, 1260, 1265, 1266, 1267, 1272, 1275, 1288,
-    1289, 1294, 1295, 1296, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1120,
-    1121, 1122, 1131, 1134, 1200, 1201, 1202, 1203, 1204, 1205, 1212, 1213, 1214, 1215,
-    1216, 1217, 1218, 1219, 1220, 1221, 1222, 1226, 1227, 1228, 1229, 1230, 1231, 1236,
-    1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1271, 1272, 1273, 1274,
-    1275, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312,
-    1085, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1108, 1110, 1112, 1113,
-    1114, 1115, 1116, 1120, 1121, 1122, 1124, 1125, 1126, 1128, 1129, 1130, 1138, 1139,
-    1145, 1146, 1171, 1172, 1173, 1174, 1190, 1196, 1197, 1199, 1230, 1231, 1236, 1237,
-    1238, 1243, 1246, 1259, 1260, 1265, 1266, 1267, 1272, 1275, 1288, 1289, 1294, 1295,
-    1296, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1086, 1178,
-    1230, 1231, 1236, 1237, 1238, 1243, 1246, 1259, 1260, 1265, 1266, 1267, 1272, 1275,
-    1288, 1289, 1294, 1295, 1296, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
-    1312, 1313, 1314, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1108, 1110,
-    1112, 1113, 1114, 1115, 1116, 1117, 1120, 1121, 1122, 1124, 1125, 1126, 1128, 1129,
-    1130, 1137, 1138, 1144, 1145, 1171, 1172, 1173, 1174, 1189, 1195, 1196, 1198, 1230,
-    1231, 1236, 1237, 1238, 1243, 1246, 1259, 1260, 1265, 1266, 1267, 1272, 1275, 1288,
-    1289, 1294, 1295, 1296, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312,
-    1313, 1314, 1315, 1084, 1120, 1121, 1122, 1133, 1200, 1201, 1202, 1203, 1204, 1205,
-    1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1226, 1227, 1228,
-    1229, 1230, 1231, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246,
-    1271, 1272, 1273, 1274, 1275, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308,
-    1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1083, 1124, 1125, 1126, 1141, 1200,
-    1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1242, 1243, 1244,
-    1245, 1246, 1247, 1248, 1249, 1250, 1251, 1255, 1256, 1257, 1258, 1259, 1260, 1265,
-    1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1297, 1298, 1299, 1301,
-    1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317,
-    1082, 1124, 1125, 1126, 1140, 1200, 1201, 1202, 1203, 1204, 1205, 1206, 1207, 1208,
-    1209, 1210, 1211, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1250, 1251, 1255,
-    1256, 1257, 1258, 1259, 1260, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273,
-    1274, 1275, 1297, 1298, 1299, 1301, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311,
-    1312, 1313, 1314, 1315, 1316, 1317, 1318, 1081, 1128, 1129, 1130, 1192, 1206, 1207,
-    1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1239, 1240, 1241, 1243,
-    1246, 1268, 1269, 1270, 1272, 1275, 1276, 1277, 1278, 1279, 1280, 1284, 1285, 1286,
-    1287, 1288, 1289, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304,
-    1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318,
-    1319, 1080, 1128, 1129, 1130, 1191, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213,
-    1214, 1215, 1216, 1217, 1239, 1240, 1241, 1243, 1246, 1268, 1269, 1270, 1272, 1275,
-    1276, 1277, 1278, 1279, 1280, 1284, 1285, 1286, 1287, 1288, 1289, 1294, 1295, 1296,
-    1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310,
-    1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1042, 1085, 1117, 1118,
-    1132, 1182, 1321, 1322, 1323, 1322, 1324, 1322, 1325, 1326, 1327, 1326, 1328, 1326,
-    1329, 1330, 1331, 1330, 1332, 1330, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340,
-    1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1352, 1353, 1354,
-    1355, 1356, 1357, 1358, 1358, 1359, 1360, 1360, 1361, 1356, 1362, 1355, 1363, 1364,
-    1365, 1366, 1366, 1367, 1367, 1368, 1368, 1369, 1369, 1370, 1369, 1371, 1368, 1369,
-    1371, 1372, 1368, 1369, 1373, 1369, 1373, 1374, 1369, 1375, 1368, 1369, 1376, 1359,
-    1361, 1362, 1363, 1372, 1373, 1376, 1377, 1369, 1376, 1378, 1369, 1379, 1359, 1361,
-    1362, 1363, 1372, 1373, 1376, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1387,
-    1388, 1389, 1389, 1390, 1385, 1391, 1384, 1392, 1393, 1394, 1395, 1395, 1396, 1396,
-    1397, 1397, 1398, 1398, 1399, 1398, 1400, 1397, 1398, 1400, 1401, 1397, 1398, 1402,
-    1398, 1402, 1403, 1398, 1404, 1397, 1398, 1405, 1388, 1390, 1391, 1392, 1401, 1402,
-    1405, 1406, 1398, 1405, 1407, 1398, 1408, 1388, 1390, 1391, 1392, 1401, 1402, 1405,
-    1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1416, 1417, 1418, 1418, 1419, 1414,
-    1420, 1413, 1421, 1422, 1423, 1424, 1424, 1425, 1425, 1426, 1426, 1427, 1427, 1428,
-    1427, 1429, 1426, 1427, 1429, 1430, 1426, 1427, 1431, 1427, 1431, 1432, 1427, 1433,
-    1426, 1427, 1434, 1417, 1419, 1420, 1421, 1430, 1431, 1434, 1435, 1427, 1434, 1436,
-    1427, 1437, 1417, 1419, 1420, 1421, 1430, 1431, 1434, 1438, 6, 7, 39, 40, 65, 918,
-    1039, 1439, 7, 20, 21, 22, 23, 24, 25, 26, 27, 28, 30, 32, 34, 35, 36, 37, 38, 42,
-    43, 44, 46, 47, 48, 50, 51, 52, 915, 949, 950, 955, 956, 957, 962, 965, 978, 979,
-    984, 985, 986, 991, 994, 1007, 1008, 1013, 1014, 1015, 1020, 1023, 1024, 1025, 1026,
-    1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1045, 1073, 1074, 1075, 1076,
-    1325, 1329, 1333, 1440, 20, 21, 22, 23, 24, 25, 26, 27, 28, 30, 32, 34, 35, 36, 37,
-    38, 39, 42, 43, 44, 46, 47, 48, 50, 51, 52, 916, 949, 950, 955, 956, 957, 962, 965,
-    978, 979, 984, 985, 986, 991, 994, 1007, 1008, 1013, 1014, 1015, 1020, 1023, 1024,
-    1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1073, 1074, 1075,
-    1076, 1077, 1325, 1329, 1333, 1440, 1441, 8, 949, 950, 955, 956, 957, 962, 965, 978,
-    979, 984, 985, 986, 991, 994, 1007, 1008, 1013, 1014, 1015, 1020, 1023, 1024, 1025,
-    1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1048, 1440, 1441, 1442,
-    1045, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066, 1068, 1070, 1072, 1073,
-    1074, 1075, 1076, 1085, 1113, 1114, 1115, 1116, 1122, 1126, 1130, 1313, 1316, 1318,
-    1320, 1323, 1324, 1325, 1327, 1328, 1329, 1331, 1332, 1333, 1364, 1365, 1370, 1371,
-    1372, 1377, 1380, 1393, 1394, 1399, 1400, 1401, 1406, 1409, 1422, 1423, 1428, 1429,
-    1430, 1435, 1438, 1440, 1443, 1058, 1059, 1060, 1061, 1062, 1063, 1064, 1065, 1066,
-    1068, 1070, 1072, 1073, 1074, 1075, 1076, 1077, 1113, 1114, 1115, 1116, 1117, 1122,
-    1126, 1130, 1312, 1315, 1317, 1319, 1323, 1324, 1325, 1327, 1328, 1329, 1331, 1332,
-    1333, 1364, 1365, 1370, 1371, 1372, 1377, 1380, 1393, 1394, 1399, 1400, 1401, 1406,
-    1409, 1422, 1423, 1428, 1429, 1430, 1435, 1438, 1441, 1443, 1444, 1040, 1085, 1117,
-    1118, 1132, 1321, 1364, 1365, 1370, 1371, 1372, 1377, 1380, 1393, 1394, 1399, 1400,
-    1401, 1406, 1409, 1422, 1423, 1428, 1429, 1430, 1435, 1438, 1443, 1444, 1445, 1046,
-    1088, 1364, 1365, 1370, 1371, 1372, 1377, 1380, 1393, 1394, 1399, 1400, 1401, 1406,
-    1409, 1422, 1423, 1428, 1429, 1430, 1435, 1438, 1443, 1444, 1445, 1446, 1, 1084,
-    1323, 1324, 1325, 1334, 1335, 1336, 1337, 1338, 1339, 1346, 1347, 1348, 1349, 1350,
-    1351, 1352, 1353, 1354, 1355, 1356, 1360, 1361, 1362, 1363, 1364, 1365, 1370, 1371,
-    1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1405, 1406, 1407, 1408, 1409,
-    1434, 1435, 1436, 1437, 1438, 1440, 1443, 1444, 1445, 1446, 1447, 0, 1131, 1323,
-    1324, 1325, 1334, 1335, 1336, 1337, 1338, 1339, 1346, 1347, 1348, 1349, 1350, 1351,
-    1352, 1353, 1354, 1355, 1356, 1360, 1361, 1362, 1363, 1364, 1365, 1370, 1371, 1372,
-    1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1405, 1406, 1407, 1408, 1409, 1434,
-    1435, 1436, 1437, 1438, 1441, 1443, 1444, 1445, 1446, 1447, 1448, 1, 937, 938, 939,
-    940, 941, 942, 943, 944, 945, 946, 947, 948, 955, 956, 957, 958, 959, 960, 961, 963,
-    964, 965, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035,
-    1325, 1336, 1337, 1338, 1339, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356,
-    1360, 1361, 1362, 1363, 1364, 1365, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377,
-    1378, 1379, 1380, 1405, 1406, 1407, 1408, 1409, 1434, 1435, 1436, 1437, 1438, 1440,
-    1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448, 1449, 0, 937, 938, 939, 940, 941,
-    942, 943, 944, 945, 946, 947, 948, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964,
-    1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1325, 1336,
-    1337, 1338, 1339, 1348, 1349, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1360, 1361,
-    1362, 1363, 1364, 1365, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379,
-    1380, 1405, 1406, 1407, 1408, 1409, 1434, 1435, 1436, 1437, 1438, 1440, 1441, 1442,
-    1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 3, 1082, 1327, 1328, 1329, 1334,
-    1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345, 1376, 1377, 1378,
-    1379, 1380, 1381, 1382, 1383, 1384, 1385, 1389, 1390, 1391, 1392, 1393, 1394, 1399,
-    1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1431, 1432, 1433, 1435,
-    1438, 1440, 1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451, 2, 1083, 1327,
-    1328, 1329, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1342, 1343, 1344, 1345,
-    1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1389, 1390, 1391, 1392,
-    1393, 1394, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1431,
-    1432, 1433, 1435, 1438, 1441, 1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451,
-    1452, 3, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 984, 985, 986,
-    987, 988, 989, 990, 992, 993, 994, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031,
-    1032, 1033, 1034, 1035, 1329, 1336, 1337, 1338, 1339, 1342, 1343, 1344, 1345, 1376,
-    1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1389, 1390, 1391, 1392, 1393,
-    1394, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1431, 1432,
-    1433, 1435, 1438, 1440, 1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450,
-    1451, 1452, 1453, 2, 966, 967, 968, 969, 970, 971, 972, 973, 974, 975, 976, 977, 984,
-    985, 986, 987, 988, 989, 990, 991, 992, 993, 1024, 1025, 1026, 1027, 1028, 1029,
-    1030, 1031, 1032, 1033, 1034, 1035, 1329, 1336, 1337, 1338, 1339, 1342, 1343, 1344,
-    1345, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1389, 1390, 1391,
-    1392, 1393, 1394, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1409,
-    1431, 1432, 1433, 1435, 1438, 1440, 1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448,
-    1449, 1450, 1451, 1452, 1453, 1454, 5, 1080, 1331, 1332, 1333, 1340, 1341, 1342,
-    1343, 1344, 1345, 1346, 1347, 1348, 1349, 1350, 1351, 1373, 1374, 1375, 1377, 1380,
-    1402, 1403, 1404, 1406, 1409, 1410, 1411, 1412, 1413, 1414, 1418, 1419, 1420, 1421,
-    1422, 1423, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440,
-    1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 4,
-    1081, 1331, 1332, 1333, 1340, 1341, 1342, 1343, 1344, 1345, 1346, 1347, 1348, 1349,
-    1350, 1351, 1373, 1374, 1375, 1377, 1380, 1402, 1403, 1404, 1406, 1409, 1410, 1411,
-    1412, 1413, 1414, 1418, 1419, 1420, 1421, 1422, 1423, 1428, 1429, 1430, 1431, 1432,
-    1433, 1434, 1435, 1436, 1437, 1438, 1441, 1443, 1444, 1445, 1446, 1447, 1448, 1449,
-    1450, 1451, 1452, 1453, 1454, 1455, 1456, 5, 995, 996, 997, 998, 999, 1000, 1001,
-    1002, 1003, 1004, 1005, 1006, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1021, 1022,
-    1023, 1024, 1025, 1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1333,
-    1342, 1343, 1344, 1345, 1348, 1349, 1350, 1351, 1373, 1374, 1375, 1377, 1380, 1402,
-    1403, 1404, 1406, 1409, 1410, 1411, 1412, 1413, 1414, 1418, 1419, 1420, 1421, 1422,
-    1423, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441,
-    1442, 1443, 1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455,
-    1456, 1457, 4, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006,
-    1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1024, 1025, 1026, 1027,
-    1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1333, 1342, 1343, 1344, 1345, 1348,
-    1349, 1350, 1351, 1373, 1374, 1375, 1377, 1380, 1402, 1403, 1404, 1406, 1409, 1410,
-    1411, 1412, 1413, 1414, 1418, 1419, 1420, 1421, 1422, 1423, 1428, 1429, 1430, 1431,
-    1432, 1433, 1434, 1435, 1436, 1437, 1438, 1440, 1441, 1442, 1443, 1444, 1445, 1446,
-    1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1084, 1122,
-    1202, 1203, 1204, 1205, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1226,
-    1227, 1228, 1229, 1230, 1231, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244,
-    1245, 1246, 1271, 1272, 1273, 1274, 1275, 1300, 1301, 1302, 1303, 1304, 1305, 1306,
-    1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320,
-    1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363, 1370, 1371,
-    1372, 1373, 1374, 1375, 1376, 1378, 1379, 1380, 1443, 1444, 1445, 1446, 1447, 1448,
-    1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1122, 1131, 1202,
-    1203, 1204, 1205, 1214, 1215, 1216, 1217, 1218, 1219, 1220, 1221, 1222, 1226, 1227,
-    1228, 1229, 1230, 1231, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245,
-    1246, 1271, 1272, 1273, 1274, 1275, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307,
-    1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1352,
-    1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363, 1370, 1371, 1372,
-    1373, 1374, 1375, 1376, 1377, 1378, 1379, 1443, 1444, 1445, 1446, 1447, 1448, 1449,
-    1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1082, 1126, 1202,
-    1203, 1204, 1205, 1208, 1209, 1210, 1211, 1242, 1243, 1244, 1245, 1246, 1247, 1248,
-    1249, 1250, 1251, 1255, 1256, 1257, 1258, 1259, 1260, 1265, 1266, 1267, 1268, 1269,
-    1270, 1271, 1272, 1273, 1274, 1275, 1297, 1298, 1299, 1301, 1304, 1305, 1306, 1307,
-    1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1381,
-    1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1399, 1400, 1401,
-    1402, 1403, 1404, 1405, 1407, 1408, 1409, 1443, 1444, 1445, 1446, 1447, 1448, 1449,
-    1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1083, 1126,
-    1202, 1203, 1204, 1205, 1208, 1209, 1210, 1211, 1242, 1243, 1244, 1245, 1246, 1247,
-    1248, 1249, 1250, 1251, 1255, 1256, 1257, 1258, 1259, 1260, 1265, 1266, 1267, 1268,
-    1269, 1270, 1271, 1272, 1273, 1274, 1275, 1297, 1298, 1299, 1301, 1304, 1305, 1306,
-    1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320,
-    1381, 1382, 1383, 1384, 1385, 1386, 1387, 1388, 1389, 1390, 1391, 1392, 1399, 1400,
-    1401, 1402, 1403, 1404, 1405, 1406, 1407, 1408, 1443, 1444, 1445, 1446, 1447, 1448,
-    1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462,
-    1080, 1130, 1208, 1209, 1210, 1211, 1214, 1215, 1216, 1217, 1239, 1240, 1241, 1243,
-    1246, 1268, 1269, 1270, 1272, 1275, 1276, 1277, 1278, 1279, 1280, 1284, 1285, 1286,
-    1287, 1288, 1289, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304,
-    1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318,
-    1319, 1320, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1418, 1419, 1420, 1421,
-    1428, 1429, 1430, 1431, 1432, 1433, 1434, 1436, 1437, 1438, 1443, 1444, 1445, 1446,
-    1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460,
-    1461, 1462, 1463, 1081, 1130, 1208, 1209, 1210, 1211, 1214, 1215, 1216, 1217, 1239,
-    1240, 1241, 1243, 1246, 1268, 1269, 1270, 1272, 1275, 1276, 1277, 1278, 1279, 1280,
-    1284, 1285, 1286, 1287, 1288, 1289, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301,
-    1302, 1303, 1304, 1305, 1306, 1307, 1308, 1309, 1310, 1311, 1312, 1313, 1314, 1315,
-    1316, 1317, 1318, 1319, 1320, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1418,
-    1419, 1420, 1421, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1443,
-    1444, 1445, 1446, 1447, 1448, 1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457,
-    1458, 1459, 1460, 1461, 1462, 1463, 1464, 6, 949, 950, 955, 956, 957, 962, 965, 978,
-    979, 984, 985, 986, 991, 994, 1007, 1008, 1013, 1014, 1015, 1020, 1023, 1024, 1025,
-    1026, 1027, 1028, 1029, 1030, 1031, 1032, 1033, 1034, 1035, 1040, 1045, 1077, 1078,
-    1079, 1440, 1441, 1442, 1449, 1450, 1453, 1454, 1457, 1458, 1465, 1466, 1466, 1467,
-    1468, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480,
-    1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1490, 1491, 1492, 1493,
+    195, 203, 204, 205, 206, 207, 207, 208, 208, 209, 206, 207, 208, 209, 210, 210, 211,
+    210, 212, 209, 210, 212, 213, 209, 210, 214, 210, 214, 215, 210, 216, 209, 210, 217,
+    199, 201, 202, 203, 213, 214, 217, 218, 210, 217, 219, 210, 220, 199, 201, 202, 203,
+    213, 214, 217, 221, 222, 223, 224, 225, 226, 227, 228, 228, 229, 230, 230, 231, 226,
+    232, 225, 233, 234, 235, 236, 237, 237, 238, 238, 239, 236, 237, 238, 239, 240, 240,
+    241, 240, 242, 239, 240, 242, 243, 239, 240, 244, 240, 244, 245, 240, 246, 239, 240,
+    247, 229, 231, 232, 233, 243, 244, 247, 248, 240, 247, 249, 240, 250, 229, 231, 232,
+    233, 243, 244, 247, 251, 252, 253, 254, 255, 256, 257, 258, 258, 259, 260, 260, 261,
+    256, 262, 255, 263, 264, 265, 266, 267, 267, 268, 268, 269, 266, 267, 268, 269, 270,
+    270, 271, 270, 272, 269, 270, 272, 273, 269, 270, 274, 270, 274, 275, 270, 276, 269,
+    270, 277, 259, 261, 262, 263, 273, 274, 277, 278, 270, 277, 279, 270, 280, 259, 261,
+    262, 263, 273, 274, 277, 281, 282, 283, 284, 284, 285, 286, 287, 288, 289, 290, 291,
+    292, 293, 294, 294, 295, 293, 296, 292, 297, 291, 298, 290, 299, 289, 300, 288, 301,
+    287, 302, 286, 303, 304, 304, 305, 306, 306, 307, 308, 308, 309, 308, 310, 306, 311,
+    304, 312, 286, 313, 314, 282, 283, 285, 314, 315, 316, 317, 317, 318, 318, 319, 319,
+    320, 321, 322, 323, 322, 324, 325, 326, 327, 328, 328, 329, 330, 329, 330, 331, 332,
+    332, 333, 333, 334, 334, 335, 336, 337, 338, 339, 340, 341, 342, 343, 344, 344, 345,
+    343, 346, 342, 347, 341, 348, 340, 349, 339, 350, 338, 351, 337, 352, 336, 353, 354,
+    354, 355, 356, 356, 357, 358, 359, 360, 360, 361, 360, 362, 356, 363, 354, 364, 336,
+    365, 366, 325, 327, 331, 335, 366, 367, 321, 324, 325, 366, 367, 368, 282, 314, 315,
+    316, 320, 333, 369, 370, 371, 370, 372, 370, 373, 374, 375, 374, 376, 374, 377, 378,
+    379, 378, 380, 378, 381, 382, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393,
+    394, 395, 396, 397, 398, 399, 400, 401, 402, 403, 404, 405, 406, 407, 408, 409, 410,
+    411, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427,
+    428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 438, 439, 440, 440, 441, 436,
+    442, 435, 443, 444, 445, 446, 447, 448, 448, 449, 449, 450, 447, 448, 449, 450, 451,
+    451, 452, 451, 453, 450, 451, 453, 454, 450, 451, 455, 451, 455, 456, 451, 457, 450,
+    451, 458, 439, 441, 442, 443, 454, 455, 458, 459, 451, 458, 460, 451, 461, 439, 441,
+    442, 443, 454, 455, 458, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 471, 472,
+    473, 473, 474, 469, 475, 468, 476, 477, 478, 479, 480, 481, 481, 482, 482, 483, 480,
+    481, 482, 483, 484, 484, 485, 484, 486, 483, 484, 486, 487, 483, 484, 488, 484, 488,
+    489, 484, 490, 483, 484, 491, 472, 474, 475, 476, 487, 488, 491, 492, 484, 491, 493,
+    484, 494, 472, 474, 475, 476, 487, 488, 491, 495, 496, 497, 498, 499, 500, 501, 502,
+    503, 504, 504, 505, 506, 506, 507, 502, 508, 501, 509, 510, 511, 512, 513, 514, 514,
+    515, 515, 516, 513, 514, 515, 516, 517, 517, 518, 517, 519, 516, 517, 519, 520, 516,
+    517, 521, 517, 521, 522, 517, 523, 516, 517, 524, 505, 507, 508, 509, 520, 521, 524,
+    525, 517, 524, 526, 517, 527, 505, 507, 508, 509, 520, 521, 524, 528, 414, 415, 416,
+    417, 426, 427, 428, 429, 430, 432, 433, 434, 435, 436, 440, 441, 442, 443, 445, 446,
+    452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 491, 492, 493, 494, 495, 524,
+    525, 526, 527, 528, 529, 414, 415, 416, 417, 420, 421, 422, 423, 458, 459, 460, 461,
+    462, 463, 465, 466, 467, 468, 469, 473, 474, 475, 476, 478, 479, 485, 486, 487, 488,
+    489, 490, 491, 492, 493, 494, 495, 521, 522, 523, 525, 528, 529, 530, 414, 415, 416,
+    417, 420, 421, 422, 423, 458, 459, 460, 461, 462, 464, 465, 466, 467, 468, 469, 473,
+    474, 475, 476, 478, 479, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 521,
+    522, 523, 525, 528, 529, 530, 531, 420, 421, 422, 423, 426, 427, 428, 429, 455, 456,
+    457, 459, 462, 488, 489, 490, 492, 495, 496, 498, 499, 500, 501, 502, 506, 507, 508,
+    509, 511, 512, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531,
+    532, 420, 421, 422, 423, 426, 427, 428, 429, 455, 456, 457, 459, 462, 488, 489, 490,
+    492, 495, 497, 498, 499, 500, 501, 502, 506, 507, 508, 509, 511, 512, 518, 519, 520,
+    521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 414, 415, 416, 417,
+    426, 427, 428, 429, 431, 432, 433, 434, 435, 436, 440, 441, 442, 443, 445, 446, 452,
+    453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 491, 492, 493, 494, 495, 524, 525,
+    526, 527, 528, 529, 530, 531, 532, 533, 534, 410, 411, 412, 413, 414, 415, 416, 417,
+    424, 425, 426, 427, 428, 429, 432, 433, 434, 435, 436, 440, 441, 442, 443, 444, 445,
+    446, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 491, 492, 493, 494, 495,
+    524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 408, 409, 412, 413, 414,
+    415, 416, 417, 424, 425, 426, 427, 428, 429, 432, 433, 434, 435, 436, 440, 441, 442,
+    443, 444, 445, 446, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 491, 492,
+    493, 494, 495, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 406,
+    407, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422, 423, 458, 459, 460, 461,
+    462, 465, 466, 467, 468, 469, 473, 474, 475, 476, 477, 478, 479, 485, 486, 487, 488,
+    489, 490, 491, 492, 493, 494, 495, 521, 522, 523, 525, 528, 529, 530, 531, 532, 533,
+    534, 535, 536, 537, 398, 399, 412, 413, 414, 415, 416, 417, 418, 419, 420, 421, 422,
+    423, 458, 459, 460, 461, 462, 465, 466, 467, 468, 469, 473, 474, 475, 476, 477, 478,
+    479, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 521, 522, 523, 525, 528,
+    529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 396, 397, 418, 419, 420, 421, 422,
+    423, 424, 425, 426, 427, 428, 429, 455, 456, 457, 459, 462, 488, 489, 490, 492, 495,
+    498, 499, 500, 501, 502, 506, 507, 508, 509, 510, 511, 512, 518, 519, 520, 521, 522,
+    523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539,
+    382, 383, 418, 419, 420, 421, 422, 423, 424, 425, 426, 427, 428, 429, 455, 456, 457,
+    459, 462, 488, 489, 490, 492, 495, 498, 499, 500, 501, 502, 506, 507, 508, 509, 510,
+    511, 512, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 325, 358, 362, 363, 364, 365, 373, 377, 381,
+    444, 445, 446, 452, 453, 454, 459, 462, 477, 478, 479, 485, 486, 487, 492, 495, 510,
+    511, 512, 518, 519, 520, 525, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538,
+    539, 540, 541, 359, 362, 363, 364, 365, 366, 373, 377, 381, 444, 445, 446, 452, 453,
+    454, 459, 462, 477, 478, 479, 485, 486, 487, 492, 495, 510, 511, 512, 518, 519, 520,
+    525, 528, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 325,
+    326, 327, 366, 367, 368, 445, 446, 452, 453, 454, 459, 462, 478, 479, 485, 486, 487,
+    492, 495, 511, 512, 518, 519, 520, 525, 528, 529, 530, 531, 532, 533, 534, 535, 536,
+    537, 538, 539, 540, 541, 542, 543, 323, 324, 445, 446, 452, 453, 454, 459, 462, 478,
+    479, 485, 486, 487, 492, 495, 511, 512, 518, 519, 520, 525, 528, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 204, 205, 211, 212, 213,
+    218, 221, 234, 235, 241, 242, 243, 248, 251, 264, 265, 271, 272, 273, 278, 281, 282,
+    314, 315, 316, 327, 369, 545, 192, 193, 194, 195, 196, 200, 201, 202, 203, 204, 205,
+    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 247, 248, 249, 250, 251, 277,
+    278, 279, 280, 281, 373, 386, 387, 388, 389, 402, 403, 404, 405, 409, 432, 433, 434,
+    435, 436, 437, 438, 439, 440, 441, 442, 443, 452, 453, 454, 455, 456, 457, 458, 460,
+    461, 462, 529, 530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543,
+    544, 545, 546, 192, 193, 194, 195, 196, 200, 201, 202, 203, 204, 205, 211, 212, 213,
+    214, 215, 216, 217, 218, 219, 220, 221, 247, 248, 249, 250, 251, 277, 278, 279, 280,
+    281, 373, 386, 387, 388, 389, 402, 403, 404, 405, 411, 432, 433, 434, 435, 436, 437,
+    438, 439, 440, 441, 442, 443, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 529,
+    530, 531, 532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546,
+    547, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 230, 231, 232, 233, 234, 235,
+    241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 274, 275, 276, 278, 281, 377,
+    392, 393, 394, 395, 399, 402, 403, 404, 405, 465, 466, 467, 468, 469, 470, 471, 472,
+    473, 474, 475, 476, 485, 486, 487, 488, 489, 490, 491, 493, 494, 495, 529, 530, 531,
+    532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548,
+    217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 230, 231, 232, 233, 234, 235, 241,
+    242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 274, 275, 276, 278, 281, 377, 392,
+    393, 394, 395, 402, 403, 404, 405, 407, 465, 466, 467, 468, 469, 470, 471, 472, 473,
+    474, 475, 476, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549,
+    214, 215, 216, 218, 221, 244, 245, 246, 248, 251, 252, 253, 254, 255, 256, 260, 261,
+    262, 263, 264, 265, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 381, 383,
+    386, 387, 388, 389, 392, 393, 394, 395, 498, 499, 500, 501, 502, 503, 504, 505, 506,
+    507, 508, 509, 518, 519, 520, 521, 522, 523, 524, 526, 527, 528, 529, 530, 531, 532,
+    533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549,
+    550, 214, 215, 216, 218, 221, 244, 245, 246, 248, 251, 252, 253, 254, 255, 256, 260,
+    261, 262, 263, 264, 265, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 381,
+    386, 387, 388, 389, 392, 393, 394, 395, 397, 498, 499, 500, 501, 502, 503, 504, 505,
+    506, 507, 508, 509, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 529, 530, 531,
+    532, 533, 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548,
+    549, 550, 551, 204, 205, 211, 212, 213, 218, 221, 234, 235, 241, 242, 243, 248, 251,
+    264, 265, 271, 272, 273, 278, 281, 285, 321, 545, 546, 547, 548, 549, 550, 551, 552,
+    191, 214, 215, 216, 218, 221, 244, 245, 246, 248, 251, 252, 253, 254, 255, 256, 260,
+    261, 262, 263, 264, 265, 271, 272, 273, 274, 275, 276, 277, 278, 279, 280, 281, 379,
+    380, 381, 383, 384, 385, 386, 387, 388, 389, 390, 391, 392, 393, 394, 395, 541, 545,
+    546, 547, 548, 549, 550, 551, 552, 553, 190, 214, 215, 216, 218, 221, 244, 245, 246,
+    248, 251, 252, 253, 254, 255, 256, 260, 261, 262, 263, 264, 265, 271, 272, 273, 274,
+    275, 276, 277, 278, 279, 280, 281, 379, 380, 381, 384, 385, 386, 387, 388, 389, 390,
+    391, 392, 393, 394, 395, 397, 542, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554,
+    185, 217, 218, 219, 220, 221, 222, 223, 224, 225, 226, 230, 231, 232, 233, 234, 235,
+    241, 242, 243, 244, 245, 246, 247, 248, 249, 250, 251, 274, 275, 276, 278, 281, 375,
+    376, 377, 390, 391, 392, 393, 394, 395, 399, 400, 401, 402, 403, 404, 405, 541, 545,
+    546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 184, 217, 218, 219, 220, 221, 222,
+    223, 224, 225, 226, 230, 231, 232, 233, 234, 235, 241, 242, 243, 244, 245, 246, 247,
+    248, 249, 250, 251, 274, 275, 276, 278, 281, 375, 376, 377, 390, 391, 392, 393, 394,
+    395, 400, 401, 402, 403, 404, 405, 407, 542, 545, 546, 547, 548, 549, 550, 551, 552,
+    553, 554, 555, 556, 177, 183, 189, 204, 205, 211, 212, 213, 218, 221, 234, 235, 241,
+    242, 243, 248, 251, 264, 265, 271, 272, 273, 278, 281, 282, 310, 311, 312, 313, 325,
+    345, 346, 347, 348, 349, 350, 351, 352, 353, 355, 357, 361, 362, 363, 364, 365, 371,
+    372, 373, 375, 376, 377, 379, 380, 381, 541, 545, 546, 547, 548, 549, 550, 551, 552,
+    553, 554, 555, 556, 557, 178, 192, 193, 194, 195, 196, 200, 201, 202, 203, 204, 205,
+    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 247, 248, 249, 250, 251, 277,
+    278, 279, 280, 281, 371, 372, 373, 384, 385, 386, 387, 388, 389, 400, 401, 402, 403,
+    404, 405, 409, 541, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557,
+    558, 179, 192, 193, 194, 195, 196, 200, 201, 202, 203, 204, 205, 211, 212, 213, 214,
+    215, 216, 217, 218, 219, 220, 221, 247, 248, 249, 250, 251, 277, 278, 279, 280, 281,
+    371, 372, 373, 384, 385, 386, 387, 388, 389, 400, 401, 402, 403, 404, 405, 411, 542,
+    545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 177, 183,
+    189, 204, 205, 211, 212, 213, 218, 221, 234, 235, 241, 242, 243, 248, 251, 264, 265,
+    271, 272, 273, 278, 281, 310, 311, 312, 313, 314, 345, 346, 347, 348, 349, 350, 351,
+    352, 353, 355, 357, 361, 362, 363, 364, 365, 366, 371, 372, 373, 375, 376, 377, 379,
+    380, 381, 542, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558,
+    559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575,
+    576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 585, 586, 587, 587, 588, 583, 589,
+    582, 590, 591, 592, 593, 594, 594, 595, 595, 596, 593, 594, 595, 596, 597, 597, 598,
+    597, 599, 596, 597, 599, 600, 596, 597, 601, 597, 601, 602, 597, 603, 596, 597, 604,
+    586, 588, 589, 590, 600, 601, 604, 605, 597, 604, 606, 597, 607, 586, 588, 589, 590,
+    600, 601, 604, 608, 609, 610, 611, 612, 613, 614, 615, 615, 616, 617, 617, 618, 613,
+    619, 612, 620, 621, 622, 623, 624, 624, 625, 625, 626, 623, 624, 625, 626, 627, 627,
+    628, 627, 629, 626, 627, 629, 630, 626, 627, 631, 627, 631, 632, 627, 633, 626, 627,
+    634, 616, 618, 619, 620, 630, 631, 634, 635, 627, 634, 636, 627, 637, 616, 618, 619,
+    620, 630, 631, 634, 638, 639, 640, 641, 642, 643, 644, 645, 645, 646, 647, 647, 648,
+    643, 649, 642, 650, 651, 652, 653, 654, 654, 655, 655, 656, 653, 654, 655, 656, 657,
+    657, 658, 657, 659, 656, 657, 659, 660, 656, 657, 661, 657, 661, 662, 657, 663, 656,
+    657, 664, 646, 648, 649, 650, 660, 661, 664, 665, 657, 664, 666, 657, 667, 646, 648,
+    649, 650, 660, 661, 664, 668, 177, 178, 192, 193, 194, 195, 196, 197, 198, 199, 200,
+    201, 202, 203, 211, 212, 213, 214, 215, 216, 217, 219, 220, 221, 545, 546, 547, 548,
+    549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 563, 564, 565, 566, 575,
+    576, 577, 578, 579, 580, 581, 582, 583, 587, 588, 589, 590, 591, 592, 598, 599, 600,
+    601, 602, 603, 604, 605, 606, 607, 608, 634, 635, 636, 637, 638, 664, 665, 666, 667,
+    668, 669, 177, 179, 192, 193, 194, 195, 196, 197, 198, 199, 200, 201, 202, 203, 211,
+    212, 213, 214, 215, 216, 217, 218, 219, 220, 545, 546, 547, 548, 549, 550, 551, 552,
+    553, 554, 555, 556, 557, 558, 559, 560, 563, 564, 565, 566, 575, 576, 577, 578, 579,
+    580, 581, 582, 583, 587, 588, 589, 590, 591, 592, 598, 599, 600, 601, 602, 603, 604,
+    605, 606, 607, 608, 634, 635, 636, 637, 638, 664, 665, 666, 667, 668, 669, 670, 183,
+    185, 222, 223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 241, 242, 243, 244,
+    245, 246, 247, 249, 250, 251, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555,
+    556, 557, 558, 559, 560, 563, 564, 565, 566, 569, 570, 571, 572, 604, 605, 606, 607,
+    608, 609, 610, 611, 612, 613, 617, 618, 619, 620, 621, 622, 628, 629, 630, 631, 632,
+    633, 634, 635, 636, 637, 638, 661, 662, 663, 665, 668, 669, 670, 671, 183, 184, 222,
+    223, 224, 225, 226, 227, 228, 229, 230, 231, 232, 233, 241, 242, 243, 244, 245, 246,
+    247, 248, 249, 250, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557,
+    558, 559, 560, 563, 564, 565, 566, 569, 570, 571, 572, 604, 605, 606, 607, 608, 609,
+    610, 611, 612, 613, 617, 618, 619, 620, 621, 622, 628, 629, 630, 631, 632, 633, 634,
+    635, 636, 637, 638, 661, 662, 663, 665, 668, 669, 670, 671, 672, 189, 191, 252, 253,
+    254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 271, 272, 273, 274, 275, 276, 277,
+    279, 280, 281, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558,
+    559, 560, 569, 570, 571, 572, 575, 576, 577, 578, 601, 602, 603, 605, 608, 631, 632,
+    633, 635, 638, 639, 640, 641, 642, 643, 647, 648, 649, 650, 651, 652, 658, 659, 660,
+    661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 189, 190, 252, 253,
+    254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 271, 272, 273, 274, 275, 276, 277,
+    278, 279, 280, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558,
+    559, 560, 569, 570, 571, 572, 575, 576, 577, 578, 601, 602, 603, 605, 608, 631, 632,
+    633, 635, 638, 639, 640, 641, 642, 643, 647, 648, 649, 650, 651, 652, 658, 659, 660,
+    661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 173, 175, 176,
+    177, 179, 560, 561, 562, 563, 564, 565, 566, 573, 574, 575, 576, 577, 578, 579, 580,
+    581, 582, 583, 587, 588, 589, 590, 591, 592, 598, 599, 600, 601, 602, 603, 604, 605,
+    606, 607, 608, 634, 635, 636, 637, 638, 664, 665, 666, 667, 668, 669, 670, 671, 672,
+    673, 674, 675, 172, 175, 176, 177, 178, 557, 561, 562, 563, 564, 565, 566, 573, 574,
+    575, 576, 577, 578, 579, 580, 581, 582, 583, 587, 588, 589, 590, 591, 592, 598, 599,
+    600, 601, 602, 603, 604, 605, 606, 607, 608, 634, 635, 636, 637, 638, 664, 665, 666,
+    667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 171, 181, 182, 183, 184, 560, 561,
+    562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 604, 605, 606, 607, 608, 609,
+    610, 611, 612, 613, 617, 618, 619, 620, 621, 622, 628, 629, 630, 631, 632, 633, 634,
+    635, 636, 637, 638, 661, 662, 663, 665, 668, 669, 670, 671, 672, 673, 674, 675, 676,
+    677, 170, 181, 182, 183, 185, 557, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570,
+    571, 572, 604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 617, 618, 619, 620, 621,
+    622, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 661, 662, 663, 665, 668,
+    669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 169, 187, 188, 189, 190, 560, 567,
+    568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 601, 602, 603, 605, 608, 631,
+    632, 633, 635, 638, 639, 640, 641, 642, 643, 647, 648, 649, 650, 651, 652, 658, 659,
+    660, 661, 662, 663, 664, 665, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676,
+    677, 678, 679, 168, 187, 188, 189, 191, 557, 567, 568, 569, 570, 571, 572, 573, 574,
+    575, 576, 577, 578, 601, 602, 603, 605, 608, 631, 632, 633, 635, 638, 639, 640, 641,
+    642, 643, 647, 648, 649, 650, 651, 652, 658, 659, 660, 661, 662, 663, 664, 665, 666,
+    667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 122, 150, 151,
+    152, 153, 159, 163, 167, 175, 176, 177, 181, 182, 183, 187, 188, 189, 282, 295, 296,
+    297, 298, 299, 300, 301, 302, 303, 305, 307, 309, 310, 311, 312, 313, 557, 591, 592,
+    598, 599, 600, 605, 608, 621, 622, 628, 629, 630, 635, 638, 651, 652, 658, 659, 660,
+    665, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 150, 151,
+    152, 153, 154, 159, 163, 167, 175, 176, 177, 181, 182, 183, 187, 188, 189, 295, 296,
+    297, 298, 299, 300, 301, 302, 303, 305, 307, 309, 310, 311, 312, 313, 314, 560, 591,
+    592, 598, 599, 600, 605, 608, 621, 622, 628, 629, 630, 635, 638, 651, 652, 658, 659,
+    660, 665, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682,
+    125, 283, 591, 592, 598, 599, 600, 605, 608, 621, 622, 628, 629, 630, 635, 638, 651,
+    652, 658, 659, 660, 665, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679,
+    680, 681, 682, 683, 121, 122, 154, 155, 316, 591, 592, 598, 599, 600, 605, 608, 621,
+    622, 628, 629, 630, 635, 638, 651, 652, 658, 659, 660, 665, 668, 669, 670, 671, 672,
+    673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689,
+    690, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 703, 704, 705, 706,
+    707, 708, 709, 709, 710, 711, 711, 712, 707, 713, 706, 714, 715, 716, 717, 718, 718,
+    719, 719, 720, 717, 718, 719, 720, 721, 721, 722, 721, 723, 720, 721, 723, 724, 720,
+    721, 725, 721, 725, 726, 721, 727, 720, 721, 728, 710, 712, 713, 714, 724, 725, 728,
+    729, 721, 728, 730, 721, 731, 710, 712, 713, 714, 724, 725, 728, 732, 733, 734, 735,
+    736, 737, 738, 739, 739, 740, 741, 741, 742, 737, 743, 736, 744, 745, 746, 747, 748,
+    748, 749, 749, 750, 747, 748, 749, 750, 751, 751, 752, 751, 753, 750, 751, 753, 754,
+    750, 751, 755, 751, 755, 756, 751, 757, 750, 751, 758, 740, 742, 743, 744, 754, 755,
+    758, 759, 751, 758, 760, 751, 761, 740, 742, 743, 744, 754, 755, 758, 762, 763, 764,
+    765, 766, 767, 768, 769, 769, 770, 771, 771, 772, 767, 773, 766, 774, 775, 776, 777,
+    778, 778, 779, 779, 780, 777, 778, 779, 780, 781, 781, 782, 781, 783, 780, 781, 783,
+    784, 780, 781, 785, 781, 785, 786, 781, 787, 780, 781, 788, 770, 772, 773, 774, 784,
+    785, 788, 789, 781, 788, 790, 781, 791, 770, 772, 773, 774, 784, 785, 788, 792, 159,
+    172, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 598, 599, 600, 601,
+    602, 603, 604, 606, 607, 608, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679,
+    680, 681, 682, 683, 684, 687, 688, 689, 690, 699, 700, 701, 702, 703, 704, 705, 706,
+    707, 711, 712, 713, 714, 715, 716, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731,
+    732, 758, 759, 760, 761, 762, 788, 789, 790, 791, 792, 793, 163, 170, 609, 610, 611,
+    612, 613, 614, 615, 616, 617, 618, 619, 620, 628, 629, 630, 631, 632, 633, 634, 636,
+    637, 638, 669, 670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683,
+    684, 687, 688, 689, 690, 693, 694, 695, 696, 728, 729, 730, 731, 732, 733, 734, 735,
+    736, 737, 741, 742, 743, 744, 745, 746, 752, 753, 754, 755, 756, 757, 758, 759, 760,
+    761, 762, 785, 786, 787, 789, 792, 793, 794, 163, 171, 609, 610, 611, 612, 613, 614,
+    615, 616, 617, 618, 619, 620, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 669,
+    670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 687, 688,
+    689, 690, 693, 694, 695, 696, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 741,
+    742, 743, 744, 745, 746, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 785,
+    786, 787, 789, 792, 793, 794, 795, 167, 168, 639, 640, 641, 642, 643, 644, 645, 646,
+    647, 648, 649, 650, 658, 659, 660, 661, 662, 663, 664, 666, 667, 668, 669, 670, 671,
+    672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 693, 694, 695, 696,
+    699, 700, 701, 702, 725, 726, 727, 729, 732, 755, 756, 757, 759, 762, 763, 764, 765,
+    766, 767, 771, 772, 773, 774, 775, 776, 782, 783, 784, 785, 786, 787, 788, 789, 790,
+    791, 792, 793, 794, 795, 796, 167, 169, 639, 640, 641, 642, 643, 644, 645, 646, 647,
+    648, 649, 650, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 669, 670, 671, 672,
+    673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 693, 694, 695, 696, 699,
+    700, 701, 702, 725, 726, 727, 729, 732, 755, 756, 757, 759, 762, 763, 764, 765, 766,
+    767, 771, 772, 773, 774, 775, 776, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791,
+    792, 793, 794, 795, 796, 797, 159, 173, 579, 580, 581, 582, 583, 584, 585, 586, 587,
+    588, 589, 590, 598, 599, 600, 601, 602, 603, 604, 605, 606, 607, 669, 670, 671, 672,
+    673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 687, 688, 689, 690, 699,
+    700, 701, 702, 703, 704, 705, 706, 707, 711, 712, 713, 714, 715, 716, 722, 723, 724,
+    725, 726, 727, 728, 729, 730, 731, 732, 758, 759, 760, 761, 762, 788, 789, 790, 791,
+    792, 793, 794, 795, 796, 797, 798, 120, 165, 166, 167, 168, 681, 691, 692, 693, 694,
+    695, 696, 697, 698, 699, 700, 701, 702, 725, 726, 727, 729, 732, 755, 756, 757, 759,
+    762, 763, 764, 765, 766, 767, 771, 772, 773, 774, 775, 776, 782, 783, 784, 785, 786,
+    787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 119, 165, 166, 167,
+    169, 682, 691, 692, 693, 694, 695, 696, 697, 698, 699, 700, 701, 702, 725, 726, 727,
+    729, 732, 755, 756, 757, 759, 762, 763, 764, 765, 766, 767, 771, 772, 773, 774, 775,
+    776, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797,
+    798, 799, 800, 118, 161, 162, 163, 170, 681, 685, 686, 687, 688, 689, 690, 691, 692,
+    693, 694, 695, 696, 728, 729, 730, 731, 732, 733, 734, 735, 736, 737, 741, 742, 743,
+    744, 745, 746, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 762, 785, 786, 787,
+    789, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 117, 161, 162, 163, 171, 682,
+    685, 686, 687, 688, 689, 690, 691, 692, 693, 694, 695, 696, 728, 729, 730, 731, 732,
+    733, 734, 735, 736, 737, 741, 742, 743, 744, 745, 746, 752, 753, 754, 755, 756, 757,
+    758, 759, 760, 761, 762, 785, 786, 787, 789, 792, 793, 794, 795, 796, 797, 798, 799,
+    800, 801, 802, 116, 157, 158, 159, 172, 681, 685, 686, 687, 688, 689, 690, 697, 698,
+    699, 700, 701, 702, 703, 704, 705, 706, 707, 711, 712, 713, 714, 715, 716, 722, 723,
+    724, 725, 726, 727, 728, 729, 730, 731, 732, 758, 759, 760, 761, 762, 788, 789, 790,
+    791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 115, 157, 158, 159,
+    173, 682, 685, 686, 687, 688, 689, 690, 697, 698, 699, 700, 701, 702, 703, 704, 705,
+    706, 707, 711, 712, 713, 714, 715, 716, 722, 723, 724, 725, 726, 727, 728, 729, 730,
+    731, 732, 758, 759, 760, 761, 762, 788, 789, 790, 791, 792, 793, 794, 795, 796, 797,
+    798, 799, 800, 801, 802, 803, 804, 62, 121, 122, 154, 155, 318, 684, 805, 68, 96, 97,
+    98, 99, 106, 110, 114, 122, 135, 136, 137, 138, 139, 140, 141, 142, 143, 145, 147,
+    149, 150, 151, 152, 153, 157, 158, 159, 161, 162, 163, 165, 166, 167, 681, 715, 716,
+    722, 723, 724, 729, 732, 745, 746, 752, 753, 754, 759, 762, 775, 776, 782, 783, 784,
+    789, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 96, 97,
+    98, 99, 100, 106, 110, 114, 135, 136, 137, 138, 139, 140, 141, 142, 143, 145, 147,
+    149, 150, 151, 152, 153, 154, 157, 158, 159, 161, 162, 163, 165, 166, 167, 682, 715,
+    716, 722, 723, 724, 729, 732, 745, 746, 752, 753, 754, 759, 762, 775, 776, 782, 783,
+    784, 789, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807,
+    71, 123, 715, 716, 722, 723, 724, 729, 732, 745, 746, 752, 753, 754, 759, 762, 775,
+    776, 782, 783, 784, 789, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803,
+    804, 806, 807, 808, 63, 68, 100, 101, 102, 121, 715, 716, 722, 723, 724, 729, 732,
+    745, 746, 752, 753, 754, 759, 762, 775, 776, 782, 783, 784, 789, 792, 793, 794, 795,
+    796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807, 808, 809, 810, 811, 812, 813,
+    814, 815, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830,
+    831, 832, 833, 834, 834, 835, 836, 836, 837, 832, 838, 831, 839, 840, 841, 842, 843,
+    843, 844, 844, 845, 842, 843, 844, 845, 846, 846, 847, 846, 848, 845, 846, 848, 849,
+    845, 846, 850, 846, 850, 851, 846, 852, 845, 846, 853, 835, 837, 838, 839, 849, 850,
+    853, 854, 846, 853, 855, 846, 856, 835, 837, 838, 839, 849, 850, 853, 857, 858, 859,
+    860, 861, 862, 863, 864, 864, 865, 866, 866, 867, 862, 868, 861, 869, 870, 871, 872,
+    873, 873, 874, 874, 875, 872, 873, 874, 875, 876, 876, 877, 876, 878, 875, 876, 878,
+    879, 875, 876, 880, 876, 880, 881, 876, 882, 875, 876, 883, 865, 867, 868, 869, 879,
+    880, 883, 884, 876, 883, 885, 876, 886, 865, 867, 868, 869, 879, 880, 883, 887, 888,
+    889, 890, 891, 892, 893, 894, 894, 895, 896, 896, 897, 892, 898, 891, 899, 900, 901,
+    902, 903, 903, 904, 904, 905, 902, 903, 904, 905, 906, 906, 907, 906, 908, 905, 906,
+    908, 909, 905, 906, 910, 906, 910, 911, 906, 912, 905, 906, 913, 895, 897, 898, 899,
+    909, 910, 913, 914, 906, 913, 915, 906, 916, 895, 897, 898, 899, 909, 910, 913, 917,
+    106, 116, 703, 704, 705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 722, 723, 724,
+    725, 726, 727, 728, 730, 731, 732, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802,
+    803, 804, 806, 807, 808, 809, 812, 813, 814, 815, 824, 825, 826, 827, 828, 829, 830,
+    831, 832, 836, 837, 838, 839, 840, 841, 847, 848, 849, 850, 851, 852, 853, 854, 855,
+    856, 857, 883, 884, 885, 886, 887, 913, 914, 915, 916, 917, 918, 106, 115, 703, 704,
+    705, 706, 707, 708, 709, 710, 711, 712, 713, 714, 722, 723, 724, 725, 726, 727, 728,
+    729, 730, 731, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807,
+    808, 809, 812, 813, 814, 815, 824, 825, 826, 827, 828, 829, 830, 831, 832, 836, 837,
+    838, 839, 840, 841, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 883, 884,
+    885, 886, 887, 913, 914, 915, 916, 917, 918, 919, 110, 118, 733, 734, 735, 736, 737,
+    738, 739, 740, 741, 742, 743, 744, 752, 753, 754, 755, 756, 757, 758, 760, 761, 762,
+    793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807, 808, 809, 812,
+    813, 814, 815, 818, 819, 820, 821, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862,
+    866, 867, 868, 869, 870, 871, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887,
+    910, 911, 912, 914, 917, 918, 919, 920, 110, 117, 733, 734, 735, 736, 737, 738, 739,
+    740, 741, 742, 743, 744, 752, 753, 754, 755, 756, 757, 758, 759, 760, 761, 793, 794,
+    795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807, 808, 809, 812, 813, 814,
+    815, 818, 819, 820, 821, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 866, 867,
+    868, 869, 870, 871, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 910, 911,
+    912, 914, 917, 918, 919, 920, 921, 114, 120, 763, 764, 765, 766, 767, 768, 769, 770,
+    771, 772, 773, 774, 782, 783, 784, 785, 786, 787, 788, 790, 791, 792, 793, 794, 795,
+    796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807, 808, 809, 818, 819, 820, 821,
+    824, 825, 826, 827, 850, 851, 852, 854, 857, 880, 881, 882, 884, 887, 888, 889, 890,
+    891, 892, 896, 897, 898, 899, 900, 901, 907, 908, 909, 910, 911, 912, 913, 914, 915,
+    916, 917, 918, 919, 920, 921, 922, 114, 119, 763, 764, 765, 766, 767, 768, 769, 770,
+    771, 772, 773, 774, 782, 783, 784, 785, 786, 787, 788, 789, 790, 791, 793, 794, 795,
+    796, 797, 798, 799, 800, 801, 802, 803, 804, 806, 807, 808, 809, 818, 819, 820, 821,
+    824, 825, 826, 827, 850, 851, 852, 854, 857, 880, 881, 882, 884, 887, 888, 889, 890,
+    891, 892, 896, 897, 898, 899, 900, 901, 907, 908, 909, 910, 911, 912, 913, 914, 915,
+    916, 917, 918, 919, 920, 921, 922, 923, 58, 104, 105, 106, 115, 807, 810, 811, 812,
+    813, 814, 815, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 836, 837, 838,
+    839, 840, 841, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 883, 884, 885,
+    886, 887, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 57, 104, 105,
+    106, 116, 806, 810, 811, 812, 813, 814, 815, 822, 823, 824, 825, 826, 827, 828, 829,
+    830, 831, 832, 836, 837, 838, 839, 840, 841, 847, 848, 849, 850, 851, 852, 853, 854,
+    855, 856, 857, 883, 884, 885, 886, 887, 913, 914, 915, 916, 917, 918, 919, 920, 921,
+    922, 923, 924, 925, 56, 108, 109, 110, 117, 807, 810, 811, 812, 813, 814, 815, 816,
+    817, 818, 819, 820, 821, 853, 854, 855, 856, 857, 858, 859, 860, 861, 862, 866, 867,
+    868, 869, 870, 871, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 910, 911,
+    912, 914, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 55, 108, 109, 110, 118,
+    806, 810, 811, 812, 813, 814, 815, 816, 817, 818, 819, 820, 821, 853, 854, 855, 856,
+    857, 858, 859, 860, 861, 862, 866, 867, 868, 869, 870, 871, 877, 878, 879, 880, 881,
+    882, 883, 884, 885, 886, 887, 910, 911, 912, 914, 917, 918, 919, 920, 921, 922, 923,
+    924, 925, 926, 927, 54, 112, 113, 114, 119, 807, 816, 817, 818, 819, 820, 821, 822,
+    823, 824, 825, 826, 827, 850, 851, 852, 854, 857, 880, 881, 882, 884, 887, 888, 889,
+    890, 891, 892, 896, 897, 898, 899, 900, 901, 907, 908, 909, 910, 911, 912, 913, 914,
+    915, 916, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 53, 112, 113,
+    114, 120, 806, 816, 817, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 850, 851,
+    852, 854, 857, 880, 881, 882, 884, 887, 888, 889, 890, 891, 892, 896, 897, 898, 899,
+    900, 901, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921,
+    922, 923, 924, 925, 926, 927, 928, 929, 7, 35, 36, 37, 38, 44, 48, 52, 68, 81, 82,
+    83, 84, 85, 86, 87, 88, 89, 91, 93, 95, 96, 97, 98, 99, 104, 105, 106, 108, 109, 110,
+    112, 113, 114, 806, 840, 841, 847, 848, 849, 854, 857, 870, 871, 877, 878, 879, 884,
+    887, 900, 901, 907, 908, 909, 914, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926,
+    927, 928, 929, 930, 35, 36, 37, 38, 39, 44, 48, 52, 81, 82, 83, 84, 85, 86, 87, 88,
+    89, 91, 93, 95, 96, 97, 98, 99, 100, 104, 105, 106, 108, 109, 110, 112, 113, 114,
+    807, 840, 841, 847, 848, 849, 854, 857, 870, 871, 877, 878, 879, 884, 887, 900, 901,
+    907, 908, 909, 914, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929,
+    930, 931, 10, 69, 840, 841, 847, 848, 849, 854, 857, 870, 871, 877, 878, 879, 884,
+    887, 900, 901, 907, 908, 909, 914, 917, 918, 919, 920, 921, 922, 923, 924, 925, 926,
+    927, 928, 929, 930, 931, 932, 6, 7, 39, 40, 63, 840, 841, 847, 848, 849, 854, 857,
+    870, 871, 877, 878, 879, 884, 887, 900, 901, 907, 908, 909, 914, 917, 918, 919, 920,
+    921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 934, 935, 936, 937,
+    938, 939, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 952, 953, 954,
+    955, 956, 957, 958, 958, 959, 960, 960, 961, 956, 962, 955, 963, 964, 965, 966, 967,
+    967, 968, 968, 969, 966, 967, 968, 969, 970, 970, 971, 970, 972, 969, 970, 972, 973,
+    969, 970, 974, 970, 974, 975, 970, 976, 969, 970, 977, 959, 961, 962, 963, 973, 974,
+    977, 978, 970, 977, 979, 970, 980, 959, 961, 962, 963, 973, 974, 977, 981, 982, 983,
+    984, 985, 986, 987, 988, 988, 989, 990, 990, 991, 986, 992, 985, 993, 994, 995, 996,
+    997, 997, 998, 998, 999, 996, 997, 998, 999, 1000, 1000, 1001, 1000, 1002, 999, 1000,
+    1002, 1003, 999, 1000, 1004, 1000, 1004, 1005, 1000, 1006, 999, 1000, 1007, 989, 991,
+    992, 993, 1003, 1004, 1007, 1008, 1000, 1007, 1009, 1000, 1010, 989, 991, 992, 993,
+    1003, 1004, 1007, 1011, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1018, 1019, 1020,
+    1020, 1021, 1016, 1022, 1015, 1023, 1024, 1025, 1026, 1027, 1027, 1028, 1028, 1029,
+    1026, 1027, 1028, 1029, 1030, 1030, 1031, 1030, 1032, 1029, 1030, 1032, 1033, 1029,
+    1030, 1034, 1030, 1034, 1035, 1030, 1036, 1029, 1030, 1037, 1019, 1021, 1022, 1023,
+    1033, 1034, 1037, 1038, 1030, 1037, 1039, 1030, 1040, 1019, 1021, 1022, 1023, 1033,
+    1034, 1037, 1041, 44, 57, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839,
+    847, 848, 849, 850, 851, 852, 853, 855, 856, 857, 918, 919, 920, 921, 922, 923, 924,
+    925, 926, 927, 928, 929, 930, 931, 932, 933, 936, 937, 938, 939, 948, 949, 950, 951,
+    952, 953, 954, 955, 956, 960, 961, 962, 963, 964, 965, 971, 972, 973, 974, 975, 976,
+    977, 978, 979, 980, 981, 1007, 1008, 1009, 1010, 1011, 1037, 1038, 1039, 1040, 1041,
+    1042, 44, 58, 828, 829, 830, 831, 832, 833, 834, 835, 836, 837, 838, 839, 847, 848,
+    849, 850, 851, 852, 853, 854, 855, 856, 918, 919, 920, 921, 922, 923, 924, 925, 926,
+    927, 928, 929, 930, 931, 932, 933, 936, 937, 938, 939, 948, 949, 950, 951, 952, 953,
+    954, 955, 956, 960, 961, 962, 963, 964, 965, 971, 972, 973, 974, 975, 976, 977, 978,
+    979, 980, 981, 1007, 1008, 1009, 1010, 1011, 1037, 1038, 1039, 1040, 1041, 1042,
+    1043, 48, 55, 858, 859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 877, 878,
+    879, 880, 881, 882, 883, 885, 886, 887, 918, 919, 920, 921, 922, 923, 924, 925, 926,
+    927, 928, 929, 930, 931, 932, 933, 936, 937, 938, 939, 942, 943, 944, 945, 977, 978,
+    979, 980, 981, 982, 983, 984, 985, 986, 990, 991, 992, 993, 994, 995, 1001, 1002,
+    1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1034, 1035, 1036, 1038, 1041,
+    1042, 1043, 1044, 52, 53, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 898, 899,
+    907, 908, 909, 910, 911, 912, 913, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924,
+    925, 926, 927, 928, 929, 930, 931, 932, 933, 942, 943, 944, 945, 948, 949, 950, 951,
+    974, 975, 976, 978, 981, 1004, 1005, 1006, 1008, 1011, 1012, 1013, 1014, 1015, 1016,
+    1020, 1021, 1022, 1023, 1024, 1025, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038,
+    1039, 1040, 1041, 1042, 1043, 1044, 1045, 52, 54, 888, 889, 890, 891, 892, 893, 894,
+    895, 896, 897, 898, 899, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 918, 919,
+    920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930, 931, 932, 933, 942, 943, 944,
+    945, 948, 949, 950, 951, 974, 975, 976, 978, 981, 1004, 1005, 1006, 1008, 1011, 1012,
+    1013, 1014, 1015, 1016, 1020, 1021, 1022, 1023, 1024, 1025, 1031, 1032, 1033, 1034,
+    1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 48, 56, 858,
+    859, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 877, 878, 879, 880, 881, 882,
+    883, 884, 885, 886, 918, 919, 920, 921, 922, 923, 924, 925, 926, 927, 928, 929, 930,
+    931, 932, 933, 936, 937, 938, 939, 942, 943, 944, 945, 977, 978, 979, 980, 981, 982,
+    983, 984, 985, 986, 990, 991, 992, 993, 994, 995, 1001, 1002, 1003, 1004, 1005, 1006,
+    1007, 1008, 1009, 1010, 1011, 1034, 1035, 1036, 1038, 1041, 1042, 1043, 1044, 1045,
+    1046, 1047, 5, 50, 51, 52, 53, 930, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949,
+    950, 951, 974, 975, 976, 978, 981, 1004, 1005, 1006, 1008, 1011, 1012, 1013, 1014,
+    1015, 1016, 1020, 1021, 1022, 1023, 1024, 1025, 1031, 1032, 1033, 1034, 1035, 1036,
+    1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 4, 50, 51,
+    52, 54, 931, 940, 941, 942, 943, 944, 945, 946, 947, 948, 949, 950, 951, 974, 975,
+    976, 978, 981, 1004, 1005, 1006, 1008, 1011, 1012, 1013, 1014, 1015, 1016, 1020,
+    1021, 1022, 1023, 1024, 1025, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039,
+    1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 3, 46, 47, 48, 55, 930,
+    934, 935, 936, 937, 938, 939, 940, 941, 942, 943, 944, 945, 977, 978, 979, 980, 981,
+    982, 983, 984, 985, 986, 990, 991, 992, 993, 994, 995, 1001, 1002, 1003, 1004, 1005,
+    1006, 1007, 1008, 1009, 1010, 1011, 1034, 1035, 1036, 1038, 1041, 1042, 1043, 1044,
+    1045, 1046, 1047, 1048, 1049, 1050, 2, 46, 47, 48, 56, 931, 934, 935, 936, 937, 938,
+    939, 940, 941, 942, 943, 944, 945, 977, 978, 979, 980, 981, 982, 983, 984, 985, 986,
+    990, 991, 992, 993, 994, 995, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009,
+    1010, 1011, 1034, 1035, 1036, 1038, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048,
+    1049, 1050, 1051, 1, 42, 43, 44, 57, 930, 934, 935, 936, 937, 938, 939, 946, 947,
+    948, 949, 950, 951, 952, 953, 954, 955, 956, 960, 961, 962, 963, 964, 965, 971, 972,
+    973, 974, 975, 976, 977, 978, 979, 980, 981, 1007, 1008, 1009, 1010, 1011, 1037,
+    1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051,
+    1052, 0, 42, 43, 44, 58, 931, 934, 935, 936, 937, 938, 939, 946, 947, 948, 949, 950,
+    951, 952, 953, 954, 955, 956, 960, 961, 962, 963, 964, 965, 971, 972, 973, 974, 975,
+    976, 977, 978, 979, 980, 981, 1007, 1008, 1009, 1010, 1011, 1037, 1038, 1039, 1040,
+    1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054,
+    1054, 1055, 1055, 1056, 1056, 1057, 1058, 1059, 1059, 1060, 1060, 1061, 1061, 1062,
+    1063, 1064, 1065, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1074, 1075,
+    1075, 1076, 1074, 1077, 1073, 1078, 1072, 1079, 1071, 1080, 1070, 1081, 1069, 1082,
+    1068, 1083, 1067, 1084, 1085, 1085, 1086, 1087, 1087, 1088, 1089, 1089, 1090, 1089,
+    1091, 1087, 1092, 1085, 1093, 1067, 1094, 1095, 1063, 1064, 1066, 1095, 1096, 1055,
+    1058, 1062, 1063, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105,
+    1105, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1115, 1116, 1114,
+    1117, 1113, 1118, 1112, 1119, 1111, 1120, 1110, 1121, 1109, 1122, 1108, 1123, 1107,
+    1124, 1125, 1125, 1126, 1127, 1127, 1128, 1129, 1129, 1130, 1129, 1131, 1127, 1132,
+    1125, 1133, 1107, 1134, 1135, 1103, 1104, 1106, 1135, 1136, 1137, 1138, 1137, 1139,
+    1137, 1140, 1141, 1142, 1141, 1143, 1141, 1144, 1145, 1146, 1145, 1147, 1145, 1148,
+    1149, 1150, 1151, 1152, 1153, 1153, 1154, 1152, 1154, 1155, 1153, 1155, 1156, 1151,
+    1154, 1156, 1157, 1158, 1159, 1160, 1160, 1161, 1159, 1161, 1162, 1160, 1162, 1163,
+    1158, 1161, 1163, 1164, 1165, 1166, 1167, 1168, 1169, 1170, 1171, 1172, 1173, 1173,
+    1174, 1172, 1175, 1171, 1176, 1170, 1177, 1169, 1178, 1168, 1179, 1167, 1180, 1166,
+    1181, 1165, 1182, 1183, 1183, 1184, 1185, 1185, 1186, 1187, 1187, 1188, 1187, 1189,
+    1185, 1190, 1183, 1191, 1165, 1192, 1193, 1194, 1194, 1195, 1193, 1196, 1197, 1197,
+    1198, 1198, 1199, 1199, 1200, 1201, 1202, 1202, 1203, 1201, 1204, 1198, 1203, 1204,
+    1205, 1195, 1196, 1205, 1206, 1205, 1206, 1207, 1205, 1206, 1208, 1209, 1210, 1211,
+    1211, 1212, 1210, 1212, 1213, 1211, 1213, 1214, 1209, 1212, 1214, 1215, 1154, 1155,
+    1156, 1161, 1162, 1163, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1184,
+    1186, 1188, 1189, 1190, 1191, 1192, 1207, 1212, 1213, 1214, 1216, 1154, 1156, 1157,
+    1161, 1163, 1164, 1174, 1175, 1176, 1177, 1178, 1179, 1180, 1181, 1182, 1184, 1186,
+    1188, 1189, 1190, 1191, 1192, 1208, 1212, 1214, 1215, 1216, 1217, 1218, 1219, 1220,
+    1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234,
+    1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1242, 1243, 1244, 1244, 1245, 1240,
+    1246, 1239, 1247, 1248, 1249, 1250, 1251, 1251, 1252, 1252, 1253, 1250, 1251, 1252,
+    1253, 1254, 1254, 1255, 1254, 1256, 1253, 1254, 1256, 1257, 1253, 1254, 1258, 1254,
+    1258, 1259, 1254, 1260, 1253, 1254, 1261, 1243, 1245, 1246, 1247, 1257, 1258, 1261,
+    1262, 1254, 1261, 1263, 1254, 1264, 1243, 1245, 1246, 1247, 1257, 1258, 1261, 1265,
+    1266, 1267, 1268, 1269, 1270, 1271, 1272, 1272, 1273, 1274, 1274, 1275, 1270, 1276,
+    1269, 1277, 1278, 1279, 1280, 1281, 1281, 1282, 1282, 1283, 1280, 1281, 1282, 1283,
+    1284, 1284, 1285, 1284, 1286, 1283, 1284, 1286, 1287, 1283, 1284, 1288, 1284, 1288,
+    1289, 1284, 1290, 1283, 1284, 1291, 1273, 1275, 1276, 1277, 1287, 1288, 1291, 1292,
+    1284, 1291, 1293, 1284, 1294, 1273, 1275, 1276, 1277, 1287, 1288, 1291, 1295, 1296,
+    1297, 1298, 1299, 1300, 1301, 1302, 1302, 1303, 1304, 1304, 1305, 1300, 1306, 1299,
+    1307, 1308, 1309, 1310, 1311, 1311, 1312, 1312, 1313, 1310, 1311, 1312, 1313, 1314,
+    1314, 1315, 1314, 1316, 1313, 1314, 1316, 1317, 1313, 1314, 1318, 1314, 1318, 1319,
+    1314, 1320, 1313, 1314, 1321, 1303, 1305, 1306, 1307, 1317, 1318, 1321, 1322, 1314,
+    1321, 1323, 1314, 1324, 1303, 1305, 1306, 1307, 1317, 1318, 1321, 1325, 1151, 1156,
+    1157, 1217, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247,
+    1255, 1256, 1257, 1258, 1259, 1260, 1261, 1263, 1264, 1265, 1326, 1152, 1155, 1156,
+    1216, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1255,
+    1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1327, 1158, 1163, 1164, 1217,
+    1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1285, 1286,
+    1287, 1288, 1289, 1290, 1291, 1293, 1294, 1295, 1328, 1159, 1162, 1163, 1216, 1266,
+    1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1276, 1277, 1285, 1286, 1287,
+    1288, 1289, 1290, 1291, 1292, 1293, 1294, 1329, 1210, 1213, 1214, 1216, 1296, 1297,
+    1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1315, 1316, 1317, 1318,
+    1319, 1320, 1321, 1322, 1323, 1324, 1330, 1209, 1214, 1215, 1217, 1296, 1297, 1298,
+    1299, 1300, 1301, 1302, 1303, 1304, 1305, 1306, 1307, 1315, 1316, 1317, 1318, 1319,
+    1320, 1321, 1323, 1324, 1325, 1331, 1150, 1204, 1205, 1206, 1207, 1208, 1248, 1249,
+    1255, 1256, 1257, 1262, 1265, 1278, 1279, 1285, 1286, 1287, 1292, 1295, 1308, 1309,
+    1315, 1316, 1317, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1138, 1139,
+    1140, 1149, 1152, 1218, 1219, 1220, 1221, 1222, 1223, 1230, 1231, 1232, 1233, 1234,
+    1235, 1236, 1237, 1238, 1239, 1240, 1244, 1245, 1246, 1247, 1248, 1249, 1255, 1256,
+    1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1291, 1292, 1293, 1294, 1295,
+    1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1103,
+    1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1126, 1128, 1130, 1131, 1132,
+    1133, 1134, 1138, 1139, 1140, 1142, 1143, 1144, 1146, 1147, 1148, 1156, 1157, 1163,
+    1164, 1189, 1190, 1191, 1192, 1208, 1214, 1215, 1217, 1248, 1249, 1255, 1256, 1257,
+    1262, 1265, 1278, 1279, 1285, 1286, 1287, 1292, 1295, 1308, 1309, 1315, 1316, 1317,
+    1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1104, 1196, 1248,
+    1249, 1255, 1256, 1257, 1262, 1265, 1278, 1279, 1285, 1286, 1287, 1292, 1295, 1308,
+    1309, 1315, 1316, 1317, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333,
+    1334, 1335, 1116, 1117, 1118, 1119, 1120, 1121, 1122, 1123, 1124, 1126, 1128, 1130,
+    1131, 1132, 1133, 1134, 1135, 1138, 1139, 1140, 1142, 1143, 1144, 1146, 1147, 1148,
+    1155, 1156, 1162, 1163, 1189, 1190, 1191, 1192, 1207, 1213, 1214, 1216, 1248, 1249,
+    1255, 1256, 1257, 1262, 1265, 1278, 1279, 1285, 1286, 1287, 1292, 1295, 1308, 1309,
+    1315, 1316, 1317, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334,
+    1335, 1336, 1102, 1138, 1139, 1140, 1151, 1218, 1219, 1220, 1221, 1222, 1223, 1230,
+    1231, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1244, 1245, 1246, 1247,
+    1248, 1249, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1291,
+    1292, 1293, 1294, 1295, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330,
+    1331, 1332, 1333, 1334, 1335, 1336, 1337, 1101, 1142, 1143, 1144, 1159, 1218, 1219,
+    1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227, 1228, 1229, 1261, 1262, 1263, 1264,
+    1265, 1266, 1267, 1268, 1269, 1270, 1274, 1275, 1276, 1277, 1278, 1279, 1285, 1286,
+    1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1318, 1319, 1320, 1322, 1325,
+    1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1100,
+    1142, 1143, 1144, 1158, 1218, 1219, 1220, 1221, 1222, 1223, 1224, 1225, 1226, 1227,
+    1228, 1229, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1274, 1275,
+    1276, 1277, 1278, 1279, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294,
+    1295, 1318, 1319, 1320, 1322, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333,
+    1334, 1335, 1336, 1337, 1338, 1339, 1099, 1146, 1147, 1148, 1210, 1224, 1225, 1226,
+    1227, 1228, 1229, 1230, 1231, 1232, 1233, 1234, 1235, 1258, 1259, 1260, 1262, 1265,
+    1288, 1289, 1290, 1292, 1295, 1296, 1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307,
+    1308, 1309, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326,
+    1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340,
+    1098, 1146, 1147, 1148, 1209, 1224, 1225, 1226, 1227, 1228, 1229, 1230, 1231, 1232,
+    1233, 1234, 1235, 1258, 1259, 1260, 1262, 1265, 1288, 1289, 1290, 1292, 1295, 1296,
+    1297, 1298, 1299, 1300, 1304, 1305, 1306, 1307, 1308, 1309, 1315, 1316, 1317, 1318,
+    1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332,
+    1333, 1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1060, 1103, 1135, 1136, 1150,
+    1200, 1342, 1343, 1344, 1343, 1345, 1343, 1346, 1347, 1348, 1347, 1349, 1347, 1350,
+    1351, 1352, 1351, 1353, 1351, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362,
+    1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376,
+    1377, 1378, 1379, 1379, 1380, 1381, 1381, 1382, 1377, 1383, 1376, 1384, 1385, 1386,
+    1387, 1388, 1388, 1389, 1389, 1390, 1387, 1388, 1389, 1390, 1391, 1391, 1392, 1391,
+    1393, 1390, 1391, 1393, 1394, 1390, 1391, 1395, 1391, 1395, 1396, 1391, 1397, 1390,
+    1391, 1398, 1380, 1382, 1383, 1384, 1394, 1395, 1398, 1399, 1391, 1398, 1400, 1391,
+    1401, 1380, 1382, 1383, 1384, 1394, 1395, 1398, 1402, 1403, 1404, 1405, 1406, 1407,
+    1408, 1409, 1409, 1410, 1411, 1411, 1412, 1407, 1413, 1406, 1414, 1415, 1416, 1417,
+    1418, 1418, 1419, 1419, 1420, 1417, 1418, 1419, 1420, 1421, 1421, 1422, 1421, 1423,
+    1420, 1421, 1423, 1424, 1420, 1421, 1425, 1421, 1425, 1426, 1421, 1427, 1420, 1421,
+    1428, 1410, 1412, 1413, 1414, 1424, 1425, 1428, 1429, 1421, 1428, 1430, 1421, 1431,
+    1410, 1412, 1413, 1414, 1424, 1425, 1428, 1432, 1433, 1434, 1435, 1436, 1437, 1438,
+    1439, 1439, 1440, 1441, 1441, 1442, 1437, 1443, 1436, 1444, 1445, 1446, 1447, 1448,
+    1448, 1449, 1449, 1450, 1447, 1448, 1449, 1450, 1451, 1451, 1452, 1451, 1453, 1450,
+    1451, 1453, 1454, 1450, 1451, 1455, 1451, 1455, 1456, 1451, 1457, 1450, 1451, 1458,
+    1440, 1442, 1443, 1444, 1454, 1455, 1458, 1459, 1451, 1458, 1460, 1451, 1461, 1440,
+    1442, 1443, 1444, 1454, 1455, 1458, 1462, 6, 7, 39, 40, 65, 933, 1057, 1463, 7, 20,
+    21, 22, 23, 24, 25, 26, 27, 28, 30, 32, 34, 35, 36, 37, 38, 42, 43, 44, 46, 47, 48,
+    50, 51, 52, 930, 964, 965, 971, 972, 973, 978, 981, 994, 995, 1001, 1002, 1003, 1008,
+    1011, 1024, 1025, 1031, 1032, 1033, 1038, 1041, 1042, 1043, 1044, 1045, 1046, 1047,
+    1048, 1049, 1050, 1051, 1052, 1053, 1063, 1091, 1092, 1093, 1094, 1346, 1350, 1354,
+    1464, 20, 21, 22, 23, 24, 25, 26, 27, 28, 30, 32, 34, 35, 36, 37, 38, 39, 42, 43, 44,
+    46, 47, 48, 50, 51, 52, 931, 964, 965, 971, 972, 973, 978, 981, 994, 995, 1001, 1002,
+    1003, 1008, 1011, 1024, 1025, 1031, 1032, 1033, 1038, 1041, 1042, 1043, 1044, 1045,
+    1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1091, 1092, 1093, 1094, 1095, 1346,
+    1350, 1354, 1464, 1465, 8, 964, 965, 971, 972, 973, 978, 981, 994, 995, 1001, 1002,
+    1003, 1008, 1011, 1024, 1025, 1031, 1032, 1033, 1038, 1041, 1042, 1043, 1044, 1045,
+    1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1066, 1464, 1465, 1466, 1063, 1076,
+    1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1086, 1088, 1090, 1091, 1092, 1093,
+    1094, 1103, 1131, 1132, 1133, 1134, 1140, 1144, 1148, 1334, 1337, 1339, 1341, 1344,
+    1345, 1346, 1348, 1349, 1350, 1352, 1353, 1354, 1385, 1386, 1392, 1393, 1394, 1399,
+    1402, 1415, 1416, 1422, 1423, 1424, 1429, 1432, 1445, 1446, 1452, 1453, 1454, 1459,
+    1462, 1464, 1467, 1076, 1077, 1078, 1079, 1080, 1081, 1082, 1083, 1084, 1086, 1088,
+    1090, 1091, 1092, 1093, 1094, 1095, 1131, 1132, 1133, 1134, 1135, 1140, 1144, 1148,
+    1333, 1336, 1338, 1340, 1344, 1345, 1346, 1348, 1349, 1350, 1352, 1353, 1354, 1385,
+    1386, 1392, 1393, 1394, 1399, 1402, 1415, 1416, 1422, 1423, 1424, 1429, 1432, 1445,
+    1446, 1452, 1453, 1454, 1459, 1462, 1465, 1467, 1468, 1058, 1103, 1135, 1136, 1150,
+    1342, 1385, 1386, 1392, 1393, 1394, 1399, 1402, 1415, 1416, 1422, 1423, 1424, 1429,
+    1432, 1445, 1446, 1452, 1453, 1454, 1459, 1462, 1467, 1468, 1469, 1064, 1106, 1385,
+    1386, 1392, 1393, 1394, 1399, 1402, 1415, 1416, 1422, 1423, 1424, 1429, 1432, 1445,
+    1446, 1452, 1453, 1454, 1459, 1462, 1467, 1468, 1469, 1470, 1, 1102, 1344, 1345,
+    1346, 1355, 1356, 1357, 1358, 1359, 1360, 1367, 1368, 1369, 1370, 1371, 1372, 1373,
+    1374, 1375, 1376, 1377, 1381, 1382, 1383, 1384, 1385, 1386, 1392, 1393, 1394, 1395,
+    1396, 1397, 1398, 1399, 1400, 1401, 1402, 1428, 1429, 1430, 1431, 1432, 1458, 1459,
+    1460, 1461, 1462, 1464, 1467, 1468, 1469, 1470, 1471, 0, 1149, 1344, 1345, 1346,
+    1355, 1356, 1357, 1358, 1359, 1360, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374,
+    1375, 1376, 1377, 1381, 1382, 1383, 1384, 1385, 1386, 1392, 1393, 1394, 1395, 1396,
+    1397, 1398, 1399, 1400, 1401, 1402, 1428, 1429, 1430, 1431, 1432, 1458, 1459, 1460,
+    1461, 1462, 1465, 1467, 1468, 1469, 1470, 1471, 1472, 1, 952, 953, 954, 955, 956,
+    957, 958, 959, 960, 961, 962, 963, 971, 972, 973, 974, 975, 976, 977, 979, 980, 981,
+    1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1346, 1357,
+    1358, 1359, 1360, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1381, 1382,
+    1383, 1384, 1385, 1386, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401,
+    1402, 1428, 1429, 1430, 1431, 1432, 1458, 1459, 1460, 1461, 1462, 1464, 1465, 1466,
+    1467, 1468, 1469, 1470, 1471, 1472, 1473, 0, 952, 953, 954, 955, 956, 957, 958, 959,
+    960, 961, 962, 963, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 1042, 1043,
+    1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1346, 1357, 1358, 1359,
+    1360, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1381, 1382, 1383, 1384,
+    1385, 1386, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1428,
+    1429, 1430, 1431, 1432, 1458, 1459, 1460, 1461, 1462, 1464, 1465, 1466, 1467, 1468,
+    1469, 1470, 1471, 1472, 1473, 1474, 3, 1100, 1348, 1349, 1350, 1355, 1356, 1357,
+    1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1398, 1399, 1400, 1401, 1402,
+    1403, 1404, 1405, 1406, 1407, 1411, 1412, 1413, 1414, 1415, 1416, 1422, 1423, 1424,
+    1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1455, 1456, 1457, 1459, 1462, 1464,
+    1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 2, 1101, 1348, 1349, 1350,
+    1355, 1356, 1357, 1358, 1359, 1360, 1361, 1362, 1363, 1364, 1365, 1366, 1398, 1399,
+    1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1411, 1412, 1413, 1414, 1415, 1416,
+    1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1455, 1456, 1457,
+    1459, 1462, 1465, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 3, 982,
+    983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 1001, 1002, 1003, 1004, 1005,
+    1006, 1007, 1009, 1010, 1011, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050,
+    1051, 1052, 1053, 1350, 1357, 1358, 1359, 1360, 1363, 1364, 1365, 1366, 1398, 1399,
+    1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1411, 1412, 1413, 1414, 1415, 1416,
+    1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1455, 1456, 1457,
+    1459, 1462, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475,
+    1476, 1477, 2, 982, 983, 984, 985, 986, 987, 988, 989, 990, 991, 992, 993, 1001,
+    1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1042, 1043, 1044, 1045, 1046,
+    1047, 1048, 1049, 1050, 1051, 1052, 1053, 1350, 1357, 1358, 1359, 1360, 1363, 1364,
+    1365, 1366, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406, 1407, 1411, 1412,
+    1413, 1414, 1415, 1416, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431,
+    1432, 1455, 1456, 1457, 1459, 1462, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471,
+    1472, 1473, 1474, 1475, 1476, 1477, 1478, 5, 1098, 1352, 1353, 1354, 1361, 1362,
+    1363, 1364, 1365, 1366, 1367, 1368, 1369, 1370, 1371, 1372, 1395, 1396, 1397, 1399,
+    1402, 1425, 1426, 1427, 1429, 1432, 1433, 1434, 1435, 1436, 1437, 1441, 1442, 1443,
+    1444, 1445, 1446, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462,
+    1464, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479,
+    4, 1099, 1352, 1353, 1354, 1361, 1362, 1363, 1364, 1365, 1366, 1367, 1368, 1369,
+    1370, 1371, 1372, 1395, 1396, 1397, 1399, 1402, 1425, 1426, 1427, 1429, 1432, 1433,
+    1434, 1435, 1436, 1437, 1441, 1442, 1443, 1444, 1445, 1446, 1452, 1453, 1454, 1455,
+    1456, 1457, 1458, 1459, 1460, 1461, 1462, 1465, 1467, 1468, 1469, 1470, 1471, 1472,
+    1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 5, 1012, 1013, 1014, 1015, 1016,
+    1017, 1018, 1019, 1020, 1021, 1022, 1023, 1031, 1032, 1033, 1034, 1035, 1036, 1037,
+    1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052,
+    1053, 1354, 1363, 1364, 1365, 1366, 1369, 1370, 1371, 1372, 1395, 1396, 1397, 1399,
+    1402, 1425, 1426, 1427, 1429, 1432, 1433, 1434, 1435, 1436, 1437, 1441, 1442, 1443,
+    1444, 1445, 1446, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462,
+    1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477,
+    1478, 1479, 1480, 1481, 4, 1012, 1013, 1014, 1015, 1016, 1017, 1018, 1019, 1020,
+    1021, 1022, 1023, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1042,
+    1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1354, 1363, 1364,
+    1365, 1366, 1369, 1370, 1371, 1372, 1395, 1396, 1397, 1399, 1402, 1425, 1426, 1427,
+    1429, 1432, 1433, 1434, 1435, 1436, 1437, 1441, 1442, 1443, 1444, 1445, 1446, 1452,
+    1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1464, 1465, 1466, 1467,
+    1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481,
+    1482, 1102, 1140, 1220, 1221, 1222, 1223, 1232, 1233, 1234, 1235, 1236, 1237, 1238,
+    1239, 1240, 1244, 1245, 1246, 1247, 1248, 1249, 1255, 1256, 1257, 1258, 1259, 1260,
+    1261, 1262, 1263, 1264, 1265, 1291, 1292, 1293, 1294, 1295, 1321, 1322, 1323, 1324,
+    1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338,
+    1339, 1340, 1341, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383,
+    1384, 1392, 1393, 1394, 1395, 1396, 1397, 1398, 1400, 1401, 1402, 1467, 1468, 1469,
+    1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483,
+    1140, 1149, 1220, 1221, 1222, 1223, 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239,
+    1240, 1244, 1245, 1246, 1247, 1248, 1249, 1255, 1256, 1257, 1258, 1259, 1260, 1261,
+    1262, 1263, 1264, 1265, 1291, 1292, 1293, 1294, 1295, 1321, 1322, 1323, 1324, 1325,
+    1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339,
+    1340, 1341, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384,
+    1392, 1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1467, 1468, 1469, 1470,
+    1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484,
+    1100, 1144, 1220, 1221, 1222, 1223, 1226, 1227, 1228, 1229, 1261, 1262, 1263, 1264,
+    1265, 1266, 1267, 1268, 1269, 1270, 1274, 1275, 1276, 1277, 1278, 1279, 1285, 1286,
+    1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1318, 1319, 1320, 1322, 1325,
+    1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338, 1339,
+    1340, 1341, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414,
+    1422, 1423, 1424, 1425, 1426, 1427, 1428, 1430, 1431, 1432, 1467, 1468, 1469, 1470,
+    1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484,
+    1485, 1101, 1144, 1220, 1221, 1222, 1223, 1226, 1227, 1228, 1229, 1261, 1262, 1263,
+    1264, 1265, 1266, 1267, 1268, 1269, 1270, 1274, 1275, 1276, 1277, 1278, 1279, 1285,
+    1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294, 1295, 1318, 1319, 1320, 1322,
+    1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336, 1337, 1338,
+    1339, 1340, 1341, 1403, 1404, 1405, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413,
+    1414, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1467, 1468, 1469,
+    1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481, 1482, 1483,
+    1484, 1485, 1486, 1098, 1148, 1226, 1227, 1228, 1229, 1232, 1233, 1234, 1235, 1258,
+    1259, 1260, 1262, 1265, 1288, 1289, 1290, 1292, 1295, 1296, 1297, 1298, 1299, 1300,
+    1304, 1305, 1306, 1307, 1308, 1309, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322,
+    1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
+    1337, 1338, 1339, 1340, 1341, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441,
+    1442, 1443, 1444, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1460, 1461, 1462, 1467,
+    1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478, 1479, 1480, 1481,
+    1482, 1483, 1484, 1485, 1486, 1487, 1099, 1148, 1226, 1227, 1228, 1229, 1232, 1233,
+    1234, 1235, 1258, 1259, 1260, 1262, 1265, 1288, 1289, 1290, 1292, 1295, 1296, 1297,
+    1298, 1299, 1300, 1304, 1305, 1306, 1307, 1308, 1309, 1315, 1316, 1317, 1318, 1319,
+    1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1332, 1333,
+    1334, 1335, 1336, 1337, 1338, 1339, 1340, 1341, 1433, 1434, 1435, 1436, 1437, 1438,
+    1439, 1440, 1441, 1442, 1443, 1444, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459,
+    1460, 1461, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476, 1477, 1478,
+    1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 6, 964, 965, 971, 972,
+    973, 978, 981, 994, 995, 1001, 1002, 1003, 1008, 1011, 1024, 1025, 1031, 1032, 1033,
+    1038, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053,
+    1058, 1063, 1095, 1096, 1097, 1464, 1465, 1466, 1473, 1474, 1477, 1478, 1481, 1482,
+    1489, 1490, 1490, 1491, 1492, 1492, 1493,
 ];
 pub static KKT_ETREE: [u32; 1494usize] = [
-    1035, 1034, 1033, 1032, 1031, 1030, 918, 40, 40, 10, 40, 28, 27, 26, 25, 24, 23, 22,
-    21, 20, 1440, 1440, 1440, 1440, 1440, 1440, 1440, 1440, 38, 30, 37, 32, 36, 34, 35,
-    915, 915, 915, 915, 40, 915, 43, 1034, 44, 915, 47, 1032, 48, 915, 51, 1030, 52, 915,
-    914, 913, 912, 911, 910, 909, 60, 61, 62, 102, 102, 65, 66, 67, 102, 101, 101, 71,
-    101, 89, 88, 87, 86, 85, 84, 83, 82, 81, 915, 915, 915, 915, 915, 915, 915, 915, 99,
-    91, 98, 93, 97, 95, 96, 794, 794, 794, 794, 101, 102, 793, 105, 909, 106, 794, 109,
-    911, 110, 794, 113, 913, 114, 794, 792, 791, 790, 789, 788, 787, 675, 155, 155, 125,
-    155, 143, 142, 141, 140, 139, 138, 137, 136, 135, 794, 794, 794, 794, 794, 794, 794,
-    794, 153, 145, 152, 147, 151, 149, 150, 672, 672, 672, 672, 155, 672, 158, 791, 159,
-    672, 162, 789, 163, 672, 166, 787, 167, 672, 671, 670, 669, 668, 667, 666, 176, 666,
-    177, 551, 552, 553, 182, 668, 183, 551, 550, 549, 188, 670, 189, 551, 548, 547, 540,
-    540, 540, 203, 202, 660, 199, 217, 201, 217, 217, 217, 539, 539, 207, 208, 209, 210,
-    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 539, 542, 542, 542, 232, 231, 662,
-    228, 246, 230, 246, 246, 246, 539, 539, 236, 237, 238, 239, 240, 241, 242, 243, 244,
-    245, 246, 247, 248, 249, 539, 544, 544, 544, 261, 260, 664, 257, 275, 259, 275, 275,
-    275, 539, 539, 265, 266, 267, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
-    539, 312, 312, 282, 312, 300, 299, 298, 297, 296, 295, 294, 293, 292, 672, 672, 672,
-    672, 672, 672, 672, 672, 310, 302, 309, 304, 308, 306, 307, 551, 551, 551, 551, 312,
-    366, 366, 315, 316, 317, 366, 365, 321, 538, 365, 364, 537, 364, 326, 328, 328, 364,
-    330, 331, 332, 364, 350, 349, 348, 347, 346, 345, 344, 343, 342, 551, 551, 551, 551,
-    551, 551, 551, 551, 362, 352, 361, 354, 360, 535, 536, 358, 359, 535, 535, 535, 535,
-    364, 365, 366, 535, 369, 551, 370, 535, 373, 549, 374, 535, 377, 547, 378, 535, 534,
-    534, 547, 547, 540, 540, 540, 540, 547, 547, 542, 542, 542, 542, 533, 533, 532, 532,
-    549, 549, 540, 540, 540, 540, 531, 531, 530, 530, 529, 529, 529, 529, 523, 523, 523,
-    523, 531, 531, 524, 524, 524, 524, 529, 529, 523, 523, 523, 523, 523, 528, 523, 523,
-    523, 440, 439, 540, 436, 455, 438, 455, 455, 455, 529, 523, 523, 445, 446, 447, 448,
-    449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 523, 524, 525, 524, 524, 524, 472,
-    471, 542, 468, 487, 470, 487, 487, 487, 531, 524, 524, 477, 478, 479, 480, 481, 482,
-    483, 484, 485, 486, 487, 488, 489, 490, 523, 526, 527, 526, 526, 526, 504, 503, 544,
-    500, 519, 502, 519, 519, 519, 533, 526, 526, 509, 510, 511, 512, 513, 514, 515, 516,
+    1053, 1052, 1051, 1050, 1049, 1048, 933, 40, 40, 10, 40, 28, 27, 26, 25, 24, 23, 22,
+    21, 20, 1464, 1464, 1464, 1464, 1464, 1464, 1464, 1464, 38, 30, 37, 32, 36, 34, 35,
+    930, 930, 930, 930, 40, 930, 43, 1052, 44, 930, 47, 1050, 48, 930, 51, 1048, 52, 930,
+    929, 928, 927, 926, 925, 924, 60, 61, 62, 102, 102, 65, 66, 67, 102, 101, 101, 71,
+    101, 89, 88, 87, 86, 85, 84, 83, 82, 81, 930, 930, 930, 930, 930, 930, 930, 930, 99,
+    91, 98, 93, 97, 95, 96, 806, 806, 806, 806, 101, 102, 805, 105, 924, 106, 806, 109,
+    926, 110, 806, 113, 928, 114, 806, 804, 803, 802, 801, 800, 799, 684, 155, 155, 125,
+    155, 143, 142, 141, 140, 139, 138, 137, 136, 135, 806, 806, 806, 806, 806, 806, 806,
+    806, 153, 145, 152, 147, 151, 149, 150, 681, 681, 681, 681, 155, 681, 158, 803, 159,
+    681, 162, 801, 163, 681, 166, 799, 167, 681, 680, 679, 678, 677, 676, 675, 176, 675,
+    177, 557, 558, 559, 182, 677, 183, 557, 556, 555, 188, 679, 189, 557, 554, 553, 546,
+    546, 546, 203, 202, 669, 199, 218, 201, 218, 218, 218, 545, 545, 210, 208, 209, 210,
+    211, 212, 213, 214, 215, 216, 217, 218, 219, 220, 221, 545, 548, 548, 548, 233, 232,
+    671, 229, 248, 231, 248, 248, 248, 545, 545, 240, 238, 239, 240, 241, 242, 243, 244,
+    245, 246, 247, 248, 249, 250, 251, 545, 550, 550, 550, 263, 262, 673, 259, 278, 261,
+    278, 278, 278, 545, 545, 270, 268, 269, 270, 271, 272, 273, 274, 275, 276, 277, 278,
+    279, 280, 281, 545, 315, 315, 285, 315, 303, 302, 301, 300, 299, 298, 297, 296, 295,
+    681, 681, 681, 681, 681, 681, 681, 681, 313, 305, 312, 307, 311, 309, 310, 557, 557,
+    557, 557, 315, 369, 369, 318, 319, 320, 369, 368, 324, 544, 368, 367, 543, 367, 329,
+    331, 331, 367, 333, 334, 335, 367, 353, 352, 351, 350, 349, 348, 347, 346, 345, 557,
+    557, 557, 557, 557, 557, 557, 557, 365, 355, 364, 357, 363, 541, 542, 361, 362, 541,
+    541, 541, 541, 367, 368, 369, 541, 372, 557, 373, 541, 376, 555, 377, 541, 380, 553,
+    381, 541, 540, 540, 553, 553, 546, 546, 546, 546, 553, 553, 548, 548, 548, 548, 539,
+    539, 538, 538, 555, 555, 546, 546, 546, 546, 537, 537, 536, 536, 535, 535, 535, 535,
+    529, 529, 529, 529, 537, 537, 530, 530, 530, 530, 535, 535, 529, 529, 529, 529, 529,
+    534, 529, 529, 529, 443, 442, 546, 439, 459, 441, 459, 459, 459, 535, 529, 529, 451,
+    449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460, 461, 462, 529, 530, 531,
+    530, 530, 530, 476, 475, 548, 472, 492, 474, 492, 492, 492, 537, 530, 530, 484, 482,
+    483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 529, 532, 533, 532,
+    532, 532, 509, 508, 550, 505, 525, 507, 525, 525, 525, 539, 532, 532, 517, 515, 516,
     517, 518, 519, 520, 521, 522, 523, 524, 525, 526, 527, 528, 529, 530, 531, 532, 533,
     534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550,
-    551, 552, 553, 554, 660, 666, 666, 660, 660, 660, 660, 668, 668, 662, 662, 662, 662,
-    666, 666, 660, 660, 660, 660, 660, 660, 660, 584, 583, 781, 580, 598, 582, 598, 598,
-    598, 660, 660, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601,
-    660, 662, 662, 662, 613, 612, 782, 609, 627, 611, 627, 627, 627, 662, 662, 617, 618,
-    619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 660, 664, 664, 664, 642,
-    641, 784, 638, 656, 640, 656, 656, 656, 664, 664, 646, 647, 648, 649, 650, 651, 652,
-    653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669,
-    670, 671, 672, 673, 674, 675, 781, 789, 789, 781, 781, 781, 781, 787, 787, 782, 782,
-    782, 782, 787, 787, 781, 781, 781, 781, 781, 781, 781, 705, 704, 903, 701, 719, 703,
-    719, 719, 719, 781, 781, 709, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720,
-    721, 722, 781, 782, 782, 782, 734, 733, 905, 730, 748, 732, 748, 748, 748, 782, 782,
-    738, 739, 740, 741, 742, 743, 744, 745, 746, 747, 748, 749, 750, 751, 781, 784, 784,
-    784, 763, 762, 907, 759, 777, 761, 777, 777, 777, 784, 784, 767, 768, 769, 770, 771,
-    772, 773, 774, 775, 776, 777, 778, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788,
-    789, 790, 791, 792, 793, 794, 795, 796, 797, 903, 909, 909, 903, 903, 903, 903, 911,
-    911, 905, 905, 905, 905, 909, 909, 903, 903, 903, 903, 903, 903, 903, 827, 826, 1024,
-    823, 841, 825, 841, 841, 841, 903, 903, 831, 832, 833, 834, 835, 836, 837, 838, 839,
-    840, 841, 842, 843, 844, 903, 905, 905, 905, 856, 855, 1026, 852, 870, 854, 870, 870,
-    870, 905, 905, 860, 861, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873,
-    903, 907, 907, 907, 885, 884, 1027, 881, 899, 883, 899, 899, 899, 907, 907, 889, 890,
-    891, 892, 893, 894, 895, 896, 897, 898, 899, 900, 901, 902, 903, 904, 905, 906, 907,
-    908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 1024, 1032, 1032, 1024, 1024,
-    1024, 1024, 1030, 1030, 1026, 1026, 1026, 1026, 1030, 1030, 1024, 1024, 1024, 1024,
-    1024, 1024, 1024, 948, 947, 1449, 944, 962, 946, 962, 962, 962, 1024, 1024, 952, 953,
-    954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 1024, 1026, 1026, 1026,
-    977, 976, 1453, 973, 991, 975, 991, 991, 991, 1026, 1026, 981, 982, 983, 984, 985,
-    986, 987, 988, 989, 990, 991, 992, 993, 994, 1024, 1027, 1027, 1027, 1006, 1005,
-    1457, 1002, 1020, 1004, 1020, 1020, 1020, 1027, 1027, 1010, 1011, 1012, 1013, 1014,
-    1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028,
-    1029, 1030, 1031, 1032, 1033, 1034, 1035, 1439, 1037, 1038, 1039, 1079, 1079, 1042,
-    1043, 1044, 1079, 1078, 1078, 1048, 1078, 1066, 1065, 1064, 1063, 1062, 1061, 1060,
-    1059, 1058, 1443, 1443, 1443, 1443, 1443, 1443, 1443, 1443, 1076, 1068, 1075, 1070,
-    1074, 1072, 1073, 1440, 1440, 1440, 1440, 1078, 1079, 1321, 1320, 1319, 1318, 1317,
-    1316, 1118, 1118, 1088, 1118, 1106, 1105, 1104, 1103, 1102, 1101, 1100, 1099, 1098,
-    1313, 1313, 1313, 1313, 1313, 1313, 1313, 1313, 1116, 1108, 1115, 1110, 1114, 1112,
-    1113, 1313, 1313, 1313, 1313, 1118, 1313, 1121, 1312, 1122, 1312, 1125, 1313, 1126,
-    1313, 1129, 1313, 1130, 1313, 1312, 1311, 1139, 1137, 1136, 1137, 1138, 1139, 1198,
-    1146, 1144, 1143, 1144, 1145, 1146, 1198, 1164, 1163, 1162, 1161, 1160, 1159, 1158,
-    1157, 1156, 1198, 1198, 1198, 1198, 1198, 1198, 1198, 1198, 1174, 1166, 1173, 1168,
-    1172, 1170, 1171, 1198, 1198, 1198, 1198, 1178, 1177, 1188, 1188, 1180, 1181, 1182,
-    1187, 1186, 1185, 1187, 1187, 1188, 1189, 1190, 1198, 1197, 1195, 1194, 1195, 1196,
-    1197, 1198, 1199, 1305, 1312, 1312, 1312, 1312, 1312, 1312, 1317, 1317, 1317, 1317,
-    1317, 1317, 1312, 1312, 1312, 1312, 1312, 1312, 1305, 1305, 1305, 1229, 1228, 1305,
-    1225, 1243, 1227, 1243, 1243, 1243, 1311, 1311, 1233, 1234, 1235, 1236, 1237, 1238,
-    1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1305, 1307, 1307, 1307, 1258, 1257,
-    1307, 1254, 1272, 1256, 1272, 1272, 1272, 1311, 1311, 1262, 1263, 1264, 1265, 1266,
-    1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1307, 1309, 1309, 1309, 1287,
-    1286, 1309, 1283, 1301, 1285, 1301, 1301, 1301, 1311, 1311, 1291, 1292, 1293, 1294,
-    1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1309, 1306, 1307, 1308,
-    1309, 1310, 1311, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1439,
-    1324, 1443, 1325, 1440, 1328, 1443, 1329, 1440, 1332, 1443, 1333, 1440, 1447, 1447,
-    1447, 1447, 1447, 1447, 1451, 1451, 1451, 1451, 1451, 1451, 1447, 1447, 1447, 1447,
-    1447, 1447, 1447, 1447, 1447, 1363, 1362, 1459, 1359, 1377, 1361, 1377, 1377, 1377,
-    1443, 1443, 1367, 1368, 1369, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378,
-    1379, 1380, 1443, 1451, 1451, 1451, 1392, 1391, 1461, 1388, 1406, 1390, 1406, 1406,
-    1406, 1443, 1443, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1403, 1404, 1405, 1406,
-    1407, 1408, 1409, 1443, 1455, 1455, 1455, 1421, 1420, 1463, 1417, 1435, 1419, 1435,
-    1435, 1435, 1443, 1443, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434,
-    1435, 1436, 1437, 1438, 1443, 1440, 1441, 1442, 1443, 1444, 1445, 1446, 1447, 1448,
+    551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 669, 675, 675, 669, 669, 669, 669,
+    677, 677, 671, 671, 671, 671, 675, 675, 669, 669, 669, 669, 669, 669, 669, 590, 589,
+    793, 586, 605, 588, 605, 605, 605, 669, 669, 597, 595, 596, 597, 598, 599, 600, 601,
+    602, 603, 604, 605, 606, 607, 608, 669, 671, 671, 671, 620, 619, 794, 616, 635, 618,
+    635, 635, 635, 671, 671, 627, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635,
+    636, 637, 638, 669, 673, 673, 673, 650, 649, 796, 646, 665, 648, 665, 665, 665, 673,
+    673, 657, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667, 668, 669,
+    670, 671, 672, 673, 674, 675, 676, 677, 678, 679, 680, 681, 682, 683, 684, 793, 801,
+    801, 793, 793, 793, 793, 799, 799, 794, 794, 794, 794, 799, 799, 793, 793, 793, 793,
+    793, 793, 793, 714, 713, 918, 710, 729, 712, 729, 729, 729, 793, 793, 721, 719, 720,
+    721, 722, 723, 724, 725, 726, 727, 728, 729, 730, 731, 732, 793, 794, 794, 794, 744,
+    743, 920, 740, 759, 742, 759, 759, 759, 794, 794, 751, 749, 750, 751, 752, 753, 754,
+    755, 756, 757, 758, 759, 760, 761, 762, 793, 796, 796, 796, 774, 773, 922, 770, 789,
+    772, 789, 789, 789, 796, 796, 781, 779, 780, 781, 782, 783, 784, 785, 786, 787, 788,
+    789, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 802, 803, 804, 805,
+    806, 807, 808, 809, 918, 924, 924, 918, 918, 918, 918, 926, 926, 920, 920, 920, 920,
+    924, 924, 918, 918, 918, 918, 918, 918, 918, 839, 838, 1042, 835, 854, 837, 854, 854,
+    854, 918, 918, 846, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856,
+    857, 918, 920, 920, 920, 869, 868, 1044, 865, 884, 867, 884, 884, 884, 920, 920, 876,
+    874, 875, 876, 877, 878, 879, 880, 881, 882, 883, 884, 885, 886, 887, 918, 922, 922,
+    922, 899, 898, 1045, 895, 914, 897, 914, 914, 914, 922, 922, 906, 904, 905, 906, 907,
+    908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 924,
+    925, 926, 927, 928, 929, 930, 931, 932, 933, 1042, 1050, 1050, 1042, 1042, 1042,
+    1042, 1048, 1048, 1044, 1044, 1044, 1044, 1048, 1048, 1042, 1042, 1042, 1042, 1042,
+    1042, 1042, 963, 962, 1473, 959, 978, 961, 978, 978, 978, 1042, 1042, 970, 968, 969,
+    970, 971, 972, 973, 974, 975, 976, 977, 978, 979, 980, 981, 1042, 1044, 1044, 1044,
+    993, 992, 1477, 989, 1008, 991, 1008, 1008, 1008, 1044, 1044, 1000, 998, 999, 1000,
+    1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1042, 1045, 1045,
+    1045, 1023, 1022, 1481, 1019, 1038, 1021, 1038, 1038, 1038, 1045, 1045, 1030, 1028,
+    1029, 1030, 1031, 1032, 1033, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042,
+    1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1463, 1055, 1056,
+    1057, 1097, 1097, 1060, 1061, 1062, 1097, 1096, 1096, 1066, 1096, 1084, 1083, 1082,
+    1081, 1080, 1079, 1078, 1077, 1076, 1467, 1467, 1467, 1467, 1467, 1467, 1467, 1467,
+    1094, 1086, 1093, 1088, 1092, 1090, 1091, 1464, 1464, 1464, 1464, 1096, 1097, 1342,
+    1341, 1340, 1339, 1338, 1337, 1136, 1136, 1106, 1136, 1124, 1123, 1122, 1121, 1120,
+    1119, 1118, 1117, 1116, 1334, 1334, 1334, 1334, 1334, 1334, 1334, 1334, 1134, 1126,
+    1133, 1128, 1132, 1130, 1131, 1334, 1334, 1334, 1334, 1136, 1334, 1139, 1333, 1140,
+    1333, 1143, 1334, 1144, 1334, 1147, 1334, 1148, 1334, 1333, 1332, 1157, 1155, 1154,
+    1155, 1156, 1157, 1216, 1164, 1162, 1161, 1162, 1163, 1164, 1216, 1182, 1181, 1180,
+    1179, 1178, 1177, 1176, 1175, 1174, 1216, 1216, 1216, 1216, 1216, 1216, 1216, 1216,
+    1192, 1184, 1191, 1186, 1190, 1188, 1189, 1216, 1216, 1216, 1216, 1196, 1195, 1206,
+    1206, 1198, 1199, 1200, 1205, 1204, 1203, 1205, 1205, 1206, 1207, 1208, 1216, 1215,
+    1213, 1212, 1213, 1214, 1215, 1216, 1217, 1326, 1333, 1333, 1333, 1333, 1333, 1333,
+    1338, 1338, 1338, 1338, 1338, 1338, 1333, 1333, 1333, 1333, 1333, 1333, 1326, 1326,
+    1326, 1247, 1246, 1326, 1243, 1262, 1245, 1262, 1262, 1262, 1332, 1332, 1254, 1252,
+    1253, 1254, 1255, 1256, 1257, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1326,
+    1328, 1328, 1328, 1277, 1276, 1328, 1273, 1292, 1275, 1292, 1292, 1292, 1332, 1332,
+    1284, 1282, 1283, 1284, 1285, 1286, 1287, 1288, 1289, 1290, 1291, 1292, 1293, 1294,
+    1295, 1328, 1330, 1330, 1330, 1307, 1306, 1330, 1303, 1322, 1305, 1322, 1322, 1322,
+    1332, 1332, 1314, 1312, 1313, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322,
+    1323, 1324, 1325, 1330, 1327, 1328, 1329, 1330, 1331, 1332, 1333, 1334, 1335, 1336,
+    1337, 1338, 1339, 1340, 1341, 1342, 1463, 1345, 1467, 1346, 1464, 1349, 1467, 1350,
+    1464, 1353, 1467, 1354, 1464, 1471, 1471, 1471, 1471, 1471, 1471, 1475, 1475, 1475,
+    1475, 1475, 1475, 1471, 1471, 1471, 1471, 1471, 1471, 1471, 1471, 1471, 1384, 1383,
+    1483, 1380, 1399, 1382, 1399, 1399, 1399, 1467, 1467, 1391, 1389, 1390, 1391, 1392,
+    1393, 1394, 1395, 1396, 1397, 1398, 1399, 1400, 1401, 1402, 1467, 1475, 1475, 1475,
+    1414, 1413, 1485, 1410, 1429, 1412, 1429, 1429, 1429, 1467, 1467, 1421, 1419, 1420,
+    1421, 1422, 1423, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1467, 1479,
+    1479, 1479, 1444, 1443, 1487, 1440, 1459, 1442, 1459, 1459, 1459, 1467, 1467, 1451,
     1449, 1450, 1451, 1452, 1453, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462,
-    1463, 1464, 1465, 4294967295, 1467, 4294967295, 1469, 4294967295, 4294967295,
-    4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295,
-    4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295,
-    4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295, 4294967295,
-    4294967295, 4294967295,
+    1467, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1472, 1473, 1474, 1475, 1476,
+    1477, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489,
+    4294967295, 1491, 4294967295, 1493, 4294967295,
 ];
 pub static KKT_LNZ: [u32; 1494usize] = [
     3, 3, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
@@ -30002,989 +30043,994 @@ pub static KKT_LNZ: [u32; 1494usize] = [
     4, 5, 8, 3, 3, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2,
     2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8,
     3, 3, 3, 3, 3, 3, 2, 4, 5, 8, 3, 3, 2, 4, 5, 8, 3, 3, 2, 4, 5, 8, 3, 3, 6, 6, 6, 7,
-    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
-    6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
-    20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20,
-    19, 22, 21, 20, 19, 18, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2,
-    2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5, 1, 3, 1, 1,
-    1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3,
-    1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 13, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 1, 3, 4, 4,
-    8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 1, 3, 1, 3, 4, 4, 8, 8, 8, 8, 1, 3, 1, 3, 1, 3, 4, 4,
-    8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8,
-    8, 8, 4, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 1, 1, 6, 6, 6,
-    7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20,
-    19, 18, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 1, 1, 4, 9, 18, 17, 18,
-    21, 20, 19, 22, 21, 20, 19, 18, 21, 20, 19, 18, 17, 16, 16, 16, 16, 16, 16, 16, 24,
-    23, 22, 21, 26, 25, 24, 23, 22, 21, 20, 19, 19, 19, 19, 19, 20, 19, 18, 17, 4, 4, 8,
-    8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
-    8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7,
-    2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
-    22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 19, 18, 17, 17, 4, 4, 8, 8, 8, 8, 4,
-    4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4,
-    9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8,
-    8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7,
-    8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20,
-    19, 18, 17, 17, 17, 17, 17, 17, 17, 21, 20, 19, 18, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8,
-    8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17,
-    18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1,
-    4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8,
-    8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17,
-    17, 17, 17, 17, 17, 17, 19, 18, 17, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8,
-    8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20,
-    19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17,
-    18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1,
-    4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17,
-    17, 17, 17, 1, 2, 2, 2, 3, 1, 2, 2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2,
-    2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 10, 3, 3, 3, 3, 3, 5, 2, 1,
-    2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4,
-    4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8, 3, 3, 3, 3, 2, 5, 7, 8, 8, 3, 3, 2, 5,
-    7, 8, 8, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4,
-    4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2, 1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 18, 17,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19,
+    18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19,
+    22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17,
+    18, 21, 20, 19, 22, 21, 20, 19, 18, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2,
+    2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 3, 1, 2, 2, 2, 2, 1, 1, 2, 5,
+    1, 3, 1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3,
+    2, 3, 2, 3, 1, 1, 2, 3, 4, 4, 4, 4, 5, 8, 9, 13, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8,
+    1, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 1, 3, 1, 3, 4, 4, 8, 8, 8, 8, 1, 3, 1, 3,
+    1, 3, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 1, 1, 6, 6, 6, 7, 7, 2,
+    3, 4, 7, 8, 8, 8, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
+    1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20,
+    19, 22, 21, 20, 19, 18, 1, 1, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 4, 8, 8, 1, 2, 2,
+    4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 21, 20, 19, 18, 17, 16, 16, 16, 16,
+    16, 16, 16, 24, 23, 22, 21, 26, 25, 24, 23, 22, 21, 20, 19, 19, 19, 19, 19, 20, 19,
+    18, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4,
+    7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6,
+    7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20,
+    19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20,
+    19, 22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 19, 18, 17,
+    17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19,
+    18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19,
+    22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 21, 20, 19, 18,
+    17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19,
+    18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19,
+    22, 21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 19, 18, 17, 17,
     4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8,
-    8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2,
-    3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6,
-    6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20,
-    19, 18, 22, 21, 20, 19, 18, 17, 17, 19, 19, 18, 17, 17, 17, 17, 17, 17, 21, 2, 4, 5,
-    8, 2, 4, 5, 8, 2, 4, 5, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6,
-    6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21,
-    20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17, 18, 21, 20,
-    19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 1, 4, 9, 18, 17,
-    18, 21, 20, 19, 22, 21, 20, 19, 18, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15,
-    14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7,
+    2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18,
+    6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22,
+    21, 20, 19, 18, 22, 21, 20, 19, 18, 17, 17, 17, 17, 17, 17, 17, 1, 2, 2, 2, 3, 1, 2,
+    2, 2, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3,
+    2, 3, 4, 4, 4, 4, 5, 8, 10, 3, 3, 3, 3, 3, 5, 2, 1, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2,
+    2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5, 8,
+    2, 4, 5, 8, 3, 3, 3, 3, 2, 5, 7, 8, 8, 3, 3, 2, 5, 7, 8, 8, 2, 1, 1, 1, 1, 1, 1, 1,
+    1, 2, 2, 2, 2, 2, 2, 2, 2, 3, 2, 3, 2, 3, 2, 3, 4, 4, 4, 4, 1, 1, 1, 2, 1, 2, 2, 2,
+    1, 1, 1, 2, 5, 5, 6, 7, 3, 3, 2, 5, 7, 8, 8, 18, 17, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8,
+    8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17,
+    18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2,
+    2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8,
+    8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 22, 21, 20, 19,
+    18, 17, 17, 19, 19, 18, 17, 17, 17, 17, 17, 17, 21, 2, 4, 5, 8, 2, 4, 5, 8, 2, 4, 5,
+    8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 4, 4, 8, 8, 8, 8, 6, 6, 6, 7, 7, 2, 3, 4, 7,
+    8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19, 18, 6, 6, 6, 7,
+    7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19, 22, 21, 20, 19,
+    18, 6, 6, 6, 7, 7, 2, 3, 4, 7, 8, 8, 8, 8, 8, 1, 2, 2, 4, 9, 18, 17, 18, 21, 20, 19,
+    22, 21, 20, 19, 18, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13, 12, 11,
+    10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 0, 1, 0,
 ];
-pub static KKT_HESS_POS: [u32; 4784usize] = [
-    1558, 2550, 2613, 1791, 2421, 1956, 2302, 2125, 1605, 2748, 2677, 1874, 2482, 2041,
-    2361, 2212, 1647, 1611, 1610, 628, 623, 2563, 2761, 2626, 2552, 2561, 2554, 2559,
-    2556, 2764, 2763, 2751, 2760, 2753, 2758, 2755, 1714, 568, 550, 560, 2627, 2615,
-    2692, 2680, 1796, 1879, 2432, 2425, 2494, 2487, 1963, 2048, 2311, 2308, 2371, 2368,
-    2134, 2221, 637, 643, 649, 571, 598, 601, 606, 579, 578, 577, 576, 575, 574, 573,
-    572, 1558, 1604, 1645, 1683, 1553, 1552, 1546, 1551, 1791, 1873, 1527, 1605, 1646,
-    1684, 1599, 1598, 1592, 1597, 1792, 1874, 1573, 1647, 1685, 1640, 1639, 1633, 1638,
-    1793, 1875, 1616, 1686, 1678, 1677, 1671, 1676, 1794, 1876, 1654, 1282, 1281, 1275,
-    1280, 1786, 1868, 1256, 1260, 1257, 1248, 1249, 1250, 1393, 1337, 1276, 1277, 1508,
-    1450, 1278, 1279, 1227, 1221, 1226, 1785, 1867, 1202, 1206, 1203, 1194, 1195, 1196,
-    1392, 1336, 1222, 1223, 1507, 1449, 1224, 1225, 948, 1168, 1779, 1861, 929, 933, 930,
-    922, 923, 924, 1386, 1330, 990, 1033, 1501, 1443, 1077, 1122, 1173, 1784, 1866, 1149,
-    1153, 1150, 1142, 1143, 1144, 1391, 1335, 1169, 1170, 1506, 1448, 1171, 1172, 1796,
-    1771, 1775, 1772, 1766, 1767, 1768, 1764, 1788, 1787, 1780, 1781, 1790, 1789, 1782,
-    1783, 1879, 1853, 1857, 1854, 1848, 1849, 1850, 1846, 1870, 1869, 1862, 1863, 1872,
-    1871, 1864, 1865, 736, 748, 740, 1353, 1297, 957, 1000, 1468, 1410, 1044, 1089, 1395,
-    1394, 1387, 1388, 1338, 1331, 1332, 991, 1034, 1035, 1512, 1511, 1504, 1505, 1453,
-    1446, 1447, 1080, 1125, 1126, 1558, 1604, 1645, 1683, 1555, 1554, 1547, 1548, 1956,
-    2040, 1535, 1605, 1646, 1684, 1601, 1600, 1593, 1594, 1957, 2041, 1581, 1647, 1685,
-    1642, 1641, 1634, 1635, 1958, 2042, 1623, 1686, 1680, 1679, 1672, 1673, 1959, 2043,
-    1661, 1395, 1394, 1387, 1388, 1953, 2037, 1372, 1376, 1373, 1364, 1365, 1366, 1393,
-    1392, 1386, 1391, 1510, 1452, 1389, 1390, 1338, 1331, 1332, 1952, 2036, 1316, 1320,
-    1317, 1308, 1309, 1310, 1337, 1336, 1330, 1335, 1509, 1451, 1333, 1334, 991, 1034,
-    1945, 2029, 976, 980, 977, 969, 970, 971, 1276, 1222, 990, 1169, 1502, 1444, 1078,
-    1123, 1035, 1946, 2030, 1019, 1023, 1020, 1012, 1013, 1014, 1277, 1223, 1033, 1170,
-    1503, 1445, 1079, 1124, 1963, 1936, 1940, 1937, 1931, 1932, 1933, 1929, 1951, 1950,
-    1944, 1949, 1955, 1954, 1947, 1948, 2048, 2020, 2024, 2021, 2015, 2016, 2017, 2013,
-    2035, 2034, 2028, 2033, 2039, 2038, 2031, 2032, 804, 816, 808, 1265, 1211, 938, 1158,
-    1473, 1415, 1049, 1094, 1282, 1281, 1275, 1280, 1227, 1221, 1226, 948, 1168, 1173,
-    1512, 1511, 1504, 1505, 1453, 1446, 1447, 1080, 1125, 1126, 1558, 1604, 1645, 1683,
-    1557, 1556, 1549, 1550, 2125, 2211, 1543, 1605, 1646, 1684, 1603, 1602, 1595, 1596,
-    2126, 2212, 1589, 1647, 1685, 1644, 1643, 1636, 1637, 2127, 2213, 1630, 1686, 1682,
-    1681, 1674, 1675, 2128, 2214, 1668, 1512, 1511, 1504, 1505, 2124, 2210, 1492, 1496,
-    1493, 1484, 1485, 1486, 1508, 1507, 1501, 1506, 1510, 1509, 1502, 1503, 1453, 1446,
-    1447, 2123, 2209, 1434, 1438, 1435, 1426, 1427, 1428, 1450, 1449, 1443, 1448, 1452,
-    1451, 1444, 1445, 1080, 1125, 2116, 2202, 1068, 1072, 1069, 1061, 1062, 1063, 1278,
-    1224, 1077, 1171, 1389, 1333, 1078, 1079, 1126, 2117, 2203, 1113, 1117, 1114, 1106,
-    1107, 1108, 1279, 1225, 1122, 1172, 1390, 1334, 1123, 1124, 2134, 2105, 2109, 2106,
-    2100, 2101, 2102, 2098, 2120, 2119, 2113, 2118, 2122, 2121, 2114, 2115, 2221, 2191,
-    2195, 2192, 2186, 2187, 2188, 2184, 2206, 2205, 2199, 2204, 2208, 2207, 2200, 2201,
-    872, 884, 876, 1270, 1216, 943, 1163, 1381, 1325, 985, 1028, 1282, 1281, 1275, 1280,
-    1227, 1221, 1226, 948, 1168, 1173, 1395, 1394, 1387, 1388, 1338, 1331, 1332, 991,
-    1034, 1035, 2563, 3870, 3541, 3014, 3658, 3177, 3779, 3344, 2764, 3939, 3484, 3098,
-    3599, 3263, 3718, 3432, 1714, 1710, 1713, 632, 636, 3904, 3973, 3899, 3892, 3901,
-    3894, 3903, 3896, 3974, 3967, 3962, 3969, 3964, 3971, 3966, 4054, 546, 488, 564,
-    3593, 3586, 3535, 3530, 3058, 3140, 3712, 3705, 3652, 3647, 3223, 3307, 3835, 3828,
-    3773, 3768, 3392, 3478, 267, 275, 283, 491, 518, 521, 524, 499, 498, 497, 496, 495,
-    494, 493, 492, 2563, 2761, 2551, 2558, 2626, 2690, 2552, 2553, 3014, 3095, 2502,
-    2764, 2749, 2756, 2762, 2763, 2750, 2751, 3017, 3098, 2700, 1714, 2245, 2614, 2678,
-    1795, 1877, 3002, 3083, 1691, 2252, 2621, 2685, 2246, 2247, 3009, 3090, 2226, 2627,
-    2691, 2615, 2616, 3015, 3096, 2578, 2582, 2579, 2571, 2572, 2573, 2624, 2625, 2617,
-    2618, 2622, 2623, 2619, 2620, 2692, 2679, 2680, 3016, 3097, 2642, 2646, 2643, 2635,
-    2636, 2637, 2688, 2689, 2681, 2682, 2686, 2687, 2683, 2684, 1796, 1878, 3003, 3084,
-    1728, 1732, 1729, 1721, 1722, 1723, 2423, 2484, 1961, 2045, 2304, 2363, 2130, 2216,
-    1879, 3004, 3085, 1810, 1814, 1811, 1803, 1804, 1805, 2424, 2485, 1962, 2046, 2305,
-    2364, 2131, 2217, 3058, 2994, 2998, 2995, 2989, 2990, 2991, 2987, 3012, 3013, 3005,
-    3006, 3010, 3011, 3007, 3008, 3140, 3075, 3079, 3076, 3070, 3071, 3072, 3068, 3093,
-    3094, 3086, 3087, 3091, 3092, 3088, 3089, 321, 333, 325, 2373, 2434, 1880, 1964,
-    2254, 2313, 2049, 2135, 2432, 2493, 2425, 2426, 2494, 2486, 2487, 1963, 2047, 2048,
-    2311, 2370, 2308, 2309, 2371, 2367, 2368, 2134, 2220, 2221, 2563, 2761, 2551, 2558,
-    2561, 2562, 2554, 2555, 3177, 3260, 2509, 2764, 2749, 2756, 2759, 2760, 2752, 2753,
-    3180, 3263, 2707, 1714, 2245, 2422, 2483, 1960, 2044, 3165, 3248, 1698, 2252, 2429,
-    2490, 2248, 2249, 3172, 3255, 2233, 2432, 2493, 2425, 2426, 3175, 3258, 2391, 2395,
-    2392, 2384, 2385, 2386, 2624, 2688, 2423, 2424, 2430, 2431, 2427, 2428, 2494, 2486,
-    2487, 3176, 3259, 2452, 2456, 2453, 2445, 2446, 2447, 2625, 2689, 2484, 2485, 2491,
-    2492, 2488, 2489, 1963, 2047, 3168, 3251, 1898, 1902, 1899, 1891, 1892, 1893, 2617,
-    2681, 1961, 1962, 2306, 2365, 2132, 2218, 2048, 3169, 3252, 1982, 1986, 1983, 1975,
-    1976, 1977, 2618, 2682, 2045, 2046, 2307, 2366, 2133, 2219, 3223, 3157, 3161, 3158,
-    3152, 3153, 3154, 3150, 3178, 3179, 3166, 3167, 3173, 3174, 3170, 3171, 3307, 3240,
-    3244, 3241, 3235, 3236, 3237, 3233, 3261, 3262, 3249, 3250, 3256, 3257, 3253, 3254,
-    386, 398, 390, 2587, 2651, 1737, 1819, 2259, 2318, 2054, 2140, 2627, 2691, 2615,
-    2616, 2692, 2679, 2680, 1796, 1878, 1879, 2311, 2370, 2308, 2309, 2371, 2367, 2368,
-    2134, 2220, 2221, 2563, 2761, 2551, 2558, 2559, 2560, 2556, 2557, 3344, 3429, 2516,
-    2764, 2749, 2756, 2757, 2758, 2754, 2755, 3347, 3432, 2714, 1714, 2245, 2303, 2362,
-    2129, 2215, 3332, 3417, 1705, 2252, 2310, 2369, 2250, 2251, 3339, 3424, 2240, 2311,
-    2370, 2308, 2309, 3340, 3425, 2277, 2281, 2278, 2270, 2271, 2272, 2622, 2686, 2304,
-    2305, 2430, 2491, 2306, 2307, 2371, 2367, 2368, 3341, 3426, 2336, 2340, 2337, 2329,
-    2330, 2331, 2623, 2687, 2363, 2364, 2431, 2492, 2365, 2366, 2134, 2220, 3337, 3422,
-    2072, 2076, 2073, 2065, 2066, 2067, 2619, 2683, 2130, 2131, 2427, 2488, 2132, 2133,
-    2221, 3338, 3423, 2158, 2162, 2159, 2151, 2152, 2153, 2620, 2684, 2216, 2217, 2428,
-    2489, 2218, 2219, 3392, 3324, 3328, 3325, 3319, 3320, 3321, 3317, 3345, 3346, 3333,
-    3334, 3342, 3343, 3335, 3336, 3478, 3409, 3413, 3410, 3404, 3405, 3406, 3402, 3430,
-    3431, 3418, 3419, 3427, 3428, 3420, 3421, 451, 463, 455, 2592, 2656, 1742, 1824,
-    2400, 2461, 1907, 1991, 2627, 2691, 2615, 2616, 2692, 2679, 2680, 1796, 1878, 1879,
-    2432, 2493, 2425, 2426, 2494, 2486, 2487, 1963, 2047, 2048, 3904, 5168, 5008, 4304,
-    4889, 4385, 4774, 4550, 3974, 5237, 5069, 4720, 4948, 4468, 4831, 4635, 4054, 4016,
-    5132, 5130, 5133, 5202, 5271, 5200, 5190, 5198, 5191, 5196, 5193, 5272, 5270, 5264,
-    5268, 5261, 5266, 5263, 5353, 90, 190, 542, 5063, 5053, 5125, 5119, 4348, 4768, 4942,
-    4935, 5002, 4995, 4430, 4513, 4825, 4822, 4883, 4880, 4597, 4682, 243, 249, 255, 193,
-    220, 223, 226, 201, 200, 199, 198, 197, 196, 195, 194, 3904, 3973, 4051, 4010, 3899,
-    3898, 3892, 3893, 4304, 4719, 3875, 3974, 4052, 4011, 3968, 3967, 3961, 3962, 4305,
-    4720, 3944, 4054, 4053, 4046, 4045, 4039, 4040, 4307, 4722, 4022, 4012, 4005, 4004,
-    3998, 3999, 4306, 4721, 3981, 3593, 3592, 3586, 3587, 4299, 4714, 3567, 3571, 3568,
-    3560, 3561, 3562, 3710, 3651, 3588, 3589, 3831, 3770, 3590, 3591, 3535, 3529, 3530,
-    4298, 4713, 3510, 3514, 3511, 3503, 3504, 3505, 3709, 3650, 3531, 3532, 3830, 3769,
-    3533, 3534, 3058, 3139, 4292, 4707, 3039, 3043, 3040, 3032, 3033, 3034, 3703, 3644,
-    3221, 3304, 3824, 3763, 3388, 3473, 3140, 4293, 4708, 3120, 3124, 3121, 3113, 3114,
-    3115, 3704, 3645, 3222, 3305, 3825, 3764, 3389, 3474, 4348, 4284, 4288, 4285, 4279,
-    4280, 4281, 4277, 4301, 4300, 4294, 4295, 4303, 4302, 4296, 4297, 4768, 4699, 4703,
-    4700, 4694, 4695, 4696, 4692, 4716, 4715, 4709, 4710, 4718, 4717, 4711, 4712, 2813,
-    2825, 2817, 3671, 3612, 3189, 3272, 3792, 3731, 3356, 3441, 3712, 3711, 3705, 3706,
-    3652, 3646, 3647, 3223, 3306, 3307, 3835, 3834, 3828, 3829, 3773, 3767, 3768, 3392,
-    3477, 3478, 3904, 3973, 4051, 4010, 3901, 3900, 3894, 3895, 4385, 4467, 3882, 3974,
-    4052, 4011, 3970, 3969, 3963, 3964, 4386, 4468, 3951, 4054, 4053, 4048, 4047, 4041,
-    4042, 4388, 4470, 4029, 4012, 4007, 4006, 4000, 4001, 4387, 4469, 3988, 3712, 3711,
-    3705, 3706, 4382, 4464, 3689, 3693, 3690, 3682, 3683, 3684, 3710, 3709, 3703, 3704,
-    3833, 3772, 3707, 3708, 3652, 3646, 3647, 4381, 4463, 3630, 3634, 3631, 3623, 3624,
-    3625, 3651, 3650, 3644, 3645, 3832, 3771, 3648, 3649, 3223, 3306, 4375, 4457, 3207,
-    3211, 3208, 3200, 3201, 3202, 3588, 3531, 3221, 3222, 3826, 3765, 3390, 3475, 3307,
-    4376, 4458, 3290, 3294, 3291, 3283, 3284, 3285, 3589, 3532, 3304, 3305, 3827, 3766,
-    3391, 3476, 4430, 4365, 4369, 4366, 4360, 4361, 4362, 4358, 4380, 4379, 4373, 4374,
-    4384, 4383, 4377, 4378, 4513, 4447, 4451, 4448, 4442, 4443, 4444, 4440, 4462, 4461,
-    4455, 4456, 4466, 4465, 4459, 4460, 2878, 2890, 2882, 3576, 3519, 3048, 3129, 3797,
-    3736, 3361, 3446, 3593, 3592, 3586, 3587, 3535, 3529, 3530, 3058, 3139, 3140, 3835,
-    3834, 3828, 3829, 3773, 3767, 3768, 3392, 3477, 3478, 3904, 3973, 4051, 4010, 3903,
-    3902, 3896, 3897, 4550, 4634, 3889, 3974, 4052, 4011, 3972, 3971, 3965, 3966, 4551,
-    4635, 3958, 4054, 4053, 4050, 4049, 4043, 4044, 4553, 4637, 4036, 4012, 4009, 4008,
-    4002, 4003, 4552, 4636, 3995, 3835, 3834, 3828, 3829, 4549, 4633, 3815, 3819, 3816,
-    3808, 3809, 3810, 3831, 3830, 3824, 3825, 3833, 3832, 3826, 3827, 3773, 3767, 3768,
-    4548, 4632, 3754, 3758, 3755, 3747, 3748, 3749, 3770, 3769, 3763, 3764, 3772, 3771,
-    3765, 3766, 3392, 3477, 4542, 4626, 3379, 3383, 3380, 3372, 3373, 3374, 3590, 3533,
-    3388, 3389, 3707, 3648, 3390, 3391, 3478, 4543, 4627, 3464, 3468, 3465, 3457, 3458,
-    3459, 3591, 3534, 3473, 3474, 3708, 3649, 3475, 3476, 4597, 4530, 4534, 4531, 4525,
-    4526, 4527, 4523, 4545, 4544, 4538, 4539, 4547, 4546, 4540, 4541, 4682, 4614, 4618,
-    4615, 4609, 4610, 4611, 4607, 4629, 4628, 4622, 4623, 4631, 4630, 4624, 4625, 2943,
-    2955, 2947, 3581, 3524, 3053, 3134, 3698, 3639, 3216, 3299, 3593, 3592, 3586, 3587,
-    3535, 3529, 3530, 3058, 3139, 3140, 3712, 3711, 3705, 3706, 3652, 3646, 3647, 3223,
-    3306, 3307, 5202, 6459, 6130, 5603, 6247, 5766, 6368, 5933, 5272, 6528, 6073, 5685,
-    6188, 5850, 6307, 6019, 5353, 5314, 5315, 161, 162, 6493, 6562, 6488, 6481, 6490,
-    6483, 6492, 6485, 6563, 6556, 6551, 6558, 6553, 6560, 6555, 6643, 98, 103, 86, 6182,
-    6175, 6124, 6119, 5647, 5729, 6301, 6294, 6241, 6236, 5812, 5896, 6424, 6417, 6362,
-    6357, 5981, 6067, 163, 169, 175, 106, 133, 136, 139, 114, 113, 112, 111, 110, 109,
-    108, 107, 5202, 5271, 5350, 5308, 5200, 5201, 5190, 5195, 5603, 5684, 5173, 5272,
-    5351, 5309, 5269, 5270, 5259, 5264, 5604, 5685, 5242, 5353, 5352, 5348, 5349, 5338,
-    5343, 5606, 5687, 5321, 5310, 5306, 5307, 5296, 5301, 5605, 5686, 5279, 5063, 5124,
-    5053, 5058, 5601, 5682, 5034, 5038, 5035, 5027, 5028, 5029, 5061, 5062, 5054, 5055,
-    5059, 5060, 5056, 5057, 5125, 5114, 5119, 5602, 5683, 5095, 5099, 5096, 5088, 5089,
-    5090, 5122, 5123, 5115, 5116, 5120, 5121, 5117, 5118, 4348, 4763, 5591, 5672, 4329,
-    4333, 4330, 4322, 4323, 4324, 4934, 4993, 4429, 4511, 4819, 4876, 4594, 4678, 4768,
-    5596, 5677, 4744, 4748, 4745, 4737, 4738, 4739, 4939, 4998, 4764, 4765, 4824, 4881,
-    4766, 4767, 5647, 5583, 5587, 5584, 5578, 5579, 5580, 5576, 5599, 5600, 5592, 5593,
-    5597, 5598, 5594, 5595, 5729, 5664, 5668, 5665, 5659, 5660, 5661, 5657, 5680, 5681,
-    5673, 5674, 5678, 5679, 5675, 5676, 4103, 4115, 4107, 4902, 4961, 4397, 4479, 4787,
-    4844, 4562, 4646, 4942, 5001, 4935, 4936, 5002, 4994, 4995, 4430, 4512, 4513, 4825,
-    4882, 4822, 4823, 4883, 4879, 4880, 4597, 4681, 4682, 5202, 5271, 5350, 5308, 5198,
-    5199, 5191, 5192, 5766, 5849, 5180, 5272, 5351, 5309, 5267, 5268, 5260, 5261, 5767,
-    5850, 5249, 5353, 5352, 5346, 5347, 5339, 5340, 5769, 5852, 5328, 5310, 5304, 5305,
-    5297, 5298, 5768, 5851, 5286, 4942, 5001, 4935, 4936, 5762, 5845, 4920, 4924, 4921,
-    4913, 4914, 4915, 5061, 5122, 4934, 4939, 4940, 4941, 4937, 4938, 5002, 4994, 4995,
-    5763, 5846, 4979, 4983, 4980, 4972, 4973, 4974, 5062, 5123, 4993, 4998, 4999, 5000,
-    4996, 4997, 4430, 4512, 5755, 5838, 4415, 4419, 4416, 4408, 4409, 4410, 5054, 5115,
-    4429, 4764, 4820, 4877, 4595, 4679, 4513, 5756, 5839, 4497, 4501, 4498, 4490, 4491,
-    4492, 5055, 5116, 4511, 4765, 4821, 4878, 4596, 4680, 5812, 5746, 5750, 5747, 5741,
-    5742, 5743, 5739, 5764, 5765, 5754, 5759, 5760, 5761, 5757, 5758, 5896, 5829, 5833,
-    5830, 5824, 5825, 5826, 5822, 5847, 5848, 5837, 5842, 5843, 5844, 5840, 5841, 4168,
-    4180, 4172, 5043, 5104, 4338, 4753, 4792, 4849, 4567, 4651, 5063, 5124, 5053, 5058,
-    5125, 5114, 5119, 4348, 4763, 4768, 4825, 4882, 4822, 4823, 4883, 4879, 4880, 4597,
-    4681, 4682, 5202, 5271, 5350, 5308, 5196, 5197, 5193, 5194, 5933, 6018, 5187, 5272,
-    5351, 5309, 5265, 5266, 5262, 5263, 5934, 6019, 5256, 5353, 5352, 5344, 5345, 5341,
-    5342, 5936, 6021, 5335, 5310, 5302, 5303, 5299, 5300, 5935, 6020, 5293, 4825, 4882,
-    4822, 4823, 5927, 6012, 4810, 4814, 4811, 4803, 4804, 4805, 5059, 5120, 4819, 4824,
-    4940, 4999, 4820, 4821, 4883, 4879, 4880, 5928, 6013, 4867, 4871, 4868, 4860, 4861,
-    4862, 5060, 5121, 4876, 4881, 4941, 5000, 4877, 4878, 4597, 4681, 5924, 6009, 4585,
-    4589, 4586, 4578, 4579, 4580, 5056, 5117, 4594, 4766, 4937, 4996, 4595, 4596, 4682,
-    5925, 6010, 4669, 4673, 4670, 4662, 4663, 4664, 5057, 5118, 4678, 4767, 4938, 4997,
-    4679, 4680, 5981, 5913, 5917, 5914, 5908, 5909, 5910, 5906, 5931, 5932, 5921, 5926,
-    5929, 5930, 5922, 5923, 6067, 5998, 6002, 5999, 5993, 5994, 5995, 5991, 6016, 6017,
-    6006, 6011, 6014, 6015, 6007, 6008, 4233, 4245, 4237, 5048, 5109, 4343, 4758, 4929,
-    4988, 4424, 4506, 5063, 5124, 5053, 5058, 5125, 5114, 5119, 4348, 4763, 4768, 4942,
-    5001, 4935, 4936, 5002, 4994, 4995, 4430, 4512, 4513, 6493, 9273, 7597, 6893, 7478,
-    7056, 7363, 7139, 6563, 9342, 7658, 6975, 7537, 7309, 7420, 7224, 6643, 6605, 9244,
-    9242, 9246, 9315, 9384, 9305, 9295, 9303, 9297, 9301, 9298, 9385, 9375, 9365, 9373,
-    9369, 9371, 9368, 11149, 7719, 9, 94, 7652, 7642, 7714, 7704, 6937, 7019, 7531, 7525,
-    7591, 7587, 7102, 7357, 7414, 7411, 7472, 7469, 7186, 7271, 62, 68, 74, 12, 39, 42,
-    45, 20, 19, 18, 17, 16, 15, 14, 13, 6493, 6562, 6640, 6599, 6488, 6487, 6481, 6482,
-    6893, 6974, 6464, 6563, 6641, 6600, 6557, 6556, 6550, 6551, 6894, 6975, 6533, 6643,
-    6642, 6635, 6634, 6628, 6629, 6896, 6977, 6611, 6601, 6594, 6593, 6587, 6588, 6895,
-    6976, 6570, 6182, 6181, 6175, 6176, 6888, 6969, 6156, 6160, 6157, 6149, 6150, 6151,
-    6299, 6240, 6177, 6178, 6420, 6359, 6179, 6180, 6124, 6118, 6119, 6887, 6968, 6099,
-    6103, 6100, 6092, 6093, 6094, 6298, 6239, 6120, 6121, 6419, 6358, 6122, 6123, 5647,
-    5728, 6881, 6962, 5628, 5632, 5629, 5621, 5622, 5623, 6292, 6233, 5810, 5893, 6413,
-    6352, 5977, 6062, 5729, 6882, 6963, 5709, 5713, 5710, 5702, 5703, 5704, 6293, 6234,
-    5811, 5894, 6414, 6353, 5978, 6063, 6937, 6873, 6877, 6874, 6868, 6869, 6870, 6866,
-    6890, 6889, 6883, 6884, 6892, 6891, 6885, 6886, 7019, 6954, 6958, 6955, 6949, 6950,
-    6951, 6947, 6971, 6970, 6964, 6965, 6973, 6972, 6966, 6967, 5402, 5414, 5406, 6260,
-    6201, 5778, 5861, 6381, 6320, 5945, 6030, 6301, 6300, 6294, 6295, 6241, 6235, 6236,
-    5812, 5895, 5896, 6424, 6423, 6417, 6418, 6362, 6356, 6357, 5981, 6066, 6067, 6493,
-    6562, 6640, 6599, 6490, 6489, 6483, 6484, 7056, 7308, 6471, 6563, 6641, 6600, 6559,
-    6558, 6552, 6553, 7057, 7309, 6540, 6643, 6642, 6637, 6636, 6630, 6631, 7059, 7311,
-    6618, 6601, 6596, 6595, 6589, 6590, 7058, 7310, 6577, 6301, 6300, 6294, 6295, 7053,
-    7305, 6278, 6282, 6279, 6271, 6272, 6273, 6299, 6298, 6292, 6293, 6422, 6361, 6296,
-    6297, 6241, 6235, 6236, 7052, 7304, 6219, 6223, 6220, 6212, 6213, 6214, 6240, 6239,
-    6233, 6234, 6421, 6360, 6237, 6238, 5812, 5895, 7046, 7298, 5796, 5800, 5797, 5789,
-    5790, 5791, 6177, 6120, 5810, 5811, 6415, 6354, 5979, 6064, 5896, 7047, 7299, 5879,
-    5883, 5880, 5872, 5873, 5874, 6178, 6121, 5893, 5894, 6416, 6355, 5980, 6065, 7102,
-    7036, 7040, 7037, 7031, 7032, 7033, 7029, 7051, 7050, 7044, 7045, 7055, 7054, 7048,
-    7049, 7357, 7288, 7292, 7289, 7283, 7284, 7285, 7281, 7303, 7302, 7296, 7297, 7307,
-    7306, 7300, 7301, 5467, 5479, 5471, 6165, 6108, 5637, 5718, 6386, 6325, 5950, 6035,
-    6182, 6181, 6175, 6176, 6124, 6118, 6119, 5647, 5728, 5729, 6424, 6423, 6417, 6418,
-    6362, 6356, 6357, 5981, 6066, 6067, 6493, 6562, 6640, 6599, 6492, 6491, 6485, 6486,
-    7139, 7223, 6478, 6563, 6641, 6600, 6561, 6560, 6554, 6555, 7140, 7224, 6547, 6643,
-    6642, 6639, 6638, 6632, 6633, 7142, 7226, 6625, 6601, 6598, 6597, 6591, 6592, 7141,
-    7225, 6584, 6424, 6423, 6417, 6418, 7138, 7222, 6404, 6408, 6405, 6397, 6398, 6399,
-    6420, 6419, 6413, 6414, 6422, 6421, 6415, 6416, 6362, 6356, 6357, 7137, 7221, 6343,
-    6347, 6344, 6336, 6337, 6338, 6359, 6358, 6352, 6353, 6361, 6360, 6354, 6355, 5981,
-    6066, 7131, 7215, 5968, 5972, 5969, 5961, 5962, 5963, 6179, 6122, 5977, 5978, 6296,
-    6237, 5979, 5980, 6067, 7132, 7216, 6053, 6057, 6054, 6046, 6047, 6048, 6180, 6123,
-    6062, 6063, 6297, 6238, 6064, 6065, 7186, 7119, 7123, 7120, 7114, 7115, 7116, 7112,
-    7134, 7133, 7127, 7128, 7136, 7135, 7129, 7130, 7271, 7203, 7207, 7204, 7198, 7199,
-    7200, 7196, 7218, 7217, 7211, 7212, 7220, 7219, 7213, 7214, 5532, 5544, 5536, 6170,
-    6113, 5642, 5723, 6287, 6228, 5805, 5888, 6182, 6181, 6175, 6176, 6124, 6118, 6119,
-    5647, 5728, 5729, 6301, 6300, 6294, 6295, 6241, 6235, 6236, 5812, 5895, 5896, 9315,
-    9483, 9653, 9791, 9937, 10083, 10237, 10391, 9385, 9544, 9708, 9878, 9996, 10174,
-    10300, 10486, 11149, 11138, 11139, 7790, 7791, 9484, 9545, 9654, 9794, 9938, 10086,
-    10238, 10394, 9546, 9710, 9881, 9998, 10177, 10302, 10489, 9576, 7727, 7732, 7715,
-    9658, 9798, 9714, 9885, 9800, 9887, 9946, 10094, 10006, 10185, 10096, 10187, 10250,
-    10406, 10314, 10501, 10408, 10503, 9008, 9014, 9020, 7735, 7762, 7765, 7768, 7743,
-    7742, 7741, 7740, 7739, 7738, 7737, 7736, 9315, 9384, 11140, 9421, 9305, 9306, 9295,
-    9296, 9791, 9877, 9278, 9385, 11141, 9422, 9374, 9375, 9364, 9365, 9792, 9878, 9347,
-    11149, 11142, 11133, 11134, 11123, 11124, 11143, 11144, 11106, 9423, 9418, 9419,
-    9408, 9409, 9793, 9879, 9391, 7652, 7713, 7642, 7643, 9748, 9834, 7623, 7627, 7624,
-    7616, 7617, 7618, 7650, 7651, 7644, 7647, 7648, 7649, 7645, 7646, 7714, 7703, 7704,
-    9749, 9835, 7684, 7688, 7685, 7677, 7678, 7679, 7711, 7712, 7705, 7708, 7709, 7710,
-    7706, 7707, 6937, 7018, 9738, 9824, 6918, 6922, 6919, 6911, 6912, 6913, 7523, 7582,
-    7100, 7352, 7408, 7465, 7183, 7267, 7019, 9739, 9825, 6999, 7003, 7000, 6992, 6993,
-    6994, 7524, 7583, 7101, 7353, 7409, 7466, 7184, 7268, 9800, 9730, 9734, 9731, 9725,
-    9726, 9727, 9723, 9746, 9747, 9740, 9743, 9744, 9745, 9741, 9742, 9887, 9816, 9820,
-    9817, 9811, 9812, 9813, 9809, 9832, 9833, 9826, 9829, 9830, 9831, 9827, 9828, 6692,
-    6704, 6696, 7491, 7550, 7068, 7320, 7376, 7433, 7151, 7235, 7531, 7590, 7525, 7528,
-    7591, 7584, 7587, 7102, 7354, 7357, 7414, 7471, 7411, 7412, 7472, 7468, 7469, 7186,
-    7270, 7271, 9315, 9384, 11140, 9421, 9303, 9304, 9297, 9300, 10083, 10173, 9285,
-    9385, 11141, 9422, 9372, 9373, 9366, 9369, 10084, 10174, 9354, 11149, 11142, 11131,
-    11132, 11125, 11128, 11145, 11146, 11113, 9423, 9416, 9417, 9410, 9413, 10085, 10175,
-    9398, 7531, 7590, 7525, 7528, 10038, 10128, 7509, 7513, 7510, 7502, 7503, 7504, 7650,
-    7711, 7523, 7524, 7529, 7530, 7526, 7527, 7591, 7584, 7587, 10039, 10129, 7568, 7572,
-    7569, 7561, 7562, 7563, 7651, 7712, 7582, 7583, 7588, 7589, 7585, 7586, 7102, 7354,
-    10032, 10122, 7086, 7090, 7087, 7079, 7080, 7081, 7644, 7705, 7100, 7101, 7410, 7467,
-    7185, 7269, 7357, 10035, 10125, 7338, 7342, 7339, 7331, 7332, 7333, 7647, 7708, 7352,
-    7353, 7413, 7470, 7355, 7356, 10096, 10022, 10026, 10023, 10017, 10018, 10019, 10015,
-    10040, 10041, 10030, 10031, 10036, 10037, 10033, 10034, 10187, 10112, 10116, 10113,
-    10107, 10108, 10109, 10105, 10130, 10131, 10120, 10121, 10126, 10127, 10123, 10124,
-    6757, 6769, 6761, 7632, 7693, 6927, 7008, 7381, 7438, 7156, 7240, 7652, 7713, 7642,
-    7643, 7714, 7703, 7704, 6937, 7018, 7019, 7414, 7471, 7411, 7412, 7472, 7468, 7469,
-    7186, 7270, 7271, 9315, 9384, 11140, 9421, 9301, 9302, 9298, 9299, 10391, 10485,
-    9292, 9385, 11141, 9422, 9370, 9371, 9367, 9368, 10392, 10486, 9361, 11149, 11142,
-    11129, 11130, 11126, 11127, 11147, 11148, 11120, 9423, 9414, 9415, 9411, 9412, 10393,
-    10487, 9405, 7414, 7471, 7411, 7412, 10344, 10438, 7399, 7403, 7400, 7392, 7393,
-    7394, 7648, 7709, 7408, 7409, 7529, 7588, 7410, 7413, 7472, 7468, 7469, 10345, 10439,
-    7456, 7460, 7457, 7449, 7450, 7451, 7649, 7710, 7465, 7466, 7530, 7589, 7467, 7470,
-    7186, 7270, 10341, 10435, 7174, 7178, 7175, 7167, 7168, 7169, 7645, 7706, 7183, 7184,
-    7526, 7585, 7185, 7355, 7271, 10342, 10436, 7258, 7262, 7259, 7251, 7252, 7253, 7646,
-    7707, 7267, 7268, 7527, 7586, 7269, 7356, 10408, 10330, 10334, 10331, 10325, 10326,
-    10327, 10323, 10348, 10349, 10338, 10339, 10346, 10347, 10340, 10343, 10503, 10424,
-    10428, 10425, 10419, 10420, 10421, 10417, 10442, 10443, 10432, 10433, 10440, 10441,
-    10434, 10437, 6822, 6834, 6826, 7637, 7698, 6932, 7013, 7518, 7577, 7095, 7347, 7652,
-    7713, 7642, 7643, 7714, 7703, 7704, 6937, 7018, 7019, 7531, 7590, 7525, 7528, 7591,
-    7584, 7587, 7102, 7354, 7357, 9484, 9449, 9450, 10584, 9451, 10779, 9452, 10978,
-    9546, 9511, 9510, 10682, 9512, 10879, 9513, 11080, 9576, 9550, 9552, 9004, 9007,
-    8582, 8683, 8743, 10554, 8866, 10749, 8993, 10948, 8685, 8682, 10653, 8806, 10850,
-    8931, 11051, 8457, 7956, 7799, 7723, 8746, 10557, 8514, 10650, 10600, 10698, 8871,
-    10754, 8808, 10852, 10797, 10897, 9000, 10955, 8935, 11055, 10998, 11100, 7852, 7858,
-    7864, 7802, 7829, 7832, 7835, 7810, 7809, 7808, 7807, 7806, 7805, 7804, 7803, 9484,
-    9545, 9574, 9600, 9654, 9709, 9794, 9880, 10584, 10681, 9466, 9546, 9575, 9601, 9655,
-    9710, 9795, 9881, 10585, 10682, 9527, 9576, 9602, 9656, 9711, 9796, 9882, 10586,
-    10683, 9557, 9603, 9657, 9712, 9797, 9883, 10587, 10684, 9583, 9658, 9713, 9798,
-    9884, 10588, 10685, 9634, 9638, 9635, 9627, 9628, 9629, 9942, 10001, 10090, 10180,
-    10242, 10305, 10398, 10492, 9714, 9799, 9885, 10589, 10686, 9689, 9693, 9690, 9682,
-    9683, 9684, 9943, 10002, 10091, 10181, 10243, 10306, 10399, 10493, 9800, 9886, 10590,
-    10687, 9772, 9776, 9773, 9765, 9766, 9767, 9944, 10003, 10092, 10182, 10244, 10307,
-    10400, 10494, 9887, 10591, 10688, 9858, 9862, 9859, 9851, 9852, 9853, 9945, 10004,
-    10093, 10183, 10245, 10308, 10401, 10495, 10600, 10576, 10580, 10577, 10571, 10572,
-    10573, 10569, 10592, 10593, 10594, 10595, 10596, 10597, 10598, 10599, 10698, 10673,
-    10677, 10674, 10668, 10669, 10670, 10666, 10689, 10690, 10691, 10692, 10693, 10694,
-    10695, 10696, 9074, 9086, 9078, 9905, 9964, 10051, 10141, 10205, 10268, 10359, 10453,
-    9946, 10005, 10094, 10184, 10006, 10095, 10185, 10096, 10186, 10187, 10250, 10313,
-    10406, 10500, 10314, 10407, 10501, 10408, 10502, 10503, 9484, 9545, 9574, 9600, 9938,
-    9997, 10086, 10176, 10779, 10878, 9473, 9546, 9575, 9601, 9939, 9998, 10087, 10177,
-    10780, 10879, 9534, 9576, 9602, 9940, 9999, 10088, 10178, 10781, 10880, 9564, 9603,
-    9941, 10000, 10089, 10179, 10782, 10881, 9590, 9946, 10005, 10094, 10184, 10787,
-    10886, 9923, 9927, 9924, 9916, 9917, 9918, 9942, 9943, 9944, 9945, 10246, 10309,
-    10402, 10496, 10006, 10095, 10185, 10788, 10887, 9982, 9986, 9983, 9975, 9976, 9977,
-    10001, 10002, 10003, 10004, 10247, 10310, 10403, 10497, 10096, 10186, 10789, 10888,
-    10069, 10073, 10070, 10062, 10063, 10064, 10090, 10091, 10092, 10093, 10248, 10311,
-    10404, 10498, 10187, 10790, 10889, 10159, 10163, 10160, 10152, 10153, 10154, 10180,
-    10181, 10182, 10183, 10249, 10312, 10405, 10499, 10797, 10771, 10775, 10772, 10766,
-    10767, 10768, 10764, 10783, 10784, 10785, 10786, 10791, 10792, 10793, 10794, 10897,
-    10870, 10874, 10871, 10865, 10866, 10867, 10863, 10882, 10883, 10884, 10885, 10890,
-    10891, 10892, 10893, 9139, 9151, 9143, 9643, 9698, 9781, 9867, 10210, 10273, 10364,
-    10458, 9658, 9713, 9798, 9884, 9714, 9799, 9885, 9800, 9886, 9887, 10250, 10313,
-    10406, 10500, 10314, 10407, 10501, 10408, 10502, 10503, 9484, 9545, 9574, 9600,
-    10238, 10301, 10394, 10488, 10978, 11079, 9480, 9546, 9575, 9601, 10239, 10302,
-    10395, 10489, 10979, 11080, 9541, 9576, 9602, 10240, 10303, 10396, 10490, 10980,
-    11081, 9571, 9603, 10241, 10304, 10397, 10491, 10981, 11082, 9597, 10250, 10313,
-    10406, 10500, 10990, 11091, 10228, 10232, 10229, 10221, 10222, 10223, 10242, 10243,
-    10244, 10245, 10246, 10247, 10248, 10249, 10314, 10407, 10501, 10991, 11092, 10291,
-    10295, 10292, 10284, 10285, 10286, 10305, 10306, 10307, 10308, 10309, 10310, 10311,
-    10312, 10408, 10502, 10992, 11093, 10382, 10386, 10383, 10375, 10376, 10377, 10398,
-    10399, 10400, 10401, 10402, 10403, 10404, 10405, 10503, 10993, 11094, 10476, 10480,
-    10477, 10469, 10470, 10471, 10492, 10493, 10494, 10495, 10496, 10497, 10498, 10499,
-    10998, 10970, 10974, 10971, 10965, 10966, 10967, 10963, 10982, 10983, 10984, 10985,
-    10986, 10987, 10988, 10989, 11100, 11071, 11075, 11072, 11066, 11067, 11068, 11064,
-    11083, 11084, 11085, 11086, 11087, 11088, 11089, 11090, 9204, 9216, 9208, 9648, 9703,
-    9786, 9872, 9932, 9991, 10078, 10168, 9658, 9713, 9798, 9884, 9714, 9799, 9885, 9800,
-    9886, 9887, 9946, 10005, 10094, 10184, 10006, 10095, 10185, 10096, 10186, 10187,
-    8582, 8552, 8542, 8574, 8544, 8576, 8551, 8579, 8685, 8653, 8642, 8676, 8644, 8678,
-    8651, 8679, 8457, 8427, 8426, 7971, 7968, 8048, 8047, 8023, 8265, 8026, 8319, 8046,
-    8400, 8020, 7995, 8292, 7998, 8346, 8018, 8373, 7959, 7960, 7946, 7952, 7886, 8264,
-    7879, 8290, 8288, 8315, 7901, 8318, 7894, 8344, 8342, 8369, 7993, 8399, 7986, 8371,
-    8423, 8396, 7874, 7889, 7981, 7902, 7929, 7932, 7935, 7910, 7909, 7908, 7907, 7906,
-    7905, 7904, 7903, 8582, 8683, 8580, 8614, 8743, 8581, 10554, 10651, 8574, 8575, 8557,
-    8685, 8681, 8684, 8745, 8682, 10556, 10653, 8675, 8676, 8658, 8457, 8612, 8741, 8513,
-    10552, 10649, 8451, 8452, 8434, 8615, 8744, 8613, 10555, 10652, 8606, 8607, 8589,
-    8746, 8742, 10557, 10654, 8735, 8736, 8716, 8720, 8717, 8709, 8710, 8711, 8869, 8807,
-    10752, 10851, 8996, 8932, 10951, 11052, 8514, 10553, 10650, 8507, 8508, 8488, 8492,
-    8489, 8481, 8482, 8483, 8865, 8803, 10748, 10847, 8992, 8928, 10947, 11048, 10600,
-    10697, 10546, 10547, 10527, 10531, 10528, 10520, 10521, 10522, 10559, 10558, 10795,
-    10894, 10561, 10560, 10994, 11095, 10698, 10643, 10644, 10624, 10628, 10625, 10617,
-    10618, 10619, 10656, 10655, 10796, 10895, 10658, 10657, 10995, 11096, 8288, 8280,
-    8284, 8281, 8275, 8276, 8277, 8273, 8858, 8796, 10741, 10840, 8985, 8921, 10940,
-    11041, 8315, 8307, 8311, 8308, 8302, 8303, 8304, 8300, 8859, 8797, 10742, 10841,
-    8986, 8922, 10941, 11042, 8097, 8109, 8101, 8826, 8764, 10709, 10808, 8953, 8889,
-    10908, 11009, 8871, 8870, 10754, 10853, 8808, 10753, 10852, 10797, 10896, 10897,
-    9000, 8999, 10955, 11056, 8935, 10954, 11055, 10998, 11099, 11100, 8582, 8683, 8580,
-    8614, 8866, 8804, 10749, 10848, 8576, 8577, 8564, 8685, 8681, 8684, 8868, 8806,
-    10751, 10850, 8677, 8678, 8665, 8457, 8612, 8864, 8802, 10747, 10846, 8453, 8454,
-    8441, 8615, 8867, 8805, 10750, 10849, 8608, 8609, 8596, 8871, 8870, 10754, 10853,
-    8860, 8861, 8844, 8848, 8845, 8837, 8838, 8839, 8869, 8865, 10559, 10656, 8998, 8934,
-    10953, 11054, 8808, 10753, 10852, 8798, 8799, 8782, 8786, 8783, 8775, 8776, 8777,
-    8807, 8803, 10558, 10655, 8997, 8933, 10952, 11053, 10797, 10896, 10743, 10744,
-    10727, 10731, 10728, 10720, 10721, 10722, 10752, 10748, 10795, 10796, 10756, 10755,
-    10996, 11097, 10897, 10842, 10843, 10826, 10830, 10827, 10819, 10820, 10821, 10851,
-    10847, 10894, 10895, 10855, 10854, 10997, 11098, 8342, 8334, 8338, 8335, 8329, 8330,
-    8331, 8327, 8737, 8509, 10548, 10645, 8987, 8923, 10942, 11043, 8369, 8361, 8365,
-    8362, 8356, 8357, 8358, 8354, 8738, 8510, 10549, 10646, 8988, 8924, 10943, 11044,
-    8162, 8174, 8166, 8725, 8497, 10536, 10633, 8958, 8894, 10913, 11014, 8746, 8742,
-    10557, 10654, 8514, 10553, 10650, 10600, 10697, 10698, 9000, 8999, 10955, 11056,
-    8935, 10954, 11055, 10998, 11099, 11100, 8582, 8683, 8580, 8614, 8993, 8929, 10948,
-    11049, 8579, 8578, 8571, 8685, 8681, 8684, 8995, 8931, 10950, 11051, 8680, 8679,
-    8672, 8457, 8612, 8991, 8927, 10946, 11047, 8456, 8455, 8448, 8615, 8994, 8930,
-    10949, 11050, 8611, 8610, 8603, 9000, 8999, 10955, 11056, 8990, 8989, 8976, 8980,
-    8977, 8969, 8970, 8971, 8996, 8992, 10561, 10658, 8998, 8997, 10756, 10855, 8935,
-    10954, 11055, 8926, 8925, 8912, 8916, 8913, 8905, 8906, 8907, 8932, 8928, 10560,
-    10657, 8934, 8933, 10755, 10854, 10998, 11099, 10945, 10944, 10931, 10935, 10932,
-    10924, 10925, 10926, 10951, 10947, 10994, 10995, 10953, 10952, 10996, 10997, 11100,
-    11046, 11045, 11032, 11036, 11033, 11025, 11026, 11027, 11052, 11048, 11095, 11096,
-    11054, 11053, 11097, 11098, 8423, 8415, 8419, 8416, 8410, 8411, 8412, 8408, 8740,
-    8512, 10551, 10648, 8863, 8801, 10746, 10845, 8396, 8388, 8392, 8389, 8383, 8384,
-    8385, 8381, 8739, 8511, 10550, 10647, 8862, 8800, 10745, 10844, 8227, 8239, 8231,
-    8730, 8502, 10541, 10638, 8853, 8791, 10736, 10835, 8746, 8742, 10557, 10654, 8514,
-    10553, 10650, 10600, 10697, 10698, 8871, 8870, 10754, 10853, 8808, 10753, 10852,
-    10797, 10896, 10897,
+pub static KKT_HESS_POS: [u32; 4808usize] = [
+    1582, 2574, 2637, 1815, 2445, 1980, 2326, 2149, 1629, 2772, 2701, 1898, 2506, 2065,
+    2385, 2236, 1671, 1635, 1634, 640, 635, 2587, 2785, 2650, 2576, 2585, 2578, 2583,
+    2580, 2788, 2787, 2775, 2784, 2777, 2782, 2779, 1738, 580, 562, 572, 2651, 2639,
+    2716, 2704, 1820, 1903, 2456, 2449, 2518, 2511, 1987, 2072, 2335, 2332, 2395, 2392,
+    2158, 2245, 649, 655, 661, 583, 610, 613, 618, 591, 590, 589, 588, 587, 586, 585,
+    584, 1582, 1628, 1669, 1707, 1577, 1576, 1570, 1575, 1815, 1897, 1551, 1629, 1670,
+    1708, 1623, 1622, 1616, 1621, 1816, 1898, 1597, 1671, 1709, 1664, 1663, 1657, 1662,
+    1817, 1899, 1640, 1710, 1702, 1701, 1695, 1700, 1818, 1900, 1678, 1306, 1305, 1299,
+    1304, 1810, 1892, 1280, 1284, 1281, 1272, 1273, 1274, 1417, 1361, 1300, 1301, 1532,
+    1474, 1302, 1303, 1251, 1245, 1250, 1809, 1891, 1226, 1230, 1227, 1218, 1219, 1220,
+    1416, 1360, 1246, 1247, 1531, 1473, 1248, 1249, 972, 1192, 1803, 1885, 953, 957, 954,
+    946, 947, 948, 1410, 1354, 1014, 1057, 1525, 1467, 1101, 1146, 1197, 1808, 1890,
+    1173, 1177, 1174, 1166, 1167, 1168, 1415, 1359, 1193, 1194, 1530, 1472, 1195, 1196,
+    1820, 1795, 1799, 1796, 1790, 1791, 1792, 1788, 1812, 1811, 1804, 1805, 1814, 1813,
+    1806, 1807, 1903, 1877, 1881, 1878, 1872, 1873, 1874, 1870, 1894, 1893, 1886, 1887,
+    1896, 1895, 1888, 1889, 752, 764, 756, 744, 1377, 1321, 981, 1024, 1492, 1434, 1068,
+    1113, 1419, 1418, 1411, 1412, 1362, 1355, 1356, 1015, 1058, 1059, 1536, 1535, 1528,
+    1529, 1477, 1470, 1471, 1104, 1149, 1150, 1582, 1628, 1669, 1707, 1579, 1578, 1571,
+    1572, 1980, 2064, 1559, 1629, 1670, 1708, 1625, 1624, 1617, 1618, 1981, 2065, 1605,
+    1671, 1709, 1666, 1665, 1658, 1659, 1982, 2066, 1647, 1710, 1704, 1703, 1696, 1697,
+    1983, 2067, 1685, 1419, 1418, 1411, 1412, 1977, 2061, 1396, 1400, 1397, 1388, 1389,
+    1390, 1417, 1416, 1410, 1415, 1534, 1476, 1413, 1414, 1362, 1355, 1356, 1976, 2060,
+    1340, 1344, 1341, 1332, 1333, 1334, 1361, 1360, 1354, 1359, 1533, 1475, 1357, 1358,
+    1015, 1058, 1969, 2053, 1000, 1004, 1001, 993, 994, 995, 1300, 1246, 1014, 1193,
+    1526, 1468, 1102, 1147, 1059, 1970, 2054, 1043, 1047, 1044, 1036, 1037, 1038, 1301,
+    1247, 1057, 1194, 1527, 1469, 1103, 1148, 1987, 1960, 1964, 1961, 1955, 1956, 1957,
+    1953, 1975, 1974, 1968, 1973, 1979, 1978, 1971, 1972, 2072, 2044, 2048, 2045, 2039,
+    2040, 2041, 2037, 2059, 2058, 2052, 2057, 2063, 2062, 2055, 2056, 824, 836, 828, 816,
+    1289, 1235, 962, 1182, 1497, 1439, 1073, 1118, 1306, 1305, 1299, 1304, 1251, 1245,
+    1250, 972, 1192, 1197, 1536, 1535, 1528, 1529, 1477, 1470, 1471, 1104, 1149, 1150,
+    1582, 1628, 1669, 1707, 1581, 1580, 1573, 1574, 2149, 2235, 1567, 1629, 1670, 1708,
+    1627, 1626, 1619, 1620, 2150, 2236, 1613, 1671, 1709, 1668, 1667, 1660, 1661, 2151,
+    2237, 1654, 1710, 1706, 1705, 1698, 1699, 2152, 2238, 1692, 1536, 1535, 1528, 1529,
+    2148, 2234, 1516, 1520, 1517, 1508, 1509, 1510, 1532, 1531, 1525, 1530, 1534, 1533,
+    1526, 1527, 1477, 1470, 1471, 2147, 2233, 1458, 1462, 1459, 1450, 1451, 1452, 1474,
+    1473, 1467, 1472, 1476, 1475, 1468, 1469, 1104, 1149, 2140, 2226, 1092, 1096, 1093,
+    1085, 1086, 1087, 1302, 1248, 1101, 1195, 1413, 1357, 1102, 1103, 1150, 2141, 2227,
+    1137, 1141, 1138, 1130, 1131, 1132, 1303, 1249, 1146, 1196, 1414, 1358, 1147, 1148,
+    2158, 2129, 2133, 2130, 2124, 2125, 2126, 2122, 2144, 2143, 2137, 2142, 2146, 2145,
+    2138, 2139, 2245, 2215, 2219, 2216, 2210, 2211, 2212, 2208, 2230, 2229, 2223, 2228,
+    2232, 2231, 2224, 2225, 896, 908, 900, 888, 1294, 1240, 967, 1187, 1405, 1349, 1009,
+    1052, 1306, 1305, 1299, 1304, 1251, 1245, 1250, 972, 1192, 1197, 1419, 1418, 1411,
+    1412, 1362, 1355, 1356, 1015, 1058, 1059, 2587, 3906, 3577, 3050, 3694, 3213, 3815,
+    3380, 2788, 3975, 3520, 3134, 3635, 3299, 3754, 3468, 1738, 1734, 1737, 644, 648,
+    3940, 4009, 3935, 3928, 3937, 3930, 3939, 3932, 4010, 4003, 3998, 4005, 4000, 4007,
+    4002, 4090, 558, 500, 576, 3629, 3622, 3571, 3566, 3094, 3176, 3748, 3741, 3688,
+    3683, 3259, 3343, 3871, 3864, 3809, 3804, 3428, 3514, 267, 275, 283, 503, 530, 533,
+    536, 511, 510, 509, 508, 507, 506, 505, 504, 2587, 2785, 2575, 2582, 2650, 2714,
+    2576, 2577, 3050, 3131, 2526, 2788, 2773, 2780, 2786, 2787, 2774, 2775, 3053, 3134,
+    2724, 1738, 2269, 2638, 2702, 1819, 1901, 3038, 3119, 1715, 2276, 2645, 2709, 2270,
+    2271, 3045, 3126, 2250, 2651, 2715, 2639, 2640, 3051, 3132, 2602, 2606, 2603, 2595,
+    2596, 2597, 2648, 2649, 2641, 2642, 2646, 2647, 2643, 2644, 2716, 2703, 2704, 3052,
+    3133, 2666, 2670, 2667, 2659, 2660, 2661, 2712, 2713, 2705, 2706, 2710, 2711, 2707,
+    2708, 1820, 1902, 3039, 3120, 1752, 1756, 1753, 1745, 1746, 1747, 2447, 2508, 1985,
+    2069, 2328, 2387, 2154, 2240, 1903, 3040, 3121, 1834, 1838, 1835, 1827, 1828, 1829,
+    2448, 2509, 1986, 2070, 2329, 2388, 2155, 2241, 3094, 3030, 3034, 3031, 3025, 3026,
+    3027, 3023, 3048, 3049, 3041, 3042, 3046, 3047, 3043, 3044, 3176, 3111, 3115, 3112,
+    3106, 3107, 3108, 3104, 3129, 3130, 3122, 3123, 3127, 3128, 3124, 3125, 325, 337,
+    329, 317, 2397, 2458, 1904, 1988, 2278, 2337, 2073, 2159, 2456, 2517, 2449, 2450,
+    2518, 2510, 2511, 1987, 2071, 2072, 2335, 2394, 2332, 2333, 2395, 2391, 2392, 2158,
+    2244, 2245, 2587, 2785, 2575, 2582, 2585, 2586, 2578, 2579, 3213, 3296, 2533, 2788,
+    2773, 2780, 2783, 2784, 2776, 2777, 3216, 3299, 2731, 1738, 2269, 2446, 2507, 1984,
+    2068, 3201, 3284, 1722, 2276, 2453, 2514, 2272, 2273, 3208, 3291, 2257, 2456, 2517,
+    2449, 2450, 3211, 3294, 2415, 2419, 2416, 2408, 2409, 2410, 2648, 2712, 2447, 2448,
+    2454, 2455, 2451, 2452, 2518, 2510, 2511, 3212, 3295, 2476, 2480, 2477, 2469, 2470,
+    2471, 2649, 2713, 2508, 2509, 2515, 2516, 2512, 2513, 1987, 2071, 3204, 3287, 1922,
+    1926, 1923, 1915, 1916, 1917, 2641, 2705, 1985, 1986, 2330, 2389, 2156, 2242, 2072,
+    3205, 3288, 2006, 2010, 2007, 1999, 2000, 2001, 2642, 2706, 2069, 2070, 2331, 2390,
+    2157, 2243, 3259, 3193, 3197, 3194, 3188, 3189, 3190, 3186, 3214, 3215, 3202, 3203,
+    3209, 3210, 3206, 3207, 3343, 3276, 3280, 3277, 3271, 3272, 3273, 3269, 3297, 3298,
+    3285, 3286, 3292, 3293, 3289, 3290, 394, 406, 398, 386, 2611, 2675, 1761, 1843, 2283,
+    2342, 2078, 2164, 2651, 2715, 2639, 2640, 2716, 2703, 2704, 1820, 1902, 1903, 2335,
+    2394, 2332, 2333, 2395, 2391, 2392, 2158, 2244, 2245, 2587, 2785, 2575, 2582, 2583,
+    2584, 2580, 2581, 3380, 3465, 2540, 2788, 2773, 2780, 2781, 2782, 2778, 2779, 3383,
+    3468, 2738, 1738, 2269, 2327, 2386, 2153, 2239, 3368, 3453, 1729, 2276, 2334, 2393,
+    2274, 2275, 3375, 3460, 2264, 2335, 2394, 2332, 2333, 3376, 3461, 2301, 2305, 2302,
+    2294, 2295, 2296, 2646, 2710, 2328, 2329, 2454, 2515, 2330, 2331, 2395, 2391, 2392,
+    3377, 3462, 2360, 2364, 2361, 2353, 2354, 2355, 2647, 2711, 2387, 2388, 2455, 2516,
+    2389, 2390, 2158, 2244, 3373, 3458, 2096, 2100, 2097, 2089, 2090, 2091, 2643, 2707,
+    2154, 2155, 2451, 2512, 2156, 2157, 2245, 3374, 3459, 2182, 2186, 2183, 2175, 2176,
+    2177, 2644, 2708, 2240, 2241, 2452, 2513, 2242, 2243, 3428, 3360, 3364, 3361, 3355,
+    3356, 3357, 3353, 3381, 3382, 3369, 3370, 3378, 3379, 3371, 3372, 3514, 3445, 3449,
+    3446, 3440, 3441, 3442, 3438, 3466, 3467, 3454, 3455, 3463, 3464, 3456, 3457, 463,
+    475, 467, 455, 2616, 2680, 1766, 1848, 2424, 2485, 1931, 2015, 2651, 2715, 2639,
+    2640, 2716, 2703, 2704, 1820, 1902, 1903, 2456, 2517, 2449, 2450, 2518, 2510, 2511,
+    1987, 2071, 2072, 3940, 5216, 5056, 4352, 4937, 4433, 4822, 4598, 4010, 5285, 5117,
+    4768, 4996, 4516, 4879, 4683, 4090, 4052, 5180, 5178, 5181, 5250, 5319, 5248, 5238,
+    5246, 5239, 5244, 5241, 5320, 5318, 5312, 5316, 5309, 5314, 5311, 5401, 90, 190, 554,
+    5111, 5101, 5173, 5167, 4396, 4816, 4990, 4983, 5050, 5043, 4478, 4561, 4873, 4870,
+    4931, 4928, 4645, 4730, 243, 249, 255, 193, 220, 223, 226, 201, 200, 199, 198, 197,
+    196, 195, 194, 3940, 4009, 4087, 4046, 3935, 3934, 3928, 3929, 4352, 4767, 3911,
+    4010, 4088, 4047, 4004, 4003, 3997, 3998, 4353, 4768, 3980, 4090, 4089, 4082, 4081,
+    4075, 4076, 4355, 4770, 4058, 4048, 4041, 4040, 4034, 4035, 4354, 4769, 4017, 3629,
+    3628, 3622, 3623, 4347, 4762, 3603, 3607, 3604, 3596, 3597, 3598, 3746, 3687, 3624,
+    3625, 3867, 3806, 3626, 3627, 3571, 3565, 3566, 4346, 4761, 3546, 3550, 3547, 3539,
+    3540, 3541, 3745, 3686, 3567, 3568, 3866, 3805, 3569, 3570, 3094, 3175, 4340, 4755,
+    3075, 3079, 3076, 3068, 3069, 3070, 3739, 3680, 3257, 3340, 3860, 3799, 3424, 3509,
+    3176, 4341, 4756, 3156, 3160, 3157, 3149, 3150, 3151, 3740, 3681, 3258, 3341, 3861,
+    3800, 3425, 3510, 4396, 4332, 4336, 4333, 4327, 4328, 4329, 4325, 4349, 4348, 4342,
+    4343, 4351, 4350, 4344, 4345, 4816, 4747, 4751, 4748, 4742, 4743, 4744, 4740, 4764,
+    4763, 4757, 4758, 4766, 4765, 4759, 4760, 2841, 2853, 2845, 2833, 3707, 3648, 3225,
+    3308, 3828, 3767, 3392, 3477, 3748, 3747, 3741, 3742, 3688, 3682, 3683, 3259, 3342,
+    3343, 3871, 3870, 3864, 3865, 3809, 3803, 3804, 3428, 3513, 3514, 3940, 4009, 4087,
+    4046, 3937, 3936, 3930, 3931, 4433, 4515, 3918, 4010, 4088, 4047, 4006, 4005, 3999,
+    4000, 4434, 4516, 3987, 4090, 4089, 4084, 4083, 4077, 4078, 4436, 4518, 4065, 4048,
+    4043, 4042, 4036, 4037, 4435, 4517, 4024, 3748, 3747, 3741, 3742, 4430, 4512, 3725,
+    3729, 3726, 3718, 3719, 3720, 3746, 3745, 3739, 3740, 3869, 3808, 3743, 3744, 3688,
+    3682, 3683, 4429, 4511, 3666, 3670, 3667, 3659, 3660, 3661, 3687, 3686, 3680, 3681,
+    3868, 3807, 3684, 3685, 3259, 3342, 4423, 4505, 3243, 3247, 3244, 3236, 3237, 3238,
+    3624, 3567, 3257, 3258, 3862, 3801, 3426, 3511, 3343, 4424, 4506, 3326, 3330, 3327,
+    3319, 3320, 3321, 3625, 3568, 3340, 3341, 3863, 3802, 3427, 3512, 4478, 4413, 4417,
+    4414, 4408, 4409, 4410, 4406, 4428, 4427, 4421, 4422, 4432, 4431, 4425, 4426, 4561,
+    4495, 4499, 4496, 4490, 4491, 4492, 4488, 4510, 4509, 4503, 4504, 4514, 4513, 4507,
+    4508, 2910, 2922, 2914, 2902, 3612, 3555, 3084, 3165, 3833, 3772, 3397, 3482, 3629,
+    3628, 3622, 3623, 3571, 3565, 3566, 3094, 3175, 3176, 3871, 3870, 3864, 3865, 3809,
+    3803, 3804, 3428, 3513, 3514, 3940, 4009, 4087, 4046, 3939, 3938, 3932, 3933, 4598,
+    4682, 3925, 4010, 4088, 4047, 4008, 4007, 4001, 4002, 4599, 4683, 3994, 4090, 4089,
+    4086, 4085, 4079, 4080, 4601, 4685, 4072, 4048, 4045, 4044, 4038, 4039, 4600, 4684,
+    4031, 3871, 3870, 3864, 3865, 4597, 4681, 3851, 3855, 3852, 3844, 3845, 3846, 3867,
+    3866, 3860, 3861, 3869, 3868, 3862, 3863, 3809, 3803, 3804, 4596, 4680, 3790, 3794,
+    3791, 3783, 3784, 3785, 3806, 3805, 3799, 3800, 3808, 3807, 3801, 3802, 3428, 3513,
+    4590, 4674, 3415, 3419, 3416, 3408, 3409, 3410, 3626, 3569, 3424, 3425, 3743, 3684,
+    3426, 3427, 3514, 4591, 4675, 3500, 3504, 3501, 3493, 3494, 3495, 3627, 3570, 3509,
+    3510, 3744, 3685, 3511, 3512, 4645, 4578, 4582, 4579, 4573, 4574, 4575, 4571, 4593,
+    4592, 4586, 4587, 4595, 4594, 4588, 4589, 4730, 4662, 4666, 4663, 4657, 4658, 4659,
+    4655, 4677, 4676, 4670, 4671, 4679, 4678, 4672, 4673, 2979, 2991, 2983, 2971, 3617,
+    3560, 3089, 3170, 3734, 3675, 3252, 3335, 3629, 3628, 3622, 3623, 3571, 3565, 3566,
+    3094, 3175, 3176, 3748, 3747, 3741, 3742, 3688, 3682, 3683, 3259, 3342, 3343, 5250,
+    6519, 6190, 5663, 6307, 5826, 6428, 5993, 5320, 6588, 6133, 5745, 6248, 5910, 6367,
+    6079, 5401, 5362, 5363, 161, 162, 6553, 6622, 6548, 6541, 6550, 6543, 6552, 6545,
+    6623, 6616, 6611, 6618, 6613, 6620, 6615, 6703, 98, 103, 86, 6242, 6235, 6184, 6179,
+    5707, 5789, 6361, 6354, 6301, 6296, 5872, 5956, 6484, 6477, 6422, 6417, 6041, 6127,
+    163, 169, 175, 106, 133, 136, 139, 114, 113, 112, 111, 110, 109, 108, 107, 5250,
+    5319, 5398, 5356, 5248, 5249, 5238, 5243, 5663, 5744, 5221, 5320, 5399, 5357, 5317,
+    5318, 5307, 5312, 5664, 5745, 5290, 5401, 5400, 5396, 5397, 5386, 5391, 5666, 5747,
+    5369, 5358, 5354, 5355, 5344, 5349, 5665, 5746, 5327, 5111, 5172, 5101, 5106, 5661,
+    5742, 5082, 5086, 5083, 5075, 5076, 5077, 5109, 5110, 5102, 5103, 5107, 5108, 5104,
+    5105, 5173, 5162, 5167, 5662, 5743, 5143, 5147, 5144, 5136, 5137, 5138, 5170, 5171,
+    5163, 5164, 5168, 5169, 5165, 5166, 4396, 4811, 5651, 5732, 4377, 4381, 4378, 4370,
+    4371, 4372, 4982, 5041, 4477, 4559, 4867, 4924, 4642, 4726, 4816, 5656, 5737, 4792,
+    4796, 4793, 4785, 4786, 4787, 4987, 5046, 4812, 4813, 4872, 4929, 4814, 4815, 5707,
+    5643, 5647, 5644, 5638, 5639, 5640, 5636, 5659, 5660, 5652, 5653, 5657, 5658, 5654,
+    5655, 5789, 5724, 5728, 5725, 5719, 5720, 5721, 5717, 5740, 5741, 5733, 5734, 5738,
+    5739, 5735, 5736, 4143, 4155, 4147, 4135, 4950, 5009, 4445, 4527, 4835, 4892, 4610,
+    4694, 4990, 5049, 4983, 4984, 5050, 5042, 5043, 4478, 4560, 4561, 4873, 4930, 4870,
+    4871, 4931, 4927, 4928, 4645, 4729, 4730, 5250, 5319, 5398, 5356, 5246, 5247, 5239,
+    5240, 5826, 5909, 5228, 5320, 5399, 5357, 5315, 5316, 5308, 5309, 5827, 5910, 5297,
+    5401, 5400, 5394, 5395, 5387, 5388, 5829, 5912, 5376, 5358, 5352, 5353, 5345, 5346,
+    5828, 5911, 5334, 4990, 5049, 4983, 4984, 5822, 5905, 4968, 4972, 4969, 4961, 4962,
+    4963, 5109, 5170, 4982, 4987, 4988, 4989, 4985, 4986, 5050, 5042, 5043, 5823, 5906,
+    5027, 5031, 5028, 5020, 5021, 5022, 5110, 5171, 5041, 5046, 5047, 5048, 5044, 5045,
+    4478, 4560, 5815, 5898, 4463, 4467, 4464, 4456, 4457, 4458, 5102, 5163, 4477, 4812,
+    4868, 4925, 4643, 4727, 4561, 5816, 5899, 4545, 4549, 4546, 4538, 4539, 4540, 5103,
+    5164, 4559, 4813, 4869, 4926, 4644, 4728, 5872, 5806, 5810, 5807, 5801, 5802, 5803,
+    5799, 5824, 5825, 5814, 5819, 5820, 5821, 5817, 5818, 5956, 5889, 5893, 5890, 5884,
+    5885, 5886, 5882, 5907, 5908, 5897, 5902, 5903, 5904, 5900, 5901, 4212, 4224, 4216,
+    4204, 5091, 5152, 4386, 4801, 4840, 4897, 4615, 4699, 5111, 5172, 5101, 5106, 5173,
+    5162, 5167, 4396, 4811, 4816, 4873, 4930, 4870, 4871, 4931, 4927, 4928, 4645, 4729,
+    4730, 5250, 5319, 5398, 5356, 5244, 5245, 5241, 5242, 5993, 6078, 5235, 5320, 5399,
+    5357, 5313, 5314, 5310, 5311, 5994, 6079, 5304, 5401, 5400, 5392, 5393, 5389, 5390,
+    5996, 6081, 5383, 5358, 5350, 5351, 5347, 5348, 5995, 6080, 5341, 4873, 4930, 4870,
+    4871, 5987, 6072, 4858, 4862, 4859, 4851, 4852, 4853, 5107, 5168, 4867, 4872, 4988,
+    5047, 4868, 4869, 4931, 4927, 4928, 5988, 6073, 4915, 4919, 4916, 4908, 4909, 4910,
+    5108, 5169, 4924, 4929, 4989, 5048, 4925, 4926, 4645, 4729, 5984, 6069, 4633, 4637,
+    4634, 4626, 4627, 4628, 5104, 5165, 4642, 4814, 4985, 5044, 4643, 4644, 4730, 5985,
+    6070, 4717, 4721, 4718, 4710, 4711, 4712, 5105, 5166, 4726, 4815, 4986, 5045, 4727,
+    4728, 6041, 5973, 5977, 5974, 5968, 5969, 5970, 5966, 5991, 5992, 5981, 5986, 5989,
+    5990, 5982, 5983, 6127, 6058, 6062, 6059, 6053, 6054, 6055, 6051, 6076, 6077, 6066,
+    6071, 6074, 6075, 6067, 6068, 4281, 4293, 4285, 4273, 5096, 5157, 4391, 4806, 4977,
+    5036, 4472, 4554, 5111, 5172, 5101, 5106, 5173, 5162, 5167, 4396, 4811, 4816, 4990,
+    5049, 4983, 4984, 5050, 5042, 5043, 4478, 4560, 4561, 6553, 9369, 7669, 6965, 7550,
+    7128, 7435, 7211, 6623, 9438, 7730, 7047, 7609, 7381, 7492, 7296, 6703, 6665, 9340,
+    9338, 9342, 9411, 9480, 9401, 9391, 9399, 9393, 9397, 9394, 9481, 9471, 9461, 9469,
+    9465, 9467, 9464, 11245, 7791, 9, 94, 7724, 7714, 7786, 7776, 7009, 7091, 7603, 7597,
+    7663, 7659, 7174, 7429, 7486, 7483, 7544, 7541, 7258, 7343, 62, 68, 74, 12, 39, 42,
+    45, 20, 19, 18, 17, 16, 15, 14, 13, 6553, 6622, 6700, 6659, 6548, 6547, 6541, 6542,
+    6965, 7046, 6524, 6623, 6701, 6660, 6617, 6616, 6610, 6611, 6966, 7047, 6593, 6703,
+    6702, 6695, 6694, 6688, 6689, 6968, 7049, 6671, 6661, 6654, 6653, 6647, 6648, 6967,
+    7048, 6630, 6242, 6241, 6235, 6236, 6960, 7041, 6216, 6220, 6217, 6209, 6210, 6211,
+    6359, 6300, 6237, 6238, 6480, 6419, 6239, 6240, 6184, 6178, 6179, 6959, 7040, 6159,
+    6163, 6160, 6152, 6153, 6154, 6358, 6299, 6180, 6181, 6479, 6418, 6182, 6183, 5707,
+    5788, 6953, 7034, 5688, 5692, 5689, 5681, 5682, 5683, 6352, 6293, 5870, 5953, 6473,
+    6412, 6037, 6122, 5789, 6954, 7035, 5769, 5773, 5770, 5762, 5763, 5764, 6353, 6294,
+    5871, 5954, 6474, 6413, 6038, 6123, 7009, 6945, 6949, 6946, 6940, 6941, 6942, 6938,
+    6962, 6961, 6955, 6956, 6964, 6963, 6957, 6958, 7091, 7026, 7030, 7027, 7021, 7022,
+    7023, 7019, 7043, 7042, 7036, 7037, 7045, 7044, 7038, 7039, 5454, 5466, 5458, 5446,
+    6320, 6261, 5838, 5921, 6441, 6380, 6005, 6090, 6361, 6360, 6354, 6355, 6301, 6295,
+    6296, 5872, 5955, 5956, 6484, 6483, 6477, 6478, 6422, 6416, 6417, 6041, 6126, 6127,
+    6553, 6622, 6700, 6659, 6550, 6549, 6543, 6544, 7128, 7380, 6531, 6623, 6701, 6660,
+    6619, 6618, 6612, 6613, 7129, 7381, 6600, 6703, 6702, 6697, 6696, 6690, 6691, 7131,
+    7383, 6678, 6661, 6656, 6655, 6649, 6650, 7130, 7382, 6637, 6361, 6360, 6354, 6355,
+    7125, 7377, 6338, 6342, 6339, 6331, 6332, 6333, 6359, 6358, 6352, 6353, 6482, 6421,
+    6356, 6357, 6301, 6295, 6296, 7124, 7376, 6279, 6283, 6280, 6272, 6273, 6274, 6300,
+    6299, 6293, 6294, 6481, 6420, 6297, 6298, 5872, 5955, 7118, 7370, 5856, 5860, 5857,
+    5849, 5850, 5851, 6237, 6180, 5870, 5871, 6475, 6414, 6039, 6124, 5956, 7119, 7371,
+    5939, 5943, 5940, 5932, 5933, 5934, 6238, 6181, 5953, 5954, 6476, 6415, 6040, 6125,
+    7174, 7108, 7112, 7109, 7103, 7104, 7105, 7101, 7123, 7122, 7116, 7117, 7127, 7126,
+    7120, 7121, 7429, 7360, 7364, 7361, 7355, 7356, 7357, 7353, 7375, 7374, 7368, 7369,
+    7379, 7378, 7372, 7373, 5523, 5535, 5527, 5515, 6225, 6168, 5697, 5778, 6446, 6385,
+    6010, 6095, 6242, 6241, 6235, 6236, 6184, 6178, 6179, 5707, 5788, 5789, 6484, 6483,
+    6477, 6478, 6422, 6416, 6417, 6041, 6126, 6127, 6553, 6622, 6700, 6659, 6552, 6551,
+    6545, 6546, 7211, 7295, 6538, 6623, 6701, 6660, 6621, 6620, 6614, 6615, 7212, 7296,
+    6607, 6703, 6702, 6699, 6698, 6692, 6693, 7214, 7298, 6685, 6661, 6658, 6657, 6651,
+    6652, 7213, 7297, 6644, 6484, 6483, 6477, 6478, 7210, 7294, 6464, 6468, 6465, 6457,
+    6458, 6459, 6480, 6479, 6473, 6474, 6482, 6481, 6475, 6476, 6422, 6416, 6417, 7209,
+    7293, 6403, 6407, 6404, 6396, 6397, 6398, 6419, 6418, 6412, 6413, 6421, 6420, 6414,
+    6415, 6041, 6126, 7203, 7287, 6028, 6032, 6029, 6021, 6022, 6023, 6239, 6182, 6037,
+    6038, 6356, 6297, 6039, 6040, 6127, 7204, 7288, 6113, 6117, 6114, 6106, 6107, 6108,
+    6240, 6183, 6122, 6123, 6357, 6298, 6124, 6125, 7258, 7191, 7195, 7192, 7186, 7187,
+    7188, 7184, 7206, 7205, 7199, 7200, 7208, 7207, 7201, 7202, 7343, 7275, 7279, 7276,
+    7270, 7271, 7272, 7268, 7290, 7289, 7283, 7284, 7292, 7291, 7285, 7286, 5592, 5604,
+    5596, 5584, 6230, 6173, 5702, 5783, 6347, 6288, 5865, 5948, 6242, 6241, 6235, 6236,
+    6184, 6178, 6179, 5707, 5788, 5789, 6361, 6360, 6354, 6355, 6301, 6295, 6296, 5872,
+    5955, 5956, 9411, 9579, 9749, 9887, 10033, 10179, 10333, 10487, 9481, 9640, 9804,
+    9974, 10092, 10270, 10396, 10582, 11245, 11234, 11235, 7862, 7863, 9580, 9641, 9750,
+    9890, 10034, 10182, 10334, 10490, 9642, 9806, 9977, 10094, 10273, 10398, 10585, 9672,
+    7799, 7804, 7787, 9754, 9894, 9810, 9981, 9896, 9983, 10042, 10190, 10102, 10281,
+    10192, 10283, 10346, 10502, 10410, 10597, 10504, 10599, 9092, 9098, 9104, 7807, 7834,
+    7837, 7840, 7815, 7814, 7813, 7812, 7811, 7810, 7809, 7808, 9411, 9480, 11236, 9517,
+    9401, 9402, 9391, 9392, 9887, 9973, 9374, 9481, 11237, 9518, 9470, 9471, 9460, 9461,
+    9888, 9974, 9443, 11245, 11238, 11229, 11230, 11219, 11220, 11239, 11240, 11202,
+    9519, 9514, 9515, 9504, 9505, 9889, 9975, 9487, 7724, 7785, 7714, 7715, 9844, 9930,
+    7695, 7699, 7696, 7688, 7689, 7690, 7722, 7723, 7716, 7719, 7720, 7721, 7717, 7718,
+    7786, 7775, 7776, 9845, 9931, 7756, 7760, 7757, 7749, 7750, 7751, 7783, 7784, 7777,
+    7780, 7781, 7782, 7778, 7779, 7009, 7090, 9834, 9920, 6990, 6994, 6991, 6983, 6984,
+    6985, 7595, 7654, 7172, 7424, 7480, 7537, 7255, 7339, 7091, 9835, 9921, 7071, 7075,
+    7072, 7064, 7065, 7066, 7596, 7655, 7173, 7425, 7481, 7538, 7256, 7340, 9896, 9826,
+    9830, 9827, 9821, 9822, 9823, 9819, 9842, 9843, 9836, 9839, 9840, 9841, 9837, 9838,
+    9983, 9912, 9916, 9913, 9907, 9908, 9909, 9905, 9928, 9929, 9922, 9925, 9926, 9927,
+    9923, 9924, 6756, 6768, 6760, 6748, 7563, 7622, 7140, 7392, 7448, 7505, 7223, 7307,
+    7603, 7662, 7597, 7600, 7663, 7656, 7659, 7174, 7426, 7429, 7486, 7543, 7483, 7484,
+    7544, 7540, 7541, 7258, 7342, 7343, 9411, 9480, 11236, 9517, 9399, 9400, 9393, 9396,
+    10179, 10269, 9381, 9481, 11237, 9518, 9468, 9469, 9462, 9465, 10180, 10270, 9450,
+    11245, 11238, 11227, 11228, 11221, 11224, 11241, 11242, 11209, 9519, 9512, 9513,
+    9506, 9509, 10181, 10271, 9494, 7603, 7662, 7597, 7600, 10134, 10224, 7581, 7585,
+    7582, 7574, 7575, 7576, 7722, 7783, 7595, 7596, 7601, 7602, 7598, 7599, 7663, 7656,
+    7659, 10135, 10225, 7640, 7644, 7641, 7633, 7634, 7635, 7723, 7784, 7654, 7655, 7660,
+    7661, 7657, 7658, 7174, 7426, 10128, 10218, 7158, 7162, 7159, 7151, 7152, 7153, 7716,
+    7777, 7172, 7173, 7482, 7539, 7257, 7341, 7429, 10131, 10221, 7410, 7414, 7411, 7403,
+    7404, 7405, 7719, 7780, 7424, 7425, 7485, 7542, 7427, 7428, 10192, 10118, 10122,
+    10119, 10113, 10114, 10115, 10111, 10136, 10137, 10126, 10127, 10132, 10133, 10129,
+    10130, 10283, 10208, 10212, 10209, 10203, 10204, 10205, 10201, 10226, 10227, 10216,
+    10217, 10222, 10223, 10219, 10220, 6825, 6837, 6829, 6817, 7704, 7765, 6999, 7080,
+    7453, 7510, 7228, 7312, 7724, 7785, 7714, 7715, 7786, 7775, 7776, 7009, 7090, 7091,
+    7486, 7543, 7483, 7484, 7544, 7540, 7541, 7258, 7342, 7343, 9411, 9480, 11236, 9517,
+    9397, 9398, 9394, 9395, 10487, 10581, 9388, 9481, 11237, 9518, 9466, 9467, 9463,
+    9464, 10488, 10582, 9457, 11245, 11238, 11225, 11226, 11222, 11223, 11243, 11244,
+    11216, 9519, 9510, 9511, 9507, 9508, 10489, 10583, 9501, 7486, 7543, 7483, 7484,
+    10440, 10534, 7471, 7475, 7472, 7464, 7465, 7466, 7720, 7781, 7480, 7481, 7601, 7660,
+    7482, 7485, 7544, 7540, 7541, 10441, 10535, 7528, 7532, 7529, 7521, 7522, 7523, 7721,
+    7782, 7537, 7538, 7602, 7661, 7539, 7542, 7258, 7342, 10437, 10531, 7246, 7250, 7247,
+    7239, 7240, 7241, 7717, 7778, 7255, 7256, 7598, 7657, 7257, 7427, 7343, 10438, 10532,
+    7330, 7334, 7331, 7323, 7324, 7325, 7718, 7779, 7339, 7340, 7599, 7658, 7341, 7428,
+    10504, 10426, 10430, 10427, 10421, 10422, 10423, 10419, 10444, 10445, 10434, 10435,
+    10442, 10443, 10436, 10439, 10599, 10520, 10524, 10521, 10515, 10516, 10517, 10513,
+    10538, 10539, 10528, 10529, 10536, 10537, 10530, 10533, 6894, 6906, 6898, 6886, 7709,
+    7770, 7004, 7085, 7590, 7649, 7167, 7419, 7724, 7785, 7714, 7715, 7786, 7775, 7776,
+    7009, 7090, 7091, 7603, 7662, 7597, 7600, 7663, 7656, 7659, 7174, 7426, 7429, 9580,
+    9545, 9546, 10680, 9547, 10875, 9548, 11074, 9642, 9607, 9606, 10778, 9608, 10975,
+    9609, 11176, 9672, 9646, 9648, 9088, 9091, 8666, 8767, 8827, 10650, 8950, 10845,
+    9077, 11044, 8769, 8766, 10749, 8890, 10946, 9015, 11147, 8541, 8028, 7871, 7795,
+    8830, 10653, 8598, 10746, 10696, 10794, 8955, 10850, 8892, 10948, 10893, 10993, 9084,
+    11051, 9019, 11151, 11094, 11196, 7924, 7930, 7936, 7874, 7901, 7904, 7907, 7882,
+    7881, 7880, 7879, 7878, 7877, 7876, 7875, 9580, 9641, 9670, 9696, 9750, 9805, 9890,
+    9976, 10680, 10777, 9562, 9642, 9671, 9697, 9751, 9806, 9891, 9977, 10681, 10778,
+    9623, 9672, 9698, 9752, 9807, 9892, 9978, 10682, 10779, 9653, 9699, 9753, 9808, 9893,
+    9979, 10683, 10780, 9679, 9754, 9809, 9894, 9980, 10684, 10781, 9730, 9734, 9731,
+    9723, 9724, 9725, 10038, 10097, 10186, 10276, 10338, 10401, 10494, 10588, 9810, 9895,
+    9981, 10685, 10782, 9785, 9789, 9786, 9778, 9779, 9780, 10039, 10098, 10187, 10277,
+    10339, 10402, 10495, 10589, 9896, 9982, 10686, 10783, 9868, 9872, 9869, 9861, 9862,
+    9863, 10040, 10099, 10188, 10278, 10340, 10403, 10496, 10590, 9983, 10687, 10784,
+    9954, 9958, 9955, 9947, 9948, 9949, 10041, 10100, 10189, 10279, 10341, 10404, 10497,
+    10591, 10696, 10672, 10676, 10673, 10667, 10668, 10669, 10665, 10688, 10689, 10690,
+    10691, 10692, 10693, 10694, 10695, 10794, 10769, 10773, 10770, 10764, 10765, 10766,
+    10762, 10785, 10786, 10787, 10788, 10789, 10790, 10791, 10792, 9162, 9174, 9166,
+    9154, 10001, 10060, 10147, 10237, 10301, 10364, 10455, 10549, 10042, 10101, 10190,
+    10280, 10102, 10191, 10281, 10192, 10282, 10283, 10346, 10409, 10502, 10596, 10410,
+    10503, 10597, 10504, 10598, 10599, 9580, 9641, 9670, 9696, 10034, 10093, 10182,
+    10272, 10875, 10974, 9569, 9642, 9671, 9697, 10035, 10094, 10183, 10273, 10876,
+    10975, 9630, 9672, 9698, 10036, 10095, 10184, 10274, 10877, 10976, 9660, 9699, 10037,
+    10096, 10185, 10275, 10878, 10977, 9686, 10042, 10101, 10190, 10280, 10883, 10982,
+    10019, 10023, 10020, 10012, 10013, 10014, 10038, 10039, 10040, 10041, 10342, 10405,
+    10498, 10592, 10102, 10191, 10281, 10884, 10983, 10078, 10082, 10079, 10071, 10072,
+    10073, 10097, 10098, 10099, 10100, 10343, 10406, 10499, 10593, 10192, 10282, 10885,
+    10984, 10165, 10169, 10166, 10158, 10159, 10160, 10186, 10187, 10188, 10189, 10344,
+    10407, 10500, 10594, 10283, 10886, 10985, 10255, 10259, 10256, 10248, 10249, 10250,
+    10276, 10277, 10278, 10279, 10345, 10408, 10501, 10595, 10893, 10867, 10871, 10868,
+    10862, 10863, 10864, 10860, 10879, 10880, 10881, 10882, 10887, 10888, 10889, 10890,
+    10993, 10966, 10970, 10967, 10961, 10962, 10963, 10959, 10978, 10979, 10980, 10981,
+    10986, 10987, 10988, 10989, 9231, 9243, 9235, 9223, 9739, 9794, 9877, 9963, 10306,
+    10369, 10460, 10554, 9754, 9809, 9894, 9980, 9810, 9895, 9981, 9896, 9982, 9983,
+    10346, 10409, 10502, 10596, 10410, 10503, 10597, 10504, 10598, 10599, 9580, 9641,
+    9670, 9696, 10334, 10397, 10490, 10584, 11074, 11175, 9576, 9642, 9671, 9697, 10335,
+    10398, 10491, 10585, 11075, 11176, 9637, 9672, 9698, 10336, 10399, 10492, 10586,
+    11076, 11177, 9667, 9699, 10337, 10400, 10493, 10587, 11077, 11178, 9693, 10346,
+    10409, 10502, 10596, 11086, 11187, 10324, 10328, 10325, 10317, 10318, 10319, 10338,
+    10339, 10340, 10341, 10342, 10343, 10344, 10345, 10410, 10503, 10597, 11087, 11188,
+    10387, 10391, 10388, 10380, 10381, 10382, 10401, 10402, 10403, 10404, 10405, 10406,
+    10407, 10408, 10504, 10598, 11088, 11189, 10478, 10482, 10479, 10471, 10472, 10473,
+    10494, 10495, 10496, 10497, 10498, 10499, 10500, 10501, 10599, 11089, 11190, 10572,
+    10576, 10573, 10565, 10566, 10567, 10588, 10589, 10590, 10591, 10592, 10593, 10594,
+    10595, 11094, 11066, 11070, 11067, 11061, 11062, 11063, 11059, 11078, 11079, 11080,
+    11081, 11082, 11083, 11084, 11085, 11196, 11167, 11171, 11168, 11162, 11163, 11164,
+    11160, 11179, 11180, 11181, 11182, 11183, 11184, 11185, 11186, 9300, 9312, 9304,
+    9292, 9744, 9799, 9882, 9968, 10028, 10087, 10174, 10264, 9754, 9809, 9894, 9980,
+    9810, 9895, 9981, 9896, 9982, 9983, 10042, 10101, 10190, 10280, 10102, 10191, 10281,
+    10192, 10282, 10283, 8666, 8636, 8626, 8658, 8628, 8660, 8635, 8663, 8769, 8737,
+    8726, 8760, 8728, 8762, 8735, 8763, 8541, 8511, 8510, 8043, 8040, 8120, 8119, 8095,
+    8349, 8098, 8403, 8118, 8484, 8092, 8067, 8376, 8070, 8430, 8090, 8457, 8031, 8032,
+    8018, 8024, 7958, 8348, 7951, 8374, 8372, 8399, 7973, 8402, 7966, 8428, 8426, 8453,
+    8065, 8483, 8058, 8455, 8507, 8480, 7946, 7961, 8053, 7974, 8001, 8004, 8007, 7982,
+    7981, 7980, 7979, 7978, 7977, 7976, 7975, 8666, 8767, 8664, 8698, 8827, 8665, 10650,
+    10747, 8658, 8659, 8641, 8769, 8765, 8768, 8829, 8766, 10652, 10749, 8759, 8760,
+    8742, 8541, 8696, 8825, 8597, 10648, 10745, 8535, 8536, 8518, 8699, 8828, 8697,
+    10651, 10748, 8690, 8691, 8673, 8830, 8826, 10653, 10750, 8819, 8820, 8800, 8804,
+    8801, 8793, 8794, 8795, 8953, 8891, 10848, 10947, 9080, 9016, 11047, 11148, 8598,
+    10649, 10746, 8591, 8592, 8572, 8576, 8573, 8565, 8566, 8567, 8949, 8887, 10844,
+    10943, 9076, 9012, 11043, 11144, 10696, 10793, 10642, 10643, 10623, 10627, 10624,
+    10616, 10617, 10618, 10655, 10654, 10891, 10990, 10657, 10656, 11090, 11191, 10794,
+    10739, 10740, 10720, 10724, 10721, 10713, 10714, 10715, 10752, 10751, 10892, 10991,
+    10754, 10753, 11091, 11192, 8372, 8364, 8368, 8365, 8359, 8360, 8361, 8357, 8942,
+    8880, 10837, 10936, 9069, 9005, 11036, 11137, 8399, 8391, 8395, 8392, 8386, 8387,
+    8388, 8384, 8943, 8881, 10838, 10937, 9070, 9006, 11037, 11138, 8173, 8185, 8177,
+    8165, 8910, 8848, 10805, 10904, 9037, 8973, 11004, 11105, 8955, 8954, 10850, 10949,
+    8892, 10849, 10948, 10893, 10992, 10993, 9084, 9083, 11051, 11152, 9019, 11050,
+    11151, 11094, 11195, 11196, 8666, 8767, 8664, 8698, 8950, 8888, 10845, 10944, 8660,
+    8661, 8648, 8769, 8765, 8768, 8952, 8890, 10847, 10946, 8761, 8762, 8749, 8541, 8696,
+    8948, 8886, 10843, 10942, 8537, 8538, 8525, 8699, 8951, 8889, 10846, 10945, 8692,
+    8693, 8680, 8955, 8954, 10850, 10949, 8944, 8945, 8928, 8932, 8929, 8921, 8922, 8923,
+    8953, 8949, 10655, 10752, 9082, 9018, 11049, 11150, 8892, 10849, 10948, 8882, 8883,
+    8866, 8870, 8867, 8859, 8860, 8861, 8891, 8887, 10654, 10751, 9081, 9017, 11048,
+    11149, 10893, 10992, 10839, 10840, 10823, 10827, 10824, 10816, 10817, 10818, 10848,
+    10844, 10891, 10892, 10852, 10851, 11092, 11193, 10993, 10938, 10939, 10922, 10926,
+    10923, 10915, 10916, 10917, 10947, 10943, 10990, 10991, 10951, 10950, 11093, 11194,
+    8426, 8418, 8422, 8419, 8413, 8414, 8415, 8411, 8821, 8593, 10644, 10741, 9071, 9007,
+    11038, 11139, 8453, 8445, 8449, 8446, 8440, 8441, 8442, 8438, 8822, 8594, 10645,
+    10742, 9072, 9008, 11039, 11140, 8242, 8254, 8246, 8234, 8809, 8581, 10632, 10729,
+    9042, 8978, 11009, 11110, 8830, 8826, 10653, 10750, 8598, 10649, 10746, 10696, 10793,
+    10794, 9084, 9083, 11051, 11152, 9019, 11050, 11151, 11094, 11195, 11196, 8666, 8767,
+    8664, 8698, 9077, 9013, 11044, 11145, 8663, 8662, 8655, 8769, 8765, 8768, 9079, 9015,
+    11046, 11147, 8764, 8763, 8756, 8541, 8696, 9075, 9011, 11042, 11143, 8540, 8539,
+    8532, 8699, 9078, 9014, 11045, 11146, 8695, 8694, 8687, 9084, 9083, 11051, 11152,
+    9074, 9073, 9060, 9064, 9061, 9053, 9054, 9055, 9080, 9076, 10657, 10754, 9082, 9081,
+    10852, 10951, 9019, 11050, 11151, 9010, 9009, 8996, 9000, 8997, 8989, 8990, 8991,
+    9016, 9012, 10656, 10753, 9018, 9017, 10851, 10950, 11094, 11195, 11041, 11040,
+    11027, 11031, 11028, 11020, 11021, 11022, 11047, 11043, 11090, 11091, 11049, 11048,
+    11092, 11093, 11196, 11142, 11141, 11128, 11132, 11129, 11121, 11122, 11123, 11148,
+    11144, 11191, 11192, 11150, 11149, 11193, 11194, 8507, 8499, 8503, 8500, 8494, 8495,
+    8496, 8492, 8824, 8596, 10647, 10744, 8947, 8885, 10842, 10941, 8480, 8472, 8476,
+    8473, 8467, 8468, 8469, 8465, 8823, 8595, 10646, 10743, 8946, 8884, 10841, 10940,
+    8311, 8323, 8315, 8303, 8814, 8586, 10637, 10734, 8937, 8875, 10832, 10931, 8830,
+    8826, 10653, 10750, 8598, 10649, 10746, 10696, 10793, 10794, 8955, 8954, 10850,
+    10949, 8892, 10849, 10948, 10893, 10992, 10993,
 ];
-pub static KKT_JAC_POS: [u32; 6579usize] = [
-    1514, 1559, 1607, 1648, 558, 11151, 11154, 1228, 1174, 915, 1135, 1339, 1283, 962,
-    1005, 1454, 1396, 1054, 1099, 1513, 1606, 626, 618, 2524, 1564, 1609, 627, 622, 2738,
-    1608, 619, 1712, 624, 2244, 621, 569, 1649, 625, 552, 561, 620, 562, 2542, 2740,
-    2598, 2662, 639, 1519, 1565, 2543, 2741, 2599, 2663, 1747, 1829, 641, 2545, 2743,
-    2406, 2467, 645, 1520, 1566, 2546, 2744, 2407, 2468, 1912, 1996, 647, 2548, 2746,
-    2287, 2346, 651, 1521, 1567, 2549, 2747, 2288, 2347, 2081, 2167, 653, 2533, 2730,
-    596, 1518, 1563, 2540, 2737, 615, 2534, 2731, 599, 1517, 1562, 2539, 2736, 613, 2535,
-    2732, 602, 1516, 1561, 2538, 2735, 611, 2536, 2733, 607, 1515, 1560, 2537, 2734, 609,
-    2525, 2722, 580, 2526, 2723, 582, 2527, 2724, 584, 2528, 2725, 586, 2529, 2726, 588,
-    2530, 2727, 590, 2531, 2728, 592, 2532, 2729, 594, 1229, 2612, 1756, 1175, 2676,
-    1838, 1529, 1575, 1618, 1656, 1264, 1210, 937, 1157, 1778, 767, 769, 768, 764, 765,
-    766, 763, 1357, 1301, 961, 1004, 1472, 1414, 1048, 1093, 1528, 1574, 1617, 1655,
-    1261, 1207, 934, 1154, 1858, 754, 756, 755, 751, 752, 753, 750, 1354, 1298, 958,
-    1001, 1471, 1413, 1047, 1092, 729, 735, 747, 739, 727, 1526, 1572, 1615, 1653, 1255,
-    1201, 928, 1148, 1770, 1852, 733, 737, 1262, 1208, 935, 1155, 1776, 1859, 758, 759,
-    1355, 1299, 959, 1002, 1258, 1204, 931, 1151, 1773, 1855, 742, 743, 1469, 1411, 1045,
-    1090, 1247, 1193, 921, 1141, 1765, 1847, 715, 1246, 1192, 920, 1140, 1761, 1843, 717,
-    1245, 1191, 919, 1139, 1760, 1842, 719, 1763, 1845, 712, 725, 1525, 1571, 1614, 1652,
-    1254, 1200, 927, 1147, 1769, 1851, 731, 1263, 1209, 936, 1156, 1777, 1860, 761, 1356,
-    1300, 960, 1003, 1259, 1205, 932, 1152, 1774, 1856, 745, 1470, 1412, 1046, 1091,
-    1244, 1190, 918, 1138, 1759, 1841, 1243, 1189, 917, 1137, 1758, 1840, 1242, 1188,
-    916, 1136, 1757, 1839, 1762, 1844, 1522, 1568, 1251, 1197, 1524, 1570, 1613, 1651,
-    1253, 1199, 926, 1146, 1523, 1569, 1612, 1650, 1252, 1198, 925, 1145, 1231, 1177,
-    1342, 1286, 1235, 1181, 910, 1130, 1346, 1290, 952, 995, 1234, 1180, 909, 1129, 1345,
-    1289, 951, 994, 1237, 1183, 1463, 1405, 1241, 1187, 914, 1134, 1467, 1409, 1043,
-    1088, 1240, 1186, 913, 1133, 1466, 1408, 1042, 1087, 1340, 2414, 1917, 1284, 2481,
-    2005, 1537, 1583, 1625, 1663, 1380, 1324, 984, 1027, 1943, 835, 837, 836, 832, 833,
-    834, 831, 1269, 1215, 942, 1162, 1477, 1419, 1053, 1098, 1536, 1582, 1624, 1662,
-    1377, 1321, 981, 1024, 2025, 822, 824, 823, 819, 820, 821, 818, 1266, 1212, 939,
-    1159, 1476, 1418, 1052, 1097, 797, 803, 815, 807, 795, 1534, 1580, 1622, 1660, 1371,
-    1315, 975, 1018, 1935, 2019, 801, 805, 1378, 1322, 982, 1025, 1941, 2026, 826, 827,
-    1267, 1213, 940, 1160, 1374, 1318, 978, 1021, 1938, 2022, 810, 811, 1474, 1416, 1050,
-    1095, 1363, 1307, 968, 1011, 1930, 2014, 783, 1362, 1306, 967, 1010, 1926, 2010, 785,
-    1361, 1305, 966, 1009, 1925, 2009, 787, 1928, 2012, 780, 793, 1533, 1579, 1621, 1659,
-    1370, 1314, 974, 1017, 1934, 2018, 799, 1379, 1323, 983, 1026, 1942, 2027, 829, 1268,
-    1214, 941, 1161, 1375, 1319, 979, 1022, 1939, 2023, 813, 1475, 1417, 1051, 1096,
-    1360, 1304, 965, 1008, 1924, 2008, 1359, 1303, 964, 1007, 1923, 2007, 1358, 1302,
-    963, 1006, 1922, 2006, 1927, 2011, 1530, 1576, 1367, 1311, 1532, 1578, 1620, 1658,
-    1369, 1313, 973, 1016, 1531, 1577, 1619, 1657, 1368, 1312, 972, 1015, 1341, 1285,
-    1230, 1176, 1344, 1288, 950, 993, 1233, 1179, 908, 1128, 1343, 1287, 949, 992, 1232,
-    1178, 907, 1127, 1348, 1292, 1457, 1399, 1352, 1296, 956, 999, 1461, 1403, 1039,
-    1084, 1351, 1295, 955, 998, 1460, 1402, 1038, 1083, 1455, 2289, 2082, 1397, 2360,
-    2176, 1545, 1591, 1632, 1670, 1500, 1442, 1076, 1121, 2112, 903, 905, 904, 900, 901,
-    902, 899, 1274, 1220, 947, 1167, 1385, 1329, 989, 1032, 1544, 1590, 1631, 1669, 1497,
-    1439, 1073, 1118, 2196, 890, 892, 891, 887, 888, 889, 886, 1271, 1217, 944, 1164,
-    1384, 1328, 988, 1031, 865, 871, 883, 875, 863, 1542, 1588, 1629, 1667, 1491, 1433,
-    1067, 1112, 2104, 2190, 869, 873, 1498, 1440, 1074, 1119, 2110, 2197, 894, 895, 1272,
-    1218, 945, 1165, 1494, 1436, 1070, 1115, 2107, 2193, 878, 879, 1382, 1326, 986, 1029,
-    1483, 1425, 1060, 1105, 2099, 2185, 851, 1482, 1424, 1059, 1104, 2095, 2181, 853,
-    1481, 1423, 1058, 1103, 2094, 2180, 855, 2097, 2183, 848, 861, 1541, 1587, 1628,
-    1666, 1490, 1432, 1066, 1111, 2103, 2189, 867, 1499, 1441, 1075, 1120, 2111, 2198,
-    897, 1273, 1219, 946, 1166, 1495, 1437, 1071, 1116, 2108, 2194, 881, 1383, 1327, 987,
-    1030, 1480, 1422, 1057, 1102, 2093, 2179, 1479, 1421, 1056, 1101, 2092, 2178, 1478,
-    1420, 1055, 1100, 2091, 2177, 2096, 2182, 1538, 1584, 1487, 1429, 1540, 1586, 1627,
-    1665, 1489, 1431, 1065, 1110, 1539, 1585, 1626, 1664, 1488, 1430, 1064, 1109, 1462,
-    1404, 1236, 1182, 1465, 1407, 1041, 1086, 1239, 1185, 912, 1132, 1464, 1406, 1040,
-    1085, 1238, 1184, 911, 1131, 1456, 1398, 1347, 1291, 1459, 1401, 1037, 1082, 1350,
-    1294, 954, 997, 1458, 1400, 1036, 1081, 1349, 1293, 953, 996, 2519, 1708, 536, 630,
-    3853, 2721, 1709, 539, 631, 3938, 1711, 633, 4017, 537, 3976, 634, 547, 2243, 538,
-    489, 567, 635, 565, 3845, 3914, 3538, 3481, 269, 2495, 2693, 3846, 3915, 3539, 3482,
-    2978, 3059, 271, 3848, 3917, 3655, 3596, 277, 2496, 2694, 3849, 3918, 3656, 3597,
-    3141, 3224, 279, 3851, 3920, 3776, 3715, 285, 2497, 2695, 3852, 3921, 3777, 3716,
-    3308, 3393, 287, 3862, 3930, 516, 2523, 2720, 3869, 3937, 533, 3863, 3931, 519, 2522,
-    2719, 3868, 3936, 531, 3864, 3932, 522, 2521, 2718, 3867, 3935, 529, 3865, 3933, 525,
-    2520, 2717, 3866, 3934, 527, 3854, 3922, 500, 3855, 3923, 502, 3856, 3924, 504, 3857,
-    3925, 506, 3858, 3926, 508, 3859, 3927, 510, 3860, 3928, 512, 3861, 3929, 514, 2564,
-    3540, 2979, 2628, 3483, 3060, 2504, 2702, 1693, 2228, 2586, 2650, 1736, 1818, 3001,
-    352, 354, 353, 349, 350, 351, 348, 2377, 2438, 1884, 1968, 2258, 2317, 2053, 2139,
-    2503, 2701, 1692, 2227, 2583, 2647, 1733, 1815, 3080, 339, 341, 340, 336, 337, 338,
-    335, 2374, 2435, 1881, 1965, 2257, 2316, 2052, 2138, 314, 320, 332, 324, 312, 2501,
-    2699, 1690, 2225, 2577, 2641, 1727, 1809, 2993, 3074, 318, 322, 2584, 2648, 1734,
-    1816, 2999, 3081, 343, 344, 2375, 2436, 1882, 1966, 2580, 2644, 1730, 1812, 2996,
-    3077, 327, 328, 2255, 2314, 2050, 2136, 2570, 2634, 1720, 1802, 2988, 3069, 301,
-    2569, 2633, 1719, 1801, 2984, 3065, 303, 2568, 2632, 1718, 1800, 2983, 3064, 305,
-    2986, 3067, 298, 310, 2500, 2698, 1689, 2224, 2576, 2640, 1726, 1808, 2992, 3073,
-    316, 2585, 2649, 1735, 1817, 3000, 3082, 346, 2376, 2437, 1883, 1967, 2581, 2645,
-    1731, 1813, 2997, 3078, 330, 2256, 2315, 2051, 2137, 2567, 2631, 1717, 1799, 2982,
-    3063, 2566, 2630, 1716, 1798, 2981, 3062, 2565, 2629, 1715, 1797, 2980, 3061, 2985,
-    3066, 2541, 2739, 2597, 2661, 2499, 2697, 1688, 2223, 2575, 2639, 1725, 1807, 2498,
-    2696, 1687, 2222, 2574, 2638, 1724, 1806, 2607, 2671, 2416, 2476, 2611, 2675, 1755,
-    1837, 2420, 2480, 1921, 2004, 2610, 2674, 1754, 1836, 2419, 2479, 1920, 2003, 2601,
-    2665, 2291, 2349, 2605, 2669, 1751, 1833, 2295, 2353, 2086, 2171, 2604, 2668, 1750,
-    1832, 2294, 2352, 2085, 2170, 2372, 3657, 3142, 2433, 3598, 3225, 2511, 2709, 1700,
-    2235, 2399, 2460, 1906, 1990, 3164, 417, 419, 418, 414, 415, 416, 413, 2591, 2655,
-    1741, 1823, 2263, 2322, 2058, 2144, 2510, 2708, 1699, 2234, 2396, 2457, 1903, 1987,
-    3245, 404, 406, 405, 401, 402, 403, 400, 2588, 2652, 1738, 1820, 2262, 2321, 2057,
-    2143, 379, 385, 397, 389, 377, 2508, 2706, 1697, 2232, 2390, 2451, 1897, 1981, 3156,
-    3239, 383, 387, 2397, 2458, 1904, 1988, 3162, 3246, 408, 409, 2589, 2653, 1739, 1821,
-    2393, 2454, 1900, 1984, 3159, 3242, 392, 393, 2260, 2319, 2055, 2141, 2383, 2444,
-    1890, 1974, 3151, 3234, 366, 2382, 2443, 1889, 1973, 3147, 3230, 368, 2381, 2442,
-    1888, 1972, 3146, 3229, 370, 3149, 3232, 363, 375, 2507, 2705, 1696, 2231, 2389,
-    2450, 1896, 1980, 3155, 3238, 381, 2398, 2459, 1905, 1989, 3163, 3247, 411, 2590,
-    2654, 1740, 1822, 2394, 2455, 1901, 1985, 3160, 3243, 395, 2261, 2320, 2056, 2142,
-    2380, 2441, 1887, 1971, 3145, 3228, 2379, 2440, 1886, 1970, 3144, 3227, 2378, 2439,
-    1885, 1969, 3143, 3226, 3148, 3231, 2544, 2742, 2405, 2466, 2506, 2704, 1695, 2230,
-    2388, 2449, 1895, 1979, 2505, 2703, 1694, 2229, 2387, 2448, 1894, 1978, 2415, 2475,
-    2606, 2670, 2418, 2478, 1919, 2002, 2609, 2673, 1753, 1835, 2417, 2477, 1918, 2001,
-    2608, 2672, 1752, 1834, 2409, 2470, 2297, 2355, 2413, 2474, 1916, 2000, 2301, 2359,
-    2090, 2175, 2412, 2473, 1915, 1999, 2300, 2358, 2089, 2174, 2253, 3778, 3309, 2312,
-    3717, 3394, 2518, 2716, 1707, 2242, 2285, 2344, 2080, 2166, 3331, 482, 484, 483, 479,
-    480, 481, 478, 2596, 2660, 1746, 1828, 2404, 2465, 1911, 1995, 2517, 2715, 1706,
-    2241, 2282, 2341, 2077, 2163, 3414, 469, 471, 470, 466, 467, 468, 465, 2593, 2657,
-    1743, 1825, 2403, 2464, 1910, 1994, 444, 450, 462, 454, 442, 2515, 2713, 1704, 2239,
-    2276, 2335, 2071, 2157, 3323, 3408, 448, 452, 2283, 2342, 2078, 2164, 3329, 3415,
-    473, 474, 2594, 2658, 1744, 1826, 2279, 2338, 2074, 2160, 3326, 3411, 457, 458, 2401,
-    2462, 1908, 1992, 2269, 2328, 2064, 2150, 3318, 3403, 431, 2268, 2327, 2063, 2149,
-    3314, 3399, 433, 2267, 2326, 2062, 2148, 3313, 3398, 435, 3316, 3401, 428, 440, 2514,
-    2712, 1703, 2238, 2275, 2334, 2070, 2156, 3322, 3407, 446, 2284, 2343, 2079, 2165,
-    3330, 3416, 476, 2595, 2659, 1745, 1827, 2280, 2339, 2075, 2161, 3327, 3412, 460,
-    2402, 2463, 1909, 1993, 2266, 2325, 2061, 2147, 3312, 3397, 2265, 2324, 2060, 2146,
-    3311, 3396, 2264, 2323, 2059, 2145, 3310, 3395, 3315, 3400, 2547, 2745, 2286, 2345,
-    2513, 2711, 1702, 2237, 2274, 2333, 2069, 2155, 2512, 2710, 1701, 2236, 2273, 2332,
-    2068, 2154, 2290, 2348, 2600, 2664, 2293, 2351, 2084, 2169, 2603, 2667, 1749, 1831,
-    2292, 2350, 2083, 2168, 2602, 2666, 1748, 1830, 2296, 2354, 2408, 2469, 2299, 2357,
-    2088, 2173, 2411, 2472, 1914, 1998, 2298, 2356, 2087, 2172, 2410, 2471, 1913, 1997,
-    3836, 4014, 238, 5128, 5142, 3909, 4015, 241, 5129, 5227, 4013, 5127, 5316, 239,
-    5274, 5126, 91, 3975, 240, 191, 545, 5131, 543, 5160, 5229, 5005, 5066, 245, 3841,
-    3910, 5161, 5230, 5006, 5067, 4268, 4683, 247, 5163, 5232, 4886, 4945, 251, 3842,
-    3911, 5164, 5233, 4887, 4946, 4349, 4431, 253, 5166, 5235, 4771, 4828, 257, 3843,
-    3912, 5167, 5236, 4772, 4829, 4514, 4598, 259, 5151, 5219, 218, 3840, 3908, 5158,
-    5226, 235, 5152, 5220, 221, 3839, 3907, 5157, 5225, 233, 5153, 5221, 224, 3838, 3906,
-    5156, 5224, 231, 5154, 5222, 227, 3837, 3905, 5155, 5223, 229, 5143, 5211, 202, 5144,
-    5212, 204, 5145, 5213, 206, 5146, 5214, 208, 5147, 5215, 210, 5148, 5216, 212, 5149,
-    5217, 214, 5150, 5218, 216, 3536, 5007, 4269, 3479, 5068, 4684, 3877, 3946, 4024,
-    3983, 3575, 3518, 3047, 3128, 4291, 2844, 2846, 2845, 2841, 2842, 2843, 2840, 3675,
-    3616, 3193, 3276, 3796, 3735, 3360, 3445, 3876, 3945, 4023, 3982, 3572, 3515, 3044,
-    3125, 4704, 2831, 2833, 2832, 2828, 2829, 2830, 2827, 3672, 3613, 3190, 3273, 3795,
-    3734, 3359, 3444, 2806, 2812, 2824, 2816, 2804, 3874, 3943, 4021, 3980, 3566, 3509,
-    3038, 3119, 4283, 4698, 2810, 2814, 3573, 3516, 3045, 3126, 4289, 4705, 2835, 2836,
-    3673, 3614, 3191, 3274, 3569, 3512, 3041, 3122, 4286, 4701, 2819, 2820, 3793, 3732,
-    3357, 3442, 3559, 3502, 3031, 3112, 4278, 4693, 2793, 3558, 3501, 3030, 3111, 4274,
-    4689, 2795, 3557, 3500, 3029, 3110, 4273, 4688, 2797, 4276, 4691, 2790, 2802, 3873,
-    3942, 4020, 3979, 3565, 3508, 3037, 3118, 4282, 4697, 2808, 3574, 3517, 3046, 3127,
-    4290, 4706, 2838, 3674, 3615, 3192, 3275, 3570, 3513, 3042, 3123, 4287, 4702, 2822,
-    3794, 3733, 3358, 3443, 3556, 3499, 3028, 3109, 4272, 4687, 3555, 3498, 3027, 3108,
-    4271, 4686, 3554, 3497, 3026, 3107, 4270, 4685, 4275, 4690, 3844, 3913, 3537, 3480,
-    3872, 3941, 4019, 3978, 3564, 3507, 3036, 3117, 3871, 3940, 4018, 3977, 3563, 3506,
-    3035, 3116, 3543, 3486, 3660, 3601, 3547, 3490, 3021, 3102, 3664, 3605, 3184, 3267,
-    3546, 3489, 3020, 3101, 3663, 3604, 3183, 3266, 3549, 3492, 3787, 3726, 3553, 3496,
-    3025, 3106, 3791, 3730, 3355, 3440, 3552, 3495, 3024, 3105, 3790, 3729, 3354, 3439,
-    3653, 4888, 4350, 3594, 4947, 4432, 3884, 3953, 4031, 3990, 3697, 3638, 3215, 3298,
-    4372, 2909, 2911, 2910, 2906, 2907, 2908, 2905, 3580, 3523, 3052, 3133, 3801, 3740,
-    3365, 3450, 3883, 3952, 4030, 3989, 3694, 3635, 3212, 3295, 4452, 2896, 2898, 2897,
-    2893, 2894, 2895, 2892, 3577, 3520, 3049, 3130, 3800, 3739, 3364, 3449, 2871, 2877,
-    2889, 2881, 2869, 3881, 3950, 4028, 3987, 3688, 3629, 3206, 3289, 4364, 4446, 2875,
-    2879, 3695, 3636, 3213, 3296, 4370, 4453, 2900, 2901, 3578, 3521, 3050, 3131, 3691,
-    3632, 3209, 3292, 4367, 4449, 2884, 2885, 3798, 3737, 3362, 3447, 3681, 3622, 3199,
-    3282, 4359, 4441, 2858, 3680, 3621, 3198, 3281, 4355, 4437, 2860, 3679, 3620, 3197,
-    3280, 4354, 4436, 2862, 4357, 4439, 2855, 2867, 3880, 3949, 4027, 3986, 3687, 3628,
-    3205, 3288, 4363, 4445, 2873, 3696, 3637, 3214, 3297, 4371, 4454, 2903, 3579, 3522,
-    3051, 3132, 3692, 3633, 3210, 3293, 4368, 4450, 2887, 3799, 3738, 3363, 3448, 3678,
-    3619, 3196, 3279, 4353, 4435, 3677, 3618, 3195, 3278, 4352, 4434, 3676, 3617, 3194,
-    3277, 4351, 4433, 4356, 4438, 3847, 3916, 3654, 3595, 3879, 3948, 4026, 3985, 3686,
-    3627, 3204, 3287, 3878, 3947, 4025, 3984, 3685, 3626, 3203, 3286, 3659, 3600, 3542,
-    3485, 3662, 3603, 3182, 3265, 3545, 3488, 3019, 3100, 3661, 3602, 3181, 3264, 3544,
-    3487, 3018, 3099, 3666, 3607, 3781, 3720, 3670, 3611, 3188, 3271, 3785, 3724, 3351,
-    3436, 3669, 3610, 3187, 3270, 3784, 3723, 3350, 3435, 3774, 4773, 4515, 3713, 4830,
-    4599, 3891, 3960, 4038, 3997, 3823, 3762, 3387, 3472, 4537, 2974, 2976, 2975, 2971,
-    2972, 2973, 2970, 3585, 3528, 3057, 3138, 3702, 3643, 3220, 3303, 3890, 3959, 4037,
-    3996, 3820, 3759, 3384, 3469, 4619, 2961, 2963, 2962, 2958, 2959, 2960, 2957, 3582,
-    3525, 3054, 3135, 3701, 3642, 3219, 3302, 2936, 2942, 2954, 2946, 2934, 3888, 3957,
-    4035, 3994, 3814, 3753, 3378, 3463, 4529, 4613, 2940, 2944, 3821, 3760, 3385, 3470,
-    4535, 4620, 2965, 2966, 3583, 3526, 3055, 3136, 3817, 3756, 3381, 3466, 4532, 4616,
-    2949, 2950, 3699, 3640, 3217, 3300, 3807, 3746, 3371, 3456, 4524, 4608, 2923, 3806,
-    3745, 3370, 3455, 4520, 4604, 2925, 3805, 3744, 3369, 3454, 4519, 4603, 2927, 4522,
-    4606, 2920, 2932, 3887, 3956, 4034, 3993, 3813, 3752, 3377, 3462, 4528, 4612, 2938,
-    3822, 3761, 3386, 3471, 4536, 4621, 2968, 3584, 3527, 3056, 3137, 3818, 3757, 3382,
-    3467, 4533, 4617, 2952, 3700, 3641, 3218, 3301, 3804, 3743, 3368, 3453, 4518, 4602,
-    3803, 3742, 3367, 3452, 4517, 4601, 3802, 3741, 3366, 3451, 4516, 4600, 4521, 4605,
-    3850, 3919, 3775, 3714, 3886, 3955, 4033, 3992, 3812, 3751, 3376, 3461, 3885, 3954,
-    4032, 3991, 3811, 3750, 3375, 3460, 3786, 3725, 3548, 3491, 3789, 3728, 3353, 3438,
-    3551, 3494, 3023, 3104, 3788, 3727, 3352, 3437, 3550, 3493, 3022, 3103, 3780, 3719,
-    3665, 3606, 3783, 3722, 3349, 3434, 3668, 3609, 3186, 3269, 3782, 3721, 3348, 3433,
-    3667, 3608, 3185, 3268, 5134, 5312, 151, 159, 6433, 5207, 5313, 154, 160, 6518, 5311,
-    157, 6606, 152, 6565, 158, 99, 5273, 153, 104, 89, 156, 87, 6451, 6520, 6127, 6070,
-    165, 5139, 5208, 6452, 6521, 6128, 6071, 5567, 5648, 167, 6454, 6523, 6244, 6185,
-    171, 5140, 5209, 6455, 6524, 6245, 6186, 5730, 5813, 173, 6457, 6526, 6365, 6304,
-    177, 5141, 5210, 6458, 6527, 6366, 6305, 5897, 5982, 179, 6442, 6510, 131, 5138,
-    5206, 6449, 6517, 148, 6443, 6511, 134, 5137, 5205, 6448, 6516, 146, 6444, 6512, 137,
-    5136, 5204, 6447, 6515, 144, 6445, 6513, 140, 5135, 5203, 6446, 6514, 142, 6434,
-    6502, 115, 6435, 6503, 117, 6436, 6504, 119, 6437, 6505, 121, 6438, 6506, 123, 6439,
-    6507, 125, 6440, 6508, 127, 6441, 6509, 129, 5003, 6129, 5568, 5064, 6072, 5649,
-    5175, 5244, 5323, 5281, 5042, 5103, 4337, 4752, 5590, 4134, 4136, 4135, 4131, 4132,
-    4133, 4130, 4906, 4965, 4401, 4483, 4791, 4848, 4566, 4650, 5174, 5243, 5322, 5280,
-    5039, 5100, 4334, 4749, 5669, 4121, 4123, 4122, 4118, 4119, 4120, 4117, 4903, 4962,
-    4398, 4480, 4790, 4847, 4565, 4649, 4096, 4102, 4114, 4106, 4094, 5172, 5241, 5320,
-    5278, 5033, 5094, 4328, 4743, 5582, 5663, 4100, 4104, 5040, 5101, 4335, 4750, 5588,
-    5670, 4125, 4126, 4904, 4963, 4399, 4481, 5036, 5097, 4331, 4746, 5585, 5666, 4109,
-    4110, 4788, 4845, 4563, 4647, 5026, 5087, 4321, 4736, 5577, 5658, 4083, 5025, 5086,
-    4320, 4735, 5573, 5654, 4085, 5024, 5085, 4319, 4734, 5572, 5653, 4087, 5575, 5656,
-    4080, 4092, 5171, 5240, 5319, 5277, 5032, 5093, 4327, 4742, 5581, 5662, 4098, 5041,
-    5102, 4336, 4751, 5589, 5671, 4128, 4905, 4964, 4400, 4482, 5037, 5098, 4332, 4747,
-    5586, 5667, 4112, 4789, 4846, 4564, 4648, 5023, 5084, 4318, 4733, 5571, 5652, 5022,
-    5083, 4317, 4732, 5570, 5651, 5021, 5082, 4316, 4731, 5569, 5650, 5574, 5655, 5159,
-    5228, 5004, 5065, 5170, 5239, 5318, 5276, 5031, 5092, 4326, 4741, 5169, 5238, 5317,
-    5275, 5030, 5091, 4325, 4740, 5010, 5071, 4891, 4950, 5014, 5075, 4311, 4726, 4895,
-    4954, 4392, 4474, 5013, 5074, 4310, 4725, 4894, 4953, 4391, 4473, 5016, 5077, 4782,
-    4839, 5020, 5081, 4315, 4730, 4786, 4843, 4561, 4645, 5019, 5080, 4314, 4729, 4785,
-    4842, 4560, 4644, 4884, 6246, 5731, 4943, 6187, 5814, 5182, 5251, 5330, 5288, 4928,
-    4987, 4423, 4505, 5753, 4199, 4201, 4200, 4196, 4197, 4198, 4195, 5047, 5108, 4342,
-    4757, 4796, 4853, 4571, 4655, 5181, 5250, 5329, 5287, 4925, 4984, 4420, 4502, 5834,
-    4186, 4188, 4187, 4183, 4184, 4185, 4182, 5044, 5105, 4339, 4754, 4795, 4852, 4570,
-    4654, 4161, 4167, 4179, 4171, 4159, 5179, 5248, 5327, 5285, 4919, 4978, 4414, 4496,
-    5745, 5828, 4165, 4169, 4926, 4985, 4421, 4503, 5751, 5835, 4190, 4191, 5045, 5106,
-    4340, 4755, 4922, 4981, 4417, 4499, 5748, 5831, 4174, 4175, 4793, 4850, 4568, 4652,
-    4912, 4971, 4407, 4489, 5740, 5823, 4148, 4911, 4970, 4406, 4488, 5736, 5819, 4150,
-    4910, 4969, 4405, 4487, 5735, 5818, 4152, 5738, 5821, 4145, 4157, 5178, 5247, 5326,
-    5284, 4918, 4977, 4413, 4495, 5744, 5827, 4163, 4927, 4986, 4422, 4504, 5752, 5836,
-    4193, 5046, 5107, 4341, 4756, 4923, 4982, 4418, 4500, 5749, 5832, 4177, 4794, 4851,
-    4569, 4653, 4909, 4968, 4404, 4486, 5734, 5817, 4908, 4967, 4403, 4485, 5733, 5816,
-    4907, 4966, 4402, 4484, 5732, 5815, 5737, 5820, 5162, 5231, 4885, 4944, 5177, 5246,
-    5325, 5283, 4917, 4976, 4412, 4494, 5176, 5245, 5324, 5282, 4916, 4975, 4411, 4493,
-    4890, 4949, 5009, 5070, 4893, 4952, 4390, 4472, 5012, 5073, 4309, 4724, 4892, 4951,
-    4389, 4471, 5011, 5072, 4308, 4723, 4897, 4956, 4776, 4833, 4901, 4960, 4396, 4478,
-    4780, 4837, 4557, 4641, 4900, 4959, 4395, 4477, 4779, 4836, 4556, 4640, 4769, 6367,
-    5898, 4826, 6306, 5983, 5189, 5258, 5337, 5295, 4818, 4875, 4593, 4677, 5920, 4264,
-    4266, 4265, 4261, 4262, 4263, 4260, 5052, 5113, 4347, 4762, 4933, 4992, 4428, 4510,
-    5188, 5257, 5336, 5294, 4815, 4872, 4590, 4674, 6003, 4251, 4253, 4252, 4248, 4249,
-    4250, 4247, 5049, 5110, 4344, 4759, 4932, 4991, 4427, 4509, 4226, 4232, 4244, 4236,
-    4224, 5186, 5255, 5334, 5292, 4809, 4866, 4584, 4668, 5912, 5997, 4230, 4234, 4816,
-    4873, 4591, 4675, 5918, 6004, 4255, 4256, 5050, 5111, 4345, 4760, 4812, 4869, 4587,
-    4671, 5915, 6000, 4239, 4240, 4930, 4989, 4425, 4507, 4802, 4859, 4577, 4661, 5907,
-    5992, 4213, 4801, 4858, 4576, 4660, 5903, 5988, 4215, 4800, 4857, 4575, 4659, 5902,
-    5987, 4217, 5905, 5990, 4210, 4222, 5185, 5254, 5333, 5291, 4808, 4865, 4583, 4667,
-    5911, 5996, 4228, 4817, 4874, 4592, 4676, 5919, 6005, 4258, 5051, 5112, 4346, 4761,
-    4813, 4870, 4588, 4672, 5916, 6001, 4242, 4931, 4990, 4426, 4508, 4799, 4856, 4574,
-    4658, 5901, 5986, 4798, 4855, 4573, 4657, 5900, 5985, 4797, 4854, 4572, 4656, 5899,
-    5984, 5904, 5989, 5165, 5234, 4770, 4827, 5184, 5253, 5332, 5290, 4807, 4864, 4582,
-    4666, 5183, 5252, 5331, 5289, 4806, 4863, 4581, 4665, 4781, 4838, 5015, 5076, 4784,
-    4841, 4559, 4643, 5018, 5079, 4313, 4728, 4783, 4840, 4558, 4642, 5017, 5078, 4312,
-    4727, 4775, 4832, 4896, 4955, 4778, 4835, 4555, 4639, 4899, 4958, 4394, 4476, 4777,
-    4834, 4554, 4638, 4898, 4957, 4393, 4475, 6425, 6603, 57, 9240, 9247, 6498, 6604, 60,
-    9241, 9332, 6602, 9239, 11101, 58, 9386, 9245, 7720, 6564, 59, 10, 97, 9243, 95,
-    9265, 9334, 7594, 7655, 64, 6430, 6499, 9266, 9335, 7595, 7656, 6857, 6938, 66, 9268,
-    9337, 7475, 7534, 70, 6431, 6500, 9269, 9338, 7476, 7535, 7020, 7272, 72, 9271, 9340,
-    7360, 7417, 76, 6432, 6501, 9272, 9341, 7361, 7418, 7103, 7187, 78, 9256, 9324, 37,
-    6429, 6497, 9263, 9331, 54, 9257, 9325, 40, 6428, 6496, 9262, 9330, 52, 9258, 9326,
-    43, 6427, 6495, 9261, 9329, 50, 9259, 9327, 46, 6426, 6494, 9260, 9328, 48, 9248,
-    9316, 21, 9249, 9317, 23, 9250, 9318, 25, 9251, 9319, 27, 9252, 9320, 29, 9253, 9321,
-    31, 9254, 9322, 33, 9255, 9323, 35, 6125, 7596, 6858, 6068, 7657, 6939, 6466, 6535,
-    6613, 6572, 6164, 6107, 5636, 5717, 6880, 5433, 5435, 5434, 5430, 5431, 5432, 5429,
-    6264, 6205, 5782, 5865, 6385, 6324, 5949, 6034, 6465, 6534, 6612, 6571, 6161, 6104,
-    5633, 5714, 6959, 5420, 5422, 5421, 5417, 5418, 5419, 5416, 6261, 6202, 5779, 5862,
-    6384, 6323, 5948, 6033, 5395, 5401, 5413, 5405, 5393, 6463, 6532, 6610, 6569, 6155,
-    6098, 5627, 5708, 6872, 6953, 5399, 5403, 6162, 6105, 5634, 5715, 6878, 6960, 5424,
-    5425, 6262, 6203, 5780, 5863, 6158, 6101, 5630, 5711, 6875, 6956, 5408, 5409, 6382,
-    6321, 5946, 6031, 6148, 6091, 5620, 5701, 6867, 6948, 5382, 6147, 6090, 5619, 5700,
-    6863, 6944, 5384, 6146, 6089, 5618, 5699, 6862, 6943, 5386, 6865, 6946, 5379, 5391,
-    6462, 6531, 6609, 6568, 6154, 6097, 5626, 5707, 6871, 6952, 5397, 6163, 6106, 5635,
-    5716, 6879, 6961, 5427, 6263, 6204, 5781, 5864, 6159, 6102, 5631, 5712, 6876, 6957,
-    5411, 6383, 6322, 5947, 6032, 6145, 6088, 5617, 5698, 6861, 6942, 6144, 6087, 5616,
-    5697, 6860, 6941, 6143, 6086, 5615, 5696, 6859, 6940, 6864, 6945, 6450, 6519, 6126,
-    6069, 6461, 6530, 6608, 6567, 6153, 6096, 5625, 5706, 6460, 6529, 6607, 6566, 6152,
-    6095, 5624, 5705, 6132, 6075, 6249, 6190, 6136, 6079, 5610, 5691, 6253, 6194, 5773,
-    5856, 6135, 6078, 5609, 5690, 6252, 6193, 5772, 5855, 6138, 6081, 6376, 6315, 6142,
-    6085, 5614, 5695, 6380, 6319, 5944, 6029, 6141, 6084, 5613, 5694, 6379, 6318, 5943,
-    6028, 6242, 7477, 7021, 6183, 7536, 7273, 6473, 6542, 6620, 6579, 6286, 6227, 5804,
-    5887, 7043, 5498, 5500, 5499, 5495, 5496, 5497, 5494, 6169, 6112, 5641, 5722, 6390,
-    6329, 5954, 6039, 6472, 6541, 6619, 6578, 6283, 6224, 5801, 5884, 7293, 5485, 5487,
-    5486, 5482, 5483, 5484, 5481, 6166, 6109, 5638, 5719, 6389, 6328, 5953, 6038, 5460,
-    5466, 5478, 5470, 5458, 6470, 6539, 6617, 6576, 6277, 6218, 5795, 5878, 7035, 7287,
-    5464, 5468, 6284, 6225, 5802, 5885, 7041, 7294, 5489, 5490, 6167, 6110, 5639, 5720,
-    6280, 6221, 5798, 5881, 7038, 7290, 5473, 5474, 6387, 6326, 5951, 6036, 6270, 6211,
-    5788, 5871, 7030, 7282, 5447, 6269, 6210, 5787, 5870, 7026, 7278, 5449, 6268, 6209,
-    5786, 5869, 7025, 7277, 5451, 7028, 7280, 5444, 5456, 6469, 6538, 6616, 6575, 6276,
-    6217, 5794, 5877, 7034, 7286, 5462, 6285, 6226, 5803, 5886, 7042, 7295, 5492, 6168,
-    6111, 5640, 5721, 6281, 6222, 5799, 5882, 7039, 7291, 5476, 6388, 6327, 5952, 6037,
-    6267, 6208, 5785, 5868, 7024, 7276, 6266, 6207, 5784, 5867, 7023, 7275, 6265, 6206,
-    5783, 5866, 7022, 7274, 7027, 7279, 6453, 6522, 6243, 6184, 6468, 6537, 6615, 6574,
-    6275, 6216, 5793, 5876, 6467, 6536, 6614, 6573, 6274, 6215, 5792, 5875, 6248, 6189,
-    6131, 6074, 6251, 6192, 5771, 5854, 6134, 6077, 5608, 5689, 6250, 6191, 5770, 5853,
-    6133, 6076, 5607, 5688, 6255, 6196, 6370, 6309, 6259, 6200, 5777, 5860, 6374, 6313,
-    5940, 6025, 6258, 6199, 5776, 5859, 6373, 6312, 5939, 6024, 6363, 7362, 7104, 6302,
-    7419, 7188, 6480, 6549, 6627, 6586, 6412, 6351, 5976, 6061, 7126, 5563, 5565, 5564,
-    5560, 5561, 5562, 5559, 6174, 6117, 5646, 5727, 6291, 6232, 5809, 5892, 6479, 6548,
-    6626, 6585, 6409, 6348, 5973, 6058, 7208, 5550, 5552, 5551, 5547, 5548, 5549, 5546,
-    6171, 6114, 5643, 5724, 6290, 6231, 5808, 5891, 5525, 5531, 5543, 5535, 5523, 6477,
-    6546, 6624, 6583, 6403, 6342, 5967, 6052, 7118, 7202, 5529, 5533, 6410, 6349, 5974,
-    6059, 7124, 7209, 5554, 5555, 6172, 6115, 5644, 5725, 6406, 6345, 5970, 6055, 7121,
-    7205, 5538, 5539, 6288, 6229, 5806, 5889, 6396, 6335, 5960, 6045, 7113, 7197, 5512,
-    6395, 6334, 5959, 6044, 7109, 7193, 5514, 6394, 6333, 5958, 6043, 7108, 7192, 5516,
-    7111, 7195, 5509, 5521, 6476, 6545, 6623, 6582, 6402, 6341, 5966, 6051, 7117, 7201,
-    5527, 6411, 6350, 5975, 6060, 7125, 7210, 5557, 6173, 6116, 5645, 5726, 6407, 6346,
-    5971, 6056, 7122, 7206, 5541, 6289, 6230, 5807, 5890, 6393, 6332, 5957, 6042, 7107,
-    7191, 6392, 6331, 5956, 6041, 7106, 7190, 6391, 6330, 5955, 6040, 7105, 7189, 7110,
-    7194, 6456, 6525, 6364, 6303, 6475, 6544, 6622, 6581, 6401, 6340, 5965, 6050, 6474,
-    6543, 6621, 6580, 6400, 6339, 5964, 6049, 6375, 6314, 6137, 6080, 6378, 6317, 5942,
-    6027, 6140, 6083, 5612, 5693, 6377, 6316, 5941, 6026, 6139, 6082, 5611, 5692, 6369,
-    6308, 6254, 6195, 6372, 6311, 5938, 6023, 6257, 6198, 5775, 5858, 6371, 6310, 5937,
-    6022, 6256, 6197, 5774, 5857, 9307, 11136, 7780, 7788, 9424, 9380, 11137, 7783, 7789,
-    9501, 11135, 7786, 9547, 7781, 9577, 7787, 7728, 9420, 7782, 7733, 7718, 7785, 7716,
-    9454, 9515, 9607, 9662, 9010, 9312, 9381, 9455, 9516, 9608, 9663, 9750, 9836, 9012,
-    9457, 9518, 9891, 9950, 9016, 9313, 9382, 9458, 9519, 9892, 9951, 10042, 10132, 9018,
-    9460, 9521, 10191, 10254, 9022, 9314, 9383, 9461, 9522, 10192, 10255, 10350, 10444,
-    9024, 9433, 9493, 7760, 9311, 9379, 9440, 9500, 7777, 9434, 9494, 7763, 9310, 9378,
-    9439, 9499, 7775, 9435, 9495, 7766, 9309, 9377, 9438, 9498, 7773, 9436, 9496, 7769,
-    9308, 9376, 9437, 9497, 7771, 9425, 9485, 7744, 9426, 9486, 7746, 9427, 9487, 7748,
-    9428, 9488, 7750, 9429, 9489, 7752, 9430, 9490, 7754, 9431, 9491, 7756, 9432, 9492,
-    7758, 7592, 9604, 9715, 7653, 9659, 9801, 9280, 9349, 11108, 9393, 7631, 7692, 6926,
-    7007, 9737, 6723, 6725, 6724, 6720, 6721, 6722, 6719, 7495, 7554, 7072, 7324, 7380,
-    7437, 7155, 7239, 9279, 9348, 11107, 9392, 7628, 7689, 6923, 7004, 9821, 6710, 6712,
-    6711, 6707, 6708, 6709, 6706, 7492, 7551, 7069, 7321, 7379, 7436, 7154, 7238, 6685,
-    6691, 6703, 6695, 6683, 9277, 9346, 11105, 9390, 7622, 7683, 6917, 6998, 9729, 9815,
-    6689, 6693, 7629, 7690, 6924, 7005, 9735, 9822, 6714, 6715, 7493, 7552, 7070, 7322,
-    7625, 7686, 6920, 7001, 9732, 9818, 6698, 6699, 7377, 7434, 7152, 7236, 7615, 7676,
-    6910, 6991, 9724, 9810, 6672, 7614, 7675, 6909, 6990, 9720, 9806, 6674, 7613, 7674,
-    6908, 6989, 9719, 9805, 6676, 9722, 9808, 6669, 6681, 9276, 9345, 11104, 9389, 7621,
-    7682, 6916, 6997, 9728, 9814, 6687, 7630, 7691, 6925, 7006, 9736, 9823, 6717, 7494,
-    7553, 7071, 7323, 7626, 7687, 6921, 7002, 9733, 9819, 6701, 7378, 7435, 7153, 7237,
-    7612, 7673, 6907, 6988, 9718, 9804, 7611, 7672, 6906, 6987, 9717, 9803, 7610, 7671,
-    6905, 6986, 9716, 9802, 9721, 9807, 9264, 9333, 7593, 7654, 9275, 9344, 11103, 9388,
-    7620, 7681, 6915, 6996, 9274, 9343, 11102, 9387, 7619, 7680, 6914, 6995, 7599, 7660,
-    7480, 7539, 7603, 7664, 6900, 6981, 7484, 7543, 7063, 7315, 7602, 7663, 6899, 6980,
-    7483, 7542, 7062, 7314, 7605, 7666, 7371, 7428, 7609, 7670, 6904, 6985, 7375, 7432,
-    7150, 7234, 7608, 7669, 6903, 6984, 7374, 7431, 7149, 7233, 7473, 9888, 10007, 7532,
-    9947, 10097, 9287, 9356, 11115, 9400, 7517, 7576, 7094, 7346, 10029, 6788, 6790,
-    6789, 6785, 6786, 6787, 6784, 7636, 7697, 6931, 7012, 7385, 7442, 7160, 7244, 9286,
-    9355, 11114, 9399, 7514, 7573, 7091, 7343, 10117, 6775, 6777, 6776, 6772, 6773, 6774,
-    6771, 7633, 7694, 6928, 7009, 7384, 7441, 7159, 7243, 6750, 6756, 6768, 6760, 6748,
-    9284, 9353, 11112, 9397, 7508, 7567, 7085, 7337, 10021, 10111, 6754, 6758, 7515,
-    7574, 7092, 7344, 10027, 10118, 6779, 6780, 7634, 7695, 6929, 7010, 7511, 7570, 7088,
-    7340, 10024, 10114, 6763, 6764, 7382, 7439, 7157, 7241, 7501, 7560, 7078, 7330,
-    10016, 10106, 6737, 7500, 7559, 7077, 7329, 10012, 10102, 6739, 7499, 7558, 7076,
-    7328, 10011, 10101, 6741, 10014, 10104, 6734, 6746, 9283, 9352, 11111, 9396, 7507,
-    7566, 7084, 7336, 10020, 10110, 6752, 7516, 7575, 7093, 7345, 10028, 10119, 6782,
-    7635, 7696, 6930, 7011, 7512, 7571, 7089, 7341, 10025, 10115, 6766, 7383, 7440, 7158,
-    7242, 7498, 7557, 7075, 7327, 10010, 10100, 7497, 7556, 7074, 7326, 10009, 10099,
-    7496, 7555, 7073, 7325, 10008, 10098, 10013, 10103, 9267, 9336, 7474, 7533, 9282,
-    9351, 11110, 9395, 7506, 7565, 7083, 7335, 9281, 9350, 11109, 9394, 7505, 7564, 7082,
-    7334, 7479, 7538, 7598, 7659, 7482, 7541, 7061, 7313, 7601, 7662, 6898, 6979, 7481,
-    7540, 7060, 7312, 7600, 7661, 6897, 6978, 7486, 7545, 7365, 7422, 7490, 7549, 7067,
-    7319, 7369, 7426, 7146, 7230, 7489, 7548, 7066, 7318, 7368, 7425, 7145, 7229, 7358,
-    10188, 10315, 7415, 10251, 10409, 9294, 9363, 11122, 9407, 7407, 7464, 7182, 7266,
-    10337, 6853, 6855, 6854, 6850, 6851, 6852, 6849, 7641, 7702, 6936, 7017, 7522, 7581,
-    7099, 7351, 9293, 9362, 11121, 9406, 7404, 7461, 7179, 7263, 10429, 6840, 6842, 6841,
-    6837, 6838, 6839, 6836, 7638, 7699, 6933, 7014, 7521, 7580, 7098, 7350, 6815, 6821,
-    6833, 6825, 6813, 9291, 9360, 11119, 9404, 7398, 7455, 7173, 7257, 10329, 10423,
-    6819, 6823, 7405, 7462, 7180, 7264, 10335, 10430, 6844, 6845, 7639, 7700, 6934, 7015,
-    7401, 7458, 7176, 7260, 10332, 10426, 6828, 6829, 7519, 7578, 7096, 7348, 7391, 7448,
-    7166, 7250, 10324, 10418, 6802, 7390, 7447, 7165, 7249, 10320, 10414, 6804, 7389,
-    7446, 7164, 7248, 10319, 10413, 6806, 10322, 10416, 6799, 6811, 9290, 9359, 11118,
-    9403, 7397, 7454, 7172, 7256, 10328, 10422, 6817, 7406, 7463, 7181, 7265, 10336,
-    10431, 6847, 7640, 7701, 6935, 7016, 7402, 7459, 7177, 7261, 10333, 10427, 6831,
-    7520, 7579, 7097, 7349, 7388, 7445, 7163, 7247, 10318, 10412, 7387, 7444, 7162, 7246,
-    10317, 10411, 7386, 7443, 7161, 7245, 10316, 10410, 10321, 10415, 9270, 9339, 7359,
-    7416, 9289, 9358, 11117, 9402, 7396, 7453, 7171, 7255, 9288, 9357, 11116, 9401, 7395,
-    7452, 7170, 7254, 7370, 7427, 7604, 7665, 7373, 7430, 7148, 7232, 7607, 7668, 6902,
-    6983, 7372, 7429, 7147, 7231, 7606, 7667, 6901, 6982, 7364, 7421, 7485, 7544, 7367,
-    7424, 7144, 7228, 7488, 7547, 7065, 7317, 7366, 7423, 7143, 7227, 7487, 7546, 7064,
-    7316, 9441, 9548, 7847, 9002, 8515, 9506, 9549, 7850, 9003, 8632, 9551, 9005, 8424,
-    7848, 8583, 9006, 7957, 9578, 7849, 7800, 7726, 9001, 7724, 8533, 8634, 8688, 8459,
-    7854, 9446, 9507, 8534, 8635, 8689, 8460, 10505, 10601, 7856, 8536, 8637, 8811, 8749,
-    7860, 9447, 9508, 8537, 8638, 8812, 8750, 10700, 10799, 7862, 8539, 8640, 8938, 8874,
-    7866, 9448, 9509, 8540, 8641, 8939, 8875, 10899, 11000, 7868, 8524, 8624, 7827, 9445,
-    9505, 8531, 8631, 7844, 8525, 8625, 7830, 9444, 9504, 8530, 8630, 7842, 8526, 8626,
-    7833, 9443, 9503, 8529, 8629, 7840, 8527, 8627, 7836, 9442, 9502, 8528, 8628, 7838,
-    8516, 8616, 7811, 8517, 8617, 7813, 8518, 8618, 7815, 8519, 8619, 7817, 8520, 8620,
-    7819, 8521, 8621, 7821, 8522, 8622, 7823, 8523, 8623, 7825, 9605, 8686, 10504, 9660,
-    8461, 10602, 9468, 9529, 9559, 9585, 9642, 9697, 9780, 9866, 10583, 9105, 9107, 9106,
-    9102, 9103, 9104, 9101, 9909, 9968, 10055, 10145, 10209, 10272, 10363, 10457, 9467,
-    9528, 9558, 9584, 9639, 9694, 9777, 9863, 10678, 9092, 9094, 9093, 9089, 9090, 9091,
-    9088, 9906, 9965, 10052, 10142, 10208, 10271, 10362, 10456, 9067, 9073, 9085, 9077,
-    9065, 9465, 9526, 9556, 9582, 9633, 9688, 9771, 9857, 10575, 10672, 9071, 9075, 9640,
-    9695, 9778, 9864, 10581, 10679, 9096, 9097, 9907, 9966, 10053, 10143, 9636, 9691,
-    9774, 9860, 10578, 10675, 9080, 9081, 10206, 10269, 10360, 10454, 9626, 9681, 9764,
-    9850, 10570, 10667, 9054, 9625, 9680, 9763, 9849, 10566, 10663, 9056, 9624, 9679,
-    9762, 9848, 10565, 10662, 9058, 10568, 10665, 9051, 9063, 9464, 9525, 9555, 9581,
-    9632, 9687, 9770, 9856, 10574, 10671, 9069, 9641, 9696, 9779, 9865, 10582, 10680,
-    9099, 9908, 9967, 10054, 10144, 9637, 9692, 9775, 9861, 10579, 10676, 9083, 10207,
-    10270, 10361, 10455, 9623, 9678, 9761, 9847, 10564, 10661, 9622, 9677, 9760, 9846,
-    10563, 10660, 9621, 9676, 9759, 9845, 10562, 10659, 10567, 10664, 9453, 9514, 9606,
-    9661, 9463, 9524, 9554, 9580, 9631, 9686, 9769, 9855, 9462, 9523, 9553, 9579, 9630,
-    9685, 9768, 9854, 9610, 9665, 9894, 9953, 9614, 9669, 9754, 9840, 9898, 9957, 10046,
-    10136, 9613, 9668, 9753, 9839, 9897, 9956, 10045, 10135, 9616, 9671, 10200, 10263,
-    9620, 9675, 9758, 9844, 10204, 10267, 10358, 10452, 9619, 9674, 9757, 9843, 10203,
-    10266, 10357, 10451, 9889, 8809, 10699, 9948, 8747, 10798, 9475, 9536, 9566, 9592,
-    9931, 9990, 10077, 10167, 10778, 9170, 9172, 9171, 9167, 9168, 9169, 9166, 9647,
-    9702, 9785, 9871, 10214, 10277, 10368, 10462, 9474, 9535, 9565, 9591, 9928, 9987,
-    10074, 10164, 10875, 9157, 9159, 9158, 9154, 9155, 9156, 9153, 9644, 9699, 9782,
-    9868, 10213, 10276, 10367, 10461, 9132, 9138, 9150, 9142, 9130, 9472, 9533, 9563,
-    9589, 9922, 9981, 10068, 10158, 10770, 10869, 9136, 9140, 9929, 9988, 10075, 10165,
-    10776, 10876, 9161, 9162, 9645, 9700, 9783, 9869, 9925, 9984, 10071, 10161, 10773,
-    10872, 9145, 9146, 10211, 10274, 10365, 10459, 9915, 9974, 10061, 10151, 10765,
-    10864, 9119, 9914, 9973, 10060, 10150, 10761, 10860, 9121, 9913, 9972, 10059, 10149,
-    10760, 10859, 9123, 10763, 10862, 9116, 9128, 9471, 9532, 9562, 9588, 9921, 9980,
-    10067, 10157, 10769, 10868, 9134, 9930, 9989, 10076, 10166, 10777, 10877, 9164, 9646,
-    9701, 9784, 9870, 9926, 9985, 10072, 10162, 10774, 10873, 9148, 10212, 10275, 10366,
-    10460, 9912, 9971, 10058, 10148, 10759, 10858, 9911, 9970, 10057, 10147, 10758,
-    10857, 9910, 9969, 10056, 10146, 10757, 10856, 10762, 10861, 9456, 9517, 9890, 9949,
-    9470, 9531, 9561, 9587, 9920, 9979, 10066, 10156, 9469, 9530, 9560, 9586, 9919, 9978,
-    10065, 10155, 9893, 9952, 9609, 9664, 9896, 9955, 10044, 10134, 9612, 9667, 9752,
-    9838, 9895, 9954, 10043, 10133, 9611, 9666, 9751, 9837, 9900, 9959, 10194, 10257,
-    9904, 9963, 10050, 10140, 10198, 10261, 10354, 10448, 9903, 9962, 10049, 10139,
-    10197, 10260, 10353, 10447, 10189, 8936, 10898, 10252, 8872, 10999, 9482, 9543, 9573,
-    9599, 10236, 10299, 10390, 10484, 10977, 9235, 9237, 9236, 9232, 9233, 9234, 9231,
-    9652, 9707, 9790, 9876, 9936, 9995, 10082, 10172, 9481, 9542, 9572, 9598, 10233,
-    10296, 10387, 10481, 11076, 9222, 9224, 9223, 9219, 9220, 9221, 9218, 9649, 9704,
-    9787, 9873, 9935, 9994, 10081, 10171, 9197, 9203, 9215, 9207, 9195, 9479, 9540, 9570,
-    9596, 10227, 10290, 10381, 10475, 10969, 11070, 9201, 9205, 10234, 10297, 10388,
-    10482, 10975, 11077, 9226, 9227, 9650, 9705, 9788, 9874, 10230, 10293, 10384, 10478,
-    10972, 11073, 9210, 9211, 9933, 9992, 10079, 10169, 10220, 10283, 10374, 10468,
-    10964, 11065, 9184, 10219, 10282, 10373, 10467, 10960, 11061, 9186, 10218, 10281,
-    10372, 10466, 10959, 11060, 9188, 10962, 11063, 9181, 9193, 9478, 9539, 9569, 9595,
-    10226, 10289, 10380, 10474, 10968, 11069, 9199, 10235, 10298, 10389, 10483, 10976,
-    11078, 9229, 9651, 9706, 9789, 9875, 10231, 10294, 10385, 10479, 10973, 11074, 9213,
-    9934, 9993, 10080, 10170, 10217, 10280, 10371, 10465, 10958, 11059, 10216, 10279,
-    10370, 10464, 10957, 11058, 10215, 10278, 10369, 10463, 10956, 11057, 10961, 11062,
-    9459, 9520, 10190, 10253, 9477, 9538, 9568, 9594, 10225, 10288, 10379, 10473, 9476,
-    9537, 9567, 9593, 10224, 10287, 10378, 10472, 10199, 10262, 9615, 9670, 10202, 10265,
-    10356, 10450, 9618, 9673, 9756, 9842, 10201, 10264, 10355, 10449, 9617, 9672, 9755,
-    9841, 10193, 10256, 9899, 9958, 10196, 10259, 10352, 10446, 9902, 9961, 10048, 10138,
-    10195, 10258, 10351, 10445, 9901, 9960, 10047, 10137, 8549, 8429, 7977, 7976, 8043,
-    8650, 8428, 7974, 7973, 8016, 8425, 7967, 7963, 7969, 7948, 7966, 7961, 8584, 7970,
-    7950, 7955, 7965, 7953, 8021, 7994, 7884, 7878, 7875, 8541, 8643, 8022, 7996, 7885,
-    7881, 8263, 8291, 7880, 8024, 7997, 7899, 7893, 7890, 8543, 8645, 8025, 7999, 7900,
-    7896, 8317, 8345, 7895, 8044, 8017, 7991, 7985, 7982, 8550, 8652, 8045, 8019, 7992,
-    7988, 8398, 8372, 7987, 8035, 8008, 7927, 8548, 8649, 8042, 8015, 7944, 8036, 8009,
-    7930, 8547, 8648, 8041, 8014, 7942, 8037, 8010, 7933, 8546, 8647, 8040, 8013, 7940,
-    8038, 8011, 7936, 8545, 8646, 8039, 8012, 7938, 8027, 8000, 7911, 8028, 8001, 7913,
-    8029, 8002, 7915, 8030, 8003, 7917, 8031, 8004, 7919, 8032, 8005, 7921, 8033, 8006,
-    7923, 8034, 8007, 7925, 8690, 7883, 8262, 8462, 7877, 8289, 8559, 8660, 8436, 8591,
-    8724, 8496, 10535, 10632, 8287, 8128, 8130, 8129, 8125, 8126, 8127, 8124, 8830, 8768,
-    10713, 10812, 8957, 8893, 10912, 11013, 8558, 8659, 8435, 8590, 8721, 8493, 10532,
-    10629, 8312, 8115, 8117, 8116, 8112, 8113, 8114, 8111, 8827, 8765, 10710, 10809,
-    8956, 8892, 10911, 11012, 8090, 8096, 8108, 8100, 8088, 8556, 8657, 8433, 8588, 8715,
-    8487, 10526, 10623, 8279, 8306, 8094, 8098, 8722, 8494, 10533, 10630, 8285, 8313,
-    8119, 8120, 8828, 8766, 10711, 10810, 8718, 8490, 10529, 10626, 8282, 8309, 8103,
-    8104, 8954, 8890, 10909, 11010, 8708, 8480, 10519, 10616, 8274, 8301, 8077, 8707,
-    8479, 10518, 10615, 8270, 8297, 8079, 8706, 8478, 10517, 10614, 8269, 8296, 8081,
-    8272, 8299, 8074, 8086, 8555, 8656, 8432, 8587, 8714, 8486, 10525, 10622, 8278, 8305,
-    8092, 8723, 8495, 10534, 10631, 8286, 8314, 8122, 8829, 8767, 10712, 10811, 8719,
-    8491, 10530, 10627, 8283, 8310, 8106, 8955, 8891, 10910, 11011, 8705, 8477, 10516,
-    10613, 8268, 8295, 8704, 8476, 10515, 10612, 8267, 8294, 8703, 8475, 10514, 10611,
-    8266, 8293, 8271, 8298, 8532, 8633, 8687, 8458, 8554, 8655, 8431, 8586, 8713, 8485,
-    10524, 10621, 8553, 8654, 8430, 8585, 8712, 8484, 10523, 10620, 8692, 8464, 8815,
-    8753, 8696, 8468, 10509, 10606, 8819, 8757, 10704, 10803, 8695, 8467, 10508, 10605,
-    8818, 8756, 10703, 10802, 8698, 8470, 8948, 8884, 8702, 8474, 10513, 10610, 8952,
-    8888, 10907, 11008, 8701, 8473, 10512, 10609, 8951, 8887, 10906, 11007, 8813, 7898,
-    8316, 8751, 7892, 8343, 8566, 8667, 8443, 8598, 8852, 8790, 10735, 10834, 8341, 8193,
-    8195, 8194, 8190, 8191, 8192, 8189, 8729, 8501, 10540, 10637, 8962, 8898, 10917,
-    11018, 8565, 8666, 8442, 8597, 8849, 8787, 10732, 10831, 8366, 8180, 8182, 8181,
-    8177, 8178, 8179, 8176, 8726, 8498, 10537, 10634, 8961, 8897, 10916, 11017, 8155,
-    8161, 8173, 8165, 8153, 8563, 8664, 8440, 8595, 8843, 8781, 10726, 10825, 8333, 8360,
-    8159, 8163, 8850, 8788, 10733, 10832, 8339, 8367, 8184, 8185, 8727, 8499, 10538,
-    10635, 8846, 8784, 10729, 10828, 8336, 8363, 8168, 8169, 8959, 8895, 10914, 11015,
-    8836, 8774, 10719, 10818, 8328, 8355, 8142, 8835, 8773, 10718, 10817, 8324, 8351,
-    8144, 8834, 8772, 10717, 10816, 8323, 8350, 8146, 8326, 8353, 8139, 8151, 8562, 8663,
-    8439, 8594, 8842, 8780, 10725, 10824, 8332, 8359, 8157, 8851, 8789, 10734, 10833,
-    8340, 8368, 8187, 8728, 8500, 10539, 10636, 8847, 8785, 10730, 10829, 8337, 8364,
-    8171, 8960, 8896, 10915, 11016, 8833, 8771, 10716, 10815, 8322, 8349, 8832, 8770,
-    10715, 10814, 8321, 8348, 8831, 8769, 10714, 10813, 8320, 8347, 8325, 8352, 8535,
-    8636, 8810, 8748, 8561, 8662, 8438, 8593, 8841, 8779, 10724, 10823, 8560, 8661, 8437,
-    8592, 8840, 8778, 10723, 10822, 8814, 8752, 8691, 8463, 8817, 8755, 10702, 10801,
-    8694, 8466, 10507, 10604, 8816, 8754, 10701, 10800, 8693, 8465, 10506, 10603, 8821,
-    8759, 8942, 8878, 8825, 8763, 10708, 10807, 8946, 8882, 10903, 11004, 8824, 8762,
-    10707, 10806, 8945, 8881, 10902, 11003, 8940, 7990, 8397, 8876, 7984, 8370, 8573,
-    8674, 8450, 8605, 8984, 8920, 10939, 11040, 8422, 8258, 8260, 8259, 8255, 8256, 8257,
-    8254, 8734, 8506, 10545, 10642, 8857, 8795, 10740, 10839, 8572, 8673, 8449, 8604,
-    8981, 8917, 10936, 11037, 8393, 8245, 8247, 8246, 8242, 8243, 8244, 8241, 8731, 8503,
-    10542, 10639, 8856, 8794, 10739, 10838, 8220, 8226, 8238, 8230, 8218, 8570, 8671,
-    8447, 8602, 8975, 8911, 10930, 11031, 8414, 8387, 8224, 8228, 8982, 8918, 10937,
-    11038, 8420, 8394, 8249, 8250, 8732, 8504, 10543, 10640, 8978, 8914, 10933, 11034,
-    8417, 8390, 8233, 8234, 8854, 8792, 10737, 10836, 8968, 8904, 10923, 11024, 8409,
-    8382, 8207, 8967, 8903, 10922, 11023, 8405, 8378, 8209, 8966, 8902, 10921, 11022,
-    8404, 8377, 8211, 8407, 8380, 8204, 8216, 8569, 8670, 8446, 8601, 8974, 8910, 10929,
-    11030, 8413, 8386, 8222, 8983, 8919, 10938, 11039, 8421, 8395, 8252, 8733, 8505,
-    10544, 10641, 8979, 8915, 10934, 11035, 8418, 8391, 8236, 8855, 8793, 10738, 10837,
-    8965, 8901, 10920, 11021, 8403, 8376, 8964, 8900, 10919, 11020, 8402, 8375, 8963,
-    8899, 10918, 11019, 8401, 8374, 8406, 8379, 8538, 8639, 8937, 8873, 8568, 8669, 8445,
-    8600, 8973, 8909, 10928, 11029, 8567, 8668, 8444, 8599, 8972, 8908, 10927, 11028,
-    8947, 8883, 8697, 8469, 8950, 8886, 10905, 11006, 8700, 8472, 10511, 10608, 8949,
-    8885, 10904, 11005, 8699, 8471, 10510, 10607, 8941, 8877, 8820, 8758, 8944, 8880,
-    10901, 11002, 8823, 8761, 10706, 10805, 8943, 8879, 10900, 11001, 8822, 8760, 10705,
-    10804,
+pub static KKT_JAC_POS: [u32; 6627usize] = [
+    1538, 1583, 1631, 1672, 570, 11247, 11250, 1252, 1198, 939, 1159, 1363, 1307, 986,
+    1029, 1478, 1420, 1078, 1123, 1537, 1630, 638, 630, 2548, 1588, 1633, 639, 634, 2762,
+    1632, 631, 1736, 636, 2268, 633, 581, 1673, 637, 564, 573, 632, 574, 2566, 2764,
+    2622, 2686, 651, 1543, 1589, 2567, 2765, 2623, 2687, 1771, 1853, 653, 2569, 2767,
+    2430, 2491, 657, 1544, 1590, 2570, 2768, 2431, 2492, 1936, 2020, 659, 2572, 2770,
+    2311, 2370, 663, 1545, 1591, 2573, 2771, 2312, 2371, 2105, 2191, 665, 2557, 2754,
+    608, 1542, 1587, 2564, 2761, 627, 2558, 2755, 611, 1541, 1586, 2563, 2760, 625, 2559,
+    2756, 614, 1540, 1585, 2562, 2759, 623, 2560, 2757, 619, 1539, 1584, 2561, 2758, 621,
+    2549, 2746, 592, 2550, 2747, 594, 2551, 2748, 596, 2552, 2749, 598, 2553, 2750, 600,
+    2554, 2751, 602, 2555, 2752, 604, 2556, 2753, 606, 1253, 2636, 1780, 1199, 2700,
+    1862, 1553, 1599, 1642, 1680, 1288, 1234, 961, 1181, 1802, 783, 785, 784, 780, 781,
+    782, 779, 1381, 1325, 985, 1028, 1496, 1438, 1072, 1117, 1552, 1598, 1641, 1679,
+    1285, 1231, 958, 1178, 1882, 770, 772, 771, 767, 768, 769, 766, 1378, 1322, 982,
+    1025, 1495, 1437, 1071, 1116, 745, 751, 763, 755, 740, 1550, 1596, 1639, 1677, 1279,
+    1225, 952, 1172, 1794, 1876, 749, 753, 1286, 1232, 959, 1179, 1800, 1883, 774, 775,
+    1379, 1323, 983, 1026, 1282, 1228, 955, 1175, 1797, 1879, 758, 759, 1493, 1435, 1069,
+    1114, 1271, 1217, 945, 1165, 1789, 1871, 727, 1270, 1216, 944, 1164, 1785, 1867, 729,
+    1269, 1215, 943, 1163, 1784, 1866, 731, 1787, 1869, 724, 743, 738, 1549, 1595, 1638,
+    1676, 1278, 1224, 951, 1171, 1793, 1875, 747, 1287, 1233, 960, 1180, 1801, 1884, 777,
+    1380, 1324, 984, 1027, 1283, 1229, 956, 1176, 1798, 1880, 761, 1494, 1436, 1070,
+    1115, 1268, 1214, 942, 1162, 1783, 1865, 1267, 1213, 941, 1161, 1782, 1864, 1266,
+    1212, 940, 1160, 1781, 1863, 1786, 1868, 742, 1546, 1592, 1275, 1221, 1548, 1594,
+    1637, 1675, 1277, 1223, 950, 1170, 1547, 1593, 1636, 1674, 1276, 1222, 949, 1169,
+    1255, 1201, 1366, 1310, 1259, 1205, 934, 1154, 1370, 1314, 976, 1019, 1258, 1204,
+    933, 1153, 1369, 1313, 975, 1018, 1261, 1207, 1487, 1429, 1265, 1211, 938, 1158,
+    1491, 1433, 1067, 1112, 1264, 1210, 937, 1157, 1490, 1432, 1066, 1111, 1364, 2438,
+    1941, 1308, 2505, 2029, 1561, 1607, 1649, 1687, 1404, 1348, 1008, 1051, 1967, 855,
+    857, 856, 852, 853, 854, 851, 1293, 1239, 966, 1186, 1501, 1443, 1077, 1122, 1560,
+    1606, 1648, 1686, 1401, 1345, 1005, 1048, 2049, 842, 844, 843, 839, 840, 841, 838,
+    1290, 1236, 963, 1183, 1500, 1442, 1076, 1121, 817, 823, 835, 827, 812, 1558, 1604,
+    1646, 1684, 1395, 1339, 999, 1042, 1959, 2043, 821, 825, 1402, 1346, 1006, 1049,
+    1965, 2050, 846, 847, 1291, 1237, 964, 1184, 1398, 1342, 1002, 1045, 1962, 2046, 830,
+    831, 1498, 1440, 1074, 1119, 1387, 1331, 992, 1035, 1954, 2038, 799, 1386, 1330, 991,
+    1034, 1950, 2034, 801, 1385, 1329, 990, 1033, 1949, 2033, 803, 1952, 2036, 796, 815,
+    810, 1557, 1603, 1645, 1683, 1394, 1338, 998, 1041, 1958, 2042, 819, 1403, 1347,
+    1007, 1050, 1966, 2051, 849, 1292, 1238, 965, 1185, 1399, 1343, 1003, 1046, 1963,
+    2047, 833, 1499, 1441, 1075, 1120, 1384, 1328, 989, 1032, 1948, 2032, 1383, 1327,
+    988, 1031, 1947, 2031, 1382, 1326, 987, 1030, 1946, 2030, 1951, 2035, 814, 1554,
+    1600, 1391, 1335, 1556, 1602, 1644, 1682, 1393, 1337, 997, 1040, 1555, 1601, 1643,
+    1681, 1392, 1336, 996, 1039, 1365, 1309, 1254, 1200, 1368, 1312, 974, 1017, 1257,
+    1203, 932, 1152, 1367, 1311, 973, 1016, 1256, 1202, 931, 1151, 1372, 1316, 1481,
+    1423, 1376, 1320, 980, 1023, 1485, 1427, 1063, 1108, 1375, 1319, 979, 1022, 1484,
+    1426, 1062, 1107, 1479, 2313, 2106, 1421, 2384, 2200, 1569, 1615, 1656, 1694, 1524,
+    1466, 1100, 1145, 2136, 927, 929, 928, 924, 925, 926, 923, 1298, 1244, 971, 1191,
+    1409, 1353, 1013, 1056, 1568, 1614, 1655, 1693, 1521, 1463, 1097, 1142, 2220, 914,
+    916, 915, 911, 912, 913, 910, 1295, 1241, 968, 1188, 1408, 1352, 1012, 1055, 889,
+    895, 907, 899, 884, 1566, 1612, 1653, 1691, 1515, 1457, 1091, 1136, 2128, 2214, 893,
+    897, 1522, 1464, 1098, 1143, 2134, 2221, 918, 919, 1296, 1242, 969, 1189, 1518, 1460,
+    1094, 1139, 2131, 2217, 902, 903, 1406, 1350, 1010, 1053, 1507, 1449, 1084, 1129,
+    2123, 2209, 871, 1506, 1448, 1083, 1128, 2119, 2205, 873, 1505, 1447, 1082, 1127,
+    2118, 2204, 875, 2121, 2207, 868, 887, 882, 1565, 1611, 1652, 1690, 1514, 1456, 1090,
+    1135, 2127, 2213, 891, 1523, 1465, 1099, 1144, 2135, 2222, 921, 1297, 1243, 970,
+    1190, 1519, 1461, 1095, 1140, 2132, 2218, 905, 1407, 1351, 1011, 1054, 1504, 1446,
+    1081, 1126, 2117, 2203, 1503, 1445, 1080, 1125, 2116, 2202, 1502, 1444, 1079, 1124,
+    2115, 2201, 2120, 2206, 886, 1562, 1608, 1511, 1453, 1564, 1610, 1651, 1689, 1513,
+    1455, 1089, 1134, 1563, 1609, 1650, 1688, 1512, 1454, 1088, 1133, 1486, 1428, 1260,
+    1206, 1489, 1431, 1065, 1110, 1263, 1209, 936, 1156, 1488, 1430, 1064, 1109, 1262,
+    1208, 935, 1155, 1480, 1422, 1371, 1315, 1483, 1425, 1061, 1106, 1374, 1318, 978,
+    1021, 1482, 1424, 1060, 1105, 1373, 1317, 977, 1020, 2543, 1732, 548, 642, 3889,
+    2745, 1733, 551, 643, 3974, 1735, 645, 4053, 549, 4012, 646, 559, 2267, 550, 501,
+    579, 647, 577, 3881, 3950, 3574, 3517, 269, 2519, 2717, 3882, 3951, 3575, 3518, 3014,
+    3095, 271, 3884, 3953, 3691, 3632, 277, 2520, 2718, 3885, 3954, 3692, 3633, 3177,
+    3260, 279, 3887, 3956, 3812, 3751, 285, 2521, 2719, 3888, 3957, 3813, 3752, 3344,
+    3429, 287, 3898, 3966, 528, 2547, 2744, 3905, 3973, 545, 3899, 3967, 531, 2546, 2743,
+    3904, 3972, 543, 3900, 3968, 534, 2545, 2742, 3903, 3971, 541, 3901, 3969, 537, 2544,
+    2741, 3902, 3970, 539, 3890, 3958, 512, 3891, 3959, 514, 3892, 3960, 516, 3893, 3961,
+    518, 3894, 3962, 520, 3895, 3963, 522, 3896, 3964, 524, 3897, 3965, 526, 2588, 3576,
+    3015, 2652, 3519, 3096, 2528, 2726, 1717, 2252, 2610, 2674, 1760, 1842, 3037, 356,
+    358, 357, 353, 354, 355, 352, 2401, 2462, 1908, 1992, 2282, 2341, 2077, 2163, 2527,
+    2725, 1716, 2251, 2607, 2671, 1757, 1839, 3116, 343, 345, 344, 340, 341, 342, 339,
+    2398, 2459, 1905, 1989, 2281, 2340, 2076, 2162, 318, 324, 336, 328, 313, 2525, 2723,
+    1714, 2249, 2601, 2665, 1751, 1833, 3029, 3110, 322, 326, 2608, 2672, 1758, 1840,
+    3035, 3117, 347, 348, 2399, 2460, 1906, 1990, 2604, 2668, 1754, 1836, 3032, 3113,
+    331, 332, 2279, 2338, 2074, 2160, 2594, 2658, 1744, 1826, 3024, 3105, 301, 2593,
+    2657, 1743, 1825, 3020, 3101, 303, 2592, 2656, 1742, 1824, 3019, 3100, 305, 3022,
+    3103, 298, 316, 311, 2524, 2722, 1713, 2248, 2600, 2664, 1750, 1832, 3028, 3109, 320,
+    2609, 2673, 1759, 1841, 3036, 3118, 350, 2400, 2461, 1907, 1991, 2605, 2669, 1755,
+    1837, 3033, 3114, 334, 2280, 2339, 2075, 2161, 2591, 2655, 1741, 1823, 3018, 3099,
+    2590, 2654, 1740, 1822, 3017, 3098, 2589, 2653, 1739, 1821, 3016, 3097, 3021, 3102,
+    315, 2565, 2763, 2621, 2685, 2523, 2721, 1712, 2247, 2599, 2663, 1749, 1831, 2522,
+    2720, 1711, 2246, 2598, 2662, 1748, 1830, 2631, 2695, 2440, 2500, 2635, 2699, 1779,
+    1861, 2444, 2504, 1945, 2028, 2634, 2698, 1778, 1860, 2443, 2503, 1944, 2027, 2625,
+    2689, 2315, 2373, 2629, 2693, 1775, 1857, 2319, 2377, 2110, 2195, 2628, 2692, 1774,
+    1856, 2318, 2376, 2109, 2194, 2396, 3693, 3178, 2457, 3634, 3261, 2535, 2733, 1724,
+    2259, 2423, 2484, 1930, 2014, 3200, 425, 427, 426, 422, 423, 424, 421, 2615, 2679,
+    1765, 1847, 2287, 2346, 2082, 2168, 2534, 2732, 1723, 2258, 2420, 2481, 1927, 2011,
+    3281, 412, 414, 413, 409, 410, 411, 408, 2612, 2676, 1762, 1844, 2286, 2345, 2081,
+    2167, 387, 393, 405, 397, 382, 2532, 2730, 1721, 2256, 2414, 2475, 1921, 2005, 3192,
+    3275, 391, 395, 2421, 2482, 1928, 2012, 3198, 3282, 416, 417, 2613, 2677, 1763, 1845,
+    2417, 2478, 1924, 2008, 3195, 3278, 400, 401, 2284, 2343, 2079, 2165, 2407, 2468,
+    1914, 1998, 3187, 3270, 370, 2406, 2467, 1913, 1997, 3183, 3266, 372, 2405, 2466,
+    1912, 1996, 3182, 3265, 374, 3185, 3268, 367, 385, 380, 2531, 2729, 1720, 2255, 2413,
+    2474, 1920, 2004, 3191, 3274, 389, 2422, 2483, 1929, 2013, 3199, 3283, 419, 2614,
+    2678, 1764, 1846, 2418, 2479, 1925, 2009, 3196, 3279, 403, 2285, 2344, 2080, 2166,
+    2404, 2465, 1911, 1995, 3181, 3264, 2403, 2464, 1910, 1994, 3180, 3263, 2402, 2463,
+    1909, 1993, 3179, 3262, 3184, 3267, 384, 2568, 2766, 2429, 2490, 2530, 2728, 1719,
+    2254, 2412, 2473, 1919, 2003, 2529, 2727, 1718, 2253, 2411, 2472, 1918, 2002, 2439,
+    2499, 2630, 2694, 2442, 2502, 1943, 2026, 2633, 2697, 1777, 1859, 2441, 2501, 1942,
+    2025, 2632, 2696, 1776, 1858, 2433, 2494, 2321, 2379, 2437, 2498, 1940, 2024, 2325,
+    2383, 2114, 2199, 2436, 2497, 1939, 2023, 2324, 2382, 2113, 2198, 2277, 3814, 3345,
+    2336, 3753, 3430, 2542, 2740, 1731, 2266, 2309, 2368, 2104, 2190, 3367, 494, 496,
+    495, 491, 492, 493, 490, 2620, 2684, 1770, 1852, 2428, 2489, 1935, 2019, 2541, 2739,
+    1730, 2265, 2306, 2365, 2101, 2187, 3450, 481, 483, 482, 478, 479, 480, 477, 2617,
+    2681, 1767, 1849, 2427, 2488, 1934, 2018, 456, 462, 474, 466, 451, 2539, 2737, 1728,
+    2263, 2300, 2359, 2095, 2181, 3359, 3444, 460, 464, 2307, 2366, 2102, 2188, 3365,
+    3451, 485, 486, 2618, 2682, 1768, 1850, 2303, 2362, 2098, 2184, 3362, 3447, 469, 470,
+    2425, 2486, 1932, 2016, 2293, 2352, 2088, 2174, 3354, 3439, 439, 2292, 2351, 2087,
+    2173, 3350, 3435, 441, 2291, 2350, 2086, 2172, 3349, 3434, 443, 3352, 3437, 436, 454,
+    449, 2538, 2736, 1727, 2262, 2299, 2358, 2094, 2180, 3358, 3443, 458, 2308, 2367,
+    2103, 2189, 3366, 3452, 488, 2619, 2683, 1769, 1851, 2304, 2363, 2099, 2185, 3363,
+    3448, 472, 2426, 2487, 1933, 2017, 2290, 2349, 2085, 2171, 3348, 3433, 2289, 2348,
+    2084, 2170, 3347, 3432, 2288, 2347, 2083, 2169, 3346, 3431, 3351, 3436, 453, 2571,
+    2769, 2310, 2369, 2537, 2735, 1726, 2261, 2298, 2357, 2093, 2179, 2536, 2734, 1725,
+    2260, 2297, 2356, 2092, 2178, 2314, 2372, 2624, 2688, 2317, 2375, 2108, 2193, 2627,
+    2691, 1773, 1855, 2316, 2374, 2107, 2192, 2626, 2690, 1772, 1854, 2320, 2378, 2432,
+    2493, 2323, 2381, 2112, 2197, 2435, 2496, 1938, 2022, 2322, 2380, 2111, 2196, 2434,
+    2495, 1937, 2021, 3872, 4050, 238, 5176, 5190, 3945, 4051, 241, 5177, 5275, 4049,
+    5175, 5364, 239, 5322, 5174, 91, 4011, 240, 191, 557, 5179, 555, 5208, 5277, 5053,
+    5114, 245, 3877, 3946, 5209, 5278, 5054, 5115, 4316, 4731, 247, 5211, 5280, 4934,
+    4993, 251, 3878, 3947, 5212, 5281, 4935, 4994, 4397, 4479, 253, 5214, 5283, 4819,
+    4876, 257, 3879, 3948, 5215, 5284, 4820, 4877, 4562, 4646, 259, 5199, 5267, 218,
+    3876, 3944, 5206, 5274, 235, 5200, 5268, 221, 3875, 3943, 5205, 5273, 233, 5201,
+    5269, 224, 3874, 3942, 5204, 5272, 231, 5202, 5270, 227, 3873, 3941, 5203, 5271, 229,
+    5191, 5259, 202, 5192, 5260, 204, 5193, 5261, 206, 5194, 5262, 208, 5195, 5263, 210,
+    5196, 5264, 212, 5197, 5265, 214, 5198, 5266, 216, 3572, 5055, 4317, 3515, 5116,
+    4732, 3913, 3982, 4060, 4019, 3611, 3554, 3083, 3164, 4339, 2872, 2874, 2873, 2869,
+    2870, 2871, 2868, 3711, 3652, 3229, 3312, 3832, 3771, 3396, 3481, 3912, 3981, 4059,
+    4018, 3608, 3551, 3080, 3161, 4752, 2859, 2861, 2860, 2856, 2857, 2858, 2855, 3708,
+    3649, 3226, 3309, 3831, 3770, 3395, 3480, 2834, 2840, 2852, 2844, 2829, 3910, 3979,
+    4057, 4016, 3602, 3545, 3074, 3155, 4331, 4746, 2838, 2842, 3609, 3552, 3081, 3162,
+    4337, 4753, 2863, 2864, 3709, 3650, 3227, 3310, 3605, 3548, 3077, 3158, 4334, 4749,
+    2847, 2848, 3829, 3768, 3393, 3478, 3595, 3538, 3067, 3148, 4326, 4741, 2817, 3594,
+    3537, 3066, 3147, 4322, 4737, 2819, 3593, 3536, 3065, 3146, 4321, 4736, 2821, 4324,
+    4739, 2814, 2832, 2827, 3909, 3978, 4056, 4015, 3601, 3544, 3073, 3154, 4330, 4745,
+    2836, 3610, 3553, 3082, 3163, 4338, 4754, 2866, 3710, 3651, 3228, 3311, 3606, 3549,
+    3078, 3159, 4335, 4750, 2850, 3830, 3769, 3394, 3479, 3592, 3535, 3064, 3145, 4320,
+    4735, 3591, 3534, 3063, 3144, 4319, 4734, 3590, 3533, 3062, 3143, 4318, 4733, 4323,
+    4738, 2831, 3880, 3949, 3573, 3516, 3908, 3977, 4055, 4014, 3600, 3543, 3072, 3153,
+    3907, 3976, 4054, 4013, 3599, 3542, 3071, 3152, 3579, 3522, 3696, 3637, 3583, 3526,
+    3057, 3138, 3700, 3641, 3220, 3303, 3582, 3525, 3056, 3137, 3699, 3640, 3219, 3302,
+    3585, 3528, 3823, 3762, 3589, 3532, 3061, 3142, 3827, 3766, 3391, 3476, 3588, 3531,
+    3060, 3141, 3826, 3765, 3390, 3475, 3689, 4936, 4398, 3630, 4995, 4480, 3920, 3989,
+    4067, 4026, 3733, 3674, 3251, 3334, 4420, 2941, 2943, 2942, 2938, 2939, 2940, 2937,
+    3616, 3559, 3088, 3169, 3837, 3776, 3401, 3486, 3919, 3988, 4066, 4025, 3730, 3671,
+    3248, 3331, 4500, 2928, 2930, 2929, 2925, 2926, 2927, 2924, 3613, 3556, 3085, 3166,
+    3836, 3775, 3400, 3485, 2903, 2909, 2921, 2913, 2898, 3917, 3986, 4064, 4023, 3724,
+    3665, 3242, 3325, 4412, 4494, 2907, 2911, 3731, 3672, 3249, 3332, 4418, 4501, 2932,
+    2933, 3614, 3557, 3086, 3167, 3727, 3668, 3245, 3328, 4415, 4497, 2916, 2917, 3834,
+    3773, 3398, 3483, 3717, 3658, 3235, 3318, 4407, 4489, 2886, 3716, 3657, 3234, 3317,
+    4403, 4485, 2888, 3715, 3656, 3233, 3316, 4402, 4484, 2890, 4405, 4487, 2883, 2901,
+    2896, 3916, 3985, 4063, 4022, 3723, 3664, 3241, 3324, 4411, 4493, 2905, 3732, 3673,
+    3250, 3333, 4419, 4502, 2935, 3615, 3558, 3087, 3168, 3728, 3669, 3246, 3329, 4416,
+    4498, 2919, 3835, 3774, 3399, 3484, 3714, 3655, 3232, 3315, 4401, 4483, 3713, 3654,
+    3231, 3314, 4400, 4482, 3712, 3653, 3230, 3313, 4399, 4481, 4404, 4486, 2900, 3883,
+    3952, 3690, 3631, 3915, 3984, 4062, 4021, 3722, 3663, 3240, 3323, 3914, 3983, 4061,
+    4020, 3721, 3662, 3239, 3322, 3695, 3636, 3578, 3521, 3698, 3639, 3218, 3301, 3581,
+    3524, 3055, 3136, 3697, 3638, 3217, 3300, 3580, 3523, 3054, 3135, 3702, 3643, 3817,
+    3756, 3706, 3647, 3224, 3307, 3821, 3760, 3387, 3472, 3705, 3646, 3223, 3306, 3820,
+    3759, 3386, 3471, 3810, 4821, 4563, 3749, 4878, 4647, 3927, 3996, 4074, 4033, 3859,
+    3798, 3423, 3508, 4585, 3010, 3012, 3011, 3007, 3008, 3009, 3006, 3621, 3564, 3093,
+    3174, 3738, 3679, 3256, 3339, 3926, 3995, 4073, 4032, 3856, 3795, 3420, 3505, 4667,
+    2997, 2999, 2998, 2994, 2995, 2996, 2993, 3618, 3561, 3090, 3171, 3737, 3678, 3255,
+    3338, 2972, 2978, 2990, 2982, 2967, 3924, 3993, 4071, 4030, 3850, 3789, 3414, 3499,
+    4577, 4661, 2976, 2980, 3857, 3796, 3421, 3506, 4583, 4668, 3001, 3002, 3619, 3562,
+    3091, 3172, 3853, 3792, 3417, 3502, 4580, 4664, 2985, 2986, 3735, 3676, 3253, 3336,
+    3843, 3782, 3407, 3492, 4572, 4656, 2955, 3842, 3781, 3406, 3491, 4568, 4652, 2957,
+    3841, 3780, 3405, 3490, 4567, 4651, 2959, 4570, 4654, 2952, 2970, 2965, 3923, 3992,
+    4070, 4029, 3849, 3788, 3413, 3498, 4576, 4660, 2974, 3858, 3797, 3422, 3507, 4584,
+    4669, 3004, 3620, 3563, 3092, 3173, 3854, 3793, 3418, 3503, 4581, 4665, 2988, 3736,
+    3677, 3254, 3337, 3840, 3779, 3404, 3489, 4566, 4650, 3839, 3778, 3403, 3488, 4565,
+    4649, 3838, 3777, 3402, 3487, 4564, 4648, 4569, 4653, 2969, 3886, 3955, 3811, 3750,
+    3922, 3991, 4069, 4028, 3848, 3787, 3412, 3497, 3921, 3990, 4068, 4027, 3847, 3786,
+    3411, 3496, 3822, 3761, 3584, 3527, 3825, 3764, 3389, 3474, 3587, 3530, 3059, 3140,
+    3824, 3763, 3388, 3473, 3586, 3529, 3058, 3139, 3816, 3755, 3701, 3642, 3819, 3758,
+    3385, 3470, 3704, 3645, 3222, 3305, 3818, 3757, 3384, 3469, 3703, 3644, 3221, 3304,
+    5182, 5360, 151, 159, 6493, 5255, 5361, 154, 160, 6578, 5359, 157, 6666, 152, 6625,
+    158, 99, 5321, 153, 104, 89, 156, 87, 6511, 6580, 6187, 6130, 165, 5187, 5256, 6512,
+    6581, 6188, 6131, 5627, 5708, 167, 6514, 6583, 6304, 6245, 171, 5188, 5257, 6515,
+    6584, 6305, 6246, 5790, 5873, 173, 6517, 6586, 6425, 6364, 177, 5189, 5258, 6518,
+    6587, 6426, 6365, 5957, 6042, 179, 6502, 6570, 131, 5186, 5254, 6509, 6577, 148,
+    6503, 6571, 134, 5185, 5253, 6508, 6576, 146, 6504, 6572, 137, 5184, 5252, 6507,
+    6575, 144, 6505, 6573, 140, 5183, 5251, 6506, 6574, 142, 6494, 6562, 115, 6495, 6563,
+    117, 6496, 6564, 119, 6497, 6565, 121, 6498, 6566, 123, 6499, 6567, 125, 6500, 6568,
+    127, 6501, 6569, 129, 5051, 6189, 5628, 5112, 6132, 5709, 5223, 5292, 5371, 5329,
+    5090, 5151, 4385, 4800, 5650, 4174, 4176, 4175, 4171, 4172, 4173, 4170, 4954, 5013,
+    4449, 4531, 4839, 4896, 4614, 4698, 5222, 5291, 5370, 5328, 5087, 5148, 4382, 4797,
+    5729, 4161, 4163, 4162, 4158, 4159, 4160, 4157, 4951, 5010, 4446, 4528, 4838, 4895,
+    4613, 4697, 4136, 4142, 4154, 4146, 4131, 5220, 5289, 5368, 5326, 5081, 5142, 4376,
+    4791, 5642, 5723, 4140, 4144, 5088, 5149, 4383, 4798, 5648, 5730, 4165, 4166, 4952,
+    5011, 4447, 4529, 5084, 5145, 4379, 4794, 5645, 5726, 4149, 4150, 4836, 4893, 4611,
+    4695, 5074, 5135, 4369, 4784, 5637, 5718, 4119, 5073, 5134, 4368, 4783, 5633, 5714,
+    4121, 5072, 5133, 4367, 4782, 5632, 5713, 4123, 5635, 5716, 4116, 4134, 4129, 5219,
+    5288, 5367, 5325, 5080, 5141, 4375, 4790, 5641, 5722, 4138, 5089, 5150, 4384, 4799,
+    5649, 5731, 4168, 4953, 5012, 4448, 4530, 5085, 5146, 4380, 4795, 5646, 5727, 4152,
+    4837, 4894, 4612, 4696, 5071, 5132, 4366, 4781, 5631, 5712, 5070, 5131, 4365, 4780,
+    5630, 5711, 5069, 5130, 4364, 4779, 5629, 5710, 5634, 5715, 4133, 5207, 5276, 5052,
+    5113, 5218, 5287, 5366, 5324, 5079, 5140, 4374, 4789, 5217, 5286, 5365, 5323, 5078,
+    5139, 4373, 4788, 5058, 5119, 4939, 4998, 5062, 5123, 4359, 4774, 4943, 5002, 4440,
+    4522, 5061, 5122, 4358, 4773, 4942, 5001, 4439, 4521, 5064, 5125, 4830, 4887, 5068,
+    5129, 4363, 4778, 4834, 4891, 4609, 4693, 5067, 5128, 4362, 4777, 4833, 4890, 4608,
+    4692, 4932, 6306, 5791, 4991, 6247, 5874, 5230, 5299, 5378, 5336, 4976, 5035, 4471,
+    4553, 5813, 4243, 4245, 4244, 4240, 4241, 4242, 4239, 5095, 5156, 4390, 4805, 4844,
+    4901, 4619, 4703, 5229, 5298, 5377, 5335, 4973, 5032, 4468, 4550, 5894, 4230, 4232,
+    4231, 4227, 4228, 4229, 4226, 5092, 5153, 4387, 4802, 4843, 4900, 4618, 4702, 4205,
+    4211, 4223, 4215, 4200, 5227, 5296, 5375, 5333, 4967, 5026, 4462, 4544, 5805, 5888,
+    4209, 4213, 4974, 5033, 4469, 4551, 5811, 5895, 4234, 4235, 5093, 5154, 4388, 4803,
+    4970, 5029, 4465, 4547, 5808, 5891, 4218, 4219, 4841, 4898, 4616, 4700, 4960, 5019,
+    4455, 4537, 5800, 5883, 4188, 4959, 5018, 4454, 4536, 5796, 5879, 4190, 4958, 5017,
+    4453, 4535, 5795, 5878, 4192, 5798, 5881, 4185, 4203, 4198, 5226, 5295, 5374, 5332,
+    4966, 5025, 4461, 4543, 5804, 5887, 4207, 4975, 5034, 4470, 4552, 5812, 5896, 4237,
+    5094, 5155, 4389, 4804, 4971, 5030, 4466, 4548, 5809, 5892, 4221, 4842, 4899, 4617,
+    4701, 4957, 5016, 4452, 4534, 5794, 5877, 4956, 5015, 4451, 4533, 5793, 5876, 4955,
+    5014, 4450, 4532, 5792, 5875, 5797, 5880, 4202, 5210, 5279, 4933, 4992, 5225, 5294,
+    5373, 5331, 4965, 5024, 4460, 4542, 5224, 5293, 5372, 5330, 4964, 5023, 4459, 4541,
+    4938, 4997, 5057, 5118, 4941, 5000, 4438, 4520, 5060, 5121, 4357, 4772, 4940, 4999,
+    4437, 4519, 5059, 5120, 4356, 4771, 4945, 5004, 4824, 4881, 4949, 5008, 4444, 4526,
+    4828, 4885, 4605, 4689, 4948, 5007, 4443, 4525, 4827, 4884, 4604, 4688, 4817, 6427,
+    5958, 4874, 6366, 6043, 5237, 5306, 5385, 5343, 4866, 4923, 4641, 4725, 5980, 4312,
+    4314, 4313, 4309, 4310, 4311, 4308, 5100, 5161, 4395, 4810, 4981, 5040, 4476, 4558,
+    5236, 5305, 5384, 5342, 4863, 4920, 4638, 4722, 6063, 4299, 4301, 4300, 4296, 4297,
+    4298, 4295, 5097, 5158, 4392, 4807, 4980, 5039, 4475, 4557, 4274, 4280, 4292, 4284,
+    4269, 5234, 5303, 5382, 5340, 4857, 4914, 4632, 4716, 5972, 6057, 4278, 4282, 4864,
+    4921, 4639, 4723, 5978, 6064, 4303, 4304, 5098, 5159, 4393, 4808, 4860, 4917, 4635,
+    4719, 5975, 6060, 4287, 4288, 4978, 5037, 4473, 4555, 4850, 4907, 4625, 4709, 5967,
+    6052, 4257, 4849, 4906, 4624, 4708, 5963, 6048, 4259, 4848, 4905, 4623, 4707, 5962,
+    6047, 4261, 5965, 6050, 4254, 4272, 4267, 5233, 5302, 5381, 5339, 4856, 4913, 4631,
+    4715, 5971, 6056, 4276, 4865, 4922, 4640, 4724, 5979, 6065, 4306, 5099, 5160, 4394,
+    4809, 4861, 4918, 4636, 4720, 5976, 6061, 4290, 4979, 5038, 4474, 4556, 4847, 4904,
+    4622, 4706, 5961, 6046, 4846, 4903, 4621, 4705, 5960, 6045, 4845, 4902, 4620, 4704,
+    5959, 6044, 5964, 6049, 4271, 5213, 5282, 4818, 4875, 5232, 5301, 5380, 5338, 4855,
+    4912, 4630, 4714, 5231, 5300, 5379, 5337, 4854, 4911, 4629, 4713, 4829, 4886, 5063,
+    5124, 4832, 4889, 4607, 4691, 5066, 5127, 4361, 4776, 4831, 4888, 4606, 4690, 5065,
+    5126, 4360, 4775, 4823, 4880, 4944, 5003, 4826, 4883, 4603, 4687, 4947, 5006, 4442,
+    4524, 4825, 4882, 4602, 4686, 4946, 5005, 4441, 4523, 6485, 6663, 57, 9336, 9343,
+    6558, 6664, 60, 9337, 9428, 6662, 9335, 11197, 58, 9482, 9341, 7792, 6624, 59, 10,
+    97, 9339, 95, 9361, 9430, 7666, 7727, 64, 6490, 6559, 9362, 9431, 7667, 7728, 6929,
+    7010, 66, 9364, 9433, 7547, 7606, 70, 6491, 6560, 9365, 9434, 7548, 7607, 7092, 7344,
+    72, 9367, 9436, 7432, 7489, 76, 6492, 6561, 9368, 9437, 7433, 7490, 7175, 7259, 78,
+    9352, 9420, 37, 6489, 6557, 9359, 9427, 54, 9353, 9421, 40, 6488, 6556, 9358, 9426,
+    52, 9354, 9422, 43, 6487, 6555, 9357, 9425, 50, 9355, 9423, 46, 6486, 6554, 9356,
+    9424, 48, 9344, 9412, 21, 9345, 9413, 23, 9346, 9414, 25, 9347, 9415, 27, 9348, 9416,
+    29, 9349, 9417, 31, 9350, 9418, 33, 9351, 9419, 35, 6185, 7668, 6930, 6128, 7729,
+    7011, 6526, 6595, 6673, 6632, 6224, 6167, 5696, 5777, 6952, 5485, 5487, 5486, 5482,
+    5483, 5484, 5481, 6324, 6265, 5842, 5925, 6445, 6384, 6009, 6094, 6525, 6594, 6672,
+    6631, 6221, 6164, 5693, 5774, 7031, 5472, 5474, 5473, 5469, 5470, 5471, 5468, 6321,
+    6262, 5839, 5922, 6444, 6383, 6008, 6093, 5447, 5453, 5465, 5457, 5442, 6523, 6592,
+    6670, 6629, 6215, 6158, 5687, 5768, 6944, 7025, 5451, 5455, 6222, 6165, 5694, 5775,
+    6950, 7032, 5476, 5477, 6322, 6263, 5840, 5923, 6218, 6161, 5690, 5771, 6947, 7028,
+    5460, 5461, 6442, 6381, 6006, 6091, 6208, 6151, 5680, 5761, 6939, 7020, 5430, 6207,
+    6150, 5679, 5760, 6935, 7016, 5432, 6206, 6149, 5678, 5759, 6934, 7015, 5434, 6937,
+    7018, 5427, 5445, 5440, 6522, 6591, 6669, 6628, 6214, 6157, 5686, 5767, 6943, 7024,
+    5449, 6223, 6166, 5695, 5776, 6951, 7033, 5479, 6323, 6264, 5841, 5924, 6219, 6162,
+    5691, 5772, 6948, 7029, 5463, 6443, 6382, 6007, 6092, 6205, 6148, 5677, 5758, 6933,
+    7014, 6204, 6147, 5676, 5757, 6932, 7013, 6203, 6146, 5675, 5756, 6931, 7012, 6936,
+    7017, 5444, 6510, 6579, 6186, 6129, 6521, 6590, 6668, 6627, 6213, 6156, 5685, 5766,
+    6520, 6589, 6667, 6626, 6212, 6155, 5684, 5765, 6192, 6135, 6309, 6250, 6196, 6139,
+    5670, 5751, 6313, 6254, 5833, 5916, 6195, 6138, 5669, 5750, 6312, 6253, 5832, 5915,
+    6198, 6141, 6436, 6375, 6202, 6145, 5674, 5755, 6440, 6379, 6004, 6089, 6201, 6144,
+    5673, 5754, 6439, 6378, 6003, 6088, 6302, 7549, 7093, 6243, 7608, 7345, 6533, 6602,
+    6680, 6639, 6346, 6287, 5864, 5947, 7115, 5554, 5556, 5555, 5551, 5552, 5553, 5550,
+    6229, 6172, 5701, 5782, 6450, 6389, 6014, 6099, 6532, 6601, 6679, 6638, 6343, 6284,
+    5861, 5944, 7365, 5541, 5543, 5542, 5538, 5539, 5540, 5537, 6226, 6169, 5698, 5779,
+    6449, 6388, 6013, 6098, 5516, 5522, 5534, 5526, 5511, 6530, 6599, 6677, 6636, 6337,
+    6278, 5855, 5938, 7107, 7359, 5520, 5524, 6344, 6285, 5862, 5945, 7113, 7366, 5545,
+    5546, 6227, 6170, 5699, 5780, 6340, 6281, 5858, 5941, 7110, 7362, 5529, 5530, 6447,
+    6386, 6011, 6096, 6330, 6271, 5848, 5931, 7102, 7354, 5499, 6329, 6270, 5847, 5930,
+    7098, 7350, 5501, 6328, 6269, 5846, 5929, 7097, 7349, 5503, 7100, 7352, 5496, 5514,
+    5509, 6529, 6598, 6676, 6635, 6336, 6277, 5854, 5937, 7106, 7358, 5518, 6345, 6286,
+    5863, 5946, 7114, 7367, 5548, 6228, 6171, 5700, 5781, 6341, 6282, 5859, 5942, 7111,
+    7363, 5532, 6448, 6387, 6012, 6097, 6327, 6268, 5845, 5928, 7096, 7348, 6326, 6267,
+    5844, 5927, 7095, 7347, 6325, 6266, 5843, 5926, 7094, 7346, 7099, 7351, 5513, 6513,
+    6582, 6303, 6244, 6528, 6597, 6675, 6634, 6335, 6276, 5853, 5936, 6527, 6596, 6674,
+    6633, 6334, 6275, 5852, 5935, 6308, 6249, 6191, 6134, 6311, 6252, 5831, 5914, 6194,
+    6137, 5668, 5749, 6310, 6251, 5830, 5913, 6193, 6136, 5667, 5748, 6315, 6256, 6430,
+    6369, 6319, 6260, 5837, 5920, 6434, 6373, 6000, 6085, 6318, 6259, 5836, 5919, 6433,
+    6372, 5999, 6084, 6423, 7434, 7176, 6362, 7491, 7260, 6540, 6609, 6687, 6646, 6472,
+    6411, 6036, 6121, 7198, 5623, 5625, 5624, 5620, 5621, 5622, 5619, 6234, 6177, 5706,
+    5787, 6351, 6292, 5869, 5952, 6539, 6608, 6686, 6645, 6469, 6408, 6033, 6118, 7280,
+    5610, 5612, 5611, 5607, 5608, 5609, 5606, 6231, 6174, 5703, 5784, 6350, 6291, 5868,
+    5951, 5585, 5591, 5603, 5595, 5580, 6537, 6606, 6684, 6643, 6463, 6402, 6027, 6112,
+    7190, 7274, 5589, 5593, 6470, 6409, 6034, 6119, 7196, 7281, 5614, 5615, 6232, 6175,
+    5704, 5785, 6466, 6405, 6030, 6115, 7193, 7277, 5598, 5599, 6348, 6289, 5866, 5949,
+    6456, 6395, 6020, 6105, 7185, 7269, 5568, 6455, 6394, 6019, 6104, 7181, 7265, 5570,
+    6454, 6393, 6018, 6103, 7180, 7264, 5572, 7183, 7267, 5565, 5583, 5578, 6536, 6605,
+    6683, 6642, 6462, 6401, 6026, 6111, 7189, 7273, 5587, 6471, 6410, 6035, 6120, 7197,
+    7282, 5617, 6233, 6176, 5705, 5786, 6467, 6406, 6031, 6116, 7194, 7278, 5601, 6349,
+    6290, 5867, 5950, 6453, 6392, 6017, 6102, 7179, 7263, 6452, 6391, 6016, 6101, 7178,
+    7262, 6451, 6390, 6015, 6100, 7177, 7261, 7182, 7266, 5582, 6516, 6585, 6424, 6363,
+    6535, 6604, 6682, 6641, 6461, 6400, 6025, 6110, 6534, 6603, 6681, 6640, 6460, 6399,
+    6024, 6109, 6435, 6374, 6197, 6140, 6438, 6377, 6002, 6087, 6200, 6143, 5672, 5753,
+    6437, 6376, 6001, 6086, 6199, 6142, 5671, 5752, 6429, 6368, 6314, 6255, 6432, 6371,
+    5998, 6083, 6317, 6258, 5835, 5918, 6431, 6370, 5997, 6082, 6316, 6257, 5834, 5917,
+    9403, 11232, 7852, 7860, 9520, 9476, 11233, 7855, 7861, 9597, 11231, 7858, 9643,
+    7853, 9673, 7859, 7800, 9516, 7854, 7805, 7790, 7857, 7788, 9550, 9611, 9703, 9758,
+    9094, 9408, 9477, 9551, 9612, 9704, 9759, 9846, 9932, 9096, 9553, 9614, 9987, 10046,
+    9100, 9409, 9478, 9554, 9615, 9988, 10047, 10138, 10228, 9102, 9556, 9617, 10287,
+    10350, 9106, 9410, 9479, 9557, 9618, 10288, 10351, 10446, 10540, 9108, 9529, 9589,
+    7832, 9407, 9475, 9536, 9596, 7849, 9530, 9590, 7835, 9406, 9474, 9535, 9595, 7847,
+    9531, 9591, 7838, 9405, 9473, 9534, 9594, 7845, 9532, 9592, 7841, 9404, 9472, 9533,
+    9593, 7843, 9521, 9581, 7816, 9522, 9582, 7818, 9523, 9583, 7820, 9524, 9584, 7822,
+    9525, 9585, 7824, 9526, 9586, 7826, 9527, 9587, 7828, 9528, 9588, 7830, 7664, 9700,
+    9811, 7725, 9755, 9897, 9376, 9445, 11204, 9489, 7703, 7764, 6998, 7079, 9833, 6787,
+    6789, 6788, 6784, 6785, 6786, 6783, 7567, 7626, 7144, 7396, 7452, 7509, 7227, 7311,
+    9375, 9444, 11203, 9488, 7700, 7761, 6995, 7076, 9917, 6774, 6776, 6775, 6771, 6772,
+    6773, 6770, 7564, 7623, 7141, 7393, 7451, 7508, 7226, 7310, 6749, 6755, 6767, 6759,
+    6744, 9373, 9442, 11201, 9486, 7694, 7755, 6989, 7070, 9825, 9911, 6753, 6757, 7701,
+    7762, 6996, 7077, 9831, 9918, 6778, 6779, 7565, 7624, 7142, 7394, 7697, 7758, 6992,
+    7073, 9828, 9914, 6762, 6763, 7449, 7506, 7224, 7308, 7687, 7748, 6982, 7063, 9820,
+    9906, 6732, 7686, 7747, 6981, 7062, 9816, 9902, 6734, 7685, 7746, 6980, 7061, 9815,
+    9901, 6736, 9818, 9904, 6729, 6747, 6742, 9372, 9441, 11200, 9485, 7693, 7754, 6988,
+    7069, 9824, 9910, 6751, 7702, 7763, 6997, 7078, 9832, 9919, 6781, 7566, 7625, 7143,
+    7395, 7698, 7759, 6993, 7074, 9829, 9915, 6765, 7450, 7507, 7225, 7309, 7684, 7745,
+    6979, 7060, 9814, 9900, 7683, 7744, 6978, 7059, 9813, 9899, 7682, 7743, 6977, 7058,
+    9812, 9898, 9817, 9903, 6746, 9360, 9429, 7665, 7726, 9371, 9440, 11199, 9484, 7692,
+    7753, 6987, 7068, 9370, 9439, 11198, 9483, 7691, 7752, 6986, 7067, 7671, 7732, 7552,
+    7611, 7675, 7736, 6972, 7053, 7556, 7615, 7135, 7387, 7674, 7735, 6971, 7052, 7555,
+    7614, 7134, 7386, 7677, 7738, 7443, 7500, 7681, 7742, 6976, 7057, 7447, 7504, 7222,
+    7306, 7680, 7741, 6975, 7056, 7446, 7503, 7221, 7305, 7545, 9984, 10103, 7604, 10043,
+    10193, 9383, 9452, 11211, 9496, 7589, 7648, 7166, 7418, 10125, 6856, 6858, 6857,
+    6853, 6854, 6855, 6852, 7708, 7769, 7003, 7084, 7457, 7514, 7232, 7316, 9382, 9451,
+    11210, 9495, 7586, 7645, 7163, 7415, 10213, 6843, 6845, 6844, 6840, 6841, 6842, 6839,
+    7705, 7766, 7000, 7081, 7456, 7513, 7231, 7315, 6818, 6824, 6836, 6828, 6813, 9380,
+    9449, 11208, 9493, 7580, 7639, 7157, 7409, 10117, 10207, 6822, 6826, 7587, 7646,
+    7164, 7416, 10123, 10214, 6847, 6848, 7706, 7767, 7001, 7082, 7583, 7642, 7160, 7412,
+    10120, 10210, 6831, 6832, 7454, 7511, 7229, 7313, 7573, 7632, 7150, 7402, 10112,
+    10202, 6801, 7572, 7631, 7149, 7401, 10108, 10198, 6803, 7571, 7630, 7148, 7400,
+    10107, 10197, 6805, 10110, 10200, 6798, 6816, 6811, 9379, 9448, 11207, 9492, 7579,
+    7638, 7156, 7408, 10116, 10206, 6820, 7588, 7647, 7165, 7417, 10124, 10215, 6850,
+    7707, 7768, 7002, 7083, 7584, 7643, 7161, 7413, 10121, 10211, 6834, 7455, 7512, 7230,
+    7314, 7570, 7629, 7147, 7399, 10106, 10196, 7569, 7628, 7146, 7398, 10105, 10195,
+    7568, 7627, 7145, 7397, 10104, 10194, 10109, 10199, 6815, 9363, 9432, 7546, 7605,
+    9378, 9447, 11206, 9491, 7578, 7637, 7155, 7407, 9377, 9446, 11205, 9490, 7577, 7636,
+    7154, 7406, 7551, 7610, 7670, 7731, 7554, 7613, 7133, 7385, 7673, 7734, 6970, 7051,
+    7553, 7612, 7132, 7384, 7672, 7733, 6969, 7050, 7558, 7617, 7437, 7494, 7562, 7621,
+    7139, 7391, 7441, 7498, 7218, 7302, 7561, 7620, 7138, 7390, 7440, 7497, 7217, 7301,
+    7430, 10284, 10411, 7487, 10347, 10505, 9390, 9459, 11218, 9503, 7479, 7536, 7254,
+    7338, 10433, 6925, 6927, 6926, 6922, 6923, 6924, 6921, 7713, 7774, 7008, 7089, 7594,
+    7653, 7171, 7423, 9389, 9458, 11217, 9502, 7476, 7533, 7251, 7335, 10525, 6912, 6914,
+    6913, 6909, 6910, 6911, 6908, 7710, 7771, 7005, 7086, 7593, 7652, 7170, 7422, 6887,
+    6893, 6905, 6897, 6882, 9387, 9456, 11215, 9500, 7470, 7527, 7245, 7329, 10425,
+    10519, 6891, 6895, 7477, 7534, 7252, 7336, 10431, 10526, 6916, 6917, 7711, 7772,
+    7006, 7087, 7473, 7530, 7248, 7332, 10428, 10522, 6900, 6901, 7591, 7650, 7168, 7420,
+    7463, 7520, 7238, 7322, 10420, 10514, 6870, 7462, 7519, 7237, 7321, 10416, 10510,
+    6872, 7461, 7518, 7236, 7320, 10415, 10509, 6874, 10418, 10512, 6867, 6885, 6880,
+    9386, 9455, 11214, 9499, 7469, 7526, 7244, 7328, 10424, 10518, 6889, 7478, 7535,
+    7253, 7337, 10432, 10527, 6919, 7712, 7773, 7007, 7088, 7474, 7531, 7249, 7333,
+    10429, 10523, 6903, 7592, 7651, 7169, 7421, 7460, 7517, 7235, 7319, 10414, 10508,
+    7459, 7516, 7234, 7318, 10413, 10507, 7458, 7515, 7233, 7317, 10412, 10506, 10417,
+    10511, 6884, 9366, 9435, 7431, 7488, 9385, 9454, 11213, 9498, 7468, 7525, 7243, 7327,
+    9384, 9453, 11212, 9497, 7467, 7524, 7242, 7326, 7442, 7499, 7676, 7737, 7445, 7502,
+    7220, 7304, 7679, 7740, 6974, 7055, 7444, 7501, 7219, 7303, 7678, 7739, 6973, 7054,
+    7436, 7493, 7557, 7616, 7439, 7496, 7216, 7300, 7560, 7619, 7137, 7389, 7438, 7495,
+    7215, 7299, 7559, 7618, 7136, 7388, 9537, 9644, 7919, 9086, 8599, 9602, 9645, 7922,
+    9087, 8716, 9647, 9089, 8508, 7920, 8667, 9090, 8029, 9674, 7921, 7872, 7798, 9085,
+    7796, 8617, 8718, 8772, 8543, 7926, 9542, 9603, 8618, 8719, 8773, 8544, 10601, 10697,
+    7928, 8620, 8721, 8895, 8833, 7932, 9543, 9604, 8621, 8722, 8896, 8834, 10796, 10895,
+    7934, 8623, 8724, 9022, 8958, 7938, 9544, 9605, 8624, 8725, 9023, 8959, 10995, 11096,
+    7940, 8608, 8708, 7899, 9541, 9601, 8615, 8715, 7916, 8609, 8709, 7902, 9540, 9600,
+    8614, 8714, 7914, 8610, 8710, 7905, 9539, 9599, 8613, 8713, 7912, 8611, 8711, 7908,
+    9538, 9598, 8612, 8712, 7910, 8600, 8700, 7883, 8601, 8701, 7885, 8602, 8702, 7887,
+    8603, 8703, 7889, 8604, 8704, 7891, 8605, 8705, 7893, 8606, 8706, 7895, 8607, 8707,
+    7897, 9701, 8770, 10600, 9756, 8545, 10698, 9564, 9625, 9655, 9681, 9738, 9793, 9876,
+    9962, 10679, 9193, 9195, 9194, 9190, 9191, 9192, 9189, 10005, 10064, 10151, 10241,
+    10305, 10368, 10459, 10553, 9563, 9624, 9654, 9680, 9735, 9790, 9873, 9959, 10774,
+    9180, 9182, 9181, 9177, 9178, 9179, 9176, 10002, 10061, 10148, 10238, 10304, 10367,
+    10458, 10552, 9155, 9161, 9173, 9165, 9150, 9561, 9622, 9652, 9678, 9729, 9784, 9867,
+    9953, 10671, 10768, 9159, 9163, 9736, 9791, 9874, 9960, 10677, 10775, 9184, 9185,
+    10003, 10062, 10149, 10239, 9732, 9787, 9870, 9956, 10674, 10771, 9168, 9169, 10302,
+    10365, 10456, 10550, 9722, 9777, 9860, 9946, 10666, 10763, 9138, 9721, 9776, 9859,
+    9945, 10662, 10759, 9140, 9720, 9775, 9858, 9944, 10661, 10758, 9142, 10664, 10761,
+    9135, 9153, 9148, 9560, 9621, 9651, 9677, 9728, 9783, 9866, 9952, 10670, 10767, 9157,
+    9737, 9792, 9875, 9961, 10678, 10776, 9187, 10004, 10063, 10150, 10240, 9733, 9788,
+    9871, 9957, 10675, 10772, 9171, 10303, 10366, 10457, 10551, 9719, 9774, 9857, 9943,
+    10660, 10757, 9718, 9773, 9856, 9942, 10659, 10756, 9717, 9772, 9855, 9941, 10658,
+    10755, 10663, 10760, 9152, 9549, 9610, 9702, 9757, 9559, 9620, 9650, 9676, 9727,
+    9782, 9865, 9951, 9558, 9619, 9649, 9675, 9726, 9781, 9864, 9950, 9706, 9761, 9990,
+    10049, 9710, 9765, 9850, 9936, 9994, 10053, 10142, 10232, 9709, 9764, 9849, 9935,
+    9993, 10052, 10141, 10231, 9712, 9767, 10296, 10359, 9716, 9771, 9854, 9940, 10300,
+    10363, 10454, 10548, 9715, 9770, 9853, 9939, 10299, 10362, 10453, 10547, 9985, 8893,
+    10795, 10044, 8831, 10894, 9571, 9632, 9662, 9688, 10027, 10086, 10173, 10263, 10874,
+    9262, 9264, 9263, 9259, 9260, 9261, 9258, 9743, 9798, 9881, 9967, 10310, 10373,
+    10464, 10558, 9570, 9631, 9661, 9687, 10024, 10083, 10170, 10260, 10971, 9249, 9251,
+    9250, 9246, 9247, 9248, 9245, 9740, 9795, 9878, 9964, 10309, 10372, 10463, 10557,
+    9224, 9230, 9242, 9234, 9219, 9568, 9629, 9659, 9685, 10018, 10077, 10164, 10254,
+    10866, 10965, 9228, 9232, 10025, 10084, 10171, 10261, 10872, 10972, 9253, 9254, 9741,
+    9796, 9879, 9965, 10021, 10080, 10167, 10257, 10869, 10968, 9237, 9238, 10307, 10370,
+    10461, 10555, 10011, 10070, 10157, 10247, 10861, 10960, 9207, 10010, 10069, 10156,
+    10246, 10857, 10956, 9209, 10009, 10068, 10155, 10245, 10856, 10955, 9211, 10859,
+    10958, 9204, 9222, 9217, 9567, 9628, 9658, 9684, 10017, 10076, 10163, 10253, 10865,
+    10964, 9226, 10026, 10085, 10172, 10262, 10873, 10973, 9256, 9742, 9797, 9880, 9966,
+    10022, 10081, 10168, 10258, 10870, 10969, 9240, 10308, 10371, 10462, 10556, 10008,
+    10067, 10154, 10244, 10855, 10954, 10007, 10066, 10153, 10243, 10854, 10953, 10006,
+    10065, 10152, 10242, 10853, 10952, 10858, 10957, 9221, 9552, 9613, 9986, 10045, 9566,
+    9627, 9657, 9683, 10016, 10075, 10162, 10252, 9565, 9626, 9656, 9682, 10015, 10074,
+    10161, 10251, 9989, 10048, 9705, 9760, 9992, 10051, 10140, 10230, 9708, 9763, 9848,
+    9934, 9991, 10050, 10139, 10229, 9707, 9762, 9847, 9933, 9996, 10055, 10290, 10353,
+    10000, 10059, 10146, 10236, 10294, 10357, 10450, 10544, 9999, 10058, 10145, 10235,
+    10293, 10356, 10449, 10543, 10285, 9020, 10994, 10348, 8956, 11095, 9578, 9639, 9669,
+    9695, 10332, 10395, 10486, 10580, 11073, 9331, 9333, 9332, 9328, 9329, 9330, 9327,
+    9748, 9803, 9886, 9972, 10032, 10091, 10178, 10268, 9577, 9638, 9668, 9694, 10329,
+    10392, 10483, 10577, 11172, 9318, 9320, 9319, 9315, 9316, 9317, 9314, 9745, 9800,
+    9883, 9969, 10031, 10090, 10177, 10267, 9293, 9299, 9311, 9303, 9288, 9575, 9636,
+    9666, 9692, 10323, 10386, 10477, 10571, 11065, 11166, 9297, 9301, 10330, 10393,
+    10484, 10578, 11071, 11173, 9322, 9323, 9746, 9801, 9884, 9970, 10326, 10389, 10480,
+    10574, 11068, 11169, 9306, 9307, 10029, 10088, 10175, 10265, 10316, 10379, 10470,
+    10564, 11060, 11161, 9276, 10315, 10378, 10469, 10563, 11056, 11157, 9278, 10314,
+    10377, 10468, 10562, 11055, 11156, 9280, 11058, 11159, 9273, 9291, 9286, 9574, 9635,
+    9665, 9691, 10322, 10385, 10476, 10570, 11064, 11165, 9295, 10331, 10394, 10485,
+    10579, 11072, 11174, 9325, 9747, 9802, 9885, 9971, 10327, 10390, 10481, 10575, 11069,
+    11170, 9309, 10030, 10089, 10176, 10266, 10313, 10376, 10467, 10561, 11054, 11155,
+    10312, 10375, 10466, 10560, 11053, 11154, 10311, 10374, 10465, 10559, 11052, 11153,
+    11057, 11158, 9290, 9555, 9616, 10286, 10349, 9573, 9634, 9664, 9690, 10321, 10384,
+    10475, 10569, 9572, 9633, 9663, 9689, 10320, 10383, 10474, 10568, 10295, 10358, 9711,
+    9766, 10298, 10361, 10452, 10546, 9714, 9769, 9852, 9938, 10297, 10360, 10451, 10545,
+    9713, 9768, 9851, 9937, 10289, 10352, 9995, 10054, 10292, 10355, 10448, 10542, 9998,
+    10057, 10144, 10234, 10291, 10354, 10447, 10541, 9997, 10056, 10143, 10233, 8633,
+    8513, 8049, 8048, 8115, 8734, 8512, 8046, 8045, 8088, 8509, 8039, 8035, 8041, 8020,
+    8038, 8033, 8668, 8042, 8022, 8027, 8037, 8025, 8093, 8066, 7956, 7950, 7947, 8625,
+    8727, 8094, 8068, 7957, 7953, 8347, 8375, 7952, 8096, 8069, 7971, 7965, 7962, 8627,
+    8729, 8097, 8071, 7972, 7968, 8401, 8429, 7967, 8116, 8089, 8063, 8057, 8054, 8634,
+    8736, 8117, 8091, 8064, 8060, 8482, 8456, 8059, 8107, 8080, 7999, 8632, 8733, 8114,
+    8087, 8016, 8108, 8081, 8002, 8631, 8732, 8113, 8086, 8014, 8109, 8082, 8005, 8630,
+    8731, 8112, 8085, 8012, 8110, 8083, 8008, 8629, 8730, 8111, 8084, 8010, 8099, 8072,
+    7983, 8100, 8073, 7985, 8101, 8074, 7987, 8102, 8075, 7989, 8103, 8076, 7991, 8104,
+    8077, 7993, 8105, 8078, 7995, 8106, 8079, 7997, 8774, 7955, 8346, 8546, 7949, 8373,
+    8643, 8744, 8520, 8675, 8808, 8580, 10631, 10728, 8371, 8204, 8206, 8205, 8201, 8202,
+    8203, 8200, 8914, 8852, 10809, 10908, 9041, 8977, 11008, 11109, 8642, 8743, 8519,
+    8674, 8805, 8577, 10628, 10725, 8396, 8191, 8193, 8192, 8188, 8189, 8190, 8187, 8911,
+    8849, 10806, 10905, 9040, 8976, 11007, 11108, 8166, 8172, 8184, 8176, 8161, 8640,
+    8741, 8517, 8672, 8799, 8571, 10622, 10719, 8363, 8390, 8170, 8174, 8806, 8578,
+    10629, 10726, 8369, 8397, 8195, 8196, 8912, 8850, 10807, 10906, 8802, 8574, 10625,
+    10722, 8366, 8393, 8179, 8180, 9038, 8974, 11005, 11106, 8792, 8564, 10615, 10712,
+    8358, 8385, 8149, 8791, 8563, 10614, 10711, 8354, 8381, 8151, 8790, 8562, 10613,
+    10710, 8353, 8380, 8153, 8356, 8383, 8146, 8164, 8159, 8639, 8740, 8516, 8671, 8798,
+    8570, 10621, 10718, 8362, 8389, 8168, 8807, 8579, 10630, 10727, 8370, 8398, 8198,
+    8913, 8851, 10808, 10907, 8803, 8575, 10626, 10723, 8367, 8394, 8182, 9039, 8975,
+    11006, 11107, 8789, 8561, 10612, 10709, 8352, 8379, 8788, 8560, 10611, 10708, 8351,
+    8378, 8787, 8559, 10610, 10707, 8350, 8377, 8355, 8382, 8163, 8616, 8717, 8771, 8542,
+    8638, 8739, 8515, 8670, 8797, 8569, 10620, 10717, 8637, 8738, 8514, 8669, 8796, 8568,
+    10619, 10716, 8776, 8548, 8899, 8837, 8780, 8552, 10605, 10702, 8903, 8841, 10800,
+    10899, 8779, 8551, 10604, 10701, 8902, 8840, 10799, 10898, 8782, 8554, 9032, 8968,
+    8786, 8558, 10609, 10706, 9036, 8972, 11003, 11104, 8785, 8557, 10608, 10705, 9035,
+    8971, 11002, 11103, 8897, 7970, 8400, 8835, 7964, 8427, 8650, 8751, 8527, 8682, 8936,
+    8874, 10831, 10930, 8425, 8273, 8275, 8274, 8270, 8271, 8272, 8269, 8813, 8585,
+    10636, 10733, 9046, 8982, 11013, 11114, 8649, 8750, 8526, 8681, 8933, 8871, 10828,
+    10927, 8450, 8260, 8262, 8261, 8257, 8258, 8259, 8256, 8810, 8582, 10633, 10730,
+    9045, 8981, 11012, 11113, 8235, 8241, 8253, 8245, 8230, 8647, 8748, 8524, 8679, 8927,
+    8865, 10822, 10921, 8417, 8444, 8239, 8243, 8934, 8872, 10829, 10928, 8423, 8451,
+    8264, 8265, 8811, 8583, 10634, 10731, 8930, 8868, 10825, 10924, 8420, 8447, 8248,
+    8249, 9043, 8979, 11010, 11111, 8920, 8858, 10815, 10914, 8412, 8439, 8218, 8919,
+    8857, 10814, 10913, 8408, 8435, 8220, 8918, 8856, 10813, 10912, 8407, 8434, 8222,
+    8410, 8437, 8215, 8233, 8228, 8646, 8747, 8523, 8678, 8926, 8864, 10821, 10920, 8416,
+    8443, 8237, 8935, 8873, 10830, 10929, 8424, 8452, 8267, 8812, 8584, 10635, 10732,
+    8931, 8869, 10826, 10925, 8421, 8448, 8251, 9044, 8980, 11011, 11112, 8917, 8855,
+    10812, 10911, 8406, 8433, 8916, 8854, 10811, 10910, 8405, 8432, 8915, 8853, 10810,
+    10909, 8404, 8431, 8409, 8436, 8232, 8619, 8720, 8894, 8832, 8645, 8746, 8522, 8677,
+    8925, 8863, 10820, 10919, 8644, 8745, 8521, 8676, 8924, 8862, 10819, 10918, 8898,
+    8836, 8775, 8547, 8901, 8839, 10798, 10897, 8778, 8550, 10603, 10700, 8900, 8838,
+    10797, 10896, 8777, 8549, 10602, 10699, 8905, 8843, 9026, 8962, 8909, 8847, 10804,
+    10903, 9030, 8966, 10999, 11100, 8908, 8846, 10803, 10902, 9029, 8965, 10998, 11099,
+    9024, 8062, 8481, 8960, 8056, 8454, 8657, 8758, 8534, 8689, 9068, 9004, 11035, 11136,
+    8506, 8342, 8344, 8343, 8339, 8340, 8341, 8338, 8818, 8590, 10641, 10738, 8941, 8879,
+    10836, 10935, 8656, 8757, 8533, 8688, 9065, 9001, 11032, 11133, 8477, 8329, 8331,
+    8330, 8326, 8327, 8328, 8325, 8815, 8587, 10638, 10735, 8940, 8878, 10835, 10934,
+    8304, 8310, 8322, 8314, 8299, 8654, 8755, 8531, 8686, 9059, 8995, 11026, 11127, 8498,
+    8471, 8308, 8312, 9066, 9002, 11033, 11134, 8504, 8478, 8333, 8334, 8816, 8588,
+    10639, 10736, 9062, 8998, 11029, 11130, 8501, 8474, 8317, 8318, 8938, 8876, 10833,
+    10932, 9052, 8988, 11019, 11120, 8493, 8466, 8287, 9051, 8987, 11018, 11119, 8489,
+    8462, 8289, 9050, 8986, 11017, 11118, 8488, 8461, 8291, 8491, 8464, 8284, 8302, 8297,
+    8653, 8754, 8530, 8685, 9058, 8994, 11025, 11126, 8497, 8470, 8306, 9067, 9003,
+    11034, 11135, 8505, 8479, 8336, 8817, 8589, 10640, 10737, 9063, 8999, 11030, 11131,
+    8502, 8475, 8320, 8939, 8877, 10834, 10933, 9049, 8985, 11016, 11117, 8487, 8460,
+    9048, 8984, 11015, 11116, 8486, 8459, 9047, 8983, 11014, 11115, 8485, 8458, 8490,
+    8463, 8301, 8622, 8723, 9021, 8957, 8652, 8753, 8529, 8684, 9057, 8993, 11024, 11125,
+    8651, 8752, 8528, 8683, 9056, 8992, 11023, 11124, 9031, 8967, 8781, 8553, 9034, 8970,
+    11001, 11102, 8784, 8556, 10607, 10704, 9033, 8969, 11000, 11101, 8783, 8555, 10606,
+    10703, 9025, 8961, 8904, 8842, 9028, 8964, 10997, 11098, 8907, 8845, 10802, 10901,
+    9027, 8963, 10996, 11097, 8906, 8844, 10801, 10900,
 ];
 pub static KKT_DIAG_POS: [u32; 1494usize] = [
-    1558, 1605, 1647, 1686, 559, 11150, 11153, 1282, 1227, 948, 1173, 1395, 1338, 991,
-    1035, 1512, 1453, 1080, 1126, 629, 623, 730, 738, 749, 741, 716, 718, 720, 713, 726,
-    798, 806, 817, 809, 784, 786, 788, 781, 794, 866, 874, 885, 877, 852, 854, 856, 849,
-    862, 637, 643, 649, 571, 598, 601, 606, 579, 578, 577, 576, 575, 574, 573, 572, 2563,
-    2764, 1714, 2252, 568, 550, 560, 2627, 2692, 1796, 1879, 2432, 2494, 1963, 2048,
-    2311, 2371, 2134, 2221, 540, 636, 315, 323, 334, 326, 302, 304, 306, 299, 311, 380,
-    388, 399, 391, 367, 369, 371, 364, 376, 445, 453, 464, 456, 432, 434, 436, 429, 441,
-    267, 275, 283, 491, 518, 521, 524, 499, 498, 497, 496, 495, 494, 493, 492, 3904,
-    3974, 4054, 4012, 546, 488, 564, 3593, 3535, 3058, 3140, 3712, 3652, 3223, 3307,
-    3835, 3773, 3392, 3478, 242, 5133, 2807, 2815, 2826, 2818, 2794, 2796, 2798, 2791,
-    2803, 2872, 2880, 2891, 2883, 2859, 2861, 2863, 2856, 2868, 2937, 2945, 2956, 2948,
-    2924, 2926, 2928, 2921, 2933, 243, 249, 255, 193, 220, 223, 226, 201, 200, 199, 198,
-    197, 196, 195, 194, 5202, 5272, 5353, 5310, 90, 190, 542, 5063, 5125, 4348, 4768,
-    4942, 5002, 4430, 4513, 4825, 4883, 4597, 4682, 155, 162, 4097, 4105, 4116, 4108,
-    4084, 4086, 4088, 4081, 4093, 4162, 4170, 4181, 4173, 4149, 4151, 4153, 4146, 4158,
-    4227, 4235, 4246, 4238, 4214, 4216, 4218, 4211, 4223, 163, 169, 175, 106, 133, 136,
-    139, 114, 113, 112, 111, 110, 109, 108, 107, 6493, 6563, 6643, 6601, 98, 103, 86,
-    6182, 6124, 5647, 5729, 6301, 6241, 5812, 5896, 6424, 6362, 5981, 6067, 61, 9246,
-    5396, 5404, 5415, 5407, 5383, 5385, 5387, 5380, 5392, 5461, 5469, 5480, 5472, 5448,
-    5450, 5452, 5445, 5457, 5526, 5534, 5545, 5537, 5513, 5515, 5517, 5510, 5522, 62, 68,
-    74, 12, 39, 42, 45, 20, 19, 18, 17, 16, 15, 14, 13, 9315, 9385, 11149, 9423, 7719, 9,
-    94, 7652, 7714, 6937, 7019, 7531, 7591, 7102, 7357, 7414, 7472, 7186, 7271, 7784,
-    7791, 6686, 6694, 6705, 6697, 6673, 6675, 6677, 6670, 6682, 6751, 6759, 6770, 6762,
-    6738, 6740, 6742, 6735, 6747, 6816, 6824, 6835, 6827, 6803, 6805, 6807, 6800, 6812,
-    9008, 9014, 9020, 7735, 7762, 7765, 7768, 7743, 7742, 7741, 7740, 7739, 7738, 7737,
-    7736, 9484, 9546, 9576, 9603, 7727, 7732, 7715, 9658, 9714, 9800, 9887, 9946, 10006,
-    10096, 10187, 10250, 10314, 10408, 10503, 7851, 9007, 9068, 9076, 9087, 9079, 9055,
-    9057, 9059, 9052, 9064, 9133, 9141, 9152, 9144, 9120, 9122, 9124, 9117, 9129, 9198,
-    9206, 9217, 9209, 9185, 9187, 9189, 9182, 9194, 7852, 7858, 7864, 7802, 7829, 7832,
-    7835, 7810, 7809, 7808, 7807, 7806, 7805, 7804, 7803, 8582, 8685, 8457, 8615, 7956,
-    7799, 7723, 8746, 8514, 10600, 10698, 8871, 8808, 10797, 10897, 9000, 8935, 10998,
-    11100, 7972, 7968, 8091, 8099, 8110, 8102, 8078, 8080, 8082, 8075, 8087, 8156, 8164,
-    8175, 8167, 8143, 8145, 8147, 8140, 8152, 8221, 8229, 8240, 8232, 8208, 8210, 8212,
-    8205, 8217, 7874, 7889, 7981, 7902, 7929, 7932, 7935, 7910, 7909, 7908, 7907, 7906,
-    7905, 7904, 7903, 8048, 8020, 7959, 7947, 7960, 7946, 7952, 7886, 7879, 8288, 8315,
-    7901, 7894, 8342, 8369, 7993, 7986, 8423, 8396, 604, 605, 555, 551, 557, 11152,
-    11155, 681, 683, 703, 704, 671, 679, 771, 772, 655, 669, 839, 840, 554, 617, 556,
-    549, 570, 553, 563, 640, 642, 646, 648, 652, 654, 597, 616, 600, 614, 603, 612, 608,
-    610, 581, 583, 585, 587, 589, 591, 593, 595, 682, 684, 770, 757, 728, 734, 760, 744,
-    714, 709, 708, 711, 724, 732, 762, 746, 707, 706, 705, 710, 11156, 721, 723, 722,
-    686, 690, 689, 698, 702, 701, 672, 680, 838, 825, 796, 802, 828, 812, 782, 777, 776,
-    779, 792, 800, 830, 814, 775, 774, 773, 778, 11157, 789, 791, 790, 685, 688, 687,
-    692, 696, 695, 656, 670, 906, 893, 864, 870, 896, 880, 850, 845, 844, 847, 860, 868,
-    898, 882, 843, 842, 841, 846, 11158, 857, 859, 858, 697, 700, 699, 691, 694, 693,
-    486, 535, 541, 487, 548, 490, 566, 270, 272, 278, 280, 286, 288, 517, 534, 520, 532,
-    523, 530, 526, 528, 501, 503, 505, 507, 509, 511, 513, 515, 273, 274, 355, 342, 313,
-    319, 345, 329, 300, 295, 294, 297, 309, 317, 347, 331, 293, 292, 291, 296, 11159,
-    638, 308, 307, 674, 678, 677, 658, 662, 661, 282, 281, 420, 407, 378, 384, 410, 394,
-    365, 360, 359, 362, 374, 382, 412, 396, 358, 357, 356, 361, 11160, 644, 373, 372,
-    673, 676, 675, 664, 668, 667, 290, 289, 485, 472, 443, 449, 475, 459, 430, 425, 424,
-    427, 439, 447, 477, 461, 423, 422, 421, 426, 11161, 650, 438, 437, 657, 660, 659,
-    663, 666, 665, 188, 237, 187, 189, 92, 192, 544, 246, 248, 252, 254, 258, 260, 219,
-    236, 222, 234, 225, 232, 228, 230, 203, 205, 207, 209, 211, 213, 215, 217, 265, 266,
-    2847, 2834, 2805, 2811, 2837, 2821, 2792, 2787, 2786, 2789, 2801, 2809, 2839, 2823,
-    2785, 2784, 2783, 2788, 11162, 268, 2800, 2799, 2766, 2770, 2769, 2778, 2782, 2781,
-    263, 264, 2912, 2899, 2870, 2876, 2902, 2886, 2857, 2852, 2851, 2854, 2866, 2874,
-    2904, 2888, 2850, 2849, 2848, 2853, 11163, 276, 2865, 2864, 2765, 2768, 2767, 2772,
-    2776, 2775, 261, 262, 2977, 2964, 2935, 2941, 2967, 2951, 2922, 2917, 2916, 2919,
-    2931, 2939, 2969, 2953, 2915, 2914, 2913, 2918, 11164, 284, 2930, 2929, 2777, 2780,
-    2779, 2771, 2774, 2773, 101, 150, 93, 102, 100, 105, 88, 166, 168, 172, 174, 178,
-    180, 132, 149, 135, 147, 138, 145, 141, 143, 116, 118, 120, 122, 124, 126, 128, 130,
-    182, 181, 4137, 4124, 4095, 4101, 4127, 4111, 4082, 4077, 4076, 4079, 4091, 4099,
-    4129, 4113, 4075, 4074, 4073, 4078, 11165, 244, 4090, 4089, 4056, 4060, 4059, 4068,
-    4072, 4071, 184, 183, 4202, 4189, 4160, 4166, 4192, 4176, 4147, 4142, 4141, 4144,
-    4156, 4164, 4194, 4178, 4140, 4139, 4138, 4143, 11166, 250, 4155, 4154, 4055, 4058,
-    4057, 4062, 4066, 4065, 186, 185, 4267, 4254, 4225, 4231, 4257, 4241, 4212, 4207,
-    4206, 4209, 4221, 4229, 4259, 4243, 4205, 4204, 4203, 4208, 11167, 256, 4220, 4219,
-    4067, 4070, 4069, 4061, 4064, 4063, 7, 56, 6, 8, 7721, 11, 96, 65, 67, 71, 73, 77,
-    79, 38, 55, 41, 53, 44, 51, 47, 49, 22, 24, 26, 28, 30, 32, 34, 36, 84, 85, 5436,
-    5423, 5394, 5400, 5426, 5410, 5381, 5376, 5375, 5378, 5390, 5398, 5428, 5412, 5374,
-    5373, 5372, 5377, 11168, 164, 5389, 5388, 5355, 5359, 5358, 5367, 5371, 5370, 82, 83,
-    5501, 5488, 5459, 5465, 5491, 5475, 5446, 5441, 5440, 5443, 5455, 5463, 5493, 5477,
-    5439, 5438, 5437, 5442, 11169, 170, 5454, 5453, 5354, 5357, 5356, 5361, 5365, 5364,
-    80, 81, 5566, 5553, 5524, 5530, 5556, 5540, 5511, 5506, 5505, 5508, 5520, 5528, 5558,
-    5542, 5504, 5503, 5502, 5507, 11170, 176, 5519, 5518, 5366, 5369, 5368, 5360, 5363,
-    5362, 7730, 7779, 7722, 7731, 7729, 7734, 7717, 9011, 9013, 9017, 9019, 9023, 9025,
-    7761, 7778, 7764, 7776, 7767, 7774, 7770, 7772, 7745, 7747, 7749, 7751, 7753, 7755,
-    7757, 7759, 1, 0, 6726, 6713, 6684, 6690, 6716, 6700, 6671, 6666, 6665, 6668, 6680,
-    6688, 6718, 6702, 6664, 6663, 6662, 6667, 11171, 63, 6679, 6678, 6645, 6649, 6648,
-    6657, 6661, 6660, 3, 2, 6791, 6778, 6749, 6755, 6781, 6765, 6736, 6731, 6730, 6733,
-    6745, 6753, 6783, 6767, 6729, 6728, 6727, 6732, 11172, 69, 6744, 6743, 6644, 6647,
-    6646, 6651, 6655, 6654, 5, 4, 6856, 6843, 6814, 6820, 6846, 6830, 6801, 6796, 6795,
-    6798, 6810, 6818, 6848, 6832, 6794, 6793, 6792, 6797, 11173, 75, 6809, 6808, 6656,
-    6659, 6658, 6650, 6653, 6652, 7797, 7846, 7871, 7798, 7958, 7801, 7725, 7855, 7857,
-    7861, 7863, 7867, 7869, 7828, 7845, 7831, 7843, 7834, 7841, 7837, 7839, 7812, 7814,
-    7816, 7818, 7820, 7822, 7824, 7826, 7796, 7870, 9108, 9095, 9066, 9072, 9098, 9082,
-    9053, 9048, 9047, 9050, 9062, 9070, 9100, 9084, 9046, 9045, 9044, 9049, 11174, 9009,
-    9061, 9060, 9027, 9031, 9030, 9039, 9043, 9042, 7794, 7795, 9173, 9160, 9131, 9137,
-    9163, 9147, 9118, 9113, 9112, 9115, 9127, 9135, 9165, 9149, 9111, 9110, 9109, 9114,
-    11175, 9015, 9126, 9125, 9026, 9029, 9028, 9033, 9037, 9036, 7792, 7793, 9238, 9225,
-    9196, 9202, 9228, 9212, 9183, 9178, 9177, 9180, 9192, 9200, 9230, 9214, 9176, 9175,
-    9174, 9179, 11176, 9021, 9191, 9190, 9038, 9041, 9040, 9032, 9035, 9034, 7978, 7975,
-    7964, 7949, 7962, 7951, 7954, 7876, 7882, 7891, 7897, 7983, 7989, 7928, 7945, 7931,
-    7943, 7934, 7941, 7937, 7939, 7912, 7914, 7916, 7918, 7920, 7922, 7924, 7926, 7872,
-    7873, 8131, 8118, 8089, 8095, 8121, 8105, 8076, 8071, 8070, 8073, 8085, 8093, 8123,
-    8107, 8069, 8068, 8067, 8072, 11177, 7853, 8084, 8083, 8050, 8054, 8053, 8062, 8066,
-    8065, 7887, 7888, 8196, 8183, 8154, 8160, 8186, 8170, 8141, 8136, 8135, 8138, 8150,
-    8158, 8188, 8172, 8134, 8133, 8132, 8137, 11178, 7859, 8149, 8148, 8049, 8052, 8051,
-    8056, 8060, 8059, 7979, 7980, 8261, 8248, 8219, 8225, 8251, 8235, 8206, 8201, 8200,
-    8203, 8215, 8223, 8253, 8237, 8199, 8198, 8197, 8202, 11179, 7865, 8214, 8213, 8061,
-    8064, 8063, 8055, 8058, 8057,
+    1582, 1629, 1671, 1710, 571, 11246, 11249, 1306, 1251, 972, 1197, 1419, 1362, 1015,
+    1059, 1536, 1477, 1104, 1150, 641, 635, 746, 754, 765, 757, 728, 730, 732, 725, 739,
+    818, 826, 837, 829, 800, 802, 804, 797, 811, 890, 898, 909, 901, 872, 874, 876, 869,
+    883, 649, 655, 661, 583, 610, 613, 618, 591, 590, 589, 588, 587, 586, 585, 584, 2587,
+    2788, 1738, 2276, 580, 562, 572, 2651, 2716, 1820, 1903, 2456, 2518, 1987, 2072,
+    2335, 2395, 2158, 2245, 552, 648, 319, 327, 338, 330, 302, 304, 306, 299, 312, 388,
+    396, 407, 399, 371, 373, 375, 368, 381, 457, 465, 476, 468, 440, 442, 444, 437, 450,
+    267, 275, 283, 503, 530, 533, 536, 511, 510, 509, 508, 507, 506, 505, 504, 3940,
+    4010, 4090, 4048, 558, 500, 576, 3629, 3571, 3094, 3176, 3748, 3688, 3259, 3343,
+    3871, 3809, 3428, 3514, 242, 5181, 2835, 2843, 2854, 2846, 2818, 2820, 2822, 2815,
+    2828, 2904, 2912, 2923, 2915, 2887, 2889, 2891, 2884, 2897, 2973, 2981, 2992, 2984,
+    2956, 2958, 2960, 2953, 2966, 243, 249, 255, 193, 220, 223, 226, 201, 200, 199, 198,
+    197, 196, 195, 194, 5250, 5320, 5401, 5358, 90, 190, 554, 5111, 5173, 4396, 4816,
+    4990, 5050, 4478, 4561, 4873, 4931, 4645, 4730, 155, 162, 4137, 4145, 4156, 4148,
+    4120, 4122, 4124, 4117, 4130, 4206, 4214, 4225, 4217, 4189, 4191, 4193, 4186, 4199,
+    4275, 4283, 4294, 4286, 4258, 4260, 4262, 4255, 4268, 163, 169, 175, 106, 133, 136,
+    139, 114, 113, 112, 111, 110, 109, 108, 107, 6553, 6623, 6703, 6661, 98, 103, 86,
+    6242, 6184, 5707, 5789, 6361, 6301, 5872, 5956, 6484, 6422, 6041, 6127, 61, 9342,
+    5448, 5456, 5467, 5459, 5431, 5433, 5435, 5428, 5441, 5517, 5525, 5536, 5528, 5500,
+    5502, 5504, 5497, 5510, 5586, 5594, 5605, 5597, 5569, 5571, 5573, 5566, 5579, 62, 68,
+    74, 12, 39, 42, 45, 20, 19, 18, 17, 16, 15, 14, 13, 9411, 9481, 11245, 9519, 7791, 9,
+    94, 7724, 7786, 7009, 7091, 7603, 7663, 7174, 7429, 7486, 7544, 7258, 7343, 7856,
+    7863, 6750, 6758, 6769, 6761, 6733, 6735, 6737, 6730, 6743, 6819, 6827, 6838, 6830,
+    6802, 6804, 6806, 6799, 6812, 6888, 6896, 6907, 6899, 6871, 6873, 6875, 6868, 6881,
+    9092, 9098, 9104, 7807, 7834, 7837, 7840, 7815, 7814, 7813, 7812, 7811, 7810, 7809,
+    7808, 9580, 9642, 9672, 9699, 7799, 7804, 7787, 9754, 9810, 9896, 9983, 10042, 10102,
+    10192, 10283, 10346, 10410, 10504, 10599, 7923, 9091, 9156, 9164, 9175, 9167, 9139,
+    9141, 9143, 9136, 9149, 9225, 9233, 9244, 9236, 9208, 9210, 9212, 9205, 9218, 9294,
+    9302, 9313, 9305, 9277, 9279, 9281, 9274, 9287, 7924, 7930, 7936, 7874, 7901, 7904,
+    7907, 7882, 7881, 7880, 7879, 7878, 7877, 7876, 7875, 8666, 8769, 8541, 8699, 8028,
+    7871, 7795, 8830, 8598, 10696, 10794, 8955, 8892, 10893, 10993, 9084, 9019, 11094,
+    11196, 8044, 8040, 8167, 8175, 8186, 8178, 8150, 8152, 8154, 8147, 8160, 8236, 8244,
+    8255, 8247, 8219, 8221, 8223, 8216, 8229, 8305, 8313, 8324, 8316, 8288, 8290, 8292,
+    8285, 8298, 7946, 7961, 8053, 7974, 8001, 8004, 8007, 7982, 7981, 7980, 7979, 7978,
+    7977, 7976, 7975, 8120, 8092, 8031, 8019, 8032, 8018, 8024, 7958, 7951, 8372, 8399,
+    7973, 7966, 8426, 8453, 8065, 8058, 8507, 8480, 616, 617, 567, 563, 569, 11248,
+    11251, 693, 695, 715, 716, 683, 691, 787, 788, 667, 681, 859, 860, 566, 629, 568,
+    561, 582, 565, 575, 652, 654, 658, 660, 664, 666, 609, 628, 612, 626, 615, 624, 620,
+    622, 593, 595, 597, 599, 601, 603, 605, 607, 694, 696, 786, 773, 741, 750, 776, 760,
+    726, 721, 720, 723, 737, 748, 778, 762, 719, 718, 717, 722, 736, 733, 735, 734, 698,
+    702, 701, 710, 714, 713, 684, 692, 858, 845, 813, 822, 848, 832, 798, 793, 792, 795,
+    809, 820, 850, 834, 791, 790, 789, 794, 808, 805, 807, 806, 697, 700, 699, 704, 708,
+    707, 668, 682, 930, 917, 885, 894, 920, 904, 870, 865, 864, 867, 881, 892, 922, 906,
+    863, 862, 861, 866, 880, 877, 879, 878, 709, 712, 711, 703, 706, 705, 498, 547, 553,
+    499, 560, 502, 578, 270, 272, 278, 280, 286, 288, 529, 546, 532, 544, 535, 542, 538,
+    540, 513, 515, 517, 519, 521, 523, 525, 527, 273, 274, 359, 346, 314, 323, 349, 333,
+    300, 295, 294, 297, 310, 321, 351, 335, 293, 292, 291, 296, 309, 650, 308, 307, 686,
+    690, 689, 670, 674, 673, 282, 281, 428, 415, 383, 392, 418, 402, 369, 364, 363, 366,
+    379, 390, 420, 404, 362, 361, 360, 365, 378, 656, 377, 376, 685, 688, 687, 676, 680,
+    679, 290, 289, 497, 484, 452, 461, 487, 471, 438, 433, 432, 435, 448, 459, 489, 473,
+    431, 430, 429, 434, 447, 662, 446, 445, 669, 672, 671, 675, 678, 677, 188, 237, 187,
+    189, 92, 192, 556, 246, 248, 252, 254, 258, 260, 219, 236, 222, 234, 225, 232, 228,
+    230, 203, 205, 207, 209, 211, 213, 215, 217, 265, 266, 2875, 2862, 2830, 2839, 2865,
+    2849, 2816, 2811, 2810, 2813, 2826, 2837, 2867, 2851, 2809, 2808, 2807, 2812, 2825,
+    268, 2824, 2823, 2790, 2794, 2793, 2802, 2806, 2805, 263, 264, 2944, 2931, 2899,
+    2908, 2934, 2918, 2885, 2880, 2879, 2882, 2895, 2906, 2936, 2920, 2878, 2877, 2876,
+    2881, 2894, 276, 2893, 2892, 2789, 2792, 2791, 2796, 2800, 2799, 261, 262, 3013,
+    3000, 2968, 2977, 3003, 2987, 2954, 2949, 2948, 2951, 2964, 2975, 3005, 2989, 2947,
+    2946, 2945, 2950, 2963, 284, 2962, 2961, 2801, 2804, 2803, 2795, 2798, 2797, 101,
+    150, 93, 102, 100, 105, 88, 166, 168, 172, 174, 178, 180, 132, 149, 135, 147, 138,
+    145, 141, 143, 116, 118, 120, 122, 124, 126, 128, 130, 182, 181, 4177, 4164, 4132,
+    4141, 4167, 4151, 4118, 4113, 4112, 4115, 4128, 4139, 4169, 4153, 4111, 4110, 4109,
+    4114, 4127, 244, 4126, 4125, 4092, 4096, 4095, 4104, 4108, 4107, 184, 183, 4246,
+    4233, 4201, 4210, 4236, 4220, 4187, 4182, 4181, 4184, 4197, 4208, 4238, 4222, 4180,
+    4179, 4178, 4183, 4196, 250, 4195, 4194, 4091, 4094, 4093, 4098, 4102, 4101, 186,
+    185, 4315, 4302, 4270, 4279, 4305, 4289, 4256, 4251, 4250, 4253, 4266, 4277, 4307,
+    4291, 4249, 4248, 4247, 4252, 4265, 256, 4264, 4263, 4103, 4106, 4105, 4097, 4100,
+    4099, 7, 56, 6, 8, 7793, 11, 96, 65, 67, 71, 73, 77, 79, 38, 55, 41, 53, 44, 51, 47,
+    49, 22, 24, 26, 28, 30, 32, 34, 36, 84, 85, 5488, 5475, 5443, 5452, 5478, 5462, 5429,
+    5424, 5423, 5426, 5439, 5450, 5480, 5464, 5422, 5421, 5420, 5425, 5438, 164, 5437,
+    5436, 5403, 5407, 5406, 5415, 5419, 5418, 82, 83, 5557, 5544, 5512, 5521, 5547, 5531,
+    5498, 5493, 5492, 5495, 5508, 5519, 5549, 5533, 5491, 5490, 5489, 5494, 5507, 170,
+    5506, 5505, 5402, 5405, 5404, 5409, 5413, 5412, 80, 81, 5626, 5613, 5581, 5590, 5616,
+    5600, 5567, 5562, 5561, 5564, 5577, 5588, 5618, 5602, 5560, 5559, 5558, 5563, 5576,
+    176, 5575, 5574, 5414, 5417, 5416, 5408, 5411, 5410, 7802, 7851, 7794, 7803, 7801,
+    7806, 7789, 9095, 9097, 9101, 9103, 9107, 9109, 7833, 7850, 7836, 7848, 7839, 7846,
+    7842, 7844, 7817, 7819, 7821, 7823, 7825, 7827, 7829, 7831, 1, 0, 6790, 6777, 6745,
+    6754, 6780, 6764, 6731, 6726, 6725, 6728, 6741, 6752, 6782, 6766, 6724, 6723, 6722,
+    6727, 6740, 63, 6739, 6738, 6705, 6709, 6708, 6717, 6721, 6720, 3, 2, 6859, 6846,
+    6814, 6823, 6849, 6833, 6800, 6795, 6794, 6797, 6810, 6821, 6851, 6835, 6793, 6792,
+    6791, 6796, 6809, 69, 6808, 6807, 6704, 6707, 6706, 6711, 6715, 6714, 5, 4, 6928,
+    6915, 6883, 6892, 6918, 6902, 6869, 6864, 6863, 6866, 6879, 6890, 6920, 6904, 6862,
+    6861, 6860, 6865, 6878, 75, 6877, 6876, 6716, 6719, 6718, 6710, 6713, 6712, 7869,
+    7918, 7943, 7870, 8030, 7873, 7797, 7927, 7929, 7933, 7935, 7939, 7941, 7900, 7917,
+    7903, 7915, 7906, 7913, 7909, 7911, 7884, 7886, 7888, 7890, 7892, 7894, 7896, 7898,
+    7868, 7942, 9196, 9183, 9151, 9160, 9186, 9170, 9137, 9132, 9131, 9134, 9147, 9158,
+    9188, 9172, 9130, 9129, 9128, 9133, 9146, 9093, 9145, 9144, 9111, 9115, 9114, 9123,
+    9127, 9126, 7866, 7867, 9265, 9252, 9220, 9229, 9255, 9239, 9206, 9201, 9200, 9203,
+    9216, 9227, 9257, 9241, 9199, 9198, 9197, 9202, 9215, 9099, 9214, 9213, 9110, 9113,
+    9112, 9117, 9121, 9120, 7864, 7865, 9334, 9321, 9289, 9298, 9324, 9308, 9275, 9270,
+    9269, 9272, 9285, 9296, 9326, 9310, 9268, 9267, 9266, 9271, 9284, 9105, 9283, 9282,
+    9122, 9125, 9124, 9116, 9119, 9118, 8050, 8047, 8036, 8021, 8034, 8023, 8026, 7948,
+    7954, 7963, 7969, 8055, 8061, 8000, 8017, 8003, 8015, 8006, 8013, 8009, 8011, 7984,
+    7986, 7988, 7990, 7992, 7994, 7996, 7998, 7944, 7945, 8207, 8194, 8162, 8171, 8197,
+    8181, 8148, 8143, 8142, 8145, 8158, 8169, 8199, 8183, 8141, 8140, 8139, 8144, 8157,
+    7925, 8156, 8155, 8122, 8126, 8125, 8134, 8138, 8137, 7959, 7960, 8276, 8263, 8231,
+    8240, 8266, 8250, 8217, 8212, 8211, 8214, 8227, 8238, 8268, 8252, 8210, 8209, 8208,
+    8213, 8226, 7931, 8225, 8224, 8121, 8124, 8123, 8128, 8132, 8131, 8051, 8052, 8345,
+    8332, 8300, 8309, 8335, 8319, 8286, 8281, 8280, 8283, 8296, 8307, 8337, 8321, 8279,
+    8278, 8277, 8282, 8295, 7937, 8294, 8293, 8133, 8136, 8135, 8127, 8130, 8129,
 ];
 /// The model's NLP descriptor (see `sicnav_core::problem`).
 pub static NLP: NlpDescriptor = NlpDescriptor {
@@ -30994,8 +31040,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
     n_x: N_X,
     n_p: N_P,
     n_g: N_G,
-    jac_nnz: 6579usize,
-    hess_nnz: 4784usize,
+    jac_nnz: 6627usize,
+    hess_nnz: 4808usize,
     kinds: &[
         BlockKind {
             name: "init",
@@ -31083,8 +31129,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_3,
             par_map: &PAR_MAP_3,
             row_offset: 78usize,
-            jac_offset: 373usize,
-            hess_offset: 248usize,
+            jac_offset: 375usize,
+            hess_offset: 249usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31092,8 +31138,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_4,
             par_map: &PAR_MAP_4,
             row_offset: 108usize,
-            jac_offset: 606usize,
-            hess_offset: 423usize,
+            jac_offset: 610usize,
+            hess_offset: 425usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31101,8 +31147,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_5,
             par_map: &PAR_MAP_5,
             row_offset: 138usize,
-            jac_offset: 839usize,
-            hess_offset: 598usize,
+            jac_offset: 845usize,
+            hess_offset: 601usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31110,8 +31156,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_6,
             par_map: &PAR_MAP_6,
             row_offset: 167usize,
-            jac_offset: 960usize,
-            hess_offset: 671usize,
+            jac_offset: 966usize,
+            hess_offset: 674usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31119,8 +31165,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_7,
             par_map: &PAR_MAP_7,
             row_offset: 197usize,
-            jac_offset: 1193usize,
-            hess_offset: 846usize,
+            jac_offset: 1201usize,
+            hess_offset: 850usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31128,8 +31174,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_8,
             par_map: &PAR_MAP_8,
             row_offset: 227usize,
-            jac_offset: 1426usize,
-            hess_offset: 1021usize,
+            jac_offset: 1436usize,
+            hess_offset: 1026usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31137,8 +31183,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_9,
             par_map: &PAR_MAP_9,
             row_offset: 257usize,
-            jac_offset: 1659usize,
-            hess_offset: 1196usize,
+            jac_offset: 1671usize,
+            hess_offset: 1202usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31146,8 +31192,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_10,
             par_map: &PAR_MAP_10,
             row_offset: 286usize,
-            jac_offset: 1780usize,
-            hess_offset: 1269usize,
+            jac_offset: 1792usize,
+            hess_offset: 1275usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31155,8 +31201,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_11,
             par_map: &PAR_MAP_11,
             row_offset: 316usize,
-            jac_offset: 2013usize,
-            hess_offset: 1444usize,
+            jac_offset: 2027usize,
+            hess_offset: 1451usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31164,8 +31210,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_12,
             par_map: &PAR_MAP_12,
             row_offset: 346usize,
-            jac_offset: 2246usize,
-            hess_offset: 1619usize,
+            jac_offset: 2262usize,
+            hess_offset: 1627usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31173,8 +31219,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_13,
             par_map: &PAR_MAP_13,
             row_offset: 376usize,
-            jac_offset: 2479usize,
-            hess_offset: 1794usize,
+            jac_offset: 2497usize,
+            hess_offset: 1803usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31182,8 +31228,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_14,
             par_map: &PAR_MAP_14,
             row_offset: 405usize,
-            jac_offset: 2600usize,
-            hess_offset: 1867usize,
+            jac_offset: 2618usize,
+            hess_offset: 1876usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31191,8 +31237,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_15,
             par_map: &PAR_MAP_15,
             row_offset: 435usize,
-            jac_offset: 2833usize,
-            hess_offset: 2042usize,
+            jac_offset: 2853usize,
+            hess_offset: 2052usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31200,8 +31246,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_16,
             par_map: &PAR_MAP_16,
             row_offset: 465usize,
-            jac_offset: 3066usize,
-            hess_offset: 2217usize,
+            jac_offset: 3088usize,
+            hess_offset: 2228usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31209,8 +31255,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_17,
             par_map: &PAR_MAP_17,
             row_offset: 495usize,
-            jac_offset: 3299usize,
-            hess_offset: 2392usize,
+            jac_offset: 3323usize,
+            hess_offset: 2404usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31218,8 +31264,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_18,
             par_map: &PAR_MAP_18,
             row_offset: 524usize,
-            jac_offset: 3420usize,
-            hess_offset: 2465usize,
+            jac_offset: 3444usize,
+            hess_offset: 2477usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31227,8 +31273,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_19,
             par_map: &PAR_MAP_19,
             row_offset: 554usize,
-            jac_offset: 3653usize,
-            hess_offset: 2640usize,
+            jac_offset: 3679usize,
+            hess_offset: 2653usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31236,8 +31282,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_20,
             par_map: &PAR_MAP_20,
             row_offset: 584usize,
-            jac_offset: 3886usize,
-            hess_offset: 2815usize,
+            jac_offset: 3914usize,
+            hess_offset: 2829usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31245,8 +31291,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_21,
             par_map: &PAR_MAP_21,
             row_offset: 614usize,
-            jac_offset: 4119usize,
-            hess_offset: 2990usize,
+            jac_offset: 4149usize,
+            hess_offset: 3005usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31254,8 +31300,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_22,
             par_map: &PAR_MAP_22,
             row_offset: 643usize,
-            jac_offset: 4240usize,
-            hess_offset: 3063usize,
+            jac_offset: 4270usize,
+            hess_offset: 3078usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31263,8 +31309,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_23,
             par_map: &PAR_MAP_23,
             row_offset: 673usize,
-            jac_offset: 4473usize,
-            hess_offset: 3238usize,
+            jac_offset: 4505usize,
+            hess_offset: 3254usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31272,8 +31318,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_24,
             par_map: &PAR_MAP_24,
             row_offset: 703usize,
-            jac_offset: 4706usize,
-            hess_offset: 3413usize,
+            jac_offset: 4740usize,
+            hess_offset: 3430usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31281,8 +31327,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_25,
             par_map: &PAR_MAP_25,
             row_offset: 733usize,
-            jac_offset: 4939usize,
-            hess_offset: 3588usize,
+            jac_offset: 4975usize,
+            hess_offset: 3606usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31290,8 +31336,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_26,
             par_map: &PAR_MAP_26,
             row_offset: 762usize,
-            jac_offset: 5060usize,
-            hess_offset: 3661usize,
+            jac_offset: 5096usize,
+            hess_offset: 3679usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31299,8 +31345,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_27,
             par_map: &PAR_MAP_27,
             row_offset: 792usize,
-            jac_offset: 5293usize,
-            hess_offset: 3836usize,
+            jac_offset: 5331usize,
+            hess_offset: 3855usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31308,8 +31354,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_28,
             par_map: &PAR_MAP_28,
             row_offset: 822usize,
-            jac_offset: 5526usize,
-            hess_offset: 4011usize,
+            jac_offset: 5566usize,
+            hess_offset: 4031usize,
         },
         BlockInstance {
             kind: 1usize,
@@ -31317,8 +31363,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_29,
             par_map: &PAR_MAP_29,
             row_offset: 852usize,
-            jac_offset: 5759usize,
-            hess_offset: 4186usize,
+            jac_offset: 5801usize,
+            hess_offset: 4207usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31326,8 +31372,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_30,
             par_map: &PAR_MAP_30,
             row_offset: 881usize,
-            jac_offset: 5880usize,
-            hess_offset: 4259usize,
+            jac_offset: 5922usize,
+            hess_offset: 4280usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31335,8 +31381,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_31,
             par_map: &PAR_MAP_31,
             row_offset: 911usize,
-            jac_offset: 6113usize,
-            hess_offset: 4434usize,
+            jac_offset: 6157usize,
+            hess_offset: 4456usize,
         },
         BlockInstance {
             kind: 2usize,
@@ -31344,8 +31390,8 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             var_map: &VAR_MAP_32,
             par_map: &PAR_MAP_32,
             row_offset: 941usize,
-            jac_offset: 6346usize,
-            hess_offset: 4609usize,
+            jac_offset: 6392usize,
+            hess_offset: 4632usize,
         },
     ],
     bounds,

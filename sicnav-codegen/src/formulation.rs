@@ -19,26 +19,13 @@
 //! # Lower level (each ORCA human `j`, each step), replaced by its KKT conditions
 //! `v* = argmin |v - v_pref|^2 + w_xi xi^2` s.t. `g_i(v, xi) >= 0` with
 //! `g = n.v - b + xi` (robot, other ORCA humans), `g = n.v - b` (segments),
-//! `g = v_max^2 - |v|^2`, and problem.md's `g = xi`, which no optimum needs
-//! and whose KKT rows are left out (see below). The velocity variable is the
-//! human's next state velocity `v_{t+1}`; `p_{t+1} = p_t + dt v_{t+1}`. KKT
-//! rows: stationarity `2(v - v_pref) - sum lambda_i a_i + 2 lambda_speed v =
-//! 0`, `2 w_xi xi - sum_{agents} lambda_i - lambda_xi = 0` (`lambda_xi = 0`),
-//! relaxed complementarity `lambda_i g_i - tau = 0` (the solver drives `tau`
-//! to its final value), `g_i >= 0`, and `lambda_i >= 0` (a bound). Disabled
-//! slots (inactive human or segment, or RVO2 adding no line) become `g_i = 1`.
-//!
-//! **The slack's sign.** `xi >= 0` is redundant in the lower level: the lines
-//! `xi` relaxes have `a_xi = 1`, so from any point with `xi < 0` the point
-//! `(v, 0)` is feasible and strictly cheaper, and every optimum has `xi >= 0`
-//! without the constraint (stationarity gives `xi = sum lambda_i / (2 w_xi)`
-//! with `lambda_i >= 0`). The optimum, and so the bilevel problem, is the same
-//! with or without it; its KKT rows only made the NLP degenerate: wherever no
-//! line binds, stationarity fixes `xi = 0`, so `xi >= 0` was an inequality
-//! without interior whose multiplier grew like `mu / xi` (traces: 2e3-1e4 on
-//! every step of stalled solves). Its slot stays in the layout with a
-//! multiplier fixed at 0 and a feasibility row `1 >= 0`; the runtime's exact
-//! ORCA solvers keep the constraint (same optimum).
+//! `g = v_max^2 - |v|^2`, `g = xi`. The velocity variable is the human's next
+//! state velocity `v_{t+1}`; `p_{t+1} = p_t + dt v_{t+1}`. KKT rows:
+//! stationarity `2(v - v_pref) - sum lambda_i a_i + 2 lambda_speed v = 0`,
+//! `2 w_xi xi - sum_{agents} lambda_i - lambda_xi = 0`, relaxed
+//! complementarity `lambda_i g_i - tau = 0` (the solver drives `tau` to its
+//! final value), `g_i >= 0`, and `lambda_i >= 0` (a bound). Disabled slots
+//! (inactive human or segment, or RVO2 adding no line) become `g_i = 1`.
 //!
 //! Frozen pieces (parameters, used where `freeze_cases = 1`): the ORCA case of
 //! each agent line, and the active set of each lower level, where the
@@ -419,25 +406,15 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     // an exact lower-level solution.
     let tau = p[c.tau_relax];
     let fa = c.len + l.n_orca * CASE_FLAGS;
-    let xi_slot = gs.len() - 1;
     for (i, (g, name)) in gs.iter().enumerate() {
         let frozen = freeze * p[fa + 2 * i];
         let active = p[fa + 2 * i + 1];
-        if i == xi_slot {
-            // xi >= 0 is redundant (module docs): lambda_xi = 0
-            rows.eq(lam[i], format!("{name} multiplier (xi >= 0 redundant)"));
-            continue;
-        }
         rows.eq(
             S::if_else(frozen, S::if_else(active, *g, lam[i]), lam[i] * *g - tau),
             format!("{name} complementarity"),
         );
     }
     for (i, (g, name)) in gs.into_iter().enumerate() {
-        if i == xi_slot {
-            rows.ineq(one, format!("{name} feasibility (redundant)"));
-            continue;
-        }
         let frozen_active = freeze * p[fa + 2 * i] * p[fa + 2 * i + 1];
         rows.ineq(
             S::if_else(frozen_active, one, g),
@@ -471,14 +448,9 @@ pub fn bounds<S: Real>(l: &Layout, p: &[S]) -> Vec<S> {
         for j in 0..l.n_orca {
             let fa = l.p_active(j, t);
             for i in 0..l.n_ll {
-                // no bound where the multiplier is fixed to 0 (frozen
-                // inactive, and the redundant xi >= 0: the last slot)
+                // no bound where the multiplier is fixed to 0 (frozen inactive)
                 let fixed = p[c.freeze_cases] * p[fa + 2 * i] * (S::cst(1.0) - p[fa + 2 * i + 1]);
-                lo[l.lam(j, t) + i] = if i + 1 == l.n_ll {
-                    -inf
-                } else {
-                    S::if_else(fixed, -inf, S::cst(0.0))
-                };
+                lo[l.lam(j, t) + i] = S::if_else(fixed, -inf, S::cst(0.0));
             }
         }
         for i in 0..l.n_coll {

@@ -22,8 +22,7 @@
 //!   `kappa_Sigma` safeguarding of the bound duals;
 //! * warm starts of all duals: the constraint multipliers `y` are passed in,
 //!   the bound duals through [`Ipm::warm_bound_duals`];
-//! * iterative refinement of every linear solve against the matrix without
-//!   its static regularisation.
+//! * iterative refinement of every linear solve.
 //!
 //! No allocation happens in [`Ipm::solve`].
 // The numerical loops index several equally long arrays in lockstep
@@ -210,8 +209,6 @@ pub struct Ipm {
     tmp: Vec<f64>,
     res: Vec<f64>,
     diag: Vec<f64>,
-    /// The static regularisation on the permuted KKT diagonal.
-    reg_static: Vec<f64>,
     // directions and trial point
     dx: Vec<f64>,
     ds: Vec<f64>,
@@ -236,11 +233,6 @@ pub struct Ipm {
 /// row, and every iteration paid a failed factorisation before the inertia
 /// correction (2.3 factorisations per iteration instead of 1.2).
 const STATIC_DW: f64 = 1e-10;
-
-/// Static dual regularisation of the KKT matrix: with [`STATIC_DW`] it keeps
-/// the matrix quasi-definite, so any pivot order works; iterative refinement
-/// takes both out of the solution.
-const STATIC_DC: f64 = 1e-9;
 
 impl Ipm {
     /// Sets up the workspace for a generated model.
@@ -297,17 +289,6 @@ impl Ipm {
             tmp: z(n + m),
             res: z(n + m),
             diag: z(n + m),
-            reg_static: k
-                .perm
-                .iter()
-                .map(|&o| {
-                    if (o as usize) < n {
-                        STATIC_DW
-                    } else {
-                        -STATIC_DC
-                    }
-                })
-                .collect(),
             dx: z(n),
             ds: z(m),
             dy: z(m),
@@ -428,11 +409,7 @@ impl Ipm {
 
     /// Solves the factored system for `self.rhs` (original ordering) into
     /// `self.sol`, with up to two steps of iterative refinement (none once the
-    /// residual is at rounding level) against the matrix without its static
-    /// regularisation ([`STATIC_DW`], [`STATIC_DC`]): unrefined, a linear
-    /// equality row is only met up to `STATIC_DC dy` by a full step, which
-    /// with large multiplier steps held a solve's primal residual at 3.5e-7
-    /// (on the initial-state rows) for 160 iterations.
+    /// residual is at rounding level).
     fn kkt_solve(&mut self) {
         let k = &self.nlp.kkt;
         let nn = k.n;
@@ -448,9 +425,7 @@ impl Ipm {
             self.kkt_mul(&self.sol, &mut r);
             let mut err: f64 = 0.0;
             for i in 0..nn {
-                // the residual of the system without the static
-                // regularisation, which refinement then takes out
-                r[i] = self.tmp[i] - r[i] + self.reg_static[i] * self.sol[i];
+                r[i] = self.tmp[i] - r[i];
                 err = err.max(r[i].abs());
             }
             if err <= 1e-12 * scale {
@@ -739,7 +714,7 @@ impl Ipm {
             // tiny static regularisations (STATIC_DW on the primal diagonal,
             // dc on the dual one) keep the matrix quasi-definite, so any pivot
             // order works
-            let mut dc = STATIC_DC;
+            let mut dc = 1e-9;
             let mut ok = false;
             for attempt in 0..30 {
                 match self.factor(dw, dc) {
