@@ -228,7 +228,9 @@ fn a_reset_mpc_solves_like_a_fresh_one() {
 
 /// A robot pushed into a wall (its centre across the wall's line) keeps the
 /// side it came from, instead of being held on the far side by the one-sided
-/// wall rows (which left robots stuck outside the corridor).
+/// wall rows (which left robots stuck outside the corridor), also under
+/// observation noise of the robot and the wall; only past the wall's ends
+/// can it change sides.
 #[test]
 fn a_robot_pushed_into_a_wall_keeps_its_side() {
     use sicnav_core::nav::{Observation, RobotState};
@@ -252,6 +254,29 @@ fn a_robot_pushed_into_a_wall_keeps_its_side() {
     assert!(inside != 0.0);
     let _ = m.solve(&at(0.9), true);
     assert_eq!(side(&m), inside, "kept while touching");
+    // observed well across the line (0.2 m noise on the robot and on the
+    // wall's ends): still the side it was on, walls are not crossed
+    let _ = m.solve(&at(1.3), true);
+    assert_eq!(side(&m), inside, "kept across the line");
+    let noisy = |x: f64, w: [[f64; 2]; 2]| Observation {
+        segments: vec![w],
+        ..at(x)
+    };
+    let _ = m.solve(&noisy(1.2, [[1.2, -6.3], [0.7, 6.8]]), true);
+    assert_eq!(side(&m), inside, "the same wall through endpoint noise");
+    // the same wall with its ends swapped: the side flips with the orientation
+    let _ = m.solve(&noisy(1.2, [wall[1], wall[0]]), true);
+    assert_eq!(side(&m), -inside, "swapped ends");
+    // one cycle without the wall does not lose its side
+    let _ = m.solve(&noisy(1.2, [[-5.0, -9.0], [-4.0, -9.0]]), true);
+    let _ = m.solve(&at(1.2), true);
+    assert_eq!(side(&m), inside, "remembered over a missed observation");
+    // past the wall's end the robot can have gone around it: the side it is on
+    let _ = m.solve(&at(1.3), true);
+    let mut past = at(1.3);
+    past.robot.y = 7.0;
+    let _ = m.solve(&past, true);
+    assert_eq!(side(&m), -inside, "around the end");
     // a fresh MPC that first sees the robot across the line takes that side
     let mut f = Mpc::new("sicnav_h2_k8").unwrap();
     no_deadline(&mut f);

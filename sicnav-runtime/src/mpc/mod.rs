@@ -190,7 +190,7 @@ pub struct Mpc {
     /// lower-level segments, in its slot order.
     human_segs: Vec<Vec<usize>>,
     /// The side of the robot kept for each segment in the last cycle.
-    last_sides: Vec<(Segment, f64)>,
+    last_sides: Vec<(Segment, f64, u8)>,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -222,11 +222,54 @@ pub fn find_model(name: &str) -> Result<&'static NlpDescriptor, MpcError> {
     })
 }
 
-/// Whether two observations of a segment are the same wall (endpoints within
-/// 0.2 m, either orientation): segments are re-observed with noise every cycle.
-fn same_segment(a: &Segment, b: &Segment) -> bool {
-    let close = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 0.2;
-    (close(a[0], b[0]) && close(a[1], b[1])) || (close(a[0], b[1]) && close(a[1], b[0]))
+/// Whether `b` is another observation of the wall `a`: nearly parallel
+/// (within [`WALL_MATCH_ANGLE`]), both ends within [`WALL_MATCH_OFFSET`] of
+/// `a`'s line, and overlapping along it. `Some(1.0)` with the same
+/// orientation, `Some(-1.0)` with the ends swapped (the side flips with
+/// it), with the larger distance of `b`'s ends from `a`'s line; `None`
+/// otherwise. Endpoint noise moves the ends along and across the wall; the
+/// line stays.
+fn same_wall(a: &Segment, b: &Segment) -> Option<(f64, f64)> {
+    let da = v2::sub(a[1], a[0]);
+    let db = v2::sub(b[1], b[0]);
+    let (la, lb) = (v2::norm_sq(da).sqrt(), v2::norm_sq(db).sqrt());
+    if la.is_nan() || lb.is_nan() || la <= 1e-6 || lb <= 1e-6 {
+        return None;
+    }
+    let cos = v2::dot(da, db) / (la * lb);
+    if cos.abs() < WALL_MATCH_ANGLE.cos() {
+        return None;
+    }
+    let off = |q: [f64; 2]| v2::det(da, v2::sub(q, a[0])).abs() / la;
+    let worst = off(b[0]).max(off(b[1]));
+    if worst > WALL_MATCH_OFFSET {
+        return None;
+    }
+    let along = |q: [f64; 2]| v2::dot(da, v2::sub(q, a[0])) / la;
+    let (t0, t1) = (along(b[0]), along(b[1]));
+    if t0.max(t1) < 0.0 || t0.min(t1) > la {
+        return None;
+    }
+    Some((cos.signum(), worst))
+}
+
+/// Largest angle (rad) between two observations of one wall.
+const WALL_MATCH_ANGLE: f64 = 0.2;
+/// Largest distance (m) of an observed wall end from the wall's line.
+const WALL_MATCH_OFFSET: f64 = 0.75;
+/// Cycles a wall's side is remembered while no observation matches it.
+const WALL_MEMORY: u8 = 8;
+
+/// Whether `point` projects onto the segment `s` (within `margin` of its
+/// ends along it): a robot there cannot have passed around the wall.
+fn projects_onto(point: [f64; 2], s: &Segment, margin: f64) -> bool {
+    let d = v2::sub(s[1], s[0]);
+    let len = v2::norm_sq(d).sqrt();
+    if len.is_nan() || len <= 1e-6 {
+        return false;
+    }
+    let t = v2::dot(d, v2::sub(point, s[0])) / len;
+    t > -margin && t < len + margin
 }
 
 /// The indices of the finite segments of `segments`, nearest to `point`
@@ -531,14 +574,27 @@ impl Mpc {
                 Some(seg) => {
                     let side = if cfg.clearance.one_sided_segments {
                         let here = segment_side([x0[0], x0[1]], seg[0], seg[1]);
-                        // a robot pushed into a wall keeps the side it came
-                        // from: the side of a centre within the robot radius
-                        // of the line is the side of the last cycle for the
-                        // same wall, else the robot is kept on the far side
-                        let touching =
-                            dist_sq_point_segment([x0[0], x0[1]], seg[0], seg[1]) < rr0 * rr0;
-                        match self.last_sides.iter().find(|(g, _)| same_segment(g, seg)) {
-                            Some(&(_, prev)) if touching && prev != 0.0 => prev,
+                        // A robot keeps the side of a wall it was on in the
+                        // last cycle while it projects onto the wall: walls
+                        // are not crossed, only passed around their ends. An
+                        // observed centre on the other side is noise or a
+                        // push across, and the wall's row brings it back (at
+                        // 0.2 m observation noise, taking the observed side
+                        // had robots leave the corridor for good).
+                        let prev = self
+                            .last_sides
+                            .iter()
+                            .filter_map(|(g, side, _)| {
+                                same_wall(g, seg).map(|(o, e)| (o * side, e))
+                            })
+                            .min_by(|a, b| a.1.total_cmp(&b.1))
+                            .map(|m| m.0);
+                        match prev {
+                            Some(prev)
+                                if prev != 0.0 && projects_onto([x0[0], x0[1]], seg, rr0) =>
+                            {
+                                prev
+                            }
                             _ => here,
                         }
                     } else {
@@ -554,7 +610,18 @@ impl Mpc {
                 }
             }
         }
-        self.last_sides = sides;
+        // walls seen this cycle, and for a few cycles those no observation
+        // matched (one noisy observation does not lose a wall's side)
+        let kept: Vec<(Segment, f64, u8)> = self
+            .last_sides
+            .iter()
+            .filter(|(g, _, age)| {
+                *age < WALL_MEMORY && !sides.iter().any(|(s, _)| same_wall(g, s).is_some())
+            })
+            .map(|&(g, side, age)| (g, side, age + 1))
+            .collect();
+        self.last_sides = sides.into_iter().map(|(g, side)| (g, side, 0)).collect();
+        self.last_sides.extend(kept);
         let rb = &cfg.robot;
         let o = &cfg.orca;
         let w = &cfg.weights;
