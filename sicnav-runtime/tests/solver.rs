@@ -369,3 +369,27 @@ fn a_failed_warm_piece_restarts_from_the_cold_guess() {
         assert_eq!(r.status, Status::Converged, "gain {gain}: {:?}", r.info);
     }
 }
+
+/// Iterative refinement takes the static regularisation out of every Newton
+/// step: a full step then meets the linear rows (the initial states) to
+/// rounding. Refined against the regularised matrix, a step met them only up
+/// to `1e-9 dy`, and this warm solve (bench situation 186, multiplier steps
+/// ~400 on the initial-state rows) sat at a primal residual of 3.5e-7 for its
+/// last 160 iterations.
+#[test]
+fn full_steps_meet_the_linear_rows_despite_the_regularisation() {
+    use sicnav_runtime::situations::next_period;
+    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut mpc);
+    let obs = situation(1, 186);
+    let r = mpc.solve(&obs, false);
+    let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
+    let w = mpc.solve(&next, true);
+    assert!(
+        w.info.primal < 5e-8,
+        "primal residual {:.2e} at row {} ({:?})",
+        w.info.primal,
+        mpc.row_name(w.info.worst_row),
+        w.status
+    );
+}

@@ -22,7 +22,8 @@
 //!   `kappa_Sigma` safeguarding of the bound duals;
 //! * warm starts of all duals: the constraint multipliers `y` are passed in,
 //!   the bound duals through [`Ipm::warm_bound_duals`];
-//! * iterative refinement of every linear solve.
+//! * iterative refinement of every linear solve against the matrix without
+//!   its static regularisation.
 //!
 //! No allocation happens in [`Ipm::solve`].
 // The numerical loops index several equally long arrays in lockstep
@@ -209,6 +210,8 @@ pub struct Ipm {
     tmp: Vec<f64>,
     res: Vec<f64>,
     diag: Vec<f64>,
+    /// The static regularisation on the permuted KKT diagonal.
+    reg_static: Vec<f64>,
     // directions and trial point
     dx: Vec<f64>,
     ds: Vec<f64>,
@@ -233,6 +236,11 @@ pub struct Ipm {
 /// row, and every iteration paid a failed factorisation before the inertia
 /// correction (2.3 factorisations per iteration instead of 1.2).
 const STATIC_DW: f64 = 1e-10;
+
+/// Static dual regularisation of the KKT matrix: with [`STATIC_DW`] it keeps
+/// the matrix quasi-definite, so any pivot order works; iterative refinement
+/// takes both out of the solution.
+const STATIC_DC: f64 = 1e-9;
 
 impl Ipm {
     /// Sets up the workspace for a generated model.
@@ -289,6 +297,17 @@ impl Ipm {
             tmp: z(n + m),
             res: z(n + m),
             diag: z(n + m),
+            reg_static: k
+                .perm
+                .iter()
+                .map(|&o| {
+                    if (o as usize) < n {
+                        STATIC_DW
+                    } else {
+                        -STATIC_DC
+                    }
+                })
+                .collect(),
             dx: z(n),
             ds: z(m),
             dy: z(m),
@@ -409,7 +428,11 @@ impl Ipm {
 
     /// Solves the factored system for `self.rhs` (original ordering) into
     /// `self.sol`, with up to two steps of iterative refinement (none once the
-    /// residual is at rounding level).
+    /// residual is at rounding level) against the matrix without its static
+    /// regularisation ([`STATIC_DW`], [`STATIC_DC`]): unrefined, a linear
+    /// equality row is only met up to `STATIC_DC dy` by a full step, which
+    /// with large multiplier steps held a solve's primal residual at 3.5e-7
+    /// (on the initial-state rows) for 160 iterations.
     fn kkt_solve(&mut self) {
         let k = &self.nlp.kkt;
         let nn = k.n;
@@ -425,7 +448,9 @@ impl Ipm {
             self.kkt_mul(&self.sol, &mut r);
             let mut err: f64 = 0.0;
             for i in 0..nn {
-                r[i] = self.tmp[i] - r[i];
+                // the residual of the system without the static
+                // regularisation, which refinement then takes out
+                r[i] = self.tmp[i] - r[i] + self.reg_static[i] * self.sol[i];
                 err = err.max(r[i].abs());
             }
             if err <= 1e-12 * scale {
@@ -714,7 +739,7 @@ impl Ipm {
             // tiny static regularisations (STATIC_DW on the primal diagonal,
             // dc on the dual one) keep the matrix quasi-definite, so any pivot
             // order works
-            let mut dc = 1e-9;
+            let mut dc = STATIC_DC;
             let mut ok = false;
             for attempt in 0..30 {
                 match self.factor(dw, dc) {
