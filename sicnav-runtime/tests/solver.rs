@@ -378,18 +378,12 @@ fn a_failed_warm_piece_restarts_from_the_cold_guess() {
 /// last 160 iterations.
 #[test]
 fn full_steps_meet_the_linear_rows_despite_the_regularisation() {
-    use sicnav_runtime::situations::next_period;
-    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
-    no_deadline(&mut mpc);
-    let obs = situation(1, 186);
-    let r = mpc.solve(&obs, false);
-    let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
-    let w = mpc.solve(&next, true);
+    let w = warm_resolve(186, 0.5);
     assert!(
         w.info.primal < 5e-8,
         "primal residual {:.2e} at row {} ({:?})",
         w.info.primal,
-        mpc.row_name(w.info.worst_row),
+        w.info.worst_row,
         w.status
     );
 }
