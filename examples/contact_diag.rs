@@ -22,7 +22,7 @@ use sicnav_sim::scenario::ScenarioKind;
 use sicnav_sim::world::{run_episode, WorldConfig};
 
 struct Recorder {
-    inner: Box<dyn Planner>,
+    inner: sicnav_runtime::mpc::MpcPlanner,
     log: Vec<(Observation, PlanOutput)>,
 }
 
@@ -68,10 +68,19 @@ fn main() {
     // `-- model N show`: print every cycle of scenario N-1 instead
     let show = args.get(3).is_some_and(|s| s == "show");
     let mut rec = Recorder {
-        inner: Box::new(sicnav_runtime::mpc::MpcPlanner::new(model).expect("model")),
+        inner: sicnav_runtime::mpc::MpcPlanner::new(model).expect("model"),
         log: Vec::new(),
     };
     let cfg = WorldConfig::default();
+    let mut cold = sicnav_runtime::mpc::MpcPlanner::new(model).expect("model");
+    let mut strict = sicnav_runtime::mpc::MpcPlanner::new(model).expect("model");
+    {
+        let w = &mut strict.mpc().config_mut().weights;
+        w.slack_l1 *= 100.0;
+        w.slack_l2 *= 100.0;
+    }
+    // (default cold, strict cold) plan clearances of the plan-entered contacts
+    let mut onsets: Vec<(f64, f64)> = vec![];
     let (mut robot_err, mut human_err, mut human_err_near) = (vec![], vec![], vec![]);
     let mut contacts = 0;
     // contact periods: [planned, robot model only, human prediction only, both, neither]
@@ -81,6 +90,7 @@ fn main() {
     let mut freeze_near = vec![];
     let mut freeze_t = vec![];
     let mut late = std::collections::BTreeSet::new();
+    let mut cycles = 0usize;
     for i in 0..n {
         if show && i + 1 != n {
             continue;
@@ -88,6 +98,7 @@ fn main() {
         let sc = ScenarioKind::Corridor.generate(0, i);
         rec.reset();
         let _ = run_episode(&sc, &mut rec, &cfg, 0.0, i as u64, false);
+        cycles += rec.log.len();
         if show {
             println!("goal {:?}", sc.robot_goal);
             for (o, out) in &rec.log {
@@ -131,8 +142,19 @@ fn main() {
         }
         for w in rec.log.windows(2) {
             let ((o0, out), (o1, _)) = (&w[0], &w[1]);
-            if let Some(k) = attribute_period(o0, out, o1, i) {
+            if let Some((k, id, onset)) = attribute_period(o0, out, o1, i) {
                 periods[k] += 1;
+                if k == 0 && onset {
+                    // a contact the plan enters from clearance: re-plan the
+                    // same observation from a cold start with the default
+                    // and with 100x slack penalties
+                    let d = sample_clearance(&mut cold, o0, id);
+                    let st = sample_clearance(&mut strict, o0, id);
+                    println!(
+                        "  onset re-planned cold: default {d:.3}, 100x slack penalties {st:.3} (plan clearance to human {id}, steps 1-2)"
+                    );
+                    onsets.push((d, st));
+                }
             }
             let r1 = [o1.robot.x, o1.robot.y];
             let plan1 = out.robot_plan.get(1).copied();
@@ -187,6 +209,17 @@ fn main() {
         periods[3],
         periods[4]
     );
+    let touch = |f: &dyn Fn(&(f64, f64)) -> f64| onsets.iter().filter(|o| f(o) < 0.0).count();
+    println!(
+        "contacts the plan enters from clearance: {}; re-planned cold, the plan still touches: {} (default), {} (100x slack penalties)",
+        onsets.len(),
+        touch(&|o| o.0),
+        touch(&|o| o.1)
+    );
+    let (tried, kept) = rec.inner.mpc().contact_restarts;
+    println!(
+        "contact restarts (solver.contact_restart_slack): {tried} cold pieces tried in {cycles} cycles, {kept} kept"
+    );
     println!("freezing cycles by status: {freeze:?}");
     println!(
         "  clearance to the nearest human then: {}",
@@ -202,6 +235,10 @@ fn main() {
     println!("  of humans within 1.5 m: {}", quantiles(human_err_near));
 }
 
+/// The deepest contact of a period: its class, the four minimum clearances,
+/// the human, the plan's clearance at s = 0, 1/2, 1 and where its minimum lies.
+type Worst = (usize, [f64; 4], u64, [f64; 3], f64);
+
 /// Classifies one control period `o0 -> o1` with a robot-human contact (see
 /// the module documentation): index into the `periods` counters, or `None`
 /// without a contact or a plan. Prints one line per contact period (its
@@ -211,13 +248,13 @@ fn attribute_period(
     out: &PlanOutput,
     o1: &Observation,
     scenario: usize,
-) -> Option<usize> {
+) -> Option<(usize, u64, bool)> {
     let (a0, a1) = (*out.robot_plan.first()?, *out.robot_plan.get(1)?);
     let dt = o1.time - o0.time;
     let lerp =
         |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])];
     let start = [o0.robot.x, o0.robot.y, o0.robot.theta];
-    let mut worst: Option<(usize, [f64; 4], u64)> = None;
+    let mut worst: Option<Worst> = None;
     for h1 in &o1.humans {
         let Some(h0) = o0.humans.iter().find(|g| g.id == h1.id) else {
             continue;
@@ -230,6 +267,9 @@ fn attribute_period(
         let rs = o1.robot_radius + h1.radius;
         // min clearance: [true/true, plan/plan, plan robot/true human, true robot/plan human]
         let mut c = [f64::INFINITY; 4];
+        // the plan's clearance at s = 0, 1/2, 1 (its rows' sample points) and where its minimum lies
+        let mut at = [f64::NAN; 3];
+        let mut s_min = f64::NAN;
         for k in 0..=50 {
             let s = k as f64 / 50.0;
             let ra = sicnav_sim::world::unicycle(start, out.command.v, out.command.omega, s * dt);
@@ -240,7 +280,17 @@ fn attribute_period(
             c[2] = c[2].min(dist(rp, ha) - rs);
             if let Some((q0, q1)) = pred {
                 let hp = lerp(q0, q1, s);
-                c[1] = c[1].min(dist(rp, hp) - rs);
+                let cp = dist(rp, hp) - rs;
+                if cp < c[1] {
+                    s_min = s;
+                }
+                c[1] = c[1].min(cp);
+                match k {
+                    0 => at[0] = cp,
+                    25 => at[1] = cp,
+                    50 => at[2] = cp,
+                    _ => {}
+                }
                 c[3] = c[3].min(dist(ra, hp) - rs);
             }
         }
@@ -258,13 +308,48 @@ fn attribute_period(
             }
         };
         if worst.is_none_or(|w| c[0] < w.1[0]) {
-            worst = Some((k, c, h1.id));
+            worst = Some((k, c, h1.id, at, s_min));
         }
     }
-    let (k, c, id) = worst?;
+    let (k, c, id, at, s_min) = worst?;
     println!(
-        "scenario {scenario} t {:.2} human {id}: contact period, min clearance true {:.3} | plan {:.3} | plan robot vs true human {:.3} | true robot vs predicted human {:.3} | {:?} cmd {:.2} {:.2}",
-        o0.time, c[0], c[1], c[2], c[3], out.status, out.command.v, out.command.omega
+        "scenario {scenario} t {:.2} human {id}: contact period, min clearance true {:.3} | plan {:.3} at s {:.2} (s = 0, 1/2, 1: {:.3} {:.3} {:.3}) | plan robot vs true human {:.3} | true robot vs predicted human {:.3} | {:?} cmd {:.2} {:.2}",
+        o0.time, c[0], c[1], s_min, at[0], at[1], at[2], c[2], c[3], out.status, out.command.v, out.command.omega
     );
-    Some(k)
+    Some((k, id, at[0] >= 0.0))
+}
+
+/// Cold re-plan of `o` by `planner`: the plan's smallest clearance (m, radii
+/// only) to human `id` at steps 1 and 2 (sampled at the ends and midpoints).
+fn sample_clearance(
+    planner: &mut sicnav_runtime::mpc::MpcPlanner,
+    o: &Observation,
+    id: u64,
+) -> f64 {
+    planner.reset();
+    let out = planner.plan(o);
+    let Some(h) = o.humans.iter().find(|h| h.id == id) else {
+        return f64::NAN;
+    };
+    let Some((_, ps)) = out.human_predictions.iter().find(|(i, _)| *i == id) else {
+        return f64::NAN;
+    };
+    let rs = o.robot_radius + h.radius;
+    let mut c = f64::INFINITY;
+    for t in 0..2 {
+        let (Some(a0), Some(a1), Some(q0), Some(q1)) = (
+            out.robot_plan.get(t),
+            out.robot_plan.get(t + 1),
+            ps.get(t),
+            ps.get(t + 1),
+        ) else {
+            break;
+        };
+        for s in [0.5, 1.0] {
+            let r = [a0[0] + s * (a1[0] - a0[0]), a0[1] + s * (a1[1] - a0[1])];
+            let q = [q0[0] + s * (q1[0] - q0[0]), q0[1] + s * (q1[1] - q0[1])];
+            c = c.min(dist(r, q) - rs);
+        }
+    }
+    c
 }

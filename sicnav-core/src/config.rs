@@ -264,12 +264,22 @@ pub struct SolverSettings {
     /// the failed iterate; its solution is kept when the continued one did
     /// not converge, or when its objective is below this fraction of the
     /// continued one's (in [0, 1]; 0: only when the continued one failed).
+    /// The same fraction decides between the warm and the cold solution of
+    /// [`Self::contact_restart_slack`].
     pub cold_restart_gain: f64,
     /// The barrier parameter is lowered once the optimality error of the
     /// barrier problem is at most this factor times `mu` (IPOPT's
     /// `barrier_tol_factor`, 10 there). Larger: fewer iterations spent
     /// centring at each `mu`.
     pub barrier_tol_factor: f64,
+    /// A converged warm-started solve whose plan still uses a robot-human
+    /// clearance slack above this value (m^2, squared-distance rows) also
+    /// tries the cold guess (straight ahead), kept where it converges with
+    /// an objective below [`Self::cold_restart_gain`] times the warm one's:
+    /// the warm iterate carries the last plan's local solution, from which a
+    /// contact can be the cheapest way on while another solution avoids it.
+    /// 0: off.
+    pub contact_restart_slack: f64,
 }
 
 impl Default for SolverSettings {
@@ -288,6 +298,7 @@ impl Default for SolverSettings {
             piece_max_iter: 40,
             cold_restart_gain: 0.5,
             barrier_tol_factor: 1e4,
+            contact_restart_slack: 1e-3,
         }
     }
 }
@@ -489,6 +500,12 @@ impl ModelConfig {
         pos("solver.deadline_s", v.deadline_s)?;
         pos("solver.mu_init_case", v.mu_init_case)?;
         pos("solver.barrier_tol_factor", v.barrier_tol_factor)?;
+        if !(v.contact_restart_slack >= 0.0 && v.contact_restart_slack.is_finite()) {
+            return Err((
+                "solver.contact_restart_slack".into(),
+                format!("must be finite and >= 0 (got {})", v.contact_restart_slack),
+            ));
+        }
         if !(0.0..=1.0).contains(&v.cold_restart_gain) {
             return Err((
                 "solver.cold_restart_gain".into(),
@@ -527,6 +544,23 @@ n_seg = 4
         }
         let c = with_solver("cold_restart_gain = 0").unwrap();
         assert_eq!(c.solver.cold_restart_gain, 0.0);
+    }
+
+    #[test]
+    fn contact_restart_slack_is_finite_and_not_negative() {
+        for bad in ["-1e-3", "nan", "inf"] {
+            let e = with_solver(&format!("contact_restart_slack = {bad}")).unwrap_err();
+            assert_eq!(e.field, "solver.contact_restart_slack", "{bad}");
+        }
+        let c = with_solver("contact_restart_slack = 0").unwrap();
+        assert_eq!(c.solver.contact_restart_slack, 0.0);
+        assert_eq!(
+            ModelConfig::from_str_named(OK, "m.toml")
+                .unwrap()
+                .solver
+                .contact_restart_slack,
+            1e-3
+        );
     }
 
     #[test]

@@ -17,6 +17,19 @@ fn main() {
     if let Ok(t) = std::env::var("TOL_DUAL") {
         mpc.settings.tol_dual = t.parse().unwrap();
     }
+    if let Ok(t) = std::env::var("MU_FINAL") {
+        mpc.settings.mu_final = t.parse().unwrap();
+        mpc.warm_settings.mu_final = t.parse().unwrap();
+    }
+    if let Ok(t) = std::env::var("TAU_FINAL") {
+        let t: f64 = t.parse().unwrap();
+        mpc.config_mut().solver.tau_final = t;
+        for s in [&mut mpc.settings, &mut mpc.warm_settings] {
+            if let Some((i, _)) = s.homotopy {
+                s.homotopy = Some((i, t));
+            }
+        }
+    }
     if let Ok(t) = std::env::var("MU_WARM") {
         mpc.warm_settings.mu_init = t.parse().unwrap();
     }

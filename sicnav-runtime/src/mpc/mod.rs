@@ -191,6 +191,9 @@ pub struct Mpc {
     human_segs: Vec<Vec<usize>>,
     /// The side of the robot kept for each segment in the last cycle.
     last_sides: Vec<(Segment, f64, u8)>,
+    /// Pieces from the cold guess run by `solver.contact_restart_slack`
+    /// since this MPC was made: `(tried, kept)`.
+    pub contact_restarts: (usize, usize),
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -351,6 +354,7 @@ impl Mpc {
             },
             human_segs: Vec::new(),
             last_sides: Vec::new(),
+            contact_restarts: (0, 0),
         })
     }
 
@@ -1300,7 +1304,84 @@ impl Mpc {
             }
             info = info.with_work_of(&total);
         }
+        let contact_slack = self.cfg.solver.contact_restart_slack;
+        if prep.warm
+            && !restarted_cold
+            && status == Status::Converged
+            && contact_slack > 0.0
+            && self.human_slack() > contact_slack
+        {
+            let cap = if rounds > 0 {
+                total_iter.min(piece_iter)
+            } else {
+                total_iter
+            };
+            info = self.contact_restart(status, info, t_start, budget, cap);
+        }
         self.finish(obs, prep, status, info)
+    }
+
+    /// The largest robot-human clearance slack of the current iterate (m^2).
+    fn human_slack(&self) -> f64 {
+        let l = &self.lay;
+        (0..l.horizon)
+            .flat_map(|t| {
+                self.x[l.sigma(t)..l.sigma(t) + l.n_orca + l.n_cv]
+                    .iter()
+                    .copied()
+            })
+            .fold(0.0f64, f64::max)
+    }
+
+    /// `solver.contact_restart_slack`: the converged warm solution in the
+    /// iterate plans a contact; solves a piece from the cold guess and keeps
+    /// it where it converges to an exact bilevel solution (its ORCA cases
+    /// confirmed) whose objective is below `solver.cold_restart_gain` times
+    /// the warm one's. Returns the info of the solution kept, with the work
+    /// of both.
+    fn contact_restart(
+        &mut self,
+        status: Status,
+        info: Info,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+        max_iter: usize,
+    ) -> Info {
+        let Some(rest) = time_left(t_start, budget) else {
+            return info;
+        };
+        let mut cold = self.settings.clone();
+        cold.max_iter = max_iter;
+        cold.deadline = budget.map(|_| rest);
+        self.save(status, &info);
+        self.y.fill(0.0);
+        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
+        let (sc, ic) = self.piece(&x0, InputSource::Straight, CaseUpdate::Start, &cold);
+        let total = ic.after(&info);
+        let exact = sc == Status::Converged
+            && (self.case_rounds() == 0 || {
+                let ch = self.freeze_cases(CaseUpdate::Solution);
+                ch == 0 || self.lower_level_error() <= LOWER_LEVEL_TOL
+            });
+        // a margin, as for a failed warm piece: under observation noise
+        // switching between near-equal solutions makes the robot erratic
+        let keep = exact && ic.objective < self.cfg.solver.cold_restart_gain * info.objective;
+        self.contact_restarts.0 += 1;
+        self.contact_restarts.1 += usize::from(keep);
+        if self.settings.trace {
+            eprintln!(
+                "contact restart: warm f {:.4e}, cold guess {sc:?} exact {exact} f {:.4e}: keep {}",
+                info.objective,
+                ic.objective,
+                if keep { "cold" } else { "warm" }
+            );
+        }
+        if keep {
+            ic.with_work_of(&total)
+        } else {
+            self.restore();
+            self.saved.info.clone().with_work_of(&total)
+        }
     }
 
     /// One more piece from `src` (the robot plan rolled out from `x0`, the

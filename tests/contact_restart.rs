@@ -1,0 +1,112 @@
+//! `solver.contact_restart_slack`: a converged warm-started solve whose plan
+//! runs into a human also tries the cold guess, and keeps it where it costs
+//! less than `solver.cold_restart_gain` times the warm plan.
+//!
+//! Two planners see the same corridor observations in lockstep, one with the
+//! restart (the default) and one without. Until the restart first keeps a
+//! cold solution the two must agree bit for bit (a restart that is tried and
+//! not kept restores the warm iterate exactly); at that cycle the planner
+//! without it must have planned a clearance slack above the threshold, and
+//! the kept plan's objective must be below the gain times the warm one's.
+use sicnav_core::nav::{Observation, PlanOutput, Planner};
+use sicnav_runtime::mpc::MpcPlanner;
+use sicnav_sim::scenario::ScenarioKind;
+use sicnav_sim::world::{run_episode, WorldConfig};
+
+struct Lockstep {
+    with: MpcPlanner,
+    without: MpcPlanner,
+    /// Cycles compared, cold pieces tried before the first kept one.
+    compared: usize,
+    tried_not_kept: usize,
+    /// `(objective with, objective without, slack without)` at the first
+    /// kept restart.
+    first_kept: Option<(f64, f64, f64)>,
+}
+
+fn planner(restart: bool) -> MpcPlanner {
+    let mut p = MpcPlanner::new("sicnav_h2_k8").unwrap();
+    let m = p.mpc();
+    // no deadlines: both planners then take the same path whatever the
+    // machine's speed
+    m.settings.deadline = None;
+    m.warm_settings.deadline = None;
+    if !restart {
+        m.config_mut().solver.contact_restart_slack = 0.0;
+    }
+    p
+}
+
+impl Planner for Lockstep {
+    fn name(&self) -> &str {
+        "lockstep"
+    }
+    fn reset(&mut self) {
+        self.with.reset();
+        self.without.reset();
+    }
+    fn plan(&mut self, obs: &Observation) -> PlanOutput {
+        let before = self.with.mpc().contact_restarts;
+        let a = self.with.plan(obs);
+        if self.first_kept.is_some() {
+            return a;
+        }
+        let b = self.without.plan(obs);
+        let after = self.with.mpc().contact_restarts;
+        assert_eq!(self.without.mpc().contact_restarts, (0, 0), "restart off");
+        if after.1 > before.1 {
+            let (ra, rb) = (self.with.last.as_ref(), self.without.last.as_ref());
+            let (ra, rb) = (ra.unwrap(), rb.unwrap());
+            self.first_kept = Some((ra.info.objective, rb.info.objective, rb.soft_violation));
+            return a;
+        }
+        self.tried_not_kept += after.0 - before.0;
+        self.compared += 1;
+        assert_eq!(
+            (a.command.v.to_bits(), a.command.omega.to_bits()),
+            (b.command.v.to_bits(), b.command.omega.to_bits()),
+            "t {}: the planners differ before any restart was kept",
+            obs.time
+        );
+        assert_eq!(a.robot_plan, b.robot_plan, "t {}", obs.time);
+        a
+    }
+}
+
+#[test]
+fn a_kept_restart_is_cheaper_by_the_gain_and_a_discarded_one_changes_nothing() {
+    let defaults = sicnav_core::config::SolverSettings::default();
+    let (threshold, gain) = (defaults.contact_restart_slack, defaults.cold_restart_gain);
+    let cfg = WorldConfig::default();
+    let (mut kept, mut not_kept) = (0, 0);
+    for i in 0..40 {
+        let mut l = Lockstep {
+            with: planner(true),
+            without: planner(false),
+            compared: 0,
+            tried_not_kept: 0,
+            first_kept: None,
+        };
+        let sc = ScenarioKind::Corridor.generate(0, i);
+        let _ = run_episode(&sc, &mut l, &cfg, 0.0, i as u64, false);
+        assert!(l.compared > 0, "scenario {i}: no cycle compared");
+        not_kept += l.tried_not_kept;
+        if let Some((f_with, f_without, slack)) = l.first_kept {
+            kept += 1;
+            assert!(
+                f_with < gain * f_without,
+                "scenario {i}: kept objective {f_with} vs warm {f_without} (gain {gain})"
+            );
+            assert!(
+                slack > threshold,
+                "scenario {i}: the warm plan's largest slack {slack} is below the threshold {threshold}"
+            );
+        }
+        if kept > 0 && not_kept > 0 {
+            break;
+        }
+    }
+    assert!(kept > 0, "no restart kept in 40 corridor scenarios");
+    // restarts tried and not kept happened (and left the planners equal)
+    assert!(not_kept > 0, "no restart was tried and discarded");
+}
