@@ -110,3 +110,44 @@ fn a_kept_restart_is_cheaper_by_the_gain_and_a_discarded_one_changes_nothing() {
     // restarts tried and not kept happened (and left the planners equal)
     assert!(not_kept > 0, "no restart was tried and discarded");
 }
+
+/// The restart does not run in the warm solve right after a solution from
+/// the cold guess (from nearly the same state it finds nearly the same
+/// solution): the bench's warm solves, each the next period after a cold
+/// one, plan human slacks in about half of the situations and try none; the
+/// solve after that may.
+#[test]
+fn no_restart_right_after_a_cold_solve() {
+    use sicnav_runtime::mpc::Mpc;
+    use sicnav_runtime::situations::{next_period, situation};
+    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    mpc.settings.deadline = None;
+    mpc.warm_settings.deadline = None;
+    let dt = mpc.config().sizes.dt;
+    let threshold = mpc.config().solver.contact_restart_slack;
+    let (mut slack_after_cold, mut tried_later) = (0, 0);
+    for i in 0..40 {
+        mpc.reset();
+        let obs = situation(1, i);
+        let r = mpc.solve(&obs, false);
+        let next = next_period(&obs, r.robot_inputs[0], dt);
+        let before = mpc.contact_restarts.0;
+        let r1 = mpc.solve(&next, true);
+        assert!(r1.warm, "situation {i}: the second solve is warm");
+        assert_eq!(
+            mpc.contact_restarts.0, before,
+            "situation {i}: restart right after a cold solve"
+        );
+        if r1.soft_violation > threshold {
+            slack_after_cold += 1;
+        }
+        let next2 = next_period(&next, r1.robot_inputs[0], dt);
+        let _ = mpc.solve(&next2, true);
+        tried_later += mpc.contact_restarts.0 - before;
+    }
+    assert!(
+        slack_after_cold > 5,
+        "only {slack_after_cold} warm plans with a slack"
+    );
+    assert!(tried_later > 0, "no restart in the solves after");
+}

@@ -278,7 +278,8 @@ pub struct SolverSettings {
     /// an objective below [`Self::cold_restart_gain`] times the warm one's:
     /// the warm iterate carries the last plan's local solution, from which a
     /// contact can be the cheapest way on while another solution avoids it.
-    /// 0: off.
+    /// Not right after a solution from the cold guess (a cold start or a
+    /// kept cold piece), which would find nearly the same one. 0: off.
     pub contact_restart_slack: f64,
 }
 

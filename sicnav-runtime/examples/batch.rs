@@ -54,6 +54,9 @@ fn main() {
     if let Ok(v) = std::env::var("MU_CASE") {
         mpc.config_mut().solver.mu_init_case = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("CONTACT_SLACK") {
+        mpc.config_mut().solver.contact_restart_slack = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("W_XI") {
         mpc.config_mut().orca.slack_weight = v.parse().unwrap();
     }
@@ -119,6 +122,7 @@ fn main() {
         let ipm: f64 = times.iter().sum();
         let all: f64 = wall.iter().sum();
         println!("whole cycles {all:.1} ms, in the IPM {ipm:.1} ms");
+        println!("contact restarts (tried, kept): {:?}", mpc.contact_restarts);
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     its.sort();

@@ -194,6 +194,9 @@ pub struct Mpc {
     /// Pieces from the cold guess run by `solver.contact_restart_slack`
     /// since this MPC was made: `(tried, kept)`.
     pub contact_restarts: (usize, usize),
+    /// The last solution came from the cold guess (a cold start, or a
+    /// piece from it kept in a warm solve).
+    last_from_cold_guess: bool,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -355,6 +358,7 @@ impl Mpc {
             human_segs: Vec::new(),
             last_sides: Vec::new(),
             contact_restarts: (0, 0),
+            last_from_cold_guess: false,
         })
     }
 
@@ -389,6 +393,7 @@ impl Mpc {
     /// a solve after a reset is the solve of a fresh MPC.
     pub fn reset(&mut self) {
         self.prev = None;
+        self.last_from_cold_guess = false;
         self.case_changes.clear();
         self.last_sides.clear();
     }
@@ -1202,6 +1207,7 @@ impl Mpc {
         let (mut status, mut info) = self.solve_piece(&set);
         let mut round = 0;
         let mut restarted_cold = false;
+        let mut from_cold_guess = !prep.warm;
         let trace = self.settings.trace;
         while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
@@ -1295,6 +1301,7 @@ impl Mpc {
                         );
                     }
                     if keep_cold {
+                        from_cold_guess = true;
                         (status, info) = (sb, ib);
                     } else {
                         self.restore();
@@ -1307,6 +1314,7 @@ impl Mpc {
         let contact_slack = self.cfg.solver.contact_restart_slack;
         if prep.warm
             && !restarted_cold
+            && !self.last_from_cold_guess
             && status == Status::Converged
             && contact_slack > 0.0
             && self.human_slack() > contact_slack
@@ -1316,15 +1324,22 @@ impl Mpc {
             } else {
                 total_iter
             };
-            info = self.contact_restart(status, info, t_start, budget, cap);
+            let kept;
+            (info, kept) = self.contact_restart(status, info, t_start, budget, cap);
+            from_cold_guess |= kept;
         }
+        self.last_from_cold_guess = from_cold_guess;
         self.finish(obs, prep, status, info)
     }
 
     /// The largest robot-human clearance slack of the current iterate (m^2).
     fn human_slack(&self) -> f64 {
         let l = &self.lay;
-        (0..l.horizon)
+        let first = std::env::var("XFIRST")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0usize);
+        (first..l.horizon)
             .flat_map(|t| {
                 self.x[l.sigma(t)..l.sigma(t) + l.n_orca + l.n_cv]
                     .iter()
@@ -1338,7 +1353,7 @@ impl Mpc {
     /// it where it converges to an exact bilevel solution (its ORCA cases
     /// confirmed) whose objective is below `solver.cold_restart_gain` times
     /// the warm one's. Returns the info of the solution kept, with the work
-    /// of both.
+    /// of both, and whether it is the cold one.
     fn contact_restart(
         &mut self,
         status: Status,
@@ -1346,9 +1361,9 @@ impl Mpc {
         t_start: std::time::Instant,
         budget: Option<Duration>,
         max_iter: usize,
-    ) -> Info {
+    ) -> (Info, bool) {
         let Some(rest) = time_left(t_start, budget) else {
-            return info;
+            return (info, false);
         };
         let mut cold = self.settings.clone();
         cold.max_iter = max_iter;
@@ -1377,10 +1392,10 @@ impl Mpc {
             );
         }
         if keep {
-            ic.with_work_of(&total)
+            (ic.with_work_of(&total), true)
         } else {
             self.restore();
-            self.saved.info.clone().with_work_of(&total)
+            (self.saved.info.clone().with_work_of(&total), false)
         }
     }
 
