@@ -247,3 +247,75 @@ fn solid_walls_flag_runs() {
     assert_eq!(row[i], "0");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `--deadline off` runs the MPC methods without a solver deadline (the
+/// result no longer depends on the machine's speed: two runs agree in every
+/// outcome column); a bad value is refused.
+#[test]
+fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
+    let run = |tag: &str| {
+        let out = std::env::temp_dir().join(format!(
+            "sicnav_corridor_deadline_{tag}_{}",
+            std::process::id()
+        ));
+        let st = sicnav()
+            .args([
+                "corridor",
+                "--methods",
+                "sicnav",
+                "--scenarios",
+                "2",
+                "--noise",
+                "0",
+                "--traced",
+                "0",
+                "--deadline",
+                "off",
+                "--no-progress",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        assert!(String::from_utf8_lossy(&st.stderr).contains("deadline off"));
+        let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let row: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        // the outcome columns (not the solve times)
+        [
+            "success_rate",
+            "nav_time_mean",
+            "freezing_mean",
+            "human_collisions_mean",
+            "wall_collisions_mean",
+        ]
+        .iter()
+        .map(|c| row[header.iter().position(|h| h == c).unwrap()].clone())
+        .collect::<Vec<_>>()
+    };
+    assert_eq!(run("a"), run("b"));
+    for bad in ["0", "-0.1", "never"] {
+        let st = sicnav()
+            .args([
+                "corridor",
+                "--quick",
+                "--methods",
+                "dwa",
+                &format!("--deadline={bad}"),
+                "--no-progress",
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(st.status.code(), Some(2), "{bad}");
+        assert!(
+            String::from_utf8_lossy(&st.stderr).contains("--deadline"),
+            "{bad}"
+        );
+    }
+}

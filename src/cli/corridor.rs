@@ -145,20 +145,49 @@ pub struct Args {
     /// Walls the robot centre cannot cross (it stops at them); by default walls only count contacts.
     #[arg(long)]
     pub solid_walls: bool,
+    /// The MPC methods' solver deadline per control cycle: seconds, or `off` for none (the iteration caps
+    /// still hold), which makes their results independent of the machine's speed. Default: the model's
+    /// (`solver.deadline_s`, 0.1 s).
+    #[arg(long, value_parser = parse_deadline)]
+    pub deadline: Option<Deadline>,
 }
 
-/// The factory of a method by name.
-fn factory(name: &str) -> Result<PlannerFactory, String> {
+/// A `--deadline` value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Deadline {
+    /// No deadline.
+    Off,
+    /// This many seconds per control cycle.
+    Seconds(f64),
+}
+
+impl Deadline {
+    fn duration(self) -> Option<std::time::Duration> {
+        match self {
+            Deadline::Off => None,
+            Deadline::Seconds(s) => Some(std::time::Duration::from_secs_f64(s)),
+        }
+    }
+}
+
+fn parse_deadline(v: &str) -> Result<Deadline, String> {
+    if v.trim() == "off" {
+        return Ok(Deadline::Off);
+    }
+    match v.trim().parse::<f64>() {
+        Ok(s) if s.is_finite() && s > 0.0 && s <= 3600.0 => Ok(Deadline::Seconds(s)),
+        _ => Err(format!("expected `off` or seconds in (0, 3600], got `{v}`")),
+    }
+}
+
+/// The factory of a method by name; `deadline` replaces the MPC methods'
+/// solver deadline where given.
+fn factory(name: &str, deadline: Option<Deadline>) -> Result<PlannerFactory, String> {
     match name {
-        "sicnav" => Ok(mpc_factory("sicnav_h2_k8")),
-        "cvmm" => Ok(mpc_factory("cvmm_k8")),
+        "sicnav" => Ok(mpc_factory("sicnav_h2_k8", None, deadline)),
+        "cvmm" => Ok(mpc_factory("cvmm_k8", None, deadline)),
         // SICNav with the constant-velocity MPC as a rung of its fallback ladder
-        "sicnav+cvmm" => Ok(std::sync::Arc::new(|| {
-            sicnav_runtime::mpc::MpcPlanner::new("sicnav_h2_k8")
-                .and_then(|p| p.with_backup("cvmm_k8"))
-                .map(|p| Box::new(p) as Box<dyn sicnav_core::nav::Planner>)
-                .map_err(|e| format!("sicnav+cvmm: {e}"))
-        })),
+        "sicnav+cvmm" => Ok(mpc_factory("sicnav_h2_k8", Some("cvmm_k8"), deadline)),
         other => sicnav_sim::planners::builtin(other).ok_or_else(|| {
             format!(
                 "unknown method `{other}` (known: {})",
@@ -168,12 +197,23 @@ fn factory(name: &str) -> Result<PlannerFactory, String> {
     }
 }
 
-/// A factory of the generated MPC on `model` (one planner per episode).
-fn mpc_factory(model: &'static str) -> PlannerFactory {
+/// A factory of the generated MPC on `model` (one planner per episode), with
+/// the MPC on `backup` as a rung of its fallback ladder.
+fn mpc_factory(
+    model: &'static str,
+    backup: Option<&'static str>,
+    deadline: Option<Deadline>,
+) -> PlannerFactory {
     std::sync::Arc::new(move || {
-        sicnav_runtime::mpc::MpcPlanner::new(model)
-            .map(|p| Box::new(p) as Box<dyn sicnav_core::nav::Planner>)
-            .map_err(|e| format!("model `{model}`: {e}"))
+        let mut p = sicnav_runtime::mpc::MpcPlanner::new(model);
+        if let Some(b) = backup {
+            p = p.and_then(|p| p.with_backup(b));
+        }
+        let mut p = p.map_err(|e| format!("model `{model}`: {e}"))?;
+        if let Some(d) = deadline {
+            p.set_deadline(d.duration());
+        }
+        Ok(Box::new(p) as Box<dyn sicnav_core::nav::Planner>)
     })
 }
 
@@ -222,7 +262,7 @@ pub fn run(args: Args) -> ExitCode {
     match &args.methods {
         Some(names) => {
             for n in names {
-                match factory(n.trim()) {
+                match factory(n.trim(), args.deadline) {
                     Ok(f) => methods.push(Method {
                         name: n.trim().to_string(),
                         factory: f,
@@ -233,7 +273,7 @@ pub fn run(args: Args) -> ExitCode {
         }
         None => {
             for n in DEFAULT_METHODS {
-                match factory(n) {
+                match factory(n, args.deadline) {
                     Ok(f) => methods.push(Method {
                         name: n.to_string(),
                         factory: f,
@@ -275,6 +315,13 @@ pub fn run(args: Args) -> ExitCode {
             .join(", "),
         cfg.noise.len()
     );
+    match args.deadline {
+        Some(Deadline::Off) => eprintln!(
+            "sicnav corridor: MPC solver deadline off (results independent of the machine's speed)"
+        ),
+        Some(Deadline::Seconds(s)) => eprintln!("sicnav corridor: MPC solver deadline {s} s"),
+        None => {}
+    }
     let res = match run_bench_observed(&cfg, &methods, &modes, !args.no_progress) {
         Ok(r) => r,
         Err(e) => return fail(&e),
@@ -316,6 +363,20 @@ mod tests {
 
     fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
         (a[0] - b[0]).hypot(a[1] - b[1])
+    }
+
+    #[test]
+    fn deadline_values() {
+        assert_eq!(parse_deadline("off"), Ok(Deadline::Off));
+        assert_eq!(parse_deadline("0.05"), Ok(Deadline::Seconds(0.05)));
+        for bad in ["0", "-1", "nan", "inf", "1e9", "soon", ""] {
+            assert!(parse_deadline(bad).is_err(), "{bad}");
+        }
+        assert_eq!(Deadline::Off.duration(), None);
+        assert_eq!(
+            Deadline::Seconds(0.25).duration(),
+            Some(std::time::Duration::from_millis(250))
+        );
     }
 
     #[test]

@@ -56,6 +56,15 @@ pub struct MpcPlanner {
 }
 
 impl MpcPlanner {
+    /// Sets the solver deadline of the whole control cycle (`None`: no
+    /// deadline, the iteration caps alone) of this planner and its backup.
+    pub fn set_deadline(&mut self, deadline: Option<std::time::Duration>) {
+        for m in std::iter::once(&mut self.mpc).chain(self.backup.as_mut()) {
+            m.settings.deadline = deadline;
+            m.warm_settings.deadline = deadline;
+        }
+    }
+
     /// A planner on the generated model `model` (`sicnav_h2_k8`, `cvmm_k8`, ...).
     pub fn new(model: &str) -> Result<MpcPlanner, MpcError> {
         let mpc = Mpc::new(model)?;
@@ -303,6 +312,26 @@ impl Planner for MpcPlanner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn set_deadline_reaches_the_planner_and_its_backup() {
+        let mut p = MpcPlanner::new("sicnav_h2_k8")
+            .unwrap()
+            .with_backup("cvmm_k8")
+            .unwrap();
+        p.set_deadline(None);
+        for m in [&p.mpc, p.backup.as_ref().unwrap()] {
+            assert_eq!(
+                (m.settings.deadline, m.warm_settings.deadline),
+                (None, None)
+            );
+        }
+        let d = Some(Duration::from_millis(50));
+        p.set_deadline(d);
+        for m in [&p.mpc, p.backup.as_ref().unwrap()] {
+            assert_eq!((m.settings.deadline, m.warm_settings.deadline), (d, d));
+        }
+    }
 
     #[test]
     fn ladder_steps_get_what_is_left_of_the_cycle_budget() {
