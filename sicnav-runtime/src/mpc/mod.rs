@@ -1285,9 +1285,7 @@ impl Mpc {
                     let mut cold = set.clone();
                     cold.max_iter = left.min(piece_iter);
                     cold.deadline = budget.map(|_| rest);
-                    self.save(status, &info);
-                    self.y.fill(0.0);
-                    let (sb, ib) = self.piece(&x0, InputSource::Straight, CaseUpdate::Start, &cold);
+                    let (sb, ib) = self.cold_guess_piece(status, &info, &cold);
                     total = ib.after(&total);
                     let keep_cold = sb == Status::Converged
                         && (sa != Status::Converged
@@ -1368,10 +1366,7 @@ impl Mpc {
         let mut cold = self.settings.clone();
         cold.max_iter = max_iter;
         cold.deadline = budget.map(|_| rest);
-        self.save(status, &info);
-        self.y.fill(0.0);
-        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-        let (sc, ic) = self.piece(&x0, InputSource::Straight, CaseUpdate::Start, &cold);
+        let (sc, ic) = self.cold_guess_piece(status, &info, &cold);
         let total = ic.after(&info);
         let exact = sc == Status::Converged
             && (self.case_rounds() == 0 || {
@@ -1397,6 +1392,16 @@ impl Mpc {
             self.restore();
             (self.saved.info.clone().with_work_of(&total), false)
         }
+    }
+
+    /// Keeps the current iterate (see [`Self::restore`]) and solves a piece
+    /// from the cold guess: the robot straight ahead from the initial state,
+    /// multipliers zero, cases frozen afresh.
+    fn cold_guess_piece(&mut self, status: Status, info: &Info, set: &Settings) -> (Status, Info) {
+        self.save(status, info);
+        self.y.fill(0.0);
+        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
+        self.piece(&x0, InputSource::Straight, CaseUpdate::Start, set)
     }
 
     /// One more piece from `src` (the robot plan rolled out from `x0`, the
