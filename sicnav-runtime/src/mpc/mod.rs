@@ -1333,11 +1333,7 @@ impl Mpc {
     /// The largest robot-human clearance slack of the current iterate (m^2).
     fn human_slack(&self) -> f64 {
         let l = &self.lay;
-        let first = std::env::var("XFIRST")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0usize);
-        (first..l.horizon)
+        (0..l.horizon)
             .flat_map(|t| {
                 self.x[l.sigma(t)..l.sigma(t) + l.n_orca + l.n_cv]
                     .iter()
