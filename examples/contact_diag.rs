@@ -45,6 +45,11 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
+/// The point a fraction `s` of the way from `a` to `b`.
+fn lerp(a: [f64; 2], b: [f64; 2], s: f64) -> [f64; 2] {
+    [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]
+}
+
 fn quantiles(mut v: Vec<f64>) -> String {
     if v.is_empty() {
         return "-".into();
@@ -251,8 +256,6 @@ fn attribute_period(
 ) -> Option<(usize, u64, bool)> {
     let (a0, a1) = (*out.robot_plan.first()?, *out.robot_plan.get(1)?);
     let dt = o1.time - o0.time;
-    let lerp =
-        |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])];
     let start = [o0.robot.x, o0.robot.y, o0.robot.theta];
     let mut worst: Option<Worst> = None;
     for h1 in &o1.humans {
@@ -346,9 +349,7 @@ fn sample_clearance(
             break;
         };
         for s in [0.5, 1.0] {
-            let r = [a0[0] + s * (a1[0] - a0[0]), a0[1] + s * (a1[1] - a0[1])];
-            let q = [q0[0] + s * (q1[0] - q0[0]), q0[1] + s * (q1[1] - q0[1])];
-            c = c.min(dist(r, q) - rs);
+            c = c.min(dist(lerp(*a0, *a1, s), lerp(*q0, *q1, s)) - rs);
         }
     }
     c

@@ -26,13 +26,11 @@ struct Lockstep {
 
 fn planner(restart: bool) -> MpcPlanner {
     let mut p = MpcPlanner::new("sicnav_h2_k8").unwrap();
-    let m = p.mpc();
     // no deadlines: both planners then take the same path whatever the
     // machine's speed
-    m.settings.deadline = None;
-    m.warm_settings.deadline = None;
+    p.set_deadline(None);
     if !restart {
-        m.config_mut().solver.contact_restart_slack = 0.0;
+        p.mpc().config_mut().solver.contact_restart_slack = 0.0;
     }
     p
 }

@@ -6,28 +6,31 @@ fn sicnav() -> Command {
     Command::new(env!("CARGO_BIN_EXE_sicnav"))
 }
 
-#[test]
-fn quick_run_writes_all_outputs() {
-    let out = std::env::temp_dir().join(format!("sicnav_corridor_cli_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+/// Runs `sicnav corridor ARGS --no-progress --out OUT` and asserts it
+/// succeeded (printing its stderr otherwise).
+fn corridor_ok(args: &[&str], out: &std::path::Path) -> std::process::Output {
     let st = sicnav()
-        .args([
-            "corridor",
-            "--quick",
-            "--methods",
-            "orca,dwa",
-            "--scenarios",
-            "3",
-            "--no-progress",
-            "--out",
-        ])
-        .arg(&out)
+        .arg("corridor")
+        .args(args)
+        .args(["--no-progress", "--out"])
+        .arg(out)
         .output()
         .unwrap();
     assert!(
         st.status.success(),
         "{}",
         String::from_utf8_lossy(&st.stderr)
+    );
+    st
+}
+
+#[test]
+fn quick_run_writes_all_outputs() {
+    let out = std::env::temp_dir().join(format!("sicnav_corridor_cli_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    corridor_ok(
+        &["--quick", "--methods", "orca,dwa", "--scenarios", "3"],
+        &out,
     );
     for f in ["summary.md", "summary.csv", "episodes.jsonl", "figure.png"] {
         let p = out.join(f);
@@ -111,9 +114,8 @@ fn bad_methods_fail_with_a_message() {
 fn tracker_observation_runs_with_finite_metrics() {
     let out = std::env::temp_dir().join(format!("sicnav_corridor_trk_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let st = sicnav()
-        .args([
-            "corridor",
+    corridor_ok(
+        &[
             "--quick",
             "--observation",
             "tracker,additive",
@@ -125,16 +127,8 @@ fn tracker_observation_runs_with_finite_metrics() {
             "0",
             "--traced",
             "1",
-            "--no-progress",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+        ],
+        &out,
     );
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     let mut lines = csv.lines();
@@ -207,9 +201,8 @@ fn tracker_observation_runs_with_finite_metrics() {
 #[test]
 fn solid_walls_flag_runs() {
     let out = std::env::temp_dir().join(format!("sicnav_corridor_solid_{}", std::process::id()));
-    let st = sicnav()
-        .args([
-            "corridor",
+    corridor_ok(
+        &[
             "--quick",
             "--methods",
             "dwa",
@@ -218,16 +211,8 @@ fn solid_walls_flag_runs() {
             "--traced",
             "0",
             "--solid-walls",
-            "--no-progress",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+        ],
+        &out,
     );
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
@@ -258,9 +243,8 @@ fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
             "sicnav_corridor_deadline_{tag}_{}",
             std::process::id()
         ));
-        let st = sicnav()
-            .args([
-                "corridor",
+        let st = corridor_ok(
+            &[
                 "--methods",
                 "sicnav",
                 "--scenarios",
@@ -271,16 +255,8 @@ fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
                 "0",
                 "--deadline",
                 "off",
-                "--no-progress",
-                "--out",
-            ])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
+            ],
+            &out,
         );
         assert!(String::from_utf8_lossy(&st.stderr).contains("deadline off"));
         let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
