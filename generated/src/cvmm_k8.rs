@@ -21,6 +21,7 @@ pub const N_P: usize = 170usize;
 pub const N_G: usize = 223usize;
 /// `init_eval`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 8]` (22 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -31,10 +32,9 @@ pub const N_G: usize = 223usize;
     clippy::manual_clamp
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 7 && p.len() == 114 && out.len() == 8,
-        "init_eval: wrong slice lengths"
-    );
+    let x: &[f64; 7] = x.try_into().expect("init_eval: x must have length 7");
+    let p: &[f64; 114] = p.try_into().expect("init_eval: p must have length 114");
+    let out: &mut [f64; 8] = out.try_into().expect("init_eval: out must have length 8");
     out[0] = 0.0;
     out[1] = x[0] - p[0];
     out[2] = x[1] - p[1];
@@ -46,6 +46,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `init_grad`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -56,13 +57,13 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 7 && p.len() == 114 && out.is_empty(),
-        "init_grad: wrong slice lengths"
-    );
+    let x: &[f64; 7] = x.try_into().expect("init_grad: x must have length 7");
+    let p: &[f64; 114] = p.try_into().expect("init_grad: p must have length 114");
+    let out: &mut [f64; 0] = out.try_into().expect("init_grad: out must have length 0");
 }
 /// `init_jac`: `x: [f64; 7]`, `p: [f64; 114]` -> `out: [f64; 7]` (1 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -73,9 +74,9 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 7 && p.len() == 114 && out.len() == 7, "init_jac: wrong slice lengths"
-    );
+    let x: &[f64; 7] = x.try_into().expect("init_jac: x must have length 7");
+    let p: &[f64; 114] = p.try_into().expect("init_jac: p must have length 114");
+    let out: &mut [f64; 7] = out.try_into().expect("init_jac: out must have length 7");
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -84,8 +85,9 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[5] = 1.0;
     out[6] = 1.0;
 }
-/// `init_hess`: `x: [f64; 7]`, `p: [f64; 122]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_jac_hess`: `x: [f64; 7]`, `p: [f64; 122]` -> `out: [f64; 7]` (1 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -95,11 +97,19 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 7 && p.len() == 122 && out.is_empty(),
-        "init_hess: wrong slice lengths"
-    );
+pub fn init_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 7] = x.try_into().expect("init_jac_hess: x must have length 7");
+    let p: &[f64; 122] = p.try_into().expect("init_jac_hess: p must have length 122");
+    let out: &mut [f64; 7] = out
+        .try_into()
+        .expect("init_jac_hess: out must have length 7");
+    out[0] = 1.0;
+    out[1] = 1.0;
+    out[2] = 1.0;
+    out[3] = 1.0;
+    out[4] = 1.0;
+    out[5] = 1.0;
+    out[6] = 1.0;
 }
 pub static INIT_GRAD_COLS: [u32; 0usize] = [];
 pub static INIT_JAC_ROWS: [u32; 7usize] = [0, 1, 2, 3, 4, 5, 6];
@@ -118,6 +128,7 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
 ];
 /// `stage_eval`: `x: [f64; 30]`, `p: [f64; 121]` -> `out: [f64; 28]` (694 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -128,10 +139,11 @@ pub static INIT_ROW_NAMES: [&str; 7usize] = [
     clippy::manual_clamp
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 30 && p.len() == 121 && out.len() == 28,
-        "stage_eval: wrong slice lengths"
-    );
+    let x: &[f64; 30] = x.try_into().expect("stage_eval: x must have length 30");
+    let p: &[f64; 121] = p.try_into().expect("stage_eval: p must have length 121");
+    let out: &mut [f64; 28] = out
+        .try_into()
+        .expect("stage_eval: out must have length 28");
     let t0 = p[118] * (1.0 - (p[119] * x[11].cos() + p[120] * x[11].sin()));
     let t1 = x[9] - p[114];
     let t2 = x[10] - p[115];
@@ -522,6 +534,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `stage_grad`: `x: [f64; 30]`, `p: [f64; 121]` -> `out: [f64; 20]` (93 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -532,10 +545,11 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 30 && p.len() == 121 && out.len() == 20,
-        "stage_grad: wrong slice lengths"
-    );
+    let x: &[f64; 30] = x.try_into().expect("stage_grad: x must have length 30");
+    let p: &[f64; 121] = p.try_into().expect("stage_grad: p must have length 121");
+    let out: &mut [f64; 20] = out
+        .try_into()
+        .expect("stage_grad: out must have length 20");
     let t0 = x[9] - p[114];
     out[0] = p[116] * (t0 + t0);
     let t1 = x[10] - p[115];
@@ -562,6 +576,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `stage_jac`: `x: [f64; 30]`, `p: [f64; 121]` -> `out: [f64; 95]` (824 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -572,10 +587,11 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 30 && p.len() == 121 && out.len() == 95,
-        "stage_jac: wrong slice lengths"
-    );
+    let x: &[f64; 30] = x.try_into().expect("stage_jac: x must have length 30");
+    let p: &[f64; 121] = p.try_into().expect("stage_jac: p must have length 121");
+    let out: &mut [f64; 95] = out
+        .try_into()
+        .expect("stage_jac: out must have length 95");
     out[0] = -1.0;
     out[5] = -1.0;
     out[10] = -1.0;
@@ -1376,8 +1392,9 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 30]`, `p: [f64; 149]` -> `out: [f64; 30]` (981 DAG nodes).
+/// `stage_jac_hess`: `x: [f64; 30]`, `p: [f64; 149]` -> `out: [f64; 125]` (1355 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1387,598 +1404,1176 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 30 && p.len() == 149 && out.len() == 30,
-        "stage_hess: wrong slice lengths"
-    );
-    let t1 = if p[107] != 0.0 { if p[42] != 0.0 { p[140] } else { 0.0 } } else { 0.0 };
-    let t2 = 0.5 * t1;
-    let t4 = if p[107] != 0.0 { if p[36] != 0.0 { p[138] } else { 0.0 } } else { 0.0 };
-    let t5 = 0.5 * t4;
-    let t7 = if p[107] != 0.0 { if p[30] != 0.0 { p[136] } else { 0.0 } } else { 0.0 };
-    let t8 = 0.5 * t7;
-    let t10 = if p[107] != 0.0 { if p[24] != 0.0 { p[134] } else { 0.0 } } else { 0.0 };
-    let t11 = 0.5 * t10;
-    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[107] != 0.0 { if p[18] != 0.0 { p[132] } else { 0.0 } } else { 0.0 };
-    let t15 = 0.5 * t14;
-    let t17 = if p[107] != 0.0 { if p[12] != 0.0 { p[130] } else { 0.0 } } else { 0.0 };
-    let t18 = 0.5 * t17;
-    let t19 = 0.5 * (t12 + (t15 + t15) + (t18 + t18));
-    out[0] = t19;
-    out[1] = t19;
-    out[2] = t19;
-    out[3] = t19;
-    let t20 = x[7] * 0.25;
-    let t21 = -p[123];
-    let t22 = t20 * t21;
-    let t23 = x[2] + x[8] * 0.25;
-    let t24 = t23.sin();
-    let t25 = -t24;
-    let t26 = -p[122];
-    let t27 = t20 * t26;
-    let t28 = t23.cos();
-    let t29 = t22 * t25 + t27 * -t28;
-    out[4] = t29;
-    out[5] = 0.25 * (t28 * t21 + t24 * p[122]);
-    out[6] = 0.25 * t29;
-    out[7] = 0.25 * (t28 * (0.25 * t21) + t25 * (0.25 * t26));
-    out[8] = 0.25 * (t22 * (0.25 * t25) + t27 * -(0.25 * t28));
-    let t30 = p[87] - p[85];
-    let t31 = p[88] - p[86];
-    let t32 = t30 * t30 + t31 * t31;
-    let t33 = if 1e-12 > t32 { 1e-12 } else { t32 };
-    let t34 = 1.0 / t33;
-    let t35 = x[9] - p[85];
-    let t36 = x[10] - p[86];
-    let t37 = (t30 * t35 + t31 * t36) / t33;
-    let t38 = -t37;
-    let t39 = t37 - 1.0;
-    let t40: f64 = if t38 < t39 { 1.0 } else { 0.0 };
-    let t41 = if t39 > t38 { t39 } else { t38 };
-    let t42: f64 = if t41 < 0.0 { 1.0 } else { 0.0 };
-    let t43 = t33.sqrt();
-    let t44 = if p[89] != 0.0 { p[148] } else { 0.0 };
-    let t51 = if t42 != 0.0 {
+pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 30] = x.try_into().expect("stage_jac_hess: x must have length 30");
+    let p: &[f64; 149] = p.try_into().expect("stage_jac_hess: p must have length 149");
+    let out: &mut [f64; 125] = out
+        .try_into()
+        .expect("stage_jac_hess: out must have length 125");
+    let mut w = [0.0f64; 1];
+    stage_jac_hess_part_0(x, p, &mut w, out);
+    stage_jac_hess_part_1(x, p, &mut w, out);
+}
+/// Part 0 of [`stage_jac_hess`] (its statements 0..600).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn stage_jac_hess_part_0(
+    x: &[f64; 30],
+    p: &[f64; 149],
+    w: &mut [f64; 1],
+    out: &mut [f64; 125],
+) {
+    out[0] = -1.0;
+    out[5] = -1.0;
+    out[10] = -1.0;
+    out[13] = -1.0;
+    out[15] = -1.0;
+    let t0 = x[7] * 0.25;
+    let t1 = x[2] + x[8] * 0.25;
+    let t2 = t1.sin();
+    let t3 = -t2;
+    out[1] = -(t0 * t3);
+    let t4 = t1.cos();
+    let t5 = 0.25 * t4;
+    let t6 = -t5;
+    out[2] = t6;
+    let t7 = 0.25 * t3;
+    out[3] = -(t0 * t7);
+    out[4] = 1.0;
+    out[9] = 1.0;
+    out[12] = 1.0;
+    out[14] = 1.0;
+    out[16] = 1.0;
+    out[19] = 1.0;
+    out[22] = 1.0;
+    out[25] = 1.0;
+    out[30] = 1.0;
+    out[33] = 1.0;
+    out[38] = 1.0;
+    out[41] = 1.0;
+    out[46] = 1.0;
+    out[49] = 1.0;
+    out[54] = 1.0;
+    out[57] = 1.0;
+    out[62] = 1.0;
+    out[65] = 1.0;
+    out[70] = 1.0;
+    out[73] = 1.0;
+    out[76] = 1.0;
+    out[79] = 1.0;
+    out[82] = 1.0;
+    out[85] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[94] = 1.0;
+    out[6] = -(t0 * t4);
+    out[7] = -(0.25 * t2);
+    out[8] = -(t0 * t5);
+    out[11] = -0.25;
+    out[17] = 4.0;
+    out[20] = 4.0;
+    out[18] = -4.0;
+    out[21] = -4.0;
+    let t8 = p[7] + p[9] * p[117];
+    out[23] = if p[12] != 0.0 {
+        let t9 = x[9] - t8;
+        t9 + t9
+    } else {
+        0.0
+    };
+    let t11 = p[8] + p[10] * p[117];
+    out[24] = if p[12] != 0.0 {
+        let t12 = x[10] - t11;
+        t12 + t12
+    } else {
+        0.0
+    };
+    let t14 = 0.5 * (x[0] + x[9]);
+    let t18 = if p[12] != 0.0 {
+        if p[107] != 0.0 {
+            let t15 = 0.5 * (t14 - (t8 - p[9] * 0.125));
+            t15 + t15
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[26] = t18;
+    out[28] = t18;
+    let t19 = 0.5 * (x[1] + x[10]);
+    let t23 = if p[12] != 0.0 {
+        if p[107] != 0.0 {
+            let t20 = 0.5 * (t19 - (t11 - p[10] * 0.125));
+            t20 + t20
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[27] = t23;
+    out[29] = t23;
+    let t24 = p[13] + p[15] * p[117];
+    out[31] = if p[18] != 0.0 {
+        let t25 = x[9] - t24;
+        t25 + t25
+    } else {
+        0.0
+    };
+    let t27 = p[14] + p[16] * p[117];
+    out[32] = if p[18] != 0.0 {
+        let t28 = x[10] - t27;
+        t28 + t28
+    } else {
+        0.0
+    };
+    let t33 = if p[18] != 0.0 {
+        if p[107] != 0.0 {
+            let t30 = 0.5 * (t14 - (t24 - p[15] * 0.125));
+            t30 + t30
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = t33;
+    out[36] = t33;
+    let t37 = if p[18] != 0.0 {
+        if p[107] != 0.0 {
+            let t34 = 0.5 * (t19 - (t27 - p[16] * 0.125));
+            t34 + t34
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = t37;
+    out[37] = t37;
+    let t38 = p[19] + p[21] * p[117];
+    out[39] = if p[24] != 0.0 {
+        let t39 = x[9] - t38;
+        t39 + t39
+    } else {
+        0.0
+    };
+    let t41 = p[20] + p[22] * p[117];
+    out[40] = if p[24] != 0.0 {
+        let t42 = x[10] - t41;
+        t42 + t42
+    } else {
+        0.0
+    };
+    let t47 = if p[24] != 0.0 {
+        if p[107] != 0.0 {
+            let t44 = 0.5 * (t14 - (t38 - p[21] * 0.125));
+            t44 + t44
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[42] = t47;
+    out[44] = t47;
+    let t51 = if p[24] != 0.0 {
+        if p[107] != 0.0 {
+            let t48 = 0.5 * (t19 - (t41 - p[22] * 0.125));
+            t48 + t48
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t51;
+    out[45] = t51;
+    let t52 = p[25] + p[27] * p[117];
+    out[47] = if p[30] != 0.0 {
+        let t53 = x[9] - t52;
+        t53 + t53
+    } else {
+        0.0
+    };
+    let t55 = p[26] + p[28] * p[117];
+    out[48] = if p[30] != 0.0 {
+        let t56 = x[10] - t55;
+        t56 + t56
+    } else {
+        0.0
+    };
+    let t61 = if p[30] != 0.0 {
+        if p[107] != 0.0 {
+            let t58 = 0.5 * (t14 - (t52 - p[27] * 0.125));
+            t58 + t58
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[50] = t61;
+    out[52] = t61;
+    let t65 = if p[30] != 0.0 {
+        if p[107] != 0.0 {
+            let t62 = 0.5 * (t19 - (t55 - p[28] * 0.125));
+            t62 + t62
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[51] = t65;
+    out[53] = t65;
+    let t66 = p[31] + p[33] * p[117];
+    out[55] = if p[36] != 0.0 {
+        let t67 = x[9] - t66;
+        t67 + t67
+    } else {
+        0.0
+    };
+    let t69 = p[32] + p[34] * p[117];
+    out[56] = if p[36] != 0.0 {
+        let t70 = x[10] - t69;
+        t70 + t70
+    } else {
+        0.0
+    };
+    let t75 = if p[36] != 0.0 {
+        if p[107] != 0.0 {
+            let t72 = 0.5 * (t14 - (t66 - p[33] * 0.125));
+            t72 + t72
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[58] = t75;
+    out[60] = t75;
+    let t79 = if p[36] != 0.0 {
+        if p[107] != 0.0 {
+            let t76 = 0.5 * (t19 - (t69 - p[34] * 0.125));
+            t76 + t76
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[59] = t79;
+    out[61] = t79;
+    let t80 = p[37] + p[39] * p[117];
+    out[63] = if p[42] != 0.0 {
+        let t81 = x[9] - t80;
+        t81 + t81
+    } else {
+        0.0
+    };
+    let t83 = p[38] + p[40] * p[117];
+    out[64] = if p[42] != 0.0 {
+        let t84 = x[10] - t83;
+        t84 + t84
+    } else {
+        0.0
+    };
+    let t89 = if p[42] != 0.0 {
+        if p[107] != 0.0 {
+            let t86 = 0.5 * (t14 - (t80 - p[39] * 0.125));
+            t86 + t86
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[66] = t89;
+    out[68] = t89;
+    let t93 = if p[42] != 0.0 {
+        if p[107] != 0.0 {
+            let t90 = 0.5 * (t19 - (t83 - p[40] * 0.125));
+            t90 + t90
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[67] = t93;
+    out[69] = t93;
+    let t94 = p[48] * p[48];
+    let t95: f64 = if 0.0 < t94 { 1.0 } else { 0.0 };
+    let t96 = p[45] - p[43];
+    let t97 = x[10] - p[44];
+    let t98 = p[46] - p[44];
+    let t99 = x[9] - p[43];
+    let t100 = t96 * t96 + t98 * t98;
+    let t101 = if 1e-12 > t100 { 1e-12 } else { t100 };
+    let t102 = t101.sqrt();
+    let t103 = (t96 * t97 - t98 * t99) / t102;
+    let t104 = p[48] * t103;
+    let t105 = t104.abs();
+    let t106 = 1.0 / t102;
+    let t107 = t106 * (p[44] - p[46]);
+    let t108 = p[48] * t107;
+    let t109: f64 = if 0.0 < t104 { 1.0 } else { 0.0 };
+    let t110: f64 = if t104 < 0.0 { 1.0 } else { 0.0 };
+    let t111 = t109 - t110;
+    let t112 = t111 * t108;
+    let t117 = (t96 * t99 + t98 * t97) / t101;
+    let t118 = -t117;
+    let t119 = t117 - 1.0;
+    let t120 = if t119 > t118 { t119 } else { t118 };
+    let t121 = if 0.0 > t120 { 0.0 } else { t120 };
+    let t122 = t102 * t121;
+    let t123: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
+    let t124: f64 = if t118 < t119 { 1.0 } else { 0.0 };
+    let t125 = 1.0 / t101;
+    let t129 = if t123 != 0.0 {
         0.0
     } else {
-        let t48 = if t42 != 0.0 {
-            0.0
-        } else {
-            let t45 = t30 * t34;
-            if t40 != 0.0 { t45 } else { -t45 }
-        };
-        let t49 = t44 * (t43 * t48);
-        t43 * (t49 + t49)
+        let t126 = t96 * t125;
+        if t124 != 0.0 { t126 } else { -t126 }
     };
-    let t52 = if t40 != 0.0 { t51 } else { 0.0 };
-    let t53 = if t40 != 0.0 { 0.0 } else { t51 };
-    let t54 = t34 * (t52 - t53);
-    let t55 = 1.0 / t43;
-    let t56 = p[90] * p[90];
-    let t57: f64 = if 0.0 < t56 { 1.0 } else { 0.0 };
-    let t58 = if t57 != 0.0 { 0.0 } else { t44 };
-    let t59 = t55 * (p[86] - p[88]);
-    let t60 = t58 * t59;
-    let t61 = if t57 != 0.0 { t44 } else { 0.0 };
-    let t62 = p[90] * ((t30 * t36 - t31 * t35) / t43);
-    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t62 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = t63 - t64;
-    let t66 = p[90] * t59;
-    let t67 = t60 + t60 + p[90] * (t61 * (t65 * t66) + t65 * (t61 * t66));
-    let t68 = t55 * t67;
-    let t69 = p[81] - p[79];
-    let t70 = p[82] - p[80];
-    let t71 = t69 * t69 + t70 * t70;
-    let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
-    let t73 = 1.0 / t72;
-    let t74 = x[9] - p[79];
-    let t75 = x[10] - p[80];
-    let t76 = (t69 * t74 + t70 * t75) / t72;
-    let t77 = -t76;
-    let t78 = t76 - 1.0;
-    let t79: f64 = if t77 < t78 { 1.0 } else { 0.0 };
-    let t80 = if t78 > t77 { t78 } else { t77 };
-    let t81: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
-    let t82 = t72.sqrt();
-    let t83 = if p[83] != 0.0 { p[147] } else { 0.0 };
-    let t90 = if t81 != 0.0 {
+    let t130 = t102 * t129;
+    out[71] = if p[47] != 0.0 {
+        let t116 = if t95 != 0.0 {
+            t105 * t108 + t104 * t112
+        } else {
+            let t114 = t103 * t107;
+            t114 + t114
+        };
+        let t131 = t122 * t130;
+        t116 + (t131 + t131)
+    } else {
+        0.0
+    };
+    let t133 = t96 * t106;
+    let t134 = p[48] * t133;
+    let t135 = t111 * t134;
+    let t143 = if t123 != 0.0 {
         0.0
     } else {
-        let t87 = if t81 != 0.0 {
-            0.0
-        } else {
-            let t84 = t69 * t73;
-            if t79 != 0.0 { t84 } else { -t84 }
-        };
-        let t88 = t83 * (t82 * t87);
-        t82 * (t88 + t88)
+        let t140 = t98 * t125;
+        if t124 != 0.0 { t140 } else { -t140 }
     };
-    let t91 = if t79 != 0.0 { t90 } else { 0.0 };
-    let t92 = if t79 != 0.0 { 0.0 } else { t90 };
-    let t93 = t73 * (t91 - t92);
-    let t94 = 1.0 / t82;
-    let t95 = p[84] * p[84];
-    let t96: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
-    let t97 = if t96 != 0.0 { 0.0 } else { t83 };
-    let t98 = t94 * (p[80] - p[82]);
-    let t99 = t97 * t98;
-    let t100 = if t96 != 0.0 { t83 } else { 0.0 };
-    let t101 = p[84] * ((t69 * t75 - t70 * t74) / t82);
-    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t101 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = t102 - t103;
-    let t105 = p[84] * t98;
-    let t106 = t99 + t99 + p[84] * (t100 * (t104 * t105) + t104 * (t100 * t105));
-    let t107 = t94 * t106;
-    let t108 = t30 * t54 + t31 * -t68 + (t69 * t93 + t70 * -t107);
-    let t109 = p[75] - p[73];
-    let t110 = p[76] - p[74];
-    let t111 = t109 * t109 + t110 * t110;
-    let t112 = if 1e-12 > t111 { 1e-12 } else { t111 };
-    let t113 = 1.0 / t112;
-    let t114 = x[9] - p[73];
-    let t115 = x[10] - p[74];
-    let t116 = (t109 * t114 + t110 * t115) / t112;
-    let t117 = -t116;
-    let t118 = t116 - 1.0;
-    let t119: f64 = if t117 < t118 { 1.0 } else { 0.0 };
-    let t120 = if t118 > t117 { t118 } else { t117 };
-    let t121: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
-    let t122 = t112.sqrt();
-    let t123 = if p[77] != 0.0 { p[146] } else { 0.0 };
-    let t130 = if t121 != 0.0 {
+    let t144 = t102 * t143;
+    out[72] = if p[47] != 0.0 {
+        let t139 = if t95 != 0.0 {
+            t105 * t134 + t104 * t135
+        } else {
+            let t137 = t103 * t133;
+            t137 + t137
+        };
+        let t145 = t122 * t144;
+        t139 + (t145 + t145)
+    } else {
+        0.0
+    };
+    let t147 = p[54] * p[54];
+    let t148: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
+    let t149 = p[51] - p[49];
+    let t150 = x[10] - p[50];
+    let t151 = p[52] - p[50];
+    let t152 = x[9] - p[49];
+    let t153 = t149 * t149 + t151 * t151;
+    let t154 = if 1e-12 > t153 { 1e-12 } else { t153 };
+    let t155 = t154.sqrt();
+    let t156 = (t149 * t150 - t151 * t152) / t155;
+    let t157 = p[54] * t156;
+    let t158 = t157.abs();
+    let t159 = 1.0 / t155;
+    let t160 = t159 * (p[50] - p[52]);
+    let t161 = p[54] * t160;
+    let t162: f64 = if 0.0 < t157 { 1.0 } else { 0.0 };
+    let t163: f64 = if t157 < 0.0 { 1.0 } else { 0.0 };
+    let t164 = t162 - t163;
+    let t165 = t164 * t161;
+    let t170 = (t149 * t152 + t151 * t150) / t154;
+    let t171 = -t170;
+    let t172 = t170 - 1.0;
+    let t173 = if t172 > t171 { t172 } else { t171 };
+    let t174 = if 0.0 > t173 { 0.0 } else { t173 };
+    let t175 = t155 * t174;
+    let t176: f64 = if t173 < 0.0 { 1.0 } else { 0.0 };
+    let t177: f64 = if t171 < t172 { 1.0 } else { 0.0 };
+    let t178 = 1.0 / t154;
+    let t182 = if t176 != 0.0 {
         0.0
     } else {
-        let t127 = if t121 != 0.0 {
-            0.0
-        } else {
-            let t124 = t109 * t113;
-            if t119 != 0.0 { t124 } else { -t124 }
-        };
-        let t128 = t123 * (t122 * t127);
-        t122 * (t128 + t128)
+        let t179 = t149 * t178;
+        if t177 != 0.0 { t179 } else { -t179 }
     };
-    let t131 = if t119 != 0.0 { t130 } else { 0.0 };
-    let t132 = if t119 != 0.0 { 0.0 } else { t130 };
-    let t133 = t113 * (t131 - t132);
-    let t134 = 1.0 / t122;
-    let t135 = p[78] * p[78];
-    let t136: f64 = if 0.0 < t135 { 1.0 } else { 0.0 };
-    let t137 = if t136 != 0.0 { 0.0 } else { t123 };
-    let t138 = t134 * (p[74] - p[76]);
-    let t139 = t137 * t138;
-    let t140 = if t136 != 0.0 { t123 } else { 0.0 };
-    let t141 = p[78] * ((t109 * t115 - t110 * t114) / t122);
-    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
-    let t143: f64 = if t141 < 0.0 { 1.0 } else { 0.0 };
-    let t144 = t142 - t143;
-    let t145 = p[78] * t138;
-    let t146 = t139 + t139 + p[78] * (t140 * (t144 * t145) + t144 * (t140 * t145));
-    let t147 = t134 * t146;
-    let t148 = p[69] - p[67];
-    let t149 = p[70] - p[68];
-    let t150 = t148 * t148 + t149 * t149;
-    let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
-    let t152 = 1.0 / t151;
-    let t153 = x[9] - p[67];
-    let t154 = x[10] - p[68];
-    let t155 = (t148 * t153 + t149 * t154) / t151;
-    let t156 = -t155;
-    let t157 = t155 - 1.0;
-    let t158: f64 = if t156 < t157 { 1.0 } else { 0.0 };
-    let t159 = if t157 > t156 { t157 } else { t156 };
-    let t160: f64 = if t159 < 0.0 { 1.0 } else { 0.0 };
-    let t161 = t151.sqrt();
-    let t162 = if p[71] != 0.0 { p[145] } else { 0.0 };
-    let t169 = if t160 != 0.0 {
+    let t183 = t155 * t182;
+    out[74] = if p[53] != 0.0 {
+        let t169 = if t148 != 0.0 {
+            t158 * t161 + t157 * t165
+        } else {
+            let t167 = t156 * t160;
+            t167 + t167
+        };
+        let t184 = t175 * t183;
+        t169 + (t184 + t184)
+    } else {
+        0.0
+    };
+    let t186 = t149 * t159;
+    let t187 = p[54] * t186;
+    let t188 = t164 * t187;
+    let t196 = if t176 != 0.0 {
         0.0
     } else {
-        let t166 = if t160 != 0.0 {
-            0.0
-        } else {
-            let t163 = t148 * t152;
-            if t158 != 0.0 { t163 } else { -t163 }
-        };
-        let t167 = t162 * (t161 * t166);
-        t161 * (t167 + t167)
+        let t193 = t151 * t178;
+        if t177 != 0.0 { t193 } else { -t193 }
     };
-    let t170 = if t158 != 0.0 { t169 } else { 0.0 };
-    let t171 = if t158 != 0.0 { 0.0 } else { t169 };
-    let t172 = t152 * (t170 - t171);
-    let t173 = 1.0 / t161;
-    let t174 = p[72] * p[72];
-    let t175: f64 = if 0.0 < t174 { 1.0 } else { 0.0 };
-    let t176 = if t175 != 0.0 { 0.0 } else { t162 };
-    let t177 = t173 * (p[68] - p[70]);
-    let t178 = t176 * t177;
-    let t179 = if t175 != 0.0 { t162 } else { 0.0 };
-    let t180 = p[72] * ((t148 * t154 - t149 * t153) / t161);
-    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
-    let t182: f64 = if t180 < 0.0 { 1.0 } else { 0.0 };
-    let t183 = t181 - t182;
-    let t184 = p[72] * t177;
-    let t185 = t178 + t178 + p[72] * (t179 * (t183 * t184) + t183 * (t179 * t184));
-    let t186 = t173 * t185;
-    let t187 = t108 + (t109 * t133 + t110 * -t147) + (t148 * t172 + t149 * -t186);
-    let t188 = p[63] - p[61];
-    let t189 = p[64] - p[62];
-    let t190 = t188 * t188 + t189 * t189;
-    let t191 = if 1e-12 > t190 { 1e-12 } else { t190 };
-    let t192 = 1.0 / t191;
-    let t193 = x[9] - p[61];
-    let t194 = x[10] - p[62];
-    let t195 = (t188 * t193 + t189 * t194) / t191;
-    let t196 = -t195;
-    let t197 = t195 - 1.0;
-    let t198: f64 = if t196 < t197 { 1.0 } else { 0.0 };
-    let t199 = if t197 > t196 { t197 } else { t196 };
-    let t200: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
-    let t201 = t191.sqrt();
-    let t202 = if p[65] != 0.0 { p[144] } else { 0.0 };
-    let t209 = if t200 != 0.0 {
+    let t197 = t155 * t196;
+    out[75] = if p[53] != 0.0 {
+        let t192 = if t148 != 0.0 {
+            t158 * t187 + t157 * t188
+        } else {
+            let t190 = t156 * t186;
+            t190 + t190
+        };
+        let t198 = t175 * t197;
+        t192 + (t198 + t198)
+    } else {
+        0.0
+    };
+    let t200 = p[60] * p[60];
+    let t201: f64 = if 0.0 < t200 { 1.0 } else { 0.0 };
+    let t202 = p[57] - p[55];
+    let t203 = x[10] - p[56];
+    let t204 = p[58] - p[56];
+    let t205 = x[9] - p[55];
+    let t206 = t202 * t202 + t204 * t204;
+    let t207 = if 1e-12 > t206 { 1e-12 } else { t206 };
+    let t208 = t207.sqrt();
+    let t209 = (t202 * t203 - t204 * t205) / t208;
+    let t210 = p[60] * t209;
+    let t211 = t210.abs();
+    let t212 = 1.0 / t208;
+    let t213 = t212 * (p[56] - p[58]);
+    let t214 = p[60] * t213;
+    let t215: f64 = if 0.0 < t210 { 1.0 } else { 0.0 };
+    let t216: f64 = if t210 < 0.0 { 1.0 } else { 0.0 };
+    let t217 = t215 - t216;
+    let t218 = t217 * t214;
+    let t223 = (t202 * t205 + t204 * t203) / t207;
+    let t224 = -t223;
+    let t225 = t223 - 1.0;
+    let t226 = if t225 > t224 { t225 } else { t224 };
+    let t227 = if 0.0 > t226 { 0.0 } else { t226 };
+    let t228 = t208 * t227;
+    let t229: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
+    let t230: f64 = if t224 < t225 { 1.0 } else { 0.0 };
+    let t231 = 1.0 / t207;
+    let t235 = if t229 != 0.0 {
         0.0
     } else {
-        let t206 = if t200 != 0.0 {
-            0.0
-        } else {
-            let t203 = t188 * t192;
-            if t198 != 0.0 { t203 } else { -t203 }
-        };
-        let t207 = t202 * (t201 * t206);
-        t201 * (t207 + t207)
+        let t232 = t202 * t231;
+        if t230 != 0.0 { t232 } else { -t232 }
     };
-    let t210 = if t198 != 0.0 { t209 } else { 0.0 };
-    let t211 = if t198 != 0.0 { 0.0 } else { t209 };
-    let t212 = t192 * (t210 - t211);
-    let t213 = 1.0 / t201;
-    let t214 = p[66] * p[66];
-    let t215: f64 = if 0.0 < t214 { 1.0 } else { 0.0 };
-    let t216 = if t215 != 0.0 { 0.0 } else { t202 };
-    let t217 = t213 * (p[62] - p[64]);
-    let t218 = t216 * t217;
-    let t219 = if t215 != 0.0 { t202 } else { 0.0 };
-    let t220 = p[66] * ((t188 * t194 - t189 * t193) / t201);
-    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
-    let t222: f64 = if t220 < 0.0 { 1.0 } else { 0.0 };
-    let t223 = t221 - t222;
-    let t224 = p[66] * t217;
-    let t225 = t218 + t218 + p[66] * (t219 * (t223 * t224) + t223 * (t219 * t224));
-    let t226 = t213 * t225;
-    let t227 = p[57] - p[55];
-    let t228 = p[58] - p[56];
-    let t229 = t227 * t227 + t228 * t228;
-    let t230 = if 1e-12 > t229 { 1e-12 } else { t229 };
-    let t231 = 1.0 / t230;
-    let t232 = x[9] - p[55];
-    let t233 = x[10] - p[56];
-    let t234 = (t227 * t232 + t228 * t233) / t230;
-    let t235 = -t234;
-    let t236 = t234 - 1.0;
-    let t237: f64 = if t235 < t236 { 1.0 } else { 0.0 };
-    let t238 = if t236 > t235 { t236 } else { t235 };
-    let t239: f64 = if t238 < 0.0 { 1.0 } else { 0.0 };
-    let t240 = t230.sqrt();
-    let t241 = if p[59] != 0.0 { p[143] } else { 0.0 };
-    let t248 = if t239 != 0.0 {
+    let t236 = t208 * t235;
+    out[77] = if p[59] != 0.0 {
+        let t222 = if t201 != 0.0 {
+            t211 * t214 + t210 * t218
+        } else {
+            let t220 = t209 * t213;
+            t220 + t220
+        };
+        let t237 = t228 * t236;
+        t222 + (t237 + t237)
+    } else {
+        0.0
+    };
+    let t239 = t202 * t212;
+    let t240 = p[60] * t239;
+    let t241 = t217 * t240;
+    let t249 = if t229 != 0.0 {
         0.0
     } else {
-        let t245 = if t239 != 0.0 {
-            0.0
-        } else {
-            let t242 = t227 * t231;
-            if t237 != 0.0 { t242 } else { -t242 }
-        };
-        let t246 = t241 * (t240 * t245);
-        t240 * (t246 + t246)
+        let t246 = t204 * t231;
+        if t230 != 0.0 { t246 } else { -t246 }
     };
-    let t249 = if t237 != 0.0 { t248 } else { 0.0 };
-    let t250 = if t237 != 0.0 { 0.0 } else { t248 };
-    let t251 = t231 * (t249 - t250);
-    let t252 = 1.0 / t240;
-    let t253 = p[60] * p[60];
+    let t250 = t208 * t249;
+    out[78] = if p[59] != 0.0 {
+        let t245 = if t201 != 0.0 {
+            t211 * t240 + t210 * t241
+        } else {
+            let t243 = t209 * t239;
+            t243 + t243
+        };
+        let t251 = t228 * t250;
+        t245 + (t251 + t251)
+    } else {
+        0.0
+    };
+    let t253 = p[66] * p[66];
     let t254: f64 = if 0.0 < t253 { 1.0 } else { 0.0 };
-    let t255 = if t254 != 0.0 { 0.0 } else { t241 };
-    let t256 = t252 * (p[56] - p[58]);
-    let t257 = t255 * t256;
-    let t258 = if t254 != 0.0 { t241 } else { 0.0 };
-    let t259 = p[60] * ((t227 * t233 - t228 * t232) / t240);
-    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
-    let t261: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
-    let t262 = t260 - t261;
-    let t263 = p[60] * t256;
-    let t264 = t257 + t257 + p[60] * (t258 * (t262 * t263) + t262 * (t258 * t263));
-    let t265 = t252 * t264;
-    let t266 = t187 + (t188 * t212 + t189 * -t226) + (t227 * t251 + t228 * -t265);
-    let t267 = p[51] - p[49];
-    let t268 = p[52] - p[50];
-    let t269 = t267 * t267 + t268 * t268;
-    let t270 = if 1e-12 > t269 { 1e-12 } else { t269 };
-    let t271 = 1.0 / t270;
-    let t272 = x[9] - p[49];
-    let t273 = x[10] - p[50];
-    let t274 = (t267 * t272 + t268 * t273) / t270;
-    let t275 = -t274;
-    let t276 = t274 - 1.0;
-    let t277: f64 = if t275 < t276 { 1.0 } else { 0.0 };
-    let t278 = if t276 > t275 { t276 } else { t275 };
-    let t279: f64 = if t278 < 0.0 { 1.0 } else { 0.0 };
-    let t280 = t270.sqrt();
-    let t281 = if p[53] != 0.0 { p[142] } else { 0.0 };
-    let t288 = if t279 != 0.0 {
+    let t255 = p[63] - p[61];
+    let t256 = x[10] - p[62];
+    let t257 = p[64] - p[62];
+    let t258 = x[9] - p[61];
+    let t259 = t255 * t255 + t257 * t257;
+    let t260 = if 1e-12 > t259 { 1e-12 } else { t259 };
+    let t261 = t260.sqrt();
+    let t262 = (t255 * t256 - t257 * t258) / t261;
+    let t263 = p[66] * t262;
+    let t264 = t263.abs();
+    let t265 = 1.0 / t261;
+    let t266 = t265 * (p[62] - p[64]);
+    let t267 = p[66] * t266;
+    let t268: f64 = if 0.0 < t263 { 1.0 } else { 0.0 };
+    let t269: f64 = if t263 < 0.0 { 1.0 } else { 0.0 };
+    let t270 = t268 - t269;
+    let t271 = t270 * t267;
+    let t276 = (t255 * t258 + t257 * t256) / t260;
+    let t277 = -t276;
+    let t278 = t276 - 1.0;
+    let t279 = if t278 > t277 { t278 } else { t277 };
+    let t280 = if 0.0 > t279 { 0.0 } else { t279 };
+    let t281 = t261 * t280;
+    let t282: f64 = if t279 < 0.0 { 1.0 } else { 0.0 };
+    let t283: f64 = if t277 < t278 { 1.0 } else { 0.0 };
+    let t284 = 1.0 / t260;
+    let t288 = if t282 != 0.0 {
         0.0
     } else {
-        let t285 = if t279 != 0.0 {
-            0.0
-        } else {
-            let t282 = t267 * t271;
-            if t277 != 0.0 { t282 } else { -t282 }
-        };
-        let t286 = t281 * (t280 * t285);
-        t280 * (t286 + t286)
+        let t285 = t255 * t284;
+        if t283 != 0.0 { t285 } else { -t285 }
     };
-    let t289 = if t277 != 0.0 { t288 } else { 0.0 };
-    let t290 = if t277 != 0.0 { 0.0 } else { t288 };
-    let t291 = t271 * (t289 - t290);
-    let t292 = 1.0 / t280;
-    let t293 = p[54] * p[54];
-    let t294: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
-    let t295 = if t294 != 0.0 { 0.0 } else { t281 };
-    let t296 = t292 * (p[50] - p[52]);
-    let t297 = t295 * t296;
-    let t298 = if t294 != 0.0 { t281 } else { 0.0 };
-    let t299 = p[54] * ((t267 * t273 - t268 * t272) / t280);
-    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
-    let t301: f64 = if t299 < 0.0 { 1.0 } else { 0.0 };
-    let t302 = t300 - t301;
-    let t303 = p[54] * t296;
-    let t304 = t297 + t297 + p[54] * (t298 * (t302 * t303) + t302 * (t298 * t303));
-    let t305 = t292 * t304;
-    let t306 = p[45] - p[43];
-    let t307 = p[46] - p[44];
-    let t308 = t306 * t306 + t307 * t307;
-    let t309 = if 1e-12 > t308 { 1e-12 } else { t308 };
-    let t310 = 1.0 / t309;
-    let t311 = x[9] - p[43];
-    let t312 = x[10] - p[44];
-    let t313 = (t306 * t311 + t307 * t312) / t309;
-    let t314 = -t313;
-    let t315 = t313 - 1.0;
-    let t316: f64 = if t314 < t315 { 1.0 } else { 0.0 };
-    let t317 = if t315 > t314 { t315 } else { t314 };
-    let t318: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
-    let t319 = t309.sqrt();
-    let t320 = if p[47] != 0.0 { p[141] } else { 0.0 };
-    let t327 = if t318 != 0.0 {
+    let t289 = t261 * t288;
+    out[80] = if p[65] != 0.0 {
+        let t275 = if t254 != 0.0 {
+            t264 * t267 + t263 * t271
+        } else {
+            let t273 = t262 * t266;
+            t273 + t273
+        };
+        let t290 = t281 * t289;
+        t275 + (t290 + t290)
+    } else {
+        0.0
+    };
+    let t292 = t255 * t265;
+    let t293 = p[66] * t292;
+    let t294 = t270 * t293;
+    let t302 = if t282 != 0.0 {
         0.0
     } else {
-        let t324 = if t318 != 0.0 {
-            0.0
-        } else {
-            let t321 = t306 * t310;
-            if t316 != 0.0 { t321 } else { -t321 }
-        };
-        let t325 = t320 * (t319 * t324);
-        t319 * (t325 + t325)
+        let t299 = t257 * t284;
+        if t283 != 0.0 { t299 } else { -t299 }
     };
-    let t328 = if t316 != 0.0 { t327 } else { 0.0 };
-    let t329 = if t316 != 0.0 { 0.0 } else { t327 };
-    let t330 = t310 * (t328 - t329);
-    let t331 = 1.0 / t319;
-    let t332 = p[48] * p[48];
-    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
-    let t334 = if t333 != 0.0 { 0.0 } else { t320 };
-    let t335 = t331 * (p[44] - p[46]);
-    let t336 = t334 * t335;
-    let t337 = if t333 != 0.0 { t320 } else { 0.0 };
-    let t338 = p[48] * ((t306 * t312 - t307 * t311) / t319);
-    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
-    let t340: f64 = if t338 < 0.0 { 1.0 } else { 0.0 };
-    let t341 = t339 - t340;
-    let t342 = p[48] * t335;
-    let t343 = t336 + t336 + p[48] * (t337 * (t341 * t342) + t341 * (t337 * t342));
-    let t344 = t331 * t343;
-    let t345 = t266 + (t267 * t291 + t268 * -t305) + (t306 * t330 + t307 * -t344);
-    let t346 = if p[42] != 0.0 { p[139] } else { 0.0 };
-    let t347 = t346 + t346;
-    let t348 = if p[36] != 0.0 { p[137] } else { 0.0 };
-    let t349 = t348 + t348;
-    let t350 = if p[30] != 0.0 { p[135] } else { 0.0 };
-    let t351 = t350 + t350;
-    let t352 = if p[24] != 0.0 { p[133] } else { 0.0 };
-    let t353 = t352 + t352;
-    let t354 = if p[18] != 0.0 { p[131] } else { 0.0 };
-    let t355 = t354 + t354;
-    let t356 = if p[12] != 0.0 { p[129] } else { 0.0 };
-    let t357 = t356 + t356;
-    let t358 = t345 + t347 + t349 + t351 + t353 + t355 + t19 + t357;
-    let t359 = p[116] * p[121];
-    let t360 = t359 + t359;
-    out[9] = t358 + t360;
-    let t361 = t31 * t54 + t30 * t68 + (t70 * t93 + t69 * t107);
-    let t362 = t361 + (t110 * t133 + t109 * t147) + (t149 * t172 + t148 * t186);
-    let t363 = t362 + (t189 * t212 + t188 * t226) + (t228 * t251 + t227 * t265);
-    out[10] = t363 + (t268 * t291 + t267 * t305) + (t307 * t330 + t306 * t344);
-    let t370 = if t42 != 0.0 {
+    let t303 = t261 * t302;
+    out[81] = if p[65] != 0.0 {
+        let t298 = if t254 != 0.0 {
+            t264 * t293 + t263 * t294
+        } else {
+            let t296 = t262 * t292;
+            t296 + t296
+        };
+        let t304 = t281 * t303;
+        t298 + (t304 + t304)
+    } else {
+        0.0
+    };
+    let t306 = p[72] * p[72];
+    let t307: f64 = if 0.0 < t306 { 1.0 } else { 0.0 };
+    let t308 = p[69] - p[67];
+    let t309 = x[10] - p[68];
+    let t310 = p[70] - p[68];
+    let t311 = x[9] - p[67];
+    let t312 = t308 * t308 + t310 * t310;
+    let t313 = if 1e-12 > t312 { 1e-12 } else { t312 };
+    let t314 = t313.sqrt();
+    let t315 = (t308 * t309 - t310 * t311) / t314;
+    let t316 = p[72] * t315;
+    let t317 = t316.abs();
+    let t318 = 1.0 / t314;
+    let t319 = t318 * (p[68] - p[70]);
+    let t320 = p[72] * t319;
+    let t321: f64 = if 0.0 < t316 { 1.0 } else { 0.0 };
+    let t322: f64 = if t316 < 0.0 { 1.0 } else { 0.0 };
+    let t323 = t321 - t322;
+    let t324 = t323 * t320;
+    let t329 = (t308 * t311 + t310 * t309) / t313;
+    let t330 = -t329;
+    let t331 = t329 - 1.0;
+    let t332 = if t331 > t330 { t331 } else { t330 };
+    let t333 = if 0.0 > t332 { 0.0 } else { t332 };
+    let t334 = t314 * t333;
+    let t335: f64 = if t332 < 0.0 { 1.0 } else { 0.0 };
+    let t336: f64 = if t330 < t331 { 1.0 } else { 0.0 };
+    let t337 = 1.0 / t313;
+    let t341 = if t335 != 0.0 {
         0.0
     } else {
-        let t367 = if t42 != 0.0 {
-            0.0
-        } else {
-            let t364 = t31 * t34;
-            if t40 != 0.0 { t364 } else { -t364 }
-        };
-        let t368 = t44 * (t43 * t367);
-        t43 * (t368 + t368)
+        let t338 = t308 * t337;
+        if t336 != 0.0 { t338 } else { -t338 }
     };
-    let t371 = if t40 != 0.0 { t370 } else { 0.0 };
-    let t372 = if t40 != 0.0 { 0.0 } else { t370 };
-    let t373 = t30 * t55;
-    let t374 = t58 * t373;
-    let t375 = p[90] * t373;
-    let t376 = t374 + t374 + p[90] * (t61 * (t65 * t375) + t65 * (t61 * t375));
-    let t383 = if t81 != 0.0 {
+    let t342 = t314 * t341;
+    out[83] = if p[71] != 0.0 {
+        let t328 = if t307 != 0.0 {
+            t317 * t320 + t316 * t324
+        } else {
+            let t326 = t315 * t319;
+            t326 + t326
+        };
+        let t343 = t334 * t342;
+        t328 + (t343 + t343)
+    } else {
+        0.0
+    };
+    let t345 = t308 * t318;
+    let t346 = p[72] * t345;
+    let t347 = t323 * t346;
+    let t355 = if t335 != 0.0 {
         0.0
     } else {
-        let t380 = if t81 != 0.0 {
-            0.0
-        } else {
-            let t377 = t70 * t73;
-            if t79 != 0.0 { t377 } else { -t377 }
-        };
-        let t381 = t83 * (t82 * t380);
-        t82 * (t381 + t381)
+        let t352 = t310 * t337;
+        if t336 != 0.0 { t352 } else { -t352 }
     };
-    let t384 = if t79 != 0.0 { t383 } else { 0.0 };
-    let t385 = if t79 != 0.0 { 0.0 } else { t383 };
-    let t386 = t69 * t94;
-    let t387 = t97 * t386;
-    let t388 = p[84] * t386;
-    let t389 = t387 + t387 + p[84] * (t100 * (t104 * t388) + t104 * (t100 * t388));
-    let t390 = t31 * (t34 * (t371 - t372)) + t30 * (t55 * t376)
-        + (t70 * (t73 * (t384 - t385)) + t69 * (t94 * t389));
-    let t397 = if t121 != 0.0 {
+    let t356 = t314 * t355;
+    out[84] = if p[71] != 0.0 {
+        let t351 = if t307 != 0.0 {
+            t317 * t346 + t316 * t347
+        } else {
+            let t349 = t315 * t345;
+            t349 + t349
+        };
+        let t357 = t334 * t356;
+        t351 + (t357 + t357)
+    } else {
+        0.0
+    };
+    let t359 = p[78] * p[78];
+    let t360: f64 = if 0.0 < t359 { 1.0 } else { 0.0 };
+    let t361 = p[75] - p[73];
+    let t362 = x[10] - p[74];
+    let t363 = p[76] - p[74];
+    let t364 = x[9] - p[73];
+    let t365 = t361 * t361 + t363 * t363;
+    let t366 = if 1e-12 > t365 { 1e-12 } else { t365 };
+    let t367 = t366.sqrt();
+    let t368 = (t361 * t362 - t363 * t364) / t367;
+    let t369 = p[78] * t368;
+    let t370 = t369.abs();
+    let t371 = 1.0 / t367;
+    let t372 = t371 * (p[74] - p[76]);
+    let t373 = p[78] * t372;
+    let t374: f64 = if 0.0 < t369 { 1.0 } else { 0.0 };
+    let t375: f64 = if t369 < 0.0 { 1.0 } else { 0.0 };
+    let t376 = t374 - t375;
+    let t377 = t376 * t373;
+    let t382 = (t361 * t364 + t363 * t362) / t366;
+    let t383 = -t382;
+    let t384 = t382 - 1.0;
+    let t385 = if t384 > t383 { t384 } else { t383 };
+    let t386 = if 0.0 > t385 { 0.0 } else { t385 };
+    let t387 = t367 * t386;
+    let t388: f64 = if t385 < 0.0 { 1.0 } else { 0.0 };
+    let t389: f64 = if t383 < t384 { 1.0 } else { 0.0 };
+    let t390 = 1.0 / t366;
+    let t394 = if t388 != 0.0 {
         0.0
     } else {
-        let t394 = if t121 != 0.0 {
-            0.0
-        } else {
-            let t391 = t110 * t113;
-            if t119 != 0.0 { t391 } else { -t391 }
-        };
-        let t395 = t123 * (t122 * t394);
-        t122 * (t395 + t395)
+        let t391 = t361 * t390;
+        if t389 != 0.0 { t391 } else { -t391 }
     };
-    let t398 = if t119 != 0.0 { t397 } else { 0.0 };
-    let t399 = if t119 != 0.0 { 0.0 } else { t397 };
-    let t400 = t109 * t134;
-    let t401 = t137 * t400;
-    let t402 = p[78] * t400;
-    let t403 = t401 + t401 + p[78] * (t140 * (t144 * t402) + t144 * (t140 * t402));
-    let t404 = t390 + (t110 * (t113 * (t398 - t399)) + t109 * (t134 * t403));
-    let t411 = if t160 != 0.0 {
+    let t395 = t367 * t394;
+    out[86] = if p[77] != 0.0 {
+        let t381 = if t360 != 0.0 {
+            t370 * t373 + t369 * t377
+        } else {
+            let t379 = t368 * t372;
+            t379 + t379
+        };
+        let t396 = t387 * t395;
+        t381 + (t396 + t396)
+    } else {
+        0.0
+    };
+    let t398 = t361 * t371;
+    let t399 = p[78] * t398;
+    let t400 = t376 * t399;
+    let t408 = if t388 != 0.0 {
         0.0
     } else {
-        let t408 = if t160 != 0.0 {
-            0.0
-        } else {
-            let t405 = t149 * t152;
-            if t158 != 0.0 { t405 } else { -t405 }
-        };
-        let t409 = t162 * (t161 * t408);
-        t161 * (t409 + t409)
+        let t405 = t363 * t390;
+        if t389 != 0.0 { t405 } else { -t405 }
     };
-    let t412 = if t158 != 0.0 { t411 } else { 0.0 };
-    let t413 = if t158 != 0.0 { 0.0 } else { t411 };
-    let t414 = t148 * t173;
-    let t415 = t176 * t414;
-    let t416 = p[72] * t414;
-    let t417 = t415 + t415 + p[72] * (t179 * (t183 * t416) + t183 * (t179 * t416));
-    let t418 = t404 + (t149 * (t152 * (t412 - t413)) + t148 * (t173 * t417));
-    let t425 = if t200 != 0.0 {
+    let t409 = t367 * t408;
+    out[87] = if p[77] != 0.0 {
+        let t404 = if t360 != 0.0 {
+            t370 * t399 + t369 * t400
+        } else {
+            let t402 = t368 * t398;
+            t402 + t402
+        };
+        let t410 = t387 * t409;
+        t404 + (t410 + t410)
+    } else {
+        0.0
+    };
+    let t412 = p[84] * p[84];
+    let t413: f64 = if 0.0 < t412 { 1.0 } else { 0.0 };
+    let t414 = p[81] - p[79];
+    let t415 = x[10] - p[80];
+    let t416 = p[82] - p[80];
+    let t417 = x[9] - p[79];
+    let t418 = t414 * t414 + t416 * t416;
+    let t419 = if 1e-12 > t418 { 1e-12 } else { t418 };
+    let t420 = t419.sqrt();
+    let t421 = (t414 * t415 - t416 * t417) / t420;
+    let t422 = p[84] * t421;
+    let t423 = t422.abs();
+    let t424 = 1.0 / t420;
+    let t425 = t424 * (p[80] - p[82]);
+    let t426 = p[84] * t425;
+    let t427: f64 = if 0.0 < t422 { 1.0 } else { 0.0 };
+    let t428: f64 = if t422 < 0.0 { 1.0 } else { 0.0 };
+    let t429 = t427 - t428;
+    let t430 = t429 * t426;
+    let t435 = (t414 * t417 + t416 * t415) / t419;
+    let t436 = -t435;
+    let t437 = t435 - 1.0;
+    let t438 = if t437 > t436 { t437 } else { t436 };
+    let t439 = if 0.0 > t438 { 0.0 } else { t438 };
+    let t440 = t420 * t439;
+    let t441: f64 = if t438 < 0.0 { 1.0 } else { 0.0 };
+    let t442: f64 = if t436 < t437 { 1.0 } else { 0.0 };
+    let t443 = 1.0 / t419;
+    let t447 = if t441 != 0.0 {
         0.0
     } else {
-        let t422 = if t200 != 0.0 {
-            0.0
-        } else {
-            let t419 = t189 * t192;
-            if t198 != 0.0 { t419 } else { -t419 }
-        };
-        let t423 = t202 * (t201 * t422);
-        t201 * (t423 + t423)
+        let t444 = t414 * t443;
+        if t442 != 0.0 { t444 } else { -t444 }
     };
-    let t426 = if t198 != 0.0 { t425 } else { 0.0 };
-    let t427 = if t198 != 0.0 { 0.0 } else { t425 };
-    let t428 = t188 * t213;
-    let t429 = t216 * t428;
-    let t430 = p[66] * t428;
-    let t431 = t429 + t429 + p[66] * (t219 * (t223 * t430) + t223 * (t219 * t430));
-    let t432 = t418 + (t189 * (t192 * (t426 - t427)) + t188 * (t213 * t431));
-    let t439 = if t239 != 0.0 {
+    let t448 = t420 * t447;
+    out[89] = if p[83] != 0.0 {
+        let t434 = if t413 != 0.0 {
+            t423 * t426 + t422 * t430
+        } else {
+            let t432 = t421 * t425;
+            t432 + t432
+        };
+        let t449 = t440 * t448;
+        t434 + (t449 + t449)
+    } else {
+        0.0
+    };
+    let t451 = t414 * t424;
+    let t452 = p[84] * t451;
+    let t453 = t429 * t452;
+    let t461 = if t441 != 0.0 {
         0.0
     } else {
-        let t436 = if t239 != 0.0 {
-            0.0
-        } else {
-            let t433 = t228 * t231;
-            if t237 != 0.0 { t433 } else { -t433 }
-        };
-        let t437 = t241 * (t240 * t436);
-        t240 * (t437 + t437)
+        let t458 = t416 * t443;
+        if t442 != 0.0 { t458 } else { -t458 }
     };
-    let t440 = if t237 != 0.0 { t439 } else { 0.0 };
-    let t441 = if t237 != 0.0 { 0.0 } else { t439 };
-    let t442 = t227 * t252;
-    let t443 = t255 * t442;
-    let t444 = p[60] * t442;
-    let t445 = t443 + t443 + p[60] * (t258 * (t262 * t444) + t262 * (t258 * t444));
-    let t446 = t432 + (t228 * (t231 * (t440 - t441)) + t227 * (t252 * t445));
-    let t453 = if t279 != 0.0 {
+    let t462 = t420 * t461;
+    out[90] = if p[83] != 0.0 {
+        let t457 = if t413 != 0.0 {
+            t423 * t452 + t422 * t453
+        } else {
+            let t455 = t421 * t451;
+            t455 + t455
+        };
+        let t463 = t440 * t462;
+        t457 + (t463 + t463)
+    } else {
+        0.0
+    };
+    let t465 = p[90] * p[90];
+    let t466: f64 = if 0.0 < t465 { 1.0 } else { 0.0 };
+    let t467 = p[87] - p[85];
+    let t468 = x[10] - p[86];
+    let t469 = p[88] - p[86];
+    let t470 = x[9] - p[85];
+    let t471 = t467 * t467 + t469 * t469;
+    let t472 = if 1e-12 > t471 { 1e-12 } else { t471 };
+    let t473 = t472.sqrt();
+    let t474 = (t467 * t468 - t469 * t470) / t473;
+    let t475 = p[90] * t474;
+    let t476 = t475.abs();
+    let t477 = 1.0 / t473;
+    let t478 = t477 * (p[86] - p[88]);
+    let t479 = p[90] * t478;
+    let t480: f64 = if 0.0 < t475 { 1.0 } else { 0.0 };
+    let t481: f64 = if t475 < 0.0 { 1.0 } else { 0.0 };
+    let t482 = t480 - t481;
+    let t483 = t482 * t479;
+    let t488 = (t467 * t470 + t469 * t468) / t472;
+    let t489 = -t488;
+    let t490 = t488 - 1.0;
+    let t491 = if t490 > t489 { t490 } else { t489 };
+    let t492 = if 0.0 > t491 { 0.0 } else { t491 };
+    let t493 = t473 * t492;
+    let t494: f64 = if t491 < 0.0 { 1.0 } else { 0.0 };
+    let t495: f64 = if t489 < t490 { 1.0 } else { 0.0 };
+    let t496 = 1.0 / t472;
+    let t500 = if t494 != 0.0 {
         0.0
     } else {
-        let t450 = if t279 != 0.0 {
-            0.0
-        } else {
-            let t447 = t268 * t271;
-            if t277 != 0.0 { t447 } else { -t447 }
-        };
-        let t451 = t281 * (t280 * t450);
-        t280 * (t451 + t451)
+        let t497 = t467 * t496;
+        if t495 != 0.0 { t497 } else { -t497 }
     };
-    let t454 = if t277 != 0.0 { t453 } else { 0.0 };
-    let t455 = if t277 != 0.0 { 0.0 } else { t453 };
-    let t456 = t267 * t292;
-    let t457 = t295 * t456;
-    let t458 = p[54] * t456;
-    let t459 = t457 + t457 + p[54] * (t298 * (t302 * t458) + t302 * (t298 * t458));
-    let t460 = t446 + (t268 * (t271 * (t454 - t455)) + t267 * (t292 * t459));
-    let t467 = if t318 != 0.0 {
+    let t501 = t473 * t500;
+    out[92] = if p[89] != 0.0 {
+        let t487 = if t466 != 0.0 {
+            t476 * t479 + t475 * t483
+        } else {
+            let t485 = t474 * t478;
+            t485 + t485
+        };
+        let t502 = t493 * t501;
+        t487 + (t502 + t502)
+    } else {
+        0.0
+    };
+    let t504 = t467 * t477;
+    let t505 = p[90] * t504;
+    let t506 = t482 * t505;
+    let t514 = if t494 != 0.0 {
         0.0
     } else {
-        let t464 = if t318 != 0.0 {
-            0.0
-        } else {
-            let t461 = t307 * t310;
-            if t316 != 0.0 { t461 } else { -t461 }
-        };
-        let t465 = t320 * (t319 * t464);
-        t319 * (t465 + t465)
+        let t511 = t469 * t496;
+        if t495 != 0.0 { t511 } else { -t511 }
     };
-    let t468 = if t316 != 0.0 { t467 } else { 0.0 };
-    let t469 = if t316 != 0.0 { 0.0 } else { t467 };
-    let t470 = t306 * t331;
-    let t471 = t334 * t470;
-    let t472 = p[48] * t470;
-    let t473 = t471 + t471 + p[48] * (t337 * (t341 * t472) + t341 * (t337 * t472));
-    let t474 = t460 + (t307 * (t310 * (t468 - t469)) + t306 * (t331 * t473));
-    let t475 = t474 + t347 + t349 + t351 + t353 + t355 + t19 + t357;
-    out[11] = t475 + t360;
-    let t476 = -(p[118] * p[121]);
-    out[12] = p[120] * t476 * -x[11].sin() + p[119] * t476 * -x[11].cos();
-    let t477 = p[109] * p[121];
-    out[13] = t477 + t477;
-    let t478 = p[108] * p[121];
-    out[14] = t478 + t478;
-    let t479 = p[110] * p[121];
-    out[15] = t479 + t479;
-    let t480 = p[112] * p[121];
-    let t481 = t480 + t480;
-    out[16] = t481;
-    out[17] = t481;
-    out[18] = t481;
-    out[19] = t481;
-    out[20] = t481;
-    out[21] = t481;
-    out[22] = t481;
-    out[23] = t481;
-    out[24] = t481;
-    out[25] = t481;
-    out[26] = t481;
-    out[27] = t481;
-    out[28] = t481;
-    out[29] = t481;
+    let t515 = t473 * t514;
+    out[93] = if p[89] != 0.0 {
+        let t510 = if t466 != 0.0 {
+            t476 * t505 + t475 * t506
+        } else {
+            let t508 = t474 * t504;
+            t508 + t508
+        };
+        let t516 = t493 * t515;
+        t510 + (t516 + t516)
+    } else {
+        0.0
+    };
+    let t519 = if p[107] != 0.0 { if p[42] != 0.0 { p[140] } else { 0.0 } } else { 0.0 };
+    let t520 = 0.5 * t519;
+    let t522 = if p[107] != 0.0 { if p[36] != 0.0 { p[138] } else { 0.0 } } else { 0.0 };
+    let t523 = 0.5 * t522;
+    let t525 = if p[107] != 0.0 { if p[30] != 0.0 { p[136] } else { 0.0 } } else { 0.0 };
+    let t526 = 0.5 * t525;
+    let t528 = if p[107] != 0.0 { if p[24] != 0.0 { p[134] } else { 0.0 } } else { 0.0 };
+    let t529 = 0.5 * t528;
+    let t530 = t520 + t520 + (t523 + t523) + (t526 + t526) + (t529 + t529);
+    let t532 = if p[107] != 0.0 { if p[18] != 0.0 { p[132] } else { 0.0 } } else { 0.0 };
+    let t533 = 0.5 * t532;
+    let t535 = if p[107] != 0.0 { if p[12] != 0.0 { p[130] } else { 0.0 } } else { 0.0 };
+    let t536 = 0.5 * t535;
+    let t537 = 0.5 * (t530 + (t533 + t533) + (t536 + t536));
+    out[95] = t537;
+    out[96] = t537;
+    out[97] = t537;
+    out[98] = t537;
+    let t538 = -p[123];
+    let t539 = t0 * t538;
+    let t540 = -p[122];
+    let t541 = t0 * t540;
+    let t542 = t539 * t3 + t541 * -t4;
+    out[99] = t542;
+    out[100] = 0.25 * (t4 * t538 + t2 * p[122]);
+    out[101] = 0.25 * t542;
+    out[102] = 0.25 * (t4 * (0.25 * t538) + t3 * (0.25 * t540));
+    out[103] = 0.25 * (t539 * t7 + t541 * t6);
+    let t543 = if p[89] != 0.0 { p[148] } else { 0.0 };
+    let t546 = if t494 != 0.0 {
+        0.0
+    } else {
+        let t544 = t543 * t501;
+        t473 * (t544 + t544)
+    };
+    let t547 = if t495 != 0.0 { t546 } else { 0.0 };
+    let t548 = if t495 != 0.0 { 0.0 } else { t546 };
+    let t549 = t496 * (t547 - t548);
+    let t550 = if t466 != 0.0 { 0.0 } else { t543 };
+    let t551 = t550 * t478;
+    let t552 = if t466 != 0.0 { t543 } else { 0.0 };
+    let t553 = t551 + t551 + p[90] * (t552 * t483 + t482 * (t552 * t479));
+    let t554 = t477 * t553;
+    let t555 = if p[83] != 0.0 { p[147] } else { 0.0 };
+    let t558 = if t441 != 0.0 {
+        0.0
+    } else {
+        let t556 = t555 * t448;
+        t420 * (t556 + t556)
+    };
+    let t559 = if t442 != 0.0 { t558 } else { 0.0 };
+    let t560 = if t442 != 0.0 { 0.0 } else { t558 };
+    let t561 = t443 * (t559 - t560);
+    let t562 = if t413 != 0.0 { 0.0 } else { t555 };
+    let t563 = t562 * t425;
+    let t564 = if t413 != 0.0 { t555 } else { 0.0 };
+    let t565 = t563 + t563 + p[84] * (t564 * t430 + t429 * (t564 * t426));
+    let t566 = t424 * t565;
+    let t567 = t467 * t549 + t469 * -t554 + (t414 * t561 + t416 * -t566);
+    let t568 = if p[77] != 0.0 { p[146] } else { 0.0 };
+    let t571 = if t388 != 0.0 {
+        0.0
+    } else {
+        let t569 = t568 * t395;
+        t367 * (t569 + t569)
+    };
+    let t572 = if t389 != 0.0 { t571 } else { 0.0 };
+    let t573 = if t389 != 0.0 { 0.0 } else { t571 };
+    let t574 = t390 * (t572 - t573);
+    let t575 = if t360 != 0.0 { 0.0 } else { t568 };
+    let t576 = t575 * t372;
+    let t577 = if t360 != 0.0 { t568 } else { 0.0 };
+    let t578 = t576 + t576 + p[78] * (t577 * t377 + t376 * (t577 * t373));
+    let t579 = t371 * t578;
+    let t580 = if p[71] != 0.0 { p[145] } else { 0.0 };
+    let t583 = if t335 != 0.0 {
+        0.0
+    } else {
+        let t581 = t580 * t342;
+        t314 * (t581 + t581)
+    };
+    let t584 = if t336 != 0.0 { t583 } else { 0.0 };
+    let t585 = if t336 != 0.0 { 0.0 } else { t583 };
+    let t586 = t337 * (t584 - t585);
+    let t587 = if t307 != 0.0 { 0.0 } else { t580 };
+    let t588 = t587 * t319;
+    let t589 = if t307 != 0.0 { t580 } else { 0.0 };
+    let t590 = t588 + t588 + p[72] * (t589 * t324 + t323 * (t589 * t320));
+    let t591 = t318 * t590;
+    let t592 = t567 + (t361 * t574 + t363 * -t579) + (t308 * t586 + t310 * -t591);
+    let t593 = if p[65] != 0.0 { p[144] } else { 0.0 };
+    let t596 = if t282 != 0.0 {
+        0.0
+    } else {
+        let t594 = t593 * t289;
+        t261 * (t594 + t594)
+    };
+    let t597 = if t283 != 0.0 { t596 } else { 0.0 };
+    let t598 = if t283 != 0.0 { 0.0 } else { t596 };
+    let t599 = t284 * (t597 - t598);
+    let t600 = if t254 != 0.0 { 0.0 } else { t593 };
+    let t601 = t600 * t266;
+    let t602 = if t254 != 0.0 { t593 } else { 0.0 };
+    let t603 = t601 + t601 + p[66] * (t602 * t271 + t270 * (t602 * t267));
+    let t604 = t265 * t603;
+    let t605 = if p[59] != 0.0 { p[143] } else { 0.0 };
+    let t608 = if t229 != 0.0 {
+        0.0
+    } else {
+        let t606 = t605 * t236;
+        t208 * (t606 + t606)
+    };
+    let t609 = if t230 != 0.0 { t608 } else { 0.0 };
+    let t610 = if t230 != 0.0 { 0.0 } else { t608 };
+    let t611 = t231 * (t609 - t610);
+    let t612 = if t201 != 0.0 { 0.0 } else { t605 };
+    let t613 = t612 * t213;
+    let t614 = if t201 != 0.0 { t605 } else { 0.0 };
+    let t615 = t613 + t613 + p[60] * (t614 * t218 + t217 * (t614 * t214));
+    let t616 = t212 * t615;
+    let t617 = t592 + (t255 * t599 + t257 * -t604) + (t202 * t611 + t204 * -t616);
+    let t618 = if p[53] != 0.0 { p[142] } else { 0.0 };
+    let t621 = if t176 != 0.0 {
+        0.0
+    } else {
+        let t619 = t618 * t183;
+        t155 * (t619 + t619)
+    };
+    let t622 = if t177 != 0.0 { t621 } else { 0.0 };
+    let t623 = if t177 != 0.0 { 0.0 } else { t621 };
+    let t624 = t178 * (t622 - t623);
+    let t625 = if t148 != 0.0 { 0.0 } else { t618 };
+    let t626 = t625 * t160;
+    let t627 = if t148 != 0.0 { t618 } else { 0.0 };
+    let t628 = t626 + t626 + p[54] * (t627 * t165 + t164 * (t627 * t161));
+    let t629 = t159 * t628;
+    let t630 = if p[47] != 0.0 { p[141] } else { 0.0 };
+    let t633 = if t123 != 0.0 {
+        0.0
+    } else {
+        let t631 = t630 * t130;
+        t102 * (t631 + t631)
+    };
+    let t634 = if t124 != 0.0 { t633 } else { 0.0 };
+    let t635 = if t124 != 0.0 { 0.0 } else { t633 };
+    let t636 = t125 * (t634 - t635);
+    let t637 = if t95 != 0.0 { 0.0 } else { t630 };
+    let t638 = t637 * t107;
+    let t639 = if t95 != 0.0 { t630 } else { 0.0 };
+    let t640 = t638 + t638 + p[48] * (t639 * t112 + t111 * (t639 * t108));
+    let t641 = t106 * t640;
+    let t642 = t617 + (t149 * t624 + t151 * -t629) + (t96 * t636 + t98 * -t641);
+    let t643 = if p[42] != 0.0 { p[139] } else { 0.0 };
+    let t644 = t643 + t643;
+    let t645 = if p[36] != 0.0 { p[137] } else { 0.0 };
+    let t646 = t645 + t645;
+    let t647 = if p[30] != 0.0 { p[135] } else { 0.0 };
+    let t648 = t647 + t647;
+    let t649 = if p[24] != 0.0 { p[133] } else { 0.0 };
+    let t650 = t649 + t649;
+    let t651 = if p[18] != 0.0 { p[131] } else { 0.0 };
+    let t652 = t651 + t651;
+    let t653 = if p[12] != 0.0 { p[129] } else { 0.0 };
+    let t654 = t653 + t653;
+    let t655 = t642 + t644 + t646 + t648 + t650 + t652 + t537 + t654;
+    let t656 = p[116] * p[121];
+    let t657 = t656 + t656;
+    out[104] = t655 + t657;
+    let t658 = t469 * t549 + t467 * t554 + (t416 * t561 + t414 * t566);
+    let t659 = t658 + (t363 * t574 + t361 * t579) + (t310 * t586 + t308 * t591);
+    let t660 = t659 + (t257 * t599 + t255 * t604) + (t204 * t611 + t202 * t616);
+    out[105] = t660 + (t151 * t624 + t149 * t629) + (t98 * t636 + t96 * t641);
+    let t663 = if t494 != 0.0 {
+        0.0
+    } else {
+        let t661 = t543 * t515;
+        t473 * (t661 + t661)
+    };
+    let t664 = if t495 != 0.0 { t663 } else { 0.0 };
+    let t665 = if t495 != 0.0 { 0.0 } else { t663 };
+    let t666 = t550 * t504;
+    let t667 = t666 + t666 + p[90] * (t552 * t506 + t482 * (t552 * t505));
+    let t670 = if t441 != 0.0 {
+        0.0
+    } else {
+        let t668 = t555 * t462;
+        t420 * (t668 + t668)
+    };
+    let t671 = if t442 != 0.0 { t670 } else { 0.0 };
+    let t672 = if t442 != 0.0 { 0.0 } else { t670 };
+    let t673 = t562 * t451;
+    let t674 = t673 + t673 + p[84] * (t564 * t453 + t429 * (t564 * t452));
+    let t675 = t469 * (t496 * (t664 - t665)) + t467 * (t477 * t667)
+        + (t416 * (t443 * (t671 - t672)) + t414 * (t424 * t674));
+    let t678 = if t388 != 0.0 {
+        0.0
+    } else {
+        let t676 = t568 * t409;
+        t367 * (t676 + t676)
+    };
+    let t679 = if t389 != 0.0 { t678 } else { 0.0 };
+    let t680 = if t389 != 0.0 { 0.0 } else { t678 };
+    let t681 = t575 * t398;
+    let t682 = t681 + t681 + p[78] * (t577 * t400 + t376 * (t577 * t399));
+    let t683 = t675 + (t363 * (t390 * (t679 - t680)) + t361 * (t371 * t682));
+    let t686 = if t335 != 0.0 {
+        0.0
+    } else {
+        let t684 = t580 * t356;
+        t314 * (t684 + t684)
+    };
+    let t687 = if t336 != 0.0 { t686 } else { 0.0 };
+    let t688 = if t336 != 0.0 { 0.0 } else { t686 };
+    let t689 = t587 * t345;
+    let t690 = t689 + t689 + p[72] * (t589 * t347 + t323 * (t589 * t346));
+    let t691 = t683 + (t310 * (t337 * (t687 - t688)) + t308 * (t318 * t690));
+    let t694 = if t282 != 0.0 {
+        0.0
+    } else {
+        let t692 = t593 * t303;
+        t261 * (t692 + t692)
+    };
+    let t695 = if t283 != 0.0 { t694 } else { 0.0 };
+    let t696 = if t283 != 0.0 { 0.0 } else { t694 };
+    let t697 = t600 * t292;
+    let t698 = t697 + t697 + p[66] * (t602 * t294 + t270 * (t602 * t293));
+    let t699 = t691 + (t257 * (t284 * (t695 - t696)) + t255 * (t265 * t698));
+    let t702 = if t229 != 0.0 {
+        0.0
+    } else {
+        let t700 = t605 * t250;
+        t208 * (t700 + t700)
+    };
+    let t703 = if t230 != 0.0 { t702 } else { 0.0 };
+    let t704 = if t230 != 0.0 { 0.0 } else { t702 };
+    let t705 = t612 * t239;
+    let t706 = t705 + t705 + p[60] * (t614 * t241 + t217 * (t614 * t240));
+    let t707 = t699 + (t204 * (t231 * (t703 - t704)) + t202 * (t212 * t706));
+    let t710 = if t176 != 0.0 {
+        0.0
+    } else {
+        let t708 = t618 * t197;
+        t155 * (t708 + t708)
+    };
+    let t711 = if t177 != 0.0 { t710 } else { 0.0 };
+    let t712 = if t177 != 0.0 { 0.0 } else { t710 };
+    let t713 = t625 * t186;
+    let t714 = t713 + t713 + p[54] * (t627 * t188 + t164 * (t627 * t187));
+    let t715 = t707 + (t151 * (t178 * (t711 - t712)) + t149 * (t159 * t714));
+    let t718 = if t123 != 0.0 {
+        0.0
+    } else {
+        let t716 = t630 * t144;
+        t102 * (t716 + t716)
+    };
+    let t719 = if t124 != 0.0 { t718 } else { 0.0 };
+    let t720 = if t124 != 0.0 { 0.0 } else { t718 };
+    let t721 = t637 * t133;
+    let t722 = t721 + t721 + p[48] * (t639 * t135 + t111 * (t639 * t134));
+    let t723 = t715 + (t98 * (t125 * (t719 - t720)) + t96 * (t106 * t722));
+    let t724 = t723 + t644 + t646 + t648 + t650 + t652 + t537 + t654;
+    out[106] = t724 + t657;
+    let t725 = -(p[118] * p[121]);
+    out[107] = p[120] * t725 * -x[11].sin() + p[119] * t725 * -x[11].cos();
+    let t726 = p[109] * p[121];
+    out[108] = t726 + t726;
+    let t727 = p[108] * p[121];
+    out[109] = t727 + t727;
+    let t728 = p[110] * p[121];
+    out[110] = t728 + t728;
+    let t729 = p[112] * p[121];
+    let t730 = t729 + t729;
+    w[0] = t730;
+}
+/// Part 1 of [`stage_jac_hess`] (its statements 600..614).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn stage_jac_hess_part_1(
+    x: &[f64; 30],
+    p: &[f64; 149],
+    w: &mut [f64; 1],
+    out: &mut [f64; 125],
+) {
+    let t730 = w[0];
+    out[111] = t730;
+    out[112] = t730;
+    out[113] = t730;
+    out[114] = t730;
+    out[115] = t730;
+    out[116] = t730;
+    out[117] = t730;
+    out[118] = t730;
+    out[119] = t730;
+    out[120] = t730;
+    out[121] = t730;
+    out[122] = t730;
+    out[123] = t730;
+    out[124] = t730;
 }
 pub static STAGE_GRAD_COLS: [u32; 20usize] = [
     9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29,
@@ -2038,6 +2633,7 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
 ];
 /// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 170]` -> `out: [f64; 382]` (12 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2048,10 +2644,11 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     clippy::manual_clamp
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.is_empty() && p.len() == 170 && out.len() == 382,
-        "bounds_eval: wrong slice lengths"
-    );
+    let x: &[f64; 0] = x.try_into().expect("bounds_eval: x must have length 0");
+    let p: &[f64; 170] = p.try_into().expect("bounds_eval: p must have length 170");
+    let out: &mut [f64; 382] = out
+        .try_into()
+        .expect("bounds_eval: out must have length 382");
     out[0] = -2e19;
     out[1] = -2e19;
     out[2] = -2e19;
@@ -2832,7 +3429,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: init_jac,
             jac_rows: &INIT_JAC_ROWS,
             jac_cols: &INIT_JAC_COLS,
-            hess: init_hess,
+            jac_hess: init_jac_hess,
             hess_rows: &INIT_HESS_ROWS,
             hess_cols: &INIT_HESS_COLS,
             row_kinds: &INIT_ROW_KINDS,
@@ -2849,7 +3446,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: stage_jac,
             jac_rows: &STAGE_JAC_ROWS,
             jac_cols: &STAGE_JAC_COLS,
-            hess: stage_hess,
+            jac_hess: stage_jac_hess,
             hess_rows: &STAGE_HESS_ROWS,
             hess_cols: &STAGE_HESS_COLS,
             row_kinds: &STAGE_ROW_KINDS,

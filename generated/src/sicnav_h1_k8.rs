@@ -21,6 +21,7 @@ pub const N_P: usize = 310usize;
 pub const N_G: usize = 371usize;
 /// `init_eval`: `x: [f64; 11]`, `p: [f64; 126]` -> `out: [f64; 12]` (34 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -31,10 +32,11 @@ pub const N_G: usize = 371usize;
     clippy::manual_clamp
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 11 && p.len() == 126 && out.len() == 12,
-        "init_eval: wrong slice lengths"
-    );
+    let x: &[f64; 11] = x.try_into().expect("init_eval: x must have length 11");
+    let p: &[f64; 126] = p.try_into().expect("init_eval: p must have length 126");
+    let out: &mut [f64; 12] = out
+        .try_into()
+        .expect("init_eval: out must have length 12");
     out[0] = 0.0;
     out[1] = x[0] - p[0];
     out[2] = x[1] - p[1];
@@ -50,6 +52,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `init_grad`: `x: [f64; 11]`, `p: [f64; 126]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -60,13 +63,13 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 11 && p.len() == 126 && out.is_empty(),
-        "init_grad: wrong slice lengths"
-    );
+    let x: &[f64; 11] = x.try_into().expect("init_grad: x must have length 11");
+    let p: &[f64; 126] = p.try_into().expect("init_grad: p must have length 126");
+    let out: &mut [f64; 0] = out.try_into().expect("init_grad: out must have length 0");
 }
 /// `init_jac`: `x: [f64; 11]`, `p: [f64; 126]` -> `out: [f64; 11]` (1 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -77,10 +80,9 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 11 && p.len() == 126 && out.len() == 11,
-        "init_jac: wrong slice lengths"
-    );
+    let x: &[f64; 11] = x.try_into().expect("init_jac: x must have length 11");
+    let p: &[f64; 126] = p.try_into().expect("init_jac: p must have length 126");
+    let out: &mut [f64; 11] = out.try_into().expect("init_jac: out must have length 11");
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -93,8 +95,9 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[9] = 1.0;
     out[10] = 1.0;
 }
-/// `init_hess`: `x: [f64; 11]`, `p: [f64; 138]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_jac_hess`: `x: [f64; 11]`, `p: [f64; 138]` -> `out: [f64; 11]` (1 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -104,11 +107,23 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 11 && p.len() == 138 && out.is_empty(),
-        "init_hess: wrong slice lengths"
-    );
+pub fn init_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 11] = x.try_into().expect("init_jac_hess: x must have length 11");
+    let p: &[f64; 138] = p.try_into().expect("init_jac_hess: p must have length 138");
+    let out: &mut [f64; 11] = out
+        .try_into()
+        .expect("init_jac_hess: out must have length 11");
+    out[0] = 1.0;
+    out[1] = 1.0;
+    out[2] = 1.0;
+    out[3] = 1.0;
+    out[4] = 1.0;
+    out[5] = 1.0;
+    out[6] = 1.0;
+    out[7] = 1.0;
+    out[8] = 1.0;
+    out[9] = 1.0;
+    out[10] = 1.0;
 }
 pub static INIT_GRAD_COLS: [u32; 0usize] = [];
 pub static INIT_JAC_ROWS: [u32; 11usize] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
@@ -131,6 +146,7 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
 ];
 /// `stage_eval`: `x: [f64; 33]`, `p: [f64; 133]` -> `out: [f64; 26]` (650 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -141,10 +157,11 @@ pub static INIT_ROW_NAMES: [&str; 11usize] = [
     clippy::manual_clamp
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 33 && p.len() == 133 && out.len() == 26,
-        "stage_eval: wrong slice lengths"
-    );
+    let x: &[f64; 33] = x.try_into().expect("stage_eval: x must have length 33");
+    let p: &[f64; 133] = p.try_into().expect("stage_eval: p must have length 133");
+    let out: &mut [f64; 26] = out
+        .try_into()
+        .expect("stage_eval: out must have length 26");
     let t0 = p[130] * (1.0 - (p[131] * x[11].cos() + p[132] * x[11].sin()));
     let t1 = x[9] - p[126];
     let t2 = x[10] - p[127];
@@ -509,6 +526,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `stage_grad`: `x: [f64; 33]`, `p: [f64; 133]` -> `out: [f64; 19]` (89 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -519,10 +537,11 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 33 && p.len() == 133 && out.len() == 19,
-        "stage_grad: wrong slice lengths"
-    );
+    let x: &[f64; 33] = x.try_into().expect("stage_grad: x must have length 33");
+    let p: &[f64; 133] = p.try_into().expect("stage_grad: p must have length 133");
+    let out: &mut [f64; 19] = out
+        .try_into()
+        .expect("stage_grad: out must have length 19");
     let t0 = x[9] - p[126];
     out[0] = p[128] * (t0 + t0);
     let t1 = x[10] - p[127];
@@ -548,6 +567,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `stage_jac`: `x: [f64; 33]`, `p: [f64; 133]` -> `out: [f64; 93]` (813 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -558,10 +578,11 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 33 && p.len() == 133 && out.len() == 93,
-        "stage_jac: wrong slice lengths"
-    );
+    let x: &[f64; 33] = x.try_into().expect("stage_jac: x must have length 33");
+    let p: &[f64; 133] = p.try_into().expect("stage_jac: p must have length 133");
+    let out: &mut [f64; 93] = out
+        .try_into()
+        .expect("stage_jac: out must have length 93");
     out[0] = -1.0;
     out[5] = -1.0;
     out[10] = -1.0;
@@ -1376,8 +1397,9 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 33]`, `p: [f64; 159]` -> `out: [f64; 43]` (981 DAG nodes).
+/// `stage_jac_hess`: `x: [f64; 33]`, `p: [f64; 159]` -> `out: [f64; 136]` (1344 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1387,613 +1409,1207 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 33 && p.len() == 159 && out.len() == 43,
-        "stage_hess: wrong slice lengths"
-    );
-    let t1 = if p[119] != 0.0 { if p[54] != 0.0 { p[150] } else { 0.0 } } else { 0.0 };
-    let t2 = 0.5 * t1;
-    let t4 = if p[119] != 0.0 { if p[48] != 0.0 { p[148] } else { 0.0 } } else { 0.0 };
-    let t5 = 0.5 * t4;
-    let t7 = if p[119] != 0.0 { if p[42] != 0.0 { p[146] } else { 0.0 } } else { 0.0 };
-    let t8 = 0.5 * t7;
-    let t10 = if p[119] != 0.0 { if p[36] != 0.0 { p[144] } else { 0.0 } } else { 0.0 };
-    let t11 = 0.5 * t10;
-    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[119] != 0.0 { if p[15] != 0.0 { p[142] } else { 0.0 } } else { 0.0 };
-    let t15 = 0.5 * t14;
-    let t16 = t15 + t15;
-    let t17 = 0.5 * (t12 + t16);
-    out[0] = t17;
-    out[1] = t17;
-    out[4] = t17;
-    out[5] = t17;
-    let t18 = -t16;
-    out[2] = t18;
-    out[6] = t18;
-    let t19 = 0.125 * t16;
-    out[3] = t19;
-    out[7] = t19;
-    out[16] = t19;
-    out[19] = t19;
-    let t20 = x[7] * 0.25;
-    let t21 = -p[135];
-    let t22 = t20 * t21;
-    let t23 = x[2] + x[8] * 0.25;
-    let t24 = t23.sin();
-    let t25 = -t24;
-    let t26 = -p[134];
-    let t27 = t20 * t26;
-    let t28 = t23.cos();
-    let t29 = t22 * t25 + t27 * -t28;
-    out[8] = t29;
-    out[9] = 0.25 * (t28 * t21 + t24 * p[134]);
-    out[10] = 0.25 * t29;
-    out[11] = 0.25 * (t28 * (0.25 * t21) + t25 * (0.25 * t26));
-    out[12] = 0.25 * (t22 * (0.25 * t25) + t27 * -(0.25 * t28));
-    let t30 = p[99] - p[97];
-    let t31 = p[100] - p[98];
-    let t32 = t30 * t30 + t31 * t31;
-    let t33 = if 1e-12 > t32 { 1e-12 } else { t32 };
-    let t34 = 1.0 / t33;
-    let t35 = x[9] - p[97];
-    let t36 = x[10] - p[98];
-    let t37 = (t30 * t35 + t31 * t36) / t33;
-    let t38 = -t37;
-    let t39 = t37 - 1.0;
-    let t40: f64 = if t38 < t39 { 1.0 } else { 0.0 };
-    let t41 = if t39 > t38 { t39 } else { t38 };
-    let t42: f64 = if t41 < 0.0 { 1.0 } else { 0.0 };
-    let t43 = t33.sqrt();
-    let t44 = if p[101] != 0.0 { p[158] } else { 0.0 };
-    let t51 = if t42 != 0.0 {
+pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 33] = x.try_into().expect("stage_jac_hess: x must have length 33");
+    let p: &[f64; 159] = p.try_into().expect("stage_jac_hess: p must have length 159");
+    let out: &mut [f64; 136] = out
+        .try_into()
+        .expect("stage_jac_hess: out must have length 136");
+    let mut w = [0.0f64; 2];
+    stage_jac_hess_part_0(x, p, &mut w, out);
+    stage_jac_hess_part_1(x, p, &mut w, out);
+}
+/// Part 0 of [`stage_jac_hess`] (its statements 0..600).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn stage_jac_hess_part_0(
+    x: &[f64; 33],
+    p: &[f64; 159],
+    w: &mut [f64; 2],
+    out: &mut [f64; 136],
+) {
+    out[0] = -1.0;
+    out[5] = -1.0;
+    out[10] = -1.0;
+    out[13] = -1.0;
+    out[15] = -1.0;
+    let t0 = x[7] * 0.25;
+    let t1 = x[2] + x[8] * 0.25;
+    let t2 = t1.sin();
+    let t3 = -t2;
+    out[1] = -(t0 * t3);
+    let t4 = t1.cos();
+    let t5 = 0.25 * t4;
+    let t6 = -t5;
+    out[2] = t6;
+    let t7 = 0.25 * t3;
+    out[3] = -(t0 * t7);
+    out[4] = 1.0;
+    out[9] = 1.0;
+    out[12] = 1.0;
+    out[14] = 1.0;
+    out[16] = 1.0;
+    out[19] = 1.0;
+    out[22] = 1.0;
+    out[27] = 1.0;
+    out[36] = 1.0;
+    out[39] = 1.0;
+    out[44] = 1.0;
+    out[47] = 1.0;
+    out[52] = 1.0;
+    out[55] = 1.0;
+    out[60] = 1.0;
+    out[63] = 1.0;
+    out[68] = 1.0;
+    out[71] = 1.0;
+    out[74] = 1.0;
+    out[77] = 1.0;
+    out[80] = 1.0;
+    out[83] = 1.0;
+    out[86] = 1.0;
+    out[89] = 1.0;
+    out[92] = 1.0;
+    out[6] = -(t0 * t4);
+    out[7] = -(0.25 * t2);
+    out[8] = -(t0 * t5);
+    out[11] = -0.25;
+    out[17] = 4.0;
+    out[20] = 4.0;
+    out[18] = -4.0;
+    out[21] = -4.0;
+    out[23] = if p[15] != 0.0 {
+        let t8 = x[9] - x[16];
+        t8 + t8
+    } else {
+        0.0
+    };
+    out[24] = if p[15] != 0.0 {
+        let t10 = x[10] - x[17];
+        t10 + t10
+    } else {
+        0.0
+    };
+    out[25] = if p[15] != 0.0 {
+        let t12 = x[16] - x[9];
+        t12 + t12
+    } else {
+        0.0
+    };
+    out[26] = if p[15] != 0.0 {
+        let t14 = x[17] - x[10];
+        t14 + t14
+    } else {
+        0.0
+    };
+    let t16 = 0.5 * (x[0] + x[9]);
+    let t17 = x[16] - x[18] * 0.125;
+    let t18 = t16 - t17;
+    let t22 = if p[15] != 0.0 {
+        if p[119] != 0.0 {
+            let t19 = 0.5 * t18;
+            t19 + t19
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[28] = t22;
+    out[30] = t22;
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t24 = x[17] - x[19] * 0.125;
+    let t25 = t23 - t24;
+    let t29 = if p[15] != 0.0 {
+        if p[119] != 0.0 {
+            let t26 = 0.5 * t25;
+            t26 + t26
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[29] = t29;
+    out[31] = t29;
+    out[32] = if p[15] != 0.0 {
+        if p[119] != 0.0 {
+            let t30 = t17 - t16;
+            t30 + t30
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[33] = if p[15] != 0.0 {
+        if p[119] != 0.0 {
+            let t33 = t24 - t23;
+            t33 + t33
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = if p[15] != 0.0 {
+        if p[119] != 0.0 {
+            let t36 = 0.125 * t18;
+            t36 + t36
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = if p[15] != 0.0 {
+        if p[119] != 0.0 {
+            let t39 = 0.125 * t25;
+            t39 + t39
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t42 = p[31] + p[33] * p[129];
+    out[37] = if p[36] != 0.0 {
+        let t43 = x[9] - t42;
+        t43 + t43
+    } else {
+        0.0
+    };
+    let t45 = p[32] + p[34] * p[129];
+    out[38] = if p[36] != 0.0 {
+        let t46 = x[10] - t45;
+        t46 + t46
+    } else {
+        0.0
+    };
+    let t51 = if p[36] != 0.0 {
+        if p[119] != 0.0 {
+            let t48 = 0.5 * (t16 - (t42 - p[33] * 0.125));
+            t48 + t48
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[40] = t51;
+    out[42] = t51;
+    let t55 = if p[36] != 0.0 {
+        if p[119] != 0.0 {
+            let t52 = 0.5 * (t23 - (t45 - p[34] * 0.125));
+            t52 + t52
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[41] = t55;
+    out[43] = t55;
+    let t56 = p[37] + p[39] * p[129];
+    out[45] = if p[42] != 0.0 {
+        let t57 = x[9] - t56;
+        t57 + t57
+    } else {
+        0.0
+    };
+    let t59 = p[38] + p[40] * p[129];
+    out[46] = if p[42] != 0.0 {
+        let t60 = x[10] - t59;
+        t60 + t60
+    } else {
+        0.0
+    };
+    let t65 = if p[42] != 0.0 {
+        if p[119] != 0.0 {
+            let t62 = 0.5 * (t16 - (t56 - p[39] * 0.125));
+            t62 + t62
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = t65;
+    out[50] = t65;
+    let t69 = if p[42] != 0.0 {
+        if p[119] != 0.0 {
+            let t66 = 0.5 * (t23 - (t59 - p[40] * 0.125));
+            t66 + t66
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = t69;
+    out[51] = t69;
+    let t70 = p[43] + p[45] * p[129];
+    out[53] = if p[48] != 0.0 {
+        let t71 = x[9] - t70;
+        t71 + t71
+    } else {
+        0.0
+    };
+    let t73 = p[44] + p[46] * p[129];
+    out[54] = if p[48] != 0.0 {
+        let t74 = x[10] - t73;
+        t74 + t74
+    } else {
+        0.0
+    };
+    let t79 = if p[48] != 0.0 {
+        if p[119] != 0.0 {
+            let t76 = 0.5 * (t16 - (t70 - p[45] * 0.125));
+            t76 + t76
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[56] = t79;
+    out[58] = t79;
+    let t83 = if p[48] != 0.0 {
+        if p[119] != 0.0 {
+            let t80 = 0.5 * (t23 - (t73 - p[46] * 0.125));
+            t80 + t80
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[57] = t83;
+    out[59] = t83;
+    let t84 = p[49] + p[51] * p[129];
+    out[61] = if p[54] != 0.0 {
+        let t85 = x[9] - t84;
+        t85 + t85
+    } else {
+        0.0
+    };
+    let t87 = p[50] + p[52] * p[129];
+    out[62] = if p[54] != 0.0 {
+        let t88 = x[10] - t87;
+        t88 + t88
+    } else {
+        0.0
+    };
+    let t93 = if p[54] != 0.0 {
+        if p[119] != 0.0 {
+            let t90 = 0.5 * (t16 - (t84 - p[51] * 0.125));
+            t90 + t90
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[64] = t93;
+    out[66] = t93;
+    let t97 = if p[54] != 0.0 {
+        if p[119] != 0.0 {
+            let t94 = 0.5 * (t23 - (t87 - p[52] * 0.125));
+            t94 + t94
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[65] = t97;
+    out[67] = t97;
+    let t98 = p[60] * p[60];
+    let t99: f64 = if 0.0 < t98 { 1.0 } else { 0.0 };
+    let t100 = p[57] - p[55];
+    let t101 = x[10] - p[56];
+    let t102 = p[58] - p[56];
+    let t103 = x[9] - p[55];
+    let t104 = t100 * t100 + t102 * t102;
+    let t105 = if 1e-12 > t104 { 1e-12 } else { t104 };
+    let t106 = t105.sqrt();
+    let t107 = (t100 * t101 - t102 * t103) / t106;
+    let t108 = p[60] * t107;
+    let t109 = t108.abs();
+    let t110 = 1.0 / t106;
+    let t111 = t110 * (p[56] - p[58]);
+    let t112 = p[60] * t111;
+    let t113: f64 = if 0.0 < t108 { 1.0 } else { 0.0 };
+    let t114: f64 = if t108 < 0.0 { 1.0 } else { 0.0 };
+    let t115 = t113 - t114;
+    let t116 = t115 * t112;
+    let t121 = (t100 * t103 + t102 * t101) / t105;
+    let t122 = -t121;
+    let t123 = t121 - 1.0;
+    let t124 = if t123 > t122 { t123 } else { t122 };
+    let t125 = if 0.0 > t124 { 0.0 } else { t124 };
+    let t126 = t106 * t125;
+    let t127: f64 = if t124 < 0.0 { 1.0 } else { 0.0 };
+    let t128: f64 = if t122 < t123 { 1.0 } else { 0.0 };
+    let t129 = 1.0 / t105;
+    let t133 = if t127 != 0.0 {
         0.0
     } else {
-        let t48 = if t42 != 0.0 {
-            0.0
-        } else {
-            let t45 = t30 * t34;
-            if t40 != 0.0 { t45 } else { -t45 }
-        };
-        let t49 = t44 * (t43 * t48);
-        t43 * (t49 + t49)
+        let t130 = t100 * t129;
+        if t128 != 0.0 { t130 } else { -t130 }
     };
-    let t52 = if t40 != 0.0 { t51 } else { 0.0 };
-    let t53 = if t40 != 0.0 { 0.0 } else { t51 };
-    let t54 = t34 * (t52 - t53);
-    let t55 = 1.0 / t43;
-    let t56 = p[102] * p[102];
-    let t57: f64 = if 0.0 < t56 { 1.0 } else { 0.0 };
-    let t58 = if t57 != 0.0 { 0.0 } else { t44 };
-    let t59 = t55 * (p[98] - p[100]);
-    let t60 = t58 * t59;
-    let t61 = if t57 != 0.0 { t44 } else { 0.0 };
-    let t62 = p[102] * ((t30 * t36 - t31 * t35) / t43);
-    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
-    let t64: f64 = if t62 < 0.0 { 1.0 } else { 0.0 };
-    let t65 = t63 - t64;
-    let t66 = p[102] * t59;
-    let t67 = t60 + t60 + p[102] * (t61 * (t65 * t66) + t65 * (t61 * t66));
-    let t68 = t55 * t67;
-    let t69 = p[93] - p[91];
-    let t70 = p[94] - p[92];
-    let t71 = t69 * t69 + t70 * t70;
-    let t72 = if 1e-12 > t71 { 1e-12 } else { t71 };
-    let t73 = 1.0 / t72;
-    let t74 = x[9] - p[91];
-    let t75 = x[10] - p[92];
-    let t76 = (t69 * t74 + t70 * t75) / t72;
-    let t77 = -t76;
-    let t78 = t76 - 1.0;
-    let t79: f64 = if t77 < t78 { 1.0 } else { 0.0 };
-    let t80 = if t78 > t77 { t78 } else { t77 };
-    let t81: f64 = if t80 < 0.0 { 1.0 } else { 0.0 };
-    let t82 = t72.sqrt();
-    let t83 = if p[95] != 0.0 { p[157] } else { 0.0 };
-    let t90 = if t81 != 0.0 {
+    let t134 = t106 * t133;
+    out[69] = if p[59] != 0.0 {
+        let t120 = if t99 != 0.0 {
+            t109 * t112 + t108 * t116
+        } else {
+            let t118 = t107 * t111;
+            t118 + t118
+        };
+        let t135 = t126 * t134;
+        t120 + (t135 + t135)
+    } else {
+        0.0
+    };
+    let t137 = t100 * t110;
+    let t138 = p[60] * t137;
+    let t139 = t115 * t138;
+    let t147 = if t127 != 0.0 {
         0.0
     } else {
-        let t87 = if t81 != 0.0 {
-            0.0
-        } else {
-            let t84 = t69 * t73;
-            if t79 != 0.0 { t84 } else { -t84 }
-        };
-        let t88 = t83 * (t82 * t87);
-        t82 * (t88 + t88)
+        let t144 = t102 * t129;
+        if t128 != 0.0 { t144 } else { -t144 }
     };
-    let t91 = if t79 != 0.0 { t90 } else { 0.0 };
-    let t92 = if t79 != 0.0 { 0.0 } else { t90 };
-    let t93 = t73 * (t91 - t92);
-    let t94 = 1.0 / t82;
-    let t95 = p[96] * p[96];
-    let t96: f64 = if 0.0 < t95 { 1.0 } else { 0.0 };
-    let t97 = if t96 != 0.0 { 0.0 } else { t83 };
-    let t98 = t94 * (p[92] - p[94]);
-    let t99 = t97 * t98;
-    let t100 = if t96 != 0.0 { t83 } else { 0.0 };
-    let t101 = p[96] * ((t69 * t75 - t70 * t74) / t82);
-    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
-    let t103: f64 = if t101 < 0.0 { 1.0 } else { 0.0 };
-    let t104 = t102 - t103;
-    let t105 = p[96] * t98;
-    let t106 = t99 + t99 + p[96] * (t100 * (t104 * t105) + t104 * (t100 * t105));
-    let t107 = t94 * t106;
-    let t108 = t30 * t54 + t31 * -t68 + (t69 * t93 + t70 * -t107);
-    let t109 = p[87] - p[85];
-    let t110 = p[88] - p[86];
-    let t111 = t109 * t109 + t110 * t110;
-    let t112 = if 1e-12 > t111 { 1e-12 } else { t111 };
-    let t113 = 1.0 / t112;
-    let t114 = x[9] - p[85];
-    let t115 = x[10] - p[86];
-    let t116 = (t109 * t114 + t110 * t115) / t112;
-    let t117 = -t116;
-    let t118 = t116 - 1.0;
-    let t119: f64 = if t117 < t118 { 1.0 } else { 0.0 };
-    let t120 = if t118 > t117 { t118 } else { t117 };
-    let t121: f64 = if t120 < 0.0 { 1.0 } else { 0.0 };
-    let t122 = t112.sqrt();
-    let t123 = if p[89] != 0.0 { p[156] } else { 0.0 };
-    let t130 = if t121 != 0.0 {
+    let t148 = t106 * t147;
+    out[70] = if p[59] != 0.0 {
+        let t143 = if t99 != 0.0 {
+            t109 * t138 + t108 * t139
+        } else {
+            let t141 = t107 * t137;
+            t141 + t141
+        };
+        let t149 = t126 * t148;
+        t143 + (t149 + t149)
+    } else {
+        0.0
+    };
+    let t151 = p[66] * p[66];
+    let t152: f64 = if 0.0 < t151 { 1.0 } else { 0.0 };
+    let t153 = p[63] - p[61];
+    let t154 = x[10] - p[62];
+    let t155 = p[64] - p[62];
+    let t156 = x[9] - p[61];
+    let t157 = t153 * t153 + t155 * t155;
+    let t158 = if 1e-12 > t157 { 1e-12 } else { t157 };
+    let t159 = t158.sqrt();
+    let t160 = (t153 * t154 - t155 * t156) / t159;
+    let t161 = p[66] * t160;
+    let t162 = t161.abs();
+    let t163 = 1.0 / t159;
+    let t164 = t163 * (p[62] - p[64]);
+    let t165 = p[66] * t164;
+    let t166: f64 = if 0.0 < t161 { 1.0 } else { 0.0 };
+    let t167: f64 = if t161 < 0.0 { 1.0 } else { 0.0 };
+    let t168 = t166 - t167;
+    let t169 = t168 * t165;
+    let t174 = (t153 * t156 + t155 * t154) / t158;
+    let t175 = -t174;
+    let t176 = t174 - 1.0;
+    let t177 = if t176 > t175 { t176 } else { t175 };
+    let t178 = if 0.0 > t177 { 0.0 } else { t177 };
+    let t179 = t159 * t178;
+    let t180: f64 = if t177 < 0.0 { 1.0 } else { 0.0 };
+    let t181: f64 = if t175 < t176 { 1.0 } else { 0.0 };
+    let t182 = 1.0 / t158;
+    let t186 = if t180 != 0.0 {
         0.0
     } else {
-        let t127 = if t121 != 0.0 {
-            0.0
-        } else {
-            let t124 = t109 * t113;
-            if t119 != 0.0 { t124 } else { -t124 }
-        };
-        let t128 = t123 * (t122 * t127);
-        t122 * (t128 + t128)
+        let t183 = t153 * t182;
+        if t181 != 0.0 { t183 } else { -t183 }
     };
-    let t131 = if t119 != 0.0 { t130 } else { 0.0 };
-    let t132 = if t119 != 0.0 { 0.0 } else { t130 };
-    let t133 = t113 * (t131 - t132);
-    let t134 = 1.0 / t122;
-    let t135 = p[90] * p[90];
-    let t136: f64 = if 0.0 < t135 { 1.0 } else { 0.0 };
-    let t137 = if t136 != 0.0 { 0.0 } else { t123 };
-    let t138 = t134 * (p[86] - p[88]);
-    let t139 = t137 * t138;
-    let t140 = if t136 != 0.0 { t123 } else { 0.0 };
-    let t141 = p[90] * ((t109 * t115 - t110 * t114) / t122);
-    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
-    let t143: f64 = if t141 < 0.0 { 1.0 } else { 0.0 };
-    let t144 = t142 - t143;
-    let t145 = p[90] * t138;
-    let t146 = t139 + t139 + p[90] * (t140 * (t144 * t145) + t144 * (t140 * t145));
-    let t147 = t134 * t146;
-    let t148 = p[81] - p[79];
-    let t149 = p[82] - p[80];
-    let t150 = t148 * t148 + t149 * t149;
-    let t151 = if 1e-12 > t150 { 1e-12 } else { t150 };
-    let t152 = 1.0 / t151;
-    let t153 = x[9] - p[79];
-    let t154 = x[10] - p[80];
-    let t155 = (t148 * t153 + t149 * t154) / t151;
-    let t156 = -t155;
-    let t157 = t155 - 1.0;
-    let t158: f64 = if t156 < t157 { 1.0 } else { 0.0 };
-    let t159 = if t157 > t156 { t157 } else { t156 };
-    let t160: f64 = if t159 < 0.0 { 1.0 } else { 0.0 };
-    let t161 = t151.sqrt();
-    let t162 = if p[83] != 0.0 { p[155] } else { 0.0 };
-    let t169 = if t160 != 0.0 {
+    let t187 = t159 * t186;
+    out[72] = if p[65] != 0.0 {
+        let t173 = if t152 != 0.0 {
+            t162 * t165 + t161 * t169
+        } else {
+            let t171 = t160 * t164;
+            t171 + t171
+        };
+        let t188 = t179 * t187;
+        t173 + (t188 + t188)
+    } else {
+        0.0
+    };
+    let t190 = t153 * t163;
+    let t191 = p[66] * t190;
+    let t192 = t168 * t191;
+    let t200 = if t180 != 0.0 {
         0.0
     } else {
-        let t166 = if t160 != 0.0 {
-            0.0
-        } else {
-            let t163 = t148 * t152;
-            if t158 != 0.0 { t163 } else { -t163 }
-        };
-        let t167 = t162 * (t161 * t166);
-        t161 * (t167 + t167)
+        let t197 = t155 * t182;
+        if t181 != 0.0 { t197 } else { -t197 }
     };
-    let t170 = if t158 != 0.0 { t169 } else { 0.0 };
-    let t171 = if t158 != 0.0 { 0.0 } else { t169 };
-    let t172 = t152 * (t170 - t171);
-    let t173 = 1.0 / t161;
-    let t174 = p[84] * p[84];
-    let t175: f64 = if 0.0 < t174 { 1.0 } else { 0.0 };
-    let t176 = if t175 != 0.0 { 0.0 } else { t162 };
-    let t177 = t173 * (p[80] - p[82]);
-    let t178 = t176 * t177;
-    let t179 = if t175 != 0.0 { t162 } else { 0.0 };
-    let t180 = p[84] * ((t148 * t154 - t149 * t153) / t161);
-    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
-    let t182: f64 = if t180 < 0.0 { 1.0 } else { 0.0 };
-    let t183 = t181 - t182;
-    let t184 = p[84] * t177;
-    let t185 = t178 + t178 + p[84] * (t179 * (t183 * t184) + t183 * (t179 * t184));
-    let t186 = t173 * t185;
-    let t187 = t108 + (t109 * t133 + t110 * -t147) + (t148 * t172 + t149 * -t186);
-    let t188 = p[75] - p[73];
-    let t189 = p[76] - p[74];
-    let t190 = t188 * t188 + t189 * t189;
-    let t191 = if 1e-12 > t190 { 1e-12 } else { t190 };
-    let t192 = 1.0 / t191;
-    let t193 = x[9] - p[73];
-    let t194 = x[10] - p[74];
-    let t195 = (t188 * t193 + t189 * t194) / t191;
-    let t196 = -t195;
-    let t197 = t195 - 1.0;
-    let t198: f64 = if t196 < t197 { 1.0 } else { 0.0 };
-    let t199 = if t197 > t196 { t197 } else { t196 };
-    let t200: f64 = if t199 < 0.0 { 1.0 } else { 0.0 };
-    let t201 = t191.sqrt();
-    let t202 = if p[77] != 0.0 { p[154] } else { 0.0 };
-    let t209 = if t200 != 0.0 {
+    let t201 = t159 * t200;
+    out[73] = if p[65] != 0.0 {
+        let t196 = if t152 != 0.0 {
+            t162 * t191 + t161 * t192
+        } else {
+            let t194 = t160 * t190;
+            t194 + t194
+        };
+        let t202 = t179 * t201;
+        t196 + (t202 + t202)
+    } else {
+        0.0
+    };
+    let t204 = p[72] * p[72];
+    let t205: f64 = if 0.0 < t204 { 1.0 } else { 0.0 };
+    let t206 = p[69] - p[67];
+    let t207 = x[10] - p[68];
+    let t208 = p[70] - p[68];
+    let t209 = x[9] - p[67];
+    let t210 = t206 * t206 + t208 * t208;
+    let t211 = if 1e-12 > t210 { 1e-12 } else { t210 };
+    let t212 = t211.sqrt();
+    let t213 = (t206 * t207 - t208 * t209) / t212;
+    let t214 = p[72] * t213;
+    let t215 = t214.abs();
+    let t216 = 1.0 / t212;
+    let t217 = t216 * (p[68] - p[70]);
+    let t218 = p[72] * t217;
+    let t219: f64 = if 0.0 < t214 { 1.0 } else { 0.0 };
+    let t220: f64 = if t214 < 0.0 { 1.0 } else { 0.0 };
+    let t221 = t219 - t220;
+    let t222 = t221 * t218;
+    let t227 = (t206 * t209 + t208 * t207) / t211;
+    let t228 = -t227;
+    let t229 = t227 - 1.0;
+    let t230 = if t229 > t228 { t229 } else { t228 };
+    let t231 = if 0.0 > t230 { 0.0 } else { t230 };
+    let t232 = t212 * t231;
+    let t233: f64 = if t230 < 0.0 { 1.0 } else { 0.0 };
+    let t234: f64 = if t228 < t229 { 1.0 } else { 0.0 };
+    let t235 = 1.0 / t211;
+    let t239 = if t233 != 0.0 {
         0.0
     } else {
-        let t206 = if t200 != 0.0 {
-            0.0
-        } else {
-            let t203 = t188 * t192;
-            if t198 != 0.0 { t203 } else { -t203 }
-        };
-        let t207 = t202 * (t201 * t206);
-        t201 * (t207 + t207)
+        let t236 = t206 * t235;
+        if t234 != 0.0 { t236 } else { -t236 }
     };
-    let t210 = if t198 != 0.0 { t209 } else { 0.0 };
-    let t211 = if t198 != 0.0 { 0.0 } else { t209 };
-    let t212 = t192 * (t210 - t211);
-    let t213 = 1.0 / t201;
-    let t214 = p[78] * p[78];
-    let t215: f64 = if 0.0 < t214 { 1.0 } else { 0.0 };
-    let t216 = if t215 != 0.0 { 0.0 } else { t202 };
-    let t217 = t213 * (p[74] - p[76]);
-    let t218 = t216 * t217;
-    let t219 = if t215 != 0.0 { t202 } else { 0.0 };
-    let t220 = p[78] * ((t188 * t194 - t189 * t193) / t201);
-    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
-    let t222: f64 = if t220 < 0.0 { 1.0 } else { 0.0 };
-    let t223 = t221 - t222;
-    let t224 = p[78] * t217;
-    let t225 = t218 + t218 + p[78] * (t219 * (t223 * t224) + t223 * (t219 * t224));
-    let t226 = t213 * t225;
-    let t227 = p[69] - p[67];
-    let t228 = p[70] - p[68];
-    let t229 = t227 * t227 + t228 * t228;
-    let t230 = if 1e-12 > t229 { 1e-12 } else { t229 };
-    let t231 = 1.0 / t230;
-    let t232 = x[9] - p[67];
-    let t233 = x[10] - p[68];
-    let t234 = (t227 * t232 + t228 * t233) / t230;
-    let t235 = -t234;
-    let t236 = t234 - 1.0;
-    let t237: f64 = if t235 < t236 { 1.0 } else { 0.0 };
-    let t238 = if t236 > t235 { t236 } else { t235 };
-    let t239: f64 = if t238 < 0.0 { 1.0 } else { 0.0 };
-    let t240 = t230.sqrt();
-    let t241 = if p[71] != 0.0 { p[153] } else { 0.0 };
-    let t248 = if t239 != 0.0 {
+    let t240 = t212 * t239;
+    out[75] = if p[71] != 0.0 {
+        let t226 = if t205 != 0.0 {
+            t215 * t218 + t214 * t222
+        } else {
+            let t224 = t213 * t217;
+            t224 + t224
+        };
+        let t241 = t232 * t240;
+        t226 + (t241 + t241)
+    } else {
+        0.0
+    };
+    let t243 = t206 * t216;
+    let t244 = p[72] * t243;
+    let t245 = t221 * t244;
+    let t253 = if t233 != 0.0 {
         0.0
     } else {
-        let t245 = if t239 != 0.0 {
-            0.0
-        } else {
-            let t242 = t227 * t231;
-            if t237 != 0.0 { t242 } else { -t242 }
-        };
-        let t246 = t241 * (t240 * t245);
-        t240 * (t246 + t246)
+        let t250 = t208 * t235;
+        if t234 != 0.0 { t250 } else { -t250 }
     };
-    let t249 = if t237 != 0.0 { t248 } else { 0.0 };
-    let t250 = if t237 != 0.0 { 0.0 } else { t248 };
-    let t251 = t231 * (t249 - t250);
-    let t252 = 1.0 / t240;
-    let t253 = p[72] * p[72];
-    let t254: f64 = if 0.0 < t253 { 1.0 } else { 0.0 };
-    let t255 = if t254 != 0.0 { 0.0 } else { t241 };
-    let t256 = t252 * (p[68] - p[70]);
-    let t257 = t255 * t256;
-    let t258 = if t254 != 0.0 { t241 } else { 0.0 };
-    let t259 = p[72] * ((t227 * t233 - t228 * t232) / t240);
-    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
-    let t261: f64 = if t259 < 0.0 { 1.0 } else { 0.0 };
-    let t262 = t260 - t261;
-    let t263 = p[72] * t256;
-    let t264 = t257 + t257 + p[72] * (t258 * (t262 * t263) + t262 * (t258 * t263));
-    let t265 = t252 * t264;
-    let t266 = t187 + (t188 * t212 + t189 * -t226) + (t227 * t251 + t228 * -t265);
-    let t267 = p[63] - p[61];
-    let t268 = p[64] - p[62];
-    let t269 = t267 * t267 + t268 * t268;
-    let t270 = if 1e-12 > t269 { 1e-12 } else { t269 };
-    let t271 = 1.0 / t270;
-    let t272 = x[9] - p[61];
-    let t273 = x[10] - p[62];
-    let t274 = (t267 * t272 + t268 * t273) / t270;
-    let t275 = -t274;
-    let t276 = t274 - 1.0;
-    let t277: f64 = if t275 < t276 { 1.0 } else { 0.0 };
-    let t278 = if t276 > t275 { t276 } else { t275 };
-    let t279: f64 = if t278 < 0.0 { 1.0 } else { 0.0 };
-    let t280 = t270.sqrt();
-    let t281 = if p[65] != 0.0 { p[152] } else { 0.0 };
-    let t288 = if t279 != 0.0 {
+    let t254 = t212 * t253;
+    out[76] = if p[71] != 0.0 {
+        let t249 = if t205 != 0.0 {
+            t215 * t244 + t214 * t245
+        } else {
+            let t247 = t213 * t243;
+            t247 + t247
+        };
+        let t255 = t232 * t254;
+        t249 + (t255 + t255)
+    } else {
+        0.0
+    };
+    let t257 = p[78] * p[78];
+    let t258: f64 = if 0.0 < t257 { 1.0 } else { 0.0 };
+    let t259 = p[75] - p[73];
+    let t260 = x[10] - p[74];
+    let t261 = p[76] - p[74];
+    let t262 = x[9] - p[73];
+    let t263 = t259 * t259 + t261 * t261;
+    let t264 = if 1e-12 > t263 { 1e-12 } else { t263 };
+    let t265 = t264.sqrt();
+    let t266 = (t259 * t260 - t261 * t262) / t265;
+    let t267 = p[78] * t266;
+    let t268 = t267.abs();
+    let t269 = 1.0 / t265;
+    let t270 = t269 * (p[74] - p[76]);
+    let t271 = p[78] * t270;
+    let t272: f64 = if 0.0 < t267 { 1.0 } else { 0.0 };
+    let t273: f64 = if t267 < 0.0 { 1.0 } else { 0.0 };
+    let t274 = t272 - t273;
+    let t275 = t274 * t271;
+    let t280 = (t259 * t262 + t261 * t260) / t264;
+    let t281 = -t280;
+    let t282 = t280 - 1.0;
+    let t283 = if t282 > t281 { t282 } else { t281 };
+    let t284 = if 0.0 > t283 { 0.0 } else { t283 };
+    let t285 = t265 * t284;
+    let t286: f64 = if t283 < 0.0 { 1.0 } else { 0.0 };
+    let t287: f64 = if t281 < t282 { 1.0 } else { 0.0 };
+    let t288 = 1.0 / t264;
+    let t292 = if t286 != 0.0 {
         0.0
     } else {
-        let t285 = if t279 != 0.0 {
-            0.0
-        } else {
-            let t282 = t267 * t271;
-            if t277 != 0.0 { t282 } else { -t282 }
-        };
-        let t286 = t281 * (t280 * t285);
-        t280 * (t286 + t286)
+        let t289 = t259 * t288;
+        if t287 != 0.0 { t289 } else { -t289 }
     };
-    let t289 = if t277 != 0.0 { t288 } else { 0.0 };
-    let t290 = if t277 != 0.0 { 0.0 } else { t288 };
-    let t291 = t271 * (t289 - t290);
-    let t292 = 1.0 / t280;
-    let t293 = p[66] * p[66];
-    let t294: f64 = if 0.0 < t293 { 1.0 } else { 0.0 };
-    let t295 = if t294 != 0.0 { 0.0 } else { t281 };
-    let t296 = t292 * (p[62] - p[64]);
-    let t297 = t295 * t296;
-    let t298 = if t294 != 0.0 { t281 } else { 0.0 };
-    let t299 = p[66] * ((t267 * t273 - t268 * t272) / t280);
-    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
-    let t301: f64 = if t299 < 0.0 { 1.0 } else { 0.0 };
-    let t302 = t300 - t301;
-    let t303 = p[66] * t296;
-    let t304 = t297 + t297 + p[66] * (t298 * (t302 * t303) + t302 * (t298 * t303));
-    let t305 = t292 * t304;
-    let t306 = p[57] - p[55];
-    let t307 = p[58] - p[56];
-    let t308 = t306 * t306 + t307 * t307;
-    let t309 = if 1e-12 > t308 { 1e-12 } else { t308 };
-    let t310 = 1.0 / t309;
-    let t311 = x[9] - p[55];
-    let t312 = x[10] - p[56];
-    let t313 = (t306 * t311 + t307 * t312) / t309;
-    let t314 = -t313;
-    let t315 = t313 - 1.0;
-    let t316: f64 = if t314 < t315 { 1.0 } else { 0.0 };
-    let t317 = if t315 > t314 { t315 } else { t314 };
-    let t318: f64 = if t317 < 0.0 { 1.0 } else { 0.0 };
-    let t319 = t309.sqrt();
-    let t320 = if p[59] != 0.0 { p[151] } else { 0.0 };
-    let t327 = if t318 != 0.0 {
+    let t293 = t265 * t292;
+    out[78] = if p[77] != 0.0 {
+        let t279 = if t258 != 0.0 {
+            t268 * t271 + t267 * t275
+        } else {
+            let t277 = t266 * t270;
+            t277 + t277
+        };
+        let t294 = t285 * t293;
+        t279 + (t294 + t294)
+    } else {
+        0.0
+    };
+    let t296 = t259 * t269;
+    let t297 = p[78] * t296;
+    let t298 = t274 * t297;
+    let t306 = if t286 != 0.0 {
         0.0
     } else {
-        let t324 = if t318 != 0.0 {
-            0.0
-        } else {
-            let t321 = t306 * t310;
-            if t316 != 0.0 { t321 } else { -t321 }
-        };
-        let t325 = t320 * (t319 * t324);
-        t319 * (t325 + t325)
+        let t303 = t261 * t288;
+        if t287 != 0.0 { t303 } else { -t303 }
     };
-    let t328 = if t316 != 0.0 { t327 } else { 0.0 };
-    let t329 = if t316 != 0.0 { 0.0 } else { t327 };
-    let t330 = t310 * (t328 - t329);
-    let t331 = 1.0 / t319;
-    let t332 = p[60] * p[60];
-    let t333: f64 = if 0.0 < t332 { 1.0 } else { 0.0 };
-    let t334 = if t333 != 0.0 { 0.0 } else { t320 };
-    let t335 = t331 * (p[56] - p[58]);
-    let t336 = t334 * t335;
-    let t337 = if t333 != 0.0 { t320 } else { 0.0 };
-    let t338 = p[60] * ((t306 * t312 - t307 * t311) / t319);
-    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
-    let t340: f64 = if t338 < 0.0 { 1.0 } else { 0.0 };
-    let t341 = t339 - t340;
-    let t342 = p[60] * t335;
-    let t343 = t336 + t336 + p[60] * (t337 * (t341 * t342) + t341 * (t337 * t342));
-    let t344 = t331 * t343;
-    let t345 = t266 + (t267 * t291 + t268 * -t305) + (t306 * t330 + t307 * -t344);
-    let t346 = if p[54] != 0.0 { p[149] } else { 0.0 };
-    let t347 = t346 + t346;
-    let t348 = if p[48] != 0.0 { p[147] } else { 0.0 };
-    let t349 = t348 + t348;
-    let t350 = if p[42] != 0.0 { p[145] } else { 0.0 };
-    let t351 = t350 + t350;
-    let t352 = if p[36] != 0.0 { p[143] } else { 0.0 };
-    let t353 = t352 + t352;
-    let t354 = if p[15] != 0.0 { p[141] } else { 0.0 };
-    let t355 = t354 + t354;
-    let t356 = p[128] * p[133];
-    let t357 = t356 + t356;
-    out[13] = t345 + t347 + t349 + t351 + t353 + t17 + t355 + t357;
-    let t358 = t31 * t54 + t30 * t68 + (t70 * t93 + t69 * t107);
-    let t359 = t358 + (t110 * t133 + t109 * t147) + (t149 * t172 + t148 * t186);
-    let t360 = t359 + (t189 * t212 + t188 * t226) + (t228 * t251 + t227 * t265);
-    out[14] = t360 + (t268 * t291 + t267 * t305) + (t307 * t330 + t306 * t344);
-    let t361 = t18 - t355;
-    out[15] = t361;
-    out[18] = t361;
-    let t368 = if t42 != 0.0 {
+    let t307 = t265 * t306;
+    out[79] = if p[77] != 0.0 {
+        let t302 = if t258 != 0.0 {
+            t268 * t297 + t267 * t298
+        } else {
+            let t300 = t266 * t296;
+            t300 + t300
+        };
+        let t308 = t285 * t307;
+        t302 + (t308 + t308)
+    } else {
+        0.0
+    };
+    let t310 = p[84] * p[84];
+    let t311: f64 = if 0.0 < t310 { 1.0 } else { 0.0 };
+    let t312 = p[81] - p[79];
+    let t313 = x[10] - p[80];
+    let t314 = p[82] - p[80];
+    let t315 = x[9] - p[79];
+    let t316 = t312 * t312 + t314 * t314;
+    let t317 = if 1e-12 > t316 { 1e-12 } else { t316 };
+    let t318 = t317.sqrt();
+    let t319 = (t312 * t313 - t314 * t315) / t318;
+    let t320 = p[84] * t319;
+    let t321 = t320.abs();
+    let t322 = 1.0 / t318;
+    let t323 = t322 * (p[80] - p[82]);
+    let t324 = p[84] * t323;
+    let t325: f64 = if 0.0 < t320 { 1.0 } else { 0.0 };
+    let t326: f64 = if t320 < 0.0 { 1.0 } else { 0.0 };
+    let t327 = t325 - t326;
+    let t328 = t327 * t324;
+    let t333 = (t312 * t315 + t314 * t313) / t317;
+    let t334 = -t333;
+    let t335 = t333 - 1.0;
+    let t336 = if t335 > t334 { t335 } else { t334 };
+    let t337 = if 0.0 > t336 { 0.0 } else { t336 };
+    let t338 = t318 * t337;
+    let t339: f64 = if t336 < 0.0 { 1.0 } else { 0.0 };
+    let t340: f64 = if t334 < t335 { 1.0 } else { 0.0 };
+    let t341 = 1.0 / t317;
+    let t345 = if t339 != 0.0 {
         0.0
     } else {
-        let t365 = if t42 != 0.0 {
-            0.0
-        } else {
-            let t362 = t31 * t34;
-            if t40 != 0.0 { t362 } else { -t362 }
-        };
-        let t366 = t44 * (t43 * t365);
-        t43 * (t366 + t366)
+        let t342 = t312 * t341;
+        if t340 != 0.0 { t342 } else { -t342 }
     };
-    let t369 = if t40 != 0.0 { t368 } else { 0.0 };
-    let t370 = if t40 != 0.0 { 0.0 } else { t368 };
-    let t371 = t30 * t55;
-    let t372 = t58 * t371;
-    let t373 = p[102] * t371;
-    let t374 = t372 + t372 + p[102] * (t61 * (t65 * t373) + t65 * (t61 * t373));
-    let t381 = if t81 != 0.0 {
+    let t346 = t318 * t345;
+    out[81] = if p[83] != 0.0 {
+        let t332 = if t311 != 0.0 {
+            t321 * t324 + t320 * t328
+        } else {
+            let t330 = t319 * t323;
+            t330 + t330
+        };
+        let t347 = t338 * t346;
+        t332 + (t347 + t347)
+    } else {
+        0.0
+    };
+    let t349 = t312 * t322;
+    let t350 = p[84] * t349;
+    let t351 = t327 * t350;
+    let t359 = if t339 != 0.0 {
         0.0
     } else {
-        let t378 = if t81 != 0.0 {
-            0.0
-        } else {
-            let t375 = t70 * t73;
-            if t79 != 0.0 { t375 } else { -t375 }
-        };
-        let t379 = t83 * (t82 * t378);
-        t82 * (t379 + t379)
+        let t356 = t314 * t341;
+        if t340 != 0.0 { t356 } else { -t356 }
     };
-    let t382 = if t79 != 0.0 { t381 } else { 0.0 };
-    let t383 = if t79 != 0.0 { 0.0 } else { t381 };
-    let t384 = t69 * t94;
-    let t385 = t97 * t384;
-    let t386 = p[96] * t384;
-    let t387 = t385 + t385 + p[96] * (t100 * (t104 * t386) + t104 * (t100 * t386));
-    let t388 = t31 * (t34 * (t369 - t370)) + t30 * (t55 * t374)
-        + (t70 * (t73 * (t382 - t383)) + t69 * (t94 * t387));
-    let t395 = if t121 != 0.0 {
+    let t360 = t318 * t359;
+    out[82] = if p[83] != 0.0 {
+        let t355 = if t311 != 0.0 {
+            t321 * t350 + t320 * t351
+        } else {
+            let t353 = t319 * t349;
+            t353 + t353
+        };
+        let t361 = t338 * t360;
+        t355 + (t361 + t361)
+    } else {
+        0.0
+    };
+    let t363 = p[90] * p[90];
+    let t364: f64 = if 0.0 < t363 { 1.0 } else { 0.0 };
+    let t365 = p[87] - p[85];
+    let t366 = x[10] - p[86];
+    let t367 = p[88] - p[86];
+    let t368 = x[9] - p[85];
+    let t369 = t365 * t365 + t367 * t367;
+    let t370 = if 1e-12 > t369 { 1e-12 } else { t369 };
+    let t371 = t370.sqrt();
+    let t372 = (t365 * t366 - t367 * t368) / t371;
+    let t373 = p[90] * t372;
+    let t374 = t373.abs();
+    let t375 = 1.0 / t371;
+    let t376 = t375 * (p[86] - p[88]);
+    let t377 = p[90] * t376;
+    let t378: f64 = if 0.0 < t373 { 1.0 } else { 0.0 };
+    let t379: f64 = if t373 < 0.0 { 1.0 } else { 0.0 };
+    let t380 = t378 - t379;
+    let t381 = t380 * t377;
+    let t386 = (t365 * t368 + t367 * t366) / t370;
+    let t387 = -t386;
+    let t388 = t386 - 1.0;
+    let t389 = if t388 > t387 { t388 } else { t387 };
+    let t390 = if 0.0 > t389 { 0.0 } else { t389 };
+    let t391 = t371 * t390;
+    let t392: f64 = if t389 < 0.0 { 1.0 } else { 0.0 };
+    let t393: f64 = if t387 < t388 { 1.0 } else { 0.0 };
+    let t394 = 1.0 / t370;
+    let t398 = if t392 != 0.0 {
         0.0
     } else {
-        let t392 = if t121 != 0.0 {
-            0.0
-        } else {
-            let t389 = t110 * t113;
-            if t119 != 0.0 { t389 } else { -t389 }
-        };
-        let t393 = t123 * (t122 * t392);
-        t122 * (t393 + t393)
+        let t395 = t365 * t394;
+        if t393 != 0.0 { t395 } else { -t395 }
     };
-    let t396 = if t119 != 0.0 { t395 } else { 0.0 };
-    let t397 = if t119 != 0.0 { 0.0 } else { t395 };
-    let t398 = t109 * t134;
-    let t399 = t137 * t398;
-    let t400 = p[90] * t398;
-    let t401 = t399 + t399 + p[90] * (t140 * (t144 * t400) + t144 * (t140 * t400));
-    let t402 = t388 + (t110 * (t113 * (t396 - t397)) + t109 * (t134 * t401));
-    let t409 = if t160 != 0.0 {
+    let t399 = t371 * t398;
+    out[84] = if p[89] != 0.0 {
+        let t385 = if t364 != 0.0 {
+            t374 * t377 + t373 * t381
+        } else {
+            let t383 = t372 * t376;
+            t383 + t383
+        };
+        let t400 = t391 * t399;
+        t385 + (t400 + t400)
+    } else {
+        0.0
+    };
+    let t402 = t365 * t375;
+    let t403 = p[90] * t402;
+    let t404 = t380 * t403;
+    let t412 = if t392 != 0.0 {
         0.0
     } else {
-        let t406 = if t160 != 0.0 {
-            0.0
-        } else {
-            let t403 = t149 * t152;
-            if t158 != 0.0 { t403 } else { -t403 }
-        };
-        let t407 = t162 * (t161 * t406);
-        t161 * (t407 + t407)
+        let t409 = t367 * t394;
+        if t393 != 0.0 { t409 } else { -t409 }
     };
-    let t410 = if t158 != 0.0 { t409 } else { 0.0 };
-    let t411 = if t158 != 0.0 { 0.0 } else { t409 };
-    let t412 = t148 * t173;
-    let t413 = t176 * t412;
-    let t414 = p[84] * t412;
-    let t415 = t413 + t413 + p[84] * (t179 * (t183 * t414) + t183 * (t179 * t414));
-    let t416 = t402 + (t149 * (t152 * (t410 - t411)) + t148 * (t173 * t415));
-    let t423 = if t200 != 0.0 {
+    let t413 = t371 * t412;
+    out[85] = if p[89] != 0.0 {
+        let t408 = if t364 != 0.0 {
+            t374 * t403 + t373 * t404
+        } else {
+            let t406 = t372 * t402;
+            t406 + t406
+        };
+        let t414 = t391 * t413;
+        t408 + (t414 + t414)
+    } else {
+        0.0
+    };
+    let t416 = p[96] * p[96];
+    let t417: f64 = if 0.0 < t416 { 1.0 } else { 0.0 };
+    let t418 = p[93] - p[91];
+    let t419 = x[10] - p[92];
+    let t420 = p[94] - p[92];
+    let t421 = x[9] - p[91];
+    let t422 = t418 * t418 + t420 * t420;
+    let t423 = if 1e-12 > t422 { 1e-12 } else { t422 };
+    let t424 = t423.sqrt();
+    let t425 = (t418 * t419 - t420 * t421) / t424;
+    let t426 = p[96] * t425;
+    let t427 = t426.abs();
+    let t428 = 1.0 / t424;
+    let t429 = t428 * (p[92] - p[94]);
+    let t430 = p[96] * t429;
+    let t431: f64 = if 0.0 < t426 { 1.0 } else { 0.0 };
+    let t432: f64 = if t426 < 0.0 { 1.0 } else { 0.0 };
+    let t433 = t431 - t432;
+    let t434 = t433 * t430;
+    let t439 = (t418 * t421 + t420 * t419) / t423;
+    let t440 = -t439;
+    let t441 = t439 - 1.0;
+    let t442 = if t441 > t440 { t441 } else { t440 };
+    let t443 = if 0.0 > t442 { 0.0 } else { t442 };
+    let t444 = t424 * t443;
+    let t445: f64 = if t442 < 0.0 { 1.0 } else { 0.0 };
+    let t446: f64 = if t440 < t441 { 1.0 } else { 0.0 };
+    let t447 = 1.0 / t423;
+    let t451 = if t445 != 0.0 {
         0.0
     } else {
-        let t420 = if t200 != 0.0 {
-            0.0
-        } else {
-            let t417 = t189 * t192;
-            if t198 != 0.0 { t417 } else { -t417 }
-        };
-        let t421 = t202 * (t201 * t420);
-        t201 * (t421 + t421)
+        let t448 = t418 * t447;
+        if t446 != 0.0 { t448 } else { -t448 }
     };
-    let t424 = if t198 != 0.0 { t423 } else { 0.0 };
-    let t425 = if t198 != 0.0 { 0.0 } else { t423 };
-    let t426 = t188 * t213;
-    let t427 = t216 * t426;
-    let t428 = p[78] * t426;
-    let t429 = t427 + t427 + p[78] * (t219 * (t223 * t428) + t223 * (t219 * t428));
-    let t430 = t416 + (t189 * (t192 * (t424 - t425)) + t188 * (t213 * t429));
-    let t437 = if t239 != 0.0 {
+    let t452 = t424 * t451;
+    out[87] = if p[95] != 0.0 {
+        let t438 = if t417 != 0.0 {
+            t427 * t430 + t426 * t434
+        } else {
+            let t436 = t425 * t429;
+            t436 + t436
+        };
+        let t453 = t444 * t452;
+        t438 + (t453 + t453)
+    } else {
+        0.0
+    };
+    let t455 = t418 * t428;
+    let t456 = p[96] * t455;
+    let t457 = t433 * t456;
+    let t465 = if t445 != 0.0 {
         0.0
     } else {
-        let t434 = if t239 != 0.0 {
-            0.0
-        } else {
-            let t431 = t228 * t231;
-            if t237 != 0.0 { t431 } else { -t431 }
-        };
-        let t435 = t241 * (t240 * t434);
-        t240 * (t435 + t435)
+        let t462 = t420 * t447;
+        if t446 != 0.0 { t462 } else { -t462 }
     };
-    let t438 = if t237 != 0.0 { t437 } else { 0.0 };
-    let t439 = if t237 != 0.0 { 0.0 } else { t437 };
-    let t440 = t227 * t252;
-    let t441 = t255 * t440;
-    let t442 = p[72] * t440;
-    let t443 = t441 + t441 + p[72] * (t258 * (t262 * t442) + t262 * (t258 * t442));
-    let t444 = t430 + (t228 * (t231 * (t438 - t439)) + t227 * (t252 * t443));
-    let t451 = if t279 != 0.0 {
+    let t466 = t424 * t465;
+    out[88] = if p[95] != 0.0 {
+        let t461 = if t417 != 0.0 {
+            t427 * t456 + t426 * t457
+        } else {
+            let t459 = t425 * t455;
+            t459 + t459
+        };
+        let t467 = t444 * t466;
+        t461 + (t467 + t467)
+    } else {
+        0.0
+    };
+    let t469 = p[102] * p[102];
+    let t470: f64 = if 0.0 < t469 { 1.0 } else { 0.0 };
+    let t471 = p[99] - p[97];
+    let t472 = x[10] - p[98];
+    let t473 = p[100] - p[98];
+    let t474 = x[9] - p[97];
+    let t475 = t471 * t471 + t473 * t473;
+    let t476 = if 1e-12 > t475 { 1e-12 } else { t475 };
+    let t477 = t476.sqrt();
+    let t478 = (t471 * t472 - t473 * t474) / t477;
+    let t479 = p[102] * t478;
+    let t480 = t479.abs();
+    let t481 = 1.0 / t477;
+    let t482 = t481 * (p[98] - p[100]);
+    let t483 = p[102] * t482;
+    let t484: f64 = if 0.0 < t479 { 1.0 } else { 0.0 };
+    let t485: f64 = if t479 < 0.0 { 1.0 } else { 0.0 };
+    let t486 = t484 - t485;
+    let t487 = t486 * t483;
+    let t492 = (t471 * t474 + t473 * t472) / t476;
+    let t493 = -t492;
+    let t494 = t492 - 1.0;
+    let t495 = if t494 > t493 { t494 } else { t493 };
+    let t496 = if 0.0 > t495 { 0.0 } else { t495 };
+    let t497 = t477 * t496;
+    let t498: f64 = if t495 < 0.0 { 1.0 } else { 0.0 };
+    let t499: f64 = if t493 < t494 { 1.0 } else { 0.0 };
+    let t500 = 1.0 / t476;
+    let t504 = if t498 != 0.0 {
         0.0
     } else {
-        let t448 = if t279 != 0.0 {
-            0.0
-        } else {
-            let t445 = t268 * t271;
-            if t277 != 0.0 { t445 } else { -t445 }
-        };
-        let t449 = t281 * (t280 * t448);
-        t280 * (t449 + t449)
+        let t501 = t471 * t500;
+        if t499 != 0.0 { t501 } else { -t501 }
     };
-    let t452 = if t277 != 0.0 { t451 } else { 0.0 };
-    let t453 = if t277 != 0.0 { 0.0 } else { t451 };
-    let t454 = t267 * t292;
-    let t455 = t295 * t454;
-    let t456 = p[66] * t454;
-    let t457 = t455 + t455 + p[66] * (t298 * (t302 * t456) + t302 * (t298 * t456));
-    let t458 = t444 + (t268 * (t271 * (t452 - t453)) + t267 * (t292 * t457));
-    let t465 = if t318 != 0.0 {
+    let t505 = t477 * t504;
+    out[90] = if p[101] != 0.0 {
+        let t491 = if t470 != 0.0 {
+            t480 * t483 + t479 * t487
+        } else {
+            let t489 = t478 * t482;
+            t489 + t489
+        };
+        let t506 = t497 * t505;
+        t491 + (t506 + t506)
+    } else {
+        0.0
+    };
+    let t508 = t471 * t481;
+    let t509 = p[102] * t508;
+    let t510 = t486 * t509;
+    let t518 = if t498 != 0.0 {
         0.0
     } else {
-        let t462 = if t318 != 0.0 {
-            0.0
-        } else {
-            let t459 = t307 * t310;
-            if t316 != 0.0 { t459 } else { -t459 }
-        };
-        let t463 = t320 * (t319 * t462);
-        t319 * (t463 + t463)
+        let t515 = t473 * t500;
+        if t499 != 0.0 { t515 } else { -t515 }
     };
-    let t466 = if t316 != 0.0 { t465 } else { 0.0 };
-    let t467 = if t316 != 0.0 { 0.0 } else { t465 };
-    let t468 = t306 * t331;
-    let t469 = t334 * t468;
-    let t470 = p[60] * t468;
-    let t471 = t469 + t469 + p[60] * (t337 * (t341 * t470) + t341 * (t337 * t470));
-    let t472 = t458 + (t307 * (t310 * (t466 - t467)) + t306 * (t331 * t471));
-    out[17] = t472 + t347 + t349 + t351 + t353 + t17 + t355 + t357;
-    let t473 = -(p[130] * p[133]);
-    out[20] = p[132] * t473 * -x[11].sin() + p[131] * t473 * -x[11].cos();
-    let t474 = p[121] * p[133];
-    out[21] = t474 + t474;
-    let t475 = p[120] * p[133];
-    out[22] = t475 + t475;
-    let t476 = p[122] * p[133];
-    out[23] = t476 + t476;
-    let t477 = t14 + t14 + t355;
-    out[24] = t477;
-    out[26] = t477;
-    let t478 = 0.125 * (-t14 - t14);
-    out[25] = t478;
-    out[27] = t478;
-    let t479 = 0.125 * t14;
-    let t480 = 0.125 * (t479 + t479);
-    out[28] = t480;
-    out[29] = t480;
-    let t481 = p[124] * p[133];
-    let t482 = t481 + t481;
-    out[30] = t482;
-    out[31] = t482;
-    out[32] = t482;
-    out[33] = t482;
-    out[34] = t482;
-    out[35] = t482;
-    out[36] = t482;
-    out[37] = t482;
-    out[38] = t482;
-    out[39] = t482;
-    out[40] = t482;
-    out[41] = t482;
-    out[42] = t482;
+    let t519 = t477 * t518;
+    out[91] = if p[101] != 0.0 {
+        let t514 = if t470 != 0.0 {
+            t480 * t509 + t479 * t510
+        } else {
+            let t512 = t478 * t508;
+            t512 + t512
+        };
+        let t520 = t497 * t519;
+        t514 + (t520 + t520)
+    } else {
+        0.0
+    };
+    let t523 = if p[119] != 0.0 { if p[54] != 0.0 { p[150] } else { 0.0 } } else { 0.0 };
+    let t524 = 0.5 * t523;
+    let t526 = if p[119] != 0.0 { if p[48] != 0.0 { p[148] } else { 0.0 } } else { 0.0 };
+    let t527 = 0.5 * t526;
+    let t529 = if p[119] != 0.0 { if p[42] != 0.0 { p[146] } else { 0.0 } } else { 0.0 };
+    let t530 = 0.5 * t529;
+    let t532 = if p[119] != 0.0 { if p[36] != 0.0 { p[144] } else { 0.0 } } else { 0.0 };
+    let t533 = 0.5 * t532;
+    let t534 = t524 + t524 + (t527 + t527) + (t530 + t530) + (t533 + t533);
+    let t536 = if p[119] != 0.0 { if p[15] != 0.0 { p[142] } else { 0.0 } } else { 0.0 };
+    w[0] = t536;
+    let t537 = 0.5 * t536;
+    let t538 = t537 + t537;
+    let t539 = 0.5 * (t534 + t538);
+    out[93] = t539;
+    out[94] = t539;
+    out[97] = t539;
+    out[98] = t539;
+    let t540 = -t538;
+    out[95] = t540;
+    out[99] = t540;
+    let t541 = 0.125 * t538;
+    out[96] = t541;
+    out[100] = t541;
+    out[109] = t541;
+    out[112] = t541;
+    let t542 = -p[135];
+    let t543 = t0 * t542;
+    let t544 = -p[134];
+    let t545 = t0 * t544;
+    let t546 = t543 * t3 + t545 * -t4;
+    out[101] = t546;
+    out[102] = 0.25 * (t4 * t542 + t2 * p[134]);
+    out[103] = 0.25 * t546;
+    out[104] = 0.25 * (t4 * (0.25 * t542) + t3 * (0.25 * t544));
+    out[105] = 0.25 * (t543 * t7 + t545 * t6);
+    let t547 = if p[101] != 0.0 { p[158] } else { 0.0 };
+    let t550 = if t498 != 0.0 {
+        0.0
+    } else {
+        let t548 = t547 * t505;
+        t477 * (t548 + t548)
+    };
+    let t551 = if t499 != 0.0 { t550 } else { 0.0 };
+    let t552 = if t499 != 0.0 { 0.0 } else { t550 };
+    let t553 = t500 * (t551 - t552);
+    let t554 = if t470 != 0.0 { 0.0 } else { t547 };
+    let t555 = t554 * t482;
+    let t556 = if t470 != 0.0 { t547 } else { 0.0 };
+    let t557 = t555 + t555 + p[102] * (t556 * t487 + t486 * (t556 * t483));
+    let t558 = t481 * t557;
+    let t559 = if p[95] != 0.0 { p[157] } else { 0.0 };
+    let t562 = if t445 != 0.0 {
+        0.0
+    } else {
+        let t560 = t559 * t452;
+        t424 * (t560 + t560)
+    };
+    let t563 = if t446 != 0.0 { t562 } else { 0.0 };
+    let t564 = if t446 != 0.0 { 0.0 } else { t562 };
+    let t565 = t447 * (t563 - t564);
+    let t566 = if t417 != 0.0 { 0.0 } else { t559 };
+    let t567 = t566 * t429;
+    let t568 = if t417 != 0.0 { t559 } else { 0.0 };
+    let t569 = t567 + t567 + p[96] * (t568 * t434 + t433 * (t568 * t430));
+    let t570 = t428 * t569;
+    let t571 = t471 * t553 + t473 * -t558 + (t418 * t565 + t420 * -t570);
+    let t572 = if p[89] != 0.0 { p[156] } else { 0.0 };
+    let t575 = if t392 != 0.0 {
+        0.0
+    } else {
+        let t573 = t572 * t399;
+        t371 * (t573 + t573)
+    };
+    let t576 = if t393 != 0.0 { t575 } else { 0.0 };
+    let t577 = if t393 != 0.0 { 0.0 } else { t575 };
+    let t578 = t394 * (t576 - t577);
+    let t579 = if t364 != 0.0 { 0.0 } else { t572 };
+    let t580 = t579 * t376;
+    let t581 = if t364 != 0.0 { t572 } else { 0.0 };
+    let t582 = t580 + t580 + p[90] * (t581 * t381 + t380 * (t581 * t377));
+    let t583 = t375 * t582;
+    let t584 = if p[83] != 0.0 { p[155] } else { 0.0 };
+    let t587 = if t339 != 0.0 {
+        0.0
+    } else {
+        let t585 = t584 * t346;
+        t318 * (t585 + t585)
+    };
+    let t588 = if t340 != 0.0 { t587 } else { 0.0 };
+    let t589 = if t340 != 0.0 { 0.0 } else { t587 };
+    let t590 = t341 * (t588 - t589);
+    let t591 = if t311 != 0.0 { 0.0 } else { t584 };
+    let t592 = t591 * t323;
+    let t593 = if t311 != 0.0 { t584 } else { 0.0 };
+    let t594 = t592 + t592 + p[84] * (t593 * t328 + t327 * (t593 * t324));
+    let t595 = t322 * t594;
+    let t596 = t571 + (t365 * t578 + t367 * -t583) + (t312 * t590 + t314 * -t595);
+    let t597 = if p[77] != 0.0 { p[154] } else { 0.0 };
+    let t600 = if t286 != 0.0 {
+        0.0
+    } else {
+        let t598 = t597 * t293;
+        t265 * (t598 + t598)
+    };
+    let t601 = if t287 != 0.0 { t600 } else { 0.0 };
+    let t602 = if t287 != 0.0 { 0.0 } else { t600 };
+    let t603 = t288 * (t601 - t602);
+    let t604 = if t258 != 0.0 { 0.0 } else { t597 };
+    let t605 = t604 * t270;
+    let t606 = if t258 != 0.0 { t597 } else { 0.0 };
+    let t607 = t605 + t605 + p[78] * (t606 * t275 + t274 * (t606 * t271));
+    let t608 = t269 * t607;
+    let t609 = if p[71] != 0.0 { p[153] } else { 0.0 };
+    let t612 = if t233 != 0.0 {
+        0.0
+    } else {
+        let t610 = t609 * t240;
+        t212 * (t610 + t610)
+    };
+    let t613 = if t234 != 0.0 { t612 } else { 0.0 };
+    let t614 = if t234 != 0.0 { 0.0 } else { t612 };
+    let t615 = t235 * (t613 - t614);
+    let t616 = if t205 != 0.0 { 0.0 } else { t609 };
+    let t617 = t616 * t217;
+    let t618 = if t205 != 0.0 { t609 } else { 0.0 };
+    let t619 = t617 + t617 + p[72] * (t618 * t222 + t221 * (t618 * t218));
+    let t620 = t216 * t619;
+    let t621 = t596 + (t259 * t603 + t261 * -t608) + (t206 * t615 + t208 * -t620);
+    let t622 = if p[65] != 0.0 { p[152] } else { 0.0 };
+    let t625 = if t180 != 0.0 {
+        0.0
+    } else {
+        let t623 = t622 * t187;
+        t159 * (t623 + t623)
+    };
+    let t626 = if t181 != 0.0 { t625 } else { 0.0 };
+    let t627 = if t181 != 0.0 { 0.0 } else { t625 };
+    let t628 = t182 * (t626 - t627);
+    let t629 = if t152 != 0.0 { 0.0 } else { t622 };
+    let t630 = t629 * t164;
+    let t631 = if t152 != 0.0 { t622 } else { 0.0 };
+    let t632 = t630 + t630 + p[66] * (t631 * t169 + t168 * (t631 * t165));
+    let t633 = t163 * t632;
+    let t634 = if p[59] != 0.0 { p[151] } else { 0.0 };
+    let t637 = if t127 != 0.0 {
+        0.0
+    } else {
+        let t635 = t634 * t134;
+        t106 * (t635 + t635)
+    };
+    let t638 = if t128 != 0.0 { t637 } else { 0.0 };
+    let t639 = if t128 != 0.0 { 0.0 } else { t637 };
+    let t640 = t129 * (t638 - t639);
+    let t641 = if t99 != 0.0 { 0.0 } else { t634 };
+    let t642 = t641 * t111;
+    let t643 = if t99 != 0.0 { t634 } else { 0.0 };
+    let t644 = t642 + t642 + p[60] * (t643 * t116 + t115 * (t643 * t112));
+    let t645 = t110 * t644;
+    let t646 = t621 + (t153 * t628 + t155 * -t633) + (t100 * t640 + t102 * -t645);
+    let t647 = if p[54] != 0.0 { p[149] } else { 0.0 };
+    let t648 = t647 + t647;
+    let t649 = if p[48] != 0.0 { p[147] } else { 0.0 };
+    let t650 = t649 + t649;
+    let t651 = if p[42] != 0.0 { p[145] } else { 0.0 };
+    let t652 = t651 + t651;
+    let t653 = if p[36] != 0.0 { p[143] } else { 0.0 };
+    let t654 = t653 + t653;
+    let t655 = if p[15] != 0.0 { p[141] } else { 0.0 };
+    let t656 = t655 + t655;
+    w[1] = t656;
+    let t657 = p[128] * p[133];
+    let t658 = t657 + t657;
+    out[106] = t646 + t648 + t650 + t652 + t654 + t539 + t656 + t658;
+    let t659 = t473 * t553 + t471 * t558 + (t420 * t565 + t418 * t570);
+    let t660 = t659 + (t367 * t578 + t365 * t583) + (t314 * t590 + t312 * t595);
+    let t661 = t660 + (t261 * t603 + t259 * t608) + (t208 * t615 + t206 * t620);
+    out[107] = t661 + (t155 * t628 + t153 * t633) + (t102 * t640 + t100 * t645);
+    let t662 = t540 - t656;
+    out[108] = t662;
+    out[111] = t662;
+    let t665 = if t498 != 0.0 {
+        0.0
+    } else {
+        let t663 = t547 * t519;
+        t477 * (t663 + t663)
+    };
+    let t666 = if t499 != 0.0 { t665 } else { 0.0 };
+    let t667 = if t499 != 0.0 { 0.0 } else { t665 };
+    let t668 = t554 * t508;
+    let t669 = t668 + t668 + p[102] * (t556 * t510 + t486 * (t556 * t509));
+    let t672 = if t445 != 0.0 {
+        0.0
+    } else {
+        let t670 = t559 * t466;
+        t424 * (t670 + t670)
+    };
+    let t673 = if t446 != 0.0 { t672 } else { 0.0 };
+    let t674 = if t446 != 0.0 { 0.0 } else { t672 };
+    let t675 = t566 * t455;
+    let t676 = t675 + t675 + p[96] * (t568 * t457 + t433 * (t568 * t456));
+    let t677 = t473 * (t500 * (t666 - t667)) + t471 * (t481 * t669)
+        + (t420 * (t447 * (t673 - t674)) + t418 * (t428 * t676));
+    let t680 = if t392 != 0.0 {
+        0.0
+    } else {
+        let t678 = t572 * t413;
+        t371 * (t678 + t678)
+    };
+    let t681 = if t393 != 0.0 { t680 } else { 0.0 };
+    let t682 = if t393 != 0.0 { 0.0 } else { t680 };
+    let t683 = t579 * t402;
+    let t684 = t683 + t683 + p[90] * (t581 * t404 + t380 * (t581 * t403));
+    let t685 = t677 + (t367 * (t394 * (t681 - t682)) + t365 * (t375 * t684));
+    let t688 = if t339 != 0.0 {
+        0.0
+    } else {
+        let t686 = t584 * t360;
+        t318 * (t686 + t686)
+    };
+    let t689 = if t340 != 0.0 { t688 } else { 0.0 };
+    let t690 = if t340 != 0.0 { 0.0 } else { t688 };
+    let t691 = t591 * t349;
+    let t692 = t691 + t691 + p[84] * (t593 * t351 + t327 * (t593 * t350));
+    let t693 = t685 + (t314 * (t341 * (t689 - t690)) + t312 * (t322 * t692));
+    let t696 = if t286 != 0.0 {
+        0.0
+    } else {
+        let t694 = t597 * t307;
+        t265 * (t694 + t694)
+    };
+    let t697 = if t287 != 0.0 { t696 } else { 0.0 };
+    let t698 = if t287 != 0.0 { 0.0 } else { t696 };
+    let t699 = t604 * t296;
+    let t700 = t699 + t699 + p[78] * (t606 * t298 + t274 * (t606 * t297));
+    let t701 = t693 + (t261 * (t288 * (t697 - t698)) + t259 * (t269 * t700));
+    let t704 = if t233 != 0.0 {
+        0.0
+    } else {
+        let t702 = t609 * t254;
+        t212 * (t702 + t702)
+    };
+    let t705 = if t234 != 0.0 { t704 } else { 0.0 };
+    let t706 = if t234 != 0.0 { 0.0 } else { t704 };
+    let t707 = t616 * t243;
+    let t708 = t707 + t707 + p[72] * (t618 * t245 + t221 * (t618 * t244));
+    let t709 = t701 + (t208 * (t235 * (t705 - t706)) + t206 * (t216 * t708));
+    let t712 = if t180 != 0.0 {
+        0.0
+    } else {
+        let t710 = t622 * t201;
+        t159 * (t710 + t710)
+    };
+    let t713 = if t181 != 0.0 { t712 } else { 0.0 };
+    let t714 = if t181 != 0.0 { 0.0 } else { t712 };
+    let t715 = t629 * t190;
+    let t716 = t715 + t715 + p[66] * (t631 * t192 + t168 * (t631 * t191));
+    let t717 = t709 + (t155 * (t182 * (t713 - t714)) + t153 * (t163 * t716));
+    let t720 = if t127 != 0.0 {
+        0.0
+    } else {
+        let t718 = t634 * t148;
+        t106 * (t718 + t718)
+    };
+    let t721 = if t128 != 0.0 { t720 } else { 0.0 };
+    let t722 = if t128 != 0.0 { 0.0 } else { t720 };
+    let t723 = t641 * t137;
+    let t724 = t723 + t723 + p[60] * (t643 * t139 + t115 * (t643 * t138));
+    let t725 = t717 + (t102 * (t129 * (t721 - t722)) + t100 * (t110 * t724));
+    out[110] = t725 + t648 + t650 + t652 + t654 + t539 + t656 + t658;
+    let t726 = -(p[130] * p[133]);
+    out[113] = p[132] * t726 * -x[11].sin() + p[131] * t726 * -x[11].cos();
+    let t727 = p[121] * p[133];
+    out[114] = t727 + t727;
+    let t728 = p[120] * p[133];
+    out[115] = t728 + t728;
+    let t729 = p[122] * p[133];
+    out[116] = t729 + t729;
+}
+/// Part 1 of [`stage_jac_hess`] (its statements 600..625).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn stage_jac_hess_part_1(
+    x: &[f64; 33],
+    p: &[f64; 159],
+    w: &mut [f64; 2],
+    out: &mut [f64; 136],
+) {
+    let t536 = w[0];
+    let t656 = w[1];
+    let t730 = t536 + t536 + t656;
+    out[117] = t730;
+    out[119] = t730;
+    let t731 = 0.125 * (-t536 - t536);
+    out[118] = t731;
+    out[120] = t731;
+    let t732 = 0.125 * t536;
+    let t733 = 0.125 * (t732 + t732);
+    out[121] = t733;
+    out[122] = t733;
+    let t734 = p[124] * p[133];
+    let t735 = t734 + t734;
+    out[123] = t735;
+    out[124] = t735;
+    out[125] = t735;
+    out[126] = t735;
+    out[127] = t735;
+    out[128] = t735;
+    out[129] = t735;
+    out[130] = t735;
+    out[131] = t735;
+    out[132] = t735;
+    out[133] = t735;
+    out[134] = t735;
+    out[135] = t735;
 }
 pub static STAGE_GRAD_COLS: [u32; 19usize] = [
     9, 10, 11, 13, 14, 15, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32,
@@ -2050,6 +2666,7 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
 ];
 /// `human_eval`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 21]` (1427 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2060,10 +2677,11 @@ pub static STAGE_ROW_NAMES: [&str; 25usize] = [
     clippy::manual_clamp
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 22 && p.len() == 142 && out.len() == 21,
-        "human_eval: wrong slice lengths"
-    );
+    let x: &[f64; 22] = x.try_into().expect("human_eval: x must have length 22");
+    let p: &[f64; 142] = p.try_into().expect("human_eval: p must have length 142");
+    let out: &mut [f64; 21] = out
+        .try_into()
+        .expect("human_eval: out must have length 21");
     out[0] = 0.0;
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
@@ -3322,6 +3940,7 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `human_grad`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3332,13 +3951,13 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 22 && p.len() == 142 && out.is_empty(),
-        "human_grad: wrong slice lengths"
-    );
+    let x: &[f64; 22] = x.try_into().expect("human_grad: x must have length 22");
+    let p: &[f64; 142] = p.try_into().expect("human_grad: p must have length 142");
+    let out: &mut [f64; 0] = out.try_into().expect("human_grad: out must have length 0");
 }
 /// `human_jac`: `x: [f64; 22]`, `p: [f64; 142]` -> `out: [f64; 127]` (3910 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3349,10 +3968,11 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 22 && p.len() == 142 && out.len() == 127,
-        "human_jac: wrong slice lengths"
-    );
+    let x: &[f64; 22] = x.try_into().expect("human_jac: x must have length 22");
+    let p: &[f64; 142] = p.try_into().expect("human_jac: p must have length 142");
+    let out: &mut [f64; 127] = out
+        .try_into()
+        .expect("human_jac: out must have length 127");
     let mut w = [0.0f64; 370];
     human_jac_part_0(x, p, &mut w, out);
     human_jac_part_1(x, p, &mut w, out);
@@ -3371,7 +3991,12 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
+fn human_jac_part_0(
+    x: &[f64; 22],
+    p: &[f64; 142],
+    w: &mut [f64; 370],
+    out: &mut [f64; 127],
+) {
     out[0] = -1.0;
     out[3] = -1.0;
     out[36] = -1.0;
@@ -4714,7 +5339,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
+fn human_jac_part_1(
+    x: &[f64; 22],
+    p: &[f64; 142],
+    w: &mut [f64; 370],
+    out: &mut [f64; 127],
+) {
     let t1 = w[1];
     let t2 = w[2];
     let t4 = w[3];
@@ -6804,7 +7434,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
+fn human_jac_part_2(
+    x: &[f64; 22],
+    p: &[f64; 142],
+    w: &mut [f64; 370],
+    out: &mut [f64; 127],
+) {
     let t0 = w[0];
     let t1 = w[1];
     let t2 = w[2];
@@ -8615,8 +9250,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     out[125] = if t2671 != 0.0 { if p[129] != 0.0 { t89 } else { t5 } } else { 0.0 };
     out[126] = if t2671 != 0.0 { if p[129] != 0.0 { t4 } else { t64 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 22]`, `p: [f64; 163]` -> `out: [f64; 86]` (9492 DAG nodes).
+/// `human_jac_hess`: `x: [f64; 22]`, `p: [f64; 163]` -> `out: [f64; 213]` (9886 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -8626,20 +9262,21 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 370], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 22 && p.len() == 163 && out.len() == 86,
-        "human_hess: wrong slice lengths"
-    );
-    let mut w = [0.0f64; 590];
-    human_hess_part_0(x, p, &mut w, out);
-    human_hess_part_1(x, p, &mut w, out);
-    human_hess_part_2(x, p, &mut w, out);
-    human_hess_part_3(x, p, &mut w, out);
-    human_hess_part_4(x, p, &mut w, out);
-    human_hess_part_5(x, p, &mut w, out);
+pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 22] = x.try_into().expect("human_jac_hess: x must have length 22");
+    let p: &[f64; 163] = p.try_into().expect("human_jac_hess: p must have length 163");
+    let out: &mut [f64; 213] = out
+        .try_into()
+        .expect("human_jac_hess: out must have length 213");
+    let mut w = [0.0f64; 883];
+    human_jac_hess_part_0(x, p, &mut w, out);
+    human_jac_hess_part_1(x, p, &mut w, out);
+    human_jac_hess_part_2(x, p, &mut w, out);
+    human_jac_hess_part_3(x, p, &mut w, out);
+    human_jac_hess_part_4(x, p, &mut w, out);
+    human_jac_hess_part_5(x, p, &mut w, out);
 }
-/// Part 0 of [`human_hess`] (its statements 0..600).
+/// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -8652,1031 +9289,1321 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
+fn human_jac_hess_part_0(
+    x: &[f64; 22],
+    p: &[f64; 163],
+    w: &mut [f64; 883],
+    out: &mut [f64; 213],
+) {
+    out[0] = -1.0;
+    out[3] = -1.0;
+    out[36] = -1.0;
+    out[1] = 1.0;
+    out[4] = 1.0;
+    out[2] = -0.25;
+    out[5] = -0.25;
     let t0 = p[125] * p[126];
-    let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[160] } else { 0.0 };
-    let t3 = if p[127] != 0.0 { t2 } else { 0.0 };
+    w[0] = t0;
+    let t1 = p[11] + p[114];
+    w[1] = t1;
+    let t2 = p[103] + p[114] + t1;
+    w[2] = t2;
+    let t3 = t2 * t2;
     let t4 = x[0] - x[7];
-    w[0] = t4;
+    w[3] = t4;
     let t5 = x[1] - x[8];
-    w[1] = t5;
+    w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[114];
-    w[2] = t7;
-    let t8 = p[103] + p[114] + t7;
-    w[3] = t8;
-    let t9 = t8 * t8;
-    let t10 = t6 - t9;
-    let t11: f64 = if t10 < 1e-24 { 1.0 } else { 0.0 };
-    w[4] = t11;
-    let t12 = if 1e-20 > t6 { 1e-20 } else { t6 };
-    let t13 = 1.0 / t12;
-    w[5] = t13;
+    let t8 = if t0 != 0.0 { p[127] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    w[5] = t8;
+    let t9 = x[2].cos();
+    w[6] = t9;
+    let t10 = x[3] * t9;
+    w[7] = t10;
+    let t11 = x[9] - t10;
+    w[8] = t11;
+    let t12 = p[110] * t4;
+    w[9] = t12;
+    let t13 = t11 - t12;
+    w[10] = t13;
     let t14 = x[2].sin();
-    w[6] = t14;
+    w[11] = t14;
     let t15 = x[10] - x[3] * t14;
-    w[7] = t15;
-    let t16 = t15 - p[110] * t5;
-    w[8] = t16;
-    let t17 = x[2].cos();
-    w[9] = t17;
-    let t18 = x[3] * t17;
-    let t19 = x[9] - t18;
-    w[10] = t19;
-    let t20 = t19 - p[110] * t4;
-    w[11] = t20;
-    let t23 = if t0 != 0.0 {
-        p[129]
-    } else {
-        let t21 = t4 * t16 - t5 * t20;
-        if 0.0 < t21 { 1.0 } else { 0.0 }
-    };
-    w[12] = t23;
-    let t24 = if 1e-24 > t10 { 1e-24 } else { t10 };
-    let t25 = t24.sqrt();
-    w[13] = t25;
-    let t26 = t4 * t25;
-    let t27 = t5 * t8;
-    let t28 = t26 - t27;
-    w[14] = t28;
-    let t30 = -(t26 + t27);
-    w[15] = t30;
-    let t32 = if t23 != 0.0 { t13 * t28 } else { t13 * t30 };
-    w[16] = t32;
-    let t33 = t5 * t25;
-    let t34 = t4 * t8 + t33;
-    w[17] = t34;
-    let t36 = x[7] - x[0];
-    w[18] = t36;
-    let t37 = -(t33 + t8 * t36);
-    w[19] = t37;
-    let t39 = if t23 != 0.0 { t13 * t34 } else { t13 * t37 };
-    w[20] = t39;
-    let t40 = t19 * t32 + t15 * t39;
-    w[21] = t40;
-    let t42 = t20 * t20 + t16 * t16;
-    let t47 = if t0 != 0.0 {
+    w[12] = t15;
+    let t16 = p[110] * t5;
+    w[13] = t16;
+    let t17 = t15 - t16;
+    w[14] = t17;
+    let t19 = t13 * t13 + t17 * t17;
+    let t24 = if t0 != 0.0 {
         p[128]
     } else {
-        let t41 = t4 * t20 + t5 * t16;
-        if t41 < 0.0 {
-            let t43 = t9 * t42;
-            let t44 = t41 * t41;
-            if t43 < t44 { 1.0 } else { 0.0 }
+        let t18 = t4 * t13 + t5 * t17;
+        if t18 < 0.0 {
+            let t20 = t3 * t19;
+            let t21 = t18 * t18;
+            if t20 < t21 { 1.0 } else { 0.0 }
         } else {
             0.0
         }
     };
-    w[22] = t47;
-    let t49 = if t0 != 0.0 { p[127] } else { if t9 < t6 { 1.0 } else { 0.0 } };
-    w[23] = t49;
-    let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
-    let t51 = t50.sqrt();
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    w[15] = t24;
+    let t25 = if 1e-24 > t19 { 1e-24 } else { t19 };
+    let t26 = t25.sqrt();
+    w[16] = t26;
+    let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
+    w[17] = t27;
+    let t28 = 1.0 / t27;
+    w[18] = t28;
+    let t29 = -p[110];
+    w[19] = t29;
+    let t30 = t28 * t29;
+    w[20] = t30;
+    let t31 = t28 / t27;
+    w[21] = t31;
+    let t32 = -t31;
+    w[22] = t32;
+    let t33: f64 = if t26 < 1e-12 { 1.0 } else { 0.0 };
+    w[23] = t33;
+    let t34 = 0.5 / t26;
+    w[24] = t34;
+    let t35: f64 = if t19 < 1e-24 { 1.0 } else { 0.0 };
+    w[25] = t35;
+    let t38 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t36 = t13 * t29;
+        t36 + t36
+    };
+    let t39 = t34 * t38;
+    w[26] = t39;
+    let t40 = if t33 != 0.0 { 0.0 } else { t39 };
+    w[27] = t40;
+    let t41 = t32 * t40;
+    w[28] = t41;
+    let t42 = t30 + t13 * t41;
+    w[29] = t42;
+    let t46 = if t0 != 0.0 {
+        p[129]
+    } else {
+        let t44 = t4 * t17 - t5 * t13;
+        if 0.0 < t44 { 1.0 } else { 0.0 }
+    };
+    w[30] = t46;
+    let t47 = t6 - t3;
+    let t48 = if 1e-24 > t47 { 1e-24 } else { t47 };
+    let t49 = t48.sqrt();
+    w[31] = t49;
+    let t50 = t5 * t49;
+    let t51 = t4 * t2 + t50;
+    w[32] = t51;
+    let t52 = if 1e-20 > t6 { 1e-20 } else { t6 };
+    w[33] = t52;
     let t53 = 1.0 / t52;
-    w[24] = t53;
-    let t54 = t20 * t53;
-    w[25] = t54;
-    let t57 = t19 - 4.0 * t4;
-    w[26] = t57;
-    let t58 = t15 - 4.0 * t5;
-    w[27] = t58;
-    let t59 = t57 * t57 + t58 * t58;
-    let t60 = if 1e-24 > t59 { 1e-24 } else { t59 };
-    let t61 = t60.sqrt();
-    let t62: f64 = if 1e-12 < t61 { 1.0 } else { 0.0 };
-    w[28] = t62;
-    let t63 = if 1e-12 > t61 { 1e-12 } else { t61 };
-    let t64 = 1.0 / t63;
-    w[29] = t64;
-    let t66 = x[8] - x[1];
-    w[30] = t66;
-    let t67 = t36 * t36 + t66 * t66;
-    let t68 = if 1e-24 > t67 { 1e-24 } else { t67 };
-    let t69 = t68.sqrt();
-    let t70: f64 = if 1e-12 < t69 { 1.0 } else { 0.0 };
-    w[31] = t70;
-    let t71 = if 1e-12 > t69 { 1e-12 } else { t69 };
-    let t72 = 1.0 / t71;
-    w[32] = t72;
-    let t75 = if t62 != 0.0 {
-        t57 * t64
-    } else {
-        if t70 != 0.0 { t36 * t72 } else { -1.0 }
-    };
-    w[33] = t75;
-    let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[125] * p[130];
-    let t79 = p[131] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[154] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[148] };
-    w[34] = t81;
-    let t83 = if p[131] != 0.0 { if t78 != 0.0 { p[148] } else { 0.0 } } else { 0.0 };
-    let t84 = t80 + x[16] * t81 + t83;
-    w[35] = t84;
-    let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
-    w[36] = t85;
-    let t86 = p[112] * (t77 * t85);
-    let t87 = if t49 != 0.0 { t86 } else { 0.0 };
-    let t88 = if t47 != 0.0 { 0.0 } else { t87 };
-    w[37] = t88;
-    let t89 = t16 * t53;
-    w[38] = t89;
-    let t94 = if t62 != 0.0 {
-        t58 * t64
-    } else {
-        if t70 != 0.0 { t66 * t72 } else { 0.0 }
-    };
-    w[39] = t94;
-    let t95 = if t49 != 0.0 { if t47 != 0.0 { t89 } else { t32 } } else { t94 };
-    w[40] = t95;
-    let t96 = -t85;
-    w[41] = t96;
-    let t97 = p[112] * (t95 * t96);
-    let t98 = if t49 != 0.0 { t97 } else { 0.0 };
-    let t99 = if t47 != 0.0 { 0.0 } else { t98 };
-    w[42] = t99;
-    let t100 = t39 * t99 + t32 * t88;
-    w[43] = t100;
-    let t101 = p[110] * t8 - t51;
-    w[44] = t101;
-    let t105 = 4.0 * t8 - t61;
-    w[45] = t105;
-    let t107 = if t49 != 0.0 {
-        if t47 != 0.0 { t89 * t101 } else { t39 * t40 - t15 }
-    } else {
-        t94 * t105
-    };
-    let t108 = x[10] + p[112] * t107;
-    w[46] = t108;
-    let t109 = -p[146];
-    w[47] = t109;
-    let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
-    let t112 = t108 * t96 + t111;
-    let t113 = if t49 != 0.0 { t112 } else { 0.0 };
-    let t114 = if t47 != 0.0 { 0.0 } else { t113 };
-    let t115 = t40 * t88 + t19 * t100 + t114;
-    let t116 = if t23 != 0.0 { t115 } else { 0.0 };
-    w[48] = t116;
-    let t117 = t13 * t116;
-    w[49] = t117;
-    let t118 = if t23 != 0.0 { 0.0 } else { t115 };
-    w[50] = t118;
-    let t119 = t13 * t118;
-    w[51] = t119;
-    let t120 = t117 - t119;
-    w[52] = t120;
-    let t125 = if t49 != 0.0 {
-        if t47 != 0.0 { t54 * t101 } else { t32 * t40 - t19 }
-    } else {
-        t75 * t105
-    };
-    let t126 = x[9] + p[112] * t125;
-    w[53] = t126;
-    let t127 = -p[145];
-    w[54] = t127;
-    let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
-    let t130 = -(t126 * t96 + t129);
-    let t131 = if t49 != 0.0 { t130 } else { 0.0 };
-    let t132 = if t47 != 0.0 { 0.0 } else { t131 };
-    let t133 = t40 * t99 + t15 * t100 + t132;
-    let t134 = if t23 != 0.0 { t133 } else { 0.0 };
-    w[55] = t134;
-    let t135 = t13 * t134;
-    w[56] = t135;
-    let t136 = if t23 != 0.0 { 0.0 } else { t133 };
-    w[57] = t136;
-    let t137 = t13 * t136;
-    w[58] = t137;
-    let t138 = t135 - t137;
-    w[59] = t138;
-    let t139 = t4 * t120 + t5 * t138;
-    w[60] = t139;
-    let t140 = 0.5 / t25;
-    w[61] = t140;
-    let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[127] != 0.0 { 0.0 } else { t2 };
-    let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
-    w[62] = t144;
-    let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
-    w[63] = t145;
-    let t146 = t13 / t12;
-    let t147 = -t146;
-    w[64] = t147;
-    let t149 = if t144 != 0.0 { 0.0 } else { t145 * t147 };
-    let t150 = t3 + t142 - t143 + t149;
-    w[65] = t150;
-    let t151 = t4 + t4;
-    let t152 = if t144 != 0.0 { 0.0 } else { t151 };
-    let t153 = t147 * t152;
-    let t154 = if t11 != 0.0 { 0.0 } else { t151 };
-    let t155 = t140 * t154;
-    let t156 = t25 + t4 * t155;
-    let t158 = -t156;
-    let t160 = if t23 != 0.0 {
-        t28 * t153 + t13 * t156
-    } else {
-        t30 * t153 + t13 * t158
-    };
-    let t161 = t5 * t155;
-    let t162 = t8 + t161;
-    let t164 = t8 - t161;
-    let t166 = if t23 != 0.0 {
-        t34 * t153 + t13 * t162
-    } else {
-        t37 * t153 + t13 * t164
-    };
-    let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[110];
-    let t169 = t53 * t168;
-    let t170 = t53 / t52;
-    let t171 = -t170;
-    w[66] = t171;
-    let t172: f64 = if t51 < 1e-12 { 1.0 } else { 0.0 };
-    w[67] = t172;
-    let t173 = 0.5 / t51;
-    w[68] = t173;
-    let t174: f64 = if t42 < 1e-24 { 1.0 } else { 0.0 };
-    w[69] = t174;
-    let t177 = if t174 != 0.0 {
+    w[34] = t53;
+    let t54 = t53 / t52;
+    w[35] = t54;
+    let t55 = -t54;
+    w[36] = t55;
+    let t56: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
+    w[37] = t56;
+    let t57 = t4 + t4;
+    w[38] = t57;
+    let t58 = if t56 != 0.0 { 0.0 } else { t57 };
+    w[39] = t58;
+    let t59 = t55 * t58;
+    w[40] = t59;
+    let t60 = 0.5 / t49;
+    w[41] = t60;
+    let t61: f64 = if t47 < 1e-24 { 1.0 } else { 0.0 };
+    w[42] = t61;
+    let t62 = if t61 != 0.0 { 0.0 } else { t57 };
+    let t63 = t60 * t62;
+    w[43] = t63;
+    let t64 = t5 * t63;
+    let t65 = t2 + t64;
+    w[44] = t65;
+    let t67 = x[7] - x[0];
+    w[45] = t67;
+    let t68 = -(t50 + t2 * t67);
+    w[46] = t68;
+    let t69 = t2 - t64;
+    w[47] = t69;
+    let t71 = if t46 != 0.0 { t51 * t59 + t53 * t65 } else { t68 * t59 + t53 * t69 };
+    w[48] = t71;
+    let t73 = t11 - 4.0 * t4;
+    w[49] = t73;
+    let t74 = t15 - 4.0 * t5;
+    w[50] = t74;
+    let t75 = t73 * t73 + t74 * t74;
+    let t76 = if 1e-24 > t75 { 1e-24 } else { t75 };
+    let t77 = t76.sqrt();
+    w[51] = t77;
+    let t78: f64 = if 1e-12 < t77 { 1.0 } else { 0.0 };
+    w[52] = t78;
+    let t79 = if 1e-12 > t77 { 1e-12 } else { t77 };
+    w[53] = t79;
+    let t80 = 1.0 / t79;
+    w[54] = t80;
+    let t81 = t80 * -4.0;
+    w[55] = t81;
+    let t82 = t80 / t79;
+    w[56] = t82;
+    let t83 = -t82;
+    w[57] = t83;
+    let t84: f64 = if t77 < 1e-12 { 1.0 } else { 0.0 };
+    w[58] = t84;
+    let t85 = 0.5 / t77;
+    w[59] = t85;
+    let t86: f64 = if t75 < 1e-24 { 1.0 } else { 0.0 };
+    w[60] = t86;
+    let t89 = if t86 != 0.0 {
         0.0
     } else {
-        let t175 = t20 * t168;
-        t175 + t175
+        let t87 = t73 * -4.0;
+        t87 + t87
     };
-    let t178 = t173 * t177;
-    let t179 = if t172 != 0.0 { 0.0 } else { t178 };
-    let t180 = t171 * t179;
-    let t181 = t169 + t20 * t180;
-    let t184 = t64 * -4.0;
-    let t185 = t64 / t63;
-    let t186 = -t185;
-    w[70] = t186;
-    let t187: f64 = if t61 < 1e-12 { 1.0 } else { 0.0 };
-    w[71] = t187;
-    let t188 = 0.5 / t61;
-    w[72] = t188;
-    let t189: f64 = if t59 < 1e-24 { 1.0 } else { 0.0 };
-    w[73] = t189;
-    let t192 = if t189 != 0.0 {
+    let t90 = t85 * t89;
+    w[61] = t90;
+    let t91 = if t84 != 0.0 { 0.0 } else { t90 };
+    w[62] = t91;
+    let t92 = t83 * t91;
+    w[63] = t92;
+    let t94 = x[8] - x[1];
+    w[64] = t94;
+    let t95 = t67 * t67 + t94 * t94;
+    let t96 = if 1e-24 > t95 { 1e-24 } else { t95 };
+    let t97 = t96.sqrt();
+    w[65] = t97;
+    let t98: f64 = if 1e-12 < t97 { 1.0 } else { 0.0 };
+    w[66] = t98;
+    let t99 = if 1e-12 > t97 { 1e-12 } else { t97 };
+    w[67] = t99;
+    let t100 = 1.0 / t99;
+    w[68] = t100;
+    let t101 = t100 / t99;
+    w[69] = t101;
+    let t102 = -t101;
+    w[70] = t102;
+    let t103: f64 = if t97 < 1e-12 { 1.0 } else { 0.0 };
+    w[71] = t103;
+    let t104 = 0.5 / t97;
+    w[72] = t104;
+    let t105: f64 = if t95 < 1e-24 { 1.0 } else { 0.0 };
+    w[73] = t105;
+    let t106 = if t105 != 0.0 { 0.0 } else { t57 };
+    let t107 = t104 * t106;
+    w[74] = t107;
+    let t108 = if t103 != 0.0 { 0.0 } else { t107 };
+    w[75] = t108;
+    let t109 = t102 * t108;
+    w[76] = t109;
+    let t112 = if t78 != 0.0 {
+        t81 + t73 * t92
+    } else {
+        if t98 != 0.0 { t67 * t109 - t100 } else { 0.0 }
+    };
+    w[77] = t112;
+    let t114 = if t8 != 0.0 { if t24 != 0.0 { -t42 } else { t71 } } else { -t112 };
+    w[78] = t114;
+    let t115 = -t114;
+    w[79] = t115;
+    let t116 = if p[15] != 0.0 { t115 } else { 0.0 };
+    w[80] = t116;
+    out[6] = -(x[16] * t116);
+    let t119 = if t35 != 0.0 {
         0.0
     } else {
-        let t190 = t57 * -4.0;
-        t190 + t190
+        let t117 = t17 * t29;
+        t117 + t117
     };
-    let t193 = t188 * t192;
-    let t194 = if t187 != 0.0 { 0.0 } else { t193 };
-    let t195 = t186 * t194;
-    let t197 = t72 / t71;
-    let t198 = -t197;
-    w[74] = t198;
-    let t199: f64 = if t69 < 1e-12 { 1.0 } else { 0.0 };
-    w[75] = t199;
-    let t200 = 0.5 / t69;
-    w[76] = t200;
-    let t201: f64 = if t67 < 1e-24 { 1.0 } else { 0.0 };
-    w[77] = t201;
-    let t202 = if t201 != 0.0 { 0.0 } else { t151 };
-    let t203 = t200 * t202;
-    let t204 = if t199 != 0.0 { 0.0 } else { t203 };
-    let t205 = t198 * t204;
-    let t208 = if t62 != 0.0 {
-        t184 + t57 * t195
+    let t120 = t34 * t119;
+    w[81] = t120;
+    let t121 = if t33 != 0.0 { 0.0 } else { t120 };
+    w[82] = t121;
+    let t122 = t32 * t121;
+    w[83] = t122;
+    let t123 = t13 * t122;
+    w[84] = t123;
+    let t125 = t5 + t5;
+    w[85] = t125;
+    let t126 = if t56 != 0.0 { 0.0 } else { t125 };
+    w[86] = t126;
+    let t127 = t55 * t126;
+    w[87] = t127;
+    let t128 = if t61 != 0.0 { 0.0 } else { t125 };
+    let t129 = t60 * t128;
+    w[88] = t129;
+    let t130 = t49 + t5 * t129;
+    w[89] = t130;
+    let t132 = -t130;
+    w[90] = t132;
+    let t134 = if t46 != 0.0 {
+        t51 * t127 + t53 * t130
     } else {
-        if t70 != 0.0 { t36 * t205 - t72 } else { 0.0 }
+        t68 * t127 + t53 * t132
     };
-    let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
-    let t211 = t85 * t210;
-    let t212 = p[112] * t211;
-    let t213 = if t49 != 0.0 { t212 } else { 0.0 };
-    let t214 = if t47 != 0.0 { 0.0 } else { t213 };
-    let t215 = t16 * t180;
-    let t220 = if t62 != 0.0 {
-        t58 * t195
-    } else {
-        if t70 != 0.0 { t66 * t205 } else { 0.0 }
-    };
-    let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
-    let t222 = t96 * t221;
-    let t223 = p[112] * t222;
-    let t224 = if t49 != 0.0 { t223 } else { 0.0 };
-    let t225 = if t47 != 0.0 { 0.0 } else { t224 };
-    let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
-    let t227 = -t178;
-    let t231 = -t193;
-    let t233 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t215 + t89 * t227 } else { t40 * t166 + t39 * t167 }
-    } else {
-        t105 * t220 + t94 * t231
-    };
-    let t234 = p[112] * t233;
-    let t235 = t96 * t234;
-    let t236 = if t49 != 0.0 { t235 } else { 0.0 };
-    let t237 = if t47 != 0.0 { 0.0 } else { t236 };
-    let t238 = t88 * t167 + t40 * t214 + t19 * t226 + t237;
-    let t239 = if t23 != 0.0 { t238 } else { 0.0 };
-    let t240 = t116 * t153 + t13 * t239;
-    let t241 = if t23 != 0.0 { 0.0 } else { t238 };
-    let t242 = t118 * t153 + t13 * t241;
-    let t243 = t240 - t242;
-    let t248 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t181 + t54 * t227 } else { t40 * t160 + t32 * t167 }
-    } else {
-        t105 * t208 + t75 * t231
-    };
-    let t249 = p[112] * t248;
-    let t250 = -(t96 * t249);
-    let t251 = if t49 != 0.0 { t250 } else { 0.0 };
-    let t252 = if t47 != 0.0 { 0.0 } else { t251 };
-    let t253 = t99 * t167 + t40 * t225 + t15 * t226 + t252;
-    let t254 = if t23 != 0.0 { t253 } else { 0.0 };
-    let t255 = t134 * t153 + t13 * t254;
-    let t256 = if t23 != 0.0 { 0.0 } else { t253 };
-    let t257 = t136 * t153 + t13 * t256;
-    let t258 = t255 - t257;
-    let t259 = -(t140 / t25);
-    w[78] = t259;
-    let t261 = if t11 != 0.0 {
+    w[91] = t134;
+    let t138 = if t86 != 0.0 {
         0.0
     } else {
-        t140 * (t120 + t4 * t243 + t5 * t258) + t139 * (t155 * t259)
+        let t136 = t74 * -4.0;
+        t136 + t136
     };
-    let t264 = -(t146 / t12);
-    w[79] = t264;
-    let t266 = if t144 != 0.0 {
+    let t139 = t85 * t138;
+    w[92] = t139;
+    let t140 = if t84 != 0.0 { 0.0 } else { t139 };
+    w[93] = t140;
+    let t141 = t83 * t140;
+    w[94] = t141;
+    let t143 = if t105 != 0.0 { 0.0 } else { t125 };
+    let t144 = t104 * t143;
+    w[95] = t144;
+    let t145 = if t103 != 0.0 { 0.0 } else { t144 };
+    w[96] = t145;
+    let t146 = t102 * t145;
+    w[97] = t146;
+    let t149 = if t78 != 0.0 {
+        t73 * t141
+    } else {
+        if t98 != 0.0 { t67 * t146 } else { 0.0 }
+    };
+    w[98] = t149;
+    let t151 = if t8 != 0.0 { if t24 != 0.0 { -t123 } else { t134 } } else { -t149 };
+    w[99] = t151;
+    let t152 = -t151;
+    w[100] = t152;
+    let t153 = if p[15] != 0.0 { t152 } else { 0.0 };
+    w[101] = t153;
+    out[7] = -(x[16] * t153);
+    let t154 = -t14;
+    w[102] = t154;
+    let t155 = x[3] * t154;
+    w[103] = t155;
+    let t156 = -t155;
+    w[104] = t156;
+    let t158 = -t10;
+    w[105] = t158;
+    let t161 = if t35 != 0.0 {
         0.0
     } else {
-        let t262 = t118 * t158 + t30 * t241 + (t116 * t156 + t28 * t239);
-        let t263 = t262 + (t136 * t164 + t37 * t256) + (t134 * t162 + t34 * t254);
-        t147 * t263 + t145 * -(t13 * t153 + t152 * t264)
+        let t157 = t13 * t156;
+        let t159 = t17 * t158;
+        t157 + t157 + (t159 + t159)
     };
-    let t267 = t261 + t266;
-    let t268 = t150 + t4 * t267;
-    let t269 = if t49 != 0.0 { 0.0 } else { t97 };
-    w[80] = t269;
-    let t270 = if t49 != 0.0 { 0.0 } else { t112 };
-    let t271 = t105 * t269 + t270;
-    let t272 = if t62 != 0.0 { t271 } else { 0.0 };
-    w[81] = t272;
-    let t273 = if t49 != 0.0 { 0.0 } else { t86 };
-    w[82] = t273;
-    let t274 = if t49 != 0.0 { 0.0 } else { t130 };
-    let t275 = t105 * t273 - t274;
-    let t276 = if t62 != 0.0 { t275 } else { 0.0 };
-    w[83] = t276;
-    let t277 = t58 * t272 + t57 * t276;
-    w[84] = t277;
-    let t279 = if t187 != 0.0 { 0.0 } else { t277 * t186 };
-    let t280 = t279 - (t94 * t269 + t75 * t273);
-    w[85] = t280;
-    let t282 = if t189 != 0.0 { 0.0 } else { t280 * t188 };
-    w[86] = t282;
-    let t283 = t282 * -4.0;
-    let t284 = if t49 != 0.0 { 0.0 } else { t223 };
-    let t285 = if t49 != 0.0 { 0.0 } else { t235 };
-    let t286 = t269 * t231 + t105 * t284 + t285;
-    let t287 = if t62 != 0.0 { t286 } else { 0.0 };
-    let t288 = if t49 != 0.0 { 0.0 } else { t212 };
-    let t289 = if t49 != 0.0 { 0.0 } else { t250 };
-    let t290 = t273 * t231 + t105 * t288 - t289;
-    let t291 = if t62 != 0.0 { t290 } else { 0.0 };
-    let t292 = -(t185 / t63);
-    w[87] = t292;
-    let t296 = -(t188 / t61);
-    w[88] = t296;
-    let t298 = if t189 != 0.0 {
+    let t162 = t34 * t161;
+    w[106] = t162;
+    let t163 = if t33 != 0.0 { 0.0 } else { t162 };
+    w[107] = t163;
+    let t164 = t32 * t163;
+    w[108] = t164;
+    let t165 = t28 * t156 + t13 * t164;
+    w[109] = t165;
+    let t171 = if t86 != 0.0 {
         0.0
     } else {
-        let t294 = if t187 != 0.0 {
-            0.0
+        let t168 = t73 * t156;
+        let t169 = t74 * t158;
+        t168 + t168 + (t169 + t169)
+    };
+    let t172 = t85 * t171;
+    w[110] = t172;
+    let t173 = if t84 != 0.0 { 0.0 } else { t172 };
+    w[111] = t173;
+    let t174 = t83 * t173;
+    w[112] = t174;
+    let t176 = if t78 != 0.0 { t80 * t156 + t73 * t174 } else { 0.0 };
+    w[113] = t176;
+    let t178 = if t8 != 0.0 { if t24 != 0.0 { -t165 } else { 0.0 } } else { -t176 };
+    w[114] = t178;
+    let t179 = -t178;
+    w[115] = t179;
+    let t180 = if p[15] != 0.0 { t179 } else { 0.0 };
+    w[116] = t180;
+    out[8] = -(x[16] * t180);
+    let t181 = -t9;
+    w[117] = t181;
+    let t185 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t182 = t13 * t181;
+        let t183 = t17 * t154;
+        t182 + t182 + (t183 + t183)
+    };
+    let t186 = t34 * t185;
+    w[118] = t186;
+    let t187 = if t33 != 0.0 { 0.0 } else { t186 };
+    w[119] = t187;
+    let t188 = t32 * t187;
+    w[120] = t188;
+    let t189 = t28 * t181 + t13 * t188;
+    w[121] = t189;
+    let t195 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t192 = t73 * t181;
+        let t193 = t74 * t154;
+        t192 + t192 + (t193 + t193)
+    };
+    let t196 = t85 * t195;
+    w[122] = t196;
+    let t197 = if t84 != 0.0 { 0.0 } else { t196 };
+    w[123] = t197;
+    let t198 = t83 * t197;
+    w[124] = t198;
+    let t200 = if t78 != 0.0 { t80 * t181 + t73 * t198 } else { 0.0 };
+    w[125] = t200;
+    let t202 = if t8 != 0.0 { if t24 != 0.0 { -t189 } else { 0.0 } } else { -t200 };
+    w[126] = t202;
+    let t203 = -t202;
+    w[127] = t203;
+    let t204 = if p[15] != 0.0 { t203 } else { 0.0 };
+    w[128] = t204;
+    out[9] = -(x[16] * t204);
+    let t205 = if p[115] < p[14] { p[115] } else { p[14] };
+    let t206 = p[12] - x[7];
+    w[129] = t206;
+    let t207 = p[13] - x[8];
+    w[130] = t207;
+    let t208 = (1e-12 + (t206 * t206 + t207 * t207)).sqrt();
+    w[131] = t208;
+    let t209 = t208 * 5.0;
+    let t210 = if t209 < t205 { t209 } else { t205 };
+    let t211 = t210 / t208;
+    w[132] = t211;
+    let t212 = 1.0 / t208;
+    w[133] = t212;
+    let t213: f64 = if t209 < t205 { 1.0 } else { 0.0 };
+    w[134] = t213;
+    let t214 = 0.5 / t208;
+    w[135] = t214;
+    let t215 = x[7] - p[12];
+    let t216 = t214 * (t215 + t215);
+    w[136] = t216;
+    let t218 = if t213 != 0.0 { 5.0 * t216 } else { 0.0 };
+    let t219 = t211 / t208;
+    w[137] = t219;
+    let t220 = -t219;
+    w[138] = t220;
+    let t221 = t212 * t218 + t220 * t216;
+    w[139] = t221;
+    let t222 = p[110] * t28;
+    w[140] = t222;
+    let t225 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t223 = p[110] * t13;
+        t223 + t223
+    };
+    let t226 = t34 * t225;
+    w[141] = t226;
+    let t227 = if t33 != 0.0 { 0.0 } else { t226 };
+    w[142] = t227;
+    let t228 = t32 * t227;
+    w[143] = t228;
+    let t229 = t222 + t13 * t228;
+    w[144] = t229;
+    let t231 = t67 + t67;
+    w[145] = t231;
+    let t232 = if t56 != 0.0 { 0.0 } else { t231 };
+    w[146] = t232;
+    let t233 = t55 * t232;
+    w[147] = t233;
+    let t234 = if t61 != 0.0 { 0.0 } else { t231 };
+    let t235 = t60 * t234;
+    w[148] = t235;
+    let t236 = t5 * t235;
+    let t237 = t236 - t2;
+    w[149] = t237;
+    let t239 = -(t2 + t236);
+    w[150] = t239;
+    let t241 = if t46 != 0.0 {
+        t51 * t233 + t53 * t237
+    } else {
+        t68 * t233 + t53 * t239
+    };
+    w[151] = t241;
+    let t243 = 4.0 * t80;
+    w[152] = t243;
+    let t246 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t244 = 4.0 * t73;
+        t244 + t244
+    };
+    let t247 = t85 * t246;
+    w[153] = t247;
+    let t248 = if t84 != 0.0 { 0.0 } else { t247 };
+    w[154] = t248;
+    let t249 = t83 * t248;
+    w[155] = t249;
+    let t251 = if t105 != 0.0 { 0.0 } else { t231 };
+    let t252 = t104 * t251;
+    w[156] = t252;
+    let t253 = if t103 != 0.0 { 0.0 } else { t252 };
+    w[157] = t253;
+    let t254 = t102 * t253;
+    w[158] = t254;
+    let t257 = if t78 != 0.0 {
+        t243 + t73 * t249
+    } else {
+        if t98 != 0.0 { t100 + t67 * t254 } else { 0.0 }
+    };
+    w[159] = t257;
+    let t259 = if t8 != 0.0 { if t24 != 0.0 { -t229 } else { t241 } } else { -t257 };
+    w[160] = t259;
+    let t260 = -t259;
+    w[161] = t260;
+    let t261 = if p[15] != 0.0 { t260 } else { 0.0 };
+    w[162] = t261;
+    let t262 = p[18] - p[16];
+    let t263 = p[19] - p[17];
+    let t264 = t262 * t262 + t263 * t263;
+    let t265: f64 = if t264 < 1e-20 { 1.0 } else { 0.0 };
+    w[163] = t265;
+    let t266 = p[17] - x[8];
+    w[164] = t266;
+    let t267 = t263 * (p[16] - x[7]) - t262 * t266;
+    let t268: f64 = if t267 < 0.0 { 1.0 } else { 0.0 };
+    let t269 = if t265 != 0.0 { 1.0 } else { t268 };
+    let t273 = if t269 != 0.0 {
+        1.0
+    } else {
+        let t270 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
+        if t270 < 0.0 { if t268 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+    };
+    let t274 = if t269 != 0.0 { p[18] } else { p[16] };
+    let t275 = if t269 != 0.0 { p[16] } else { p[18] };
+    let t276 = t274 - t275;
+    let t277 = if t269 != 0.0 { p[19] } else { p[17] };
+    let t278 = if t269 != 0.0 { p[17] } else { p[19] };
+    let t279 = t277 - t278;
+    let t280 = t276 * t276 + t279 * t279;
+    let t281: f64 = if t280 < 1e-20 { 1.0 } else { 0.0 };
+    let t282 = t275 - x[7];
+    w[165] = t282;
+    let t283 = t278 - x[8];
+    let t286 = if t281 != 0.0 {
+        0.0
+    } else {
+        let t284 = if 1e-20 > t280 { 1e-20 } else { t280 };
+        -(t282 * t276 + t283 * t279) / t284
+    };
+    let t287: f64 = if t286 < 0.0 { 1.0 } else { 0.0 };
+    let t288 = t282 * t282;
+    let t290 = t1 * t1;
+    w[166] = t290;
+    let t292 = if t287 != 0.0 {
+        let t289 = t288 + t283 * t283;
+        if t289 <= t290 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[167] = t292;
+    let t293: f64 = if 1.0 < t286 { 1.0 } else { 0.0 };
+    let t294 = t274 - x[7];
+    w[168] = t294;
+    let t295 = t294 * t294;
+    let t296 = t277 - x[8];
+    let t299 = if t293 != 0.0 {
+        let t297 = t295 + t296 * t296;
+        if t297 <= t290 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[169] = t299;
+    let t300 = x[7] - p[16];
+    w[170] = t300;
+    let t301 = t266 * t266 + t300 * t300;
+    let t302 = if 1e-24 > t301 { 1e-24 } else { t301 };
+    let t303 = t302.sqrt();
+    w[171] = t303;
+    let t304: f64 = if 1e-12 < t303 { 1.0 } else { 0.0 };
+    w[172] = t304;
+    let t305 = if 1e-12 > t303 { 1e-12 } else { t303 };
+    w[173] = t305;
+    let t306 = 1.0 / t305;
+    w[174] = t306;
+    let t309 = if 1e-24 > t264 { 1e-24 } else { t264 };
+    let t310 = t309.sqrt();
+    let t311: f64 = if 1e-12 < t310 { 1.0 } else { 0.0 };
+    let t312 = if 1e-12 > t310 { 1e-12 } else { t310 };
+    let t313 = 1.0 / t312;
+    let t318 = if t265 != 0.0 {
+        if t304 != 0.0 { t300 * t306 } else { -1.0 }
+    } else {
+        let t315 = if t311 != 0.0 { t263 * t313 } else { 0.0 };
+        if t268 != 0.0 { t315 } else { -t315 }
+    };
+    w[175] = t318;
+    let t319 = -t318;
+    w[176] = t319;
+    let t326 = if t265 != 0.0 {
+        if t304 != 0.0 { t266 * t306 } else { 0.0 }
+    } else {
+        let t323 = if t311 != 0.0 { t262 * t313 } else { 1.0 };
+        if t268 != 0.0 { t323 } else { -t323 }
+    };
+    w[177] = t326;
+    let t327 = -t326;
+    w[178] = t327;
+    let t331 = if 0.0 <= t286 { if t286 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t332 = x[7] - t275;
+    let t333 = t332 - t276 * t286;
+    let t334 = x[8] - t278;
+    w[179] = t334;
+    let t335 = t334 - t279 * t286;
+    let t336 = t333 * t333 + t335 * t335;
+    let t337: f64 = if t336 <= t290 { 1.0 } else { 0.0 };
+    let t338 = if t331 != 0.0 { t337 } else { 0.0 };
+    w[180] = t338;
+    let t339 = if t287 != 0.0 { t337 } else { 0.0 };
+    w[181] = t339;
+    let t340 = if t293 != 0.0 { t337 } else { 0.0 };
+    let t342 = if t340 != 0.0 { if t339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[182] = t342;
+    let t343 = if t339 != 0.0 { 1.0 } else { t342 };
+    let t344 = if t343 != 0.0 { 1.0 } else { t281 };
+    let t345 = if t339 != 0.0 { t275 } else { t274 };
+    let t346 = t345 - x[7];
+    w[183] = t346;
+    let t347 = p[111] * t346;
+    w[184] = t347;
+    let t348 = if t342 != 0.0 { t274 } else { t275 };
+    let t349 = t348 - x[7];
+    w[185] = t349;
+    let t350 = p[111] * t349;
+    w[186] = t350;
+    let t351 = t347 - t350;
+    let t352 = x[9] - t350;
+    w[187] = t352;
+    let t353 = if t339 != 0.0 { t278 } else { t277 };
+    w[188] = t353;
+    let t354 = t353 - x[8];
+    w[189] = t354;
+    let t355 = p[111] * t354;
+    w[190] = t355;
+    let t356 = if t342 != 0.0 { t277 } else { t278 };
+    w[191] = t356;
+    let t357 = t356 - x[8];
+    w[192] = t357;
+    let t358 = p[111] * t357;
+    w[193] = t358;
+    let t359 = t355 - t358;
+    let t360 = x[10] - t358;
+    w[194] = t360;
+    let t364 = if t344 != 0.0 {
+        0.5
+    } else {
+        let t361 = t351 * t351 + t359 * t359;
+        let t362 = if 1e-20 > t361 { 1e-20 } else { t361 };
+        (t351 * t352 + t359 * t360) / t362
+    };
+    let t365: f64 = if t364 < 0.0 { 1.0 } else { 0.0 };
+    let t366 = t349 * t349 + t357 * t357;
+    let t367 = if 1e-20 > t366 { 1e-20 } else { t366 };
+    w[195] = t367;
+    let t368 = 1.0 / t367;
+    w[196] = t368;
+    let t369 = t366 - t290;
+    let t370 = if 1e-24 > t369 { 1e-24 } else { t369 };
+    let t371 = t370.sqrt();
+    w[197] = t371;
+    let t372 = t349 * t371 - t1 * t357;
+    w[198] = t372;
+    let t373 = t368 * t372;
+    let t374 = if t342 != 0.0 { t318 } else { t319 };
+    let t375 = -t374;
+    let t376 = t1 * t349 + t357 * t371;
+    w[199] = t376;
+    let t377 = t368 * t376;
+    let t378 = if t342 != 0.0 { t326 } else { t327 };
+    let t379 = -t378;
+    let t380 = t373 * t375 - t377 * t379;
+    let t381: f64 = if 0.0 <= t380 { 1.0 } else { 0.0 };
+    w[200] = t381;
+    let t382 = if t381 != 0.0 { t379 } else { t373 };
+    w[201] = t382;
+    let t383 = if t381 != 0.0 { t375 } else { t377 };
+    w[202] = t383;
+    let t384 = t382 * t352 + t383 * t360;
+    let t385: f64 = if t384 < 0.0 { 1.0 } else { 0.0 };
+    let t386 = if t365 != 0.0 { t385 } else { 0.0 };
+    let t388 = if t339 != 0.0 { t318 } else { t319 };
+    let t389 = t346 * t346 + t354 * t354;
+    let t390 = if 1e-20 > t389 { 1e-20 } else { t389 };
+    w[203] = t390;
+    let t391 = 1.0 / t390;
+    w[204] = t391;
+    let t392 = t389 - t290;
+    let t393 = if 1e-24 > t392 { 1e-24 } else { t392 };
+    let t394 = t393.sqrt();
+    w[205] = t394;
+    let t395 = t346 * t394 + t1 * t354;
+    w[206] = t395;
+    let t396 = t391 * t395;
+    let t397 = if t339 != 0.0 { t326 } else { t327 };
+    let t398 = x[7] - t345;
+    let t399 = t1 * t398 + t354 * t394;
+    w[207] = t399;
+    let t400 = t391 * t399;
+    let t401 = t388 * t396 - t397 * t400;
+    let t402: f64 = if t401 <= 0.0 { 1.0 } else { 0.0 };
+    w[208] = t402;
+    let t403 = if t402 != 0.0 { t397 } else { t396 };
+    w[209] = t403;
+    let t404 = x[9] - t347;
+    w[210] = t404;
+    let t405 = if t402 != 0.0 { t388 } else { t400 };
+    w[211] = t405;
+    let t406 = x[10] - t355;
+    w[212] = t406;
+    let t407 = t403 * t404 + t405 * t406;
+    let t408: f64 = if t407 < 0.0 { 1.0 } else { 0.0 };
+    let t410 = if t386 != 0.0 {
+        1.0
+    } else {
+        let t387 = if t344 != 0.0 { t385 } else { 0.0 };
+        if t387 != 0.0 { t408 } else { 0.0 }
+    };
+    w[213] = t410;
+    let t411: f64 = if 1.0 < t364 { 1.0 } else { 0.0 };
+    let t412 = if t411 != 0.0 { t408 } else { 0.0 };
+    w[214] = t412;
+    let t414 = if t365 != 0.0 { 1.0 } else { t411 };
+    let t415 = if t414 != 0.0 { 1.0 } else { t344 };
+    let t419 = if t415 != 0.0 {
+        1e300
+    } else {
+        let t416 = x[9] - (t350 + t351 * t364);
+        let t417 = x[10] - (t358 + t359 * t364);
+        t416 * t416 + t417 * t417
+    };
+    let t423 = if t385 != 0.0 {
+        1e300
+    } else {
+        let t420 = x[9] - (t350 + t382 * t384);
+        let t421 = x[10] - (t358 + t383 * t384);
+        t420 * t420 + t421 * t421
+    };
+    let t427 = if t408 != 0.0 {
+        1e300
+    } else {
+        let t424 = x[9] - (t347 + t403 * t407);
+        let t425 = x[10] - (t355 + t405 * t407);
+        t424 * t424 + t425 * t425
+    };
+    let t429 = if t419 <= t423 { if t419 <= t427 { 1.0 } else { 0.0 } } else { 0.0 };
+    w[215] = t429;
+    let t431: f64 = if t423 <= t427 { 1.0 } else { 0.0 };
+    w[216] = t431;
+    let t439 = if t273 != 0.0 {
+        if t292 != 0.0 {
+            1.0
         } else {
-            t186 * (t58 * t287 + (t276 * -4.0 + t57 * t291))
-                + t277 * -(t64 * t195 + t194 * t292)
-        };
-        let t295 = t269 * t220 + t94 * t284 + (t273 * t208 + t75 * t288);
-        t188 * (t294 - t295) + t280 * (t193 * t296)
+            if t299 != 0.0 {
+                let t328 = t319 * t294 - t327 * t296;
+                if 0.0 <= t328 { 1.0 } else { 0.0 }
+            } else {
+                if t338 != 0.0 {
+                    1.0
+                } else {
+                    let t413 = if t410 != 0.0 { 1.0 } else { t412 };
+                    let t430 = if t413 != 0.0 { 1.0 } else { t429 };
+                    if t430 != 0.0 {
+                        1.0
+                    } else {
+                        if t431 != 0.0 {
+                            if t381 != 0.0 { 0.0 } else { 1.0 }
+                        } else {
+                            if t402 != 0.0 { 0.0 } else { 1.0 }
+                        }
+                    }
+                }
+            }
+        }
+    } else {
+        0.0
     };
-    let t299 = t283 + t57 * t298;
-    let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
-    let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[127] * t1;
-    let t303 = if t302 != 0.0 { p[161] } else { 0.0 };
-    let t304 = if p[128] != 0.0 { 0.0 } else { t303 };
-    w[89] = t304;
-    let t305 = if p[128] != 0.0 { t303 } else { 0.0 };
-    w[90] = t305;
-    let t306 = t304 - t305;
-    w[91] = t306;
-    let t307 = t306 * t168;
-    let t308 = if t47 != 0.0 { t98 } else { 0.0 };
-    w[92] = t308;
-    let t309 = if t47 != 0.0 { t87 } else { 0.0 };
-    w[93] = t309;
-    let t310 = if t47 != 0.0 { t113 } else { 0.0 };
-    let t311 = t101 * t308 + t310;
-    w[94] = t311;
-    let t312 = if t47 != 0.0 { t131 } else { 0.0 };
-    let t313 = t101 * t309 - t312;
-    w[95] = t313;
-    let t314 = t16 * t311 + t20 * t313;
-    w[96] = t314;
-    let t316 = if t172 != 0.0 { 0.0 } else { t314 * t171 };
-    let t317 = t8 * t306 - (t89 * t308 + t54 * t309) + t316;
-    w[97] = t317;
-    let t319 = if t174 != 0.0 { 0.0 } else { t317 * t173 };
-    w[98] = t319;
-    let t320 = t319 * t168;
-    let t321 = if t47 != 0.0 { t224 } else { 0.0 };
-    let t322 = if t47 != 0.0 { t236 } else { 0.0 };
-    let t323 = t308 * t227 + t101 * t321 + t322;
-    let t324 = if t47 != 0.0 { t213 } else { 0.0 };
-    let t325 = if t47 != 0.0 { t251 } else { 0.0 };
-    let t326 = t309 * t227 + t101 * t324 - t325;
-    let t327 = -(t170 / t52);
-    w[99] = t327;
-    let t331 = -(t173 / t51);
-    w[100] = t331;
-    let t333 = if t174 != 0.0 {
+    let t440 = t439 * (p[15] * p[20]);
+    w[217] = t440;
+    let t441 = t288 + t334 * t334;
+    let t442 = if 1e-24 > t441 { 1e-24 } else { t441 };
+    let t443 = t442.sqrt();
+    w[218] = t443;
+    let t444: f64 = if 1e-12 < t443 { 1.0 } else { 0.0 };
+    w[219] = t444;
+    let t445 = if 1e-12 > t443 { 1e-12 } else { t443 };
+    w[220] = t445;
+    let t446 = 1.0 / t445;
+    w[221] = t446;
+    let t447 = t446 / t445;
+    w[222] = t447;
+    let t448 = -t447;
+    w[223] = t448;
+    let t449: f64 = if t443 < 1e-12 { 1.0 } else { 0.0 };
+    w[224] = t449;
+    let t450 = 0.5 / t443;
+    w[225] = t450;
+    let t451: f64 = if t441 < 1e-24 { 1.0 } else { 0.0 };
+    w[226] = t451;
+    let t453 = if t451 != 0.0 { 0.0 } else { t332 + t332 };
+    let t454 = t450 * t453;
+    w[227] = t454;
+    let t455 = if t449 != 0.0 { 0.0 } else { t454 };
+    w[228] = t455;
+    let t456 = t448 * t455;
+    w[229] = t456;
+    let t458 = t306 / t305;
+    w[230] = t458;
+    let t459 = -t458;
+    w[231] = t459;
+    let t460: f64 = if t303 < 1e-12 { 1.0 } else { 0.0 };
+    w[232] = t460;
+    let t461 = 0.5 / t303;
+    w[233] = t461;
+    let t462: f64 = if t301 < 1e-24 { 1.0 } else { 0.0 };
+    w[234] = t462;
+    let t464 = if t462 != 0.0 { 0.0 } else { t300 + t300 };
+    let t465 = t461 * t464;
+    w[235] = t465;
+    let t466 = if t460 != 0.0 { 0.0 } else { t465 };
+    w[236] = t466;
+    let t467 = t459 * t466;
+    w[237] = t467;
+    let t470 = if t265 != 0.0 {
+        if t304 != 0.0 { t306 + t300 * t467 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[238] = t470;
+    let t471 = -t470;
+    let t473 = x[8] - t277;
+    w[239] = t473;
+    let t474 = t295 + t473 * t473;
+    let t475 = if 1e-24 > t474 { 1e-24 } else { t474 };
+    let t476 = t475.sqrt();
+    w[240] = t476;
+    let t477: f64 = if 1e-12 < t476 { 1.0 } else { 0.0 };
+    w[241] = t477;
+    let t478 = if 1e-12 > t476 { 1e-12 } else { t476 };
+    w[242] = t478;
+    let t479 = 1.0 / t478;
+    w[243] = t479;
+    let t480 = t479 / t478;
+    w[244] = t480;
+    let t481 = -t480;
+    w[245] = t481;
+    let t482: f64 = if t476 < 1e-12 { 1.0 } else { 0.0 };
+    w[246] = t482;
+    let t483 = 0.5 / t476;
+    w[247] = t483;
+    let t484: f64 = if t474 < 1e-24 { 1.0 } else { 0.0 };
+    w[248] = t484;
+    let t487 = if t484 != 0.0 {
         0.0
     } else {
-        let t329 = if t172 != 0.0 {
-            0.0
+        let t485 = x[7] - t274;
+        t485 + t485
+    };
+    let t488 = t483 * t487;
+    w[249] = t488;
+    let t489 = if t482 != 0.0 { 0.0 } else { t488 };
+    w[250] = t489;
+    let t490 = t481 * t489;
+    w[251] = t490;
+    let t493 = t352 * t352 + t360 * t360;
+    let t494 = if 1e-24 > t493 { 1e-24 } else { t493 };
+    let t495 = t494.sqrt();
+    w[252] = t495;
+    let t496: f64 = if 1e-12 < t495 { 1.0 } else { 0.0 };
+    w[253] = t496;
+    let t497 = if 1e-12 > t495 { 1e-12 } else { t495 };
+    w[254] = t497;
+    let t498 = 1.0 / t497;
+    w[255] = t498;
+    let t499 = p[111] * t498;
+    w[256] = t499;
+    let t500 = t498 / t497;
+    w[257] = t500;
+    let t501 = -t500;
+    w[258] = t501;
+    let t502: f64 = if t495 < 1e-12 { 1.0 } else { 0.0 };
+    w[259] = t502;
+    let t503 = 0.5 / t495;
+    w[260] = t503;
+    let t504: f64 = if t493 < 1e-24 { 1.0 } else { 0.0 };
+    w[261] = t504;
+    let t507 = if t504 != 0.0 {
+        0.0
+    } else {
+        let t505 = p[111] * t352;
+        t505 + t505
+    };
+    let t508 = t503 * t507;
+    w[262] = t508;
+    let t509 = if t502 != 0.0 { 0.0 } else { t508 };
+    w[263] = t509;
+    let t510 = t501 * t509;
+    w[264] = t510;
+    let t512 = if t496 != 0.0 { t499 + t352 * t510 } else { t471 };
+    w[265] = t512;
+    let t514 = t404 * t404 + t406 * t406;
+    let t515 = if 1e-24 > t514 { 1e-24 } else { t514 };
+    let t516 = t515.sqrt();
+    w[266] = t516;
+    let t517: f64 = if 1e-12 < t516 { 1.0 } else { 0.0 };
+    w[267] = t517;
+    let t518 = if 1e-12 > t516 { 1e-12 } else { t516 };
+    w[268] = t518;
+    let t519 = 1.0 / t518;
+    w[269] = t519;
+    let t520 = p[111] * t519;
+    w[270] = t520;
+    let t521 = t519 / t518;
+    w[271] = t521;
+    let t522 = -t521;
+    w[272] = t522;
+    let t523: f64 = if t516 < 1e-12 { 1.0 } else { 0.0 };
+    w[273] = t523;
+    let t524 = 0.5 / t516;
+    w[274] = t524;
+    let t525: f64 = if t514 < 1e-24 { 1.0 } else { 0.0 };
+    w[275] = t525;
+    let t528 = if t525 != 0.0 {
+        0.0
+    } else {
+        let t526 = p[111] * t404;
+        t526 + t526
+    };
+    let t529 = t524 * t528;
+    w[276] = t529;
+    let t530 = if t523 != 0.0 { 0.0 } else { t529 };
+    w[277] = t530;
+    let t531 = t522 * t530;
+    w[278] = t531;
+    let t533 = if t517 != 0.0 { t520 + t404 * t531 } else { t471 };
+    w[279] = t533;
+    let t537 = t368 / t367;
+    w[280] = t537;
+    let t538 = -t537;
+    w[281] = t538;
+    let t539: f64 = if t366 < 1e-20 { 1.0 } else { 0.0 };
+    w[282] = t539;
+    let t540 = x[7] - t348;
+    let t541 = t540 + t540;
+    let t542 = if t539 != 0.0 { 0.0 } else { t541 };
+    w[283] = t542;
+    let t543 = t538 * t542;
+    w[284] = t543;
+    let t544 = 0.5 / t371;
+    w[285] = t544;
+    let t545: f64 = if t369 < 1e-24 { 1.0 } else { 0.0 };
+    w[286] = t545;
+    let t546 = if t545 != 0.0 { 0.0 } else { t541 };
+    let t547 = t544 * t546;
+    w[287] = t547;
+    let t548 = t357 * t547 - t1;
+    w[288] = t548;
+    let t550 = if t381 != 0.0 {
+        let t535 = if t342 != 0.0 { t470 } else { t471 };
+        -t535
+    } else {
+        t376 * t543 + t368 * t548
+    };
+    w[289] = t550;
+    let t552 = t391 / t390;
+    w[290] = t552;
+    let t553 = -t552;
+    w[291] = t553;
+    let t554: f64 = if t389 < 1e-20 { 1.0 } else { 0.0 };
+    w[292] = t554;
+    let t555 = t398 + t398;
+    let t556 = if t554 != 0.0 { 0.0 } else { t555 };
+    w[293] = t556;
+    let t557 = t553 * t556;
+    w[294] = t557;
+    let t558 = 0.5 / t394;
+    w[295] = t558;
+    let t559: f64 = if t392 < 1e-24 { 1.0 } else { 0.0 };
+    w[296] = t559;
+    let t560 = if t559 != 0.0 { 0.0 } else { t555 };
+    let t561 = t558 * t560;
+    w[297] = t561;
+    let t562 = t1 + t354 * t561;
+    w[298] = t562;
+    let t564 = if t402 != 0.0 {
+        if t339 != 0.0 { t470 } else { t471 }
+    } else {
+        t399 * t557 + t391 * t562
+    };
+    w[299] = t564;
+    let t572 = if t292 != 0.0 {
+        if t444 != 0.0 { t282 * t456 - t446 } else { t471 }
+    } else {
+        if t299 != 0.0 {
+            if t477 != 0.0 { t294 * t490 - t479 } else { t471 }
         } else {
-            t171 * (t16 * t323 + (t313 * t168 + t20 * t326))
-                + t314 * -(t53 * t180 + t179 * t327)
-        };
-        let t330 = t308 * t215 + t89 * t321 + (t309 * t181 + t54 * t324);
-        t173 * (t329 - t330) + t317 * (t178 * t331)
+            if t338 != 0.0 {
+                t471
+            } else {
+                if t410 != 0.0 {
+                    -t512
+                } else {
+                    if t412 != 0.0 {
+                        -t533
+                    } else {
+                        if t429 != 0.0 {
+                            t471
+                        } else {
+                            if t431 != 0.0 { t550 } else { -t564 }
+                        }
+                    }
+                }
+            }
+        }
     };
-    let t334 = t320 + t20 * t333;
-    let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[110] * -t335 + t268);
-    let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
-    let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
-    let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
-    w[101] = t342;
-    let t344 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t271 } } else { 0.0 };
-    w[102] = t344;
-    let t345 = t66 * t344 + t36 * t342;
-    w[103] = t345;
-    let t346 = -(t197 / t71);
-    w[104] = t346;
-    let t350 = if t199 != 0.0 { 0.0 } else { t345 * t198 };
-    w[105] = t350;
-    let t351 = -(t200 / t69);
-    w[106] = t351;
-    let t353 = if t201 != 0.0 {
+    w[300] = t572;
+    let t573 = -t572;
+    w[301] = t573;
+    let t574 = if t440 != 0.0 { t573 } else { 0.0 };
+    w[302] = t574;
+    let t575 = 2.0 * (t211 - t206 * t221) - x[16] * t261 - x[17] * t574;
+    w[303] = t575;
+    let t576 = p[23] - p[21];
+    let t577 = p[24] - p[22];
+    let t578 = t576 * t576 + t577 * t577;
+    let t579: f64 = if t578 < 1e-20 { 1.0 } else { 0.0 };
+    w[304] = t579;
+    let t580 = p[22] - x[8];
+    w[305] = t580;
+    let t581 = t577 * (p[21] - x[7]) - t576 * t580;
+    let t582: f64 = if t581 < 0.0 { 1.0 } else { 0.0 };
+    let t583 = if t579 != 0.0 { 1.0 } else { t582 };
+    let t587 = if t583 != 0.0 {
+        1.0
+    } else {
+        let t584 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
+        if t584 < 0.0 { if t582 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+    };
+    let t588 = if t583 != 0.0 { p[23] } else { p[21] };
+    w[306] = t588;
+    let t589 = if t583 != 0.0 { p[21] } else { p[23] };
+    let t590 = t588 - t589;
+    let t591 = if t583 != 0.0 { p[24] } else { p[22] };
+    let t592 = if t583 != 0.0 { p[22] } else { p[24] };
+    let t593 = t591 - t592;
+    let t594 = t590 * t590 + t593 * t593;
+    let t595: f64 = if t594 < 1e-20 { 1.0 } else { 0.0 };
+    let t596 = t589 - x[7];
+    w[307] = t596;
+    let t597 = t592 - x[8];
+    let t600 = if t595 != 0.0 {
         0.0
     } else {
-        let t348 = if t199 != 0.0 {
-            0.0
+        let t598 = if 1e-20 > t594 { 1e-20 } else { t594 };
+        -(t596 * t590 + t597 * t593) / t598
+    };
+    let t601: f64 = if t600 < 0.0 { 1.0 } else { 0.0 };
+    let t602 = t596 * t596;
+    let t605 = if t601 != 0.0 {
+        let t603 = t602 + t597 * t597;
+        if t603 <= t290 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[308] = t605;
+    let t606: f64 = if 1.0 < t600 { 1.0 } else { 0.0 };
+    let t607 = t588 - x[7];
+    w[309] = t607;
+    let t608 = t607 * t607;
+    let t609 = t591 - x[8];
+    let t612 = if t606 != 0.0 {
+        let t610 = t608 + t609 * t609;
+        if t610 <= t290 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[310] = t612;
+    let t613 = x[7] - p[21];
+    w[311] = t613;
+    let t614 = t580 * t580 + t613 * t613;
+    let t615 = if 1e-24 > t614 { 1e-24 } else { t614 };
+    let t616 = t615.sqrt();
+    w[312] = t616;
+    let t617: f64 = if 1e-12 < t616 { 1.0 } else { 0.0 };
+    w[313] = t617;
+    let t618 = if 1e-12 > t616 { 1e-12 } else { t616 };
+    w[314] = t618;
+    let t619 = 1.0 / t618;
+    w[315] = t619;
+    let t622 = if 1e-24 > t578 { 1e-24 } else { t578 };
+    let t623 = t622.sqrt();
+    let t624: f64 = if 1e-12 < t623 { 1.0 } else { 0.0 };
+    let t625 = if 1e-12 > t623 { 1e-12 } else { t623 };
+    let t626 = 1.0 / t625;
+    let t631 = if t579 != 0.0 {
+        if t617 != 0.0 { t613 * t619 } else { -1.0 }
+    } else {
+        let t628 = if t624 != 0.0 { t577 * t626 } else { 0.0 };
+        if t582 != 0.0 { t628 } else { -t628 }
+    };
+    w[316] = t631;
+    let t632 = -t631;
+    w[317] = t632;
+    let t639 = if t579 != 0.0 {
+        if t617 != 0.0 { t580 * t619 } else { 0.0 }
+    } else {
+        let t636 = if t624 != 0.0 { t576 * t626 } else { 1.0 };
+        if t582 != 0.0 { t636 } else { -t636 }
+    };
+    w[318] = t639;
+    let t640 = -t639;
+    w[319] = t640;
+    let t644 = if 0.0 <= t600 { if t600 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t645 = x[7] - t589;
+    let t646 = t645 - t590 * t600;
+    let t647 = x[8] - t592;
+    w[320] = t647;
+    let t648 = t647 - t593 * t600;
+    let t649 = t646 * t646 + t648 * t648;
+    let t650: f64 = if t649 <= t290 { 1.0 } else { 0.0 };
+    let t651 = if t644 != 0.0 { t650 } else { 0.0 };
+    w[321] = t651;
+    let t652 = if t601 != 0.0 { t650 } else { 0.0 };
+    w[322] = t652;
+    let t653 = if t606 != 0.0 { t650 } else { 0.0 };
+    let t655 = if t653 != 0.0 { if t652 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[323] = t655;
+    let t656 = if t652 != 0.0 { 1.0 } else { t655 };
+    let t657 = if t656 != 0.0 { 1.0 } else { t595 };
+    let t658 = if t652 != 0.0 { t589 } else { t588 };
+    let t659 = t658 - x[7];
+    w[324] = t659;
+    let t660 = p[111] * t659;
+    w[325] = t660;
+    let t661 = if t655 != 0.0 { t588 } else { t589 };
+    w[326] = t661;
+    let t662 = t661 - x[7];
+    w[327] = t662;
+    let t663 = p[111] * t662;
+    w[328] = t663;
+    let t664 = t660 - t663;
+    let t665 = x[9] - t663;
+    w[329] = t665;
+    let t666 = if t652 != 0.0 { t592 } else { t591 };
+    w[330] = t666;
+    let t667 = t666 - x[8];
+    w[331] = t667;
+    let t668 = p[111] * t667;
+    w[332] = t668;
+    let t669 = if t655 != 0.0 { t591 } else { t592 };
+    w[333] = t669;
+    let t670 = t669 - x[8];
+    w[334] = t670;
+    let t671 = p[111] * t670;
+    w[335] = t671;
+    let t672 = t668 - t671;
+    let t673 = x[10] - t671;
+    w[336] = t673;
+    let t677 = if t657 != 0.0 {
+        0.5
+    } else {
+        let t674 = t664 * t664 + t672 * t672;
+        let t675 = if 1e-20 > t674 { 1e-20 } else { t674 };
+        (t664 * t665 + t672 * t673) / t675
+    };
+    let t678: f64 = if t677 < 0.0 { 1.0 } else { 0.0 };
+    let t679 = t662 * t662 + t670 * t670;
+    w[337] = t679;
+    let t680 = if 1e-20 > t679 { 1e-20 } else { t679 };
+    w[338] = t680;
+    let t681 = 1.0 / t680;
+    w[339] = t681;
+    let t682 = t679 - t290;
+    w[340] = t682;
+    let t683 = if 1e-24 > t682 { 1e-24 } else { t682 };
+    let t684 = t683.sqrt();
+    w[341] = t684;
+    let t685 = t662 * t684 - t1 * t670;
+    w[342] = t685;
+    let t686 = t681 * t685;
+    let t687 = if t655 != 0.0 { t631 } else { t632 };
+    let t688 = -t687;
+    let t689 = t1 * t662 + t670 * t684;
+    w[343] = t689;
+    let t690 = t681 * t689;
+    let t691 = if t655 != 0.0 { t639 } else { t640 };
+    let t692 = -t691;
+    let t693 = t686 * t688 - t690 * t692;
+    let t694: f64 = if 0.0 <= t693 { 1.0 } else { 0.0 };
+    w[344] = t694;
+    let t695 = if t694 != 0.0 { t692 } else { t686 };
+    w[345] = t695;
+    let t696 = if t694 != 0.0 { t688 } else { t690 };
+    w[346] = t696;
+    let t697 = t695 * t665 + t696 * t673;
+    let t698: f64 = if t697 < 0.0 { 1.0 } else { 0.0 };
+    let t699 = if t678 != 0.0 { t698 } else { 0.0 };
+    let t701 = if t652 != 0.0 { t631 } else { t632 };
+    let t702 = t659 * t659 + t667 * t667;
+    w[347] = t702;
+    let t703 = if 1e-20 > t702 { 1e-20 } else { t702 };
+    w[348] = t703;
+    let t704 = 1.0 / t703;
+    w[349] = t704;
+    let t705 = t702 - t290;
+    w[350] = t705;
+    let t706 = if 1e-24 > t705 { 1e-24 } else { t705 };
+    let t707 = t706.sqrt();
+    w[351] = t707;
+    let t708 = t659 * t707 + t1 * t667;
+    w[352] = t708;
+    let t709 = t704 * t708;
+    let t710 = if t652 != 0.0 { t639 } else { t640 };
+    let t711 = x[7] - t658;
+    w[353] = t711;
+    let t712 = t1 * t711 + t667 * t707;
+    w[354] = t712;
+    let t713 = t704 * t712;
+    let t714 = t701 * t709 - t710 * t713;
+    let t715: f64 = if t714 <= 0.0 { 1.0 } else { 0.0 };
+    w[355] = t715;
+    let t716 = if t715 != 0.0 { t710 } else { t709 };
+    w[356] = t716;
+    let t717 = x[9] - t660;
+    w[357] = t717;
+    let t718 = if t715 != 0.0 { t701 } else { t713 };
+    w[358] = t718;
+    let t719 = x[10] - t668;
+    w[359] = t719;
+    let t720 = t716 * t717 + t718 * t719;
+    let t721: f64 = if t720 < 0.0 { 1.0 } else { 0.0 };
+    let t723 = if t699 != 0.0 {
+        1.0
+    } else {
+        let t700 = if t657 != 0.0 { t698 } else { 0.0 };
+        if t700 != 0.0 { t721 } else { 0.0 }
+    };
+    w[360] = t723;
+    let t724: f64 = if 1.0 < t677 { 1.0 } else { 0.0 };
+    let t725 = if t724 != 0.0 { t721 } else { 0.0 };
+    w[361] = t725;
+    let t727 = if t678 != 0.0 { 1.0 } else { t724 };
+    let t728 = if t727 != 0.0 { 1.0 } else { t657 };
+    let t732 = if t728 != 0.0 {
+        1e300
+    } else {
+        let t729 = x[9] - (t663 + t664 * t677);
+        let t730 = x[10] - (t671 + t672 * t677);
+        t729 * t729 + t730 * t730
+    };
+    let t736 = if t698 != 0.0 {
+        1e300
+    } else {
+        let t733 = x[9] - (t663 + t695 * t697);
+        let t734 = x[10] - (t671 + t696 * t697);
+        t733 * t733 + t734 * t734
+    };
+    let t740 = if t721 != 0.0 {
+        1e300
+    } else {
+        let t737 = x[9] - (t660 + t716 * t720);
+        let t738 = x[10] - (t668 + t718 * t720);
+        t737 * t737 + t738 * t738
+    };
+    let t742 = if t732 <= t736 { if t732 <= t740 { 1.0 } else { 0.0 } } else { 0.0 };
+    w[362] = t742;
+    let t744: f64 = if t736 <= t740 { 1.0 } else { 0.0 };
+    w[363] = t744;
+    let t752 = if t587 != 0.0 {
+        if t605 != 0.0 {
+            1.0
         } else {
-            t198 * (t66 * t338 + (t36 * t340 - t342))
-                + t345 * -(t72 * t205 + t204 * t346)
-        };
-        t200 * t348 + t350 * (t203 * t351)
-    };
-    let t355 = if t201 != 0.0 { 0.0 } else { t350 * t200 };
-    w[107] = t355;
-    let t356 = t36 * t353 - t355;
-    let t357 = t356 + (t342 * t205 + t72 * t340 + t356) + t8 * -t257;
-    out[0] = t336 - t357;
-    let t358 = t5 * t267;
-    let t359 = t58 * t298;
-    let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
-    let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[128]);
-    let t363 = if t362 != 0.0 { p[162] } else { 0.0 };
-    let t364 = if p[129] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[129] != 0.0 { t363 } else { 0.0 };
-    let t366 = t364 - t365;
-    w[108] = t366;
-    let t367 = t16 * t333;
-    let t368 = t365 - t364;
-    w[109] = t368;
-    let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[110] * -t369 + t358);
-    let t371 = t66 * t353;
-    let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
-    out[1] = t370 - t372;
-    let t373 = t100 * t166 + t39 * t226 - t225 + t360 + t369;
-    let t374 = -t373;
-    let t375 = -t14;
-    w[110] = t375;
-    let t376 = t100 * t160 + t32 * t226 - t214 + t300 + t335;
-    let t377 = -t376;
-    out[2] = t17 * (x[3] * t374) + t375 * (x[3] * t377);
-    out[3] = t14 * t374 + t17 * t377;
-    out[4] = t357 - t336;
-    out[5] = t372 - t370;
-    out[6] = t211 + t376;
-    out[7] = t222 + t373;
-    let t378 = -t210;
-    let t379 = if p[15] != 0.0 { t378 } else { 0.0 };
-    out[8] = t84 * t379;
-    let t380 = if p[15] != 0.0 { t221 } else { 0.0 };
-    out[9] = t84 * t380;
-    let t381 = -t77;
-    w[111] = t381;
-    let t384 = if p[15] != 0.0 {
-        let t382 = t381 * t249 + t126 * t378 + (t108 * t221 + t95 * t234);
-        -t382
+            if t612 != 0.0 {
+                let t641 = t632 * t607 - t640 * t609;
+                if 0.0 <= t641 { 1.0 } else { 0.0 }
+            } else {
+                if t651 != 0.0 {
+                    1.0
+                } else {
+                    let t726 = if t723 != 0.0 { 1.0 } else { t725 };
+                    let t743 = if t726 != 0.0 { 1.0 } else { t742 };
+                    if t743 != 0.0 {
+                        1.0
+                    } else {
+                        if t744 != 0.0 {
+                            if t694 != 0.0 { 0.0 } else { 1.0 }
+                        } else {
+                            if t715 != 0.0 { 0.0 } else { 1.0 }
+                        }
+                    }
+                }
+            }
+        }
     } else {
         0.0
     };
-    let t385 = t81 * (t384 + (x[13] * t379 + x[14] * t380)) + t109 * t380;
-    out[10] = t385 + t127 * t379;
-    let t386 = t5 + t5;
-    let t387 = if t144 != 0.0 { 0.0 } else { t386 };
-    let t388 = t147 * t387;
-    let t389 = if t11 != 0.0 { 0.0 } else { t386 };
-    let t390 = t140 * t389;
-    let t391 = t4 * t390;
-    let t392 = t391 - t8;
-    let t394 = -(t8 + t391);
-    let t396 = if t23 != 0.0 {
-        t28 * t388 + t13 * t392
-    } else {
-        t30 * t388 + t13 * t394
-    };
-    let t397 = t25 + t5 * t390;
-    let t399 = -t397;
-    let t401 = if t23 != 0.0 {
-        t34 * t388 + t13 * t397
-    } else {
-        t37 * t388 + t13 * t399
-    };
-    let t402 = t19 * t396 + t15 * t401;
-    let t405 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t403 = t16 * t168;
-        t403 + t403
-    };
-    let t406 = t173 * t405;
-    let t407 = if t172 != 0.0 { 0.0 } else { t406 };
-    let t408 = t171 * t407;
-    let t409 = t20 * t408;
-    let t414 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t412 = t58 * -4.0;
-        t412 + t412
-    };
-    let t415 = t188 * t414;
-    let t416 = if t187 != 0.0 { 0.0 } else { t415 };
-    let t417 = t186 * t416;
-    let t419 = if t201 != 0.0 { 0.0 } else { t386 };
-    let t420 = t200 * t419;
-    let t421 = if t199 != 0.0 { 0.0 } else { t420 };
-    let t422 = t198 * t421;
-    let t425 = if t62 != 0.0 {
-        t57 * t417
-    } else {
-        if t70 != 0.0 { t36 * t422 } else { 0.0 }
-    };
-    let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
-    let t428 = t85 * t427;
-    let t429 = p[112] * t428;
-    let t430 = if t49 != 0.0 { t429 } else { 0.0 };
-    let t431 = if t47 != 0.0 { 0.0 } else { t430 };
-    let t432 = t169 + t16 * t408;
-    let t437 = if t62 != 0.0 {
-        t184 + t58 * t417
-    } else {
-        if t70 != 0.0 { t66 * t422 - t72 } else { 0.0 }
-    };
-    let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
-    let t439 = t96 * t438;
-    let t440 = p[112] * t439;
-    let t441 = if t49 != 0.0 { t440 } else { 0.0 };
-    let t442 = if t47 != 0.0 { 0.0 } else { t441 };
-    let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
-    let t444 = -t406;
-    let t448 = -t415;
-    let t450 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t432 + t89 * t444 } else { t40 * t401 + t39 * t402 }
-    } else {
-        t105 * t437 + t94 * t448
-    };
-    let t451 = p[112] * t450;
-    let t452 = t96 * t451;
-    let t453 = if t49 != 0.0 { t452 } else { 0.0 };
-    let t454 = if t47 != 0.0 { 0.0 } else { t453 };
-    let t455 = t88 * t402 + t40 * t431 + t19 * t443 + t454;
-    let t456 = if t23 != 0.0 { t455 } else { 0.0 };
-    let t457 = t116 * t388 + t13 * t456;
-    let t458 = if t23 != 0.0 { 0.0 } else { t455 };
-    let t459 = t118 * t388 + t13 * t458;
-    let t460 = t457 - t459;
-    let t465 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t409 + t54 * t444 } else { t40 * t396 + t32 * t402 }
-    } else {
-        t105 * t425 + t75 * t448
-    };
-    let t466 = p[112] * t465;
-    let t467 = -(t96 * t466);
-    let t468 = if t49 != 0.0 { t467 } else { 0.0 };
-    let t469 = if t47 != 0.0 { 0.0 } else { t468 };
-    let t470 = t99 * t402 + t40 * t442 + t15 * t443 + t469;
-    let t471 = if t23 != 0.0 { t470 } else { 0.0 };
-    let t472 = t134 * t388 + t13 * t471;
-    let t473 = if t23 != 0.0 { 0.0 } else { t470 };
-    let t474 = t136 * t388 + t13 * t473;
-    let t475 = t472 - t474;
-    let t477 = if t11 != 0.0 {
-        0.0
-    } else {
-        t140 * (t4 * t460 + (t138 + t5 * t475)) + t139 * (t390 * t259)
-    };
-    let t481 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t478 = t118 * t394 + t30 * t458 + (t116 * t392 + t28 * t456);
-        let t479 = t478 + (t136 * t399 + t37 * t473) + (t134 * t397 + t34 * t471);
-        t147 * t479 + t145 * -(t13 * t388 + t387 * t264)
-    };
-    let t482 = t477 + t481;
-    let t483 = t150 + t5 * t482;
-    let t484 = if t49 != 0.0 { 0.0 } else { t440 };
-    let t485 = if t49 != 0.0 { 0.0 } else { t452 };
-    let t486 = t269 * t448 + t105 * t484 + t485;
-    let t487 = if t62 != 0.0 { t486 } else { 0.0 };
-    let t488 = if t49 != 0.0 { 0.0 } else { t429 };
-    let t489 = if t49 != 0.0 { 0.0 } else { t467 };
-    let t490 = t273 * t448 + t105 * t488 - t489;
-    let t491 = if t62 != 0.0 { t490 } else { 0.0 };
-    let t496 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t493 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t272 * -4.0 + t58 * t487 + t57 * t491)
-                + t277 * -(t64 * t417 + t416 * t292)
-        };
-        let t494 = t269 * t437 + t94 * t484 + (t273 * t425 + t75 * t488);
-        t188 * (t493 - t494) + t280 * (t415 * t296)
-    };
-    let t497 = t283 + t58 * t496;
-    let t498 = t497 + (t272 * t417 + t64 * t487 + t497);
-    let t499 = t8 * (-t459 - t457) + 4.0 * -t498 + (t138 * t390 + t25 * t475);
-    let t500 = if t47 != 0.0 { t441 } else { 0.0 };
-    let t501 = if t47 != 0.0 { t453 } else { 0.0 };
-    let t502 = t308 * t444 + t101 * t500 + t501;
-    let t503 = if t47 != 0.0 { t430 } else { 0.0 };
-    let t504 = if t47 != 0.0 { t468 } else { 0.0 };
-    let t505 = t309 * t444 + t101 * t503 - t504;
-    let t510 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t507 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t311 * t168 + t16 * t502 + t20 * t505)
-                + t314 * -(t53 * t408 + t407 * t327)
-        };
-        let t508 = t308 * t432 + t89 * t500 + (t309 * t409 + t54 * t503);
-        t173 * (t507 - t508) + t317 * (t406 * t331)
-    };
-    let t511 = t320 + t16 * t510;
-    let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[110] * -t512 + t483);
-    let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
-    let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
-    let t521 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t519 = if t199 != 0.0 {
-            0.0
-        } else {
-            t198 * (t66 * t515 - t344 + t36 * t517) + t345 * -(t72 * t422 + t421 * t346)
-        };
-        t200 * t519 + t350 * (t420 * t351)
-    };
-    let t522 = t66 * t521 - t355;
-    let t523 = t522 + (t344 * t422 + t72 * t515 + t522);
-    out[11] = t513 - t523;
-    let t524 = t100 * t401 + t39 * t443 - t442 + t498 + t512;
-    let t525 = -t524;
-    let t526 = t57 * t496;
-    let t527 = t526 + (t276 * t417 + t64 * t491 + t526);
-    let t528 = t20 * t510;
-    let t529 = t528 + (t366 + (t313 * t408 + t53 * t505) + t528);
-    let t530 = t100 * t396 + t32 * t443 - t431 + t527 + t529;
-    let t531 = -t530;
-    out[12] = t17 * (x[3] * t525) + t375 * (x[3] * t531);
-    out[13] = t14 * t525 + t17 * t531;
-    let t532 = t36 * t521;
-    let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
-    let t534 = t4 * t482;
-    let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[110] * -t529 + t534);
-    out[14] = t533 - t536;
-    out[15] = t523 - t513;
-    out[16] = t428 + t530;
-    out[17] = t439 + t524;
-    let t537 = -t427;
-    let t538 = if p[15] != 0.0 { t537 } else { 0.0 };
-    out[18] = t84 * t538;
-    let t539 = if p[15] != 0.0 { t438 } else { 0.0 };
-    out[19] = t84 * t539;
-    let t542 = if p[15] != 0.0 {
-        let t540 = t381 * t466 + t126 * t537 + (t108 * t438 + t95 * t451);
-        -t540
+    let t753 = t752 * (p[15] * p[25]);
+    w[364] = t753;
+    let t754 = t602 + t647 * t647;
+    let t755 = if 1e-24 > t754 { 1e-24 } else { t754 };
+    let t756 = t755.sqrt();
+    w[365] = t756;
+    let t757: f64 = if 1e-12 < t756 { 1.0 } else { 0.0 };
+    w[366] = t757;
+    let t758 = if 1e-12 > t756 { 1e-12 } else { t756 };
+    w[367] = t758;
+    let t759 = 1.0 / t758;
+    w[368] = t759;
+    let t760 = t759 / t758;
+    w[369] = t760;
+    let t761 = -t760;
+    w[370] = t761;
+    let t762: f64 = if t756 < 1e-12 { 1.0 } else { 0.0 };
+    w[371] = t762;
+    let t763 = 0.5 / t756;
+    w[372] = t763;
+    let t764: f64 = if t754 < 1e-24 { 1.0 } else { 0.0 };
+    w[373] = t764;
+    let t766 = if t764 != 0.0 { 0.0 } else { t645 + t645 };
+    let t767 = t763 * t766;
+    w[374] = t767;
+    let t768 = if t762 != 0.0 { 0.0 } else { t767 };
+    w[375] = t768;
+    let t769 = t761 * t768;
+    w[376] = t769;
+    let t771 = t619 / t618;
+    w[377] = t771;
+    let t772 = -t771;
+    w[378] = t772;
+    let t773: f64 = if t616 < 1e-12 { 1.0 } else { 0.0 };
+    w[379] = t773;
+    let t774 = 0.5 / t616;
+    w[380] = t774;
+    let t775: f64 = if t614 < 1e-24 { 1.0 } else { 0.0 };
+    w[381] = t775;
+    let t777 = if t775 != 0.0 { 0.0 } else { t613 + t613 };
+    let t778 = t774 * t777;
+    w[382] = t778;
+    let t779 = if t773 != 0.0 { 0.0 } else { t778 };
+    w[383] = t779;
+    let t780 = t772 * t779;
+    w[384] = t780;
+    let t783 = if t579 != 0.0 {
+        if t617 != 0.0 { t619 + t613 * t780 } else { 0.0 }
     } else {
         0.0
     };
-    let t543 = t81 * (t542 + (x[13] * t538 + x[14] * t539)) + t109 * t539;
-    out[20] = t543 + t127 * t538;
-    let t544 = t58 * t282;
-    let t545 = t16 * t319;
-    let t546 = t545 + (t53 * t311 + t4 * t368 + t545) + t5 * t306;
-    let t547 = t39 * t100 - t99 + (t544 + (t64 * t272 + t544)) + t546;
-    let t548 = -t547;
-    let t549 = -t18;
-    let t550 = x[3] * t375;
-    let t551 = -t550;
-    let t555 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t552 = t20 * t551;
-        let t553 = t16 * t549;
-        t552 + t552 + (t553 + t553)
-    };
-    let t556 = t173 * t555;
-    let t557 = if t172 != 0.0 { 0.0 } else { t556 };
-    let t558 = t171 * t557;
-    let t559 = t53 * t549 + t16 * t558;
-    let t564 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t561 = t57 * t551;
-        let t562 = t58 * t549;
-        t561 + t561 + (t562 + t562)
-    };
-    let t565 = t188 * t564;
-    let t566 = if t187 != 0.0 { 0.0 } else { t565 };
-    let t567 = t186 * t566;
-    let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
-    let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
-    let t571 = t96 * t570;
-    let t572 = p[112] * t571;
-    let t573 = if t49 != 0.0 { t572 } else { 0.0 };
-    let t574 = if t47 != 0.0 { 0.0 } else { t573 };
-    let t575 = t53 * t551 + t20 * t558;
-    let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
-    let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
-    let t582 = t85 * t581;
-    let t583 = p[112] * t582;
-    let t584 = if t49 != 0.0 { t583 } else { 0.0 };
-    let t585 = if t47 != 0.0 { 0.0 } else { t584 };
-    let t586 = t39 * t574 + t32 * t585;
-    let t587 = -t565;
-    let t588 = if t49 != 0.0 { 0.0 } else { t572 };
-    let t589 = -t556;
-    let t591 = t32 * t551 + t39 * t549;
-    let t595 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t559 + t89 * t589 } else { t18 + t39 * t591 }
-    } else {
-        t105 * t569 + t94 * t587
-    };
-    let t596 = p[112] * t595;
-    let t597 = t96 * t596;
-    let t598 = if t49 != 0.0 { 0.0 } else { t597 };
-    let t599 = t269 * t587 + t105 * t588 + t598;
-    let t600 = if t62 != 0.0 { t599 } else { 0.0 };
-    let t601 = if t49 != 0.0 { 0.0 } else { t583 };
-    let t606 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t575 + t54 * t589 } else { t550 + t32 * t591 }
-    } else {
-        t105 * t579 + t75 * t587
-    };
-    let t607 = p[112] * t606;
-    let t608 = -(t96 * t607);
-    let t609 = if t49 != 0.0 { 0.0 } else { t608 };
-    let t610 = t273 * t587 + t105 * t601 - t609;
-    let t611 = if t62 != 0.0 { t610 } else { 0.0 };
-    let t617 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t614 = if t187 != 0.0 {
-            0.0
-        } else {
-            let t612 = t272 * t549 + t58 * t600 + (t276 * t551 + t57 * t611);
-            t186 * t612 + t277 * -(t64 * t567 + t566 * t292)
-        };
-        let t615 = t269 * t569 + t94 * t588 + (t273 * t579 + t75 * t601);
-        t188 * (t614 - t615) + t280 * (t565 * t296)
-    };
-    let t618 = t282 * t549 + t58 * t617;
-    let t619 = t618 + (t272 * t567 + t64 * t600 + t618);
-    let t620 = if t47 != 0.0 { t573 } else { 0.0 };
-    let t621 = if t49 != 0.0 { t597 } else { 0.0 };
-    let t622 = if t47 != 0.0 { t621 } else { 0.0 };
-    let t623 = t308 * t589 + t101 * t620 + t622;
-    let t624 = if t47 != 0.0 { t584 } else { 0.0 };
-    let t625 = if t49 != 0.0 { t608 } else { 0.0 };
-    let t626 = if t47 != 0.0 { t625 } else { 0.0 };
-    let t627 = t309 * t589 + t101 * t624 - t626;
-    let t633 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t630 = if t172 != 0.0 {
-            0.0
-        } else {
-            let t628 = t311 * t549 + t16 * t623 + (t313 * t551 + t20 * t627);
-            t171 * t628 + t314 * -(t53 * t558 + t557 * t327)
-        };
-        let t631 = t308 * t559 + t89 * t620 + (t309 * t575 + t54 * t624);
-        t173 * (t630 - t631) + t317 * (t556 * t331)
-    };
-    let t634 = t319 * t549 + t16 * t633;
-    let t635 = t634 + (t311 * t558 + t53 * t623 + t634);
-    let t636 = t39 * t586 - t574 + t619 + t635;
-    let t637 = -t636;
-    let t638 = t282 * t551 + t57 * t617;
-    let t639 = t638 + (t276 * t567 + t64 * t611 + t638);
-    let t640 = t319 * t551 + t20 * t633;
-    let t641 = t640 + (t313 * t558 + t53 * t627 + t640);
-    let t642 = t32 * t586 - t585 + t639 + t641;
-    let t643 = -t642;
-    let t644 = t57 * t282;
-    let t645 = t20 * t319;
-    let t646 = t645 + (t5 * t366 + t53 * t313 + t645) + t4 * t306;
-    let t647 = t32 * t100 - t88 + (t644 + (t64 * t276 + t644)) + t646;
-    let t648 = -t17;
-    w[112] = t648;
-    out[21] = x[3] * t548 * t375 + t17 * (x[3] * t637)
-        + (t375 * (x[3] * t643) + x[3] * -t647 * t648);
-    out[22] = t17 * t548 + t14 * t637 + (t14 * t647 + t17 * t643);
-    let t650 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t599 } } else { 0.0 };
-    let t652 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t610 } } else { 0.0 };
-    let t656 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t654 = if t199 != 0.0 { 0.0 } else { t198 * (t66 * t650 + t36 * t652) };
-        t200 * t654
-    };
-    let t657 = t36 * t656;
-    let t658 = t99 * t591 + t40 * t574 + (t100 * t549 + t15 * t586);
-    let t659 = if t47 != 0.0 { 0.0 } else { t625 };
-    let t660 = t658 + t659;
-    let t661 = if t23 != 0.0 { 0.0 } else { t660 };
-    let t662 = t13 * t661;
-    let t663 = t88 * t591 + t40 * t585 + (t100 * t551 + t19 * t586);
-    let t664 = if t47 != 0.0 { 0.0 } else { t621 };
-    let t665 = t663 + t664;
-    let t666 = if t23 != 0.0 { t665 } else { 0.0 };
-    let t667 = t13 * t666;
-    let t668 = if t23 != 0.0 { 0.0 } else { t665 };
-    let t669 = t13 * t668;
-    let t670 = t667 - t669;
-    let t671 = if t23 != 0.0 { t660 } else { 0.0 };
-    let t672 = t13 * t671;
-    let t673 = t672 - t662;
-    let t675 = if t11 != 0.0 { 0.0 } else { t140 * (t4 * t670 + t5 * t673) };
-    let t678 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t676 = t30 * t668 + t28 * t666 + t37 * t661 + t34 * t671;
-        t147 * t676
-    };
-    let t679 = t675 + t678;
-    let t680 = t4 * t679;
-    let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[110] * -t641 + t680);
-    out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
-    let t683 = t66 * t656;
-    let t684 = t5 * t679;
-    let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[110] * -t635;
-    out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
-    out[25] = t582 + t642;
-    out[26] = t571 + t636;
-    let t687 = -t581;
-    let t688 = if p[15] != 0.0 { t687 } else { 0.0 };
-    out[27] = t84 * t688;
-    let t689 = if p[15] != 0.0 { t570 } else { 0.0 };
-    out[28] = t84 * t689;
-    let t692 = if p[15] != 0.0 {
-        let t690 = t381 * t607 + t126 * t687 + (t108 * t570 + t95 * t596);
-        -t690
-    } else {
-        0.0
-    };
-    let t693 = t81 * (t692 + (x[13] * t688 + x[14] * t689)) + t109 * t689;
-    out[29] = t693 + t127 * t688;
-    let t697 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t694 = t20 * t648;
-        let t695 = t16 * t375;
-        t694 + t694 + (t695 + t695)
-    };
-    let t698 = t173 * t697;
-    w[113] = t698;
-    let t699 = if t172 != 0.0 { 0.0 } else { t698 };
-    w[114] = t699;
-    let t700 = t171 * t699;
-    w[115] = t700;
-    let t701 = t53 * t375 + t16 * t700;
-    w[116] = t701;
-    let t706 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t703 = t57 * t648;
-        let t704 = t58 * t375;
-        t703 + t703 + (t704 + t704)
-    };
-    let t707 = t188 * t706;
-    let t708 = if t187 != 0.0 { 0.0 } else { t707 };
-    let t709 = t186 * t708;
-    w[117] = t709;
-    let t711 = if t62 != 0.0 { t64 * t375 + t58 * t709 } else { 0.0 };
-    let t712 = if t49 != 0.0 { if t47 != 0.0 { t701 } else { 0.0 } } else { t711 };
-    w[118] = t712;
-    let t713 = t96 * t712;
-    w[119] = t713;
-    let t714 = p[112] * t713;
-    let t715 = if t49 != 0.0 { t714 } else { 0.0 };
-    let t716 = if t47 != 0.0 { 0.0 } else { t715 };
-    w[120] = t716;
-    let t717 = t53 * t648 + t20 * t700;
-    w[121] = t717;
-    let t721 = if t62 != 0.0 { t64 * t648 + t57 * t709 } else { 0.0 };
-    let t723 = if t49 != 0.0 { if t47 != 0.0 { -t717 } else { 0.0 } } else { -t721 };
-    w[122] = t723;
-    let t724 = t85 * t723;
-    w[123] = t724;
-    let t725 = p[112] * t724;
-    let t726 = if t49 != 0.0 { t725 } else { 0.0 };
-    let t727 = if t47 != 0.0 { 0.0 } else { t726 };
-    w[124] = t727;
-    let t728 = t39 * t716 + t32 * t727;
-    w[125] = t728;
-    let t729 = -t707;
-    let t730 = if t49 != 0.0 { 0.0 } else { t714 };
-    let t731 = -t698;
-    w[126] = t731;
-    let t733 = t32 * t648 + t39 * t375;
-    w[127] = t733;
-    let t737 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t701 + t89 * t731 } else { t14 + t39 * t733 }
-    } else {
-        t105 * t711 + t94 * t729
-    };
-    let t738 = p[112] * t737;
-    w[128] = t738;
-    let t739 = t96 * t738;
-    let t740 = if t49 != 0.0 { 0.0 } else { t739 };
-    let t741 = t269 * t729 + t105 * t730 + t740;
-    w[129] = t741;
-    let t742 = if t62 != 0.0 { t741 } else { 0.0 };
-    let t743 = if t49 != 0.0 { 0.0 } else { t725 };
-    let t748 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t717 + t54 * t731 } else { t17 + t32 * t733 }
-    } else {
-        t105 * t721 + t75 * t729
-    };
-    let t749 = p[112] * t748;
-    w[130] = t749;
-    let t750 = -(t96 * t749);
-    let t751 = if t49 != 0.0 { 0.0 } else { t750 };
-    let t752 = t273 * t729 + t105 * t743 - t751;
-    w[131] = t752;
-    let t753 = if t62 != 0.0 { t752 } else { 0.0 };
-    w[132] = t753;
-    let t759 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t756 = if t187 != 0.0 {
-            0.0
-        } else {
-            let t754 = t272 * t375 + t58 * t742 + (t276 * t648 + t57 * t753);
-            t186 * t754 + t277 * -(t64 * t709 + t708 * t292)
-        };
-        let t757 = t269 * t711 + t94 * t730 + (t273 * t721 + t75 * t743);
-        t188 * (t756 - t757) + t280 * (t707 * t296)
-    };
-    w[133] = t759;
-    let t760 = t282 * t375 + t58 * t759;
-    let t761 = t760 + (t272 * t709 + t64 * t742 + t760);
-    w[134] = t761;
-    let t762 = if t47 != 0.0 { t715 } else { 0.0 };
-    w[135] = t762;
-    let t763 = if t49 != 0.0 { t739 } else { 0.0 };
-    w[136] = t763;
-    let t764 = if t47 != 0.0 { t763 } else { 0.0 };
-    let t765 = t308 * t731 + t101 * t762 + t764;
-    w[137] = t765;
-    let t766 = if t47 != 0.0 { t726 } else { 0.0 };
-    w[138] = t766;
-    let t767 = if t49 != 0.0 { t750 } else { 0.0 };
-    w[139] = t767;
+    w[385] = t783;
+    let t784 = -t783;
+    w[386] = t784;
+    let t786 = x[8] - t591;
+    w[387] = t786;
+    let t787 = t608 + t786 * t786;
+    w[388] = t787;
 }
-/// Part 1 of [`human_hess`] (its statements 600..1200).
+/// Part 1 of [`human_jac_hess`] (its statements 600..1200).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -9689,494 +10616,634 @@ fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t7 = w[2];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t14 = w[6];
-    let t15 = w[7];
-    let t16 = w[8];
-    let t17 = w[9];
-    let t19 = w[10];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t36 = w[18];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t40 = w[21];
-    let t47 = w[22];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t70 = w[31];
-    let t72 = w[32];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t88 = w[37];
-    let t89 = w[38];
-    let t95 = w[40];
-    let t99 = w[42];
-    let t100 = w[43];
-    let t101 = w[44];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t147 = w[64];
-    let t171 = w[66];
-    let t172 = w[67];
-    let t173 = w[68];
-    let t174 = w[69];
-    let t198 = w[74];
-    let t199 = w[75];
-    let t200 = w[76];
-    let t201 = w[77];
-    let t276 = w[83];
-    let t282 = w[86];
-    let t306 = w[91];
-    let t308 = w[92];
-    let t309 = w[93];
-    let t311 = w[94];
-    let t313 = w[95];
-    let t314 = w[96];
-    let t317 = w[97];
-    let t319 = w[98];
-    let t327 = w[99];
-    let t331 = w[100];
-    let t366 = w[108];
-    let t368 = w[109];
-    let t375 = w[110];
-    let t381 = w[111];
-    let t648 = w[112];
-    let t698 = w[113];
-    let t699 = w[114];
-    let t700 = w[115];
-    let t701 = w[116];
-    let t709 = w[117];
-    let t712 = w[118];
-    let t713 = w[119];
-    let t716 = w[120];
-    let t717 = w[121];
-    let t723 = w[122];
-    let t724 = w[123];
-    let t727 = w[124];
-    let t728 = w[125];
-    let t731 = w[126];
-    let t733 = w[127];
-    let t738 = w[128];
-    let t741 = w[129];
-    let t749 = w[130];
-    let t752 = w[131];
-    let t753 = w[132];
-    let t759 = w[133];
-    let t761 = w[134];
-    let t762 = w[135];
-    let t763 = w[136];
-    let t765 = w[137];
-    let t766 = w[138];
-    let t767 = w[139];
-    let t768 = if t47 != 0.0 { t767 } else { 0.0 };
-    let t769 = t309 * t731 + t101 * t766 - t768;
-    let t775 = if t174 != 0.0 {
+fn human_jac_hess_part_1(
+    x: &[f64; 22],
+    p: &[f64; 163],
+    w: &mut [f64; 883],
+    out: &mut [f64; 213],
+) {
+    let t1 = w[1];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t13 = w[10];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t206 = w[129];
+    let t212 = w[133];
+    let t213 = w[134];
+    let t214 = w[135];
+    let t220 = w[138];
+    let t265 = w[163];
+    let t282 = w[165];
+    let t290 = w[166];
+    let t292 = w[167];
+    let t294 = w[168];
+    let t299 = w[169];
+    let t300 = w[170];
+    let t304 = w[172];
+    let t319 = w[176];
+    let t334 = w[179];
+    let t338 = w[180];
+    let t339 = w[181];
+    let t342 = w[182];
+    let t352 = w[187];
+    let t353 = w[188];
+    let t354 = w[189];
+    let t356 = w[191];
+    let t357 = w[192];
+    let t360 = w[194];
+    let t368 = w[196];
+    let t371 = w[197];
+    let t376 = w[199];
+    let t381 = w[200];
+    let t383 = w[202];
+    let t391 = w[204];
+    let t394 = w[205];
+    let t399 = w[207];
+    let t402 = w[208];
+    let t404 = w[210];
+    let t405 = w[211];
+    let t406 = w[212];
+    let t410 = w[213];
+    let t412 = w[214];
+    let t429 = w[215];
+    let t431 = w[216];
+    let t440 = w[217];
+    let t444 = w[219];
+    let t446 = w[221];
+    let t448 = w[223];
+    let t449 = w[224];
+    let t450 = w[225];
+    let t451 = w[226];
+    let t459 = w[231];
+    let t460 = w[232];
+    let t461 = w[233];
+    let t462 = w[234];
+    let t473 = w[239];
+    let t477 = w[241];
+    let t479 = w[243];
+    let t481 = w[245];
+    let t482 = w[246];
+    let t483 = w[247];
+    let t484 = w[248];
+    let t496 = w[253];
+    let t498 = w[255];
+    let t501 = w[258];
+    let t502 = w[259];
+    let t503 = w[260];
+    let t504 = w[261];
+    let t517 = w[267];
+    let t519 = w[269];
+    let t522 = w[272];
+    let t523 = w[273];
+    let t524 = w[274];
+    let t525 = w[275];
+    let t538 = w[281];
+    let t539 = w[282];
+    let t544 = w[285];
+    let t545 = w[286];
+    let t553 = w[291];
+    let t554 = w[292];
+    let t558 = w[295];
+    let t559 = w[296];
+    let t575 = w[303];
+    let t579 = w[304];
+    let t588 = w[306];
+    let t596 = w[307];
+    let t605 = w[308];
+    let t607 = w[309];
+    let t612 = w[310];
+    let t613 = w[311];
+    let t617 = w[313];
+    let t632 = w[317];
+    let t647 = w[320];
+    let t651 = w[321];
+    let t652 = w[322];
+    let t655 = w[323];
+    let t661 = w[326];
+    let t665 = w[329];
+    let t666 = w[330];
+    let t667 = w[331];
+    let t669 = w[333];
+    let t670 = w[334];
+    let t673 = w[336];
+    let t679 = w[337];
+    let t680 = w[338];
+    let t681 = w[339];
+    let t682 = w[340];
+    let t684 = w[341];
+    let t689 = w[343];
+    let t694 = w[344];
+    let t696 = w[346];
+    let t702 = w[347];
+    let t703 = w[348];
+    let t704 = w[349];
+    let t705 = w[350];
+    let t707 = w[351];
+    let t711 = w[353];
+    let t712 = w[354];
+    let t715 = w[355];
+    let t717 = w[357];
+    let t718 = w[358];
+    let t719 = w[359];
+    let t723 = w[360];
+    let t725 = w[361];
+    let t742 = w[362];
+    let t744 = w[363];
+    let t753 = w[364];
+    let t757 = w[366];
+    let t759 = w[368];
+    let t761 = w[370];
+    let t762 = w[371];
+    let t763 = w[372];
+    let t764 = w[373];
+    let t769 = w[376];
+    let t772 = w[378];
+    let t773 = w[379];
+    let t774 = w[380];
+    let t775 = w[381];
+    let t783 = w[385];
+    let t784 = w[386];
+    let t786 = w[387];
+    let t787 = w[388];
+    let t788 = if 1e-24 > t787 { 1e-24 } else { t787 };
+    let t789 = t788.sqrt();
+    w[166] = t789;
+    let t790: f64 = if 1e-12 < t789 { 1.0 } else { 0.0 };
+    w[176] = t790;
+    let t791 = if 1e-12 > t789 { 1e-12 } else { t789 };
+    w[188] = t791;
+    let t792 = 1.0 / t791;
+    w[191] = t792;
+    let t793 = t792 / t791;
+    w[303] = t793;
+    let t794 = -t793;
+    w[306] = t794;
+    let t795: f64 = if t789 < 1e-12 { 1.0 } else { 0.0 };
+    w[317] = t795;
+    let t796 = 0.5 / t789;
+    w[326] = t796;
+    let t797: f64 = if t787 < 1e-24 { 1.0 } else { 0.0 };
+    w[330] = t797;
+    let t800 = if t797 != 0.0 {
         0.0
     } else {
-        let t772 = if t172 != 0.0 {
-            0.0
+        let t798 = x[7] - t588;
+        t798 + t798
+    };
+    let t801 = t796 * t800;
+    w[333] = t801;
+    let t802 = if t795 != 0.0 { 0.0 } else { t801 };
+    w[337] = t802;
+    let t803 = t794 * t802;
+    w[340] = t803;
+    let t806 = t665 * t665 + t673 * t673;
+    let t807 = if 1e-24 > t806 { 1e-24 } else { t806 };
+    let t808 = t807.sqrt();
+    w[347] = t808;
+    let t809: f64 = if 1e-12 < t808 { 1.0 } else { 0.0 };
+    w[350] = t809;
+    let t810 = if 1e-12 > t808 { 1e-12 } else { t808 };
+    w[353] = t810;
+    let t811 = 1.0 / t810;
+    w[386] = t811;
+    let t812 = p[111] * t811;
+    w[388] = t812;
+    let t813 = t811 / t810;
+    w[389] = t813;
+    let t814 = -t813;
+    w[390] = t814;
+    let t815: f64 = if t808 < 1e-12 { 1.0 } else { 0.0 };
+    w[391] = t815;
+    let t816 = 0.5 / t808;
+    w[392] = t816;
+    let t817: f64 = if t806 < 1e-24 { 1.0 } else { 0.0 };
+    w[393] = t817;
+    let t820 = if t817 != 0.0 {
+        0.0
+    } else {
+        let t818 = p[111] * t665;
+        t818 + t818
+    };
+    let t821 = t816 * t820;
+    w[394] = t821;
+    let t822 = if t815 != 0.0 { 0.0 } else { t821 };
+    w[395] = t822;
+    let t823 = t814 * t822;
+    w[396] = t823;
+    let t825 = if t809 != 0.0 { t812 + t665 * t823 } else { t784 };
+    w[397] = t825;
+    let t827 = t717 * t717 + t719 * t719;
+    let t828 = if 1e-24 > t827 { 1e-24 } else { t827 };
+    let t829 = t828.sqrt();
+    w[398] = t829;
+    let t830: f64 = if 1e-12 < t829 { 1.0 } else { 0.0 };
+    w[399] = t830;
+    let t831 = if 1e-12 > t829 { 1e-12 } else { t829 };
+    w[400] = t831;
+    let t832 = 1.0 / t831;
+    w[401] = t832;
+    let t833 = p[111] * t832;
+    w[402] = t833;
+    let t834 = t832 / t831;
+    w[403] = t834;
+    let t835 = -t834;
+    w[404] = t835;
+    let t836: f64 = if t829 < 1e-12 { 1.0 } else { 0.0 };
+    w[405] = t836;
+    let t837 = 0.5 / t829;
+    w[406] = t837;
+    let t838: f64 = if t827 < 1e-24 { 1.0 } else { 0.0 };
+    w[407] = t838;
+    let t841 = if t838 != 0.0 {
+        0.0
+    } else {
+        let t839 = p[111] * t717;
+        t839 + t839
+    };
+    let t842 = t837 * t841;
+    w[408] = t842;
+    let t843 = if t836 != 0.0 { 0.0 } else { t842 };
+    w[409] = t843;
+    let t844 = t835 * t843;
+    w[410] = t844;
+    let t846 = if t830 != 0.0 { t833 + t717 * t844 } else { t784 };
+    w[411] = t846;
+    let t850 = t681 / t680;
+    w[412] = t850;
+    let t851 = -t850;
+    w[413] = t851;
+    let t852: f64 = if t679 < 1e-20 { 1.0 } else { 0.0 };
+    w[414] = t852;
+    let t853 = x[7] - t661;
+    let t854 = t853 + t853;
+    let t855 = if t852 != 0.0 { 0.0 } else { t854 };
+    w[415] = t855;
+    let t856 = t851 * t855;
+    w[416] = t856;
+    let t857 = 0.5 / t684;
+    w[417] = t857;
+    let t858: f64 = if t682 < 1e-24 { 1.0 } else { 0.0 };
+    w[418] = t858;
+    let t859 = if t858 != 0.0 { 0.0 } else { t854 };
+    let t860 = t857 * t859;
+    w[419] = t860;
+    let t861 = t670 * t860 - t1;
+    w[420] = t861;
+    let t863 = if t694 != 0.0 {
+        let t848 = if t655 != 0.0 { t783 } else { t784 };
+        -t848
+    } else {
+        t689 * t856 + t681 * t861
+    };
+    w[421] = t863;
+    let t865 = t704 / t703;
+    w[422] = t865;
+    let t866 = -t865;
+    w[423] = t866;
+    let t867: f64 = if t702 < 1e-20 { 1.0 } else { 0.0 };
+    w[424] = t867;
+    let t868 = t711 + t711;
+    let t869 = if t867 != 0.0 { 0.0 } else { t868 };
+    w[425] = t869;
+    let t870 = t866 * t869;
+    w[426] = t870;
+    let t871 = 0.5 / t707;
+    w[427] = t871;
+    let t872: f64 = if t705 < 1e-24 { 1.0 } else { 0.0 };
+    w[428] = t872;
+    let t873 = if t872 != 0.0 { 0.0 } else { t868 };
+    let t874 = t871 * t873;
+    w[429] = t874;
+    let t875 = t1 + t667 * t874;
+    w[430] = t875;
+    let t877 = if t715 != 0.0 {
+        if t652 != 0.0 { t783 } else { t784 }
+    } else {
+        t712 * t870 + t704 * t875
+    };
+    w[431] = t877;
+    let t885 = if t605 != 0.0 {
+        if t757 != 0.0 { t596 * t769 - t759 } else { t784 }
+    } else {
+        if t612 != 0.0 {
+            if t790 != 0.0 { t607 * t803 - t792 } else { t784 }
         } else {
-            let t770 = t311 * t375 + t16 * t765 + (t313 * t648 + t20 * t769);
-            t171 * t770 + t314 * -(t53 * t700 + t699 * t327)
-        };
-        let t773 = t308 * t701 + t89 * t762 + (t309 * t717 + t54 * t766);
-        t173 * (t772 - t773) + t317 * (t698 * t331)
+            if t651 != 0.0 {
+                t784
+            } else {
+                if t723 != 0.0 {
+                    -t825
+                } else {
+                    if t725 != 0.0 {
+                        -t846
+                    } else {
+                        if t742 != 0.0 {
+                            t784
+                        } else {
+                            if t744 != 0.0 { t863 } else { -t877 }
+                        }
+                    }
+                }
+            }
+        }
     };
-    let t776 = t319 * t375 + t16 * t775;
-    let t777 = t776 + (t311 * t700 + t53 * t765 + t776);
-    let t778 = t39 * t728 - t716 + t761 + t777;
-    let t779 = t282 * t648 + t57 * t759;
-    let t780 = t779 + (t276 * t709 + t64 * t753 + t779);
-    let t781 = t319 * t648 + t20 * t775;
-    let t782 = t781 + (t313 * t700 + t53 * t769 + t781);
-    let t783 = t32 * t728 - t727 + t780 + t782;
-    out[30] = t14 * -t778 + t17 * -t783;
-    let t785 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t741 } } else { 0.0 };
-    let t787 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t752 } } else { 0.0 };
-    let t791 = if t201 != 0.0 {
+    w[432] = t885;
+    let t886 = -t885;
+    w[433] = t886;
+    let t887 = if t753 != 0.0 { t886 } else { 0.0 };
+    w[434] = t887;
+    let t888 = p[28] - p[26];
+    let t889 = p[29] - p[27];
+    let t890 = t888 * t888 + t889 * t889;
+    let t891: f64 = if t890 < 1e-20 { 1.0 } else { 0.0 };
+    w[435] = t891;
+    let t892 = p[27] - x[8];
+    w[436] = t892;
+    let t893 = t889 * (p[26] - x[7]) - t888 * t892;
+    let t894: f64 = if t893 < 0.0 { 1.0 } else { 0.0 };
+    let t895 = if t891 != 0.0 { 1.0 } else { t894 };
+    let t899 = if t895 != 0.0 {
+        1.0
+    } else {
+        let t896 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
+        if t896 < 0.0 { if t894 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+    };
+    let t900 = if t895 != 0.0 { p[28] } else { p[26] };
+    let t901 = if t895 != 0.0 { p[26] } else { p[28] };
+    let t902 = t900 - t901;
+    let t903 = if t895 != 0.0 { p[29] } else { p[27] };
+    let t904 = if t895 != 0.0 { p[27] } else { p[29] };
+    let t905 = t903 - t904;
+    let t906 = t902 * t902 + t905 * t905;
+    let t907: f64 = if t906 < 1e-20 { 1.0 } else { 0.0 };
+    let t908 = t901 - x[7];
+    w[437] = t908;
+    let t909 = t904 - x[8];
+    let t912 = if t907 != 0.0 {
         0.0
     } else {
-        let t789 = if t199 != 0.0 { 0.0 } else { t198 * (t66 * t785 + t36 * t787) };
-        t200 * t789
+        let t910 = if 1e-20 > t906 { 1e-20 } else { t906 };
+        -(t908 * t902 + t909 * t905) / t910
     };
-    let t792 = t36 * t791;
-    let t793 = t99 * t733 + t40 * t716 + (t100 * t375 + t15 * t728);
-    let t794 = if t47 != 0.0 { 0.0 } else { t767 };
-    let t795 = t793 + t794;
-    let t796 = if t23 != 0.0 { 0.0 } else { t795 };
-    let t797 = t13 * t796;
-    let t798 = t88 * t733 + t40 * t727 + (t100 * t648 + t19 * t728);
-    let t799 = if t47 != 0.0 { 0.0 } else { t763 };
-    let t800 = t798 + t799;
-    let t801 = if t23 != 0.0 { t800 } else { 0.0 };
-    let t802 = t13 * t801;
-    let t803 = if t23 != 0.0 { 0.0 } else { t800 };
-    let t804 = t13 * t803;
-    let t805 = t802 - t804;
-    let t806 = if t23 != 0.0 { t795 } else { 0.0 };
-    let t807 = t13 * t806;
-    let t808 = t807 - t797;
-    let t810 = if t11 != 0.0 { 0.0 } else { t140 * (t4 * t805 + t5 * t808) };
-    let t813 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t811 = t30 * t803 + t28 * t801 + t37 * t796 + t34 * t806;
-        t147 * t811
-    };
-    let t814 = t810 + t813;
-    let t815 = t4 * t814;
-    let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[110] * -t782 + t815);
-    out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
-    let t818 = t66 * t791;
-    let t819 = t5 * t814;
-    let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[110] * -t777;
-    out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
-    out[33] = t724 + t783;
-    out[34] = t713 + t778;
-    let t822 = -t723;
-    let t823 = if p[15] != 0.0 { t822 } else { 0.0 };
-    out[35] = t84 * t823;
-    let t824 = if p[15] != 0.0 { t712 } else { 0.0 };
-    out[36] = t84 * t824;
-    let t827 = if p[15] != 0.0 {
-        let t825 = t381 * t749 + t126 * t822 + (t108 * t712 + t95 * t738);
-        -t825
+    let t913: f64 = if t912 < 0.0 { 1.0 } else { 0.0 };
+    let t914 = t908 * t908;
+    let t917 = if t913 != 0.0 {
+        let t915 = t914 + t909 * t909;
+        if t915 <= t290 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
-    out[37] = t828 + t127 * t823;
-    let t829 = p[28] - p[26];
-    let t830 = p[29] - p[27];
-    let t831 = t829 * t829 + t830 * t830;
-    let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
-    w[6] = t832;
-    let t833 = p[27] - x[8];
-    w[9] = t833;
-    let t834 = t830 * (p[26] - x[7]) - t829 * t833;
-    let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
-    let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[28] } else { p[26] };
-    let t838 = if t836 != 0.0 { p[26] } else { p[28] };
-    let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[29] } else { p[27] };
-    let t841 = if t836 != 0.0 { p[27] } else { p[29] };
-    let t842 = t840 - t841;
-    let t843 = t839 * t839 + t842 * t842;
-    let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
-    let t845 = t838 - x[7];
-    w[110] = t845;
-    let t846 = t841 - x[8];
-    let t849 = if t844 != 0.0 {
+    w[438] = t917;
+    let t918: f64 = if 1.0 < t912 { 1.0 } else { 0.0 };
+    let t919 = t900 - x[7];
+    w[439] = t919;
+    let t920 = t919 * t919;
+    let t921 = t903 - x[8];
+    let t924 = if t918 != 0.0 {
+        let t922 = t920 + t921 * t921;
+        if t922 <= t290 { 1.0 } else { 0.0 }
+    } else {
         0.0
-    } else {
-        let t847 = if 1e-20 > t843 { 1e-20 } else { t843 };
-        -(t845 * t839 + t846 * t842) / t847
     };
-    let t850: f64 = if t849 < 0.0 { 1.0 } else { 0.0 };
-    let t851 = x[7] - t838;
-    let t852 = t851 - t839 * t849;
-    let t853 = x[8] - t841;
-    w[112] = t853;
-    let t854 = t853 - t842 * t849;
-    let t855 = t852 * t852 + t854 * t854;
-    let t856 = t7 * t7;
-    w[113] = t856;
-    let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
-    let t858 = if t850 != 0.0 { t857 } else { 0.0 };
-    w[114] = t858;
-    let t859 = x[7] - p[26];
-    w[115] = t859;
-    let t860 = t833 * t833 + t859 * t859;
-    let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
-    let t862 = t861.sqrt();
-    let t863: f64 = if 1e-12 < t862 { 1.0 } else { 0.0 };
-    w[116] = t863;
-    let t864 = if 1e-12 > t862 { 1e-12 } else { t862 };
-    let t865 = 1.0 / t864;
-    w[117] = t865;
-    let t868 = if 1e-24 > t831 { 1e-24 } else { t831 };
-    let t869 = t868.sqrt();
-    let t870: f64 = if 1e-12 < t869 { 1.0 } else { 0.0 };
-    let t871 = if 1e-12 > t869 { 1e-12 } else { t869 };
-    let t872 = 1.0 / t871;
-    let t877 = if t832 != 0.0 {
-        if t863 != 0.0 { t859 * t865 } else { -1.0 }
+    w[440] = t924;
+    let t925 = x[7] - p[26];
+    w[441] = t925;
+    let t926 = t892 * t892 + t925 * t925;
+    let t927 = if 1e-24 > t926 { 1e-24 } else { t926 };
+    let t928 = t927.sqrt();
+    w[442] = t928;
+    let t929: f64 = if 1e-12 < t928 { 1.0 } else { 0.0 };
+    w[443] = t929;
+    let t930 = if 1e-12 > t928 { 1e-12 } else { t928 };
+    w[444] = t930;
+    let t931 = 1.0 / t930;
+    w[445] = t931;
+    let t934 = if 1e-24 > t890 { 1e-24 } else { t890 };
+    let t935 = t934.sqrt();
+    let t936: f64 = if 1e-12 < t935 { 1.0 } else { 0.0 };
+    let t937 = if 1e-12 > t935 { 1e-12 } else { t935 };
+    let t938 = 1.0 / t937;
+    let t943 = if t891 != 0.0 {
+        if t929 != 0.0 { t925 * t931 } else { -1.0 }
     } else {
-        let t874 = if t870 != 0.0 { t830 * t872 } else { 0.0 };
-        if t835 != 0.0 { t874 } else { -t874 }
+        let t940 = if t936 != 0.0 { t889 * t938 } else { 0.0 };
+        if t894 != 0.0 { t940 } else { -t940 }
     };
-    let t878 = -t877;
-    let t879 = if t858 != 0.0 { t877 } else { t878 };
-    let t880 = if t858 != 0.0 { t838 } else { t837 };
-    let t881 = t880 - x[7];
-    w[118] = t881;
-    let t882 = if t858 != 0.0 { t841 } else { t840 };
-    w[119] = t882;
-    let t883 = t882 - x[8];
-    w[120] = t883;
-    let t884 = t881 * t881 + t883 * t883;
-    let t885 = if 1e-20 > t884 { 1e-20 } else { t884 };
-    let t886 = 1.0 / t885;
-    w[121] = t886;
-    let t887 = t884 - t856;
-    let t888 = if 1e-24 > t887 { 1e-24 } else { t887 };
-    let t889 = t888.sqrt();
-    w[122] = t889;
-    let t890 = t881 * t889 + t7 * t883;
-    w[123] = t890;
-    let t891 = t886 * t890;
-    let t898 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t865 } else { 0.0 }
+    w[446] = t943;
+    let t944 = -t943;
+    w[447] = t944;
+    let t951 = if t891 != 0.0 {
+        if t929 != 0.0 { t892 * t931 } else { 0.0 }
     } else {
-        let t895 = if t870 != 0.0 { t829 * t872 } else { 1.0 };
-        if t835 != 0.0 { t895 } else { -t895 }
+        let t948 = if t936 != 0.0 { t888 * t938 } else { 1.0 };
+        if t894 != 0.0 { t948 } else { -t948 }
     };
-    let t899 = -t898;
-    let t900 = if t858 != 0.0 { t898 } else { t899 };
-    let t901 = x[7] - t880;
-    let t902 = t7 * t901 + t883 * t889;
-    w[124] = t902;
-    let t903 = t886 * t902;
-    let t904 = t879 * t891 - t900 * t903;
-    let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
-    w[125] = t905;
-    let t906 = p[111] * t7;
-    w[126] = t906;
-    let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
-    let t908 = if t907 != 0.0 { t857 } else { 0.0 };
-    let t910 = if t908 != 0.0 { if t858 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[127] = t910;
-    let t911 = if t910 != 0.0 { t837 } else { t838 };
-    let t912 = t911 - x[7];
-    w[128] = t912;
-    let t913 = if t910 != 0.0 { t840 } else { t841 };
-    w[129] = t913;
-    let t914 = t913 - x[8];
-    w[130] = t914;
-    let t915 = t912 * t912 + t914 * t914;
-    let t916 = if 1e-20 > t915 { 1e-20 } else { t915 };
-    let t917 = 1.0 / t916;
-    w[131] = t917;
-    let t918 = t915 - t856;
-    let t919 = if 1e-24 > t918 { 1e-24 } else { t918 };
-    let t920 = t919.sqrt();
-    w[132] = t920;
-    let t921 = t912 * t920 - t7 * t914;
-    w[133] = t921;
-    let t922 = t917 * t921;
-    let t923 = if t910 != 0.0 { t877 } else { t878 };
-    let t924 = -t923;
-    let t925 = t7 * t912 + t914 * t920;
-    w[134] = t925;
-    let t926 = t917 * t925;
-    let t927 = if t910 != 0.0 { t898 } else { t899 };
-    let t928 = -t927;
-    let t929 = t922 * t924 - t926 * t928;
-    let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
-    w[135] = t930;
-    let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[111] * t912;
-    let t933 = x[9] - t932;
-    w[136] = t933;
-    let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[111] * t914;
-    let t936 = x[10] - t935;
-    w[137] = t936;
-    let t937 = t931 * t933 + t934 * t936;
-    let t938: f64 = if t937 < 0.0 { 1.0 } else { 0.0 };
-    let t942 = if t938 != 0.0 {
-        1e300
-    } else {
-        let t939 = x[9] - (t932 + t931 * t937);
-        let t940 = x[10] - (t935 + t934 * t937);
-        t939 * t939 + t940 * t940
-    };
-    let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[111] * t881;
-    let t945 = x[9] - t944;
-    w[138] = t945;
-    let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[111] * t883;
-    let t948 = x[10] - t947;
-    w[139] = t948;
-    let t949 = t943 * t945 + t946 * t948;
-    let t950: f64 = if t949 < 0.0 { 1.0 } else { 0.0 };
-    let t954 = if t950 != 0.0 {
-        1e300
-    } else {
-        let t951 = x[9] - (t944 + t943 * t949);
-        let t952 = x[10] - (t947 + t946 * t949);
-        t951 * t951 + t952 * t952
-    };
-    let t955: f64 = if t942 <= t954 { 1.0 } else { 0.0 };
-    w[140] = t955;
-    let t956 = if t858 != 0.0 { 1.0 } else { t910 };
-    let t957 = if t956 != 0.0 { 1.0 } else { t844 };
-    let t958 = t944 - t932;
-    let t959 = t947 - t935;
-    let t963 = if t957 != 0.0 {
+    w[448] = t951;
+    let t952 = -t951;
+    w[449] = t952;
+    let t956 = if 0.0 <= t912 { if t912 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t957 = x[7] - t901;
+    let t958 = t957 - t902 * t912;
+    let t959 = x[8] - t904;
+    w[450] = t959;
+    let t960 = t959 - t905 * t912;
+    let t961 = t958 * t958 + t960 * t960;
+    let t962: f64 = if t961 <= t290 { 1.0 } else { 0.0 };
+    let t963 = if t956 != 0.0 { t962 } else { 0.0 };
+    w[451] = t963;
+    let t964 = if t913 != 0.0 { t962 } else { 0.0 };
+    w[452] = t964;
+    let t965 = if t918 != 0.0 { t962 } else { 0.0 };
+    let t967 = if t965 != 0.0 { if t964 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[453] = t967;
+    let t968 = if t964 != 0.0 { 1.0 } else { t967 };
+    let t969 = if t968 != 0.0 { 1.0 } else { t907 };
+    let t970 = if t964 != 0.0 { t901 } else { t900 };
+    let t971 = t970 - x[7];
+    w[454] = t971;
+    let t972 = p[111] * t971;
+    w[455] = t972;
+    let t973 = if t967 != 0.0 { t900 } else { t901 };
+    let t974 = t973 - x[7];
+    w[456] = t974;
+    let t975 = p[111] * t974;
+    w[457] = t975;
+    let t976 = t972 - t975;
+    let t977 = x[9] - t975;
+    w[458] = t977;
+    let t978 = if t964 != 0.0 { t904 } else { t903 };
+    let t979 = t978 - x[8];
+    w[459] = t979;
+    let t980 = p[111] * t979;
+    w[460] = t980;
+    let t981 = if t967 != 0.0 { t903 } else { t904 };
+    let t982 = t981 - x[8];
+    w[461] = t982;
+    let t983 = p[111] * t982;
+    w[462] = t983;
+    let t984 = t980 - t983;
+    let t985 = x[10] - t983;
+    w[463] = t985;
+    let t989 = if t969 != 0.0 {
         0.5
     } else {
-        let t960 = t958 * t958 + t959 * t959;
-        let t961 = if 1e-20 > t960 { 1e-20 } else { t960 };
-        (t958 * t933 + t959 * t936) / t961
+        let t986 = t976 * t976 + t984 * t984;
+        let t987 = if 1e-20 > t986 { 1e-20 } else { t986 };
+        (t976 * t977 + t984 * t985) / t987
     };
-    let t964: f64 = if t963 < 0.0 { 1.0 } else { 0.0 };
-    let t965: f64 = if 1.0 < t963 { 1.0 } else { 0.0 };
-    let t966 = if t964 != 0.0 { 1.0 } else { t965 };
-    let t967 = if t966 != 0.0 { 1.0 } else { t957 };
-    let t971 = if t967 != 0.0 {
+    let t990: f64 = if t989 < 0.0 { 1.0 } else { 0.0 };
+    let t991 = t974 * t974 + t982 * t982;
+    let t992 = if 1e-20 > t991 { 1e-20 } else { t991 };
+    w[464] = t992;
+    let t993 = 1.0 / t992;
+    w[465] = t993;
+    let t994 = t991 - t290;
+    let t995 = if 1e-24 > t994 { 1e-24 } else { t994 };
+    let t996 = t995.sqrt();
+    w[466] = t996;
+    let t997 = t974 * t996 - t1 * t982;
+    w[467] = t997;
+    let t998 = t993 * t997;
+    let t999 = if t967 != 0.0 { t943 } else { t944 };
+    let t1000 = -t999;
+    let t1001 = t1 * t974 + t982 * t996;
+    w[468] = t1001;
+    let t1002 = t993 * t1001;
+    let t1003 = if t967 != 0.0 { t951 } else { t952 };
+    let t1004 = -t1003;
+    let t1005 = t998 * t1000 - t1002 * t1004;
+    let t1006: f64 = if 0.0 <= t1005 { 1.0 } else { 0.0 };
+    w[469] = t1006;
+    let t1007 = if t1006 != 0.0 { t1004 } else { t998 };
+    w[470] = t1007;
+    let t1008 = if t1006 != 0.0 { t1000 } else { t1002 };
+    w[471] = t1008;
+    let t1009 = t1007 * t977 + t1008 * t985;
+    let t1010: f64 = if t1009 < 0.0 { 1.0 } else { 0.0 };
+    let t1011 = if t990 != 0.0 { t1010 } else { 0.0 };
+    let t1013 = if t964 != 0.0 { t943 } else { t944 };
+    let t1014 = t971 * t971 + t979 * t979;
+    let t1015 = if 1e-20 > t1014 { 1e-20 } else { t1014 };
+    w[472] = t1015;
+    let t1016 = 1.0 / t1015;
+    w[473] = t1016;
+    let t1017 = t1014 - t290;
+    let t1018 = if 1e-24 > t1017 { 1e-24 } else { t1017 };
+    let t1019 = t1018.sqrt();
+    w[474] = t1019;
+    let t1020 = t971 * t1019 + t1 * t979;
+    w[475] = t1020;
+    let t1021 = t1016 * t1020;
+    let t1022 = if t964 != 0.0 { t951 } else { t952 };
+    let t1023 = x[7] - t970;
+    let t1024 = t1 * t1023 + t979 * t1019;
+    w[476] = t1024;
+    let t1025 = t1016 * t1024;
+    let t1026 = t1013 * t1021 - t1022 * t1025;
+    let t1027: f64 = if t1026 <= 0.0 { 1.0 } else { 0.0 };
+    w[477] = t1027;
+    let t1028 = if t1027 != 0.0 { t1022 } else { t1021 };
+    w[478] = t1028;
+    let t1029 = x[9] - t972;
+    w[479] = t1029;
+    let t1030 = if t1027 != 0.0 { t1013 } else { t1025 };
+    w[480] = t1030;
+    let t1031 = x[10] - t980;
+    w[481] = t1031;
+    let t1032 = t1028 * t1029 + t1030 * t1031;
+    let t1033: f64 = if t1032 < 0.0 { 1.0 } else { 0.0 };
+    let t1035 = if t1011 != 0.0 {
+        1.0
+    } else {
+        let t1012 = if t969 != 0.0 { t1010 } else { 0.0 };
+        if t1012 != 0.0 { t1033 } else { 0.0 }
+    };
+    w[482] = t1035;
+    let t1036: f64 = if 1.0 < t989 { 1.0 } else { 0.0 };
+    let t1037 = if t1036 != 0.0 { t1033 } else { 0.0 };
+    w[483] = t1037;
+    let t1039 = if t990 != 0.0 { 1.0 } else { t1036 };
+    let t1040 = if t1039 != 0.0 { 1.0 } else { t969 };
+    let t1044 = if t1040 != 0.0 {
         1e300
     } else {
-        let t968 = x[9] - (t932 + t958 * t963);
-        let t969 = x[10] - (t935 + t959 * t963);
-        t968 * t968 + t969 * t969
+        let t1041 = x[9] - (t975 + t976 * t989);
+        let t1042 = x[10] - (t983 + t984 * t989);
+        t1041 * t1041 + t1042 * t1042
     };
-    let t973 = if t971 <= t942 { if t971 <= t954 { 1.0 } else { 0.0 } } else { 0.0 };
-    w[141] = t973;
-    let t974 = if t965 != 0.0 { t950 } else { 0.0 };
-    w[142] = t974;
-    let t975 = if t964 != 0.0 { t938 } else { 0.0 };
-    let t978 = if t975 != 0.0 {
-        1.0
+    let t1048 = if t1010 != 0.0 {
+        1e300
     } else {
-        let t976 = if t957 != 0.0 { t938 } else { 0.0 };
-        if t976 != 0.0 { t950 } else { 0.0 }
+        let t1045 = x[9] - (t975 + t1007 * t1009);
+        let t1046 = x[10] - (t983 + t1008 * t1009);
+        t1045 * t1045 + t1046 * t1046
     };
-    w[143] = t978;
-    let t980 = if 0.0 <= t849 { if t849 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t981 = if t980 != 0.0 { t857 } else { 0.0 };
-    w[144] = t981;
-    let t982 = t837 - x[7];
-    w[145] = t982;
-    let t983 = t982 * t982;
-    let t984 = t840 - x[8];
-    let t987 = if t907 != 0.0 {
-        let t985 = t983 + t984 * t984;
-        if t985 <= t856 { 1.0 } else { 0.0 }
+    let t1052 = if t1033 != 0.0 {
+        1e300
+    } else {
+        let t1049 = x[9] - (t972 + t1028 * t1032);
+        let t1050 = x[10] - (t980 + t1030 * t1032);
+        t1049 * t1049 + t1050 * t1050
+    };
+    let t1054 = if t1044 <= t1048 {
+        if t1044 <= t1052 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    w[146] = t987;
-    let t988 = t845 * t845;
-    let t991 = if t850 != 0.0 {
-        let t989 = t988 + t846 * t846;
-        if t989 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[147] = t991;
-    let t992 = t988 + t853 * t853;
-    let t993 = if 1e-24 > t992 { 1e-24 } else { t992 };
-    let t994 = t993.sqrt();
-    let t995: f64 = if 1e-12 < t994 { 1.0 } else { 0.0 };
-    w[148] = t995;
-    let t996 = if 1e-12 > t994 { 1e-12 } else { t994 };
-    let t997 = 1.0 / t996;
-    w[149] = t997;
-    let t1000 = x[8] - t840;
-    w[150] = t1000;
-    let t1001 = t983 + t1000 * t1000;
-    let t1002 = if 1e-24 > t1001 { 1e-24 } else { t1001 };
-    let t1003 = t1002.sqrt();
-    let t1004: f64 = if 1e-12 < t1003 { 1.0 } else { 0.0 };
-    w[151] = t1004;
-    let t1005 = if 1e-12 > t1003 { 1e-12 } else { t1003 };
-    let t1006 = 1.0 / t1005;
-    w[152] = t1006;
-    let t1009 = t933 * t933 + t936 * t936;
-    let t1010 = if 1e-24 > t1009 { 1e-24 } else { t1009 };
-    let t1011 = t1010.sqrt();
-    let t1012: f64 = if 1e-12 < t1011 { 1.0 } else { 0.0 };
-    w[153] = t1012;
-    let t1013 = if 1e-12 > t1011 { 1e-12 } else { t1011 };
-    let t1014 = 1.0 / t1013;
-    w[154] = t1014;
-    let t1016 = if t1012 != 0.0 { t933 * t1014 } else { t878 };
-    let t1018 = t945 * t945 + t948 * t948;
-    let t1019 = if 1e-24 > t1018 { 1e-24 } else { t1018 };
-    let t1020 = t1019.sqrt();
-    let t1021: f64 = if 1e-12 < t1020 { 1.0 } else { 0.0 };
-    w[155] = t1021;
-    let t1022 = if 1e-12 > t1020 { 1e-12 } else { t1020 };
-    let t1023 = 1.0 / t1022;
-    w[156] = t1023;
-    let t1025 = if t1021 != 0.0 { t945 * t1023 } else { t878 };
-    let t1034 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t997 } else { t878 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t1006 } else { t878 }
-        } else {
-            if t981 != 0.0 {
-                t878
-            } else {
-                if t978 != 0.0 {
-                    -t1016
-                } else {
-                    if t974 != 0.0 {
-                        -t1025
-                    } else {
-                        if t973 != 0.0 {
-                            t878
-                        } else {
-                            if t955 != 0.0 { t934 } else { -t946 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[157] = t1034;
-    let t1038 = if t836 != 0.0 {
-        1.0
-    } else {
-        let t1035 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
-        if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
-    };
-    let t1050 = if t1038 != 0.0 {
-        if t991 != 0.0 {
+    w[484] = t1054;
+    let t1056: f64 = if t1048 <= t1052 { 1.0 } else { 0.0 };
+    w[485] = t1056;
+    let t1064 = if t899 != 0.0 {
+        if t917 != 0.0 {
             1.0
         } else {
-            if t987 != 0.0 {
-                let t1039 = t878 * t982 - t899 * t984;
-                if 0.0 <= t1039 { 1.0 } else { 0.0 }
+            if t924 != 0.0 {
+                let t953 = t944 * t919 - t952 * t921;
+                if 0.0 <= t953 { 1.0 } else { 0.0 }
             } else {
-                if t981 != 0.0 {
+                if t963 != 0.0 {
                     1.0
                 } else {
-                    let t1041 = if t978 != 0.0 { 1.0 } else { t974 };
-                    let t1042 = if t1041 != 0.0 { 1.0 } else { t973 };
-                    if t1042 != 0.0 {
+                    let t1038 = if t1035 != 0.0 { 1.0 } else { t1037 };
+                    let t1055 = if t1038 != 0.0 { 1.0 } else { t1054 };
+                    if t1055 != 0.0 {
                         1.0
                     } else {
-                        if t955 != 0.0 {
-                            if t930 != 0.0 { 0.0 } else { 1.0 }
+                        if t1056 != 0.0 {
+                            if t1006 != 0.0 { 0.0 } else { 1.0 }
                         } else {
-                            if t905 != 0.0 { 0.0 } else { 1.0 }
+                            if t1027 != 0.0 { 0.0 } else { 1.0 }
                         }
                     }
                 }
@@ -10185,990 +11252,1069 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     } else {
         0.0
     };
-    let t1051 = t1050 * (p[15] * p[30]);
-    w[158] = t1051;
-    let t1052 = p[125] * p[136];
-    let t1053 = p[137] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[157] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[151] };
-    w[159] = t1055;
-    let t1057 = if p[137] != 0.0 {
-        if t1052 != 0.0 { p[151] } else { 0.0 }
+    let t1065 = t1064 * (p[15] * p[30]);
+    w[486] = t1065;
+    let t1066 = t914 + t959 * t959;
+    let t1067 = if 1e-24 > t1066 { 1e-24 } else { t1066 };
+    let t1068 = t1067.sqrt();
+    w[487] = t1068;
+    let t1069: f64 = if 1e-12 < t1068 { 1.0 } else { 0.0 };
+    w[488] = t1069;
+    let t1070 = if 1e-12 > t1068 { 1e-12 } else { t1068 };
+    w[489] = t1070;
+    let t1071 = 1.0 / t1070;
+    w[490] = t1071;
+    let t1072 = t1071 / t1070;
+    w[491] = t1072;
+    let t1073 = -t1072;
+    w[492] = t1073;
+    let t1074: f64 = if t1068 < 1e-12 { 1.0 } else { 0.0 };
+    w[493] = t1074;
+    let t1075 = 0.5 / t1068;
+    w[494] = t1075;
+    let t1076: f64 = if t1066 < 1e-24 { 1.0 } else { 0.0 };
+    w[495] = t1076;
+    let t1078 = if t1076 != 0.0 { 0.0 } else { t957 + t957 };
+    let t1079 = t1075 * t1078;
+    w[496] = t1079;
+    let t1080 = if t1074 != 0.0 { 0.0 } else { t1079 };
+    w[497] = t1080;
+    let t1081 = t1073 * t1080;
+    w[498] = t1081;
+    let t1083 = t931 / t930;
+    w[499] = t1083;
+    let t1084 = -t1083;
+    w[500] = t1084;
+    let t1085: f64 = if t928 < 1e-12 { 1.0 } else { 0.0 };
+    w[501] = t1085;
+    let t1086 = 0.5 / t928;
+    w[502] = t1086;
+    let t1087: f64 = if t926 < 1e-24 { 1.0 } else { 0.0 };
+    w[503] = t1087;
+    let t1089 = if t1087 != 0.0 { 0.0 } else { t925 + t925 };
+    let t1090 = t1086 * t1089;
+    w[504] = t1090;
+    let t1091 = if t1085 != 0.0 { 0.0 } else { t1090 };
+    w[505] = t1091;
+    let t1092 = t1084 * t1091;
+    w[506] = t1092;
+    let t1095 = if t891 != 0.0 {
+        if t929 != 0.0 { t931 + t925 * t1092 } else { 0.0 }
     } else {
         0.0
     };
-    let t1058 = t1054 + x[19] * t1055 + t1057;
-    w[160] = t1058;
-    let t1059 = if t1051 != 0.0 { t1058 } else { 0.0 };
-    w[161] = t1059;
-    let t1063 = if t981 != 0.0 {
+    w[507] = t1095;
+    let t1096 = -t1095;
+    let t1098 = x[8] - t903;
+    w[508] = t1098;
+    let t1099 = t920 + t1098 * t1098;
+    let t1100 = if 1e-24 > t1099 { 1e-24 } else { t1099 };
+    let t1101 = t1100.sqrt();
+    w[509] = t1101;
+    let t1102: f64 = if 1e-12 < t1101 { 1.0 } else { 0.0 };
+    w[510] = t1102;
+    let t1103 = if 1e-12 > t1101 { 1e-12 } else { t1101 };
+    w[511] = t1103;
+    let t1104 = 1.0 / t1103;
+    w[512] = t1104;
+    let t1105 = t1104 / t1103;
+    w[513] = t1105;
+    let t1106 = -t1105;
+    w[514] = t1106;
+    let t1107: f64 = if t1101 < 1e-12 { 1.0 } else { 0.0 };
+    w[515] = t1107;
+    let t1108 = 0.5 / t1101;
+    w[516] = t1108;
+    let t1109: f64 = if t1099 < 1e-24 { 1.0 } else { 0.0 };
+    w[517] = t1109;
+    let t1112 = if t1109 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1034 * t1059 } }
+        let t1110 = x[7] - t900;
+        t1110 + t1110
     };
-    let t1064 = if t978 != 0.0 { 0.0 } else { t1063 };
-    let t1065 = if t974 != 0.0 { 0.0 } else { t1064 };
-    let t1066 = if t973 != 0.0 { 0.0 } else { t1065 };
-    let t1067 = if t955 != 0.0 { 0.0 } else { t1066 };
-    let t1079 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t932 + t906 * t1016
-                } else {
-                    if t974 != 0.0 {
-                        t944 + t906 * t1025
-                    } else {
-                        if t973 != 0.0 {
-                            t932 + t906 * t877
-                        } else {
-                            if t955 != 0.0 {
-                                t932 + t906 * -t934
-                            } else {
-                                t944 + t906 * t946
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[162] = t1079;
-    let t1080 = -t1059;
-    w[163] = t1080;
-    let t1082 = if t1051 != 0.0 { x[13] * t1058 + x[19] * t127 } else { 0.0 };
-    let t1083 = -(t1079 * t1080 + t1082);
-    let t1084 = if t991 != 0.0 { 0.0 } else { t1083 };
-    let t1085 = if t987 != 0.0 { 0.0 } else { t1084 };
-    let t1086 = if t981 != 0.0 { 0.0 } else { t1085 };
-    let t1087 = if t978 != 0.0 { 0.0 } else { t1086 };
-    let t1088 = if t974 != 0.0 { 0.0 } else { t1087 };
-    let t1089 = if t973 != 0.0 { 0.0 } else { t1088 };
-    let t1090 = if t955 != 0.0 { 0.0 } else { t1089 };
-    let t1091 = t906 * t1067 - t1090;
-    let t1092 = if t905 != 0.0 { 0.0 } else { t1091 };
-    w[164] = t1092;
-    let t1093 = t886 / t885;
-    let t1094 = -t1093;
-    w[165] = t1094;
-    let t1095: f64 = if t884 < 1e-20 { 1.0 } else { 0.0 };
-    w[166] = t1095;
-    let t1096 = t901 + t901;
-    let t1097 = if t1095 != 0.0 { 0.0 } else { t1096 };
-    let t1098 = t1094 * t1097;
-    let t1099 = t997 / t996;
-    let t1100 = -t1099;
-    w[167] = t1100;
-    let t1101: f64 = if t994 < 1e-12 { 1.0 } else { 0.0 };
-    w[168] = t1101;
-    let t1102 = 0.5 / t994;
-    w[169] = t1102;
-    let t1103: f64 = if t992 < 1e-24 { 1.0 } else { 0.0 };
-    w[170] = t1103;
-    let t1105 = if t1103 != 0.0 { 0.0 } else { t851 + t851 };
-    let t1106 = t1102 * t1105;
-    let t1107 = if t1101 != 0.0 { 0.0 } else { t1106 };
-    let t1108 = t1100 * t1107;
-    w[171] = t1108;
-    let t1110 = t865 / t864;
-    let t1111 = -t1110;
-    w[172] = t1111;
-    let t1112: f64 = if t862 < 1e-12 { 1.0 } else { 0.0 };
-    w[173] = t1112;
-    let t1113 = 0.5 / t862;
-    w[174] = t1113;
-    let t1114: f64 = if t860 < 1e-24 { 1.0 } else { 0.0 };
-    w[175] = t1114;
-    let t1116 = if t1114 != 0.0 { 0.0 } else { t859 + t859 };
-    let t1117 = t1113 * t1116;
-    let t1118 = if t1112 != 0.0 { 0.0 } else { t1117 };
-    let t1119 = t1111 * t1118;
-    w[176] = t1119;
-    let t1122 = if t832 != 0.0 {
-        if t863 != 0.0 { t865 + t859 * t1119 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1123 = -t1122;
-    let t1125 = t1006 / t1005;
+    let t1113 = t1108 * t1112;
+    w[518] = t1113;
+    let t1114 = if t1107 != 0.0 { 0.0 } else { t1113 };
+    w[519] = t1114;
+    let t1115 = t1106 * t1114;
+    w[520] = t1115;
+    let t1118 = t977 * t977 + t985 * t985;
+    let t1119 = if 1e-24 > t1118 { 1e-24 } else { t1118 };
+    let t1120 = t1119.sqrt();
+    w[521] = t1120;
+    let t1121: f64 = if 1e-12 < t1120 { 1.0 } else { 0.0 };
+    w[522] = t1121;
+    let t1122 = if 1e-12 > t1120 { 1e-12 } else { t1120 };
+    w[523] = t1122;
+    let t1123 = 1.0 / t1122;
+    w[524] = t1123;
+    let t1124 = p[111] * t1123;
+    w[525] = t1124;
+    let t1125 = t1123 / t1122;
+    w[526] = t1125;
     let t1126 = -t1125;
-    w[177] = t1126;
-    let t1127: f64 = if t1003 < 1e-12 { 1.0 } else { 0.0 };
-    w[178] = t1127;
-    let t1128 = 0.5 / t1003;
-    w[179] = t1128;
-    let t1129: f64 = if t1001 < 1e-24 { 1.0 } else { 0.0 };
-    w[180] = t1129;
+    w[527] = t1126;
+    let t1127: f64 = if t1120 < 1e-12 { 1.0 } else { 0.0 };
+    w[528] = t1127;
+    let t1128 = 0.5 / t1120;
+    w[529] = t1128;
+    let t1129: f64 = if t1118 < 1e-24 { 1.0 } else { 0.0 };
+    w[530] = t1129;
     let t1132 = if t1129 != 0.0 {
         0.0
     } else {
-        let t1130 = x[7] - t837;
+        let t1130 = p[111] * t977;
         t1130 + t1130
     };
     let t1133 = t1128 * t1132;
+    w[531] = t1133;
     let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
+    w[532] = t1134;
     let t1135 = t1126 * t1134;
-    w[181] = t1135;
-    let t1138 = p[111] * t1014;
-    w[182] = t1138;
-    let t1139 = t1014 / t1013;
-    let t1140 = -t1139;
-    w[183] = t1140;
-    let t1141: f64 = if t1011 < 1e-12 { 1.0 } else { 0.0 };
-    w[184] = t1141;
-    let t1142 = 0.5 / t1011;
-    w[185] = t1142;
-    let t1143: f64 = if t1009 < 1e-24 { 1.0 } else { 0.0 };
-    w[186] = t1143;
-    let t1146 = if t1143 != 0.0 {
+    w[533] = t1135;
+    let t1137 = if t1121 != 0.0 { t1124 + t977 * t1135 } else { t1096 };
+    w[534] = t1137;
+    let t1139 = t1029 * t1029 + t1031 * t1031;
+    let t1140 = if 1e-24 > t1139 { 1e-24 } else { t1139 };
+    let t1141 = t1140.sqrt();
+    w[535] = t1141;
+    let t1142: f64 = if 1e-12 < t1141 { 1.0 } else { 0.0 };
+    w[536] = t1142;
+    let t1143 = if 1e-12 > t1141 { 1e-12 } else { t1141 };
+    w[537] = t1143;
+    let t1144 = 1.0 / t1143;
+    w[538] = t1144;
+    let t1145 = p[111] * t1144;
+    w[539] = t1145;
+    let t1146 = t1144 / t1143;
+    w[540] = t1146;
+    let t1147 = -t1146;
+    w[541] = t1147;
+    let t1148: f64 = if t1141 < 1e-12 { 1.0 } else { 0.0 };
+    w[542] = t1148;
+    let t1149 = 0.5 / t1141;
+    w[543] = t1149;
+    let t1150: f64 = if t1139 < 1e-24 { 1.0 } else { 0.0 };
+    w[544] = t1150;
+    let t1153 = if t1150 != 0.0 {
         0.0
     } else {
-        let t1144 = p[111] * t933;
-        t1144 + t1144
+        let t1151 = p[111] * t1029;
+        t1151 + t1151
     };
-    let t1147 = t1142 * t1146;
-    let t1148 = if t1141 != 0.0 { 0.0 } else { t1147 };
-    let t1149 = t1140 * t1148;
-    w[187] = t1149;
-    let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[111] * t1023;
-    w[188] = t1153;
-    let t1154 = t1023 / t1022;
-    let t1155 = -t1154;
-    w[189] = t1155;
-    let t1156: f64 = if t1020 < 1e-12 { 1.0 } else { 0.0 };
-    w[190] = t1156;
-    let t1157 = 0.5 / t1020;
-    w[191] = t1157;
-    let t1158: f64 = if t1018 < 1e-24 { 1.0 } else { 0.0 };
-    w[192] = t1158;
-    let t1161 = if t1158 != 0.0 {
-        0.0
+    let t1154 = t1149 * t1153;
+    w[545] = t1154;
+    let t1155 = if t1148 != 0.0 { 0.0 } else { t1154 };
+    w[546] = t1155;
+    let t1156 = t1147 * t1155;
+    w[547] = t1156;
+    let t1158 = if t1142 != 0.0 { t1145 + t1029 * t1156 } else { t1096 };
+    w[548] = t1158;
+    let t1162 = t993 / t992;
+    w[549] = t1162;
+    let t1163 = -t1162;
+    w[550] = t1163;
+    let t1164: f64 = if t991 < 1e-20 { 1.0 } else { 0.0 };
+    w[551] = t1164;
+    let t1165 = x[7] - t973;
+    let t1166 = t1165 + t1165;
+    let t1167 = if t1164 != 0.0 { 0.0 } else { t1166 };
+    w[552] = t1167;
+    let t1168 = t1163 * t1167;
+    w[553] = t1168;
+    let t1169 = 0.5 / t996;
+    w[554] = t1169;
+    let t1170: f64 = if t994 < 1e-24 { 1.0 } else { 0.0 };
+    w[555] = t1170;
+    let t1171 = if t1170 != 0.0 { 0.0 } else { t1166 };
+    let t1172 = t1169 * t1171;
+    w[556] = t1172;
+    let t1173 = t982 * t1172 - t1;
+    w[557] = t1173;
+    let t1175 = if t1006 != 0.0 {
+        let t1160 = if t967 != 0.0 { t1095 } else { t1096 };
+        -t1160
     } else {
-        let t1159 = p[111] * t945;
-        t1159 + t1159
+        t1001 * t1168 + t993 * t1173
     };
-    let t1162 = t1157 * t1161;
-    let t1163 = if t1156 != 0.0 { 0.0 } else { t1162 };
-    let t1164 = t1155 * t1163;
-    w[193] = t1164;
-    let t1166 = if t1021 != 0.0 { t1153 + t945 * t1164 } else { t1123 };
-    let t1170 = t917 / t916;
-    let t1171 = -t1170;
-    w[194] = t1171;
-    let t1172: f64 = if t915 < 1e-20 { 1.0 } else { 0.0 };
-    w[195] = t1172;
-    let t1173 = x[7] - t911;
-    let t1174 = t1173 + t1173;
-    let t1175 = if t1172 != 0.0 { 0.0 } else { t1174 };
-    let t1176 = t1171 * t1175;
-    let t1177 = 0.5 / t920;
-    w[196] = t1177;
-    let t1178: f64 = if t918 < 1e-24 { 1.0 } else { 0.0 };
-    w[197] = t1178;
-    let t1179 = if t1178 != 0.0 { 0.0 } else { t1174 };
-    let t1180 = t1177 * t1179;
-    w[198] = t1180;
-    let t1181 = t914 * t1180 - t7;
-    let t1183 = if t930 != 0.0 {
-        let t1168 = if t910 != 0.0 { t1122 } else { t1123 };
-        -t1168
+    w[558] = t1175;
+    let t1177 = t1016 / t1015;
+    w[559] = t1177;
+    let t1178 = -t1177;
+    w[560] = t1178;
+    let t1179: f64 = if t1014 < 1e-20 { 1.0 } else { 0.0 };
+    w[561] = t1179;
+    let t1180 = t1023 + t1023;
+    let t1181 = if t1179 != 0.0 { 0.0 } else { t1180 };
+    w[562] = t1181;
+    let t1182 = t1178 * t1181;
+    w[563] = t1182;
+    let t1183 = 0.5 / t1019;
+    w[564] = t1183;
+    let t1184: f64 = if t1017 < 1e-24 { 1.0 } else { 0.0 };
+    w[565] = t1184;
+    let t1185 = if t1184 != 0.0 { 0.0 } else { t1180 };
+    let t1186 = t1183 * t1185;
+    w[566] = t1186;
+    let t1187 = t1 + t979 * t1186;
+    w[567] = t1187;
+    let t1189 = if t1027 != 0.0 {
+        if t964 != 0.0 { t1095 } else { t1096 }
     } else {
-        t925 * t1176 + t917 * t1181
+        t1024 * t1182 + t1016 * t1187
     };
-    let t1185 = 0.5 / t889;
-    w[199] = t1185;
-    let t1186: f64 = if t887 < 1e-24 { 1.0 } else { 0.0 };
-    w[200] = t1186;
-    let t1187 = if t1186 != 0.0 { 0.0 } else { t1096 };
-    let t1188 = t1185 * t1187;
-    w[201] = t1188;
-    let t1189 = t7 + t883 * t1188;
-    let t1191 = if t905 != 0.0 {
-        if t858 != 0.0 { t1122 } else { t1123 }
+    w[568] = t1189;
+    let t1197 = if t917 != 0.0 {
+        if t1069 != 0.0 { t908 * t1081 - t1071 } else { t1096 }
     } else {
-        t902 * t1098 + t886 * t1189
-    };
-    let t1199 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t1108 - t997 } else { t1123 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t1135 - t1006 } else { t1123 }
+        if t924 != 0.0 {
+            if t1102 != 0.0 { t919 * t1115 - t1104 } else { t1096 }
         } else {
-            if t981 != 0.0 {
-                t1123
+            if t963 != 0.0 {
+                t1096
             } else {
-                if t978 != 0.0 {
-                    -t1151
+                if t1035 != 0.0 {
+                    -t1137
                 } else {
-                    if t974 != 0.0 {
-                        -t1166
+                    if t1037 != 0.0 {
+                        -t1158
                     } else {
-                        if t973 != 0.0 {
-                            t1123
+                        if t1054 != 0.0 {
+                            t1096
                         } else {
-                            if t955 != 0.0 { t1183 } else { -t1191 }
+                            if t1056 != 0.0 { t1175 } else { -t1189 }
                         }
                     }
                 }
             }
         }
     };
-    w[202] = t1199;
-    let t1203 = if t981 != 0.0 {
+    w[569] = t1197;
+    let t1198 = -t1197;
+    w[570] = t1198;
+    let t1199 = if t1065 != 0.0 { t1198 } else { 0.0 };
+    w[571] = t1199;
+    out[10] = t575 - x[18] * t887 - x[19] * t1199;
+    let t1200 = x[8] - p[13];
+    let t1201 = t214 * (t1200 + t1200);
+    w[572] = t1201;
+    let t1203 = if t213 != 0.0 { 5.0 * t1201 } else { 0.0 };
+    let t1204 = t212 * t1203 + t220 * t1201;
+    w[573] = t1204;
+    let t1207 = if t35 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t1199 } }
+        let t1205 = p[110] * t17;
+        t1205 + t1205
     };
-    let t1204 = if t978 != 0.0 { 0.0 } else { t1203 };
-    let t1205 = if t974 != 0.0 { 0.0 } else { t1204 };
-    let t1206 = if t973 != 0.0 { 0.0 } else { t1205 };
-    let t1207 = if t955 != 0.0 { 0.0 } else { t1206 };
-    let t1219 = if t991 != 0.0 {
+    let t1208 = t34 * t1207;
+    w[574] = t1208;
+    let t1209 = if t33 != 0.0 { 0.0 } else { t1208 };
+    w[575] = t1209;
+    let t1210 = t32 * t1209;
+    w[576] = t1210;
+    let t1211 = t13 * t1210;
+    w[577] = t1211;
+    let t1213 = t94 + t94;
+    w[578] = t1213;
+    let t1214 = if t56 != 0.0 { 0.0 } else { t1213 };
+    w[579] = t1214;
+    let t1215 = t55 * t1214;
+    w[580] = t1215;
+    let t1216 = if t61 != 0.0 { 0.0 } else { t1213 };
+    let t1217 = t60 * t1216;
+    w[581] = t1217;
+    let t1218 = t5 * t1217;
+    let t1219 = t1218 - t49;
+    w[582] = t1219;
+    let t1221 = t49 - t1218;
+    w[583] = t1221;
+    let t1223 = if t46 != 0.0 {
+        t51 * t1215 + t53 * t1219
+    } else {
+        t68 * t1215 + t53 * t1221
+    };
+    w[584] = t1223;
+    let t1227 = if t86 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 {
+        let t1225 = 4.0 * t74;
+        t1225 + t1225
+    };
+    let t1228 = t85 * t1227;
+    w[585] = t1228;
+    let t1229 = if t84 != 0.0 { 0.0 } else { t1228 };
+    w[586] = t1229;
+    let t1230 = t83 * t1229;
+    w[587] = t1230;
+    let t1232 = if t105 != 0.0 { 0.0 } else { t1213 };
+    let t1233 = t104 * t1232;
+    w[588] = t1233;
+    let t1234 = if t103 != 0.0 { 0.0 } else { t1233 };
+    w[589] = t1234;
+    let t1235 = t102 * t1234;
+    w[590] = t1235;
+    let t1238 = if t78 != 0.0 {
+        t73 * t1230
+    } else {
+        if t98 != 0.0 { t67 * t1235 } else { 0.0 }
+    };
+    w[591] = t1238;
+    let t1240 = if t8 != 0.0 { if t24 != 0.0 { -t1211 } else { t1223 } } else { -t1238 };
+    w[592] = t1240;
+    let t1241 = -t1240;
+    w[593] = t1241;
+    let t1242 = if p[15] != 0.0 { t1241 } else { 0.0 };
+    w[594] = t1242;
+    let t1244 = if t451 != 0.0 { 0.0 } else { t334 + t334 };
+    let t1245 = t450 * t1244;
+    w[595] = t1245;
+    let t1246 = if t449 != 0.0 { 0.0 } else { t1245 };
+    w[596] = t1246;
+    let t1247 = t448 * t1246;
+    w[597] = t1247;
+    let t1251 = if t462 != 0.0 {
+        0.0
+    } else {
+        let t1249 = x[8] - p[17];
+        t1249 + t1249
+    };
+    let t1252 = t461 * t1251;
+    w[598] = t1252;
+    let t1253 = if t460 != 0.0 { 0.0 } else { t1252 };
+    w[599] = t1253;
+    let t1254 = t459 * t1253;
+    w[600] = t1254;
+    let t1257 = if t265 != 0.0 {
+        if t304 != 0.0 { t300 * t1254 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[601] = t1257;
+    let t1258 = -t1257;
+    let t1261 = if t484 != 0.0 { 0.0 } else { t473 + t473 };
+    let t1262 = t483 * t1261;
+    w[602] = t1262;
+    let t1263 = if t482 != 0.0 { 0.0 } else { t1262 };
+    w[603] = t1263;
+    let t1264 = t481 * t1263;
+    w[604] = t1264;
+    let t1269 = if t504 != 0.0 {
+        0.0
+    } else {
+        let t1267 = p[111] * t360;
+        t1267 + t1267
+    };
+    let t1270 = t503 * t1269;
+    w[605] = t1270;
+    let t1271 = if t502 != 0.0 { 0.0 } else { t1270 };
+    w[606] = t1271;
+    let t1272 = t501 * t1271;
+    w[607] = t1272;
+    let t1274 = if t496 != 0.0 { t352 * t1272 } else { t1258 };
+    w[608] = t1274;
+    let t1278 = if t525 != 0.0 {
+        0.0
+    } else {
+        let t1276 = p[111] * t406;
+        t1276 + t1276
+    };
+    let t1279 = t524 * t1278;
+    w[609] = t1279;
+    let t1280 = if t523 != 0.0 { 0.0 } else { t1279 };
+    w[610] = t1280;
+    let t1281 = t522 * t1280;
+    w[611] = t1281;
+    let t1283 = if t517 != 0.0 { t404 * t1281 } else { t1258 };
+    w[612] = t1283;
+    let t1287 = x[8] - t356;
+    let t1288 = t1287 + t1287;
+    let t1289 = if t539 != 0.0 { 0.0 } else { t1288 };
+    w[613] = t1289;
+    let t1290 = t538 * t1289;
+    w[614] = t1290;
+    let t1291 = if t545 != 0.0 { 0.0 } else { t1288 };
+    let t1292 = t544 * t1291;
+    w[615] = t1292;
+    let t1293 = t357 * t1292 - t371;
+    w[616] = t1293;
+    let t1295 = if t381 != 0.0 {
+        let t1285 = if t342 != 0.0 { t1257 } else { t1258 };
+        -t1285
+    } else {
+        t376 * t1290 + t368 * t1293
+    };
+    w[617] = t1295;
+    let t1297 = x[8] - t353;
+    let t1298 = t1297 + t1297;
+    let t1299 = if t554 != 0.0 { 0.0 } else { t1298 };
+    w[618] = t1299;
+    let t1300 = t553 * t1299;
+    w[619] = t1300;
+    let t1301 = if t559 != 0.0 { 0.0 } else { t1298 };
+    let t1302 = t558 * t1301;
+    w[620] = t1302;
+    let t1303 = t354 * t1302 - t394;
+    w[621] = t1303;
+    let t1305 = if t402 != 0.0 {
+        if t339 != 0.0 { t1257 } else { t1258 }
+    } else {
+        t399 * t1300 + t391 * t1303
+    };
+    w[622] = t1305;
+    let t1313 = if t292 != 0.0 {
+        if t444 != 0.0 { t282 * t1247 } else { t1258 }
+    } else {
+        if t299 != 0.0 {
+            if t477 != 0.0 { t294 * t1264 } else { t1258 }
+        } else {
+            if t338 != 0.0 {
+                t1258
+            } else {
+                if t410 != 0.0 {
+                    -t1274
+                } else {
+                    if t412 != 0.0 {
+                        -t1283
+                    } else {
+                        if t429 != 0.0 {
+                            t1258
+                        } else {
+                            if t431 != 0.0 { t1295 } else { -t1305 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[623] = t1313;
+    let t1314 = -t1313;
+    w[624] = t1314;
+    let t1315 = if t440 != 0.0 { t1314 } else { 0.0 };
+    w[625] = t1315;
+    let t1316 = 2.0 * -(t206 * t1204) - x[16] * t1242 - x[17] * t1315;
+    let t1318 = if t764 != 0.0 { 0.0 } else { t647 + t647 };
+    let t1319 = t763 * t1318;
+    w[626] = t1319;
+    let t1320 = if t762 != 0.0 { 0.0 } else { t1319 };
+    w[627] = t1320;
+    let t1321 = t761 * t1320;
+    w[628] = t1321;
+    let t1325 = if t775 != 0.0 {
+        0.0
+    } else {
+        let t1323 = x[8] - p[22];
+        t1323 + t1323
+    };
+    let t1326 = t774 * t1325;
+    w[629] = t1326;
+    let t1327 = if t773 != 0.0 { 0.0 } else { t1326 };
+    w[630] = t1327;
+    let t1328 = t772 * t1327;
+    w[631] = t1328;
+    let t1331 = if t579 != 0.0 {
+        if t617 != 0.0 { t613 * t1328 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[632] = t1331;
+    let t1332 = -t1331;
+    let t1335 = if t797 != 0.0 { 0.0 } else { t786 + t786 };
+    let t1336 = t796 * t1335;
+    w[633] = t1336;
+    let t1337 = if t795 != 0.0 { 0.0 } else { t1336 };
+    w[634] = t1337;
+    let t1338 = t794 * t1337;
+    w[635] = t1338;
+    let t1343 = if t817 != 0.0 {
+        0.0
+    } else {
+        let t1341 = p[111] * t673;
+        t1341 + t1341
+    };
+    let t1344 = t816 * t1343;
+    w[636] = t1344;
+    let t1345 = if t815 != 0.0 { 0.0 } else { t1344 };
+    w[637] = t1345;
+    let t1346 = t814 * t1345;
+    w[638] = t1346;
+    let t1348 = if t809 != 0.0 { t665 * t1346 } else { t1332 };
+    w[639] = t1348;
+    let t1352 = if t838 != 0.0 {
+        0.0
+    } else {
+        let t1350 = p[111] * t719;
+        t1350 + t1350
+    };
+    let t1353 = t837 * t1352;
+    w[640] = t1353;
+    let t1354 = if t836 != 0.0 { 0.0 } else { t1353 };
+    w[641] = t1354;
+    let t1355 = t835 * t1354;
+    w[642] = t1355;
+    let t1357 = if t830 != 0.0 { t717 * t1355 } else { t1332 };
+    w[643] = t1357;
+    let t1361 = x[8] - t669;
+    let t1362 = t1361 + t1361;
+    let t1363 = if t852 != 0.0 { 0.0 } else { t1362 };
+    w[644] = t1363;
+    let t1364 = t851 * t1363;
+    w[645] = t1364;
+    let t1365 = if t858 != 0.0 { 0.0 } else { t1362 };
+    let t1366 = t857 * t1365;
+    w[646] = t1366;
+    let t1367 = t670 * t1366 - t684;
+    w[647] = t1367;
+    let t1369 = if t694 != 0.0 {
+        let t1359 = if t655 != 0.0 { t1331 } else { t1332 };
+        -t1359
+    } else {
+        t689 * t1364 + t681 * t1367
+    };
+    w[648] = t1369;
+    let t1371 = x[8] - t666;
+    let t1372 = t1371 + t1371;
+    let t1373 = if t867 != 0.0 { 0.0 } else { t1372 };
+    w[649] = t1373;
+    let t1374 = t866 * t1373;
+    w[650] = t1374;
+    let t1375 = if t872 != 0.0 { 0.0 } else { t1372 };
+    let t1376 = t871 * t1375;
+    w[651] = t1376;
+    let t1377 = t667 * t1376 - t707;
+    w[652] = t1377;
+    let t1379 = if t715 != 0.0 {
+        if t652 != 0.0 { t1331 } else { t1332 }
+    } else {
+        t712 * t1374 + t704 * t1377
+    };
+    w[653] = t1379;
+    let t1387 = if t605 != 0.0 {
+        if t757 != 0.0 { t596 * t1321 } else { t1332 }
+    } else {
+        if t612 != 0.0 {
+            if t790 != 0.0 { t607 * t1338 } else { t1332 }
+        } else {
+            if t651 != 0.0 {
+                t1332
+            } else {
+                if t723 != 0.0 {
+                    -t1348
+                } else {
+                    if t725 != 0.0 {
+                        -t1357
+                    } else {
+                        if t742 != 0.0 {
+                            t1332
+                        } else {
+                            if t744 != 0.0 { t1369 } else { -t1379 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[654] = t1387;
+    let t1388 = -t1387;
+    w[655] = t1388;
+    let t1389 = if t753 != 0.0 { t1388 } else { 0.0 };
+    w[656] = t1389;
+    let t1391 = if t1076 != 0.0 { 0.0 } else { t959 + t959 };
+    let t1392 = t1075 * t1391;
+    w[657] = t1392;
+    let t1393 = if t1074 != 0.0 { 0.0 } else { t1392 };
+    w[658] = t1393;
+    let t1394 = t1073 * t1393;
+    w[659] = t1394;
+    let t1398 = if t1087 != 0.0 {
+        0.0
+    } else {
+        let t1396 = x[8] - p[27];
+        t1396 + t1396
+    };
+    let t1399 = t1086 * t1398;
+    w[660] = t1399;
+    let t1400 = if t1085 != 0.0 { 0.0 } else { t1399 };
+    w[661] = t1400;
+    let t1401 = t1084 * t1400;
+    w[662] = t1401;
+    let t1404 = if t891 != 0.0 {
+        if t929 != 0.0 { t925 * t1401 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[663] = t1404;
+    let t1405 = -t1404;
+    let t1408 = if t1109 != 0.0 { 0.0 } else { t1098 + t1098 };
+    let t1409 = t1108 * t1408;
+    w[664] = t1409;
+    let t1410 = if t1107 != 0.0 { 0.0 } else { t1409 };
+    w[665] = t1410;
+    let t1411 = t1106 * t1410;
+    w[666] = t1411;
+    let t1416 = if t1129 != 0.0 {
+        0.0
+    } else {
+        let t1414 = p[111] * t985;
+        t1414 + t1414
+    };
+    let t1417 = t1128 * t1416;
+    w[667] = t1417;
+    let t1418 = if t1127 != 0.0 { 0.0 } else { t1417 };
+    w[668] = t1418;
+    let t1419 = t1126 * t1418;
+    w[669] = t1419;
+    let t1421 = if t1121 != 0.0 { t977 * t1419 } else { t1405 };
+    w[670] = t1421;
+    let t1425 = if t1150 != 0.0 {
+        0.0
+    } else {
+        let t1423 = p[111] * t1031;
+        t1423 + t1423
+    };
+    let t1426 = t1149 * t1425;
+    w[671] = t1426;
+    let t1427 = if t1148 != 0.0 { 0.0 } else { t1426 };
+    w[672] = t1427;
+    let t1428 = t1147 * t1427;
+    w[673] = t1428;
+    let t1430 = if t1142 != 0.0 { t1029 * t1428 } else { t1405 };
+    w[674] = t1430;
+    let t1434 = x[8] - t981;
+    let t1435 = t1434 + t1434;
+    let t1436 = if t1164 != 0.0 { 0.0 } else { t1435 };
+    w[675] = t1436;
+    let t1437 = t1163 * t1436;
+    w[676] = t1437;
+    let t1438 = if t1170 != 0.0 { 0.0 } else { t1435 };
+    let t1439 = t1169 * t1438;
+    w[677] = t1439;
+    let t1440 = t982 * t1439 - t996;
+    w[678] = t1440;
+    let t1442 = if t1006 != 0.0 {
+        let t1432 = if t967 != 0.0 { t1404 } else { t1405 };
+        -t1432
+    } else {
+        t1001 * t1437 + t993 * t1440
+    };
+    w[679] = t1442;
+    let t1444 = x[8] - t978;
+    let t1445 = t1444 + t1444;
+    let t1446 = if t1179 != 0.0 { 0.0 } else { t1445 };
+    w[680] = t1446;
+    let t1447 = t1178 * t1446;
+    w[681] = t1447;
+    let t1448 = if t1184 != 0.0 { 0.0 } else { t1445 };
+    let t1449 = t1183 * t1448;
+    w[682] = t1449;
+    let t1450 = t979 * t1449 - t1019;
+    w[683] = t1450;
+    let t1452 = if t1027 != 0.0 {
+        if t964 != 0.0 { t1404 } else { t1405 }
+    } else {
+        t1024 * t1447 + t1016 * t1450
+    };
+    w[684] = t1452;
+    let t1460 = if t917 != 0.0 {
+        if t1069 != 0.0 { t908 * t1394 } else { t1405 }
+    } else {
+        if t924 != 0.0 {
+            if t1102 != 0.0 { t919 * t1411 } else { t1405 }
+        } else {
+            if t963 != 0.0 {
+                t1405
+            } else {
+                if t1035 != 0.0 {
+                    -t1421
+                } else {
+                    if t1037 != 0.0 {
+                        -t1430
+                    } else {
+                        if t1054 != 0.0 {
+                            t1405
+                        } else {
+                            if t1056 != 0.0 { t1442 } else { -t1452 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[685] = t1460;
+    let t1461 = -t1460;
+    w[686] = t1461;
+    let t1462 = if t1065 != 0.0 { t1461 } else { 0.0 };
+    w[687] = t1462;
+    out[11] = t1316 - x[18] * t1389 - x[19] * t1462;
+    let t1464 = if t35 != 0.0 { 0.0 } else { t13 + t13 };
+    let t1465 = t34 * t1464;
+    w[688] = t1465;
+    let t1466 = if t33 != 0.0 { 0.0 } else { t1465 };
+    w[689] = t1466;
+    let t1467 = t32 * t1466;
+    w[690] = t1467;
+    let t1468 = t28 + t13 * t1467;
+    w[691] = t1468;
+    let t1472 = if t86 != 0.0 { 0.0 } else { t73 + t73 };
+    let t1473 = t85 * t1472;
+    w[692] = t1473;
+    let t1474 = if t84 != 0.0 { 0.0 } else { t1473 };
+    w[693] = t1474;
+    let t1475 = t83 * t1474;
+    w[694] = t1475;
+    let t1477 = if t78 != 0.0 { t80 + t73 * t1475 } else { 0.0 };
+    w[695] = t1477;
+    let t1479 = if t8 != 0.0 { if t24 != 0.0 { -t1468 } else { 0.0 } } else { -t1477 };
+    w[696] = t1479;
+    let t1480 = -t1479;
+    w[697] = t1480;
+    let t1481 = if p[15] != 0.0 { t1480 } else { 0.0 };
+    w[698] = t1481;
+    let t1483 = if t504 != 0.0 { 0.0 } else { t352 + t352 };
+    let t1484 = t503 * t1483;
+    w[699] = t1484;
+    let t1485 = if t502 != 0.0 { 0.0 } else { t1484 };
+    w[700] = t1485;
+    let t1486 = t501 * t1485;
+    w[701] = t1486;
+    let t1488 = if t496 != 0.0 { t498 + t352 * t1486 } else { 0.0 };
+    w[702] = t1488;
+    let t1491 = if t525 != 0.0 { 0.0 } else { t404 + t404 };
+    let t1492 = t524 * t1491;
+    w[703] = t1492;
+    let t1493 = if t523 != 0.0 { 0.0 } else { t1492 };
+    w[704] = t1493;
+    let t1494 = t522 * t1493;
+    w[705] = t1494;
+    let t1496 = if t517 != 0.0 { t519 + t404 * t1494 } else { 0.0 };
+    w[706] = t1496;
+    let t1502 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
+            if t338 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 {
-                    t906 * t1151 - p[111]
-                } else {
-                    if t974 != 0.0 {
-                        t906 * t1166 - p[111]
-                    } else {
-                        if t973 != 0.0 {
-                            t906 * t1122 - p[111]
-                        } else {
-                            if t955 != 0.0 {
-                                t906 * -t1183 - p[111]
-                            } else {
-                                t906 * t1191 - p[111]
-                            }
-                        }
-                    }
-                }
+                if t410 != 0.0 { -t1488 } else { if t412 != 0.0 { -t1496 } else { 0.0 } }
             }
         }
     };
-    w[203] = t1219;
-    let t1220 = -(t1080 * t1219);
-    let t1221 = if t991 != 0.0 { 0.0 } else { t1220 };
-    let t1222 = if t987 != 0.0 { 0.0 } else { t1221 };
-    let t1223 = if t981 != 0.0 { 0.0 } else { t1222 };
-    let t1224 = if t978 != 0.0 { 0.0 } else { t1223 };
-    let t1225 = if t974 != 0.0 { 0.0 } else { t1224 };
-    let t1226 = if t973 != 0.0 { 0.0 } else { t1225 };
-    let t1227 = if t955 != 0.0 { 0.0 } else { t1226 };
-    let t1228 = t906 * t1207 - t1227;
-    let t1229 = if t905 != 0.0 { 0.0 } else { t1228 };
-    let t1230 = t1092 * t1098 + t886 * t1229;
-    w[204] = t1230;
-    let t1231 = if t955 != 0.0 { t1089 } else { 0.0 };
-    let t1232 = if t955 != 0.0 { t1066 } else { 0.0 };
-    let t1233 = t1231 - t906 * t1232;
-    let t1234 = if t930 != 0.0 { 0.0 } else { t1233 };
-    w[205] = t1234;
-    let t1235 = if t955 != 0.0 { t1226 } else { 0.0 };
-    let t1236 = if t955 != 0.0 { t1206 } else { 0.0 };
-    let t1237 = t1235 - t906 * t1236;
-    let t1238 = if t930 != 0.0 { 0.0 } else { t1237 };
-    let t1239 = t1234 * t1176 + t917 * t1238;
-    w[206] = t1239;
-    let t1245 = if t1012 != 0.0 { t936 * t1014 } else { t898 };
-    let t1247 = if t1021 != 0.0 { t948 * t1023 } else { t898 };
-    let t1248 = -t943;
-    let t1255 = if t991 != 0.0 {
-        if t995 != 0.0 { t853 * t997 } else { t899 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t1000 * t1006 } else { t899 }
-        } else {
-            if t981 != 0.0 {
-                t899
-            } else {
-                if t978 != 0.0 {
-                    t1245
-                } else {
-                    if t974 != 0.0 {
-                        t1247
-                    } else {
-                        if t973 != 0.0 {
-                            t899
-                        } else {
-                            if t955 != 0.0 { t931 } else { t1248 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[207] = t1255;
-    let t1259 = if t981 != 0.0 {
+    w[707] = t1502;
+    let t1503 = -t1502;
+    w[708] = t1503;
+    let t1504 = if t440 != 0.0 { t1503 } else { 0.0 };
+    w[709] = t1504;
+    let t1506 = if t817 != 0.0 { 0.0 } else { t665 + t665 };
+    let t1507 = t816 * t1506;
+    w[710] = t1507;
+    let t1508 = if t815 != 0.0 { 0.0 } else { t1507 };
+    w[711] = t1508;
+    let t1509 = t814 * t1508;
+    w[712] = t1509;
+    let t1511 = if t809 != 0.0 { t811 + t665 * t1509 } else { 0.0 };
+    w[713] = t1511;
+    let t1514 = if t838 != 0.0 { 0.0 } else { t717 + t717 };
+    let t1515 = t837 * t1514;
+    w[714] = t1515;
+    let t1516 = if t836 != 0.0 { 0.0 } else { t1515 };
+    w[715] = t1516;
+    let t1517 = t835 * t1516;
+    w[716] = t1517;
+    let t1519 = if t830 != 0.0 { t832 + t717 * t1517 } else { 0.0 };
+    w[717] = t1519;
+    let t1525 = if t605 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1255 * t1080 } }
-    };
-    let t1260 = if t978 != 0.0 { 0.0 } else { t1259 };
-    let t1261 = if t974 != 0.0 { 0.0 } else { t1260 };
-    let t1262 = if t973 != 0.0 { 0.0 } else { t1261 };
-    let t1263 = if t955 != 0.0 { t1262 } else { 0.0 };
-    let t1275 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
+        if t612 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
+            if t651 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 {
-                    t935 + t906 * t1245
-                } else {
-                    if t974 != 0.0 {
-                        t947 + t906 * t1247
-                    } else {
-                        if t973 != 0.0 {
-                            t935 + t906 * t899
-                        } else {
-                            if t955 != 0.0 {
-                                t935 + t906 * t931
-                            } else {
-                                t947 + t906 * t1248
-                            }
-                        }
-                    }
-                }
+                if t723 != 0.0 { -t1511 } else { if t725 != 0.0 { -t1519 } else { 0.0 } }
             }
         }
     };
-    w[208] = t1275;
-    let t1277 = if t1051 != 0.0 { x[14] * t1058 + x[19] * t109 } else { 0.0 };
-    let t1278 = t1275 * t1080 + t1277;
-    let t1279 = if t991 != 0.0 { 0.0 } else { t1278 };
-    let t1280 = if t987 != 0.0 { 0.0 } else { t1279 };
-    let t1281 = if t981 != 0.0 { 0.0 } else { t1280 };
-    let t1282 = if t978 != 0.0 { 0.0 } else { t1281 };
-    let t1283 = if t974 != 0.0 { 0.0 } else { t1282 };
-    let t1284 = if t973 != 0.0 { 0.0 } else { t1283 };
-    let t1285 = if t955 != 0.0 { t1284 } else { 0.0 };
-    let t1286 = t906 * t1263 + t1285;
-    let t1287 = if t930 != 0.0 { 0.0 } else { t1286 };
-    w[209] = t1287;
-    let t1291 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t1119 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1292 = -t1291;
-    let t1297 = if t1012 != 0.0 { t936 * t1149 } else { t1291 };
-    let t1299 = if t1021 != 0.0 { t948 * t1164 } else { t1291 };
-    let t1302 = t912 * t1180 - t920;
-    let t1304 = if t930 != 0.0 {
-        let t1300 = if t910 != 0.0 { t1291 } else { t1292 };
-        -t1300
-    } else {
-        t921 * t1176 + t917 * t1302
-    };
-    let t1306 = t881 * t1188 - t889;
-    let t1308 = if t905 != 0.0 {
-        if t858 != 0.0 { t1291 } else { t1292 }
-    } else {
-        t890 * t1098 + t886 * t1306
-    };
-    let t1309 = -t1308;
-    let t1316 = if t991 != 0.0 {
-        if t995 != 0.0 { t853 * t1108 } else { t1292 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t1000 * t1135 } else { t1292 }
-        } else {
-            if t981 != 0.0 {
-                t1292
-            } else {
-                if t978 != 0.0 {
-                    t1297
-                } else {
-                    if t974 != 0.0 {
-                        t1299
-                    } else {
-                        if t973 != 0.0 {
-                            t1292
-                        } else {
-                            if t955 != 0.0 { t1304 } else { t1309 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[210] = t1316;
-    let t1320 = if t981 != 0.0 {
+    w[718] = t1525;
+    let t1526 = -t1525;
+    w[719] = t1526;
+    let t1527 = if t753 != 0.0 { t1526 } else { 0.0 };
+    w[720] = t1527;
+    let t1529 = if t1129 != 0.0 { 0.0 } else { t977 + t977 };
+    let t1530 = t1128 * t1529;
+    w[721] = t1530;
+    let t1531 = if t1127 != 0.0 { 0.0 } else { t1530 };
+    w[722] = t1531;
+    let t1532 = t1126 * t1531;
+    w[723] = t1532;
+    let t1534 = if t1121 != 0.0 { t1123 + t977 * t1532 } else { 0.0 };
+    w[724] = t1534;
+    let t1537 = if t1150 != 0.0 { 0.0 } else { t1029 + t1029 };
+    let t1538 = t1149 * t1537;
+    w[725] = t1538;
+    let t1539 = if t1148 != 0.0 { 0.0 } else { t1538 };
+    w[726] = t1539;
+    let t1540 = t1147 * t1539;
+    w[727] = t1540;
+    let t1542 = if t1142 != 0.0 { t1144 + t1029 * t1540 } else { 0.0 };
+    w[728] = t1542;
+    let t1548 = if t917 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t1316 } }
-    };
-    let t1321 = if t978 != 0.0 { 0.0 } else { t1320 };
-    let t1322 = if t974 != 0.0 { 0.0 } else { t1321 };
-    let t1323 = if t973 != 0.0 { 0.0 } else { t1322 };
-    let t1324 = if t955 != 0.0 { t1323 } else { 0.0 };
-    w[211] = t1324;
-    let t1336 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
+        if t924 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
+            if t963 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 {
-                    t906 * t1297
+                if t1035 != 0.0 {
+                    -t1534
                 } else {
-                    if t974 != 0.0 {
-                        t906 * t1299
+                    if t1037 != 0.0 { -t1542 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[729] = t1548;
+    let t1549 = -t1548;
+    w[730] = t1549;
+    let t1550 = if t1065 != 0.0 { t1549 } else { 0.0 };
+    w[731] = t1550;
+    out[12] = -(x[16] * t1481) - x[17] * t1504 - x[18] * t1527 - x[19] * t1550;
+    let t1552 = if t35 != 0.0 { 0.0 } else { t17 + t17 };
+    let t1553 = t34 * t1552;
+    w[732] = t1553;
+    let t1554 = if t33 != 0.0 { 0.0 } else { t1553 };
+    w[733] = t1554;
+    let t1555 = t32 * t1554;
+    w[734] = t1555;
+    let t1556 = t13 * t1555;
+    w[735] = t1556;
+    let t1560 = if t86 != 0.0 { 0.0 } else { t74 + t74 };
+    let t1561 = t85 * t1560;
+    w[736] = t1561;
+    let t1562 = if t84 != 0.0 { 0.0 } else { t1561 };
+    w[737] = t1562;
+    let t1563 = t83 * t1562;
+    w[738] = t1563;
+    let t1565 = if t78 != 0.0 { t73 * t1563 } else { 0.0 };
+    w[739] = t1565;
+    let t1567 = if t8 != 0.0 { if t24 != 0.0 { -t1556 } else { 0.0 } } else { -t1565 };
+    w[740] = t1567;
+    let t1568 = -t1567;
+    w[741] = t1568;
+    let t1569 = if p[15] != 0.0 { t1568 } else { 0.0 };
+    w[742] = t1569;
+    let t1571 = if t504 != 0.0 { 0.0 } else { t360 + t360 };
+    let t1572 = t503 * t1571;
+    w[743] = t1572;
+    let t1573 = if t502 != 0.0 { 0.0 } else { t1572 };
+    w[744] = t1573;
+    let t1574 = t501 * t1573;
+    w[745] = t1574;
+    let t1576 = if t496 != 0.0 { t352 * t1574 } else { 0.0 };
+    w[746] = t1576;
+    let t1579 = if t525 != 0.0 { 0.0 } else { t406 + t406 };
+    let t1580 = t524 * t1579;
+    w[747] = t1580;
+    let t1581 = if t523 != 0.0 { 0.0 } else { t1580 };
+    w[748] = t1581;
+    let t1582 = t522 * t1581;
+    w[749] = t1582;
+    let t1584 = if t517 != 0.0 { t404 * t1582 } else { 0.0 };
+    w[750] = t1584;
+    let t1590 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 { -t1576 } else { if t412 != 0.0 { -t1584 } else { 0.0 } }
+            }
+        }
+    };
+    w[751] = t1590;
+    let t1591 = -t1590;
+    w[752] = t1591;
+    let t1592 = if t440 != 0.0 { t1591 } else { 0.0 };
+    w[753] = t1592;
+    let t1594 = if t817 != 0.0 { 0.0 } else { t673 + t673 };
+    let t1595 = t816 * t1594;
+    w[754] = t1595;
+    let t1596 = if t815 != 0.0 { 0.0 } else { t1595 };
+    w[755] = t1596;
+    let t1597 = t814 * t1596;
+    w[756] = t1597;
+    let t1599 = if t809 != 0.0 { t665 * t1597 } else { 0.0 };
+    w[757] = t1599;
+    let t1602 = if t838 != 0.0 { 0.0 } else { t719 + t719 };
+    let t1603 = t837 * t1602;
+    w[758] = t1603;
+    let t1604 = if t836 != 0.0 { 0.0 } else { t1603 };
+    w[759] = t1604;
+    let t1605 = t835 * t1604;
+    w[760] = t1605;
+    let t1607 = if t830 != 0.0 { t717 * t1605 } else { 0.0 };
+    w[761] = t1607;
+    let t1613 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 { -t1599 } else { if t725 != 0.0 { -t1607 } else { 0.0 } }
+            }
+        }
+    };
+    w[762] = t1613;
+    let t1614 = -t1613;
+    w[763] = t1614;
+    let t1615 = if t753 != 0.0 { t1614 } else { 0.0 };
+    w[764] = t1615;
+    let t1617 = if t1129 != 0.0 { 0.0 } else { t985 + t985 };
+    let t1618 = t1128 * t1617;
+    w[765] = t1618;
+    let t1619 = if t1127 != 0.0 { 0.0 } else { t1618 };
+    w[766] = t1619;
+    let t1620 = t1126 * t1619;
+    w[767] = t1620;
+    let t1622 = if t1121 != 0.0 { t977 * t1620 } else { 0.0 };
+    w[768] = t1622;
+    let t1625 = if t1150 != 0.0 { 0.0 } else { t1031 + t1031 };
+    let t1626 = t1149 * t1625;
+    w[769] = t1626;
+    let t1627 = if t1148 != 0.0 { 0.0 } else { t1626 };
+    w[770] = t1627;
+    let t1628 = t1147 * t1627;
+    w[771] = t1628;
+    let t1630 = if t1142 != 0.0 { t1029 * t1628 } else { 0.0 };
+    w[772] = t1630;
+    let t1636 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    -t1622
+                } else {
+                    if t1037 != 0.0 { -t1630 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[773] = t1636;
+    let t1637 = -t1636;
+    w[774] = t1637;
+    let t1638 = if t1065 != 0.0 { t1637 } else { 0.0 };
+    w[775] = t1638;
+    out[13] = -(x[16] * t1569) - x[17] * t1592 - x[18] * t1615 - x[19] * t1638;
+    let t1639 = 2.0 + x[20] * 2.0;
+    out[14] = t1639;
+    out[28] = t1639;
+    let t1640 = t13 * t28;
+    w[776] = t1640;
+    let t1644 = if t46 != 0.0 { t53 * t51 } else { t53 * t68 };
+    w[777] = t1644;
+    let t1649 = if t78 != 0.0 {
+        t73 * t80
+    } else {
+        if t98 != 0.0 { t67 * t100 } else { -1.0 }
+    };
+    w[778] = t1649;
+    let t1651 = if t8 != 0.0 { if t24 != 0.0 { -t1640 } else { t1644 } } else { -t1649 };
+    w[779] = t1651;
+    let t1652 = -t1651;
+    w[780] = t1652;
+    let t1653 = if p[15] != 0.0 { t1652 } else { 0.0 };
+    w[781] = t1653;
+    out[15] = -t1653;
+    let t1659 = if t496 != 0.0 { t352 * t498 } else { t319 };
+    w[782] = t1659;
+    let t1662 = if t517 != 0.0 { t404 * t519 } else { t319 };
+    w[783] = t1662;
+    let t1671 = if t292 != 0.0 {
+        if t444 != 0.0 { t282 * t446 } else { t319 }
+    } else {
+        if t299 != 0.0 {
+            if t477 != 0.0 { t294 * t479 } else { t319 }
+        } else {
+            if t338 != 0.0 {
+                t319
+            } else {
+                if t410 != 0.0 {
+                    -t1659
+                } else {
+                    if t412 != 0.0 {
+                        -t1662
                     } else {
-                        if t973 != 0.0 {
-                            t906 * t1292
+                        if t429 != 0.0 {
+                            t319
                         } else {
-                            if t955 != 0.0 { t906 * t1304 } else { t906 * t1309 }
+                            if t431 != 0.0 { t383 } else { -t405 }
                         }
                     }
                 }
             }
         }
     };
-    w[212] = t1336;
-    let t1337 = t1080 * t1336;
-    let t1338 = if t991 != 0.0 { 0.0 } else { t1337 };
-    let t1339 = if t987 != 0.0 { 0.0 } else { t1338 };
-    let t1340 = if t981 != 0.0 { 0.0 } else { t1339 };
-    let t1341 = if t978 != 0.0 { 0.0 } else { t1340 };
-    let t1342 = if t974 != 0.0 { 0.0 } else { t1341 };
-    let t1343 = if t973 != 0.0 { 0.0 } else { t1342 };
-    let t1344 = if t955 != 0.0 { t1343 } else { 0.0 };
-    let t1345 = t906 * t1324 + t1344;
-    let t1346 = if t930 != 0.0 { 0.0 } else { t1345 };
-    let t1347 = t1287 * t1176 + t917 * t1346;
-    w[213] = t1347;
-    let t1348 = t917 * t1287;
-    let t1349 = t917 * t1234;
-    w[214] = t1349;
-    let t1350 = t914 * t1349 + t912 * t1348;
-    w[215] = t1350;
-    let t1351 = -(t1177 / t920);
-    w[216] = t1351;
-    let t1353 = if t1178 != 0.0 {
-        0.0
+    w[784] = t1671;
+    let t1672 = -t1671;
+    w[785] = t1672;
+    let t1673 = if t440 != 0.0 { t1672 } else { 0.0 };
+    w[786] = t1673;
+    out[16] = -t1673;
+    let t1679 = if t809 != 0.0 { t665 * t811 } else { t632 };
+    w[787] = t1679;
+    let t1682 = if t830 != 0.0 { t717 * t832 } else { t632 };
+    w[788] = t1682;
+    let t1691 = if t605 != 0.0 {
+        if t757 != 0.0 { t596 * t759 } else { t632 }
     } else {
-        t1177 * (t914 * t1239 + (t912 * t1347 - t1348)) + t1350 * (t1180 * t1351)
-    };
-    let t1355 = t925 * t1234 + t921 * t1287;
-    w[217] = t1355;
-    let t1356 = -(t1170 / t916);
-    w[218] = t1356;
-    let t1358 = if t1172 != 0.0 {
-        0.0
-    } else {
-        let t1354 = t1234 * t1181 + t925 * t1238 + (t1287 * t1302 + t921 * t1346);
-        t1171 * t1354 + t1355 * -(t917 * t1176 + t1175 * t1356)
-    };
-    let t1359 = t1353 + t1358;
-    w[219] = t1359;
-    let t1361 = if t1178 != 0.0 { 0.0 } else { t1350 * t1177 };
-    let t1363 = if t1172 != 0.0 { 0.0 } else { t1355 * t1171 };
-    let t1364 = t1361 + t1363;
-    w[220] = t1364;
-    let t1365 = t912 * t1359 - t1364;
-    let t1366 = t1365 + (t7 * t1239 + (t1348 * t1180 + t920 * t1347) + t1365);
-    let t1367 = if t978 != 0.0 { t1203 } else { 0.0 };
-    let t1368 = if t973 != 0.0 { t1205 } else { 0.0 };
-    let t1369 = if t978 != 0.0 { t1259 } else { 0.0 };
-    let t1370 = if t978 != 0.0 { t1281 } else { 0.0 };
-    let t1371 = t906 * t1369 + t1370;
-    let t1372 = if t1012 != 0.0 { t1371 } else { 0.0 };
-    w[221] = t1372;
-    let t1373 = if t978 != 0.0 { t1063 } else { 0.0 };
-    let t1374 = if t978 != 0.0 { t1086 } else { 0.0 };
-    let t1375 = t906 * t1373 - t1374;
-    let t1376 = if t1012 != 0.0 { t1375 } else { 0.0 };
-    w[222] = t1376;
-    let t1377 = t936 * t1372 + t933 * t1376;
-    w[223] = t1377;
-    let t1379 = if t1141 != 0.0 { 0.0 } else { t1377 * t1140 };
-    w[224] = t1379;
-    let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
-    w[225] = t1381;
-    let t1382 = p[111] * t1381;
-    w[226] = t1382;
-    let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
-    w[227] = t1383;
-    let t1384 = if t978 != 0.0 { t1340 } else { 0.0 };
-    let t1385 = t906 * t1383 + t1384;
-    let t1386 = if t1012 != 0.0 { t1385 } else { 0.0 };
-    w[228] = t1386;
-    let t1387 = if t978 != 0.0 { t1223 } else { 0.0 };
-    let t1388 = t906 * t1367 - t1387;
-    let t1389 = if t1012 != 0.0 { t1388 } else { 0.0 };
-    let t1390 = -(t1139 / t1013);
-    w[229] = t1390;
-    let t1393 = -(t1142 / t1011);
-    w[230] = t1393;
-    let t1395 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t1392 = if t1141 != 0.0 {
-            0.0
+        if t612 != 0.0 {
+            if t790 != 0.0 { t607 * t792 } else { t632 }
         } else {
-            t1140 * (t936 * t1386 + (p[111] * t1376 + t933 * t1389))
-                + t1377 * -(t1014 * t1149 + t1148 * t1390)
-        };
-        t1142 * t1392 + t1379 * (t1147 * t1393)
-    };
-    w[231] = t1395;
-    let t1396 = t1382 + t933 * t1395;
-    let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
-    w[232] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[111] * (t1367 + (t1368 + t1236) - t1397));
-    let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
-    let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
-    let t1401 = -(t906 * t1399 + t1400);
-    let t1402 = if t905 != 0.0 { 0.0 } else { t1401 };
-    w[233] = t1402;
-    let t1403 = if t955 != 0.0 { 0.0 } else { t1323 };
-    w[234] = t1403;
-    let t1404 = if t955 != 0.0 { 0.0 } else { t1343 };
-    let t1405 = -(t906 * t1403 + t1404);
-    let t1406 = if t905 != 0.0 { 0.0 } else { t1405 };
-    let t1407 = t1402 * t1098 + t886 * t1406;
-    w[235] = t1407;
-    let t1408 = t886 * t1402;
-    let t1409 = t886 * t1092;
-    w[236] = t1409;
-    let t1410 = t883 * t1409 + t881 * t1408;
-    w[237] = t1410;
-    let t1411 = -(t1185 / t889);
-    w[238] = t1411;
-    let t1413 = if t1186 != 0.0 {
-        0.0
-    } else {
-        t1185 * (t883 * t1230 + (t881 * t1407 - t1408)) + t1410 * (t1188 * t1411)
-    };
-    let t1415 = t902 * t1092 + t890 * t1402;
-    w[239] = t1415;
-    let t1416 = -(t1093 / t885);
-    w[240] = t1416;
-    let t1418 = if t1095 != 0.0 {
-        0.0
-    } else {
-        let t1414 = t1092 * t1189 + t902 * t1229 + (t1402 * t1306 + t890 * t1406);
-        t1094 * t1414 + t1415 * -(t886 * t1098 + t1097 * t1416)
-    };
-    let t1419 = t1413 + t1418;
-    w[241] = t1419;
-    let t1421 = if t1186 != 0.0 { 0.0 } else { t1410 * t1185 };
-    let t1423 = if t1095 != 0.0 { 0.0 } else { t1415 * t1094 };
-    let t1424 = t1421 + t1423;
-    w[242] = t1424;
-    let t1425 = t881 * t1419 - t1424;
-    let t1426 = if t974 != 0.0 { t1204 } else { 0.0 };
-    let t1427 = if t974 != 0.0 { t1260 } else { 0.0 };
-    let t1428 = if t974 != 0.0 { t1282 } else { 0.0 };
-    let t1429 = t906 * t1427 + t1428;
-    let t1430 = if t1021 != 0.0 { t1429 } else { 0.0 };
-    w[243] = t1430;
-    let t1431 = if t974 != 0.0 { t1064 } else { 0.0 };
-    let t1432 = if t974 != 0.0 { t1087 } else { 0.0 };
-    let t1433 = t906 * t1431 - t1432;
-    let t1434 = if t1021 != 0.0 { t1433 } else { 0.0 };
-    w[244] = t1434;
-    let t1435 = t948 * t1430 + t945 * t1434;
-    w[245] = t1435;
-    let t1437 = if t1156 != 0.0 { 0.0 } else { t1435 * t1155 };
-    w[246] = t1437;
-    let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
-    w[247] = t1439;
-    let t1440 = p[111] * t1439;
-    w[248] = t1440;
-    let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
-    w[249] = t1441;
-    let t1442 = if t974 != 0.0 { t1341 } else { 0.0 };
-    let t1443 = t906 * t1441 + t1442;
-    let t1444 = if t1021 != 0.0 { t1443 } else { 0.0 };
-    w[250] = t1444;
-    let t1445 = if t974 != 0.0 { t1224 } else { 0.0 };
-    let t1446 = t906 * t1426 - t1445;
-    let t1447 = if t1021 != 0.0 { t1446 } else { 0.0 };
-    let t1448 = -(t1154 / t1022);
-    w[251] = t1448;
-    let t1451 = -(t1157 / t1020);
-    w[252] = t1451;
-    let t1453 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t1450 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (t948 * t1444 + (p[111] * t1434 + t945 * t1447))
-                + t1435 * -(t1023 * t1164 + t1163 * t1448)
-        };
-        t1157 * t1450 + t1437 * (t1162 * t1451)
-    };
-    w[253] = t1453;
-    let t1454 = t1440 + t945 * t1453;
-    let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
-    w[254] = t1455;
-    let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[111] * (t1426 + t1207 - t1455);
-    let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
-    let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
-    let t1476 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1457 = if t1021 != 0.0 { 0.0 } else { t1429 };
-            let t1458 = if t1012 != 0.0 { 0.0 } else { t1371 };
-            let t1459 = if t905 != 0.0 { t1401 } else { 0.0 };
-            let t1460 = if t858 != 0.0 { t1459 } else { 0.0 };
-            let t1461 = if t930 != 0.0 { t1286 } else { 0.0 };
-            let t1462 = -t1461;
-            let t1463 = if t910 != 0.0 { t1462 } else { 0.0 };
-            let t1464 = if t973 != 0.0 { t1261 } else { 0.0 };
-            let t1465 = if t981 != 0.0 { t1280 } else { 0.0 };
-            let t1466 = if t973 != 0.0 { t1283 } else { 0.0 };
-            let t1468 = if t1004 != 0.0 { 0.0 } else { t1467 };
-            let t1470 = if t995 != 0.0 { 0.0 } else { t1469 };
-            let t1471 = if t858 != 0.0 { 0.0 } else { t1459 };
-            let t1472 = if t910 != 0.0 { 0.0 } else { t1462 };
-            let t1473 = t906 * t1464 + t1465 + t1466 + t1468 + t1470 + t1471 + t1472;
-            t1457 + t1458 + t1460 + t1463 - t1473
-        } else {
-            0.0
+            if t651 != 0.0 {
+                t632
+            } else {
+                if t723 != 0.0 {
+                    -t1679
+                } else {
+                    if t725 != 0.0 {
+                        -t1682
+                    } else {
+                        if t742 != 0.0 {
+                            t632
+                        } else {
+                            if t744 != 0.0 { t696 } else { -t718 }
+                        }
+                    }
+                }
+            }
         }
-    } else {
-        0.0
     };
-    w[255] = t1476;
-    let t1487 = if t987 != 0.0 { t1084 } else { 0.0 };
-    let t1489 = if t991 != 0.0 { t1083 } else { 0.0 };
-    let t1496 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1477 = if t973 != 0.0 { t1065 } else { 0.0 };
-            let t1478 = if t905 != 0.0 { t1091 } else { 0.0 };
-            let t1479 = if t858 != 0.0 { t1478 } else { 0.0 };
-            let t1480 = if t930 != 0.0 { t1233 } else { 0.0 };
-            let t1481 = -t1480;
-            let t1482 = if t910 != 0.0 { t1481 } else { 0.0 };
-            let t1483 = if t981 != 0.0 { t1085 } else { 0.0 };
-            let t1484 = if t973 != 0.0 { t1088 } else { 0.0 };
-            let t1485 = if t1021 != 0.0 { 0.0 } else { t1433 };
-            let t1486 = if t1012 != 0.0 { 0.0 } else { t1375 };
-            let t1488 = if t1004 != 0.0 { 0.0 } else { t1487 };
-            let t1490 = if t995 != 0.0 { 0.0 } else { t1489 };
-            let t1491 = if t858 != 0.0 { 0.0 } else { t1478 };
-            let t1492 = if t910 != 0.0 { 0.0 } else { t1481 };
-            let t1493 = t1483 + t1484 + t1485 + t1486 + t1488 + t1490 + t1491 + t1492;
-            t906 * t1477 + t1479 + t1482 - t1493
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t1497 = t833 * t1476 + t859 * t1496;
-    w[256] = t1497;
-    let t1499 = if t1112 != 0.0 { 0.0 } else { t1497 * t1111 };
-    w[257] = t1499;
-    let t1501 = if t1114 != 0.0 { 0.0 } else { t1499 * t1113 };
-    w[258] = t1501;
-    let t1509 = if t973 != 0.0 { t1322 } else { 0.0 };
-    w[259] = t1509;
-    let t1512 = if t987 != 0.0 { t1338 } else { 0.0 };
-    let t1514 = if t991 != 0.0 { t1337 } else { 0.0 };
-    let t1521 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1502 = if t1021 != 0.0 { 0.0 } else { t1443 };
-            let t1503 = if t1012 != 0.0 { 0.0 } else { t1385 };
-            let t1504 = if t905 != 0.0 { t1405 } else { 0.0 };
-            let t1505 = if t858 != 0.0 { t1504 } else { 0.0 };
-            let t1506 = if t930 != 0.0 { t1345 } else { 0.0 };
-            let t1507 = -t1506;
-            let t1508 = if t910 != 0.0 { t1507 } else { 0.0 };
-            let t1510 = if t981 != 0.0 { t1339 } else { 0.0 };
-            let t1511 = if t973 != 0.0 { t1342 } else { 0.0 };
-            let t1513 = if t1004 != 0.0 { 0.0 } else { t1512 };
-            let t1515 = if t995 != 0.0 { 0.0 } else { t1514 };
-            let t1516 = if t858 != 0.0 { 0.0 } else { t1504 };
-            let t1517 = if t910 != 0.0 { 0.0 } else { t1507 };
-            let t1518 = t906 * t1509 + t1510 + t1511 + t1513 + t1515 + t1516 + t1517;
-            t1502 + t1503 + t1505 + t1508 - t1518
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[260] = t1521;
-    let t1531 = if t987 != 0.0 { t1221 } else { 0.0 };
-    let t1533 = if t991 != 0.0 { t1220 } else { 0.0 };
-    let t1540 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1522 = if t905 != 0.0 { t1228 } else { 0.0 };
-            let t1523 = if t858 != 0.0 { t1522 } else { 0.0 };
-            let t1524 = if t930 != 0.0 { t1237 } else { 0.0 };
-            let t1525 = -t1524;
-            let t1526 = if t910 != 0.0 { t1525 } else { 0.0 };
-            let t1527 = if t981 != 0.0 { t1222 } else { 0.0 };
-            let t1528 = if t973 != 0.0 { t1225 } else { 0.0 };
-            let t1529 = if t1021 != 0.0 { 0.0 } else { t1446 };
-            let t1530 = if t1012 != 0.0 { 0.0 } else { t1388 };
-            let t1532 = if t1004 != 0.0 { 0.0 } else { t1531 };
-            let t1534 = if t995 != 0.0 { 0.0 } else { t1533 };
-            let t1535 = if t858 != 0.0 { 0.0 } else { t1522 };
-            let t1536 = if t910 != 0.0 { 0.0 } else { t1525 };
-            let t1537 = t1527 + t1528 + t1529 + t1530 + t1532 + t1534 + t1535 + t1536;
-            t906 * t1368 + t1523 + t1526 - t1537
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t1541 = -(t1110 / t864);
-    w[261] = t1541;
-    let t1544 = -(t1113 / t862);
-    w[262] = t1544;
-    let t1546 = if t1114 != 0.0 {
-        0.0
-    } else {
-        let t1543 = if t1112 != 0.0 {
-            0.0
-        } else {
-            t1111 * (t833 * t1521 + (t1496 + t859 * t1540))
-                + t1497 * -(t865 * t1119 + t1118 * t1541)
-        };
-        t1113 * t1543 + t1499 * (t1117 * t1544)
-    };
-    w[263] = t1546;
-    let t1547 = t1501 + t859 * t1546;
-    let t1548 = t1398 - t1456 + (t1547 + (t1496 * t1119 + t865 * t1540 + t1547));
-    let t1549 = if t1004 != 0.0 { t1512 } else { 0.0 };
-    w[264] = t1549;
-    let t1550 = if t1004 != 0.0 { t1531 } else { 0.0 };
-    let t1551 = if t1004 != 0.0 { t1487 } else { 0.0 };
-    let t1552 = if t1004 != 0.0 { t1467 } else { 0.0 };
-    w[265] = t1552;
-    let t1553 = t1000 * t1552 + t982 * t1551;
-    w[266] = t1553;
-    let t1554 = -(t1125 / t1005);
-    w[267] = t1554;
-    let t1558 = if t1127 != 0.0 { 0.0 } else { t1553 * t1126 };
-    w[268] = t1558;
-    let t1559 = -(t1128 / t1003);
-    w[269] = t1559;
-    let t1561 = if t1129 != 0.0 {
-        0.0
-    } else {
-        let t1556 = if t1127 != 0.0 {
-            0.0
-        } else {
-            t1126 * (t1000 * t1549 + (t982 * t1550 - t1551))
-                + t1553 * -(t1006 * t1135 + t1134 * t1554)
-        };
-        t1128 * t1556 + t1558 * (t1133 * t1559)
-    };
-    w[270] = t1561;
-    let t1563 = if t1129 != 0.0 { 0.0 } else { t1558 * t1128 };
-    w[271] = t1563;
-    let t1564 = t982 * t1561 - t1563;
-    let t1565 = if t995 != 0.0 { t1514 } else { 0.0 };
-    w[272] = t1565;
-    let t1566 = if t995 != 0.0 { t1533 } else { 0.0 };
-    let t1567 = if t995 != 0.0 { t1489 } else { 0.0 };
-    let t1568 = if t995 != 0.0 { t1469 } else { 0.0 };
-    w[273] = t1568;
-    let t1569 = t853 * t1568 + t845 * t1567;
-    w[274] = t1569;
-    let t1570 = -(t1099 / t996);
-    w[275] = t1570;
-    let t1574 = if t1101 != 0.0 { 0.0 } else { t1569 * t1100 };
-    w[276] = t1574;
-    let t1575 = -(t1102 / t994);
-    w[277] = t1575;
-    let t1577 = if t1103 != 0.0 {
-        0.0
-    } else {
-        let t1572 = if t1101 != 0.0 {
-            0.0
-        } else {
-            t1100 * (t853 * t1565 + (t845 * t1566 - t1567))
-                + t1569 * -(t997 * t1108 + t1107 * t1570)
-        };
-        t1102 * t1572 + t1574 * (t1106 * t1575)
-    };
-    w[278] = t1577;
-    let t1579 = if t1103 != 0.0 { 0.0 } else { t1574 * t1102 };
-    w[279] = t1579;
-    let t1580 = t845 * t1577 - t1579;
-    let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
-        - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
-    w[280] = t1581;
-    let t1582 = p[23] - p[21];
-    let t1583 = p[24] - p[22];
-    let t1584 = t1582 * t1582 + t1583 * t1583;
-    let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
-    w[281] = t1585;
-    let t1586 = p[22] - x[8];
-    w[282] = t1586;
-    let t1587 = t1583 * (p[21] - x[7]) - t1582 * t1586;
-    let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
-    w[283] = t1588;
-    let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
-    w[284] = t1589;
-    let t1590 = if t1589 != 0.0 { p[23] } else { p[21] };
-    w[285] = t1590;
-    let t1591 = if t1589 != 0.0 { p[21] } else { p[23] };
-    let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[24] } else { p[22] };
-    w[286] = t1593;
-    let t1594 = if t1589 != 0.0 { p[22] } else { p[24] };
-    let t1595 = t1593 - t1594;
-    let t1596 = t1592 * t1592 + t1595 * t1595;
-    let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
-    w[287] = t1597;
-    let t1598 = t1591 - x[7];
-    w[288] = t1598;
-    let t1599 = t1594 - x[8];
-    w[289] = t1599;
-    let t1602 = if t1597 != 0.0 {
-        0.0
-    } else {
-        let t1600 = if 1e-20 > t1596 { 1e-20 } else { t1596 };
-        -(t1598 * t1592 + t1599 * t1595) / t1600
-    };
-    w[290] = t1602;
-    let t1603: f64 = if t1602 < 0.0 { 1.0 } else { 0.0 };
-    w[291] = t1603;
-    let t1604 = x[7] - t1591;
-    w[292] = t1604;
-    let t1605 = t1604 - t1592 * t1602;
-    let t1606 = x[8] - t1594;
-    w[293] = t1606;
-    let t1607 = t1606 - t1595 * t1602;
-    let t1608 = t1605 * t1605 + t1607 * t1607;
-    let t1609: f64 = if t1608 <= t856 { 1.0 } else { 0.0 };
-    w[294] = t1609;
-    let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
-    w[295] = t1610;
-    let t1611 = x[7] - p[21];
-    w[296] = t1611;
-    let t1612 = t1586 * t1586 + t1611 * t1611;
-    w[297] = t1612;
-    let t1613 = if 1e-24 > t1612 { 1e-24 } else { t1612 };
-    let t1614 = t1613.sqrt();
-    w[298] = t1614;
-    let t1615: f64 = if 1e-12 < t1614 { 1.0 } else { 0.0 };
-    w[299] = t1615;
-    let t1616 = if 1e-12 > t1614 { 1e-12 } else { t1614 };
-    w[300] = t1616;
-    let t1617 = 1.0 / t1616;
-    w[301] = t1617;
-    let t1620 = if 1e-24 > t1584 { 1e-24 } else { t1584 };
-    let t1621 = t1620.sqrt();
-    let t1622: f64 = if 1e-12 < t1621 { 1.0 } else { 0.0 };
-    let t1623 = if 1e-12 > t1621 { 1e-12 } else { t1621 };
-    let t1624 = 1.0 / t1623;
-    let t1629 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1611 * t1617 } else { -1.0 }
-    } else {
-        let t1626 = if t1622 != 0.0 { t1583 * t1624 } else { 0.0 };
-        if t1588 != 0.0 { t1626 } else { -t1626 }
-    };
-    w[302] = t1629;
-    let t1630 = -t1629;
-    w[303] = t1630;
-    let t1631 = if t1610 != 0.0 { t1629 } else { t1630 };
-    w[304] = t1631;
-    let t1632 = if t1610 != 0.0 { t1591 } else { t1590 };
-    let t1633 = t1632 - x[7];
-    w[305] = t1633;
-    let t1634 = if t1610 != 0.0 { t1594 } else { t1593 };
-    w[306] = t1634;
-    let t1635 = t1634 - x[8];
-    w[307] = t1635;
-    let t1636 = t1633 * t1633 + t1635 * t1635;
-    w[308] = t1636;
-    let t1637 = if 1e-20 > t1636 { 1e-20 } else { t1636 };
-    w[309] = t1637;
-    let t1638 = 1.0 / t1637;
-    w[310] = t1638;
-    let t1639 = t1636 - t856;
-    w[311] = t1639;
-    let t1640 = if 1e-24 > t1639 { 1e-24 } else { t1639 };
-    let t1641 = t1640.sqrt();
-    w[312] = t1641;
-    let t1642 = t1633 * t1641 + t7 * t1635;
-    w[313] = t1642;
-    let t1643 = t1638 * t1642;
-    w[314] = t1643;
-    let t1650 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t1617 } else { 0.0 }
-    } else {
-        let t1647 = if t1622 != 0.0 { t1582 * t1624 } else { 1.0 };
-        if t1588 != 0.0 { t1647 } else { -t1647 }
-    };
-    w[315] = t1650;
-    let t1651 = -t1650;
-    w[316] = t1651;
-    let t1652 = if t1610 != 0.0 { t1650 } else { t1651 };
-    w[317] = t1652;
-    let t1653 = x[7] - t1632;
-    w[318] = t1653;
-    let t1654 = t7 * t1653 + t1635 * t1641;
-    w[319] = t1654;
-    let t1655 = t1638 * t1654;
-    w[320] = t1655;
-    let t1656 = t1631 * t1643 - t1652 * t1655;
-    let t1657: f64 = if t1656 <= 0.0 { 1.0 } else { 0.0 };
-    w[321] = t1657;
-    let t1658: f64 = if 1.0 < t1602 { 1.0 } else { 0.0 };
-    w[322] = t1658;
-    let t1659 = if t1658 != 0.0 { t1609 } else { 0.0 };
-    let t1661 = if t1659 != 0.0 { if t1610 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[323] = t1661;
-    let t1662 = if t1661 != 0.0 { t1590 } else { t1591 };
-    w[324] = t1662;
-    let t1663 = t1662 - x[7];
-    w[325] = t1663;
-    let t1664 = if t1661 != 0.0 { t1593 } else { t1594 };
-    w[326] = t1664;
-    let t1665 = t1664 - x[8];
-    w[327] = t1665;
-    let t1666 = t1663 * t1663 + t1665 * t1665;
-    w[328] = t1666;
-    let t1667 = if 1e-20 > t1666 { 1e-20 } else { t1666 };
-    w[329] = t1667;
-    let t1668 = 1.0 / t1667;
-    w[330] = t1668;
-    let t1669 = t1666 - t856;
-    w[331] = t1669;
-    let t1670 = if 1e-24 > t1669 { 1e-24 } else { t1669 };
-    let t1671 = t1670.sqrt();
-    w[332] = t1671;
-    let t1672 = t1663 * t1671 - t7 * t1665;
-    w[333] = t1672;
-    let t1673 = t1668 * t1672;
-    w[334] = t1673;
-    let t1674 = if t1661 != 0.0 { t1629 } else { t1630 };
-    w[335] = t1674;
+    w[789] = t1691;
+    let t1692 = -t1691;
+    w[790] = t1692;
+    let t1693 = if t753 != 0.0 { t1692 } else { 0.0 };
+    w[791] = t1693;
+    out[17] = -t1693;
+    let t1699 = if t1121 != 0.0 { t977 * t1123 } else { t944 };
+    w[792] = t1699;
 }
-/// Part 2 of [`human_hess`] (its statements 1200..1800).
+/// Part 2 of [`human_jac_hess`] (its statements 1200..1800).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -11181,534 +12327,1527 @@ fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
-    let t7 = w[2];
-    let t109 = w[47];
-    let t127 = w[54];
-    let t856 = w[113];
-    let t906 = w[126];
-    let t1581 = w[280];
-    let t1585 = w[281];
-    let t1586 = w[282];
-    let t1588 = w[283];
-    let t1589 = w[284];
-    let t1590 = w[285];
-    let t1593 = w[286];
-    let t1597 = w[287];
-    let t1598 = w[288];
-    let t1599 = w[289];
-    let t1602 = w[290];
-    let t1603 = w[291];
-    let t1604 = w[292];
-    let t1606 = w[293];
-    let t1609 = w[294];
-    let t1610 = w[295];
-    let t1611 = w[296];
-    let t1612 = w[297];
-    let t1614 = w[298];
-    let t1615 = w[299];
-    let t1616 = w[300];
-    let t1617 = w[301];
-    let t1629 = w[302];
-    let t1630 = w[303];
-    let t1631 = w[304];
-    let t1633 = w[305];
-    let t1635 = w[307];
-    let t1636 = w[308];
-    let t1637 = w[309];
-    let t1638 = w[310];
-    let t1639 = w[311];
-    let t1641 = w[312];
-    let t1642 = w[313];
-    let t1643 = w[314];
-    let t1650 = w[315];
-    let t1651 = w[316];
-    let t1652 = w[317];
-    let t1653 = w[318];
-    let t1654 = w[319];
-    let t1655 = w[320];
-    let t1657 = w[321];
-    let t1658 = w[322];
-    let t1661 = w[323];
-    let t1662 = w[324];
-    let t1663 = w[325];
-    let t1665 = w[327];
-    let t1666 = w[328];
-    let t1667 = w[329];
-    let t1668 = w[330];
-    let t1669 = w[331];
-    let t1671 = w[332];
-    let t1672 = w[333];
-    let t1673 = w[334];
-    let t1674 = w[335];
-    let t1675 = -t1674;
-    let t1676 = t7 * t1663 + t1665 * t1671;
-    w[113] = t1676;
-    let t1677 = t1668 * t1676;
-    let t1678 = if t1661 != 0.0 { t1650 } else { t1651 };
-    let t1679 = -t1678;
-    let t1680 = t1673 * t1675 - t1677 * t1679;
-    let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
-    w[280] = t1681;
-    let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[111] * t1663;
-    let t1684 = x[9] - t1683;
-    w[283] = t1684;
-    let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[111] * t1665;
-    let t1687 = x[10] - t1686;
-    w[284] = t1687;
-    let t1688 = t1682 * t1684 + t1685 * t1687;
-    let t1689: f64 = if t1688 < 0.0 { 1.0 } else { 0.0 };
-    let t1693 = if t1689 != 0.0 {
-        1e300
+fn human_jac_hess_part_2(
+    x: &[f64; 22],
+    p: &[f64; 163],
+    w: &mut [f64; 883],
+    out: &mut [f64; 213],
+) {
+    let t0 = w[0];
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t9 = w[6];
+    let t10 = w[7];
+    let t11 = w[8];
+    let t12 = w[9];
+    let t13 = w[10];
+    let t14 = w[11];
+    let t15 = w[12];
+    let t16 = w[13];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t26 = w[16];
+    let t27 = w[17];
+    let t28 = w[18];
+    let t29 = w[19];
+    let t30 = w[20];
+    let t31 = w[21];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t39 = w[26];
+    let t40 = w[27];
+    let t41 = w[28];
+    let t42 = w[29];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t52 = w[33];
+    let t53 = w[34];
+    let t54 = w[35];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t57 = w[38];
+    let t58 = w[39];
+    let t59 = w[40];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t63 = w[43];
+    let t65 = w[44];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t69 = w[47];
+    let t71 = w[48];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t77 = w[51];
+    let t78 = w[52];
+    let t79 = w[53];
+    let t80 = w[54];
+    let t81 = w[55];
+    let t82 = w[56];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t90 = w[61];
+    let t91 = w[62];
+    let t92 = w[63];
+    let t94 = w[64];
+    let t97 = w[65];
+    let t98 = w[66];
+    let t99 = w[67];
+    let t100 = w[68];
+    let t101 = w[69];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t107 = w[74];
+    let t108 = w[75];
+    let t109 = w[76];
+    let t112 = w[77];
+    let t114 = w[78];
+    let t115 = w[79];
+    let t116 = w[80];
+    let t120 = w[81];
+    let t122 = w[83];
+    let t123 = w[84];
+    let t125 = w[85];
+    let t127 = w[87];
+    let t129 = w[88];
+    let t134 = w[91];
+    let t139 = w[92];
+    let t141 = w[94];
+    let t146 = w[97];
+    let t149 = w[98];
+    let t152 = w[100];
+    let t153 = w[101];
+    let t154 = w[102];
+    let t155 = w[103];
+    let t156 = w[104];
+    let t158 = w[105];
+    let t162 = w[106];
+    let t164 = w[108];
+    let t165 = w[109];
+    let t172 = w[110];
+    let t174 = w[112];
+    let t176 = w[113];
+    let t179 = w[115];
+    let t180 = w[116];
+    let t181 = w[117];
+    let t186 = w[118];
+    let t188 = w[120];
+    let t189 = w[121];
+    let t196 = w[122];
+    let t198 = w[124];
+    let t200 = w[125];
+    let t203 = w[127];
+    let t204 = w[128];
+    let t207 = w[130];
+    let t211 = w[132];
+    let t221 = w[139];
+    let t222 = w[140];
+    let t226 = w[141];
+    let t228 = w[143];
+    let t229 = w[144];
+    let t231 = w[145];
+    let t233 = w[147];
+    let t235 = w[148];
+    let t241 = w[151];
+    let t243 = w[152];
+    let t247 = w[153];
+    let t249 = w[155];
+    let t254 = w[158];
+    let t257 = w[159];
+    let t260 = w[161];
+    let t261 = w[162];
+    let t265 = w[163];
+    let t266 = w[164];
+    let t292 = w[167];
+    let t299 = w[169];
+    let t304 = w[172];
+    let t306 = w[174];
+    let t318 = w[175];
+    let t326 = w[177];
+    let t327 = w[178];
+    let t334 = w[179];
+    let t338 = w[180];
+    let t339 = w[181];
+    let t342 = w[182];
+    let t346 = w[183];
+    let t347 = w[184];
+    let t349 = w[185];
+    let t350 = w[186];
+    let t355 = w[190];
+    let t358 = w[193];
+    let t360 = w[194];
+    let t368 = w[196];
+    let t371 = w[197];
+    let t372 = w[198];
+    let t381 = w[200];
+    let t382 = w[201];
+    let t383 = w[202];
+    let t391 = w[204];
+    let t394 = w[205];
+    let t395 = w[206];
+    let t402 = w[208];
+    let t403 = w[209];
+    let t405 = w[211];
+    let t406 = w[212];
+    let t410 = w[213];
+    let t412 = w[214];
+    let t429 = w[215];
+    let t431 = w[216];
+    let t440 = w[217];
+    let t444 = w[219];
+    let t446 = w[221];
+    let t456 = w[229];
+    let t467 = w[237];
+    let t470 = w[238];
+    let t473 = w[239];
+    let t477 = w[241];
+    let t479 = w[243];
+    let t490 = w[251];
+    let t496 = w[253];
+    let t498 = w[255];
+    let t499 = w[256];
+    let t510 = w[264];
+    let t512 = w[265];
+    let t517 = w[267];
+    let t519 = w[269];
+    let t520 = w[270];
+    let t531 = w[278];
+    let t533 = w[279];
+    let t543 = w[284];
+    let t547 = w[287];
+    let t550 = w[289];
+    let t557 = w[294];
+    let t561 = w[297];
+    let t564 = w[299];
+    let t573 = w[301];
+    let t574 = w[302];
+    let t579 = w[304];
+    let t580 = w[305];
+    let t605 = w[308];
+    let t612 = w[310];
+    let t617 = w[313];
+    let t619 = w[315];
+    let t631 = w[316];
+    let t639 = w[318];
+    let t640 = w[319];
+    let t647 = w[320];
+    let t651 = w[321];
+    let t652 = w[322];
+    let t655 = w[323];
+    let t659 = w[324];
+    let t660 = w[325];
+    let t662 = w[327];
+    let t663 = w[328];
+    let t668 = w[332];
+    let t671 = w[335];
+    let t673 = w[336];
+    let t681 = w[339];
+    let t684 = w[341];
+    let t685 = w[342];
+    let t694 = w[344];
+    let t695 = w[345];
+    let t696 = w[346];
+    let t704 = w[349];
+    let t707 = w[351];
+    let t708 = w[352];
+    let t715 = w[355];
+    let t716 = w[356];
+    let t718 = w[358];
+    let t719 = w[359];
+    let t723 = w[360];
+    let t725 = w[361];
+    let t742 = w[362];
+    let t744 = w[363];
+    let t753 = w[364];
+    let t757 = w[366];
+    let t759 = w[368];
+    let t769 = w[376];
+    let t780 = w[384];
+    let t783 = w[385];
+    let t786 = w[387];
+    let t790 = w[176];
+    let t792 = w[191];
+    let t803 = w[340];
+    let t809 = w[350];
+    let t811 = w[386];
+    let t812 = w[388];
+    let t823 = w[396];
+    let t825 = w[397];
+    let t830 = w[399];
+    let t832 = w[401];
+    let t833 = w[402];
+    let t844 = w[410];
+    let t846 = w[411];
+    let t856 = w[416];
+    let t860 = w[419];
+    let t863 = w[421];
+    let t870 = w[426];
+    let t874 = w[429];
+    let t877 = w[431];
+    let t886 = w[433];
+    let t887 = w[434];
+    let t891 = w[435];
+    let t892 = w[436];
+    let t908 = w[437];
+    let t917 = w[438];
+    let t919 = w[439];
+    let t924 = w[440];
+    let t929 = w[443];
+    let t931 = w[445];
+    let t943 = w[446];
+    let t944 = w[447];
+    let t951 = w[448];
+    let t952 = w[449];
+    let t959 = w[450];
+    let t963 = w[451];
+    let t964 = w[452];
+    let t967 = w[453];
+    let t971 = w[454];
+    let t972 = w[455];
+    let t974 = w[456];
+    let t975 = w[457];
+    let t980 = w[460];
+    let t983 = w[462];
+    let t985 = w[463];
+    let t993 = w[465];
+    let t996 = w[466];
+    let t997 = w[467];
+    let t1006 = w[469];
+    let t1007 = w[470];
+    let t1008 = w[471];
+    let t1016 = w[473];
+    let t1019 = w[474];
+    let t1020 = w[475];
+    let t1027 = w[477];
+    let t1028 = w[478];
+    let t1029 = w[479];
+    let t1030 = w[480];
+    let t1031 = w[481];
+    let t1035 = w[482];
+    let t1037 = w[483];
+    let t1054 = w[484];
+    let t1056 = w[485];
+    let t1065 = w[486];
+    let t1069 = w[488];
+    let t1071 = w[490];
+    let t1081 = w[498];
+    let t1092 = w[506];
+    let t1095 = w[507];
+    let t1098 = w[508];
+    let t1102 = w[510];
+    let t1104 = w[512];
+    let t1115 = w[520];
+    let t1121 = w[522];
+    let t1123 = w[524];
+    let t1124 = w[525];
+    let t1135 = w[533];
+    let t1137 = w[534];
+    let t1142 = w[536];
+    let t1144 = w[538];
+    let t1145 = w[539];
+    let t1156 = w[547];
+    let t1158 = w[548];
+    let t1168 = w[553];
+    let t1172 = w[556];
+    let t1175 = w[558];
+    let t1182 = w[563];
+    let t1186 = w[566];
+    let t1189 = w[568];
+    let t1198 = w[570];
+    let t1199 = w[571];
+    let t1204 = w[573];
+    let t1208 = w[574];
+    let t1210 = w[576];
+    let t1211 = w[577];
+    let t1213 = w[578];
+    let t1215 = w[580];
+    let t1217 = w[581];
+    let t1223 = w[584];
+    let t1228 = w[585];
+    let t1230 = w[587];
+    let t1235 = w[590];
+    let t1238 = w[591];
+    let t1241 = w[593];
+    let t1242 = w[594];
+    let t1247 = w[597];
+    let t1254 = w[600];
+    let t1257 = w[601];
+    let t1264 = w[604];
+    let t1272 = w[607];
+    let t1274 = w[608];
+    let t1281 = w[611];
+    let t1283 = w[612];
+    let t1290 = w[614];
+    let t1292 = w[615];
+    let t1295 = w[617];
+    let t1300 = w[619];
+    let t1302 = w[620];
+    let t1305 = w[622];
+    let t1314 = w[624];
+    let t1315 = w[625];
+    let t1321 = w[628];
+    let t1328 = w[631];
+    let t1331 = w[632];
+    let t1338 = w[635];
+    let t1346 = w[638];
+    let t1348 = w[639];
+    let t1355 = w[642];
+    let t1357 = w[643];
+    let t1364 = w[645];
+    let t1366 = w[646];
+    let t1369 = w[648];
+    let t1374 = w[650];
+    let t1376 = w[651];
+    let t1379 = w[653];
+    let t1388 = w[655];
+    let t1389 = w[656];
+    let t1394 = w[659];
+    let t1401 = w[662];
+    let t1404 = w[663];
+    let t1411 = w[666];
+    let t1419 = w[669];
+    let t1421 = w[670];
+    let t1428 = w[673];
+    let t1430 = w[674];
+    let t1437 = w[676];
+    let t1439 = w[677];
+    let t1442 = w[679];
+    let t1447 = w[681];
+    let t1449 = w[682];
+    let t1452 = w[684];
+    let t1461 = w[686];
+    let t1462 = w[687];
+    let t1465 = w[688];
+    let t1467 = w[690];
+    let t1468 = w[691];
+    let t1473 = w[692];
+    let t1475 = w[694];
+    let t1477 = w[695];
+    let t1480 = w[697];
+    let t1481 = w[698];
+    let t1486 = w[701];
+    let t1488 = w[702];
+    let t1494 = w[705];
+    let t1496 = w[706];
+    let t1503 = w[708];
+    let t1504 = w[709];
+    let t1509 = w[712];
+    let t1511 = w[713];
+    let t1517 = w[716];
+    let t1519 = w[717];
+    let t1526 = w[719];
+    let t1527 = w[720];
+    let t1532 = w[723];
+    let t1534 = w[724];
+    let t1540 = w[727];
+    let t1542 = w[728];
+    let t1549 = w[730];
+    let t1550 = w[731];
+    let t1553 = w[732];
+    let t1555 = w[734];
+    let t1556 = w[735];
+    let t1561 = w[736];
+    let t1563 = w[738];
+    let t1565 = w[739];
+    let t1568 = w[741];
+    let t1569 = w[742];
+    let t1574 = w[745];
+    let t1576 = w[746];
+    let t1582 = w[749];
+    let t1584 = w[750];
+    let t1591 = w[752];
+    let t1592 = w[753];
+    let t1597 = w[756];
+    let t1599 = w[757];
+    let t1605 = w[760];
+    let t1607 = w[761];
+    let t1614 = w[763];
+    let t1615 = w[764];
+    let t1620 = w[767];
+    let t1622 = w[768];
+    let t1628 = w[771];
+    let t1630 = w[772];
+    let t1637 = w[774];
+    let t1638 = w[775];
+    let t1640 = w[776];
+    let t1644 = w[777];
+    let t1649 = w[778];
+    let t1651 = w[779];
+    let t1652 = w[780];
+    let t1653 = w[781];
+    let t1659 = w[782];
+    let t1662 = w[783];
+    let t1672 = w[785];
+    let t1673 = w[786];
+    let t1679 = w[787];
+    let t1682 = w[788];
+    let t1692 = w[790];
+    let t1693 = w[791];
+    let t1699 = w[792];
+    let t1702 = if t1142 != 0.0 { t1029 * t1144 } else { t944 };
+    let t1711 = if t917 != 0.0 {
+        if t1069 != 0.0 { t908 * t1071 } else { t944 }
     } else {
-        let t1690 = x[9] - (t1683 + t1682 * t1688);
-        let t1691 = x[10] - (t1686 + t1685 * t1688);
-        t1690 * t1690 + t1691 * t1691
-    };
-    let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[111] * t1633;
-    let t1696 = x[9] - t1695;
-    w[285] = t1696;
-    let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[111] * t1635;
-    let t1699 = x[10] - t1698;
-    w[286] = t1699;
-    let t1700 = t1694 * t1696 + t1697 * t1699;
-    let t1701: f64 = if t1700 < 0.0 { 1.0 } else { 0.0 };
-    let t1705 = if t1701 != 0.0 {
-        1e300
-    } else {
-        let t1702 = x[9] - (t1695 + t1694 * t1700);
-        let t1703 = x[10] - (t1698 + t1697 * t1700);
-        t1702 * t1702 + t1703 * t1703
-    };
-    let t1706: f64 = if t1693 <= t1705 { 1.0 } else { 0.0 };
-    w[287] = t1706;
-    let t1707 = if t1610 != 0.0 { 1.0 } else { t1661 };
-    let t1708 = if t1707 != 0.0 { 1.0 } else { t1597 };
-    let t1709 = t1695 - t1683;
-    let t1710 = t1698 - t1686;
-    let t1714 = if t1708 != 0.0 {
-        0.5
-    } else {
-        let t1711 = t1709 * t1709 + t1710 * t1710;
-        let t1712 = if 1e-20 > t1711 { 1e-20 } else { t1711 };
-        (t1709 * t1684 + t1710 * t1687) / t1712
-    };
-    let t1715: f64 = if t1714 < 0.0 { 1.0 } else { 0.0 };
-    let t1716: f64 = if 1.0 < t1714 { 1.0 } else { 0.0 };
-    let t1717 = if t1715 != 0.0 { 1.0 } else { t1716 };
-    let t1718 = if t1717 != 0.0 { 1.0 } else { t1708 };
-    let t1722 = if t1718 != 0.0 {
-        1e300
-    } else {
-        let t1719 = x[9] - (t1683 + t1709 * t1714);
-        let t1720 = x[10] - (t1686 + t1710 * t1714);
-        t1719 * t1719 + t1720 * t1720
-    };
-    let t1724 = if t1722 <= t1693 {
-        if t1722 <= t1705 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[289] = t1724;
-    let t1725 = if t1716 != 0.0 { t1701 } else { 0.0 };
-    w[290] = t1725;
-    let t1726 = if t1715 != 0.0 { t1689 } else { 0.0 };
-    let t1729 = if t1726 != 0.0 {
-        1.0
-    } else {
-        let t1727 = if t1708 != 0.0 { t1689 } else { 0.0 };
-        if t1727 != 0.0 { t1701 } else { 0.0 }
-    };
-    w[291] = t1729;
-    let t1731 = if 0.0 <= t1602 { if t1602 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t1732 = if t1731 != 0.0 { t1609 } else { 0.0 };
-    w[292] = t1732;
-    let t1733 = t1590 - x[7];
-    w[294] = t1733;
-    let t1734 = t1733 * t1733;
-    let t1735 = t1593 - x[8];
-    let t1738 = if t1658 != 0.0 {
-        let t1736 = t1734 + t1735 * t1735;
-        if t1736 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[297] = t1738;
-    let t1739 = t1598 * t1598;
-    let t1742 = if t1603 != 0.0 {
-        let t1740 = t1739 + t1599 * t1599;
-        if t1740 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[298] = t1742;
-    let t1743 = t1739 + t1606 * t1606;
-    let t1744 = if 1e-24 > t1743 { 1e-24 } else { t1743 };
-    let t1745 = t1744.sqrt();
-    let t1746: f64 = if 1e-12 < t1745 { 1.0 } else { 0.0 };
-    w[300] = t1746;
-    let t1747 = if 1e-12 > t1745 { 1e-12 } else { t1745 };
-    let t1748 = 1.0 / t1747;
-    w[302] = t1748;
-    let t1751 = x[8] - t1593;
-    w[303] = t1751;
-    let t1752 = t1734 + t1751 * t1751;
-    let t1753 = if 1e-24 > t1752 { 1e-24 } else { t1752 };
-    let t1754 = t1753.sqrt();
-    let t1755: f64 = if 1e-12 < t1754 { 1.0 } else { 0.0 };
-    w[304] = t1755;
-    let t1756 = if 1e-12 > t1754 { 1e-12 } else { t1754 };
-    let t1757 = 1.0 / t1756;
-    w[308] = t1757;
-    let t1760 = t1684 * t1684 + t1687 * t1687;
-    let t1761 = if 1e-24 > t1760 { 1e-24 } else { t1760 };
-    let t1762 = t1761.sqrt();
-    let t1763: f64 = if 1e-12 < t1762 { 1.0 } else { 0.0 };
-    w[309] = t1763;
-    let t1764 = if 1e-12 > t1762 { 1e-12 } else { t1762 };
-    let t1765 = 1.0 / t1764;
-    w[311] = t1765;
-    let t1767 = if t1763 != 0.0 { t1684 * t1765 } else { t1630 };
-    let t1769 = t1696 * t1696 + t1699 * t1699;
-    let t1770 = if 1e-24 > t1769 { 1e-24 } else { t1769 };
-    let t1771 = t1770.sqrt();
-    let t1772: f64 = if 1e-12 < t1771 { 1.0 } else { 0.0 };
-    w[314] = t1772;
-    let t1773 = if 1e-12 > t1771 { 1e-12 } else { t1771 };
-    let t1774 = 1.0 / t1773;
-    w[315] = t1774;
-    let t1776 = if t1772 != 0.0 { t1696 * t1774 } else { t1630 };
-    let t1785 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t1748 } else { t1630 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t1757 } else { t1630 }
+        if t924 != 0.0 {
+            if t1102 != 0.0 { t919 * t1104 } else { t944 }
         } else {
-            if t1732 != 0.0 {
-                t1630
+            if t963 != 0.0 {
+                t944
             } else {
-                if t1729 != 0.0 {
-                    -t1767
+                if t1035 != 0.0 {
+                    -t1699
                 } else {
-                    if t1725 != 0.0 {
-                        -t1776
+                    if t1037 != 0.0 {
+                        -t1702
                     } else {
-                        if t1724 != 0.0 {
-                            t1630
+                        if t1054 != 0.0 {
+                            t944
                         } else {
-                            if t1706 != 0.0 { t1685 } else { -t1697 }
+                            if t1056 != 0.0 { t1008 } else { -t1030 }
                         }
                     }
                 }
             }
         }
     };
-    w[316] = t1785;
-    let t1789 = if t1589 != 0.0 {
-        1.0
+    w[0] = t1711;
+    let t1712 = -t1711;
+    let t1713 = if t1065 != 0.0 { t1712 } else { 0.0 };
+    w[7] = t1713;
+    out[18] = -t1713;
+    out[19] = x[13] * 2.0;
+    let t1714 = t17 * t41;
+    let t1715 = t4 * t49;
+    let t1716 = t5 * t2;
+    let t1717 = t1715 - t1716;
+    w[9] = t1717;
+    let t1718 = t49 + t4 * t63;
+    let t1720 = -(t1715 + t1716);
+    w[13] = t1720;
+    let t1721 = -t1718;
+    let t1723 = if t46 != 0.0 {
+        t1717 * t59 + t53 * t1718
     } else {
-        let t1786 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
-        if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+        t1720 * t59 + t53 * t1721
     };
-    let t1801 = if t1789 != 0.0 {
-        if t1742 != 0.0 {
-            1.0
+    let t1728 = if t78 != 0.0 {
+        t74 * t92
+    } else {
+        if t98 != 0.0 { t94 * t109 } else { 0.0 }
+    };
+    let t1729 = if t8 != 0.0 { if t24 != 0.0 { t1714 } else { t1723 } } else { t1728 };
+    let t1730 = if p[15] != 0.0 { t1729 } else { 0.0 };
+    w[16] = t1730;
+    out[20] = -(x[16] * t1730);
+    let t1731 = t30 + t17 * t122;
+    w[17] = t1731;
+    let t1732 = t4 * t129;
+    let t1733 = t1732 - t2;
+    w[20] = t1733;
+    let t1735 = -(t2 + t1732);
+    w[21] = t1735;
+    let t1737 = if t46 != 0.0 {
+        t1717 * t127 + t53 * t1733
+    } else {
+        t1720 * t127 + t53 * t1735
+    };
+    w[26] = t1737;
+    let t1742 = if t78 != 0.0 {
+        t81 + t74 * t141
+    } else {
+        if t98 != 0.0 { t94 * t146 - t100 } else { 0.0 }
+    };
+    w[27] = t1742;
+    let t1743 = if t8 != 0.0 { if t24 != 0.0 { t1731 } else { t1737 } } else { t1742 };
+    w[28] = t1743;
+    let t1744 = if p[15] != 0.0 { t1743 } else { 0.0 };
+    w[29] = t1744;
+    out[21] = -(x[16] * t1744);
+    let t1745 = t28 * t158 + t17 * t164;
+    w[33] = t1745;
+    let t1748 = if t78 != 0.0 { t80 * t158 + t74 * t174 } else { 0.0 };
+    w[35] = t1748;
+    let t1749 = if t8 != 0.0 { if t24 != 0.0 { t1745 } else { 0.0 } } else { t1748 };
+    w[38] = t1749;
+    let t1750 = if p[15] != 0.0 { t1749 } else { 0.0 };
+    w[39] = t1750;
+    out[22] = -(x[16] * t1750);
+    let t1751 = t28 * t154 + t17 * t188;
+    w[40] = t1751;
+    let t1754 = if t78 != 0.0 { t80 * t154 + t74 * t198 } else { 0.0 };
+    w[43] = t1754;
+    let t1755 = if t8 != 0.0 { if t24 != 0.0 { t1751 } else { 0.0 } } else { t1754 };
+    w[44] = t1755;
+    let t1756 = if p[15] != 0.0 { t1755 } else { 0.0 };
+    w[47] = t1756;
+    out[23] = -(x[16] * t1756);
+    let t1757 = t17 * t228;
+    w[48] = t1757;
+    let t1758 = t4 * t235;
+    let t1759 = t1758 - t49;
+    w[51] = t1759;
+    let t1761 = t49 - t1758;
+    w[53] = t1761;
+    let t1763 = if t46 != 0.0 {
+        t1717 * t233 + t53 * t1759
+    } else {
+        t1720 * t233 + t53 * t1761
+    };
+    w[55] = t1763;
+    let t1768 = if t78 != 0.0 {
+        t74 * t249
+    } else {
+        if t98 != 0.0 { t94 * t254 } else { 0.0 }
+    };
+    w[56] = t1768;
+    let t1769 = if t8 != 0.0 { if t24 != 0.0 { t1757 } else { t1763 } } else { t1768 };
+    w[61] = t1769;
+    let t1770 = if p[15] != 0.0 { t1769 } else { 0.0 };
+    w[62] = t1770;
+    let t1774 = if t265 != 0.0 {
+        if t304 != 0.0 { t266 * t467 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t1775 = -t1774;
+    let t1780 = if t496 != 0.0 { t360 * t510 } else { t1774 };
+    let t1782 = if t517 != 0.0 { t406 * t531 } else { t1774 };
+    let t1785 = t349 * t547 - t371;
+    w[63] = t1785;
+    let t1787 = if t381 != 0.0 {
+        let t1783 = if t342 != 0.0 { t1774 } else { t1775 };
+        -t1783
+    } else {
+        t372 * t543 + t368 * t1785
+    };
+    let t1789 = t346 * t561 - t394;
+    w[65] = t1789;
+    let t1791 = if t402 != 0.0 {
+        if t339 != 0.0 { t1774 } else { t1775 }
+    } else {
+        t395 * t557 + t391 * t1789
+    };
+    let t1792 = -t1791;
+    let t1799 = if t292 != 0.0 {
+        if t444 != 0.0 { t334 * t456 } else { t1775 }
+    } else {
+        if t299 != 0.0 {
+            if t477 != 0.0 { t473 * t490 } else { t1775 }
         } else {
-            if t1738 != 0.0 {
-                let t1790 = t1630 * t1733 - t1651 * t1735;
-                if 0.0 <= t1790 { 1.0 } else { 0.0 }
+            if t338 != 0.0 {
+                t1775
             } else {
-                if t1732 != 0.0 {
-                    1.0
+                if t410 != 0.0 {
+                    t1780
                 } else {
-                    let t1792 = if t1729 != 0.0 { 1.0 } else { t1725 };
-                    let t1793 = if t1792 != 0.0 { 1.0 } else { t1724 };
-                    if t1793 != 0.0 {
-                        1.0
+                    if t412 != 0.0 {
+                        t1782
                     } else {
-                        if t1706 != 0.0 {
-                            if t1681 != 0.0 { 0.0 } else { 1.0 }
+                        if t429 != 0.0 {
+                            t1775
                         } else {
-                            if t1657 != 0.0 { 0.0 } else { 1.0 }
+                            if t431 != 0.0 { t1787 } else { t1792 }
                         }
                     }
                 }
             }
         }
+    };
+    w[67] = t1799;
+    let t1800 = if t440 != 0.0 { t1799 } else { 0.0 };
+    w[69] = t1800;
+    let t1801 = 2.0 * -(t207 * t221) - x[16] * t1770 - x[17] * t1800;
+    let t1805 = if t579 != 0.0 {
+        if t617 != 0.0 { t580 * t780 } else { 0.0 }
     } else {
         0.0
     };
-    let t1802 = t1801 * (p[15] * p[25]);
-    w[317] = t1802;
-    let t1803 = p[125] * p[134];
-    let t1804 = p[135] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[156] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[150] };
-    w[318] = t1806;
-    let t1808 = if p[135] != 0.0 {
-        if t1803 != 0.0 { p[150] } else { 0.0 }
+    let t1806 = -t1805;
+    let t1811 = if t809 != 0.0 { t673 * t823 } else { t1805 };
+    let t1813 = if t830 != 0.0 { t719 * t844 } else { t1805 };
+    let t1816 = t662 * t860 - t684;
+    w[74] = t1816;
+    let t1818 = if t694 != 0.0 {
+        let t1814 = if t655 != 0.0 { t1805 } else { t1806 };
+        -t1814
     } else {
-        0.0
+        t685 * t856 + t681 * t1816
     };
-    let t1809 = t1805 + x[18] * t1806 + t1808;
-    w[320] = t1809;
-    let t1810 = if t1802 != 0.0 { t1809 } else { 0.0 };
-    w[322] = t1810;
-    let t1814 = if t1732 != 0.0 {
-        0.0
+    let t1820 = t659 * t874 - t707;
+    w[75] = t1820;
+    let t1822 = if t715 != 0.0 {
+        if t652 != 0.0 { t1805 } else { t1806 }
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1785 * t1810 } }
+        t708 * t870 + t704 * t1820
     };
-    let t1815 = if t1729 != 0.0 { 0.0 } else { t1814 };
-    let t1816 = if t1725 != 0.0 { 0.0 } else { t1815 };
-    let t1817 = if t1724 != 0.0 { 0.0 } else { t1816 };
-    let t1818 = if t1706 != 0.0 { 0.0 } else { t1817 };
-    let t1830 = if t1742 != 0.0 {
-        0.0
+    let t1823 = -t1822;
+    let t1830 = if t605 != 0.0 {
+        if t757 != 0.0 { t647 * t769 } else { t1806 }
     } else {
-        if t1738 != 0.0 {
-            0.0
+        if t612 != 0.0 {
+            if t790 != 0.0 { t786 * t803 } else { t1806 }
         } else {
-            if t1732 != 0.0 {
-                0.0
+            if t651 != 0.0 {
+                t1806
             } else {
-                if t1729 != 0.0 {
-                    t1683 + t906 * t1767
+                if t723 != 0.0 {
+                    t1811
                 } else {
-                    if t1725 != 0.0 {
-                        t1695 + t906 * t1776
+                    if t725 != 0.0 {
+                        t1813
                     } else {
-                        if t1724 != 0.0 {
-                            t1683 + t906 * t1629
+                        if t742 != 0.0 {
+                            t1806
                         } else {
-                            if t1706 != 0.0 {
-                                t1683 + t906 * -t1685
-                            } else {
-                                t1695 + t906 * t1697
-                            }
+                            if t744 != 0.0 { t1818 } else { t1823 }
                         }
                     }
                 }
             }
         }
     };
-    w[324] = t1830;
-    let t1831 = -t1810;
-    w[328] = t1831;
-    let t1833 = if t1802 != 0.0 { x[13] * t1809 + x[18] * t127 } else { 0.0 };
-    let t1834 = -(t1830 * t1831 + t1833);
-    let t1835 = if t1742 != 0.0 { 0.0 } else { t1834 };
-    let t1836 = if t1738 != 0.0 { 0.0 } else { t1835 };
-    let t1837 = if t1732 != 0.0 { 0.0 } else { t1836 };
-    let t1838 = if t1729 != 0.0 { 0.0 } else { t1837 };
-    let t1839 = if t1725 != 0.0 { 0.0 } else { t1838 };
-    let t1840 = if t1724 != 0.0 { 0.0 } else { t1839 };
-    let t1841 = if t1706 != 0.0 { 0.0 } else { t1840 };
-    let t1842 = t906 * t1818 - t1841;
-    let t1843 = if t1657 != 0.0 { 0.0 } else { t1842 };
-    w[329] = t1843;
-    let t1844 = t1638 / t1637;
-    let t1845 = -t1844;
-    w[331] = t1845;
-    let t1846: f64 = if t1636 < 1e-20 { 1.0 } else { 0.0 };
-    w[334] = t1846;
-    let t1847 = t1653 + t1653;
-    let t1848 = if t1846 != 0.0 { 0.0 } else { t1847 };
-    let t1849 = t1845 * t1848;
-    let t1850 = t1748 / t1747;
-    let t1851 = -t1850;
-    w[335] = t1851;
-    let t1852: f64 = if t1745 < 1e-12 { 1.0 } else { 0.0 };
-    w[336] = t1852;
-    let t1853 = 0.5 / t1745;
-    w[337] = t1853;
-    let t1854: f64 = if t1743 < 1e-24 { 1.0 } else { 0.0 };
-    w[338] = t1854;
-    let t1856 = if t1854 != 0.0 { 0.0 } else { t1604 + t1604 };
-    let t1857 = t1853 * t1856;
-    let t1858 = if t1852 != 0.0 { 0.0 } else { t1857 };
-    let t1859 = t1851 * t1858;
-    w[339] = t1859;
-    let t1861 = t1617 / t1616;
-    let t1862 = -t1861;
-    w[340] = t1862;
-    let t1863: f64 = if t1614 < 1e-12 { 1.0 } else { 0.0 };
-    w[341] = t1863;
-    let t1864 = 0.5 / t1614;
-    w[342] = t1864;
-    let t1865: f64 = if t1612 < 1e-24 { 1.0 } else { 0.0 };
-    w[343] = t1865;
-    let t1867 = if t1865 != 0.0 { 0.0 } else { t1611 + t1611 };
-    let t1868 = t1864 * t1867;
-    let t1869 = if t1863 != 0.0 { 0.0 } else { t1868 };
-    let t1870 = t1862 * t1869;
-    w[344] = t1870;
-    let t1873 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1617 + t1611 * t1870 } else { 0.0 }
+    w[76] = t1830;
+    let t1831 = if t753 != 0.0 { t1830 } else { 0.0 };
+    w[77] = t1831;
+    let t1835 = if t891 != 0.0 {
+        if t929 != 0.0 { t892 * t1092 } else { 0.0 }
     } else {
         0.0
     };
-    let t1874 = -t1873;
-    let t1876 = t1757 / t1756;
-    let t1877 = -t1876;
-    w[345] = t1877;
-    let t1878: f64 = if t1754 < 1e-12 { 1.0 } else { 0.0 };
-    w[346] = t1878;
-    let t1879 = 0.5 / t1754;
-    w[347] = t1879;
-    let t1880: f64 = if t1752 < 1e-24 { 1.0 } else { 0.0 };
-    w[348] = t1880;
-    let t1883 = if t1880 != 0.0 {
-        0.0
+    let t1836 = -t1835;
+    let t1841 = if t1121 != 0.0 { t985 * t1135 } else { t1835 };
+    let t1843 = if t1142 != 0.0 { t1031 * t1156 } else { t1835 };
+    let t1846 = t974 * t1172 - t996;
+    w[78] = t1846;
+    let t1848 = if t1006 != 0.0 {
+        let t1844 = if t967 != 0.0 { t1835 } else { t1836 };
+        -t1844
     } else {
-        let t1881 = x[7] - t1590;
-        t1881 + t1881
+        t997 * t1168 + t993 * t1846
     };
-    let t1884 = t1879 * t1883;
-    let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
-    let t1886 = t1877 * t1885;
-    w[349] = t1886;
-    let t1889 = p[111] * t1765;
-    w[350] = t1889;
-    let t1890 = t1765 / t1764;
-    let t1891 = -t1890;
-    w[351] = t1891;
-    let t1892: f64 = if t1762 < 1e-12 { 1.0 } else { 0.0 };
-    w[352] = t1892;
-    let t1893 = 0.5 / t1762;
-    w[353] = t1893;
-    let t1894: f64 = if t1760 < 1e-24 { 1.0 } else { 0.0 };
-    w[354] = t1894;
-    let t1897 = if t1894 != 0.0 {
-        0.0
+    let t1850 = t971 * t1186 - t1019;
+    w[79] = t1850;
+    let t1852 = if t1027 != 0.0 {
+        if t964 != 0.0 { t1835 } else { t1836 }
     } else {
-        let t1895 = p[111] * t1684;
-        t1895 + t1895
+        t1020 * t1182 + t1016 * t1850
     };
-    let t1898 = t1893 * t1897;
-    let t1899 = if t1892 != 0.0 { 0.0 } else { t1898 };
-    let t1900 = t1891 * t1899;
-    w[355] = t1900;
-    let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[111] * t1774;
-    w[356] = t1904;
-    let t1905 = t1774 / t1773;
-    let t1906 = -t1905;
-    w[357] = t1906;
-    let t1907: f64 = if t1771 < 1e-12 { 1.0 } else { 0.0 };
-    w[358] = t1907;
-    let t1908 = 0.5 / t1771;
-    w[359] = t1908;
-    let t1909: f64 = if t1769 < 1e-24 { 1.0 } else { 0.0 };
-    w[360] = t1909;
-    let t1912 = if t1909 != 0.0 {
-        0.0
+    let t1853 = -t1852;
+    let t1860 = if t917 != 0.0 {
+        if t1069 != 0.0 { t959 * t1081 } else { t1836 }
     } else {
-        let t1910 = p[111] * t1696;
-        t1910 + t1910
+        if t924 != 0.0 {
+            if t1102 != 0.0 { t1098 * t1115 } else { t1836 }
+        } else {
+            if t963 != 0.0 {
+                t1836
+            } else {
+                if t1035 != 0.0 {
+                    t1841
+                } else {
+                    if t1037 != 0.0 {
+                        t1843
+                    } else {
+                        if t1054 != 0.0 {
+                            t1836
+                        } else {
+                            if t1056 != 0.0 { t1848 } else { t1853 }
+                        }
+                    }
+                }
+            }
+        }
     };
-    let t1913 = t1908 * t1912;
-    let t1914 = if t1907 != 0.0 { 0.0 } else { t1913 };
-    let t1915 = t1906 * t1914;
-    w[361] = t1915;
-    let t1917 = if t1772 != 0.0 { t1904 + t1696 * t1915 } else { t1874 };
-    let t1921 = t1668 / t1667;
-    let t1922 = -t1921;
-    w[362] = t1922;
-    let t1923: f64 = if t1666 < 1e-20 { 1.0 } else { 0.0 };
-    w[363] = t1923;
-    let t1924 = x[7] - t1662;
-    let t1925 = t1924 + t1924;
-    let t1926 = if t1923 != 0.0 { 0.0 } else { t1925 };
-    let t1927 = t1922 * t1926;
-    let t1928 = 0.5 / t1671;
-    w[364] = t1928;
-    let t1929: f64 = if t1669 < 1e-24 { 1.0 } else { 0.0 };
-    w[365] = t1929;
-    let t1930 = if t1929 != 0.0 { 0.0 } else { t1925 };
-    let t1931 = t1928 * t1930;
-    w[366] = t1931;
-    let t1932 = t1665 * t1931 - t7;
-    let t1934 = if t1681 != 0.0 {
-        let t1919 = if t1661 != 0.0 { t1873 } else { t1874 };
+    w[85] = t1860;
+    let t1861 = if t1065 != 0.0 { t1860 } else { 0.0 };
+    w[100] = t1861;
+    out[24] = t1801 - x[18] * t1831 - x[19] * t1861;
+    let t1862 = t222 + t17 * t1210;
+    w[103] = t1862;
+    let t1863 = t4 * t1217;
+    let t1864 = t2 + t1863;
+    w[115] = t1864;
+    let t1866 = t2 - t1863;
+    w[127] = t1866;
+    let t1868 = if t46 != 0.0 {
+        t1717 * t1215 + t53 * t1864
+    } else {
+        t1720 * t1215 + t53 * t1866
+    };
+    w[132] = t1868;
+    let t1873 = if t78 != 0.0 {
+        t243 + t74 * t1230
+    } else {
+        if t98 != 0.0 { t100 + t94 * t1235 } else { 0.0 }
+    };
+    w[140] = t1873;
+    let t1874 = if t8 != 0.0 { if t24 != 0.0 { t1862 } else { t1868 } } else { t1873 };
+    w[145] = t1874;
+    let t1875 = if p[15] != 0.0 { t1874 } else { 0.0 };
+    w[152] = t1875;
+    let t1879 = if t265 != 0.0 {
+        if t304 != 0.0 { t266 * t1254 - t306 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t1880 = -t1879;
+    let t1885 = if t496 != 0.0 { t499 + t360 * t1272 } else { t1879 };
+    let t1887 = if t517 != 0.0 { t520 + t406 * t1281 } else { t1879 };
+    let t1890 = t1 + t349 * t1292;
+    w[161] = t1890;
+    let t1892 = if t381 != 0.0 {
+        let t1888 = if t342 != 0.0 { t1879 } else { t1880 };
+        -t1888
+    } else {
+        t372 * t1290 + t368 * t1890
+    };
+    let t1894 = t346 * t1302 - t1;
+    w[175] = t1894;
+    let t1896 = if t402 != 0.0 {
+        if t339 != 0.0 { t1879 } else { t1880 }
+    } else {
+        t395 * t1300 + t391 * t1894
+    };
+    let t1897 = -t1896;
+    let t1904 = if t292 != 0.0 {
+        if t444 != 0.0 { t446 + t334 * t1247 } else { t1880 }
+    } else {
+        if t299 != 0.0 {
+            if t477 != 0.0 { t479 + t473 * t1264 } else { t1880 }
+        } else {
+            if t338 != 0.0 {
+                t1880
+            } else {
+                if t410 != 0.0 {
+                    t1885
+                } else {
+                    if t412 != 0.0 {
+                        t1887
+                    } else {
+                        if t429 != 0.0 {
+                            t1880
+                        } else {
+                            if t431 != 0.0 { t1892 } else { t1897 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[177] = t1904;
+    let t1905 = if t440 != 0.0 { t1904 } else { 0.0 };
+    w[178] = t1905;
+    let t1906 = 2.0 * (t211 - t207 * t1204) - x[16] * t1875 - x[17] * t1905;
+    let t1910 = if t579 != 0.0 {
+        if t617 != 0.0 { t580 * t1328 - t619 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t1911 = -t1910;
+    let t1916 = if t809 != 0.0 { t812 + t673 * t1346 } else { t1910 };
+    let t1918 = if t830 != 0.0 { t833 + t719 * t1355 } else { t1910 };
+    let t1921 = t1 + t662 * t1366;
+    w[184] = t1921;
+    let t1923 = if t694 != 0.0 {
+        let t1919 = if t655 != 0.0 { t1910 } else { t1911 };
         -t1919
     } else {
-        t1676 * t1927 + t1668 * t1932
+        t685 * t1364 + t681 * t1921
     };
-    let t1936 = 0.5 / t1641;
-    w[367] = t1936;
-    let t1937: f64 = if t1639 < 1e-24 { 1.0 } else { 0.0 };
-    w[368] = t1937;
-    let t1938 = if t1937 != 0.0 { 0.0 } else { t1847 };
-    let t1939 = t1936 * t1938;
-    w[369] = t1939;
-    let t1940 = t7 + t1635 * t1939;
-    let t1942 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t1873 } else { t1874 }
+    let t1925 = t659 * t1376 - t1;
+    w[186] = t1925;
+    let t1927 = if t715 != 0.0 {
+        if t652 != 0.0 { t1910 } else { t1911 }
     } else {
-        t1654 * t1849 + t1638 * t1940
+        t708 * t1374 + t704 * t1925
     };
-    let t1950 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t1859 - t1748 } else { t1874 }
+    let t1928 = -t1927;
+    let t1935 = if t605 != 0.0 {
+        if t757 != 0.0 { t759 + t647 * t1321 } else { t1911 }
     } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t1886 - t1757 } else { t1874 }
+        if t612 != 0.0 {
+            if t790 != 0.0 { t792 + t786 * t1338 } else { t1911 }
         } else {
-            if t1732 != 0.0 {
-                t1874
+            if t651 != 0.0 {
+                t1911
             } else {
-                if t1729 != 0.0 {
-                    -t1902
+                if t723 != 0.0 {
+                    t1916
                 } else {
-                    if t1725 != 0.0 {
-                        -t1917
+                    if t725 != 0.0 {
+                        t1918
                     } else {
-                        if t1724 != 0.0 {
-                            t1874
+                        if t742 != 0.0 {
+                            t1911
                         } else {
-                            if t1706 != 0.0 { t1934 } else { -t1942 }
+                            if t744 != 0.0 { t1923 } else { t1928 }
                         }
                     }
                 }
             }
         }
     };
-    w[370] = t1950;
-    let t1954 = if t1732 != 0.0 {
-        0.0
+    w[190] = t1935;
+    let t1936 = if t753 != 0.0 { t1935 } else { 0.0 };
+    w[193] = t1936;
+    let t1940 = if t891 != 0.0 {
+        if t929 != 0.0 { t892 * t1401 - t931 } else { 0.0 }
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t1950 } }
+        0.0
     };
-    let t1955 = if t1729 != 0.0 { 0.0 } else { t1954 };
-    let t1956 = if t1725 != 0.0 { 0.0 } else { t1955 };
-    let t1957 = if t1724 != 0.0 { 0.0 } else { t1956 };
-    let t1958 = if t1706 != 0.0 { 0.0 } else { t1957 };
-    let t1970 = if t1742 != 0.0 {
+    let t1941 = -t1940;
+    let t1946 = if t1121 != 0.0 { t1124 + t985 * t1419 } else { t1940 };
+    let t1948 = if t1142 != 0.0 { t1145 + t1031 * t1428 } else { t1940 };
+    let t1951 = t1 + t974 * t1439;
+    w[201] = t1951;
+    let t1953 = if t1006 != 0.0 {
+        let t1949 = if t967 != 0.0 { t1940 } else { t1941 };
+        -t1949
+    } else {
+        t997 * t1437 + t993 * t1951
+    };
+    let t1955 = t971 * t1449 - t1;
+    w[202] = t1955;
+    let t1957 = if t1027 != 0.0 {
+        if t964 != 0.0 { t1940 } else { t1941 }
+    } else {
+        t1020 * t1447 + t1016 * t1955
+    };
+    let t1958 = -t1957;
+    let t1965 = if t917 != 0.0 {
+        if t1069 != 0.0 { t1071 + t959 * t1394 } else { t1941 }
+    } else {
+        if t924 != 0.0 {
+            if t1102 != 0.0 { t1104 + t1098 * t1411 } else { t1941 }
+        } else {
+            if t963 != 0.0 {
+                t1941
+            } else {
+                if t1035 != 0.0 {
+                    t1946
+                } else {
+                    if t1037 != 0.0 {
+                        t1948
+                    } else {
+                        if t1054 != 0.0 {
+                            t1941
+                        } else {
+                            if t1056 != 0.0 { t1953 } else { t1958 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[209] = t1965;
+    let t1966 = if t1065 != 0.0 { t1965 } else { 0.0 };
+    w[211] = t1966;
+    out[25] = t1906 - x[18] * t1936 - x[19] * t1966;
+    let t1967 = t17 * t1467;
+    w[238] = t1967;
+    let t1970 = if t78 != 0.0 { t74 * t1475 } else { 0.0 };
+    w[256] = t1970;
+    let t1971 = if t8 != 0.0 { if t24 != 0.0 { t1967 } else { 0.0 } } else { t1970 };
+    w[265] = t1971;
+    let t1972 = if p[15] != 0.0 { t1971 } else { 0.0 };
+    w[270] = t1972;
+    let t1974 = if t496 != 0.0 { t360 * t1486 } else { 0.0 };
+    let t1976 = if t517 != 0.0 { t406 * t1494 } else { 0.0 };
+    let t1981 = if t292 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 {
+        if t299 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
+            if t338 != 0.0 {
                 0.0
             } else {
-                if t1729 != 0.0 {
-                    t906 * t1902 - p[111]
+                if t410 != 0.0 { t1974 } else { if t412 != 0.0 { t1976 } else { 0.0 } }
+            }
+        }
+    };
+    w[279] = t1981;
+    let t1982 = if t440 != 0.0 { t1981 } else { 0.0 };
+    w[289] = t1982;
+    let t1984 = if t809 != 0.0 { t673 * t1509 } else { 0.0 };
+    let t1986 = if t830 != 0.0 { t719 * t1517 } else { 0.0 };
+    let t1991 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 { t1984 } else { if t725 != 0.0 { t1986 } else { 0.0 } }
+            }
+        }
+    };
+    w[299] = t1991;
+    let t1992 = if t753 != 0.0 { t1991 } else { 0.0 };
+    w[301] = t1992;
+    let t1994 = if t1121 != 0.0 { t985 * t1532 } else { 0.0 };
+    let t1996 = if t1142 != 0.0 { t1031 * t1540 } else { 0.0 };
+    let t2001 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 { t1994 } else { if t1037 != 0.0 { t1996 } else { 0.0 } }
+            }
+        }
+    };
+    w[316] = t2001;
+    let t2002 = if t1065 != 0.0 { t2001 } else { 0.0 };
+    w[318] = t2002;
+    out[26] = -(x[16] * t1972) - x[17] * t1982 - x[18] * t1992 - x[19] * t2002;
+    let t2003 = t28 + t17 * t1555;
+    w[319] = t2003;
+    let t2006 = if t78 != 0.0 { t80 + t74 * t1563 } else { 0.0 };
+    w[325] = t2006;
+    let t2007 = if t8 != 0.0 { if t24 != 0.0 { t2003 } else { 0.0 } } else { t2006 };
+    w[328] = t2007;
+    let t2008 = if p[15] != 0.0 { t2007 } else { 0.0 };
+    w[332] = t2008;
+    let t2010 = if t496 != 0.0 { t498 + t360 * t1574 } else { 0.0 };
+    let t2012 = if t517 != 0.0 { t519 + t406 * t1582 } else { 0.0 };
+    let t2017 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 { t2010 } else { if t412 != 0.0 { t2012 } else { 0.0 } }
+            }
+        }
+    };
+    w[335] = t2017;
+    let t2018 = if t440 != 0.0 { t2017 } else { 0.0 };
+    w[345] = t2018;
+    let t2020 = if t809 != 0.0 { t811 + t673 * t1597 } else { 0.0 };
+    let t2022 = if t830 != 0.0 { t832 + t719 * t1605 } else { 0.0 };
+    let t2027 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 { t2020 } else { if t725 != 0.0 { t2022 } else { 0.0 } }
+            }
+        }
+    };
+    w[346] = t2027;
+    let t2028 = if t753 != 0.0 { t2027 } else { 0.0 };
+    w[356] = t2028;
+    let t2030 = if t1121 != 0.0 { t1123 + t985 * t1620 } else { 0.0 };
+    let t2032 = if t1142 != 0.0 { t1144 + t1031 * t1628 } else { 0.0 };
+    let t2037 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 { t2030 } else { if t1037 != 0.0 { t2032 } else { 0.0 } }
+            }
+        }
+    };
+    w[358] = t2037;
+    let t2038 = if t1065 != 0.0 { t2037 } else { 0.0 };
+    w[385] = t2038;
+    out[27] = -(x[16] * t2008) - x[17] * t2018 - x[18] * t2028 - x[19] * t2038;
+    let t2039 = t17 * t28;
+    w[388] = t2039;
+    let t2042 = if t46 != 0.0 { t53 * t1717 } else { t53 * t1720 };
+    w[397] = t2042;
+    let t2047 = if t78 != 0.0 {
+        t74 * t80
+    } else {
+        if t98 != 0.0 { t94 * t100 } else { 0.0 }
+    };
+    w[402] = t2047;
+    let t2048 = if t8 != 0.0 { if t24 != 0.0 { t2039 } else { t2042 } } else { t2047 };
+    let t2049 = if p[15] != 0.0 { t2048 } else { 0.0 };
+    w[411] = t2049;
+    out[29] = -t2049;
+    let t2055 = if t496 != 0.0 { t360 * t498 } else { t326 };
+    let t2057 = if t517 != 0.0 { t406 * t519 } else { t326 };
+    let t2058 = -t403;
+    let t2065 = if t292 != 0.0 {
+        if t444 != 0.0 { t334 * t446 } else { t327 }
+    } else {
+        if t299 != 0.0 {
+            if t477 != 0.0 { t473 * t479 } else { t327 }
+        } else {
+            if t338 != 0.0 {
+                t327
+            } else {
+                if t410 != 0.0 {
+                    t2055
                 } else {
-                    if t1725 != 0.0 {
-                        t906 * t1917 - p[111]
+                    if t412 != 0.0 {
+                        t2057
                     } else {
-                        if t1724 != 0.0 {
-                            t906 * t1873 - p[111]
+                        if t429 != 0.0 {
+                            t327
                         } else {
-                            if t1706 != 0.0 {
-                                t906 * -t1934 - p[111]
+                            if t431 != 0.0 { t382 } else { t2058 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[421] = t2065;
+    let t2066 = if t440 != 0.0 { t2065 } else { 0.0 };
+    w[431] = t2066;
+    out[30] = -t2066;
+    let t2072 = if t809 != 0.0 { t673 * t811 } else { t639 };
+    let t2074 = if t830 != 0.0 { t719 * t832 } else { t639 };
+    let t2075 = -t716;
+    let t2082 = if t605 != 0.0 {
+        if t757 != 0.0 { t647 * t759 } else { t640 }
+    } else {
+        if t612 != 0.0 {
+            if t790 != 0.0 { t786 * t792 } else { t640 }
+        } else {
+            if t651 != 0.0 {
+                t640
+            } else {
+                if t723 != 0.0 {
+                    t2072
+                } else {
+                    if t725 != 0.0 {
+                        t2074
+                    } else {
+                        if t742 != 0.0 {
+                            t640
+                        } else {
+                            if t744 != 0.0 { t695 } else { t2075 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[433] = t2082;
+    let t2083 = if t753 != 0.0 { t2082 } else { 0.0 };
+    w[446] = t2083;
+    out[31] = -t2083;
+    let t2089 = if t1121 != 0.0 { t985 * t1123 } else { t951 };
+    let t2091 = if t1142 != 0.0 { t1031 * t1144 } else { t951 };
+    let t2092 = -t1028;
+    let t2099 = if t917 != 0.0 {
+        if t1069 != 0.0 { t959 * t1071 } else { t952 }
+    } else {
+        if t924 != 0.0 {
+            if t1102 != 0.0 { t1098 * t1104 } else { t952 }
+        } else {
+            if t963 != 0.0 {
+                t952
+            } else {
+                if t1035 != 0.0 {
+                    t2089
+                } else {
+                    if t1037 != 0.0 {
+                        t2091
+                    } else {
+                        if t1054 != 0.0 {
+                            t952
+                        } else {
+                            if t1056 != 0.0 { t1007 } else { t2092 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[447] = t2099;
+    let t2100 = if t1065 != 0.0 { t2099 } else { 0.0 };
+    w[448] = t2100;
+    out[32] = -t2100;
+    out[33] = x[14] * 2.0;
+    out[34] = p[113] * 2.0;
+    let t2101: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
+    w[449] = t2101;
+    out[35] = -t2101;
+    let t2102 = p[125] * p[130];
+    let t2103 = p[110] * t2 - t26;
+    w[455] = t2103;
+    let t2104 = -t39;
+    let t2106 = t11 * t2042 + t15 * t1644;
+    w[457] = t2106;
+    let t2107 = t11 * t1723 + t15 * t71;
+    let t2110 = 4.0 * t2 - t77;
+    w[460] = t2110;
+    let t2111 = -t90;
+    let t2113 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t42 + t1640 * t2104
+        } else {
+            t2106 * t1723 + t2042 * t2107
+        }
+    } else {
+        t2110 * t112 + t1649 * t2111
+    };
+    let t2114 = p[112] * t2113;
+    let t2119 = if t8 != 0.0 {
+        if t24 != 0.0 { t1640 * t2103 } else { t2042 * t2106 - t11 }
+    } else {
+        t1649 * t2110
+    };
+    let t2120 = x[9] + p[112] * t2119;
+    let t2125 = if t8 != 0.0 {
+        if t24 != 0.0 { t2039 * t2103 } else { t1644 * t2106 - t15 }
+    } else {
+        t2047 * t2110
+    };
+    let t2126 = x[10] + p[112] * t2125;
+    let t2131 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t1714 + t2039 * t2104
+        } else {
+            t2106 * t71 + t1644 * t2107
+        }
+    } else {
+        t2110 * t1728 + t2047 * t2111
+    };
+    let t2132 = p[112] * t2131;
+    let t2135 = if p[15] != 0.0 {
+        let t2133 = t1652 * t2114 + t2120 * t115 + (t2126 * t1729 + t2048 * t2132);
+        -t2133
+    } else {
+        0.0
+    };
+    let t2136 = t2135 + (x[13] * t116 + x[14] * t1730);
+    w[462] = t2136;
+    out[37] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2136 } else { 0.0 }
+    } else {
+        x[16] * t2136
+    };
+    let t2139 = -t120;
+    w[470] = t2139;
+    let t2141 = t11 * t1737 + t15 * t134;
+    w[471] = t2141;
+    let t2144 = -t139;
+    w[478] = t2144;
+    let t2146 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t123 + t1640 * t2139
+        } else {
+            t2106 * t1737 + t2042 * t2141
+        }
+    } else {
+        t2110 * t149 + t1649 * t2144
+    };
+    let t2147 = p[112] * t2146;
+    w[480] = t2147;
+    let t2152 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t1731 + t2039 * t2139
+        } else {
+            t2106 * t134 + t1644 * t2141
+        }
+    } else {
+        t2110 * t1742 + t2047 * t2144
+    };
+    let t2153 = p[112] * t2152;
+    w[507] = t2153;
+    let t2156 = if p[15] != 0.0 {
+        let t2154 = t1652 * t2147 + t2120 * t152 + (t2126 * t1743 + t2048 * t2153);
+        -t2154
+    } else {
+        0.0
+    };
+    let t2157 = t2156 + (x[13] * t153 + x[14] * t1744);
+    w[525] = t2157;
+    out[38] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2157 } else { 0.0 }
+    } else {
+        x[16] * t2157
+    };
+    let t2160 = -t162;
+    w[534] = t2160;
+    let t2162 = t2042 * t156 + t1644 * t158;
+    w[539] = t2162;
+    let t2165 = -t172;
+    w[548] = t2165;
+    let t2167 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t165 + t1640 * t2160 } else { t155 + t2042 * t2162 }
+    } else {
+        t2110 * t176 + t1649 * t2165
+    };
+    let t2168 = p[112] * t2167;
+    w[558] = t2168;
+    let t2173 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t1745 + t2039 * t2160 } else { t10 + t1644 * t2162 }
+    } else {
+        t2110 * t1748 + t2047 * t2165
+    };
+    let t2174 = p[112] * t2173;
+    w[568] = t2174;
+    let t2177 = if p[15] != 0.0 {
+        let t2175 = t1652 * t2168 + t2120 * t179 + (t2126 * t1749 + t2048 * t2174);
+        -t2175
+    } else {
+        0.0
+    };
+    let t2178 = t2177 + (x[13] * t180 + x[14] * t1750);
+    w[570] = t2178;
+    out[39] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2178 } else { 0.0 }
+    } else {
+        x[16] * t2178
+    };
+    let t2181 = -t186;
+    w[578] = t2181;
+    let t2183 = t2042 * t181 + t1644 * t154;
+    w[593] = t2183;
+    let t2186 = -t196;
+    w[601] = t2186;
+    let t2188 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t189 + t1640 * t2181 } else { t9 + t2042 * t2183 }
+    } else {
+        t2110 * t200 + t1649 * t2186
+    };
+    let t2189 = p[112] * t2188;
+    w[608] = t2189;
+    let t2194 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t1751 + t2039 * t2181 } else { t14 + t1644 * t2183 }
+    } else {
+        t2110 * t1754 + t2047 * t2186
+    };
+    let t2195 = p[112] * t2194;
+    w[612] = t2195;
+    let t2198 = if p[15] != 0.0 {
+        let t2196 = t1652 * t2189 + t2120 * t203 + (t2126 * t1755 + t2048 * t2195);
+        -t2196
+    } else {
+        0.0
+    };
+    let t2199 = t2198 + (x[13] * t204 + x[14] * t1756);
+    w[617] = t2199;
+    out[40] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2199 } else { 0.0 }
+    } else {
+        x[16] * t2199
+    };
+    let t2202 = -t226;
+    w[622] = t2202;
+    let t2204 = t11 * t1763 + t15 * t241;
+    w[624] = t2204;
+    let t2207 = -t247;
+    w[632] = t2207;
+    let t2209 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t229 + t1640 * t2202
+        } else {
+            t2106 * t1763 + t2042 * t2204
+        }
+    } else {
+        t2110 * t257 + t1649 * t2207
+    };
+    let t2210 = p[112] * t2209;
+    w[639] = t2210;
+    let t2215 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t1757 + t2039 * t2202
+        } else {
+            t2106 * t241 + t1644 * t2204
+        }
+    } else {
+        t2110 * t1768 + t2047 * t2207
+    };
+    let t2216 = p[112] * t2215;
+    w[643] = t2216;
+    let t2219 = if p[15] != 0.0 {
+        let t2217 = t1652 * t2210 + t2120 * t260 + (t2126 * t1769 + t2048 * t2216);
+        -t2217
+    } else {
+        0.0
+    };
+    let t2220 = t2219 + (x[13] * t261 + x[14] * t1770);
+    w[648] = t2220;
+    out[41] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2220 } else { 0.0 }
+    } else {
+        x[16] * t2220
+    };
+    let t2223 = -t1208;
+    w[653] = t2223;
+    let t2225 = t11 * t1868 + t15 * t1223;
+    w[655] = t2225;
+    let t2228 = -t1228;
+    w[663] = t2228;
+    let t2230 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t1211 + t1640 * t2223
+        } else {
+            t2106 * t1868 + t2042 * t2225
+        }
+    } else {
+        t2110 * t1238 + t1649 * t2228
+    };
+    let t2231 = p[112] * t2230;
+    w[670] = t2231;
+    let t2236 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2103 * t1862 + t2039 * t2223
+        } else {
+            t2106 * t1223 + t1644 * t2225
+        }
+    } else {
+        t2110 * t1873 + t2047 * t2228
+    };
+    let t2237 = p[112] * t2236;
+    w[674] = t2237;
+    let t2240 = if p[15] != 0.0 {
+        let t2238 = t1652 * t2231 + t2120 * t1241 + (t2126 * t1874 + t2048 * t2237);
+        -t2238
+    } else {
+        0.0
+    };
+    let t2241 = t2240 + (x[13] * t1242 + x[14] * t1875);
+    w[679] = t2241;
+    out[42] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2241 } else { 0.0 }
+    } else {
+        x[16] * t2241
+    };
+    let t2244 = -t1465;
+    w[684] = t2244;
+    let t2248 = -t1473;
+    w[686] = t2248;
+    let t2250 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t1468 + t1640 * t2244 } else { t2042 * t2042 - 1.0 }
+    } else {
+        t2110 * t1477 + t1649 * t2248
+    };
+    let t2251 = 1.0 + p[112] * t2250;
+    w[697] = t2251;
+    let t2253 = t1644 * t2042;
+    let t2256 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t1967 + t2039 * t2244 } else { t2253 }
+    } else {
+        t2110 * t1970 + t2047 * t2248
+    };
+    let t2257 = p[112] * t2256;
+    w[702] = t2257;
+    let t2260 = if p[15] != 0.0 {
+        let t2258 = t1652 * t2251 + t2120 * t1480 + (t2126 * t1971 + t2048 * t2257);
+        -t2258
+    } else {
+        0.0
+    };
+    let t2261 = t2260 + (x[13] * t1481 + x[14] * t1972);
+    w[706] = t2261;
+    out[43] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2261 } else { 0.0 }
+    } else {
+        x[16] * t2261
+    };
+    let t2264 = -t1553;
+    w[708] = t2264;
+    let t2267 = -t1561;
+    w[713] = t2267;
+    let t2269 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t1556 + t1640 * t2264 } else { t2253 }
+    } else {
+        t2110 * t1565 + t1649 * t2267
+    };
+    let t2270 = p[112] * t2269;
+    w[717] = t2270;
+    let t2275 = if t8 != 0.0 {
+        if t24 != 0.0 { t2103 * t2003 + t2039 * t2264 } else { t1644 * t1644 - 1.0 }
+    } else {
+        t2110 * t2006 + t2047 * t2267
+    };
+    let t2276 = 1.0 + p[112] * t2275;
+    w[719] = t2276;
+    let t2279 = if p[15] != 0.0 {
+        let t2277 = t1652 * t2270 + t2120 * t1568 + (t2126 * t2007 + t2048 * t2276);
+        -t2277
+    } else {
+        0.0
+    };
+    let t2280 = t2279 + (x[13] * t1569 + x[14] * t2008);
+    w[724] = t2280;
+    out[44] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2280 } else { 0.0 }
+    } else {
+        x[16] * t2280
+    };
+    out[45] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t1653 } else { 0.0 }
+    } else {
+        x[16] * t1653
+    };
+    out[46] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2049 } else { 0.0 }
+    } else {
+        x[16] * t2049
+    };
+    out[47] = if t2102 != 0.0 {
+        if p[131] != 0.0 { t2101 } else { 0.0 }
+    } else {
+        x[16] * t2101
+    };
+    out[48] = if t2102 != 0.0 {
+        if p[131] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t2291 = if p[15] != 0.0 { -(t2120 * t1652 + t2048 * t2126) } else { 1.0 };
+        t2291 + (x[13] * t1653 + x[14] * t2049 + x[15] * t2101)
+    };
+    let t2293 = p[125] * p[132];
+    w[728] = t2293;
+    let t2294 = p[111] * t1;
+    w[730] = t2294;
+    let t2306 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t512 - p[111]
+                } else {
+                    if t412 != 0.0 {
+                        t2294 * t533 - p[111]
+                    } else {
+                        if t429 != 0.0 {
+                            t2294 * t470 - p[111]
+                        } else {
+                            if t431 != 0.0 {
+                                t2294 * -t550 - p[111]
                             } else {
-                                t906 * t1942 - p[111]
+                                t2294 * t564 - p[111]
                             }
                         }
                     }
@@ -11716,90 +13855,29 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
             }
         }
     };
-    w[371] = t1970;
-    let t1971 = -(t1831 * t1970);
-    let t1972 = if t1742 != 0.0 { 0.0 } else { t1971 };
-    let t1973 = if t1738 != 0.0 { 0.0 } else { t1972 };
-    let t1974 = if t1732 != 0.0 { 0.0 } else { t1973 };
-    let t1975 = if t1729 != 0.0 { 0.0 } else { t1974 };
-    let t1976 = if t1725 != 0.0 { 0.0 } else { t1975 };
-    let t1977 = if t1724 != 0.0 { 0.0 } else { t1976 };
-    let t1978 = if t1706 != 0.0 { 0.0 } else { t1977 };
-    let t1979 = t906 * t1958 - t1978;
-    let t1980 = if t1657 != 0.0 { 0.0 } else { t1979 };
-    let t1981 = t1843 * t1849 + t1638 * t1980;
-    w[372] = t1981;
-    let t1982 = if t1706 != 0.0 { t1840 } else { 0.0 };
-    let t1983 = if t1706 != 0.0 { t1817 } else { 0.0 };
-    let t1984 = t1982 - t906 * t1983;
-    let t1985 = if t1681 != 0.0 { 0.0 } else { t1984 };
-    w[373] = t1985;
-    let t1986 = if t1706 != 0.0 { t1977 } else { 0.0 };
-    let t1987 = if t1706 != 0.0 { t1957 } else { 0.0 };
-    let t1988 = t1986 - t906 * t1987;
-    let t1989 = if t1681 != 0.0 { 0.0 } else { t1988 };
-    let t1990 = t1985 * t1927 + t1668 * t1989;
-    w[374] = t1990;
-    let t1996 = if t1763 != 0.0 { t1687 * t1765 } else { t1650 };
-    let t1998 = if t1772 != 0.0 { t1699 * t1774 } else { t1650 };
-    let t1999 = -t1694;
-    let t2006 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1606 * t1748 } else { t1651 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1751 * t1757 } else { t1651 }
-        } else {
-            if t1732 != 0.0 {
-                t1651
-            } else {
-                if t1729 != 0.0 {
-                    t1996
-                } else {
-                    if t1725 != 0.0 {
-                        t1998
-                    } else {
-                        if t1724 != 0.0 {
-                            t1651
-                        } else {
-                            if t1706 != 0.0 { t1682 } else { t1999 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[375] = t2006;
-    let t2010 = if t1732 != 0.0 {
+    w[741] = t2306;
+    let t2318 = if t292 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t2006 * t1831 } }
-    };
-    let t2011 = if t1729 != 0.0 { 0.0 } else { t2010 };
-    let t2012 = if t1725 != 0.0 { 0.0 } else { t2011 };
-    let t2013 = if t1724 != 0.0 { 0.0 } else { t2012 };
-    let t2014 = if t1706 != 0.0 { t2013 } else { 0.0 };
-    let t2026 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
+        if t299 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
+            if t338 != 0.0 {
                 0.0
             } else {
-                if t1729 != 0.0 {
-                    t1686 + t906 * t1996
+                if t410 != 0.0 {
+                    t350 + t2294 * t1659
                 } else {
-                    if t1725 != 0.0 {
-                        t1698 + t906 * t1998
+                    if t412 != 0.0 {
+                        t347 + t2294 * t1662
                     } else {
-                        if t1724 != 0.0 {
-                            t1686 + t906 * t1651
+                        if t429 != 0.0 {
+                            t350 + t318 * t2294
                         } else {
-                            if t1706 != 0.0 {
-                                t1686 + t906 * t1682
+                            if t431 != 0.0 {
+                                t350 + t2294 * -t383
                             } else {
-                                t1698 + t906 * t1999
+                                t347 + t405 * t2294
                             }
                         }
                     }
@@ -11807,870 +13885,55 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
             }
         }
     };
-    w[376] = t2026;
-    let t2028 = if t1802 != 0.0 { x[14] * t1809 + x[18] * t109 } else { 0.0 };
-    let t2029 = t2026 * t1831 + t2028;
-    let t2030 = if t1742 != 0.0 { 0.0 } else { t2029 };
-    let t2031 = if t1738 != 0.0 { 0.0 } else { t2030 };
-    let t2032 = if t1732 != 0.0 { 0.0 } else { t2031 };
-    let t2033 = if t1729 != 0.0 { 0.0 } else { t2032 };
-    let t2034 = if t1725 != 0.0 { 0.0 } else { t2033 };
-    let t2035 = if t1724 != 0.0 { 0.0 } else { t2034 };
-    let t2036 = if t1706 != 0.0 { t2035 } else { 0.0 };
-    let t2037 = t906 * t2014 + t2036;
-    let t2038 = if t1681 != 0.0 { 0.0 } else { t2037 };
-    w[377] = t2038;
-    let t2042 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t1870 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t2043 = -t2042;
-    let t2048 = if t1763 != 0.0 { t1687 * t1900 } else { t2042 };
-    let t2050 = if t1772 != 0.0 { t1699 * t1915 } else { t2042 };
-    let t2053 = t1663 * t1931 - t1671;
-    let t2055 = if t1681 != 0.0 {
-        let t2051 = if t1661 != 0.0 { t2042 } else { t2043 };
-        -t2051
-    } else {
-        t1672 * t1927 + t1668 * t2053
-    };
-    let t2057 = t1633 * t1939 - t1641;
-    let t2059 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t2042 } else { t2043 }
-    } else {
-        t1642 * t1849 + t1638 * t2057
-    };
-    let t2060 = -t2059;
-    let t2067 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1606 * t1859 } else { t2043 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1751 * t1886 } else { t2043 }
-        } else {
-            if t1732 != 0.0 {
-                t2043
-            } else {
-                if t1729 != 0.0 {
-                    t2048
-                } else {
-                    if t1725 != 0.0 {
-                        t2050
-                    } else {
-                        if t1724 != 0.0 {
-                            t2043
-                        } else {
-                            if t1706 != 0.0 { t2055 } else { t2060 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[378] = t2067;
-    let t2071 = if t1732 != 0.0 {
+    w[746] = t2318;
+    let t2330 = if t292 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t2067 } }
-    };
-    let t2072 = if t1729 != 0.0 { 0.0 } else { t2071 };
-    let t2073 = if t1725 != 0.0 { 0.0 } else { t2072 };
-    let t2074 = if t1724 != 0.0 { 0.0 } else { t2073 };
-    let t2075 = if t1706 != 0.0 { t2074 } else { 0.0 };
-    w[379] = t2075;
-    let t2087 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
+        if t299 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
+            if t338 != 0.0 {
                 0.0
             } else {
-                if t1729 != 0.0 {
-                    t906 * t2048
+                if t410 != 0.0 {
+                    t2294 * t1780
                 } else {
-                    if t1725 != 0.0 {
-                        t906 * t2050
+                    if t412 != 0.0 {
+                        t2294 * t1782
                     } else {
-                        if t1724 != 0.0 {
-                            t906 * t2043
+                        if t429 != 0.0 {
+                            t2294 * t1775
                         } else {
-                            if t1706 != 0.0 { t906 * t2055 } else { t906 * t2060 }
+                            if t431 != 0.0 { t2294 * t1787 } else { t2294 * t1792 }
                         }
                     }
                 }
             }
         }
     };
-    w[380] = t2087;
-    let t2088 = t1831 * t2087;
-    let t2089 = if t1742 != 0.0 { 0.0 } else { t2088 };
-    let t2090 = if t1738 != 0.0 { 0.0 } else { t2089 };
-    let t2091 = if t1732 != 0.0 { 0.0 } else { t2090 };
-    let t2092 = if t1729 != 0.0 { 0.0 } else { t2091 };
-    let t2093 = if t1725 != 0.0 { 0.0 } else { t2092 };
-    let t2094 = if t1724 != 0.0 { 0.0 } else { t2093 };
-    let t2095 = if t1706 != 0.0 { t2094 } else { 0.0 };
-    let t2096 = t906 * t2075 + t2095;
-    let t2097 = if t1681 != 0.0 { 0.0 } else { t2096 };
-    let t2098 = t2038 * t1927 + t1668 * t2097;
-    w[381] = t2098;
-    let t2099 = t1668 * t2038;
-    let t2100 = t1668 * t1985;
-    w[382] = t2100;
-    let t2101 = t1665 * t2100 + t1663 * t2099;
-    w[383] = t2101;
-    let t2102 = -(t1928 / t1671);
-    w[384] = t2102;
-    let t2104 = if t1929 != 0.0 {
+    w[750] = t2330;
+    let t2342 = if t292 != 0.0 {
         0.0
     } else {
-        t1928 * (t1665 * t1990 + (t1663 * t2098 - t2099)) + t2101 * (t1931 * t2102)
-    };
-    let t2106 = t1676 * t1985 + t1672 * t2038;
-    w[385] = t2106;
-    let t2107 = -(t1921 / t1667);
-    w[386] = t2107;
-    let t2109 = if t1923 != 0.0 {
-        0.0
-    } else {
-        let t2105 = t1985 * t1932 + t1676 * t1989 + (t2038 * t2053 + t1672 * t2097);
-        t1922 * t2105 + t2106 * -(t1668 * t1927 + t1926 * t2107)
-    };
-    let t2110 = t2104 + t2109;
-    w[387] = t2110;
-    let t2112 = if t1929 != 0.0 { 0.0 } else { t2101 * t1928 };
-    let t2114 = if t1923 != 0.0 { 0.0 } else { t2106 * t1922 };
-    let t2115 = t2112 + t2114;
-    w[388] = t2115;
-    let t2116 = t1663 * t2110 - t2115;
-    let t2117 = t2116 + (t7 * t1990 + (t2099 * t1931 + t1671 * t2098) + t2116);
-    let t2118 = if t1729 != 0.0 { t1954 } else { 0.0 };
-    let t2119 = if t1724 != 0.0 { t1956 } else { 0.0 };
-    let t2120 = if t1729 != 0.0 { t2010 } else { 0.0 };
-    let t2121 = if t1729 != 0.0 { t2032 } else { 0.0 };
-    let t2122 = t906 * t2120 + t2121;
-    let t2123 = if t1763 != 0.0 { t2122 } else { 0.0 };
-    w[389] = t2123;
-    let t2124 = if t1729 != 0.0 { t1814 } else { 0.0 };
-    let t2125 = if t1729 != 0.0 { t1837 } else { 0.0 };
-    let t2126 = t906 * t2124 - t2125;
-    let t2127 = if t1763 != 0.0 { t2126 } else { 0.0 };
-    w[390] = t2127;
-    let t2128 = t1687 * t2123 + t1684 * t2127;
-    w[391] = t2128;
-    let t2130 = if t1892 != 0.0 { 0.0 } else { t2128 * t1891 };
-    w[392] = t2130;
-    let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
-    w[393] = t2132;
-    let t2133 = p[111] * t2132;
-    w[394] = t2133;
-    let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
-    w[395] = t2134;
-    let t2135 = if t1729 != 0.0 { t2091 } else { 0.0 };
-    let t2136 = t906 * t2134 + t2135;
-    let t2137 = if t1763 != 0.0 { t2136 } else { 0.0 };
-    w[396] = t2137;
-    let t2138 = if t1729 != 0.0 { t1974 } else { 0.0 };
-    let t2139 = t906 * t2118 - t2138;
-    let t2140 = if t1763 != 0.0 { t2139 } else { 0.0 };
-    let t2141 = -(t1890 / t1764);
-    w[397] = t2141;
-    let t2144 = -(t1893 / t1762);
-    w[398] = t2144;
-    let t2146 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t2143 = if t1892 != 0.0 {
+        if t299 != 0.0 {
             0.0
         } else {
-            t1891 * (t1687 * t2137 + (p[111] * t2127 + t1684 * t2140))
-                + t2128 * -(t1765 * t1900 + t1899 * t2141)
-        };
-        t1893 * t2143 + t2130 * (t1898 * t2144)
-    };
-    w[399] = t2146;
-    let t2147 = t2133 + t1684 * t2146;
-    let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
-    w[400] = t2148;
-    let t2149 = t1581 + t7 * t1981
-        - (t2117 + p[111] * (t2118 + (t2119 + t1987) - t2148));
-    let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
-    let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
-    let t2152 = -(t906 * t2150 + t2151);
-    let t2153 = if t1657 != 0.0 { 0.0 } else { t2152 };
-    w[401] = t2153;
-    let t2154 = if t1706 != 0.0 { 0.0 } else { t2074 };
-    w[402] = t2154;
-    let t2155 = if t1706 != 0.0 { 0.0 } else { t2094 };
-    let t2156 = -(t906 * t2154 + t2155);
-    let t2157 = if t1657 != 0.0 { 0.0 } else { t2156 };
-    let t2158 = t2153 * t1849 + t1638 * t2157;
-    w[403] = t2158;
-    let t2159 = t1638 * t2153;
-    let t2160 = t1638 * t1843;
-    w[404] = t2160;
-    let t2161 = t1635 * t2160 + t1633 * t2159;
-    w[405] = t2161;
-    let t2162 = -(t1936 / t1641);
-    w[406] = t2162;
-    let t2164 = if t1937 != 0.0 {
-        0.0
-    } else {
-        t1936 * (t1635 * t1981 + (t1633 * t2158 - t2159)) + t2161 * (t1939 * t2162)
-    };
-    let t2166 = t1654 * t1843 + t1642 * t2153;
-    w[407] = t2166;
-    let t2167 = -(t1844 / t1637);
-    w[408] = t2167;
-    let t2169 = if t1846 != 0.0 {
-        0.0
-    } else {
-        let t2165 = t1843 * t1940 + t1654 * t1980 + (t2153 * t2057 + t1642 * t2157);
-        t1845 * t2165 + t2166 * -(t1638 * t1849 + t1848 * t2167)
-    };
-    let t2170 = t2164 + t2169;
-    w[409] = t2170;
-    let t2172 = if t1937 != 0.0 { 0.0 } else { t2161 * t1936 };
-    let t2174 = if t1846 != 0.0 { 0.0 } else { t2166 * t1845 };
-    let t2175 = t2172 + t2174;
-    w[410] = t2175;
-    let t2176 = t1633 * t2170 - t2175;
-    let t2177 = if t1725 != 0.0 { t1955 } else { 0.0 };
-    let t2178 = if t1725 != 0.0 { t2011 } else { 0.0 };
-    let t2179 = if t1725 != 0.0 { t2033 } else { 0.0 };
-    let t2180 = t906 * t2178 + t2179;
-    let t2181 = if t1772 != 0.0 { t2180 } else { 0.0 };
-    w[411] = t2181;
-    let t2182 = if t1725 != 0.0 { t1815 } else { 0.0 };
-    let t2183 = if t1725 != 0.0 { t1838 } else { 0.0 };
-    let t2184 = t906 * t2182 - t2183;
-    let t2185 = if t1772 != 0.0 { t2184 } else { 0.0 };
-    w[412] = t2185;
-    let t2186 = t1699 * t2181 + t1696 * t2185;
-    w[413] = t2186;
-    let t2188 = if t1907 != 0.0 { 0.0 } else { t2186 * t1906 };
-    w[414] = t2188;
-    let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
-    w[415] = t2190;
-    let t2191 = p[111] * t2190;
-    w[416] = t2191;
-    let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
-    w[417] = t2192;
-    let t2193 = if t1725 != 0.0 { t2092 } else { 0.0 };
-    let t2194 = t906 * t2192 + t2193;
-    let t2195 = if t1772 != 0.0 { t2194 } else { 0.0 };
-    w[418] = t2195;
-    let t2196 = if t1725 != 0.0 { t1975 } else { 0.0 };
-    let t2197 = t906 * t2177 - t2196;
-    let t2198 = if t1772 != 0.0 { t2197 } else { 0.0 };
-    let t2199 = -(t1905 / t1773);
-    w[419] = t2199;
-    let t2202 = -(t1908 / t1771);
-    w[420] = t2202;
-    let t2204 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t2201 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (t1699 * t2195 + (p[111] * t2185 + t1696 * t2198))
-                + t2186 * -(t1774 * t1915 + t1914 * t2199)
-        };
-        t1908 * t2201 + t2188 * (t1913 * t2202)
-    };
-    w[421] = t2204;
-    let t2205 = t2191 + t1696 * t2204;
-    let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
-    w[422] = t2206;
-    let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[111] * (t2177 + t1958 - t2206);
-    let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
-    let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
-    let t2227 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2208 = if t1772 != 0.0 { 0.0 } else { t2180 };
-            let t2209 = if t1763 != 0.0 { 0.0 } else { t2122 };
-            let t2210 = if t1657 != 0.0 { t2152 } else { 0.0 };
-            let t2211 = if t1610 != 0.0 { t2210 } else { 0.0 };
-            let t2212 = if t1681 != 0.0 { t2037 } else { 0.0 };
-            let t2213 = -t2212;
-            let t2214 = if t1661 != 0.0 { t2213 } else { 0.0 };
-            let t2215 = if t1724 != 0.0 { t2012 } else { 0.0 };
-            let t2216 = if t1732 != 0.0 { t2031 } else { 0.0 };
-            let t2217 = if t1724 != 0.0 { t2034 } else { 0.0 };
-            let t2219 = if t1755 != 0.0 { 0.0 } else { t2218 };
-            let t2221 = if t1746 != 0.0 { 0.0 } else { t2220 };
-            let t2222 = if t1610 != 0.0 { 0.0 } else { t2210 };
-            let t2223 = if t1661 != 0.0 { 0.0 } else { t2213 };
-            let t2224 = t906 * t2215 + t2216 + t2217 + t2219 + t2221 + t2222 + t2223;
-            t2208 + t2209 + t2211 + t2214 - t2224
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[423] = t2227;
-    let t2238 = if t1738 != 0.0 { t1835 } else { 0.0 };
-    let t2240 = if t1742 != 0.0 { t1834 } else { 0.0 };
-    let t2247 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2228 = if t1724 != 0.0 { t1816 } else { 0.0 };
-            let t2229 = if t1657 != 0.0 { t1842 } else { 0.0 };
-            let t2230 = if t1610 != 0.0 { t2229 } else { 0.0 };
-            let t2231 = if t1681 != 0.0 { t1984 } else { 0.0 };
-            let t2232 = -t2231;
-            let t2233 = if t1661 != 0.0 { t2232 } else { 0.0 };
-            let t2234 = if t1732 != 0.0 { t1836 } else { 0.0 };
-            let t2235 = if t1724 != 0.0 { t1839 } else { 0.0 };
-            let t2236 = if t1772 != 0.0 { 0.0 } else { t2184 };
-            let t2237 = if t1763 != 0.0 { 0.0 } else { t2126 };
-            let t2239 = if t1755 != 0.0 { 0.0 } else { t2238 };
-            let t2241 = if t1746 != 0.0 { 0.0 } else { t2240 };
-            let t2242 = if t1610 != 0.0 { 0.0 } else { t2229 };
-            let t2243 = if t1661 != 0.0 { 0.0 } else { t2232 };
-            let t2244 = t2234 + t2235 + t2236 + t2237 + t2239 + t2241 + t2242 + t2243;
-            t906 * t2228 + t2230 + t2233 - t2244
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t2248 = t1586 * t2227 + t1611 * t2247;
-    w[424] = t2248;
-    let t2250 = if t1863 != 0.0 { 0.0 } else { t2248 * t1862 };
-    w[425] = t2250;
-    let t2252 = if t1865 != 0.0 { 0.0 } else { t2250 * t1864 };
-    w[426] = t2252;
-    let t2260 = if t1724 != 0.0 { t2073 } else { 0.0 };
-    w[427] = t2260;
-    let t2263 = if t1738 != 0.0 { t2089 } else { 0.0 };
-    let t2265 = if t1742 != 0.0 { t2088 } else { 0.0 };
-    let t2272 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2253 = if t1772 != 0.0 { 0.0 } else { t2194 };
-            let t2254 = if t1763 != 0.0 { 0.0 } else { t2136 };
-            let t2255 = if t1657 != 0.0 { t2156 } else { 0.0 };
-            let t2256 = if t1610 != 0.0 { t2255 } else { 0.0 };
-            let t2257 = if t1681 != 0.0 { t2096 } else { 0.0 };
-            let t2258 = -t2257;
-            let t2259 = if t1661 != 0.0 { t2258 } else { 0.0 };
-            let t2261 = if t1732 != 0.0 { t2090 } else { 0.0 };
-            let t2262 = if t1724 != 0.0 { t2093 } else { 0.0 };
-            let t2264 = if t1755 != 0.0 { 0.0 } else { t2263 };
-            let t2266 = if t1746 != 0.0 { 0.0 } else { t2265 };
-            let t2267 = if t1610 != 0.0 { 0.0 } else { t2255 };
-            let t2268 = if t1661 != 0.0 { 0.0 } else { t2258 };
-            let t2269 = t906 * t2260 + t2261 + t2262 + t2264 + t2266 + t2267 + t2268;
-            t2253 + t2254 + t2256 + t2259 - t2269
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[428] = t2272;
-    let t2282 = if t1738 != 0.0 { t1972 } else { 0.0 };
-    let t2284 = if t1742 != 0.0 { t1971 } else { 0.0 };
-    let t2291 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2273 = if t1657 != 0.0 { t1979 } else { 0.0 };
-            let t2274 = if t1610 != 0.0 { t2273 } else { 0.0 };
-            let t2275 = if t1681 != 0.0 { t1988 } else { 0.0 };
-            let t2276 = -t2275;
-            let t2277 = if t1661 != 0.0 { t2276 } else { 0.0 };
-            let t2278 = if t1732 != 0.0 { t1973 } else { 0.0 };
-            let t2279 = if t1724 != 0.0 { t1976 } else { 0.0 };
-            let t2280 = if t1772 != 0.0 { 0.0 } else { t2197 };
-            let t2281 = if t1763 != 0.0 { 0.0 } else { t2139 };
-            let t2283 = if t1755 != 0.0 { 0.0 } else { t2282 };
-            let t2285 = if t1746 != 0.0 { 0.0 } else { t2284 };
-            let t2286 = if t1610 != 0.0 { 0.0 } else { t2273 };
-            let t2287 = if t1661 != 0.0 { 0.0 } else { t2276 };
-            let t2288 = t2278 + t2279 + t2280 + t2281 + t2283 + t2285 + t2286 + t2287;
-            t906 * t2119 + t2274 + t2277 - t2288
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t2292 = -(t1861 / t1616);
-    w[429] = t2292;
-    let t2295 = -(t1864 / t1614);
-    w[430] = t2295;
-    let t2297 = if t1865 != 0.0 {
-        0.0
-    } else {
-        let t2294 = if t1863 != 0.0 {
-            0.0
-        } else {
-            t1862 * (t1586 * t2272 + (t2247 + t1611 * t2291))
-                + t2248 * -(t1617 * t1870 + t1869 * t2292)
-        };
-        t1864 * t2294 + t2250 * (t1868 * t2295)
-    };
-    w[431] = t2297;
-    let t2298 = t2252 + t1611 * t2297;
-    let t2299 = t2149 - t2207 + (t2298 + (t2247 * t1870 + t1617 * t2291 + t2298));
-    let t2300 = if t1755 != 0.0 { t2263 } else { 0.0 };
-    w[432] = t2300;
-    let t2301 = if t1755 != 0.0 { t2282 } else { 0.0 };
-    let t2302 = if t1755 != 0.0 { t2238 } else { 0.0 };
-    let t2303 = if t1755 != 0.0 { t2218 } else { 0.0 };
-    w[433] = t2303;
-    let t2304 = t1751 * t2303 + t1733 * t2302;
-    w[434] = t2304;
-    let t2305 = -(t1876 / t1756);
-    w[435] = t2305;
-    let t2309 = if t1878 != 0.0 { 0.0 } else { t2304 * t1877 };
-    w[436] = t2309;
-    let t2310 = -(t1879 / t1754);
-    w[437] = t2310;
-    let t2312 = if t1880 != 0.0 {
-        0.0
-    } else {
-        let t2307 = if t1878 != 0.0 {
-            0.0
-        } else {
-            t1877 * (t1751 * t2300 + (t1733 * t2301 - t2302))
-                + t2304 * -(t1757 * t1886 + t1885 * t2305)
-        };
-        t1879 * t2307 + t2309 * (t1884 * t2310)
-    };
-    w[438] = t2312;
-    let t2314 = if t1880 != 0.0 { 0.0 } else { t2309 * t1879 };
-    w[439] = t2314;
-    let t2315 = t1733 * t2312 - t2314;
-    let t2316 = if t1746 != 0.0 { t2265 } else { 0.0 };
-    w[440] = t2316;
-    let t2317 = if t1746 != 0.0 { t2284 } else { 0.0 };
-    let t2318 = if t1746 != 0.0 { t2240 } else { 0.0 };
-    let t2319 = if t1746 != 0.0 { t2220 } else { 0.0 };
-    w[441] = t2319;
-    let t2320 = t1606 * t2319 + t1598 * t2318;
-    w[442] = t2320;
-    let t2321 = -(t1850 / t1747);
-    w[443] = t2321;
-    let t2325 = if t1852 != 0.0 { 0.0 } else { t2320 * t1851 };
-    w[444] = t2325;
-    let t2326 = -(t1853 / t1745);
-    w[445] = t2326;
-    let t2328 = if t1854 != 0.0 {
-        0.0
-    } else {
-        let t2323 = if t1852 != 0.0 {
-            0.0
-        } else {
-            t1851 * (t1606 * t2316 + (t1598 * t2317 - t2318))
-                + t2320 * -(t1748 * t1859 + t1858 * t2321)
-        };
-        t1853 * t2323 + t2325 * (t1857 * t2326)
-    };
-    w[446] = t2328;
-    let t2330 = if t1854 != 0.0 { 0.0 } else { t2325 * t1853 };
-    w[447] = t2330;
-    let t2331 = t1598 * t2328 - t2330;
-    let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
-        - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
-    w[448] = t2332;
-    let t2333 = p[18] - p[16];
-    let t2334 = p[19] - p[17];
-    let t2335 = t2333 * t2333 + t2334 * t2334;
-    let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
-    w[449] = t2336;
-    let t2337 = p[17] - x[8];
-    w[450] = t2337;
-    let t2338 = t2334 * (p[16] - x[7]) - t2333 * t2337;
-    let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
-    let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[18] } else { p[16] };
-    w[451] = t2341;
-    let t2342 = if t2340 != 0.0 { p[16] } else { p[18] };
-    let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[19] } else { p[17] };
-    let t2345 = if t2340 != 0.0 { p[17] } else { p[19] };
-    let t2346 = t2344 - t2345;
-    let t2347 = t2343 * t2343 + t2346 * t2346;
-    let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
-    let t2349 = t2342 - x[7];
-    w[452] = t2349;
-    let t2350 = t2345 - x[8];
-    let t2353 = if t2348 != 0.0 {
-        0.0
-    } else {
-        let t2351 = if 1e-20 > t2347 { 1e-20 } else { t2347 };
-        -(t2349 * t2343 + t2350 * t2346) / t2351
-    };
-    let t2354: f64 = if t2353 < 0.0 { 1.0 } else { 0.0 };
-    let t2355 = x[7] - t2342;
-    let t2356 = t2355 - t2343 * t2353;
-    let t2357 = x[8] - t2345;
-    w[453] = t2357;
-    let t2358 = t2357 - t2346 * t2353;
-    let t2359 = t2356 * t2356 + t2358 * t2358;
-    let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
-    let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
-    w[454] = t2361;
-    let t2362 = x[7] - p[16];
-    w[455] = t2362;
-    let t2363 = t2337 * t2337 + t2362 * t2362;
-    let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
-    let t2365 = t2364.sqrt();
-    w[456] = t2365;
-    let t2366: f64 = if 1e-12 < t2365 { 1.0 } else { 0.0 };
-    w[457] = t2366;
-    let t2367 = if 1e-12 > t2365 { 1e-12 } else { t2365 };
-    w[458] = t2367;
-    let t2368 = 1.0 / t2367;
-    w[459] = t2368;
-    let t2371 = if 1e-24 > t2335 { 1e-24 } else { t2335 };
-    let t2372 = t2371.sqrt();
-    let t2373: f64 = if 1e-12 < t2372 { 1.0 } else { 0.0 };
-    let t2374 = if 1e-12 > t2372 { 1e-12 } else { t2372 };
-    let t2375 = 1.0 / t2374;
-    let t2380 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2362 * t2368 } else { -1.0 }
-    } else {
-        let t2377 = if t2373 != 0.0 { t2334 * t2375 } else { 0.0 };
-        if t2339 != 0.0 { t2377 } else { -t2377 }
-    };
-    let t2381 = -t2380;
-    let t2382 = if t2361 != 0.0 { t2380 } else { t2381 };
-    let t2383 = if t2361 != 0.0 { t2342 } else { t2341 };
-    let t2384 = t2383 - x[7];
-    w[460] = t2384;
-    let t2385 = if t2361 != 0.0 { t2345 } else { t2344 };
-    w[461] = t2385;
-    let t2386 = t2385 - x[8];
-    w[462] = t2386;
-    let t2387 = t2384 * t2384 + t2386 * t2386;
-    let t2388 = if 1e-20 > t2387 { 1e-20 } else { t2387 };
-    w[463] = t2388;
-    let t2389 = 1.0 / t2388;
-    w[464] = t2389;
-    let t2390 = t2387 - t856;
-    w[465] = t2390;
-    let t2391 = if 1e-24 > t2390 { 1e-24 } else { t2390 };
-    let t2392 = t2391.sqrt();
-    w[466] = t2392;
-    let t2393 = t2384 * t2392 + t7 * t2386;
-    w[467] = t2393;
-    let t2394 = t2389 * t2393;
-    let t2401 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t2368 } else { 0.0 }
-    } else {
-        let t2398 = if t2373 != 0.0 { t2333 * t2375 } else { 1.0 };
-        if t2339 != 0.0 { t2398 } else { -t2398 }
-    };
-    w[468] = t2401;
-    let t2402 = -t2401;
-    w[469] = t2402;
-    let t2403 = if t2361 != 0.0 { t2401 } else { t2402 };
-    let t2404 = x[7] - t2383;
-    let t2405 = t7 * t2404 + t2386 * t2392;
-    w[470] = t2405;
-    let t2406 = t2389 * t2405;
-    let t2407 = t2382 * t2394 - t2403 * t2406;
-    let t2408: f64 = if t2407 <= 0.0 { 1.0 } else { 0.0 };
-    w[471] = t2408;
-    let t2409: f64 = if 1.0 < t2353 { 1.0 } else { 0.0 };
-    let t2410 = if t2409 != 0.0 { t2360 } else { 0.0 };
-    let t2412 = if t2410 != 0.0 { if t2361 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[472] = t2412;
-    let t2413 = if t2412 != 0.0 { t2341 } else { t2342 };
-    w[473] = t2413;
-    let t2414 = t2413 - x[7];
-    w[474] = t2414;
-    let t2415 = if t2412 != 0.0 { t2344 } else { t2345 };
-    w[475] = t2415;
-    let t2416 = t2415 - x[8];
-    w[476] = t2416;
-    let t2417 = t2414 * t2414 + t2416 * t2416;
-    w[477] = t2417;
-    let t2418 = if 1e-20 > t2417 { 1e-20 } else { t2417 };
-    w[478] = t2418;
-    let t2419 = 1.0 / t2418;
-    w[479] = t2419;
-    let t2420 = t2417 - t856;
-    w[480] = t2420;
-    let t2421 = if 1e-24 > t2420 { 1e-24 } else { t2420 };
-    let t2422 = t2421.sqrt();
-    w[481] = t2422;
-    let t2423 = t2414 * t2422 - t7 * t2416;
-    w[482] = t2423;
-    let t2424 = t2419 * t2423;
-    let t2425 = if t2412 != 0.0 { t2380 } else { t2381 };
-    let t2426 = -t2425;
-    let t2427 = t7 * t2414 + t2416 * t2422;
-    w[483] = t2427;
-    let t2428 = t2419 * t2427;
-    let t2429 = if t2412 != 0.0 { t2401 } else { t2402 };
-    let t2430 = -t2429;
-    let t2431 = t2424 * t2426 - t2428 * t2430;
-    let t2432: f64 = if 0.0 <= t2431 { 1.0 } else { 0.0 };
-    w[484] = t2432;
-    let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
-    w[485] = t2433;
-    let t2434 = p[111] * t2414;
-    let t2435 = x[9] - t2434;
-    w[486] = t2435;
-    let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[111] * t2416;
-    w[487] = t2437;
-    let t2438 = x[10] - t2437;
-    w[488] = t2438;
-    let t2439 = t2433 * t2435 + t2436 * t2438;
-    let t2440: f64 = if t2439 < 0.0 { 1.0 } else { 0.0 };
-    let t2444 = if t2440 != 0.0 {
-        1e300
-    } else {
-        let t2441 = x[9] - (t2434 + t2433 * t2439);
-        let t2442 = x[10] - (t2437 + t2436 * t2439);
-        t2441 * t2441 + t2442 * t2442
-    };
-    let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
-    w[489] = t2445;
-    let t2446 = p[111] * t2384;
-    let t2447 = x[9] - t2446;
-    w[490] = t2447;
-    let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[111] * t2386;
-    w[491] = t2449;
-    let t2450 = x[10] - t2449;
-    w[492] = t2450;
-    let t2451 = t2445 * t2447 + t2448 * t2450;
-    let t2452: f64 = if t2451 < 0.0 { 1.0 } else { 0.0 };
-    let t2456 = if t2452 != 0.0 {
-        1e300
-    } else {
-        let t2453 = x[9] - (t2446 + t2445 * t2451);
-        let t2454 = x[10] - (t2449 + t2448 * t2451);
-        t2453 * t2453 + t2454 * t2454
-    };
-    let t2457: f64 = if t2444 <= t2456 { 1.0 } else { 0.0 };
-    w[493] = t2457;
-    let t2458 = if t2361 != 0.0 { 1.0 } else { t2412 };
-    let t2459 = if t2458 != 0.0 { 1.0 } else { t2348 };
-    let t2460 = t2446 - t2434;
-    let t2461 = t2449 - t2437;
-    let t2465 = if t2459 != 0.0 {
-        0.5
-    } else {
-        let t2462 = t2460 * t2460 + t2461 * t2461;
-        let t2463 = if 1e-20 > t2462 { 1e-20 } else { t2462 };
-        (t2460 * t2435 + t2461 * t2438) / t2463
-    };
-    let t2466: f64 = if t2465 < 0.0 { 1.0 } else { 0.0 };
-    let t2467: f64 = if 1.0 < t2465 { 1.0 } else { 0.0 };
-    let t2468 = if t2466 != 0.0 { 1.0 } else { t2467 };
-    let t2469 = if t2468 != 0.0 { 1.0 } else { t2459 };
-    let t2473 = if t2469 != 0.0 {
-        1e300
-    } else {
-        let t2470 = x[9] - (t2434 + t2460 * t2465);
-        let t2471 = x[10] - (t2437 + t2461 * t2465);
-        t2470 * t2470 + t2471 * t2471
-    };
-    let t2475 = if t2473 <= t2444 {
-        if t2473 <= t2456 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[494] = t2475;
-    let t2476 = if t2467 != 0.0 { t2452 } else { 0.0 };
-    w[495] = t2476;
-    let t2477 = if t2466 != 0.0 { t2440 } else { 0.0 };
-    let t2480 = if t2477 != 0.0 {
-        1.0
-    } else {
-        let t2478 = if t2459 != 0.0 { t2440 } else { 0.0 };
-        if t2478 != 0.0 { t2452 } else { 0.0 }
-    };
-    w[496] = t2480;
-    let t2482 = if 0.0 <= t2353 { if t2353 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t2483 = if t2482 != 0.0 { t2360 } else { 0.0 };
-    w[497] = t2483;
-    let t2484 = t2341 - x[7];
-    w[498] = t2484;
-    let t2485 = t2484 * t2484;
-    let t2486 = t2344 - x[8];
-    let t2489 = if t2409 != 0.0 {
-        let t2487 = t2485 + t2486 * t2486;
-        if t2487 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[499] = t2489;
-    let t2490 = t2349 * t2349;
-    let t2493 = if t2354 != 0.0 {
-        let t2491 = t2490 + t2350 * t2350;
-        if t2491 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[500] = t2493;
-    let t2494 = t2490 + t2357 * t2357;
-    let t2495 = if 1e-24 > t2494 { 1e-24 } else { t2494 };
-    let t2496 = t2495.sqrt();
-    w[501] = t2496;
-    let t2497: f64 = if 1e-12 < t2496 { 1.0 } else { 0.0 };
-    w[502] = t2497;
-    let t2498 = if 1e-12 > t2496 { 1e-12 } else { t2496 };
-    w[503] = t2498;
-    let t2499 = 1.0 / t2498;
-    w[504] = t2499;
-    let t2502 = x[8] - t2344;
-    w[505] = t2502;
-    let t2503 = t2485 + t2502 * t2502;
-    w[506] = t2503;
-    let t2504 = if 1e-24 > t2503 { 1e-24 } else { t2503 };
-    let t2505 = t2504.sqrt();
-    w[507] = t2505;
-    let t2506: f64 = if 1e-12 < t2505 { 1.0 } else { 0.0 };
-    w[508] = t2506;
-    let t2507 = if 1e-12 > t2505 { 1e-12 } else { t2505 };
-    w[509] = t2507;
-    let t2508 = 1.0 / t2507;
-    w[510] = t2508;
-    let t2511 = t2435 * t2435 + t2438 * t2438;
-    w[511] = t2511;
-    let t2512 = if 1e-24 > t2511 { 1e-24 } else { t2511 };
-    let t2513 = t2512.sqrt();
-    w[512] = t2513;
-    let t2514: f64 = if 1e-12 < t2513 { 1.0 } else { 0.0 };
-    w[513] = t2514;
-    let t2515 = if 1e-12 > t2513 { 1e-12 } else { t2513 };
-    w[514] = t2515;
-    let t2516 = 1.0 / t2515;
-    w[515] = t2516;
-    let t2518 = if t2514 != 0.0 { t2435 * t2516 } else { t2381 };
-    let t2520 = t2447 * t2447 + t2450 * t2450;
-    w[516] = t2520;
-    let t2521 = if 1e-24 > t2520 { 1e-24 } else { t2520 };
-    let t2522 = t2521.sqrt();
-    w[517] = t2522;
-    let t2523: f64 = if 1e-12 < t2522 { 1.0 } else { 0.0 };
-    w[518] = t2523;
-    let t2524 = if 1e-12 > t2522 { 1e-12 } else { t2522 };
-    w[519] = t2524;
-    let t2525 = 1.0 / t2524;
-    w[520] = t2525;
-    let t2527 = if t2523 != 0.0 { t2447 * t2525 } else { t2381 };
-    let t2536 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t2499 } else { t2381 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t2508 } else { t2381 }
-        } else {
-            if t2483 != 0.0 {
-                t2381
-            } else {
-                if t2480 != 0.0 {
-                    -t2518
-                } else {
-                    if t2476 != 0.0 {
-                        -t2527
-                    } else {
-                        if t2475 != 0.0 {
-                            t2381
-                        } else {
-                            if t2457 != 0.0 { t2436 } else { -t2448 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[521] = t2536;
-    let t2540 = if t2340 != 0.0 {
-        1.0
-    } else {
-        let t2537 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
-        if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
-    };
-    let t2552 = if t2540 != 0.0 {
-        if t2493 != 0.0 {
-            1.0
-        } else {
-            if t2489 != 0.0 {
-                let t2541 = t2381 * t2484 - t2402 * t2486;
-                if 0.0 <= t2541 { 1.0 } else { 0.0 }
-            } else {
-                if t2483 != 0.0 {
-                    1.0
-                } else {
-                    let t2543 = if t2480 != 0.0 { 1.0 } else { t2476 };
-                    let t2544 = if t2543 != 0.0 { 1.0 } else { t2475 };
-                    if t2544 != 0.0 {
-                        1.0
-                    } else {
-                        if t2457 != 0.0 {
-                            if t2432 != 0.0 { 0.0 } else { 1.0 }
-                        } else {
-                            if t2408 != 0.0 { 0.0 } else { 1.0 }
-                        }
-                    }
-                }
-            }
-        }
-    } else {
-        0.0
-    };
-    let t2553 = t2552 * (p[15] * p[20]);
-    w[522] = t2553;
-    let t2554 = p[125] * p[132];
-    let t2555 = p[133] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[155] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[149] };
-    w[523] = t2557;
-    let t2559 = if p[133] != 0.0 {
-        if t2554 != 0.0 { p[149] } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t2560 = t2556 + x[17] * t2557 + t2559;
-    w[524] = t2560;
-    let t2561 = if t2553 != 0.0 { t2560 } else { 0.0 };
-    w[525] = t2561;
-    let t2565 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2536 * t2561 } }
-    };
-    w[526] = t2565;
-    let t2566 = if t2480 != 0.0 { 0.0 } else { t2565 };
-    w[527] = t2566;
-    let t2567 = if t2476 != 0.0 { 0.0 } else { t2566 };
-    w[528] = t2567;
-    let t2568 = if t2475 != 0.0 { 0.0 } else { t2567 };
-    w[529] = t2568;
-    let t2569 = if t2457 != 0.0 { 0.0 } else { t2568 };
-    let t2581 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
+            if t338 != 0.0 {
                 0.0
             } else {
-                if t2480 != 0.0 {
-                    t2434 + t906 * t2518
+                if t410 != 0.0 {
+                    t358 + t2294 * t2055
                 } else {
-                    if t2476 != 0.0 {
-                        t2446 + t906 * t2527
+                    if t412 != 0.0 {
+                        t355 + t2294 * t2057
                     } else {
-                        if t2475 != 0.0 {
-                            t2434 + t2380 * t906
+                        if t429 != 0.0 {
+                            t358 + t327 * t2294
                         } else {
-                            if t2457 != 0.0 {
-                                t2434 + t906 * -t2436
+                            if t431 != 0.0 {
+                                t358 + t382 * t2294
                             } else {
-                                t2446 + t2448 * t906
+                                t355 + t2294 * t2058
                             }
                         }
                     }
@@ -12678,93 +13941,1273 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
             }
         }
     };
-    w[530] = t2581;
-    let t2582 = -t2561;
-    w[531] = t2582;
-    let t2584 = if t2553 != 0.0 { x[13] * t2560 + x[17] * t127 } else { 0.0 };
-    let t2585 = -(t2581 * t2582 + t2584);
-    w[532] = t2585;
-    let t2586 = if t2493 != 0.0 { 0.0 } else { t2585 };
-    w[533] = t2586;
-    let t2587 = if t2489 != 0.0 { 0.0 } else { t2586 };
-    w[534] = t2587;
-    let t2588 = if t2483 != 0.0 { 0.0 } else { t2587 };
-    w[535] = t2588;
-    let t2589 = if t2480 != 0.0 { 0.0 } else { t2588 };
-    w[536] = t2589;
-    let t2590 = if t2476 != 0.0 { 0.0 } else { t2589 };
-    w[537] = t2590;
-    let t2591 = if t2475 != 0.0 { 0.0 } else { t2590 };
-    w[538] = t2591;
-    let t2592 = if t2457 != 0.0 { 0.0 } else { t2591 };
-    let t2593 = t906 * t2569 - t2592;
-    w[539] = t2593;
-    let t2594 = if t2408 != 0.0 { 0.0 } else { t2593 };
-    w[540] = t2594;
-    let t2595 = t2389 / t2388;
-    w[541] = t2595;
-    let t2596 = -t2595;
-    w[542] = t2596;
-    let t2597: f64 = if t2387 < 1e-20 { 1.0 } else { 0.0 };
-    w[543] = t2597;
-    let t2598 = t2404 + t2404;
-    w[544] = t2598;
-    let t2599 = if t2597 != 0.0 { 0.0 } else { t2598 };
-    w[545] = t2599;
-    let t2600 = t2596 * t2599;
-    w[546] = t2600;
-    let t2601 = t2499 / t2498;
-    w[547] = t2601;
-    let t2602 = -t2601;
-    w[548] = t2602;
-    let t2603: f64 = if t2496 < 1e-12 { 1.0 } else { 0.0 };
-    w[549] = t2603;
-    let t2604 = 0.5 / t2496;
-    w[550] = t2604;
-    let t2605: f64 = if t2494 < 1e-24 { 1.0 } else { 0.0 };
-    w[551] = t2605;
-    let t2607 = if t2605 != 0.0 { 0.0 } else { t2355 + t2355 };
-    let t2608 = t2604 * t2607;
-    w[552] = t2608;
-    let t2609 = if t2603 != 0.0 { 0.0 } else { t2608 };
-    w[553] = t2609;
-    let t2610 = t2602 * t2609;
-    w[554] = t2610;
-    let t2612 = t2368 / t2367;
-    w[555] = t2612;
-    let t2613 = -t2612;
-    w[556] = t2613;
-    let t2614: f64 = if t2365 < 1e-12 { 1.0 } else { 0.0 };
-    w[557] = t2614;
-    let t2615 = 0.5 / t2365;
-    w[558] = t2615;
-    let t2616: f64 = if t2363 < 1e-24 { 1.0 } else { 0.0 };
-    w[559] = t2616;
-    let t2618 = if t2616 != 0.0 { 0.0 } else { t2362 + t2362 };
-    let t2619 = t2615 * t2618;
-    w[560] = t2619;
-    let t2620 = if t2614 != 0.0 { 0.0 } else { t2619 };
-    w[561] = t2620;
-    let t2621 = t2613 * t2620;
-    w[562] = t2621;
-    let t2624 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2368 + t2362 * t2621 } else { 0.0 }
+    w[752] = t2342;
+    let t2345 = if t440 != 0.0 {
+        let t2343 = t1672 * t2306 + t2318 * t573 + (t2065 * t2330 + t2342 * t1799);
+        -t2343
     } else {
         0.0
     };
-    w[563] = t2624;
-    let t2625 = -t2624;
-    w[564] = t2625;
-    let t2627 = t2508 / t2507;
-    w[565] = t2627;
-    let t2628 = -t2627;
-    w[566] = t2628;
-    let t2629: f64 = if t2505 < 1e-12 { 1.0 } else { 0.0 };
-    w[567] = t2629;
-    let t2630 = 0.5 / t2505;
-    w[568] = t2630;
+    let t2346 = t2345 + (x[13] * t574 + x[14] * t1800);
+    w[757] = t2346;
+    out[49] = if t2293 != 0.0 {
+        if p[133] != 0.0 { t2346 } else { 0.0 }
+    } else {
+        x[17] * t2346
+    };
+    let t2360 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t1274
+                } else {
+                    if t412 != 0.0 {
+                        t2294 * t1283
+                    } else {
+                        if t429 != 0.0 {
+                            t2294 * t1257
+                        } else {
+                            if t431 != 0.0 { t2294 * -t1295 } else { t2294 * t1305 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[761] = t2360;
+    let t2372 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t1885 - p[111]
+                } else {
+                    if t412 != 0.0 {
+                        t2294 * t1887 - p[111]
+                    } else {
+                        if t429 != 0.0 {
+                            t2294 * t1880 - p[111]
+                        } else {
+                            if t431 != 0.0 {
+                                t2294 * t1892 - p[111]
+                            } else {
+                                t2294 * t1897 - p[111]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[763] = t2372;
+    let t2375 = if t440 != 0.0 {
+        let t2373 = t1672 * t2360 + t2318 * t1314 + (t2065 * t2372 + t2342 * t1904);
+        -t2373
+    } else {
+        0.0
+    };
+    let t2376 = t2375 + (x[13] * t1315 + x[14] * t1905);
+    w[768] = t2376;
+    out[50] = if t2293 != 0.0 {
+        if p[133] != 0.0 { t2376 } else { 0.0 }
+    } else {
+        x[17] * t2376
+    };
+    let t2385 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t1488
+                } else {
+                    if t412 != 0.0 { t2294 * t1496 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[772] = t2385;
+    let t2392 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t1974
+                } else {
+                    if t412 != 0.0 { t2294 * t1976 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[774] = t2392;
+    let t2395 = if t440 != 0.0 {
+        let t2393 = t1672 * t2385 + t2318 * t1503 + (t2065 * t2392 + t2342 * t1981);
+        -t2393
+    } else {
+        0.0
+    };
+    let t2396 = t2395 + (x[13] * t1504 + x[14] * t1982);
+    w[779] = t2396;
+    out[51] = if t2293 != 0.0 {
+        if p[133] != 0.0 { t2396 } else { 0.0 }
+    } else {
+        x[17] * t2396
+    };
+    let t2405 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t1576
+                } else {
+                    if t412 != 0.0 { t2294 * t1584 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[780] = t2405;
+    let t2412 = if t292 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 {
+            0.0
+        } else {
+            if t338 != 0.0 {
+                0.0
+            } else {
+                if t410 != 0.0 {
+                    t2294 * t2010
+                } else {
+                    if t412 != 0.0 { t2294 * t2012 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[782] = t2412;
+    let t2415 = if t440 != 0.0 {
+        let t2413 = t1672 * t2405 + t2318 * t1591 + (t2065 * t2412 + t2342 * t2017);
+        -t2413
+    } else {
+        0.0
+    };
+    let t2416 = t2415 + (x[13] * t1592 + x[14] * t2018);
+    w[783] = t2416;
+    out[52] = if t2293 != 0.0 {
+        if p[133] != 0.0 { t2416 } else { 0.0 }
+    } else {
+        x[17] * t2416
+    };
+    out[53] = if t2293 != 0.0 {
+        if p[133] != 0.0 { t1673 } else { 0.0 }
+    } else {
+        x[17] * t1673
+    };
+    out[54] = if t2293 != 0.0 {
+        if p[133] != 0.0 { t2066 } else { 0.0 }
+    } else {
+        x[17] * t2066
+    };
+    out[55] = if t2293 != 0.0 {
+        if p[133] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t2425 = if t440 != 0.0 { -(t2318 * t1672 + t2342 * t2065) } else { 1.0 };
+        t2425 + (x[13] * t1673 + x[14] * t2066)
+    };
+    let t2427 = p[125] * p[134];
+    w[785] = t2427;
+    let t2439 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t825 - p[111]
+                } else {
+                    if t725 != 0.0 {
+                        t2294 * t846 - p[111]
+                    } else {
+                        if t742 != 0.0 {
+                            t2294 * t783 - p[111]
+                        } else {
+                            if t744 != 0.0 {
+                                t2294 * -t863 - p[111]
+                            } else {
+                                t2294 * t877 - p[111]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[787] = t2439;
+    let t2451 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t663 + t2294 * t1679
+                } else {
+                    if t725 != 0.0 {
+                        t660 + t2294 * t1682
+                    } else {
+                        if t742 != 0.0 {
+                            t663 + t2294 * t631
+                        } else {
+                            if t744 != 0.0 {
+                                t663 + t2294 * -t696
+                            } else {
+                                t660 + t2294 * t718
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[788] = t2451;
+    let t2463 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t1811
+                } else {
+                    if t725 != 0.0 {
+                        t2294 * t1813
+                    } else {
+                        if t742 != 0.0 {
+                            t2294 * t1806
+                        } else {
+                            if t744 != 0.0 { t2294 * t1818 } else { t2294 * t1823 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[790] = t2463;
+    let t2475 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t671 + t2294 * t2072
+                } else {
+                    if t725 != 0.0 {
+                        t668 + t2294 * t2074
+                    } else {
+                        if t742 != 0.0 {
+                            t671 + t2294 * t640
+                        } else {
+                            if t744 != 0.0 {
+                                t671 + t2294 * t695
+                            } else {
+                                t668 + t2294 * t2075
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[792] = t2475;
+    let t2478 = if t753 != 0.0 {
+        let t2476 = t1692 * t2439 + t2451 * t886 + (t2082 * t2463 + t2475 * t1830);
+        -t2476
+    } else {
+        0.0
+    };
+    let t2479 = t2478 + (x[13] * t887 + x[14] * t1831);
+    w[793] = t2479;
+    out[56] = if t2427 != 0.0 {
+        if p[135] != 0.0 { t2479 } else { 0.0 }
+    } else {
+        x[18] * t2479
+    };
+    let t2493 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t1348
+                } else {
+                    if t725 != 0.0 {
+                        t2294 * t1357
+                    } else {
+                        if t742 != 0.0 {
+                            t2294 * t1331
+                        } else {
+                            if t744 != 0.0 { t2294 * -t1369 } else { t2294 * t1379 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[794] = t2493;
+    let t2505 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t1916 - p[111]
+                } else {
+                    if t725 != 0.0 {
+                        t2294 * t1918 - p[111]
+                    } else {
+                        if t742 != 0.0 {
+                            t2294 * t1911 - p[111]
+                        } else {
+                            if t744 != 0.0 {
+                                t2294 * t1923 - p[111]
+                            } else {
+                                t2294 * t1928 - p[111]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[795] = t2505;
+    let t2508 = if t753 != 0.0 {
+        let t2506 = t1692 * t2493 + t2451 * t1388 + (t2082 * t2505 + t2475 * t1935);
+        -t2506
+    } else {
+        0.0
+    };
+    let t2509 = t2508 + (x[13] * t1389 + x[14] * t1936);
+    w[796] = t2509;
+    out[57] = if t2427 != 0.0 {
+        if p[135] != 0.0 { t2509 } else { 0.0 }
+    } else {
+        x[18] * t2509
+    };
+    let t2518 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t1511
+                } else {
+                    if t725 != 0.0 { t2294 * t1519 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[797] = t2518;
+    let t2525 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t1984
+                } else {
+                    if t725 != 0.0 { t2294 * t1986 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[798] = t2525;
+    let t2528 = if t753 != 0.0 {
+        let t2526 = t1692 * t2518 + t2451 * t1526 + (t2082 * t2525 + t2475 * t1991);
+        -t2526
+    } else {
+        0.0
+    };
+    let t2529 = t2528 + (x[13] * t1527 + x[14] * t1992);
+    w[799] = t2529;
+    out[58] = if t2427 != 0.0 {
+        if p[135] != 0.0 { t2529 } else { 0.0 }
+    } else {
+        x[18] * t2529
+    };
+    let t2538 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t1599
+                } else {
+                    if t725 != 0.0 { t2294 * t1607 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[800] = t2538;
+    let t2545 = if t605 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 {
+            0.0
+        } else {
+            if t651 != 0.0 {
+                0.0
+            } else {
+                if t723 != 0.0 {
+                    t2294 * t2020
+                } else {
+                    if t725 != 0.0 { t2294 * t2022 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[801] = t2545;
+    let t2548 = if t753 != 0.0 {
+        let t2546 = t1692 * t2538 + t2451 * t1614 + (t2082 * t2545 + t2475 * t2027);
+        -t2546
+    } else {
+        0.0
+    };
+    let t2549 = t2548 + (x[13] * t1615 + x[14] * t2028);
+    w[802] = t2549;
+    out[59] = if t2427 != 0.0 {
+        if p[135] != 0.0 { t2549 } else { 0.0 }
+    } else {
+        x[18] * t2549
+    };
+    out[60] = if t2427 != 0.0 {
+        if p[135] != 0.0 { t1693 } else { 0.0 }
+    } else {
+        x[18] * t1693
+    };
+    out[61] = if t2427 != 0.0 {
+        if p[135] != 0.0 { t2083 } else { 0.0 }
+    } else {
+        x[18] * t2083
+    };
+    out[62] = if t2427 != 0.0 {
+        if p[135] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t2558 = if t753 != 0.0 { -(t2451 * t1692 + t2475 * t2082) } else { 1.0 };
+        t2558 + (x[13] * t1693 + x[14] * t2083)
+    };
+    let t2560 = p[125] * p[136];
+    w[803] = t2560;
+    let t2572 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1137 - p[111]
+                } else {
+                    if t1037 != 0.0 {
+                        t2294 * t1158 - p[111]
+                    } else {
+                        if t1054 != 0.0 {
+                            t2294 * t1095 - p[111]
+                        } else {
+                            if t1056 != 0.0 {
+                                t2294 * -t1175 - p[111]
+                            } else {
+                                t2294 * t1189 - p[111]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[804] = t2572;
+    let t2584 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t975 + t2294 * t1699
+                } else {
+                    if t1037 != 0.0 {
+                        t972 + t2294 * t1702
+                    } else {
+                        if t1054 != 0.0 {
+                            t975 + t2294 * t943
+                        } else {
+                            if t1056 != 0.0 {
+                                t975 + t2294 * -t1008
+                            } else {
+                                t972 + t2294 * t1030
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[805] = t2584;
+    let t2596 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1841
+                } else {
+                    if t1037 != 0.0 {
+                        t2294 * t1843
+                    } else {
+                        if t1054 != 0.0 {
+                            t2294 * t1836
+                        } else {
+                            if t1056 != 0.0 { t2294 * t1848 } else { t2294 * t1853 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[806] = t2596;
+    let t2608 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t983 + t2294 * t2089
+                } else {
+                    if t1037 != 0.0 {
+                        t980 + t2294 * t2091
+                    } else {
+                        if t1054 != 0.0 {
+                            t983 + t2294 * t952
+                        } else {
+                            if t1056 != 0.0 {
+                                t983 + t2294 * t1007
+                            } else {
+                                t980 + t2294 * t2092
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[807] = t2608;
+    let t2611 = if t1065 != 0.0 {
+        let t2609 = t1712 * t2572 + t2584 * t1198 + (t2099 * t2596 + t2608 * t1860);
+        -t2609
+    } else {
+        0.0
+    };
+    let t2612 = t2611 + (x[13] * t1199 + x[14] * t1861);
+    w[808] = t2612;
+    out[63] = if t2560 != 0.0 {
+        if p[137] != 0.0 { t2612 } else { 0.0 }
+    } else {
+        x[19] * t2612
+    };
+    let t2626 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1421
+                } else {
+                    if t1037 != 0.0 {
+                        t2294 * t1430
+                    } else {
+                        if t1054 != 0.0 {
+                            t2294 * t1404
+                        } else {
+                            if t1056 != 0.0 { t2294 * -t1442 } else { t2294 * t1452 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[809] = t2626;
+    let t2638 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1946 - p[111]
+                } else {
+                    if t1037 != 0.0 {
+                        t2294 * t1948 - p[111]
+                    } else {
+                        if t1054 != 0.0 {
+                            t2294 * t1941 - p[111]
+                        } else {
+                            if t1056 != 0.0 {
+                                t2294 * t1953 - p[111]
+                            } else {
+                                t2294 * t1958 - p[111]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[810] = t2638;
+    let t2641 = if t1065 != 0.0 {
+        let t2639 = t1712 * t2626 + t2584 * t1461 + (t2099 * t2638 + t2608 * t1965);
+        -t2639
+    } else {
+        0.0
+    };
+    let t2642 = t2641 + (x[13] * t1462 + x[14] * t1966);
+    w[811] = t2642;
+    out[64] = if t2560 != 0.0 {
+        if p[137] != 0.0 { t2642 } else { 0.0 }
+    } else {
+        x[19] * t2642
+    };
+    let t2651 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1534
+                } else {
+                    if t1037 != 0.0 { t2294 * t1542 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[812] = t2651;
+    let t2658 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1994
+                } else {
+                    if t1037 != 0.0 { t2294 * t1996 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[813] = t2658;
+    let t2661 = if t1065 != 0.0 {
+        let t2659 = t1712 * t2651 + t2584 * t1549 + (t2099 * t2658 + t2608 * t2001);
+        -t2659
+    } else {
+        0.0
+    };
+    let t2662 = t2661 + (x[13] * t1550 + x[14] * t2002);
+    w[814] = t2662;
+    out[65] = if t2560 != 0.0 {
+        if p[137] != 0.0 { t2662 } else { 0.0 }
+    } else {
+        x[19] * t2662
+    };
+    let t2671 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t1622
+                } else {
+                    if t1037 != 0.0 { t2294 * t1630 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[815] = t2671;
+    let t2678 = if t917 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 {
+            0.0
+        } else {
+            if t963 != 0.0 {
+                0.0
+            } else {
+                if t1035 != 0.0 {
+                    t2294 * t2030
+                } else {
+                    if t1037 != 0.0 { t2294 * t2032 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[816] = t2678;
+    let t2681 = if t1065 != 0.0 {
+        let t2679 = t1712 * t2671 + t2584 * t1637 + (t2099 * t2678 + t2608 * t2037);
+        -t2679
+    } else {
+        0.0
+    };
+    let t2682 = t2681 + (x[13] * t1638 + x[14] * t2038);
+    w[817] = t2682;
+    out[66] = if t2560 != 0.0 {
+        if p[137] != 0.0 { t2682 } else { 0.0 }
+    } else {
+        x[19] * t2682
+    };
+    out[67] = if t2560 != 0.0 {
+        if p[137] != 0.0 { t1713 } else { 0.0 }
+    } else {
+        x[19] * t1713
+    };
+    out[68] = if t2560 != 0.0 {
+        if p[137] != 0.0 { t2100 } else { 0.0 }
+    } else {
+        x[19] * t2100
+    };
+    out[69] = if t2560 != 0.0 {
+        if p[137] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t2691 = if t1065 != 0.0 { -(t2584 * t1712 + t2608 * t2099) } else { 1.0 };
+        t2691 + (x[13] * t1713 + x[14] * t2100)
+    };
+    let t2693 = p[125] * p[138];
+    w[818] = t2693;
+    let t2694 = -(x[13] + x[13]);
+    w[819] = t2694;
+    out[70] = if t2693 != 0.0 {
+        if p[139] != 0.0 { t2694 } else { 0.0 }
+    } else {
+        x[20] * t2694
+    };
+    let t2697 = -(x[14] + x[14]);
+    w[820] = t2697;
+    out[71] = if t2693 != 0.0 {
+        if p[139] != 0.0 { t2697 } else { 0.0 }
+    } else {
+        x[20] * t2697
+    };
+    out[72] = if t2693 != 0.0 {
+        if p[139] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        p[115] * p[115] - (x[13] * x[13] + x[14] * x[14])
+    };
+    let t2702 = p[125] * p[140];
+    w[821] = t2702;
+    out[73] = if t2702 != 0.0 { if p[141] != 0.0 { 1.0 } else { 0.0 } } else { x[21] };
+    out[74] = if t2702 != 0.0 { if p[141] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t2705 = p[131] * t2102;
+    out[75] = if t2705 != 0.0 { 0.0 } else { t2136 };
+    out[76] = if t2705 != 0.0 { 0.0 } else { t2157 };
+    out[77] = if t2705 != 0.0 { 0.0 } else { t2178 };
+    out[78] = if t2705 != 0.0 { 0.0 } else { t2199 };
+    out[79] = if t2705 != 0.0 { 0.0 } else { t2220 };
+    out[80] = if t2705 != 0.0 { 0.0 } else { t2241 };
+    out[81] = if t2705 != 0.0 { 0.0 } else { t2261 };
+    out[82] = if t2705 != 0.0 { 0.0 } else { t2280 };
+    out[83] = if t2705 != 0.0 { 0.0 } else { t1653 };
+    out[84] = if t2705 != 0.0 { 0.0 } else { t2049 };
+    out[85] = if t2705 != 0.0 { 0.0 } else { t2101 };
+    let t2706 = p[133] * t2293;
+    w[822] = t2706;
+    out[86] = if t2706 != 0.0 { 0.0 } else { t2346 };
+    out[87] = if t2706 != 0.0 { 0.0 } else { t2376 };
+    out[88] = if t2706 != 0.0 { 0.0 } else { t2396 };
+    out[89] = if t2706 != 0.0 { 0.0 } else { t2416 };
+    out[90] = if t2706 != 0.0 { 0.0 } else { t1673 };
+    out[91] = if t2706 != 0.0 { 0.0 } else { t2066 };
+    let t2707 = p[135] * t2427;
+    w[823] = t2707;
+    out[92] = if t2707 != 0.0 { 0.0 } else { t2479 };
+    out[93] = if t2707 != 0.0 { 0.0 } else { t2509 };
+    out[94] = if t2707 != 0.0 { 0.0 } else { t2529 };
+    out[95] = if t2707 != 0.0 { 0.0 } else { t2549 };
+    out[96] = if t2707 != 0.0 { 0.0 } else { t1693 };
+    out[97] = if t2707 != 0.0 { 0.0 } else { t2083 };
+    let t2708 = p[137] * t2560;
+    w[824] = t2708;
+    out[98] = if t2708 != 0.0 { 0.0 } else { t2612 };
+    out[99] = if t2708 != 0.0 { 0.0 } else { t2642 };
+    out[100] = if t2708 != 0.0 { 0.0 } else { t2662 };
+    out[101] = if t2708 != 0.0 { 0.0 } else { t2682 };
+    out[102] = if t2708 != 0.0 { 0.0 } else { t1713 };
+    out[103] = if t2708 != 0.0 { 0.0 } else { t2100 };
+    let t2709 = p[139] * t2693;
+    w[825] = t2709;
+    out[104] = if t2709 != 0.0 { 0.0 } else { t2694 };
+    out[105] = if t2709 != 0.0 { 0.0 } else { t2697 };
+    let t2710 = p[141] * t2702;
+    out[106] = if t2710 != 0.0 { 0.0 } else { 1.0 };
+    let t2711 = p[15] * t0;
+    out[107] = if t2711 != 0.0 { if p[127] != 0.0 { t57 } else { -t57 } } else { 0.0 };
+    out[108] = if t2711 != 0.0 { if p[127] != 0.0 { t125 } else { -t125 } } else { 0.0 };
+    out[109] = if t2711 != 0.0 { if p[127] != 0.0 { t231 } else { -t231 } } else { 0.0 };
+    out[110] = if t2711 != 0.0 {
+        if p[127] != 0.0 { t1213 } else { -t1213 }
+    } else {
+        0.0
+    };
+    let t2720 = p[127] * t2711;
+    let t2721 = t4 * t29;
+    out[111] = if t2720 != 0.0 {
+        let t2722 = t13 + t2721 + t2 * t39;
+        if p[128] != 0.0 { -t2722 } else { t2722 }
+    } else {
+        0.0
+    };
+    let t2725 = t5 * t29;
+    out[112] = if t2720 != 0.0 {
+        let t2726 = t17 + t2725 + t2 * t120;
+        if p[128] != 0.0 { -t2726 } else { t2726 }
+    } else {
+        0.0
+    };
+    out[113] = if t2720 != 0.0 {
+        let t2729 = t4 * t156 + t5 * t158 + t2 * t162;
+        if p[128] != 0.0 { -t2729 } else { t2729 }
+    } else {
+        0.0
+    };
+    out[114] = if t2720 != 0.0 {
+        let t2732 = t4 * t181 + t5 * t154 + t2 * t186;
+        if p[128] != 0.0 { -t2732 } else { t2732 }
+    } else {
+        0.0
+    };
+    let t2735 = t12 - t11;
+    let t2736 = t4 * p[110];
+    out[115] = if t2720 != 0.0 {
+        let t2737 = t2735 + t2736 + t2 * t226;
+        if p[128] != 0.0 { -t2737 } else { t2737 }
+    } else {
+        0.0
+    };
+    let t2740 = t16 - t15;
+    let t2741 = t5 * p[110];
+    out[116] = if t2720 != 0.0 {
+        let t2742 = t2740 + t2741 + t2 * t1208;
+        if p[128] != 0.0 { -t2742 } else { t2742 }
+    } else {
+        0.0
+    };
+    out[117] = if t2720 != 0.0 {
+        let t2745 = t4 + t2 * t1465;
+        if p[128] != 0.0 { -t2745 } else { t2745 }
+    } else {
+        0.0
+    };
+    out[118] = if t2720 != 0.0 {
+        let t2748 = t5 + t2 * t1553;
+        if p[128] != 0.0 { -t2748 } else { t2748 }
+    } else {
+        0.0
+    };
+    let t2751 = t2720 * (1.0 - p[128]);
+    out[119] = if t2751 != 0.0 {
+        if p[129] != 0.0 { t17 - t2725 } else { t2740 + t2725 }
+    } else {
+        0.0
+    };
+    out[120] = if t2751 != 0.0 {
+        if p[129] != 0.0 { t2735 + t2721 } else { t13 - t2721 }
+    } else {
+        0.0
+    };
+    out[121] = if t2751 != 0.0 {
+        let t2758 = t4 * t158;
+        let t2759 = t5 * t156;
+        if p[129] != 0.0 { t2758 - t2759 } else { t2759 - t2758 }
+    } else {
+        0.0
+    };
+    out[122] = if t2751 != 0.0 {
+        let t2763 = t4 * t154;
+        let t2764 = t5 * t181;
+        if p[129] != 0.0 { t2763 - t2764 } else { t2764 - t2763 }
+    } else {
+        0.0
+    };
+    out[123] = if t2751 != 0.0 {
+        if p[129] != 0.0 { t2740 - t2741 } else { t17 + t2741 }
+    } else {
+        0.0
+    };
+    out[124] = if t2751 != 0.0 {
+        if p[129] != 0.0 { t13 + t2736 } else { t2735 - t2736 }
+    } else {
+        0.0
+    };
+    out[125] = if t2751 != 0.0 { if p[129] != 0.0 { t94 } else { t5 } } else { 0.0 };
+    out[126] = if t2751 != 0.0 { if p[129] != 0.0 { t4 } else { t67 } } else { 0.0 };
+    let t2776 = if t2711 != 0.0 { p[160] } else { 0.0 };
+    let t2777 = if p[127] != 0.0 { t2776 } else { 0.0 };
+    let t2778 = if t2705 != 0.0 { 0.0 } else { p[154] };
+    let t2779 = if t2102 != 0.0 { 0.0 } else { p[148] };
+    w[826] = t2779;
+    let t2781 = if p[131] != 0.0 {
+        if t2102 != 0.0 { p[148] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2782 = t2778 + x[16] * t2779 + t2781;
+    w[827] = t2782;
+    let t2783 = if p[15] != 0.0 { t2782 } else { 0.0 };
+    w[828] = t2783;
+    let t2784 = p[112] * (t1651 * t2783);
+    let t2785 = if t8 != 0.0 { t2784 } else { 0.0 };
+    let t2786 = if t24 != 0.0 { 0.0 } else { t2785 };
+    w[829] = t2786;
+    let t2787 = -t2783;
+    w[830] = t2787;
+    let t2788 = p[112] * (t2048 * t2787);
+    let t2789 = if t8 != 0.0 { t2788 } else { 0.0 };
+    let t2790 = if t24 != 0.0 { 0.0 } else { t2789 };
+    w[831] = t2790;
+    let t2791 = t1644 * t2790 + t2042 * t2786;
+    w[832] = t2791;
+    let t2792 = -p[146];
+    w[833] = t2792;
+    let t2794 = if p[15] != 0.0 { x[14] * t2782 + x[16] * t2792 } else { 0.0 };
+    let t2795 = t2126 * t2787 + t2794;
+    let t2796 = if t8 != 0.0 { t2795 } else { 0.0 };
+    let t2797 = if t24 != 0.0 { 0.0 } else { t2796 };
+    let t2798 = t2106 * t2786 + t11 * t2791 + t2797;
+    let t2799 = if t46 != 0.0 { t2798 } else { 0.0 };
+    w[834] = t2799;
+    let t2800 = t53 * t2799;
+    w[835] = t2800;
+    let t2801 = if t46 != 0.0 { 0.0 } else { t2798 };
+    w[836] = t2801;
+    let t2802 = t53 * t2801;
+    w[837] = t2802;
+    let t2803 = t2800 - t2802;
+    w[838] = t2803;
+    let t2804 = -p[145];
+    w[839] = t2804;
+    let t2806 = if p[15] != 0.0 { x[13] * t2782 + x[16] * t2804 } else { 0.0 };
+    let t2807 = -(t2120 * t2787 + t2806);
+    let t2808 = if t8 != 0.0 { t2807 } else { 0.0 };
+    let t2809 = if t24 != 0.0 { 0.0 } else { t2808 };
+    let t2810 = t2106 * t2790 + t15 * t2791 + t2809;
+    let t2811 = if t46 != 0.0 { t2810 } else { 0.0 };
+    w[840] = t2811;
+    let t2812 = t53 * t2811;
+    w[841] = t2812;
+    let t2813 = if t46 != 0.0 { 0.0 } else { t2810 };
+    w[842] = t2813;
+    let t2814 = t53 * t2813;
+    w[843] = t2814;
+    let t2815 = t2812 - t2814;
+    w[844] = t2815;
+    let t2816 = t4 * t2803 + t5 * t2815;
+    w[845] = t2816;
+    let t2818 = if t61 != 0.0 { 0.0 } else { t2816 * t60 };
+    let t2819 = if p[127] != 0.0 { 0.0 } else { t2776 };
+    let t2820 = t1720 * t2801 + t1717 * t2799 + t68 * t2813 + t51 * t2811;
+    w[846] = t2820;
+    let t2822 = if t56 != 0.0 { 0.0 } else { t2820 * t55 };
+    let t2823 = t2777 + t2818 - t2819 + t2822;
+    w[847] = t2823;
+    let t2824 = t2783 * t114;
+    let t2825 = p[112] * t2824;
+    let t2826 = if t8 != 0.0 { t2825 } else { 0.0 };
+    let t2827 = if t24 != 0.0 { 0.0 } else { t2826 };
+    let t2828 = t2787 * t1729;
+    let t2829 = p[112] * t2828;
+    let t2830 = if t8 != 0.0 { t2829 } else { 0.0 };
+    let t2831 = if t24 != 0.0 { 0.0 } else { t2830 };
+    let t2832 = t2790 * t71 + t1644 * t2831 + (t2786 * t1723 + t2042 * t2827);
+    let t2833 = t2787 * t2132;
+    let t2834 = if t8 != 0.0 { t2833 } else { 0.0 };
+    let t2835 = if t24 != 0.0 { 0.0 } else { t2834 };
+    let t2836 = t2786 * t2107 + t2106 * t2827 + t11 * t2832 + t2835;
+    let t2837 = if t46 != 0.0 { t2836 } else { 0.0 };
+    let t2838 = t2799 * t59 + t53 * t2837;
+    let t2839 = if t46 != 0.0 { 0.0 } else { t2836 };
+    let t2840 = t2801 * t59 + t53 * t2839;
+    let t2841 = t2838 - t2840;
+    let t2842 = -(t2787 * t2114);
+    let t2843 = if t8 != 0.0 { t2842 } else { 0.0 };
+    let t2844 = if t24 != 0.0 { 0.0 } else { t2843 };
+    let t2845 = t2790 * t2107 + t2106 * t2831 + t15 * t2832 + t2844;
+    let t2846 = if t46 != 0.0 { t2845 } else { 0.0 };
+    let t2847 = t2811 * t59 + t53 * t2846;
+    let t2848 = if t46 != 0.0 { 0.0 } else { t2845 };
+    let t2849 = t2813 * t59 + t53 * t2848;
+    let t2850 = t2847 - t2849;
+    let t2851 = -(t60 / t49);
+    w[848] = t2851;
+    let t2853 = if t61 != 0.0 {
+        0.0
+    } else {
+        t60 * (t2803 + t4 * t2841 + t5 * t2850) + t2816 * (t63 * t2851)
+    };
+    let t2856 = -(t54 / t52);
+    w[849] = t2856;
+    let t2858 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t2854 = t2801 * t1721 + t1720 * t2839 + (t2799 * t1718 + t1717 * t2837);
+        let t2855 = t2854 + (t2813 * t69 + t68 * t2848) + (t2811 * t65 + t51 * t2846);
+        t55 * t2855 + t2820 * -(t53 * t59 + t58 * t2856)
+    };
+    let t2859 = t2853 + t2858;
+    let t2860 = t2823 + t4 * t2859;
+    let t2861 = if t8 != 0.0 { 0.0 } else { t2788 };
+    w[850] = t2861;
+    let t2862 = if t8 != 0.0 { 0.0 } else { t2795 };
+    let t2863 = t2110 * t2861 + t2862;
+    let t2864 = if t78 != 0.0 { t2863 } else { 0.0 };
+    w[851] = t2864;
+    let t2865 = if t8 != 0.0 { 0.0 } else { t2784 };
+    w[852] = t2865;
+    let t2866 = if t8 != 0.0 { 0.0 } else { t2807 };
+    let t2867 = t2110 * t2865 - t2866;
+    let t2868 = if t78 != 0.0 { t2867 } else { 0.0 };
+    w[853] = t2868;
+    let t2869 = t74 * t2864 + t73 * t2868;
+    w[854] = t2869;
+    let t2871 = if t84 != 0.0 { 0.0 } else { t2869 * t83 };
+    let t2872 = t2871 - (t2047 * t2861 + t1649 * t2865);
+    w[855] = t2872;
+    let t2874 = if t86 != 0.0 { 0.0 } else { t2872 * t85 };
+    w[856] = t2874;
+    let t2875 = t2874 * -4.0;
+    w[857] = t2875;
+    let t2876 = if t8 != 0.0 { 0.0 } else { t2829 };
+    let t2877 = if t8 != 0.0 { 0.0 } else { t2833 };
+    let t2878 = t2861 * t2111 + t2110 * t2876 + t2877;
+    let t2879 = if t78 != 0.0 { t2878 } else { 0.0 };
+    let t2880 = if t8 != 0.0 { 0.0 } else { t2825 };
+    let t2881 = if t8 != 0.0 { 0.0 } else { t2842 };
+    let t2882 = t2865 * t2111 + t2110 * t2880 - t2881;
+    let t2883 = if t78 != 0.0 { t2882 } else { 0.0 };
+    let t2884 = -(t82 / t79);
+    w[858] = t2884;
+    let t2888 = -(t85 / t77);
+    w[859] = t2888;
+    let t2890 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t2886 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t74 * t2879 + (t2868 * -4.0 + t73 * t2883))
+                + t2869 * -(t80 * t92 + t91 * t2884)
+        };
+        let t2887 = t2861 * t1728 + t2047 * t2876 + (t2865 * t112 + t1649 * t2880);
+        t85 * (t2886 - t2887) + t2872 * (t90 * t2888)
+    };
+    let t2891 = t2875 + t73 * t2890;
+    let t2892 = t2891 + (t2868 * t92 + t80 * t2883 + t2891);
+    let t2893 = t2803 * t63 + t49 * t2841 + 4.0 * -t2892 + t2 * t2847;
+    let t2894 = if t2720 != 0.0 { p[161] } else { 0.0 };
+    let t2895 = if p[128] != 0.0 { 0.0 } else { t2894 };
+    w[860] = t2895;
+    let t2896 = if p[128] != 0.0 { t2894 } else { 0.0 };
+    w[861] = t2896;
+    let t2897 = t2895 - t2896;
+    w[862] = t2897;
+    let t2898 = t2897 * t29;
+    w[863] = t2898;
+    let t2899 = if t24 != 0.0 { t2789 } else { 0.0 };
+    w[864] = t2899;
+    let t2900 = if t24 != 0.0 { t2785 } else { 0.0 };
+    w[865] = t2900;
+    let t2901 = if t24 != 0.0 { t2796 } else { 0.0 };
+    let t2902 = t2103 * t2899 + t2901;
+    w[866] = t2902;
+    let t2903 = if t24 != 0.0 { t2808 } else { 0.0 };
+    let t2904 = t2103 * t2900 - t2903;
+    w[867] = t2904;
+    let t2905 = t17 * t2902 + t13 * t2904;
+    w[868] = t2905;
+    let t2907 = if t33 != 0.0 { 0.0 } else { t2905 * t32 };
+    let t2908 = t2 * t2897 - (t2039 * t2899 + t1640 * t2900) + t2907;
+    w[869] = t2908;
+    let t2910 = if t35 != 0.0 { 0.0 } else { t2908 * t34 };
+    w[870] = t2910;
+    let t2911 = t2910 * t29;
+    w[871] = t2911;
+    let t2912 = if t24 != 0.0 { t2830 } else { 0.0 };
+    let t2913 = if t24 != 0.0 { t2834 } else { 0.0 };
+    let t2914 = t2899 * t2104 + t2103 * t2912 + t2913;
+    let t2915 = if t24 != 0.0 { t2826 } else { 0.0 };
+    let t2916 = if t24 != 0.0 { t2843 } else { 0.0 };
+    let t2917 = t2900 * t2104 + t2103 * t2915 - t2916;
+    let t2918 = -(t31 / t27);
+    w[872] = t2918;
+    let t2922 = -(t34 / t26);
+    w[873] = t2922;
+    let t2924 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t2920 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t17 * t2914 + (t2904 * t29 + t13 * t2917))
+                + t2905 * -(t28 * t41 + t40 * t2918)
+        };
+        let t2921 = t2899 * t1714 + t2039 * t2912 + (t2900 * t42 + t1640 * t2915);
+        t34 * (t2920 - t2921) + t2908 * (t39 * t2922)
+    };
+    let t2925 = t2911 + t13 * t2924;
+    let t2926 = t2897 + (t2925 + (t2904 * t41 + t28 * t2917 + t2925));
+    let t2927 = t2860 + (t2893 + t2898 + p[110] * -t2926 + t2860);
+    let t2929 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t2878 } } else { 0.0 };
+    let t2931 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t2882 } } else { 0.0 };
+    let t2933 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t2867 } } else { 0.0 };
+    w[874] = t2933;
+    let t2935 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t2863 } } else { 0.0 };
+    w[875] = t2935;
+    let t2936 = t94 * t2935 + t67 * t2933;
+    w[876] = t2936;
+    let t2937 = -(t101 / t99);
+    w[877] = t2937;
+    let t2941 = if t103 != 0.0 { 0.0 } else { t2936 * t102 };
+    w[878] = t2941;
+    let t2942 = -(t104 / t97);
+    w[879] = t2942;
+    let t2944 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t2939 = if t103 != 0.0 {
+            0.0
+        } else {
+            t102 * (t94 * t2929 + (t67 * t2931 - t2933))
+                + t2936 * -(t100 * t109 + t108 * t2937)
+        };
+        t104 * t2939 + t2941 * (t107 * t2942)
+    };
+    let t2946 = if t105 != 0.0 { 0.0 } else { t2941 * t104 };
+    w[880] = t2946;
+    let t2947 = t67 * t2944 - t2946;
+    let t2948 = t2947 + (t2933 * t109 + t100 * t2931 + t2947) + t2 * -t2849;
+    out[127] = t2927 - t2948;
+    let t2949 = t5 * t2859;
+    let t2950 = t74 * t2890;
+    let t2951 = t2950 + (t2864 * t92 + t80 * t2879 + t2950);
+    let t2952 = t2 * (-t2840 - t2838) + 4.0 * -t2951 + (t2815 * t63 + t49 * t2850);
+    let t2953 = if t2751 != 0.0 { p[162] } else { 0.0 };
+    let t2954 = if p[129] != 0.0 { 0.0 } else { t2953 };
+    let t2955 = if p[129] != 0.0 { t2953 } else { 0.0 };
+    let t2956 = t2954 - t2955;
+    w[881] = t2956;
+    let t2957 = t17 * t2924;
+    let t2958 = t2955 - t2954;
+    w[882] = t2958;
+    let t2959 = t2957 + (t2958 + (t2902 * t41 + t28 * t2914) + t2957);
+    let t2960 = t2949 + (t2952 + t2956 * t29 + p[110] * -t2959 + t2949);
+    let t2961 = t94 * t2944;
+    let t2962 = t2961 + (t2935 * t109 + t100 * t2929 + t2961);
+    out[128] = t2960 - t2962;
+    let t2963 = t2791 * t71 + t1644 * t2832 - t2831 + t2951 + t2959;
+    let t2964 = -t2963;
+    let t2965 = t2791 * t1723 + t2042 * t2832 - t2827 + t2892 + t2926;
+    let t2966 = -t2965;
+    out[129] = t9 * (x[3] * t2964) + t154 * (x[3] * t2966);
+    out[130] = t14 * t2964 + t9 * t2966;
+    out[131] = t2948 - t2927;
+    out[132] = t2962 - t2960;
+    out[133] = t2824 + t2965;
+    out[134] = t2828 + t2963;
 }
-/// Part 3 of [`human_hess`] (its statements 1800..2400).
+/// Part 3 of [`human_jac_hess`] (its statements 1800..2400).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -12777,1920 +15220,1489 @@ fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t7 = w[2];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t15 = w[7];
-    let t16 = w[8];
-    let t19 = w[10];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t36 = w[18];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t40 = w[21];
-    let t47 = w[22];
-    let t49 = w[23];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t70 = w[31];
-    let t72 = w[32];
-    let t75 = w[33];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t85 = w[36];
-    let t88 = w[37];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t95 = w[40];
-    let t96 = w[41];
-    let t99 = w[42];
-    let t100 = w[43];
-    let t101 = w[44];
-    let t105 = w[45];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t116 = w[48];
-    let t117 = w[49];
-    let t118 = w[50];
-    let t119 = w[51];
-    let t120 = w[52];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t134 = w[55];
-    let t136 = w[57];
-    let t138 = w[59];
-    let t139 = w[60];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t145 = w[63];
-    let t147 = w[64];
-    let t150 = w[65];
-    let t171 = w[66];
-    let t172 = w[67];
-    let t173 = w[68];
-    let t174 = w[69];
-    let t186 = w[70];
-    let t187 = w[71];
-    let t188 = w[72];
-    let t189 = w[73];
-    let t198 = w[74];
-    let t199 = w[75];
-    let t200 = w[76];
-    let t201 = w[77];
-    let t259 = w[78];
-    let t264 = w[79];
-    let t269 = w[80];
-    let t272 = w[81];
-    let t273 = w[82];
-    let t276 = w[83];
-    let t277 = w[84];
-    let t280 = w[85];
-    let t282 = w[86];
-    let t292 = w[87];
-    let t296 = w[88];
-    let t304 = w[89];
-    let t305 = w[90];
-    let t306 = w[91];
-    let t308 = w[92];
-    let t309 = w[93];
-    let t311 = w[94];
-    let t313 = w[95];
-    let t314 = w[96];
-    let t317 = w[97];
-    let t319 = w[98];
-    let t327 = w[99];
-    let t331 = w[100];
-    let t342 = w[101];
-    let t344 = w[102];
-    let t345 = w[103];
-    let t346 = w[104];
-    let t350 = w[105];
-    let t351 = w[106];
-    let t355 = w[107];
-    let t366 = w[108];
-    let t381 = w[111];
-    let t832 = w[6];
-    let t833 = w[9];
-    let t853 = w[112];
-    let t863 = w[116];
-    let t865 = w[117];
-    let t883 = w[120];
-    let t889 = w[122];
-    let t906 = w[126];
-    let t913 = w[129];
-    let t914 = w[130];
-    let t920 = w[132];
-    let t936 = w[137];
-    let t948 = w[139];
-    let t997 = w[149];
-    let t1000 = w[150];
-    let t1006 = w[152];
-    let t1012 = w[153];
-    let t1014 = w[154];
-    let t1021 = w[155];
-    let t1023 = w[156];
-    let t1034 = w[157];
-    let t1051 = w[158];
-    let t1055 = w[159];
-    let t1058 = w[160];
-    let t1079 = w[162];
-    let t1108 = w[171];
-    let t1111 = w[172];
-    let t1112 = w[173];
-    let t1113 = w[174];
-    let t1114 = w[175];
-    let t1119 = w[176];
-    let t1135 = w[181];
-    let t1138 = w[182];
-    let t1140 = w[183];
-    let t1141 = w[184];
-    let t1142 = w[185];
-    let t1143 = w[186];
-    let t1149 = w[187];
-    let t1153 = w[188];
-    let t1155 = w[189];
-    let t1156 = w[190];
-    let t1157 = w[191];
-    let t1158 = w[192];
-    let t1164 = w[193];
-    let t1171 = w[194];
-    let t1172 = w[195];
-    let t1177 = w[196];
-    let t1178 = w[197];
-    let t1180 = w[198];
-    let t1188 = w[201];
-    let t1199 = w[202];
-    let t1219 = w[203];
-    let t1230 = w[204];
-    let t1239 = w[206];
-    let t1255 = w[207];
-    let t1275 = w[208];
-    let t1316 = w[210];
-    let t1324 = w[211];
-    let t1336 = w[212];
-    let t1347 = w[213];
-    let t1349 = w[214];
-    let t1359 = w[219];
-    let t1372 = w[221];
-    let t1383 = w[227];
-    let t1386 = w[228];
-    let t1395 = w[231];
-    let t1397 = w[232];
-    let t1403 = w[234];
-    let t1407 = w[235];
-    let t1409 = w[236];
-    let t1419 = w[241];
-    let t1430 = w[243];
-    let t1441 = w[249];
-    let t1444 = w[250];
-    let t1453 = w[253];
-    let t1455 = w[254];
-    let t1476 = w[255];
-    let t1509 = w[259];
-    let t1521 = w[260];
-    let t1546 = w[263];
-    let t1549 = w[264];
-    let t1552 = w[265];
-    let t1561 = w[270];
-    let t1565 = w[272];
-    let t1568 = w[273];
-    let t1577 = w[278];
-    let t1585 = w[281];
-    let t1586 = w[282];
-    let t1598 = w[288];
-    let t1606 = w[293];
-    let t1610 = w[295];
-    let t1611 = w[296];
-    let t1615 = w[299];
-    let t1617 = w[301];
-    let t1633 = w[305];
-    let t1634 = w[306];
-    let t1635 = w[307];
-    let t1638 = w[310];
-    let t1641 = w[312];
-    let t1642 = w[313];
-    let t1654 = w[319];
-    let t1657 = w[321];
-    let t1661 = w[323];
-    let t1663 = w[325];
-    let t1664 = w[326];
-    let t1665 = w[327];
-    let t1668 = w[330];
-    let t1671 = w[332];
-    let t1672 = w[333];
-    let t1676 = w[113];
-    let t1681 = w[280];
-    let t1684 = w[283];
-    let t1687 = w[284];
-    let t1696 = w[285];
-    let t1699 = w[286];
-    let t1706 = w[287];
-    let t1724 = w[289];
-    let t1725 = w[290];
-    let t1729 = w[291];
-    let t1732 = w[292];
-    let t1738 = w[297];
-    let t1742 = w[298];
-    let t1746 = w[300];
-    let t1748 = w[302];
-    let t1751 = w[303];
-    let t1757 = w[308];
-    let t1763 = w[309];
-    let t1765 = w[311];
-    let t1772 = w[314];
-    let t1774 = w[315];
-    let t1785 = w[316];
-    let t1802 = w[317];
-    let t1806 = w[318];
-    let t1809 = w[320];
-    let t1830 = w[324];
-    let t1831 = w[328];
-    let t1845 = w[331];
-    let t1846 = w[334];
-    let t1851 = w[335];
-    let t1852 = w[336];
-    let t1853 = w[337];
-    let t1854 = w[338];
-    let t1859 = w[339];
-    let t1862 = w[340];
-    let t1863 = w[341];
-    let t1864 = w[342];
-    let t1865 = w[343];
-    let t1870 = w[344];
-    let t1886 = w[349];
-    let t1889 = w[350];
-    let t1891 = w[351];
-    let t1892 = w[352];
-    let t1893 = w[353];
-    let t1894 = w[354];
-    let t1900 = w[355];
-    let t1904 = w[356];
-    let t1906 = w[357];
-    let t1907 = w[358];
-    let t1908 = w[359];
-    let t1909 = w[360];
-    let t1915 = w[361];
-    let t1922 = w[362];
-    let t1923 = w[363];
-    let t1928 = w[364];
-    let t1929 = w[365];
-    let t1931 = w[366];
-    let t1936 = w[367];
-    let t1937 = w[368];
-    let t1939 = w[369];
-    let t1950 = w[370];
-    let t1970 = w[371];
-    let t1981 = w[372];
-    let t1990 = w[374];
-    let t2006 = w[375];
-    let t2026 = w[376];
-    let t2067 = w[378];
-    let t2075 = w[379];
-    let t2087 = w[380];
-    let t2098 = w[381];
-    let t2100 = w[382];
-    let t2110 = w[387];
-    let t2123 = w[389];
-    let t2134 = w[395];
-    let t2137 = w[396];
-    let t2146 = w[399];
-    let t2148 = w[400];
-    let t2154 = w[402];
-    let t2158 = w[403];
-    let t2160 = w[404];
-    let t2170 = w[409];
-    let t2181 = w[411];
-    let t2192 = w[417];
-    let t2195 = w[418];
-    let t2204 = w[421];
-    let t2206 = w[422];
-    let t2227 = w[423];
-    let t2260 = w[427];
-    let t2272 = w[428];
-    let t2297 = w[431];
-    let t2300 = w[432];
-    let t2303 = w[433];
-    let t2312 = w[438];
-    let t2316 = w[440];
-    let t2319 = w[441];
-    let t2320 = w[442];
-    let t2321 = w[443];
-    let t2325 = w[444];
-    let t2326 = w[445];
-    let t2328 = w[446];
-    let t2330 = w[447];
-    let t2332 = w[448];
-    let t2336 = w[449];
-    let t2337 = w[450];
-    let t2341 = w[451];
-    let t2349 = w[452];
-    let t2357 = w[453];
-    let t2361 = w[454];
-    let t2362 = w[455];
-    let t2365 = w[456];
-    let t2366 = w[457];
-    let t2367 = w[458];
-    let t2368 = w[459];
-    let t2384 = w[460];
-    let t2385 = w[461];
-    let t2386 = w[462];
-    let t2388 = w[463];
-    let t2389 = w[464];
-    let t2390 = w[465];
-    let t2392 = w[466];
-    let t2393 = w[467];
-    let t2401 = w[468];
-    let t2402 = w[469];
-    let t2405 = w[470];
-    let t2408 = w[471];
-    let t2412 = w[472];
-    let t2413 = w[473];
-    let t2414 = w[474];
-    let t2415 = w[475];
-    let t2416 = w[476];
-    let t2417 = w[477];
-    let t2418 = w[478];
-    let t2419 = w[479];
-    let t2420 = w[480];
-    let t2422 = w[481];
-    let t2423 = w[482];
-    let t2427 = w[483];
-    let t2432 = w[484];
-    let t2433 = w[485];
-    let t2435 = w[486];
-    let t2437 = w[487];
-    let t2438 = w[488];
-    let t2445 = w[489];
-    let t2447 = w[490];
-    let t2449 = w[491];
-    let t2450 = w[492];
-    let t2457 = w[493];
-    let t2475 = w[494];
-    let t2476 = w[495];
-    let t2480 = w[496];
-    let t2483 = w[497];
-    let t2484 = w[498];
-    let t2489 = w[499];
-    let t2493 = w[500];
-    let t2496 = w[501];
-    let t2497 = w[502];
-    let t2498 = w[503];
-    let t2499 = w[504];
-    let t2502 = w[505];
-    let t2503 = w[506];
-    let t2505 = w[507];
-    let t2506 = w[508];
-    let t2507 = w[509];
-    let t2508 = w[510];
-    let t2511 = w[511];
-    let t2513 = w[512];
-    let t2514 = w[513];
-    let t2515 = w[514];
-    let t2516 = w[515];
-    let t2520 = w[516];
-    let t2522 = w[517];
-    let t2523 = w[518];
-    let t2524 = w[519];
-    let t2525 = w[520];
-    let t2536 = w[521];
-    let t2553 = w[522];
-    let t2557 = w[523];
-    let t2560 = w[524];
-    let t2561 = w[525];
-    let t2565 = w[526];
-    let t2566 = w[527];
-    let t2567 = w[528];
-    let t2568 = w[529];
-    let t2581 = w[530];
-    let t2582 = w[531];
-    let t2585 = w[532];
-    let t2586 = w[533];
-    let t2587 = w[534];
-    let t2588 = w[535];
-    let t2589 = w[536];
-    let t2590 = w[537];
-    let t2591 = w[538];
-    let t2593 = w[539];
-    let t2594 = w[540];
-    let t2595 = w[541];
-    let t2596 = w[542];
-    let t2597 = w[543];
-    let t2598 = w[544];
-    let t2599 = w[545];
-    let t2600 = w[546];
-    let t2601 = w[547];
-    let t2602 = w[548];
-    let t2603 = w[549];
-    let t2604 = w[550];
-    let t2605 = w[551];
-    let t2608 = w[552];
-    let t2609 = w[553];
-    let t2610 = w[554];
-    let t2612 = w[555];
-    let t2613 = w[556];
-    let t2614 = w[557];
-    let t2615 = w[558];
-    let t2616 = w[559];
-    let t2619 = w[560];
-    let t2620 = w[561];
-    let t2621 = w[562];
-    let t2624 = w[563];
-    let t2625 = w[564];
-    let t2627 = w[565];
-    let t2628 = w[566];
-    let t2629 = w[567];
-    let t2630 = w[568];
-    let t2631: f64 = if t2503 < 1e-24 { 1.0 } else { 0.0 };
-    w[49] = t2631;
-    let t2634 = if t2631 != 0.0 {
+fn human_jac_hess_part_3(
+    x: &[f64; 22],
+    p: &[f64; 163],
+    w: &mut [f64; 883],
+    out: &mut [f64; 213],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t9 = w[6];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t14 = w[11];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t29 = w[19];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t116 = w[80];
+    let t120 = w[81];
+    let t121 = w[82];
+    let t122 = w[83];
+    let t123 = w[84];
+    let t126 = w[86];
+    let t127 = w[87];
+    let t129 = w[88];
+    let t130 = w[89];
+    let t132 = w[90];
+    let t134 = w[91];
+    let t139 = w[92];
+    let t140 = w[93];
+    let t141 = w[94];
+    let t144 = w[95];
+    let t145 = w[96];
+    let t146 = w[97];
+    let t149 = w[98];
+    let t151 = w[99];
+    let t153 = w[101];
+    let t154 = w[102];
+    let t156 = w[104];
+    let t158 = w[105];
+    let t162 = w[106];
+    let t163 = w[107];
+    let t164 = w[108];
+    let t165 = w[109];
+    let t172 = w[110];
+    let t173 = w[111];
+    let t174 = w[112];
+    let t176 = w[113];
+    let t178 = w[114];
+    let t180 = w[116];
+    let t181 = w[117];
+    let t186 = w[118];
+    let t187 = w[119];
+    let t188 = w[120];
+    let t189 = w[121];
+    let t196 = w[122];
+    let t197 = w[123];
+    let t198 = w[124];
+    let t200 = w[125];
+    let t202 = w[126];
+    let t204 = w[128];
+    let t605 = w[308];
+    let t612 = w[310];
+    let t651 = w[321];
+    let t659 = w[324];
+    let t662 = w[327];
+    let t665 = w[329];
+    let t667 = w[331];
+    let t670 = w[334];
+    let t673 = w[336];
+    let t680 = w[338];
+    let t681 = w[339];
+    let t684 = w[341];
+    let t685 = w[342];
+    let t689 = w[343];
+    let t694 = w[344];
+    let t703 = w[348];
+    let t704 = w[349];
+    let t707 = w[351];
+    let t708 = w[352];
+    let t712 = w[354];
+    let t715 = w[355];
+    let t723 = w[360];
+    let t725 = w[361];
+    let t742 = w[362];
+    let t744 = w[363];
+    let t753 = w[364];
+    let t808 = w[347];
+    let t809 = w[350];
+    let t810 = w[353];
+    let t811 = w[386];
+    let t813 = w[389];
+    let t814 = w[390];
+    let t815 = w[391];
+    let t816 = w[392];
+    let t817 = w[393];
+    let t821 = w[394];
+    let t822 = w[395];
+    let t823 = w[396];
+    let t850 = w[412];
+    let t851 = w[413];
+    let t852 = w[414];
+    let t855 = w[415];
+    let t856 = w[416];
+    let t857 = w[417];
+    let t858 = w[418];
+    let t860 = w[419];
+    let t861 = w[420];
+    let t865 = w[422];
+    let t866 = w[423];
+    let t867 = w[424];
+    let t869 = w[425];
+    let t870 = w[426];
+    let t871 = w[427];
+    let t872 = w[428];
+    let t874 = w[429];
+    let t875 = w[430];
+    let t885 = w[432];
+    let t891 = w[435];
+    let t892 = w[436];
+    let t908 = w[437];
+    let t917 = w[438];
+    let t919 = w[439];
+    let t924 = w[440];
+    let t925 = w[441];
+    let t928 = w[442];
+    let t929 = w[443];
+    let t930 = w[444];
+    let t931 = w[445];
+    let t959 = w[450];
+    let t963 = w[451];
+    let t964 = w[452];
+    let t967 = w[453];
+    let t971 = w[454];
+    let t974 = w[456];
+    let t977 = w[458];
+    let t979 = w[459];
+    let t982 = w[461];
+    let t985 = w[463];
+    let t992 = w[464];
+    let t993 = w[465];
+    let t996 = w[466];
+    let t997 = w[467];
+    let t1001 = w[468];
+    let t1006 = w[469];
+    let t1015 = w[472];
+    let t1016 = w[473];
+    let t1019 = w[474];
+    let t1020 = w[475];
+    let t1024 = w[476];
+    let t1027 = w[477];
+    let t1029 = w[479];
+    let t1031 = w[481];
+    let t1035 = w[482];
+    let t1037 = w[483];
+    let t1054 = w[484];
+    let t1056 = w[485];
+    let t1065 = w[486];
+    let t1068 = w[487];
+    let t1069 = w[488];
+    let t1070 = w[489];
+    let t1071 = w[490];
+    let t1072 = w[491];
+    let t1073 = w[492];
+    let t1074 = w[493];
+    let t1075 = w[494];
+    let t1076 = w[495];
+    let t1079 = w[496];
+    let t1080 = w[497];
+    let t1081 = w[498];
+    let t1083 = w[499];
+    let t1084 = w[500];
+    let t1085 = w[501];
+    let t1086 = w[502];
+    let t1087 = w[503];
+    let t1090 = w[504];
+    let t1091 = w[505];
+    let t1092 = w[506];
+    let t1098 = w[508];
+    let t1101 = w[509];
+    let t1102 = w[510];
+    let t1103 = w[511];
+    let t1104 = w[512];
+    let t1105 = w[513];
+    let t1106 = w[514];
+    let t1107 = w[515];
+    let t1108 = w[516];
+    let t1109 = w[517];
+    let t1113 = w[518];
+    let t1114 = w[519];
+    let t1115 = w[520];
+    let t1120 = w[521];
+    let t1121 = w[522];
+    let t1122 = w[523];
+    let t1123 = w[524];
+    let t1125 = w[526];
+    let t1126 = w[527];
+    let t1127 = w[528];
+    let t1128 = w[529];
+    let t1129 = w[530];
+    let t1133 = w[531];
+    let t1134 = w[532];
+    let t1135 = w[533];
+    let t1141 = w[535];
+    let t1142 = w[536];
+    let t1143 = w[537];
+    let t1144 = w[538];
+    let t1146 = w[540];
+    let t1147 = w[541];
+    let t1148 = w[542];
+    let t1149 = w[543];
+    let t1150 = w[544];
+    let t1154 = w[545];
+    let t1155 = w[546];
+    let t1156 = w[547];
+    let t1162 = w[549];
+    let t1163 = w[550];
+    let t1164 = w[551];
+    let t1167 = w[552];
+    let t1168 = w[553];
+    let t1169 = w[554];
+    let t1170 = w[555];
+    let t1172 = w[556];
+    let t1173 = w[557];
+    let t1177 = w[559];
+    let t1178 = w[560];
+    let t1179 = w[561];
+    let t1181 = w[562];
+    let t1182 = w[563];
+    let t1183 = w[564];
+    let t1184 = w[565];
+    let t1186 = w[566];
+    let t1187 = w[567];
+    let t1197 = w[569];
+    let t1640 = w[776];
+    let t1644 = w[777];
+    let t1649 = w[778];
+    let t1691 = w[789];
+    let t1711 = w[0];
+    let t1717 = w[9];
+    let t1720 = w[13];
+    let t1730 = w[16];
+    let t1731 = w[17];
+    let t1733 = w[20];
+    let t1735 = w[21];
+    let t1737 = w[26];
+    let t1742 = w[27];
+    let t1743 = w[28];
+    let t1744 = w[29];
+    let t1745 = w[33];
+    let t1748 = w[35];
+    let t1749 = w[38];
+    let t1750 = w[39];
+    let t1751 = w[40];
+    let t1754 = w[43];
+    let t1755 = w[44];
+    let t1756 = w[47];
+    let t1816 = w[74];
+    let t1820 = w[75];
+    let t1830 = w[76];
+    let t1846 = w[78];
+    let t1850 = w[79];
+    let t1860 = w[85];
+    let t2039 = w[388];
+    let t2042 = w[397];
+    let t2047 = w[402];
+    let t2082 = w[433];
+    let t2099 = w[447];
+    let t2103 = w[455];
+    let t2106 = w[457];
+    let t2110 = w[460];
+    let t2136 = w[462];
+    let t2139 = w[470];
+    let t2141 = w[471];
+    let t2144 = w[478];
+    let t2147 = w[480];
+    let t2153 = w[507];
+    let t2157 = w[525];
+    let t2160 = w[534];
+    let t2162 = w[539];
+    let t2165 = w[548];
+    let t2168 = w[558];
+    let t2174 = w[568];
+    let t2178 = w[570];
+    let t2181 = w[578];
+    let t2183 = w[593];
+    let t2186 = w[601];
+    let t2189 = w[608];
+    let t2195 = w[612];
+    let t2199 = w[617];
+    let t2294 = w[730];
+    let t2427 = w[785];
+    let t2439 = w[787];
+    let t2451 = w[788];
+    let t2463 = w[790];
+    let t2475 = w[792];
+    let t2560 = w[803];
+    let t2572 = w[804];
+    let t2584 = w[805];
+    let t2596 = w[806];
+    let t2608 = w[807];
+    let t2707 = w[823];
+    let t2708 = w[824];
+    let t2779 = w[826];
+    let t2782 = w[827];
+    let t2783 = w[828];
+    let t2786 = w[829];
+    let t2787 = w[830];
+    let t2790 = w[831];
+    let t2791 = w[832];
+    let t2792 = w[833];
+    let t2799 = w[834];
+    let t2801 = w[836];
+    let t2803 = w[838];
+    let t2804 = w[839];
+    let t2811 = w[840];
+    let t2813 = w[842];
+    let t2815 = w[844];
+    let t2816 = w[845];
+    let t2820 = w[846];
+    let t2823 = w[847];
+    let t2851 = w[848];
+    let t2856 = w[849];
+    let t2861 = w[850];
+    let t2864 = w[851];
+    let t2865 = w[852];
+    let t2868 = w[853];
+    let t2869 = w[854];
+    let t2872 = w[855];
+    let t2874 = w[856];
+    let t2875 = w[857];
+    let t2884 = w[858];
+    let t2888 = w[859];
+    let t2897 = w[862];
+    let t2898 = w[863];
+    let t2899 = w[864];
+    let t2900 = w[865];
+    let t2902 = w[866];
+    let t2904 = w[867];
+    let t2905 = w[868];
+    let t2908 = w[869];
+    let t2910 = w[870];
+    let t2911 = w[871];
+    let t2918 = w[872];
+    let t2922 = w[873];
+    let t2933 = w[874];
+    let t2935 = w[875];
+    let t2936 = w[876];
+    let t2937 = w[877];
+    let t2941 = w[878];
+    let t2942 = w[879];
+    let t2946 = w[880];
+    let t2956 = w[881];
+    let t2958 = w[882];
+    out[135] = t2782 * t116;
+    out[136] = t2782 * t1730;
+    out[137] = t2779 * t2136 + t2792 * t1730 + t2804 * t116;
+    let t2967 = t2783 * t151;
+    let t2968 = p[112] * t2967;
+    let t2969 = if t8 != 0.0 { t2968 } else { 0.0 };
+    let t2970 = if t24 != 0.0 { 0.0 } else { t2969 };
+    let t2971 = t2787 * t1743;
+    let t2972 = p[112] * t2971;
+    let t2973 = if t8 != 0.0 { t2972 } else { 0.0 };
+    let t2974 = if t24 != 0.0 { 0.0 } else { t2973 };
+    let t2975 = t2790 * t134 + t1644 * t2974 + (t2786 * t1737 + t2042 * t2970);
+    let t2976 = t2787 * t2153;
+    let t2977 = if t8 != 0.0 { t2976 } else { 0.0 };
+    let t2978 = if t24 != 0.0 { 0.0 } else { t2977 };
+    let t2979 = t2786 * t2141 + t2106 * t2970 + t11 * t2975 + t2978;
+    let t2980 = if t46 != 0.0 { t2979 } else { 0.0 };
+    let t2981 = t2799 * t127 + t53 * t2980;
+    let t2982 = if t46 != 0.0 { 0.0 } else { t2979 };
+    let t2983 = t2801 * t127 + t53 * t2982;
+    let t2984 = t2981 - t2983;
+    let t2985 = -(t2787 * t2147);
+    let t2986 = if t8 != 0.0 { t2985 } else { 0.0 };
+    let t2987 = if t24 != 0.0 { 0.0 } else { t2986 };
+    let t2988 = t2790 * t2141 + t2106 * t2974 + t15 * t2975 + t2987;
+    let t2989 = if t46 != 0.0 { t2988 } else { 0.0 };
+    let t2990 = t2811 * t127 + t53 * t2989;
+    let t2991 = if t46 != 0.0 { 0.0 } else { t2988 };
+    let t2992 = t2813 * t127 + t53 * t2991;
+    let t2993 = t2990 - t2992;
+    let t2995 = if t61 != 0.0 {
         0.0
     } else {
-        let t2632 = x[7] - t2341;
-        t2632 + t2632
+        t60 * (t4 * t2984 + (t2815 + t5 * t2993)) + t2816 * (t129 * t2851)
     };
-    let t2635 = t2630 * t2634;
-    let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
-    let t2637 = t2628 * t2636;
-    let t2640 = p[111] * t2516;
-    let t2641 = t2516 / t2515;
-    let t2642 = -t2641;
-    w[51] = t2642;
-    let t2643: f64 = if t2513 < 1e-12 { 1.0 } else { 0.0 };
-    w[52] = t2643;
-    let t2644 = 0.5 / t2513;
-    w[89] = t2644;
-    let t2645: f64 = if t2511 < 1e-24 { 1.0 } else { 0.0 };
-    w[90] = t2645;
-    let t2648 = if t2645 != 0.0 {
+    let t2999 = if t56 != 0.0 {
         0.0
     } else {
-        let t2646 = p[111] * t2435;
-        t2646 + t2646
+        let t2996 = t2801 * t1735 + t1720 * t2982 + (t2799 * t1733 + t1717 * t2980);
+        let t2997 = t2996 + (t2813 * t132 + t68 * t2991) + (t2811 * t130 + t51 * t2989);
+        t55 * t2997 + t2820 * -(t53 * t127 + t126 * t2856)
     };
-    let t2649 = t2644 * t2648;
-    let t2650 = if t2643 != 0.0 { 0.0 } else { t2649 };
-    let t2651 = t2642 * t2650;
-    let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[111] * t2525;
-    let t2656 = t2525 / t2524;
-    let t2657 = -t2656;
-    w[91] = t2657;
-    let t2658: f64 = if t2522 < 1e-12 { 1.0 } else { 0.0 };
-    w[101] = t2658;
-    let t2659 = 0.5 / t2522;
-    w[108] = t2659;
-    let t2660: f64 = if t2520 < 1e-24 { 1.0 } else { 0.0 };
-    w[129] = t2660;
-    let t2663 = if t2660 != 0.0 {
+    let t3000 = t2995 + t2999;
+    let t3001 = t2823 + t5 * t3000;
+    let t3002 = if t8 != 0.0 { 0.0 } else { t2972 };
+    let t3003 = if t8 != 0.0 { 0.0 } else { t2976 };
+    let t3004 = t2861 * t2144 + t2110 * t3002 + t3003;
+    let t3005 = if t78 != 0.0 { t3004 } else { 0.0 };
+    let t3006 = if t8 != 0.0 { 0.0 } else { t2968 };
+    let t3007 = if t8 != 0.0 { 0.0 } else { t2985 };
+    let t3008 = t2865 * t2144 + t2110 * t3006 - t3007;
+    let t3009 = if t78 != 0.0 { t3008 } else { 0.0 };
+    let t3014 = if t86 != 0.0 {
         0.0
     } else {
-        let t2661 = p[111] * t2447;
-        t2661 + t2661
-    };
-    let t2664 = t2659 * t2663;
-    let t2665 = if t2658 != 0.0 { 0.0 } else { t2664 };
-    let t2666 = t2657 * t2665;
-    let t2668 = if t2523 != 0.0 { t2655 + t2447 * t2666 } else { t2625 };
-    let t2672 = t2419 / t2418;
-    let t2673 = -t2672;
-    w[157] = t2673;
-    let t2674: f64 = if t2417 < 1e-20 { 1.0 } else { 0.0 };
-    w[171] = t2674;
-    let t2675 = x[7] - t2413;
-    let t2676 = t2675 + t2675;
-    let t2677 = if t2674 != 0.0 { 0.0 } else { t2676 };
-    let t2678 = t2673 * t2677;
-    let t2679 = 0.5 / t2422;
-    w[176] = t2679;
-    let t2680: f64 = if t2420 < 1e-24 { 1.0 } else { 0.0 };
-    w[181] = t2680;
-    let t2681 = if t2680 != 0.0 { 0.0 } else { t2676 };
-    let t2682 = t2679 * t2681;
-    let t2683 = t2416 * t2682 - t7;
-    let t2685 = if t2432 != 0.0 {
-        let t2670 = if t2412 != 0.0 { t2624 } else { t2625 };
-        -t2670
-    } else {
-        t2427 * t2678 + t2419 * t2683
-    };
-    let t2687 = 0.5 / t2392;
-    w[182] = t2687;
-    let t2688: f64 = if t2390 < 1e-24 { 1.0 } else { 0.0 };
-    w[187] = t2688;
-    let t2689 = if t2688 != 0.0 { 0.0 } else { t2598 };
-    let t2690 = t2687 * t2689;
-    let t2691 = t7 + t2386 * t2690;
-    let t2693 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t2624 } else { t2625 }
-    } else {
-        t2405 * t2600 + t2389 * t2691
-    };
-    let t2701 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t2610 - t2499 } else { t2625 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t2637 - t2508 } else { t2625 }
-        } else {
-            if t2483 != 0.0 {
-                t2625
-            } else {
-                if t2480 != 0.0 {
-                    -t2653
-                } else {
-                    if t2476 != 0.0 {
-                        -t2668
-                    } else {
-                        if t2475 != 0.0 {
-                            t2625
-                        } else {
-                            if t2457 != 0.0 { t2685 } else { -t2693 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t2705 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t2701 } }
-    };
-    let t2706 = if t2480 != 0.0 { 0.0 } else { t2705 };
-    let t2707 = if t2476 != 0.0 { 0.0 } else { t2706 };
-    let t2708 = if t2475 != 0.0 { 0.0 } else { t2707 };
-    let t2709 = if t2457 != 0.0 { 0.0 } else { t2708 };
-    let t2721 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
+        let t3011 = if t84 != 0.0 {
             0.0
         } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t2653 - p[111]
-                } else {
-                    if t2476 != 0.0 {
-                        t906 * t2668 - p[111]
-                    } else {
-                        if t2475 != 0.0 {
-                            t906 * t2624 - p[111]
-                        } else {
-                            if t2457 != 0.0 {
-                                t906 * -t2685 - p[111]
-                            } else {
-                                t906 * t2693 - p[111]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t2722 = -(t2582 * t2721);
-    let t2723 = if t2493 != 0.0 { 0.0 } else { t2722 };
-    let t2724 = if t2489 != 0.0 { 0.0 } else { t2723 };
-    let t2725 = if t2483 != 0.0 { 0.0 } else { t2724 };
-    let t2726 = if t2480 != 0.0 { 0.0 } else { t2725 };
-    let t2727 = if t2476 != 0.0 { 0.0 } else { t2726 };
-    let t2728 = if t2475 != 0.0 { 0.0 } else { t2727 };
-    let t2729 = if t2457 != 0.0 { 0.0 } else { t2728 };
-    let t2730 = t906 * t2709 - t2729;
-    let t2731 = if t2408 != 0.0 { 0.0 } else { t2730 };
-    let t2732 = t2594 * t2600 + t2389 * t2731;
-    let t2733 = if t2457 != 0.0 { t2591 } else { 0.0 };
-    let t2734 = if t2457 != 0.0 { t2568 } else { 0.0 };
-    let t2735 = t2733 - t906 * t2734;
-    let t2736 = if t2432 != 0.0 { 0.0 } else { t2735 };
-    w[188] = t2736;
-    let t2737 = if t2457 != 0.0 { t2728 } else { 0.0 };
-    let t2738 = if t2457 != 0.0 { t2708 } else { 0.0 };
-    let t2739 = t2737 - t906 * t2738;
-    let t2740 = if t2432 != 0.0 { 0.0 } else { t2739 };
-    let t2741 = t2736 * t2678 + t2419 * t2740;
-    let t2747 = if t2514 != 0.0 { t2438 * t2516 } else { t2401 };
-    let t2749 = if t2523 != 0.0 { t2450 * t2525 } else { t2401 };
-    let t2750 = -t2445;
-    let t2757 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2357 * t2499 } else { t2402 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2502 * t2508 } else { t2402 }
-        } else {
-            if t2483 != 0.0 {
-                t2402
-            } else {
-                if t2480 != 0.0 {
-                    t2747
-                } else {
-                    if t2476 != 0.0 {
-                        t2749
-                    } else {
-                        if t2475 != 0.0 {
-                            t2402
-                        } else {
-                            if t2457 != 0.0 { t2433 } else { t2750 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[193] = t2757;
-    let t2761 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2757 * t2582 } }
-    };
-    let t2762 = if t2480 != 0.0 { 0.0 } else { t2761 };
-    let t2763 = if t2476 != 0.0 { 0.0 } else { t2762 };
-    let t2764 = if t2475 != 0.0 { 0.0 } else { t2763 };
-    let t2765 = if t2457 != 0.0 { t2764 } else { 0.0 };
-    let t2777 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t2437 + t906 * t2747
-                } else {
-                    if t2476 != 0.0 {
-                        t2449 + t906 * t2749
-                    } else {
-                        if t2475 != 0.0 {
-                            t2437 + t2402 * t906
-                        } else {
-                            if t2457 != 0.0 {
-                                t2437 + t2433 * t906
-                            } else {
-                                t2449 + t906 * t2750
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[198] = t2777;
-    let t2779 = if t2553 != 0.0 { x[14] * t2560 + x[17] * t109 } else { 0.0 };
-    let t2780 = t2777 * t2582 + t2779;
-    let t2781 = if t2493 != 0.0 { 0.0 } else { t2780 };
-    let t2782 = if t2489 != 0.0 { 0.0 } else { t2781 };
-    let t2783 = if t2483 != 0.0 { 0.0 } else { t2782 };
-    let t2784 = if t2480 != 0.0 { 0.0 } else { t2783 };
-    let t2785 = if t2476 != 0.0 { 0.0 } else { t2784 };
-    let t2786 = if t2475 != 0.0 { 0.0 } else { t2785 };
-    let t2787 = if t2457 != 0.0 { t2786 } else { 0.0 };
-    let t2788 = t906 * t2765 + t2787;
-    let t2789 = if t2432 != 0.0 { 0.0 } else { t2788 };
-    w[201] = t2789;
-    let t2793 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t2621 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t2794 = -t2793;
-    let t2799 = if t2514 != 0.0 { t2438 * t2651 } else { t2793 };
-    let t2801 = if t2523 != 0.0 { t2450 * t2666 } else { t2793 };
-    let t2804 = t2414 * t2682 - t2422;
-    let t2806 = if t2432 != 0.0 {
-        let t2802 = if t2412 != 0.0 { t2793 } else { t2794 };
-        -t2802
-    } else {
-        t2423 * t2678 + t2419 * t2804
-    };
-    let t2808 = t2384 * t2690 - t2392;
-    let t2810 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t2793 } else { t2794 }
-    } else {
-        t2393 * t2600 + t2389 * t2808
-    };
-    let t2811 = -t2810;
-    let t2818 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2357 * t2610 } else { t2794 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2502 * t2637 } else { t2794 }
-        } else {
-            if t2483 != 0.0 {
-                t2794
-            } else {
-                if t2480 != 0.0 {
-                    t2799
-                } else {
-                    if t2476 != 0.0 {
-                        t2801
-                    } else {
-                        if t2475 != 0.0 {
-                            t2794
-                        } else {
-                            if t2457 != 0.0 { t2806 } else { t2811 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t2822 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t2818 } }
-    };
-    let t2823 = if t2480 != 0.0 { 0.0 } else { t2822 };
-    let t2824 = if t2476 != 0.0 { 0.0 } else { t2823 };
-    let t2825 = if t2475 != 0.0 { 0.0 } else { t2824 };
-    let t2826 = if t2457 != 0.0 { t2825 } else { 0.0 };
-    let t2838 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t2799
-                } else {
-                    if t2476 != 0.0 {
-                        t906 * t2801
-                    } else {
-                        if t2475 != 0.0 {
-                            t906 * t2794
-                        } else {
-                            if t2457 != 0.0 { t906 * t2806 } else { t906 * t2811 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t2839 = t2582 * t2838;
-    let t2840 = if t2493 != 0.0 { 0.0 } else { t2839 };
-    let t2841 = if t2489 != 0.0 { 0.0 } else { t2840 };
-    let t2842 = if t2483 != 0.0 { 0.0 } else { t2841 };
-    let t2843 = if t2480 != 0.0 { 0.0 } else { t2842 };
-    let t2844 = if t2476 != 0.0 { 0.0 } else { t2843 };
-    let t2845 = if t2475 != 0.0 { 0.0 } else { t2844 };
-    let t2846 = if t2457 != 0.0 { t2845 } else { 0.0 };
-    let t2847 = t906 * t2826 + t2846;
-    let t2848 = if t2432 != 0.0 { 0.0 } else { t2847 };
-    let t2849 = t2789 * t2678 + t2419 * t2848;
-    let t2850 = t2419 * t2789;
-    let t2851 = t2419 * t2736;
-    w[202] = t2851;
-    let t2852 = t2416 * t2851 + t2414 * t2850;
-    w[203] = t2852;
-    let t2853 = -(t2679 / t2422);
-    w[204] = t2853;
-    let t2855 = if t2680 != 0.0 {
-        0.0
-    } else {
-        t2679 * (t2416 * t2741 + (t2414 * t2849 - t2850)) + t2852 * (t2682 * t2853)
-    };
-    let t2857 = t2427 * t2736 + t2423 * t2789;
-    w[206] = t2857;
-    let t2858 = -(t2672 / t2418);
-    w[210] = t2858;
-    let t2860 = if t2674 != 0.0 {
-        0.0
-    } else {
-        let t2856 = t2736 * t2683 + t2427 * t2740 + (t2789 * t2804 + t2423 * t2848);
-        t2673 * t2856 + t2857 * -(t2419 * t2678 + t2677 * t2858)
-    };
-    let t2861 = t2855 + t2860;
-    let t2863 = if t2680 != 0.0 { 0.0 } else { t2852 * t2679 };
-    let t2865 = if t2674 != 0.0 { 0.0 } else { t2857 * t2673 };
-    let t2866 = t2863 + t2865;
-    w[211] = t2866;
-    let t2867 = t2414 * t2861 - t2866;
-    let t2868 = t2867 + (t7 * t2741 + (t2850 * t2682 + t2422 * t2849) + t2867);
-    let t2869 = if t2480 != 0.0 { t2705 } else { 0.0 };
-    let t2870 = if t2475 != 0.0 { t2707 } else { 0.0 };
-    let t2871 = if t2480 != 0.0 { t2761 } else { 0.0 };
-    let t2872 = if t2480 != 0.0 { t2783 } else { 0.0 };
-    let t2873 = t906 * t2871 + t2872;
-    let t2874 = if t2514 != 0.0 { t2873 } else { 0.0 };
-    w[212] = t2874;
-    let t2875 = if t2480 != 0.0 { t2565 } else { 0.0 };
-    let t2876 = if t2480 != 0.0 { t2588 } else { 0.0 };
-    let t2877 = t906 * t2875 - t2876;
-    let t2878 = if t2514 != 0.0 { t2877 } else { 0.0 };
-    w[213] = t2878;
-    let t2879 = t2438 * t2874 + t2435 * t2878;
-    w[219] = t2879;
-    let t2881 = if t2643 != 0.0 { 0.0 } else { t2879 * t2642 };
-    w[227] = t2881;
-    let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
-    w[228] = t2883;
-    let t2884 = p[111] * t2883;
-    w[231] = t2884;
-    let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
-    let t2886 = if t2480 != 0.0 { t2842 } else { 0.0 };
-    let t2887 = t906 * t2885 + t2886;
-    let t2888 = if t2514 != 0.0 { t2887 } else { 0.0 };
-    let t2889 = if t2480 != 0.0 { t2725 } else { 0.0 };
-    let t2890 = t906 * t2869 - t2889;
-    let t2891 = if t2514 != 0.0 { t2890 } else { 0.0 };
-    let t2892 = -(t2641 / t2515);
-    w[232] = t2892;
-    let t2895 = -(t2644 / t2513);
-    w[234] = t2895;
-    let t2897 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t2894 = if t2643 != 0.0 {
-            0.0
-        } else {
-            t2642 * (t2438 * t2888 + (p[111] * t2878 + t2435 * t2891))
-                + t2879 * -(t2516 * t2651 + t2650 * t2892)
+            t83 * (t2864 * -4.0 + t74 * t3005 + t73 * t3009)
+                + t2869 * -(t80 * t141 + t140 * t2884)
         };
-        t2644 * t2894 + t2881 * (t2649 * t2895)
+        let t3012 = t2861 * t1742 + t2047 * t3002 + (t2865 * t149 + t1649 * t3006);
+        t85 * (t3011 - t3012) + t2872 * (t139 * t2888)
     };
-    let t2898 = t2884 + t2435 * t2897;
-    let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
-    let t2900 = t2332 + t7 * t2732
-        - (t2868 + p[111] * (t2869 + (t2870 + t2738) - t2899));
-    let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
-    let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
-    let t2903 = -(t906 * t2901 + t2902);
-    let t2904 = if t2408 != 0.0 { 0.0 } else { t2903 };
-    w[235] = t2904;
-    let t2905 = if t2457 != 0.0 { 0.0 } else { t2825 };
-    let t2906 = if t2457 != 0.0 { 0.0 } else { t2845 };
-    let t2907 = -(t906 * t2905 + t2906);
-    let t2908 = if t2408 != 0.0 { 0.0 } else { t2907 };
-    let t2909 = t2904 * t2600 + t2389 * t2908;
-    let t2910 = t2389 * t2904;
-    let t2911 = t2389 * t2594;
-    w[241] = t2911;
-    let t2912 = t2386 * t2911 + t2384 * t2910;
-    w[249] = t2912;
-    let t2913 = -(t2687 / t2392);
-    w[250] = t2913;
-    let t2915 = if t2688 != 0.0 {
+    let t3015 = t2875 + t74 * t3014;
+    let t3016 = t3015 + (t2864 * t141 + t80 * t3005 + t3015);
+    let t3017 = t2 * (-t2983 - t2981) + 4.0 * -t3016 + (t2815 * t129 + t49 * t2993);
+    let t3018 = if t24 != 0.0 { t2973 } else { 0.0 };
+    let t3019 = if t24 != 0.0 { t2977 } else { 0.0 };
+    let t3020 = t2899 * t2139 + t2103 * t3018 + t3019;
+    let t3021 = if t24 != 0.0 { t2969 } else { 0.0 };
+    let t3022 = if t24 != 0.0 { t2986 } else { 0.0 };
+    let t3023 = t2900 * t2139 + t2103 * t3021 - t3022;
+    let t3028 = if t35 != 0.0 {
         0.0
     } else {
-        t2687 * (t2386 * t2732 + (t2384 * t2909 - t2910)) + t2912 * (t2690 * t2913)
-    };
-    let t2917 = t2405 * t2594 + t2393 * t2904;
-    w[253] = t2917;
-    let t2918 = -(t2595 / t2388);
-    w[254] = t2918;
-    let t2920 = if t2597 != 0.0 {
-        0.0
-    } else {
-        let t2916 = t2594 * t2691 + t2405 * t2731 + (t2904 * t2808 + t2393 * t2908);
-        t2596 * t2916 + t2917 * -(t2389 * t2600 + t2599 * t2918)
-    };
-    let t2921 = t2915 + t2920;
-    let t2923 = if t2688 != 0.0 { 0.0 } else { t2912 * t2687 };
-    let t2925 = if t2597 != 0.0 { 0.0 } else { t2917 * t2596 };
-    let t2926 = t2923 + t2925;
-    w[259] = t2926;
-    let t2927 = t2384 * t2921 - t2926;
-    let t2928 = if t2476 != 0.0 { t2706 } else { 0.0 };
-    let t2929 = if t2476 != 0.0 { t2762 } else { 0.0 };
-    let t2930 = if t2476 != 0.0 { t2784 } else { 0.0 };
-    let t2931 = t906 * t2929 + t2930;
-    let t2932 = if t2523 != 0.0 { t2931 } else { 0.0 };
-    w[260] = t2932;
-    let t2933 = if t2476 != 0.0 { t2566 } else { 0.0 };
-    let t2934 = if t2476 != 0.0 { t2589 } else { 0.0 };
-    let t2935 = t906 * t2933 - t2934;
-    let t2936 = if t2523 != 0.0 { t2935 } else { 0.0 };
-    w[263] = t2936;
-    let t2937 = t2450 * t2932 + t2447 * t2936;
-    w[264] = t2937;
-    let t2939 = if t2658 != 0.0 { 0.0 } else { t2937 * t2657 };
-    w[270] = t2939;
-    let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
-    w[272] = t2941;
-    let t2942 = p[111] * t2941;
-    w[278] = t2942;
-    let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
-    let t2944 = if t2476 != 0.0 { t2843 } else { 0.0 };
-    let t2945 = t906 * t2943 + t2944;
-    let t2946 = if t2523 != 0.0 { t2945 } else { 0.0 };
-    let t2947 = if t2476 != 0.0 { t2726 } else { 0.0 };
-    let t2948 = t906 * t2928 - t2947;
-    let t2949 = if t2523 != 0.0 { t2948 } else { 0.0 };
-    let t2950 = -(t2656 / t2524);
-    w[306] = t2950;
-    let t2953 = -(t2659 / t2522);
-    w[316] = t2953;
-    let t2955 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t2952 = if t2658 != 0.0 {
+        let t3025 = if t33 != 0.0 {
             0.0
         } else {
-            t2657 * (t2450 * t2946 + (p[111] * t2936 + t2447 * t2949))
-                + t2937 * -(t2525 * t2666 + t2665 * t2950)
+            t32 * (t2902 * t29 + t17 * t3020 + t13 * t3023)
+                + t2905 * -(t28 * t122 + t121 * t2918)
         };
-        t2659 * t2952 + t2939 * (t2664 * t2953)
+        let t3026 = t2899 * t1731 + t2039 * t3018 + (t2900 * t123 + t1640 * t3021);
+        t34 * (t3025 - t3026) + t2908 * (t120 * t2922)
     };
-    let t2956 = t2942 + t2447 * t2955;
-    let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
-    let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[111] * (t2928 + t2709 - t2957);
-    let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
-    let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
-    let t2978 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t2959 = if t2523 != 0.0 { 0.0 } else { t2931 };
-            let t2960 = if t2514 != 0.0 { 0.0 } else { t2873 };
-            let t2961 = if t2408 != 0.0 { t2903 } else { 0.0 };
-            let t2962 = if t2361 != 0.0 { t2961 } else { 0.0 };
-            let t2963 = if t2432 != 0.0 { t2788 } else { 0.0 };
-            let t2964 = -t2963;
-            let t2965 = if t2412 != 0.0 { t2964 } else { 0.0 };
-            let t2966 = if t2475 != 0.0 { t2763 } else { 0.0 };
-            let t2967 = if t2483 != 0.0 { t2782 } else { 0.0 };
-            let t2968 = if t2475 != 0.0 { t2785 } else { 0.0 };
-            let t2970 = if t2506 != 0.0 { 0.0 } else { t2969 };
-            let t2972 = if t2497 != 0.0 { 0.0 } else { t2971 };
-            let t2973 = if t2361 != 0.0 { 0.0 } else { t2961 };
-            let t2974 = if t2412 != 0.0 { 0.0 } else { t2964 };
-            let t2975 = t906 * t2966 + t2967 + t2968 + t2970 + t2972 + t2973 + t2974;
-            t2959 + t2960 + t2962 + t2965 - t2975
+    let t3029 = t2911 + t17 * t3028;
+    let t3030 = t2897 + (t3029 + (t2902 * t122 + t28 * t3020 + t3029));
+    let t3031 = t3001 + (t3017 + t2898 + p[110] * -t3030 + t3001);
+    let t3033 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3004 } } else { 0.0 };
+    let t3035 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3008 } } else { 0.0 };
+    let t3039 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3037 = if t103 != 0.0 {
+            0.0
+        } else {
+            t102 * (t94 * t3033 - t2935 + t67 * t3035)
+                + t2936 * -(t100 * t146 + t145 * t2937)
+        };
+        t104 * t3037 + t2941 * (t144 * t2942)
+    };
+    let t3040 = t94 * t3039 - t2946;
+    let t3041 = t3040 + (t2935 * t146 + t100 * t3033 + t3040);
+    out[138] = t3031 - t3041;
+    let t3042 = t2791 * t134 + t1644 * t2975 - t2974 + t3016 + t3030;
+    let t3043 = -t3042;
+    let t3044 = t73 * t3014;
+    let t3045 = t3044 + (t2868 * t141 + t80 * t3009 + t3044);
+    let t3046 = t13 * t3028;
+    let t3047 = t3046 + (t2956 + (t2904 * t122 + t28 * t3023) + t3046);
+    let t3048 = t2791 * t1737 + t2042 * t2975 - t2970 + t3045 + t3047;
+    let t3049 = -t3048;
+    out[139] = t9 * (x[3] * t3043) + t154 * (x[3] * t3049);
+    out[140] = t14 * t3043 + t9 * t3049;
+    let t3050 = t67 * t3039;
+    let t3051 = t3050 + (t2933 * t146 + t100 * t3035 + t3050) + t2 * -t2992;
+    let t3052 = t4 * t3000;
+    let t3053 = t2803 * t129 + t49 * t2984 + 4.0 * -t3045 + t2 * t2990;
+    let t3054 = t3052 + (t3053 + t2958 * t29 + p[110] * -t3047 + t3052);
+    out[141] = t3051 - t3054;
+    out[142] = t3041 - t3031;
+    out[143] = t2967 + t3048;
+    out[144] = t2971 + t3042;
+    out[145] = t2782 * t153;
+    out[146] = t2782 * t1744;
+    out[147] = t2779 * t2157 + t2792 * t1744 + t2804 * t153;
+    let t3055 = t74 * t2874;
+    let t3056 = t17 * t2910;
+    let t3057 = t3056 + (t28 * t2902 + t4 * t2958 + t3056) + t5 * t2897;
+    let t3058 = t1644 * t2791 - t2790 + (t3055 + (t80 * t2864 + t3055)) + t3057;
+    let t3059 = -t3058;
+    let t3060 = t2787 * t1749;
+    let t3061 = p[112] * t3060;
+    let t3062 = if t8 != 0.0 { t3061 } else { 0.0 };
+    let t3063 = if t24 != 0.0 { 0.0 } else { t3062 };
+    let t3064 = t2783 * t178;
+    let t3065 = p[112] * t3064;
+    let t3066 = if t8 != 0.0 { t3065 } else { 0.0 };
+    let t3067 = if t24 != 0.0 { 0.0 } else { t3066 };
+    let t3068 = t1644 * t3063 + t2042 * t3067;
+    let t3069 = if t8 != 0.0 { 0.0 } else { t3061 };
+    let t3070 = t2787 * t2174;
+    let t3071 = if t8 != 0.0 { 0.0 } else { t3070 };
+    let t3072 = t2861 * t2165 + t2110 * t3069 + t3071;
+    let t3073 = if t78 != 0.0 { t3072 } else { 0.0 };
+    let t3074 = if t8 != 0.0 { 0.0 } else { t3065 };
+    let t3075 = -(t2787 * t2168);
+    let t3076 = if t8 != 0.0 { 0.0 } else { t3075 };
+    let t3077 = t2865 * t2165 + t2110 * t3074 - t3076;
+    let t3078 = if t78 != 0.0 { t3077 } else { 0.0 };
+    let t3084 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t3081 = if t84 != 0.0 {
+            0.0
+        } else {
+            let t3079 = t2864 * t158 + t74 * t3073 + (t2868 * t156 + t73 * t3078);
+            t83 * t3079 + t2869 * -(t80 * t174 + t173 * t2884)
+        };
+        let t3082 = t2861 * t1748 + t2047 * t3069 + (t2865 * t176 + t1649 * t3074);
+        t85 * (t3081 - t3082) + t2872 * (t172 * t2888)
+    };
+    let t3085 = t2874 * t158 + t74 * t3084;
+    let t3086 = t3085 + (t2864 * t174 + t80 * t3073 + t3085);
+    let t3087 = if t24 != 0.0 { t3062 } else { 0.0 };
+    let t3088 = if t8 != 0.0 { t3070 } else { 0.0 };
+    let t3089 = if t24 != 0.0 { t3088 } else { 0.0 };
+    let t3090 = t2899 * t2160 + t2103 * t3087 + t3089;
+    let t3091 = if t24 != 0.0 { t3066 } else { 0.0 };
+    let t3092 = if t8 != 0.0 { t3075 } else { 0.0 };
+    let t3093 = if t24 != 0.0 { t3092 } else { 0.0 };
+    let t3094 = t2900 * t2160 + t2103 * t3091 - t3093;
+    let t3100 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t3097 = if t33 != 0.0 {
+            0.0
+        } else {
+            let t3095 = t2902 * t158 + t17 * t3090 + (t2904 * t156 + t13 * t3094);
+            t32 * t3095 + t2905 * -(t28 * t164 + t163 * t2918)
+        };
+        let t3098 = t2899 * t1745 + t2039 * t3087 + (t2900 * t165 + t1640 * t3091);
+        t34 * (t3097 - t3098) + t2908 * (t162 * t2922)
+    };
+    let t3101 = t2910 * t158 + t17 * t3100;
+    let t3102 = t3101 + (t2902 * t164 + t28 * t3090 + t3101);
+    let t3103 = t1644 * t3068 - t3063 + t3086 + t3102;
+    let t3104 = -t3103;
+    let t3105 = t2874 * t156 + t73 * t3084;
+    let t3106 = t3105 + (t2868 * t174 + t80 * t3078 + t3105);
+    let t3107 = t2910 * t156 + t13 * t3100;
+    let t3108 = t3107 + (t2904 * t164 + t28 * t3094 + t3107);
+    let t3109 = t2042 * t3068 - t3067 + t3106 + t3108;
+    let t3110 = -t3109;
+    let t3111 = t73 * t2874;
+    let t3112 = t13 * t2910;
+    let t3113 = t3112 + (t5 * t2956 + t28 * t2904 + t3112) + t4 * t2897;
+    let t3114 = t2042 * t2791 - t2786 + (t3111 + (t80 * t2868 + t3111)) + t3113;
+    out[148] = x[3] * t3059 * t154 + t9 * (x[3] * t3104)
+        + (t154 * (x[3] * t3110) + x[3] * -t3114 * t181);
+    out[149] = t9 * t3059 + t14 * t3104 + (t14 * t3114 + t9 * t3110);
+    let t3116 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3072 } } else { 0.0 };
+    let t3118 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3077 } } else { 0.0 };
+    let t3122 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3120 = if t103 != 0.0 { 0.0 } else { t102 * (t94 * t3116 + t67 * t3118) };
+        t104 * t3120
+    };
+    let t3123 = t67 * t3122;
+    let t3124 = t2790 * t2162 + t2106 * t3063 + (t2791 * t158 + t15 * t3068);
+    let t3125 = if t24 != 0.0 { 0.0 } else { t3092 };
+    let t3126 = t3124 + t3125;
+    let t3127 = if t46 != 0.0 { 0.0 } else { t3126 };
+    let t3128 = t53 * t3127;
+    let t3129 = t2786 * t2162 + t2106 * t3067 + (t2791 * t156 + t11 * t3068);
+    let t3130 = if t24 != 0.0 { 0.0 } else { t3088 };
+    let t3131 = t3129 + t3130;
+    let t3132 = if t46 != 0.0 { t3131 } else { 0.0 };
+    let t3133 = t53 * t3132;
+    let t3134 = if t46 != 0.0 { 0.0 } else { t3131 };
+    let t3135 = t53 * t3134;
+    let t3136 = t3133 - t3135;
+    let t3137 = if t46 != 0.0 { t3126 } else { 0.0 };
+    let t3138 = t53 * t3137;
+    let t3139 = t3138 - t3128;
+    let t3141 = if t61 != 0.0 { 0.0 } else { t60 * (t4 * t3136 + t5 * t3139) };
+    let t3144 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t3142 = t1720 * t3134 + t1717 * t3132 + t68 * t3127 + t51 * t3137;
+        t55 * t3142
+    };
+    let t3145 = t3141 + t3144;
+    let t3146 = t4 * t3145;
+    let t3147 = t49 * t3136 + 4.0 * -t3106 + t2 * t3138 + t2958 * t158;
+    let t3148 = t3146 + (t3147 + t2897 * t156 + p[110] * -t3108 + t3146);
+    out[150] = t3123 + (t100 * t3118 + t3123) + t2 * -t3128 - t3148;
+    let t3149 = t94 * t3122;
+    let t3150 = t5 * t3145;
+    let t3151 = t2 * (-t3135 - t3133) + 4.0 * -t3086 + t49 * t3139;
+    let t3152 = t3151 + t2956 * t156 + t2897 * t158 + p[110] * -t3102;
+    out[151] = t3149 + (t100 * t3116 + t3149) - (t3150 + (t3152 + t3150));
+    out[152] = t3064 + t3109;
+    out[153] = t3060 + t3103;
+    out[154] = t2782 * t180;
+    out[155] = t2782 * t1750;
+    out[156] = t2779 * t2178 + t2792 * t1750 + t2804 * t180;
+    let t3153 = t2787 * t1755;
+    let t3154 = p[112] * t3153;
+    let t3155 = if t8 != 0.0 { t3154 } else { 0.0 };
+    let t3156 = if t24 != 0.0 { 0.0 } else { t3155 };
+    let t3157 = t2783 * t202;
+    let t3158 = p[112] * t3157;
+    let t3159 = if t8 != 0.0 { t3158 } else { 0.0 };
+    let t3160 = if t24 != 0.0 { 0.0 } else { t3159 };
+    let t3161 = t1644 * t3156 + t2042 * t3160;
+    let t3162 = if t8 != 0.0 { 0.0 } else { t3154 };
+    let t3163 = t2787 * t2195;
+    let t3164 = if t8 != 0.0 { 0.0 } else { t3163 };
+    let t3165 = t2861 * t2186 + t2110 * t3162 + t3164;
+    let t3166 = if t78 != 0.0 { t3165 } else { 0.0 };
+    let t3167 = if t8 != 0.0 { 0.0 } else { t3158 };
+    let t3168 = -(t2787 * t2189);
+    let t3169 = if t8 != 0.0 { 0.0 } else { t3168 };
+    let t3170 = t2865 * t2186 + t2110 * t3167 - t3169;
+    let t3171 = if t78 != 0.0 { t3170 } else { 0.0 };
+    let t3177 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t3174 = if t84 != 0.0 {
+            0.0
+        } else {
+            let t3172 = t2864 * t154 + t74 * t3166 + (t2868 * t181 + t73 * t3171);
+            t83 * t3172 + t2869 * -(t80 * t198 + t197 * t2884)
+        };
+        let t3175 = t2861 * t1754 + t2047 * t3162 + (t2865 * t200 + t1649 * t3167);
+        t85 * (t3174 - t3175) + t2872 * (t196 * t2888)
+    };
+    let t3178 = t2874 * t154 + t74 * t3177;
+    let t3179 = t3178 + (t2864 * t198 + t80 * t3166 + t3178);
+    let t3180 = if t24 != 0.0 { t3155 } else { 0.0 };
+    let t3181 = if t8 != 0.0 { t3163 } else { 0.0 };
+    let t3182 = if t24 != 0.0 { t3181 } else { 0.0 };
+    let t3183 = t2899 * t2181 + t2103 * t3180 + t3182;
+    let t3184 = if t24 != 0.0 { t3159 } else { 0.0 };
+    let t3185 = if t8 != 0.0 { t3168 } else { 0.0 };
+    let t3186 = if t24 != 0.0 { t3185 } else { 0.0 };
+    let t3187 = t2900 * t2181 + t2103 * t3184 - t3186;
+    let t3193 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t3190 = if t33 != 0.0 {
+            0.0
+        } else {
+            let t3188 = t2902 * t154 + t17 * t3183 + (t2904 * t181 + t13 * t3187);
+            t32 * t3188 + t2905 * -(t28 * t188 + t187 * t2918)
+        };
+        let t3191 = t2899 * t1751 + t2039 * t3180 + (t2900 * t189 + t1640 * t3184);
+        t34 * (t3190 - t3191) + t2908 * (t186 * t2922)
+    };
+    let t3194 = t2910 * t154 + t17 * t3193;
+    let t3195 = t3194 + (t2902 * t188 + t28 * t3183 + t3194);
+    let t3196 = t1644 * t3161 - t3156 + t3179 + t3195;
+    let t3197 = t2874 * t181 + t73 * t3177;
+    let t3198 = t3197 + (t2868 * t198 + t80 * t3171 + t3197);
+    let t3199 = t2910 * t181 + t13 * t3193;
+    let t3200 = t3199 + (t2904 * t188 + t28 * t3187 + t3199);
+    let t3201 = t2042 * t3161 - t3160 + t3198 + t3200;
+    out[157] = t14 * -t3196 + t9 * -t3201;
+    let t3203 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3165 } } else { 0.0 };
+    let t3205 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3170 } } else { 0.0 };
+    let t3209 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3207 = if t103 != 0.0 { 0.0 } else { t102 * (t94 * t3203 + t67 * t3205) };
+        t104 * t3207
+    };
+    let t3210 = t67 * t3209;
+    let t3211 = t2790 * t2183 + t2106 * t3156 + (t2791 * t154 + t15 * t3161);
+    let t3212 = if t24 != 0.0 { 0.0 } else { t3185 };
+    let t3213 = t3211 + t3212;
+    let t3214 = if t46 != 0.0 { 0.0 } else { t3213 };
+    let t3215 = t53 * t3214;
+    let t3216 = t2786 * t2183 + t2106 * t3160 + (t2791 * t181 + t11 * t3161);
+    let t3217 = if t24 != 0.0 { 0.0 } else { t3181 };
+    let t3218 = t3216 + t3217;
+    let t3219 = if t46 != 0.0 { t3218 } else { 0.0 };
+    let t3220 = t53 * t3219;
+    let t3221 = if t46 != 0.0 { 0.0 } else { t3218 };
+    let t3222 = t53 * t3221;
+    let t3223 = t3220 - t3222;
+    let t3224 = if t46 != 0.0 { t3213 } else { 0.0 };
+    let t3225 = t53 * t3224;
+    let t3226 = t3225 - t3215;
+    let t3228 = if t61 != 0.0 { 0.0 } else { t60 * (t4 * t3223 + t5 * t3226) };
+    let t3231 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t3229 = t1720 * t3221 + t1717 * t3219 + t68 * t3214 + t51 * t3224;
+        t55 * t3229
+    };
+    let t3232 = t3228 + t3231;
+    let t3233 = t4 * t3232;
+    let t3234 = t49 * t3223 + 4.0 * -t3198 + t2 * t3225 + t2958 * t154;
+    let t3235 = t3233 + (t3234 + t2897 * t181 + p[110] * -t3200 + t3233);
+    out[158] = t3210 + (t100 * t3205 + t3210) + t2 * -t3215 - t3235;
+    let t3236 = t94 * t3209;
+    let t3237 = t5 * t3232;
+    let t3238 = t2 * (-t3222 - t3220) + 4.0 * -t3179 + t49 * t3226;
+    let t3239 = t3238 + t2956 * t181 + t2897 * t154 + p[110] * -t3195;
+    out[159] = t3236 + (t100 * t3203 + t3236) - (t3237 + (t3239 + t3237));
+    out[160] = t3157 + t3201;
+    out[161] = t3153 + t3196;
+    out[162] = t2782 * t204;
+    out[163] = t2782 * t1756;
+    out[164] = t2779 * t2199 + t2792 * t1756 + t2804 * t204;
+    let t3240 = if t2708 != 0.0 { 0.0 } else { p[157] };
+    let t3241 = if t2560 != 0.0 { 0.0 } else { p[151] };
+    w[0] = t3241;
+    let t3243 = if p[137] != 0.0 {
+        if t2560 != 0.0 { p[151] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3244 = t3240 + x[19] * t3241 + t3243;
+    w[6] = t3244;
+    let t3245 = if t1065 != 0.0 { t3244 } else { 0.0 };
+    w[11] = t3245;
+    let t3249 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t1711 * t3245 } }
+    };
+    let t3250 = if t1035 != 0.0 { 0.0 } else { t3249 };
+    let t3251 = if t1037 != 0.0 { 0.0 } else { t3250 };
+    let t3252 = if t1054 != 0.0 { 0.0 } else { t3251 };
+    let t3253 = if t1056 != 0.0 { 0.0 } else { t3252 };
+    let t3254 = -t3245;
+    w[16] = t3254;
+    let t3256 = if t1065 != 0.0 { x[13] * t3244 + x[19] * t2804 } else { 0.0 };
+    let t3257 = -(t2584 * t3254 + t3256);
+    let t3258 = if t917 != 0.0 { 0.0 } else { t3257 };
+    let t3259 = if t924 != 0.0 { 0.0 } else { t3258 };
+    let t3260 = if t963 != 0.0 { 0.0 } else { t3259 };
+    let t3261 = if t1035 != 0.0 { 0.0 } else { t3260 };
+    let t3262 = if t1037 != 0.0 { 0.0 } else { t3261 };
+    let t3263 = if t1054 != 0.0 { 0.0 } else { t3262 };
+    let t3264 = if t1056 != 0.0 { 0.0 } else { t3263 };
+    let t3265 = t2294 * t3253 - t3264;
+    let t3266 = if t1027 != 0.0 { 0.0 } else { t3265 };
+    w[17] = t3266;
+    let t3270 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3245 * t1197 } }
+    };
+    let t3271 = if t1035 != 0.0 { 0.0 } else { t3270 };
+    let t3272 = if t1037 != 0.0 { 0.0 } else { t3271 };
+    let t3273 = if t1054 != 0.0 { 0.0 } else { t3272 };
+    let t3274 = if t1056 != 0.0 { 0.0 } else { t3273 };
+    let t3275 = -(t3254 * t2572);
+    let t3276 = if t917 != 0.0 { 0.0 } else { t3275 };
+    let t3277 = if t924 != 0.0 { 0.0 } else { t3276 };
+    let t3278 = if t963 != 0.0 { 0.0 } else { t3277 };
+    let t3279 = if t1035 != 0.0 { 0.0 } else { t3278 };
+    let t3280 = if t1037 != 0.0 { 0.0 } else { t3279 };
+    let t3281 = if t1054 != 0.0 { 0.0 } else { t3280 };
+    let t3282 = if t1056 != 0.0 { 0.0 } else { t3281 };
+    let t3283 = t2294 * t3274 - t3282;
+    let t3284 = if t1027 != 0.0 { 0.0 } else { t3283 };
+    let t3285 = t3266 * t1182 + t1016 * t3284;
+    w[19] = t3285;
+    let t3286 = if t1056 != 0.0 { t3263 } else { 0.0 };
+    let t3287 = if t1056 != 0.0 { t3252 } else { 0.0 };
+    let t3288 = t3286 - t2294 * t3287;
+    let t3289 = if t1006 != 0.0 { 0.0 } else { t3288 };
+    w[20] = t3289;
+    let t3290 = if t1056 != 0.0 { t3281 } else { 0.0 };
+    let t3291 = if t1056 != 0.0 { t3273 } else { 0.0 };
+    let t3292 = t3290 - t2294 * t3291;
+    let t3293 = if t1006 != 0.0 { 0.0 } else { t3292 };
+    let t3294 = t3289 * t1168 + t993 * t3293;
+    w[21] = t3294;
+    let t3298 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t2099 * t3254 } }
+    };
+    let t3299 = if t1035 != 0.0 { 0.0 } else { t3298 };
+    let t3300 = if t1037 != 0.0 { 0.0 } else { t3299 };
+    let t3301 = if t1054 != 0.0 { 0.0 } else { t3300 };
+    let t3302 = if t1056 != 0.0 { t3301 } else { 0.0 };
+    let t3304 = if t1065 != 0.0 { x[14] * t3244 + x[19] * t2792 } else { 0.0 };
+    let t3305 = t2608 * t3254 + t3304;
+    let t3306 = if t917 != 0.0 { 0.0 } else { t3305 };
+    let t3307 = if t924 != 0.0 { 0.0 } else { t3306 };
+    let t3308 = if t963 != 0.0 { 0.0 } else { t3307 };
+    let t3309 = if t1035 != 0.0 { 0.0 } else { t3308 };
+    let t3310 = if t1037 != 0.0 { 0.0 } else { t3309 };
+    let t3311 = if t1054 != 0.0 { 0.0 } else { t3310 };
+    let t3312 = if t1056 != 0.0 { t3311 } else { 0.0 };
+    let t3313 = t2294 * t3302 + t3312;
+    let t3314 = if t1006 != 0.0 { 0.0 } else { t3313 };
+    w[26] = t3314;
+    let t3318 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3254 * t1860 } }
+    };
+    let t3319 = if t1035 != 0.0 { 0.0 } else { t3318 };
+    let t3320 = if t1037 != 0.0 { 0.0 } else { t3319 };
+    let t3321 = if t1054 != 0.0 { 0.0 } else { t3320 };
+    let t3322 = if t1056 != 0.0 { t3321 } else { 0.0 };
+    w[27] = t3322;
+    let t3323 = t3254 * t2596;
+    let t3324 = if t917 != 0.0 { 0.0 } else { t3323 };
+    let t3325 = if t924 != 0.0 { 0.0 } else { t3324 };
+    let t3326 = if t963 != 0.0 { 0.0 } else { t3325 };
+    let t3327 = if t1035 != 0.0 { 0.0 } else { t3326 };
+    let t3328 = if t1037 != 0.0 { 0.0 } else { t3327 };
+    let t3329 = if t1054 != 0.0 { 0.0 } else { t3328 };
+    let t3330 = if t1056 != 0.0 { t3329 } else { 0.0 };
+    let t3331 = t2294 * t3322 + t3330;
+    let t3332 = if t1006 != 0.0 { 0.0 } else { t3331 };
+    let t3333 = t3314 * t1168 + t993 * t3332;
+    w[28] = t3333;
+    let t3334 = t993 * t3314;
+    let t3335 = t993 * t3289;
+    w[29] = t3335;
+    let t3336 = t982 * t3335 + t974 * t3334;
+    w[33] = t3336;
+    let t3337 = -(t1169 / t996);
+    w[35] = t3337;
+    let t3339 = if t1170 != 0.0 {
+        0.0
+    } else {
+        t1169 * (t982 * t3294 + (t974 * t3333 - t3334)) + t3336 * (t1172 * t3337)
+    };
+    let t3341 = t1001 * t3289 + t997 * t3314;
+    w[38] = t3341;
+    let t3342 = -(t1162 / t992);
+    w[39] = t3342;
+    let t3344 = if t1164 != 0.0 {
+        0.0
+    } else {
+        let t3340 = t3289 * t1173 + t1001 * t3293 + (t3314 * t1846 + t997 * t3332);
+        t1163 * t3340 + t3341 * -(t993 * t1168 + t1167 * t3342)
+    };
+    let t3345 = t3339 + t3344;
+    w[40] = t3345;
+    let t3347 = if t1170 != 0.0 { 0.0 } else { t3336 * t1169 };
+    let t3349 = if t1164 != 0.0 { 0.0 } else { t3341 * t1163 };
+    let t3350 = t3347 + t3349;
+    w[43] = t3350;
+    let t3351 = t974 * t3345 - t3350;
+    let t3352 = t3351 + (t1 * t3294 + (t3334 * t1172 + t996 * t3333) + t3351);
+    let t3353 = if t1035 != 0.0 { t3270 } else { 0.0 };
+    let t3354 = if t1054 != 0.0 { t3272 } else { 0.0 };
+    let t3355 = if t1035 != 0.0 { t3298 } else { 0.0 };
+    let t3356 = if t1035 != 0.0 { t3308 } else { 0.0 };
+    let t3357 = t2294 * t3355 + t3356;
+    let t3358 = if t1121 != 0.0 { t3357 } else { 0.0 };
+    w[44] = t3358;
+    let t3359 = if t1035 != 0.0 { t3249 } else { 0.0 };
+    let t3360 = if t1035 != 0.0 { t3260 } else { 0.0 };
+    let t3361 = t2294 * t3359 - t3360;
+    let t3362 = if t1121 != 0.0 { t3361 } else { 0.0 };
+    w[47] = t3362;
+    let t3363 = t985 * t3358 + t977 * t3362;
+    w[74] = t3363;
+    let t3365 = if t1127 != 0.0 { 0.0 } else { t3363 * t1126 };
+    w[75] = t3365;
+    let t3367 = if t1129 != 0.0 { 0.0 } else { t3365 * t1128 };
+    w[76] = t3367;
+    let t3368 = p[111] * t3367;
+    w[78] = t3368;
+    let t3369 = if t1035 != 0.0 { t3318 } else { 0.0 };
+    w[79] = t3369;
+    let t3370 = if t1035 != 0.0 { t3326 } else { 0.0 };
+    let t3371 = t2294 * t3369 + t3370;
+    let t3372 = if t1121 != 0.0 { t3371 } else { 0.0 };
+    w[80] = t3372;
+    let t3373 = if t1035 != 0.0 { t3278 } else { 0.0 };
+    let t3374 = t2294 * t3353 - t3373;
+    let t3375 = if t1121 != 0.0 { t3374 } else { 0.0 };
+    let t3376 = -(t1125 / t1122);
+    w[81] = t3376;
+    let t3379 = -(t1128 / t1120);
+    w[82] = t3379;
+    let t3381 = if t1129 != 0.0 {
+        0.0
+    } else {
+        let t3378 = if t1127 != 0.0 {
+            0.0
+        } else {
+            t1126 * (t985 * t3372 + (p[111] * t3362 + t977 * t3375))
+                + t3363 * -(t1123 * t1135 + t1134 * t3376)
+        };
+        t1128 * t3378 + t3365 * (t1133 * t3379)
+    };
+    w[83] = t3381;
+    let t3382 = t3368 + t977 * t3381;
+    let t3383 = t3382 + (t3362 * t1135 + t1123 * t3375 + t3382);
+    w[84] = t3383;
+    let t3384 = t1 * t3285 - (t3352 + p[111] * (t3353 + (t3354 + t3291) - t3383));
+    let t3385 = if t1056 != 0.0 { 0.0 } else { t3301 };
+    let t3386 = if t1056 != 0.0 { 0.0 } else { t3311 };
+    let t3387 = -(t2294 * t3385 + t3386);
+    let t3388 = if t1027 != 0.0 { 0.0 } else { t3387 };
+    w[85] = t3388;
+    let t3389 = if t1056 != 0.0 { 0.0 } else { t3321 };
+    w[86] = t3389;
+    let t3390 = if t1056 != 0.0 { 0.0 } else { t3329 };
+    let t3391 = -(t2294 * t3389 + t3390);
+    let t3392 = if t1027 != 0.0 { 0.0 } else { t3391 };
+    let t3393 = t3388 * t1182 + t1016 * t3392;
+    w[87] = t3393;
+    let t3394 = t1016 * t3388;
+    let t3395 = t1016 * t3266;
+    w[88] = t3395;
+    let t3396 = t979 * t3395 + t971 * t3394;
+    w[89] = t3396;
+    let t3397 = -(t1183 / t1019);
+    w[90] = t3397;
+    let t3399 = if t1184 != 0.0 {
+        0.0
+    } else {
+        t1183 * (t979 * t3285 + (t971 * t3393 - t3394)) + t3396 * (t1186 * t3397)
+    };
+    let t3401 = t1024 * t3266 + t1020 * t3388;
+    w[91] = t3401;
+    let t3402 = -(t1177 / t1015);
+    w[92] = t3402;
+    let t3404 = if t1179 != 0.0 {
+        0.0
+    } else {
+        let t3400 = t3266 * t1187 + t1024 * t3284 + (t3388 * t1850 + t1020 * t3392);
+        t1178 * t3400 + t3401 * -(t1016 * t1182 + t1181 * t3402)
+    };
+    let t3405 = t3399 + t3404;
+    w[93] = t3405;
+    let t3407 = if t1184 != 0.0 { 0.0 } else { t3396 * t1183 };
+    let t3409 = if t1179 != 0.0 { 0.0 } else { t3401 * t1178 };
+    let t3410 = t3407 + t3409;
+    w[94] = t3410;
+    let t3411 = t971 * t3405 - t3410;
+    let t3412 = if t1037 != 0.0 { t3271 } else { 0.0 };
+    let t3413 = if t1037 != 0.0 { t3299 } else { 0.0 };
+    let t3414 = if t1037 != 0.0 { t3309 } else { 0.0 };
+    let t3415 = t2294 * t3413 + t3414;
+    let t3416 = if t1142 != 0.0 { t3415 } else { 0.0 };
+    w[95] = t3416;
+    let t3417 = if t1037 != 0.0 { t3250 } else { 0.0 };
+    let t3418 = if t1037 != 0.0 { t3261 } else { 0.0 };
+    let t3419 = t2294 * t3417 - t3418;
+    let t3420 = if t1142 != 0.0 { t3419 } else { 0.0 };
+    w[96] = t3420;
+    let t3421 = t1031 * t3416 + t1029 * t3420;
+    w[97] = t3421;
+    let t3423 = if t1148 != 0.0 { 0.0 } else { t3421 * t1147 };
+    w[98] = t3423;
+    let t3425 = if t1150 != 0.0 { 0.0 } else { t3423 * t1149 };
+    w[99] = t3425;
+    let t3426 = p[111] * t3425;
+    w[101] = t3426;
+    let t3427 = if t1037 != 0.0 { t3319 } else { 0.0 };
+    w[102] = t3427;
+    let t3428 = if t1037 != 0.0 { t3327 } else { 0.0 };
+    let t3429 = t2294 * t3427 + t3428;
+    let t3430 = if t1142 != 0.0 { t3429 } else { 0.0 };
+    w[104] = t3430;
+    let t3431 = if t1037 != 0.0 { t3279 } else { 0.0 };
+    let t3432 = t2294 * t3412 - t3431;
+    let t3433 = if t1142 != 0.0 { t3432 } else { 0.0 };
+    let t3434 = -(t1146 / t1143);
+    w[105] = t3434;
+    let t3437 = -(t1149 / t1141);
+    w[106] = t3437;
+    let t3439 = if t1150 != 0.0 {
+        0.0
+    } else {
+        let t3436 = if t1148 != 0.0 {
+            0.0
+        } else {
+            t1147 * (t1031 * t3430 + (p[111] * t3420 + t1029 * t3433))
+                + t3421 * -(t1144 * t1156 + t1155 * t3434)
+        };
+        t1149 * t3436 + t3423 * (t1154 * t3437)
+    };
+    w[107] = t3439;
+    let t3440 = t3426 + t1029 * t3439;
+    let t3441 = t3440 + (t3420 * t1156 + t1144 * t3433 + t3440);
+    w[108] = t3441;
+    let t3442 = t3411 + (t3394 * t1186 + t1019 * t3393 + t3411)
+        + p[111] * (t3412 + t3274 - t3441);
+    let t3453 = if t924 != 0.0 { t3306 } else { 0.0 };
+    let t3455 = if t917 != 0.0 { t3305 } else { 0.0 };
+    let t3462 = if t929 != 0.0 {
+        if t891 != 0.0 {
+            let t3443 = if t1142 != 0.0 { 0.0 } else { t3415 };
+            let t3444 = if t1121 != 0.0 { 0.0 } else { t3357 };
+            let t3445 = if t1027 != 0.0 { t3387 } else { 0.0 };
+            let t3446 = if t964 != 0.0 { t3445 } else { 0.0 };
+            let t3447 = if t1006 != 0.0 { t3313 } else { 0.0 };
+            let t3448 = -t3447;
+            let t3449 = if t967 != 0.0 { t3448 } else { 0.0 };
+            let t3450 = if t1054 != 0.0 { t3300 } else { 0.0 };
+            let t3451 = if t963 != 0.0 { t3307 } else { 0.0 };
+            let t3452 = if t1054 != 0.0 { t3310 } else { 0.0 };
+            let t3454 = if t1102 != 0.0 { 0.0 } else { t3453 };
+            let t3456 = if t1069 != 0.0 { 0.0 } else { t3455 };
+            let t3457 = if t964 != 0.0 { 0.0 } else { t3445 };
+            let t3458 = if t967 != 0.0 { 0.0 } else { t3448 };
+            let t3459 = t2294 * t3450 + t3451 + t3452 + t3454 + t3456 + t3457 + t3458;
+            t3443 + t3444 + t3446 + t3449 - t3459
         } else {
             0.0
         }
     } else {
         0.0
     };
-    w[326] = t2978;
-    let t2989 = if t2489 != 0.0 { t2586 } else { 0.0 };
-    let t2991 = if t2493 != 0.0 { t2585 } else { 0.0 };
-    let t2998 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t2979 = if t2475 != 0.0 { t2567 } else { 0.0 };
-            let t2980 = if t2408 != 0.0 { t2593 } else { 0.0 };
-            let t2981 = if t2361 != 0.0 { t2980 } else { 0.0 };
-            let t2982 = if t2432 != 0.0 { t2735 } else { 0.0 };
-            let t2983 = -t2982;
-            let t2984 = if t2412 != 0.0 { t2983 } else { 0.0 };
-            let t2985 = if t2483 != 0.0 { t2587 } else { 0.0 };
-            let t2986 = if t2475 != 0.0 { t2590 } else { 0.0 };
-            let t2987 = if t2523 != 0.0 { 0.0 } else { t2935 };
-            let t2988 = if t2514 != 0.0 { 0.0 } else { t2877 };
-            let t2990 = if t2506 != 0.0 { 0.0 } else { t2989 };
-            let t2992 = if t2497 != 0.0 { 0.0 } else { t2991 };
-            let t2993 = if t2361 != 0.0 { 0.0 } else { t2980 };
-            let t2994 = if t2412 != 0.0 { 0.0 } else { t2983 };
-            let t2995 = t2985 + t2986 + t2987 + t2988 + t2990 + t2992 + t2993 + t2994;
-            t906 * t2979 + t2981 + t2984 - t2995
+    w[109] = t3462;
+    let t3473 = if t924 != 0.0 { t3258 } else { 0.0 };
+    let t3475 = if t917 != 0.0 { t3257 } else { 0.0 };
+    let t3482 = if t929 != 0.0 {
+        if t891 != 0.0 {
+            let t3463 = if t1054 != 0.0 { t3251 } else { 0.0 };
+            let t3464 = if t1027 != 0.0 { t3265 } else { 0.0 };
+            let t3465 = if t964 != 0.0 { t3464 } else { 0.0 };
+            let t3466 = if t1006 != 0.0 { t3288 } else { 0.0 };
+            let t3467 = -t3466;
+            let t3468 = if t967 != 0.0 { t3467 } else { 0.0 };
+            let t3469 = if t963 != 0.0 { t3259 } else { 0.0 };
+            let t3470 = if t1054 != 0.0 { t3262 } else { 0.0 };
+            let t3471 = if t1142 != 0.0 { 0.0 } else { t3419 };
+            let t3472 = if t1121 != 0.0 { 0.0 } else { t3361 };
+            let t3474 = if t1102 != 0.0 { 0.0 } else { t3473 };
+            let t3476 = if t1069 != 0.0 { 0.0 } else { t3475 };
+            let t3477 = if t964 != 0.0 { 0.0 } else { t3464 };
+            let t3478 = if t967 != 0.0 { 0.0 } else { t3467 };
+            let t3479 = t3469 + t3470 + t3471 + t3472 + t3474 + t3476 + t3477 + t3478;
+            t2294 * t3463 + t3465 + t3468 - t3479
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t2999 = t2337 * t2978 + t2362 * t2998;
-    w[335] = t2999;
-    let t3001 = if t2614 != 0.0 { 0.0 } else { t2999 * t2613 };
-    w[336] = t3001;
-    let t3003 = if t2616 != 0.0 { 0.0 } else { t3001 * t2615 };
-    w[337] = t3003;
-    let t3011 = if t2475 != 0.0 { t2824 } else { 0.0 };
-    let t3014 = if t2489 != 0.0 { t2840 } else { 0.0 };
-    let t3016 = if t2493 != 0.0 { t2839 } else { 0.0 };
-    let t3023 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t3004 = if t2523 != 0.0 { 0.0 } else { t2945 };
-            let t3005 = if t2514 != 0.0 { 0.0 } else { t2887 };
-            let t3006 = if t2408 != 0.0 { t2907 } else { 0.0 };
-            let t3007 = if t2361 != 0.0 { t3006 } else { 0.0 };
-            let t3008 = if t2432 != 0.0 { t2847 } else { 0.0 };
-            let t3009 = -t3008;
-            let t3010 = if t2412 != 0.0 { t3009 } else { 0.0 };
-            let t3012 = if t2483 != 0.0 { t2841 } else { 0.0 };
-            let t3013 = if t2475 != 0.0 { t2844 } else { 0.0 };
-            let t3015 = if t2506 != 0.0 { 0.0 } else { t3014 };
-            let t3017 = if t2497 != 0.0 { 0.0 } else { t3016 };
-            let t3018 = if t2361 != 0.0 { 0.0 } else { t3006 };
-            let t3019 = if t2412 != 0.0 { 0.0 } else { t3009 };
-            let t3020 = t906 * t3011 + t3012 + t3013 + t3015 + t3017 + t3018 + t3019;
-            t3004 + t3005 + t3007 + t3010 - t3020
+    let t3483 = t892 * t3462 + t925 * t3482;
+    w[110] = t3483;
+    let t3485 = if t1085 != 0.0 { 0.0 } else { t3483 * t1084 };
+    w[111] = t3485;
+    let t3487 = if t1087 != 0.0 { 0.0 } else { t3485 * t1086 };
+    w[112] = t3487;
+    let t3495 = if t1054 != 0.0 { t3320 } else { 0.0 };
+    w[113] = t3495;
+    let t3498 = if t924 != 0.0 { t3324 } else { 0.0 };
+    let t3500 = if t917 != 0.0 { t3323 } else { 0.0 };
+    let t3507 = if t929 != 0.0 {
+        if t891 != 0.0 {
+            let t3488 = if t1142 != 0.0 { 0.0 } else { t3429 };
+            let t3489 = if t1121 != 0.0 { 0.0 } else { t3371 };
+            let t3490 = if t1027 != 0.0 { t3391 } else { 0.0 };
+            let t3491 = if t964 != 0.0 { t3490 } else { 0.0 };
+            let t3492 = if t1006 != 0.0 { t3331 } else { 0.0 };
+            let t3493 = -t3492;
+            let t3494 = if t967 != 0.0 { t3493 } else { 0.0 };
+            let t3496 = if t963 != 0.0 { t3325 } else { 0.0 };
+            let t3497 = if t1054 != 0.0 { t3328 } else { 0.0 };
+            let t3499 = if t1102 != 0.0 { 0.0 } else { t3498 };
+            let t3501 = if t1069 != 0.0 { 0.0 } else { t3500 };
+            let t3502 = if t964 != 0.0 { 0.0 } else { t3490 };
+            let t3503 = if t967 != 0.0 { 0.0 } else { t3493 };
+            let t3504 = t2294 * t3495 + t3496 + t3497 + t3499 + t3501 + t3502 + t3503;
+            t3488 + t3489 + t3491 + t3494 - t3504
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t3033 = if t2489 != 0.0 { t2723 } else { 0.0 };
-    let t3035 = if t2493 != 0.0 { t2722 } else { 0.0 };
-    let t3042 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t3024 = if t2408 != 0.0 { t2730 } else { 0.0 };
-            let t3025 = if t2361 != 0.0 { t3024 } else { 0.0 };
-            let t3026 = if t2432 != 0.0 { t2739 } else { 0.0 };
-            let t3027 = -t3026;
-            let t3028 = if t2412 != 0.0 { t3027 } else { 0.0 };
-            let t3029 = if t2483 != 0.0 { t2724 } else { 0.0 };
-            let t3030 = if t2475 != 0.0 { t2727 } else { 0.0 };
-            let t3031 = if t2523 != 0.0 { 0.0 } else { t2948 };
-            let t3032 = if t2514 != 0.0 { 0.0 } else { t2890 };
-            let t3034 = if t2506 != 0.0 { 0.0 } else { t3033 };
-            let t3036 = if t2497 != 0.0 { 0.0 } else { t3035 };
-            let t3037 = if t2361 != 0.0 { 0.0 } else { t3024 };
-            let t3038 = if t2412 != 0.0 { 0.0 } else { t3027 };
-            let t3039 = t3029 + t3030 + t3031 + t3032 + t3034 + t3036 + t3037 + t3038;
-            t906 * t2870 + t3025 + t3028 - t3039
+    w[114] = t3507;
+    let t3517 = if t924 != 0.0 { t3276 } else { 0.0 };
+    let t3519 = if t917 != 0.0 { t3275 } else { 0.0 };
+    let t3526 = if t929 != 0.0 {
+        if t891 != 0.0 {
+            let t3508 = if t1027 != 0.0 { t3283 } else { 0.0 };
+            let t3509 = if t964 != 0.0 { t3508 } else { 0.0 };
+            let t3510 = if t1006 != 0.0 { t3292 } else { 0.0 };
+            let t3511 = -t3510;
+            let t3512 = if t967 != 0.0 { t3511 } else { 0.0 };
+            let t3513 = if t963 != 0.0 { t3277 } else { 0.0 };
+            let t3514 = if t1054 != 0.0 { t3280 } else { 0.0 };
+            let t3515 = if t1142 != 0.0 { 0.0 } else { t3432 };
+            let t3516 = if t1121 != 0.0 { 0.0 } else { t3374 };
+            let t3518 = if t1102 != 0.0 { 0.0 } else { t3517 };
+            let t3520 = if t1069 != 0.0 { 0.0 } else { t3519 };
+            let t3521 = if t964 != 0.0 { 0.0 } else { t3508 };
+            let t3522 = if t967 != 0.0 { 0.0 } else { t3511 };
+            let t3523 = t3513 + t3514 + t3515 + t3516 + t3518 + t3520 + t3521 + t3522;
+            t2294 * t3354 + t3509 + t3512 - t3523
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t3043 = -(t2612 / t2367);
-    w[338] = t3043;
-    let t3046 = -(t2615 / t2365);
-    w[339] = t3046;
-    let t3048 = if t2616 != 0.0 {
+    let t3527 = -(t1083 / t930);
+    w[116] = t3527;
+    let t3530 = -(t1086 / t928);
+    w[117] = t3530;
+    let t3532 = if t1087 != 0.0 {
         0.0
     } else {
-        let t3045 = if t2614 != 0.0 {
+        let t3529 = if t1085 != 0.0 {
             0.0
         } else {
-            t2613 * (t2337 * t3023 + (t2998 + t2362 * t3042))
-                + t2999 * -(t2368 * t2621 + t2620 * t3043)
+            t1084 * (t892 * t3507 + (t3482 + t925 * t3526))
+                + t3483 * -(t931 * t1092 + t1091 * t3527)
         };
-        t2615 * t3045 + t3001 * (t2619 * t3046)
+        t1086 * t3529 + t3485 * (t1090 * t3530)
     };
-    let t3049 = t3003 + t2362 * t3048;
-    let t3050 = t2900 - t2958 + (t3049 + (t2998 * t2621 + t2368 * t3042 + t3049));
-    let t3051 = if t2506 != 0.0 { t3014 } else { 0.0 };
-    let t3052 = if t2506 != 0.0 { t3033 } else { 0.0 };
-    let t3053 = if t2506 != 0.0 { t2989 } else { 0.0 };
-    let t3054 = if t2506 != 0.0 { t2969 } else { 0.0 };
-    w[344] = t3054;
-    let t3055 = t2502 * t3054 + t2484 * t3053;
-    w[349] = t3055;
-    let t3056 = -(t2627 / t2507);
-    w[350] = t3056;
-    let t3060 = if t2629 != 0.0 { 0.0 } else { t3055 * t2628 };
-    w[355] = t3060;
-    let t3061 = -(t2630 / t2505);
-    w[356] = t3061;
-    let t3063 = if t2631 != 0.0 {
+    w[118] = t3532;
+    let t3533 = t3487 + t925 * t3532;
+    let t3534 = t3384 - t3442 + (t3533 + (t3482 * t1092 + t931 * t3526 + t3533));
+    let t3535 = if t1102 != 0.0 { t3498 } else { 0.0 };
+    w[119] = t3535;
+    let t3536 = if t1102 != 0.0 { t3517 } else { 0.0 };
+    let t3537 = if t1102 != 0.0 { t3473 } else { 0.0 };
+    let t3538 = if t1102 != 0.0 { t3453 } else { 0.0 };
+    w[120] = t3538;
+    let t3539 = t1098 * t3538 + t919 * t3537;
+    w[121] = t3539;
+    let t3540 = -(t1105 / t1103);
+    w[122] = t3540;
+    let t3544 = if t1107 != 0.0 { 0.0 } else { t3539 * t1106 };
+    w[123] = t3544;
+    let t3545 = -(t1108 / t1101);
+    w[124] = t3545;
+    let t3547 = if t1109 != 0.0 {
         0.0
     } else {
-        let t3058 = if t2629 != 0.0 {
+        let t3542 = if t1107 != 0.0 {
             0.0
         } else {
-            t2628 * (t2502 * t3051 + (t2484 * t3052 - t3053))
-                + t3055 * -(t2508 * t2637 + t2636 * t3056)
+            t1106 * (t1098 * t3535 + (t919 * t3536 - t3537))
+                + t3539 * -(t1104 * t1115 + t1114 * t3540)
         };
-        t2630 * t3058 + t3060 * (t2635 * t3061)
+        t1108 * t3542 + t3544 * (t1113 * t3545)
     };
-    let t3065 = if t2631 != 0.0 { 0.0 } else { t3060 * t2630 };
-    w[361] = t3065;
-    let t3066 = t2484 * t3063 - t3065;
-    let t3067 = if t2497 != 0.0 { t3016 } else { 0.0 };
-    let t3068 = if t2497 != 0.0 { t3035 } else { 0.0 };
-    let t3069 = if t2497 != 0.0 { t2991 } else { 0.0 };
-    let t3070 = if t2497 != 0.0 { t2971 } else { 0.0 };
-    w[366] = t3070;
-    let t3071 = t2357 * t3070 + t2349 * t3069;
-    let t3072 = -(t2601 / t2498);
-    let t3076 = if t2603 != 0.0 { 0.0 } else { t3071 * t2602 };
-    let t3077 = -(t2604 / t2496);
-    let t3079 = if t2605 != 0.0 {
+    w[125] = t3547;
+    let t3549 = if t1109 != 0.0 { 0.0 } else { t3544 * t1108 };
+    w[126] = t3549;
+    let t3550 = t919 * t3547 - t3549;
+    let t3551 = if t1069 != 0.0 { t3500 } else { 0.0 };
+    w[128] = t3551;
+    let t3552 = if t1069 != 0.0 { t3519 } else { 0.0 };
+    let t3553 = if t1069 != 0.0 { t3475 } else { 0.0 };
+    let t3554 = if t1069 != 0.0 { t3455 } else { 0.0 };
+    w[338] = t3554;
+    let t3555 = t959 * t3554 + t908 * t3553;
+    w[347] = t3555;
+    let t3556 = -(t1072 / t1070);
+    w[348] = t3556;
+    let t3560 = if t1074 != 0.0 { 0.0 } else { t3555 * t1073 };
+    w[353] = t3560;
+    let t3561 = -(t1075 / t1068);
+    w[364] = t3561;
+    let t3563 = if t1076 != 0.0 {
         0.0
     } else {
-        let t3074 = if t2603 != 0.0 {
+        let t3558 = if t1074 != 0.0 {
             0.0
         } else {
-            t2602 * (t2357 * t3067 + (t2349 * t3068 - t3069))
-                + t3071 * -(t2499 * t2610 + t2609 * t3072)
+            t1073 * (t959 * t3551 + (t908 * t3552 - t3553))
+                + t3555 * -(t1071 * t1081 + t1080 * t3556)
         };
-        t2604 * t3074 + t3076 * (t2608 * t3077)
+        t1075 * t3558 + t3560 * (t1079 * t3561)
     };
-    let t3081 = if t2605 != 0.0 { 0.0 } else { t3076 * t2604 };
-    let t3082 = t2349 * t3079 - t3081;
-    let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
-        - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
-    let t3086 = if t189 != 0.0 {
+    w[389] = t3563;
+    let t3565 = if t1076 != 0.0 { 0.0 } else { t3560 * t1075 };
+    w[394] = t3565;
+    let t3566 = t908 * t3563 - t3565;
+    let t3567 = t3534 - (t3550 + (t3537 * t1115 + t1104 * t3536 + t3550))
+        - (t3566 + (t3553 * t1081 + t1071 * t3552 + t3566));
+    let t3568 = if t2707 != 0.0 { 0.0 } else { p[156] };
+    let t3569 = if t2427 != 0.0 { 0.0 } else { p[150] };
+    w[395] = t3569;
+    let t3571 = if p[135] != 0.0 {
+        if t2427 != 0.0 { p[150] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3572 = t3568 + x[18] * t3569 + t3571;
+    w[412] = t3572;
+    let t3573 = if t753 != 0.0 { t3572 } else { 0.0 };
+    w[415] = t3573;
+    let t3577 = if t651 != 0.0 {
         0.0
     } else {
-        let t3084 = 4.0 * t57;
-        t3084 + t3084
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t1691 * t3573 } }
     };
-    let t3087 = t188 * t3086;
-    let t3088 = -t3087;
-    let t3091 = if t174 != 0.0 {
+    let t3578 = if t723 != 0.0 { 0.0 } else { t3577 };
+    w[416] = t3578;
+    let t3579 = if t725 != 0.0 { 0.0 } else { t3578 };
+    w[420] = t3579;
+    let t3580 = if t742 != 0.0 { 0.0 } else { t3579 };
+    let t3581 = if t744 != 0.0 { 0.0 } else { t3580 };
+    let t3582 = -t3573;
+    w[422] = t3582;
+    let t3584 = if t753 != 0.0 { x[13] * t3572 + x[18] * t2804 } else { 0.0 };
+    let t3585 = -(t2451 * t3582 + t3584);
+    w[425] = t3585;
+    let t3586 = if t605 != 0.0 { 0.0 } else { t3585 };
+    w[426] = t3586;
+    let t3587 = if t612 != 0.0 { 0.0 } else { t3586 };
+    w[430] = t3587;
+    let t3588 = if t651 != 0.0 { 0.0 } else { t3587 };
+    let t3589 = if t723 != 0.0 { 0.0 } else { t3588 };
+    w[432] = t3589;
+    let t3590 = if t725 != 0.0 { 0.0 } else { t3589 };
+    w[433] = t3590;
+    let t3591 = if t742 != 0.0 { 0.0 } else { t3590 };
+    let t3592 = if t744 != 0.0 { 0.0 } else { t3591 };
+    let t3593 = t2294 * t3581 - t3592;
+    w[442] = t3593;
+    let t3594 = if t715 != 0.0 { 0.0 } else { t3593 };
+    w[444] = t3594;
+    let t3598 = if t651 != 0.0 {
         0.0
     } else {
-        let t3089 = p[110] * t20;
-        t3089 + t3089
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3573 * t885 } }
     };
-    let t3092 = t173 * t3091;
-    let t3093 = if t172 != 0.0 { 0.0 } else { t3092 };
-    let t3094 = t171 * t3093;
-    let t3095 = t16 * t3094;
-    let t3096 = t36 + t36;
-    let t3097 = if t144 != 0.0 { 0.0 } else { t3096 };
-    let t3098 = t147 * t3097;
-    let t3099 = if t11 != 0.0 { 0.0 } else { t3096 };
-    let t3100 = t140 * t3099;
-    let t3101 = t4 * t3100;
-    let t3102 = t3101 - t25;
-    let t3104 = t25 - t3101;
-    let t3106 = if t23 != 0.0 {
-        t28 * t3098 + t13 * t3102
-    } else {
-        t30 * t3098 + t13 * t3104
-    };
-    let t3108 = if t187 != 0.0 { 0.0 } else { t3087 };
-    let t3109 = t186 * t3108;
-    let t3111 = if t201 != 0.0 { 0.0 } else { t3096 };
-    let t3112 = t200 * t3111;
-    let t3113 = if t199 != 0.0 { 0.0 } else { t3112 };
-    let t3114 = t198 * t3113;
-    let t3117 = if t62 != 0.0 {
-        t58 * t3109
-    } else {
-        if t70 != 0.0 { t66 * t3114 } else { 0.0 }
-    };
-    let t3118 = if t49 != 0.0 { if t47 != 0.0 { t3095 } else { t3106 } } else { t3117 };
-    let t3119 = t96 * t3118;
-    let t3120 = p[112] * t3119;
-    let t3121 = if t49 != 0.0 { 0.0 } else { t3120 };
-    let t3122 = -t3092;
-    let t3124 = t5 * t3100;
-    let t3125 = t3124 - t8;
-    let t3127 = -(t8 + t3124);
-    let t3129 = if t23 != 0.0 {
-        t34 * t3098 + t13 * t3125
-    } else {
-        t37 * t3098 + t13 * t3127
-    };
-    let t3130 = t19 * t3106 + t15 * t3129;
-    let t3134 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t3095 + t89 * t3122 } else { t40 * t3129 + t39 * t3130 }
-    } else {
-        t105 * t3117 + t94 * t3088
-    };
-    let t3135 = p[112] * t3134;
-    let t3136 = t96 * t3135;
-    let t3137 = if t49 != 0.0 { 0.0 } else { t3136 };
-    let t3138 = t269 * t3088 + t105 * t3121 + t3137;
-    let t3140 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t3138 } } else { 0.0 };
-    let t3141 = p[110] * t53;
-    w[369] = t3141;
-    let t3142 = t3141 + t20 * t3094;
-    let t3145 = 4.0 * t64;
-    w[370] = t3145;
-    let t3149 = if t62 != 0.0 {
-        t3145 + t57 * t3109
-    } else {
-        if t70 != 0.0 { t72 + t36 * t3114 } else { 0.0 }
-    };
-    let t3151 = if t49 != 0.0 {
-        if t47 != 0.0 { -t3142 } else { t3129 }
-    } else {
-        -t3149
-    };
-    let t3152 = t85 * t3151;
-    let t3153 = p[112] * t3152;
-    let t3154 = if t49 != 0.0 { 0.0 } else { t3153 };
-    let t3159 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t3142 + t54 * t3122 } else { t40 * t3106 + t32 * t3130 }
-    } else {
-        t105 * t3149 + t75 * t3088
-    };
-    let t3160 = p[112] * t3159;
-    let t3161 = -(t96 * t3160);
-    let t3162 = if t49 != 0.0 { 0.0 } else { t3161 };
-    let t3163 = t273 * t3088 + t105 * t3154 - t3162;
-    let t3165 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t3163 } } else { 0.0 };
-    let t3169 = if t201 != 0.0 {
+    let t3599 = if t723 != 0.0 { 0.0 } else { t3598 };
+    w[447] = t3599;
+    let t3600 = if t725 != 0.0 { 0.0 } else { t3599 };
+    let t3601 = if t742 != 0.0 { 0.0 } else { t3600 };
+    let t3602 = if t744 != 0.0 { 0.0 } else { t3601 };
+    w[462] = t3602;
+    let t3603 = -(t3582 * t2439);
+    w[464] = t3603;
+    let t3604 = if t605 != 0.0 { 0.0 } else { t3603 };
+    w[470] = t3604;
+    let t3605 = if t612 != 0.0 { 0.0 } else { t3604 };
+    w[471] = t3605;
+    let t3606 = if t651 != 0.0 { 0.0 } else { t3605 };
+    let t3607 = if t723 != 0.0 { 0.0 } else { t3606 };
+    w[472] = t3607;
+    let t3608 = if t725 != 0.0 { 0.0 } else { t3607 };
+    w[478] = t3608;
+    let t3609 = if t742 != 0.0 { 0.0 } else { t3608 };
+    let t3610 = if t744 != 0.0 { 0.0 } else { t3609 };
+    let t3611 = t2294 * t3602 - t3610;
+    w[480] = t3611;
+    let t3612 = if t715 != 0.0 { 0.0 } else { t3611 };
+    let t3613 = t3594 * t870 + t704 * t3612;
+    w[486] = t3613;
+    let t3614 = if t744 != 0.0 { t3591 } else { 0.0 };
+    let t3615 = if t744 != 0.0 { t3580 } else { 0.0 };
+    let t3616 = t3614 - t2294 * t3615;
+    w[487] = t3616;
+    let t3617 = if t694 != 0.0 { 0.0 } else { t3616 };
+    w[489] = t3617;
+    let t3618 = if t744 != 0.0 { t3609 } else { 0.0 };
+    let t3619 = if t744 != 0.0 { t3601 } else { 0.0 };
+    let t3620 = t3618 - t2294 * t3619;
+    w[491] = t3620;
+    let t3621 = if t694 != 0.0 { 0.0 } else { t3620 };
+    let t3622 = t3617 * t856 + t681 * t3621;
+    w[496] = t3622;
+    let t3626 = if t651 != 0.0 {
         0.0
     } else {
-        let t3167 = if t199 != 0.0 {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t2082 * t3582 } }
+    };
+    let t3627 = if t723 != 0.0 { 0.0 } else { t3626 };
+    w[497] = t3627;
+    let t3628 = if t725 != 0.0 { 0.0 } else { t3627 };
+    w[499] = t3628;
+    let t3629 = if t742 != 0.0 { 0.0 } else { t3628 };
+    let t3630 = if t744 != 0.0 { t3629 } else { 0.0 };
+    let t3632 = if t753 != 0.0 { x[14] * t3572 + x[18] * t2792 } else { 0.0 };
+    let t3633 = t2475 * t3582 + t3632;
+    w[504] = t3633;
+    let t3634 = if t605 != 0.0 { 0.0 } else { t3633 };
+    w[505] = t3634;
+    let t3635 = if t612 != 0.0 { 0.0 } else { t3634 };
+    w[507] = t3635;
+    let t3636 = if t651 != 0.0 { 0.0 } else { t3635 };
+    let t3637 = if t723 != 0.0 { 0.0 } else { t3636 };
+    w[509] = t3637;
+    let t3638 = if t725 != 0.0 { 0.0 } else { t3637 };
+    w[511] = t3638;
+    let t3639 = if t742 != 0.0 { 0.0 } else { t3638 };
+    let t3640 = if t744 != 0.0 { t3639 } else { 0.0 };
+    let t3641 = t2294 * t3630 + t3640;
+    w[513] = t3641;
+    let t3642 = if t694 != 0.0 { 0.0 } else { t3641 };
+    w[518] = t3642;
+    let t3646 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3582 * t1830 } }
+    };
+    let t3647 = if t723 != 0.0 { 0.0 } else { t3646 };
+    w[519] = t3647;
+    let t3648 = if t725 != 0.0 { 0.0 } else { t3647 };
+    w[521] = t3648;
+    let t3649 = if t742 != 0.0 { 0.0 } else { t3648 };
+    let t3650 = if t744 != 0.0 { t3649 } else { 0.0 };
+    w[523] = t3650;
+    let t3651 = t3582 * t2463;
+    w[525] = t3651;
+    let t3652 = if t605 != 0.0 { 0.0 } else { t3651 };
+    w[526] = t3652;
+    let t3653 = if t612 != 0.0 { 0.0 } else { t3652 };
+    w[531] = t3653;
+    let t3654 = if t651 != 0.0 { 0.0 } else { t3653 };
+    let t3655 = if t723 != 0.0 { 0.0 } else { t3654 };
+    w[532] = t3655;
+    let t3656 = if t725 != 0.0 { 0.0 } else { t3655 };
+    w[534] = t3656;
+    let t3657 = if t742 != 0.0 { 0.0 } else { t3656 };
+    let t3658 = if t744 != 0.0 { t3657 } else { 0.0 };
+    let t3659 = t2294 * t3650 + t3658;
+    w[535] = t3659;
+    let t3660 = if t694 != 0.0 { 0.0 } else { t3659 };
+    let t3661 = t3642 * t856 + t681 * t3660;
+    w[537] = t3661;
+    let t3662 = t681 * t3642;
+    let t3663 = t681 * t3617;
+    w[539] = t3663;
+    let t3664 = t670 * t3663 + t662 * t3662;
+    w[540] = t3664;
+    let t3665 = -(t857 / t684);
+    w[545] = t3665;
+    let t3667 = if t858 != 0.0 {
+        0.0
+    } else {
+        t857 * (t670 * t3622 + (t662 * t3661 - t3662)) + t3664 * (t860 * t3665)
+    };
+    let t3669 = t689 * t3617 + t685 * t3642;
+    w[546] = t3669;
+    let t3670 = -(t850 / t680);
+    w[548] = t3670;
+    let t3672 = if t852 != 0.0 {
+        0.0
+    } else {
+        let t3668 = t3617 * t861 + t689 * t3621 + (t3642 * t1816 + t685 * t3660);
+        t851 * t3668 + t3669 * -(t681 * t856 + t855 * t3670)
+    };
+    let t3673 = t3667 + t3672;
+    w[549] = t3673;
+    let t3675 = if t858 != 0.0 { 0.0 } else { t3664 * t857 };
+    let t3677 = if t852 != 0.0 { 0.0 } else { t3669 * t851 };
+    let t3678 = t3675 + t3677;
+    w[552] = t3678;
+    let t3679 = t662 * t3673 - t3678;
+    let t3680 = t3679 + (t1 * t3622 + (t3662 * t860 + t684 * t3661) + t3679);
+    let t3681 = if t723 != 0.0 { t3598 } else { 0.0 };
+    let t3682 = if t742 != 0.0 { t3600 } else { 0.0 };
+    w[553] = t3682;
+    let t3683 = if t723 != 0.0 { t3626 } else { 0.0 };
+    let t3684 = if t723 != 0.0 { t3636 } else { 0.0 };
+    let t3685 = t2294 * t3683 + t3684;
+    w[557] = t3685;
+    let t3686 = if t809 != 0.0 { t3685 } else { 0.0 };
+    w[558] = t3686;
+    let t3687 = if t723 != 0.0 { t3577 } else { 0.0 };
+    let t3688 = if t723 != 0.0 { t3588 } else { 0.0 };
+    let t3689 = t2294 * t3687 - t3688;
+    w[559] = t3689;
+    let t3690 = if t809 != 0.0 { t3689 } else { 0.0 };
+    w[562] = t3690;
+    let t3691 = t673 * t3686 + t665 * t3690;
+    w[563] = t3691;
+    let t3693 = if t815 != 0.0 { 0.0 } else { t3691 * t814 };
+    w[567] = t3693;
+    let t3695 = if t817 != 0.0 { 0.0 } else { t3693 * t816 };
+    w[568] = t3695;
+    let t3696 = p[111] * t3695;
+    w[569] = t3696;
+    let t3697 = if t723 != 0.0 { t3646 } else { 0.0 };
+    w[570] = t3697;
+    let t3698 = if t723 != 0.0 { t3654 } else { 0.0 };
+    let t3699 = t2294 * t3697 + t3698;
+    w[578] = t3699;
+    let t3700 = if t809 != 0.0 { t3699 } else { 0.0 };
+    w[593] = t3700;
+    let t3701 = if t723 != 0.0 { t3606 } else { 0.0 };
+    let t3702 = t2294 * t3681 - t3701;
+    w[601] = t3702;
+    let t3703 = if t809 != 0.0 { t3702 } else { 0.0 };
+    let t3704 = -(t813 / t810);
+    w[608] = t3704;
+    let t3707 = -(t816 / t808);
+    w[612] = t3707;
+    let t3709 = if t817 != 0.0 {
+        0.0
+    } else {
+        let t3706 = if t815 != 0.0 {
             0.0
         } else {
-            t198 * (t66 * t3140 + (t342 + t36 * t3165))
-                + t345 * -(t72 * t3114 + t3113 * t346)
+            t814 * (t673 * t3700 + (p[111] * t3690 + t665 * t3703))
+                + t3691 * -(t811 * t823 + t822 * t3704)
         };
-        t200 * t3167 + t350 * (t3112 * t351)
+        t816 * t3706 + t3693 * (t821 * t3707)
     };
-    let t3170 = t355 + t36 * t3169;
-    let t3171 = if t49 != 0.0 { t3120 } else { 0.0 };
-    let t3172 = if t47 != 0.0 { 0.0 } else { t3171 };
-    let t3173 = if t49 != 0.0 { t3153 } else { 0.0 };
-    let t3174 = if t47 != 0.0 { 0.0 } else { t3173 };
-    let t3175 = t99 * t3129 + t39 * t3172 + (t88 * t3106 + t32 * t3174);
-    let t3176 = if t49 != 0.0 { t3161 } else { 0.0 };
-    let t3177 = if t47 != 0.0 { 0.0 } else { t3176 };
-    let t3178 = t99 * t3130 + t40 * t3172 + t15 * t3175 + t3177;
-    let t3179 = if t23 != 0.0 { 0.0 } else { t3178 };
-    let t3180 = t136 * t3098 + t13 * t3179;
-    let t3181 = t3170 + (t342 * t3114 + t72 * t3165 + t3170) + t8 * -t3180;
-    let t3182 = if t49 != 0.0 { t3136 } else { 0.0 };
-    let t3183 = if t47 != 0.0 { 0.0 } else { t3182 };
-    let t3184 = t88 * t3130 + t40 * t3174 + t19 * t3175 + t3183;
-    let t3185 = if t23 != 0.0 { t3184 } else { 0.0 };
-    let t3186 = t116 * t3098 + t13 * t3185;
-    let t3187 = if t23 != 0.0 { 0.0 } else { t3184 };
-    let t3188 = t118 * t3098 + t13 * t3187;
-    let t3189 = t3186 - t3188;
-    let t3190 = if t23 != 0.0 { t3178 } else { 0.0 };
-    let t3191 = t134 * t3098 + t13 * t3190;
-    let t3192 = t3191 - t3180;
-    let t3194 = if t11 != 0.0 {
+    w[617] = t3709;
+    let t3710 = t3696 + t665 * t3709;
+    let t3711 = t3710 + (t3690 * t823 + t811 * t3703 + t3710);
+    w[785] = t3711;
+    let t3712 = t3567 + t1 * t3613
+        - (t3680 + p[111] * (t3681 + (t3682 + t3619) - t3711));
+    w[787] = t3712;
+    let t3713 = if t744 != 0.0 { 0.0 } else { t3629 };
+    let t3714 = if t744 != 0.0 { 0.0 } else { t3639 };
+    let t3715 = -(t2294 * t3713 + t3714);
+    w[788] = t3715;
+    let t3716 = if t715 != 0.0 { 0.0 } else { t3715 };
+    w[789] = t3716;
+    let t3717 = if t744 != 0.0 { 0.0 } else { t3649 };
+    w[790] = t3717;
+    let t3718 = if t744 != 0.0 { 0.0 } else { t3657 };
+    let t3719 = -(t2294 * t3717 + t3718);
+    w[792] = t3719;
+    let t3720 = if t715 != 0.0 { 0.0 } else { t3719 };
+    let t3721 = t3716 * t870 + t704 * t3720;
+    w[803] = t3721;
+    let t3722 = t704 * t3716;
+    w[804] = t3722;
+    let t3723 = t704 * t3594;
+    w[805] = t3723;
+    let t3724 = t667 * t3723 + t659 * t3722;
+    w[806] = t3724;
+    let t3725 = -(t871 / t707);
+    w[807] = t3725;
+    let t3727 = if t872 != 0.0 {
         0.0
     } else {
-        t140 * (t119 - t117 + t4 * t3189 + t5 * t3192) + t139 * (t3100 * t259)
+        t871 * (t667 * t3613 + (t659 * t3721 - t3722)) + t3724 * (t874 * t3725)
     };
-    let t3198 = if t144 != 0.0 {
+    let t3729 = t712 * t3594 + t708 * t3716;
+    w[823] = t3729;
+    let t3730 = -(t865 / t703);
+    w[824] = t3730;
+    let t3732 = if t867 != 0.0 {
         0.0
     } else {
-        let t3195 = t118 * t3104 + t30 * t3187 + (t116 * t3102 + t28 * t3185);
-        let t3196 = t3195 + (t136 * t3127 + t37 * t3179) + (t134 * t3125 + t34 * t3190);
-        t147 * t3196 + t145 * -(t13 * t3098 + t3097 * t264)
+        let t3728 = t3594 * t875 + t712 * t3612 + (t3716 * t1820 + t708 * t3720);
+        t866 * t3728 + t3729 * -(t704 * t870 + t869 * t3730)
     };
-    let t3199 = t3194 + t3198;
-    let t3200 = t4 * t3199 - t150;
-    let t3201 = 4.0 * t282;
-    w[371] = t3201;
-    let t3202 = if t62 != 0.0 { t3138 } else { 0.0 };
-    let t3203 = if t62 != 0.0 { t3163 } else { 0.0 };
-    let t3208 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t3205 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t58 * t3202 + (4.0 * t276 + t57 * t3203))
-                + t277 * -(t64 * t3109 + t3108 * t292)
-        };
-        let t3206 = t269 * t3117 + t94 * t3121 + (t273 * t3149 + t75 * t3154);
-        t188 * (t3205 - t3206) + t280 * (t3087 * t296)
-    };
-    let t3209 = t3201 + t57 * t3208;
-    let t3210 = t3209 + (t276 * t3109 + t64 * t3203 + t3209);
-    let t3211 = t120 * t3100 + t25 * t3189 + 4.0 * -t3210 + t8 * t3191;
-    let t3212 = p[110] * t306;
-    w[372] = t3212;
-    let t3213 = p[110] * t319;
-    w[374] = t3213;
-    let t3214 = if t47 != 0.0 { t3171 } else { 0.0 };
-    let t3215 = if t47 != 0.0 { t3182 } else { 0.0 };
-    let t3216 = t308 * t3122 + t101 * t3214 + t3215;
-    let t3217 = if t47 != 0.0 { t3173 } else { 0.0 };
-    let t3218 = if t47 != 0.0 { t3176 } else { 0.0 };
-    let t3219 = t309 * t3122 + t101 * t3217 - t3218;
-    let t3224 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t3221 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t16 * t3216 + (p[110] * t313 + t20 * t3219))
-                + t314 * -(t53 * t3094 + t3093 * t327)
-        };
-        let t3222 = t308 * t3095 + t89 * t3214 + (t309 * t3142 + t54 * t3217);
-        t173 * (t3221 - t3222) + t317 * (t3092 * t331)
-    };
-    let t3225 = t3213 + t20 * t3224;
-    let t3226 = t305 - t304;
-    w[378] = t3226;
-    let t3227 = t3225 + (t313 * t3094 + t53 * t3219 + t3225) + t3226;
-    let t3228 = t3083 + t3181 - (t3200 + (t3211 + t3212 + p[110] * -t3227 + t3200));
-    let t3229 = p[12] - x[7];
-    let t3230 = p[13] - x[8];
-    w[379] = t3230;
-    let t3231 = (1e-12 + (t3229 * t3229 + t3230 * t3230)).sqrt();
-    let t3232 = 0.5 / t3231;
-    w[380] = t3232;
-    let t3233 = 2.0 * p[145];
-    w[381] = t3233;
-    let t3234 = if p[115] < p[14] { p[115] } else { p[14] };
-    let t3235 = t3231 * 5.0;
-    let t3236 = if t3235 < t3234 { t3235 } else { t3234 };
-    let t3237 = t3236 / t3231 / t3231;
-    let t3238 = -t3237;
-    w[387] = t3238;
-    let t3239 = 2.0 * p[146];
-    w[395] = t3239;
-    let t3240 = -t3239;
-    w[396] = t3240;
-    let t3241 = -t3233;
-    let t3242 = t3230 * t3240 + t3229 * t3241;
-    w[399] = t3242;
-    let t3243 = 1.0 / t3231;
-    w[400] = t3243;
-    let t3244: f64 = if t3235 < t3234 { 1.0 } else { 0.0 };
-    w[402] = t3244;
-    let t3245 = x[7] - p[12];
-    let t3246 = t3232 * (t3245 + t3245);
-    let t3248 = if t3244 != 0.0 { 5.0 * t3246 } else { 0.0 };
-    let t3249 = t3243 * t3248 + t3238 * t3246;
-    let t3250 = -(t3237 / t3231);
-    w[403] = t3250;
-    let t3251 = t3233 * t3238 + t3242 * -(t3243 * t3249 + t3246 * t3250);
-    let t3252 = -(t3243 / t3231);
-    w[409] = t3252;
-    let t3254 = if t3244 != 0.0 { t3233 * t3243 + t3242 * (t3246 * t3252) } else { 0.0 };
-    let t3256 = if t3244 != 0.0 { t3242 * t3243 } else { 0.0 };
-    let t3257 = t3242 * t3238 + 5.0 * t3256;
-    w[417] = t3257;
-    let t3258 = -(t3232 / t3231);
-    w[418] = t3258;
-    let t3259 = t3232 * (t3251 + 5.0 * t3254) + t3257 * (t3246 * t3258);
-    let t3260 = t3257 * t3232;
-    w[421] = t3260;
-    let t3261 = t3229 * t3259 - t3260;
-    out[38] = t3228 - (t3261 + (t3241 * t3249 + t3261));
-    let t3262 = t2357 * t3079;
-    let t3263 = t1606 * t2328;
-    let t3264 = t853 * t1577;
-    let t3265 = t1000 * t1561;
-    let t3266 = t914 * t1359;
-    let t3267 = t1349 * t1180 + t920 * t1239 + t7 * -t1347 + t3266;
-    let t3268 = t936 * t1395;
-    let t3269 = t3268 + (t1372 * t1149 + t1014 * t1386 + t3268);
-    let t3270 = t3265 + (t1552 * t1135 + t1006 * t1549 + t3265)
-        - (t3266 + t3267 + p[111] * (t1383 + (t1509 + t1324) - t3269));
-    let t3271 = t883 * t1419;
-    let t3272 = t3271 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t3271);
-    let t3273 = t948 * t1453;
-    let t3274 = t3273 + (t1430 * t1164 + t1023 * t1444 + t3273);
-    let t3275 = t3264 + (t1568 * t1108 + t997 * t1565 + t3264)
-        + (t3270 - (t3272 + p[111] * (t1441 + t1403 - t3274)));
-    let t3276 = t833 * t1546;
-    let t3277 = t1751 * t2312;
-    let t3278 = t3275 - (t3276 + (t1476 * t1119 + t865 * t1521 + t3276))
-        + (t3277 + (t2303 * t1886 + t1757 * t2300 + t3277));
-    let t3279 = t1665 * t2110;
-    let t3280 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t3279;
-    let t3281 = t1687 * t2146;
-    let t3282 = t3281 + (t2123 * t1900 + t1765 * t2137 + t3281);
-    let t3283 = t3278 - (t3279 + t3280 + p[111] * (t2134 + (t2260 + t2075) - t3282));
-    let t3284 = t1635 * t2170;
-    let t3285 = t3284 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t3284);
-    let t3286 = t1699 * t2204;
-    let t3287 = t3286 + (t2181 * t1915 + t1774 * t2195 + t3286);
-    let t3288 = t3263 + (t2319 * t1859 + t1748 * t2316 + t3263)
-        + (t3283 - (t3285 + p[111] * (t2192 + t2154 - t3287)));
-    let t3289 = t1586 * t2297;
-    let t3290 = t2502 * t3063;
-    let t3291 = t3288 - (t3289 + (t2227 * t1870 + t1617 * t2272 + t3289))
-        + (t3290 + (t3054 * t2637 + t2508 * t3051 + t3290));
-    let t3292 = t2416 * t2861;
-    let t3293 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t3292;
-    let t3294 = t2438 * t2897;
-    let t3295 = t3294 + (t2874 * t2651 + t2516 * t2888 + t3294);
-    let t3296 = t3291 - (t3292 + t3293 + p[111] * (t2885 + (t3011 + t2826) - t3295));
-    let t3297 = t2386 * t2921;
-    let t3298 = t3297 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t3297);
-    let t3299 = t2450 * t2955;
-    let t3300 = t3299 + (t2932 * t2666 + t2525 * t2946 + t3299);
-    let t3301 = t3262 + (t3070 * t2610 + t2499 * t3067 + t3262)
-        + (t3296 - (t3298 + p[111] * (t2943 + t2905 - t3300)));
-    let t3302 = t2337 * t3048;
-    let t3303 = t66 * t3169;
-    let t3304 = t3301 - (t3302 + (t2978 * t2621 + t2368 * t3023 + t3302))
-        + (t3303 + (t344 * t3114 + t72 * t3140 + t3303));
-    let t3305 = t5 * t3199;
-    let t3306 = t58 * t3208;
-    let t3307 = t3306 + (t272 * t3109 + t64 * t3202 + t3306);
-    let t3308 = t8 * (-t3188 - t3186) + 4.0 * -t3307 + (t138 * t3100 + t25 * t3192);
-    let t3309 = t16 * t3224;
-    let t3310 = t3309 + (t366 + (t311 * t3094 + t53 * t3216) + t3309);
-    let t3311 = t3305 + (t3308 + p[110] * t366 + p[110] * -t3310 + t3305);
-    let t3312 = t3230 * t3259;
-    out[39] = t3304 - t3311 - (t3312 + (t3240 * t3249 + t3312));
-    out[40] = t2899 + (t2148 + (t1397 + (t3152 + t1455) + t2206) + t2957)
-        + (t100 * t3106 + t32 * t3175 - t3174 + t3210 + t3227);
-    out[41] = t3295 + (t3282 + (t3269 + (t3119 + t3274) + t3287) + t3300)
-        + (t100 * t3129 + t39 * t3175 - t3172 + t3307 + t3310);
-    let t3313 = -t1199;
-    let t3314 = if t1051 != 0.0 { t3313 } else { 0.0 };
-    let t3315 = -t1950;
-    let t3316 = if t1802 != 0.0 { t3315 } else { 0.0 };
-    let t3317 = -t2701;
-    let t3318 = if t2553 != 0.0 { t3317 } else { 0.0 };
-    let t3319 = -t3151;
-    let t3320 = if p[15] != 0.0 { t3319 } else { 0.0 };
-    out[42] = t1058 * t3314 + t1809 * t3316 + t2560 * t3318 + t84 * t3320;
-    let t3321 = if t1051 != 0.0 { t1316 } else { 0.0 };
-    let t3322 = if t1802 != 0.0 { t2067 } else { 0.0 };
-    let t3323 = if t2553 != 0.0 { t2818 } else { 0.0 };
-    let t3324 = if p[15] != 0.0 { t3118 } else { 0.0 };
-    out[43] = t1058 * t3321 + t1809 * t3322 + t2560 * t3323 + t84 * t3324;
-    let t3327 = if p[15] != 0.0 {
-        let t3325 = t381 * t3160 + t126 * t3319 + (t108 * t3118 + t95 * t3135);
-        -t3325
-    } else {
-        0.0
-    };
-    let t3328 = t81 * (t3327 + (x[13] * t3320 + x[14] * t3324)) + t109 * t3324;
-    out[44] = t3328 + t127 * t3320;
-    let t3329 = -t2536;
-    w[422] = t3329;
-    let t3332 = if t2553 != 0.0 {
-        let t3330 = t3329 * t2721 + t2581 * t3317 + (t2757 * t2838 + t2777 * t2818);
-        -t3330
-    } else {
-        0.0
-    };
-    let t3333 = t2557 * (t3332 + (x[13] * t3318 + x[14] * t3323)) + t109 * t3323;
-    out[45] = t3333 + t127 * t3318;
-    let t3334 = -t1785;
-    w[427] = t3334;
-    let t3337 = if t1802 != 0.0 {
-        let t3335 = t3334 * t1970 + t1830 * t3315 + (t2006 * t2087 + t2026 * t2067);
-        -t3335
-    } else {
-        0.0
-    };
-    let t3338 = t1806 * (t3337 + (x[13] * t3316 + x[14] * t3322)) + t109 * t3322;
-    out[46] = t3338 + t127 * t3316;
-    let t3339 = -t1034;
-    w[428] = t3339;
-    let t3342 = if t1051 != 0.0 {
-        let t3340 = t3339 * t1219 + t1079 * t3313 + (t1255 * t1336 + t1275 * t1316);
-        -t3340
-    } else {
-        0.0
-    };
-    let t3343 = t1055 * (t3342 + (x[13] * t3314 + x[14] * t3321)) + t109 * t3321;
-    out[47] = t3343 + t127 * t3314;
-    let t3346 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t3344 = p[111] * t2438;
-        t3344 + t3344
-    };
-    let t3347 = t2644 * t3346;
-    w[431] = t3347;
-    let t3348 = if t2643 != 0.0 { 0.0 } else { t3347 };
-    w[432] = t3348;
-    let t3349 = t2642 * t3348;
-    w[438] = t3349;
-    let t3353 = if t2616 != 0.0 {
-        0.0
-    } else {
-        let t3351 = x[8] - p[17];
-        t3351 + t3351
-    };
-    let t3354 = t2615 * t3353;
-    w[440] = t3354;
-    let t3355 = if t2614 != 0.0 { 0.0 } else { t3354 };
-    w[442] = t3355;
-    let t3356 = t2613 * t3355;
-    w[443] = t3356;
-    let t3359 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t3356 - t2368 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3360 = if t2514 != 0.0 { t2640 + t2438 * t3349 } else { t3359 };
-    w[444] = t3360;
-    let t3364 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t3362 = p[111] * t2450;
-        t3362 + t3362
-    };
-    let t3365 = t2659 * t3364;
-    w[445] = t3365;
-    let t3366 = if t2658 != 0.0 { 0.0 } else { t3365 };
-    w[446] = t3366;
-    let t3367 = t2657 * t3366;
-    w[447] = t3367;
-    let t3369 = if t2523 != 0.0 { t2655 + t2450 * t3367 } else { t3359 };
-    w[448] = t3369;
-    let t3371 = -t3359;
-    w[451] = t3371;
-    let t3375 = x[8] - t2415;
-    let t3376 = t3375 + t3375;
-    let t3377 = if t2674 != 0.0 { 0.0 } else { t3376 };
-    w[456] = t3377;
-    let t3378 = t2673 * t3377;
-    w[458] = t3378;
-    let t3379 = if t2680 != 0.0 { 0.0 } else { t3376 };
-    let t3380 = t2679 * t3379;
-    w[461] = t3380;
-    let t3381 = t7 + t2414 * t3380;
-    w[463] = t3381;
-    let t3383 = if t2432 != 0.0 {
-        let t3373 = if t2412 != 0.0 { t3359 } else { t3371 };
-        -t3373
-    } else {
-        t2423 * t3378 + t2419 * t3381
-    };
-    w[465] = t3383;
-    let t3386 = x[8] - t2385;
-    let t3387 = t3386 + t3386;
-    let t3388 = if t2597 != 0.0 { 0.0 } else { t3387 };
-    w[468] = t3388;
-    let t3389 = t2596 * t3388;
-    w[469] = t3389;
-    let t3390 = if t2688 != 0.0 { 0.0 } else { t3387 };
-    let t3391 = t2687 * t3390;
-    w[473] = t3391;
-    let t3392 = t2384 * t3391 - t7;
-    w[475] = t3392;
-    let t3394 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t3359 } else { t3371 }
-    } else {
-        t2393 * t3389 + t2389 * t3392
-    };
-    let t3395 = -t3394;
-    w[477] = t3395;
-    let t3403 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t3360 - p[111]
-                } else {
-                    if t2476 != 0.0 {
-                        t906 * t3369 - p[111]
-                    } else {
-                        if t2475 != 0.0 {
-                            t906 * t3371 - p[111]
-                        } else {
-                            if t2457 != 0.0 {
-                                t906 * t3383 - p[111]
-                            } else {
-                                t906 * t3395 - p[111]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[478] = t3403;
-    let t3404 = t2582 * t3403;
-    w[480] = t3404;
-    let t3405 = if t2493 != 0.0 { t3404 } else { 0.0 };
-    w[485] = t3405;
-    let t3406 = if t2497 != 0.0 { t3405 } else { 0.0 };
-    w[487] = t3406;
-    let t3410 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2362 * t3356 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3411 = -t3410;
-    w[489] = t3411;
-    let t3412 = if t2514 != 0.0 { t2435 * t3349 } else { t3411 };
-    w[491] = t3412;
-    let t3415 = if t2523 != 0.0 { t2447 * t3367 } else { t3411 };
-    w[501] = t3415;
-    let t3420 = t2416 * t3380 - t2422;
-    w[503] = t3420;
-    let t3422 = if t2432 != 0.0 {
-        let t3418 = if t2412 != 0.0 { t3410 } else { t3411 };
-        -t3418
-    } else {
-        t2427 * t3378 + t2419 * t3420
-    };
-    w[506] = t3422;
-    let t3425 = t2386 * t3391 - t2392;
-    w[507] = t3425;
-    let t3427 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t3410 } else { t3411 }
-    } else {
-        t2405 * t3389 + t2389 * t3425
-    };
-    w[509] = t3427;
-    let t3435 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t3412
-                } else {
-                    if t2476 != 0.0 {
-                        t906 * t3415
-                    } else {
-                        if t2475 != 0.0 {
-                            t906 * t3410
-                        } else {
-                            if t2457 != 0.0 { t906 * -t3422 } else { t906 * t3427 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[511] = t3435;
-    let t3436 = -(t2582 * t3435);
-    w[512] = t3436;
-    let t3437 = if t2493 != 0.0 { t3436 } else { 0.0 };
-    w[514] = t3437;
-    let t3440 = if t2605 != 0.0 { 0.0 } else { t2357 + t2357 };
-    let t3441 = t2604 * t3440;
-    let t3442 = if t2603 != 0.0 { 0.0 } else { t3441 };
-    let t3443 = t2602 * t3442;
-    w[516] = t3443;
-    let t3447 = if t2605 != 0.0 {
-        0.0
-    } else {
-        let t3445 = if t2603 != 0.0 {
-            0.0
-        } else {
-            let t3438 = if t2497 != 0.0 { t3437 } else { 0.0 };
-            t2602 * (t3070 + t2357 * t3406 + t2349 * t3438)
-                + t3071 * -(t2499 * t3443 + t3442 * t3072)
-        };
-        t2604 * t3445 + t3076 * (t3441 * t3077)
-    };
-    let t3448 = t3081 + t2357 * t3447;
-    w[517] = t3448;
-    let t3451 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t3449 = p[111] * t1687;
-        t3449 + t3449
-    };
-    let t3452 = t1893 * t3451;
-    w[519] = t3452;
-    let t3453 = if t1892 != 0.0 { 0.0 } else { t3452 };
-    w[521] = t3453;
-    let t3454 = t1891 * t3453;
-    w[526] = t3454;
-    let t3458 = if t1865 != 0.0 {
-        0.0
-    } else {
-        let t3456 = x[8] - p[22];
-        t3456 + t3456
-    };
-    let t3459 = t1864 * t3458;
-    w[527] = t3459;
-    let t3460 = if t1863 != 0.0 { 0.0 } else { t3459 };
-    w[528] = t3460;
-    let t3461 = t1862 * t3460;
-    w[529] = t3461;
-    let t3464 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t3461 - t1617 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3465 = if t1763 != 0.0 { t1889 + t1687 * t3454 } else { t3464 };
-    w[532] = t3465;
-    let t3469 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t3467 = p[111] * t1699;
-        t3467 + t3467
-    };
-    let t3470 = t1908 * t3469;
-    w[533] = t3470;
-    let t3471 = if t1907 != 0.0 { 0.0 } else { t3470 };
-    w[534] = t3471;
-    let t3472 = t1906 * t3471;
-    w[535] = t3472;
-    let t3474 = if t1772 != 0.0 { t1904 + t1699 * t3472 } else { t3464 };
-    w[536] = t3474;
-    let t3476 = -t3464;
-    w[537] = t3476;
-    let t3480 = x[8] - t1664;
-    let t3481 = t3480 + t3480;
-    let t3482 = if t1923 != 0.0 { 0.0 } else { t3481 };
-    w[538] = t3482;
-    let t3483 = t1922 * t3482;
-    w[539] = t3483;
-    let t3484 = if t1929 != 0.0 { 0.0 } else { t3481 };
-    let t3485 = t1928 * t3484;
-    w[541] = t3485;
-    let t3486 = t7 + t1663 * t3485;
-    w[544] = t3486;
-    let t3488 = if t1681 != 0.0 {
-        let t3478 = if t1661 != 0.0 { t3464 } else { t3476 };
-        -t3478
-    } else {
-        t1672 * t3483 + t1668 * t3486
-    };
-    w[545] = t3488;
-    let t3491 = x[8] - t1634;
-    let t3492 = t3491 + t3491;
-    let t3493 = if t1846 != 0.0 { 0.0 } else { t3492 };
-    w[546] = t3493;
-    let t3494 = t1845 * t3493;
-    w[547] = t3494;
-    let t3495 = if t1937 != 0.0 { 0.0 } else { t3492 };
-    let t3496 = t1936 * t3495;
-    w[548] = t3496;
-    let t3497 = t1633 * t3496 - t7;
-    w[549] = t3497;
-    let t3499 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t3464 } else { t3476 }
-    } else {
-        t1642 * t3494 + t1638 * t3497
-    };
-    let t3500 = -t3499;
-    w[550] = t3500;
-    let t3508 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t3465 - p[111]
-                } else {
-                    if t1725 != 0.0 {
-                        t906 * t3474 - p[111]
-                    } else {
-                        if t1724 != 0.0 {
-                            t906 * t3476 - p[111]
-                        } else {
-                            if t1706 != 0.0 {
-                                t906 * t3488 - p[111]
-                            } else {
-                                t906 * t3500 - p[111]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[551] = t3508;
-    let t3509 = t1831 * t3508;
-    w[552] = t3509;
-    let t3510 = if t1742 != 0.0 { t3509 } else { 0.0 };
-    w[553] = t3510;
-    let t3511 = if t1746 != 0.0 { t3510 } else { 0.0 };
-    w[554] = t3511;
-    let t3515 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1611 * t3461 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3516 = -t3515;
-    w[555] = t3516;
-    let t3517 = if t1763 != 0.0 { t1684 * t3454 } else { t3516 };
-    w[560] = t3517;
-    let t3520 = if t1772 != 0.0 { t1696 * t3472 } else { t3516 };
-    w[561] = t3520;
-    let t3525 = t1665 * t3485 - t1671;
-    w[562] = t3525;
-    let t3527 = if t1681 != 0.0 {
-        let t3523 = if t1661 != 0.0 { t3515 } else { t3516 };
-        -t3523
-    } else {
-        t1676 * t3483 + t1668 * t3525
-    };
-    w[563] = t3527;
-    let t3530 = t1635 * t3496 - t1641;
-    w[564] = t3530;
-    let t3532 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t3515 } else { t3516 }
-    } else {
-        t1654 * t3494 + t1638 * t3530
-    };
-    w[565] = t3532;
-    let t3540 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t3517
-                } else {
-                    if t1725 != 0.0 {
-                        t906 * t3520
-                    } else {
-                        if t1724 != 0.0 {
-                            t906 * t3515
-                        } else {
-                            if t1706 != 0.0 { t906 * -t3527 } else { t906 * t3532 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[569] = t3540;
-    let t3541 = -(t1831 * t3540);
-    w[570] = t3541;
-    let t3542 = if t1742 != 0.0 { t3541 } else { 0.0 };
-    w[571] = t3542;
-    let t3545 = if t1854 != 0.0 { 0.0 } else { t1606 + t1606 };
-    let t3546 = t1853 * t3545;
-    let t3547 = if t1852 != 0.0 { 0.0 } else { t3546 };
-    let t3548 = t1851 * t3547;
-    w[572] = t3548;
-    let t3552 = if t1854 != 0.0 {
-        0.0
-    } else {
-        let t3550 = if t1852 != 0.0 {
-            0.0
-        } else {
-            let t3543 = if t1746 != 0.0 { t3542 } else { 0.0 };
-            t1851 * (t2319 + t1606 * t3511 + t1598 * t3543)
-                + t2320 * -(t1748 * t3548 + t3547 * t2321)
-        };
-        t1853 * t3550 + t2325 * (t3546 * t2326)
-    };
-    let t3553 = t2330 + t1606 * t3552;
-    w[573] = t3553;
-    let t3556 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t3554 = p[111] * t936;
-        t3554 + t3554
-    };
-    let t3557 = t1142 * t3556;
-    w[574] = t3557;
-    let t3558 = if t1141 != 0.0 { 0.0 } else { t3557 };
-    w[575] = t3558;
-    let t3559 = t1140 * t3558;
-    w[576] = t3559;
-    let t3563 = if t1114 != 0.0 {
-        0.0
-    } else {
-        let t3561 = x[8] - p[27];
-        t3561 + t3561
-    };
-    let t3564 = t1113 * t3563;
-    w[577] = t3564;
-    let t3565 = if t1112 != 0.0 { 0.0 } else { t3564 };
-    w[578] = t3565;
-    let t3566 = t1111 * t3565;
-    w[579] = t3566;
-    let t3569 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t3566 - t865 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[580] = t3569;
-    let t3570 = if t1012 != 0.0 { t1138 + t936 * t3559 } else { t3569 };
-    w[581] = t3570;
-    let t3574 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t3572 = p[111] * t948;
-        t3572 + t3572
-    };
-    let t3575 = t1157 * t3574;
-    w[582] = t3575;
-    let t3576 = if t1156 != 0.0 { 0.0 } else { t3575 };
-    w[583] = t3576;
-    let t3577 = t1155 * t3576;
-    w[584] = t3577;
-    let t3579 = if t1021 != 0.0 { t1153 + t948 * t3577 } else { t3569 };
-    w[585] = t3579;
-    let t3581 = -t3569;
-    w[586] = t3581;
-    let t3585 = x[8] - t913;
-    let t3586 = t3585 + t3585;
-    let t3587 = if t1172 != 0.0 { 0.0 } else { t3586 };
-    w[587] = t3587;
-    let t3588 = t1171 * t3587;
-    w[588] = t3588;
-    let t3589 = if t1178 != 0.0 { 0.0 } else { t3586 };
-    let t3590 = t1177 * t3589;
-    w[589] = t3590;
+    let t3733 = t3727 + t3732;
+    w[857] = t3733;
 }
-/// Part 4 of [`human_hess`] (its statements 2400..3000).
+/// Part 4 of [`human_jac_hess`] (its statements 2400..3000).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -14703,2371 +16715,1961 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t7 = w[2];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t15 = w[7];
-    let t16 = w[8];
-    let t19 = w[10];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t36 = w[18];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t40 = w[21];
-    let t47 = w[22];
-    let t49 = w[23];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t70 = w[31];
-    let t72 = w[32];
-    let t75 = w[33];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t85 = w[36];
-    let t88 = w[37];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t95 = w[40];
-    let t96 = w[41];
-    let t99 = w[42];
-    let t100 = w[43];
-    let t101 = w[44];
-    let t105 = w[45];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t116 = w[48];
-    let t118 = w[50];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t134 = w[55];
-    let t135 = w[56];
-    let t136 = w[57];
-    let t137 = w[58];
-    let t138 = w[59];
-    let t139 = w[60];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t145 = w[63];
-    let t147 = w[64];
-    let t150 = w[65];
-    let t171 = w[66];
-    let t172 = w[67];
-    let t173 = w[68];
-    let t174 = w[69];
-    let t186 = w[70];
-    let t187 = w[71];
-    let t188 = w[72];
-    let t189 = w[73];
-    let t198 = w[74];
-    let t199 = w[75];
-    let t200 = w[76];
-    let t201 = w[77];
-    let t259 = w[78];
-    let t264 = w[79];
-    let t269 = w[80];
-    let t272 = w[81];
-    let t273 = w[82];
-    let t276 = w[83];
-    let t277 = w[84];
-    let t280 = w[85];
-    let t282 = w[86];
-    let t292 = w[87];
-    let t296 = w[88];
-    let t308 = w[92];
-    let t309 = w[93];
-    let t311 = w[94];
-    let t313 = w[95];
-    let t314 = w[96];
-    let t317 = w[97];
-    let t319 = w[98];
-    let t327 = w[99];
-    let t331 = w[100];
-    let t344 = w[102];
-    let t345 = w[103];
-    let t346 = w[104];
-    let t350 = w[105];
-    let t351 = w[106];
-    let t355 = w[107];
-    let t368 = w[109];
-    let t381 = w[111];
-    let t832 = w[6];
-    let t833 = w[9];
-    let t845 = w[110];
-    let t853 = w[112];
-    let t858 = w[114];
-    let t859 = w[115];
-    let t863 = w[116];
-    let t865 = w[117];
-    let t881 = w[118];
-    let t882 = w[119];
-    let t883 = w[120];
-    let t886 = w[121];
-    let t889 = w[122];
-    let t890 = w[123];
-    let t902 = w[124];
-    let t905 = w[125];
-    let t906 = w[126];
-    let t910 = w[127];
-    let t912 = w[128];
-    let t914 = w[130];
-    let t917 = w[131];
-    let t920 = w[132];
-    let t921 = w[133];
-    let t925 = w[134];
-    let t930 = w[135];
-    let t933 = w[136];
-    let t936 = w[137];
-    let t945 = w[138];
-    let t948 = w[139];
-    let t955 = w[140];
-    let t973 = w[141];
-    let t974 = w[142];
-    let t978 = w[143];
-    let t981 = w[144];
-    let t982 = w[145];
-    let t987 = w[146];
-    let t991 = w[147];
-    let t995 = w[148];
-    let t997 = w[149];
-    let t1000 = w[150];
-    let t1004 = w[151];
-    let t1006 = w[152];
-    let t1012 = w[153];
-    let t1014 = w[154];
-    let t1021 = w[155];
-    let t1023 = w[156];
-    let t1051 = w[158];
-    let t1055 = w[159];
-    let t1058 = w[160];
-    let t1059 = w[161];
-    let t1079 = w[162];
-    let t1080 = w[163];
-    let t1092 = w[164];
-    let t1094 = w[165];
-    let t1095 = w[166];
-    let t1100 = w[167];
-    let t1101 = w[168];
-    let t1102 = w[169];
-    let t1103 = w[170];
-    let t1111 = w[172];
-    let t1112 = w[173];
-    let t1113 = w[174];
-    let t1114 = w[175];
-    let t1126 = w[177];
-    let t1127 = w[178];
-    let t1128 = w[179];
-    let t1129 = w[180];
-    let t1140 = w[183];
-    let t1141 = w[184];
-    let t1142 = w[185];
-    let t1143 = w[186];
-    let t1155 = w[189];
-    let t1156 = w[190];
-    let t1157 = w[191];
-    let t1158 = w[192];
-    let t1171 = w[194];
-    let t1172 = w[195];
-    let t1177 = w[196];
-    let t1178 = w[197];
-    let t1185 = w[199];
-    let t1186 = w[200];
-    let t1234 = w[205];
-    let t1255 = w[207];
-    let t1275 = w[208];
-    let t1287 = w[209];
-    let t1349 = w[214];
-    let t1350 = w[215];
-    let t1351 = w[216];
-    let t1355 = w[217];
-    let t1356 = w[218];
-    let t1364 = w[220];
-    let t1372 = w[221];
-    let t1376 = w[222];
-    let t1377 = w[223];
-    let t1379 = w[224];
-    let t1381 = w[225];
-    let t1382 = w[226];
-    let t1390 = w[229];
-    let t1393 = w[230];
-    let t1402 = w[233];
-    let t1409 = w[236];
-    let t1410 = w[237];
-    let t1411 = w[238];
-    let t1415 = w[239];
-    let t1416 = w[240];
-    let t1424 = w[242];
-    let t1430 = w[243];
-    let t1434 = w[244];
-    let t1435 = w[245];
-    let t1437 = w[246];
-    let t1439 = w[247];
-    let t1440 = w[248];
-    let t1448 = w[251];
-    let t1451 = w[252];
-    let t1476 = w[255];
-    let t1497 = w[256];
-    let t1499 = w[257];
-    let t1501 = w[258];
-    let t1541 = w[261];
-    let t1544 = w[262];
-    let t1552 = w[265];
-    let t1553 = w[266];
-    let t1554 = w[267];
-    let t1558 = w[268];
-    let t1559 = w[269];
-    let t1563 = w[271];
-    let t1568 = w[273];
-    let t1569 = w[274];
-    let t1570 = w[275];
-    let t1574 = w[276];
-    let t1575 = w[277];
-    let t1579 = w[279];
-    let t1585 = w[281];
-    let t1586 = w[282];
-    let t1598 = w[288];
-    let t1606 = w[293];
-    let t1610 = w[295];
-    let t1611 = w[296];
-    let t1615 = w[299];
-    let t1617 = w[301];
-    let t1633 = w[305];
-    let t1635 = w[307];
-    let t1638 = w[310];
-    let t1641 = w[312];
-    let t1642 = w[313];
-    let t1654 = w[319];
-    let t1657 = w[321];
-    let t1661 = w[323];
-    let t1663 = w[325];
-    let t1665 = w[327];
-    let t1668 = w[330];
-    let t1671 = w[332];
-    let t1672 = w[333];
-    let t1676 = w[113];
-    let t1681 = w[280];
-    let t1684 = w[283];
-    let t1687 = w[284];
-    let t1696 = w[285];
-    let t1699 = w[286];
-    let t1706 = w[287];
-    let t1724 = w[289];
-    let t1725 = w[290];
-    let t1729 = w[291];
-    let t1732 = w[292];
-    let t1733 = w[294];
-    let t1738 = w[297];
-    let t1742 = w[298];
-    let t1746 = w[300];
-    let t1748 = w[302];
-    let t1751 = w[303];
-    let t1755 = w[304];
-    let t1757 = w[308];
-    let t1763 = w[309];
-    let t1765 = w[311];
-    let t1772 = w[314];
-    let t1774 = w[315];
-    let t1802 = w[317];
-    let t1806 = w[318];
-    let t1809 = w[320];
-    let t1810 = w[322];
-    let t1830 = w[324];
-    let t1831 = w[328];
-    let t1843 = w[329];
-    let t1845 = w[331];
-    let t1846 = w[334];
-    let t1862 = w[340];
-    let t1863 = w[341];
-    let t1864 = w[342];
-    let t1865 = w[343];
-    let t1877 = w[345];
-    let t1878 = w[346];
-    let t1879 = w[347];
-    let t1880 = w[348];
-    let t1891 = w[351];
-    let t1892 = w[352];
-    let t1893 = w[353];
-    let t1894 = w[354];
-    let t1906 = w[357];
-    let t1907 = w[358];
-    let t1908 = w[359];
-    let t1909 = w[360];
-    let t1922 = w[362];
-    let t1923 = w[363];
-    let t1928 = w[364];
-    let t1929 = w[365];
-    let t1936 = w[367];
-    let t1937 = w[368];
-    let t1985 = w[373];
-    let t2006 = w[375];
-    let t2026 = w[376];
-    let t2038 = w[377];
-    let t2100 = w[382];
-    let t2101 = w[383];
-    let t2102 = w[384];
-    let t2106 = w[385];
-    let t2107 = w[386];
-    let t2115 = w[388];
-    let t2123 = w[389];
-    let t2127 = w[390];
-    let t2128 = w[391];
-    let t2130 = w[392];
-    let t2132 = w[393];
-    let t2133 = w[394];
-    let t2141 = w[397];
-    let t2144 = w[398];
-    let t2153 = w[401];
-    let t2160 = w[404];
-    let t2161 = w[405];
-    let t2162 = w[406];
-    let t2166 = w[407];
-    let t2167 = w[408];
-    let t2175 = w[410];
-    let t2181 = w[411];
-    let t2185 = w[412];
-    let t2186 = w[413];
-    let t2188 = w[414];
-    let t2190 = w[415];
-    let t2191 = w[416];
-    let t2199 = w[419];
-    let t2202 = w[420];
-    let t2227 = w[423];
-    let t2248 = w[424];
-    let t2250 = w[425];
-    let t2252 = w[426];
-    let t2292 = w[429];
-    let t2295 = w[430];
-    let t2303 = w[433];
-    let t2304 = w[434];
-    let t2305 = w[435];
-    let t2309 = w[436];
-    let t2310 = w[437];
-    let t2314 = w[439];
-    let t2319 = w[441];
-    let t2336 = w[449];
-    let t2337 = w[450];
-    let t2349 = w[452];
-    let t2357 = w[453];
-    let t2361 = w[454];
-    let t2362 = w[455];
-    let t2366 = w[457];
-    let t2368 = w[459];
-    let t2384 = w[460];
-    let t2386 = w[462];
-    let t2389 = w[464];
-    let t2392 = w[466];
-    let t2393 = w[467];
-    let t2405 = w[470];
-    let t2408 = w[471];
-    let t2412 = w[472];
-    let t2414 = w[474];
-    let t2416 = w[476];
-    let t2419 = w[479];
-    let t2422 = w[481];
-    let t2423 = w[482];
-    let t2427 = w[483];
-    let t2432 = w[484];
-    let t2435 = w[486];
-    let t2438 = w[488];
-    let t2447 = w[490];
-    let t2450 = w[492];
-    let t2457 = w[493];
-    let t2475 = w[494];
-    let t2476 = w[495];
-    let t2480 = w[496];
-    let t2483 = w[497];
-    let t2484 = w[498];
-    let t2489 = w[499];
-    let t2493 = w[500];
-    let t2497 = w[502];
-    let t2499 = w[504];
-    let t2502 = w[505];
-    let t2506 = w[508];
-    let t2508 = w[510];
-    let t2514 = w[513];
-    let t2516 = w[515];
-    let t2523 = w[518];
-    let t2525 = w[520];
-    let t2553 = w[522];
-    let t2557 = w[523];
-    let t2560 = w[524];
-    let t2561 = w[525];
-    let t2581 = w[530];
-    let t2582 = w[531];
-    let t2594 = w[540];
-    let t2596 = w[542];
-    let t2597 = w[543];
-    let t2613 = w[556];
-    let t2614 = w[557];
-    let t2615 = w[558];
-    let t2616 = w[559];
-    let t2628 = w[566];
-    let t2629 = w[567];
-    let t2630 = w[568];
-    let t2631 = w[49];
-    let t2642 = w[51];
-    let t2643 = w[52];
-    let t2644 = w[89];
-    let t2645 = w[90];
-    let t2657 = w[91];
-    let t2658 = w[101];
-    let t2659 = w[108];
-    let t2660 = w[129];
-    let t2673 = w[157];
-    let t2674 = w[171];
-    let t2679 = w[176];
-    let t2680 = w[181];
-    let t2687 = w[182];
-    let t2688 = w[187];
-    let t2736 = w[188];
-    let t2757 = w[193];
-    let t2777 = w[198];
-    let t2789 = w[201];
-    let t2851 = w[202];
-    let t2852 = w[203];
-    let t2853 = w[204];
-    let t2857 = w[206];
-    let t2858 = w[210];
-    let t2866 = w[211];
-    let t2874 = w[212];
-    let t2878 = w[213];
-    let t2879 = w[219];
-    let t2881 = w[227];
-    let t2883 = w[228];
-    let t2884 = w[231];
-    let t2892 = w[232];
-    let t2895 = w[234];
-    let t2904 = w[235];
-    let t2911 = w[241];
-    let t2912 = w[249];
-    let t2913 = w[250];
-    let t2917 = w[253];
-    let t2918 = w[254];
-    let t2926 = w[259];
-    let t2932 = w[260];
-    let t2936 = w[263];
-    let t2937 = w[264];
-    let t2939 = w[270];
-    let t2941 = w[272];
-    let t2942 = w[278];
-    let t2950 = w[306];
-    let t2953 = w[316];
-    let t2978 = w[326];
-    let t2999 = w[335];
-    let t3001 = w[336];
-    let t3003 = w[337];
-    let t3043 = w[338];
-    let t3046 = w[339];
-    let t3054 = w[344];
-    let t3055 = w[349];
-    let t3056 = w[350];
-    let t3060 = w[355];
-    let t3061 = w[356];
-    let t3065 = w[361];
-    let t3070 = w[366];
-    let t3141 = w[369];
-    let t3145 = w[370];
-    let t3201 = w[371];
-    let t3212 = w[372];
-    let t3213 = w[374];
-    let t3226 = w[378];
-    let t3230 = w[379];
-    let t3232 = w[380];
-    let t3238 = w[387];
-    let t3239 = w[395];
-    let t3240 = w[396];
-    let t3242 = w[399];
-    let t3243 = w[400];
-    let t3244 = w[402];
-    let t3250 = w[403];
-    let t3252 = w[409];
-    let t3257 = w[417];
-    let t3258 = w[418];
-    let t3260 = w[421];
-    let t3329 = w[422];
-    let t3334 = w[427];
-    let t3339 = w[428];
-    let t3347 = w[431];
-    let t3348 = w[432];
-    let t3349 = w[438];
-    let t3354 = w[440];
-    let t3355 = w[442];
-    let t3356 = w[443];
-    let t3360 = w[444];
-    let t3365 = w[445];
-    let t3366 = w[446];
-    let t3367 = w[447];
-    let t3369 = w[448];
-    let t3371 = w[451];
-    let t3377 = w[456];
-    let t3378 = w[458];
-    let t3380 = w[461];
-    let t3381 = w[463];
-    let t3383 = w[465];
-    let t3388 = w[468];
-    let t3389 = w[469];
-    let t3391 = w[473];
-    let t3392 = w[475];
-    let t3395 = w[477];
-    let t3403 = w[478];
-    let t3404 = w[480];
-    let t3405 = w[485];
-    let t3406 = w[487];
-    let t3411 = w[489];
-    let t3412 = w[491];
-    let t3415 = w[501];
-    let t3420 = w[503];
-    let t3422 = w[506];
-    let t3425 = w[507];
-    let t3427 = w[509];
-    let t3435 = w[511];
-    let t3436 = w[512];
-    let t3437 = w[514];
-    let t3443 = w[516];
-    let t3448 = w[517];
-    let t3452 = w[519];
-    let t3453 = w[521];
-    let t3454 = w[526];
-    let t3459 = w[527];
-    let t3460 = w[528];
-    let t3461 = w[529];
-    let t3465 = w[532];
-    let t3470 = w[533];
-    let t3471 = w[534];
-    let t3472 = w[535];
-    let t3474 = w[536];
-    let t3476 = w[537];
-    let t3482 = w[538];
-    let t3483 = w[539];
-    let t3485 = w[541];
-    let t3486 = w[544];
-    let t3488 = w[545];
-    let t3493 = w[546];
-    let t3494 = w[547];
-    let t3496 = w[548];
-    let t3497 = w[549];
-    let t3500 = w[550];
-    let t3508 = w[551];
-    let t3509 = w[552];
-    let t3510 = w[553];
-    let t3511 = w[554];
-    let t3516 = w[555];
-    let t3517 = w[560];
-    let t3520 = w[561];
-    let t3525 = w[562];
-    let t3527 = w[563];
-    let t3530 = w[564];
-    let t3532 = w[565];
-    let t3540 = w[569];
-    let t3541 = w[570];
-    let t3542 = w[571];
-    let t3548 = w[572];
-    let t3553 = w[573];
-    let t3557 = w[574];
-    let t3558 = w[575];
-    let t3559 = w[576];
-    let t3564 = w[577];
-    let t3565 = w[578];
-    let t3566 = w[579];
-    let t3569 = w[580];
-    let t3570 = w[581];
-    let t3575 = w[582];
-    let t3576 = w[583];
-    let t3577 = w[584];
-    let t3579 = w[585];
-    let t3581 = w[586];
-    let t3587 = w[587];
-    let t3588 = w[588];
-    let t3590 = w[589];
-    let t3591 = t7 + t912 * t3590;
-    let t3593 = if t930 != 0.0 {
-        let t3583 = if t910 != 0.0 { t3569 } else { t3581 };
-        -t3583
-    } else {
-        t921 * t3588 + t917 * t3591
-    };
-    let t3596 = x[8] - t882;
-    let t3597 = t3596 + t3596;
-    let t3598 = if t1095 != 0.0 { 0.0 } else { t3597 };
-    let t3599 = t1094 * t3598;
-    let t3600 = if t1186 != 0.0 { 0.0 } else { t3597 };
-    let t3601 = t1185 * t3600;
-    let t3602 = t881 * t3601 - t7;
-    let t3604 = if t905 != 0.0 {
-        if t858 != 0.0 { t3569 } else { t3581 }
-    } else {
-        t890 * t3599 + t886 * t3602
-    };
-    let t3605 = -t3604;
-    let t3613 = if t991 != 0.0 {
+fn human_jac_hess_part_4(
+    x: &[f64; 22],
+    p: &[f64; 163],
+    w: &mut [f64; 883],
+    out: &mut [f64; 213],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t206 = w[129];
+    let t207 = w[130];
+    let t208 = w[131];
+    let t212 = w[133];
+    let t213 = w[134];
+    let t214 = w[135];
+    let t216 = w[136];
+    let t219 = w[137];
+    let t220 = w[138];
+    let t221 = w[139];
+    let t226 = w[141];
+    let t227 = w[142];
+    let t228 = w[143];
+    let t229 = w[144];
+    let t232 = w[146];
+    let t233 = w[147];
+    let t235 = w[148];
+    let t237 = w[149];
+    let t239 = w[150];
+    let t241 = w[151];
+    let t247 = w[153];
+    let t248 = w[154];
+    let t249 = w[155];
+    let t252 = w[156];
+    let t253 = w[157];
+    let t254 = w[158];
+    let t257 = w[159];
+    let t259 = w[160];
+    let t261 = w[162];
+    let t265 = w[163];
+    let t266 = w[164];
+    let t282 = w[165];
+    let t292 = w[167];
+    let t294 = w[168];
+    let t299 = w[169];
+    let t300 = w[170];
+    let t303 = w[171];
+    let t304 = w[172];
+    let t305 = w[173];
+    let t306 = w[174];
+    let t334 = w[179];
+    let t338 = w[180];
+    let t339 = w[181];
+    let t342 = w[182];
+    let t346 = w[183];
+    let t349 = w[185];
+    let t352 = w[187];
+    let t354 = w[189];
+    let t357 = w[192];
+    let t360 = w[194];
+    let t367 = w[195];
+    let t368 = w[196];
+    let t371 = w[197];
+    let t372 = w[198];
+    let t376 = w[199];
+    let t381 = w[200];
+    let t390 = w[203];
+    let t391 = w[204];
+    let t394 = w[205];
+    let t395 = w[206];
+    let t399 = w[207];
+    let t402 = w[208];
+    let t404 = w[210];
+    let t406 = w[212];
+    let t410 = w[213];
+    let t412 = w[214];
+    let t429 = w[215];
+    let t431 = w[216];
+    let t440 = w[217];
+    let t443 = w[218];
+    let t444 = w[219];
+    let t445 = w[220];
+    let t446 = w[221];
+    let t447 = w[222];
+    let t448 = w[223];
+    let t449 = w[224];
+    let t450 = w[225];
+    let t451 = w[226];
+    let t454 = w[227];
+    let t455 = w[228];
+    let t456 = w[229];
+    let t458 = w[230];
+    let t459 = w[231];
+    let t460 = w[232];
+    let t461 = w[233];
+    let t462 = w[234];
+    let t465 = w[235];
+    let t466 = w[236];
+    let t467 = w[237];
+    let t473 = w[239];
+    let t476 = w[240];
+    let t477 = w[241];
+    let t478 = w[242];
+    let t479 = w[243];
+    let t480 = w[244];
+    let t481 = w[245];
+    let t482 = w[246];
+    let t483 = w[247];
+    let t484 = w[248];
+    let t488 = w[249];
+    let t489 = w[250];
+    let t490 = w[251];
+    let t495 = w[252];
+    let t496 = w[253];
+    let t497 = w[254];
+    let t498 = w[255];
+    let t500 = w[257];
+    let t501 = w[258];
+    let t502 = w[259];
+    let t503 = w[260];
+    let t504 = w[261];
+    let t508 = w[262];
+    let t509 = w[263];
+    let t510 = w[264];
+    let t516 = w[266];
+    let t517 = w[267];
+    let t518 = w[268];
+    let t519 = w[269];
+    let t521 = w[271];
+    let t522 = w[272];
+    let t523 = w[273];
+    let t524 = w[274];
+    let t525 = w[275];
+    let t529 = w[276];
+    let t530 = w[277];
+    let t531 = w[278];
+    let t537 = w[280];
+    let t538 = w[281];
+    let t539 = w[282];
+    let t542 = w[283];
+    let t543 = w[284];
+    let t544 = w[285];
+    let t545 = w[286];
+    let t547 = w[287];
+    let t548 = w[288];
+    let t552 = w[290];
+    let t553 = w[291];
+    let t554 = w[292];
+    let t556 = w[293];
+    let t557 = w[294];
+    let t558 = w[295];
+    let t559 = w[296];
+    let t561 = w[297];
+    let t562 = w[298];
+    let t572 = w[300];
+    let t574 = w[302];
+    let t579 = w[304];
+    let t580 = w[305];
+    let t596 = w[307];
+    let t605 = w[308];
+    let t607 = w[309];
+    let t612 = w[310];
+    let t613 = w[311];
+    let t616 = w[312];
+    let t617 = w[313];
+    let t618 = w[314];
+    let t619 = w[315];
+    let t647 = w[320];
+    let t651 = w[321];
+    let t652 = w[322];
+    let t655 = w[323];
+    let t659 = w[324];
+    let t662 = w[327];
+    let t665 = w[329];
+    let t667 = w[331];
+    let t670 = w[334];
+    let t673 = w[336];
+    let t681 = w[339];
+    let t684 = w[341];
+    let t685 = w[342];
+    let t689 = w[343];
+    let t694 = w[344];
+    let t704 = w[349];
+    let t707 = w[351];
+    let t708 = w[352];
+    let t712 = w[354];
+    let t715 = w[355];
+    let t717 = w[357];
+    let t719 = w[359];
+    let t723 = w[360];
+    let t725 = w[361];
+    let t742 = w[362];
+    let t744 = w[363];
+    let t756 = w[365];
+    let t757 = w[366];
+    let t758 = w[367];
+    let t759 = w[368];
+    let t760 = w[369];
+    let t761 = w[370];
+    let t762 = w[371];
+    let t763 = w[372];
+    let t764 = w[373];
+    let t767 = w[374];
+    let t768 = w[375];
+    let t769 = w[376];
+    let t771 = w[377];
+    let t772 = w[378];
+    let t773 = w[379];
+    let t774 = w[380];
+    let t775 = w[381];
+    let t778 = w[382];
+    let t779 = w[383];
+    let t780 = w[384];
+    let t786 = w[387];
+    let t789 = w[166];
+    let t790 = w[176];
+    let t791 = w[188];
+    let t792 = w[191];
+    let t793 = w[303];
+    let t794 = w[306];
+    let t795 = w[317];
+    let t796 = w[326];
+    let t797 = w[330];
+    let t801 = w[333];
+    let t802 = w[337];
+    let t803 = w[340];
+    let t809 = w[350];
+    let t811 = w[386];
+    let t814 = w[390];
+    let t815 = w[391];
+    let t816 = w[392];
+    let t817 = w[393];
+    let t823 = w[396];
+    let t829 = w[398];
+    let t830 = w[399];
+    let t831 = w[400];
+    let t832 = w[401];
+    let t834 = w[403];
+    let t835 = w[404];
+    let t836 = w[405];
+    let t837 = w[406];
+    let t838 = w[407];
+    let t842 = w[408];
+    let t843 = w[409];
+    let t844 = w[410];
+    let t851 = w[413];
+    let t852 = w[414];
+    let t857 = w[417];
+    let t858 = w[418];
+    let t860 = w[419];
+    let t866 = w[423];
+    let t867 = w[424];
+    let t871 = w[427];
+    let t872 = w[428];
+    let t874 = w[429];
+    let t887 = w[434];
+    let t891 = w[435];
+    let t892 = w[436];
+    let t908 = w[437];
+    let t917 = w[438];
+    let t919 = w[439];
+    let t924 = w[440];
+    let t925 = w[441];
+    let t929 = w[443];
+    let t931 = w[445];
+    let t959 = w[450];
+    let t963 = w[451];
+    let t964 = w[452];
+    let t967 = w[453];
+    let t971 = w[454];
+    let t974 = w[456];
+    let t977 = w[458];
+    let t979 = w[459];
+    let t982 = w[461];
+    let t985 = w[463];
+    let t993 = w[465];
+    let t996 = w[466];
+    let t997 = w[467];
+    let t1001 = w[468];
+    let t1006 = w[469];
+    let t1016 = w[473];
+    let t1019 = w[474];
+    let t1020 = w[475];
+    let t1024 = w[476];
+    let t1027 = w[477];
+    let t1029 = w[479];
+    let t1031 = w[481];
+    let t1035 = w[482];
+    let t1037 = w[483];
+    let t1054 = w[484];
+    let t1056 = w[485];
+    let t1069 = w[488];
+    let t1071 = w[490];
+    let t1073 = w[492];
+    let t1074 = w[493];
+    let t1075 = w[494];
+    let t1076 = w[495];
+    let t1081 = w[498];
+    let t1084 = w[500];
+    let t1085 = w[501];
+    let t1086 = w[502];
+    let t1087 = w[503];
+    let t1092 = w[506];
+    let t1098 = w[508];
+    let t1102 = w[510];
+    let t1104 = w[512];
+    let t1106 = w[514];
+    let t1107 = w[515];
+    let t1108 = w[516];
+    let t1109 = w[517];
+    let t1115 = w[520];
+    let t1121 = w[522];
+    let t1123 = w[524];
+    let t1126 = w[527];
+    let t1127 = w[528];
+    let t1128 = w[529];
+    let t1129 = w[530];
+    let t1135 = w[533];
+    let t1142 = w[536];
+    let t1144 = w[538];
+    let t1147 = w[541];
+    let t1148 = w[542];
+    let t1149 = w[543];
+    let t1150 = w[544];
+    let t1156 = w[547];
+    let t1163 = w[550];
+    let t1164 = w[551];
+    let t1169 = w[554];
+    let t1170 = w[555];
+    let t1172 = w[556];
+    let t1178 = w[560];
+    let t1179 = w[561];
+    let t1183 = w[564];
+    let t1184 = w[565];
+    let t1186 = w[566];
+    let t1199 = w[571];
+    let t1245 = w[595];
+    let t1246 = w[596];
+    let t1247 = w[597];
+    let t1319 = w[626];
+    let t1320 = w[627];
+    let t1321 = w[628];
+    let t1336 = w[633];
+    let t1337 = w[634];
+    let t1338 = w[635];
+    let t1344 = w[636];
+    let t1345 = w[637];
+    let t1346 = w[638];
+    let t1363 = w[644];
+    let t1364 = w[645];
+    let t1366 = w[646];
+    let t1367 = w[647];
+    let t1373 = w[649];
+    let t1374 = w[650];
+    let t1376 = w[651];
+    let t1377 = w[652];
+    let t1387 = w[654];
+    let t1392 = w[657];
+    let t1393 = w[658];
+    let t1394 = w[659];
+    let t1399 = w[660];
+    let t1400 = w[661];
+    let t1401 = w[662];
+    let t1409 = w[664];
+    let t1410 = w[665];
+    let t1411 = w[666];
+    let t1417 = w[667];
+    let t1418 = w[668];
+    let t1419 = w[669];
+    let t1426 = w[671];
+    let t1427 = w[672];
+    let t1428 = w[673];
+    let t1436 = w[675];
+    let t1437 = w[676];
+    let t1439 = w[677];
+    let t1440 = w[678];
+    let t1446 = w[680];
+    let t1447 = w[681];
+    let t1449 = w[682];
+    let t1450 = w[683];
+    let t1460 = w[685];
+    let t1640 = w[776];
+    let t1644 = w[777];
+    let t1649 = w[778];
+    let t1671 = w[784];
+    let t1717 = w[9];
+    let t1720 = w[13];
+    let t1757 = w[48];
+    let t1759 = w[51];
+    let t1761 = w[53];
+    let t1763 = w[55];
+    let t1768 = w[56];
+    let t1769 = w[61];
+    let t1770 = w[62];
+    let t1785 = w[63];
+    let t1789 = w[65];
+    let t1799 = w[67];
+    let t1800 = w[69];
+    let t1831 = w[77];
+    let t1861 = w[100];
+    let t1921 = w[184];
+    let t1925 = w[186];
+    let t1935 = w[190];
+    let t1951 = w[201];
+    let t1955 = w[202];
+    let t1965 = w[209];
+    let t2039 = w[388];
+    let t2042 = w[397];
+    let t2047 = w[402];
+    let t2065 = w[421];
+    let t2103 = w[455];
+    let t2106 = w[457];
+    let t2110 = w[460];
+    let t2202 = w[622];
+    let t2204 = w[624];
+    let t2207 = w[632];
+    let t2210 = w[639];
+    let t2216 = w[643];
+    let t2220 = w[648];
+    let t2293 = w[728];
+    let t2294 = w[730];
+    let t2306 = w[741];
+    let t2318 = w[746];
+    let t2330 = w[750];
+    let t2342 = w[752];
+    let t2346 = w[757];
+    let t2360 = w[761];
+    let t2372 = w[763];
+    let t2479 = w[793];
+    let t2493 = w[794];
+    let t2505 = w[795];
+    let t2612 = w[808];
+    let t2626 = w[809];
+    let t2638 = w[810];
+    let t2706 = w[822];
+    let t2779 = w[826];
+    let t2782 = w[827];
+    let t2783 = w[828];
+    let t2786 = w[829];
+    let t2787 = w[830];
+    let t2790 = w[831];
+    let t2791 = w[832];
+    let t2792 = w[833];
+    let t2799 = w[834];
+    let t2800 = w[835];
+    let t2801 = w[836];
+    let t2802 = w[837];
+    let t2803 = w[838];
+    let t2804 = w[839];
+    let t2811 = w[840];
+    let t2813 = w[842];
+    let t2815 = w[844];
+    let t2816 = w[845];
+    let t2820 = w[846];
+    let t2823 = w[847];
+    let t2851 = w[848];
+    let t2856 = w[849];
+    let t2861 = w[850];
+    let t2864 = w[851];
+    let t2865 = w[852];
+    let t2868 = w[853];
+    let t2869 = w[854];
+    let t2872 = w[855];
+    let t2874 = w[856];
+    let t2884 = w[858];
+    let t2888 = w[859];
+    let t2895 = w[860];
+    let t2896 = w[861];
+    let t2897 = w[862];
+    let t2899 = w[864];
+    let t2900 = w[865];
+    let t2902 = w[866];
+    let t2904 = w[867];
+    let t2905 = w[868];
+    let t2908 = w[869];
+    let t2910 = w[870];
+    let t2918 = w[872];
+    let t2922 = w[873];
+    let t2933 = w[874];
+    let t2935 = w[875];
+    let t2936 = w[876];
+    let t2937 = w[877];
+    let t2941 = w[878];
+    let t2942 = w[879];
+    let t2946 = w[880];
+    let t2956 = w[881];
+    let t3241 = w[0];
+    let t3244 = w[6];
+    let t3245 = w[11];
+    let t3254 = w[16];
+    let t3266 = w[17];
+    let t3285 = w[19];
+    let t3289 = w[20];
+    let t3294 = w[21];
+    let t3314 = w[26];
+    let t3322 = w[27];
+    let t3333 = w[28];
+    let t3335 = w[29];
+    let t3336 = w[33];
+    let t3337 = w[35];
+    let t3341 = w[38];
+    let t3342 = w[39];
+    let t3345 = w[40];
+    let t3350 = w[43];
+    let t3358 = w[44];
+    let t3363 = w[74];
+    let t3365 = w[75];
+    let t3368 = w[78];
+    let t3369 = w[79];
+    let t3372 = w[80];
+    let t3376 = w[81];
+    let t3379 = w[82];
+    let t3381 = w[83];
+    let t3383 = w[84];
+    let t3388 = w[85];
+    let t3389 = w[86];
+    let t3393 = w[87];
+    let t3395 = w[88];
+    let t3396 = w[89];
+    let t3397 = w[90];
+    let t3401 = w[91];
+    let t3402 = w[92];
+    let t3405 = w[93];
+    let t3410 = w[94];
+    let t3416 = w[95];
+    let t3421 = w[97];
+    let t3423 = w[98];
+    let t3426 = w[101];
+    let t3427 = w[102];
+    let t3430 = w[104];
+    let t3434 = w[105];
+    let t3437 = w[106];
+    let t3439 = w[107];
+    let t3441 = w[108];
+    let t3462 = w[109];
+    let t3483 = w[110];
+    let t3485 = w[111];
+    let t3487 = w[112];
+    let t3495 = w[113];
+    let t3507 = w[114];
+    let t3527 = w[116];
+    let t3530 = w[117];
+    let t3532 = w[118];
+    let t3535 = w[119];
+    let t3538 = w[120];
+    let t3539 = w[121];
+    let t3540 = w[122];
+    let t3544 = w[123];
+    let t3545 = w[124];
+    let t3547 = w[125];
+    let t3549 = w[126];
+    let t3551 = w[128];
+    let t3554 = w[338];
+    let t3555 = w[347];
+    let t3556 = w[348];
+    let t3560 = w[353];
+    let t3561 = w[364];
+    let t3563 = w[389];
+    let t3565 = w[394];
+    let t3569 = w[395];
+    let t3572 = w[412];
+    let t3573 = w[415];
+    let t3578 = w[416];
+    let t3579 = w[420];
+    let t3582 = w[422];
+    let t3585 = w[425];
+    let t3586 = w[426];
+    let t3587 = w[430];
+    let t3589 = w[432];
+    let t3590 = w[433];
+    let t3593 = w[442];
+    let t3594 = w[444];
+    let t3599 = w[447];
+    let t3602 = w[462];
+    let t3603 = w[464];
+    let t3604 = w[470];
+    let t3605 = w[471];
+    let t3607 = w[472];
+    let t3608 = w[478];
+    let t3611 = w[480];
+    let t3613 = w[486];
+    let t3616 = w[487];
+    let t3617 = w[489];
+    let t3620 = w[491];
+    let t3622 = w[496];
+    let t3627 = w[497];
+    let t3628 = w[499];
+    let t3633 = w[504];
+    let t3634 = w[505];
+    let t3635 = w[507];
+    let t3637 = w[509];
+    let t3638 = w[511];
+    let t3641 = w[513];
+    let t3642 = w[518];
+    let t3647 = w[519];
+    let t3648 = w[521];
+    let t3650 = w[523];
+    let t3651 = w[525];
+    let t3652 = w[526];
+    let t3653 = w[531];
+    let t3655 = w[532];
+    let t3656 = w[534];
+    let t3659 = w[535];
+    let t3661 = w[537];
+    let t3663 = w[539];
+    let t3664 = w[540];
+    let t3665 = w[545];
+    let t3669 = w[546];
+    let t3670 = w[548];
+    let t3673 = w[549];
+    let t3678 = w[552];
+    let t3682 = w[553];
+    let t3685 = w[557];
+    let t3686 = w[558];
+    let t3689 = w[559];
+    let t3691 = w[563];
+    let t3693 = w[567];
+    let t3696 = w[569];
+    let t3697 = w[570];
+    let t3699 = w[578];
+    let t3700 = w[593];
+    let t3702 = w[601];
+    let t3704 = w[608];
+    let t3707 = w[612];
+    let t3709 = w[617];
+    let t3711 = w[785];
+    let t3712 = w[787];
+    let t3715 = w[788];
+    let t3716 = w[789];
+    let t3717 = w[790];
+    let t3719 = w[792];
+    let t3721 = w[803];
+    let t3722 = w[804];
+    let t3723 = w[805];
+    let t3724 = w[806];
+    let t3725 = w[807];
+    let t3729 = w[823];
+    let t3730 = w[824];
+    let t3733 = w[857];
+    let t3735 = if t872 != 0.0 { 0.0 } else { t3724 * t871 };
+    let t3737 = if t867 != 0.0 { 0.0 } else { t3729 * t866 };
+    let t3738 = t3735 + t3737;
+    let t3739 = t659 * t3733 - t3738;
+    let t3740 = if t725 != 0.0 { t3599 } else { 0.0 };
+    let t3741 = if t725 != 0.0 { t3627 } else { 0.0 };
+    let t3742 = if t725 != 0.0 { t3637 } else { 0.0 };
+    let t3743 = t2294 * t3741 + t3742;
+    let t3744 = if t830 != 0.0 { t3743 } else { 0.0 };
+    w[17] = t3744;
+    let t3745 = if t725 != 0.0 { t3578 } else { 0.0 };
+    let t3746 = if t725 != 0.0 { t3589 } else { 0.0 };
+    let t3747 = t2294 * t3745 - t3746;
+    let t3748 = if t830 != 0.0 { t3747 } else { 0.0 };
+    w[19] = t3748;
+    let t3749 = t719 * t3744 + t717 * t3748;
+    w[20] = t3749;
+    let t3751 = if t836 != 0.0 { 0.0 } else { t3749 * t835 };
+    w[21] = t3751;
+    let t3753 = if t838 != 0.0 { 0.0 } else { t3751 * t837 };
+    w[26] = t3753;
+    let t3754 = p[111] * t3753;
+    w[27] = t3754;
+    let t3755 = if t725 != 0.0 { t3647 } else { 0.0 };
+    let t3756 = if t725 != 0.0 { t3655 } else { 0.0 };
+    let t3757 = t2294 * t3755 + t3756;
+    let t3758 = if t830 != 0.0 { t3757 } else { 0.0 };
+    let t3759 = if t725 != 0.0 { t3607 } else { 0.0 };
+    let t3760 = t2294 * t3740 - t3759;
+    let t3761 = if t830 != 0.0 { t3760 } else { 0.0 };
+    let t3762 = -(t834 / t831);
+    w[28] = t3762;
+    let t3765 = -(t837 / t829);
+    w[29] = t3765;
+    let t3767 = if t838 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 {
+        let t3764 = if t836 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t3570 - p[111]
-                } else {
-                    if t974 != 0.0 {
-                        t906 * t3579 - p[111]
-                    } else {
-                        if t973 != 0.0 {
-                            t906 * t3581 - p[111]
-                        } else {
-                            if t955 != 0.0 {
-                                t906 * t3593 - p[111]
-                            } else {
-                                t906 * t3605 - p[111]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3614 = t1080 * t3613;
-    let t3615 = if t991 != 0.0 { t3614 } else { 0.0 };
-    let t3616 = if t995 != 0.0 { t3615 } else { 0.0 };
-    let t3620 = if t832 != 0.0 {
-        if t863 != 0.0 { t859 * t3566 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3621 = -t3620;
-    let t3622 = if t1012 != 0.0 { t933 * t3559 } else { t3621 };
-    let t3625 = if t1021 != 0.0 { t945 * t3577 } else { t3621 };
-    let t3630 = t914 * t3590 - t920;
-    let t3632 = if t930 != 0.0 {
-        let t3628 = if t910 != 0.0 { t3620 } else { t3621 };
-        -t3628
-    } else {
-        t925 * t3588 + t917 * t3630
-    };
-    let t3635 = t883 * t3601 - t889;
-    let t3637 = if t905 != 0.0 {
-        if t858 != 0.0 { t3620 } else { t3621 }
-    } else {
-        t902 * t3599 + t886 * t3635
-    };
-    let t3645 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t3622
-                } else {
-                    if t974 != 0.0 {
-                        t906 * t3625
-                    } else {
-                        if t973 != 0.0 {
-                            t906 * t3620
-                        } else {
-                            if t955 != 0.0 { t906 * -t3632 } else { t906 * t3637 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3646 = -(t1080 * t3645);
-    let t3647 = if t991 != 0.0 { t3646 } else { 0.0 };
-    let t3650 = if t1103 != 0.0 { 0.0 } else { t853 + t853 };
-    let t3651 = t1102 * t3650;
-    let t3652 = if t1101 != 0.0 { 0.0 } else { t3651 };
-    let t3653 = t1100 * t3652;
-    let t3657 = if t1103 != 0.0 {
-        0.0
-    } else {
-        let t3655 = if t1101 != 0.0 {
-            0.0
-        } else {
-            let t3648 = if t995 != 0.0 { t3647 } else { 0.0 };
-            t1100 * (t1568 + t853 * t3616 + t845 * t3648)
-                + t1569 * -(t997 * t3653 + t3652 * t1570)
+            t835 * (t719 * t3758 + (p[111] * t3748 + t717 * t3761))
+                + t3749 * -(t832 * t844 + t843 * t3762)
         };
-        t1102 * t3655 + t1574 * (t3651 * t1575)
+        t837 * t3764 + t3751 * (t842 * t3765)
     };
-    let t3658 = t1579 + t853 * t3657;
-    let t3659 = if t991 != 0.0 { 0.0 } else { t3614 };
-    let t3660 = if t987 != 0.0 { t3659 } else { 0.0 };
-    let t3661 = if t1004 != 0.0 { t3660 } else { 0.0 };
-    let t3662 = if t991 != 0.0 { 0.0 } else { t3646 };
-    let t3663 = if t987 != 0.0 { t3662 } else { 0.0 };
-    let t3666 = if t1129 != 0.0 { 0.0 } else { t1000 + t1000 };
-    let t3667 = t1128 * t3666;
-    let t3668 = if t1127 != 0.0 { 0.0 } else { t3667 };
-    let t3669 = t1126 * t3668;
-    let t3673 = if t1129 != 0.0 {
-        0.0
-    } else {
-        let t3671 = if t1127 != 0.0 {
-            0.0
-        } else {
-            let t3664 = if t1004 != 0.0 { t3663 } else { 0.0 };
-            t1126 * (t1552 + t1000 * t3661 + t982 * t3664)
-                + t1553 * -(t1006 * t3669 + t3668 * t1554)
-        };
-        t1128 * t3671 + t1558 * (t3667 * t1559)
-    };
-    let t3674 = t1563 + t1000 * t3673;
-    let t3675 = if t987 != 0.0 { 0.0 } else { t3662 };
-    let t3676 = if t981 != 0.0 { 0.0 } else { t3675 };
-    let t3677 = if t978 != 0.0 { 0.0 } else { t3676 };
-    let t3678 = if t974 != 0.0 { 0.0 } else { t3677 };
-    let t3679 = if t973 != 0.0 { 0.0 } else { t3678 };
-    let t3680 = if t955 != 0.0 { t3679 } else { 0.0 };
-    let t3694 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t3653 } else { t3621 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t3669 } else { t3621 }
-        } else {
-            if t981 != 0.0 {
-                t3621
-            } else {
-                if t978 != 0.0 {
-                    -t3622
-                } else {
-                    if t974 != 0.0 {
-                        -t3625
-                    } else {
-                        if t973 != 0.0 {
-                            t3621
-                        } else {
-                            if t955 != 0.0 { t3632 } else { -t3637 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3698 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t3694 } }
-    };
-    let t3699 = if t978 != 0.0 { 0.0 } else { t3698 };
-    let t3700 = if t974 != 0.0 { 0.0 } else { t3699 };
-    let t3701 = if t973 != 0.0 { 0.0 } else { t3700 };
-    let t3702 = if t955 != 0.0 { t3701 } else { 0.0 };
-    let t3703 = t3680 - t906 * t3702;
-    let t3704 = if t930 != 0.0 { 0.0 } else { t3703 };
-    let t3705 = t1234 * t3588 + t917 * t3704;
-    let t3716 = if t991 != 0.0 {
-        if t995 != 0.0 { t997 + t853 * t3653 } else { t3581 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t1006 + t1000 * t3669 } else { t3581 }
-        } else {
-            if t981 != 0.0 {
-                t3581
-            } else {
-                if t978 != 0.0 {
-                    t3570
-                } else {
-                    if t974 != 0.0 {
-                        t3579
-                    } else {
-                        if t973 != 0.0 {
-                            t3581
-                        } else {
-                            if t955 != 0.0 { t3593 } else { t3605 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3720 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t3716 } }
-    };
-    let t3721 = if t978 != 0.0 { 0.0 } else { t3720 };
-    let t3722 = if t974 != 0.0 { 0.0 } else { t3721 };
-    let t3723 = if t973 != 0.0 { 0.0 } else { t3722 };
-    let t3724 = if t955 != 0.0 { t3723 } else { 0.0 };
-    let t3725 = if t987 != 0.0 { 0.0 } else { t3659 };
-    let t3726 = if t981 != 0.0 { 0.0 } else { t3725 };
-    let t3727 = if t978 != 0.0 { 0.0 } else { t3726 };
-    let t3728 = if t974 != 0.0 { 0.0 } else { t3727 };
-    let t3729 = if t973 != 0.0 { 0.0 } else { t3728 };
-    let t3730 = if t955 != 0.0 { t3729 } else { 0.0 };
-    let t3731 = t906 * t3724 + t3730;
-    let t3732 = if t930 != 0.0 { 0.0 } else { t3731 };
-    let t3733 = t1287 * t3588 + t917 * t3732;
-    let t3735 = if t1178 != 0.0 {
-        0.0
-    } else {
-        t1177 * (t914 * t3705 - t1349 + t912 * t3733) + t1350 * (t3590 * t1351)
-    };
-    let t3738 = if t1172 != 0.0 {
-        0.0
-    } else {
-        let t3736 = t1234 * t3630 + t925 * t3704 + (t1287 * t3591 + t921 * t3732);
-        t1171 * t3736 + t1355 * -(t917 * t3588 + t3587 * t1356)
-    };
-    let t3739 = t914 * (t3735 + t3738) - t1364;
-    let t3740 = t1349 * t3590 + t920 * t3705 + t7 * -t3733 + t3739;
-    let t3741 = if t978 != 0.0 { t3720 } else { 0.0 };
-    let t3742 = if t973 != 0.0 { t3722 } else { 0.0 };
-    let t3743 = if t978 != 0.0 { t3726 } else { 0.0 };
-    let t3744 = t906 * t3741 + t3743;
-    let t3745 = if t1012 != 0.0 { t3744 } else { 0.0 };
-    let t3746 = if t978 != 0.0 { t3698 } else { 0.0 };
-    let t3747 = if t978 != 0.0 { t3676 } else { 0.0 };
-    let t3748 = t906 * t3746 - t3747;
-    let t3749 = if t1012 != 0.0 { t3748 } else { 0.0 };
-    let t3753 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t3751 = if t1141 != 0.0 {
-            0.0
-        } else {
-            t1140 * (p[111] * t1372 + t936 * t3745 + t933 * t3749)
-                + t1377 * -(t1014 * t3559 + t3558 * t1390)
-        };
-        t1142 * t3751 + t1379 * (t3557 * t1393)
-    };
-    let t3754 = t1382 + t936 * t3753;
-    let t3755 = t3754 + (t1372 * t3559 + t1014 * t3745 + t3754);
-    let t3756 = t3674 + (t1552 * t3669 + t1006 * t3661 + t3674)
-        - (t3739 + t3740 + p[111] * (t3741 + (t3742 + t3724) - t3755));
-    let t3757 = if t955 != 0.0 { 0.0 } else { t3701 };
-    let t3758 = if t955 != 0.0 { 0.0 } else { t3679 };
-    let t3759 = t906 * t3757 - t3758;
-    let t3760 = if t905 != 0.0 { 0.0 } else { t3759 };
-    let t3761 = t1092 * t3599 + t886 * t3760;
-    let t3762 = if t955 != 0.0 { 0.0 } else { t3723 };
-    let t3763 = if t955 != 0.0 { 0.0 } else { t3729 };
-    let t3764 = -(t906 * t3762 + t3763);
-    let t3765 = if t905 != 0.0 { 0.0 } else { t3764 };
-    let t3766 = t1402 * t3599 + t886 * t3765;
-    let t3768 = if t1186 != 0.0 {
-        0.0
-    } else {
-        t1185 * (t883 * t3761 - t1409 + t881 * t3766) + t1410 * (t3601 * t1411)
-    };
-    let t3771 = if t1095 != 0.0 {
-        0.0
-    } else {
-        let t3769 = t1092 * t3635 + t902 * t3760 + (t1402 * t3602 + t890 * t3765);
-        t1094 * t3769 + t1415 * -(t886 * t3599 + t3598 * t1416)
-    };
-    let t3772 = t883 * (t3768 + t3771) - t1424;
-    let t3773 = t3772 + (t1409 * t3601 + t889 * t3761 + t7 * t3766 + t3772);
-    let t3774 = if t974 != 0.0 { t3721 } else { 0.0 };
-    let t3775 = if t974 != 0.0 { t3727 } else { 0.0 };
-    let t3776 = t906 * t3774 + t3775;
-    let t3777 = if t1021 != 0.0 { t3776 } else { 0.0 };
-    let t3778 = if t974 != 0.0 { t3699 } else { 0.0 };
-    let t3779 = if t974 != 0.0 { t3677 } else { 0.0 };
-    let t3780 = t906 * t3778 - t3779;
-    let t3781 = if t1021 != 0.0 { t3780 } else { 0.0 };
-    let t3785 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t3783 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (p[111] * t1430 + t948 * t3777 + t945 * t3781)
-                + t1435 * -(t1023 * t3577 + t3576 * t1448)
-        };
-        t1157 * t3783 + t1437 * (t3575 * t1451)
-    };
-    let t3786 = t1440 + t948 * t3785;
-    let t3787 = t3786 + (t1430 * t3577 + t1023 * t3777 + t3786);
-    let t3788 = t3658 + (t1568 * t3653 + t997 * t3616 + t3658)
-        + (t3756 - (t3773 + p[111] * (t3774 + t3762 - t3787)));
-    let t3805 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t3789 = if t1021 != 0.0 { 0.0 } else { t3776 };
-            let t3790 = if t1012 != 0.0 { 0.0 } else { t3744 };
-            let t3791 = if t905 != 0.0 { t3764 } else { 0.0 };
-            let t3792 = if t858 != 0.0 { t3791 } else { 0.0 };
-            let t3793 = if t930 != 0.0 { t3731 } else { 0.0 };
-            let t3794 = -t3793;
-            let t3795 = if t910 != 0.0 { t3794 } else { 0.0 };
-            let t3796 = if t981 != 0.0 { t3725 } else { 0.0 };
-            let t3797 = if t973 != 0.0 { t3728 } else { 0.0 };
-            let t3798 = if t1004 != 0.0 { 0.0 } else { t3660 };
-            let t3799 = if t995 != 0.0 { 0.0 } else { t3615 };
-            let t3800 = if t858 != 0.0 { 0.0 } else { t3791 };
-            let t3801 = if t910 != 0.0 { 0.0 } else { t3794 };
-            let t3802 = t906 * t3742 + t3796 + t3797 + t3798 + t3799 + t3800 + t3801;
-            t3789 + t3790 + t3792 + t3795 - t3802
+    let t3768 = t3754 + t717 * t3767;
+    let t3769 = t3768 + (t3748 * t844 + t832 * t3761 + t3768);
+    let t3770 = t3739 + (t3722 * t874 + t707 * t3721 + t3739)
+        + p[111] * (t3740 + t3602 - t3769);
+    let t3781 = if t612 != 0.0 { t3634 } else { 0.0 };
+    let t3783 = if t605 != 0.0 { t3633 } else { 0.0 };
+    let t3790 = if t617 != 0.0 {
+        if t579 != 0.0 {
+            let t3771 = if t830 != 0.0 { 0.0 } else { t3743 };
+            let t3772 = if t809 != 0.0 { 0.0 } else { t3685 };
+            let t3773 = if t715 != 0.0 { t3715 } else { 0.0 };
+            let t3774 = if t652 != 0.0 { t3773 } else { 0.0 };
+            let t3775 = if t694 != 0.0 { t3641 } else { 0.0 };
+            let t3776 = -t3775;
+            let t3777 = if t655 != 0.0 { t3776 } else { 0.0 };
+            let t3778 = if t742 != 0.0 { t3628 } else { 0.0 };
+            let t3779 = if t651 != 0.0 { t3635 } else { 0.0 };
+            let t3780 = if t742 != 0.0 { t3638 } else { 0.0 };
+            let t3782 = if t790 != 0.0 { 0.0 } else { t3781 };
+            let t3784 = if t757 != 0.0 { 0.0 } else { t3783 };
+            let t3785 = if t652 != 0.0 { 0.0 } else { t3773 };
+            let t3786 = if t655 != 0.0 { 0.0 } else { t3776 };
+            let t3787 = t2294 * t3778 + t3779 + t3780 + t3782 + t3784 + t3785 + t3786;
+            t3771 + t3772 + t3774 + t3777 - t3787
         } else {
             0.0
         }
     } else {
         0.0
     };
-    let t3827 = if t1114 != 0.0 {
+    w[33] = t3790;
+    let t3801 = if t612 != 0.0 { t3586 } else { 0.0 };
+    let t3803 = if t605 != 0.0 { t3585 } else { 0.0 };
+    let t3810 = if t617 != 0.0 {
+        if t579 != 0.0 {
+            let t3791 = if t742 != 0.0 { t3579 } else { 0.0 };
+            let t3792 = if t715 != 0.0 { t3593 } else { 0.0 };
+            let t3793 = if t652 != 0.0 { t3792 } else { 0.0 };
+            let t3794 = if t694 != 0.0 { t3616 } else { 0.0 };
+            let t3795 = -t3794;
+            let t3796 = if t655 != 0.0 { t3795 } else { 0.0 };
+            let t3797 = if t651 != 0.0 { t3587 } else { 0.0 };
+            let t3798 = if t742 != 0.0 { t3590 } else { 0.0 };
+            let t3799 = if t830 != 0.0 { 0.0 } else { t3747 };
+            let t3800 = if t809 != 0.0 { 0.0 } else { t3689 };
+            let t3802 = if t790 != 0.0 { 0.0 } else { t3801 };
+            let t3804 = if t757 != 0.0 { 0.0 } else { t3803 };
+            let t3805 = if t652 != 0.0 { 0.0 } else { t3792 };
+            let t3806 = if t655 != 0.0 { 0.0 } else { t3795 };
+            let t3807 = t3797 + t3798 + t3799 + t3800 + t3802 + t3804 + t3805 + t3806;
+            t2294 * t3791 + t3793 + t3796 - t3807
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t3811 = t580 * t3790 + t613 * t3810;
+    w[35] = t3811;
+    let t3813 = if t773 != 0.0 { 0.0 } else { t3811 * t772 };
+    w[38] = t3813;
+    let t3815 = if t775 != 0.0 { 0.0 } else { t3813 * t774 };
+    w[39] = t3815;
+    let t3823 = if t742 != 0.0 { t3648 } else { 0.0 };
+    let t3826 = if t612 != 0.0 { t3652 } else { 0.0 };
+    let t3828 = if t605 != 0.0 { t3651 } else { 0.0 };
+    let t3835 = if t617 != 0.0 {
+        if t579 != 0.0 {
+            let t3816 = if t830 != 0.0 { 0.0 } else { t3757 };
+            let t3817 = if t809 != 0.0 { 0.0 } else { t3699 };
+            let t3818 = if t715 != 0.0 { t3719 } else { 0.0 };
+            let t3819 = if t652 != 0.0 { t3818 } else { 0.0 };
+            let t3820 = if t694 != 0.0 { t3659 } else { 0.0 };
+            let t3821 = -t3820;
+            let t3822 = if t655 != 0.0 { t3821 } else { 0.0 };
+            let t3824 = if t651 != 0.0 { t3653 } else { 0.0 };
+            let t3825 = if t742 != 0.0 { t3656 } else { 0.0 };
+            let t3827 = if t790 != 0.0 { 0.0 } else { t3826 };
+            let t3829 = if t757 != 0.0 { 0.0 } else { t3828 };
+            let t3830 = if t652 != 0.0 { 0.0 } else { t3818 };
+            let t3831 = if t655 != 0.0 { 0.0 } else { t3821 };
+            let t3832 = t2294 * t3823 + t3824 + t3825 + t3827 + t3829 + t3830 + t3831;
+            t3816 + t3817 + t3819 + t3822 - t3832
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t3845 = if t612 != 0.0 { t3604 } else { 0.0 };
+    let t3847 = if t605 != 0.0 { t3603 } else { 0.0 };
+    let t3854 = if t617 != 0.0 {
+        if t579 != 0.0 {
+            let t3836 = if t715 != 0.0 { t3611 } else { 0.0 };
+            let t3837 = if t652 != 0.0 { t3836 } else { 0.0 };
+            let t3838 = if t694 != 0.0 { t3620 } else { 0.0 };
+            let t3839 = -t3838;
+            let t3840 = if t655 != 0.0 { t3839 } else { 0.0 };
+            let t3841 = if t651 != 0.0 { t3605 } else { 0.0 };
+            let t3842 = if t742 != 0.0 { t3608 } else { 0.0 };
+            let t3843 = if t830 != 0.0 { 0.0 } else { t3760 };
+            let t3844 = if t809 != 0.0 { 0.0 } else { t3702 };
+            let t3846 = if t790 != 0.0 { 0.0 } else { t3845 };
+            let t3848 = if t757 != 0.0 { 0.0 } else { t3847 };
+            let t3849 = if t652 != 0.0 { 0.0 } else { t3836 };
+            let t3850 = if t655 != 0.0 { 0.0 } else { t3839 };
+            let t3851 = t3841 + t3842 + t3843 + t3844 + t3846 + t3848 + t3849 + t3850;
+            t2294 * t3682 + t3837 + t3840 - t3851
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t3855 = -(t771 / t618);
+    w[40] = t3855;
+    let t3858 = -(t774 / t616);
+    w[43] = t3858;
+    let t3860 = if t775 != 0.0 {
         0.0
     } else {
-        let t3825 = if t1112 != 0.0 {
+        let t3857 = if t773 != 0.0 {
             0.0
         } else {
-            let t3823 = if t863 != 0.0 {
-                if t832 != 0.0 {
-                    let t3806 = if t973 != 0.0 { t3700 } else { 0.0 };
-                    let t3807 = if t905 != 0.0 { t3759 } else { 0.0 };
-                    let t3808 = if t858 != 0.0 { t3807 } else { 0.0 };
-                    let t3809 = if t930 != 0.0 { t3703 } else { 0.0 };
-                    let t3810 = -t3809;
-                    let t3811 = if t910 != 0.0 { t3810 } else { 0.0 };
-                    let t3812 = if t981 != 0.0 { t3675 } else { 0.0 };
-                    let t3813 = if t973 != 0.0 { t3678 } else { 0.0 };
-                    let t3814 = if t1021 != 0.0 { 0.0 } else { t3780 };
-                    let t3815 = if t1012 != 0.0 { 0.0 } else { t3748 };
-                    let t3816 = if t1004 != 0.0 { 0.0 } else { t3663 };
-                    let t3817 = if t995 != 0.0 { 0.0 } else { t3647 };
-                    let t3818 = if t858 != 0.0 { 0.0 } else { t3807 };
-                    let t3819 = if t910 != 0.0 { 0.0 } else { t3810 };
-                    let t3820 = t3812 + t3813 + t3814 + t3815 + t3816 + t3817 + t3818
-                        + t3819;
-                    t906 * t3806 + t3808 + t3811 - t3820
+            t772 * (t580 * t3835 + (t3810 + t613 * t3854))
+                + t3811 * -(t619 * t780 + t779 * t3855)
+        };
+        t774 * t3857 + t3813 * (t778 * t3858)
+    };
+    let t3861 = t3815 + t613 * t3860;
+    let t3862 = t3712 - t3770 + (t3861 + (t3810 * t780 + t619 * t3854 + t3861));
+    let t3863 = if t790 != 0.0 { t3826 } else { 0.0 };
+    let t3864 = if t790 != 0.0 { t3845 } else { 0.0 };
+    let t3865 = if t790 != 0.0 { t3801 } else { 0.0 };
+    let t3866 = if t790 != 0.0 { t3781 } else { 0.0 };
+    let t3867 = t786 * t3866 + t607 * t3865;
+    let t3868 = -(t793 / t791);
+    let t3872 = if t795 != 0.0 { 0.0 } else { t3867 * t794 };
+    let t3873 = -(t796 / t789);
+    let t3875 = if t797 != 0.0 {
+        0.0
+    } else {
+        let t3870 = if t795 != 0.0 {
+            0.0
+        } else {
+            t794 * (t786 * t3863 + (t607 * t3864 - t3865))
+                + t3867 * -(t792 * t803 + t802 * t3868)
+        };
+        t796 * t3870 + t3872 * (t801 * t3873)
+    };
+    let t3877 = if t797 != 0.0 { 0.0 } else { t3872 * t796 };
+    let t3878 = t607 * t3875 - t3877;
+    let t3879 = if t757 != 0.0 { t3828 } else { 0.0 };
+    let t3880 = if t757 != 0.0 { t3847 } else { 0.0 };
+    let t3881 = if t757 != 0.0 { t3803 } else { 0.0 };
+    let t3882 = if t757 != 0.0 { t3783 } else { 0.0 };
+    w[48] = t3882;
+    let t3883 = t647 * t3882 + t596 * t3881;
+    let t3884 = -(t760 / t758);
+    let t3888 = if t762 != 0.0 { 0.0 } else { t3883 * t761 };
+    let t3889 = -(t763 / t756);
+    let t3891 = if t764 != 0.0 {
+        0.0
+    } else {
+        let t3886 = if t762 != 0.0 {
+            0.0
+        } else {
+            t761 * (t647 * t3879 + (t596 * t3880 - t3881))
+                + t3883 * -(t759 * t769 + t768 * t3884)
+        };
+        t763 * t3886 + t3888 * (t767 * t3889)
+    };
+    let t3893 = if t764 != 0.0 { 0.0 } else { t3888 * t763 };
+    let t3894 = t596 * t3891 - t3893;
+    let t3895 = t3862 - (t3878 + (t3865 * t803 + t792 * t3864 + t3878))
+        - (t3894 + (t3881 * t769 + t759 * t3880 + t3894));
+    let t3896 = if t2706 != 0.0 { 0.0 } else { p[155] };
+    let t3897 = if t2293 != 0.0 { 0.0 } else { p[149] };
+    w[51] = t3897;
+    let t3899 = if p[133] != 0.0 {
+        if t2293 != 0.0 { p[149] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3900 = t3896 + x[17] * t3897 + t3899;
+    w[53] = t3900;
+    let t3901 = if t440 != 0.0 { t3900 } else { 0.0 };
+    w[55] = t3901;
+    let t3905 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t1671 * t3901 } }
+    };
+    let t3906 = if t410 != 0.0 { 0.0 } else { t3905 };
+    let t3907 = if t412 != 0.0 { 0.0 } else { t3906 };
+    let t3908 = if t429 != 0.0 { 0.0 } else { t3907 };
+    let t3909 = if t431 != 0.0 { 0.0 } else { t3908 };
+    let t3910 = -t3901;
+    w[56] = t3910;
+    let t3912 = if t440 != 0.0 { x[13] * t3900 + x[17] * t2804 } else { 0.0 };
+    let t3913 = -(t2318 * t3910 + t3912);
+    let t3914 = if t292 != 0.0 { 0.0 } else { t3913 };
+    let t3915 = if t299 != 0.0 { 0.0 } else { t3914 };
+    let t3916 = if t338 != 0.0 { 0.0 } else { t3915 };
+    let t3917 = if t410 != 0.0 { 0.0 } else { t3916 };
+    let t3918 = if t412 != 0.0 { 0.0 } else { t3917 };
+    let t3919 = if t429 != 0.0 { 0.0 } else { t3918 };
+    let t3920 = if t431 != 0.0 { 0.0 } else { t3919 };
+    let t3921 = t2294 * t3909 - t3920;
+    let t3922 = if t402 != 0.0 { 0.0 } else { t3921 };
+    w[61] = t3922;
+    let t3926 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3901 * t572 } }
+    };
+    let t3927 = if t410 != 0.0 { 0.0 } else { t3926 };
+    let t3928 = if t412 != 0.0 { 0.0 } else { t3927 };
+    let t3929 = if t429 != 0.0 { 0.0 } else { t3928 };
+    let t3930 = if t431 != 0.0 { 0.0 } else { t3929 };
+    let t3931 = -(t3910 * t2306);
+    let t3932 = if t292 != 0.0 { 0.0 } else { t3931 };
+    let t3933 = if t299 != 0.0 { 0.0 } else { t3932 };
+    let t3934 = if t338 != 0.0 { 0.0 } else { t3933 };
+    let t3935 = if t410 != 0.0 { 0.0 } else { t3934 };
+    let t3936 = if t412 != 0.0 { 0.0 } else { t3935 };
+    let t3937 = if t429 != 0.0 { 0.0 } else { t3936 };
+    let t3938 = if t431 != 0.0 { 0.0 } else { t3937 };
+    let t3939 = t2294 * t3930 - t3938;
+    let t3940 = if t402 != 0.0 { 0.0 } else { t3939 };
+    let t3941 = t3922 * t557 + t391 * t3940;
+    let t3942 = if t431 != 0.0 { t3919 } else { 0.0 };
+    let t3943 = if t431 != 0.0 { t3908 } else { 0.0 };
+    let t3944 = t3942 - t2294 * t3943;
+    let t3945 = if t381 != 0.0 { 0.0 } else { t3944 };
+    w[62] = t3945;
+    let t3946 = if t431 != 0.0 { t3937 } else { 0.0 };
+    let t3947 = if t431 != 0.0 { t3929 } else { 0.0 };
+    let t3948 = t3946 - t2294 * t3947;
+    let t3949 = if t381 != 0.0 { 0.0 } else { t3948 };
+    let t3950 = t3945 * t543 + t368 * t3949;
+    let t3954 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t2065 * t3910 } }
+    };
+    let t3955 = if t410 != 0.0 { 0.0 } else { t3954 };
+    let t3956 = if t412 != 0.0 { 0.0 } else { t3955 };
+    let t3957 = if t429 != 0.0 { 0.0 } else { t3956 };
+    let t3958 = if t431 != 0.0 { t3957 } else { 0.0 };
+    let t3960 = if t440 != 0.0 { x[14] * t3900 + x[17] * t2792 } else { 0.0 };
+    let t3961 = t2342 * t3910 + t3960;
+    let t3962 = if t292 != 0.0 { 0.0 } else { t3961 };
+    let t3963 = if t299 != 0.0 { 0.0 } else { t3962 };
+    let t3964 = if t338 != 0.0 { 0.0 } else { t3963 };
+    let t3965 = if t410 != 0.0 { 0.0 } else { t3964 };
+    let t3966 = if t412 != 0.0 { 0.0 } else { t3965 };
+    let t3967 = if t429 != 0.0 { 0.0 } else { t3966 };
+    let t3968 = if t431 != 0.0 { t3967 } else { 0.0 };
+    let t3969 = t2294 * t3958 + t3968;
+    let t3970 = if t381 != 0.0 { 0.0 } else { t3969 };
+    w[63] = t3970;
+    let t3974 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3910 * t1799 } }
+    };
+    let t3975 = if t410 != 0.0 { 0.0 } else { t3974 };
+    let t3976 = if t412 != 0.0 { 0.0 } else { t3975 };
+    let t3977 = if t429 != 0.0 { 0.0 } else { t3976 };
+    let t3978 = if t431 != 0.0 { t3977 } else { 0.0 };
+    let t3979 = t3910 * t2330;
+    let t3980 = if t292 != 0.0 { 0.0 } else { t3979 };
+    let t3981 = if t299 != 0.0 { 0.0 } else { t3980 };
+    let t3982 = if t338 != 0.0 { 0.0 } else { t3981 };
+    let t3983 = if t410 != 0.0 { 0.0 } else { t3982 };
+    let t3984 = if t412 != 0.0 { 0.0 } else { t3983 };
+    let t3985 = if t429 != 0.0 { 0.0 } else { t3984 };
+    let t3986 = if t431 != 0.0 { t3985 } else { 0.0 };
+    let t3987 = t2294 * t3978 + t3986;
+    let t3988 = if t381 != 0.0 { 0.0 } else { t3987 };
+    let t3989 = t3970 * t543 + t368 * t3988;
+    let t3990 = t368 * t3970;
+    let t3991 = t368 * t3945;
+    w[65] = t3991;
+    let t3992 = t357 * t3991 + t349 * t3990;
+    w[67] = t3992;
+    let t3993 = -(t544 / t371);
+    w[69] = t3993;
+    let t3995 = if t545 != 0.0 {
+        0.0
+    } else {
+        t544 * (t357 * t3950 + (t349 * t3989 - t3990)) + t3992 * (t547 * t3993)
+    };
+    let t3997 = t376 * t3945 + t372 * t3970;
+    w[77] = t3997;
+    let t3998 = -(t537 / t367);
+    w[78] = t3998;
+    let t4000 = if t539 != 0.0 {
+        0.0
+    } else {
+        let t3996 = t3945 * t548 + t376 * t3949 + (t3970 * t1785 + t372 * t3988);
+        t538 * t3996 + t3997 * -(t368 * t543 + t542 * t3998)
+    };
+    let t4001 = t3995 + t4000;
+    let t4003 = if t545 != 0.0 { 0.0 } else { t3992 * t544 };
+    let t4005 = if t539 != 0.0 { 0.0 } else { t3997 * t538 };
+    let t4006 = t4003 + t4005;
+    w[79] = t4006;
+    let t4007 = t349 * t4001 - t4006;
+    let t4008 = t4007 + (t1 * t3950 + (t3990 * t547 + t371 * t3989) + t4007);
+    let t4009 = if t410 != 0.0 { t3926 } else { 0.0 };
+    let t4010 = if t429 != 0.0 { t3928 } else { 0.0 };
+    let t4011 = if t410 != 0.0 { t3954 } else { 0.0 };
+    let t4012 = if t410 != 0.0 { t3964 } else { 0.0 };
+    let t4013 = t2294 * t4011 + t4012;
+    let t4014 = if t496 != 0.0 { t4013 } else { 0.0 };
+    w[80] = t4014;
+    let t4015 = if t410 != 0.0 { t3905 } else { 0.0 };
+    let t4016 = if t410 != 0.0 { t3916 } else { 0.0 };
+    let t4017 = t2294 * t4015 - t4016;
+    let t4018 = if t496 != 0.0 { t4017 } else { 0.0 };
+    w[83] = t4018;
+    let t4019 = t360 * t4014 + t352 * t4018;
+    w[84] = t4019;
+    let t4021 = if t502 != 0.0 { 0.0 } else { t4019 * t501 };
+    w[85] = t4021;
+    let t4023 = if t504 != 0.0 { 0.0 } else { t4021 * t503 };
+    w[86] = t4023;
+    let t4024 = p[111] * t4023;
+    w[87] = t4024;
+    let t4025 = if t410 != 0.0 { t3974 } else { 0.0 };
+    let t4026 = if t410 != 0.0 { t3982 } else { 0.0 };
+    let t4027 = t2294 * t4025 + t4026;
+    let t4028 = if t496 != 0.0 { t4027 } else { 0.0 };
+    let t4029 = if t410 != 0.0 { t3934 } else { 0.0 };
+    let t4030 = t2294 * t4009 - t4029;
+    let t4031 = if t496 != 0.0 { t4030 } else { 0.0 };
+    let t4032 = -(t500 / t497);
+    w[88] = t4032;
+    let t4035 = -(t503 / t495);
+    w[89] = t4035;
+    let t4037 = if t504 != 0.0 {
+        0.0
+    } else {
+        let t4034 = if t502 != 0.0 {
+            0.0
+        } else {
+            t501 * (t360 * t4028 + (p[111] * t4018 + t352 * t4031))
+                + t4019 * -(t498 * t510 + t509 * t4032)
+        };
+        t503 * t4034 + t4021 * (t508 * t4035)
+    };
+    let t4038 = t4024 + t352 * t4037;
+    let t4039 = t4038 + (t4018 * t510 + t498 * t4031 + t4038);
+    let t4040 = t3895 + t1 * t3941
+        - (t4008 + p[111] * (t4009 + (t4010 + t3947) - t4039));
+    let t4041 = if t431 != 0.0 { 0.0 } else { t3957 };
+    let t4042 = if t431 != 0.0 { 0.0 } else { t3967 };
+    let t4043 = -(t2294 * t4041 + t4042);
+    let t4044 = if t402 != 0.0 { 0.0 } else { t4043 };
+    w[90] = t4044;
+    let t4045 = if t431 != 0.0 { 0.0 } else { t3977 };
+    let t4046 = if t431 != 0.0 { 0.0 } else { t3985 };
+    let t4047 = -(t2294 * t4045 + t4046);
+    let t4048 = if t402 != 0.0 { 0.0 } else { t4047 };
+    let t4049 = t4044 * t557 + t391 * t4048;
+    let t4050 = t391 * t4044;
+    let t4051 = t391 * t3922;
+    w[91] = t4051;
+    let t4052 = t354 * t4051 + t346 * t4050;
+    w[92] = t4052;
+    let t4053 = -(t558 / t394);
+    w[93] = t4053;
+    let t4055 = if t559 != 0.0 {
+        0.0
+    } else {
+        t558 * (t354 * t3941 + (t346 * t4049 - t4050)) + t4052 * (t561 * t4053)
+    };
+    let t4057 = t399 * t3922 + t395 * t4044;
+    w[94] = t4057;
+    let t4058 = -(t552 / t390);
+    w[100] = t4058;
+    let t4060 = if t554 != 0.0 {
+        0.0
+    } else {
+        let t4056 = t3922 * t562 + t399 * t3940 + (t4044 * t1789 + t395 * t4048);
+        t553 * t4056 + t4057 * -(t391 * t557 + t556 * t4058)
+    };
+    let t4061 = t4055 + t4060;
+    let t4063 = if t559 != 0.0 { 0.0 } else { t4052 * t558 };
+    let t4065 = if t554 != 0.0 { 0.0 } else { t4057 * t553 };
+    let t4066 = t4063 + t4065;
+    w[101] = t4066;
+    let t4067 = t346 * t4061 - t4066;
+    let t4068 = if t412 != 0.0 { t3927 } else { 0.0 };
+    let t4069 = if t412 != 0.0 { t3955 } else { 0.0 };
+    let t4070 = if t412 != 0.0 { t3965 } else { 0.0 };
+    let t4071 = t2294 * t4069 + t4070;
+    let t4072 = if t517 != 0.0 { t4071 } else { 0.0 };
+    w[102] = t4072;
+    let t4073 = if t412 != 0.0 { t3906 } else { 0.0 };
+    let t4074 = if t412 != 0.0 { t3917 } else { 0.0 };
+    let t4075 = t2294 * t4073 - t4074;
+    let t4076 = if t517 != 0.0 { t4075 } else { 0.0 };
+    w[104] = t4076;
+    let t4077 = t406 * t4072 + t404 * t4076;
+    w[107] = t4077;
+    let t4079 = if t523 != 0.0 { 0.0 } else { t4077 * t522 };
+    w[108] = t4079;
+    let t4081 = if t525 != 0.0 { 0.0 } else { t4079 * t524 };
+    w[109] = t4081;
+    let t4082 = p[111] * t4081;
+    w[110] = t4082;
+    let t4083 = if t412 != 0.0 { t3975 } else { 0.0 };
+    let t4084 = if t412 != 0.0 { t3983 } else { 0.0 };
+    let t4085 = t2294 * t4083 + t4084;
+    let t4086 = if t517 != 0.0 { t4085 } else { 0.0 };
+    let t4087 = if t412 != 0.0 { t3935 } else { 0.0 };
+    let t4088 = t2294 * t4068 - t4087;
+    let t4089 = if t517 != 0.0 { t4088 } else { 0.0 };
+    let t4090 = -(t521 / t518);
+    w[111] = t4090;
+    let t4093 = -(t524 / t516);
+    w[112] = t4093;
+    let t4095 = if t525 != 0.0 {
+        0.0
+    } else {
+        let t4092 = if t523 != 0.0 {
+            0.0
+        } else {
+            t522 * (t406 * t4086 + (p[111] * t4076 + t404 * t4089))
+                + t4077 * -(t519 * t531 + t530 * t4090)
+        };
+        t524 * t4092 + t4079 * (t529 * t4093)
+    };
+    let t4096 = t4082 + t404 * t4095;
+    let t4097 = t4096 + (t4076 * t531 + t519 * t4089 + t4096);
+    let t4098 = t4067 + (t4050 * t561 + t394 * t4049 + t4067)
+        + p[111] * (t4068 + t3930 - t4097);
+    let t4109 = if t299 != 0.0 { t3962 } else { 0.0 };
+    let t4111 = if t292 != 0.0 { t3961 } else { 0.0 };
+    let t4118 = if t304 != 0.0 {
+        if t265 != 0.0 {
+            let t4099 = if t517 != 0.0 { 0.0 } else { t4071 };
+            let t4100 = if t496 != 0.0 { 0.0 } else { t4013 };
+            let t4101 = if t402 != 0.0 { t4043 } else { 0.0 };
+            let t4102 = if t339 != 0.0 { t4101 } else { 0.0 };
+            let t4103 = if t381 != 0.0 { t3969 } else { 0.0 };
+            let t4104 = -t4103;
+            let t4105 = if t342 != 0.0 { t4104 } else { 0.0 };
+            let t4106 = if t429 != 0.0 { t3956 } else { 0.0 };
+            let t4107 = if t338 != 0.0 { t3963 } else { 0.0 };
+            let t4108 = if t429 != 0.0 { t3966 } else { 0.0 };
+            let t4110 = if t477 != 0.0 { 0.0 } else { t4109 };
+            let t4112 = if t444 != 0.0 { 0.0 } else { t4111 };
+            let t4113 = if t339 != 0.0 { 0.0 } else { t4101 };
+            let t4114 = if t342 != 0.0 { 0.0 } else { t4104 };
+            let t4115 = t2294 * t4106 + t4107 + t4108 + t4110 + t4112 + t4113 + t4114;
+            t4099 + t4100 + t4102 + t4105 - t4115
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    w[113] = t4118;
+    let t4129 = if t299 != 0.0 { t3914 } else { 0.0 };
+    let t4131 = if t292 != 0.0 { t3913 } else { 0.0 };
+    let t4138 = if t304 != 0.0 {
+        if t265 != 0.0 {
+            let t4119 = if t429 != 0.0 { t3907 } else { 0.0 };
+            let t4120 = if t402 != 0.0 { t3921 } else { 0.0 };
+            let t4121 = if t339 != 0.0 { t4120 } else { 0.0 };
+            let t4122 = if t381 != 0.0 { t3944 } else { 0.0 };
+            let t4123 = -t4122;
+            let t4124 = if t342 != 0.0 { t4123 } else { 0.0 };
+            let t4125 = if t338 != 0.0 { t3915 } else { 0.0 };
+            let t4126 = if t429 != 0.0 { t3918 } else { 0.0 };
+            let t4127 = if t517 != 0.0 { 0.0 } else { t4075 };
+            let t4128 = if t496 != 0.0 { 0.0 } else { t4017 };
+            let t4130 = if t477 != 0.0 { 0.0 } else { t4129 };
+            let t4132 = if t444 != 0.0 { 0.0 } else { t4131 };
+            let t4133 = if t339 != 0.0 { 0.0 } else { t4120 };
+            let t4134 = if t342 != 0.0 { 0.0 } else { t4123 };
+            let t4135 = t4125 + t4126 + t4127 + t4128 + t4130 + t4132 + t4133 + t4134;
+            t2294 * t4119 + t4121 + t4124 - t4135
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4139 = t266 * t4118 + t300 * t4138;
+    w[114] = t4139;
+    let t4141 = if t460 != 0.0 { 0.0 } else { t4139 * t459 };
+    w[116] = t4141;
+    let t4143 = if t462 != 0.0 { 0.0 } else { t4141 * t461 };
+    w[117] = t4143;
+    let t4151 = if t429 != 0.0 { t3976 } else { 0.0 };
+    let t4154 = if t299 != 0.0 { t3980 } else { 0.0 };
+    let t4156 = if t292 != 0.0 { t3979 } else { 0.0 };
+    let t4163 = if t304 != 0.0 {
+        if t265 != 0.0 {
+            let t4144 = if t517 != 0.0 { 0.0 } else { t4085 };
+            let t4145 = if t496 != 0.0 { 0.0 } else { t4027 };
+            let t4146 = if t402 != 0.0 { t4047 } else { 0.0 };
+            let t4147 = if t339 != 0.0 { t4146 } else { 0.0 };
+            let t4148 = if t381 != 0.0 { t3987 } else { 0.0 };
+            let t4149 = -t4148;
+            let t4150 = if t342 != 0.0 { t4149 } else { 0.0 };
+            let t4152 = if t338 != 0.0 { t3981 } else { 0.0 };
+            let t4153 = if t429 != 0.0 { t3984 } else { 0.0 };
+            let t4155 = if t477 != 0.0 { 0.0 } else { t4154 };
+            let t4157 = if t444 != 0.0 { 0.0 } else { t4156 };
+            let t4158 = if t339 != 0.0 { 0.0 } else { t4146 };
+            let t4159 = if t342 != 0.0 { 0.0 } else { t4149 };
+            let t4160 = t2294 * t4151 + t4152 + t4153 + t4155 + t4157 + t4158 + t4159;
+            t4144 + t4145 + t4147 + t4150 - t4160
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4173 = if t299 != 0.0 { t3932 } else { 0.0 };
+    let t4175 = if t292 != 0.0 { t3931 } else { 0.0 };
+    let t4182 = if t304 != 0.0 {
+        if t265 != 0.0 {
+            let t4164 = if t402 != 0.0 { t3939 } else { 0.0 };
+            let t4165 = if t339 != 0.0 { t4164 } else { 0.0 };
+            let t4166 = if t381 != 0.0 { t3948 } else { 0.0 };
+            let t4167 = -t4166;
+            let t4168 = if t342 != 0.0 { t4167 } else { 0.0 };
+            let t4169 = if t338 != 0.0 { t3933 } else { 0.0 };
+            let t4170 = if t429 != 0.0 { t3936 } else { 0.0 };
+            let t4171 = if t517 != 0.0 { 0.0 } else { t4088 };
+            let t4172 = if t496 != 0.0 { 0.0 } else { t4030 };
+            let t4174 = if t477 != 0.0 { 0.0 } else { t4173 };
+            let t4176 = if t444 != 0.0 { 0.0 } else { t4175 };
+            let t4177 = if t339 != 0.0 { 0.0 } else { t4164 };
+            let t4178 = if t342 != 0.0 { 0.0 } else { t4167 };
+            let t4179 = t4169 + t4170 + t4171 + t4172 + t4174 + t4176 + t4177 + t4178;
+            t2294 * t4010 + t4165 + t4168 - t4179
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4183 = -(t458 / t305);
+    w[118] = t4183;
+    let t4186 = -(t461 / t303);
+    w[119] = t4186;
+    let t4188 = if t462 != 0.0 {
+        0.0
+    } else {
+        let t4185 = if t460 != 0.0 {
+            0.0
+        } else {
+            t459 * (t266 * t4163 + (t4138 + t300 * t4182))
+                + t4139 * -(t306 * t467 + t466 * t4183)
+        };
+        t461 * t4185 + t4141 * (t465 * t4186)
+    };
+    let t4189 = t4143 + t300 * t4188;
+    let t4190 = t4040 - t4098 + (t4189 + (t4138 * t467 + t306 * t4182 + t4189));
+    let t4191 = if t477 != 0.0 { t4154 } else { 0.0 };
+    let t4192 = if t477 != 0.0 { t4173 } else { 0.0 };
+    let t4193 = if t477 != 0.0 { t4129 } else { 0.0 };
+    let t4194 = if t477 != 0.0 { t4109 } else { 0.0 };
+    w[120] = t4194;
+    let t4195 = t473 * t4194 + t294 * t4193;
+    w[121] = t4195;
+    let t4196 = -(t480 / t478);
+    w[122] = t4196;
+    let t4200 = if t482 != 0.0 { 0.0 } else { t4195 * t481 };
+    w[123] = t4200;
+    let t4201 = -(t483 / t476);
+    w[124] = t4201;
+    let t4203 = if t484 != 0.0 {
+        0.0
+    } else {
+        let t4198 = if t482 != 0.0 {
+            0.0
+        } else {
+            t481 * (t473 * t4191 + (t294 * t4192 - t4193))
+                + t4195 * -(t479 * t490 + t489 * t4196)
+        };
+        t483 * t4198 + t4200 * (t488 * t4201)
+    };
+    let t4205 = if t484 != 0.0 { 0.0 } else { t4200 * t483 };
+    w[125] = t4205;
+    let t4206 = t294 * t4203 - t4205;
+    let t4207 = if t444 != 0.0 { t4156 } else { 0.0 };
+    let t4208 = if t444 != 0.0 { t4175 } else { 0.0 };
+    let t4209 = if t444 != 0.0 { t4131 } else { 0.0 };
+    let t4210 = if t444 != 0.0 { t4111 } else { 0.0 };
+    w[126] = t4210;
+    let t4211 = t334 * t4210 + t282 * t4209;
+    let t4212 = -(t447 / t445);
+    let t4216 = if t449 != 0.0 { 0.0 } else { t4211 * t448 };
+    let t4217 = -(t450 / t443);
+    let t4219 = if t451 != 0.0 {
+        0.0
+    } else {
+        let t4214 = if t449 != 0.0 {
+            0.0
+        } else {
+            t448 * (t334 * t4207 + (t282 * t4208 - t4209))
+                + t4211 * -(t446 * t456 + t455 * t4212)
+        };
+        t450 * t4214 + t4216 * (t454 * t4217)
+    };
+    let t4221 = if t451 != 0.0 { 0.0 } else { t4216 * t450 };
+    let t4222 = t282 * t4219 - t4221;
+    let t4223 = t4190 - (t4206 + (t4193 * t490 + t479 * t4192 + t4206))
+        - (t4222 + (t4209 * t456 + t446 * t4208 + t4222));
+    let t4224 = t2787 * t1769;
+    let t4225 = p[112] * t4224;
+    let t4226 = if t8 != 0.0 { 0.0 } else { t4225 };
+    let t4227 = t2787 * t2216;
+    let t4228 = if t8 != 0.0 { 0.0 } else { t4227 };
+    let t4229 = t2861 * t2207 + t2110 * t4226 + t4228;
+    let t4231 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t4229 } } else { 0.0 };
+    let t4232 = t2783 * t259;
+    let t4233 = p[112] * t4232;
+    let t4234 = if t8 != 0.0 { 0.0 } else { t4233 };
+    let t4235 = -(t2787 * t2210);
+    let t4236 = if t8 != 0.0 { 0.0 } else { t4235 };
+    let t4237 = t2865 * t2207 + t2110 * t4234 - t4236;
+    let t4239 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t4237 } } else { 0.0 };
+    let t4243 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t4241 = if t103 != 0.0 {
+            0.0
+        } else {
+            t102 * (t94 * t4231 + (t2933 + t67 * t4239))
+                + t2936 * -(t100 * t254 + t253 * t2937)
+        };
+        t104 * t4241 + t2941 * (t252 * t2942)
+    };
+    let t4244 = t2946 + t67 * t4243;
+    let t4245 = if t8 != 0.0 { t4225 } else { 0.0 };
+    let t4246 = if t24 != 0.0 { 0.0 } else { t4245 };
+    let t4247 = if t8 != 0.0 { t4233 } else { 0.0 };
+    let t4248 = if t24 != 0.0 { 0.0 } else { t4247 };
+    let t4249 = t2790 * t241 + t1644 * t4246 + (t2786 * t1763 + t2042 * t4248);
+    let t4250 = if t8 != 0.0 { t4235 } else { 0.0 };
+    let t4251 = if t24 != 0.0 { 0.0 } else { t4250 };
+    let t4252 = t2790 * t2204 + t2106 * t4246 + t15 * t4249 + t4251;
+    let t4253 = if t46 != 0.0 { 0.0 } else { t4252 };
+    let t4254 = t2813 * t233 + t53 * t4253;
+    let t4255 = t4244 + (t2933 * t254 + t100 * t4239 + t4244) + t2 * -t4254;
+    let t4256 = if t8 != 0.0 { t4227 } else { 0.0 };
+    let t4257 = if t24 != 0.0 { 0.0 } else { t4256 };
+    let t4258 = t2786 * t2204 + t2106 * t4248 + t11 * t4249 + t4257;
+    let t4259 = if t46 != 0.0 { t4258 } else { 0.0 };
+    let t4260 = t2799 * t233 + t53 * t4259;
+    let t4261 = if t46 != 0.0 { 0.0 } else { t4258 };
+    let t4262 = t2801 * t233 + t53 * t4261;
+    let t4263 = t4260 - t4262;
+    let t4264 = if t46 != 0.0 { t4252 } else { 0.0 };
+    let t4265 = t2811 * t233 + t53 * t4264;
+    let t4266 = t4265 - t4254;
+    let t4268 = if t61 != 0.0 {
+        0.0
+    } else {
+        t60 * (t2802 - t2800 + t4 * t4263 + t5 * t4266) + t2816 * (t235 * t2851)
+    };
+    let t4272 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t4269 = t2801 * t1761 + t1720 * t4261 + (t2799 * t1759 + t1717 * t4259);
+        let t4270 = t4269 + (t2813 * t239 + t68 * t4253) + (t2811 * t237 + t51 * t4264);
+        t55 * t4270 + t2820 * -(t53 * t233 + t232 * t2856)
+    };
+    let t4273 = t4268 + t4272;
+    let t4274 = t4 * t4273 - t2823;
+    let t4275 = 4.0 * t2874;
+    w[128] = t4275;
+    let t4276 = if t78 != 0.0 { t4229 } else { 0.0 };
+    let t4277 = if t78 != 0.0 { t4237 } else { 0.0 };
+    let t4282 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t4279 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t74 * t4276 + (4.0 * t2868 + t73 * t4277))
+                + t2869 * -(t80 * t249 + t248 * t2884)
+        };
+        let t4280 = t2861 * t1768 + t2047 * t4226 + (t2865 * t257 + t1649 * t4234);
+        t85 * (t4279 - t4280) + t2872 * (t247 * t2888)
+    };
+    let t4283 = t4275 + t73 * t4282;
+    let t4284 = t4283 + (t2868 * t249 + t80 * t4277 + t4283);
+    let t4285 = t2803 * t235 + t49 * t4263 + 4.0 * -t4284 + t2 * t4265;
+    let t4286 = p[110] * t2897;
+    w[129] = t4286;
+    let t4287 = p[110] * t2910;
+    w[131] = t4287;
+    let t4288 = if t24 != 0.0 { t4245 } else { 0.0 };
+    let t4289 = if t24 != 0.0 { t4256 } else { 0.0 };
+    let t4290 = t2899 * t2202 + t2103 * t4288 + t4289;
+    let t4291 = if t24 != 0.0 { t4247 } else { 0.0 };
+    let t4292 = if t24 != 0.0 { t4250 } else { 0.0 };
+    let t4293 = t2900 * t2202 + t2103 * t4291 - t4292;
+    let t4298 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t4295 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t17 * t4290 + (p[110] * t2904 + t13 * t4293))
+                + t2905 * -(t28 * t228 + t227 * t2918)
+        };
+        let t4296 = t2899 * t1757 + t2039 * t4288 + (t2900 * t229 + t1640 * t4291);
+        t34 * (t4295 - t4296) + t2908 * (t226 * t2922)
+    };
+    let t4299 = t4287 + t13 * t4298;
+    let t4300 = t2896 - t2895;
+    w[136] = t4300;
+    let t4301 = t4299 + (t2904 * t228 + t28 * t4293 + t4299) + t4300;
+    let t4302 = t4223 + t4255 - (t4274 + (t4285 + t4286 + p[110] * -t4301 + t4274));
+    let t4303 = 2.0 * p[145];
+    w[137] = t4303;
+    let t4304 = 2.0 * p[146];
+    w[139] = t4304;
+    let t4305 = -t4304;
+    w[141] = t4305;
+    let t4306 = -t4303;
+    let t4307 = t207 * t4305 + t206 * t4306;
+    w[142] = t4307;
+    let t4308 = -(t219 / t208);
+    w[143] = t4308;
+    let t4309 = t4303 * t220 + t4307 * -(t212 * t221 + t216 * t4308);
+    let t4310 = -(t212 / t208);
+    w[144] = t4310;
+    let t4312 = if t213 != 0.0 { t4303 * t212 + t4307 * (t216 * t4310) } else { 0.0 };
+    let t4314 = if t213 != 0.0 { t4307 * t212 } else { 0.0 };
+    let t4315 = t4307 * t220 + 5.0 * t4314;
+    w[146] = t4315;
+    let t4316 = -(t214 / t208);
+    w[147] = t4316;
+    let t4317 = t214 * (t4309 + 5.0 * t4312) + t4315 * (t216 * t4316);
+    let t4318 = t4315 * t214;
+    w[148] = t4318;
+    let t4319 = t206 * t4317 - t4318;
+    out[165] = t4302 - (t4319 + (t4306 * t221 + t4319));
+    let t4320 = t334 * t4219;
+    let t4321 = t647 * t3891;
+    let t4322 = t959 * t3563;
+    let t4323 = t1098 * t3547;
+    let t4324 = t982 * t3345;
+    let t4325 = t3335 * t1172 + t996 * t3294 + t1 * -t3333 + t4324;
+    let t4326 = t985 * t3381;
+    let t4327 = t4326 + (t3358 * t1135 + t1123 * t3372 + t4326);
+    let t4328 = t4323 + (t3538 * t1115 + t1104 * t3535 + t4323)
+        - (t4324 + t4325 + p[111] * (t3369 + (t3495 + t3322) - t4327));
+    let t4329 = t979 * t3405;
+    let t4330 = t4329 + (t3395 * t1186 + t1019 * t3285 + t1 * t3393 + t4329);
+    let t4331 = t1031 * t3439;
+    let t4332 = t4331 + (t3416 * t1156 + t1144 * t3430 + t4331);
+    let t4333 = t4322 + (t3554 * t1081 + t1071 * t3551 + t4322)
+        + (t4328 - (t4330 + p[111] * (t3427 + t3389 - t4332)));
+    let t4334 = t892 * t3532;
+    let t4335 = t786 * t3875;
+    let t4336 = t4333 - (t4334 + (t3462 * t1092 + t931 * t3507 + t4334))
+        + (t4335 + (t3866 * t803 + t792 * t3863 + t4335));
+    let t4337 = t670 * t3673;
+    let t4338 = t3663 * t860 + t684 * t3622 + t1 * -t3661 + t4337;
+    let t4339 = t673 * t3709;
+    let t4340 = t4339 + (t3686 * t823 + t811 * t3700 + t4339);
+    let t4341 = t4336 - (t4337 + t4338 + p[111] * (t3697 + (t3823 + t3650) - t4340));
+    let t4342 = t667 * t3733;
+    let t4343 = t4342 + (t3723 * t874 + t707 * t3613 + t1 * t3721 + t4342);
+    let t4344 = t719 * t3767;
+    let t4345 = t4344 + (t3744 * t844 + t832 * t3758 + t4344);
+    let t4346 = t4321 + (t3882 * t769 + t759 * t3879 + t4321)
+        + (t4341 - (t4343 + p[111] * (t3755 + t3717 - t4345)));
+    let t4347 = t580 * t3860;
+    let t4348 = t473 * t4203;
+    let t4349 = t4346 - (t4347 + (t3790 * t780 + t619 * t3835 + t4347))
+        + (t4348 + (t4194 * t490 + t479 * t4191 + t4348));
+    let t4350 = t357 * t4001;
+    let t4351 = t3991 * t547 + t371 * t3950 + t1 * -t3989 + t4350;
+    let t4352 = t360 * t4037;
+    let t4353 = t4352 + (t4014 * t510 + t498 * t4028 + t4352);
+    let t4354 = t4349 - (t4350 + t4351 + p[111] * (t4025 + (t4151 + t3978) - t4353));
+    let t4355 = t354 * t4061;
+    let t4356 = t4355 + (t4051 * t561 + t394 * t3941 + t1 * t4049 + t4355);
+    let t4357 = t406 * t4095;
+    let t4358 = t4357 + (t4072 * t531 + t519 * t4086 + t4357);
+    let t4359 = t4320 + (t4210 * t456 + t446 * t4207 + t4320)
+        + (t4354 - (t4356 + p[111] * (t4083 + t4045 - t4358)));
+    let t4360 = t266 * t4188;
+    let t4361 = t94 * t4243;
+    let t4362 = t4359 - (t4360 + (t4118 * t467 + t306 * t4163 + t4360))
+        + (t4361 + (t2935 * t254 + t100 * t4231 + t4361));
+    let t4363 = t5 * t4273;
+    let t4364 = t74 * t4282;
+    let t4365 = t4364 + (t2864 * t249 + t80 * t4276 + t4364);
+    let t4366 = t2 * (-t4262 - t4260) + 4.0 * -t4365 + (t2815 * t235 + t49 * t4266);
+    let t4367 = t17 * t4298;
+    let t4368 = t4367 + (t2956 + (t2902 * t228 + t28 * t4290) + t4367);
+    let t4369 = t4363 + (t4366 + p[110] * t2956 + p[110] * -t4368 + t4363);
+    let t4370 = t207 * t4317;
+    out[166] = t4362 - t4369 - (t4370 + (t4305 * t221 + t4370));
+    out[167] = t4039 + (t3711 + (t3383 + (t4232 + t3441) + t3769) + t4097)
+        + (t2791 * t1763 + t2042 * t4249 - t4248 + t4284 + t4301);
+    out[168] = t4353 + (t4340 + (t4327 + (t4224 + t4332) + t4345) + t4358)
+        + (t2791 * t241 + t1644 * t4249 - t4246 + t4365 + t4368);
+    out[169] = t3244 * t1199 + t3572 * t887 + t3900 * t574 + t2782 * t261;
+    out[170] = t3244 * t1861 + t3572 * t1831 + t3900 * t1800 + t2782 * t1770;
+    out[171] = t2779 * t2220 + t2792 * t1770 + t2804 * t261;
+    out[172] = t3897 * t2346 + t2792 * t1800 + t2804 * t574;
+    out[173] = t3569 * t2479 + t2792 * t1831 + t2804 * t887;
+    out[174] = t3241 * t2612 + t2792 * t1861 + t2804 * t1199;
+    let t4371 = t3910 * t2372;
+    w[149] = t4371;
+    let t4372 = if t292 != 0.0 { t4371 } else { 0.0 };
+    w[150] = t4372;
+    let t4373 = if t444 != 0.0 { t4372 } else { 0.0 };
+    w[151] = t4373;
+    let t4374 = -(t3910 * t2360);
+    w[153] = t4374;
+    let t4375 = if t292 != 0.0 { t4374 } else { 0.0 };
+    w[154] = t4375;
+    let t4380 = if t451 != 0.0 {
+        0.0
+    } else {
+        let t4378 = if t449 != 0.0 {
+            0.0
+        } else {
+            let t4376 = if t444 != 0.0 { t4375 } else { 0.0 };
+            t448 * (t4210 + t334 * t4373 + t282 * t4376)
+                + t4211 * -(t446 * t1247 + t1246 * t4212)
+        };
+        t450 * t4378 + t4216 * (t1245 * t4217)
+    };
+    let t4381 = t4221 + t334 * t4380;
+    w[155] = t4381;
+    let t4382 = t3582 * t2505;
+    let t4383 = if t605 != 0.0 { t4382 } else { 0.0 };
+    w[156] = t4383;
+    let t4384 = if t757 != 0.0 { t4383 } else { 0.0 };
+    w[157] = t4384;
+    let t4385 = -(t3582 * t2493);
+    let t4386 = if t605 != 0.0 { t4385 } else { 0.0 };
+    w[158] = t4386;
+    let t4391 = if t764 != 0.0 {
+        0.0
+    } else {
+        let t4389 = if t762 != 0.0 {
+            0.0
+        } else {
+            let t4387 = if t757 != 0.0 { t4386 } else { 0.0 };
+            t761 * (t3882 + t647 * t4384 + t596 * t4387)
+                + t3883 * -(t759 * t1321 + t1320 * t3884)
+        };
+        t763 * t4389 + t3888 * (t1319 * t3889)
+    };
+    let t4392 = t3893 + t647 * t4391;
+    w[159] = t4392;
+    let t4393 = t3254 * t2638;
+    let t4394 = if t917 != 0.0 { t4393 } else { 0.0 };
+    let t4395 = if t1069 != 0.0 { t4394 } else { 0.0 };
+    let t4396 = -(t3254 * t2626);
+    let t4397 = if t917 != 0.0 { t4396 } else { 0.0 };
+    let t4402 = if t1076 != 0.0 {
+        0.0
+    } else {
+        let t4400 = if t1074 != 0.0 {
+            0.0
+        } else {
+            let t4398 = if t1069 != 0.0 { t4397 } else { 0.0 };
+            t1073 * (t3554 + t959 * t4395 + t908 * t4398)
+                + t3555 * -(t1071 * t1394 + t1393 * t3556)
+        };
+        t1075 * t4400 + t3560 * (t1392 * t3561)
+    };
+    let t4403 = t3565 + t959 * t4402;
+    let t4404 = if t917 != 0.0 { 0.0 } else { t4393 };
+    let t4405 = if t924 != 0.0 { t4404 } else { 0.0 };
+    let t4406 = if t1102 != 0.0 { t4405 } else { 0.0 };
+    let t4407 = if t917 != 0.0 { 0.0 } else { t4396 };
+    let t4408 = if t924 != 0.0 { t4407 } else { 0.0 };
+    let t4413 = if t1109 != 0.0 {
+        0.0
+    } else {
+        let t4411 = if t1107 != 0.0 {
+            0.0
+        } else {
+            let t4409 = if t1102 != 0.0 { t4408 } else { 0.0 };
+            t1106 * (t3538 + t1098 * t4406 + t919 * t4409)
+                + t3539 * -(t1104 * t1411 + t1410 * t3540)
+        };
+        t1108 * t4411 + t3544 * (t1409 * t3545)
+    };
+    let t4414 = t3549 + t1098 * t4413;
+    let t4415 = if t924 != 0.0 { 0.0 } else { t4407 };
+    let t4416 = if t963 != 0.0 { 0.0 } else { t4415 };
+    let t4417 = if t1035 != 0.0 { 0.0 } else { t4416 };
+    let t4418 = if t1037 != 0.0 { 0.0 } else { t4417 };
+    let t4419 = if t1054 != 0.0 { 0.0 } else { t4418 };
+    let t4420 = if t1056 != 0.0 { t4419 } else { 0.0 };
+    let t4424 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3245 * t1460 } }
+    };
+    let t4425 = if t1035 != 0.0 { 0.0 } else { t4424 };
+    let t4426 = if t1037 != 0.0 { 0.0 } else { t4425 };
+    let t4427 = if t1054 != 0.0 { 0.0 } else { t4426 };
+    let t4428 = if t1056 != 0.0 { t4427 } else { 0.0 };
+    let t4429 = t4420 - t2294 * t4428;
+    let t4430 = if t1006 != 0.0 { 0.0 } else { t4429 };
+    let t4431 = t3289 * t1437 + t993 * t4430;
+    let t4435 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3254 * t1965 } }
+    };
+    let t4436 = if t1035 != 0.0 { 0.0 } else { t4435 };
+    let t4437 = if t1037 != 0.0 { 0.0 } else { t4436 };
+    let t4438 = if t1054 != 0.0 { 0.0 } else { t4437 };
+    let t4439 = if t1056 != 0.0 { t4438 } else { 0.0 };
+    let t4440 = if t924 != 0.0 { 0.0 } else { t4404 };
+    let t4441 = if t963 != 0.0 { 0.0 } else { t4440 };
+    let t4442 = if t1035 != 0.0 { 0.0 } else { t4441 };
+    let t4443 = if t1037 != 0.0 { 0.0 } else { t4442 };
+    let t4444 = if t1054 != 0.0 { 0.0 } else { t4443 };
+    let t4445 = if t1056 != 0.0 { t4444 } else { 0.0 };
+    let t4446 = t2294 * t4439 + t4445;
+    let t4447 = if t1006 != 0.0 { 0.0 } else { t4446 };
+    let t4448 = t3314 * t1437 + t993 * t4447;
+    let t4450 = if t1170 != 0.0 {
+        0.0
+    } else {
+        t1169 * (t982 * t4431 - t3335 + t974 * t4448) + t3336 * (t1439 * t3337)
+    };
+    let t4453 = if t1164 != 0.0 {
+        0.0
+    } else {
+        let t4451 = t3289 * t1440 + t1001 * t4430 + (t3314 * t1951 + t997 * t4447);
+        t1163 * t4451 + t3341 * -(t993 * t1437 + t1436 * t3342)
+    };
+    let t4454 = t982 * (t4450 + t4453) - t3350;
+    let t4455 = t3335 * t1439 + t996 * t4431 + t1 * -t4448 + t4454;
+    let t4456 = if t1035 != 0.0 { t4435 } else { 0.0 };
+    let t4457 = if t1054 != 0.0 { t4437 } else { 0.0 };
+    let t4458 = if t1035 != 0.0 { t4441 } else { 0.0 };
+    let t4459 = t2294 * t4456 + t4458;
+    let t4460 = if t1121 != 0.0 { t4459 } else { 0.0 };
+    let t4461 = if t1035 != 0.0 { t4424 } else { 0.0 };
+    let t4462 = if t1035 != 0.0 { t4416 } else { 0.0 };
+    let t4463 = t2294 * t4461 - t4462;
+    let t4464 = if t1121 != 0.0 { t4463 } else { 0.0 };
+    w[160] = t4464;
+    let t4468 = if t1129 != 0.0 {
+        0.0
+    } else {
+        let t4466 = if t1127 != 0.0 {
+            0.0
+        } else {
+            t1126 * (p[111] * t3358 + t985 * t4460 + t977 * t4464)
+                + t3363 * -(t1123 * t1419 + t1418 * t3376)
+        };
+        t1128 * t4466 + t3365 * (t1417 * t3379)
+    };
+    w[162] = t4468;
+    let t4469 = t3368 + t985 * t4468;
+    let t4470 = t4469 + (t3358 * t1419 + t1123 * t4460 + t4469);
+    w[165] = t4470;
+    let t4471 = t4414 + (t3538 * t1411 + t1104 * t4406 + t4414)
+        - (t4454 + t4455 + p[111] * (t4456 + (t4457 + t4439) - t4470));
+    let t4472 = if t1056 != 0.0 { 0.0 } else { t4427 };
+    let t4473 = if t1056 != 0.0 { 0.0 } else { t4419 };
+    let t4474 = t2294 * t4472 - t4473;
+    let t4475 = if t1027 != 0.0 { 0.0 } else { t4474 };
+    let t4476 = t3266 * t1447 + t1016 * t4475;
+    let t4477 = if t1056 != 0.0 { 0.0 } else { t4438 };
+    let t4478 = if t1056 != 0.0 { 0.0 } else { t4444 };
+    let t4479 = -(t2294 * t4477 + t4478);
+    let t4480 = if t1027 != 0.0 { 0.0 } else { t4479 };
+    let t4481 = t3388 * t1447 + t1016 * t4480;
+    let t4483 = if t1184 != 0.0 {
+        0.0
+    } else {
+        t1183 * (t979 * t4476 - t3395 + t971 * t4481) + t3396 * (t1449 * t3397)
+    };
+    let t4486 = if t1179 != 0.0 {
+        0.0
+    } else {
+        let t4484 = t3266 * t1450 + t1024 * t4475 + (t3388 * t1955 + t1020 * t4480);
+        t1178 * t4484 + t3401 * -(t1016 * t1447 + t1446 * t3402)
+    };
+    let t4487 = t979 * (t4483 + t4486) - t3410;
+    let t4488 = t4487 + (t3395 * t1449 + t1019 * t4476 + t1 * t4481 + t4487);
+    let t4489 = if t1037 != 0.0 { t4436 } else { 0.0 };
+    let t4490 = if t1037 != 0.0 { t4442 } else { 0.0 };
+    let t4491 = t2294 * t4489 + t4490;
+    let t4492 = if t1142 != 0.0 { t4491 } else { 0.0 };
+    let t4493 = if t1037 != 0.0 { t4425 } else { 0.0 };
+    let t4494 = if t1037 != 0.0 { t4417 } else { 0.0 };
+    let t4495 = t2294 * t4493 - t4494;
+    let t4496 = if t1142 != 0.0 { t4495 } else { 0.0 };
+    w[166] = t4496;
+    let t4500 = if t1150 != 0.0 {
+        0.0
+    } else {
+        let t4498 = if t1148 != 0.0 {
+            0.0
+        } else {
+            t1147 * (p[111] * t3416 + t1031 * t4492 + t1029 * t4496)
+                + t3421 * -(t1144 * t1428 + t1427 * t3434)
+        };
+        t1149 * t4498 + t3423 * (t1426 * t3437)
+    };
+    w[171] = t4500;
+    let t4501 = t3426 + t1031 * t4500;
+    let t4502 = t4501 + (t3416 * t1428 + t1144 * t4492 + t4501);
+    w[173] = t4502;
+    let t4503 = t4403 + (t3554 * t1394 + t1071 * t4395 + t4403)
+        + (t4471 - (t4488 + p[111] * (t4489 + t4477 - t4502)));
+    let t4520 = if t929 != 0.0 {
+        if t891 != 0.0 {
+            let t4504 = if t1142 != 0.0 { 0.0 } else { t4491 };
+            let t4505 = if t1121 != 0.0 { 0.0 } else { t4459 };
+            let t4506 = if t1027 != 0.0 { t4479 } else { 0.0 };
+            let t4507 = if t964 != 0.0 { t4506 } else { 0.0 };
+            let t4508 = if t1006 != 0.0 { t4446 } else { 0.0 };
+            let t4509 = -t4508;
+            let t4510 = if t967 != 0.0 { t4509 } else { 0.0 };
+            let t4511 = if t963 != 0.0 { t4440 } else { 0.0 };
+            let t4512 = if t1054 != 0.0 { t4443 } else { 0.0 };
+            let t4513 = if t1102 != 0.0 { 0.0 } else { t4405 };
+            let t4514 = if t1069 != 0.0 { 0.0 } else { t4394 };
+            let t4515 = if t964 != 0.0 { 0.0 } else { t4506 };
+            let t4516 = if t967 != 0.0 { 0.0 } else { t4509 };
+            let t4517 = t2294 * t4457 + t4511 + t4512 + t4513 + t4514 + t4515 + t4516;
+            t4504 + t4505 + t4507 + t4510 - t4517
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4542 = if t1087 != 0.0 {
+        0.0
+    } else {
+        let t4540 = if t1085 != 0.0 {
+            0.0
+        } else {
+            let t4538 = if t929 != 0.0 {
+                if t891 != 0.0 {
+                    let t4521 = if t1054 != 0.0 { t4426 } else { 0.0 };
+                    let t4522 = if t1027 != 0.0 { t4474 } else { 0.0 };
+                    let t4523 = if t964 != 0.0 { t4522 } else { 0.0 };
+                    let t4524 = if t1006 != 0.0 { t4429 } else { 0.0 };
+                    let t4525 = -t4524;
+                    let t4526 = if t967 != 0.0 { t4525 } else { 0.0 };
+                    let t4527 = if t963 != 0.0 { t4415 } else { 0.0 };
+                    let t4528 = if t1054 != 0.0 { t4418 } else { 0.0 };
+                    let t4529 = if t1142 != 0.0 { 0.0 } else { t4495 };
+                    let t4530 = if t1121 != 0.0 { 0.0 } else { t4463 };
+                    let t4531 = if t1102 != 0.0 { 0.0 } else { t4408 };
+                    let t4532 = if t1069 != 0.0 { 0.0 } else { t4397 };
+                    let t4533 = if t964 != 0.0 { 0.0 } else { t4522 };
+                    let t4534 = if t967 != 0.0 { 0.0 } else { t4525 };
+                    let t4535 = t4527 + t4528 + t4529 + t4530 + t4531 + t4532 + t4533
+                        + t4534;
+                    t2294 * t4521 + t4523 + t4526 - t4535
                 } else {
                     0.0
                 }
             } else {
                 0.0
             };
-            t1111 * (t833 * t3805 - t1476 + t859 * t3823)
-                + t1497 * -(t865 * t3566 + t3565 * t1541)
+            t1084 * (t892 * t4520 - t3462 + t925 * t4538)
+                + t3483 * -(t931 * t1401 + t1400 * t3527)
         };
-        t1113 * t3825 + t1499 * (t3564 * t1544)
+        t1086 * t4540 + t3485 * (t1399 * t3530)
     };
-    let t3828 = t833 * t3827 - t1501;
-    let t3829 = if t1742 != 0.0 { 0.0 } else { t3509 };
-    let t3830 = if t1738 != 0.0 { t3829 } else { 0.0 };
-    let t3831 = if t1755 != 0.0 { t3830 } else { 0.0 };
-    let t3832 = if t1742 != 0.0 { 0.0 } else { t3541 };
-    let t3833 = if t1738 != 0.0 { t3832 } else { 0.0 };
-    let t3836 = if t1880 != 0.0 { 0.0 } else { t1751 + t1751 };
-    let t3837 = t1879 * t3836;
-    let t3838 = if t1878 != 0.0 { 0.0 } else { t3837 };
-    let t3839 = t1877 * t3838;
-    let t3843 = if t1880 != 0.0 {
+    let t4543 = t892 * t4542 - t3487;
+    let t4544 = if t605 != 0.0 { 0.0 } else { t4382 };
+    let t4545 = if t612 != 0.0 { t4544 } else { 0.0 };
+    w[179] = t4545;
+    let t4546 = if t790 != 0.0 { t4545 } else { 0.0 };
+    let t4547 = if t605 != 0.0 { 0.0 } else { t4385 };
+    let t4548 = if t612 != 0.0 { t4547 } else { 0.0 };
+    w[184] = t4548;
+    let t4553 = if t797 != 0.0 {
         0.0
     } else {
-        let t3841 = if t1878 != 0.0 {
+        let t4551 = if t795 != 0.0 {
             0.0
         } else {
-            let t3834 = if t1755 != 0.0 { t3833 } else { 0.0 };
-            t1877 * (t2303 + t1751 * t3831 + t1733 * t3834)
-                + t2304 * -(t1757 * t3839 + t3838 * t2305)
+            let t4549 = if t790 != 0.0 { t4548 } else { 0.0 };
+            t794 * (t3866 + t786 * t4546 + t607 * t4549)
+                + t3867 * -(t792 * t1338 + t1337 * t3868)
         };
-        t1879 * t3841 + t2309 * (t3837 * t2310)
+        t796 * t4551 + t3872 * (t1336 * t3873)
     };
-    let t3844 = t2314 + t1751 * t3843;
-    let t3845 = t3788 - (t3828 + (t1476 * t3566 + t865 * t3805 + t3828))
-        + (t3844 + (t2303 * t3839 + t1757 * t3831 + t3844));
-    let t3846 = if t1738 != 0.0 { 0.0 } else { t3832 };
-    let t3847 = if t1732 != 0.0 { 0.0 } else { t3846 };
-    let t3848 = if t1729 != 0.0 { 0.0 } else { t3847 };
-    let t3849 = if t1725 != 0.0 { 0.0 } else { t3848 };
-    let t3850 = if t1724 != 0.0 { 0.0 } else { t3849 };
-    let t3851 = if t1706 != 0.0 { t3850 } else { 0.0 };
-    let t3865 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t3548 } else { t3516 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t3839 } else { t3516 }
-        } else {
-            if t1732 != 0.0 {
-                t3516
-            } else {
-                if t1729 != 0.0 {
-                    -t3517
-                } else {
-                    if t1725 != 0.0 {
-                        -t3520
-                    } else {
-                        if t1724 != 0.0 {
-                            t3516
-                        } else {
-                            if t1706 != 0.0 { t3527 } else { -t3532 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3869 = if t1732 != 0.0 {
+    let t4554 = t3877 + t786 * t4553;
+    let t4555 = t4503 - (t4543 + (t3462 * t1401 + t931 * t4520 + t4543))
+        + (t4554 + (t3866 * t1338 + t792 * t4546 + t4554));
+    let t4556 = if t612 != 0.0 { 0.0 } else { t4547 };
+    w[186] = t4556;
+    let t4557 = if t651 != 0.0 { 0.0 } else { t4556 };
+    let t4558 = if t723 != 0.0 { 0.0 } else { t4557 };
+    let t4559 = if t725 != 0.0 { 0.0 } else { t4558 };
+    w[188] = t4559;
+    let t4560 = if t742 != 0.0 { 0.0 } else { t4559 };
+    let t4561 = if t744 != 0.0 { t4560 } else { 0.0 };
+    let t4565 = if t651 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t3865 } }
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3573 * t1387 } }
     };
-    let t3870 = if t1729 != 0.0 { 0.0 } else { t3869 };
-    let t3871 = if t1725 != 0.0 { 0.0 } else { t3870 };
-    let t3872 = if t1724 != 0.0 { 0.0 } else { t3871 };
-    let t3873 = if t1706 != 0.0 { t3872 } else { 0.0 };
-    let t3874 = t3851 - t906 * t3873;
-    let t3875 = if t1681 != 0.0 { 0.0 } else { t3874 };
-    let t3876 = t1985 * t3483 + t1668 * t3875;
-    let t3887 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1748 + t1606 * t3548 } else { t3476 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1757 + t1751 * t3839 } else { t3476 }
-        } else {
-            if t1732 != 0.0 {
-                t3476
-            } else {
-                if t1729 != 0.0 {
-                    t3465
-                } else {
-                    if t1725 != 0.0 {
-                        t3474
-                    } else {
-                        if t1724 != 0.0 {
-                            t3476
-                        } else {
-                            if t1706 != 0.0 { t3488 } else { t3500 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t3891 = if t1732 != 0.0 {
+    let t4566 = if t723 != 0.0 { 0.0 } else { t4565 };
+    let t4567 = if t725 != 0.0 { 0.0 } else { t4566 };
+    w[190] = t4567;
+    let t4568 = if t742 != 0.0 { 0.0 } else { t4567 };
+    let t4569 = if t744 != 0.0 { t4568 } else { 0.0 };
+    let t4570 = t4561 - t2294 * t4569;
+    w[191] = t4570;
+    let t4571 = if t694 != 0.0 { 0.0 } else { t4570 };
+    let t4572 = t3617 * t1364 + t681 * t4571;
+    let t4576 = if t651 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t3887 } }
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3582 * t1935 } }
     };
-    let t3892 = if t1729 != 0.0 { 0.0 } else { t3891 };
-    let t3893 = if t1725 != 0.0 { 0.0 } else { t3892 };
-    let t3894 = if t1724 != 0.0 { 0.0 } else { t3893 };
-    let t3895 = if t1706 != 0.0 { t3894 } else { 0.0 };
-    let t3896 = if t1738 != 0.0 { 0.0 } else { t3829 };
-    let t3897 = if t1732 != 0.0 { 0.0 } else { t3896 };
-    let t3898 = if t1729 != 0.0 { 0.0 } else { t3897 };
-    let t3899 = if t1725 != 0.0 { 0.0 } else { t3898 };
-    let t3900 = if t1724 != 0.0 { 0.0 } else { t3899 };
-    let t3901 = if t1706 != 0.0 { t3900 } else { 0.0 };
-    let t3902 = t906 * t3895 + t3901;
-    let t3903 = if t1681 != 0.0 { 0.0 } else { t3902 };
-    let t3904 = t2038 * t3483 + t1668 * t3903;
-    let t3906 = if t1929 != 0.0 {
+    let t4577 = if t723 != 0.0 { 0.0 } else { t4576 };
+    let t4578 = if t725 != 0.0 { 0.0 } else { t4577 };
+    let t4579 = if t742 != 0.0 { 0.0 } else { t4578 };
+    let t4580 = if t744 != 0.0 { t4579 } else { 0.0 };
+    let t4581 = if t612 != 0.0 { 0.0 } else { t4544 };
+    w[195] = t4581;
+    let t4582 = if t651 != 0.0 { 0.0 } else { t4581 };
+    let t4583 = if t723 != 0.0 { 0.0 } else { t4582 };
+    let t4584 = if t725 != 0.0 { 0.0 } else { t4583 };
+    w[201] = t4584;
+    let t4585 = if t742 != 0.0 { 0.0 } else { t4584 };
+    let t4586 = if t744 != 0.0 { t4585 } else { 0.0 };
+    let t4587 = t2294 * t4580 + t4586;
+    w[202] = t4587;
+    let t4588 = if t694 != 0.0 { 0.0 } else { t4587 };
+    let t4589 = t3642 * t1364 + t681 * t4588;
+    let t4591 = if t858 != 0.0 {
         0.0
     } else {
-        t1928 * (t1665 * t3876 - t2100 + t1663 * t3904) + t2101 * (t3485 * t2102)
+        t857 * (t670 * t4572 - t3663 + t662 * t4589) + t3664 * (t1366 * t3665)
     };
-    let t3909 = if t1923 != 0.0 {
+    let t4594 = if t852 != 0.0 {
         0.0
     } else {
-        let t3907 = t1985 * t3525 + t1676 * t3875 + (t2038 * t3486 + t1672 * t3903);
-        t1922 * t3907 + t2106 * -(t1668 * t3483 + t3482 * t2107)
+        let t4592 = t3617 * t1367 + t689 * t4571 + (t3642 * t1921 + t685 * t4588);
+        t851 * t4592 + t3669 * -(t681 * t1364 + t1363 * t3670)
     };
-    let t3910 = t1665 * (t3906 + t3909) - t2115;
-    let t3911 = t2100 * t3485 + t1671 * t3876 + t7 * -t3904 + t3910;
-    let t3912 = if t1729 != 0.0 { t3891 } else { 0.0 };
-    let t3913 = if t1724 != 0.0 { t3893 } else { 0.0 };
-    let t3914 = if t1729 != 0.0 { t3897 } else { 0.0 };
-    let t3915 = t906 * t3912 + t3914;
-    let t3916 = if t1763 != 0.0 { t3915 } else { 0.0 };
-    let t3917 = if t1729 != 0.0 { t3869 } else { 0.0 };
-    let t3918 = if t1729 != 0.0 { t3847 } else { 0.0 };
-    let t3919 = t906 * t3917 - t3918;
-    let t3920 = if t1763 != 0.0 { t3919 } else { 0.0 };
-    let t3924 = if t1894 != 0.0 {
+    let t4595 = t670 * (t4591 + t4594) - t3678;
+    let t4596 = t3663 * t1366 + t684 * t4572 + t1 * -t4589 + t4595;
+    let t4597 = if t723 != 0.0 { t4576 } else { 0.0 };
+    let t4598 = if t742 != 0.0 { t4578 } else { 0.0 };
+    w[203] = t4598;
+    let t4599 = if t723 != 0.0 { t4582 } else { 0.0 };
+    let t4600 = t2294 * t4597 + t4599;
+    w[209] = t4600;
+    let t4601 = if t809 != 0.0 { t4600 } else { 0.0 };
+    let t4602 = if t723 != 0.0 { t4565 } else { 0.0 };
+    let t4603 = if t723 != 0.0 { t4557 } else { 0.0 };
+    let t4604 = t2294 * t4602 - t4603;
+    w[217] = t4604;
+    let t4605 = if t809 != 0.0 { t4604 } else { 0.0 };
+    w[218] = t4605;
+    let t4609 = if t817 != 0.0 {
         0.0
     } else {
-        let t3922 = if t1892 != 0.0 {
+        let t4607 = if t815 != 0.0 {
             0.0
         } else {
-            t1891 * (p[111] * t2123 + t1687 * t3916 + t1684 * t3920)
-                + t2128 * -(t1765 * t3454 + t3453 * t2141)
+            t814 * (p[111] * t3686 + t673 * t4601 + t665 * t4605)
+                + t3691 * -(t811 * t1346 + t1345 * t3704)
         };
-        t1893 * t3922 + t2130 * (t3452 * t2144)
-    };
-    let t3925 = t2133 + t1687 * t3924;
-    let t3926 = t3925 + (t2123 * t3454 + t1765 * t3916 + t3925);
-    let t3927 = t3845 - (t3910 + t3911 + p[111] * (t3912 + (t3913 + t3895) - t3926));
-    let t3928 = if t1706 != 0.0 { 0.0 } else { t3872 };
-    let t3929 = if t1706 != 0.0 { 0.0 } else { t3850 };
-    let t3930 = t906 * t3928 - t3929;
-    let t3931 = if t1657 != 0.0 { 0.0 } else { t3930 };
-    let t3932 = t1843 * t3494 + t1638 * t3931;
-    let t3933 = if t1706 != 0.0 { 0.0 } else { t3894 };
-    let t3934 = if t1706 != 0.0 { 0.0 } else { t3900 };
-    let t3935 = -(t906 * t3933 + t3934);
-    let t3936 = if t1657 != 0.0 { 0.0 } else { t3935 };
-    let t3937 = t2153 * t3494 + t1638 * t3936;
-    let t3939 = if t1937 != 0.0 {
-        0.0
-    } else {
-        t1936 * (t1635 * t3932 - t2160 + t1633 * t3937) + t2161 * (t3496 * t2162)
-    };
-    let t3942 = if t1846 != 0.0 {
-        0.0
-    } else {
-        let t3940 = t1843 * t3530 + t1654 * t3931 + (t2153 * t3497 + t1642 * t3936);
-        t1845 * t3940 + t2166 * -(t1638 * t3494 + t3493 * t2167)
-    };
-    let t3943 = t1635 * (t3939 + t3942) - t2175;
-    let t3944 = t3943 + (t2160 * t3496 + t1641 * t3932 + t7 * t3937 + t3943);
-    let t3945 = if t1725 != 0.0 { t3892 } else { 0.0 };
-    let t3946 = if t1725 != 0.0 { t3898 } else { 0.0 };
-    let t3947 = t906 * t3945 + t3946;
-    let t3948 = if t1772 != 0.0 { t3947 } else { 0.0 };
-    let t3949 = if t1725 != 0.0 { t3870 } else { 0.0 };
-    let t3950 = if t1725 != 0.0 { t3848 } else { 0.0 };
-    let t3951 = t906 * t3949 - t3950;
-    let t3952 = if t1772 != 0.0 { t3951 } else { 0.0 };
-    let t3956 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t3954 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (p[111] * t2181 + t1699 * t3948 + t1696 * t3952)
-                + t2186 * -(t1774 * t3472 + t3471 * t2199)
-        };
-        t1908 * t3954 + t2188 * (t3470 * t2202)
-    };
-    let t3957 = t2191 + t1699 * t3956;
-    let t3958 = t3957 + (t2181 * t3472 + t1774 * t3948 + t3957);
-    let t3959 = t3553 + (t2319 * t3548 + t1748 * t3511 + t3553)
-        + (t3927 - (t3944 + p[111] * (t3945 + t3933 - t3958)));
-    let t3976 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t3960 = if t1772 != 0.0 { 0.0 } else { t3947 };
-            let t3961 = if t1763 != 0.0 { 0.0 } else { t3915 };
-            let t3962 = if t1657 != 0.0 { t3935 } else { 0.0 };
-            let t3963 = if t1610 != 0.0 { t3962 } else { 0.0 };
-            let t3964 = if t1681 != 0.0 { t3902 } else { 0.0 };
-            let t3965 = -t3964;
-            let t3966 = if t1661 != 0.0 { t3965 } else { 0.0 };
-            let t3967 = if t1732 != 0.0 { t3896 } else { 0.0 };
-            let t3968 = if t1724 != 0.0 { t3899 } else { 0.0 };
-            let t3969 = if t1755 != 0.0 { 0.0 } else { t3830 };
-            let t3970 = if t1746 != 0.0 { 0.0 } else { t3510 };
-            let t3971 = if t1610 != 0.0 { 0.0 } else { t3962 };
-            let t3972 = if t1661 != 0.0 { 0.0 } else { t3965 };
-            let t3973 = t906 * t3913 + t3967 + t3968 + t3969 + t3970 + t3971 + t3972;
-            t3960 + t3961 + t3963 + t3966 - t3973
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t3998 = if t1865 != 0.0 {
-        0.0
-    } else {
-        let t3996 = if t1863 != 0.0 {
-            0.0
-        } else {
-            let t3994 = if t1615 != 0.0 {
-                if t1585 != 0.0 {
-                    let t3977 = if t1724 != 0.0 { t3871 } else { 0.0 };
-                    let t3978 = if t1657 != 0.0 { t3930 } else { 0.0 };
-                    let t3979 = if t1610 != 0.0 { t3978 } else { 0.0 };
-                    let t3980 = if t1681 != 0.0 { t3874 } else { 0.0 };
-                    let t3981 = -t3980;
-                    let t3982 = if t1661 != 0.0 { t3981 } else { 0.0 };
-                    let t3983 = if t1732 != 0.0 { t3846 } else { 0.0 };
-                    let t3984 = if t1724 != 0.0 { t3849 } else { 0.0 };
-                    let t3985 = if t1772 != 0.0 { 0.0 } else { t3951 };
-                    let t3986 = if t1763 != 0.0 { 0.0 } else { t3919 };
-                    let t3987 = if t1755 != 0.0 { 0.0 } else { t3833 };
-                    let t3988 = if t1746 != 0.0 { 0.0 } else { t3542 };
-                    let t3989 = if t1610 != 0.0 { 0.0 } else { t3978 };
-                    let t3990 = if t1661 != 0.0 { 0.0 } else { t3981 };
-                    let t3991 = t3983 + t3984 + t3985 + t3986 + t3987 + t3988 + t3989
-                        + t3990;
-                    t906 * t3977 + t3979 + t3982 - t3991
-                } else {
-                    0.0
-                }
-            } else {
-                0.0
-            };
-            t1862 * (t1586 * t3976 - t2227 + t1611 * t3994)
-                + t2248 * -(t1617 * t3461 + t3460 * t2292)
-        };
-        t1864 * t3996 + t2250 * (t3459 * t2295)
-    };
-    let t3999 = t1586 * t3998 - t2252;
-    let t4000 = if t2493 != 0.0 { 0.0 } else { t3404 };
-    let t4001 = if t2489 != 0.0 { t4000 } else { 0.0 };
-    let t4002 = if t2506 != 0.0 { t4001 } else { 0.0 };
-    let t4003 = if t2493 != 0.0 { 0.0 } else { t3436 };
-    let t4004 = if t2489 != 0.0 { t4003 } else { 0.0 };
-    let t4007 = if t2631 != 0.0 { 0.0 } else { t2502 + t2502 };
-    let t4008 = t2630 * t4007;
-    let t4009 = if t2629 != 0.0 { 0.0 } else { t4008 };
-    let t4010 = t2628 * t4009;
-    let t4014 = if t2631 != 0.0 {
-        0.0
-    } else {
-        let t4012 = if t2629 != 0.0 {
-            0.0
-        } else {
-            let t4005 = if t2506 != 0.0 { t4004 } else { 0.0 };
-            t2628 * (t3054 + t2502 * t4002 + t2484 * t4005)
-                + t3055 * -(t2508 * t4010 + t4009 * t3056)
-        };
-        t2630 * t4012 + t3060 * (t4008 * t3061)
-    };
-    let t4015 = t3065 + t2502 * t4014;
-    let t4016 = t3959 - (t3999 + (t2227 * t3461 + t1617 * t3976 + t3999))
-        + (t4015 + (t3054 * t4010 + t2508 * t4002 + t4015));
-    let t4017 = if t2489 != 0.0 { 0.0 } else { t4003 };
-    let t4018 = if t2483 != 0.0 { 0.0 } else { t4017 };
-    let t4019 = if t2480 != 0.0 { 0.0 } else { t4018 };
-    let t4020 = if t2476 != 0.0 { 0.0 } else { t4019 };
-    let t4021 = if t2475 != 0.0 { 0.0 } else { t4020 };
-    let t4022 = if t2457 != 0.0 { t4021 } else { 0.0 };
-    let t4036 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t3443 } else { t3411 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t4010 } else { t3411 }
-        } else {
-            if t2483 != 0.0 {
-                t3411
-            } else {
-                if t2480 != 0.0 {
-                    -t3412
-                } else {
-                    if t2476 != 0.0 {
-                        -t3415
-                    } else {
-                        if t2475 != 0.0 {
-                            t3411
-                        } else {
-                            if t2457 != 0.0 { t3422 } else { -t3427 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t4040 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4036 } }
-    };
-    let t4041 = if t2480 != 0.0 { 0.0 } else { t4040 };
-    let t4042 = if t2476 != 0.0 { 0.0 } else { t4041 };
-    let t4043 = if t2475 != 0.0 { 0.0 } else { t4042 };
-    let t4044 = if t2457 != 0.0 { t4043 } else { 0.0 };
-    let t4045 = t4022 - t906 * t4044;
-    let t4046 = if t2432 != 0.0 { 0.0 } else { t4045 };
-    let t4047 = t2736 * t3378 + t2419 * t4046;
-    let t4058 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2499 + t2357 * t3443 } else { t3371 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2508 + t2502 * t4010 } else { t3371 }
-        } else {
-            if t2483 != 0.0 {
-                t3371
-            } else {
-                if t2480 != 0.0 {
-                    t3360
-                } else {
-                    if t2476 != 0.0 {
-                        t3369
-                    } else {
-                        if t2475 != 0.0 {
-                            t3371
-                        } else {
-                            if t2457 != 0.0 { t3383 } else { t3395 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    let t4062 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4058 } }
-    };
-    let t4063 = if t2480 != 0.0 { 0.0 } else { t4062 };
-    let t4064 = if t2476 != 0.0 { 0.0 } else { t4063 };
-    let t4065 = if t2475 != 0.0 { 0.0 } else { t4064 };
-    let t4066 = if t2457 != 0.0 { t4065 } else { 0.0 };
-    let t4067 = if t2489 != 0.0 { 0.0 } else { t4000 };
-    let t4068 = if t2483 != 0.0 { 0.0 } else { t4067 };
-    let t4069 = if t2480 != 0.0 { 0.0 } else { t4068 };
-    let t4070 = if t2476 != 0.0 { 0.0 } else { t4069 };
-    let t4071 = if t2475 != 0.0 { 0.0 } else { t4070 };
-    let t4072 = if t2457 != 0.0 { t4071 } else { 0.0 };
-    let t4073 = t906 * t4066 + t4072;
-    let t4074 = if t2432 != 0.0 { 0.0 } else { t4073 };
-    let t4075 = t2789 * t3378 + t2419 * t4074;
-    let t4077 = if t2680 != 0.0 {
-        0.0
-    } else {
-        t2679 * (t2416 * t4047 - t2851 + t2414 * t4075) + t2852 * (t3380 * t2853)
-    };
-    let t4080 = if t2674 != 0.0 {
-        0.0
-    } else {
-        let t4078 = t2736 * t3420 + t2427 * t4046 + (t2789 * t3381 + t2423 * t4074);
-        t2673 * t4078 + t2857 * -(t2419 * t3378 + t3377 * t2858)
-    };
-    let t4081 = t2416 * (t4077 + t4080) - t2866;
-    let t4082 = t2851 * t3380 + t2422 * t4047 + t7 * -t4075 + t4081;
-    let t4083 = if t2480 != 0.0 { t4062 } else { 0.0 };
-    let t4084 = if t2475 != 0.0 { t4064 } else { 0.0 };
-    let t4085 = if t2480 != 0.0 { t4068 } else { 0.0 };
-    let t4086 = t906 * t4083 + t4085;
-    let t4087 = if t2514 != 0.0 { t4086 } else { 0.0 };
-    let t4088 = if t2480 != 0.0 { t4040 } else { 0.0 };
-    let t4089 = if t2480 != 0.0 { t4018 } else { 0.0 };
-    let t4090 = t906 * t4088 - t4089;
-    let t4091 = if t2514 != 0.0 { t4090 } else { 0.0 };
-    let t4095 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t4093 = if t2643 != 0.0 {
-            0.0
-        } else {
-            t2642 * (p[111] * t2874 + t2438 * t4087 + t2435 * t4091)
-                + t2879 * -(t2516 * t3349 + t3348 * t2892)
-        };
-        t2644 * t4093 + t2881 * (t3347 * t2895)
-    };
-    let t4096 = t2884 + t2438 * t4095;
-    let t4097 = t4096 + (t2874 * t3349 + t2516 * t4087 + t4096);
-    let t4098 = t4016 - (t4081 + t4082 + p[111] * (t4083 + (t4084 + t4066) - t4097));
-    let t4099 = if t2457 != 0.0 { 0.0 } else { t4043 };
-    let t4100 = if t2457 != 0.0 { 0.0 } else { t4021 };
-    let t4101 = t906 * t4099 - t4100;
-    let t4102 = if t2408 != 0.0 { 0.0 } else { t4101 };
-    let t4103 = t2594 * t3389 + t2389 * t4102;
-    let t4104 = if t2457 != 0.0 { 0.0 } else { t4065 };
-    let t4105 = if t2457 != 0.0 { 0.0 } else { t4071 };
-    let t4106 = -(t906 * t4104 + t4105);
-    let t4107 = if t2408 != 0.0 { 0.0 } else { t4106 };
-    let t4108 = t2904 * t3389 + t2389 * t4107;
-    let t4110 = if t2688 != 0.0 {
-        0.0
-    } else {
-        t2687 * (t2386 * t4103 - t2911 + t2384 * t4108) + t2912 * (t3391 * t2913)
-    };
-    let t4113 = if t2597 != 0.0 {
-        0.0
-    } else {
-        let t4111 = t2594 * t3425 + t2405 * t4102 + (t2904 * t3392 + t2393 * t4107);
-        t2596 * t4111 + t2917 * -(t2389 * t3389 + t3388 * t2918)
-    };
-    let t4114 = t2386 * (t4110 + t4113) - t2926;
-    let t4115 = t4114 + (t2911 * t3391 + t2392 * t4103 + t7 * t4108 + t4114);
-    let t4116 = if t2476 != 0.0 { t4063 } else { 0.0 };
-    let t4117 = if t2476 != 0.0 { t4069 } else { 0.0 };
-    let t4118 = t906 * t4116 + t4117;
-    let t4119 = if t2523 != 0.0 { t4118 } else { 0.0 };
-    let t4120 = if t2476 != 0.0 { t4041 } else { 0.0 };
-    let t4121 = if t2476 != 0.0 { t4019 } else { 0.0 };
-    let t4122 = t906 * t4120 - t4121;
-    let t4123 = if t2523 != 0.0 { t4122 } else { 0.0 };
-    let t4127 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t4125 = if t2658 != 0.0 {
-            0.0
-        } else {
-            t2657 * (p[111] * t2932 + t2450 * t4119 + t2447 * t4123)
-                + t2937 * -(t2525 * t3367 + t3366 * t2950)
-        };
-        t2659 * t4125 + t2939 * (t3365 * t2953)
-    };
-    let t4128 = t2942 + t2450 * t4127;
-    let t4129 = t4128 + (t2932 * t3367 + t2525 * t4119 + t4128);
-    let t4130 = t3448 + (t3070 * t3443 + t2499 * t3406 + t3448)
-        + (t4098 - (t4115 + p[111] * (t4116 + t4104 - t4129)));
-    let t4147 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t4131 = if t2523 != 0.0 { 0.0 } else { t4118 };
-            let t4132 = if t2514 != 0.0 { 0.0 } else { t4086 };
-            let t4133 = if t2408 != 0.0 { t4106 } else { 0.0 };
-            let t4134 = if t2361 != 0.0 { t4133 } else { 0.0 };
-            let t4135 = if t2432 != 0.0 { t4073 } else { 0.0 };
-            let t4136 = -t4135;
-            let t4137 = if t2412 != 0.0 { t4136 } else { 0.0 };
-            let t4138 = if t2483 != 0.0 { t4067 } else { 0.0 };
-            let t4139 = if t2475 != 0.0 { t4070 } else { 0.0 };
-            let t4140 = if t2506 != 0.0 { 0.0 } else { t4001 };
-            let t4141 = if t2497 != 0.0 { 0.0 } else { t3405 };
-            let t4142 = if t2361 != 0.0 { 0.0 } else { t4133 };
-            let t4143 = if t2412 != 0.0 { 0.0 } else { t4136 };
-            let t4144 = t906 * t4084 + t4138 + t4139 + t4140 + t4141 + t4142 + t4143;
-            t4131 + t4132 + t4134 + t4137 - t4144
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t4169 = if t2616 != 0.0 {
-        0.0
-    } else {
-        let t4167 = if t2614 != 0.0 {
-            0.0
-        } else {
-            let t4165 = if t2366 != 0.0 {
-                if t2336 != 0.0 {
-                    let t4148 = if t2475 != 0.0 { t4042 } else { 0.0 };
-                    let t4149 = if t2408 != 0.0 { t4101 } else { 0.0 };
-                    let t4150 = if t2361 != 0.0 { t4149 } else { 0.0 };
-                    let t4151 = if t2432 != 0.0 { t4045 } else { 0.0 };
-                    let t4152 = -t4151;
-                    let t4153 = if t2412 != 0.0 { t4152 } else { 0.0 };
-                    let t4154 = if t2483 != 0.0 { t4017 } else { 0.0 };
-                    let t4155 = if t2475 != 0.0 { t4020 } else { 0.0 };
-                    let t4156 = if t2523 != 0.0 { 0.0 } else { t4122 };
-                    let t4157 = if t2514 != 0.0 { 0.0 } else { t4090 };
-                    let t4158 = if t2506 != 0.0 { 0.0 } else { t4004 };
-                    let t4159 = if t2497 != 0.0 { 0.0 } else { t3437 };
-                    let t4160 = if t2361 != 0.0 { 0.0 } else { t4149 };
-                    let t4161 = if t2412 != 0.0 { 0.0 } else { t4152 };
-                    let t4162 = t4154 + t4155 + t4156 + t4157 + t4158 + t4159 + t4160
-                        + t4161;
-                    t906 * t4148 + t4150 + t4153 - t4162
-                } else {
-                    0.0
-                }
-            } else {
-                0.0
-            };
-            t2613 * (t2337 * t4147 - t2978 + t2362 * t4165)
-                + t2999 * -(t2368 * t3356 + t3355 * t3043)
-        };
-        t2615 * t4167 + t3001 * (t3354 * t3046)
-    };
-    let t4170 = t2337 * t4169 - t3003;
-    let t4173 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t4171 = 4.0 * t58;
-        t4171 + t4171
-    };
-    let t4174 = t188 * t4173;
-    let t4175 = -t4174;
-    let t4178 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t4176 = p[110] * t16;
-        t4176 + t4176
-    };
-    let t4179 = t173 * t4178;
-    let t4180 = if t172 != 0.0 { 0.0 } else { t4179 };
-    let t4181 = t171 * t4180;
-    let t4182 = t3141 + t16 * t4181;
-    let t4183 = t66 + t66;
-    let t4184 = if t144 != 0.0 { 0.0 } else { t4183 };
-    let t4185 = t147 * t4184;
-    let t4186 = if t11 != 0.0 { 0.0 } else { t4183 };
-    let t4187 = t140 * t4186;
-    let t4188 = t4 * t4187;
-    let t4189 = t8 + t4188;
-    let t4191 = t8 - t4188;
-    let t4193 = if t23 != 0.0 {
-        t28 * t4185 + t13 * t4189
-    } else {
-        t30 * t4185 + t13 * t4191
-    };
-    let t4195 = if t187 != 0.0 { 0.0 } else { t4174 };
-    let t4196 = t186 * t4195;
-    let t4198 = if t201 != 0.0 { 0.0 } else { t4183 };
-    let t4199 = t200 * t4198;
-    let t4200 = if t199 != 0.0 { 0.0 } else { t4199 };
-    let t4201 = t198 * t4200;
-    let t4204 = if t62 != 0.0 {
-        t3145 + t58 * t4196
-    } else {
-        if t70 != 0.0 { t72 + t66 * t4201 } else { 0.0 }
-    };
-    let t4205 = if t49 != 0.0 { if t47 != 0.0 { t4182 } else { t4193 } } else { t4204 };
-    let t4206 = t96 * t4205;
-    let t4207 = p[112] * t4206;
-    let t4208 = if t49 != 0.0 { 0.0 } else { t4207 };
-    let t4209 = -t4179;
-    let t4211 = t5 * t4187;
-    let t4212 = t4211 - t25;
-    let t4214 = t25 - t4211;
-    let t4216 = if t23 != 0.0 {
-        t34 * t4185 + t13 * t4212
-    } else {
-        t37 * t4185 + t13 * t4214
-    };
-    let t4217 = t19 * t4193 + t15 * t4216;
-    let t4221 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4182 + t89 * t4209 } else { t40 * t4216 + t39 * t4217 }
-    } else {
-        t105 * t4204 + t94 * t4175
-    };
-    let t4222 = p[112] * t4221;
-    let t4223 = t96 * t4222;
-    let t4224 = if t49 != 0.0 { 0.0 } else { t4223 };
-    let t4225 = t269 * t4175 + t105 * t4208 + t4224;
-    let t4227 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t4225 } } else { 0.0 };
-    let t4228 = t20 * t4181;
-    let t4234 = if t62 != 0.0 {
-        t57 * t4196
-    } else {
-        if t70 != 0.0 { t36 * t4201 } else { 0.0 }
-    };
-    let t4236 = if t49 != 0.0 {
-        if t47 != 0.0 { -t4228 } else { t4216 }
-    } else {
-        -t4234
-    };
-    let t4237 = t85 * t4236;
-    let t4238 = p[112] * t4237;
-    let t4239 = if t49 != 0.0 { 0.0 } else { t4238 };
-    let t4244 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4228 + t54 * t4209 } else { t40 * t4193 + t32 * t4217 }
-    } else {
-        t105 * t4234 + t75 * t4175
-    };
-    let t4245 = p[112] * t4244;
-    let t4246 = -(t96 * t4245);
-    let t4247 = if t49 != 0.0 { 0.0 } else { t4246 };
-    let t4248 = t273 * t4175 + t105 * t4239 - t4247;
-    let t4254 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t4252 = if t199 != 0.0 {
-            0.0
-        } else {
-            let t4250 = if t70 != 0.0 {
-                if t62 != 0.0 { 0.0 } else { t4248 }
-            } else {
-                0.0
-            };
-            t198 * (t344 + t66 * t4227 + t36 * t4250)
-                + t345 * -(t72 * t4201 + t4200 * t346)
-        };
-        t200 * t4252 + t350 * (t4199 * t351)
-    };
-    let t4255 = t355 + t66 * t4254;
-    let t4256 = t4130 - (t4170 + (t2978 * t3356 + t2368 * t4147 + t4170))
-        + (t4255 + (t344 * t4201 + t72 * t4227 + t4255));
-    let t4257 = if t49 != 0.0 { t4238 } else { 0.0 };
-    let t4258 = if t47 != 0.0 { 0.0 } else { t4257 };
-    let t4259 = if t49 != 0.0 { t4207 } else { 0.0 };
-    let t4260 = if t47 != 0.0 { 0.0 } else { t4259 };
-    let t4261 = t99 * t4216 + t39 * t4260 + (t88 * t4193 + t32 * t4258);
-    let t4262 = if t49 != 0.0 { t4223 } else { 0.0 };
-    let t4263 = if t47 != 0.0 { 0.0 } else { t4262 };
-    let t4264 = t88 * t4217 + t40 * t4258 + t19 * t4261 + t4263;
-    let t4265 = if t23 != 0.0 { t4264 } else { 0.0 };
-    let t4266 = t116 * t4185 + t13 * t4265;
-    let t4267 = if t23 != 0.0 { 0.0 } else { t4264 };
-    let t4268 = t118 * t4185 + t13 * t4267;
-    let t4269 = if t49 != 0.0 { t4246 } else { 0.0 };
-    let t4270 = if t47 != 0.0 { 0.0 } else { t4269 };
-    let t4271 = t99 * t4217 + t40 * t4260 + t15 * t4261 + t4270;
-    let t4272 = if t23 != 0.0 { t4271 } else { 0.0 };
-    let t4273 = if t23 != 0.0 { 0.0 } else { t4271 };
-    let t4274 = t134 * t4185 + t13 * t4272 - (t136 * t4185 + t13 * t4273);
-    let t4277 = if t11 != 0.0 {
-        0.0
-    } else {
-        let t4275 = t140 * (t4 * (t4266 - t4268) + (t137 - t135 + t5 * t4274));
-        t4275 + t139 * (t4187 * t259)
-    };
-    let t4281 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t4278 = t118 * t4191 + t30 * t4267 + (t116 * t4189 + t28 * t4265);
-        let t4279 = t4278 + (t136 * t4214 + t37 * t4273) + (t134 * t4212 + t34 * t4272);
-        t147 * t4279 + t145 * -(t13 * t4185 + t4184 * t264)
-    };
-    let t4282 = t5 * (t4277 + t4281) - t150;
-    let t4283 = if t62 != 0.0 { t4225 } else { 0.0 };
-    let t4284 = if t62 != 0.0 { t4248 } else { 0.0 };
-    let t4289 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t4286 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (4.0 * t272 + t58 * t4283 + t57 * t4284)
-                + t277 * -(t64 * t4196 + t4195 * t292)
-        };
-        let t4287 = t269 * t4204 + t94 * t4208 + (t273 * t4234 + t75 * t4239);
-        t188 * (t4286 - t4287) + t280 * (t4174 * t296)
-    };
-    let t4290 = t3201 + t58 * t4289;
-    let t4291 = t4290 + (t272 * t4196 + t64 * t4283 + t4290);
-    let t4292 = t8 * (-t4268 - t4266) + 4.0 * -t4291 + (t138 * t4187 + t25 * t4274);
-    let t4293 = if t47 != 0.0 { t4259 } else { 0.0 };
-    let t4294 = if t47 != 0.0 { t4262 } else { 0.0 };
-    let t4295 = t308 * t4209 + t101 * t4293 + t4294;
-    let t4296 = if t47 != 0.0 { t4257 } else { 0.0 };
-    let t4297 = if t47 != 0.0 { t4269 } else { 0.0 };
-    let t4298 = t309 * t4209 + t101 * t4296 - t4297;
-    let t4303 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t4300 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (p[110] * t311 + t16 * t4295 + t20 * t4298)
-                + t314 * -(t53 * t4181 + t4180 * t327)
-        };
-        let t4301 = t308 * t4182 + t89 * t4293 + (t309 * t4228 + t54 * t4296);
-        t173 * (t4300 - t4301) + t317 * (t4179 * t331)
-    };
-    let t4304 = t3213 + t16 * t4303;
-    let t4305 = t4304 + (t311 * t4181 + t53 * t4295 + t4304) + t3226;
-    let t4306 = t4256 - (t4282 + (t4292 + t3212 + p[110] * -t4305 + t4282));
-    let t4307 = x[8] - p[13];
-    let t4308 = t3232 * (t4307 + t4307);
-    let t4310 = if t3244 != 0.0 { 5.0 * t4308 } else { 0.0 };
-    let t4311 = t3243 * t4310 + t3238 * t4308;
-    let t4312 = t3239 * t3238 + t3242 * -(t3243 * t4311 + t4308 * t3250);
-    let t4314 = if t3244 != 0.0 { t3239 * t3243 + t3242 * (t4308 * t3252) } else { 0.0 };
-    let t4315 = t3230 * (t3232 * (t4312 + 5.0 * t4314) + t3257 * (t4308 * t3258));
-    let t4316 = t4315 - t3260;
-    out[48] = t4306 - (t4316 + (t3240 * t4311 + t4316));
-    let t4317 = t2435 * t4095;
-    let t4318 = t1684 * t3924;
-    let t4319 = t933 * t3753;
-    let t4320 = t945 * t3785;
-    let t4321 = t4319 + (t1376 * t3559 + t1014 * t3749 + t4319)
-        + (t4237 + (t4320 + (t1434 * t3577 + t1023 * t3781 + t4320)));
-    let t4322 = t1696 * t3956;
-    let t4323 = t4318 + (t2127 * t3454 + t1765 * t3920 + t4318)
-        + (t4321 + (t4322 + (t2185 * t3472 + t1774 * t3952 + t4322)));
-    let t4324 = t2447 * t4127;
-    let t4325 = t4317 + (t2878 * t3349 + t2516 * t4091 + t4317)
-        + (t4323 + (t4324 + (t2936 * t3367 + t2525 * t4123 + t4324)));
-    let t4326 = t57 * t4289;
-    let t4327 = t100 * t4193 + t32 * t4261 - t4258
-        + (t4326 + (t276 * t4196 + t64 * t4284 + t4326));
-    let t4328 = t20 * t4303;
-    let t4329 = t4327 + (t4328 + (t368 + (t313 * t4181 + t53 * t4298) + t4328));
-    out[49] = t4325 + t4329;
-    out[50] = t4097 + (t3926 + (t3755 + (t4206 + t3787) + t3958) + t4129)
-        + (t100 * t4216 + t39 * t4261 - t4260 + t4291 + t4305);
-    let t4330 = -t3694;
-    let t4331 = if t1051 != 0.0 { t4330 } else { 0.0 };
-    let t4332 = -t3865;
-    let t4333 = if t1802 != 0.0 { t4332 } else { 0.0 };
-    let t4334 = -t4036;
-    let t4335 = if t2553 != 0.0 { t4334 } else { 0.0 };
-    let t4336 = -t4236;
-    let t4337 = if p[15] != 0.0 { t4336 } else { 0.0 };
-    out[51] = t1058 * t4331 + t1809 * t4333 + t2560 * t4335 + t84 * t4337;
-    let t4338 = if t1051 != 0.0 { t3716 } else { 0.0 };
-    let t4339 = if t1802 != 0.0 { t3887 } else { 0.0 };
-    let t4340 = if t2553 != 0.0 { t4058 } else { 0.0 };
-    let t4341 = if p[15] != 0.0 { t4205 } else { 0.0 };
-    out[52] = t1058 * t4338 + t1809 * t4339 + t2560 * t4340 + t84 * t4341;
-    let t4344 = if p[15] != 0.0 {
-        let t4342 = t381 * t4245 + t126 * t4336 + (t108 * t4205 + t95 * t4222);
-        -t4342
-    } else {
-        0.0
-    };
-    let t4345 = t81 * (t4344 + (x[13] * t4337 + x[14] * t4341)) + t109 * t4341;
-    out[53] = t4345 + t127 * t4337;
-    let t4348 = if t2553 != 0.0 {
-        let t4346 = t3329 * t3435 + t2581 * t4334 + (t2757 * t3403 + t2777 * t4058);
-        -t4346
-    } else {
-        0.0
-    };
-    let t4349 = t2557 * (t4348 + (x[13] * t4335 + x[14] * t4340)) + t109 * t4340;
-    out[54] = t4349 + t127 * t4335;
-    let t4352 = if t1802 != 0.0 {
-        let t4350 = t3334 * t3540 + t1830 * t4332 + (t2006 * t3508 + t2026 * t3887);
-        -t4350
-    } else {
-        0.0
-    };
-    let t4353 = t1806 * (t4352 + (x[13] * t4333 + x[14] * t4339)) + t109 * t4339;
-    out[55] = t4353 + t127 * t4333;
-    let t4356 = if t1051 != 0.0 {
-        let t4354 = t3339 * t3645 + t1079 * t4330 + (t1255 * t3613 + t1275 * t3716);
-        -t4354
-    } else {
-        0.0
-    };
-    let t4357 = t1055 * (t4356 + (x[13] * t4331 + x[14] * t4338)) + t109 * t4338;
-    out[56] = t4357 + t127 * t4331;
-    let t4359 = if t2645 != 0.0 { 0.0 } else { t2435 + t2435 };
-    let t4360 = t2644 * t4359;
-    let t4361 = if t2643 != 0.0 { 0.0 } else { t4360 };
-    let t4362 = t2642 * t4361;
-    let t4364 = if t2514 != 0.0 { t2438 * t4362 } else { 0.0 };
-    let t4366 = if t2660 != 0.0 { 0.0 } else { t2447 + t2447 };
-    let t4367 = t2659 * t4366;
-    let t4368 = if t2658 != 0.0 { 0.0 } else { t4367 };
-    let t4369 = t2657 * t4368;
-    let t4371 = if t2523 != 0.0 { t2450 * t4369 } else { 0.0 };
-    let t4376 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 { t4364 } else { if t2476 != 0.0 { t4371 } else { 0.0 } }
-            }
-        }
-    };
-    w[0] = t4376;
-    let t4380 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4376 } }
-    };
-    let t4388 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t4364
-                } else {
-                    if t2476 != 0.0 { t906 * t4371 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[1] = t4388;
-    let t4392 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4388 } }
-    };
-    let t4395 = if t2514 != 0.0 {
-        let t4381 = if t2480 != 0.0 { t4380 } else { 0.0 };
-        let t4393 = if t2480 != 0.0 { t4392 } else { 0.0 };
-        t906 * t4381 + t4393
-    } else {
-        0.0
-    };
-    let t4397 = if t2514 != 0.0 { t2516 + t2435 * t4362 } else { 0.0 };
-    let t4400 = if t2523 != 0.0 { t2525 + t2447 * t4369 } else { 0.0 };
-    let t4406 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    -t4397
-                } else {
-                    if t2476 != 0.0 { -t4400 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4410 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4406 } }
-    };
-    let t4418 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t4397
-                } else {
-                    if t2476 != 0.0 { t906 * t4400 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[2] = t4418;
-    let t4422 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4418) }
-        }
-    };
-    let t4425 = if t2514 != 0.0 {
-        let t4411 = if t2480 != 0.0 { t4410 } else { 0.0 };
-        let t4423 = if t2480 != 0.0 { t4422 } else { 0.0 };
-        t906 * t4411 - t4423
-    } else {
-        0.0
-    };
-    let t4429 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t4427 = if t2643 != 0.0 {
-            0.0
-        } else {
-            t2642 * (t2438 * t4395 + (t2878 + t2435 * t4425))
-                + t2879 * -(t2516 * t4362 + t4361 * t2892)
-        };
-        t2644 * t4427 + t2881 * (t4360 * t2895)
-    };
-    let t4430 = t2883 + t2435 * t4429;
-    let t4432 = if t1894 != 0.0 { 0.0 } else { t1684 + t1684 };
-    let t4433 = t1893 * t4432;
-    let t4434 = if t1892 != 0.0 { 0.0 } else { t4433 };
-    let t4435 = t1891 * t4434;
-    let t4437 = if t1763 != 0.0 { t1687 * t4435 } else { 0.0 };
-    let t4439 = if t1909 != 0.0 { 0.0 } else { t1696 + t1696 };
-    let t4440 = t1908 * t4439;
-    let t4441 = if t1907 != 0.0 { 0.0 } else { t4440 };
-    let t4442 = t1906 * t4441;
-    let t4444 = if t1772 != 0.0 { t1699 * t4442 } else { 0.0 };
-    let t4449 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 { t4437 } else { if t1725 != 0.0 { t4444 } else { 0.0 } }
-            }
-        }
-    };
-    w[3] = t4449;
-    let t4453 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4449 } }
-    };
-    let t4461 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4437
-                } else {
-                    if t1725 != 0.0 { t906 * t4444 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[4] = t4461;
-    let t4465 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4461 } }
-    };
-    let t4468 = if t1763 != 0.0 {
-        let t4454 = if t1729 != 0.0 { t4453 } else { 0.0 };
-        let t4466 = if t1729 != 0.0 { t4465 } else { 0.0 };
-        t906 * t4454 + t4466
-    } else {
-        0.0
-    };
-    let t4470 = if t1763 != 0.0 { t1765 + t1684 * t4435 } else { 0.0 };
-    let t4473 = if t1772 != 0.0 { t1774 + t1696 * t4442 } else { 0.0 };
-    let t4479 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    -t4470
-                } else {
-                    if t1725 != 0.0 { -t4473 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4483 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4479 } }
-    };
-    let t4491 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4470
-                } else {
-                    if t1725 != 0.0 { t906 * t4473 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[5] = t4491;
-    let t4495 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1742 != 0.0 { 0.0 } else { -(t1831 * t4491) }
-        }
-    };
-    let t4498 = if t1763 != 0.0 {
-        let t4484 = if t1729 != 0.0 { t4483 } else { 0.0 };
-        let t4496 = if t1729 != 0.0 { t4495 } else { 0.0 };
-        t906 * t4484 - t4496
-    } else {
-        0.0
-    };
-    let t4502 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t4500 = if t1892 != 0.0 {
-            0.0
-        } else {
-            t1891 * (t1687 * t4468 + (t2127 + t1684 * t4498))
-                + t2128 * -(t1765 * t4435 + t4434 * t2141)
-        };
-        t1893 * t4500 + t2130 * (t4433 * t2144)
-    };
-    let t4503 = t2132 + t1684 * t4502;
-    let t4505 = if t1143 != 0.0 { 0.0 } else { t933 + t933 };
-    let t4506 = t1142 * t4505;
-    let t4507 = if t1141 != 0.0 { 0.0 } else { t4506 };
-    let t4508 = t1140 * t4507;
-    let t4510 = if t1012 != 0.0 { t936 * t4508 } else { 0.0 };
-    let t4512 = if t1158 != 0.0 { 0.0 } else { t945 + t945 };
-    let t4513 = t1157 * t4512;
-    let t4514 = if t1156 != 0.0 { 0.0 } else { t4513 };
-    let t4515 = t1155 * t4514;
-    let t4517 = if t1021 != 0.0 { t948 * t4515 } else { 0.0 };
-    let t4522 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { t4510 } else { if t974 != 0.0 { t4517 } else { 0.0 } }
-            }
-        }
-    };
-    w[6] = t4522;
-    let t4526 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4522 } }
-    };
-    let t4534 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t4510
-                } else {
-                    if t974 != 0.0 { t906 * t4517 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[7] = t4534;
-    let t4538 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4534 } }
-    };
-    let t4541 = if t1012 != 0.0 {
-        let t4527 = if t978 != 0.0 { t4526 } else { 0.0 };
-        let t4539 = if t978 != 0.0 { t4538 } else { 0.0 };
-        t906 * t4527 + t4539
-    } else {
-        0.0
-    };
-    let t4543 = if t1012 != 0.0 { t1014 + t933 * t4508 } else { 0.0 };
-    let t4546 = if t1021 != 0.0 { t1023 + t945 * t4515 } else { 0.0 };
-    let t4552 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { -t4543 } else { if t974 != 0.0 { -t4546 } else { 0.0 } }
-            }
-        }
-    };
-    let t4556 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4552 } }
-    };
-    let t4564 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t4543
-                } else {
-                    if t974 != 0.0 { t906 * t4546 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[9] = t4564;
-    let t4568 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t4564) } }
-    };
-    let t4571 = if t1012 != 0.0 {
-        let t4557 = if t978 != 0.0 { t4556 } else { 0.0 };
-        let t4569 = if t978 != 0.0 { t4568 } else { 0.0 };
-        t906 * t4557 - t4569
-    } else {
-        0.0
-    };
-    let t4575 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t4573 = if t1141 != 0.0 {
-            0.0
-        } else {
-            t1140 * (t936 * t4541 + (t1376 + t933 * t4571))
-                + t1377 * -(t1014 * t4508 + t4507 * t1390)
-        };
-        t1142 * t4573 + t1379 * (t4506 * t1393)
-    };
-    let t4576 = t1381 + t933 * t4575;
-    let t4578 = if t174 != 0.0 { 0.0 } else { t20 + t20 };
-    let t4579 = t173 * t4578;
-    let t4580 = if t172 != 0.0 { 0.0 } else { t4579 };
-    let t4581 = t171 * t4580;
-    let t4582 = t53 + t20 * t4581;
-    let t4586 = if t189 != 0.0 { 0.0 } else { t57 + t57 };
-    let t4587 = t188 * t4586;
-    let t4588 = if t187 != 0.0 { 0.0 } else { t4587 };
-    let t4589 = t186 * t4588;
-    let t4591 = if t62 != 0.0 { t64 + t57 * t4589 } else { 0.0 };
-    let t4593 = if t49 != 0.0 { if t47 != 0.0 { -t4582 } else { 0.0 } } else { -t4591 };
-    let t4594 = t85 * t4593;
-    let t4600 = if t1021 != 0.0 {
-        let t4596 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4526 }
-        } else {
-            0.0
-        };
-        let t4598 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4538 }
-        } else {
-            0.0
-        };
-        t906 * t4596 + t4598
-    } else {
-        0.0
-    };
-    let t4606 = if t1021 != 0.0 {
-        let t4602 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4556 }
-        } else {
-            0.0
-        };
-        let t4604 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4568 }
-        } else {
-            0.0
-        };
-        t906 * t4602 - t4604
-    } else {
-        0.0
-    };
-    let t4610 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t4608 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (t948 * t4600 + (t1434 + t945 * t4606))
-                + t1435 * -(t1023 * t4515 + t4514 * t1448)
-        };
-        t1157 * t4608 + t1437 * (t4513 * t1451)
-    };
-    let t4611 = t1439 + t945 * t4610;
-    let t4612 = t4576 + (t1376 * t4508 + t1014 * t4571 + t4576)
-        + (t4594 + (t4611 + (t1434 * t4515 + t1023 * t4606 + t4611)));
-    let t4618 = if t1772 != 0.0 {
-        let t4614 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4453 }
-        } else {
-            0.0
-        };
-        let t4616 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4465 }
-        } else {
-            0.0
-        };
-        t906 * t4614 + t4616
-    } else {
-        0.0
-    };
-    let t4624 = if t1772 != 0.0 {
-        let t4620 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4483 }
-        } else {
-            0.0
-        };
-        let t4622 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4495 }
-        } else {
-            0.0
-        };
-        t906 * t4620 - t4622
-    } else {
-        0.0
-    };
-    let t4628 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t4626 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (t1699 * t4618 + (t2185 + t1696 * t4624))
-                + t2186 * -(t1774 * t4442 + t4441 * t2199)
-        };
-        t1908 * t4626 + t2188 * (t4440 * t2202)
-    };
-    let t4629 = t2190 + t1696 * t4628;
-    let t4630 = t4503 + (t2127 * t4435 + t1765 * t4498 + t4503)
-        + (t4612 + (t4629 + (t2185 * t4442 + t1774 * t4624 + t4629)));
-    let t4636 = if t2523 != 0.0 {
-        let t4632 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4380 }
-        } else {
-            0.0
-        };
-        let t4634 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4392 }
-        } else {
-            0.0
-        };
-        t906 * t4632 + t4634
-    } else {
-        0.0
-    };
-    let t4642 = if t2523 != 0.0 {
-        let t4638 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4410 }
-        } else {
-            0.0
-        };
-        let t4640 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4422 }
-        } else {
-            0.0
-        };
-        t906 * t4638 - t4640
-    } else {
-        0.0
-    };
-    let t4646 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t4644 = if t2658 != 0.0 {
-            0.0
-        } else {
-            t2657 * (t2450 * t4636 + (t2936 + t2447 * t4642))
-                + t2937 * -(t2525 * t4369 + t4368 * t2950)
-        };
-        t2659 * t4644 + t2939 * (t4367 * t2953)
-    };
-    let t4647 = t2941 + t2447 * t4646;
-    let t4648 = t4430 + (t2878 * t4362 + t2516 * t4425 + t4430)
-        + (t4630 + (t4647 + (t2936 * t4369 + t2525 * t4642 + t4647)));
-    let t4649 = t16 * t4581;
-    let t4652 = if t62 != 0.0 { t58 * t4589 } else { 0.0 };
-    let t4653 = if t49 != 0.0 { if t47 != 0.0 { t4649 } else { 0.0 } } else { t4652 };
-    let t4654 = t96 * t4653;
-    let t4655 = p[112] * t4654;
-    let t4656 = if t49 != 0.0 { t4655 } else { 0.0 };
-    let t4657 = if t47 != 0.0 { 0.0 } else { t4656 };
-    let t4658 = p[112] * t4594;
-    let t4659 = if t49 != 0.0 { t4658 } else { 0.0 };
-    let t4660 = if t47 != 0.0 { 0.0 } else { t4659 };
-    let t4661 = t39 * t4657 + t32 * t4660;
-    let t4662 = -t4587;
-    let t4663 = if t49 != 0.0 { 0.0 } else { t4655 };
-    let t4664 = -t4579;
-    let t4666 = t39 * t32;
-    w[10] = t4666;
-    let t4669 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4649 + t89 * t4664 } else { t4666 }
-    } else {
-        t105 * t4652 + t94 * t4662
-    };
-    let t4670 = p[112] * t4669;
-    let t4671 = t96 * t4670;
-    let t4674 = if t62 != 0.0 {
-        let t4672 = if t49 != 0.0 { 0.0 } else { t4671 };
-        t269 * t4662 + t105 * t4663 + t4672
-    } else {
-        0.0
-    };
-    let t4675 = if t49 != 0.0 { 0.0 } else { t4658 };
-    let t4680 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4582 + t54 * t4664 } else { t32 * t32 - 1.0 }
-    } else {
-        t105 * t4591 + t75 * t4662
-    };
-    let t4681 = 1.0 + p[112] * t4680;
-    let t4682 = -(t96 * t4681);
-    let t4685 = if t62 != 0.0 {
-        let t4683 = if t49 != 0.0 { 0.0 } else { t4682 };
-        t273 * t4662 + t105 * t4675 - t4683
-    } else {
-        0.0
-    };
-    let t4690 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t4687 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t58 * t4674 + (t276 + t57 * t4685))
-                + t277 * -(t64 * t4589 + t4588 * t292)
-        };
-        let t4688 = t269 * t4652 + t94 * t4663 + (t273 * t4591 + t75 * t4675);
-        t188 * (t4687 - t4688) + t280 * (t4587 * t296)
-    };
-    let t4691 = t282 + t57 * t4690;
-    let t4692 = t32 * t4661 - t4660 + (t4691 + (t276 * t4589 + t64 * t4685 + t4691));
-    let t4693 = if t47 != 0.0 { t4656 } else { 0.0 };
-    let t4695 = if t47 != 0.0 { if t49 != 0.0 { t4671 } else { 0.0 } } else { 0.0 };
-    let t4696 = t308 * t4664 + t101 * t4693 + t4695;
-    let t4697 = if t47 != 0.0 { t4659 } else { 0.0 };
-    let t4699 = if t47 != 0.0 { if t49 != 0.0 { t4682 } else { 0.0 } } else { 0.0 };
-    let t4700 = t309 * t4664 + t101 * t4697 - t4699;
-    let t4705 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t4702 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t16 * t4696 + (t313 + t20 * t4700))
-                + t314 * -(t53 * t4581 + t4580 * t327)
-        };
-        let t4703 = t308 * t4649 + t89 * t4693 + (t309 * t4582 + t54 * t4697);
-        t173 * (t4702 - t4703) + t317 * (t4579 * t331)
-    };
-    let t4706 = t319 + t20 * t4705;
-    out[57] = t4648 + (t4692 + (t4706 + (t313 * t4581 + t53 * t4700 + t4706)));
-    let t4707 = t2438 * t4429;
-    let t4708 = t1687 * t4502;
-    let t4709 = t936 * t4575;
-    let t4710 = t948 * t4610;
-    let t4711 = t4709 + (t1372 * t4508 + t1014 * t4541 + t4709)
-        + (t4654 + (t4710 + (t1430 * t4515 + t1023 * t4600 + t4710)));
-    let t4712 = t1699 * t4628;
-    let t4713 = t4708 + (t2123 * t4435 + t1765 * t4468 + t4708)
-        + (t4711 + (t4712 + (t2181 * t4442 + t1774 * t4618 + t4712)));
-    let t4714 = t2450 * t4646;
-    let t4715 = t4707 + (t2874 * t4362 + t2516 * t4395 + t4707)
-        + (t4713 + (t4714 + (t2932 * t4369 + t2525 * t4636 + t4714)));
-    let t4716 = t58 * t4690;
-    let t4717 = t39 * t4661 - t4657 + (t4716 + (t272 * t4589 + t64 * t4674 + t4716));
-    let t4718 = t16 * t4705;
-    out[58] = t4715 + (t4717 + (t4718 + (t311 * t4581 + t53 * t4696 + t4718)));
-    let t4719 = -t4552;
-    w[12] = t4719;
-    let t4720 = if t1051 != 0.0 { t4719 } else { 0.0 };
-    w[13] = t4720;
-    let t4721 = -t4479;
-    w[14] = t4721;
-    let t4722 = if t1802 != 0.0 { t4721 } else { 0.0 };
-    w[15] = t4722;
-    let t4723 = -t4406;
-    w[17] = t4723;
-    let t4724 = if t2553 != 0.0 { t4723 } else { 0.0 };
-    w[18] = t4724;
-    let t4725 = -t4593;
-    let t4726 = if p[15] != 0.0 { t4725 } else { 0.0 };
-    w[19] = t4726;
-    out[59] = t1058 * t4720 + t1809 * t4722 + t2560 * t4724 + t84 * t4726;
-    let t4727 = if t1051 != 0.0 { t4522 } else { 0.0 };
-    w[21] = t4727;
-    let t4728 = if t1802 != 0.0 { t4449 } else { 0.0 };
-    w[30] = t4728;
-    let t4729 = if t2553 != 0.0 { t4376 } else { 0.0 };
-    w[31] = t4729;
-    let t4730 = if p[15] != 0.0 { t4653 } else { 0.0 };
-    out[60] = t1058 * t4727 + t1809 * t4728 + t2560 * t4729 + t84 * t4730;
-    let t4733 = if p[15] != 0.0 {
-        let t4731 = t381 * t4681 + t126 * t4725 + (t108 * t4653 + t95 * t4670);
-        -t4731
-    } else {
-        0.0
-    };
-    let t4734 = t81 * (t4733 + (x[13] * t4726 + x[14] * t4730)) + t109 * t4730;
-    w[32] = t4734;
+        t816 * t4607 + t3693 * (t1344 * t3707)
+    };
+    w[220] = t4609;
+    let t4610 = t3696 + t673 * t4609;
+    let t4611 = t4610 + (t3686 * t1346 + t811 * t4601 + t4610);
+    w[222] = t4611;
+    let t4612 = t4555 - (t4595 + t4596 + p[111] * (t4597 + (t4598 + t4580) - t4611));
+    w[223] = t4612;
+    let t4613 = if t744 != 0.0 { 0.0 } else { t4568 };
+    let t4614 = if t744 != 0.0 { 0.0 } else { t4560 };
+    let t4615 = t2294 * t4613 - t4614;
+    w[224] = t4615;
+    let t4616 = if t715 != 0.0 { 0.0 } else { t4615 };
+    let t4617 = t3594 * t1374 + t704 * t4616;
+    let t4618 = if t744 != 0.0 { 0.0 } else { t4579 };
+    w[225] = t4618;
+    let t4619 = if t744 != 0.0 { 0.0 } else { t4585 };
+    let t4620 = -(t2294 * t4618 + t4619);
+    w[226] = t4620;
+    let t4621 = if t715 != 0.0 { 0.0 } else { t4620 };
+    let t4622 = t3716 * t1374 + t704 * t4621;
+    let t4624 = if t872 != 0.0 {
+        0.0
+    } else {
+        t871 * (t667 * t4617 - t3723 + t659 * t4622) + t3724 * (t1376 * t3725)
+    };
+    let t4627 = if t867 != 0.0 {
+        0.0
+    } else {
+        let t4625 = t3594 * t1377 + t712 * t4616 + (t3716 * t1925 + t708 * t4621);
+        t866 * t4625 + t3729 * -(t704 * t1374 + t1373 * t3730)
+    };
+    let t4628 = t667 * (t4624 + t4627) - t3738;
+    let t4629 = t4628 + (t3723 * t1376 + t707 * t4617 + t1 * t4622 + t4628);
+    w[227] = t4629;
+    let t4630 = if t725 != 0.0 { t4577 } else { 0.0 };
+    w[228] = t4630;
+    let t4631 = if t725 != 0.0 { t4583 } else { 0.0 };
+    let t4632 = t2294 * t4630 + t4631;
+    w[229] = t4632;
+    let t4633 = if t830 != 0.0 { t4632 } else { 0.0 };
+    w[230] = t4633;
+    let t4634 = if t725 != 0.0 { t4566 } else { 0.0 };
+    let t4635 = if t725 != 0.0 { t4558 } else { 0.0 };
+    let t4636 = t2294 * t4634 - t4635;
+    w[235] = t4636;
 }
-/// Part 5 of [`human_hess`] (its statements 3000..3188).
+/// Part 5 of [`human_jac_hess`] (its statements 3000..3332).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -17080,905 +18682,1714 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 590], out: &mut [f64]) {
-    let t16 = w[8];
-    let t20 = w[11];
-    let t32 = w[16];
-    let t39 = w[20];
-    let t47 = w[22];
-    let t49 = w[23];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t75 = w[33];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t85 = w[36];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t95 = w[40];
-    let t96 = w[41];
-    let t101 = w[44];
-    let t105 = w[45];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t171 = w[66];
-    let t172 = w[67];
-    let t173 = w[68];
-    let t174 = w[69];
-    let t186 = w[70];
-    let t187 = w[71];
-    let t188 = w[72];
-    let t189 = w[73];
-    let t269 = w[80];
-    let t272 = w[81];
-    let t273 = w[82];
-    let t277 = w[84];
-    let t280 = w[85];
-    let t282 = w[86];
-    let t292 = w[87];
-    let t296 = w[88];
-    let t308 = w[92];
-    let t309 = w[93];
-    let t311 = w[94];
-    let t314 = w[96];
-    let t317 = w[97];
-    let t319 = w[98];
-    let t327 = w[99];
-    let t331 = w[100];
-    let t381 = w[111];
-    let t906 = w[126];
-    let t933 = w[136];
-    let t936 = w[137];
-    let t945 = w[138];
-    let t948 = w[139];
-    let t974 = w[142];
-    let t978 = w[143];
-    let t981 = w[144];
-    let t987 = w[146];
-    let t991 = w[147];
-    let t1012 = w[153];
-    let t1014 = w[154];
-    let t1021 = w[155];
-    let t1023 = w[156];
-    let t1051 = w[158];
-    let t1055 = w[159];
-    let t1058 = w[160];
-    let t1059 = w[161];
-    let t1079 = w[162];
-    let t1080 = w[163];
-    let t1140 = w[183];
-    let t1141 = w[184];
-    let t1142 = w[185];
-    let t1143 = w[186];
-    let t1155 = w[189];
-    let t1156 = w[190];
-    let t1157 = w[191];
-    let t1158 = w[192];
-    let t1255 = w[207];
-    let t1275 = w[208];
-    let t1372 = w[221];
-    let t1377 = w[223];
-    let t1379 = w[224];
-    let t1381 = w[225];
-    let t1390 = w[229];
-    let t1393 = w[230];
-    let t1430 = w[243];
-    let t1435 = w[245];
-    let t1437 = w[246];
-    let t1439 = w[247];
-    let t1448 = w[251];
-    let t1451 = w[252];
-    let t1684 = w[283];
-    let t1687 = w[284];
-    let t1696 = w[285];
-    let t1699 = w[286];
-    let t1725 = w[290];
-    let t1729 = w[291];
-    let t1732 = w[292];
-    let t1738 = w[297];
-    let t1742 = w[298];
-    let t1763 = w[309];
-    let t1765 = w[311];
-    let t1772 = w[314];
-    let t1774 = w[315];
-    let t1802 = w[317];
-    let t1806 = w[318];
-    let t1809 = w[320];
-    let t1810 = w[322];
-    let t1830 = w[324];
-    let t1831 = w[328];
-    let t1891 = w[351];
-    let t1892 = w[352];
-    let t1893 = w[353];
-    let t1894 = w[354];
-    let t1906 = w[357];
-    let t1907 = w[358];
-    let t1908 = w[359];
-    let t1909 = w[360];
-    let t2006 = w[375];
-    let t2026 = w[376];
-    let t2123 = w[389];
-    let t2128 = w[391];
-    let t2130 = w[392];
-    let t2132 = w[393];
-    let t2141 = w[397];
-    let t2144 = w[398];
-    let t2181 = w[411];
-    let t2186 = w[413];
-    let t2188 = w[414];
-    let t2190 = w[415];
-    let t2199 = w[419];
-    let t2202 = w[420];
-    let t2435 = w[486];
-    let t2438 = w[488];
-    let t2447 = w[490];
-    let t2450 = w[492];
-    let t2476 = w[495];
-    let t2480 = w[496];
-    let t2483 = w[497];
-    let t2489 = w[499];
-    let t2493 = w[500];
-    let t2514 = w[513];
-    let t2516 = w[515];
-    let t2523 = w[518];
-    let t2525 = w[520];
-    let t2553 = w[522];
-    let t2557 = w[523];
-    let t2560 = w[524];
-    let t2561 = w[525];
-    let t2581 = w[530];
-    let t2582 = w[531];
-    let t2642 = w[51];
-    let t2643 = w[52];
-    let t2644 = w[89];
-    let t2645 = w[90];
-    let t2657 = w[91];
-    let t2658 = w[101];
-    let t2659 = w[108];
-    let t2660 = w[129];
-    let t2757 = w[193];
-    let t2777 = w[198];
-    let t2874 = w[212];
-    let t2879 = w[219];
-    let t2881 = w[227];
-    let t2883 = w[228];
-    let t2892 = w[232];
-    let t2895 = w[234];
-    let t2932 = w[260];
-    let t2937 = w[264];
-    let t2939 = w[270];
-    let t2941 = w[272];
-    let t2950 = w[306];
-    let t2953 = w[316];
-    let t3233 = w[381];
-    let t3239 = w[395];
-    let t3329 = w[422];
-    let t3334 = w[427];
-    let t3339 = w[428];
-    let t4376 = w[0];
-    let t4388 = w[1];
-    let t4418 = w[2];
-    let t4449 = w[3];
-    let t4461 = w[4];
-    let t4491 = w[5];
-    let t4522 = w[6];
-    let t4534 = w[7];
-    let t4564 = w[9];
-    let t4666 = w[10];
-    let t4719 = w[12];
-    let t4720 = w[13];
-    let t4721 = w[14];
-    let t4722 = w[15];
-    let t4723 = w[17];
-    let t4724 = w[18];
-    let t4726 = w[19];
-    let t4727 = w[21];
-    let t4728 = w[30];
-    let t4729 = w[31];
-    let t4734 = w[32];
-    out[61] = t4734 + t127 * t4726;
-    let t4737 = if t2553 != 0.0 {
-        let t4735 = t3329 * t4418 + t2581 * t4723 + (t2757 * t4388 + t2777 * t4376);
-        -t4735
-    } else {
+fn human_jac_hess_part_5(
+    x: &[f64; 22],
+    p: &[f64; 163],
+    w: &mut [f64; 883],
+    out: &mut [f64; 213],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t207 = w[130];
+    let t212 = w[133];
+    let t213 = w[134];
+    let t214 = w[135];
+    let t220 = w[138];
+    let t265 = w[163];
+    let t266 = w[164];
+    let t292 = w[167];
+    let t294 = w[168];
+    let t299 = w[169];
+    let t300 = w[170];
+    let t304 = w[172];
+    let t306 = w[174];
+    let t338 = w[180];
+    let t339 = w[181];
+    let t342 = w[182];
+    let t346 = w[183];
+    let t349 = w[185];
+    let t352 = w[187];
+    let t354 = w[189];
+    let t357 = w[192];
+    let t360 = w[194];
+    let t368 = w[196];
+    let t371 = w[197];
+    let t372 = w[198];
+    let t376 = w[199];
+    let t381 = w[200];
+    let t391 = w[204];
+    let t394 = w[205];
+    let t395 = w[206];
+    let t399 = w[207];
+    let t402 = w[208];
+    let t404 = w[210];
+    let t406 = w[212];
+    let t410 = w[213];
+    let t412 = w[214];
+    let t429 = w[215];
+    let t431 = w[216];
+    let t444 = w[219];
+    let t446 = w[221];
+    let t459 = w[231];
+    let t460 = w[232];
+    let t461 = w[233];
+    let t462 = w[234];
+    let t473 = w[239];
+    let t477 = w[241];
+    let t479 = w[243];
+    let t481 = w[245];
+    let t482 = w[246];
+    let t483 = w[247];
+    let t484 = w[248];
+    let t496 = w[253];
+    let t498 = w[255];
+    let t501 = w[258];
+    let t502 = w[259];
+    let t503 = w[260];
+    let t504 = w[261];
+    let t517 = w[267];
+    let t519 = w[269];
+    let t522 = w[272];
+    let t523 = w[273];
+    let t524 = w[274];
+    let t525 = w[275];
+    let t538 = w[281];
+    let t539 = w[282];
+    let t544 = w[285];
+    let t545 = w[286];
+    let t553 = w[291];
+    let t554 = w[292];
+    let t558 = w[295];
+    let t559 = w[296];
+    let t579 = w[304];
+    let t580 = w[305];
+    let t605 = w[308];
+    let t612 = w[310];
+    let t613 = w[311];
+    let t617 = w[313];
+    let t619 = w[315];
+    let t651 = w[321];
+    let t652 = w[322];
+    let t655 = w[323];
+    let t665 = w[329];
+    let t673 = w[336];
+    let t694 = w[344];
+    let t715 = w[355];
+    let t717 = w[357];
+    let t719 = w[359];
+    let t723 = w[360];
+    let t725 = w[361];
+    let t742 = w[362];
+    let t757 = w[366];
+    let t759 = w[368];
+    let t772 = w[378];
+    let t773 = w[379];
+    let t774 = w[380];
+    let t775 = w[381];
+    let t790 = w[176];
+    let t809 = w[350];
+    let t811 = w[386];
+    let t814 = w[390];
+    let t815 = w[391];
+    let t816 = w[392];
+    let t817 = w[393];
+    let t830 = w[399];
+    let t832 = w[401];
+    let t835 = w[404];
+    let t836 = w[405];
+    let t837 = w[406];
+    let t838 = w[407];
+    let t917 = w[438];
+    let t924 = w[440];
+    let t963 = w[451];
+    let t977 = w[458];
+    let t985 = w[463];
+    let t1029 = w[479];
+    let t1031 = w[481];
+    let t1035 = w[482];
+    let t1037 = w[483];
+    let t1121 = w[522];
+    let t1123 = w[524];
+    let t1126 = w[527];
+    let t1127 = w[528];
+    let t1128 = w[529];
+    let t1129 = w[530];
+    let t1142 = w[536];
+    let t1144 = w[538];
+    let t1147 = w[541];
+    let t1148 = w[542];
+    let t1149 = w[543];
+    let t1150 = w[544];
+    let t1201 = w[572];
+    let t1204 = w[573];
+    let t1208 = w[574];
+    let t1209 = w[575];
+    let t1210 = w[576];
+    let t1211 = w[577];
+    let t1214 = w[579];
+    let t1215 = w[580];
+    let t1217 = w[581];
+    let t1219 = w[582];
+    let t1221 = w[583];
+    let t1223 = w[584];
+    let t1228 = w[585];
+    let t1229 = w[586];
+    let t1230 = w[587];
+    let t1233 = w[588];
+    let t1234 = w[589];
+    let t1235 = w[590];
+    let t1238 = w[591];
+    let t1240 = w[592];
+    let t1242 = w[594];
+    let t1247 = w[597];
+    let t1252 = w[598];
+    let t1253 = w[599];
+    let t1254 = w[600];
+    let t1262 = w[602];
+    let t1263 = w[603];
+    let t1264 = w[604];
+    let t1270 = w[605];
+    let t1271 = w[606];
+    let t1272 = w[607];
+    let t1279 = w[609];
+    let t1280 = w[610];
+    let t1281 = w[611];
+    let t1289 = w[613];
+    let t1290 = w[614];
+    let t1292 = w[615];
+    let t1293 = w[616];
+    let t1299 = w[618];
+    let t1300 = w[619];
+    let t1302 = w[620];
+    let t1303 = w[621];
+    let t1313 = w[623];
+    let t1315 = w[625];
+    let t1321 = w[628];
+    let t1326 = w[629];
+    let t1327 = w[630];
+    let t1328 = w[631];
+    let t1346 = w[638];
+    let t1353 = w[640];
+    let t1354 = w[641];
+    let t1355 = w[642];
+    let t1389 = w[656];
+    let t1419 = w[669];
+    let t1428 = w[673];
+    let t1462 = w[687];
+    let t1465 = w[688];
+    let t1466 = w[689];
+    let t1467 = w[690];
+    let t1468 = w[691];
+    let t1473 = w[692];
+    let t1474 = w[693];
+    let t1475 = w[694];
+    let t1477 = w[695];
+    let t1479 = w[696];
+    let t1481 = w[698];
+    let t1484 = w[699];
+    let t1485 = w[700];
+    let t1486 = w[701];
+    let t1492 = w[703];
+    let t1493 = w[704];
+    let t1494 = w[705];
+    let t1502 = w[707];
+    let t1504 = w[709];
+    let t1507 = w[710];
+    let t1508 = w[711];
+    let t1509 = w[712];
+    let t1515 = w[714];
+    let t1516 = w[715];
+    let t1517 = w[716];
+    let t1525 = w[718];
+    let t1527 = w[720];
+    let t1530 = w[721];
+    let t1531 = w[722];
+    let t1532 = w[723];
+    let t1538 = w[725];
+    let t1539 = w[726];
+    let t1540 = w[727];
+    let t1548 = w[729];
+    let t1550 = w[731];
+    let t1553 = w[732];
+    let t1554 = w[733];
+    let t1555 = w[734];
+    let t1556 = w[735];
+    let t1561 = w[736];
+    let t1562 = w[737];
+    let t1563 = w[738];
+    let t1565 = w[739];
+    let t1567 = w[740];
+    let t1569 = w[742];
+    let t1572 = w[743];
+    let t1573 = w[744];
+    let t1574 = w[745];
+    let t1580 = w[747];
+    let t1581 = w[748];
+    let t1582 = w[749];
+    let t1590 = w[751];
+    let t1592 = w[753];
+    let t1595 = w[754];
+    let t1596 = w[755];
+    let t1597 = w[756];
+    let t1603 = w[758];
+    let t1604 = w[759];
+    let t1605 = w[760];
+    let t1613 = w[762];
+    let t1615 = w[764];
+    let t1618 = w[765];
+    let t1619 = w[766];
+    let t1620 = w[767];
+    let t1626 = w[769];
+    let t1627 = w[770];
+    let t1628 = w[771];
+    let t1636 = w[773];
+    let t1638 = w[775];
+    let t1640 = w[776];
+    let t1644 = w[777];
+    let t1649 = w[778];
+    let t1653 = w[781];
+    let t1673 = w[786];
+    let t1693 = w[791];
+    let t1713 = w[7];
+    let t1717 = w[9];
+    let t1720 = w[13];
+    let t1862 = w[103];
+    let t1864 = w[115];
+    let t1866 = w[127];
+    let t1868 = w[132];
+    let t1873 = w[140];
+    let t1874 = w[145];
+    let t1875 = w[152];
+    let t1890 = w[161];
+    let t1894 = w[175];
+    let t1904 = w[177];
+    let t1905 = w[178];
+    let t1936 = w[193];
+    let t1966 = w[211];
+    let t1967 = w[238];
+    let t1970 = w[256];
+    let t1971 = w[265];
+    let t1972 = w[270];
+    let t1981 = w[279];
+    let t1982 = w[289];
+    let t1991 = w[299];
+    let t1992 = w[301];
+    let t2001 = w[316];
+    let t2002 = w[318];
+    let t2003 = w[319];
+    let t2006 = w[325];
+    let t2007 = w[328];
+    let t2008 = w[332];
+    let t2017 = w[335];
+    let t2018 = w[345];
+    let t2027 = w[346];
+    let t2028 = w[356];
+    let t2037 = w[358];
+    let t2038 = w[385];
+    let t2039 = w[388];
+    let t2042 = w[397];
+    let t2047 = w[402];
+    let t2049 = w[411];
+    let t2066 = w[431];
+    let t2083 = w[446];
+    let t2100 = w[448];
+    let t2101 = w[449];
+    let t2103 = w[455];
+    let t2106 = w[457];
+    let t2110 = w[460];
+    let t2223 = w[653];
+    let t2225 = w[655];
+    let t2228 = w[663];
+    let t2231 = w[670];
+    let t2237 = w[674];
+    let t2241 = w[679];
+    let t2244 = w[684];
+    let t2248 = w[686];
+    let t2251 = w[697];
+    let t2257 = w[702];
+    let t2261 = w[706];
+    let t2264 = w[708];
+    let t2267 = w[713];
+    let t2270 = w[717];
+    let t2276 = w[719];
+    let t2280 = w[724];
+    let t2294 = w[730];
+    let t2376 = w[768];
+    let t2385 = w[772];
+    let t2392 = w[774];
+    let t2396 = w[779];
+    let t2405 = w[780];
+    let t2412 = w[782];
+    let t2416 = w[783];
+    let t2509 = w[796];
+    let t2518 = w[797];
+    let t2525 = w[798];
+    let t2529 = w[799];
+    let t2538 = w[800];
+    let t2545 = w[801];
+    let t2549 = w[802];
+    let t2642 = w[811];
+    let t2651 = w[812];
+    let t2658 = w[813];
+    let t2662 = w[814];
+    let t2671 = w[815];
+    let t2678 = w[816];
+    let t2682 = w[817];
+    let t2693 = w[818];
+    let t2694 = w[819];
+    let t2697 = w[820];
+    let t2702 = w[821];
+    let t2709 = w[825];
+    let t2779 = w[826];
+    let t2782 = w[827];
+    let t2783 = w[828];
+    let t2786 = w[829];
+    let t2787 = w[830];
+    let t2790 = w[831];
+    let t2791 = w[832];
+    let t2792 = w[833];
+    let t2799 = w[834];
+    let t2801 = w[836];
+    let t2804 = w[839];
+    let t2811 = w[840];
+    let t2812 = w[841];
+    let t2813 = w[842];
+    let t2814 = w[843];
+    let t2815 = w[844];
+    let t2816 = w[845];
+    let t2820 = w[846];
+    let t2823 = w[847];
+    let t2851 = w[848];
+    let t2856 = w[849];
+    let t2861 = w[850];
+    let t2864 = w[851];
+    let t2865 = w[852];
+    let t2868 = w[853];
+    let t2869 = w[854];
+    let t2872 = w[855];
+    let t2874 = w[856];
+    let t2884 = w[858];
+    let t2888 = w[859];
+    let t2899 = w[864];
+    let t2900 = w[865];
+    let t2902 = w[866];
+    let t2904 = w[867];
+    let t2905 = w[868];
+    let t2908 = w[869];
+    let t2910 = w[870];
+    let t2918 = w[872];
+    let t2922 = w[873];
+    let t2935 = w[875];
+    let t2936 = w[876];
+    let t2937 = w[877];
+    let t2941 = w[878];
+    let t2942 = w[879];
+    let t2946 = w[880];
+    let t2958 = w[882];
+    let t3241 = w[0];
+    let t3244 = w[6];
+    let t3245 = w[11];
+    let t3254 = w[16];
+    let t3358 = w[44];
+    let t3362 = w[47];
+    let t3363 = w[74];
+    let t3365 = w[75];
+    let t3367 = w[76];
+    let t3376 = w[81];
+    let t3379 = w[82];
+    let t3416 = w[95];
+    let t3420 = w[96];
+    let t3421 = w[97];
+    let t3423 = w[98];
+    let t3425 = w[99];
+    let t3434 = w[105];
+    let t3437 = w[106];
+    let t3569 = w[395];
+    let t3572 = w[412];
+    let t3573 = w[415];
+    let t3582 = w[422];
+    let t3686 = w[558];
+    let t3690 = w[562];
+    let t3691 = w[563];
+    let t3693 = w[567];
+    let t3695 = w[568];
+    let t3704 = w[608];
+    let t3707 = w[612];
+    let t3744 = w[17];
+    let t3748 = w[19];
+    let t3749 = w[20];
+    let t3751 = w[21];
+    let t3753 = w[26];
+    let t3754 = w[27];
+    let t3762 = w[28];
+    let t3765 = w[29];
+    let t3790 = w[33];
+    let t3811 = w[35];
+    let t3813 = w[38];
+    let t3815 = w[39];
+    let t3855 = w[40];
+    let t3858 = w[43];
+    let t3882 = w[48];
+    let t3897 = w[51];
+    let t3900 = w[53];
+    let t3901 = w[55];
+    let t3910 = w[56];
+    let t3922 = w[61];
+    let t3945 = w[62];
+    let t3970 = w[63];
+    let t3991 = w[65];
+    let t3992 = w[67];
+    let t3993 = w[69];
+    let t3997 = w[77];
+    let t3998 = w[78];
+    let t4006 = w[79];
+    let t4014 = w[80];
+    let t4018 = w[83];
+    let t4019 = w[84];
+    let t4021 = w[85];
+    let t4023 = w[86];
+    let t4024 = w[87];
+    let t4032 = w[88];
+    let t4035 = w[89];
+    let t4044 = w[90];
+    let t4051 = w[91];
+    let t4052 = w[92];
+    let t4053 = w[93];
+    let t4057 = w[94];
+    let t4058 = w[100];
+    let t4066 = w[101];
+    let t4072 = w[102];
+    let t4076 = w[104];
+    let t4077 = w[107];
+    let t4079 = w[108];
+    let t4081 = w[109];
+    let t4082 = w[110];
+    let t4090 = w[111];
+    let t4093 = w[112];
+    let t4118 = w[113];
+    let t4139 = w[114];
+    let t4141 = w[116];
+    let t4143 = w[117];
+    let t4183 = w[118];
+    let t4186 = w[119];
+    let t4194 = w[120];
+    let t4195 = w[121];
+    let t4196 = w[122];
+    let t4200 = w[123];
+    let t4201 = w[124];
+    let t4205 = w[125];
+    let t4210 = w[126];
+    let t4275 = w[128];
+    let t4286 = w[129];
+    let t4287 = w[131];
+    let t4300 = w[136];
+    let t4303 = w[137];
+    let t4304 = w[139];
+    let t4305 = w[141];
+    let t4307 = w[142];
+    let t4308 = w[143];
+    let t4310 = w[144];
+    let t4315 = w[146];
+    let t4316 = w[147];
+    let t4318 = w[148];
+    let t4371 = w[149];
+    let t4372 = w[150];
+    let t4373 = w[151];
+    let t4374 = w[153];
+    let t4375 = w[154];
+    let t4381 = w[155];
+    let t4383 = w[156];
+    let t4384 = w[157];
+    let t4386 = w[158];
+    let t4392 = w[159];
+    let t4464 = w[160];
+    let t4468 = w[162];
+    let t4470 = w[165];
+    let t4496 = w[166];
+    let t4500 = w[171];
+    let t4502 = w[173];
+    let t4545 = w[179];
+    let t4548 = w[184];
+    let t4556 = w[186];
+    let t4559 = w[188];
+    let t4567 = w[190];
+    let t4570 = w[191];
+    let t4581 = w[195];
+    let t4584 = w[201];
+    let t4587 = w[202];
+    let t4598 = w[203];
+    let t4600 = w[209];
+    let t4604 = w[217];
+    let t4605 = w[218];
+    let t4609 = w[220];
+    let t4611 = w[222];
+    let t4612 = w[223];
+    let t4615 = w[224];
+    let t4618 = w[225];
+    let t4620 = w[226];
+    let t4629 = w[227];
+    let t4630 = w[228];
+    let t4632 = w[229];
+    let t4633 = w[230];
+    let t4636 = w[235];
+    let t4637 = if t830 != 0.0 { t4636 } else { 0.0 };
+    let t4641 = if t838 != 0.0 {
         0.0
-    };
-    let t4738 = t2557 * (t4737 + (x[13] * t4724 + x[14] * t4729)) + t109 * t4729;
-    out[62] = t4738 + t127 * t4724;
-    let t4741 = if t1802 != 0.0 {
-        let t4739 = t3334 * t4491 + t1830 * t4721 + (t2006 * t4461 + t2026 * t4449);
-        -t4739
     } else {
-        0.0
-    };
-    let t4742 = t1806 * (t4741 + (x[13] * t4722 + x[14] * t4728)) + t109 * t4728;
-    out[63] = t4742 + t127 * t4722;
-    let t4745 = if t1051 != 0.0 {
-        let t4743 = t3339 * t4564 + t1079 * t4719 + (t1255 * t4534 + t1275 * t4522);
-        -t4743
-    } else {
-        0.0
-    };
-    let t4746 = t1055 * (t4745 + (x[13] * t4720 + x[14] * t4727)) + t109 * t4727;
-    out[64] = t4746 + t127 * t4720;
-    let t4748 = if t2645 != 0.0 { 0.0 } else { t2438 + t2438 };
-    let t4749 = t2644 * t4748;
-    let t4750 = if t2643 != 0.0 { 0.0 } else { t4749 };
-    let t4751 = t2642 * t4750;
-    let t4753 = if t2514 != 0.0 { t2516 + t2438 * t4751 } else { 0.0 };
-    let t4755 = if t2660 != 0.0 { 0.0 } else { t2450 + t2450 };
-    let t4756 = t2659 * t4755;
-    let t4757 = if t2658 != 0.0 { 0.0 } else { t4756 };
-    let t4758 = t2657 * t4757;
-    let t4760 = if t2523 != 0.0 { t2525 + t2450 * t4758 } else { 0.0 };
-    let t4765 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
+        let t4639 = if t836 != 0.0 {
             0.0
         } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 { t4753 } else { if t2476 != 0.0 { t4760 } else { 0.0 } }
-            }
+            t835 * (p[111] * t3744 + t719 * t4633 + t717 * t4637)
+                + t3749 * -(t832 * t1355 + t1354 * t3762)
+        };
+        t837 * t4639 + t3751 * (t1353 * t3765)
+    };
+    let t4642 = t3754 + t719 * t4641;
+    let t4643 = t4642 + (t3744 * t1355 + t832 * t4633 + t4642);
+    let t4644 = t4392 + (t3882 * t1321 + t759 * t4384 + t4392)
+        + (t4612 - (t4629 + p[111] * (t4630 + t4618 - t4643)));
+    let t4661 = if t617 != 0.0 {
+        if t579 != 0.0 {
+            let t4645 = if t830 != 0.0 { 0.0 } else { t4632 };
+            let t4646 = if t809 != 0.0 { 0.0 } else { t4600 };
+            let t4647 = if t715 != 0.0 { t4620 } else { 0.0 };
+            let t4648 = if t652 != 0.0 { t4647 } else { 0.0 };
+            let t4649 = if t694 != 0.0 { t4587 } else { 0.0 };
+            let t4650 = -t4649;
+            let t4651 = if t655 != 0.0 { t4650 } else { 0.0 };
+            let t4652 = if t651 != 0.0 { t4581 } else { 0.0 };
+            let t4653 = if t742 != 0.0 { t4584 } else { 0.0 };
+            let t4654 = if t790 != 0.0 { 0.0 } else { t4545 };
+            let t4655 = if t757 != 0.0 { 0.0 } else { t4383 };
+            let t4656 = if t652 != 0.0 { 0.0 } else { t4647 };
+            let t4657 = if t655 != 0.0 { 0.0 } else { t4650 };
+            let t4658 = t2294 * t4598 + t4652 + t4653 + t4654 + t4655 + t4656 + t4657;
+            t4645 + t4646 + t4648 + t4651 - t4658
+        } else {
+            0.0
         }
+    } else {
+        0.0
     };
-    let t4769 = if t2483 != 0.0 {
+    let t4683 = if t775 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4765 } }
-    };
-    let t4777 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
+        let t4681 = if t773 != 0.0 {
             0.0
         } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t4753
+            let t4679 = if t617 != 0.0 {
+                if t579 != 0.0 {
+                    let t4662 = if t742 != 0.0 { t4567 } else { 0.0 };
+                    let t4663 = if t715 != 0.0 { t4615 } else { 0.0 };
+                    let t4664 = if t652 != 0.0 { t4663 } else { 0.0 };
+                    let t4665 = if t694 != 0.0 { t4570 } else { 0.0 };
+                    let t4666 = -t4665;
+                    let t4667 = if t655 != 0.0 { t4666 } else { 0.0 };
+                    let t4668 = if t651 != 0.0 { t4556 } else { 0.0 };
+                    let t4669 = if t742 != 0.0 { t4559 } else { 0.0 };
+                    let t4670 = if t830 != 0.0 { 0.0 } else { t4636 };
+                    let t4671 = if t809 != 0.0 { 0.0 } else { t4604 };
+                    let t4672 = if t790 != 0.0 { 0.0 } else { t4548 };
+                    let t4673 = if t757 != 0.0 { 0.0 } else { t4386 };
+                    let t4674 = if t652 != 0.0 { 0.0 } else { t4663 };
+                    let t4675 = if t655 != 0.0 { 0.0 } else { t4666 };
+                    let t4676 = t4668 + t4669 + t4670 + t4671 + t4672 + t4673 + t4674
+                        + t4675;
+                    t2294 * t4662 + t4664 + t4667 - t4676
                 } else {
-                    if t2476 != 0.0 { t906 * t4760 } else { 0.0 }
+                    0.0
                 }
-            }
-        }
-    };
-    let t4781 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4777 } }
-    };
-    let t4784 = if t2514 != 0.0 {
-        let t4770 = if t2480 != 0.0 { t4769 } else { 0.0 };
-        let t4782 = if t2480 != 0.0 { t4781 } else { 0.0 };
-        t906 * t4770 + t4782
-    } else {
-        0.0
-    };
-    let t4786 = if t2514 != 0.0 { t2435 * t4751 } else { 0.0 };
-    let t4789 = if t2523 != 0.0 { t2447 * t4758 } else { 0.0 };
-    let t4795 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    -t4786
-                } else {
-                    if t2476 != 0.0 { -t4789 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4799 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4795 } }
-    };
-    let t4807 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t4786
-                } else {
-                    if t2476 != 0.0 { t906 * t4789 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4811 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4807) }
-        }
-    };
-    let t4818 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t4816 = if t2643 != 0.0 {
-            0.0
-        } else {
-            let t4814 = if t2514 != 0.0 {
-                let t4800 = if t2480 != 0.0 { t4799 } else { 0.0 };
-                let t4812 = if t2480 != 0.0 { t4811 } else { 0.0 };
-                t906 * t4800 - t4812
             } else {
                 0.0
             };
-            t2642 * (t2874 + t2438 * t4784 + t2435 * t4814)
-                + t2879 * -(t2516 * t4751 + t4750 * t2892)
+            t772 * (t580 * t4661 - t3790 + t613 * t4679)
+                + t3811 * -(t619 * t1328 + t1327 * t3855)
         };
-        t2644 * t4816 + t2881 * (t4749 * t2895)
+        t774 * t4681 + t3813 * (t1326 * t3858)
     };
-    let t4819 = t2883 + t2438 * t4818;
-    let t4821 = if t1894 != 0.0 { 0.0 } else { t1687 + t1687 };
-    let t4822 = t1893 * t4821;
-    let t4823 = if t1892 != 0.0 { 0.0 } else { t4822 };
-    let t4824 = t1891 * t4823;
-    let t4826 = if t1763 != 0.0 { t1765 + t1687 * t4824 } else { 0.0 };
-    let t4828 = if t1909 != 0.0 { 0.0 } else { t1699 + t1699 };
-    let t4829 = t1908 * t4828;
-    let t4830 = if t1907 != 0.0 { 0.0 } else { t4829 };
-    let t4831 = t1906 * t4830;
-    let t4833 = if t1772 != 0.0 { t1774 + t1699 * t4831 } else { 0.0 };
-    let t4838 = if t1742 != 0.0 {
+    let t4684 = t580 * t4683 - t3815;
+    let t4685 = if t292 != 0.0 { 0.0 } else { t4371 };
+    let t4686 = if t299 != 0.0 { t4685 } else { 0.0 };
+    let t4687 = if t477 != 0.0 { t4686 } else { 0.0 };
+    let t4688 = if t292 != 0.0 { 0.0 } else { t4374 };
+    let t4689 = if t299 != 0.0 { t4688 } else { 0.0 };
+    let t4694 = if t484 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 {
+        let t4692 = if t482 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 { t4826 } else { if t1725 != 0.0 { t4833 } else { 0.0 } }
-            }
+            let t4690 = if t477 != 0.0 { t4689 } else { 0.0 };
+            t481 * (t4194 + t473 * t4687 + t294 * t4690)
+                + t4195 * -(t479 * t1264 + t1263 * t4196)
+        };
+        t483 * t4692 + t4200 * (t1262 * t4201)
+    };
+    let t4695 = t4205 + t473 * t4694;
+    let t4696 = t4644 - (t4684 + (t3790 * t1328 + t619 * t4661 + t4684))
+        + (t4695 + (t4194 * t1264 + t479 * t4687 + t4695));
+    let t4697 = if t299 != 0.0 { 0.0 } else { t4688 };
+    let t4698 = if t338 != 0.0 { 0.0 } else { t4697 };
+    let t4699 = if t410 != 0.0 { 0.0 } else { t4698 };
+    let t4700 = if t412 != 0.0 { 0.0 } else { t4699 };
+    let t4701 = if t429 != 0.0 { 0.0 } else { t4700 };
+    let t4702 = if t431 != 0.0 { t4701 } else { 0.0 };
+    let t4706 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3901 * t1313 } }
+    };
+    let t4707 = if t410 != 0.0 { 0.0 } else { t4706 };
+    let t4708 = if t412 != 0.0 { 0.0 } else { t4707 };
+    let t4709 = if t429 != 0.0 { 0.0 } else { t4708 };
+    let t4710 = if t431 != 0.0 { t4709 } else { 0.0 };
+    let t4711 = t4702 - t2294 * t4710;
+    let t4712 = if t381 != 0.0 { 0.0 } else { t4711 };
+    let t4713 = t3945 * t1290 + t368 * t4712;
+    let t4717 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3910 * t1904 } }
+    };
+    let t4718 = if t410 != 0.0 { 0.0 } else { t4717 };
+    let t4719 = if t412 != 0.0 { 0.0 } else { t4718 };
+    let t4720 = if t429 != 0.0 { 0.0 } else { t4719 };
+    let t4721 = if t431 != 0.0 { t4720 } else { 0.0 };
+    let t4722 = if t299 != 0.0 { 0.0 } else { t4685 };
+    let t4723 = if t338 != 0.0 { 0.0 } else { t4722 };
+    let t4724 = if t410 != 0.0 { 0.0 } else { t4723 };
+    let t4725 = if t412 != 0.0 { 0.0 } else { t4724 };
+    let t4726 = if t429 != 0.0 { 0.0 } else { t4725 };
+    let t4727 = if t431 != 0.0 { t4726 } else { 0.0 };
+    let t4728 = t2294 * t4721 + t4727;
+    let t4729 = if t381 != 0.0 { 0.0 } else { t4728 };
+    let t4730 = t3970 * t1290 + t368 * t4729;
+    let t4732 = if t545 != 0.0 {
+        0.0
+    } else {
+        t544 * (t357 * t4713 - t3991 + t349 * t4730) + t3992 * (t1292 * t3993)
+    };
+    let t4735 = if t539 != 0.0 {
+        0.0
+    } else {
+        let t4733 = t3945 * t1293 + t376 * t4712 + (t3970 * t1890 + t372 * t4729);
+        t538 * t4733 + t3997 * -(t368 * t1290 + t1289 * t3998)
+    };
+    let t4736 = t357 * (t4732 + t4735) - t4006;
+    let t4737 = t3991 * t1292 + t371 * t4713 + t1 * -t4730 + t4736;
+    let t4738 = if t410 != 0.0 { t4717 } else { 0.0 };
+    let t4739 = if t429 != 0.0 { t4719 } else { 0.0 };
+    let t4740 = if t410 != 0.0 { t4723 } else { 0.0 };
+    let t4741 = t2294 * t4738 + t4740;
+    let t4742 = if t496 != 0.0 { t4741 } else { 0.0 };
+    let t4743 = if t410 != 0.0 { t4706 } else { 0.0 };
+    let t4744 = if t410 != 0.0 { t4698 } else { 0.0 };
+    let t4745 = t2294 * t4743 - t4744;
+    let t4746 = if t496 != 0.0 { t4745 } else { 0.0 };
+    let t4750 = if t504 != 0.0 {
+        0.0
+    } else {
+        let t4748 = if t502 != 0.0 {
+            0.0
+        } else {
+            t501 * (p[111] * t4014 + t360 * t4742 + t352 * t4746)
+                + t4019 * -(t498 * t1272 + t1271 * t4032)
+        };
+        t503 * t4748 + t4021 * (t1270 * t4035)
+    };
+    let t4751 = t4024 + t360 * t4750;
+    let t4752 = t4751 + (t4014 * t1272 + t498 * t4742 + t4751);
+    let t4753 = t4696 - (t4736 + t4737 + p[111] * (t4738 + (t4739 + t4721) - t4752));
+    let t4754 = if t431 != 0.0 { 0.0 } else { t4709 };
+    let t4755 = if t431 != 0.0 { 0.0 } else { t4701 };
+    let t4756 = t2294 * t4754 - t4755;
+    let t4757 = if t402 != 0.0 { 0.0 } else { t4756 };
+    let t4758 = t3922 * t1300 + t391 * t4757;
+    let t4759 = if t431 != 0.0 { 0.0 } else { t4720 };
+    let t4760 = if t431 != 0.0 { 0.0 } else { t4726 };
+    let t4761 = -(t2294 * t4759 + t4760);
+    let t4762 = if t402 != 0.0 { 0.0 } else { t4761 };
+    let t4763 = t4044 * t1300 + t391 * t4762;
+    let t4765 = if t559 != 0.0 {
+        0.0
+    } else {
+        t558 * (t354 * t4758 - t4051 + t346 * t4763) + t4052 * (t1302 * t4053)
+    };
+    let t4768 = if t554 != 0.0 {
+        0.0
+    } else {
+        let t4766 = t3922 * t1303 + t399 * t4757 + (t4044 * t1894 + t395 * t4762);
+        t553 * t4766 + t4057 * -(t391 * t1300 + t1299 * t4058)
+    };
+    let t4769 = t354 * (t4765 + t4768) - t4066;
+    let t4770 = t4769 + (t4051 * t1302 + t394 * t4758 + t1 * t4763 + t4769);
+    let t4771 = if t412 != 0.0 { t4718 } else { 0.0 };
+    let t4772 = if t412 != 0.0 { t4724 } else { 0.0 };
+    let t4773 = t2294 * t4771 + t4772;
+    let t4774 = if t517 != 0.0 { t4773 } else { 0.0 };
+    let t4775 = if t412 != 0.0 { t4707 } else { 0.0 };
+    let t4776 = if t412 != 0.0 { t4699 } else { 0.0 };
+    let t4777 = t2294 * t4775 - t4776;
+    let t4778 = if t517 != 0.0 { t4777 } else { 0.0 };
+    let t4782 = if t525 != 0.0 {
+        0.0
+    } else {
+        let t4780 = if t523 != 0.0 {
+            0.0
+        } else {
+            t522 * (p[111] * t4072 + t406 * t4774 + t404 * t4778)
+                + t4077 * -(t519 * t1281 + t1280 * t4090)
+        };
+        t524 * t4780 + t4079 * (t1279 * t4093)
+    };
+    let t4783 = t4082 + t406 * t4782;
+    let t4784 = t4783 + (t4072 * t1281 + t519 * t4774 + t4783);
+    let t4785 = t4381 + (t4210 * t1247 + t446 * t4373 + t4381)
+        + (t4753 - (t4770 + p[111] * (t4771 + t4759 - t4784)));
+    let t4802 = if t304 != 0.0 {
+        if t265 != 0.0 {
+            let t4786 = if t517 != 0.0 { 0.0 } else { t4773 };
+            let t4787 = if t496 != 0.0 { 0.0 } else { t4741 };
+            let t4788 = if t402 != 0.0 { t4761 } else { 0.0 };
+            let t4789 = if t339 != 0.0 { t4788 } else { 0.0 };
+            let t4790 = if t381 != 0.0 { t4728 } else { 0.0 };
+            let t4791 = -t4790;
+            let t4792 = if t342 != 0.0 { t4791 } else { 0.0 };
+            let t4793 = if t338 != 0.0 { t4722 } else { 0.0 };
+            let t4794 = if t429 != 0.0 { t4725 } else { 0.0 };
+            let t4795 = if t477 != 0.0 { 0.0 } else { t4686 };
+            let t4796 = if t444 != 0.0 { 0.0 } else { t4372 };
+            let t4797 = if t339 != 0.0 { 0.0 } else { t4788 };
+            let t4798 = if t342 != 0.0 { 0.0 } else { t4791 };
+            let t4799 = t2294 * t4739 + t4793 + t4794 + t4795 + t4796 + t4797 + t4798;
+            t4786 + t4787 + t4789 + t4792 - t4799
+        } else {
+            0.0
         }
+    } else {
+        0.0
     };
-    let t4842 = if t1732 != 0.0 {
+    let t4824 = if t462 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4838 } }
-    };
-    let t4850 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
+        let t4822 = if t460 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4826
+            let t4820 = if t304 != 0.0 {
+                if t265 != 0.0 {
+                    let t4803 = if t429 != 0.0 { t4708 } else { 0.0 };
+                    let t4804 = if t402 != 0.0 { t4756 } else { 0.0 };
+                    let t4805 = if t339 != 0.0 { t4804 } else { 0.0 };
+                    let t4806 = if t381 != 0.0 { t4711 } else { 0.0 };
+                    let t4807 = -t4806;
+                    let t4808 = if t342 != 0.0 { t4807 } else { 0.0 };
+                    let t4809 = if t338 != 0.0 { t4697 } else { 0.0 };
+                    let t4810 = if t429 != 0.0 { t4700 } else { 0.0 };
+                    let t4811 = if t517 != 0.0 { 0.0 } else { t4777 };
+                    let t4812 = if t496 != 0.0 { 0.0 } else { t4745 };
+                    let t4813 = if t477 != 0.0 { 0.0 } else { t4689 };
+                    let t4814 = if t444 != 0.0 { 0.0 } else { t4375 };
+                    let t4815 = if t339 != 0.0 { 0.0 } else { t4804 };
+                    let t4816 = if t342 != 0.0 { 0.0 } else { t4807 };
+                    let t4817 = t4809 + t4810 + t4811 + t4812 + t4813 + t4814 + t4815
+                        + t4816;
+                    t2294 * t4803 + t4805 + t4808 - t4817
                 } else {
-                    if t1725 != 0.0 { t906 * t4833 } else { 0.0 }
+                    0.0
                 }
-            }
-        }
-    };
-    let t4854 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4850 } }
-    };
-    let t4857 = if t1763 != 0.0 {
-        let t4843 = if t1729 != 0.0 { t4842 } else { 0.0 };
-        let t4855 = if t1729 != 0.0 { t4854 } else { 0.0 };
-        t906 * t4843 + t4855
-    } else {
-        0.0
-    };
-    let t4859 = if t1763 != 0.0 { t1684 * t4824 } else { 0.0 };
-    let t4862 = if t1772 != 0.0 { t1696 * t4831 } else { 0.0 };
-    let t4868 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    -t4859
-                } else {
-                    if t1725 != 0.0 { -t4862 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4872 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4868 } }
-    };
-    let t4880 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4859
-                } else {
-                    if t1725 != 0.0 { t906 * t4862 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4884 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1742 != 0.0 { 0.0 } else { -(t1831 * t4880) }
-        }
-    };
-    let t4891 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t4889 = if t1892 != 0.0 {
-            0.0
-        } else {
-            let t4887 = if t1763 != 0.0 {
-                let t4873 = if t1729 != 0.0 { t4872 } else { 0.0 };
-                let t4885 = if t1729 != 0.0 { t4884 } else { 0.0 };
-                t906 * t4873 - t4885
             } else {
                 0.0
             };
-            t1891 * (t2123 + t1687 * t4857 + t1684 * t4887)
-                + t2128 * -(t1765 * t4824 + t4823 * t2141)
+            t459 * (t266 * t4802 - t4118 + t300 * t4820)
+                + t4139 * -(t306 * t1254 + t1253 * t4183)
         };
-        t1893 * t4889 + t2130 * (t4822 * t2144)
+        t461 * t4822 + t4141 * (t1252 * t4186)
     };
-    let t4892 = t2132 + t1687 * t4891;
-    let t4894 = if t1143 != 0.0 { 0.0 } else { t936 + t936 };
-    let t4895 = t1142 * t4894;
-    let t4896 = if t1141 != 0.0 { 0.0 } else { t4895 };
-    let t4897 = t1140 * t4896;
-    let t4899 = if t1012 != 0.0 { t1014 + t936 * t4897 } else { 0.0 };
-    let t4901 = if t1158 != 0.0 { 0.0 } else { t948 + t948 };
-    let t4902 = t1157 * t4901;
-    let t4903 = if t1156 != 0.0 { 0.0 } else { t4902 };
-    let t4904 = t1155 * t4903;
-    let t4906 = if t1021 != 0.0 { t1023 + t948 * t4904 } else { 0.0 };
-    let t4911 = if t991 != 0.0 {
+    let t4825 = t266 * t4824 - t4143;
+    let t4826 = t2787 * t1874;
+    let t4827 = p[112] * t4826;
+    let t4828 = if t8 != 0.0 { 0.0 } else { t4827 };
+    let t4829 = t2787 * t2237;
+    let t4830 = if t8 != 0.0 { 0.0 } else { t4829 };
+    let t4831 = t2861 * t2228 + t2110 * t4828 + t4830;
+    let t4833 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t4831 } } else { 0.0 };
+    let t4834 = t2783 * t1240;
+    let t4835 = p[112] * t4834;
+    let t4836 = if t8 != 0.0 { 0.0 } else { t4835 };
+    let t4837 = -(t2787 * t2231);
+    let t4838 = if t8 != 0.0 { 0.0 } else { t4837 };
+    let t4839 = t2865 * t2228 + t2110 * t4836 - t4838;
+    let t4845 = if t105 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 {
+        let t4843 = if t103 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { t4899 } else { if t974 != 0.0 { t4906 } else { 0.0 } }
-            }
-        }
-    };
-    let t4915 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4911 } }
-    };
-    let t4923 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t4899
-                } else {
-                    if t974 != 0.0 { t906 * t4906 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4927 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4923 } }
-    };
-    let t4930 = if t1012 != 0.0 {
-        let t4916 = if t978 != 0.0 { t4915 } else { 0.0 };
-        let t4928 = if t978 != 0.0 { t4927 } else { 0.0 };
-        t906 * t4916 + t4928
-    } else {
-        0.0
-    };
-    let t4932 = if t1012 != 0.0 { t933 * t4897 } else { 0.0 };
-    let t4935 = if t1021 != 0.0 { t945 * t4904 } else { 0.0 };
-    let t4941 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { -t4932 } else { if t974 != 0.0 { -t4935 } else { 0.0 } }
-            }
-        }
-    };
-    let t4945 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4941 } }
-    };
-    let t4953 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t4932
-                } else {
-                    if t974 != 0.0 { t906 * t4935 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t4957 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t4953) } }
-    };
-    let t4964 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t4962 = if t1141 != 0.0 {
-            0.0
-        } else {
-            let t4960 = if t1012 != 0.0 {
-                let t4946 = if t978 != 0.0 { t4945 } else { 0.0 };
-                let t4958 = if t978 != 0.0 { t4957 } else { 0.0 };
-                t906 * t4946 - t4958
+            let t4841 = if t98 != 0.0 {
+                if t78 != 0.0 { 0.0 } else { t4839 }
             } else {
                 0.0
             };
-            t1140 * (t1372 + t936 * t4930 + t933 * t4960)
-                + t1377 * -(t1014 * t4897 + t4896 * t1390)
+            t102 * (t2935 + t94 * t4833 + t67 * t4841)
+                + t2936 * -(t100 * t1235 + t1234 * t2937)
         };
-        t1142 * t4962 + t1379 * (t4895 * t1393)
+        t104 * t4843 + t2941 * (t1233 * t2942)
     };
-    let t4965 = t1381 + t936 * t4964;
-    let t4967 = if t174 != 0.0 { 0.0 } else { t16 + t16 };
-    let t4968 = t173 * t4967;
-    let t4969 = if t172 != 0.0 { 0.0 } else { t4968 };
-    let t4970 = t171 * t4969;
-    let t4971 = t53 + t16 * t4970;
-    let t4974 = if t189 != 0.0 { 0.0 } else { t58 + t58 };
-    let t4975 = t188 * t4974;
-    let t4976 = if t187 != 0.0 { 0.0 } else { t4975 };
-    let t4977 = t186 * t4976;
-    let t4979 = if t62 != 0.0 { t64 + t58 * t4977 } else { 0.0 };
-    let t4980 = if t49 != 0.0 { if t47 != 0.0 { t4971 } else { 0.0 } } else { t4979 };
-    let t4981 = t96 * t4980;
-    let t4987 = if t1021 != 0.0 {
-        let t4983 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4915 }
-        } else {
+    let t4846 = t2946 + t94 * t4845;
+    let t4847 = t4785 - (t4825 + (t4118 * t1254 + t306 * t4802 + t4825))
+        + (t4846 + (t2935 * t1235 + t100 * t4833 + t4846));
+    let t4848 = if t8 != 0.0 { t4835 } else { 0.0 };
+    let t4849 = if t24 != 0.0 { 0.0 } else { t4848 };
+    let t4850 = if t8 != 0.0 { t4827 } else { 0.0 };
+    let t4851 = if t24 != 0.0 { 0.0 } else { t4850 };
+    let t4852 = t2790 * t1223 + t1644 * t4851 + (t2786 * t1868 + t2042 * t4849);
+    let t4853 = if t8 != 0.0 { t4829 } else { 0.0 };
+    let t4854 = if t24 != 0.0 { 0.0 } else { t4853 };
+    let t4855 = t2786 * t2225 + t2106 * t4849 + t11 * t4852 + t4854;
+    let t4856 = if t46 != 0.0 { t4855 } else { 0.0 };
+    let t4857 = t2799 * t1215 + t53 * t4856;
+    let t4858 = if t46 != 0.0 { 0.0 } else { t4855 };
+    let t4859 = t2801 * t1215 + t53 * t4858;
+    let t4860 = if t8 != 0.0 { t4837 } else { 0.0 };
+    let t4861 = if t24 != 0.0 { 0.0 } else { t4860 };
+    let t4862 = t2790 * t2225 + t2106 * t4851 + t15 * t4852 + t4861;
+    let t4863 = if t46 != 0.0 { t4862 } else { 0.0 };
+    let t4864 = if t46 != 0.0 { 0.0 } else { t4862 };
+    let t4865 = t2811 * t1215 + t53 * t4863 - (t2813 * t1215 + t53 * t4864);
+    let t4868 = if t61 != 0.0 {
+        0.0
+    } else {
+        let t4866 = t60 * (t4 * (t4857 - t4859) + (t2814 - t2812 + t5 * t4865));
+        t4866 + t2816 * (t1217 * t2851)
+    };
+    let t4872 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t4869 = t2801 * t1866 + t1720 * t4858 + (t2799 * t1864 + t1717 * t4856);
+        let t4870 = t4869 + (t2813 * t1221 + t68 * t4864)
+            + (t2811 * t1219 + t51 * t4863);
+        t55 * t4870 + t2820 * -(t53 * t1215 + t1214 * t2856)
+    };
+    let t4873 = t5 * (t4868 + t4872) - t2823;
+    let t4874 = if t78 != 0.0 { t4831 } else { 0.0 };
+    let t4875 = if t78 != 0.0 { t4839 } else { 0.0 };
+    let t4880 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t4877 = if t84 != 0.0 {
             0.0
-        };
-        let t4985 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t4927 }
         } else {
-            0.0
+            t83 * (4.0 * t2864 + t74 * t4874 + t73 * t4875)
+                + t2869 * -(t80 * t1230 + t1229 * t2884)
         };
-        t906 * t4983 + t4985
+        let t4878 = t2861 * t1873 + t2047 * t4828 + (t2865 * t1238 + t1649 * t4836);
+        t85 * (t4877 - t4878) + t2872 * (t1228 * t2888)
+    };
+    let t4881 = t4275 + t74 * t4880;
+    let t4882 = t4881 + (t2864 * t1230 + t80 * t4874 + t4881);
+    let t4883 = t2 * (-t4859 - t4857) + 4.0 * -t4882 + (t2815 * t1217 + t49 * t4865);
+    let t4884 = if t24 != 0.0 { t4850 } else { 0.0 };
+    let t4885 = if t24 != 0.0 { t4853 } else { 0.0 };
+    let t4886 = t2899 * t2223 + t2103 * t4884 + t4885;
+    let t4887 = if t24 != 0.0 { t4848 } else { 0.0 };
+    let t4888 = if t24 != 0.0 { t4860 } else { 0.0 };
+    let t4889 = t2900 * t2223 + t2103 * t4887 - t4888;
+    let t4894 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t4891 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (p[110] * t2902 + t17 * t4886 + t13 * t4889)
+                + t2905 * -(t28 * t1210 + t1209 * t2918)
+        };
+        let t4892 = t2899 * t1862 + t2039 * t4884 + (t2900 * t1211 + t1640 * t4887);
+        t34 * (t4891 - t4892) + t2908 * (t1208 * t2922)
+    };
+    let t4895 = t4287 + t17 * t4894;
+    let t4896 = t4895 + (t2902 * t1210 + t28 * t4886 + t4895) + t4300;
+    let t4897 = t4847 - (t4873 + (t4883 + t4286 + p[110] * -t4896 + t4873));
+    let t4898 = t4304 * t220 + t4307 * -(t212 * t1204 + t1201 * t4308);
+    let t4900 = if t213 != 0.0 { t4304 * t212 + t4307 * (t1201 * t4310) } else { 0.0 };
+    let t4901 = t207 * (t214 * (t4898 + 5.0 * t4900) + t4315 * (t1201 * t4316));
+    let t4902 = t4901 - t4318;
+    out[175] = t4897 - (t4902 + (t4305 * t1204 + t4902));
+    let t4903 = t352 * t4750;
+    let t4904 = t665 * t4609;
+    let t4905 = t977 * t4468;
+    let t4906 = t1029 * t4500;
+    let t4907 = t4905 + (t3362 * t1419 + t1123 * t4464 + t4905)
+        + (t4834 + (t4906 + (t3420 * t1428 + t1144 * t4496 + t4906)));
+    let t4908 = t717 * t4641;
+    let t4909 = t4904 + (t3690 * t1346 + t811 * t4605 + t4904)
+        + (t4907 + (t4908 + (t3748 * t1355 + t832 * t4637 + t4908)));
+    let t4910 = t404 * t4782;
+    let t4911 = t4903 + (t4018 * t1272 + t498 * t4746 + t4903)
+        + (t4909 + (t4910 + (t4076 * t1281 + t519 * t4778 + t4910)));
+    let t4912 = t73 * t4880;
+    let t4913 = t2791 * t1868 + t2042 * t4852 - t4849
+        + (t4912 + (t2868 * t1230 + t80 * t4875 + t4912));
+    let t4914 = t13 * t4894;
+    let t4915 = t4913 + (t4914 + (t2958 + (t2904 * t1210 + t28 * t4889) + t4914));
+    out[176] = t4911 + t4915;
+    out[177] = t4752 + (t4611 + (t4470 + (t4826 + t4502) + t4643) + t4784)
+        + (t2791 * t1223 + t1644 * t4852 - t4851 + t4882 + t4896);
+    out[178] = t3244 * t1462 + t3572 * t1389 + t3900 * t1315 + t2782 * t1242;
+    out[179] = t3244 * t1966 + t3572 * t1936 + t3900 * t1905 + t2782 * t1875;
+    out[180] = t2779 * t2241 + t2792 * t1875 + t2804 * t1242;
+    out[181] = t3897 * t2376 + t2792 * t1905 + t2804 * t1315;
+    out[182] = t3569 * t2509 + t2792 * t1936 + t2804 * t1389;
+    out[183] = t3241 * t2642 + t2792 * t1966 + t2804 * t1462;
+    let t4919 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3910 * t1981 } }
+    };
+    let t4924 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3910 * t2392 } }
+    };
+    let t4927 = if t496 != 0.0 {
+        let t4920 = if t410 != 0.0 { t4919 } else { 0.0 };
+        let t4925 = if t410 != 0.0 { t4924 } else { 0.0 };
+        t2294 * t4920 + t4925
     } else {
         0.0
     };
-    let t4997 = if t1158 != 0.0 {
+    let t4931 = if t338 != 0.0 {
         0.0
     } else {
-        let t4995 = if t1156 != 0.0 {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3901 * t1502 } }
+    };
+    let t4936 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { -(t3910 * t2385) } }
+    };
+    let t4939 = if t496 != 0.0 {
+        let t4932 = if t410 != 0.0 { t4931 } else { 0.0 };
+        let t4937 = if t410 != 0.0 { t4936 } else { 0.0 };
+        t2294 * t4932 - t4937
+    } else {
+        0.0
+    };
+    let t4943 = if t504 != 0.0 {
+        0.0
+    } else {
+        let t4941 = if t502 != 0.0 {
             0.0
         } else {
-            let t4993 = if t1021 != 0.0 {
-                let t4989 = if t974 != 0.0 {
-                    if t978 != 0.0 { 0.0 } else { t4945 }
+            t501 * (t360 * t4927 + (t4018 + t352 * t4939))
+                + t4019 * -(t498 * t1486 + t1485 * t4032)
+        };
+        t503 * t4941 + t4021 * (t1484 * t4035)
+    };
+    let t4944 = t4023 + t352 * t4943;
+    let t4948 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3582 * t1991 } }
+    };
+    let t4953 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3582 * t2525 } }
+    };
+    let t4956 = if t809 != 0.0 {
+        let t4949 = if t723 != 0.0 { t4948 } else { 0.0 };
+        let t4954 = if t723 != 0.0 { t4953 } else { 0.0 };
+        t2294 * t4949 + t4954
+    } else {
+        0.0
+    };
+    let t4960 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3573 * t1525 } }
+    };
+    let t4965 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { -(t3582 * t2518) } }
+    };
+    let t4968 = if t809 != 0.0 {
+        let t4961 = if t723 != 0.0 { t4960 } else { 0.0 };
+        let t4966 = if t723 != 0.0 { t4965 } else { 0.0 };
+        t2294 * t4961 - t4966
+    } else {
+        0.0
+    };
+    let t4972 = if t817 != 0.0 {
+        0.0
+    } else {
+        let t4970 = if t815 != 0.0 {
+            0.0
+        } else {
+            t814 * (t673 * t4956 + (t3690 + t665 * t4968))
+                + t3691 * -(t811 * t1509 + t1508 * t3704)
+        };
+        t816 * t4970 + t3693 * (t1507 * t3707)
+    };
+    let t4973 = t3695 + t665 * t4972;
+    let t4977 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3254 * t2001 } }
+    };
+    let t4982 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3254 * t2658 } }
+    };
+    let t4985 = if t1121 != 0.0 {
+        let t4978 = if t1035 != 0.0 { t4977 } else { 0.0 };
+        let t4983 = if t1035 != 0.0 { t4982 } else { 0.0 };
+        t2294 * t4978 + t4983
+    } else {
+        0.0
+    };
+    let t4989 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3245 * t1548 } }
+    };
+    let t4994 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { -(t3254 * t2651) } }
+    };
+    let t4997 = if t1121 != 0.0 {
+        let t4990 = if t1035 != 0.0 { t4989 } else { 0.0 };
+        let t4995 = if t1035 != 0.0 { t4994 } else { 0.0 };
+        t2294 * t4990 - t4995
+    } else {
+        0.0
+    };
+    let t5001 = if t1129 != 0.0 {
+        0.0
+    } else {
+        let t4999 = if t1127 != 0.0 {
+            0.0
+        } else {
+            t1126 * (t985 * t4985 + (t3362 + t977 * t4997))
+                + t3363 * -(t1123 * t1532 + t1531 * t3376)
+        };
+        t1128 * t4999 + t3365 * (t1530 * t3379)
+    };
+    let t5002 = t3367 + t977 * t5001;
+    let t5003 = t2783 * t1479;
+    let t5009 = if t1142 != 0.0 {
+        let t5005 = if t1037 != 0.0 {
+            if t1035 != 0.0 { 0.0 } else { t4977 }
+        } else {
+            0.0
+        };
+        let t5007 = if t1037 != 0.0 {
+            if t1035 != 0.0 { 0.0 } else { t4982 }
+        } else {
+            0.0
+        };
+        t2294 * t5005 + t5007
+    } else {
+        0.0
+    };
+    let t5015 = if t1142 != 0.0 {
+        let t5011 = if t1037 != 0.0 {
+            if t1035 != 0.0 { 0.0 } else { t4989 }
+        } else {
+            0.0
+        };
+        let t5013 = if t1037 != 0.0 {
+            if t1035 != 0.0 { 0.0 } else { t4994 }
+        } else {
+            0.0
+        };
+        t2294 * t5011 - t5013
+    } else {
+        0.0
+    };
+    let t5019 = if t1150 != 0.0 {
+        0.0
+    } else {
+        let t5017 = if t1148 != 0.0 {
+            0.0
+        } else {
+            t1147 * (t1031 * t5009 + (t3420 + t1029 * t5015))
+                + t3421 * -(t1144 * t1540 + t1539 * t3434)
+        };
+        t1149 * t5017 + t3423 * (t1538 * t3437)
+    };
+    let t5020 = t3425 + t1029 * t5019;
+    let t5021 = t5002 + (t3362 * t1532 + t1123 * t4997 + t5002)
+        + (t5003 + (t5020 + (t3420 * t1540 + t1144 * t5015 + t5020)));
+    let t5027 = if t830 != 0.0 {
+        let t5023 = if t725 != 0.0 {
+            if t723 != 0.0 { 0.0 } else { t4948 }
+        } else {
+            0.0
+        };
+        let t5025 = if t725 != 0.0 {
+            if t723 != 0.0 { 0.0 } else { t4953 }
+        } else {
+            0.0
+        };
+        t2294 * t5023 + t5025
+    } else {
+        0.0
+    };
+    let t5033 = if t830 != 0.0 {
+        let t5029 = if t725 != 0.0 {
+            if t723 != 0.0 { 0.0 } else { t4960 }
+        } else {
+            0.0
+        };
+        let t5031 = if t725 != 0.0 {
+            if t723 != 0.0 { 0.0 } else { t4965 }
+        } else {
+            0.0
+        };
+        t2294 * t5029 - t5031
+    } else {
+        0.0
+    };
+    let t5037 = if t838 != 0.0 {
+        0.0
+    } else {
+        let t5035 = if t836 != 0.0 {
+            0.0
+        } else {
+            t835 * (t719 * t5027 + (t3748 + t717 * t5033))
+                + t3749 * -(t832 * t1517 + t1516 * t3762)
+        };
+        t837 * t5035 + t3751 * (t1515 * t3765)
+    };
+    let t5038 = t3753 + t717 * t5037;
+    let t5039 = t4973 + (t3690 * t1509 + t811 * t4968 + t4973)
+        + (t5021 + (t5038 + (t3748 * t1517 + t832 * t5033 + t5038)));
+    let t5045 = if t517 != 0.0 {
+        let t5041 = if t412 != 0.0 {
+            if t410 != 0.0 { 0.0 } else { t4919 }
+        } else {
+            0.0
+        };
+        let t5043 = if t412 != 0.0 {
+            if t410 != 0.0 { 0.0 } else { t4924 }
+        } else {
+            0.0
+        };
+        t2294 * t5041 + t5043
+    } else {
+        0.0
+    };
+    let t5051 = if t517 != 0.0 {
+        let t5047 = if t412 != 0.0 {
+            if t410 != 0.0 { 0.0 } else { t4931 }
+        } else {
+            0.0
+        };
+        let t5049 = if t412 != 0.0 {
+            if t410 != 0.0 { 0.0 } else { t4936 }
+        } else {
+            0.0
+        };
+        t2294 * t5047 - t5049
+    } else {
+        0.0
+    };
+    let t5055 = if t525 != 0.0 {
+        0.0
+    } else {
+        let t5053 = if t523 != 0.0 {
+            0.0
+        } else {
+            t522 * (t406 * t5045 + (t4076 + t404 * t5051))
+                + t4077 * -(t519 * t1494 + t1493 * t4090)
+        };
+        t524 * t5053 + t4079 * (t1492 * t4093)
+    };
+    let t5056 = t4081 + t404 * t5055;
+    let t5057 = t4944 + (t4018 * t1486 + t498 * t4939 + t4944)
+        + (t5039 + (t5056 + (t4076 * t1494 + t519 * t5051 + t5056)));
+    let t5058 = t2787 * t1971;
+    let t5059 = p[112] * t5058;
+    let t5060 = if t8 != 0.0 { t5059 } else { 0.0 };
+    let t5061 = if t24 != 0.0 { 0.0 } else { t5060 };
+    let t5062 = p[112] * t5003;
+    let t5063 = if t8 != 0.0 { t5062 } else { 0.0 };
+    let t5064 = if t24 != 0.0 { 0.0 } else { t5063 };
+    let t5065 = t1644 * t5061 + t2042 * t5064;
+    let t5066 = if t8 != 0.0 { 0.0 } else { t5059 };
+    let t5067 = t2787 * t2257;
+    let t5070 = if t78 != 0.0 {
+        let t5068 = if t8 != 0.0 { 0.0 } else { t5067 };
+        t2861 * t2248 + t2110 * t5066 + t5068
+    } else {
+        0.0
+    };
+    let t5071 = if t8 != 0.0 { 0.0 } else { t5062 };
+    let t5072 = -(t2787 * t2251);
+    let t5075 = if t78 != 0.0 {
+        let t5073 = if t8 != 0.0 { 0.0 } else { t5072 };
+        t2865 * t2248 + t2110 * t5071 - t5073
+    } else {
+        0.0
+    };
+    let t5080 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t5077 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t74 * t5070 + (t2868 + t73 * t5075))
+                + t2869 * -(t80 * t1475 + t1474 * t2884)
+        };
+        let t5078 = t2861 * t1970 + t2047 * t5066 + (t2865 * t1477 + t1649 * t5071);
+        t85 * (t5077 - t5078) + t2872 * (t1473 * t2888)
+    };
+    let t5081 = t2874 + t73 * t5080;
+    let t5082 = t2042 * t5065 - t5064 + (t5081 + (t2868 * t1475 + t80 * t5075 + t5081));
+    let t5083 = if t24 != 0.0 { t5060 } else { 0.0 };
+    let t5085 = if t24 != 0.0 { if t8 != 0.0 { t5067 } else { 0.0 } } else { 0.0 };
+    let t5086 = t2899 * t2244 + t2103 * t5083 + t5085;
+    let t5087 = if t24 != 0.0 { t5063 } else { 0.0 };
+    let t5089 = if t24 != 0.0 { if t8 != 0.0 { t5072 } else { 0.0 } } else { 0.0 };
+    let t5090 = t2900 * t2244 + t2103 * t5087 - t5089;
+    let t5095 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t5092 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t17 * t5086 + (t2904 + t13 * t5090))
+                + t2905 * -(t28 * t1467 + t1466 * t2918)
+        };
+        let t5093 = t2899 * t1967 + t2039 * t5083 + (t2900 * t1468 + t1640 * t5087);
+        t34 * (t5092 - t5093) + t2908 * (t1465 * t2922)
+    };
+    let t5096 = t2910 + t13 * t5095;
+    out[184] = t5057 + (t5082 + (t5096 + (t2904 * t1467 + t28 * t5090 + t5096)));
+    let t5097 = t360 * t4943;
+    let t5098 = t673 * t4972;
+    let t5099 = t985 * t5001;
+    let t5100 = t1031 * t5019;
+    let t5101 = t5099 + (t3358 * t1532 + t1123 * t4985 + t5099)
+        + (t5058 + (t5100 + (t3416 * t1540 + t1144 * t5009 + t5100)));
+    let t5102 = t719 * t5037;
+    let t5103 = t5098 + (t3686 * t1509 + t811 * t4956 + t5098)
+        + (t5101 + (t5102 + (t3744 * t1517 + t832 * t5027 + t5102)));
+    let t5104 = t406 * t5055;
+    let t5105 = t5097 + (t4014 * t1486 + t498 * t4927 + t5097)
+        + (t5103 + (t5104 + (t4072 * t1494 + t519 * t5045 + t5104)));
+    let t5106 = t74 * t5080;
+    let t5107 = t1644 * t5065 - t5061 + (t5106 + (t2864 * t1475 + t80 * t5070 + t5106));
+    let t5108 = t17 * t5095;
+    out[185] = t5105 + (t5107 + (t5108 + (t2902 * t1467 + t28 * t5086 + t5108)));
+    out[186] = t3244 * t1550 + t3572 * t1527 + t3900 * t1504 + t2782 * t1481;
+    out[187] = t3244 * t2002 + t3572 * t1992 + t3900 * t1982 + t2782 * t1972;
+    out[188] = t2779 * t2261 + t2792 * t1972 + t2804 * t1481;
+    out[189] = t3897 * t2396 + t2792 * t1982 + t2804 * t1504;
+    out[190] = t3569 * t2529 + t2792 * t1992 + t2804 * t1527;
+    out[191] = t3241 * t2662 + t2792 * t2002 + t2804 * t1550;
+    let t5112 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3910 * t2017 } }
+    };
+    let t5117 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3910 * t2412 } }
+    };
+    let t5120 = if t496 != 0.0 {
+        let t5113 = if t410 != 0.0 { t5112 } else { 0.0 };
+        let t5118 = if t410 != 0.0 { t5117 } else { 0.0 };
+        t2294 * t5113 + t5118
+    } else {
+        0.0
+    };
+    let t5124 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { t3901 * t1590 } }
+    };
+    let t5129 = if t338 != 0.0 {
+        0.0
+    } else {
+        if t299 != 0.0 { 0.0 } else { if t292 != 0.0 { 0.0 } else { -(t3910 * t2405) } }
+    };
+    let t5136 = if t504 != 0.0 {
+        0.0
+    } else {
+        let t5134 = if t502 != 0.0 {
+            0.0
+        } else {
+            let t5132 = if t496 != 0.0 {
+                let t5125 = if t410 != 0.0 { t5124 } else { 0.0 };
+                let t5130 = if t410 != 0.0 { t5129 } else { 0.0 };
+                t2294 * t5125 - t5130
+            } else {
+                0.0
+            };
+            t501 * (t4014 + t360 * t5120 + t352 * t5132)
+                + t4019 * -(t498 * t1574 + t1573 * t4032)
+        };
+        t503 * t5134 + t4021 * (t1572 * t4035)
+    };
+    let t5137 = t4023 + t360 * t5136;
+    let t5141 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3582 * t2027 } }
+    };
+    let t5146 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3582 * t2545 } }
+    };
+    let t5149 = if t809 != 0.0 {
+        let t5142 = if t723 != 0.0 { t5141 } else { 0.0 };
+        let t5147 = if t723 != 0.0 { t5146 } else { 0.0 };
+        t2294 * t5142 + t5147
+    } else {
+        0.0
+    };
+    let t5153 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { t3573 * t1613 } }
+    };
+    let t5158 = if t651 != 0.0 {
+        0.0
+    } else {
+        if t612 != 0.0 { 0.0 } else { if t605 != 0.0 { 0.0 } else { -(t3582 * t2538) } }
+    };
+    let t5165 = if t817 != 0.0 {
+        0.0
+    } else {
+        let t5163 = if t815 != 0.0 {
+            0.0
+        } else {
+            let t5161 = if t809 != 0.0 {
+                let t5154 = if t723 != 0.0 { t5153 } else { 0.0 };
+                let t5159 = if t723 != 0.0 { t5158 } else { 0.0 };
+                t2294 * t5154 - t5159
+            } else {
+                0.0
+            };
+            t814 * (t3686 + t673 * t5149 + t665 * t5161)
+                + t3691 * -(t811 * t1597 + t1596 * t3704)
+        };
+        t816 * t5163 + t3693 * (t1595 * t3707)
+    };
+    let t5166 = t3695 + t673 * t5165;
+    let t5170 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3254 * t2037 } }
+    };
+    let t5175 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3254 * t2678 } }
+    };
+    let t5178 = if t1121 != 0.0 {
+        let t5171 = if t1035 != 0.0 { t5170 } else { 0.0 };
+        let t5176 = if t1035 != 0.0 { t5175 } else { 0.0 };
+        t2294 * t5171 + t5176
+    } else {
+        0.0
+    };
+    let t5182 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { t3245 * t1636 } }
+    };
+    let t5187 = if t963 != 0.0 {
+        0.0
+    } else {
+        if t924 != 0.0 { 0.0 } else { if t917 != 0.0 { 0.0 } else { -(t3254 * t2671) } }
+    };
+    let t5194 = if t1129 != 0.0 {
+        0.0
+    } else {
+        let t5192 = if t1127 != 0.0 {
+            0.0
+        } else {
+            let t5190 = if t1121 != 0.0 {
+                let t5183 = if t1035 != 0.0 { t5182 } else { 0.0 };
+                let t5188 = if t1035 != 0.0 { t5187 } else { 0.0 };
+                t2294 * t5183 - t5188
+            } else {
+                0.0
+            };
+            t1126 * (t3358 + t985 * t5178 + t977 * t5190)
+                + t3363 * -(t1123 * t1620 + t1619 * t3376)
+        };
+        t1128 * t5192 + t3365 * (t1618 * t3379)
+    };
+    let t5195 = t3367 + t985 * t5194;
+    let t5196 = t2787 * t2007;
+    let t5202 = if t1142 != 0.0 {
+        let t5198 = if t1037 != 0.0 {
+            if t1035 != 0.0 { 0.0 } else { t5170 }
+        } else {
+            0.0
+        };
+        let t5200 = if t1037 != 0.0 {
+            if t1035 != 0.0 { 0.0 } else { t5175 }
+        } else {
+            0.0
+        };
+        t2294 * t5198 + t5200
+    } else {
+        0.0
+    };
+    let t5212 = if t1150 != 0.0 {
+        0.0
+    } else {
+        let t5210 = if t1148 != 0.0 {
+            0.0
+        } else {
+            let t5208 = if t1142 != 0.0 {
+                let t5204 = if t1037 != 0.0 {
+                    if t1035 != 0.0 { 0.0 } else { t5182 }
                 } else {
                     0.0
                 };
-                let t4991 = if t974 != 0.0 {
-                    if t978 != 0.0 { 0.0 } else { t4957 }
+                let t5206 = if t1037 != 0.0 {
+                    if t1035 != 0.0 { 0.0 } else { t5187 }
                 } else {
                     0.0
                 };
-                t906 * t4989 - t4991
+                t2294 * t5204 - t5206
             } else {
                 0.0
             };
-            t1155 * (t1430 + t948 * t4987 + t945 * t4993)
-                + t1435 * -(t1023 * t4904 + t4903 * t1448)
+            t1147 * (t3416 + t1031 * t5202 + t1029 * t5208)
+                + t3421 * -(t1144 * t1628 + t1627 * t3434)
         };
-        t1157 * t4995 + t1437 * (t4902 * t1451)
+        t1149 * t5210 + t3423 * (t1626 * t3437)
     };
-    let t4998 = t1439 + t948 * t4997;
-    let t4999 = t4965 + (t1372 * t4897 + t1014 * t4930 + t4965)
-        + (t4981 + (t4998 + (t1430 * t4904 + t1023 * t4987 + t4998)));
-    let t5005 = if t1772 != 0.0 {
-        let t5001 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4842 }
+    let t5213 = t3425 + t1031 * t5212;
+    let t5214 = t5195 + (t3358 * t1620 + t1123 * t5178 + t5195)
+        + (t5196 + (t5213 + (t3416 * t1628 + t1144 * t5202 + t5213)));
+    let t5220 = if t830 != 0.0 {
+        let t5216 = if t725 != 0.0 {
+            if t723 != 0.0 { 0.0 } else { t5141 }
         } else {
             0.0
         };
-        let t5003 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t4854 }
+        let t5218 = if t725 != 0.0 {
+            if t723 != 0.0 { 0.0 } else { t5146 }
         } else {
             0.0
         };
-        t906 * t5001 + t5003
+        t2294 * t5216 + t5218
     } else {
         0.0
     };
-    let t5015 = if t1909 != 0.0 {
+    let t5230 = if t838 != 0.0 {
         0.0
     } else {
-        let t5013 = if t1907 != 0.0 {
+        let t5228 = if t836 != 0.0 {
             0.0
         } else {
-            let t5011 = if t1772 != 0.0 {
-                let t5007 = if t1725 != 0.0 {
-                    if t1729 != 0.0 { 0.0 } else { t4872 }
+            let t5226 = if t830 != 0.0 {
+                let t5222 = if t725 != 0.0 {
+                    if t723 != 0.0 { 0.0 } else { t5153 }
                 } else {
                     0.0
                 };
-                let t5009 = if t1725 != 0.0 {
-                    if t1729 != 0.0 { 0.0 } else { t4884 }
+                let t5224 = if t725 != 0.0 {
+                    if t723 != 0.0 { 0.0 } else { t5158 }
                 } else {
                     0.0
                 };
-                t906 * t5007 - t5009
+                t2294 * t5222 - t5224
             } else {
                 0.0
             };
-            t1906 * (t2181 + t1699 * t5005 + t1696 * t5011)
-                + t2186 * -(t1774 * t4831 + t4830 * t2199)
+            t835 * (t3744 + t719 * t5220 + t717 * t5226)
+                + t3749 * -(t832 * t1605 + t1604 * t3762)
         };
-        t1908 * t5013 + t2188 * (t4829 * t2202)
+        t837 * t5228 + t3751 * (t1603 * t3765)
     };
-    let t5016 = t2190 + t1699 * t5015;
-    let t5017 = t4892 + (t2123 * t4824 + t1765 * t4857 + t4892)
-        + (t4999 + (t5016 + (t2181 * t4831 + t1774 * t5005 + t5016)));
-    let t5023 = if t2523 != 0.0 {
-        let t5019 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4769 }
+    let t5231 = t3753 + t719 * t5230;
+    let t5232 = t5166 + (t3686 * t1597 + t811 * t5149 + t5166)
+        + (t5214 + (t5231 + (t3744 * t1605 + t832 * t5220 + t5231)));
+    let t5238 = if t517 != 0.0 {
+        let t5234 = if t412 != 0.0 {
+            if t410 != 0.0 { 0.0 } else { t5112 }
         } else {
             0.0
         };
-        let t5021 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4781 }
+        let t5236 = if t412 != 0.0 {
+            if t410 != 0.0 { 0.0 } else { t5117 }
         } else {
             0.0
         };
-        t906 * t5019 + t5021
+        t2294 * t5234 + t5236
     } else {
         0.0
     };
-    let t5033 = if t2660 != 0.0 {
+    let t5248 = if t525 != 0.0 {
         0.0
     } else {
-        let t5031 = if t2658 != 0.0 {
+        let t5246 = if t523 != 0.0 {
             0.0
         } else {
-            let t5029 = if t2523 != 0.0 {
-                let t5025 = if t2476 != 0.0 {
-                    if t2480 != 0.0 { 0.0 } else { t4799 }
+            let t5244 = if t517 != 0.0 {
+                let t5240 = if t412 != 0.0 {
+                    if t410 != 0.0 { 0.0 } else { t5124 }
                 } else {
                     0.0
                 };
-                let t5027 = if t2476 != 0.0 {
-                    if t2480 != 0.0 { 0.0 } else { t4811 }
+                let t5242 = if t412 != 0.0 {
+                    if t410 != 0.0 { 0.0 } else { t5129 }
                 } else {
                     0.0
                 };
-                t906 * t5025 - t5027
+                t2294 * t5240 - t5242
             } else {
                 0.0
             };
-            t2657 * (t2932 + t2450 * t5023 + t2447 * t5029)
-                + t2937 * -(t2525 * t4758 + t4757 * t2950)
+            t522 * (t4072 + t406 * t5238 + t404 * t5244)
+                + t4077 * -(t519 * t1582 + t1581 * t4090)
         };
-        t2659 * t5031 + t2939 * (t4756 * t2953)
+        t524 * t5246 + t4079 * (t1580 * t4093)
     };
-    let t5034 = t2941 + t2450 * t5033;
-    let t5035 = t4819 + (t2874 * t4751 + t2516 * t4784 + t4819)
-        + (t5017 + (t5034 + (t2932 * t4758 + t2525 * t5023 + t5034)));
-    let t5036 = p[112] * t4981;
-    let t5037 = if t49 != 0.0 { t5036 } else { 0.0 };
-    let t5038 = if t47 != 0.0 { 0.0 } else { t5037 };
-    let t5039 = t20 * t4970;
-    let t5043 = if t62 != 0.0 { t57 * t4977 } else { 0.0 };
-    let t5045 = if t49 != 0.0 { if t47 != 0.0 { -t5039 } else { 0.0 } } else { -t5043 };
-    let t5046 = p[112] * (t85 * t5045);
-    let t5047 = if t49 != 0.0 { t5046 } else { 0.0 };
-    let t5048 = if t47 != 0.0 { 0.0 } else { t5047 };
-    let t5049 = -t4975;
-    let t5050 = if t49 != 0.0 { 0.0 } else { t5036 };
-    let t5051 = -t4968;
-    let t5056 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4971 + t89 * t5051 } else { t39 * t39 - 1.0 }
-    } else {
-        t105 * t4979 + t94 * t5049
-    };
-    let t5057 = 1.0 + p[112] * t5056;
-    let t5058 = t96 * t5057;
-    let t5061 = if t62 != 0.0 {
-        let t5059 = if t49 != 0.0 { 0.0 } else { t5058 };
-        t269 * t5049 + t105 * t5050 + t5059
+    let t5249 = t4081 + t406 * t5248;
+    let t5250 = t5137 + (t4014 * t1574 + t498 * t5120 + t5137)
+        + (t5232 + (t5249 + (t4072 * t1582 + t519 * t5238 + t5249)));
+    let t5251 = p[112] * t5196;
+    let t5252 = if t8 != 0.0 { t5251 } else { 0.0 };
+    let t5253 = if t24 != 0.0 { 0.0 } else { t5252 };
+    let t5254 = p[112] * (t2783 * t1567);
+    let t5255 = if t8 != 0.0 { t5254 } else { 0.0 };
+    let t5256 = if t24 != 0.0 { 0.0 } else { t5255 };
+    let t5257 = if t8 != 0.0 { 0.0 } else { t5251 };
+    let t5258 = t2787 * t2276;
+    let t5261 = if t78 != 0.0 {
+        let t5259 = if t8 != 0.0 { 0.0 } else { t5258 };
+        t2861 * t2267 + t2110 * t5257 + t5259
     } else {
         0.0
     };
-    let t5066 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5039 + t54 * t5051 } else { t4666 }
-    } else {
-        t105 * t5043 + t75 * t5049
-    };
-    let t5067 = p[112] * t5066;
-    let t5068 = -(t96 * t5067);
-    let t5076 = if t189 != 0.0 {
+    let t5263 = -(t2787 * t2270);
+    let t5271 = if t86 != 0.0 {
         0.0
     } else {
-        let t5062 = if t49 != 0.0 { 0.0 } else { t5046 };
-        let t5073 = if t187 != 0.0 {
+        let t5262 = if t8 != 0.0 { 0.0 } else { t5254 };
+        let t5268 = if t84 != 0.0 {
             0.0
         } else {
-            let t5071 = if t62 != 0.0 {
-                let t5069 = if t49 != 0.0 { 0.0 } else { t5068 };
-                t273 * t5049 + t105 * t5062 - t5069
+            let t5266 = if t78 != 0.0 {
+                let t5264 = if t8 != 0.0 { 0.0 } else { t5263 };
+                t2865 * t2267 + t2110 * t5262 - t5264
             } else {
                 0.0
             };
-            t186 * (t272 + t58 * t5061 + t57 * t5071)
-                + t277 * -(t64 * t4977 + t4976 * t292)
+            t83 * (t2864 + t74 * t5261 + t73 * t5266)
+                + t2869 * -(t80 * t1563 + t1562 * t2884)
         };
-        let t5074 = t269 * t4979 + t94 * t5050 + (t273 * t5043 + t75 * t5062);
-        t188 * (t5073 - t5074) + t280 * (t4975 * t296)
+        let t5269 = t2861 * t2006 + t2047 * t5257 + (t2865 * t1565 + t1649 * t5262);
+        t85 * (t5268 - t5269) + t2872 * (t1561 * t2888)
     };
-    let t5077 = t282 + t58 * t5076;
-    let t5078 = t39 * (t39 * t5038 + t32 * t5048) - t5038
-        + (t5077 + (t272 * t4977 + t64 * t5061 + t5077));
-    let t5079 = if t47 != 0.0 { t5037 } else { 0.0 };
-    let t5081 = if t47 != 0.0 { if t49 != 0.0 { t5058 } else { 0.0 } } else { 0.0 };
-    let t5082 = t308 * t5051 + t101 * t5079 + t5081;
-    let t5091 = if t174 != 0.0 {
+    let t5272 = t2874 + t74 * t5271;
+    let t5273 = t1644 * (t1644 * t5253 + t2042 * t5256) - t5253
+        + (t5272 + (t2864 * t1563 + t80 * t5261 + t5272));
+    let t5274 = if t24 != 0.0 { t5252 } else { 0.0 };
+    let t5276 = if t24 != 0.0 { if t8 != 0.0 { t5258 } else { 0.0 } } else { 0.0 };
+    let t5277 = t2899 * t2264 + t2103 * t5274 + t5276;
+    let t5286 = if t35 != 0.0 {
         0.0
     } else {
-        let t5083 = if t47 != 0.0 { t5047 } else { 0.0 };
-        let t5088 = if t172 != 0.0 {
+        let t5278 = if t24 != 0.0 { t5255 } else { 0.0 };
+        let t5283 = if t33 != 0.0 {
             0.0
         } else {
-            let t5085 = if t47 != 0.0 {
-                if t49 != 0.0 { t5068 } else { 0.0 }
+            let t5280 = if t24 != 0.0 {
+                if t8 != 0.0 { t5263 } else { 0.0 }
             } else {
                 0.0
             };
-            let t5086 = t311 + t16 * t5082 + t20 * (t309 * t5051 + t101 * t5083 - t5085);
-            t171 * t5086 + t314 * -(t53 * t4970 + t4969 * t327)
+            let t5281 = t2902 + t17 * t5277
+                + t13 * (t2900 * t2264 + t2103 * t5278 - t5280);
+            t32 * t5281 + t2905 * -(t28 * t1555 + t1554 * t2918)
         };
-        let t5089 = t308 * t4971 + t89 * t5079 + (t309 * t5039 + t54 * t5083);
-        t173 * (t5088 - t5089) + t317 * (t4968 * t331)
+        let t5284 = t2899 * t2003 + t2039 * t5274 + (t2900 * t1556 + t1640 * t5278);
+        t34 * (t5283 - t5284) + t2908 * (t1553 * t2922)
     };
-    let t5092 = t319 + t16 * t5091;
-    out[65] = t5035 + (t5078 + (t5092 + (t311 * t4970 + t53 * t5082 + t5092)));
-    let t5093 = -t4941;
-    let t5094 = if t1051 != 0.0 { t5093 } else { 0.0 };
-    let t5095 = -t4868;
-    let t5096 = if t1802 != 0.0 { t5095 } else { 0.0 };
-    let t5097 = -t4795;
-    let t5098 = if t2553 != 0.0 { t5097 } else { 0.0 };
-    let t5099 = -t5045;
-    let t5100 = if p[15] != 0.0 { t5099 } else { 0.0 };
-    out[66] = t1058 * t5094 + t1809 * t5096 + t2560 * t5098 + t84 * t5100;
-    let t5101 = if t1051 != 0.0 { t4911 } else { 0.0 };
-    let t5102 = if t1802 != 0.0 { t4838 } else { 0.0 };
-    let t5103 = if t2553 != 0.0 { t4765 } else { 0.0 };
-    let t5104 = if p[15] != 0.0 { t4980 } else { 0.0 };
-    out[67] = t1058 * t5101 + t1809 * t5102 + t2560 * t5103 + t84 * t5104;
-    let t5107 = if p[15] != 0.0 {
-        let t5105 = t381 * t5067 + t126 * t5099 + (t108 * t4980 + t95 * t5057);
-        -t5105
+    let t5287 = t2910 + t17 * t5286;
+    out[192] = t5250 + (t5273 + (t5287 + (t2902 * t1555 + t28 * t5277 + t5287)));
+    out[193] = t3244 * t1638 + t3572 * t1615 + t3900 * t1592 + t2782 * t1569;
+    out[194] = t3244 * t2038 + t3572 * t2028 + t3900 * t2018 + t2782 * t2008;
+    out[195] = t2779 * t2280 + t2792 * t2008 + t2804 * t1569;
+    out[196] = t3897 * t2416 + t2792 * t2018 + t2804 * t1592;
+    out[197] = t3569 * t2549 + t2792 * t2028 + t2804 * t1615;
+    out[198] = t3241 * t2682 + t2792 * t2038 + t2804 * t1638;
+    let t5288 = if t2709 != 0.0 { 0.0 } else { p[158] };
+    let t5289 = if t2693 != 0.0 { 0.0 } else { p[152] };
+    let t5291 = if p[139] != 0.0 {
+        if t2693 != 0.0 { p[152] } else { 0.0 }
     } else {
         0.0
     };
-    let t5108 = t81 * (t5107 + (x[13] * t5100 + x[14] * t5104)) + t109 * t5104;
-    out[68] = t5108 + t127 * t5100;
-    let t5111 = if t2553 != 0.0 {
-        let t5109 = t3329 * t4807 + t2581 * t5097 + (t2757 * t4777 + t2777 * t4765);
-        -t5109
-    } else {
-        0.0
-    };
-    let t5112 = t2557 * (t5111 + (x[13] * t5098 + x[14] * t5103)) + t109 * t5103;
-    out[69] = t5112 + t127 * t5098;
-    let t5115 = if t1802 != 0.0 {
-        let t5113 = t3334 * t4880 + t1830 * t5095 + (t2006 * t4850 + t2026 * t4838);
-        -t5113
-    } else {
-        0.0
-    };
-    let t5116 = t1806 * (t5115 + (x[13] * t5096 + x[14] * t5102)) + t109 * t5102;
-    out[70] = t5116 + t127 * t5096;
-    let t5119 = if t1051 != 0.0 {
-        let t5117 = t3339 * t4953 + t1079 * t5093 + (t1255 * t4923 + t1275 * t4911);
-        -t5117
-    } else {
-        0.0
-    };
-    let t5120 = t1055 * (t5119 + (x[13] * t5094 + x[14] * t5101)) + t109 * t5101;
-    out[71] = t5120 + t127 * t5094;
-    let t5121 = p[125] * p[138];
-    let t5122 = p[139] * t5121;
-    let t5123 = if t5122 != 0.0 { 0.0 } else { p[158] };
-    let t5124 = if t5121 != 0.0 { 0.0 } else { p[152] };
-    let t5126 = if p[139] != 0.0 {
-        if t5121 != 0.0 { p[152] } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t5127 = t5123 + x[20] * t5124 + t5126;
-    let t5128 = -t5127 - t5127;
-    out[72] = t5128;
-    out[78] = t5128;
-    let t5129 = if p[15] != 0.0 { t381 } else { 0.0 };
-    out[73] = t5129 * t81;
-    let t5130 = if t2553 != 0.0 { t3329 } else { 0.0 };
-    out[74] = t5130 * t2557;
-    let t5131 = if t1802 != 0.0 { t3334 } else { 0.0 };
-    out[75] = t5131 * t1806;
-    let t5132 = if t1051 != 0.0 { t3339 } else { 0.0 };
-    out[76] = t5132 * t1055;
-    out[77] = t3233 + t5124 * -(x[13] + x[13]);
-    let t5133 = if p[15] != 0.0 { t95 } else { 0.0 };
-    out[79] = t5133 * t81;
-    let t5134 = if t2553 != 0.0 { t2757 } else { 0.0 };
-    out[80] = t5134 * t2557;
-    let t5135 = if t1802 != 0.0 { t2006 } else { 0.0 };
-    out[81] = t5135 * t1806;
-    let t5136 = if t1051 != 0.0 { t1255 } else { 0.0 };
-    out[82] = t5136 * t1055;
-    out[83] = t3239 + t5124 * -(x[14] + x[14]);
-    let t5137: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    out[84] = t5137 * t81;
-    let t5138 = p[125] * p[140];
-    out[85] = if t5138 != 0.0 { 0.0 } else { p[153] };
+    let t5292 = t5288 + x[20] * t5289 + t5291;
+    let t5293 = -t5292 - t5292;
+    out[199] = t5293;
+    out[205] = t5293;
+    out[200] = t1653 * t2779;
+    out[201] = t1673 * t3897;
+    out[202] = t1693 * t3569;
+    out[203] = t1713 * t3241;
+    out[204] = t4303 + t5289 * t2694;
+    out[206] = t2049 * t2779;
+    out[207] = t2066 * t3897;
+    out[208] = t2083 * t3569;
+    out[209] = t2100 * t3241;
+    out[210] = t4304 + t5289 * t2697;
+    out[211] = t2101 * t2779;
+    out[212] = if t2702 != 0.0 { 0.0 } else { p[153] };
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
 pub static HUMAN_JAC_ROWS: [u32; 127usize] = [
@@ -18036,6 +20447,7 @@ pub static HUMAN_ROW_NAMES: [&str; 20usize] = [
 ];
 /// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 310]` -> `out: [f64; 550]` (302 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -18046,10 +20458,11 @@ pub static HUMAN_ROW_NAMES: [&str; 20usize] = [
     clippy::manual_clamp
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.is_empty() && p.len() == 310 && out.len() == 550,
-        "bounds_eval: wrong slice lengths"
-    );
+    let x: &[f64; 0] = x.try_into().expect("bounds_eval: x must have length 0");
+    let p: &[f64; 310] = p.try_into().expect("bounds_eval: p must have length 310");
+    let out: &mut [f64; 550] = out
+        .try_into()
+        .expect("bounds_eval: out must have length 550");
     let mut w = [0.0f64; 1];
     bounds_eval_part_0(x, p, &mut w, out);
     bounds_eval_part_1(x, p, &mut w, out);
@@ -18067,7 +20480,12 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
+fn bounds_eval_part_0(
+    x: &[f64; 0],
+    p: &[f64; 310],
+    w: &mut [f64; 1],
+    out: &mut [f64; 550],
+) {
     out[0] = -2e19;
     out[1] = -2e19;
     out[2] = -2e19;
@@ -18682,7 +21100,12 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
+fn bounds_eval_part_1(
+    x: &[f64; 0],
+    p: &[f64; 310],
+    w: &mut [f64; 1],
+    out: &mut [f64; 550],
+) {
     out[544] = p[107];
 }
 fn bounds(p: &[f64], xl: &mut [f64], xu: &mut [f64]) {
@@ -19504,7 +21927,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: init_jac,
             jac_rows: &INIT_JAC_ROWS,
             jac_cols: &INIT_JAC_COLS,
-            hess: init_hess,
+            jac_hess: init_jac_hess,
             hess_rows: &INIT_HESS_ROWS,
             hess_cols: &INIT_HESS_COLS,
             row_kinds: &INIT_ROW_KINDS,
@@ -19521,7 +21944,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: stage_jac,
             jac_rows: &STAGE_JAC_ROWS,
             jac_cols: &STAGE_JAC_COLS,
-            hess: stage_hess,
+            jac_hess: stage_jac_hess,
             hess_rows: &STAGE_HESS_ROWS,
             hess_cols: &STAGE_HESS_COLS,
             row_kinds: &STAGE_ROW_KINDS,
@@ -19538,7 +21961,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: human_jac,
             jac_rows: &HUMAN_JAC_ROWS,
             jac_cols: &HUMAN_JAC_COLS,
-            hess: human_hess,
+            jac_hess: human_jac_hess,
             hess_rows: &HUMAN_HESS_ROWS,
             hess_cols: &HUMAN_HESS_COLS,
             row_kinds: &HUMAN_ROW_KINDS,

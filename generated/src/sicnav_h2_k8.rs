@@ -21,6 +21,7 @@ pub const N_P: usize = 558usize;
 pub const N_G: usize = 631usize;
 /// `init_eval`: `x: [f64; 15]`, `p: [f64; 150]` -> `out: [f64; 16]` (46 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -31,10 +32,11 @@ pub const N_G: usize = 631usize;
     clippy::manual_clamp
 )]
 pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 15 && p.len() == 150 && out.len() == 16,
-        "init_eval: wrong slice lengths"
-    );
+    let x: &[f64; 15] = x.try_into().expect("init_eval: x must have length 15");
+    let p: &[f64; 150] = p.try_into().expect("init_eval: p must have length 150");
+    let out: &mut [f64; 16] = out
+        .try_into()
+        .expect("init_eval: out must have length 16");
     out[0] = 0.0;
     out[1] = x[0] - p[0];
     out[2] = x[1] - p[1];
@@ -54,6 +56,7 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `init_grad`: `x: [f64; 15]`, `p: [f64; 150]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -64,13 +67,13 @@ pub fn init_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 15 && p.len() == 150 && out.is_empty(),
-        "init_grad: wrong slice lengths"
-    );
+    let x: &[f64; 15] = x.try_into().expect("init_grad: x must have length 15");
+    let p: &[f64; 150] = p.try_into().expect("init_grad: p must have length 150");
+    let out: &mut [f64; 0] = out.try_into().expect("init_grad: out must have length 0");
 }
 /// `init_jac`: `x: [f64; 15]`, `p: [f64; 150]` -> `out: [f64; 15]` (1 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -81,10 +84,9 @@ pub fn init_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 15 && p.len() == 150 && out.len() == 15,
-        "init_jac: wrong slice lengths"
-    );
+    let x: &[f64; 15] = x.try_into().expect("init_jac: x must have length 15");
+    let p: &[f64; 150] = p.try_into().expect("init_jac: p must have length 150");
+    let out: &mut [f64; 15] = out.try_into().expect("init_jac: out must have length 15");
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -101,8 +103,9 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     out[13] = 1.0;
     out[14] = 1.0;
 }
-/// `init_hess`: `x: [f64; 15]`, `p: [f64; 166]` -> `out: [f64; 0]` (0 DAG nodes).
+/// `init_jac_hess`: `x: [f64; 15]`, `p: [f64; 166]` -> `out: [f64; 15]` (1 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -112,11 +115,27 @@ pub fn init_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn init_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 15 && p.len() == 166 && out.is_empty(),
-        "init_hess: wrong slice lengths"
-    );
+pub fn init_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 15] = x.try_into().expect("init_jac_hess: x must have length 15");
+    let p: &[f64; 166] = p.try_into().expect("init_jac_hess: p must have length 166");
+    let out: &mut [f64; 15] = out
+        .try_into()
+        .expect("init_jac_hess: out must have length 15");
+    out[0] = 1.0;
+    out[1] = 1.0;
+    out[2] = 1.0;
+    out[3] = 1.0;
+    out[4] = 1.0;
+    out[5] = 1.0;
+    out[6] = 1.0;
+    out[7] = 1.0;
+    out[8] = 1.0;
+    out[9] = 1.0;
+    out[10] = 1.0;
+    out[11] = 1.0;
+    out[12] = 1.0;
+    out[13] = 1.0;
+    out[14] = 1.0;
 }
 pub static INIT_GRAD_COLS: [u32; 0usize] = [];
 pub static INIT_JAC_ROWS: [u32; 15usize] = [
@@ -147,6 +166,7 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
 ];
 /// `stage_eval`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 28]` (686 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -157,10 +177,11 @@ pub static INIT_ROW_NAMES: [&str; 15usize] = [
     clippy::manual_clamp
 )]
 pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 38 && p.len() == 157 && out.len() == 28,
-        "stage_eval: wrong slice lengths"
-    );
+    let x: &[f64; 38] = x.try_into().expect("stage_eval: x must have length 38");
+    let p: &[f64; 157] = p.try_into().expect("stage_eval: p must have length 157");
+    let out: &mut [f64; 28] = out
+        .try_into()
+        .expect("stage_eval: out must have length 28");
     let t0 = p[154] * (1.0 - (p[155] * x[11].cos() + p[156] * x[11].sin()));
     let t1 = x[9] - p[150];
     let t2 = x[10] - p[151];
@@ -547,6 +568,7 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `stage_grad`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 20]` (93 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -557,10 +579,11 @@ pub fn stage_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 38 && p.len() == 157 && out.len() == 20,
-        "stage_grad: wrong slice lengths"
-    );
+    let x: &[f64; 38] = x.try_into().expect("stage_grad: x must have length 38");
+    let p: &[f64; 157] = p.try_into().expect("stage_grad: p must have length 157");
+    let out: &mut [f64; 20] = out
+        .try_into()
+        .expect("stage_grad: out must have length 20");
     let t0 = x[9] - p[150];
     out[0] = p[152] * (t0 + t0);
     let t1 = x[10] - p[151];
@@ -587,6 +610,7 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `stage_jac`: `x: [f64; 38]`, `p: [f64; 157]` -> `out: [f64; 107]` (860 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -597,10 +621,11 @@ pub fn stage_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 38 && p.len() == 157 && out.len() == 107,
-        "stage_jac: wrong slice lengths"
-    );
+    let x: &[f64; 38] = x.try_into().expect("stage_jac: x must have length 38");
+    let p: &[f64; 157] = p.try_into().expect("stage_jac: p must have length 157");
+    let out: &mut [f64; 107] = out
+        .try_into()
+        .expect("stage_jac: out must have length 107");
     out[0] = -1.0;
     out[5] = -1.0;
     out[10] = -1.0;
@@ -1509,8 +1534,9 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
         0.0
     };
 }
-/// `stage_hess`: `x: [f64; 38]`, `p: [f64; 185]` -> `out: [f64; 58]` (1004 DAG nodes).
+/// `stage_jac_hess`: `x: [f64; 38]`, `p: [f64; 185]` -> `out: [f64; 165]` (1413 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1520,642 +1546,1494 @@ pub fn stage_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn stage_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 38 && p.len() == 185 && out.len() == 58,
-        "stage_hess: wrong slice lengths"
-    );
-    let t1 = if p[143] != 0.0 { if p[78] != 0.0 { p[176] } else { 0.0 } } else { 0.0 };
-    let t2 = 0.5 * t1;
-    let t4 = if p[143] != 0.0 { if p[72] != 0.0 { p[174] } else { 0.0 } } else { 0.0 };
-    let t5 = 0.5 * t4;
-    let t7 = if p[143] != 0.0 { if p[66] != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
-    let t8 = 0.5 * t7;
-    let t10 = if p[143] != 0.0 { if p[60] != 0.0 { p[170] } else { 0.0 } } else { 0.0 };
-    let t11 = 0.5 * t10;
-    let t12 = t2 + t2 + (t5 + t5) + (t8 + t8) + (t11 + t11);
-    let t14 = if p[143] != 0.0 { if p[39] != 0.0 { p[168] } else { 0.0 } } else { 0.0 };
-    let t15 = 0.5 * t14;
-    let t16 = t15 + t15;
-    let t18 = if p[143] != 0.0 { if p[15] != 0.0 { p[166] } else { 0.0 } } else { 0.0 };
-    let t19 = 0.5 * t18;
-    let t20 = t19 + t19;
-    let t21 = 0.5 * (t12 + t16 + t20);
-    out[0] = t21;
-    out[1] = t21;
-    out[6] = t21;
-    out[7] = t21;
-    let t22 = -t20;
-    out[2] = t22;
-    out[8] = t22;
-    let t23 = 0.125 * t20;
-    out[3] = t23;
-    out[9] = t23;
-    out[20] = t23;
-    out[25] = t23;
-    let t24 = -t16;
-    out[4] = t24;
-    out[10] = t24;
-    let t25 = 0.125 * t16;
-    out[5] = t25;
-    out[11] = t25;
-    out[22] = t25;
-    out[27] = t25;
-    let t26 = x[7] * 0.25;
-    let t27 = -p[159];
-    let t28 = t26 * t27;
-    let t29 = x[2] + x[8] * 0.25;
-    let t30 = t29.sin();
-    let t31 = -t30;
-    let t32 = -p[158];
-    let t33 = t26 * t32;
-    let t34 = t29.cos();
-    let t35 = t28 * t31 + t33 * -t34;
-    out[12] = t35;
-    out[13] = 0.25 * (t34 * t27 + t30 * p[158]);
-    out[14] = 0.25 * t35;
-    out[15] = 0.25 * (t34 * (0.25 * t27) + t31 * (0.25 * t32));
-    out[16] = 0.25 * (t28 * (0.25 * t31) + t33 * -(0.25 * t34));
-    let t36 = p[123] - p[121];
-    let t37 = p[124] - p[122];
-    let t38 = t36 * t36 + t37 * t37;
-    let t39 = if 1e-12 > t38 { 1e-12 } else { t38 };
-    let t40 = 1.0 / t39;
-    let t41 = x[9] - p[121];
-    let t42 = x[10] - p[122];
-    let t43 = (t36 * t41 + t37 * t42) / t39;
-    let t44 = -t43;
-    let t45 = t43 - 1.0;
-    let t46: f64 = if t44 < t45 { 1.0 } else { 0.0 };
-    let t47 = if t45 > t44 { t45 } else { t44 };
-    let t48: f64 = if t47 < 0.0 { 1.0 } else { 0.0 };
-    let t49 = t39.sqrt();
-    let t50 = if p[125] != 0.0 { p[184] } else { 0.0 };
-    let t57 = if t48 != 0.0 {
+pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 38] = x.try_into().expect("stage_jac_hess: x must have length 38");
+    let p: &[f64; 185] = p.try_into().expect("stage_jac_hess: p must have length 185");
+    let out: &mut [f64; 165] = out
+        .try_into()
+        .expect("stage_jac_hess: out must have length 165");
+    let mut w = [0.0f64; 84];
+    stage_jac_hess_part_0(x, p, &mut w, out);
+    stage_jac_hess_part_1(x, p, &mut w, out);
+}
+/// Part 0 of [`stage_jac_hess`] (its statements 0..600).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn stage_jac_hess_part_0(
+    x: &[f64; 38],
+    p: &[f64; 185],
+    w: &mut [f64; 84],
+    out: &mut [f64; 165],
+) {
+    out[0] = -1.0;
+    out[5] = -1.0;
+    out[10] = -1.0;
+    out[13] = -1.0;
+    out[15] = -1.0;
+    let t0 = x[7] * 0.25;
+    let t1 = x[2] + x[8] * 0.25;
+    let t2 = t1.sin();
+    let t3 = -t2;
+    out[1] = -(t0 * t3);
+    let t4 = t1.cos();
+    let t5 = 0.25 * t4;
+    let t6 = -t5;
+    out[2] = t6;
+    let t7 = 0.25 * t3;
+    out[3] = -(t0 * t7);
+    out[4] = 1.0;
+    out[9] = 1.0;
+    out[12] = 1.0;
+    out[14] = 1.0;
+    out[16] = 1.0;
+    out[19] = 1.0;
+    out[22] = 1.0;
+    out[27] = 1.0;
+    out[36] = 1.0;
+    out[41] = 1.0;
+    out[50] = 1.0;
+    out[53] = 1.0;
+    out[58] = 1.0;
+    out[61] = 1.0;
+    out[66] = 1.0;
+    out[69] = 1.0;
+    out[74] = 1.0;
+    out[77] = 1.0;
+    out[82] = 1.0;
+    out[85] = 1.0;
+    out[88] = 1.0;
+    out[91] = 1.0;
+    out[94] = 1.0;
+    out[97] = 1.0;
+    out[100] = 1.0;
+    out[103] = 1.0;
+    out[106] = 1.0;
+    out[6] = -(t0 * t4);
+    out[7] = -(0.25 * t2);
+    out[8] = -(t0 * t5);
+    out[11] = -0.25;
+    out[17] = 4.0;
+    out[20] = 4.0;
+    out[18] = -4.0;
+    out[21] = -4.0;
+    out[23] = if p[15] != 0.0 {
+        let t8 = x[9] - x[16];
+        t8 + t8
+    } else {
+        0.0
+    };
+    out[24] = if p[15] != 0.0 {
+        let t10 = x[10] - x[17];
+        t10 + t10
+    } else {
+        0.0
+    };
+    out[25] = if p[15] != 0.0 {
+        let t12 = x[16] - x[9];
+        t12 + t12
+    } else {
+        0.0
+    };
+    out[26] = if p[15] != 0.0 {
+        let t14 = x[17] - x[10];
+        t14 + t14
+    } else {
+        0.0
+    };
+    let t16 = 0.5 * (x[0] + x[9]);
+    let t17 = x[16] - x[18] * 0.125;
+    let t18 = t16 - t17;
+    let t22 = if p[15] != 0.0 {
+        if p[143] != 0.0 {
+            let t19 = 0.5 * t18;
+            t19 + t19
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[28] = t22;
+    out[30] = t22;
+    let t23 = 0.5 * (x[1] + x[10]);
+    let t24 = x[17] - x[19] * 0.125;
+    let t25 = t23 - t24;
+    let t29 = if p[15] != 0.0 {
+        if p[143] != 0.0 {
+            let t26 = 0.5 * t25;
+            t26 + t26
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[29] = t29;
+    out[31] = t29;
+    out[32] = if p[15] != 0.0 {
+        if p[143] != 0.0 {
+            let t30 = t17 - t16;
+            t30 + t30
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[33] = if p[15] != 0.0 {
+        if p[143] != 0.0 {
+            let t33 = t24 - t23;
+            t33 + t33
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[34] = if p[15] != 0.0 {
+        if p[143] != 0.0 {
+            let t36 = 0.125 * t18;
+            t36 + t36
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[35] = if p[15] != 0.0 {
+        if p[143] != 0.0 {
+            let t39 = 0.125 * t25;
+            t39 + t39
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[37] = if p[39] != 0.0 {
+        let t42 = x[9] - x[20];
+        t42 + t42
+    } else {
+        0.0
+    };
+    out[38] = if p[39] != 0.0 {
+        let t44 = x[10] - x[21];
+        t44 + t44
+    } else {
+        0.0
+    };
+    out[39] = if p[39] != 0.0 {
+        let t46 = x[20] - x[9];
+        t46 + t46
+    } else {
+        0.0
+    };
+    out[40] = if p[39] != 0.0 {
+        let t48 = x[21] - x[10];
+        t48 + t48
+    } else {
+        0.0
+    };
+    let t50 = x[20] - x[22] * 0.125;
+    let t51 = t16 - t50;
+    let t55 = if p[39] != 0.0 {
+        if p[143] != 0.0 {
+            let t52 = 0.5 * t51;
+            t52 + t52
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[42] = t55;
+    out[44] = t55;
+    let t56 = x[21] - x[23] * 0.125;
+    let t57 = t23 - t56;
+    let t61 = if p[39] != 0.0 {
+        if p[143] != 0.0 {
+            let t58 = 0.5 * t57;
+            t58 + t58
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[43] = t61;
+    out[45] = t61;
+    out[46] = if p[39] != 0.0 {
+        if p[143] != 0.0 {
+            let t62 = t50 - t16;
+            t62 + t62
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[47] = if p[39] != 0.0 {
+        if p[143] != 0.0 {
+            let t65 = t56 - t23;
+            t65 + t65
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[48] = if p[39] != 0.0 {
+        if p[143] != 0.0 {
+            let t68 = 0.125 * t51;
+            t68 + t68
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[49] = if p[39] != 0.0 {
+        if p[143] != 0.0 {
+            let t71 = 0.125 * t57;
+            t71 + t71
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t74 = p[55] + p[57] * p[153];
+    out[51] = if p[60] != 0.0 {
+        let t75 = x[9] - t74;
+        t75 + t75
+    } else {
+        0.0
+    };
+    let t77 = p[56] + p[58] * p[153];
+    out[52] = if p[60] != 0.0 {
+        let t78 = x[10] - t77;
+        t78 + t78
+    } else {
+        0.0
+    };
+    let t83 = if p[60] != 0.0 {
+        if p[143] != 0.0 {
+            let t80 = 0.5 * (t16 - (t74 - p[57] * 0.125));
+            t80 + t80
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[54] = t83;
+    out[56] = t83;
+    let t87 = if p[60] != 0.0 {
+        if p[143] != 0.0 {
+            let t84 = 0.5 * (t23 - (t77 - p[58] * 0.125));
+            t84 + t84
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[55] = t87;
+    out[57] = t87;
+    let t88 = p[61] + p[63] * p[153];
+    out[59] = if p[66] != 0.0 {
+        let t89 = x[9] - t88;
+        t89 + t89
+    } else {
+        0.0
+    };
+    let t91 = p[62] + p[64] * p[153];
+    out[60] = if p[66] != 0.0 {
+        let t92 = x[10] - t91;
+        t92 + t92
+    } else {
+        0.0
+    };
+    let t97 = if p[66] != 0.0 {
+        if p[143] != 0.0 {
+            let t94 = 0.5 * (t16 - (t88 - p[63] * 0.125));
+            t94 + t94
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[62] = t97;
+    out[64] = t97;
+    let t101 = if p[66] != 0.0 {
+        if p[143] != 0.0 {
+            let t98 = 0.5 * (t23 - (t91 - p[64] * 0.125));
+            t98 + t98
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[63] = t101;
+    out[65] = t101;
+    let t102 = p[67] + p[69] * p[153];
+    out[67] = if p[72] != 0.0 {
+        let t103 = x[9] - t102;
+        t103 + t103
+    } else {
+        0.0
+    };
+    let t105 = p[68] + p[70] * p[153];
+    out[68] = if p[72] != 0.0 {
+        let t106 = x[10] - t105;
+        t106 + t106
+    } else {
+        0.0
+    };
+    let t111 = if p[72] != 0.0 {
+        if p[143] != 0.0 {
+            let t108 = 0.5 * (t16 - (t102 - p[69] * 0.125));
+            t108 + t108
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[70] = t111;
+    out[72] = t111;
+    let t115 = if p[72] != 0.0 {
+        if p[143] != 0.0 {
+            let t112 = 0.5 * (t23 - (t105 - p[70] * 0.125));
+            t112 + t112
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[71] = t115;
+    out[73] = t115;
+    let t116 = p[73] + p[75] * p[153];
+    out[75] = if p[78] != 0.0 {
+        let t117 = x[9] - t116;
+        t117 + t117
+    } else {
+        0.0
+    };
+    let t119 = p[74] + p[76] * p[153];
+    out[76] = if p[78] != 0.0 {
+        let t120 = x[10] - t119;
+        t120 + t120
+    } else {
+        0.0
+    };
+    let t125 = if p[78] != 0.0 {
+        if p[143] != 0.0 {
+            let t122 = 0.5 * (t16 - (t116 - p[75] * 0.125));
+            t122 + t122
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[78] = t125;
+    out[80] = t125;
+    let t129 = if p[78] != 0.0 {
+        if p[143] != 0.0 {
+            let t126 = 0.5 * (t23 - (t119 - p[76] * 0.125));
+            t126 + t126
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    out[79] = t129;
+    out[81] = t129;
+    let t130 = p[84] * p[84];
+    let t131: f64 = if 0.0 < t130 { 1.0 } else { 0.0 };
+    let t132 = p[81] - p[79];
+    w[0] = t132;
+    let t133 = x[10] - p[80];
+    let t134 = p[82] - p[80];
+    w[1] = t134;
+    let t135 = x[9] - p[79];
+    let t136 = t132 * t132 + t134 * t134;
+    let t137 = if 1e-12 > t136 { 1e-12 } else { t136 };
+    let t138 = t137.sqrt();
+    w[2] = t138;
+    let t139 = (t132 * t133 - t134 * t135) / t138;
+    let t140 = p[84] * t139;
+    let t141 = t140.abs();
+    let t142 = 1.0 / t138;
+    w[3] = t142;
+    let t143 = t142 * (p[80] - p[82]);
+    let t144 = p[84] * t143;
+    let t145: f64 = if 0.0 < t140 { 1.0 } else { 0.0 };
+    let t146: f64 = if t140 < 0.0 { 1.0 } else { 0.0 };
+    let t147 = t145 - t146;
+    w[4] = t147;
+    let t148 = t147 * t144;
+    let t153 = (t132 * t135 + t134 * t133) / t137;
+    let t154 = -t153;
+    let t155 = t153 - 1.0;
+    let t156 = if t155 > t154 { t155 } else { t154 };
+    let t157 = if 0.0 > t156 { 0.0 } else { t156 };
+    let t158 = t138 * t157;
+    let t159: f64 = if t156 < 0.0 { 1.0 } else { 0.0 };
+    w[5] = t159;
+    let t160: f64 = if t154 < t155 { 1.0 } else { 0.0 };
+    w[6] = t160;
+    let t161 = 1.0 / t137;
+    w[7] = t161;
+    let t165 = if t159 != 0.0 {
         0.0
     } else {
-        let t54 = if t48 != 0.0 {
-            0.0
-        } else {
-            let t51 = t36 * t40;
-            if t46 != 0.0 { t51 } else { -t51 }
-        };
-        let t55 = t50 * (t49 * t54);
-        t49 * (t55 + t55)
+        let t162 = t132 * t161;
+        if t160 != 0.0 { t162 } else { -t162 }
     };
-    let t58 = if t46 != 0.0 { t57 } else { 0.0 };
-    let t59 = if t46 != 0.0 { 0.0 } else { t57 };
-    let t60 = t40 * (t58 - t59);
-    let t61 = 1.0 / t49;
-    let t62 = p[126] * p[126];
-    let t63: f64 = if 0.0 < t62 { 1.0 } else { 0.0 };
-    let t64 = if t63 != 0.0 { 0.0 } else { t50 };
-    let t65 = t61 * (p[122] - p[124]);
-    let t66 = t64 * t65;
-    let t67 = if t63 != 0.0 { t50 } else { 0.0 };
-    let t68 = p[126] * ((t36 * t42 - t37 * t41) / t49);
-    let t69: f64 = if 0.0 < t68 { 1.0 } else { 0.0 };
-    let t70: f64 = if t68 < 0.0 { 1.0 } else { 0.0 };
-    let t71 = t69 - t70;
-    let t72 = p[126] * t65;
-    let t73 = t66 + t66 + p[126] * (t67 * (t71 * t72) + t71 * (t67 * t72));
-    let t74 = t61 * t73;
-    let t75 = p[117] - p[115];
-    let t76 = p[118] - p[116];
-    let t77 = t75 * t75 + t76 * t76;
-    let t78 = if 1e-12 > t77 { 1e-12 } else { t77 };
-    let t79 = 1.0 / t78;
-    let t80 = x[9] - p[115];
-    let t81 = x[10] - p[116];
-    let t82 = (t75 * t80 + t76 * t81) / t78;
-    let t83 = -t82;
-    let t84 = t82 - 1.0;
-    let t85: f64 = if t83 < t84 { 1.0 } else { 0.0 };
-    let t86 = if t84 > t83 { t84 } else { t83 };
-    let t87: f64 = if t86 < 0.0 { 1.0 } else { 0.0 };
-    let t88 = t78.sqrt();
-    let t89 = if p[119] != 0.0 { p[183] } else { 0.0 };
-    let t96 = if t87 != 0.0 {
+    let t166 = t138 * t165;
+    out[83] = if p[83] != 0.0 {
+        let t152 = if t131 != 0.0 {
+            t141 * t144 + t140 * t148
+        } else {
+            let t150 = t139 * t143;
+            t150 + t150
+        };
+        let t167 = t158 * t166;
+        t152 + (t167 + t167)
+    } else {
+        0.0
+    };
+    let t169 = t132 * t142;
+    w[8] = t169;
+    let t170 = p[84] * t169;
+    w[9] = t170;
+    let t171 = t147 * t170;
+    w[10] = t171;
+    let t179 = if t159 != 0.0 {
         0.0
     } else {
-        let t93 = if t87 != 0.0 {
-            0.0
-        } else {
-            let t90 = t75 * t79;
-            if t85 != 0.0 { t90 } else { -t90 }
-        };
-        let t94 = t89 * (t88 * t93);
-        t88 * (t94 + t94)
+        let t176 = t134 * t161;
+        if t160 != 0.0 { t176 } else { -t176 }
     };
-    let t97 = if t85 != 0.0 { t96 } else { 0.0 };
-    let t98 = if t85 != 0.0 { 0.0 } else { t96 };
-    let t99 = t79 * (t97 - t98);
-    let t100 = 1.0 / t88;
-    let t101 = p[120] * p[120];
-    let t102: f64 = if 0.0 < t101 { 1.0 } else { 0.0 };
-    let t103 = if t102 != 0.0 { 0.0 } else { t89 };
-    let t104 = t100 * (p[116] - p[118]);
-    let t105 = t103 * t104;
-    let t106 = if t102 != 0.0 { t89 } else { 0.0 };
-    let t107 = p[120] * ((t75 * t81 - t76 * t80) / t88);
-    let t108: f64 = if 0.0 < t107 { 1.0 } else { 0.0 };
-    let t109: f64 = if t107 < 0.0 { 1.0 } else { 0.0 };
-    let t110 = t108 - t109;
-    let t111 = p[120] * t104;
-    let t112 = t105 + t105 + p[120] * (t106 * (t110 * t111) + t110 * (t106 * t111));
-    let t113 = t100 * t112;
-    let t114 = t36 * t60 + t37 * -t74 + (t75 * t99 + t76 * -t113);
-    let t115 = p[111] - p[109];
-    let t116 = p[112] - p[110];
-    let t117 = t115 * t115 + t116 * t116;
-    let t118 = if 1e-12 > t117 { 1e-12 } else { t117 };
-    let t119 = 1.0 / t118;
-    let t120 = x[9] - p[109];
-    let t121 = x[10] - p[110];
-    let t122 = (t115 * t120 + t116 * t121) / t118;
-    let t123 = -t122;
-    let t124 = t122 - 1.0;
-    let t125: f64 = if t123 < t124 { 1.0 } else { 0.0 };
-    let t126 = if t124 > t123 { t124 } else { t123 };
-    let t127: f64 = if t126 < 0.0 { 1.0 } else { 0.0 };
-    let t128 = t118.sqrt();
-    let t129 = if p[113] != 0.0 { p[182] } else { 0.0 };
-    let t136 = if t127 != 0.0 {
+    let t180 = t138 * t179;
+    w[11] = t180;
+    out[84] = if p[83] != 0.0 {
+        let t175 = if t131 != 0.0 {
+            t141 * t170 + t140 * t171
+        } else {
+            let t173 = t139 * t169;
+            t173 + t173
+        };
+        let t181 = t158 * t180;
+        t175 + (t181 + t181)
+    } else {
+        0.0
+    };
+    let t183 = p[90] * p[90];
+    let t184: f64 = if 0.0 < t183 { 1.0 } else { 0.0 };
+    let t185 = p[87] - p[85];
+    w[12] = t185;
+    let t186 = x[10] - p[86];
+    let t187 = p[88] - p[86];
+    w[13] = t187;
+    let t188 = x[9] - p[85];
+    let t189 = t185 * t185 + t187 * t187;
+    let t190 = if 1e-12 > t189 { 1e-12 } else { t189 };
+    let t191 = t190.sqrt();
+    w[14] = t191;
+    let t192 = (t185 * t186 - t187 * t188) / t191;
+    let t193 = p[90] * t192;
+    let t194 = t193.abs();
+    let t195 = 1.0 / t191;
+    w[15] = t195;
+    let t196 = t195 * (p[86] - p[88]);
+    let t197 = p[90] * t196;
+    let t198: f64 = if 0.0 < t193 { 1.0 } else { 0.0 };
+    let t199: f64 = if t193 < 0.0 { 1.0 } else { 0.0 };
+    let t200 = t198 - t199;
+    w[16] = t200;
+    let t201 = t200 * t197;
+    let t206 = (t185 * t188 + t187 * t186) / t190;
+    let t207 = -t206;
+    let t208 = t206 - 1.0;
+    let t209 = if t208 > t207 { t208 } else { t207 };
+    let t210 = if 0.0 > t209 { 0.0 } else { t209 };
+    let t211 = t191 * t210;
+    let t212: f64 = if t209 < 0.0 { 1.0 } else { 0.0 };
+    w[17] = t212;
+    let t213: f64 = if t207 < t208 { 1.0 } else { 0.0 };
+    w[18] = t213;
+    let t214 = 1.0 / t190;
+    w[19] = t214;
+    let t218 = if t212 != 0.0 {
         0.0
     } else {
-        let t133 = if t127 != 0.0 {
-            0.0
-        } else {
-            let t130 = t115 * t119;
-            if t125 != 0.0 { t130 } else { -t130 }
-        };
-        let t134 = t129 * (t128 * t133);
-        t128 * (t134 + t134)
+        let t215 = t185 * t214;
+        if t213 != 0.0 { t215 } else { -t215 }
     };
-    let t137 = if t125 != 0.0 { t136 } else { 0.0 };
-    let t138 = if t125 != 0.0 { 0.0 } else { t136 };
-    let t139 = t119 * (t137 - t138);
-    let t140 = 1.0 / t128;
-    let t141 = p[114] * p[114];
-    let t142: f64 = if 0.0 < t141 { 1.0 } else { 0.0 };
-    let t143 = if t142 != 0.0 { 0.0 } else { t129 };
-    let t144 = t140 * (p[110] - p[112]);
-    let t145 = t143 * t144;
-    let t146 = if t142 != 0.0 { t129 } else { 0.0 };
-    let t147 = p[114] * ((t115 * t121 - t116 * t120) / t128);
-    let t148: f64 = if 0.0 < t147 { 1.0 } else { 0.0 };
-    let t149: f64 = if t147 < 0.0 { 1.0 } else { 0.0 };
-    let t150 = t148 - t149;
-    let t151 = p[114] * t144;
-    let t152 = t145 + t145 + p[114] * (t146 * (t150 * t151) + t150 * (t146 * t151));
-    let t153 = t140 * t152;
-    let t154 = p[105] - p[103];
-    let t155 = p[106] - p[104];
-    let t156 = t154 * t154 + t155 * t155;
-    let t157 = if 1e-12 > t156 { 1e-12 } else { t156 };
-    let t158 = 1.0 / t157;
-    let t159 = x[9] - p[103];
-    let t160 = x[10] - p[104];
-    let t161 = (t154 * t159 + t155 * t160) / t157;
-    let t162 = -t161;
-    let t163 = t161 - 1.0;
-    let t164: f64 = if t162 < t163 { 1.0 } else { 0.0 };
-    let t165 = if t163 > t162 { t163 } else { t162 };
-    let t166: f64 = if t165 < 0.0 { 1.0 } else { 0.0 };
-    let t167 = t157.sqrt();
-    let t168 = if p[107] != 0.0 { p[181] } else { 0.0 };
-    let t175 = if t166 != 0.0 {
+    let t219 = t191 * t218;
+    out[86] = if p[89] != 0.0 {
+        let t205 = if t184 != 0.0 {
+            t194 * t197 + t193 * t201
+        } else {
+            let t203 = t192 * t196;
+            t203 + t203
+        };
+        let t220 = t211 * t219;
+        t205 + (t220 + t220)
+    } else {
+        0.0
+    };
+    let t222 = t185 * t195;
+    w[20] = t222;
+    let t223 = p[90] * t222;
+    w[21] = t223;
+    let t224 = t200 * t223;
+    w[22] = t224;
+    let t232 = if t212 != 0.0 {
         0.0
     } else {
-        let t172 = if t166 != 0.0 {
-            0.0
-        } else {
-            let t169 = t154 * t158;
-            if t164 != 0.0 { t169 } else { -t169 }
-        };
-        let t173 = t168 * (t167 * t172);
-        t167 * (t173 + t173)
+        let t229 = t187 * t214;
+        if t213 != 0.0 { t229 } else { -t229 }
     };
-    let t176 = if t164 != 0.0 { t175 } else { 0.0 };
-    let t177 = if t164 != 0.0 { 0.0 } else { t175 };
-    let t178 = t158 * (t176 - t177);
-    let t179 = 1.0 / t167;
-    let t180 = p[108] * p[108];
-    let t181: f64 = if 0.0 < t180 { 1.0 } else { 0.0 };
-    let t182 = if t181 != 0.0 { 0.0 } else { t168 };
-    let t183 = t179 * (p[104] - p[106]);
-    let t184 = t182 * t183;
-    let t185 = if t181 != 0.0 { t168 } else { 0.0 };
-    let t186 = p[108] * ((t154 * t160 - t155 * t159) / t167);
-    let t187: f64 = if 0.0 < t186 { 1.0 } else { 0.0 };
-    let t188: f64 = if t186 < 0.0 { 1.0 } else { 0.0 };
-    let t189 = t187 - t188;
-    let t190 = p[108] * t183;
-    let t191 = t184 + t184 + p[108] * (t185 * (t189 * t190) + t189 * (t185 * t190));
-    let t192 = t179 * t191;
-    let t193 = t114 + (t115 * t139 + t116 * -t153) + (t154 * t178 + t155 * -t192);
-    let t194 = p[99] - p[97];
-    let t195 = p[100] - p[98];
-    let t196 = t194 * t194 + t195 * t195;
-    let t197 = if 1e-12 > t196 { 1e-12 } else { t196 };
-    let t198 = 1.0 / t197;
-    let t199 = x[9] - p[97];
-    let t200 = x[10] - p[98];
-    let t201 = (t194 * t199 + t195 * t200) / t197;
-    let t202 = -t201;
-    let t203 = t201 - 1.0;
-    let t204: f64 = if t202 < t203 { 1.0 } else { 0.0 };
-    let t205 = if t203 > t202 { t203 } else { t202 };
-    let t206: f64 = if t205 < 0.0 { 1.0 } else { 0.0 };
-    let t207 = t197.sqrt();
-    let t208 = if p[101] != 0.0 { p[180] } else { 0.0 };
-    let t215 = if t206 != 0.0 {
-        0.0
+    let t233 = t191 * t232;
+    w[23] = t233;
+    out[87] = if p[89] != 0.0 {
+        let t228 = if t184 != 0.0 {
+            t194 * t223 + t193 * t224
+        } else {
+            let t226 = t192 * t222;
+            t226 + t226
+        };
+        let t234 = t211 * t233;
+        t228 + (t234 + t234)
     } else {
-        let t212 = if t206 != 0.0 {
-            0.0
-        } else {
-            let t209 = t194 * t198;
-            if t204 != 0.0 { t209 } else { -t209 }
-        };
-        let t213 = t208 * (t207 * t212);
-        t207 * (t213 + t213)
+        0.0
     };
-    let t216 = if t204 != 0.0 { t215 } else { 0.0 };
-    let t217 = if t204 != 0.0 { 0.0 } else { t215 };
-    let t218 = t198 * (t216 - t217);
-    let t219 = 1.0 / t207;
-    let t220 = p[102] * p[102];
-    let t221: f64 = if 0.0 < t220 { 1.0 } else { 0.0 };
-    let t222 = if t221 != 0.0 { 0.0 } else { t208 };
-    let t223 = t219 * (p[98] - p[100]);
-    let t224 = t222 * t223;
-    let t225 = if t221 != 0.0 { t208 } else { 0.0 };
-    let t226 = p[102] * ((t194 * t200 - t195 * t199) / t207);
-    let t227: f64 = if 0.0 < t226 { 1.0 } else { 0.0 };
-    let t228: f64 = if t226 < 0.0 { 1.0 } else { 0.0 };
-    let t229 = t227 - t228;
-    let t230 = p[102] * t223;
-    let t231 = t224 + t224 + p[102] * (t225 * (t229 * t230) + t229 * (t225 * t230));
-    let t232 = t219 * t231;
-    let t233 = p[93] - p[91];
-    let t234 = p[94] - p[92];
-    let t235 = t233 * t233 + t234 * t234;
-    let t236 = if 1e-12 > t235 { 1e-12 } else { t235 };
-    let t237 = 1.0 / t236;
-    let t238 = x[9] - p[91];
+    let t236 = p[96] * p[96];
+    let t237: f64 = if 0.0 < t236 { 1.0 } else { 0.0 };
+    let t238 = p[93] - p[91];
+    w[24] = t238;
     let t239 = x[10] - p[92];
-    let t240 = (t233 * t238 + t234 * t239) / t236;
-    let t241 = -t240;
-    let t242 = t240 - 1.0;
-    let t243: f64 = if t241 < t242 { 1.0 } else { 0.0 };
-    let t244 = if t242 > t241 { t242 } else { t241 };
-    let t245: f64 = if t244 < 0.0 { 1.0 } else { 0.0 };
-    let t246 = t236.sqrt();
-    let t247 = if p[95] != 0.0 { p[179] } else { 0.0 };
-    let t254 = if t245 != 0.0 {
+    let t240 = p[94] - p[92];
+    w[25] = t240;
+    let t241 = x[9] - p[91];
+    let t242 = t238 * t238 + t240 * t240;
+    let t243 = if 1e-12 > t242 { 1e-12 } else { t242 };
+    let t244 = t243.sqrt();
+    w[26] = t244;
+    let t245 = (t238 * t239 - t240 * t241) / t244;
+    let t246 = p[96] * t245;
+    let t247 = t246.abs();
+    let t248 = 1.0 / t244;
+    w[27] = t248;
+    let t249 = t248 * (p[92] - p[94]);
+    let t250 = p[96] * t249;
+    let t251: f64 = if 0.0 < t246 { 1.0 } else { 0.0 };
+    let t252: f64 = if t246 < 0.0 { 1.0 } else { 0.0 };
+    let t253 = t251 - t252;
+    w[28] = t253;
+    let t254 = t253 * t250;
+    let t259 = (t238 * t241 + t240 * t239) / t243;
+    let t260 = -t259;
+    let t261 = t259 - 1.0;
+    let t262 = if t261 > t260 { t261 } else { t260 };
+    let t263 = if 0.0 > t262 { 0.0 } else { t262 };
+    let t264 = t244 * t263;
+    let t265: f64 = if t262 < 0.0 { 1.0 } else { 0.0 };
+    w[29] = t265;
+    let t266: f64 = if t260 < t261 { 1.0 } else { 0.0 };
+    w[30] = t266;
+    let t267 = 1.0 / t243;
+    w[31] = t267;
+    let t271 = if t265 != 0.0 {
         0.0
     } else {
-        let t251 = if t245 != 0.0 {
-            0.0
-        } else {
-            let t248 = t233 * t237;
-            if t243 != 0.0 { t248 } else { -t248 }
-        };
-        let t252 = t247 * (t246 * t251);
-        t246 * (t252 + t252)
+        let t268 = t238 * t267;
+        if t266 != 0.0 { t268 } else { -t268 }
     };
-    let t255 = if t243 != 0.0 { t254 } else { 0.0 };
-    let t256 = if t243 != 0.0 { 0.0 } else { t254 };
-    let t257 = t237 * (t255 - t256);
-    let t258 = 1.0 / t246;
-    let t259 = p[96] * p[96];
-    let t260: f64 = if 0.0 < t259 { 1.0 } else { 0.0 };
-    let t261 = if t260 != 0.0 { 0.0 } else { t247 };
-    let t262 = t258 * (p[92] - p[94]);
-    let t263 = t261 * t262;
-    let t264 = if t260 != 0.0 { t247 } else { 0.0 };
-    let t265 = p[96] * ((t233 * t239 - t234 * t238) / t246);
-    let t266: f64 = if 0.0 < t265 { 1.0 } else { 0.0 };
-    let t267: f64 = if t265 < 0.0 { 1.0 } else { 0.0 };
-    let t268 = t266 - t267;
-    let t269 = p[96] * t262;
-    let t270 = t263 + t263 + p[96] * (t264 * (t268 * t269) + t268 * (t264 * t269));
-    let t271 = t258 * t270;
-    let t272 = t193 + (t194 * t218 + t195 * -t232) + (t233 * t257 + t234 * -t271);
-    let t273 = p[87] - p[85];
-    let t274 = p[88] - p[86];
-    let t275 = t273 * t273 + t274 * t274;
-    let t276 = if 1e-12 > t275 { 1e-12 } else { t275 };
-    let t277 = 1.0 / t276;
-    let t278 = x[9] - p[85];
-    let t279 = x[10] - p[86];
-    let t280 = (t273 * t278 + t274 * t279) / t276;
-    let t281 = -t280;
-    let t282 = t280 - 1.0;
-    let t283: f64 = if t281 < t282 { 1.0 } else { 0.0 };
-    let t284 = if t282 > t281 { t282 } else { t281 };
-    let t285: f64 = if t284 < 0.0 { 1.0 } else { 0.0 };
-    let t286 = t276.sqrt();
-    let t287 = if p[89] != 0.0 { p[178] } else { 0.0 };
-    let t294 = if t285 != 0.0 {
+    let t272 = t244 * t271;
+    out[89] = if p[95] != 0.0 {
+        let t258 = if t237 != 0.0 {
+            t247 * t250 + t246 * t254
+        } else {
+            let t256 = t245 * t249;
+            t256 + t256
+        };
+        let t273 = t264 * t272;
+        t258 + (t273 + t273)
+    } else {
+        0.0
+    };
+    let t275 = t238 * t248;
+    w[32] = t275;
+    let t276 = p[96] * t275;
+    w[33] = t276;
+    let t277 = t253 * t276;
+    w[34] = t277;
+    let t285 = if t265 != 0.0 {
         0.0
     } else {
-        let t291 = if t285 != 0.0 {
-            0.0
-        } else {
-            let t288 = t273 * t277;
-            if t283 != 0.0 { t288 } else { -t288 }
-        };
-        let t292 = t287 * (t286 * t291);
-        t286 * (t292 + t292)
+        let t282 = t240 * t267;
+        if t266 != 0.0 { t282 } else { -t282 }
     };
-    let t295 = if t283 != 0.0 { t294 } else { 0.0 };
-    let t296 = if t283 != 0.0 { 0.0 } else { t294 };
-    let t297 = t277 * (t295 - t296);
-    let t298 = 1.0 / t286;
-    let t299 = p[90] * p[90];
-    let t300: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
-    let t301 = if t300 != 0.0 { 0.0 } else { t287 };
-    let t302 = t298 * (p[86] - p[88]);
-    let t303 = t301 * t302;
-    let t304 = if t300 != 0.0 { t287 } else { 0.0 };
-    let t305 = p[90] * ((t273 * t279 - t274 * t278) / t286);
-    let t306: f64 = if 0.0 < t305 { 1.0 } else { 0.0 };
-    let t307: f64 = if t305 < 0.0 { 1.0 } else { 0.0 };
-    let t308 = t306 - t307;
-    let t309 = p[90] * t302;
-    let t310 = t303 + t303 + p[90] * (t304 * (t308 * t309) + t308 * (t304 * t309));
-    let t311 = t298 * t310;
-    let t312 = p[81] - p[79];
-    let t313 = p[82] - p[80];
-    let t314 = t312 * t312 + t313 * t313;
-    let t315 = if 1e-12 > t314 { 1e-12 } else { t314 };
-    let t316 = 1.0 / t315;
-    let t317 = x[9] - p[79];
-    let t318 = x[10] - p[80];
-    let t319 = (t312 * t317 + t313 * t318) / t315;
-    let t320 = -t319;
-    let t321 = t319 - 1.0;
-    let t322: f64 = if t320 < t321 { 1.0 } else { 0.0 };
-    let t323 = if t321 > t320 { t321 } else { t320 };
-    let t324: f64 = if t323 < 0.0 { 1.0 } else { 0.0 };
-    let t325 = t315.sqrt();
-    let t326 = if p[83] != 0.0 { p[177] } else { 0.0 };
-    let t333 = if t324 != 0.0 {
+    let t286 = t244 * t285;
+    w[35] = t286;
+    out[90] = if p[95] != 0.0 {
+        let t281 = if t237 != 0.0 {
+            t247 * t276 + t246 * t277
+        } else {
+            let t279 = t245 * t275;
+            t279 + t279
+        };
+        let t287 = t264 * t286;
+        t281 + (t287 + t287)
+    } else {
+        0.0
+    };
+    let t289 = p[102] * p[102];
+    let t290: f64 = if 0.0 < t289 { 1.0 } else { 0.0 };
+    let t291 = p[99] - p[97];
+    w[36] = t291;
+    let t292 = x[10] - p[98];
+    let t293 = p[100] - p[98];
+    w[37] = t293;
+    let t294 = x[9] - p[97];
+    let t295 = t291 * t291 + t293 * t293;
+    let t296 = if 1e-12 > t295 { 1e-12 } else { t295 };
+    let t297 = t296.sqrt();
+    w[38] = t297;
+    let t298 = (t291 * t292 - t293 * t294) / t297;
+    let t299 = p[102] * t298;
+    let t300 = t299.abs();
+    let t301 = 1.0 / t297;
+    w[39] = t301;
+    let t302 = t301 * (p[98] - p[100]);
+    let t303 = p[102] * t302;
+    let t304: f64 = if 0.0 < t299 { 1.0 } else { 0.0 };
+    let t305: f64 = if t299 < 0.0 { 1.0 } else { 0.0 };
+    let t306 = t304 - t305;
+    w[40] = t306;
+    let t307 = t306 * t303;
+    let t312 = (t291 * t294 + t293 * t292) / t296;
+    let t313 = -t312;
+    let t314 = t312 - 1.0;
+    let t315 = if t314 > t313 { t314 } else { t313 };
+    let t316 = if 0.0 > t315 { 0.0 } else { t315 };
+    let t317 = t297 * t316;
+    let t318: f64 = if t315 < 0.0 { 1.0 } else { 0.0 };
+    w[41] = t318;
+    let t319: f64 = if t313 < t314 { 1.0 } else { 0.0 };
+    w[42] = t319;
+    let t320 = 1.0 / t296;
+    w[43] = t320;
+    let t324 = if t318 != 0.0 {
         0.0
     } else {
-        let t330 = if t324 != 0.0 {
-            0.0
-        } else {
-            let t327 = t312 * t316;
-            if t322 != 0.0 { t327 } else { -t327 }
-        };
-        let t331 = t326 * (t325 * t330);
-        t325 * (t331 + t331)
+        let t321 = t291 * t320;
+        if t319 != 0.0 { t321 } else { -t321 }
     };
-    let t334 = if t322 != 0.0 { t333 } else { 0.0 };
-    let t335 = if t322 != 0.0 { 0.0 } else { t333 };
-    let t336 = t316 * (t334 - t335);
-    let t337 = 1.0 / t325;
-    let t338 = p[84] * p[84];
-    let t339: f64 = if 0.0 < t338 { 1.0 } else { 0.0 };
-    let t340 = if t339 != 0.0 { 0.0 } else { t326 };
-    let t341 = t337 * (p[80] - p[82]);
-    let t342 = t340 * t341;
-    let t343 = if t339 != 0.0 { t326 } else { 0.0 };
-    let t344 = p[84] * ((t312 * t318 - t313 * t317) / t325);
-    let t345: f64 = if 0.0 < t344 { 1.0 } else { 0.0 };
-    let t346: f64 = if t344 < 0.0 { 1.0 } else { 0.0 };
-    let t347 = t345 - t346;
-    let t348 = p[84] * t341;
-    let t349 = t342 + t342 + p[84] * (t343 * (t347 * t348) + t347 * (t343 * t348));
-    let t350 = t337 * t349;
-    let t351 = t272 + (t273 * t297 + t274 * -t311) + (t312 * t336 + t313 * -t350);
-    let t352 = if p[78] != 0.0 { p[175] } else { 0.0 };
-    let t353 = t352 + t352;
-    let t354 = if p[72] != 0.0 { p[173] } else { 0.0 };
-    let t355 = t354 + t354;
-    let t356 = if p[66] != 0.0 { p[171] } else { 0.0 };
-    let t357 = t356 + t356;
-    let t358 = if p[60] != 0.0 { p[169] } else { 0.0 };
-    let t359 = t358 + t358;
-    let t360 = if p[39] != 0.0 { p[167] } else { 0.0 };
-    let t361 = t360 + t360;
-    let t362 = if p[15] != 0.0 { p[165] } else { 0.0 };
-    let t363 = t362 + t362;
-    let t364 = t351 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
-    let t365 = p[152] * p[157];
-    let t366 = t365 + t365;
-    out[17] = t364 + t366;
-    let t367 = t37 * t60 + t36 * t74 + (t76 * t99 + t75 * t113);
-    let t368 = t367 + (t116 * t139 + t115 * t153) + (t155 * t178 + t154 * t192);
-    let t369 = t368 + (t195 * t218 + t194 * t232) + (t234 * t257 + t233 * t271);
-    out[18] = t369 + (t274 * t297 + t273 * t311) + (t313 * t336 + t312 * t350);
-    let t370 = t22 - t363;
-    out[19] = t370;
-    out[24] = t370;
-    let t371 = t24 - t361;
-    out[21] = t371;
-    out[26] = t371;
-    let t378 = if t48 != 0.0 {
+    let t325 = t297 * t324;
+    out[92] = if p[101] != 0.0 {
+        let t311 = if t290 != 0.0 {
+            t300 * t303 + t299 * t307
+        } else {
+            let t309 = t298 * t302;
+            t309 + t309
+        };
+        let t326 = t317 * t325;
+        t311 + (t326 + t326)
+    } else {
+        0.0
+    };
+    let t328 = t291 * t301;
+    w[44] = t328;
+    let t329 = p[102] * t328;
+    w[45] = t329;
+    let t330 = t306 * t329;
+    w[46] = t330;
+    let t338 = if t318 != 0.0 {
         0.0
     } else {
-        let t375 = if t48 != 0.0 {
-            0.0
-        } else {
-            let t372 = t37 * t40;
-            if t46 != 0.0 { t372 } else { -t372 }
-        };
-        let t376 = t50 * (t49 * t375);
-        t49 * (t376 + t376)
+        let t335 = t293 * t320;
+        if t319 != 0.0 { t335 } else { -t335 }
     };
-    let t379 = if t46 != 0.0 { t378 } else { 0.0 };
-    let t380 = if t46 != 0.0 { 0.0 } else { t378 };
-    let t381 = t36 * t61;
-    let t382 = t64 * t381;
-    let t383 = p[126] * t381;
-    let t384 = t382 + t382 + p[126] * (t67 * (t71 * t383) + t71 * (t67 * t383));
-    let t391 = if t87 != 0.0 {
+    let t339 = t297 * t338;
+    w[47] = t339;
+    out[93] = if p[101] != 0.0 {
+        let t334 = if t290 != 0.0 {
+            t300 * t329 + t299 * t330
+        } else {
+            let t332 = t298 * t328;
+            t332 + t332
+        };
+        let t340 = t317 * t339;
+        t334 + (t340 + t340)
+    } else {
+        0.0
+    };
+    let t342 = p[108] * p[108];
+    let t343: f64 = if 0.0 < t342 { 1.0 } else { 0.0 };
+    let t344 = p[105] - p[103];
+    w[48] = t344;
+    let t345 = x[10] - p[104];
+    let t346 = p[106] - p[104];
+    w[49] = t346;
+    let t347 = x[9] - p[103];
+    let t348 = t344 * t344 + t346 * t346;
+    let t349 = if 1e-12 > t348 { 1e-12 } else { t348 };
+    let t350 = t349.sqrt();
+    let t351 = (t344 * t345 - t346 * t347) / t350;
+    let t352 = p[108] * t351;
+    let t353 = t352.abs();
+    let t354 = 1.0 / t350;
+    w[50] = t354;
+    let t355 = t354 * (p[104] - p[106]);
+    let t356 = p[108] * t355;
+    let t357: f64 = if 0.0 < t352 { 1.0 } else { 0.0 };
+    let t358: f64 = if t352 < 0.0 { 1.0 } else { 0.0 };
+    let t359 = t357 - t358;
+    w[51] = t359;
+    let t360 = t359 * t356;
+    let t365 = (t344 * t347 + t346 * t345) / t349;
+    let t366 = -t365;
+    let t367 = t365 - 1.0;
+    let t368 = if t367 > t366 { t367 } else { t366 };
+    let t369 = if 0.0 > t368 { 0.0 } else { t368 };
+    let t370 = t350 * t369;
+    let t371: f64 = if t368 < 0.0 { 1.0 } else { 0.0 };
+    let t372: f64 = if t366 < t367 { 1.0 } else { 0.0 };
+    w[52] = t372;
+    let t373 = 1.0 / t349;
+    w[53] = t373;
+    let t377 = if t371 != 0.0 {
         0.0
     } else {
-        let t388 = if t87 != 0.0 {
-            0.0
-        } else {
-            let t385 = t76 * t79;
-            if t85 != 0.0 { t385 } else { -t385 }
-        };
-        let t389 = t89 * (t88 * t388);
-        t88 * (t389 + t389)
+        let t374 = t344 * t373;
+        if t372 != 0.0 { t374 } else { -t374 }
     };
-    let t392 = if t85 != 0.0 { t391 } else { 0.0 };
-    let t393 = if t85 != 0.0 { 0.0 } else { t391 };
-    let t394 = t75 * t100;
-    let t395 = t103 * t394;
-    let t396 = p[120] * t394;
-    let t397 = t395 + t395 + p[120] * (t106 * (t110 * t396) + t110 * (t106 * t396));
-    let t398 = t37 * (t40 * (t379 - t380)) + t36 * (t61 * t384)
-        + (t76 * (t79 * (t392 - t393)) + t75 * (t100 * t397));
-    let t405 = if t127 != 0.0 {
+    let t378 = t350 * t377;
+    out[95] = if p[107] != 0.0 {
+        let t364 = if t343 != 0.0 {
+            t353 * t356 + t352 * t360
+        } else {
+            let t362 = t351 * t355;
+            t362 + t362
+        };
+        let t379 = t370 * t378;
+        t364 + (t379 + t379)
+    } else {
+        0.0
+    };
+    let t381 = t344 * t354;
+    w[54] = t381;
+    let t382 = p[108] * t381;
+    w[55] = t382;
+    let t383 = t359 * t382;
+    w[56] = t383;
+    let t391 = if t371 != 0.0 {
         0.0
     } else {
-        let t402 = if t127 != 0.0 {
-            0.0
-        } else {
-            let t399 = t116 * t119;
-            if t125 != 0.0 { t399 } else { -t399 }
-        };
-        let t403 = t129 * (t128 * t402);
-        t128 * (t403 + t403)
+        let t388 = t346 * t373;
+        if t372 != 0.0 { t388 } else { -t388 }
     };
-    let t406 = if t125 != 0.0 { t405 } else { 0.0 };
-    let t407 = if t125 != 0.0 { 0.0 } else { t405 };
-    let t408 = t115 * t140;
-    let t409 = t143 * t408;
-    let t410 = p[114] * t408;
-    let t411 = t409 + t409 + p[114] * (t146 * (t150 * t410) + t150 * (t146 * t410));
-    let t412 = t398 + (t116 * (t119 * (t406 - t407)) + t115 * (t140 * t411));
-    let t419 = if t166 != 0.0 {
+    let t392 = t350 * t391;
+    out[96] = if p[107] != 0.0 {
+        let t387 = if t343 != 0.0 {
+            t353 * t382 + t352 * t383
+        } else {
+            let t385 = t351 * t381;
+            t385 + t385
+        };
+        let t393 = t370 * t392;
+        t387 + (t393 + t393)
+    } else {
+        0.0
+    };
+    let t395 = p[114] * p[114];
+    let t396: f64 = if 0.0 < t395 { 1.0 } else { 0.0 };
+    let t397 = p[111] - p[109];
+    let t398 = x[10] - p[110];
+    let t399 = p[112] - p[110];
+    let t400 = x[9] - p[109];
+    let t401 = t397 * t397 + t399 * t399;
+    let t402 = if 1e-12 > t401 { 1e-12 } else { t401 };
+    let t403 = t402.sqrt();
+    let t404 = (t397 * t398 - t399 * t400) / t403;
+    let t405 = p[114] * t404;
+    let t406 = t405.abs();
+    let t407 = 1.0 / t403;
+    let t408 = t407 * (p[110] - p[112]);
+    let t409 = p[114] * t408;
+    let t410: f64 = if 0.0 < t405 { 1.0 } else { 0.0 };
+    let t411: f64 = if t405 < 0.0 { 1.0 } else { 0.0 };
+    let t412 = t410 - t411;
+    let t413 = t412 * t409;
+    let t418 = (t397 * t400 + t399 * t398) / t402;
+    let t419 = -t418;
+    let t420 = t418 - 1.0;
+    let t421 = if t420 > t419 { t420 } else { t419 };
+    let t422 = if 0.0 > t421 { 0.0 } else { t421 };
+    let t423 = t403 * t422;
+    let t424: f64 = if t421 < 0.0 { 1.0 } else { 0.0 };
+    let t425: f64 = if t419 < t420 { 1.0 } else { 0.0 };
+    let t426 = 1.0 / t402;
+    let t430 = if t424 != 0.0 {
         0.0
     } else {
-        let t416 = if t166 != 0.0 {
-            0.0
-        } else {
-            let t413 = t155 * t158;
-            if t164 != 0.0 { t413 } else { -t413 }
-        };
-        let t417 = t168 * (t167 * t416);
-        t167 * (t417 + t417)
+        let t427 = t397 * t426;
+        if t425 != 0.0 { t427 } else { -t427 }
     };
-    let t420 = if t164 != 0.0 { t419 } else { 0.0 };
-    let t421 = if t164 != 0.0 { 0.0 } else { t419 };
-    let t422 = t154 * t179;
-    let t423 = t182 * t422;
-    let t424 = p[108] * t422;
-    let t425 = t423 + t423 + p[108] * (t185 * (t189 * t424) + t189 * (t185 * t424));
-    let t426 = t412 + (t155 * (t158 * (t420 - t421)) + t154 * (t179 * t425));
-    let t433 = if t206 != 0.0 {
+    let t431 = t403 * t430;
+    out[98] = if p[113] != 0.0 {
+        let t417 = if t396 != 0.0 {
+            t406 * t409 + t405 * t413
+        } else {
+            let t415 = t404 * t408;
+            t415 + t415
+        };
+        let t432 = t423 * t431;
+        t417 + (t432 + t432)
+    } else {
+        0.0
+    };
+    let t434 = t397 * t407;
+    let t435 = p[114] * t434;
+    let t436 = t412 * t435;
+    let t444 = if t424 != 0.0 {
         0.0
     } else {
-        let t430 = if t206 != 0.0 {
-            0.0
-        } else {
-            let t427 = t195 * t198;
-            if t204 != 0.0 { t427 } else { -t427 }
-        };
-        let t431 = t208 * (t207 * t430);
-        t207 * (t431 + t431)
+        let t441 = t399 * t426;
+        if t425 != 0.0 { t441 } else { -t441 }
     };
-    let t434 = if t204 != 0.0 { t433 } else { 0.0 };
-    let t435 = if t204 != 0.0 { 0.0 } else { t433 };
-    let t436 = t194 * t219;
-    let t437 = t222 * t436;
-    let t438 = p[102] * t436;
-    let t439 = t437 + t437 + p[102] * (t225 * (t229 * t438) + t229 * (t225 * t438));
-    let t440 = t426 + (t195 * (t198 * (t434 - t435)) + t194 * (t219 * t439));
-    let t447 = if t245 != 0.0 {
+    let t445 = t403 * t444;
+    out[99] = if p[113] != 0.0 {
+        let t440 = if t396 != 0.0 {
+            t406 * t435 + t405 * t436
+        } else {
+            let t438 = t404 * t434;
+            t438 + t438
+        };
+        let t446 = t423 * t445;
+        t440 + (t446 + t446)
+    } else {
+        0.0
+    };
+    let t448 = p[120] * p[120];
+    let t449: f64 = if 0.0 < t448 { 1.0 } else { 0.0 };
+    let t450 = p[117] - p[115];
+    let t451 = x[10] - p[116];
+    let t452 = p[118] - p[116];
+    let t453 = x[9] - p[115];
+    let t454 = t450 * t450 + t452 * t452;
+    let t455 = if 1e-12 > t454 { 1e-12 } else { t454 };
+    let t456 = t455.sqrt();
+    let t457 = (t450 * t451 - t452 * t453) / t456;
+    let t458 = p[120] * t457;
+    let t459 = t458.abs();
+    let t460 = 1.0 / t456;
+    let t461 = t460 * (p[116] - p[118]);
+    let t462 = p[120] * t461;
+    let t463: f64 = if 0.0 < t458 { 1.0 } else { 0.0 };
+    let t464: f64 = if t458 < 0.0 { 1.0 } else { 0.0 };
+    let t465 = t463 - t464;
+    let t466 = t465 * t462;
+    let t471 = (t450 * t453 + t452 * t451) / t455;
+    let t472 = -t471;
+    let t473 = t471 - 1.0;
+    let t474 = if t473 > t472 { t473 } else { t472 };
+    let t475 = if 0.0 > t474 { 0.0 } else { t474 };
+    let t476 = t456 * t475;
+    let t477: f64 = if t474 < 0.0 { 1.0 } else { 0.0 };
+    let t478: f64 = if t472 < t473 { 1.0 } else { 0.0 };
+    let t479 = 1.0 / t455;
+    let t483 = if t477 != 0.0 {
         0.0
     } else {
-        let t444 = if t245 != 0.0 {
-            0.0
-        } else {
-            let t441 = t234 * t237;
-            if t243 != 0.0 { t441 } else { -t441 }
-        };
-        let t445 = t247 * (t246 * t444);
-        t246 * (t445 + t445)
+        let t480 = t450 * t479;
+        if t478 != 0.0 { t480 } else { -t480 }
     };
-    let t448 = if t243 != 0.0 { t447 } else { 0.0 };
-    let t449 = if t243 != 0.0 { 0.0 } else { t447 };
-    let t450 = t233 * t258;
-    let t451 = t261 * t450;
-    let t452 = p[96] * t450;
-    let t453 = t451 + t451 + p[96] * (t264 * (t268 * t452) + t268 * (t264 * t452));
-    let t454 = t440 + (t234 * (t237 * (t448 - t449)) + t233 * (t258 * t453));
-    let t461 = if t285 != 0.0 {
+    let t484 = t456 * t483;
+    out[101] = if p[119] != 0.0 {
+        let t470 = if t449 != 0.0 {
+            t459 * t462 + t458 * t466
+        } else {
+            let t468 = t457 * t461;
+            t468 + t468
+        };
+        let t485 = t476 * t484;
+        t470 + (t485 + t485)
+    } else {
+        0.0
+    };
+    let t487 = t450 * t460;
+    let t488 = p[120] * t487;
+    let t489 = t465 * t488;
+    let t497 = if t477 != 0.0 {
         0.0
     } else {
-        let t458 = if t285 != 0.0 {
-            0.0
-        } else {
-            let t455 = t274 * t277;
-            if t283 != 0.0 { t455 } else { -t455 }
-        };
-        let t459 = t287 * (t286 * t458);
-        t286 * (t459 + t459)
+        let t494 = t452 * t479;
+        if t478 != 0.0 { t494 } else { -t494 }
     };
-    let t462 = if t283 != 0.0 { t461 } else { 0.0 };
-    let t463 = if t283 != 0.0 { 0.0 } else { t461 };
-    let t464 = t273 * t298;
-    let t465 = t301 * t464;
-    let t466 = p[90] * t464;
-    let t467 = t465 + t465 + p[90] * (t304 * (t308 * t466) + t308 * (t304 * t466));
-    let t468 = t454 + (t274 * (t277 * (t462 - t463)) + t273 * (t298 * t467));
-    let t475 = if t324 != 0.0 {
+    let t498 = t456 * t497;
+    out[102] = if p[119] != 0.0 {
+        let t493 = if t449 != 0.0 {
+            t459 * t488 + t458 * t489
+        } else {
+            let t491 = t457 * t487;
+            t491 + t491
+        };
+        let t499 = t476 * t498;
+        t493 + (t499 + t499)
+    } else {
+        0.0
+    };
+    let t501 = p[126] * p[126];
+    let t502: f64 = if 0.0 < t501 { 1.0 } else { 0.0 };
+    let t503 = p[123] - p[121];
+    let t504 = x[10] - p[122];
+    let t505 = p[124] - p[122];
+    let t506 = x[9] - p[121];
+    let t507 = t503 * t503 + t505 * t505;
+    let t508 = if 1e-12 > t507 { 1e-12 } else { t507 };
+    let t509 = t508.sqrt();
+    let t510 = (t503 * t504 - t505 * t506) / t509;
+    let t511 = p[126] * t510;
+    let t512 = t511.abs();
+    let t513 = 1.0 / t509;
+    let t514 = t513 * (p[122] - p[124]);
+    let t515 = p[126] * t514;
+    let t516: f64 = if 0.0 < t511 { 1.0 } else { 0.0 };
+    let t517: f64 = if t511 < 0.0 { 1.0 } else { 0.0 };
+    let t518 = t516 - t517;
+    let t519 = t518 * t515;
+    let t524 = (t503 * t506 + t505 * t504) / t508;
+    let t525 = -t524;
+    let t526 = t524 - 1.0;
+    let t527 = if t526 > t525 { t526 } else { t525 };
+    let t528 = if 0.0 > t527 { 0.0 } else { t527 };
+    let t529 = t509 * t528;
+    let t530: f64 = if t527 < 0.0 { 1.0 } else { 0.0 };
+    let t531: f64 = if t525 < t526 { 1.0 } else { 0.0 };
+    let t532 = 1.0 / t508;
+    let t536 = if t530 != 0.0 {
         0.0
     } else {
-        let t472 = if t324 != 0.0 {
-            0.0
-        } else {
-            let t469 = t313 * t316;
-            if t322 != 0.0 { t469 } else { -t469 }
-        };
-        let t473 = t326 * (t325 * t472);
-        t325 * (t473 + t473)
+        let t533 = t503 * t532;
+        if t531 != 0.0 { t533 } else { -t533 }
     };
-    let t476 = if t322 != 0.0 { t475 } else { 0.0 };
-    let t477 = if t322 != 0.0 { 0.0 } else { t475 };
-    let t478 = t312 * t337;
-    let t479 = t340 * t478;
-    let t480 = p[84] * t478;
-    let t481 = t479 + t479 + p[84] * (t343 * (t347 * t480) + t347 * (t343 * t480));
-    let t482 = t468 + (t313 * (t316 * (t476 - t477)) + t312 * (t337 * t481));
-    let t483 = t482 + t353 + t355 + t357 + t359 + t361 + t21 + t363;
-    out[23] = t483 + t366;
-    let t484 = -(p[154] * p[157]);
-    out[28] = p[156] * t484 * -x[11].sin() + p[155] * t484 * -x[11].cos();
-    let t485 = p[145] * p[157];
-    out[29] = t485 + t485;
-    let t486 = p[144] * p[157];
-    out[30] = t486 + t486;
-    let t487 = p[146] * p[157];
-    out[31] = t487 + t487;
-    let t488 = t18 + t18 + t363;
-    out[32] = t488;
-    out[34] = t488;
-    let t489 = 0.125 * (-t18 - t18);
-    out[33] = t489;
-    out[35] = t489;
-    let t490 = 0.125 * t18;
-    let t491 = 0.125 * (t490 + t490);
-    out[36] = t491;
-    out[37] = t491;
-    let t492 = t14 + t14 + t361;
-    out[38] = t492;
-    out[40] = t492;
-    let t493 = 0.125 * (-t14 - t14);
-    out[39] = t493;
-    out[41] = t493;
-    let t494 = 0.125 * t14;
-    let t495 = 0.125 * (t494 + t494);
-    out[42] = t495;
-    out[43] = t495;
-    let t496 = p[148] * p[157];
-    let t497 = t496 + t496;
-    out[44] = t497;
-    out[45] = t497;
-    out[46] = t497;
-    out[47] = t497;
-    out[48] = t497;
-    out[49] = t497;
-    out[50] = t497;
-    out[51] = t497;
-    out[52] = t497;
-    out[53] = t497;
-    out[54] = t497;
-    out[55] = t497;
-    out[56] = t497;
-    out[57] = t497;
+    let t537 = t509 * t536;
+    out[104] = if p[125] != 0.0 {
+        let t523 = if t502 != 0.0 {
+            t512 * t515 + t511 * t519
+        } else {
+            let t521 = t510 * t514;
+            t521 + t521
+        };
+        let t538 = t529 * t537;
+        t523 + (t538 + t538)
+    } else {
+        0.0
+    };
+    let t540 = t503 * t513;
+    let t541 = p[126] * t540;
+    let t542 = t518 * t541;
+    let t550 = if t530 != 0.0 {
+        0.0
+    } else {
+        let t547 = t505 * t532;
+        if t531 != 0.0 { t547 } else { -t547 }
+    };
+    let t551 = t509 * t550;
+    out[105] = if p[125] != 0.0 {
+        let t546 = if t502 != 0.0 {
+            t512 * t541 + t511 * t542
+        } else {
+            let t544 = t510 * t540;
+            t544 + t544
+        };
+        let t552 = t529 * t551;
+        t546 + (t552 + t552)
+    } else {
+        0.0
+    };
+    let t555 = if p[143] != 0.0 { if p[78] != 0.0 { p[176] } else { 0.0 } } else { 0.0 };
+    let t556 = 0.5 * t555;
+    let t558 = if p[143] != 0.0 { if p[72] != 0.0 { p[174] } else { 0.0 } } else { 0.0 };
+    let t559 = 0.5 * t558;
+    let t561 = if p[143] != 0.0 { if p[66] != 0.0 { p[172] } else { 0.0 } } else { 0.0 };
+    let t562 = 0.5 * t561;
+    let t564 = if p[143] != 0.0 { if p[60] != 0.0 { p[170] } else { 0.0 } } else { 0.0 };
+    let t565 = 0.5 * t564;
+    let t566 = t556 + t556 + (t559 + t559) + (t562 + t562) + (t565 + t565);
+    let t568 = if p[143] != 0.0 { if p[39] != 0.0 { p[168] } else { 0.0 } } else { 0.0 };
+    w[57] = t568;
+    let t569 = 0.5 * t568;
+    let t570 = t569 + t569;
+    let t572 = if p[143] != 0.0 { if p[15] != 0.0 { p[166] } else { 0.0 } } else { 0.0 };
+    w[58] = t572;
+    let t573 = 0.5 * t572;
+    let t574 = t573 + t573;
+    let t575 = 0.5 * (t566 + t570 + t574);
+    w[59] = t575;
+    out[107] = t575;
+    out[108] = t575;
+    out[113] = t575;
+    out[114] = t575;
+    let t576 = -t574;
+    out[109] = t576;
+    out[115] = t576;
+    let t577 = 0.125 * t574;
+    out[110] = t577;
+    out[116] = t577;
+    out[127] = t577;
+    out[132] = t577;
+    let t578 = -t570;
+    out[111] = t578;
+    out[117] = t578;
+    let t579 = 0.125 * t570;
+    out[112] = t579;
+    out[118] = t579;
+    out[129] = t579;
+    out[134] = t579;
+    let t580 = -p[159];
+    let t581 = t0 * t580;
+    let t582 = -p[158];
+    let t583 = t0 * t582;
+    let t584 = t581 * t3 + t583 * -t4;
+    out[119] = t584;
+    out[120] = 0.25 * (t4 * t580 + t2 * p[158]);
+    out[121] = 0.25 * t584;
+    out[122] = 0.25 * (t4 * (0.25 * t580) + t3 * (0.25 * t582));
+    out[123] = 0.25 * (t581 * t7 + t583 * t6);
+    let t585 = if p[125] != 0.0 { p[184] } else { 0.0 };
+    let t588 = if t530 != 0.0 {
+        0.0
+    } else {
+        let t586 = t585 * t537;
+        t509 * (t586 + t586)
+    };
+    let t589 = if t531 != 0.0 { t588 } else { 0.0 };
+    let t590 = if t531 != 0.0 { 0.0 } else { t588 };
+    let t591 = t532 * (t589 - t590);
+    let t592 = if t502 != 0.0 { 0.0 } else { t585 };
+    let t593 = t592 * t514;
+    let t594 = if t502 != 0.0 { t585 } else { 0.0 };
+    let t595 = t593 + t593 + p[126] * (t594 * t519 + t518 * (t594 * t515));
+    let t596 = t513 * t595;
+    let t597 = if p[119] != 0.0 { p[183] } else { 0.0 };
+    let t600 = if t477 != 0.0 {
+        0.0
+    } else {
+        let t598 = t597 * t484;
+        t456 * (t598 + t598)
+    };
+    let t601 = if t478 != 0.0 { t600 } else { 0.0 };
+    let t602 = if t478 != 0.0 { 0.0 } else { t600 };
+    let t603 = t479 * (t601 - t602);
+    let t604 = if t449 != 0.0 { 0.0 } else { t597 };
+    let t605 = t604 * t461;
+    let t606 = if t449 != 0.0 { t597 } else { 0.0 };
+    let t607 = t605 + t605 + p[120] * (t606 * t466 + t465 * (t606 * t462));
+    let t608 = t460 * t607;
+    let t609 = t503 * t591 + t505 * -t596 + (t450 * t603 + t452 * -t608);
+    let t610 = if p[113] != 0.0 { p[182] } else { 0.0 };
+    let t613 = if t424 != 0.0 {
+        0.0
+    } else {
+        let t611 = t610 * t431;
+        t403 * (t611 + t611)
+    };
+    let t614 = if t425 != 0.0 { t613 } else { 0.0 };
+    let t615 = if t425 != 0.0 { 0.0 } else { t613 };
+    let t616 = t426 * (t614 - t615);
+    let t617 = if t396 != 0.0 { 0.0 } else { t610 };
+    let t618 = t617 * t408;
+    let t619 = if t396 != 0.0 { t610 } else { 0.0 };
+    let t620 = t618 + t618 + p[114] * (t619 * t413 + t412 * (t619 * t409));
+    let t621 = t407 * t620;
+    let t622 = if p[107] != 0.0 { p[181] } else { 0.0 };
+    let t625 = if t371 != 0.0 {
+        0.0
+    } else {
+        let t623 = t622 * t378;
+        t350 * (t623 + t623)
+    };
+    let t626 = if t372 != 0.0 { t625 } else { 0.0 };
+    let t627 = if t372 != 0.0 { 0.0 } else { t625 };
+    let t628 = t373 * (t626 - t627);
+    let t629 = if t343 != 0.0 { 0.0 } else { t622 };
+    w[60] = t629;
+    let t630 = t629 * t355;
+    let t631 = if t343 != 0.0 { t622 } else { 0.0 };
+    w[61] = t631;
+    let t632 = t630 + t630 + p[108] * (t631 * t360 + t359 * (t631 * t356));
+    let t633 = t354 * t632;
+    let t634 = t609 + (t397 * t616 + t399 * -t621) + (t344 * t628 + t346 * -t633);
+    let t635 = if p[101] != 0.0 { p[180] } else { 0.0 };
+    w[62] = t635;
+    let t638 = if t318 != 0.0 {
+        0.0
+    } else {
+        let t636 = t635 * t325;
+        t297 * (t636 + t636)
+    };
+    let t639 = if t319 != 0.0 { t638 } else { 0.0 };
+    let t640 = if t319 != 0.0 { 0.0 } else { t638 };
+    let t641 = t320 * (t639 - t640);
+    let t642 = if t290 != 0.0 { 0.0 } else { t635 };
+    w[63] = t642;
+    let t643 = t642 * t302;
+    let t644 = if t290 != 0.0 { t635 } else { 0.0 };
+    w[64] = t644;
+    let t645 = t643 + t643 + p[102] * (t644 * t307 + t306 * (t644 * t303));
+    let t646 = t301 * t645;
+    let t647 = if p[95] != 0.0 { p[179] } else { 0.0 };
+    w[65] = t647;
+    let t650 = if t265 != 0.0 {
+        0.0
+    } else {
+        let t648 = t647 * t272;
+        t244 * (t648 + t648)
+    };
+    let t651 = if t266 != 0.0 { t650 } else { 0.0 };
+    let t652 = if t266 != 0.0 { 0.0 } else { t650 };
+    let t653 = t267 * (t651 - t652);
+    let t654 = if t237 != 0.0 { 0.0 } else { t647 };
+    w[66] = t654;
+    let t655 = t654 * t249;
+    let t656 = if t237 != 0.0 { t647 } else { 0.0 };
+    w[67] = t656;
+    let t657 = t655 + t655 + p[96] * (t656 * t254 + t253 * (t656 * t250));
+    let t658 = t248 * t657;
+    let t659 = t634 + (t291 * t641 + t293 * -t646) + (t238 * t653 + t240 * -t658);
+    let t660 = if p[89] != 0.0 { p[178] } else { 0.0 };
+    w[68] = t660;
+    let t663 = if t212 != 0.0 {
+        0.0
+    } else {
+        let t661 = t660 * t219;
+        t191 * (t661 + t661)
+    };
+    let t664 = if t213 != 0.0 { t663 } else { 0.0 };
+    let t665 = if t213 != 0.0 { 0.0 } else { t663 };
+    let t666 = t214 * (t664 - t665);
+    let t667 = if t184 != 0.0 { 0.0 } else { t660 };
+    w[69] = t667;
+    let t668 = t667 * t196;
+    let t669 = if t184 != 0.0 { t660 } else { 0.0 };
+    w[70] = t669;
+    let t670 = t668 + t668 + p[90] * (t669 * t201 + t200 * (t669 * t197));
+    let t671 = t195 * t670;
+    let t672 = if p[83] != 0.0 { p[177] } else { 0.0 };
+    w[71] = t672;
+    let t675 = if t159 != 0.0 {
+        0.0
+    } else {
+        let t673 = t672 * t166;
+        t138 * (t673 + t673)
+    };
+    let t676 = if t160 != 0.0 { t675 } else { 0.0 };
+    let t677 = if t160 != 0.0 { 0.0 } else { t675 };
+    let t678 = t161 * (t676 - t677);
+    let t679 = if t131 != 0.0 { 0.0 } else { t672 };
+    w[72] = t679;
+    let t680 = t679 * t143;
+    let t681 = if t131 != 0.0 { t672 } else { 0.0 };
+    w[73] = t681;
+    let t682 = t680 + t680 + p[84] * (t681 * t148 + t147 * (t681 * t144));
+    let t683 = t142 * t682;
+    let t684 = t659 + (t185 * t666 + t187 * -t671) + (t132 * t678 + t134 * -t683);
+    let t685 = if p[78] != 0.0 { p[175] } else { 0.0 };
+    let t686 = t685 + t685;
+    w[74] = t686;
+    let t687 = if p[72] != 0.0 { p[173] } else { 0.0 };
+    let t688 = t687 + t687;
+    w[75] = t688;
+    let t689 = if p[66] != 0.0 { p[171] } else { 0.0 };
+    let t690 = t689 + t689;
+    w[76] = t690;
+    let t691 = if p[60] != 0.0 { p[169] } else { 0.0 };
+    let t692 = t691 + t691;
+    w[77] = t692;
+    let t693 = if p[39] != 0.0 { p[167] } else { 0.0 };
+    let t694 = t693 + t693;
+    w[78] = t694;
+    let t695 = if p[15] != 0.0 { p[165] } else { 0.0 };
+    let t696 = t695 + t695;
+    w[79] = t696;
+    let t697 = t684 + t686 + t688 + t690 + t692 + t694 + t575 + t696;
+    let t698 = p[152] * p[157];
+    let t699 = t698 + t698;
+    w[80] = t699;
+    out[124] = t697 + t699;
+    let t700 = t505 * t591 + t503 * t596 + (t452 * t603 + t450 * t608);
+    let t701 = t700 + (t399 * t616 + t397 * t621) + (t346 * t628 + t344 * t633);
+    let t702 = t701 + (t293 * t641 + t291 * t646) + (t240 * t653 + t238 * t658);
+    out[125] = t702 + (t187 * t666 + t185 * t671) + (t134 * t678 + t132 * t683);
+    let t703 = t576 - t696;
+    out[126] = t703;
+    out[131] = t703;
+    let t704 = t578 - t694;
+    out[128] = t704;
+    out[133] = t704;
+    let t707 = if t530 != 0.0 {
+        0.0
+    } else {
+        let t705 = t585 * t551;
+        t509 * (t705 + t705)
+    };
+    let t708 = if t531 != 0.0 { t707 } else { 0.0 };
+    let t709 = if t531 != 0.0 { 0.0 } else { t707 };
+    let t710 = t592 * t540;
+    let t711 = t710 + t710 + p[126] * (t594 * t542 + t518 * (t594 * t541));
+    let t714 = if t477 != 0.0 {
+        0.0
+    } else {
+        let t712 = t597 * t498;
+        t456 * (t712 + t712)
+    };
+    let t715 = if t478 != 0.0 { t714 } else { 0.0 };
+    let t716 = if t478 != 0.0 { 0.0 } else { t714 };
+    let t717 = t604 * t487;
+    let t718 = t717 + t717 + p[120] * (t606 * t489 + t465 * (t606 * t488));
+    let t719 = t505 * (t532 * (t708 - t709)) + t503 * (t513 * t711)
+        + (t452 * (t479 * (t715 - t716)) + t450 * (t460 * t718));
+    let t722 = if t424 != 0.0 {
+        0.0
+    } else {
+        let t720 = t610 * t445;
+        t403 * (t720 + t720)
+    };
+    let t723 = if t425 != 0.0 { t722 } else { 0.0 };
+    let t724 = if t425 != 0.0 { 0.0 } else { t722 };
+    let t725 = t617 * t434;
+    let t726 = t725 + t725 + p[114] * (t619 * t436 + t412 * (t619 * t435));
+    let t727 = t719 + (t399 * (t426 * (t723 - t724)) + t397 * (t407 * t726));
+    w[81] = t727;
+    let t730 = if t371 != 0.0 {
+        0.0
+    } else {
+        let t728 = t622 * t392;
+        t350 * (t728 + t728)
+    };
+    w[82] = t730;
+    let t731 = if t372 != 0.0 { t730 } else { 0.0 };
+    w[83] = t731;
+}
+/// Part 1 of [`stage_jac_hess`] (its statements 600..674).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn stage_jac_hess_part_1(
+    x: &[f64; 38],
+    p: &[f64; 185],
+    w: &mut [f64; 84],
+    out: &mut [f64; 165],
+) {
+    let t132 = w[0];
+    let t134 = w[1];
+    let t138 = w[2];
+    let t142 = w[3];
+    let t147 = w[4];
+    let t159 = w[5];
+    let t160 = w[6];
+    let t161 = w[7];
+    let t169 = w[8];
+    let t170 = w[9];
+    let t171 = w[10];
+    let t180 = w[11];
+    let t185 = w[12];
+    let t187 = w[13];
+    let t191 = w[14];
+    let t195 = w[15];
+    let t200 = w[16];
+    let t212 = w[17];
+    let t213 = w[18];
+    let t214 = w[19];
+    let t222 = w[20];
+    let t223 = w[21];
+    let t224 = w[22];
+    let t233 = w[23];
+    let t238 = w[24];
+    let t240 = w[25];
+    let t244 = w[26];
+    let t248 = w[27];
+    let t253 = w[28];
+    let t265 = w[29];
+    let t266 = w[30];
+    let t267 = w[31];
+    let t275 = w[32];
+    let t276 = w[33];
+    let t277 = w[34];
+    let t286 = w[35];
+    let t291 = w[36];
+    let t293 = w[37];
+    let t297 = w[38];
+    let t301 = w[39];
+    let t306 = w[40];
+    let t318 = w[41];
+    let t319 = w[42];
+    let t320 = w[43];
+    let t328 = w[44];
+    let t329 = w[45];
+    let t330 = w[46];
+    let t339 = w[47];
+    let t344 = w[48];
+    let t346 = w[49];
+    let t354 = w[50];
+    let t359 = w[51];
+    let t372 = w[52];
+    let t373 = w[53];
+    let t381 = w[54];
+    let t382 = w[55];
+    let t383 = w[56];
+    let t568 = w[57];
+    let t572 = w[58];
+    let t575 = w[59];
+    let t629 = w[60];
+    let t631 = w[61];
+    let t635 = w[62];
+    let t642 = w[63];
+    let t644 = w[64];
+    let t647 = w[65];
+    let t654 = w[66];
+    let t656 = w[67];
+    let t660 = w[68];
+    let t667 = w[69];
+    let t669 = w[70];
+    let t672 = w[71];
+    let t679 = w[72];
+    let t681 = w[73];
+    let t686 = w[74];
+    let t688 = w[75];
+    let t690 = w[76];
+    let t692 = w[77];
+    let t694 = w[78];
+    let t696 = w[79];
+    let t699 = w[80];
+    let t727 = w[81];
+    let t730 = w[82];
+    let t731 = w[83];
+    let t732 = if t372 != 0.0 { 0.0 } else { t730 };
+    let t733 = t629 * t381;
+    let t734 = t733 + t733 + p[108] * (t631 * t383 + t359 * (t631 * t382));
+    let t735 = t727 + (t346 * (t373 * (t731 - t732)) + t344 * (t354 * t734));
+    let t738 = if t318 != 0.0 {
+        0.0
+    } else {
+        let t736 = t635 * t339;
+        t297 * (t736 + t736)
+    };
+    let t739 = if t319 != 0.0 { t738 } else { 0.0 };
+    let t740 = if t319 != 0.0 { 0.0 } else { t738 };
+    let t741 = t642 * t328;
+    let t742 = t741 + t741 + p[102] * (t644 * t330 + t306 * (t644 * t329));
+    let t743 = t735 + (t293 * (t320 * (t739 - t740)) + t291 * (t301 * t742));
+    let t746 = if t265 != 0.0 {
+        0.0
+    } else {
+        let t744 = t647 * t286;
+        t244 * (t744 + t744)
+    };
+    let t747 = if t266 != 0.0 { t746 } else { 0.0 };
+    let t748 = if t266 != 0.0 { 0.0 } else { t746 };
+    let t749 = t654 * t275;
+    let t750 = t749 + t749 + p[96] * (t656 * t277 + t253 * (t656 * t276));
+    let t751 = t743 + (t240 * (t267 * (t747 - t748)) + t238 * (t248 * t750));
+    let t754 = if t212 != 0.0 {
+        0.0
+    } else {
+        let t752 = t660 * t233;
+        t191 * (t752 + t752)
+    };
+    let t755 = if t213 != 0.0 { t754 } else { 0.0 };
+    let t756 = if t213 != 0.0 { 0.0 } else { t754 };
+    let t757 = t667 * t222;
+    let t758 = t757 + t757 + p[90] * (t669 * t224 + t200 * (t669 * t223));
+    let t759 = t751 + (t187 * (t214 * (t755 - t756)) + t185 * (t195 * t758));
+    let t762 = if t159 != 0.0 {
+        0.0
+    } else {
+        let t760 = t672 * t180;
+        t138 * (t760 + t760)
+    };
+    let t763 = if t160 != 0.0 { t762 } else { 0.0 };
+    let t764 = if t160 != 0.0 { 0.0 } else { t762 };
+    let t765 = t679 * t169;
+    let t766 = t765 + t765 + p[84] * (t681 * t171 + t147 * (t681 * t170));
+    let t767 = t759 + (t134 * (t161 * (t763 - t764)) + t132 * (t142 * t766));
+    let t768 = t767 + t686 + t688 + t690 + t692 + t694 + t575 + t696;
+    out[130] = t768 + t699;
+    let t769 = -(p[154] * p[157]);
+    out[135] = p[156] * t769 * -x[11].sin() + p[155] * t769 * -x[11].cos();
+    let t770 = p[145] * p[157];
+    out[136] = t770 + t770;
+    let t771 = p[144] * p[157];
+    out[137] = t771 + t771;
+    let t772 = p[146] * p[157];
+    out[138] = t772 + t772;
+    let t773 = t572 + t572 + t696;
+    out[139] = t773;
+    out[141] = t773;
+    let t774 = 0.125 * (-t572 - t572);
+    out[140] = t774;
+    out[142] = t774;
+    let t775 = 0.125 * t572;
+    let t776 = 0.125 * (t775 + t775);
+    out[143] = t776;
+    out[144] = t776;
+    let t777 = t568 + t568 + t694;
+    out[145] = t777;
+    out[147] = t777;
+    let t778 = 0.125 * (-t568 - t568);
+    out[146] = t778;
+    out[148] = t778;
+    let t779 = 0.125 * t568;
+    let t780 = 0.125 * (t779 + t779);
+    out[149] = t780;
+    out[150] = t780;
+    let t781 = p[148] * p[157];
+    let t782 = t781 + t781;
+    out[151] = t782;
+    out[152] = t782;
+    out[153] = t782;
+    out[154] = t782;
+    out[155] = t782;
+    out[156] = t782;
+    out[157] = t782;
+    out[158] = t782;
+    out[159] = t782;
+    out[160] = t782;
+    out[161] = t782;
+    out[162] = t782;
+    out[163] = t782;
+    out[164] = t782;
 }
 pub static STAGE_GRAD_COLS: [u32; 20usize] = [
     9, 10, 11, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37,
@@ -2218,6 +3096,7 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
 ];
 /// `human_eval`: `x: [f64; 27]`, `p: [f64; 172]` -> `out: [f64; 26]` (1609 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2228,10 +3107,11 @@ pub static STAGE_ROW_NAMES: [&str; 27usize] = [
     clippy::manual_clamp
 )]
 pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 27 && p.len() == 172 && out.len() == 26,
-        "human_eval: wrong slice lengths"
-    );
+    let x: &[f64; 27] = x.try_into().expect("human_eval: x must have length 27");
+    let p: &[f64; 172] = p.try_into().expect("human_eval: p must have length 172");
+    let out: &mut [f64; 26] = out
+        .try_into()
+        .expect("human_eval: out must have length 26");
     let mut w = [0.0f64; 140];
     human_eval_part_0(x, p, &mut w, out);
     human_eval_part_1(x, p, &mut w, out);
@@ -2249,7 +3129,12 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 140], out: &mut [f64]) {
+fn human_eval_part_0(
+    x: &[f64; 27],
+    p: &[f64; 172],
+    w: &mut [f64; 140],
+    out: &mut [f64; 26],
+) {
     out[0] = 0.0;
     out[1] = x[11] - (x[7] + x[13] * 0.25);
     out[2] = x[12] - (x[8] + x[14] * 0.25);
@@ -3426,7 +4311,12 @@ fn human_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 140], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 140], out: &mut [f64]) {
+fn human_eval_part_1(
+    x: &[f64; 27],
+    p: &[f64; 172],
+    w: &mut [f64; 140],
+    out: &mut [f64; 26],
+) {
     let t8 = w[0];
     let t9 = w[1];
     let t10 = w[2];
@@ -3931,6 +4821,7 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 140], out: &mut [f64]) 
 }
 /// `human_grad`: `x: [f64; 27]`, `p: [f64; 172]` -> `out: [f64; 0]` (0 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3941,13 +4832,13 @@ fn human_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 140], out: &mut [f64]) 
     clippy::manual_clamp
 )]
 pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 27 && p.len() == 172 && out.is_empty(),
-        "human_grad: wrong slice lengths"
-    );
+    let x: &[f64; 27] = x.try_into().expect("human_grad: x must have length 27");
+    let p: &[f64; 172] = p.try_into().expect("human_grad: p must have length 172");
+    let out: &mut [f64; 0] = out.try_into().expect("human_grad: out must have length 0");
 }
 /// `human_jac`: `x: [f64; 27]`, `p: [f64; 172]` -> `out: [f64; 181]` (4934 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3958,10 +4849,11 @@ pub fn human_grad(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 27 && p.len() == 172 && out.len() == 181,
-        "human_jac: wrong slice lengths"
-    );
+    let x: &[f64; 27] = x.try_into().expect("human_jac: x must have length 27");
+    let p: &[f64; 172] = p.try_into().expect("human_jac: p must have length 172");
+    let out: &mut [f64; 181] = out
+        .try_into()
+        .expect("human_jac: out must have length 181");
     let mut w = [0.0f64; 521];
     human_jac_part_0(x, p, &mut w, out);
     human_jac_part_1(x, p, &mut w, out);
@@ -3980,7 +4872,12 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
+fn human_jac_part_0(
+    x: &[f64; 27],
+    p: &[f64; 172],
+    w: &mut [f64; 521],
+    out: &mut [f64; 181],
+) {
     out[0] = -1.0;
     out[3] = -1.0;
     out[47] = -1.0;
@@ -5299,7 +6196,12 @@ fn human_jac_part_0(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
+fn human_jac_part_1(
+    x: &[f64; 27],
+    p: &[f64; 172],
+    w: &mut [f64; 521],
+    out: &mut [f64; 181],
+) {
     let t1 = w[1];
     let t5 = w[4];
     let t8 = w[5];
@@ -7150,7 +8052,12 @@ fn human_jac_part_1(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
+fn human_jac_part_2(
+    x: &[f64; 27],
+    p: &[f64; 172],
+    w: &mut [f64; 521],
+    out: &mut [f64; 181],
+) {
     let t0 = w[0];
     let t1 = w[1];
     let t2 = w[2];
@@ -10279,8 +11186,9 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     out[179] = if t3313 != 0.0 { if p[157] != 0.0 { t257 } else { t339 } } else { 0.0 };
     out[180] = if t3313 != 0.0 { if p[157] != 0.0 { t300 } else { t256 } } else { 0.0 };
 }
-/// `human_hess`: `x: [f64; 27]`, `p: [f64; 198]` -> `out: [f64; 131]` (12612 DAG nodes).
+/// `human_jac_hess`: `x: [f64; 27]`, `p: [f64; 198]` -> `out: [f64; 312]` (13244 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -10290,22 +11198,23 @@ fn human_jac_part_2(x: &[f64], p: &[f64], w: &mut [f64; 521], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 27 && p.len() == 198 && out.len() == 131,
-        "human_hess: wrong slice lengths"
-    );
-    let mut w = [0.0f64; 811];
-    human_hess_part_0(x, p, &mut w, out);
-    human_hess_part_1(x, p, &mut w, out);
-    human_hess_part_2(x, p, &mut w, out);
-    human_hess_part_3(x, p, &mut w, out);
-    human_hess_part_4(x, p, &mut w, out);
-    human_hess_part_5(x, p, &mut w, out);
-    human_hess_part_6(x, p, &mut w, out);
-    human_hess_part_7(x, p, &mut w, out);
+pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
+    let x: &[f64; 27] = x.try_into().expect("human_jac_hess: x must have length 27");
+    let p: &[f64; 198] = p.try_into().expect("human_jac_hess: p must have length 198");
+    let out: &mut [f64; 312] = out
+        .try_into()
+        .expect("human_jac_hess: out must have length 312");
+    let mut w = [0.0f64; 1218];
+    human_jac_hess_part_0(x, p, &mut w, out);
+    human_jac_hess_part_1(x, p, &mut w, out);
+    human_jac_hess_part_2(x, p, &mut w, out);
+    human_jac_hess_part_3(x, p, &mut w, out);
+    human_jac_hess_part_4(x, p, &mut w, out);
+    human_jac_hess_part_5(x, p, &mut w, out);
+    human_jac_hess_part_6(x, p, &mut w, out);
+    human_jac_hess_part_7(x, p, &mut w, out);
 }
-/// Part 0 of [`human_hess`] (its statements 0..600).
+/// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -10318,5763 +11227,1323 @@ pub fn human_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_0(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
+fn human_jac_hess_part_0(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    out[0] = -1.0;
+    out[3] = -1.0;
+    out[47] = -1.0;
+    out[1] = 1.0;
+    out[4] = 1.0;
+    out[2] = -0.25;
+    out[5] = -0.25;
     let t0 = p[149] * p[150];
-    let t1 = p[15] * t0;
-    let t2 = if t1 != 0.0 { p[192] } else { 0.0 };
-    let t3 = if p[151] != 0.0 { t2 } else { 0.0 };
+    w[0] = t0;
+    let t1 = p[11] + p[138];
+    w[1] = t1;
+    let t2 = p[127] + p[138] + t1;
+    w[2] = t2;
+    let t3 = t2 * t2;
     let t4 = x[0] - x[7];
-    w[0] = t4;
+    w[3] = t4;
     let t5 = x[1] - x[8];
-    w[1] = t5;
+    w[4] = t5;
     let t6 = t4 * t4 + t5 * t5;
-    let t7 = p[11] + p[138];
-    w[2] = t7;
-    let t8 = p[127] + p[138] + t7;
-    w[3] = t8;
-    let t9 = t8 * t8;
-    let t10 = t6 - t9;
-    let t11: f64 = if t10 < 1e-24 { 1.0 } else { 0.0 };
-    w[4] = t11;
-    let t12 = if 1e-20 > t6 { 1e-20 } else { t6 };
-    let t13 = 1.0 / t12;
-    w[5] = t13;
+    let t8 = if t0 != 0.0 { p[151] } else { if t3 < t6 { 1.0 } else { 0.0 } };
+    w[5] = t8;
+    let t9 = x[2].cos();
+    w[6] = t9;
+    let t10 = x[3] * t9;
+    w[7] = t10;
+    let t11 = x[9] - t10;
+    w[8] = t11;
+    let t12 = p[134] * t4;
+    w[9] = t12;
+    let t13 = t11 - t12;
+    w[10] = t13;
     let t14 = x[2].sin();
-    w[6] = t14;
+    w[11] = t14;
     let t15 = x[10] - x[3] * t14;
-    w[7] = t15;
-    let t16 = t15 - p[134] * t5;
-    w[8] = t16;
-    let t17 = x[2].cos();
-    w[9] = t17;
-    let t18 = x[3] * t17;
-    let t19 = x[9] - t18;
-    w[10] = t19;
-    let t20 = t19 - p[134] * t4;
-    w[11] = t20;
-    let t23 = if t0 != 0.0 {
-        p[153]
-    } else {
-        let t21 = t4 * t16 - t5 * t20;
-        if 0.0 < t21 { 1.0 } else { 0.0 }
-    };
-    w[12] = t23;
-    let t24 = if 1e-24 > t10 { 1e-24 } else { t10 };
-    let t25 = t24.sqrt();
-    w[13] = t25;
-    let t26 = t4 * t25;
-    let t27 = t5 * t8;
-    let t28 = t26 - t27;
-    w[14] = t28;
-    let t30 = -(t26 + t27);
-    w[15] = t30;
-    let t32 = if t23 != 0.0 { t13 * t28 } else { t13 * t30 };
-    w[16] = t32;
-    let t33 = t5 * t25;
-    let t34 = t4 * t8 + t33;
-    w[17] = t34;
-    let t36 = x[7] - x[0];
-    w[18] = t36;
-    let t37 = -(t33 + t8 * t36);
-    w[19] = t37;
-    let t39 = if t23 != 0.0 { t13 * t34 } else { t13 * t37 };
-    w[20] = t39;
-    let t40 = t19 * t32 + t15 * t39;
-    w[21] = t40;
-    let t42 = t20 * t20 + t16 * t16;
-    let t47 = if t0 != 0.0 {
+    w[12] = t15;
+    let t16 = p[134] * t5;
+    w[13] = t16;
+    let t17 = t15 - t16;
+    w[14] = t17;
+    let t19 = t13 * t13 + t17 * t17;
+    let t24 = if t0 != 0.0 {
         p[152]
     } else {
-        let t41 = t4 * t20 + t5 * t16;
-        if t41 < 0.0 {
-            let t43 = t9 * t42;
-            let t44 = t41 * t41;
-            if t43 < t44 { 1.0 } else { 0.0 }
+        let t18 = t4 * t13 + t5 * t17;
+        if t18 < 0.0 {
+            let t20 = t3 * t19;
+            let t21 = t18 * t18;
+            if t20 < t21 { 1.0 } else { 0.0 }
         } else {
             0.0
         }
     };
-    w[22] = t47;
-    let t49 = if t0 != 0.0 { p[151] } else { if t9 < t6 { 1.0 } else { 0.0 } };
-    w[23] = t49;
-    let t50 = if 1e-24 > t42 { 1e-24 } else { t42 };
-    let t51 = t50.sqrt();
-    let t52 = if 1e-12 > t51 { 1e-12 } else { t51 };
+    w[15] = t24;
+    let t25 = if 1e-24 > t19 { 1e-24 } else { t19 };
+    let t26 = t25.sqrt();
+    w[16] = t26;
+    let t27 = if 1e-12 > t26 { 1e-12 } else { t26 };
+    w[17] = t27;
+    let t28 = 1.0 / t27;
+    w[18] = t28;
+    let t29 = -p[134];
+    w[19] = t29;
+    let t30 = t28 * t29;
+    w[20] = t30;
+    let t31 = t28 / t27;
+    w[21] = t31;
+    let t32 = -t31;
+    w[22] = t32;
+    let t33: f64 = if t26 < 1e-12 { 1.0 } else { 0.0 };
+    w[23] = t33;
+    let t34 = 0.5 / t26;
+    w[24] = t34;
+    let t35: f64 = if t19 < 1e-24 { 1.0 } else { 0.0 };
+    w[25] = t35;
+    let t38 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t36 = t13 * t29;
+        t36 + t36
+    };
+    let t39 = t34 * t38;
+    w[26] = t39;
+    let t40 = if t33 != 0.0 { 0.0 } else { t39 };
+    w[27] = t40;
+    let t41 = t32 * t40;
+    w[28] = t41;
+    let t42 = t30 + t13 * t41;
+    w[29] = t42;
+    let t46 = if t0 != 0.0 {
+        p[153]
+    } else {
+        let t44 = t4 * t17 - t5 * t13;
+        if 0.0 < t44 { 1.0 } else { 0.0 }
+    };
+    w[30] = t46;
+    let t47 = t6 - t3;
+    let t48 = if 1e-24 > t47 { 1e-24 } else { t47 };
+    let t49 = t48.sqrt();
+    w[31] = t49;
+    let t50 = t5 * t49;
+    let t51 = t4 * t2 + t50;
+    w[32] = t51;
+    let t52 = if 1e-20 > t6 { 1e-20 } else { t6 };
+    w[33] = t52;
     let t53 = 1.0 / t52;
-    w[24] = t53;
-    let t54 = t20 * t53;
-    w[25] = t54;
-    let t57 = t19 - 4.0 * t4;
-    w[26] = t57;
-    let t58 = t15 - 4.0 * t5;
-    w[27] = t58;
-    let t59 = t57 * t57 + t58 * t58;
-    let t60 = if 1e-24 > t59 { 1e-24 } else { t59 };
-    let t61 = t60.sqrt();
-    let t62: f64 = if 1e-12 < t61 { 1.0 } else { 0.0 };
-    w[28] = t62;
-    let t63 = if 1e-12 > t61 { 1e-12 } else { t61 };
-    let t64 = 1.0 / t63;
-    w[29] = t64;
-    let t66 = x[8] - x[1];
-    w[30] = t66;
-    let t67 = t36 * t36 + t66 * t66;
-    let t68 = if 1e-24 > t67 { 1e-24 } else { t67 };
-    let t69 = t68.sqrt();
-    let t70: f64 = if 1e-12 < t69 { 1.0 } else { 0.0 };
-    w[31] = t70;
-    let t71 = if 1e-12 > t69 { 1e-12 } else { t69 };
-    let t72 = 1.0 / t71;
-    w[32] = t72;
-    let t75 = if t62 != 0.0 {
-        t57 * t64
-    } else {
-        if t70 != 0.0 { t36 * t72 } else { -1.0 }
-    };
-    w[33] = t75;
-    let t77 = if t49 != 0.0 { if t47 != 0.0 { -t54 } else { t39 } } else { -t75 };
-    let t78 = p[149] * p[158];
-    let t79 = p[159] * t78;
-    let t80 = if t79 != 0.0 { 0.0 } else { p[185] };
-    let t81 = if t78 != 0.0 { 0.0 } else { p[178] };
-    w[34] = t81;
-    let t83 = if p[159] != 0.0 { if t78 != 0.0 { p[178] } else { 0.0 } } else { 0.0 };
-    let t84 = t80 + x[16] * t81 + t83;
-    w[35] = t84;
-    let t85 = if p[15] != 0.0 { t84 } else { 0.0 };
-    w[36] = t85;
-    let t86 = p[136] * (t77 * t85);
-    let t87 = if t49 != 0.0 { t86 } else { 0.0 };
-    let t88 = if t47 != 0.0 { 0.0 } else { t87 };
-    w[37] = t88;
-    let t89 = t16 * t53;
-    w[38] = t89;
-    let t94 = if t62 != 0.0 {
-        t58 * t64
-    } else {
-        if t70 != 0.0 { t66 * t72 } else { 0.0 }
-    };
-    w[39] = t94;
-    let t95 = if t49 != 0.0 { if t47 != 0.0 { t89 } else { t32 } } else { t94 };
-    w[40] = t95;
-    let t96 = -t85;
-    w[41] = t96;
-    let t97 = p[136] * (t95 * t96);
-    let t98 = if t49 != 0.0 { t97 } else { 0.0 };
-    let t99 = if t47 != 0.0 { 0.0 } else { t98 };
-    w[42] = t99;
-    let t100 = t39 * t99 + t32 * t88;
-    w[43] = t100;
-    let t101 = p[134] * t8 - t51;
-    w[44] = t101;
-    let t105 = 4.0 * t8 - t61;
-    w[45] = t105;
-    let t107 = if t49 != 0.0 {
-        if t47 != 0.0 { t89 * t101 } else { t39 * t40 - t15 }
-    } else {
-        t94 * t105
-    };
-    let t108 = x[10] + p[136] * t107;
-    w[46] = t108;
-    let t109 = -p[176];
-    w[47] = t109;
-    let t111 = if p[15] != 0.0 { x[14] * t84 + x[16] * t109 } else { 0.0 };
-    let t112 = t108 * t96 + t111;
-    let t113 = if t49 != 0.0 { t112 } else { 0.0 };
-    let t114 = if t47 != 0.0 { 0.0 } else { t113 };
-    let t115 = t40 * t88 + t19 * t100 + t114;
-    let t116 = if t23 != 0.0 { t115 } else { 0.0 };
-    w[48] = t116;
-    let t117 = t13 * t116;
-    w[49] = t117;
-    let t118 = if t23 != 0.0 { 0.0 } else { t115 };
-    w[50] = t118;
-    let t119 = t13 * t118;
-    w[51] = t119;
-    let t120 = t117 - t119;
-    w[52] = t120;
-    let t125 = if t49 != 0.0 {
-        if t47 != 0.0 { t54 * t101 } else { t32 * t40 - t19 }
-    } else {
-        t75 * t105
-    };
-    let t126 = x[9] + p[136] * t125;
-    w[53] = t126;
-    let t127 = -p[175];
-    w[54] = t127;
-    let t129 = if p[15] != 0.0 { x[13] * t84 + x[16] * t127 } else { 0.0 };
-    let t130 = -(t126 * t96 + t129);
-    let t131 = if t49 != 0.0 { t130 } else { 0.0 };
-    let t132 = if t47 != 0.0 { 0.0 } else { t131 };
-    let t133 = t40 * t99 + t15 * t100 + t132;
-    let t134 = if t23 != 0.0 { t133 } else { 0.0 };
-    w[55] = t134;
-    let t135 = t13 * t134;
-    w[56] = t135;
-    let t136 = if t23 != 0.0 { 0.0 } else { t133 };
-    w[57] = t136;
-    let t137 = t13 * t136;
-    w[58] = t137;
-    let t138 = t135 - t137;
-    w[59] = t138;
-    let t139 = t4 * t120 + t5 * t138;
-    w[60] = t139;
-    let t140 = 0.5 / t25;
-    w[61] = t140;
-    let t142 = if t11 != 0.0 { 0.0 } else { t139 * t140 };
-    let t143 = if p[151] != 0.0 { 0.0 } else { t2 };
-    let t144: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
-    w[62] = t144;
-    let t145 = t30 * t118 + t28 * t116 + t37 * t136 + t34 * t134;
-    w[63] = t145;
-    let t146 = t13 / t12;
-    let t147 = -t146;
-    w[64] = t147;
-    let t149 = if t144 != 0.0 { 0.0 } else { t145 * t147 };
-    let t150 = t3 + t142 - t143 + t149;
-    w[65] = t150;
-    let t151 = t4 + t4;
-    let t152 = if t144 != 0.0 { 0.0 } else { t151 };
-    let t153 = t147 * t152;
-    let t154 = if t11 != 0.0 { 0.0 } else { t151 };
-    let t155 = t140 * t154;
-    let t156 = t25 + t4 * t155;
-    let t158 = -t156;
-    let t160 = if t23 != 0.0 {
-        t28 * t153 + t13 * t156
-    } else {
-        t30 * t153 + t13 * t158
-    };
-    let t161 = t5 * t155;
-    let t162 = t8 + t161;
-    let t164 = t8 - t161;
-    let t166 = if t23 != 0.0 {
-        t34 * t153 + t13 * t162
-    } else {
-        t37 * t153 + t13 * t164
-    };
-    let t167 = t19 * t160 + t15 * t166;
-    let t168 = -p[134];
-    w[66] = t168;
-    let t169 = t53 * t168;
-    let t170 = t53 / t52;
-    let t171 = -t170;
-    w[67] = t171;
-    let t172: f64 = if t51 < 1e-12 { 1.0 } else { 0.0 };
-    w[68] = t172;
-    let t173 = 0.5 / t51;
-    w[69] = t173;
-    let t174: f64 = if t42 < 1e-24 { 1.0 } else { 0.0 };
-    w[70] = t174;
-    let t177 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t175 = t20 * t168;
-        t175 + t175
-    };
-    let t178 = t173 * t177;
-    let t179 = if t172 != 0.0 { 0.0 } else { t178 };
-    let t180 = t171 * t179;
-    let t181 = t169 + t20 * t180;
-    let t184 = t64 * -4.0;
-    let t185 = t64 / t63;
-    let t186 = -t185;
-    w[71] = t186;
-    let t187: f64 = if t61 < 1e-12 { 1.0 } else { 0.0 };
-    w[72] = t187;
-    let t188 = 0.5 / t61;
-    w[73] = t188;
-    let t189: f64 = if t59 < 1e-24 { 1.0 } else { 0.0 };
-    w[74] = t189;
-    let t192 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t190 = t57 * -4.0;
-        t190 + t190
-    };
-    let t193 = t188 * t192;
-    let t194 = if t187 != 0.0 { 0.0 } else { t193 };
-    let t195 = t186 * t194;
-    let t197 = t72 / t71;
-    let t198 = -t197;
-    w[75] = t198;
-    let t199: f64 = if t69 < 1e-12 { 1.0 } else { 0.0 };
-    w[76] = t199;
-    let t200 = 0.5 / t69;
-    w[77] = t200;
-    let t201: f64 = if t67 < 1e-24 { 1.0 } else { 0.0 };
-    w[78] = t201;
-    let t202 = if t201 != 0.0 { 0.0 } else { t151 };
-    let t203 = t200 * t202;
-    let t204 = if t199 != 0.0 { 0.0 } else { t203 };
-    let t205 = t198 * t204;
-    let t208 = if t62 != 0.0 {
-        t184 + t57 * t195
-    } else {
-        if t70 != 0.0 { t36 * t205 - t72 } else { 0.0 }
-    };
-    let t210 = if t49 != 0.0 { if t47 != 0.0 { -t181 } else { t166 } } else { -t208 };
-    let t211 = t85 * t210;
-    let t212 = p[136] * t211;
-    let t213 = if t49 != 0.0 { t212 } else { 0.0 };
-    let t214 = if t47 != 0.0 { 0.0 } else { t213 };
-    let t215 = t16 * t180;
-    let t220 = if t62 != 0.0 {
-        t58 * t195
-    } else {
-        if t70 != 0.0 { t66 * t205 } else { 0.0 }
-    };
-    let t221 = if t49 != 0.0 { if t47 != 0.0 { t215 } else { t160 } } else { t220 };
-    let t222 = t96 * t221;
-    let t223 = p[136] * t222;
-    let t224 = if t49 != 0.0 { t223 } else { 0.0 };
-    let t225 = if t47 != 0.0 { 0.0 } else { t224 };
-    let t226 = t99 * t166 + t39 * t225 + (t88 * t160 + t32 * t214);
-    let t227 = -t178;
-    let t231 = -t193;
-    let t233 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t215 + t89 * t227 } else { t40 * t166 + t39 * t167 }
-    } else {
-        t105 * t220 + t94 * t231
-    };
-    let t234 = p[136] * t233;
-    let t235 = t96 * t234;
-    let t236 = if t49 != 0.0 { t235 } else { 0.0 };
-    let t237 = if t47 != 0.0 { 0.0 } else { t236 };
-    let t238 = t88 * t167 + t40 * t214 + t19 * t226 + t237;
-    let t239 = if t23 != 0.0 { t238 } else { 0.0 };
-    let t240 = t116 * t153 + t13 * t239;
-    let t241 = if t23 != 0.0 { 0.0 } else { t238 };
-    let t242 = t118 * t153 + t13 * t241;
-    let t243 = t240 - t242;
-    let t248 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t181 + t54 * t227 } else { t40 * t160 + t32 * t167 }
-    } else {
-        t105 * t208 + t75 * t231
-    };
-    let t249 = p[136] * t248;
-    let t250 = -(t96 * t249);
-    let t251 = if t49 != 0.0 { t250 } else { 0.0 };
-    let t252 = if t47 != 0.0 { 0.0 } else { t251 };
-    let t253 = t99 * t167 + t40 * t225 + t15 * t226 + t252;
-    let t254 = if t23 != 0.0 { t253 } else { 0.0 };
-    let t255 = t134 * t153 + t13 * t254;
-    let t256 = if t23 != 0.0 { 0.0 } else { t253 };
-    let t257 = t136 * t153 + t13 * t256;
-    let t258 = t255 - t257;
-    let t259 = -(t140 / t25);
-    w[79] = t259;
-    let t261 = if t11 != 0.0 {
-        0.0
-    } else {
-        t140 * (t120 + t4 * t243 + t5 * t258) + t139 * (t155 * t259)
-    };
-    let t264 = -(t146 / t12);
-    w[80] = t264;
-    let t266 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t262 = t118 * t158 + t30 * t241 + (t116 * t156 + t28 * t239);
-        let t263 = t262 + (t136 * t164 + t37 * t256) + (t134 * t162 + t34 * t254);
-        t147 * t263 + t145 * -(t13 * t153 + t152 * t264)
-    };
-    let t267 = t261 + t266;
-    let t268 = t150 + t4 * t267;
-    let t269 = if t49 != 0.0 { 0.0 } else { t97 };
-    w[81] = t269;
-    let t270 = if t49 != 0.0 { 0.0 } else { t112 };
-    let t271 = t105 * t269 + t270;
-    let t272 = if t62 != 0.0 { t271 } else { 0.0 };
-    w[82] = t272;
-    let t273 = if t49 != 0.0 { 0.0 } else { t86 };
-    w[83] = t273;
-    let t274 = if t49 != 0.0 { 0.0 } else { t130 };
-    let t275 = t105 * t273 - t274;
-    let t276 = if t62 != 0.0 { t275 } else { 0.0 };
-    w[84] = t276;
-    let t277 = t58 * t272 + t57 * t276;
-    w[85] = t277;
-    let t279 = if t187 != 0.0 { 0.0 } else { t277 * t186 };
-    let t280 = t279 - (t94 * t269 + t75 * t273);
-    w[86] = t280;
-    let t282 = if t189 != 0.0 { 0.0 } else { t280 * t188 };
-    w[87] = t282;
-    let t283 = t282 * -4.0;
-    let t284 = if t49 != 0.0 { 0.0 } else { t223 };
-    let t285 = if t49 != 0.0 { 0.0 } else { t235 };
-    let t286 = t269 * t231 + t105 * t284 + t285;
-    let t287 = if t62 != 0.0 { t286 } else { 0.0 };
-    let t288 = if t49 != 0.0 { 0.0 } else { t212 };
-    let t289 = if t49 != 0.0 { 0.0 } else { t250 };
-    let t290 = t273 * t231 + t105 * t288 - t289;
-    let t291 = if t62 != 0.0 { t290 } else { 0.0 };
-    let t292 = -(t185 / t63);
-    w[88] = t292;
-    let t296 = -(t188 / t61);
-    w[89] = t296;
-    let t298 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t294 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t58 * t287 + (t276 * -4.0 + t57 * t291))
-                + t277 * -(t64 * t195 + t194 * t292)
-        };
-        let t295 = t269 * t220 + t94 * t284 + (t273 * t208 + t75 * t288);
-        t188 * (t294 - t295) + t280 * (t193 * t296)
-    };
-    let t299 = t283 + t57 * t298;
-    let t300 = t299 + (t276 * t195 + t64 * t291 + t299);
-    let t301 = t120 * t155 + t25 * t243 + 4.0 * -t300 + t8 * t255;
-    let t302 = p[151] * t1;
-    let t303 = if t302 != 0.0 { p[193] } else { 0.0 };
-    let t304 = if p[152] != 0.0 { 0.0 } else { t303 };
-    w[90] = t304;
-    let t305 = if p[152] != 0.0 { t303 } else { 0.0 };
-    w[91] = t305;
-    let t306 = t304 - t305;
-    w[92] = t306;
-    let t307 = t306 * t168;
-    let t308 = if t47 != 0.0 { t98 } else { 0.0 };
-    w[93] = t308;
-    let t309 = if t47 != 0.0 { t87 } else { 0.0 };
-    w[94] = t309;
-    let t310 = if t47 != 0.0 { t113 } else { 0.0 };
-    let t311 = t101 * t308 + t310;
-    w[95] = t311;
-    let t312 = if t47 != 0.0 { t131 } else { 0.0 };
-    let t313 = t101 * t309 - t312;
-    w[96] = t313;
-    let t314 = t16 * t311 + t20 * t313;
-    w[97] = t314;
-    let t316 = if t172 != 0.0 { 0.0 } else { t314 * t171 };
-    let t317 = t8 * t306 - (t89 * t308 + t54 * t309) + t316;
-    w[98] = t317;
-    let t319 = if t174 != 0.0 { 0.0 } else { t317 * t173 };
-    w[99] = t319;
-    let t320 = t319 * t168;
-    let t321 = if t47 != 0.0 { t224 } else { 0.0 };
-    let t322 = if t47 != 0.0 { t236 } else { 0.0 };
-    let t323 = t308 * t227 + t101 * t321 + t322;
-    let t324 = if t47 != 0.0 { t213 } else { 0.0 };
-    let t325 = if t47 != 0.0 { t251 } else { 0.0 };
-    let t326 = t309 * t227 + t101 * t324 - t325;
-    let t327 = -(t170 / t52);
-    w[100] = t327;
-    let t331 = -(t173 / t51);
-    w[101] = t331;
-    let t333 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t329 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t16 * t323 + (t313 * t168 + t20 * t326))
-                + t314 * -(t53 * t180 + t179 * t327)
-        };
-        let t330 = t308 * t215 + t89 * t321 + (t309 * t181 + t54 * t324);
-        t173 * (t329 - t330) + t317 * (t178 * t331)
-    };
-    let t334 = t320 + t20 * t333;
-    let t335 = t306 + (t334 + (t313 * t180 + t53 * t326 + t334));
-    let t336 = t268 + (t301 + t307 + p[134] * -t335 + t268);
-    let t338 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t286 } } else { 0.0 };
-    let t340 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t290 } } else { 0.0 };
-    let t342 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t275 } } else { 0.0 };
-    w[102] = t342;
-    let t344 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t271 } } else { 0.0 };
-    w[103] = t344;
-    let t345 = t66 * t344 + t36 * t342;
-    w[104] = t345;
-    let t346 = -(t197 / t71);
-    w[105] = t346;
-    let t350 = if t199 != 0.0 { 0.0 } else { t345 * t198 };
-    w[106] = t350;
-    let t351 = -(t200 / t69);
-    w[107] = t351;
-    let t353 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t348 = if t199 != 0.0 {
-            0.0
-        } else {
-            t198 * (t66 * t338 + (t36 * t340 - t342))
-                + t345 * -(t72 * t205 + t204 * t346)
-        };
-        t200 * t348 + t350 * (t203 * t351)
-    };
-    let t355 = if t201 != 0.0 { 0.0 } else { t350 * t200 };
-    w[108] = t355;
-    let t356 = t36 * t353 - t355;
-    let t357 = t356 + (t342 * t205 + t72 * t340 + t356) + t8 * -t257;
-    out[0] = t336 - t357;
-    let t358 = t5 * t267;
-    let t359 = t58 * t298;
-    let t360 = t359 + (t272 * t195 + t64 * t287 + t359);
-    let t361 = t8 * (-t242 - t240) + 4.0 * -t360 + (t138 * t155 + t25 * t258);
-    let t362 = t302 * (1.0 - p[152]);
-    let t363 = if t362 != 0.0 { p[194] } else { 0.0 };
-    let t364 = if p[153] != 0.0 { 0.0 } else { t363 };
-    let t365 = if p[153] != 0.0 { t363 } else { 0.0 };
-    let t366 = t364 - t365;
-    w[109] = t366;
-    let t367 = t16 * t333;
-    let t368 = t365 - t364;
-    w[110] = t368;
-    let t369 = t367 + (t368 + (t311 * t180 + t53 * t323) + t367);
-    let t370 = t358 + (t361 + t366 * t168 + p[134] * -t369 + t358);
-    let t371 = t66 * t353;
-    let t372 = t371 + (t344 * t205 + t72 * t338 + t371);
-    out[1] = t370 - t372;
-    let t373 = t100 * t166 + t39 * t226 - t225 + t360 + t369;
-    let t374 = -t373;
-    let t375 = -t14;
-    w[111] = t375;
-    let t376 = t100 * t160 + t32 * t226 - t214 + t300 + t335;
-    let t377 = -t376;
-    out[2] = t17 * (x[3] * t374) + t375 * (x[3] * t377);
-    out[3] = t14 * t374 + t17 * t377;
-    out[4] = t357 - t336;
-    out[5] = t372 - t370;
-    out[6] = t211 + t376;
-    out[7] = t222 + t373;
-    let t378 = -t210;
-    let t379 = if p[15] != 0.0 { t378 } else { 0.0 };
-    out[8] = t84 * t379;
-    let t380 = if p[15] != 0.0 { t221 } else { 0.0 };
-    out[9] = t84 * t380;
-    let t381 = -t77;
-    w[112] = t381;
-    let t384 = if p[15] != 0.0 {
-        let t382 = t381 * t249 + t126 * t378 + (t108 * t221 + t95 * t234);
-        -t382
-    } else {
-        0.0
-    };
-    let t385 = t81 * (t384 + (x[13] * t379 + x[14] * t380)) + t109 * t380;
-    out[10] = t385 + t127 * t379;
-    let t386 = t5 + t5;
-    let t387 = if t144 != 0.0 { 0.0 } else { t386 };
-    let t388 = t147 * t387;
-    let t389 = if t11 != 0.0 { 0.0 } else { t386 };
-    let t390 = t140 * t389;
-    let t391 = t4 * t390;
-    let t392 = t391 - t8;
-    let t394 = -(t8 + t391);
-    let t396 = if t23 != 0.0 {
-        t28 * t388 + t13 * t392
-    } else {
-        t30 * t388 + t13 * t394
-    };
-    let t397 = t25 + t5 * t390;
-    let t399 = -t397;
-    let t401 = if t23 != 0.0 {
-        t34 * t388 + t13 * t397
-    } else {
-        t37 * t388 + t13 * t399
-    };
-    let t402 = t19 * t396 + t15 * t401;
-    let t405 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t403 = t16 * t168;
-        t403 + t403
-    };
-    let t406 = t173 * t405;
-    let t407 = if t172 != 0.0 { 0.0 } else { t406 };
-    let t408 = t171 * t407;
-    let t409 = t20 * t408;
-    let t414 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t412 = t58 * -4.0;
-        t412 + t412
-    };
-    let t415 = t188 * t414;
-    let t416 = if t187 != 0.0 { 0.0 } else { t415 };
-    let t417 = t186 * t416;
-    let t419 = if t201 != 0.0 { 0.0 } else { t386 };
-    let t420 = t200 * t419;
-    let t421 = if t199 != 0.0 { 0.0 } else { t420 };
-    let t422 = t198 * t421;
-    let t425 = if t62 != 0.0 {
-        t57 * t417
-    } else {
-        if t70 != 0.0 { t36 * t422 } else { 0.0 }
-    };
-    let t427 = if t49 != 0.0 { if t47 != 0.0 { -t409 } else { t401 } } else { -t425 };
-    let t428 = t85 * t427;
-    let t429 = p[136] * t428;
-    let t430 = if t49 != 0.0 { t429 } else { 0.0 };
-    let t431 = if t47 != 0.0 { 0.0 } else { t430 };
-    let t432 = t169 + t16 * t408;
-    let t437 = if t62 != 0.0 {
-        t184 + t58 * t417
-    } else {
-        if t70 != 0.0 { t66 * t422 - t72 } else { 0.0 }
-    };
-    let t438 = if t49 != 0.0 { if t47 != 0.0 { t432 } else { t396 } } else { t437 };
-    let t439 = t96 * t438;
-    let t440 = p[136] * t439;
-    let t441 = if t49 != 0.0 { t440 } else { 0.0 };
-    let t442 = if t47 != 0.0 { 0.0 } else { t441 };
-    let t443 = t99 * t401 + t39 * t442 + (t88 * t396 + t32 * t431);
-    let t444 = -t406;
-    let t448 = -t415;
-    let t450 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t432 + t89 * t444 } else { t40 * t401 + t39 * t402 }
-    } else {
-        t105 * t437 + t94 * t448
-    };
-    let t451 = p[136] * t450;
-    let t452 = t96 * t451;
-    let t453 = if t49 != 0.0 { t452 } else { 0.0 };
-    let t454 = if t47 != 0.0 { 0.0 } else { t453 };
-    let t455 = t88 * t402 + t40 * t431 + t19 * t443 + t454;
-    let t456 = if t23 != 0.0 { t455 } else { 0.0 };
-    let t457 = t116 * t388 + t13 * t456;
-    let t458 = if t23 != 0.0 { 0.0 } else { t455 };
-    let t459 = t118 * t388 + t13 * t458;
-    let t460 = t457 - t459;
-    let t465 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t409 + t54 * t444 } else { t40 * t396 + t32 * t402 }
-    } else {
-        t105 * t425 + t75 * t448
-    };
-    let t466 = p[136] * t465;
-    let t467 = -(t96 * t466);
-    let t468 = if t49 != 0.0 { t467 } else { 0.0 };
-    let t469 = if t47 != 0.0 { 0.0 } else { t468 };
-    let t470 = t99 * t402 + t40 * t442 + t15 * t443 + t469;
-    let t471 = if t23 != 0.0 { t470 } else { 0.0 };
-    let t472 = t134 * t388 + t13 * t471;
-    let t473 = if t23 != 0.0 { 0.0 } else { t470 };
-    let t474 = t136 * t388 + t13 * t473;
-    let t475 = t472 - t474;
-    let t477 = if t11 != 0.0 {
-        0.0
-    } else {
-        t140 * (t4 * t460 + (t138 + t5 * t475)) + t139 * (t390 * t259)
-    };
-    let t481 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t478 = t118 * t394 + t30 * t458 + (t116 * t392 + t28 * t456);
-        let t479 = t478 + (t136 * t399 + t37 * t473) + (t134 * t397 + t34 * t471);
-        t147 * t479 + t145 * -(t13 * t388 + t387 * t264)
-    };
-    let t482 = t477 + t481;
-    let t483 = t150 + t5 * t482;
-    let t484 = if t49 != 0.0 { 0.0 } else { t440 };
-    let t485 = if t49 != 0.0 { 0.0 } else { t452 };
-    let t486 = t269 * t448 + t105 * t484 + t485;
-    let t487 = if t62 != 0.0 { t486 } else { 0.0 };
-    let t488 = if t49 != 0.0 { 0.0 } else { t429 };
-    let t489 = if t49 != 0.0 { 0.0 } else { t467 };
-    let t490 = t273 * t448 + t105 * t488 - t489;
-    let t491 = if t62 != 0.0 { t490 } else { 0.0 };
-    let t496 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t493 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t272 * -4.0 + t58 * t487 + t57 * t491)
-                + t277 * -(t64 * t417 + t416 * t292)
-        };
-        let t494 = t269 * t437 + t94 * t484 + (t273 * t425 + t75 * t488);
-        t188 * (t493 - t494) + t280 * (t415 * t296)
-    };
-    let t497 = t283 + t58 * t496;
-    let t498 = t497 + (t272 * t417 + t64 * t487 + t497);
-    let t499 = t8 * (-t459 - t457) + 4.0 * -t498 + (t138 * t390 + t25 * t475);
-    let t500 = if t47 != 0.0 { t441 } else { 0.0 };
-    let t501 = if t47 != 0.0 { t453 } else { 0.0 };
-    let t502 = t308 * t444 + t101 * t500 + t501;
-    let t503 = if t47 != 0.0 { t430 } else { 0.0 };
-    let t504 = if t47 != 0.0 { t468 } else { 0.0 };
-    let t505 = t309 * t444 + t101 * t503 - t504;
-    let t510 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t507 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t311 * t168 + t16 * t502 + t20 * t505)
-                + t314 * -(t53 * t408 + t407 * t327)
-        };
-        let t508 = t308 * t432 + t89 * t500 + (t309 * t409 + t54 * t503);
-        t173 * (t507 - t508) + t317 * (t406 * t331)
-    };
-    let t511 = t320 + t16 * t510;
-    let t512 = t306 + (t511 + (t311 * t408 + t53 * t502 + t511));
-    let t513 = t483 + (t499 + t307 + p[134] * -t512 + t483);
-    let t515 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t486 } } else { 0.0 };
-    let t517 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t490 } } else { 0.0 };
-    let t521 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t519 = if t199 != 0.0 {
-            0.0
-        } else {
-            t198 * (t66 * t515 - t344 + t36 * t517) + t345 * -(t72 * t422 + t421 * t346)
-        };
-        t200 * t519 + t350 * (t420 * t351)
-    };
-    let t522 = t66 * t521 - t355;
-    let t523 = t522 + (t344 * t422 + t72 * t515 + t522);
-    out[11] = t513 - t523;
-    let t524 = t100 * t401 + t39 * t443 - t442 + t498 + t512;
-    let t525 = -t524;
-    let t526 = t57 * t496;
-    let t527 = t526 + (t276 * t417 + t64 * t491 + t526);
-    let t528 = t20 * t510;
-    let t529 = t528 + (t366 + (t313 * t408 + t53 * t505) + t528);
-    let t530 = t100 * t396 + t32 * t443 - t431 + t527 + t529;
-    let t531 = -t530;
-    out[12] = t17 * (x[3] * t525) + t375 * (x[3] * t531);
-    out[13] = t14 * t525 + t17 * t531;
-    let t532 = t36 * t521;
-    let t533 = t532 + (t342 * t422 + t72 * t517 + t532) + t8 * -t474;
-    let t534 = t4 * t482;
-    let t535 = t120 * t390 + t25 * t460 + 4.0 * -t527 + t8 * t472;
-    let t536 = t534 + (t535 + t368 * t168 + p[134] * -t529 + t534);
-    out[14] = t533 - t536;
-    out[15] = t523 - t513;
-    out[16] = t428 + t530;
-    out[17] = t439 + t524;
-    let t537 = -t427;
-    let t538 = if p[15] != 0.0 { t537 } else { 0.0 };
-    out[18] = t84 * t538;
-    let t539 = if p[15] != 0.0 { t438 } else { 0.0 };
-    out[19] = t84 * t539;
-    let t542 = if p[15] != 0.0 {
-        let t540 = t381 * t466 + t126 * t537 + (t108 * t438 + t95 * t451);
-        -t540
-    } else {
-        0.0
-    };
-    let t543 = t81 * (t542 + (x[13] * t538 + x[14] * t539)) + t109 * t539;
-    out[20] = t543 + t127 * t538;
-    let t544 = t58 * t282;
-    let t545 = t16 * t319;
-    let t546 = t545 + (t53 * t311 + t4 * t368 + t545) + t5 * t306;
-    let t547 = t39 * t100 - t99 + (t544 + (t64 * t272 + t544)) + t546;
-    let t548 = -t547;
-    let t549 = -t18;
-    let t550 = x[3] * t375;
-    let t551 = -t550;
-    let t555 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t552 = t20 * t551;
-        let t553 = t16 * t549;
-        t552 + t552 + (t553 + t553)
-    };
-    let t556 = t173 * t555;
-    let t557 = if t172 != 0.0 { 0.0 } else { t556 };
-    let t558 = t171 * t557;
-    let t559 = t53 * t549 + t16 * t558;
-    let t564 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t561 = t57 * t551;
-        let t562 = t58 * t549;
-        t561 + t561 + (t562 + t562)
-    };
-    let t565 = t188 * t564;
-    let t566 = if t187 != 0.0 { 0.0 } else { t565 };
-    let t567 = t186 * t566;
-    let t569 = if t62 != 0.0 { t64 * t549 + t58 * t567 } else { 0.0 };
-    let t570 = if t49 != 0.0 { if t47 != 0.0 { t559 } else { 0.0 } } else { t569 };
-    let t571 = t96 * t570;
-    let t572 = p[136] * t571;
-    let t573 = if t49 != 0.0 { t572 } else { 0.0 };
-    let t574 = if t47 != 0.0 { 0.0 } else { t573 };
-    let t575 = t53 * t551 + t20 * t558;
-    let t579 = if t62 != 0.0 { t64 * t551 + t57 * t567 } else { 0.0 };
-    let t581 = if t49 != 0.0 { if t47 != 0.0 { -t575 } else { 0.0 } } else { -t579 };
-    let t582 = t85 * t581;
-    let t583 = p[136] * t582;
-    let t584 = if t49 != 0.0 { t583 } else { 0.0 };
-    let t585 = if t47 != 0.0 { 0.0 } else { t584 };
-    let t586 = t39 * t574 + t32 * t585;
-    let t587 = -t565;
-    let t588 = if t49 != 0.0 { 0.0 } else { t572 };
-    let t589 = -t556;
-    let t591 = t32 * t551 + t39 * t549;
-    let t595 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t559 + t89 * t589 } else { t18 + t39 * t591 }
-    } else {
-        t105 * t569 + t94 * t587
-    };
-    let t596 = p[136] * t595;
-    let t597 = t96 * t596;
-    let t598 = if t49 != 0.0 { 0.0 } else { t597 };
-    let t599 = t269 * t587 + t105 * t588 + t598;
-    let t600 = if t62 != 0.0 { t599 } else { 0.0 };
-    let t601 = if t49 != 0.0 { 0.0 } else { t583 };
-    let t606 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t575 + t54 * t589 } else { t550 + t32 * t591 }
-    } else {
-        t105 * t579 + t75 * t587
-    };
-    let t607 = p[136] * t606;
-    let t608 = -(t96 * t607);
-    let t609 = if t49 != 0.0 { 0.0 } else { t608 };
-    let t610 = t273 * t587 + t105 * t601 - t609;
-    let t611 = if t62 != 0.0 { t610 } else { 0.0 };
-    let t617 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t614 = if t187 != 0.0 {
-            0.0
-        } else {
-            let t612 = t272 * t549 + t58 * t600 + (t276 * t551 + t57 * t611);
-            t186 * t612 + t277 * -(t64 * t567 + t566 * t292)
-        };
-        let t615 = t269 * t569 + t94 * t588 + (t273 * t579 + t75 * t601);
-        t188 * (t614 - t615) + t280 * (t565 * t296)
-    };
-    let t618 = t282 * t549 + t58 * t617;
-    let t619 = t618 + (t272 * t567 + t64 * t600 + t618);
-    let t620 = if t47 != 0.0 { t573 } else { 0.0 };
-    let t621 = if t49 != 0.0 { t597 } else { 0.0 };
-    let t622 = if t47 != 0.0 { t621 } else { 0.0 };
-    let t623 = t308 * t589 + t101 * t620 + t622;
-    let t624 = if t47 != 0.0 { t584 } else { 0.0 };
-    let t625 = if t49 != 0.0 { t608 } else { 0.0 };
-    let t626 = if t47 != 0.0 { t625 } else { 0.0 };
-    let t627 = t309 * t589 + t101 * t624 - t626;
-    let t633 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t630 = if t172 != 0.0 {
-            0.0
-        } else {
-            let t628 = t311 * t549 + t16 * t623 + (t313 * t551 + t20 * t627);
-            t171 * t628 + t314 * -(t53 * t558 + t557 * t327)
-        };
-        let t631 = t308 * t559 + t89 * t620 + (t309 * t575 + t54 * t624);
-        t173 * (t630 - t631) + t317 * (t556 * t331)
-    };
-    let t634 = t319 * t549 + t16 * t633;
-    let t635 = t634 + (t311 * t558 + t53 * t623 + t634);
-    let t636 = t39 * t586 - t574 + t619 + t635;
-    let t637 = -t636;
-    let t638 = t282 * t551 + t57 * t617;
-    let t639 = t638 + (t276 * t567 + t64 * t611 + t638);
-    let t640 = t319 * t551 + t20 * t633;
-    let t641 = t640 + (t313 * t558 + t53 * t627 + t640);
-    let t642 = t32 * t586 - t585 + t639 + t641;
-    let t643 = -t642;
-    let t644 = t57 * t282;
-    let t645 = t20 * t319;
-    let t646 = t645 + (t5 * t366 + t53 * t313 + t645) + t4 * t306;
-    let t647 = t32 * t100 - t88 + (t644 + (t64 * t276 + t644)) + t646;
-    let t648 = -t17;
-    w[113] = t648;
-    out[21] = x[3] * t548 * t375 + t17 * (x[3] * t637)
-        + (t375 * (x[3] * t643) + x[3] * -t647 * t648);
-    out[22] = t17 * t548 + t14 * t637 + (t14 * t647 + t17 * t643);
-    let t650 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t599 } } else { 0.0 };
-    let t652 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t610 } } else { 0.0 };
-    let t656 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t654 = if t199 != 0.0 { 0.0 } else { t198 * (t66 * t650 + t36 * t652) };
-        t200 * t654
-    };
-    let t657 = t36 * t656;
-    let t658 = t99 * t591 + t40 * t574 + (t100 * t549 + t15 * t586);
-    let t659 = if t47 != 0.0 { 0.0 } else { t625 };
-    let t660 = t658 + t659;
-    let t661 = if t23 != 0.0 { 0.0 } else { t660 };
-    let t662 = t13 * t661;
-    let t663 = t88 * t591 + t40 * t585 + (t100 * t551 + t19 * t586);
-    let t664 = if t47 != 0.0 { 0.0 } else { t621 };
-    let t665 = t663 + t664;
-    let t666 = if t23 != 0.0 { t665 } else { 0.0 };
-    let t667 = t13 * t666;
-    let t668 = if t23 != 0.0 { 0.0 } else { t665 };
-    let t669 = t13 * t668;
-    let t670 = t667 - t669;
-    let t671 = if t23 != 0.0 { t660 } else { 0.0 };
-    let t672 = t13 * t671;
-    let t673 = t672 - t662;
-    let t675 = if t11 != 0.0 { 0.0 } else { t140 * (t4 * t670 + t5 * t673) };
-    let t678 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t676 = t30 * t668 + t28 * t666 + t37 * t661 + t34 * t671;
-        t147 * t676
-    };
-    let t679 = t675 + t678;
-    let t680 = t4 * t679;
-    let t681 = t25 * t670 + 4.0 * -t639 + t8 * t672 + t368 * t549;
-    let t682 = t680 + (t681 + t306 * t551 + p[134] * -t641 + t680);
-    out[23] = t657 + (t72 * t652 + t657) + t8 * -t662 - t682;
-    let t683 = t66 * t656;
-    let t684 = t5 * t679;
-    let t685 = t8 * (-t669 - t667) + 4.0 * -t619 + t25 * t673;
-    let t686 = t685 + t366 * t551 + t306 * t549 + p[134] * -t635;
-    out[24] = t683 + (t72 * t650 + t683) - (t684 + (t686 + t684));
-    out[25] = t582 + t642;
-    out[26] = t571 + t636;
-    let t687 = -t581;
-    let t688 = if p[15] != 0.0 { t687 } else { 0.0 };
-    out[27] = t84 * t688;
-    let t689 = if p[15] != 0.0 { t570 } else { 0.0 };
-    out[28] = t84 * t689;
-    let t692 = if p[15] != 0.0 {
-        let t690 = t381 * t607 + t126 * t687 + (t108 * t570 + t95 * t596);
-        -t690
-    } else {
-        0.0
-    };
-    let t693 = t81 * (t692 + (x[13] * t688 + x[14] * t689)) + t109 * t689;
-    out[29] = t693 + t127 * t688;
-    let t697 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t694 = t20 * t648;
-        let t695 = t16 * t375;
-        t694 + t694 + (t695 + t695)
-    };
-    let t698 = t173 * t697;
-    w[114] = t698;
-    let t699 = if t172 != 0.0 { 0.0 } else { t698 };
-    w[115] = t699;
-    let t700 = t171 * t699;
-    w[116] = t700;
-    let t701 = t53 * t375 + t16 * t700;
-    w[117] = t701;
-    let t706 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t703 = t57 * t648;
-        let t704 = t58 * t375;
-        t703 + t703 + (t704 + t704)
-    };
-    let t707 = t188 * t706;
-    let t708 = if t187 != 0.0 { 0.0 } else { t707 };
-    let t709 = t186 * t708;
-    w[118] = t709;
-    let t711 = if t62 != 0.0 { t64 * t375 + t58 * t709 } else { 0.0 };
-    let t712 = if t49 != 0.0 { if t47 != 0.0 { t701 } else { 0.0 } } else { t711 };
-    w[119] = t712;
-    let t713 = t96 * t712;
-    w[120] = t713;
-    let t714 = p[136] * t713;
-    let t715 = if t49 != 0.0 { t714 } else { 0.0 };
-    let t716 = if t47 != 0.0 { 0.0 } else { t715 };
-    w[121] = t716;
-    let t717 = t53 * t648 + t20 * t700;
-    w[122] = t717;
-    let t721 = if t62 != 0.0 { t64 * t648 + t57 * t709 } else { 0.0 };
-    let t723 = if t49 != 0.0 { if t47 != 0.0 { -t717 } else { 0.0 } } else { -t721 };
-    w[123] = t723;
-    let t724 = t85 * t723;
-    w[124] = t724;
-    let t725 = p[136] * t724;
-    let t726 = if t49 != 0.0 { t725 } else { 0.0 };
-    let t727 = if t47 != 0.0 { 0.0 } else { t726 };
-    w[125] = t727;
-    let t728 = t39 * t716 + t32 * t727;
-    w[126] = t728;
-    let t729 = -t707;
-    let t730 = if t49 != 0.0 { 0.0 } else { t714 };
-    let t731 = -t698;
-    w[127] = t731;
-    let t733 = t32 * t648 + t39 * t375;
-    w[128] = t733;
-    let t737 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t701 + t89 * t731 } else { t14 + t39 * t733 }
-    } else {
-        t105 * t711 + t94 * t729
-    };
-    let t738 = p[136] * t737;
-    w[129] = t738;
-    let t739 = t96 * t738;
-    let t740 = if t49 != 0.0 { 0.0 } else { t739 };
-    let t741 = t269 * t729 + t105 * t730 + t740;
-    w[130] = t741;
-    let t742 = if t62 != 0.0 { t741 } else { 0.0 };
-    let t743 = if t49 != 0.0 { 0.0 } else { t725 };
-    let t748 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t717 + t54 * t731 } else { t17 + t32 * t733 }
-    } else {
-        t105 * t721 + t75 * t729
-    };
-    let t749 = p[136] * t748;
-    w[131] = t749;
-    let t750 = -(t96 * t749);
-    let t751 = if t49 != 0.0 { 0.0 } else { t750 };
-    let t752 = t273 * t729 + t105 * t743 - t751;
-    w[132] = t752;
-    let t753 = if t62 != 0.0 { t752 } else { 0.0 };
-    w[133] = t753;
-    let t759 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t756 = if t187 != 0.0 {
-            0.0
-        } else {
-            let t754 = t272 * t375 + t58 * t742 + (t276 * t648 + t57 * t753);
-            t186 * t754 + t277 * -(t64 * t709 + t708 * t292)
-        };
-        let t757 = t269 * t711 + t94 * t730 + (t273 * t721 + t75 * t743);
-        t188 * (t756 - t757) + t280 * (t707 * t296)
-    };
-    w[134] = t759;
-    let t760 = t282 * t375 + t58 * t759;
-    let t761 = t760 + (t272 * t709 + t64 * t742 + t760);
-    w[135] = t761;
-    let t762 = if t47 != 0.0 { t715 } else { 0.0 };
-    w[136] = t762;
-    let t763 = if t49 != 0.0 { t739 } else { 0.0 };
-    w[137] = t763;
-    let t764 = if t47 != 0.0 { t763 } else { 0.0 };
-    let t765 = t308 * t731 + t101 * t762 + t764;
-    w[138] = t765;
-    let t766 = if t47 != 0.0 { t726 } else { 0.0 };
-    w[139] = t766;
-    let t767 = if t49 != 0.0 { t750 } else { 0.0 };
-    w[140] = t767;
-}
-/// Part 1 of [`human_hess`] (its statements 600..1200).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn human_hess_part_1(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t7 = w[2];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t14 = w[6];
-    let t15 = w[7];
-    let t16 = w[8];
-    let t17 = w[9];
-    let t19 = w[10];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t36 = w[18];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t40 = w[21];
-    let t47 = w[22];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t70 = w[31];
-    let t72 = w[32];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t88 = w[37];
-    let t89 = w[38];
-    let t95 = w[40];
-    let t99 = w[42];
-    let t100 = w[43];
-    let t101 = w[44];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t147 = w[64];
-    let t171 = w[67];
-    let t172 = w[68];
-    let t173 = w[69];
-    let t174 = w[70];
-    let t198 = w[75];
-    let t199 = w[76];
-    let t200 = w[77];
-    let t201 = w[78];
-    let t276 = w[84];
-    let t282 = w[87];
-    let t306 = w[92];
-    let t308 = w[93];
-    let t309 = w[94];
-    let t311 = w[95];
-    let t313 = w[96];
-    let t314 = w[97];
-    let t317 = w[98];
-    let t319 = w[99];
-    let t327 = w[100];
-    let t331 = w[101];
-    let t366 = w[109];
-    let t368 = w[110];
-    let t375 = w[111];
-    let t381 = w[112];
-    let t648 = w[113];
-    let t698 = w[114];
-    let t699 = w[115];
-    let t700 = w[116];
-    let t701 = w[117];
-    let t709 = w[118];
-    let t712 = w[119];
-    let t713 = w[120];
-    let t716 = w[121];
-    let t717 = w[122];
-    let t723 = w[123];
-    let t724 = w[124];
-    let t727 = w[125];
-    let t728 = w[126];
-    let t731 = w[127];
-    let t733 = w[128];
-    let t738 = w[129];
-    let t741 = w[130];
-    let t749 = w[131];
-    let t752 = w[132];
-    let t753 = w[133];
-    let t759 = w[134];
-    let t761 = w[135];
-    let t762 = w[136];
-    let t763 = w[137];
-    let t765 = w[138];
-    let t766 = w[139];
-    let t767 = w[140];
-    let t768 = if t47 != 0.0 { t767 } else { 0.0 };
-    let t769 = t309 * t731 + t101 * t766 - t768;
-    let t775 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t772 = if t172 != 0.0 {
-            0.0
-        } else {
-            let t770 = t311 * t375 + t16 * t765 + (t313 * t648 + t20 * t769);
-            t171 * t770 + t314 * -(t53 * t700 + t699 * t327)
-        };
-        let t773 = t308 * t701 + t89 * t762 + (t309 * t717 + t54 * t766);
-        t173 * (t772 - t773) + t317 * (t698 * t331)
-    };
-    let t776 = t319 * t375 + t16 * t775;
-    let t777 = t776 + (t311 * t700 + t53 * t765 + t776);
-    let t778 = t39 * t728 - t716 + t761 + t777;
-    let t779 = t282 * t648 + t57 * t759;
-    let t780 = t779 + (t276 * t709 + t64 * t753 + t779);
-    let t781 = t319 * t648 + t20 * t775;
-    let t782 = t781 + (t313 * t700 + t53 * t769 + t781);
-    let t783 = t32 * t728 - t727 + t780 + t782;
-    out[30] = t14 * -t778 + t17 * -t783;
-    let t785 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t741 } } else { 0.0 };
-    let t787 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t752 } } else { 0.0 };
-    let t791 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t789 = if t199 != 0.0 { 0.0 } else { t198 * (t66 * t785 + t36 * t787) };
-        t200 * t789
-    };
-    let t792 = t36 * t791;
-    let t793 = t99 * t733 + t40 * t716 + (t100 * t375 + t15 * t728);
-    let t794 = if t47 != 0.0 { 0.0 } else { t767 };
-    let t795 = t793 + t794;
-    let t796 = if t23 != 0.0 { 0.0 } else { t795 };
-    let t797 = t13 * t796;
-    let t798 = t88 * t733 + t40 * t727 + (t100 * t648 + t19 * t728);
-    let t799 = if t47 != 0.0 { 0.0 } else { t763 };
-    let t800 = t798 + t799;
-    let t801 = if t23 != 0.0 { t800 } else { 0.0 };
-    let t802 = t13 * t801;
-    let t803 = if t23 != 0.0 { 0.0 } else { t800 };
-    let t804 = t13 * t803;
-    let t805 = t802 - t804;
-    let t806 = if t23 != 0.0 { t795 } else { 0.0 };
-    let t807 = t13 * t806;
-    let t808 = t807 - t797;
-    let t810 = if t11 != 0.0 { 0.0 } else { t140 * (t4 * t805 + t5 * t808) };
-    let t813 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t811 = t30 * t803 + t28 * t801 + t37 * t796 + t34 * t806;
-        t147 * t811
-    };
-    let t814 = t810 + t813;
-    let t815 = t4 * t814;
-    let t816 = t25 * t805 + 4.0 * -t780 + t8 * t807 + t368 * t375;
-    let t817 = t815 + (t816 + t306 * t648 + p[134] * -t782 + t815);
-    out[31] = t792 + (t72 * t787 + t792) + t8 * -t797 - t817;
-    let t818 = t66 * t791;
-    let t819 = t5 * t814;
-    let t820 = t8 * (-t804 - t802) + 4.0 * -t761 + t25 * t808;
-    let t821 = t820 + t366 * t648 + t306 * t375 + p[134] * -t777;
-    out[32] = t818 + (t72 * t785 + t818) - (t819 + (t821 + t819));
-    out[33] = t724 + t783;
-    out[34] = t713 + t778;
-    let t822 = -t723;
-    let t823 = if p[15] != 0.0 { t822 } else { 0.0 };
-    out[35] = t84 * t823;
-    let t824 = if p[15] != 0.0 { t712 } else { 0.0 };
-    out[36] = t84 * t824;
-    let t827 = if p[15] != 0.0 {
-        let t825 = t381 * t749 + t126 * t822 + (t108 * t712 + t95 * t738);
-        -t825
-    } else {
-        0.0
-    };
-    let t828 = t81 * (t827 + (x[13] * t823 + x[14] * t824)) + t109 * t824;
-    out[37] = t828 + t127 * t823;
-    let t829 = p[28] - p[26];
-    let t830 = p[29] - p[27];
-    let t831 = t829 * t829 + t830 * t830;
-    let t832: f64 = if t831 < 1e-20 { 1.0 } else { 0.0 };
-    w[6] = t832;
-    let t833 = p[27] - x[8];
-    w[9] = t833;
-    let t834 = t830 * (p[26] - x[7]) - t829 * t833;
-    let t835: f64 = if t834 < 0.0 { 1.0 } else { 0.0 };
-    let t836 = if t832 != 0.0 { 1.0 } else { t835 };
-    let t837 = if t836 != 0.0 { p[28] } else { p[26] };
-    let t838 = if t836 != 0.0 { p[26] } else { p[28] };
-    let t839 = t837 - t838;
-    let t840 = if t836 != 0.0 { p[29] } else { p[27] };
-    let t841 = if t836 != 0.0 { p[27] } else { p[29] };
-    let t842 = t840 - t841;
-    let t843 = t839 * t839 + t842 * t842;
-    let t844: f64 = if t843 < 1e-20 { 1.0 } else { 0.0 };
-    let t845 = t838 - x[7];
-    w[111] = t845;
-    let t846 = t841 - x[8];
-    let t849 = if t844 != 0.0 {
-        0.0
-    } else {
-        let t847 = if 1e-20 > t843 { 1e-20 } else { t843 };
-        -(t845 * t839 + t846 * t842) / t847
-    };
-    let t850: f64 = if t849 < 0.0 { 1.0 } else { 0.0 };
-    let t851 = x[7] - t838;
-    let t852 = t851 - t839 * t849;
-    let t853 = x[8] - t841;
-    w[113] = t853;
-    let t854 = t853 - t842 * t849;
-    let t855 = t852 * t852 + t854 * t854;
-    let t856 = t7 * t7;
-    w[114] = t856;
-    let t857: f64 = if t855 <= t856 { 1.0 } else { 0.0 };
-    let t858 = if t850 != 0.0 { t857 } else { 0.0 };
-    w[115] = t858;
-    let t859 = x[7] - p[26];
-    w[116] = t859;
-    let t860 = t833 * t833 + t859 * t859;
-    let t861 = if 1e-24 > t860 { 1e-24 } else { t860 };
-    let t862 = t861.sqrt();
-    let t863: f64 = if 1e-12 < t862 { 1.0 } else { 0.0 };
-    w[117] = t863;
-    let t864 = if 1e-12 > t862 { 1e-12 } else { t862 };
-    let t865 = 1.0 / t864;
-    w[118] = t865;
-    let t868 = if 1e-24 > t831 { 1e-24 } else { t831 };
-    let t869 = t868.sqrt();
-    let t870: f64 = if 1e-12 < t869 { 1.0 } else { 0.0 };
-    let t871 = if 1e-12 > t869 { 1e-12 } else { t869 };
-    let t872 = 1.0 / t871;
-    let t877 = if t832 != 0.0 {
-        if t863 != 0.0 { t859 * t865 } else { -1.0 }
-    } else {
-        let t874 = if t870 != 0.0 { t830 * t872 } else { 0.0 };
-        if t835 != 0.0 { t874 } else { -t874 }
-    };
-    let t878 = -t877;
-    let t879 = if t858 != 0.0 { t877 } else { t878 };
-    let t880 = if t858 != 0.0 { t838 } else { t837 };
-    let t881 = t880 - x[7];
-    w[119] = t881;
-    let t882 = if t858 != 0.0 { t841 } else { t840 };
-    w[120] = t882;
-    let t883 = t882 - x[8];
-    w[121] = t883;
-    let t884 = t881 * t881 + t883 * t883;
-    let t885 = if 1e-20 > t884 { 1e-20 } else { t884 };
-    let t886 = 1.0 / t885;
-    w[122] = t886;
-    let t887 = t884 - t856;
-    let t888 = if 1e-24 > t887 { 1e-24 } else { t887 };
-    let t889 = t888.sqrt();
-    w[123] = t889;
-    let t890 = t881 * t889 + t7 * t883;
-    w[124] = t890;
-    let t891 = t886 * t890;
-    let t898 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t865 } else { 0.0 }
-    } else {
-        let t895 = if t870 != 0.0 { t829 * t872 } else { 1.0 };
-        if t835 != 0.0 { t895 } else { -t895 }
-    };
-    let t899 = -t898;
-    let t900 = if t858 != 0.0 { t898 } else { t899 };
-    let t901 = x[7] - t880;
-    let t902 = t7 * t901 + t883 * t889;
-    w[125] = t902;
-    let t903 = t886 * t902;
-    let t904 = t879 * t891 - t900 * t903;
-    let t905: f64 = if t904 <= 0.0 { 1.0 } else { 0.0 };
-    w[126] = t905;
-    let t906 = p[135] * t7;
-    w[127] = t906;
-    let t907: f64 = if 1.0 < t849 { 1.0 } else { 0.0 };
-    let t908 = if t907 != 0.0 { t857 } else { 0.0 };
-    let t910 = if t908 != 0.0 { if t858 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[128] = t910;
-    let t911 = if t910 != 0.0 { t837 } else { t838 };
-    let t912 = t911 - x[7];
-    w[129] = t912;
-    let t913 = if t910 != 0.0 { t840 } else { t841 };
-    w[130] = t913;
-    let t914 = t913 - x[8];
-    w[131] = t914;
-    let t915 = t912 * t912 + t914 * t914;
-    let t916 = if 1e-20 > t915 { 1e-20 } else { t915 };
-    let t917 = 1.0 / t916;
-    w[132] = t917;
-    let t918 = t915 - t856;
-    let t919 = if 1e-24 > t918 { 1e-24 } else { t918 };
-    let t920 = t919.sqrt();
-    w[133] = t920;
-    let t921 = t912 * t920 - t7 * t914;
-    w[134] = t921;
-    let t922 = t917 * t921;
-    let t923 = if t910 != 0.0 { t877 } else { t878 };
-    let t924 = -t923;
-    let t925 = t7 * t912 + t914 * t920;
-    w[135] = t925;
-    let t926 = t917 * t925;
-    let t927 = if t910 != 0.0 { t898 } else { t899 };
-    let t928 = -t927;
-    let t929 = t922 * t924 - t926 * t928;
-    let t930: f64 = if 0.0 <= t929 { 1.0 } else { 0.0 };
-    w[136] = t930;
-    let t931 = if t930 != 0.0 { t928 } else { t922 };
-    let t932 = p[135] * t912;
-    let t933 = x[9] - t932;
-    w[137] = t933;
-    let t934 = if t930 != 0.0 { t924 } else { t926 };
-    let t935 = p[135] * t914;
-    let t936 = x[10] - t935;
-    w[138] = t936;
-    let t937 = t931 * t933 + t934 * t936;
-    let t938: f64 = if t937 < 0.0 { 1.0 } else { 0.0 };
-    let t942 = if t938 != 0.0 {
-        1e300
-    } else {
-        let t939 = x[9] - (t932 + t931 * t937);
-        let t940 = x[10] - (t935 + t934 * t937);
-        t939 * t939 + t940 * t940
-    };
-    let t943 = if t905 != 0.0 { t900 } else { t891 };
-    let t944 = p[135] * t881;
-    let t945 = x[9] - t944;
-    w[139] = t945;
-    let t946 = if t905 != 0.0 { t879 } else { t903 };
-    let t947 = p[135] * t883;
-    let t948 = x[10] - t947;
-    w[140] = t948;
-    let t949 = t943 * t945 + t946 * t948;
-    let t950: f64 = if t949 < 0.0 { 1.0 } else { 0.0 };
-    let t954 = if t950 != 0.0 {
-        1e300
-    } else {
-        let t951 = x[9] - (t944 + t943 * t949);
-        let t952 = x[10] - (t947 + t946 * t949);
-        t951 * t951 + t952 * t952
-    };
-    let t955: f64 = if t942 <= t954 { 1.0 } else { 0.0 };
-    w[141] = t955;
-    let t956 = if t858 != 0.0 { 1.0 } else { t910 };
-    let t957 = if t956 != 0.0 { 1.0 } else { t844 };
-    let t958 = t944 - t932;
-    let t959 = t947 - t935;
-    let t963 = if t957 != 0.0 {
-        0.5
-    } else {
-        let t960 = t958 * t958 + t959 * t959;
-        let t961 = if 1e-20 > t960 { 1e-20 } else { t960 };
-        (t958 * t933 + t959 * t936) / t961
-    };
-    let t964: f64 = if t963 < 0.0 { 1.0 } else { 0.0 };
-    let t965: f64 = if 1.0 < t963 { 1.0 } else { 0.0 };
-    let t966 = if t964 != 0.0 { 1.0 } else { t965 };
-    let t967 = if t966 != 0.0 { 1.0 } else { t957 };
-    let t971 = if t967 != 0.0 {
-        1e300
-    } else {
-        let t968 = x[9] - (t932 + t958 * t963);
-        let t969 = x[10] - (t935 + t959 * t963);
-        t968 * t968 + t969 * t969
-    };
-    let t973 = if t971 <= t942 { if t971 <= t954 { 1.0 } else { 0.0 } } else { 0.0 };
-    w[142] = t973;
-    let t974 = if t965 != 0.0 { t950 } else { 0.0 };
-    w[143] = t974;
-    let t975 = if t964 != 0.0 { t938 } else { 0.0 };
-    let t978 = if t975 != 0.0 {
-        1.0
-    } else {
-        let t976 = if t957 != 0.0 { t938 } else { 0.0 };
-        if t976 != 0.0 { t950 } else { 0.0 }
-    };
-    w[144] = t978;
-    let t980 = if 0.0 <= t849 { if t849 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t981 = if t980 != 0.0 { t857 } else { 0.0 };
-    w[145] = t981;
-    let t982 = t837 - x[7];
-    w[146] = t982;
-    let t983 = t982 * t982;
-    let t984 = t840 - x[8];
-    let t987 = if t907 != 0.0 {
-        let t985 = t983 + t984 * t984;
-        if t985 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[147] = t987;
-    let t988 = t845 * t845;
-    let t991 = if t850 != 0.0 {
-        let t989 = t988 + t846 * t846;
-        if t989 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[148] = t991;
-    let t992 = t988 + t853 * t853;
-    let t993 = if 1e-24 > t992 { 1e-24 } else { t992 };
-    let t994 = t993.sqrt();
-    let t995: f64 = if 1e-12 < t994 { 1.0 } else { 0.0 };
-    w[149] = t995;
-    let t996 = if 1e-12 > t994 { 1e-12 } else { t994 };
-    let t997 = 1.0 / t996;
-    w[150] = t997;
-    let t1000 = x[8] - t840;
-    w[151] = t1000;
-    let t1001 = t983 + t1000 * t1000;
-    let t1002 = if 1e-24 > t1001 { 1e-24 } else { t1001 };
-    let t1003 = t1002.sqrt();
-    let t1004: f64 = if 1e-12 < t1003 { 1.0 } else { 0.0 };
-    w[152] = t1004;
-    let t1005 = if 1e-12 > t1003 { 1e-12 } else { t1003 };
-    let t1006 = 1.0 / t1005;
-    w[153] = t1006;
-    let t1009 = t933 * t933 + t936 * t936;
-    let t1010 = if 1e-24 > t1009 { 1e-24 } else { t1009 };
-    let t1011 = t1010.sqrt();
-    let t1012: f64 = if 1e-12 < t1011 { 1.0 } else { 0.0 };
-    w[154] = t1012;
-    let t1013 = if 1e-12 > t1011 { 1e-12 } else { t1011 };
-    let t1014 = 1.0 / t1013;
-    w[155] = t1014;
-    let t1016 = if t1012 != 0.0 { t933 * t1014 } else { t878 };
-    let t1018 = t945 * t945 + t948 * t948;
-    let t1019 = if 1e-24 > t1018 { 1e-24 } else { t1018 };
-    let t1020 = t1019.sqrt();
-    let t1021: f64 = if 1e-12 < t1020 { 1.0 } else { 0.0 };
-    w[156] = t1021;
-    let t1022 = if 1e-12 > t1020 { 1e-12 } else { t1020 };
-    let t1023 = 1.0 / t1022;
-    w[157] = t1023;
-    let t1025 = if t1021 != 0.0 { t945 * t1023 } else { t878 };
-    let t1034 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t997 } else { t878 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t1006 } else { t878 }
-        } else {
-            if t981 != 0.0 {
-                t878
-            } else {
-                if t978 != 0.0 {
-                    -t1016
-                } else {
-                    if t974 != 0.0 {
-                        -t1025
-                    } else {
-                        if t973 != 0.0 {
-                            t878
-                        } else {
-                            if t955 != 0.0 { t934 } else { -t946 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[158] = t1034;
-    let t1038 = if t836 != 0.0 {
-        1.0
-    } else {
-        let t1035 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
-        if t1035 < 0.0 { if t835 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
-    };
-    let t1050 = if t1038 != 0.0 {
-        if t991 != 0.0 {
-            1.0
-        } else {
-            if t987 != 0.0 {
-                let t1039 = t878 * t982 - t899 * t984;
-                if 0.0 <= t1039 { 1.0 } else { 0.0 }
-            } else {
-                if t981 != 0.0 {
-                    1.0
-                } else {
-                    let t1041 = if t978 != 0.0 { 1.0 } else { t974 };
-                    let t1042 = if t1041 != 0.0 { 1.0 } else { t973 };
-                    if t1042 != 0.0 {
-                        1.0
-                    } else {
-                        if t955 != 0.0 {
-                            if t930 != 0.0 { 0.0 } else { 1.0 }
-                        } else {
-                            if t905 != 0.0 { 0.0 } else { 1.0 }
-                        }
-                    }
-                }
-            }
-        }
-    } else {
-        0.0
-    };
-    let t1051 = t1050 * (p[15] * p[30]);
-    w[159] = t1051;
-    let t1052 = p[149] * p[166];
-    let t1053 = p[167] * t1052;
-    let t1054 = if t1053 != 0.0 { 0.0 } else { p[189] };
-    let t1055 = if t1052 != 0.0 { 0.0 } else { p[182] };
-    w[160] = t1055;
-    let t1057 = if p[167] != 0.0 {
-        if t1052 != 0.0 { p[182] } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1058 = t1054 + x[20] * t1055 + t1057;
-    w[161] = t1058;
-    let t1059 = if t1051 != 0.0 { t1058 } else { 0.0 };
-    w[162] = t1059;
-    let t1063 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1034 * t1059 } }
-    };
-    let t1064 = if t978 != 0.0 { 0.0 } else { t1063 };
-    let t1065 = if t974 != 0.0 { 0.0 } else { t1064 };
-    let t1066 = if t973 != 0.0 { 0.0 } else { t1065 };
-    let t1067 = if t955 != 0.0 { 0.0 } else { t1066 };
-    let t1079 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t932 + t906 * t1016
-                } else {
-                    if t974 != 0.0 {
-                        t944 + t906 * t1025
-                    } else {
-                        if t973 != 0.0 {
-                            t932 + t906 * t877
-                        } else {
-                            if t955 != 0.0 {
-                                t932 + t906 * -t934
-                            } else {
-                                t944 + t906 * t946
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[163] = t1079;
-    let t1080 = -t1059;
-    w[164] = t1080;
-    let t1082 = if t1051 != 0.0 { x[13] * t1058 + x[20] * t127 } else { 0.0 };
-    let t1083 = -(t1079 * t1080 + t1082);
-    let t1084 = if t991 != 0.0 { 0.0 } else { t1083 };
-    let t1085 = if t987 != 0.0 { 0.0 } else { t1084 };
-    let t1086 = if t981 != 0.0 { 0.0 } else { t1085 };
-    let t1087 = if t978 != 0.0 { 0.0 } else { t1086 };
-    let t1088 = if t974 != 0.0 { 0.0 } else { t1087 };
-    let t1089 = if t973 != 0.0 { 0.0 } else { t1088 };
-    let t1090 = if t955 != 0.0 { 0.0 } else { t1089 };
-    let t1091 = t906 * t1067 - t1090;
-    let t1092 = if t905 != 0.0 { 0.0 } else { t1091 };
-    w[165] = t1092;
-    let t1093 = t886 / t885;
-    let t1094 = -t1093;
-    w[166] = t1094;
-    let t1095: f64 = if t884 < 1e-20 { 1.0 } else { 0.0 };
-    w[167] = t1095;
-    let t1096 = t901 + t901;
-    let t1097 = if t1095 != 0.0 { 0.0 } else { t1096 };
-    let t1098 = t1094 * t1097;
-    let t1099 = t997 / t996;
-    let t1100 = -t1099;
-    w[168] = t1100;
-    let t1101: f64 = if t994 < 1e-12 { 1.0 } else { 0.0 };
-    w[169] = t1101;
-    let t1102 = 0.5 / t994;
-    w[170] = t1102;
-    let t1103: f64 = if t992 < 1e-24 { 1.0 } else { 0.0 };
-    w[171] = t1103;
-    let t1105 = if t1103 != 0.0 { 0.0 } else { t851 + t851 };
-    let t1106 = t1102 * t1105;
-    let t1107 = if t1101 != 0.0 { 0.0 } else { t1106 };
-    let t1108 = t1100 * t1107;
-    w[172] = t1108;
-    let t1110 = t865 / t864;
-    let t1111 = -t1110;
-    w[173] = t1111;
-    let t1112: f64 = if t862 < 1e-12 { 1.0 } else { 0.0 };
-    w[174] = t1112;
-    let t1113 = 0.5 / t862;
-    w[175] = t1113;
-    let t1114: f64 = if t860 < 1e-24 { 1.0 } else { 0.0 };
-    w[176] = t1114;
-    let t1116 = if t1114 != 0.0 { 0.0 } else { t859 + t859 };
-    let t1117 = t1113 * t1116;
-    let t1118 = if t1112 != 0.0 { 0.0 } else { t1117 };
-    let t1119 = t1111 * t1118;
-    w[177] = t1119;
-    let t1122 = if t832 != 0.0 {
-        if t863 != 0.0 { t865 + t859 * t1119 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1123 = -t1122;
-    let t1125 = t1006 / t1005;
-    let t1126 = -t1125;
-    w[178] = t1126;
-    let t1127: f64 = if t1003 < 1e-12 { 1.0 } else { 0.0 };
-    w[179] = t1127;
-    let t1128 = 0.5 / t1003;
-    w[180] = t1128;
-    let t1129: f64 = if t1001 < 1e-24 { 1.0 } else { 0.0 };
-    w[181] = t1129;
-    let t1132 = if t1129 != 0.0 {
-        0.0
-    } else {
-        let t1130 = x[7] - t837;
-        t1130 + t1130
-    };
-    let t1133 = t1128 * t1132;
-    let t1134 = if t1127 != 0.0 { 0.0 } else { t1133 };
-    let t1135 = t1126 * t1134;
-    w[182] = t1135;
-    let t1138 = p[135] * t1014;
-    w[183] = t1138;
-    let t1139 = t1014 / t1013;
-    let t1140 = -t1139;
-    w[184] = t1140;
-    let t1141: f64 = if t1011 < 1e-12 { 1.0 } else { 0.0 };
-    w[185] = t1141;
-    let t1142 = 0.5 / t1011;
-    w[186] = t1142;
-    let t1143: f64 = if t1009 < 1e-24 { 1.0 } else { 0.0 };
-    w[187] = t1143;
-    let t1146 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t1144 = p[135] * t933;
-        t1144 + t1144
-    };
-    let t1147 = t1142 * t1146;
-    let t1148 = if t1141 != 0.0 { 0.0 } else { t1147 };
-    let t1149 = t1140 * t1148;
-    w[188] = t1149;
-    let t1151 = if t1012 != 0.0 { t1138 + t933 * t1149 } else { t1123 };
-    let t1153 = p[135] * t1023;
-    w[189] = t1153;
-    let t1154 = t1023 / t1022;
-    let t1155 = -t1154;
-    w[190] = t1155;
-    let t1156: f64 = if t1020 < 1e-12 { 1.0 } else { 0.0 };
-    w[191] = t1156;
-    let t1157 = 0.5 / t1020;
-    w[192] = t1157;
-    let t1158: f64 = if t1018 < 1e-24 { 1.0 } else { 0.0 };
-    w[193] = t1158;
-    let t1161 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t1159 = p[135] * t945;
-        t1159 + t1159
-    };
-    let t1162 = t1157 * t1161;
-    let t1163 = if t1156 != 0.0 { 0.0 } else { t1162 };
-    let t1164 = t1155 * t1163;
-    w[194] = t1164;
-    let t1166 = if t1021 != 0.0 { t1153 + t945 * t1164 } else { t1123 };
-    let t1170 = t917 / t916;
-    let t1171 = -t1170;
-    w[195] = t1171;
-    let t1172: f64 = if t915 < 1e-20 { 1.0 } else { 0.0 };
-    w[196] = t1172;
-    let t1173 = x[7] - t911;
-    let t1174 = t1173 + t1173;
-    let t1175 = if t1172 != 0.0 { 0.0 } else { t1174 };
-    let t1176 = t1171 * t1175;
-    let t1177 = 0.5 / t920;
-    w[197] = t1177;
-    let t1178: f64 = if t918 < 1e-24 { 1.0 } else { 0.0 };
-    w[198] = t1178;
-    let t1179 = if t1178 != 0.0 { 0.0 } else { t1174 };
-    let t1180 = t1177 * t1179;
-    w[199] = t1180;
-    let t1181 = t914 * t1180 - t7;
-    let t1183 = if t930 != 0.0 {
-        let t1168 = if t910 != 0.0 { t1122 } else { t1123 };
-        -t1168
-    } else {
-        t925 * t1176 + t917 * t1181
-    };
-    let t1185 = 0.5 / t889;
-    w[200] = t1185;
-    let t1186: f64 = if t887 < 1e-24 { 1.0 } else { 0.0 };
-    w[201] = t1186;
-    let t1187 = if t1186 != 0.0 { 0.0 } else { t1096 };
-    let t1188 = t1185 * t1187;
-    w[202] = t1188;
-    let t1189 = t7 + t883 * t1188;
-    let t1191 = if t905 != 0.0 {
-        if t858 != 0.0 { t1122 } else { t1123 }
-    } else {
-        t902 * t1098 + t886 * t1189
-    };
-    let t1199 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t1108 - t997 } else { t1123 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t1135 - t1006 } else { t1123 }
-        } else {
-            if t981 != 0.0 {
-                t1123
-            } else {
-                if t978 != 0.0 {
-                    -t1151
-                } else {
-                    if t974 != 0.0 {
-                        -t1166
-                    } else {
-                        if t973 != 0.0 {
-                            t1123
-                        } else {
-                            if t955 != 0.0 { t1183 } else { -t1191 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[203] = t1199;
-    let t1203 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t1199 } }
-    };
-    let t1204 = if t978 != 0.0 { 0.0 } else { t1203 };
-    let t1205 = if t974 != 0.0 { 0.0 } else { t1204 };
-    let t1206 = if t973 != 0.0 { 0.0 } else { t1205 };
-    let t1207 = if t955 != 0.0 { 0.0 } else { t1206 };
-    let t1219 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t1151 - p[135]
-                } else {
-                    if t974 != 0.0 {
-                        t906 * t1166 - p[135]
-                    } else {
-                        if t973 != 0.0 {
-                            t906 * t1122 - p[135]
-                        } else {
-                            if t955 != 0.0 {
-                                t906 * -t1183 - p[135]
-                            } else {
-                                t906 * t1191 - p[135]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[204] = t1219;
-    let t1220 = -(t1080 * t1219);
-    let t1221 = if t991 != 0.0 { 0.0 } else { t1220 };
-    let t1222 = if t987 != 0.0 { 0.0 } else { t1221 };
-    let t1223 = if t981 != 0.0 { 0.0 } else { t1222 };
-    let t1224 = if t978 != 0.0 { 0.0 } else { t1223 };
-    let t1225 = if t974 != 0.0 { 0.0 } else { t1224 };
-    let t1226 = if t973 != 0.0 { 0.0 } else { t1225 };
-    let t1227 = if t955 != 0.0 { 0.0 } else { t1226 };
-    let t1228 = t906 * t1207 - t1227;
-    let t1229 = if t905 != 0.0 { 0.0 } else { t1228 };
-    let t1230 = t1092 * t1098 + t886 * t1229;
-    w[205] = t1230;
-    let t1231 = if t955 != 0.0 { t1089 } else { 0.0 };
-    let t1232 = if t955 != 0.0 { t1066 } else { 0.0 };
-    let t1233 = t1231 - t906 * t1232;
-    let t1234 = if t930 != 0.0 { 0.0 } else { t1233 };
-    w[206] = t1234;
-    let t1235 = if t955 != 0.0 { t1226 } else { 0.0 };
-    let t1236 = if t955 != 0.0 { t1206 } else { 0.0 };
-    let t1237 = t1235 - t906 * t1236;
-    let t1238 = if t930 != 0.0 { 0.0 } else { t1237 };
-    let t1239 = t1234 * t1176 + t917 * t1238;
-    w[207] = t1239;
-    let t1245 = if t1012 != 0.0 { t936 * t1014 } else { t898 };
-    let t1247 = if t1021 != 0.0 { t948 * t1023 } else { t898 };
-    let t1248 = -t943;
-    let t1255 = if t991 != 0.0 {
-        if t995 != 0.0 { t853 * t997 } else { t899 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t1000 * t1006 } else { t899 }
-        } else {
-            if t981 != 0.0 {
-                t899
-            } else {
-                if t978 != 0.0 {
-                    t1245
-                } else {
-                    if t974 != 0.0 {
-                        t1247
-                    } else {
-                        if t973 != 0.0 {
-                            t899
-                        } else {
-                            if t955 != 0.0 { t931 } else { t1248 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[208] = t1255;
-    let t1259 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1255 * t1080 } }
-    };
-    let t1260 = if t978 != 0.0 { 0.0 } else { t1259 };
-    let t1261 = if t974 != 0.0 { 0.0 } else { t1260 };
-    let t1262 = if t973 != 0.0 { 0.0 } else { t1261 };
-    let t1263 = if t955 != 0.0 { t1262 } else { 0.0 };
-    let t1275 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t935 + t906 * t1245
-                } else {
-                    if t974 != 0.0 {
-                        t947 + t906 * t1247
-                    } else {
-                        if t973 != 0.0 {
-                            t935 + t906 * t899
-                        } else {
-                            if t955 != 0.0 {
-                                t935 + t906 * t931
-                            } else {
-                                t947 + t906 * t1248
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[209] = t1275;
-    let t1277 = if t1051 != 0.0 { x[14] * t1058 + x[20] * t109 } else { 0.0 };
-    let t1278 = t1275 * t1080 + t1277;
-    let t1279 = if t991 != 0.0 { 0.0 } else { t1278 };
-    let t1280 = if t987 != 0.0 { 0.0 } else { t1279 };
-    let t1281 = if t981 != 0.0 { 0.0 } else { t1280 };
-    let t1282 = if t978 != 0.0 { 0.0 } else { t1281 };
-    let t1283 = if t974 != 0.0 { 0.0 } else { t1282 };
-    let t1284 = if t973 != 0.0 { 0.0 } else { t1283 };
-    let t1285 = if t955 != 0.0 { t1284 } else { 0.0 };
-    let t1286 = t906 * t1263 + t1285;
-    let t1287 = if t930 != 0.0 { 0.0 } else { t1286 };
-    w[210] = t1287;
-    let t1291 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t1119 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1292 = -t1291;
-    let t1297 = if t1012 != 0.0 { t936 * t1149 } else { t1291 };
-    let t1299 = if t1021 != 0.0 { t948 * t1164 } else { t1291 };
-    let t1302 = t912 * t1180 - t920;
-    let t1304 = if t930 != 0.0 {
-        let t1300 = if t910 != 0.0 { t1291 } else { t1292 };
-        -t1300
-    } else {
-        t921 * t1176 + t917 * t1302
-    };
-    let t1306 = t881 * t1188 - t889;
-    let t1308 = if t905 != 0.0 {
-        if t858 != 0.0 { t1291 } else { t1292 }
-    } else {
-        t890 * t1098 + t886 * t1306
-    };
-    let t1309 = -t1308;
-    let t1316 = if t991 != 0.0 {
-        if t995 != 0.0 { t853 * t1108 } else { t1292 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t1000 * t1135 } else { t1292 }
-        } else {
-            if t981 != 0.0 {
-                t1292
-            } else {
-                if t978 != 0.0 {
-                    t1297
-                } else {
-                    if t974 != 0.0 {
-                        t1299
-                    } else {
-                        if t973 != 0.0 {
-                            t1292
-                        } else {
-                            if t955 != 0.0 { t1304 } else { t1309 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[211] = t1316;
-    let t1320 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t1316 } }
-    };
-    let t1321 = if t978 != 0.0 { 0.0 } else { t1320 };
-    let t1322 = if t974 != 0.0 { 0.0 } else { t1321 };
-    let t1323 = if t973 != 0.0 { 0.0 } else { t1322 };
-    let t1324 = if t955 != 0.0 { t1323 } else { 0.0 };
-    w[212] = t1324;
-    let t1336 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t1297
-                } else {
-                    if t974 != 0.0 {
-                        t906 * t1299
-                    } else {
-                        if t973 != 0.0 {
-                            t906 * t1292
-                        } else {
-                            if t955 != 0.0 { t906 * t1304 } else { t906 * t1309 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[213] = t1336;
-    let t1337 = t1080 * t1336;
-    let t1338 = if t991 != 0.0 { 0.0 } else { t1337 };
-    let t1339 = if t987 != 0.0 { 0.0 } else { t1338 };
-    let t1340 = if t981 != 0.0 { 0.0 } else { t1339 };
-    let t1341 = if t978 != 0.0 { 0.0 } else { t1340 };
-    let t1342 = if t974 != 0.0 { 0.0 } else { t1341 };
-    let t1343 = if t973 != 0.0 { 0.0 } else { t1342 };
-    let t1344 = if t955 != 0.0 { t1343 } else { 0.0 };
-    let t1345 = t906 * t1324 + t1344;
-    let t1346 = if t930 != 0.0 { 0.0 } else { t1345 };
-    let t1347 = t1287 * t1176 + t917 * t1346;
-    w[214] = t1347;
-    let t1348 = t917 * t1287;
-    let t1349 = t917 * t1234;
-    w[215] = t1349;
-    let t1350 = t914 * t1349 + t912 * t1348;
-    w[216] = t1350;
-    let t1351 = -(t1177 / t920);
-    w[217] = t1351;
-    let t1353 = if t1178 != 0.0 {
-        0.0
-    } else {
-        t1177 * (t914 * t1239 + (t912 * t1347 - t1348)) + t1350 * (t1180 * t1351)
-    };
-    let t1355 = t925 * t1234 + t921 * t1287;
-    w[218] = t1355;
-    let t1356 = -(t1170 / t916);
-    w[219] = t1356;
-    let t1358 = if t1172 != 0.0 {
-        0.0
-    } else {
-        let t1354 = t1234 * t1181 + t925 * t1238 + (t1287 * t1302 + t921 * t1346);
-        t1171 * t1354 + t1355 * -(t917 * t1176 + t1175 * t1356)
-    };
-    let t1359 = t1353 + t1358;
-    w[220] = t1359;
-    let t1361 = if t1178 != 0.0 { 0.0 } else { t1350 * t1177 };
-    let t1363 = if t1172 != 0.0 { 0.0 } else { t1355 * t1171 };
-    let t1364 = t1361 + t1363;
-    w[221] = t1364;
-    let t1365 = t912 * t1359 - t1364;
-    let t1366 = t1365 + (t7 * t1239 + (t1348 * t1180 + t920 * t1347) + t1365);
-    let t1367 = if t978 != 0.0 { t1203 } else { 0.0 };
-    let t1368 = if t973 != 0.0 { t1205 } else { 0.0 };
-    let t1369 = if t978 != 0.0 { t1259 } else { 0.0 };
-    let t1370 = if t978 != 0.0 { t1281 } else { 0.0 };
-    let t1371 = t906 * t1369 + t1370;
-    let t1372 = if t1012 != 0.0 { t1371 } else { 0.0 };
-    w[222] = t1372;
-    let t1373 = if t978 != 0.0 { t1063 } else { 0.0 };
-    let t1374 = if t978 != 0.0 { t1086 } else { 0.0 };
-    let t1375 = t906 * t1373 - t1374;
-    let t1376 = if t1012 != 0.0 { t1375 } else { 0.0 };
-    w[223] = t1376;
-    let t1377 = t936 * t1372 + t933 * t1376;
-    w[224] = t1377;
-    let t1379 = if t1141 != 0.0 { 0.0 } else { t1377 * t1140 };
-    w[225] = t1379;
-    let t1381 = if t1143 != 0.0 { 0.0 } else { t1379 * t1142 };
-    w[226] = t1381;
-    let t1382 = p[135] * t1381;
-    w[227] = t1382;
-    let t1383 = if t978 != 0.0 { t1320 } else { 0.0 };
-    w[228] = t1383;
-    let t1384 = if t978 != 0.0 { t1340 } else { 0.0 };
-    let t1385 = t906 * t1383 + t1384;
-    let t1386 = if t1012 != 0.0 { t1385 } else { 0.0 };
-    w[229] = t1386;
-    let t1387 = if t978 != 0.0 { t1223 } else { 0.0 };
-    let t1388 = t906 * t1367 - t1387;
-    let t1389 = if t1012 != 0.0 { t1388 } else { 0.0 };
-    let t1390 = -(t1139 / t1013);
-    w[230] = t1390;
-    let t1393 = -(t1142 / t1011);
-    w[231] = t1393;
-    let t1395 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t1392 = if t1141 != 0.0 {
-            0.0
-        } else {
-            t1140 * (t936 * t1386 + (p[135] * t1376 + t933 * t1389))
-                + t1377 * -(t1014 * t1149 + t1148 * t1390)
-        };
-        t1142 * t1392 + t1379 * (t1147 * t1393)
-    };
-    w[232] = t1395;
-    let t1396 = t1382 + t933 * t1395;
-    let t1397 = t1396 + (t1376 * t1149 + t1014 * t1389 + t1396);
-    w[233] = t1397;
-    let t1398 = t7 * t1230 - (t1366 + p[135] * (t1367 + (t1368 + t1236) - t1397));
-    let t1399 = if t955 != 0.0 { 0.0 } else { t1262 };
-    let t1400 = if t955 != 0.0 { 0.0 } else { t1284 };
-    let t1401 = -(t906 * t1399 + t1400);
-    let t1402 = if t905 != 0.0 { 0.0 } else { t1401 };
-    w[234] = t1402;
-    let t1403 = if t955 != 0.0 { 0.0 } else { t1323 };
-    w[235] = t1403;
-    let t1404 = if t955 != 0.0 { 0.0 } else { t1343 };
-    let t1405 = -(t906 * t1403 + t1404);
-    let t1406 = if t905 != 0.0 { 0.0 } else { t1405 };
-    let t1407 = t1402 * t1098 + t886 * t1406;
-    w[236] = t1407;
-    let t1408 = t886 * t1402;
-    let t1409 = t886 * t1092;
-    w[237] = t1409;
-    let t1410 = t883 * t1409 + t881 * t1408;
-    w[238] = t1410;
-    let t1411 = -(t1185 / t889);
-    w[239] = t1411;
-    let t1413 = if t1186 != 0.0 {
-        0.0
-    } else {
-        t1185 * (t883 * t1230 + (t881 * t1407 - t1408)) + t1410 * (t1188 * t1411)
-    };
-    let t1415 = t902 * t1092 + t890 * t1402;
-    w[240] = t1415;
-    let t1416 = -(t1093 / t885);
-    w[241] = t1416;
-    let t1418 = if t1095 != 0.0 {
-        0.0
-    } else {
-        let t1414 = t1092 * t1189 + t902 * t1229 + (t1402 * t1306 + t890 * t1406);
-        t1094 * t1414 + t1415 * -(t886 * t1098 + t1097 * t1416)
-    };
-    let t1419 = t1413 + t1418;
-    w[242] = t1419;
-    let t1421 = if t1186 != 0.0 { 0.0 } else { t1410 * t1185 };
-    let t1423 = if t1095 != 0.0 { 0.0 } else { t1415 * t1094 };
-    let t1424 = t1421 + t1423;
-    w[243] = t1424;
-    let t1425 = t881 * t1419 - t1424;
-    let t1426 = if t974 != 0.0 { t1204 } else { 0.0 };
-    let t1427 = if t974 != 0.0 { t1260 } else { 0.0 };
-    let t1428 = if t974 != 0.0 { t1282 } else { 0.0 };
-    let t1429 = t906 * t1427 + t1428;
-    let t1430 = if t1021 != 0.0 { t1429 } else { 0.0 };
-    w[244] = t1430;
-    let t1431 = if t974 != 0.0 { t1064 } else { 0.0 };
-    let t1432 = if t974 != 0.0 { t1087 } else { 0.0 };
-    let t1433 = t906 * t1431 - t1432;
-    let t1434 = if t1021 != 0.0 { t1433 } else { 0.0 };
-    w[245] = t1434;
-    let t1435 = t948 * t1430 + t945 * t1434;
-    w[246] = t1435;
-    let t1437 = if t1156 != 0.0 { 0.0 } else { t1435 * t1155 };
-    w[247] = t1437;
-    let t1439 = if t1158 != 0.0 { 0.0 } else { t1437 * t1157 };
-    w[248] = t1439;
-    let t1440 = p[135] * t1439;
-    w[249] = t1440;
-    let t1441 = if t974 != 0.0 { t1321 } else { 0.0 };
-    w[250] = t1441;
-    let t1442 = if t974 != 0.0 { t1341 } else { 0.0 };
-    let t1443 = t906 * t1441 + t1442;
-    let t1444 = if t1021 != 0.0 { t1443 } else { 0.0 };
-    w[251] = t1444;
-    let t1445 = if t974 != 0.0 { t1224 } else { 0.0 };
-    let t1446 = t906 * t1426 - t1445;
-    let t1447 = if t1021 != 0.0 { t1446 } else { 0.0 };
-    let t1448 = -(t1154 / t1022);
-    w[252] = t1448;
-    let t1451 = -(t1157 / t1020);
-    w[253] = t1451;
-    let t1453 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t1450 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (t948 * t1444 + (p[135] * t1434 + t945 * t1447))
-                + t1435 * -(t1023 * t1164 + t1163 * t1448)
-        };
-        t1157 * t1450 + t1437 * (t1162 * t1451)
-    };
-    w[254] = t1453;
-    let t1454 = t1440 + t945 * t1453;
-    let t1455 = t1454 + (t1434 * t1164 + t1023 * t1447 + t1454);
-    w[255] = t1455;
-    let t1456 = t1425 + (t1408 * t1188 + t889 * t1407 + t1425)
-        + p[135] * (t1426 + t1207 - t1455);
-    let t1467 = if t987 != 0.0 { t1279 } else { 0.0 };
-    let t1469 = if t991 != 0.0 { t1278 } else { 0.0 };
-    let t1476 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1457 = if t1021 != 0.0 { 0.0 } else { t1429 };
-            let t1458 = if t1012 != 0.0 { 0.0 } else { t1371 };
-            let t1459 = if t905 != 0.0 { t1401 } else { 0.0 };
-            let t1460 = if t858 != 0.0 { t1459 } else { 0.0 };
-            let t1461 = if t930 != 0.0 { t1286 } else { 0.0 };
-            let t1462 = -t1461;
-            let t1463 = if t910 != 0.0 { t1462 } else { 0.0 };
-            let t1464 = if t973 != 0.0 { t1261 } else { 0.0 };
-            let t1465 = if t981 != 0.0 { t1280 } else { 0.0 };
-            let t1466 = if t973 != 0.0 { t1283 } else { 0.0 };
-            let t1468 = if t1004 != 0.0 { 0.0 } else { t1467 };
-            let t1470 = if t995 != 0.0 { 0.0 } else { t1469 };
-            let t1471 = if t858 != 0.0 { 0.0 } else { t1459 };
-            let t1472 = if t910 != 0.0 { 0.0 } else { t1462 };
-            let t1473 = t906 * t1464 + t1465 + t1466 + t1468 + t1470 + t1471 + t1472;
-            t1457 + t1458 + t1460 + t1463 - t1473
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[256] = t1476;
-    let t1487 = if t987 != 0.0 { t1084 } else { 0.0 };
-    let t1489 = if t991 != 0.0 { t1083 } else { 0.0 };
-    let t1496 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1477 = if t973 != 0.0 { t1065 } else { 0.0 };
-            let t1478 = if t905 != 0.0 { t1091 } else { 0.0 };
-            let t1479 = if t858 != 0.0 { t1478 } else { 0.0 };
-            let t1480 = if t930 != 0.0 { t1233 } else { 0.0 };
-            let t1481 = -t1480;
-            let t1482 = if t910 != 0.0 { t1481 } else { 0.0 };
-            let t1483 = if t981 != 0.0 { t1085 } else { 0.0 };
-            let t1484 = if t973 != 0.0 { t1088 } else { 0.0 };
-            let t1485 = if t1021 != 0.0 { 0.0 } else { t1433 };
-            let t1486 = if t1012 != 0.0 { 0.0 } else { t1375 };
-            let t1488 = if t1004 != 0.0 { 0.0 } else { t1487 };
-            let t1490 = if t995 != 0.0 { 0.0 } else { t1489 };
-            let t1491 = if t858 != 0.0 { 0.0 } else { t1478 };
-            let t1492 = if t910 != 0.0 { 0.0 } else { t1481 };
-            let t1493 = t1483 + t1484 + t1485 + t1486 + t1488 + t1490 + t1491 + t1492;
-            t906 * t1477 + t1479 + t1482 - t1493
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t1497 = t833 * t1476 + t859 * t1496;
-    w[257] = t1497;
-    let t1499 = if t1112 != 0.0 { 0.0 } else { t1497 * t1111 };
-    w[258] = t1499;
-    let t1501 = if t1114 != 0.0 { 0.0 } else { t1499 * t1113 };
-    w[259] = t1501;
-    let t1509 = if t973 != 0.0 { t1322 } else { 0.0 };
-    w[260] = t1509;
-    let t1512 = if t987 != 0.0 { t1338 } else { 0.0 };
-    let t1514 = if t991 != 0.0 { t1337 } else { 0.0 };
-    let t1521 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1502 = if t1021 != 0.0 { 0.0 } else { t1443 };
-            let t1503 = if t1012 != 0.0 { 0.0 } else { t1385 };
-            let t1504 = if t905 != 0.0 { t1405 } else { 0.0 };
-            let t1505 = if t858 != 0.0 { t1504 } else { 0.0 };
-            let t1506 = if t930 != 0.0 { t1345 } else { 0.0 };
-            let t1507 = -t1506;
-            let t1508 = if t910 != 0.0 { t1507 } else { 0.0 };
-            let t1510 = if t981 != 0.0 { t1339 } else { 0.0 };
-            let t1511 = if t973 != 0.0 { t1342 } else { 0.0 };
-            let t1513 = if t1004 != 0.0 { 0.0 } else { t1512 };
-            let t1515 = if t995 != 0.0 { 0.0 } else { t1514 };
-            let t1516 = if t858 != 0.0 { 0.0 } else { t1504 };
-            let t1517 = if t910 != 0.0 { 0.0 } else { t1507 };
-            let t1518 = t906 * t1509 + t1510 + t1511 + t1513 + t1515 + t1516 + t1517;
-            t1502 + t1503 + t1505 + t1508 - t1518
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[261] = t1521;
-    let t1531 = if t987 != 0.0 { t1221 } else { 0.0 };
-    let t1533 = if t991 != 0.0 { t1220 } else { 0.0 };
-    let t1540 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t1522 = if t905 != 0.0 { t1228 } else { 0.0 };
-            let t1523 = if t858 != 0.0 { t1522 } else { 0.0 };
-            let t1524 = if t930 != 0.0 { t1237 } else { 0.0 };
-            let t1525 = -t1524;
-            let t1526 = if t910 != 0.0 { t1525 } else { 0.0 };
-            let t1527 = if t981 != 0.0 { t1222 } else { 0.0 };
-            let t1528 = if t973 != 0.0 { t1225 } else { 0.0 };
-            let t1529 = if t1021 != 0.0 { 0.0 } else { t1446 };
-            let t1530 = if t1012 != 0.0 { 0.0 } else { t1388 };
-            let t1532 = if t1004 != 0.0 { 0.0 } else { t1531 };
-            let t1534 = if t995 != 0.0 { 0.0 } else { t1533 };
-            let t1535 = if t858 != 0.0 { 0.0 } else { t1522 };
-            let t1536 = if t910 != 0.0 { 0.0 } else { t1525 };
-            let t1537 = t1527 + t1528 + t1529 + t1530 + t1532 + t1534 + t1535 + t1536;
-            t906 * t1368 + t1523 + t1526 - t1537
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t1541 = -(t1110 / t864);
-    w[262] = t1541;
-    let t1544 = -(t1113 / t862);
-    w[263] = t1544;
-    let t1546 = if t1114 != 0.0 {
-        0.0
-    } else {
-        let t1543 = if t1112 != 0.0 {
-            0.0
-        } else {
-            t1111 * (t833 * t1521 + (t1496 + t859 * t1540))
-                + t1497 * -(t865 * t1119 + t1118 * t1541)
-        };
-        t1113 * t1543 + t1499 * (t1117 * t1544)
-    };
-    w[264] = t1546;
-    let t1547 = t1501 + t859 * t1546;
-    let t1548 = t1398 - t1456 + (t1547 + (t1496 * t1119 + t865 * t1540 + t1547));
-    let t1549 = if t1004 != 0.0 { t1512 } else { 0.0 };
-    w[265] = t1549;
-    let t1550 = if t1004 != 0.0 { t1531 } else { 0.0 };
-    let t1551 = if t1004 != 0.0 { t1487 } else { 0.0 };
-    let t1552 = if t1004 != 0.0 { t1467 } else { 0.0 };
-    w[266] = t1552;
-    let t1553 = t1000 * t1552 + t982 * t1551;
-    w[267] = t1553;
-    let t1554 = -(t1125 / t1005);
-    w[268] = t1554;
-    let t1558 = if t1127 != 0.0 { 0.0 } else { t1553 * t1126 };
-    w[269] = t1558;
-    let t1559 = -(t1128 / t1003);
-    w[270] = t1559;
-    let t1561 = if t1129 != 0.0 {
-        0.0
-    } else {
-        let t1556 = if t1127 != 0.0 {
-            0.0
-        } else {
-            t1126 * (t1000 * t1549 + (t982 * t1550 - t1551))
-                + t1553 * -(t1006 * t1135 + t1134 * t1554)
-        };
-        t1128 * t1556 + t1558 * (t1133 * t1559)
-    };
-    w[271] = t1561;
-    let t1563 = if t1129 != 0.0 { 0.0 } else { t1558 * t1128 };
-    w[272] = t1563;
-    let t1564 = t982 * t1561 - t1563;
-    let t1565 = if t995 != 0.0 { t1514 } else { 0.0 };
-    w[273] = t1565;
-    let t1566 = if t995 != 0.0 { t1533 } else { 0.0 };
-    let t1567 = if t995 != 0.0 { t1489 } else { 0.0 };
-    let t1568 = if t995 != 0.0 { t1469 } else { 0.0 };
-    w[274] = t1568;
-    let t1569 = t853 * t1568 + t845 * t1567;
-    w[275] = t1569;
-    let t1570 = -(t1099 / t996);
-    w[276] = t1570;
-    let t1574 = if t1101 != 0.0 { 0.0 } else { t1569 * t1100 };
-    w[277] = t1574;
-    let t1575 = -(t1102 / t994);
-    w[278] = t1575;
-    let t1577 = if t1103 != 0.0 {
-        0.0
-    } else {
-        let t1572 = if t1101 != 0.0 {
-            0.0
-        } else {
-            t1100 * (t853 * t1565 + (t845 * t1566 - t1567))
-                + t1569 * -(t997 * t1108 + t1107 * t1570)
-        };
-        t1102 * t1572 + t1574 * (t1106 * t1575)
-    };
-    w[279] = t1577;
-    let t1579 = if t1103 != 0.0 { 0.0 } else { t1574 * t1102 };
-    w[280] = t1579;
-    let t1580 = t845 * t1577 - t1579;
-    let t1581 = t1548 - (t1564 + (t1551 * t1135 + t1006 * t1550 + t1564))
-        - (t1580 + (t1567 * t1108 + t997 * t1566 + t1580));
-    w[281] = t1581;
-    let t1582 = p[23] - p[21];
-    let t1583 = p[24] - p[22];
-    let t1584 = t1582 * t1582 + t1583 * t1583;
-    let t1585: f64 = if t1584 < 1e-20 { 1.0 } else { 0.0 };
-    w[282] = t1585;
-    let t1586 = p[22] - x[8];
-    w[283] = t1586;
-    let t1587 = t1583 * (p[21] - x[7]) - t1582 * t1586;
-    let t1588: f64 = if t1587 < 0.0 { 1.0 } else { 0.0 };
-    w[284] = t1588;
-    let t1589 = if t1585 != 0.0 { 1.0 } else { t1588 };
-    w[285] = t1589;
-    let t1590 = if t1589 != 0.0 { p[23] } else { p[21] };
-    w[286] = t1590;
-    let t1591 = if t1589 != 0.0 { p[21] } else { p[23] };
-    let t1592 = t1590 - t1591;
-    let t1593 = if t1589 != 0.0 { p[24] } else { p[22] };
-    w[287] = t1593;
-    let t1594 = if t1589 != 0.0 { p[22] } else { p[24] };
-    let t1595 = t1593 - t1594;
-    let t1596 = t1592 * t1592 + t1595 * t1595;
-    let t1597: f64 = if t1596 < 1e-20 { 1.0 } else { 0.0 };
-    w[288] = t1597;
-    let t1598 = t1591 - x[7];
-    w[289] = t1598;
-    let t1599 = t1594 - x[8];
-    w[290] = t1599;
-    let t1602 = if t1597 != 0.0 {
-        0.0
-    } else {
-        let t1600 = if 1e-20 > t1596 { 1e-20 } else { t1596 };
-        -(t1598 * t1592 + t1599 * t1595) / t1600
-    };
-    w[291] = t1602;
-    let t1603: f64 = if t1602 < 0.0 { 1.0 } else { 0.0 };
-    w[292] = t1603;
-    let t1604 = x[7] - t1591;
-    w[293] = t1604;
-    let t1605 = t1604 - t1592 * t1602;
-    let t1606 = x[8] - t1594;
-    w[294] = t1606;
-    let t1607 = t1606 - t1595 * t1602;
-    let t1608 = t1605 * t1605 + t1607 * t1607;
-    let t1609: f64 = if t1608 <= t856 { 1.0 } else { 0.0 };
-    w[295] = t1609;
-    let t1610 = if t1603 != 0.0 { t1609 } else { 0.0 };
-    w[296] = t1610;
-    let t1611 = x[7] - p[21];
-    w[297] = t1611;
-    let t1612 = t1586 * t1586 + t1611 * t1611;
-    w[298] = t1612;
-    let t1613 = if 1e-24 > t1612 { 1e-24 } else { t1612 };
-    let t1614 = t1613.sqrt();
-    w[299] = t1614;
-    let t1615: f64 = if 1e-12 < t1614 { 1.0 } else { 0.0 };
-    w[300] = t1615;
-    let t1616 = if 1e-12 > t1614 { 1e-12 } else { t1614 };
-    w[301] = t1616;
-    let t1617 = 1.0 / t1616;
-    w[302] = t1617;
-    let t1620 = if 1e-24 > t1584 { 1e-24 } else { t1584 };
-    let t1621 = t1620.sqrt();
-    let t1622: f64 = if 1e-12 < t1621 { 1.0 } else { 0.0 };
-    let t1623 = if 1e-12 > t1621 { 1e-12 } else { t1621 };
-    let t1624 = 1.0 / t1623;
-    let t1629 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1611 * t1617 } else { -1.0 }
-    } else {
-        let t1626 = if t1622 != 0.0 { t1583 * t1624 } else { 0.0 };
-        if t1588 != 0.0 { t1626 } else { -t1626 }
-    };
-    w[303] = t1629;
-    let t1630 = -t1629;
-    w[304] = t1630;
-    let t1631 = if t1610 != 0.0 { t1629 } else { t1630 };
-    w[305] = t1631;
-    let t1632 = if t1610 != 0.0 { t1591 } else { t1590 };
-    let t1633 = t1632 - x[7];
-    w[306] = t1633;
-    let t1634 = if t1610 != 0.0 { t1594 } else { t1593 };
-    w[307] = t1634;
-    let t1635 = t1634 - x[8];
-    w[308] = t1635;
-    let t1636 = t1633 * t1633 + t1635 * t1635;
-    w[309] = t1636;
-    let t1637 = if 1e-20 > t1636 { 1e-20 } else { t1636 };
-    w[310] = t1637;
-    let t1638 = 1.0 / t1637;
-    w[311] = t1638;
-    let t1639 = t1636 - t856;
-    w[312] = t1639;
-    let t1640 = if 1e-24 > t1639 { 1e-24 } else { t1639 };
-    let t1641 = t1640.sqrt();
-    w[313] = t1641;
-    let t1642 = t1633 * t1641 + t7 * t1635;
-    w[314] = t1642;
-    let t1643 = t1638 * t1642;
-    w[315] = t1643;
-    let t1650 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t1617 } else { 0.0 }
-    } else {
-        let t1647 = if t1622 != 0.0 { t1582 * t1624 } else { 1.0 };
-        if t1588 != 0.0 { t1647 } else { -t1647 }
-    };
-    w[316] = t1650;
-    let t1651 = -t1650;
-    w[317] = t1651;
-    let t1652 = if t1610 != 0.0 { t1650 } else { t1651 };
-    w[318] = t1652;
-    let t1653 = x[7] - t1632;
-    w[319] = t1653;
-    let t1654 = t7 * t1653 + t1635 * t1641;
-    w[320] = t1654;
-    let t1655 = t1638 * t1654;
-    w[321] = t1655;
-    let t1656 = t1631 * t1643 - t1652 * t1655;
-    let t1657: f64 = if t1656 <= 0.0 { 1.0 } else { 0.0 };
-    w[322] = t1657;
-    let t1658: f64 = if 1.0 < t1602 { 1.0 } else { 0.0 };
-    w[323] = t1658;
-    let t1659 = if t1658 != 0.0 { t1609 } else { 0.0 };
-    let t1661 = if t1659 != 0.0 { if t1610 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[324] = t1661;
-    let t1662 = if t1661 != 0.0 { t1590 } else { t1591 };
-    w[325] = t1662;
-    let t1663 = t1662 - x[7];
-    w[326] = t1663;
-    let t1664 = if t1661 != 0.0 { t1593 } else { t1594 };
-    w[327] = t1664;
-    let t1665 = t1664 - x[8];
-    w[328] = t1665;
-    let t1666 = t1663 * t1663 + t1665 * t1665;
-    w[329] = t1666;
-    let t1667 = if 1e-20 > t1666 { 1e-20 } else { t1666 };
-    w[330] = t1667;
-    let t1668 = 1.0 / t1667;
-    w[331] = t1668;
-    let t1669 = t1666 - t856;
-    w[332] = t1669;
-    let t1670 = if 1e-24 > t1669 { 1e-24 } else { t1669 };
-    let t1671 = t1670.sqrt();
-    w[333] = t1671;
-    let t1672 = t1663 * t1671 - t7 * t1665;
-    w[334] = t1672;
-    let t1673 = t1668 * t1672;
-    w[335] = t1673;
-    let t1674 = if t1661 != 0.0 { t1629 } else { t1630 };
-    w[336] = t1674;
-}
-/// Part 2 of [`human_hess`] (its statements 1200..1800).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn human_hess_part_2(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t7 = w[2];
-    let t109 = w[47];
-    let t127 = w[54];
-    let t856 = w[114];
-    let t906 = w[127];
-    let t1581 = w[281];
-    let t1585 = w[282];
-    let t1586 = w[283];
-    let t1588 = w[284];
-    let t1589 = w[285];
-    let t1590 = w[286];
-    let t1593 = w[287];
-    let t1597 = w[288];
-    let t1598 = w[289];
-    let t1599 = w[290];
-    let t1602 = w[291];
-    let t1603 = w[292];
-    let t1604 = w[293];
-    let t1606 = w[294];
-    let t1609 = w[295];
-    let t1610 = w[296];
-    let t1611 = w[297];
-    let t1612 = w[298];
-    let t1614 = w[299];
-    let t1615 = w[300];
-    let t1616 = w[301];
-    let t1617 = w[302];
-    let t1629 = w[303];
-    let t1630 = w[304];
-    let t1631 = w[305];
-    let t1633 = w[306];
-    let t1635 = w[308];
-    let t1636 = w[309];
-    let t1637 = w[310];
-    let t1638 = w[311];
-    let t1639 = w[312];
-    let t1641 = w[313];
-    let t1642 = w[314];
-    let t1643 = w[315];
-    let t1650 = w[316];
-    let t1651 = w[317];
-    let t1652 = w[318];
-    let t1653 = w[319];
-    let t1654 = w[320];
-    let t1655 = w[321];
-    let t1657 = w[322];
-    let t1658 = w[323];
-    let t1661 = w[324];
-    let t1662 = w[325];
-    let t1663 = w[326];
-    let t1665 = w[328];
-    let t1666 = w[329];
-    let t1667 = w[330];
-    let t1668 = w[331];
-    let t1669 = w[332];
-    let t1671 = w[333];
-    let t1672 = w[334];
-    let t1673 = w[335];
-    let t1674 = w[336];
-    let t1675 = -t1674;
-    let t1676 = t7 * t1663 + t1665 * t1671;
-    w[114] = t1676;
-    let t1677 = t1668 * t1676;
-    let t1678 = if t1661 != 0.0 { t1650 } else { t1651 };
-    let t1679 = -t1678;
-    let t1680 = t1673 * t1675 - t1677 * t1679;
-    let t1681: f64 = if 0.0 <= t1680 { 1.0 } else { 0.0 };
-    w[281] = t1681;
-    let t1682 = if t1681 != 0.0 { t1679 } else { t1673 };
-    let t1683 = p[135] * t1663;
-    let t1684 = x[9] - t1683;
-    w[284] = t1684;
-    let t1685 = if t1681 != 0.0 { t1675 } else { t1677 };
-    let t1686 = p[135] * t1665;
-    let t1687 = x[10] - t1686;
-    w[285] = t1687;
-    let t1688 = t1682 * t1684 + t1685 * t1687;
-    let t1689: f64 = if t1688 < 0.0 { 1.0 } else { 0.0 };
-    let t1693 = if t1689 != 0.0 {
-        1e300
-    } else {
-        let t1690 = x[9] - (t1683 + t1682 * t1688);
-        let t1691 = x[10] - (t1686 + t1685 * t1688);
-        t1690 * t1690 + t1691 * t1691
-    };
-    let t1694 = if t1657 != 0.0 { t1652 } else { t1643 };
-    let t1695 = p[135] * t1633;
-    let t1696 = x[9] - t1695;
-    w[286] = t1696;
-    let t1697 = if t1657 != 0.0 { t1631 } else { t1655 };
-    let t1698 = p[135] * t1635;
-    let t1699 = x[10] - t1698;
-    w[287] = t1699;
-    let t1700 = t1694 * t1696 + t1697 * t1699;
-    let t1701: f64 = if t1700 < 0.0 { 1.0 } else { 0.0 };
-    let t1705 = if t1701 != 0.0 {
-        1e300
-    } else {
-        let t1702 = x[9] - (t1695 + t1694 * t1700);
-        let t1703 = x[10] - (t1698 + t1697 * t1700);
-        t1702 * t1702 + t1703 * t1703
-    };
-    let t1706: f64 = if t1693 <= t1705 { 1.0 } else { 0.0 };
-    w[288] = t1706;
-    let t1707 = if t1610 != 0.0 { 1.0 } else { t1661 };
-    let t1708 = if t1707 != 0.0 { 1.0 } else { t1597 };
-    let t1709 = t1695 - t1683;
-    let t1710 = t1698 - t1686;
-    let t1714 = if t1708 != 0.0 {
-        0.5
-    } else {
-        let t1711 = t1709 * t1709 + t1710 * t1710;
-        let t1712 = if 1e-20 > t1711 { 1e-20 } else { t1711 };
-        (t1709 * t1684 + t1710 * t1687) / t1712
-    };
-    let t1715: f64 = if t1714 < 0.0 { 1.0 } else { 0.0 };
-    let t1716: f64 = if 1.0 < t1714 { 1.0 } else { 0.0 };
-    let t1717 = if t1715 != 0.0 { 1.0 } else { t1716 };
-    let t1718 = if t1717 != 0.0 { 1.0 } else { t1708 };
-    let t1722 = if t1718 != 0.0 {
-        1e300
-    } else {
-        let t1719 = x[9] - (t1683 + t1709 * t1714);
-        let t1720 = x[10] - (t1686 + t1710 * t1714);
-        t1719 * t1719 + t1720 * t1720
-    };
-    let t1724 = if t1722 <= t1693 {
-        if t1722 <= t1705 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[290] = t1724;
-    let t1725 = if t1716 != 0.0 { t1701 } else { 0.0 };
-    w[291] = t1725;
-    let t1726 = if t1715 != 0.0 { t1689 } else { 0.0 };
-    let t1729 = if t1726 != 0.0 {
-        1.0
-    } else {
-        let t1727 = if t1708 != 0.0 { t1689 } else { 0.0 };
-        if t1727 != 0.0 { t1701 } else { 0.0 }
-    };
-    w[292] = t1729;
-    let t1731 = if 0.0 <= t1602 { if t1602 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t1732 = if t1731 != 0.0 { t1609 } else { 0.0 };
-    w[293] = t1732;
-    let t1733 = t1590 - x[7];
-    w[295] = t1733;
-    let t1734 = t1733 * t1733;
-    let t1735 = t1593 - x[8];
-    let t1738 = if t1658 != 0.0 {
-        let t1736 = t1734 + t1735 * t1735;
-        if t1736 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[298] = t1738;
-    let t1739 = t1598 * t1598;
-    let t1742 = if t1603 != 0.0 {
-        let t1740 = t1739 + t1599 * t1599;
-        if t1740 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[299] = t1742;
-    let t1743 = t1739 + t1606 * t1606;
-    let t1744 = if 1e-24 > t1743 { 1e-24 } else { t1743 };
-    let t1745 = t1744.sqrt();
-    let t1746: f64 = if 1e-12 < t1745 { 1.0 } else { 0.0 };
-    w[301] = t1746;
-    let t1747 = if 1e-12 > t1745 { 1e-12 } else { t1745 };
-    let t1748 = 1.0 / t1747;
-    w[303] = t1748;
-    let t1751 = x[8] - t1593;
-    w[304] = t1751;
-    let t1752 = t1734 + t1751 * t1751;
-    let t1753 = if 1e-24 > t1752 { 1e-24 } else { t1752 };
-    let t1754 = t1753.sqrt();
-    let t1755: f64 = if 1e-12 < t1754 { 1.0 } else { 0.0 };
-    w[305] = t1755;
-    let t1756 = if 1e-12 > t1754 { 1e-12 } else { t1754 };
-    let t1757 = 1.0 / t1756;
-    w[309] = t1757;
-    let t1760 = t1684 * t1684 + t1687 * t1687;
-    let t1761 = if 1e-24 > t1760 { 1e-24 } else { t1760 };
-    let t1762 = t1761.sqrt();
-    let t1763: f64 = if 1e-12 < t1762 { 1.0 } else { 0.0 };
-    w[310] = t1763;
-    let t1764 = if 1e-12 > t1762 { 1e-12 } else { t1762 };
-    let t1765 = 1.0 / t1764;
-    w[312] = t1765;
-    let t1767 = if t1763 != 0.0 { t1684 * t1765 } else { t1630 };
-    let t1769 = t1696 * t1696 + t1699 * t1699;
-    let t1770 = if 1e-24 > t1769 { 1e-24 } else { t1769 };
-    let t1771 = t1770.sqrt();
-    let t1772: f64 = if 1e-12 < t1771 { 1.0 } else { 0.0 };
-    w[315] = t1772;
-    let t1773 = if 1e-12 > t1771 { 1e-12 } else { t1771 };
-    let t1774 = 1.0 / t1773;
-    w[316] = t1774;
-    let t1776 = if t1772 != 0.0 { t1696 * t1774 } else { t1630 };
-    let t1785 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t1748 } else { t1630 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t1757 } else { t1630 }
-        } else {
-            if t1732 != 0.0 {
-                t1630
-            } else {
-                if t1729 != 0.0 {
-                    -t1767
-                } else {
-                    if t1725 != 0.0 {
-                        -t1776
-                    } else {
-                        if t1724 != 0.0 {
-                            t1630
-                        } else {
-                            if t1706 != 0.0 { t1685 } else { -t1697 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[317] = t1785;
-    let t1789 = if t1589 != 0.0 {
-        1.0
-    } else {
-        let t1786 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
-        if t1786 < 0.0 { if t1588 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
-    };
-    let t1801 = if t1789 != 0.0 {
-        if t1742 != 0.0 {
-            1.0
-        } else {
-            if t1738 != 0.0 {
-                let t1790 = t1630 * t1733 - t1651 * t1735;
-                if 0.0 <= t1790 { 1.0 } else { 0.0 }
-            } else {
-                if t1732 != 0.0 {
-                    1.0
-                } else {
-                    let t1792 = if t1729 != 0.0 { 1.0 } else { t1725 };
-                    let t1793 = if t1792 != 0.0 { 1.0 } else { t1724 };
-                    if t1793 != 0.0 {
-                        1.0
-                    } else {
-                        if t1706 != 0.0 {
-                            if t1681 != 0.0 { 0.0 } else { 1.0 }
-                        } else {
-                            if t1657 != 0.0 { 0.0 } else { 1.0 }
-                        }
-                    }
-                }
-            }
-        }
-    } else {
-        0.0
-    };
-    let t1802 = t1801 * (p[15] * p[25]);
-    w[318] = t1802;
-    let t1803 = p[149] * p[164];
-    let t1804 = p[165] * t1803;
-    let t1805 = if t1804 != 0.0 { 0.0 } else { p[188] };
-    let t1806 = if t1803 != 0.0 { 0.0 } else { p[181] };
-    w[319] = t1806;
-    let t1808 = if p[165] != 0.0 {
-        if t1803 != 0.0 { p[181] } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1809 = t1805 + x[19] * t1806 + t1808;
-    w[321] = t1809;
-    let t1810 = if t1802 != 0.0 { t1809 } else { 0.0 };
-    w[323] = t1810;
-    let t1814 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1785 * t1810 } }
-    };
-    let t1815 = if t1729 != 0.0 { 0.0 } else { t1814 };
-    let t1816 = if t1725 != 0.0 { 0.0 } else { t1815 };
-    let t1817 = if t1724 != 0.0 { 0.0 } else { t1816 };
-    let t1818 = if t1706 != 0.0 { 0.0 } else { t1817 };
-    let t1830 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t1683 + t906 * t1767
-                } else {
-                    if t1725 != 0.0 {
-                        t1695 + t906 * t1776
-                    } else {
-                        if t1724 != 0.0 {
-                            t1683 + t906 * t1629
-                        } else {
-                            if t1706 != 0.0 {
-                                t1683 + t906 * -t1685
-                            } else {
-                                t1695 + t906 * t1697
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[325] = t1830;
-    let t1831 = -t1810;
-    w[329] = t1831;
-    let t1833 = if t1802 != 0.0 { x[13] * t1809 + x[19] * t127 } else { 0.0 };
-    let t1834 = -(t1830 * t1831 + t1833);
-    let t1835 = if t1742 != 0.0 { 0.0 } else { t1834 };
-    let t1836 = if t1738 != 0.0 { 0.0 } else { t1835 };
-    let t1837 = if t1732 != 0.0 { 0.0 } else { t1836 };
-    let t1838 = if t1729 != 0.0 { 0.0 } else { t1837 };
-    let t1839 = if t1725 != 0.0 { 0.0 } else { t1838 };
-    let t1840 = if t1724 != 0.0 { 0.0 } else { t1839 };
-    let t1841 = if t1706 != 0.0 { 0.0 } else { t1840 };
-    let t1842 = t906 * t1818 - t1841;
-    let t1843 = if t1657 != 0.0 { 0.0 } else { t1842 };
-    w[330] = t1843;
-    let t1844 = t1638 / t1637;
-    let t1845 = -t1844;
-    w[332] = t1845;
-    let t1846: f64 = if t1636 < 1e-20 { 1.0 } else { 0.0 };
-    w[335] = t1846;
-    let t1847 = t1653 + t1653;
-    let t1848 = if t1846 != 0.0 { 0.0 } else { t1847 };
-    let t1849 = t1845 * t1848;
-    let t1850 = t1748 / t1747;
-    let t1851 = -t1850;
-    w[336] = t1851;
-    let t1852: f64 = if t1745 < 1e-12 { 1.0 } else { 0.0 };
-    w[337] = t1852;
-    let t1853 = 0.5 / t1745;
-    w[338] = t1853;
-    let t1854: f64 = if t1743 < 1e-24 { 1.0 } else { 0.0 };
-    w[339] = t1854;
-    let t1856 = if t1854 != 0.0 { 0.0 } else { t1604 + t1604 };
-    let t1857 = t1853 * t1856;
-    let t1858 = if t1852 != 0.0 { 0.0 } else { t1857 };
-    let t1859 = t1851 * t1858;
-    w[340] = t1859;
-    let t1861 = t1617 / t1616;
-    let t1862 = -t1861;
-    w[341] = t1862;
-    let t1863: f64 = if t1614 < 1e-12 { 1.0 } else { 0.0 };
-    w[342] = t1863;
-    let t1864 = 0.5 / t1614;
-    w[343] = t1864;
-    let t1865: f64 = if t1612 < 1e-24 { 1.0 } else { 0.0 };
-    w[344] = t1865;
-    let t1867 = if t1865 != 0.0 { 0.0 } else { t1611 + t1611 };
-    let t1868 = t1864 * t1867;
-    let t1869 = if t1863 != 0.0 { 0.0 } else { t1868 };
-    let t1870 = t1862 * t1869;
-    w[345] = t1870;
-    let t1873 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1617 + t1611 * t1870 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t1874 = -t1873;
-    let t1876 = t1757 / t1756;
-    let t1877 = -t1876;
-    w[346] = t1877;
-    let t1878: f64 = if t1754 < 1e-12 { 1.0 } else { 0.0 };
-    w[347] = t1878;
-    let t1879 = 0.5 / t1754;
-    w[348] = t1879;
-    let t1880: f64 = if t1752 < 1e-24 { 1.0 } else { 0.0 };
-    w[349] = t1880;
-    let t1883 = if t1880 != 0.0 {
-        0.0
-    } else {
-        let t1881 = x[7] - t1590;
-        t1881 + t1881
-    };
-    let t1884 = t1879 * t1883;
-    let t1885 = if t1878 != 0.0 { 0.0 } else { t1884 };
-    let t1886 = t1877 * t1885;
-    w[350] = t1886;
-    let t1889 = p[135] * t1765;
-    w[351] = t1889;
-    let t1890 = t1765 / t1764;
-    let t1891 = -t1890;
-    w[352] = t1891;
-    let t1892: f64 = if t1762 < 1e-12 { 1.0 } else { 0.0 };
-    w[353] = t1892;
-    let t1893 = 0.5 / t1762;
-    w[354] = t1893;
-    let t1894: f64 = if t1760 < 1e-24 { 1.0 } else { 0.0 };
-    w[355] = t1894;
-    let t1897 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t1895 = p[135] * t1684;
-        t1895 + t1895
-    };
-    let t1898 = t1893 * t1897;
-    let t1899 = if t1892 != 0.0 { 0.0 } else { t1898 };
-    let t1900 = t1891 * t1899;
-    w[356] = t1900;
-    let t1902 = if t1763 != 0.0 { t1889 + t1684 * t1900 } else { t1874 };
-    let t1904 = p[135] * t1774;
-    w[357] = t1904;
-    let t1905 = t1774 / t1773;
-    let t1906 = -t1905;
-    w[358] = t1906;
-    let t1907: f64 = if t1771 < 1e-12 { 1.0 } else { 0.0 };
-    w[359] = t1907;
-    let t1908 = 0.5 / t1771;
-    w[360] = t1908;
-    let t1909: f64 = if t1769 < 1e-24 { 1.0 } else { 0.0 };
-    w[361] = t1909;
-    let t1912 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t1910 = p[135] * t1696;
-        t1910 + t1910
-    };
-    let t1913 = t1908 * t1912;
-    let t1914 = if t1907 != 0.0 { 0.0 } else { t1913 };
-    let t1915 = t1906 * t1914;
-    w[362] = t1915;
-    let t1917 = if t1772 != 0.0 { t1904 + t1696 * t1915 } else { t1874 };
-    let t1921 = t1668 / t1667;
-    let t1922 = -t1921;
-    w[363] = t1922;
-    let t1923: f64 = if t1666 < 1e-20 { 1.0 } else { 0.0 };
-    w[364] = t1923;
-    let t1924 = x[7] - t1662;
-    let t1925 = t1924 + t1924;
-    let t1926 = if t1923 != 0.0 { 0.0 } else { t1925 };
-    let t1927 = t1922 * t1926;
-    let t1928 = 0.5 / t1671;
-    w[365] = t1928;
-    let t1929: f64 = if t1669 < 1e-24 { 1.0 } else { 0.0 };
-    w[366] = t1929;
-    let t1930 = if t1929 != 0.0 { 0.0 } else { t1925 };
-    let t1931 = t1928 * t1930;
-    w[367] = t1931;
-    let t1932 = t1665 * t1931 - t7;
-    let t1934 = if t1681 != 0.0 {
-        let t1919 = if t1661 != 0.0 { t1873 } else { t1874 };
-        -t1919
-    } else {
-        t1676 * t1927 + t1668 * t1932
-    };
-    let t1936 = 0.5 / t1641;
-    w[368] = t1936;
-    let t1937: f64 = if t1639 < 1e-24 { 1.0 } else { 0.0 };
-    w[369] = t1937;
-    let t1938 = if t1937 != 0.0 { 0.0 } else { t1847 };
-    let t1939 = t1936 * t1938;
-    w[370] = t1939;
-    let t1940 = t7 + t1635 * t1939;
-    let t1942 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t1873 } else { t1874 }
-    } else {
-        t1654 * t1849 + t1638 * t1940
-    };
-    let t1950 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t1859 - t1748 } else { t1874 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t1886 - t1757 } else { t1874 }
-        } else {
-            if t1732 != 0.0 {
-                t1874
-            } else {
-                if t1729 != 0.0 {
-                    -t1902
-                } else {
-                    if t1725 != 0.0 {
-                        -t1917
-                    } else {
-                        if t1724 != 0.0 {
-                            t1874
-                        } else {
-                            if t1706 != 0.0 { t1934 } else { -t1942 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[371] = t1950;
-    let t1954 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t1950 } }
-    };
-    let t1955 = if t1729 != 0.0 { 0.0 } else { t1954 };
-    let t1956 = if t1725 != 0.0 { 0.0 } else { t1955 };
-    let t1957 = if t1724 != 0.0 { 0.0 } else { t1956 };
-    let t1958 = if t1706 != 0.0 { 0.0 } else { t1957 };
-    let t1970 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t1902 - p[135]
-                } else {
-                    if t1725 != 0.0 {
-                        t906 * t1917 - p[135]
-                    } else {
-                        if t1724 != 0.0 {
-                            t906 * t1873 - p[135]
-                        } else {
-                            if t1706 != 0.0 {
-                                t906 * -t1934 - p[135]
-                            } else {
-                                t906 * t1942 - p[135]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[372] = t1970;
-    let t1971 = -(t1831 * t1970);
-    let t1972 = if t1742 != 0.0 { 0.0 } else { t1971 };
-    let t1973 = if t1738 != 0.0 { 0.0 } else { t1972 };
-    let t1974 = if t1732 != 0.0 { 0.0 } else { t1973 };
-    let t1975 = if t1729 != 0.0 { 0.0 } else { t1974 };
-    let t1976 = if t1725 != 0.0 { 0.0 } else { t1975 };
-    let t1977 = if t1724 != 0.0 { 0.0 } else { t1976 };
-    let t1978 = if t1706 != 0.0 { 0.0 } else { t1977 };
-    let t1979 = t906 * t1958 - t1978;
-    let t1980 = if t1657 != 0.0 { 0.0 } else { t1979 };
-    let t1981 = t1843 * t1849 + t1638 * t1980;
-    w[373] = t1981;
-    let t1982 = if t1706 != 0.0 { t1840 } else { 0.0 };
-    let t1983 = if t1706 != 0.0 { t1817 } else { 0.0 };
-    let t1984 = t1982 - t906 * t1983;
-    let t1985 = if t1681 != 0.0 { 0.0 } else { t1984 };
-    w[374] = t1985;
-    let t1986 = if t1706 != 0.0 { t1977 } else { 0.0 };
-    let t1987 = if t1706 != 0.0 { t1957 } else { 0.0 };
-    let t1988 = t1986 - t906 * t1987;
-    let t1989 = if t1681 != 0.0 { 0.0 } else { t1988 };
-    let t1990 = t1985 * t1927 + t1668 * t1989;
-    w[375] = t1990;
-    let t1996 = if t1763 != 0.0 { t1687 * t1765 } else { t1650 };
-    let t1998 = if t1772 != 0.0 { t1699 * t1774 } else { t1650 };
-    let t1999 = -t1694;
-    let t2006 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1606 * t1748 } else { t1651 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1751 * t1757 } else { t1651 }
-        } else {
-            if t1732 != 0.0 {
-                t1651
-            } else {
-                if t1729 != 0.0 {
-                    t1996
-                } else {
-                    if t1725 != 0.0 {
-                        t1998
-                    } else {
-                        if t1724 != 0.0 {
-                            t1651
-                        } else {
-                            if t1706 != 0.0 { t1682 } else { t1999 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[376] = t2006;
-    let t2010 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t2006 * t1831 } }
-    };
-    let t2011 = if t1729 != 0.0 { 0.0 } else { t2010 };
-    let t2012 = if t1725 != 0.0 { 0.0 } else { t2011 };
-    let t2013 = if t1724 != 0.0 { 0.0 } else { t2012 };
-    let t2014 = if t1706 != 0.0 { t2013 } else { 0.0 };
-    let t2026 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t1686 + t906 * t1996
-                } else {
-                    if t1725 != 0.0 {
-                        t1698 + t906 * t1998
-                    } else {
-                        if t1724 != 0.0 {
-                            t1686 + t906 * t1651
-                        } else {
-                            if t1706 != 0.0 {
-                                t1686 + t906 * t1682
-                            } else {
-                                t1698 + t906 * t1999
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[377] = t2026;
-    let t2028 = if t1802 != 0.0 { x[14] * t1809 + x[19] * t109 } else { 0.0 };
-    let t2029 = t2026 * t1831 + t2028;
-    let t2030 = if t1742 != 0.0 { 0.0 } else { t2029 };
-    let t2031 = if t1738 != 0.0 { 0.0 } else { t2030 };
-    let t2032 = if t1732 != 0.0 { 0.0 } else { t2031 };
-    let t2033 = if t1729 != 0.0 { 0.0 } else { t2032 };
-    let t2034 = if t1725 != 0.0 { 0.0 } else { t2033 };
-    let t2035 = if t1724 != 0.0 { 0.0 } else { t2034 };
-    let t2036 = if t1706 != 0.0 { t2035 } else { 0.0 };
-    let t2037 = t906 * t2014 + t2036;
-    let t2038 = if t1681 != 0.0 { 0.0 } else { t2037 };
-    w[378] = t2038;
-    let t2042 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t1870 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t2043 = -t2042;
-    let t2048 = if t1763 != 0.0 { t1687 * t1900 } else { t2042 };
-    let t2050 = if t1772 != 0.0 { t1699 * t1915 } else { t2042 };
-    let t2053 = t1663 * t1931 - t1671;
-    let t2055 = if t1681 != 0.0 {
-        let t2051 = if t1661 != 0.0 { t2042 } else { t2043 };
-        -t2051
-    } else {
-        t1672 * t1927 + t1668 * t2053
-    };
-    let t2057 = t1633 * t1939 - t1641;
-    let t2059 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t2042 } else { t2043 }
-    } else {
-        t1642 * t1849 + t1638 * t2057
-    };
-    let t2060 = -t2059;
-    let t2067 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1606 * t1859 } else { t2043 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1751 * t1886 } else { t2043 }
-        } else {
-            if t1732 != 0.0 {
-                t2043
-            } else {
-                if t1729 != 0.0 {
-                    t2048
-                } else {
-                    if t1725 != 0.0 {
-                        t2050
-                    } else {
-                        if t1724 != 0.0 {
-                            t2043
-                        } else {
-                            if t1706 != 0.0 { t2055 } else { t2060 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[379] = t2067;
-    let t2071 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t2067 } }
-    };
-    let t2072 = if t1729 != 0.0 { 0.0 } else { t2071 };
-    let t2073 = if t1725 != 0.0 { 0.0 } else { t2072 };
-    let t2074 = if t1724 != 0.0 { 0.0 } else { t2073 };
-    let t2075 = if t1706 != 0.0 { t2074 } else { 0.0 };
-    w[380] = t2075;
-    let t2087 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t2048
-                } else {
-                    if t1725 != 0.0 {
-                        t906 * t2050
-                    } else {
-                        if t1724 != 0.0 {
-                            t906 * t2043
-                        } else {
-                            if t1706 != 0.0 { t906 * t2055 } else { t906 * t2060 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[381] = t2087;
-    let t2088 = t1831 * t2087;
-    let t2089 = if t1742 != 0.0 { 0.0 } else { t2088 };
-    let t2090 = if t1738 != 0.0 { 0.0 } else { t2089 };
-    let t2091 = if t1732 != 0.0 { 0.0 } else { t2090 };
-    let t2092 = if t1729 != 0.0 { 0.0 } else { t2091 };
-    let t2093 = if t1725 != 0.0 { 0.0 } else { t2092 };
-    let t2094 = if t1724 != 0.0 { 0.0 } else { t2093 };
-    let t2095 = if t1706 != 0.0 { t2094 } else { 0.0 };
-    let t2096 = t906 * t2075 + t2095;
-    let t2097 = if t1681 != 0.0 { 0.0 } else { t2096 };
-    let t2098 = t2038 * t1927 + t1668 * t2097;
-    w[382] = t2098;
-    let t2099 = t1668 * t2038;
-    let t2100 = t1668 * t1985;
-    w[383] = t2100;
-    let t2101 = t1665 * t2100 + t1663 * t2099;
-    w[384] = t2101;
-    let t2102 = -(t1928 / t1671);
-    w[385] = t2102;
-    let t2104 = if t1929 != 0.0 {
-        0.0
-    } else {
-        t1928 * (t1665 * t1990 + (t1663 * t2098 - t2099)) + t2101 * (t1931 * t2102)
-    };
-    let t2106 = t1676 * t1985 + t1672 * t2038;
-    w[386] = t2106;
-    let t2107 = -(t1921 / t1667);
-    w[387] = t2107;
-    let t2109 = if t1923 != 0.0 {
-        0.0
-    } else {
-        let t2105 = t1985 * t1932 + t1676 * t1989 + (t2038 * t2053 + t1672 * t2097);
-        t1922 * t2105 + t2106 * -(t1668 * t1927 + t1926 * t2107)
-    };
-    let t2110 = t2104 + t2109;
-    w[388] = t2110;
-    let t2112 = if t1929 != 0.0 { 0.0 } else { t2101 * t1928 };
-    let t2114 = if t1923 != 0.0 { 0.0 } else { t2106 * t1922 };
-    let t2115 = t2112 + t2114;
-    w[389] = t2115;
-    let t2116 = t1663 * t2110 - t2115;
-    let t2117 = t2116 + (t7 * t1990 + (t2099 * t1931 + t1671 * t2098) + t2116);
-    let t2118 = if t1729 != 0.0 { t1954 } else { 0.0 };
-    let t2119 = if t1724 != 0.0 { t1956 } else { 0.0 };
-    let t2120 = if t1729 != 0.0 { t2010 } else { 0.0 };
-    let t2121 = if t1729 != 0.0 { t2032 } else { 0.0 };
-    let t2122 = t906 * t2120 + t2121;
-    let t2123 = if t1763 != 0.0 { t2122 } else { 0.0 };
-    w[390] = t2123;
-    let t2124 = if t1729 != 0.0 { t1814 } else { 0.0 };
-    let t2125 = if t1729 != 0.0 { t1837 } else { 0.0 };
-    let t2126 = t906 * t2124 - t2125;
-    let t2127 = if t1763 != 0.0 { t2126 } else { 0.0 };
-    w[391] = t2127;
-    let t2128 = t1687 * t2123 + t1684 * t2127;
-    w[392] = t2128;
-    let t2130 = if t1892 != 0.0 { 0.0 } else { t2128 * t1891 };
-    w[393] = t2130;
-    let t2132 = if t1894 != 0.0 { 0.0 } else { t2130 * t1893 };
-    w[394] = t2132;
-    let t2133 = p[135] * t2132;
-    w[395] = t2133;
-    let t2134 = if t1729 != 0.0 { t2071 } else { 0.0 };
-    w[396] = t2134;
-    let t2135 = if t1729 != 0.0 { t2091 } else { 0.0 };
-    let t2136 = t906 * t2134 + t2135;
-    let t2137 = if t1763 != 0.0 { t2136 } else { 0.0 };
-    w[397] = t2137;
-    let t2138 = if t1729 != 0.0 { t1974 } else { 0.0 };
-    let t2139 = t906 * t2118 - t2138;
-    let t2140 = if t1763 != 0.0 { t2139 } else { 0.0 };
-    let t2141 = -(t1890 / t1764);
-    w[398] = t2141;
-    let t2144 = -(t1893 / t1762);
-    w[399] = t2144;
-    let t2146 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t2143 = if t1892 != 0.0 {
-            0.0
-        } else {
-            t1891 * (t1687 * t2137 + (p[135] * t2127 + t1684 * t2140))
-                + t2128 * -(t1765 * t1900 + t1899 * t2141)
-        };
-        t1893 * t2143 + t2130 * (t1898 * t2144)
-    };
-    w[400] = t2146;
-    let t2147 = t2133 + t1684 * t2146;
-    let t2148 = t2147 + (t2127 * t1900 + t1765 * t2140 + t2147);
-    w[401] = t2148;
-    let t2149 = t1581 + t7 * t1981
-        - (t2117 + p[135] * (t2118 + (t2119 + t1987) - t2148));
-    let t2150 = if t1706 != 0.0 { 0.0 } else { t2013 };
-    let t2151 = if t1706 != 0.0 { 0.0 } else { t2035 };
-    let t2152 = -(t906 * t2150 + t2151);
-    let t2153 = if t1657 != 0.0 { 0.0 } else { t2152 };
-    w[402] = t2153;
-    let t2154 = if t1706 != 0.0 { 0.0 } else { t2074 };
-    w[403] = t2154;
-    let t2155 = if t1706 != 0.0 { 0.0 } else { t2094 };
-    let t2156 = -(t906 * t2154 + t2155);
-    let t2157 = if t1657 != 0.0 { 0.0 } else { t2156 };
-    let t2158 = t2153 * t1849 + t1638 * t2157;
-    w[404] = t2158;
-    let t2159 = t1638 * t2153;
-    let t2160 = t1638 * t1843;
-    w[405] = t2160;
-    let t2161 = t1635 * t2160 + t1633 * t2159;
-    w[406] = t2161;
-    let t2162 = -(t1936 / t1641);
-    w[407] = t2162;
-    let t2164 = if t1937 != 0.0 {
-        0.0
-    } else {
-        t1936 * (t1635 * t1981 + (t1633 * t2158 - t2159)) + t2161 * (t1939 * t2162)
-    };
-    let t2166 = t1654 * t1843 + t1642 * t2153;
-    w[408] = t2166;
-    let t2167 = -(t1844 / t1637);
-    w[409] = t2167;
-    let t2169 = if t1846 != 0.0 {
-        0.0
-    } else {
-        let t2165 = t1843 * t1940 + t1654 * t1980 + (t2153 * t2057 + t1642 * t2157);
-        t1845 * t2165 + t2166 * -(t1638 * t1849 + t1848 * t2167)
-    };
-    let t2170 = t2164 + t2169;
-    w[410] = t2170;
-    let t2172 = if t1937 != 0.0 { 0.0 } else { t2161 * t1936 };
-    let t2174 = if t1846 != 0.0 { 0.0 } else { t2166 * t1845 };
-    let t2175 = t2172 + t2174;
-    w[411] = t2175;
-    let t2176 = t1633 * t2170 - t2175;
-    let t2177 = if t1725 != 0.0 { t1955 } else { 0.0 };
-    let t2178 = if t1725 != 0.0 { t2011 } else { 0.0 };
-    let t2179 = if t1725 != 0.0 { t2033 } else { 0.0 };
-    let t2180 = t906 * t2178 + t2179;
-    let t2181 = if t1772 != 0.0 { t2180 } else { 0.0 };
-    w[412] = t2181;
-    let t2182 = if t1725 != 0.0 { t1815 } else { 0.0 };
-    let t2183 = if t1725 != 0.0 { t1838 } else { 0.0 };
-    let t2184 = t906 * t2182 - t2183;
-    let t2185 = if t1772 != 0.0 { t2184 } else { 0.0 };
-    w[413] = t2185;
-    let t2186 = t1699 * t2181 + t1696 * t2185;
-    w[414] = t2186;
-    let t2188 = if t1907 != 0.0 { 0.0 } else { t2186 * t1906 };
-    w[415] = t2188;
-    let t2190 = if t1909 != 0.0 { 0.0 } else { t2188 * t1908 };
-    w[416] = t2190;
-    let t2191 = p[135] * t2190;
-    w[417] = t2191;
-    let t2192 = if t1725 != 0.0 { t2072 } else { 0.0 };
-    w[418] = t2192;
-    let t2193 = if t1725 != 0.0 { t2092 } else { 0.0 };
-    let t2194 = t906 * t2192 + t2193;
-    let t2195 = if t1772 != 0.0 { t2194 } else { 0.0 };
-    w[419] = t2195;
-    let t2196 = if t1725 != 0.0 { t1975 } else { 0.0 };
-    let t2197 = t906 * t2177 - t2196;
-    let t2198 = if t1772 != 0.0 { t2197 } else { 0.0 };
-    let t2199 = -(t1905 / t1773);
-    w[420] = t2199;
-    let t2202 = -(t1908 / t1771);
-    w[421] = t2202;
-    let t2204 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t2201 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (t1699 * t2195 + (p[135] * t2185 + t1696 * t2198))
-                + t2186 * -(t1774 * t1915 + t1914 * t2199)
-        };
-        t1908 * t2201 + t2188 * (t1913 * t2202)
-    };
-    w[422] = t2204;
-    let t2205 = t2191 + t1696 * t2204;
-    let t2206 = t2205 + (t2185 * t1915 + t1774 * t2198 + t2205);
-    w[423] = t2206;
-    let t2207 = t2176 + (t2159 * t1939 + t1641 * t2158 + t2176)
-        + p[135] * (t2177 + t1958 - t2206);
-    let t2218 = if t1738 != 0.0 { t2030 } else { 0.0 };
-    let t2220 = if t1742 != 0.0 { t2029 } else { 0.0 };
-    let t2227 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2208 = if t1772 != 0.0 { 0.0 } else { t2180 };
-            let t2209 = if t1763 != 0.0 { 0.0 } else { t2122 };
-            let t2210 = if t1657 != 0.0 { t2152 } else { 0.0 };
-            let t2211 = if t1610 != 0.0 { t2210 } else { 0.0 };
-            let t2212 = if t1681 != 0.0 { t2037 } else { 0.0 };
-            let t2213 = -t2212;
-            let t2214 = if t1661 != 0.0 { t2213 } else { 0.0 };
-            let t2215 = if t1724 != 0.0 { t2012 } else { 0.0 };
-            let t2216 = if t1732 != 0.0 { t2031 } else { 0.0 };
-            let t2217 = if t1724 != 0.0 { t2034 } else { 0.0 };
-            let t2219 = if t1755 != 0.0 { 0.0 } else { t2218 };
-            let t2221 = if t1746 != 0.0 { 0.0 } else { t2220 };
-            let t2222 = if t1610 != 0.0 { 0.0 } else { t2210 };
-            let t2223 = if t1661 != 0.0 { 0.0 } else { t2213 };
-            let t2224 = t906 * t2215 + t2216 + t2217 + t2219 + t2221 + t2222 + t2223;
-            t2208 + t2209 + t2211 + t2214 - t2224
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[424] = t2227;
-    let t2238 = if t1738 != 0.0 { t1835 } else { 0.0 };
-    let t2240 = if t1742 != 0.0 { t1834 } else { 0.0 };
-    let t2247 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2228 = if t1724 != 0.0 { t1816 } else { 0.0 };
-            let t2229 = if t1657 != 0.0 { t1842 } else { 0.0 };
-            let t2230 = if t1610 != 0.0 { t2229 } else { 0.0 };
-            let t2231 = if t1681 != 0.0 { t1984 } else { 0.0 };
-            let t2232 = -t2231;
-            let t2233 = if t1661 != 0.0 { t2232 } else { 0.0 };
-            let t2234 = if t1732 != 0.0 { t1836 } else { 0.0 };
-            let t2235 = if t1724 != 0.0 { t1839 } else { 0.0 };
-            let t2236 = if t1772 != 0.0 { 0.0 } else { t2184 };
-            let t2237 = if t1763 != 0.0 { 0.0 } else { t2126 };
-            let t2239 = if t1755 != 0.0 { 0.0 } else { t2238 };
-            let t2241 = if t1746 != 0.0 { 0.0 } else { t2240 };
-            let t2242 = if t1610 != 0.0 { 0.0 } else { t2229 };
-            let t2243 = if t1661 != 0.0 { 0.0 } else { t2232 };
-            let t2244 = t2234 + t2235 + t2236 + t2237 + t2239 + t2241 + t2242 + t2243;
-            t906 * t2228 + t2230 + t2233 - t2244
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t2248 = t1586 * t2227 + t1611 * t2247;
-    w[425] = t2248;
-    let t2250 = if t1863 != 0.0 { 0.0 } else { t2248 * t1862 };
-    w[426] = t2250;
-    let t2252 = if t1865 != 0.0 { 0.0 } else { t2250 * t1864 };
-    w[427] = t2252;
-    let t2260 = if t1724 != 0.0 { t2073 } else { 0.0 };
-    w[428] = t2260;
-    let t2263 = if t1738 != 0.0 { t2089 } else { 0.0 };
-    let t2265 = if t1742 != 0.0 { t2088 } else { 0.0 };
-    let t2272 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2253 = if t1772 != 0.0 { 0.0 } else { t2194 };
-            let t2254 = if t1763 != 0.0 { 0.0 } else { t2136 };
-            let t2255 = if t1657 != 0.0 { t2156 } else { 0.0 };
-            let t2256 = if t1610 != 0.0 { t2255 } else { 0.0 };
-            let t2257 = if t1681 != 0.0 { t2096 } else { 0.0 };
-            let t2258 = -t2257;
-            let t2259 = if t1661 != 0.0 { t2258 } else { 0.0 };
-            let t2261 = if t1732 != 0.0 { t2090 } else { 0.0 };
-            let t2262 = if t1724 != 0.0 { t2093 } else { 0.0 };
-            let t2264 = if t1755 != 0.0 { 0.0 } else { t2263 };
-            let t2266 = if t1746 != 0.0 { 0.0 } else { t2265 };
-            let t2267 = if t1610 != 0.0 { 0.0 } else { t2255 };
-            let t2268 = if t1661 != 0.0 { 0.0 } else { t2258 };
-            let t2269 = t906 * t2260 + t2261 + t2262 + t2264 + t2266 + t2267 + t2268;
-            t2253 + t2254 + t2256 + t2259 - t2269
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[429] = t2272;
-    let t2282 = if t1738 != 0.0 { t1972 } else { 0.0 };
-    let t2284 = if t1742 != 0.0 { t1971 } else { 0.0 };
-    let t2291 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t2273 = if t1657 != 0.0 { t1979 } else { 0.0 };
-            let t2274 = if t1610 != 0.0 { t2273 } else { 0.0 };
-            let t2275 = if t1681 != 0.0 { t1988 } else { 0.0 };
-            let t2276 = -t2275;
-            let t2277 = if t1661 != 0.0 { t2276 } else { 0.0 };
-            let t2278 = if t1732 != 0.0 { t1973 } else { 0.0 };
-            let t2279 = if t1724 != 0.0 { t1976 } else { 0.0 };
-            let t2280 = if t1772 != 0.0 { 0.0 } else { t2197 };
-            let t2281 = if t1763 != 0.0 { 0.0 } else { t2139 };
-            let t2283 = if t1755 != 0.0 { 0.0 } else { t2282 };
-            let t2285 = if t1746 != 0.0 { 0.0 } else { t2284 };
-            let t2286 = if t1610 != 0.0 { 0.0 } else { t2273 };
-            let t2287 = if t1661 != 0.0 { 0.0 } else { t2276 };
-            let t2288 = t2278 + t2279 + t2280 + t2281 + t2283 + t2285 + t2286 + t2287;
-            t906 * t2119 + t2274 + t2277 - t2288
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t2292 = -(t1861 / t1616);
-    w[430] = t2292;
-    let t2295 = -(t1864 / t1614);
-    w[431] = t2295;
-    let t2297 = if t1865 != 0.0 {
-        0.0
-    } else {
-        let t2294 = if t1863 != 0.0 {
-            0.0
-        } else {
-            t1862 * (t1586 * t2272 + (t2247 + t1611 * t2291))
-                + t2248 * -(t1617 * t1870 + t1869 * t2292)
-        };
-        t1864 * t2294 + t2250 * (t1868 * t2295)
-    };
-    w[432] = t2297;
-    let t2298 = t2252 + t1611 * t2297;
-    let t2299 = t2149 - t2207 + (t2298 + (t2247 * t1870 + t1617 * t2291 + t2298));
-    let t2300 = if t1755 != 0.0 { t2263 } else { 0.0 };
-    w[433] = t2300;
-    let t2301 = if t1755 != 0.0 { t2282 } else { 0.0 };
-    let t2302 = if t1755 != 0.0 { t2238 } else { 0.0 };
-    let t2303 = if t1755 != 0.0 { t2218 } else { 0.0 };
-    w[434] = t2303;
-    let t2304 = t1751 * t2303 + t1733 * t2302;
-    w[435] = t2304;
-    let t2305 = -(t1876 / t1756);
-    w[436] = t2305;
-    let t2309 = if t1878 != 0.0 { 0.0 } else { t2304 * t1877 };
-    w[437] = t2309;
-    let t2310 = -(t1879 / t1754);
-    w[438] = t2310;
-    let t2312 = if t1880 != 0.0 {
-        0.0
-    } else {
-        let t2307 = if t1878 != 0.0 {
-            0.0
-        } else {
-            t1877 * (t1751 * t2300 + (t1733 * t2301 - t2302))
-                + t2304 * -(t1757 * t1886 + t1885 * t2305)
-        };
-        t1879 * t2307 + t2309 * (t1884 * t2310)
-    };
-    w[439] = t2312;
-    let t2314 = if t1880 != 0.0 { 0.0 } else { t2309 * t1879 };
-    w[440] = t2314;
-    let t2315 = t1733 * t2312 - t2314;
-    let t2316 = if t1746 != 0.0 { t2265 } else { 0.0 };
-    w[441] = t2316;
-    let t2317 = if t1746 != 0.0 { t2284 } else { 0.0 };
-    let t2318 = if t1746 != 0.0 { t2240 } else { 0.0 };
-    let t2319 = if t1746 != 0.0 { t2220 } else { 0.0 };
-    w[442] = t2319;
-    let t2320 = t1606 * t2319 + t1598 * t2318;
-    w[443] = t2320;
-    let t2321 = -(t1850 / t1747);
-    w[444] = t2321;
-    let t2325 = if t1852 != 0.0 { 0.0 } else { t2320 * t1851 };
-    w[445] = t2325;
-    let t2326 = -(t1853 / t1745);
-    w[446] = t2326;
-    let t2328 = if t1854 != 0.0 {
-        0.0
-    } else {
-        let t2323 = if t1852 != 0.0 {
-            0.0
-        } else {
-            t1851 * (t1606 * t2316 + (t1598 * t2317 - t2318))
-                + t2320 * -(t1748 * t1859 + t1858 * t2321)
-        };
-        t1853 * t2323 + t2325 * (t1857 * t2326)
-    };
-    w[447] = t2328;
-    let t2330 = if t1854 != 0.0 { 0.0 } else { t2325 * t1853 };
-    w[448] = t2330;
-    let t2331 = t1598 * t2328 - t2330;
-    let t2332 = t2299 - (t2315 + (t2302 * t1886 + t1757 * t2301 + t2315))
-        - (t2331 + (t2318 * t1859 + t1748 * t2317 + t2331));
-    w[449] = t2332;
-    let t2333 = p[18] - p[16];
-    let t2334 = p[19] - p[17];
-    let t2335 = t2333 * t2333 + t2334 * t2334;
-    let t2336: f64 = if t2335 < 1e-20 { 1.0 } else { 0.0 };
-    w[450] = t2336;
-    let t2337 = p[17] - x[8];
-    w[451] = t2337;
-    let t2338 = t2334 * (p[16] - x[7]) - t2333 * t2337;
-    let t2339: f64 = if t2338 < 0.0 { 1.0 } else { 0.0 };
-    let t2340 = if t2336 != 0.0 { 1.0 } else { t2339 };
-    let t2341 = if t2340 != 0.0 { p[18] } else { p[16] };
-    w[452] = t2341;
-    let t2342 = if t2340 != 0.0 { p[16] } else { p[18] };
-    let t2343 = t2341 - t2342;
-    let t2344 = if t2340 != 0.0 { p[19] } else { p[17] };
-    let t2345 = if t2340 != 0.0 { p[17] } else { p[19] };
-    let t2346 = t2344 - t2345;
-    let t2347 = t2343 * t2343 + t2346 * t2346;
-    let t2348: f64 = if t2347 < 1e-20 { 1.0 } else { 0.0 };
-    let t2349 = t2342 - x[7];
-    w[453] = t2349;
-    let t2350 = t2345 - x[8];
-    let t2353 = if t2348 != 0.0 {
-        0.0
-    } else {
-        let t2351 = if 1e-20 > t2347 { 1e-20 } else { t2347 };
-        -(t2349 * t2343 + t2350 * t2346) / t2351
-    };
-    let t2354: f64 = if t2353 < 0.0 { 1.0 } else { 0.0 };
-    let t2355 = x[7] - t2342;
-    let t2356 = t2355 - t2343 * t2353;
-    let t2357 = x[8] - t2345;
-    w[454] = t2357;
-    let t2358 = t2357 - t2346 * t2353;
-    let t2359 = t2356 * t2356 + t2358 * t2358;
-    let t2360: f64 = if t2359 <= t856 { 1.0 } else { 0.0 };
-    let t2361 = if t2354 != 0.0 { t2360 } else { 0.0 };
-    w[455] = t2361;
-    let t2362 = x[7] - p[16];
-    w[456] = t2362;
-    let t2363 = t2337 * t2337 + t2362 * t2362;
-    let t2364 = if 1e-24 > t2363 { 1e-24 } else { t2363 };
-    let t2365 = t2364.sqrt();
-    w[457] = t2365;
-    let t2366: f64 = if 1e-12 < t2365 { 1.0 } else { 0.0 };
-    w[458] = t2366;
-    let t2367 = if 1e-12 > t2365 { 1e-12 } else { t2365 };
-    w[459] = t2367;
-    let t2368 = 1.0 / t2367;
-    w[460] = t2368;
-    let t2371 = if 1e-24 > t2335 { 1e-24 } else { t2335 };
-    let t2372 = t2371.sqrt();
-    let t2373: f64 = if 1e-12 < t2372 { 1.0 } else { 0.0 };
-    let t2374 = if 1e-12 > t2372 { 1e-12 } else { t2372 };
-    let t2375 = 1.0 / t2374;
-    let t2380 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2362 * t2368 } else { -1.0 }
-    } else {
-        let t2377 = if t2373 != 0.0 { t2334 * t2375 } else { 0.0 };
-        if t2339 != 0.0 { t2377 } else { -t2377 }
-    };
-    let t2381 = -t2380;
-    let t2382 = if t2361 != 0.0 { t2380 } else { t2381 };
-    let t2383 = if t2361 != 0.0 { t2342 } else { t2341 };
-    let t2384 = t2383 - x[7];
-    w[461] = t2384;
-    let t2385 = if t2361 != 0.0 { t2345 } else { t2344 };
-    w[462] = t2385;
-    let t2386 = t2385 - x[8];
-    w[463] = t2386;
-    let t2387 = t2384 * t2384 + t2386 * t2386;
-    let t2388 = if 1e-20 > t2387 { 1e-20 } else { t2387 };
-    w[464] = t2388;
-    let t2389 = 1.0 / t2388;
-    w[465] = t2389;
-    let t2390 = t2387 - t856;
-    w[466] = t2390;
-    let t2391 = if 1e-24 > t2390 { 1e-24 } else { t2390 };
-    let t2392 = t2391.sqrt();
-    w[467] = t2392;
-    let t2393 = t2384 * t2392 + t7 * t2386;
-    w[468] = t2393;
-    let t2394 = t2389 * t2393;
-    let t2401 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t2368 } else { 0.0 }
-    } else {
-        let t2398 = if t2373 != 0.0 { t2333 * t2375 } else { 1.0 };
-        if t2339 != 0.0 { t2398 } else { -t2398 }
-    };
-    w[469] = t2401;
-    let t2402 = -t2401;
-    w[470] = t2402;
-    let t2403 = if t2361 != 0.0 { t2401 } else { t2402 };
-    let t2404 = x[7] - t2383;
-    let t2405 = t7 * t2404 + t2386 * t2392;
-    w[471] = t2405;
-    let t2406 = t2389 * t2405;
-    let t2407 = t2382 * t2394 - t2403 * t2406;
-    let t2408: f64 = if t2407 <= 0.0 { 1.0 } else { 0.0 };
-    w[472] = t2408;
-    let t2409: f64 = if 1.0 < t2353 { 1.0 } else { 0.0 };
-    let t2410 = if t2409 != 0.0 { t2360 } else { 0.0 };
-    let t2412 = if t2410 != 0.0 { if t2361 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
-    w[473] = t2412;
-    let t2413 = if t2412 != 0.0 { t2341 } else { t2342 };
-    w[474] = t2413;
-    let t2414 = t2413 - x[7];
-    w[475] = t2414;
-    let t2415 = if t2412 != 0.0 { t2344 } else { t2345 };
-    w[476] = t2415;
-    let t2416 = t2415 - x[8];
-    w[477] = t2416;
-    let t2417 = t2414 * t2414 + t2416 * t2416;
-    w[478] = t2417;
-    let t2418 = if 1e-20 > t2417 { 1e-20 } else { t2417 };
-    w[479] = t2418;
-    let t2419 = 1.0 / t2418;
-    w[480] = t2419;
-    let t2420 = t2417 - t856;
-    w[481] = t2420;
-    let t2421 = if 1e-24 > t2420 { 1e-24 } else { t2420 };
-    let t2422 = t2421.sqrt();
-    w[482] = t2422;
-    let t2423 = t2414 * t2422 - t7 * t2416;
-    w[483] = t2423;
-    let t2424 = t2419 * t2423;
-    let t2425 = if t2412 != 0.0 { t2380 } else { t2381 };
-    let t2426 = -t2425;
-    let t2427 = t7 * t2414 + t2416 * t2422;
-    w[484] = t2427;
-    let t2428 = t2419 * t2427;
-    let t2429 = if t2412 != 0.0 { t2401 } else { t2402 };
-    let t2430 = -t2429;
-    let t2431 = t2424 * t2426 - t2428 * t2430;
-    let t2432: f64 = if 0.0 <= t2431 { 1.0 } else { 0.0 };
-    w[485] = t2432;
-    let t2433 = if t2432 != 0.0 { t2430 } else { t2424 };
-    w[486] = t2433;
-    let t2434 = p[135] * t2414;
-    let t2435 = x[9] - t2434;
-    w[487] = t2435;
-    let t2436 = if t2432 != 0.0 { t2426 } else { t2428 };
-    let t2437 = p[135] * t2416;
-    w[488] = t2437;
-    let t2438 = x[10] - t2437;
-    w[489] = t2438;
-    let t2439 = t2433 * t2435 + t2436 * t2438;
-    let t2440: f64 = if t2439 < 0.0 { 1.0 } else { 0.0 };
-    let t2444 = if t2440 != 0.0 {
-        1e300
-    } else {
-        let t2441 = x[9] - (t2434 + t2433 * t2439);
-        let t2442 = x[10] - (t2437 + t2436 * t2439);
-        t2441 * t2441 + t2442 * t2442
-    };
-    let t2445 = if t2408 != 0.0 { t2403 } else { t2394 };
-    w[490] = t2445;
-    let t2446 = p[135] * t2384;
-    let t2447 = x[9] - t2446;
-    w[491] = t2447;
-    let t2448 = if t2408 != 0.0 { t2382 } else { t2406 };
-    let t2449 = p[135] * t2386;
-    w[492] = t2449;
-    let t2450 = x[10] - t2449;
-    w[493] = t2450;
-    let t2451 = t2445 * t2447 + t2448 * t2450;
-    let t2452: f64 = if t2451 < 0.0 { 1.0 } else { 0.0 };
-    let t2456 = if t2452 != 0.0 {
-        1e300
-    } else {
-        let t2453 = x[9] - (t2446 + t2445 * t2451);
-        let t2454 = x[10] - (t2449 + t2448 * t2451);
-        t2453 * t2453 + t2454 * t2454
-    };
-    let t2457: f64 = if t2444 <= t2456 { 1.0 } else { 0.0 };
-    w[494] = t2457;
-    let t2458 = if t2361 != 0.0 { 1.0 } else { t2412 };
-    let t2459 = if t2458 != 0.0 { 1.0 } else { t2348 };
-    let t2460 = t2446 - t2434;
-    let t2461 = t2449 - t2437;
-    let t2465 = if t2459 != 0.0 {
-        0.5
-    } else {
-        let t2462 = t2460 * t2460 + t2461 * t2461;
-        let t2463 = if 1e-20 > t2462 { 1e-20 } else { t2462 };
-        (t2460 * t2435 + t2461 * t2438) / t2463
-    };
-    let t2466: f64 = if t2465 < 0.0 { 1.0 } else { 0.0 };
-    let t2467: f64 = if 1.0 < t2465 { 1.0 } else { 0.0 };
-    let t2468 = if t2466 != 0.0 { 1.0 } else { t2467 };
-    let t2469 = if t2468 != 0.0 { 1.0 } else { t2459 };
-    let t2473 = if t2469 != 0.0 {
-        1e300
-    } else {
-        let t2470 = x[9] - (t2434 + t2460 * t2465);
-        let t2471 = x[10] - (t2437 + t2461 * t2465);
-        t2470 * t2470 + t2471 * t2471
-    };
-    let t2475 = if t2473 <= t2444 {
-        if t2473 <= t2456 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[495] = t2475;
-    let t2476 = if t2467 != 0.0 { t2452 } else { 0.0 };
-    w[496] = t2476;
-    let t2477 = if t2466 != 0.0 { t2440 } else { 0.0 };
-    let t2480 = if t2477 != 0.0 {
-        1.0
-    } else {
-        let t2478 = if t2459 != 0.0 { t2440 } else { 0.0 };
-        if t2478 != 0.0 { t2452 } else { 0.0 }
-    };
-    w[497] = t2480;
-    let t2482 = if 0.0 <= t2353 { if t2353 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
-    let t2483 = if t2482 != 0.0 { t2360 } else { 0.0 };
-    w[498] = t2483;
-    let t2484 = t2341 - x[7];
-    w[499] = t2484;
-    let t2485 = t2484 * t2484;
-    let t2486 = t2344 - x[8];
-    let t2489 = if t2409 != 0.0 {
-        let t2487 = t2485 + t2486 * t2486;
-        if t2487 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[500] = t2489;
-    let t2490 = t2349 * t2349;
-    let t2493 = if t2354 != 0.0 {
-        let t2491 = t2490 + t2350 * t2350;
-        if t2491 <= t856 { 1.0 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[501] = t2493;
-    let t2494 = t2490 + t2357 * t2357;
-    let t2495 = if 1e-24 > t2494 { 1e-24 } else { t2494 };
-    let t2496 = t2495.sqrt();
-    w[502] = t2496;
-    let t2497: f64 = if 1e-12 < t2496 { 1.0 } else { 0.0 };
-    w[503] = t2497;
-    let t2498 = if 1e-12 > t2496 { 1e-12 } else { t2496 };
-    w[504] = t2498;
-    let t2499 = 1.0 / t2498;
-    w[505] = t2499;
-    let t2502 = x[8] - t2344;
-    w[506] = t2502;
-    let t2503 = t2485 + t2502 * t2502;
-    w[507] = t2503;
-    let t2504 = if 1e-24 > t2503 { 1e-24 } else { t2503 };
-    let t2505 = t2504.sqrt();
-    w[508] = t2505;
-    let t2506: f64 = if 1e-12 < t2505 { 1.0 } else { 0.0 };
-    w[509] = t2506;
-    let t2507 = if 1e-12 > t2505 { 1e-12 } else { t2505 };
-    w[510] = t2507;
-    let t2508 = 1.0 / t2507;
-    w[511] = t2508;
-    let t2511 = t2435 * t2435 + t2438 * t2438;
-    w[512] = t2511;
-    let t2512 = if 1e-24 > t2511 { 1e-24 } else { t2511 };
-    let t2513 = t2512.sqrt();
-    w[513] = t2513;
-    let t2514: f64 = if 1e-12 < t2513 { 1.0 } else { 0.0 };
-    w[514] = t2514;
-    let t2515 = if 1e-12 > t2513 { 1e-12 } else { t2513 };
-    w[515] = t2515;
-    let t2516 = 1.0 / t2515;
-    w[516] = t2516;
-    let t2518 = if t2514 != 0.0 { t2435 * t2516 } else { t2381 };
-    let t2520 = t2447 * t2447 + t2450 * t2450;
-    w[517] = t2520;
-    let t2521 = if 1e-24 > t2520 { 1e-24 } else { t2520 };
-    let t2522 = t2521.sqrt();
-    w[518] = t2522;
-    let t2523: f64 = if 1e-12 < t2522 { 1.0 } else { 0.0 };
-    w[519] = t2523;
-    let t2524 = if 1e-12 > t2522 { 1e-12 } else { t2522 };
-    w[520] = t2524;
-    let t2525 = 1.0 / t2524;
-    w[521] = t2525;
-    let t2527 = if t2523 != 0.0 { t2447 * t2525 } else { t2381 };
-    let t2536 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t2499 } else { t2381 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t2508 } else { t2381 }
-        } else {
-            if t2483 != 0.0 {
-                t2381
-            } else {
-                if t2480 != 0.0 {
-                    -t2518
-                } else {
-                    if t2476 != 0.0 {
-                        -t2527
-                    } else {
-                        if t2475 != 0.0 {
-                            t2381
-                        } else {
-                            if t2457 != 0.0 { t2436 } else { -t2448 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[522] = t2536;
-    let t2540 = if t2340 != 0.0 {
-        1.0
-    } else {
-        let t2537 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
-        if t2537 < 0.0 { if t2339 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
-    };
-    let t2552 = if t2540 != 0.0 {
-        if t2493 != 0.0 {
-            1.0
-        } else {
-            if t2489 != 0.0 {
-                let t2541 = t2381 * t2484 - t2402 * t2486;
-                if 0.0 <= t2541 { 1.0 } else { 0.0 }
-            } else {
-                if t2483 != 0.0 {
-                    1.0
-                } else {
-                    let t2543 = if t2480 != 0.0 { 1.0 } else { t2476 };
-                    let t2544 = if t2543 != 0.0 { 1.0 } else { t2475 };
-                    if t2544 != 0.0 {
-                        1.0
-                    } else {
-                        if t2457 != 0.0 {
-                            if t2432 != 0.0 { 0.0 } else { 1.0 }
-                        } else {
-                            if t2408 != 0.0 { 0.0 } else { 1.0 }
-                        }
-                    }
-                }
-            }
-        }
-    } else {
-        0.0
-    };
-    let t2553 = t2552 * (p[15] * p[20]);
-    w[523] = t2553;
-    let t2554 = p[149] * p[162];
-    let t2555 = p[163] * t2554;
-    let t2556 = if t2555 != 0.0 { 0.0 } else { p[187] };
-    let t2557 = if t2554 != 0.0 { 0.0 } else { p[180] };
-    w[524] = t2557;
-    let t2559 = if p[163] != 0.0 {
-        if t2554 != 0.0 { p[180] } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t2560 = t2556 + x[18] * t2557 + t2559;
-    w[525] = t2560;
-    let t2561 = if t2553 != 0.0 { t2560 } else { 0.0 };
-    w[526] = t2561;
-    let t2565 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2536 * t2561 } }
-    };
-    w[527] = t2565;
-    let t2566 = if t2480 != 0.0 { 0.0 } else { t2565 };
-    w[528] = t2566;
-    let t2567 = if t2476 != 0.0 { 0.0 } else { t2566 };
-    w[529] = t2567;
-    let t2568 = if t2475 != 0.0 { 0.0 } else { t2567 };
-    w[530] = t2568;
-    let t2569 = if t2457 != 0.0 { 0.0 } else { t2568 };
-    let t2581 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t2434 + t906 * t2518
-                } else {
-                    if t2476 != 0.0 {
-                        t2446 + t906 * t2527
-                    } else {
-                        if t2475 != 0.0 {
-                            t2434 + t2380 * t906
-                        } else {
-                            if t2457 != 0.0 {
-                                t2434 + t906 * -t2436
-                            } else {
-                                t2446 + t2448 * t906
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[531] = t2581;
-    let t2582 = -t2561;
-    w[532] = t2582;
-    let t2584 = if t2553 != 0.0 { x[13] * t2560 + x[18] * t127 } else { 0.0 };
-    let t2585 = -(t2581 * t2582 + t2584);
-    w[533] = t2585;
-    let t2586 = if t2493 != 0.0 { 0.0 } else { t2585 };
-    w[534] = t2586;
-    let t2587 = if t2489 != 0.0 { 0.0 } else { t2586 };
-    w[535] = t2587;
-    let t2588 = if t2483 != 0.0 { 0.0 } else { t2587 };
-    w[536] = t2588;
-    let t2589 = if t2480 != 0.0 { 0.0 } else { t2588 };
-    w[537] = t2589;
-    let t2590 = if t2476 != 0.0 { 0.0 } else { t2589 };
-    w[538] = t2590;
-    let t2591 = if t2475 != 0.0 { 0.0 } else { t2590 };
-    w[539] = t2591;
-    let t2592 = if t2457 != 0.0 { 0.0 } else { t2591 };
-    let t2593 = t906 * t2569 - t2592;
-    w[540] = t2593;
-    let t2594 = if t2408 != 0.0 { 0.0 } else { t2593 };
-    w[541] = t2594;
-    let t2595 = t2389 / t2388;
-    w[542] = t2595;
-    let t2596 = -t2595;
-    w[543] = t2596;
-    let t2597: f64 = if t2387 < 1e-20 { 1.0 } else { 0.0 };
-    w[544] = t2597;
-    let t2598 = t2404 + t2404;
-    w[545] = t2598;
-    let t2599 = if t2597 != 0.0 { 0.0 } else { t2598 };
-    w[546] = t2599;
-    let t2600 = t2596 * t2599;
-    w[547] = t2600;
-    let t2601 = t2499 / t2498;
-    w[548] = t2601;
-    let t2602 = -t2601;
-    w[549] = t2602;
-    let t2603: f64 = if t2496 < 1e-12 { 1.0 } else { 0.0 };
-    w[550] = t2603;
-    let t2604 = 0.5 / t2496;
-    w[551] = t2604;
-    let t2605: f64 = if t2494 < 1e-24 { 1.0 } else { 0.0 };
-    w[552] = t2605;
-    let t2607 = if t2605 != 0.0 { 0.0 } else { t2355 + t2355 };
-    let t2608 = t2604 * t2607;
-    w[553] = t2608;
-    let t2609 = if t2603 != 0.0 { 0.0 } else { t2608 };
-    w[554] = t2609;
-    let t2610 = t2602 * t2609;
-    w[555] = t2610;
-    let t2612 = t2368 / t2367;
-    w[556] = t2612;
-    let t2613 = -t2612;
-    w[557] = t2613;
-    let t2614: f64 = if t2365 < 1e-12 { 1.0 } else { 0.0 };
-    w[558] = t2614;
-    let t2615 = 0.5 / t2365;
-    w[559] = t2615;
-    let t2616: f64 = if t2363 < 1e-24 { 1.0 } else { 0.0 };
-    w[560] = t2616;
-    let t2618 = if t2616 != 0.0 { 0.0 } else { t2362 + t2362 };
-    let t2619 = t2615 * t2618;
-    w[561] = t2619;
-    let t2620 = if t2614 != 0.0 { 0.0 } else { t2619 };
-    w[562] = t2620;
-    let t2621 = t2613 * t2620;
-    w[563] = t2621;
-    let t2624 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2368 + t2362 * t2621 } else { 0.0 }
-    } else {
-        0.0
-    };
-    w[564] = t2624;
-    let t2625 = -t2624;
-    w[565] = t2625;
-    let t2627 = t2508 / t2507;
-    w[566] = t2627;
-    let t2628 = -t2627;
-    w[567] = t2628;
-    let t2629: f64 = if t2505 < 1e-12 { 1.0 } else { 0.0 };
-    w[568] = t2629;
-    let t2630 = 0.5 / t2505;
-    w[569] = t2630;
-}
-/// Part 3 of [`human_hess`] (its statements 1800..2400).
-#[inline(never)]
-#[allow(
-    unused_variables,
-    clippy::too_many_lines,
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::eq_op,
-    clippy::unreadable_literal,
-    clippy::neg_multiply,
-    clippy::suboptimal_flops,
-    clippy::manual_clamp
-)]
-fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t7 = w[2];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t15 = w[7];
-    let t16 = w[8];
-    let t19 = w[10];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t36 = w[18];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t40 = w[21];
-    let t47 = w[22];
-    let t49 = w[23];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t70 = w[31];
-    let t72 = w[32];
-    let t75 = w[33];
-    let t85 = w[36];
-    let t88 = w[37];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t96 = w[41];
-    let t99 = w[42];
-    let t101 = w[44];
-    let t105 = w[45];
-    let t109 = w[47];
-    let t127 = w[54];
-    let t136 = w[57];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t147 = w[64];
-    let t171 = w[67];
-    let t172 = w[68];
-    let t173 = w[69];
-    let t174 = w[70];
-    let t186 = w[71];
-    let t187 = w[72];
-    let t188 = w[73];
-    let t189 = w[74];
-    let t198 = w[75];
-    let t199 = w[76];
-    let t200 = w[77];
-    let t201 = w[78];
-    let t269 = w[81];
-    let t273 = w[83];
-    let t342 = w[102];
-    let t345 = w[104];
-    let t346 = w[105];
-    let t350 = w[106];
-    let t351 = w[107];
-    let t355 = w[108];
-    let t906 = w[127];
-    let t2332 = w[449];
-    let t2336 = w[450];
-    let t2337 = w[451];
-    let t2341 = w[452];
-    let t2349 = w[453];
-    let t2357 = w[454];
-    let t2361 = w[455];
-    let t2362 = w[456];
-    let t2365 = w[457];
-    let t2366 = w[458];
-    let t2367 = w[459];
-    let t2368 = w[460];
-    let t2384 = w[461];
-    let t2386 = w[463];
-    let t2388 = w[464];
-    let t2389 = w[465];
-    let t2390 = w[466];
-    let t2392 = w[467];
-    let t2393 = w[468];
-    let t2401 = w[469];
-    let t2402 = w[470];
-    let t2405 = w[471];
-    let t2408 = w[472];
-    let t2412 = w[473];
-    let t2413 = w[474];
-    let t2414 = w[475];
-    let t2416 = w[477];
-    let t2417 = w[478];
-    let t2418 = w[479];
-    let t2419 = w[480];
-    let t2420 = w[481];
-    let t2422 = w[482];
-    let t2423 = w[483];
-    let t2427 = w[484];
-    let t2432 = w[485];
-    let t2433 = w[486];
-    let t2435 = w[487];
-    let t2437 = w[488];
-    let t2438 = w[489];
-    let t2445 = w[490];
-    let t2447 = w[491];
-    let t2449 = w[492];
-    let t2450 = w[493];
-    let t2457 = w[494];
-    let t2475 = w[495];
-    let t2476 = w[496];
-    let t2480 = w[497];
-    let t2483 = w[498];
-    let t2484 = w[499];
-    let t2489 = w[500];
-    let t2493 = w[501];
-    let t2496 = w[502];
-    let t2497 = w[503];
-    let t2498 = w[504];
-    let t2499 = w[505];
-    let t2502 = w[506];
-    let t2503 = w[507];
-    let t2505 = w[508];
-    let t2506 = w[509];
-    let t2507 = w[510];
-    let t2508 = w[511];
-    let t2511 = w[512];
-    let t2513 = w[513];
-    let t2514 = w[514];
-    let t2515 = w[515];
-    let t2516 = w[516];
-    let t2520 = w[517];
-    let t2522 = w[518];
-    let t2523 = w[519];
-    let t2524 = w[520];
-    let t2525 = w[521];
-    let t2553 = w[523];
-    let t2560 = w[525];
-    let t2561 = w[526];
-    let t2565 = w[527];
-    let t2566 = w[528];
-    let t2567 = w[529];
-    let t2568 = w[530];
-    let t2582 = w[532];
-    let t2585 = w[533];
-    let t2586 = w[534];
-    let t2587 = w[535];
-    let t2588 = w[536];
-    let t2589 = w[537];
-    let t2590 = w[538];
-    let t2591 = w[539];
-    let t2593 = w[540];
-    let t2594 = w[541];
-    let t2595 = w[542];
-    let t2596 = w[543];
-    let t2597 = w[544];
-    let t2598 = w[545];
-    let t2599 = w[546];
-    let t2600 = w[547];
-    let t2601 = w[548];
-    let t2602 = w[549];
-    let t2603 = w[550];
-    let t2604 = w[551];
-    let t2605 = w[552];
-    let t2608 = w[553];
-    let t2609 = w[554];
-    let t2610 = w[555];
-    let t2612 = w[556];
-    let t2613 = w[557];
-    let t2614 = w[558];
-    let t2615 = w[559];
-    let t2616 = w[560];
-    let t2619 = w[561];
-    let t2620 = w[562];
-    let t2621 = w[563];
-    let t2624 = w[564];
-    let t2625 = w[565];
-    let t2627 = w[566];
-    let t2628 = w[567];
-    let t2629 = w[568];
-    let t2630 = w[569];
-    let t2631: f64 = if t2503 < 1e-24 { 1.0 } else { 0.0 };
-    w[102] = t2631;
-    let t2634 = if t2631 != 0.0 {
-        0.0
-    } else {
-        let t2632 = x[7] - t2341;
-        t2632 + t2632
-    };
-    let t2635 = t2630 * t2634;
-    let t2636 = if t2629 != 0.0 { 0.0 } else { t2635 };
-    let t2637 = t2628 * t2636;
-    w[449] = t2637;
-    let t2640 = p[135] * t2516;
-    w[452] = t2640;
-    let t2641 = t2516 / t2515;
-    let t2642 = -t2641;
-    w[457] = t2642;
-    let t2643: f64 = if t2513 < 1e-12 { 1.0 } else { 0.0 };
-    w[459] = t2643;
-    let t2644 = 0.5 / t2513;
-    w[464] = t2644;
-    let t2645: f64 = if t2511 < 1e-24 { 1.0 } else { 0.0 };
-    w[466] = t2645;
-    let t2648 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t2646 = p[135] * t2435;
-        t2646 + t2646
-    };
-    let t2649 = t2644 * t2648;
-    let t2650 = if t2643 != 0.0 { 0.0 } else { t2649 };
-    let t2651 = t2642 * t2650;
-    w[469] = t2651;
-    let t2653 = if t2514 != 0.0 { t2640 + t2435 * t2651 } else { t2625 };
-    let t2655 = p[135] * t2525;
-    w[470] = t2655;
-    let t2656 = t2525 / t2524;
-    let t2657 = -t2656;
-    w[474] = t2657;
-    let t2658: f64 = if t2522 < 1e-12 { 1.0 } else { 0.0 };
-    w[478] = t2658;
-    let t2659 = 0.5 / t2522;
-    w[479] = t2659;
-    let t2660: f64 = if t2520 < 1e-24 { 1.0 } else { 0.0 };
-    w[481] = t2660;
-    let t2663 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t2661 = p[135] * t2447;
-        t2661 + t2661
-    };
-    let t2664 = t2659 * t2663;
-    let t2665 = if t2658 != 0.0 { 0.0 } else { t2664 };
-    let t2666 = t2657 * t2665;
-    w[486] = t2666;
-    let t2668 = if t2523 != 0.0 { t2655 + t2447 * t2666 } else { t2625 };
-    let t2672 = t2419 / t2418;
-    let t2673 = -t2672;
-    w[488] = t2673;
-    let t2674: f64 = if t2417 < 1e-20 { 1.0 } else { 0.0 };
-    w[490] = t2674;
-    let t2675 = x[7] - t2413;
-    let t2676 = t2675 + t2675;
-    let t2677 = if t2674 != 0.0 { 0.0 } else { t2676 };
-    let t2678 = t2673 * t2677;
-    let t2679 = 0.5 / t2422;
-    w[492] = t2679;
-    let t2680: f64 = if t2420 < 1e-24 { 1.0 } else { 0.0 };
-    w[502] = t2680;
-    let t2681 = if t2680 != 0.0 { 0.0 } else { t2676 };
-    let t2682 = t2679 * t2681;
-    w[504] = t2682;
-    let t2683 = t2416 * t2682 - t7;
-    let t2685 = if t2432 != 0.0 {
-        let t2670 = if t2412 != 0.0 { t2624 } else { t2625 };
-        -t2670
-    } else {
-        t2427 * t2678 + t2419 * t2683
-    };
-    let t2687 = 0.5 / t2392;
-    w[507] = t2687;
-    let t2688: f64 = if t2390 < 1e-24 { 1.0 } else { 0.0 };
-    w[508] = t2688;
-    let t2689 = if t2688 != 0.0 { 0.0 } else { t2598 };
-    let t2690 = t2687 * t2689;
-    w[510] = t2690;
-    let t2691 = t7 + t2386 * t2690;
-    let t2693 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t2624 } else { t2625 }
-    } else {
-        t2405 * t2600 + t2389 * t2691
-    };
-    let t2701 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t2610 - t2499 } else { t2625 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t2637 - t2508 } else { t2625 }
-        } else {
-            if t2483 != 0.0 {
-                t2625
-            } else {
-                if t2480 != 0.0 {
-                    -t2653
-                } else {
-                    if t2476 != 0.0 {
-                        -t2668
-                    } else {
-                        if t2475 != 0.0 {
-                            t2625
-                        } else {
-                            if t2457 != 0.0 { t2685 } else { -t2693 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[512] = t2701;
-    let t2705 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t2701 } }
-    };
-    let t2706 = if t2480 != 0.0 { 0.0 } else { t2705 };
-    let t2707 = if t2476 != 0.0 { 0.0 } else { t2706 };
-    let t2708 = if t2475 != 0.0 { 0.0 } else { t2707 };
-    let t2709 = if t2457 != 0.0 { 0.0 } else { t2708 };
-    let t2721 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t2653 - p[135]
-                } else {
-                    if t2476 != 0.0 {
-                        t906 * t2668 - p[135]
-                    } else {
-                        if t2475 != 0.0 {
-                            t906 * t2624 - p[135]
-                        } else {
-                            if t2457 != 0.0 {
-                                t906 * -t2685 - p[135]
-                            } else {
-                                t906 * t2693 - p[135]
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[513] = t2721;
-    let t2722 = -(t2582 * t2721);
-    let t2723 = if t2493 != 0.0 { 0.0 } else { t2722 };
-    let t2724 = if t2489 != 0.0 { 0.0 } else { t2723 };
-    let t2725 = if t2483 != 0.0 { 0.0 } else { t2724 };
-    let t2726 = if t2480 != 0.0 { 0.0 } else { t2725 };
-    let t2727 = if t2476 != 0.0 { 0.0 } else { t2726 };
-    let t2728 = if t2475 != 0.0 { 0.0 } else { t2727 };
-    let t2729 = if t2457 != 0.0 { 0.0 } else { t2728 };
-    let t2730 = t906 * t2709 - t2729;
-    let t2731 = if t2408 != 0.0 { 0.0 } else { t2730 };
-    let t2732 = t2594 * t2600 + t2389 * t2731;
-    w[515] = t2732;
-    let t2733 = if t2457 != 0.0 { t2591 } else { 0.0 };
-    let t2734 = if t2457 != 0.0 { t2568 } else { 0.0 };
-    let t2735 = t2733 - t906 * t2734;
-    let t2736 = if t2432 != 0.0 { 0.0 } else { t2735 };
-    w[517] = t2736;
-    let t2737 = if t2457 != 0.0 { t2728 } else { 0.0 };
-    let t2738 = if t2457 != 0.0 { t2708 } else { 0.0 };
-    let t2739 = t2737 - t906 * t2738;
-    let t2740 = if t2432 != 0.0 { 0.0 } else { t2739 };
-    let t2741 = t2736 * t2678 + t2419 * t2740;
-    w[518] = t2741;
-    let t2747 = if t2514 != 0.0 { t2438 * t2516 } else { t2401 };
-    let t2749 = if t2523 != 0.0 { t2450 * t2525 } else { t2401 };
-    let t2750 = -t2445;
-    let t2757 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2357 * t2499 } else { t2402 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2502 * t2508 } else { t2402 }
-        } else {
-            if t2483 != 0.0 {
-                t2402
-            } else {
-                if t2480 != 0.0 {
-                    t2747
-                } else {
-                    if t2476 != 0.0 {
-                        t2749
-                    } else {
-                        if t2475 != 0.0 {
-                            t2402
-                        } else {
-                            if t2457 != 0.0 { t2433 } else { t2750 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[520] = t2757;
-    let t2761 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2757 * t2582 } }
-    };
-    let t2762 = if t2480 != 0.0 { 0.0 } else { t2761 };
-    let t2763 = if t2476 != 0.0 { 0.0 } else { t2762 };
-    let t2764 = if t2475 != 0.0 { 0.0 } else { t2763 };
-    let t2765 = if t2457 != 0.0 { t2764 } else { 0.0 };
-    let t2777 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t2437 + t906 * t2747
-                } else {
-                    if t2476 != 0.0 {
-                        t2449 + t906 * t2749
-                    } else {
-                        if t2475 != 0.0 {
-                            t2437 + t2402 * t906
-                        } else {
-                            if t2457 != 0.0 {
-                                t2437 + t2433 * t906
-                            } else {
-                                t2449 + t906 * t2750
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[527] = t2777;
-    let t2779 = if t2553 != 0.0 { x[14] * t2560 + x[18] * t109 } else { 0.0 };
-    let t2780 = t2777 * t2582 + t2779;
-    let t2781 = if t2493 != 0.0 { 0.0 } else { t2780 };
-    let t2782 = if t2489 != 0.0 { 0.0 } else { t2781 };
-    let t2783 = if t2483 != 0.0 { 0.0 } else { t2782 };
-    let t2784 = if t2480 != 0.0 { 0.0 } else { t2783 };
-    let t2785 = if t2476 != 0.0 { 0.0 } else { t2784 };
-    let t2786 = if t2475 != 0.0 { 0.0 } else { t2785 };
-    let t2787 = if t2457 != 0.0 { t2786 } else { 0.0 };
-    let t2788 = t906 * t2765 + t2787;
-    let t2789 = if t2432 != 0.0 { 0.0 } else { t2788 };
-    w[528] = t2789;
-    let t2793 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t2621 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t2794 = -t2793;
-    let t2799 = if t2514 != 0.0 { t2438 * t2651 } else { t2793 };
-    let t2801 = if t2523 != 0.0 { t2450 * t2666 } else { t2793 };
-    let t2804 = t2414 * t2682 - t2422;
-    let t2806 = if t2432 != 0.0 {
-        let t2802 = if t2412 != 0.0 { t2793 } else { t2794 };
-        -t2802
-    } else {
-        t2423 * t2678 + t2419 * t2804
-    };
-    let t2808 = t2384 * t2690 - t2392;
-    let t2810 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t2793 } else { t2794 }
-    } else {
-        t2393 * t2600 + t2389 * t2808
-    };
-    let t2811 = -t2810;
-    let t2818 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2357 * t2610 } else { t2794 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2502 * t2637 } else { t2794 }
-        } else {
-            if t2483 != 0.0 {
-                t2794
-            } else {
-                if t2480 != 0.0 {
-                    t2799
-                } else {
-                    if t2476 != 0.0 {
-                        t2801
-                    } else {
-                        if t2475 != 0.0 {
-                            t2794
-                        } else {
-                            if t2457 != 0.0 { t2806 } else { t2811 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[529] = t2818;
-    let t2822 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t2818 } }
-    };
-    let t2823 = if t2480 != 0.0 { 0.0 } else { t2822 };
-    let t2824 = if t2476 != 0.0 { 0.0 } else { t2823 };
-    let t2825 = if t2475 != 0.0 { 0.0 } else { t2824 };
-    let t2826 = if t2457 != 0.0 { t2825 } else { 0.0 };
-    w[530] = t2826;
-    let t2838 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t2799
-                } else {
-                    if t2476 != 0.0 {
-                        t906 * t2801
-                    } else {
-                        if t2475 != 0.0 {
-                            t906 * t2794
-                        } else {
-                            if t2457 != 0.0 { t906 * t2806 } else { t906 * t2811 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[533] = t2838;
-    let t2839 = t2582 * t2838;
-    let t2840 = if t2493 != 0.0 { 0.0 } else { t2839 };
-    let t2841 = if t2489 != 0.0 { 0.0 } else { t2840 };
-    let t2842 = if t2483 != 0.0 { 0.0 } else { t2841 };
-    let t2843 = if t2480 != 0.0 { 0.0 } else { t2842 };
-    let t2844 = if t2476 != 0.0 { 0.0 } else { t2843 };
-    let t2845 = if t2475 != 0.0 { 0.0 } else { t2844 };
-    let t2846 = if t2457 != 0.0 { t2845 } else { 0.0 };
-    let t2847 = t906 * t2826 + t2846;
-    let t2848 = if t2432 != 0.0 { 0.0 } else { t2847 };
-    let t2849 = t2789 * t2678 + t2419 * t2848;
-    w[534] = t2849;
-    let t2850 = t2419 * t2789;
-    let t2851 = t2419 * t2736;
-    w[535] = t2851;
-    let t2852 = t2416 * t2851 + t2414 * t2850;
-    w[536] = t2852;
-    let t2853 = -(t2679 / t2422);
-    w[537] = t2853;
-    let t2855 = if t2680 != 0.0 {
-        0.0
-    } else {
-        t2679 * (t2416 * t2741 + (t2414 * t2849 - t2850)) + t2852 * (t2682 * t2853)
-    };
-    let t2857 = t2427 * t2736 + t2423 * t2789;
-    w[538] = t2857;
-    let t2858 = -(t2672 / t2418);
-    w[539] = t2858;
-    let t2860 = if t2674 != 0.0 {
-        0.0
-    } else {
-        let t2856 = t2736 * t2683 + t2427 * t2740 + (t2789 * t2804 + t2423 * t2848);
-        t2673 * t2856 + t2857 * -(t2419 * t2678 + t2677 * t2858)
-    };
-    let t2861 = t2855 + t2860;
-    w[540] = t2861;
-    let t2863 = if t2680 != 0.0 { 0.0 } else { t2852 * t2679 };
-    let t2865 = if t2674 != 0.0 { 0.0 } else { t2857 * t2673 };
-    let t2866 = t2863 + t2865;
-    w[542] = t2866;
-    let t2867 = t2414 * t2861 - t2866;
-    let t2868 = t2867 + (t7 * t2741 + (t2850 * t2682 + t2422 * t2849) + t2867);
-    let t2869 = if t2480 != 0.0 { t2705 } else { 0.0 };
-    let t2870 = if t2475 != 0.0 { t2707 } else { 0.0 };
-    let t2871 = if t2480 != 0.0 { t2761 } else { 0.0 };
-    let t2872 = if t2480 != 0.0 { t2783 } else { 0.0 };
-    let t2873 = t906 * t2871 + t2872;
-    let t2874 = if t2514 != 0.0 { t2873 } else { 0.0 };
-    w[545] = t2874;
-    let t2875 = if t2480 != 0.0 { t2565 } else { 0.0 };
-    let t2876 = if t2480 != 0.0 { t2588 } else { 0.0 };
-    let t2877 = t906 * t2875 - t2876;
-    let t2878 = if t2514 != 0.0 { t2877 } else { 0.0 };
-    w[546] = t2878;
-    let t2879 = t2438 * t2874 + t2435 * t2878;
-    w[547] = t2879;
-    let t2881 = if t2643 != 0.0 { 0.0 } else { t2879 * t2642 };
-    w[548] = t2881;
-    let t2883 = if t2645 != 0.0 { 0.0 } else { t2881 * t2644 };
-    w[553] = t2883;
-    let t2884 = p[135] * t2883;
-    w[554] = t2884;
-    let t2885 = if t2480 != 0.0 { t2822 } else { 0.0 };
-    w[556] = t2885;
-    let t2886 = if t2480 != 0.0 { t2842 } else { 0.0 };
-    let t2887 = t906 * t2885 + t2886;
-    let t2888 = if t2514 != 0.0 { t2887 } else { 0.0 };
-    w[561] = t2888;
-    let t2889 = if t2480 != 0.0 { t2725 } else { 0.0 };
-    let t2890 = t906 * t2869 - t2889;
-    let t2891 = if t2514 != 0.0 { t2890 } else { 0.0 };
-    let t2892 = -(t2641 / t2515);
-    w[562] = t2892;
-    let t2895 = -(t2644 / t2513);
-    w[564] = t2895;
-    let t2897 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t2894 = if t2643 != 0.0 {
-            0.0
-        } else {
-            t2642 * (t2438 * t2888 + (p[135] * t2878 + t2435 * t2891))
-                + t2879 * -(t2516 * t2651 + t2650 * t2892)
-        };
-        t2644 * t2894 + t2881 * (t2649 * t2895)
-    };
-    w[565] = t2897;
-    let t2898 = t2884 + t2435 * t2897;
-    let t2899 = t2898 + (t2878 * t2651 + t2516 * t2891 + t2898);
-    w[566] = t2899;
-    let t2900 = t2332 + t7 * t2732
-        - (t2868 + p[135] * (t2869 + (t2870 + t2738) - t2899));
-    let t2901 = if t2457 != 0.0 { 0.0 } else { t2764 };
-    let t2902 = if t2457 != 0.0 { 0.0 } else { t2786 };
-    let t2903 = -(t906 * t2901 + t2902);
-    let t2904 = if t2408 != 0.0 { 0.0 } else { t2903 };
-    w[570] = t2904;
-    let t2905 = if t2457 != 0.0 { 0.0 } else { t2825 };
-    w[571] = t2905;
-    let t2906 = if t2457 != 0.0 { 0.0 } else { t2845 };
-    let t2907 = -(t906 * t2905 + t2906);
-    let t2908 = if t2408 != 0.0 { 0.0 } else { t2907 };
-    let t2909 = t2904 * t2600 + t2389 * t2908;
-    w[572] = t2909;
-    let t2910 = t2389 * t2904;
-    let t2911 = t2389 * t2594;
-    w[573] = t2911;
-    let t2912 = t2386 * t2911 + t2384 * t2910;
-    w[574] = t2912;
-    let t2913 = -(t2687 / t2392);
-    w[575] = t2913;
-    let t2915 = if t2688 != 0.0 {
-        0.0
-    } else {
-        t2687 * (t2386 * t2732 + (t2384 * t2909 - t2910)) + t2912 * (t2690 * t2913)
-    };
-    let t2917 = t2405 * t2594 + t2393 * t2904;
-    w[576] = t2917;
-    let t2918 = -(t2595 / t2388);
-    w[577] = t2918;
-    let t2920 = if t2597 != 0.0 {
-        0.0
-    } else {
-        let t2916 = t2594 * t2691 + t2405 * t2731 + (t2904 * t2808 + t2393 * t2908);
-        t2596 * t2916 + t2917 * -(t2389 * t2600 + t2599 * t2918)
-    };
-    let t2921 = t2915 + t2920;
-    w[578] = t2921;
-    let t2923 = if t2688 != 0.0 { 0.0 } else { t2912 * t2687 };
-    let t2925 = if t2597 != 0.0 { 0.0 } else { t2917 * t2596 };
-    let t2926 = t2923 + t2925;
-    w[579] = t2926;
-    let t2927 = t2384 * t2921 - t2926;
-    let t2928 = if t2476 != 0.0 { t2706 } else { 0.0 };
-    let t2929 = if t2476 != 0.0 { t2762 } else { 0.0 };
-    let t2930 = if t2476 != 0.0 { t2784 } else { 0.0 };
-    let t2931 = t906 * t2929 + t2930;
-    let t2932 = if t2523 != 0.0 { t2931 } else { 0.0 };
-    w[580] = t2932;
-    let t2933 = if t2476 != 0.0 { t2566 } else { 0.0 };
-    let t2934 = if t2476 != 0.0 { t2589 } else { 0.0 };
-    let t2935 = t906 * t2933 - t2934;
-    let t2936 = if t2523 != 0.0 { t2935 } else { 0.0 };
-    w[581] = t2936;
-    let t2937 = t2450 * t2932 + t2447 * t2936;
-    w[582] = t2937;
-    let t2939 = if t2658 != 0.0 { 0.0 } else { t2937 * t2657 };
-    w[583] = t2939;
-    let t2941 = if t2660 != 0.0 { 0.0 } else { t2939 * t2659 };
-    w[584] = t2941;
-    let t2942 = p[135] * t2941;
-    w[585] = t2942;
-    let t2943 = if t2476 != 0.0 { t2823 } else { 0.0 };
-    w[586] = t2943;
-    let t2944 = if t2476 != 0.0 { t2843 } else { 0.0 };
-    let t2945 = t906 * t2943 + t2944;
-    let t2946 = if t2523 != 0.0 { t2945 } else { 0.0 };
-    w[587] = t2946;
-    let t2947 = if t2476 != 0.0 { t2726 } else { 0.0 };
-    let t2948 = t906 * t2928 - t2947;
-    let t2949 = if t2523 != 0.0 { t2948 } else { 0.0 };
-    let t2950 = -(t2656 / t2524);
-    w[588] = t2950;
-    let t2953 = -(t2659 / t2522);
-    w[589] = t2953;
-    let t2955 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t2952 = if t2658 != 0.0 {
-            0.0
-        } else {
-            t2657 * (t2450 * t2946 + (p[135] * t2936 + t2447 * t2949))
-                + t2937 * -(t2525 * t2666 + t2665 * t2950)
-        };
-        t2659 * t2952 + t2939 * (t2664 * t2953)
-    };
-    w[590] = t2955;
-    let t2956 = t2942 + t2447 * t2955;
-    let t2957 = t2956 + (t2936 * t2666 + t2525 * t2949 + t2956);
-    w[591] = t2957;
-    let t2958 = t2927 + (t2910 * t2690 + t2392 * t2909 + t2927)
-        + p[135] * (t2928 + t2709 - t2957);
-    let t2969 = if t2489 != 0.0 { t2781 } else { 0.0 };
-    let t2971 = if t2493 != 0.0 { t2780 } else { 0.0 };
-    let t2978 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t2959 = if t2523 != 0.0 { 0.0 } else { t2931 };
-            let t2960 = if t2514 != 0.0 { 0.0 } else { t2873 };
-            let t2961 = if t2408 != 0.0 { t2903 } else { 0.0 };
-            let t2962 = if t2361 != 0.0 { t2961 } else { 0.0 };
-            let t2963 = if t2432 != 0.0 { t2788 } else { 0.0 };
-            let t2964 = -t2963;
-            let t2965 = if t2412 != 0.0 { t2964 } else { 0.0 };
-            let t2966 = if t2475 != 0.0 { t2763 } else { 0.0 };
-            let t2967 = if t2483 != 0.0 { t2782 } else { 0.0 };
-            let t2968 = if t2475 != 0.0 { t2785 } else { 0.0 };
-            let t2970 = if t2506 != 0.0 { 0.0 } else { t2969 };
-            let t2972 = if t2497 != 0.0 { 0.0 } else { t2971 };
-            let t2973 = if t2361 != 0.0 { 0.0 } else { t2961 };
-            let t2974 = if t2412 != 0.0 { 0.0 } else { t2964 };
-            let t2975 = t906 * t2966 + t2967 + t2968 + t2970 + t2972 + t2973 + t2974;
-            t2959 + t2960 + t2962 + t2965 - t2975
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[592] = t2978;
-    let t2989 = if t2489 != 0.0 { t2586 } else { 0.0 };
-    let t2991 = if t2493 != 0.0 { t2585 } else { 0.0 };
-    let t2998 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t2979 = if t2475 != 0.0 { t2567 } else { 0.0 };
-            let t2980 = if t2408 != 0.0 { t2593 } else { 0.0 };
-            let t2981 = if t2361 != 0.0 { t2980 } else { 0.0 };
-            let t2982 = if t2432 != 0.0 { t2735 } else { 0.0 };
-            let t2983 = -t2982;
-            let t2984 = if t2412 != 0.0 { t2983 } else { 0.0 };
-            let t2985 = if t2483 != 0.0 { t2587 } else { 0.0 };
-            let t2986 = if t2475 != 0.0 { t2590 } else { 0.0 };
-            let t2987 = if t2523 != 0.0 { 0.0 } else { t2935 };
-            let t2988 = if t2514 != 0.0 { 0.0 } else { t2877 };
-            let t2990 = if t2506 != 0.0 { 0.0 } else { t2989 };
-            let t2992 = if t2497 != 0.0 { 0.0 } else { t2991 };
-            let t2993 = if t2361 != 0.0 { 0.0 } else { t2980 };
-            let t2994 = if t2412 != 0.0 { 0.0 } else { t2983 };
-            let t2995 = t2985 + t2986 + t2987 + t2988 + t2990 + t2992 + t2993 + t2994;
-            t906 * t2979 + t2981 + t2984 - t2995
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t2999 = t2337 * t2978 + t2362 * t2998;
-    w[593] = t2999;
-    let t3001 = if t2614 != 0.0 { 0.0 } else { t2999 * t2613 };
-    w[594] = t3001;
-    let t3003 = if t2616 != 0.0 { 0.0 } else { t3001 * t2615 };
-    w[595] = t3003;
-    let t3011 = if t2475 != 0.0 { t2824 } else { 0.0 };
-    w[596] = t3011;
-    let t3014 = if t2489 != 0.0 { t2840 } else { 0.0 };
-    let t3016 = if t2493 != 0.0 { t2839 } else { 0.0 };
-    let t3023 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t3004 = if t2523 != 0.0 { 0.0 } else { t2945 };
-            let t3005 = if t2514 != 0.0 { 0.0 } else { t2887 };
-            let t3006 = if t2408 != 0.0 { t2907 } else { 0.0 };
-            let t3007 = if t2361 != 0.0 { t3006 } else { 0.0 };
-            let t3008 = if t2432 != 0.0 { t2847 } else { 0.0 };
-            let t3009 = -t3008;
-            let t3010 = if t2412 != 0.0 { t3009 } else { 0.0 };
-            let t3012 = if t2483 != 0.0 { t2841 } else { 0.0 };
-            let t3013 = if t2475 != 0.0 { t2844 } else { 0.0 };
-            let t3015 = if t2506 != 0.0 { 0.0 } else { t3014 };
-            let t3017 = if t2497 != 0.0 { 0.0 } else { t3016 };
-            let t3018 = if t2361 != 0.0 { 0.0 } else { t3006 };
-            let t3019 = if t2412 != 0.0 { 0.0 } else { t3009 };
-            let t3020 = t906 * t3011 + t3012 + t3013 + t3015 + t3017 + t3018 + t3019;
-            t3004 + t3005 + t3007 + t3010 - t3020
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    w[597] = t3023;
-    let t3033 = if t2489 != 0.0 { t2723 } else { 0.0 };
-    let t3035 = if t2493 != 0.0 { t2722 } else { 0.0 };
-    let t3042 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t3024 = if t2408 != 0.0 { t2730 } else { 0.0 };
-            let t3025 = if t2361 != 0.0 { t3024 } else { 0.0 };
-            let t3026 = if t2432 != 0.0 { t2739 } else { 0.0 };
-            let t3027 = -t3026;
-            let t3028 = if t2412 != 0.0 { t3027 } else { 0.0 };
-            let t3029 = if t2483 != 0.0 { t2724 } else { 0.0 };
-            let t3030 = if t2475 != 0.0 { t2727 } else { 0.0 };
-            let t3031 = if t2523 != 0.0 { 0.0 } else { t2948 };
-            let t3032 = if t2514 != 0.0 { 0.0 } else { t2890 };
-            let t3034 = if t2506 != 0.0 { 0.0 } else { t3033 };
-            let t3036 = if t2497 != 0.0 { 0.0 } else { t3035 };
-            let t3037 = if t2361 != 0.0 { 0.0 } else { t3024 };
-            let t3038 = if t2412 != 0.0 { 0.0 } else { t3027 };
-            let t3039 = t3029 + t3030 + t3031 + t3032 + t3034 + t3036 + t3037 + t3038;
-            t906 * t2870 + t3025 + t3028 - t3039
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t3043 = -(t2612 / t2367);
-    w[598] = t3043;
-    let t3046 = -(t2615 / t2365);
-    w[599] = t3046;
-    let t3048 = if t2616 != 0.0 {
-        0.0
-    } else {
-        let t3045 = if t2614 != 0.0 {
-            0.0
-        } else {
-            t2613 * (t2337 * t3023 + (t2998 + t2362 * t3042))
-                + t2999 * -(t2368 * t2621 + t2620 * t3043)
-        };
-        t2615 * t3045 + t3001 * (t2619 * t3046)
-    };
-    w[600] = t3048;
-    let t3049 = t3003 + t2362 * t3048;
-    let t3050 = t2900 - t2958 + (t3049 + (t2998 * t2621 + t2368 * t3042 + t3049));
-    let t3051 = if t2506 != 0.0 { t3014 } else { 0.0 };
-    w[601] = t3051;
-    let t3052 = if t2506 != 0.0 { t3033 } else { 0.0 };
-    let t3053 = if t2506 != 0.0 { t2989 } else { 0.0 };
-    let t3054 = if t2506 != 0.0 { t2969 } else { 0.0 };
-    w[602] = t3054;
-    let t3055 = t2502 * t3054 + t2484 * t3053;
-    w[603] = t3055;
-    let t3056 = -(t2627 / t2507);
-    w[604] = t3056;
-    let t3060 = if t2629 != 0.0 { 0.0 } else { t3055 * t2628 };
-    w[605] = t3060;
-    let t3061 = -(t2630 / t2505);
-    w[606] = t3061;
-    let t3063 = if t2631 != 0.0 {
-        0.0
-    } else {
-        let t3058 = if t2629 != 0.0 {
-            0.0
-        } else {
-            t2628 * (t2502 * t3051 + (t2484 * t3052 - t3053))
-                + t3055 * -(t2508 * t2637 + t2636 * t3056)
-        };
-        t2630 * t3058 + t3060 * (t2635 * t3061)
-    };
-    w[607] = t3063;
-    let t3065 = if t2631 != 0.0 { 0.0 } else { t3060 * t2630 };
-    w[608] = t3065;
-    let t3066 = t2484 * t3063 - t3065;
-    let t3067 = if t2497 != 0.0 { t3016 } else { 0.0 };
-    w[609] = t3067;
-    let t3068 = if t2497 != 0.0 { t3035 } else { 0.0 };
-    let t3069 = if t2497 != 0.0 { t2991 } else { 0.0 };
-    let t3070 = if t2497 != 0.0 { t2971 } else { 0.0 };
-    w[610] = t3070;
-    let t3071 = t2357 * t3070 + t2349 * t3069;
-    w[611] = t3071;
-    let t3072 = -(t2601 / t2498);
-    w[612] = t3072;
-    let t3076 = if t2603 != 0.0 { 0.0 } else { t3071 * t2602 };
-    w[613] = t3076;
-    let t3077 = -(t2604 / t2496);
-    w[614] = t3077;
-    let t3079 = if t2605 != 0.0 {
-        0.0
-    } else {
-        let t3074 = if t2603 != 0.0 {
-            0.0
-        } else {
-            t2602 * (t2357 * t3067 + (t2349 * t3068 - t3069))
-                + t3071 * -(t2499 * t2610 + t2609 * t3072)
-        };
-        t2604 * t3074 + t3076 * (t2608 * t3077)
-    };
-    w[615] = t3079;
-    let t3081 = if t2605 != 0.0 { 0.0 } else { t3076 * t2604 };
-    w[616] = t3081;
-    let t3082 = t2349 * t3079 - t3081;
-    let t3083 = t3050 - (t3066 + (t3053 * t2637 + t2508 * t3052 + t3066))
-        - (t3082 + (t3069 * t2610 + t2499 * t3068 + t3082));
-    w[617] = t3083;
-    let t3084 = x[7] - x[23];
-    w[618] = t3084;
-    let t3085 = x[8] - x[24];
-    w[619] = t3085;
-    let t3086 = t3084 * t3084 + t3085 * t3085;
-    let t3087: f64 = if t3086 < 1e-24 { 1.0 } else { 0.0 };
-    w[620] = t3087;
-    let t3088 = if 1e-24 > t3086 { 1e-24 } else { t3086 };
-    let t3089 = t3088.sqrt();
-    let t3090: f64 = if t3089 < 1e-12 { 1.0 } else { 0.0 };
-    w[621] = t3090;
-    let t3091: f64 = if 1e-12 < t3089 { 1.0 } else { 0.0 };
-    w[622] = t3091;
-    let t3092 = x[9] - x[25];
-    w[623] = t3092;
-    let t3093 = x[23] - x[7];
-    w[624] = t3093;
-    let t3094 = 4.0 * t3093;
-    w[625] = t3094;
-    let t3095 = t3092 - t3094;
-    w[626] = t3095;
-    let t3096 = x[10] - x[26];
-    w[627] = t3096;
-    let t3097 = x[24] - x[8];
-    w[628] = t3097;
-    let t3098 = 4.0 * t3097;
-    w[629] = t3098;
-    let t3099 = t3096 - t3098;
-    w[630] = t3099;
-    let t3100 = t3095 * t3095 + t3099 * t3099;
-    let t3101 = if 1e-24 > t3100 { 1e-24 } else { t3100 };
-    let t3102 = t3101.sqrt();
-    let t3103: f64 = if 1e-12 < t3102 { 1.0 } else { 0.0 };
-    w[631] = t3103;
-    let t3104 = t7 + (p[35] + p[138]);
-    w[632] = t3104;
-    let t3105 = 4.0 * t3104 - t3102;
-    w[633] = t3105;
-    let t3106 = p[149] * p[154];
-    let t3107 = t3104 * t3104;
-    let t3108 = t3093 * t3093 + t3097 * t3097;
-    let t3110 = if t3106 != 0.0 {
-        p[155]
-    } else {
-        if t3107 < t3108 { 1.0 } else { 0.0 }
-    };
-    w[634] = t3110;
-    let t3111 = p[134] * t3093;
-    w[635] = t3111;
-    let t3112 = t3092 - t3111;
-    w[636] = t3112;
-    let t3113 = p[134] * t3097;
-    w[637] = t3113;
-    let t3114 = t3096 - t3113;
-    w[638] = t3114;
-    let t3116 = t3112 * t3112 + t3114 * t3114;
-    let t3121 = if t3106 != 0.0 {
+    w[34] = t53;
+    let t54 = t53 / t52;
+    w[35] = t54;
+    let t55 = -t54;
+    w[36] = t55;
+    let t56: f64 = if t6 < 1e-20 { 1.0 } else { 0.0 };
+    w[37] = t56;
+    let t57 = t4 + t4;
+    w[38] = t57;
+    let t58 = if t56 != 0.0 { 0.0 } else { t57 };
+    w[39] = t58;
+    let t59 = t55 * t58;
+    w[40] = t59;
+    let t60 = 0.5 / t49;
+    w[41] = t60;
+    let t61: f64 = if t47 < 1e-24 { 1.0 } else { 0.0 };
+    w[42] = t61;
+    let t62 = if t61 != 0.0 { 0.0 } else { t57 };
+    let t63 = t60 * t62;
+    w[43] = t63;
+    let t64 = t5 * t63;
+    let t65 = t2 + t64;
+    w[44] = t65;
+    let t67 = x[7] - x[0];
+    w[45] = t67;
+    let t68 = -(t50 + t2 * t67);
+    w[46] = t68;
+    let t69 = t2 - t64;
+    w[47] = t69;
+    let t71 = if t46 != 0.0 { t51 * t59 + t53 * t65 } else { t68 * t59 + t53 * t69 };
+    w[48] = t71;
+    let t73 = t11 - 4.0 * t4;
+    w[49] = t73;
+    let t74 = t15 - 4.0 * t5;
+    w[50] = t74;
+    let t75 = t73 * t73 + t74 * t74;
+    let t76 = if 1e-24 > t75 { 1e-24 } else { t75 };
+    let t77 = t76.sqrt();
+    w[51] = t77;
+    let t78: f64 = if 1e-12 < t77 { 1.0 } else { 0.0 };
+    w[52] = t78;
+    let t79 = if 1e-12 > t77 { 1e-12 } else { t77 };
+    w[53] = t79;
+    let t80 = 1.0 / t79;
+    w[54] = t80;
+    let t81 = t80 * -4.0;
+    w[55] = t81;
+    let t82 = t80 / t79;
+    w[56] = t82;
+    let t83 = -t82;
+    w[57] = t83;
+    let t84: f64 = if t77 < 1e-12 { 1.0 } else { 0.0 };
+    w[58] = t84;
+    let t85 = 0.5 / t77;
+    w[59] = t85;
+    let t86: f64 = if t75 < 1e-24 { 1.0 } else { 0.0 };
+    w[60] = t86;
+    let t89 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t87 = t73 * -4.0;
+        t87 + t87
+    };
+    let t90 = t85 * t89;
+    w[61] = t90;
+    let t91 = if t84 != 0.0 { 0.0 } else { t90 };
+    w[62] = t91;
+    let t92 = t83 * t91;
+    w[63] = t92;
+    let t94 = x[8] - x[1];
+    w[64] = t94;
+    let t95 = t67 * t67 + t94 * t94;
+    let t96 = if 1e-24 > t95 { 1e-24 } else { t95 };
+    let t97 = t96.sqrt();
+    w[65] = t97;
+    let t98: f64 = if 1e-12 < t97 { 1.0 } else { 0.0 };
+    w[66] = t98;
+    let t99 = if 1e-12 > t97 { 1e-12 } else { t97 };
+    w[67] = t99;
+    let t100 = 1.0 / t99;
+    w[68] = t100;
+    let t101 = t100 / t99;
+    w[69] = t101;
+    let t102 = -t101;
+    w[70] = t102;
+    let t103: f64 = if t97 < 1e-12 { 1.0 } else { 0.0 };
+    w[71] = t103;
+    let t104 = 0.5 / t97;
+    w[72] = t104;
+    let t105: f64 = if t95 < 1e-24 { 1.0 } else { 0.0 };
+    w[73] = t105;
+    let t106 = if t105 != 0.0 { 0.0 } else { t57 };
+    let t107 = t104 * t106;
+    w[74] = t107;
+    let t108 = if t103 != 0.0 { 0.0 } else { t107 };
+    w[75] = t108;
+    let t109 = t102 * t108;
+    w[76] = t109;
+    let t112 = if t78 != 0.0 {
+        t81 + t73 * t92
+    } else {
+        if t98 != 0.0 { t67 * t109 - t100 } else { 0.0 }
+    };
+    w[77] = t112;
+    let t114 = if t8 != 0.0 { if t24 != 0.0 { -t42 } else { t71 } } else { -t112 };
+    w[78] = t114;
+    let t115 = -t114;
+    w[79] = t115;
+    let t116 = if p[15] != 0.0 { t115 } else { 0.0 };
+    w[80] = t116;
+    out[6] = -(x[16] * t116);
+    let t119 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t117 = t17 * t29;
+        t117 + t117
+    };
+    let t120 = t34 * t119;
+    w[81] = t120;
+    let t121 = if t33 != 0.0 { 0.0 } else { t120 };
+    w[82] = t121;
+    let t122 = t32 * t121;
+    w[83] = t122;
+    let t123 = t13 * t122;
+    w[84] = t123;
+    let t125 = t5 + t5;
+    w[85] = t125;
+    let t126 = if t56 != 0.0 { 0.0 } else { t125 };
+    w[86] = t126;
+    let t127 = t55 * t126;
+    w[87] = t127;
+    let t128 = if t61 != 0.0 { 0.0 } else { t125 };
+    let t129 = t60 * t128;
+    w[88] = t129;
+    let t130 = t49 + t5 * t129;
+    w[89] = t130;
+    let t132 = -t130;
+    w[90] = t132;
+    let t134 = if t46 != 0.0 {
+        t51 * t127 + t53 * t130
+    } else {
+        t68 * t127 + t53 * t132
+    };
+    w[91] = t134;
+    let t138 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t136 = t74 * -4.0;
+        t136 + t136
+    };
+    let t139 = t85 * t138;
+    w[92] = t139;
+    let t140 = if t84 != 0.0 { 0.0 } else { t139 };
+    w[93] = t140;
+    let t141 = t83 * t140;
+    w[94] = t141;
+    let t143 = if t105 != 0.0 { 0.0 } else { t125 };
+    let t144 = t104 * t143;
+    w[95] = t144;
+    let t145 = if t103 != 0.0 { 0.0 } else { t144 };
+    w[96] = t145;
+    let t146 = t102 * t145;
+    w[97] = t146;
+    let t149 = if t78 != 0.0 {
+        t73 * t141
+    } else {
+        if t98 != 0.0 { t67 * t146 } else { 0.0 }
+    };
+    w[98] = t149;
+    let t151 = if t8 != 0.0 { if t24 != 0.0 { -t123 } else { t134 } } else { -t149 };
+    w[99] = t151;
+    let t152 = -t151;
+    w[100] = t152;
+    let t153 = if p[15] != 0.0 { t152 } else { 0.0 };
+    w[101] = t153;
+    out[7] = -(x[16] * t153);
+    let t154 = -t14;
+    w[102] = t154;
+    let t155 = x[3] * t154;
+    w[103] = t155;
+    let t156 = -t155;
+    w[104] = t156;
+    let t158 = -t10;
+    w[105] = t158;
+    let t161 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t157 = t13 * t156;
+        let t159 = t17 * t158;
+        t157 + t157 + (t159 + t159)
+    };
+    let t162 = t34 * t161;
+    w[106] = t162;
+    let t163 = if t33 != 0.0 { 0.0 } else { t162 };
+    w[107] = t163;
+    let t164 = t32 * t163;
+    w[108] = t164;
+    let t165 = t28 * t156 + t13 * t164;
+    w[109] = t165;
+    let t171 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t168 = t73 * t156;
+        let t169 = t74 * t158;
+        t168 + t168 + (t169 + t169)
+    };
+    let t172 = t85 * t171;
+    w[110] = t172;
+    let t173 = if t84 != 0.0 { 0.0 } else { t172 };
+    w[111] = t173;
+    let t174 = t83 * t173;
+    w[112] = t174;
+    let t176 = if t78 != 0.0 { t80 * t156 + t73 * t174 } else { 0.0 };
+    w[113] = t176;
+    let t178 = if t8 != 0.0 { if t24 != 0.0 { -t165 } else { 0.0 } } else { -t176 };
+    w[114] = t178;
+    let t179 = -t178;
+    w[115] = t179;
+    let t180 = if p[15] != 0.0 { t179 } else { 0.0 };
+    w[116] = t180;
+    out[8] = -(x[16] * t180);
+    let t181 = -t9;
+    w[117] = t181;
+    let t185 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t182 = t13 * t181;
+        let t183 = t17 * t154;
+        t182 + t182 + (t183 + t183)
+    };
+    let t186 = t34 * t185;
+    w[118] = t186;
+    let t187 = if t33 != 0.0 { 0.0 } else { t186 };
+    w[119] = t187;
+    let t188 = t32 * t187;
+    w[120] = t188;
+    let t189 = t28 * t181 + t13 * t188;
+    w[121] = t189;
+    let t195 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t192 = t73 * t181;
+        let t193 = t74 * t154;
+        t192 + t192 + (t193 + t193)
+    };
+    let t196 = t85 * t195;
+    w[122] = t196;
+    let t197 = if t84 != 0.0 { 0.0 } else { t196 };
+    w[123] = t197;
+    let t198 = t83 * t197;
+    w[124] = t198;
+    let t200 = if t78 != 0.0 { t80 * t181 + t73 * t198 } else { 0.0 };
+    w[125] = t200;
+    let t202 = if t8 != 0.0 { if t24 != 0.0 { -t189 } else { 0.0 } } else { -t200 };
+    w[126] = t202;
+    let t203 = -t202;
+    w[127] = t203;
+    let t204 = if p[15] != 0.0 { t203 } else { 0.0 };
+    w[128] = t204;
+    out[9] = -(x[16] * t204);
+    let t205 = if p[139] < p[14] { p[139] } else { p[14] };
+    let t206 = p[12] - x[7];
+    w[129] = t206;
+    let t207 = p[13] - x[8];
+    w[130] = t207;
+    let t208 = (1e-12 + (t206 * t206 + t207 * t207)).sqrt();
+    w[131] = t208;
+    let t209 = t208 * 5.0;
+    let t210 = if t209 < t205 { t209 } else { t205 };
+    let t211 = t210 / t208;
+    w[132] = t211;
+    let t212 = 1.0 / t208;
+    w[133] = t212;
+    let t213: f64 = if t209 < t205 { 1.0 } else { 0.0 };
+    w[134] = t213;
+    let t214 = 0.5 / t208;
+    w[135] = t214;
+    let t215 = x[7] - p[12];
+    let t216 = t214 * (t215 + t215);
+    w[136] = t216;
+    let t218 = if t213 != 0.0 { 5.0 * t216 } else { 0.0 };
+    let t219 = t211 / t208;
+    w[137] = t219;
+    let t220 = -t219;
+    w[138] = t220;
+    let t221 = t212 * t218 + t220 * t216;
+    w[139] = t221;
+    let t222 = p[134] * t28;
+    w[140] = t222;
+    let t225 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t223 = p[134] * t13;
+        t223 + t223
+    };
+    let t226 = t34 * t225;
+    w[141] = t226;
+    let t227 = if t33 != 0.0 { 0.0 } else { t226 };
+    w[142] = t227;
+    let t228 = t32 * t227;
+    w[143] = t228;
+    let t229 = t222 + t13 * t228;
+    w[144] = t229;
+    let t231 = t67 + t67;
+    w[145] = t231;
+    let t232 = if t56 != 0.0 { 0.0 } else { t231 };
+    w[146] = t232;
+    let t233 = t55 * t232;
+    w[147] = t233;
+    let t234 = if t61 != 0.0 { 0.0 } else { t231 };
+    let t235 = t60 * t234;
+    w[148] = t235;
+    let t236 = t5 * t235;
+    let t237 = t236 - t2;
+    w[149] = t237;
+    let t239 = -(t2 + t236);
+    w[150] = t239;
+    let t241 = if t46 != 0.0 {
+        t51 * t233 + t53 * t237
+    } else {
+        t68 * t233 + t53 * t239
+    };
+    w[151] = t241;
+    let t243 = 4.0 * t80;
+    w[152] = t243;
+    let t246 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t244 = 4.0 * t73;
+        t244 + t244
+    };
+    let t247 = t85 * t246;
+    w[153] = t247;
+    let t248 = if t84 != 0.0 { 0.0 } else { t247 };
+    w[154] = t248;
+    let t249 = t83 * t248;
+    w[155] = t249;
+    let t251 = if t105 != 0.0 { 0.0 } else { t231 };
+    let t252 = t104 * t251;
+    w[156] = t252;
+    let t253 = if t103 != 0.0 { 0.0 } else { t252 };
+    w[157] = t253;
+    let t254 = t102 * t253;
+    w[158] = t254;
+    let t257 = if t78 != 0.0 {
+        t243 + t73 * t249
+    } else {
+        if t98 != 0.0 { t100 + t67 * t254 } else { 0.0 }
+    };
+    w[159] = t257;
+    let t259 = if t8 != 0.0 { if t24 != 0.0 { -t229 } else { t241 } } else { -t257 };
+    w[160] = t259;
+    let t260 = -t259;
+    w[161] = t260;
+    let t261 = if p[15] != 0.0 { t260 } else { 0.0 };
+    w[162] = t261;
+    let t262 = p[15] * p[39];
+    w[163] = t262;
+    let t263 = p[149] * p[154];
+    w[164] = t263;
+    let t264 = t1 + (p[35] + p[138]);
+    w[165] = t264;
+    let t265 = t264 * t264;
+    let t266 = x[23] - x[7];
+    w[166] = t266;
+    let t267 = x[24] - x[8];
+    w[167] = t267;
+    let t268 = t266 * t266 + t267 * t267;
+    let t270 = if t263 != 0.0 { p[155] } else { if t265 < t268 { 1.0 } else { 0.0 } };
+    w[168] = t270;
+    let t271 = x[9] - x[25];
+    w[169] = t271;
+    let t272 = p[134] * t266;
+    w[170] = t272;
+    let t273 = t271 - t272;
+    w[171] = t273;
+    let t274 = x[10] - x[26];
+    w[172] = t274;
+    let t275 = p[134] * t267;
+    w[173] = t275;
+    let t276 = t274 - t275;
+    w[174] = t276;
+    let t278 = t273 * t273 + t276 * t276;
+    let t283 = if t263 != 0.0 {
         p[156]
     } else {
-        let t3115 = t3093 * t3112 + t3097 * t3114;
-        if t3115 < 0.0 {
-            let t3117 = t3107 * t3116;
-            let t3118 = t3115 * t3115;
-            if t3117 < t3118 { 1.0 } else { 0.0 }
+        let t277 = t266 * t273 + t267 * t276;
+        if t277 < 0.0 {
+            let t279 = t265 * t278;
+            let t280 = t277 * t277;
+            if t279 < t280 { 1.0 } else { 0.0 }
         } else {
             0.0
         }
     };
-    w[639] = t3121;
-    let t3122 = if 1e-24 > t3116 { 1e-24 } else { t3116 };
-    let t3123 = t3122.sqrt();
-    let t3124 = if 1e-12 > t3123 { 1e-12 } else { t3123 };
-    let t3125 = 1.0 / t3124;
-    w[640] = t3125;
-    let t3126 = t3114 * t3125;
-    w[641] = t3126;
-    let t3129 = if t3106 != 0.0 {
+    w[175] = t283;
+    let t284 = if 1e-24 > t278 { 1e-24 } else { t278 };
+    let t285 = t284.sqrt();
+    w[176] = t285;
+    let t286 = if 1e-12 > t285 { 1e-12 } else { t285 };
+    w[177] = t286;
+    let t287 = 1.0 / t286;
+    w[178] = t287;
+    let t288 = p[134] * t287;
+    w[179] = t288;
+    let t289 = t287 / t286;
+    w[180] = t289;
+    let t290 = -t289;
+    w[181] = t290;
+    let t291: f64 = if t285 < 1e-12 { 1.0 } else { 0.0 };
+    w[182] = t291;
+    let t292 = 0.5 / t285;
+    w[183] = t292;
+    let t293: f64 = if t278 < 1e-24 { 1.0 } else { 0.0 };
+    w[184] = t293;
+    let t296 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t294 = p[134] * t273;
+        t294 + t294
+    };
+    let t297 = t292 * t296;
+    w[185] = t297;
+    let t298 = if t291 != 0.0 { 0.0 } else { t297 };
+    w[186] = t298;
+    let t299 = t290 * t298;
+    w[187] = t299;
+    let t300 = t288 + t273 * t299;
+    w[188] = t300;
+    let t304 = if t263 != 0.0 {
         p[157]
     } else {
-        let t3127 = t3093 * t3114 - t3097 * t3112;
-        if 0.0 < t3127 { 1.0 } else { 0.0 }
+        let t302 = t266 * t276 - t267 * t273;
+        if 0.0 < t302 { 1.0 } else { 0.0 }
     };
-    w[642] = t3129;
-    let t3130 = if 1e-20 > t3108 { 1e-20 } else { t3108 };
-    let t3131 = 1.0 / t3130;
-    w[643] = t3131;
-    let t3132 = t3108 - t3107;
-    let t3133 = if 1e-24 > t3132 { 1e-24 } else { t3132 };
-    let t3134 = t3133.sqrt();
-    w[644] = t3134;
-    let t3135 = t3093 * t3134;
-    let t3136 = t3097 * t3104;
-    let t3137 = t3135 - t3136;
-    w[645] = t3137;
-    let t3139 = -(t3135 + t3136);
-    w[646] = t3139;
-    let t3141 = if t3129 != 0.0 { t3131 * t3137 } else { t3131 * t3139 };
-    w[647] = t3141;
-    let t3143 = if 1e-12 > t3102 { 1e-12 } else { t3102 };
-    let t3144 = 1.0 / t3143;
-    w[648] = t3144;
-    let t3146 = if 1e-12 > t3089 { 1e-12 } else { t3089 };
-    let t3147 = 1.0 / t3146;
-    w[649] = t3147;
-    let t3150 = if t3103 != 0.0 {
-        t3099 * t3144
+    w[189] = t304;
+    let t305 = t268 - t265;
+    let t306 = if 1e-24 > t305 { 1e-24 } else { t305 };
+    let t307 = t306.sqrt();
+    w[190] = t307;
+    let t308 = t267 * t307;
+    let t309 = t266 * t264 + t308;
+    w[191] = t309;
+    let t310 = if 1e-20 > t268 { 1e-20 } else { t268 };
+    w[192] = t310;
+    let t311 = 1.0 / t310;
+    w[193] = t311;
+    let t312 = t311 / t310;
+    w[194] = t312;
+    let t313 = -t312;
+    w[195] = t313;
+    let t314: f64 = if t268 < 1e-20 { 1.0 } else { 0.0 };
+    w[196] = t314;
+    let t315 = x[7] - x[23];
+    w[197] = t315;
+    let t316 = t315 + t315;
+    w[198] = t316;
+    let t317 = if t314 != 0.0 { 0.0 } else { t316 };
+    w[199] = t317;
+    let t318 = t313 * t317;
+    w[200] = t318;
+    let t319 = 0.5 / t307;
+    w[201] = t319;
+    let t320: f64 = if t305 < 1e-24 { 1.0 } else { 0.0 };
+    w[202] = t320;
+    let t321 = if t320 != 0.0 { 0.0 } else { t316 };
+    let t322 = t319 * t321;
+    w[203] = t322;
+    let t323 = t267 * t322;
+    let t324 = t323 - t264;
+    w[204] = t324;
+    let t326 = -(t308 + t264 * t315);
+    w[205] = t326;
+    let t327 = -(t264 + t323);
+    w[206] = t327;
+    let t329 = if t304 != 0.0 {
+        t309 * t318 + t311 * t324
     } else {
-        if t3091 != 0.0 { t3085 * t3147 } else { 0.0 }
+        t326 * t318 + t311 * t327
     };
-    w[650] = t3150;
-    let t3151 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3126 } else { t3141 }
+    w[207] = t329;
+    let t331 = 4.0 * t266;
+    w[208] = t331;
+    let t332 = t271 - t331;
+    w[209] = t332;
+    let t333 = 4.0 * t267;
+    w[210] = t333;
+    let t334 = t274 - t333;
+    w[211] = t334;
+    let t335 = t332 * t332 + t334 * t334;
+    let t336 = if 1e-24 > t335 { 1e-24 } else { t335 };
+    let t337 = t336.sqrt();
+    w[212] = t337;
+    let t338: f64 = if 1e-12 < t337 { 1.0 } else { 0.0 };
+    w[213] = t338;
+    let t339 = if 1e-12 > t337 { 1e-12 } else { t337 };
+    w[214] = t339;
+    let t340 = 1.0 / t339;
+    w[215] = t340;
+    let t341 = 4.0 * t340;
+    w[216] = t341;
+    let t342 = t340 / t339;
+    w[217] = t342;
+    let t343 = -t342;
+    w[218] = t343;
+    let t344: f64 = if t337 < 1e-12 { 1.0 } else { 0.0 };
+    w[219] = t344;
+    let t345 = 0.5 / t337;
+    w[220] = t345;
+    let t346: f64 = if t335 < 1e-24 { 1.0 } else { 0.0 };
+    w[221] = t346;
+    let t349 = if t346 != 0.0 {
+        0.0
     } else {
-        t3150
+        let t347 = 4.0 * t332;
+        t347 + t347
     };
-    w[651] = t3151;
-    let t3152 = p[15] * p[39];
-    w[652] = t3152;
-    let t3153 = p[149] * p[160];
-    let t3154 = p[161] * t3153;
-    let t3155 = if t3154 != 0.0 { 0.0 } else { p[186] };
-    let t3156 = if t3153 != 0.0 { 0.0 } else { p[179] };
-    w[653] = t3156;
-    let t3158 = if p[161] != 0.0 {
-        if t3153 != 0.0 { p[179] } else { 0.0 }
+    let t350 = t345 * t349;
+    w[222] = t350;
+    let t351 = if t344 != 0.0 { 0.0 } else { t350 };
+    w[223] = t351;
+    let t352 = t343 * t351;
+    w[224] = t352;
+    let t354 = x[8] - x[24];
+    w[225] = t354;
+    let t355 = t315 * t315 + t354 * t354;
+    let t356 = if 1e-24 > t355 { 1e-24 } else { t355 };
+    let t357 = t356.sqrt();
+    w[226] = t357;
+    let t358: f64 = if 1e-12 < t357 { 1.0 } else { 0.0 };
+    w[227] = t358;
+    let t359 = if 1e-12 > t357 { 1e-12 } else { t357 };
+    w[228] = t359;
+    let t360 = 1.0 / t359;
+    w[229] = t360;
+    let t361 = t360 / t359;
+    w[230] = t361;
+    let t362 = -t361;
+    w[231] = t362;
+    let t363: f64 = if t357 < 1e-12 { 1.0 } else { 0.0 };
+    w[232] = t363;
+    let t364 = 0.5 / t357;
+    w[233] = t364;
+    let t365: f64 = if t355 < 1e-24 { 1.0 } else { 0.0 };
+    w[234] = t365;
+    let t366 = if t365 != 0.0 { 0.0 } else { t316 };
+    let t367 = t364 * t366;
+    w[235] = t367;
+    let t368 = if t363 != 0.0 { 0.0 } else { t367 };
+    w[236] = t368;
+    let t369 = t362 * t368;
+    w[237] = t369;
+    let t372 = if t338 != 0.0 {
+        t341 + t332 * t352
+    } else {
+        if t358 != 0.0 { t360 + t315 * t369 } else { 0.0 }
+    };
+    w[238] = t372;
+    let t374 = if t270 != 0.0 { if t283 != 0.0 { -t300 } else { t329 } } else { -t372 };
+    w[239] = t374;
+    let t375 = -t374;
+    w[240] = t375;
+    let t376 = if t262 != 0.0 { t375 } else { 0.0 };
+    w[241] = t376;
+    let t377 = 2.0 * (t211 - t206 * t221) - x[16] * t261 - x[17] * t376;
+    w[242] = t377;
+    let t378 = p[18] - p[16];
+    let t379 = p[19] - p[17];
+    let t380 = t378 * t378 + t379 * t379;
+    let t381: f64 = if t380 < 1e-20 { 1.0 } else { 0.0 };
+    w[243] = t381;
+    let t382 = p[17] - x[8];
+    w[244] = t382;
+    let t383 = t379 * (p[16] - x[7]) - t378 * t382;
+    let t384: f64 = if t383 < 0.0 { 1.0 } else { 0.0 };
+    let t385 = if t381 != 0.0 { 1.0 } else { t384 };
+    let t389 = if t385 != 0.0 {
+        1.0
+    } else {
+        let t386 = (p[18] - x[7]) * (p[17] - p[19]) - (p[19] - x[8]) * (p[16] - p[18]);
+        if t386 < 0.0 { if t384 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+    };
+    let t390 = if t385 != 0.0 { p[18] } else { p[16] };
+    let t391 = if t385 != 0.0 { p[16] } else { p[18] };
+    let t392 = t390 - t391;
+    let t393 = if t385 != 0.0 { p[19] } else { p[17] };
+    let t394 = if t385 != 0.0 { p[17] } else { p[19] };
+    let t395 = t393 - t394;
+    let t396 = t392 * t392 + t395 * t395;
+    let t397: f64 = if t396 < 1e-20 { 1.0 } else { 0.0 };
+    let t398 = t391 - x[7];
+    w[245] = t398;
+    let t399 = t394 - x[8];
+    let t402 = if t397 != 0.0 {
+        0.0
+    } else {
+        let t400 = if 1e-20 > t396 { 1e-20 } else { t396 };
+        -(t398 * t392 + t399 * t395) / t400
+    };
+    let t403: f64 = if t402 < 0.0 { 1.0 } else { 0.0 };
+    let t404 = t398 * t398;
+    let t406 = t1 * t1;
+    w[246] = t406;
+    let t408 = if t403 != 0.0 {
+        let t405 = t404 + t399 * t399;
+        if t405 <= t406 { 1.0 } else { 0.0 }
     } else {
         0.0
     };
-    let t3159 = t3155 + x[17] * t3156 + t3158;
-    w[654] = t3159;
-    let t3160 = if t3152 != 0.0 { t3159 } else { 0.0 };
-    w[655] = t3160;
-    let t3161 = -t3160;
-    w[656] = t3161;
-    let t3162 = p[136] * (t3151 * t3161);
-    let t3163 = if t3110 != 0.0 { 0.0 } else { t3162 };
-    w[657] = t3163;
-    let t3164 = p[134] * t3104 - t3123;
-    w[658] = t3164;
-    let t3166 = t3097 * t3134;
-    let t3167 = t3093 * t3104 + t3166;
-    w[659] = t3167;
-    let t3169 = -(t3166 + t3104 * t3084);
-    w[660] = t3169;
-    let t3171 = if t3129 != 0.0 { t3131 * t3167 } else { t3131 * t3169 };
-    w[661] = t3171;
-    let t3172 = t3092 * t3141 + t3096 * t3171;
-    w[662] = t3172;
-    let t3176 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3126 * t3164 } else { t3171 * t3172 - t3096 }
+    w[247] = t408;
+    let t409: f64 = if 1.0 < t402 { 1.0 } else { 0.0 };
+    let t410 = t390 - x[7];
+    w[248] = t410;
+    let t411 = t410 * t410;
+    let t412 = t393 - x[8];
+    let t415 = if t409 != 0.0 {
+        let t413 = t411 + t412 * t412;
+        if t413 <= t406 { 1.0 } else { 0.0 }
     } else {
-        t3150 * t3105
-    };
-    let t3177 = x[10] + p[136] * t3176;
-    w[663] = t3177;
-    let t3179 = if t3152 != 0.0 { x[14] * t3159 + x[17] * t109 } else { 0.0 };
-    let t3180 = t3177 * t3161 + t3179;
-    let t3181 = if t3110 != 0.0 { 0.0 } else { t3180 };
-    let t3182 = t3105 * t3163 + t3181;
-    let t3184 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t3182 } } else { 0.0 };
-    w[664] = t3184;
-    let t3185 = t3112 * t3125;
-    w[665] = t3185;
-    let t3191 = if t3103 != 0.0 {
-        t3095 * t3144
-    } else {
-        if t3091 != 0.0 { t3084 * t3147 } else { -1.0 }
-    };
-    w[666] = t3191;
-    let t3193 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t3185 } else { t3171 }
-    } else {
-        -t3191
-    };
-    w[667] = t3193;
-    let t3194 = p[136] * (t3193 * t3160);
-    let t3195 = if t3110 != 0.0 { 0.0 } else { t3194 };
-    w[668] = t3195;
-    let t3200 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3185 * t3164 } else { t3141 * t3172 - t3092 }
-    } else {
-        t3191 * t3105
-    };
-    let t3201 = x[9] + p[136] * t3200;
-    w[669] = t3201;
-    let t3203 = if t3152 != 0.0 { x[13] * t3159 + x[17] * t127 } else { 0.0 };
-    let t3204 = -(t3201 * t3161 + t3203);
-    let t3205 = if t3110 != 0.0 { 0.0 } else { t3204 };
-    let t3206 = t3105 * t3195 - t3205;
-    let t3208 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t3206 } } else { 0.0 };
-    w[670] = t3208;
-    let t3209 = t3085 * t3184 + t3084 * t3208;
-    w[671] = t3209;
-    let t3210 = t3147 / t3146;
-    let t3211 = -t3210;
-    w[672] = t3211;
-    let t3213 = if t3090 != 0.0 { 0.0 } else { t3209 * t3211 };
-    w[673] = t3213;
-    let t3214 = 0.5 / t3089;
-    w[674] = t3214;
-    let t3216 = if t3087 != 0.0 { 0.0 } else { t3213 * t3214 };
-    w[675] = t3216;
-    let t3217 = 0.5 / t3102;
-    w[676] = t3217;
-    let t3218: f64 = if t3100 < 1e-24 { 1.0 } else { 0.0 };
-    w[677] = t3218;
-    let t3221 = if t3218 != 0.0 {
         0.0
-    } else {
-        let t3219 = 4.0 * t3095;
-        t3219 + t3219
     };
-    let t3222 = t3217 * t3221;
-    let t3223 = -t3222;
-    let t3224 = t3125 / t3124;
-    let t3225 = -t3224;
-    w[678] = t3225;
-    let t3226: f64 = if t3123 < 1e-12 { 1.0 } else { 0.0 };
-    w[679] = t3226;
-    let t3227 = 0.5 / t3123;
-    w[680] = t3227;
-    let t3228: f64 = if t3116 < 1e-24 { 1.0 } else { 0.0 };
-    w[681] = t3228;
-    let t3231 = if t3228 != 0.0 {
-        0.0
+    w[249] = t415;
+    let t416 = x[7] - p[16];
+    w[250] = t416;
+    let t417 = t382 * t382 + t416 * t416;
+    let t418 = if 1e-24 > t417 { 1e-24 } else { t417 };
+    let t419 = t418.sqrt();
+    w[251] = t419;
+    let t420: f64 = if 1e-12 < t419 { 1.0 } else { 0.0 };
+    w[252] = t420;
+    let t421 = if 1e-12 > t419 { 1e-12 } else { t419 };
+    w[253] = t421;
+    let t422 = 1.0 / t421;
+    w[254] = t422;
+    let t425 = if 1e-24 > t380 { 1e-24 } else { t380 };
+    let t426 = t425.sqrt();
+    let t427: f64 = if 1e-12 < t426 { 1.0 } else { 0.0 };
+    let t428 = if 1e-12 > t426 { 1e-12 } else { t426 };
+    let t429 = 1.0 / t428;
+    let t434 = if t381 != 0.0 {
+        if t420 != 0.0 { t416 * t422 } else { -1.0 }
     } else {
-        let t3229 = p[134] * t3112;
-        t3229 + t3229
+        let t431 = if t427 != 0.0 { t379 * t429 } else { 0.0 };
+        if t384 != 0.0 { t431 } else { -t431 }
     };
-    let t3232 = t3227 * t3231;
-    let t3233 = if t3226 != 0.0 { 0.0 } else { t3232 };
-    let t3234 = t3225 * t3233;
-    w[682] = t3234;
-    let t3235 = t3114 * t3234;
-    let t3236 = t3131 / t3130;
-    let t3237 = -t3236;
-    w[683] = t3237;
-    let t3238: f64 = if t3108 < 1e-20 { 1.0 } else { 0.0 };
-    w[684] = t3238;
-    let t3239 = t3084 + t3084;
-    let t3240 = if t3238 != 0.0 { 0.0 } else { t3239 };
-    let t3241 = t3237 * t3240;
-    let t3242 = 0.5 / t3134;
-    w[685] = t3242;
-    let t3243: f64 = if t3132 < 1e-24 { 1.0 } else { 0.0 };
-    w[686] = t3243;
-    let t3244 = if t3243 != 0.0 { 0.0 } else { t3239 };
-    let t3245 = t3242 * t3244;
-    w[687] = t3245;
-    let t3246 = t3093 * t3245;
-    let t3247 = t3246 - t3134;
-    let t3249 = t3134 - t3246;
-    let t3251 = if t3129 != 0.0 {
-        t3137 * t3241 + t3131 * t3247
+    w[255] = t434;
+    let t435 = -t434;
+    w[256] = t435;
+    let t442 = if t381 != 0.0 {
+        if t420 != 0.0 { t382 * t422 } else { 0.0 }
     } else {
-        t3139 * t3241 + t3131 * t3249
+        let t439 = if t427 != 0.0 { t378 * t429 } else { 1.0 };
+        if t384 != 0.0 { t439 } else { -t439 }
     };
-    w[688] = t3251;
-    let t3253 = t3144 / t3143;
-    let t3254 = -t3253;
-    w[689] = t3254;
-    let t3255: f64 = if t3102 < 1e-12 { 1.0 } else { 0.0 };
-    w[690] = t3255;
-    let t3256 = if t3255 != 0.0 { 0.0 } else { t3222 };
-    let t3257 = t3254 * t3256;
-    w[691] = t3257;
-    let t3259 = if t3087 != 0.0 { 0.0 } else { t3239 };
-    let t3260 = t3214 * t3259;
-    let t3261 = if t3090 != 0.0 { 0.0 } else { t3260 };
-    let t3262 = t3211 * t3261;
-    w[692] = t3262;
-    let t3265 = if t3103 != 0.0 {
-        t3099 * t3257
+    w[257] = t442;
+    let t443 = -t442;
+    w[258] = t443;
+    let t447 = if 0.0 <= t402 { if t402 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t448 = x[7] - t391;
+    let t449 = t448 - t392 * t402;
+    let t450 = x[8] - t394;
+    w[259] = t450;
+    let t451 = t450 - t395 * t402;
+    let t452 = t449 * t449 + t451 * t451;
+    let t453: f64 = if t452 <= t406 { 1.0 } else { 0.0 };
+    let t454 = if t447 != 0.0 { t453 } else { 0.0 };
+    w[260] = t454;
+    let t455 = if t403 != 0.0 { t453 } else { 0.0 };
+    w[261] = t455;
+    let t456 = if t409 != 0.0 { t453 } else { 0.0 };
+    let t458 = if t456 != 0.0 { if t455 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[262] = t458;
+    let t459 = if t455 != 0.0 { 1.0 } else { t458 };
+    let t460 = if t459 != 0.0 { 1.0 } else { t397 };
+    let t461 = if t455 != 0.0 { t391 } else { t390 };
+    let t462 = t461 - x[7];
+    w[263] = t462;
+    let t463 = p[135] * t462;
+    w[264] = t463;
+    let t464 = if t458 != 0.0 { t390 } else { t391 };
+    let t465 = t464 - x[7];
+    w[265] = t465;
+    let t466 = p[135] * t465;
+    w[266] = t466;
+    let t467 = t463 - t466;
+    let t468 = x[9] - t466;
+    w[267] = t468;
+    let t469 = if t455 != 0.0 { t394 } else { t393 };
+    w[268] = t469;
+    let t470 = t469 - x[8];
+    w[269] = t470;
+    let t471 = p[135] * t470;
+    w[270] = t471;
+    let t472 = if t458 != 0.0 { t393 } else { t394 };
+    w[271] = t472;
+    let t473 = t472 - x[8];
+    w[272] = t473;
+    let t474 = p[135] * t473;
+    w[273] = t474;
+    let t475 = t471 - t474;
+    let t476 = x[10] - t474;
+    w[274] = t476;
+    let t480 = if t460 != 0.0 {
+        0.5
     } else {
-        if t3091 != 0.0 { t3085 * t3262 } else { 0.0 }
+        let t477 = t467 * t467 + t475 * t475;
+        let t478 = if 1e-20 > t477 { 1e-20 } else { t477 };
+        (t467 * t468 + t475 * t476) / t478
     };
-    let t3266 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3235 } else { t3251 }
+    let t481: f64 = if t480 < 0.0 { 1.0 } else { 0.0 };
+    let t482 = t465 * t465 + t473 * t473;
+    let t483 = if 1e-20 > t482 { 1e-20 } else { t482 };
+    w[275] = t483;
+    let t484 = 1.0 / t483;
+    w[276] = t484;
+    let t485 = t482 - t406;
+    let t486 = if 1e-24 > t485 { 1e-24 } else { t485 };
+    let t487 = t486.sqrt();
+    w[277] = t487;
+    let t488 = t465 * t487 - t1 * t473;
+    w[278] = t488;
+    let t489 = t484 * t488;
+    let t490 = if t458 != 0.0 { t434 } else { t435 };
+    let t491 = -t490;
+    let t492 = t1 * t465 + t473 * t487;
+    w[279] = t492;
+    let t493 = t484 * t492;
+    let t494 = if t458 != 0.0 { t442 } else { t443 };
+    let t495 = -t494;
+    let t496 = t489 * t491 - t493 * t495;
+    let t497: f64 = if 0.0 <= t496 { 1.0 } else { 0.0 };
+    w[280] = t497;
+    let t498 = if t497 != 0.0 { t495 } else { t489 };
+    w[281] = t498;
+    let t499 = if t497 != 0.0 { t491 } else { t493 };
+    w[282] = t499;
+    let t500 = t498 * t468 + t499 * t476;
+    let t501: f64 = if t500 < 0.0 { 1.0 } else { 0.0 };
+    let t502 = if t481 != 0.0 { t501 } else { 0.0 };
+    let t504 = if t455 != 0.0 { t434 } else { t435 };
+    let t505 = t462 * t462 + t470 * t470;
+    let t506 = if 1e-20 > t505 { 1e-20 } else { t505 };
+    w[283] = t506;
+    let t507 = 1.0 / t506;
+    w[284] = t507;
+    let t508 = t505 - t406;
+    let t509 = if 1e-24 > t508 { 1e-24 } else { t508 };
+    let t510 = t509.sqrt();
+    w[285] = t510;
+    let t511 = t462 * t510 + t1 * t470;
+    w[286] = t511;
+    let t512 = t507 * t511;
+    let t513 = if t455 != 0.0 { t442 } else { t443 };
+    let t514 = x[7] - t461;
+    let t515 = t1 * t514 + t470 * t510;
+    w[287] = t515;
+    let t516 = t507 * t515;
+    let t517 = t504 * t512 - t513 * t516;
+    let t518: f64 = if t517 <= 0.0 { 1.0 } else { 0.0 };
+    w[288] = t518;
+    let t519 = if t518 != 0.0 { t513 } else { t512 };
+    w[289] = t519;
+    let t520 = x[9] - t463;
+    w[290] = t520;
+    let t521 = if t518 != 0.0 { t504 } else { t516 };
+    w[291] = t521;
+    let t522 = x[10] - t471;
+    w[292] = t522;
+    let t523 = t519 * t520 + t521 * t522;
+    let t524: f64 = if t523 < 0.0 { 1.0 } else { 0.0 };
+    let t526 = if t502 != 0.0 {
+        1.0
     } else {
-        t3265
+        let t503 = if t460 != 0.0 { t501 } else { 0.0 };
+        if t503 != 0.0 { t524 } else { 0.0 }
     };
-    w[693] = t3266;
-    let t3267 = t3161 * t3266;
-    w[694] = t3267;
-    let t3268 = p[136] * t3267;
-    let t3269 = if t3110 != 0.0 { 0.0 } else { t3268 };
-    let t3270 = -t3232;
-    let t3272 = t3097 * t3245;
-    let t3273 = t3272 - t3104;
-    let t3275 = -(t3104 + t3272);
-    let t3277 = if t3129 != 0.0 {
-        t3167 * t3241 + t3131 * t3273
+    w[293] = t526;
+    let t527: f64 = if 1.0 < t480 { 1.0 } else { 0.0 };
+    let t528 = if t527 != 0.0 { t524 } else { 0.0 };
+    w[294] = t528;
+    let t530 = if t481 != 0.0 { 1.0 } else { t527 };
+    let t531 = if t530 != 0.0 { 1.0 } else { t460 };
+    let t535 = if t531 != 0.0 {
+        1e300
     } else {
-        t3169 * t3241 + t3131 * t3275
+        let t532 = x[9] - (t466 + t467 * t480);
+        let t533 = x[10] - (t474 + t475 * t480);
+        t532 * t532 + t533 * t533
     };
-    w[695] = t3277;
-    let t3278 = t3092 * t3251 + t3096 * t3277;
-    let t3282 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t3235 + t3126 * t3270
+    let t539 = if t501 != 0.0 {
+        1e300
+    } else {
+        let t536 = x[9] - (t466 + t498 * t500);
+        let t537 = x[10] - (t474 + t499 * t500);
+        t536 * t536 + t537 * t537
+    };
+    let t543 = if t524 != 0.0 {
+        1e300
+    } else {
+        let t540 = x[9] - (t463 + t519 * t523);
+        let t541 = x[10] - (t471 + t521 * t523);
+        t540 * t540 + t541 * t541
+    };
+    let t545 = if t535 <= t539 { if t535 <= t543 { 1.0 } else { 0.0 } } else { 0.0 };
+    w[295] = t545;
+    let t547: f64 = if t539 <= t543 { 1.0 } else { 0.0 };
+    w[296] = t547;
+    let t555 = if t389 != 0.0 {
+        if t408 != 0.0 {
+            1.0
         } else {
-            t3172 * t3277 + t3171 * t3278
+            if t415 != 0.0 {
+                let t444 = t435 * t410 - t443 * t412;
+                if 0.0 <= t444 { 1.0 } else { 0.0 }
+            } else {
+                if t454 != 0.0 {
+                    1.0
+                } else {
+                    let t529 = if t526 != 0.0 { 1.0 } else { t528 };
+                    let t546 = if t529 != 0.0 { 1.0 } else { t545 };
+                    if t546 != 0.0 {
+                        1.0
+                    } else {
+                        if t547 != 0.0 {
+                            if t497 != 0.0 { 0.0 } else { 1.0 }
+                        } else {
+                            if t518 != 0.0 { 0.0 } else { 1.0 }
+                        }
+                    }
+                }
+            }
         }
     } else {
-        t3105 * t3265 + t3150 * t3223
+        0.0
     };
-    let t3283 = p[136] * t3282;
-    w[696] = t3283;
-    let t3284 = t3161 * t3283;
-    let t3285 = if t3110 != 0.0 { 0.0 } else { t3284 };
-    let t3286 = t3163 * t3223 + t3105 * t3269 + t3285;
-    let t3288 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t3286 } } else { 0.0 };
-    w[697] = t3288;
-    let t3289 = p[134] * t3125;
-    w[698] = t3289;
-    let t3290 = t3289 + t3112 * t3234;
-    let t3293 = 4.0 * t3144;
-    w[699] = t3293;
-    let t3297 = if t3103 != 0.0 {
-        t3293 + t3095 * t3257
+    let t556 = t555 * (p[15] * p[20]);
+    w[297] = t556;
+    let t557 = t404 + t450 * t450;
+    let t558 = if 1e-24 > t557 { 1e-24 } else { t557 };
+    let t559 = t558.sqrt();
+    w[298] = t559;
+    let t560: f64 = if 1e-12 < t559 { 1.0 } else { 0.0 };
+    w[299] = t560;
+    let t561 = if 1e-12 > t559 { 1e-12 } else { t559 };
+    w[300] = t561;
+    let t562 = 1.0 / t561;
+    w[301] = t562;
+    let t563 = t562 / t561;
+    w[302] = t563;
+    let t564 = -t563;
+    w[303] = t564;
+    let t565: f64 = if t559 < 1e-12 { 1.0 } else { 0.0 };
+    w[304] = t565;
+    let t566 = 0.5 / t559;
+    w[305] = t566;
+    let t567: f64 = if t557 < 1e-24 { 1.0 } else { 0.0 };
+    w[306] = t567;
+    let t569 = if t567 != 0.0 { 0.0 } else { t448 + t448 };
+    let t570 = t566 * t569;
+    w[307] = t570;
+    let t571 = if t565 != 0.0 { 0.0 } else { t570 };
+    w[308] = t571;
+    let t572 = t564 * t571;
+    w[309] = t572;
+    let t574 = t422 / t421;
+    w[310] = t574;
+    let t575 = -t574;
+    w[311] = t575;
+    let t576: f64 = if t419 < 1e-12 { 1.0 } else { 0.0 };
+    w[312] = t576;
+    let t577 = 0.5 / t419;
+    w[313] = t577;
+    let t578: f64 = if t417 < 1e-24 { 1.0 } else { 0.0 };
+    w[314] = t578;
+    let t580 = if t578 != 0.0 { 0.0 } else { t416 + t416 };
+    let t581 = t577 * t580;
+    w[315] = t581;
+    let t582 = if t576 != 0.0 { 0.0 } else { t581 };
+    w[316] = t582;
+    let t583 = t575 * t582;
+    w[317] = t583;
+    let t586 = if t381 != 0.0 {
+        if t420 != 0.0 { t422 + t416 * t583 } else { 0.0 }
     } else {
-        if t3091 != 0.0 { t3147 + t3084 * t3262 } else { 0.0 }
+        0.0
     };
-    let t3299 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t3290 } else { t3277 }
+    w[318] = t586;
+    let t587 = -t586;
+    let t589 = x[8] - t393;
+    w[319] = t589;
+    let t590 = t411 + t589 * t589;
+    let t591 = if 1e-24 > t590 { 1e-24 } else { t590 };
+    let t592 = t591.sqrt();
+    w[320] = t592;
+    let t593: f64 = if 1e-12 < t592 { 1.0 } else { 0.0 };
+    w[321] = t593;
+    let t594 = if 1e-12 > t592 { 1e-12 } else { t592 };
+    w[322] = t594;
+    let t595 = 1.0 / t594;
+    w[323] = t595;
+    let t596 = t595 / t594;
+    w[324] = t596;
+    let t597 = -t596;
+    w[325] = t597;
+    let t598: f64 = if t592 < 1e-12 { 1.0 } else { 0.0 };
+    w[326] = t598;
+    let t599 = 0.5 / t592;
+    w[327] = t599;
+    let t600: f64 = if t590 < 1e-24 { 1.0 } else { 0.0 };
+    w[328] = t600;
+    let t603 = if t600 != 0.0 {
+        0.0
     } else {
-        -t3297
+        let t601 = x[7] - t390;
+        t601 + t601
     };
-    w[700] = t3299;
-    let t3300 = t3160 * t3299;
-    w[701] = t3300;
-    let t3301 = p[136] * t3300;
-    let t3302 = if t3110 != 0.0 { 0.0 } else { t3301 };
-    let t3307 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t3290 + t3185 * t3270
+    let t604 = t599 * t603;
+    w[329] = t604;
+    let t605 = if t598 != 0.0 { 0.0 } else { t604 };
+    w[330] = t605;
+    let t606 = t597 * t605;
+    w[331] = t606;
+    let t609 = t468 * t468 + t476 * t476;
+    let t610 = if 1e-24 > t609 { 1e-24 } else { t609 };
+    let t611 = t610.sqrt();
+    w[332] = t611;
+    let t612: f64 = if 1e-12 < t611 { 1.0 } else { 0.0 };
+    w[333] = t612;
+    let t613 = if 1e-12 > t611 { 1e-12 } else { t611 };
+    w[334] = t613;
+    let t614 = 1.0 / t613;
+    w[335] = t614;
+    let t615 = p[135] * t614;
+    w[336] = t615;
+    let t616 = t614 / t613;
+    w[337] = t616;
+    let t617 = -t616;
+    w[338] = t617;
+    let t618: f64 = if t611 < 1e-12 { 1.0 } else { 0.0 };
+    w[339] = t618;
+    let t619 = 0.5 / t611;
+    w[340] = t619;
+    let t620: f64 = if t609 < 1e-24 { 1.0 } else { 0.0 };
+    w[341] = t620;
+    let t623 = if t620 != 0.0 {
+        0.0
+    } else {
+        let t621 = p[135] * t468;
+        t621 + t621
+    };
+    let t624 = t619 * t623;
+    w[342] = t624;
+    let t625 = if t618 != 0.0 { 0.0 } else { t624 };
+    w[343] = t625;
+    let t626 = t617 * t625;
+    w[344] = t626;
+    let t628 = if t612 != 0.0 { t615 + t468 * t626 } else { t587 };
+    w[345] = t628;
+    let t630 = t520 * t520 + t522 * t522;
+    let t631 = if 1e-24 > t630 { 1e-24 } else { t630 };
+    let t632 = t631.sqrt();
+    w[346] = t632;
+    let t633: f64 = if 1e-12 < t632 { 1.0 } else { 0.0 };
+    w[347] = t633;
+    let t634 = if 1e-12 > t632 { 1e-12 } else { t632 };
+    w[348] = t634;
+    let t635 = 1.0 / t634;
+    w[349] = t635;
+    let t636 = p[135] * t635;
+    w[350] = t636;
+    let t637 = t635 / t634;
+    w[351] = t637;
+    let t638 = -t637;
+    w[352] = t638;
+    let t639: f64 = if t632 < 1e-12 { 1.0 } else { 0.0 };
+    w[353] = t639;
+    let t640 = 0.5 / t632;
+    w[354] = t640;
+    let t641: f64 = if t630 < 1e-24 { 1.0 } else { 0.0 };
+    w[355] = t641;
+    let t644 = if t641 != 0.0 {
+        0.0
+    } else {
+        let t642 = p[135] * t520;
+        t642 + t642
+    };
+    let t645 = t640 * t644;
+    w[356] = t645;
+    let t646 = if t639 != 0.0 { 0.0 } else { t645 };
+    w[357] = t646;
+    let t647 = t638 * t646;
+    w[358] = t647;
+    let t649 = if t633 != 0.0 { t636 + t520 * t647 } else { t587 };
+    w[359] = t649;
+    let t653 = t484 / t483;
+    w[360] = t653;
+    let t654 = -t653;
+    w[361] = t654;
+    let t655: f64 = if t482 < 1e-20 { 1.0 } else { 0.0 };
+    w[362] = t655;
+    let t656 = x[7] - t464;
+    let t657 = t656 + t656;
+    let t658 = if t655 != 0.0 { 0.0 } else { t657 };
+    w[363] = t658;
+    let t659 = t654 * t658;
+    w[364] = t659;
+    let t660 = 0.5 / t487;
+    w[365] = t660;
+    let t661: f64 = if t485 < 1e-24 { 1.0 } else { 0.0 };
+    w[366] = t661;
+    let t662 = if t661 != 0.0 { 0.0 } else { t657 };
+    let t663 = t660 * t662;
+    w[367] = t663;
+    let t664 = t473 * t663 - t1;
+    w[368] = t664;
+    let t666 = if t497 != 0.0 {
+        let t651 = if t458 != 0.0 { t586 } else { t587 };
+        -t651
+    } else {
+        t492 * t659 + t484 * t664
+    };
+    w[369] = t666;
+    let t668 = t507 / t506;
+    w[370] = t668;
+    let t669 = -t668;
+    w[371] = t669;
+    let t670: f64 = if t505 < 1e-20 { 1.0 } else { 0.0 };
+    w[372] = t670;
+    let t671 = t514 + t514;
+    let t672 = if t670 != 0.0 { 0.0 } else { t671 };
+    w[373] = t672;
+    let t673 = t669 * t672;
+    w[374] = t673;
+    let t674 = 0.5 / t510;
+    w[375] = t674;
+    let t675: f64 = if t508 < 1e-24 { 1.0 } else { 0.0 };
+    w[376] = t675;
+    let t676 = if t675 != 0.0 { 0.0 } else { t671 };
+    let t677 = t674 * t676;
+    w[377] = t677;
+    let t678 = t1 + t470 * t677;
+    w[378] = t678;
+    let t680 = if t518 != 0.0 {
+        if t455 != 0.0 { t586 } else { t587 }
+    } else {
+        t515 * t673 + t507 * t678
+    };
+    w[379] = t680;
+    let t688 = if t408 != 0.0 {
+        if t560 != 0.0 { t398 * t572 - t562 } else { t587 }
+    } else {
+        if t415 != 0.0 {
+            if t593 != 0.0 { t410 * t606 - t595 } else { t587 }
         } else {
-            t3172 * t3251 + t3141 * t3278
+            if t454 != 0.0 {
+                t587
+            } else {
+                if t526 != 0.0 {
+                    -t628
+                } else {
+                    if t528 != 0.0 {
+                        -t649
+                    } else {
+                        if t545 != 0.0 {
+                            t587
+                        } else {
+                            if t547 != 0.0 { t666 } else { -t680 }
+                        }
+                    }
+                }
+            }
         }
-    } else {
-        t3105 * t3297 + t3191 * t3223
     };
-    let t3308 = p[136] * t3307;
-    w[702] = t3308;
-    let t3309 = -(t3161 * t3308);
-    let t3310 = if t3110 != 0.0 { 0.0 } else { t3309 };
-    let t3311 = t3195 * t3223 + t3105 * t3302 - t3310;
-    let t3313 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t3311 } } else { 0.0 };
-    let t3314 = -(t3210 / t3146);
-    w[703] = t3314;
-    let t3317 = -(t3214 / t3089);
-    w[704] = t3317;
-    let t3319 = if t3087 != 0.0 {
+    w[380] = t688;
+    let t689 = -t688;
+    w[381] = t689;
+    let t690 = if t556 != 0.0 { t689 } else { 0.0 };
+    w[382] = t690;
+    let t691 = p[23] - p[21];
+    let t692 = p[24] - p[22];
+    let t693 = t691 * t691 + t692 * t692;
+    let t694: f64 = if t693 < 1e-20 { 1.0 } else { 0.0 };
+    w[383] = t694;
+    let t695 = p[22] - x[8];
+    w[384] = t695;
+    let t696 = t692 * (p[21] - x[7]) - t691 * t695;
+    let t697: f64 = if t696 < 0.0 { 1.0 } else { 0.0 };
+    let t698 = if t694 != 0.0 { 1.0 } else { t697 };
+    let t702 = if t698 != 0.0 {
+        1.0
+    } else {
+        let t699 = (p[23] - x[7]) * (p[22] - p[24]) - (p[24] - x[8]) * (p[21] - p[23]);
+        if t699 < 0.0 { if t697 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+    };
+    w[385] = t702;
+    let t703 = if t698 != 0.0 { p[23] } else { p[21] };
+    w[386] = t703;
+    let t704 = if t698 != 0.0 { p[21] } else { p[23] };
+    let t705 = t703 - t704;
+    let t706 = if t698 != 0.0 { p[24] } else { p[22] };
+    w[387] = t706;
+    let t707 = if t698 != 0.0 { p[22] } else { p[24] };
+    w[388] = t707;
+    let t708 = t706 - t707;
+    let t709 = t705 * t705 + t708 * t708;
+    let t710: f64 = if t709 < 1e-20 { 1.0 } else { 0.0 };
+    let t711 = t704 - x[7];
+    w[389] = t711;
+    let t712 = t707 - x[8];
+    let t715 = if t710 != 0.0 {
         0.0
     } else {
-        let t3316 = if t3090 != 0.0 {
-            0.0
-        } else {
-            t3211 * (t3085 * t3288 + (t3208 + t3084 * t3313))
-                + t3209 * -(t3147 * t3262 + t3261 * t3314)
-        };
-        t3214 * t3316 + t3213 * (t3260 * t3317)
+        let t713 = if 1e-20 > t709 { 1e-20 } else { t709 };
+        -(t711 * t705 + t712 * t708) / t713
     };
-    w[705] = t3319;
-    let t3320 = t3216 + t3084 * t3319;
-    let t3321 = if t3110 != 0.0 { t3162 } else { 0.0 };
-    let t3322 = if t3121 != 0.0 { 0.0 } else { t3321 };
-    w[706] = t3322;
-    let t3323 = t3171 * t3322;
-    w[707] = t3323;
-    let t3324 = if t3110 != 0.0 { t3194 } else { 0.0 };
-    let t3325 = if t3121 != 0.0 { 0.0 } else { t3324 };
-    w[708] = t3325;
-    let t3326 = t3141 * t3325;
-    w[709] = t3326;
-    let t3327 = t3323 + t3326;
-    w[710] = t3327;
-    let t3328 = if t3110 != 0.0 { t3204 } else { 0.0 };
-    let t3329 = if t3121 != 0.0 { 0.0 } else { t3328 };
-    let t3330 = t3172 * t3322 + t3096 * t3327 + t3329;
-    let t3331 = if t3129 != 0.0 { 0.0 } else { t3330 };
-    w[711] = t3331;
-    let t3332 = if t3110 != 0.0 { t3268 } else { 0.0 };
-    let t3333 = if t3121 != 0.0 { 0.0 } else { t3332 };
-    w[712] = t3333;
-    let t3334 = if t3110 != 0.0 { t3301 } else { 0.0 };
-    let t3335 = if t3121 != 0.0 { 0.0 } else { t3334 };
-    w[713] = t3335;
-    let t3336 = t3322 * t3277 + t3171 * t3333 + (t3325 * t3251 + t3141 * t3335);
-    w[714] = t3336;
-    let t3337 = if t3110 != 0.0 { t3309 } else { 0.0 };
-    let t3338 = if t3121 != 0.0 { 0.0 } else { t3337 };
-    let t3339 = t3322 * t3278 + t3172 * t3333 + t3096 * t3336 + t3338;
-    let t3340 = if t3129 != 0.0 { 0.0 } else { t3339 };
-    let t3341 = t3331 * t3241 + t3131 * t3340;
-    let t3342 = t3320 + (t3208 * t3262 + t3147 * t3313 + t3320) + t3104 * -t3341;
-    w[715] = t3342;
-    let t3343 = if t3110 != 0.0 { t3180 } else { 0.0 };
-    let t3344 = if t3121 != 0.0 { 0.0 } else { t3343 };
-    let t3345 = t3172 * t3325 + t3092 * t3327 + t3344;
-    let t3346 = if t3129 != 0.0 { 0.0 } else { t3345 };
-    w[716] = t3346;
-    let t3347 = t3131 * t3346;
-    let t3348 = if t3129 != 0.0 { t3345 } else { 0.0 };
-    w[717] = t3348;
-    let t3349 = t3131 * t3348;
-    let t3350 = if t3110 != 0.0 { t3284 } else { 0.0 };
-    let t3351 = if t3121 != 0.0 { 0.0 } else { t3350 };
-    let t3352 = t3325 * t3278 + t3172 * t3335 + t3092 * t3336 + t3351;
-    let t3353 = if t3129 != 0.0 { t3352 } else { 0.0 };
-    let t3354 = t3348 * t3241 + t3131 * t3353;
-    w[718] = t3354;
-    let t3355 = if t3129 != 0.0 { 0.0 } else { t3352 };
-    let t3356 = t3346 * t3241 + t3131 * t3355;
-    w[719] = t3356;
-    let t3357 = t3354 - t3356;
-    let t3358 = if t3129 != 0.0 { t3330 } else { 0.0 };
-    w[720] = t3358;
-    let t3359 = if t3129 != 0.0 { t3339 } else { 0.0 };
-    let t3360 = t3358 * t3241 + t3131 * t3359;
-    let t3361 = t3360 - t3341;
-    w[721] = t3361;
-    let t3362 = t3349 - t3347;
-    w[722] = t3362;
-    let t3363 = t3131 * t3358;
-    w[723] = t3363;
-    let t3364 = t3131 * t3331;
-    w[724] = t3364;
-    let t3365 = t3363 - t3364;
-    w[725] = t3365;
-    let t3366 = t3093 * t3362 + t3097 * t3365;
-    w[726] = t3366;
-    let t3367 = -(t3242 / t3134);
-    w[727] = t3367;
-    let t3369 = if t3243 != 0.0 {
+    let t716: f64 = if t715 < 0.0 { 1.0 } else { 0.0 };
+    let t717 = t711 * t711;
+    w[390] = t717;
+    let t720 = if t716 != 0.0 {
+        let t718 = t717 + t712 * t712;
+        if t718 <= t406 { 1.0 } else { 0.0 }
+    } else {
         0.0
-    } else {
-        t3242 * (t3347 - t3349 + t3093 * t3357 + t3097 * t3361) + t3366 * (t3245 * t3367)
     };
-    let t3372 = t3139 * t3346 + t3137 * t3348 + t3169 * t3331 + t3167 * t3358;
-    w[728] = t3372;
-    let t3373 = -(t3236 / t3130);
-    w[729] = t3373;
-    let t3375 = if t3238 != 0.0 {
+    w[391] = t720;
+    let t721: f64 = if 1.0 < t715 { 1.0 } else { 0.0 };
+    let t722 = t703 - x[7];
+    w[392] = t722;
+    let t723 = t722 * t722;
+    w[393] = t723;
+    let t724 = t706 - x[8];
+    w[394] = t724;
+    let t727 = if t721 != 0.0 {
+        let t725 = t723 + t724 * t724;
+        if t725 <= t406 { 1.0 } else { 0.0 }
+    } else {
         0.0
-    } else {
-        let t3370 = t3346 * t3249 + t3139 * t3355 + (t3348 * t3247 + t3137 * t3353);
-        let t3371 = t3370 + (t3331 * t3275 + t3169 * t3340)
-            + (t3358 * t3273 + t3167 * t3359);
-        t3237 * t3371 + t3372 * -(t3131 * t3241 + t3240 * t3373)
     };
-    let t3376 = t3369 + t3375;
-    w[730] = t3376;
-    let t3377 = t3152 * t3106;
-    let t3378 = if t3377 != 0.0 { p[195] } else { 0.0 };
-    let t3379 = if p[155] != 0.0 { t3378 } else { 0.0 };
-    let t3381 = if t3243 != 0.0 { 0.0 } else { t3366 * t3242 };
-    let t3382 = if p[155] != 0.0 { 0.0 } else { t3378 };
-    let t3384 = if t3238 != 0.0 { 0.0 } else { t3372 * t3237 };
-    let t3385 = t3379 + t3381 - t3382 + t3384;
-    w[731] = t3385;
-    let t3386 = t3093 * t3376 - t3385;
-    let t3387 = if t3103 != 0.0 { t3182 } else { 0.0 };
-    w[732] = t3387;
-    let t3388 = if t3103 != 0.0 { t3206 } else { 0.0 };
-    w[733] = t3388;
-    let t3389 = t3099 * t3387 + t3095 * t3388;
-    w[734] = t3389;
-    let t3391 = if t3255 != 0.0 { 0.0 } else { t3389 * t3254 };
-    let t3392 = t3391 - (t3150 * t3163 + t3191 * t3195);
-    w[735] = t3392;
-    let t3394 = if t3218 != 0.0 { 0.0 } else { t3392 * t3217 };
-    w[736] = t3394;
-    let t3395 = 4.0 * t3394;
-    w[737] = t3395;
-    let t3396 = if t3103 != 0.0 { t3286 } else { 0.0 };
-    w[738] = t3396;
-    let t3397 = if t3103 != 0.0 { t3311 } else { 0.0 };
-    let t3398 = -(t3253 / t3143);
-    w[739] = t3398;
-    let t3402 = -(t3217 / t3102);
-    w[740] = t3402;
-    let t3404 = if t3218 != 0.0 {
-        0.0
+    w[395] = t727;
+    let t728 = x[7] - p[21];
+    w[396] = t728;
+    let t729 = t695 * t695 + t728 * t728;
+    w[397] = t729;
+    let t730 = if 1e-24 > t729 { 1e-24 } else { t729 };
+    let t731 = t730.sqrt();
+    w[398] = t731;
+    let t732: f64 = if 1e-12 < t731 { 1.0 } else { 0.0 };
+    w[399] = t732;
+    let t733 = if 1e-12 > t731 { 1e-12 } else { t731 };
+    w[400] = t733;
+    let t734 = 1.0 / t733;
+    w[401] = t734;
+    let t737 = if 1e-24 > t693 { 1e-24 } else { t693 };
+    let t738 = t737.sqrt();
+    let t739: f64 = if 1e-12 < t738 { 1.0 } else { 0.0 };
+    let t740 = if 1e-12 > t738 { 1e-12 } else { t738 };
+    let t741 = 1.0 / t740;
+    let t746 = if t694 != 0.0 {
+        if t732 != 0.0 { t728 * t734 } else { -1.0 }
     } else {
-        let t3400 = if t3255 != 0.0 {
-            0.0
-        } else {
-            t3254 * (t3099 * t3396 + (4.0 * t3388 + t3095 * t3397))
-                + t3389 * -(t3144 * t3257 + t3256 * t3398)
-        };
-        let t3401 = t3163 * t3265 + t3150 * t3269 + (t3195 * t3297 + t3191 * t3302);
-        t3217 * (t3400 - t3401) + t3392 * (t3222 * t3402)
+        let t743 = if t739 != 0.0 { t692 * t741 } else { 0.0 };
+        if t697 != 0.0 { t743 } else { -t743 }
     };
-    w[741] = t3404;
-    let t3405 = t3395 + t3095 * t3404;
-    let t3406 = t3405 + (t3388 * t3257 + t3144 * t3397 + t3405);
-    w[742] = t3406;
-    let t3407 = t3362 * t3245 + t3134 * t3357 + 4.0 * -t3406 + t3104 * t3360;
-    let t3408 = p[155] * t3377;
-    w[743] = t3408;
-    let t3409 = if t3408 != 0.0 { p[196] } else { 0.0 };
-    let t3410 = if p[156] != 0.0 { 0.0 } else { t3409 };
-    let t3411 = if p[156] != 0.0 { t3409 } else { 0.0 };
-    let t3412 = t3410 - t3411;
-    w[744] = t3412;
-    let t3413 = p[134] * t3412;
-    w[745] = t3413;
-    let t3414 = if t3121 != 0.0 { t3321 } else { 0.0 };
-    w[746] = t3414;
-    let t3415 = if t3121 != 0.0 { t3324 } else { 0.0 };
-    w[747] = t3415;
-    let t3416 = if t3121 != 0.0 { t3343 } else { 0.0 };
-    let t3417 = t3164 * t3414 + t3416;
-    w[748] = t3417;
-    let t3418 = t3164 * t3415;
-    w[749] = t3418;
-    let t3419 = if t3121 != 0.0 { t3328 } else { 0.0 };
-    w[750] = t3419;
-    let t3420 = t3418 - t3419;
-    w[751] = t3420;
-    let t3421 = t3114 * t3417 + t3112 * t3420;
-    w[752] = t3421;
-    let t3423 = if t3226 != 0.0 { 0.0 } else { t3421 * t3225 };
-    let t3424 = t3104 * t3412 - (t3126 * t3414 + t3185 * t3415) + t3423;
-    w[753] = t3424;
-    let t3426 = if t3228 != 0.0 { 0.0 } else { t3424 * t3227 };
-    w[754] = t3426;
-    let t3427 = p[134] * t3426;
-    w[755] = t3427;
-    let t3428 = if t3121 != 0.0 { t3332 } else { 0.0 };
-    let t3429 = if t3121 != 0.0 { t3350 } else { 0.0 };
-    let t3430 = t3414 * t3270 + t3164 * t3428 + t3429;
-    w[756] = t3430;
-    let t3431 = if t3121 != 0.0 { t3334 } else { 0.0 };
-    let t3432 = if t3121 != 0.0 { t3337 } else { 0.0 };
-    let t3433 = t3415 * t3270 + t3164 * t3431 - t3432;
-    let t3434 = -(t3224 / t3124);
-    w[757] = t3434;
-    let t3438 = -(t3227 / t3123);
-    w[758] = t3438;
-    let t3440 = if t3228 != 0.0 {
-        0.0
+    w[402] = t746;
+    let t747 = -t746;
+    w[403] = t747;
+    let t754 = if t694 != 0.0 {
+        if t732 != 0.0 { t695 * t734 } else { 0.0 }
     } else {
-        let t3436 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (t3114 * t3430 + (p[134] * t3420 + t3112 * t3433))
-                + t3421 * -(t3125 * t3234 + t3233 * t3434)
-        };
-        let t3437 = t3414 * t3235 + t3126 * t3428 + (t3415 * t3290 + t3185 * t3431);
-        t3227 * (t3436 - t3437) + t3424 * (t3232 * t3438)
+        let t751 = if t739 != 0.0 { t691 * t741 } else { 1.0 };
+        if t697 != 0.0 { t751 } else { -t751 }
     };
-    w[759] = t3440;
-    let t3441 = t3427 + t3112 * t3440;
-    let t3442 = t3411 - t3410;
-    w[760] = t3442;
-    let t3443 = t3441 + (t3420 * t3234 + t3125 * t3433 + t3441) + t3442;
-    w[761] = t3443;
-    let t3444 = t3386 + (t3407 + t3413 + p[134] * -t3443 + t3386);
-    w[762] = t3444;
-    let t3447 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t3445 = 4.0 * t57;
-        t3445 + t3445
-    };
-    let t3448 = t188 * t3447;
-    w[763] = t3448;
-    let t3449 = -t3448;
-    let t3452 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t3450 = p[134] * t20;
-        t3450 + t3450
-    };
-    let t3453 = t173 * t3452;
-    w[764] = t3453;
-    let t3454 = if t172 != 0.0 { 0.0 } else { t3453 };
-    w[765] = t3454;
-    let t3455 = t171 * t3454;
-    w[766] = t3455;
-    let t3456 = t16 * t3455;
-    w[767] = t3456;
-    let t3457 = t36 + t36;
-    let t3458 = if t144 != 0.0 { 0.0 } else { t3457 };
-    w[768] = t3458;
-    let t3459 = t147 * t3458;
-    w[769] = t3459;
-    let t3460 = if t11 != 0.0 { 0.0 } else { t3457 };
-    let t3461 = t140 * t3460;
-    w[770] = t3461;
-    let t3462 = t4 * t3461;
-    let t3463 = t3462 - t25;
-    w[771] = t3463;
-    let t3465 = t25 - t3462;
-    w[772] = t3465;
-    let t3467 = if t23 != 0.0 {
-        t28 * t3459 + t13 * t3463
-    } else {
-        t30 * t3459 + t13 * t3465
-    };
-    w[773] = t3467;
-    let t3469 = if t187 != 0.0 { 0.0 } else { t3448 };
-    w[774] = t3469;
-    let t3470 = t186 * t3469;
-    w[775] = t3470;
-    let t3472 = if t201 != 0.0 { 0.0 } else { t3457 };
-    let t3473 = t200 * t3472;
-    let t3474 = if t199 != 0.0 { 0.0 } else { t3473 };
-    let t3475 = t198 * t3474;
-    w[776] = t3475;
-    let t3478 = if t62 != 0.0 {
-        t58 * t3470
-    } else {
-        if t70 != 0.0 { t66 * t3475 } else { 0.0 }
-    };
-    w[777] = t3478;
-    let t3479 = if t49 != 0.0 { if t47 != 0.0 { t3456 } else { t3467 } } else { t3478 };
-    w[778] = t3479;
-    let t3480 = t96 * t3479;
-    w[779] = t3480;
-    let t3481 = p[136] * t3480;
-    let t3482 = if t49 != 0.0 { 0.0 } else { t3481 };
-    w[780] = t3482;
-    let t3483 = -t3453;
-    w[781] = t3483;
-    let t3485 = t5 * t3461;
-    let t3486 = t3485 - t8;
-    w[782] = t3486;
-    let t3488 = -(t8 + t3485);
-    w[783] = t3488;
-    let t3490 = if t23 != 0.0 {
-        t34 * t3459 + t13 * t3486
-    } else {
-        t37 * t3459 + t13 * t3488
-    };
-    w[784] = t3490;
-    let t3491 = t19 * t3467 + t15 * t3490;
-    let t3495 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t3456 + t89 * t3483 } else { t40 * t3490 + t39 * t3491 }
-    } else {
-        t105 * t3478 + t94 * t3449
-    };
-    let t3496 = p[136] * t3495;
-    w[785] = t3496;
-    let t3497 = t96 * t3496;
-    let t3498 = if t49 != 0.0 { 0.0 } else { t3497 };
-    let t3499 = t269 * t3449 + t105 * t3482 + t3498;
-    w[786] = t3499;
-    let t3501 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t3499 } } else { 0.0 };
-    w[787] = t3501;
-    let t3502 = p[134] * t53;
-    w[788] = t3502;
-    let t3503 = t3502 + t20 * t3455;
-    w[789] = t3503;
-    let t3506 = 4.0 * t64;
-    w[790] = t3506;
-    let t3510 = if t62 != 0.0 {
-        t3506 + t57 * t3470
-    } else {
-        if t70 != 0.0 { t72 + t36 * t3475 } else { 0.0 }
-    };
-    w[791] = t3510;
-    let t3512 = if t49 != 0.0 {
-        if t47 != 0.0 { -t3503 } else { t3490 }
-    } else {
-        -t3510
-    };
-    w[792] = t3512;
-    let t3513 = t85 * t3512;
-    w[793] = t3513;
-    let t3514 = p[136] * t3513;
-    let t3515 = if t49 != 0.0 { 0.0 } else { t3514 };
-    w[794] = t3515;
-    let t3520 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t3503 + t54 * t3483 } else { t40 * t3467 + t32 * t3491 }
-    } else {
-        t105 * t3510 + t75 * t3449
-    };
-    let t3521 = p[136] * t3520;
-    w[795] = t3521;
-    let t3522 = -(t96 * t3521);
-    let t3523 = if t49 != 0.0 { 0.0 } else { t3522 };
-    let t3524 = t273 * t3449 + t105 * t3515 - t3523;
-    w[796] = t3524;
-    let t3526 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t3524 } } else { 0.0 };
-    let t3530 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t3528 = if t199 != 0.0 {
-            0.0
-        } else {
-            t198 * (t66 * t3501 + (t342 + t36 * t3526))
-                + t345 * -(t72 * t3475 + t3474 * t346)
-        };
-        t200 * t3528 + t350 * (t3473 * t351)
-    };
-    w[797] = t3530;
-    let t3531 = t355 + t36 * t3530;
-    let t3532 = if t49 != 0.0 { t3481 } else { 0.0 };
-    w[798] = t3532;
-    let t3533 = if t47 != 0.0 { 0.0 } else { t3532 };
-    w[799] = t3533;
-    let t3534 = if t49 != 0.0 { t3514 } else { 0.0 };
-    w[800] = t3534;
-    let t3535 = if t47 != 0.0 { 0.0 } else { t3534 };
-    w[801] = t3535;
-    let t3536 = t99 * t3490 + t39 * t3533 + (t88 * t3467 + t32 * t3535);
-    w[802] = t3536;
-    let t3537 = if t49 != 0.0 { t3522 } else { 0.0 };
-    w[803] = t3537;
-    let t3538 = if t47 != 0.0 { 0.0 } else { t3537 };
-    let t3539 = t99 * t3491 + t40 * t3533 + t15 * t3536 + t3538;
-    w[804] = t3539;
-    let t3540 = if t23 != 0.0 { 0.0 } else { t3539 };
-    w[805] = t3540;
-    let t3541 = t136 * t3459 + t13 * t3540;
-    w[806] = t3541;
-    let t3542 = t3531 + (t342 * t3475 + t72 * t3526 + t3531) + t8 * -t3541;
-    w[807] = t3542;
-    let t3543 = if t49 != 0.0 { t3497 } else { 0.0 };
-    w[808] = t3543;
-    let t3544 = if t47 != 0.0 { 0.0 } else { t3543 };
-    let t3545 = t88 * t3491 + t40 * t3535 + t19 * t3536 + t3544;
-    w[809] = t3545;
-    let t3546 = if t23 != 0.0 { t3545 } else { 0.0 };
-    w[810] = t3546;
+    w[404] = t754;
+    let t755 = -t754;
+    w[405] = t755;
+    let t759 = if 0.0 <= t715 { if t715 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t760 = x[7] - t704;
+    w[406] = t760;
+    let t761 = t760 - t705 * t715;
+    let t762 = x[8] - t707;
+    w[407] = t762;
+    let t763 = t762 - t708 * t715;
+    let t764 = t761 * t761 + t763 * t763;
+    let t765: f64 = if t764 <= t406 { 1.0 } else { 0.0 };
+    let t766 = if t759 != 0.0 { t765 } else { 0.0 };
+    w[408] = t766;
+    let t767 = if t716 != 0.0 { t765 } else { 0.0 };
+    w[409] = t767;
+    let t768 = if t721 != 0.0 { t765 } else { 0.0 };
+    let t770 = if t768 != 0.0 { if t767 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[410] = t770;
+    let t771 = if t767 != 0.0 { 1.0 } else { t770 };
+    let t772 = if t771 != 0.0 { 1.0 } else { t710 };
+    w[411] = t772;
+    let t773 = if t767 != 0.0 { t704 } else { t703 };
+    w[412] = t773;
+    let t774 = t773 - x[7];
+    w[413] = t774;
+    let t775 = p[135] * t774;
+    w[414] = t775;
+    let t776 = if t770 != 0.0 { t703 } else { t704 };
+    w[415] = t776;
+    let t777 = t776 - x[7];
+    w[416] = t777;
 }
-/// Part 4 of [`human_hess`] (its statements 2400..3000).
+/// Part 1 of [`human_jac_hess`] (its statements 600..1200).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -16087,1038 +12556,4847 @@ fn human_hess_part_3(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t7 = w[2];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t16 = w[8];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t47 = w[22];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t72 = w[32];
-    let t75 = w[33];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t95 = w[40];
-    let t100 = w[43];
-    let t101 = w[44];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t116 = w[48];
-    let t117 = w[49];
-    let t118 = w[50];
-    let t119 = w[51];
-    let t120 = w[52];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t134 = w[55];
-    let t136 = w[57];
-    let t138 = w[59];
-    let t139 = w[60];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t145 = w[63];
-    let t147 = w[64];
-    let t150 = w[65];
-    let t171 = w[67];
-    let t172 = w[68];
-    let t173 = w[69];
-    let t174 = w[70];
-    let t186 = w[71];
-    let t187 = w[72];
-    let t188 = w[73];
-    let t189 = w[74];
-    let t259 = w[79];
-    let t264 = w[80];
-    let t269 = w[81];
-    let t272 = w[82];
-    let t273 = w[83];
-    let t276 = w[84];
-    let t277 = w[85];
-    let t280 = w[86];
-    let t282 = w[87];
-    let t292 = w[88];
-    let t296 = w[89];
-    let t304 = w[90];
-    let t305 = w[91];
-    let t306 = w[92];
-    let t308 = w[93];
-    let t309 = w[94];
-    let t311 = w[95];
-    let t313 = w[96];
-    let t314 = w[97];
-    let t317 = w[98];
-    let t319 = w[99];
-    let t327 = w[100];
-    let t331 = w[101];
-    let t344 = w[103];
-    let t366 = w[109];
-    let t381 = w[112];
-    let t832 = w[6];
-    let t833 = w[9];
-    let t845 = w[111];
-    let t853 = w[113];
-    let t858 = w[115];
-    let t859 = w[116];
-    let t863 = w[117];
-    let t865 = w[118];
-    let t881 = w[119];
-    let t882 = w[120];
-    let t883 = w[121];
-    let t886 = w[122];
-    let t889 = w[123];
-    let t890 = w[124];
-    let t902 = w[125];
-    let t905 = w[126];
-    let t906 = w[127];
-    let t910 = w[128];
-    let t912 = w[129];
-    let t913 = w[130];
-    let t914 = w[131];
-    let t917 = w[132];
-    let t920 = w[133];
-    let t921 = w[134];
-    let t925 = w[135];
-    let t930 = w[136];
-    let t933 = w[137];
-    let t936 = w[138];
-    let t945 = w[139];
-    let t948 = w[140];
-    let t955 = w[141];
-    let t973 = w[142];
-    let t974 = w[143];
-    let t978 = w[144];
-    let t981 = w[145];
-    let t982 = w[146];
-    let t987 = w[147];
-    let t991 = w[148];
-    let t995 = w[149];
-    let t997 = w[150];
-    let t1000 = w[151];
-    let t1004 = w[152];
-    let t1006 = w[153];
-    let t1012 = w[154];
-    let t1014 = w[155];
-    let t1021 = w[156];
-    let t1023 = w[157];
-    let t1034 = w[158];
-    let t1051 = w[159];
-    let t1055 = w[160];
-    let t1058 = w[161];
-    let t1059 = w[162];
-    let t1079 = w[163];
-    let t1080 = w[164];
-    let t1092 = w[165];
-    let t1094 = w[166];
-    let t1095 = w[167];
-    let t1100 = w[168];
-    let t1101 = w[169];
-    let t1102 = w[170];
-    let t1103 = w[171];
-    let t1108 = w[172];
-    let t1111 = w[173];
-    let t1112 = w[174];
-    let t1113 = w[175];
-    let t1114 = w[176];
-    let t1119 = w[177];
-    let t1126 = w[178];
-    let t1127 = w[179];
-    let t1128 = w[180];
-    let t1129 = w[181];
-    let t1135 = w[182];
-    let t1138 = w[183];
-    let t1140 = w[184];
-    let t1141 = w[185];
-    let t1142 = w[186];
-    let t1143 = w[187];
-    let t1149 = w[188];
-    let t1153 = w[189];
-    let t1155 = w[190];
-    let t1156 = w[191];
-    let t1157 = w[192];
-    let t1158 = w[193];
-    let t1164 = w[194];
-    let t1171 = w[195];
-    let t1172 = w[196];
-    let t1177 = w[197];
-    let t1178 = w[198];
-    let t1180 = w[199];
-    let t1185 = w[200];
-    let t1186 = w[201];
-    let t1188 = w[202];
-    let t1199 = w[203];
-    let t1219 = w[204];
-    let t1230 = w[205];
-    let t1234 = w[206];
-    let t1239 = w[207];
-    let t1255 = w[208];
-    let t1275 = w[209];
-    let t1287 = w[210];
-    let t1316 = w[211];
-    let t1324 = w[212];
-    let t1336 = w[213];
-    let t1347 = w[214];
-    let t1349 = w[215];
-    let t1350 = w[216];
-    let t1351 = w[217];
-    let t1355 = w[218];
-    let t1356 = w[219];
-    let t1359 = w[220];
-    let t1364 = w[221];
-    let t1372 = w[222];
-    let t1377 = w[224];
-    let t1379 = w[225];
-    let t1382 = w[227];
-    let t1383 = w[228];
-    let t1386 = w[229];
-    let t1390 = w[230];
-    let t1393 = w[231];
-    let t1395 = w[232];
-    let t1397 = w[233];
-    let t1402 = w[234];
-    let t1403 = w[235];
-    let t1407 = w[236];
-    let t1409 = w[237];
-    let t1410 = w[238];
-    let t1411 = w[239];
-    let t1415 = w[240];
-    let t1416 = w[241];
-    let t1419 = w[242];
-    let t1424 = w[243];
-    let t1430 = w[244];
-    let t1435 = w[246];
-    let t1437 = w[247];
-    let t1440 = w[249];
-    let t1441 = w[250];
-    let t1444 = w[251];
-    let t1448 = w[252];
-    let t1451 = w[253];
-    let t1453 = w[254];
-    let t1455 = w[255];
-    let t1476 = w[256];
-    let t1497 = w[257];
-    let t1499 = w[258];
-    let t1501 = w[259];
-    let t1509 = w[260];
-    let t1521 = w[261];
-    let t1541 = w[262];
-    let t1544 = w[263];
-    let t1546 = w[264];
-    let t1549 = w[265];
-    let t1552 = w[266];
-    let t1553 = w[267];
-    let t1554 = w[268];
-    let t1558 = w[269];
-    let t1559 = w[270];
-    let t1561 = w[271];
-    let t1563 = w[272];
-    let t1565 = w[273];
-    let t1568 = w[274];
-    let t1569 = w[275];
-    let t1570 = w[276];
-    let t1574 = w[277];
-    let t1575 = w[278];
-    let t1577 = w[279];
-    let t1579 = w[280];
-    let t1585 = w[282];
-    let t1586 = w[283];
-    let t1598 = w[289];
-    let t1606 = w[294];
-    let t1610 = w[296];
-    let t1611 = w[297];
-    let t1615 = w[300];
-    let t1617 = w[302];
-    let t1633 = w[306];
-    let t1634 = w[307];
-    let t1635 = w[308];
-    let t1638 = w[311];
-    let t1641 = w[313];
-    let t1642 = w[314];
-    let t1654 = w[320];
-    let t1657 = w[322];
-    let t1661 = w[324];
-    let t1663 = w[326];
-    let t1664 = w[327];
-    let t1665 = w[328];
-    let t1668 = w[331];
-    let t1671 = w[333];
-    let t1672 = w[334];
-    let t1676 = w[114];
-    let t1681 = w[281];
-    let t1684 = w[284];
-    let t1687 = w[285];
-    let t1696 = w[286];
-    let t1699 = w[287];
-    let t1706 = w[288];
-    let t1724 = w[290];
-    let t1725 = w[291];
-    let t1729 = w[292];
-    let t1732 = w[293];
-    let t1733 = w[295];
-    let t1738 = w[298];
-    let t1742 = w[299];
-    let t1746 = w[301];
-    let t1748 = w[303];
-    let t1751 = w[304];
-    let t1755 = w[305];
-    let t1757 = w[309];
-    let t1763 = w[310];
-    let t1765 = w[312];
-    let t1772 = w[315];
-    let t1774 = w[316];
-    let t1785 = w[317];
-    let t1802 = w[318];
-    let t1806 = w[319];
-    let t1809 = w[321];
-    let t1810 = w[323];
-    let t1830 = w[325];
-    let t1831 = w[329];
-    let t1843 = w[330];
-    let t1845 = w[332];
-    let t1846 = w[335];
-    let t1851 = w[336];
-    let t1852 = w[337];
-    let t1853 = w[338];
-    let t1854 = w[339];
-    let t1859 = w[340];
-    let t1862 = w[341];
-    let t1863 = w[342];
-    let t1864 = w[343];
-    let t1865 = w[344];
-    let t1870 = w[345];
-    let t1877 = w[346];
-    let t1878 = w[347];
-    let t1879 = w[348];
-    let t1880 = w[349];
-    let t1886 = w[350];
-    let t1889 = w[351];
-    let t1891 = w[352];
-    let t1892 = w[353];
-    let t1893 = w[354];
-    let t1894 = w[355];
-    let t1900 = w[356];
-    let t1904 = w[357];
-    let t1906 = w[358];
-    let t1907 = w[359];
-    let t1908 = w[360];
-    let t1909 = w[361];
-    let t1915 = w[362];
-    let t1922 = w[363];
-    let t1923 = w[364];
-    let t1928 = w[365];
-    let t1929 = w[366];
-    let t1931 = w[367];
-    let t1936 = w[368];
-    let t1937 = w[369];
-    let t1939 = w[370];
-    let t1950 = w[371];
-    let t1970 = w[372];
-    let t1981 = w[373];
-    let t1985 = w[374];
-    let t1990 = w[375];
-    let t2006 = w[376];
-    let t2026 = w[377];
-    let t2038 = w[378];
-    let t2067 = w[379];
-    let t2075 = w[380];
-    let t2087 = w[381];
-    let t2098 = w[382];
-    let t2100 = w[383];
-    let t2101 = w[384];
-    let t2102 = w[385];
-    let t2106 = w[386];
-    let t2107 = w[387];
-    let t2110 = w[388];
-    let t2115 = w[389];
-    let t2123 = w[390];
-    let t2128 = w[392];
-    let t2130 = w[393];
-    let t2133 = w[395];
-    let t2134 = w[396];
-    let t2137 = w[397];
-    let t2141 = w[398];
-    let t2144 = w[399];
-    let t2146 = w[400];
-    let t2148 = w[401];
-    let t2153 = w[402];
-    let t2154 = w[403];
-    let t2158 = w[404];
-    let t2160 = w[405];
-    let t2161 = w[406];
-    let t2162 = w[407];
-    let t2166 = w[408];
-    let t2167 = w[409];
-    let t2170 = w[410];
-    let t2175 = w[411];
-    let t2181 = w[412];
-    let t2186 = w[414];
-    let t2188 = w[415];
-    let t2191 = w[417];
-    let t2192 = w[418];
-    let t2195 = w[419];
-    let t2199 = w[420];
-    let t2202 = w[421];
-    let t2204 = w[422];
-    let t2206 = w[423];
-    let t2227 = w[424];
-    let t2248 = w[425];
-    let t2250 = w[426];
-    let t2252 = w[427];
-    let t2260 = w[428];
-    let t2272 = w[429];
-    let t2292 = w[430];
-    let t2295 = w[431];
-    let t2297 = w[432];
-    let t2300 = w[433];
-    let t2303 = w[434];
-    let t2304 = w[435];
-    let t2305 = w[436];
-    let t2309 = w[437];
-    let t2310 = w[438];
-    let t2312 = w[439];
-    let t2314 = w[440];
-    let t2316 = w[441];
-    let t2319 = w[442];
-    let t2320 = w[443];
-    let t2321 = w[444];
-    let t2325 = w[445];
-    let t2326 = w[446];
-    let t2328 = w[447];
-    let t2330 = w[448];
-    let t2336 = w[450];
-    let t2337 = w[451];
-    let t2349 = w[453];
-    let t2357 = w[454];
-    let t2361 = w[455];
-    let t2362 = w[456];
-    let t2366 = w[458];
-    let t2368 = w[460];
-    let t2384 = w[461];
-    let t2385 = w[462];
-    let t2386 = w[463];
-    let t2389 = w[465];
-    let t2392 = w[467];
-    let t2393 = w[468];
-    let t2405 = w[471];
-    let t2408 = w[472];
-    let t2412 = w[473];
-    let t2414 = w[475];
-    let t2415 = w[476];
-    let t2416 = w[477];
-    let t2419 = w[480];
-    let t2422 = w[482];
-    let t2423 = w[483];
-    let t2427 = w[484];
-    let t2432 = w[485];
-    let t2435 = w[487];
-    let t2438 = w[489];
-    let t2447 = w[491];
-    let t2450 = w[493];
-    let t2457 = w[494];
-    let t2475 = w[495];
-    let t2476 = w[496];
-    let t2480 = w[497];
-    let t2483 = w[498];
-    let t2484 = w[499];
-    let t2489 = w[500];
-    let t2493 = w[501];
-    let t2497 = w[503];
-    let t2499 = w[505];
-    let t2502 = w[506];
-    let t2506 = w[509];
-    let t2508 = w[511];
-    let t2514 = w[514];
-    let t2516 = w[516];
-    let t2523 = w[519];
-    let t2525 = w[521];
-    let t2536 = w[522];
-    let t2553 = w[523];
-    let t2557 = w[524];
-    let t2560 = w[525];
-    let t2561 = w[526];
-    let t2581 = w[531];
-    let t2582 = w[532];
-    let t2594 = w[541];
-    let t2596 = w[543];
-    let t2597 = w[544];
-    let t2602 = w[549];
-    let t2603 = w[550];
-    let t2604 = w[551];
-    let t2605 = w[552];
-    let t2610 = w[555];
-    let t2613 = w[557];
-    let t2614 = w[558];
-    let t2615 = w[559];
-    let t2616 = w[560];
-    let t2621 = w[563];
-    let t2628 = w[567];
-    let t2629 = w[568];
-    let t2630 = w[569];
-    let t2631 = w[102];
-    let t2637 = w[449];
-    let t2640 = w[452];
-    let t2642 = w[457];
-    let t2643 = w[459];
-    let t2644 = w[464];
-    let t2645 = w[466];
-    let t2651 = w[469];
-    let t2655 = w[470];
-    let t2657 = w[474];
-    let t2658 = w[478];
-    let t2659 = w[479];
-    let t2660 = w[481];
-    let t2666 = w[486];
-    let t2673 = w[488];
-    let t2674 = w[490];
-    let t2679 = w[492];
-    let t2680 = w[502];
-    let t2682 = w[504];
-    let t2687 = w[507];
-    let t2688 = w[508];
-    let t2690 = w[510];
-    let t2701 = w[512];
-    let t2721 = w[513];
-    let t2732 = w[515];
-    let t2736 = w[517];
-    let t2741 = w[518];
-    let t2757 = w[520];
-    let t2777 = w[527];
-    let t2789 = w[528];
-    let t2818 = w[529];
-    let t2826 = w[530];
-    let t2838 = w[533];
-    let t2849 = w[534];
-    let t2851 = w[535];
-    let t2852 = w[536];
-    let t2853 = w[537];
-    let t2857 = w[538];
-    let t2858 = w[539];
-    let t2861 = w[540];
-    let t2866 = w[542];
-    let t2874 = w[545];
-    let t2879 = w[547];
-    let t2881 = w[548];
-    let t2884 = w[554];
-    let t2885 = w[556];
-    let t2888 = w[561];
-    let t2892 = w[562];
-    let t2895 = w[564];
-    let t2897 = w[565];
-    let t2899 = w[566];
-    let t2904 = w[570];
-    let t2905 = w[571];
-    let t2909 = w[572];
-    let t2911 = w[573];
-    let t2912 = w[574];
-    let t2913 = w[575];
-    let t2917 = w[576];
-    let t2918 = w[577];
-    let t2921 = w[578];
-    let t2926 = w[579];
-    let t2932 = w[580];
-    let t2937 = w[582];
-    let t2939 = w[583];
-    let t2942 = w[585];
-    let t2943 = w[586];
-    let t2946 = w[587];
-    let t2950 = w[588];
-    let t2953 = w[589];
-    let t2955 = w[590];
-    let t2957 = w[591];
-    let t2978 = w[592];
-    let t3011 = w[596];
-    let t3023 = w[597];
-    let t3048 = w[600];
-    let t3051 = w[601];
-    let t3054 = w[602];
-    let t3055 = w[603];
-    let t3056 = w[604];
-    let t3060 = w[605];
-    let t3061 = w[606];
-    let t3063 = w[607];
-    let t3065 = w[608];
-    let t3067 = w[609];
-    let t3070 = w[610];
-    let t3071 = w[611];
-    let t3072 = w[612];
-    let t3076 = w[613];
-    let t3077 = w[614];
-    let t3079 = w[615];
-    let t3081 = w[616];
-    let t3083 = w[617];
-    let t3085 = w[619];
-    let t3097 = w[628];
-    let t3099 = w[630];
-    let t3104 = w[632];
-    let t3114 = w[638];
-    let t3125 = w[640];
-    let t3134 = w[644];
-    let t3141 = w[647];
-    let t3144 = w[648];
-    let t3147 = w[649];
-    let t3151 = w[651];
-    let t3152 = w[652];
-    let t3156 = w[653];
-    let t3159 = w[654];
-    let t3171 = w[661];
-    let t3177 = w[663];
-    let t3184 = w[664];
-    let t3193 = w[667];
-    let t3201 = w[669];
-    let t3234 = w[682];
-    let t3245 = w[687];
-    let t3251 = w[688];
-    let t3257 = w[691];
-    let t3262 = w[692];
-    let t3266 = w[693];
-    let t3267 = w[694];
-    let t3277 = w[695];
-    let t3283 = w[696];
-    let t3288 = w[697];
-    let t3299 = w[700];
-    let t3300 = w[701];
-    let t3308 = w[702];
-    let t3319 = w[705];
-    let t3327 = w[710];
-    let t3333 = w[712];
-    let t3335 = w[713];
-    let t3336 = w[714];
-    let t3342 = w[715];
-    let t3354 = w[718];
-    let t3356 = w[719];
-    let t3361 = w[721];
-    let t3365 = w[725];
-    let t3376 = w[730];
-    let t3387 = w[732];
-    let t3396 = w[738];
-    let t3404 = w[741];
-    let t3406 = w[742];
-    let t3408 = w[743];
-    let t3417 = w[748];
-    let t3430 = w[756];
-    let t3440 = w[759];
-    let t3443 = w[761];
-    let t3444 = w[762];
-    let t3448 = w[763];
-    let t3453 = w[764];
-    let t3454 = w[765];
-    let t3455 = w[766];
-    let t3456 = w[767];
-    let t3458 = w[768];
-    let t3459 = w[769];
-    let t3461 = w[770];
-    let t3463 = w[771];
-    let t3465 = w[772];
-    let t3467 = w[773];
-    let t3469 = w[774];
-    let t3470 = w[775];
-    let t3475 = w[776];
-    let t3478 = w[777];
-    let t3479 = w[778];
-    let t3480 = w[779];
-    let t3482 = w[780];
-    let t3483 = w[781];
-    let t3486 = w[782];
-    let t3488 = w[783];
-    let t3490 = w[784];
-    let t3496 = w[785];
-    let t3499 = w[786];
-    let t3501 = w[787];
-    let t3503 = w[789];
-    let t3510 = w[791];
-    let t3512 = w[792];
-    let t3513 = w[793];
-    let t3515 = w[794];
-    let t3521 = w[795];
-    let t3524 = w[796];
-    let t3530 = w[797];
-    let t3532 = w[798];
-    let t3533 = w[799];
-    let t3534 = w[800];
-    let t3535 = w[801];
-    let t3536 = w[802];
-    let t3537 = w[803];
-    let t3539 = w[804];
-    let t3540 = w[805];
-    let t3541 = w[806];
-    let t3542 = w[807];
-    let t3543 = w[808];
-    let t3545 = w[809];
-    let t3546 = w[810];
-    let t3547 = t116 * t3459 + t13 * t3546;
-    let t3548 = if t23 != 0.0 { 0.0 } else { t3545 };
-    let t3549 = t118 * t3459 + t13 * t3548;
-    let t3550 = t3547 - t3549;
-    let t3551 = if t23 != 0.0 { t3539 } else { 0.0 };
-    let t3552 = t134 * t3459 + t13 * t3551;
-    let t3553 = t3552 - t3541;
-    let t3555 = if t11 != 0.0 {
-        0.0
+fn human_jac_hess_part_1(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t1 = w[1];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t13 = w[10];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t206 = w[129];
+    let t212 = w[133];
+    let t213 = w[134];
+    let t214 = w[135];
+    let t220 = w[138];
+    let t262 = w[163];
+    let t267 = w[167];
+    let t270 = w[168];
+    let t273 = w[171];
+    let t276 = w[174];
+    let t283 = w[175];
+    let t290 = w[181];
+    let t291 = w[182];
+    let t292 = w[183];
+    let t293 = w[184];
+    let t304 = w[189];
+    let t307 = w[190];
+    let t309 = w[191];
+    let t311 = w[193];
+    let t313 = w[195];
+    let t314 = w[196];
+    let t315 = w[197];
+    let t319 = w[201];
+    let t320 = w[202];
+    let t326 = w[205];
+    let t332 = w[209];
+    let t334 = w[211];
+    let t338 = w[213];
+    let t343 = w[218];
+    let t344 = w[219];
+    let t345 = w[220];
+    let t346 = w[221];
+    let t354 = w[225];
+    let t358 = w[227];
+    let t362 = w[231];
+    let t363 = w[232];
+    let t364 = w[233];
+    let t365 = w[234];
+    let t377 = w[242];
+    let t381 = w[243];
+    let t398 = w[245];
+    let t406 = w[246];
+    let t408 = w[247];
+    let t410 = w[248];
+    let t415 = w[249];
+    let t416 = w[250];
+    let t420 = w[252];
+    let t450 = w[259];
+    let t454 = w[260];
+    let t455 = w[261];
+    let t458 = w[262];
+    let t468 = w[267];
+    let t469 = w[268];
+    let t470 = w[269];
+    let t472 = w[271];
+    let t473 = w[272];
+    let t476 = w[274];
+    let t484 = w[276];
+    let t487 = w[277];
+    let t492 = w[279];
+    let t497 = w[280];
+    let t507 = w[284];
+    let t510 = w[285];
+    let t515 = w[287];
+    let t518 = w[288];
+    let t520 = w[290];
+    let t522 = w[292];
+    let t526 = w[293];
+    let t528 = w[294];
+    let t545 = w[295];
+    let t547 = w[296];
+    let t556 = w[297];
+    let t560 = w[299];
+    let t564 = w[303];
+    let t565 = w[304];
+    let t566 = w[305];
+    let t567 = w[306];
+    let t575 = w[311];
+    let t576 = w[312];
+    let t577 = w[313];
+    let t578 = w[314];
+    let t589 = w[319];
+    let t593 = w[321];
+    let t597 = w[325];
+    let t598 = w[326];
+    let t599 = w[327];
+    let t600 = w[328];
+    let t612 = w[333];
+    let t617 = w[338];
+    let t618 = w[339];
+    let t619 = w[340];
+    let t620 = w[341];
+    let t633 = w[347];
+    let t638 = w[352];
+    let t639 = w[353];
+    let t640 = w[354];
+    let t641 = w[355];
+    let t654 = w[361];
+    let t655 = w[362];
+    let t660 = w[365];
+    let t661 = w[366];
+    let t669 = w[371];
+    let t670 = w[372];
+    let t674 = w[375];
+    let t675 = w[376];
+    let t690 = w[382];
+    let t694 = w[383];
+    let t702 = w[385];
+    let t703 = w[386];
+    let t706 = w[387];
+    let t707 = w[388];
+    let t711 = w[389];
+    let t717 = w[390];
+    let t720 = w[391];
+    let t722 = w[392];
+    let t723 = w[393];
+    let t724 = w[394];
+    let t727 = w[395];
+    let t728 = w[396];
+    let t729 = w[397];
+    let t731 = w[398];
+    let t732 = w[399];
+    let t733 = w[400];
+    let t734 = w[401];
+    let t746 = w[402];
+    let t747 = w[403];
+    let t754 = w[404];
+    let t755 = w[405];
+    let t760 = w[406];
+    let t762 = w[407];
+    let t766 = w[408];
+    let t767 = w[409];
+    let t770 = w[410];
+    let t772 = w[411];
+    let t773 = w[412];
+    let t774 = w[413];
+    let t775 = w[414];
+    let t776 = w[415];
+    let t777 = w[416];
+    let t778 = p[135] * t777;
+    w[242] = t778;
+    let t779 = t775 - t778;
+    let t780 = x[9] - t778;
+    w[246] = t780;
+    let t781 = if t767 != 0.0 { t707 } else { t706 };
+    let t782 = t781 - x[8];
+    w[268] = t782;
+    let t783 = p[135] * t782;
+    w[271] = t783;
+    let t784 = if t770 != 0.0 { t706 } else { t707 };
+    let t785 = t784 - x[8];
+    w[385] = t785;
+    let t786 = p[135] * t785;
+    w[386] = t786;
+    let t787 = t783 - t786;
+    let t788 = x[10] - t786;
+    w[387] = t788;
+    let t792 = if t772 != 0.0 {
+        0.5
     } else {
-        t140 * (t119 - t117 + t4 * t3550 + t5 * t3553) + t139 * (t3461 * t259)
+        let t789 = t779 * t779 + t787 * t787;
+        let t790 = if 1e-20 > t789 { 1e-20 } else { t789 };
+        (t779 * t780 + t787 * t788) / t790
     };
-    let t3559 = if t144 != 0.0 {
-        0.0
+    let t793: f64 = if t792 < 0.0 { 1.0 } else { 0.0 };
+    let t794 = t777 * t777 + t785 * t785;
+    let t795 = if 1e-20 > t794 { 1e-20 } else { t794 };
+    w[388] = t795;
+    let t796 = 1.0 / t795;
+    w[390] = t796;
+    let t797 = t794 - t406;
+    let t798 = if 1e-24 > t797 { 1e-24 } else { t797 };
+    let t799 = t798.sqrt();
+    w[393] = t799;
+    let t800 = t777 * t799 - t1 * t785;
+    w[394] = t800;
+    let t801 = t796 * t800;
+    let t802 = if t770 != 0.0 { t746 } else { t747 };
+    let t803 = -t802;
+    let t804 = t1 * t777 + t785 * t799;
+    w[397] = t804;
+    let t805 = t796 * t804;
+    let t806 = if t770 != 0.0 { t754 } else { t755 };
+    let t807 = -t806;
+    let t808 = t801 * t803 - t805 * t807;
+    let t809: f64 = if 0.0 <= t808 { 1.0 } else { 0.0 };
+    w[406] = t809;
+    let t810 = if t809 != 0.0 { t807 } else { t801 };
+    w[411] = t810;
+    let t811 = if t809 != 0.0 { t803 } else { t805 };
+    w[412] = t811;
+    let t812 = t810 * t780 + t811 * t788;
+    let t813: f64 = if t812 < 0.0 { 1.0 } else { 0.0 };
+    let t814 = if t793 != 0.0 { t813 } else { 0.0 };
+    let t816 = if t767 != 0.0 { t746 } else { t747 };
+    let t817 = t774 * t774 + t782 * t782;
+    let t818 = if 1e-20 > t817 { 1e-20 } else { t817 };
+    w[415] = t818;
+    let t819 = 1.0 / t818;
+    w[417] = t819;
+    let t820 = t817 - t406;
+    let t821 = if 1e-24 > t820 { 1e-24 } else { t820 };
+    let t822 = t821.sqrt();
+    w[418] = t822;
+    let t823 = t774 * t822 + t1 * t782;
+    w[419] = t823;
+    let t824 = t819 * t823;
+    let t825 = if t767 != 0.0 { t754 } else { t755 };
+    let t826 = x[7] - t773;
+    let t827 = t1 * t826 + t782 * t822;
+    w[420] = t827;
+    let t828 = t819 * t827;
+    let t829 = t816 * t824 - t825 * t828;
+    let t830: f64 = if t829 <= 0.0 { 1.0 } else { 0.0 };
+    w[421] = t830;
+    let t831 = if t830 != 0.0 { t825 } else { t824 };
+    w[422] = t831;
+    let t832 = x[9] - t775;
+    w[423] = t832;
+    let t833 = if t830 != 0.0 { t816 } else { t828 };
+    w[424] = t833;
+    let t834 = x[10] - t783;
+    w[425] = t834;
+    let t835 = t831 * t832 + t833 * t834;
+    let t836: f64 = if t835 < 0.0 { 1.0 } else { 0.0 };
+    let t838 = if t814 != 0.0 {
+        1.0
     } else {
-        let t3556 = t118 * t3465 + t30 * t3548 + (t116 * t3463 + t28 * t3546);
-        let t3557 = t3556 + (t136 * t3488 + t37 * t3540) + (t134 * t3486 + t34 * t3551);
-        t147 * t3557 + t145 * -(t13 * t3459 + t3458 * t264)
+        let t815 = if t772 != 0.0 { t813 } else { 0.0 };
+        if t815 != 0.0 { t836 } else { 0.0 }
     };
-    let t3560 = t3555 + t3559;
-    let t3561 = t4 * t3560 - t150;
-    let t3562 = 4.0 * t282;
-    w[2] = t3562;
-    let t3563 = if t62 != 0.0 { t3499 } else { 0.0 };
-    let t3564 = if t62 != 0.0 { t3524 } else { 0.0 };
-    let t3569 = if t189 != 0.0 {
+    w[426] = t838;
+    let t839: f64 = if 1.0 < t792 { 1.0 } else { 0.0 };
+    let t840 = if t839 != 0.0 { t836 } else { 0.0 };
+    w[427] = t840;
+    let t842 = if t793 != 0.0 { 1.0 } else { t839 };
+    let t843 = if t842 != 0.0 { 1.0 } else { t772 };
+    let t847 = if t843 != 0.0 {
+        1e300
+    } else {
+        let t844 = x[9] - (t778 + t779 * t792);
+        let t845 = x[10] - (t786 + t787 * t792);
+        t844 * t844 + t845 * t845
+    };
+    let t851 = if t813 != 0.0 {
+        1e300
+    } else {
+        let t848 = x[9] - (t778 + t810 * t812);
+        let t849 = x[10] - (t786 + t811 * t812);
+        t848 * t848 + t849 * t849
+    };
+    let t855 = if t836 != 0.0 {
+        1e300
+    } else {
+        let t852 = x[9] - (t775 + t831 * t835);
+        let t853 = x[10] - (t783 + t833 * t835);
+        t852 * t852 + t853 * t853
+    };
+    let t857 = if t847 <= t851 { if t847 <= t855 { 1.0 } else { 0.0 } } else { 0.0 };
+    w[428] = t857;
+    let t859: f64 = if t851 <= t855 { 1.0 } else { 0.0 };
+    w[429] = t859;
+    let t867 = if t702 != 0.0 {
+        if t720 != 0.0 {
+            1.0
+        } else {
+            if t727 != 0.0 {
+                let t756 = t747 * t722 - t755 * t724;
+                if 0.0 <= t756 { 1.0 } else { 0.0 }
+            } else {
+                if t766 != 0.0 {
+                    1.0
+                } else {
+                    let t841 = if t838 != 0.0 { 1.0 } else { t840 };
+                    let t858 = if t841 != 0.0 { 1.0 } else { t857 };
+                    if t858 != 0.0 {
+                        1.0
+                    } else {
+                        if t859 != 0.0 {
+                            if t809 != 0.0 { 0.0 } else { 1.0 }
+                        } else {
+                            if t830 != 0.0 { 0.0 } else { 1.0 }
+                        }
+                    }
+                }
+            }
+        }
+    } else {
+        0.0
+    };
+    let t868 = t867 * (p[15] * p[25]);
+    w[430] = t868;
+    let t869 = t717 + t762 * t762;
+    let t870 = if 1e-24 > t869 { 1e-24 } else { t869 };
+    let t871 = t870.sqrt();
+    w[431] = t871;
+    let t872: f64 = if 1e-12 < t871 { 1.0 } else { 0.0 };
+    w[432] = t872;
+    let t873 = if 1e-12 > t871 { 1e-12 } else { t871 };
+    w[433] = t873;
+    let t874 = 1.0 / t873;
+    w[434] = t874;
+    let t875 = t874 / t873;
+    w[435] = t875;
+    let t876 = -t875;
+    w[436] = t876;
+    let t877: f64 = if t871 < 1e-12 { 1.0 } else { 0.0 };
+    w[437] = t877;
+    let t878 = 0.5 / t871;
+    w[438] = t878;
+    let t879: f64 = if t869 < 1e-24 { 1.0 } else { 0.0 };
+    w[439] = t879;
+    let t881 = if t879 != 0.0 { 0.0 } else { t760 + t760 };
+    let t882 = t878 * t881;
+    w[440] = t882;
+    let t883 = if t877 != 0.0 { 0.0 } else { t882 };
+    w[441] = t883;
+    let t884 = t876 * t883;
+    w[442] = t884;
+    let t886 = t734 / t733;
+    w[443] = t886;
+    let t887 = -t886;
+    w[444] = t887;
+    let t888: f64 = if t731 < 1e-12 { 1.0 } else { 0.0 };
+    w[445] = t888;
+    let t889 = 0.5 / t731;
+    w[446] = t889;
+    let t890: f64 = if t729 < 1e-24 { 1.0 } else { 0.0 };
+    w[447] = t890;
+    let t892 = if t890 != 0.0 { 0.0 } else { t728 + t728 };
+    let t893 = t889 * t892;
+    w[448] = t893;
+    let t894 = if t888 != 0.0 { 0.0 } else { t893 };
+    w[449] = t894;
+    let t895 = t887 * t894;
+    w[450] = t895;
+    let t898 = if t694 != 0.0 {
+        if t732 != 0.0 { t734 + t728 * t895 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[451] = t898;
+    let t899 = -t898;
+    let t901 = x[8] - t706;
+    w[452] = t901;
+    let t902 = t723 + t901 * t901;
+    let t903 = if 1e-24 > t902 { 1e-24 } else { t902 };
+    let t904 = t903.sqrt();
+    w[453] = t904;
+    let t905: f64 = if 1e-12 < t904 { 1.0 } else { 0.0 };
+    w[454] = t905;
+    let t906 = if 1e-12 > t904 { 1e-12 } else { t904 };
+    w[455] = t906;
+    let t907 = 1.0 / t906;
+    w[456] = t907;
+    let t908 = t907 / t906;
+    w[457] = t908;
+    let t909 = -t908;
+    w[458] = t909;
+    let t910: f64 = if t904 < 1e-12 { 1.0 } else { 0.0 };
+    w[459] = t910;
+    let t911 = 0.5 / t904;
+    w[460] = t911;
+    let t912: f64 = if t902 < 1e-24 { 1.0 } else { 0.0 };
+    w[461] = t912;
+    let t915 = if t912 != 0.0 {
         0.0
     } else {
-        let t3566 = if t187 != 0.0 {
+        let t913 = x[7] - t703;
+        t913 + t913
+    };
+    let t916 = t911 * t915;
+    w[462] = t916;
+    let t917 = if t910 != 0.0 { 0.0 } else { t916 };
+    w[463] = t917;
+    let t918 = t909 * t917;
+    w[464] = t918;
+    let t921 = t780 * t780 + t788 * t788;
+    let t922 = if 1e-24 > t921 { 1e-24 } else { t921 };
+    let t923 = t922.sqrt();
+    w[465] = t923;
+    let t924: f64 = if 1e-12 < t923 { 1.0 } else { 0.0 };
+    w[466] = t924;
+    let t925 = if 1e-12 > t923 { 1e-12 } else { t923 };
+    w[467] = t925;
+    let t926 = 1.0 / t925;
+    w[468] = t926;
+    let t927 = p[135] * t926;
+    w[469] = t927;
+    let t928 = t926 / t925;
+    w[470] = t928;
+    let t929 = -t928;
+    w[471] = t929;
+    let t930: f64 = if t923 < 1e-12 { 1.0 } else { 0.0 };
+    w[472] = t930;
+    let t931 = 0.5 / t923;
+    w[473] = t931;
+    let t932: f64 = if t921 < 1e-24 { 1.0 } else { 0.0 };
+    w[474] = t932;
+    let t935 = if t932 != 0.0 {
+        0.0
+    } else {
+        let t933 = p[135] * t780;
+        t933 + t933
+    };
+    let t936 = t931 * t935;
+    w[475] = t936;
+    let t937 = if t930 != 0.0 { 0.0 } else { t936 };
+    w[476] = t937;
+    let t938 = t929 * t937;
+    w[477] = t938;
+    let t940 = if t924 != 0.0 { t927 + t780 * t938 } else { t899 };
+    w[478] = t940;
+    let t942 = t832 * t832 + t834 * t834;
+    let t943 = if 1e-24 > t942 { 1e-24 } else { t942 };
+    let t944 = t943.sqrt();
+    w[479] = t944;
+    let t945: f64 = if 1e-12 < t944 { 1.0 } else { 0.0 };
+    w[480] = t945;
+    let t946 = if 1e-12 > t944 { 1e-12 } else { t944 };
+    w[481] = t946;
+    let t947 = 1.0 / t946;
+    w[482] = t947;
+    let t948 = p[135] * t947;
+    w[483] = t948;
+    let t949 = t947 / t946;
+    w[484] = t949;
+    let t950 = -t949;
+    w[485] = t950;
+    let t951: f64 = if t944 < 1e-12 { 1.0 } else { 0.0 };
+    w[486] = t951;
+    let t952 = 0.5 / t944;
+    w[487] = t952;
+    let t953: f64 = if t942 < 1e-24 { 1.0 } else { 0.0 };
+    w[488] = t953;
+    let t956 = if t953 != 0.0 {
+        0.0
+    } else {
+        let t954 = p[135] * t832;
+        t954 + t954
+    };
+    let t957 = t952 * t956;
+    w[489] = t957;
+    let t958 = if t951 != 0.0 { 0.0 } else { t957 };
+    w[490] = t958;
+    let t959 = t950 * t958;
+    w[491] = t959;
+    let t961 = if t945 != 0.0 { t948 + t832 * t959 } else { t899 };
+    w[492] = t961;
+    let t965 = t796 / t795;
+    w[493] = t965;
+    let t966 = -t965;
+    w[494] = t966;
+    let t967: f64 = if t794 < 1e-20 { 1.0 } else { 0.0 };
+    w[495] = t967;
+    let t968 = x[7] - t776;
+    let t969 = t968 + t968;
+    let t970 = if t967 != 0.0 { 0.0 } else { t969 };
+    w[496] = t970;
+    let t971 = t966 * t970;
+    w[497] = t971;
+    let t972 = 0.5 / t799;
+    w[498] = t972;
+    let t973: f64 = if t797 < 1e-24 { 1.0 } else { 0.0 };
+    w[499] = t973;
+    let t974 = if t973 != 0.0 { 0.0 } else { t969 };
+    let t975 = t972 * t974;
+    w[500] = t975;
+    let t976 = t785 * t975 - t1;
+    w[501] = t976;
+    let t978 = if t809 != 0.0 {
+        let t963 = if t770 != 0.0 { t898 } else { t899 };
+        -t963
+    } else {
+        t804 * t971 + t796 * t976
+    };
+    w[502] = t978;
+    let t980 = t819 / t818;
+    w[503] = t980;
+    let t981 = -t980;
+    w[504] = t981;
+    let t982: f64 = if t817 < 1e-20 { 1.0 } else { 0.0 };
+    w[505] = t982;
+    let t983 = t826 + t826;
+    let t984 = if t982 != 0.0 { 0.0 } else { t983 };
+    w[506] = t984;
+    let t985 = t981 * t984;
+    w[507] = t985;
+    let t986 = 0.5 / t822;
+    w[508] = t986;
+    let t987: f64 = if t820 < 1e-24 { 1.0 } else { 0.0 };
+    w[509] = t987;
+    let t988 = if t987 != 0.0 { 0.0 } else { t983 };
+    let t989 = t986 * t988;
+    w[510] = t989;
+    let t990 = t1 + t782 * t989;
+    w[511] = t990;
+    let t992 = if t830 != 0.0 {
+        if t767 != 0.0 { t898 } else { t899 }
+    } else {
+        t827 * t985 + t819 * t990
+    };
+    w[512] = t992;
+    let t1000 = if t720 != 0.0 {
+        if t872 != 0.0 { t711 * t884 - t874 } else { t899 }
+    } else {
+        if t727 != 0.0 {
+            if t905 != 0.0 { t722 * t918 - t907 } else { t899 }
+        } else {
+            if t766 != 0.0 {
+                t899
+            } else {
+                if t838 != 0.0 {
+                    -t940
+                } else {
+                    if t840 != 0.0 {
+                        -t961
+                    } else {
+                        if t857 != 0.0 {
+                            t899
+                        } else {
+                            if t859 != 0.0 { t978 } else { -t992 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[513] = t1000;
+    let t1001 = -t1000;
+    w[514] = t1001;
+    let t1002 = if t868 != 0.0 { t1001 } else { 0.0 };
+    w[515] = t1002;
+    let t1003 = p[28] - p[26];
+    let t1004 = p[29] - p[27];
+    let t1005 = t1003 * t1003 + t1004 * t1004;
+    let t1006: f64 = if t1005 < 1e-20 { 1.0 } else { 0.0 };
+    w[516] = t1006;
+    let t1007 = p[27] - x[8];
+    w[517] = t1007;
+    let t1008 = t1004 * (p[26] - x[7]) - t1003 * t1007;
+    let t1009: f64 = if t1008 < 0.0 { 1.0 } else { 0.0 };
+    let t1010 = if t1006 != 0.0 { 1.0 } else { t1009 };
+    let t1014 = if t1010 != 0.0 {
+        1.0
+    } else {
+        let t1011 = (p[28] - x[7]) * (p[27] - p[29]) - (p[29] - x[8]) * (p[26] - p[28]);
+        if t1011 < 0.0 { if t1009 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 }
+    };
+    let t1015 = if t1010 != 0.0 { p[28] } else { p[26] };
+    let t1016 = if t1010 != 0.0 { p[26] } else { p[28] };
+    let t1017 = t1015 - t1016;
+    let t1018 = if t1010 != 0.0 { p[29] } else { p[27] };
+    let t1019 = if t1010 != 0.0 { p[27] } else { p[29] };
+    let t1020 = t1018 - t1019;
+    let t1021 = t1017 * t1017 + t1020 * t1020;
+    let t1022: f64 = if t1021 < 1e-20 { 1.0 } else { 0.0 };
+    let t1023 = t1016 - x[7];
+    w[518] = t1023;
+    let t1024 = t1019 - x[8];
+    let t1027 = if t1022 != 0.0 {
+        0.0
+    } else {
+        let t1025 = if 1e-20 > t1021 { 1e-20 } else { t1021 };
+        -(t1023 * t1017 + t1024 * t1020) / t1025
+    };
+    let t1028: f64 = if t1027 < 0.0 { 1.0 } else { 0.0 };
+    let t1029 = t1023 * t1023;
+    let t1032 = if t1028 != 0.0 {
+        let t1030 = t1029 + t1024 * t1024;
+        if t1030 <= t406 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[519] = t1032;
+    let t1033: f64 = if 1.0 < t1027 { 1.0 } else { 0.0 };
+    let t1034 = t1015 - x[7];
+    w[520] = t1034;
+    let t1035 = t1034 * t1034;
+    let t1036 = t1018 - x[8];
+    let t1039 = if t1033 != 0.0 {
+        let t1037 = t1035 + t1036 * t1036;
+        if t1037 <= t406 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[521] = t1039;
+    let t1040 = x[7] - p[26];
+    w[522] = t1040;
+    let t1041 = t1007 * t1007 + t1040 * t1040;
+    let t1042 = if 1e-24 > t1041 { 1e-24 } else { t1041 };
+    let t1043 = t1042.sqrt();
+    w[523] = t1043;
+    let t1044: f64 = if 1e-12 < t1043 { 1.0 } else { 0.0 };
+    w[524] = t1044;
+    let t1045 = if 1e-12 > t1043 { 1e-12 } else { t1043 };
+    w[525] = t1045;
+    let t1046 = 1.0 / t1045;
+    w[526] = t1046;
+    let t1049 = if 1e-24 > t1005 { 1e-24 } else { t1005 };
+    let t1050 = t1049.sqrt();
+    let t1051: f64 = if 1e-12 < t1050 { 1.0 } else { 0.0 };
+    let t1052 = if 1e-12 > t1050 { 1e-12 } else { t1050 };
+    let t1053 = 1.0 / t1052;
+    let t1058 = if t1006 != 0.0 {
+        if t1044 != 0.0 { t1040 * t1046 } else { -1.0 }
+    } else {
+        let t1055 = if t1051 != 0.0 { t1004 * t1053 } else { 0.0 };
+        if t1009 != 0.0 { t1055 } else { -t1055 }
+    };
+    w[527] = t1058;
+    let t1059 = -t1058;
+    w[528] = t1059;
+    let t1066 = if t1006 != 0.0 {
+        if t1044 != 0.0 { t1007 * t1046 } else { 0.0 }
+    } else {
+        let t1063 = if t1051 != 0.0 { t1003 * t1053 } else { 1.0 };
+        if t1009 != 0.0 { t1063 } else { -t1063 }
+    };
+    w[529] = t1066;
+    let t1067 = -t1066;
+    w[530] = t1067;
+    let t1071 = if 0.0 <= t1027 { if t1027 < 1.0 { 1.0 } else { 0.0 } } else { 0.0 };
+    let t1072 = x[7] - t1016;
+    let t1073 = t1072 - t1017 * t1027;
+    let t1074 = x[8] - t1019;
+    w[531] = t1074;
+    let t1075 = t1074 - t1020 * t1027;
+    let t1076 = t1073 * t1073 + t1075 * t1075;
+    let t1077: f64 = if t1076 <= t406 { 1.0 } else { 0.0 };
+    let t1078 = if t1071 != 0.0 { t1077 } else { 0.0 };
+    w[532] = t1078;
+    let t1079 = if t1028 != 0.0 { t1077 } else { 0.0 };
+    w[533] = t1079;
+    let t1080 = if t1033 != 0.0 { t1077 } else { 0.0 };
+    let t1082 = if t1080 != 0.0 { if t1079 != 0.0 { 0.0 } else { 1.0 } } else { 0.0 };
+    w[534] = t1082;
+    let t1083 = if t1079 != 0.0 { 1.0 } else { t1082 };
+    let t1084 = if t1083 != 0.0 { 1.0 } else { t1022 };
+    let t1085 = if t1079 != 0.0 { t1016 } else { t1015 };
+    let t1086 = t1085 - x[7];
+    w[535] = t1086;
+    let t1087 = p[135] * t1086;
+    w[536] = t1087;
+    let t1088 = if t1082 != 0.0 { t1015 } else { t1016 };
+    let t1089 = t1088 - x[7];
+    w[537] = t1089;
+    let t1090 = p[135] * t1089;
+    w[538] = t1090;
+    let t1091 = t1087 - t1090;
+    let t1092 = x[9] - t1090;
+    w[539] = t1092;
+    let t1093 = if t1079 != 0.0 { t1019 } else { t1018 };
+    let t1094 = t1093 - x[8];
+    w[540] = t1094;
+    let t1095 = p[135] * t1094;
+    w[541] = t1095;
+    let t1096 = if t1082 != 0.0 { t1018 } else { t1019 };
+    let t1097 = t1096 - x[8];
+    w[542] = t1097;
+    let t1098 = p[135] * t1097;
+    w[543] = t1098;
+    let t1099 = t1095 - t1098;
+    let t1100 = x[10] - t1098;
+    w[544] = t1100;
+    let t1104 = if t1084 != 0.0 {
+        0.5
+    } else {
+        let t1101 = t1091 * t1091 + t1099 * t1099;
+        let t1102 = if 1e-20 > t1101 { 1e-20 } else { t1101 };
+        (t1091 * t1092 + t1099 * t1100) / t1102
+    };
+    let t1105: f64 = if t1104 < 0.0 { 1.0 } else { 0.0 };
+    let t1106 = t1089 * t1089 + t1097 * t1097;
+    let t1107 = if 1e-20 > t1106 { 1e-20 } else { t1106 };
+    w[545] = t1107;
+    let t1108 = 1.0 / t1107;
+    w[546] = t1108;
+    let t1109 = t1106 - t406;
+    let t1110 = if 1e-24 > t1109 { 1e-24 } else { t1109 };
+    let t1111 = t1110.sqrt();
+    w[547] = t1111;
+    let t1112 = t1089 * t1111 - t1 * t1097;
+    w[548] = t1112;
+    let t1113 = t1108 * t1112;
+    let t1114 = if t1082 != 0.0 { t1058 } else { t1059 };
+    let t1115 = -t1114;
+    let t1116 = t1 * t1089 + t1097 * t1111;
+    w[549] = t1116;
+    let t1117 = t1108 * t1116;
+    let t1118 = if t1082 != 0.0 { t1066 } else { t1067 };
+    let t1119 = -t1118;
+    let t1120 = t1113 * t1115 - t1117 * t1119;
+    let t1121: f64 = if 0.0 <= t1120 { 1.0 } else { 0.0 };
+    w[550] = t1121;
+    let t1122 = if t1121 != 0.0 { t1119 } else { t1113 };
+    w[551] = t1122;
+    let t1123 = if t1121 != 0.0 { t1115 } else { t1117 };
+    w[552] = t1123;
+    let t1124 = t1122 * t1092 + t1123 * t1100;
+    let t1125: f64 = if t1124 < 0.0 { 1.0 } else { 0.0 };
+    let t1126 = if t1105 != 0.0 { t1125 } else { 0.0 };
+    let t1128 = if t1079 != 0.0 { t1058 } else { t1059 };
+    let t1129 = t1086 * t1086 + t1094 * t1094;
+    let t1130 = if 1e-20 > t1129 { 1e-20 } else { t1129 };
+    w[553] = t1130;
+    let t1131 = 1.0 / t1130;
+    w[554] = t1131;
+    let t1132 = t1129 - t406;
+    let t1133 = if 1e-24 > t1132 { 1e-24 } else { t1132 };
+    let t1134 = t1133.sqrt();
+    w[555] = t1134;
+    let t1135 = t1086 * t1134 + t1 * t1094;
+    w[556] = t1135;
+    let t1136 = t1131 * t1135;
+    let t1137 = if t1079 != 0.0 { t1066 } else { t1067 };
+    let t1138 = x[7] - t1085;
+    let t1139 = t1 * t1138 + t1094 * t1134;
+    w[557] = t1139;
+    let t1140 = t1131 * t1139;
+    let t1141 = t1128 * t1136 - t1137 * t1140;
+    let t1142: f64 = if t1141 <= 0.0 { 1.0 } else { 0.0 };
+    w[558] = t1142;
+    let t1143 = if t1142 != 0.0 { t1137 } else { t1136 };
+    w[559] = t1143;
+    let t1144 = x[9] - t1087;
+    w[560] = t1144;
+    let t1145 = if t1142 != 0.0 { t1128 } else { t1140 };
+    w[561] = t1145;
+    let t1146 = x[10] - t1095;
+    w[562] = t1146;
+    let t1147 = t1143 * t1144 + t1145 * t1146;
+    let t1148: f64 = if t1147 < 0.0 { 1.0 } else { 0.0 };
+    let t1150 = if t1126 != 0.0 {
+        1.0
+    } else {
+        let t1127 = if t1084 != 0.0 { t1125 } else { 0.0 };
+        if t1127 != 0.0 { t1148 } else { 0.0 }
+    };
+    w[563] = t1150;
+    let t1151: f64 = if 1.0 < t1104 { 1.0 } else { 0.0 };
+    let t1152 = if t1151 != 0.0 { t1148 } else { 0.0 };
+    w[564] = t1152;
+    let t1154 = if t1105 != 0.0 { 1.0 } else { t1151 };
+    let t1155 = if t1154 != 0.0 { 1.0 } else { t1084 };
+    let t1159 = if t1155 != 0.0 {
+        1e300
+    } else {
+        let t1156 = x[9] - (t1090 + t1091 * t1104);
+        let t1157 = x[10] - (t1098 + t1099 * t1104);
+        t1156 * t1156 + t1157 * t1157
+    };
+    let t1163 = if t1125 != 0.0 {
+        1e300
+    } else {
+        let t1160 = x[9] - (t1090 + t1122 * t1124);
+        let t1161 = x[10] - (t1098 + t1123 * t1124);
+        t1160 * t1160 + t1161 * t1161
+    };
+    let t1167 = if t1148 != 0.0 {
+        1e300
+    } else {
+        let t1164 = x[9] - (t1087 + t1143 * t1147);
+        let t1165 = x[10] - (t1095 + t1145 * t1147);
+        t1164 * t1164 + t1165 * t1165
+    };
+    let t1169 = if t1159 <= t1163 {
+        if t1159 <= t1167 { 1.0 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[565] = t1169;
+    let t1171: f64 = if t1163 <= t1167 { 1.0 } else { 0.0 };
+    w[566] = t1171;
+    let t1179 = if t1014 != 0.0 {
+        if t1032 != 0.0 {
+            1.0
+        } else {
+            if t1039 != 0.0 {
+                let t1068 = t1059 * t1034 - t1067 * t1036;
+                if 0.0 <= t1068 { 1.0 } else { 0.0 }
+            } else {
+                if t1078 != 0.0 {
+                    1.0
+                } else {
+                    let t1153 = if t1150 != 0.0 { 1.0 } else { t1152 };
+                    let t1170 = if t1153 != 0.0 { 1.0 } else { t1169 };
+                    if t1170 != 0.0 {
+                        1.0
+                    } else {
+                        if t1171 != 0.0 {
+                            if t1121 != 0.0 { 0.0 } else { 1.0 }
+                        } else {
+                            if t1142 != 0.0 { 0.0 } else { 1.0 }
+                        }
+                    }
+                }
+            }
+        }
+    } else {
+        0.0
+    };
+    let t1180 = t1179 * (p[15] * p[30]);
+    w[567] = t1180;
+    let t1181 = t1029 + t1074 * t1074;
+    let t1182 = if 1e-24 > t1181 { 1e-24 } else { t1181 };
+    let t1183 = t1182.sqrt();
+    w[568] = t1183;
+    let t1184: f64 = if 1e-12 < t1183 { 1.0 } else { 0.0 };
+    w[569] = t1184;
+    let t1185 = if 1e-12 > t1183 { 1e-12 } else { t1183 };
+    w[570] = t1185;
+    let t1186 = 1.0 / t1185;
+    w[571] = t1186;
+    let t1187 = t1186 / t1185;
+    w[572] = t1187;
+    let t1188 = -t1187;
+    w[573] = t1188;
+    let t1189: f64 = if t1183 < 1e-12 { 1.0 } else { 0.0 };
+    w[574] = t1189;
+    let t1190 = 0.5 / t1183;
+    w[575] = t1190;
+    let t1191: f64 = if t1181 < 1e-24 { 1.0 } else { 0.0 };
+    w[576] = t1191;
+    let t1193 = if t1191 != 0.0 { 0.0 } else { t1072 + t1072 };
+    let t1194 = t1190 * t1193;
+    w[577] = t1194;
+    let t1195 = if t1189 != 0.0 { 0.0 } else { t1194 };
+    w[578] = t1195;
+    let t1196 = t1188 * t1195;
+    w[579] = t1196;
+    let t1198 = t1046 / t1045;
+    w[580] = t1198;
+    let t1199 = -t1198;
+    w[581] = t1199;
+    let t1200: f64 = if t1043 < 1e-12 { 1.0 } else { 0.0 };
+    w[582] = t1200;
+    let t1201 = 0.5 / t1043;
+    w[583] = t1201;
+    let t1202: f64 = if t1041 < 1e-24 { 1.0 } else { 0.0 };
+    w[584] = t1202;
+    let t1204 = if t1202 != 0.0 { 0.0 } else { t1040 + t1040 };
+    let t1205 = t1201 * t1204;
+    w[585] = t1205;
+    let t1206 = if t1200 != 0.0 { 0.0 } else { t1205 };
+    w[586] = t1206;
+    let t1207 = t1199 * t1206;
+    w[587] = t1207;
+    let t1210 = if t1006 != 0.0 {
+        if t1044 != 0.0 { t1046 + t1040 * t1207 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[588] = t1210;
+    let t1211 = -t1210;
+    let t1213 = x[8] - t1018;
+    w[589] = t1213;
+    let t1214 = t1035 + t1213 * t1213;
+    let t1215 = if 1e-24 > t1214 { 1e-24 } else { t1214 };
+    let t1216 = t1215.sqrt();
+    w[590] = t1216;
+    let t1217: f64 = if 1e-12 < t1216 { 1.0 } else { 0.0 };
+    w[591] = t1217;
+    let t1218 = if 1e-12 > t1216 { 1e-12 } else { t1216 };
+    w[592] = t1218;
+    let t1219 = 1.0 / t1218;
+    w[593] = t1219;
+    let t1220 = t1219 / t1218;
+    w[594] = t1220;
+    let t1221 = -t1220;
+    w[595] = t1221;
+    let t1222: f64 = if t1216 < 1e-12 { 1.0 } else { 0.0 };
+    w[596] = t1222;
+    let t1223 = 0.5 / t1216;
+    w[597] = t1223;
+    let t1224: f64 = if t1214 < 1e-24 { 1.0 } else { 0.0 };
+    w[598] = t1224;
+    let t1227 = if t1224 != 0.0 {
+        0.0
+    } else {
+        let t1225 = x[7] - t1015;
+        t1225 + t1225
+    };
+    let t1228 = t1223 * t1227;
+    w[599] = t1228;
+    let t1229 = if t1222 != 0.0 { 0.0 } else { t1228 };
+    w[600] = t1229;
+    let t1230 = t1221 * t1229;
+    w[601] = t1230;
+    let t1233 = t1092 * t1092 + t1100 * t1100;
+    let t1234 = if 1e-24 > t1233 { 1e-24 } else { t1233 };
+    let t1235 = t1234.sqrt();
+    w[602] = t1235;
+    let t1236: f64 = if 1e-12 < t1235 { 1.0 } else { 0.0 };
+    w[603] = t1236;
+    let t1237 = if 1e-12 > t1235 { 1e-12 } else { t1235 };
+    w[604] = t1237;
+    let t1238 = 1.0 / t1237;
+    w[605] = t1238;
+    let t1239 = p[135] * t1238;
+    w[606] = t1239;
+    let t1240 = t1238 / t1237;
+    w[607] = t1240;
+    let t1241 = -t1240;
+    w[608] = t1241;
+    let t1242: f64 = if t1235 < 1e-12 { 1.0 } else { 0.0 };
+    w[609] = t1242;
+    let t1243 = 0.5 / t1235;
+    w[610] = t1243;
+    let t1244: f64 = if t1233 < 1e-24 { 1.0 } else { 0.0 };
+    w[611] = t1244;
+    let t1247 = if t1244 != 0.0 {
+        0.0
+    } else {
+        let t1245 = p[135] * t1092;
+        t1245 + t1245
+    };
+    let t1248 = t1243 * t1247;
+    w[612] = t1248;
+    let t1249 = if t1242 != 0.0 { 0.0 } else { t1248 };
+    w[613] = t1249;
+    let t1250 = t1241 * t1249;
+    w[614] = t1250;
+    let t1252 = if t1236 != 0.0 { t1239 + t1092 * t1250 } else { t1211 };
+    w[615] = t1252;
+    let t1254 = t1144 * t1144 + t1146 * t1146;
+    let t1255 = if 1e-24 > t1254 { 1e-24 } else { t1254 };
+    let t1256 = t1255.sqrt();
+    w[616] = t1256;
+    let t1257: f64 = if 1e-12 < t1256 { 1.0 } else { 0.0 };
+    w[617] = t1257;
+    let t1258 = if 1e-12 > t1256 { 1e-12 } else { t1256 };
+    w[618] = t1258;
+    let t1259 = 1.0 / t1258;
+    w[619] = t1259;
+    let t1260 = p[135] * t1259;
+    w[620] = t1260;
+    let t1261 = t1259 / t1258;
+    w[621] = t1261;
+    let t1262 = -t1261;
+    w[622] = t1262;
+    let t1263: f64 = if t1256 < 1e-12 { 1.0 } else { 0.0 };
+    w[623] = t1263;
+    let t1264 = 0.5 / t1256;
+    w[624] = t1264;
+    let t1265: f64 = if t1254 < 1e-24 { 1.0 } else { 0.0 };
+    w[625] = t1265;
+    let t1268 = if t1265 != 0.0 {
+        0.0
+    } else {
+        let t1266 = p[135] * t1144;
+        t1266 + t1266
+    };
+    let t1269 = t1264 * t1268;
+    w[626] = t1269;
+    let t1270 = if t1263 != 0.0 { 0.0 } else { t1269 };
+    w[627] = t1270;
+    let t1271 = t1262 * t1270;
+    w[628] = t1271;
+    let t1273 = if t1257 != 0.0 { t1260 + t1144 * t1271 } else { t1211 };
+    w[629] = t1273;
+    let t1277 = t1108 / t1107;
+    w[630] = t1277;
+    let t1278 = -t1277;
+    w[631] = t1278;
+    let t1279: f64 = if t1106 < 1e-20 { 1.0 } else { 0.0 };
+    w[632] = t1279;
+    let t1280 = x[7] - t1088;
+    let t1281 = t1280 + t1280;
+    let t1282 = if t1279 != 0.0 { 0.0 } else { t1281 };
+    w[633] = t1282;
+    let t1283 = t1278 * t1282;
+    w[634] = t1283;
+    let t1284 = 0.5 / t1111;
+    w[635] = t1284;
+    let t1285: f64 = if t1109 < 1e-24 { 1.0 } else { 0.0 };
+    w[636] = t1285;
+    let t1286 = if t1285 != 0.0 { 0.0 } else { t1281 };
+    let t1287 = t1284 * t1286;
+    w[637] = t1287;
+    let t1288 = t1097 * t1287 - t1;
+    w[638] = t1288;
+    let t1290 = if t1121 != 0.0 {
+        let t1275 = if t1082 != 0.0 { t1210 } else { t1211 };
+        -t1275
+    } else {
+        t1116 * t1283 + t1108 * t1288
+    };
+    w[639] = t1290;
+    let t1292 = t1131 / t1130;
+    w[640] = t1292;
+    let t1293 = -t1292;
+    w[641] = t1293;
+    let t1294: f64 = if t1129 < 1e-20 { 1.0 } else { 0.0 };
+    w[642] = t1294;
+    let t1295 = t1138 + t1138;
+    let t1296 = if t1294 != 0.0 { 0.0 } else { t1295 };
+    w[643] = t1296;
+    let t1297 = t1293 * t1296;
+    w[644] = t1297;
+    let t1298 = 0.5 / t1134;
+    w[645] = t1298;
+    let t1299: f64 = if t1132 < 1e-24 { 1.0 } else { 0.0 };
+    w[646] = t1299;
+    let t1300 = if t1299 != 0.0 { 0.0 } else { t1295 };
+    let t1301 = t1298 * t1300;
+    w[647] = t1301;
+    let t1302 = t1 + t1094 * t1301;
+    w[648] = t1302;
+    let t1304 = if t1142 != 0.0 {
+        if t1079 != 0.0 { t1210 } else { t1211 }
+    } else {
+        t1139 * t1297 + t1131 * t1302
+    };
+    w[649] = t1304;
+    let t1312 = if t1032 != 0.0 {
+        if t1184 != 0.0 { t1023 * t1196 - t1186 } else { t1211 }
+    } else {
+        if t1039 != 0.0 {
+            if t1217 != 0.0 { t1034 * t1230 - t1219 } else { t1211 }
+        } else {
+            if t1078 != 0.0 {
+                t1211
+            } else {
+                if t1150 != 0.0 {
+                    -t1252
+                } else {
+                    if t1152 != 0.0 {
+                        -t1273
+                    } else {
+                        if t1169 != 0.0 {
+                            t1211
+                        } else {
+                            if t1171 != 0.0 { t1290 } else { -t1304 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[650] = t1312;
+    let t1313 = -t1312;
+    w[651] = t1313;
+    let t1314 = if t1180 != 0.0 { t1313 } else { 0.0 };
+    w[652] = t1314;
+    out[10] = t377 - x[18] * t690 - x[19] * t1002 - x[20] * t1314;
+    let t1315 = x[8] - p[13];
+    let t1316 = t214 * (t1315 + t1315);
+    w[653] = t1316;
+    let t1318 = if t213 != 0.0 { 5.0 * t1316 } else { 0.0 };
+    let t1319 = t212 * t1318 + t220 * t1316;
+    w[654] = t1319;
+    let t1322 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t1320 = p[134] * t17;
+        t1320 + t1320
+    };
+    let t1323 = t34 * t1322;
+    w[655] = t1323;
+    let t1324 = if t33 != 0.0 { 0.0 } else { t1323 };
+    w[656] = t1324;
+    let t1325 = t32 * t1324;
+    w[657] = t1325;
+    let t1326 = t13 * t1325;
+    w[658] = t1326;
+    let t1328 = t94 + t94;
+    w[659] = t1328;
+    let t1329 = if t56 != 0.0 { 0.0 } else { t1328 };
+    w[660] = t1329;
+    let t1330 = t55 * t1329;
+    w[661] = t1330;
+    let t1331 = if t61 != 0.0 { 0.0 } else { t1328 };
+    let t1332 = t60 * t1331;
+    w[662] = t1332;
+    let t1333 = t5 * t1332;
+    let t1334 = t1333 - t49;
+    w[663] = t1334;
+    let t1336 = t49 - t1333;
+    w[664] = t1336;
+    let t1338 = if t46 != 0.0 {
+        t51 * t1330 + t53 * t1334
+    } else {
+        t68 * t1330 + t53 * t1336
+    };
+    w[665] = t1338;
+    let t1342 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t1340 = 4.0 * t74;
+        t1340 + t1340
+    };
+    let t1343 = t85 * t1342;
+    w[666] = t1343;
+    let t1344 = if t84 != 0.0 { 0.0 } else { t1343 };
+    w[667] = t1344;
+    let t1345 = t83 * t1344;
+    w[668] = t1345;
+    let t1347 = if t105 != 0.0 { 0.0 } else { t1328 };
+    let t1348 = t104 * t1347;
+    w[669] = t1348;
+    let t1349 = if t103 != 0.0 { 0.0 } else { t1348 };
+    w[670] = t1349;
+    let t1350 = t102 * t1349;
+    w[671] = t1350;
+    let t1353 = if t78 != 0.0 {
+        t73 * t1345
+    } else {
+        if t98 != 0.0 { t67 * t1350 } else { 0.0 }
+    };
+    w[672] = t1353;
+    let t1355 = if t8 != 0.0 { if t24 != 0.0 { -t1326 } else { t1338 } } else { -t1353 };
+    w[673] = t1355;
+    let t1356 = -t1355;
+    w[674] = t1356;
+    let t1357 = if p[15] != 0.0 { t1356 } else { 0.0 };
+    w[675] = t1357;
+    let t1360 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t1358 = p[134] * t276;
+        t1358 + t1358
+    };
+    let t1361 = t292 * t1360;
+    w[676] = t1361;
+    let t1362 = if t291 != 0.0 { 0.0 } else { t1361 };
+    w[677] = t1362;
+    let t1363 = t290 * t1362;
+    w[678] = t1363;
+    let t1364 = t273 * t1363;
+    w[679] = t1364;
+    let t1366 = t354 + t354;
+    w[680] = t1366;
+    let t1367 = if t314 != 0.0 { 0.0 } else { t1366 };
+    w[681] = t1367;
+    let t1368 = t313 * t1367;
+    w[682] = t1368;
+    let t1369 = if t320 != 0.0 { 0.0 } else { t1366 };
+    let t1370 = t319 * t1369;
+    w[683] = t1370;
+    let t1371 = t267 * t1370;
+    let t1372 = t1371 - t307;
+    w[684] = t1372;
+    let t1374 = t307 - t1371;
+    w[685] = t1374;
+    let t1376 = if t304 != 0.0 {
+        t309 * t1368 + t311 * t1372
+    } else {
+        t326 * t1368 + t311 * t1374
+    };
+    w[686] = t1376;
+    let t1380 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t1378 = 4.0 * t334;
+        t1378 + t1378
+    };
+    let t1381 = t345 * t1380;
+    w[687] = t1381;
+    let t1382 = if t344 != 0.0 { 0.0 } else { t1381 };
+    w[688] = t1382;
+    let t1383 = t343 * t1382;
+    w[689] = t1383;
+    let t1385 = if t365 != 0.0 { 0.0 } else { t1366 };
+    let t1386 = t364 * t1385;
+    w[690] = t1386;
+    let t1387 = if t363 != 0.0 { 0.0 } else { t1386 };
+    w[691] = t1387;
+    let t1388 = t362 * t1387;
+    w[692] = t1388;
+    let t1391 = if t338 != 0.0 {
+        t332 * t1383
+    } else {
+        if t358 != 0.0 { t315 * t1388 } else { 0.0 }
+    };
+    w[693] = t1391;
+    let t1393 = if t270 != 0.0 {
+        if t283 != 0.0 { -t1364 } else { t1376 }
+    } else {
+        -t1391
+    };
+    w[694] = t1393;
+    let t1394 = -t1393;
+    w[695] = t1394;
+    let t1395 = if t262 != 0.0 { t1394 } else { 0.0 };
+    w[696] = t1395;
+    let t1396 = 2.0 * -(t206 * t1319) - x[16] * t1357 - x[17] * t1395;
+    let t1398 = if t567 != 0.0 { 0.0 } else { t450 + t450 };
+    let t1399 = t566 * t1398;
+    w[697] = t1399;
+    let t1400 = if t565 != 0.0 { 0.0 } else { t1399 };
+    w[698] = t1400;
+    let t1401 = t564 * t1400;
+    w[699] = t1401;
+    let t1405 = if t578 != 0.0 {
+        0.0
+    } else {
+        let t1403 = x[8] - p[17];
+        t1403 + t1403
+    };
+    let t1406 = t577 * t1405;
+    w[700] = t1406;
+    let t1407 = if t576 != 0.0 { 0.0 } else { t1406 };
+    w[701] = t1407;
+    let t1408 = t575 * t1407;
+    w[702] = t1408;
+    let t1411 = if t381 != 0.0 {
+        if t420 != 0.0 { t416 * t1408 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[703] = t1411;
+    let t1412 = -t1411;
+    let t1415 = if t600 != 0.0 { 0.0 } else { t589 + t589 };
+    let t1416 = t599 * t1415;
+    w[704] = t1416;
+    let t1417 = if t598 != 0.0 { 0.0 } else { t1416 };
+    w[705] = t1417;
+    let t1418 = t597 * t1417;
+    w[706] = t1418;
+    let t1423 = if t620 != 0.0 {
+        0.0
+    } else {
+        let t1421 = p[135] * t476;
+        t1421 + t1421
+    };
+    let t1424 = t619 * t1423;
+    w[707] = t1424;
+    let t1425 = if t618 != 0.0 { 0.0 } else { t1424 };
+    w[708] = t1425;
+    let t1426 = t617 * t1425;
+    w[709] = t1426;
+    let t1428 = if t612 != 0.0 { t468 * t1426 } else { t1412 };
+    w[710] = t1428;
+    let t1432 = if t641 != 0.0 {
+        0.0
+    } else {
+        let t1430 = p[135] * t522;
+        t1430 + t1430
+    };
+    let t1433 = t640 * t1432;
+    w[711] = t1433;
+    let t1434 = if t639 != 0.0 { 0.0 } else { t1433 };
+    w[712] = t1434;
+    let t1435 = t638 * t1434;
+    w[713] = t1435;
+    let t1437 = if t633 != 0.0 { t520 * t1435 } else { t1412 };
+    w[714] = t1437;
+    let t1441 = x[8] - t472;
+    let t1442 = t1441 + t1441;
+    let t1443 = if t655 != 0.0 { 0.0 } else { t1442 };
+    w[715] = t1443;
+    let t1444 = t654 * t1443;
+    w[716] = t1444;
+    let t1445 = if t661 != 0.0 { 0.0 } else { t1442 };
+    let t1446 = t660 * t1445;
+    w[717] = t1446;
+    let t1447 = t473 * t1446 - t487;
+    w[718] = t1447;
+    let t1449 = if t497 != 0.0 {
+        let t1439 = if t458 != 0.0 { t1411 } else { t1412 };
+        -t1439
+    } else {
+        t492 * t1444 + t484 * t1447
+    };
+    w[719] = t1449;
+    let t1451 = x[8] - t469;
+    let t1452 = t1451 + t1451;
+    let t1453 = if t670 != 0.0 { 0.0 } else { t1452 };
+    w[720] = t1453;
+    let t1454 = t669 * t1453;
+    w[721] = t1454;
+    let t1455 = if t675 != 0.0 { 0.0 } else { t1452 };
+    let t1456 = t674 * t1455;
+    w[722] = t1456;
+    let t1457 = t470 * t1456 - t510;
+    w[723] = t1457;
+    let t1459 = if t518 != 0.0 {
+        if t455 != 0.0 { t1411 } else { t1412 }
+    } else {
+        t515 * t1454 + t507 * t1457
+    };
+    w[724] = t1459;
+    let t1467 = if t408 != 0.0 {
+        if t560 != 0.0 { t398 * t1401 } else { t1412 }
+    } else {
+        if t415 != 0.0 {
+            if t593 != 0.0 { t410 * t1418 } else { t1412 }
+        } else {
+            if t454 != 0.0 {
+                t1412
+            } else {
+                if t526 != 0.0 {
+                    -t1428
+                } else {
+                    if t528 != 0.0 {
+                        -t1437
+                    } else {
+                        if t545 != 0.0 {
+                            t1412
+                        } else {
+                            if t547 != 0.0 { t1449 } else { -t1459 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[725] = t1467;
+    let t1468 = -t1467;
+    w[726] = t1468;
+    let t1469 = if t556 != 0.0 { t1468 } else { 0.0 };
+    w[727] = t1469;
+    let t1471 = if t879 != 0.0 { 0.0 } else { t762 + t762 };
+    let t1472 = t878 * t1471;
+    w[728] = t1472;
+    let t1473 = if t877 != 0.0 { 0.0 } else { t1472 };
+    w[729] = t1473;
+    let t1474 = t876 * t1473;
+    w[730] = t1474;
+    let t1478 = if t890 != 0.0 {
+        0.0
+    } else {
+        let t1476 = x[8] - p[22];
+        t1476 + t1476
+    };
+    let t1479 = t889 * t1478;
+    w[731] = t1479;
+    let t1480 = if t888 != 0.0 { 0.0 } else { t1479 };
+    w[732] = t1480;
+    let t1481 = t887 * t1480;
+    w[733] = t1481;
+    let t1484 = if t694 != 0.0 {
+        if t732 != 0.0 { t728 * t1481 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[734] = t1484;
+    let t1485 = -t1484;
+    let t1488 = if t912 != 0.0 { 0.0 } else { t901 + t901 };
+    let t1489 = t911 * t1488;
+    w[735] = t1489;
+    let t1490 = if t910 != 0.0 { 0.0 } else { t1489 };
+    w[736] = t1490;
+    let t1491 = t909 * t1490;
+    w[737] = t1491;
+    let t1496 = if t932 != 0.0 {
+        0.0
+    } else {
+        let t1494 = p[135] * t788;
+        t1494 + t1494
+    };
+    let t1497 = t931 * t1496;
+    w[738] = t1497;
+    let t1498 = if t930 != 0.0 { 0.0 } else { t1497 };
+    w[739] = t1498;
+    let t1499 = t929 * t1498;
+    w[740] = t1499;
+    let t1501 = if t924 != 0.0 { t780 * t1499 } else { t1485 };
+    w[741] = t1501;
+    let t1505 = if t953 != 0.0 {
+        0.0
+    } else {
+        let t1503 = p[135] * t834;
+        t1503 + t1503
+    };
+    let t1506 = t952 * t1505;
+    w[742] = t1506;
+    let t1507 = if t951 != 0.0 { 0.0 } else { t1506 };
+    w[743] = t1507;
+    let t1508 = t950 * t1507;
+    w[744] = t1508;
+    let t1510 = if t945 != 0.0 { t832 * t1508 } else { t1485 };
+    w[745] = t1510;
+    let t1514 = x[8] - t784;
+    let t1515 = t1514 + t1514;
+    let t1516 = if t967 != 0.0 { 0.0 } else { t1515 };
+    w[746] = t1516;
+    let t1517 = t966 * t1516;
+    w[747] = t1517;
+    let t1518 = if t973 != 0.0 { 0.0 } else { t1515 };
+    let t1519 = t972 * t1518;
+    w[748] = t1519;
+    let t1520 = t785 * t1519 - t799;
+    w[749] = t1520;
+    let t1522 = if t809 != 0.0 {
+        let t1512 = if t770 != 0.0 { t1484 } else { t1485 };
+        -t1512
+    } else {
+        t804 * t1517 + t796 * t1520
+    };
+    w[750] = t1522;
+    let t1524 = x[8] - t781;
+    let t1525 = t1524 + t1524;
+    let t1526 = if t982 != 0.0 { 0.0 } else { t1525 };
+    w[751] = t1526;
+    let t1527 = t981 * t1526;
+    w[752] = t1527;
+    let t1528 = if t987 != 0.0 { 0.0 } else { t1525 };
+    let t1529 = t986 * t1528;
+    w[753] = t1529;
+    let t1530 = t782 * t1529 - t822;
+    w[754] = t1530;
+    let t1532 = if t830 != 0.0 {
+        if t767 != 0.0 { t1484 } else { t1485 }
+    } else {
+        t827 * t1527 + t819 * t1530
+    };
+    w[755] = t1532;
+    let t1540 = if t720 != 0.0 {
+        if t872 != 0.0 { t711 * t1474 } else { t1485 }
+    } else {
+        if t727 != 0.0 {
+            if t905 != 0.0 { t722 * t1491 } else { t1485 }
+        } else {
+            if t766 != 0.0 {
+                t1485
+            } else {
+                if t838 != 0.0 {
+                    -t1501
+                } else {
+                    if t840 != 0.0 {
+                        -t1510
+                    } else {
+                        if t857 != 0.0 {
+                            t1485
+                        } else {
+                            if t859 != 0.0 { t1522 } else { -t1532 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[756] = t1540;
+    let t1541 = -t1540;
+    w[757] = t1541;
+    let t1542 = if t868 != 0.0 { t1541 } else { 0.0 };
+    w[758] = t1542;
+    let t1544 = if t1191 != 0.0 { 0.0 } else { t1074 + t1074 };
+    let t1545 = t1190 * t1544;
+    w[759] = t1545;
+    let t1546 = if t1189 != 0.0 { 0.0 } else { t1545 };
+    w[760] = t1546;
+    let t1547 = t1188 * t1546;
+    w[761] = t1547;
+    let t1551 = if t1202 != 0.0 {
+        0.0
+    } else {
+        let t1549 = x[8] - p[27];
+        t1549 + t1549
+    };
+    let t1552 = t1201 * t1551;
+    w[762] = t1552;
+    let t1553 = if t1200 != 0.0 { 0.0 } else { t1552 };
+    w[763] = t1553;
+    let t1554 = t1199 * t1553;
+    w[764] = t1554;
+    let t1557 = if t1006 != 0.0 {
+        if t1044 != 0.0 { t1040 * t1554 } else { 0.0 }
+    } else {
+        0.0
+    };
+    w[765] = t1557;
+    let t1558 = -t1557;
+    let t1561 = if t1224 != 0.0 { 0.0 } else { t1213 + t1213 };
+    let t1562 = t1223 * t1561;
+    w[766] = t1562;
+    let t1563 = if t1222 != 0.0 { 0.0 } else { t1562 };
+    w[767] = t1563;
+    let t1564 = t1221 * t1563;
+    w[768] = t1564;
+    let t1569 = if t1244 != 0.0 {
+        0.0
+    } else {
+        let t1567 = p[135] * t1100;
+        t1567 + t1567
+    };
+    let t1570 = t1243 * t1569;
+    w[769] = t1570;
+    let t1571 = if t1242 != 0.0 { 0.0 } else { t1570 };
+    w[770] = t1571;
+    let t1572 = t1241 * t1571;
+    w[771] = t1572;
+    let t1574 = if t1236 != 0.0 { t1092 * t1572 } else { t1558 };
+    w[772] = t1574;
+    let t1578 = if t1265 != 0.0 {
+        0.0
+    } else {
+        let t1576 = p[135] * t1146;
+        t1576 + t1576
+    };
+    let t1579 = t1264 * t1578;
+    w[773] = t1579;
+    let t1580 = if t1263 != 0.0 { 0.0 } else { t1579 };
+    w[774] = t1580;
+    let t1581 = t1262 * t1580;
+    w[775] = t1581;
+    let t1583 = if t1257 != 0.0 { t1144 * t1581 } else { t1558 };
+    w[776] = t1583;
+    let t1587 = x[8] - t1096;
+    let t1588 = t1587 + t1587;
+    let t1589 = if t1279 != 0.0 { 0.0 } else { t1588 };
+    w[777] = t1589;
+    let t1590 = t1278 * t1589;
+    w[778] = t1590;
+    let t1591 = if t1285 != 0.0 { 0.0 } else { t1588 };
+    let t1592 = t1284 * t1591;
+    w[779] = t1592;
+    let t1593 = t1097 * t1592 - t1111;
+    w[780] = t1593;
+    let t1595 = if t1121 != 0.0 {
+        let t1585 = if t1082 != 0.0 { t1557 } else { t1558 };
+        -t1585
+    } else {
+        t1116 * t1590 + t1108 * t1593
+    };
+    w[781] = t1595;
+    let t1597 = x[8] - t1093;
+    let t1598 = t1597 + t1597;
+    let t1599 = if t1294 != 0.0 { 0.0 } else { t1598 };
+    w[782] = t1599;
+    let t1600 = t1293 * t1599;
+    w[783] = t1600;
+    let t1601 = if t1299 != 0.0 { 0.0 } else { t1598 };
+    let t1602 = t1298 * t1601;
+    w[784] = t1602;
+    let t1603 = t1094 * t1602 - t1134;
+    w[785] = t1603;
+    let t1605 = if t1142 != 0.0 {
+        if t1079 != 0.0 { t1557 } else { t1558 }
+    } else {
+        t1139 * t1600 + t1131 * t1603
+    };
+    w[786] = t1605;
+    let t1613 = if t1032 != 0.0 {
+        if t1184 != 0.0 { t1023 * t1547 } else { t1558 }
+    } else {
+        if t1039 != 0.0 {
+            if t1217 != 0.0 { t1034 * t1564 } else { t1558 }
+        } else {
+            if t1078 != 0.0 {
+                t1558
+            } else {
+                if t1150 != 0.0 {
+                    -t1574
+                } else {
+                    if t1152 != 0.0 {
+                        -t1583
+                    } else {
+                        if t1169 != 0.0 {
+                            t1558
+                        } else {
+                            if t1171 != 0.0 { t1595 } else { -t1605 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[787] = t1613;
+    let t1614 = -t1613;
+    w[788] = t1614;
+    let t1615 = if t1180 != 0.0 { t1614 } else { 0.0 };
+    w[789] = t1615;
+    out[11] = t1396 - x[18] * t1469 - x[19] * t1542 - x[20] * t1615;
+    let t1617 = if t35 != 0.0 { 0.0 } else { t13 + t13 };
+    let t1618 = t34 * t1617;
+    w[790] = t1618;
+    let t1619 = if t33 != 0.0 { 0.0 } else { t1618 };
+    w[791] = t1619;
+    let t1620 = t32 * t1619;
+    w[792] = t1620;
+    let t1621 = t28 + t13 * t1620;
+    w[793] = t1621;
+    let t1625 = if t86 != 0.0 { 0.0 } else { t73 + t73 };
+    let t1626 = t85 * t1625;
+    w[794] = t1626;
+    let t1627 = if t84 != 0.0 { 0.0 } else { t1626 };
+    w[795] = t1627;
+}
+/// Part 2 of [`human_jac_hess`] (its statements 1200..1800).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn human_jac_hess_part_2(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t9 = w[6];
+    let t10 = w[7];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t14 = w[11];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t26 = w[16];
+    let t28 = w[18];
+    let t29 = w[19];
+    let t30 = w[20];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t39 = w[26];
+    let t41 = w[28];
+    let t42 = w[29];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t59 = w[40];
+    let t63 = w[43];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t71 = w[48];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t77 = w[51];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t81 = w[55];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t90 = w[61];
+    let t92 = w[63];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t109 = w[76];
+    let t112 = w[77];
+    let t115 = w[79];
+    let t116 = w[80];
+    let t120 = w[81];
+    let t122 = w[83];
+    let t123 = w[84];
+    let t127 = w[87];
+    let t129 = w[88];
+    let t134 = w[91];
+    let t139 = w[92];
+    let t141 = w[94];
+    let t146 = w[97];
+    let t149 = w[98];
+    let t152 = w[100];
+    let t153 = w[101];
+    let t154 = w[102];
+    let t155 = w[103];
+    let t156 = w[104];
+    let t158 = w[105];
+    let t162 = w[106];
+    let t164 = w[108];
+    let t165 = w[109];
+    let t172 = w[110];
+    let t174 = w[112];
+    let t176 = w[113];
+    let t179 = w[115];
+    let t180 = w[116];
+    let t181 = w[117];
+    let t186 = w[118];
+    let t188 = w[120];
+    let t189 = w[121];
+    let t196 = w[122];
+    let t198 = w[124];
+    let t200 = w[125];
+    let t203 = w[127];
+    let t204 = w[128];
+    let t207 = w[130];
+    let t211 = w[132];
+    let t221 = w[139];
+    let t222 = w[140];
+    let t226 = w[141];
+    let t228 = w[143];
+    let t229 = w[144];
+    let t233 = w[147];
+    let t235 = w[148];
+    let t241 = w[151];
+    let t243 = w[152];
+    let t247 = w[153];
+    let t249 = w[155];
+    let t254 = w[158];
+    let t257 = w[159];
+    let t260 = w[161];
+    let t261 = w[162];
+    let t262 = w[163];
+    let t264 = w[165];
+    let t266 = w[166];
+    let t267 = w[167];
+    let t270 = w[168];
+    let t271 = w[169];
+    let t272 = w[170];
+    let t273 = w[171];
+    let t274 = w[172];
+    let t275 = w[173];
+    let t276 = w[174];
+    let t283 = w[175];
+    let t285 = w[176];
+    let t287 = w[178];
+    let t288 = w[179];
+    let t290 = w[181];
+    let t291 = w[182];
+    let t292 = w[183];
+    let t293 = w[184];
+    let t297 = w[185];
+    let t299 = w[187];
+    let t300 = w[188];
+    let t304 = w[189];
+    let t307 = w[190];
+    let t309 = w[191];
+    let t311 = w[193];
+    let t313 = w[195];
+    let t314 = w[196];
+    let t315 = w[197];
+    let t318 = w[200];
+    let t319 = w[201];
+    let t320 = w[202];
+    let t322 = w[203];
+    let t326 = w[205];
+    let t329 = w[207];
+    let t331 = w[208];
+    let t332 = w[209];
+    let t333 = w[210];
+    let t334 = w[211];
+    let t337 = w[212];
+    let t338 = w[213];
+    let t340 = w[215];
+    let t341 = w[216];
+    let t343 = w[218];
+    let t344 = w[219];
+    let t345 = w[220];
+    let t346 = w[221];
+    let t350 = w[222];
+    let t352 = w[224];
+    let t354 = w[225];
+    let t358 = w[227];
+    let t360 = w[229];
+    let t362 = w[231];
+    let t363 = w[232];
+    let t364 = w[233];
+    let t365 = w[234];
+    let t369 = w[237];
+    let t372 = w[238];
+    let t375 = w[240];
+    let t376 = w[241];
+    let t381 = w[243];
+    let t382 = w[244];
+    let t398 = w[245];
+    let t408 = w[247];
+    let t410 = w[248];
+    let t415 = w[249];
+    let t420 = w[252];
+    let t422 = w[254];
+    let t435 = w[256];
+    let t442 = w[257];
+    let t443 = w[258];
+    let t450 = w[259];
+    let t454 = w[260];
+    let t455 = w[261];
+    let t458 = w[262];
+    let t462 = w[263];
+    let t465 = w[265];
+    let t468 = w[267];
+    let t476 = w[274];
+    let t484 = w[276];
+    let t487 = w[277];
+    let t488 = w[278];
+    let t497 = w[280];
+    let t498 = w[281];
+    let t499 = w[282];
+    let t507 = w[284];
+    let t510 = w[285];
+    let t511 = w[286];
+    let t518 = w[288];
+    let t519 = w[289];
+    let t520 = w[290];
+    let t521 = w[291];
+    let t522 = w[292];
+    let t526 = w[293];
+    let t528 = w[294];
+    let t545 = w[295];
+    let t547 = w[296];
+    let t556 = w[297];
+    let t560 = w[299];
+    let t562 = w[301];
+    let t572 = w[309];
+    let t583 = w[317];
+    let t589 = w[319];
+    let t593 = w[321];
+    let t595 = w[323];
+    let t606 = w[331];
+    let t612 = w[333];
+    let t614 = w[335];
+    let t615 = w[336];
+    let t617 = w[338];
+    let t618 = w[339];
+    let t619 = w[340];
+    let t620 = w[341];
+    let t626 = w[344];
+    let t633 = w[347];
+    let t635 = w[349];
+    let t636 = w[350];
+    let t638 = w[352];
+    let t639 = w[353];
+    let t640 = w[354];
+    let t641 = w[355];
+    let t647 = w[358];
+    let t659 = w[364];
+    let t663 = w[367];
+    let t673 = w[374];
+    let t677 = w[377];
+    let t694 = w[383];
+    let t695 = w[384];
+    let t711 = w[389];
+    let t720 = w[391];
+    let t722 = w[392];
+    let t727 = w[395];
+    let t732 = w[399];
+    let t734 = w[401];
+    let t747 = w[403];
+    let t754 = w[404];
+    let t755 = w[405];
+    let t762 = w[407];
+    let t766 = w[408];
+    let t767 = w[409];
+    let t770 = w[410];
+    let t774 = w[413];
+    let t777 = w[416];
+    let t780 = w[246];
+    let t788 = w[387];
+    let t796 = w[390];
+    let t799 = w[393];
+    let t800 = w[394];
+    let t809 = w[406];
+    let t810 = w[411];
+    let t811 = w[412];
+    let t819 = w[417];
+    let t822 = w[418];
+    let t823 = w[419];
+    let t830 = w[421];
+    let t831 = w[422];
+    let t832 = w[423];
+    let t833 = w[424];
+    let t834 = w[425];
+    let t838 = w[426];
+    let t840 = w[427];
+    let t857 = w[428];
+    let t859 = w[429];
+    let t868 = w[430];
+    let t872 = w[432];
+    let t874 = w[434];
+    let t884 = w[442];
+    let t895 = w[450];
+    let t901 = w[452];
+    let t905 = w[454];
+    let t907 = w[456];
+    let t918 = w[464];
+    let t924 = w[466];
+    let t926 = w[468];
+    let t927 = w[469];
+    let t929 = w[471];
+    let t930 = w[472];
+    let t931 = w[473];
+    let t932 = w[474];
+    let t938 = w[477];
+    let t945 = w[480];
+    let t947 = w[482];
+    let t948 = w[483];
+    let t950 = w[485];
+    let t951 = w[486];
+    let t952 = w[487];
+    let t953 = w[488];
+    let t959 = w[491];
+    let t971 = w[497];
+    let t975 = w[500];
+    let t985 = w[507];
+    let t989 = w[510];
+    let t1006 = w[516];
+    let t1007 = w[517];
+    let t1023 = w[518];
+    let t1032 = w[519];
+    let t1034 = w[520];
+    let t1039 = w[521];
+    let t1044 = w[524];
+    let t1046 = w[526];
+    let t1059 = w[528];
+    let t1066 = w[529];
+    let t1067 = w[530];
+    let t1074 = w[531];
+    let t1078 = w[532];
+    let t1079 = w[533];
+    let t1082 = w[534];
+    let t1086 = w[535];
+    let t1089 = w[537];
+    let t1092 = w[539];
+    let t1100 = w[544];
+    let t1108 = w[546];
+    let t1111 = w[547];
+    let t1112 = w[548];
+    let t1121 = w[550];
+    let t1122 = w[551];
+    let t1123 = w[552];
+    let t1131 = w[554];
+    let t1134 = w[555];
+    let t1135 = w[556];
+    let t1142 = w[558];
+    let t1143 = w[559];
+    let t1144 = w[560];
+    let t1145 = w[561];
+    let t1146 = w[562];
+    let t1150 = w[563];
+    let t1152 = w[564];
+    let t1169 = w[565];
+    let t1171 = w[566];
+    let t1180 = w[567];
+    let t1184 = w[569];
+    let t1186 = w[571];
+    let t1196 = w[579];
+    let t1207 = w[587];
+    let t1213 = w[589];
+    let t1217 = w[591];
+    let t1219 = w[593];
+    let t1230 = w[601];
+    let t1236 = w[603];
+    let t1238 = w[605];
+    let t1239 = w[606];
+    let t1241 = w[608];
+    let t1242 = w[609];
+    let t1243 = w[610];
+    let t1244 = w[611];
+    let t1250 = w[614];
+    let t1257 = w[617];
+    let t1259 = w[619];
+    let t1260 = w[620];
+    let t1262 = w[622];
+    let t1263 = w[623];
+    let t1264 = w[624];
+    let t1265 = w[625];
+    let t1271 = w[628];
+    let t1283 = w[634];
+    let t1287 = w[637];
+    let t1297 = w[644];
+    let t1301 = w[647];
+    let t1319 = w[654];
+    let t1323 = w[655];
+    let t1325 = w[657];
+    let t1326 = w[658];
+    let t1330 = w[661];
+    let t1332 = w[662];
+    let t1338 = w[665];
+    let t1343 = w[666];
+    let t1345 = w[668];
+    let t1350 = w[671];
+    let t1353 = w[672];
+    let t1356 = w[674];
+    let t1357 = w[675];
+    let t1363 = w[678];
+    let t1368 = w[682];
+    let t1370 = w[683];
+    let t1383 = w[689];
+    let t1388 = w[692];
+    let t1401 = w[699];
+    let t1408 = w[702];
+    let t1418 = w[706];
+    let t1426 = w[709];
+    let t1435 = w[713];
+    let t1444 = w[716];
+    let t1446 = w[717];
+    let t1454 = w[721];
+    let t1456 = w[722];
+    let t1474 = w[730];
+    let t1481 = w[733];
+    let t1491 = w[737];
+    let t1499 = w[740];
+    let t1508 = w[744];
+    let t1517 = w[747];
+    let t1519 = w[748];
+    let t1527 = w[752];
+    let t1529 = w[753];
+    let t1547 = w[761];
+    let t1554 = w[764];
+    let t1564 = w[768];
+    let t1572 = w[771];
+    let t1581 = w[775];
+    let t1590 = w[778];
+    let t1592 = w[779];
+    let t1600 = w[783];
+    let t1602 = w[784];
+    let t1618 = w[790];
+    let t1620 = w[792];
+    let t1621 = w[793];
+    let t1626 = w[794];
+    let t1627 = w[795];
+    let t1628 = t83 * t1627;
+    w[7] = t1628;
+    let t1630 = if t78 != 0.0 { t80 + t73 * t1628 } else { 0.0 };
+    w[20] = t1630;
+    let t1632 = if t8 != 0.0 { if t24 != 0.0 { -t1621 } else { 0.0 } } else { -t1630 };
+    w[55] = t1632;
+    let t1633 = -t1632;
+    let t1634 = if p[15] != 0.0 { t1633 } else { 0.0 };
+    w[79] = t1634;
+    let t1636 = if t293 != 0.0 { 0.0 } else { t273 + t273 };
+    let t1637 = t292 * t1636;
+    w[100] = t1637;
+    let t1638 = if t291 != 0.0 { 0.0 } else { t1637 };
+    w[103] = t1638;
+    let t1639 = t290 * t1638;
+    w[115] = t1639;
+    let t1640 = t287 + t273 * t1639;
+    w[127] = t1640;
+    let t1644 = if t346 != 0.0 { 0.0 } else { t332 + t332 };
+    let t1645 = t345 * t1644;
+    w[132] = t1645;
+    let t1646 = if t344 != 0.0 { 0.0 } else { t1645 };
+    w[140] = t1646;
+    let t1647 = t343 * t1646;
+    w[152] = t1647;
+    let t1649 = if t338 != 0.0 { t340 + t332 * t1647 } else { 0.0 };
+    w[161] = t1649;
+    let t1651 = if t270 != 0.0 {
+        if t283 != 0.0 { -t1640 } else { 0.0 }
+    } else {
+        -t1649
+    };
+    w[179] = t1651;
+    let t1652 = -t1651;
+    w[208] = t1652;
+    let t1653 = if t262 != 0.0 { t1652 } else { 0.0 };
+    w[210] = t1653;
+    let t1655 = if t620 != 0.0 { 0.0 } else { t468 + t468 };
+    let t1656 = t619 * t1655;
+    w[216] = t1656;
+    let t1657 = if t618 != 0.0 { 0.0 } else { t1656 };
+    w[240] = t1657;
+    let t1658 = t617 * t1657;
+    w[256] = t1658;
+    let t1660 = if t612 != 0.0 { t614 + t468 * t1658 } else { 0.0 };
+    w[257] = t1660;
+    let t1663 = if t641 != 0.0 { 0.0 } else { t520 + t520 };
+    let t1664 = t640 * t1663;
+    w[289] = t1664;
+    let t1665 = if t639 != 0.0 { 0.0 } else { t1664 };
+    w[336] = t1665;
+    let t1666 = t638 * t1665;
+    w[350] = t1666;
+    let t1668 = if t633 != 0.0 { t635 + t520 * t1666 } else { 0.0 };
+    w[403] = t1668;
+    let t1674 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
             0.0
         } else {
-            t186 * (t58 * t3563 + (4.0 * t276 + t57 * t3564))
-                + t277 * -(t64 * t3470 + t3469 * t292)
-        };
-        let t3567 = t269 * t3478 + t94 * t3482 + (t273 * t3510 + t75 * t3515);
-        t188 * (t3566 - t3567) + t280 * (t3448 * t296)
-    };
-    let t3570 = t3562 + t57 * t3569;
-    let t3571 = t3570 + (t276 * t3470 + t64 * t3564 + t3570);
-    let t3572 = t120 * t3461 + t25 * t3550 + 4.0 * -t3571 + t8 * t3552;
-    let t3573 = p[134] * t306;
-    w[6] = t3573;
-    let t3574 = p[134] * t319;
-    w[9] = t3574;
-    let t3575 = if t47 != 0.0 { t3532 } else { 0.0 };
-    let t3576 = if t47 != 0.0 { t3543 } else { 0.0 };
-    let t3577 = t308 * t3483 + t101 * t3575 + t3576;
-    let t3578 = if t47 != 0.0 { t3534 } else { 0.0 };
-    let t3579 = if t47 != 0.0 { t3537 } else { 0.0 };
-    let t3580 = t309 * t3483 + t101 * t3578 - t3579;
-    let t3585 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t3582 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t16 * t3577 + (p[134] * t313 + t20 * t3580))
-                + t314 * -(t53 * t3455 + t3454 * t327)
-        };
-        let t3583 = t308 * t3456 + t89 * t3575 + (t309 * t3503 + t54 * t3578);
-        t173 * (t3582 - t3583) + t317 * (t3453 * t331)
-    };
-    let t3586 = t3574 + t20 * t3585;
-    let t3587 = t305 - t304;
-    w[49] = t3587;
-    let t3588 = t3586 + (t313 * t3455 + t53 * t3580 + t3586) + t3587;
-    let t3589 = t3083 + t3342 - t3444 + t3542
-        - (t3561 + (t3572 + t3573 + p[134] * -t3588 + t3561));
-    let t3590 = p[12] - x[7];
-    let t3591 = p[13] - x[8];
-    w[51] = t3591;
-    let t3592 = (1e-12 + (t3590 * t3590 + t3591 * t3591)).sqrt();
-    let t3593 = 0.5 / t3592;
-    w[52] = t3593;
-    let t3594 = 2.0 * p[175];
-    w[90] = t3594;
-    let t3595 = if p[139] < p[14] { p[139] } else { p[14] };
-    let t3596 = t3592 * 5.0;
-    let t3597 = if t3596 < t3595 { t3596 } else { t3595 };
-    let t3598 = t3597 / t3592 / t3592;
-    let t3599 = -t3598;
-    w[91] = t3599;
-    let t3600 = 2.0 * p[176];
-    w[92] = t3600;
-    let t3601 = -t3600;
-    w[102] = t3601;
-    let t3602 = -t3594;
-    let t3603 = t3591 * t3601 + t3590 * t3602;
-    w[109] = t3603;
-    let t3604 = 1.0 / t3592;
-    w[111] = t3604;
-    let t3605: f64 = if t3596 < t3595 { 1.0 } else { 0.0 };
-    w[113] = t3605;
-    let t3606 = x[7] - p[12];
-    let t3607 = t3593 * (t3606 + t3606);
-    let t3609 = if t3605 != 0.0 { 5.0 * t3607 } else { 0.0 };
-    let t3610 = t3604 * t3609 + t3599 * t3607;
-    let t3611 = -(t3598 / t3592);
-    w[114] = t3611;
-    let t3612 = t3594 * t3599 + t3603 * -(t3604 * t3610 + t3607 * t3611);
-    let t3613 = -(t3604 / t3592);
-    w[115] = t3613;
-    let t3615 = if t3605 != 0.0 { t3594 * t3604 + t3603 * (t3607 * t3613) } else { 0.0 };
-    let t3617 = if t3605 != 0.0 { t3603 * t3604 } else { 0.0 };
-    let t3618 = t3603 * t3599 + 5.0 * t3617;
-    w[116] = t3618;
-    let t3619 = -(t3593 / t3592);
-    w[117] = t3619;
-    let t3620 = t3593 * (t3612 + 5.0 * t3615) + t3618 * (t3607 * t3619);
-    let t3621 = t3618 * t3593;
-    w[118] = t3621;
-    let t3622 = t3590 * t3620 - t3621;
-    out[38] = t3589 - (t3622 + (t3602 * t3610 + t3622));
-    let t3623 = t2357 * t3079;
-    let t3624 = t1606 * t2328;
-    let t3625 = t853 * t1577;
-    let t3626 = t1000 * t1561;
-    let t3627 = t914 * t1359;
-    let t3628 = t1349 * t1180 + t920 * t1239 + t7 * -t1347 + t3627;
-    let t3629 = t936 * t1395;
-    let t3630 = t3629 + (t1372 * t1149 + t1014 * t1386 + t3629);
-    let t3631 = t3626 + (t1552 * t1135 + t1006 * t1549 + t3626)
-        - (t3627 + t3628 + p[135] * (t1383 + (t1509 + t1324) - t3630));
-    let t3632 = t883 * t1419;
-    let t3633 = t3632 + (t1409 * t1188 + t889 * t1230 + t7 * t1407 + t3632);
-    let t3634 = t948 * t1453;
-    let t3635 = t3634 + (t1430 * t1164 + t1023 * t1444 + t3634);
-    let t3636 = t3625 + (t1568 * t1108 + t997 * t1565 + t3625)
-        + (t3631 - (t3633 + p[135] * (t1441 + t1403 - t3635)));
-    let t3637 = t833 * t1546;
-    let t3638 = t1751 * t2312;
-    let t3639 = t3636 - (t3637 + (t1476 * t1119 + t865 * t1521 + t3637))
-        + (t3638 + (t2303 * t1886 + t1757 * t2300 + t3638));
-    let t3640 = t1665 * t2110;
-    let t3641 = t2100 * t1931 + t1671 * t1990 + t7 * -t2098 + t3640;
-    let t3642 = t1687 * t2146;
-    let t3643 = t3642 + (t2123 * t1900 + t1765 * t2137 + t3642);
-    let t3644 = t3639 - (t3640 + t3641 + p[135] * (t2134 + (t2260 + t2075) - t3643));
-    let t3645 = t1635 * t2170;
-    let t3646 = t3645 + (t2160 * t1939 + t1641 * t1981 + t7 * t2158 + t3645);
-    let t3647 = t1699 * t2204;
-    let t3648 = t3647 + (t2181 * t1915 + t1774 * t2195 + t3647);
-    let t3649 = t3624 + (t2319 * t1859 + t1748 * t2316 + t3624)
-        + (t3644 - (t3646 + p[135] * (t2192 + t2154 - t3648)));
-    let t3650 = t1586 * t2297;
-    let t3651 = t2502 * t3063;
-    let t3652 = t3649 - (t3650 + (t2227 * t1870 + t1617 * t2272 + t3650))
-        + (t3651 + (t3054 * t2637 + t2508 * t3051 + t3651));
-    let t3653 = t2416 * t2861;
-    let t3654 = t2851 * t2682 + t2422 * t2741 + t7 * -t2849 + t3653;
-    let t3655 = t2438 * t2897;
-    let t3656 = t3655 + (t2874 * t2651 + t2516 * t2888 + t3655);
-    let t3657 = t3652 - (t3653 + t3654 + p[135] * (t2885 + (t3011 + t2826) - t3656));
-    let t3658 = t2386 * t2921;
-    let t3659 = t3658 + (t2911 * t2690 + t2392 * t2732 + t7 * t2909 + t3658);
-    let t3660 = t2450 * t2955;
-    let t3661 = t3660 + (t2932 * t2666 + t2525 * t2946 + t3660);
-    let t3662 = t3623 + (t3070 * t2610 + t2499 * t3067 + t3623)
-        + (t3657 - (t3659 + p[135] * (t2943 + t2905 - t3661)));
-    let t3663 = t2337 * t3048;
-    let t3664 = t3085 * t3319;
-    let t3665 = t3664 + (t3184 * t3262 + t3147 * t3288 + t3664);
-    let t3666 = t3662 - (t3663 + (t2978 * t2621 + t2368 * t3023 + t3663)) + t3665;
-    let t3667 = t3097 * t3376;
-    let t3668 = t3099 * t3404;
-    let t3669 = t3668 + (t3387 * t3257 + t3144 * t3396 + t3668);
-    let t3670 = t3104 * (-t3356 - t3354) + 4.0 * -t3669
-        + (t3365 * t3245 + t3134 * t3361);
-    let t3671 = t3408 * (1.0 - p[156]);
-    let t3672 = if t3671 != 0.0 { p[197] } else { 0.0 };
-    let t3673 = if p[157] != 0.0 { 0.0 } else { t3672 };
-    w[119] = t3673;
-    let t3674 = if p[157] != 0.0 { t3672 } else { 0.0 };
-    w[120] = t3674;
-    let t3675 = t3673 - t3674;
-    w[121] = t3675;
-    let t3676 = t3114 * t3440;
-    let t3677 = t3676 + (t3675 + (t3417 * t3234 + t3125 * t3430) + t3676);
-    let t3678 = t3667 + (t3670 + p[134] * t3675 + p[134] * -t3677 + t3667);
-    let t3679 = t66 * t3530;
-    let t3680 = t3666 - t3678 + (t3679 + (t344 * t3475 + t72 * t3501 + t3679));
-    let t3681 = t5 * t3560;
-    let t3682 = t58 * t3569;
-    let t3683 = t3682 + (t272 * t3470 + t64 * t3563 + t3682);
-    let t3684 = t8 * (-t3549 - t3547) + 4.0 * -t3683 + (t138 * t3461 + t25 * t3553);
-    let t3685 = t16 * t3585;
-    let t3686 = t3685 + (t366 + (t311 * t3455 + t53 * t3577) + t3685);
-    let t3687 = t3681 + (t3684 + p[134] * t366 + p[134] * -t3686 + t3681);
-    let t3688 = t3591 * t3620;
-    out[39] = t3680 - t3687 - (t3688 + (t3601 * t3610 + t3688));
-    let t3689 = t2899 + (t2148 + (t1397 + (t3300 + t3513 + t1455) + t2206) + t2957);
-    let t3690 = t3327 * t3251 + t3141 * t3336 - t3335 + t3406 + t3443;
-    out[40] = t3689 + t3690 + (t100 * t3467 + t32 * t3536 - t3535 + t3571 + t3588);
-    let t3691 = t3656 + (t3643 + (t3630 + (t3267 + t3480 + t3635) + t3648) + t3661);
-    let t3692 = t3327 * t3277 + t3171 * t3336 - t3333 + t3669 + t3677;
-    out[41] = t3691 + t3692 + (t100 * t3490 + t39 * t3536 - t3533 + t3683 + t3686);
-    let t3693 = -t1199;
-    let t3694 = if t1051 != 0.0 { t3693 } else { 0.0 };
-    let t3695 = -t1950;
-    let t3696 = if t1802 != 0.0 { t3695 } else { 0.0 };
-    let t3697 = -t2701;
-    let t3698 = if t2553 != 0.0 { t3697 } else { 0.0 };
-    let t3699 = -t3299;
-    let t3700 = if t3152 != 0.0 { t3699 } else { 0.0 };
-    let t3701 = t1058 * t3694 + t1809 * t3696 + t2560 * t3698 + t3159 * t3700;
-    let t3702 = -t3512;
-    let t3703 = if p[15] != 0.0 { t3702 } else { 0.0 };
-    out[42] = t3701 + t84 * t3703;
-    let t3704 = if t1051 != 0.0 { t1316 } else { 0.0 };
-    let t3705 = if t1802 != 0.0 { t2067 } else { 0.0 };
-    let t3706 = if t2553 != 0.0 { t2818 } else { 0.0 };
-    let t3707 = if t3152 != 0.0 { t3266 } else { 0.0 };
-    let t3708 = t1058 * t3704 + t1809 * t3705 + t2560 * t3706 + t3159 * t3707;
-    let t3709 = if p[15] != 0.0 { t3479 } else { 0.0 };
-    out[43] = t3708 + t84 * t3709;
-    let t3712 = if p[15] != 0.0 {
-        let t3710 = t381 * t3521 + t126 * t3702 + (t108 * t3479 + t95 * t3496);
-        -t3710
-    } else {
-        0.0
-    };
-    let t3713 = t81 * (t3712 + (x[13] * t3703 + x[14] * t3709)) + t109 * t3709;
-    out[44] = t3713 + t127 * t3703;
-    let t3714 = -t3193;
-    w[122] = t3714;
-    let t3717 = if t3152 != 0.0 {
-        let t3715 = t3714 * t3308 + t3201 * t3699 + (t3177 * t3266 + t3151 * t3283);
-        -t3715
-    } else {
-        0.0
-    };
-    let t3718 = t3156 * (t3717 + (x[13] * t3700 + x[14] * t3707)) + t109 * t3707;
-    out[45] = t3718 + t127 * t3700;
-    let t3719 = -t2536;
-    w[123] = t3719;
-    let t3722 = if t2553 != 0.0 {
-        let t3720 = t3719 * t2721 + t2581 * t3697 + (t2757 * t2838 + t2777 * t2818);
-        -t3720
-    } else {
-        0.0
-    };
-    let t3723 = t2557 * (t3722 + (x[13] * t3698 + x[14] * t3706)) + t109 * t3706;
-    out[46] = t3723 + t127 * t3698;
-    let t3724 = -t1785;
-    w[124] = t3724;
-    let t3727 = if t1802 != 0.0 {
-        let t3725 = t3724 * t1970 + t1830 * t3695 + (t2006 * t2087 + t2026 * t2067);
-        -t3725
-    } else {
-        0.0
-    };
-    let t3728 = t1806 * (t3727 + (x[13] * t3696 + x[14] * t3705)) + t109 * t3705;
-    out[47] = t3728 + t127 * t3696;
-    let t3729 = -t1034;
-    w[125] = t3729;
-    let t3732 = if t1051 != 0.0 {
-        let t3730 = t3729 * t1219 + t1079 * t3693 + (t1255 * t1336 + t1275 * t1316);
-        -t3730
-    } else {
-        0.0
-    };
-    let t3733 = t1055 * (t3732 + (x[13] * t3694 + x[14] * t3704)) + t109 * t3704;
-    out[48] = t3733 + t127 * t3694;
-    out[49] = t3444 - t3342;
-    out[50] = t3678 - t3665;
-    out[51] = -t3690;
-    out[52] = -t3692;
-    let t3736 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t3734 = p[135] * t2438;
-        t3734 + t3734
-    };
-    let t3737 = t2644 * t3736;
-    let t3738 = if t2643 != 0.0 { 0.0 } else { t3737 };
-    let t3739 = t2642 * t3738;
-    w[126] = t3739;
-    let t3743 = if t2616 != 0.0 {
-        0.0
-    } else {
-        let t3741 = x[8] - p[17];
-        t3741 + t3741
-    };
-    let t3744 = t2615 * t3743;
-    w[128] = t3744;
-    let t3745 = if t2614 != 0.0 { 0.0 } else { t3744 };
-    w[129] = t3745;
-    let t3746 = t2613 * t3745;
-    w[130] = t3746;
-    let t3749 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2337 * t3746 - t2368 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3750 = if t2514 != 0.0 { t2640 + t2438 * t3739 } else { t3749 };
-    let t3754 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t3752 = p[135] * t2450;
-        t3752 + t3752
-    };
-    let t3755 = t2659 * t3754;
-    let t3756 = if t2658 != 0.0 { 0.0 } else { t3755 };
-    let t3757 = t2657 * t3756;
-    w[131] = t3757;
-    let t3759 = if t2523 != 0.0 { t2655 + t2450 * t3757 } else { t3749 };
-    let t3761 = -t3749;
-    let t3765 = x[8] - t2415;
-    let t3766 = t3765 + t3765;
-    let t3767 = if t2674 != 0.0 { 0.0 } else { t3766 };
-    let t3768 = t2673 * t3767;
-    let t3769 = if t2680 != 0.0 { 0.0 } else { t3766 };
-    let t3770 = t2679 * t3769;
-    let t3771 = t7 + t2414 * t3770;
-    let t3773 = if t2432 != 0.0 {
-        let t3763 = if t2412 != 0.0 { t3749 } else { t3761 };
-        -t3763
-    } else {
-        t2423 * t3768 + t2419 * t3771
-    };
-    let t3776 = x[8] - t2385;
-    let t3777 = t3776 + t3776;
-    let t3778 = if t2597 != 0.0 { 0.0 } else { t3777 };
-    let t3779 = t2596 * t3778;
-    let t3780 = if t2688 != 0.0 { 0.0 } else { t3777 };
-    let t3781 = t2687 * t3780;
-    let t3782 = t2384 * t3781 - t7;
-    let t3784 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t3749 } else { t3761 }
-    } else {
-        t2393 * t3779 + t2389 * t3782
-    };
-    let t3785 = -t3784;
-    let t3793 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
+            if t454 != 0.0 {
                 0.0
             } else {
-                if t2480 != 0.0 {
-                    t906 * t3750 - p[135]
+                if t526 != 0.0 { -t1660 } else { if t528 != 0.0 { -t1668 } else { 0.0 } }
+            }
+        }
+    };
+    w[404] = t1674;
+    let t1675 = -t1674;
+    w[422] = t1675;
+    let t1676 = if t556 != 0.0 { t1675 } else { 0.0 };
+    w[469] = t1676;
+    let t1678 = if t932 != 0.0 { 0.0 } else { t780 + t780 };
+    let t1679 = t931 * t1678;
+    w[483] = t1679;
+    let t1680 = if t930 != 0.0 { 0.0 } else { t1679 };
+    w[528] = t1680;
+    let t1681 = t929 * t1680;
+    w[529] = t1681;
+    let t1683 = if t924 != 0.0 { t926 + t780 * t1681 } else { 0.0 };
+    w[559] = t1683;
+    let t1686 = if t953 != 0.0 { 0.0 } else { t832 + t832 };
+    let t1687 = t952 * t1686;
+    w[606] = t1687;
+    let t1688 = if t951 != 0.0 { 0.0 } else { t1687 };
+    w[620] = t1688;
+    let t1689 = t950 * t1688;
+    w[674] = t1689;
+    let t1691 = if t945 != 0.0 { t947 + t832 * t1689 } else { 0.0 };
+    w[796] = t1691;
+    let t1697 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 { -t1683 } else { if t840 != 0.0 { -t1691 } else { 0.0 } }
+            }
+        }
+    };
+    w[797] = t1697;
+    let t1698 = -t1697;
+    w[798] = t1698;
+    let t1699 = if t868 != 0.0 { t1698 } else { 0.0 };
+    w[799] = t1699;
+    let t1700 = -(x[16] * t1634) - x[17] * t1653 - x[18] * t1676 - x[19] * t1699;
+    let t1702 = if t1244 != 0.0 { 0.0 } else { t1092 + t1092 };
+    let t1703 = t1243 * t1702;
+    w[800] = t1703;
+    let t1704 = if t1242 != 0.0 { 0.0 } else { t1703 };
+    w[801] = t1704;
+    let t1705 = t1241 * t1704;
+    w[802] = t1705;
+    let t1707 = if t1236 != 0.0 { t1238 + t1092 * t1705 } else { 0.0 };
+    w[803] = t1707;
+    let t1710 = if t1265 != 0.0 { 0.0 } else { t1144 + t1144 };
+    let t1711 = t1264 * t1710;
+    w[804] = t1711;
+    let t1712 = if t1263 != 0.0 { 0.0 } else { t1711 };
+    w[805] = t1712;
+    let t1713 = t1262 * t1712;
+    w[806] = t1713;
+    let t1715 = if t1257 != 0.0 { t1259 + t1144 * t1713 } else { 0.0 };
+    w[807] = t1715;
+    let t1721 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    -t1707
                 } else {
-                    if t2476 != 0.0 {
-                        t906 * t3759 - p[135]
+                    if t1152 != 0.0 { -t1715 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[808] = t1721;
+    let t1722 = -t1721;
+    w[809] = t1722;
+    let t1723 = if t1180 != 0.0 { t1722 } else { 0.0 };
+    w[810] = t1723;
+    out[12] = t1700 - x[20] * t1723;
+    let t1725 = if t35 != 0.0 { 0.0 } else { t17 + t17 };
+    let t1726 = t34 * t1725;
+    w[811] = t1726;
+    let t1727 = if t33 != 0.0 { 0.0 } else { t1726 };
+    w[812] = t1727;
+    let t1728 = t32 * t1727;
+    w[813] = t1728;
+    let t1729 = t13 * t1728;
+    w[814] = t1729;
+    let t1733 = if t86 != 0.0 { 0.0 } else { t74 + t74 };
+    let t1734 = t85 * t1733;
+    w[815] = t1734;
+    let t1735 = if t84 != 0.0 { 0.0 } else { t1734 };
+    w[816] = t1735;
+    let t1736 = t83 * t1735;
+    w[817] = t1736;
+    let t1738 = if t78 != 0.0 { t73 * t1736 } else { 0.0 };
+    w[818] = t1738;
+    let t1740 = if t8 != 0.0 { if t24 != 0.0 { -t1729 } else { 0.0 } } else { -t1738 };
+    w[819] = t1740;
+    let t1741 = -t1740;
+    let t1742 = if p[15] != 0.0 { t1741 } else { 0.0 };
+    w[820] = t1742;
+    let t1744 = if t293 != 0.0 { 0.0 } else { t276 + t276 };
+    let t1745 = t292 * t1744;
+    w[821] = t1745;
+    let t1746 = if t291 != 0.0 { 0.0 } else { t1745 };
+    w[822] = t1746;
+    let t1747 = t290 * t1746;
+    w[823] = t1747;
+    let t1748 = t273 * t1747;
+    w[824] = t1748;
+    let t1752 = if t346 != 0.0 { 0.0 } else { t334 + t334 };
+    let t1753 = t345 * t1752;
+    w[825] = t1753;
+    let t1754 = if t344 != 0.0 { 0.0 } else { t1753 };
+    w[826] = t1754;
+    let t1755 = t343 * t1754;
+    w[827] = t1755;
+    let t1757 = if t338 != 0.0 { t332 * t1755 } else { 0.0 };
+    w[828] = t1757;
+    let t1759 = if t270 != 0.0 {
+        if t283 != 0.0 { -t1748 } else { 0.0 }
+    } else {
+        -t1757
+    };
+    w[829] = t1759;
+    let t1760 = -t1759;
+    w[830] = t1760;
+    let t1761 = if t262 != 0.0 { t1760 } else { 0.0 };
+    w[831] = t1761;
+    let t1763 = if t620 != 0.0 { 0.0 } else { t476 + t476 };
+    let t1764 = t619 * t1763;
+    w[832] = t1764;
+    let t1765 = if t618 != 0.0 { 0.0 } else { t1764 };
+    w[833] = t1765;
+    let t1766 = t617 * t1765;
+    w[834] = t1766;
+    let t1768 = if t612 != 0.0 { t468 * t1766 } else { 0.0 };
+    w[835] = t1768;
+    let t1771 = if t641 != 0.0 { 0.0 } else { t522 + t522 };
+    let t1772 = t640 * t1771;
+    w[836] = t1772;
+    let t1773 = if t639 != 0.0 { 0.0 } else { t1772 };
+    w[837] = t1773;
+    let t1774 = t638 * t1773;
+    w[838] = t1774;
+    let t1776 = if t633 != 0.0 { t520 * t1774 } else { 0.0 };
+    w[839] = t1776;
+    let t1782 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
+            0.0
+        } else {
+            if t454 != 0.0 {
+                0.0
+            } else {
+                if t526 != 0.0 { -t1768 } else { if t528 != 0.0 { -t1776 } else { 0.0 } }
+            }
+        }
+    };
+    w[840] = t1782;
+    let t1783 = -t1782;
+    w[841] = t1783;
+    let t1784 = if t556 != 0.0 { t1783 } else { 0.0 };
+    w[842] = t1784;
+    let t1786 = if t932 != 0.0 { 0.0 } else { t788 + t788 };
+    let t1787 = t931 * t1786;
+    w[843] = t1787;
+    let t1788 = if t930 != 0.0 { 0.0 } else { t1787 };
+    w[844] = t1788;
+    let t1789 = t929 * t1788;
+    w[845] = t1789;
+    let t1791 = if t924 != 0.0 { t780 * t1789 } else { 0.0 };
+    w[846] = t1791;
+    let t1794 = if t953 != 0.0 { 0.0 } else { t834 + t834 };
+    let t1795 = t952 * t1794;
+    w[847] = t1795;
+    let t1796 = if t951 != 0.0 { 0.0 } else { t1795 };
+    w[848] = t1796;
+    let t1797 = t950 * t1796;
+    w[849] = t1797;
+    let t1799 = if t945 != 0.0 { t832 * t1797 } else { 0.0 };
+    w[850] = t1799;
+    let t1805 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 { -t1791 } else { if t840 != 0.0 { -t1799 } else { 0.0 } }
+            }
+        }
+    };
+    w[851] = t1805;
+    let t1806 = -t1805;
+    w[852] = t1806;
+    let t1807 = if t868 != 0.0 { t1806 } else { 0.0 };
+    w[853] = t1807;
+    let t1808 = -(x[16] * t1742) - x[17] * t1761 - x[18] * t1784 - x[19] * t1807;
+    let t1810 = if t1244 != 0.0 { 0.0 } else { t1100 + t1100 };
+    let t1811 = t1243 * t1810;
+    w[854] = t1811;
+    let t1812 = if t1242 != 0.0 { 0.0 } else { t1811 };
+    w[855] = t1812;
+    let t1813 = t1241 * t1812;
+    w[856] = t1813;
+    let t1815 = if t1236 != 0.0 { t1092 * t1813 } else { 0.0 };
+    w[857] = t1815;
+    let t1818 = if t1265 != 0.0 { 0.0 } else { t1146 + t1146 };
+    let t1819 = t1264 * t1818;
+    w[858] = t1819;
+    let t1820 = if t1263 != 0.0 { 0.0 } else { t1819 };
+    w[859] = t1820;
+    let t1821 = t1262 * t1820;
+    w[860] = t1821;
+    let t1823 = if t1257 != 0.0 { t1144 * t1821 } else { 0.0 };
+    w[861] = t1823;
+    let t1829 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    -t1815
+                } else {
+                    if t1152 != 0.0 { -t1823 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[862] = t1829;
+    let t1830 = -t1829;
+    w[863] = t1830;
+    let t1831 = if t1180 != 0.0 { t1830 } else { 0.0 };
+    w[864] = t1831;
+    out[13] = t1808 - x[20] * t1831;
+    let t1832 = 2.0 + x[21] * 2.0;
+    out[14] = t1832;
+    out[33] = t1832;
+    let t1833 = t13 * t28;
+    w[865] = t1833;
+    let t1837 = if t46 != 0.0 { t53 * t51 } else { t53 * t68 };
+    w[866] = t1837;
+    let t1842 = if t78 != 0.0 {
+        t73 * t80
+    } else {
+        if t98 != 0.0 { t67 * t100 } else { -1.0 }
+    };
+    w[867] = t1842;
+    let t1844 = if t8 != 0.0 { if t24 != 0.0 { -t1833 } else { t1837 } } else { -t1842 };
+    w[868] = t1844;
+    let t1845 = -t1844;
+    let t1846 = if p[15] != 0.0 { t1845 } else { 0.0 };
+    w[869] = t1846;
+    out[15] = -t1846;
+    let t1847 = t273 * t287;
+    w[870] = t1847;
+    let t1851 = if t304 != 0.0 { t311 * t309 } else { t311 * t326 };
+    w[871] = t1851;
+    let t1856 = if t338 != 0.0 {
+        t332 * t340
+    } else {
+        if t358 != 0.0 { t315 * t360 } else { -1.0 }
+    };
+    w[872] = t1856;
+    let t1858 = if t270 != 0.0 {
+        if t283 != 0.0 { -t1847 } else { t1851 }
+    } else {
+        -t1856
+    };
+    w[873] = t1858;
+    let t1859 = -t1858;
+    w[874] = t1859;
+    let t1860 = if t262 != 0.0 { t1859 } else { 0.0 };
+    w[875] = t1860;
+    out[16] = -t1860;
+    let t1866 = if t612 != 0.0 { t468 * t614 } else { t435 };
+    w[876] = t1866;
+    let t1869 = if t633 != 0.0 { t520 * t635 } else { t435 };
+    w[877] = t1869;
+    let t1878 = if t408 != 0.0 {
+        if t560 != 0.0 { t398 * t562 } else { t435 }
+    } else {
+        if t415 != 0.0 {
+            if t593 != 0.0 { t410 * t595 } else { t435 }
+        } else {
+            if t454 != 0.0 {
+                t435
+            } else {
+                if t526 != 0.0 {
+                    -t1866
+                } else {
+                    if t528 != 0.0 {
+                        -t1869
                     } else {
-                        if t2475 != 0.0 {
-                            t906 * t3761 - p[135]
+                        if t545 != 0.0 {
+                            t435
                         } else {
-                            if t2457 != 0.0 {
-                                t906 * t3773 - p[135]
+                            if t547 != 0.0 { t499 } else { -t521 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[878] = t1878;
+    let t1879 = -t1878;
+    w[879] = t1879;
+    let t1880 = if t556 != 0.0 { t1879 } else { 0.0 };
+    w[880] = t1880;
+    out[17] = -t1880;
+    let t1886 = if t924 != 0.0 { t780 * t926 } else { t747 };
+    w[881] = t1886;
+    let t1889 = if t945 != 0.0 { t832 * t947 } else { t747 };
+    w[882] = t1889;
+    let t1898 = if t720 != 0.0 {
+        if t872 != 0.0 { t711 * t874 } else { t747 }
+    } else {
+        if t727 != 0.0 {
+            if t905 != 0.0 { t722 * t907 } else { t747 }
+        } else {
+            if t766 != 0.0 {
+                t747
+            } else {
+                if t838 != 0.0 {
+                    -t1886
+                } else {
+                    if t840 != 0.0 {
+                        -t1889
+                    } else {
+                        if t857 != 0.0 {
+                            t747
+                        } else {
+                            if t859 != 0.0 { t811 } else { -t833 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[883] = t1898;
+    let t1899 = -t1898;
+    w[884] = t1899;
+    let t1900 = if t868 != 0.0 { t1899 } else { 0.0 };
+    w[885] = t1900;
+    out[18] = -t1900;
+    let t1906 = if t1236 != 0.0 { t1092 * t1238 } else { t1059 };
+    w[886] = t1906;
+    let t1909 = if t1257 != 0.0 { t1144 * t1259 } else { t1059 };
+    w[887] = t1909;
+    let t1918 = if t1032 != 0.0 {
+        if t1184 != 0.0 { t1023 * t1186 } else { t1059 }
+    } else {
+        if t1039 != 0.0 {
+            if t1217 != 0.0 { t1034 * t1219 } else { t1059 }
+        } else {
+            if t1078 != 0.0 {
+                t1059
+            } else {
+                if t1150 != 0.0 {
+                    -t1906
+                } else {
+                    if t1152 != 0.0 {
+                        -t1909
+                    } else {
+                        if t1169 != 0.0 {
+                            t1059
+                        } else {
+                            if t1171 != 0.0 { t1123 } else { -t1145 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[888] = t1918;
+    let t1919 = -t1918;
+    w[889] = t1919;
+    let t1920 = if t1180 != 0.0 { t1919 } else { 0.0 };
+    w[890] = t1920;
+    out[19] = -t1920;
+    out[20] = x[13] * 2.0;
+    let t1921 = t287 * t29;
+    let t1924 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t1922 = t273 * t29;
+        t1922 + t1922
+    };
+    let t1925 = t292 * t1924;
+    w[891] = t1925;
+    let t1926 = if t291 != 0.0 { 0.0 } else { t1925 };
+    w[892] = t1926;
+    let t1927 = t290 * t1926;
+    w[893] = t1927;
+    let t1928 = t1921 + t273 * t1927;
+    w[894] = t1928;
+    let t1930 = t266 + t266;
+    w[895] = t1930;
+    let t1931 = if t314 != 0.0 { 0.0 } else { t1930 };
+    w[896] = t1931;
+    let t1932 = t313 * t1931;
+    w[897] = t1932;
+    let t1933 = if t320 != 0.0 { 0.0 } else { t1930 };
+    let t1934 = t319 * t1933;
+    w[898] = t1934;
+    let t1935 = t267 * t1934;
+    let t1936 = t264 + t1935;
+    w[899] = t1936;
+    let t1938 = t264 - t1935;
+    w[900] = t1938;
+    let t1940 = if t304 != 0.0 {
+        t309 * t1932 + t311 * t1936
+    } else {
+        t326 * t1932 + t311 * t1938
+    };
+    w[901] = t1940;
+    let t1942 = t340 * -4.0;
+    let t1945 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t1943 = t332 * -4.0;
+        t1943 + t1943
+    };
+    let t1946 = t345 * t1945;
+    w[902] = t1946;
+    let t1947 = if t344 != 0.0 { 0.0 } else { t1946 };
+    w[903] = t1947;
+    let t1948 = t343 * t1947;
+    w[904] = t1948;
+    let t1950 = if t365 != 0.0 { 0.0 } else { t1930 };
+    let t1951 = t364 * t1950;
+    w[905] = t1951;
+    let t1952 = if t363 != 0.0 { 0.0 } else { t1951 };
+    w[906] = t1952;
+    let t1953 = t362 * t1952;
+    w[907] = t1953;
+    let t1956 = if t338 != 0.0 {
+        t1942 + t332 * t1948
+    } else {
+        if t358 != 0.0 { t315 * t1953 - t360 } else { 0.0 }
+    };
+    w[908] = t1956;
+    let t1958 = if t270 != 0.0 {
+        if t283 != 0.0 { -t1928 } else { t1940 }
+    } else {
+        -t1956
+    };
+    w[909] = t1958;
+    let t1959 = -t1958;
+    w[910] = t1959;
+    let t1960 = if t262 != 0.0 { t1959 } else { 0.0 };
+    w[911] = t1960;
+    out[21] = -(x[17] * t1960);
+    let t1963 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t1961 = t276 * t29;
+        t1961 + t1961
+    };
+    let t1964 = t292 * t1963;
+    w[912] = t1964;
+    let t1965 = if t291 != 0.0 { 0.0 } else { t1964 };
+    w[913] = t1965;
+    let t1966 = t290 * t1965;
+    w[914] = t1966;
+    let t1967 = t273 * t1966;
+    w[915] = t1967;
+    let t1969 = t267 + t267;
+    w[916] = t1969;
+    let t1970 = if t314 != 0.0 { 0.0 } else { t1969 };
+    w[917] = t1970;
+    let t1971 = t313 * t1970;
+    w[918] = t1971;
+    let t1972 = if t320 != 0.0 { 0.0 } else { t1969 };
+    let t1973 = t319 * t1972;
+    w[919] = t1973;
+    let t1974 = t307 + t267 * t1973;
+    w[920] = t1974;
+    let t1976 = -t1974;
+    w[921] = t1976;
+    let t1978 = if t304 != 0.0 {
+        t309 * t1971 + t311 * t1974
+    } else {
+        t326 * t1971 + t311 * t1976
+    };
+    w[922] = t1978;
+    let t1982 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t1980 = t334 * -4.0;
+        t1980 + t1980
+    };
+    let t1983 = t345 * t1982;
+    w[923] = t1983;
+    let t1984 = if t344 != 0.0 { 0.0 } else { t1983 };
+    w[924] = t1984;
+    let t1985 = t343 * t1984;
+    w[925] = t1985;
+    let t1987 = if t365 != 0.0 { 0.0 } else { t1969 };
+    let t1988 = t364 * t1987;
+    w[926] = t1988;
+    let t1989 = if t363 != 0.0 { 0.0 } else { t1988 };
+    w[927] = t1989;
+    let t1990 = t362 * t1989;
+    w[928] = t1990;
+    let t1993 = if t338 != 0.0 {
+        t332 * t1985
+    } else {
+        if t358 != 0.0 { t315 * t1990 } else { 0.0 }
+    };
+    w[929] = t1993;
+    let t1995 = if t270 != 0.0 {
+        if t283 != 0.0 { -t1967 } else { t1978 }
+    } else {
+        -t1993
+    };
+    w[930] = t1995;
+    let t1996 = -t1995;
+    w[931] = t1996;
+    let t1997 = if t262 != 0.0 { t1996 } else { 0.0 };
+    w[932] = t1997;
+    out[22] = -(x[17] * t1997);
+    let t1998 = t272 - t271;
+    w[933] = t1998;
+    let t2000 = if t293 != 0.0 { 0.0 } else { t1998 + t1998 };
+    let t2001 = t292 * t2000;
+    w[934] = t2001;
+    let t2002 = if t291 != 0.0 { 0.0 } else { t2001 };
+    w[935] = t2002;
+    let t2003 = t290 * t2002;
+    w[936] = t2003;
+    let t2004 = t273 * t2003;
+    w[937] = t2004;
+    let t2009 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t2007 = t331 - t271;
+        t2007 + t2007
+    };
+    let t2010 = t345 * t2009;
+    w[938] = t2010;
+    let t2011 = if t344 != 0.0 { 0.0 } else { t2010 };
+    w[939] = t2011;
+    let t2012 = t343 * t2011;
+    w[940] = t2012;
+    let t2014 = if t338 != 0.0 { t332 * t2012 - t340 } else { 0.0 };
+    w[941] = t2014;
+    let t2016 = if t270 != 0.0 {
+        if t283 != 0.0 { t287 - t2004 } else { 0.0 }
+    } else {
+        -t2014
+    };
+    w[942] = t2016;
+    let t2017 = -t2016;
+    w[943] = t2017;
+    let t2018 = if t262 != 0.0 { t2017 } else { 0.0 };
+    w[944] = t2018;
+    out[23] = -(x[17] * t2018);
+    let t2019 = t275 - t274;
+    w[945] = t2019;
+    let t2021 = if t293 != 0.0 { 0.0 } else { t2019 + t2019 };
+    let t2022 = t292 * t2021;
+    w[946] = t2022;
+    let t2023 = if t291 != 0.0 { 0.0 } else { t2022 };
+    w[947] = t2023;
+    let t2024 = t290 * t2023;
+    w[948] = t2024;
+    let t2025 = t273 * t2024;
+    w[949] = t2025;
+    let t2030 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t2028 = t333 - t274;
+        t2028 + t2028
+    };
+    let t2031 = t345 * t2030;
+    w[950] = t2031;
+    let t2032 = if t344 != 0.0 { 0.0 } else { t2031 };
+    w[951] = t2032;
+    let t2033 = t343 * t2032;
+    w[952] = t2033;
+    let t2035 = if t338 != 0.0 { t332 * t2033 } else { 0.0 };
+    w[953] = t2035;
+    let t2037 = if t270 != 0.0 {
+        if t283 != 0.0 { -t2025 } else { 0.0 }
+    } else {
+        -t2035
+    };
+    w[954] = t2037;
+    let t2038 = -t2037;
+    w[955] = t2038;
+    let t2039 = if t262 != 0.0 { t2038 } else { 0.0 };
+    w[956] = t2039;
+    out[24] = -(x[17] * t2039);
+    let t2040 = t17 * t41;
+    w[957] = t2040;
+    let t2041 = t4 * t49;
+    let t2042 = t5 * t2;
+    let t2043 = t2041 - t2042;
+    w[958] = t2043;
+    let t2044 = t49 + t4 * t63;
+    w[959] = t2044;
+    let t2046 = -(t2041 + t2042);
+    w[960] = t2046;
+    let t2047 = -t2044;
+    w[961] = t2047;
+    let t2049 = if t46 != 0.0 {
+        t2043 * t59 + t53 * t2044
+    } else {
+        t2046 * t59 + t53 * t2047
+    };
+    w[962] = t2049;
+    let t2054 = if t78 != 0.0 {
+        t74 * t92
+    } else {
+        if t98 != 0.0 { t94 * t109 } else { 0.0 }
+    };
+    w[963] = t2054;
+    let t2055 = if t8 != 0.0 { if t24 != 0.0 { t2040 } else { t2049 } } else { t2054 };
+    w[964] = t2055;
+    let t2056 = if p[15] != 0.0 { t2055 } else { 0.0 };
+    w[965] = t2056;
+    out[25] = -(x[16] * t2056);
+    let t2057 = t30 + t17 * t122;
+    w[966] = t2057;
+    let t2058 = t4 * t129;
+    let t2059 = t2058 - t2;
+    w[967] = t2059;
+    let t2061 = -(t2 + t2058);
+    w[968] = t2061;
+    let t2063 = if t46 != 0.0 {
+        t2043 * t127 + t53 * t2059
+    } else {
+        t2046 * t127 + t53 * t2061
+    };
+    w[969] = t2063;
+    let t2068 = if t78 != 0.0 {
+        t81 + t74 * t141
+    } else {
+        if t98 != 0.0 { t94 * t146 - t100 } else { 0.0 }
+    };
+    w[970] = t2068;
+    let t2069 = if t8 != 0.0 { if t24 != 0.0 { t2057 } else { t2063 } } else { t2068 };
+    w[971] = t2069;
+    let t2070 = if p[15] != 0.0 { t2069 } else { 0.0 };
+    w[972] = t2070;
+    out[26] = -(x[16] * t2070);
+    let t2071 = t28 * t158 + t17 * t164;
+    w[973] = t2071;
+    let t2074 = if t78 != 0.0 { t80 * t158 + t74 * t174 } else { 0.0 };
+    w[974] = t2074;
+    let t2075 = if t8 != 0.0 { if t24 != 0.0 { t2071 } else { 0.0 } } else { t2074 };
+    w[975] = t2075;
+    let t2076 = if p[15] != 0.0 { t2075 } else { 0.0 };
+    w[976] = t2076;
+    out[27] = -(x[16] * t2076);
+    let t2077 = t28 * t154 + t17 * t188;
+    w[977] = t2077;
+    let t2080 = if t78 != 0.0 { t80 * t154 + t74 * t198 } else { 0.0 };
+    w[978] = t2080;
+    let t2081 = if t8 != 0.0 { if t24 != 0.0 { t2077 } else { 0.0 } } else { t2080 };
+    w[979] = t2081;
+    let t2082 = if p[15] != 0.0 { t2081 } else { 0.0 };
+    w[980] = t2082;
+    out[28] = -(x[16] * t2082);
+    let t2083 = t17 * t228;
+    w[981] = t2083;
+    let t2084 = t4 * t235;
+    let t2085 = t2084 - t49;
+    w[982] = t2085;
+    let t2087 = t49 - t2084;
+    w[983] = t2087;
+    let t2089 = if t46 != 0.0 {
+        t2043 * t233 + t53 * t2085
+    } else {
+        t2046 * t233 + t53 * t2087
+    };
+    w[984] = t2089;
+    let t2094 = if t78 != 0.0 {
+        t74 * t249
+    } else {
+        if t98 != 0.0 { t94 * t254 } else { 0.0 }
+    };
+    w[985] = t2094;
+    let t2095 = if t8 != 0.0 { if t24 != 0.0 { t2083 } else { t2089 } } else { t2094 };
+    w[986] = t2095;
+    let t2096 = if p[15] != 0.0 { t2095 } else { 0.0 };
+    w[987] = t2096;
+    let t2097 = t276 * t299;
+    w[988] = t2097;
+    let t2098 = t266 * t307;
+    let t2099 = t267 * t264;
+    let t2100 = t2098 - t2099;
+    w[989] = t2100;
+    let t2101 = t266 * t322;
+    let t2102 = t2101 - t307;
+    w[990] = t2102;
+    let t2104 = -(t2098 + t2099);
+    w[991] = t2104;
+    let t2105 = t307 - t2101;
+    w[992] = t2105;
+    let t2107 = if t304 != 0.0 {
+        t2100 * t318 + t311 * t2102
+    } else {
+        t2104 * t318 + t311 * t2105
+    };
+    w[993] = t2107;
+    let t2112 = if t338 != 0.0 {
+        t334 * t352
+    } else {
+        if t358 != 0.0 { t354 * t369 } else { 0.0 }
+    };
+    w[994] = t2112;
+    let t2113 = if t270 != 0.0 {
+        if t283 != 0.0 { t2097 } else { t2107 }
+    } else {
+        t2112
+    };
+    w[995] = t2113;
+    let t2114 = if t262 != 0.0 { t2113 } else { 0.0 };
+    w[996] = t2114;
+    let t2115 = 2.0 * -(t207 * t221) - x[16] * t2096 - x[17] * t2114;
+    let t2119 = if t381 != 0.0 {
+        if t420 != 0.0 { t382 * t583 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2120 = -t2119;
+    w[997] = t2120;
+    let t2125 = if t612 != 0.0 { t476 * t626 } else { t2119 };
+    w[998] = t2125;
+    let t2127 = if t633 != 0.0 { t522 * t647 } else { t2119 };
+    w[999] = t2127;
+    let t2130 = t465 * t663 - t487;
+    w[1000] = t2130;
+    let t2132 = if t497 != 0.0 {
+        let t2128 = if t458 != 0.0 { t2119 } else { t2120 };
+        -t2128
+    } else {
+        t488 * t659 + t484 * t2130
+    };
+    w[1001] = t2132;
+    let t2134 = t462 * t677 - t510;
+    w[1002] = t2134;
+    let t2136 = if t518 != 0.0 {
+        if t455 != 0.0 { t2119 } else { t2120 }
+    } else {
+        t511 * t673 + t507 * t2134
+    };
+    let t2137 = -t2136;
+    w[1003] = t2137;
+    let t2144 = if t408 != 0.0 {
+        if t560 != 0.0 { t450 * t572 } else { t2120 }
+    } else {
+        if t415 != 0.0 {
+            if t593 != 0.0 { t589 * t606 } else { t2120 }
+        } else {
+            if t454 != 0.0 {
+                t2120
+            } else {
+                if t526 != 0.0 {
+                    t2125
+                } else {
+                    if t528 != 0.0 {
+                        t2127
+                    } else {
+                        if t545 != 0.0 {
+                            t2120
+                        } else {
+                            if t547 != 0.0 { t2132 } else { t2137 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1004] = t2144;
+    let t2145 = if t556 != 0.0 { t2144 } else { 0.0 };
+    w[1005] = t2145;
+    let t2149 = if t694 != 0.0 {
+        if t732 != 0.0 { t695 * t895 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2150 = -t2149;
+    w[1006] = t2150;
+    let t2155 = if t924 != 0.0 { t788 * t938 } else { t2149 };
+    w[1007] = t2155;
+    let t2157 = if t945 != 0.0 { t834 * t959 } else { t2149 };
+    w[1008] = t2157;
+    let t2160 = t777 * t975 - t799;
+    w[1009] = t2160;
+    let t2162 = if t809 != 0.0 {
+        let t2158 = if t770 != 0.0 { t2149 } else { t2150 };
+        -t2158
+    } else {
+        t800 * t971 + t796 * t2160
+    };
+    w[1010] = t2162;
+    let t2164 = t774 * t989 - t822;
+    w[1011] = t2164;
+    let t2166 = if t830 != 0.0 {
+        if t767 != 0.0 { t2149 } else { t2150 }
+    } else {
+        t823 * t985 + t819 * t2164
+    };
+    let t2167 = -t2166;
+    w[1012] = t2167;
+    let t2174 = if t720 != 0.0 {
+        if t872 != 0.0 { t762 * t884 } else { t2150 }
+    } else {
+        if t727 != 0.0 {
+            if t905 != 0.0 { t901 * t918 } else { t2150 }
+        } else {
+            if t766 != 0.0 {
+                t2150
+            } else {
+                if t838 != 0.0 {
+                    t2155
+                } else {
+                    if t840 != 0.0 {
+                        t2157
+                    } else {
+                        if t857 != 0.0 {
+                            t2150
+                        } else {
+                            if t859 != 0.0 { t2162 } else { t2167 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1013] = t2174;
+    let t2175 = if t868 != 0.0 { t2174 } else { 0.0 };
+    w[1014] = t2175;
+    let t2179 = if t1006 != 0.0 {
+        if t1044 != 0.0 { t1007 * t1207 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2180 = -t2179;
+    w[1015] = t2180;
+    let t2185 = if t1236 != 0.0 { t1100 * t1250 } else { t2179 };
+    w[1016] = t2185;
+    let t2187 = if t1257 != 0.0 { t1146 * t1271 } else { t2179 };
+    w[1017] = t2187;
+    let t2190 = t1089 * t1287 - t1111;
+    w[1018] = t2190;
+    let t2192 = if t1121 != 0.0 {
+        let t2188 = if t1082 != 0.0 { t2179 } else { t2180 };
+        -t2188
+    } else {
+        t1112 * t1283 + t1108 * t2190
+    };
+    w[1019] = t2192;
+    let t2194 = t1086 * t1301 - t1134;
+    w[1020] = t2194;
+    let t2196 = if t1142 != 0.0 {
+        if t1079 != 0.0 { t2179 } else { t2180 }
+    } else {
+        t1135 * t1297 + t1131 * t2194
+    };
+    let t2197 = -t2196;
+    w[1021] = t2197;
+    let t2204 = if t1032 != 0.0 {
+        if t1184 != 0.0 { t1074 * t1196 } else { t2180 }
+    } else {
+        if t1039 != 0.0 {
+            if t1217 != 0.0 { t1213 * t1230 } else { t2180 }
+        } else {
+            if t1078 != 0.0 {
+                t2180
+            } else {
+                if t1150 != 0.0 {
+                    t2185
+                } else {
+                    if t1152 != 0.0 {
+                        t2187
+                    } else {
+                        if t1169 != 0.0 {
+                            t2180
+                        } else {
+                            if t1171 != 0.0 { t2192 } else { t2197 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1022] = t2204;
+    let t2205 = if t1180 != 0.0 { t2204 } else { 0.0 };
+    w[1023] = t2205;
+    out[29] = t2115 - x[18] * t2145 - x[19] * t2175 - x[20] * t2205;
+    let t2206 = t222 + t17 * t1325;
+    w[1024] = t2206;
+    let t2207 = t4 * t1332;
+    let t2208 = t2 + t2207;
+    w[1025] = t2208;
+    let t2210 = t2 - t2207;
+    w[1026] = t2210;
+    let t2212 = if t46 != 0.0 {
+        t2043 * t1330 + t53 * t2208
+    } else {
+        t2046 * t1330 + t53 * t2210
+    };
+    w[1027] = t2212;
+    let t2217 = if t78 != 0.0 {
+        t243 + t74 * t1345
+    } else {
+        if t98 != 0.0 { t100 + t94 * t1350 } else { 0.0 }
+    };
+    w[1028] = t2217;
+    let t2218 = if t8 != 0.0 { if t24 != 0.0 { t2206 } else { t2212 } } else { t2217 };
+    w[1029] = t2218;
+    let t2219 = if p[15] != 0.0 { t2218 } else { 0.0 };
+    w[1030] = t2219;
+    let t2220 = t288 + t276 * t1363;
+    w[1031] = t2220;
+    let t2221 = t266 * t1370;
+    let t2222 = t264 + t2221;
+    w[1032] = t2222;
+    let t2224 = t264 - t2221;
+    w[1033] = t2224;
+    let t2226 = if t304 != 0.0 {
+        t2100 * t1368 + t311 * t2222
+    } else {
+        t2104 * t1368 + t311 * t2224
+    };
+    w[1034] = t2226;
+    let t2231 = if t338 != 0.0 {
+        t341 + t334 * t1383
+    } else {
+        if t358 != 0.0 { t360 + t354 * t1388 } else { 0.0 }
+    };
+    w[1035] = t2231;
+    let t2232 = if t270 != 0.0 {
+        if t283 != 0.0 { t2220 } else { t2226 }
+    } else {
+        t2231
+    };
+    w[1036] = t2232;
+    let t2233 = if t262 != 0.0 { t2232 } else { 0.0 };
+    w[1037] = t2233;
+    let t2234 = 2.0 * (t211 - t207 * t1319) - x[16] * t2219 - x[17] * t2233;
+    let t2238 = if t381 != 0.0 {
+        if t420 != 0.0 { t382 * t1408 - t422 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2239 = -t2238;
+    w[1038] = t2239;
+    let t2244 = if t612 != 0.0 { t615 + t476 * t1426 } else { t2238 };
+    w[1039] = t2244;
+    let t2246 = if t633 != 0.0 { t636 + t522 * t1435 } else { t2238 };
+    w[1040] = t2246;
+    let t2249 = t1 + t465 * t1446;
+    w[1041] = t2249;
+    let t2251 = if t497 != 0.0 {
+        let t2247 = if t458 != 0.0 { t2238 } else { t2239 };
+        -t2247
+    } else {
+        t488 * t1444 + t484 * t2249
+    };
+    w[1042] = t2251;
+    let t2253 = t462 * t1456 - t1;
+    w[1043] = t2253;
+    let t2255 = if t518 != 0.0 {
+        if t455 != 0.0 { t2238 } else { t2239 }
+    } else {
+        t511 * t1454 + t507 * t2253
+    };
+    let t2256 = -t2255;
+    w[1044] = t2256;
+    let t2263 = if t408 != 0.0 {
+        if t560 != 0.0 { t562 + t450 * t1401 } else { t2239 }
+    } else {
+        if t415 != 0.0 {
+            if t593 != 0.0 { t595 + t589 * t1418 } else { t2239 }
+        } else {
+            if t454 != 0.0 {
+                t2239
+            } else {
+                if t526 != 0.0 {
+                    t2244
+                } else {
+                    if t528 != 0.0 {
+                        t2246
+                    } else {
+                        if t545 != 0.0 {
+                            t2239
+                        } else {
+                            if t547 != 0.0 { t2251 } else { t2256 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1045] = t2263;
+    let t2264 = if t556 != 0.0 { t2263 } else { 0.0 };
+    w[1046] = t2264;
+    let t2268 = if t694 != 0.0 {
+        if t732 != 0.0 { t695 * t1481 - t734 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2269 = -t2268;
+    w[1047] = t2269;
+    let t2274 = if t924 != 0.0 { t927 + t788 * t1499 } else { t2268 };
+    w[1048] = t2274;
+    let t2276 = if t945 != 0.0 { t948 + t834 * t1508 } else { t2268 };
+    w[1049] = t2276;
+    let t2279 = t1 + t777 * t1519;
+    w[1050] = t2279;
+    let t2281 = if t809 != 0.0 {
+        let t2277 = if t770 != 0.0 { t2268 } else { t2269 };
+        -t2277
+    } else {
+        t800 * t1517 + t796 * t2279
+    };
+    w[1051] = t2281;
+    let t2283 = t774 * t1529 - t1;
+    w[1052] = t2283;
+    let t2285 = if t830 != 0.0 {
+        if t767 != 0.0 { t2268 } else { t2269 }
+    } else {
+        t823 * t1527 + t819 * t2283
+    };
+    let t2286 = -t2285;
+    w[1053] = t2286;
+    let t2293 = if t720 != 0.0 {
+        if t872 != 0.0 { t874 + t762 * t1474 } else { t2269 }
+    } else {
+        if t727 != 0.0 {
+            if t905 != 0.0 { t907 + t901 * t1491 } else { t2269 }
+        } else {
+            if t766 != 0.0 {
+                t2269
+            } else {
+                if t838 != 0.0 {
+                    t2274
+                } else {
+                    if t840 != 0.0 {
+                        t2276
+                    } else {
+                        if t857 != 0.0 {
+                            t2269
+                        } else {
+                            if t859 != 0.0 { t2281 } else { t2286 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1054] = t2293;
+    let t2294 = if t868 != 0.0 { t2293 } else { 0.0 };
+    w[1055] = t2294;
+    let t2298 = if t1006 != 0.0 {
+        if t1044 != 0.0 { t1007 * t1554 - t1046 } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t2299 = -t2298;
+    w[1056] = t2299;
+    let t2304 = if t1236 != 0.0 { t1239 + t1100 * t1572 } else { t2298 };
+    w[1057] = t2304;
+    let t2306 = if t1257 != 0.0 { t1260 + t1146 * t1581 } else { t2298 };
+    w[1058] = t2306;
+    let t2309 = t1 + t1089 * t1592;
+    w[1059] = t2309;
+    let t2311 = if t1121 != 0.0 {
+        let t2307 = if t1082 != 0.0 { t2298 } else { t2299 };
+        -t2307
+    } else {
+        t1112 * t1590 + t1108 * t2309
+    };
+    w[1060] = t2311;
+    let t2313 = t1086 * t1602 - t1;
+    w[1061] = t2313;
+    let t2315 = if t1142 != 0.0 {
+        if t1079 != 0.0 { t2298 } else { t2299 }
+    } else {
+        t1135 * t1600 + t1131 * t2313
+    };
+    let t2316 = -t2315;
+    w[1062] = t2316;
+    let t2323 = if t1032 != 0.0 {
+        if t1184 != 0.0 { t1186 + t1074 * t1547 } else { t2299 }
+    } else {
+        if t1039 != 0.0 {
+            if t1217 != 0.0 { t1219 + t1213 * t1564 } else { t2299 }
+        } else {
+            if t1078 != 0.0 {
+                t2299
+            } else {
+                if t1150 != 0.0 {
+                    t2304
+                } else {
+                    if t1152 != 0.0 {
+                        t2306
+                    } else {
+                        if t1169 != 0.0 {
+                            t2299
+                        } else {
+                            if t1171 != 0.0 { t2311 } else { t2316 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1063] = t2323;
+    let t2324 = if t1180 != 0.0 { t2323 } else { 0.0 };
+    w[1064] = t2324;
+    out[30] = t2234 - x[18] * t2264 - x[19] * t2294 - x[20] * t2324;
+    let t2325 = t17 * t1620;
+    w[1065] = t2325;
+    let t2328 = if t78 != 0.0 { t74 * t1628 } else { 0.0 };
+    w[1066] = t2328;
+    let t2329 = if t8 != 0.0 { if t24 != 0.0 { t2325 } else { 0.0 } } else { t2328 };
+    w[1067] = t2329;
+    let t2330 = if p[15] != 0.0 { t2329 } else { 0.0 };
+    w[1068] = t2330;
+    let t2331 = t276 * t1639;
+    w[1069] = t2331;
+    let t2334 = if t338 != 0.0 { t334 * t1647 } else { 0.0 };
+    w[1070] = t2334;
+    let t2335 = if t270 != 0.0 { if t283 != 0.0 { t2331 } else { 0.0 } } else { t2334 };
+    w[1071] = t2335;
+    let t2336 = if t262 != 0.0 { t2335 } else { 0.0 };
+    w[1072] = t2336;
+    let t2338 = if t612 != 0.0 { t476 * t1658 } else { 0.0 };
+    w[1073] = t2338;
+    let t2340 = if t633 != 0.0 { t522 * t1666 } else { 0.0 };
+    w[1074] = t2340;
+    let t2345 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
+            0.0
+        } else {
+            if t454 != 0.0 {
+                0.0
+            } else {
+                if t526 != 0.0 { t2338 } else { if t528 != 0.0 { t2340 } else { 0.0 } }
+            }
+        }
+    };
+    w[1075] = t2345;
+    let t2346 = if t556 != 0.0 { t2345 } else { 0.0 };
+    w[1076] = t2346;
+    let t2348 = if t924 != 0.0 { t788 * t1681 } else { 0.0 };
+    w[1077] = t2348;
+    let t2350 = if t945 != 0.0 { t834 * t1689 } else { 0.0 };
+    w[1078] = t2350;
+    let t2355 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 { t2348 } else { if t840 != 0.0 { t2350 } else { 0.0 } }
+            }
+        }
+    };
+    w[1079] = t2355;
+    let t2356 = if t868 != 0.0 { t2355 } else { 0.0 };
+    w[1080] = t2356;
+    let t2357 = -(x[16] * t2330) - x[17] * t2336 - x[18] * t2346 - x[19] * t2356;
+    let t2359 = if t1236 != 0.0 { t1100 * t1705 } else { 0.0 };
+    w[1081] = t2359;
+    let t2361 = if t1257 != 0.0 { t1146 * t1713 } else { 0.0 };
+    w[1082] = t2361;
+    let t2366 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 { t2359 } else { if t1152 != 0.0 { t2361 } else { 0.0 } }
+            }
+        }
+    };
+    w[1083] = t2366;
+    let t2367 = if t1180 != 0.0 { t2366 } else { 0.0 };
+    w[1084] = t2367;
+    out[31] = t2357 - x[20] * t2367;
+    let t2368 = t28 + t17 * t1728;
+    w[1085] = t2368;
+    let t2371 = if t78 != 0.0 { t80 + t74 * t1736 } else { 0.0 };
+    w[1086] = t2371;
+    let t2372 = if t8 != 0.0 { if t24 != 0.0 { t2368 } else { 0.0 } } else { t2371 };
+    w[1087] = t2372;
+    let t2373 = if p[15] != 0.0 { t2372 } else { 0.0 };
+    w[1088] = t2373;
+    let t2374 = t287 + t276 * t1747;
+    w[1089] = t2374;
+    let t2377 = if t338 != 0.0 { t340 + t334 * t1755 } else { 0.0 };
+    w[1090] = t2377;
+    let t2378 = if t270 != 0.0 { if t283 != 0.0 { t2374 } else { 0.0 } } else { t2377 };
+    w[1091] = t2378;
+    let t2379 = if t262 != 0.0 { t2378 } else { 0.0 };
+    w[1092] = t2379;
+    let t2381 = if t612 != 0.0 { t614 + t476 * t1766 } else { 0.0 };
+    w[1093] = t2381;
+    let t2383 = if t633 != 0.0 { t635 + t522 * t1774 } else { 0.0 };
+    w[1094] = t2383;
+    let t2388 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
+            0.0
+        } else {
+            if t454 != 0.0 {
+                0.0
+            } else {
+                if t526 != 0.0 { t2381 } else { if t528 != 0.0 { t2383 } else { 0.0 } }
+            }
+        }
+    };
+    w[1095] = t2388;
+    let t2389 = if t556 != 0.0 { t2388 } else { 0.0 };
+    w[1096] = t2389;
+    let t2391 = if t924 != 0.0 { t926 + t788 * t1789 } else { 0.0 };
+    w[1097] = t2391;
+    let t2393 = if t945 != 0.0 { t947 + t834 * t1797 } else { 0.0 };
+    w[1098] = t2393;
+    let t2398 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 { t2391 } else { if t840 != 0.0 { t2393 } else { 0.0 } }
+            }
+        }
+    };
+    w[1099] = t2398;
+    let t2399 = if t868 != 0.0 { t2398 } else { 0.0 };
+    w[1100] = t2399;
+    let t2400 = -(x[16] * t2373) - x[17] * t2379 - x[18] * t2389 - x[19] * t2399;
+    let t2402 = if t1236 != 0.0 { t1238 + t1100 * t1813 } else { 0.0 };
+    w[1101] = t2402;
+    let t2404 = if t1257 != 0.0 { t1259 + t1146 * t1821 } else { 0.0 };
+    w[1102] = t2404;
+    let t2409 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 { t2402 } else { if t1152 != 0.0 { t2404 } else { 0.0 } }
+            }
+        }
+    };
+    w[1103] = t2409;
+    let t2410 = if t1180 != 0.0 { t2409 } else { 0.0 };
+    w[1104] = t2410;
+    out[32] = t2400 - x[20] * t2410;
+    let t2411 = t17 * t28;
+    w[1105] = t2411;
+    let t2414 = if t46 != 0.0 { t53 * t2043 } else { t53 * t2046 };
+    w[1106] = t2414;
+    let t2419 = if t78 != 0.0 {
+        t74 * t80
+    } else {
+        if t98 != 0.0 { t94 * t100 } else { 0.0 }
+    };
+    w[1107] = t2419;
+    let t2420 = if t8 != 0.0 { if t24 != 0.0 { t2411 } else { t2414 } } else { t2419 };
+    w[1108] = t2420;
+    let t2421 = if p[15] != 0.0 { t2420 } else { 0.0 };
+    w[1109] = t2421;
+    out[34] = -t2421;
+    let t2422 = t276 * t287;
+    w[1110] = t2422;
+    let t2425 = if t304 != 0.0 { t311 * t2100 } else { t311 * t2104 };
+    w[1111] = t2425;
+    let t2430 = if t338 != 0.0 {
+        t334 * t340
+    } else {
+        if t358 != 0.0 { t354 * t360 } else { 0.0 }
+    };
+    w[1112] = t2430;
+    let t2431 = if t270 != 0.0 {
+        if t283 != 0.0 { t2422 } else { t2425 }
+    } else {
+        t2430
+    };
+    w[1113] = t2431;
+    let t2432 = if t262 != 0.0 { t2431 } else { 0.0 };
+    w[1114] = t2432;
+    out[35] = -t2432;
+    let t2438 = if t612 != 0.0 { t476 * t614 } else { t442 };
+    w[1115] = t2438;
+    let t2440 = if t633 != 0.0 { t522 * t635 } else { t442 };
+    w[1116] = t2440;
+    let t2441 = -t519;
+    w[1117] = t2441;
+    let t2448 = if t408 != 0.0 {
+        if t560 != 0.0 { t450 * t562 } else { t443 }
+    } else {
+        if t415 != 0.0 {
+            if t593 != 0.0 { t589 * t595 } else { t443 }
+        } else {
+            if t454 != 0.0 {
+                t443
+            } else {
+                if t526 != 0.0 {
+                    t2438
+                } else {
+                    if t528 != 0.0 {
+                        t2440
+                    } else {
+                        if t545 != 0.0 {
+                            t443
+                        } else {
+                            if t547 != 0.0 { t498 } else { t2441 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1118] = t2448;
+    let t2449 = if t556 != 0.0 { t2448 } else { 0.0 };
+    w[1119] = t2449;
+    out[36] = -t2449;
+    let t2455 = if t924 != 0.0 { t788 * t926 } else { t754 };
+    w[1120] = t2455;
+    let t2457 = if t945 != 0.0 { t834 * t947 } else { t754 };
+    w[1121] = t2457;
+    let t2458 = -t831;
+    w[1122] = t2458;
+    let t2465 = if t720 != 0.0 {
+        if t872 != 0.0 { t762 * t874 } else { t755 }
+    } else {
+        if t727 != 0.0 {
+            if t905 != 0.0 { t901 * t907 } else { t755 }
+        } else {
+            if t766 != 0.0 {
+                t755
+            } else {
+                if t838 != 0.0 {
+                    t2455
+                } else {
+                    if t840 != 0.0 {
+                        t2457
+                    } else {
+                        if t857 != 0.0 {
+                            t755
+                        } else {
+                            if t859 != 0.0 { t810 } else { t2458 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1123] = t2465;
+    let t2466 = if t868 != 0.0 { t2465 } else { 0.0 };
+    w[1124] = t2466;
+    out[37] = -t2466;
+    let t2472 = if t1236 != 0.0 { t1100 * t1238 } else { t1066 };
+    w[1125] = t2472;
+    let t2474 = if t1257 != 0.0 { t1146 * t1259 } else { t1066 };
+    w[1126] = t2474;
+    let t2475 = -t1143;
+    w[1127] = t2475;
+    let t2482 = if t1032 != 0.0 {
+        if t1184 != 0.0 { t1074 * t1186 } else { t1067 }
+    } else {
+        if t1039 != 0.0 {
+            if t1217 != 0.0 { t1213 * t1219 } else { t1067 }
+        } else {
+            if t1078 != 0.0 {
+                t1067
+            } else {
+                if t1150 != 0.0 {
+                    t2472
+                } else {
+                    if t1152 != 0.0 {
+                        t2474
+                    } else {
+                        if t1169 != 0.0 {
+                            t1067
+                        } else {
+                            if t1171 != 0.0 { t1122 } else { t2475 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[1128] = t2482;
+    let t2483 = if t1180 != 0.0 { t2482 } else { 0.0 };
+    w[1129] = t2483;
+    out[38] = -t2483;
+    out[39] = x[14] * 2.0;
+    let t2484 = t276 * t1927;
+    w[1130] = t2484;
+    let t2485 = t307 + t266 * t1934;
+    w[1131] = t2485;
+    let t2487 = -t2485;
+    w[1132] = t2487;
+    let t2489 = if t304 != 0.0 {
+        t2100 * t1932 + t311 * t2485
+    } else {
+        t2104 * t1932 + t311 * t2487
+    };
+    w[1133] = t2489;
+    let t2494 = if t338 != 0.0 {
+        t334 * t1948
+    } else {
+        if t358 != 0.0 { t354 * t1953 } else { 0.0 }
+    };
+    w[1134] = t2494;
+    let t2495 = if t270 != 0.0 {
+        if t283 != 0.0 { t2484 } else { t2489 }
+    } else {
+        t2494
+    };
+    w[1135] = t2495;
+    let t2496 = if t262 != 0.0 { t2495 } else { 0.0 };
+    w[1136] = t2496;
+    out[40] = -(x[17] * t2496);
+    let t2497 = t1921 + t276 * t1966;
+    w[1137] = t2497;
+    let t2498 = t266 * t1973;
+    let t2499 = t2498 - t264;
+    w[1138] = t2499;
+    let t2501 = -(t264 + t2498);
+    w[1139] = t2501;
+    let t2503 = if t304 != 0.0 {
+        t2100 * t1971 + t311 * t2499
+    } else {
+        t2104 * t1971 + t311 * t2501
+    };
+    w[1140] = t2503;
+    let t2508 = if t338 != 0.0 {
+        t1942 + t334 * t1985
+    } else {
+        if t358 != 0.0 { t354 * t1990 - t360 } else { 0.0 }
+    };
+    w[1141] = t2508;
+    let t2509 = if t270 != 0.0 {
+        if t283 != 0.0 { t2497 } else { t2503 }
+    } else {
+        t2508
+    };
+    w[1142] = t2509;
+    let t2510 = if t262 != 0.0 { t2509 } else { 0.0 };
+    w[1143] = t2510;
+    out[41] = -(x[17] * t2510);
+    let t2511 = t276 * t2003;
+    w[1144] = t2511;
+    let t2514 = if t338 != 0.0 { t334 * t2012 } else { 0.0 };
+    w[1145] = t2514;
+    let t2515 = if t270 != 0.0 { if t283 != 0.0 { t2511 } else { 0.0 } } else { t2514 };
+    w[1146] = t2515;
+    let t2516 = if t262 != 0.0 { t2515 } else { 0.0 };
+    w[1147] = t2516;
+    out[42] = -(x[17] * t2516);
+    let t2517 = t276 * t2024 - t287;
+    w[1148] = t2517;
+    let t2520 = if t338 != 0.0 { t334 * t2033 - t340 } else { 0.0 };
+    w[1149] = t2520;
+    let t2521 = if t270 != 0.0 { if t283 != 0.0 { t2517 } else { 0.0 } } else { t2520 };
+    w[1150] = t2521;
+    let t2522 = if t262 != 0.0 { t2521 } else { 0.0 };
+    w[1151] = t2522;
+    out[43] = -(x[17] * t2522);
+    out[44] = p[137] * 2.0;
+    let t2523: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
+    w[1152] = t2523;
+    out[45] = -t2523;
+    let t2524: f64 = if t262 != 0.0 { 1.0 } else { 0.0 };
+    w[1153] = t2524;
+    out[46] = -t2524;
+    let t2525 = p[149] * p[158];
+    w[1154] = t2525;
+    let t2526 = p[134] * t2 - t26;
+    w[1155] = t2526;
+    let t2527 = -t39;
+    w[1156] = t2527;
+    let t2529 = t11 * t2414 + t15 * t1837;
+    w[1157] = t2529;
+    let t2530 = t11 * t2049 + t15 * t71;
+    w[1158] = t2530;
+    let t2533 = 4.0 * t2 - t77;
+    w[1159] = t2533;
+    let t2534 = -t90;
+    w[1160] = t2534;
+    let t2536 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t42 + t1833 * t2527
+        } else {
+            t2529 * t2049 + t2414 * t2530
+        }
+    } else {
+        t2533 * t112 + t1842 * t2534
+    };
+    let t2537 = p[136] * t2536;
+    w[1161] = t2537;
+    let t2542 = if t8 != 0.0 {
+        if t24 != 0.0 { t1833 * t2526 } else { t2414 * t2529 - t11 }
+    } else {
+        t1842 * t2533
+    };
+    let t2543 = x[9] + p[136] * t2542;
+    w[1162] = t2543;
+    let t2548 = if t8 != 0.0 {
+        if t24 != 0.0 { t2411 * t2526 } else { t1837 * t2529 - t15 }
+    } else {
+        t2419 * t2533
+    };
+    let t2549 = x[10] + p[136] * t2548;
+    w[1163] = t2549;
+    let t2554 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t2040 + t2411 * t2527
+        } else {
+            t2529 * t71 + t1837 * t2530
+        }
+    } else {
+        t2533 * t2054 + t2419 * t2534
+    };
+    let t2555 = p[136] * t2554;
+    w[1164] = t2555;
+    let t2558 = if p[15] != 0.0 {
+        let t2556 = t1845 * t2537 + t2543 * t115 + (t2549 * t2055 + t2420 * t2555);
+        -t2556
+    } else {
+        0.0
+    };
+    let t2559 = t2558 + (x[13] * t116 + x[14] * t2056);
+    w[1165] = t2559;
+    out[48] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2559 } else { 0.0 }
+    } else {
+        x[16] * t2559
+    };
+    let t2562 = -t120;
+    w[1166] = t2562;
+    let t2564 = t11 * t2063 + t15 * t134;
+    w[1167] = t2564;
+    let t2567 = -t139;
+    w[1168] = t2567;
+    let t2569 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t123 + t1833 * t2562
+        } else {
+            t2529 * t2063 + t2414 * t2564
+        }
+    } else {
+        t2533 * t149 + t1842 * t2567
+    };
+    let t2570 = p[136] * t2569;
+    w[1169] = t2570;
+    let t2575 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t2057 + t2411 * t2562
+        } else {
+            t2529 * t134 + t1837 * t2564
+        }
+    } else {
+        t2533 * t2068 + t2419 * t2567
+    };
+    let t2576 = p[136] * t2575;
+    w[1170] = t2576;
+    let t2579 = if p[15] != 0.0 {
+        let t2577 = t1845 * t2570 + t2543 * t152 + (t2549 * t2069 + t2420 * t2576);
+        -t2577
+    } else {
+        0.0
+    };
+    let t2580 = t2579 + (x[13] * t153 + x[14] * t2070);
+    w[1171] = t2580;
+    out[49] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2580 } else { 0.0 }
+    } else {
+        x[16] * t2580
+    };
+    let t2583 = -t162;
+    w[1172] = t2583;
+    let t2585 = t2414 * t156 + t1837 * t158;
+    w[1173] = t2585;
+    let t2588 = -t172;
+    w[1174] = t2588;
+    let t2590 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t165 + t1833 * t2583 } else { t155 + t2414 * t2585 }
+    } else {
+        t2533 * t176 + t1842 * t2588
+    };
+    let t2591 = p[136] * t2590;
+    w[1175] = t2591;
+    let t2596 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t2071 + t2411 * t2583 } else { t10 + t1837 * t2585 }
+    } else {
+        t2533 * t2074 + t2419 * t2588
+    };
+    let t2597 = p[136] * t2596;
+    w[1176] = t2597;
+    let t2600 = if p[15] != 0.0 {
+        let t2598 = t1845 * t2591 + t2543 * t179 + (t2549 * t2075 + t2420 * t2597);
+        -t2598
+    } else {
+        0.0
+    };
+    let t2601 = t2600 + (x[13] * t180 + x[14] * t2076);
+    w[1177] = t2601;
+    out[50] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2601 } else { 0.0 }
+    } else {
+        x[16] * t2601
+    };
+    let t2604 = -t186;
+    w[1178] = t2604;
+    let t2606 = t2414 * t181 + t1837 * t154;
+    w[1179] = t2606;
+    let t2609 = -t196;
+    w[1180] = t2609;
+    let t2611 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t189 + t1833 * t2604 } else { t9 + t2414 * t2606 }
+    } else {
+        t2533 * t200 + t1842 * t2609
+    };
+    let t2612 = p[136] * t2611;
+    w[1181] = t2612;
+    let t2617 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t2077 + t2411 * t2604 } else { t14 + t1837 * t2606 }
+    } else {
+        t2533 * t2080 + t2419 * t2609
+    };
+    let t2618 = p[136] * t2617;
+    w[1182] = t2618;
+    let t2621 = if p[15] != 0.0 {
+        let t2619 = t1845 * t2612 + t2543 * t203 + (t2549 * t2081 + t2420 * t2618);
+        -t2619
+    } else {
+        0.0
+    };
+    let t2622 = t2621 + (x[13] * t204 + x[14] * t2082);
+    w[1183] = t2622;
+    out[51] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2622 } else { 0.0 }
+    } else {
+        x[16] * t2622
+    };
+    let t2625 = -t226;
+    w[1184] = t2625;
+    let t2627 = t11 * t2089 + t15 * t241;
+    w[1185] = t2627;
+    let t2630 = -t247;
+    w[1186] = t2630;
+    let t2632 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t229 + t1833 * t2625
+        } else {
+            t2529 * t2089 + t2414 * t2627
+        }
+    } else {
+        t2533 * t257 + t1842 * t2630
+    };
+    let t2633 = p[136] * t2632;
+    w[1187] = t2633;
+    let t2638 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t2083 + t2411 * t2625
+        } else {
+            t2529 * t241 + t1837 * t2627
+        }
+    } else {
+        t2533 * t2094 + t2419 * t2630
+    };
+    let t2639 = p[136] * t2638;
+    w[1188] = t2639;
+    let t2642 = if p[15] != 0.0 {
+        let t2640 = t1845 * t2633 + t2543 * t260 + (t2549 * t2095 + t2420 * t2639);
+        -t2640
+    } else {
+        0.0
+    };
+    let t2643 = t2642 + (x[13] * t261 + x[14] * t2096);
+    w[1189] = t2643;
+    out[52] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2643 } else { 0.0 }
+    } else {
+        x[16] * t2643
+    };
+    let t2646 = -t1323;
+    w[1190] = t2646;
+    let t2648 = t11 * t2212 + t15 * t1338;
+    w[1191] = t2648;
+    let t2651 = -t1343;
+    w[1192] = t2651;
+    let t2653 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t1326 + t1833 * t2646
+        } else {
+            t2529 * t2212 + t2414 * t2648
+        }
+    } else {
+        t2533 * t1353 + t1842 * t2651
+    };
+    let t2654 = p[136] * t2653;
+    w[1193] = t2654;
+    let t2659 = if t8 != 0.0 {
+        if t24 != 0.0 {
+            t2526 * t2206 + t2411 * t2646
+        } else {
+            t2529 * t1338 + t1837 * t2648
+        }
+    } else {
+        t2533 * t2217 + t2419 * t2651
+    };
+    let t2660 = p[136] * t2659;
+    w[1194] = t2660;
+    let t2663 = if p[15] != 0.0 {
+        let t2661 = t1845 * t2654 + t2543 * t1356 + (t2549 * t2218 + t2420 * t2660);
+        -t2661
+    } else {
+        0.0
+    };
+    let t2664 = t2663 + (x[13] * t1357 + x[14] * t2219);
+    w[1195] = t2664;
+    out[53] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2664 } else { 0.0 }
+    } else {
+        x[16] * t2664
+    };
+    let t2667 = -t1618;
+    w[1196] = t2667;
+    let t2671 = -t1626;
+    w[1197] = t2671;
+    let t2673 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t1621 + t1833 * t2667 } else { t2414 * t2414 - 1.0 }
+    } else {
+        t2533 * t1630 + t1842 * t2671
+    };
+    let t2674 = 1.0 + p[136] * t2673;
+    w[1198] = t2674;
+    let t2676 = t1837 * t2414;
+    let t2679 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t2325 + t2411 * t2667 } else { t2676 }
+    } else {
+        t2533 * t2328 + t2419 * t2671
+    };
+    let t2680 = p[136] * t2679;
+    w[1199] = t2680;
+    let t2683 = if p[15] != 0.0 {
+        let t2681 = t1845 * t2674 + t2543 * t1633 + (t2549 * t2329 + t2420 * t2680);
+        -t2681
+    } else {
+        0.0
+    };
+    let t2684 = t2683 + (x[13] * t1634 + x[14] * t2330);
+    w[1200] = t2684;
+    out[54] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2684 } else { 0.0 }
+    } else {
+        x[16] * t2684
+    };
+    let t2687 = -t1726;
+    w[1201] = t2687;
+    let t2690 = -t1734;
+    w[1202] = t2690;
+    let t2692 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t1729 + t1833 * t2687 } else { t2676 }
+    } else {
+        t2533 * t1738 + t1842 * t2690
+    };
+    let t2693 = p[136] * t2692;
+    w[1203] = t2693;
+    let t2698 = if t8 != 0.0 {
+        if t24 != 0.0 { t2526 * t2368 + t2411 * t2687 } else { t1837 * t1837 - 1.0 }
+    } else {
+        t2533 * t2371 + t2419 * t2690
+    };
+    let t2699 = 1.0 + p[136] * t2698;
+    w[1204] = t2699;
+    let t2702 = if p[15] != 0.0 {
+        let t2700 = t1845 * t2693 + t2543 * t1741 + (t2549 * t2372 + t2420 * t2699);
+        -t2700
+    } else {
+        0.0
+    };
+    let t2703 = t2702 + (x[13] * t1742 + x[14] * t2373);
+    w[1205] = t2703;
+    out[55] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2703 } else { 0.0 }
+    } else {
+        x[16] * t2703
+    };
+    out[56] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t1846 } else { 0.0 }
+    } else {
+        x[16] * t1846
+    };
+    out[57] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2421 } else { 0.0 }
+    } else {
+        x[16] * t2421
+    };
+    out[58] = if t2525 != 0.0 {
+        if p[159] != 0.0 { t2523 } else { 0.0 }
+    } else {
+        x[16] * t2523
+    };
+    out[59] = if t2525 != 0.0 {
+        if p[159] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t2714 = if p[15] != 0.0 { -(t2543 * t1845 + t2420 * t2549) } else { 1.0 };
+        t2714 + (x[13] * t1846 + x[14] * t2421 + x[15] * t2523)
+    };
+    let t2716 = p[149] * p[160];
+    w[1206] = t2716;
+    let t2717 = p[134] * t264 - t285;
+    w[1207] = t2717;
+    let t2718 = -t297;
+    w[1208] = t2718;
+    let t2720 = t271 * t2425 + t274 * t1851;
+    w[1209] = t2720;
+    let t2721 = t271 * t2107 + t274 * t329;
+    w[1210] = t2721;
+    let t2724 = 4.0 * t264 - t337;
+    w[1211] = t2724;
+    let t2725 = -t350;
+    w[1212] = t2725;
+    let t2727 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t300 + t1847 * t2718
+        } else {
+            t2720 * t2107 + t2425 * t2721
+        }
+    } else {
+        t2724 * t372 + t1856 * t2725
+    };
+    let t2728 = p[136] * t2727;
+    w[1213] = t2728;
+    let t2733 = if t270 != 0.0 {
+        if t283 != 0.0 { t1847 * t2717 } else { t2425 * t2720 - t271 }
+    } else {
+        t1856 * t2724
+    };
+    let t2734 = x[9] + p[136] * t2733;
+    w[1214] = t2734;
+    let t2739 = if t270 != 0.0 {
+        if t283 != 0.0 { t2422 * t2717 } else { t1851 * t2720 - t274 }
+    } else {
+        t2430 * t2724
+    };
+    let t2740 = x[10] + p[136] * t2739;
+    w[1215] = t2740;
+    let t2745 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t2097 + t2422 * t2718
+        } else {
+            t2720 * t329 + t1851 * t2721
+        }
+    } else {
+        t2724 * t2112 + t2430 * t2725
+    };
+    let t2746 = p[136] * t2745;
+    w[1216] = t2746;
+    let t2749 = if t262 != 0.0 {
+        let t2747 = t1859 * t2728 + t2734 * t375 + (t2740 * t2113 + t2431 * t2746);
+        -t2747
+    } else {
+        0.0
+    };
+    let t2750 = t2749 + (x[13] * t376 + x[14] * t2114);
+    w[1217] = t2750;
+    out[60] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2750 } else { 0.0 }
+    } else {
+        x[17] * t2750
+    };
+}
+/// Part 3 of [`human_jac_hess`] (its statements 1800..2400).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn human_jac_hess_part_3(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t0 = w[0];
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t9 = w[6];
+    let t11 = w[8];
+    let t12 = w[9];
+    let t13 = w[10];
+    let t14 = w[11];
+    let t15 = w[12];
+    let t16 = w[13];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t26 = w[16];
+    let t27 = w[17];
+    let t28 = w[18];
+    let t29 = w[19];
+    let t31 = w[21];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t39 = w[26];
+    let t40 = w[27];
+    let t41 = w[28];
+    let t42 = w[29];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t52 = w[33];
+    let t53 = w[34];
+    let t54 = w[35];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t57 = w[38];
+    let t58 = w[39];
+    let t59 = w[40];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t63 = w[43];
+    let t65 = w[44];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t69 = w[47];
+    let t71 = w[48];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t77 = w[51];
+    let t78 = w[52];
+    let t79 = w[53];
+    let t80 = w[54];
+    let t82 = w[56];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t90 = w[61];
+    let t91 = w[62];
+    let t92 = w[63];
+    let t94 = w[64];
+    let t97 = w[65];
+    let t98 = w[66];
+    let t99 = w[67];
+    let t100 = w[68];
+    let t101 = w[69];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t107 = w[74];
+    let t108 = w[75];
+    let t109 = w[76];
+    let t112 = w[77];
+    let t114 = w[78];
+    let t116 = w[80];
+    let t120 = w[81];
+    let t121 = w[82];
+    let t122 = w[83];
+    let t123 = w[84];
+    let t125 = w[85];
+    let t126 = w[86];
+    let t127 = w[87];
+    let t129 = w[88];
+    let t130 = w[89];
+    let t132 = w[90];
+    let t134 = w[91];
+    let t139 = w[92];
+    let t140 = w[93];
+    let t141 = w[94];
+    let t144 = w[95];
+    let t145 = w[96];
+    let t146 = w[97];
+    let t149 = w[98];
+    let t151 = w[99];
+    let t153 = w[101];
+    let t154 = w[102];
+    let t156 = w[104];
+    let t158 = w[105];
+    let t162 = w[106];
+    let t163 = w[107];
+    let t164 = w[108];
+    let t165 = w[109];
+    let t172 = w[110];
+    let t173 = w[111];
+    let t174 = w[112];
+    let t176 = w[113];
+    let t178 = w[114];
+    let t181 = w[117];
+    let t186 = w[118];
+    let t226 = w[141];
+    let t231 = w[145];
+    let t262 = w[163];
+    let t263 = w[164];
+    let t264 = w[165];
+    let t266 = w[166];
+    let t267 = w[167];
+    let t270 = w[168];
+    let t271 = w[169];
+    let t272 = w[170];
+    let t273 = w[171];
+    let t274 = w[172];
+    let t275 = w[173];
+    let t276 = w[174];
+    let t283 = w[175];
+    let t287 = w[178];
+    let t297 = w[185];
+    let t315 = w[197];
+    let t316 = w[198];
+    let t354 = w[225];
+    let t408 = w[247];
+    let t415 = w[249];
+    let t434 = w[255];
+    let t443 = w[258];
+    let t454 = w[260];
+    let t463 = w[264];
+    let t466 = w[266];
+    let t471 = w[270];
+    let t474 = w[273];
+    let t498 = w[281];
+    let t499 = w[282];
+    let t521 = w[291];
+    let t526 = w[293];
+    let t528 = w[294];
+    let t545 = w[295];
+    let t547 = w[296];
+    let t556 = w[297];
+    let t586 = w[318];
+    let t628 = w[345];
+    let t649 = w[359];
+    let t666 = w[369];
+    let t680 = w[379];
+    let t689 = w[381];
+    let t690 = w[382];
+    let t720 = w[391];
+    let t727 = w[395];
+    let t746 = w[402];
+    let t755 = w[405];
+    let t766 = w[408];
+    let t775 = w[414];
+    let t778 = w[242];
+    let t783 = w[271];
+    let t786 = w[386];
+    let t810 = w[411];
+    let t811 = w[412];
+    let t833 = w[424];
+    let t838 = w[426];
+    let t840 = w[427];
+    let t857 = w[428];
+    let t859 = w[429];
+    let t868 = w[430];
+    let t898 = w[451];
+    let t940 = w[478];
+    let t961 = w[492];
+    let t978 = w[502];
+    let t992 = w[512];
+    let t1001 = w[514];
+    let t1002 = w[515];
+    let t1032 = w[519];
+    let t1039 = w[521];
+    let t1058 = w[527];
+    let t1067 = w[530];
+    let t1078 = w[532];
+    let t1087 = w[536];
+    let t1090 = w[538];
+    let t1095 = w[541];
+    let t1098 = w[543];
+    let t1122 = w[551];
+    let t1123 = w[552];
+    let t1145 = w[561];
+    let t1150 = w[563];
+    let t1152 = w[564];
+    let t1169 = w[565];
+    let t1171 = w[566];
+    let t1180 = w[567];
+    let t1210 = w[588];
+    let t1252 = w[615];
+    let t1273 = w[629];
+    let t1290 = w[639];
+    let t1304 = w[649];
+    let t1313 = w[651];
+    let t1314 = w[652];
+    let t1323 = w[655];
+    let t1328 = w[659];
+    let t1361 = w[676];
+    let t1364 = w[679];
+    let t1366 = w[680];
+    let t1376 = w[686];
+    let t1381 = w[687];
+    let t1391 = w[693];
+    let t1394 = w[695];
+    let t1395 = w[696];
+    let t1411 = w[703];
+    let t1428 = w[710];
+    let t1437 = w[714];
+    let t1449 = w[719];
+    let t1459 = w[724];
+    let t1468 = w[726];
+    let t1469 = w[727];
+    let t1484 = w[734];
+    let t1501 = w[741];
+    let t1510 = w[745];
+    let t1522 = w[750];
+    let t1532 = w[755];
+    let t1541 = w[757];
+    let t1542 = w[758];
+    let t1557 = w[765];
+    let t1574 = w[772];
+    let t1583 = w[776];
+    let t1595 = w[781];
+    let t1605 = w[786];
+    let t1614 = w[788];
+    let t1615 = w[789];
+    let t1618 = w[790];
+    let t1637 = w[100];
+    let t1640 = w[127];
+    let t1645 = w[132];
+    let t1649 = w[161];
+    let t1652 = w[208];
+    let t1653 = w[210];
+    let t1660 = w[257];
+    let t1668 = w[403];
+    let t1675 = w[422];
+    let t1676 = w[469];
+    let t1683 = w[559];
+    let t1691 = w[796];
+    let t1698 = w[798];
+    let t1699 = w[799];
+    let t1707 = w[803];
+    let t1715 = w[807];
+    let t1722 = w[809];
+    let t1723 = w[810];
+    let t1726 = w[811];
+    let t1745 = w[821];
+    let t1748 = w[824];
+    let t1753 = w[825];
+    let t1757 = w[828];
+    let t1760 = w[830];
+    let t1761 = w[831];
+    let t1768 = w[835];
+    let t1776 = w[839];
+    let t1783 = w[841];
+    let t1784 = w[842];
+    let t1791 = w[846];
+    let t1799 = w[850];
+    let t1806 = w[852];
+    let t1807 = w[853];
+    let t1815 = w[857];
+    let t1823 = w[861];
+    let t1830 = w[863];
+    let t1831 = w[864];
+    let t1833 = w[865];
+    let t1837 = w[866];
+    let t1842 = w[867];
+    let t1844 = w[868];
+    let t1846 = w[869];
+    let t1847 = w[870];
+    let t1851 = w[871];
+    let t1856 = w[872];
+    let t1859 = w[874];
+    let t1860 = w[875];
+    let t1866 = w[876];
+    let t1869 = w[877];
+    let t1879 = w[879];
+    let t1880 = w[880];
+    let t1886 = w[881];
+    let t1889 = w[882];
+    let t1899 = w[884];
+    let t1900 = w[885];
+    let t1906 = w[886];
+    let t1909 = w[887];
+    let t1919 = w[889];
+    let t1920 = w[890];
+    let t1925 = w[891];
+    let t1928 = w[894];
+    let t1930 = w[895];
+    let t1940 = w[901];
+    let t1946 = w[902];
+    let t1956 = w[908];
+    let t1959 = w[910];
+    let t1960 = w[911];
+    let t1964 = w[912];
+    let t1967 = w[915];
+    let t1969 = w[916];
+    let t1978 = w[922];
+    let t1983 = w[923];
+    let t1993 = w[929];
+    let t1996 = w[931];
+    let t1997 = w[932];
+    let t1998 = w[933];
+    let t2001 = w[934];
+    let t2004 = w[937];
+    let t2010 = w[938];
+    let t2014 = w[941];
+    let t2017 = w[943];
+    let t2018 = w[944];
+    let t2019 = w[945];
+    let t2022 = w[946];
+    let t2025 = w[949];
+    let t2031 = w[950];
+    let t2035 = w[953];
+    let t2038 = w[955];
+    let t2039 = w[956];
+    let t2040 = w[957];
+    let t2043 = w[958];
+    let t2044 = w[959];
+    let t2046 = w[960];
+    let t2047 = w[961];
+    let t2049 = w[962];
+    let t2054 = w[963];
+    let t2055 = w[964];
+    let t2056 = w[965];
+    let t2057 = w[966];
+    let t2059 = w[967];
+    let t2061 = w[968];
+    let t2063 = w[969];
+    let t2068 = w[970];
+    let t2069 = w[971];
+    let t2070 = w[972];
+    let t2071 = w[973];
+    let t2074 = w[974];
+    let t2075 = w[975];
+    let t2120 = w[997];
+    let t2125 = w[998];
+    let t2127 = w[999];
+    let t2132 = w[1001];
+    let t2137 = w[1003];
+    let t2144 = w[1004];
+    let t2145 = w[1005];
+    let t2150 = w[1006];
+    let t2155 = w[1007];
+    let t2157 = w[1008];
+    let t2162 = w[1010];
+    let t2167 = w[1012];
+    let t2174 = w[1013];
+    let t2175 = w[1014];
+    let t2180 = w[1015];
+    let t2185 = w[1016];
+    let t2187 = w[1017];
+    let t2192 = w[1019];
+    let t2197 = w[1021];
+    let t2204 = w[1022];
+    let t2205 = w[1023];
+    let t2220 = w[1031];
+    let t2226 = w[1034];
+    let t2231 = w[1035];
+    let t2232 = w[1036];
+    let t2233 = w[1037];
+    let t2239 = w[1038];
+    let t2244 = w[1039];
+    let t2246 = w[1040];
+    let t2251 = w[1042];
+    let t2256 = w[1044];
+    let t2263 = w[1045];
+    let t2264 = w[1046];
+    let t2269 = w[1047];
+    let t2274 = w[1048];
+    let t2276 = w[1049];
+    let t2281 = w[1051];
+    let t2286 = w[1053];
+    let t2293 = w[1054];
+    let t2294 = w[1055];
+    let t2299 = w[1056];
+    let t2304 = w[1057];
+    let t2306 = w[1058];
+    let t2311 = w[1060];
+    let t2316 = w[1062];
+    let t2323 = w[1063];
+    let t2324 = w[1064];
+    let t2331 = w[1069];
+    let t2334 = w[1070];
+    let t2335 = w[1071];
+    let t2336 = w[1072];
+    let t2338 = w[1073];
+    let t2340 = w[1074];
+    let t2345 = w[1075];
+    let t2346 = w[1076];
+    let t2348 = w[1077];
+    let t2350 = w[1078];
+    let t2355 = w[1079];
+    let t2356 = w[1080];
+    let t2359 = w[1081];
+    let t2361 = w[1082];
+    let t2366 = w[1083];
+    let t2367 = w[1084];
+    let t2374 = w[1089];
+    let t2377 = w[1090];
+    let t2378 = w[1091];
+    let t2379 = w[1092];
+    let t2381 = w[1093];
+    let t2383 = w[1094];
+    let t2388 = w[1095];
+    let t2389 = w[1096];
+    let t2391 = w[1097];
+    let t2393 = w[1098];
+    let t2398 = w[1099];
+    let t2399 = w[1100];
+    let t2402 = w[1101];
+    let t2404 = w[1102];
+    let t2409 = w[1103];
+    let t2410 = w[1104];
+    let t2411 = w[1105];
+    let t2414 = w[1106];
+    let t2419 = w[1107];
+    let t2420 = w[1108];
+    let t2421 = w[1109];
+    let t2422 = w[1110];
+    let t2425 = w[1111];
+    let t2430 = w[1112];
+    let t2431 = w[1113];
+    let t2432 = w[1114];
+    let t2438 = w[1115];
+    let t2440 = w[1116];
+    let t2441 = w[1117];
+    let t2448 = w[1118];
+    let t2449 = w[1119];
+    let t2455 = w[1120];
+    let t2457 = w[1121];
+    let t2458 = w[1122];
+    let t2465 = w[1123];
+    let t2466 = w[1124];
+    let t2472 = w[1125];
+    let t2474 = w[1126];
+    let t2475 = w[1127];
+    let t2482 = w[1128];
+    let t2483 = w[1129];
+    let t2484 = w[1130];
+    let t2489 = w[1133];
+    let t2494 = w[1134];
+    let t2495 = w[1135];
+    let t2496 = w[1136];
+    let t2497 = w[1137];
+    let t2503 = w[1140];
+    let t2508 = w[1141];
+    let t2509 = w[1142];
+    let t2510 = w[1143];
+    let t2511 = w[1144];
+    let t2514 = w[1145];
+    let t2515 = w[1146];
+    let t2516 = w[1147];
+    let t2517 = w[1148];
+    let t2520 = w[1149];
+    let t2521 = w[1150];
+    let t2522 = w[1151];
+    let t2523 = w[1152];
+    let t2524 = w[1153];
+    let t2525 = w[1154];
+    let t2526 = w[1155];
+    let t2527 = w[1156];
+    let t2529 = w[1157];
+    let t2530 = w[1158];
+    let t2533 = w[1159];
+    let t2534 = w[1160];
+    let t2537 = w[1161];
+    let t2543 = w[1162];
+    let t2549 = w[1163];
+    let t2555 = w[1164];
+    let t2559 = w[1165];
+    let t2562 = w[1166];
+    let t2564 = w[1167];
+    let t2567 = w[1168];
+    let t2570 = w[1169];
+    let t2576 = w[1170];
+    let t2580 = w[1171];
+    let t2583 = w[1172];
+    let t2585 = w[1173];
+    let t2588 = w[1174];
+    let t2591 = w[1175];
+    let t2597 = w[1176];
+    let t2601 = w[1177];
+    let t2622 = w[1183];
+    let t2643 = w[1189];
+    let t2664 = w[1195];
+    let t2684 = w[1200];
+    let t2703 = w[1205];
+    let t2716 = w[1206];
+    let t2717 = w[1207];
+    let t2720 = w[1209];
+    let t2724 = w[1211];
+    let t2734 = w[1214];
+    let t2740 = w[1215];
+    let t2750 = w[1217];
+    let t2753 = -t1361;
+    w[0] = t2753;
+    let t2755 = t271 * t2226 + t274 * t1376;
+    w[9] = t2755;
+    let t2758 = -t1381;
+    w[13] = t2758;
+    let t2760 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t1364 + t1847 * t2753
+        } else {
+            t2720 * t2226 + t2425 * t2755
+        }
+    } else {
+        t2724 * t1391 + t1856 * t2758
+    };
+    let t2761 = p[136] * t2760;
+    w[16] = t2761;
+    let t2766 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t2220 + t2422 * t2753
+        } else {
+            t2720 * t1376 + t1851 * t2755
+        }
+    } else {
+        t2724 * t2231 + t2430 * t2758
+    };
+    let t2767 = p[136] * t2766;
+    w[17] = t2767;
+    let t2770 = if t262 != 0.0 {
+        let t2768 = t1859 * t2761 + t2734 * t1394 + (t2740 * t2232 + t2431 * t2767);
+        -t2768
+    } else {
+        0.0
+    };
+    let t2771 = t2770 + (x[13] * t1395 + x[14] * t2233);
+    w[21] = t2771;
+    out[61] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2771 } else { 0.0 }
+    } else {
+        x[17] * t2771
+    };
+    let t2774 = -t1637;
+    w[26] = t2774;
+    let t2778 = -t1645;
+    w[27] = t2778;
+    let t2780 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t1640 + t1847 * t2774 } else { t2425 * t2425 - 1.0 }
+    } else {
+        t2724 * t1649 + t1856 * t2778
+    };
+    let t2781 = 1.0 + p[136] * t2780;
+    w[28] = t2781;
+    let t2783 = t1851 * t2425;
+    let t2786 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t2331 + t2422 * t2774 } else { t2783 }
+    } else {
+        t2724 * t2334 + t2430 * t2778
+    };
+    let t2787 = p[136] * t2786;
+    w[29] = t2787;
+    let t2790 = if t262 != 0.0 {
+        let t2788 = t1859 * t2781 + t2734 * t1652 + (t2740 * t2335 + t2431 * t2787);
+        -t2788
+    } else {
+        0.0
+    };
+    let t2791 = t2790 + (x[13] * t1653 + x[14] * t2336);
+    w[33] = t2791;
+    out[62] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2791 } else { 0.0 }
+    } else {
+        x[17] * t2791
+    };
+    let t2794 = -t1745;
+    w[35] = t2794;
+    let t2797 = -t1753;
+    w[38] = t2797;
+    let t2799 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t1748 + t1847 * t2794 } else { t2783 }
+    } else {
+        t2724 * t1757 + t1856 * t2797
+    };
+    let t2800 = p[136] * t2799;
+    w[39] = t2800;
+    let t2805 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t2374 + t2422 * t2794 } else { t1851 * t1851 - 1.0 }
+    } else {
+        t2724 * t2377 + t2430 * t2797
+    };
+    let t2806 = 1.0 + p[136] * t2805;
+    w[40] = t2806;
+    let t2809 = if t262 != 0.0 {
+        let t2807 = t1859 * t2800 + t2734 * t1760 + (t2740 * t2378 + t2431 * t2806);
+        -t2807
+    } else {
+        0.0
+    };
+    let t2810 = t2809 + (x[13] * t1761 + x[14] * t2379);
+    w[43] = t2810;
+    out[63] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2810 } else { 0.0 }
+    } else {
+        x[17] * t2810
+    };
+    out[64] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t1860 } else { 0.0 }
+    } else {
+        x[17] * t1860
+    };
+    out[65] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2432 } else { 0.0 }
+    } else {
+        x[17] * t2432
+    };
+    out[66] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2524 } else { 0.0 }
+    } else {
+        x[17] * t2524
+    };
+    out[67] = if t2716 != 0.0 {
+        if p[161] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t2821 = if t262 != 0.0 { -(t2734 * t1859 + t2431 * t2740) } else { 1.0 };
+        t2821 + (x[13] * t1860 + x[14] * t2432 + x[15] * t2524)
+    };
+    let t2823 = -t1925;
+    w[44] = t2823;
+    let t2825 = t271 * t2489 + t274 * t1940;
+    w[47] = t2825;
+    let t2828 = -t1946;
+    w[48] = t2828;
+    let t2830 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t1928 + t1847 * t2823
+        } else {
+            t2720 * t2489 + t2425 * t2825
+        }
+    } else {
+        t2724 * t1956 + t1856 * t2828
+    };
+    let t2831 = p[136] * t2830;
+    w[51] = t2831;
+    let t2836 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t2484 + t2422 * t2823
+        } else {
+            t2720 * t1940 + t1851 * t2825
+        }
+    } else {
+        t2724 * t2494 + t2430 * t2828
+    };
+    let t2837 = p[136] * t2836;
+    w[53] = t2837;
+    let t2840 = if t262 != 0.0 {
+        let t2838 = t1859 * t2831 + t2734 * t1959 + (t2740 * t2495 + t2431 * t2837);
+        -t2838
+    } else {
+        0.0
+    };
+    let t2841 = t2840 + (x[13] * t1960 + x[14] * t2496);
+    out[68] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2841 } else { 0.0 }
+    } else {
+        x[17] * t2841
+    };
+    let t2844 = -t1964;
+    w[56] = t2844;
+    let t2846 = t271 * t2503 + t274 * t1978;
+    w[61] = t2846;
+    let t2849 = -t1983;
+    w[62] = t2849;
+    let t2851 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t1967 + t1847 * t2844
+        } else {
+            t2720 * t2503 + t2425 * t2846
+        }
+    } else {
+        t2724 * t1993 + t1856 * t2849
+    };
+    let t2852 = p[136] * t2851;
+    w[63] = t2852;
+    let t2857 = if t270 != 0.0 {
+        if t283 != 0.0 {
+            t2717 * t2497 + t2422 * t2844
+        } else {
+            t2720 * t1978 + t1851 * t2846
+        }
+    } else {
+        t2724 * t2508 + t2430 * t2849
+    };
+    let t2858 = p[136] * t2857;
+    w[65] = t2858;
+    let t2861 = if t262 != 0.0 {
+        let t2859 = t1859 * t2852 + t2734 * t1996 + (t2740 * t2509 + t2431 * t2858);
+        -t2859
+    } else {
+        0.0
+    };
+    let t2862 = t2861 + (x[13] * t1997 + x[14] * t2510);
+    out[69] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2862 } else { 0.0 }
+    } else {
+        x[17] * t2862
+    };
+    let t2865 = t2004 - t287;
+    w[67] = t2865;
+    let t2866 = -t2001;
+    w[69] = t2866;
+    let t2868 = -t2425;
+    let t2871 = -t2010;
+    w[74] = t2871;
+    let t2873 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t2865 + t1847 * t2866 } else { 1.0 + t2425 * t2868 }
+    } else {
+        t2724 * t2014 + t1856 * t2871
+    };
+    let t2874 = p[136] * t2873;
+    w[75] = t2874;
+    let t2879 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t2511 + t2422 * t2866 } else { t1851 * t2868 }
+    } else {
+        t2724 * t2514 + t2430 * t2871
+    };
+    let t2880 = p[136] * t2879;
+    w[76] = t2880;
+    let t2883 = if t262 != 0.0 {
+        let t2881 = t1859 * t2874 + t2734 * t2017 + (t2740 * t2515 + t2431 * t2880);
+        -t2881
+    } else {
+        0.0
+    };
+    let t2884 = t2883 + (x[13] * t2018 + x[14] * t2516);
+    out[70] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2884 } else { 0.0 }
+    } else {
+        x[17] * t2884
+    };
+    let t2887 = -t2022;
+    w[77] = t2887;
+    let t2889 = -t1851;
+    let t2892 = -t2031;
+    w[78] = t2892;
+    let t2894 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t2025 + t1847 * t2887 } else { t2425 * t2889 }
+    } else {
+        t2724 * t2035 + t1856 * t2892
+    };
+    let t2895 = p[136] * t2894;
+    w[80] = t2895;
+    let t2900 = if t270 != 0.0 {
+        if t283 != 0.0 { t2717 * t2517 + t2422 * t2887 } else { 1.0 + t1851 * t2889 }
+    } else {
+        t2724 * t2520 + t2430 * t2892
+    };
+    let t2901 = p[136] * t2900;
+    w[81] = t2901;
+    let t2904 = if t262 != 0.0 {
+        let t2902 = t1859 * t2895 + t2734 * t2038 + (t2740 * t2521 + t2431 * t2901);
+        -t2902
+    } else {
+        0.0
+    };
+    let t2905 = t2904 + (x[13] * t2039 + x[14] * t2522);
+    out[71] = if t2716 != 0.0 {
+        if p[161] != 0.0 { t2905 } else { 0.0 }
+    } else {
+        x[17] * t2905
+    };
+    let t2908 = p[149] * p[162];
+    w[82] = t2908;
+    let t2909 = p[135] * t1;
+    w[83] = t2909;
+    let t2921 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
+            0.0
+        } else {
+            if t454 != 0.0 {
+                0.0
+            } else {
+                if t526 != 0.0 {
+                    t2909 * t628 - p[135]
+                } else {
+                    if t528 != 0.0 {
+                        t2909 * t649 - p[135]
+                    } else {
+                        if t545 != 0.0 {
+                            t2909 * t586 - p[135]
+                        } else {
+                            if t547 != 0.0 {
+                                t2909 * -t666 - p[135]
                             } else {
-                                t906 * t3785 - p[135]
+                                t2909 * t680 - p[135]
                             }
                         }
                     }
@@ -17126,162 +17404,29 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
             }
         }
     };
-    w[132] = t3793;
-    let t3794 = t2582 * t3793;
-    let t3795 = if t2493 != 0.0 { t3794 } else { 0.0 };
-    let t3796 = if t2497 != 0.0 { t3795 } else { 0.0 };
-    let t3800 = if t2336 != 0.0 {
-        if t2366 != 0.0 { t2362 * t3746 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3801 = -t3800;
-    let t3802 = if t2514 != 0.0 { t2435 * t3739 } else { t3801 };
-    let t3805 = if t2523 != 0.0 { t2447 * t3757 } else { t3801 };
-    let t3810 = t2416 * t3770 - t2422;
-    let t3812 = if t2432 != 0.0 {
-        let t3808 = if t2412 != 0.0 { t3800 } else { t3801 };
-        -t3808
-    } else {
-        t2427 * t3768 + t2419 * t3810
-    };
-    let t3815 = t2386 * t3781 - t2392;
-    let t3817 = if t2408 != 0.0 {
-        if t2361 != 0.0 { t3800 } else { t3801 }
-    } else {
-        t2405 * t3779 + t2389 * t3815
-    };
-    let t3825 = if t2493 != 0.0 {
+    w[84] = t2921;
+    let t2933 = if t408 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            if t2483 != 0.0 {
+            if t454 != 0.0 {
                 0.0
             } else {
-                if t2480 != 0.0 {
-                    t906 * t3802
+                if t526 != 0.0 {
+                    t466 + t2909 * t1866
                 } else {
-                    if t2476 != 0.0 {
-                        t906 * t3805
+                    if t528 != 0.0 {
+                        t463 + t2909 * t1869
                     } else {
-                        if t2475 != 0.0 {
-                            t906 * t3800
+                        if t545 != 0.0 {
+                            t466 + t434 * t2909
                         } else {
-                            if t2457 != 0.0 { t906 * -t3812 } else { t906 * t3817 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[133] = t3825;
-    let t3826 = -(t2582 * t3825);
-    let t3827 = if t2493 != 0.0 { t3826 } else { 0.0 };
-    w[134] = t3827;
-    let t3830 = if t2605 != 0.0 { 0.0 } else { t2357 + t2357 };
-    let t3831 = t2604 * t3830;
-    let t3832 = if t2603 != 0.0 { 0.0 } else { t3831 };
-    let t3833 = t2602 * t3832;
-    let t3837 = if t2605 != 0.0 {
-        0.0
-    } else {
-        let t3835 = if t2603 != 0.0 {
-            0.0
-        } else {
-            let t3828 = if t2497 != 0.0 { t3827 } else { 0.0 };
-            t2602 * (t3070 + t2357 * t3796 + t2349 * t3828)
-                + t3071 * -(t2499 * t3833 + t3832 * t3072)
-        };
-        t2604 * t3835 + t3076 * (t3831 * t3077)
-    };
-    let t3838 = t3081 + t2357 * t3837;
-    let t3841 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t3839 = p[135] * t1687;
-        t3839 + t3839
-    };
-    let t3842 = t1893 * t3841;
-    let t3843 = if t1892 != 0.0 { 0.0 } else { t3842 };
-    let t3844 = t1891 * t3843;
-    w[135] = t3844;
-    let t3848 = if t1865 != 0.0 {
-        0.0
-    } else {
-        let t3846 = x[8] - p[22];
-        t3846 + t3846
-    };
-    let t3849 = t1864 * t3848;
-    let t3850 = if t1863 != 0.0 { 0.0 } else { t3849 };
-    let t3851 = t1862 * t3850;
-    let t3854 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1586 * t3851 - t1617 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3855 = if t1763 != 0.0 { t1889 + t1687 * t3844 } else { t3854 };
-    let t3859 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t3857 = p[135] * t1699;
-        t3857 + t3857
-    };
-    let t3860 = t1908 * t3859;
-    let t3861 = if t1907 != 0.0 { 0.0 } else { t3860 };
-    let t3862 = t1906 * t3861;
-    w[136] = t3862;
-    let t3864 = if t1772 != 0.0 { t1904 + t1699 * t3862 } else { t3854 };
-    let t3866 = -t3854;
-    let t3870 = x[8] - t1664;
-    let t3871 = t3870 + t3870;
-    let t3872 = if t1923 != 0.0 { 0.0 } else { t3871 };
-    let t3873 = t1922 * t3872;
-    let t3874 = if t1929 != 0.0 { 0.0 } else { t3871 };
-    let t3875 = t1928 * t3874;
-    let t3876 = t7 + t1663 * t3875;
-    let t3878 = if t1681 != 0.0 {
-        let t3868 = if t1661 != 0.0 { t3854 } else { t3866 };
-        -t3868
-    } else {
-        t1672 * t3873 + t1668 * t3876
-    };
-    let t3881 = x[8] - t1634;
-    let t3882 = t3881 + t3881;
-    let t3883 = if t1846 != 0.0 { 0.0 } else { t3882 };
-    let t3884 = t1845 * t3883;
-    let t3885 = if t1937 != 0.0 { 0.0 } else { t3882 };
-    let t3886 = t1936 * t3885;
-    let t3887 = t1633 * t3886 - t7;
-    let t3889 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t3854 } else { t3866 }
-    } else {
-        t1642 * t3884 + t1638 * t3887
-    };
-    let t3890 = -t3889;
-    let t3898 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t3855 - p[135]
-                } else {
-                    if t1725 != 0.0 {
-                        t906 * t3864 - p[135]
-                    } else {
-                        if t1724 != 0.0 {
-                            t906 * t3866 - p[135]
-                        } else {
-                            if t1706 != 0.0 {
-                                t906 * t3878 - p[135]
+                            if t547 != 0.0 {
+                                t466 + t2909 * -t499
                             } else {
-                                t906 * t3890 - p[135]
+                                t463 + t521 * t2909
                             }
                         }
                     }
@@ -17289,161 +17434,55 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
             }
         }
     };
-    w[141] = t3898;
-    let t3899 = t1831 * t3898;
-    let t3900 = if t1742 != 0.0 { t3899 } else { 0.0 };
-    let t3901 = if t1746 != 0.0 { t3900 } else { 0.0 };
-    let t3905 = if t1585 != 0.0 {
-        if t1615 != 0.0 { t1611 * t3851 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3906 = -t3905;
-    let t3907 = if t1763 != 0.0 { t1684 * t3844 } else { t3906 };
-    let t3910 = if t1772 != 0.0 { t1696 * t3862 } else { t3906 };
-    let t3915 = t1665 * t3875 - t1671;
-    let t3917 = if t1681 != 0.0 {
-        let t3913 = if t1661 != 0.0 { t3905 } else { t3906 };
-        -t3913
-    } else {
-        t1676 * t3873 + t1668 * t3915
-    };
-    let t3920 = t1635 * t3886 - t1641;
-    let t3922 = if t1657 != 0.0 {
-        if t1610 != 0.0 { t3905 } else { t3906 }
-    } else {
-        t1654 * t3884 + t1638 * t3920
-    };
-    let t3930 = if t1742 != 0.0 {
+    w[85] = t2933;
+    let t2945 = if t408 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
+            if t454 != 0.0 {
                 0.0
             } else {
-                if t1729 != 0.0 {
-                    t906 * t3907
+                if t526 != 0.0 {
+                    t2909 * t2125
                 } else {
-                    if t1725 != 0.0 {
-                        t906 * t3910
+                    if t528 != 0.0 {
+                        t2909 * t2127
                     } else {
-                        if t1724 != 0.0 {
-                            t906 * t3905
+                        if t545 != 0.0 {
+                            t2909 * t2120
                         } else {
-                            if t1706 != 0.0 { t906 * -t3917 } else { t906 * t3922 }
+                            if t547 != 0.0 { t2909 * t2132 } else { t2909 * t2137 }
                         }
                     }
                 }
             }
         }
     };
-    w[142] = t3930;
-    let t3931 = -(t1831 * t3930);
-    let t3932 = if t1742 != 0.0 { t3931 } else { 0.0 };
-    let t3935 = if t1854 != 0.0 { 0.0 } else { t1606 + t1606 };
-    let t3936 = t1853 * t3935;
-    let t3937 = if t1852 != 0.0 { 0.0 } else { t3936 };
-    let t3938 = t1851 * t3937;
-    let t3942 = if t1854 != 0.0 {
+    w[86] = t2945;
+    let t2957 = if t408 != 0.0 {
         0.0
     } else {
-        let t3940 = if t1852 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            let t3933 = if t1746 != 0.0 { t3932 } else { 0.0 };
-            t1851 * (t2319 + t1606 * t3901 + t1598 * t3933)
-                + t2320 * -(t1748 * t3938 + t3937 * t2321)
-        };
-        t1853 * t3940 + t2325 * (t3936 * t2326)
-    };
-    let t3943 = t2330 + t1606 * t3942;
-    let t3946 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t3944 = p[135] * t936;
-        t3944 + t3944
-    };
-    let t3947 = t1142 * t3946;
-    let t3948 = if t1141 != 0.0 { 0.0 } else { t3947 };
-    let t3949 = t1140 * t3948;
-    w[146] = t3949;
-    let t3953 = if t1114 != 0.0 {
-        0.0
-    } else {
-        let t3951 = x[8] - p[27];
-        t3951 + t3951
-    };
-    let t3954 = t1113 * t3953;
-    let t3955 = if t1112 != 0.0 { 0.0 } else { t3954 };
-    let t3956 = t1111 * t3955;
-    let t3959 = if t832 != 0.0 {
-        if t863 != 0.0 { t833 * t3956 - t865 } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t3960 = if t1012 != 0.0 { t1138 + t936 * t3949 } else { t3959 };
-    let t3964 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t3962 = p[135] * t948;
-        t3962 + t3962
-    };
-    let t3965 = t1157 * t3964;
-    let t3966 = if t1156 != 0.0 { 0.0 } else { t3965 };
-    let t3967 = t1155 * t3966;
-    w[149] = t3967;
-    let t3969 = if t1021 != 0.0 { t1153 + t948 * t3967 } else { t3959 };
-    let t3971 = -t3959;
-    let t3975 = x[8] - t913;
-    let t3976 = t3975 + t3975;
-    let t3977 = if t1172 != 0.0 { 0.0 } else { t3976 };
-    let t3978 = t1171 * t3977;
-    let t3979 = if t1178 != 0.0 { 0.0 } else { t3976 };
-    let t3980 = t1177 * t3979;
-    let t3981 = t7 + t912 * t3980;
-    let t3983 = if t930 != 0.0 {
-        let t3973 = if t910 != 0.0 { t3959 } else { t3971 };
-        -t3973
-    } else {
-        t921 * t3978 + t917 * t3981
-    };
-    let t3986 = x[8] - t882;
-    let t3987 = t3986 + t3986;
-    let t3988 = if t1095 != 0.0 { 0.0 } else { t3987 };
-    let t3989 = t1094 * t3988;
-    let t3990 = if t1186 != 0.0 { 0.0 } else { t3987 };
-    let t3991 = t1185 * t3990;
-    let t3992 = t881 * t3991 - t7;
-    let t3994 = if t905 != 0.0 {
-        if t858 != 0.0 { t3959 } else { t3971 }
-    } else {
-        t890 * t3989 + t886 * t3992
-    };
-    let t3995 = -t3994;
-    let t4003 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
+            if t454 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 {
-                    t906 * t3960 - p[135]
+                if t526 != 0.0 {
+                    t474 + t2909 * t2438
                 } else {
-                    if t974 != 0.0 {
-                        t906 * t3969 - p[135]
+                    if t528 != 0.0 {
+                        t471 + t2909 * t2440
                     } else {
-                        if t973 != 0.0 {
-                            t906 * t3971 - p[135]
+                        if t545 != 0.0 {
+                            t474 + t443 * t2909
                         } else {
-                            if t955 != 0.0 {
-                                t906 * t3983 - p[135]
+                            if t547 != 0.0 {
+                                t474 + t498 * t2909
                             } else {
-                                t906 * t3995 - p[135]
+                                t471 + t2909 * t2441
                             }
                         }
                     }
@@ -17451,830 +17490,1631 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
             }
         }
     };
-    w[150] = t4003;
-    let t4004 = t1080 * t4003;
-    let t4005 = if t991 != 0.0 { t4004 } else { 0.0 };
-    let t4006 = if t995 != 0.0 { t4005 } else { 0.0 };
-    let t4010 = if t832 != 0.0 {
-        if t863 != 0.0 { t859 * t3956 } else { 0.0 }
+    w[87] = t2957;
+    let t2960 = if t556 != 0.0 {
+        let t2958 = t1879 * t2921 + t2933 * t689 + (t2448 * t2945 + t2957 * t2144);
+        -t2958
     } else {
         0.0
     };
-    let t4011 = -t4010;
-    let t4012 = if t1012 != 0.0 { t933 * t3949 } else { t4011 };
-    let t4015 = if t1021 != 0.0 { t945 * t3967 } else { t4011 };
-    let t4020 = t914 * t3980 - t920;
-    let t4022 = if t930 != 0.0 {
-        let t4018 = if t910 != 0.0 { t4010 } else { t4011 };
-        -t4018
+    let t2961 = t2960 + (x[13] * t690 + x[14] * t2145);
+    w[88] = t2961;
+    out[72] = if t2908 != 0.0 {
+        if p[163] != 0.0 { t2961 } else { 0.0 }
     } else {
-        t925 * t3978 + t917 * t4020
+        x[18] * t2961
     };
-    let t4025 = t883 * t3991 - t889;
-    let t4027 = if t905 != 0.0 {
-        if t858 != 0.0 { t4010 } else { t4011 }
-    } else {
-        t902 * t3989 + t886 * t4025
-    };
-    let t4035 = if t991 != 0.0 {
+    let t2975 = if t408 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
+            if t454 != 0.0 {
                 0.0
             } else {
-                if t978 != 0.0 {
-                    t906 * t4012
+                if t526 != 0.0 {
+                    t2909 * t1428
                 } else {
-                    if t974 != 0.0 {
-                        t906 * t4015
+                    if t528 != 0.0 {
+                        t2909 * t1437
                     } else {
-                        if t973 != 0.0 {
-                            t906 * t4010
+                        if t545 != 0.0 {
+                            t2909 * t1411
                         } else {
-                            if t955 != 0.0 { t906 * -t4022 } else { t906 * t4027 }
+                            if t547 != 0.0 { t2909 * -t1449 } else { t2909 * t1459 }
                         }
                     }
                 }
             }
         }
     };
-    w[151] = t4035;
-    let t4036 = -(t1080 * t4035);
-    let t4037 = if t991 != 0.0 { t4036 } else { 0.0 };
-    let t4040 = if t1103 != 0.0 { 0.0 } else { t853 + t853 };
-    let t4041 = t1102 * t4040;
-    let t4042 = if t1101 != 0.0 { 0.0 } else { t4041 };
-    let t4043 = t1100 * t4042;
-    let t4047 = if t1103 != 0.0 {
+    w[89] = t2975;
+    let t2987 = if t408 != 0.0 {
         0.0
     } else {
-        let t4045 = if t1101 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            let t4038 = if t995 != 0.0 { t4037 } else { 0.0 };
-            t1100 * (t1568 + t853 * t4006 + t845 * t4038)
-                + t1569 * -(t997 * t4043 + t4042 * t1570)
-        };
-        t1102 * t4045 + t1574 * (t4041 * t1575)
-    };
-    let t4048 = t1579 + t853 * t4047;
-    let t4049 = if t991 != 0.0 { 0.0 } else { t4004 };
-    let t4050 = if t987 != 0.0 { t4049 } else { 0.0 };
-    let t4051 = if t1004 != 0.0 { t4050 } else { 0.0 };
-    let t4052 = if t991 != 0.0 { 0.0 } else { t4036 };
-    let t4053 = if t987 != 0.0 { t4052 } else { 0.0 };
-    let t4056 = if t1129 != 0.0 { 0.0 } else { t1000 + t1000 };
-    let t4057 = t1128 * t4056;
-    let t4058 = if t1127 != 0.0 { 0.0 } else { t4057 };
-    let t4059 = t1126 * t4058;
-    let t4063 = if t1129 != 0.0 {
-        0.0
-    } else {
-        let t4061 = if t1127 != 0.0 {
-            0.0
-        } else {
-            let t4054 = if t1004 != 0.0 { t4053 } else { 0.0 };
-            t1126 * (t1552 + t1000 * t4051 + t982 * t4054)
-                + t1553 * -(t1006 * t4059 + t4058 * t1554)
-        };
-        t1128 * t4061 + t1558 * (t4057 * t1559)
-    };
-    let t4064 = t1563 + t1000 * t4063;
-    let t4065 = if t987 != 0.0 { 0.0 } else { t4052 };
-    let t4066 = if t981 != 0.0 { 0.0 } else { t4065 };
-    let t4067 = if t978 != 0.0 { 0.0 } else { t4066 };
-    let t4068 = if t974 != 0.0 { 0.0 } else { t4067 };
-    let t4069 = if t973 != 0.0 { 0.0 } else { t4068 };
-    let t4070 = if t955 != 0.0 { t4069 } else { 0.0 };
-    let t4084 = if t991 != 0.0 {
-        if t995 != 0.0 { t845 * t4043 } else { t4011 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t982 * t4059 } else { t4011 }
-        } else {
-            if t981 != 0.0 {
-                t4011
-            } else {
-                if t978 != 0.0 {
-                    -t4012
-                } else {
-                    if t974 != 0.0 {
-                        -t4015
-                    } else {
-                        if t973 != 0.0 {
-                            t4011
-                        } else {
-                            if t955 != 0.0 { t4022 } else { -t4027 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[152] = t4084;
-    let t4088 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t4084 } }
-    };
-    let t4089 = if t978 != 0.0 { 0.0 } else { t4088 };
-    let t4090 = if t974 != 0.0 { 0.0 } else { t4089 };
-    let t4091 = if t973 != 0.0 { 0.0 } else { t4090 };
-    let t4092 = if t955 != 0.0 { t4091 } else { 0.0 };
-    let t4093 = t4070 - t906 * t4092;
-    let t4094 = if t930 != 0.0 { 0.0 } else { t4093 };
-    let t4095 = t1234 * t3978 + t917 * t4094;
-    let t4106 = if t991 != 0.0 {
-        if t995 != 0.0 { t997 + t853 * t4043 } else { t3971 }
-    } else {
-        if t987 != 0.0 {
-            if t1004 != 0.0 { t1006 + t1000 * t4059 } else { t3971 }
-        } else {
-            if t981 != 0.0 {
-                t3971
-            } else {
-                if t978 != 0.0 {
-                    t3960
-                } else {
-                    if t974 != 0.0 {
-                        t3969
-                    } else {
-                        if t973 != 0.0 {
-                            t3971
-                        } else {
-                            if t955 != 0.0 { t3983 } else { t3995 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[153] = t4106;
-    let t4110 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t4106 } }
-    };
-    let t4111 = if t978 != 0.0 { 0.0 } else { t4110 };
-    let t4112 = if t974 != 0.0 { 0.0 } else { t4111 };
-    let t4113 = if t973 != 0.0 { 0.0 } else { t4112 };
-    let t4114 = if t955 != 0.0 { t4113 } else { 0.0 };
-    let t4115 = if t987 != 0.0 { 0.0 } else { t4049 };
-    let t4116 = if t981 != 0.0 { 0.0 } else { t4115 };
-    let t4117 = if t978 != 0.0 { 0.0 } else { t4116 };
-    let t4118 = if t974 != 0.0 { 0.0 } else { t4117 };
-    let t4119 = if t973 != 0.0 { 0.0 } else { t4118 };
-    let t4120 = if t955 != 0.0 { t4119 } else { 0.0 };
-    let t4121 = t906 * t4114 + t4120;
-    let t4122 = if t930 != 0.0 { 0.0 } else { t4121 };
-    let t4123 = t1287 * t3978 + t917 * t4122;
-    let t4125 = if t1178 != 0.0 {
-        0.0
-    } else {
-        t1177 * (t914 * t4095 - t1349 + t912 * t4123) + t1350 * (t3980 * t1351)
-    };
-    let t4128 = if t1172 != 0.0 {
-        0.0
-    } else {
-        let t4126 = t1234 * t4020 + t925 * t4094 + (t1287 * t3981 + t921 * t4122);
-        t1171 * t4126 + t1355 * -(t917 * t3978 + t3977 * t1356)
-    };
-    let t4129 = t914 * (t4125 + t4128) - t1364;
-    let t4130 = t1349 * t3980 + t920 * t4095 + t7 * -t4123 + t4129;
-    let t4131 = if t978 != 0.0 { t4110 } else { 0.0 };
-    let t4132 = if t973 != 0.0 { t4112 } else { 0.0 };
-    let t4133 = if t978 != 0.0 { t4116 } else { 0.0 };
-    let t4134 = t906 * t4131 + t4133;
-    let t4135 = if t1012 != 0.0 { t4134 } else { 0.0 };
-    let t4136 = if t978 != 0.0 { t4088 } else { 0.0 };
-    let t4137 = if t978 != 0.0 { t4066 } else { 0.0 };
-    let t4138 = t906 * t4136 - t4137;
-    let t4139 = if t1012 != 0.0 { t4138 } else { 0.0 };
-    w[158] = t4139;
-    let t4143 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t4141 = if t1141 != 0.0 {
-            0.0
-        } else {
-            t1140 * (p[135] * t1372 + t936 * t4135 + t933 * t4139)
-                + t1377 * -(t1014 * t3949 + t3948 * t1390)
-        };
-        t1142 * t4141 + t1379 * (t3947 * t1393)
-    };
-    w[165] = t4143;
-    let t4144 = t1382 + t936 * t4143;
-    let t4145 = t4144 + (t1372 * t3949 + t1014 * t4135 + t4144);
-    w[166] = t4145;
-    let t4146 = t4064 + (t1552 * t4059 + t1006 * t4051 + t4064)
-        - (t4129 + t4130 + p[135] * (t4131 + (t4132 + t4114) - t4145));
-    let t4147 = if t955 != 0.0 { 0.0 } else { t4091 };
-    let t4148 = if t955 != 0.0 { 0.0 } else { t4069 };
-    let t4149 = t906 * t4147 - t4148;
-    let t4150 = if t905 != 0.0 { 0.0 } else { t4149 };
-    let t4151 = t1092 * t3989 + t886 * t4150;
-    let t4152 = if t955 != 0.0 { 0.0 } else { t4113 };
-    let t4153 = if t955 != 0.0 { 0.0 } else { t4119 };
-    let t4154 = -(t906 * t4152 + t4153);
-    let t4155 = if t905 != 0.0 { 0.0 } else { t4154 };
-    let t4156 = t1402 * t3989 + t886 * t4155;
-    let t4158 = if t1186 != 0.0 {
-        0.0
-    } else {
-        t1185 * (t883 * t4151 - t1409 + t881 * t4156) + t1410 * (t3991 * t1411)
-    };
-    let t4161 = if t1095 != 0.0 {
-        0.0
-    } else {
-        let t4159 = t1092 * t4025 + t902 * t4150 + (t1402 * t3992 + t890 * t4155);
-        t1094 * t4159 + t1415 * -(t886 * t3989 + t3988 * t1416)
-    };
-    let t4162 = t883 * (t4158 + t4161) - t1424;
-    let t4163 = t4162 + (t1409 * t3991 + t889 * t4151 + t7 * t4156 + t4162);
-    let t4164 = if t974 != 0.0 { t4111 } else { 0.0 };
-    let t4165 = if t974 != 0.0 { t4117 } else { 0.0 };
-    let t4166 = t906 * t4164 + t4165;
-    let t4167 = if t1021 != 0.0 { t4166 } else { 0.0 };
-    let t4168 = if t974 != 0.0 { t4089 } else { 0.0 };
-    let t4169 = if t974 != 0.0 { t4067 } else { 0.0 };
-    let t4170 = t906 * t4168 - t4169;
-    let t4171 = if t1021 != 0.0 { t4170 } else { 0.0 };
-    w[167] = t4171;
-    let t4175 = if t1158 != 0.0 {
-        0.0
-    } else {
-        let t4173 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (p[135] * t1430 + t948 * t4167 + t945 * t4171)
-                + t1435 * -(t1023 * t3967 + t3966 * t1448)
-        };
-        t1157 * t4173 + t1437 * (t3965 * t1451)
-    };
-    w[168] = t4175;
-    let t4176 = t1440 + t948 * t4175;
-    let t4177 = t4176 + (t1430 * t3967 + t1023 * t4167 + t4176);
-    w[169] = t4177;
-    let t4178 = t4048 + (t1568 * t4043 + t997 * t4006 + t4048)
-        + (t4146 - (t4163 + p[135] * (t4164 + t4152 - t4177)));
-    let t4195 = if t863 != 0.0 {
-        if t832 != 0.0 {
-            let t4179 = if t1021 != 0.0 { 0.0 } else { t4166 };
-            let t4180 = if t1012 != 0.0 { 0.0 } else { t4134 };
-            let t4181 = if t905 != 0.0 { t4154 } else { 0.0 };
-            let t4182 = if t858 != 0.0 { t4181 } else { 0.0 };
-            let t4183 = if t930 != 0.0 { t4121 } else { 0.0 };
-            let t4184 = -t4183;
-            let t4185 = if t910 != 0.0 { t4184 } else { 0.0 };
-            let t4186 = if t981 != 0.0 { t4115 } else { 0.0 };
-            let t4187 = if t973 != 0.0 { t4118 } else { 0.0 };
-            let t4188 = if t1004 != 0.0 { 0.0 } else { t4050 };
-            let t4189 = if t995 != 0.0 { 0.0 } else { t4005 };
-            let t4190 = if t858 != 0.0 { 0.0 } else { t4181 };
-            let t4191 = if t910 != 0.0 { 0.0 } else { t4184 };
-            let t4192 = t906 * t4132 + t4186 + t4187 + t4188 + t4189 + t4190 + t4191;
-            t4179 + t4180 + t4182 + t4185 - t4192
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t4217 = if t1114 != 0.0 {
-        0.0
-    } else {
-        let t4215 = if t1112 != 0.0 {
-            0.0
-        } else {
-            let t4213 = if t863 != 0.0 {
-                if t832 != 0.0 {
-                    let t4196 = if t973 != 0.0 { t4090 } else { 0.0 };
-                    let t4197 = if t905 != 0.0 { t4149 } else { 0.0 };
-                    let t4198 = if t858 != 0.0 { t4197 } else { 0.0 };
-                    let t4199 = if t930 != 0.0 { t4093 } else { 0.0 };
-                    let t4200 = -t4199;
-                    let t4201 = if t910 != 0.0 { t4200 } else { 0.0 };
-                    let t4202 = if t981 != 0.0 { t4065 } else { 0.0 };
-                    let t4203 = if t973 != 0.0 { t4068 } else { 0.0 };
-                    let t4204 = if t1021 != 0.0 { 0.0 } else { t4170 };
-                    let t4205 = if t1012 != 0.0 { 0.0 } else { t4138 };
-                    let t4206 = if t1004 != 0.0 { 0.0 } else { t4053 };
-                    let t4207 = if t995 != 0.0 { 0.0 } else { t4037 };
-                    let t4208 = if t858 != 0.0 { 0.0 } else { t4197 };
-                    let t4209 = if t910 != 0.0 { 0.0 } else { t4200 };
-                    let t4210 = t4202 + t4203 + t4204 + t4205 + t4206 + t4207 + t4208
-                        + t4209;
-                    t906 * t4196 + t4198 + t4201 - t4210
-                } else {
-                    0.0
-                }
-            } else {
+            if t454 != 0.0 {
                 0.0
-            };
-            t1111 * (t833 * t4195 - t1476 + t859 * t4213)
-                + t1497 * -(t865 * t3956 + t3955 * t1541)
-        };
-        t1113 * t4215 + t1499 * (t3954 * t1544)
-    };
-    let t4218 = t833 * t4217 - t1501;
-    let t4219 = if t1742 != 0.0 { 0.0 } else { t3899 };
-    let t4220 = if t1738 != 0.0 { t4219 } else { 0.0 };
-    let t4221 = if t1755 != 0.0 { t4220 } else { 0.0 };
-    let t4222 = if t1742 != 0.0 { 0.0 } else { t3931 };
-    let t4223 = if t1738 != 0.0 { t4222 } else { 0.0 };
-    let t4226 = if t1880 != 0.0 { 0.0 } else { t1751 + t1751 };
-    let t4227 = t1879 * t4226;
-    let t4228 = if t1878 != 0.0 { 0.0 } else { t4227 };
-    let t4229 = t1877 * t4228;
-    let t4233 = if t1880 != 0.0 {
-        0.0
-    } else {
-        let t4231 = if t1878 != 0.0 {
-            0.0
-        } else {
-            let t4224 = if t1755 != 0.0 { t4223 } else { 0.0 };
-            t1877 * (t2303 + t1751 * t4221 + t1733 * t4224)
-                + t2304 * -(t1757 * t4229 + t4228 * t2305)
-        };
-        t1879 * t4231 + t2309 * (t4227 * t2310)
-    };
-    let t4234 = t2314 + t1751 * t4233;
-    let t4235 = t4178 - (t4218 + (t1476 * t3956 + t865 * t4195 + t4218))
-        + (t4234 + (t2303 * t4229 + t1757 * t4221 + t4234));
-    let t4236 = if t1738 != 0.0 { 0.0 } else { t4222 };
-    let t4237 = if t1732 != 0.0 { 0.0 } else { t4236 };
-    let t4238 = if t1729 != 0.0 { 0.0 } else { t4237 };
-    let t4239 = if t1725 != 0.0 { 0.0 } else { t4238 };
-    let t4240 = if t1724 != 0.0 { 0.0 } else { t4239 };
-    let t4241 = if t1706 != 0.0 { t4240 } else { 0.0 };
-    let t4255 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1598 * t3938 } else { t3906 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1733 * t4229 } else { t3906 }
-        } else {
-            if t1732 != 0.0 {
-                t3906
             } else {
-                if t1729 != 0.0 {
-                    -t3907
+                if t526 != 0.0 {
+                    t2909 * t2244 - p[135]
                 } else {
-                    if t1725 != 0.0 {
-                        -t3910
+                    if t528 != 0.0 {
+                        t2909 * t2246 - p[135]
                     } else {
-                        if t1724 != 0.0 {
-                            t3906
+                        if t545 != 0.0 {
+                            t2909 * t2239 - p[135]
                         } else {
-                            if t1706 != 0.0 { t3917 } else { -t3922 }
+                            if t547 != 0.0 {
+                                t2909 * t2251 - p[135]
+                            } else {
+                                t2909 * t2256 - p[135]
+                            }
                         }
                     }
                 }
             }
         }
     };
-    w[170] = t4255;
-    let t4259 = if t1732 != 0.0 {
+    w[90] = t2987;
+    let t2990 = if t556 != 0.0 {
+        let t2988 = t1879 * t2975 + t2933 * t1468 + (t2448 * t2987 + t2957 * t2263);
+        -t2988
+    } else {
+        0.0
+    };
+    let t2991 = t2990 + (x[13] * t1469 + x[14] * t2264);
+    w[91] = t2991;
+    out[73] = if t2908 != 0.0 {
+        if p[163] != 0.0 { t2991 } else { 0.0 }
+    } else {
+        x[18] * t2991
+    };
+    let t3000 = if t408 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t4255 } }
-    };
-    let t4260 = if t1729 != 0.0 { 0.0 } else { t4259 };
-    let t4261 = if t1725 != 0.0 { 0.0 } else { t4260 };
-    let t4262 = if t1724 != 0.0 { 0.0 } else { t4261 };
-    let t4263 = if t1706 != 0.0 { t4262 } else { 0.0 };
-    let t4264 = t4241 - t906 * t4263;
-    let t4265 = if t1681 != 0.0 { 0.0 } else { t4264 };
-    let t4266 = t1985 * t3873 + t1668 * t4265;
-    let t4277 = if t1742 != 0.0 {
-        if t1746 != 0.0 { t1748 + t1606 * t3938 } else { t3866 }
-    } else {
-        if t1738 != 0.0 {
-            if t1755 != 0.0 { t1757 + t1751 * t4229 } else { t3866 }
-        } else {
-            if t1732 != 0.0 {
-                t3866
-            } else {
-                if t1729 != 0.0 {
-                    t3855
-                } else {
-                    if t1725 != 0.0 {
-                        t3864
-                    } else {
-                        if t1724 != 0.0 {
-                            t3866
-                        } else {
-                            if t1706 != 0.0 { t3878 } else { t3890 }
-                        }
-                    }
-                }
-            }
-        }
-    };
-    w[171] = t4277;
-    let t4281 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t4277 } }
-    };
-    let t4282 = if t1729 != 0.0 { 0.0 } else { t4281 };
-    let t4283 = if t1725 != 0.0 { 0.0 } else { t4282 };
-    let t4284 = if t1724 != 0.0 { 0.0 } else { t4283 };
-    let t4285 = if t1706 != 0.0 { t4284 } else { 0.0 };
-    let t4286 = if t1738 != 0.0 { 0.0 } else { t4219 };
-    let t4287 = if t1732 != 0.0 { 0.0 } else { t4286 };
-    let t4288 = if t1729 != 0.0 { 0.0 } else { t4287 };
-    let t4289 = if t1725 != 0.0 { 0.0 } else { t4288 };
-    let t4290 = if t1724 != 0.0 { 0.0 } else { t4289 };
-    let t4291 = if t1706 != 0.0 { t4290 } else { 0.0 };
-    let t4292 = t906 * t4285 + t4291;
-    let t4293 = if t1681 != 0.0 { 0.0 } else { t4292 };
-    let t4294 = t2038 * t3873 + t1668 * t4293;
-    let t4296 = if t1929 != 0.0 {
-        0.0
-    } else {
-        t1928 * (t1665 * t4266 - t2100 + t1663 * t4294) + t2101 * (t3875 * t2102)
-    };
-    let t4299 = if t1923 != 0.0 {
-        0.0
-    } else {
-        let t4297 = t1985 * t3915 + t1676 * t4265 + (t2038 * t3876 + t1672 * t4293);
-        t1922 * t4297 + t2106 * -(t1668 * t3873 + t3872 * t2107)
-    };
-    let t4300 = t1665 * (t4296 + t4299) - t2115;
-    let t4301 = t2100 * t3875 + t1671 * t4266 + t7 * -t4294 + t4300;
-    let t4302 = if t1729 != 0.0 { t4281 } else { 0.0 };
-    let t4303 = if t1724 != 0.0 { t4283 } else { 0.0 };
-    let t4304 = if t1729 != 0.0 { t4287 } else { 0.0 };
-    let t4305 = t906 * t4302 + t4304;
-    let t4306 = if t1763 != 0.0 { t4305 } else { 0.0 };
-    let t4307 = if t1729 != 0.0 { t4259 } else { 0.0 };
-    let t4308 = if t1729 != 0.0 { t4237 } else { 0.0 };
-    let t4309 = t906 * t4307 - t4308;
-    let t4310 = if t1763 != 0.0 { t4309 } else { 0.0 };
-    w[172] = t4310;
-    let t4314 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t4312 = if t1892 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            t1891 * (p[135] * t2123 + t1687 * t4306 + t1684 * t4310)
-                + t2128 * -(t1765 * t3844 + t3843 * t2141)
-        };
-        t1893 * t4312 + t2130 * (t3842 * t2144)
-    };
-    w[173] = t4314;
-    let t4315 = t2133 + t1687 * t4314;
-    let t4316 = t4315 + (t2123 * t3844 + t1765 * t4306 + t4315);
-    w[174] = t4316;
-    let t4317 = t4235 - (t4300 + t4301 + p[135] * (t4302 + (t4303 + t4285) - t4316));
-    let t4318 = if t1706 != 0.0 { 0.0 } else { t4262 };
-    let t4319 = if t1706 != 0.0 { 0.0 } else { t4240 };
-    let t4320 = t906 * t4318 - t4319;
-    let t4321 = if t1657 != 0.0 { 0.0 } else { t4320 };
-    let t4322 = t1843 * t3884 + t1638 * t4321;
-    let t4323 = if t1706 != 0.0 { 0.0 } else { t4284 };
-    let t4324 = if t1706 != 0.0 { 0.0 } else { t4290 };
-    let t4325 = -(t906 * t4323 + t4324);
-    let t4326 = if t1657 != 0.0 { 0.0 } else { t4325 };
-    let t4327 = t2153 * t3884 + t1638 * t4326;
-    let t4329 = if t1937 != 0.0 {
-        0.0
-    } else {
-        t1936 * (t1635 * t4322 - t2160 + t1633 * t4327) + t2161 * (t3886 * t2162)
-    };
-    let t4332 = if t1846 != 0.0 {
-        0.0
-    } else {
-        let t4330 = t1843 * t3920 + t1654 * t4321 + (t2153 * t3887 + t1642 * t4326);
-        t1845 * t4330 + t2166 * -(t1638 * t3884 + t3883 * t2167)
-    };
-    let t4333 = t1635 * (t4329 + t4332) - t2175;
-    let t4334 = t4333 + (t2160 * t3886 + t1641 * t4322 + t7 * t4327 + t4333);
-    let t4335 = if t1725 != 0.0 { t4282 } else { 0.0 };
-    let t4336 = if t1725 != 0.0 { t4288 } else { 0.0 };
-    let t4337 = t906 * t4335 + t4336;
-    let t4338 = if t1772 != 0.0 { t4337 } else { 0.0 };
-    let t4339 = if t1725 != 0.0 { t4260 } else { 0.0 };
-    let t4340 = if t1725 != 0.0 { t4238 } else { 0.0 };
-    let t4341 = t906 * t4339 - t4340;
-    let t4342 = if t1772 != 0.0 { t4341 } else { 0.0 };
-    w[175] = t4342;
-    let t4346 = if t1909 != 0.0 {
-        0.0
-    } else {
-        let t4344 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (p[135] * t2181 + t1699 * t4338 + t1696 * t4342)
-                + t2186 * -(t1774 * t3862 + t3861 * t2199)
-        };
-        t1908 * t4344 + t2188 * (t3860 * t2202)
-    };
-    w[176] = t4346;
-    let t4347 = t2191 + t1699 * t4346;
-    let t4348 = t4347 + (t2181 * t3862 + t1774 * t4338 + t4347);
-    w[177] = t4348;
-    let t4349 = t3943 + (t2319 * t3938 + t1748 * t3901 + t3943)
-        + (t4317 - (t4334 + p[135] * (t4335 + t4323 - t4348)));
-    let t4366 = if t1615 != 0.0 {
-        if t1585 != 0.0 {
-            let t4350 = if t1772 != 0.0 { 0.0 } else { t4337 };
-            let t4351 = if t1763 != 0.0 { 0.0 } else { t4305 };
-            let t4352 = if t1657 != 0.0 { t4325 } else { 0.0 };
-            let t4353 = if t1610 != 0.0 { t4352 } else { 0.0 };
-            let t4354 = if t1681 != 0.0 { t4292 } else { 0.0 };
-            let t4355 = -t4354;
-            let t4356 = if t1661 != 0.0 { t4355 } else { 0.0 };
-            let t4357 = if t1732 != 0.0 { t4286 } else { 0.0 };
-            let t4358 = if t1724 != 0.0 { t4289 } else { 0.0 };
-            let t4359 = if t1755 != 0.0 { 0.0 } else { t4220 };
-            let t4360 = if t1746 != 0.0 { 0.0 } else { t3900 };
-            let t4361 = if t1610 != 0.0 { 0.0 } else { t4352 };
-            let t4362 = if t1661 != 0.0 { 0.0 } else { t4355 };
-            let t4363 = t906 * t4303 + t4357 + t4358 + t4359 + t4360 + t4361 + t4362;
-            t4350 + t4351 + t4353 + t4356 - t4363
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
-    let t4388 = if t1865 != 0.0 {
-        0.0
-    } else {
-        let t4386 = if t1863 != 0.0 {
-            0.0
-        } else {
-            let t4384 = if t1615 != 0.0 {
-                if t1585 != 0.0 {
-                    let t4367 = if t1724 != 0.0 { t4261 } else { 0.0 };
-                    let t4368 = if t1657 != 0.0 { t4320 } else { 0.0 };
-                    let t4369 = if t1610 != 0.0 { t4368 } else { 0.0 };
-                    let t4370 = if t1681 != 0.0 { t4264 } else { 0.0 };
-                    let t4371 = -t4370;
-                    let t4372 = if t1661 != 0.0 { t4371 } else { 0.0 };
-                    let t4373 = if t1732 != 0.0 { t4236 } else { 0.0 };
-                    let t4374 = if t1724 != 0.0 { t4239 } else { 0.0 };
-                    let t4375 = if t1772 != 0.0 { 0.0 } else { t4341 };
-                    let t4376 = if t1763 != 0.0 { 0.0 } else { t4309 };
-                    let t4377 = if t1755 != 0.0 { 0.0 } else { t4223 };
-                    let t4378 = if t1746 != 0.0 { 0.0 } else { t3932 };
-                    let t4379 = if t1610 != 0.0 { 0.0 } else { t4368 };
-                    let t4380 = if t1661 != 0.0 { 0.0 } else { t4371 };
-                    let t4381 = t4373 + t4374 + t4375 + t4376 + t4377 + t4378 + t4379
-                        + t4380;
-                    t906 * t4367 + t4369 + t4372 - t4381
-                } else {
-                    0.0
-                }
-            } else {
+            if t454 != 0.0 {
                 0.0
-            };
-            t1862 * (t1586 * t4366 - t2227 + t1611 * t4384)
-                + t2248 * -(t1617 * t3851 + t3850 * t2292)
-        };
-        t1864 * t4386 + t2250 * (t3849 * t2295)
+            } else {
+                if t526 != 0.0 {
+                    t2909 * t1660
+                } else {
+                    if t528 != 0.0 { t2909 * t1668 } else { 0.0 }
+                }
+            }
+        }
     };
-    let t4389 = t1586 * t4388 - t2252;
-    let t4390 = if t2493 != 0.0 { 0.0 } else { t3794 };
-    let t4391 = if t2489 != 0.0 { t4390 } else { 0.0 };
-    let t4392 = if t2506 != 0.0 { t4391 } else { 0.0 };
-    let t4393 = if t2493 != 0.0 { 0.0 } else { t3826 };
-    let t4394 = if t2489 != 0.0 { t4393 } else { 0.0 };
-    w[178] = t4394;
-    let t4397 = if t2631 != 0.0 { 0.0 } else { t2502 + t2502 };
-    let t4398 = t2630 * t4397;
-    let t4399 = if t2629 != 0.0 { 0.0 } else { t4398 };
-    let t4400 = t2628 * t4399;
-    let t4404 = if t2631 != 0.0 {
+    w[92] = t3000;
+    let t3007 = if t408 != 0.0 {
         0.0
     } else {
-        let t4402 = if t2629 != 0.0 {
+        if t415 != 0.0 {
             0.0
         } else {
-            let t4395 = if t2506 != 0.0 { t4394 } else { 0.0 };
-            t2628 * (t3054 + t2502 * t4392 + t2484 * t4395)
-                + t3055 * -(t2508 * t4400 + t4399 * t3056)
-        };
-        t2630 * t4402 + t3060 * (t4398 * t3061)
-    };
-    let t4405 = t3065 + t2502 * t4404;
-    let t4406 = t4349 - (t4389 + (t2227 * t3851 + t1617 * t4366 + t4389))
-        + (t4405 + (t3054 * t4400 + t2508 * t4392 + t4405));
-    let t4407 = if t2489 != 0.0 { 0.0 } else { t4393 };
-    w[179] = t4407;
-    let t4408 = if t2483 != 0.0 { 0.0 } else { t4407 };
-    let t4409 = if t2480 != 0.0 { 0.0 } else { t4408 };
-    let t4410 = if t2476 != 0.0 { 0.0 } else { t4409 };
-    w[180] = t4410;
-    let t4411 = if t2475 != 0.0 { 0.0 } else { t4410 };
-    let t4412 = if t2457 != 0.0 { t4411 } else { 0.0 };
-    let t4426 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2349 * t3833 } else { t3801 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2484 * t4400 } else { t3801 }
-        } else {
-            if t2483 != 0.0 {
-                t3801
+            if t454 != 0.0 {
+                0.0
             } else {
-                if t2480 != 0.0 {
-                    -t3802
+                if t526 != 0.0 {
+                    t2909 * t2338
                 } else {
-                    if t2476 != 0.0 {
-                        -t3805
+                    if t528 != 0.0 { t2909 * t2340 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[93] = t3007;
+    let t3010 = if t556 != 0.0 {
+        let t3008 = t1879 * t3000 + t2933 * t1675 + (t2448 * t3007 + t2957 * t2345);
+        -t3008
+    } else {
+        0.0
+    };
+    let t3011 = t3010 + (x[13] * t1676 + x[14] * t2346);
+    w[94] = t3011;
+    out[74] = if t2908 != 0.0 {
+        if p[163] != 0.0 { t3011 } else { 0.0 }
+    } else {
+        x[18] * t3011
+    };
+    let t3020 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
+            0.0
+        } else {
+            if t454 != 0.0 {
+                0.0
+            } else {
+                if t526 != 0.0 {
+                    t2909 * t1768
+                } else {
+                    if t528 != 0.0 { t2909 * t1776 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[95] = t3020;
+    let t3027 = if t408 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 {
+            0.0
+        } else {
+            if t454 != 0.0 {
+                0.0
+            } else {
+                if t526 != 0.0 {
+                    t2909 * t2381
+                } else {
+                    if t528 != 0.0 { t2909 * t2383 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[96] = t3027;
+    let t3030 = if t556 != 0.0 {
+        let t3028 = t1879 * t3020 + t2933 * t1783 + (t2448 * t3027 + t2957 * t2388);
+        -t3028
+    } else {
+        0.0
+    };
+    let t3031 = t3030 + (x[13] * t1784 + x[14] * t2389);
+    w[97] = t3031;
+    out[75] = if t2908 != 0.0 {
+        if p[163] != 0.0 { t3031 } else { 0.0 }
+    } else {
+        x[18] * t3031
+    };
+    out[76] = if t2908 != 0.0 {
+        if p[163] != 0.0 { t1880 } else { 0.0 }
+    } else {
+        x[18] * t1880
+    };
+    out[77] = if t2908 != 0.0 {
+        if p[163] != 0.0 { t2449 } else { 0.0 }
+    } else {
+        x[18] * t2449
+    };
+    out[78] = if t2908 != 0.0 {
+        if p[163] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t3040 = if t556 != 0.0 { -(t2933 * t1879 + t2957 * t2448) } else { 1.0 };
+        t3040 + (x[13] * t1880 + x[14] * t2449)
+    };
+    let t3042 = p[149] * p[164];
+    w[98] = t3042;
+    let t3054 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t940 - p[135]
+                } else {
+                    if t840 != 0.0 {
+                        t2909 * t961 - p[135]
                     } else {
-                        if t2475 != 0.0 {
-                            t3801
+                        if t857 != 0.0 {
+                            t2909 * t898 - p[135]
                         } else {
-                            if t2457 != 0.0 { t3812 } else { -t3817 }
+                            if t859 != 0.0 {
+                                t2909 * -t978 - p[135]
+                            } else {
+                                t2909 * t992 - p[135]
+                            }
                         }
                     }
                 }
             }
         }
     };
-    w[181] = t4426;
-    let t4430 = if t2483 != 0.0 {
+    w[99] = t3054;
+    let t3066 = if t720 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4426 } }
-    };
-    let t4431 = if t2480 != 0.0 { 0.0 } else { t4430 };
-    let t4432 = if t2476 != 0.0 { 0.0 } else { t4431 };
-    w[182] = t4432;
-    let t4433 = if t2475 != 0.0 { 0.0 } else { t4432 };
-    let t4434 = if t2457 != 0.0 { t4433 } else { 0.0 };
-    let t4435 = t4412 - t906 * t4434;
-    w[183] = t4435;
-    let t4436 = if t2432 != 0.0 { 0.0 } else { t4435 };
-    let t4437 = t2736 * t3768 + t2419 * t4436;
-    let t4448 = if t2493 != 0.0 {
-        if t2497 != 0.0 { t2499 + t2357 * t3833 } else { t3761 }
-    } else {
-        if t2489 != 0.0 {
-            if t2506 != 0.0 { t2508 + t2502 * t4400 } else { t3761 }
+        if t727 != 0.0 {
+            0.0
         } else {
-            if t2483 != 0.0 {
-                t3761
+            if t766 != 0.0 {
+                0.0
             } else {
-                if t2480 != 0.0 {
-                    t3750
+                if t838 != 0.0 {
+                    t778 + t2909 * t1886
                 } else {
-                    if t2476 != 0.0 {
-                        t3759
+                    if t840 != 0.0 {
+                        t775 + t2909 * t1889
                     } else {
-                        if t2475 != 0.0 {
-                            t3761
+                        if t857 != 0.0 {
+                            t778 + t2909 * t746
                         } else {
-                            if t2457 != 0.0 { t3773 } else { t3785 }
+                            if t859 != 0.0 {
+                                t778 + t2909 * -t811
+                            } else {
+                                t775 + t2909 * t833
+                            }
                         }
                     }
                 }
             }
         }
     };
-    w[188] = t4448;
-    let t4452 = if t2483 != 0.0 {
+    w[101] = t3066;
+    let t3078 = if t720 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4448 } }
-    };
-    let t4453 = if t2480 != 0.0 { 0.0 } else { t4452 };
-    let t4454 = if t2476 != 0.0 { 0.0 } else { t4453 };
-    let t4455 = if t2475 != 0.0 { 0.0 } else { t4454 };
-    let t4456 = if t2457 != 0.0 { t4455 } else { 0.0 };
-    let t4457 = if t2489 != 0.0 { 0.0 } else { t4390 };
-    let t4458 = if t2483 != 0.0 { 0.0 } else { t4457 };
-    let t4459 = if t2480 != 0.0 { 0.0 } else { t4458 };
-    let t4460 = if t2476 != 0.0 { 0.0 } else { t4459 };
-    let t4461 = if t2475 != 0.0 { 0.0 } else { t4460 };
-    let t4462 = if t2457 != 0.0 { t4461 } else { 0.0 };
-    let t4463 = t906 * t4456 + t4462;
-    let t4464 = if t2432 != 0.0 { 0.0 } else { t4463 };
-    let t4465 = t2789 * t3768 + t2419 * t4464;
-    let t4467 = if t2680 != 0.0 {
-        0.0
-    } else {
-        t2679 * (t2416 * t4437 - t2851 + t2414 * t4465) + t2852 * (t3770 * t2853)
-    };
-    let t4470 = if t2674 != 0.0 {
-        0.0
-    } else {
-        let t4468 = t2736 * t3810 + t2427 * t4436 + (t2789 * t3771 + t2423 * t4464);
-        t2673 * t4468 + t2857 * -(t2419 * t3768 + t3767 * t2858)
-    };
-    let t4471 = t2416 * (t4467 + t4470) - t2866;
-    let t4472 = t2851 * t3770 + t2422 * t4437 + t7 * -t4465 + t4471;
-    let t4473 = if t2480 != 0.0 { t4452 } else { 0.0 };
-    let t4474 = if t2475 != 0.0 { t4454 } else { 0.0 };
-    let t4475 = if t2480 != 0.0 { t4458 } else { 0.0 };
-    let t4476 = t906 * t4473 + t4475;
-    let t4477 = if t2514 != 0.0 { t4476 } else { 0.0 };
-    let t4478 = if t2480 != 0.0 { t4430 } else { 0.0 };
-    let t4479 = if t2480 != 0.0 { t4408 } else { 0.0 };
-    let t4480 = t906 * t4478 - t4479;
-    w[189] = t4480;
-    let t4481 = if t2514 != 0.0 { t4480 } else { 0.0 };
-    w[194] = t4481;
-    let t4485 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t4483 = if t2643 != 0.0 {
+        if t727 != 0.0 {
             0.0
         } else {
-            t2642 * (p[135] * t2874 + t2438 * t4477 + t2435 * t4481)
-                + t2879 * -(t2516 * t3739 + t3738 * t2892)
-        };
-        t2644 * t4483 + t2881 * (t3737 * t2895)
-    };
-    w[195] = t4485;
-    let t4486 = t2884 + t2438 * t4485;
-    let t4487 = t4486 + (t2874 * t3739 + t2516 * t4477 + t4486);
-    w[196] = t4487;
-    let t4488 = t4406 - (t4471 + t4472 + p[135] * (t4473 + (t4474 + t4456) - t4487));
-    let t4489 = if t2457 != 0.0 { 0.0 } else { t4433 };
-    let t4490 = if t2457 != 0.0 { 0.0 } else { t4411 };
-    let t4491 = t906 * t4489 - t4490;
-    w[197] = t4491;
-    let t4492 = if t2408 != 0.0 { 0.0 } else { t4491 };
-    let t4493 = t2594 * t3779 + t2389 * t4492;
-    let t4494 = if t2457 != 0.0 { 0.0 } else { t4455 };
-    let t4495 = if t2457 != 0.0 { 0.0 } else { t4461 };
-    let t4496 = -(t906 * t4494 + t4495);
-    let t4497 = if t2408 != 0.0 { 0.0 } else { t4496 };
-    let t4498 = t2904 * t3779 + t2389 * t4497;
-    let t4500 = if t2688 != 0.0 {
-        0.0
-    } else {
-        t2687 * (t2386 * t4493 - t2911 + t2384 * t4498) + t2912 * (t3781 * t2913)
-    };
-    let t4503 = if t2597 != 0.0 {
-        0.0
-    } else {
-        let t4501 = t2594 * t3815 + t2405 * t4492 + (t2904 * t3782 + t2393 * t4497);
-        t2596 * t4501 + t2917 * -(t2389 * t3779 + t3778 * t2918)
-    };
-    let t4504 = t2386 * (t4500 + t4503) - t2926;
-    let t4505 = t4504 + (t2911 * t3781 + t2392 * t4493 + t7 * t4498 + t4504);
-    let t4506 = if t2476 != 0.0 { t4453 } else { 0.0 };
-    let t4507 = if t2476 != 0.0 { t4459 } else { 0.0 };
-    let t4508 = t906 * t4506 + t4507;
-    let t4509 = if t2523 != 0.0 { t4508 } else { 0.0 };
-    let t4510 = if t2476 != 0.0 { t4431 } else { 0.0 };
-    let t4511 = if t2476 != 0.0 { t4409 } else { 0.0 };
-    let t4512 = t906 * t4510 - t4511;
-    w[198] = t4512;
-    let t4513 = if t2523 != 0.0 { t4512 } else { 0.0 };
-    w[199] = t4513;
-    let t4517 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t4515 = if t2658 != 0.0 {
-            0.0
-        } else {
-            t2657 * (p[135] * t2932 + t2450 * t4509 + t2447 * t4513)
-                + t2937 * -(t2525 * t3757 + t3756 * t2950)
-        };
-        t2659 * t4515 + t2939 * (t3755 * t2953)
-    };
-    w[200] = t4517;
-    let t4518 = t2942 + t2450 * t4517;
-    let t4519 = t4518 + (t2932 * t3757 + t2525 * t4509 + t4518);
-    w[201] = t4519;
-    let t4520 = t3838 + (t3070 * t3833 + t2499 * t3796 + t3838)
-        + (t4488 - (t4505 + p[135] * (t4506 + t4494 - t4519)));
-    w[202] = t4520;
-    let t4537 = if t2366 != 0.0 {
-        if t2336 != 0.0 {
-            let t4521 = if t2523 != 0.0 { 0.0 } else { t4508 };
-            let t4522 = if t2514 != 0.0 { 0.0 } else { t4476 };
-            let t4523 = if t2408 != 0.0 { t4496 } else { 0.0 };
-            let t4524 = if t2361 != 0.0 { t4523 } else { 0.0 };
-            let t4525 = if t2432 != 0.0 { t4463 } else { 0.0 };
-            let t4526 = -t4525;
-            let t4527 = if t2412 != 0.0 { t4526 } else { 0.0 };
-            let t4528 = if t2483 != 0.0 { t4457 } else { 0.0 };
-            let t4529 = if t2475 != 0.0 { t4460 } else { 0.0 };
-            let t4530 = if t2506 != 0.0 { 0.0 } else { t4391 };
-            let t4531 = if t2497 != 0.0 { 0.0 } else { t3795 };
-            let t4532 = if t2361 != 0.0 { 0.0 } else { t4523 };
-            let t4533 = if t2412 != 0.0 { 0.0 } else { t4526 };
-            let t4534 = t906 * t4474 + t4528 + t4529 + t4530 + t4531 + t4532 + t4533;
-            t4521 + t4522 + t4524 + t4527 - t4534
-        } else {
-            0.0
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t2155
+                } else {
+                    if t840 != 0.0 {
+                        t2909 * t2157
+                    } else {
+                        if t857 != 0.0 {
+                            t2909 * t2150
+                        } else {
+                            if t859 != 0.0 { t2909 * t2162 } else { t2909 * t2167 }
+                        }
+                    }
+                }
+            }
         }
+    };
+    w[106] = t3078;
+    let t3090 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t786 + t2909 * t2455
+                } else {
+                    if t840 != 0.0 {
+                        t783 + t2909 * t2457
+                    } else {
+                        if t857 != 0.0 {
+                            t786 + t2909 * t755
+                        } else {
+                            if t859 != 0.0 {
+                                t786 + t2909 * t810
+                            } else {
+                                t783 + t2909 * t2458
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[107] = t3090;
+    let t3093 = if t868 != 0.0 {
+        let t3091 = t1899 * t3054 + t3066 * t1001 + (t2465 * t3078 + t3090 * t2174);
+        -t3091
     } else {
         0.0
     };
-    w[203] = t4537;
+    let t3094 = t3093 + (x[13] * t1002 + x[14] * t2175);
+    w[108] = t3094;
+    out[79] = if t3042 != 0.0 {
+        if p[165] != 0.0 { t3094 } else { 0.0 }
+    } else {
+        x[19] * t3094
+    };
+    let t3108 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t1501
+                } else {
+                    if t840 != 0.0 {
+                        t2909 * t1510
+                    } else {
+                        if t857 != 0.0 {
+                            t2909 * t1484
+                        } else {
+                            if t859 != 0.0 { t2909 * -t1522 } else { t2909 * t1532 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[109] = t3108;
+    let t3120 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t2274 - p[135]
+                } else {
+                    if t840 != 0.0 {
+                        t2909 * t2276 - p[135]
+                    } else {
+                        if t857 != 0.0 {
+                            t2909 * t2269 - p[135]
+                        } else {
+                            if t859 != 0.0 {
+                                t2909 * t2281 - p[135]
+                            } else {
+                                t2909 * t2286 - p[135]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[110] = t3120;
+    let t3123 = if t868 != 0.0 {
+        let t3121 = t1899 * t3108 + t3066 * t1541 + (t2465 * t3120 + t3090 * t2293);
+        -t3121
+    } else {
+        0.0
+    };
+    let t3124 = t3123 + (x[13] * t1542 + x[14] * t2294);
+    w[111] = t3124;
+    out[80] = if t3042 != 0.0 {
+        if p[165] != 0.0 { t3124 } else { 0.0 }
+    } else {
+        x[19] * t3124
+    };
+    let t3133 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t1683
+                } else {
+                    if t840 != 0.0 { t2909 * t1691 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[112] = t3133;
+    let t3140 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t2348
+                } else {
+                    if t840 != 0.0 { t2909 * t2350 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[113] = t3140;
+    let t3143 = if t868 != 0.0 {
+        let t3141 = t1899 * t3133 + t3066 * t1698 + (t2465 * t3140 + t3090 * t2355);
+        -t3141
+    } else {
+        0.0
+    };
+    let t3144 = t3143 + (x[13] * t1699 + x[14] * t2356);
+    w[114] = t3144;
+    out[81] = if t3042 != 0.0 {
+        if p[165] != 0.0 { t3144 } else { 0.0 }
+    } else {
+        x[19] * t3144
+    };
+    let t3153 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t1791
+                } else {
+                    if t840 != 0.0 { t2909 * t1799 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[145] = t3153;
+    let t3160 = if t720 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 {
+            0.0
+        } else {
+            if t766 != 0.0 {
+                0.0
+            } else {
+                if t838 != 0.0 {
+                    t2909 * t2391
+                } else {
+                    if t840 != 0.0 { t2909 * t2393 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[164] = t3160;
+    let t3163 = if t868 != 0.0 {
+        let t3161 = t1899 * t3153 + t3066 * t1806 + (t2465 * t3160 + t3090 * t2398);
+        -t3161
+    } else {
+        0.0
+    };
+    let t3164 = t3163 + (x[13] * t1807 + x[14] * t2399);
+    w[170] = t3164;
+    out[82] = if t3042 != 0.0 {
+        if p[165] != 0.0 { t3164 } else { 0.0 }
+    } else {
+        x[19] * t3164
+    };
+    out[83] = if t3042 != 0.0 {
+        if p[165] != 0.0 { t1900 } else { 0.0 }
+    } else {
+        x[19] * t1900
+    };
+    out[84] = if t3042 != 0.0 {
+        if p[165] != 0.0 { t2466 } else { 0.0 }
+    } else {
+        x[19] * t2466
+    };
+    out[85] = if t3042 != 0.0 {
+        if p[165] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t3173 = if t868 != 0.0 { -(t3066 * t1899 + t3090 * t2465) } else { 1.0 };
+        t3173 + (x[13] * t1900 + x[14] * t2466)
+    };
+    let t3175 = p[149] * p[166];
+    w[173] = t3175;
+    let t3187 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t1252 - p[135]
+                } else {
+                    if t1152 != 0.0 {
+                        t2909 * t1273 - p[135]
+                    } else {
+                        if t1169 != 0.0 {
+                            t2909 * t1210 - p[135]
+                        } else {
+                            if t1171 != 0.0 {
+                                t2909 * -t1290 - p[135]
+                            } else {
+                                t2909 * t1304 - p[135]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[198] = t3187;
+    let t3199 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t1090 + t2909 * t1906
+                } else {
+                    if t1152 != 0.0 {
+                        t1087 + t2909 * t1909
+                    } else {
+                        if t1169 != 0.0 {
+                            t1090 + t2909 * t1058
+                        } else {
+                            if t1171 != 0.0 {
+                                t1090 + t2909 * -t1123
+                            } else {
+                                t1087 + t2909 * t1145
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[208] = t3199;
+    let t3211 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t2185
+                } else {
+                    if t1152 != 0.0 {
+                        t2909 * t2187
+                    } else {
+                        if t1169 != 0.0 {
+                            t2909 * t2180
+                        } else {
+                            if t1171 != 0.0 { t2909 * t2192 } else { t2909 * t2197 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[242] = t3211;
+    let t3223 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t1098 + t2909 * t2472
+                } else {
+                    if t1152 != 0.0 {
+                        t1095 + t2909 * t2474
+                    } else {
+                        if t1169 != 0.0 {
+                            t1098 + t2909 * t1067
+                        } else {
+                            if t1171 != 0.0 {
+                                t1098 + t2909 * t1122
+                            } else {
+                                t1095 + t2909 * t2475
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[255] = t3223;
+    let t3226 = if t1180 != 0.0 {
+        let t3224 = t1919 * t3187 + t3199 * t1313 + (t2482 * t3211 + t3223 * t2204);
+        -t3224
+    } else {
+        0.0
+    };
+    let t3227 = t3226 + (x[13] * t1314 + x[14] * t2205);
+    w[257] = t3227;
+    out[86] = if t3175 != 0.0 {
+        if p[167] != 0.0 { t3227 } else { 0.0 }
+    } else {
+        x[20] * t3227
+    };
+    let t3241 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t1574
+                } else {
+                    if t1152 != 0.0 {
+                        t2909 * t1583
+                    } else {
+                        if t1169 != 0.0 {
+                            t2909 * t1557
+                        } else {
+                            if t1171 != 0.0 { t2909 * -t1595 } else { t2909 * t1605 }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[258] = t3241;
+    let t3253 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t2304 - p[135]
+                } else {
+                    if t1152 != 0.0 {
+                        t2909 * t2306 - p[135]
+                    } else {
+                        if t1169 != 0.0 {
+                            t2909 * t2299 - p[135]
+                        } else {
+                            if t1171 != 0.0 {
+                                t2909 * t2311 - p[135]
+                            } else {
+                                t2909 * t2316 - p[135]
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    w[264] = t3253;
+    let t3256 = if t1180 != 0.0 {
+        let t3254 = t1919 * t3241 + t3199 * t1614 + (t2482 * t3253 + t3223 * t2323);
+        -t3254
+    } else {
+        0.0
+    };
+    let t3257 = t3256 + (x[13] * t1615 + x[14] * t2324);
+    w[266] = t3257;
+    out[87] = if t3175 != 0.0 {
+        if p[167] != 0.0 { t3257 } else { 0.0 }
+    } else {
+        x[20] * t3257
+    };
+    let t3266 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t1707
+                } else {
+                    if t1152 != 0.0 { t2909 * t1715 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[270] = t3266;
+    let t3273 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t2359
+                } else {
+                    if t1152 != 0.0 { t2909 * t2361 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[271] = t3273;
+    let t3276 = if t1180 != 0.0 {
+        let t3274 = t1919 * t3266 + t3199 * t1722 + (t2482 * t3273 + t3223 * t2366);
+        -t3274
+    } else {
+        0.0
+    };
+    let t3277 = t3276 + (x[13] * t1723 + x[14] * t2367);
+    w[273] = t3277;
+    out[88] = if t3175 != 0.0 {
+        if p[167] != 0.0 { t3277 } else { 0.0 }
+    } else {
+        x[20] * t3277
+    };
+    let t3286 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t1815
+                } else {
+                    if t1152 != 0.0 { t2909 * t1823 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[281] = t3286;
+    let t3293 = if t1032 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1078 != 0.0 {
+                0.0
+            } else {
+                if t1150 != 0.0 {
+                    t2909 * t2402
+                } else {
+                    if t1152 != 0.0 { t2909 * t2404 } else { 0.0 }
+                }
+            }
+        }
+    };
+    w[282] = t3293;
+    let t3296 = if t1180 != 0.0 {
+        let t3294 = t1919 * t3286 + t3199 * t1830 + (t2482 * t3293 + t3223 * t2409);
+        -t3294
+    } else {
+        0.0
+    };
+    let t3297 = t3296 + (x[13] * t1831 + x[14] * t2410);
+    w[291] = t3297;
+    out[89] = if t3175 != 0.0 {
+        if p[167] != 0.0 { t3297 } else { 0.0 }
+    } else {
+        x[20] * t3297
+    };
+    out[90] = if t3175 != 0.0 {
+        if p[167] != 0.0 { t1920 } else { 0.0 }
+    } else {
+        x[20] * t1920
+    };
+    out[91] = if t3175 != 0.0 {
+        if p[167] != 0.0 { t2483 } else { 0.0 }
+    } else {
+        x[20] * t2483
+    };
+    out[92] = if t3175 != 0.0 {
+        if p[167] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        let t3306 = if t1180 != 0.0 { -(t3199 * t1919 + t3223 * t2482) } else { 1.0 };
+        t3306 + (x[13] * t1920 + x[14] * t2483)
+    };
+    let t3308 = p[149] * p[168];
+    w[318] = t3308;
+    let t3309 = -(x[13] + x[13]);
+    w[345] = t3309;
+    out[93] = if t3308 != 0.0 {
+        if p[169] != 0.0 { t3309 } else { 0.0 }
+    } else {
+        x[21] * t3309
+    };
+    let t3312 = -(x[14] + x[14]);
+    w[359] = t3312;
+    out[94] = if t3308 != 0.0 {
+        if p[169] != 0.0 { t3312 } else { 0.0 }
+    } else {
+        x[21] * t3312
+    };
+    out[95] = if t3308 != 0.0 {
+        if p[169] != 0.0 { 0.0 } else { 1.0 }
+    } else {
+        p[139] * p[139] - (x[13] * x[13] + x[14] * x[14])
+    };
+    let t3317 = p[149] * p[170];
+    w[369] = t3317;
+    out[96] = if t3317 != 0.0 { if p[171] != 0.0 { 1.0 } else { 0.0 } } else { x[22] };
+    out[97] = if t3317 != 0.0 { if p[171] != 0.0 { 0.0 } else { 1.0 } } else { x[15] };
+    let t3320 = p[159] * t2525;
+    out[98] = if t3320 != 0.0 { 0.0 } else { t2559 };
+    out[99] = if t3320 != 0.0 { 0.0 } else { t2580 };
+    out[100] = if t3320 != 0.0 { 0.0 } else { t2601 };
+    out[101] = if t3320 != 0.0 { 0.0 } else { t2622 };
+    out[102] = if t3320 != 0.0 { 0.0 } else { t2643 };
+    out[103] = if t3320 != 0.0 { 0.0 } else { t2664 };
+    out[104] = if t3320 != 0.0 { 0.0 } else { t2684 };
+    out[105] = if t3320 != 0.0 { 0.0 } else { t2703 };
+    out[106] = if t3320 != 0.0 { 0.0 } else { t1846 };
+    out[107] = if t3320 != 0.0 { 0.0 } else { t2421 };
+    out[108] = if t3320 != 0.0 { 0.0 } else { t2523 };
+    let t3321 = p[161] * t2716;
+    w[379] = t3321;
+    out[109] = if t3321 != 0.0 { 0.0 } else { t2750 };
+    out[110] = if t3321 != 0.0 { 0.0 } else { t2771 };
+    out[111] = if t3321 != 0.0 { 0.0 } else { t2791 };
+    out[112] = if t3321 != 0.0 { 0.0 } else { t2810 };
+    out[113] = if t3321 != 0.0 { 0.0 } else { t1860 };
+    out[114] = if t3321 != 0.0 { 0.0 } else { t2432 };
+    out[115] = if t3321 != 0.0 { 0.0 } else { t2524 };
+    out[116] = if t3321 != 0.0 { 0.0 } else { t2841 };
+    out[117] = if t3321 != 0.0 { 0.0 } else { t2862 };
+    out[118] = if t3321 != 0.0 { 0.0 } else { t2884 };
+    out[119] = if t3321 != 0.0 { 0.0 } else { t2905 };
+    let t3322 = p[163] * t2908;
+    w[381] = t3322;
+    out[120] = if t3322 != 0.0 { 0.0 } else { t2961 };
+    out[121] = if t3322 != 0.0 { 0.0 } else { t2991 };
+    out[122] = if t3322 != 0.0 { 0.0 } else { t3011 };
+    out[123] = if t3322 != 0.0 { 0.0 } else { t3031 };
+    out[124] = if t3322 != 0.0 { 0.0 } else { t1880 };
+    out[125] = if t3322 != 0.0 { 0.0 } else { t2449 };
+    let t3323 = p[165] * t3042;
+    w[386] = t3323;
+    out[126] = if t3323 != 0.0 { 0.0 } else { t3094 };
+    out[127] = if t3323 != 0.0 { 0.0 } else { t3124 };
+    out[128] = if t3323 != 0.0 { 0.0 } else { t3144 };
+    out[129] = if t3323 != 0.0 { 0.0 } else { t3164 };
+    out[130] = if t3323 != 0.0 { 0.0 } else { t1900 };
+    out[131] = if t3323 != 0.0 { 0.0 } else { t2466 };
+    let t3324 = p[167] * t3175;
+    w[402] = t3324;
+    out[132] = if t3324 != 0.0 { 0.0 } else { t3227 };
+    out[133] = if t3324 != 0.0 { 0.0 } else { t3257 };
+    out[134] = if t3324 != 0.0 { 0.0 } else { t3277 };
+    out[135] = if t3324 != 0.0 { 0.0 } else { t3297 };
+    out[136] = if t3324 != 0.0 { 0.0 } else { t1920 };
+    out[137] = if t3324 != 0.0 { 0.0 } else { t2483 };
+    let t3325 = p[169] * t3308;
+    w[403] = t3325;
+    out[138] = if t3325 != 0.0 { 0.0 } else { t3309 };
+    out[139] = if t3325 != 0.0 { 0.0 } else { t3312 };
+    let t3326 = p[171] * t3317;
+    out[140] = if t3326 != 0.0 { 0.0 } else { 1.0 };
+    let t3327 = p[15] * t0;
+    out[141] = if t3327 != 0.0 { if p[151] != 0.0 { t57 } else { -t57 } } else { 0.0 };
+    out[142] = if t3327 != 0.0 { if p[151] != 0.0 { t125 } else { -t125 } } else { 0.0 };
+    out[143] = if t3327 != 0.0 { if p[151] != 0.0 { t231 } else { -t231 } } else { 0.0 };
+    out[144] = if t3327 != 0.0 {
+        if p[151] != 0.0 { t1328 } else { -t1328 }
+    } else {
+        0.0
+    };
+    let t3336 = p[151] * t3327;
+    let t3337 = t4 * t29;
+    out[145] = if t3336 != 0.0 {
+        let t3338 = t13 + t3337 + t2 * t39;
+        if p[152] != 0.0 { -t3338 } else { t3338 }
+    } else {
+        0.0
+    };
+    let t3341 = t5 * t29;
+    out[146] = if t3336 != 0.0 {
+        let t3342 = t17 + t3341 + t2 * t120;
+        if p[152] != 0.0 { -t3342 } else { t3342 }
+    } else {
+        0.0
+    };
+    out[147] = if t3336 != 0.0 {
+        let t3345 = t4 * t156 + t5 * t158 + t2 * t162;
+        if p[152] != 0.0 { -t3345 } else { t3345 }
+    } else {
+        0.0
+    };
+    out[148] = if t3336 != 0.0 {
+        let t3348 = t4 * t181 + t5 * t154 + t2 * t186;
+        if p[152] != 0.0 { -t3348 } else { t3348 }
+    } else {
+        0.0
+    };
+    let t3351 = t12 - t11;
+    let t3352 = t4 * p[134];
+    out[149] = if t3336 != 0.0 {
+        let t3353 = t3351 + t3352 + t2 * t226;
+        if p[152] != 0.0 { -t3353 } else { t3353 }
+    } else {
+        0.0
+    };
+    let t3356 = t16 - t15;
+    let t3357 = t5 * p[134];
+    out[150] = if t3336 != 0.0 {
+        let t3358 = t3356 + t3357 + t2 * t1323;
+        if p[152] != 0.0 { -t3358 } else { t3358 }
+    } else {
+        0.0
+    };
+    out[151] = if t3336 != 0.0 {
+        let t3361 = t4 + t2 * t1618;
+        if p[152] != 0.0 { -t3361 } else { t3361 }
+    } else {
+        0.0
+    };
+    out[152] = if t3336 != 0.0 {
+        let t3364 = t5 + t2 * t1726;
+        if p[152] != 0.0 { -t3364 } else { t3364 }
+    } else {
+        0.0
+    };
+    let t3367 = t3336 * (1.0 - p[152]);
+    out[153] = if t3367 != 0.0 {
+        if p[153] != 0.0 { t17 - t3341 } else { t3356 + t3341 }
+    } else {
+        0.0
+    };
+    out[154] = if t3367 != 0.0 {
+        if p[153] != 0.0 { t3351 + t3337 } else { t13 - t3337 }
+    } else {
+        0.0
+    };
+    out[155] = if t3367 != 0.0 {
+        let t3374 = t4 * t158;
+        let t3375 = t5 * t156;
+        if p[153] != 0.0 { t3374 - t3375 } else { t3375 - t3374 }
+    } else {
+        0.0
+    };
+    out[156] = if t3367 != 0.0 {
+        let t3379 = t4 * t154;
+        let t3380 = t5 * t181;
+        if p[153] != 0.0 { t3379 - t3380 } else { t3380 - t3379 }
+    } else {
+        0.0
+    };
+    out[157] = if t3367 != 0.0 {
+        if p[153] != 0.0 { t3356 - t3357 } else { t17 + t3357 }
+    } else {
+        0.0
+    };
+    out[158] = if t3367 != 0.0 {
+        if p[153] != 0.0 { t13 + t3352 } else { t3351 - t3352 }
+    } else {
+        0.0
+    };
+    out[159] = if t3367 != 0.0 { if p[153] != 0.0 { t94 } else { t5 } } else { 0.0 };
+    out[160] = if t3367 != 0.0 { if p[153] != 0.0 { t4 } else { t67 } } else { 0.0 };
+    let t3392 = t262 * t263;
+    w[405] = t3392;
+    out[161] = if t3392 != 0.0 { if p[155] != 0.0 { t316 } else { -t316 } } else { 0.0 };
+    out[162] = if t3392 != 0.0 {
+        if p[155] != 0.0 { t1366 } else { -t1366 }
+    } else {
+        0.0
+    };
+    out[163] = if t3392 != 0.0 {
+        if p[155] != 0.0 { t1930 } else { -t1930 }
+    } else {
+        0.0
+    };
+    out[164] = if t3392 != 0.0 {
+        if p[155] != 0.0 { t1969 } else { -t1969 }
+    } else {
+        0.0
+    };
+    let t3401 = p[155] * t3392;
+    w[411] = t3401;
+    out[165] = if t3401 != 0.0 {
+        let t3402 = t272 + t1998 + t264 * t297;
+        if p[156] != 0.0 { -t3402 } else { t3402 }
+    } else {
+        0.0
+    };
+    out[166] = if t3401 != 0.0 {
+        let t3405 = t275 + t2019 + t264 * t1361;
+        if p[156] != 0.0 { -t3405 } else { t3405 }
+    } else {
+        0.0
+    };
+    out[167] = if t3401 != 0.0 {
+        let t3408 = t266 + t264 * t1637;
+        if p[156] != 0.0 { -t3408 } else { t3408 }
+    } else {
+        0.0
+    };
+    out[168] = if t3401 != 0.0 {
+        let t3411 = t267 + t264 * t1745;
+        if p[156] != 0.0 { -t3411 } else { t3411 }
+    } else {
+        0.0
+    };
+    let t3414 = t266 * t29;
+    out[169] = if t3401 != 0.0 {
+        let t3415 = t273 + t3414 + t264 * t1925;
+        if p[156] != 0.0 { -t3415 } else { t3415 }
+    } else {
+        0.0
+    };
+    let t3418 = t267 * t29;
+    out[170] = if t3401 != 0.0 {
+        let t3419 = t276 + t3418 + t264 * t1964;
+        if p[156] != 0.0 { -t3419 } else { t3419 }
+    } else {
+        0.0
+    };
+    out[171] = if t3401 != 0.0 {
+        let t3422 = t315 + t264 * t2001;
+        if p[156] != 0.0 { -t3422 } else { t3422 }
+    } else {
+        0.0
+    };
+    out[172] = if t3401 != 0.0 {
+        let t3425 = t354 + t264 * t2022;
+        if p[156] != 0.0 { -t3425 } else { t3425 }
+    } else {
+        0.0
+    };
+    let t3428 = t3401 * (1.0 - p[156]);
+    w[412] = t3428;
+    out[173] = if t3428 != 0.0 {
+        if p[157] != 0.0 { t2019 - t275 } else { t275 + t276 }
+    } else {
+        0.0
+    };
+    out[174] = if t3428 != 0.0 {
+        if p[157] != 0.0 { t272 + t273 } else { t1998 - t272 }
+    } else {
+        0.0
+    };
+    out[175] = if t3428 != 0.0 { if p[157] != 0.0 { t354 } else { t267 } } else { 0.0 };
+    out[176] = if t3428 != 0.0 { if p[157] != 0.0 { t266 } else { t315 } } else { 0.0 };
+    out[177] = if t3428 != 0.0 {
+        if p[157] != 0.0 { t276 - t3418 } else { t2019 + t3418 }
+    } else {
+        0.0
+    };
+    out[178] = if t3428 != 0.0 {
+        if p[157] != 0.0 { t1998 + t3414 } else { t273 - t3414 }
+    } else {
+        0.0
+    };
+    out[179] = if t3428 != 0.0 { if p[157] != 0.0 { t267 } else { t354 } } else { 0.0 };
+    out[180] = if t3428 != 0.0 { if p[157] != 0.0 { t315 } else { t266 } } else { 0.0 };
+    let t3445 = if t3327 != 0.0 { p[192] } else { 0.0 };
+    let t3446 = if p[151] != 0.0 { t3445 } else { 0.0 };
+    let t3447 = if t3320 != 0.0 { 0.0 } else { p[185] };
+    let t3448 = if t2525 != 0.0 { 0.0 } else { p[178] };
+    w[414] = t3448;
+    let t3450 = if p[159] != 0.0 {
+        if t2525 != 0.0 { p[178] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3451 = t3447 + x[16] * t3448 + t3450;
+    w[422] = t3451;
+    let t3452 = if p[15] != 0.0 { t3451 } else { 0.0 };
+    w[424] = t3452;
+    let t3453 = p[136] * (t1844 * t3452);
+    let t3454 = if t8 != 0.0 { t3453 } else { 0.0 };
+    let t3455 = if t24 != 0.0 { 0.0 } else { t3454 };
+    w[451] = t3455;
+    let t3456 = -t3452;
+    w[478] = t3456;
+    let t3457 = p[136] * (t2420 * t3456);
+    let t3458 = if t8 != 0.0 { t3457 } else { 0.0 };
+    let t3459 = if t24 != 0.0 { 0.0 } else { t3458 };
+    w[492] = t3459;
+    let t3460 = t1837 * t3459 + t2414 * t3455;
+    w[502] = t3460;
+    let t3461 = -p[176];
+    w[512] = t3461;
+    let t3463 = if p[15] != 0.0 { x[14] * t3451 + x[16] * t3461 } else { 0.0 };
+    let t3464 = t2549 * t3456 + t3463;
+    let t3465 = if t8 != 0.0 { t3464 } else { 0.0 };
+    let t3466 = if t24 != 0.0 { 0.0 } else { t3465 };
+    let t3467 = t2529 * t3455 + t11 * t3460 + t3466;
+    let t3468 = if t46 != 0.0 { t3467 } else { 0.0 };
+    w[514] = t3468;
+    let t3469 = t53 * t3468;
+    w[527] = t3469;
+    let t3470 = if t46 != 0.0 { 0.0 } else { t3467 };
+    w[530] = t3470;
+    let t3471 = t53 * t3470;
+    w[536] = t3471;
+    let t3472 = t3469 - t3471;
+    w[538] = t3472;
+    let t3473 = -p[175];
+    w[541] = t3473;
+    let t3475 = if p[15] != 0.0 { x[13] * t3451 + x[16] * t3473 } else { 0.0 };
+    let t3476 = -(t2543 * t3456 + t3475);
+    let t3477 = if t8 != 0.0 { t3476 } else { 0.0 };
+    let t3478 = if t24 != 0.0 { 0.0 } else { t3477 };
+    let t3479 = t2529 * t3459 + t15 * t3460 + t3478;
+    let t3480 = if t46 != 0.0 { t3479 } else { 0.0 };
+    w[543] = t3480;
+    let t3481 = t53 * t3480;
+    w[551] = t3481;
+    let t3482 = if t46 != 0.0 { 0.0 } else { t3479 };
+    w[552] = t3482;
+    let t3483 = t53 * t3482;
+    w[559] = t3483;
+    let t3484 = t3481 - t3483;
+    w[561] = t3484;
+    let t3485 = t4 * t3472 + t5 * t3484;
+    w[588] = t3485;
+    let t3487 = if t61 != 0.0 { 0.0 } else { t3485 * t60 };
+    let t3488 = if p[151] != 0.0 { 0.0 } else { t3445 };
+    let t3489 = t2046 * t3470 + t2043 * t3468 + t68 * t3482 + t51 * t3480;
+    w[615] = t3489;
+    let t3491 = if t56 != 0.0 { 0.0 } else { t3489 * t55 };
+    let t3492 = t3446 + t3487 - t3488 + t3491;
+    w[629] = t3492;
+    let t3493 = t3452 * t114;
+    let t3494 = p[136] * t3493;
+    let t3495 = if t8 != 0.0 { t3494 } else { 0.0 };
+    let t3496 = if t24 != 0.0 { 0.0 } else { t3495 };
+    let t3497 = t3456 * t2055;
+    let t3498 = p[136] * t3497;
+    let t3499 = if t8 != 0.0 { t3498 } else { 0.0 };
+    let t3500 = if t24 != 0.0 { 0.0 } else { t3499 };
+    let t3501 = t3459 * t71 + t1837 * t3500 + (t3455 * t2049 + t2414 * t3496);
+    let t3502 = t3456 * t2555;
+    let t3503 = if t8 != 0.0 { t3502 } else { 0.0 };
+    let t3504 = if t24 != 0.0 { 0.0 } else { t3503 };
+    let t3505 = t3455 * t2530 + t2529 * t3496 + t11 * t3501 + t3504;
+    let t3506 = if t46 != 0.0 { t3505 } else { 0.0 };
+    let t3507 = t3468 * t59 + t53 * t3506;
+    let t3508 = if t46 != 0.0 { 0.0 } else { t3505 };
+    let t3509 = t3470 * t59 + t53 * t3508;
+    let t3510 = t3507 - t3509;
+    let t3511 = -(t3456 * t2537);
+    let t3512 = if t8 != 0.0 { t3511 } else { 0.0 };
+    let t3513 = if t24 != 0.0 { 0.0 } else { t3512 };
+    let t3514 = t3459 * t2530 + t2529 * t3500 + t15 * t3501 + t3513;
+    let t3515 = if t46 != 0.0 { t3514 } else { 0.0 };
+    let t3516 = t3480 * t59 + t53 * t3515;
+    let t3517 = if t46 != 0.0 { 0.0 } else { t3514 };
+    let t3518 = t3482 * t59 + t53 * t3517;
+    let t3519 = t3516 - t3518;
+    let t3520 = -(t60 / t49);
+    w[639] = t3520;
+    let t3522 = if t61 != 0.0 {
+        0.0
+    } else {
+        t60 * (t3472 + t4 * t3510 + t5 * t3519) + t3485 * (t63 * t3520)
+    };
+    let t3525 = -(t54 / t52);
+    w[649] = t3525;
+    let t3527 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t3523 = t3470 * t2047 + t2046 * t3508 + (t3468 * t2044 + t2043 * t3506);
+        let t3524 = t3523 + (t3482 * t69 + t68 * t3517) + (t3480 * t65 + t51 * t3515);
+        t55 * t3524 + t3489 * -(t53 * t59 + t58 * t3525)
+    };
+    let t3528 = t3522 + t3527;
+    let t3529 = t3492 + t4 * t3528;
+    let t3530 = if t8 != 0.0 { 0.0 } else { t3457 };
+    w[651] = t3530;
+    let t3531 = if t8 != 0.0 { 0.0 } else { t3464 };
+    let t3532 = t2533 * t3530 + t3531;
+    let t3533 = if t78 != 0.0 { t3532 } else { 0.0 };
+    w[659] = t3533;
+    let t3534 = if t8 != 0.0 { 0.0 } else { t3453 };
+    w[680] = t3534;
+    let t3535 = if t8 != 0.0 { 0.0 } else { t3476 };
+    let t3536 = t2533 * t3534 - t3535;
+    let t3537 = if t78 != 0.0 { t3536 } else { 0.0 };
+    w[695] = t3537;
+    let t3538 = t74 * t3533 + t73 * t3537;
+    w[703] = t3538;
+    let t3540 = if t84 != 0.0 { 0.0 } else { t3538 * t83 };
+    let t3541 = t3540 - (t2419 * t3530 + t1842 * t3534);
+    w[710] = t3541;
+    let t3543 = if t86 != 0.0 { 0.0 } else { t3541 * t85 };
+    w[714] = t3543;
+    let t3544 = t3543 * -4.0;
+    let t3545 = if t8 != 0.0 { 0.0 } else { t3498 };
+    let t3546 = if t8 != 0.0 { 0.0 } else { t3502 };
+    let t3547 = t3530 * t2534 + t2533 * t3545 + t3546;
+    let t3548 = if t78 != 0.0 { t3547 } else { 0.0 };
+    let t3549 = if t8 != 0.0 { 0.0 } else { t3494 };
+    let t3550 = if t8 != 0.0 { 0.0 } else { t3511 };
+    let t3551 = t3534 * t2534 + t2533 * t3549 - t3550;
+    let t3552 = if t78 != 0.0 { t3551 } else { 0.0 };
+    let t3553 = -(t82 / t79);
+    w[719] = t3553;
+    let t3557 = -(t85 / t77);
+    w[724] = t3557;
+    let t3559 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t3555 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t74 * t3548 + (t3537 * -4.0 + t73 * t3552))
+                + t3538 * -(t80 * t92 + t91 * t3553)
+        };
+        let t3556 = t3530 * t2054 + t2419 * t3545 + (t3534 * t112 + t1842 * t3549);
+        t85 * (t3555 - t3556) + t3541 * (t90 * t3557)
+    };
+    let t3560 = t3544 + t73 * t3559;
+    let t3561 = t3560 + (t3537 * t92 + t80 * t3552 + t3560);
+    let t3562 = t3472 * t63 + t49 * t3510 + 4.0 * -t3561 + t2 * t3516;
+    let t3563 = if t3336 != 0.0 { p[193] } else { 0.0 };
+    let t3564 = if p[152] != 0.0 { 0.0 } else { t3563 };
+    w[726] = t3564;
+    let t3565 = if p[152] != 0.0 { t3563 } else { 0.0 };
+    w[734] = t3565;
+    let t3566 = t3564 - t3565;
+    w[741] = t3566;
+    let t3567 = t3566 * t29;
+    let t3568 = if t24 != 0.0 { t3458 } else { 0.0 };
+    w[745] = t3568;
+    let t3569 = if t24 != 0.0 { t3454 } else { 0.0 };
+    w[750] = t3569;
+    let t3570 = if t24 != 0.0 { t3465 } else { 0.0 };
+    let t3571 = t2526 * t3568 + t3570;
+    w[755] = t3571;
+    let t3572 = if t24 != 0.0 { t3477 } else { 0.0 };
+    let t3573 = t2526 * t3569 - t3572;
+    w[757] = t3573;
+    let t3574 = t17 * t3571 + t13 * t3573;
+    w[765] = t3574;
+    let t3576 = if t33 != 0.0 { 0.0 } else { t3574 * t32 };
+    let t3577 = t2 * t3566 - (t2411 * t3568 + t1833 * t3569) + t3576;
+    w[772] = t3577;
+    let t3579 = if t35 != 0.0 { 0.0 } else { t3577 * t34 };
+    w[776] = t3579;
+    let t3580 = t3579 * t29;
+    let t3581 = if t24 != 0.0 { t3499 } else { 0.0 };
+    let t3582 = if t24 != 0.0 { t3503 } else { 0.0 };
+    let t3583 = t3568 * t2527 + t2526 * t3581 + t3582;
+    let t3584 = if t24 != 0.0 { t3495 } else { 0.0 };
+    let t3585 = if t24 != 0.0 { t3512 } else { 0.0 };
+    let t3586 = t3569 * t2527 + t2526 * t3584 - t3585;
+    let t3587 = -(t31 / t27);
+    w[781] = t3587;
+    let t3591 = -(t34 / t26);
+    w[786] = t3591;
+    let t3593 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t3589 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t17 * t3583 + (t3573 * t29 + t13 * t3586))
+                + t3574 * -(t28 * t41 + t40 * t3587)
+        };
+        let t3590 = t3568 * t2040 + t2411 * t3581 + (t3569 * t42 + t1833 * t3584);
+        t34 * (t3589 - t3590) + t3577 * (t39 * t3591)
+    };
+    let t3594 = t3580 + t13 * t3593;
+    let t3595 = t3566 + (t3594 + (t3573 * t41 + t28 * t3586 + t3594));
+    let t3596 = t3529 + (t3562 + t3567 + p[134] * -t3595 + t3529);
+    let t3598 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3547 } } else { 0.0 };
+    let t3600 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3551 } } else { 0.0 };
+    let t3602 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3536 } } else { 0.0 };
+    w[788] = t3602;
+    let t3604 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3532 } } else { 0.0 };
+    w[796] = t3604;
+    let t3605 = t94 * t3604 + t67 * t3602;
+    w[798] = t3605;
+    let t3606 = -(t101 / t99);
+    w[803] = t3606;
+    let t3610 = if t103 != 0.0 { 0.0 } else { t3605 * t102 };
+    w[807] = t3610;
+    let t3611 = -(t104 / t97);
+    w[809] = t3611;
+    let t3613 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3608 = if t103 != 0.0 {
+            0.0
+        } else {
+            t102 * (t94 * t3598 + (t67 * t3600 - t3602))
+                + t3605 * -(t100 * t109 + t108 * t3606)
+        };
+        t104 * t3608 + t3610 * (t107 * t3611)
+    };
+    let t3615 = if t105 != 0.0 { 0.0 } else { t3610 * t104 };
+    w[830] = t3615;
+    let t3616 = t67 * t3613 - t3615;
+    let t3617 = t3616 + (t3602 * t109 + t100 * t3600 + t3616) + t2 * -t3518;
+    out[181] = t3596 - t3617;
+    let t3618 = t5 * t3528;
+    let t3619 = t74 * t3559;
+    let t3620 = t3619 + (t3533 * t92 + t80 * t3548 + t3619);
+    let t3621 = t2 * (-t3509 - t3507) + 4.0 * -t3620 + (t3484 * t63 + t49 * t3519);
+    let t3622 = if t3367 != 0.0 { p[194] } else { 0.0 };
+    let t3623 = if p[153] != 0.0 { 0.0 } else { t3622 };
+    let t3624 = if p[153] != 0.0 { t3622 } else { 0.0 };
+    let t3625 = t3623 - t3624;
+    w[835] = t3625;
+    let t3626 = t17 * t3593;
+    let t3627 = t3624 - t3623;
+    w[839] = t3627;
+    let t3628 = t3626 + (t3627 + (t3571 * t41 + t28 * t3583) + t3626);
+    let t3629 = t3618 + (t3621 + t3625 * t29 + p[134] * -t3628 + t3618);
+    let t3630 = t94 * t3613;
+    let t3631 = t3630 + (t3604 * t109 + t100 * t3598 + t3630);
+    out[182] = t3629 - t3631;
+    let t3632 = t3460 * t71 + t1837 * t3501 - t3500 + t3620 + t3628;
+    let t3633 = -t3632;
+    let t3634 = t3460 * t2049 + t2414 * t3501 - t3496 + t3561 + t3595;
+    let t3635 = -t3634;
+    out[183] = t9 * (x[3] * t3633) + t154 * (x[3] * t3635);
+    out[184] = t14 * t3633 + t9 * t3635;
+    out[185] = t3617 - t3596;
+    out[186] = t3631 - t3629;
+    out[187] = t3493 + t3634;
+    out[188] = t3497 + t3632;
+    out[189] = t3451 * t116;
+    out[190] = t3451 * t2056;
+    out[191] = t3448 * t2559 + t3461 * t2056 + t3473 * t116;
+    let t3636 = t3452 * t151;
+    let t3637 = p[136] * t3636;
+    let t3638 = if t8 != 0.0 { t3637 } else { 0.0 };
+    let t3639 = if t24 != 0.0 { 0.0 } else { t3638 };
+    let t3640 = t3456 * t2069;
+    let t3641 = p[136] * t3640;
+    let t3642 = if t8 != 0.0 { t3641 } else { 0.0 };
+    let t3643 = if t24 != 0.0 { 0.0 } else { t3642 };
+    let t3644 = t3459 * t134 + t1837 * t3643 + (t3455 * t2063 + t2414 * t3639);
+    let t3645 = t3456 * t2576;
+    let t3646 = if t8 != 0.0 { t3645 } else { 0.0 };
+    let t3647 = if t24 != 0.0 { 0.0 } else { t3646 };
+    let t3648 = t3455 * t2564 + t2529 * t3639 + t11 * t3644 + t3647;
+    let t3649 = if t46 != 0.0 { t3648 } else { 0.0 };
+    let t3650 = t3468 * t127 + t53 * t3649;
+    let t3651 = if t46 != 0.0 { 0.0 } else { t3648 };
+    let t3652 = t3470 * t127 + t53 * t3651;
+    let t3653 = t3650 - t3652;
+    let t3654 = -(t3456 * t2570);
+    let t3655 = if t8 != 0.0 { t3654 } else { 0.0 };
+    let t3656 = if t24 != 0.0 { 0.0 } else { t3655 };
+    let t3657 = t3459 * t2564 + t2529 * t3643 + t15 * t3644 + t3656;
+    let t3658 = if t46 != 0.0 { t3657 } else { 0.0 };
+    let t3659 = t3480 * t127 + t53 * t3658;
+    let t3660 = if t46 != 0.0 { 0.0 } else { t3657 };
+    let t3661 = t3482 * t127 + t53 * t3660;
+    let t3662 = t3659 - t3661;
+    let t3664 = if t61 != 0.0 {
+        0.0
+    } else {
+        t60 * (t4 * t3653 + (t3484 + t5 * t3662)) + t3485 * (t129 * t3520)
+    };
+    let t3668 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t3665 = t3470 * t2061 + t2046 * t3651 + (t3468 * t2059 + t2043 * t3649);
+        let t3666 = t3665 + (t3482 * t132 + t68 * t3660) + (t3480 * t130 + t51 * t3658);
+        t55 * t3666 + t3489 * -(t53 * t127 + t126 * t3525)
+    };
+    let t3669 = t3664 + t3668;
+    let t3670 = t3492 + t5 * t3669;
+    let t3671 = if t8 != 0.0 { 0.0 } else { t3641 };
+    let t3672 = if t8 != 0.0 { 0.0 } else { t3645 };
+    let t3673 = t3530 * t2567 + t2533 * t3671 + t3672;
+    let t3674 = if t78 != 0.0 { t3673 } else { 0.0 };
+    let t3675 = if t8 != 0.0 { 0.0 } else { t3637 };
+    let t3676 = if t8 != 0.0 { 0.0 } else { t3654 };
+    let t3677 = t3534 * t2567 + t2533 * t3675 - t3676;
+    let t3678 = if t78 != 0.0 { t3677 } else { 0.0 };
+    let t3683 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t3680 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t3533 * -4.0 + t74 * t3674 + t73 * t3678)
+                + t3538 * -(t80 * t141 + t140 * t3553)
+        };
+        let t3681 = t3530 * t2068 + t2419 * t3671 + (t3534 * t149 + t1842 * t3675);
+        t85 * (t3680 - t3681) + t3541 * (t139 * t3557)
+    };
+    let t3684 = t3544 + t74 * t3683;
+    let t3685 = t3684 + (t3533 * t141 + t80 * t3674 + t3684);
+    let t3686 = t2 * (-t3652 - t3650) + 4.0 * -t3685 + (t3484 * t129 + t49 * t3662);
+    let t3687 = if t24 != 0.0 { t3642 } else { 0.0 };
+    let t3688 = if t24 != 0.0 { t3646 } else { 0.0 };
+    let t3689 = t3568 * t2562 + t2526 * t3687 + t3688;
+    let t3690 = if t24 != 0.0 { t3638 } else { 0.0 };
+    let t3691 = if t24 != 0.0 { t3655 } else { 0.0 };
+    let t3692 = t3569 * t2562 + t2526 * t3690 - t3691;
+    let t3697 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t3694 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t3571 * t29 + t17 * t3689 + t13 * t3692)
+                + t3574 * -(t28 * t122 + t121 * t3587)
+        };
+        let t3695 = t3568 * t2057 + t2411 * t3687 + (t3569 * t123 + t1833 * t3690);
+        t34 * (t3694 - t3695) + t3577 * (t120 * t3591)
+    };
+    let t3698 = t3580 + t17 * t3697;
+    let t3699 = t3566 + (t3698 + (t3571 * t122 + t28 * t3689 + t3698));
+    let t3700 = t3670 + (t3686 + t3567 + p[134] * -t3699 + t3670);
+    let t3702 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3673 } } else { 0.0 };
+    let t3704 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3677 } } else { 0.0 };
+    let t3708 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3706 = if t103 != 0.0 {
+            0.0
+        } else {
+            t102 * (t94 * t3702 - t3604 + t67 * t3704)
+                + t3605 * -(t100 * t146 + t145 * t3606)
+        };
+        t104 * t3706 + t3610 * (t144 * t3611)
+    };
+    let t3709 = t94 * t3708 - t3615;
+    let t3710 = t3709 + (t3604 * t146 + t100 * t3702 + t3709);
+    out[192] = t3700 - t3710;
+    let t3711 = t3460 * t134 + t1837 * t3644 - t3643 + t3685 + t3699;
+    let t3712 = -t3711;
+    let t3713 = t73 * t3683;
+    let t3714 = t3713 + (t3537 * t141 + t80 * t3678 + t3713);
+    let t3715 = t13 * t3697;
+    let t3716 = t3715 + (t3625 + (t3573 * t122 + t28 * t3692) + t3715);
+    let t3717 = t3460 * t2063 + t2414 * t3644 - t3639 + t3714 + t3716;
+    let t3718 = -t3717;
+    out[193] = t9 * (x[3] * t3712) + t154 * (x[3] * t3718);
+    out[194] = t14 * t3712 + t9 * t3718;
+    let t3719 = t67 * t3708;
+    let t3720 = t3719 + (t3602 * t146 + t100 * t3704 + t3719) + t2 * -t3661;
+    let t3721 = t4 * t3669;
+    let t3722 = t3472 * t129 + t49 * t3653 + 4.0 * -t3714 + t2 * t3659;
+    let t3723 = t3721 + (t3722 + t3627 * t29 + p[134] * -t3716 + t3721);
+    out[195] = t3720 - t3723;
+    out[196] = t3710 - t3700;
+    out[197] = t3636 + t3717;
+    out[198] = t3640 + t3711;
+    out[199] = t3451 * t153;
+    out[200] = t3451 * t2070;
+    out[201] = t3448 * t2580 + t3461 * t2070 + t3473 * t153;
+    let t3724 = t74 * t3543;
+    let t3725 = t17 * t3579;
+    let t3726 = t3725 + (t28 * t3571 + t4 * t3627 + t3725) + t5 * t3566;
+    let t3727 = t1837 * t3460 - t3459 + (t3724 + (t80 * t3533 + t3724)) + t3726;
+    let t3728 = -t3727;
+    let t3729 = t3456 * t2075;
+    w[841] = t3729;
+    let t3730 = p[136] * t3729;
+    let t3731 = if t8 != 0.0 { t3730 } else { 0.0 };
+    let t3732 = if t24 != 0.0 { 0.0 } else { t3731 };
+    let t3733 = t3452 * t178;
+    w[846] = t3733;
+    let t3734 = p[136] * t3733;
+    let t3735 = if t8 != 0.0 { t3734 } else { 0.0 };
+    let t3736 = if t24 != 0.0 { 0.0 } else { t3735 };
+    let t3737 = t1837 * t3732 + t2414 * t3736;
+    let t3738 = if t8 != 0.0 { 0.0 } else { t3730 };
+    let t3739 = t3456 * t2597;
+    let t3740 = if t8 != 0.0 { 0.0 } else { t3739 };
+    let t3741 = t3530 * t2588 + t2533 * t3738 + t3740;
+    let t3742 = if t78 != 0.0 { t3741 } else { 0.0 };
+    let t3743 = if t8 != 0.0 { 0.0 } else { t3734 };
+    let t3744 = -(t3456 * t2591);
+    let t3745 = if t8 != 0.0 { 0.0 } else { t3744 };
+    let t3746 = t3534 * t2588 + t2533 * t3743 - t3745;
+    let t3747 = if t78 != 0.0 { t3746 } else { 0.0 };
+    let t3753 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t3750 = if t84 != 0.0 {
+            0.0
+        } else {
+            let t3748 = t3533 * t158 + t74 * t3742 + (t3537 * t156 + t73 * t3747);
+            t83 * t3748 + t3538 * -(t80 * t174 + t173 * t3553)
+        };
+        let t3751 = t3530 * t2074 + t2419 * t3738 + (t3534 * t176 + t1842 * t3743);
+        t85 * (t3750 - t3751) + t3541 * (t172 * t3557)
+    };
+    let t3754 = t3543 * t158 + t74 * t3753;
+    let t3755 = t3754 + (t3533 * t174 + t80 * t3742 + t3754);
+    w[850] = t3755;
+    let t3756 = if t24 != 0.0 { t3731 } else { 0.0 };
+    let t3757 = if t8 != 0.0 { t3739 } else { 0.0 };
+    let t3758 = if t24 != 0.0 { t3757 } else { 0.0 };
+    let t3759 = t3568 * t2583 + t2526 * t3756 + t3758;
+    let t3760 = if t24 != 0.0 { t3735 } else { 0.0 };
+    let t3761 = if t8 != 0.0 { t3744 } else { 0.0 };
+    let t3762 = if t24 != 0.0 { t3761 } else { 0.0 };
+    let t3763 = t3569 * t2583 + t2526 * t3760 - t3762;
+    let t3769 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t3766 = if t33 != 0.0 {
+            0.0
+        } else {
+            let t3764 = t3571 * t158 + t17 * t3759 + (t3573 * t156 + t13 * t3763);
+            t32 * t3764 + t3574 * -(t28 * t164 + t163 * t3587)
+        };
+        let t3767 = t3568 * t2071 + t2411 * t3756 + (t3569 * t165 + t1833 * t3760);
+        t34 * (t3766 - t3767) + t3577 * (t162 * t3591)
+    };
+    let t3770 = t3579 * t158 + t17 * t3769;
+    let t3771 = t3770 + (t3571 * t164 + t28 * t3759 + t3770);
+    w[852] = t3771;
+    let t3772 = t1837 * t3737 - t3732 + t3755 + t3771;
+    w[857] = t3772;
+    let t3773 = -t3772;
+    let t3774 = t3543 * t156 + t73 * t3753;
+    let t3775 = t3774 + (t3537 * t174 + t80 * t3747 + t3774);
+    let t3776 = t3579 * t156 + t13 * t3769;
+    let t3777 = t3776 + (t3573 * t164 + t28 * t3763 + t3776);
+    let t3778 = t2414 * t3737 - t3736 + t3775 + t3777;
+    w[861] = t3778;
+    let t3779 = -t3778;
+    let t3780 = t73 * t3543;
+    let t3781 = t13 * t3579;
+    let t3782 = t3781 + (t5 * t3625 + t28 * t3573 + t3781) + t4 * t3566;
+    let t3783 = t2414 * t3460 - t3455 + (t3780 + (t80 * t3537 + t3780)) + t3782;
+    out[202] = x[3] * t3728 * t154 + t9 * (x[3] * t3773)
+        + (t154 * (x[3] * t3779) + x[3] * -t3783 * t181);
+    out[203] = t9 * t3728 + t14 * t3773 + (t14 * t3783 + t9 * t3779);
+    let t3785 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3741 } } else { 0.0 };
+    w[863] = t3785;
+    let t3787 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3746 } } else { 0.0 };
+    let t3791 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3789 = if t103 != 0.0 { 0.0 } else { t102 * (t94 * t3785 + t67 * t3787) };
+        t104 * t3789
+    };
+    let t3792 = t67 * t3791;
+    let t3793 = t3459 * t2585 + t2529 * t3732 + (t3460 * t158 + t15 * t3737);
+    let t3794 = if t24 != 0.0 { 0.0 } else { t3761 };
+    let t3795 = t3793 + t3794;
+    let t3796 = if t46 != 0.0 { 0.0 } else { t3795 };
+    let t3797 = t53 * t3796;
+    let t3798 = t3455 * t2585 + t2529 * t3736 + (t3460 * t156 + t11 * t3737);
+    let t3799 = if t24 != 0.0 { 0.0 } else { t3757 };
+    let t3800 = t3798 + t3799;
+    let t3801 = if t46 != 0.0 { t3800 } else { 0.0 };
+    let t3802 = t53 * t3801;
+    w[868] = t3802;
+    let t3803 = if t46 != 0.0 { 0.0 } else { t3800 };
+    let t3804 = t53 * t3803;
+    w[874] = t3804;
+    let t3805 = t3802 - t3804;
+    let t3806 = if t46 != 0.0 { t3795 } else { 0.0 };
+    let t3807 = t53 * t3806;
+    let t3808 = t3807 - t3797;
+    w[876] = t3808;
+    let t3810 = if t61 != 0.0 { 0.0 } else { t60 * (t4 * t3805 + t5 * t3808) };
+    let t3813 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t3811 = t2046 * t3803 + t2043 * t3801 + t68 * t3796 + t51 * t3806;
+        t55 * t3811
+    };
+    let t3814 = t3810 + t3813;
+    let t3815 = t4 * t3814;
+    let t3816 = t49 * t3805 + 4.0 * -t3775 + t2 * t3807 + t3627 * t158;
+    let t3817 = t3815 + (t3816 + t3566 * t156 + p[134] * -t3777 + t3815);
+    out[204] = t3792 + (t100 * t3787 + t3792) + t2 * -t3797 - t3817;
+    let t3818 = t94 * t3791;
+    w[877] = t3818;
+    let t3819 = t5 * t3814;
+    w[879] = t3819;
 }
-/// Part 5 of [`human_hess`] (its statements 3000..3600).
+/// Part 4 of [`human_jac_hess`] (its statements 2400..3000).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -18287,2106 +19127,1675 @@ fn human_hess_part_4(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t4 = w[0];
-    let t5 = w[1];
-    let t8 = w[3];
-    let t11 = w[4];
-    let t13 = w[5];
-    let t15 = w[7];
-    let t16 = w[8];
-    let t19 = w[10];
-    let t20 = w[11];
-    let t23 = w[12];
-    let t25 = w[13];
-    let t28 = w[14];
-    let t30 = w[15];
-    let t32 = w[16];
-    let t34 = w[17];
-    let t36 = w[18];
-    let t37 = w[19];
-    let t39 = w[20];
-    let t40 = w[21];
-    let t47 = w[22];
-    let t49 = w[23];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t66 = w[30];
-    let t70 = w[31];
-    let t72 = w[32];
-    let t75 = w[33];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t85 = w[36];
-    let t88 = w[37];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t95 = w[40];
-    let t96 = w[41];
-    let t99 = w[42];
-    let t100 = w[43];
-    let t101 = w[44];
-    let t105 = w[45];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t116 = w[48];
-    let t118 = w[50];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t134 = w[55];
-    let t135 = w[56];
-    let t136 = w[57];
-    let t137 = w[58];
-    let t138 = w[59];
-    let t139 = w[60];
-    let t140 = w[61];
-    let t144 = w[62];
-    let t145 = w[63];
-    let t147 = w[64];
-    let t150 = w[65];
-    let t171 = w[67];
-    let t172 = w[68];
-    let t173 = w[69];
-    let t174 = w[70];
-    let t186 = w[71];
-    let t187 = w[72];
-    let t188 = w[73];
-    let t189 = w[74];
-    let t198 = w[75];
-    let t199 = w[76];
-    let t200 = w[77];
-    let t201 = w[78];
-    let t259 = w[79];
-    let t264 = w[80];
-    let t269 = w[81];
-    let t272 = w[82];
-    let t273 = w[83];
-    let t276 = w[84];
-    let t277 = w[85];
-    let t280 = w[86];
-    let t282 = w[87];
-    let t292 = w[88];
-    let t296 = w[89];
-    let t308 = w[93];
-    let t309 = w[94];
-    let t311 = w[95];
-    let t313 = w[96];
-    let t314 = w[97];
-    let t317 = w[98];
-    let t319 = w[99];
-    let t327 = w[100];
-    let t331 = w[101];
-    let t344 = w[103];
-    let t345 = w[104];
-    let t346 = w[105];
-    let t350 = w[106];
-    let t351 = w[107];
-    let t355 = w[108];
-    let t368 = w[110];
-    let t381 = w[112];
-    let t906 = w[127];
-    let t933 = w[137];
-    let t936 = w[138];
-    let t945 = w[139];
-    let t948 = w[140];
-    let t974 = w[143];
-    let t978 = w[144];
-    let t981 = w[145];
-    let t987 = w[147];
-    let t991 = w[148];
-    let t1012 = w[154];
-    let t1014 = w[155];
-    let t1021 = w[156];
-    let t1023 = w[157];
-    let t1051 = w[159];
-    let t1055 = w[160];
-    let t1058 = w[161];
-    let t1059 = w[162];
-    let t1079 = w[163];
-    let t1080 = w[164];
-    let t1140 = w[184];
-    let t1141 = w[185];
-    let t1142 = w[186];
-    let t1143 = w[187];
-    let t1155 = w[190];
-    let t1156 = w[191];
-    let t1157 = w[192];
-    let t1158 = w[193];
-    let t1255 = w[208];
-    let t1275 = w[209];
-    let t1372 = w[222];
-    let t1376 = w[223];
-    let t1377 = w[224];
-    let t1379 = w[225];
-    let t1381 = w[226];
-    let t1390 = w[230];
-    let t1393 = w[231];
-    let t1430 = w[244];
-    let t1434 = w[245];
-    let t1435 = w[246];
-    let t1437 = w[247];
-    let t1439 = w[248];
-    let t1448 = w[252];
-    let t1451 = w[253];
-    let t1684 = w[284];
-    let t1687 = w[285];
-    let t1696 = w[286];
-    let t1699 = w[287];
-    let t1725 = w[291];
-    let t1729 = w[292];
-    let t1732 = w[293];
-    let t1738 = w[298];
-    let t1742 = w[299];
-    let t1763 = w[310];
-    let t1765 = w[312];
-    let t1772 = w[315];
-    let t1774 = w[316];
-    let t1802 = w[318];
-    let t1806 = w[319];
-    let t1809 = w[321];
-    let t1810 = w[323];
-    let t1830 = w[325];
-    let t1831 = w[329];
-    let t1891 = w[352];
-    let t1892 = w[353];
-    let t1893 = w[354];
-    let t1894 = w[355];
-    let t1906 = w[358];
-    let t1907 = w[359];
-    let t1908 = w[360];
-    let t1909 = w[361];
-    let t2006 = w[376];
-    let t2026 = w[377];
-    let t2123 = w[390];
-    let t2127 = w[391];
-    let t2128 = w[392];
-    let t2130 = w[393];
-    let t2132 = w[394];
-    let t2141 = w[398];
-    let t2144 = w[399];
-    let t2181 = w[412];
-    let t2185 = w[413];
-    let t2186 = w[414];
-    let t2188 = w[415];
-    let t2190 = w[416];
-    let t2199 = w[420];
-    let t2202 = w[421];
-    let t2336 = w[450];
-    let t2337 = w[451];
-    let t2361 = w[455];
-    let t2362 = w[456];
-    let t2366 = w[458];
-    let t2368 = w[460];
-    let t2408 = w[472];
-    let t2412 = w[473];
-    let t2432 = w[485];
-    let t2435 = w[487];
-    let t2438 = w[489];
-    let t2447 = w[491];
-    let t2450 = w[493];
-    let t2475 = w[495];
-    let t2476 = w[496];
-    let t2480 = w[497];
-    let t2483 = w[498];
-    let t2489 = w[500];
-    let t2493 = w[501];
-    let t2497 = w[503];
-    let t2506 = w[509];
-    let t2514 = w[514];
-    let t2516 = w[516];
-    let t2523 = w[519];
-    let t2525 = w[521];
-    let t2553 = w[523];
-    let t2557 = w[524];
-    let t2560 = w[525];
-    let t2561 = w[526];
-    let t2581 = w[531];
-    let t2582 = w[532];
-    let t2613 = w[557];
-    let t2614 = w[558];
-    let t2615 = w[559];
-    let t2616 = w[560];
-    let t2642 = w[457];
-    let t2643 = w[459];
-    let t2644 = w[464];
-    let t2645 = w[466];
-    let t2657 = w[474];
-    let t2658 = w[478];
-    let t2659 = w[479];
-    let t2660 = w[481];
-    let t2757 = w[520];
-    let t2777 = w[527];
-    let t2874 = w[545];
-    let t2878 = w[546];
-    let t2879 = w[547];
-    let t2881 = w[548];
-    let t2883 = w[553];
-    let t2892 = w[562];
-    let t2895 = w[564];
-    let t2932 = w[580];
-    let t2936 = w[581];
-    let t2937 = w[582];
-    let t2939 = w[583];
-    let t2941 = w[584];
-    let t2950 = w[588];
-    let t2953 = w[589];
-    let t2978 = w[592];
-    let t2999 = w[593];
-    let t3001 = w[594];
-    let t3003 = w[595];
-    let t3043 = w[598];
-    let t3046 = w[599];
-    let t3084 = w[618];
-    let t3085 = w[619];
-    let t3087 = w[620];
-    let t3090 = w[621];
-    let t3091 = w[622];
-    let t3092 = w[623];
-    let t3093 = w[624];
-    let t3095 = w[626];
-    let t3096 = w[627];
-    let t3097 = w[628];
-    let t3099 = w[630];
-    let t3103 = w[631];
-    let t3104 = w[632];
-    let t3105 = w[633];
-    let t3110 = w[634];
-    let t3112 = w[636];
-    let t3114 = w[638];
-    let t3121 = w[639];
-    let t3125 = w[640];
-    let t3126 = w[641];
-    let t3129 = w[642];
-    let t3131 = w[643];
-    let t3134 = w[644];
-    let t3137 = w[645];
-    let t3139 = w[646];
-    let t3141 = w[647];
-    let t3144 = w[648];
-    let t3147 = w[649];
-    let t3150 = w[650];
-    let t3151 = w[651];
-    let t3152 = w[652];
-    let t3156 = w[653];
-    let t3159 = w[654];
-    let t3160 = w[655];
-    let t3161 = w[656];
-    let t3163 = w[657];
-    let t3164 = w[658];
-    let t3167 = w[659];
-    let t3169 = w[660];
-    let t3171 = w[661];
-    let t3172 = w[662];
-    let t3177 = w[663];
-    let t3184 = w[664];
-    let t3185 = w[665];
-    let t3191 = w[666];
-    let t3195 = w[668];
-    let t3201 = w[669];
-    let t3208 = w[670];
-    let t3209 = w[671];
-    let t3211 = w[672];
-    let t3213 = w[673];
-    let t3214 = w[674];
-    let t3216 = w[675];
-    let t3217 = w[676];
-    let t3218 = w[677];
-    let t3225 = w[678];
-    let t3226 = w[679];
-    let t3227 = w[680];
-    let t3228 = w[681];
-    let t3237 = w[683];
-    let t3238 = w[684];
-    let t3242 = w[685];
-    let t3243 = w[686];
-    let t3254 = w[689];
-    let t3255 = w[690];
-    let t3289 = w[698];
-    let t3293 = w[699];
-    let t3314 = w[703];
-    let t3317 = w[704];
-    let t3322 = w[706];
-    let t3325 = w[708];
-    let t3326 = w[709];
-    let t3327 = w[710];
-    let t3331 = w[711];
-    let t3346 = w[716];
-    let t3348 = w[717];
-    let t3358 = w[720];
-    let t3362 = w[722];
-    let t3363 = w[723];
-    let t3364 = w[724];
-    let t3365 = w[725];
-    let t3366 = w[726];
-    let t3367 = w[727];
-    let t3372 = w[728];
-    let t3373 = w[729];
-    let t3385 = w[731];
-    let t3387 = w[732];
-    let t3388 = w[733];
-    let t3389 = w[734];
-    let t3392 = w[735];
-    let t3394 = w[736];
-    let t3395 = w[737];
-    let t3398 = w[739];
-    let t3402 = w[740];
-    let t3412 = w[744];
-    let t3413 = w[745];
-    let t3414 = w[746];
-    let t3415 = w[747];
-    let t3417 = w[748];
-    let t3420 = w[751];
-    let t3421 = w[752];
-    let t3424 = w[753];
-    let t3426 = w[754];
-    let t3427 = w[755];
-    let t3434 = w[757];
-    let t3438 = w[758];
-    let t3442 = w[760];
-    let t3502 = w[788];
-    let t3506 = w[790];
-    let t3562 = w[2];
-    let t3573 = w[6];
-    let t3574 = w[9];
-    let t3587 = w[49];
-    let t3591 = w[51];
-    let t3593 = w[52];
-    let t3599 = w[91];
-    let t3600 = w[92];
-    let t3601 = w[102];
-    let t3603 = w[109];
-    let t3604 = w[111];
-    let t3605 = w[113];
-    let t3611 = w[114];
-    let t3613 = w[115];
-    let t3618 = w[116];
-    let t3619 = w[117];
-    let t3621 = w[118];
-    let t3673 = w[119];
-    let t3674 = w[120];
-    let t3675 = w[121];
-    let t3714 = w[122];
-    let t3719 = w[123];
-    let t3724 = w[124];
-    let t3729 = w[125];
-    let t3739 = w[126];
-    let t3744 = w[128];
-    let t3745 = w[129];
-    let t3746 = w[130];
-    let t3757 = w[131];
-    let t3793 = w[132];
-    let t3825 = w[133];
-    let t3827 = w[134];
-    let t3844 = w[135];
-    let t3862 = w[136];
-    let t3898 = w[141];
-    let t3930 = w[142];
-    let t3949 = w[146];
-    let t3967 = w[149];
-    let t4003 = w[150];
-    let t4035 = w[151];
-    let t4084 = w[152];
-    let t4106 = w[153];
-    let t4139 = w[158];
-    let t4143 = w[165];
-    let t4145 = w[166];
-    let t4171 = w[167];
-    let t4175 = w[168];
-    let t4177 = w[169];
-    let t4255 = w[170];
-    let t4277 = w[171];
-    let t4310 = w[172];
-    let t4314 = w[173];
-    let t4316 = w[174];
-    let t4342 = w[175];
-    let t4346 = w[176];
-    let t4348 = w[177];
-    let t4394 = w[178];
-    let t4407 = w[179];
-    let t4410 = w[180];
-    let t4426 = w[181];
-    let t4432 = w[182];
-    let t4435 = w[183];
-    let t4448 = w[188];
-    let t4480 = w[189];
-    let t4481 = w[194];
-    let t4485 = w[195];
-    let t4487 = w[196];
-    let t4491 = w[197];
-    let t4512 = w[198];
-    let t4513 = w[199];
-    let t4517 = w[200];
-    let t4519 = w[201];
-    let t4520 = w[202];
-    let t4537 = w[203];
-    let t4559 = if t2616 != 0.0 {
+fn human_jac_hess_part_4(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t9 = w[6];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t14 = w[11];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t154 = w[102];
+    let t156 = w[104];
+    let t158 = w[105];
+    let t180 = w[116];
+    let t181 = w[117];
+    let t186 = w[118];
+    let t187 = w[119];
+    let t188 = w[120];
+    let t189 = w[121];
+    let t196 = w[122];
+    let t197 = w[123];
+    let t198 = w[124];
+    let t200 = w[125];
+    let t202 = w[126];
+    let t204 = w[128];
+    let t408 = w[247];
+    let t415 = w[249];
+    let t454 = w[260];
+    let t465 = w[265];
+    let t473 = w[272];
+    let t483 = w[275];
+    let t484 = w[276];
+    let t487 = w[277];
+    let t488 = w[278];
+    let t492 = w[279];
+    let t497 = w[280];
+    let t507 = w[284];
+    let t518 = w[288];
+    let t526 = w[293];
+    let t528 = w[294];
+    let t545 = w[295];
+    let t547 = w[296];
+    let t556 = w[297];
+    let t653 = w[360];
+    let t654 = w[361];
+    let t655 = w[362];
+    let t658 = w[363];
+    let t659 = w[364];
+    let t660 = w[365];
+    let t661 = w[366];
+    let t663 = w[367];
+    let t664 = w[368];
+    let t673 = w[374];
+    let t688 = w[380];
+    let t694 = w[383];
+    let t695 = w[384];
+    let t711 = w[389];
+    let t720 = w[391];
+    let t722 = w[392];
+    let t727 = w[395];
+    let t728 = w[396];
+    let t731 = w[398];
+    let t732 = w[399];
+    let t733 = w[400];
+    let t734 = w[401];
+    let t762 = w[407];
+    let t766 = w[408];
+    let t767 = w[409];
+    let t770 = w[410];
+    let t774 = w[413];
+    let t777 = w[416];
+    let t780 = w[246];
+    let t782 = w[268];
+    let t785 = w[385];
+    let t788 = w[387];
+    let t795 = w[388];
+    let t796 = w[390];
+    let t799 = w[393];
+    let t800 = w[394];
+    let t804 = w[397];
+    let t809 = w[406];
+    let t818 = w[415];
+    let t819 = w[417];
+    let t822 = w[418];
+    let t823 = w[419];
+    let t827 = w[420];
+    let t830 = w[421];
+    let t832 = w[423];
+    let t834 = w[425];
+    let t838 = w[426];
+    let t840 = w[427];
+    let t857 = w[428];
+    let t859 = w[429];
+    let t868 = w[430];
+    let t871 = w[431];
+    let t872 = w[432];
+    let t873 = w[433];
+    let t874 = w[434];
+    let t875 = w[435];
+    let t876 = w[436];
+    let t877 = w[437];
+    let t878 = w[438];
+    let t879 = w[439];
+    let t882 = w[440];
+    let t883 = w[441];
+    let t884 = w[442];
+    let t886 = w[443];
+    let t887 = w[444];
+    let t888 = w[445];
+    let t889 = w[446];
+    let t890 = w[447];
+    let t893 = w[448];
+    let t894 = w[449];
+    let t895 = w[450];
+    let t901 = w[452];
+    let t904 = w[453];
+    let t905 = w[454];
+    let t906 = w[455];
+    let t907 = w[456];
+    let t908 = w[457];
+    let t909 = w[458];
+    let t910 = w[459];
+    let t911 = w[460];
+    let t912 = w[461];
+    let t916 = w[462];
+    let t917 = w[463];
+    let t918 = w[464];
+    let t923 = w[465];
+    let t924 = w[466];
+    let t925 = w[467];
+    let t926 = w[468];
+    let t928 = w[470];
+    let t929 = w[471];
+    let t930 = w[472];
+    let t931 = w[473];
+    let t932 = w[474];
+    let t936 = w[475];
+    let t937 = w[476];
+    let t938 = w[477];
+    let t944 = w[479];
+    let t945 = w[480];
+    let t946 = w[481];
+    let t947 = w[482];
+    let t949 = w[484];
+    let t950 = w[485];
+    let t951 = w[486];
+    let t952 = w[487];
+    let t953 = w[488];
+    let t957 = w[489];
+    let t958 = w[490];
+    let t959 = w[491];
+    let t965 = w[493];
+    let t966 = w[494];
+    let t967 = w[495];
+    let t970 = w[496];
+    let t971 = w[497];
+    let t972 = w[498];
+    let t973 = w[499];
+    let t975 = w[500];
+    let t976 = w[501];
+    let t980 = w[503];
+    let t981 = w[504];
+    let t982 = w[505];
+    let t984 = w[506];
+    let t985 = w[507];
+    let t986 = w[508];
+    let t987 = w[509];
+    let t989 = w[510];
+    let t990 = w[511];
+    let t1000 = w[513];
+    let t1006 = w[516];
+    let t1007 = w[517];
+    let t1023 = w[518];
+    let t1032 = w[519];
+    let t1034 = w[520];
+    let t1039 = w[521];
+    let t1040 = w[522];
+    let t1043 = w[523];
+    let t1044 = w[524];
+    let t1045 = w[525];
+    let t1046 = w[526];
+    let t1074 = w[531];
+    let t1078 = w[532];
+    let t1079 = w[533];
+    let t1082 = w[534];
+    let t1086 = w[535];
+    let t1089 = w[537];
+    let t1092 = w[539];
+    let t1094 = w[540];
+    let t1097 = w[542];
+    let t1100 = w[544];
+    let t1107 = w[545];
+    let t1108 = w[546];
+    let t1111 = w[547];
+    let t1112 = w[548];
+    let t1116 = w[549];
+    let t1121 = w[550];
+    let t1130 = w[553];
+    let t1131 = w[554];
+    let t1134 = w[555];
+    let t1135 = w[556];
+    let t1139 = w[557];
+    let t1142 = w[558];
+    let t1144 = w[560];
+    let t1146 = w[562];
+    let t1150 = w[563];
+    let t1152 = w[564];
+    let t1169 = w[565];
+    let t1171 = w[566];
+    let t1180 = w[567];
+    let t1183 = w[568];
+    let t1184 = w[569];
+    let t1185 = w[570];
+    let t1186 = w[571];
+    let t1187 = w[572];
+    let t1188 = w[573];
+    let t1189 = w[574];
+    let t1190 = w[575];
+    let t1191 = w[576];
+    let t1194 = w[577];
+    let t1195 = w[578];
+    let t1196 = w[579];
+    let t1198 = w[580];
+    let t1199 = w[581];
+    let t1200 = w[582];
+    let t1201 = w[583];
+    let t1202 = w[584];
+    let t1205 = w[585];
+    let t1206 = w[586];
+    let t1207 = w[587];
+    let t1213 = w[589];
+    let t1216 = w[590];
+    let t1217 = w[591];
+    let t1218 = w[592];
+    let t1219 = w[593];
+    let t1220 = w[594];
+    let t1221 = w[595];
+    let t1222 = w[596];
+    let t1223 = w[597];
+    let t1224 = w[598];
+    let t1228 = w[599];
+    let t1229 = w[600];
+    let t1230 = w[601];
+    let t1235 = w[602];
+    let t1236 = w[603];
+    let t1237 = w[604];
+    let t1238 = w[605];
+    let t1240 = w[607];
+    let t1241 = w[608];
+    let t1242 = w[609];
+    let t1243 = w[610];
+    let t1244 = w[611];
+    let t1248 = w[612];
+    let t1249 = w[613];
+    let t1250 = w[614];
+    let t1256 = w[616];
+    let t1257 = w[617];
+    let t1258 = w[618];
+    let t1259 = w[619];
+    let t1261 = w[621];
+    let t1262 = w[622];
+    let t1263 = w[623];
+    let t1264 = w[624];
+    let t1265 = w[625];
+    let t1269 = w[626];
+    let t1270 = w[627];
+    let t1271 = w[628];
+    let t1277 = w[630];
+    let t1278 = w[631];
+    let t1279 = w[632];
+    let t1282 = w[633];
+    let t1283 = w[634];
+    let t1284 = w[635];
+    let t1285 = w[636];
+    let t1287 = w[637];
+    let t1288 = w[638];
+    let t1292 = w[640];
+    let t1293 = w[641];
+    let t1294 = w[642];
+    let t1296 = w[643];
+    let t1297 = w[644];
+    let t1298 = w[645];
+    let t1299 = w[646];
+    let t1301 = w[647];
+    let t1302 = w[648];
+    let t1312 = w[650];
+    let t1833 = w[865];
+    let t1837 = w[866];
+    let t1842 = w[867];
+    let t1878 = w[878];
+    let t1898 = w[883];
+    let t1918 = w[888];
+    let t2043 = w[958];
+    let t2046 = w[960];
+    let t2076 = w[976];
+    let t2077 = w[977];
+    let t2080 = w[978];
+    let t2081 = w[979];
+    let t2082 = w[980];
+    let t2130 = w[1000];
+    let t2144 = w[1004];
+    let t2160 = w[1009];
+    let t2164 = w[1011];
+    let t2174 = w[1013];
+    let t2190 = w[1018];
+    let t2194 = w[1020];
+    let t2204 = w[1022];
+    let t2411 = w[1105];
+    let t2414 = w[1106];
+    let t2419 = w[1107];
+    let t2448 = w[1118];
+    let t2465 = w[1123];
+    let t2482 = w[1128];
+    let t2526 = w[1155];
+    let t2529 = w[1157];
+    let t2533 = w[1159];
+    let t2601 = w[1177];
+    let t2604 = w[1178];
+    let t2606 = w[1179];
+    let t2609 = w[1180];
+    let t2612 = w[1181];
+    let t2618 = w[1182];
+    let t2622 = w[1183];
+    let t2908 = w[82];
+    let t2909 = w[83];
+    let t2921 = w[84];
+    let t2933 = w[85];
+    let t2945 = w[86];
+    let t2957 = w[87];
+    let t3042 = w[98];
+    let t3054 = w[99];
+    let t3066 = w[101];
+    let t3078 = w[106];
+    let t3090 = w[107];
+    let t3175 = w[173];
+    let t3187 = w[198];
+    let t3199 = w[208];
+    let t3211 = w[242];
+    let t3223 = w[255];
+    let t3322 = w[381];
+    let t3323 = w[386];
+    let t3324 = w[402];
+    let t3448 = w[414];
+    let t3451 = w[422];
+    let t3452 = w[424];
+    let t3455 = w[451];
+    let t3456 = w[478];
+    let t3459 = w[492];
+    let t3460 = w[502];
+    let t3461 = w[512];
+    let t3473 = w[541];
+    let t3530 = w[651];
+    let t3533 = w[659];
+    let t3534 = w[680];
+    let t3537 = w[695];
+    let t3538 = w[703];
+    let t3541 = w[710];
+    let t3543 = w[714];
+    let t3553 = w[719];
+    let t3557 = w[724];
+    let t3566 = w[741];
+    let t3568 = w[745];
+    let t3569 = w[750];
+    let t3571 = w[755];
+    let t3573 = w[757];
+    let t3574 = w[765];
+    let t3577 = w[772];
+    let t3579 = w[776];
+    let t3587 = w[781];
+    let t3591 = w[786];
+    let t3625 = w[835];
+    let t3627 = w[839];
+    let t3729 = w[841];
+    let t3733 = w[846];
+    let t3755 = w[850];
+    let t3771 = w[852];
+    let t3772 = w[857];
+    let t3778 = w[861];
+    let t3785 = w[863];
+    let t3802 = w[868];
+    let t3804 = w[874];
+    let t3808 = w[876];
+    let t3818 = w[877];
+    let t3819 = w[879];
+    let t3820 = t2 * (-t3804 - t3802) + 4.0 * -t3755 + t49 * t3808;
+    let t3821 = t3820 + t3625 * t156 + t3566 * t158 + p[134] * -t3771;
+    out[205] = t3818 + (t100 * t3785 + t3818) - (t3819 + (t3821 + t3819));
+    out[206] = t3733 + t3778;
+    out[207] = t3729 + t3772;
+    out[208] = t3451 * t180;
+    out[209] = t3451 * t2076;
+    out[210] = t3448 * t2601 + t3461 * t2076 + t3473 * t180;
+    let t3822 = t3456 * t2081;
+    let t3823 = p[136] * t3822;
+    let t3824 = if t8 != 0.0 { t3823 } else { 0.0 };
+    let t3825 = if t24 != 0.0 { 0.0 } else { t3824 };
+    let t3826 = t3452 * t202;
+    let t3827 = p[136] * t3826;
+    let t3828 = if t8 != 0.0 { t3827 } else { 0.0 };
+    let t3829 = if t24 != 0.0 { 0.0 } else { t3828 };
+    let t3830 = t1837 * t3825 + t2414 * t3829;
+    let t3831 = if t8 != 0.0 { 0.0 } else { t3823 };
+    let t3832 = t3456 * t2618;
+    let t3833 = if t8 != 0.0 { 0.0 } else { t3832 };
+    let t3834 = t3530 * t2609 + t2533 * t3831 + t3833;
+    let t3835 = if t78 != 0.0 { t3834 } else { 0.0 };
+    let t3836 = if t8 != 0.0 { 0.0 } else { t3827 };
+    let t3837 = -(t3456 * t2612);
+    let t3838 = if t8 != 0.0 { 0.0 } else { t3837 };
+    let t3839 = t3534 * t2609 + t2533 * t3836 - t3838;
+    let t3840 = if t78 != 0.0 { t3839 } else { 0.0 };
+    let t3846 = if t86 != 0.0 {
         0.0
     } else {
-        let t4557 = if t2614 != 0.0 {
+        let t3843 = if t84 != 0.0 {
             0.0
         } else {
-            let t4555 = if t2366 != 0.0 {
-                if t2336 != 0.0 {
-                    let t4538 = if t2475 != 0.0 { t4432 } else { 0.0 };
-                    let t4539 = if t2408 != 0.0 { t4491 } else { 0.0 };
-                    let t4540 = if t2361 != 0.0 { t4539 } else { 0.0 };
-                    let t4541 = if t2432 != 0.0 { t4435 } else { 0.0 };
-                    let t4542 = -t4541;
-                    let t4543 = if t2412 != 0.0 { t4542 } else { 0.0 };
-                    let t4544 = if t2483 != 0.0 { t4407 } else { 0.0 };
-                    let t4545 = if t2475 != 0.0 { t4410 } else { 0.0 };
-                    let t4546 = if t2523 != 0.0 { 0.0 } else { t4512 };
-                    let t4547 = if t2514 != 0.0 { 0.0 } else { t4480 };
-                    let t4548 = if t2506 != 0.0 { 0.0 } else { t4394 };
-                    let t4549 = if t2497 != 0.0 { 0.0 } else { t3827 };
-                    let t4550 = if t2361 != 0.0 { 0.0 } else { t4539 };
-                    let t4551 = if t2412 != 0.0 { 0.0 } else { t4542 };
-                    let t4552 = t4544 + t4545 + t4546 + t4547 + t4548 + t4549 + t4550
-                        + t4551;
-                    t906 * t4538 + t4540 + t4543 - t4552
-                } else {
-                    0.0
-                }
-            } else {
-                0.0
-            };
-            t2613 * (t2337 * t4537 - t2978 + t2362 * t4555)
-                + t2999 * -(t2368 * t3746 + t3745 * t3043)
+            let t3841 = t3533 * t154 + t74 * t3835 + (t3537 * t181 + t73 * t3840);
+            t83 * t3841 + t3538 * -(t80 * t198 + t197 * t3553)
         };
-        t2615 * t4557 + t3001 * (t3744 * t3046)
+        let t3844 = t3530 * t2080 + t2419 * t3831 + (t3534 * t200 + t1842 * t3836);
+        t85 * (t3843 - t3844) + t3541 * (t196 * t3557)
     };
-    let t4560 = t2337 * t4559 - t3003;
-    let t4563 = if t3218 != 0.0 {
+    let t3847 = t3543 * t154 + t74 * t3846;
+    let t3848 = t3847 + (t3533 * t198 + t80 * t3835 + t3847);
+    let t3849 = if t24 != 0.0 { t3824 } else { 0.0 };
+    let t3850 = if t8 != 0.0 { t3832 } else { 0.0 };
+    let t3851 = if t24 != 0.0 { t3850 } else { 0.0 };
+    let t3852 = t3568 * t2604 + t2526 * t3849 + t3851;
+    let t3853 = if t24 != 0.0 { t3828 } else { 0.0 };
+    let t3854 = if t8 != 0.0 { t3837 } else { 0.0 };
+    let t3855 = if t24 != 0.0 { t3854 } else { 0.0 };
+    let t3856 = t3569 * t2604 + t2526 * t3853 - t3855;
+    let t3862 = if t35 != 0.0 {
         0.0
     } else {
-        let t4561 = 4.0 * t3099;
-        t4561 + t4561
-    };
-    let t4564 = t3217 * t4563;
-    let t4565 = -t4564;
-    let t4568 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t4566 = p[134] * t3114;
-        t4566 + t4566
-    };
-    let t4569 = t3227 * t4568;
-    let t4570 = if t3226 != 0.0 { 0.0 } else { t4569 };
-    let t4571 = t3225 * t4570;
-    let t4572 = t3289 + t3114 * t4571;
-    let t4573 = t3085 + t3085;
-    let t4574 = if t3238 != 0.0 { 0.0 } else { t4573 };
-    let t4575 = t3237 * t4574;
-    let t4576 = if t3243 != 0.0 { 0.0 } else { t4573 };
-    let t4577 = t3242 * t4576;
-    let t4578 = t3093 * t4577;
-    let t4579 = t3104 + t4578;
-    let t4581 = t3104 - t4578;
-    let t4583 = if t3129 != 0.0 {
-        t3137 * t4575 + t3131 * t4579
-    } else {
-        t3139 * t4575 + t3131 * t4581
-    };
-    let t4585 = if t3255 != 0.0 { 0.0 } else { t4564 };
-    let t4586 = t3254 * t4585;
-    let t4588 = if t3087 != 0.0 { 0.0 } else { t4573 };
-    let t4589 = t3214 * t4588;
-    let t4590 = if t3090 != 0.0 { 0.0 } else { t4589 };
-    let t4591 = t3211 * t4590;
-    let t4594 = if t3103 != 0.0 {
-        t3293 + t3099 * t4586
-    } else {
-        if t3091 != 0.0 { t3147 + t3085 * t4591 } else { 0.0 }
-    };
-    let t4595 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t4572 } else { t4583 }
-    } else {
-        t4594
-    };
-    let t4596 = t3161 * t4595;
-    let t4597 = p[136] * t4596;
-    let t4598 = if t3110 != 0.0 { 0.0 } else { t4597 };
-    let t4599 = -t4569;
-    let t4601 = t3097 * t4577;
-    let t4602 = t4601 - t3134;
-    let t4604 = t3134 - t4601;
-    let t4606 = if t3129 != 0.0 {
-        t3167 * t4575 + t3131 * t4602
-    } else {
-        t3169 * t4575 + t3131 * t4604
-    };
-    let t4607 = t3092 * t4583 + t3096 * t4606;
-    let t4611 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t4572 + t3126 * t4599
+        let t3859 = if t33 != 0.0 {
+            0.0
         } else {
-            t3172 * t4606 + t3171 * t4607
+            let t3857 = t3571 * t154 + t17 * t3852 + (t3573 * t181 + t13 * t3856);
+            t32 * t3857 + t3574 * -(t28 * t188 + t187 * t3587)
+        };
+        let t3860 = t3568 * t2077 + t2411 * t3849 + (t3569 * t189 + t1833 * t3853);
+        t34 * (t3859 - t3860) + t3577 * (t186 * t3591)
+    };
+    let t3863 = t3579 * t154 + t17 * t3862;
+    let t3864 = t3863 + (t3571 * t188 + t28 * t3852 + t3863);
+    let t3865 = t1837 * t3830 - t3825 + t3848 + t3864;
+    let t3866 = t3543 * t181 + t73 * t3846;
+    let t3867 = t3866 + (t3537 * t198 + t80 * t3840 + t3866);
+    let t3868 = t3579 * t181 + t13 * t3862;
+    let t3869 = t3868 + (t3573 * t188 + t28 * t3856 + t3868);
+    let t3870 = t2414 * t3830 - t3829 + t3867 + t3869;
+    out[211] = t14 * -t3865 + t9 * -t3870;
+    let t3872 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3834 } } else { 0.0 };
+    let t3874 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t3839 } } else { 0.0 };
+    let t3878 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t3876 = if t103 != 0.0 { 0.0 } else { t102 * (t94 * t3872 + t67 * t3874) };
+        t104 * t3876
+    };
+    let t3879 = t67 * t3878;
+    let t3880 = t3459 * t2606 + t2529 * t3825 + (t3460 * t154 + t15 * t3830);
+    let t3881 = if t24 != 0.0 { 0.0 } else { t3854 };
+    let t3882 = t3880 + t3881;
+    let t3883 = if t46 != 0.0 { 0.0 } else { t3882 };
+    let t3884 = t53 * t3883;
+    let t3885 = t3455 * t2606 + t2529 * t3829 + (t3460 * t181 + t11 * t3830);
+    let t3886 = if t24 != 0.0 { 0.0 } else { t3850 };
+    let t3887 = t3885 + t3886;
+    let t3888 = if t46 != 0.0 { t3887 } else { 0.0 };
+    let t3889 = t53 * t3888;
+    let t3890 = if t46 != 0.0 { 0.0 } else { t3887 };
+    let t3891 = t53 * t3890;
+    let t3892 = t3889 - t3891;
+    let t3893 = if t46 != 0.0 { t3882 } else { 0.0 };
+    let t3894 = t53 * t3893;
+    let t3895 = t3894 - t3884;
+    let t3897 = if t61 != 0.0 { 0.0 } else { t60 * (t4 * t3892 + t5 * t3895) };
+    let t3900 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t3898 = t2046 * t3890 + t2043 * t3888 + t68 * t3883 + t51 * t3893;
+        t55 * t3898
+    };
+    let t3901 = t3897 + t3900;
+    let t3902 = t4 * t3901;
+    let t3903 = t49 * t3892 + 4.0 * -t3867 + t2 * t3894 + t3627 * t154;
+    let t3904 = t3902 + (t3903 + t3566 * t181 + p[134] * -t3869 + t3902);
+    out[212] = t3879 + (t100 * t3874 + t3879) + t2 * -t3884 - t3904;
+    let t3905 = t94 * t3878;
+    let t3906 = t5 * t3901;
+    let t3907 = t2 * (-t3891 - t3889) + 4.0 * -t3848 + t49 * t3895;
+    let t3908 = t3907 + t3625 * t181 + t3566 * t154 + p[134] * -t3864;
+    out[213] = t3905 + (t100 * t3872 + t3905) - (t3906 + (t3908 + t3906));
+    out[214] = t3826 + t3870;
+    out[215] = t3822 + t3865;
+    out[216] = t3451 * t204;
+    out[217] = t3451 * t2082;
+    out[218] = t3448 * t2622 + t3461 * t2082 + t3473 * t204;
+    let t3909 = if t3324 != 0.0 { 0.0 } else { p[189] };
+    let t3910 = if t3175 != 0.0 { 0.0 } else { p[182] };
+    w[6] = t3910;
+    let t3912 = if p[167] != 0.0 {
+        if t3175 != 0.0 { p[182] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t3913 = t3909 + x[20] * t3910 + t3912;
+    w[11] = t3913;
+    let t3914 = if t1180 != 0.0 { t3913 } else { 0.0 };
+    w[82] = t3914;
+    let t3918 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t1918 * t3914 } }
+    };
+    let t3919 = if t1150 != 0.0 { 0.0 } else { t3918 };
+    let t3920 = if t1152 != 0.0 { 0.0 } else { t3919 };
+    let t3921 = if t1169 != 0.0 { 0.0 } else { t3920 };
+    let t3922 = if t1171 != 0.0 { 0.0 } else { t3921 };
+    let t3923 = -t3914;
+    w[84] = t3923;
+    let t3925 = if t1180 != 0.0 { x[13] * t3913 + x[20] * t3473 } else { 0.0 };
+    let t3926 = -(t3199 * t3923 + t3925);
+    let t3927 = if t1032 != 0.0 { 0.0 } else { t3926 };
+    let t3928 = if t1039 != 0.0 { 0.0 } else { t3927 };
+    let t3929 = if t1078 != 0.0 { 0.0 } else { t3928 };
+    let t3930 = if t1150 != 0.0 { 0.0 } else { t3929 };
+    let t3931 = if t1152 != 0.0 { 0.0 } else { t3930 };
+    let t3932 = if t1169 != 0.0 { 0.0 } else { t3931 };
+    let t3933 = if t1171 != 0.0 { 0.0 } else { t3932 };
+    let t3934 = t2909 * t3922 - t3933;
+    let t3935 = if t1142 != 0.0 { 0.0 } else { t3934 };
+    w[85] = t3935;
+    let t3939 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3914 * t1312 } }
+    };
+    let t3940 = if t1150 != 0.0 { 0.0 } else { t3939 };
+    let t3941 = if t1152 != 0.0 { 0.0 } else { t3940 };
+    let t3942 = if t1169 != 0.0 { 0.0 } else { t3941 };
+    let t3943 = if t1171 != 0.0 { 0.0 } else { t3942 };
+    let t3944 = -(t3923 * t3187);
+    let t3945 = if t1032 != 0.0 { 0.0 } else { t3944 };
+    let t3946 = if t1039 != 0.0 { 0.0 } else { t3945 };
+    let t3947 = if t1078 != 0.0 { 0.0 } else { t3946 };
+    let t3948 = if t1150 != 0.0 { 0.0 } else { t3947 };
+    let t3949 = if t1152 != 0.0 { 0.0 } else { t3948 };
+    let t3950 = if t1169 != 0.0 { 0.0 } else { t3949 };
+    let t3951 = if t1171 != 0.0 { 0.0 } else { t3950 };
+    let t3952 = t2909 * t3943 - t3951;
+    let t3953 = if t1142 != 0.0 { 0.0 } else { t3952 };
+    let t3954 = t3935 * t1297 + t1131 * t3953;
+    w[86] = t3954;
+    let t3955 = if t1171 != 0.0 { t3932 } else { 0.0 };
+    let t3956 = if t1171 != 0.0 { t3921 } else { 0.0 };
+    let t3957 = t3955 - t2909 * t3956;
+    let t3958 = if t1121 != 0.0 { 0.0 } else { t3957 };
+    w[87] = t3958;
+    let t3959 = if t1171 != 0.0 { t3950 } else { 0.0 };
+    let t3960 = if t1171 != 0.0 { t3942 } else { 0.0 };
+    let t3961 = t3959 - t2909 * t3960;
+    let t3962 = if t1121 != 0.0 { 0.0 } else { t3961 };
+    let t3963 = t3958 * t1283 + t1108 * t3962;
+    w[98] = t3963;
+    let t3967 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t2482 * t3923 } }
+    };
+    let t3968 = if t1150 != 0.0 { 0.0 } else { t3967 };
+    let t3969 = if t1152 != 0.0 { 0.0 } else { t3968 };
+    let t3970 = if t1169 != 0.0 { 0.0 } else { t3969 };
+    let t3971 = if t1171 != 0.0 { t3970 } else { 0.0 };
+    let t3973 = if t1180 != 0.0 { x[14] * t3913 + x[20] * t3461 } else { 0.0 };
+    let t3974 = t3223 * t3923 + t3973;
+    let t3975 = if t1032 != 0.0 { 0.0 } else { t3974 };
+    let t3976 = if t1039 != 0.0 { 0.0 } else { t3975 };
+    let t3977 = if t1078 != 0.0 { 0.0 } else { t3976 };
+    let t3978 = if t1150 != 0.0 { 0.0 } else { t3977 };
+    let t3979 = if t1152 != 0.0 { 0.0 } else { t3978 };
+    let t3980 = if t1169 != 0.0 { 0.0 } else { t3979 };
+    let t3981 = if t1171 != 0.0 { t3980 } else { 0.0 };
+    let t3982 = t2909 * t3971 + t3981;
+    let t3983 = if t1121 != 0.0 { 0.0 } else { t3982 };
+    w[99] = t3983;
+    let t3987 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3923 * t2204 } }
+    };
+    let t3988 = if t1150 != 0.0 { 0.0 } else { t3987 };
+    let t3989 = if t1152 != 0.0 { 0.0 } else { t3988 };
+    let t3990 = if t1169 != 0.0 { 0.0 } else { t3989 };
+    let t3991 = if t1171 != 0.0 { t3990 } else { 0.0 };
+    w[101] = t3991;
+    let t3992 = t3923 * t3211;
+    let t3993 = if t1032 != 0.0 { 0.0 } else { t3992 };
+    let t3994 = if t1039 != 0.0 { 0.0 } else { t3993 };
+    let t3995 = if t1078 != 0.0 { 0.0 } else { t3994 };
+    let t3996 = if t1150 != 0.0 { 0.0 } else { t3995 };
+    let t3997 = if t1152 != 0.0 { 0.0 } else { t3996 };
+    let t3998 = if t1169 != 0.0 { 0.0 } else { t3997 };
+    let t3999 = if t1171 != 0.0 { t3998 } else { 0.0 };
+    let t4000 = t2909 * t3991 + t3999;
+    let t4001 = if t1121 != 0.0 { 0.0 } else { t4000 };
+    let t4002 = t3983 * t1283 + t1108 * t4001;
+    w[102] = t4002;
+    let t4003 = t1108 * t3983;
+    let t4004 = t1108 * t3958;
+    w[104] = t4004;
+    let t4005 = t1097 * t4004 + t1089 * t4003;
+    w[105] = t4005;
+    let t4006 = -(t1284 / t1111);
+    w[106] = t4006;
+    let t4008 = if t1285 != 0.0 {
+        0.0
+    } else {
+        t1284 * (t1097 * t3963 + (t1089 * t4002 - t4003)) + t4005 * (t1287 * t4006)
+    };
+    let t4010 = t1116 * t3958 + t1112 * t3983;
+    w[107] = t4010;
+    let t4011 = -(t1277 / t1107);
+    w[116] = t4011;
+    let t4013 = if t1279 != 0.0 {
+        0.0
+    } else {
+        let t4009 = t3958 * t1288 + t1116 * t3962 + (t3983 * t2190 + t1112 * t4001);
+        t1278 * t4009 + t4010 * -(t1108 * t1283 + t1282 * t4011)
+    };
+    let t4014 = t4008 + t4013;
+    w[117] = t4014;
+    let t4016 = if t1285 != 0.0 { 0.0 } else { t4005 * t1284 };
+    let t4018 = if t1279 != 0.0 { 0.0 } else { t4010 * t1278 };
+    let t4019 = t4016 + t4018;
+    w[118] = t4019;
+    let t4020 = t1089 * t4014 - t4019;
+    let t4021 = t4020 + (t1 * t3963 + (t4003 * t1287 + t1111 * t4002) + t4020);
+    let t4022 = if t1150 != 0.0 { t3939 } else { 0.0 };
+    let t4023 = if t1169 != 0.0 { t3941 } else { 0.0 };
+    let t4024 = if t1150 != 0.0 { t3967 } else { 0.0 };
+    let t4025 = if t1150 != 0.0 { t3977 } else { 0.0 };
+    let t4026 = t2909 * t4024 + t4025;
+    let t4027 = if t1236 != 0.0 { t4026 } else { 0.0 };
+    w[119] = t4027;
+    let t4028 = if t1150 != 0.0 { t3918 } else { 0.0 };
+    let t4029 = if t1150 != 0.0 { t3929 } else { 0.0 };
+    let t4030 = t2909 * t4028 - t4029;
+    let t4031 = if t1236 != 0.0 { t4030 } else { 0.0 };
+    w[120] = t4031;
+    let t4032 = t1100 * t4027 + t1092 * t4031;
+    w[121] = t4032;
+    let t4034 = if t1242 != 0.0 { 0.0 } else { t4032 * t1241 };
+    w[122] = t4034;
+    let t4036 = if t1244 != 0.0 { 0.0 } else { t4034 * t1243 };
+    w[123] = t4036;
+    let t4037 = p[135] * t4036;
+    w[124] = t4037;
+    let t4038 = if t1150 != 0.0 { t3987 } else { 0.0 };
+    w[125] = t4038;
+    let t4039 = if t1150 != 0.0 { t3995 } else { 0.0 };
+    let t4040 = t2909 * t4038 + t4039;
+    let t4041 = if t1236 != 0.0 { t4040 } else { 0.0 };
+    w[126] = t4041;
+    let t4042 = if t1150 != 0.0 { t3947 } else { 0.0 };
+    let t4043 = t2909 * t4022 - t4042;
+    let t4044 = if t1236 != 0.0 { t4043 } else { 0.0 };
+    let t4045 = -(t1240 / t1237);
+    w[128] = t4045;
+    let t4048 = -(t1243 / t1235);
+    w[173] = t4048;
+    let t4050 = if t1244 != 0.0 {
+        0.0
+    } else {
+        let t4047 = if t1242 != 0.0 {
+            0.0
+        } else {
+            t1241 * (t1100 * t4041 + (p[135] * t4031 + t1092 * t4044))
+                + t4032 * -(t1238 * t1250 + t1249 * t4045)
+        };
+        t1243 * t4047 + t4034 * (t1248 * t4048)
+    };
+    w[198] = t4050;
+    let t4051 = t4037 + t1092 * t4050;
+    let t4052 = t4051 + (t4031 * t1250 + t1238 * t4044 + t4051);
+    w[208] = t4052;
+    let t4053 = t1 * t3954 - (t4021 + p[135] * (t4022 + (t4023 + t3960) - t4052));
+    let t4054 = if t1171 != 0.0 { 0.0 } else { t3970 };
+    let t4055 = if t1171 != 0.0 { 0.0 } else { t3980 };
+    let t4056 = -(t2909 * t4054 + t4055);
+    let t4057 = if t1142 != 0.0 { 0.0 } else { t4056 };
+    w[242] = t4057;
+    let t4058 = if t1171 != 0.0 { 0.0 } else { t3990 };
+    w[255] = t4058;
+    let t4059 = if t1171 != 0.0 { 0.0 } else { t3998 };
+    let t4060 = -(t2909 * t4058 + t4059);
+    let t4061 = if t1142 != 0.0 { 0.0 } else { t4060 };
+    let t4062 = t4057 * t1297 + t1131 * t4061;
+    w[275] = t4062;
+    let t4063 = t1131 * t4057;
+    let t4064 = t1131 * t3935;
+    w[297] = t4064;
+    let t4065 = t1094 * t4064 + t1086 * t4063;
+    w[360] = t4065;
+    let t4066 = -(t1298 / t1134);
+    w[363] = t4066;
+    let t4068 = if t1299 != 0.0 {
+        0.0
+    } else {
+        t1298 * (t1094 * t3954 + (t1086 * t4062 - t4063)) + t4065 * (t1301 * t4066)
+    };
+    let t4070 = t1139 * t3935 + t1135 * t4057;
+    w[364] = t4070;
+    let t4071 = -(t1292 / t1130);
+    w[368] = t4071;
+    let t4073 = if t1294 != 0.0 {
+        0.0
+    } else {
+        let t4069 = t3935 * t1302 + t1139 * t3953 + (t4057 * t2194 + t1135 * t4061);
+        t1293 * t4069 + t4070 * -(t1131 * t1297 + t1296 * t4071)
+    };
+    let t4074 = t4068 + t4073;
+    w[380] = t4074;
+    let t4076 = if t1299 != 0.0 { 0.0 } else { t4065 * t1298 };
+    let t4078 = if t1294 != 0.0 { 0.0 } else { t4070 * t1293 };
+    let t4079 = t4076 + t4078;
+    w[381] = t4079;
+    let t4080 = t1086 * t4074 - t4079;
+    let t4081 = if t1152 != 0.0 { t3940 } else { 0.0 };
+    let t4082 = if t1152 != 0.0 { t3968 } else { 0.0 };
+    let t4083 = if t1152 != 0.0 { t3978 } else { 0.0 };
+    let t4084 = t2909 * t4082 + t4083;
+    let t4085 = if t1257 != 0.0 { t4084 } else { 0.0 };
+    w[386] = t4085;
+    let t4086 = if t1152 != 0.0 { t3919 } else { 0.0 };
+    let t4087 = if t1152 != 0.0 { t3930 } else { 0.0 };
+    let t4088 = t2909 * t4086 - t4087;
+    let t4089 = if t1257 != 0.0 { t4088 } else { 0.0 };
+    w[388] = t4089;
+    let t4090 = t1146 * t4085 + t1144 * t4089;
+    w[398] = t4090;
+    let t4092 = if t1263 != 0.0 { 0.0 } else { t4090 * t1262 };
+    w[400] = t4092;
+    let t4094 = if t1265 != 0.0 { 0.0 } else { t4092 * t1264 };
+    w[402] = t4094;
+    let t4095 = p[135] * t4094;
+    w[415] = t4095;
+    let t4096 = if t1152 != 0.0 { t3988 } else { 0.0 };
+    w[430] = t4096;
+    let t4097 = if t1152 != 0.0 { t3996 } else { 0.0 };
+    let t4098 = t2909 * t4096 + t4097;
+    let t4099 = if t1257 != 0.0 { t4098 } else { 0.0 };
+    w[431] = t4099;
+    let t4100 = if t1152 != 0.0 { t3948 } else { 0.0 };
+    let t4101 = t2909 * t4081 - t4100;
+    let t4102 = if t1257 != 0.0 { t4101 } else { 0.0 };
+    let t4103 = -(t1261 / t1258);
+    w[433] = t4103;
+    let t4106 = -(t1264 / t1256);
+    w[435] = t4106;
+    let t4108 = if t1265 != 0.0 {
+        0.0
+    } else {
+        let t4105 = if t1263 != 0.0 {
+            0.0
+        } else {
+            t1262 * (t1146 * t4099 + (p[135] * t4089 + t1144 * t4102))
+                + t4090 * -(t1259 * t1271 + t1270 * t4103)
+        };
+        t1264 * t4105 + t4092 * (t1269 * t4106)
+    };
+    w[440] = t4108;
+    let t4109 = t4095 + t1144 * t4108;
+    let t4110 = t4109 + (t4089 * t1271 + t1259 * t4102 + t4109);
+    w[441] = t4110;
+    let t4111 = t4080 + (t4063 * t1301 + t1134 * t4062 + t4080)
+        + p[135] * (t4081 + t3943 - t4110);
+    let t4122 = if t1039 != 0.0 { t3975 } else { 0.0 };
+    let t4124 = if t1032 != 0.0 { t3974 } else { 0.0 };
+    let t4131 = if t1044 != 0.0 {
+        if t1006 != 0.0 {
+            let t4112 = if t1257 != 0.0 { 0.0 } else { t4084 };
+            let t4113 = if t1236 != 0.0 { 0.0 } else { t4026 };
+            let t4114 = if t1142 != 0.0 { t4056 } else { 0.0 };
+            let t4115 = if t1079 != 0.0 { t4114 } else { 0.0 };
+            let t4116 = if t1121 != 0.0 { t3982 } else { 0.0 };
+            let t4117 = -t4116;
+            let t4118 = if t1082 != 0.0 { t4117 } else { 0.0 };
+            let t4119 = if t1169 != 0.0 { t3969 } else { 0.0 };
+            let t4120 = if t1078 != 0.0 { t3976 } else { 0.0 };
+            let t4121 = if t1169 != 0.0 { t3979 } else { 0.0 };
+            let t4123 = if t1217 != 0.0 { 0.0 } else { t4122 };
+            let t4125 = if t1184 != 0.0 { 0.0 } else { t4124 };
+            let t4126 = if t1079 != 0.0 { 0.0 } else { t4114 };
+            let t4127 = if t1082 != 0.0 { 0.0 } else { t4117 };
+            let t4128 = t2909 * t4119 + t4120 + t4121 + t4123 + t4125 + t4126 + t4127;
+            t4112 + t4113 + t4115 + t4118 - t4128
+        } else {
+            0.0
         }
     } else {
-        t3105 * t4594 + t3150 * t4565
+        0.0
     };
-    let t4612 = p[136] * t4611;
-    let t4613 = t3161 * t4612;
-    let t4614 = if t3110 != 0.0 { 0.0 } else { t4613 };
-    let t4615 = t3163 * t4565 + t3105 * t4598 + t4614;
-    let t4617 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t4615 } } else { 0.0 };
-    let t4618 = t3112 * t4571;
-    let t4624 = if t3103 != 0.0 {
-        t3095 * t4586
-    } else {
-        if t3091 != 0.0 { t3084 * t4591 } else { 0.0 }
-    };
-    let t4626 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t4618 } else { t4606 }
-    } else {
-        -t4624
-    };
-    let t4627 = t3160 * t4626;
-    let t4628 = p[136] * t4627;
-    let t4629 = if t3110 != 0.0 { 0.0 } else { t4628 };
-    let t4634 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t4618 + t3185 * t4599
+    w[443] = t4131;
+    let t4142 = if t1039 != 0.0 { t3927 } else { 0.0 };
+    let t4144 = if t1032 != 0.0 { t3926 } else { 0.0 };
+    let t4151 = if t1044 != 0.0 {
+        if t1006 != 0.0 {
+            let t4132 = if t1169 != 0.0 { t3920 } else { 0.0 };
+            let t4133 = if t1142 != 0.0 { t3934 } else { 0.0 };
+            let t4134 = if t1079 != 0.0 { t4133 } else { 0.0 };
+            let t4135 = if t1121 != 0.0 { t3957 } else { 0.0 };
+            let t4136 = -t4135;
+            let t4137 = if t1082 != 0.0 { t4136 } else { 0.0 };
+            let t4138 = if t1078 != 0.0 { t3928 } else { 0.0 };
+            let t4139 = if t1169 != 0.0 { t3931 } else { 0.0 };
+            let t4140 = if t1257 != 0.0 { 0.0 } else { t4088 };
+            let t4141 = if t1236 != 0.0 { 0.0 } else { t4030 };
+            let t4143 = if t1217 != 0.0 { 0.0 } else { t4142 };
+            let t4145 = if t1184 != 0.0 { 0.0 } else { t4144 };
+            let t4146 = if t1079 != 0.0 { 0.0 } else { t4133 };
+            let t4147 = if t1082 != 0.0 { 0.0 } else { t4136 };
+            let t4148 = t4138 + t4139 + t4140 + t4141 + t4143 + t4145 + t4146 + t4147;
+            t2909 * t4132 + t4134 + t4137 - t4148
         } else {
-            t3172 * t4583 + t3141 * t4607
+            0.0
         }
     } else {
-        t3105 * t4624 + t3191 * t4565
-    };
-    let t4635 = p[136] * t4634;
-    let t4636 = -(t3161 * t4635);
-    let t4637 = if t3110 != 0.0 { 0.0 } else { t4636 };
-    let t4638 = t3195 * t4565 + t3105 * t4629 - t4637;
-    let t4640 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t4638 } } else { 0.0 };
-    let t4644 = if t3087 != 0.0 {
         0.0
-    } else {
-        let t4642 = if t3090 != 0.0 {
-            0.0
+    };
+    let t4152 = t1007 * t4131 + t1040 * t4151;
+    w[448] = t4152;
+    let t4154 = if t1200 != 0.0 { 0.0 } else { t4152 * t1199 };
+    w[449] = t4154;
+    let t4156 = if t1202 != 0.0 { 0.0 } else { t4154 * t1201 };
+    w[453] = t4156;
+    let t4164 = if t1169 != 0.0 { t3989 } else { 0.0 };
+    w[455] = t4164;
+    let t4167 = if t1039 != 0.0 { t3993 } else { 0.0 };
+    let t4169 = if t1032 != 0.0 { t3992 } else { 0.0 };
+    let t4176 = if t1044 != 0.0 {
+        if t1006 != 0.0 {
+            let t4157 = if t1257 != 0.0 { 0.0 } else { t4098 };
+            let t4158 = if t1236 != 0.0 { 0.0 } else { t4040 };
+            let t4159 = if t1142 != 0.0 { t4060 } else { 0.0 };
+            let t4160 = if t1079 != 0.0 { t4159 } else { 0.0 };
+            let t4161 = if t1121 != 0.0 { t4000 } else { 0.0 };
+            let t4162 = -t4161;
+            let t4163 = if t1082 != 0.0 { t4162 } else { 0.0 };
+            let t4165 = if t1078 != 0.0 { t3994 } else { 0.0 };
+            let t4166 = if t1169 != 0.0 { t3997 } else { 0.0 };
+            let t4168 = if t1217 != 0.0 { 0.0 } else { t4167 };
+            let t4170 = if t1184 != 0.0 { 0.0 } else { t4169 };
+            let t4171 = if t1079 != 0.0 { 0.0 } else { t4159 };
+            let t4172 = if t1082 != 0.0 { 0.0 } else { t4162 };
+            let t4173 = t2909 * t4164 + t4165 + t4166 + t4168 + t4170 + t4171 + t4172;
+            t4157 + t4158 + t4160 + t4163 - t4173
         } else {
-            t3211 * (t3184 + t3085 * t4617 + t3084 * t4640)
-                + t3209 * -(t3147 * t4591 + t4590 * t3314)
-        };
-        t3214 * t4642 + t3213 * (t4589 * t3317)
-    };
-    let t4645 = t3216 + t3085 * t4644;
-    let t4646 = t4645 + (t3184 * t4591 + t3147 * t4617 + t4645);
-    let t4647 = t4520 - (t4560 + (t2978 * t3746 + t2368 * t4537 + t4560)) + t4646;
-    let t4648 = if t3110 != 0.0 { t4628 } else { 0.0 };
-    let t4649 = if t3121 != 0.0 { 0.0 } else { t4648 };
-    let t4650 = if t3110 != 0.0 { t4597 } else { 0.0 };
-    let t4651 = if t3121 != 0.0 { 0.0 } else { t4650 };
-    let t4652 = t3322 * t4606 + t3171 * t4651 + (t3325 * t4583 + t3141 * t4649);
-    let t4653 = if t3110 != 0.0 { t4613 } else { 0.0 };
-    let t4654 = if t3121 != 0.0 { 0.0 } else { t4653 };
-    let t4655 = t3325 * t4607 + t3172 * t4649 + t3092 * t4652 + t4654;
-    let t4656 = if t3129 != 0.0 { t4655 } else { 0.0 };
-    let t4657 = t3348 * t4575 + t3131 * t4656;
-    let t4658 = if t3129 != 0.0 { 0.0 } else { t4655 };
-    let t4659 = t3346 * t4575 + t3131 * t4658;
-    let t4660 = t4657 - t4659;
-    let t4661 = if t3110 != 0.0 { t4636 } else { 0.0 };
-    let t4662 = if t3121 != 0.0 { 0.0 } else { t4661 };
-    let t4663 = t3322 * t4607 + t3172 * t4651 + t3096 * t4652 + t4662;
-    let t4664 = if t3129 != 0.0 { t4663 } else { 0.0 };
-    let t4665 = t3358 * t4575 + t3131 * t4664;
-    let t4666 = if t3129 != 0.0 { 0.0 } else { t4663 };
-    let t4667 = t3331 * t4575 + t3131 * t4666;
-    let t4668 = t4665 - t4667;
-    let t4670 = if t3243 != 0.0 {
-        0.0
-    } else {
-        t3242 * (t3093 * t4660 + (t3364 - t3363 + t3097 * t4668))
-            + t3366 * (t4577 * t3367)
-    };
-    let t4674 = if t3238 != 0.0 {
-        0.0
-    } else {
-        let t4671 = t3346 * t4581 + t3139 * t4658 + (t3348 * t4579 + t3137 * t4656);
-        let t4672 = t4671 + (t3331 * t4604 + t3169 * t4666)
-            + (t3358 * t4602 + t3167 * t4664);
-        t3237 * t4672 + t3372 * -(t3131 * t4575 + t4574 * t3373)
-    };
-    let t4675 = t4670 + t4674;
-    let t4676 = t3097 * t4675 - t3385;
-    let t4677 = if t3103 != 0.0 { t4615 } else { 0.0 };
-    let t4678 = if t3103 != 0.0 { t4638 } else { 0.0 };
-    let t4683 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t4680 = if t3255 != 0.0 {
             0.0
-        } else {
-            t3254 * (4.0 * t3387 + t3099 * t4677 + t3095 * t4678)
-                + t3389 * -(t3144 * t4586 + t4585 * t3398)
-        };
-        let t4681 = t3163 * t4594 + t3150 * t4598 + (t3195 * t4624 + t3191 * t4629);
-        t3217 * (t4680 - t4681) + t3392 * (t4564 * t3402)
-    };
-    let t4684 = t3395 + t3099 * t4683;
-    let t4685 = t4684 + (t3387 * t4586 + t3144 * t4677 + t4684);
-    let t4686 = t3104 * (-t4659 - t4657) + 4.0 * -t4685
-        + (t3365 * t4577 + t3134 * t4668);
-    let t4687 = if t3121 != 0.0 { t4650 } else { 0.0 };
-    let t4688 = if t3121 != 0.0 { t4653 } else { 0.0 };
-    let t4689 = t3414 * t4599 + t3164 * t4687 + t4688;
-    let t4690 = if t3121 != 0.0 { t4648 } else { 0.0 };
-    let t4691 = if t3121 != 0.0 { t4661 } else { 0.0 };
-    let t4692 = t3415 * t4599 + t3164 * t4690 - t4691;
-    let t4697 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t4694 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (p[134] * t3417 + t3114 * t4689 + t3112 * t4692)
-                + t3421 * -(t3125 * t4571 + t4570 * t3434)
-        };
-        let t4695 = t3414 * t4572 + t3126 * t4687 + (t3415 * t4618 + t3185 * t4690);
-        t3227 * (t4694 - t4695) + t3424 * (t4569 * t3438)
-    };
-    let t4698 = t3427 + t3114 * t4697;
-    let t4699 = t4698 + (t3417 * t4571 + t3125 * t4689 + t4698) + t3442;
-    let t4700 = t4676 + (t4686 + t3413 + p[134] * -t4699 + t4676);
-    let t4703 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t4701 = 4.0 * t58;
-        t4701 + t4701
-    };
-    let t4704 = t188 * t4703;
-    let t4705 = -t4704;
-    let t4708 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t4706 = p[134] * t16;
-        t4706 + t4706
-    };
-    let t4709 = t173 * t4708;
-    let t4710 = if t172 != 0.0 { 0.0 } else { t4709 };
-    let t4711 = t171 * t4710;
-    let t4712 = t3502 + t16 * t4711;
-    let t4713 = t66 + t66;
-    let t4714 = if t144 != 0.0 { 0.0 } else { t4713 };
-    let t4715 = t147 * t4714;
-    let t4716 = if t11 != 0.0 { 0.0 } else { t4713 };
-    let t4717 = t140 * t4716;
-    let t4718 = t4 * t4717;
-    let t4719 = t8 + t4718;
-    let t4721 = t8 - t4718;
-    let t4723 = if t23 != 0.0 {
-        t28 * t4715 + t13 * t4719
-    } else {
-        t30 * t4715 + t13 * t4721
-    };
-    let t4725 = if t187 != 0.0 { 0.0 } else { t4704 };
-    let t4726 = t186 * t4725;
-    let t4728 = if t201 != 0.0 { 0.0 } else { t4713 };
-    let t4729 = t200 * t4728;
-    let t4730 = if t199 != 0.0 { 0.0 } else { t4729 };
-    let t4731 = t198 * t4730;
-    let t4734 = if t62 != 0.0 {
-        t3506 + t58 * t4726
-    } else {
-        if t70 != 0.0 { t72 + t66 * t4731 } else { 0.0 }
-    };
-    let t4735 = if t49 != 0.0 { if t47 != 0.0 { t4712 } else { t4723 } } else { t4734 };
-    let t4736 = t96 * t4735;
-    let t4737 = p[136] * t4736;
-    let t4738 = if t49 != 0.0 { 0.0 } else { t4737 };
-    let t4739 = -t4709;
-    let t4741 = t5 * t4717;
-    let t4742 = t4741 - t25;
-    let t4744 = t25 - t4741;
-    let t4746 = if t23 != 0.0 {
-        t34 * t4715 + t13 * t4742
-    } else {
-        t37 * t4715 + t13 * t4744
-    };
-    let t4747 = t19 * t4723 + t15 * t4746;
-    let t4751 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4712 + t89 * t4739 } else { t40 * t4746 + t39 * t4747 }
-    } else {
-        t105 * t4734 + t94 * t4705
-    };
-    let t4752 = p[136] * t4751;
-    let t4753 = t96 * t4752;
-    let t4754 = if t49 != 0.0 { 0.0 } else { t4753 };
-    let t4755 = t269 * t4705 + t105 * t4738 + t4754;
-    let t4757 = if t70 != 0.0 { if t62 != 0.0 { 0.0 } else { t4755 } } else { 0.0 };
-    let t4758 = t20 * t4711;
-    let t4764 = if t62 != 0.0 {
-        t57 * t4726
-    } else {
-        if t70 != 0.0 { t36 * t4731 } else { 0.0 }
-    };
-    let t4766 = if t49 != 0.0 {
-        if t47 != 0.0 { -t4758 } else { t4746 }
-    } else {
-        -t4764
-    };
-    let t4767 = t85 * t4766;
-    let t4768 = p[136] * t4767;
-    let t4769 = if t49 != 0.0 { 0.0 } else { t4768 };
-    let t4774 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t4758 + t54 * t4739 } else { t40 * t4723 + t32 * t4747 }
-    } else {
-        t105 * t4764 + t75 * t4705
-    };
-    let t4775 = p[136] * t4774;
-    let t4776 = -(t96 * t4775);
-    let t4777 = if t49 != 0.0 { 0.0 } else { t4776 };
-    let t4778 = t273 * t4705 + t105 * t4769 - t4777;
-    let t4784 = if t201 != 0.0 {
-        0.0
-    } else {
-        let t4782 = if t199 != 0.0 {
-            0.0
-        } else {
-            let t4780 = if t70 != 0.0 {
-                if t62 != 0.0 { 0.0 } else { t4778 }
-            } else {
-                0.0
-            };
-            t198 * (t344 + t66 * t4757 + t36 * t4780)
-                + t345 * -(t72 * t4731 + t4730 * t346)
-        };
-        t200 * t4782 + t350 * (t4729 * t351)
-    };
-    let t4785 = t355 + t66 * t4784;
-    let t4786 = t4647 - t4700 + (t4785 + (t344 * t4731 + t72 * t4757 + t4785));
-    let t4787 = if t49 != 0.0 { t4768 } else { 0.0 };
-    let t4788 = if t47 != 0.0 { 0.0 } else { t4787 };
-    let t4789 = if t49 != 0.0 { t4737 } else { 0.0 };
-    let t4790 = if t47 != 0.0 { 0.0 } else { t4789 };
-    let t4791 = t99 * t4746 + t39 * t4790 + (t88 * t4723 + t32 * t4788);
-    let t4792 = if t49 != 0.0 { t4753 } else { 0.0 };
-    let t4793 = if t47 != 0.0 { 0.0 } else { t4792 };
-    let t4794 = t88 * t4747 + t40 * t4788 + t19 * t4791 + t4793;
-    let t4795 = if t23 != 0.0 { t4794 } else { 0.0 };
-    let t4796 = t116 * t4715 + t13 * t4795;
-    let t4797 = if t23 != 0.0 { 0.0 } else { t4794 };
-    let t4798 = t118 * t4715 + t13 * t4797;
-    let t4799 = if t49 != 0.0 { t4776 } else { 0.0 };
-    let t4800 = if t47 != 0.0 { 0.0 } else { t4799 };
-    let t4801 = t99 * t4747 + t40 * t4790 + t15 * t4791 + t4800;
-    let t4802 = if t23 != 0.0 { t4801 } else { 0.0 };
-    let t4803 = if t23 != 0.0 { 0.0 } else { t4801 };
-    let t4804 = t134 * t4715 + t13 * t4802 - (t136 * t4715 + t13 * t4803);
-    let t4807 = if t11 != 0.0 {
-        0.0
-    } else {
-        let t4805 = t140 * (t4 * (t4796 - t4798) + (t137 - t135 + t5 * t4804));
-        t4805 + t139 * (t4717 * t259)
-    };
-    let t4811 = if t144 != 0.0 {
-        0.0
-    } else {
-        let t4808 = t118 * t4721 + t30 * t4797 + (t116 * t4719 + t28 * t4795);
-        let t4809 = t4808 + (t136 * t4744 + t37 * t4803) + (t134 * t4742 + t34 * t4802);
-        t147 * t4809 + t145 * -(t13 * t4715 + t4714 * t264)
-    };
-    let t4812 = t5 * (t4807 + t4811) - t150;
-    let t4813 = if t62 != 0.0 { t4755 } else { 0.0 };
-    let t4814 = if t62 != 0.0 { t4778 } else { 0.0 };
-    let t4819 = if t189 != 0.0 {
-        0.0
-    } else {
-        let t4816 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (4.0 * t272 + t58 * t4813 + t57 * t4814)
-                + t277 * -(t64 * t4726 + t4725 * t292)
-        };
-        let t4817 = t269 * t4734 + t94 * t4738 + (t273 * t4764 + t75 * t4769);
-        t188 * (t4816 - t4817) + t280 * (t4704 * t296)
-    };
-    let t4820 = t3562 + t58 * t4819;
-    let t4821 = t4820 + (t272 * t4726 + t64 * t4813 + t4820);
-    let t4822 = t8 * (-t4798 - t4796) + 4.0 * -t4821 + (t138 * t4717 + t25 * t4804);
-    let t4823 = if t47 != 0.0 { t4789 } else { 0.0 };
-    let t4824 = if t47 != 0.0 { t4792 } else { 0.0 };
-    let t4825 = t308 * t4739 + t101 * t4823 + t4824;
-    let t4826 = if t47 != 0.0 { t4787 } else { 0.0 };
-    let t4827 = if t47 != 0.0 { t4799 } else { 0.0 };
-    let t4828 = t309 * t4739 + t101 * t4826 - t4827;
-    let t4833 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t4830 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (p[134] * t311 + t16 * t4825 + t20 * t4828)
-                + t314 * -(t53 * t4711 + t4710 * t327)
-        };
-        let t4831 = t308 * t4712 + t89 * t4823 + (t309 * t4758 + t54 * t4826);
-        t173 * (t4830 - t4831) + t317 * (t4709 * t331)
-    };
-    let t4834 = t3574 + t16 * t4833;
-    let t4835 = t4834 + (t311 * t4711 + t53 * t4825 + t4834) + t3587;
-    let t4836 = t4786 - (t4812 + (t4822 + t3573 + p[134] * -t4835 + t4812));
-    let t4837 = x[8] - p[13];
-    let t4838 = t3593 * (t4837 + t4837);
-    let t4840 = if t3605 != 0.0 { 5.0 * t4838 } else { 0.0 };
-    let t4841 = t3604 * t4840 + t3599 * t4838;
-    let t4842 = t3600 * t3599 + t3603 * -(t3604 * t4841 + t4838 * t3611);
-    let t4844 = if t3605 != 0.0 { t3600 * t3604 + t3603 * (t4838 * t3613) } else { 0.0 };
-    let t4845 = t3591 * (t3593 * (t4842 + 5.0 * t4844) + t3618 * (t4838 * t3619));
-    let t4846 = t4845 - t3621;
-    out[53] = t4836 - (t4846 + (t3601 * t4841 + t4846));
-    let t4847 = t2435 * t4485;
-    let t4848 = t1684 * t4314;
-    let t4849 = t933 * t4143;
-    let t4850 = t945 * t4175;
-    let t4851 = t4627 + t4767 + (t4850 + (t1434 * t3967 + t1023 * t4171 + t4850));
-    let t4852 = t1696 * t4346;
-    let t4853 = t4849 + (t1376 * t3949 + t1014 * t4139 + t4849) + t4851
-        + (t4852 + (t2185 * t3862 + t1774 * t4342 + t4852));
-    let t4854 = t2447 * t4517;
-    let t4855 = t4848 + (t2127 * t3844 + t1765 * t4310 + t4848) + t4853
-        + (t4854 + (t2936 * t3757 + t2525 * t4513 + t4854));
-    let t4856 = t3095 * t4683;
-    let t4857 = t4856 + (t3388 * t4586 + t3144 * t4678 + t4856);
-    let t4858 = t3112 * t4697;
-    let t4859 = t3674 - t3673;
-    w[0] = t4859;
-    let t4860 = t4858 + (t4859 + (t3420 * t4571 + t3125 * t4692) + t4858);
-    let t4861 = t3327 * t4583 + t3141 * t4652 - t4649 + t4857 + t4860;
-    let t4862 = t4847 + (t2878 * t3739 + t2516 * t4481 + t4847) + t4855 + t4861;
-    let t4863 = t57 * t4819;
-    let t4864 = t100 * t4723 + t32 * t4791 - t4788
-        + (t4863 + (t276 * t4726 + t64 * t4814 + t4863));
-    let t4865 = t20 * t4833;
-    let t4866 = t4864 + (t4865 + (t368 + (t313 * t4711 + t53 * t4828) + t4865));
-    out[54] = t4862 + t4866;
-    let t4867 = t4487 + (t4316 + (t4145 + (t4596 + t4736 + t4177) + t4348) + t4519);
-    let t4868 = t3327 * t4606 + t3171 * t4652 - t4651 + t4685 + t4699;
-    out[55] = t4867 + t4868 + (t100 * t4746 + t39 * t4791 - t4790 + t4821 + t4835);
-    let t4869 = -t4084;
-    let t4870 = if t1051 != 0.0 { t4869 } else { 0.0 };
-    let t4871 = -t4255;
-    let t4872 = if t1802 != 0.0 { t4871 } else { 0.0 };
-    let t4873 = -t4426;
-    let t4874 = if t2553 != 0.0 { t4873 } else { 0.0 };
-    let t4875 = -t4626;
-    let t4876 = if t3152 != 0.0 { t4875 } else { 0.0 };
-    let t4877 = t1058 * t4870 + t1809 * t4872 + t2560 * t4874 + t3159 * t4876;
-    let t4878 = -t4766;
-    let t4879 = if p[15] != 0.0 { t4878 } else { 0.0 };
-    out[56] = t4877 + t84 * t4879;
-    let t4880 = if t1051 != 0.0 { t4106 } else { 0.0 };
-    let t4881 = if t1802 != 0.0 { t4277 } else { 0.0 };
-    let t4882 = if t2553 != 0.0 { t4448 } else { 0.0 };
-    let t4883 = if t3152 != 0.0 { t4595 } else { 0.0 };
-    let t4884 = t1058 * t4880 + t1809 * t4881 + t2560 * t4882 + t3159 * t4883;
-    let t4885 = if p[15] != 0.0 { t4735 } else { 0.0 };
-    out[57] = t4884 + t84 * t4885;
-    let t4888 = if p[15] != 0.0 {
-        let t4886 = t381 * t4775 + t126 * t4878 + (t108 * t4735 + t95 * t4752);
-        -t4886
-    } else {
-        0.0
-    };
-    let t4889 = t81 * (t4888 + (x[13] * t4879 + x[14] * t4885)) + t109 * t4885;
-    out[58] = t4889 + t127 * t4879;
-    let t4892 = if t3152 != 0.0 {
-        let t4890 = t3714 * t4635 + t3201 * t4875 + (t3177 * t4595 + t3151 * t4612);
-        -t4890
-    } else {
-        0.0
-    };
-    let t4893 = t3156 * (t4892 + (x[13] * t4876 + x[14] * t4883)) + t109 * t4883;
-    out[59] = t4893 + t127 * t4876;
-    let t4896 = if t2553 != 0.0 {
-        let t4894 = t3719 * t3825 + t2581 * t4873 + (t2757 * t3793 + t2777 * t4448);
-        -t4894
-    } else {
-        0.0
-    };
-    let t4897 = t2557 * (t4896 + (x[13] * t4874 + x[14] * t4882)) + t109 * t4882;
-    out[60] = t4897 + t127 * t4874;
-    let t4900 = if t1802 != 0.0 {
-        let t4898 = t3724 * t3930 + t1830 * t4871 + (t2006 * t3898 + t2026 * t4277);
-        -t4898
-    } else {
-        0.0
-    };
-    let t4901 = t1806 * (t4900 + (x[13] * t4872 + x[14] * t4881)) + t109 * t4881;
-    out[61] = t4901 + t127 * t4872;
-    let t4904 = if t1051 != 0.0 {
-        let t4902 = t3729 * t4035 + t1079 * t4869 + (t1255 * t4003 + t1275 * t4106);
-        -t4902
-    } else {
-        0.0
-    };
-    let t4905 = t1055 * (t4904 + (x[13] * t4870 + x[14] * t4880)) + t109 * t4880;
-    out[62] = t4905 + t127 * t4870;
-    let t4906 = t3093 * t4675;
-    let t4907 = t3362 * t4577 + t3134 * t4660 + 4.0 * -t4857 + t3104 * t4665;
-    let t4908 = t4906 + (t4907 + p[134] * t4859 + p[134] * -t4860 + t4906);
-    let t4909 = t3084 * t4644;
-    let t4910 = t4909 + (t3208 * t4591 + t3147 * t4640 + t4909) + t3104 * -t4667;
-    out[63] = t4908 - t4910;
-    out[64] = t4700 - t4646;
-    out[65] = -t4861;
-    out[66] = -t4868;
-    let t4912 = if t2645 != 0.0 { 0.0 } else { t2435 + t2435 };
-    let t4913 = t2644 * t4912;
-    let t4914 = if t2643 != 0.0 { 0.0 } else { t4913 };
-    let t4915 = t2642 * t4914;
-    let t4917 = if t2514 != 0.0 { t2438 * t4915 } else { 0.0 };
-    let t4919 = if t2660 != 0.0 { 0.0 } else { t2447 + t2447 };
-    let t4920 = t2659 * t4919;
-    let t4921 = if t2658 != 0.0 { 0.0 } else { t4920 };
-    let t4922 = t2657 * t4921;
-    let t4924 = if t2523 != 0.0 { t2450 * t4922 } else { 0.0 };
-    let t4929 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 { t4917 } else { if t2476 != 0.0 { t4924 } else { 0.0 } }
-            }
         }
-    };
-    let t4933 = if t2483 != 0.0 {
-        0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4929 } }
-    };
-    let t4941 = if t2493 != 0.0 {
         0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
+    };
+    w[457] = t4176;
+    let t4186 = if t1039 != 0.0 { t3945 } else { 0.0 };
+    let t4188 = if t1032 != 0.0 { t3944 } else { 0.0 };
+    let t4195 = if t1044 != 0.0 {
+        if t1006 != 0.0 {
+            let t4177 = if t1142 != 0.0 { t3952 } else { 0.0 };
+            let t4178 = if t1079 != 0.0 { t4177 } else { 0.0 };
+            let t4179 = if t1121 != 0.0 { t3961 } else { 0.0 };
+            let t4180 = -t4179;
+            let t4181 = if t1082 != 0.0 { t4180 } else { 0.0 };
+            let t4182 = if t1078 != 0.0 { t3946 } else { 0.0 };
+            let t4183 = if t1169 != 0.0 { t3949 } else { 0.0 };
+            let t4184 = if t1257 != 0.0 { 0.0 } else { t4101 };
+            let t4185 = if t1236 != 0.0 { 0.0 } else { t4043 };
+            let t4187 = if t1217 != 0.0 { 0.0 } else { t4186 };
+            let t4189 = if t1184 != 0.0 { 0.0 } else { t4188 };
+            let t4190 = if t1079 != 0.0 { 0.0 } else { t4177 };
+            let t4191 = if t1082 != 0.0 { 0.0 } else { t4180 };
+            let t4192 = t4182 + t4183 + t4184 + t4185 + t4187 + t4189 + t4190 + t4191;
+            t2909 * t4023 + t4178 + t4181 - t4192
         } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t4917
-                } else {
-                    if t2476 != 0.0 { t906 * t4924 } else { 0.0 }
-                }
-            }
+            0.0
         }
-    };
-    let t4945 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t4941 } }
-    };
-    let t4948 = if t2514 != 0.0 {
-        let t4934 = if t2480 != 0.0 { t4933 } else { 0.0 };
-        let t4946 = if t2480 != 0.0 { t4945 } else { 0.0 };
-        t906 * t4934 + t4946
     } else {
         0.0
     };
-    let t4950 = if t2514 != 0.0 { t2516 + t2435 * t4915 } else { 0.0 };
-    let t4953 = if t2523 != 0.0 { t2525 + t2447 * t4922 } else { 0.0 };
-    let t4959 = if t2493 != 0.0 {
+    let t4196 = -(t1198 / t1045);
+    w[462] = t4196;
+    let t4199 = -(t1201 / t1043);
+    w[463] = t4199;
+    let t4201 = if t1202 != 0.0 {
         0.0
     } else {
-        if t2489 != 0.0 {
+        let t4198 = if t1200 != 0.0 {
             0.0
         } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    -t4950
-                } else {
-                    if t2476 != 0.0 { -t4953 } else { 0.0 }
-                }
-            }
+            t1199 * (t1007 * t4176 + (t4151 + t1040 * t4195))
+                + t4152 * -(t1046 * t1207 + t1206 * t4196)
+        };
+        t1201 * t4198 + t4154 * (t1205 * t4199)
+    };
+    w[465] = t4201;
+    let t4202 = t4156 + t1040 * t4201;
+    let t4203 = t4053 - t4111 + (t4202 + (t4151 * t1207 + t1046 * t4195 + t4202));
+    let t4204 = if t1217 != 0.0 { t4167 } else { 0.0 };
+    w[467] = t4204;
+    let t4205 = if t1217 != 0.0 { t4186 } else { 0.0 };
+    let t4206 = if t1217 != 0.0 { t4142 } else { 0.0 };
+    let t4207 = if t1217 != 0.0 { t4122 } else { 0.0 };
+    w[470] = t4207;
+    let t4208 = t1213 * t4207 + t1034 * t4206;
+    w[475] = t4208;
+    let t4209 = -(t1220 / t1218);
+    w[476] = t4209;
+    let t4213 = if t1222 != 0.0 { 0.0 } else { t4208 * t1221 };
+    w[479] = t4213;
+    let t4214 = -(t1223 / t1216);
+    w[481] = t4214;
+    let t4216 = if t1224 != 0.0 {
+        0.0
+    } else {
+        let t4211 = if t1222 != 0.0 {
+            0.0
+        } else {
+            t1221 * (t1213 * t4204 + (t1034 * t4205 - t4206))
+                + t4208 * -(t1219 * t1230 + t1229 * t4209)
+        };
+        t1223 * t4211 + t4213 * (t1228 * t4214)
+    };
+    w[484] = t4216;
+    let t4218 = if t1224 != 0.0 { 0.0 } else { t4213 * t1223 };
+    w[489] = t4218;
+    let t4219 = t1034 * t4216 - t4218;
+    let t4220 = if t1184 != 0.0 { t4169 } else { 0.0 };
+    w[490] = t4220;
+    let t4221 = if t1184 != 0.0 { t4188 } else { 0.0 };
+    let t4222 = if t1184 != 0.0 { t4144 } else { 0.0 };
+    let t4223 = if t1184 != 0.0 { t4124 } else { 0.0 };
+    w[493] = t4223;
+    let t4224 = t1074 * t4223 + t1023 * t4222;
+    w[496] = t4224;
+    let t4225 = -(t1187 / t1185);
+    w[497] = t4225;
+    let t4229 = if t1189 != 0.0 { 0.0 } else { t4224 * t1188 };
+    w[501] = t4229;
+    let t4230 = -(t1190 / t1183);
+    w[503] = t4230;
+    let t4232 = if t1191 != 0.0 {
+        0.0
+    } else {
+        let t4227 = if t1189 != 0.0 {
+            0.0
+        } else {
+            t1188 * (t1074 * t4220 + (t1023 * t4221 - t4222))
+                + t4224 * -(t1186 * t1196 + t1195 * t4225)
+        };
+        t1190 * t4227 + t4229 * (t1194 * t4230)
+    };
+    w[506] = t4232;
+    let t4234 = if t1191 != 0.0 { 0.0 } else { t4229 * t1190 };
+    w[507] = t4234;
+    let t4235 = t1023 * t4232 - t4234;
+    let t4236 = t4203 - (t4219 + (t4206 * t1230 + t1219 * t4205 + t4219))
+        - (t4235 + (t4222 * t1196 + t1186 * t4221 + t4235));
+    let t4237 = if t3323 != 0.0 { 0.0 } else { p[188] };
+    let t4238 = if t3042 != 0.0 { 0.0 } else { p[181] };
+    w[511] = t4238;
+    let t4240 = if p[165] != 0.0 {
+        if t3042 != 0.0 { p[181] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t4241 = t4237 + x[19] * t4238 + t4240;
+    w[513] = t4241;
+    let t4242 = if t868 != 0.0 { t4241 } else { 0.0 };
+    w[523] = t4242;
+    let t4246 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t1898 * t4242 } }
+    };
+    let t4247 = if t838 != 0.0 { 0.0 } else { t4246 };
+    let t4248 = if t840 != 0.0 { 0.0 } else { t4247 };
+    let t4249 = if t857 != 0.0 { 0.0 } else { t4248 };
+    let t4250 = if t859 != 0.0 { 0.0 } else { t4249 };
+    let t4251 = -t4242;
+    w[525] = t4251;
+    let t4253 = if t868 != 0.0 { x[13] * t4241 + x[19] * t3473 } else { 0.0 };
+    let t4254 = -(t3066 * t4251 + t4253);
+    let t4255 = if t720 != 0.0 { 0.0 } else { t4254 };
+    let t4256 = if t727 != 0.0 { 0.0 } else { t4255 };
+    let t4257 = if t766 != 0.0 { 0.0 } else { t4256 };
+    let t4258 = if t838 != 0.0 { 0.0 } else { t4257 };
+    let t4259 = if t840 != 0.0 { 0.0 } else { t4258 };
+    let t4260 = if t857 != 0.0 { 0.0 } else { t4259 };
+    let t4261 = if t859 != 0.0 { 0.0 } else { t4260 };
+    let t4262 = t2909 * t4250 - t4261;
+    let t4263 = if t830 != 0.0 { 0.0 } else { t4262 };
+    w[545] = t4263;
+    let t4267 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4242 * t1000 } }
+    };
+    let t4268 = if t838 != 0.0 { 0.0 } else { t4267 };
+    let t4269 = if t840 != 0.0 { 0.0 } else { t4268 };
+    let t4270 = if t857 != 0.0 { 0.0 } else { t4269 };
+    let t4271 = if t859 != 0.0 { 0.0 } else { t4270 };
+    let t4272 = -(t4251 * t3054);
+    let t4273 = if t720 != 0.0 { 0.0 } else { t4272 };
+    let t4274 = if t727 != 0.0 { 0.0 } else { t4273 };
+    let t4275 = if t766 != 0.0 { 0.0 } else { t4274 };
+    let t4276 = if t838 != 0.0 { 0.0 } else { t4275 };
+    let t4277 = if t840 != 0.0 { 0.0 } else { t4276 };
+    let t4278 = if t857 != 0.0 { 0.0 } else { t4277 };
+    let t4279 = if t859 != 0.0 { 0.0 } else { t4278 };
+    let t4280 = t2909 * t4271 - t4279;
+    let t4281 = if t830 != 0.0 { 0.0 } else { t4280 };
+    let t4282 = t4263 * t985 + t819 * t4281;
+    w[553] = t4282;
+    let t4283 = if t859 != 0.0 { t4260 } else { 0.0 };
+    let t4284 = if t859 != 0.0 { t4249 } else { 0.0 };
+    let t4285 = t4283 - t2909 * t4284;
+    let t4286 = if t809 != 0.0 { 0.0 } else { t4285 };
+    w[567] = t4286;
+    let t4287 = if t859 != 0.0 { t4278 } else { 0.0 };
+    let t4288 = if t859 != 0.0 { t4270 } else { 0.0 };
+    let t4289 = t4287 - t2909 * t4288;
+    let t4290 = if t809 != 0.0 { 0.0 } else { t4289 };
+    let t4291 = t4286 * t971 + t796 * t4290;
+    w[568] = t4291;
+    let t4295 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t2465 * t4251 } }
+    };
+    let t4296 = if t838 != 0.0 { 0.0 } else { t4295 };
+    let t4297 = if t840 != 0.0 { 0.0 } else { t4296 };
+    let t4298 = if t857 != 0.0 { 0.0 } else { t4297 };
+    let t4299 = if t859 != 0.0 { t4298 } else { 0.0 };
+    let t4301 = if t868 != 0.0 { x[14] * t4241 + x[19] * t3461 } else { 0.0 };
+    let t4302 = t3090 * t4251 + t4301;
+    let t4303 = if t720 != 0.0 { 0.0 } else { t4302 };
+    let t4304 = if t727 != 0.0 { 0.0 } else { t4303 };
+    let t4305 = if t766 != 0.0 { 0.0 } else { t4304 };
+    let t4306 = if t838 != 0.0 { 0.0 } else { t4305 };
+    let t4307 = if t840 != 0.0 { 0.0 } else { t4306 };
+    let t4308 = if t857 != 0.0 { 0.0 } else { t4307 };
+    let t4309 = if t859 != 0.0 { t4308 } else { 0.0 };
+    let t4310 = t2909 * t4299 + t4309;
+    let t4311 = if t809 != 0.0 { 0.0 } else { t4310 };
+    w[570] = t4311;
+    let t4315 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4251 * t2174 } }
+    };
+    let t4316 = if t838 != 0.0 { 0.0 } else { t4315 };
+    let t4317 = if t840 != 0.0 { 0.0 } else { t4316 };
+    let t4318 = if t857 != 0.0 { 0.0 } else { t4317 };
+    let t4319 = if t859 != 0.0 { t4318 } else { 0.0 };
+    w[572] = t4319;
+    let t4320 = t4251 * t3078;
+    let t4321 = if t720 != 0.0 { 0.0 } else { t4320 };
+    let t4322 = if t727 != 0.0 { 0.0 } else { t4321 };
+    let t4323 = if t766 != 0.0 { 0.0 } else { t4322 };
+    let t4324 = if t838 != 0.0 { 0.0 } else { t4323 };
+    let t4325 = if t840 != 0.0 { 0.0 } else { t4324 };
+    let t4326 = if t857 != 0.0 { 0.0 } else { t4325 };
+    let t4327 = if t859 != 0.0 { t4326 } else { 0.0 };
+    let t4328 = t2909 * t4319 + t4327;
+    let t4329 = if t809 != 0.0 { 0.0 } else { t4328 };
+    let t4330 = t4311 * t971 + t796 * t4329;
+    w[577] = t4330;
+    let t4331 = t796 * t4311;
+    let t4332 = t796 * t4286;
+    w[578] = t4332;
+    let t4333 = t785 * t4332 + t777 * t4331;
+    w[580] = t4333;
+    let t4334 = -(t972 / t799);
+    w[585] = t4334;
+    let t4336 = if t973 != 0.0 {
+        0.0
+    } else {
+        t972 * (t785 * t4291 + (t777 * t4330 - t4331)) + t4333 * (t975 * t4334)
+    };
+    let t4338 = t804 * t4286 + t800 * t4311;
+    w[586] = t4338;
+    let t4339 = -(t965 / t795);
+    w[590] = t4339;
+    let t4341 = if t967 != 0.0 {
+        0.0
+    } else {
+        let t4337 = t4286 * t976 + t804 * t4290 + (t4311 * t2160 + t800 * t4329);
+        t966 * t4337 + t4338 * -(t796 * t971 + t970 * t4339)
+    };
+    let t4342 = t4336 + t4341;
+    w[592] = t4342;
+    let t4344 = if t973 != 0.0 { 0.0 } else { t4333 * t972 };
+    let t4346 = if t967 != 0.0 { 0.0 } else { t4338 * t966 };
+    let t4347 = t4344 + t4346;
+    w[594] = t4347;
+    let t4348 = t777 * t4342 - t4347;
+    let t4349 = t4348 + (t1 * t4291 + (t4331 * t975 + t799 * t4330) + t4348);
+    let t4350 = if t838 != 0.0 { t4267 } else { 0.0 };
+    let t4351 = if t857 != 0.0 { t4269 } else { 0.0 };
+    let t4352 = if t838 != 0.0 { t4295 } else { 0.0 };
+    let t4353 = if t838 != 0.0 { t4305 } else { 0.0 };
+    let t4354 = t2909 * t4352 + t4353;
+    let t4355 = if t924 != 0.0 { t4354 } else { 0.0 };
+    w[599] = t4355;
+    let t4356 = if t838 != 0.0 { t4246 } else { 0.0 };
+    let t4357 = if t838 != 0.0 { t4257 } else { 0.0 };
+    let t4358 = t2909 * t4356 - t4357;
+    let t4359 = if t924 != 0.0 { t4358 } else { 0.0 };
+    w[600] = t4359;
+    let t4360 = t788 * t4355 + t780 * t4359;
+    w[602] = t4360;
+    let t4362 = if t930 != 0.0 { 0.0 } else { t4360 * t929 };
+    w[604] = t4362;
+    let t4364 = if t932 != 0.0 { 0.0 } else { t4362 * t931 };
+    w[607] = t4364;
+    let t4365 = p[135] * t4364;
+    w[612] = t4365;
+    let t4366 = if t838 != 0.0 { t4315 } else { 0.0 };
+    w[613] = t4366;
+    let t4367 = if t838 != 0.0 { t4323 } else { 0.0 };
+    let t4368 = t2909 * t4366 + t4367;
+    let t4369 = if t924 != 0.0 { t4368 } else { 0.0 };
+    w[616] = t4369;
+    let t4370 = if t838 != 0.0 { t4275 } else { 0.0 };
+    let t4371 = t2909 * t4350 - t4370;
+    let t4372 = if t924 != 0.0 { t4371 } else { 0.0 };
+    let t4373 = -(t928 / t925);
+    w[618] = t4373;
+    let t4376 = -(t931 / t923);
+    w[621] = t4376;
+    let t4378 = if t932 != 0.0 {
+        0.0
+    } else {
+        let t4375 = if t930 != 0.0 {
+            0.0
+        } else {
+            t929 * (t788 * t4369 + (p[135] * t4359 + t780 * t4372))
+                + t4360 * -(t926 * t938 + t937 * t4373)
+        };
+        t931 * t4375 + t4362 * (t936 * t4376)
+    };
+    w[626] = t4378;
+    let t4379 = t4365 + t780 * t4378;
+    let t4380 = t4379 + (t4359 * t938 + t926 * t4372 + t4379);
+    w[627] = t4380;
+    let t4381 = t4236 + t1 * t4282
+        - (t4349 + p[135] * (t4350 + (t4351 + t4288) - t4380));
+    let t4382 = if t859 != 0.0 { 0.0 } else { t4298 };
+    let t4383 = if t859 != 0.0 { 0.0 } else { t4308 };
+    let t4384 = -(t2909 * t4382 + t4383);
+    let t4385 = if t830 != 0.0 { 0.0 } else { t4384 };
+    w[630] = t4385;
+    let t4386 = if t859 != 0.0 { 0.0 } else { t4318 };
+    w[633] = t4386;
+    let t4387 = if t859 != 0.0 { 0.0 } else { t4326 };
+    let t4388 = -(t2909 * t4386 + t4387);
+    let t4389 = if t830 != 0.0 { 0.0 } else { t4388 };
+    let t4390 = t4385 * t985 + t819 * t4389;
+    w[634] = t4390;
+    let t4391 = t819 * t4385;
+    let t4392 = t819 * t4263;
+    w[638] = t4392;
+    let t4393 = t782 * t4392 + t774 * t4391;
+    w[640] = t4393;
+    let t4394 = -(t986 / t822);
+    w[643] = t4394;
+    let t4396 = if t987 != 0.0 {
+        0.0
+    } else {
+        t986 * (t782 * t4282 + (t774 * t4390 - t4391)) + t4393 * (t989 * t4394)
+    };
+    let t4398 = t827 * t4263 + t823 * t4385;
+    w[644] = t4398;
+    let t4399 = -(t980 / t818);
+    w[648] = t4399;
+    let t4401 = if t982 != 0.0 {
+        0.0
+    } else {
+        let t4397 = t4263 * t990 + t827 * t4281 + (t4385 * t2164 + t823 * t4389);
+        t981 * t4397 + t4398 * -(t819 * t985 + t984 * t4399)
+    };
+    let t4402 = t4396 + t4401;
+    w[650] = t4402;
+    let t4404 = if t987 != 0.0 { 0.0 } else { t4393 * t986 };
+    let t4406 = if t982 != 0.0 { 0.0 } else { t4398 * t981 };
+    let t4407 = t4404 + t4406;
+    w[841] = t4407;
+    let t4408 = t774 * t4402 - t4407;
+    let t4409 = if t840 != 0.0 { t4268 } else { 0.0 };
+    let t4410 = if t840 != 0.0 { t4296 } else { 0.0 };
+    let t4411 = if t840 != 0.0 { t4306 } else { 0.0 };
+    let t4412 = t2909 * t4410 + t4411;
+    let t4413 = if t945 != 0.0 { t4412 } else { 0.0 };
+    w[846] = t4413;
+    let t4414 = if t840 != 0.0 { t4247 } else { 0.0 };
+    let t4415 = if t840 != 0.0 { t4258 } else { 0.0 };
+    let t4416 = t2909 * t4414 - t4415;
+    let t4417 = if t945 != 0.0 { t4416 } else { 0.0 };
+    w[850] = t4417;
+    let t4418 = t834 * t4413 + t832 * t4417;
+    w[852] = t4418;
+    let t4420 = if t951 != 0.0 { 0.0 } else { t4418 * t950 };
+    w[857] = t4420;
+    let t4422 = if t953 != 0.0 { 0.0 } else { t4420 * t952 };
+    w[861] = t4422;
+    let t4423 = p[135] * t4422;
+    w[863] = t4423;
+    let t4424 = if t840 != 0.0 { t4316 } else { 0.0 };
+    w[868] = t4424;
+    let t4425 = if t840 != 0.0 { t4324 } else { 0.0 };
+    let t4426 = t2909 * t4424 + t4425;
+    let t4427 = if t945 != 0.0 { t4426 } else { 0.0 };
+    w[874] = t4427;
+    let t4428 = if t840 != 0.0 { t4276 } else { 0.0 };
+    let t4429 = t2909 * t4409 - t4428;
+    let t4430 = if t945 != 0.0 { t4429 } else { 0.0 };
+    let t4431 = -(t949 / t946);
+    w[876] = t4431;
+    let t4434 = -(t952 / t944);
+    w[877] = t4434;
+    let t4436 = if t953 != 0.0 {
+        0.0
+    } else {
+        let t4433 = if t951 != 0.0 {
+            0.0
+        } else {
+            t950 * (t834 * t4427 + (p[135] * t4417 + t832 * t4430))
+                + t4418 * -(t947 * t959 + t958 * t4431)
+        };
+        t952 * t4433 + t4420 * (t957 * t4434)
+    };
+    w[878] = t4436;
+    let t4437 = t4423 + t832 * t4436;
+    let t4438 = t4437 + (t4417 * t959 + t947 * t4430 + t4437);
+    w[879] = t4438;
+    let t4439 = t4408 + (t4391 * t989 + t822 * t4390 + t4408)
+        + p[135] * (t4409 + t4271 - t4438);
+    let t4450 = if t727 != 0.0 { t4303 } else { 0.0 };
+    let t4452 = if t720 != 0.0 { t4302 } else { 0.0 };
+    let t4459 = if t732 != 0.0 {
+        if t694 != 0.0 {
+            let t4440 = if t945 != 0.0 { 0.0 } else { t4412 };
+            let t4441 = if t924 != 0.0 { 0.0 } else { t4354 };
+            let t4442 = if t830 != 0.0 { t4384 } else { 0.0 };
+            let t4443 = if t767 != 0.0 { t4442 } else { 0.0 };
+            let t4444 = if t809 != 0.0 { t4310 } else { 0.0 };
+            let t4445 = -t4444;
+            let t4446 = if t770 != 0.0 { t4445 } else { 0.0 };
+            let t4447 = if t857 != 0.0 { t4297 } else { 0.0 };
+            let t4448 = if t766 != 0.0 { t4304 } else { 0.0 };
+            let t4449 = if t857 != 0.0 { t4307 } else { 0.0 };
+            let t4451 = if t905 != 0.0 { 0.0 } else { t4450 };
+            let t4453 = if t872 != 0.0 { 0.0 } else { t4452 };
+            let t4454 = if t767 != 0.0 { 0.0 } else { t4442 };
+            let t4455 = if t770 != 0.0 { 0.0 } else { t4445 };
+            let t4456 = t2909 * t4447 + t4448 + t4449 + t4451 + t4453 + t4454 + t4455;
+            t4440 + t4441 + t4443 + t4446 - t4456
+        } else {
+            0.0
         }
-    };
-    let t4963 = if t2483 != 0.0 {
-        0.0
     } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t4959 } }
-    };
-    let t4971 = if t2493 != 0.0 {
         0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
+    };
+    w[881] = t4459;
+    let t4470 = if t727 != 0.0 { t4255 } else { 0.0 };
+    let t4472 = if t720 != 0.0 { t4254 } else { 0.0 };
+    let t4479 = if t732 != 0.0 {
+        if t694 != 0.0 {
+            let t4460 = if t857 != 0.0 { t4248 } else { 0.0 };
+            let t4461 = if t830 != 0.0 { t4262 } else { 0.0 };
+            let t4462 = if t767 != 0.0 { t4461 } else { 0.0 };
+            let t4463 = if t809 != 0.0 { t4285 } else { 0.0 };
+            let t4464 = -t4463;
+            let t4465 = if t770 != 0.0 { t4464 } else { 0.0 };
+            let t4466 = if t766 != 0.0 { t4256 } else { 0.0 };
+            let t4467 = if t857 != 0.0 { t4259 } else { 0.0 };
+            let t4468 = if t945 != 0.0 { 0.0 } else { t4416 };
+            let t4469 = if t924 != 0.0 { 0.0 } else { t4358 };
+            let t4471 = if t905 != 0.0 { 0.0 } else { t4470 };
+            let t4473 = if t872 != 0.0 { 0.0 } else { t4472 };
+            let t4474 = if t767 != 0.0 { 0.0 } else { t4461 };
+            let t4475 = if t770 != 0.0 { 0.0 } else { t4464 };
+            let t4476 = t4466 + t4467 + t4468 + t4469 + t4471 + t4473 + t4474 + t4475;
+            t2909 * t4460 + t4462 + t4465 - t4476
         } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t4950
-                } else {
-                    if t2476 != 0.0 { t906 * t4953 } else { 0.0 }
-                }
-            }
+            0.0
         }
-    };
-    let t4975 = if t2483 != 0.0 {
-        0.0
     } else {
-        if t2489 != 0.0 {
-            0.0
+        0.0
+    };
+    let t4480 = t695 * t4459 + t728 * t4479;
+    w[882] = t4480;
+    let t4482 = if t888 != 0.0 { 0.0 } else { t4480 * t887 };
+    w[883] = t4482;
+    let t4484 = if t890 != 0.0 { 0.0 } else { t4482 * t889 };
+    w[884] = t4484;
+    let t4492 = if t857 != 0.0 { t4317 } else { 0.0 };
+    w[886] = t4492;
+    let t4495 = if t727 != 0.0 { t4321 } else { 0.0 };
+    let t4497 = if t720 != 0.0 { t4320 } else { 0.0 };
+    let t4504 = if t732 != 0.0 {
+        if t694 != 0.0 {
+            let t4485 = if t945 != 0.0 { 0.0 } else { t4426 };
+            let t4486 = if t924 != 0.0 { 0.0 } else { t4368 };
+            let t4487 = if t830 != 0.0 { t4388 } else { 0.0 };
+            let t4488 = if t767 != 0.0 { t4487 } else { 0.0 };
+            let t4489 = if t809 != 0.0 { t4328 } else { 0.0 };
+            let t4490 = -t4489;
+            let t4491 = if t770 != 0.0 { t4490 } else { 0.0 };
+            let t4493 = if t766 != 0.0 { t4322 } else { 0.0 };
+            let t4494 = if t857 != 0.0 { t4325 } else { 0.0 };
+            let t4496 = if t905 != 0.0 { 0.0 } else { t4495 };
+            let t4498 = if t872 != 0.0 { 0.0 } else { t4497 };
+            let t4499 = if t767 != 0.0 { 0.0 } else { t4487 };
+            let t4500 = if t770 != 0.0 { 0.0 } else { t4490 };
+            let t4501 = t2909 * t4492 + t4493 + t4494 + t4496 + t4498 + t4499 + t4500;
+            t4485 + t4486 + t4488 + t4491 - t4501
         } else {
-            if t2493 != 0.0 { 0.0 } else { -(t2582 * t4971) }
+            0.0
         }
-    };
-    let t4978 = if t2514 != 0.0 {
-        let t4964 = if t2480 != 0.0 { t4963 } else { 0.0 };
-        let t4976 = if t2480 != 0.0 { t4975 } else { 0.0 };
-        t906 * t4964 - t4976
     } else {
         0.0
     };
-    let t4982 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t4980 = if t2643 != 0.0 {
-            0.0
+    w[887] = t4504;
+    let t4514 = if t727 != 0.0 { t4273 } else { 0.0 };
+    let t4516 = if t720 != 0.0 { t4272 } else { 0.0 };
+    let t4523 = if t732 != 0.0 {
+        if t694 != 0.0 {
+            let t4505 = if t830 != 0.0 { t4280 } else { 0.0 };
+            let t4506 = if t767 != 0.0 { t4505 } else { 0.0 };
+            let t4507 = if t809 != 0.0 { t4289 } else { 0.0 };
+            let t4508 = -t4507;
+            let t4509 = if t770 != 0.0 { t4508 } else { 0.0 };
+            let t4510 = if t766 != 0.0 { t4274 } else { 0.0 };
+            let t4511 = if t857 != 0.0 { t4277 } else { 0.0 };
+            let t4512 = if t945 != 0.0 { 0.0 } else { t4429 };
+            let t4513 = if t924 != 0.0 { 0.0 } else { t4371 };
+            let t4515 = if t905 != 0.0 { 0.0 } else { t4514 };
+            let t4517 = if t872 != 0.0 { 0.0 } else { t4516 };
+            let t4518 = if t767 != 0.0 { 0.0 } else { t4505 };
+            let t4519 = if t770 != 0.0 { 0.0 } else { t4508 };
+            let t4520 = t4510 + t4511 + t4512 + t4513 + t4515 + t4517 + t4518 + t4519;
+            t2909 * t4351 + t4506 + t4509 - t4520
         } else {
-            t2642 * (t2438 * t4948 + (t2878 + t2435 * t4978))
-                + t2879 * -(t2516 * t4915 + t4914 * t2892)
-        };
-        t2644 * t4980 + t2881 * (t4913 * t2895)
-    };
-    let t4983 = t2883 + t2435 * t4982;
-    let t4985 = if t1894 != 0.0 { 0.0 } else { t1684 + t1684 };
-    let t4986 = t1893 * t4985;
-    let t4987 = if t1892 != 0.0 { 0.0 } else { t4986 };
-    let t4988 = t1891 * t4987;
-    let t4990 = if t1763 != 0.0 { t1687 * t4988 } else { 0.0 };
-    let t4992 = if t1909 != 0.0 { 0.0 } else { t1696 + t1696 };
-    let t4993 = t1908 * t4992;
-    let t4994 = if t1907 != 0.0 { 0.0 } else { t4993 };
-    let t4995 = t1906 * t4994;
-    let t4997 = if t1772 != 0.0 { t1699 * t4995 } else { 0.0 };
-    let t5002 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
             0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 { t4990 } else { if t1725 != 0.0 { t4997 } else { 0.0 } }
-            }
         }
+    } else {
+        0.0
     };
-    let t5006 = if t1732 != 0.0 {
+    let t4524 = -(t886 / t733);
+    w[888] = t4524;
+    let t4527 = -(t889 / t731);
+    w[889] = t4527;
+    let t4529 = if t890 != 0.0 {
         0.0
     } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t5002 } }
-    };
-    let t5014 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
+        let t4526 = if t888 != 0.0 {
             0.0
         } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t4990
-                } else {
-                    if t1725 != 0.0 { t906 * t4997 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t5018 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t5014 } }
-    };
-    let t5021 = if t1763 != 0.0 {
-        let t5007 = if t1729 != 0.0 { t5006 } else { 0.0 };
-        let t5019 = if t1729 != 0.0 { t5018 } else { 0.0 };
-        t906 * t5007 + t5019
-    } else {
-        0.0
-    };
-    let t5023 = if t1763 != 0.0 { t1765 + t1684 * t4988 } else { 0.0 };
-    let t5026 = if t1772 != 0.0 { t1774 + t1696 * t4995 } else { 0.0 };
-    let t5032 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    -t5023
-                } else {
-                    if t1725 != 0.0 { -t5026 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t5036 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t5032 } }
-    };
-    let t5044 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t5023
-                } else {
-                    if t1725 != 0.0 { t906 * t5026 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t5048 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1742 != 0.0 { 0.0 } else { -(t1831 * t5044) }
-        }
-    };
-    let t5051 = if t1763 != 0.0 {
-        let t5037 = if t1729 != 0.0 { t5036 } else { 0.0 };
-        let t5049 = if t1729 != 0.0 { t5048 } else { 0.0 };
-        t906 * t5037 - t5049
-    } else {
-        0.0
-    };
-    let t5055 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t5053 = if t1892 != 0.0 {
-            0.0
-        } else {
-            t1891 * (t1687 * t5021 + (t2127 + t1684 * t5051))
-                + t2128 * -(t1765 * t4988 + t4987 * t2141)
+            t887 * (t695 * t4504 + (t4479 + t728 * t4523))
+                + t4480 * -(t734 * t895 + t894 * t4524)
         };
-        t1893 * t5053 + t2130 * (t4986 * t2144)
+        t889 * t4526 + t4482 * (t893 * t4527)
     };
-    let t5056 = t2132 + t1684 * t5055;
-    let t5058 = if t1143 != 0.0 { 0.0 } else { t933 + t933 };
-    let t5059 = t1142 * t5058;
-    let t5060 = if t1141 != 0.0 { 0.0 } else { t5059 };
-    let t5061 = t1140 * t5060;
-    let t5063 = if t1012 != 0.0 { t936 * t5061 } else { 0.0 };
-    let t5065 = if t1158 != 0.0 { 0.0 } else { t945 + t945 };
-    let t5066 = t1157 * t5065;
-    let t5067 = if t1156 != 0.0 { 0.0 } else { t5066 };
-    let t5068 = t1155 * t5067;
-    let t5070 = if t1021 != 0.0 { t948 * t5068 } else { 0.0 };
-    let t5075 = if t991 != 0.0 {
+    w[895] = t4529;
+    let t4530 = t4484 + t728 * t4529;
+    let t4531 = t4381 - t4439 + (t4530 + (t4479 * t895 + t734 * t4523 + t4530));
+    let t4532 = if t905 != 0.0 { t4495 } else { 0.0 };
+    w[910] = t4532;
+    let t4533 = if t905 != 0.0 { t4514 } else { 0.0 };
+    let t4534 = if t905 != 0.0 { t4470 } else { 0.0 };
+    let t4535 = if t905 != 0.0 { t4450 } else { 0.0 };
+    w[911] = t4535;
+    let t4536 = t901 * t4535 + t722 * t4534;
+    w[916] = t4536;
+    let t4537 = -(t908 / t906);
+    w[931] = t4537;
+    let t4541 = if t910 != 0.0 { 0.0 } else { t4536 * t909 };
+    w[932] = t4541;
+    let t4542 = -(t911 / t904);
+    w[933] = t4542;
+    let t4544 = if t912 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 {
+        let t4539 = if t910 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { t5063 } else { if t974 != 0.0 { t5070 } else { 0.0 } }
-            }
-        }
-    };
-    let t5079 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t5075 } }
-    };
-    let t5087 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t5063
-                } else {
-                    if t974 != 0.0 { t906 * t5070 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t5091 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t5087 } }
-    };
-    let t5094 = if t1012 != 0.0 {
-        let t5080 = if t978 != 0.0 { t5079 } else { 0.0 };
-        let t5092 = if t978 != 0.0 { t5091 } else { 0.0 };
-        t906 * t5080 + t5092
-    } else {
-        0.0
-    };
-    let t5096 = if t1012 != 0.0 { t1014 + t933 * t5061 } else { 0.0 };
-    let t5099 = if t1021 != 0.0 { t1023 + t945 * t5068 } else { 0.0 };
-    let t5105 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { -t5096 } else { if t974 != 0.0 { -t5099 } else { 0.0 } }
-            }
-        }
-    };
-    let t5109 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t5105 } }
-    };
-    let t5117 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t5096
-                } else {
-                    if t974 != 0.0 { t906 * t5099 } else { 0.0 }
-                }
-            }
-        }
-    };
-    let t5121 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t5117) } }
-    };
-    let t5124 = if t1012 != 0.0 {
-        let t5110 = if t978 != 0.0 { t5109 } else { 0.0 };
-        let t5122 = if t978 != 0.0 { t5121 } else { 0.0 };
-        t906 * t5110 - t5122
-    } else {
-        0.0
-    };
-    let t5128 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t5126 = if t1141 != 0.0 {
-            0.0
-        } else {
-            t1140 * (t936 * t5094 + (t1376 + t933 * t5124))
-                + t1377 * -(t1014 * t5061 + t5060 * t1390)
+            t909 * (t901 * t4532 + (t722 * t4533 - t4534))
+                + t4536 * -(t907 * t918 + t917 * t4537)
         };
-        t1142 * t5126 + t1379 * (t5059 * t1393)
+        t911 * t4539 + t4541 * (t916 * t4542)
     };
-    let t5129 = t1381 + t933 * t5128;
-    let t5131 = if t3228 != 0.0 { 0.0 } else { t3112 + t3112 };
-    let t5132 = t3227 * t5131;
-    let t5133 = if t3226 != 0.0 { 0.0 } else { t5132 };
-    let t5134 = t3225 * t5133;
-    let t5135 = t3125 + t3112 * t5134;
-    let t5139 = if t3218 != 0.0 { 0.0 } else { t3095 + t3095 };
-    let t5140 = t3217 * t5139;
-    let t5141 = if t3255 != 0.0 { 0.0 } else { t5140 };
-    let t5142 = t3254 * t5141;
-    let t5144 = if t3103 != 0.0 { t3144 + t3095 * t5142 } else { 0.0 };
-    let t5146 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t5135 } else { 0.0 }
+    w[937] = t4544;
+    let t4546 = if t912 != 0.0 { 0.0 } else { t4541 * t911 };
+    w[943] = t4546;
+    let t4547 = t722 * t4544 - t4546;
+    let t4548 = if t872 != 0.0 { t4497 } else { 0.0 };
+    w[944] = t4548;
+    let t4549 = if t872 != 0.0 { t4516 } else { 0.0 };
+    let t4550 = if t872 != 0.0 { t4472 } else { 0.0 };
+    let t4551 = if t872 != 0.0 { t4452 } else { 0.0 };
+    w[945] = t4551;
+    let t4552 = t762 * t4551 + t711 * t4550;
+    w[955] = t4552;
+    let t4553 = -(t875 / t873);
+    w[956] = t4553;
+    let t4557 = if t877 != 0.0 { 0.0 } else { t4552 * t876 };
+    w[957] = t4557;
+    let t4558 = -(t878 / t871);
+    w[959] = t4558;
+    let t4560 = if t879 != 0.0 {
+        0.0
     } else {
-        -t5144
-    };
-    let t5147 = t3160 * t5146;
-    let t5149 = if t174 != 0.0 { 0.0 } else { t20 + t20 };
-    let t5150 = t173 * t5149;
-    let t5151 = if t172 != 0.0 { 0.0 } else { t5150 };
-    let t5152 = t171 * t5151;
-    let t5153 = t53 + t20 * t5152;
-    let t5157 = if t189 != 0.0 { 0.0 } else { t57 + t57 };
-    let t5158 = t188 * t5157;
-    let t5159 = if t187 != 0.0 { 0.0 } else { t5158 };
-    let t5160 = t186 * t5159;
-    let t5162 = if t62 != 0.0 { t64 + t57 * t5160 } else { 0.0 };
-    let t5164 = if t49 != 0.0 { if t47 != 0.0 { -t5153 } else { 0.0 } } else { -t5162 };
-    let t5165 = t85 * t5164;
-    let t5171 = if t1021 != 0.0 {
-        let t5167 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t5079 }
-        } else {
+        let t4555 = if t877 != 0.0 {
             0.0
+        } else {
+            t876 * (t762 * t4548 + (t711 * t4549 - t4550))
+                + t4552 * -(t874 * t884 + t883 * t4553)
         };
-        let t5169 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t5091 }
-        } else {
-            0.0
-        };
-        t906 * t5167 + t5169
+        t878 * t4555 + t4557 * (t882 * t4558)
+    };
+    w[961] = t4560;
+    let t4562 = if t879 != 0.0 { 0.0 } else { t4557 * t878 };
+    w[962] = t4562;
+    let t4563 = t711 * t4560 - t4562;
+    let t4564 = t4531 - (t4547 + (t4534 * t918 + t907 * t4533 + t4547))
+        - (t4563 + (t4550 * t884 + t874 * t4549 + t4563));
+    w[963] = t4564;
+    let t4565 = if t3322 != 0.0 { 0.0 } else { p[187] };
+    let t4566 = if t2908 != 0.0 { 0.0 } else { p[180] };
+    w[964] = t4566;
+    let t4568 = if p[163] != 0.0 {
+        if t2908 != 0.0 { p[180] } else { 0.0 }
     } else {
         0.0
     };
-    let t5177 = if t1021 != 0.0 {
-        let t5173 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t5109 }
-        } else {
-            0.0
-        };
-        let t5175 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t5121 }
-        } else {
-            0.0
-        };
-        t906 * t5173 - t5175
-    } else {
-        0.0
-    };
-    let t5181 = if t1158 != 0.0 {
+    let t4569 = t4565 + x[18] * t4566 + t4568;
+    w[965] = t4569;
+    let t4570 = if t556 != 0.0 { t4569 } else { 0.0 };
+    w[966] = t4570;
+    let t4574 = if t454 != 0.0 {
         0.0
     } else {
-        let t5179 = if t1156 != 0.0 {
-            0.0
-        } else {
-            t1155 * (t948 * t5171 + (t1434 + t945 * t5177))
-                + t1435 * -(t1023 * t5068 + t5067 * t1448)
-        };
-        t1157 * t5179 + t1437 * (t5066 * t1451)
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t1878 * t4570 } }
     };
-    let t5182 = t1439 + t945 * t5181;
-    let t5183 = t5147 + t5165 + (t5182 + (t1434 * t5068 + t1023 * t5177 + t5182));
-    let t5189 = if t1772 != 0.0 {
-        let t5185 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t5006 }
-        } else {
-            0.0
-        };
-        let t5187 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t5018 }
-        } else {
-            0.0
-        };
-        t906 * t5185 + t5187
-    } else {
-        0.0
-    };
-    let t5195 = if t1772 != 0.0 {
-        let t5191 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t5036 }
-        } else {
-            0.0
-        };
-        let t5193 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t5048 }
-        } else {
-            0.0
-        };
-        t906 * t5191 - t5193
-    } else {
-        0.0
-    };
-    let t5199 = if t1909 != 0.0 {
+    w[967] = t4574;
+    let t4575 = if t526 != 0.0 { 0.0 } else { t4574 };
+    w[968] = t4575;
+    let t4576 = if t528 != 0.0 { 0.0 } else { t4575 };
+    w[969] = t4576;
+    let t4577 = if t545 != 0.0 { 0.0 } else { t4576 };
+    let t4578 = if t547 != 0.0 { 0.0 } else { t4577 };
+    let t4579 = -t4570;
+    w[970] = t4579;
+    let t4581 = if t556 != 0.0 { x[13] * t4569 + x[18] * t3473 } else { 0.0 };
+    let t4582 = -(t2933 * t4579 + t4581);
+    w[971] = t4582;
+    let t4583 = if t408 != 0.0 { 0.0 } else { t4582 };
+    w[972] = t4583;
+    let t4584 = if t415 != 0.0 { 0.0 } else { t4583 };
+    w[973] = t4584;
+    let t4585 = if t454 != 0.0 { 0.0 } else { t4584 };
+    w[974] = t4585;
+    let t4586 = if t526 != 0.0 { 0.0 } else { t4585 };
+    w[975] = t4586;
+    let t4587 = if t528 != 0.0 { 0.0 } else { t4586 };
+    w[976] = t4587;
+    let t4588 = if t545 != 0.0 { 0.0 } else { t4587 };
+    let t4589 = if t547 != 0.0 { 0.0 } else { t4588 };
+    let t4590 = t2909 * t4578 - t4589;
+    w[977] = t4590;
+    let t4591 = if t518 != 0.0 { 0.0 } else { t4590 };
+    w[978] = t4591;
+    let t4595 = if t454 != 0.0 {
         0.0
     } else {
-        let t5197 = if t1907 != 0.0 {
-            0.0
-        } else {
-            t1906 * (t1699 * t5189 + (t2185 + t1696 * t5195))
-                + t2186 * -(t1774 * t4995 + t4994 * t2199)
-        };
-        t1908 * t5197 + t2188 * (t4993 * t2202)
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4570 * t688 } }
     };
-    let t5200 = t2190 + t1696 * t5199;
-    let t5201 = t5129 + (t1376 * t5061 + t1014 * t5124 + t5129) + t5183
-        + (t5200 + (t2185 * t4995 + t1774 * t5195 + t5200));
-    let t5207 = if t2523 != 0.0 {
-        let t5203 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4933 }
-        } else {
-            0.0
-        };
-        let t5205 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4945 }
-        } else {
-            0.0
-        };
-        t906 * t5203 + t5205
-    } else {
-        0.0
-    };
-    let t5213 = if t2523 != 0.0 {
-        let t5209 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4963 }
-        } else {
-            0.0
-        };
-        let t5211 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t4975 }
-        } else {
-            0.0
-        };
-        t906 * t5209 - t5211
-    } else {
-        0.0
-    };
-    let t5217 = if t2660 != 0.0 {
-        0.0
-    } else {
-        let t5215 = if t2658 != 0.0 {
-            0.0
-        } else {
-            t2657 * (t2450 * t5207 + (t2936 + t2447 * t5213))
-                + t2937 * -(t2525 * t4922 + t4921 * t2950)
-        };
-        t2659 * t5215 + t2939 * (t4920 * t2953)
-    };
-    let t5218 = t2941 + t2447 * t5217;
-    let t5219 = t5056 + (t2127 * t4988 + t1765 * t5051 + t5056) + t5201
-        + (t5218 + (t2936 * t4922 + t2525 * t5213 + t5218));
-    let t5220 = t3114 * t5134;
-    let t5223 = if t3103 != 0.0 { t3099 * t5142 } else { 0.0 };
-    let t5224 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t5220 } else { 0.0 }
-    } else {
-        t5223
-    };
-    let t5225 = t3161 * t5224;
-    let t5226 = p[136] * t5225;
-    let t5227 = if t3110 != 0.0 { t5226 } else { 0.0 };
-    let t5228 = if t3121 != 0.0 { 0.0 } else { t5227 };
-    let t5229 = p[136] * t5147;
-    let t5230 = if t3110 != 0.0 { t5229 } else { 0.0 };
-    let t5231 = if t3121 != 0.0 { 0.0 } else { t5230 };
-    let t5232 = t3171 * t5228 + t3141 * t5231;
-    let t5233 = -t5140;
-    let t5234 = if t3110 != 0.0 { 0.0 } else { t5226 };
-    let t5235 = -t5132;
-    let t5237 = t3171 * t3141;
-    w[1] = t5237;
-    let t5240 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t5220 + t3126 * t5235 } else { t5237 }
-    } else {
-        t3105 * t5223 + t3150 * t5233
-    };
-    let t5241 = p[136] * t5240;
-    let t5242 = t3161 * t5241;
-    let t5243 = if t3110 != 0.0 { 0.0 } else { t5242 };
-    let t5244 = t3163 * t5233 + t3105 * t5234 + t5243;
-    let t5245 = if t3103 != 0.0 { t5244 } else { 0.0 };
-    let t5246 = if t3110 != 0.0 { 0.0 } else { t5229 };
-    let t5251 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t5135 + t3185 * t5235 } else { t3141 * t3141 - 1.0 }
-    } else {
-        t3105 * t5144 + t3191 * t5233
-    };
-    let t5252 = 1.0 + p[136] * t5251;
-    let t5253 = -(t3161 * t5252);
-    let t5254 = if t3110 != 0.0 { 0.0 } else { t5253 };
-    let t5255 = t3195 * t5233 + t3105 * t5246 - t5254;
-    let t5256 = if t3103 != 0.0 { t5255 } else { 0.0 };
-    let t5261 = if t3218 != 0.0 {
+    w[979] = t4595;
+    let t4596 = if t526 != 0.0 { 0.0 } else { t4595 };
+    w[980] = t4596;
+    let t4597 = if t528 != 0.0 { 0.0 } else { t4596 };
+    w[997] = t4597;
+    let t4598 = if t545 != 0.0 { 0.0 } else { t4597 };
+    let t4599 = if t547 != 0.0 { 0.0 } else { t4598 };
+    w[998] = t4599;
+    let t4600 = -(t4579 * t2921);
+    w[999] = t4600;
+    let t4601 = if t408 != 0.0 { 0.0 } else { t4600 };
+    w[1000] = t4601;
+    let t4602 = if t415 != 0.0 { 0.0 } else { t4601 };
+    w[1001] = t4602;
+    let t4603 = if t454 != 0.0 { 0.0 } else { t4602 };
+    w[1003] = t4603;
+    let t4604 = if t526 != 0.0 { 0.0 } else { t4603 };
+    w[1004] = t4604;
+    let t4605 = if t528 != 0.0 { 0.0 } else { t4604 };
+    w[1006] = t4605;
+    let t4606 = if t545 != 0.0 { 0.0 } else { t4605 };
+    let t4607 = if t547 != 0.0 { 0.0 } else { t4606 };
+    let t4608 = t2909 * t4599 - t4607;
+    w[1007] = t4608;
+    let t4609 = if t518 != 0.0 { 0.0 } else { t4608 };
+    w[1008] = t4609;
+    let t4610 = t4591 * t673 + t507 * t4609;
+    w[1009] = t4610;
+    let t4611 = if t547 != 0.0 { t4588 } else { 0.0 };
+    let t4612 = if t547 != 0.0 { t4577 } else { 0.0 };
+    let t4613 = t4611 - t2909 * t4612;
+    w[1010] = t4613;
+    let t4614 = if t497 != 0.0 { 0.0 } else { t4613 };
+    w[1011] = t4614;
+    let t4615 = if t547 != 0.0 { t4606 } else { 0.0 };
+    let t4616 = if t547 != 0.0 { t4598 } else { 0.0 };
+    w[1012] = t4616;
+    let t4617 = t4615 - t2909 * t4616;
+    w[1013] = t4617;
+    let t4618 = if t497 != 0.0 { 0.0 } else { t4617 };
+    let t4619 = t4614 * t659 + t484 * t4618;
+    w[1015] = t4619;
+    let t4623 = if t454 != 0.0 {
         0.0
     } else {
-        let t5258 = if t3255 != 0.0 {
-            0.0
-        } else {
-            t3254 * (t3099 * t5245 + (t3388 + t3095 * t5256))
-                + t3389 * -(t3144 * t5142 + t5141 * t3398)
-        };
-        let t5259 = t3163 * t5223 + t3150 * t5234 + (t3195 * t5144 + t3191 * t5246);
-        t3217 * (t5258 - t5259) + t3392 * (t5140 * t3402)
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t2448 * t4579 } }
     };
-    let t5262 = t3394 + t3095 * t5261;
-    let t5263 = t5262 + (t3388 * t5142 + t3144 * t5256 + t5262);
-    let t5264 = if t3121 != 0.0 { t5227 } else { 0.0 };
-    let t5265 = if t3110 != 0.0 { t5242 } else { 0.0 };
-    let t5266 = if t3121 != 0.0 { t5265 } else { 0.0 };
-    let t5267 = t3414 * t5235 + t3164 * t5264 + t5266;
-    let t5268 = if t3121 != 0.0 { t5230 } else { 0.0 };
-    let t5269 = if t3110 != 0.0 { t5253 } else { 0.0 };
-    let t5270 = if t3121 != 0.0 { t5269 } else { 0.0 };
-    let t5271 = t3415 * t5235 + t3164 * t5268 - t5270;
-    let t5276 = if t3228 != 0.0 {
+    w[1016] = t4623;
+    let t4624 = if t526 != 0.0 { 0.0 } else { t4623 };
+    w[1017] = t4624;
+    let t4625 = if t528 != 0.0 { 0.0 } else { t4624 };
+    w[1018] = t4625;
+    let t4626 = if t545 != 0.0 { 0.0 } else { t4625 };
+    w[1019] = t4626;
+    let t4627 = if t547 != 0.0 { t4626 } else { 0.0 };
+    let t4629 = if t556 != 0.0 { x[14] * t4569 + x[18] * t3461 } else { 0.0 };
+    let t4630 = t2957 * t4579 + t4629;
+    w[1020] = t4630;
+    let t4631 = if t408 != 0.0 { 0.0 } else { t4630 };
+    w[1021] = t4631;
+    let t4632 = if t415 != 0.0 { 0.0 } else { t4631 };
+    w[1022] = t4632;
+    let t4633 = if t454 != 0.0 { 0.0 } else { t4632 };
+    w[1038] = t4633;
+    let t4634 = if t526 != 0.0 { 0.0 } else { t4633 };
+    w[1039] = t4634;
+    let t4635 = if t528 != 0.0 { 0.0 } else { t4634 };
+    w[1040] = t4635;
+    let t4636 = if t545 != 0.0 { 0.0 } else { t4635 };
+    w[1042] = t4636;
+    let t4637 = if t547 != 0.0 { t4636 } else { 0.0 };
+    let t4638 = t2909 * t4627 + t4637;
+    w[1044] = t4638;
+    let t4639 = if t497 != 0.0 { 0.0 } else { t4638 };
+    w[1047] = t4639;
+    let t4643 = if t454 != 0.0 {
         0.0
     } else {
-        let t5273 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (t3114 * t5267 + (t3420 + t3112 * t5271))
-                + t3421 * -(t3125 * t5134 + t5133 * t3434)
-        };
-        let t5274 = t3414 * t5220 + t3126 * t5264 + (t3415 * t5135 + t3185 * t5268);
-        t3227 * (t5273 - t5274) + t3424 * (t5132 * t3438)
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4579 * t2144 } }
     };
-    let t5277 = t3426 + t3112 * t5276;
-    let t5278 = t5277 + (t3420 * t5134 + t3125 * t5271 + t5277);
-    let t5279 = t3141 * t5232 - t5231 + t5263 + t5278;
-    let t5280 = t4983 + (t2878 * t4915 + t2516 * t4978 + t4983) + t5219 + t5279;
-    let t5281 = t16 * t5152;
-    let t5284 = if t62 != 0.0 { t58 * t5160 } else { 0.0 };
-    let t5285 = if t49 != 0.0 { if t47 != 0.0 { t5281 } else { 0.0 } } else { t5284 };
-    let t5286 = t96 * t5285;
-    let t5287 = p[136] * t5286;
-    let t5288 = if t49 != 0.0 { t5287 } else { 0.0 };
-    let t5289 = if t47 != 0.0 { 0.0 } else { t5288 };
-    let t5290 = p[136] * t5165;
-    let t5291 = if t49 != 0.0 { t5290 } else { 0.0 };
-    let t5292 = if t47 != 0.0 { 0.0 } else { t5291 };
-    let t5293 = t39 * t5289 + t32 * t5292;
-    let t5294 = -t5158;
-    let t5295 = if t49 != 0.0 { 0.0 } else { t5287 };
-    let t5296 = -t5150;
-    let t5298 = t39 * t32;
-    w[2] = t5298;
-    let t5301 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5281 + t89 * t5296 } else { t5298 }
-    } else {
-        t105 * t5284 + t94 * t5294
-    };
-    let t5302 = p[136] * t5301;
-    let t5303 = t96 * t5302;
-    let t5306 = if t62 != 0.0 {
-        let t5304 = if t49 != 0.0 { 0.0 } else { t5303 };
-        t269 * t5294 + t105 * t5295 + t5304
-    } else {
-        0.0
-    };
-    let t5307 = if t49 != 0.0 { 0.0 } else { t5290 };
-    let t5312 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5153 + t54 * t5296 } else { t32 * t32 - 1.0 }
-    } else {
-        t105 * t5162 + t75 * t5294
-    };
-    let t5313 = 1.0 + p[136] * t5312;
-    let t5314 = -(t96 * t5313);
-    let t5317 = if t62 != 0.0 {
-        let t5315 = if t49 != 0.0 { 0.0 } else { t5314 };
-        t273 * t5294 + t105 * t5307 - t5315
-    } else {
-        0.0
-    };
-    let t5322 = if t189 != 0.0 {
+    w[1048] = t4643;
+    let t4644 = if t526 != 0.0 { 0.0 } else { t4643 };
+    w[1049] = t4644;
+    let t4645 = if t528 != 0.0 { 0.0 } else { t4644 };
+    w[1051] = t4645;
+    let t4646 = if t545 != 0.0 { 0.0 } else { t4645 };
+    w[1053] = t4646;
+    let t4647 = if t547 != 0.0 { t4646 } else { 0.0 };
+    w[1056] = t4647;
+    let t4648 = t4579 * t2945;
+    w[1057] = t4648;
+    let t4649 = if t408 != 0.0 { 0.0 } else { t4648 };
+    w[1058] = t4649;
+    let t4650 = if t415 != 0.0 { 0.0 } else { t4649 };
+    w[1060] = t4650;
+    let t4651 = if t454 != 0.0 { 0.0 } else { t4650 };
+    w[1062] = t4651;
+    let t4652 = if t526 != 0.0 { 0.0 } else { t4651 };
+    w[1073] = t4652;
+    let t4653 = if t528 != 0.0 { 0.0 } else { t4652 };
+    w[1074] = t4653;
+    let t4654 = if t545 != 0.0 { 0.0 } else { t4653 };
+    w[1077] = t4654;
+    let t4655 = if t547 != 0.0 { t4654 } else { 0.0 };
+    let t4656 = t2909 * t4647 + t4655;
+    w[1078] = t4656;
+    let t4657 = if t497 != 0.0 { 0.0 } else { t4656 };
+    let t4658 = t4639 * t659 + t484 * t4657;
+    w[1081] = t4658;
+    let t4659 = t484 * t4639;
+    w[1082] = t4659;
+    let t4660 = t484 * t4614;
+    w[1093] = t4660;
+    let t4661 = t473 * t4660 + t465 * t4659;
+    w[1094] = t4661;
+    let t4662 = -(t660 / t487);
+    w[1097] = t4662;
+    let t4664 = if t661 != 0.0 {
         0.0
     } else {
-        let t5319 = if t187 != 0.0 {
-            0.0
-        } else {
-            t186 * (t58 * t5306 + (t276 + t57 * t5317))
-                + t277 * -(t64 * t5160 + t5159 * t292)
-        };
-        let t5320 = t269 * t5284 + t94 * t5295 + (t273 * t5162 + t75 * t5307);
-        t188 * (t5319 - t5320) + t280 * (t5158 * t296)
+        t660 * (t473 * t4619 + (t465 * t4658 - t4659)) + t4661 * (t663 * t4662)
     };
-    let t5323 = t282 + t57 * t5322;
-    let t5324 = t32 * t5293 - t5292 + (t5323 + (t276 * t5160 + t64 * t5317 + t5323));
-    let t5325 = if t47 != 0.0 { t5288 } else { 0.0 };
-    let t5327 = if t47 != 0.0 { if t49 != 0.0 { t5303 } else { 0.0 } } else { 0.0 };
-    let t5328 = t308 * t5296 + t101 * t5325 + t5327;
-    let t5329 = if t47 != 0.0 { t5291 } else { 0.0 };
-    let t5331 = if t47 != 0.0 { if t49 != 0.0 { t5314 } else { 0.0 } } else { 0.0 };
-    let t5332 = t309 * t5296 + t101 * t5329 - t5331;
-    let t5337 = if t174 != 0.0 {
+    let t4666 = t492 * t4614 + t488 * t4639;
+    w[1098] = t4666;
+    let t4667 = -(t653 / t483);
+    w[1101] = t4667;
+    let t4669 = if t655 != 0.0 {
         0.0
     } else {
-        let t5334 = if t172 != 0.0 {
-            0.0
-        } else {
-            t171 * (t16 * t5328 + (t313 + t20 * t5332))
-                + t314 * -(t53 * t5152 + t5151 * t327)
-        };
-        let t5335 = t308 * t5281 + t89 * t5325 + (t309 * t5153 + t54 * t5329);
-        t173 * (t5334 - t5335) + t317 * (t5150 * t331)
+        let t4665 = t4614 * t664 + t492 * t4618 + (t4639 * t2130 + t488 * t4657);
+        t654 * t4665 + t4666 * -(t484 * t659 + t658 * t4667)
     };
-    let t5338 = t319 + t20 * t5337;
-    out[67] = t5280 + (t5324 + (t5338 + (t313 * t5152 + t53 * t5332 + t5338)));
-    let t5339 = t2438 * t4982;
-    let t5340 = t1687 * t5055;
-    let t5341 = t936 * t5128;
-    let t5342 = t948 * t5181;
-    let t5343 = t5225 + t5286 + (t5342 + (t1430 * t5068 + t1023 * t5171 + t5342));
-    let t5344 = t1699 * t5199;
-    let t5345 = t5341 + (t1372 * t5061 + t1014 * t5094 + t5341) + t5343
-        + (t5344 + (t2181 * t4995 + t1774 * t5189 + t5344));
-    let t5346 = t2450 * t5217;
-    let t5347 = t5340 + (t2123 * t4988 + t1765 * t5021 + t5340) + t5345
-        + (t5346 + (t2932 * t4922 + t2525 * t5207 + t5346));
-    let t5348 = t3099 * t5261;
-    let t5349 = t5348 + (t3387 * t5142 + t3144 * t5245 + t5348);
-    let t5350 = t3114 * t5276;
-    let t5351 = t5350 + (t3417 * t5134 + t3125 * t5267 + t5350);
-    let t5352 = t3171 * t5232 - t5228 + t5349 + t5351;
-    let t5353 = t5339 + (t2874 * t4915 + t2516 * t4948 + t5339) + t5347 + t5352;
-    let t5354 = t58 * t5322;
-    let t5355 = t39 * t5293 - t5289 + (t5354 + (t272 * t5160 + t64 * t5306 + t5354));
-    let t5356 = t16 * t5337;
-    out[68] = t5353 + (t5355 + (t5356 + (t311 * t5152 + t53 * t5328 + t5356)));
-    let t5357 = -t5105;
-    let t5358 = if t1051 != 0.0 { t5357 } else { 0.0 };
-    let t5359 = -t5032;
-    let t5360 = if t1802 != 0.0 { t5359 } else { 0.0 };
-    let t5361 = -t4959;
-    let t5362 = if t2553 != 0.0 { t5361 } else { 0.0 };
-    let t5363 = -t5146;
-    let t5364 = if t3152 != 0.0 { t5363 } else { 0.0 };
-    let t5365 = t1058 * t5358 + t1809 * t5360 + t2560 * t5362 + t3159 * t5364;
-    let t5366 = -t5164;
-    let t5367 = if p[15] != 0.0 { t5366 } else { 0.0 };
-    out[69] = t5365 + t84 * t5367;
-    let t5368 = if t1051 != 0.0 { t5075 } else { 0.0 };
-    let t5369 = if t1802 != 0.0 { t5002 } else { 0.0 };
-    let t5370 = if t2553 != 0.0 { t4929 } else { 0.0 };
-    let t5371 = if t3152 != 0.0 { t5224 } else { 0.0 };
-    let t5372 = t1058 * t5368 + t1809 * t5369 + t2560 * t5370 + t3159 * t5371;
-    let t5373 = if p[15] != 0.0 { t5285 } else { 0.0 };
-    out[70] = t5372 + t84 * t5373;
-    let t5376 = if p[15] != 0.0 {
-        let t5374 = t381 * t5313 + t126 * t5366 + (t108 * t5285 + t95 * t5302);
-        -t5374
-    } else {
-        0.0
-    };
-    let t5377 = t81 * (t5376 + (x[13] * t5367 + x[14] * t5373)) + t109 * t5373;
-    out[71] = t5377 + t127 * t5367;
-    let t5380 = if t3152 != 0.0 {
-        let t5378 = t3714 * t5252 + t3201 * t5363 + (t3177 * t5224 + t3151 * t5241);
-        -t5378
-    } else {
-        0.0
-    };
-    let t5381 = t3156 * (t5380 + (x[13] * t5364 + x[14] * t5371)) + t109 * t5371;
-    out[72] = t5381 + t127 * t5364;
-    let t5384 = if t2553 != 0.0 {
-        let t5382 = t3719 * t4971 + t2581 * t5361 + (t2757 * t4941 + t2777 * t4929);
-        -t5382
-    } else {
-        0.0
-    };
-    let t5385 = t2557 * (t5384 + (x[13] * t5362 + x[14] * t5370)) + t109 * t5370;
-    out[73] = t5385 + t127 * t5362;
-    let t5388 = if t1802 != 0.0 {
-        let t5386 = t3724 * t5044 + t1830 * t5359 + (t2006 * t5014 + t2026 * t5002);
-        -t5386
-    } else {
-        0.0
-    };
-    let t5389 = t1806 * (t5388 + (x[13] * t5360 + x[14] * t5369)) + t109 * t5369;
-    out[74] = t5389 + t127 * t5360;
-    let t5392 = if t1051 != 0.0 {
-        let t5390 = t3729 * t5117 + t1079 * t5357 + (t1255 * t5087 + t1275 * t5075);
-        -t5390
-    } else {
-        0.0
-    };
-    let t5393 = t1055 * (t5392 + (x[13] * t5358 + x[14] * t5368)) + t109 * t5368;
-    out[75] = t5393 + t127 * t5358;
-    let t5394 = if t3121 != 0.0 { 0.0 } else { t5265 };
-    let t5395 = t3326 + t3172 * t5231 + (t3327 + t3092 * t5232) + t5394;
-    let t5396 = if t3129 != 0.0 { t5395 } else { 0.0 };
-    let t5397 = t3131 * t5396;
-    let t5398 = if t3129 != 0.0 { 0.0 } else { t5395 };
-    let t5399 = t3131 * t5398;
-    let t5400 = t5397 - t5399;
-    let t5401 = if t3121 != 0.0 { 0.0 } else { t5269 };
-    let t5402 = t3141 * t3322 + t3172 * t5228 + t3096 * t5232 + t5401;
-    let t5403 = if t3129 != 0.0 { t5402 } else { 0.0 };
-    let t5404 = t3131 * t5403;
-    let t5405 = if t3129 != 0.0 { 0.0 } else { t5402 };
-    let t5406 = t3131 * t5405;
-    let t5407 = t5404 - t5406;
-    let t5409 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3093 * t5400 + t3097 * t5407) };
-    let t5412 = if t3238 != 0.0 {
-        0.0
-    } else {
-        let t5410 = t3139 * t5398 + t3137 * t5396 + t3169 * t5405 + t3167 * t5403;
-        t3237 * t5410
-    };
-    let t5413 = t5409 + t5412;
-    let t5414 = t3093 * t5413;
-    let t5415 = t3412 + (t3134 * t5400 + 4.0 * -t5263 + t3104 * t5404);
-    let t5417 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t5244 } } else { 0.0 };
-    let t5419 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t5255 } } else { 0.0 };
-    let t5423 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t5421 = if t3090 != 0.0 {
-            0.0
-        } else {
-            t3211 * (t3085 * t5417 + t3084 * t5419)
-        };
-        t3214 * t5421
-    };
-    let t5424 = t3084 * t5423;
-    out[76] = t5414 + (t5415 + p[134] * -t5278 + t5414)
-        - (t5424 + (t3147 * t5419 + t5424) + t3104 * -t5406);
-    let t5425 = t3097 * t5413;
-    let t5426 = t3104 * (-t5399 - t5397) + 4.0 * -t5349 + t3134 * t5407;
-    let t5427 = t3085 * t5423;
-    out[77] = t5425 + (t3675 + t5426 + p[134] * -t5351 + t5425)
-        - (t5427 + (t3147 * t5417 + t5427));
-    out[78] = -t5279;
-    out[79] = -t5352;
-    let t5429 = if t2645 != 0.0 { 0.0 } else { t2438 + t2438 };
-    let t5430 = t2644 * t5429;
-    let t5431 = if t2643 != 0.0 { 0.0 } else { t5430 };
-    let t5432 = t2642 * t5431;
-    w[3] = t5432;
-    let t5434 = if t2514 != 0.0 { t2516 + t2438 * t5432 } else { 0.0 };
-    let t5436 = if t2660 != 0.0 { 0.0 } else { t2450 + t2450 };
-    let t5437 = t2659 * t5436;
-    w[4] = t5437;
-    let t5438 = if t2658 != 0.0 { 0.0 } else { t5437 };
-    w[5] = t5438;
-    let t5439 = t2657 * t5438;
-    w[6] = t5439;
-    let t5441 = if t2523 != 0.0 { t2525 + t2450 * t5439 } else { 0.0 };
-    let t5446 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 { t5434 } else { if t2476 != 0.0 { t5441 } else { 0.0 } }
-            }
-        }
-    };
-    w[7] = t5446;
-    let t5450 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t5446 } }
-    };
-    w[9] = t5450;
-    let t5458 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t5434
-                } else {
-                    if t2476 != 0.0 { t906 * t5441 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[10] = t5458;
-    let t5462 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2582 * t5458 } }
-    };
-    w[12] = t5462;
-    let t5465 = if t2514 != 0.0 {
-        let t5451 = if t2480 != 0.0 { t5450 } else { 0.0 };
-        let t5463 = if t2480 != 0.0 { t5462 } else { 0.0 };
-        t906 * t5451 + t5463
-    } else {
-        0.0
-    };
-    w[13] = t5465;
-    let t5467 = if t2514 != 0.0 { t2435 * t5432 } else { 0.0 };
-    let t5470 = if t2523 != 0.0 { t2447 * t5439 } else { 0.0 };
-    let t5476 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    -t5467
-                } else {
-                    if t2476 != 0.0 { -t5470 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[14] = t5476;
-    let t5480 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 { 0.0 } else { if t2493 != 0.0 { 0.0 } else { t2561 * t5476 } }
-    };
-    w[15] = t5480;
-    let t5488 = if t2493 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2483 != 0.0 {
-                0.0
-            } else {
-                if t2480 != 0.0 {
-                    t906 * t5467
-                } else {
-                    if t2476 != 0.0 { t906 * t5470 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[17] = t5488;
-    let t5492 = if t2483 != 0.0 {
-        0.0
-    } else {
-        if t2489 != 0.0 {
-            0.0
-        } else {
-            if t2493 != 0.0 { 0.0 } else { -(t2582 * t5488) }
-        }
-    };
-    w[18] = t5492;
-    let t5499 = if t2645 != 0.0 {
-        0.0
-    } else {
-        let t5497 = if t2643 != 0.0 {
-            0.0
-        } else {
-            let t5495 = if t2514 != 0.0 {
-                let t5481 = if t2480 != 0.0 { t5480 } else { 0.0 };
-                let t5493 = if t2480 != 0.0 { t5492 } else { 0.0 };
-                t906 * t5481 - t5493
-            } else {
-                0.0
-            };
-            t2642 * (t2874 + t2438 * t5465 + t2435 * t5495)
-                + t2879 * -(t2516 * t5432 + t5431 * t2892)
-        };
-        t2644 * t5497 + t2881 * (t5430 * t2895)
-    };
-    let t5500 = t2883 + t2438 * t5499;
-    w[19] = t5500;
-    let t5502 = if t1894 != 0.0 { 0.0 } else { t1687 + t1687 };
-    let t5503 = t1893 * t5502;
-    let t5504 = if t1892 != 0.0 { 0.0 } else { t5503 };
-    let t5505 = t1891 * t5504;
-    w[21] = t5505;
-    let t5507 = if t1763 != 0.0 { t1765 + t1687 * t5505 } else { 0.0 };
-    let t5509 = if t1909 != 0.0 { 0.0 } else { t1699 + t1699 };
-    let t5510 = t1908 * t5509;
-    w[30] = t5510;
-    let t5511 = if t1907 != 0.0 { 0.0 } else { t5510 };
-    w[31] = t5511;
-    let t5512 = t1906 * t5511;
-    w[32] = t5512;
-    let t5514 = if t1772 != 0.0 { t1774 + t1699 * t5512 } else { 0.0 };
-    let t5519 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 { t5507 } else { if t1725 != 0.0 { t5514 } else { 0.0 } }
-            }
-        }
-    };
-    w[37] = t5519;
-    let t5523 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t5519 } }
-    };
-    w[42] = t5523;
-    let t5531 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t5507
-                } else {
-                    if t1725 != 0.0 { t906 * t5514 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[43] = t5531;
-    let t5535 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1831 * t5531 } }
-    };
-    w[48] = t5535;
-    let t5538 = if t1763 != 0.0 {
-        let t5524 = if t1729 != 0.0 { t5523 } else { 0.0 };
-        let t5536 = if t1729 != 0.0 { t5535 } else { 0.0 };
-        t906 * t5524 + t5536
-    } else {
-        0.0
-    };
-    w[49] = t5538;
-    let t5540 = if t1763 != 0.0 { t1684 * t5505 } else { 0.0 };
-    let t5543 = if t1772 != 0.0 { t1696 * t5512 } else { 0.0 };
-    let t5549 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    -t5540
-                } else {
-                    if t1725 != 0.0 { -t5543 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[50] = t5549;
-    let t5553 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 { 0.0 } else { if t1742 != 0.0 { 0.0 } else { t1810 * t5549 } }
-    };
-    w[51] = t5553;
-    let t5561 = if t1742 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1732 != 0.0 {
-                0.0
-            } else {
-                if t1729 != 0.0 {
-                    t906 * t5540
-                } else {
-                    if t1725 != 0.0 { t906 * t5543 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[52] = t5561;
-    let t5565 = if t1732 != 0.0 {
-        0.0
-    } else {
-        if t1738 != 0.0 {
-            0.0
-        } else {
-            if t1742 != 0.0 { 0.0 } else { -(t1831 * t5561) }
-        }
-    };
-    w[55] = t5565;
-    let t5572 = if t1894 != 0.0 {
-        0.0
-    } else {
-        let t5570 = if t1892 != 0.0 {
-            0.0
-        } else {
-            let t5568 = if t1763 != 0.0 {
-                let t5554 = if t1729 != 0.0 { t5553 } else { 0.0 };
-                let t5566 = if t1729 != 0.0 { t5565 } else { 0.0 };
-                t906 * t5554 - t5566
-            } else {
-                0.0
-            };
-            t1891 * (t2123 + t1687 * t5538 + t1684 * t5568)
-                + t2128 * -(t1765 * t5505 + t5504 * t2141)
-        };
-        t1893 * t5570 + t2130 * (t5503 * t2144)
-    };
-    let t5573 = t2132 + t1687 * t5572;
-    w[56] = t5573;
-    let t5575 = if t1143 != 0.0 { 0.0 } else { t936 + t936 };
-    let t5576 = t1142 * t5575;
-    w[57] = t5576;
-    let t5577 = if t1141 != 0.0 { 0.0 } else { t5576 };
-    w[58] = t5577;
-    let t5578 = t1140 * t5577;
-    w[59] = t5578;
-    let t5580 = if t1012 != 0.0 { t1014 + t936 * t5578 } else { 0.0 };
-    let t5582 = if t1158 != 0.0 { 0.0 } else { t948 + t948 };
-    let t5583 = t1157 * t5582;
-    w[60] = t5583;
-    let t5584 = if t1156 != 0.0 { 0.0 } else { t5583 };
-    w[61] = t5584;
-    let t5585 = t1155 * t5584;
-    w[62] = t5585;
-    let t5587 = if t1021 != 0.0 { t1023 + t948 * t5585 } else { 0.0 };
-    let t5592 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { t5580 } else { if t974 != 0.0 { t5587 } else { 0.0 } }
-            }
-        }
-    };
-    w[63] = t5592;
-    let t5596 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t5592 } }
-    };
-    w[64] = t5596;
-    let t5604 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
-            0.0
-        } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t5580
-                } else {
-                    if t974 != 0.0 { t906 * t5587 } else { 0.0 }
-                }
-            }
-        }
-    };
-    w[65] = t5604;
-    let t5608 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1080 * t5604 } }
-    };
-    w[75] = t5608;
+    let t4670 = t4664 + t4669;
+    w[1102] = t4670;
+    let t4672 = if t661 != 0.0 { 0.0 } else { t4661 * t660 };
+    let t4674 = if t655 != 0.0 { 0.0 } else { t4666 * t654 };
+    let t4675 = t4672 + t4674;
+    w[1108] = t4675;
 }
-/// Part 6 of [`human_hess`] (its statements 3600..4200).
+/// Part 5 of [`human_jac_hess`] (its statements 3000..3600).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -20399,1536 +20808,1963 @@ fn human_hess_part_5(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t16 = w[8];
-    let t20 = w[11];
-    let t32 = w[16];
-    let t39 = w[20];
-    let t47 = w[22];
-    let t49 = w[23];
-    let t53 = w[24];
-    let t54 = w[25];
-    let t57 = w[26];
-    let t58 = w[27];
-    let t62 = w[28];
-    let t64 = w[29];
-    let t75 = w[33];
-    let t81 = w[34];
-    let t84 = w[35];
-    let t85 = w[36];
-    let t89 = w[38];
-    let t94 = w[39];
-    let t95 = w[40];
-    let t96 = w[41];
-    let t101 = w[44];
-    let t105 = w[45];
-    let t108 = w[46];
-    let t109 = w[47];
-    let t126 = w[53];
-    let t127 = w[54];
-    let t168 = w[66];
-    let t171 = w[67];
-    let t172 = w[68];
-    let t173 = w[69];
-    let t174 = w[70];
-    let t186 = w[71];
-    let t187 = w[72];
-    let t188 = w[73];
-    let t189 = w[74];
-    let t269 = w[81];
-    let t272 = w[82];
-    let t273 = w[83];
-    let t277 = w[85];
-    let t280 = w[86];
-    let t282 = w[87];
-    let t292 = w[88];
-    let t296 = w[89];
-    let t308 = w[93];
-    let t309 = w[94];
-    let t311 = w[95];
-    let t314 = w[97];
-    let t317 = w[98];
-    let t319 = w[99];
-    let t327 = w[100];
-    let t331 = w[101];
-    let t381 = w[112];
-    let t906 = w[127];
-    let t933 = w[137];
-    let t936 = w[138];
-    let t945 = w[139];
-    let t948 = w[140];
-    let t974 = w[143];
-    let t978 = w[144];
-    let t981 = w[145];
-    let t987 = w[147];
-    let t991 = w[148];
-    let t1012 = w[154];
-    let t1014 = w[155];
-    let t1021 = w[156];
-    let t1023 = w[157];
-    let t1051 = w[159];
-    let t1055 = w[160];
-    let t1058 = w[161];
-    let t1059 = w[162];
-    let t1079 = w[163];
-    let t1080 = w[164];
-    let t1140 = w[184];
-    let t1141 = w[185];
-    let t1142 = w[186];
-    let t1143 = w[187];
-    let t1155 = w[190];
-    let t1156 = w[191];
-    let t1157 = w[192];
-    let t1158 = w[193];
-    let t1255 = w[208];
-    let t1275 = w[209];
-    let t1372 = w[222];
-    let t1377 = w[224];
-    let t1379 = w[225];
-    let t1381 = w[226];
-    let t1390 = w[230];
-    let t1393 = w[231];
-    let t1430 = w[244];
-    let t1435 = w[246];
-    let t1437 = w[247];
-    let t1439 = w[248];
-    let t1448 = w[252];
-    let t1451 = w[253];
-    let t1696 = w[286];
-    let t1699 = w[287];
-    let t1725 = w[291];
-    let t1729 = w[292];
-    let t1765 = w[312];
-    let t1772 = w[315];
-    let t1774 = w[316];
-    let t1802 = w[318];
-    let t1806 = w[319];
-    let t1809 = w[321];
-    let t1830 = w[325];
-    let t1906 = w[358];
-    let t1907 = w[359];
-    let t1908 = w[360];
-    let t1909 = w[361];
-    let t2006 = w[376];
-    let t2026 = w[377];
-    let t2123 = w[390];
-    let t2181 = w[412];
-    let t2186 = w[414];
-    let t2188 = w[415];
-    let t2190 = w[416];
-    let t2199 = w[420];
-    let t2202 = w[421];
-    let t2447 = w[491];
-    let t2450 = w[493];
-    let t2476 = w[496];
-    let t2480 = w[497];
-    let t2516 = w[516];
-    let t2523 = w[519];
-    let t2525 = w[521];
-    let t2553 = w[523];
-    let t2557 = w[524];
-    let t2560 = w[525];
-    let t2581 = w[531];
-    let t2657 = w[474];
-    let t2658 = w[478];
-    let t2659 = w[479];
-    let t2660 = w[481];
-    let t2757 = w[520];
-    let t2777 = w[527];
-    let t2874 = w[545];
-    let t2932 = w[580];
-    let t2937 = w[582];
-    let t2939 = w[583];
-    let t2941 = w[584];
-    let t2950 = w[588];
-    let t2953 = w[589];
-    let t3084 = w[618];
-    let t3085 = w[619];
-    let t3087 = w[620];
-    let t3090 = w[621];
-    let t3091 = w[622];
-    let t3092 = w[623];
-    let t3093 = w[624];
-    let t3094 = w[625];
-    let t3095 = w[626];
-    let t3096 = w[627];
-    let t3097 = w[628];
-    let t3099 = w[630];
-    let t3103 = w[631];
-    let t3104 = w[632];
-    let t3105 = w[633];
-    let t3110 = w[634];
-    let t3111 = w[635];
-    let t3112 = w[636];
-    let t3114 = w[638];
-    let t3121 = w[639];
-    let t3125 = w[640];
-    let t3126 = w[641];
-    let t3129 = w[642];
-    let t3131 = w[643];
-    let t3134 = w[644];
-    let t3137 = w[645];
-    let t3139 = w[646];
-    let t3141 = w[647];
-    let t3144 = w[648];
-    let t3147 = w[649];
-    let t3150 = w[650];
-    let t3151 = w[651];
-    let t3152 = w[652];
-    let t3156 = w[653];
-    let t3159 = w[654];
-    let t3160 = w[655];
-    let t3161 = w[656];
-    let t3163 = w[657];
-    let t3164 = w[658];
-    let t3167 = w[659];
-    let t3169 = w[660];
-    let t3171 = w[661];
-    let t3172 = w[662];
-    let t3177 = w[663];
-    let t3184 = w[664];
-    let t3185 = w[665];
-    let t3191 = w[666];
-    let t3193 = w[667];
-    let t3195 = w[668];
-    let t3201 = w[669];
-    let t3208 = w[670];
-    let t3209 = w[671];
-    let t3211 = w[672];
-    let t3213 = w[673];
-    let t3214 = w[674];
-    let t3216 = w[675];
-    let t3217 = w[676];
-    let t3218 = w[677];
-    let t3225 = w[678];
-    let t3226 = w[679];
-    let t3227 = w[680];
-    let t3228 = w[681];
-    let t3237 = w[683];
-    let t3238 = w[684];
-    let t3242 = w[685];
-    let t3243 = w[686];
-    let t3254 = w[689];
-    let t3255 = w[690];
-    let t3314 = w[703];
-    let t3317 = w[704];
-    let t3322 = w[706];
-    let t3323 = w[707];
-    let t3325 = w[708];
-    let t3327 = w[710];
-    let t3331 = w[711];
-    let t3346 = w[716];
-    let t3348 = w[717];
-    let t3358 = w[720];
-    let t3362 = w[722];
-    let t3365 = w[725];
-    let t3366 = w[726];
-    let t3367 = w[727];
-    let t3372 = w[728];
-    let t3373 = w[729];
-    let t3385 = w[731];
-    let t3387 = w[732];
-    let t3388 = w[733];
-    let t3389 = w[734];
-    let t3392 = w[735];
-    let t3394 = w[736];
-    let t3398 = w[739];
-    let t3402 = w[740];
-    let t3412 = w[744];
-    let t3414 = w[746];
-    let t3415 = w[747];
-    let t3417 = w[748];
-    let t3420 = w[751];
-    let t3421 = w[752];
-    let t3424 = w[753];
-    let t3426 = w[754];
-    let t3434 = w[757];
-    let t3438 = w[758];
-    let t3594 = w[90];
-    let t3600 = w[92];
-    let t3675 = w[121];
-    let t3714 = w[122];
-    let t3719 = w[123];
-    let t3724 = w[124];
-    let t3729 = w[125];
-    let t4859 = w[0];
-    let t5237 = w[1];
-    let t5298 = w[2];
-    let t5432 = w[3];
-    let t5437 = w[4];
-    let t5438 = w[5];
-    let t5439 = w[6];
-    let t5446 = w[7];
-    let t5450 = w[9];
-    let t5458 = w[10];
-    let t5462 = w[12];
-    let t5465 = w[13];
-    let t5476 = w[14];
-    let t5480 = w[15];
-    let t5488 = w[17];
-    let t5492 = w[18];
-    let t5500 = w[19];
-    let t5505 = w[21];
-    let t5510 = w[30];
-    let t5511 = w[31];
-    let t5512 = w[32];
-    let t5519 = w[37];
-    let t5523 = w[42];
-    let t5531 = w[43];
-    let t5535 = w[48];
-    let t5538 = w[49];
-    let t5549 = w[50];
-    let t5553 = w[51];
-    let t5561 = w[52];
-    let t5565 = w[55];
-    let t5573 = w[56];
-    let t5576 = w[57];
-    let t5577 = w[58];
-    let t5578 = w[59];
-    let t5583 = w[60];
-    let t5584 = w[61];
-    let t5585 = w[62];
-    let t5592 = w[63];
-    let t5596 = w[64];
-    let t5604 = w[65];
-    let t5608 = w[75];
-    let t5611 = if t1012 != 0.0 {
-        let t5597 = if t978 != 0.0 { t5596 } else { 0.0 };
-        let t5609 = if t978 != 0.0 { t5608 } else { 0.0 };
-        t906 * t5597 + t5609
-    } else {
+fn human_jac_hess_part_5(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t206 = w[129];
+    let t207 = w[130];
+    let t208 = w[131];
+    let t212 = w[133];
+    let t213 = w[134];
+    let t214 = w[135];
+    let t216 = w[136];
+    let t219 = w[137];
+    let t220 = w[138];
+    let t221 = w[139];
+    let t226 = w[141];
+    let t227 = w[142];
+    let t228 = w[143];
+    let t229 = w[144];
+    let t232 = w[146];
+    let t233 = w[147];
+    let t235 = w[148];
+    let t237 = w[149];
+    let t239 = w[150];
+    let t241 = w[151];
+    let t247 = w[153];
+    let t248 = w[154];
+    let t249 = w[155];
+    let t252 = w[156];
+    let t253 = w[157];
+    let t254 = w[158];
+    let t257 = w[159];
+    let t259 = w[160];
+    let t261 = w[162];
+    let t262 = w[163];
+    let t264 = w[165];
+    let t266 = w[166];
+    let t267 = w[167];
+    let t270 = w[168];
+    let t271 = w[169];
+    let t273 = w[171];
+    let t274 = w[172];
+    let t276 = w[174];
+    let t283 = w[175];
+    let t285 = w[176];
+    let t286 = w[177];
+    let t287 = w[178];
+    let t289 = w[180];
+    let t290 = w[181];
+    let t291 = w[182];
+    let t292 = w[183];
+    let t293 = w[184];
+    let t297 = w[185];
+    let t298 = w[186];
+    let t299 = w[187];
+    let t300 = w[188];
+    let t304 = w[189];
+    let t307 = w[190];
+    let t309 = w[191];
+    let t310 = w[192];
+    let t311 = w[193];
+    let t312 = w[194];
+    let t313 = w[195];
+    let t314 = w[196];
+    let t315 = w[197];
+    let t317 = w[199];
+    let t318 = w[200];
+    let t319 = w[201];
+    let t320 = w[202];
+    let t322 = w[203];
+    let t324 = w[204];
+    let t326 = w[205];
+    let t327 = w[206];
+    let t329 = w[207];
+    let t332 = w[209];
+    let t334 = w[211];
+    let t337 = w[212];
+    let t338 = w[213];
+    let t339 = w[214];
+    let t340 = w[215];
+    let t342 = w[217];
+    let t343 = w[218];
+    let t344 = w[219];
+    let t345 = w[220];
+    let t346 = w[221];
+    let t350 = w[222];
+    let t351 = w[223];
+    let t352 = w[224];
+    let t354 = w[225];
+    let t357 = w[226];
+    let t358 = w[227];
+    let t359 = w[228];
+    let t360 = w[229];
+    let t361 = w[230];
+    let t362 = w[231];
+    let t363 = w[232];
+    let t364 = w[233];
+    let t365 = w[234];
+    let t367 = w[235];
+    let t368 = w[236];
+    let t369 = w[237];
+    let t372 = w[238];
+    let t374 = w[239];
+    let t376 = w[241];
+    let t381 = w[243];
+    let t382 = w[244];
+    let t398 = w[245];
+    let t408 = w[247];
+    let t410 = w[248];
+    let t415 = w[249];
+    let t416 = w[250];
+    let t419 = w[251];
+    let t420 = w[252];
+    let t421 = w[253];
+    let t422 = w[254];
+    let t450 = w[259];
+    let t454 = w[260];
+    let t455 = w[261];
+    let t458 = w[262];
+    let t462 = w[263];
+    let t465 = w[265];
+    let t468 = w[267];
+    let t470 = w[269];
+    let t473 = w[272];
+    let t476 = w[274];
+    let t487 = w[277];
+    let t497 = w[280];
+    let t506 = w[283];
+    let t507 = w[284];
+    let t510 = w[285];
+    let t511 = w[286];
+    let t515 = w[287];
+    let t518 = w[288];
+    let t520 = w[290];
+    let t522 = w[292];
+    let t526 = w[293];
+    let t528 = w[294];
+    let t545 = w[295];
+    let t547 = w[296];
+    let t559 = w[298];
+    let t560 = w[299];
+    let t561 = w[300];
+    let t562 = w[301];
+    let t563 = w[302];
+    let t564 = w[303];
+    let t565 = w[304];
+    let t566 = w[305];
+    let t567 = w[306];
+    let t570 = w[307];
+    let t571 = w[308];
+    let t572 = w[309];
+    let t574 = w[310];
+    let t575 = w[311];
+    let t576 = w[312];
+    let t577 = w[313];
+    let t578 = w[314];
+    let t581 = w[315];
+    let t582 = w[316];
+    let t583 = w[317];
+    let t589 = w[319];
+    let t592 = w[320];
+    let t593 = w[321];
+    let t594 = w[322];
+    let t595 = w[323];
+    let t596 = w[324];
+    let t597 = w[325];
+    let t598 = w[326];
+    let t599 = w[327];
+    let t600 = w[328];
+    let t604 = w[329];
+    let t605 = w[330];
+    let t606 = w[331];
+    let t611 = w[332];
+    let t612 = w[333];
+    let t613 = w[334];
+    let t614 = w[335];
+    let t616 = w[337];
+    let t617 = w[338];
+    let t618 = w[339];
+    let t619 = w[340];
+    let t620 = w[341];
+    let t624 = w[342];
+    let t625 = w[343];
+    let t626 = w[344];
+    let t632 = w[346];
+    let t633 = w[347];
+    let t634 = w[348];
+    let t635 = w[349];
+    let t637 = w[351];
+    let t638 = w[352];
+    let t639 = w[353];
+    let t640 = w[354];
+    let t641 = w[355];
+    let t645 = w[356];
+    let t646 = w[357];
+    let t647 = w[358];
+    let t663 = w[367];
+    let t668 = w[370];
+    let t669 = w[371];
+    let t670 = w[372];
+    let t672 = w[373];
+    let t673 = w[374];
+    let t674 = w[375];
+    let t675 = w[376];
+    let t677 = w[377];
+    let t678 = w[378];
+    let t690 = w[382];
+    let t695 = w[384];
+    let t711 = w[389];
+    let t720 = w[391];
+    let t722 = w[392];
+    let t727 = w[395];
+    let t734 = w[401];
+    let t762 = w[407];
+    let t766 = w[408];
+    let t774 = w[413];
+    let t777 = w[416];
+    let t780 = w[246];
+    let t782 = w[268];
+    let t785 = w[385];
+    let t788 = w[387];
+    let t796 = w[390];
+    let t799 = w[393];
+    let t800 = w[394];
+    let t804 = w[397];
+    let t809 = w[406];
+    let t819 = w[417];
+    let t822 = w[418];
+    let t823 = w[419];
+    let t827 = w[420];
+    let t830 = w[421];
+    let t834 = w[425];
+    let t838 = w[426];
+    let t840 = w[427];
+    let t857 = w[428];
+    let t859 = w[429];
+    let t872 = w[432];
+    let t874 = w[434];
+    let t876 = w[436];
+    let t877 = w[437];
+    let t878 = w[438];
+    let t879 = w[439];
+    let t884 = w[442];
+    let t895 = w[450];
+    let t901 = w[452];
+    let t905 = w[454];
+    let t907 = w[456];
+    let t909 = w[458];
+    let t910 = w[459];
+    let t911 = w[460];
+    let t912 = w[461];
+    let t918 = w[464];
+    let t924 = w[466];
+    let t926 = w[468];
+    let t929 = w[471];
+    let t930 = w[472];
+    let t931 = w[473];
+    let t932 = w[474];
+    let t938 = w[477];
+    let t947 = w[482];
+    let t959 = w[491];
+    let t966 = w[494];
+    let t967 = w[495];
+    let t972 = w[498];
+    let t973 = w[499];
+    let t975 = w[500];
+    let t981 = w[504];
+    let t982 = w[505];
+    let t986 = w[508];
+    let t987 = w[509];
+    let t989 = w[510];
+    let t1002 = w[515];
+    let t1006 = w[516];
+    let t1007 = w[517];
+    let t1023 = w[518];
+    let t1032 = w[519];
+    let t1034 = w[520];
+    let t1039 = w[521];
+    let t1040 = w[522];
+    let t1044 = w[524];
+    let t1046 = w[526];
+    let t1074 = w[531];
+    let t1078 = w[532];
+    let t1079 = w[533];
+    let t1082 = w[534];
+    let t1086 = w[535];
+    let t1089 = w[537];
+    let t1092 = w[539];
+    let t1094 = w[540];
+    let t1097 = w[542];
+    let t1100 = w[544];
+    let t1108 = w[546];
+    let t1111 = w[547];
+    let t1112 = w[548];
+    let t1116 = w[549];
+    let t1121 = w[550];
+    let t1131 = w[554];
+    let t1134 = w[555];
+    let t1135 = w[556];
+    let t1139 = w[557];
+    let t1142 = w[558];
+    let t1144 = w[560];
+    let t1146 = w[562];
+    let t1150 = w[563];
+    let t1152 = w[564];
+    let t1169 = w[565];
+    let t1171 = w[566];
+    let t1184 = w[569];
+    let t1186 = w[571];
+    let t1188 = w[573];
+    let t1189 = w[574];
+    let t1190 = w[575];
+    let t1191 = w[576];
+    let t1196 = w[579];
+    let t1199 = w[581];
+    let t1200 = w[582];
+    let t1201 = w[583];
+    let t1202 = w[584];
+    let t1207 = w[587];
+    let t1213 = w[589];
+    let t1217 = w[591];
+    let t1219 = w[593];
+    let t1221 = w[595];
+    let t1222 = w[596];
+    let t1223 = w[597];
+    let t1224 = w[598];
+    let t1230 = w[601];
+    let t1236 = w[603];
+    let t1238 = w[605];
+    let t1241 = w[608];
+    let t1242 = w[609];
+    let t1243 = w[610];
+    let t1244 = w[611];
+    let t1250 = w[614];
+    let t1257 = w[617];
+    let t1259 = w[619];
+    let t1262 = w[622];
+    let t1263 = w[623];
+    let t1264 = w[624];
+    let t1265 = w[625];
+    let t1271 = w[628];
+    let t1278 = w[631];
+    let t1279 = w[632];
+    let t1284 = w[635];
+    let t1285 = w[636];
+    let t1287 = w[637];
+    let t1293 = w[641];
+    let t1294 = w[642];
+    let t1298 = w[645];
+    let t1299 = w[646];
+    let t1301 = w[647];
+    let t1314 = w[652];
+    let t1399 = w[697];
+    let t1400 = w[698];
+    let t1401 = w[699];
+    let t1472 = w[728];
+    let t1473 = w[729];
+    let t1474 = w[730];
+    let t1489 = w[735];
+    let t1490 = w[736];
+    let t1491 = w[737];
+    let t1497 = w[738];
+    let t1498 = w[739];
+    let t1499 = w[740];
+    let t1516 = w[746];
+    let t1517 = w[747];
+    let t1519 = w[748];
+    let t1520 = w[749];
+    let t1526 = w[751];
+    let t1527 = w[752];
+    let t1529 = w[753];
+    let t1530 = w[754];
+    let t1540 = w[756];
+    let t1545 = w[759];
+    let t1546 = w[760];
+    let t1547 = w[761];
+    let t1552 = w[762];
+    let t1553 = w[763];
+    let t1554 = w[764];
+    let t1562 = w[766];
+    let t1563 = w[767];
+    let t1564 = w[768];
+    let t1570 = w[769];
+    let t1571 = w[770];
+    let t1572 = w[771];
+    let t1579 = w[773];
+    let t1580 = w[774];
+    let t1581 = w[775];
+    let t1589 = w[777];
+    let t1590 = w[778];
+    let t1592 = w[779];
+    let t1593 = w[780];
+    let t1599 = w[782];
+    let t1600 = w[783];
+    let t1602 = w[784];
+    let t1603 = w[785];
+    let t1613 = w[787];
+    let t1833 = w[865];
+    let t1837 = w[866];
+    let t1842 = w[867];
+    let t1847 = w[870];
+    let t1851 = w[871];
+    let t1856 = w[872];
+    let t1858 = w[873];
+    let t2043 = w[958];
+    let t2046 = w[960];
+    let t2083 = w[981];
+    let t2085 = w[982];
+    let t2087 = w[983];
+    let t2089 = w[984];
+    let t2094 = w[985];
+    let t2095 = w[986];
+    let t2096 = w[987];
+    let t2097 = w[988];
+    let t2100 = w[989];
+    let t2102 = w[990];
+    let t2104 = w[991];
+    let t2105 = w[992];
+    let t2107 = w[993];
+    let t2112 = w[994];
+    let t2113 = w[995];
+    let t2114 = w[996];
+    let t2134 = w[1002];
+    let t2145 = w[1005];
+    let t2175 = w[1014];
+    let t2205 = w[1023];
+    let t2279 = w[1050];
+    let t2283 = w[1052];
+    let t2293 = w[1054];
+    let t2309 = w[1059];
+    let t2313 = w[1061];
+    let t2323 = w[1063];
+    let t2411 = w[1105];
+    let t2414 = w[1106];
+    let t2419 = w[1107];
+    let t2422 = w[1110];
+    let t2425 = w[1111];
+    let t2430 = w[1112];
+    let t2431 = w[1113];
+    let t2526 = w[1155];
+    let t2529 = w[1157];
+    let t2533 = w[1159];
+    let t2625 = w[1184];
+    let t2627 = w[1185];
+    let t2630 = w[1186];
+    let t2633 = w[1187];
+    let t2639 = w[1188];
+    let t2643 = w[1189];
+    let t2716 = w[1206];
+    let t2717 = w[1207];
+    let t2718 = w[1208];
+    let t2720 = w[1209];
+    let t2721 = w[1210];
+    let t2724 = w[1211];
+    let t2725 = w[1212];
+    let t2728 = w[1213];
+    let t2734 = w[1214];
+    let t2740 = w[1215];
+    let t2746 = w[1216];
+    let t2750 = w[1217];
+    let t2909 = w[83];
+    let t2961 = w[88];
+    let t2975 = w[89];
+    let t2987 = w[90];
+    let t3094 = w[108];
+    let t3108 = w[109];
+    let t3120 = w[110];
+    let t3227 = w[257];
+    let t3241 = w[258];
+    let t3253 = w[264];
+    let t3321 = w[379];
+    let t3392 = w[405];
+    let t3401 = w[411];
+    let t3428 = w[412];
+    let t3448 = w[414];
+    let t3451 = w[422];
+    let t3452 = w[424];
+    let t3455 = w[451];
+    let t3456 = w[478];
+    let t3459 = w[492];
+    let t3460 = w[502];
+    let t3461 = w[512];
+    let t3468 = w[514];
+    let t3469 = w[527];
+    let t3470 = w[530];
+    let t3471 = w[536];
+    let t3472 = w[538];
+    let t3473 = w[541];
+    let t3480 = w[543];
+    let t3482 = w[552];
+    let t3484 = w[561];
+    let t3485 = w[588];
+    let t3489 = w[615];
+    let t3492 = w[629];
+    let t3520 = w[639];
+    let t3525 = w[649];
+    let t3530 = w[651];
+    let t3533 = w[659];
+    let t3534 = w[680];
+    let t3537 = w[695];
+    let t3538 = w[703];
+    let t3541 = w[710];
+    let t3543 = w[714];
+    let t3553 = w[719];
+    let t3557 = w[724];
+    let t3564 = w[726];
+    let t3565 = w[734];
+    let t3566 = w[741];
+    let t3568 = w[745];
+    let t3569 = w[750];
+    let t3571 = w[755];
+    let t3573 = w[757];
+    let t3574 = w[765];
+    let t3577 = w[772];
+    let t3579 = w[776];
+    let t3587 = w[781];
+    let t3591 = w[786];
+    let t3602 = w[788];
+    let t3604 = w[796];
+    let t3605 = w[798];
+    let t3606 = w[803];
+    let t3610 = w[807];
+    let t3611 = w[809];
+    let t3615 = w[830];
+    let t3625 = w[835];
+    let t3910 = w[6];
+    let t3913 = w[11];
+    let t3914 = w[82];
+    let t3923 = w[84];
+    let t3935 = w[85];
+    let t3954 = w[86];
+    let t3958 = w[87];
+    let t3963 = w[98];
+    let t3983 = w[99];
+    let t3991 = w[101];
+    let t4002 = w[102];
+    let t4004 = w[104];
+    let t4005 = w[105];
+    let t4006 = w[106];
+    let t4010 = w[107];
+    let t4011 = w[116];
+    let t4014 = w[117];
+    let t4019 = w[118];
+    let t4027 = w[119];
+    let t4032 = w[121];
+    let t4034 = w[122];
+    let t4037 = w[124];
+    let t4038 = w[125];
+    let t4041 = w[126];
+    let t4045 = w[128];
+    let t4048 = w[173];
+    let t4050 = w[198];
+    let t4052 = w[208];
+    let t4057 = w[242];
+    let t4058 = w[255];
+    let t4062 = w[275];
+    let t4064 = w[297];
+    let t4065 = w[360];
+    let t4066 = w[363];
+    let t4070 = w[364];
+    let t4071 = w[368];
+    let t4074 = w[380];
+    let t4079 = w[381];
+    let t4085 = w[386];
+    let t4090 = w[398];
+    let t4092 = w[400];
+    let t4095 = w[415];
+    let t4096 = w[430];
+    let t4099 = w[431];
+    let t4103 = w[433];
+    let t4106 = w[435];
+    let t4108 = w[440];
+    let t4110 = w[441];
+    let t4131 = w[443];
+    let t4152 = w[448];
+    let t4154 = w[449];
+    let t4156 = w[453];
+    let t4164 = w[455];
+    let t4176 = w[457];
+    let t4196 = w[462];
+    let t4199 = w[463];
+    let t4201 = w[465];
+    let t4204 = w[467];
+    let t4207 = w[470];
+    let t4208 = w[475];
+    let t4209 = w[476];
+    let t4213 = w[479];
+    let t4214 = w[481];
+    let t4216 = w[484];
+    let t4218 = w[489];
+    let t4220 = w[490];
+    let t4223 = w[493];
+    let t4224 = w[496];
+    let t4225 = w[497];
+    let t4229 = w[501];
+    let t4230 = w[503];
+    let t4232 = w[506];
+    let t4234 = w[507];
+    let t4238 = w[511];
+    let t4241 = w[513];
+    let t4242 = w[523];
+    let t4251 = w[525];
+    let t4263 = w[545];
+    let t4282 = w[553];
+    let t4286 = w[567];
+    let t4291 = w[568];
+    let t4311 = w[570];
+    let t4319 = w[572];
+    let t4330 = w[577];
+    let t4332 = w[578];
+    let t4333 = w[580];
+    let t4334 = w[585];
+    let t4338 = w[586];
+    let t4339 = w[590];
+    let t4342 = w[592];
+    let t4347 = w[594];
+    let t4355 = w[599];
+    let t4360 = w[602];
+    let t4362 = w[604];
+    let t4365 = w[612];
+    let t4366 = w[613];
+    let t4369 = w[616];
+    let t4373 = w[618];
+    let t4376 = w[621];
+    let t4378 = w[626];
+    let t4380 = w[627];
+    let t4385 = w[630];
+    let t4386 = w[633];
+    let t4390 = w[634];
+    let t4392 = w[638];
+    let t4393 = w[640];
+    let t4394 = w[643];
+    let t4398 = w[644];
+    let t4399 = w[648];
+    let t4402 = w[650];
+    let t4407 = w[841];
+    let t4413 = w[846];
+    let t4424 = w[868];
+    let t4427 = w[874];
+    let t4436 = w[878];
+    let t4438 = w[879];
+    let t4459 = w[881];
+    let t4492 = w[886];
+    let t4504 = w[887];
+    let t4529 = w[895];
+    let t4532 = w[910];
+    let t4535 = w[911];
+    let t4536 = w[916];
+    let t4537 = w[931];
+    let t4541 = w[932];
+    let t4542 = w[933];
+    let t4544 = w[937];
+    let t4546 = w[943];
+    let t4548 = w[944];
+    let t4551 = w[945];
+    let t4552 = w[955];
+    let t4553 = w[956];
+    let t4557 = w[957];
+    let t4558 = w[959];
+    let t4560 = w[961];
+    let t4562 = w[962];
+    let t4564 = w[963];
+    let t4566 = w[964];
+    let t4569 = w[965];
+    let t4574 = w[967];
+    let t4575 = w[968];
+    let t4576 = w[969];
+    let t4579 = w[970];
+    let t4582 = w[971];
+    let t4583 = w[972];
+    let t4584 = w[973];
+    let t4585 = w[974];
+    let t4586 = w[975];
+    let t4587 = w[976];
+    let t4590 = w[977];
+    let t4591 = w[978];
+    let t4595 = w[979];
+    let t4596 = w[980];
+    let t4597 = w[997];
+    let t4599 = w[998];
+    let t4600 = w[999];
+    let t4601 = w[1000];
+    let t4602 = w[1001];
+    let t4603 = w[1003];
+    let t4604 = w[1004];
+    let t4605 = w[1006];
+    let t4608 = w[1007];
+    let t4609 = w[1008];
+    let t4610 = w[1009];
+    let t4613 = w[1010];
+    let t4616 = w[1012];
+    let t4617 = w[1013];
+    let t4619 = w[1015];
+    let t4623 = w[1016];
+    let t4624 = w[1017];
+    let t4625 = w[1018];
+    let t4626 = w[1019];
+    let t4630 = w[1020];
+    let t4631 = w[1021];
+    let t4632 = w[1022];
+    let t4633 = w[1038];
+    let t4634 = w[1039];
+    let t4635 = w[1040];
+    let t4636 = w[1042];
+    let t4638 = w[1044];
+    let t4643 = w[1048];
+    let t4644 = w[1049];
+    let t4645 = w[1051];
+    let t4646 = w[1053];
+    let t4647 = w[1056];
+    let t4648 = w[1057];
+    let t4649 = w[1058];
+    let t4650 = w[1060];
+    let t4651 = w[1062];
+    let t4652 = w[1073];
+    let t4653 = w[1074];
+    let t4654 = w[1077];
+    let t4656 = w[1078];
+    let t4658 = w[1081];
+    let t4659 = w[1082];
+    let t4660 = w[1093];
+    let t4670 = w[1102];
+    let t4675 = w[1108];
+    let t4676 = t465 * t4670 - t4675;
+    let t4677 = t4676 + (t1 * t4619 + (t4659 * t663 + t487 * t4658) + t4676);
+    let t4678 = if t526 != 0.0 { t4595 } else { 0.0 };
+    let t4679 = if t545 != 0.0 { t4597 } else { 0.0 };
+    let t4680 = if t526 != 0.0 { t4623 } else { 0.0 };
+    let t4681 = if t526 != 0.0 { t4633 } else { 0.0 };
+    let t4682 = t2909 * t4680 + t4681;
+    let t4683 = if t612 != 0.0 { t4682 } else { 0.0 };
+    w[85] = t4683;
+    let t4684 = if t526 != 0.0 { t4574 } else { 0.0 };
+    let t4685 = if t526 != 0.0 { t4585 } else { 0.0 };
+    let t4686 = t2909 * t4684 - t4685;
+    let t4687 = if t612 != 0.0 { t4686 } else { 0.0 };
+    w[86] = t4687;
+    let t4688 = t476 * t4683 + t468 * t4687;
+    w[87] = t4688;
+    let t4690 = if t618 != 0.0 { 0.0 } else { t4688 * t617 };
+    w[88] = t4690;
+    let t4692 = if t620 != 0.0 { 0.0 } else { t4690 * t619 };
+    w[89] = t4692;
+    let t4693 = p[135] * t4692;
+    w[90] = t4693;
+    let t4694 = if t526 != 0.0 { t4643 } else { 0.0 };
+    let t4695 = if t526 != 0.0 { t4651 } else { 0.0 };
+    let t4696 = t2909 * t4694 + t4695;
+    let t4697 = if t612 != 0.0 { t4696 } else { 0.0 };
+    let t4698 = if t526 != 0.0 { t4603 } else { 0.0 };
+    let t4699 = t2909 * t4678 - t4698;
+    let t4700 = if t612 != 0.0 { t4699 } else { 0.0 };
+    let t4701 = -(t616 / t613);
+    w[98] = t4701;
+    let t4704 = -(t619 / t611);
+    w[99] = t4704;
+    let t4706 = if t620 != 0.0 {
         0.0
-    };
-    let t5613 = if t1012 != 0.0 { t933 * t5578 } else { 0.0 };
-    let t5616 = if t1021 != 0.0 { t945 * t5585 } else { 0.0 };
-    let t5622 = if t991 != 0.0 {
-        0.0
     } else {
-        if t987 != 0.0 {
+        let t4703 = if t618 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 { -t5613 } else { if t974 != 0.0 { -t5616 } else { 0.0 } }
-            }
+            t617 * (t476 * t4697 + (p[135] * t4687 + t468 * t4700))
+                + t4688 * -(t614 * t626 + t625 * t4701)
+        };
+        t619 * t4703 + t4690 * (t624 * t4704)
+    };
+    let t4707 = t4693 + t468 * t4706;
+    let t4708 = t4707 + (t4687 * t626 + t614 * t4700 + t4707);
+    let t4709 = t4564 + t1 * t4610
+        - (t4677 + p[135] * (t4678 + (t4679 + t4616) - t4708));
+    let t4710 = if t547 != 0.0 { 0.0 } else { t4626 };
+    let t4711 = if t547 != 0.0 { 0.0 } else { t4636 };
+    let t4712 = -(t2909 * t4710 + t4711);
+    let t4713 = if t518 != 0.0 { 0.0 } else { t4712 };
+    w[101] = t4713;
+    let t4714 = if t547 != 0.0 { 0.0 } else { t4646 };
+    let t4715 = if t547 != 0.0 { 0.0 } else { t4654 };
+    let t4716 = -(t2909 * t4714 + t4715);
+    let t4717 = if t518 != 0.0 { 0.0 } else { t4716 };
+    let t4718 = t4713 * t673 + t507 * t4717;
+    let t4719 = t507 * t4713;
+    let t4720 = t507 * t4591;
+    w[102] = t4720;
+    let t4721 = t470 * t4720 + t462 * t4719;
+    w[104] = t4721;
+    let t4722 = -(t674 / t510);
+    w[105] = t4722;
+    let t4724 = if t675 != 0.0 {
+        0.0
+    } else {
+        t674 * (t470 * t4610 + (t462 * t4718 - t4719)) + t4721 * (t677 * t4722)
+    };
+    let t4726 = t515 * t4591 + t511 * t4713;
+    w[106] = t4726;
+    let t4727 = -(t668 / t506);
+    w[107] = t4727;
+    let t4729 = if t670 != 0.0 {
+        0.0
+    } else {
+        let t4725 = t4591 * t678 + t515 * t4609 + (t4713 * t2134 + t511 * t4717);
+        t669 * t4725 + t4726 * -(t507 * t673 + t672 * t4727)
+    };
+    let t4730 = t4724 + t4729;
+    let t4732 = if t675 != 0.0 { 0.0 } else { t4721 * t674 };
+    let t4734 = if t670 != 0.0 { 0.0 } else { t4726 * t669 };
+    let t4735 = t4732 + t4734;
+    w[108] = t4735;
+    let t4736 = t462 * t4730 - t4735;
+    let t4737 = if t528 != 0.0 { t4596 } else { 0.0 };
+    let t4738 = if t528 != 0.0 { t4624 } else { 0.0 };
+    let t4739 = if t528 != 0.0 { t4634 } else { 0.0 };
+    let t4740 = t2909 * t4738 + t4739;
+    let t4741 = if t633 != 0.0 { t4740 } else { 0.0 };
+    w[109] = t4741;
+    let t4742 = if t528 != 0.0 { t4575 } else { 0.0 };
+    let t4743 = if t528 != 0.0 { t4586 } else { 0.0 };
+    let t4744 = t2909 * t4742 - t4743;
+    let t4745 = if t633 != 0.0 { t4744 } else { 0.0 };
+    w[110] = t4745;
+    let t4746 = t522 * t4741 + t520 * t4745;
+    w[116] = t4746;
+    let t4748 = if t639 != 0.0 { 0.0 } else { t4746 * t638 };
+    w[117] = t4748;
+    let t4750 = if t641 != 0.0 { 0.0 } else { t4748 * t640 };
+    w[118] = t4750;
+    let t4751 = p[135] * t4750;
+    w[124] = t4751;
+    let t4752 = if t528 != 0.0 { t4644 } else { 0.0 };
+    let t4753 = if t528 != 0.0 { t4652 } else { 0.0 };
+    let t4754 = t2909 * t4752 + t4753;
+    let t4755 = if t633 != 0.0 { t4754 } else { 0.0 };
+    let t4756 = if t528 != 0.0 { t4604 } else { 0.0 };
+    let t4757 = t2909 * t4737 - t4756;
+    let t4758 = if t633 != 0.0 { t4757 } else { 0.0 };
+    let t4759 = -(t637 / t634);
+    w[125] = t4759;
+    let t4762 = -(t640 / t632);
+    w[126] = t4762;
+    let t4764 = if t641 != 0.0 {
+        0.0
+    } else {
+        let t4761 = if t639 != 0.0 {
+            0.0
+        } else {
+            t638 * (t522 * t4755 + (p[135] * t4745 + t520 * t4758))
+                + t4746 * -(t635 * t647 + t646 * t4759)
+        };
+        t640 * t4761 + t4748 * (t645 * t4762)
+    };
+    let t4765 = t4751 + t520 * t4764;
+    let t4766 = t4765 + (t4745 * t647 + t635 * t4758 + t4765);
+    let t4767 = t4736 + (t4719 * t677 + t510 * t4718 + t4736)
+        + p[135] * (t4737 + t4599 - t4766);
+    let t4778 = if t415 != 0.0 { t4631 } else { 0.0 };
+    let t4780 = if t408 != 0.0 { t4630 } else { 0.0 };
+    let t4787 = if t420 != 0.0 {
+        if t381 != 0.0 {
+            let t4768 = if t633 != 0.0 { 0.0 } else { t4740 };
+            let t4769 = if t612 != 0.0 { 0.0 } else { t4682 };
+            let t4770 = if t518 != 0.0 { t4712 } else { 0.0 };
+            let t4771 = if t455 != 0.0 { t4770 } else { 0.0 };
+            let t4772 = if t497 != 0.0 { t4638 } else { 0.0 };
+            let t4773 = -t4772;
+            let t4774 = if t458 != 0.0 { t4773 } else { 0.0 };
+            let t4775 = if t545 != 0.0 { t4625 } else { 0.0 };
+            let t4776 = if t454 != 0.0 { t4632 } else { 0.0 };
+            let t4777 = if t545 != 0.0 { t4635 } else { 0.0 };
+            let t4779 = if t593 != 0.0 { 0.0 } else { t4778 };
+            let t4781 = if t560 != 0.0 { 0.0 } else { t4780 };
+            let t4782 = if t455 != 0.0 { 0.0 } else { t4770 };
+            let t4783 = if t458 != 0.0 { 0.0 } else { t4773 };
+            let t4784 = t2909 * t4775 + t4776 + t4777 + t4779 + t4781 + t4782 + t4783;
+            t4768 + t4769 + t4771 + t4774 - t4784
+        } else {
+            0.0
         }
+    } else {
+        0.0
     };
-    let t5626 = if t981 != 0.0 {
+    w[129] = t4787;
+    let t4798 = if t415 != 0.0 { t4583 } else { 0.0 };
+    let t4800 = if t408 != 0.0 { t4582 } else { 0.0 };
+    let t4807 = if t420 != 0.0 {
+        if t381 != 0.0 {
+            let t4788 = if t545 != 0.0 { t4576 } else { 0.0 };
+            let t4789 = if t518 != 0.0 { t4590 } else { 0.0 };
+            let t4790 = if t455 != 0.0 { t4789 } else { 0.0 };
+            let t4791 = if t497 != 0.0 { t4613 } else { 0.0 };
+            let t4792 = -t4791;
+            let t4793 = if t458 != 0.0 { t4792 } else { 0.0 };
+            let t4794 = if t454 != 0.0 { t4584 } else { 0.0 };
+            let t4795 = if t545 != 0.0 { t4587 } else { 0.0 };
+            let t4796 = if t633 != 0.0 { 0.0 } else { t4744 };
+            let t4797 = if t612 != 0.0 { 0.0 } else { t4686 };
+            let t4799 = if t593 != 0.0 { 0.0 } else { t4798 };
+            let t4801 = if t560 != 0.0 { 0.0 } else { t4800 };
+            let t4802 = if t455 != 0.0 { 0.0 } else { t4789 };
+            let t4803 = if t458 != 0.0 { 0.0 } else { t4792 };
+            let t4804 = t4794 + t4795 + t4796 + t4797 + t4799 + t4801 + t4802 + t4803;
+            t2909 * t4788 + t4790 + t4793 - t4804
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4808 = t382 * t4787 + t416 * t4807;
+    w[131] = t4808;
+    let t4810 = if t576 != 0.0 { 0.0 } else { t4808 * t575 };
+    w[136] = t4810;
+    let t4812 = if t578 != 0.0 { 0.0 } else { t4810 * t577 };
+    w[137] = t4812;
+    let t4820 = if t545 != 0.0 { t4645 } else { 0.0 };
+    let t4823 = if t415 != 0.0 { t4649 } else { 0.0 };
+    let t4825 = if t408 != 0.0 { t4648 } else { 0.0 };
+    let t4832 = if t420 != 0.0 {
+        if t381 != 0.0 {
+            let t4813 = if t633 != 0.0 { 0.0 } else { t4754 };
+            let t4814 = if t612 != 0.0 { 0.0 } else { t4696 };
+            let t4815 = if t518 != 0.0 { t4716 } else { 0.0 };
+            let t4816 = if t455 != 0.0 { t4815 } else { 0.0 };
+            let t4817 = if t497 != 0.0 { t4656 } else { 0.0 };
+            let t4818 = -t4817;
+            let t4819 = if t458 != 0.0 { t4818 } else { 0.0 };
+            let t4821 = if t454 != 0.0 { t4650 } else { 0.0 };
+            let t4822 = if t545 != 0.0 { t4653 } else { 0.0 };
+            let t4824 = if t593 != 0.0 { 0.0 } else { t4823 };
+            let t4826 = if t560 != 0.0 { 0.0 } else { t4825 };
+            let t4827 = if t455 != 0.0 { 0.0 } else { t4815 };
+            let t4828 = if t458 != 0.0 { 0.0 } else { t4818 };
+            let t4829 = t2909 * t4820 + t4821 + t4822 + t4824 + t4826 + t4827 + t4828;
+            t4813 + t4814 + t4816 + t4819 - t4829
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4842 = if t415 != 0.0 { t4601 } else { 0.0 };
+    let t4844 = if t408 != 0.0 { t4600 } else { 0.0 };
+    let t4851 = if t420 != 0.0 {
+        if t381 != 0.0 {
+            let t4833 = if t518 != 0.0 { t4608 } else { 0.0 };
+            let t4834 = if t455 != 0.0 { t4833 } else { 0.0 };
+            let t4835 = if t497 != 0.0 { t4617 } else { 0.0 };
+            let t4836 = -t4835;
+            let t4837 = if t458 != 0.0 { t4836 } else { 0.0 };
+            let t4838 = if t454 != 0.0 { t4602 } else { 0.0 };
+            let t4839 = if t545 != 0.0 { t4605 } else { 0.0 };
+            let t4840 = if t633 != 0.0 { 0.0 } else { t4757 };
+            let t4841 = if t612 != 0.0 { 0.0 } else { t4699 };
+            let t4843 = if t593 != 0.0 { 0.0 } else { t4842 };
+            let t4845 = if t560 != 0.0 { 0.0 } else { t4844 };
+            let t4846 = if t455 != 0.0 { 0.0 } else { t4833 };
+            let t4847 = if t458 != 0.0 { 0.0 } else { t4836 };
+            let t4848 = t4838 + t4839 + t4840 + t4841 + t4843 + t4845 + t4846 + t4847;
+            t2909 * t4679 + t4834 + t4837 - t4848
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t4852 = -(t574 / t421);
+    w[139] = t4852;
+    let t4855 = -(t577 / t419);
+    w[141] = t4855;
+    let t4857 = if t578 != 0.0 {
         0.0
     } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { t1059 * t5622 } }
-    };
-    let t5634 = if t991 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 {
+        let t4854 = if t576 != 0.0 {
             0.0
         } else {
-            if t981 != 0.0 {
-                0.0
-            } else {
-                if t978 != 0.0 {
-                    t906 * t5613
+            t575 * (t382 * t4832 + (t4807 + t416 * t4851))
+                + t4808 * -(t422 * t583 + t582 * t4852)
+        };
+        t577 * t4854 + t4810 * (t581 * t4855)
+    };
+    let t4858 = t4812 + t416 * t4857;
+    let t4859 = t4709 - t4767 + (t4858 + (t4807 * t583 + t422 * t4851 + t4858));
+    let t4860 = if t593 != 0.0 { t4823 } else { 0.0 };
+    let t4861 = if t593 != 0.0 { t4842 } else { 0.0 };
+    let t4862 = if t593 != 0.0 { t4798 } else { 0.0 };
+    let t4863 = if t593 != 0.0 { t4778 } else { 0.0 };
+    w[142] = t4863;
+    let t4864 = t589 * t4863 + t410 * t4862;
+    w[143] = t4864;
+    let t4865 = -(t596 / t594);
+    w[144] = t4865;
+    let t4869 = if t598 != 0.0 { 0.0 } else { t4864 * t597 };
+    w[146] = t4869;
+    let t4870 = -(t599 / t592);
+    w[147] = t4870;
+    let t4872 = if t600 != 0.0 {
+        0.0
+    } else {
+        let t4867 = if t598 != 0.0 {
+            0.0
+        } else {
+            t597 * (t589 * t4860 + (t410 * t4861 - t4862))
+                + t4864 * -(t595 * t606 + t605 * t4865)
+        };
+        t599 * t4867 + t4869 * (t604 * t4870)
+    };
+    let t4874 = if t600 != 0.0 { 0.0 } else { t4869 * t599 };
+    w[148] = t4874;
+    let t4875 = t410 * t4872 - t4874;
+    let t4876 = if t560 != 0.0 { t4825 } else { 0.0 };
+    let t4877 = if t560 != 0.0 { t4844 } else { 0.0 };
+    let t4878 = if t560 != 0.0 { t4800 } else { 0.0 };
+    let t4879 = if t560 != 0.0 { t4780 } else { 0.0 };
+    w[149] = t4879;
+    let t4880 = t450 * t4879 + t398 * t4878;
+    let t4881 = -(t563 / t561);
+    let t4885 = if t565 != 0.0 { 0.0 } else { t4880 * t564 };
+    let t4886 = -(t566 / t559);
+    let t4888 = if t567 != 0.0 {
+        0.0
+    } else {
+        let t4883 = if t565 != 0.0 {
+            0.0
+        } else {
+            t564 * (t450 * t4876 + (t398 * t4877 - t4878))
+                + t4880 * -(t562 * t572 + t571 * t4881)
+        };
+        t566 * t4883 + t4885 * (t570 * t4886)
+    };
+    let t4890 = if t567 != 0.0 { 0.0 } else { t4885 * t566 };
+    let t4891 = t398 * t4888 - t4890;
+    let t4892 = t4859 - (t4875 + (t4862 * t606 + t595 * t4861 + t4875))
+        - (t4891 + (t4878 * t572 + t562 * t4877 + t4891));
+    let t4893 = if t3321 != 0.0 { 0.0 } else { p[186] };
+    let t4894 = if t2716 != 0.0 { 0.0 } else { p[179] };
+    w[150] = t4894;
+    let t4896 = if p[161] != 0.0 {
+        if t2716 != 0.0 { p[179] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t4897 = t4893 + x[17] * t4894 + t4896;
+    w[151] = t4897;
+    let t4898 = if t262 != 0.0 { t4897 } else { 0.0 };
+    w[153] = t4898;
+    let t4899 = -t4898;
+    w[154] = t4899;
+    let t4900 = p[136] * (t2431 * t4899);
+    let t4901 = if t270 != 0.0 { 0.0 } else { t4900 };
+    w[155] = t4901;
+    let t4903 = if t262 != 0.0 { x[14] * t4897 + x[17] * t3461 } else { 0.0 };
+    let t4904 = t2740 * t4899 + t4903;
+    let t4905 = if t270 != 0.0 { 0.0 } else { t4904 };
+    let t4906 = t2724 * t4901 + t4905;
+    let t4908 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t4906 } } else { 0.0 };
+    w[156] = t4908;
+    let t4909 = p[136] * (t1858 * t4898);
+    let t4910 = if t270 != 0.0 { 0.0 } else { t4909 };
+    w[157] = t4910;
+    let t4912 = if t262 != 0.0 { x[13] * t4897 + x[17] * t3473 } else { 0.0 };
+    let t4913 = -(t2734 * t4899 + t4912);
+    let t4914 = if t270 != 0.0 { 0.0 } else { t4913 };
+    let t4915 = t2724 * t4910 - t4914;
+    let t4917 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t4915 } } else { 0.0 };
+    w[158] = t4917;
+    let t4918 = t354 * t4908 + t315 * t4917;
+    w[159] = t4918;
+    let t4920 = if t363 != 0.0 { 0.0 } else { t4918 * t362 };
+    w[160] = t4920;
+    let t4922 = if t365 != 0.0 { 0.0 } else { t4920 * t364 };
+    w[162] = t4922;
+    let t4923 = t4899 * t2113;
+    let t4924 = p[136] * t4923;
+    let t4925 = if t270 != 0.0 { 0.0 } else { t4924 };
+    let t4926 = t4899 * t2746;
+    let t4927 = if t270 != 0.0 { 0.0 } else { t4926 };
+    let t4928 = t4901 * t2725 + t2724 * t4925 + t4927;
+    let t4930 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t4928 } } else { 0.0 };
+    let t4931 = t4898 * t374;
+    let t4932 = p[136] * t4931;
+    let t4933 = if t270 != 0.0 { 0.0 } else { t4932 };
+    let t4934 = -(t4899 * t2728);
+    let t4935 = if t270 != 0.0 { 0.0 } else { t4934 };
+    let t4936 = t4910 * t2725 + t2724 * t4933 - t4935;
+    let t4938 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t4936 } } else { 0.0 };
+    let t4939 = -(t361 / t359);
+    w[176] = t4939;
+    let t4942 = -(t364 / t357);
+    w[177] = t4942;
+    let t4944 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t4941 = if t363 != 0.0 {
+            0.0
+        } else {
+            t362 * (t354 * t4930 + (t4917 + t315 * t4938))
+                + t4918 * -(t360 * t369 + t368 * t4939)
+        };
+        t364 * t4941 + t4920 * (t367 * t4942)
+    };
+    let t4945 = t4922 + t315 * t4944;
+    let t4946 = if t270 != 0.0 { t4900 } else { 0.0 };
+    let t4947 = if t283 != 0.0 { 0.0 } else { t4946 };
+    w[180] = t4947;
+    let t4948 = t1851 * t4947;
+    w[185] = t4948;
+    let t4949 = if t270 != 0.0 { t4909 } else { 0.0 };
+    let t4950 = if t283 != 0.0 { 0.0 } else { t4949 };
+    w[186] = t4950;
+    let t4951 = t2425 * t4950;
+    w[187] = t4951;
+    let t4952 = t4948 + t4951;
+    w[188] = t4952;
+    let t4953 = if t270 != 0.0 { t4913 } else { 0.0 };
+    let t4954 = if t283 != 0.0 { 0.0 } else { t4953 };
+    let t4955 = t2720 * t4947 + t274 * t4952 + t4954;
+    let t4956 = if t304 != 0.0 { 0.0 } else { t4955 };
+    w[192] = t4956;
+    let t4957 = if t270 != 0.0 { t4924 } else { 0.0 };
+    let t4958 = if t283 != 0.0 { 0.0 } else { t4957 };
+    let t4959 = if t270 != 0.0 { t4932 } else { 0.0 };
+    let t4960 = if t283 != 0.0 { 0.0 } else { t4959 };
+    let t4961 = t4947 * t329 + t1851 * t4958 + (t4950 * t2107 + t2425 * t4960);
+    let t4962 = if t270 != 0.0 { t4934 } else { 0.0 };
+    let t4963 = if t283 != 0.0 { 0.0 } else { t4962 };
+    let t4964 = t4947 * t2721 + t2720 * t4958 + t274 * t4961 + t4963;
+    let t4965 = if t304 != 0.0 { 0.0 } else { t4964 };
+    let t4966 = t4956 * t318 + t311 * t4965;
+    let t4967 = t4945 + (t4917 * t369 + t360 * t4938 + t4945) + t264 * -t4966;
+    let t4968 = if t270 != 0.0 { t4904 } else { 0.0 };
+    let t4969 = if t283 != 0.0 { 0.0 } else { t4968 };
+    let t4970 = t2720 * t4950 + t271 * t4952 + t4969;
+    let t4971 = if t304 != 0.0 { 0.0 } else { t4970 };
+    w[194] = t4971;
+    let t4972 = t311 * t4971;
+    let t4973 = if t304 != 0.0 { t4970 } else { 0.0 };
+    w[198] = t4973;
+    let t4974 = t311 * t4973;
+    let t4975 = if t270 != 0.0 { t4926 } else { 0.0 };
+    let t4976 = if t283 != 0.0 { 0.0 } else { t4975 };
+    let t4977 = t4950 * t2721 + t2720 * t4960 + t271 * t4961 + t4976;
+    let t4978 = if t304 != 0.0 { t4977 } else { 0.0 };
+    let t4979 = t4973 * t318 + t311 * t4978;
+    let t4980 = if t304 != 0.0 { 0.0 } else { t4977 };
+    let t4981 = t4971 * t318 + t311 * t4980;
+    let t4982 = t4979 - t4981;
+    let t4983 = if t304 != 0.0 { t4955 } else { 0.0 };
+    w[199] = t4983;
+    let t4984 = if t304 != 0.0 { t4964 } else { 0.0 };
+    let t4985 = t4983 * t318 + t311 * t4984;
+    let t4986 = t4985 - t4966;
+    let t4987 = t4974 - t4972;
+    w[200] = t4987;
+    let t4988 = t311 * t4983;
+    w[203] = t4988;
+    let t4989 = t311 * t4956;
+    w[204] = t4989;
+    let t4990 = t4988 - t4989;
+    w[206] = t4990;
+    let t4991 = t266 * t4987 + t267 * t4990;
+    w[207] = t4991;
+    let t4992 = -(t319 / t307);
+    w[208] = t4992;
+    let t4994 = if t320 != 0.0 {
+        0.0
+    } else {
+        t319 * (t4972 - t4974 + t266 * t4982 + t267 * t4986) + t4991 * (t322 * t4992)
+    };
+    let t4997 = t2104 * t4971 + t2100 * t4973 + t326 * t4956 + t309 * t4983;
+    w[212] = t4997;
+    let t4998 = -(t312 / t310);
+    w[214] = t4998;
+    let t5000 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t4995 = t4971 * t2105 + t2104 * t4980 + (t4973 * t2102 + t2100 * t4978);
+        let t4996 = t4995 + (t4956 * t327 + t326 * t4965)
+            + (t4983 * t324 + t309 * t4984);
+        t313 * t4996 + t4997 * -(t311 * t318 + t317 * t4998)
+    };
+    let t5001 = t4994 + t5000;
+    let t5002 = if t3392 != 0.0 { p[195] } else { 0.0 };
+    let t5003 = if p[155] != 0.0 { t5002 } else { 0.0 };
+    let t5005 = if t320 != 0.0 { 0.0 } else { t4991 * t319 };
+    let t5006 = if p[155] != 0.0 { 0.0 } else { t5002 };
+    let t5008 = if t314 != 0.0 { 0.0 } else { t4997 * t313 };
+    let t5009 = t5003 + t5005 - t5006 + t5008;
+    w[217] = t5009;
+    let t5010 = t266 * t5001 - t5009;
+    let t5011 = if t338 != 0.0 { t4906 } else { 0.0 };
+    w[222] = t5011;
+    let t5012 = if t338 != 0.0 { t4915 } else { 0.0 };
+    w[223] = t5012;
+    let t5013 = t334 * t5011 + t332 * t5012;
+    w[224] = t5013;
+    let t5015 = if t344 != 0.0 { 0.0 } else { t5013 * t343 };
+    let t5016 = t5015 - (t2430 * t4901 + t1856 * t4910);
+    w[226] = t5016;
+    let t5018 = if t346 != 0.0 { 0.0 } else { t5016 * t345 };
+    w[228] = t5018;
+    let t5019 = 4.0 * t5018;
+    w[230] = t5019;
+    let t5020 = if t338 != 0.0 { t4928 } else { 0.0 };
+    let t5021 = if t338 != 0.0 { t4936 } else { 0.0 };
+    let t5022 = -(t342 / t339);
+    w[235] = t5022;
+    let t5026 = -(t345 / t337);
+    w[236] = t5026;
+    let t5028 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t5024 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (t334 * t5020 + (4.0 * t5012 + t332 * t5021))
+                + t5013 * -(t340 * t352 + t351 * t5022)
+        };
+        let t5025 = t4901 * t2112 + t2430 * t4925 + (t4910 * t372 + t1856 * t4933);
+        t345 * (t5024 - t5025) + t5016 * (t350 * t5026)
+    };
+    let t5029 = t5019 + t332 * t5028;
+    let t5030 = t5029 + (t5012 * t352 + t340 * t5021 + t5029);
+    let t5031 = t4987 * t322 + t307 * t4982 + 4.0 * -t5030 + t264 * t4985;
+    let t5032 = if t3401 != 0.0 { p[196] } else { 0.0 };
+    let t5033 = if p[156] != 0.0 { 0.0 } else { t5032 };
+    let t5034 = if p[156] != 0.0 { t5032 } else { 0.0 };
+    let t5035 = t5033 - t5034;
+    w[237] = t5035;
+    let t5036 = p[134] * t5035;
+    w[238] = t5036;
+    let t5037 = if t283 != 0.0 { t4946 } else { 0.0 };
+    w[239] = t5037;
+    let t5038 = if t283 != 0.0 { t4949 } else { 0.0 };
+    w[241] = t5038;
+    let t5039 = if t283 != 0.0 { t4968 } else { 0.0 };
+    let t5040 = t2717 * t5037 + t5039;
+    w[242] = t5040;
+    let t5041 = t2717 * t5038;
+    w[245] = t5041;
+    let t5042 = if t283 != 0.0 { t4953 } else { 0.0 };
+    w[251] = t5042;
+    let t5043 = t5041 - t5042;
+    w[253] = t5043;
+    let t5044 = t276 * t5040 + t273 * t5043;
+    w[255] = t5044;
+    let t5046 = if t291 != 0.0 { 0.0 } else { t5044 * t290 };
+    let t5047 = t264 * t5035 - (t2422 * t5037 + t1847 * t5038) + t5046;
+    w[257] = t5047;
+    let t5049 = if t293 != 0.0 { 0.0 } else { t5047 * t292 };
+    w[258] = t5049;
+    let t5050 = p[134] * t5049;
+    w[259] = t5050;
+    let t5051 = if t283 != 0.0 { t4957 } else { 0.0 };
+    let t5052 = if t283 != 0.0 { t4975 } else { 0.0 };
+    let t5053 = t5037 * t2718 + t2717 * t5051 + t5052;
+    let t5054 = if t283 != 0.0 { t4959 } else { 0.0 };
+    let t5055 = if t283 != 0.0 { t4962 } else { 0.0 };
+    let t5056 = t5038 * t2718 + t2717 * t5054 - t5055;
+    let t5057 = -(t289 / t286);
+    w[264] = t5057;
+    let t5061 = -(t292 / t285);
+    w[268] = t5061;
+    let t5063 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t5059 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (t276 * t5053 + (p[134] * t5043 + t273 * t5056))
+                + t5044 * -(t287 * t299 + t298 * t5057)
+        };
+        let t5060 = t5037 * t2097 + t2422 * t5051 + (t5038 * t300 + t1847 * t5054);
+        t292 * (t5059 - t5060) + t5047 * (t297 * t5061)
+    };
+    let t5064 = t5050 + t273 * t5063;
+    let t5065 = t5034 - t5033;
+    w[275] = t5065;
+    let t5066 = t5064 + (t5043 * t299 + t287 * t5056 + t5064) + t5065;
+    let t5067 = t5010 + (t5031 + t5036 + p[134] * -t5066 + t5010);
+    let t5068 = t3456 * t2095;
+    let t5069 = p[136] * t5068;
+    let t5070 = if t8 != 0.0 { 0.0 } else { t5069 };
+    let t5071 = t3456 * t2639;
+    let t5072 = if t8 != 0.0 { 0.0 } else { t5071 };
+    let t5073 = t3530 * t2630 + t2533 * t5070 + t5072;
+    let t5075 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t5073 } } else { 0.0 };
+    let t5076 = t3452 * t259;
+    let t5077 = p[136] * t5076;
+    let t5078 = if t8 != 0.0 { 0.0 } else { t5077 };
+    let t5079 = -(t3456 * t2633);
+    let t5080 = if t8 != 0.0 { 0.0 } else { t5079 };
+    let t5081 = t3534 * t2630 + t2533 * t5078 - t5080;
+    let t5083 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t5081 } } else { 0.0 };
+    let t5087 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t5085 = if t103 != 0.0 {
+            0.0
+        } else {
+            t102 * (t94 * t5075 + (t3602 + t67 * t5083))
+                + t3605 * -(t100 * t254 + t253 * t3606)
+        };
+        t104 * t5085 + t3610 * (t252 * t3611)
+    };
+    let t5088 = t3615 + t67 * t5087;
+    let t5089 = if t8 != 0.0 { t5069 } else { 0.0 };
+    let t5090 = if t24 != 0.0 { 0.0 } else { t5089 };
+    let t5091 = if t8 != 0.0 { t5077 } else { 0.0 };
+    let t5092 = if t24 != 0.0 { 0.0 } else { t5091 };
+    let t5093 = t3459 * t241 + t1837 * t5090 + (t3455 * t2089 + t2414 * t5092);
+    let t5094 = if t8 != 0.0 { t5079 } else { 0.0 };
+    let t5095 = if t24 != 0.0 { 0.0 } else { t5094 };
+    let t5096 = t3459 * t2627 + t2529 * t5090 + t15 * t5093 + t5095;
+    let t5097 = if t46 != 0.0 { 0.0 } else { t5096 };
+    let t5098 = t3482 * t233 + t53 * t5097;
+    let t5099 = t5088 + (t3602 * t254 + t100 * t5083 + t5088) + t2 * -t5098;
+    let t5100 = if t8 != 0.0 { t5071 } else { 0.0 };
+    let t5101 = if t24 != 0.0 { 0.0 } else { t5100 };
+    let t5102 = t3455 * t2627 + t2529 * t5092 + t11 * t5093 + t5101;
+    let t5103 = if t46 != 0.0 { t5102 } else { 0.0 };
+    let t5104 = t3468 * t233 + t53 * t5103;
+    let t5105 = if t46 != 0.0 { 0.0 } else { t5102 };
+    let t5106 = t3470 * t233 + t53 * t5105;
+    let t5107 = t5104 - t5106;
+    let t5108 = if t46 != 0.0 { t5096 } else { 0.0 };
+    let t5109 = t3480 * t233 + t53 * t5108;
+    let t5110 = t5109 - t5098;
+    let t5112 = if t61 != 0.0 {
+        0.0
+    } else {
+        t60 * (t3471 - t3469 + t4 * t5107 + t5 * t5110) + t3485 * (t235 * t3520)
+    };
+    let t5116 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t5113 = t3470 * t2087 + t2046 * t5105 + (t3468 * t2085 + t2043 * t5103);
+        let t5114 = t5113 + (t3482 * t239 + t68 * t5097) + (t3480 * t237 + t51 * t5108);
+        t55 * t5114 + t3489 * -(t53 * t233 + t232 * t3525)
+    };
+    let t5117 = t5112 + t5116;
+    let t5118 = t4 * t5117 - t3492;
+    let t5119 = 4.0 * t3543;
+    w[283] = t5119;
+    let t5120 = if t78 != 0.0 { t5073 } else { 0.0 };
+    let t5121 = if t78 != 0.0 { t5081 } else { 0.0 };
+    let t5126 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t5123 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t74 * t5120 + (4.0 * t3537 + t73 * t5121))
+                + t3538 * -(t80 * t249 + t248 * t3553)
+        };
+        let t5124 = t3530 * t2094 + t2419 * t5070 + (t3534 * t257 + t1842 * t5078);
+        t85 * (t5123 - t5124) + t3541 * (t247 * t3557)
+    };
+    let t5127 = t5119 + t73 * t5126;
+    let t5128 = t5127 + (t3537 * t249 + t80 * t5121 + t5127);
+    let t5129 = t3472 * t235 + t49 * t5107 + 4.0 * -t5128 + t2 * t5109;
+    let t5130 = p[134] * t3566;
+    w[297] = t5130;
+    let t5131 = p[134] * t3579;
+    w[298] = t5131;
+    let t5132 = if t24 != 0.0 { t5089 } else { 0.0 };
+    let t5133 = if t24 != 0.0 { t5100 } else { 0.0 };
+    let t5134 = t3568 * t2625 + t2526 * t5132 + t5133;
+    let t5135 = if t24 != 0.0 { t5091 } else { 0.0 };
+    let t5136 = if t24 != 0.0 { t5094 } else { 0.0 };
+    let t5137 = t3569 * t2625 + t2526 * t5135 - t5136;
+    let t5142 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t5139 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t17 * t5134 + (p[134] * t3573 + t13 * t5137))
+                + t3574 * -(t28 * t228 + t227 * t3587)
+        };
+        let t5140 = t3568 * t2083 + t2411 * t5132 + (t3569 * t229 + t1833 * t5135);
+        t34 * (t5139 - t5140) + t3577 * (t226 * t3591)
+    };
+    let t5143 = t5131 + t13 * t5142;
+    let t5144 = t3565 - t3564;
+    w[300] = t5144;
+    let t5145 = t5143 + (t3573 * t228 + t28 * t5137 + t5143) + t5144;
+    let t5146 = t4892 + t4967 - t5067 + t5099
+        - (t5118 + (t5129 + t5130 + p[134] * -t5145 + t5118));
+    let t5147 = 2.0 * p[175];
+    w[302] = t5147;
+    let t5148 = 2.0 * p[176];
+    w[303] = t5148;
+    let t5149 = -t5148;
+    w[304] = t5149;
+    let t5150 = -t5147;
+    let t5151 = t207 * t5149 + t206 * t5150;
+    w[305] = t5151;
+    let t5152 = -(t219 / t208);
+    w[306] = t5152;
+    let t5153 = t5147 * t220 + t5151 * -(t212 * t221 + t216 * t5152);
+    let t5154 = -(t212 / t208);
+    w[307] = t5154;
+    let t5156 = if t213 != 0.0 { t5147 * t212 + t5151 * (t216 * t5154) } else { 0.0 };
+    let t5158 = if t213 != 0.0 { t5151 * t212 } else { 0.0 };
+    let t5159 = t5151 * t220 + 5.0 * t5158;
+    w[308] = t5159;
+    let t5160 = -(t214 / t208);
+    w[309] = t5160;
+    let t5161 = t214 * (t5153 + 5.0 * t5156) + t5159 * (t216 * t5160);
+    let t5162 = t5159 * t214;
+    w[310] = t5162;
+    let t5163 = t206 * t5161 - t5162;
+    out[219] = t5146 - (t5163 + (t5150 * t221 + t5163));
+    let t5164 = t450 * t4888;
+    let t5165 = t762 * t4560;
+    let t5166 = t1074 * t4232;
+    let t5167 = t1213 * t4216;
+    let t5168 = t1097 * t4014;
+    let t5169 = t4004 * t1287 + t1111 * t3963 + t1 * -t4002 + t5168;
+    let t5170 = t1100 * t4050;
+    let t5171 = t5170 + (t4027 * t1250 + t1238 * t4041 + t5170);
+    let t5172 = t5167 + (t4207 * t1230 + t1219 * t4204 + t5167)
+        - (t5168 + t5169 + p[135] * (t4038 + (t4164 + t3991) - t5171));
+    let t5173 = t1094 * t4074;
+    let t5174 = t5173 + (t4064 * t1301 + t1134 * t3954 + t1 * t4062 + t5173);
+    let t5175 = t1146 * t4108;
+    let t5176 = t5175 + (t4085 * t1271 + t1259 * t4099 + t5175);
+    let t5177 = t5166 + (t4223 * t1196 + t1186 * t4220 + t5166)
+        + (t5172 - (t5174 + p[135] * (t4096 + t4058 - t5176)));
+    let t5178 = t1007 * t4201;
+    let t5179 = t901 * t4544;
+    let t5180 = t5177 - (t5178 + (t4131 * t1207 + t1046 * t4176 + t5178))
+        + (t5179 + (t4535 * t918 + t907 * t4532 + t5179));
+    let t5181 = t785 * t4342;
+    let t5182 = t4332 * t975 + t799 * t4291 + t1 * -t4330 + t5181;
+    let t5183 = t788 * t4378;
+    let t5184 = t5183 + (t4355 * t938 + t926 * t4369 + t5183);
+    let t5185 = t5180 - (t5181 + t5182 + p[135] * (t4366 + (t4492 + t4319) - t5184));
+    let t5186 = t782 * t4402;
+    let t5187 = t5186 + (t4392 * t989 + t822 * t4282 + t1 * t4390 + t5186);
+    let t5188 = t834 * t4436;
+    let t5189 = t5188 + (t4413 * t959 + t947 * t4427 + t5188);
+    let t5190 = t5165 + (t4551 * t884 + t874 * t4548 + t5165)
+        + (t5185 - (t5187 + p[135] * (t4424 + t4386 - t5189)));
+    let t5191 = t695 * t4529;
+    let t5192 = t589 * t4872;
+    let t5193 = t5190 - (t5191 + (t4459 * t895 + t734 * t4504 + t5191))
+        + (t5192 + (t4863 * t606 + t595 * t4860 + t5192));
+    let t5194 = t473 * t4670;
+    let t5195 = t4660 * t663 + t487 * t4619 + t1 * -t4658 + t5194;
+    let t5196 = t476 * t4706;
+    let t5197 = t5196 + (t4683 * t626 + t614 * t4697 + t5196);
+    let t5198 = t5193 - (t5194 + t5195 + p[135] * (t4694 + (t4820 + t4647) - t5197));
+    let t5199 = t470 * t4730;
+    let t5200 = t5199 + (t4720 * t677 + t510 * t4610 + t1 * t4718 + t5199);
+    let t5201 = t522 * t4764;
+    let t5202 = t5201 + (t4741 * t647 + t635 * t4755 + t5201);
+    let t5203 = t5164 + (t4879 * t572 + t562 * t4876 + t5164)
+        + (t5198 - (t5200 + p[135] * (t4752 + t4714 - t5202)));
+    let t5204 = t382 * t4857;
+    let t5205 = t354 * t4944;
+    let t5206 = t5205 + (t4908 * t369 + t360 * t4930 + t5205);
+    let t5207 = t5203 - (t5204 + (t4787 * t583 + t422 * t4832 + t5204)) + t5206;
+    let t5208 = t267 * t5001;
+    let t5209 = t334 * t5028;
+    let t5210 = t5209 + (t5011 * t352 + t340 * t5020 + t5209);
+    let t5211 = t264 * (-t4981 - t4979) + 4.0 * -t5210 + (t4990 * t322 + t307 * t4986);
+    let t5212 = if t3428 != 0.0 { p[197] } else { 0.0 };
+    let t5213 = if p[157] != 0.0 { 0.0 } else { t5212 };
+    w[315] = t5213;
+    let t5214 = if p[157] != 0.0 { t5212 } else { 0.0 };
+    w[316] = t5214;
+    let t5215 = t5213 - t5214;
+    w[317] = t5215;
+    let t5216 = t276 * t5063;
+    let t5217 = t5216 + (t5215 + (t5040 * t299 + t287 * t5053) + t5216);
+    let t5218 = t5208 + (t5211 + p[134] * t5215 + p[134] * -t5217 + t5208);
+    let t5219 = t94 * t5087;
+    let t5220 = t5207 - t5218 + (t5219 + (t3604 * t254 + t100 * t5075 + t5219));
+    let t5221 = t5 * t5117;
+    let t5222 = t74 * t5126;
+    let t5223 = t5222 + (t3533 * t249 + t80 * t5120 + t5222);
+    let t5224 = t2 * (-t5106 - t5104) + 4.0 * -t5223 + (t3484 * t235 + t49 * t5110);
+    let t5225 = t17 * t5142;
+    let t5226 = t5225 + (t3625 + (t3571 * t228 + t28 * t5134) + t5225);
+    let t5227 = t5221 + (t5224 + p[134] * t3625 + p[134] * -t5226 + t5221);
+    let t5228 = t207 * t5161;
+    out[220] = t5220 - t5227 - (t5228 + (t5149 * t221 + t5228));
+    let t5229 = t4708 + (t4380 + (t4052 + (t4931 + t5076 + t4110) + t4438) + t4766);
+    let t5230 = t4952 * t2107 + t2425 * t4961 - t4960 + t5030 + t5066;
+    out[221] = t5229 + t5230 + (t3460 * t2089 + t2414 * t5093 - t5092 + t5128 + t5145);
+    let t5231 = t5197 + (t5184 + (t5171 + (t4923 + t5068 + t5176) + t5189) + t5202);
+    let t5232 = t4952 * t329 + t1851 * t4961 - t4958 + t5210 + t5217;
+    out[222] = t5231 + t5232 + (t3460 * t241 + t1837 * t5093 - t5090 + t5223 + t5226);
+    let t5233 = t3913 * t1314 + t4241 * t1002 + t4569 * t690 + t4897 * t376;
+    out[223] = t5233 + t3451 * t261;
+    let t5234 = t3913 * t2205 + t4241 * t2175 + t4569 * t2145 + t4897 * t2114;
+    out[224] = t5234 + t3451 * t2096;
+    out[225] = t3448 * t2643 + t3461 * t2096 + t3473 * t261;
+    out[226] = t4894 * t2750 + t3461 * t2114 + t3473 * t376;
+    out[227] = t4566 * t2961 + t3461 * t2145 + t3473 * t690;
+    out[228] = t4238 * t3094 + t3461 * t2175 + t3473 * t1002;
+    out[229] = t3910 * t3227 + t3461 * t2205 + t3473 * t1314;
+    out[230] = t5067 - t4967;
+    out[231] = t5218 - t5206;
+    out[232] = -t5230;
+    out[233] = -t5232;
+    let t5235 = t4579 * t2987;
+    w[320] = t5235;
+    let t5236 = if t408 != 0.0 { t5235 } else { 0.0 };
+    w[322] = t5236;
+    let t5237 = if t560 != 0.0 { t5236 } else { 0.0 };
+    w[324] = t5237;
+    let t5238 = -(t4579 * t2975);
+    w[329] = t5238;
+    let t5239 = if t408 != 0.0 { t5238 } else { 0.0 };
+    w[330] = t5239;
+    let t5244 = if t567 != 0.0 {
+        0.0
+    } else {
+        let t5242 = if t565 != 0.0 {
+            0.0
+        } else {
+            let t5240 = if t560 != 0.0 { t5239 } else { 0.0 };
+            t564 * (t4879 + t450 * t5237 + t398 * t5240)
+                + t4880 * -(t562 * t1401 + t1400 * t4881)
+        };
+        t566 * t5242 + t4885 * (t1399 * t4886)
+    };
+    let t5245 = t4890 + t450 * t5244;
+    w[331] = t5245;
+    let t5246 = t4251 * t3120;
+    let t5247 = if t720 != 0.0 { t5246 } else { 0.0 };
+    w[332] = t5247;
+    let t5248 = if t872 != 0.0 { t5247 } else { 0.0 };
+    w[334] = t5248;
+    let t5249 = -(t4251 * t3108);
+    let t5250 = if t720 != 0.0 { t5249 } else { 0.0 };
+    w[337] = t5250;
+    let t5255 = if t879 != 0.0 {
+        0.0
+    } else {
+        let t5253 = if t877 != 0.0 {
+            0.0
+        } else {
+            let t5251 = if t872 != 0.0 { t5250 } else { 0.0 };
+            t876 * (t4551 + t762 * t5248 + t711 * t5251)
+                + t4552 * -(t874 * t1474 + t1473 * t4553)
+        };
+        t878 * t5253 + t4557 * (t1472 * t4558)
+    };
+    let t5256 = t4562 + t762 * t5255;
+    w[342] = t5256;
+    let t5257 = t3923 * t3253;
+    let t5258 = if t1032 != 0.0 { t5257 } else { 0.0 };
+    let t5259 = if t1184 != 0.0 { t5258 } else { 0.0 };
+    let t5260 = -(t3923 * t3241);
+    let t5261 = if t1032 != 0.0 { t5260 } else { 0.0 };
+    let t5266 = if t1191 != 0.0 {
+        0.0
+    } else {
+        let t5264 = if t1189 != 0.0 {
+            0.0
+        } else {
+            let t5262 = if t1184 != 0.0 { t5261 } else { 0.0 };
+            t1188 * (t4223 + t1074 * t5259 + t1023 * t5262)
+                + t4224 * -(t1186 * t1547 + t1546 * t4225)
+        };
+        t1190 * t5264 + t4229 * (t1545 * t4230)
+    };
+    let t5267 = t4234 + t1074 * t5266;
+    let t5268 = if t1032 != 0.0 { 0.0 } else { t5257 };
+    let t5269 = if t1039 != 0.0 { t5268 } else { 0.0 };
+    let t5270 = if t1217 != 0.0 { t5269 } else { 0.0 };
+    let t5271 = if t1032 != 0.0 { 0.0 } else { t5260 };
+    let t5272 = if t1039 != 0.0 { t5271 } else { 0.0 };
+    let t5277 = if t1224 != 0.0 {
+        0.0
+    } else {
+        let t5275 = if t1222 != 0.0 {
+            0.0
+        } else {
+            let t5273 = if t1217 != 0.0 { t5272 } else { 0.0 };
+            t1221 * (t4207 + t1213 * t5270 + t1034 * t5273)
+                + t4208 * -(t1219 * t1564 + t1563 * t4209)
+        };
+        t1223 * t5275 + t4213 * (t1562 * t4214)
+    };
+    let t5278 = t4218 + t1213 * t5277;
+    let t5279 = if t1039 != 0.0 { 0.0 } else { t5271 };
+    let t5280 = if t1078 != 0.0 { 0.0 } else { t5279 };
+    let t5281 = if t1150 != 0.0 { 0.0 } else { t5280 };
+    let t5282 = if t1152 != 0.0 { 0.0 } else { t5281 };
+    let t5283 = if t1169 != 0.0 { 0.0 } else { t5282 };
+    let t5284 = if t1171 != 0.0 { t5283 } else { 0.0 };
+    let t5288 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3914 * t1613 } }
+    };
+    let t5289 = if t1150 != 0.0 { 0.0 } else { t5288 };
+    let t5290 = if t1152 != 0.0 { 0.0 } else { t5289 };
+    let t5291 = if t1169 != 0.0 { 0.0 } else { t5290 };
+    let t5292 = if t1171 != 0.0 { t5291 } else { 0.0 };
+    let t5293 = t5284 - t2909 * t5292;
+    let t5294 = if t1121 != 0.0 { 0.0 } else { t5293 };
+    let t5295 = t3958 * t1590 + t1108 * t5294;
+    let t5299 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3923 * t2323 } }
+    };
+    let t5300 = if t1150 != 0.0 { 0.0 } else { t5299 };
+    let t5301 = if t1152 != 0.0 { 0.0 } else { t5300 };
+    let t5302 = if t1169 != 0.0 { 0.0 } else { t5301 };
+    let t5303 = if t1171 != 0.0 { t5302 } else { 0.0 };
+    let t5304 = if t1039 != 0.0 { 0.0 } else { t5268 };
+    let t5305 = if t1078 != 0.0 { 0.0 } else { t5304 };
+    let t5306 = if t1150 != 0.0 { 0.0 } else { t5305 };
+    let t5307 = if t1152 != 0.0 { 0.0 } else { t5306 };
+    let t5308 = if t1169 != 0.0 { 0.0 } else { t5307 };
+    let t5309 = if t1171 != 0.0 { t5308 } else { 0.0 };
+    let t5310 = t2909 * t5303 + t5309;
+    let t5311 = if t1121 != 0.0 { 0.0 } else { t5310 };
+    let t5312 = t3983 * t1590 + t1108 * t5311;
+    let t5314 = if t1285 != 0.0 {
+        0.0
+    } else {
+        t1284 * (t1097 * t5295 - t4004 + t1089 * t5312) + t4005 * (t1592 * t4006)
+    };
+    let t5317 = if t1279 != 0.0 {
+        0.0
+    } else {
+        let t5315 = t3958 * t1593 + t1116 * t5294 + (t3983 * t2309 + t1112 * t5311);
+        t1278 * t5315 + t4010 * -(t1108 * t1590 + t1589 * t4011)
+    };
+    let t5318 = t1097 * (t5314 + t5317) - t4019;
+    let t5319 = t4004 * t1592 + t1111 * t5295 + t1 * -t5312 + t5318;
+    let t5320 = if t1150 != 0.0 { t5299 } else { 0.0 };
+    let t5321 = if t1169 != 0.0 { t5301 } else { 0.0 };
+    let t5322 = if t1150 != 0.0 { t5305 } else { 0.0 };
+    let t5323 = t2909 * t5320 + t5322;
+    let t5324 = if t1236 != 0.0 { t5323 } else { 0.0 };
+    let t5325 = if t1150 != 0.0 { t5288 } else { 0.0 };
+    let t5326 = if t1150 != 0.0 { t5280 } else { 0.0 };
+    let t5327 = t2909 * t5325 - t5326;
+    let t5328 = if t1236 != 0.0 { t5327 } else { 0.0 };
+    w[343] = t5328;
+    let t5332 = if t1244 != 0.0 {
+        0.0
+    } else {
+        let t5330 = if t1242 != 0.0 {
+            0.0
+        } else {
+            t1241 * (p[135] * t4027 + t1100 * t5324 + t1092 * t5328)
+                + t4032 * -(t1238 * t1572 + t1571 * t4045)
+        };
+        t1243 * t5330 + t4034 * (t1570 * t4048)
+    };
+    w[344] = t5332;
+    let t5333 = t4037 + t1100 * t5332;
+    let t5334 = t5333 + (t4027 * t1572 + t1238 * t5324 + t5333);
+    w[346] = t5334;
+    let t5335 = t5278 + (t4207 * t1564 + t1219 * t5270 + t5278)
+        - (t5318 + t5319 + p[135] * (t5320 + (t5321 + t5303) - t5334));
+    let t5336 = if t1171 != 0.0 { 0.0 } else { t5291 };
+    let t5337 = if t1171 != 0.0 { 0.0 } else { t5283 };
+    let t5338 = t2909 * t5336 - t5337;
+    let t5339 = if t1142 != 0.0 { 0.0 } else { t5338 };
+    let t5340 = t3935 * t1600 + t1131 * t5339;
+    let t5341 = if t1171 != 0.0 { 0.0 } else { t5302 };
+    let t5342 = if t1171 != 0.0 { 0.0 } else { t5308 };
+    let t5343 = -(t2909 * t5341 + t5342);
+    let t5344 = if t1142 != 0.0 { 0.0 } else { t5343 };
+    let t5345 = t4057 * t1600 + t1131 * t5344;
+    let t5347 = if t1299 != 0.0 {
+        0.0
+    } else {
+        t1298 * (t1094 * t5340 - t4064 + t1086 * t5345) + t4065 * (t1602 * t4066)
+    };
+    let t5350 = if t1294 != 0.0 {
+        0.0
+    } else {
+        let t5348 = t3935 * t1603 + t1139 * t5339 + (t4057 * t2313 + t1135 * t5344);
+        t1293 * t5348 + t4070 * -(t1131 * t1600 + t1599 * t4071)
+    };
+    let t5351 = t1094 * (t5347 + t5350) - t4079;
+    let t5352 = t5351 + (t4064 * t1602 + t1134 * t5340 + t1 * t5345 + t5351);
+    let t5353 = if t1152 != 0.0 { t5300 } else { 0.0 };
+    let t5354 = if t1152 != 0.0 { t5306 } else { 0.0 };
+    let t5355 = t2909 * t5353 + t5354;
+    let t5356 = if t1257 != 0.0 { t5355 } else { 0.0 };
+    let t5357 = if t1152 != 0.0 { t5289 } else { 0.0 };
+    let t5358 = if t1152 != 0.0 { t5281 } else { 0.0 };
+    let t5359 = t2909 * t5357 - t5358;
+    let t5360 = if t1257 != 0.0 { t5359 } else { 0.0 };
+    w[348] = t5360;
+    let t5364 = if t1265 != 0.0 {
+        0.0
+    } else {
+        let t5362 = if t1263 != 0.0 {
+            0.0
+        } else {
+            t1262 * (p[135] * t4085 + t1146 * t5356 + t1144 * t5360)
+                + t4090 * -(t1259 * t1581 + t1580 * t4103)
+        };
+        t1264 * t5362 + t4092 * (t1579 * t4106)
+    };
+    w[351] = t5364;
+    let t5365 = t4095 + t1146 * t5364;
+    let t5366 = t5365 + (t4085 * t1581 + t1259 * t5356 + t5365);
+    w[356] = t5366;
+    let t5367 = t5267 + (t4223 * t1547 + t1186 * t5259 + t5267)
+        + (t5335 - (t5352 + p[135] * (t5353 + t5341 - t5366)));
+    let t5384 = if t1044 != 0.0 {
+        if t1006 != 0.0 {
+            let t5368 = if t1257 != 0.0 { 0.0 } else { t5355 };
+            let t5369 = if t1236 != 0.0 { 0.0 } else { t5323 };
+            let t5370 = if t1142 != 0.0 { t5343 } else { 0.0 };
+            let t5371 = if t1079 != 0.0 { t5370 } else { 0.0 };
+            let t5372 = if t1121 != 0.0 { t5310 } else { 0.0 };
+            let t5373 = -t5372;
+            let t5374 = if t1082 != 0.0 { t5373 } else { 0.0 };
+            let t5375 = if t1078 != 0.0 { t5304 } else { 0.0 };
+            let t5376 = if t1169 != 0.0 { t5307 } else { 0.0 };
+            let t5377 = if t1217 != 0.0 { 0.0 } else { t5269 };
+            let t5378 = if t1184 != 0.0 { 0.0 } else { t5258 };
+            let t5379 = if t1079 != 0.0 { 0.0 } else { t5370 };
+            let t5380 = if t1082 != 0.0 { 0.0 } else { t5373 };
+            let t5381 = t2909 * t5321 + t5375 + t5376 + t5377 + t5378 + t5379 + t5380;
+            t5368 + t5369 + t5371 + t5374 - t5381
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t5406 = if t1202 != 0.0 {
+        0.0
+    } else {
+        let t5404 = if t1200 != 0.0 {
+            0.0
+        } else {
+            let t5402 = if t1044 != 0.0 {
+                if t1006 != 0.0 {
+                    let t5385 = if t1169 != 0.0 { t5290 } else { 0.0 };
+                    let t5386 = if t1142 != 0.0 { t5338 } else { 0.0 };
+                    let t5387 = if t1079 != 0.0 { t5386 } else { 0.0 };
+                    let t5388 = if t1121 != 0.0 { t5293 } else { 0.0 };
+                    let t5389 = -t5388;
+                    let t5390 = if t1082 != 0.0 { t5389 } else { 0.0 };
+                    let t5391 = if t1078 != 0.0 { t5279 } else { 0.0 };
+                    let t5392 = if t1169 != 0.0 { t5282 } else { 0.0 };
+                    let t5393 = if t1257 != 0.0 { 0.0 } else { t5359 };
+                    let t5394 = if t1236 != 0.0 { 0.0 } else { t5327 };
+                    let t5395 = if t1217 != 0.0 { 0.0 } else { t5272 };
+                    let t5396 = if t1184 != 0.0 { 0.0 } else { t5261 };
+                    let t5397 = if t1079 != 0.0 { 0.0 } else { t5386 };
+                    let t5398 = if t1082 != 0.0 { 0.0 } else { t5389 };
+                    let t5399 = t5391 + t5392 + t5393 + t5394 + t5395 + t5396 + t5397
+                        + t5398;
+                    t2909 * t5385 + t5387 + t5390 - t5399
                 } else {
-                    if t974 != 0.0 { t906 * t5616 } else { 0.0 }
+                    0.0
                 }
-            }
-        }
-    };
-    let t5638 = if t981 != 0.0 {
-        0.0
-    } else {
-        if t987 != 0.0 { 0.0 } else { if t991 != 0.0 { 0.0 } else { -(t1080 * t5634) } }
-    };
-    let t5645 = if t1143 != 0.0 {
-        0.0
-    } else {
-        let t5643 = if t1141 != 0.0 {
-            0.0
-        } else {
-            let t5641 = if t1012 != 0.0 {
-                let t5627 = if t978 != 0.0 { t5626 } else { 0.0 };
-                let t5639 = if t978 != 0.0 { t5638 } else { 0.0 };
-                t906 * t5627 - t5639
             } else {
                 0.0
             };
-            t1140 * (t1372 + t936 * t5611 + t933 * t5641)
-                + t1377 * -(t1014 * t5578 + t5577 * t1390)
+            t1199 * (t1007 * t5384 - t4131 + t1040 * t5402)
+                + t4152 * -(t1046 * t1554 + t1553 * t4196)
         };
-        t1142 * t5643 + t1379 * (t5576 * t1393)
+        t1201 * t5404 + t4154 * (t1552 * t4199)
     };
-    let t5646 = t1381 + t936 * t5645;
-    let t5648 = if t3228 != 0.0 { 0.0 } else { t3114 + t3114 };
-    let t5649 = t3227 * t5648;
-    let t5650 = if t3226 != 0.0 { 0.0 } else { t5649 };
-    let t5651 = t3225 * t5650;
-    let t5652 = t3125 + t3114 * t5651;
-    let t5655 = if t3218 != 0.0 { 0.0 } else { t3099 + t3099 };
-    let t5656 = t3217 * t5655;
-    let t5657 = if t3255 != 0.0 { 0.0 } else { t5656 };
-    let t5658 = t3254 * t5657;
-    let t5660 = if t3103 != 0.0 { t3144 + t3099 * t5658 } else { 0.0 };
-    let t5661 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t5652 } else { 0.0 }
-    } else {
-        t5660
-    };
-    let t5662 = t3161 * t5661;
-    let t5664 = if t174 != 0.0 { 0.0 } else { t16 + t16 };
-    let t5665 = t173 * t5664;
-    let t5666 = if t172 != 0.0 { 0.0 } else { t5665 };
-    let t5667 = t171 * t5666;
-    let t5668 = t53 + t16 * t5667;
-    let t5671 = if t189 != 0.0 { 0.0 } else { t58 + t58 };
-    let t5672 = t188 * t5671;
-    let t5673 = if t187 != 0.0 { 0.0 } else { t5672 };
-    let t5674 = t186 * t5673;
-    let t5676 = if t62 != 0.0 { t64 + t58 * t5674 } else { 0.0 };
-    let t5677 = if t49 != 0.0 { if t47 != 0.0 { t5668 } else { 0.0 } } else { t5676 };
-    let t5678 = t96 * t5677;
-    let t5684 = if t1021 != 0.0 {
-        let t5680 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t5596 }
-        } else {
-            0.0
-        };
-        let t5682 = if t974 != 0.0 {
-            if t978 != 0.0 { 0.0 } else { t5608 }
-        } else {
-            0.0
-        };
-        t906 * t5680 + t5682
-    } else {
-        0.0
-    };
-    let t5694 = if t1158 != 0.0 {
+    let t5407 = t1007 * t5406 - t4156;
+    let t5408 = if t720 != 0.0 { 0.0 } else { t5246 };
+    let t5409 = if t727 != 0.0 { t5408 } else { 0.0 };
+    w[357] = t5409;
+    let t5410 = if t905 != 0.0 { t5409 } else { 0.0 };
+    let t5411 = if t720 != 0.0 { 0.0 } else { t5249 };
+    let t5412 = if t727 != 0.0 { t5411 } else { 0.0 };
+    w[358] = t5412;
+    let t5417 = if t912 != 0.0 {
         0.0
     } else {
-        let t5692 = if t1156 != 0.0 {
+        let t5415 = if t910 != 0.0 {
             0.0
         } else {
-            let t5690 = if t1021 != 0.0 {
-                let t5686 = if t974 != 0.0 {
-                    if t978 != 0.0 { 0.0 } else { t5626 }
-                } else {
-                    0.0
-                };
-                let t5688 = if t974 != 0.0 {
-                    if t978 != 0.0 { 0.0 } else { t5638 }
-                } else {
-                    0.0
-                };
-                t906 * t5686 - t5688
-            } else {
-                0.0
-            };
-            t1155 * (t1430 + t948 * t5684 + t945 * t5690)
-                + t1435 * -(t1023 * t5585 + t5584 * t1448)
+            let t5413 = if t905 != 0.0 { t5412 } else { 0.0 };
+            t909 * (t4535 + t901 * t5410 + t722 * t5413)
+                + t4536 * -(t907 * t1491 + t1490 * t4537)
         };
-        t1157 * t5692 + t1437 * (t5583 * t1451)
+        t911 * t5415 + t4541 * (t1489 * t4542)
     };
-    let t5695 = t1439 + t948 * t5694;
-    let t5696 = t5662 + t5678 + (t5695 + (t1430 * t5585 + t1023 * t5684 + t5695));
-    let t5702 = if t1772 != 0.0 {
-        let t5698 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t5523 }
-        } else {
-            0.0
-        };
-        let t5700 = if t1725 != 0.0 {
-            if t1729 != 0.0 { 0.0 } else { t5535 }
-        } else {
-            0.0
-        };
-        t906 * t5698 + t5700
-    } else {
-        0.0
-    };
-    let t5712 = if t1909 != 0.0 {
+    let t5418 = t4546 + t901 * t5417;
+    let t5419 = t5367 - (t5407 + (t4131 * t1554 + t1046 * t5384 + t5407))
+        + (t5418 + (t4535 * t1491 + t907 * t5410 + t5418));
+    let t5420 = if t727 != 0.0 { 0.0 } else { t5411 };
+    w[360] = t5420;
+    let t5421 = if t766 != 0.0 { 0.0 } else { t5420 };
+    let t5422 = if t838 != 0.0 { 0.0 } else { t5421 };
+    w[363] = t5422;
+    let t5423 = if t840 != 0.0 { 0.0 } else { t5422 };
+    w[364] = t5423;
+    let t5424 = if t857 != 0.0 { 0.0 } else { t5423 };
+    let t5425 = if t859 != 0.0 { t5424 } else { 0.0 };
+    let t5429 = if t766 != 0.0 {
         0.0
     } else {
-        let t5710 = if t1907 != 0.0 {
-            0.0
-        } else {
-            let t5708 = if t1772 != 0.0 {
-                let t5704 = if t1725 != 0.0 {
-                    if t1729 != 0.0 { 0.0 } else { t5553 }
-                } else {
-                    0.0
-                };
-                let t5706 = if t1725 != 0.0 {
-                    if t1729 != 0.0 { 0.0 } else { t5565 }
-                } else {
-                    0.0
-                };
-                t906 * t5704 - t5706
-            } else {
-                0.0
-            };
-            t1906 * (t2181 + t1699 * t5702 + t1696 * t5708)
-                + t2186 * -(t1774 * t5512 + t5511 * t2199)
-        };
-        t1908 * t5710 + t2188 * (t5510 * t2202)
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4242 * t1540 } }
     };
-    let t5713 = t2190 + t1699 * t5712;
-    let t5714 = t5646 + (t1372 * t5578 + t1014 * t5611 + t5646) + t5696
-        + (t5713 + (t2181 * t5512 + t1774 * t5702 + t5713));
-    let t5720 = if t2523 != 0.0 {
-        let t5716 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t5450 }
-        } else {
-            0.0
-        };
-        let t5718 = if t2476 != 0.0 {
-            if t2480 != 0.0 { 0.0 } else { t5462 }
-        } else {
-            0.0
-        };
-        t906 * t5716 + t5718
-    } else {
-        0.0
-    };
-    let t5730 = if t2660 != 0.0 {
+    let t5430 = if t838 != 0.0 { 0.0 } else { t5429 };
+    w[367] = t5430;
+    let t5431 = if t840 != 0.0 { 0.0 } else { t5430 };
+    w[368] = t5431;
+    let t5432 = if t857 != 0.0 { 0.0 } else { t5431 };
+    let t5433 = if t859 != 0.0 { t5432 } else { 0.0 };
+    let t5434 = t5425 - t2909 * t5433;
+    w[370] = t5434;
+    let t5435 = if t809 != 0.0 { 0.0 } else { t5434 };
+    let t5436 = t4286 * t1517 + t796 * t5435;
+    let t5440 = if t766 != 0.0 {
         0.0
     } else {
-        let t5728 = if t2658 != 0.0 {
-            0.0
-        } else {
-            let t5726 = if t2523 != 0.0 {
-                let t5722 = if t2476 != 0.0 {
-                    if t2480 != 0.0 { 0.0 } else { t5480 }
-                } else {
-                    0.0
-                };
-                let t5724 = if t2476 != 0.0 {
-                    if t2480 != 0.0 { 0.0 } else { t5492 }
-                } else {
-                    0.0
-                };
-                t906 * t5722 - t5724
-            } else {
-                0.0
-            };
-            t2657 * (t2932 + t2450 * t5720 + t2447 * t5726)
-                + t2937 * -(t2525 * t5439 + t5438 * t2950)
-        };
-        t2659 * t5728 + t2939 * (t5437 * t2953)
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4251 * t2293 } }
     };
-    let t5731 = t2941 + t2450 * t5730;
-    let t5732 = t5573 + (t2123 * t5505 + t1765 * t5538 + t5573) + t5714
-        + (t5731 + (t2932 * t5439 + t2525 * t5720 + t5731));
-    let t5733 = p[136] * t5662;
-    let t5734 = if t3110 != 0.0 { t5733 } else { 0.0 };
-    let t5735 = if t3121 != 0.0 { 0.0 } else { t5734 };
-    let t5736 = t3112 * t5651;
-    let t5740 = if t3103 != 0.0 { t3095 * t5658 } else { 0.0 };
-    let t5742 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t5736 } else { 0.0 }
-    } else {
-        -t5740
-    };
-    let t5743 = p[136] * (t3160 * t5742);
-    let t5744 = if t3110 != 0.0 { t5743 } else { 0.0 };
-    let t5745 = if t3121 != 0.0 { 0.0 } else { t5744 };
-    let t5746 = t3171 * t5735 + t3141 * t5745;
-    let t5747 = -t5656;
-    let t5748 = if t3110 != 0.0 { 0.0 } else { t5733 };
-    let t5749 = -t5649;
-    let t5754 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t5652 + t3126 * t5749 } else { t3171 * t3171 - 1.0 }
-    } else {
-        t3105 * t5660 + t3150 * t5747
-    };
-    let t5755 = 1.0 + p[136] * t5754;
-    let t5756 = t3161 * t5755;
-    let t5757 = if t3110 != 0.0 { 0.0 } else { t5756 };
-    let t5758 = t3163 * t5747 + t3105 * t5748 + t5757;
-    let t5759 = if t3103 != 0.0 { t5758 } else { 0.0 };
-    let t5760 = if t3110 != 0.0 { 0.0 } else { t5743 };
-    let t5764 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t5736 + t3185 * t5749 } else { t5237 }
-    } else {
-        t3105 * t5740 + t3191 * t5747
-    };
-    let t5765 = p[136] * t5764;
-    let t5766 = -(t3161 * t5765);
-    let t5767 = if t3110 != 0.0 { 0.0 } else { t5766 };
-    let t5768 = t3195 * t5747 + t3105 * t5760 - t5767;
-    let t5769 = if t3103 != 0.0 { t5768 } else { 0.0 };
-    let t5774 = if t3218 != 0.0 {
+    let t5441 = if t838 != 0.0 { 0.0 } else { t5440 };
+    let t5442 = if t840 != 0.0 { 0.0 } else { t5441 };
+    let t5443 = if t857 != 0.0 { 0.0 } else { t5442 };
+    let t5444 = if t859 != 0.0 { t5443 } else { 0.0 };
+    let t5445 = if t727 != 0.0 { 0.0 } else { t5408 };
+    w[373] = t5445;
+    let t5446 = if t766 != 0.0 { 0.0 } else { t5445 };
+    let t5447 = if t838 != 0.0 { 0.0 } else { t5446 };
+    let t5448 = if t840 != 0.0 { 0.0 } else { t5447 };
+    w[374] = t5448;
+    let t5449 = if t857 != 0.0 { 0.0 } else { t5448 };
+    let t5450 = if t859 != 0.0 { t5449 } else { 0.0 };
+    let t5451 = t2909 * t5444 + t5450;
+    w[377] = t5451;
+    let t5452 = if t809 != 0.0 { 0.0 } else { t5451 };
+    let t5453 = t4311 * t1517 + t796 * t5452;
+    let t5455 = if t973 != 0.0 {
         0.0
     } else {
-        let t5771 = if t3255 != 0.0 {
+        t972 * (t785 * t5436 - t4332 + t777 * t5453) + t4333 * (t1519 * t4334)
+    };
+    let t5458 = if t967 != 0.0 {
+        0.0
+    } else {
+        let t5456 = t4286 * t1520 + t804 * t5435 + (t4311 * t2279 + t800 * t5452);
+        t966 * t5456 + t4338 * -(t796 * t1517 + t1516 * t4339)
+    };
+    let t5459 = t785 * (t5455 + t5458) - t4347;
+    let t5460 = t4332 * t1519 + t799 * t5436 + t1 * -t5453 + t5459;
+    let t5461 = if t838 != 0.0 { t5440 } else { 0.0 };
+    let t5462 = if t857 != 0.0 { t5442 } else { 0.0 };
+    w[378] = t5462;
+    let t5463 = if t838 != 0.0 { t5446 } else { 0.0 };
+    let t5464 = t2909 * t5461 + t5463;
+    w[379] = t5464;
+    let t5465 = if t924 != 0.0 { t5464 } else { 0.0 };
+    let t5466 = if t838 != 0.0 { t5429 } else { 0.0 };
+    let t5467 = if t838 != 0.0 { t5421 } else { 0.0 };
+    let t5468 = t2909 * t5466 - t5467;
+    w[380] = t5468;
+    let t5469 = if t924 != 0.0 { t5468 } else { 0.0 };
+    w[381] = t5469;
+    let t5473 = if t932 != 0.0 {
+        0.0
+    } else {
+        let t5471 = if t930 != 0.0 {
             0.0
         } else {
-            t3254 * (t3387 + t3099 * t5759 + t3095 * t5769)
-                + t3389 * -(t3144 * t5658 + t5657 * t3398)
+            t929 * (p[135] * t4355 + t788 * t5465 + t780 * t5469)
+                + t4360 * -(t926 * t1499 + t1498 * t4373)
         };
-        let t5772 = t3163 * t5660 + t3150 * t5748 + (t3195 * t5740 + t3191 * t5760);
-        t3217 * (t5771 - t5772) + t3392 * (t5656 * t3402)
+        t931 * t5471 + t4362 * (t1497 * t4376)
     };
-    let t5775 = t3394 + t3099 * t5774;
-    let t5776 = t5775 + (t3387 * t5658 + t3144 * t5759 + t5775);
-    let t5777 = if t3121 != 0.0 { t5734 } else { 0.0 };
-    let t5778 = if t3110 != 0.0 { t5756 } else { 0.0 };
-    let t5779 = if t3121 != 0.0 { t5778 } else { 0.0 };
-    let t5780 = t3414 * t5749 + t3164 * t5777 + t5779;
-    let t5781 = if t3121 != 0.0 { t5744 } else { 0.0 };
-    let t5782 = if t3110 != 0.0 { t5766 } else { 0.0 };
-    let t5783 = if t3121 != 0.0 { t5782 } else { 0.0 };
-    let t5784 = t3415 * t5749 + t3164 * t5781 - t5783;
-    let t5789 = if t3228 != 0.0 {
+    w[382] = t5473;
+    let t5474 = t4365 + t788 * t5473;
+    let t5475 = t5474 + (t4355 * t1499 + t926 * t5465 + t5474);
+    w[385] = t5475;
+    let t5476 = t5419 - (t5459 + t5460 + p[135] * (t5461 + (t5462 + t5444) - t5475));
+    w[389] = t5476;
+    let t5477 = if t859 != 0.0 { 0.0 } else { t5432 };
+    let t5478 = if t859 != 0.0 { 0.0 } else { t5424 };
+    let t5479 = t2909 * t5477 - t5478;
+    w[390] = t5479;
+    let t5480 = if t830 != 0.0 { 0.0 } else { t5479 };
+    let t5481 = t4263 * t1527 + t819 * t5480;
+    let t5482 = if t859 != 0.0 { 0.0 } else { t5443 };
+    w[392] = t5482;
+    let t5483 = if t859 != 0.0 { 0.0 } else { t5449 };
+    let t5484 = -(t2909 * t5482 + t5483);
+    w[393] = t5484;
+    let t5485 = if t830 != 0.0 { 0.0 } else { t5484 };
+    let t5486 = t4385 * t1527 + t819 * t5485;
+    let t5488 = if t987 != 0.0 {
         0.0
     } else {
-        let t5786 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (t3417 + t3114 * t5780 + t3112 * t5784)
-                + t3421 * -(t3125 * t5651 + t5650 * t3434)
-        };
-        let t5787 = t3414 * t5652 + t3126 * t5777 + (t3415 * t5736 + t3185 * t5781);
-        t3227 * (t5786 - t5787) + t3424 * (t5649 * t3438)
+        t986 * (t782 * t5481 - t4392 + t774 * t5486) + t4393 * (t1529 * t4394)
     };
-    let t5790 = t3426 + t3114 * t5789;
-    let t5791 = t5790 + (t3417 * t5651 + t3125 * t5780 + t5790);
-    let t5792 = t3171 * t5746 - t5735 + t5776 + t5791;
-    let t5793 = t5500 + (t2874 * t5432 + t2516 * t5465 + t5500) + t5732 + t5792;
-    let t5794 = p[136] * t5678;
-    let t5795 = if t49 != 0.0 { t5794 } else { 0.0 };
-    let t5796 = if t47 != 0.0 { 0.0 } else { t5795 };
-    let t5797 = t20 * t5667;
-    let t5801 = if t62 != 0.0 { t57 * t5674 } else { 0.0 };
-    let t5803 = if t49 != 0.0 { if t47 != 0.0 { -t5797 } else { 0.0 } } else { -t5801 };
-    let t5804 = p[136] * (t85 * t5803);
-    let t5805 = if t49 != 0.0 { t5804 } else { 0.0 };
-    let t5806 = if t47 != 0.0 { 0.0 } else { t5805 };
-    let t5807 = -t5672;
-    let t5808 = if t49 != 0.0 { 0.0 } else { t5794 };
-    let t5809 = -t5665;
-    let t5814 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5668 + t89 * t5809 } else { t39 * t39 - 1.0 }
-    } else {
-        t105 * t5676 + t94 * t5807
-    };
-    let t5815 = 1.0 + p[136] * t5814;
-    let t5816 = t96 * t5815;
-    let t5819 = if t62 != 0.0 {
-        let t5817 = if t49 != 0.0 { 0.0 } else { t5816 };
-        t269 * t5807 + t105 * t5808 + t5817
-    } else {
-        0.0
-    };
-    let t5824 = if t49 != 0.0 {
-        if t47 != 0.0 { t101 * t5797 + t54 * t5809 } else { t5298 }
-    } else {
-        t105 * t5801 + t75 * t5807
-    };
-    let t5825 = p[136] * t5824;
-    let t5826 = -(t96 * t5825);
-    let t5834 = if t189 != 0.0 {
+    let t5491 = if t982 != 0.0 {
         0.0
     } else {
-        let t5820 = if t49 != 0.0 { 0.0 } else { t5804 };
-        let t5831 = if t187 != 0.0 {
-            0.0
-        } else {
-            let t5829 = if t62 != 0.0 {
-                let t5827 = if t49 != 0.0 { 0.0 } else { t5826 };
-                t273 * t5807 + t105 * t5820 - t5827
-            } else {
-                0.0
-            };
-            t186 * (t272 + t58 * t5819 + t57 * t5829)
-                + t277 * -(t64 * t5674 + t5673 * t292)
-        };
-        let t5832 = t269 * t5676 + t94 * t5808 + (t273 * t5801 + t75 * t5820);
-        t188 * (t5831 - t5832) + t280 * (t5672 * t296)
+        let t5489 = t4263 * t1530 + t827 * t5480 + (t4385 * t2283 + t823 * t5485);
+        t981 * t5489 + t4398 * -(t819 * t1527 + t1526 * t4399)
     };
-    let t5835 = t282 + t58 * t5834;
-    let t5836 = t39 * (t39 * t5796 + t32 * t5806) - t5796
-        + (t5835 + (t272 * t5674 + t64 * t5819 + t5835));
-    let t5837 = if t47 != 0.0 { t5795 } else { 0.0 };
-    let t5839 = if t47 != 0.0 { if t49 != 0.0 { t5816 } else { 0.0 } } else { 0.0 };
-    let t5840 = t308 * t5809 + t101 * t5837 + t5839;
-    let t5849 = if t174 != 0.0 {
-        0.0
-    } else {
-        let t5841 = if t47 != 0.0 { t5805 } else { 0.0 };
-        let t5846 = if t172 != 0.0 {
-            0.0
-        } else {
-            let t5843 = if t47 != 0.0 {
-                if t49 != 0.0 { t5826 } else { 0.0 }
-            } else {
-                0.0
-            };
-            let t5844 = t311 + t16 * t5840 + t20 * (t309 * t5809 + t101 * t5841 - t5843);
-            t171 * t5844 + t314 * -(t53 * t5667 + t5666 * t327)
-        };
-        let t5847 = t308 * t5668 + t89 * t5837 + (t309 * t5797 + t54 * t5841);
-        t173 * (t5846 - t5847) + t317 * (t5665 * t331)
-    };
-    let t5850 = t319 + t16 * t5849;
-    out[80] = t5793 + (t5836 + (t5850 + (t311 * t5667 + t53 * t5840 + t5850)));
-    let t5851 = -t5622;
-    let t5852 = if t1051 != 0.0 { t5851 } else { 0.0 };
-    let t5853 = -t5549;
-    let t5854 = if t1802 != 0.0 { t5853 } else { 0.0 };
-    let t5855 = -t5476;
-    let t5856 = if t2553 != 0.0 { t5855 } else { 0.0 };
-    let t5857 = -t5742;
-    let t5858 = if t3152 != 0.0 { t5857 } else { 0.0 };
-    let t5859 = t1058 * t5852 + t1809 * t5854 + t2560 * t5856 + t3159 * t5858;
-    let t5860 = -t5803;
-    let t5861 = if p[15] != 0.0 { t5860 } else { 0.0 };
-    out[81] = t5859 + t84 * t5861;
-    let t5862 = if t1051 != 0.0 { t5592 } else { 0.0 };
-    let t5863 = if t1802 != 0.0 { t5519 } else { 0.0 };
-    let t5864 = if t2553 != 0.0 { t5446 } else { 0.0 };
-    let t5865 = if t3152 != 0.0 { t5661 } else { 0.0 };
-    let t5866 = t1058 * t5862 + t1809 * t5863 + t2560 * t5864 + t3159 * t5865;
-    let t5867 = if p[15] != 0.0 { t5677 } else { 0.0 };
-    out[82] = t5866 + t84 * t5867;
-    let t5870 = if p[15] != 0.0 {
-        let t5868 = t381 * t5825 + t126 * t5860 + (t108 * t5677 + t95 * t5815);
-        -t5868
-    } else {
-        0.0
-    };
-    let t5871 = t81 * (t5870 + (x[13] * t5861 + x[14] * t5867)) + t109 * t5867;
-    out[83] = t5871 + t127 * t5861;
-    let t5874 = if t3152 != 0.0 {
-        let t5872 = t3714 * t5765 + t3201 * t5857 + (t3177 * t5661 + t3151 * t5755);
-        -t5872
-    } else {
-        0.0
-    };
-    let t5875 = t3156 * (t5874 + (x[13] * t5858 + x[14] * t5865)) + t109 * t5865;
-    out[84] = t5875 + t127 * t5858;
-    let t5878 = if t2553 != 0.0 {
-        let t5876 = t3719 * t5488 + t2581 * t5855 + (t2757 * t5458 + t2777 * t5446);
-        -t5876
-    } else {
-        0.0
-    };
-    let t5879 = t2557 * (t5878 + (x[13] * t5856 + x[14] * t5864)) + t109 * t5864;
-    out[85] = t5879 + t127 * t5856;
-    let t5882 = if t1802 != 0.0 {
-        let t5880 = t3724 * t5561 + t1830 * t5853 + (t2006 * t5531 + t2026 * t5519);
-        -t5880
-    } else {
-        0.0
-    };
-    let t5883 = t1806 * (t5882 + (x[13] * t5854 + x[14] * t5863)) + t109 * t5863;
-    out[86] = t5883 + t127 * t5854;
-    let t5886 = if t1051 != 0.0 {
-        let t5884 = t3729 * t5634 + t1079 * t5851 + (t1255 * t5604 + t1275 * t5592);
-        -t5884
-    } else {
-        0.0
-    };
-    let t5887 = t1055 * (t5886 + (x[13] * t5852 + x[14] * t5862)) + t109 * t5862;
-    out[87] = t5887 + t127 * t5852;
-    let t5888 = if t3121 != 0.0 { 0.0 } else { t5778 };
-    let t5889 = t3171 * t3325 + t3172 * t5745 + t3092 * t5746 + t5888;
-    let t5890 = if t3129 != 0.0 { t5889 } else { 0.0 };
-    let t5891 = t3131 * t5890;
-    let t5892 = if t3129 != 0.0 { 0.0 } else { t5889 };
-    let t5893 = t3131 * t5892;
-    let t5894 = t5891 - t5893;
-    let t5895 = if t3121 != 0.0 { 0.0 } else { t5782 };
-    let t5896 = t3323 + t3172 * t5735 + (t3327 + t3096 * t5746) + t5895;
-    let t5897 = if t3129 != 0.0 { t5896 } else { 0.0 };
-    let t5898 = t3131 * t5897;
-    let t5899 = if t3129 != 0.0 { 0.0 } else { t5896 };
-    let t5900 = t3131 * t5899;
-    let t5901 = t5898 - t5900;
-    let t5903 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3093 * t5894 + t3097 * t5901) };
-    let t5906 = if t3238 != 0.0 {
-        0.0
-    } else {
-        let t5904 = t3139 * t5892 + t3137 * t5890 + t3169 * t5899 + t3167 * t5897;
-        t3237 * t5904
-    };
-    let t5907 = t5903 + t5906;
-    let t5908 = t3093 * t5907;
-    let t5909 = t3095 * t5774;
-    let t5910 = t5909 + (t3388 * t5658 + t3144 * t5769 + t5909);
-    let t5911 = t4859 + (t3134 * t5894 + 4.0 * -t5910 + t3104 * t5898);
-    let t5912 = t3112 * t5789;
-    let t5913 = t5912 + (t3420 * t5651 + t3125 * t5784 + t5912);
-    let t5915 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t5758 } } else { 0.0 };
-    let t5917 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t5768 } } else { 0.0 };
-    let t5921 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t5919 = if t3090 != 0.0 {
-            0.0
-        } else {
-            t3211 * (t3085 * t5915 + t3084 * t5917)
-        };
-        t3214 * t5919
-    };
-    let t5922 = t3084 * t5921;
-    out[88] = t5908 + (t5911 + p[134] * -t5913 + t5908)
-        - (t5922 + (t3147 * t5917 + t5922) + t3104 * -t5900);
-    let t5923 = t3097 * t5907;
-    let t5924 = t3104 * (-t5893 - t5891) + 4.0 * -t5776 + t3134 * t5901;
-    let t5925 = t3085 * t5921;
-    out[89] = t5923 + (t3412 + t5924 + p[134] * -t5791 + t5923)
-        - (t5925 + (t3147 * t5915 + t5925));
-    out[90] = -(t3141 * t5746 - t5745 + t5910 + t5913);
-    out[91] = -t5792;
-    let t5926 = p[149] * p[168];
-    let t5927 = p[169] * t5926;
-    let t5928 = if t5927 != 0.0 { 0.0 } else { p[190] };
-    let t5929 = if t5926 != 0.0 { 0.0 } else { p[183] };
-    let t5931 = if p[169] != 0.0 {
-        if t5926 != 0.0 { p[183] } else { 0.0 }
-    } else {
-        0.0
-    };
-    let t5932 = t5928 + x[21] * t5929 + t5931;
-    let t5933 = -t5932 - t5932;
-    out[92] = t5933;
-    out[103] = t5933;
-    let t5934 = if p[15] != 0.0 { t381 } else { 0.0 };
-    out[93] = t5934 * t81;
-    let t5935 = if t3152 != 0.0 { t3714 } else { 0.0 };
-    out[94] = t5935 * t3156;
-    let t5936 = if t2553 != 0.0 { t3719 } else { 0.0 };
-    out[95] = t5936 * t2557;
-    let t5937 = if t1802 != 0.0 { t3724 } else { 0.0 };
-    out[96] = t5937 * t1806;
-    let t5938 = if t1051 != 0.0 { t3729 } else { 0.0 };
-    out[97] = t5938 * t1055;
-    out[98] = t3594 + t5929 * -(x[13] + x[13]);
-    let t5939 = if t3110 != 0.0 { t3161 } else { 0.0 };
-    let t5940 = if t3121 != 0.0 { 0.0 } else { t5939 };
-    let t5941 = if t3129 != 0.0 { t5940 } else { 0.0 };
-    let t5942 = t3131 * t5941;
-    let t5943 = if t3129 != 0.0 { 0.0 } else { t5940 };
-    let t5944 = t3131 * t5943;
-    let t5945 = t5942 - t5944;
-    let t5947 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3097 * t5945) };
-    let t5949 = if t3238 != 0.0 { 0.0 } else { t3237 * (t3169 * t5943 + t3167 * t5941) };
-    let t5950 = t5947 + t5949;
-    let t5951 = t3093 * t5950;
-    let t5952 = if t3110 != 0.0 { 0.0 } else { t3161 };
-    let t5953 = -t5952;
-    let t5954 = if t3103 != 0.0 { t5953 } else { 0.0 };
-    let t5958 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t5956 = if t3255 != 0.0 { 0.0 } else { t3254 * (t3095 * t5954) };
-        t3217 * t5956
-    };
-    let t5959 = t3095 * t5958;
-    let t5960 = t5959 + (t3144 * t5954 + t5959);
-    let t5961 = if t3121 != 0.0 { t5939 } else { 0.0 };
-    let t5962 = -t5961;
-    let t5966 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t5964 = if t3226 != 0.0 { 0.0 } else { t3225 * (t3112 * t5962) };
-        t3227 * t5964
-    };
-    let t5967 = t3112 * t5966;
-    let t5968 = t5967 + (t3125 * t5962 + t5967);
-    let t5969 = 4.0 * -t5960 + t3104 * t5942 + p[134] * -t5968;
-    let t5971 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t5953 } } else { 0.0 };
-    let t5975 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t5973 = if t3090 != 0.0 { 0.0 } else { t3211 * (t3084 * t5971) };
-        t3214 * t5973
-    };
-    let t5976 = t3084 * t5975;
-    out[99] = t5951 + (t5969 + t5951)
-        - (t5976 + (t3147 * t5971 + t5976) + t3104 * -t5944);
-    let t5977 = t3097 * t5950;
-    let t5978 = t3099 * t5958;
-    let t5979 = t5978 + t5978;
-    let t5980 = t3114 * t5966;
-    let t5981 = t5980 + t5980;
-    let t5982 = 4.0 * -t5979 + t3134 * t5945 + p[134] * -t5981;
-    let t5983 = t3085 * t5975;
-    out[100] = t5977 + (t5982 + t5977) - (t5983 + t5983);
-    out[101] = -(t5960 + t5968);
-    out[102] = -(t5979 + t5981);
-    let t5984 = if p[15] != 0.0 { t95 } else { 0.0 };
-    out[104] = t5984 * t81;
-    let t5985 = if t3152 != 0.0 { t3151 } else { 0.0 };
-    out[105] = t5985 * t3156;
-    let t5986 = if t2553 != 0.0 { t2757 } else { 0.0 };
-    out[106] = t5986 * t2557;
-    let t5987 = if t1802 != 0.0 { t2006 } else { 0.0 };
-    out[107] = t5987 * t1806;
-    let t5988 = if t1051 != 0.0 { t1255 } else { 0.0 };
-    out[108] = t5988 * t1055;
-    out[109] = t3600 + t5929 * -(x[14] + x[14]);
-    let t5989 = if t3110 != 0.0 { t3160 } else { 0.0 };
-    let t5990 = if t3121 != 0.0 { 0.0 } else { t5989 };
-    let t5991 = if t3129 != 0.0 { t5990 } else { 0.0 };
-    let t5992 = t3131 * t5991;
-    let t5993 = if t3129 != 0.0 { 0.0 } else { t5990 };
-    let t5994 = t3131 * t5993;
-    let t5995 = t5992 - t5994;
-    let t5997 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3093 * t5995) };
-    let t5999 = if t3238 != 0.0 { 0.0 } else { t3237 * (t3139 * t5993 + t3137 * t5991) };
-    let t6000 = t5997 + t5999;
-    let t6001 = t3093 * t6000;
-    let t6002 = if t3110 != 0.0 { 0.0 } else { t3160 };
-    let t6003 = if t3103 != 0.0 { t6002 } else { 0.0 };
-    let t6007 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6005 = if t3255 != 0.0 { 0.0 } else { t3254 * (t3099 * t6003) };
-        t3217 * t6005
-    };
-    let t6008 = t3095 * t6007;
-    let t6009 = t6008 + t6008;
-    let t6010 = if t3121 != 0.0 { t5989 } else { 0.0 };
-    let t6014 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6012 = if t3226 != 0.0 { 0.0 } else { t3225 * (t3114 * t6010) };
-        t3227 * t6012
-    };
-    let t6015 = t3112 * t6014;
-    let t6016 = t6015 + t6015;
-    let t6017 = t3134 * t5995 + 4.0 * -t6009 + p[134] * -t6016;
-    let t6019 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t6002 } } else { 0.0 };
-    let t6023 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t6021 = if t3090 != 0.0 { 0.0 } else { t3211 * (t3085 * t6019) };
-        t3214 * t6021
-    };
-    let t6024 = t3084 * t6023;
-    out[110] = t6001 + (t6017 + t6001) - (t6024 + t6024);
-    let t6025 = t3097 * t6000;
-    let t6026 = t3099 * t6007;
-    let t6027 = t6026 + (t3144 * t6003 + t6026);
-    let t6028 = t3114 * t6014;
-    let t6029 = t6028 + (t3125 * t6010 + t6028);
-    let t6030 = t3104 * (-t5994 - t5992) + 4.0 * -t6027 + p[134] * -t6029;
-    let t6031 = t3085 * t6023;
-    out[111] = t6025 + (t6030 + t6025) - (t6031 + (t3147 * t6019 + t6031));
-    out[112] = -(t6009 + t6016);
-    out[113] = -(t6027 + t6029);
-    let t6032: f64 = if p[15] != 0.0 { 1.0 } else { 0.0 };
-    out[114] = t6032 * t81;
-    let t6033: f64 = if t3152 != 0.0 { 1.0 } else { 0.0 };
-    out[115] = t6033 * t3156;
-    let t6034 = p[149] * p[170];
-    out[116] = if t6034 != 0.0 { 0.0 } else { p[184] };
-    let t6035 = if t3152 != 0.0 { t3156 } else { 0.0 };
-    let t6036 = p[136] * (t3193 * t6035);
-    let t6037 = if t3110 != 0.0 { t6036 } else { 0.0 };
-    let t6038 = if t3121 != 0.0 { 0.0 } else { t6037 };
-    let t6039 = -t6035;
-    let t6040 = p[136] * (t3151 * t6039);
-    let t6041 = if t3110 != 0.0 { t6040 } else { 0.0 };
-    let t6042 = if t3121 != 0.0 { 0.0 } else { t6041 };
-    let t6043 = t3171 * t6042 + t3141 * t6038;
-    let t6045 = if t3152 != 0.0 { x[14] * t3156 - p[176] } else { 0.0 };
-    let t6046 = t3177 * t6039 + t6045;
-    let t6047 = if t3110 != 0.0 { t6046 } else { 0.0 };
-    let t6048 = if t3121 != 0.0 { 0.0 } else { t6047 };
-    let t6049 = t3172 * t6038 + t3092 * t6043 + t6048;
-    let t6050 = if t3129 != 0.0 { t6049 } else { 0.0 };
-    let t6051 = t3131 * t6050;
-    let t6052 = if t3129 != 0.0 { 0.0 } else { t6049 };
-    let t6053 = t3131 * t6052;
-    let t6054 = t6051 - t6053;
-    let t6056 = if t3152 != 0.0 { x[13] * t3156 - p[175] } else { 0.0 };
-    let t6057 = -(t3201 * t6039 + t6056);
-    let t6058 = if t3110 != 0.0 { t6057 } else { 0.0 };
-    let t6059 = if t3121 != 0.0 { 0.0 } else { t6058 };
-    let t6060 = t3172 * t6042 + t3096 * t6043 + t6059;
-    let t6061 = if t3129 != 0.0 { t6060 } else { 0.0 };
-    let t6062 = t3131 * t6061;
-    let t6063 = if t3129 != 0.0 { 0.0 } else { t6060 };
-    let t6064 = t3131 * t6063;
-    let t6065 = t6062 - t6064;
-    let t6067 = if t3243 != 0.0 { 0.0 } else { t3242 * (t3093 * t6054 + t3097 * t6065) };
-    let t6070 = if t3238 != 0.0 {
-        0.0
-    } else {
-        let t6068 = t3139 * t6052 + t3137 * t6050 + t3169 * t6063 + t3167 * t6061;
-        t3237 * t6068
-    };
-    let t6071 = t6067 + t6070;
-    let t6072 = t3093 * t6071;
-    let t6073 = if t3110 != 0.0 { 0.0 } else { t6040 };
-    let t6074 = if t3110 != 0.0 { 0.0 } else { t6046 };
-    let t6075 = t3105 * t6073 + t6074;
-    let t6076 = if t3103 != 0.0 { t6075 } else { 0.0 };
-    let t6077 = if t3110 != 0.0 { 0.0 } else { t6036 };
-    let t6078 = if t3110 != 0.0 { 0.0 } else { t6057 };
-    let t6079 = t3105 * t6077 - t6078;
-    let t6080 = if t3103 != 0.0 { t6079 } else { 0.0 };
-    let t6084 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6082 = if t3255 != 0.0 {
-            0.0
-        } else {
-            t3254 * (t3099 * t6076 + t3095 * t6080)
-        };
-        t3217 * (t6082 - (t3150 * t6073 + t3191 * t6077))
-    };
-    let t6085 = t3095 * t6084;
-    let t6086 = t6085 + (t3144 * t6080 + t6085);
-    let t6087 = if t3121 != 0.0 { t6041 } else { 0.0 };
-    let t6088 = if t3121 != 0.0 { t6047 } else { 0.0 };
-    let t6089 = t3164 * t6087 + t6088;
-    let t6090 = if t3121 != 0.0 { t6037 } else { 0.0 };
-    let t6091 = if t3121 != 0.0 { t6058 } else { 0.0 };
-    let t6092 = t3164 * t6090 - t6091;
-    let t6096 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6094 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (t3114 * t6089 + t3112 * t6092)
-        };
-        t3227 * (t6094 - (t3126 * t6087 + t3185 * t6090))
-    };
-    let t6097 = t3112 * t6096;
-    let t6098 = t6097 + (t3125 * t6092 + t6097);
-    let t6099 = t3134 * t6054 + 4.0 * -t6086 + t3104 * t6062 + p[134] * -t6098;
-    let t6101 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t6075 } } else { 0.0 };
-    let t6103 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t6079 } } else { 0.0 };
-    let t6107 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t6105 = if t3090 != 0.0 {
-            0.0
-        } else {
-            t3211 * (t3085 * t6101 + t3084 * t6103)
-        };
-        t3214 * t6105
-    };
-    let t6108 = t3084 * t6107;
-    out[117] = t6072 + (t6099 + t6072)
-        - (t6108 + (t3147 * t6103 + t6108) + t3104 * -t6064);
-    let t6109 = t3097 * t6071;
-    let t6110 = t3099 * t6084;
-    let t6111 = t6110 + (t3144 * t6076 + t6110);
-    let t6112 = t3104 * (-t6053 - t6051) + 4.0 * -t6111 + t3134 * t6065;
-    let t6113 = t3114 * t6096;
-    let t6114 = t6113 + (t3125 * t6089 + t6113);
-    let t6115 = t3085 * t6107;
-    out[118] = t6109 + (t6112 + p[134] * -t6114 + t6109)
-        - (t6115 + (t3147 * t6101 + t6115));
-    out[119] = -(t3141 * t6043 - t6038 + t6086 + t6098);
-    out[120] = -(t3171 * t6043 - t6042 + t6111 + t6114);
-    let t6116 = t3093 + t3093;
-    let t6117 = if t3238 != 0.0 { 0.0 } else { t6116 };
-    let t6118 = t3237 * t6117;
-    let t6119 = if t3243 != 0.0 { 0.0 } else { t6116 };
-    let t6120 = t3242 * t6119;
-    let t6121 = t3134 + t3093 * t6120;
-    let t6123 = -t6121;
-    let t6125 = if t3129 != 0.0 {
-        t3137 * t6118 + t3131 * t6121
-    } else {
-        t3139 * t6118 + t3131 * t6123
-    };
-    let t6126 = t3097 * t6120;
-    let t6127 = t3104 + t6126;
-    let t6129 = t3104 - t6126;
-    let t6131 = if t3129 != 0.0 {
-        t3167 * t6118 + t3131 * t6127
-    } else {
-        t3169 * t6118 + t3131 * t6129
-    };
-    let t6132 = t3092 * t6125 + t3096 * t6131;
-    let t6133 = t3125 * t168;
-    let t6136 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6134 = t3112 * t168;
-        t6134 + t6134
-    };
-    let t6137 = t3227 * t6136;
-    let t6138 = if t3226 != 0.0 { 0.0 } else { t6137 };
-    let t6139 = t3225 * t6138;
-    let t6140 = t6133 + t3112 * t6139;
-    let t6143 = t3144 * -4.0;
-    let t6146 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6144 = t3095 * -4.0;
-        t6144 + t6144
-    };
-    let t6147 = t3217 * t6146;
-    let t6148 = if t3255 != 0.0 { 0.0 } else { t6147 };
-    let t6149 = t3254 * t6148;
-    let t6151 = if t3087 != 0.0 { 0.0 } else { t6116 };
-    let t6152 = t3214 * t6151;
-    let t6153 = if t3090 != 0.0 { 0.0 } else { t6152 };
-    let t6154 = t3211 * t6153;
-    let t6157 = if t3103 != 0.0 {
-        t6143 + t3095 * t6149
-    } else {
-        if t3091 != 0.0 { t3084 * t6154 - t3147 } else { 0.0 }
-    };
-    let t6159 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t6140 } else { t6131 }
-    } else {
-        -t6157
-    };
-    let t6160 = p[136] * (t3160 * t6159);
-    let t6161 = if t3110 != 0.0 { t6160 } else { 0.0 };
-    let t6162 = if t3121 != 0.0 { 0.0 } else { t6161 };
-    let t6163 = t3114 * t6139;
-    let t6168 = if t3103 != 0.0 {
-        t3099 * t6149
-    } else {
-        if t3091 != 0.0 { t3085 * t6154 } else { 0.0 }
-    };
-    let t6169 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t6163 } else { t6125 }
-    } else {
-        t6168
-    };
-    let t6170 = p[136] * (t3161 * t6169);
-    let t6171 = if t3110 != 0.0 { t6170 } else { 0.0 };
-    let t6172 = if t3121 != 0.0 { 0.0 } else { t6171 };
-    let t6173 = t3322 * t6131 + t3171 * t6172 + (t3325 * t6125 + t3141 * t6162);
-    let t6174 = -t6137;
-    let t6178 = -t6147;
-    let t6180 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t6163 + t3126 * t6174
-        } else {
-            t3172 * t6131 + t3171 * t6132
-        }
-    } else {
-        t3105 * t6168 + t3150 * t6178
-    };
-    let t6181 = t3161 * (p[136] * t6180);
-    let t6182 = if t3110 != 0.0 { t6181 } else { 0.0 };
-    let t6183 = if t3121 != 0.0 { 0.0 } else { t6182 };
-    let t6184 = t3325 * t6132 + t3172 * t6162 + t3092 * t6173 + t6183;
-    let t6185 = if t3129 != 0.0 { t6184 } else { 0.0 };
-    let t6186 = t3348 * t6118 + t3131 * t6185;
-    let t6187 = if t3129 != 0.0 { 0.0 } else { t6184 };
-    let t6188 = t3346 * t6118 + t3131 * t6187;
-    let t6189 = t6186 - t6188;
-    let t6194 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t6140 + t3185 * t6174
-        } else {
-            t3172 * t6125 + t3141 * t6132
-        }
-    } else {
-        t3105 * t6157 + t3191 * t6178
-    };
-    let t6195 = -(t3161 * (p[136] * t6194));
-    let t6196 = if t3110 != 0.0 { t6195 } else { 0.0 };
-    let t6197 = if t3121 != 0.0 { 0.0 } else { t6196 };
-    let t6198 = t3322 * t6132 + t3172 * t6172 + t3096 * t6173 + t6197;
-    let t6199 = if t3129 != 0.0 { t6198 } else { 0.0 };
-    let t6200 = t3358 * t6118 + t3131 * t6199;
-    let t6201 = if t3129 != 0.0 { 0.0 } else { t6198 };
-    let t6202 = t3331 * t6118 + t3131 * t6201;
-    let t6203 = t6200 - t6202;
-    let t6205 = if t3243 != 0.0 {
-        0.0
-    } else {
-        t3242 * (t3362 + t3093 * t6189 + t3097 * t6203) + t3366 * (t6120 * t3367)
-    };
-    let t6209 = if t3238 != 0.0 {
-        0.0
-    } else {
-        let t6206 = t3346 * t6123 + t3139 * t6187 + (t3348 * t6121 + t3137 * t6185);
-        let t6207 = t6206 + (t3331 * t6129 + t3169 * t6201)
-            + (t3358 * t6127 + t3167 * t6199);
-        t3237 * t6207 + t3372 * -(t3131 * t6118 + t6117 * t3373)
-    };
-    let t6210 = t6205 + t6209;
-    let t6211 = t3385 + t3093 * t6210;
-    let t6212 = t3394 * -4.0;
-    let t6213 = if t3110 != 0.0 { 0.0 } else { t6170 };
-    let t6214 = if t3110 != 0.0 { 0.0 } else { t6181 };
-    let t6215 = t3163 * t6178 + t3105 * t6213 + t6214;
-    let t6216 = if t3103 != 0.0 { t6215 } else { 0.0 };
-    let t6217 = if t3110 != 0.0 { 0.0 } else { t6160 };
-    let t6218 = if t3110 != 0.0 { 0.0 } else { t6195 };
-    let t6219 = t3195 * t6178 + t3105 * t6217 - t6218;
-    let t6220 = if t3103 != 0.0 { t6219 } else { 0.0 };
-    let t6225 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6222 = if t3255 != 0.0 {
-            0.0
-        } else {
-            t3254 * (t3099 * t6216 + (t3388 * -4.0 + t3095 * t6220))
-                + t3389 * -(t3144 * t6149 + t6148 * t3398)
-        };
-        let t6223 = t3163 * t6168 + t3150 * t6213 + (t3195 * t6157 + t3191 * t6217);
-        t3217 * (t6222 - t6223) + t3392 * (t6147 * t3402)
-    };
-    let t6226 = t6212 + t3095 * t6225;
-    let t6227 = t6226 + (t3388 * t6149 + t3144 * t6220 + t6226);
-    let t6228 = t3362 * t6120 + t3134 * t6189 + 4.0 * -t6227 + t3104 * t6200;
-    let t6229 = t3412 * t168;
-    let t6230 = t3426 * t168;
-    let t6231 = if t3121 != 0.0 { t6171 } else { 0.0 };
-    let t6232 = if t3121 != 0.0 { t6182 } else { 0.0 };
-    let t6233 = t3414 * t6174 + t3164 * t6231 + t6232;
-    let t6234 = if t3121 != 0.0 { t6161 } else { 0.0 };
-    let t6235 = if t3121 != 0.0 { t6196 } else { 0.0 };
-    let t6236 = t3415 * t6174 + t3164 * t6234 - t6235;
-    let t6241 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6238 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (t3114 * t6233 + (t3420 * t168 + t3112 * t6236))
-                + t3421 * -(t3125 * t6139 + t6138 * t3434)
-        };
-        let t6239 = t3414 * t6163 + t3126 * t6231 + (t3415 * t6140 + t3185 * t6234);
-        t3227 * (t6238 - t6239) + t3424 * (t6137 * t3438)
-    };
-    let t6242 = t6230 + t3112 * t6241;
-    let t6243 = t3412 + (t6242 + (t3420 * t6139 + t3125 * t6236 + t6242));
-    let t6245 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t6215 } } else { 0.0 };
-    let t6247 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t6219 } } else { 0.0 };
-    let t6251 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t6249 = if t3090 != 0.0 {
-            0.0
-        } else {
-            t3211 * (t3085 * t6245 + (t3084 * t6247 - t3208))
-                + t3209 * -(t3147 * t6154 + t6153 * t3314)
-        };
-        t3214 * t6249 + t3213 * (t6152 * t3317)
-    };
-    let t6252 = t3084 * t6251 - t3216;
-    let t6253 = t6252 + (t3208 * t6154 + t3147 * t6247 + t6252) + t3104 * -t6202;
-    out[121] = t6211 + (t6228 + t6229 + p[134] * -t6243 + t6211) - t6253;
-    let t6254 = t3097 * t6210;
-    let t6255 = t3099 * t6225;
-    let t6256 = t6255 + (t3387 * t6149 + t3144 * t6216 + t6255);
-    let t6257 = t3104 * (-t6188 - t6186) + 4.0 * -t6256
-        + (t3365 * t6120 + t3134 * t6203);
-    let t6258 = t3114 * t6241;
-    let t6259 = t6258 + (t4859 + (t3417 * t6139 + t3125 * t6233) + t6258);
-    let t6260 = t6254 + (t6257 + t3675 * t168 + p[134] * -t6259 + t6254);
-    let t6261 = t3085 * t6251;
-    out[122] = t6260 - (t6261 + (t3184 * t6154 + t3147 * t6245 + t6261));
-    out[123] = -(t3327 * t6125 + t3141 * t6173 - t6162 + t6227 + t6243);
-    out[124] = -(t3327 * t6131 + t3171 * t6173 - t6172 + t6256 + t6259);
-    let t6262 = t3097 + t3097;
-    let t6263 = if t3238 != 0.0 { 0.0 } else { t6262 };
-    let t6264 = t3237 * t6263;
-    let t6265 = if t3243 != 0.0 { 0.0 } else { t6262 };
-    let t6266 = t3242 * t6265;
-    let t6267 = t3093 * t6266;
-    let t6268 = t6267 - t3104;
-    let t6270 = -(t3104 + t6267);
-    let t6272 = if t3129 != 0.0 {
-        t3137 * t6264 + t3131 * t6268
-    } else {
-        t3139 * t6264 + t3131 * t6270
-    };
-    let t6273 = t3134 + t3097 * t6266;
-    let t6275 = -t6273;
-    let t6277 = if t3129 != 0.0 {
-        t3167 * t6264 + t3131 * t6273
-    } else {
-        t3169 * t6264 + t3131 * t6275
-    };
-    let t6278 = t3092 * t6272 + t3096 * t6277;
-    let t6281 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6279 = t3114 * t168;
-        t6279 + t6279
-    };
-    let t6282 = t3227 * t6281;
-    let t6283 = if t3226 != 0.0 { 0.0 } else { t6282 };
-    let t6284 = t3225 * t6283;
-    let t6285 = t3112 * t6284;
-    let t6290 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6288 = t3099 * -4.0;
-        t6288 + t6288
-    };
-    let t6291 = t3217 * t6290;
-    let t6292 = if t3255 != 0.0 { 0.0 } else { t6291 };
-    let t6293 = t3254 * t6292;
-    let t6295 = if t3087 != 0.0 { 0.0 } else { t6262 };
-    let t6296 = t3214 * t6295;
-    let t6297 = if t3090 != 0.0 { 0.0 } else { t6296 };
-    let t6298 = t3211 * t6297;
-    let t6301 = if t3103 != 0.0 {
-        t3095 * t6293
-    } else {
-        if t3091 != 0.0 { t3084 * t6298 } else { 0.0 }
-    };
-    let t6303 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t6285 } else { t6277 }
-    } else {
-        -t6301
-    };
-    let t6304 = p[136] * (t3160 * t6303);
-    let t6305 = if t3110 != 0.0 { t6304 } else { 0.0 };
-    let t6306 = if t3121 != 0.0 { 0.0 } else { t6305 };
-    let t6307 = t6133 + t3114 * t6284;
-    let t6312 = if t3103 != 0.0 {
-        t6143 + t3099 * t6293
-    } else {
-        if t3091 != 0.0 { t3085 * t6298 - t3147 } else { 0.0 }
-    };
-    let t6313 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t6307 } else { t6272 }
-    } else {
-        t6312
-    };
-    let t6314 = p[136] * (t3161 * t6313);
-    let t6315 = if t3110 != 0.0 { t6314 } else { 0.0 };
-    let t6316 = if t3121 != 0.0 { 0.0 } else { t6315 };
-    let t6317 = t3322 * t6277 + t3171 * t6316 + (t3325 * t6272 + t3141 * t6306);
-    let t6318 = -t6282;
-    let t6322 = -t6291;
-    let t6324 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t6307 + t3126 * t6318
-        } else {
-            t3172 * t6277 + t3171 * t6278
-        }
-    } else {
-        t3105 * t6312 + t3150 * t6322
-    };
-    let t6325 = t3161 * (p[136] * t6324);
-    let t6326 = if t3110 != 0.0 { t6325 } else { 0.0 };
-    let t6327 = if t3121 != 0.0 { 0.0 } else { t6326 };
-    let t6328 = t3325 * t6278 + t3172 * t6306 + t3092 * t6317 + t6327;
-    let t6329 = if t3129 != 0.0 { t6328 } else { 0.0 };
-    let t6330 = t3348 * t6264 + t3131 * t6329;
-    let t6331 = if t3129 != 0.0 { 0.0 } else { t6328 };
-    let t6332 = t3346 * t6264 + t3131 * t6331;
-    let t6337 = if t3110 != 0.0 {
-        if t3121 != 0.0 {
-            t3164 * t6285 + t3185 * t6318
-        } else {
-            t3172 * t6272 + t3141 * t6278
-        }
-    } else {
-        t3105 * t6301 + t3191 * t6322
-    };
-    let t6338 = -(t3161 * (p[136] * t6337));
-    let t6339 = if t3110 != 0.0 { t6338 } else { 0.0 };
-    let t6340 = if t3121 != 0.0 { 0.0 } else { t6339 };
-    let t6341 = t3322 * t6278 + t3172 * t6316 + t3096 * t6317 + t6340;
-    let t6342 = if t3129 != 0.0 { t6341 } else { 0.0 };
-    let t6343 = if t3129 != 0.0 { 0.0 } else { t6341 };
-    let t6344 = t3358 * t6264 + t3131 * t6342 - (t3331 * t6264 + t3131 * t6343);
-    let t6346 = if t3243 != 0.0 {
-        0.0
-    } else {
-        t3242 * (t3093 * (t6330 - t6332) + (t3365 + t3097 * t6344))
-            + t3366 * (t6266 * t3367)
-    };
-    let t6350 = if t3238 != 0.0 {
-        0.0
-    } else {
-        let t6347 = t3346 * t6270 + t3139 * t6331 + (t3348 * t6268 + t3137 * t6329);
-        let t6348 = t6347 + (t3331 * t6275 + t3169 * t6343)
-            + (t3358 * t6273 + t3167 * t6342);
-        t3237 * t6348 + t3372 * -(t3131 * t6264 + t6263 * t3373)
-    };
-    let t6351 = t3385 + t3097 * (t6346 + t6350);
-    let t6352 = if t3110 != 0.0 { 0.0 } else { t6314 };
-    let t6353 = if t3110 != 0.0 { 0.0 } else { t6325 };
-    let t6354 = t3163 * t6322 + t3105 * t6352 + t6353;
-    let t6355 = if t3103 != 0.0 { t6354 } else { 0.0 };
-    let t6356 = if t3110 != 0.0 { 0.0 } else { t6304 };
-    let t6357 = if t3110 != 0.0 { 0.0 } else { t6338 };
-    let t6358 = t3195 * t6322 + t3105 * t6356 - t6357;
-    let t6359 = if t3103 != 0.0 { t6358 } else { 0.0 };
-    let t6364 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6361 = if t3255 != 0.0 {
-            0.0
-        } else {
-            t3254 * (t3387 * -4.0 + t3099 * t6355 + t3095 * t6359)
-                + t3389 * -(t3144 * t6293 + t6292 * t3398)
-        };
-        let t6362 = t3163 * t6312 + t3150 * t6352 + (t3195 * t6301 + t3191 * t6356);
-        t3217 * (t6361 - t6362) + t3392 * (t6291 * t3402)
-    };
-    let t6365 = t6212 + t3099 * t6364;
-    let t6366 = t6365 + (t3387 * t6293 + t3144 * t6355 + t6365);
-    let t6367 = t3104 * (-t6332 - t6330) + 4.0 * -t6366
-        + (t3365 * t6266 + t3134 * t6344);
-    let t6368 = if t3121 != 0.0 { t6315 } else { 0.0 };
-    let t6369 = if t3121 != 0.0 { t6326 } else { 0.0 };
-    let t6370 = t3414 * t6318 + t3164 * t6368 + t6369;
-    let t6371 = if t3121 != 0.0 { t6305 } else { 0.0 };
-    let t6372 = if t3121 != 0.0 { t6339 } else { 0.0 };
-    let t6373 = t3415 * t6318 + t3164 * t6371 - t6372;
-    let t6378 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6375 = if t3226 != 0.0 {
-            0.0
-        } else {
-            t3225 * (t3417 * t168 + t3114 * t6370 + t3112 * t6373)
-                + t3421 * -(t3125 * t6284 + t6283 * t3434)
-        };
-        let t6376 = t3414 * t6307 + t3126 * t6368 + (t3415 * t6285 + t3185 * t6371);
-        t3227 * (t6375 - t6376) + t3424 * (t6282 * t3438)
-    };
-    let t6379 = t6230 + t3114 * t6378;
-    let t6380 = t3412 + (t6379 + (t3417 * t6284 + t3125 * t6370 + t6379));
-    let t6382 = if t3091 != 0.0 { if t3103 != 0.0 { 0.0 } else { t6354 } } else { 0.0 };
-    let t6388 = if t3087 != 0.0 {
-        0.0
-    } else {
-        let t6386 = if t3090 != 0.0 {
-            0.0
-        } else {
-            let t6384 = if t3091 != 0.0 {
-                if t3103 != 0.0 { 0.0 } else { t6358 }
-            } else {
-                0.0
-            };
-            t3211 * (t3085 * t6382 - t3184 + t3084 * t6384)
-                + t3209 * -(t3147 * t6298 + t6297 * t3314)
-        };
-        t3214 * t6386 + t3213 * (t6296 * t3317)
-    };
-    let t6389 = t3085 * t6388 - t3216;
-    out[125] = t6351 + (t6367 + t6229 + p[134] * -t6380 + t6351)
-        - (t6389 + (t3184 * t6298 + t3147 * t6382 + t6389));
-    let t6390 = t3095 * t6364;
-    let t6391 = t3327 * t6272 + t3141 * t6317 - t6306
-        + (t6390 + (t3388 * t6293 + t3144 * t6359 + t6390));
-    let t6392 = t3112 * t6378;
-    let t6393 = t6391 + (t6392 + (t3675 + (t3420 * t6284 + t3125 * t6373) + t6392));
-    out[126] = -t6393;
-    out[127] = -(t3327 * t6277 + t3171 * t6317 - t6316 + t6366 + t6380);
-    let t6396 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6394 = t3111 - t3092;
-        t6394 + t6394
-    };
-    let t6397 = t3227 * t6396;
-    w[0] = t6397;
-    let t6398 = if t3226 != 0.0 { 0.0 } else { t6397 };
-    w[1] = t6398;
-    let t6399 = t3225 * t6398;
-    w[2] = t6399;
-    let t6400 = t3114 * t6399;
-    w[3] = t6400;
-    let t6404 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6402 = t3094 - t3092;
-        t6402 + t6402
-    };
-    let t6405 = t3217 * t6404;
-    let t6406 = if t3255 != 0.0 { 0.0 } else { t6405 };
-    let t6407 = t3254 * t6406;
-    w[4] = t6407;
-    let t6409 = if t3103 != 0.0 { t3099 * t6407 } else { 0.0 };
-    let t6410 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t6400 } else { 0.0 }
-    } else {
-        t6409
-    };
-    let t6411 = p[136] * (t3161 * t6410);
-    let t6412 = if t3110 != 0.0 { t6411 } else { 0.0 };
-    let t6413 = if t3121 != 0.0 { 0.0 } else { t6412 };
-    w[5] = t6413;
-    let t6414 = t3112 * t6399;
-    let t6418 = if t3103 != 0.0 { t3095 * t6407 - t3144 } else { 0.0 };
-    let t6420 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3125 - t6414 } else { 0.0 }
-    } else {
-        -t6418
-    };
-    let t6421 = p[136] * (t3160 * t6420);
-    let t6422 = if t3110 != 0.0 { t6421 } else { 0.0 };
-    let t6423 = if t3121 != 0.0 { 0.0 } else { t6422 };
-    let t6424 = t3171 * t6413 + t3141 * t6423;
-    w[6] = t6424;
-    let t6425 = -t6405;
-    let t6426 = if t3110 != 0.0 { 0.0 } else { t6411 };
-    let t6427 = -t6397;
-    w[7] = t6427;
-    let t6429 = -t3141;
-    let t6433 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t6400 + t3126 * t6427 } else { t3171 * t6429 }
-    } else {
-        t3105 * t6409 + t3150 * t6425
-    };
-    let t6434 = t3161 * (p[136] * t6433);
-    let t6437 = if t3103 != 0.0 {
-        let t6435 = if t3110 != 0.0 { 0.0 } else { t6434 };
-        t3163 * t6425 + t3105 * t6426 + t6435
-    } else {
-        0.0
-    };
-    w[8] = t6437;
-    let t6438 = if t3110 != 0.0 { 0.0 } else { t6421 };
-    let t6439 = t6414 - t3125;
-    w[9] = t6439;
-    let t6444 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t6439 + t3185 * t6427 } else { 1.0 + t3141 * t6429 }
-    } else {
-        t3105 * t6418 + t3191 * t6425
-    };
-    let t6445 = -(t3161 * (p[136] * t6444));
-    let t6448 = if t3103 != 0.0 {
-        let t6446 = if t3110 != 0.0 { 0.0 } else { t6445 };
-        t3195 * t6425 + t3105 * t6438 - t6446
-    } else {
-        0.0
-    };
-    let t6453 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6450 = if t3255 != 0.0 {
-            0.0
-        } else {
-            t3254 * (t3099 * t6437 + (t3095 * t6448 - t3388))
-                + t3389 * -(t3144 * t6407 + t6406 * t3398)
-        };
-        let t6451 = t3163 * t6409 + t3150 * t6426 + (t3195 * t6418 + t3191 * t6438);
-        t3217 * (t6450 - t6451) + t3392 * (t6405 * t3402)
-    };
-    w[10] = t6453;
-    let t6454 = t3095 * t6453 - t3394;
-    let t6455 = t3141 * t6424 - t6423
-        + (t6454 + (t3388 * t6407 + t3144 * t6448 + t6454));
-    w[11] = t6455;
-    let t6456 = if t3121 != 0.0 { t6412 } else { 0.0 };
-    w[12] = t6456;
-    let t6458 = if t3121 != 0.0 { if t3110 != 0.0 { t6434 } else { 0.0 } } else { 0.0 };
-    let t6459 = t3414 * t6427 + t3164 * t6456 + t6458;
-    w[13] = t6459;
-    let t6460 = if t3121 != 0.0 { t6422 } else { 0.0 };
-    w[14] = t6460;
-    let t6462 = if t3121 != 0.0 { if t3110 != 0.0 { t6445 } else { 0.0 } } else { 0.0 };
-    w[15] = t6462;
+    let t5492 = t782 * (t5488 + t5491) - t4407;
+    let t5493 = t5492 + (t4392 * t1529 + t822 * t5481 + t1 * t5486 + t5492);
+    w[394] = t5493;
+    let t5494 = if t840 != 0.0 { t5441 } else { 0.0 };
+    w[397] = t5494;
+    let t5495 = if t840 != 0.0 { t5447 } else { 0.0 };
+    w[405] = t5495;
 }
-/// Part 7 of [`human_hess`] (its statements 4200..4246).
+/// Part 6 of [`human_jac_hess`] (its statements 3600..4200).
 #[inline(never)]
 #[allow(
     unused_variables,
@@ -21941,198 +22777,2991 @@ fn human_hess_part_6(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn human_hess_part_7(x: &[f64], p: &[f64], w: &mut [f64; 811], out: &mut [f64]) {
-    let t3095 = w[626];
-    let t3096 = w[627];
-    let t3098 = w[629];
-    let t3099 = w[630];
-    let t3103 = w[631];
-    let t3105 = w[633];
-    let t3110 = w[634];
-    let t3112 = w[636];
-    let t3113 = w[637];
-    let t3114 = w[638];
-    let t3121 = w[639];
-    let t3125 = w[640];
-    let t3126 = w[641];
-    let t3141 = w[647];
-    let t3144 = w[648];
-    let t3150 = w[650];
-    let t3160 = w[655];
-    let t3161 = w[656];
-    let t3163 = w[657];
-    let t3164 = w[658];
-    let t3171 = w[661];
-    let t3185 = w[665];
-    let t3191 = w[666];
-    let t3195 = w[668];
-    let t3217 = w[676];
-    let t3218 = w[677];
-    let t3225 = w[678];
-    let t3226 = w[679];
-    let t3227 = w[680];
-    let t3228 = w[681];
-    let t3254 = w[689];
-    let t3255 = w[690];
-    let t3387 = w[732];
-    let t3389 = w[734];
-    let t3392 = w[735];
-    let t3394 = w[736];
-    let t3398 = w[739];
-    let t3402 = w[740];
-    let t3414 = w[746];
-    let t3415 = w[747];
-    let t3417 = w[748];
-    let t3418 = w[749];
-    let t3419 = w[750];
-    let t3420 = w[751];
-    let t3421 = w[752];
-    let t3424 = w[753];
-    let t3426 = w[754];
-    let t3434 = w[757];
-    let t3438 = w[758];
-    let t6397 = w[0];
-    let t6398 = w[1];
-    let t6399 = w[2];
-    let t6400 = w[3];
-    let t6407 = w[4];
-    let t6413 = w[5];
-    let t6424 = w[6];
-    let t6427 = w[7];
-    let t6437 = w[8];
-    let t6439 = w[9];
-    let t6453 = w[10];
-    let t6455 = w[11];
-    let t6456 = w[12];
-    let t6459 = w[13];
-    let t6460 = w[14];
-    let t6462 = w[15];
-    let t6463 = t3415 * t6427 + t3164 * t6460 - t6462;
-    let t6468 = if t3228 != 0.0 {
+fn human_jac_hess_part_6(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t1 = w[1];
+    let t2 = w[2];
+    let t4 = w[3];
+    let t5 = w[4];
+    let t8 = w[5];
+    let t11 = w[8];
+    let t13 = w[10];
+    let t15 = w[12];
+    let t17 = w[14];
+    let t24 = w[15];
+    let t28 = w[18];
+    let t32 = w[22];
+    let t33 = w[23];
+    let t34 = w[24];
+    let t35 = w[25];
+    let t46 = w[30];
+    let t49 = w[31];
+    let t51 = w[32];
+    let t53 = w[34];
+    let t55 = w[36];
+    let t56 = w[37];
+    let t60 = w[41];
+    let t61 = w[42];
+    let t67 = w[45];
+    let t68 = w[46];
+    let t73 = w[49];
+    let t74 = w[50];
+    let t78 = w[52];
+    let t80 = w[54];
+    let t83 = w[57];
+    let t84 = w[58];
+    let t85 = w[59];
+    let t86 = w[60];
+    let t94 = w[64];
+    let t98 = w[66];
+    let t100 = w[68];
+    let t102 = w[70];
+    let t103 = w[71];
+    let t104 = w[72];
+    let t105 = w[73];
+    let t207 = w[130];
+    let t212 = w[133];
+    let t213 = w[134];
+    let t214 = w[135];
+    let t220 = w[138];
+    let t264 = w[165];
+    let t266 = w[166];
+    let t267 = w[167];
+    let t270 = w[168];
+    let t271 = w[169];
+    let t273 = w[171];
+    let t274 = w[172];
+    let t276 = w[174];
+    let t283 = w[175];
+    let t287 = w[178];
+    let t290 = w[181];
+    let t291 = w[182];
+    let t292 = w[183];
+    let t293 = w[184];
+    let t304 = w[189];
+    let t307 = w[190];
+    let t309 = w[191];
+    let t311 = w[193];
+    let t313 = w[195];
+    let t314 = w[196];
+    let t315 = w[197];
+    let t319 = w[201];
+    let t320 = w[202];
+    let t326 = w[205];
+    let t332 = w[209];
+    let t334 = w[211];
+    let t338 = w[213];
+    let t340 = w[215];
+    let t343 = w[218];
+    let t344 = w[219];
+    let t345 = w[220];
+    let t346 = w[221];
+    let t354 = w[225];
+    let t358 = w[227];
+    let t360 = w[229];
+    let t362 = w[231];
+    let t363 = w[232];
+    let t364 = w[233];
+    let t365 = w[234];
+    let t381 = w[243];
+    let t382 = w[244];
+    let t408 = w[247];
+    let t410 = w[248];
+    let t415 = w[249];
+    let t416 = w[250];
+    let t420 = w[252];
+    let t422 = w[254];
+    let t454 = w[260];
+    let t455 = w[261];
+    let t458 = w[262];
+    let t462 = w[263];
+    let t465 = w[265];
+    let t468 = w[267];
+    let t470 = w[269];
+    let t473 = w[272];
+    let t476 = w[274];
+    let t484 = w[276];
+    let t487 = w[277];
+    let t488 = w[278];
+    let t492 = w[279];
+    let t497 = w[280];
+    let t507 = w[284];
+    let t510 = w[285];
+    let t511 = w[286];
+    let t515 = w[287];
+    let t518 = w[288];
+    let t520 = w[290];
+    let t522 = w[292];
+    let t526 = w[293];
+    let t528 = w[294];
+    let t545 = w[295];
+    let t547 = w[296];
+    let t560 = w[299];
+    let t562 = w[301];
+    let t575 = w[311];
+    let t576 = w[312];
+    let t577 = w[313];
+    let t578 = w[314];
+    let t589 = w[319];
+    let t593 = w[321];
+    let t595 = w[323];
+    let t597 = w[325];
+    let t598 = w[326];
+    let t599 = w[327];
+    let t600 = w[328];
+    let t612 = w[333];
+    let t614 = w[335];
+    let t617 = w[338];
+    let t618 = w[339];
+    let t619 = w[340];
+    let t620 = w[341];
+    let t633 = w[347];
+    let t635 = w[349];
+    let t638 = w[352];
+    let t639 = w[353];
+    let t640 = w[354];
+    let t641 = w[355];
+    let t654 = w[361];
+    let t655 = w[362];
+    let t660 = w[365];
+    let t661 = w[366];
+    let t669 = w[371];
+    let t670 = w[372];
+    let t674 = w[375];
+    let t675 = w[376];
+    let t694 = w[383];
+    let t695 = w[384];
+    let t720 = w[391];
+    let t727 = w[395];
+    let t728 = w[396];
+    let t732 = w[399];
+    let t734 = w[401];
+    let t766 = w[408];
+    let t767 = w[409];
+    let t770 = w[410];
+    let t780 = w[246];
+    let t788 = w[387];
+    let t809 = w[406];
+    let t830 = w[421];
+    let t832 = w[423];
+    let t834 = w[425];
+    let t838 = w[426];
+    let t840 = w[427];
+    let t857 = w[428];
+    let t872 = w[432];
+    let t874 = w[434];
+    let t887 = w[444];
+    let t888 = w[445];
+    let t889 = w[446];
+    let t890 = w[447];
+    let t905 = w[454];
+    let t924 = w[466];
+    let t926 = w[468];
+    let t929 = w[471];
+    let t930 = w[472];
+    let t931 = w[473];
+    let t932 = w[474];
+    let t945 = w[480];
+    let t947 = w[482];
+    let t950 = w[485];
+    let t951 = w[486];
+    let t952 = w[487];
+    let t953 = w[488];
+    let t1032 = w[519];
+    let t1039 = w[521];
+    let t1078 = w[532];
+    let t1092 = w[539];
+    let t1100 = w[544];
+    let t1144 = w[560];
+    let t1146 = w[562];
+    let t1150 = w[563];
+    let t1152 = w[564];
+    let t1236 = w[603];
+    let t1238 = w[605];
+    let t1241 = w[608];
+    let t1242 = w[609];
+    let t1243 = w[610];
+    let t1244 = w[611];
+    let t1257 = w[617];
+    let t1259 = w[619];
+    let t1262 = w[622];
+    let t1263 = w[623];
+    let t1264 = w[624];
+    let t1265 = w[625];
+    let t1316 = w[653];
+    let t1319 = w[654];
+    let t1323 = w[655];
+    let t1324 = w[656];
+    let t1325 = w[657];
+    let t1326 = w[658];
+    let t1329 = w[660];
+    let t1330 = w[661];
+    let t1332 = w[662];
+    let t1334 = w[663];
+    let t1336 = w[664];
+    let t1338 = w[665];
+    let t1343 = w[666];
+    let t1344 = w[667];
+    let t1345 = w[668];
+    let t1348 = w[669];
+    let t1349 = w[670];
+    let t1350 = w[671];
+    let t1353 = w[672];
+    let t1355 = w[673];
+    let t1357 = w[675];
+    let t1361 = w[676];
+    let t1362 = w[677];
+    let t1363 = w[678];
+    let t1364 = w[679];
+    let t1367 = w[681];
+    let t1368 = w[682];
+    let t1370 = w[683];
+    let t1372 = w[684];
+    let t1374 = w[685];
+    let t1376 = w[686];
+    let t1381 = w[687];
+    let t1382 = w[688];
+    let t1383 = w[689];
+    let t1386 = w[690];
+    let t1387 = w[691];
+    let t1388 = w[692];
+    let t1391 = w[693];
+    let t1393 = w[694];
+    let t1395 = w[696];
+    let t1401 = w[699];
+    let t1406 = w[700];
+    let t1407 = w[701];
+    let t1408 = w[702];
+    let t1416 = w[704];
+    let t1417 = w[705];
+    let t1418 = w[706];
+    let t1424 = w[707];
+    let t1425 = w[708];
+    let t1426 = w[709];
+    let t1433 = w[711];
+    let t1434 = w[712];
+    let t1435 = w[713];
+    let t1443 = w[715];
+    let t1444 = w[716];
+    let t1446 = w[717];
+    let t1447 = w[718];
+    let t1453 = w[720];
+    let t1454 = w[721];
+    let t1456 = w[722];
+    let t1457 = w[723];
+    let t1467 = w[725];
+    let t1469 = w[727];
+    let t1474 = w[730];
+    let t1479 = w[731];
+    let t1480 = w[732];
+    let t1481 = w[733];
+    let t1499 = w[740];
+    let t1506 = w[742];
+    let t1507 = w[743];
+    let t1508 = w[744];
+    let t1542 = w[758];
+    let t1572 = w[771];
+    let t1581 = w[775];
+    let t1615 = w[789];
+    let t1618 = w[790];
+    let t1619 = w[791];
+    let t1620 = w[792];
+    let t1621 = w[793];
+    let t1626 = w[794];
+    let t1627 = w[795];
+    let t1628 = w[7];
+    let t1630 = w[20];
+    let t1632 = w[55];
+    let t1634 = w[79];
+    let t1637 = w[100];
+    let t1638 = w[103];
+    let t1639 = w[115];
+    let t1640 = w[127];
+    let t1645 = w[132];
+    let t1646 = w[140];
+    let t1647 = w[152];
+    let t1649 = w[161];
+    let t1651 = w[179];
+    let t1653 = w[210];
+    let t1656 = w[216];
+    let t1657 = w[240];
+    let t1658 = w[256];
+    let t1664 = w[289];
+    let t1665 = w[336];
+    let t1666 = w[350];
+    let t1674 = w[404];
+    let t1676 = w[469];
+    let t1679 = w[483];
+    let t1680 = w[528];
+    let t1681 = w[529];
+    let t1687 = w[606];
+    let t1688 = w[620];
+    let t1689 = w[674];
+    let t1697 = w[797];
+    let t1699 = w[799];
+    let t1703 = w[800];
+    let t1704 = w[801];
+    let t1705 = w[802];
+    let t1711 = w[804];
+    let t1712 = w[805];
+    let t1713 = w[806];
+    let t1721 = w[808];
+    let t1723 = w[810];
+    let t1726 = w[811];
+    let t1727 = w[812];
+    let t1728 = w[813];
+    let t1729 = w[814];
+    let t1734 = w[815];
+    let t1735 = w[816];
+    let t1736 = w[817];
+    let t1738 = w[818];
+    let t1740 = w[819];
+    let t1742 = w[820];
+    let t1745 = w[821];
+    let t1746 = w[822];
+    let t1747 = w[823];
+    let t1748 = w[824];
+    let t1753 = w[825];
+    let t1754 = w[826];
+    let t1755 = w[827];
+    let t1757 = w[828];
+    let t1759 = w[829];
+    let t1761 = w[831];
+    let t1764 = w[832];
+    let t1765 = w[833];
+    let t1766 = w[834];
+    let t1772 = w[836];
+    let t1773 = w[837];
+    let t1774 = w[838];
+    let t1782 = w[840];
+    let t1784 = w[842];
+    let t1787 = w[843];
+    let t1788 = w[844];
+    let t1789 = w[845];
+    let t1795 = w[847];
+    let t1796 = w[848];
+    let t1797 = w[849];
+    let t1805 = w[851];
+    let t1807 = w[853];
+    let t1811 = w[854];
+    let t1812 = w[855];
+    let t1813 = w[856];
+    let t1819 = w[858];
+    let t1820 = w[859];
+    let t1821 = w[860];
+    let t1829 = w[862];
+    let t1831 = w[864];
+    let t1833 = w[865];
+    let t1837 = w[866];
+    let t1842 = w[867];
+    let t1846 = w[869];
+    let t1847 = w[870];
+    let t1851 = w[871];
+    let t1856 = w[872];
+    let t1860 = w[875];
+    let t1880 = w[880];
+    let t1900 = w[885];
+    let t1920 = w[890];
+    let t2043 = w[958];
+    let t2046 = w[960];
+    let t2100 = w[989];
+    let t2104 = w[991];
+    let t2206 = w[1024];
+    let t2208 = w[1025];
+    let t2210 = w[1026];
+    let t2212 = w[1027];
+    let t2217 = w[1028];
+    let t2218 = w[1029];
+    let t2219 = w[1030];
+    let t2220 = w[1031];
+    let t2222 = w[1032];
+    let t2224 = w[1033];
+    let t2226 = w[1034];
+    let t2231 = w[1035];
+    let t2232 = w[1036];
+    let t2233 = w[1037];
+    let t2249 = w[1041];
+    let t2253 = w[1043];
+    let t2263 = w[1045];
+    let t2264 = w[1046];
+    let t2294 = w[1055];
+    let t2324 = w[1064];
+    let t2325 = w[1065];
+    let t2328 = w[1066];
+    let t2329 = w[1067];
+    let t2330 = w[1068];
+    let t2331 = w[1069];
+    let t2334 = w[1070];
+    let t2335 = w[1071];
+    let t2336 = w[1072];
+    let t2345 = w[1075];
+    let t2346 = w[1076];
+    let t2355 = w[1079];
+    let t2356 = w[1080];
+    let t2366 = w[1083];
+    let t2367 = w[1084];
+    let t2368 = w[1085];
+    let t2371 = w[1086];
+    let t2372 = w[1087];
+    let t2373 = w[1088];
+    let t2374 = w[1089];
+    let t2377 = w[1090];
+    let t2378 = w[1091];
+    let t2379 = w[1092];
+    let t2388 = w[1095];
+    let t2389 = w[1096];
+    let t2398 = w[1099];
+    let t2399 = w[1100];
+    let t2409 = w[1103];
+    let t2410 = w[1104];
+    let t2411 = w[1105];
+    let t2414 = w[1106];
+    let t2419 = w[1107];
+    let t2421 = w[1109];
+    let t2422 = w[1110];
+    let t2425 = w[1111];
+    let t2430 = w[1112];
+    let t2432 = w[1114];
+    let t2449 = w[1119];
+    let t2466 = w[1124];
+    let t2483 = w[1129];
+    let t2526 = w[1155];
+    let t2529 = w[1157];
+    let t2533 = w[1159];
+    let t2646 = w[1190];
+    let t2648 = w[1191];
+    let t2651 = w[1192];
+    let t2654 = w[1193];
+    let t2660 = w[1194];
+    let t2664 = w[1195];
+    let t2667 = w[1196];
+    let t2671 = w[1197];
+    let t2674 = w[1198];
+    let t2680 = w[1199];
+    let t2684 = w[1200];
+    let t2687 = w[1201];
+    let t2690 = w[1202];
+    let t2693 = w[1203];
+    let t2699 = w[1204];
+    let t2703 = w[1205];
+    let t2717 = w[1207];
+    let t2720 = w[1209];
+    let t2724 = w[1211];
+    let t2753 = w[0];
+    let t2755 = w[9];
+    let t2758 = w[13];
+    let t2761 = w[16];
+    let t2767 = w[17];
+    let t2771 = w[21];
+    let t2774 = w[26];
+    let t2778 = w[27];
+    let t2781 = w[28];
+    let t2787 = w[29];
+    let t2791 = w[33];
+    let t2794 = w[35];
+    let t2797 = w[38];
+    let t2800 = w[39];
+    let t2806 = w[40];
+    let t2810 = w[43];
+    let t2909 = w[83];
+    let t2991 = w[91];
+    let t3000 = w[92];
+    let t3007 = w[93];
+    let t3011 = w[94];
+    let t3020 = w[95];
+    let t3027 = w[96];
+    let t3031 = w[97];
+    let t3124 = w[111];
+    let t3133 = w[112];
+    let t3140 = w[113];
+    let t3144 = w[114];
+    let t3153 = w[145];
+    let t3160 = w[164];
+    let t3164 = w[170];
+    let t3257 = w[266];
+    let t3266 = w[270];
+    let t3273 = w[271];
+    let t3277 = w[273];
+    let t3286 = w[281];
+    let t3293 = w[282];
+    let t3297 = w[291];
+    let t3308 = w[318];
+    let t3309 = w[345];
+    let t3312 = w[359];
+    let t3325 = w[403];
+    let t3448 = w[414];
+    let t3451 = w[422];
+    let t3452 = w[424];
+    let t3455 = w[451];
+    let t3456 = w[478];
+    let t3459 = w[492];
+    let t3460 = w[502];
+    let t3461 = w[512];
+    let t3468 = w[514];
+    let t3470 = w[530];
+    let t3473 = w[541];
+    let t3480 = w[543];
+    let t3481 = w[551];
+    let t3482 = w[552];
+    let t3483 = w[559];
+    let t3484 = w[561];
+    let t3485 = w[588];
+    let t3489 = w[615];
+    let t3492 = w[629];
+    let t3520 = w[639];
+    let t3525 = w[649];
+    let t3530 = w[651];
+    let t3533 = w[659];
+    let t3534 = w[680];
+    let t3537 = w[695];
+    let t3538 = w[703];
+    let t3541 = w[710];
+    let t3543 = w[714];
+    let t3553 = w[719];
+    let t3557 = w[724];
+    let t3568 = w[745];
+    let t3569 = w[750];
+    let t3571 = w[755];
+    let t3573 = w[757];
+    let t3574 = w[765];
+    let t3577 = w[772];
+    let t3579 = w[776];
+    let t3587 = w[781];
+    let t3591 = w[786];
+    let t3604 = w[796];
+    let t3605 = w[798];
+    let t3606 = w[803];
+    let t3610 = w[807];
+    let t3611 = w[809];
+    let t3615 = w[830];
+    let t3627 = w[839];
+    let t3910 = w[6];
+    let t3913 = w[11];
+    let t3914 = w[82];
+    let t3923 = w[84];
+    let t4027 = w[119];
+    let t4031 = w[120];
+    let t4032 = w[121];
+    let t4034 = w[122];
+    let t4036 = w[123];
+    let t4045 = w[128];
+    let t4048 = w[173];
+    let t4085 = w[386];
+    let t4089 = w[388];
+    let t4090 = w[398];
+    let t4092 = w[400];
+    let t4094 = w[402];
+    let t4103 = w[433];
+    let t4106 = w[435];
+    let t4238 = w[511];
+    let t4241 = w[513];
+    let t4242 = w[523];
+    let t4251 = w[525];
+    let t4355 = w[599];
+    let t4359 = w[600];
+    let t4360 = w[602];
+    let t4362 = w[604];
+    let t4364 = w[607];
+    let t4373 = w[618];
+    let t4376 = w[621];
+    let t4413 = w[846];
+    let t4417 = w[850];
+    let t4418 = w[852];
+    let t4420 = w[857];
+    let t4422 = w[861];
+    let t4423 = w[863];
+    let t4431 = w[876];
+    let t4434 = w[877];
+    let t4459 = w[881];
+    let t4480 = w[882];
+    let t4482 = w[883];
+    let t4484 = w[884];
+    let t4524 = w[888];
+    let t4527 = w[889];
+    let t4551 = w[945];
+    let t4566 = w[964];
+    let t4569 = w[965];
+    let t4570 = w[966];
+    let t4579 = w[970];
+    let t4591 = w[978];
+    let t4614 = w[1011];
+    let t4639 = w[1047];
+    let t4660 = w[1093];
+    let t4661 = w[1094];
+    let t4662 = w[1097];
+    let t4666 = w[1098];
+    let t4667 = w[1101];
+    let t4675 = w[1108];
+    let t4683 = w[85];
+    let t4687 = w[86];
+    let t4688 = w[87];
+    let t4690 = w[88];
+    let t4692 = w[89];
+    let t4693 = w[90];
+    let t4701 = w[98];
+    let t4704 = w[99];
+    let t4713 = w[101];
+    let t4720 = w[102];
+    let t4721 = w[104];
+    let t4722 = w[105];
+    let t4726 = w[106];
+    let t4727 = w[107];
+    let t4735 = w[108];
+    let t4741 = w[109];
+    let t4745 = w[110];
+    let t4746 = w[116];
+    let t4748 = w[117];
+    let t4750 = w[118];
+    let t4751 = w[124];
+    let t4759 = w[125];
+    let t4762 = w[126];
+    let t4787 = w[129];
+    let t4808 = w[131];
+    let t4810 = w[136];
+    let t4812 = w[137];
+    let t4852 = w[139];
+    let t4855 = w[141];
+    let t4863 = w[142];
+    let t4864 = w[143];
+    let t4865 = w[144];
+    let t4869 = w[146];
+    let t4870 = w[147];
+    let t4874 = w[148];
+    let t4879 = w[149];
+    let t4894 = w[150];
+    let t4897 = w[151];
+    let t4898 = w[153];
+    let t4899 = w[154];
+    let t4901 = w[155];
+    let t4908 = w[156];
+    let t4910 = w[157];
+    let t4917 = w[158];
+    let t4918 = w[159];
+    let t4920 = w[160];
+    let t4922 = w[162];
+    let t4939 = w[176];
+    let t4942 = w[177];
+    let t4947 = w[180];
+    let t4948 = w[185];
+    let t4950 = w[186];
+    let t4951 = w[187];
+    let t4952 = w[188];
+    let t4956 = w[192];
+    let t4971 = w[194];
+    let t4973 = w[198];
+    let t4983 = w[199];
+    let t4987 = w[200];
+    let t4988 = w[203];
+    let t4989 = w[204];
+    let t4990 = w[206];
+    let t4991 = w[207];
+    let t4992 = w[208];
+    let t4997 = w[212];
+    let t4998 = w[214];
+    let t5009 = w[217];
+    let t5011 = w[222];
+    let t5012 = w[223];
+    let t5013 = w[224];
+    let t5016 = w[226];
+    let t5018 = w[228];
+    let t5019 = w[230];
+    let t5022 = w[235];
+    let t5026 = w[236];
+    let t5035 = w[237];
+    let t5036 = w[238];
+    let t5037 = w[239];
+    let t5038 = w[241];
+    let t5040 = w[242];
+    let t5043 = w[253];
+    let t5044 = w[255];
+    let t5047 = w[257];
+    let t5049 = w[258];
+    let t5050 = w[259];
+    let t5057 = w[264];
+    let t5061 = w[268];
+    let t5065 = w[275];
+    let t5119 = w[283];
+    let t5130 = w[297];
+    let t5131 = w[298];
+    let t5144 = w[300];
+    let t5147 = w[302];
+    let t5148 = w[303];
+    let t5149 = w[304];
+    let t5151 = w[305];
+    let t5152 = w[306];
+    let t5154 = w[307];
+    let t5159 = w[308];
+    let t5160 = w[309];
+    let t5162 = w[310];
+    let t5213 = w[315];
+    let t5214 = w[316];
+    let t5215 = w[317];
+    let t5235 = w[320];
+    let t5236 = w[322];
+    let t5237 = w[324];
+    let t5238 = w[329];
+    let t5239 = w[330];
+    let t5245 = w[331];
+    let t5247 = w[332];
+    let t5248 = w[334];
+    let t5250 = w[337];
+    let t5256 = w[342];
+    let t5328 = w[343];
+    let t5332 = w[344];
+    let t5334 = w[346];
+    let t5360 = w[348];
+    let t5364 = w[351];
+    let t5366 = w[356];
+    let t5409 = w[357];
+    let t5412 = w[358];
+    let t5420 = w[360];
+    let t5422 = w[363];
+    let t5423 = w[364];
+    let t5430 = w[367];
+    let t5431 = w[368];
+    let t5434 = w[370];
+    let t5445 = w[373];
+    let t5448 = w[374];
+    let t5451 = w[377];
+    let t5462 = w[378];
+    let t5464 = w[379];
+    let t5468 = w[380];
+    let t5469 = w[381];
+    let t5473 = w[382];
+    let t5475 = w[385];
+    let t5476 = w[389];
+    let t5479 = w[390];
+    let t5482 = w[392];
+    let t5484 = w[393];
+    let t5493 = w[394];
+    let t5494 = w[397];
+    let t5495 = w[405];
+    let t5496 = t2909 * t5494 + t5495;
+    let t5497 = if t945 != 0.0 { t5496 } else { 0.0 };
+    let t5498 = if t840 != 0.0 { t5430 } else { 0.0 };
+    let t5499 = if t840 != 0.0 { t5422 } else { 0.0 };
+    let t5500 = t2909 * t5498 - t5499;
+    let t5501 = if t945 != 0.0 { t5500 } else { 0.0 };
+    let t5505 = if t953 != 0.0 {
         0.0
     } else {
-        let t6465 = if t3226 != 0.0 {
+        let t5503 = if t951 != 0.0 {
             0.0
         } else {
-            t3225 * (t3114 * t6459 + (t3419 - t3418 + t3112 * t6463))
-                + t3421 * -(t3125 * t6399 + t6398 * t3434)
+            t950 * (p[135] * t4413 + t834 * t5497 + t832 * t5501)
+                + t4418 * -(t947 * t1508 + t1507 * t4431)
         };
-        let t6466 = t3414 * t6400 + t3126 * t6456 + (t3415 * t6439 + t3185 * t6460);
-        t3227 * (t6465 - t6466) + t3424 * (t6397 * t3438)
+        t952 * t5503 + t4420 * (t1506 * t4434)
     };
-    let t6469 = t3112 * t6468 - t3426;
-    out[128] = -(t6455 + (t6469 + (t3420 * t6399 + t3125 * t6463 + t6469)));
-    let t6470 = t3099 * t6453;
-    let t6471 = t3171 * t6424 - t6413
-        + (t6470 + (t3387 * t6407 + t3144 * t6437 + t6470));
-    let t6472 = t3114 * t6468;
-    out[129] = -(t6471 + (t6472 + (t3417 * t6399 + t3125 * t6459 + t6472)));
-    let t6475 = if t3228 != 0.0 {
-        0.0
-    } else {
-        let t6473 = t3113 - t3096;
-        t6473 + t6473
-    };
-    let t6476 = t3227 * t6475;
-    let t6477 = if t3226 != 0.0 { 0.0 } else { t6476 };
-    let t6478 = t3225 * t6477;
-    let t6479 = t3114 * t6478 - t3125;
-    let t6483 = if t3218 != 0.0 {
-        0.0
-    } else {
-        let t6481 = t3098 - t3096;
-        t6481 + t6481
-    };
-    let t6484 = t3217 * t6483;
-    let t6485 = if t3255 != 0.0 { 0.0 } else { t6484 };
-    let t6486 = t3254 * t6485;
-    let t6488 = if t3103 != 0.0 { t3099 * t6486 - t3144 } else { 0.0 };
-    let t6489 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t6479 } else { 0.0 }
-    } else {
-        t6488
-    };
-    let t6490 = p[136] * (t3161 * t6489);
-    let t6491 = if t3110 != 0.0 { t6490 } else { 0.0 };
-    let t6492 = if t3121 != 0.0 { 0.0 } else { t6491 };
-    let t6493 = t3112 * t6478;
-    let t6497 = if t3103 != 0.0 { t3095 * t6486 } else { 0.0 };
-    let t6499 = if t3110 != 0.0 {
-        if t3121 != 0.0 { -t6493 } else { 0.0 }
-    } else {
-        -t6497
-    };
-    let t6500 = p[136] * (t3160 * t6499);
-    let t6501 = if t3110 != 0.0 { t6500 } else { 0.0 };
-    let t6502 = if t3121 != 0.0 { 0.0 } else { t6501 };
-    let t6503 = -t6484;
-    let t6504 = if t3110 != 0.0 { 0.0 } else { t6490 };
-    let t6505 = -t6476;
-    let t6507 = -t3171;
-    let t6511 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t6479 + t3126 * t6505 } else { 1.0 + t3171 * t6507 }
-    } else {
-        t3105 * t6488 + t3150 * t6503
-    };
-    let t6512 = t3161 * (p[136] * t6511);
-    let t6515 = if t3103 != 0.0 {
-        let t6513 = if t3110 != 0.0 { 0.0 } else { t6512 };
-        t3163 * t6503 + t3105 * t6504 + t6513
+    let t5506 = t4423 + t834 * t5505;
+    let t5507 = t5506 + (t4413 * t1508 + t947 * t5497 + t5506);
+    let t5508 = t5256 + (t4551 * t1474 + t874 * t5248 + t5256)
+        + (t5476 - (t5493 + p[135] * (t5494 + t5482 - t5507)));
+    let t5525 = if t732 != 0.0 {
+        if t694 != 0.0 {
+            let t5509 = if t945 != 0.0 { 0.0 } else { t5496 };
+            let t5510 = if t924 != 0.0 { 0.0 } else { t5464 };
+            let t5511 = if t830 != 0.0 { t5484 } else { 0.0 };
+            let t5512 = if t767 != 0.0 { t5511 } else { 0.0 };
+            let t5513 = if t809 != 0.0 { t5451 } else { 0.0 };
+            let t5514 = -t5513;
+            let t5515 = if t770 != 0.0 { t5514 } else { 0.0 };
+            let t5516 = if t766 != 0.0 { t5445 } else { 0.0 };
+            let t5517 = if t857 != 0.0 { t5448 } else { 0.0 };
+            let t5518 = if t905 != 0.0 { 0.0 } else { t5409 };
+            let t5519 = if t872 != 0.0 { 0.0 } else { t5247 };
+            let t5520 = if t767 != 0.0 { 0.0 } else { t5511 };
+            let t5521 = if t770 != 0.0 { 0.0 } else { t5514 };
+            let t5522 = t2909 * t5462 + t5516 + t5517 + t5518 + t5519 + t5520 + t5521;
+            t5509 + t5510 + t5512 + t5515 - t5522
+        } else {
+            0.0
+        }
     } else {
         0.0
     };
-    let t6521 = if t3110 != 0.0 {
-        if t3121 != 0.0 { t3164 * t6493 + t3185 * t6505 } else { t3141 * t6507 }
-    } else {
-        t3105 * t6497 + t3191 * t6503
-    };
-    let t6522 = -(t3161 * (p[136] * t6521));
-    let t6530 = if t3218 != 0.0 {
+    let t5547 = if t890 != 0.0 {
         0.0
     } else {
-        let t6516 = if t3110 != 0.0 { 0.0 } else { t6500 };
-        let t6527 = if t3255 != 0.0 {
+        let t5545 = if t888 != 0.0 {
             0.0
         } else {
-            let t6525 = if t3103 != 0.0 {
-                let t6523 = if t3110 != 0.0 { 0.0 } else { t6522 };
-                t3195 * t6503 + t3105 * t6516 - t6523
+            let t5543 = if t732 != 0.0 {
+                if t694 != 0.0 {
+                    let t5526 = if t857 != 0.0 { t5431 } else { 0.0 };
+                    let t5527 = if t830 != 0.0 { t5479 } else { 0.0 };
+                    let t5528 = if t767 != 0.0 { t5527 } else { 0.0 };
+                    let t5529 = if t809 != 0.0 { t5434 } else { 0.0 };
+                    let t5530 = -t5529;
+                    let t5531 = if t770 != 0.0 { t5530 } else { 0.0 };
+                    let t5532 = if t766 != 0.0 { t5420 } else { 0.0 };
+                    let t5533 = if t857 != 0.0 { t5423 } else { 0.0 };
+                    let t5534 = if t945 != 0.0 { 0.0 } else { t5500 };
+                    let t5535 = if t924 != 0.0 { 0.0 } else { t5468 };
+                    let t5536 = if t905 != 0.0 { 0.0 } else { t5412 };
+                    let t5537 = if t872 != 0.0 { 0.0 } else { t5250 };
+                    let t5538 = if t767 != 0.0 { 0.0 } else { t5527 };
+                    let t5539 = if t770 != 0.0 { 0.0 } else { t5530 };
+                    let t5540 = t5532 + t5533 + t5534 + t5535 + t5536 + t5537 + t5538
+                        + t5539;
+                    t2909 * t5526 + t5528 + t5531 - t5540
+                } else {
+                    0.0
+                }
             } else {
                 0.0
             };
-            t3254 * (t3099 * t6515 - t3387 + t3095 * t6525)
-                + t3389 * -(t3144 * t6486 + t6485 * t3398)
+            t887 * (t695 * t5525 - t4459 + t728 * t5543)
+                + t4480 * -(t734 * t1481 + t1480 * t4524)
         };
-        let t6528 = t3163 * t6488 + t3150 * t6504 + (t3195 * t6497 + t3191 * t6516);
-        t3217 * (t6527 - t6528) + t3392 * (t6484 * t3402)
+        t889 * t5545 + t4482 * (t1479 * t4527)
     };
-    let t6531 = t3099 * t6530 - t3394;
-    let t6532 = t3171 * (t3171 * t6492 + t3141 * t6502) - t6492
-        + (t6531 + (t3387 * t6486 + t3144 * t6515 + t6531));
-    let t6533 = if t3121 != 0.0 { t6491 } else { 0.0 };
-    let t6535 = if t3121 != 0.0 { if t3110 != 0.0 { t6512 } else { 0.0 } } else { 0.0 };
-    let t6536 = t3414 * t6505 + t3164 * t6533 + t6535;
-    let t6545 = if t3228 != 0.0 {
+    let t5548 = t695 * t5547 - t4484;
+    let t5549 = if t408 != 0.0 { 0.0 } else { t5235 };
+    let t5550 = if t415 != 0.0 { t5549 } else { 0.0 };
+    let t5551 = if t593 != 0.0 { t5550 } else { 0.0 };
+    let t5552 = if t408 != 0.0 { 0.0 } else { t5238 };
+    let t5553 = if t415 != 0.0 { t5552 } else { 0.0 };
+    let t5558 = if t600 != 0.0 {
         0.0
     } else {
-        let t6537 = if t3121 != 0.0 { t6501 } else { 0.0 };
-        let t6542 = if t3226 != 0.0 {
+        let t5556 = if t598 != 0.0 {
             0.0
         } else {
-            let t6539 = if t3121 != 0.0 {
-                if t3110 != 0.0 { t6522 } else { 0.0 }
+            let t5554 = if t593 != 0.0 { t5553 } else { 0.0 };
+            t597 * (t4863 + t589 * t5551 + t410 * t5554)
+                + t4864 * -(t595 * t1418 + t1417 * t4865)
+        };
+        t599 * t5556 + t4869 * (t1416 * t4870)
+    };
+    let t5559 = t4874 + t589 * t5558;
+    let t5560 = t5508 - (t5548 + (t4459 * t1481 + t734 * t5525 + t5548))
+        + (t5559 + (t4863 * t1418 + t595 * t5551 + t5559));
+    let t5561 = if t415 != 0.0 { 0.0 } else { t5552 };
+    let t5562 = if t454 != 0.0 { 0.0 } else { t5561 };
+    let t5563 = if t526 != 0.0 { 0.0 } else { t5562 };
+    let t5564 = if t528 != 0.0 { 0.0 } else { t5563 };
+    let t5565 = if t545 != 0.0 { 0.0 } else { t5564 };
+    let t5566 = if t547 != 0.0 { t5565 } else { 0.0 };
+    let t5570 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4570 * t1467 } }
+    };
+    let t5571 = if t526 != 0.0 { 0.0 } else { t5570 };
+    let t5572 = if t528 != 0.0 { 0.0 } else { t5571 };
+    let t5573 = if t545 != 0.0 { 0.0 } else { t5572 };
+    let t5574 = if t547 != 0.0 { t5573 } else { 0.0 };
+    let t5575 = t5566 - t2909 * t5574;
+    let t5576 = if t497 != 0.0 { 0.0 } else { t5575 };
+    let t5577 = t4614 * t1444 + t484 * t5576;
+    let t5581 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4579 * t2263 } }
+    };
+    let t5582 = if t526 != 0.0 { 0.0 } else { t5581 };
+    let t5583 = if t528 != 0.0 { 0.0 } else { t5582 };
+    let t5584 = if t545 != 0.0 { 0.0 } else { t5583 };
+    let t5585 = if t547 != 0.0 { t5584 } else { 0.0 };
+    let t5586 = if t415 != 0.0 { 0.0 } else { t5549 };
+    let t5587 = if t454 != 0.0 { 0.0 } else { t5586 };
+    let t5588 = if t526 != 0.0 { 0.0 } else { t5587 };
+    let t5589 = if t528 != 0.0 { 0.0 } else { t5588 };
+    let t5590 = if t545 != 0.0 { 0.0 } else { t5589 };
+    let t5591 = if t547 != 0.0 { t5590 } else { 0.0 };
+    let t5592 = t2909 * t5585 + t5591;
+    let t5593 = if t497 != 0.0 { 0.0 } else { t5592 };
+    let t5594 = t4639 * t1444 + t484 * t5593;
+    let t5596 = if t661 != 0.0 {
+        0.0
+    } else {
+        t660 * (t473 * t5577 - t4660 + t465 * t5594) + t4661 * (t1446 * t4662)
+    };
+    let t5599 = if t655 != 0.0 {
+        0.0
+    } else {
+        let t5597 = t4614 * t1447 + t492 * t5576 + (t4639 * t2249 + t488 * t5593);
+        t654 * t5597 + t4666 * -(t484 * t1444 + t1443 * t4667)
+    };
+    let t5600 = t473 * (t5596 + t5599) - t4675;
+    let t5601 = t4660 * t1446 + t487 * t5577 + t1 * -t5594 + t5600;
+    let t5602 = if t526 != 0.0 { t5581 } else { 0.0 };
+    let t5603 = if t545 != 0.0 { t5583 } else { 0.0 };
+    let t5604 = if t526 != 0.0 { t5587 } else { 0.0 };
+    let t5605 = t2909 * t5602 + t5604;
+    let t5606 = if t612 != 0.0 { t5605 } else { 0.0 };
+    let t5607 = if t526 != 0.0 { t5570 } else { 0.0 };
+    let t5608 = if t526 != 0.0 { t5562 } else { 0.0 };
+    let t5609 = t2909 * t5607 - t5608;
+    let t5610 = if t612 != 0.0 { t5609 } else { 0.0 };
+    let t5614 = if t620 != 0.0 {
+        0.0
+    } else {
+        let t5612 = if t618 != 0.0 {
+            0.0
+        } else {
+            t617 * (p[135] * t4683 + t476 * t5606 + t468 * t5610)
+                + t4688 * -(t614 * t1426 + t1425 * t4701)
+        };
+        t619 * t5612 + t4690 * (t1424 * t4704)
+    };
+    let t5615 = t4693 + t476 * t5614;
+    let t5616 = t5615 + (t4683 * t1426 + t614 * t5606 + t5615);
+    let t5617 = t5560 - (t5600 + t5601 + p[135] * (t5602 + (t5603 + t5585) - t5616));
+    let t5618 = if t547 != 0.0 { 0.0 } else { t5573 };
+    let t5619 = if t547 != 0.0 { 0.0 } else { t5565 };
+    let t5620 = t2909 * t5618 - t5619;
+    let t5621 = if t518 != 0.0 { 0.0 } else { t5620 };
+    let t5622 = t4591 * t1454 + t507 * t5621;
+    let t5623 = if t547 != 0.0 { 0.0 } else { t5584 };
+    let t5624 = if t547 != 0.0 { 0.0 } else { t5590 };
+    let t5625 = -(t2909 * t5623 + t5624);
+    let t5626 = if t518 != 0.0 { 0.0 } else { t5625 };
+    let t5627 = t4713 * t1454 + t507 * t5626;
+    let t5629 = if t675 != 0.0 {
+        0.0
+    } else {
+        t674 * (t470 * t5622 - t4720 + t462 * t5627) + t4721 * (t1456 * t4722)
+    };
+    let t5632 = if t670 != 0.0 {
+        0.0
+    } else {
+        let t5630 = t4591 * t1457 + t515 * t5621 + (t4713 * t2253 + t511 * t5626);
+        t669 * t5630 + t4726 * -(t507 * t1454 + t1453 * t4727)
+    };
+    let t5633 = t470 * (t5629 + t5632) - t4735;
+    let t5634 = t5633 + (t4720 * t1456 + t510 * t5622 + t1 * t5627 + t5633);
+    let t5635 = if t528 != 0.0 { t5582 } else { 0.0 };
+    let t5636 = if t528 != 0.0 { t5588 } else { 0.0 };
+    let t5637 = t2909 * t5635 + t5636;
+    let t5638 = if t633 != 0.0 { t5637 } else { 0.0 };
+    let t5639 = if t528 != 0.0 { t5571 } else { 0.0 };
+    let t5640 = if t528 != 0.0 { t5563 } else { 0.0 };
+    let t5641 = t2909 * t5639 - t5640;
+    let t5642 = if t633 != 0.0 { t5641 } else { 0.0 };
+    let t5646 = if t641 != 0.0 {
+        0.0
+    } else {
+        let t5644 = if t639 != 0.0 {
+            0.0
+        } else {
+            t638 * (p[135] * t4741 + t522 * t5638 + t520 * t5642)
+                + t4746 * -(t635 * t1435 + t1434 * t4759)
+        };
+        t640 * t5644 + t4748 * (t1433 * t4762)
+    };
+    let t5647 = t4751 + t522 * t5646;
+    let t5648 = t5647 + (t4741 * t1435 + t635 * t5638 + t5647);
+    let t5649 = t5245 + (t4879 * t1401 + t562 * t5237 + t5245)
+        + (t5617 - (t5634 + p[135] * (t5635 + t5623 - t5648)));
+    let t5666 = if t420 != 0.0 {
+        if t381 != 0.0 {
+            let t5650 = if t633 != 0.0 { 0.0 } else { t5637 };
+            let t5651 = if t612 != 0.0 { 0.0 } else { t5605 };
+            let t5652 = if t518 != 0.0 { t5625 } else { 0.0 };
+            let t5653 = if t455 != 0.0 { t5652 } else { 0.0 };
+            let t5654 = if t497 != 0.0 { t5592 } else { 0.0 };
+            let t5655 = -t5654;
+            let t5656 = if t458 != 0.0 { t5655 } else { 0.0 };
+            let t5657 = if t454 != 0.0 { t5586 } else { 0.0 };
+            let t5658 = if t545 != 0.0 { t5589 } else { 0.0 };
+            let t5659 = if t593 != 0.0 { 0.0 } else { t5550 };
+            let t5660 = if t560 != 0.0 { 0.0 } else { t5236 };
+            let t5661 = if t455 != 0.0 { 0.0 } else { t5652 };
+            let t5662 = if t458 != 0.0 { 0.0 } else { t5655 };
+            let t5663 = t2909 * t5603 + t5657 + t5658 + t5659 + t5660 + t5661 + t5662;
+            t5650 + t5651 + t5653 + t5656 - t5663
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    let t5688 = if t578 != 0.0 {
+        0.0
+    } else {
+        let t5686 = if t576 != 0.0 {
+            0.0
+        } else {
+            let t5684 = if t420 != 0.0 {
+                if t381 != 0.0 {
+                    let t5667 = if t545 != 0.0 { t5572 } else { 0.0 };
+                    let t5668 = if t518 != 0.0 { t5620 } else { 0.0 };
+                    let t5669 = if t455 != 0.0 { t5668 } else { 0.0 };
+                    let t5670 = if t497 != 0.0 { t5575 } else { 0.0 };
+                    let t5671 = -t5670;
+                    let t5672 = if t458 != 0.0 { t5671 } else { 0.0 };
+                    let t5673 = if t454 != 0.0 { t5561 } else { 0.0 };
+                    let t5674 = if t545 != 0.0 { t5564 } else { 0.0 };
+                    let t5675 = if t633 != 0.0 { 0.0 } else { t5641 };
+                    let t5676 = if t612 != 0.0 { 0.0 } else { t5609 };
+                    let t5677 = if t593 != 0.0 { 0.0 } else { t5553 };
+                    let t5678 = if t560 != 0.0 { 0.0 } else { t5239 };
+                    let t5679 = if t455 != 0.0 { 0.0 } else { t5668 };
+                    let t5680 = if t458 != 0.0 { 0.0 } else { t5671 };
+                    let t5681 = t5673 + t5674 + t5675 + t5676 + t5677 + t5678 + t5679
+                        + t5680;
+                    t2909 * t5667 + t5669 + t5672 - t5681
+                } else {
+                    0.0
+                }
             } else {
                 0.0
             };
-            let t6540 = t3114 * t6536 - t3417
-                + t3112 * (t3415 * t6505 + t3164 * t6537 - t6539);
-            t3225 * t6540 + t3421 * -(t3125 * t6478 + t6477 * t3434)
+            t575 * (t382 * t5666 - t4787 + t416 * t5684)
+                + t4808 * -(t422 * t1408 + t1407 * t4852)
         };
-        let t6543 = t3414 * t6479 + t3126 * t6533 + (t3415 * t6493 + t3185 * t6537);
-        t3227 * (t6542 - t6543) + t3424 * (t6476 * t3438)
+        t577 * t5686 + t4810 * (t1406 * t4855)
     };
-    let t6546 = t3114 * t6545 - t3426;
-    out[130] = -(t6532 + (t6546 + (t3417 * t6478 + t3125 * t6536 + t6546)));
+    let t5689 = t382 * t5688 - t4812;
+    let t5690 = t4899 * t2232;
+    let t5691 = p[136] * t5690;
+    let t5692 = if t270 != 0.0 { 0.0 } else { t5691 };
+    let t5693 = t4899 * t2767;
+    let t5694 = if t270 != 0.0 { 0.0 } else { t5693 };
+    let t5695 = t4901 * t2758 + t2724 * t5692 + t5694;
+    let t5697 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t5695 } } else { 0.0 };
+    let t5698 = t4898 * t1393;
+    let t5699 = p[136] * t5698;
+    let t5700 = if t270 != 0.0 { 0.0 } else { t5699 };
+    let t5701 = -(t4899 * t2761);
+    let t5702 = if t270 != 0.0 { 0.0 } else { t5701 };
+    let t5703 = t4910 * t2758 + t2724 * t5700 - t5702;
+    let t5705 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t5703 } } else { 0.0 };
+    let t5709 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t5707 = if t363 != 0.0 {
+            0.0
+        } else {
+            t362 * (t4908 + t354 * t5697 + t315 * t5705)
+                + t4918 * -(t360 * t1388 + t1387 * t4939)
+        };
+        t364 * t5707 + t4920 * (t1386 * t4942)
+    };
+    let t5710 = t4922 + t354 * t5709;
+    let t5711 = t5710 + (t4908 * t1388 + t360 * t5697 + t5710);
+    let t5712 = t5649 - (t5689 + (t4787 * t1408 + t422 * t5666 + t5689)) + t5711;
+    let t5713 = if t270 != 0.0 { t5699 } else { 0.0 };
+    let t5714 = if t283 != 0.0 { 0.0 } else { t5713 };
+    let t5715 = if t270 != 0.0 { t5691 } else { 0.0 };
+    let t5716 = if t283 != 0.0 { 0.0 } else { t5715 };
+    let t5717 = t4947 * t1376 + t1851 * t5716 + (t4950 * t2226 + t2425 * t5714);
+    let t5718 = if t270 != 0.0 { t5693 } else { 0.0 };
+    let t5719 = if t283 != 0.0 { 0.0 } else { t5718 };
+    let t5720 = t4950 * t2755 + t2720 * t5714 + t271 * t5717 + t5719;
+    let t5721 = if t304 != 0.0 { t5720 } else { 0.0 };
+    let t5722 = t4973 * t1368 + t311 * t5721;
+    let t5723 = if t304 != 0.0 { 0.0 } else { t5720 };
+    let t5724 = t4971 * t1368 + t311 * t5723;
+    let t5725 = t5722 - t5724;
+    let t5726 = if t270 != 0.0 { t5701 } else { 0.0 };
+    let t5727 = if t283 != 0.0 { 0.0 } else { t5726 };
+    let t5728 = t4947 * t2755 + t2720 * t5716 + t274 * t5717 + t5727;
+    let t5729 = if t304 != 0.0 { t5728 } else { 0.0 };
+    let t5730 = t4983 * t1368 + t311 * t5729;
+    let t5731 = if t304 != 0.0 { 0.0 } else { t5728 };
+    let t5732 = t4956 * t1368 + t311 * t5731;
+    let t5733 = t5730 - t5732;
+    let t5735 = if t320 != 0.0 {
+        0.0
+    } else {
+        t319 * (t266 * t5725 + (t4989 - t4988 + t267 * t5733)) + t4991 * (t1370 * t4992)
+    };
+    let t5739 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t5736 = t4971 * t2224 + t2104 * t5723 + (t4973 * t2222 + t2100 * t5721);
+        let t5737 = t5736 + (t4956 * t1374 + t326 * t5731)
+            + (t4983 * t1372 + t309 * t5729);
+        t313 * t5737 + t4997 * -(t311 * t1368 + t1367 * t4998)
+    };
+    let t5740 = t5735 + t5739;
+    let t5741 = t267 * t5740 - t5009;
+    let t5742 = if t338 != 0.0 { t5695 } else { 0.0 };
+    let t5743 = if t338 != 0.0 { t5703 } else { 0.0 };
+    let t5748 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t5745 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (4.0 * t5011 + t334 * t5742 + t332 * t5743)
+                + t5013 * -(t340 * t1383 + t1382 * t5022)
+        };
+        let t5746 = t4901 * t2231 + t2430 * t5692 + (t4910 * t1391 + t1856 * t5700);
+        t345 * (t5745 - t5746) + t5016 * (t1381 * t5026)
+    };
+    let t5749 = t5019 + t334 * t5748;
+    let t5750 = t5749 + (t5011 * t1383 + t340 * t5742 + t5749);
+    let t5751 = t264 * (-t5724 - t5722) + 4.0 * -t5750 + (t4990 * t1370 + t307 * t5733);
+    let t5752 = if t283 != 0.0 { t5715 } else { 0.0 };
+    let t5753 = if t283 != 0.0 { t5718 } else { 0.0 };
+    let t5754 = t5037 * t2753 + t2717 * t5752 + t5753;
+    let t5755 = if t283 != 0.0 { t5713 } else { 0.0 };
+    let t5756 = if t283 != 0.0 { t5726 } else { 0.0 };
+    let t5757 = t5038 * t2753 + t2717 * t5755 - t5756;
+    let t5762 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t5759 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (p[134] * t5040 + t276 * t5754 + t273 * t5757)
+                + t5044 * -(t287 * t1363 + t1362 * t5057)
+        };
+        let t5760 = t5037 * t2220 + t2422 * t5752 + (t5038 * t1364 + t1847 * t5755);
+        t292 * (t5759 - t5760) + t5047 * (t1361 * t5061)
+    };
+    let t5763 = t5050 + t276 * t5762;
+    let t5764 = t5763 + (t5040 * t1363 + t287 * t5754 + t5763) + t5065;
+    let t5765 = t5741 + (t5751 + t5036 + p[134] * -t5764 + t5741);
+    let t5766 = t3456 * t2218;
+    let t5767 = p[136] * t5766;
+    let t5768 = if t8 != 0.0 { 0.0 } else { t5767 };
+    let t5769 = t3456 * t2660;
+    let t5770 = if t8 != 0.0 { 0.0 } else { t5769 };
+    let t5771 = t3530 * t2651 + t2533 * t5768 + t5770;
+    let t5773 = if t98 != 0.0 { if t78 != 0.0 { 0.0 } else { t5771 } } else { 0.0 };
+    let t5774 = t3452 * t1355;
+    let t5775 = p[136] * t5774;
+    let t5776 = if t8 != 0.0 { 0.0 } else { t5775 };
+    let t5777 = -(t3456 * t2654);
+    let t5778 = if t8 != 0.0 { 0.0 } else { t5777 };
+    let t5779 = t3534 * t2651 + t2533 * t5776 - t5778;
+    let t5785 = if t105 != 0.0 {
+        0.0
+    } else {
+        let t5783 = if t103 != 0.0 {
+            0.0
+        } else {
+            let t5781 = if t98 != 0.0 {
+                if t78 != 0.0 { 0.0 } else { t5779 }
+            } else {
+                0.0
+            };
+            t102 * (t3604 + t94 * t5773 + t67 * t5781)
+                + t3605 * -(t100 * t1350 + t1349 * t3606)
+        };
+        t104 * t5783 + t3610 * (t1348 * t3611)
+    };
+    let t5786 = t3615 + t94 * t5785;
+    let t5787 = t5712 - t5765 + (t5786 + (t3604 * t1350 + t100 * t5773 + t5786));
+    let t5788 = if t8 != 0.0 { t5775 } else { 0.0 };
+    let t5789 = if t24 != 0.0 { 0.0 } else { t5788 };
+    let t5790 = if t8 != 0.0 { t5767 } else { 0.0 };
+    let t5791 = if t24 != 0.0 { 0.0 } else { t5790 };
+    let t5792 = t3459 * t1338 + t1837 * t5791 + (t3455 * t2212 + t2414 * t5789);
+    let t5793 = if t8 != 0.0 { t5769 } else { 0.0 };
+    let t5794 = if t24 != 0.0 { 0.0 } else { t5793 };
+    let t5795 = t3455 * t2648 + t2529 * t5789 + t11 * t5792 + t5794;
+    let t5796 = if t46 != 0.0 { t5795 } else { 0.0 };
+    let t5797 = t3468 * t1330 + t53 * t5796;
+    let t5798 = if t46 != 0.0 { 0.0 } else { t5795 };
+    let t5799 = t3470 * t1330 + t53 * t5798;
+    let t5800 = if t8 != 0.0 { t5777 } else { 0.0 };
+    let t5801 = if t24 != 0.0 { 0.0 } else { t5800 };
+    let t5802 = t3459 * t2648 + t2529 * t5791 + t15 * t5792 + t5801;
+    let t5803 = if t46 != 0.0 { t5802 } else { 0.0 };
+    let t5804 = if t46 != 0.0 { 0.0 } else { t5802 };
+    let t5805 = t3480 * t1330 + t53 * t5803 - (t3482 * t1330 + t53 * t5804);
+    let t5808 = if t61 != 0.0 {
+        0.0
+    } else {
+        let t5806 = t60 * (t4 * (t5797 - t5799) + (t3483 - t3481 + t5 * t5805));
+        t5806 + t3485 * (t1332 * t3520)
+    };
+    let t5812 = if t56 != 0.0 {
+        0.0
+    } else {
+        let t5809 = t3470 * t2210 + t2046 * t5798 + (t3468 * t2208 + t2043 * t5796);
+        let t5810 = t5809 + (t3482 * t1336 + t68 * t5804)
+            + (t3480 * t1334 + t51 * t5803);
+        t55 * t5810 + t3489 * -(t53 * t1330 + t1329 * t3525)
+    };
+    let t5813 = t5 * (t5808 + t5812) - t3492;
+    let t5814 = if t78 != 0.0 { t5771 } else { 0.0 };
+    let t5815 = if t78 != 0.0 { t5779 } else { 0.0 };
+    let t5820 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t5817 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (4.0 * t3533 + t74 * t5814 + t73 * t5815)
+                + t3538 * -(t80 * t1345 + t1344 * t3553)
+        };
+        let t5818 = t3530 * t2217 + t2419 * t5768 + (t3534 * t1353 + t1842 * t5776);
+        t85 * (t5817 - t5818) + t3541 * (t1343 * t3557)
+    };
+    let t5821 = t5119 + t74 * t5820;
+    let t5822 = t5821 + (t3533 * t1345 + t80 * t5814 + t5821);
+    let t5823 = t2 * (-t5799 - t5797) + 4.0 * -t5822 + (t3484 * t1332 + t49 * t5805);
+    let t5824 = if t24 != 0.0 { t5790 } else { 0.0 };
+    let t5825 = if t24 != 0.0 { t5793 } else { 0.0 };
+    let t5826 = t3568 * t2646 + t2526 * t5824 + t5825;
+    let t5827 = if t24 != 0.0 { t5788 } else { 0.0 };
+    let t5828 = if t24 != 0.0 { t5800 } else { 0.0 };
+    let t5829 = t3569 * t2646 + t2526 * t5827 - t5828;
+    let t5834 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t5831 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (p[134] * t3571 + t17 * t5826 + t13 * t5829)
+                + t3574 * -(t28 * t1325 + t1324 * t3587)
+        };
+        let t5832 = t3568 * t2206 + t2411 * t5824 + (t3569 * t1326 + t1833 * t5827);
+        t34 * (t5831 - t5832) + t3577 * (t1323 * t3591)
+    };
+    let t5835 = t5131 + t17 * t5834;
+    let t5836 = t5835 + (t3571 * t1325 + t28 * t5826 + t5835) + t5144;
+    let t5837 = t5787 - (t5813 + (t5823 + t5130 + p[134] * -t5836 + t5813));
+    let t5838 = t5148 * t220 + t5151 * -(t212 * t1319 + t1316 * t5152);
+    let t5840 = if t213 != 0.0 { t5148 * t212 + t5151 * (t1316 * t5154) } else { 0.0 };
+    let t5841 = t207 * (t214 * (t5838 + 5.0 * t5840) + t5159 * (t1316 * t5160));
+    let t5842 = t5841 - t5162;
+    out[234] = t5837 - (t5842 + (t5149 * t1319 + t5842));
+    let t5843 = t468 * t5614;
+    let t5844 = t780 * t5473;
+    let t5845 = t1092 * t5332;
+    let t5846 = t1144 * t5364;
+    let t5847 = t5698 + t5774 + (t5846 + (t4089 * t1581 + t1259 * t5360 + t5846));
+    let t5848 = t832 * t5505;
+    let t5849 = t5845 + (t4031 * t1572 + t1238 * t5328 + t5845) + t5847
+        + (t5848 + (t4417 * t1508 + t947 * t5501 + t5848));
+    let t5850 = t520 * t5646;
+    let t5851 = t5844 + (t4359 * t1499 + t926 * t5469 + t5844) + t5849
+        + (t5850 + (t4745 * t1435 + t635 * t5642 + t5850));
+    let t5852 = t332 * t5748;
+    let t5853 = t5852 + (t5012 * t1383 + t340 * t5743 + t5852);
+    let t5854 = t273 * t5762;
+    let t5855 = t5214 - t5213;
+    w[0] = t5855;
+    let t5856 = t5854 + (t5855 + (t5043 * t1363 + t287 * t5757) + t5854);
+    let t5857 = t4952 * t2226 + t2425 * t5717 - t5714 + t5853 + t5856;
+    let t5858 = t5843 + (t4687 * t1426 + t614 * t5610 + t5843) + t5851 + t5857;
+    let t5859 = t73 * t5820;
+    let t5860 = t3460 * t2212 + t2414 * t5792 - t5789
+        + (t5859 + (t3537 * t1345 + t80 * t5815 + t5859));
+    let t5861 = t13 * t5834;
+    let t5862 = t5860 + (t5861 + (t3627 + (t3573 * t1325 + t28 * t5829) + t5861));
+    out[235] = t5858 + t5862;
+    let t5863 = t5616 + (t5475 + (t5334 + (t5690 + t5766 + t5366) + t5507) + t5648);
+    let t5864 = t4952 * t1376 + t1851 * t5717 - t5716 + t5750 + t5764;
+    out[236] = t5863 + t5864 + (t3460 * t1338 + t1837 * t5792 - t5791 + t5822 + t5836);
+    let t5865 = t3913 * t1615 + t4241 * t1542 + t4569 * t1469 + t4897 * t1395;
+    out[237] = t5865 + t3451 * t1357;
+    let t5866 = t3913 * t2324 + t4241 * t2294 + t4569 * t2264 + t4897 * t2233;
+    out[238] = t5866 + t3451 * t2219;
+    out[239] = t3448 * t2664 + t3461 * t2219 + t3473 * t1357;
+    out[240] = t4894 * t2771 + t3461 * t2233 + t3473 * t1395;
+    out[241] = t4566 * t2991 + t3461 * t2264 + t3473 * t1469;
+    out[242] = t4238 * t3124 + t3461 * t2294 + t3473 * t1542;
+    out[243] = t3910 * t3257 + t3461 * t2324 + t3473 * t1615;
+    let t5867 = t266 * t5740;
+    let t5868 = t4987 * t1370 + t307 * t5725 + 4.0 * -t5853 + t264 * t5730;
+    let t5869 = t5867 + (t5868 + p[134] * t5855 + p[134] * -t5856 + t5867);
+    let t5870 = t315 * t5709;
+    let t5871 = t5870 + (t4917 * t1388 + t360 * t5705 + t5870) + t264 * -t5732;
+    out[244] = t5869 - t5871;
+    out[245] = t5765 - t5711;
+    out[246] = -t5857;
+    out[247] = -t5864;
+    let t5875 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4579 * t2345 } }
+    };
+    let t5880 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4579 * t3007 } }
+    };
+    let t5883 = if t612 != 0.0 {
+        let t5876 = if t526 != 0.0 { t5875 } else { 0.0 };
+        let t5881 = if t526 != 0.0 { t5880 } else { 0.0 };
+        t2909 * t5876 + t5881
+    } else {
+        0.0
+    };
+    let t5887 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4570 * t1674 } }
+    };
+    let t5892 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { -(t4579 * t3000) } }
+    };
+    let t5895 = if t612 != 0.0 {
+        let t5888 = if t526 != 0.0 { t5887 } else { 0.0 };
+        let t5893 = if t526 != 0.0 { t5892 } else { 0.0 };
+        t2909 * t5888 - t5893
+    } else {
+        0.0
+    };
+    let t5899 = if t620 != 0.0 {
+        0.0
+    } else {
+        let t5897 = if t618 != 0.0 {
+            0.0
+        } else {
+            t617 * (t476 * t5883 + (t4687 + t468 * t5895))
+                + t4688 * -(t614 * t1658 + t1657 * t4701)
+        };
+        t619 * t5897 + t4690 * (t1656 * t4704)
+    };
+    let t5900 = t4692 + t468 * t5899;
+    let t5904 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4251 * t2355 } }
+    };
+    let t5909 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4251 * t3140 } }
+    };
+    let t5912 = if t924 != 0.0 {
+        let t5905 = if t838 != 0.0 { t5904 } else { 0.0 };
+        let t5910 = if t838 != 0.0 { t5909 } else { 0.0 };
+        t2909 * t5905 + t5910
+    } else {
+        0.0
+    };
+    let t5916 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4242 * t1697 } }
+    };
+    let t5921 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { -(t4251 * t3133) } }
+    };
+    let t5924 = if t924 != 0.0 {
+        let t5917 = if t838 != 0.0 { t5916 } else { 0.0 };
+        let t5922 = if t838 != 0.0 { t5921 } else { 0.0 };
+        t2909 * t5917 - t5922
+    } else {
+        0.0
+    };
+    let t5928 = if t932 != 0.0 {
+        0.0
+    } else {
+        let t5926 = if t930 != 0.0 {
+            0.0
+        } else {
+            t929 * (t788 * t5912 + (t4359 + t780 * t5924))
+                + t4360 * -(t926 * t1681 + t1680 * t4373)
+        };
+        t931 * t5926 + t4362 * (t1679 * t4376)
+    };
+    let t5929 = t4364 + t780 * t5928;
+    let t5933 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3923 * t2366 } }
+    };
+    let t5938 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3923 * t3273 } }
+    };
+    let t5941 = if t1236 != 0.0 {
+        let t5934 = if t1150 != 0.0 { t5933 } else { 0.0 };
+        let t5939 = if t1150 != 0.0 { t5938 } else { 0.0 };
+        t2909 * t5934 + t5939
+    } else {
+        0.0
+    };
+    let t5945 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3914 * t1721 } }
+    };
+    let t5950 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1032 != 0.0 { 0.0 } else { -(t3923 * t3266) }
+        }
+    };
+    let t5953 = if t1236 != 0.0 {
+        let t5946 = if t1150 != 0.0 { t5945 } else { 0.0 };
+        let t5951 = if t1150 != 0.0 { t5950 } else { 0.0 };
+        t2909 * t5946 - t5951
+    } else {
+        0.0
+    };
+    let t5957 = if t1244 != 0.0 {
+        0.0
+    } else {
+        let t5955 = if t1242 != 0.0 {
+            0.0
+        } else {
+            t1241 * (t1100 * t5941 + (t4031 + t1092 * t5953))
+                + t4032 * -(t1238 * t1705 + t1704 * t4045)
+        };
+        t1243 * t5955 + t4034 * (t1703 * t4048)
+    };
+    let t5958 = t4036 + t1092 * t5957;
+    let t5959 = t4898 * t1651;
+    let t5960 = t3452 * t1632;
+    let t5966 = if t1257 != 0.0 {
+        let t5962 = if t1152 != 0.0 {
+            if t1150 != 0.0 { 0.0 } else { t5933 }
+        } else {
+            0.0
+        };
+        let t5964 = if t1152 != 0.0 {
+            if t1150 != 0.0 { 0.0 } else { t5938 }
+        } else {
+            0.0
+        };
+        t2909 * t5962 + t5964
+    } else {
+        0.0
+    };
+    let t5972 = if t1257 != 0.0 {
+        let t5968 = if t1152 != 0.0 {
+            if t1150 != 0.0 { 0.0 } else { t5945 }
+        } else {
+            0.0
+        };
+        let t5970 = if t1152 != 0.0 {
+            if t1150 != 0.0 { 0.0 } else { t5950 }
+        } else {
+            0.0
+        };
+        t2909 * t5968 - t5970
+    } else {
+        0.0
+    };
+    let t5976 = if t1265 != 0.0 {
+        0.0
+    } else {
+        let t5974 = if t1263 != 0.0 {
+            0.0
+        } else {
+            t1262 * (t1146 * t5966 + (t4089 + t1144 * t5972))
+                + t4090 * -(t1259 * t1713 + t1712 * t4103)
+        };
+        t1264 * t5974 + t4092 * (t1711 * t4106)
+    };
+    let t5977 = t4094 + t1144 * t5976;
+    let t5978 = t5959 + t5960 + (t5977 + (t4089 * t1713 + t1259 * t5972 + t5977));
+    let t5984 = if t945 != 0.0 {
+        let t5980 = if t840 != 0.0 {
+            if t838 != 0.0 { 0.0 } else { t5904 }
+        } else {
+            0.0
+        };
+        let t5982 = if t840 != 0.0 {
+            if t838 != 0.0 { 0.0 } else { t5909 }
+        } else {
+            0.0
+        };
+        t2909 * t5980 + t5982
+    } else {
+        0.0
+    };
+    let t5990 = if t945 != 0.0 {
+        let t5986 = if t840 != 0.0 {
+            if t838 != 0.0 { 0.0 } else { t5916 }
+        } else {
+            0.0
+        };
+        let t5988 = if t840 != 0.0 {
+            if t838 != 0.0 { 0.0 } else { t5921 }
+        } else {
+            0.0
+        };
+        t2909 * t5986 - t5988
+    } else {
+        0.0
+    };
+    let t5994 = if t953 != 0.0 {
+        0.0
+    } else {
+        let t5992 = if t951 != 0.0 {
+            0.0
+        } else {
+            t950 * (t834 * t5984 + (t4417 + t832 * t5990))
+                + t4418 * -(t947 * t1689 + t1688 * t4431)
+        };
+        t952 * t5992 + t4420 * (t1687 * t4434)
+    };
+    let t5995 = t4422 + t832 * t5994;
+    let t5996 = t5958 + (t4031 * t1705 + t1238 * t5953 + t5958) + t5978
+        + (t5995 + (t4417 * t1689 + t947 * t5990 + t5995));
+    let t6002 = if t633 != 0.0 {
+        let t5998 = if t528 != 0.0 {
+            if t526 != 0.0 { 0.0 } else { t5875 }
+        } else {
+            0.0
+        };
+        let t6000 = if t528 != 0.0 {
+            if t526 != 0.0 { 0.0 } else { t5880 }
+        } else {
+            0.0
+        };
+        t2909 * t5998 + t6000
+    } else {
+        0.0
+    };
+    let t6008 = if t633 != 0.0 {
+        let t6004 = if t528 != 0.0 {
+            if t526 != 0.0 { 0.0 } else { t5887 }
+        } else {
+            0.0
+        };
+        let t6006 = if t528 != 0.0 {
+            if t526 != 0.0 { 0.0 } else { t5892 }
+        } else {
+            0.0
+        };
+        t2909 * t6004 - t6006
+    } else {
+        0.0
+    };
+    let t6012 = if t641 != 0.0 {
+        0.0
+    } else {
+        let t6010 = if t639 != 0.0 {
+            0.0
+        } else {
+            t638 * (t522 * t6002 + (t4745 + t520 * t6008))
+                + t4746 * -(t635 * t1666 + t1665 * t4759)
+        };
+        t640 * t6010 + t4748 * (t1664 * t4762)
+    };
+    let t6013 = t4750 + t520 * t6012;
+    let t6014 = t5929 + (t4359 * t1681 + t926 * t5924 + t5929) + t5996
+        + (t6013 + (t4745 * t1666 + t635 * t6008 + t6013));
+    let t6015 = t4899 * t2335;
+    let t6016 = p[136] * t6015;
+    let t6017 = if t270 != 0.0 { t6016 } else { 0.0 };
+    let t6018 = if t283 != 0.0 { 0.0 } else { t6017 };
+    let t6019 = p[136] * t5959;
+    let t6020 = if t270 != 0.0 { t6019 } else { 0.0 };
+    let t6021 = if t283 != 0.0 { 0.0 } else { t6020 };
+    let t6022 = t1851 * t6018 + t2425 * t6021;
+    let t6023 = if t270 != 0.0 { 0.0 } else { t6016 };
+    let t6024 = t4899 * t2787;
+    let t6025 = if t270 != 0.0 { 0.0 } else { t6024 };
+    let t6026 = t4901 * t2778 + t2724 * t6023 + t6025;
+    let t6027 = if t338 != 0.0 { t6026 } else { 0.0 };
+    let t6028 = if t270 != 0.0 { 0.0 } else { t6019 };
+    let t6029 = -(t4899 * t2781);
+    let t6030 = if t270 != 0.0 { 0.0 } else { t6029 };
+    let t6031 = t4910 * t2778 + t2724 * t6028 - t6030;
+    let t6032 = if t338 != 0.0 { t6031 } else { 0.0 };
+    let t6037 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6034 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (t334 * t6027 + (t5012 + t332 * t6032))
+                + t5013 * -(t340 * t1647 + t1646 * t5022)
+        };
+        let t6035 = t4901 * t2334 + t2430 * t6023 + (t4910 * t1649 + t1856 * t6028);
+        t345 * (t6034 - t6035) + t5016 * (t1645 * t5026)
+    };
+    let t6038 = t5018 + t332 * t6037;
+    let t6039 = t6038 + (t5012 * t1647 + t340 * t6032 + t6038);
+    let t6040 = if t283 != 0.0 { t6017 } else { 0.0 };
+    let t6041 = if t270 != 0.0 { t6024 } else { 0.0 };
+    let t6042 = if t283 != 0.0 { t6041 } else { 0.0 };
+    let t6043 = t5037 * t2774 + t2717 * t6040 + t6042;
+    let t6044 = if t283 != 0.0 { t6020 } else { 0.0 };
+    let t6045 = if t270 != 0.0 { t6029 } else { 0.0 };
+    let t6046 = if t283 != 0.0 { t6045 } else { 0.0 };
+    let t6047 = t5038 * t2774 + t2717 * t6044 - t6046;
+    let t6052 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6049 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (t276 * t6043 + (t5043 + t273 * t6047))
+                + t5044 * -(t287 * t1639 + t1638 * t5057)
+        };
+        let t6050 = t5037 * t2331 + t2422 * t6040 + (t5038 * t1640 + t1847 * t6044);
+        t292 * (t6049 - t6050) + t5047 * (t1637 * t5061)
+    };
+    let t6053 = t5049 + t273 * t6052;
+    let t6054 = t6053 + (t5043 * t1639 + t287 * t6047 + t6053);
+    let t6055 = t2425 * t6022 - t6021 + t6039 + t6054;
+    let t6056 = t5900 + (t4687 * t1658 + t614 * t5895 + t5900) + t6014 + t6055;
+    let t6057 = t3456 * t2329;
+    let t6058 = p[136] * t6057;
+    let t6059 = if t8 != 0.0 { t6058 } else { 0.0 };
+    let t6060 = if t24 != 0.0 { 0.0 } else { t6059 };
+    let t6061 = p[136] * t5960;
+    let t6062 = if t8 != 0.0 { t6061 } else { 0.0 };
+    let t6063 = if t24 != 0.0 { 0.0 } else { t6062 };
+    let t6064 = t1837 * t6060 + t2414 * t6063;
+    let t6065 = if t8 != 0.0 { 0.0 } else { t6058 };
+    let t6066 = t3456 * t2680;
+    let t6069 = if t78 != 0.0 {
+        let t6067 = if t8 != 0.0 { 0.0 } else { t6066 };
+        t3530 * t2671 + t2533 * t6065 + t6067
+    } else {
+        0.0
+    };
+    let t6070 = if t8 != 0.0 { 0.0 } else { t6061 };
+    let t6071 = -(t3456 * t2674);
+    let t6074 = if t78 != 0.0 {
+        let t6072 = if t8 != 0.0 { 0.0 } else { t6071 };
+        t3534 * t2671 + t2533 * t6070 - t6072
+    } else {
+        0.0
+    };
+    let t6079 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t6076 = if t84 != 0.0 {
+            0.0
+        } else {
+            t83 * (t74 * t6069 + (t3537 + t73 * t6074))
+                + t3538 * -(t80 * t1628 + t1627 * t3553)
+        };
+        let t6077 = t3530 * t2328 + t2419 * t6065 + (t3534 * t1630 + t1842 * t6070);
+        t85 * (t6076 - t6077) + t3541 * (t1626 * t3557)
+    };
+    let t6080 = t3543 + t73 * t6079;
+    let t6081 = t2414 * t6064 - t6063 + (t6080 + (t3537 * t1628 + t80 * t6074 + t6080));
+    let t6082 = if t24 != 0.0 { t6059 } else { 0.0 };
+    let t6084 = if t24 != 0.0 { if t8 != 0.0 { t6066 } else { 0.0 } } else { 0.0 };
+    let t6085 = t3568 * t2667 + t2526 * t6082 + t6084;
+    let t6086 = if t24 != 0.0 { t6062 } else { 0.0 };
+    let t6088 = if t24 != 0.0 { if t8 != 0.0 { t6071 } else { 0.0 } } else { 0.0 };
+    let t6089 = t3569 * t2667 + t2526 * t6086 - t6088;
+    let t6094 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t6091 = if t33 != 0.0 {
+            0.0
+        } else {
+            t32 * (t17 * t6085 + (t3573 + t13 * t6089))
+                + t3574 * -(t28 * t1620 + t1619 * t3587)
+        };
+        let t6092 = t3568 * t2325 + t2411 * t6082 + (t3569 * t1621 + t1833 * t6086);
+        t34 * (t6091 - t6092) + t3577 * (t1618 * t3591)
+    };
+    let t6095 = t3579 + t13 * t6094;
+    out[248] = t6056 + (t6081 + (t6095 + (t3573 * t1620 + t28 * t6089 + t6095)));
+    let t6096 = t476 * t5899;
+    let t6097 = t788 * t5928;
+    let t6098 = t1100 * t5957;
+    let t6099 = t1146 * t5976;
+    let t6100 = t6015 + t6057 + (t6099 + (t4085 * t1713 + t1259 * t5966 + t6099));
+    let t6101 = t834 * t5994;
+    let t6102 = t6098 + (t4027 * t1705 + t1238 * t5941 + t6098) + t6100
+        + (t6101 + (t4413 * t1689 + t947 * t5984 + t6101));
+    let t6103 = t522 * t6012;
+    let t6104 = t6097 + (t4355 * t1681 + t926 * t5912 + t6097) + t6102
+        + (t6103 + (t4741 * t1666 + t635 * t6002 + t6103));
+    let t6105 = t334 * t6037;
+    let t6106 = t6105 + (t5011 * t1647 + t340 * t6027 + t6105);
+    let t6107 = t276 * t6052;
+    let t6108 = t6107 + (t5040 * t1639 + t287 * t6043 + t6107);
+    let t6109 = t1851 * t6022 - t6018 + t6106 + t6108;
+    let t6110 = t6096 + (t4683 * t1658 + t614 * t5883 + t6096) + t6104 + t6109;
+    let t6111 = t74 * t6079;
+    let t6112 = t1837 * t6064 - t6060 + (t6111 + (t3533 * t1628 + t80 * t6069 + t6111));
+    let t6113 = t17 * t6094;
+    out[249] = t6110 + (t6112 + (t6113 + (t3571 * t1620 + t28 * t6085 + t6113)));
+    let t6114 = t3913 * t1723 + t4241 * t1699 + t4569 * t1676 + t4897 * t1653;
+    out[250] = t6114 + t3451 * t1634;
+    let t6115 = t3913 * t2367 + t4241 * t2356 + t4569 * t2346 + t4897 * t2336;
+    out[251] = t6115 + t3451 * t2330;
+    out[252] = t3448 * t2684 + t3461 * t2330 + t3473 * t1634;
+    out[253] = t4894 * t2791 + t3461 * t2336 + t3473 * t1653;
+    out[254] = t4566 * t3011 + t3461 * t2346 + t3473 * t1676;
+    out[255] = t4238 * t3144 + t3461 * t2356 + t3473 * t1699;
+    out[256] = t3910 * t3277 + t3461 * t2367 + t3473 * t1723;
+    let t6116 = if t283 != 0.0 { 0.0 } else { t6041 };
+    let t6117 = t4951 + t2720 * t6021 + (t4952 + t271 * t6022) + t6116;
+    let t6118 = if t304 != 0.0 { t6117 } else { 0.0 };
+    let t6119 = t311 * t6118;
+    let t6120 = if t304 != 0.0 { 0.0 } else { t6117 };
+    let t6121 = t311 * t6120;
+    let t6122 = t6119 - t6121;
+    let t6123 = if t283 != 0.0 { 0.0 } else { t6045 };
+    let t6124 = t2425 * t4947 + t2720 * t6018 + t274 * t6022 + t6123;
+    let t6125 = if t304 != 0.0 { t6124 } else { 0.0 };
+    let t6126 = t311 * t6125;
+    let t6127 = if t304 != 0.0 { 0.0 } else { t6124 };
+    let t6128 = t311 * t6127;
+    let t6129 = t6126 - t6128;
+    let t6131 = if t320 != 0.0 { 0.0 } else { t319 * (t266 * t6122 + t267 * t6129) };
+    let t6134 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t6132 = t2104 * t6120 + t2100 * t6118 + t326 * t6127 + t309 * t6125;
+        t313 * t6132
+    };
+    let t6135 = t6131 + t6134;
+    let t6136 = t266 * t6135;
+    let t6137 = t5035 + (t307 * t6122 + 4.0 * -t6039 + t264 * t6126);
+    let t6139 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6026 } } else { 0.0 };
+    let t6141 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6031 } } else { 0.0 };
+    let t6145 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6143 = if t363 != 0.0 { 0.0 } else { t362 * (t354 * t6139 + t315 * t6141) };
+        t364 * t6143
+    };
+    let t6146 = t315 * t6145;
+    out[257] = t6136 + (t6137 + p[134] * -t6054 + t6136)
+        - (t6146 + (t360 * t6141 + t6146) + t264 * -t6128);
+    let t6147 = t267 * t6135;
+    let t6148 = t264 * (-t6121 - t6119) + 4.0 * -t6106 + t307 * t6129;
+    let t6149 = t354 * t6145;
+    out[258] = t6147 + (t5215 + t6148 + p[134] * -t6108 + t6147)
+        - (t6149 + (t360 * t6139 + t6149));
+    out[259] = -t6055;
+    out[260] = -t6109;
+    let t6153 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4579 * t2388 } }
+    };
+    let t6158 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4579 * t3027 } }
+    };
+    let t6161 = if t612 != 0.0 {
+        let t6154 = if t526 != 0.0 { t6153 } else { 0.0 };
+        let t6159 = if t526 != 0.0 { t6158 } else { 0.0 };
+        t2909 * t6154 + t6159
+    } else {
+        0.0
+    };
+    let t6165 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { t4570 * t1782 } }
+    };
+    let t6170 = if t454 != 0.0 {
+        0.0
+    } else {
+        if t415 != 0.0 { 0.0 } else { if t408 != 0.0 { 0.0 } else { -(t4579 * t3020) } }
+    };
+    let t6177 = if t620 != 0.0 {
+        0.0
+    } else {
+        let t6175 = if t618 != 0.0 {
+            0.0
+        } else {
+            let t6173 = if t612 != 0.0 {
+                let t6166 = if t526 != 0.0 { t6165 } else { 0.0 };
+                let t6171 = if t526 != 0.0 { t6170 } else { 0.0 };
+                t2909 * t6166 - t6171
+            } else {
+                0.0
+            };
+            t617 * (t4683 + t476 * t6161 + t468 * t6173)
+                + t4688 * -(t614 * t1766 + t1765 * t4701)
+        };
+        t619 * t6175 + t4690 * (t1764 * t4704)
+    };
+    let t6178 = t4692 + t476 * t6177;
+    let t6182 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4251 * t2398 } }
+    };
+    let t6187 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4251 * t3160 } }
+    };
+    let t6190 = if t924 != 0.0 {
+        let t6183 = if t838 != 0.0 { t6182 } else { 0.0 };
+        let t6188 = if t838 != 0.0 { t6187 } else { 0.0 };
+        t2909 * t6183 + t6188
+    } else {
+        0.0
+    };
+    let t6194 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { t4242 * t1805 } }
+    };
+    let t6199 = if t766 != 0.0 {
+        0.0
+    } else {
+        if t727 != 0.0 { 0.0 } else { if t720 != 0.0 { 0.0 } else { -(t4251 * t3153) } }
+    };
+    let t6206 = if t932 != 0.0 {
+        0.0
+    } else {
+        let t6204 = if t930 != 0.0 {
+            0.0
+        } else {
+            let t6202 = if t924 != 0.0 {
+                let t6195 = if t838 != 0.0 { t6194 } else { 0.0 };
+                let t6200 = if t838 != 0.0 { t6199 } else { 0.0 };
+                t2909 * t6195 - t6200
+            } else {
+                0.0
+            };
+            t929 * (t4355 + t788 * t6190 + t780 * t6202)
+                + t4360 * -(t926 * t1789 + t1788 * t4373)
+        };
+        t931 * t6204 + t4362 * (t1787 * t4376)
+    };
+    let t6207 = t4364 + t788 * t6206;
+    let t6211 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3923 * t2409 } }
+    };
+    let t6216 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3923 * t3293 } }
+    };
+    let t6219 = if t1236 != 0.0 {
+        let t6212 = if t1150 != 0.0 { t6211 } else { 0.0 };
+        let t6217 = if t1150 != 0.0 { t6216 } else { 0.0 };
+        t2909 * t6212 + t6217
+    } else {
+        0.0
+    };
+    let t6223 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 { 0.0 } else { if t1032 != 0.0 { 0.0 } else { t3914 * t1829 } }
+    };
+    let t6228 = if t1078 != 0.0 {
+        0.0
+    } else {
+        if t1039 != 0.0 {
+            0.0
+        } else {
+            if t1032 != 0.0 { 0.0 } else { -(t3923 * t3286) }
+        }
+    };
+    let t6235 = if t1244 != 0.0 {
+        0.0
+    } else {
+        let t6233 = if t1242 != 0.0 {
+            0.0
+        } else {
+            let t6231 = if t1236 != 0.0 {
+                let t6224 = if t1150 != 0.0 { t6223 } else { 0.0 };
+                let t6229 = if t1150 != 0.0 { t6228 } else { 0.0 };
+                t2909 * t6224 - t6229
+            } else {
+                0.0
+            };
+            t1241 * (t4027 + t1100 * t6219 + t1092 * t6231)
+                + t4032 * -(t1238 * t1813 + t1812 * t4045)
+        };
+        t1243 * t6233 + t4034 * (t1811 * t4048)
+    };
+    let t6236 = t4036 + t1100 * t6235;
+    let t6237 = t4899 * t2378;
+    let t6238 = t3456 * t2372;
+    let t6244 = if t1257 != 0.0 {
+        let t6240 = if t1152 != 0.0 {
+            if t1150 != 0.0 { 0.0 } else { t6211 }
+        } else {
+            0.0
+        };
+        let t6242 = if t1152 != 0.0 {
+            if t1150 != 0.0 { 0.0 } else { t6216 }
+        } else {
+            0.0
+        };
+        t2909 * t6240 + t6242
+    } else {
+        0.0
+    };
+    let t6254 = if t1265 != 0.0 {
+        0.0
+    } else {
+        let t6252 = if t1263 != 0.0 {
+            0.0
+        } else {
+            let t6250 = if t1257 != 0.0 {
+                let t6246 = if t1152 != 0.0 {
+                    if t1150 != 0.0 { 0.0 } else { t6223 }
+                } else {
+                    0.0
+                };
+                let t6248 = if t1152 != 0.0 {
+                    if t1150 != 0.0 { 0.0 } else { t6228 }
+                } else {
+                    0.0
+                };
+                t2909 * t6246 - t6248
+            } else {
+                0.0
+            };
+            t1262 * (t4085 + t1146 * t6244 + t1144 * t6250)
+                + t4090 * -(t1259 * t1821 + t1820 * t4103)
+        };
+        t1264 * t6252 + t4092 * (t1819 * t4106)
+    };
+    let t6255 = t4094 + t1146 * t6254;
+    let t6256 = t6237 + t6238 + (t6255 + (t4085 * t1821 + t1259 * t6244 + t6255));
+    let t6262 = if t945 != 0.0 {
+        let t6258 = if t840 != 0.0 {
+            if t838 != 0.0 { 0.0 } else { t6182 }
+        } else {
+            0.0
+        };
+        let t6260 = if t840 != 0.0 {
+            if t838 != 0.0 { 0.0 } else { t6187 }
+        } else {
+            0.0
+        };
+        t2909 * t6258 + t6260
+    } else {
+        0.0
+    };
+    let t6272 = if t953 != 0.0 {
+        0.0
+    } else {
+        let t6270 = if t951 != 0.0 {
+            0.0
+        } else {
+            let t6268 = if t945 != 0.0 {
+                let t6264 = if t840 != 0.0 {
+                    if t838 != 0.0 { 0.0 } else { t6194 }
+                } else {
+                    0.0
+                };
+                let t6266 = if t840 != 0.0 {
+                    if t838 != 0.0 { 0.0 } else { t6199 }
+                } else {
+                    0.0
+                };
+                t2909 * t6264 - t6266
+            } else {
+                0.0
+            };
+            t950 * (t4413 + t834 * t6262 + t832 * t6268)
+                + t4418 * -(t947 * t1797 + t1796 * t4431)
+        };
+        t952 * t6270 + t4420 * (t1795 * t4434)
+    };
+    let t6273 = t4422 + t834 * t6272;
+    let t6274 = t6236 + (t4027 * t1813 + t1238 * t6219 + t6236) + t6256
+        + (t6273 + (t4413 * t1797 + t947 * t6262 + t6273));
+    let t6280 = if t633 != 0.0 {
+        let t6276 = if t528 != 0.0 {
+            if t526 != 0.0 { 0.0 } else { t6153 }
+        } else {
+            0.0
+        };
+        let t6278 = if t528 != 0.0 {
+            if t526 != 0.0 { 0.0 } else { t6158 }
+        } else {
+            0.0
+        };
+        t2909 * t6276 + t6278
+    } else {
+        0.0
+    };
+    let t6290 = if t641 != 0.0 {
+        0.0
+    } else {
+        let t6288 = if t639 != 0.0 {
+            0.0
+        } else {
+            let t6286 = if t633 != 0.0 {
+                let t6282 = if t528 != 0.0 {
+                    if t526 != 0.0 { 0.0 } else { t6165 }
+                } else {
+                    0.0
+                };
+                let t6284 = if t528 != 0.0 {
+                    if t526 != 0.0 { 0.0 } else { t6170 }
+                } else {
+                    0.0
+                };
+                t2909 * t6282 - t6284
+            } else {
+                0.0
+            };
+            t638 * (t4741 + t522 * t6280 + t520 * t6286)
+                + t4746 * -(t635 * t1774 + t1773 * t4759)
+        };
+        t640 * t6288 + t4748 * (t1772 * t4762)
+    };
+    let t6291 = t4750 + t522 * t6290;
+    let t6292 = t6207 + (t4355 * t1789 + t926 * t6190 + t6207) + t6274
+        + (t6291 + (t4741 * t1774 + t635 * t6280 + t6291));
+    let t6293 = p[136] * t6237;
+    let t6294 = if t270 != 0.0 { t6293 } else { 0.0 };
+    let t6295 = if t283 != 0.0 { 0.0 } else { t6294 };
+    let t6296 = p[136] * (t4898 * t1759);
+    let t6297 = if t270 != 0.0 { t6296 } else { 0.0 };
+    let t6298 = if t283 != 0.0 { 0.0 } else { t6297 };
+    let t6299 = t1851 * t6295 + t2425 * t6298;
+    let t6300 = if t270 != 0.0 { 0.0 } else { t6293 };
+    let t6301 = t4899 * t2806;
+    let t6302 = if t270 != 0.0 { 0.0 } else { t6301 };
+    let t6303 = t4901 * t2797 + t2724 * t6300 + t6302;
+    let t6304 = if t338 != 0.0 { t6303 } else { 0.0 };
+    let t6305 = if t270 != 0.0 { 0.0 } else { t6296 };
+    let t6306 = -(t4899 * t2800);
+    let t6307 = if t270 != 0.0 { 0.0 } else { t6306 };
+    let t6308 = t4910 * t2797 + t2724 * t6305 - t6307;
+    let t6309 = if t338 != 0.0 { t6308 } else { 0.0 };
+    let t6314 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6311 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (t5011 + t334 * t6304 + t332 * t6309)
+                + t5013 * -(t340 * t1755 + t1754 * t5022)
+        };
+        let t6312 = t4901 * t2377 + t2430 * t6300 + (t4910 * t1757 + t1856 * t6305);
+        t345 * (t6311 - t6312) + t5016 * (t1753 * t5026)
+    };
+    let t6315 = t5018 + t334 * t6314;
+    let t6316 = t6315 + (t5011 * t1755 + t340 * t6304 + t6315);
+    let t6317 = if t283 != 0.0 { t6294 } else { 0.0 };
+    let t6318 = if t270 != 0.0 { t6301 } else { 0.0 };
+    let t6319 = if t283 != 0.0 { t6318 } else { 0.0 };
+    let t6320 = t5037 * t2794 + t2717 * t6317 + t6319;
+    let t6321 = if t283 != 0.0 { t6297 } else { 0.0 };
+    let t6322 = if t270 != 0.0 { t6306 } else { 0.0 };
+    let t6323 = if t283 != 0.0 { t6322 } else { 0.0 };
+    let t6324 = t5038 * t2794 + t2717 * t6321 - t6323;
+    let t6329 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6326 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (t5040 + t276 * t6320 + t273 * t6324)
+                + t5044 * -(t287 * t1747 + t1746 * t5057)
+        };
+        let t6327 = t5037 * t2374 + t2422 * t6317 + (t5038 * t1748 + t1847 * t6321);
+        t292 * (t6326 - t6327) + t5047 * (t1745 * t5061)
+    };
+    let t6330 = t5049 + t276 * t6329;
+    let t6331 = t6330 + (t5040 * t1747 + t287 * t6320 + t6330);
+    let t6332 = t1851 * t6299 - t6295 + t6316 + t6331;
+    let t6333 = t6178 + (t4683 * t1766 + t614 * t6161 + t6178) + t6292 + t6332;
+    let t6334 = p[136] * t6238;
+    let t6335 = if t8 != 0.0 { t6334 } else { 0.0 };
+    let t6336 = if t24 != 0.0 { 0.0 } else { t6335 };
+    let t6337 = p[136] * (t3452 * t1740);
+    let t6338 = if t8 != 0.0 { t6337 } else { 0.0 };
+    let t6339 = if t24 != 0.0 { 0.0 } else { t6338 };
+    let t6340 = if t8 != 0.0 { 0.0 } else { t6334 };
+    let t6341 = t3456 * t2699;
+    let t6344 = if t78 != 0.0 {
+        let t6342 = if t8 != 0.0 { 0.0 } else { t6341 };
+        t3530 * t2690 + t2533 * t6340 + t6342
+    } else {
+        0.0
+    };
+    let t6346 = -(t3456 * t2693);
+    let t6354 = if t86 != 0.0 {
+        0.0
+    } else {
+        let t6345 = if t8 != 0.0 { 0.0 } else { t6337 };
+        let t6351 = if t84 != 0.0 {
+            0.0
+        } else {
+            let t6349 = if t78 != 0.0 {
+                let t6347 = if t8 != 0.0 { 0.0 } else { t6346 };
+                t3534 * t2690 + t2533 * t6345 - t6347
+            } else {
+                0.0
+            };
+            t83 * (t3533 + t74 * t6344 + t73 * t6349)
+                + t3538 * -(t80 * t1736 + t1735 * t3553)
+        };
+        let t6352 = t3530 * t2371 + t2419 * t6340 + (t3534 * t1738 + t1842 * t6345);
+        t85 * (t6351 - t6352) + t3541 * (t1734 * t3557)
+    };
+    let t6355 = t3543 + t74 * t6354;
+    let t6356 = t1837 * (t1837 * t6336 + t2414 * t6339) - t6336
+        + (t6355 + (t3533 * t1736 + t80 * t6344 + t6355));
+    let t6357 = if t24 != 0.0 { t6335 } else { 0.0 };
+    let t6359 = if t24 != 0.0 { if t8 != 0.0 { t6341 } else { 0.0 } } else { 0.0 };
+    let t6360 = t3568 * t2687 + t2526 * t6357 + t6359;
+    let t6369 = if t35 != 0.0 {
+        0.0
+    } else {
+        let t6361 = if t24 != 0.0 { t6338 } else { 0.0 };
+        let t6366 = if t33 != 0.0 {
+            0.0
+        } else {
+            let t6363 = if t24 != 0.0 {
+                if t8 != 0.0 { t6346 } else { 0.0 }
+            } else {
+                0.0
+            };
+            let t6364 = t3571 + t17 * t6360
+                + t13 * (t3569 * t2687 + t2526 * t6361 - t6363);
+            t32 * t6364 + t3574 * -(t28 * t1728 + t1727 * t3587)
+        };
+        let t6367 = t3568 * t2368 + t2411 * t6357 + (t3569 * t1729 + t1833 * t6361);
+        t34 * (t6366 - t6367) + t3577 * (t1726 * t3591)
+    };
+    let t6370 = t3579 + t17 * t6369;
+    out[261] = t6333 + (t6356 + (t6370 + (t3571 * t1728 + t28 * t6360 + t6370)));
+    let t6371 = t3913 * t1831 + t4241 * t1807 + t4569 * t1784 + t4897 * t1761;
+    out[262] = t6371 + t3451 * t1742;
+    let t6372 = t3913 * t2410 + t4241 * t2399 + t4569 * t2389 + t4897 * t2379;
+    out[263] = t6372 + t3451 * t2373;
+    out[264] = t3448 * t2703 + t3461 * t2373 + t3473 * t1742;
+    out[265] = t4894 * t2810 + t3461 * t2379 + t3473 * t1761;
+    out[266] = t4566 * t3031 + t3461 * t2389 + t3473 * t1784;
+    out[267] = t4238 * t3164 + t3461 * t2399 + t3473 * t1807;
+    out[268] = t3910 * t3297 + t3461 * t2410 + t3473 * t1831;
+    let t6373 = if t283 != 0.0 { 0.0 } else { t6318 };
+    let t6374 = t1851 * t4950 + t2720 * t6298 + t271 * t6299 + t6373;
+    let t6375 = if t304 != 0.0 { t6374 } else { 0.0 };
+    let t6376 = t311 * t6375;
+    let t6377 = if t304 != 0.0 { 0.0 } else { t6374 };
+    let t6378 = t311 * t6377;
+    let t6379 = t6376 - t6378;
+    let t6380 = if t283 != 0.0 { 0.0 } else { t6322 };
+    let t6381 = t4948 + t2720 * t6295 + (t4952 + t274 * t6299) + t6380;
+    let t6382 = if t304 != 0.0 { t6381 } else { 0.0 };
+    let t6383 = t311 * t6382;
+    let t6384 = if t304 != 0.0 { 0.0 } else { t6381 };
+    let t6385 = t311 * t6384;
+    let t6386 = t6383 - t6385;
+    let t6388 = if t320 != 0.0 { 0.0 } else { t319 * (t266 * t6379 + t267 * t6386) };
+    let t6391 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t6389 = t2104 * t6377 + t2100 * t6375 + t326 * t6384 + t309 * t6382;
+        t313 * t6389
+    };
+    let t6392 = t6388 + t6391;
+    let t6393 = t266 * t6392;
+    let t6394 = t332 * t6314;
+    let t6395 = t6394 + (t5012 * t1755 + t340 * t6309 + t6394);
+    let t6396 = t5855 + (t307 * t6379 + 4.0 * -t6395 + t264 * t6383);
+    let t6397 = t273 * t6329;
+    let t6398 = t6397 + (t5043 * t1747 + t287 * t6324 + t6397);
+    let t6400 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6303 } } else { 0.0 };
+    let t6402 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6308 } } else { 0.0 };
+    let t6406 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6404 = if t363 != 0.0 { 0.0 } else { t362 * (t354 * t6400 + t315 * t6402) };
+        t364 * t6404
+    };
+    let t6407 = t315 * t6406;
+    out[269] = t6393 + (t6396 + p[134] * -t6398 + t6393)
+        - (t6407 + (t360 * t6402 + t6407) + t264 * -t6385);
+    let t6408 = t267 * t6392;
+    let t6409 = t264 * (-t6378 - t6376) + 4.0 * -t6316 + t307 * t6386;
+    let t6410 = t354 * t6406;
+    out[270] = t6408 + (t5035 + t6409 + p[134] * -t6331 + t6408)
+        - (t6410 + (t360 * t6400 + t6410));
+    out[271] = -(t2425 * t6299 - t6298 + t6395 + t6398);
+    out[272] = -t6332;
+    let t6411 = if t3325 != 0.0 { 0.0 } else { p[190] };
+    let t6412 = if t3308 != 0.0 { 0.0 } else { p[183] };
+    let t6414 = if p[169] != 0.0 {
+        if t3308 != 0.0 { p[183] } else { 0.0 }
+    } else {
+        0.0
+    };
+    let t6415 = t6411 + x[21] * t6412 + t6414;
+    let t6416 = -t6415 - t6415;
+    out[273] = t6416;
+    out[284] = t6416;
+    out[274] = t1846 * t3448;
+    out[275] = t1860 * t4894;
+    out[276] = t1880 * t4566;
+    out[277] = t1900 * t4238;
+    out[278] = t1920 * t3910;
+    out[279] = t5147 + t6412 * t3309;
+    let t6417 = if t270 != 0.0 { t4899 } else { 0.0 };
+    let t6418 = if t283 != 0.0 { 0.0 } else { t6417 };
+    let t6419 = if t304 != 0.0 { t6418 } else { 0.0 };
+    let t6420 = t311 * t6419;
+    let t6421 = if t304 != 0.0 { 0.0 } else { t6418 };
+    let t6422 = t311 * t6421;
+    let t6423 = t6420 - t6422;
+    let t6425 = if t320 != 0.0 { 0.0 } else { t319 * (t267 * t6423) };
+    let t6427 = if t314 != 0.0 { 0.0 } else { t313 * (t326 * t6421 + t309 * t6419) };
+    let t6428 = t6425 + t6427;
+    let t6429 = t266 * t6428;
+    let t6430 = if t270 != 0.0 { 0.0 } else { t4899 };
+    let t6431 = -t6430;
+    let t6432 = if t338 != 0.0 { t6431 } else { 0.0 };
+    let t6436 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6434 = if t344 != 0.0 { 0.0 } else { t343 * (t332 * t6432) };
+        t345 * t6434
+    };
+    let t6437 = t332 * t6436;
+    let t6438 = t6437 + (t340 * t6432 + t6437);
+    let t6439 = if t283 != 0.0 { t6417 } else { 0.0 };
+    let t6440 = -t6439;
+    let t6444 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6442 = if t291 != 0.0 { 0.0 } else { t290 * (t273 * t6440) };
+        t292 * t6442
+    };
+    let t6445 = t273 * t6444;
+    let t6446 = t6445 + (t287 * t6440 + t6445);
+    let t6447 = 4.0 * -t6438 + t264 * t6420 + p[134] * -t6446;
+    let t6449 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6431 } } else { 0.0 };
+    let t6453 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6451 = if t363 != 0.0 { 0.0 } else { t362 * (t315 * t6449) };
+        t364 * t6451
+    };
+    let t6454 = t315 * t6453;
+    out[280] = t6429 + (t6447 + t6429)
+        - (t6454 + (t360 * t6449 + t6454) + t264 * -t6422);
+    let t6455 = t267 * t6428;
+    let t6456 = t334 * t6436;
+    let t6457 = t6456 + t6456;
+    let t6458 = t276 * t6444;
+    let t6459 = t6458 + t6458;
+    let t6460 = 4.0 * -t6457 + t307 * t6423 + p[134] * -t6459;
+    let t6461 = t354 * t6453;
+    out[281] = t6455 + (t6460 + t6455) - (t6461 + t6461);
+    out[282] = -(t6438 + t6446);
+    out[283] = -(t6457 + t6459);
+    out[285] = t2421 * t3448;
+    out[286] = t2432 * t4894;
+    out[287] = t2449 * t4566;
+    out[288] = t2466 * t4238;
+    out[289] = t2483 * t3910;
+    out[290] = t5148 + t6412 * t3312;
+    let t6462 = if t270 != 0.0 { t4898 } else { 0.0 };
+    w[1] = t6462;
+}
+/// Part 7 of [`human_jac_hess`] (its statements 4200..4480).
+#[inline(never)]
+#[allow(
+    unused_variables,
+    clippy::too_many_lines,
+    clippy::approx_constant,
+    clippy::excessive_precision,
+    clippy::eq_op,
+    clippy::unreadable_literal,
+    clippy::neg_multiply,
+    clippy::suboptimal_flops,
+    clippy::manual_clamp
+)]
+fn human_jac_hess_part_7(
+    x: &[f64; 27],
+    p: &[f64; 198],
+    w: &mut [f64; 1218],
+    out: &mut [f64; 312],
+) {
+    let t29 = w[19];
+    let t262 = w[163];
+    let t264 = w[165];
+    let t266 = w[166];
+    let t267 = w[167];
+    let t270 = w[168];
+    let t271 = w[169];
+    let t273 = w[171];
+    let t274 = w[172];
+    let t276 = w[174];
+    let t283 = w[175];
+    let t287 = w[178];
+    let t290 = w[181];
+    let t291 = w[182];
+    let t292 = w[183];
+    let t293 = w[184];
+    let t304 = w[189];
+    let t307 = w[190];
+    let t309 = w[191];
+    let t311 = w[193];
+    let t313 = w[195];
+    let t314 = w[196];
+    let t315 = w[197];
+    let t319 = w[201];
+    let t320 = w[202];
+    let t326 = w[205];
+    let t332 = w[209];
+    let t334 = w[211];
+    let t338 = w[213];
+    let t340 = w[215];
+    let t343 = w[218];
+    let t344 = w[219];
+    let t345 = w[220];
+    let t346 = w[221];
+    let t354 = w[225];
+    let t358 = w[227];
+    let t360 = w[229];
+    let t362 = w[231];
+    let t363 = w[232];
+    let t364 = w[233];
+    let t365 = w[234];
+    let t1847 = w[870];
+    let t1851 = w[871];
+    let t1856 = w[872];
+    let t1858 = w[873];
+    let t1925 = w[891];
+    let t1926 = w[892];
+    let t1927 = w[893];
+    let t1928 = w[894];
+    let t1931 = w[896];
+    let t1932 = w[897];
+    let t1934 = w[898];
+    let t1936 = w[899];
+    let t1938 = w[900];
+    let t1940 = w[901];
+    let t1946 = w[902];
+    let t1947 = w[903];
+    let t1948 = w[904];
+    let t1951 = w[905];
+    let t1952 = w[906];
+    let t1953 = w[907];
+    let t1956 = w[908];
+    let t1958 = w[909];
+    let t1964 = w[912];
+    let t1965 = w[913];
+    let t1966 = w[914];
+    let t1967 = w[915];
+    let t1970 = w[917];
+    let t1971 = w[918];
+    let t1973 = w[919];
+    let t1974 = w[920];
+    let t1976 = w[921];
+    let t1978 = w[922];
+    let t1983 = w[923];
+    let t1984 = w[924];
+    let t1985 = w[925];
+    let t1988 = w[926];
+    let t1989 = w[927];
+    let t1990 = w[928];
+    let t1993 = w[929];
+    let t1995 = w[930];
+    let t2001 = w[934];
+    let t2002 = w[935];
+    let t2003 = w[936];
+    let t2010 = w[938];
+    let t2011 = w[939];
+    let t2012 = w[940];
+    let t2014 = w[941];
+    let t2016 = w[942];
+    let t2022 = w[946];
+    let t2023 = w[947];
+    let t2024 = w[948];
+    let t2025 = w[949];
+    let t2031 = w[950];
+    let t2032 = w[951];
+    let t2033 = w[952];
+    let t2035 = w[953];
+    let t2037 = w[954];
+    let t2100 = w[989];
+    let t2104 = w[991];
+    let t2422 = w[1110];
+    let t2425 = w[1111];
+    let t2430 = w[1112];
+    let t2431 = w[1113];
+    let t2484 = w[1130];
+    let t2485 = w[1131];
+    let t2487 = w[1132];
+    let t2489 = w[1133];
+    let t2494 = w[1134];
+    let t2495 = w[1135];
+    let t2497 = w[1137];
+    let t2499 = w[1138];
+    let t2501 = w[1139];
+    let t2503 = w[1140];
+    let t2508 = w[1141];
+    let t2509 = w[1142];
+    let t2511 = w[1144];
+    let t2514 = w[1145];
+    let t2515 = w[1146];
+    let t2517 = w[1148];
+    let t2520 = w[1149];
+    let t2521 = w[1150];
+    let t2523 = w[1152];
+    let t2524 = w[1153];
+    let t2717 = w[1207];
+    let t2720 = w[1209];
+    let t2724 = w[1211];
+    let t2734 = w[1214];
+    let t2740 = w[1215];
+    let t2823 = w[44];
+    let t2825 = w[47];
+    let t2828 = w[48];
+    let t2831 = w[51];
+    let t2837 = w[53];
+    let t2844 = w[56];
+    let t2846 = w[61];
+    let t2849 = w[62];
+    let t2852 = w[63];
+    let t2858 = w[65];
+    let t2865 = w[67];
+    let t2866 = w[69];
+    let t2871 = w[74];
+    let t2874 = w[75];
+    let t2880 = w[76];
+    let t2887 = w[77];
+    let t2892 = w[78];
+    let t2895 = w[80];
+    let t2901 = w[81];
+    let t3317 = w[369];
+    let t3448 = w[414];
+    let t4894 = w[150];
+    let t4898 = w[153];
+    let t4899 = w[154];
+    let t4901 = w[155];
+    let t4908 = w[156];
+    let t4910 = w[157];
+    let t4917 = w[158];
+    let t4918 = w[159];
+    let t4920 = w[160];
+    let t4922 = w[162];
+    let t4939 = w[176];
+    let t4942 = w[177];
+    let t4947 = w[180];
+    let t4950 = w[186];
+    let t4952 = w[188];
+    let t4956 = w[192];
+    let t4971 = w[194];
+    let t4973 = w[198];
+    let t4983 = w[199];
+    let t4987 = w[200];
+    let t4990 = w[206];
+    let t4991 = w[207];
+    let t4992 = w[208];
+    let t4997 = w[212];
+    let t4998 = w[214];
+    let t5009 = w[217];
+    let t5011 = w[222];
+    let t5012 = w[223];
+    let t5013 = w[224];
+    let t5016 = w[226];
+    let t5018 = w[228];
+    let t5022 = w[235];
+    let t5026 = w[236];
+    let t5035 = w[237];
+    let t5037 = w[239];
+    let t5038 = w[241];
+    let t5040 = w[242];
+    let t5041 = w[245];
+    let t5042 = w[251];
+    let t5043 = w[253];
+    let t5044 = w[255];
+    let t5047 = w[257];
+    let t5049 = w[258];
+    let t5057 = w[264];
+    let t5061 = w[268];
+    let t5215 = w[317];
+    let t5855 = w[0];
+    let t6462 = w[1];
+    let t6463 = if t283 != 0.0 { 0.0 } else { t6462 };
+    let t6464 = if t304 != 0.0 { t6463 } else { 0.0 };
+    let t6465 = t311 * t6464;
+    let t6466 = if t304 != 0.0 { 0.0 } else { t6463 };
+    let t6467 = t311 * t6466;
+    let t6468 = t6465 - t6467;
+    let t6470 = if t320 != 0.0 { 0.0 } else { t319 * (t266 * t6468) };
+    let t6472 = if t314 != 0.0 { 0.0 } else { t313 * (t2104 * t6466 + t2100 * t6464) };
+    let t6473 = t6470 + t6472;
+    let t6474 = t266 * t6473;
+    let t6475 = if t270 != 0.0 { 0.0 } else { t4898 };
+    let t6476 = if t338 != 0.0 { t6475 } else { 0.0 };
+    let t6480 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6478 = if t344 != 0.0 { 0.0 } else { t343 * (t334 * t6476) };
+        t345 * t6478
+    };
+    let t6481 = t332 * t6480;
+    let t6482 = t6481 + t6481;
+    let t6483 = if t283 != 0.0 { t6462 } else { 0.0 };
+    let t6487 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6485 = if t291 != 0.0 { 0.0 } else { t290 * (t276 * t6483) };
+        t292 * t6485
+    };
+    let t6488 = t273 * t6487;
+    let t6489 = t6488 + t6488;
+    let t6490 = t307 * t6468 + 4.0 * -t6482 + p[134] * -t6489;
+    let t6492 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6475 } } else { 0.0 };
+    let t6496 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6494 = if t363 != 0.0 { 0.0 } else { t362 * (t354 * t6492) };
+        t364 * t6494
+    };
+    let t6497 = t315 * t6496;
+    out[291] = t6474 + (t6490 + t6474) - (t6497 + t6497);
+    let t6498 = t267 * t6473;
+    let t6499 = t334 * t6480;
+    let t6500 = t6499 + (t340 * t6476 + t6499);
+    let t6501 = t276 * t6487;
+    let t6502 = t6501 + (t287 * t6483 + t6501);
+    let t6503 = t264 * (-t6467 - t6465) + 4.0 * -t6500 + p[134] * -t6502;
+    let t6504 = t354 * t6496;
+    out[292] = t6498 + (t6503 + t6498) - (t6504 + (t360 * t6492 + t6504));
+    out[293] = -(t6482 + t6489);
+    out[294] = -(t6500 + t6502);
+    out[295] = t2523 * t3448;
+    out[296] = t2524 * t4894;
+    out[297] = if t3317 != 0.0 { 0.0 } else { p[184] };
+    let t6505 = if t262 != 0.0 { t4894 } else { 0.0 };
+    let t6506 = p[136] * (t1858 * t6505);
+    let t6507 = if t270 != 0.0 { t6506 } else { 0.0 };
+    let t6508 = if t283 != 0.0 { 0.0 } else { t6507 };
+    let t6509 = -t6505;
+    let t6510 = p[136] * (t2431 * t6509);
+    let t6511 = if t270 != 0.0 { t6510 } else { 0.0 };
+    let t6512 = if t283 != 0.0 { 0.0 } else { t6511 };
+    let t6513 = t1851 * t6512 + t2425 * t6508;
+    let t6515 = if t262 != 0.0 { x[14] * t4894 - p[176] } else { 0.0 };
+    let t6516 = t2740 * t6509 + t6515;
+    let t6517 = if t270 != 0.0 { t6516 } else { 0.0 };
+    let t6518 = if t283 != 0.0 { 0.0 } else { t6517 };
+    let t6519 = t2720 * t6508 + t271 * t6513 + t6518;
+    let t6520 = if t304 != 0.0 { t6519 } else { 0.0 };
+    let t6521 = t311 * t6520;
+    let t6522 = if t304 != 0.0 { 0.0 } else { t6519 };
+    let t6523 = t311 * t6522;
+    let t6524 = t6521 - t6523;
+    let t6526 = if t262 != 0.0 { x[13] * t4894 - p[175] } else { 0.0 };
+    let t6527 = -(t2734 * t6509 + t6526);
+    let t6528 = if t270 != 0.0 { t6527 } else { 0.0 };
+    let t6529 = if t283 != 0.0 { 0.0 } else { t6528 };
+    let t6530 = t2720 * t6512 + t274 * t6513 + t6529;
+    let t6531 = if t304 != 0.0 { t6530 } else { 0.0 };
+    let t6532 = t311 * t6531;
+    let t6533 = if t304 != 0.0 { 0.0 } else { t6530 };
+    let t6534 = t311 * t6533;
+    let t6535 = t6532 - t6534;
+    let t6537 = if t320 != 0.0 { 0.0 } else { t319 * (t266 * t6524 + t267 * t6535) };
+    let t6540 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t6538 = t2104 * t6522 + t2100 * t6520 + t326 * t6533 + t309 * t6531;
+        t313 * t6538
+    };
+    let t6541 = t6537 + t6540;
+    let t6542 = t266 * t6541;
+    let t6543 = if t270 != 0.0 { 0.0 } else { t6510 };
+    let t6544 = if t270 != 0.0 { 0.0 } else { t6516 };
+    let t6545 = t2724 * t6543 + t6544;
+    let t6546 = if t338 != 0.0 { t6545 } else { 0.0 };
+    let t6547 = if t270 != 0.0 { 0.0 } else { t6506 };
+    let t6548 = if t270 != 0.0 { 0.0 } else { t6527 };
+    let t6549 = t2724 * t6547 - t6548;
+    let t6550 = if t338 != 0.0 { t6549 } else { 0.0 };
+    let t6554 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6552 = if t344 != 0.0 { 0.0 } else { t343 * (t334 * t6546 + t332 * t6550) };
+        t345 * (t6552 - (t2430 * t6543 + t1856 * t6547))
+    };
+    let t6555 = t332 * t6554;
+    let t6556 = t6555 + (t340 * t6550 + t6555);
+    let t6557 = if t283 != 0.0 { t6511 } else { 0.0 };
+    let t6558 = if t283 != 0.0 { t6517 } else { 0.0 };
+    let t6559 = t2717 * t6557 + t6558;
+    let t6560 = if t283 != 0.0 { t6507 } else { 0.0 };
+    let t6561 = if t283 != 0.0 { t6528 } else { 0.0 };
+    let t6562 = t2717 * t6560 - t6561;
+    let t6566 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6564 = if t291 != 0.0 { 0.0 } else { t290 * (t276 * t6559 + t273 * t6562) };
+        t292 * (t6564 - (t2422 * t6557 + t1847 * t6560))
+    };
+    let t6567 = t273 * t6566;
+    let t6568 = t6567 + (t287 * t6562 + t6567);
+    let t6569 = t307 * t6524 + 4.0 * -t6556 + t264 * t6532 + p[134] * -t6568;
+    let t6571 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6545 } } else { 0.0 };
+    let t6573 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6549 } } else { 0.0 };
+    let t6577 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6575 = if t363 != 0.0 { 0.0 } else { t362 * (t354 * t6571 + t315 * t6573) };
+        t364 * t6575
+    };
+    let t6578 = t315 * t6577;
+    out[298] = t6542 + (t6569 + t6542)
+        - (t6578 + (t360 * t6573 + t6578) + t264 * -t6534);
+    let t6579 = t267 * t6541;
+    let t6580 = t334 * t6554;
+    let t6581 = t6580 + (t340 * t6546 + t6580);
+    let t6582 = t264 * (-t6523 - t6521) + 4.0 * -t6581 + t307 * t6535;
+    let t6583 = t276 * t6566;
+    let t6584 = t6583 + (t287 * t6559 + t6583);
+    let t6585 = t354 * t6577;
+    out[299] = t6579 + (t6582 + p[134] * -t6584 + t6579)
+        - (t6585 + (t360 * t6571 + t6585));
+    out[300] = -(t2425 * t6513 - t6508 + t6556 + t6568);
+    out[301] = -(t1851 * t6513 - t6512 + t6581 + t6584);
+    let t6586 = p[136] * (t4898 * t1958);
+    let t6587 = if t270 != 0.0 { t6586 } else { 0.0 };
+    let t6588 = if t283 != 0.0 { 0.0 } else { t6587 };
+    let t6589 = p[136] * (t4899 * t2495);
+    let t6590 = if t270 != 0.0 { t6589 } else { 0.0 };
+    let t6591 = if t283 != 0.0 { 0.0 } else { t6590 };
+    let t6592 = t4947 * t1940 + t1851 * t6591 + (t4950 * t2489 + t2425 * t6588);
+    let t6593 = t4899 * t2837;
+    let t6594 = if t270 != 0.0 { t6593 } else { 0.0 };
+    let t6595 = if t283 != 0.0 { 0.0 } else { t6594 };
+    let t6596 = t4950 * t2825 + t2720 * t6588 + t271 * t6592 + t6595;
+    let t6597 = if t304 != 0.0 { t6596 } else { 0.0 };
+    let t6598 = t4973 * t1932 + t311 * t6597;
+    let t6599 = if t304 != 0.0 { 0.0 } else { t6596 };
+    let t6600 = t4971 * t1932 + t311 * t6599;
+    let t6601 = t6598 - t6600;
+    let t6602 = -(t4899 * t2831);
+    let t6603 = if t270 != 0.0 { t6602 } else { 0.0 };
+    let t6604 = if t283 != 0.0 { 0.0 } else { t6603 };
+    let t6605 = t4947 * t2825 + t2720 * t6591 + t274 * t6592 + t6604;
+    let t6606 = if t304 != 0.0 { t6605 } else { 0.0 };
+    let t6607 = t4983 * t1932 + t311 * t6606;
+    let t6608 = if t304 != 0.0 { 0.0 } else { t6605 };
+    let t6609 = t4956 * t1932 + t311 * t6608;
+    let t6610 = t6607 - t6609;
+    let t6612 = if t320 != 0.0 {
+        0.0
+    } else {
+        t319 * (t4987 + t266 * t6601 + t267 * t6610) + t4991 * (t1934 * t4992)
+    };
+    let t6616 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t6613 = t4971 * t2487 + t2104 * t6599 + (t4973 * t2485 + t2100 * t6597);
+        let t6614 = t6613 + (t4956 * t1938 + t326 * t6608)
+            + (t4983 * t1936 + t309 * t6606);
+        t313 * t6614 + t4997 * -(t311 * t1932 + t1931 * t4998)
+    };
+    let t6617 = t6612 + t6616;
+    let t6618 = t5009 + t266 * t6617;
+    let t6619 = t5018 * -4.0;
+    let t6620 = if t270 != 0.0 { 0.0 } else { t6589 };
+    let t6621 = if t270 != 0.0 { 0.0 } else { t6593 };
+    let t6622 = t4901 * t2828 + t2724 * t6620 + t6621;
+    let t6623 = if t338 != 0.0 { t6622 } else { 0.0 };
+    let t6624 = if t270 != 0.0 { 0.0 } else { t6586 };
+    let t6625 = if t270 != 0.0 { 0.0 } else { t6602 };
+    let t6626 = t4910 * t2828 + t2724 * t6624 - t6625;
+    let t6627 = if t338 != 0.0 { t6626 } else { 0.0 };
+    let t6632 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6629 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (t334 * t6623 + (t5012 * -4.0 + t332 * t6627))
+                + t5013 * -(t340 * t1948 + t1947 * t5022)
+        };
+        let t6630 = t4901 * t2494 + t2430 * t6620 + (t4910 * t1956 + t1856 * t6624);
+        t345 * (t6629 - t6630) + t5016 * (t1946 * t5026)
+    };
+    let t6633 = t6619 + t332 * t6632;
+    let t6634 = t6633 + (t5012 * t1948 + t340 * t6627 + t6633);
+    let t6635 = t4987 * t1934 + t307 * t6601 + 4.0 * -t6634 + t264 * t6607;
+    let t6636 = t5035 * t29;
+    let t6637 = t5049 * t29;
+    let t6638 = if t283 != 0.0 { t6590 } else { 0.0 };
+    let t6639 = if t283 != 0.0 { t6594 } else { 0.0 };
+    let t6640 = t5037 * t2823 + t2717 * t6638 + t6639;
+    let t6641 = if t283 != 0.0 { t6587 } else { 0.0 };
+    let t6642 = if t283 != 0.0 { t6603 } else { 0.0 };
+    let t6643 = t5038 * t2823 + t2717 * t6641 - t6642;
+    let t6648 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6645 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (t276 * t6640 + (t5043 * t29 + t273 * t6643))
+                + t5044 * -(t287 * t1927 + t1926 * t5057)
+        };
+        let t6646 = t5037 * t2484 + t2422 * t6638 + (t5038 * t1928 + t1847 * t6641);
+        t292 * (t6645 - t6646) + t5047 * (t1925 * t5061)
+    };
+    let t6649 = t6637 + t273 * t6648;
+    let t6650 = t5035 + (t6649 + (t5043 * t1927 + t287 * t6643 + t6649));
+    let t6652 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6622 } } else { 0.0 };
+    let t6654 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6626 } } else { 0.0 };
+    let t6658 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6656 = if t363 != 0.0 {
+            0.0
+        } else {
+            t362 * (t354 * t6652 + (t315 * t6654 - t4917))
+                + t4918 * -(t360 * t1953 + t1952 * t4939)
+        };
+        t364 * t6656 + t4920 * (t1951 * t4942)
+    };
+    let t6659 = t315 * t6658 - t4922;
+    let t6660 = t6659 + (t4917 * t1953 + t360 * t6654 + t6659) + t264 * -t6609;
+    out[302] = t6618 + (t6635 + t6636 + p[134] * -t6650 + t6618) - t6660;
+    let t6661 = t267 * t6617;
+    let t6662 = t334 * t6632;
+    let t6663 = t6662 + (t5011 * t1948 + t340 * t6623 + t6662);
+    let t6664 = t264 * (-t6600 - t6598) + 4.0 * -t6663 + (t4990 * t1934 + t307 * t6610);
+    let t6665 = t276 * t6648;
+    let t6666 = t6665 + (t5855 + (t5040 * t1927 + t287 * t6640) + t6665);
+    let t6667 = t6661 + (t6664 + t5215 * t29 + p[134] * -t6666 + t6661);
+    let t6668 = t354 * t6658;
+    out[303] = t6667 - (t6668 + (t4908 * t1953 + t360 * t6652 + t6668));
+    out[304] = -(t4952 * t2489 + t2425 * t6592 - t6588 + t6634 + t6650);
+    out[305] = -(t4952 * t1940 + t1851 * t6592 - t6591 + t6663 + t6666);
+    let t6669 = p[136] * (t4898 * t1995);
+    let t6670 = if t270 != 0.0 { t6669 } else { 0.0 };
+    let t6671 = if t283 != 0.0 { 0.0 } else { t6670 };
+    let t6672 = p[136] * (t4899 * t2509);
+    let t6673 = if t270 != 0.0 { t6672 } else { 0.0 };
+    let t6674 = if t283 != 0.0 { 0.0 } else { t6673 };
+    let t6675 = t4947 * t1978 + t1851 * t6674 + (t4950 * t2503 + t2425 * t6671);
+    let t6676 = t4899 * t2858;
+    let t6677 = if t270 != 0.0 { t6676 } else { 0.0 };
+    let t6678 = if t283 != 0.0 { 0.0 } else { t6677 };
+    let t6679 = t4950 * t2846 + t2720 * t6671 + t271 * t6675 + t6678;
+    let t6680 = if t304 != 0.0 { t6679 } else { 0.0 };
+    let t6681 = t4973 * t1971 + t311 * t6680;
+    let t6682 = if t304 != 0.0 { 0.0 } else { t6679 };
+    let t6683 = t4971 * t1971 + t311 * t6682;
+    let t6684 = -(t4899 * t2852);
+    let t6685 = if t270 != 0.0 { t6684 } else { 0.0 };
+    let t6686 = if t283 != 0.0 { 0.0 } else { t6685 };
+    let t6687 = t4947 * t2846 + t2720 * t6674 + t274 * t6675 + t6686;
+    let t6688 = if t304 != 0.0 { t6687 } else { 0.0 };
+    let t6689 = if t304 != 0.0 { 0.0 } else { t6687 };
+    let t6690 = t4983 * t1971 + t311 * t6688 - (t4956 * t1971 + t311 * t6689);
+    let t6692 = if t320 != 0.0 {
+        0.0
+    } else {
+        t319 * (t266 * (t6681 - t6683) + (t4990 + t267 * t6690))
+            + t4991 * (t1973 * t4992)
+    };
+    let t6696 = if t314 != 0.0 {
+        0.0
+    } else {
+        let t6693 = t4971 * t2501 + t2104 * t6682 + (t4973 * t2499 + t2100 * t6680);
+        let t6694 = t6693 + (t4956 * t1976 + t326 * t6689)
+            + (t4983 * t1974 + t309 * t6688);
+        t313 * t6694 + t4997 * -(t311 * t1971 + t1970 * t4998)
+    };
+    let t6697 = t5009 + t267 * (t6692 + t6696);
+    let t6698 = if t270 != 0.0 { 0.0 } else { t6672 };
+    let t6699 = if t270 != 0.0 { 0.0 } else { t6676 };
+    let t6700 = t4901 * t2849 + t2724 * t6698 + t6699;
+    let t6701 = if t338 != 0.0 { t6700 } else { 0.0 };
+    let t6702 = if t270 != 0.0 { 0.0 } else { t6669 };
+    let t6703 = if t270 != 0.0 { 0.0 } else { t6684 };
+    let t6704 = t4910 * t2849 + t2724 * t6702 - t6703;
+    let t6705 = if t338 != 0.0 { t6704 } else { 0.0 };
+    let t6710 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6707 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (t5011 * -4.0 + t334 * t6701 + t332 * t6705)
+                + t5013 * -(t340 * t1985 + t1984 * t5022)
+        };
+        let t6708 = t4901 * t2508 + t2430 * t6698 + (t4910 * t1993 + t1856 * t6702);
+        t345 * (t6707 - t6708) + t5016 * (t1983 * t5026)
+    };
+    let t6711 = t6619 + t334 * t6710;
+    let t6712 = t6711 + (t5011 * t1985 + t340 * t6701 + t6711);
+    let t6713 = t264 * (-t6683 - t6681) + 4.0 * -t6712 + (t4990 * t1973 + t307 * t6690);
+    let t6714 = if t283 != 0.0 { t6673 } else { 0.0 };
+    let t6715 = if t283 != 0.0 { t6677 } else { 0.0 };
+    let t6716 = t5037 * t2844 + t2717 * t6714 + t6715;
+    let t6717 = if t283 != 0.0 { t6670 } else { 0.0 };
+    let t6718 = if t283 != 0.0 { t6685 } else { 0.0 };
+    let t6719 = t5038 * t2844 + t2717 * t6717 - t6718;
+    let t6724 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6721 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (t5040 * t29 + t276 * t6716 + t273 * t6719)
+                + t5044 * -(t287 * t1966 + t1965 * t5057)
+        };
+        let t6722 = t5037 * t2497 + t2422 * t6714 + (t5038 * t1967 + t1847 * t6717);
+        t292 * (t6721 - t6722) + t5047 * (t1964 * t5061)
+    };
+    let t6725 = t6637 + t276 * t6724;
+    let t6726 = t5035 + (t6725 + (t5040 * t1966 + t287 * t6716 + t6725));
+    let t6728 = if t358 != 0.0 { if t338 != 0.0 { 0.0 } else { t6700 } } else { 0.0 };
+    let t6734 = if t365 != 0.0 {
+        0.0
+    } else {
+        let t6732 = if t363 != 0.0 {
+            0.0
+        } else {
+            let t6730 = if t358 != 0.0 {
+                if t338 != 0.0 { 0.0 } else { t6704 }
+            } else {
+                0.0
+            };
+            t362 * (t354 * t6728 - t4908 + t315 * t6730)
+                + t4918 * -(t360 * t1990 + t1989 * t4939)
+        };
+        t364 * t6732 + t4920 * (t1988 * t4942)
+    };
+    let t6735 = t354 * t6734 - t4922;
+    out[306] = t6697 + (t6713 + t6636 + p[134] * -t6726 + t6697)
+        - (t6735 + (t4908 * t1990 + t360 * t6728 + t6735));
+    let t6736 = t332 * t6710;
+    let t6737 = t4952 * t2503 + t2425 * t6675 - t6671
+        + (t6736 + (t5012 * t1985 + t340 * t6705 + t6736));
+    let t6738 = t273 * t6724;
+    let t6739 = t6737 + (t6738 + (t5215 + (t5043 * t1966 + t287 * t6719) + t6738));
+    out[307] = -t6739;
+    out[308] = -(t4952 * t1978 + t1851 * t6675 - t6674 + t6712 + t6726);
+    let t6740 = p[136] * (t4899 * t2515);
+    let t6741 = if t270 != 0.0 { t6740 } else { 0.0 };
+    let t6742 = if t283 != 0.0 { 0.0 } else { t6741 };
+    let t6743 = p[136] * (t4898 * t2016);
+    let t6744 = if t270 != 0.0 { t6743 } else { 0.0 };
+    let t6745 = if t283 != 0.0 { 0.0 } else { t6744 };
+    let t6746 = t1851 * t6742 + t2425 * t6745;
+    let t6747 = if t270 != 0.0 { 0.0 } else { t6740 };
+    let t6748 = t4899 * t2880;
+    let t6751 = if t338 != 0.0 {
+        let t6749 = if t270 != 0.0 { 0.0 } else { t6748 };
+        t4901 * t2871 + t2724 * t6747 + t6749
+    } else {
+        0.0
+    };
+    let t6752 = if t270 != 0.0 { 0.0 } else { t6743 };
+    let t6753 = -(t4899 * t2874);
+    let t6756 = if t338 != 0.0 {
+        let t6754 = if t270 != 0.0 { 0.0 } else { t6753 };
+        t4910 * t2871 + t2724 * t6752 - t6754
+    } else {
+        0.0
+    };
+    let t6761 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6758 = if t344 != 0.0 {
+            0.0
+        } else {
+            t343 * (t334 * t6751 + (t332 * t6756 - t5012))
+                + t5013 * -(t340 * t2012 + t2011 * t5022)
+        };
+        let t6759 = t4901 * t2514 + t2430 * t6747 + (t4910 * t2014 + t1856 * t6752);
+        t345 * (t6758 - t6759) + t5016 * (t2010 * t5026)
+    };
+    let t6762 = t332 * t6761 - t5018;
+    let t6763 = t2425 * t6746 - t6745 + (t6762 + (t5012 * t2012 + t340 * t6756 + t6762));
+    let t6764 = if t283 != 0.0 { t6741 } else { 0.0 };
+    let t6766 = if t283 != 0.0 { if t270 != 0.0 { t6748 } else { 0.0 } } else { 0.0 };
+    let t6767 = t5037 * t2866 + t2717 * t6764 + t6766;
+    let t6768 = if t283 != 0.0 { t6744 } else { 0.0 };
+    let t6770 = if t283 != 0.0 { if t270 != 0.0 { t6753 } else { 0.0 } } else { 0.0 };
+    let t6771 = t5038 * t2866 + t2717 * t6768 - t6770;
+    let t6776 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6773 = if t291 != 0.0 {
+            0.0
+        } else {
+            t290 * (t276 * t6767 + (t5042 - t5041 + t273 * t6771))
+                + t5044 * -(t287 * t2003 + t2002 * t5057)
+        };
+        let t6774 = t5037 * t2511 + t2422 * t6764 + (t5038 * t2865 + t1847 * t6768);
+        t292 * (t6773 - t6774) + t5047 * (t2001 * t5061)
+    };
+    let t6777 = t273 * t6776 - t5049;
+    out[309] = -(t6763 + (t6777 + (t5043 * t2003 + t287 * t6771 + t6777)));
+    let t6778 = t334 * t6761;
+    let t6779 = t1851 * t6746 - t6742 + (t6778 + (t5011 * t2012 + t340 * t6751 + t6778));
+    let t6780 = t276 * t6776;
+    out[310] = -(t6779 + (t6780 + (t5040 * t2003 + t287 * t6767 + t6780)));
+    let t6781 = p[136] * (t4899 * t2521);
+    let t6782 = if t270 != 0.0 { t6781 } else { 0.0 };
+    let t6783 = if t283 != 0.0 { 0.0 } else { t6782 };
+    let t6784 = p[136] * (t4898 * t2037);
+    let t6785 = if t270 != 0.0 { t6784 } else { 0.0 };
+    let t6786 = if t283 != 0.0 { 0.0 } else { t6785 };
+    let t6787 = if t270 != 0.0 { 0.0 } else { t6781 };
+    let t6788 = t4899 * t2901;
+    let t6791 = if t338 != 0.0 {
+        let t6789 = if t270 != 0.0 { 0.0 } else { t6788 };
+        t4901 * t2892 + t2724 * t6787 + t6789
+    } else {
+        0.0
+    };
+    let t6793 = -(t4899 * t2895);
+    let t6801 = if t346 != 0.0 {
+        0.0
+    } else {
+        let t6792 = if t270 != 0.0 { 0.0 } else { t6784 };
+        let t6798 = if t344 != 0.0 {
+            0.0
+        } else {
+            let t6796 = if t338 != 0.0 {
+                let t6794 = if t270 != 0.0 { 0.0 } else { t6793 };
+                t4910 * t2892 + t2724 * t6792 - t6794
+            } else {
+                0.0
+            };
+            t343 * (t334 * t6791 - t5011 + t332 * t6796)
+                + t5013 * -(t340 * t2033 + t2032 * t5022)
+        };
+        let t6799 = t4901 * t2520 + t2430 * t6787 + (t4910 * t2035 + t1856 * t6792);
+        t345 * (t6798 - t6799) + t5016 * (t2031 * t5026)
+    };
+    let t6802 = t334 * t6801 - t5018;
+    let t6803 = t1851 * (t1851 * t6783 + t2425 * t6786) - t6783
+        + (t6802 + (t5011 * t2033 + t340 * t6791 + t6802));
+    let t6804 = if t283 != 0.0 { t6782 } else { 0.0 };
+    let t6806 = if t283 != 0.0 { if t270 != 0.0 { t6788 } else { 0.0 } } else { 0.0 };
+    let t6807 = t5037 * t2887 + t2717 * t6804 + t6806;
+    let t6816 = if t293 != 0.0 {
+        0.0
+    } else {
+        let t6808 = if t283 != 0.0 { t6785 } else { 0.0 };
+        let t6813 = if t291 != 0.0 {
+            0.0
+        } else {
+            let t6810 = if t283 != 0.0 {
+                if t270 != 0.0 { t6793 } else { 0.0 }
+            } else {
+                0.0
+            };
+            let t6811 = t276 * t6807 - t5040
+                + t273 * (t5038 * t2887 + t2717 * t6808 - t6810);
+            t290 * t6811 + t5044 * -(t287 * t2024 + t2023 * t5057)
+        };
+        let t6814 = t5037 * t2517 + t2422 * t6804 + (t5038 * t2025 + t1847 * t6808);
+        t292 * (t6813 - t6814) + t5047 * (t2022 * t5061)
+    };
+    let t6817 = t276 * t6816 - t5049;
+    out[311] = -(t6803 + (t6817 + (t5040 * t2024 + t287 * t6807 + t6817)));
 }
 pub static HUMAN_GRAD_COLS: [u32; 0usize] = [];
 pub static HUMAN_JAC_ROWS: [u32; 181usize] = [
@@ -22203,6 +25832,7 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
 ];
 /// `bounds_eval`: `x: [f64; 0]`, `p: [f64; 558]` -> `out: [f64; 782]` (686 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -22213,10 +25843,11 @@ pub static HUMAN_ROW_NAMES: [&str; 25usize] = [
     clippy::manual_clamp
 )]
 pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.is_empty() && p.len() == 558 && out.len() == 782,
-        "bounds_eval: wrong slice lengths"
-    );
+    let x: &[f64; 0] = x.try_into().expect("bounds_eval: x must have length 0");
+    let p: &[f64; 558] = p.try_into().expect("bounds_eval: p must have length 558");
+    let out: &mut [f64; 782] = out
+        .try_into()
+        .expect("bounds_eval: out must have length 782");
     let mut w = [0.0f64; 1];
     bounds_eval_part_0(x, p, &mut w, out);
     bounds_eval_part_1(x, p, &mut w, out);
@@ -22234,7 +25865,12 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
+fn bounds_eval_part_0(
+    x: &[f64; 0],
+    p: &[f64; 558],
+    w: &mut [f64; 1],
+    out: &mut [f64; 782],
+) {
     out[0] = -2e19;
     out[1] = -2e19;
     out[2] = -2e19;
@@ -22849,7 +26485,12 @@ fn bounds_eval_part_0(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn bounds_eval_part_1(x: &[f64], p: &[f64], w: &mut [f64; 1], out: &mut [f64]) {
+fn bounds_eval_part_1(
+    x: &[f64; 0],
+    p: &[f64; 558],
+    w: &mut [f64; 1],
+    out: &mut [f64; 782],
+) {
     out[475] = 2e19;
     out[476] = 2e19;
     out[477] = 2e19;
@@ -24678,7 +28319,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: init_jac,
             jac_rows: &INIT_JAC_ROWS,
             jac_cols: &INIT_JAC_COLS,
-            hess: init_hess,
+            jac_hess: init_jac_hess,
             hess_rows: &INIT_HESS_ROWS,
             hess_cols: &INIT_HESS_COLS,
             row_kinds: &INIT_ROW_KINDS,
@@ -24695,7 +28336,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: stage_jac,
             jac_rows: &STAGE_JAC_ROWS,
             jac_cols: &STAGE_JAC_COLS,
-            hess: stage_hess,
+            jac_hess: stage_jac_hess,
             hess_rows: &STAGE_HESS_ROWS,
             hess_cols: &STAGE_HESS_COLS,
             row_kinds: &STAGE_ROW_KINDS,
@@ -24712,7 +28353,7 @@ pub static NLP: NlpDescriptor = NlpDescriptor {
             jac: human_jac,
             jac_rows: &HUMAN_JAC_ROWS,
             jac_cols: &HUMAN_JAC_COLS,
-            hess: human_hess,
+            jac_hess: human_jac_hess,
             hess_rows: &HUMAN_HESS_ROWS,
             hess_cols: &HUMAN_HESS_COLS,
             row_kinds: &HUMAN_ROW_KINDS,

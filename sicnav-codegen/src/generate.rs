@@ -98,7 +98,7 @@ pub fn generate_model(cfg: &ModelConfig, source: &str, toml_text: &str) -> Gener
         let f_eval = format!("{kn}_eval");
         let f_grad = format!("{kn}_grad");
         let f_jac = format!("{kn}_jac");
-        let f_hess = format!("{kn}_hess");
+        let f_hess = format!("{kn}_jac_hess");
         // lazy branches: only the active ORCA case is evaluated at run time
         let opts = EmitOptions {
             chunk_statements: CHUNK_STATEMENTS,
@@ -107,12 +107,14 @@ pub fn generate_model(cfg: &ModelConfig, source: &str, toml_text: &str) -> Gener
         items.extend(emit_function_with(&f_eval, &k.eval, opts));
         items.extend(emit_function_with(&f_grad, &k.grad.values, opts));
         items.extend(emit_function_with(&f_jac, &k.jac.values, opts));
-        items.extend(emit_function_with(&f_hess, &k.hess.values, opts));
+        items.extend(emit_function_with(&f_hess, &k.jac_hess, opts));
         items.extend(static_u32(&format!("{up}_GRAD_COLS"), &k.grad.cols()));
         items.extend(static_u32(&format!("{up}_JAC_ROWS"), &k.jac.rows()));
         items.extend(static_u32(&format!("{up}_JAC_COLS"), &k.jac.cols()));
-        items.extend(static_u32(&format!("{up}_HESS_ROWS"), &k.hess.rows()));
-        items.extend(static_u32(&format!("{up}_HESS_COLS"), &k.hess.cols()));
+        let hess_rows: Vec<u32> = k.hess_entries.iter().map(|e| e.0).collect();
+        let hess_cols: Vec<u32> = k.hess_entries.iter().map(|e| e.1).collect();
+        items.extend(static_u32(&format!("{up}_HESS_ROWS"), &hess_rows));
+        items.extend(static_u32(&format!("{up}_HESS_COLS"), &hess_cols));
         let kinds_id = format_ident!("{}_ROW_KINDS", up);
         let nk = k.row_kinds.len();
         let kv = k.row_kinds.iter().map(|&x| Literal::u8_unsuffixed(x));
@@ -141,7 +143,7 @@ pub fn generate_model(cfg: &ModelConfig, source: &str, toml_text: &str) -> Gener
             BlockKind {
                 name: #kn, n_x: #nxl, n_p: #npl, n_g: #ngl,
                 eval: #e, grad: #g, grad_cols: &#gc, jac: #j, jac_rows: &#jr, jac_cols: &#jc,
-                hess: #h, hess_rows: &#hr, hess_cols: &#hc,
+                jac_hess: #h, hess_rows: &#hr, hess_cols: &#hc,
                 row_kinds: &#kinds_id, row_names: &#names_id,
             }
         });

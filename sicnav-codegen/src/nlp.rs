@@ -15,8 +15,13 @@ pub struct Kind {
     pub grad: SparseFunction,
     /// Constraint Jacobian (n_g x n_x local).
     pub jac: SparseFunction,
-    /// Lower-triangular Hessian of `sigma cost + lambda . g`.
-    pub hess: SparseFunction,
+    /// Entries `(row, col)`, `row >= col`, of the lower-triangular Hessian of
+    /// `sigma cost + lambda . g`, sorted by (col, row).
+    pub hess_entries: Vec<(u32, u32)>,
+    /// The Jacobian values followed by the Hessian values, traced together
+    /// (their common subexpressions computed once); parameters
+    /// `[p, sigma, lambda]`.
+    pub jac_hess: Function,
     /// Row kinds.
     pub row_kinds: Vec<u8>,
     /// Row names.
@@ -28,13 +33,19 @@ impl Kind {
         let n_out = eval.n_out();
         let grad = eval.jacobian(0..1);
         let jac = eval.jacobian(1..n_out);
-        let hess = eval.hessian_lagrangian(Some(0), 1..n_out);
+        let fused = eval.jacobian_and_hessian_lagrangian(1..n_out, Some(0), 1..n_out);
+        // the fused kernel's Jacobian part has the Jacobian kernel's layout
+        assert_eq!(
+            fused.jac_entries, jac.entries,
+            "{name}: fused Jacobian entries"
+        );
         Kind {
             name,
             eval,
             grad,
             jac,
-            hess,
+            hess_entries: fused.hess_entries,
+            jac_hess: fused.values,
             row_kinds: rows_meta.0,
             row_names: rows_meta.1,
         }
@@ -141,7 +152,7 @@ impl Nlp {
             });
             row += k.n_g();
             jo += k.jac.nnz();
-            ho += k.hess.nnz();
+            ho += k.hess_entries.len();
         };
         push(
             0,
@@ -203,7 +214,7 @@ impl Nlp {
         let mut v = Vec::with_capacity(self.hess_nnz);
         for inst in &self.instances {
             let k = &self.kinds[inst.kind];
-            for &(r, c) in &k.hess.entries {
+            for &(r, c) in &k.hess_entries {
                 let (a, b) = (inst.var_map[r as usize], inst.var_map[c as usize]);
                 v.push((a.max(b), a.min(b)));
             }

@@ -48,9 +48,12 @@ pub struct BlockKind {
     pub jac_rows: &'static [u32],
     /// Local columns of the Jacobian entries.
     pub jac_cols: &'static [u32],
-    /// Lower triangle of the Hessian of `sigma cost + lambda . g`; its parameter
-    /// vector is `[p_local, sigma, lambda (n_g)]`.
-    pub hess: Kernel,
+    /// The Jacobian values (as [`Self::jac`]) followed by the lower triangle
+    /// of the Hessian of `sigma cost + lambda . g` (at `(hess_rows,
+    /// hess_cols)`), computed together: the Hessian's forward sweep yields
+    /// the Jacobian almost for free. Its parameter vector is `[p_local,
+    /// sigma, lambda (n_g)]`; `jac_rows.len() + hess_rows.len()` outputs.
+    pub jac_hess: Kernel,
     /// Local rows of the Hessian entries (row >= col).
     pub hess_rows: &'static [u32],
     /// Local columns of the Hessian entries.

@@ -1,5 +1,5 @@
 //! Sparse automatic differentiation on the DAG.
-use crate::function::{Function, SparseFunction};
+use crate::function::{Function, JacobianHessian, SparseFunction};
 use crate::graph::{BinOp, Graph, Node, UnOp};
 use std::rc::Rc;
 
@@ -290,6 +290,40 @@ fn is_zero(g: &Graph, e: u32) -> bool {
     g.const_of(e) == Some(0.0)
 }
 
+/// The structurally non-zero entries `(row, col)` of Jacobian tangents, in
+/// (row, col) order, with their nodes.
+fn jacobian_entries(g: &Graph, tans: &[Tangent]) -> (Vec<(u32, u32)>, Vec<u32>) {
+    let mut entries = Vec::new();
+    let mut outs = Vec::new();
+    for (r, t) in tans.iter().enumerate() {
+        for &(c, e) in t.iter() {
+            if !is_zero(g, e) {
+                entries.push((r as u32, c));
+                outs.push(e);
+            }
+        }
+    }
+    (entries, outs)
+}
+
+/// The lower-triangle (`row >= col`) structurally non-zero entries of the
+/// Lagrangian gradient's tangents, sorted by (col, row), with their nodes.
+fn hessian_entries(g: &Graph, tans: &[Tangent]) -> (Vec<(u32, u32)>, Vec<u32>) {
+    let mut trip = Vec::new();
+    for (r, t) in tans.iter().enumerate() {
+        for &(c, e) in t.iter() {
+            if (c as usize) <= r && !is_zero(g, e) {
+                trip.push((c, r as u32, e));
+            }
+        }
+    }
+    trip.sort_unstable_by_key(|&(c, r, _)| (c, r));
+    (
+        trip.iter().map(|&(c, r, _)| (r, c)).collect(),
+        trip.iter().map(|t| t.2).collect(),
+    )
+}
+
 impl Function {
     /// Sparse Jacobian of the outputs `rows` with respect to `x`.
     ///
@@ -307,16 +341,7 @@ impl Function {
         let mut g = Graph::from_nodes(&self.nodes);
         let targets: Vec<u32> = self.outputs[rows.clone()].to_vec();
         let tans = forward_sparse(&mut g, &targets, &vec![u32::MAX; targets.len()]);
-        let mut entries = Vec::new();
-        let mut outs = Vec::new();
-        for (r, t) in tans.iter().enumerate() {
-            for &(c, e) in t.iter() {
-                if !is_zero(&g, e) {
-                    entries.push((r as u32, c));
-                    outs.push(e);
-                }
-            }
-        }
+        let (entries, outs) = jacobian_entries(&g, &tans);
         SparseFunction {
             nrows: rows.len(),
             ncols: self.n_x,
@@ -422,23 +447,57 @@ impl Function {
         // Row r of the lower triangle only needs columns 0..=r.
         let limits: Vec<u32> = (0..grad.len() as u32).collect();
         let tans = forward_sparse(&mut g, &grad, &limits);
-        let mut trip = Vec::new();
-        for (r, t) in tans.iter().enumerate() {
-            for &(c, e) in t.iter() {
-                if (c as usize) <= r && !is_zero(&g, e) {
-                    trip.push((c, r as u32, e));
-                }
-            }
-        }
-        trip.sort_unstable_by_key(|&(c, r, _)| (c, r));
-        let entries = trip.iter().map(|&(c, r, _)| (r, c)).collect();
-        let outs: Vec<u32> = trip.iter().map(|t| t.2).collect();
+        let (entries, outs) = hessian_entries(&g, &tans);
         SparseFunction {
             nrows: self.n_x,
             ncols: self.n_x,
             entries,
             values: Function::from_graph(
                 &format!("{}_hess", self.name),
+                self.n_x,
+                self.n_p + 1 + m,
+                &g,
+                &outs,
+            ),
+        }
+    }
+}
+
+impl Function {
+    /// [`Function::jacobian`] of `rows` and [`Function::hessian_lagrangian`]
+    /// of `objective`, `constraints` traced into one graph, so that their
+    /// common subexpressions (the forward tangents of the primal nodes) are
+    /// shared: the Jacobian's entries (as in `jacobian`), the Hessian's
+    /// entries (as in `hessian_lagrangian`) and one function whose outputs
+    /// are the Jacobian values followed by the Hessian values, taking `x`
+    /// and the Hessian's extended parameter vector.
+    ///
+    /// # Panics
+    /// If a range is out of `0..n_out`.
+    pub fn jacobian_and_hessian_lagrangian(
+        &self,
+        rows: core::ops::Range<usize>,
+        objective: Option<usize>,
+        constraints: core::ops::Range<usize>,
+    ) -> JacobianHessian {
+        assert!(
+            rows.start <= rows.end && rows.end <= self.n_out(),
+            "jacobian rows out of range"
+        );
+        let m = constraints.len();
+        let (mut g, grad) = self.lagrangian_gradient_graph(objective, constraints);
+        let targets: Vec<u32> = self.outputs[rows].to_vec();
+        let tans = forward_sparse(&mut g, &targets, &vec![u32::MAX; targets.len()]);
+        let (jac_entries, mut outs) = jacobian_entries(&g, &tans);
+        let limits: Vec<u32> = (0..grad.len() as u32).collect();
+        let tans = forward_sparse(&mut g, &grad, &limits);
+        let (hess_entries, hess_outs) = hessian_entries(&g, &tans);
+        outs.extend(hess_outs);
+        JacobianHessian {
+            jac_entries,
+            hess_entries,
+            values: Function::from_graph(
+                &format!("{}_jac_hess", self.name),
                 self.n_x,
                 self.n_p + 1 + m,
                 &g,

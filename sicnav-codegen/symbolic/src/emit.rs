@@ -406,6 +406,7 @@ impl Default for EmitOptions {
 /// Writes the body of `f` into `s`: straight-line code, or, for long bodies,
 /// a sequence of `#[inline(never)]` chunk functions sharing a stack workspace.
 fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: EmitOptions) {
+    let (nx, np, no) = (f.n_x, f.n_p, f.n_out());
     let chunk = opts.chunk_statements.max(1);
     let stmts = statements(f, opts.lazy_branches);
     if stmts.len() <= chunk {
@@ -496,7 +497,7 @@ fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: Em
              #[inline(never)]\n#[allow(unused_variables, clippy::too_many_lines, clippy::approx_constant, \
              clippy::excessive_precision, clippy::eq_op, clippy::unreadable_literal, clippy::neg_multiply, \
              clippy::suboptimal_flops, clippy::manual_clamp)]\n\
-             fn {name}_part_{c}(x: &[f64], p: &[f64], w: &mut [f64; {w_len}], out: &mut [f64]) {{\n{text}}}",
+             fn {name}_part_{c}(x: &[f64; {nx}], p: &[f64; {np}], w: &mut [f64; {w_len}], out: &mut [f64; {no}]) {{\n{text}}}",
             c * chunk,
             ((c + 1) * chunk).min(stmts.len())
         );
@@ -507,9 +508,10 @@ fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: Em
 /// `out = f(x, p)` as straight-line code (see the module documentation).
 ///
 /// Contract of the emitted function: `x.len() == f.n_x()`,
-/// `p.len() == f.n_p()`, `out.len() == f.n_out()` (a `debug_assert!`
-/// checks this; release builds index-check every access); every `out[k]` is
-/// written; no allocation, no dependency beyond `f64` methods of `std`.
+/// `p.len() == f.n_p()`, `out.len() == f.n_out()` (it panics otherwise: the
+/// slices become fixed-size arrays on entry, so that no access in the body
+/// needs a run-time index check); every `out[k]` is written; no allocation,
+/// no dependency beyond `f64` methods of `std`.
 ///
 /// Bodies longer than [`CHUNK_STATEMENTS`] statements (see [`emit_function_with`]) are split into private
 /// `#[inline(never)]` functions `<name>_part_0, <name>_part_1, ..` (emitted after it) called in order, which
@@ -538,24 +540,21 @@ pub fn emit_function_with(name: &str, f: &Function, opts: EmitOptions) -> TokenS
         f.node_count()
     );
     s.push_str(
-        "#[allow(clippy::approx_constant, clippy::excessive_precision, clippy::eq_op, \
+        "#[allow(unused_variables, clippy::approx_constant, clippy::excessive_precision, clippy::eq_op, \
          clippy::too_many_lines, clippy::unreadable_literal, clippy::neg_multiply, \
          clippy::suboptimal_flops, clippy::manual_clamp)]\n",
     );
-    let len = |v: &str, n: usize| {
-        if n == 0 {
-            format!("{v}.is_empty()")
-        } else {
-            format!("{v}.len() == {n}")
-        }
-    };
+    // fixed-size views: every constant index below is then checked at
+    // compile time, not at each access
     let _ = writeln!(
         s,
         "pub fn {name}(x: &[f64], p: &[f64], out: &mut [f64]) {{\n\
-         debug_assert!({} && {} && {}, \"{name}: wrong slice lengths\");",
-        len("x", f.n_x),
-        len("p", f.n_p),
-        len("out", f.n_out())
+         let x: &[f64; {nx}] = x.try_into().expect(\"{name}: x must have length {nx}\");\n\
+         let p: &[f64; {np}] = p.try_into().expect(\"{name}: p must have length {np}\");\n\
+         let out: &mut [f64; {no}] = out.try_into().expect(\"{name}: out must have length {no}\");",
+        nx = f.n_x,
+        np = f.n_p,
+        no = f.n_out()
     );
     let mut helpers = String::new();
     body(name, f, &mut s, &mut helpers, opts);

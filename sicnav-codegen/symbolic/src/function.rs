@@ -193,6 +193,19 @@ pub struct SparseFunction {
     pub values: Function,
 }
 
+/// A Jacobian and a Lagrangian Hessian traced as one function (see
+/// [`Function::jacobian_and_hessian_lagrangian`]).
+#[derive(Clone, Debug)]
+pub struct JacobianHessian {
+    /// The Jacobian's entries `(row, col)`, as in [`Function::jacobian`].
+    pub jac_entries: Vec<(u32, u32)>,
+    /// The Hessian's entries `(row, col)`, `row >= col`, as in
+    /// [`Function::hessian_lagrangian`].
+    pub hess_entries: Vec<(u32, u32)>,
+    /// The Jacobian values followed by the Hessian values.
+    pub values: Function,
+}
+
 impl SparseFunction {
     /// Row indices of the entries.
     pub fn rows(&self) -> Vec<u32> {

@@ -156,4 +156,4 @@ pub use emit::{
     f64_literal, format_file, EmitOptions, CHUNK_STATEMENTS, INLINE_SIZE,
 };
 pub use expr::Expr;
-pub use function::{Function, SparseFunction};
+pub use function::{Function, JacobianHessian, SparseFunction};

@@ -160,6 +160,35 @@ proptest! {
             }
         }
     }
+
+    #[test]
+    fn fused_jacobian_and_hessian_equal_the_separate_ones(
+        trees in proptest::collection::vec(tree(5), 2..4),
+        x in point(NX),
+        p in point(NP),
+        sigma in -2.0..2.0f64,
+        lambda in proptest::collection::vec(-2.0..2.0f64, 3),
+    ) {
+        let f = trace_trees("f", &trees);
+        let n = trees.len();
+        let (jac, hess) = (f.jacobian(1..n), f.hessian_lagrangian(Some(0), 1..n));
+        let fh = f.jacobian_and_hessian_lagrangian(1..n, Some(0), 1..n);
+        let (je, he, fused) = (fh.jac_entries, fh.hess_entries, fh.values);
+        prop_assert_eq!(&je, &jac.entries);
+        prop_assert_eq!(&he, &hess.entries);
+        prop_assert_eq!(fused.n_out(), je.len() + he.len());
+        prop_assert_eq!(fused.n_p(), NP + n);
+        let mut pe = p.clone();
+        pe.push(sigma);
+        pe.extend_from_slice(&lambda[..n - 1]);
+        let got = fused.eval_vec(&x, &pe);
+        let want: Vec<f64> = jac.values.eval_vec(&x, &p).into_iter()
+            .chain(hess.values.eval_vec(&x, &pe)).collect();
+        // the same expressions: the same bits (NaN where both are NaN)
+        for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+            prop_assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "output {}: {} vs {}", k, a, b);
+        }
+    }
 }
 
 #[test]

@@ -35,8 +35,7 @@ impl Evaluator {
             .iter()
             .map(|k| {
                 (1 + k.n_g)
-                    .max(k.jac_rows.len())
-                    .max(k.hess_rows.len())
+                    .max(k.jac_rows.len() + k.hess_rows.len())
                     .max(k.grad_cols.len())
             })
             .max()
@@ -154,6 +153,20 @@ impl Evaluator {
 
     /// [`Self::eval_hess`] with the parameters of the last [`Self::load_params`].
     pub fn eval_hess_loaded(&mut self, x: &[f64], sigma: f64, y: &[f64], hess: &mut [f64]) {
+        self.eval_jac_hess_loaded(x, sigma, y, None, hess);
+    }
+
+    /// The constraint Jacobian (as [`Self::eval_jac_loaded`]) and the
+    /// Hessian (as [`Self::eval_hess_loaded`]) at the same point, from one
+    /// kernel per instance (cheaper than both apart).
+    pub fn eval_jac_hess_loaded(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        y: &[f64],
+        mut jac: Option<&mut [f64]>,
+        hess: &mut [f64],
+    ) {
         for ii in 0..self.nlp.instances.len() {
             self.gather(ii, x);
             let inst = &self.nlp.instances[ii];
@@ -162,12 +175,13 @@ impl Evaluator {
             let pl = &mut self.pcache[po..po + k.n_p + 1 + k.n_g];
             pl[k.n_p] = sigma;
             pl[k.n_p + 1..].copy_from_slice(&y[inst.row_offset..inst.row_offset + k.n_g]);
-            let n = k.hess_rows.len();
-            (k.hess)(
-                &self.xl[..k.n_x],
-                pl,
-                &mut hess[inst.hess_offset..inst.hess_offset + n],
-            );
+            let (nj, nh) = (k.jac_rows.len(), k.hess_rows.len());
+            let out = &mut self.out[..nj + nh];
+            (k.jac_hess)(&self.xl[..k.n_x], pl, out);
+            if let Some(jac) = jac.as_deref_mut() {
+                jac[inst.jac_offset..inst.jac_offset + nj].copy_from_slice(&out[..nj]);
+            }
+            hess[inst.hess_offset..inst.hess_offset + nh].copy_from_slice(&out[nj..]);
         }
     }
 
@@ -265,5 +279,24 @@ mod tests {
         ev.load_params(&p1);
         ev.eval_fg_loaded(&x, &mut g1);
         assert_ne!(g1, g, "the parameters must matter");
+    }
+
+    #[test]
+    fn the_fused_kernels_jacobian_equals_the_jacobian_kernels() {
+        // (the Hessian part is checked against CasADi in tests/casadi_models.rs)
+        for model in ["cvmm_k8", "sicnav_h2_k8"] {
+            let nlp = sicnav_generated::find(model).expect("model");
+            let mut ev = Evaluator::new(nlp);
+            let x = values(nlp.n_x, 5);
+            let y = values(nlp.n_g, 6);
+            ev.load_params(&values(nlp.n_p, 7));
+            let mut jac = vec![0.0; nlp.jac_nnz];
+            ev.eval_jac_loaded(&x, &mut jac);
+            let (mut jf, mut hf) = (vec![f64::NAN; nlp.jac_nnz], vec![f64::NAN; nlp.hess_nnz]);
+            ev.eval_jac_hess_loaded(&x, 0.3, &y, Some(&mut jf), &mut hf);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&jf), bits(&jac), "{model}: Jacobian");
+            assert!(jac.iter().any(|&j| j != 0.0) && hf.iter().all(|h| h.is_finite()));
+        }
     }
 }

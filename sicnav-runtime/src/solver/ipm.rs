@@ -223,6 +223,11 @@ pub struct Ipm {
     st: Vec<f64>,
     gt: Vec<f64>,
     rd: Vec<f64>,
+    /// `J^T y` at the iterate (the dual residual and the right-hand side).
+    jty: Vec<f64>,
+    /// The assembled KKT diagonal before the barrier terms and corrections
+    /// (the Hessian's diagonal; zero on the dual rows), in original order.
+    ax_diag0: Vec<f64>,
     p: Vec<f64>,
     dw_last: f64,
     /// The next solve starts from the bound duals in `zl`, `zu` (see
@@ -318,6 +323,8 @@ impl Ipm {
             st: z(m),
             gt: z(m),
             rd: z(n),
+            jty: z(n),
+            ax_diag0: z(n + m),
             p: z(nlp.n_p),
             dw_last: 0.0,
             z_given: false,
@@ -457,6 +464,7 @@ impl Ipm {
                 self.res = r;
                 break;
             }
+
             self.ldl.solve(&mut r[..nn]);
             for i in 0..nn {
                 self.sol[i] += r[i];
@@ -470,22 +478,33 @@ impl Ipm {
         self.sol[..nn].copy_from_slice(&self.res[..nn]);
     }
 
-    /// Assembles and factors the KKT matrix with `dw`, `dc`; returns the
-    /// number of positive pivots, or None for a zero pivot.
-    fn factor(&mut self, dw: f64, dc: f64) -> Option<usize> {
+    /// Scatters the Hessian and Jacobian values into the KKT matrix and keeps
+    /// its diagonal (once per iteration; [`Self::factor`] sets the diagonal).
+    fn assemble(&mut self) {
         let k = &self.nlp.kkt;
         self.ax.fill(0.0);
-        for (q, &pos) in k.hess_pos.iter().enumerate() {
-            self.ax[pos as usize] += self.hess[q];
+        for (&v, &pos) in self.hess.iter().zip(k.hess_pos) {
+            self.ax[pos as usize] += v;
         }
-        for (q, &pos) in k.jac_pos.iter().enumerate() {
-            self.ax[pos as usize] += self.jac[q];
+        for (&v, &pos) in self.jac.iter().zip(k.jac_pos) {
+            self.ax[pos as usize] += v;
         }
-        for i in 0..self.n {
-            self.ax[k.diag_pos[i] as usize] += self.diag[i] + dw + STATIC_DW;
+        for (d, &pos) in self.ax_diag0.iter_mut().zip(k.diag_pos) {
+            *d = self.ax[pos as usize];
         }
-        for r in 0..self.m {
-            self.ax[k.diag_pos[self.n + r] as usize] += self.diag[self.n + r] - dc;
+    }
+
+    /// Factors the assembled KKT matrix with the barrier diagonal and the
+    /// corrections `dw`, `dc`; returns the number of positive pivots, or
+    /// None for a zero pivot.
+    fn factor(&mut self, dw: f64, dc: f64) -> Option<usize> {
+        let k = &self.nlp.kkt;
+        let n = self.n;
+        for i in 0..n {
+            self.ax[k.diag_pos[i] as usize] = self.ax_diag0[i] + (self.diag[i] + dw + STATIC_DW);
+        }
+        for r in n..n + self.m {
+            self.ax[k.diag_pos[r] as usize] = self.ax_diag0[r] + (self.diag[r] - dc);
         }
         self.ldl.factor_inertia(k.ap, k.ai, &self.ax, self.m).ok()
     }
@@ -608,17 +627,22 @@ impl Ipm {
                 f = self.ev.eval_fg_loaded(x, &mut self.g);
             }
             self.ev.eval_grad_loaded(x, &mut self.grad);
-            self.ev.eval_jac_loaded(x, &mut self.jac);
+            // the Hessian with the Jacobian: one kernel per block is far
+            // cheaper than both apart, though the last iteration's Hessian is
+            // not used (the homotopy parameter, changed below, enters the
+            // complementarity rows additively: neither depends on it)
+            self.ev
+                .eval_jac_hess_loaded(x, 1.0, y, Some(&mut self.jac), &mut self.hess);
             info.time_eval += te.elapsed();
             if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
                 status = Status::NumericalFailure;
                 break;
             }
             // ---- residuals
-            self.rd.copy_from_slice(&self.grad);
-            self.ev.jac_t_mul_add(&self.jac, y, &mut self.rd);
+            self.jty.fill(0.0);
+            self.ev.jac_t_mul_add(&self.jac, y, &mut self.jty);
             for i in 0..n {
-                self.rd[i] += self.zu[i] - self.zl[i];
+                self.rd[i] = self.grad[i] + self.jty[i] + (self.zu[i] - self.zl[i]);
             }
             let (mut prim, mut worst) = (0.0f64, 0usize);
             for r in 0..m {
@@ -712,10 +736,7 @@ impl Ipm {
             }
             it += 1;
 
-            // ---- Hessian and KKT
-            let te = Instant::now();
-            self.ev.eval_hess_loaded(x, 1.0, y, &mut self.hess);
-            info.time_eval += te.elapsed();
+            // ---- KKT
             let tf = Instant::now();
             for i in 0..n {
                 let mut d = 0.0;
@@ -741,6 +762,7 @@ impl Ipm {
             // order works
             let mut dc = STATIC_DC;
             let mut ok = false;
+            self.assemble();
             for attempt in 0..30 {
                 match self.factor(dw, dc) {
                     Some(pos) if pos == n => {
@@ -788,15 +810,8 @@ impl Ipm {
                 }
                 self.rhs[i] = -r;
             }
-            {
-                // rhs_x -= J^T y
-                let mut tmp = std::mem::take(&mut self.tmp);
-                tmp[..n].fill(0.0);
-                self.ev.jac_t_mul_add(&self.jac, y, &mut tmp[..n]);
-                for i in 0..n {
-                    self.rhs[i] -= tmp[i];
-                }
-                self.tmp = tmp;
+            for i in 0..n {
+                self.rhs[i] -= self.jty[i];
             }
             for r in 0..m {
                 if self.kinds[r] == EQ {

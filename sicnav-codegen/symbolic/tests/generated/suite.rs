@@ -2,6 +2,7 @@
 // Regenerate: SICNAV_BLESS=1 cargo test -p sicnav-symbolic --test generated_fresh
 /// `r0_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (39 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -12,9 +13,9 @@
     clippy::manual_clamp
 )]
 pub fn r0_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r0_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r0_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r0_f: out must have length 3");
     out[0] = (p[1] * p[1] + 0.25).sqrt();
     out[1] = 0.0;
     let t0 = x[1].sin().exp();
@@ -33,6 +34,7 @@ pub fn r0_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r0_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -43,9 +45,9 @@ pub fn r0_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r0_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r0_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r0_jac: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r0_jac: out must have length 3");
     let t0 = x[1].sin().exp();
     let t1 = 2.0 * (x[2] - x[0]) + (t0 + t0);
     let t2 = t1 * -2.0;
@@ -68,6 +70,7 @@ pub fn r0_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r0_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (70 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -78,9 +81,9 @@ pub fn r0_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r0_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 6, "r0_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r0_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r0_hess: p must have length 5");
+    let out: &mut [f64; 6] = out.try_into().expect("r0_hess: out must have length 6");
     let t0 = x[1].sin();
     let t1 = t0.exp();
     let t2 = 2.0 * (x[2] - x[0]) + (t1 + t1);
@@ -112,6 +115,7 @@ pub fn r0_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r1_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -122,9 +126,9 @@ pub fn r0_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r1_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r1_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r1_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r1_f: out must have length 3");
     let t0 = x[1] + x[2];
     let t1: f64 = if t0 < x[2] { 1.0 } else { 0.0 };
     let t2 = p[0].cos();
@@ -146,6 +150,7 @@ pub fn r1_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r1_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (61 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -156,9 +161,9 @@ pub fn r1_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r1_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r1_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r1_jac: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r1_jac: out must have length 3");
     let t0 = if x[1] != 0.0 { x[2] } else { x[0] };
     let t1 = t0 - p[0];
     let t2 = p[0].sin();
@@ -199,6 +204,7 @@ pub fn r1_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r1_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (91 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -209,9 +215,9 @@ pub fn r1_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r1_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r1_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r1_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r1_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r1_hess: out must have length 1");
     let t0 = x[2].sin();
     let t1 = if x[0] != 0.0 { x[2] } else { t0 };
     let t2 = t1.cos();
@@ -259,6 +265,7 @@ pub fn r1_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r2_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (29 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -269,9 +276,9 @@ pub fn r1_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r2_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r2_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r2_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r2_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r2_f: out must have length 3");
     let t0 = (p[1] - x[0]).cos();
     let t1 = if x[1] < x[2] { x[1] } else { x[2] };
     let t2 = (x[2] * x[2] + 0.25).sqrt() * t1.sin().exp();
@@ -287,6 +294,7 @@ pub fn r2_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r2_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 7]` (67 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -297,9 +305,9 @@ pub fn r2_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r2_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 7, "r2_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r2_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r2_jac: p must have length 2");
+    let out: &mut [f64; 7] = out.try_into().expect("r2_jac: out must have length 7");
     let t0 = p[1] - x[0];
     let t1 = t0.cos();
     let t2 = (x[2] * x[2] + 0.25).sqrt();
@@ -338,6 +346,7 @@ pub fn r2_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r2_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (139 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -348,9 +357,9 @@ pub fn r2_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r2_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 6, "r2_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r2_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r2_hess: p must have length 5");
+    let out: &mut [f64; 6] = out.try_into().expect("r2_hess: out must have length 6");
     let t0 = (0.25 + x[0] * x[0]).sqrt();
     let t1 = t0.sin();
     let t2 = t1.exp();
@@ -421,6 +430,7 @@ pub fn r2_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r3_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (52 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -431,9 +441,9 @@ pub fn r2_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r3_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r3_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r3_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r3_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r3_f: out must have length 3");
     let t0 = x[1] * x[1];
     let t1 = t0 + 0.5;
     let t2 = x[0] / t1;
@@ -456,6 +466,7 @@ pub fn r3_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r3_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 6]` (117 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -466,9 +477,9 @@ pub fn r3_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r3_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 6, "r3_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r3_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r3_jac: p must have length 2");
+    let out: &mut [f64; 6] = out.try_into().expect("r3_jac: out must have length 6");
     let t0 = x[1] * x[1];
     let t1 = t0 + 0.5;
     let t2 = x[0] / t1;
@@ -526,6 +537,7 @@ pub fn r3_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r3_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (275 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -536,9 +548,9 @@ pub fn r3_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r3_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 4, "r3_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r3_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r3_hess: p must have length 5");
+    let out: &mut [f64; 4] = out.try_into().expect("r3_hess: out must have length 4");
     let t0 = x[1].sin();
     let t1 = t0.abs();
     let t2 = if p[1] != 0.0 { 1.0 } else { x[1] };
@@ -658,6 +670,7 @@ pub fn r3_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r4_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -668,9 +681,9 @@ pub fn r3_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r4_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r4_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r4_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r4_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r4_f: out must have length 3");
     let t0 = x[1] * p[0];
     let t1 = x[1] + p[1];
     let t2 = if t1 > t0 { t1 } else { t0 };
@@ -689,6 +702,7 @@ pub fn r4_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r4_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (30 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -699,9 +713,9 @@ pub fn r4_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r4_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r4_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r4_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r4_jac: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r4_jac: out must have length 2");
     let t0 = x[1] * p[0];
     let t1 = x[1] + p[1];
     let t2 = if t1 > t0 { t1 } else { t0 };
@@ -722,6 +736,7 @@ pub fn r4_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r4_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -732,9 +747,9 @@ pub fn r4_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r4_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r4_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r4_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r4_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r4_hess: out must have length 1");
     let t0: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
     let t1: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
     let t2 = t0 - t1;
@@ -748,6 +763,7 @@ pub fn r4_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r5_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (38 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -758,9 +774,9 @@ pub fn r4_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r5_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r5_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r5_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r5_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r5_f: out must have length 3");
     let t0 = x[0].sin();
     out[0] = x[2] + p[0] - t0.exp().sin().exp();
     let t1 = if 2.0 < p[0] { 2.0 } else { p[0] };
@@ -780,6 +796,7 @@ pub fn r5_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r5_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (21 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -790,9 +807,9 @@ pub fn r5_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r5_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r5_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r5_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r5_jac: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r5_jac: out must have length 3");
     let t0 = x[0].sin();
     let t1 = t0.exp();
     let t2 = x[0].cos();
@@ -804,6 +821,7 @@ pub fn r5_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r5_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (50 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -814,9 +832,9 @@ pub fn r5_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r5_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r5_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r5_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r5_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r5_hess: out must have length 1");
     let t0 = x[0].cos();
     let t1 = x[0].sin();
     let t2: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
@@ -843,6 +861,7 @@ pub fn r5_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r6_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -853,9 +872,9 @@ pub fn r5_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r6_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r6_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r6_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r6_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r6_f: out must have length 3");
     let t0 = -p[0];
     let t1 = if t0 < 0.9098044364744649 { t0 } else { 0.9098044364744649 };
     let t2 = x[0].sin();
@@ -876,6 +895,7 @@ pub fn r6_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r6_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (52 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -886,9 +906,9 @@ pub fn r6_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r6_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r6_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r6_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r6_jac: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r6_jac: out must have length 2");
     let t0 = x[0].sin();
     let t1 = t0.sin();
     let t2 = t1.abs();
@@ -917,6 +937,7 @@ pub fn r6_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r6_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (90 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -927,9 +948,9 @@ pub fn r6_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r6_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2, "r6_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r6_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r6_hess: p must have length 5");
+    let out: &mut [f64; 2] = out.try_into().expect("r6_hess: out must have length 2");
     let t0 = x[0].cos();
     let t1 = x[0].sin();
     let t2 = t1.cos();
@@ -975,6 +996,7 @@ pub fn r6_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r7_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (43 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -985,9 +1007,9 @@ pub fn r6_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r7_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r7_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r7_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r7_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r7_f: out must have length 3");
     let t0: f64 = if 0.5 < x[1] { 1.0 } else { 0.0 };
     let t1: f64 = if x[2] <= t0 { 1.0 } else { 0.0 };
     let t2 = -t1;
@@ -1015,6 +1037,7 @@ pub fn r7_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r7_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1025,9 +1048,9 @@ pub fn r7_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r7_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r7_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r7_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r7_jac: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r7_jac: out must have length 1");
     let t0 = if x[2] > x[0] { x[2] } else { x[0] };
     let t1 = t0.abs();
     let t2 = 2.0 + 2.0 / (0.5 + p[1] * p[1]);
@@ -1037,6 +1060,7 @@ pub fn r7_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r7_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (29 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1047,9 +1071,9 @@ pub fn r7_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r7_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r7_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r7_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r7_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r7_hess: out must have length 1");
     let t0 = if x[2] > x[0] { x[2] } else { x[0] };
     let t1 = t0.abs();
     let t2 = 2.0 + 2.0 / (0.5 + p[1] * p[1]);
@@ -1063,6 +1087,7 @@ pub fn r7_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r8_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1073,9 +1098,9 @@ pub fn r7_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r8_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r8_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r8_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r8_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r8_f: out must have length 3");
     let t0 = -p[1];
     let t1 = if 2.0 > t0 { 2.0 } else { t0 };
     let t2 = x[1] * x[1] + 0.5;
@@ -1097,6 +1122,7 @@ pub fn r8_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r8_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (54 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1107,9 +1133,9 @@ pub fn r8_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r8_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r8_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r8_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r8_jac: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r8_jac: out must have length 4");
     let t0 = if x[1] < p[1] { x[1] } else { p[1] };
     let t1 = (0.25 + p[0] * p[0]).sqrt();
     let t2 = if t1 > t0 { t1 } else { t0 };
@@ -1144,6 +1170,7 @@ pub fn r8_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r8_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (91 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1154,9 +1181,9 @@ pub fn r8_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r8_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 4, "r8_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r8_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r8_hess: p must have length 5");
+    let out: &mut [f64; 4] = out.try_into().expect("r8_hess: out must have length 4");
     let t0 = x[1] * x[1] + 0.5;
     let t1 = p[0] / t0;
     let t2 = x[0] * x[0];
@@ -1208,6 +1235,7 @@ pub fn r8_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r9_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (60 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1218,9 +1246,9 @@ pub fn r8_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r9_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r9_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r9_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r9_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r9_f: out must have length 3");
     let t0 = p[0].cos().sin();
     let t1 = x[0].abs();
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -1262,6 +1290,7 @@ pub fn r9_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r9_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (74 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1272,9 +1301,9 @@ pub fn r9_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r9_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r9_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r9_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r9_jac: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r9_jac: out must have length 4");
     let t0 = p[0].cos().sin();
     let t1 = x[0].abs();
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -1321,6 +1350,7 @@ pub fn r9_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r9_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (86 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1331,9 +1361,9 @@ pub fn r9_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r9_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3, "r9_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r9_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r9_hess: p must have length 5");
+    let out: &mut [f64; 3] = out.try_into().expect("r9_hess: out must have length 3");
     let t0 = if x[2] != 0.0 { x[1] } else { 1.0 };
     let t1 = if p[1] > t0 { p[1] } else { t0 };
     let t2 = -t1;
@@ -1382,6 +1412,7 @@ pub fn r9_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r10_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (37 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1392,9 +1423,9 @@ pub fn r9_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r10_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r10_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r10_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r10_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r10_f: out must have length 3");
     let t0 = p[0].sin();
     let t1 = p[0] + p[0];
     let t2 = -p[0];
@@ -1411,6 +1442,7 @@ pub fn r10_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r10_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (50 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1421,9 +1453,9 @@ pub fn r10_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r10_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r10_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r10_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r10_jac: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r10_jac: out must have length 2");
     let t0 = p[0] * p[0] + 0.5;
     let t1 = x[0] * p[1] / t0;
     let t2 = t1 * (p[1] * (1.0 / t0));
@@ -1444,6 +1476,7 @@ pub fn r10_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r10_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (93 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1454,9 +1487,9 @@ pub fn r10_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r10_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2, "r10_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r10_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r10_hess: p must have length 5");
+    let out: &mut [f64; 2] = out.try_into().expect("r10_hess: out must have length 2");
     let t0 = p[0] * p[0] + 0.5;
     let t1 = 1.0 / t0;
     let t2 = x[0] * p[1] / t0;
@@ -1496,6 +1529,7 @@ pub fn r10_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r11_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1506,9 +1540,9 @@ pub fn r10_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r11_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r11_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r11_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r11_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r11_f: out must have length 3");
     let t0 = if p[0] > x[1] { p[0] } else { x[1] };
     out[0] = (-t0.sin()).sin().exp().sin().exp();
     let t1 = p[0].powi(3);
@@ -1528,6 +1562,7 @@ pub fn r11_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r11_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 5]` (72 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1538,9 +1573,9 @@ pub fn r11_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r11_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 5, "r11_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r11_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r11_jac: p must have length 2");
+    let out: &mut [f64; 5] = out.try_into().expect("r11_jac: out must have length 5");
     let t0 = if p[0] > x[1] { p[0] } else { x[1] };
     let t1 = -t0.sin();
     let t2 = t1.sin().exp();
@@ -1576,6 +1611,7 @@ pub fn r11_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r11_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (94 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1586,9 +1622,9 @@ pub fn r11_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r11_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2, "r11_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r11_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r11_hess: p must have length 5");
+    let out: &mut [f64; 2] = out.try_into().expect("r11_hess: out must have length 2");
     let t0 = p[1].cos();
     let t1 = x[0].sin().exp() / (t0 * t0 + 0.5);
     let t2 = p[0].powi(3);
@@ -1630,6 +1666,7 @@ pub fn r11_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r12_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1640,9 +1677,9 @@ pub fn r11_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r12_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r12_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r12_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r12_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r12_f: out must have length 3");
     out[0] = (x[2] / (p[1] * p[1] + 0.5)).sin().sin();
     let t0 = x[1] / 4.826534353421308;
     out[1] = if p[1] <= t0 { 1.0 } else { 0.0 };
@@ -1653,6 +1690,7 @@ pub fn r12_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r12_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (13 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1663,15 +1701,16 @@ pub fn r12_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r12_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r12_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r12_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r12_jac: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r12_jac: out must have length 1");
     let t0 = p[1] * p[1] + 0.5;
     let t1 = x[2] / t0;
     out[0] = 1.0 / t0 * t1.cos() * t1.sin().cos();
 }
 /// `r12_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (24 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1682,9 +1721,9 @@ pub fn r12_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r12_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r12_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r12_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r12_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r12_hess: out must have length 1");
     let t0 = p[1] * p[1] + 0.5;
     let t1 = 1.0 / t0;
     let t2 = x[2] / t0;
@@ -1695,6 +1734,7 @@ pub fn r12_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r13_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1705,9 +1745,9 @@ pub fn r12_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r13_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r13_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r13_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r13_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r13_f: out must have length 3");
     let t0 = (x[2] * x[2] + 0.25).sqrt();
     let t1 = if t0 < x[1] { t0 } else { x[1] };
     let t2 = (x[0] + 1.0) / (t1 * t1 + 0.5);
@@ -1722,6 +1762,7 @@ pub fn r13_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r13_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1732,9 +1773,9 @@ pub fn r13_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r13_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r13_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r13_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r13_jac: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r13_jac: out must have length 3");
     let t0: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
     let t1 = 0.5 + t0 * t0;
     let t2 = x[1] / t1;
@@ -1749,6 +1790,7 @@ pub fn r13_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r13_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (63 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1759,9 +1801,9 @@ pub fn r13_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r13_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3, "r13_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r13_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r13_hess: p must have length 5");
+    let out: &mut [f64; 3] = out.try_into().expect("r13_hess: out must have length 3");
     let t0 = x[1].cos();
     let t1 = t0 - x[0];
     let t2 = (0.25 + t1 * t1).sqrt();
@@ -1789,6 +1831,7 @@ pub fn r13_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r14_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (51 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1799,9 +1842,9 @@ pub fn r13_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r14_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r14_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r14_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r14_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r14_f: out must have length 3");
     let t0: f64 = if p[0] < x[0] { 1.0 } else { 0.0 };
     let t1 = x[0].abs();
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -1826,6 +1869,7 @@ pub fn r14_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r14_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1836,9 +1880,9 @@ pub fn r14_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r14_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r14_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r14_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r14_jac: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r14_jac: out must have length 2");
     let t0 = (p[0] * p[0] + 0.25).sqrt();
     let t1 = x[2] - x[1].cos();
     let t2 = if t0 != 0.0 { p[0] } else { t1 };
@@ -1857,6 +1901,7 @@ pub fn r14_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r14_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (55 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1867,9 +1912,9 @@ pub fn r14_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r14_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3, "r14_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r14_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r14_hess: p must have length 5");
+    let out: &mut [f64; 3] = out.try_into().expect("r14_hess: out must have length 3");
     let t0 = x[1].sin();
     let t1 = (p[0] * p[0] + 0.25).sqrt();
     let t2 = x[1].cos();
@@ -1904,6 +1949,7 @@ pub fn r14_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r15_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (24 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1914,9 +1960,9 @@ pub fn r14_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r15_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r15_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r15_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r15_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r15_f: out must have length 3");
     out[0] = 0.5403023058681398;
     let t0 = x[2].sin().exp();
     let t1 = if x[2] != 0.0 { t0 } else { x[0] };
@@ -1928,6 +1974,7 @@ pub fn r15_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r15_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (31 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1938,9 +1985,9 @@ pub fn r15_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r15_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r15_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r15_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r15_jac: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r15_jac: out must have length 2");
     let t0 = if x[0] != 0.0 { x[1] } else { p[1] };
     let t1 = x[0] + t0;
     let t2 = (t1 * t1 + 0.25).sqrt();
@@ -1956,6 +2003,7 @@ pub fn r15_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r15_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (57 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -1966,9 +2014,9 @@ pub fn r15_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r15_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3, "r15_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r15_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r15_hess: p must have length 5");
+    let out: &mut [f64; 3] = out.try_into().expect("r15_hess: out must have length 3");
     let t0 = x[2].sin().exp();
     let t1 = if x[2] != 0.0 { t0 } else { x[0] };
     let t2: f64 = if t1 < 0.43107595064559234 { 1.0 } else { 0.0 };
@@ -1997,6 +2045,7 @@ pub fn r15_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r16_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2007,9 +2056,9 @@ pub fn r15_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r16_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r16_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r16_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r16_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r16_f: out must have length 3");
     let t0 = x[2].sin();
     let t1 = t0.exp();
     let t2 = if x[0] != 0.0 { t1 } else { t0 };
@@ -2027,6 +2076,7 @@ pub fn r16_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r16_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2037,9 +2087,9 @@ pub fn r16_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r16_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r16_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r16_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r16_jac: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r16_jac: out must have length 1");
     let t0 = (x[2] * x[2] + 0.25).sqrt();
     let t1: f64 = if p[0] < t0 { 1.0 } else { 0.0 };
     let t2: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
@@ -2055,6 +2105,7 @@ pub fn r16_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r16_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (38 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2065,9 +2116,9 @@ pub fn r16_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r16_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r16_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r16_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r16_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r16_hess: out must have length 1");
     let t0 = x[2].cos();
     let t1 = (x[2] * x[2] + 0.25).sqrt();
     let t2: f64 = if p[0] < t1 { 1.0 } else { 0.0 };
@@ -2091,6 +2142,7 @@ pub fn r16_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r17_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (31 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2101,9 +2153,9 @@ pub fn r16_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r17_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r17_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r17_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r17_f: out must have length 3");
     out[0] = x[0].powi(2).abs();
     let t0 = p[0] + 0.9092974268256817;
     let t1 = if t0 < x[1] { t0 } else { x[1] };
@@ -2117,6 +2169,7 @@ pub fn r17_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r17_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (66 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2127,9 +2180,9 @@ pub fn r17_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r17_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r17_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r17_jac: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r17_jac: out must have length 3");
     let t0 = x[0].powi(2);
     let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
     let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
@@ -2157,6 +2210,7 @@ pub fn r17_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r17_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (121 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2167,9 +2221,9 @@ pub fn r17_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r17_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2, "r17_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r17_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r17_hess: p must have length 5");
+    let out: &mut [f64; 2] = out.try_into().expect("r17_hess: out must have length 2");
     let t0 = x[0].powi(2);
     let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
     let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
@@ -2223,6 +2277,7 @@ pub fn r17_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r18_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2233,9 +2288,9 @@ pub fn r17_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r18_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r18_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r18_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r18_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r18_f: out must have length 3");
     let t0 = if p[0] > p[1] { p[0] } else { p[1] };
     let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
     let t2 = if 1.0 > t1 { 1.0 } else { t1 };
@@ -2249,6 +2304,7 @@ pub fn r18_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r18_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (49 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2259,9 +2315,9 @@ pub fn r18_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r18_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r18_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r18_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r18_jac: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r18_jac: out must have length 4");
     let t0 = if p[0] > p[1] { p[0] } else { p[1] };
     let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
     let t2 = if 1.0 > t1 { 1.0 } else { t1 };
@@ -2287,6 +2343,7 @@ pub fn r18_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r18_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (80 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2297,9 +2354,9 @@ pub fn r18_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r18_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 5, "r18_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r18_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r18_hess: p must have length 5");
+    let out: &mut [f64; 5] = out.try_into().expect("r18_hess: out must have length 5");
     let t0: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
     let t1: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
     let t2 = x[0] / 0.5 - x[0].abs();
@@ -2339,6 +2396,7 @@ pub fn r18_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r19_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (45 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2349,9 +2407,9 @@ pub fn r18_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r19_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r19_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r19_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r19_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r19_f: out must have length 3");
     let t0 = x[1].cos();
     let t1 = -x[1];
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -2375,6 +2433,7 @@ pub fn r19_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r19_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (23 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2385,9 +2444,9 @@ pub fn r19_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r19_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r19_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r19_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r19_jac: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r19_jac: out must have length 2");
     let t0 = -x[1];
     let t1: f64 = if t0 < 0.5 { -1.0 } else { 0.0 };
     out[0] = -t1;
@@ -2399,6 +2458,7 @@ pub fn r19_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r19_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (28 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2409,9 +2469,9 @@ pub fn r19_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r19_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r19_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r19_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r19_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r19_hess: out must have length 1");
     let t0 = -x[0];
     let t1 = if t0 != 0.0 { p[0] } else { x[2] };
     let t2 = (0.25 + t1 * t1).sqrt();
@@ -2425,6 +2485,7 @@ pub fn r19_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r20_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2435,9 +2496,9 @@ pub fn r19_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r20_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r20_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r20_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r20_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r20_f: out must have length 3");
     let t0 = (x[0] * x[0] + 0.25).sqrt();
     let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
     out[0] = (t0 / (t1 * t1 + 0.5)).abs();
@@ -2456,6 +2517,7 @@ pub fn r20_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r20_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2466,9 +2528,9 @@ pub fn r20_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r20_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r20_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r20_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r20_jac: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r20_jac: out must have length 1");
     let t0 = (x[0] * x[0] + 0.25).sqrt();
     let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
     let t2 = t1 * t1 + 0.5;
@@ -2479,6 +2541,7 @@ pub fn r20_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r20_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (36 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2489,9 +2552,9 @@ pub fn r20_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r20_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r20_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r20_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r20_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r20_hess: out must have length 1");
     let t0 = (x[0] * x[0] + 0.25).sqrt();
     let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
     let t2 = t1 * t1 + 0.5;
@@ -2506,6 +2569,7 @@ pub fn r20_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r21_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2516,9 +2580,9 @@ pub fn r20_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r21_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r21_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r21_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r21_f: out must have length 3");
     let t0 = (p[0] * p[0]).sin();
     let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
     let t2 = (p[0] * 1.2286246607441251 / (t1 * t1 + 0.5)).cos();
@@ -2543,6 +2607,7 @@ pub fn r21_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r21_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (50 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2553,9 +2618,9 @@ pub fn r21_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r21_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r21_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r21_jac: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r21_jac: out must have length 3");
     let t0 = (p[0] * p[0]).sin();
     let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
     let t2: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
@@ -2583,6 +2648,7 @@ pub fn r21_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r21_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (45 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2593,9 +2659,9 @@ pub fn r21_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r21_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r21_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r21_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r21_hess: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r21_hess: out must have length 1");
     let t0: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
     let t1 = (p[0] * p[0]).sin();
     let t2 = if t1 != 0.0 { p[2] } else { 0.0 };
@@ -2616,6 +2682,7 @@ pub fn r21_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r22_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (36 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2626,9 +2693,9 @@ pub fn r21_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r22_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r22_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r22_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r22_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r22_f: out must have length 3");
     let t0 = p[1].sin();
     let t1 = 1.0 / (t0 * t0 + 0.5);
     let t2 = x[0].cos().sin();
@@ -2647,6 +2714,7 @@ pub fn r22_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r22_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (49 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2657,9 +2725,9 @@ pub fn r22_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r22_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r22_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r22_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r22_jac: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r22_jac: out must have length 4");
     out[0] = x[0].sin().exp() * x[0].cos();
     let t0: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
     let t1: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
@@ -2687,6 +2755,7 @@ pub fn r22_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r22_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (88 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2697,9 +2766,9 @@ pub fn r22_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r22_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 4, "r22_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r22_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r22_hess: p must have length 5");
+    let out: &mut [f64; 4] = out.try_into().expect("r22_hess: out must have length 4");
     let t0 = p[1] - x[2];
     let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
     let t2 = if x[0] < t0 { x[0] } else { t0 };
@@ -2746,6 +2815,7 @@ pub fn r22_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r23_f`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2756,9 +2826,9 @@ pub fn r22_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r23_f(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r23_f: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r23_f: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r23_f: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r23_f: out must have length 3");
     let t0: f64 = if -0.8874140132194693 < p[0] { 1.0 } else { 0.0 };
     let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
     out[0] = (2.0 - p[1] - t1).sin().exp().powi(2);
@@ -2782,6 +2852,7 @@ pub fn r23_f(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r23_jac`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (66 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2792,9 +2863,9 @@ pub fn r23_f(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r23_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r23_jac: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r23_jac: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r23_jac: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r23_jac: out must have length 4");
     let t0 = x[1].cos();
     let t1 = x[0] * x[0];
     let t2 = (t1 + 0.25).sqrt();
@@ -2832,6 +2903,7 @@ pub fn r23_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r23_hess`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (159 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2842,9 +2914,9 @@ pub fn r23_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r23_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 5, "r23_hess: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r23_hess: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r23_hess: p must have length 5");
+    let out: &mut [f64; 5] = out.try_into().expect("r23_hess: out must have length 5");
     let t0 = x[0] * x[0];
     let t1 = (t0 + 0.25).sqrt();
     let t2: f64 = if t1 < p[1] { 1.0 } else { 0.0 };
@@ -2926,6 +2998,7 @@ pub fn r23_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r0_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (39 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2936,9 +3009,9 @@ pub fn r23_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r0_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r0_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r0_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r0_f_lz: out must have length 3");
     out[0] = (p[1] * p[1] + 0.25).sqrt();
     out[1] = 0.0;
     let t0 = x[1].sin().exp();
@@ -2960,6 +3033,7 @@ pub fn r0_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r0_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -2970,9 +3044,9 @@ pub fn r0_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r0_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r0_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r0_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r0_jac_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r0_jac_lz: out must have length 3");
     let t0 = x[1].sin().exp();
     let t1 = 2.0 * (x[2] - x[0]) + (t0 + t0);
     let t2 = t1 * -2.0;
@@ -3000,6 +3074,7 @@ pub fn r0_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r0_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (70 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3010,9 +3085,9 @@ pub fn r0_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r0_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 6, "r0_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r0_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r0_hess_lz: p must have length 5");
+    let out: &mut [f64; 6] = out.try_into().expect("r0_hess_lz: out must have length 6");
     let t0 = x[1].sin();
     let t1 = t0.exp();
     let t2 = 2.0 * (x[2] - x[0]) + (t1 + t1);
@@ -3044,6 +3119,7 @@ pub fn r0_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r1_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3054,9 +3130,9 @@ pub fn r0_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r1_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r1_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r1_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r1_f_lz: out must have length 3");
     let t0 = x[1] + x[2];
     let t1: f64 = if t0 < x[2] { 1.0 } else { 0.0 };
     let t2 = p[0].cos();
@@ -3077,6 +3153,7 @@ pub fn r1_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r1_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (61 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3087,9 +3164,9 @@ pub fn r1_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r1_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r1_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r1_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r1_jac_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r1_jac_lz: out must have length 3");
     let t0 = if x[1] != 0.0 { x[2] } else { x[0] };
     let t1 = t0 - p[0];
     let t2 = p[0].sin();
@@ -3136,6 +3213,7 @@ pub fn r1_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r1_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (91 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3146,9 +3224,9 @@ pub fn r1_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r1_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r1_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r1_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r1_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r1_hess_lz: out must have length 1");
     let t0 = x[2].sin();
     let t1 = if x[0] != 0.0 { x[2] } else { t0 };
     let t2 = t1.cos();
@@ -3194,6 +3272,7 @@ pub fn r1_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r2_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (29 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3204,9 +3283,9 @@ pub fn r1_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r2_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r2_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r2_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r2_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r2_f_lz: out must have length 3");
     let t0 = (p[1] - x[0]).cos();
     let t1 = if x[1] < x[2] { x[1] } else { x[2] };
     let t2 = (x[2] * x[2] + 0.25).sqrt() * t1.sin().exp();
@@ -3222,6 +3301,7 @@ pub fn r2_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r2_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 7]` (67 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3232,9 +3312,9 @@ pub fn r2_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r2_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 7, "r2_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r2_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r2_jac_lz: p must have length 2");
+    let out: &mut [f64; 7] = out.try_into().expect("r2_jac_lz: out must have length 7");
     let t0 = p[1] - x[0];
     let t1 = t0.cos();
     let t2 = (x[2] * x[2] + 0.25).sqrt();
@@ -3275,6 +3355,7 @@ pub fn r2_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r2_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 6]` (139 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3285,9 +3366,9 @@ pub fn r2_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r2_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 6, "r2_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r2_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r2_hess_lz: p must have length 5");
+    let out: &mut [f64; 6] = out.try_into().expect("r2_hess_lz: out must have length 6");
     let t0 = (0.25 + x[0] * x[0]).sqrt();
     let t1 = t0.sin();
     let t2 = t1.exp();
@@ -3356,6 +3437,7 @@ pub fn r2_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r3_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (52 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3366,9 +3448,9 @@ pub fn r2_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r3_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r3_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r3_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r3_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r3_f_lz: out must have length 3");
     let t0 = x[1] * x[1];
     let t1 = t0 + 0.5;
     let t2 = x[0] / t1;
@@ -3389,6 +3471,7 @@ pub fn r3_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r3_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 6]` (117 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3399,9 +3482,9 @@ pub fn r3_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r3_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 6, "r3_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r3_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r3_jac_lz: p must have length 2");
+    let out: &mut [f64; 6] = out.try_into().expect("r3_jac_lz: out must have length 6");
     let t0 = x[1] * x[1];
     let t1 = t0 + 0.5;
     let t2 = x[0] / t1;
@@ -3460,6 +3543,7 @@ pub fn r3_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r3_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (275 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3470,9 +3554,9 @@ pub fn r3_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r3_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 4, "r3_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r3_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r3_hess_lz: p must have length 5");
+    let out: &mut [f64; 4] = out.try_into().expect("r3_hess_lz: out must have length 4");
     let t0 = x[1].sin();
     let t1 = t0.abs();
     let t2 = if p[1] != 0.0 { 1.0 } else { x[1] };
@@ -3596,6 +3680,7 @@ pub fn r3_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r4_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3606,9 +3691,9 @@ pub fn r3_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r4_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r4_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r4_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r4_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r4_f_lz: out must have length 3");
     let t0 = x[1] * p[0];
     let t1 = x[1] + p[1];
     let t2 = if t1 > t0 { t1 } else { t0 };
@@ -3627,6 +3712,7 @@ pub fn r4_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r4_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (30 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3637,9 +3723,9 @@ pub fn r4_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r4_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r4_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r4_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r4_jac_lz: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r4_jac_lz: out must have length 2");
     let t0 = x[1] * p[0];
     let t1 = x[1] + p[1];
     let t2 = if t1 > t0 { t1 } else { t0 };
@@ -3662,6 +3748,7 @@ pub fn r4_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r4_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3672,9 +3759,9 @@ pub fn r4_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r4_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r4_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r4_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r4_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r4_hess_lz: out must have length 1");
     let t0: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
     let t1: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
     let t2 = t0 - t1;
@@ -3688,6 +3775,7 @@ pub fn r4_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r5_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (38 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3698,9 +3786,9 @@ pub fn r4_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r5_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r5_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r5_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r5_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r5_f_lz: out must have length 3");
     let t0 = x[0].sin();
     out[0] = x[2] + p[0] - t0.exp().sin().exp();
     let t1 = if 2.0 < p[0] { 2.0 } else { p[0] };
@@ -3720,6 +3808,7 @@ pub fn r5_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r5_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (21 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3730,9 +3819,9 @@ pub fn r5_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r5_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r5_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r5_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r5_jac_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r5_jac_lz: out must have length 3");
     let t0 = x[0].sin();
     let t1 = t0.exp();
     let t2 = x[0].cos();
@@ -3744,6 +3833,7 @@ pub fn r5_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r5_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (50 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3754,9 +3844,9 @@ pub fn r5_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r5_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r5_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r5_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r5_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r5_hess_lz: out must have length 1");
     let t0 = x[0].cos();
     let t1 = x[0].sin();
     let t2: f64 = if t1 < 0.0 { 1.0 } else { 0.0 };
@@ -3785,6 +3875,7 @@ pub fn r5_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r6_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (34 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3795,9 +3886,9 @@ pub fn r5_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r6_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r6_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r6_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r6_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r6_f_lz: out must have length 3");
     let t0 = -p[0];
     let t1 = if t0 < 0.9098044364744649 { t0 } else { 0.9098044364744649 };
     let t2 = x[0].sin();
@@ -3818,6 +3909,7 @@ pub fn r6_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r6_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (52 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3828,9 +3920,9 @@ pub fn r6_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r6_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r6_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r6_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r6_jac_lz: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r6_jac_lz: out must have length 2");
     let t0 = x[0].sin();
     let t1 = t0.sin();
     let t2 = t1.abs();
@@ -3859,6 +3951,7 @@ pub fn r6_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r6_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (90 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3869,9 +3962,9 @@ pub fn r6_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r6_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2, "r6_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r6_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r6_hess_lz: p must have length 5");
+    let out: &mut [f64; 2] = out.try_into().expect("r6_hess_lz: out must have length 2");
     let t0 = x[0].cos();
     let t1 = x[0].sin();
     let t2 = t1.cos();
@@ -3917,6 +4010,7 @@ pub fn r6_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r7_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (43 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3927,9 +4021,9 @@ pub fn r6_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r7_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r7_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r7_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r7_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r7_f_lz: out must have length 3");
     let t0: f64 = if 0.5 < x[1] { 1.0 } else { 0.0 };
     let t1: f64 = if x[2] <= t0 { 1.0 } else { 0.0 };
     let t2 = -t1;
@@ -3955,6 +4049,7 @@ pub fn r7_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r7_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3965,9 +4060,9 @@ pub fn r7_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r7_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r7_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r7_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r7_jac_lz: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r7_jac_lz: out must have length 1");
     let t0 = if x[2] > x[0] { x[2] } else { x[0] };
     let t1 = t0.abs();
     let t3 = if t1 != 0.0 { 2.0 + 2.0 / (0.5 + p[1] * p[1]) } else { x[0] };
@@ -3976,6 +4071,7 @@ pub fn r7_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r7_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (29 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -3986,9 +4082,9 @@ pub fn r7_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r7_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1, "r7_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r7_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r7_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out.try_into().expect("r7_hess_lz: out must have length 1");
     let t0 = if x[2] > x[0] { x[2] } else { x[0] };
     let t1 = t0.abs();
     out[0] = if t1 != 0.0 {
@@ -4004,6 +4100,7 @@ pub fn r7_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r8_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4014,9 +4111,9 @@ pub fn r7_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r8_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r8_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r8_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r8_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r8_f_lz: out must have length 3");
     let t0 = -p[1];
     let t1 = if 2.0 > t0 { 2.0 } else { t0 };
     let t2 = x[1] * x[1] + 0.5;
@@ -4041,6 +4138,7 @@ pub fn r8_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r8_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (54 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4051,9 +4149,9 @@ pub fn r8_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r8_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r8_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r8_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r8_jac_lz: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r8_jac_lz: out must have length 4");
     let t0 = if x[1] < p[1] { x[1] } else { p[1] };
     let t1 = (0.25 + p[0] * p[0]).sqrt();
     let t2 = if t1 > t0 { t1 } else { t0 };
@@ -4096,6 +4194,7 @@ pub fn r8_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r8_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (91 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4106,9 +4205,9 @@ pub fn r8_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r8_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 4, "r8_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r8_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r8_hess_lz: p must have length 5");
+    let out: &mut [f64; 4] = out.try_into().expect("r8_hess_lz: out must have length 4");
     let t0 = x[1] * x[1] + 0.5;
     let t1 = p[0] / t0;
     let t2 = x[0] * x[0];
@@ -4176,6 +4275,7 @@ pub fn r8_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r9_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (60 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4186,9 +4286,9 @@ pub fn r8_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r9_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r9_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r9_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r9_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r9_f_lz: out must have length 3");
     let t0 = p[0].cos().sin();
     let t1 = x[0].abs();
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -4237,6 +4337,7 @@ pub fn r9_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r9_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (74 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4247,9 +4348,9 @@ pub fn r9_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r9_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r9_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r9_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r9_jac_lz: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r9_jac_lz: out must have length 4");
     let t0 = p[0].cos().sin();
     let t1 = x[0].abs();
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -4306,6 +4407,7 @@ pub fn r9_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r9_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (86 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4316,9 +4418,9 @@ pub fn r9_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r9_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3, "r9_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r9_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r9_hess_lz: p must have length 5");
+    let out: &mut [f64; 3] = out.try_into().expect("r9_hess_lz: out must have length 3");
     let t0 = if x[2] != 0.0 { x[1] } else { 1.0 };
     let t1 = if p[1] > t0 { p[1] } else { t0 };
     let t2 = -t1;
@@ -4379,6 +4481,7 @@ pub fn r9_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r10_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (37 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4389,9 +4492,9 @@ pub fn r9_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r10_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r10_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r10_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r10_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r10_f_lz: out must have length 3");
     let t0 = p[0].sin();
     let t3 = if t0 != 0.0 { p[0] + p[0] } else { -p[0] };
     let t4: f64 = if p[0] <= p[1] { 1.0 } else { 0.0 };
@@ -4406,6 +4509,7 @@ pub fn r10_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r10_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (50 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4416,9 +4520,9 @@ pub fn r10_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r10_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r10_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r10_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r10_jac_lz: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r10_jac_lz: out must have length 2");
     let t0 = p[0] * p[0] + 0.5;
     let t1 = x[0] * p[1] / t0;
     let t2 = t1 * (p[1] * (1.0 / t0));
@@ -4442,6 +4546,7 @@ pub fn r10_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r10_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (93 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4452,10 +4557,11 @@ pub fn r10_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r10_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2,
-        "r10_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r10_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r10_hess_lz: p must have length 5");
+    let out: &mut [f64; 2] = out
+        .try_into()
+        .expect("r10_hess_lz: out must have length 2");
     let t0 = p[0] * p[0] + 0.5;
     let t1 = 1.0 / t0;
     let t2 = x[0] * p[1] / t0;
@@ -4495,6 +4601,7 @@ pub fn r10_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r11_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4505,9 +4612,9 @@ pub fn r10_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r11_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r11_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r11_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r11_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r11_f_lz: out must have length 3");
     let t0 = if p[0] > x[1] { p[0] } else { x[1] };
     out[0] = (-t0.sin()).sin().exp().sin().exp();
     let t1 = p[0].powi(3);
@@ -4531,6 +4638,7 @@ pub fn r11_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r11_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 5]` (72 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4541,9 +4649,9 @@ pub fn r11_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r11_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 5, "r11_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r11_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r11_jac_lz: p must have length 2");
+    let out: &mut [f64; 5] = out.try_into().expect("r11_jac_lz: out must have length 5");
     let t0 = if p[0] > x[1] { p[0] } else { x[1] };
     let t1 = -t0.sin();
     let t2 = t1.sin().exp();
@@ -4590,6 +4698,7 @@ pub fn r11_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r11_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (94 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4600,10 +4709,11 @@ pub fn r11_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r11_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2,
-        "r11_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r11_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r11_hess_lz: p must have length 5");
+    let out: &mut [f64; 2] = out
+        .try_into()
+        .expect("r11_hess_lz: out must have length 2");
     let t0 = p[1].cos();
     let t1 = x[0].sin().exp() / (t0 * t0 + 0.5);
     let t2 = p[0].powi(3);
@@ -4651,6 +4761,7 @@ pub fn r11_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r12_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4661,9 +4772,9 @@ pub fn r11_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r12_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r12_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r12_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r12_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r12_f_lz: out must have length 3");
     out[0] = (x[2] / (p[1] * p[1] + 0.5)).sin().sin();
     let t0 = x[1] / 4.826534353421308;
     out[1] = if p[1] <= t0 { 1.0 } else { 0.0 };
@@ -4674,6 +4785,7 @@ pub fn r12_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r12_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (13 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4684,15 +4796,16 @@ pub fn r12_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r12_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r12_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r12_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r12_jac_lz: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r12_jac_lz: out must have length 1");
     let t0 = p[1] * p[1] + 0.5;
     let t1 = x[2] / t0;
     out[0] = 1.0 / t0 * t1.cos() * t1.sin().cos();
 }
 /// `r12_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (24 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4703,10 +4816,11 @@ pub fn r12_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r12_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1,
-        "r12_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r12_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r12_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out
+        .try_into()
+        .expect("r12_hess_lz: out must have length 1");
     let t0 = p[1] * p[1] + 0.5;
     let t1 = 1.0 / t0;
     let t2 = x[2] / t0;
@@ -4717,6 +4831,7 @@ pub fn r12_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r13_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4727,9 +4842,9 @@ pub fn r12_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r13_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r13_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r13_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r13_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r13_f_lz: out must have length 3");
     let t0 = (x[2] * x[2] + 0.25).sqrt();
     let t1 = if t0 < x[1] { t0 } else { x[1] };
     let t2 = (x[0] + 1.0) / (t1 * t1 + 0.5);
@@ -4744,6 +4859,7 @@ pub fn r13_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r13_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4754,9 +4870,9 @@ pub fn r13_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r13_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r13_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r13_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r13_jac_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r13_jac_lz: out must have length 3");
     let t0: f64 = if x[2] <= x[0] { 1.0 } else { 0.0 };
     let t1 = 0.5 + t0 * t0;
     let t2 = x[1] / t1;
@@ -4771,6 +4887,7 @@ pub fn r13_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r13_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (63 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4781,10 +4898,11 @@ pub fn r13_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r13_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3,
-        "r13_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r13_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r13_hess_lz: p must have length 5");
+    let out: &mut [f64; 3] = out
+        .try_into()
+        .expect("r13_hess_lz: out must have length 3");
     let t0 = x[1].cos();
     let t1 = t0 - x[0];
     let t2 = (0.25 + t1 * t1).sqrt();
@@ -4812,6 +4930,7 @@ pub fn r13_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r14_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (51 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4822,9 +4941,9 @@ pub fn r13_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r14_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r14_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r14_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r14_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r14_f_lz: out must have length 3");
     let t0: f64 = if p[0] < x[0] { 1.0 } else { 0.0 };
     let t1 = x[0].abs();
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -4846,6 +4965,7 @@ pub fn r14_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r14_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4856,9 +4976,9 @@ pub fn r14_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r14_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r14_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r14_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r14_jac_lz: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r14_jac_lz: out must have length 2");
     let t0 = (p[0] * p[0] + 0.25).sqrt();
     let t2 = if t0 != 0.0 { p[0] } else { x[2] - x[1].cos() };
     let t3 = x[2].sin() - x[2];
@@ -4876,6 +4996,7 @@ pub fn r14_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r14_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (55 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4886,10 +5007,11 @@ pub fn r14_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r14_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3,
-        "r14_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r14_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r14_hess_lz: p must have length 5");
+    let out: &mut [f64; 3] = out
+        .try_into()
+        .expect("r14_hess_lz: out must have length 3");
     let t0 = x[1].sin();
     let t1 = (p[0] * p[0] + 0.25).sqrt();
     let t2 = x[1].cos();
@@ -4917,6 +5039,7 @@ pub fn r14_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r15_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (24 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4927,9 +5050,9 @@ pub fn r14_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r15_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r15_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r15_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r15_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r15_f_lz: out must have length 3");
     out[0] = 0.5403023058681398;
     let t1 = if x[2] != 0.0 { x[2].sin().exp() } else { x[0] };
     let t2: f64 = if t1 < 0.43107595064559234 { 1.0 } else { 0.0 };
@@ -4940,6 +5063,7 @@ pub fn r15_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r15_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (31 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4950,9 +5074,9 @@ pub fn r15_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r15_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r15_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r15_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r15_jac_lz: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r15_jac_lz: out must have length 2");
     let t0 = if x[0] != 0.0 { x[1] } else { p[1] };
     let t1 = x[0] + t0;
     let t2 = (t1 * t1 + 0.25).sqrt();
@@ -4967,6 +5091,7 @@ pub fn r15_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r15_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 3]` (57 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -4977,10 +5102,11 @@ pub fn r15_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r15_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 3,
-        "r15_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r15_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r15_hess_lz: p must have length 5");
+    let out: &mut [f64; 3] = out
+        .try_into()
+        .expect("r15_hess_lz: out must have length 3");
     let t1 = if x[2] != 0.0 { x[2].sin().exp() } else { x[0] };
     let t2: f64 = if t1 < 0.43107595064559234 { 1.0 } else { 0.0 };
     let t3 = if x[0] != 0.0 { x[1] } else { p[1] };
@@ -5011,6 +5137,7 @@ pub fn r15_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r16_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5021,9 +5148,9 @@ pub fn r15_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r16_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r16_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r16_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r16_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r16_f_lz: out must have length 3");
     let t0 = x[2].sin();
     let t2 = if x[0] != 0.0 { t0.exp() } else { t0 };
     let t3 = (x[2] * x[2] + 0.25).sqrt();
@@ -5040,6 +5167,7 @@ pub fn r16_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r16_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (20 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5050,9 +5178,9 @@ pub fn r16_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r16_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r16_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r16_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r16_jac_lz: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r16_jac_lz: out must have length 1");
     let t0 = (x[2] * x[2] + 0.25).sqrt();
     let t1: f64 = if p[0] < t0 { 1.0 } else { 0.0 };
     let t2: f64 = if x[0] < p[0] { 1.0 } else { 0.0 };
@@ -5067,6 +5195,7 @@ pub fn r16_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r16_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (38 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5077,10 +5206,11 @@ pub fn r16_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r16_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1,
-        "r16_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r16_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r16_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out
+        .try_into()
+        .expect("r16_hess_lz: out must have length 1");
     let t0 = x[2].cos();
     let t1 = (x[2] * x[2] + 0.25).sqrt();
     let t2: f64 = if p[0] < t1 { 1.0 } else { 0.0 };
@@ -5104,6 +5234,7 @@ pub fn r16_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r17_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (31 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5114,9 +5245,9 @@ pub fn r16_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r17_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r17_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r17_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r17_f_lz: out must have length 3");
     out[0] = x[0].powi(2).abs();
     let t0 = p[0] + 0.9092974268256817;
     let t1 = if t0 < x[1] { t0 } else { x[1] };
@@ -5130,6 +5261,7 @@ pub fn r17_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r17_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (66 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5140,9 +5272,9 @@ pub fn r17_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r17_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r17_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r17_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r17_jac_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r17_jac_lz: out must have length 3");
     let t0 = x[0].powi(2);
     let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
     let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
@@ -5169,6 +5301,7 @@ pub fn r17_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r17_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 2]` (121 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5179,10 +5312,11 @@ pub fn r17_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r17_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 2,
-        "r17_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r17_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r17_hess_lz: p must have length 5");
+    let out: &mut [f64; 2] = out
+        .try_into()
+        .expect("r17_hess_lz: out must have length 2");
     let t0 = x[0].powi(2);
     let t1: f64 = if 0.0 < t0 { 1.0 } else { 0.0 };
     let t2: f64 = if t0 < 0.0 { 1.0 } else { 0.0 };
@@ -5242,6 +5376,7 @@ pub fn r17_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r18_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (30 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5252,9 +5387,9 @@ pub fn r17_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r18_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r18_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r18_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r18_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r18_f_lz: out must have length 3");
     let t0 = if p[0] > p[1] { p[0] } else { p[1] };
     let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
     let t2 = if 1.0 > t1 { 1.0 } else { t1 };
@@ -5268,6 +5403,7 @@ pub fn r18_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r18_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (49 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5278,9 +5414,9 @@ pub fn r18_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r18_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r18_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r18_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r18_jac_lz: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r18_jac_lz: out must have length 4");
     let t0 = if p[0] > p[1] { p[0] } else { p[1] };
     let t1 = (p[1] - p[0]) / (t0 * t0 + 0.5);
     let t2 = if 1.0 > t1 { 1.0 } else { t1 };
@@ -5309,6 +5445,7 @@ pub fn r18_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r18_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (80 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5319,10 +5456,11 @@ pub fn r18_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r18_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 5,
-        "r18_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r18_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r18_hess_lz: p must have length 5");
+    let out: &mut [f64; 5] = out
+        .try_into()
+        .expect("r18_hess_lz: out must have length 5");
     let t0: f64 = if 0.0 < x[0] { 1.0 } else { 0.0 };
     let t1: f64 = if x[0] < 0.0 { 1.0 } else { 0.0 };
     let t2 = x[0] / 0.5 - x[0].abs();
@@ -5363,6 +5501,7 @@ pub fn r18_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r19_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (45 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5373,9 +5512,9 @@ pub fn r18_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r19_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r19_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r19_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r19_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r19_f_lz: out must have length 3");
     let t0 = x[1].cos();
     let t1 = -x[1];
     let t2: f64 = if t0 < t1 { 1.0 } else { 0.0 };
@@ -5400,6 +5539,7 @@ pub fn r19_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r19_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 2]` (23 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5410,9 +5550,9 @@ pub fn r19_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r19_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 2, "r19_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r19_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r19_jac_lz: p must have length 2");
+    let out: &mut [f64; 2] = out.try_into().expect("r19_jac_lz: out must have length 2");
     let t0 = -x[1];
     let t1: f64 = if t0 < 0.5 { -1.0 } else { 0.0 };
     out[0] = -t1;
@@ -5424,6 +5564,7 @@ pub fn r19_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r19_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (28 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5434,10 +5575,11 @@ pub fn r19_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r19_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1,
-        "r19_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r19_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r19_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out
+        .try_into()
+        .expect("r19_hess_lz: out must have length 1");
     let t0 = -x[0];
     out[0] = if t0 != 0.0 {
         0.0
@@ -5454,6 +5596,7 @@ pub fn r19_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r20_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (33 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5464,9 +5607,9 @@ pub fn r19_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r20_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r20_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r20_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r20_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r20_f_lz: out must have length 3");
     let t0 = (x[0] * x[0] + 0.25).sqrt();
     let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
     out[0] = (t0 / (t1 * t1 + 0.5)).abs();
@@ -5484,6 +5627,7 @@ pub fn r20_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r20_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 1]` (27 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5494,9 +5638,9 @@ pub fn r20_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r20_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 1, "r20_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r20_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r20_jac_lz: p must have length 2");
+    let out: &mut [f64; 1] = out.try_into().expect("r20_jac_lz: out must have length 1");
     let t0 = (x[0] * x[0] + 0.25).sqrt();
     let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
     let t2 = t1 * t1 + 0.5;
@@ -5507,6 +5651,7 @@ pub fn r20_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r20_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (36 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5517,10 +5662,11 @@ pub fn r20_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r20_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1,
-        "r20_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r20_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r20_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out
+        .try_into()
+        .expect("r20_hess_lz: out must have length 1");
     let t0 = (x[0] * x[0] + 0.25).sqrt();
     let t1 = (p[0] + (0.25 + p[1] * p[1]).sqrt()).abs();
     let t2 = t1 * t1 + 0.5;
@@ -5535,6 +5681,7 @@ pub fn r20_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r21_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (44 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5545,9 +5692,9 @@ pub fn r20_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r21_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r21_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r21_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r21_f_lz: out must have length 3");
     let t0 = (p[0] * p[0]).sin();
     out[0] = if t0 != 0.0 {
         let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
@@ -5574,6 +5721,7 @@ pub fn r21_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r21_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (50 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5584,9 +5732,9 @@ pub fn r21_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r21_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r21_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r21_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r21_jac_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r21_jac_lz: out must have length 3");
     let t0 = (p[0] * p[0]).sin();
     out[0] = if t0 != 0.0 {
         let t1 = if x[1] < 2.0 { x[1] } else { 2.0 };
@@ -5619,6 +5767,7 @@ pub fn r21_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r21_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 1]` (45 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5629,10 +5778,11 @@ pub fn r21_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r21_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 1,
-        "r21_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r21_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r21_hess_lz: p must have length 5");
+    let out: &mut [f64; 1] = out
+        .try_into()
+        .expect("r21_hess_lz: out must have length 1");
     let t0: f64 = if x[1] < 2.0 { 1.0 } else { 0.0 };
     out[0] = if t0 != 0.0 {
         let t1 = (p[0] * p[0]).sin();
@@ -5656,6 +5806,7 @@ pub fn r21_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r22_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (36 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5666,9 +5817,9 @@ pub fn r21_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r22_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r22_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r22_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r22_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r22_f_lz: out must have length 3");
     let t0 = p[1].sin();
     let t1 = 1.0 / (t0 * t0 + 0.5);
     let t2 = x[0].cos().sin();
@@ -5687,6 +5838,7 @@ pub fn r22_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r22_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (49 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5697,9 +5849,9 @@ pub fn r22_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r22_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r22_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r22_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r22_jac_lz: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r22_jac_lz: out must have length 4");
     out[0] = x[0].sin().exp() * x[0].cos();
     let t0: f64 = if x[1] < 0.0 { 1.0 } else { 0.0 };
     let t1: f64 = if 0.0 < x[1] { 1.0 } else { 0.0 };
@@ -5729,6 +5881,7 @@ pub fn r22_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r22_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 4]` (88 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5739,10 +5892,11 @@ pub fn r22_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r22_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 4,
-        "r22_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r22_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r22_hess_lz: p must have length 5");
+    let out: &mut [f64; 4] = out
+        .try_into()
+        .expect("r22_hess_lz: out must have length 4");
     let t0 = p[1] - x[2];
     let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
     let t2 = if x[0] < t0 { x[0] } else { t0 };
@@ -5800,6 +5954,7 @@ pub fn r22_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r23_f_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 3]` (48 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5810,9 +5965,9 @@ pub fn r22_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r23_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 3, "r23_f_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r23_f_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r23_f_lz: p must have length 2");
+    let out: &mut [f64; 3] = out.try_into().expect("r23_f_lz: out must have length 3");
     let t0: f64 = if -0.8874140132194693 < p[0] { 1.0 } else { 0.0 };
     let t1: f64 = if x[0] < t0 { 1.0 } else { 0.0 };
     out[0] = (2.0 - p[1] - t1).sin().exp().powi(2);
@@ -5834,6 +5989,7 @@ pub fn r23_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r23_jac_lz`: `x: [f64; 3]`, `p: [f64; 2]` -> `out: [f64; 4]` (66 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5844,9 +6000,9 @@ pub fn r23_f_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r23_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 2 && out.len() == 4, "r23_jac_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r23_jac_lz: x must have length 3");
+    let p: &[f64; 2] = p.try_into().expect("r23_jac_lz: p must have length 2");
+    let out: &mut [f64; 4] = out.try_into().expect("r23_jac_lz: out must have length 4");
     let t0 = x[1].cos();
     let t1 = x[0] * x[0];
     let t2 = (t1 + 0.25).sqrt();
@@ -5881,6 +6037,7 @@ pub fn r23_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `r23_hess_lz`: `x: [f64; 3]`, `p: [f64; 5]` -> `out: [f64; 5]` (159 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5891,10 +6048,11 @@ pub fn r23_jac_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn r23_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 3 && p.len() == 5 && out.len() == 5,
-        "r23_hess_lz: wrong slice lengths"
-    );
+    let x: &[f64; 3] = x.try_into().expect("r23_hess_lz: x must have length 3");
+    let p: &[f64; 5] = p.try_into().expect("r23_hess_lz: p must have length 5");
+    let out: &mut [f64; 5] = out
+        .try_into()
+        .expect("r23_hess_lz: out must have length 5");
     let t0 = x[0] * x[0];
     let t1 = (t0 + 0.25).sqrt();
     let t2: f64 = if t1 < p[1] { 1.0 } else { 0.0 };
@@ -5973,6 +6131,7 @@ pub fn r23_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `unicycle`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 47]` (342 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -5983,10 +6142,9 @@ pub fn r23_hess_lz(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn unicycle(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 40 && p.len() == 10 && out.len() == 47,
-        "unicycle: wrong slice lengths"
-    );
+    let x: &[f64; 40] = x.try_into().expect("unicycle: x must have length 40");
+    let p: &[f64; 10] = p.try_into().expect("unicycle: p must have length 10");
+    let out: &mut [f64; 47] = out.try_into().expect("unicycle: out must have length 47");
     let t0 = x[4] - p[4];
     let t1 = x[5] - p[5];
     let t2 = p[8] * (t0 * t0 + t1 * t1) + p[9] * (x[28] * x[28] + x[29] * x[29]);
@@ -6122,6 +6280,7 @@ pub fn unicycle(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `unicycle_jac_g`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 124]` (361 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -6132,10 +6291,11 @@ pub fn unicycle(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn unicycle_jac_g(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 40 && p.len() == 10 && out.len() == 124,
-        "unicycle_jac_g: wrong slice lengths"
-    );
+    let x: &[f64; 40] = x.try_into().expect("unicycle_jac_g: x must have length 40");
+    let p: &[f64; 10] = p.try_into().expect("unicycle_jac_g: p must have length 10");
+    let out: &mut [f64; 124] = out
+        .try_into()
+        .expect("unicycle_jac_g: out must have length 124");
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -6421,6 +6581,7 @@ pub fn unicycle_jac_g(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `unicycle_hess_l`: `x: [f64; 40]`, `p: [f64; 57]` -> `out: [f64; 61]` (506 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -6431,10 +6592,11 @@ pub fn unicycle_jac_g(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn unicycle_hess_l(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 40 && p.len() == 57 && out.len() == 61,
-        "unicycle_hess_l: wrong slice lengths"
-    );
+    let x: &[f64; 40] = x.try_into().expect("unicycle_hess_l: x must have length 40");
+    let p: &[f64; 57] = p.try_into().expect("unicycle_hess_l: p must have length 57");
+    let out: &mut [f64; 61] = out
+        .try_into()
+        .expect("unicycle_hess_l: out must have length 61");
     let t0 = x[3] * 0.25;
     let t1 = -p[16];
     let t2 = x[2].sin();
@@ -6673,6 +6835,7 @@ pub fn unicycle_hess_l(x: &[f64], p: &[f64], out: &mut [f64]) {
 }
 /// `unicycle_c`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 47]` (342 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -6683,10 +6846,11 @@ pub fn unicycle_hess_l(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::manual_clamp
 )]
 pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 40 && p.len() == 10 && out.len() == 47,
-        "unicycle_c: wrong slice lengths"
-    );
+    let x: &[f64; 40] = x.try_into().expect("unicycle_c: x must have length 40");
+    let p: &[f64; 10] = p.try_into().expect("unicycle_c: p must have length 10");
+    let out: &mut [f64; 47] = out
+        .try_into()
+        .expect("unicycle_c: out must have length 47");
     let mut w = [0.0f64; 11];
     unicycle_c_part_0(x, p, &mut w, out);
     unicycle_c_part_1(x, p, &mut w, out);
@@ -6719,7 +6883,12 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_0(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t0 = x[4] - p[4];
     let t1 = x[5] - p[5];
     let t2 = p[8] * (t0 * t0 + t1 * t1) + p[9] * (x[28] * x[28] + x[29] * x[29]);
@@ -6743,7 +6912,12 @@ fn unicycle_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_1(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t5 = w[0];
     let t6 = w[1];
     let t7 = x[13] - p[5];
@@ -6770,7 +6944,12 @@ fn unicycle_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_2(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t11 = w[0];
     let t12 = w[1];
     let t13 = w[2];
@@ -6797,7 +6976,12 @@ fn unicycle_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_3(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     out[4] = x[3] - p[3];
     let t17 = x[3] * 0.25;
     out[5] = x[4] - (x[0] + t17 * x[2].cos());
@@ -6820,7 +7004,12 @@ fn unicycle_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_4(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t18 = w[0];
     let t19 = x[6].cos();
     w[0] = t19;
@@ -6846,7 +7035,12 @@ fn unicycle_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_5(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t21 = w[2];
     let t22 = x[10].cos();
     w[2] = t22;
@@ -6872,7 +7066,12 @@ fn unicycle_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_6(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t24 = w[4];
     let t25 = x[14].cos();
     w[4] = t25;
@@ -6898,7 +7097,12 @@ fn unicycle_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_7(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t27 = w[6];
     let t28 = x[18].cos();
     w[6] = t28;
@@ -6924,7 +7128,12 @@ fn unicycle_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_8(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t30 = w[8];
     let t31 = x[22].cos();
     w[8] = t31;
@@ -6950,7 +7159,12 @@ fn unicycle_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_9(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t19 = w[0];
     let t20 = w[1];
     let t33 = w[10];
@@ -6980,7 +7194,12 @@ fn unicycle_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_10(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t40 = w[0];
     out[31] = t40 - 0.5;
     let t41 = if -1.0 > x[31] { -1.0 } else { x[31] };
@@ -7005,7 +7224,12 @@ fn unicycle_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_11(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t22 = w[2];
     let t23 = w[3];
     let t43 = w[0];
@@ -7035,7 +7259,12 @@ fn unicycle_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_12(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t25 = w[4];
     let t26 = w[5];
     let t51 = p[6] - x[12];
@@ -7064,7 +7293,12 @@ fn unicycle_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_13(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t28 = w[6];
     let t29 = w[7];
     let t58 = w[0];
@@ -7093,7 +7327,12 @@ fn unicycle_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_14(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t31 = w[8];
     let t32 = w[9];
     let t65 = if -1.0 > x[37] { -1.0 } else { x[37] };
@@ -7120,7 +7359,12 @@ fn unicycle_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_15(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t31 = w[8];
     let t32 = w[9];
     let t67 = w[0];
@@ -7152,7 +7396,12 @@ fn unicycle_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) {
+fn unicycle_c_part_16(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 11],
+    out: &mut [f64; 47],
+) {
     let t75 = w[0];
     let t76 = x[26].cos();
     let t77 = p[7] - x[25];
@@ -7167,6 +7416,7 @@ fn unicycle_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
 }
 /// `unicycle_jac_g_c`: `x: [f64; 40]`, `p: [f64; 10]` -> `out: [f64; 124]` (361 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -7177,10 +7427,11 @@ fn unicycle_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 11], out: &mut [f64]) 
     clippy::manual_clamp
 )]
 pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 40 && p.len() == 10 && out.len() == 124,
-        "unicycle_jac_g_c: wrong slice lengths"
-    );
+    let x: &[f64; 40] = x.try_into().expect("unicycle_jac_g_c: x must have length 40");
+    let p: &[f64; 10] = p.try_into().expect("unicycle_jac_g_c: p must have length 10");
+    let out: &mut [f64; 124] = out
+        .try_into()
+        .expect("unicycle_jac_g_c: out must have length 124");
     let mut w = [0.0f64; 20];
     unicycle_jac_g_c_part_0(x, p, &mut w, out);
     unicycle_jac_g_c_part_1(x, p, &mut w, out);
@@ -7230,7 +7481,12 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_0(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[0] = 1.0;
     out[1] = 1.0;
     out[2] = 1.0;
@@ -7252,7 +7508,12 @@ fn unicycle_jac_g_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_1(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[16] = 1.0;
     out[21] = 1.0;
     out[25] = 1.0;
@@ -7274,7 +7535,12 @@ fn unicycle_jac_g_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_2(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[41] = 1.0;
     out[44] = 1.0;
     out[49] = 1.0;
@@ -7296,7 +7562,12 @@ fn unicycle_jac_g_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_3(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[67] = 1.0;
     out[69] = 1.0;
     out[72] = 1.0;
@@ -7318,7 +7589,12 @@ fn unicycle_jac_g_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_4(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[4] = -1.0;
     out[8] = -1.0;
     out[12] = -1.0;
@@ -7340,7 +7616,12 @@ fn unicycle_jac_g_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_5(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[29] = -1.0;
     out[32] = -1.0;
     out[36] = -1.0;
@@ -7362,7 +7643,12 @@ fn unicycle_jac_g_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_6(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[54] = -1.0;
     out[57] = -1.0;
     out[60] = -1.0;
@@ -7384,7 +7670,12 @@ fn unicycle_jac_g_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_7(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[78] = -1.0;
     out[82] = -1.0;
     out[85] = -1.0;
@@ -7409,7 +7700,12 @@ fn unicycle_jac_g_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_8(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t0 = w[0];
     let t1 = w[1];
     let t2 = w[2];
@@ -7434,7 +7730,12 @@ fn unicycle_jac_g_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_9(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[42] = -0.25;
     out[45] = -0.25;
     out[56] = -0.25;
@@ -7456,7 +7757,12 @@ fn unicycle_jac_g_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_10(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     out[87] = -0.25;
     let t3 = x[7] * 0.25;
     w[0] = t3;
@@ -7482,7 +7788,12 @@ fn unicycle_jac_g_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_11(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t3 = w[0];
     let t4 = w[1];
     let t6 = w[3];
@@ -7511,7 +7822,12 @@ fn unicycle_jac_g_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_12(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t7 = w[0];
     let t8 = w[4];
     let t10 = w[6];
@@ -7539,7 +7855,12 @@ fn unicycle_jac_g_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_13(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t11 = w[0];
     let t12 = w[7];
     let t14 = x[14].cos();
@@ -7567,7 +7888,12 @@ fn unicycle_jac_g_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_14(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t15 = w[9];
     let t16 = w[10];
     let t17 = w[11];
@@ -7595,7 +7921,12 @@ fn unicycle_jac_g_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_15(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t19 = w[12];
     let t20 = w[13];
     let t21 = -t20;
@@ -7622,7 +7953,12 @@ fn unicycle_jac_g_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_16(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t23 = w[15];
     out[88] = if 1.0 < t23 { 1.0 } else { t23 };
     let t25 = if 1.0 < t23 { 0.0 } else { if x[29] < -1.0 { 0.0 } else { 1.0 } };
@@ -7646,7 +7982,12 @@ fn unicycle_jac_g_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_17(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t4 = w[1];
     let t6 = w[3];
     let t28 = w[15];
@@ -7677,7 +8018,12 @@ fn unicycle_jac_g_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_18(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t5 = w[2];
     let t6 = w[3];
     let t29 = w[1];
@@ -7718,7 +8064,12 @@ fn unicycle_jac_g_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_19(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t10 = w[6];
     let t45 = w[1];
     let t47 = if 1.0 < t45 { 0.0 } else { if x[31] < -1.0 { 0.0 } else { 1.0 } };
@@ -7744,7 +8095,12 @@ fn unicycle_jac_g_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_20(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t8 = w[4];
     let t10 = w[6];
     let t50 = w[1];
@@ -7775,7 +8131,12 @@ fn unicycle_jac_g_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_21(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t9 = w[5];
     let t10 = w[6];
     let t51 = w[2];
@@ -7816,7 +8177,12 @@ fn unicycle_jac_g_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_22(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t14 = w[0];
     let t69 = w[1];
     out[101] = x[15] * t69;
@@ -7843,7 +8209,12 @@ fn unicycle_jac_g_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_23(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t12 = w[7];
     let t14 = w[0];
     let t72 = w[1];
@@ -7873,7 +8244,12 @@ fn unicycle_jac_g_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_24(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t13 = w[8];
     let t14 = w[0];
     let t73 = w[2];
@@ -7912,7 +8288,12 @@ fn unicycle_jac_g_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_25(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t16 = w[10];
     let t18 = w[9];
     let t92: f64 = if 0.0 < x[35] { 1.0 } else { 0.0 };
@@ -7940,7 +8321,12 @@ fn unicycle_jac_g_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_26(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t16 = w[10];
     let t17 = w[11];
     let t18 = w[9];
@@ -7976,7 +8362,12 @@ fn unicycle_jac_g_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_27(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t17 = w[11];
     let t18 = w[9];
     let t95 = w[1];
@@ -8011,7 +8402,12 @@ fn unicycle_jac_g_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_28(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t20 = w[13];
     let t22 = w[14];
     let t114 = w[0];
@@ -8040,7 +8436,12 @@ fn unicycle_jac_g_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_29(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t20 = w[13];
     let t21 = w[12];
     let t22 = w[14];
@@ -8079,7 +8480,12 @@ fn unicycle_jac_g_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_30(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t21 = w[12];
     let t117 = w[1];
     let t118 = w[2];
@@ -8108,7 +8514,12 @@ fn unicycle_jac_g_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_31(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t136 = w[0];
     let t137 = w[1];
     out[120] = t136 - t137;
@@ -8138,7 +8549,12 @@ fn unicycle_jac_g_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_32(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t138 = w[0];
     let t139 = w[1];
     let t141 = w[3];
@@ -8169,7 +8585,12 @@ fn unicycle_jac_g_c_part_32(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_jac_g_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [f64]) {
+fn unicycle_jac_g_c_part_33(
+    x: &[f64; 40],
+    p: &[f64; 10],
+    w: &mut [f64; 20],
+    out: &mut [f64; 124],
+) {
     let t139 = w[1];
     let t140 = w[2];
     let t141 = w[3];
@@ -8193,6 +8614,7 @@ fn unicycle_jac_g_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
 }
 /// `unicycle_hess_l_c`: `x: [f64; 40]`, `p: [f64; 57]` -> `out: [f64; 61]` (506 DAG nodes).
 #[allow(
+    unused_variables,
     clippy::approx_constant,
     clippy::excessive_precision,
     clippy::eq_op,
@@ -8203,10 +8625,11 @@ fn unicycle_jac_g_c_part_33(x: &[f64], p: &[f64], w: &mut [f64; 20], out: &mut [
     clippy::manual_clamp
 )]
 pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
-    debug_assert!(
-        x.len() == 40 && p.len() == 57 && out.len() == 61,
-        "unicycle_hess_l_c: wrong slice lengths"
-    );
+    let x: &[f64; 40] = x.try_into().expect("unicycle_hess_l_c: x must have length 40");
+    let p: &[f64; 57] = p.try_into().expect("unicycle_hess_l_c: p must have length 57");
+    let out: &mut [f64; 61] = out
+        .try_into()
+        .expect("unicycle_hess_l_c: out must have length 61");
     let mut w = [0.0f64; 12];
     unicycle_hess_l_c_part_0(x, p, &mut w, out);
     unicycle_hess_l_c_part_1(x, p, &mut w, out);
@@ -8254,7 +8677,12 @@ pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_0(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t0 = x[3] * 0.25;
     let t1 = -p[16];
     let t2 = x[2].sin();
@@ -8277,7 +8705,12 @@ fn unicycle_hess_l_c_part_0(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_1(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t4 = w[0];
     let t5 = t4 + t4;
     w[0] = t5;
@@ -8306,7 +8739,12 @@ fn unicycle_hess_l_c_part_1(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_2(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t6 = w[1];
     let t9 = w[4];
     let t11 = w[5];
@@ -8336,7 +8774,12 @@ fn unicycle_hess_l_c_part_2(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_3(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t6 = w[1];
     let t7 = w[2];
@@ -8369,7 +8812,12 @@ fn unicycle_hess_l_c_part_3(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_4(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t7 = w[2];
     let t9 = w[4];
@@ -8403,7 +8851,12 @@ fn unicycle_hess_l_c_part_4(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_5(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t6 = w[1];
     let t7 = w[2];
     let t8 = w[3];
@@ -8436,7 +8889,12 @@ fn unicycle_hess_l_c_part_5(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_6(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t34 = p[6] - x[8];
     w[1] = t34;
     let t35 = x[10].cos();
@@ -8464,7 +8922,12 @@ fn unicycle_hess_l_c_part_6(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_7(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t34 = w[1];
     let t37 = w[4];
     let t40 = w[6];
@@ -8494,7 +8957,12 @@ fn unicycle_hess_l_c_part_7(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_8(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t34 = w[1];
     let t35 = w[2];
@@ -8527,7 +8995,12 @@ fn unicycle_hess_l_c_part_8(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_9(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t35 = w[2];
     let t36 = w[3];
@@ -8563,7 +9036,12 @@ fn unicycle_hess_l_c_part_9(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_10(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t34 = w[1];
     let t35 = w[2];
     let t36 = w[3];
@@ -8598,7 +9076,12 @@ fn unicycle_hess_l_c_part_10(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_11(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t62 = w[1];
     let t63 = x[14].cos();
     w[2] = t63;
@@ -8627,7 +9110,12 @@ fn unicycle_hess_l_c_part_11(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_12(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t62 = w[1];
     let t68 = w[6];
@@ -8657,7 +9145,12 @@ fn unicycle_hess_l_c_part_12(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_13(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t62 = w[1];
     let t63 = w[2];
     let t64 = w[3];
@@ -8686,7 +9179,12 @@ fn unicycle_hess_l_c_part_13(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_14(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t63 = w[2];
     let t64 = w[3];
@@ -8719,7 +9217,12 @@ fn unicycle_hess_l_c_part_14(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_15(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t62 = w[1];
     let t63 = w[2];
     let t64 = w[3];
@@ -8755,7 +9258,12 @@ fn unicycle_hess_l_c_part_15(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_16(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t90 = w[1];
     let t91 = w[2];
     let t92 = x[18].sin();
@@ -8785,7 +9293,12 @@ fn unicycle_hess_l_c_part_16(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_17(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t90 = w[1];
     let t93 = w[4];
@@ -8816,7 +9329,12 @@ fn unicycle_hess_l_c_part_17(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_18(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t90 = w[1];
     let t91 = w[2];
     let t92 = w[3];
@@ -8846,7 +9364,12 @@ fn unicycle_hess_l_c_part_18(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_19(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t91 = w[2];
     let t92 = w[3];
@@ -8880,7 +9403,12 @@ fn unicycle_hess_l_c_part_19(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_20(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t90 = w[1];
     let t91 = w[2];
     let t92 = w[3];
@@ -8918,7 +9446,12 @@ fn unicycle_hess_l_c_part_20(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_21(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t118 = w[1];
     let t119 = w[2];
     let t120 = w[3];
@@ -8949,7 +9482,12 @@ fn unicycle_hess_l_c_part_21(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_22(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t118 = w[1];
     let t121 = w[4];
@@ -8980,7 +9518,12 @@ fn unicycle_hess_l_c_part_22(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_23(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t118 = w[1];
     let t119 = w[2];
     let t120 = w[3];
@@ -9009,7 +9552,12 @@ fn unicycle_hess_l_c_part_23(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_24(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t120 = w[3];
     let t121 = w[4];
@@ -9042,7 +9590,12 @@ fn unicycle_hess_l_c_part_24(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_25(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t118 = w[1];
     let t119 = w[2];
     let t120 = w[3];
@@ -9082,7 +9635,12 @@ fn unicycle_hess_l_c_part_25(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_26(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t146 = w[1];
     let t147 = w[2];
     let t148 = w[3];
@@ -9113,7 +9671,12 @@ fn unicycle_hess_l_c_part_26(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_27(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t146 = w[1];
     let t148 = w[3];
@@ -9145,7 +9708,12 @@ fn unicycle_hess_l_c_part_27(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_28(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t146 = w[1];
     let t147 = w[2];
     let t148 = w[3];
@@ -9175,7 +9743,12 @@ fn unicycle_hess_l_c_part_28(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_29(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t5 = w[0];
     let t146 = w[1];
     let t147 = w[2];
@@ -9215,7 +9788,12 @@ fn unicycle_hess_l_c_part_29(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_30(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t172 = w[0];
     let t173 = t172 + t172;
     w[0] = t173;
@@ -9239,7 +9817,12 @@ fn unicycle_hess_l_c_part_30(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut 
     clippy::suboptimal_flops,
     clippy::manual_clamp
 )]
-fn unicycle_hess_l_c_part_31(x: &[f64], p: &[f64], w: &mut [f64; 12], out: &mut [f64]) {
+fn unicycle_hess_l_c_part_31(
+    x: &[f64; 40],
+    p: &[f64; 57],
+    w: &mut [f64; 12],
+    out: &mut [f64; 61],
+) {
     let t173 = w[0];
     out[55] = t173;
     out[56] = t173;
