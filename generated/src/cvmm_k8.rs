@@ -1410,9 +1410,14 @@ pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 125] = out
         .try_into()
         .expect("stage_jac_hess: out must have length 125");
-    let mut w = [0.0f64; 1];
-    stage_jac_hess_part_0(x, p, &mut w, out);
-    stage_jac_hess_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1] > = const {
+        std::cell::RefCell::new([0.0; 1]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        stage_jac_hess_part_0(x, p, w, out);
+        stage_jac_hess_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`stage_jac_hess`] (its statements 0..600).
 #[inline(never)]

@@ -1415,9 +1415,14 @@ pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 136] = out
         .try_into()
         .expect("stage_jac_hess: out must have length 136");
-    let mut w = [0.0f64; 2];
-    stage_jac_hess_part_0(x, p, &mut w, out);
-    stage_jac_hess_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 2] > = const {
+        std::cell::RefCell::new([0.0; 2]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        stage_jac_hess_part_0(x, p, w, out);
+        stage_jac_hess_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`stage_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -3973,10 +3978,15 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 127] = out
         .try_into()
         .expect("human_jac: out must have length 127");
-    let mut w = [0.0f64; 370];
-    human_jac_part_0(x, p, &mut w, out);
-    human_jac_part_1(x, p, &mut w, out);
-    human_jac_part_2(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 370] > = const {
+        std::cell::RefCell::new([0.0; 370]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_part_0(x, p, w, out);
+        human_jac_part_1(x, p, w, out);
+        human_jac_part_2(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac`] (its statements 0..600).
 #[inline(never)]
@@ -9268,13 +9278,18 @@ pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 213] = out
         .try_into()
         .expect("human_jac_hess: out must have length 213");
-    let mut w = [0.0f64; 883];
-    human_jac_hess_part_0(x, p, &mut w, out);
-    human_jac_hess_part_1(x, p, &mut w, out);
-    human_jac_hess_part_2(x, p, &mut w, out);
-    human_jac_hess_part_3(x, p, &mut w, out);
-    human_jac_hess_part_4(x, p, &mut w, out);
-    human_jac_hess_part_5(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 883] > = const {
+        std::cell::RefCell::new([0.0; 883]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_hess_part_0(x, p, w, out);
+        human_jac_hess_part_1(x, p, w, out);
+        human_jac_hess_part_2(x, p, w, out);
+        human_jac_hess_part_3(x, p, w, out);
+        human_jac_hess_part_4(x, p, w, out);
+        human_jac_hess_part_5(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -20463,9 +20478,14 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 550] = out
         .try_into()
         .expect("bounds_eval: out must have length 550");
-    let mut w = [0.0f64; 1];
-    bounds_eval_part_0(x, p, &mut w, out);
-    bounds_eval_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1] > = const {
+        std::cell::RefCell::new([0.0; 1]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        bounds_eval_part_0(x, p, w, out);
+        bounds_eval_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`bounds_eval`] (its statements 0..600).
 #[inline(never)]

@@ -1552,9 +1552,14 @@ pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 165] = out
         .try_into()
         .expect("stage_jac_hess: out must have length 165");
-    let mut w = [0.0f64; 84];
-    stage_jac_hess_part_0(x, p, &mut w, out);
-    stage_jac_hess_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 84] > = const {
+        std::cell::RefCell::new([0.0; 84]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        stage_jac_hess_part_0(x, p, w, out);
+        stage_jac_hess_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`stage_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -3112,9 +3117,14 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 26] = out
         .try_into()
         .expect("human_eval: out must have length 26");
-    let mut w = [0.0f64; 140];
-    human_eval_part_0(x, p, &mut w, out);
-    human_eval_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 140] > = const {
+        std::cell::RefCell::new([0.0; 140]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_eval_part_0(x, p, w, out);
+        human_eval_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_eval`] (its statements 0..600).
 #[inline(never)]
@@ -4854,10 +4864,15 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 181] = out
         .try_into()
         .expect("human_jac: out must have length 181");
-    let mut w = [0.0f64; 521];
-    human_jac_part_0(x, p, &mut w, out);
-    human_jac_part_1(x, p, &mut w, out);
-    human_jac_part_2(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 521] > = const {
+        std::cell::RefCell::new([0.0; 521]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_part_0(x, p, w, out);
+        human_jac_part_1(x, p, w, out);
+        human_jac_part_2(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac`] (its statements 0..600).
 #[inline(never)]
@@ -11204,15 +11219,20 @@ pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 312] = out
         .try_into()
         .expect("human_jac_hess: out must have length 312");
-    let mut w = [0.0f64; 1218];
-    human_jac_hess_part_0(x, p, &mut w, out);
-    human_jac_hess_part_1(x, p, &mut w, out);
-    human_jac_hess_part_2(x, p, &mut w, out);
-    human_jac_hess_part_3(x, p, &mut w, out);
-    human_jac_hess_part_4(x, p, &mut w, out);
-    human_jac_hess_part_5(x, p, &mut w, out);
-    human_jac_hess_part_6(x, p, &mut w, out);
-    human_jac_hess_part_7(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1218] > = const {
+        std::cell::RefCell::new([0.0; 1218]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_hess_part_0(x, p, w, out);
+        human_jac_hess_part_1(x, p, w, out);
+        human_jac_hess_part_2(x, p, w, out);
+        human_jac_hess_part_3(x, p, w, out);
+        human_jac_hess_part_4(x, p, w, out);
+        human_jac_hess_part_5(x, p, w, out);
+        human_jac_hess_part_6(x, p, w, out);
+        human_jac_hess_part_7(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -25848,10 +25868,15 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 1534] = out
         .try_into()
         .expect("bounds_eval: out must have length 1534");
-    let mut w = [0.0f64; 1];
-    bounds_eval_part_0(x, p, &mut w, out);
-    bounds_eval_part_1(x, p, &mut w, out);
-    bounds_eval_part_2(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1] > = const {
+        std::cell::RefCell::new([0.0; 1]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        bounds_eval_part_0(x, p, w, out);
+        bounds_eval_part_1(x, p, w, out);
+        bounds_eval_part_2(x, p, w, out);
+    });
 }
 /// Part 0 of [`bounds_eval`] (its statements 0..600).
 #[inline(never)]

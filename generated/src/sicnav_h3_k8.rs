@@ -1688,9 +1688,14 @@ pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 194] = out
         .try_into()
         .expect("stage_jac_hess: out must have length 194");
-    let mut w = [0.0f64; 151];
-    stage_jac_hess_part_0(x, p, &mut w, out);
-    stage_jac_hess_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 151] > = const {
+        std::cell::RefCell::new([0.0; 151]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        stage_jac_hess_part_0(x, p, w, out);
+        stage_jac_hess_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`stage_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -3513,9 +3518,14 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 31] = out
         .try_into()
         .expect("human_eval: out must have length 31");
-    let mut w = [0.0f64; 207];
-    human_eval_part_0(x, p, &mut w, out);
-    human_eval_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 207] > = const {
+        std::cell::RefCell::new([0.0; 207]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_eval_part_0(x, p, w, out);
+        human_eval_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_eval`] (its statements 0..600).
 #[inline(never)]
@@ -5520,11 +5530,16 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 235] = out
         .try_into()
         .expect("human_jac: out must have length 235");
-    let mut w = [0.0f64; 569];
-    human_jac_part_0(x, p, &mut w, out);
-    human_jac_part_1(x, p, &mut w, out);
-    human_jac_part_2(x, p, &mut w, out);
-    human_jac_part_3(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 569] > = const {
+        std::cell::RefCell::new([0.0; 569]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_part_0(x, p, w, out);
+        human_jac_part_1(x, p, w, out);
+        human_jac_part_2(x, p, w, out);
+        human_jac_part_3(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac`] (its statements 0..600).
 #[inline(never)]
@@ -13559,17 +13574,22 @@ pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 411] = out
         .try_into()
         .expect("human_jac_hess: out must have length 411");
-    let mut w = [0.0f64; 1445];
-    human_jac_hess_part_0(x, p, &mut w, out);
-    human_jac_hess_part_1(x, p, &mut w, out);
-    human_jac_hess_part_2(x, p, &mut w, out);
-    human_jac_hess_part_3(x, p, &mut w, out);
-    human_jac_hess_part_4(x, p, &mut w, out);
-    human_jac_hess_part_5(x, p, &mut w, out);
-    human_jac_hess_part_6(x, p, &mut w, out);
-    human_jac_hess_part_7(x, p, &mut w, out);
-    human_jac_hess_part_8(x, p, &mut w, out);
-    human_jac_hess_part_9(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1445] > = const {
+        std::cell::RefCell::new([0.0; 1445]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_hess_part_0(x, p, w, out);
+        human_jac_hess_part_1(x, p, w, out);
+        human_jac_hess_part_2(x, p, w, out);
+        human_jac_hess_part_3(x, p, w, out);
+        human_jac_hess_part_4(x, p, w, out);
+        human_jac_hess_part_5(x, p, w, out);
+        human_jac_hess_part_6(x, p, w, out);
+        human_jac_hess_part_7(x, p, w, out);
+        human_jac_hess_part_8(x, p, w, out);
+        human_jac_hess_part_9(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -31649,10 +31669,15 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 1046] = out
         .try_into()
         .expect("bounds_eval: out must have length 1046");
-    let mut w = [0.0f64; 1];
-    bounds_eval_part_0(x, p, &mut w, out);
-    bounds_eval_part_1(x, p, &mut w, out);
-    bounds_eval_part_2(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1] > = const {
+        std::cell::RefCell::new([0.0; 1]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        bounds_eval_part_0(x, p, w, out);
+        bounds_eval_part_1(x, p, w, out);
+        bounds_eval_part_2(x, p, w, out);
+    });
 }
 /// Part 0 of [`bounds_eval`] (its statements 0..600).
 #[inline(never)]

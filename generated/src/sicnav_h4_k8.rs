@@ -1822,9 +1822,14 @@ pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 223] = out
         .try_into()
         .expect("stage_jac_hess: out must have length 223");
-    let mut w = [0.0f64; 148];
-    stage_jac_hess_part_0(x, p, &mut w, out);
-    stage_jac_hess_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 148] > = const {
+        std::cell::RefCell::new([0.0; 148]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        stage_jac_hess_part_0(x, p, w, out);
+        stage_jac_hess_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`stage_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -3778,9 +3783,14 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 36] = out
         .try_into()
         .expect("human_eval: out must have length 36");
-    let mut w = [0.0f64; 246];
-    human_eval_part_0(x, p, &mut w, out);
-    human_eval_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 246] > = const {
+        std::cell::RefCell::new([0.0; 246]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_eval_part_0(x, p, w, out);
+        human_eval_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_eval`] (its statements 0..600).
 #[inline(never)]
@@ -5991,12 +6001,17 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 289] = out
         .try_into()
         .expect("human_jac: out must have length 289");
-    let mut w = [0.0f64; 796];
-    human_jac_part_0(x, p, &mut w, out);
-    human_jac_part_1(x, p, &mut w, out);
-    human_jac_part_2(x, p, &mut w, out);
-    human_jac_part_3(x, p, &mut w, out);
-    human_jac_part_4(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 796] > = const {
+        std::cell::RefCell::new([0.0; 796]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_part_0(x, p, w, out);
+        human_jac_part_1(x, p, w, out);
+        human_jac_part_2(x, p, w, out);
+        human_jac_part_3(x, p, w, out);
+        human_jac_part_4(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac`] (its statements 0..600).
 #[inline(never)]
@@ -15284,19 +15299,24 @@ pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 510] = out
         .try_into()
         .expect("human_jac_hess: out must have length 510");
-    let mut w = [0.0f64; 1756];
-    human_jac_hess_part_0(x, p, &mut w, out);
-    human_jac_hess_part_1(x, p, &mut w, out);
-    human_jac_hess_part_2(x, p, &mut w, out);
-    human_jac_hess_part_3(x, p, &mut w, out);
-    human_jac_hess_part_4(x, p, &mut w, out);
-    human_jac_hess_part_5(x, p, &mut w, out);
-    human_jac_hess_part_6(x, p, &mut w, out);
-    human_jac_hess_part_7(x, p, &mut w, out);
-    human_jac_hess_part_8(x, p, &mut w, out);
-    human_jac_hess_part_9(x, p, &mut w, out);
-    human_jac_hess_part_10(x, p, &mut w, out);
-    human_jac_hess_part_11(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1756] > = const {
+        std::cell::RefCell::new([0.0; 1756]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_hess_part_0(x, p, w, out);
+        human_jac_hess_part_1(x, p, w, out);
+        human_jac_hess_part_2(x, p, w, out);
+        human_jac_hess_part_3(x, p, w, out);
+        human_jac_hess_part_4(x, p, w, out);
+        human_jac_hess_part_5(x, p, w, out);
+        human_jac_hess_part_6(x, p, w, out);
+        human_jac_hess_part_7(x, p, w, out);
+        human_jac_hess_part_8(x, p, w, out);
+        human_jac_hess_part_9(x, p, w, out);
+        human_jac_hess_part_10(x, p, w, out);
+        human_jac_hess_part_11(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -37069,10 +37089,15 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 1342] = out
         .try_into()
         .expect("bounds_eval: out must have length 1342");
-    let mut w = [0.0f64; 1];
-    bounds_eval_part_0(x, p, &mut w, out);
-    bounds_eval_part_1(x, p, &mut w, out);
-    bounds_eval_part_2(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1] > = const {
+        std::cell::RefCell::new([0.0; 1]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        bounds_eval_part_0(x, p, w, out);
+        bounds_eval_part_1(x, p, w, out);
+        bounds_eval_part_2(x, p, w, out);
+    });
 }
 /// Part 0 of [`bounds_eval`] (its statements 0..600).
 #[inline(never)]

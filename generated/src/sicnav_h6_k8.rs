@@ -2092,9 +2092,14 @@ pub fn stage_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 281] = out
         .try_into()
         .expect("stage_jac_hess: out must have length 281");
-    let mut w = [0.0f64; 150];
-    stage_jac_hess_part_0(x, p, &mut w, out);
-    stage_jac_hess_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 150] > = const {
+        std::cell::RefCell::new([0.0; 150]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        stage_jac_hess_part_0(x, p, w, out);
+        stage_jac_hess_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`stage_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -4313,9 +4318,14 @@ pub fn human_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 46] = out
         .try_into()
         .expect("human_eval: out must have length 46");
-    let mut w = [0.0f64; 275];
-    human_eval_part_0(x, p, &mut w, out);
-    human_eval_part_1(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 275] > = const {
+        std::cell::RefCell::new([0.0; 275]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_eval_part_0(x, p, w, out);
+        human_eval_part_1(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_eval`] (its statements 0..600).
 #[inline(never)]
@@ -6876,13 +6886,18 @@ pub fn human_jac(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 397] = out
         .try_into()
         .expect("human_jac: out must have length 397");
-    let mut w = [0.0f64; 979];
-    human_jac_part_0(x, p, &mut w, out);
-    human_jac_part_1(x, p, &mut w, out);
-    human_jac_part_2(x, p, &mut w, out);
-    human_jac_part_3(x, p, &mut w, out);
-    human_jac_part_4(x, p, &mut w, out);
-    human_jac_part_5(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 979] > = const {
+        std::cell::RefCell::new([0.0; 979]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_part_0(x, p, w, out);
+        human_jac_part_1(x, p, w, out);
+        human_jac_part_2(x, p, w, out);
+        human_jac_part_3(x, p, w, out);
+        human_jac_part_4(x, p, w, out);
+        human_jac_part_5(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac`] (its statements 0..600).
 #[inline(never)]
@@ -18919,23 +18934,28 @@ pub fn human_jac_hess(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 708] = out
         .try_into()
         .expect("human_jac_hess: out must have length 708");
-    let mut w = [0.0f64; 2363];
-    human_jac_hess_part_0(x, p, &mut w, out);
-    human_jac_hess_part_1(x, p, &mut w, out);
-    human_jac_hess_part_2(x, p, &mut w, out);
-    human_jac_hess_part_3(x, p, &mut w, out);
-    human_jac_hess_part_4(x, p, &mut w, out);
-    human_jac_hess_part_5(x, p, &mut w, out);
-    human_jac_hess_part_6(x, p, &mut w, out);
-    human_jac_hess_part_7(x, p, &mut w, out);
-    human_jac_hess_part_8(x, p, &mut w, out);
-    human_jac_hess_part_9(x, p, &mut w, out);
-    human_jac_hess_part_10(x, p, &mut w, out);
-    human_jac_hess_part_11(x, p, &mut w, out);
-    human_jac_hess_part_12(x, p, &mut w, out);
-    human_jac_hess_part_13(x, p, &mut w, out);
-    human_jac_hess_part_14(x, p, &mut w, out);
-    human_jac_hess_part_15(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 2363] > = const {
+        std::cell::RefCell::new([0.0; 2363]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        human_jac_hess_part_0(x, p, w, out);
+        human_jac_hess_part_1(x, p, w, out);
+        human_jac_hess_part_2(x, p, w, out);
+        human_jac_hess_part_3(x, p, w, out);
+        human_jac_hess_part_4(x, p, w, out);
+        human_jac_hess_part_5(x, p, w, out);
+        human_jac_hess_part_6(x, p, w, out);
+        human_jac_hess_part_7(x, p, w, out);
+        human_jac_hess_part_8(x, p, w, out);
+        human_jac_hess_part_9(x, p, w, out);
+        human_jac_hess_part_10(x, p, w, out);
+        human_jac_hess_part_11(x, p, w, out);
+        human_jac_hess_part_12(x, p, w, out);
+        human_jac_hess_part_13(x, p, w, out);
+        human_jac_hess_part_14(x, p, w, out);
+        human_jac_hess_part_15(x, p, w, out);
+    });
 }
 /// Part 0 of [`human_jac_hess`] (its statements 0..600).
 #[inline(never)]
@@ -48174,12 +48194,17 @@ pub fn bounds_eval(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 2030] = out
         .try_into()
         .expect("bounds_eval: out must have length 2030");
-    let mut w = [0.0f64; 1];
-    bounds_eval_part_0(x, p, &mut w, out);
-    bounds_eval_part_1(x, p, &mut w, out);
-    bounds_eval_part_2(x, p, &mut w, out);
-    bounds_eval_part_3(x, p, &mut w, out);
-    bounds_eval_part_4(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 1] > = const {
+        std::cell::RefCell::new([0.0; 1]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        bounds_eval_part_0(x, p, w, out);
+        bounds_eval_part_1(x, p, w, out);
+        bounds_eval_part_2(x, p, w, out);
+        bounds_eval_part_3(x, p, w, out);
+        bounds_eval_part_4(x, p, w, out);
+    });
 }
 /// Part 0 of [`bounds_eval`] (its statements 0..600).
 #[inline(never)]

@@ -404,7 +404,7 @@ impl Default for EmitOptions {
 }
 
 /// Writes the body of `f` into `s`: straight-line code, or, for long bodies,
-/// a sequence of `#[inline(never)]` chunk functions sharing a stack workspace.
+/// a sequence of `#[inline(never)]` chunk functions sharing a thread-local workspace.
 fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: EmitOptions) {
     let (nx, np, no) = (f.n_x, f.n_p, f.n_out());
     let chunk = opts.chunk_statements.max(1);
@@ -486,10 +486,19 @@ fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: Em
         chunks.push(text);
     }
     let w_len = n_slots.max(1);
-    let _ = writeln!(s, "let mut w = [0.0f64; {w_len}];");
+    // The workspace lives in a thread-local array: every slot is written
+    // before it is read within one call, so it needs no zeroing per call
+    // (a fresh stack array did: 10-19 KB per call for the largest kernels).
+    let _ = writeln!(
+        s,
+        "thread_local! {{ static WORK: std::cell::RefCell<[f64; {w_len}]> = \
+         const {{ std::cell::RefCell::new([0.0; {w_len}]) }}; }}\n\
+         WORK.with_borrow_mut(|w| {{"
+    );
     for c in 0..n_chunks {
-        let _ = writeln!(s, "{name}_part_{c}(x, p, &mut w, out);");
+        let _ = writeln!(s, "{name}_part_{c}(x, p, w, out);");
     }
+    s.push_str("});\n");
     for (c, text) in chunks.iter().enumerate() {
         let _ = writeln!(
             helpers,
@@ -515,8 +524,9 @@ fn body(name: &str, f: &Function, s: &mut String, helpers: &mut String, opts: Em
 ///
 /// Bodies longer than [`CHUNK_STATEMENTS`] statements (see [`emit_function_with`]) are split into private
 /// `#[inline(never)]` functions `<name>_part_0, <name>_part_1, ..` (emitted after it) called in order, which
-/// pass the temporaries they share through a stack array `w` (slots reused
-/// once read for the last time): LLVM's cost grows faster than linearly with
+/// pass the temporaries they share through a thread-local array `w` (slots
+/// reused once read for the last time; each written before it is read, so
+/// the array is never cleared): LLVM's cost grows faster than linearly with
 /// the size of one function, so this keeps compile time linear.
 ///
 /// # Panics

@@ -59,7 +59,7 @@
 //! Bodies longer than [`CHUNK_STATEMENTS`] statements are split into private
 //! `#[inline(never)]` functions `<name>_part_0, <name>_part_1, ..` (emitted right after
 //! it) called in order, sharing
-//! the temporaries they pass on through a stack array `w` (see
+//! the temporaries they pass on through a thread-local array `w` (see
 //! [`emit_function`]); this keeps rustc/LLVM time linear in the code size.
 //!
 //! With [`EmitOptions::lazy_branches`] (off by default), nodes used only

@@ -6851,24 +6851,29 @@ pub fn unicycle_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 47] = out
         .try_into()
         .expect("unicycle_c: out must have length 47");
-    let mut w = [0.0f64; 11];
-    unicycle_c_part_0(x, p, &mut w, out);
-    unicycle_c_part_1(x, p, &mut w, out);
-    unicycle_c_part_2(x, p, &mut w, out);
-    unicycle_c_part_3(x, p, &mut w, out);
-    unicycle_c_part_4(x, p, &mut w, out);
-    unicycle_c_part_5(x, p, &mut w, out);
-    unicycle_c_part_6(x, p, &mut w, out);
-    unicycle_c_part_7(x, p, &mut w, out);
-    unicycle_c_part_8(x, p, &mut w, out);
-    unicycle_c_part_9(x, p, &mut w, out);
-    unicycle_c_part_10(x, p, &mut w, out);
-    unicycle_c_part_11(x, p, &mut w, out);
-    unicycle_c_part_12(x, p, &mut w, out);
-    unicycle_c_part_13(x, p, &mut w, out);
-    unicycle_c_part_14(x, p, &mut w, out);
-    unicycle_c_part_15(x, p, &mut w, out);
-    unicycle_c_part_16(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 11] > = const {
+        std::cell::RefCell::new([0.0; 11]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        unicycle_c_part_0(x, p, w, out);
+        unicycle_c_part_1(x, p, w, out);
+        unicycle_c_part_2(x, p, w, out);
+        unicycle_c_part_3(x, p, w, out);
+        unicycle_c_part_4(x, p, w, out);
+        unicycle_c_part_5(x, p, w, out);
+        unicycle_c_part_6(x, p, w, out);
+        unicycle_c_part_7(x, p, w, out);
+        unicycle_c_part_8(x, p, w, out);
+        unicycle_c_part_9(x, p, w, out);
+        unicycle_c_part_10(x, p, w, out);
+        unicycle_c_part_11(x, p, w, out);
+        unicycle_c_part_12(x, p, w, out);
+        unicycle_c_part_13(x, p, w, out);
+        unicycle_c_part_14(x, p, w, out);
+        unicycle_c_part_15(x, p, w, out);
+        unicycle_c_part_16(x, p, w, out);
+    });
 }
 /// Part 0 of [`unicycle_c`] (its statements 0..7).
 #[inline(never)]
@@ -7432,41 +7437,46 @@ pub fn unicycle_jac_g_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 124] = out
         .try_into()
         .expect("unicycle_jac_g_c: out must have length 124");
-    let mut w = [0.0f64; 20];
-    unicycle_jac_g_c_part_0(x, p, &mut w, out);
-    unicycle_jac_g_c_part_1(x, p, &mut w, out);
-    unicycle_jac_g_c_part_2(x, p, &mut w, out);
-    unicycle_jac_g_c_part_3(x, p, &mut w, out);
-    unicycle_jac_g_c_part_4(x, p, &mut w, out);
-    unicycle_jac_g_c_part_5(x, p, &mut w, out);
-    unicycle_jac_g_c_part_6(x, p, &mut w, out);
-    unicycle_jac_g_c_part_7(x, p, &mut w, out);
-    unicycle_jac_g_c_part_8(x, p, &mut w, out);
-    unicycle_jac_g_c_part_9(x, p, &mut w, out);
-    unicycle_jac_g_c_part_10(x, p, &mut w, out);
-    unicycle_jac_g_c_part_11(x, p, &mut w, out);
-    unicycle_jac_g_c_part_12(x, p, &mut w, out);
-    unicycle_jac_g_c_part_13(x, p, &mut w, out);
-    unicycle_jac_g_c_part_14(x, p, &mut w, out);
-    unicycle_jac_g_c_part_15(x, p, &mut w, out);
-    unicycle_jac_g_c_part_16(x, p, &mut w, out);
-    unicycle_jac_g_c_part_17(x, p, &mut w, out);
-    unicycle_jac_g_c_part_18(x, p, &mut w, out);
-    unicycle_jac_g_c_part_19(x, p, &mut w, out);
-    unicycle_jac_g_c_part_20(x, p, &mut w, out);
-    unicycle_jac_g_c_part_21(x, p, &mut w, out);
-    unicycle_jac_g_c_part_22(x, p, &mut w, out);
-    unicycle_jac_g_c_part_23(x, p, &mut w, out);
-    unicycle_jac_g_c_part_24(x, p, &mut w, out);
-    unicycle_jac_g_c_part_25(x, p, &mut w, out);
-    unicycle_jac_g_c_part_26(x, p, &mut w, out);
-    unicycle_jac_g_c_part_27(x, p, &mut w, out);
-    unicycle_jac_g_c_part_28(x, p, &mut w, out);
-    unicycle_jac_g_c_part_29(x, p, &mut w, out);
-    unicycle_jac_g_c_part_30(x, p, &mut w, out);
-    unicycle_jac_g_c_part_31(x, p, &mut w, out);
-    unicycle_jac_g_c_part_32(x, p, &mut w, out);
-    unicycle_jac_g_c_part_33(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 20] > = const {
+        std::cell::RefCell::new([0.0; 20]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        unicycle_jac_g_c_part_0(x, p, w, out);
+        unicycle_jac_g_c_part_1(x, p, w, out);
+        unicycle_jac_g_c_part_2(x, p, w, out);
+        unicycle_jac_g_c_part_3(x, p, w, out);
+        unicycle_jac_g_c_part_4(x, p, w, out);
+        unicycle_jac_g_c_part_5(x, p, w, out);
+        unicycle_jac_g_c_part_6(x, p, w, out);
+        unicycle_jac_g_c_part_7(x, p, w, out);
+        unicycle_jac_g_c_part_8(x, p, w, out);
+        unicycle_jac_g_c_part_9(x, p, w, out);
+        unicycle_jac_g_c_part_10(x, p, w, out);
+        unicycle_jac_g_c_part_11(x, p, w, out);
+        unicycle_jac_g_c_part_12(x, p, w, out);
+        unicycle_jac_g_c_part_13(x, p, w, out);
+        unicycle_jac_g_c_part_14(x, p, w, out);
+        unicycle_jac_g_c_part_15(x, p, w, out);
+        unicycle_jac_g_c_part_16(x, p, w, out);
+        unicycle_jac_g_c_part_17(x, p, w, out);
+        unicycle_jac_g_c_part_18(x, p, w, out);
+        unicycle_jac_g_c_part_19(x, p, w, out);
+        unicycle_jac_g_c_part_20(x, p, w, out);
+        unicycle_jac_g_c_part_21(x, p, w, out);
+        unicycle_jac_g_c_part_22(x, p, w, out);
+        unicycle_jac_g_c_part_23(x, p, w, out);
+        unicycle_jac_g_c_part_24(x, p, w, out);
+        unicycle_jac_g_c_part_25(x, p, w, out);
+        unicycle_jac_g_c_part_26(x, p, w, out);
+        unicycle_jac_g_c_part_27(x, p, w, out);
+        unicycle_jac_g_c_part_28(x, p, w, out);
+        unicycle_jac_g_c_part_29(x, p, w, out);
+        unicycle_jac_g_c_part_30(x, p, w, out);
+        unicycle_jac_g_c_part_31(x, p, w, out);
+        unicycle_jac_g_c_part_32(x, p, w, out);
+        unicycle_jac_g_c_part_33(x, p, w, out);
+    });
 }
 /// Part 0 of [`unicycle_jac_g_c`] (its statements 0..7).
 #[inline(never)]
@@ -8630,39 +8640,44 @@ pub fn unicycle_hess_l_c(x: &[f64], p: &[f64], out: &mut [f64]) {
     let out: &mut [f64; 61] = out
         .try_into()
         .expect("unicycle_hess_l_c: out must have length 61");
-    let mut w = [0.0f64; 12];
-    unicycle_hess_l_c_part_0(x, p, &mut w, out);
-    unicycle_hess_l_c_part_1(x, p, &mut w, out);
-    unicycle_hess_l_c_part_2(x, p, &mut w, out);
-    unicycle_hess_l_c_part_3(x, p, &mut w, out);
-    unicycle_hess_l_c_part_4(x, p, &mut w, out);
-    unicycle_hess_l_c_part_5(x, p, &mut w, out);
-    unicycle_hess_l_c_part_6(x, p, &mut w, out);
-    unicycle_hess_l_c_part_7(x, p, &mut w, out);
-    unicycle_hess_l_c_part_8(x, p, &mut w, out);
-    unicycle_hess_l_c_part_9(x, p, &mut w, out);
-    unicycle_hess_l_c_part_10(x, p, &mut w, out);
-    unicycle_hess_l_c_part_11(x, p, &mut w, out);
-    unicycle_hess_l_c_part_12(x, p, &mut w, out);
-    unicycle_hess_l_c_part_13(x, p, &mut w, out);
-    unicycle_hess_l_c_part_14(x, p, &mut w, out);
-    unicycle_hess_l_c_part_15(x, p, &mut w, out);
-    unicycle_hess_l_c_part_16(x, p, &mut w, out);
-    unicycle_hess_l_c_part_17(x, p, &mut w, out);
-    unicycle_hess_l_c_part_18(x, p, &mut w, out);
-    unicycle_hess_l_c_part_19(x, p, &mut w, out);
-    unicycle_hess_l_c_part_20(x, p, &mut w, out);
-    unicycle_hess_l_c_part_21(x, p, &mut w, out);
-    unicycle_hess_l_c_part_22(x, p, &mut w, out);
-    unicycle_hess_l_c_part_23(x, p, &mut w, out);
-    unicycle_hess_l_c_part_24(x, p, &mut w, out);
-    unicycle_hess_l_c_part_25(x, p, &mut w, out);
-    unicycle_hess_l_c_part_26(x, p, &mut w, out);
-    unicycle_hess_l_c_part_27(x, p, &mut w, out);
-    unicycle_hess_l_c_part_28(x, p, &mut w, out);
-    unicycle_hess_l_c_part_29(x, p, &mut w, out);
-    unicycle_hess_l_c_part_30(x, p, &mut w, out);
-    unicycle_hess_l_c_part_31(x, p, &mut w, out);
+    thread_local! {
+        static WORK : std::cell::RefCell < [f64; 12] > = const {
+        std::cell::RefCell::new([0.0; 12]) };
+    }
+    WORK.with_borrow_mut(|w| {
+        unicycle_hess_l_c_part_0(x, p, w, out);
+        unicycle_hess_l_c_part_1(x, p, w, out);
+        unicycle_hess_l_c_part_2(x, p, w, out);
+        unicycle_hess_l_c_part_3(x, p, w, out);
+        unicycle_hess_l_c_part_4(x, p, w, out);
+        unicycle_hess_l_c_part_5(x, p, w, out);
+        unicycle_hess_l_c_part_6(x, p, w, out);
+        unicycle_hess_l_c_part_7(x, p, w, out);
+        unicycle_hess_l_c_part_8(x, p, w, out);
+        unicycle_hess_l_c_part_9(x, p, w, out);
+        unicycle_hess_l_c_part_10(x, p, w, out);
+        unicycle_hess_l_c_part_11(x, p, w, out);
+        unicycle_hess_l_c_part_12(x, p, w, out);
+        unicycle_hess_l_c_part_13(x, p, w, out);
+        unicycle_hess_l_c_part_14(x, p, w, out);
+        unicycle_hess_l_c_part_15(x, p, w, out);
+        unicycle_hess_l_c_part_16(x, p, w, out);
+        unicycle_hess_l_c_part_17(x, p, w, out);
+        unicycle_hess_l_c_part_18(x, p, w, out);
+        unicycle_hess_l_c_part_19(x, p, w, out);
+        unicycle_hess_l_c_part_20(x, p, w, out);
+        unicycle_hess_l_c_part_21(x, p, w, out);
+        unicycle_hess_l_c_part_22(x, p, w, out);
+        unicycle_hess_l_c_part_23(x, p, w, out);
+        unicycle_hess_l_c_part_24(x, p, w, out);
+        unicycle_hess_l_c_part_25(x, p, w, out);
+        unicycle_hess_l_c_part_26(x, p, w, out);
+        unicycle_hess_l_c_part_27(x, p, w, out);
+        unicycle_hess_l_c_part_28(x, p, w, out);
+        unicycle_hess_l_c_part_29(x, p, w, out);
+        unicycle_hess_l_c_part_30(x, p, w, out);
+        unicycle_hess_l_c_part_31(x, p, w, out);
+    });
 }
 /// Part 0 of [`unicycle_hess_l_c`] (its statements 0..7).
 #[inline(never)]
