@@ -461,9 +461,7 @@ impl Function {
             ),
         }
     }
-}
 
-impl Function {
     /// [`Function::jacobian`] of `rows` and [`Function::hessian_lagrangian`]
     /// of `objective`, `constraints` traced into one graph, so that their
     /// common subexpressions (the forward tangents of the primal nodes) are
