@@ -501,12 +501,7 @@ impl ModelConfig {
         pos("solver.deadline_s", v.deadline_s)?;
         pos("solver.mu_init_case", v.mu_init_case)?;
         pos("solver.barrier_tol_factor", v.barrier_tol_factor)?;
-        if !(v.contact_restart_slack >= 0.0 && v.contact_restart_slack.is_finite()) {
-            return Err((
-                "solver.contact_restart_slack".into(),
-                format!("must be finite and >= 0 (got {})", v.contact_restart_slack),
-            ));
-        }
+        nonneg("solver.contact_restart_slack", v.contact_restart_slack)?;
         if !(0.0..=1.0).contains(&v.cold_restart_gain) {
             return Err((
                 "solver.cold_restart_gain".into(),

@@ -464,7 +464,6 @@ impl Ipm {
                 self.res = r;
                 break;
             }
-
             self.ldl.solve(&mut r[..nn]);
             for i in 0..nn {
                 self.sol[i] += r[i];
