@@ -1,6 +1,9 @@
 //! `sicnav bench-solve`: solve-time table over a fixed, seeded set of
 //! situations, cold and warm-started, single thread; with `--ipopt N` the
 //! first N situations are also solved by IPOPT on the same NLP, side by side.
+//! Times depend on the machine (and on its load); the iteration columns and,
+//! with `--deadline off`, the convergence column do not.
+use super::Deadline;
 use sicnav_core::nav::Observation;
 use sicnav_runtime::mpc::{Mpc, MpcResult};
 use sicnav_runtime::situations::{next_period, situation};
@@ -29,6 +32,11 @@ pub struct Args {
     /// Write the scaling plot (median / p90 solve time per model) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Solver deadline per solve: seconds, or `off` for none (the iteration
+    /// caps still hold), which makes every column but the times independent
+    /// of the machine's speed. Default: the model's (`solver.deadline_s`).
+    #[arg(long, value_parser = super::parse_deadline)]
+    pub deadline: Option<Deadline>,
 }
 
 /// Statistics of one (model, mode) row.
@@ -52,16 +60,21 @@ pub struct Row {
     pub max_ms: f64,
     /// Median iterations.
     pub iters_median: usize,
+    /// 90th percentile of the iterations.
+    pub iters_p90: usize,
+    /// 99th percentile of the iterations.
+    pub iters_p99: usize,
     /// Maximum iterations.
     pub iters_max: usize,
+    /// Time per iteration over all solves (ms): the total time over the total
+    /// iterations.
+    pub ms_per_iter: f64,
 }
 
-fn quantile(v: &[f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((v.len() - 1) as f64 * q).round() as usize;
-    v[i]
+/// The `q`-quantile of sorted `v` (nearest rank); `None` if empty.
+fn quantile<T: Copy>(v: &[T], q: f64) -> Option<T> {
+    let i = ((v.len().checked_sub(1)?) as f64 * q).round() as usize;
+    v.get(i).copied()
 }
 
 fn row(model: &str, mode: &str, rs: &[(f64, usize, bool)]) -> Row {
@@ -74,12 +87,15 @@ fn row(model: &str, mode: &str, rs: &[(f64, usize, bool)]) -> Row {
         mode: mode.into(),
         n: rs.len(),
         converged: rs.iter().filter(|r| r.2).count() as f64 / rs.len().max(1) as f64,
-        median_ms: quantile(&t, 0.5),
-        p90_ms: quantile(&t, 0.9),
-        p99_ms: quantile(&t, 0.99),
+        median_ms: quantile(&t, 0.5).unwrap_or(f64::NAN),
+        p90_ms: quantile(&t, 0.9).unwrap_or(f64::NAN),
+        p99_ms: quantile(&t, 0.99).unwrap_or(f64::NAN),
         max_ms: t.last().copied().unwrap_or(f64::NAN),
         iters_median: it.get(it.len() / 2).copied().unwrap_or(0),
+        iters_p90: quantile(&it, 0.9).unwrap_or(0),
+        iters_p99: quantile(&it, 0.99).unwrap_or(0),
         iters_max: it.last().copied().unwrap_or(0),
+        ms_per_iter: t.iter().sum::<f64>() / it.iter().sum::<usize>().max(1) as f64,
     }
 }
 
@@ -102,9 +118,20 @@ fn rec(r: &MpcResult) -> (f64, usize, bool) {
     )
 }
 
-/// Runs the benchmark for one model; returns its rows.
-pub fn bench_model(model: &str, n: u64, seed: u64, ipopt: u64) -> Result<Vec<Row>, String> {
+/// Runs the benchmark for one model (with `deadline`, else the model's);
+/// returns its rows.
+pub fn bench_model(
+    model: &str,
+    n: u64,
+    seed: u64,
+    ipopt: u64,
+    deadline: Option<Deadline>,
+) -> Result<Vec<Row>, String> {
     let mut mpc = Mpc::new(model).map_err(|e| e.to_string())?;
+    if let Some(d) = deadline {
+        mpc.settings.deadline = d.duration();
+        mpc.warm_settings.deadline = d.duration();
+    }
     let dt = mpc.config().sizes.dt;
     let (mut cold, mut warm, mut ip) = (vec![], vec![], vec![]);
     for i in 0..n {
@@ -136,11 +163,11 @@ pub fn bench_model(model: &str, n: u64, seed: u64, ipopt: u64) -> Result<Vec<Row
 
 /// Prints the Markdown table.
 pub fn print_table(rows: &[Row]) {
-    println!("| model | mode | solves | converged | median ms | p90 ms | p99 ms | max ms | iters median | iters max |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| model | mode | solves | converged | median ms | p90 ms | p99 ms | max ms | iters median | iters p90 | iters p99 | iters max | ms / iter |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         println!(
-            "| {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |",
+            "| {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {:.3} |",
             r.model,
             r.mode,
             r.n,
@@ -150,13 +177,23 @@ pub fn print_table(rows: &[Row]) {
             r.p99_ms,
             r.max_ms,
             r.iters_median,
-            r.iters_max
+            r.iters_p90,
+            r.iters_p99,
+            r.iters_max,
+            r.ms_per_iter
         );
     }
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> ExitCode {
+    match args.deadline {
+        Some(Deadline::Off) => eprintln!(
+            "sicnav bench-solve: solver deadline off (all but the times independent of the machine's speed)"
+        ),
+        Some(Deadline::Seconds(s)) => eprintln!("sicnav bench-solve: solver deadline {s} s"),
+        None => {}
+    }
     let mut rows = Vec::new();
     for m in args
         .models
@@ -164,7 +201,7 @@ pub fn run(args: Args) -> ExitCode {
         .map(str::trim)
         .filter(|m| !m.is_empty())
     {
-        match bench_model(m, args.situations, args.seed, args.ipopt) {
+        match bench_model(m, args.situations, args.seed, args.ipopt, args.deadline) {
             Ok(r) => rows.extend(r),
             Err(e) => {
                 eprintln!("sicnav bench-solve: {e}");
@@ -191,4 +228,63 @@ pub fn run(args: Args) -> ExitCode {
         eprintln!("wrote {}", p.display());
     }
     ExitCode::SUCCESS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iteration_quantiles_are_nearest_rank() {
+        // (time s, iterations, converged): 100 solves of 1..=100 iterations
+        let rs: Vec<(f64, usize, bool)> = (1..=100)
+            .rev()
+            .map(|i| (i as f64 * 1e-3, i, i % 10 != 0))
+            .collect();
+        let r = row("m", "warm", &rs);
+        assert_eq!(
+            (r.iters_median, r.iters_p90, r.iters_p99, r.iters_max),
+            (51, 90, 99, 100)
+        );
+        assert_eq!(r.n, 100);
+        assert!((r.converged - 0.9).abs() < 1e-12);
+        assert!((r.p90_ms - 90.0).abs() < 1e-9);
+        // 5050 ms over 5050 iterations
+        assert!((r.ms_per_iter - 1.0).abs() < 1e-12);
+        let empty = row("m", "cold", &[]);
+        assert_eq!((empty.n, empty.iters_p99), (0, 0));
+        assert!(empty.median_ms.is_nan());
+    }
+
+    /// Without a deadline nothing but the times depends on the machine: two
+    /// runs agree in every other column.
+    #[test]
+    fn without_a_deadline_only_the_times_differ_between_runs() {
+        let a = bench_model("sicnav_h1_k8", 6, 3, 0, Some(Deadline::Off)).unwrap();
+        let b = bench_model("sicnav_h1_k8", 6, 3, 0, Some(Deadline::Off)).unwrap();
+        assert_eq!(a.len(), 2);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(
+                (
+                    &x.mode,
+                    x.n,
+                    x.converged,
+                    x.iters_median,
+                    x.iters_p90,
+                    x.iters_p99,
+                    x.iters_max
+                ),
+                (
+                    &y.mode,
+                    y.n,
+                    y.converged,
+                    y.iters_median,
+                    y.iters_p90,
+                    y.iters_p99,
+                    y.iters_max
+                )
+            );
+        }
+        assert!(bench_model("no_such_model", 1, 1, 0, None).is_err());
+    }
 }

@@ -17,6 +17,7 @@
 //! ids, positions and velocities: no ground-truth velocity, no track before
 //! three detections). `--noise` then applies to the robot state and the walls only
 //! (default 0: exact).
+use super::Deadline;
 use sicnav_core::nav::HumanObs;
 use sicnav_perception::synthetic::{DetectorConfig, GroundTruthHuman, TrackedCrowd};
 use sicnav_perception::TrackerConfig;
@@ -148,36 +149,8 @@ pub struct Args {
     /// The MPC methods' solver deadline per control cycle: seconds, or `off` for none (the iteration caps
     /// still hold), which makes their results independent of the machine's speed. Default: the model's
     /// (`solver.deadline_s`, 0.1 s).
-    #[arg(long, value_parser = parse_deadline)]
+    #[arg(long, value_parser = super::parse_deadline)]
     pub deadline: Option<Deadline>,
-}
-
-/// A `--deadline` value.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Deadline {
-    /// No deadline.
-    Off,
-    /// This many seconds per control cycle.
-    Seconds(f64),
-}
-
-impl Deadline {
-    fn duration(self) -> Option<std::time::Duration> {
-        match self {
-            Deadline::Off => None,
-            Deadline::Seconds(s) => Some(std::time::Duration::from_secs_f64(s)),
-        }
-    }
-}
-
-fn parse_deadline(v: &str) -> Result<Deadline, String> {
-    if v.trim() == "off" {
-        return Ok(Deadline::Off);
-    }
-    match v.trim().parse::<f64>() {
-        Ok(s) if s.is_finite() && s > 0.0 && s <= 3600.0 => Ok(Deadline::Seconds(s)),
-        _ => Err(format!("expected `off` or seconds in (0, 3600], got `{v}`")),
-    }
 }
 
 /// The factory of a method by name; `deadline` replaces the MPC methods'
@@ -363,20 +336,6 @@ mod tests {
 
     fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
         (a[0] - b[0]).hypot(a[1] - b[1])
-    }
-
-    #[test]
-    fn deadline_values() {
-        assert_eq!(parse_deadline("off"), Ok(Deadline::Off));
-        assert_eq!(parse_deadline("0.05"), Ok(Deadline::Seconds(0.05)));
-        for bad in ["0", "-1", "nan", "inf", "1e9", "soon", ""] {
-            assert!(parse_deadline(bad).is_err(), "{bad}");
-        }
-        assert_eq!(Deadline::Off.duration(), None);
-        assert_eq!(
-            Deadline::Seconds(0.25).duration(),
-            Some(std::time::Duration::from_millis(250))
-        );
     }
 
     #[test]
