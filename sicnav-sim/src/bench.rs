@@ -272,7 +272,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
          min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share,\
          observed_humans_mean,observed_ids_mean,contact_events_mean,contact_events_at_instants_mean,\
          contact_events_unseen_mean,recontacts_mean,contact_time_mean,wall_contact_events_mean,\
-         episodes_with_wall_crossing,wall_blocks_mean\n",
+         episodes_with_wall_crossing,wall_blocks_mean,solve_time_p50_s,solve_time_p99_s\n",
     );
     let c = |x: f64| {
         if x.is_finite() {
@@ -284,7 +284,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     for a in aggs {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.method,
             a.noise_std,
             a.observation,
@@ -320,6 +320,8 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
             c(a.wall_contact_events.mean),
             a.episodes_with_wall_crossing,
             c(a.wall_blocks.mean),
+            c(a.solve_time_p50),
+            c(a.solve_time_p99),
         );
     }
     s
@@ -342,13 +344,13 @@ pub fn summary_markdown(cfg: &BenchConfig, res: &BenchResult) -> String {
         res.threads
     );
     s.push_str(
-        "| method | noise std | observation | episodes | success | nav time (s) | path (m) | freezing | human coll. | of which robot stopped | wall coll. | min clear. humans (m) | solve mean (ms) | solve max (ms) |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| method | noise std | observation | episodes | success | nav time (s) | path (m) | freezing | human coll. | of which robot stopped | wall coll. | min clear. humans (m) | solve mean (ms) | solve p50 / p99 (ms) | solve max (ms) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for a in &res.aggregates {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} |",
             a.method,
             a.noise_std,
             a.observation,
@@ -364,6 +366,8 @@ pub fn summary_markdown(cfg: &BenchConfig, res: &BenchResult) -> String {
             pm(&a.wall_collisions, 3),
             pm(&a.min_human_clearance, 3),
             fmt(a.solve_time_mean * 1e3, 3),
+            fmt(a.solve_time_p50 * 1e3, 3),
+            fmt(a.solve_time_p99 * 1e3, 2),
             fmt(a.solve_time_max * 1e3, 2),
         );
     }

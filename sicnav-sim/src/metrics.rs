@@ -81,6 +81,10 @@ pub struct EpisodeMetrics {
     pub solve_time_mean: f64,
     /// Largest solve time (s).
     pub solve_time_max: f64,
+    /// Every cycle's solve time (ms), in order (for the quantiles of the
+    /// aggregate; `[]` in episode files written before it existed).
+    #[serde(default)]
+    pub solve_times_ms: Vec<f32>,
     /// Cycles whose status was not `converged`.
     pub unconverged_cycles: u32,
     /// Cycles answered by the fallback.
@@ -126,6 +130,7 @@ impl EpisodeMetrics {
             cycles: 0,
             solve_time_mean: 0.0,
             solve_time_max: 0.0,
+            solve_times_ms: Vec::new(),
             unconverged_cycles: 0,
             fallback_cycles: 0,
             max_iterations_cycles: 0,
@@ -140,6 +145,7 @@ impl EpisodeMetrics {
         self.cycles += 1;
         self.solve_time_sum += solve_time;
         self.solve_time_max = self.solve_time_max.max(solve_time);
+        self.solve_times_ms.push((solve_time * 1e3) as f32);
         match status {
             PlanStatus::Converged => return,
             PlanStatus::Fallback => self.fallback_cycles += 1,
@@ -259,6 +265,11 @@ pub struct Aggregate {
     pub solve_time_mean: f64,
     /// Largest solve time (s).
     pub solve_time_max: f64,
+    /// Median solve time over all cycles of all episodes (s; NaN without
+    /// per-cycle times).
+    pub solve_time_p50: f64,
+    /// 99th percentile of the solve time over all cycles (s).
+    pub solve_time_p99: f64,
     /// Share of cycles not converged.
     pub unconverged_share: f64,
     /// Mean humans in the planner's observation per cycle, per episode.
@@ -306,6 +317,15 @@ impl Aggregate {
             .map(|e| e.solve_time_mean * e.cycles as f64)
             .sum();
         let unconv: u64 = eps.iter().map(|e| e.unconverged_cycles as u64).sum();
+        let mut times: Vec<f32> = eps
+            .iter()
+            .flat_map(|e| e.solve_times_ms.iter().copied())
+            .collect();
+        times.sort_by(f32::total_cmp);
+        let quantile = |q: f64| match times.len() {
+            0 => f64::NAN,
+            n => f64::from(times[((n - 1) as f64 * q).round() as usize]) * 1e-3,
+        };
         Aggregate {
             method: method.to_string(),
             noise_std,
@@ -338,6 +358,8 @@ impl Aggregate {
                 f64::NAN
             },
             solve_time_max: eps.iter().map(|e| e.solve_time_max).fold(0.0, f64::max),
+            solve_time_p50: quantile(0.5),
+            solve_time_p99: quantile(0.99),
             unconverged_share: if cycles > 0 {
                 unconv as f64 / cycles as f64
             } else {
@@ -438,5 +460,25 @@ mod tests {
         assert!((g.unconverged_share - 0.5).abs() < 1e-12);
         // Robot-free metrics stay JSON-safe.
         assert!(b.min_human_clearance.is_finite());
+        // quantiles pooled over the cycles of all episodes: 10, 30 and 10 ms
+        let g = Aggregate::of("x", 0.0, &[&a, &b, &c]);
+        assert!(
+            (g.solve_time_p50 - 0.01).abs() < 1e-9,
+            "{}",
+            g.solve_time_p50
+        );
+        assert!(
+            (g.solve_time_p99 - 0.03).abs() < 1e-9,
+            "{}",
+            g.solve_time_p99
+        );
+        assert!(Aggregate::of("x", 0.0, &[&b]).solve_time_p50.is_nan());
+        // an episode file without per-cycle times still reads
+        a.final_goal_distance = 0.1;
+        let mut v = serde_json::to_value(&a).unwrap();
+        v.as_object_mut().unwrap().remove("solve_times_ms");
+        let back: EpisodeMetrics = serde_json::from_value(v).unwrap();
+        assert!(back.solve_times_ms.is_empty());
+        assert_eq!(a.solve_times_ms, vec![10.0, 30.0]);
     }
 }
