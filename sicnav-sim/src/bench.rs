@@ -272,7 +272,8 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
          min_human_clearance_mean,min_wall_clearance_mean,solve_time_mean_s,solve_time_max_s,unconverged_share,\
          observed_humans_mean,observed_ids_mean,contact_events_mean,contact_events_at_instants_mean,\
          contact_events_unseen_mean,recontacts_mean,contact_time_mean,wall_contact_events_mean,\
-         episodes_with_wall_crossing,wall_blocks_mean,solve_time_p50_s,solve_time_p99_s\n",
+         episodes_with_wall_crossing,wall_blocks_mean,solve_time_p50_s,solve_time_p99_s,\
+         iterations_p50,iterations_p99\n",
     );
     let c = |x: f64| {
         if x.is_finite() {
@@ -284,7 +285,7 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
     for a in aggs {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.method,
             a.noise_std,
             a.observation,
@@ -322,6 +323,8 @@ pub fn summary_csv(aggs: &[Aggregate]) -> String {
             c(a.wall_blocks.mean),
             c(a.solve_time_p50),
             c(a.solve_time_p99),
+            c(a.iterations_p50),
+            c(a.iterations_p99),
         );
     }
     s

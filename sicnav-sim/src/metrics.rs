@@ -85,6 +85,11 @@ pub struct EpisodeMetrics {
     /// aggregate; `[]` in episode files written before it existed).
     #[serde(default)]
     pub solve_times_ms: Vec<f32>,
+    /// Every cycle's solver iterations as the planner reports them (the solve
+    /// whose plan was used, all its pieces; 0 for planners without
+    /// iterations), in order.
+    #[serde(default)]
+    pub solve_iterations: Vec<u32>,
     /// Cycles whose status was not `converged`.
     pub unconverged_cycles: u32,
     /// Cycles answered by the fallback.
@@ -131,6 +136,7 @@ impl EpisodeMetrics {
             solve_time_mean: 0.0,
             solve_time_max: 0.0,
             solve_times_ms: Vec::new(),
+            solve_iterations: Vec::new(),
             unconverged_cycles: 0,
             fallback_cycles: 0,
             max_iterations_cycles: 0,
@@ -140,12 +146,15 @@ impl EpisodeMetrics {
         }
     }
 
-    /// Records one planning cycle.
-    pub fn record_solve(&mut self, solve_time: f64, status: PlanStatus) {
+    /// Records one planning cycle: its solve time (s), status and solver
+    /// iterations.
+    pub fn record_solve(&mut self, solve_time: f64, status: PlanStatus, iterations: usize) {
         self.cycles += 1;
         self.solve_time_sum += solve_time;
         self.solve_time_max = self.solve_time_max.max(solve_time);
         self.solve_times_ms.push((solve_time * 1e3) as f32);
+        self.solve_iterations
+            .push(u32::try_from(iterations).unwrap_or(u32::MAX));
         match status {
             PlanStatus::Converged => return,
             PlanStatus::Fallback => self.fallback_cycles += 1,
@@ -270,6 +279,11 @@ pub struct Aggregate {
     pub solve_time_p50: f64,
     /// 99th percentile of the solve time over all cycles (s).
     pub solve_time_p99: f64,
+    /// Median solver iterations over all cycles (NaN without per-cycle
+    /// records).
+    pub iterations_p50: f64,
+    /// 99th percentile of the solver iterations over all cycles.
+    pub iterations_p99: f64,
     /// Share of cycles not converged.
     pub unconverged_share: f64,
     /// Mean humans in the planner's observation per cycle, per episode.
@@ -317,15 +331,22 @@ impl Aggregate {
             .map(|e| e.solve_time_mean * e.cycles as f64)
             .sum();
         let unconv: u64 = eps.iter().map(|e| e.unconverged_cycles as u64).sum();
-        let mut times: Vec<f32> = eps
-            .iter()
-            .flat_map(|e| e.solve_times_ms.iter().copied())
-            .collect();
-        times.sort_by(f32::total_cmp);
-        let quantile = |q: f64| match times.len() {
-            0 => f64::NAN,
-            n => f64::from(times[((n - 1) as f64 * q).round() as usize]) * 1e-3,
+        let pooled = |g: &dyn Fn(&EpisodeMetrics) -> Vec<f64>| {
+            let mut v: Vec<f64> = eps.iter().flat_map(|e| g(e)).collect();
+            v.sort_by(f64::total_cmp);
+            v
         };
+        let quantile = |v: &[f64], q: f64| match v.len() {
+            0 => f64::NAN,
+            n => v[((n - 1) as f64 * q).round() as usize],
+        };
+        let times = pooled(&|e| {
+            e.solve_times_ms
+                .iter()
+                .map(|&t| f64::from(t) * 1e-3)
+                .collect()
+        });
+        let iters = pooled(&|e| e.solve_iterations.iter().map(|&i| f64::from(i)).collect());
         Aggregate {
             method: method.to_string(),
             noise_std,
@@ -358,8 +379,10 @@ impl Aggregate {
                 f64::NAN
             },
             solve_time_max: eps.iter().map(|e| e.solve_time_max).fold(0.0, f64::max),
-            solve_time_p50: quantile(0.5),
-            solve_time_p99: quantile(0.99),
+            solve_time_p50: quantile(&times, 0.5),
+            solve_time_p99: quantile(&times, 0.99),
+            iterations_p50: quantile(&iters, 0.5),
+            iterations_p99: quantile(&iters, 0.99),
             unconverged_share: if cycles > 0 {
                 unconv as f64 / cycles as f64
             } else {
@@ -420,8 +443,8 @@ mod tests {
         a.nav_time = Some(10.0);
         a.freezing_instances = 2;
         a.human_collisions = 1;
-        a.record_solve(0.01, PlanStatus::Converged);
-        a.record_solve(0.03, PlanStatus::Fallback);
+        a.record_solve(0.01, PlanStatus::Converged, 12);
+        a.record_solve(0.03, PlanStatus::Fallback, 80);
         a.finish();
         let mut c = EpisodeMetrics::new(&s, "x");
         for st in [
@@ -431,7 +454,7 @@ mod tests {
             PlanStatus::NumericalFailure,
             PlanStatus::Converged,
         ] {
-            c.record_solve(0.01, st);
+            c.record_solve(0.01, st, 7);
         }
         assert_eq!(
             (
@@ -473,12 +496,16 @@ mod tests {
             g.solve_time_p99
         );
         assert!(Aggregate::of("x", 0.0, &[&b]).solve_time_p50.is_nan());
+        // iterations 12, 80 and five times 7
+        assert_eq!((g.iterations_p50, g.iterations_p99), (7.0, 80.0));
+        assert!(Aggregate::of("x", 0.0, &[&b]).iterations_p99.is_nan());
         // an episode file without per-cycle times still reads
         a.final_goal_distance = 0.1;
         let mut v = serde_json::to_value(&a).unwrap();
         v.as_object_mut().unwrap().remove("solve_times_ms");
+        v.as_object_mut().unwrap().remove("solve_iterations");
         let back: EpisodeMetrics = serde_json::from_value(v).unwrap();
-        assert!(back.solve_times_ms.is_empty());
+        assert!(back.solve_times_ms.is_empty() && back.solve_iterations.is_empty());
         assert_eq!(a.solve_times_ms, vec![10.0, 30.0]);
     }
 }

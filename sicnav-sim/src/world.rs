@@ -334,7 +334,7 @@ pub fn run_episode_observed(
         } else {
             wall
         };
-        m.record_solve(solve_time, out.status);
+        m.record_solve(solve_time, out.status, out.iterations);
         let cmd = clip_command(out.command, state.v, state.omega, dt, r);
         let dist_goal = v2::norm_sq(v2::sub([state.x, state.y], goal)).sqrt();
         let now_frozen = cmd.v.abs() < cfg.freeze_speed && dist_goal > r.radius;
