@@ -17,28 +17,20 @@
 //! robot's model (arc vs chord) or the human's prediction made the contact.
 //!
 //! `cargo run --release --example contact_diag -- [model] [scenarios]`
+#[path = "common/recorder.rs"]
+mod recorder;
+use recorder::Recorder;
 use sicnav_core::nav::{Observation, PlanOutput, Planner};
 use sicnav_sim::scenario::ScenarioKind;
 use sicnav_sim::world::{run_episode, WorldConfig};
 
-struct Recorder {
-    inner: sicnav_runtime::mpc::MpcPlanner,
-    log: Vec<(Observation, PlanOutput)>,
-}
-
-impl Planner for Recorder {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-    fn reset(&mut self) {
-        self.inner.reset();
-        self.log.clear();
-    }
-    fn plan(&mut self, obs: &Observation) -> PlanOutput {
-        let out = self.inner.plan(obs);
-        self.log.push((obs.clone(), out.clone()));
-        out
-    }
+/// Keeps every cycle's observation and answer.
+fn both(
+    p: &mut sicnav_runtime::mpc::MpcPlanner,
+    o: &Observation,
+) -> (PlanOutput, (Observation, PlanOutput)) {
+    let out = p.plan(o);
+    (out.clone(), (o.clone(), out))
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -72,10 +64,11 @@ fn main() {
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     // `-- model N show`: print every cycle of scenario N-1 instead
     let show = args.get(3).is_some_and(|s| s == "show");
-    let mut rec = Recorder {
-        inner: sicnav_runtime::mpc::MpcPlanner::new(model).expect("model"),
-        log: Vec::new(),
-    };
+    let mut rec = Recorder::new(
+        sicnav_runtime::mpc::MpcPlanner::new(model).expect("model"),
+        true,
+        Box::new(both),
+    );
     let cfg = WorldConfig::default();
     let mut cold = sicnav_runtime::mpc::MpcPlanner::new(model).expect("model");
     let mut strict = sicnav_runtime::mpc::MpcPlanner::new(model).expect("model");
