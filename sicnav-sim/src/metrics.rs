@@ -17,6 +17,11 @@ use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use sicnav_core::nav::PlanStatus;
 
+/// JSON has no NaN: serde_json writes it as `null`; read `null` back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Metrics of one episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
@@ -73,7 +78,9 @@ pub struct EpisodeMetrics {
     pub min_human_clearance: f64,
     /// Smallest robot-wall clearance (m).
     pub min_wall_clearance: f64,
-    /// Distance to the goal at the end (m).
+    /// Distance to the goal at the end (m; NaN, written as JSON `null`, until
+    /// an episode run sets it).
+    #[serde(deserialize_with = "nan_if_null")]
     pub final_goal_distance: f64,
     /// Planning cycles.
     pub cycles: u32,
@@ -500,12 +507,15 @@ mod tests {
         assert_eq!((g.iterations_p50, g.iterations_p99), (7.0, 80.0));
         assert!(Aggregate::of("x", 0.0, &[&b]).iterations_p99.is_nan());
         // an episode file without per-cycle times still reads
-        a.final_goal_distance = 0.1;
+        // metrics without an episode's end (NaN -> null) read back
+        assert!(a.final_goal_distance.is_nan());
         let mut v = serde_json::to_value(&a).unwrap();
+        assert!(v["final_goal_distance"].is_null());
         v.as_object_mut().unwrap().remove("solve_times_ms");
         v.as_object_mut().unwrap().remove("solve_iterations");
         let back: EpisodeMetrics = serde_json::from_value(v).unwrap();
         assert!(back.solve_times_ms.is_empty() && back.solve_iterations.is_empty());
+        assert!(back.final_goal_distance.is_nan());
         assert_eq!(a.solve_times_ms, vec![10.0, 30.0]);
     }
 }
