@@ -506,8 +506,8 @@ mod tests {
         // iterations 12, 80 and five times 7
         assert_eq!((g.iterations_p50, g.iterations_p99), (7.0, 80.0));
         assert!(Aggregate::of("x", 0.0, &[&b]).iterations_p99.is_nan());
-        // an episode file without per-cycle times still reads
-        // metrics without an episode's end (NaN -> null) read back
+        // metrics without an episode's end (NaN -> null) read back, and so
+        // does an episode line written before the per-cycle records existed
         assert!(a.final_goal_distance.is_nan());
         let mut v = serde_json::to_value(&a).unwrap();
         assert!(v["final_goal_distance"].is_null());

@@ -1,8 +1,9 @@
 //! `sicnav bench-solve`: solve-time table over a fixed, seeded set of
 //! situations, cold and warm-started, single thread; with `--ipopt N` the
 //! first N situations are also solved by IPOPT on the same NLP, side by side.
-//! Times depend on the machine (and on its load); the iteration columns and,
-//! with `--deadline off`, the convergence column do not.
+//! Times depend on the machine (and on its load), and through the deadline
+//! so can the other columns; with `--deadline off` nothing but the times
+//! does.
 use super::Deadline;
 use sicnav_core::nav::Observation;
 use sicnav_runtime::mpc::{Mpc, MpcResult};
