@@ -13,7 +13,7 @@ pub mod solve;
 pub enum Deadline {
     /// No deadline.
     Off,
-    /// This many seconds per control cycle.
+    /// This many seconds (per control cycle, or per solve).
     Seconds(f64),
 }
 
