@@ -15,6 +15,7 @@
 mod recorder;
 use recorder::{Record, Recorder};
 use sicnav_core::nav::Planner;
+use sicnav_sim::metrics::nearest_rank;
 use sicnav_sim::scenario::ScenarioKind;
 use sicnav_sim::world::{run_episode, WorldConfig};
 use std::collections::BTreeMap;
@@ -80,7 +81,7 @@ fn main() {
         println!("no cycles");
         return;
     }
-    let q = |f: f64| its[((its.len() - 1) as f64 * f).round() as usize];
+    let q = |f: f64| nearest_rank(&its, f).unwrap_or(0);
     println!(
         "{model}, noise {noise}, {} cycles: iterations median {} p90 {} p99 {} max {}",
         its.len(),

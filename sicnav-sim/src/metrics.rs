@@ -17,6 +17,13 @@ use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use sicnav_core::nav::PlanStatus;
 
+/// The `q`-quantile of ascending `sorted` by nearest rank (index
+/// `round((n - 1) q)`); `None` if empty.
+pub fn nearest_rank<T: Copy>(sorted: &[T], q: f64) -> Option<T> {
+    let i = (sorted.len().checked_sub(1)? as f64 * q).round() as usize;
+    sorted.get(i).copied()
+}
+
 /// JSON has no NaN: serde_json writes it as `null`; read `null` back as NaN.
 fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
@@ -343,10 +350,7 @@ impl Aggregate {
             v.sort_by(f64::total_cmp);
             v
         };
-        let quantile = |v: &[f64], q: f64| match v.len() {
-            0 => f64::NAN,
-            n => v[((n - 1) as f64 * q).round() as usize],
-        };
+        let quantile = |v: &[f64], q: f64| nearest_rank(v, q).unwrap_or(f64::NAN);
         let times = pooled(&|e| {
             e.solve_times_ms
                 .iter()
@@ -440,6 +444,16 @@ mod tests {
         assert!(lo < 0.975 && hi > 0.975 && lo > 0.94 && hi <= 1.0);
         let (lo, hi) = wilson(10, 10);
         assert!((lo - 0.7225).abs() < 1e-3 && hi == 1.0);
+    }
+
+    #[test]
+    fn nearest_rank_quantiles() {
+        let v: Vec<u32> = (1..=100).collect();
+        assert_eq!(nearest_rank(&v, 0.5), Some(51));
+        assert_eq!(nearest_rank(&v, 0.99), Some(99));
+        assert_eq!(nearest_rank(&v, 1.0), Some(100));
+        assert_eq!(nearest_rank(&[7.0], 0.5), Some(7.0));
+        assert_eq!(nearest_rank::<f64>(&[], 0.5), None);
     }
 
     #[test]

@@ -9,6 +9,7 @@ use sicnav_core::nav::Observation;
 use sicnav_runtime::mpc::{Mpc, MpcResult};
 use sicnav_runtime::situations::{next_period, situation};
 use sicnav_runtime::solver::Status;
+use sicnav_sim::metrics::nearest_rank as quantile;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -72,12 +73,6 @@ pub struct Row {
     pub ms_per_iter: f64,
 }
 
-/// The `q`-quantile of sorted `v` (nearest rank); `None` if empty.
-fn quantile<T: Copy>(v: &[T], q: f64) -> Option<T> {
-    let i = ((v.len().checked_sub(1)?) as f64 * q).round() as usize;
-    v.get(i).copied()
-}
-
 fn row(model: &str, mode: &str, rs: &[(f64, usize, bool)]) -> Row {
     let mut t: Vec<f64> = rs.iter().map(|r| r.0 * 1e3).collect();
     t.sort_by(f64::total_cmp);
@@ -92,7 +87,7 @@ fn row(model: &str, mode: &str, rs: &[(f64, usize, bool)]) -> Row {
         p90_ms: quantile(&t, 0.9).unwrap_or(f64::NAN),
         p99_ms: quantile(&t, 0.99).unwrap_or(f64::NAN),
         max_ms: t.last().copied().unwrap_or(f64::NAN),
-        iters_median: it.get(it.len() / 2).copied().unwrap_or(0),
+        iters_median: quantile(&it, 0.5).unwrap_or(0),
         iters_p90: quantile(&it, 0.9).unwrap_or(0),
         iters_p99: quantile(&it, 0.99).unwrap_or(0),
         iters_max: it.last().copied().unwrap_or(0),
