@@ -38,7 +38,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 use sicnav_core::config::Robot;
-use sicnav_core::nav::{Command, HumanObs, Observation, Planner, RobotState};
+use sicnav_core::nav::{Command, HumanObs, Observation, Planner, RobotState, Segment};
 use sicnav_core::real::v2;
 use std::time::Instant;
 
@@ -202,6 +202,155 @@ fn humans_between(before: &[[f64; 2]], agents: &[Agent], frac: f64) -> Vec<Human
         .collect()
 }
 
+/// The simulated world between two control instants: the humans (RVO2
+/// agents, the robot the last, passive one) and the robot's true state.
+/// [`World::step`] is steps 3 and 4 of the module's cycle for a command that
+/// is already clipped; [`run_episode_observed`] adds the observation, the
+/// planner and the bookkeeping. `Clone` for what-if searches from a state of
+/// an episode ([`crate::oracle`]).
+#[derive(Clone, Debug)]
+pub struct World {
+    /// The humans, then the robot as a passive agent.
+    pub crowd: Crowd,
+    /// The robot's true state.
+    pub state: RobotState,
+    /// Each human's goal and preferred speed.
+    goals: Vec<([f64; 2], f64)>,
+    walls: Vec<Segment>,
+    dt: f64,
+    substeps: usize,
+    solid_walls: bool,
+}
+
+/// How the world moved through one control period.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Period {
+    /// The humans' positions at the period's start.
+    pub humans_before: Vec<[f64; 2]>,
+    /// The robot pose at the start and at the end of every sub-step
+    /// (`substeps + 1` poses); a pose repeats where a solid wall blocked it.
+    pub poses: Vec<[f64; 3]>,
+    /// The sub-step (1-based) that a solid wall refused, if one did.
+    pub blocked_at: Option<usize>,
+}
+
+impl World {
+    /// The world at the start of `scenario`: humans at their starts at rest,
+    /// the robot at its start at rest.
+    pub fn new(scenario: &Scenario, cfg: &WorldConfig) -> Self {
+        let mut agents = human_agents(scenario, cfg);
+        let [rx, ry, rth] = scenario.robot_start;
+        agents.push(Agent {
+            position: [rx, ry],
+            velocity: [0.0, 0.0],
+            pref_velocity: [0.0, 0.0],
+            radius: cfg.robot.radius,
+            max_speed: cfg.robot.v_max,
+            time_horizon: cfg.human_time_horizon,
+            time_horizon_obst: cfg.human_time_horizon_obst,
+            neighbor_dist: cfg.human_neighbor_dist,
+            max_neighbors: cfg.human_max_neighbors,
+            passive: true,
+        });
+        World {
+            crowd: Crowd::new(cfg.control_dt, agents, &scenario.walls),
+            state: RobotState {
+                x: rx,
+                y: ry,
+                theta: rth,
+                ..RobotState::default()
+            },
+            goals: scenario
+                .humans
+                .iter()
+                .map(|h| (h.goal, h.pref_speed))
+                .collect(),
+            walls: scenario.walls.clone(),
+            dt: cfg.control_dt,
+            substeps: cfg.substeps.max(1),
+            solid_walls: cfg.solid_walls,
+        }
+    }
+
+    /// The number of humans.
+    pub fn humans(&self) -> usize {
+        self.goals.len()
+    }
+
+    /// The human agents (without the robot).
+    pub fn human_agents(&self) -> &[Agent] {
+        &self.crowd.agents[..self.goals.len()]
+    }
+
+    /// The humans' positions at fraction `frac` of the period that started
+    /// at `before` (they move linearly within a period).
+    pub fn humans_at(&self, before: &[[f64; 2]], frac: f64) -> Vec<[f64; 2]> {
+        humans_between(before, self.human_agents(), frac)
+            .iter()
+            .map(|h| h.position)
+            .collect()
+    }
+
+    /// One control period with the (clipped) command `cmd`: the humans take
+    /// one RVO2 step seeing the robot at its true position and velocity, then
+    /// the robot drives exact unicycle arcs over the sub-steps (stopping for
+    /// the rest of the period at a solid wall).
+    pub fn step(&mut self, cmd: Command) -> Period {
+        let nh = self.goals.len();
+        let dt = self.dt;
+        let humans_before: Vec<[f64; 2]> = self.human_agents().iter().map(|a| a.position).collect();
+        for (a, &(goal, speed)) in self.crowd.agents.iter_mut().zip(&self.goals) {
+            a.pref_velocity = human_pref(a.position, goal, speed, dt);
+        }
+        {
+            let ra = &mut self.crowd.agents[nh];
+            ra.position = [self.state.x, self.state.y];
+            ra.velocity = self.state.velocity();
+        }
+        self.crowd.step();
+        let sub_dt = dt / self.substeps as f64;
+        let mut pose = [self.state.x, self.state.y, self.state.theta];
+        let mut poses = Vec::with_capacity(self.substeps + 1);
+        poses.push(pose);
+        let mut blocked_at = None;
+        for s in 1..=self.substeps {
+            let prev = pose;
+            if blocked_at.is_none() {
+                pose = unicycle(pose, cmd.v, cmd.omega, sub_dt);
+                if self.solid_walls
+                    && self
+                        .walls
+                        .iter()
+                        .any(|w| segments_cross([prev[0], prev[1]], [pose[0], pose[1]], w[0], w[1]))
+                {
+                    pose = prev;
+                    blocked_at = Some(s);
+                }
+            }
+            poses.push(pose);
+        }
+        let (v, omega) = if blocked_at.is_some() {
+            (0.0, 0.0)
+        } else {
+            (cmd.v, cmd.omega)
+        };
+        self.state = RobotState {
+            x: pose[0],
+            y: pose[1],
+            theta: wrap(pose[2]),
+            v,
+            omega,
+            v_dot: (v - self.state.v) / dt,
+            omega_dot: (omega - self.state.omega) / dt,
+        };
+        Period {
+            humans_before,
+            poses,
+            blocked_at,
+        }
+    }
+}
+
 /// As [`run_episode`]; with `observer`, the planner's humans come from it
 /// (see [`HumanObserver`]) and `noise_std` applies to the robot state and the
 /// walls only.
@@ -224,30 +373,10 @@ pub fn run_episode_observed(
         .flatten();
     let noise = |rng: &mut ChaCha8Rng| normal.as_ref().map_or(0.0, |d| d.sample(rng));
 
-    // Humans, then the robot as the last (passive) agent.
-    let mut agents = human_agents(scenario, cfg);
-    let nh = agents.len();
-    let [rx, ry, rth] = scenario.robot_start;
-    agents.push(Agent {
-        position: [rx, ry],
-        velocity: [0.0, 0.0],
-        pref_velocity: [0.0, 0.0],
-        radius: r.radius,
-        max_speed: r.v_max,
-        time_horizon: cfg.human_time_horizon,
-        time_horizon_obst: cfg.human_time_horizon_obst,
-        neighbor_dist: cfg.human_neighbor_dist,
-        max_neighbors: cfg.human_max_neighbors,
-        passive: true,
-    });
-    let mut crowd = Crowd::new(dt, agents, &scenario.walls);
-
-    let mut state = RobotState {
-        x: rx,
-        y: ry,
-        theta: rth,
-        ..RobotState::default()
-    };
+    let mut world = World::new(scenario, cfg);
+    let nh = world.humans();
+    let [rx, ry, _] = scenario.robot_start;
+    let mut state = world.state;
     let mut m = EpisodeMetrics::new(scenario, planner.name());
     m.noise_std = noise_std;
     let mut tr = trace.then(Trace::default);
@@ -260,19 +389,19 @@ pub fn run_episode_observed(
     let sense_n = observer
         .as_ref()
         .map_or(0, |o| o.samples_per_period(dt).max(1));
-    let radii: Vec<f64> = crowd.agents[..nh].iter().map(|a| a.radius).collect();
+    let radii: Vec<f64> = world.human_agents().iter().map(|a| a.radius).collect();
     let mut audit = ContactAudit::new(nh, scenario.walls.len(), dt);
     {
-        let now: Vec<[f64; 2]> = crowd.agents[..nh].iter().map(|a| a.position).collect();
+        let now: Vec<[f64; 2]> = world.human_agents().iter().map(|a| a.position).collect();
         audit.start(r.radius, [rx, ry], &now, &radii);
     }
     let mut observed_sum = 0.0;
     let mut seen_ids = std::collections::BTreeSet::new();
     if let Some(o) = observer.as_mut() {
-        let now: Vec<[f64; 2]> = crowd.agents[..nh].iter().map(|a| a.position).collect();
+        let now: Vec<[f64; 2]> = world.human_agents().iter().map(|a| a.position).collect();
         o.sense(
             0.0,
-            &humans_between(&now, &crowd.agents[..nh], 0.0),
+            &humans_between(&now, world.human_agents(), 0.0),
             [rx, ry],
         );
     }
@@ -289,7 +418,8 @@ pub fn run_episode_observed(
                 ..state
             },
             robot_radius: r.radius,
-            humans: crowd.agents[..nh]
+            humans: world
+                .human_agents()
                 .iter()
                 .enumerate()
                 .map(|(i, a)| HumanObs {
@@ -348,7 +478,7 @@ pub fn run_episode_observed(
         if let Some(tr) = tr.as_mut() {
             tr.robot.push([state.x, state.y, state.theta]);
             tr.humans
-                .push(crowd.agents[..nh].iter().map(|a| a.position).collect());
+                .push(world.human_agents().iter().map(|a| a.position).collect());
             tr.commands.push([cmd.v, cmd.omega]);
             tr.plans.push(out.robot_plan.clone());
             tr.predictions.push(
@@ -359,26 +489,18 @@ pub fn run_episode_observed(
             );
         }
 
-        // 3. Humans: one RVO2 step, seeing the robot with its actual velocity.
-        let human_before: Vec<[f64; 2]> = crowd.agents[..nh].iter().map(|a| a.position).collect();
-        for (i, h) in scenario.humans.iter().enumerate() {
-            let a = &mut crowd.agents[i];
-            a.pref_velocity = human_pref(a.position, h.goal, h.pref_speed, dt);
-        }
-        {
-            let ra = &mut crowd.agents[nh];
-            ra.position = [state.x, state.y];
-            ra.velocity = state.velocity();
-        }
-        crowd.step();
+        // 3.-4. Humans, then the robot along exact arcs.
+        let start = state;
+        let period = world.step(cmd);
+        let human_before = &period.humans_before;
 
         // The observer senses the period (robot and humans on their exact paths).
         if let Some(o) = observer.as_mut() {
-            let start = [state.x, state.y, state.theta];
+            let start = [start.x, start.y, start.theta];
             for j in 1..=sense_n {
                 let frac = j as f64 / sense_n as f64;
                 let rp = unicycle(start, cmd.v, cmd.omega, frac * dt);
-                let hs = humans_between(&human_before, &crowd.agents[..nh], frac);
+                let hs = humans_between(human_before, world.human_agents(), frac);
                 // The instant t_(k+1) is (k+1) dt exactly, as the next observation's.
                 let ts = if j == sense_n {
                     (k + 1) as f64 * dt
@@ -389,33 +511,18 @@ pub fn run_episode_observed(
             }
         }
 
-        // 4. Robot along exact arcs; checks at every sub-step.
-        let mut pose = [state.x, state.y, state.theta];
+        // Checks at every sub-step.
+        let substeps = period.poses.len() - 1;
         let mut h_prev = human_before.clone();
-        let mut blocked = false;
-        for s in 1..=cfg.substeps.max(1) {
-            let prev = pose;
-            if !blocked {
-                pose = unicycle(pose, cmd.v, cmd.omega, sub_dt);
-            }
-            if cfg.solid_walls
-                && !blocked
-                && scenario
-                    .walls
-                    .iter()
-                    .any(|w| segments_cross([prev[0], prev[1]], [pose[0], pose[1]], w[0], w[1]))
-            {
-                pose = prev;
-                blocked = true;
+        for s in 1..=substeps {
+            let (prev, pose) = (period.poses[s - 1], period.poses[s]);
+            if period.blocked_at == Some(s) {
                 m.wall_blocks += 1;
             }
             m.path_length += v2::norm_sq(v2::sub([pose[0], pose[1]], [prev[0], prev[1]])).sqrt();
-            let frac = s as f64 / cfg.substeps.max(1) as f64;
+            let frac = s as f64 / substeps as f64;
             let p = [pose[0], pose[1]];
-            let h_now: Vec<[f64; 2]> = humans_between(&human_before, &crowd.agents[..nh], frac)
-                .iter()
-                .map(|h| h.position)
-                .collect();
+            let h_now = world.humans_at(human_before, frac);
             audit.substep(
                 t + (s - 1) as f64 * sub_dt,
                 sub_dt,
@@ -426,15 +533,10 @@ pub fn run_episode_observed(
                 &h_now,
                 &radii,
                 &scenario.walls,
-                s == cfg.substeps.max(1),
+                s == substeps,
             );
-            h_prev = h_now;
             for i in 0..nh {
-                let hp = v2::add(
-                    human_before[i],
-                    v2::scale(frac, v2::sub(crowd.agents[i].position, human_before[i])),
-                );
-                let clear = v2::norm_sq(v2::sub(p, hp)).sqrt() - r.radius - crowd.agents[i].radius;
+                let clear = v2::norm_sq(v2::sub(p, h_now[i])).sqrt() - r.radius - radii[i];
                 m.min_human_clearance = m.min_human_clearance.min(clear);
                 let contact = clear < 0.0;
                 if contact && !in_contact_h[i] {
@@ -442,12 +544,13 @@ pub fn run_episode_observed(
                     if cmd.v.abs() < cfg.freeze_speed {
                         m.human_collisions_robot_stopped += 1;
                     }
-                    if s < cfg.substeps.max(1) {
+                    if s < substeps {
                         m.human_collisions_between_steps += 1;
                     }
                 }
                 in_contact_h[i] = contact;
             }
+            h_prev = h_now;
             for (w, seg) in scenario.walls.iter().enumerate() {
                 let clear = dist_sq_point_segment(seg[0], seg[1], p).sqrt() - r.radius;
                 m.min_wall_clearance = m.min_wall_clearance.min(clear);
@@ -466,31 +569,18 @@ pub fn run_episode_observed(
                     theta: wrap(pose[2]),
                     v: cmd.v,
                     omega: cmd.omega,
-                    v_dot: (cmd.v - state.v) / dt,
-                    omega_dot: (cmd.omega - state.omega) / dt,
+                    v_dot: (cmd.v - start.v) / dt,
+                    omega_dot: (cmd.omega - start.omega) / dt,
                 };
                 break 'outer;
             }
         }
-        let (v, omega) = if blocked {
-            (0.0, 0.0)
-        } else {
-            (cmd.v, cmd.omega)
-        };
-        state = RobotState {
-            x: pose[0],
-            y: pose[1],
-            theta: wrap(pose[2]),
-            v,
-            omega,
-            v_dot: (v - state.v) / dt,
-            omega_dot: (omega - state.omega) / dt,
-        };
+        state = world.state;
     }
     if let Some(tr) = tr.as_mut() {
         tr.robot.push([state.x, state.y, state.theta]);
         tr.humans
-            .push(crowd.agents[..nh].iter().map(|a| a.position).collect());
+            .push(world.human_agents().iter().map(|a| a.position).collect());
     }
     m.final_goal_distance = v2::norm_sq(v2::sub([state.x, state.y], goal)).sqrt();
     m.observed_ids = seen_ids.len() as u32;
