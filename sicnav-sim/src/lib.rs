@@ -13,6 +13,7 @@ pub mod crowd;
 pub mod lp;
 pub mod metrics;
 pub mod obstacles;
+pub mod oracle;
 pub mod planners;
 pub mod plot;
 pub mod scenario;

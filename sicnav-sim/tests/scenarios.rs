@@ -161,3 +161,28 @@ fn noise_changes_only_what_the_planner_sees() {
     assert!(clean.path_length.is_finite() && noisy.path_length.is_finite());
     assert_ne!(clean.path_length, noisy.path_length);
 }
+
+#[test]
+fn an_episode_replayed_from_its_commands_meets_the_same_contacts() {
+    // the world is deterministic given the applied commands: the oracle's
+    // what-if searches start from replayed states
+    let cfg = WorldConfig::default();
+    let (mut contacts, mut episodes_with) = (0, 0);
+    for i in 0..12 {
+        let s = ScenarioKind::Corridor.generate(0, i);
+        let mut p = DwaPlanner::default();
+        let (m, trace) = run_episode(&s, &mut p, &cfg, 0.0, i as u64, true);
+        let tr = trace.expect("trace");
+        let rp = sicnav_sim::oracle::replay(&s, &cfg, &tr.commands);
+        assert_eq!(rp.onsets.len(), m.human_collisions as usize, "scenario {i}");
+        assert_eq!(rp.worlds.len(), tr.commands.len());
+        if !m.success {
+            let end = tr.robot.last().expect("robot");
+            assert_eq!([rp.end.state.x, rp.end.state.y], [end[0], end[1]]);
+        }
+        contacts += m.human_collisions;
+        episodes_with += usize::from(m.human_collisions > 0);
+    }
+    // the check is not vacuous: DWA touches humans in this corridor
+    assert!(contacts > 0 && episodes_with > 0);
+}
