@@ -13,6 +13,7 @@
 //! `cargo run --release --example avoidability -- [model] [scenarios] [look-backs] [after] [margin]`
 //! (defaults `sicnav_h2_k8 200 0,2,4,8 16 0`: 0, 0.5, 1 and 2 s before, 4 s
 //! past, clearance >= 0 m).
+use sicnav_core::nav::Planner;
 use sicnav_sim::oracle::{replay, search, SearchConfig};
 use sicnav_sim::scenario::ScenarioKind;
 use sicnav_sim::world::{run_episode, WorldConfig};
@@ -29,6 +30,71 @@ struct Onset {
     human_speed: f64,
     /// Best smallest clearance per look-back (m).
     best: Vec<f64>,
+    /// What the MPC makes of the motion found from the diagnosis look-back.
+    diag: Option<Diag>,
+}
+
+/// The MPC's view, at the diagnosis look-back, of a contact-free motion the
+/// search found there: its prediction along that motion's first `K` steps,
+/// and its solutions from that motion and from straight ahead (cold).
+struct Diag {
+    /// Smallest predicted robot-human clearance along the motion (m; radii
+    /// only, without the MPC's margin).
+    predicted: f64,
+    /// The solve from the motion: converged, clearance slack used (m^2), objective.
+    from_motion: (bool, f64, f64),
+    /// The solve from straight ahead.
+    from_straight: (bool, f64, f64),
+    /// The role of the human closest in the prediction.
+    closest_role: &'static str,
+    /// Per modelled human: role, largest distance (m) between its predicted
+    /// and its true positions along the motion, steps `1..=K`.
+    errors: Vec<(&'static str, f64)>,
+}
+
+/// Smallest robot-human clearance (m, radii only) of a result's plan
+/// against its own predicted humans, steps `1..=K`, and that human's role.
+fn predicted_clearance(
+    r: &sicnav_runtime::mpc::MpcResult,
+    robot_radius: f64,
+    margin: f64,
+) -> (f64, &'static str) {
+    let mut c = (f64::INFINITY, "-");
+    for (t, s) in r.robot_plan.iter().enumerate().skip(1) {
+        for h in &r.humans {
+            if let Some(hs) = h.states.get(t) {
+                let raw = match h.role {
+                    sicnav_runtime::mpc::Role::Orca(_) => h.radius - margin,
+                    _ => h.radius,
+                };
+                let d = ((s[0] - hs[0]).powi(2) + (s[1] - hs[1]).powi(2)).sqrt();
+                if d - robot_radius - raw < c.0 {
+                    c = (d - robot_radius - raw, h.role.as_str());
+                }
+            }
+        }
+    }
+    c
+}
+
+/// The MPC planner told the true intents of the scenario's humans
+/// (`TRUE_INTENT=1`): their goals and preferred speeds.
+struct Told {
+    inner: sicnav_runtime::mpc::MpcPlanner,
+    intents: Vec<(u64, [f64; 2], f64)>,
+}
+
+impl Planner for Told {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+    fn plan(&mut self, obs: &sicnav_core::nav::Observation) -> sicnav_core::nav::PlanOutput {
+        self.inner.mpc().set_intents(self.intents.clone());
+        self.inner.plan(obs)
+    }
 }
 
 fn main() {
@@ -46,6 +112,11 @@ fn main() {
         .collect();
     let after: usize = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(16);
     let margin: f64 = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    // the look-back whose motions the MPC is asked about
+    let diag_at: usize = std::env::var("DIAG")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(4);
     let cfg = WorldConfig::default();
     let t0 = std::time::Instant::now();
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -54,11 +125,23 @@ fn main() {
             .map(|w| {
                 let (model, lookbacks, cfg) = (&model, &lookbacks, &cfg);
                 s.spawn(move || {
-                    let mut planner = sicnav_runtime::mpc::MpcPlanner::new(model).expect("model");
-                    planner.set_deadline(None);
+                    let mut planner = Told {
+                        inner: sicnav_runtime::mpc::MpcPlanner::new(model).expect("model"),
+                        intents: vec![],
+                    };
+                    planner.inner.set_deadline(None);
+                    let told = std::env::var("TRUE_INTENT").is_ok_and(|v| v == "1");
                     let mut out = vec![];
                     for i in (w..n).step_by(workers) {
                         let sc = ScenarioKind::Corridor.generate(0, i);
+                        if told {
+                            planner.intents = sc
+                                .humans
+                                .iter()
+                                .enumerate()
+                                .map(|(j, h)| (j as u64, h.goal, h.pref_speed))
+                                .collect();
+                        }
                         let (m, tr) = run_episode(&sc, &mut planner, cfg, 0.0, i as u64, true);
                         let tr = tr.expect("trace");
                         let rp = replay(&sc, cfg, &tr.commands);
@@ -78,6 +161,69 @@ fn main() {
                                     search(&worlds[k0], cfg, &sc.walls, &sc_cfg).min_clearance
                                 })
                                 .collect();
+                            let diag = (k >= diag_at).then(|| {
+                                let k0 = k - diag_at;
+                                let f = search(
+                                    &worlds[k0],
+                                    cfg,
+                                    &sc.walls,
+                                    &SearchConfig {
+                                        periods: diag_at + after,
+                                        seed: (i * 1000 + k) as u64,
+                                        margin,
+                                        ..SearchConfig::default()
+                                    },
+                                );
+                                (f.min_clearance >= margin).then(|| {
+                                    let obs = worlds[k0].observe(k0 as f64 * cfg.control_dt, sc.robot_goal);
+                                    let inputs: Vec<[f64; 2]> = f.commands.iter().map(|c| [c.v, c.omega]).collect();
+                                    let mut m = sicnav_runtime::mpc::Mpc::new(model).expect("model");
+                                    m.settings.deadline = None;
+                                    m.warm_settings.deadline = None;
+                                    let om = m.config().orca.radius_margin;
+                                    m.set_intents(planner.intents.clone());
+                                    m.set_cold_guess(Some(inputs));
+                                    let guess = m.evaluate_guess(&obs);
+                                    let (predicted, closest_role) = predicted_clearance(&guess, obs.robot_radius, om);
+                                    // the truth along the motion, period ends 1..=K
+                                    let mut w = worlds[k0].clone();
+                                    let truth: Vec<Vec<[f64; 2]>> = f
+                                        .commands
+                                        .iter()
+                                        .take(guess.robot_inputs.len())
+                                        .map(|c| {
+                                            w.step(*c);
+                                            w.human_agents().iter().map(|a| a.position).collect()
+                                        })
+                                        .collect();
+                                    let errors = guess
+                                        .humans
+                                        .iter()
+                                        .filter(|h| !h.states.is_empty())
+                                        .map(|h| {
+                                            let e = truth
+                                                .iter()
+                                                .enumerate()
+                                                .map(|(t, hs)| {
+                                                    let (p, q) = (h.states[t + 1], hs[h.id as usize]);
+                                                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+                                                })
+                                                .fold(0.0f64, f64::max);
+                                            (h.role.as_str(), e)
+                                        })
+                                        .collect();
+                                    let summary = |r: &sicnav_runtime::mpc::MpcResult| {
+                                        (r.status == sicnav_runtime::solver::ipm::Status::Converged, r.soft_violation, r.info.objective)
+                                    };
+                                    let from_motion = summary(&m.solve(&obs, false));
+                                    let mut m = sicnav_runtime::mpc::Mpc::new(model).expect("model");
+                                    m.settings.deadline = None;
+                                    m.warm_settings.deadline = None;
+                                    m.set_intents(planner.intents.clone());
+                                    let from_straight = summary(&m.solve(&obs, false));
+                                    Diag { predicted, from_motion, from_straight, closest_role, errors }
+                                })
+                            }).flatten();
                             let wk = &worlds[k];
                             let a = &wk.human_agents()[h];
                             found.push(Onset {
@@ -87,6 +233,7 @@ fn main() {
                                 robot_speed: wk.state.v,
                                 human_speed: (a.velocity[0].powi(2) + a.velocity[1].powi(2)).sqrt(),
                                 best,
+                                diag,
                             });
                         }
                         out.push((m.human_collisions as usize, onsets.len(), found));
@@ -114,6 +261,78 @@ fn main() {
             "searched from {l} periods ({:.2} s) before the onset's period to {after} after: a motion keeping {margin} m found for {ok} of {} contacts",
             *l as f64 * cfg.control_dt,
             onsets.len()
+        );
+    }
+    let diags: Vec<(&Onset, &Diag)> = onsets
+        .iter()
+        .filter_map(|o| o.diag.as_ref().map(|d| (o, d)))
+        .collect();
+    println!(
+        "the MPC at {diag_at} periods before the onset, for the {} contacts with a motion found there:",
+        diags.len()
+    );
+    let slack = 1e-3;
+    let predicted_touch = diags.iter().filter(|(_, d)| d.predicted < 0.0).count();
+    let predicted_margin = diags
+        .iter()
+        .filter(|(_, d)| d.predicted >= 0.0 && d.predicted < 0.02)
+        .count();
+    println!("  its prediction along the motion touches a human: {predicted_touch}; within the 0.02 m margin: {predicted_margin}");
+    let mut by_role: std::collections::BTreeMap<&str, usize> = Default::default();
+    for (_, d) in diags.iter().filter(|(_, d)| d.predicted < 0.0) {
+        *by_role.entry(d.closest_role).or_default() += 1;
+    }
+    println!("  the human touched in the prediction, by role: {by_role:?}");
+    for role in ["orca", "cv"] {
+        let mut e: Vec<f64> = diags
+            .iter()
+            .flat_map(|(_, d)| d.errors.iter().filter(|x| x.0 == role).map(|x| x.1))
+            .collect();
+        e.sort_by(f64::total_cmp);
+        if !e.is_empty() {
+            println!(
+                "  largest prediction error along the motion, {role} humans: median {:.3} m, p90 {:.3} m, max {:.3} m ({} humans)",
+                e[e.len() / 2],
+                e[(e.len() - 1) * 9 / 10],
+                e[e.len() - 1],
+                e.len()
+            );
+        }
+    }
+    let clear = |x: &(bool, f64, f64)| x.0 && x.1 <= slack;
+    let motion_clear = diags.iter().filter(|(_, d)| clear(&d.from_motion)).count();
+    let straight_clear = diags
+        .iter()
+        .filter(|(_, d)| clear(&d.from_straight))
+        .count();
+    let motion_better = diags
+        .iter()
+        .filter(|(_, d)| {
+            clear(&d.from_motion)
+                && !clear(&d.from_straight)
+                && d.from_straight.0
+                && d.from_motion.2 < d.from_straight.2
+        })
+        .count();
+    let motion_worse = diags
+        .iter()
+        .filter(|(_, d)| {
+            clear(&d.from_motion)
+                && !clear(&d.from_straight)
+                && d.from_straight.0
+                && d.from_motion.2 >= d.from_straight.2
+        })
+        .count();
+    println!(
+        "  solved from the motion: converged without a clearance slack above {slack} m^2 in {motion_clear}; from straight ahead in {straight_clear}"
+    );
+    println!(
+        "  of those clear from the motion but not from straight ahead (converged): objective lower from the motion in {motion_better}, higher in {motion_worse}"
+    );
+    for (o, d) in &diags {
+        println!(
+            "  scenario {} period {} human {}: predicted clearance {:.3} m ({}); errors {:?}; from the motion {:?}; from straight {:?}",
+            o.scenario, o.period, o.human, d.predicted, d.closest_role, d.errors, d.from_motion, d.from_straight
         );
     }
     if let Some(last) = lookbacks.len().checked_sub(1) {

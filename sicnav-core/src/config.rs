@@ -122,6 +122,14 @@ pub struct Orca {
     /// Share of the avoidance each human assumes it takes (RVO2: 0.5).
     pub responsibility: f64,
     /// Weight `w_xi` of the squared slack `xi` relaxing the agent half-planes.
+    /// Heavy, so that `xi` only keeps the lower level feasible where RVO2
+    /// would fall back to its `linearProgram3`: where `v_pref` violates a
+    /// half-plane by `d`, the predicted human moves `w d / (1 + w)` of it
+    /// (RVO2's: all of it). At 1 it avoided half as much, and along motions
+    /// around the corridor's contacts the predictions were off by 0.115 m
+    /// at the median and 1.29 m at the 90th percentile over 2 s (all three
+    /// humans modelled, true intents); at 10 / 100: 0.045 / 0.009 m and
+    /// 0.73 / 0.19 m (models/README.md, "Heavy ORCA slack").
     pub slack_weight: f64,
     /// Margin added to every radius in the half-planes (m).
     pub radius_margin: f64,
@@ -139,7 +147,7 @@ impl Default for Orca {
             time_horizon: 2.0,
             time_horizon_obst: 0.5,
             responsibility: 0.5,
-            slack_weight: 1.0,
+            slack_weight: 30.0,
             radius_margin: 0.01,
             human_max_speed: 1.5,
             intent_horizon: 2.0,
@@ -152,7 +160,10 @@ impl Default for Orca {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Clearance {
-    /// Extra distance kept to humans beyond the radii (m).
+    /// Extra distance kept to humans beyond the radii (m). problem.md has
+    /// 0.02; 0.05 with the heavy `orca.slack_weight`: once the predicted
+    /// humans avoid as RVO2's do, the plans pass them closely and 0.02 m
+    /// left no room for the prediction's errors (models/README.md).
     pub human_margin: f64,
     /// Extra distance kept to segments beyond the robot radius (m).
     pub segment_margin: f64,
@@ -172,7 +183,7 @@ pub struct Clearance {
 impl Default for Clearance {
     fn default() -> Self {
         Clearance {
-            human_margin: 0.02,
+            human_margin: 0.05,
             segment_margin: 0.05,
             one_sided_segments: true,
             midpoint: true,

@@ -387,3 +387,90 @@ fn full_steps_meet_the_linear_rows_despite_the_regularisation() {
         w.status
     );
 }
+
+/// `set_cold_guess` and `evaluate_guess`: the MPC's own prediction along a
+/// given robot motion. The plan follows the inputs (clipped to the limits),
+/// the modelled humans are their exact lower levels along it, and nothing
+/// of it leaks into the next warm solve.
+#[test]
+fn a_given_motion_is_predicted_without_touching_the_warm_start() {
+    let obs = situation(1, 9);
+    let mut m = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut m);
+    let first = m.solve(&obs, false);
+    let next = m.solve(&obs, true);
+    // the same two solves with an evaluation in between
+    let mut e = Mpc::new("sicnav_h2_k8").unwrap();
+    no_deadline(&mut e);
+    let _ = e.solve(&obs, false);
+    let turn = vec![[0.0, 0.5]; 8];
+    e.set_cold_guess(Some(turn.clone()));
+    let g = e.evaluate_guess(&obs);
+    e.set_cold_guess(None);
+    assert_eq!(e.solve(&obs, true).robot_inputs, next.robot_inputs);
+    assert_eq!(g.info.iterations, 0);
+    // the inputs clipped as the rollout clips them: towards (0, 0.5) within
+    // the acceleration limits from the observed speed and rate
+    let (r, dt) = (&e.config().robot, e.config().sizes.dt);
+    let (mut v, mut o) = (obs.robot.v, obs.robot.omega);
+    for u in &g.robot_inputs {
+        v = 0.0f64
+            .clamp(v - r.decel_max * dt, v + r.accel_max * dt)
+            .clamp(r.v_min, r.v_max);
+        o = 0.5f64
+            .clamp(o - r.omega_dot_max * dt, o + r.omega_dot_max * dt)
+            .clamp(-r.omega_max, r.omega_max);
+        assert!(
+            (u[0] - v).abs() < 1e-12 && (u[1] - o).abs() < 1e-12,
+            "{u:?} vs {v}, {o}"
+        );
+    }
+    assert!((g.robot_inputs[7][1] - 0.5).abs() < 1e-12);
+    // a different motion, a different prediction of the ORCA humans
+    assert_ne!(g.robot_plan, first.robot_plan);
+    let orca: Vec<_> = g
+        .humans
+        .iter()
+        .filter(|h| matches!(h.role, Role::Orca(_)))
+        .collect();
+    assert!(!orca.is_empty());
+}
+
+/// `set_intents`: a human told to walk to a goal is predicted walking
+/// there at the given speed, instead of along its observed velocity.
+#[test]
+fn a_known_intent_replaces_the_estimate() {
+    use sicnav_core::nav::{HumanObs, Observation, RobotState};
+    let obs = Observation {
+        robot: RobotState::default(),
+        robot_radius: 0.25,
+        goal: [6.0, 0.0],
+        humans: vec![HumanObs {
+            id: 7,
+            position: [0.0, 4.0],
+            velocity: [0.5, 0.0],
+            radius: 0.3,
+        }],
+        ..Default::default()
+    };
+    let mut m = Mpc::new("sicnav_h1_k8").unwrap();
+    no_deadline(&mut m);
+    let end = |m: &mut Mpc| {
+        let g = m.evaluate_guess(&obs);
+        let h = g.humans.iter().find(|h| h.id == 7).unwrap();
+        assert!(matches!(h.role, Role::Orca(_)));
+        *h.states.last().unwrap()
+    };
+    let estimated = end(&mut m);
+    // along its velocity at its speed: 0.5 m/s in x
+    assert!((estimated[2] - 0.5).abs() < 1e-6 && estimated[3].abs() < 1e-6);
+    m.set_intents(vec![(7, [0.0, 20.0], 1.2)]);
+    let told = end(&mut m);
+    assert!(
+        told[2].abs() < 1e-6 && (told[3] - 1.2).abs() < 1e-6,
+        "{told:?}"
+    );
+    // another id, or a non-finite intent, leaves the estimate
+    m.set_intents(vec![(8, [0.0, 20.0], 1.2), (7, [f64::NAN, 0.0], 1.0)]);
+    assert_eq!(end(&mut m), estimated);
+}

@@ -291,6 +291,30 @@ impl World {
             .collect()
     }
 
+    /// The truth as the planner would see it without noise at time `t`: the
+    /// robot state, the humans (ids their scenario indices), the walls.
+    pub fn observe(&self, t: f64, goal: [f64; 2]) -> Observation {
+        Observation {
+            time: t,
+            robot: self.state,
+            robot_radius: self.crowd.agents[self.goals.len()].radius,
+            humans: self
+                .human_agents()
+                .iter()
+                .enumerate()
+                .map(|(i, a)| HumanObs {
+                    id: i as u64,
+                    position: a.position,
+                    velocity: a.velocity,
+                    radius: a.radius,
+                })
+                .collect(),
+            segments: self.walls.clone(),
+            goal,
+            reference_path: None,
+        }
+    }
+
     /// One control period with the (clipped) command `cmd`: the humans take
     /// one RVO2 step seeing the robot at its true position and velocity, then
     /// the robot drives exact unicycle arcs over the sub-steps (stopping for
@@ -409,47 +433,21 @@ pub fn run_episode_observed(
     'outer: for k in 0..steps {
         let t = k as f64 * dt;
         // 1. Observation (noisy copy of the truth, or the observer's humans).
-        let mut obs = Observation {
-            time: t,
-            robot: RobotState {
-                x: state.x + noise(&mut noise_rng),
-                y: state.y + noise(&mut noise_rng),
-                v: state.v + noise(&mut noise_rng),
-                ..state
-            },
-            robot_radius: r.radius,
-            humans: world
-                .human_agents()
-                .iter()
-                .enumerate()
-                .map(|(i, a)| HumanObs {
-                    id: i as u64,
-                    position: [
-                        a.position[0] + noise(&mut noise_rng),
-                        a.position[1] + noise(&mut noise_rng),
-                    ],
-                    velocity: [
-                        a.velocity[0] + noise(&mut noise_rng),
-                        a.velocity[1] + noise(&mut noise_rng),
-                    ],
-                    radius: a.radius,
-                })
-                .collect(),
-            segments: scenario
-                .walls
-                .iter()
-                .map(|s| {
-                    let mut s = *s;
-                    for p in s.iter_mut() {
-                        p[0] += noise(&mut noise_rng);
-                        p[1] += noise(&mut noise_rng);
-                    }
-                    s
-                })
-                .collect(),
-            goal,
-            reference_path: None,
-        };
+        let mut obs = world.observe(t, goal);
+        for v in [&mut obs.robot.x, &mut obs.robot.y, &mut obs.robot.v] {
+            *v += noise(&mut noise_rng);
+        }
+        for h in &mut obs.humans {
+            let [px, py] = &mut h.position;
+            let [vx, vy] = &mut h.velocity;
+            for v in [px, py, vx, vy] {
+                *v += noise(&mut noise_rng);
+            }
+        }
+        for p in obs.segments.iter_mut().flatten() {
+            p[0] += noise(&mut noise_rng);
+            p[1] += noise(&mut noise_rng);
+        }
         if let Some(o) = observer.as_mut() {
             obs.humans = o.humans_at(t);
         }

@@ -197,6 +197,10 @@ pub struct Mpc {
     /// The last solution came from the cold guess (a cold start, or a
     /// piece from it kept in a warm solve).
     last_from_cold_guess: bool,
+    /// The robot inputs of the cold guess ([`Mpc::set_cold_guess`]).
+    cold_inputs: Option<Vec<[f64; 2]>>,
+    /// Known intents by human id ([`Mpc::set_intents`]).
+    intents: Vec<(u64, [f64; 2], f64)>,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -359,6 +363,8 @@ impl Mpc {
             last_sides: Vec::new(),
             contact_restarts: (0, 0),
             last_from_cold_guess: false,
+            cold_inputs: None,
+            intents: Vec::new(),
         })
     }
 
@@ -516,16 +522,25 @@ impl Mpc {
             match *role {
                 Role::Orca(j) => {
                     let q = l.p_orca(j);
-                    let speed = (h.velocity[0].powi(2) + h.velocity[1].powi(2)).sqrt();
                     let t = cfg.orca.intent_horizon;
+                    let (goal, speed) = match self.intents.iter().find(|i| i.0 == h.id) {
+                        Some(&(_, g, s)) => (g, s),
+                        None => (
+                            [
+                                h.position[0] + t * h.velocity[0],
+                                h.position[1] + t * h.velocity[1],
+                            ],
+                            (h.velocity[0].powi(2) + h.velocity[1].powi(2)).sqrt(),
+                        ),
+                    };
                     p[q..q + 9].copy_from_slice(&[
                         h.position[0],
                         h.position[1],
                         h.velocity[0],
                         h.velocity[1],
                         h.radius,
-                        h.position[0] + t * h.velocity[0],
-                        h.position[1] + t * h.velocity[1],
+                        goal[0],
+                        goal[1],
                         speed,
                         1.0,
                     ]);
@@ -746,7 +761,11 @@ impl Mpc {
                     [prev.x[l.u(tt)], prev.x[l.u(tt) + 1]]
                 }
                 (_, InputSource::Current) => [self.x[l.u(t)], self.x[l.u(t) + 1]],
-                _ => [x0[3], 0.0],
+                _ => self
+                    .cold_inputs
+                    .as_ref()
+                    .and_then(|u| u.get(t).copied())
+                    .unwrap_or([x0[3], 0.0]),
             };
             if !(u[0].is_finite() && u[1].is_finite()) {
                 u = [st[3], 0.0];
@@ -968,6 +987,54 @@ impl Mpc {
                 put(&mut self.x, if p[q + 4] != 0.0 { d } else { 1.0 });
             }
         }
+    }
+
+    /// The robot inputs `(v, omega)` per step of the cold guess, wherever
+    /// the straight guess would be used (a cold start, the piece from the
+    /// cold guess after a failed warm piece, the contact restart); clipped
+    /// to the limits as they are applied, steps past its end straight ahead
+    /// at the current speed. `None` (the default): straight ahead. For
+    /// callers with a better first guess than straight ahead (a global plan,
+    /// or a what-if study of a given robot motion).
+    pub fn set_cold_guess(&mut self, inputs: Option<Vec<[f64; 2]>>) {
+        self.cold_inputs = inputs;
+    }
+
+    /// Known intents `(id, goal, preferred speed)` of humans by track id,
+    /// used for the ORCA-modelled humans with those ids instead of the
+    /// estimate `g = p + T_intent v` at the observed speed (problem.md,
+    /// step 3). For callers with a better estimate (a map of destinations,
+    /// a learned predictor) and for what-if studies with the true intents
+    /// of simulated humans. Empty (the default): the estimate for everyone.
+    /// Non-finite entries are ignored.
+    pub fn set_intents(&mut self, intents: Vec<(u64, [f64; 2], f64)>) {
+        self.intents = intents
+            .into_iter()
+            .filter(|(_, g, s)| g[0].is_finite() && g[1].is_finite() && s.is_finite() && *s >= 0.0)
+            .collect();
+    }
+
+    /// The cold guess of `obs` as a result, without solving: the robot
+    /// rolled out along the cold guess's inputs ([`Self::set_cold_guess`])
+    /// and every modelled human along it by its exact lower level, the MPC's
+    /// own prediction of what that motion does (status `MaxIterations`, no
+    /// iterations). What the next solve starts from (the warm start, the
+    /// sides kept of the walls) is left as it was.
+    pub fn evaluate_guess(&mut self, obs: &Observation) -> MpcResult {
+        let sides = self.last_sides.clone();
+        let prep = self.prepare(obs, false);
+        self.last_sides = sides;
+        let mut g = vec![0.0; self.nlp.n_g];
+        self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+        self.extract(
+            obs,
+            &prep.roles,
+            prep.segs,
+            &g,
+            Status::MaxIterations,
+            Info::default(),
+            false,
+        )
     }
 
     /// Packs the parameters and builds the initial guess (`x`, `y`) for one
