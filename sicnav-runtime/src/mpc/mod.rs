@@ -995,7 +995,8 @@ impl Mpc {
     /// to the limits as they are applied, steps past its end straight ahead
     /// at the current speed. `None` (the default): straight ahead. For
     /// callers with a better first guess than straight ahead (a global plan,
-    /// or a what-if study of a given robot motion).
+    /// or a what-if study of a given robot motion). Kept until set again,
+    /// also across [`Self::reset`].
     pub fn set_cold_guess(&mut self, inputs: Option<Vec<[f64; 2]>>) {
         self.cold_inputs = inputs;
     }
@@ -1006,7 +1007,8 @@ impl Mpc {
     /// step 3). For callers with a better estimate (a map of destinations,
     /// a learned predictor) and for what-if studies with the true intents
     /// of simulated humans. Empty (the default): the estimate for everyone.
-    /// Non-finite entries are ignored.
+    /// Non-finite entries are ignored. Kept until set again, also across
+    /// [`Self::reset`].
     pub fn set_intents(&mut self, intents: Vec<(u64, [f64; 2], f64)>) {
         self.intents = intents
             .into_iter()
