@@ -14,9 +14,10 @@
 //! (defaults `sicnav_h2_k8 200 0,2,4,8 16 0`: 0, 0.5, 1 and 2 s before, 4 s
 //! past, clearance >= 0 m).
 use sicnav_core::nav::Planner;
+use sicnav_core::real::v2;
 use sicnav_sim::oracle::{replay, search, SearchConfig};
 use sicnav_sim::scenario::ScenarioKind;
-use sicnav_sim::world::{run_episode, WorldConfig};
+use sicnav_sim::world::{human_clearance, run_episode, WorldConfig};
 
 /// One contact onset and what the searches found.
 struct Onset {
@@ -57,24 +58,34 @@ struct Diag {
 fn predicted_clearance(
     r: &sicnav_runtime::mpc::MpcResult,
     robot_radius: f64,
-    margin: f64,
+    cfg: &sicnav_core::config::ModelConfig,
 ) -> (f64, &'static str) {
     let mut c = (f64::INFINITY, "-");
     for (t, s) in r.robot_plan.iter().enumerate().skip(1) {
         for h in &r.humans {
             if let Some(hs) = h.states.get(t) {
-                let raw = match h.role {
-                    sicnav_runtime::mpc::Role::Orca(_) => h.radius - margin,
-                    _ => h.radius,
-                };
-                let d = ((s[0] - hs[0]).powi(2) + (s[1] - hs[1]).powi(2)).sqrt();
-                if d - robot_radius - raw < c.0 {
-                    c = (d - robot_radius - raw, h.role.as_str());
+                let d = human_clearance(
+                    [s[0], s[1]],
+                    robot_radius,
+                    [hs[0], hs[1]],
+                    h.body_radius(cfg),
+                );
+                if d < c.0 {
+                    c = (d, h.role.as_str());
                 }
             }
         }
     }
     c
+}
+
+/// An MPC of `model` without a deadline, told `intents`.
+fn fresh_mpc(model: &str, intents: &[(u64, [f64; 2], f64)]) -> sicnav_runtime::mpc::Mpc {
+    let mut m = sicnav_runtime::mpc::Mpc::new(model).expect("model");
+    m.settings.deadline = None;
+    m.warm_settings.deadline = None;
+    m.set_intents(intents.to_vec());
+    m
 }
 
 /// The MPC planner told the true intents of the scenario's humans
@@ -148,43 +159,32 @@ fn main() {
                         let (worlds, onsets) = (&rp.worlds, &rp.onsets);
                         let mut found = vec![];
                         for &(k, h) in onsets {
-                            let best = lookbacks
-                                .iter()
-                                .map(|&l| {
-                                    let k0 = k.saturating_sub(l);
-                                    let sc_cfg = SearchConfig {
-                                        periods: k - k0 + after,
-                                        seed: (i * 1000 + k) as u64,
-                                        margin,
-                                        ..SearchConfig::default()
-                                    };
-                                    search(&worlds[k0], cfg, &sc.walls, &sc_cfg).min_clearance
-                                })
-                                .collect();
+                            let search_from = |l: usize| {
+                                let k0 = k.saturating_sub(l);
+                                let sc_cfg = SearchConfig {
+                                    periods: k - k0 + after,
+                                    seed: (i * 1000 + k) as u64,
+                                    margin,
+                                    ..SearchConfig::default()
+                                };
+                                search(&worlds[k0], cfg, &sc.walls, &sc_cfg)
+                            };
+                            let founds: Vec<_> = lookbacks.iter().map(|&l| search_from(l)).collect();
+                            let best = founds.iter().map(|f| f.min_clearance).collect();
                             let diag = (k >= diag_at).then(|| {
                                 let k0 = k - diag_at;
-                                let f = search(
-                                    &worlds[k0],
-                                    cfg,
-                                    &sc.walls,
-                                    &SearchConfig {
-                                        periods: diag_at + after,
-                                        seed: (i * 1000 + k) as u64,
-                                        margin,
-                                        ..SearchConfig::default()
-                                    },
-                                );
+                                // the same search as the look-back's, where there is one
+                                let f = match lookbacks.iter().position(|&l| l == diag_at) {
+                                    Some(j) => founds[j].clone(),
+                                    None => search_from(diag_at),
+                                };
                                 (f.min_clearance >= margin).then(|| {
                                     let obs = worlds[k0].observe(k0 as f64 * cfg.control_dt, sc.robot_goal);
                                     let inputs: Vec<[f64; 2]> = f.commands.iter().map(|c| [c.v, c.omega]).collect();
-                                    let mut m = sicnav_runtime::mpc::Mpc::new(model).expect("model");
-                                    m.settings.deadline = None;
-                                    m.warm_settings.deadline = None;
-                                    let om = m.config().orca.radius_margin;
-                                    m.set_intents(planner.intents.clone());
+                                    let mut m = fresh_mpc(model, &planner.intents);
                                     m.set_cold_guess(Some(inputs));
                                     let guess = m.evaluate_guess(&obs);
-                                    let (predicted, closest_role) = predicted_clearance(&guess, obs.robot_radius, om);
+                                    let (predicted, closest_role) = predicted_clearance(&guess, obs.robot_radius, m.config());
                                     // the truth along the motion, period ends 1..=K
                                     let mut w = worlds[k0].clone();
                                     let truth: Vec<Vec<[f64; 2]>> = f
@@ -205,8 +205,8 @@ fn main() {
                                                 .iter()
                                                 .enumerate()
                                                 .map(|(t, hs)| {
-                                                    let (p, q) = (h.states[t + 1], hs[h.id as usize]);
-                                                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+                                                    let p = h.states[t + 1];
+                                                    v2::norm_sq(v2::sub([p[0], p[1]], hs[h.id as usize])).sqrt()
                                                 })
                                                 .fold(0.0f64, f64::max);
                                             (h.role.as_str(), e)
@@ -216,11 +216,7 @@ fn main() {
                                         (r.status == sicnav_runtime::solver::ipm::Status::Converged, r.soft_violation, r.info.objective)
                                     };
                                     let from_motion = summary(&m.solve(&obs, false));
-                                    let mut m = sicnav_runtime::mpc::Mpc::new(model).expect("model");
-                                    m.settings.deadline = None;
-                                    m.warm_settings.deadline = None;
-                                    m.set_intents(planner.intents.clone());
-                                    let from_straight = summary(&m.solve(&obs, false));
+                                    let from_straight = summary(&fresh_mpc(model, &planner.intents).solve(&obs, false));
                                     Diag { predicted, from_motion, from_straight, closest_role, errors }
                                 })
                             }).flatten();
@@ -231,7 +227,7 @@ fn main() {
                                 period: k,
                                 human: h,
                                 robot_speed: wk.state.v,
-                                human_speed: (a.velocity[0].powi(2) + a.velocity[1].powi(2)).sqrt(),
+                                human_speed: v2::norm_sq(a.velocity).sqrt(),
                                 best,
                                 diag,
                             });
@@ -305,24 +301,17 @@ fn main() {
         .iter()
         .filter(|(_, d)| clear(&d.from_straight))
         .count();
-    let motion_better = diags
+    // clear from the motion but not from straight ahead, both converged
+    let only_motion: Vec<&Diag> = diags
         .iter()
-        .filter(|(_, d)| {
-            clear(&d.from_motion)
-                && !clear(&d.from_straight)
-                && d.from_straight.0
-                && d.from_motion.2 < d.from_straight.2
-        })
-        .count();
-    let motion_worse = diags
+        .map(|(_, d)| *d)
+        .filter(|d| clear(&d.from_motion) && !clear(&d.from_straight) && d.from_straight.0)
+        .collect();
+    let motion_better = only_motion
         .iter()
-        .filter(|(_, d)| {
-            clear(&d.from_motion)
-                && !clear(&d.from_straight)
-                && d.from_straight.0
-                && d.from_motion.2 >= d.from_straight.2
-        })
+        .filter(|d| d.from_motion.2 < d.from_straight.2)
         .count();
+    let motion_worse = only_motion.len() - motion_better;
     println!(
         "  solved from the motion: converged without a clearance slack above {slack} m^2 in {motion_clear}; from straight ahead in {straight_clear}"
     );

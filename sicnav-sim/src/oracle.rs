@@ -15,14 +15,12 @@
 //!
 //! Used by `cargo run --release --example avoidability` (the corridor's
 //! contacts of a method, searched from several look-back instants).
-use crate::obstacles::dist_sq_point_segment;
 use crate::scenario::Scenario;
-use crate::world::{clip_command, World, WorldConfig};
+use crate::world::{clip_command, human_clearance, wall_clearance, World, WorldConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use sicnav_core::nav::{Command, Segment};
-use sicnav_core::real::v2;
 
 /// Search settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,17 +73,16 @@ pub fn period_clearance(
     robot_radius: f64,
     walls: &[Segment],
 ) -> f64 {
-    let radii: Vec<f64> = world.human_agents().iter().map(|a| a.radius).collect();
     let n = period.poses.len() - 1;
     let mut c = f64::INFINITY;
     for s in 1..=n {
         let p = [period.poses[s][0], period.poses[s][1]];
         let hs = world.humans_at(&period.humans_before, s as f64 / n as f64);
-        for (h, r) in hs.iter().zip(&radii) {
-            c = c.min(v2::norm_sq(v2::sub(p, *h)).sqrt() - robot_radius - r);
+        for (h, a) in hs.iter().zip(world.human_agents()) {
+            c = c.min(human_clearance(p, robot_radius, *h, a.radius));
         }
         for w in walls {
-            c = c.min(dist_sq_point_segment(w[0], w[1], p).sqrt() - robot_radius);
+            c = c.min(wall_clearance(p, robot_radius, w));
         }
     }
     c
@@ -103,18 +100,13 @@ fn rollout(world: &World, u: &[f64], cfg: &WorldConfig, walls: &[Segment]) -> (f
     let mut cmds = Vec::with_capacity(u.len() / 2);
     for k in 0..u.len() / 2 {
         let (v, om) = (w.state.v, w.state.omega);
-        let (vl, vh) = (
-            r.v_min.max(v - r.decel_max * dt),
-            r.v_max.min(v + r.accel_max * dt),
-        );
-        let (ol, oh) = (
-            (-r.omega_max).max(om - r.omega_dot_max * dt),
-            r.omega_max.min(om + r.omega_dot_max * dt),
-        );
+        // the range the world's clipping allows from here
+        let extreme = |x: f64| clip_command(Command { v: x, omega: x }, v, om, dt, r);
+        let (lo, hi) = (extreme(f64::MIN), extreme(f64::MAX));
         let at = |lo: f64, hi: f64, s: f64| lo + 0.5 * (s.clamp(-1.0, 1.0) + 1.0) * (hi - lo);
         let want = Command {
-            v: at(vl, vh, u[2 * k]),
-            omega: at(ol, oh, u[2 * k + 1]),
+            v: at(lo.v, hi.v, u[2 * k]),
+            omega: at(lo.omega, hi.omega, u[2 * k + 1]),
         };
         let cmd = clip_command(want, v, om, dt, r);
         let period = w.step(cmd);
@@ -204,7 +196,6 @@ pub fn replay(scenario: &Scenario, cfg: &WorldConfig, commands: &[[f64; 2]]) -> 
     let mut onsets = vec![];
     let mut inside = vec![false; w.humans()];
     let r = cfg.robot.radius;
-    let radii: Vec<f64> = w.human_agents().iter().map(|a| a.radius).collect();
     for (k, c) in commands.iter().enumerate() {
         worlds.push(w.clone());
         let p = w.step(Command {
@@ -215,8 +206,8 @@ pub fn replay(scenario: &Scenario, cfg: &WorldConfig, commands: &[[f64; 2]]) -> 
         for s in 1..=n {
             let hs = w.humans_at(&p.humans_before, s as f64 / n as f64);
             let at = [p.poses[s][0], p.poses[s][1]];
-            for (i, h) in hs.iter().enumerate() {
-                let contact = v2::norm_sq(v2::sub(at, *h)).sqrt() - r - radii[i] < 0.0;
+            for (i, (h, a)) in hs.iter().zip(w.human_agents()).enumerate() {
+                let contact = human_clearance(at, r, *h, a.radius) < 0.0;
                 if contact && !inside[i] {
                     onsets.push((k, i));
                 }

@@ -106,6 +106,22 @@ pub struct Trace {
     pub predictions: Vec<Vec<Vec<[f64; 2]>>>,
 }
 
+/// Clearance (m) between the robot's disc at `robot` and a human's at
+/// `human`: negative in contact, as the benchmark counts contacts.
+pub fn human_clearance(
+    robot: [f64; 2],
+    robot_radius: f64,
+    human: [f64; 2],
+    human_radius: f64,
+) -> f64 {
+    v2::norm_sq(v2::sub(robot, human)).sqrt() - robot_radius - human_radius
+}
+
+/// Clearance (m) between the robot's disc at `robot` and the wall `wall`.
+pub fn wall_clearance(robot: [f64; 2], robot_radius: f64, wall: &Segment) -> f64 {
+    dist_sq_point_segment(wall[0], wall[1], robot).sqrt() - robot_radius
+}
+
 /// Clips a command to the robot limits, given the current speed and rate.
 pub fn clip_command(cmd: Command, v: f64, omega: f64, dt: f64, r: &Robot) -> Command {
     let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
@@ -534,7 +550,7 @@ pub fn run_episode_observed(
                 s == substeps,
             );
             for i in 0..nh {
-                let clear = v2::norm_sq(v2::sub(p, h_now[i])).sqrt() - r.radius - radii[i];
+                let clear = human_clearance(p, r.radius, h_now[i], radii[i]);
                 m.min_human_clearance = m.min_human_clearance.min(clear);
                 let contact = clear < 0.0;
                 if contact && !in_contact_h[i] {
@@ -550,7 +566,7 @@ pub fn run_episode_observed(
             }
             h_prev = h_now;
             for (w, seg) in scenario.walls.iter().enumerate() {
-                let clear = dist_sq_point_segment(seg[0], seg[1], p).sqrt() - r.radius;
+                let clear = wall_clearance(p, r.radius, seg);
                 m.min_wall_clearance = m.min_wall_clearance.min(clear);
                 let contact = clear < 0.0;
                 if contact && !in_contact_w[w] {

@@ -141,6 +141,17 @@ pub struct HumanResult {
     pub multipliers: Vec<Vec<f64>>,
 }
 
+impl HumanResult {
+    /// The human's own radius: [`Self::radius`] without the half-planes'
+    /// `orca.radius_margin` for ORCA humans.
+    pub fn body_radius(&self, cfg: &ModelConfig) -> f64 {
+        match self.role {
+            Role::Orca(_) => self.radius - cfg.orca.radius_margin,
+            _ => self.radius,
+        }
+    }
+}
+
 /// A solved MPC instance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MpcResult {
@@ -1721,11 +1732,7 @@ pub fn clearance_violation(
     for (t, s) in plan.iter().enumerate().skip(1) {
         for h in humans {
             if let Some(hs) = h.states.get(t) {
-                let raw = match h.role {
-                    Role::Orca(_) => h.radius - cfg.orca.radius_margin,
-                    _ => h.radius,
-                };
-                let need = robot_radius + raw + cfg.clearance.human_margin;
+                let need = robot_radius + h.body_radius(cfg) + cfg.clearance.human_margin;
                 let d = ((s[0] - hs[0]).powi(2) + (s[1] - hs[1]).powi(2)).sqrt();
                 worst = worst.max(need - d);
             }
