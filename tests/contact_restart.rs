@@ -1,6 +1,8 @@
 //! `solver.contact_restart_slack`: a converged warm-started solve whose plan
-//! runs into a human also tries the cold guess, and keeps it where it costs
-//! less than `solver.cold_restart_gain` times the warm plan.
+//! runs into a human also tries the guesses of
+//! `solver.contact_restart_guesses` (straight ahead, a sidestep to each
+//! side), and keeps one where it costs less than `solver.cold_restart_gain`
+//! times the best plan so far.
 //!
 //! Two planners see the same corridor observations in lockstep, one with the
 //! restart (the default) and one without. Until the restart first keeps a
@@ -109,16 +111,18 @@ fn a_kept_restart_is_cheaper_by_the_gain_and_a_discarded_one_changes_nothing() {
     assert!(not_kept > 0, "no restart was tried and discarded");
 }
 
-/// The restart does not run in the warm solve right after a solution from
-/// the cold guess (from nearly the same state it finds nearly the same
-/// solution): the bench's warm solves, each the next period after a cold
-/// one, plan human slacks in about half of the situations and try none; the
-/// solve after that may.
+/// The straight guess does not run in the warm solve right after a
+/// solution from the cold guess (from nearly the same state it finds nearly
+/// the same solution): the bench's warm solves, each the next period after
+/// a cold one, plan human slacks in about half of the situations and try
+/// none; the solve after that may.
 #[test]
-fn no_restart_right_after_a_cold_solve() {
+fn no_straight_restart_right_after_a_cold_solve() {
+    use sicnav_core::config::Manoeuvre;
     use sicnav_runtime::mpc::Mpc;
     use sicnav_runtime::situations::{next_period, situation};
     let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    mpc.config_mut().solver.contact_restart_guesses = vec![Manoeuvre::Straight];
     mpc.settings.deadline = None;
     mpc.warm_settings.deadline = None;
     let dt = mpc.config().sizes.dt;
@@ -148,4 +152,39 @@ fn no_restart_right_after_a_cold_solve() {
         "only {slack_after_cold} warm plans with a slack"
     );
     assert!(tried_later > 0, "no restart in the solves after");
+}
+
+/// The sidesteps are not skipped after a cold solve (they are other ways
+/// past the humans than the cold guess's): over the bench's warm solves
+/// right after a cold one, the default guesses try at most the two
+/// sidesteps each, and keep some.
+#[test]
+fn sidesteps_run_after_a_cold_solve_and_are_kept() {
+    use sicnav_runtime::mpc::Mpc;
+    use sicnav_runtime::situations::{next_period, situation};
+    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    mpc.settings.deadline = None;
+    mpc.warm_settings.deadline = None;
+    let dt = mpc.config().sizes.dt;
+    for i in 0..40 {
+        mpc.reset();
+        let obs = situation(1, i);
+        let r = mpc.solve(&obs, false);
+        let next = next_period(&obs, r.robot_inputs[0], dt);
+        let before = mpc.contact_restarts;
+        let r1 = mpc.solve(&next, true);
+        let after = mpc.contact_restarts;
+        // at most the two sidesteps, never the straight guess
+        assert!(
+            after.0 - before.0 <= 2,
+            "situation {i}: {before:?} -> {after:?}"
+        );
+        if after.1 > before.1 {
+            assert!(r1.warm);
+            assert!(r1.soft_violation.is_finite());
+        }
+    }
+    let (tried, kept) = mpc.contact_restarts;
+    assert!(tried > 0, "no sidestep tried");
+    assert!(kept > 0, "no sidestep kept in {tried} tries");
 }

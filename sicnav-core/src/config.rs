@@ -291,7 +291,41 @@ pub struct SolverSettings {
     /// contact can be the cheapest way on while another solution avoids it.
     /// Not right after a solution from the cold guess (a cold start or a
     /// kept cold piece), which would find nearly the same one. 0: off.
+    /// Only where the plan's first step is clear (its slack at most this
+    /// value): a plan already touching there cannot be steered out of it
+    /// within the step, and a restart costs iterations.
     pub contact_restart_slack: f64,
+    /// The guesses of [`Self::contact_restart_slack`], tried in this order,
+    /// each kept where it converges to an exact bilevel solution with an
+    /// objective below [`Self::cold_restart_gain`] times the best so far;
+    /// the first kept one with a plan clear of the humans ends the search.
+    /// [`Manoeuvre::Straight`] is skipped right after a solution from the
+    /// cold guess (which is straight ahead); the others are not. Empty: off.
+    pub contact_restart_guesses: Vec<Manoeuvre>,
+}
+
+/// A robot motion from the initial state, the initial guess of a piece:
+/// each leads the solver to a different local solution of the nonconvex
+/// clearance constraints (passing a human on one side or the other).
+/// Written `{ kind = "straight" }`, `{ kind = "brake" }` or
+/// `{ kind = "sidestep", omega = 0.6, speed = 0.5 }` in a model file.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Manoeuvre {
+    /// Straight ahead at the current speed (the cold start's guess).
+    Straight,
+    /// Braking to a stop at the largest deceleration, heading kept.
+    Brake,
+    /// A sidestep: turning at `omega` (rad/s, positive to the left) for the
+    /// first third of the horizon and back for the second, straight for
+    /// the last, at `speed` times the current speed; the rollout clips
+    /// both to the robot's bounds.
+    Sidestep {
+        /// Turn rate (rad/s), positive to the left.
+        omega: f64,
+        /// Speed as a fraction of the current speed, in [0, 1].
+        speed: f64,
+    },
 }
 
 impl Default for SolverSettings {
@@ -311,6 +345,17 @@ impl Default for SolverSettings {
             cold_restart_gain: 0.5,
             barrier_tol_factor: 1e4,
             contact_restart_slack: 1e-3,
+            contact_restart_guesses: vec![
+                Manoeuvre::Straight,
+                Manoeuvre::Sidestep {
+                    omega: 0.6,
+                    speed: 0.5,
+                },
+                Manoeuvre::Sidestep {
+                    omega: -0.6,
+                    speed: 0.5,
+                },
+            ],
         }
     }
 }
@@ -513,6 +558,23 @@ impl ModelConfig {
         pos("solver.mu_init_case", v.mu_init_case)?;
         pos("solver.barrier_tol_factor", v.barrier_tol_factor)?;
         nonneg("solver.contact_restart_slack", v.contact_restart_slack)?;
+        for (i, g) in v.contact_restart_guesses.iter().enumerate() {
+            if let Manoeuvre::Sidestep { omega, speed } = *g {
+                let field = format!("solver.contact_restart_guesses[{i}]");
+                if !(omega.is_finite() && omega != 0.0) {
+                    return Err((
+                        field,
+                        format!("sidestep omega must be finite and not 0 (got {omega})"),
+                    ));
+                }
+                if !(0.0..=1.0).contains(&speed) {
+                    return Err((
+                        field,
+                        format!("sidestep speed must be in [0, 1] (got {speed})"),
+                    ));
+                }
+            }
+        }
         if !(0.0..=1.0).contains(&v.cold_restart_gain) {
             return Err((
                 "solver.cold_restart_gain".into(),
@@ -541,6 +603,60 @@ n_seg = 4
     /// `OK` with one `[solver]` line added.
     fn with_solver(line: &str) -> Result<ModelConfig, ConfigError> {
         ModelConfig::from_str_named(&format!("{OK}\n[solver]\n{line}\n"), "m.toml")
+    }
+
+    #[test]
+    fn contact_restart_guesses_parse_and_are_checked() {
+        let c = with_solver(
+            r#"contact_restart_guesses = [{ kind = "brake" }, { kind = "sidestep", omega = -0.5, speed = 1.0 }]"#,
+        )
+        .unwrap();
+        assert_eq!(
+            c.solver.contact_restart_guesses,
+            vec![
+                Manoeuvre::Brake,
+                Manoeuvre::Sidestep {
+                    omega: -0.5,
+                    speed: 1.0
+                }
+            ]
+        );
+        let c = with_solver("contact_restart_guesses = []").unwrap();
+        assert!(c.solver.contact_restart_guesses.is_empty());
+        // the defaults: straight, then a sidestep to each side
+        let d = SolverSettings::default().contact_restart_guesses;
+        assert_eq!(d[0], Manoeuvre::Straight);
+        assert!(matches!(
+            (d[1], d[2]),
+            (Manoeuvre::Sidestep { omega: a, .. }, Manoeuvre::Sidestep { omega: b, .. }) if a > 0.0 && b == -a
+        ));
+        for (bad, what) in [
+            (
+                r#"{ kind = "sidestep", omega = 0.0, speed = 0.5 }"#,
+                "omega",
+            ),
+            (
+                r#"{ kind = "sidestep", omega = nan, speed = 0.5 }"#,
+                "omega",
+            ),
+            (
+                r#"{ kind = "sidestep", omega = 0.6, speed = 1.5 }"#,
+                "speed",
+            ),
+        ] {
+            let e = with_solver(&format!(
+                "contact_restart_guesses = [{{ kind = \"straight\" }}, {bad}]"
+            ))
+            .unwrap_err();
+            assert_eq!(e.field, "solver.contact_restart_guesses[1]", "{bad}");
+            assert!(e.message.contains(what), "{bad}: {}", e.message);
+        }
+        // unknown kinds and fields are parse errors
+        assert!(with_solver(r#"contact_restart_guesses = [{ kind = "jump" }]"#).is_err());
+        assert!(with_solver(
+            r#"contact_restart_guesses = [{ kind = "sidestep", omega = 1, speed = 1, x = 2 }]"#
+        )
+        .is_err());
     }
 
     #[test]

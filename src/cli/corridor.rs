@@ -114,7 +114,8 @@ pub struct Args {
     /// Number of scenarios (default 200; 6 with --quick).
     #[arg(long)]
     pub scenarios: Option<usize>,
-    /// Comma-separated methods (sicnav, cvmm, orca, dwa, sicnav+cvmm); default: the first four.
+    /// Comma-separated methods (sicnav, cvmm, orca, dwa, sicnav+cvmm, or a generated model by name, e.g.
+    /// sicnav_h3_k8); default: the first four.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
     /// Comma-separated noise standard deviations (m, m/s); default 0,0.01,0.02,0.03,0.05,0.1,0.2 (0,0.05 with --quick;
@@ -161,12 +162,22 @@ fn factory(name: &str, deadline: Option<Deadline>) -> Result<PlannerFactory, Str
         "cvmm" => Ok(mpc_factory("cvmm_k8", None, deadline)),
         // SICNav with the constant-velocity MPC as a rung of its fallback ladder
         "sicnav+cvmm" => Ok(mpc_factory("sicnav_h2_k8", Some("cvmm_k8"), deadline)),
-        other => sicnav_sim::planners::builtin(other).ok_or_else(|| {
-            format!(
-                "unknown method `{other}` (known: {})",
-                ALL_METHODS.join(", ")
-            )
-        }),
+        // any generated model by its name, e.g. `sicnav_h3_k8`
+        other => match sicnav_sim::planners::builtin(other) {
+            Some(f) => Ok(f),
+            None => match sicnav_runtime::mpc::find_model(other) {
+                Ok(nlp) => Ok(mpc_factory(nlp.model, None, deadline)),
+                Err(_) => Err(format!(
+                    "unknown method `{other}` (known: {}, or a generated model: {})",
+                    ALL_METHODS.join(", "),
+                    sicnav_generated::MODELS
+                        .iter()
+                        .map(|m| m.model)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )),
+            },
+        },
     }
 }
 

@@ -14,7 +14,7 @@ use crate::solver::{Info, Ipm, Settings, SetupError, Status};
 use orca_qp::{
     affine_constraints, solve_orca_qp, solve_orca_qp_exact, OrcaQp, OrcaScene, OrcaSolution,
 };
-use sicnav_core::config::{ConfigError, Formulation, ModelConfig};
+use sicnav_core::config::{ConfigError, Formulation, Manoeuvre, ModelConfig};
 use sicnav_core::layout::{Layout, CASE_FLAGS, HSEG_PARAMS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{
     dist_sq_point_segment, pref_velocity, robot_step, segment_side, sided_dist_sq_point_segment,
@@ -44,7 +44,7 @@ pub const ACTIVE_EPS: f64 = 1e-9;
 const REGION_TIE: f64 = 1e-6;
 
 /// Where the robot inputs of a rollout come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum InputSource {
     /// Straight ahead at the current speed.
     Straight,
@@ -52,10 +52,10 @@ enum InputSource {
     Shifted,
     /// The current iterate.
     Current,
+    /// A fixed manoeuvre from the initial state.
+    Manoeuvre(Manoeuvre),
 }
 
-/// Time left of a cycle that started at `t_start` with the deadline
-/// `budget` (`Duration::MAX` without one); `None` once it has passed.
 fn time_left(t_start: std::time::Instant, budget: Option<Duration>) -> Option<Duration> {
     match budget {
         Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
@@ -202,8 +202,8 @@ pub struct Mpc {
     human_segs: Vec<Vec<usize>>,
     /// The side of the robot kept for each segment in the last cycle.
     last_sides: Vec<(Segment, f64, u8)>,
-    /// Pieces from the cold guess run by `solver.contact_restart_slack`
-    /// since this MPC was made: `(tried, kept)`.
+    /// Pieces from the guesses of `solver.contact_restart_slack` run since
+    /// this MPC was made: `(tried, kept)`.
     pub contact_restarts: (usize, usize),
     /// The last solution came from the cold guess (a cold start, or a
     /// piece from it kept in a warm solve).
@@ -772,6 +772,18 @@ impl Mpc {
                     [prev.x[l.u(tt)], prev.x[l.u(tt) + 1]]
                 }
                 (_, InputSource::Current) => [self.x[l.u(t)], self.x[l.u(t) + 1]],
+                (_, InputSource::Manoeuvre(Manoeuvre::Brake)) => [0.0, 0.0],
+                (_, InputSource::Manoeuvre(Manoeuvre::Sidestep { omega, speed })) => {
+                    let third = l.horizon.div_ceil(3);
+                    let w = if t < third {
+                        omega
+                    } else if t < 2 * third {
+                        -omega
+                    } else {
+                        0.0
+                    };
+                    [speed * x0[3], w]
+                }
                 _ => self
                     .cold_inputs
                     .as_ref()
@@ -1392,10 +1404,10 @@ impl Mpc {
         let contact_slack = self.cfg.solver.contact_restart_slack;
         if prep.warm
             && !restarted_cold
-            && !self.last_from_cold_guess
             && status == Status::Converged
             && contact_slack > 0.0
             && self.human_slack() > contact_slack
+            && self.human_slack_steps(0..1) <= contact_slack
         {
             let cap = if rounds > 0 {
                 total_iter.min(piece_iter)
@@ -1412,8 +1424,12 @@ impl Mpc {
 
     /// The largest robot-human clearance slack of the current iterate (m^2).
     fn human_slack(&self) -> f64 {
+        self.human_slack_steps(0..self.lay.horizon)
+    }
+
+    fn human_slack_steps(&self, steps: std::ops::Range<usize>) -> f64 {
         let l = &self.lay;
-        (0..l.horizon)
+        steps
             .flat_map(|t| {
                 self.x[l.sigma(t)..l.sigma(t) + l.n_orca + l.n_cv]
                     .iter()
@@ -1423,11 +1439,13 @@ impl Mpc {
     }
 
     /// `solver.contact_restart_slack`: the converged warm solution in the
-    /// iterate plans a contact; solves a piece from the cold guess and keeps
-    /// it where it converges to an exact bilevel solution (its ORCA cases
-    /// confirmed) whose objective is below `solver.cold_restart_gain` times
-    /// the warm one's. Returns the info of the solution kept, with the work
-    /// of both, and whether it is the cold one.
+    /// iterate plans a contact; solves a piece from each of
+    /// `solver.contact_restart_guesses` in turn and keeps one where it
+    /// converges to an exact bilevel solution (its ORCA cases confirmed)
+    /// whose objective is below `solver.cold_restart_gain` times the best
+    /// so far's, until one kept is clear of the humans. Returns the info of
+    /// the solution kept, with the work of all, and whether it is not the
+    /// warm one.
     fn contact_restart(
         &mut self,
         status: Status,
@@ -1436,38 +1454,55 @@ impl Mpc {
         budget: Option<Duration>,
         max_iter: usize,
     ) -> (Info, bool) {
-        let Some(rest) = time_left(t_start, budget) else {
-            return (info, false);
-        };
-        let mut cold = self.settings.clone();
-        cold.max_iter = max_iter;
-        cold.deadline = budget.map(|_| rest);
-        let (sc, ic) = self.cold_guess_piece(status, &info, &cold);
-        let total = ic.after(&info);
-        let exact = sc == Status::Converged
-            && (self.case_rounds() == 0 || {
-                let ch = self.freeze_cases(CaseUpdate::Solution);
-                ch == 0 || self.lower_level_error() <= LOWER_LEVEL_TOL
-            });
-        // a margin, as for a failed warm piece: under observation noise
-        // switching between near-equal solutions makes the robot erratic
-        let keep = exact && ic.objective < self.cfg.solver.cold_restart_gain * info.objective;
-        self.contact_restarts.0 += 1;
-        self.contact_restarts.1 += usize::from(keep);
-        if self.settings.trace {
-            eprintln!(
-                "contact restart: warm f {:.4e}, cold guess {sc:?} exact {exact} f {:.4e}: keep {}",
-                info.objective,
-                ic.objective,
-                if keep { "cold" } else { "warm" }
-            );
+        let contact_slack = self.cfg.solver.contact_restart_slack;
+        let mut best = info.clone();
+        let mut total = info;
+        let mut kept_any = false;
+        for i in 0..self.cfg.solver.contact_restart_guesses.len() {
+            let g = self.cfg.solver.contact_restart_guesses[i];
+            // straight ahead right after a solution from it finds nearly
+            // the same one again
+            if g == Manoeuvre::Straight && self.last_from_cold_guess {
+                continue;
+            }
+            let Some(rest) = time_left(t_start, budget) else {
+                break;
+            };
+            let mut cold = self.settings.clone();
+            cold.max_iter = max_iter;
+            cold.deadline = budget.map(|_| rest);
+            self.save(status, &best);
+            self.y.fill(0.0);
+            let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
+            let (sc, ic) = self.piece(&x0, InputSource::Manoeuvre(g), CaseUpdate::Start, &cold);
+            total = ic.after(&total);
+            let exact = sc == Status::Converged
+                && (self.case_rounds() == 0 || {
+                    let ch = self.freeze_cases(CaseUpdate::Solution);
+                    ch == 0 || self.lower_level_error() <= LOWER_LEVEL_TOL
+                });
+            // a margin, as for a failed warm piece: under observation noise
+            // switching between near-equal solutions makes the robot erratic
+            let keep = exact && ic.objective < self.cfg.solver.cold_restart_gain * best.objective;
+            self.contact_restarts.0 += 1;
+            self.contact_restarts.1 += usize::from(keep);
+            if self.settings.trace {
+                eprintln!(
+                    "contact restart {g:?}: best f {:.4e}, {sc:?} exact {exact} f {:.4e}: keep {keep}",
+                    best.objective, ic.objective,
+                );
+            }
+            if keep {
+                best = ic;
+                kept_any = true;
+                if self.human_slack() <= contact_slack {
+                    break;
+                }
+            } else {
+                self.restore();
+            }
         }
-        if keep {
-            (ic.with_work_of(&total), true)
-        } else {
-            self.restore();
-            (self.saved.info.clone().with_work_of(&total), false)
-        }
+        (best.with_work_of(&total), kept_any)
     }
 
     /// Keeps the current iterate (see [`Self::restore`]) and solves a piece
