@@ -1409,11 +1409,9 @@ impl Mpc {
             && self.human_slack() > contact_slack
             && self.human_slack_steps(0..1) <= contact_slack
         {
-            let cap = if rounds > 0 {
-                total_iter.min(piece_iter)
-            } else {
-                total_iter
-            };
+            // each guess a piece's iterations, also without case rounds
+            // (CVMM): a guess that does not converge within them is dropped
+            let cap = total_iter.min(piece_iter);
             let kept;
             (info, kept) = self.contact_restart(status, info, t_start, budget, cap);
             from_cold_guess |= kept;
