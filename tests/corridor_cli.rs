@@ -295,3 +295,52 @@ fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
         );
     }
 }
+
+/// A generated model by its name is a method (`--methods sicnav_h1_k8`): it
+/// runs under that name; an unknown name lists the generated models.
+#[test]
+fn a_generated_model_is_a_method() {
+    let out =
+        std::env::temp_dir().join(format!("sicnav_corridor_cli_model_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    corridor_ok(
+        &[
+            "--quick",
+            "--methods",
+            "sicnav_h1_k8",
+            "--scenarios",
+            "2",
+            "--noise",
+            "0",
+            "--traced",
+            "0",
+            "--deadline",
+            "off",
+        ],
+        &out,
+    );
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 1, "{csv}");
+    assert!(rows[0].starts_with("sicnav_h1_k8,0,"), "{}", rows[0]);
+    let _ = std::fs::remove_dir_all(&out);
+    let st = sicnav()
+        .args([
+            "corridor",
+            "--quick",
+            "--no-progress",
+            "--methods",
+            "sicnav_h9_k8",
+            "--out",
+        ])
+        .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad_model"))
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(err.contains("unknown method `sicnav_h9_k8`"), "{err}");
+    assert!(
+        err.contains("sicnav_h2_k8") && err.contains("cvmm_k8"),
+        "{err}"
+    );
+}
