@@ -56,6 +56,8 @@ enum InputSource {
     Manoeuvre(Manoeuvre),
 }
 
+/// Time left of a cycle that started at `t_start` with the deadline
+/// `budget` (`Duration::MAX` without one); `None` once it has passed.
 fn time_left(t_start: std::time::Instant, budget: Option<Duration>) -> Option<Duration> {
     match budget {
         Some(d) => d.checked_sub(t_start.elapsed()).filter(|r| !r.is_zero()),
@@ -1425,6 +1427,8 @@ impl Mpc {
         self.human_slack_steps(0..self.lay.horizon)
     }
 
+    /// The largest robot-human clearance slack of the current iterate at
+    /// the steps `steps` (0: the state after the first input).
     fn human_slack_steps(&self, steps: std::ops::Range<usize>) -> f64 {
         let l = &self.lay;
         steps
@@ -1843,5 +1847,54 @@ pub fn human(id: u64, position: [f64; 2], velocity: [f64; 2], radius: f64) -> Hu
         position,
         velocity,
         radius,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sidestep turns one way for the first third of the horizon and back
+    /// for the second, within the robot's bounds: the robot ends beside its
+    /// straight path on the turn's side, heading nearly as it started; the
+    /// mirrored sidestep mirrors it, and braking slows down at the largest
+    /// deceleration.
+    #[test]
+    fn manoeuvre_rollouts() {
+        let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+        let (l, rb, dt) = (mpc.lay.clone(), mpc.cfg.robot.clone(), mpc.cfg.sizes.dt);
+        let x0 = [0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0];
+        let end = |mpc: &Mpc| {
+            let e = l.x(l.horizon);
+            [mpc.x[e], mpc.x[e + 1], mpc.x[e + 2]]
+        };
+        let side = |omega: f64| Manoeuvre::Sidestep { omega, speed: 0.5 };
+        mpc.robot_rollout(&x0, InputSource::Manoeuvre(side(0.6)));
+        let left = end(&mpc);
+        let third = l.horizon.div_ceil(3);
+        for t in 0..l.horizon {
+            let (v, w) = (mpc.x[l.u(t)], mpc.x[l.u(t) + 1]);
+            assert!((0.4 - 1e-12..=0.8).contains(&v), "t {t}: v {v}");
+            assert!(w.abs() <= rb.omega_max);
+            if t < third {
+                assert!(w > 0.0, "t {t}: omega {w}");
+            } else if t < 2 * third {
+                assert!(w < 0.0, "t {t}: omega {w}");
+            }
+        }
+        // the first input: the speed halved, as far as the deceleration allows
+        assert!((mpc.x[l.u(0)] - (0.8 - rb.decel_max * dt).max(0.4)).abs() < 1e-12);
+        assert!(left[1] > 0.1, "beside the path: {left:?}");
+        assert!(left[2].abs() < 0.3, "heading back: {left:?}");
+        mpc.robot_rollout(&x0, InputSource::Manoeuvre(side(-0.6)));
+        let right = end(&mpc);
+        for k in 0..3 {
+            let mirrored = if k == 0 { left[k] } else { -left[k] };
+            assert!((right[k] - mirrored).abs() < 1e-9, "{right:?} vs {left:?}");
+        }
+        mpc.robot_rollout(&x0, InputSource::Manoeuvre(Manoeuvre::Brake));
+        assert!((mpc.x[l.u(0)] - (0.8 - rb.decel_max * dt)).abs() < 1e-12);
+        assert_eq!(mpc.x[l.u(l.horizon - 1)], 0.0);
+        assert_eq!(end(&mpc)[1], 0.0);
     }
 }
