@@ -1,4 +1,5 @@
-//! Were the corridor's robot-human contacts avoidable at all?
+//! Were the corridor's (or another scenario family's) robot-human contacts
+//! avoidable at all?
 //!
 //! Runs the corridor scenarios (seed 0, noise 0, no solver deadline) with an
 //! MPC model, replays each episode's applied commands in the simulator
@@ -12,7 +13,8 @@
 //!
 //! `cargo run --release --example avoidability -- [model] [scenarios] [look-backs] [after] [margin]`
 //! (defaults `sicnav_h2_k8 200 0,2,4,8 16 0`: 0, 0.5, 1 and 2 s before, 4 s
-//! past, clearance >= 0 m).
+//! past, clearance >= 0 m). `SCENARIO=circle|doorway` runs that scenario
+//! family instead of the corridor.
 use sicnav_core::nav::Planner;
 use sicnav_core::real::v2;
 use sicnav_sim::oracle::{replay, search, SearchConfig};
@@ -128,6 +130,13 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(4);
+    let kind = match std::env::var("SCENARIO") {
+        Ok(name) => ScenarioKind::parse(&name).unwrap_or_else(|| {
+            eprintln!("SCENARIO: unknown scenario family `{name}` (corridor, circle, doorway)");
+            std::process::exit(2)
+        }),
+        Err(_) => ScenarioKind::Corridor,
+    };
     let cfg = WorldConfig::default();
     let t0 = std::time::Instant::now();
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -144,7 +153,7 @@ fn main() {
                     let told = std::env::var("TRUE_INTENT").is_ok_and(|v| v == "1");
                     let mut out = vec![];
                     for i in (w..n).step_by(workers) {
-                        let sc = ScenarioKind::Corridor.generate(0, i);
+                        let sc = kind.generate(0, i);
                         if told {
                             planner.intents = sc
                                 .humans
@@ -248,7 +257,8 @@ fn main() {
     let mut onsets: Vec<Onset> = results.into_iter().flat_map(|r| r.2).collect();
     onsets.sort_by_key(|o| (o.scenario, o.period, o.human));
     println!(
-        "{model}: {n} corridor scenarios, noise 0, no deadline: {counted} robot-human contacts counted, {replayed} in the replay ({:.0} s)",
+        "{model}: {n} {} scenarios, noise 0, no deadline: {counted} robot-human contacts counted, {replayed} in the replay ({:.0} s)",
+        kind.name(),
         t0.elapsed().as_secs_f64()
     );
     for (j, l) in lookbacks.iter().enumerate() {
