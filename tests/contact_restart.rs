@@ -10,8 +10,10 @@
 //! not kept restores the warm iterate exactly); at that cycle the planner
 //! without it must have planned a clearance slack above the threshold, and
 //! the kept plan's objective must be below the gain times the warm one's.
+use sicnav_core::config::Manoeuvre;
 use sicnav_core::nav::{Observation, PlanOutput, Planner};
-use sicnav_runtime::mpc::MpcPlanner;
+use sicnav_runtime::mpc::{Mpc, MpcPlanner, MpcResult};
+use sicnav_runtime::situations::{next_period, situation};
 use sicnav_sim::scenario::ScenarioKind;
 use sicnav_sim::world::{run_episode, WorldConfig};
 
@@ -111,6 +113,29 @@ fn a_kept_restart_is_cheaper_by_the_gain_and_a_discarded_one_changes_nothing() {
     assert!(not_kept > 0, "no restart was tried and discarded");
 }
 
+/// The bench's MPC on `sicnav_h2_k8` without deadlines (the same path
+/// whatever the machine's speed), its solver settings changed by `set`.
+fn bench_mpc(set: impl FnOnce(&mut sicnav_core::config::SolverSettings)) -> Mpc {
+    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    set(&mut mpc.config_mut().solver);
+    mpc.settings.deadline = None;
+    mpc.warm_settings.deadline = None;
+    mpc
+}
+
+/// The bench's situation `i` solved cold, then its next period warm: the
+/// next period's observation and the warm result.
+fn cold_then_warm(mpc: &mut Mpc, i: u64) -> (Observation, MpcResult) {
+    let dt = mpc.config().sizes.dt;
+    mpc.reset();
+    let obs = situation(1, i);
+    let r = mpc.solve(&obs, false);
+    let next = next_period(&obs, r.robot_inputs[0], dt);
+    let r1 = mpc.solve(&next, true);
+    assert!(r1.warm, "situation {i}: the second solve is warm");
+    (next, r1)
+}
+
 /// The straight guess does not run in the warm solve right after a
 /// solution from the cold guess (from nearly the same state it finds nearly
 /// the same solution): the bench's warm solves, each the next period after
@@ -118,24 +143,13 @@ fn a_kept_restart_is_cheaper_by_the_gain_and_a_discarded_one_changes_nothing() {
 /// none; the solve after that may.
 #[test]
 fn no_straight_restart_right_after_a_cold_solve() {
-    use sicnav_core::config::Manoeuvre;
-    use sicnav_runtime::mpc::Mpc;
-    use sicnav_runtime::situations::{next_period, situation};
-    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
-    mpc.config_mut().solver.contact_restart_guesses = vec![Manoeuvre::Straight];
-    mpc.settings.deadline = None;
-    mpc.warm_settings.deadline = None;
+    let mut mpc = bench_mpc(|s| s.contact_restart_guesses = vec![Manoeuvre::Straight]);
     let dt = mpc.config().sizes.dt;
     let threshold = mpc.config().solver.contact_restart_slack;
     let (mut slack_after_cold, mut tried_later) = (0, 0);
     for i in 0..40 {
-        mpc.reset();
-        let obs = situation(1, i);
-        let r = mpc.solve(&obs, false);
-        let next = next_period(&obs, r.robot_inputs[0], dt);
         let before = mpc.contact_restarts.0;
-        let r1 = mpc.solve(&next, true);
-        assert!(r1.warm, "situation {i}: the second solve is warm");
+        let (next, r1) = cold_then_warm(&mut mpc, i);
         assert_eq!(
             mpc.contact_restarts.0, before,
             "situation {i}: restart right after a cold solve"
@@ -160,19 +174,10 @@ fn no_straight_restart_right_after_a_cold_solve() {
 /// sidesteps each, and keep some.
 #[test]
 fn sidesteps_run_after_a_cold_solve_and_are_kept() {
-    use sicnav_runtime::mpc::Mpc;
-    use sicnav_runtime::situations::{next_period, situation};
-    let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
-    mpc.settings.deadline = None;
-    mpc.warm_settings.deadline = None;
-    let dt = mpc.config().sizes.dt;
+    let mut mpc = bench_mpc(|_| {});
     for i in 0..40 {
-        mpc.reset();
-        let obs = situation(1, i);
-        let r = mpc.solve(&obs, false);
-        let next = next_period(&obs, r.robot_inputs[0], dt);
         let before = mpc.contact_restarts;
-        let r1 = mpc.solve(&next, true);
+        let (_, r1) = cold_then_warm(&mut mpc, i);
         let after = mpc.contact_restarts;
         // at most the two sidesteps, never the straight guess
         assert!(
@@ -180,11 +185,30 @@ fn sidesteps_run_after_a_cold_solve_and_are_kept() {
             "situation {i}: {before:?} -> {after:?}"
         );
         if after.1 > before.1 {
-            assert!(r1.warm);
             assert!(r1.soft_violation.is_finite());
         }
     }
     let (tried, kept) = mpc.contact_restarts;
     assert!(tried > 0, "no sidestep tried");
     assert!(kept > 0, "no sidestep kept in {tried} tries");
+}
+
+/// By default a plan that touches a human from its first step does not
+/// restart; with `solver.contact_restart_touching` it does. Over the bench's
+/// warm solves right after a cold one (dense situations, many plans
+/// touching from the first step) the option tries more guesses.
+#[test]
+fn restarts_where_the_first_step_touches_only_with_the_option() {
+    let tried = |touching: bool| {
+        let mut mpc = bench_mpc(|s| s.contact_restart_touching = touching);
+        for i in 0..20 {
+            cold_then_warm(&mut mpc, i);
+        }
+        mpc.contact_restarts.0
+    };
+    let (default, touching) = (tried(false), tried(true));
+    assert!(
+        touching > default,
+        "guesses tried: {touching} with the option, {default} without"
+    );
 }

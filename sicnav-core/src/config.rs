@@ -292,9 +292,15 @@ pub struct SolverSettings {
     /// Not right after a solution from the cold guess (a cold start or a
     /// kept cold piece), which would find nearly the same one. 0: off.
     /// Only where the plan's first step is clear (its slack at most this
-    /// value): a plan already touching there cannot be steered out of it
-    /// within the step, and a restart costs iterations.
+    /// value), unless [`Self::contact_restart_touching`]: a plan already
+    /// touching there cannot be steered out of it within the step, and a
+    /// restart costs iterations.
     pub contact_restart_slack: f64,
+    /// Also restart where the plan's first step already touches (default
+    /// false). Fewer contacts in the corridor and the doorway (models/README,
+    /// "The sidestep guesses"), at a cost in iterations, most of it in dense
+    /// scenes where every plan touches from the first step.
+    pub contact_restart_touching: bool,
     /// The guesses of [`Self::contact_restart_slack`], tried in this order,
     /// each kept where it converges to an exact bilevel solution with an
     /// objective below [`Self::cold_restart_gain`] times the best so far;
@@ -345,6 +351,7 @@ impl Default for SolverSettings {
             cold_restart_gain: 0.5,
             barrier_tol_factor: 1e4,
             contact_restart_slack: 1e-3,
+            contact_restart_touching: false,
             contact_restart_guesses: vec![
                 Manoeuvre::Straight,
                 Manoeuvre::Sidestep {

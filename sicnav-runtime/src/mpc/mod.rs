@@ -1409,7 +1409,8 @@ impl Mpc {
             && status == Status::Converged
             && contact_slack > 0.0
             && self.human_slack() > contact_slack
-            && self.human_slack_steps(0..1) <= contact_slack
+            && (self.cfg.solver.contact_restart_touching
+                || self.human_slack_steps(0..1) <= contact_slack)
         {
             // each guess a piece's iterations, also without case rounds
             // (CVMM): a guess that does not converge within them is dropped
