@@ -285,12 +285,13 @@ pub struct SolverSettings {
     pub barrier_tol_factor: f64,
     /// A converged warm-started solve whose plan still uses a robot-human
     /// clearance slack above this value (m^2, squared-distance rows) also
-    /// tries the cold guess (straight ahead), kept where it converges with
-    /// an objective below [`Self::cold_restart_gain`] times the warm one's:
+    /// tries other initial guesses, one kept where it converges with an
+    /// objective below [`Self::cold_restart_gain`] times the best so far's:
     /// the warm iterate carries the last plan's local solution, from which a
     /// contact can be the cheapest way on while another solution avoids it.
-    /// Not right after a solution from the cold guess (a cold start or a
-    /// kept cold piece), which would find nearly the same one. 0: off.
+    /// The guesses are [`Self::contact_restart_guesses`] (straight ahead
+    /// not right after a solution from the cold guess, a cold start or a
+    /// kept cold piece, which would find nearly the same one). 0: off.
     /// Only where the plan's first step is clear (its slack at most this
     /// value), unless [`Self::contact_restart_touching`]: a plan already
     /// touching there cannot be steered out of it within the step, and a
