@@ -24,6 +24,20 @@ fn corridor_ok(args: &[&str], out: &std::path::Path) -> std::process::Output {
     st
 }
 
+/// Runs `sicnav corridor --quick --no-progress ARGS --out <a scratch folder>`
+/// and asserts it was refused with exit code 2; returns its stderr.
+fn corridor_refused(args: &[&str]) -> String {
+    let st = sicnav()
+        .args(["corridor", "--quick", "--no-progress"])
+        .args(args)
+        .arg("--out")
+        .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad"))
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2), "{args:?}");
+    String::from_utf8_lossy(&st.stderr).into_owned()
+}
+
 #[test]
 fn quick_run_writes_all_outputs() {
     let out = std::env::temp_dir().join(format!("sicnav_corridor_cli_{}", std::process::id()));
@@ -77,34 +91,9 @@ fn quick_run_writes_all_outputs() {
 #[test]
 fn bad_methods_fail_with_a_message() {
     for (m, needle) in [("nosuch", "unknown method"), ("", "unknown method")] {
-        let st = sicnav()
-            .args([
-                "corridor",
-                "--quick",
-                "--no-progress",
-                "--methods",
-                m,
-                "--out",
-            ])
-            .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad"))
-            .output()
-            .unwrap();
-        assert_eq!(st.status.code(), Some(2));
-        assert!(String::from_utf8_lossy(&st.stderr).contains(needle), "{m}");
+        assert!(corridor_refused(&["--methods", m]).contains(needle), "{m}");
     }
-    let st = sicnav()
-        .args([
-            "corridor",
-            "--quick",
-            "--no-progress",
-            "--noise",
-            "-1",
-            "--out",
-        ])
-        .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad"))
-        .output()
-        .unwrap();
-    assert_eq!(st.status.code(), Some(2));
+    corridor_refused(&["--noise", "-1"]);
 }
 
 /// `--observation tracker`: the humans reach the planner through simulated
@@ -181,20 +170,7 @@ fn tracker_observation_runs_with_finite_metrics() {
     assert!(out.join("trajectory_orca_corridor_0.png").exists());
     let _ = std::fs::remove_dir_all(&out);
     // An unknown mode fails cleanly.
-    let st = sicnav()
-        .args([
-            "corridor",
-            "--quick",
-            "--no-progress",
-            "--observation",
-            "oracle",
-            "--out",
-        ])
-        .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad"))
-        .output()
-        .unwrap();
-    assert_eq!(st.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&st.stderr).contains("unknown observation"));
+    assert!(corridor_refused(&["--observation", "oracle"]).contains("unknown observation"));
 }
 
 /// `--solid-walls` runs and reports the audit's wall columns.
@@ -277,20 +253,9 @@ fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
     };
     assert_eq!(run("a"), run("b"));
     for bad in ["0", "-0.1", "never"] {
-        let st = sicnav()
-            .args([
-                "corridor",
-                "--quick",
-                "--methods",
-                "dwa",
-                &format!("--deadline={bad}"),
-                "--no-progress",
-            ])
-            .output()
-            .unwrap();
-        assert_eq!(st.status.code(), Some(2), "{bad}");
+        let deadline = format!("--deadline={bad}");
         assert!(
-            String::from_utf8_lossy(&st.stderr).contains("--deadline"),
+            corridor_refused(&["--methods", "dwa", &deadline]).contains("--deadline"),
             "{bad}"
         );
     }
@@ -324,20 +289,7 @@ fn a_generated_model_is_a_method() {
     assert_eq!(rows.len(), 1, "{csv}");
     assert!(rows[0].starts_with("sicnav_h1_k8,0,"), "{}", rows[0]);
     let _ = std::fs::remove_dir_all(&out);
-    let st = sicnav()
-        .args([
-            "corridor",
-            "--quick",
-            "--no-progress",
-            "--methods",
-            "sicnav_h9_k8",
-            "--out",
-        ])
-        .arg(std::env::temp_dir().join("sicnav_corridor_cli_bad_model"))
-        .output()
-        .unwrap();
-    assert_eq!(st.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&st.stderr);
+    let err = corridor_refused(&["--methods", "sicnav_h9_k8"]);
     assert!(err.contains("unknown method `sicnav_h9_k8`"), "{err}");
     assert!(
         err.contains("sicnav_h2_k8") && err.contains("cvmm_k8"),
