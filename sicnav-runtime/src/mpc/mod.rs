@@ -46,13 +46,12 @@ const REGION_TIE: f64 = 1e-6;
 /// Where the robot inputs of a rollout come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum InputSource {
-    /// Straight ahead at the current speed.
-    Straight,
     /// The previous solution shifted by one step.
     Shifted,
     /// The current iterate.
     Current,
-    /// A fixed manoeuvre from the initial state.
+    /// A fixed manoeuvre from the initial state ([`Manoeuvre::Straight`]:
+    /// the cold guess, with [`Mpc::set_cold_guess`]'s inputs where given).
     Manoeuvre(Manoeuvre),
 }
 
@@ -754,7 +753,7 @@ impl Mpc {
         let src = if warm && self.prev.is_some() {
             InputSource::Shifted
         } else {
-            InputSource::Straight
+            InputSource::Manoeuvre(Manoeuvre::Straight)
         };
         self.robot_rollout(x0, src);
     }
@@ -1379,7 +1378,7 @@ impl Mpc {
                     let mut cold = set.clone();
                     cold.max_iter = left.min(piece_iter);
                     cold.deadline = budget.map(|_| rest);
-                    let (sb, ib) = self.cold_guess_piece(status, &info, &cold);
+                    let (sb, ib) = self.guess_piece(status, &info, &cold, Manoeuvre::Straight);
                     total = ib.after(&total);
                     let keep_cold = sb == Status::Converged
                         && (sa != Status::Converged
@@ -1474,10 +1473,7 @@ impl Mpc {
             let mut cold = self.settings.clone();
             cold.max_iter = max_iter;
             cold.deadline = budget.map(|_| rest);
-            self.save(status, &best);
-            self.y.fill(0.0);
-            let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-            let (sc, ic) = self.piece(&x0, InputSource::Manoeuvre(g), CaseUpdate::Start, &cold);
+            let (sc, ic) = self.guess_piece(status, &best, &cold, g);
             total = ic.after(&total);
             let exact = sc == Status::Converged
                 && (self.case_rounds() == 0 || {
@@ -1509,13 +1505,20 @@ impl Mpc {
     }
 
     /// Keeps the current iterate (see [`Self::restore`]) and solves a piece
-    /// from the cold guess: the robot straight ahead from the initial state,
-    /// multipliers zero, cases frozen afresh.
-    fn cold_guess_piece(&mut self, status: Status, info: &Info, set: &Settings) -> (Status, Info) {
+    /// from the guess `g` (the robot's motion from the initial state; the
+    /// cold guess: [`Manoeuvre::Straight`]), multipliers zero, cases frozen
+    /// afresh.
+    fn guess_piece(
+        &mut self,
+        status: Status,
+        info: &Info,
+        set: &Settings,
+        g: Manoeuvre,
+    ) -> (Status, Info) {
         self.save(status, info);
         self.y.fill(0.0);
         let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-        self.piece(&x0, InputSource::Straight, CaseUpdate::Start, set)
+        self.piece(&x0, InputSource::Manoeuvre(g), CaseUpdate::Start, set)
     }
 
     /// One more piece from `src` (the robot plan rolled out from `x0`, the
