@@ -36,6 +36,7 @@ use sicnav_core::layout::{Layout, CASE_FLAGS, NH, NU, NX_ROBOT, STAGE_PARAMS};
 use sicnav_core::model::{pref_velocity, robot_step, sided_dist_sq_point_segment, step_midpoints};
 use sicnav_core::orca::{
     agent_case, agent_case_margins, agent_line_in_case, case_region_rows, segment_line, AgentCase,
+    AgentPair,
 };
 use sicnav_core::problem::{EQ, INEQ};
 use sicnav_core::real::v2;
@@ -301,7 +302,8 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
     // their boundary.
     let mut region: Vec<(S, String)> = Vec::new();
     let mut line_k = |k: usize, op: [S; 2], ov: [S; 2], orad: S, on: S, name: &str| {
-        let live = agent_case(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
+        let pair = AgentPair::new(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
+        let live = agent_case(&pair);
         let f = c.len + CASE_FLAGS * k;
         let frozen = freeze * p[f];
         let case = AgentCase {
@@ -309,7 +311,7 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
             on_circle: S::if_else(frozen, p[f + 2], live.on_circle),
             is_left: S::if_else(frozen, p[f + 3], live.is_left),
         };
-        let m = agent_case_margins(pos, vel, rj, op, ov, orad, p[c.inv_tau]);
+        let m = agent_case_margins(&pair);
         let rows = case_region_rows(on * frozen, [p[f + 1], p[f + 2], p[f + 3]], m);
         for (r, test) in rows
             .into_iter()
@@ -317,18 +319,7 @@ pub fn human_block<S: Real>(l: &Layout, dt: f64, x: &[S], p: &[S]) -> Rows<S> {
         {
             region.push((r, format!("{name} case region ({test})")));
         }
-        let line = agent_line_in_case(
-            pos,
-            vel,
-            rj,
-            op,
-            ov,
-            orad,
-            p[c.inv_tau],
-            inv_dt,
-            p[c.responsibility],
-            &case,
-        );
+        let line = agent_line_in_case(&pair, inv_dt, p[c.responsibility], &case);
         agent(line, on, name.to_string())
     };
     aff.push(line_k(

@@ -133,49 +133,71 @@ fn normalize_or<S: Real>(a: [S; 2], fallback: [S; 2]) -> [S; 2] {
     v2::select(ok, v2::scale(inv, a), fallback)
 }
 
-/// RVO2 `Agent::computeNewVelocity`, agent part, for agent `me` (position
-/// `pos`, velocity `vel`, `radius`) against one other agent: cut-off circle,
-/// left leg, right leg, or the collision branch with `inv_time_step` when
-/// the discs already overlap. `responsibility` is `0.5` in RVO2
-/// (`point = vel + responsibility * u`).
+/// Agent `A` (at `pos` with `vel` and `radius`) and the other agent `B` as
+/// RVO2's agent branch sees them, with the time horizon (`1 / tau`): the
+/// arguments of every agent test and line below.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AgentPair<S> {
+    /// Position of `A` (m).
+    pub pos: [S; 2],
+    /// Velocity of `A` (m/s).
+    pub vel: [S; 2],
+    /// Radius of `A` (m).
+    pub radius: S,
+    /// Position of `B` (m).
+    pub other_pos: [S; 2],
+    /// Velocity of `B` (m/s).
+    pub other_vel: [S; 2],
+    /// Radius of `B` (m).
+    pub other_radius: S,
+    /// `1 / tau` (1/s).
+    pub inv_time_horizon: S,
+}
+
+impl<S: Real> AgentPair<S> {
+    /// The pair from its fields, in their order.
+    pub fn new(
+        pos: [S; 2],
+        vel: [S; 2],
+        radius: S,
+        other_pos: [S; 2],
+        other_vel: [S; 2],
+        other_radius: S,
+        inv_time_horizon: S,
+    ) -> Self {
+        AgentPair {
+            pos,
+            vel,
+            radius,
+            other_pos,
+            other_vel,
+            other_radius,
+            inv_time_horizon,
+        }
+    }
+
+    /// The relative quantities every agent test and line is built from:
+    /// `(p = p_B - p_A, v_rel = v_A - v_B, R = r_A + r_B, w = v_rel - p / tau)`.
+    fn relative(&self) -> ([S; 2], [S; 2], S, [S; 2]) {
+        let rel_pos = v2::sub(self.other_pos, self.pos);
+        let rel_vel = v2::sub(self.vel, self.other_vel);
+        let comb = self.radius + self.other_radius;
+        let w = v2::sub(rel_vel, v2::scale(self.inv_time_horizon, rel_pos));
+        (rel_pos, rel_vel, comb, w)
+    }
+}
+
+/// RVO2 `Agent::computeNewVelocity`, agent part, for agent `A` of `pair`
+/// against the other one: cut-off circle, left leg, right leg, or the
+/// collision branch with `inv_time_step` when the discs already overlap.
+/// `responsibility` is `0.5` in RVO2 (`point = vel + responsibility * u`).
 ///
 /// Degenerate collision input where RVO2 divides by zero (`v_rel = p / dt`
 /// exactly, e.g. two coincident agents with the same velocity) yields a finite
-/// line pushing `me` away from the other agent along `-p` (or along `-x` when
+/// line pushing `A` away from the other agent along `-p` (or along `-x` when
 /// `p = 0`).
-#[allow(clippy::too_many_arguments)]
-pub fn agent_line<S: Real>(
-    pos: [S; 2],
-    vel: [S; 2],
-    radius: S,
-    other_pos: [S; 2],
-    other_vel: [S; 2],
-    other_radius: S,
-    inv_time_horizon: S,
-    inv_time_step: S,
-    responsibility: S,
-) -> Line<S> {
-    let case = agent_case(
-        pos,
-        vel,
-        radius,
-        other_pos,
-        other_vel,
-        other_radius,
-        inv_time_horizon,
-    );
-    agent_line_in_case(
-        pos,
-        vel,
-        radius,
-        other_pos,
-        other_vel,
-        other_radius,
-        inv_time_horizon,
-        inv_time_step,
-        responsibility,
-        &case,
-    )
+pub fn agent_line<S: Real>(pair: &AgentPair<S>, inv_time_step: S, responsibility: S) -> Line<S> {
+    agent_line_in_case(pair, inv_time_step, responsibility, &agent_case(pair))
 }
 
 /// Which branch of [`agent_line`] applies: each flag is `1` or `0` (a
@@ -206,44 +228,10 @@ impl AgentCase<f64> {
     }
 }
 
-/// The relative quantities every agent test and line is built from:
-/// `(p = p_B - p_A, v_rel = v_A - v_B, R = r_A + r_B, w = v_rel - p / tau)`.
-fn relative<S: Real>(
-    pos: [S; 2],
-    vel: [S; 2],
-    radius: S,
-    other_pos: [S; 2],
-    other_vel: [S; 2],
-    other_radius: S,
-    inv_time_horizon: S,
-) -> ([S; 2], [S; 2], S, [S; 2]) {
-    let rel_pos = v2::sub(other_pos, pos);
-    let rel_vel = v2::sub(vel, other_vel);
-    let comb = radius + other_radius;
-    let w = v2::sub(rel_vel, v2::scale(inv_time_horizon, rel_pos));
-    (rel_pos, rel_vel, comb, w)
-}
-
-/// The branch of [`agent_line`] at these arguments (RVO2's tests).
-pub fn agent_case<S: Real>(
-    pos: [S; 2],
-    vel: [S; 2],
-    radius: S,
-    other_pos: [S; 2],
-    other_vel: [S; 2],
-    other_radius: S,
-    inv_time_horizon: S,
-) -> AgentCase<S> {
+/// The branch of [`agent_line`] for `pair` (RVO2's tests).
+pub fn agent_case<S: Real>(pair: &AgentPair<S>) -> AgentCase<S> {
     let zero = S::cst(0.0);
-    let (rel_pos, _, comb, w) = relative(
-        pos,
-        vel,
-        radius,
-        other_pos,
-        other_vel,
-        other_radius,
-        inv_time_horizon,
-    );
+    let (rel_pos, _, comb, w) = pair.relative();
     let dist_sq = v2::norm_sq(rel_pos);
     let comb_sq = comb * comb;
     let dot1 = v2::dot(w, rel_pos);
@@ -261,24 +249,8 @@ pub fn agent_case<S: Real>(
 /// and `is_left` hold (`w . p < -R |w|` is RVO2's `w . p < 0` and
 /// `(w . p)^2 > R^2 |w|^2` in one smooth function). The predictor keeps a
 /// frozen case's margins on their side as constraints.
-pub fn agent_case_margins<S: Real>(
-    pos: [S; 2],
-    vel: [S; 2],
-    radius: S,
-    other_pos: [S; 2],
-    other_vel: [S; 2],
-    other_radius: S,
-    inv_time_horizon: S,
-) -> [S; 3] {
-    let (rel_pos, _, comb, w) = relative(
-        pos,
-        vel,
-        radius,
-        other_pos,
-        other_vel,
-        other_radius,
-        inv_time_horizon,
-    );
+pub fn agent_case_margins<S: Real>(pair: &AgentPair<S>) -> [S; 3] {
+    let (rel_pos, _, comb, w) = pair.relative();
     [
         v2::norm_sq(rel_pos) - comb * comb,
         -(v2::dot(w, rel_pos) + comb * norm(w)),
@@ -320,32 +292,17 @@ pub fn case_region_slack(case: &AgentCase<f64>, m: [f64; 3]) -> f64 {
 }
 
 /// [`agent_line`] in a given branch: the formulas of `case`, whether or not
-/// the arguments lie in that branch's region (every branch is finite
-/// everywhere). With `case = agent_case(..)` it is [`agent_line`]; the
-/// predictor freezes the case during a solve so that its constraints are
-/// smooth.
-#[allow(clippy::too_many_arguments)]
+/// `pair` lies in that branch's region (every branch is finite everywhere).
+/// With `case = agent_case(pair)` it is [`agent_line`]; the predictor freezes
+/// the case during a solve so that its constraints are smooth.
 pub fn agent_line_in_case<S: Real>(
-    pos: [S; 2],
-    vel: [S; 2],
-    radius: S,
-    other_pos: [S; 2],
-    other_vel: [S; 2],
-    other_radius: S,
-    inv_time_horizon: S,
+    pair: &AgentPair<S>,
     inv_time_step: S,
     responsibility: S,
     case: &AgentCase<S>,
 ) -> Line<S> {
-    let (rel_pos, rel_vel, comb, w) = relative(
-        pos,
-        vel,
-        radius,
-        other_pos,
-        other_vel,
-        other_radius,
-        inv_time_horizon,
-    );
+    let (rel_pos, rel_vel, comb, w) = pair.relative();
+    let (vel, inv_time_horizon) = (pair.vel, pair.inv_time_horizon);
     let dist_sq = v2::norm_sq(rel_pos);
     let comb_sq = comb * comb;
 
@@ -673,8 +630,8 @@ mod tests {
         assert!(case_region_slack(&case(1.0, 1.0, 0.0), [0.0, 1.0, 0.0]) < 0.0);
         // agrees in sign with the case of the state wherever it is clear
         let (p, v, r, q, w) = ([0.0, 0.0], [1.0, 0.0], 0.3, [3.0, 0.2], [-1.0, 0.0]);
-        let m = agent_case_margins(p, v, r, q, w, r, 0.5);
-        let c = agent_case(p, v, r, q, w, r, 0.5);
+        let m = agent_case_margins(&AgentPair::new(p, v, r, q, w, r, 0.5));
+        let c = agent_case(&AgentPair::new(p, v, r, q, w, r, 0.5));
         assert!(case_region_slack(&c, m) > 0.0);
     }
 
@@ -717,7 +674,7 @@ mod tests {
     /// excludes its interior (samples on a grid of relative velocities).
     fn check_agent_separates(pos: [f64; 2], vel: [f64; 2], op: [f64; 2], ov: [f64; 2], r: f64) {
         let tau = 2.0;
-        let l = agent_line(pos, vel, r, op, ov, r, 1.0 / tau, 4.0, 1.0);
+        let l = agent_line(&AgentPair::new(pos, vel, r, op, ov, r, 1.0 / tau), 4.0, 1.0);
         unit(&l);
         let p = v2::sub(op, pos);
         for i in -40..=40 {
@@ -748,13 +705,15 @@ mod tests {
     fn agent_cutoff_circle() {
         // Other agent 3 m ahead, slow approach: w points back from the cut-off disc.
         let l = agent_line(
-            [0.0, 0.0],
-            [0.1, 0.0],
-            0.3,
-            [3.0, 0.0],
-            [0.0, 0.0],
-            0.3,
-            0.5,
+            &AgentPair::new(
+                [0.0, 0.0],
+                [0.1, 0.0],
+                0.3,
+                [3.0, 0.0],
+                [0.0, 0.0],
+                0.3,
+                0.5,
+            ),
             4.0,
             0.5,
         );
@@ -771,13 +730,7 @@ mod tests {
         for (vy, left) in [(0.2, true), (-0.2, false)] {
             let vel = [2.0, vy];
             let l = agent_line(
-                [0.0, 0.0],
-                vel,
-                0.3,
-                [3.0, 0.0],
-                [0.0, 0.0],
-                0.3,
-                0.5,
+                &AgentPair::new([0.0, 0.0], vel, 0.3, [3.0, 0.0], [0.0, 0.0], 0.3, 0.5),
                 4.0,
                 0.5,
             );
@@ -800,13 +753,15 @@ mod tests {
     fn agent_collision_branch() {
         // Overlapping agents (0.4 m apart, radii 0.3): cut-off circle of the time step.
         let l = agent_line(
-            [0.0, 0.0],
-            [0.0, 0.0],
-            0.3,
-            [0.4, 0.0],
-            [0.0, 0.0],
-            0.3,
-            0.5,
+            &AgentPair::new(
+                [0.0, 0.0],
+                [0.0, 0.0],
+                0.3,
+                [0.4, 0.0],
+                [0.0, 0.0],
+                0.3,
+                0.5,
+            ),
             4.0,
             0.5,
         );
@@ -815,13 +770,15 @@ mod tests {
         assert_vec(l.point, [-0.4, 0.0], 1e-12);
         // Coincident agents with equal velocities: finite, pushes along -x.
         let l = agent_line(
-            [1.0, 1.0],
-            [0.5, 0.0],
-            0.3,
-            [1.0, 1.0],
-            [0.5, 0.0],
-            0.3,
-            0.5,
+            &AgentPair::new(
+                [1.0, 1.0],
+                [0.5, 0.0],
+                0.3,
+                [1.0, 1.0],
+                [0.5, 0.0],
+                0.3,
+                0.5,
+            ),
             4.0,
             0.5,
         );
@@ -1044,7 +1001,11 @@ mod tests {
                         assert!(act == 0.0 || act == 1.0);
                         unit(&l);
                     }
-                    let l = agent_line(pos, vel, 0.3, [0.0, 1.0], [0.2, 0.0], 0.3, 0.5, 4.0, 0.5);
+                    let l = agent_line(
+                        &AgentPair::new(pos, vel, 0.3, [0.0, 1.0], [0.2, 0.0], 0.3, 0.5),
+                        4.0,
+                        0.5,
+                    );
                     unit(&l);
                 }
             }

@@ -12,7 +12,7 @@
 use crate::lp;
 use crate::obstacles::{Neighbor, ObstacleSet};
 use serde::{Deserialize, Serialize};
-use sicnav_core::orca::{agent_line, edge_line, segment_line, Line};
+use sicnav_core::orca::{agent_line, edge_line, segment_line, AgentPair, Line};
 use sicnav_core::real::v2;
 
 /// RVO2's `KdTree::MAX_LEAF_SIZE`.
@@ -315,7 +315,10 @@ impl Crowd {
         for &(_, j) in &agent_nb {
             let o = &self.agents[j];
             lines.push(agent_line(
-                a.position, a.velocity, a.radius, o.position, o.velocity, o.radius, inv_th, inv_ts,
+                &AgentPair::new(
+                    a.position, a.velocity, a.radius, o.position, o.velocity, o.radius, inv_th,
+                ),
+                inv_ts,
                 0.5,
             ));
         }

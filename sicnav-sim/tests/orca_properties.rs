@@ -3,7 +3,7 @@
 //! of the agent line (it touches the truncated velocity obstacle and keeps it
 //! on its forbidden side).
 use proptest::prelude::*;
-use sicnav_core::orca::{agent_line, segment_line, Line};
+use sicnav_core::orca::{agent_line, segment_line, AgentPair, Line};
 use sicnav_core::real::v2;
 
 fn finite(l: &Line<f64>) -> bool {
@@ -36,7 +36,7 @@ proptest! {
         r in 0.1..0.5f64, ro in 0.1..0.5f64, same in proptest::bool::ANY,
     ) {
         let other = if same { [px, py] } else { [ox, oy] };
-        let l = agent_line([px, py], [vx, vy], r, other, [wx, wy], ro, 0.5, 4.0, 0.5);
+        let l = agent_line(&AgentPair::new([px, py], [vx, vy], r, other, [wx, wy], ro, 0.5), 4.0, 0.5);
         prop_assert!(finite(&l));
         prop_assert!((v2::norm_sq(l.direction) - 1.0).abs() < 1e-9);
     }
@@ -50,7 +50,7 @@ proptest! {
         let r = 0.3;
         prop_assume!(ox * ox + oy * oy > (2.0 * r + 0.01f64).powi(2));
         let tau = 2.0;
-        let l = agent_line([0.0, 0.0], [vx, vy], r, [ox, oy], [wx, wy], r, 1.0 / tau, 4.0, 1.0);
+        let l = agent_line(&AgentPair::new([0.0, 0.0], [vx, vy], r, [ox, oy], [wx, wy], r, 1.0 / tau), 4.0, 1.0);
         // A point of the VO: inside the disc of centre p/t, radius R/t, t in (0, tau].
         let p = [ox, oy];
         let c = v2::scale(1.0 / t, p);

@@ -21,7 +21,7 @@ use sicnav_core::model::{
     step_midpoints,
 };
 use sicnav_core::nav::{HumanObs, Observation, Segment};
-use sicnav_core::orca::{agent_case, agent_case_margins, case_region_slack};
+use sicnav_core::orca::{agent_case, agent_case_margins, case_region_slack, AgentPair};
 use sicnav_core::problem::NlpDescriptor;
 use sicnav_core::real::v2;
 use std::time::Duration;
@@ -1154,11 +1154,11 @@ impl Mpc {
                 let cases: Vec<_> = std::iter::once(self.robot_agent(&self.x, t))
                     .chain(l.others(j).map(|k| self.human_agent(&self.x, t, k)))
                     .map(|(op, ov, orad)| {
-                        let case = agent_case(hp, hv, rj, op, ov, orad, inv_tau);
+                        let pair = AgentPair::new(hp, hv, rj, op, ov, orad, inv_tau);
+                        let case = agent_case(&pair);
                         // only step 0's lines are checked (below)
                         let region = if t == 0 {
-                            let m = agent_case_margins(hp, hv, rj, op, ov, orad, inv_tau);
-                            case_region_slack(&case, m)
+                            case_region_slack(&case, agent_case_margins(&pair))
                         } else {
                             f64::INFINITY
                         };

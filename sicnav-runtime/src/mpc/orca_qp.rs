@@ -14,7 +14,7 @@
 //! the generated NLP) verifies that solver predictions are the ORCA optimum.
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use sicnav_core::orca::{agent_line, segment_line};
+use sicnav_core::orca::{agent_line, segment_line, AgentPair};
 
 /// One affine lower-level constraint `a . v + a_xi xi + c >= 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,13 +91,7 @@ pub fn affine_constraints(sc: &OrcaScene) -> Vec<Affine> {
     // the half-plane against another agent, relaxed by xi
     let agent = |op: [f64; 2], ov: [f64; 2], or: f64| {
         let l = agent_line(
-            sc.pos,
-            sc.vel,
-            sc.radius,
-            op,
-            ov,
-            or,
-            sc.inv_tau,
+            &AgentPair::new(sc.pos, sc.vel, sc.radius, op, ov, or, sc.inv_tau),
             sc.inv_dt,
             sc.responsibility,
         );
