@@ -173,6 +173,52 @@ fn tracker_observation_runs_with_finite_metrics() {
     assert!(corridor_refused(&["--observation", "oracle"]).contains("unknown observation"));
 }
 
+/// `additive:<parts>` modes and `ekf` run beside the full one, each its own
+/// rows, named canonically; an unknown part is refused.
+#[test]
+fn noise_on_some_parts_is_an_observation_mode() {
+    let out = std::env::temp_dir().join(format!("sicnav_corridor_parts_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    corridor_ok(
+        &[
+            "--quick",
+            "--observation",
+            "additive,additive:walls+robot,additive:human-velocities,ekf",
+            "--methods",
+            "orca",
+            "--scenarios",
+            "2",
+            "--noise",
+            "0.1",
+            "--traced",
+            "1",
+        ],
+        &out,
+    );
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "observation").unwrap();
+    let modes: Vec<String> = lines
+        .map(|l| l.split(',').nth(col).unwrap().to_string())
+        .collect();
+    assert_eq!(
+        modes,
+        [
+            "additive",
+            "additive:robot+walls",
+            "additive:human-velocities",
+            "ekf"
+        ]
+    );
+    assert!(out
+        .join("trajectory_orca_additive-robot-walls_corridor_0.png")
+        .exists());
+    let _ = std::fs::remove_dir_all(&out);
+    let err = corridor_refused(&["--observation", "additive:humans"]);
+    assert!(err.contains("unknown noise target `humans`"), "{err}");
+}
+
 /// `--solid-walls` runs and reports the audit's wall columns.
 #[test]
 fn solid_walls_flag_runs() {

@@ -6,7 +6,9 @@ use crate::metrics::{Aggregate, EpisodeMetrics};
 use crate::planners::PlannerFactory;
 use crate::plot;
 use crate::scenario::{Scenario, ScenarioKind};
-use crate::world::{run_episode_observed, HumanObserver, Trace, WorldConfig};
+use crate::world::{
+    run_episode_with, HumanObserver, NoiseTargets, Observers, RobotObserver, Trace, WorldConfig,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -29,23 +31,51 @@ pub struct Method {
 pub type ObserverFactory =
     std::sync::Arc<dyn Fn(u64) -> Result<Box<dyn HumanObserver>, String> + Send + Sync>;
 
-/// How the planner observes the humans in a run.
+/// A factory of the robot observer of one episode, given the run's noise std
+/// and that episode's seed.
+pub type RobotObserverFactory =
+    std::sync::Arc<dyn Fn(f64, u64) -> Result<Box<dyn RobotObserver>, String> + Send + Sync>;
+
+/// How the planner observes the humans (and the robot) in a run.
 #[derive(Clone)]
 pub struct ObservationMode {
-    /// Name (the `observation` column): `additive` or the observer's.
+    /// Name (the `observation` column): `additive`, `additive:<targets>`
+    /// ([`Self::additive_on`]) or the observer's.
     pub name: String,
     /// `None`: the truth plus the additive noise; otherwise a fresh
     /// observer per episode (the additive noise then applies to the robot
     /// state and the walls only).
     pub observer: Option<ObserverFactory>,
+    /// What the additive noise applies to (with an observer, only its
+    /// robot and walls parts matter).
+    pub targets: NoiseTargets,
+    /// `None`: the robot state is the truth plus the additive noise;
+    /// otherwise a fresh estimator per episode fed with noisy measurements
+    /// ([`RobotObserver`]).
+    pub robot: Option<RobotObserverFactory>,
 }
 
 impl ObservationMode {
-    /// The default: the humans' truth plus additive Gaussian noise.
+    /// The default: the humans' truth plus additive Gaussian noise on
+    /// everything.
     pub fn additive() -> Self {
+        Self::additive_on(NoiseTargets::ALL)
+    }
+
+    /// The truth plus additive noise on `targets` only, named
+    /// `additive:<targets>` (`additive` for all of them): a sweep over such
+    /// modes shows which part's noise a method suffers from.
+    pub fn additive_on(targets: NoiseTargets) -> Self {
+        let name = if targets == NoiseTargets::ALL {
+            crate::metrics::additive()
+        } else {
+            format!("{}:{}", crate::metrics::additive(), targets.label())
+        };
         ObservationMode {
-            name: crate::metrics::additive(),
+            name,
             observer: None,
+            targets,
+            robot: None,
         }
     }
 }
@@ -150,6 +180,11 @@ pub fn run_bench_observed(
         if let Some(f) = &o.observer {
             f(0).map_err(|e| format!("observation `{}`: {e}", o.name))?;
         }
+        if let Some(f) = &o.robot {
+            for &noise in &cfg.noise {
+                f(noise, 0).map_err(|e| format!("observation `{}`: {e}", o.name))?;
+            }
+        }
     }
     let scenarios: Vec<Scenario> = (0..cfg.scenarios)
         .map(|i| cfg.kind.generate(cfg.seed, i))
@@ -175,6 +210,13 @@ pub fn run_bench_observed(
     } else {
         ProgressBar::hidden()
     };
+    let worlds: Vec<WorldConfig> = modes
+        .iter()
+        .map(|o| WorldConfig {
+            noise_targets: o.targets,
+            ..cfg.world.clone()
+        })
+        .collect();
     let t0 = Instant::now();
     let results: Vec<Result<(EpisodeMetrics, Option<Trace>), String>> = jobs
         .par_iter()
@@ -190,15 +232,26 @@ pub fn run_bench_observed(
                 ),
                 None => None,
             };
-            let (mut metrics, tr) = run_episode_observed(
-                &scenarios[s],
-                planner.as_mut(),
-                &cfg.world,
-                cfg.noise[n],
-                seed,
-                observer
+            let mut robot = match &modes[o].robot {
+                Some(f) => Some(
+                    f(cfg.noise[n], observer_seed(seed))
+                        .map_err(|e| format!("observation `{}`: {e}", modes[o].name))?,
+                ),
+                None => None,
+            };
+            let observers = Observers {
+                humans: observer
                     .as_mut()
                     .map(|b| b.as_mut() as &mut dyn HumanObserver),
+                robot: robot.as_mut().map(|b| b.as_mut() as &mut dyn RobotObserver),
+            };
+            let (mut metrics, tr) = run_episode_with(
+                &scenarios[s],
+                planner.as_mut(),
+                &worlds[o],
+                cfg.noise[n],
+                seed,
+                observers,
                 trace,
             );
             metrics.method = methods[m].name.clone();
@@ -406,7 +459,8 @@ pub fn write_outputs(
         let mode = if t.metrics.observation == "additive" {
             String::new()
         } else {
-            format!("_{}", t.metrics.observation)
+            // `additive:human-positions+walls` -> `_additive-human-positions-walls`
+            format!("_{}", t.metrics.observation.replace([':', '+'], "-"))
         };
         let p = dir.join(format!(
             "trajectory_{}{}_{}_{}.png",

@@ -5,7 +5,7 @@
 //! 1. the planner gets an [`Observation`] of the true state, with zero-mean
 //!    Gaussian noise of std `noise_std` on the robot position and speed, the
 //!    human positions and velocities and the wall endpoints (never on the
-//!    truth);
+//!    truth; [`WorldConfig::noise_targets`] can restrict it to some of these);
 //! 2. its command is clipped to the robot limits of the MPC model
 //!    ([`sicnav_core::config::Robot`]: speed, angular rate, acceleration,
 //!    deceleration, angular acceleration);
@@ -71,6 +71,92 @@ pub struct WorldConfig {
     /// can drive through them).
     #[serde(default)]
     pub solid_walls: bool,
+    /// What the additive observation noise applies to (default: all of it).
+    #[serde(default)]
+    pub noise_targets: NoiseTargets,
+}
+
+/// The parts of the observation that get the additive noise of `noise_std`.
+/// Every draw is made whatever the targets, so a part gets the same noise
+/// alone as with the others: a run restricted to some parts differs from
+/// the full one in nothing else.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NoiseTargets {
+    /// The robot's position and speed.
+    pub robot: bool,
+    /// The humans' positions.
+    pub human_positions: bool,
+    /// The humans' velocities.
+    pub human_velocities: bool,
+    /// The wall endpoints.
+    pub walls: bool,
+}
+
+impl Default for NoiseTargets {
+    fn default() -> Self {
+        NoiseTargets::ALL
+    }
+}
+
+impl NoiseTargets {
+    /// Noise on everything (the paper's sweep).
+    pub const ALL: NoiseTargets = NoiseTargets {
+        robot: true,
+        human_positions: true,
+        human_velocities: true,
+        walls: true,
+    };
+    /// The names of the parts, in [`Self::label`]'s order.
+    pub const NAMES: [&'static str; 4] = ["robot", "human-positions", "human-velocities", "walls"];
+
+    fn flags(&self) -> [bool; 4] {
+        [
+            self.robot,
+            self.human_positions,
+            self.human_velocities,
+            self.walls,
+        ]
+    }
+
+    /// Parses `all` or parts of [`Self::NAMES`] joined by `+` (in any order,
+    /// each at most once).
+    pub fn parse(s: &str) -> Result<NoiseTargets, String> {
+        if s.trim() == "all" {
+            return Ok(NoiseTargets::ALL);
+        }
+        let mut f = [false; 4];
+        for part in s.split('+').map(str::trim) {
+            let Some(i) = Self::NAMES.iter().position(|n| *n == part) else {
+                return Err(format!(
+                    "unknown noise target `{part}` (known: all, {})",
+                    Self::NAMES.join(", ")
+                ));
+            };
+            if f[i] {
+                return Err(format!("noise target `{part}` given twice"));
+            }
+            f[i] = true;
+        }
+        Ok(NoiseTargets {
+            robot: f[0],
+            human_positions: f[1],
+            human_velocities: f[2],
+            walls: f[3],
+        })
+    }
+
+    /// `all`, or the parts joined by `+` in the order of [`Self::NAMES`].
+    pub fn label(&self) -> String {
+        if *self == NoiseTargets::ALL {
+            return "all".to_string();
+        }
+        let parts: Vec<&str> = Self::NAMES
+            .iter()
+            .zip(self.flags())
+            .filter_map(|(n, on)| on.then_some(*n))
+            .collect();
+        parts.join("+")
+    }
 }
 
 impl Default for WorldConfig {
@@ -87,6 +173,7 @@ impl Default for WorldConfig {
             human_max_neighbors: 10,
             freeze_speed: 0.04,
             solid_walls: false,
+            noise_targets: NoiseTargets::ALL,
         }
     }
 }
@@ -186,6 +273,38 @@ pub trait HumanObserver: Send {
     fn sense(&mut self, t: f64, humans: &[HumanObs], sensor: [f64; 2]);
     /// What the planner is told about the humans at control instant `t`.
     fn humans_at(&mut self, t: f64) -> Vec<HumanObs>;
+}
+
+/// Estimates the robot's state for the planner from noisy measurements, as
+/// a field system's state filter does, instead of the planner being handed
+/// the noisy state itself ([`run_episode_with`]). The world calls `pose` at
+/// every control instant (the true position plus noise of `noise_std`, the
+/// true heading), `odometry` at the end of every robot sub-step (the true
+/// speed plus noise of `noise_std`, the true angular rate), both before
+/// `state_at` of the instant, whose state the planner gets. The noise comes
+/// from a stream of its own, so the humans' and walls' noise is that of the
+/// additive run.
+pub trait RobotObserver: Send {
+    /// A pose measurement `(x, y, theta)` taken at `t`.
+    fn pose(&mut self, t: f64, pose: [f64; 3]);
+    /// An odometry measurement `(v, omega)` taken at `t`.
+    fn odometry(&mut self, t: f64, v: f64, omega: f64);
+    /// The planner's robot state at control instant `t`.
+    fn state_at(&mut self, t: f64) -> RobotState;
+}
+
+/// The observers of one episode (none: the noisy truth).
+#[derive(Default)]
+pub struct Observers<'a> {
+    /// The humans' ([`HumanObserver`]).
+    pub humans: Option<&'a mut dyn HumanObserver>,
+    /// The robot's state ([`RobotObserver`]).
+    pub robot: Option<&'a mut dyn RobotObserver>,
+}
+
+/// Seed of the robot observer's measurement noise, from the episode's.
+fn robot_measurement_seed(noise_seed: u64) -> u64 {
+    noise_seed ^ 0xbb67_ae85_84ca_a73b
 }
 
 /// Runs one episode of `scenario` with `planner`. `noise_std` is the std of
@@ -400,9 +519,35 @@ pub fn run_episode_observed(
     cfg: &WorldConfig,
     noise_std: f64,
     noise_seed: u64,
-    mut observer: Option<&mut dyn HumanObserver>,
+    observer: Option<&mut dyn HumanObserver>,
     trace: bool,
 ) -> (EpisodeMetrics, Option<Trace>) {
+    let observers = Observers {
+        humans: observer,
+        robot: None,
+    };
+    run_episode_with(
+        scenario, planner, cfg, noise_std, noise_seed, observers, trace,
+    )
+}
+
+/// As [`run_episode_observed`], with a [`RobotObserver`] as well: the
+/// planner's robot state then comes from it (and the additive noise applies
+/// to the humans, unless they have an observer, and to the walls).
+pub fn run_episode_with(
+    scenario: &Scenario,
+    planner: &mut dyn Planner,
+    cfg: &WorldConfig,
+    noise_std: f64,
+    noise_seed: u64,
+    observers: Observers<'_>,
+    trace: bool,
+) -> (EpisodeMetrics, Option<Trace>) {
+    let Observers {
+        humans: mut observer,
+        robot: mut robot_observer,
+    } = observers;
+    let mut meas_rng = ChaCha8Rng::seed_from_u64(robot_measurement_seed(noise_seed));
     planner.reset();
     let dt = cfg.control_dt;
     let r = &cfg.robot;
@@ -412,6 +557,15 @@ pub fn run_episode_observed(
         .then(|| Normal::new(0.0, noise_std).ok())
         .flatten();
     let noise = |rng: &mut ChaCha8Rng| normal.as_ref().map_or(0.0, |d| d.sample(rng));
+    // every draw is made, a part outside the targets takes 0 times it
+    let nt = cfg.noise_targets;
+    let part = |on: bool| if on { 1.0 } else { 0.0 };
+    let (n_robot, n_hpos, n_hvel, n_walls) = (
+        part(nt.robot && robot_observer.is_none()),
+        part(nt.human_positions),
+        part(nt.human_velocities),
+        part(nt.walls),
+    );
 
     let mut world = World::new(scenario, cfg);
     let nh = world.humans();
@@ -448,21 +602,33 @@ pub fn run_episode_observed(
 
     'outer: for k in 0..steps {
         let t = k as f64 * dt;
-        // 1. Observation (noisy copy of the truth, or the observer's humans).
+        // 1. Observation (noisy copy of the truth, or the observers' view).
         let mut obs = world.observe(t, goal);
+        if let Some(ro) = robot_observer.as_mut() {
+            let s = world.state;
+            let (nx, ny) = (noise(&mut meas_rng), noise(&mut meas_rng));
+            if k == 0 {
+                ro.odometry(t, s.v + noise(&mut meas_rng), s.omega);
+            }
+            ro.pose(t, [s.x + nx, s.y + ny, s.theta]);
+            obs.robot = ro.state_at(t);
+        }
         for v in [&mut obs.robot.x, &mut obs.robot.y, &mut obs.robot.v] {
-            *v += noise(&mut noise_rng);
+            *v += n_robot * noise(&mut noise_rng);
         }
         for h in &mut obs.humans {
             let [px, py] = &mut h.position;
             let [vx, vy] = &mut h.velocity;
-            for v in [px, py, vx, vy] {
-                *v += noise(&mut noise_rng);
+            for v in [px, py] {
+                *v += n_hpos * noise(&mut noise_rng);
+            }
+            for v in [vx, vy] {
+                *v += n_hvel * noise(&mut noise_rng);
             }
         }
         for p in obs.segments.iter_mut().flatten() {
-            p[0] += noise(&mut noise_rng);
-            p[1] += noise(&mut noise_rng);
+            p[0] += n_walls * noise(&mut noise_rng);
+            p[1] += n_walls * noise(&mut noise_rng);
         }
         if let Some(o) = observer.as_mut() {
             obs.humans = o.humans_at(t);
@@ -506,6 +672,23 @@ pub fn run_episode_observed(
         // 3.-4. Humans, then the robot along exact arcs.
         let start = state;
         let period = world.step(cmd);
+        if let Some(ro) = robot_observer.as_mut() {
+            let n = cfg.substeps.max(1);
+            for s in 1..=n {
+                let moving = period.blocked_at.is_none_or(|b| s < b);
+                let (v, w) = if moving {
+                    (cmd.v, cmd.omega)
+                } else {
+                    (0.0, 0.0)
+                };
+                let ts = if s == n {
+                    (k + 1) as f64 * dt
+                } else {
+                    t + s as f64 * sub_dt
+                };
+                ro.odometry(ts, v + noise(&mut meas_rng), w);
+            }
+        }
         let human_before = &period.humans_before;
 
         // The observer senses the period (robot and humans on their exact paths).
@@ -797,7 +980,9 @@ mod tests {
     }
 
     /// Drives straight at 0.5 m/s and keeps the humans it was given.
-    struct Blind(std::sync::Arc<std::sync::Mutex<Vec<Vec<HumanObs>>>>);
+    /// Keeps every observation; drives straight at 0.5 m/s whatever it sees,
+    /// so the truth of an episode does not depend on the noise.
+    struct Blind(std::sync::Arc<std::sync::Mutex<Vec<Observation>>>);
 
     impl Planner for Blind {
         fn name(&self) -> &str {
@@ -805,7 +990,7 @@ mod tests {
         }
         fn reset(&mut self) {}
         fn plan(&mut self, obs: &Observation) -> sicnav_core::nav::PlanOutput {
-            self.0.lock().unwrap().push(obs.humans.clone());
+            self.0.lock().unwrap().push(obs.clone());
             sicnav_core::nav::PlanOutput {
                 command: Command { v: 0.5, omega: 0.0 },
                 status: sicnav_core::nav::PlanStatus::Converged,
@@ -815,6 +1000,144 @@ mod tests {
                 human_predictions: Vec::new(),
             }
         }
+    }
+
+    /// Records what the world feeds it; tells the planner a fixed marker state.
+    #[derive(Default)]
+    struct RobotRec {
+        poses: Vec<(f64, [f64; 3])>,
+        odom: Vec<(f64, f64, f64)>,
+    }
+
+    impl RobotObserver for RobotRec {
+        fn pose(&mut self, t: f64, pose: [f64; 3]) {
+            self.poses.push((t, pose));
+        }
+        fn odometry(&mut self, t: f64, v: f64, omega: f64) {
+            self.odom.push((t, v, omega));
+        }
+        fn state_at(&mut self, t: f64) -> RobotState {
+            RobotState {
+                x: 100.0 + t,
+                ..RobotState::default()
+            }
+        }
+    }
+
+    #[test]
+    fn a_robot_observer_gets_poses_per_instant_and_odometry_per_substep() {
+        let sc = crate::scenario::ScenarioKind::Corridor.generate(0, 3);
+        let cfg = WorldConfig {
+            time_limit: 1.0,
+            ..WorldConfig::default()
+        };
+        for std in [0.0, 0.1] {
+            let mut rec = RobotRec::default();
+            let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+            let observers = Observers {
+                humans: None,
+                robot: Some(&mut rec),
+            };
+            let mut blind = Blind(seen.clone());
+            let (m, tr) = run_episode_with(&sc, &mut blind, &cfg, std, 5, observers, true);
+            let tr = tr.unwrap();
+            let cycles = m.cycles as usize;
+            assert_eq!(cycles, 4);
+            // the planner's robot is the observer's
+            for (j, o) in seen.lock().unwrap().iter().enumerate() {
+                assert_eq!(o.robot.x, 100.0 + 0.25 * j as f64);
+            }
+            assert_eq!(rec.poses.len(), cycles);
+            for (j, (t, p)) in rec.poses.iter().enumerate() {
+                assert_eq!(*t, 0.25 * j as f64);
+                let truth = tr.robot[j];
+                let err = ((p[0] - truth[0]).powi(2) + (p[1] - truth[1]).powi(2)).sqrt();
+                assert_eq!(p[2], truth[2], "the heading is the true one");
+                if std == 0.0 {
+                    assert_eq!(err, 0.0);
+                } else {
+                    assert!(err > 0.0 && err < 0.6, "{err}");
+                }
+            }
+            // one at t = 0, then one per sub-step, ending on the instants
+            assert_eq!(rec.odom.len(), 1 + cycles * cfg.substeps);
+            for (i, (t, v, w)) in rec.odom.iter().enumerate() {
+                assert!((t - 0.05 * i as f64).abs() < 1e-12, "{i}: {t}");
+                assert_eq!(*w, 0.0);
+                // the applied (clipped) command of the sub-step's period
+                let want = if i == 0 {
+                    0.0
+                } else {
+                    tr.commands[(i - 1) / cfg.substeps][0]
+                };
+                if std == 0.0 {
+                    assert_eq!(*v, want);
+                } else {
+                    assert!((v - want).abs() < 0.6);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn noise_targets_put_the_full_runs_draws_on_their_parts_only() {
+        let sc = crate::scenario::ScenarioKind::Corridor.generate(0, 2);
+        let run = |targets: NoiseTargets, std: f64| {
+            let cfg = WorldConfig {
+                time_limit: 2.0,
+                noise_targets: targets,
+                ..WorldConfig::default()
+            };
+            let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+            run_episode_observed(&sc, &mut Blind(seen.clone()), &cfg, std, 7, None, false);
+            let seen = seen.lock().unwrap().clone();
+            seen
+        };
+        // (robot, human positions, human velocities, walls) of one observation
+        type Parts = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+        let parts = |o: &Observation| -> Parts {
+            (
+                vec![o.robot.x, o.robot.y, o.robot.v],
+                o.humans.iter().flat_map(|h| h.position).collect(),
+                o.humans.iter().flat_map(|h| h.velocity).collect(),
+                o.segments.iter().flatten().flatten().copied().collect(),
+            )
+        };
+        let exact = run(NoiseTargets::ALL, 0.0);
+        let full = run(NoiseTargets::ALL, 0.1);
+        assert_eq!(full.len(), exact.len());
+        assert!(full.len() >= 8);
+        for (i, name) in NoiseTargets::NAMES.iter().enumerate() {
+            let t = NoiseTargets::parse(name).unwrap();
+            assert_eq!(t.label(), *name);
+            let only = run(t, 0.1);
+            assert_eq!(only.len(), exact.len());
+            for ((o, e), f) in only.iter().zip(&exact).zip(&full) {
+                let (o, e, f) = (parts(o), parts(e), parts(f));
+                let pick = |p: &Parts, k: usize| match k {
+                    0 => p.0.clone(),
+                    1 => p.1.clone(),
+                    2 => p.2.clone(),
+                    _ => p.3.clone(),
+                };
+                for k in 0..4 {
+                    let want = if k == i { pick(&f, k) } else { pick(&e, k) };
+                    assert_eq!(pick(&o, k), want, "{name}: part {k}");
+                }
+                assert_ne!(pick(&o, i), pick(&e, i), "{name}: no noise");
+            }
+        }
+        // all parts named is all; the full run is the default's
+        let every = NoiseTargets::NAMES.join("+");
+        assert_eq!(NoiseTargets::parse(&every), Ok(NoiseTargets::ALL));
+        assert_eq!(NoiseTargets::ALL.label(), "all");
+        assert_eq!(WorldConfig::default().noise_targets, NoiseTargets::ALL);
+        assert!(NoiseTargets::parse("robot+robot").is_err());
+        assert!(NoiseTargets::parse("humans")
+            .unwrap_err()
+            .contains("human-positions"));
+        let two = NoiseTargets::parse("walls+robot").unwrap();
+        assert_eq!(two.label(), "robot+walls");
     }
 
     #[test]
@@ -868,7 +1191,8 @@ mod tests {
         // The planner saw the observer's humans only.
         let seen = seen.lock().unwrap();
         assert_eq!(seen.len(), cycles);
-        for (k, hs) in seen.iter().enumerate() {
+        for (k, o) in seen.iter().enumerate() {
+            let hs = &o.humans;
             assert_eq!(hs.len(), 1);
             assert_eq!(hs[0].id, 99);
             assert_eq!(hs[0].position, [k as f64 * 0.25, 100.0]);
@@ -882,7 +1206,7 @@ mod tests {
             .lock()
             .unwrap()
             .iter()
-            .all(|h| h.len() == sc.humans.len()));
+            .all(|o| o.humans.len() == sc.humans.len()));
         assert_eq!(m2.observed_ids as usize, sc.humans.len());
     }
 

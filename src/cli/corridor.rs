@@ -16,9 +16,19 @@
 //! tracks, projected to the control instant, are the planner's humans (their
 //! ids, positions and velocities: no ground-truth velocity, no track before
 //! three detections). `--noise` then applies to the robot state and the walls only
-//! (default 0: exact).
+//! (default 0: exact). `additive:<parts>` puts the noise on some parts of the
+//! observation only (`robot`, `human-positions`, `human-velocities`, `walls`,
+//! joined by `+`), with the same draws as the full `additive` run, e.g.
+//! `--observation additive,additive:human-velocities` to see how much of a
+//! method's loss under noise comes from the humans' velocities. `ekf`: the
+//! robot's state from `sicnav-perception`'s EKF ([`EkfRobotObserver`]) fed
+//! with poses at every control instant and odometry at every robot sub-step
+//! (20 Hz), both with noise of each `--noise` std, instead of the noisy state
+//! itself; the humans and walls as in `additive`.
 use super::Deadline;
 use sicnav_core::nav::HumanObs;
+use sicnav_core::nav::RobotState;
+use sicnav_perception::robot_ekf::{EkfConfig, RobotEkf};
 use sicnav_perception::synthetic::{DetectorConfig, GroundTruthHuman, TrackedCrowd};
 use sicnav_perception::TrackerConfig;
 use sicnav_sim::bench::{
@@ -26,7 +36,7 @@ use sicnav_sim::bench::{
 };
 use sicnav_sim::planners::PlannerFactory;
 use sicnav_sim::scenario::ScenarioKind;
-use sicnav_sim::world::HumanObserver;
+use sicnav_sim::world::{HumanObserver, NoiseTargets, RobotObserver};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -87,6 +97,47 @@ impl HumanObserver for TrackerObserver {
     }
 }
 
+/// The robot's state from `sicnav-perception`'s EKF: the world's noisy poses
+/// (every control instant) and odometry (every robot sub-step) in, the
+/// estimate at the control instant out. The filter is told the measurement
+/// noise: `noise_std` on the position and the speed; the heading and the
+/// angular rate it is given are the true ones, which it is told to 1e-3.
+pub struct EkfRobotObserver {
+    ekf: RobotEkf,
+}
+
+impl EkfRobotObserver {
+    /// A filter for measurement noise of `noise_std` (m, m/s).
+    pub fn new(noise_std: f64) -> Result<Self, String> {
+        if !(noise_std.is_finite() && noise_std >= 0.0) {
+            return Err(format!("noise std {noise_std}: not finite and >= 0"));
+        }
+        let sigma = noise_std.max(1e-3);
+        let cfg = EkfConfig {
+            pose_sigma_xy: sigma,
+            pose_sigma_theta: 1e-3,
+            odom_sigma_v: sigma,
+            odom_sigma_omega: 1e-3,
+            ..EkfConfig::default()
+        };
+        let ekf = RobotEkf::new(cfg).map_err(|e| e.to_string())?;
+        Ok(EkfRobotObserver { ekf })
+    }
+}
+
+impl RobotObserver for EkfRobotObserver {
+    fn pose(&mut self, t: f64, pose: [f64; 3]) {
+        // a refused message is counted and logged by the filter
+        let _ = self.ekf.push_pose(t, pose);
+    }
+    fn odometry(&mut self, t: f64, v: f64, omega: f64) {
+        let _ = self.ekf.push_odom(t, v, omega);
+    }
+    fn state_at(&mut self, t: f64) -> RobotState {
+        self.ekf.state_at(t)
+    }
+}
+
 /// An observation mode by name.
 fn observation_mode(name: &str) -> Result<ObservationMode, String> {
     match name {
@@ -96,10 +147,25 @@ fn observation_mode(name: &str) -> Result<ObservationMode, String> {
             observer: Some(std::sync::Arc::new(|seed| {
                 TrackerObserver::with_defaults(seed).map(|o| Box::new(o) as Box<dyn HumanObserver>)
             })),
+            targets: NoiseTargets::ALL,
+            robot: None,
         }),
-        other => Err(format!(
-            "unknown observation `{other}` (known: additive, tracker)"
-        )),
+        "ekf" => Ok(ObservationMode {
+            name: "ekf".to_string(),
+            observer: None,
+            targets: NoiseTargets::ALL,
+            robot: Some(std::sync::Arc::new(|noise, _seed| {
+                EkfRobotObserver::new(noise).map(|o| Box::new(o) as Box<dyn RobotObserver>)
+            })),
+        }),
+        other => match other.strip_prefix("additive:") {
+            Some(t) => NoiseTargets::parse(t)
+                .map(ObservationMode::additive_on)
+                .map_err(|e| format!("`{other}`: {e}")),
+            None => Err(format!(
+                "unknown observation `{other}` (known: additive, additive:<parts>, tracker, ekf)"
+            )),
+        },
     }
 }
 
@@ -122,8 +188,10 @@ pub struct Args {
     /// 0 with --observation tracker alone).
     #[arg(long, value_delimiter = ',')]
     pub noise: Option<Vec<f64>>,
-    /// Comma-separated observation modes of the humans: additive (truth + noise), tracker (simulated detections
-    /// through the tracker; --noise then applies to the robot state and walls only).
+    /// Comma-separated observation modes: additive (truth + noise), additive:<parts> (the noise on some parts
+    /// only: robot, human-positions, human-velocities, walls, joined by +), tracker (the humans through simulated
+    /// detections and the tracker; --noise then applies to the robot state and walls only), ekf (the robot state
+    /// from the EKF fed with noisy poses and odometry; the humans and walls as additive).
     #[arg(long, value_delimiter = ',', default_value = "additive")]
     pub observation: Vec<String>,
     /// Seed of the scenarios and of the noise.
@@ -335,6 +403,58 @@ mod tests {
     use sicnav_core::nav::{Command, Observation, PlanOutput, PlanStatus, Planner};
     use sicnav_sim::world::{run_episode_observed, WorldConfig};
     use std::sync::{Arc, Mutex};
+
+    /// On a robot driving an arc, the EKF's position and speed are closer to
+    /// the truth than the measurements it is fed (noise 0.1 m, 0.1 m/s): the
+    /// position error at most half the measurements', the speed's at most
+    /// 0.6 times (about 0.55 here).
+    #[test]
+    fn ekf_observer_filters_the_noisy_measurements() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = Normal::new(0.0, 0.1).unwrap();
+        let mut o = EkfRobotObserver::new(0.1).unwrap();
+        let (v, w) = (0.8, 0.3);
+        let (mut meas, mut est) = (0.0, 0.0);
+        let (mut meas_v, mut est_v) = (0.0, 0.0);
+        let mut count = 0.0;
+        for k in 0..120 {
+            let t = 0.25 * k as f64;
+            // the arc of radius v / w from (0, 0) heading +x
+            let (x, y, th) = (
+                (v / w) * (w * t).sin(),
+                (v / w) * (1.0 - (w * t).cos()),
+                w * t,
+            );
+            for s in 1..=5 {
+                let ts = t - 0.25 + 0.05 * s as f64;
+                if ts > 0.0 {
+                    o.odometry(ts, v + n.sample(&mut rng), w);
+                }
+            }
+            let (zx, zy) = (x + n.sample(&mut rng), y + n.sample(&mut rng));
+            o.pose(t, [zx, zy, th]);
+            let s = o.state_at(t);
+            if k >= 20 {
+                meas += (zx - x).powi(2) + (zy - y).powi(2);
+                est += (s.x - x).powi(2) + (s.y - y).powi(2);
+                meas_v += 0.01;
+                est_v += (s.v - v).powi(2);
+                count += 1.0;
+            }
+        }
+        let rms = |a: f64| (a / count).sqrt();
+        assert!(rms(est) < 0.5 * rms(meas), "{} vs {}", rms(est), rms(meas));
+        assert!(
+            rms(est_v) < 0.6 * rms(meas_v),
+            "{} vs {}",
+            rms(est_v),
+            rms(meas_v)
+        );
+        assert!(EkfRobotObserver::new(f64::NAN).is_err());
+        assert!(EkfRobotObserver::new(-0.1).is_err());
+    }
 
     fn truth(id: u64, position: [f64; 2], velocity: [f64; 2]) -> HumanObs {
         HumanObs {
