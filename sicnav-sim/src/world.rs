@@ -82,8 +82,10 @@ pub struct WorldConfig {
 /// the full one in nothing else.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NoiseTargets {
-    /// The robot's position and speed.
-    pub robot: bool,
+    /// The robot's position.
+    pub robot_position: bool,
+    /// The robot's speed.
+    pub robot_speed: bool,
     /// The humans' positions.
     pub human_positions: bool,
     /// The humans' velocities.
@@ -101,60 +103,82 @@ impl Default for NoiseTargets {
 impl NoiseTargets {
     /// Noise on everything (the paper's sweep).
     pub const ALL: NoiseTargets = NoiseTargets {
-        robot: true,
+        robot_position: true,
+        robot_speed: true,
         human_positions: true,
         human_velocities: true,
         walls: true,
     };
-    /// The names of the parts, in [`Self::label`]'s order.
-    pub const NAMES: [&'static str; 4] = ["robot", "human-positions", "human-velocities", "walls"];
+    /// The names of the parts, in [`Self::label`]'s order; `robot` names
+    /// the first two together.
+    pub const NAMES: [&'static str; 5] = [
+        "robot-position",
+        "robot-speed",
+        "human-positions",
+        "human-velocities",
+        "walls",
+    ];
 
-    fn flags(&self) -> [bool; 4] {
+    fn flags(&self) -> [bool; 5] {
         [
-            self.robot,
+            self.robot_position,
+            self.robot_speed,
             self.human_positions,
             self.human_velocities,
             self.walls,
         ]
     }
 
-    /// Parses `all` or parts of [`Self::NAMES`] joined by `+` (in any order,
-    /// each at most once).
+    /// Parses `all`, or parts of [`Self::NAMES`] (and `robot`: its position
+    /// and speed) joined by `+`, in any order, each at most once.
     pub fn parse(s: &str) -> Result<NoiseTargets, String> {
         if s.trim() == "all" {
             return Ok(NoiseTargets::ALL);
         }
-        let mut f = [false; 4];
+        let mut f = [false; 5];
         for part in s.split('+').map(str::trim) {
-            let Some(i) = Self::NAMES.iter().position(|n| *n == part) else {
-                return Err(format!(
-                    "unknown noise target `{part}` (known: all, {})",
-                    Self::NAMES.join(", ")
-                ));
+            let idx = match Self::NAMES.iter().position(|n| *n == part) {
+                Some(i) => vec![i],
+                None if part == "robot" => vec![0, 1],
+                None => {
+                    return Err(format!(
+                        "unknown noise target `{part}` (known: all, robot, {})",
+                        Self::NAMES.join(", ")
+                    ))
+                }
             };
-            if f[i] {
-                return Err(format!("noise target `{part}` given twice"));
+            for i in idx {
+                if f[i] {
+                    return Err(format!("noise target `{part}` given twice"));
+                }
+                f[i] = true;
             }
-            f[i] = true;
         }
         Ok(NoiseTargets {
-            robot: f[0],
-            human_positions: f[1],
-            human_velocities: f[2],
-            walls: f[3],
+            robot_position: f[0],
+            robot_speed: f[1],
+            human_positions: f[2],
+            human_velocities: f[3],
+            walls: f[4],
         })
     }
 
-    /// `all`, or the parts joined by `+` in the order of [`Self::NAMES`].
+    /// `all`, or the parts joined by `+` in the order of [`Self::NAMES`]
+    /// (`robot` for the robot's position and speed together).
     pub fn label(&self) -> String {
         if *self == NoiseTargets::ALL {
             return "all".to_string();
         }
-        let parts: Vec<&str> = Self::NAMES
-            .iter()
-            .zip(self.flags())
-            .filter_map(|(n, on)| on.then_some(*n))
-            .collect();
+        let f = self.flags();
+        let mut parts: Vec<&str> = Vec::new();
+        if f[0] && f[1] {
+            parts.push("robot");
+        }
+        for (k, (n, on)) in Self::NAMES.iter().zip(f).enumerate() {
+            if on && !(k < 2 && f[0] && f[1]) {
+                parts.push(n);
+            }
+        }
         parts.join("+")
     }
 }
@@ -560,8 +584,10 @@ pub fn run_episode_with(
     // every draw is made, a part outside the targets takes 0 times it
     let nt = cfg.noise_targets;
     let part = |on: bool| if on { 1.0 } else { 0.0 };
-    let (n_robot, n_hpos, n_hvel, n_walls) = (
-        part(nt.robot && robot_observer.is_none()),
+    let own = robot_observer.is_none();
+    let (n_rpos, n_rspeed, n_hpos, n_hvel, n_walls) = (
+        part(nt.robot_position && own),
+        part(nt.robot_speed && own),
         part(nt.human_positions),
         part(nt.human_velocities),
         part(nt.walls),
@@ -613,9 +639,9 @@ pub fn run_episode_with(
             ro.pose(t, [s.x + nx, s.y + ny, s.theta]);
             obs.robot = ro.state_at(t);
         }
-        for v in [&mut obs.robot.x, &mut obs.robot.y, &mut obs.robot.v] {
-            *v += n_robot * noise(&mut noise_rng);
-        }
+        obs.robot.x += n_rpos * noise(&mut noise_rng);
+        obs.robot.y += n_rpos * noise(&mut noise_rng);
+        obs.robot.v += n_rspeed * noise(&mut noise_rng);
         for h in &mut obs.humans {
             let [px, py] = &mut h.position;
             let [vx, vy] = &mut h.velocity;
@@ -1093,15 +1119,15 @@ mod tests {
             let seen = seen.lock().unwrap().clone();
             seen
         };
-        // (robot, human positions, human velocities, walls) of one observation
-        type Parts = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
-        let parts = |o: &Observation| -> Parts {
-            (
-                vec![o.robot.x, o.robot.y, o.robot.v],
+        // the parts of one observation, in the order of NoiseTargets::NAMES
+        let parts = |o: &Observation| -> [Vec<f64>; 5] {
+            [
+                vec![o.robot.x, o.robot.y],
+                vec![o.robot.v],
                 o.humans.iter().flat_map(|h| h.position).collect(),
                 o.humans.iter().flat_map(|h| h.velocity).collect(),
                 o.segments.iter().flatten().flatten().copied().collect(),
-            )
+            ]
         };
         let exact = run(NoiseTargets::ALL, 0.0);
         let full = run(NoiseTargets::ALL, 0.1);
@@ -1114,17 +1140,11 @@ mod tests {
             assert_eq!(only.len(), exact.len());
             for ((o, e), f) in only.iter().zip(&exact).zip(&full) {
                 let (o, e, f) = (parts(o), parts(e), parts(f));
-                let pick = |p: &Parts, k: usize| match k {
-                    0 => p.0.clone(),
-                    1 => p.1.clone(),
-                    2 => p.2.clone(),
-                    _ => p.3.clone(),
-                };
-                for k in 0..4 {
-                    let want = if k == i { pick(&f, k) } else { pick(&e, k) };
-                    assert_eq!(pick(&o, k), want, "{name}: part {k}");
+                for k in 0..5 {
+                    let want = if k == i { &f[k] } else { &e[k] };
+                    assert_eq!(&o[k], want, "{name}: part {k}");
                 }
-                assert_ne!(pick(&o, i), pick(&e, i), "{name}: no noise");
+                assert_ne!(o[i], e[i], "{name}: no noise");
             }
         }
         // all parts named is all; the full run is the default's
@@ -1138,6 +1158,10 @@ mod tests {
             .contains("human-positions"));
         let two = NoiseTargets::parse("walls+robot").unwrap();
         assert_eq!(two.label(), "robot+walls");
+        assert!(two.robot_position && two.robot_speed && two.walls && !two.human_positions);
+        assert!(NoiseTargets::parse("robot+robot-speed").is_err());
+        let speed = NoiseTargets::parse("robot-speed+walls").unwrap();
+        assert_eq!(speed.label(), "robot-speed+walls");
     }
 
     #[test]

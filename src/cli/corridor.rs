@@ -17,7 +17,8 @@
 //! ids, positions and velocities: no ground-truth velocity, no track before
 //! three detections). `--noise` then applies to the robot state and the walls only
 //! (default 0: exact). `additive:<parts>` puts the noise on some parts of the
-//! observation only (`robot`, `human-positions`, `human-velocities`, `walls`,
+//! observation only (`robot-position`, `robot-speed`, `robot` for both,
+//! `human-positions`, `human-velocities`, `walls`,
 //! joined by `+`), with the same draws as the full `additive` run, e.g.
 //! `--observation additive,additive:human-velocities` to see how much of a
 //! method's loss under noise comes from the humans' velocities. `ekf`: the
@@ -189,7 +190,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub noise: Option<Vec<f64>>,
     /// Comma-separated observation modes: additive (truth + noise), additive:<parts> (the noise on some parts
-    /// only: robot, human-positions, human-velocities, walls, joined by +), tracker (the humans through simulated
+    /// only: robot (= robot-position+robot-speed), robot-position, robot-speed, human-positions, human-velocities, walls, joined by +), tracker (the humans through simulated
     /// detections and the tracker; --noise then applies to the robot state and walls only), ekf (the robot state
     /// from the EKF fed with noisy poses and odometry; the humans and walls as additive).
     #[arg(long, value_delimiter = ',', default_value = "additive")]
