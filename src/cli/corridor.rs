@@ -27,8 +27,7 @@
 //! (20 Hz), both with noise of each `--noise` std, instead of the noisy state
 //! itself; the humans and walls as in `additive`.
 use super::Deadline;
-use sicnav_core::nav::HumanObs;
-use sicnav_core::nav::RobotState;
+use sicnav_core::nav::{HumanObs, RobotState};
 use sicnav_perception::robot_ekf::{EkfConfig, RobotEkf};
 use sicnav_perception::synthetic::{DetectorConfig, GroundTruthHuman, TrackedCrowd};
 use sicnav_perception::TrackerConfig;
@@ -190,9 +189,10 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub noise: Option<Vec<f64>>,
     /// Comma-separated observation modes: additive (truth + noise), additive:<parts> (the noise on some parts
-    /// only: robot (= robot-position+robot-speed), robot-position, robot-speed, human-positions, human-velocities, walls, joined by +), tracker (the humans through simulated
-    /// detections and the tracker; --noise then applies to the robot state and walls only), ekf (the robot state
-    /// from the EKF fed with noisy poses and odometry; the humans and walls as additive).
+    /// only: robot-position, robot-speed, robot for both, human-positions, human-velocities, walls, joined by
+    /// +), tracker (the humans through simulated detections and the tracker; --noise then applies to the robot
+    /// state and walls only), ekf (the robot state from the EKF fed with noisy poses and odometry; the humans
+    /// and walls as additive).
     #[arg(long, value_delimiter = ',', default_value = "additive")]
     pub observation: Vec<String>,
     /// Seed of the scenarios and of the noise.
@@ -440,7 +440,7 @@ mod tests {
             if k >= 20 {
                 meas += (zx - x).powi(2) + (zy - y).powi(2);
                 est += (s.x - x).powi(2) + (s.y - y).powi(2);
-                meas_v += 0.01;
+                meas_v += 0.1f64.powi(2); // the odometry's noise variance
                 est_v += (s.v - v).powi(2);
                 count += 1.0;
             }
