@@ -173,8 +173,8 @@ fn tracker_observation_runs_with_finite_metrics() {
     assert!(corridor_refused(&["--observation", "oracle"]).contains("unknown observation"));
 }
 
-/// `additive:<parts>` modes and `ekf` run beside the full one, each its own
-/// rows, named canonically; an unknown part is refused.
+/// `additive:<parts>` modes, `ekf` and `tracker+ekf` run beside the full
+/// one, each its own rows, named canonically; an unknown part is refused.
 #[test]
 fn noise_on_some_parts_is_an_observation_mode() {
     let out = std::env::temp_dir().join(format!("sicnav_corridor_parts_{}", std::process::id()));
@@ -183,7 +183,7 @@ fn noise_on_some_parts_is_an_observation_mode() {
         &[
             "--quick",
             "--observation",
-            "additive,additive:walls+robot,additive:human-velocities,ekf",
+            "additive,additive:walls+robot,additive:human-velocities,ekf,tracker+ekf",
             "--methods",
             "orca",
             "--scenarios",
@@ -208,7 +208,8 @@ fn noise_on_some_parts_is_an_observation_mode() {
             "additive",
             "additive:robot+walls",
             "additive:human-velocities",
-            "ekf"
+            "ekf",
+            "tracker+ekf"
         ]
     );
     assert!(out

@@ -25,7 +25,9 @@
 //! robot's state from `sicnav-perception`'s EKF ([`EkfRobotObserver`]) fed
 //! with poses at every control instant and odometry at every robot sub-step
 //! (20 Hz), both with noise of each `--noise` std, instead of the noisy state
-//! itself; the humans and walls as in `additive`.
+//! itself; the humans and walls as in `additive`. `tracker+ekf`: both, the
+//! field system's pipeline (`--noise` on the robot's measurements and the
+//! walls).
 use super::Deadline;
 use sicnav_core::nav::{HumanObs, RobotState};
 use sicnav_perception::robot_ekf::{EkfConfig, RobotEkf};
@@ -140,30 +142,34 @@ impl RobotObserver for EkfRobotObserver {
 
 /// An observation mode by name.
 fn observation_mode(name: &str) -> Result<ObservationMode, String> {
+    let tracker = || -> sicnav_sim::bench::ObserverFactory {
+        std::sync::Arc::new(|seed| {
+            TrackerObserver::with_defaults(seed).map(|o| Box::new(o) as Box<dyn HumanObserver>)
+        })
+    };
+    let ekf = || -> sicnav_sim::bench::RobotObserverFactory {
+        std::sync::Arc::new(|noise, _seed| {
+            EkfRobotObserver::new(noise).map(|o| Box::new(o) as Box<dyn RobotObserver>)
+        })
+    };
+    let mode = |observer, robot| ObservationMode {
+        name: name.to_string(),
+        observer,
+        targets: NoiseTargets::ALL,
+        robot,
+    };
     match name {
         "additive" => Ok(ObservationMode::additive()),
-        "tracker" => Ok(ObservationMode {
-            name: "tracker".to_string(),
-            observer: Some(std::sync::Arc::new(|seed| {
-                TrackerObserver::with_defaults(seed).map(|o| Box::new(o) as Box<dyn HumanObserver>)
-            })),
-            targets: NoiseTargets::ALL,
-            robot: None,
-        }),
-        "ekf" => Ok(ObservationMode {
-            name: "ekf".to_string(),
-            observer: None,
-            targets: NoiseTargets::ALL,
-            robot: Some(std::sync::Arc::new(|noise, _seed| {
-                EkfRobotObserver::new(noise).map(|o| Box::new(o) as Box<dyn RobotObserver>)
-            })),
-        }),
+        "tracker" => Ok(mode(Some(tracker()), None)),
+        "ekf" => Ok(mode(None, Some(ekf()))),
+        // the field's pipeline: both estimators in the loop
+        "tracker+ekf" => Ok(mode(Some(tracker()), Some(ekf()))),
         other => match other.strip_prefix("additive:") {
             Some(t) => NoiseTargets::parse(t)
                 .map(ObservationMode::additive_on)
                 .map_err(|e| format!("`{other}`: {e}")),
             None => Err(format!(
-                "unknown observation `{other}` (known: additive, additive:<parts>, tracker, ekf)"
+                "unknown observation `{other}` (known: additive, additive:<parts>, tracker, ekf, tracker+ekf)"
             )),
         },
     }
@@ -192,7 +198,8 @@ pub struct Args {
     /// only: robot-position, robot-speed, robot for both, human-positions, human-velocities, walls, joined by
     /// +), tracker (the humans through simulated detections and the tracker; --noise then applies to the robot
     /// state and walls only), ekf (the robot state from the EKF fed with noisy poses and odometry; the humans
-    /// and walls as additive).
+    /// and walls as additive), tracker+ekf (both: the field's pipeline; --noise on the robot's measurements and
+    /// the walls).
     #[arg(long, value_delimiter = ',', default_value = "additive")]
     pub observation: Vec<String>,
     /// Seed of the scenarios and of the noise.
