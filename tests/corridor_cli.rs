@@ -24,6 +24,40 @@ fn corridor_ok(args: &[&str], out: &std::path::Path) -> std::process::Output {
     st
 }
 
+/// `OUT/summary.csv` of a run: its header and rows, each split at the commas.
+struct Summary {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Summary {
+    fn read(out: &std::path::Path) -> Summary {
+        let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+        let mut lines = csv
+            .lines()
+            .map(|l| l.split(',').map(String::from).collect::<Vec<_>>());
+        let header = lines.next().expect("a header line");
+        Summary {
+            header,
+            rows: lines.collect(),
+        }
+    }
+
+    /// The index of column `name` (panics naming it when it is absent).
+    fn col(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("{name} not in {:?}", self.header))
+    }
+
+    /// Column `name`'s value in every row.
+    fn column(&self, name: &str) -> Vec<&str> {
+        let c = self.col(name);
+        self.rows.iter().map(|r| r[c].as_str()).collect()
+    }
+}
+
 /// Runs `sicnav corridor --quick --no-progress ARGS --out <a scratch folder>`
 /// and asserts it was refused with exit code 2; returns its stderr.
 fn corridor_refused(args: &[&str]) -> String {
@@ -53,8 +87,7 @@ fn quick_run_writes_all_outputs() {
             "{f} missing"
         );
     }
-    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let summary = Summary::read(&out);
     for col in [
         "method",
         "noise_std",
@@ -65,10 +98,10 @@ fn quick_run_writes_all_outputs() {
         "human_collisions_mean",
         "wall_collisions_mean",
     ] {
-        assert!(header.contains(&col), "{col} not in {header:?}");
+        summary.col(col);
     }
     // 2 methods x 2 noise levels (--quick), 3 scenarios each.
-    assert_eq!(csv.lines().count(), 1 + 4);
+    assert_eq!(summary.rows.len(), 4);
     let jsonl = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
     assert_eq!(jsonl.lines().count(), 12);
     for l in jsonl.lines() {
@@ -119,14 +152,12 @@ fn tracker_observation_runs_with_finite_metrics() {
         ],
         &out,
     );
-    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let summary = Summary::read(&out);
+    let col = |name: &str| summary.col(name);
+    let rows = &summary.rows;
     // 2 methods x 2 observation modes x 1 noise level.
     assert_eq!(rows.len(), 4);
-    let tracker: Vec<&Vec<&str>> = rows
+    let tracker: Vec<&Vec<String>> = rows
         .iter()
         .filter(|r| r[col("observation")] == "tracker")
         .collect();
@@ -195,15 +226,8 @@ fn noise_on_some_parts_is_an_observation_mode() {
         ],
         &out,
     );
-    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "observation").unwrap();
-    let modes: Vec<String> = lines
-        .map(|l| l.split(',').nth(col).unwrap().to_string())
-        .collect();
     assert_eq!(
-        modes,
+        Summary::read(&out).column("observation"),
         [
             "additive",
             "additive:robot+walls",
@@ -237,22 +261,16 @@ fn solid_walls_flag_runs() {
         ],
         &out,
     );
-    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let summary = Summary::read(&out);
     for col in [
         "wall_blocks_mean",
         "episodes_with_wall_crossing",
         "contact_events_mean",
         "contact_events_at_instants_mean",
     ] {
-        assert!(header.contains(&col), "{col}");
+        summary.col(col);
     }
-    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
-    let i = header
-        .iter()
-        .position(|h| *h == "episodes_with_wall_crossing")
-        .unwrap();
-    assert_eq!(row[i], "0");
+    assert_eq!(summary.column("episodes_with_wall_crossing")[0], "0");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -282,10 +300,7 @@ fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
             &out,
         );
         assert!(String::from_utf8_lossy(&st.stderr).contains("deadline off"));
-        let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-        let mut lines = csv.lines();
-        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let row: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let summary = Summary::read(&out);
         // the outcome columns (not the solve times)
         [
             "success_rate",
@@ -295,7 +310,7 @@ fn deadline_off_runs_reproducibly_and_bad_values_are_refused() {
             "wall_collisions_mean",
         ]
         .iter()
-        .map(|c| row[header.iter().position(|h| h == c).unwrap()].clone())
+        .map(|c| summary.rows[0][summary.col(c)].clone())
         .collect::<Vec<_>>()
     };
     assert_eq!(run("a"), run("b"));
