@@ -170,16 +170,20 @@ impl NoiseTargets {
             return "all".to_string();
         }
         let f = self.flags();
-        let mut parts: Vec<&str> = Vec::new();
-        if f[0] && f[1] {
-            parts.push("robot");
-        }
-        for (k, (n, on)) in Self::NAMES.iter().zip(f).enumerate() {
-            if on && !(k < 2 && f[0] && f[1]) {
-                parts.push(n);
-            }
-        }
-        parts.join("+")
+        // the robot's two parts together are named `robot`
+        let robot = f[0] && f[1];
+        let rest = Self::NAMES
+            .iter()
+            .zip(f)
+            .enumerate()
+            .filter(|&(k, (_, on))| on && !(robot && k < 2))
+            .map(|(_, (n, _))| *n);
+        robot
+            .then_some("robot")
+            .into_iter()
+            .chain(rest)
+            .collect::<Vec<_>>()
+            .join("+")
     }
 }
 
