@@ -26,6 +26,8 @@ enum Command {
     Solve(cli::solve::Args),
     /// Solve-time benchmark table: ours vs. IPOPT over seeded situations.
     BenchSolve(cli::bench_solve::Args),
+    /// Our solutions checked against IPOPT and the independently recomputed ORCA QPs.
+    Verify(cli::verify::Args),
 }
 
 fn main() -> ExitCode {
@@ -36,5 +38,6 @@ fn main() -> ExitCode {
         Command::Plan(a) => cli::plan::run(a),
         Command::Solve(a) => cli::solve::run(a),
         Command::BenchSolve(a) => cli::bench_solve::run(a),
+        Command::Verify(a) => cli::verify::run(a),
     }
 }

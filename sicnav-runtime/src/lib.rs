@@ -8,3 +8,4 @@ pub mod reference;
 pub mod scenario;
 pub mod situations;
 pub mod solver;
+pub mod verify;

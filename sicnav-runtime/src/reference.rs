@@ -165,8 +165,18 @@ pub fn solve_with_ipopt(mpc: &mut Mpc, obs: &Observation) -> MpcResult {
                 SolveStatus::MaximumCpuTimeExceeded => Status::Deadline,
                 _ => Status::NumericalFailure,
             };
-            info.objective = res.objective_value;
             x.copy_from_slice(res.solver_data.solution.primal_variables);
+            // IPOPT reports the objective of its last iterate in the problem
+            // with relaxed bounds (`bound_relax_factor`: the clearance slacks
+            // a little below 0, each lowering the L1 penalty); the solution
+            // it returns is moved back into the bounds, so its objective is
+            // evaluated here
+            let mut g_buf = vec![0.0; nlp.n_g];
+            info.objective = res.solver_data.problem.ev.borrow_mut().eval_fg(
+                x,
+                &res.solver_data.problem.p,
+                &mut g_buf,
+            );
             let g = res.constraint_values;
             let mut prim = 0.0f64;
             for (r, &k) in res.solver_data.problem.kinds.iter().enumerate() {

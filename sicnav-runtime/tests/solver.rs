@@ -1,86 +1,14 @@
 //! Solver correctness on seeded situations: convergence, residuals, and the
 //! lower level: every predicted ORCA velocity is the optimum of that human's
 //! ORCA QP, recomputed independently (Clarabel) from the predicted states.
-use sicnav_core::model::pref_velocity;
-use sicnav_runtime::mpc::orca_qp::{affine_constraints, solve_orca_qp, OrcaQp, OrcaScene};
 use sicnav_runtime::mpc::{Mpc, MpcResult, Role};
 use sicnav_runtime::situations::situation;
 use sicnav_runtime::solver::Status;
+use sicnav_runtime::verify::lower_level_error;
 
 fn no_deadline(m: &mut Mpc) {
     m.settings.deadline = None;
     m.warm_settings.deadline = None;
-}
-
-/// Max |v_pred - v_orca| over all ORCA humans and steps.
-fn lower_level_error(mpc: &Mpc, obs: &sicnav_core::nav::Observation, r: &MpcResult) -> f64 {
-    let cfg = mpc.config();
-    let dt = cfg.sizes.dt;
-    let margin = cfg.orca.radius_margin;
-    let orca: Vec<_> = r
-        .humans
-        .iter()
-        .filter(|h| matches!(h.role, Role::Orca(_)))
-        .collect();
-    let segs: Vec<([f64; 2], [f64; 2], bool)> =
-        r.segments_used.iter().map(|s| (s[0], s[1], true)).collect();
-    let mut worst = 0.0f64;
-    for t in 0..cfg.sizes.horizon {
-        let x = r.robot_plan[t];
-        let robot = (
-            [x[0], x[1]],
-            [x[3] * x[2].cos(), x[3] * x[2].sin()],
-            obs.robot_radius + margin,
-        );
-        for (j, h) in orca.iter().enumerate() {
-            let s = h.states[t];
-            let others: Vec<_> = orca
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| *k != j)
-                .map(|(_, o)| {
-                    (
-                        [o.states[t][0], o.states[t][1]],
-                        [o.states[t][2], o.states[t][3]],
-                        o.radius,
-                        true,
-                    )
-                })
-                .collect();
-            let scene = OrcaScene {
-                pos: [s[0], s[1]],
-                vel: [s[2], s[3]],
-                radius: h.radius,
-                robot: Some(robot),
-                others: &others,
-                segments: &segs,
-                inv_tau: 1.0 / cfg.orca.time_horizon,
-                inv_tau_obst: 1.0 / cfg.orca.time_horizon_obst,
-                inv_dt: 1.0 / dt,
-                responsibility: cfg.orca.responsibility,
-            };
-            let h0 = obs.humans.iter().find(|o| o.id == h.id).unwrap();
-            let goal = [
-                h0.position[0] + cfg.orca.intent_horizon * h0.velocity[0],
-                h0.position[1] + cfg.orca.intent_horizon * h0.velocity[1],
-            ];
-            let speed = (h0.velocity[0].powi(2) + h0.velocity[1].powi(2)).sqrt();
-            let vp = pref_velocity([s[0], s[1]], goal, speed, cfg.orca.human_max_speed, dt);
-            assert!((vp[0] - h.pref_velocities[t][0]).abs() < 1e-12);
-            let qp = OrcaQp {
-                affine: affine_constraints(&scene),
-                v_pref: vp,
-                v_max: cfg.orca.human_max_speed,
-                w_xi: cfg.orca.slack_weight,
-            };
-            let sol = solve_orca_qp(&qp).expect("the ORCA QP is feasible");
-            let next = h.states[t + 1];
-            worst = worst
-                .max((next[2] - sol.v[0]).abs())
-                .max((next[3] - sol.v[1]).abs());
-        }
-    }
-    worst
 }
 
 #[test]
@@ -137,7 +65,10 @@ fn sicnav_solutions_satisfy_the_lower_level_exactly() {
                 "{model} {i}: complementarity {}",
                 r.complementarity
             );
-            let e = lower_level_error(&mpc, &obs, &r);
+            let check = lower_level_error(&mpc, &obs, &r);
+            assert!(check.pref_velocity_error < 1e-12, "{model} {i}: {check:?}");
+            assert!(check.qps > 0, "{model} {i}: no ORCA human checked");
+            let e = check.velocity_error;
             assert!(
                 e <= 1e-4,
                 "{model} {i}: predicted velocity differs from the ORCA optimum by {e}"

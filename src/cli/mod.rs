@@ -7,6 +7,7 @@ pub mod plan;
 pub mod plot;
 pub mod reference;
 pub mod solve;
+pub mod verify;
 
 /// A `--deadline` value.
 #[derive(Clone, Copy, Debug, PartialEq)]

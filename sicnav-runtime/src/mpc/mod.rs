@@ -42,6 +42,22 @@ pub const ACTIVE_EPS: f64 = 1e-9;
 /// A step-0 ORCA line whose case-region rows are below this at the data
 /// (on a case boundary to rounding) is left live rather than frozen.
 const REGION_TIE: f64 = 1e-6;
+/// A case-region row at most this far from its boundary at a solution ...
+const BINDING_REGION: f64 = 1e-6;
+/// ... with a multiplier of at least this binds the solution to its piece.
+const BINDING_MULTIPLIER: f64 = 1e-3;
+
+/// A frozen agent line held at the boundary of its case (see
+/// `Mpc::binding_circle_lines`): its case flags `p[q..]`, its first region
+/// row, human `j`, step `t`, line `k` (0 the robot, then the other humans).
+#[derive(Clone, Copy, Debug)]
+struct BindingLine {
+    q: usize,
+    row: usize,
+    j: usize,
+    t: usize,
+    k: usize,
+}
 
 /// Where the robot inputs of a rollout come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1402,6 +1418,9 @@ impl Mpc {
             }
             info = info.with_work_of(&total);
         }
+        if rounds > 0 && status == Status::Converged && self.cfg.solver.neighbour_pieces > 0 {
+            info = self.neighbour_pieces(info, t_start, budget, total_iter, piece_iter);
+        }
         let contact_slack = self.cfg.solver.contact_restart_slack;
         if prep.warm
             && !restarted_cold
@@ -1420,6 +1439,115 @@ impl Mpc {
         }
         self.last_from_cold_guess = from_cold_guess;
         self.finish(obs, prep, status, info)
+    }
+
+    /// The frozen agent lines of the current iterate that sit on the
+    /// boundary between the cut-off circle and a leg, held there by their
+    /// cut-off-circle case-region row (value below `BINDING_REGION`,
+    /// multiplier at least `BINDING_MULTIPLIER`). The half-plane is
+    /// continuous across that boundary (the legs are tangent to the circle),
+    /// so the piece on the other side continues the same solution.
+    fn binding_circle_lines(&mut self) -> Vec<BindingLine> {
+        let l = self.lay.clone();
+        let mut g = vec![0.0; self.nlp.n_g];
+        self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+        let mut out = Vec::new();
+        for t in 0..l.horizon {
+            for j in 0..l.n_orca {
+                let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
+                // rows: dynamics 2, stationarity 3, complementarity n_ll,
+                // feasibility n_ll, then 3 region rows per agent line
+                // (collision, cut-off circle, leg side)
+                let region = inst.row_offset + 5 + 2 * l.n_ll;
+                for k in 0..l.n_orca {
+                    let q = l.p_case(j, t) + CASE_FLAGS * k;
+                    // frozen, and not in the collision case
+                    if self.p[q] == 0.0 || self.p[q + 1] == 0.0 {
+                        continue;
+                    }
+                    let row = region + 3 * k;
+                    if g[row + 1] < BINDING_REGION && self.y[row + 1].abs() >= BINDING_MULTIPLIER {
+                        out.push(BindingLine { q, row, j, t, k });
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// `solver.neighbour_pieces`: a converged piece held at the boundary of
+    /// its frozen cases ([`Self::binding_circle_lines`]) continues in the
+    /// neighbouring piece (those lines' circle and leg cases swapped, the
+    /// leg on the side the state is on), warm-started from the solution;
+    /// kept where it converges to an exact bilevel solution with a lower
+    /// objective, else the solution is restored. At most that many times.
+    fn neighbour_pieces(
+        &mut self,
+        info: Info,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+        total_iter: usize,
+        piece_iter: usize,
+    ) -> Info {
+        let mut best = info.clone();
+        let mut total = info;
+        for _ in 0..self.cfg.solver.neighbour_pieces {
+            let lines = self.binding_circle_lines();
+            if lines.is_empty() {
+                break;
+            }
+            let left = total_iter.saturating_sub(total.iterations).min(piece_iter);
+            let (true, Some(rest)) = (left > 0, time_left(t_start, budget)) else {
+                break;
+            };
+            self.save(Status::Converged, &best);
+            let inv_tau = self.p[self.lay.common.inv_tau];
+            for b in &lines {
+                let q = b.q;
+                let (hp, hv, rj) = self.human_agent(&self.x, b.t, b.j);
+                let (op, ov, orad) = if b.k == 0 {
+                    self.robot_agent(&self.x, b.t)
+                } else {
+                    let other = self.lay.others(b.j).nth(b.k - 1).unwrap_or(b.j);
+                    self.human_agent(&self.x, b.t, other)
+                };
+                let m = agent_case_margins(&AgentPair::new(hp, hv, rj, op, ov, orad, inv_tau));
+                // across the cut-off circle's test; to a leg, the one on
+                // the state's side of the leg-side test
+                let to_leg = self.p[q + 2] != 0.0;
+                self.p[q + 2] = if to_leg { 0.0 } else { 1.0 };
+                if to_leg {
+                    self.p[q + 3] = if m[2] > 0.0 { 1.0 } else { 0.0 };
+                }
+                self.y[b.row..b.row + 3].fill(0.0);
+            }
+            let mut set = self.warm_settings.clone();
+            set.mu_init = self.cfg.solver.mu_init_case;
+            set.max_iter = left;
+            set.deadline = budget.map(|_| rest);
+            let (sn, inf) = self.solve_piece(&set);
+            total = inf.after(&total);
+            let exact = sn == Status::Converged && {
+                let ch = self.freeze_cases(CaseUpdate::Solution);
+                ch == 0 || self.lower_level_error() <= LOWER_LEVEL_TOL
+            };
+            let keep = exact && inf.objective < best.objective;
+            if self.settings.trace {
+                eprintln!(
+                    "neighbour piece ({} lines): best f {:.6e}, {sn:?} f {:.6e}: keep {keep}",
+                    lines.len(),
+                    best.objective,
+                    inf.objective
+                );
+            }
+            if keep {
+                best = inf;
+            } else {
+                self.restore();
+                break;
+            }
+        }
+        best.with_work_of(&total)
     }
 
     /// The largest robot-human clearance slack of the current iterate (m^2).
