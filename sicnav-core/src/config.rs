@@ -309,12 +309,14 @@ pub struct SolverSettings {
     /// [`Manoeuvre::Straight`] is skipped right after a solution from the
     /// cold guess (which is straight ahead); the others are not. Empty: off.
     pub contact_restart_guesses: Vec<Manoeuvre>,
-    /// A converged piece whose solution an ORCA line's cut-off-circle case
-    /// region holds at its boundary (the line would change to a leg, or the
-    /// other way, to lower the objective: the solution is stationary for
-    /// its piece but not for the bilevel problem) continues in the
-    /// neighbouring piece from that solution, kept where it converges to a
-    /// lower objective; at most this many times per solve. 0 (the default):
+    /// A converged piece whose solution is held at the boundary of its
+    /// piece, by an ORCA line's cut-off-circle case region (the line would
+    /// change to a leg, or the other way, to lower the objective) or by a
+    /// biactive lower-level constraint's active set (`g_i = 0 = lambda_i`,
+    /// the objective lower on the other side): stationary for its piece
+    /// but not for the bilevel problem. It continues in the neighbouring
+    /// piece from that solution, kept where it converges to a lower
+    /// objective; at most this many times per solve. 0 (the default):
     /// off, a piece's solution is final. On, the solver reaches IPOPT's
     /// objective far more often, at a cost in iterations, and the corridor
     /// robot had more contacts (README, "Checked against IPOPT").

@@ -474,19 +474,25 @@ mod tests {
         assert_eq!(s.failing, 3);
     }
 
-    /// Bench situations 5 and 6 of seed 11 (`sicnav_h1_k8`): the first
-    /// piece's solution is held at a cut-off-circle boundary, above IPOPT's
-    /// objective; the neighbouring piece reaches IPOPT's.
+    /// Bench situations of seed 11 whose first piece's solution is held at
+    /// the boundary of its piece, well above IPOPT's objective: `sicnav_h1_k8`
+    /// 5 and 6 by a cut-off-circle case region, `sicnav_h2_k8` 27 by case
+    /// regions and a biactive active set. The neighbouring pieces reach
+    /// IPOPT's objective.
     #[cfg(feature = "ipopt")]
     #[test]
     fn neighbour_pieces_reach_ipopts_objective() {
-        for (k, above) in [(0, true), (3, false)] {
-            let mut mpc = Mpc::new("sicnav_h1_k8").unwrap();
-            mpc.settings.deadline = None;
-            mpc.warm_settings.deadline = None;
-            mpc.config_mut().solver.neighbour_pieces = k;
-            for i in [5, 6] {
-                let c = check_one(&mut mpc, "sicnav_h1_k8", 11, i).unwrap();
+        for (model, i) in [
+            ("sicnav_h1_k8", 5),
+            ("sicnav_h1_k8", 6),
+            ("sicnav_h2_k8", 27),
+        ] {
+            for (k, above) in [(0, true), (3, false)] {
+                let mut mpc = Mpc::new(model).unwrap();
+                mpc.settings.deadline = None;
+                mpc.warm_settings.deadline = None;
+                mpc.config_mut().solver.neighbour_pieces = k;
+                let c = check_one(&mut mpc, model, 11, i).unwrap();
                 assert_eq!(c.ipopt_status, status_name(Status::Converged));
                 if above {
                     assert!(c.objective_rel > 0.1, "{c:?}");

@@ -1475,12 +1475,57 @@ impl Mpc {
         out
     }
 
+    /// The frozen lower-level constraints of the current iterate that are
+    /// biactive (`g_i = 0` and `lambda_i = 0`) and held in their active set
+    /// by its boundary: a frozen-active one whose `lambda_i >= 0` bound binds
+    /// (bound dual at least `BINDING_MULTIPLIER`), a frozen-inactive one whose
+    /// `g_i >= 0` row binds. `(active flag index, complementarity row,
+    /// feasibility row)` each; the slack `xi` is left out (its `xi >= 0`
+    /// is implied by the stationarity and always biactive where no agent
+    /// line binds).
+    fn binding_active_sets(&mut self) -> Vec<(usize, usize, usize)> {
+        let l = self.lay.clone();
+        let mut g = vec![0.0; self.nlp.n_g];
+        self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+        let (zl, _) = self.ipm.bound_duals();
+        let mut out = Vec::new();
+        if self.p[l.common.freeze_cases] == 0.0 {
+            return out;
+        }
+        for t in 0..l.horizon {
+            for j in 0..l.n_orca {
+                let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
+                let cr = inst.row_offset + 5;
+                let feas = cr + l.n_ll;
+                let fa = l.p_active(j, t);
+                let lam = l.lam(j, t);
+                for i in 0..l.n_ll - 1 {
+                    if self.p[fa + 2 * i] == 0.0 {
+                        continue;
+                    }
+                    let binds = if self.p[fa + 2 * i + 1] != 0.0 {
+                        self.x[lam + i] < BINDING_REGION && zl[lam + i] >= BINDING_MULTIPLIER
+                    } else {
+                        g[feas + i] < BINDING_REGION && self.y[feas + i].abs() >= BINDING_MULTIPLIER
+                    };
+                    if binds {
+                        out.push((fa + 2 * i + 1, cr + i, feas + i));
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// `solver.neighbour_pieces`: a converged piece held at the boundary of
-    /// its frozen cases ([`Self::binding_circle_lines`]) continues in the
-    /// neighbouring piece (those lines' circle and leg cases swapped, the
-    /// leg on the side the state is on), warm-started from the solution;
-    /// kept where it converges to an exact bilevel solution with a lower
-    /// objective, else the solution is restored. At most that many times.
+    /// its frozen cases ([`Self::binding_circle_lines`]: those lines' circle
+    /// and leg cases swapped, the leg on the side the state is on) or of its
+    /// frozen active sets ([`Self::binding_active_sets`]: those constraints'
+    /// active and inactive swapped) continues in that neighbouring piece,
+    /// warm-started from the solution, which lies in both: every move is
+    /// continuous. The neighbour is kept where it converges to an exact
+    /// bilevel solution with a lower objective, else the solution is
+    /// restored. At most that many times.
     fn neighbour_pieces(
         &mut self,
         info: Info,
@@ -1493,7 +1538,8 @@ impl Mpc {
         let mut total = info;
         for _ in 0..self.cfg.solver.neighbour_pieces {
             let lines = self.binding_circle_lines();
-            if lines.is_empty() {
+            let sets = self.binding_active_sets();
+            if lines.is_empty() && sets.is_empty() {
                 break;
             }
             let left = total_iter.saturating_sub(total.iterations).min(piece_iter);
@@ -1521,6 +1567,11 @@ impl Mpc {
                 }
                 self.y[b.row..b.row + 3].fill(0.0);
             }
+            for &(f, cr, feas) in &sets {
+                self.p[f] = if self.p[f] != 0.0 { 0.0 } else { 1.0 };
+                self.y[cr] = 0.0;
+                self.y[feas] = 0.0;
+            }
             let mut set = self.warm_settings.clone();
             set.mu_init = self.cfg.solver.mu_init_case;
             set.max_iter = left;
@@ -1534,8 +1585,9 @@ impl Mpc {
             let keep = exact && inf.objective < best.objective;
             if self.settings.trace {
                 eprintln!(
-                    "neighbour piece ({} lines): best f {:.6e}, {sn:?} f {:.6e}: keep {keep}",
+                    "neighbour piece ({} lines, {} active sets): best f {:.6e}, {sn:?} f {:.6e}: keep {keep}",
                     lines.len(),
+                    sets.len(),
                     best.objective,
                     inf.objective
                 );
