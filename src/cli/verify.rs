@@ -475,17 +475,20 @@ mod tests {
     }
 
     /// Bench situations of seed 11 whose first piece's solution is held at
-    /// the boundary of its piece, well above IPOPT's objective: `sicnav_h1_k8`
-    /// 5 and 6 by a cut-off-circle case region, `sicnav_h2_k8` 27 by case
-    /// regions and a biactive active set. The neighbouring pieces reach
-    /// IPOPT's objective.
+    /// the boundary of its piece, well above IPOPT's objective:
+    /// `sicnav_h1_k8` 5 and 6 and `sicnav_h2_k8` 6 by cut-off-circle case
+    /// regions, `sicnav_h2_k8` 68 by those and a biactive active set. The
+    /// neighbouring pieces reach IPOPT's objective. (Situations where IPOPT
+    /// converges in well under a second: its cap is CPU time, which the
+    /// other tests' threads share.)
     #[cfg(feature = "ipopt")]
     #[test]
     fn neighbour_pieces_reach_ipopts_objective() {
         for (model, i) in [
             ("sicnav_h1_k8", 5),
             ("sicnav_h1_k8", 6),
-            ("sicnav_h2_k8", 27),
+            ("sicnav_h2_k8", 6),
+            ("sicnav_h2_k8", 68),
         ] {
             for (k, above) in [(0, true), (3, false)] {
                 let mut mpc = Mpc::new(model).unwrap();
