@@ -1166,9 +1166,8 @@ impl Mpc {
         for t in 0..l.horizon {
             for j in 0..l.n_orca {
                 let (hp, hv, rj) = self.human_agent(&self.x, t, j);
-                // the agent lines in slot order: robot, then the other humans
-                let cases: Vec<_> = std::iter::once(self.robot_agent(&self.x, t))
-                    .chain(l.others(j).map(|k| self.human_agent(&self.x, t, k)))
+                let cases: Vec<_> = self
+                    .line_agents(&self.x, t, j)
                     .map(|(op, ov, orad)| {
                         let pair = AgentPair::new(hp, hv, rj, op, ov, orad, inv_tau);
                         let case = agent_case(&pair);
@@ -1232,6 +1231,26 @@ impl Mpc {
             [xt[3] * xt[2].cos(), xt[3] * xt[2].sin()],
             self.p[c.robot_radius] + self.p[c.radius_margin],
         )
+    }
+
+    /// The other agents of ORCA human j's agent lines at step t of `x`, in
+    /// slot order (the robot, then the other ORCA humans), as
+    /// [`Self::robot_agent`] and [`Self::human_agent`] give them.
+    fn line_agents<'a>(
+        &'a self,
+        x: &'a [f64],
+        t: usize,
+        j: usize,
+    ) -> impl Iterator<Item = ([f64; 2], [f64; 2], f64)> + 'a {
+        std::iter::once(self.robot_agent(x, t))
+            .chain(self.lay.others(j).map(move |k| self.human_agent(x, t, k)))
+    }
+
+    /// The first complementarity row of instance "step t, ORCA human j";
+    /// its rows: dynamics 2, stationarity 3, complementarity `n_ll`,
+    /// feasibility `n_ll`, then 3 case-region rows per agent line.
+    fn human_compl_rows(&self, t: usize, j: usize) -> usize {
+        self.nlp.instances[1 + t * (1 + self.lay.n_orca) + 1 + j].row_offset + 5
     }
 
     /// ORCA human k at step t of `x`: position, velocity, radius with the
@@ -1446,19 +1465,16 @@ impl Mpc {
     /// cut-off-circle case-region row (value below `BINDING_REGION`,
     /// multiplier at least `BINDING_MULTIPLIER`). The half-plane is
     /// continuous across that boundary (the legs are tangent to the circle),
-    /// so the piece on the other side continues the same solution.
-    fn binding_circle_lines(&mut self) -> Vec<BindingLine> {
-        let l = self.lay.clone();
-        let mut g = vec![0.0; self.nlp.n_g];
-        self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+    /// so the piece on the other side continues the same solution. `g`:
+    /// the constraint values at the iterate.
+    fn binding_circle_lines(&self, g: &[f64]) -> Vec<BindingLine> {
+        let l = &self.lay;
         let mut out = Vec::new();
         for t in 0..l.horizon {
             for j in 0..l.n_orca {
-                let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
-                // rows: dynamics 2, stationarity 3, complementarity n_ll,
-                // feasibility n_ll, then 3 region rows per agent line
-                // (collision, cut-off circle, leg side)
-                let region = inst.row_offset + 5 + 2 * l.n_ll;
+                // 3 region rows per agent line (collision, cut-off circle,
+                // leg side) after the feasibility rows
+                let region = self.human_compl_rows(t, j) + 2 * l.n_ll;
                 for k in 0..l.n_orca {
                     let q = l.p_case(j, t) + CASE_FLAGS * k;
                     // frozen, and not in the collision case
@@ -1482,11 +1498,9 @@ impl Mpc {
     /// `g_i >= 0` row binds. `(active flag index, complementarity row,
     /// feasibility row)` each; the slack `xi` is left out (its `xi >= 0`
     /// is implied by the stationarity and always biactive where no agent
-    /// line binds).
-    fn binding_active_sets(&mut self) -> Vec<(usize, usize, usize)> {
-        let l = self.lay.clone();
-        let mut g = vec![0.0; self.nlp.n_g];
-        self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+    /// line binds). `g`: the constraint values at the iterate.
+    fn binding_active_sets(&self, g: &[f64]) -> Vec<(usize, usize, usize)> {
+        let l = &self.lay;
         let (zl, _) = self.ipm.bound_duals();
         let mut out = Vec::new();
         if self.p[l.common.freeze_cases] == 0.0 {
@@ -1494,8 +1508,7 @@ impl Mpc {
         }
         for t in 0..l.horizon {
             for j in 0..l.n_orca {
-                let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
-                let cr = inst.row_offset + 5;
+                let cr = self.human_compl_rows(t, j);
                 let feas = cr + l.n_ll;
                 let fa = l.p_active(j, t);
                 let lam = l.lam(j, t);
@@ -1536,9 +1549,11 @@ impl Mpc {
     ) -> Info {
         let mut best = info.clone();
         let mut total = info;
+        let mut g = vec![0.0; self.nlp.n_g];
         for _ in 0..self.cfg.solver.neighbour_pieces {
-            let lines = self.binding_circle_lines();
-            let sets = self.binding_active_sets();
+            self.ipm.evaluator().eval_fg(&self.x, &self.p, &mut g);
+            let lines = self.binding_circle_lines(&g);
+            let sets = self.binding_active_sets(&g);
             if lines.is_empty() && sets.is_empty() {
                 break;
             }
@@ -1551,12 +1566,7 @@ impl Mpc {
             for b in &lines {
                 let q = b.q;
                 let (hp, hv, rj) = self.human_agent(&self.x, b.t, b.j);
-                let (op, ov, orad) = if b.k == 0 {
-                    self.robot_agent(&self.x, b.t)
-                } else {
-                    let other = self.lay.others(b.j).nth(b.k - 1).unwrap_or(b.j);
-                    self.human_agent(&self.x, b.t, other)
-                };
+                let (op, ov, orad) = self.line_agents(&self.x, b.t, b.j).nth(b.k).unwrap();
                 let m = agent_case_margins(&AgentPair::new(hp, hv, rj, op, ov, orad, inv_tau));
                 // across the cut-off circle's test; to a leg, the one on
                 // the state's side of the leg-side test
@@ -1864,9 +1874,7 @@ impl Mpc {
                         let tail = full.len() - 2;
                         full[tail..].copy_from_slice(&lam[l.n_ll - 2..]);
                         mults.push(full);
-                        // rows of instance "step t human j": dyn 2, stationarity 3, compl n_ll, feas n_ll
-                        let inst = &self.nlp.instances[1 + t * (1 + l.n_orca) + 1 + j];
-                        let cr = inst.row_offset + 5;
+                        let cr = self.human_compl_rows(t, j);
                         let feas = cr + l.n_ll;
                         let fa = l.p_active(j, t);
                         for (i, lv) in lam.iter().enumerate() {
