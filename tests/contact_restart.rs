@@ -115,8 +115,14 @@ fn a_kept_restart_is_cheaper_by_the_gain_and_a_discarded_one_changes_nothing() {
 
 /// The bench's MPC on `sicnav_h2_k8` without deadlines (the same path
 /// whatever the machine's speed), its solver settings changed by `set`.
+/// Its cold solves are frozen pieces alone (`cold_live_iter` 0): they set
+/// up the warm solves whose restarts these tests count, and the situations
+/// were chosen with those (after the whole NLP's cold solutions the warm
+/// solves of the first 40 situations try 2 sidesteps and keep none, against
+/// 6 and 1).
 fn bench_mpc(set: impl FnOnce(&mut sicnav_core::config::SolverSettings)) -> Mpc {
     let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+    mpc.config_mut().solver.cold_live_iter = 0;
     set(&mut mpc.config_mut().solver);
     mpc.settings.deadline = None;
     mpc.warm_settings.deadline = None;

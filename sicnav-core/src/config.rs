@@ -317,10 +317,24 @@ pub struct SolverSettings {
     /// but not for the bilevel problem. It continues in the neighbouring
     /// piece from that solution, kept where it converges to a lower
     /// objective; at most this many times per solve. 0 (the default):
-    /// off, a piece's solution is final. On, the solver reaches IPOPT's
-    /// objective far more often, at a cost in iterations, and the corridor
-    /// robot had more contacts (README, "Checked against IPOPT").
+    /// off, a piece's solution is final. On, with pieces alone
+    /// ([`Self::cold_live_iter`] 0), the solver reached IPOPT's objective
+    /// far more often, at a cost in iterations, and the corridor robot had
+    /// no fewer contacts (README, "Checked against IPOPT").
     pub neighbour_pieces: usize,
+    /// Cold starts (no previous solution to warm-start from) of SICNav
+    /// models first solve the whole NLP, with the ORCA cases following the
+    /// iterate and the complementarity relaxed to `lambda_i g_i = tau`,
+    /// `tau` driven to [`Self::tau_final`] with the barrier (the NLP the
+    /// IPOPT reference solves), for at most this many iterations and half
+    /// of the deadline; where that converges its solution is the answer
+    /// (complementarity at `tau_final`), else the solve goes on
+    /// with frozen pieces from the cold guess as a warm start does, with
+    /// its own [`Self::max_iter`]. The relaxed path crosses the pieces'
+    /// boundaries, where a piece's solution can be held, so it reaches
+    /// IPOPT's local solutions (README, "Checked against IPOPT"). 0: pieces
+    /// only.
+    pub cold_live_iter: usize,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -377,6 +391,7 @@ impl Default for SolverSettings {
                 },
             ],
             neighbour_pieces: 0,
+            cold_live_iter: 200,
         }
     }
 }

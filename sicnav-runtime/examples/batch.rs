@@ -45,6 +45,9 @@ fn main() {
     if let Ok(v) = std::env::var("SLACK_L2") {
         mpc.config_mut().weights.slack_l2 = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("COLD_LIVE") {
+        mpc.config_mut().solver.cold_live_iter = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("CASE_ROUNDS") {
         mpc.config_mut().solver.case_rounds = v.parse().unwrap();
     }
@@ -105,9 +108,10 @@ fn main() {
         its.push(r.info.iterations);
         if args.len() > 3 {
             println!(
-                "{i}: {:?} it {} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} worst {}",
+                "{i}: {:?} it {} f {:.6e} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} worst {}",
                 r.status,
                 r.info.iterations,
+                r.info.objective,
                 r.info.regularisations,
                 r.info.time_total.as_secs_f64() * 1e3,
                 r.info.time_eval.as_secs_f64() * 1e3,

@@ -34,17 +34,21 @@ fn cvmm_converges_on_every_situation() {
 
 #[test]
 fn sicnav_solutions_satisfy_the_lower_level_exactly() {
-    // (model, solver.case_rounds, least converged share in %): frozen pieces
-    // (the default), and the NLP whose cases and relaxed complementarity
-    // follow the iterate
-    for (model, rounds, least) in [
-        ("sicnav_h1_k8", 4, 85),
-        ("sicnav_h2_k8", 4, 85),
-        ("sicnav_h2_k8", 0, 50),
+    // (model, solver.case_rounds, solver.cold_live_iter, least converged
+    // share in %): the shipped cold solve (the whole NLP first, frozen
+    // pieces where it fails), frozen pieces alone, and the NLP whose cases
+    // and relaxed complementarity follow the iterate alone
+    for (model, rounds, live, least) in [
+        ("sicnav_h1_k8", 4, 200, 95),
+        ("sicnav_h2_k8", 4, 200, 95),
+        ("sicnav_h1_k8", 4, 0, 85),
+        ("sicnav_h2_k8", 4, 0, 85),
+        ("sicnav_h2_k8", 0, 0, 50),
     ] {
         let mut mpc = Mpc::new(model).unwrap();
         no_deadline(&mut mpc);
         mpc.config_mut().solver.case_rounds = rounds;
+        mpc.config_mut().solver.cold_live_iter = live;
         let n = 30;
         let mut converged = 0;
         for i in 0..n {
@@ -74,7 +78,9 @@ fn sicnav_solutions_satisfy_the_lower_level_exactly() {
                 "{model} {i}: predicted velocity differs from the ORCA optimum by {e}"
             );
         }
-        eprintln!("{model} (case_rounds {rounds}): {converged}/{n} converged");
+        eprintln!(
+            "{model} (case_rounds {rounds}, cold_live_iter {live}): {converged}/{n} converged"
+        );
         // a regression guard on the convergence rate (measured: see README)
         assert!(
             converged * 100 >= least * n,

@@ -39,6 +39,11 @@ pub struct Args {
     /// of the machine's speed. Default: the model's (`solver.deadline_s`).
     #[arg(long, value_parser = super::parse_deadline)]
     pub deadline: Option<Deadline>,
+    /// Override the models' `solver.cold_live_iter` (200 in the shipped
+    /// models: a cold solve first tries the whole NLP; 0: frozen pieces
+    /// only).
+    #[arg(long)]
+    pub cold_live_iter: Option<usize>,
 }
 
 /// Statistics of one (model, mode) row.
@@ -114,16 +119,19 @@ fn rec(r: &MpcResult) -> (f64, usize, bool) {
     )
 }
 
-/// Runs the benchmark for one model (with `deadline`, else the model's);
-/// returns its rows.
+/// Runs the benchmark for one model (with `deadline`, else the model's,
+/// and the solver settings `over` overridden where given); returns its
+/// rows.
 pub fn bench_model(
     model: &str,
     n: u64,
     seed: u64,
     ipopt: u64,
     deadline: Option<Deadline>,
+    over: super::SolverOverrides,
 ) -> Result<Vec<Row>, String> {
     let mut mpc = Mpc::new(model).map_err(|e| e.to_string())?;
+    over.apply(&mut mpc);
     if let Some(d) = deadline {
         mpc.settings.deadline = d.duration();
         mpc.warm_settings.deadline = d.duration();
@@ -197,7 +205,18 @@ pub fn run(args: Args) -> ExitCode {
         .map(str::trim)
         .filter(|m| !m.is_empty())
     {
-        match bench_model(m, args.situations, args.seed, args.ipopt, args.deadline) {
+        let over = super::SolverOverrides {
+            cold_live_iter: args.cold_live_iter,
+            ..Default::default()
+        };
+        match bench_model(
+            m,
+            args.situations,
+            args.seed,
+            args.ipopt,
+            args.deadline,
+            over,
+        ) {
             Ok(r) => rows.extend(r),
             Err(e) => {
                 eprintln!("sicnav bench-solve: {e}");
@@ -256,8 +275,24 @@ mod tests {
     /// runs agree in every other column.
     #[test]
     fn without_a_deadline_only_the_times_differ_between_runs() {
-        let a = bench_model("sicnav_h1_k8", 6, 3, 0, Some(Deadline::Off)).unwrap();
-        let b = bench_model("sicnav_h1_k8", 6, 3, 0, Some(Deadline::Off)).unwrap();
+        let a = bench_model(
+            "sicnav_h1_k8",
+            6,
+            3,
+            0,
+            Some(Deadline::Off),
+            Default::default(),
+        )
+        .unwrap();
+        let b = bench_model(
+            "sicnav_h1_k8",
+            6,
+            3,
+            0,
+            Some(Deadline::Off),
+            Default::default(),
+        )
+        .unwrap();
         assert_eq!(a.len(), 2);
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(
@@ -281,6 +316,6 @@ mod tests {
                 )
             );
         }
-        assert!(bench_model("no_such_model", 1, 1, 0, None).is_err());
+        assert!(bench_model("no_such_model", 1, 1, 0, None, Default::default()).is_err());
     }
 }

@@ -9,6 +9,29 @@ pub mod reference;
 pub mod solve;
 pub mod verify;
 
+/// Overrides of a model's solver settings (`--neighbour-pieces`,
+/// `--cold-live-iter` of `verify` and `bench-solve`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolverOverrides {
+    /// `solver.neighbour_pieces`.
+    pub neighbour_pieces: Option<usize>,
+    /// `solver.cold_live_iter`.
+    pub cold_live_iter: Option<usize>,
+}
+
+impl SolverOverrides {
+    /// Applies them to `mpc`'s settings.
+    pub fn apply(&self, mpc: &mut sicnav_runtime::mpc::Mpc) {
+        let s = &mut mpc.config_mut().solver;
+        if let Some(k) = self.neighbour_pieces {
+            s.neighbour_pieces = k;
+        }
+        if let Some(k) = self.cold_live_iter {
+            s.cold_live_iter = k;
+        }
+    }
+}
+
 /// A `--deadline` value.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Deadline {

@@ -10,6 +10,7 @@
 //! infeasibility and lower-level complementarity `<= 1e-6`, every predicted
 //! ORCA velocity within `1e-4` m/s of the Clarabel optimum of that human's
 //! ORCA QP at the predicted states.
+use super::SolverOverrides;
 use sicnav_runtime::mpc::{Mpc, MpcResult};
 use sicnav_runtime::situations::situation;
 use sicnav_runtime::solver::Status;
@@ -43,6 +44,11 @@ pub struct Args {
     /// models: a piece's solution is final).
     #[arg(long)]
     pub neighbour_pieces: Option<usize>,
+    /// Override the models' `solver.cold_live_iter` (200 in the shipped
+    /// models: a cold solve first tries the whole NLP; 0: frozen pieces
+    /// only).
+    #[arg(long)]
+    pub cold_live_iter: Option<usize>,
     /// Write one JSON line per situation here too.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -176,20 +182,18 @@ pub fn check_one(mpc: &mut Mpc, model: &str, seed: u64, i: u64) -> Result<Case, 
     Ok(c)
 }
 
-/// Checks `n` situations of `model` (progress on stderr), with
-/// `solver.neighbour_pieces` overridden where given.
+/// Checks `n` situations of `model` (progress on stderr), with the
+/// solver settings `over` overridden where given.
 pub fn verify_model(
     model: &str,
     n: u64,
     seed: u64,
-    neighbour_pieces: Option<usize>,
+    over: SolverOverrides,
 ) -> Result<Vec<Case>, String> {
     let mut mpc = Mpc::new(model).map_err(|e| e.to_string())?;
     mpc.settings.deadline = None;
     mpc.warm_settings.deadline = None;
-    if let Some(k) = neighbour_pieces {
-        mpc.config_mut().solver.neighbour_pieces = k;
-    }
+    over.apply(&mut mpc);
     let started = Instant::now();
     let mut out = Vec::with_capacity(n as usize);
     for i in 0..n {
@@ -349,7 +353,11 @@ pub fn run(args: Args) -> ExitCode {
         .map(str::trim)
         .filter(|m| !m.is_empty())
     {
-        match verify_model(m, args.situations, args.seed, args.neighbour_pieces) {
+        let over = SolverOverrides {
+            neighbour_pieces: args.neighbour_pieces,
+            cold_live_iter: args.cold_live_iter,
+        };
+        match verify_model(m, args.situations, args.seed, over) {
             Ok(cases) => {
                 rows.push(summarise(m, &cases));
                 all.extend(cases);
@@ -477,30 +485,42 @@ mod tests {
     /// Bench situations of seed 11 whose first piece's solution is held at
     /// the boundary of its piece, well above IPOPT's objective:
     /// `sicnav_h1_k8` 5 and 6 and `sicnav_h2_k8` 6 by cut-off-circle case
-    /// regions, `sicnav_h2_k8` 68 by those and a biactive active set. The
-    /// neighbouring pieces reach IPOPT's objective. (Situations where IPOPT
-    /// converges in well under a second: its cap is CPU time, which the
-    /// other tests' threads share.)
+    /// regions, `sicnav_h2_k8` 68 by those and a biactive active set. With
+    /// pieces alone (`cold_live_iter` 0) the neighbouring pieces reach
+    /// IPOPT's objective; the shipped cold solve (the whole NLP first)
+    /// reaches it (68: a lower one) without them. (Situations where IPOPT converges in well under
+    /// a second: its cap is CPU time, which the other tests' threads
+    /// share.)
     #[cfg(feature = "ipopt")]
     #[test]
-    fn neighbour_pieces_reach_ipopts_objective() {
+    fn neighbour_pieces_and_the_whole_nlp_reach_ipopts_objective() {
         for (model, i) in [
             ("sicnav_h1_k8", 5),
             ("sicnav_h1_k8", 6),
             ("sicnav_h2_k8", 6),
             ("sicnav_h2_k8", 68),
         ] {
-            for (k, above) in [(0, true), (3, false)] {
+            let pieces = |k| SolverOverrides {
+                neighbour_pieces: Some(k),
+                cold_live_iter: Some(0),
+            };
+            for (over, above) in [
+                (pieces(0), true),
+                (pieces(3), false),
+                (SolverOverrides::default(), false),
+            ] {
                 let mut mpc = Mpc::new(model).unwrap();
                 mpc.settings.deadline = None;
                 mpc.warm_settings.deadline = None;
-                mpc.config_mut().solver.neighbour_pieces = k;
+                over.apply(&mut mpc);
                 let c = check_one(&mut mpc, model, 11, i).unwrap();
                 assert_eq!(c.ipopt_status, status_name(Status::Converged));
                 if above {
                     assert!(c.objective_rel > 0.1, "{c:?}");
                 } else {
-                    assert!(c.objective_rel.abs() <= OBJECTIVE_RTOL, "{c:?}");
+                    // within, or lower (the whole NLP finds a lower local
+                    // solution than IPOPT's in `sicnav_h2_k8` 68)
+                    assert!(c.objective_rel <= OBJECTIVE_RTOL, "{c:?}");
                     assert!(c.failures.is_empty(), "{c:?}");
                 }
             }

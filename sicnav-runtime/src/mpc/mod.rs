@@ -229,6 +229,8 @@ pub struct Mpc {
     cold_inputs: Option<Vec<[f64; 2]>>,
     /// Known intents by human id ([`Mpc::set_intents`]).
     intents: Vec<(u64, [f64; 2], f64)>,
+    /// The current solve runs the whole NLP first (`solver.cold_live_iter`).
+    live: bool,
 }
 
 /// What [`Mpc::prepare`] decided, for [`Mpc::finish`].
@@ -250,6 +252,9 @@ struct Prev {
     /// Bound duals `(z_l, z_u)`.
     z: (Vec<f64>, Vec<f64>),
     ids: Vec<Option<u64>>,
+    /// From the whole NLP (`solver.cold_live_iter`): its lower levels'
+    /// multipliers belong to the relaxed rows, not to a piece's.
+    live: bool,
 }
 
 /// Finds a generated model by name.
@@ -393,6 +398,7 @@ impl Mpc {
             last_from_cold_guess: false,
             cold_inputs: None,
             intents: Vec::new(),
+            live: false,
         })
     }
 
@@ -520,7 +526,7 @@ impl Mpc {
         let dt = cfg.sizes.dt;
         let x0 = self.clamped_state(obs);
         let roles = self.assign(obs);
-        let freezing = self.case_rounds() > 0;
+        let freezing = self.case_rounds() > 0 && !self.live;
         let rr0 = obs.robot_radius.max(1e-3);
         let p = &mut self.p;
         p.fill(0.0);
@@ -1107,7 +1113,7 @@ impl Mpc {
                     0
                 };
                 let inst = self.nlp.instances;
-                let same_humans = prev.ids == ids;
+                let same_humans = prev.ids == ids && !prev.live;
                 for (ii, dst) in inst.iter().enumerate().skip(1) {
                     let (t, r) = ((ii - 1) / per_step, (ii - 1) % per_step);
                     let src = &inst[1 + (t + 1).min(self.lay.horizon - 1) * per_step + r];
@@ -1314,13 +1320,22 @@ impl Mpc {
         t_start: std::time::Instant,
         budget: Option<Duration>,
     ) -> MpcResult {
+        let rounds = self.case_rounds();
+        let live_iter = self.cfg.solver.cold_live_iter;
+        self.live = rounds > 0 && live_iter > 0 && !(warm && self.prev.is_some());
         let prep = self.prepare(obs, warm);
+        let mut live_work = None;
+        if self.live {
+            match self.solve_live(obs, &prep, t_start, budget) {
+                Ok(r) => return r,
+                Err(work) => live_work = Some(work),
+            }
+        }
         let mut set = if prep.warm {
             self.warm_settings.clone()
         } else {
             self.settings.clone()
         };
-        let rounds = self.case_rounds();
         // the first piece's deadline, then the whole cycle's for the others
         set.deadline = budget
             .or(set.deadline)
@@ -1457,7 +1472,51 @@ impl Mpc {
             from_cold_guess |= kept;
         }
         self.last_from_cold_guess = from_cold_guess;
+        if let Some(work) = live_work {
+            info = info.after(&work);
+        }
         self.finish(obs, prep, status, info)
+    }
+
+    /// `solver.cold_live_iter`: the whole NLP from the cold guess that
+    /// [`Self::prepare`] built (`self.live`: cases live, complementarity
+    /// relaxed), within half of the time left. Its result where it
+    /// converges; else its work, with the parameters and the guess set up
+    /// again for a frozen piece from its last robot iterate (the humans
+    /// rolled out exactly along it, multipliers zero: nearer a good
+    /// solution than the cold guess in the traced cases, also where the
+    /// pieces after it need more case rounds) and `self.live` off.
+    fn solve_live(
+        &mut self,
+        obs: &Observation,
+        prep: &Prepared,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+    ) -> Result<MpcResult, Info> {
+        let mut set = self.settings.clone();
+        set.max_iter = self.cfg.solver.cold_live_iter;
+        // half of what is left: the pieces after it need time too
+        set.deadline = budget
+            .or(set.deadline)
+            .map(|d| d.saturating_sub(t_start.elapsed()) / 2);
+        let (status, info) = self.solve_piece(&set);
+        if self.settings.trace {
+            eprintln!("whole NLP: {status:?} it {}", info.iterations);
+        }
+        if status == Status::Converged {
+            self.last_from_cold_guess = true;
+            let r = self.finish(obs, prep.clone(), status, info);
+            self.live = false;
+            return Ok(r);
+        }
+        self.live = false;
+        self.p[self.lay.common.freeze_cases] = 1.0;
+        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
+        self.y.fill(0.0);
+        self.robot_rollout(&x0, InputSource::Current);
+        self.human_guess(self.settings.mu_init);
+        self.sigma_guess();
+        Err(info)
     }
 
     /// The frozen agent lines of the current iterate that sit on the
@@ -1789,6 +1848,7 @@ impl Mpc {
                     prev.z.0.copy_from_slice(zl);
                     prev.z.1.copy_from_slice(zu);
                     prev.ids = prep.ids;
+                    prev.live = self.live;
                 }
                 None => {
                     self.prev = Some(Prev {
@@ -1796,6 +1856,7 @@ impl Mpc {
                         y: self.y.clone(),
                         z: (zl.to_vec(), zu.to_vec()),
                         ids: prep.ids,
+                        live: self.live,
                     })
                 }
             }
