@@ -328,9 +328,9 @@ pub struct SolverSettings {
     /// `tau` driven to [`Self::tau_final`] with the barrier (the NLP the
     /// IPOPT reference solves), for at most this many iterations and half
     /// of the deadline; where that converges its solution is the answer
-    /// (complementarity at `tau_final`), else the solve goes on
-    /// with frozen pieces from the cold guess as a warm start does, with
-    /// its own [`Self::max_iter`]. The relaxed path crosses the pieces'
+    /// (complementarity at `tau_final`), else the solve goes on with
+    /// frozen pieces from its last robot iterate, with their own
+    /// [`Self::max_iter`]. The relaxed path crosses the pieces'
     /// boundaries, where a piece's solution can be held, so it reaches
     /// IPOPT's local solutions (README, "Checked against IPOPT"). 0: pieces
     /// only.

@@ -488,9 +488,9 @@ mod tests {
     /// regions, `sicnav_h2_k8` 68 by those and a biactive active set. With
     /// pieces alone (`cold_live_iter` 0) the neighbouring pieces reach
     /// IPOPT's objective; the shipped cold solve (the whole NLP first)
-    /// reaches it (68: a lower one) without them. (Situations where IPOPT converges in well under
-    /// a second: its cap is CPU time, which the other tests' threads
-    /// share.)
+    /// reaches it (68: a lower one) without them. (Situations where IPOPT
+    /// converges in well under a second: its cap is CPU time, which the
+    /// other tests' threads share.)
     #[cfg(feature = "ipopt")]
     #[test]
     fn neighbour_pieces_and_the_whole_nlp_reach_ipopts_objective() {

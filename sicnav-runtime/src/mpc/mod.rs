@@ -229,7 +229,8 @@ pub struct Mpc {
     cold_inputs: Option<Vec<[f64; 2]>>,
     /// Known intents by human id ([`Mpc::set_intents`]).
     intents: Vec<(u64, [f64; 2], f64)>,
-    /// The current solve runs the whole NLP first (`solver.cold_live_iter`).
+    /// The next [`Self::prepare`] packs the whole NLP, not a piece
+    /// (`solver.cold_live_iter`; set and cleared around it by the solve).
     live: bool,
 }
 
@@ -1325,7 +1326,7 @@ impl Mpc {
         self.live = rounds > 0 && live_iter > 0 && !(warm && self.prev.is_some());
         let prep = self.prepare(obs, warm);
         let mut live_work = None;
-        if self.live {
+        if std::mem::take(&mut self.live) {
             match self.solve_live(obs, &prep, t_start, budget) {
                 Ok(r) => return r,
                 Err(work) => live_work = Some(work),
@@ -1344,10 +1345,17 @@ impl Mpc {
         let total_iter = set.max_iter;
         let piece_iter = self.cfg.solver.piece_max_iter;
         if rounds > 0 {
-            self.freeze_cases(CaseUpdate::Start);
             set.max_iter = total_iter.min(piece_iter);
         }
-        let (mut status, mut info) = self.solve_piece(&set);
+        let (mut status, mut info) = if live_work.is_some() {
+            // from the whole NLP's last robot iterate ([`Self::solve_live`])
+            self.piece(InputSource::Current, CaseUpdate::Start, &set)
+        } else {
+            if rounds > 0 {
+                self.freeze_cases(CaseUpdate::Start);
+            }
+            self.solve_piece(&set)
+        };
         let mut round = 0;
         let mut restarted_cold = false;
         let mut from_cold_guess = !prep.warm;
@@ -1407,8 +1415,7 @@ impl Mpc {
             }
             again.max_iter = left.min(piece_iter);
             set = again;
-            let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-            let (sa, ia) = self.piece(&x0, InputSource::Current, CaseUpdate::Rolled, &set);
+            let (sa, ia) = self.piece(InputSource::Current, CaseUpdate::Rolled, &set);
             let mut total = ia.after(&info);
             let f_warm = ia.objective;
             (status, info) = (sa, ia);
@@ -1481,11 +1488,11 @@ impl Mpc {
     /// `solver.cold_live_iter`: the whole NLP from the cold guess that
     /// [`Self::prepare`] built (`self.live`: cases live, complementarity
     /// relaxed), within half of the time left. Its result where it
-    /// converges; else its work, with the parameters and the guess set up
-    /// again for a frozen piece from its last robot iterate (the humans
-    /// rolled out exactly along it, multipliers zero: nearer a good
-    /// solution than the cold guess in the traced cases, also where the
-    /// pieces after it need more case rounds) and `self.live` off.
+    /// converges; else its work, with the parameters set for frozen pieces
+    /// and the multipliers zero: the caller goes on with a piece from its
+    /// last robot iterate (nearer a good solution than the cold guess in
+    /// the traced cases, also where the pieces after it need more case
+    /// rounds).
     fn solve_live(
         &mut self,
         obs: &Observation,
@@ -1505,17 +1512,10 @@ impl Mpc {
         }
         if status == Status::Converged {
             self.last_from_cold_guess = true;
-            let r = self.finish(obs, prep.clone(), status, info);
-            self.live = false;
-            return Ok(r);
+            return Ok(self.finish(obs, prep.clone(), status, info));
         }
-        self.live = false;
         self.p[self.lay.common.freeze_cases] = 1.0;
-        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
         self.y.fill(0.0);
-        self.robot_rollout(&x0, InputSource::Current);
-        self.human_guess(self.settings.mu_init);
-        self.sigma_guess();
         Err(info)
     }
 
@@ -1766,20 +1766,15 @@ impl Mpc {
     ) -> (Status, Info) {
         self.save(status, info);
         self.y.fill(0.0);
-        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
-        self.piece(&x0, InputSource::Manoeuvre(g), CaseUpdate::Start, set)
+        self.piece(InputSource::Manoeuvre(g), CaseUpdate::Start, set)
     }
 
-    /// One more piece from `src` (the robot plan rolled out from `x0`, the
-    /// humans' lower levels solved exactly along it, cases frozen by `how`).
-    fn piece(
-        &mut self,
-        x0: &[f64; 7],
-        src: InputSource,
-        how: CaseUpdate,
-        set: &Settings,
-    ) -> (Status, Info) {
-        self.robot_rollout(x0, src);
+    /// One more piece from `src` (the robot plan rolled out from the
+    /// packed initial state, the humans' lower levels solved exactly along
+    /// it, cases frozen by `how`).
+    fn piece(&mut self, src: InputSource, how: CaseUpdate, set: &Settings) -> (Status, Info) {
+        let x0: [f64; 7] = std::array::from_fn(|i| self.p[self.lay.common.x0 + i]);
+        self.robot_rollout(&x0, src);
         self.human_guess(set.mu_init);
         self.sigma_guess();
         self.freeze_cases(how);
@@ -1840,6 +1835,8 @@ impl Mpc {
             Status::Converged | Status::MaxIterations | Status::Deadline
         ) {
             let (zl, zu) = self.ipm.bound_duals();
+            // a solution of the whole NLP where pieces are the rule
+            let live = self.case_rounds() > 0 && self.p[self.lay.common.freeze_cases] == 0.0;
             match &mut self.prev {
                 // the buffers of the last one, reused
                 Some(prev) => {
@@ -1848,7 +1845,7 @@ impl Mpc {
                     prev.z.0.copy_from_slice(zl);
                     prev.z.1.copy_from_slice(zu);
                     prev.ids = prep.ids;
-                    prev.live = self.live;
+                    prev.live = live;
                 }
                 None => {
                     self.prev = Some(Prev {
@@ -1856,7 +1853,7 @@ impl Mpc {
                         y: self.y.clone(),
                         z: (zl.to_vec(), zu.to_vec()),
                         ids: prep.ids,
-                        live: self.live,
+                        live,
                     })
                 }
             }
