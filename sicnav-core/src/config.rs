@@ -335,6 +335,16 @@ pub struct SolverSettings {
     /// IPOPT's local solutions (README, "Checked against IPOPT"). 0: pieces
     /// only.
     pub cold_live_iter: usize,
+    /// Where the whole NLP of [`Self::cold_live_iter`] does not converge,
+    /// the pieces start from its last robot iterate and, as a second chain,
+    /// from its iterate of lowest objective among those with primal
+    /// infeasibility at most this (when that is another one); the chain
+    /// kept is the converged one of lower objective. The whole NLP often
+    /// passes near a better solution than where it stalls (`sicnav
+    /// verify`: lower objectives in 2-7 of 100 situations per model, none
+    /// higher; README, "Checked against IPOPT"). 0: off, the last iterate
+    /// only.
+    pub live_best_primal: f64,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -392,6 +402,7 @@ impl Default for SolverSettings {
             ],
             neighbour_pieces: 0,
             cold_live_iter: 200,
+            live_best_primal: 0.1,
         }
     }
 }
@@ -594,6 +605,7 @@ impl ModelConfig {
         pos("solver.mu_init_case", v.mu_init_case)?;
         pos("solver.barrier_tol_factor", v.barrier_tol_factor)?;
         nonneg("solver.contact_restart_slack", v.contact_restart_slack)?;
+        nonneg("solver.live_best_primal", v.live_best_primal)?;
         for (i, g) in v.contact_restart_guesses.iter().enumerate() {
             if let Manoeuvre::Sidestep { omega, speed } = *g {
                 let field = format!("solver.contact_restart_guesses[{i}]");

@@ -411,3 +411,77 @@ fn a_known_intent_replaces_the_estimate() {
     m.set_intents(vec![(8, [0.0, 20.0], 1.2), (7, [f64::NAN, 0.0], 1.0)]);
     assert_eq!(end(&mut m), estimated);
 }
+
+/// Where the whole NLP of a cold solve does not converge, the pieces from
+/// its best iterate as well as from its last (`solver.live_best_primal`)
+/// never end at a higher objective, and end lower in some of the
+/// situations where the whole NLP stalls (seed 11: 21, 56 and 97 of
+/// `sicnav_h2_k8`, where its last iterate leads to a worse solution than
+/// IPOPT's).
+#[test]
+fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
+    let solve = |best: f64, i: u64| {
+        let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+        no_deadline(&mut mpc);
+        mpc.config_mut().solver.live_best_primal = best;
+        mpc.solve(&situation(11, i), false)
+    };
+    let mut lower = 0;
+    for i in [21, 56, 97] {
+        let (on, off) = (solve(0.1, i), solve(0.0, i));
+        assert_eq!(on.status, Status::Converged, "situation {i}");
+        assert!(
+            on.info.iterations > off.info.iterations,
+            "situation {i}: the whole NLP converged, no second chain ({} vs {} iterations)",
+            on.info.iterations,
+            off.info.iterations
+        );
+        if off.status == Status::Converged {
+            assert!(
+                on.info.objective <= off.info.objective * (1.0 + 1e-9),
+                "situation {i}: {} with the best iterate, {} without",
+                on.info.objective,
+                off.info.objective
+            );
+            lower += (on.info.objective < off.info.objective * (1.0 - 1e-4)) as usize;
+        }
+    }
+    assert!(lower >= 2, "lower in {lower} of 3");
+}
+
+/// `Ipm::best_iterate` is the lowest-objective iterate within
+/// `Settings::keep_best` of feasibility, and there is none when it is 0.
+#[test]
+fn the_ipm_remembers_its_best_nearly_feasible_iterate() {
+    use sicnav_runtime::solver::{Ipm, Settings};
+    let mut mpc = Mpc::new("sicnav_h1_k8").unwrap();
+    mpc.prepare(&situation(11, 3), false);
+    let nlp = mpc.nlp();
+    let (p, x, y) = mpc.iterate_mut();
+    let (p, x0, y0) = (p.to_vec(), x.to_vec(), y.to_vec());
+    let mut ipm = Ipm::new(nlp).unwrap();
+    let capped = |keep_best| Settings {
+        deadline: None,
+        max_iter: 12,
+        keep_best,
+        ..Settings::default()
+    };
+    let (mut x, mut y) = (x0.clone(), y0.clone());
+    ipm.solve(&p, &mut x, &mut y, &capped(0.0));
+    assert!(ipm.best_iterate().is_none());
+    let (mut x, mut y) = (x0.clone(), y0.clone());
+    let (_, info) = ipm.solve(&p, &mut x, &mut y, &capped(1e3));
+    let (xb, fb) = {
+        let (xb, fb) = ipm.best_iterate().expect("every iterate within 1e3");
+        (xb.to_vec(), fb)
+    };
+    // its objective is the objective at it, and no higher than the last one's
+    let mut g = vec![0.0; nlp.n_g];
+    let f = ipm.evaluator().eval_fg(&xb, &p, &mut g);
+    assert!((f - fb).abs() <= 1e-12 * f.abs().max(1.0), "{f} vs {fb}");
+    assert!(
+        fb <= info.objective,
+        "{fb} above the last iterate's {}",
+        info.objective
+    );
+}

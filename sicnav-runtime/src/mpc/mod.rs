@@ -80,6 +80,26 @@ fn time_left(t_start: std::time::Instant, budget: Option<Duration>) -> Option<Du
     }
 }
 
+/// The limits of one cycle's solve: its start and budget (`None`: no
+/// deadline), the iterations of all its pieces together, of each piece.
+#[derive(Clone, Copy)]
+struct Limits {
+    t_start: std::time::Instant,
+    budget: Option<Duration>,
+    total_iter: usize,
+    piece_iter: usize,
+}
+
+/// The outcome of a chain of pieces ([`Mpc::rounds`]).
+struct Chain {
+    status: Status,
+    info: Info,
+    /// The warm iterate's failure also tried the cold guess.
+    restarted_cold: bool,
+    /// The solution kept comes from the cold guess.
+    from_cold_guess: bool,
+}
+
 /// An iterate kept while another piece runs (buffers allocated once, with
 /// the MPC).
 struct Saved {
@@ -214,6 +234,9 @@ pub struct Mpc {
     case_changes: Vec<u8>,
     /// The warm iterate while a piece from the cold guess runs.
     saved: Saved,
+    /// The whole NLP's best iterate ([`Ipm::best_iterate`]), the second
+    /// start of the pieces after it fails.
+    live_best: Vec<f64>,
     /// Per ORCA slot: the indices (into the segments used) of its
     /// lower-level segments, in its slot order.
     human_segs: Vec<Vec<usize>>,
@@ -364,6 +387,7 @@ impl Mpc {
             bound_push: 1e-2,
             trace: std::env::var_os("SICNAV_IPM_TRACE").is_some(),
             barrier_tol_factor: s.barrier_tol_factor,
+            keep_best: 0.0,
         };
         let warm_settings = Settings {
             mu_init: s.mu_init_warm,
@@ -376,6 +400,7 @@ impl Mpc {
             x: vec![0.0; lay.n_x],
             y: vec![0.0; nlp.n_g],
             zl_warm: vec![0.0; lay.n_x],
+            live_best: vec![0.0; lay.n_x],
             zu_warm: vec![0.0; lay.n_x],
             cfg,
             lay,
@@ -1347,18 +1372,70 @@ impl Mpc {
         if rounds > 0 {
             set.max_iter = total_iter.min(piece_iter);
         }
-        let (mut status, mut info) = if live_work.is_some() {
-            // from the whole NLP's last robot iterate ([`Self::solve_live`])
-            self.piece(InputSource::Current, CaseUpdate::Start, &set)
+        let lim = Limits {
+            t_start,
+            budget,
+            total_iter,
+            piece_iter,
+        };
+        let chain = if live_work.is_some() {
+            self.after_live(&set, &lim)
         } else {
             if rounds > 0 {
                 self.freeze_cases(CaseUpdate::Start);
             }
-            self.solve_piece(&set)
+            let (status, info) = self.solve_piece(&set);
+            self.rounds(status, info, prep.warm, &lim)
         };
+        let Chain {
+            status,
+            mut info,
+            restarted_cold,
+            mut from_cold_guess,
+        } = chain;
+        if rounds > 0 && status == Status::Converged && self.cfg.solver.neighbour_pieces > 0 {
+            info = self.neighbour_pieces(info, t_start, budget, total_iter, piece_iter);
+        }
+        let contact_slack = self.cfg.solver.contact_restart_slack;
+        if prep.warm
+            && !restarted_cold
+            && status == Status::Converged
+            && contact_slack > 0.0
+            && self.human_slack() > contact_slack
+            && (self.cfg.solver.contact_restart_touching
+                || self.human_slack_steps(0..1) <= contact_slack)
+        {
+            // each guess a piece's iterations, also without case rounds
+            // (CVMM): a guess that does not converge within them is dropped
+            let cap = total_iter.min(piece_iter);
+            let kept;
+            (info, kept) = self.contact_restart(status, info, t_start, budget, cap);
+            from_cold_guess |= kept;
+        }
+        self.last_from_cold_guess = from_cold_guess;
+        if let Some(work) = live_work {
+            info = info.after(&work);
+        }
+        self.finish(obs, prep, status, info)
+    }
+
+    /// The case rounds after a first piece (`status`, `info`): while the
+    /// humans' cases or active sets at a converged piece differ from the
+    /// frozen ones (and the lower level is off by more than
+    /// [`LOWER_LEVEL_TOL`]), another piece frozen at that solution; after a
+    /// failed piece, one continued from its last robot iterate (a warm
+    /// start's first failure also tries the cold guess).
+    fn rounds(&mut self, mut status: Status, mut info: Info, warm: bool, lim: &Limits) -> Chain {
         let mut round = 0;
+        let rounds = self.case_rounds();
+        let Limits {
+            t_start,
+            budget,
+            total_iter,
+            piece_iter,
+        } = *lim;
         let mut restarted_cold = false;
-        let mut from_cold_guess = !prep.warm;
+        let mut from_cold_guess = !warm;
         let trace = self.settings.trace;
         while rounds > 0 && round <= rounds {
             let converged = status == Status::Converged;
@@ -1414,12 +1491,12 @@ impl Mpc {
                 break;
             }
             again.max_iter = left.min(piece_iter);
-            set = again;
+            let set = again;
             let (sa, ia) = self.piece(InputSource::Current, CaseUpdate::Rolled, &set);
             let mut total = ia.after(&info);
             let f_warm = ia.objective;
             (status, info) = (sa, ia);
-            if !converged && prep.warm && !restarted_cold {
+            if !converged && warm && !restarted_cold {
                 // The first failure of a warm-started solve also tries the
                 // cold guess (straight ahead), kept where the continued piece
                 // failed or the cold one costs less than
@@ -1459,30 +1536,60 @@ impl Mpc {
             }
             info = info.with_work_of(&total);
         }
-        if rounds > 0 && status == Status::Converged && self.cfg.solver.neighbour_pieces > 0 {
-            info = self.neighbour_pieces(info, t_start, budget, total_iter, piece_iter);
+        Chain {
+            status,
+            info,
+            restarted_cold,
+            from_cold_guess,
         }
-        let contact_slack = self.cfg.solver.contact_restart_slack;
-        if prep.warm
-            && !restarted_cold
-            && status == Status::Converged
-            && contact_slack > 0.0
-            && self.human_slack() > contact_slack
-            && (self.cfg.solver.contact_restart_touching
-                || self.human_slack_steps(0..1) <= contact_slack)
-        {
-            // each guess a piece's iterations, also without case rounds
-            // (CVMM): a guess that does not converge within them is dropped
-            let cap = total_iter.min(piece_iter);
-            let kept;
-            (info, kept) = self.contact_restart(status, info, t_start, budget, cap);
-            from_cold_guess |= kept;
+    }
+
+    /// After a failed whole NLP ([`Self::solve_live`]): the pieces and
+    /// their case rounds from its last robot iterate and, when it differs,
+    /// from its best ([`Ipm::best_iterate`]: lowest objective among the
+    /// iterates within `solver.live_best_primal` of feasibility); the chain
+    /// kept is the converged one of lower objective (the first on a tie).
+    fn after_live(&mut self, set: &Settings, lim: &Limits) -> Chain {
+        let best = match self.ipm.best_iterate() {
+            Some((xb, _)) if xb != &self.x[..] => {
+                self.live_best.copy_from_slice(xb);
+                true
+            }
+            _ => false,
+        };
+        let (sa, ia) = self.piece(InputSource::Current, CaseUpdate::Start, set);
+        let a = self.rounds(sa, ia, false, lim);
+        let left = lim.total_iter.saturating_sub(a.info.iterations);
+        let rest = time_left(lim.t_start, lim.budget);
+        let (true, true, Some(rest)) = (best, left > 0, rest) else {
+            return a;
+        };
+        self.save(a.status, &a.info);
+        let mut second = set.clone();
+        second.deadline = lim.budget.map(|_| rest);
+        second.max_iter = second.max_iter.min(left);
+        self.x.copy_from_slice(&self.live_best);
+        self.y.fill(0.0);
+        let (sb, ib) = self.piece(InputSource::Current, CaseUpdate::Start, &second);
+        // the second chain's iteration cap counts the first one's work
+        let b = self.rounds(sb, ib.after(&a.info), false, lim);
+        let keep_b = b.status == Status::Converged
+            && (a.status != Status::Converged || b.info.objective < a.info.objective);
+        if self.settings.trace {
+            eprintln!(
+                "whole NLP failed: pieces from its last iterate {:?} f {:.4e}, from its best {:?} f {:.4e}",
+                a.status, a.info.objective, b.status, b.info.objective
+            );
         }
-        self.last_from_cold_guess = from_cold_guess;
-        if let Some(work) = live_work {
-            info = info.after(&work);
+        if keep_b {
+            b
+        } else {
+            self.restore();
+            Chain {
+                info: a.info.with_work_of(&b.info),
+                ..a
+            }
         }
-        self.finish(obs, prep, status, info)
     }
 
     /// `solver.cold_live_iter`: the whole NLP from the cold guess that
@@ -1502,6 +1609,7 @@ impl Mpc {
     ) -> Result<MpcResult, Info> {
         let mut set = self.settings.clone();
         set.max_iter = self.cfg.solver.cold_live_iter;
+        set.keep_best = self.cfg.solver.live_best_primal;
         // half of what is left: the pieces after it need time too
         set.deadline = budget
             .or(set.deadline)

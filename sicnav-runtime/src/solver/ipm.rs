@@ -58,6 +58,10 @@ pub struct Settings {
     /// The barrier parameter is lowered once the barrier problem's
     /// optimality error is at most this times `mu` (`kappa_eps`).
     pub barrier_tol_factor: f64,
+    /// When positive, the solve remembers the iterate of lowest objective
+    /// among those whose primal infeasibility was at most this
+    /// ([`Ipm::best_iterate`]).
+    pub keep_best: f64,
 }
 
 impl Default for Settings {
@@ -73,6 +77,7 @@ impl Default for Settings {
             bound_push: 1e-2,
             trace: false,
             barrier_tol_factor: 1e4,
+            keep_best: 0.0,
         }
     }
 }
@@ -220,6 +225,8 @@ pub struct Ipm {
     dzu: Vec<f64>,
     dv: Vec<f64>,
     xt: Vec<f64>,
+    x_best: Vec<f64>,
+    best_f: f64,
     st: Vec<f64>,
     gt: Vec<f64>,
     rd: Vec<f64>,
@@ -320,6 +327,8 @@ impl Ipm {
             dzu: z(n),
             dv: z(m),
             xt: z(n),
+            x_best: z(n),
+            best_f: f64::INFINITY,
             st: z(m),
             gt: z(m),
             rd: z(n),
@@ -344,6 +353,15 @@ impl Ipm {
     /// The constraint values at the last iterate.
     pub fn constraints(&self) -> &[f64] {
         &self.g
+    }
+
+    /// The last solve's iterate of lowest objective among those with primal
+    /// infeasibility at most `Settings::keep_best`, and that objective
+    /// (`None`: none was, or `keep_best` was 0).
+    pub fn best_iterate(&self) -> Option<(&[f64], f64)> {
+        self.best_f
+            .is_finite()
+            .then_some((&self.x_best[..], self.best_f))
     }
 
     /// The bound duals `(z_l, z_u)` of the last iterate (0 where a variable
@@ -618,6 +636,8 @@ impl Ipm {
         let mut it = 0;
         // f and g at x are known after an accepted trial point (`have_fg`)
         let mut have_fg = false;
+        let mut best_f = f64::INFINITY;
+        self.best_f = best_f;
         f = 0.0;
         loop {
             // ---- evaluate
@@ -702,6 +722,10 @@ impl Ipm {
                     "it {it:3} f {f:12.6e} prim {prim:8.2e} dual {dual:8.2e} compl {c0:8.2e} mu {mu:8.2e} dw {:8.2e} worst {worst} dual-worst x[{wd}] = {:.3e} (rd {:.2e})",
                     self.dw_last, x[wd], self.rd[wd]
                 );
+            }
+            if set.keep_best > 0.0 && prim <= set.keep_best && f < best_f {
+                best_f = f;
+                self.x_best.copy_from_slice(x);
             }
             let at_final = mu <= set.mu_final * 1.000001;
             if at_final && prim <= set.tol_primal && dual <= set.tol_dual && c0 <= set.tol_dual {
@@ -1101,6 +1125,7 @@ impl Ipm {
         }
         info.iterations = it;
         info.objective = f;
+        self.best_f = best_f;
         info.time_total = t0.elapsed();
         (status, info)
     }
