@@ -1548,7 +1548,8 @@ impl Mpc {
     /// their case rounds from its last robot iterate and, when it differs,
     /// from its best ([`Ipm::best_iterate`]: lowest objective among the
     /// iterates within `solver.live_best_primal` of feasibility); the chain
-    /// kept is the converged one of lower objective (the first on a tie).
+    /// kept is the converged one of lower objective (the first unless the
+    /// second is lower by more than 1e-6 relative).
     fn after_live(&mut self, set: &Settings, lim: &Limits) -> Chain {
         let best = match self.ipm.best_iterate() {
             Some((xb, _)) if xb != &self.x[..] => {
@@ -1573,11 +1574,14 @@ impl Mpc {
         let (sb, ib) = self.piece(InputSource::Current, CaseUpdate::Start, &second);
         // the second chain's iteration cap counts the first one's work
         let b = self.rounds(sb, ib.after(&a.info), false, lim);
+        // lower by more than rounding: two chains that end at the same
+        // solution (up to the lower level's tolerance) keep the first
+        let margin = 1e-6 * a.info.objective.abs().max(1.0);
         let keep_b = b.status == Status::Converged
-            && (a.status != Status::Converged || b.info.objective < a.info.objective);
+            && (a.status != Status::Converged || b.info.objective < a.info.objective - margin);
         if self.settings.trace {
             eprintln!(
-                "whole NLP failed: pieces from its last iterate {:?} f {:.4e}, from its best {:?} f {:.4e}",
+                "whole NLP failed: pieces from its last iterate {:?} f {:.6e}, from its best {:?} f {:.6e}",
                 a.status, a.info.objective, b.status, b.info.objective
             );
         }
