@@ -340,10 +340,10 @@ pub struct SolverSettings {
     /// from its iterate of lowest objective among those with primal
     /// infeasibility at most this (when that is another one); the chain
     /// kept is the converged one of lower objective. The whole NLP often
-    /// passes near a better solution than where it stalls (`sicnav
-    /// verify`: lower objectives in 2-7 of 100 situations per model, none
-    /// higher; README, "Checked against IPOPT"). 0: off, the last iterate
-    /// only.
+    /// passes near a better solution than where it stalls (the batch
+    /// example on `sicnav verify`'s situations: lower objectives in 2-7 of
+    /// 100 per model, none higher; README, "Checked against IPOPT"). 0:
+    /// off, the last iterate only.
     pub live_best_primal: f64,
 }
 
