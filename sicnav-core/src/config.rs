@@ -251,6 +251,15 @@ pub struct SolverSettings {
     pub mu_init: f64,
     /// Initial barrier parameter on a warm start.
     pub mu_init_warm: f64,
+    /// A warm start whose largest complementarity product (inequality
+    /// slack times multiplier, bound distance times bound dual) exceeds
+    /// this starts its barrier at [`Self::mu_init`] instead of
+    /// [`Self::mu_init_warm`] (0: never). The shifted multipliers of rows
+    /// and bounds that the new guess no longer has active (a clearance
+    /// slack at zero with its bound dual at the L1 weight, pushed off its
+    /// bound) sit orders of magnitude off the central path at
+    /// `mu_init_warm`, and came down one short step after another.
+    pub warm_far_product: f64,
     /// Iteration cap.
     pub max_iter: usize,
     /// Wall-clock deadline per solve (s).
@@ -380,6 +389,7 @@ impl Default for SolverSettings {
             mu_final: 1e-8,
             mu_init: 1e-1,
             mu_init_warm: 1e-3,
+            warm_far_product: 10.0,
             max_iter: 200,
             deadline_s: 0.1,
             case_rounds: 4,
@@ -592,6 +602,7 @@ impl ModelConfig {
         pos("solver.mu_final", v.mu_final)?;
         pos("solver.mu_init", v.mu_init)?;
         pos("solver.mu_init_warm", v.mu_init_warm)?;
+        nonneg("solver.warm_far_product", v.warm_far_product)?;
         if v.piece_max_iter == 0 {
             return Err((
                 "solver.piece_max_iter".into(),

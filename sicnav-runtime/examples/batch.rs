@@ -30,6 +30,9 @@ fn main() {
             }
         }
     }
+    if let Ok(t) = std::env::var("WARM_FAR") {
+        mpc.warm_settings.far_product = t.parse().unwrap();
+    }
     if let Ok(t) = std::env::var("MU_WARM") {
         mpc.warm_settings.mu_init = t.parse().unwrap();
     }
@@ -84,11 +87,14 @@ fn main() {
             obs.humans.truncate(k.parse().unwrap());
         }
         mpc.reset();
+        let cr_cold = mpc.contact_restarts;
         let mut r = mpc.solve(&obs, false);
+        let mut cr0 = cr_cold;
         if std::env::var_os("WARM").is_some() {
             // the next control period, warm-started
             let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
             let tw = std::time::Instant::now();
+            cr0 = mpc.contact_restarts;
             r = mpc.solve(&next, true);
             wall.push(tw.elapsed().as_secs_f64() * 1e3);
         }
@@ -108,7 +114,7 @@ fn main() {
         its.push(r.info.iterations);
         if args.len() > 3 {
             println!(
-                "{i}: {:?} it {} f {:.6e} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} worst {}",
+                "{i}: {:?} it {} f {:.6e} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} restarts {:?} worst {}",
                 r.status,
                 r.info.iterations,
                 r.info.objective,
@@ -118,6 +124,10 @@ fn main() {
                 r.info.time_factor.as_secs_f64() * 1e3,
                 r.info.primal,
                 r.complementarity,
+                (
+                    mpc.contact_restarts.0 - cr0.0,
+                    mpc.contact_restarts.1 - cr0.1
+                ),
                 mpc.row_name(r.info.worst_row)
             );
         }

@@ -283,6 +283,43 @@ fn warm_resolve(i: u64, cold_restart_gain: f64) -> MpcResult {
     mpc.solve(&next, true)
 }
 
+/// Bench situations 9, 16 and 87 (seed 1): the warm start's clearance
+/// slacks sit at zero with bound duals at the L1 weight, pushed off their
+/// bound, complementarity products of about 1 at `mu_init_warm` = 1e-3
+/// (up to 2e2 on the clearance rows), and at that barrier the warm piece
+/// crept in short steps to its iteration cap (92 / 138 / 101 iterations in
+/// all). `solver.warm_far_product` starts such a warm solve at
+/// `solver.mu_init` (25-35 iterations).
+#[test]
+fn a_warm_start_far_from_the_central_path_starts_at_the_cold_barrier() {
+    use sicnav_runtime::situations::next_period;
+    let resolve = |i: u64, far: f64| {
+        let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+        no_deadline(&mut mpc);
+        mpc.warm_settings.far_product = far;
+        let obs = situation(1, i);
+        let r = mpc.solve(&obs, false);
+        let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
+        mpc.solve(&next, true)
+    };
+    let far = Mpc::new("sicnav_h2_k8")
+        .unwrap()
+        .config()
+        .solver
+        .warm_far_product;
+    assert!(far > 0.0, "off by default");
+    for i in [9, 16, 87] {
+        let (on, off) = (resolve(i, far), resolve(i, 0.0));
+        assert_eq!(on.status, Status::Converged, "situation {i}");
+        assert!(
+            2 * on.info.iterations < off.info.iterations,
+            "situation {i}: {} iterations from the cold barrier, {} from the warm one",
+            on.info.iterations,
+            off.info.iterations
+        );
+    }
+}
+
 /// Bench situation 128: at step 0 the robot line of human 1 sits on the
 /// boundary of its cut-off-circle case to rounding. Frozen, that case's
 /// region row (a function of the fixed initial states alone) held every

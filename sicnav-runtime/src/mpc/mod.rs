@@ -388,9 +388,12 @@ impl Mpc {
             trace: std::env::var_os("SICNAV_IPM_TRACE").is_some(),
             barrier_tol_factor: s.barrier_tol_factor,
             keep_best: 0.0,
+            far_product: 0.0,
+            mu_init_far: s.mu_init,
         };
         let warm_settings = Settings {
             mu_init: s.mu_init_warm,
+            far_product: s.warm_far_product,
             bound_push: 1e-4,
             ..settings.clone()
         };

@@ -62,6 +62,13 @@ pub struct Settings {
     /// among those whose primal infeasibility was at most this
     /// ([`Ipm::best_iterate`]).
     pub keep_best: f64,
+    /// A warm start (bound duals given, [`Ipm::warm_bound_duals`]) whose
+    /// largest complementarity product (inequality slack times multiplier,
+    /// bound distance times bound dual) exceeds this starts its barrier at
+    /// [`Self::mu_init_far`] instead of [`Self::mu_init`] (0: never).
+    pub far_product: f64,
+    /// See [`Self::far_product`].
+    pub mu_init_far: f64,
 }
 
 impl Default for Settings {
@@ -78,6 +85,8 @@ impl Default for Settings {
             trace: false,
             barrier_tol_factor: 1e4,
             keep_best: 0.0,
+            far_product: 0.0,
+            mu_init_far: 1e-1,
         }
     }
 }
@@ -91,12 +100,19 @@ impl Settings {
             ("mu_final", self.mu_final),
             ("mu_init", self.mu_init),
             ("barrier_tol_factor", self.barrier_tol_factor),
+            ("mu_init_far", self.mu_init_far),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!(
                     "solver setting {n} must be finite and > 0 (got {v})"
                 ));
             }
+        }
+        if !(self.far_product.is_finite() && self.far_product >= 0.0) {
+            return Err(format!(
+                "solver setting far_product must be finite and >= 0 (got {})",
+                self.far_product
+            ));
         }
         if self.max_iter == 0 {
             return Err("solver setting max_iter must be >= 1".into());
@@ -625,6 +641,34 @@ impl Ipm {
         }
 
         let trace = set.trace;
+        // a warm start far from the central path at `mu_init`: a product
+        // orders of magnitude above it (the shifted multipliers of rows and
+        // bounds that the new guess no longer has active, pushed off their
+        // bounds) would take one short step after another to come down
+        if z_given && set.far_product > 0.0 {
+            let mut far = 0.0f64;
+            for r in 0..m {
+                if self.kinds[r] != EQ {
+                    far = far.max(self.s[r] * self.v[r]);
+                }
+            }
+            for i in 0..n {
+                if self.has_l[i] {
+                    far = far.max((x[i] - self.xl[i]) * self.zl[i]);
+                }
+                if self.has_u[i] {
+                    far = far.max((self.xu[i] - x[i]) * self.zu[i]);
+                }
+            }
+            if far > set.far_product && set.mu_init_far > mu {
+                mu = set.mu_init_far;
+                set_tau(&mut self.p, mu);
+                self.ev.load_params(&self.p);
+                if trace {
+                    eprintln!("warm start: largest complementarity product {far:.3e}, mu {mu:.1e}");
+                }
+            }
+        }
         let mut filter = [(0.0f64, 0.0f64); 64];
         let mut filter_len = 0usize;
         let mut mu_filter = f64::NAN;
