@@ -258,7 +258,10 @@ pub struct SolverSettings {
     /// and bounds that the new guess no longer has active (a clearance
     /// slack at zero with its bound dual at the L1 weight, pushed off its
     /// bound) sit orders of magnitude off the central path at
-    /// `mu_init_warm`, and came down one short step after another.
+    /// `mu_init_warm`, and came down one short step after another. At 10:
+    /// 12-18 % fewer warm iterations in the bench, 5-15 % fewer cycle
+    /// iterations in the corridor, but more human contacts there at
+    /// observation noise 0.05-0.2 (models/README.md), so off by default.
     pub warm_far_product: f64,
     /// Iteration cap.
     pub max_iter: usize,
@@ -389,7 +392,7 @@ impl Default for SolverSettings {
             mu_final: 1e-8,
             mu_init: 1e-1,
             mu_init_warm: 1e-3,
-            warm_far_product: 10.0,
+            warm_far_product: 0.0,
             max_iter: 200,
             deadline_s: 0.1,
             case_rounds: 4,

@@ -288,8 +288,8 @@ fn warm_resolve(i: u64, cold_restart_gain: f64) -> MpcResult {
 /// bound, complementarity products of about 1 at `mu_init_warm` = 1e-3
 /// (up to 2e2 on the clearance rows), and at that barrier the warm piece
 /// crept in short steps to its iteration cap (92 / 138 / 101 iterations in
-/// all). `solver.warm_far_product` starts such a warm solve at
-/// `solver.mu_init` (25-35 iterations).
+/// all). `solver.warm_far_product` = 10 (off by default) starts such a
+/// warm solve at `solver.mu_init` (25-35 iterations).
 #[test]
 fn a_warm_start_far_from_the_central_path_starts_at_the_cold_barrier() {
     use sicnav_runtime::situations::next_period;
@@ -302,14 +302,10 @@ fn a_warm_start_far_from_the_central_path_starts_at_the_cold_barrier() {
         let next = next_period(&obs, r.robot_inputs[0], mpc.config().sizes.dt);
         mpc.solve(&next, true)
     };
-    let far = Mpc::new("sicnav_h2_k8")
-        .unwrap()
-        .config()
-        .solver
-        .warm_far_product;
-    assert!(far > 0.0, "off by default");
+    let default = Mpc::new("sicnav_h2_k8").unwrap().warm_settings.far_product;
+    assert_eq!(default, 0.0, "off by default (more contacts under noise)");
     for i in [9, 16, 87] {
-        let (on, off) = (resolve(i, far), resolve(i, 0.0));
+        let (on, off) = (resolve(i, 10.0), resolve(i, default));
         assert_eq!(on.status, Status::Converged, "situation {i}");
         assert!(
             2 * on.info.iterations < off.info.iterations,
