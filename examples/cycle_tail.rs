@@ -10,7 +10,8 @@
 //!
 //! `cargo run --release --example cycle_tail -- [noise] [scenarios] [model]`;
 //! `ONLY=i` runs scenario `i` alone and lists its cycles, `TRACE_CYCLE=k`
-//! prints the solver trace of its cycle `k` (stderr).
+//! prints the solver trace of its cycle `k` (stderr), `DUMP=1` lists every
+//! cycle as `DUMP <scenario> <cycle> <iterations> <kind>`.
 #[path = "common/recorder.rs"]
 mod recorder;
 use recorder::{Record, Recorder};
@@ -68,7 +69,13 @@ fn main() {
     let cfg = WorldConfig::default();
     for i in (0..n).filter(|i| only.is_none_or(|o| o == *i)) {
         let sc = ScenarioKind::Corridor.generate(0, i);
+        let before = rec.log.len();
         let _ = run_episode(&sc, &mut rec, &cfg, noise, i as u64, false);
+        if std::env::var_os("DUMP").is_some() {
+            for (k, (it, kind)) in rec.log[before..].iter().enumerate() {
+                println!("DUMP {i} {k} {it} {kind}");
+            }
+        }
     }
     if only.is_some() {
         for (k, (it, kind)) in rec.log.iter().enumerate() {
