@@ -357,6 +357,14 @@ pub struct SolverSettings {
     /// 100 per model, none higher; README, "Checked against IPOPT"). 0:
     /// off, the last iterate only.
     pub live_best_primal: f64,
+    /// Where the whole NLP of a cold solve converges, it is solved again
+    /// from the cold guess with IPOPT's gradient-based objective scaling
+    /// (the objective times `min(1, this / max|grad f(x0)|)`), and the
+    /// converged solution of lower objective is kept (the first unless the
+    /// second is lower by more than 1e-6 relative). The scaled path often
+    /// ends at another local solution, nearer IPOPT's (README, "Checked
+    /// against IPOPT"). 0: off.
+    pub cold_live_scaled: f64,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -416,6 +424,7 @@ impl Default for SolverSettings {
             neighbour_pieces: 0,
             cold_live_iter: 200,
             live_best_primal: 0.1,
+            cold_live_scaled: 100.0,
         }
     }
 }
@@ -620,6 +629,7 @@ impl ModelConfig {
         pos("solver.barrier_tol_factor", v.barrier_tol_factor)?;
         nonneg("solver.contact_restart_slack", v.contact_restart_slack)?;
         nonneg("solver.live_best_primal", v.live_best_primal)?;
+        nonneg("solver.cold_live_scaled", v.cold_live_scaled)?;
         for (i, g) in v.contact_restart_guesses.iter().enumerate() {
             if let Manoeuvre::Sidestep { omega, speed } = *g {
                 let field = format!("solver.contact_restart_guesses[{i}]");

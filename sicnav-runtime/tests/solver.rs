@@ -482,6 +482,45 @@ fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
     assert!(lower >= 2, "lower in {lower} of 3");
 }
 
+/// `solver.cold_live_scaled`: the whole NLP solved again with IPOPT's
+/// objective scaling. `sicnav verify` situations (seed 11) where IPOPT's
+/// objective had been lower than ours: `h1` 60 (2534.3 against IPOPT's
+/// 2483.6; the whole NLP converges), `h3` 61 (579.2 against 490.5) and `h4`
+/// 91 (49.9 against 0.42; the whole NLP stalls). The scaled solve reaches
+/// IPOPT's objective there, an exact bilevel solution.
+#[test]
+fn the_scaled_whole_nlp_reaches_ipopts_solutions() {
+    let solve = |model: &str, i: u64, scaled: f64| {
+        let mut mpc = Mpc::new(model).unwrap();
+        no_deadline(&mut mpc);
+        assert!(mpc.config().solver.cold_live_scaled > 0.0, "on by default");
+        mpc.config_mut().solver.cold_live_scaled = scaled;
+        let obs = situation(11, i);
+        let r = mpc.solve(&obs, false);
+        let err = lower_level_error(&mpc, &obs, &r).velocity_error;
+        (r, err)
+    };
+    for (model, i, ipopt) in [
+        ("sicnav_h1_k8", 60, 2483.568),
+        ("sicnav_h3_k8", 61, 490.4900),
+        ("sicnav_h4_k8", 91, 0.4202769),
+    ] {
+        let ((on, err), (off, _)) = (solve(model, i, 100.0), solve(model, i, 0.0));
+        assert_eq!(on.status, Status::Converged, "{model} {i}");
+        assert!(err <= 1e-4, "{model} {i}: lower level off by {err:.2e} m/s");
+        assert!(
+            on.info.objective <= ipopt * (1.0 + 1e-4),
+            "{model} {i}: {} scaled, IPOPT {ipopt}",
+            on.info.objective
+        );
+        assert!(
+            off.info.objective > ipopt * (1.0 + 1e-3),
+            "{model} {i}: {} unscaled already at IPOPT's {ipopt}",
+            off.info.objective
+        );
+    }
+}
+
 /// `Ipm::best_iterate` is the lowest-objective iterate within
 /// `Settings::keep_best` of feasibility, and there is none when it is 0.
 #[test]

@@ -237,6 +237,9 @@ pub struct Mpc {
     /// The whole NLP's best iterate ([`Ipm::best_iterate`]), the second
     /// start of the pieces after it fails.
     live_best: Vec<f64>,
+    /// The cold guess `(x, y, p)` of the whole NLP, for its scaled solve
+    /// (`solver.cold_live_scaled`).
+    cold_copy: (Vec<f64>, Vec<f64>, Vec<f64>),
     /// Per ORCA slot: the indices (into the segments used) of its
     /// lower-level segments, in its slot order.
     human_segs: Vec<Vec<usize>>,
@@ -390,6 +393,7 @@ impl Mpc {
             keep_best: 0.0,
             far_product: 0.0,
             mu_init_far: s.mu_init,
+            obj_scale_grad: 0.0,
         };
         let warm_settings = Settings {
             mu_init: s.mu_init_warm,
@@ -404,6 +408,7 @@ impl Mpc {
             y: vec![0.0; nlp.n_g],
             zl_warm: vec![0.0; lay.n_x],
             live_best: vec![0.0; lay.n_x],
+            cold_copy: (vec![0.0; lay.n_x], vec![0.0; nlp.n_g], vec![0.0; lay.n_p]),
             zu_warm: vec![0.0; lay.n_x],
             cfg,
             lay,
@@ -1396,7 +1401,17 @@ impl Mpc {
             restarted_cold,
             mut from_cold_guess,
         } = chain;
-        if rounds > 0 && status == Status::Converged && self.cfg.solver.neighbour_pieces > 0 {
+        let mut status = status;
+        if live_work.is_some() && self.cfg.solver.cold_live_scaled > 0.0 {
+            // the whole NLP stalled: its scaled solve against the pieces'
+            (status, info) = self.scaled_live(status, info, t_start, budget);
+        }
+        // (on frozen pieces only: a kept scaled whole NLP is live)
+        if rounds > 0
+            && status == Status::Converged
+            && self.cfg.solver.neighbour_pieces > 0
+            && self.p[self.lay.common.freeze_cases] != 0.0
+        {
             info = self.neighbour_pieces(info, t_start, budget, total_iter, piece_iter);
         }
         let contact_slack = self.cfg.solver.contact_restart_slack;
@@ -1599,6 +1614,49 @@ impl Mpc {
         }
     }
 
+    /// `solver.cold_live_scaled`: the whole NLP again from the cold guess
+    /// kept by [`Self::solve_live`], the objective scaled as IPOPT scales
+    /// it, within half of the time left; kept where it converges to a lower
+    /// objective than the current solution (`status`, `info`) by more than
+    /// 1e-6 relative, or where that one did not converge. Returns the
+    /// status and info of the solution kept, with the work of both.
+    fn scaled_live(
+        &mut self,
+        status: Status,
+        info: Info,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+    ) -> (Status, Info) {
+        let Some(rest) = time_left(t_start, budget.or(self.settings.deadline)) else {
+            return (status, info);
+        };
+        self.save(status, &info);
+        self.x.copy_from_slice(&self.cold_copy.0);
+        self.y.copy_from_slice(&self.cold_copy.1);
+        self.p.copy_from_slice(&self.cold_copy.2);
+        let mut again = self.settings.clone();
+        again.max_iter = self.cfg.solver.cold_live_iter;
+        again.obj_scale_grad = self.cfg.solver.cold_live_scaled;
+        again.deadline = budget.or(self.settings.deadline).map(|_| rest / 2);
+        let (s2, i2) = self.solve_piece(&again);
+        let margin = 1e-6 * info.objective.abs().max(1.0);
+        let keep = s2 == Status::Converged
+            && (status != Status::Converged || i2.objective < info.objective - margin);
+        if self.settings.trace {
+            eprintln!(
+                "scaled whole NLP: {s2:?} it {} f {:.6e} (before: {status:?} f {:.6e}): keep {keep}",
+                i2.iterations, i2.objective, info.objective
+            );
+        }
+        let total = i2.after(&info);
+        if keep {
+            (s2, total)
+        } else {
+            self.restore();
+            (status, info.with_work_of(&total))
+        }
+    }
+
     /// `solver.cold_live_iter`: the whole NLP from the cold guess that
     /// [`Self::prepare`] built (`self.live`: cases live, complementarity
     /// relaxed), within half of the time left. Its result where it
@@ -1621,11 +1679,20 @@ impl Mpc {
         set.deadline = budget
             .or(set.deadline)
             .map(|d| d.saturating_sub(t_start.elapsed()) / 2);
-        let (status, info) = self.solve_piece(&set);
+        let scaled = self.cfg.solver.cold_live_scaled;
+        if scaled > 0.0 {
+            self.cold_copy.0.copy_from_slice(&self.x);
+            self.cold_copy.1.copy_from_slice(&self.y);
+            self.cold_copy.2.copy_from_slice(&self.p);
+        }
+        let (status, mut info) = self.solve_piece(&set);
         if self.settings.trace {
             eprintln!("whole NLP: {status:?} it {}", info.iterations);
         }
         if status == Status::Converged {
+            if scaled > 0.0 {
+                (_, info) = self.scaled_live(status, info, t_start, budget);
+            }
             self.last_from_cold_guess = true;
             return Ok(self.finish(obs, prep.clone(), status, info));
         }

@@ -69,6 +69,10 @@ pub struct Settings {
     pub far_product: f64,
     /// See [`Self::far_product`].
     pub mu_init_far: f64,
+    /// When positive, the objective is scaled by
+    /// `min(1, obj_scale_grad / max|grad f(x0)|)` (IPOPT's
+    /// `nlp_scaling_max_gradient`); the reported objective is unscaled.
+    pub obj_scale_grad: f64,
 }
 
 impl Default for Settings {
@@ -87,6 +91,7 @@ impl Default for Settings {
             keep_best: 0.0,
             far_product: 0.0,
             mu_init_far: 1e-1,
+            obj_scale_grad: 0.0,
         }
     }
 }
@@ -107,6 +112,12 @@ impl Settings {
                     "solver setting {n} must be finite and > 0 (got {v})"
                 ));
             }
+        }
+        if !(self.obj_scale_grad.is_finite() && self.obj_scale_grad >= 0.0) {
+            return Err(format!(
+                "solver setting obj_scale_grad must be finite and >= 0 (got {})",
+                self.obj_scale_grad
+            ));
         }
         if !(self.far_product.is_finite() && self.far_product >= 0.0) {
             return Err(format!(
@@ -681,21 +692,41 @@ impl Ipm {
         // f and g at x are known after an accepted trial point (`have_fg`)
         let mut have_fg = false;
         let mut best_f = f64::INFINITY;
+        // IPOPT's gradient-based objective scaling (`nlp_scaling_max_gradient`)
+        let sf = if set.obj_scale_grad > 0.0 {
+            self.ev.eval_grad_loaded(x, &mut self.grad);
+            let gmax = self.grad.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if gmax > 0.0 && gmax.is_finite() {
+                (set.obj_scale_grad / gmax).min(1.0)
+            } else {
+                1.0
+            }
+        } else {
+            1.0
+        };
+        if trace && sf != 1.0 {
+            eprintln!("objective scaled by {sf:.3e}");
+        }
         self.best_f = best_f;
         f = 0.0;
         loop {
             // ---- evaluate
             let te = Instant::now();
             if !have_fg {
-                f = self.ev.eval_fg_loaded(x, &mut self.g);
+                f = sf * self.ev.eval_fg_loaded(x, &mut self.g);
             }
             self.ev.eval_grad_loaded(x, &mut self.grad);
+            if sf != 1.0 {
+                for v in self.grad.iter_mut() {
+                    *v *= sf;
+                }
+            }
             // the Hessian with the Jacobian: one kernel per block is far
             // cheaper than both apart, though the last iteration's Hessian is
             // not used (the homotopy parameter, changed below, enters the
             // complementarity rows additively: neither depends on it)
             self.ev
-                .eval_jac_hess_loaded(x, 1.0, y, Some(&mut self.jac), &mut self.hess);
+                .eval_jac_hess_loaded(x, sf, y, Some(&mut self.jac), &mut self.hess);
             info.time_eval += te.elapsed();
             if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
                 status = Status::NumericalFailure;
@@ -756,7 +787,7 @@ impl Ipm {
             info.dual = dual;
             info.complementarity = c0;
             info.worst_row = worst;
-            info.objective = f;
+            info.objective = f / sf;
             info.mu = mu;
             if trace {
                 let wd = (0..n)
@@ -767,8 +798,8 @@ impl Ipm {
                     self.dw_last, x[wd], self.rd[wd]
                 );
             }
-            if set.keep_best > 0.0 && prim <= set.keep_best && f < best_f {
-                best_f = f;
+            if set.keep_best > 0.0 && prim <= set.keep_best && f / sf < best_f {
+                best_f = f / sf;
                 self.x_best.copy_from_slice(x);
             }
             let at_final = mu <= set.mu_final * 1.000001;
@@ -797,7 +828,7 @@ impl Ipm {
                     // the homotopy parameter changed => g changed
                     if set.homotopy.is_some() {
                         self.ev.load_params(&self.p);
-                        f = self.ev.eval_fg_loaded(x, &mut self.g);
+                        f = sf * self.ev.eval_fg_loaded(x, &mut self.g);
                     }
                 }
             }
@@ -1014,7 +1045,7 @@ impl Ipm {
                     self.st[r] = self.s[r] + alpha * self.ds[r];
                 }
                 let te = Instant::now();
-                let ft = self.ev.eval_fg_loaded(&self.xt, &mut self.gt);
+                let ft = sf * self.ev.eval_fg_loaded(&self.xt, &mut self.gt);
                 f_trial = ft;
                 info.time_eval += te.elapsed();
                 let th_t = self.c_norm1(&self.gt, &self.st);
@@ -1168,7 +1199,7 @@ impl Ipm {
             }
         }
         info.iterations = it;
-        info.objective = f;
+        info.objective = f / sf;
         self.best_f = best_f;
         info.time_total = t0.elapsed();
         (status, info)
