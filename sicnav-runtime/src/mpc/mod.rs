@@ -80,6 +80,15 @@ fn time_left(t_start: std::time::Instant, budget: Option<Duration>) -> Option<Du
     }
 }
 
+/// Whether a second solution replaces a first one: it converged, and the
+/// first did not or it is lower by more than rounding (two solves that end
+/// at the same solution, up to the lower level's tolerance, keep the first).
+fn second_is_better(first: (Status, &Info), second: (Status, &Info)) -> bool {
+    let margin = 1e-6 * first.1.objective.abs().max(1.0);
+    second.0 == Status::Converged
+        && (first.0 != Status::Converged || second.1.objective < first.1.objective - margin)
+}
+
 /// The limits of one cycle's solve: its start and budget (`None`: no
 /// deadline), the iterations of all its pieces together, of each piece.
 #[derive(Clone, Copy)]
@@ -1396,12 +1405,11 @@ impl Mpc {
             self.rounds(status, info, prep.warm, &lim)
         };
         let Chain {
-            status,
+            mut status,
             mut info,
             restarted_cold,
             mut from_cold_guess,
         } = chain;
-        let mut status = status;
         if live_work.is_some() && self.cfg.solver.cold_live_scaled > 0.0 {
             // the whole NLP stalled: its scaled solve against the pieces'
             (status, info) = self.scaled_live(status, info, t_start, budget);
@@ -1592,11 +1600,7 @@ impl Mpc {
         let (sb, ib) = self.piece(InputSource::Current, CaseUpdate::Start, &second);
         // the second chain's iteration cap counts the first one's work
         let b = self.rounds(sb, ib.after(&a.info), false, lim);
-        // lower by more than rounding: two chains that end at the same
-        // solution (up to the lower level's tolerance) keep the first
-        let margin = 1e-6 * a.info.objective.abs().max(1.0);
-        let keep_b = b.status == Status::Converged
-            && (a.status != Status::Converged || b.info.objective < a.info.objective - margin);
+        let keep_b = second_is_better((a.status, &a.info), (b.status, &b.info));
         if self.settings.trace {
             eprintln!(
                 "whole NLP failed: pieces from its last iterate {:?} f {:.6e}, from its best {:?} f {:.6e}",
@@ -1639,9 +1643,7 @@ impl Mpc {
         again.obj_scale_grad = self.cfg.solver.cold_live_scaled;
         again.deadline = budget.or(self.settings.deadline).map(|_| rest / 2);
         let (s2, i2) = self.solve_piece(&again);
-        let margin = 1e-6 * info.objective.abs().max(1.0);
-        let keep = s2 == Status::Converged
-            && (status != Status::Converged || i2.objective < info.objective - margin);
+        let keep = second_is_better((status, &info), (s2, &i2));
         if self.settings.trace {
             eprintln!(
                 "scaled whole NLP: {s2:?} it {} f {:.6e} (before: {status:?} f {:.6e}): keep {keep}",

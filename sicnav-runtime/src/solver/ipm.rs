@@ -113,17 +113,15 @@ impl Settings {
                 ));
             }
         }
-        if !(self.obj_scale_grad.is_finite() && self.obj_scale_grad >= 0.0) {
-            return Err(format!(
-                "solver setting obj_scale_grad must be finite and >= 0 (got {})",
-                self.obj_scale_grad
-            ));
-        }
-        if !(self.far_product.is_finite() && self.far_product >= 0.0) {
-            return Err(format!(
-                "solver setting far_product must be finite and >= 0 (got {})",
-                self.far_product
-            ));
+        for (n, v) in [
+            ("obj_scale_grad", self.obj_scale_grad),
+            ("far_product", self.far_product),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "solver setting {n} must be finite and >= 0 (got {v})"
+                ));
+            }
         }
         if self.max_iter == 0 {
             return Err("solver setting max_iter must be >= 1".into());
@@ -380,6 +378,27 @@ impl Ipm {
     /// The constraint values at the last iterate.
     pub fn constraints(&self) -> &[f64] {
         &self.g
+    }
+
+    /// The largest complementarity error `|product - mu_t|` at `x` over the
+    /// bounds (distance times bound dual) and the inequality rows (slack
+    /// times multiplier).
+    fn compl_error(&self, x: &[f64], mu_t: f64) -> f64 {
+        let mut c = 0.0f64;
+        for i in 0..self.n {
+            if self.has_l[i] {
+                c = c.max(((x[i] - self.xl[i]) * self.zl[i] - mu_t).abs());
+            }
+            if self.has_u[i] {
+                c = c.max(((self.xu[i] - x[i]) * self.zu[i] - mu_t).abs());
+            }
+        }
+        for r in 0..self.m {
+            if self.kinds[r] != EQ {
+                c = c.max((self.s[r] * self.v[r] - mu_t).abs());
+            }
+        }
+        c
     }
 
     /// The last solve's iterate of lowest objective among those with primal
@@ -657,20 +676,8 @@ impl Ipm {
         // bounds that the new guess no longer has active, pushed off their
         // bounds) would take one short step after another to come down
         if z_given && set.far_product > 0.0 {
-            let mut far = 0.0f64;
-            for r in 0..m {
-                if self.kinds[r] != EQ {
-                    far = far.max(self.s[r] * self.v[r]);
-                }
-            }
-            for i in 0..n {
-                if self.has_l[i] {
-                    far = far.max((x[i] - self.xl[i]) * self.zl[i]);
-                }
-                if self.has_u[i] {
-                    far = far.max((self.xu[i] - x[i]) * self.zu[i]);
-                }
-            }
+            // every product is positive here: the largest one
+            let far = self.compl_error(x, 0.0);
             if far > set.far_product && set.mu_init_far > mu {
                 mu = set.mu_init_far;
                 set_tau(&mut self.p, mu);
@@ -765,24 +772,7 @@ impl Ipm {
                 }
             }
             dual /= sd;
-            let compl = |mu_t: f64, this: &Self, x: &[f64]| {
-                let mut c = 0.0f64;
-                for i in 0..n {
-                    if this.has_l[i] {
-                        c = c.max(((x[i] - this.xl[i]) * this.zl[i] - mu_t).abs());
-                    }
-                    if this.has_u[i] {
-                        c = c.max(((this.xu[i] - x[i]) * this.zu[i] - mu_t).abs());
-                    }
-                }
-                for r in 0..m {
-                    if this.kinds[r] != EQ {
-                        c = c.max((this.s[r] * this.v[r] - mu_t).abs());
-                    }
-                }
-                c
-            };
-            let c0 = compl(0.0, self, x);
+            let c0 = self.compl_error(x, 0.0);
             info.primal = prim;
             info.dual = dual;
             info.complementarity = c0;
@@ -820,7 +810,7 @@ impl Ipm {
             // ---- barrier update (once per iteration: the homotopy parameter
             // moves the lower levels' central path with it)
             {
-                let cm = compl(mu, self, x);
+                let cm = self.compl_error(x, mu);
                 let e_mu = prim.max(dual).max(cm);
                 if mu > set.mu_final && e_mu <= kappa_eps * mu {
                     mu = set.mu_final.max((0.2 * mu).min(mu.powf(1.5)));
