@@ -365,6 +365,14 @@ pub struct SolverSettings {
     /// ends at another local solution, nearer IPOPT's (README, "Checked
     /// against IPOPT"). 0: off.
     pub cold_live_scaled: f64,
+    /// The iteration cap of the scaled whole NLP of
+    /// [`Self::cold_live_scaled`] (within half of the time left, as
+    /// before). Its path is longer than the unscaled one's: with the cap
+    /// of [`Self::cold_live_iter`] (200) it stopped short of solutions
+    /// below IPOPT's in `sicnav verify`'s situations `h1` 40, `h2` 73 and
+    /// `h3` 74, which it reaches in 207, 411 and 300 iterations (README,
+    /// "Checked against IPOPT").
+    pub cold_live_scaled_iter: usize,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -425,6 +433,7 @@ impl Default for SolverSettings {
             cold_live_iter: 200,
             live_best_primal: 0.1,
             cold_live_scaled: 100.0,
+            cold_live_scaled_iter: 500,
         }
     }
 }
@@ -630,6 +639,12 @@ impl ModelConfig {
         nonneg("solver.contact_restart_slack", v.contact_restart_slack)?;
         nonneg("solver.live_best_primal", v.live_best_primal)?;
         nonneg("solver.cold_live_scaled", v.cold_live_scaled)?;
+        if v.cold_live_scaled > 0.0 && v.cold_live_scaled_iter == 0 {
+            return Err((
+                "solver.cold_live_scaled_iter".into(),
+                "must be >= 1 while solver.cold_live_scaled is on (got 0)".into(),
+            ));
+        }
         for (i, g) in v.contact_restart_guesses.iter().enumerate() {
             if let Manoeuvre::Sidestep { omega, speed } = *g {
                 let field = format!("solver.contact_restart_guesses[{i}]");
@@ -756,6 +771,16 @@ n_seg = 4
                 .contact_restart_slack,
             1e-3
         );
+    }
+
+    #[test]
+    fn the_scaled_whole_nlp_needs_iterations_while_it_is_on() {
+        let e = with_solver("cold_live_scaled_iter = 0").unwrap_err();
+        assert_eq!(e.field, "solver.cold_live_scaled_iter");
+        let c = with_solver("cold_live_scaled_iter = 0\ncold_live_scaled = 0").unwrap();
+        assert_eq!(c.solver.cold_live_scaled_iter, 0);
+        let c = ModelConfig::from_str_named(OK, "m.toml").unwrap();
+        assert_eq!(c.solver.cold_live_scaled_iter, 500);
     }
 
     #[test]

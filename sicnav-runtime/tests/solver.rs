@@ -482,6 +482,36 @@ fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
     assert!(lower >= 2, "lower in {lower} of 3");
 }
 
+/// Cold solves without a deadline of `sicnav verify` situations (seed 11)
+/// with IPOPT's objectives: the shipped settings converge to an exact
+/// bilevel solution at or below IPOPT's objective (1e-4 relative), and
+/// with `without` applied to the settings stay above it by 1e-3.
+fn reaches_ipopt_only_with_the_default(cases: &[(&str, u64, f64)], without: impl Fn(&mut Mpc)) {
+    for &(model, i, ipopt) in cases {
+        let obs = situation(11, i);
+        let mut mpc = Mpc::new(model).unwrap();
+        no_deadline(&mut mpc);
+        let on = mpc.solve(&obs, false);
+        let err = lower_level_error(&mpc, &obs, &on).velocity_error;
+        assert_eq!(on.status, Status::Converged, "{model} {i}");
+        assert!(err <= 1e-4, "{model} {i}: lower level off by {err:.2e} m/s");
+        assert!(
+            on.info.objective <= ipopt * (1.0 + 1e-4),
+            "{model} {i}: {} shipped, IPOPT {ipopt}",
+            on.info.objective
+        );
+        let mut mpc = Mpc::new(model).unwrap();
+        no_deadline(&mut mpc);
+        without(&mut mpc);
+        let off = mpc.solve(&obs, false);
+        assert!(
+            off.info.objective > ipopt * (1.0 + 1e-3),
+            "{model} {i}: {} without the setting, already at IPOPT's {ipopt}",
+            off.info.objective
+        );
+    }
+}
+
 /// `solver.cold_live_scaled`: the whole NLP solved again with IPOPT's
 /// objective scaling. `sicnav verify` situations (seed 11) where IPOPT's
 /// objective had been lower than ours: `h1` 60 (2534.3 against IPOPT's
@@ -490,35 +520,48 @@ fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
 /// IPOPT's objective there, an exact bilevel solution.
 #[test]
 fn the_scaled_whole_nlp_reaches_ipopts_solutions() {
-    let solve = |model: &str, i: u64, scaled: f64| {
-        let mut mpc = Mpc::new(model).unwrap();
-        no_deadline(&mut mpc);
-        assert!(mpc.config().solver.cold_live_scaled > 0.0, "on by default");
-        mpc.config_mut().solver.cold_live_scaled = scaled;
-        let obs = situation(11, i);
-        let r = mpc.solve(&obs, false);
-        let err = lower_level_error(&mpc, &obs, &r).velocity_error;
-        (r, err)
-    };
-    for (model, i, ipopt) in [
-        ("sicnav_h1_k8", 60, 2483.568),
-        ("sicnav_h3_k8", 61, 490.4900),
-        ("sicnav_h4_k8", 91, 0.4202769),
-    ] {
-        let ((on, err), (off, _)) = (solve(model, i, 100.0), solve(model, i, 0.0));
-        assert_eq!(on.status, Status::Converged, "{model} {i}");
-        assert!(err <= 1e-4, "{model} {i}: lower level off by {err:.2e} m/s");
-        assert!(
-            on.info.objective <= ipopt * (1.0 + 1e-4),
-            "{model} {i}: {} scaled, IPOPT {ipopt}",
-            on.info.objective
-        );
-        assert!(
-            off.info.objective > ipopt * (1.0 + 1e-3),
-            "{model} {i}: {} unscaled already at IPOPT's {ipopt}",
-            off.info.objective
-        );
-    }
+    assert_eq!(
+        Mpc::new("sicnav_h1_k8")
+            .unwrap()
+            .config()
+            .solver
+            .cold_live_scaled,
+        100.0
+    );
+    reaches_ipopt_only_with_the_default(
+        &[
+            ("sicnav_h1_k8", 60, 2483.568),
+            ("sicnav_h3_k8", 61, 490.4900),
+            ("sicnav_h4_k8", 91, 0.4202769),
+        ],
+        |m| m.config_mut().solver.cold_live_scaled = 0.0,
+    );
+}
+
+/// `solver.cold_live_scaled_iter`: the scaled whole NLP has its own
+/// iteration cap (500). In `sicnav verify` situations (seed 11) `h1` 40,
+/// `h2` 73 and `h3` 74 its path to a solution at or below IPOPT's (143.6625,
+/// 1987.758, 60.10852) takes 207, 411 and 300 iterations; with the whole
+/// NLP's cap of 200 it stopped short and the pieces' higher solutions were
+/// kept (144.35, 2490.7, 121.88).
+#[test]
+fn the_scaled_whole_nlp_has_an_iteration_cap_of_its_own() {
+    assert_eq!(
+        Mpc::new("sicnav_h1_k8")
+            .unwrap()
+            .config()
+            .solver
+            .cold_live_scaled_iter,
+        500
+    );
+    reaches_ipopt_only_with_the_default(
+        &[
+            ("sicnav_h1_k8", 40, 143.6625),
+            ("sicnav_h2_k8", 73, 1987.758),
+            ("sicnav_h3_k8", 74, 60.10852),
+        ],
+        |m| m.config_mut().solver.cold_live_scaled_iter = 200,
+    );
 }
 
 /// `Ipm::best_iterate` is the lowest-objective iterate within

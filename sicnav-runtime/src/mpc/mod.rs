@@ -1639,7 +1639,7 @@ impl Mpc {
         self.y.copy_from_slice(&self.cold_copy.1);
         self.p.copy_from_slice(&self.cold_copy.2);
         let mut again = self.settings.clone();
-        again.max_iter = self.cfg.solver.cold_live_iter;
+        again.max_iter = self.cfg.solver.cold_live_scaled_iter;
         again.obj_scale_grad = self.cfg.solver.cold_live_scaled;
         again.deadline = budget.or(self.settings.deadline).map(|_| rest / 2);
         let (s2, i2) = self.solve_piece(&again);
