@@ -373,6 +373,15 @@ pub struct SolverSettings {
     /// `h3` 74, which it reaches in 207, 411 and 300 iterations (README,
     /// "Checked against IPOPT").
     pub cold_live_scaled_iter: usize,
+    /// After the scaled whole NLP of [`Self::cold_live_scaled`], the whole
+    /// NLP once more from the cold guess (unscaled, at most
+    /// [`Self::cold_live_iter`] iterations, within half of the time left)
+    /// with every bound dual and inequality multiplier started at this
+    /// value, as IPOPT starts them (`bound_mult_init_val` 1), instead of
+    /// `mu / distance`; the converged solution of lowest objective is kept,
+    /// as for the scaled one. Another start, another local solution
+    /// (README, "Checked against IPOPT"). 0: off.
+    pub cold_live_mult_init: f64,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -434,6 +443,7 @@ impl Default for SolverSettings {
             live_best_primal: 0.1,
             cold_live_scaled: 100.0,
             cold_live_scaled_iter: 500,
+            cold_live_mult_init: 1.0,
         }
     }
 }
@@ -639,6 +649,7 @@ impl ModelConfig {
         nonneg("solver.contact_restart_slack", v.contact_restart_slack)?;
         nonneg("solver.live_best_primal", v.live_best_primal)?;
         nonneg("solver.cold_live_scaled", v.cold_live_scaled)?;
+        nonneg("solver.cold_live_mult_init", v.cold_live_mult_init)?;
         if v.cold_live_scaled > 0.0 && v.cold_live_scaled_iter == 0 {
             return Err((
                 "solver.cold_live_scaled_iter".into(),

@@ -51,6 +51,9 @@ fn main() {
     if let Ok(v) = std::env::var("COLD_LIVE") {
         mpc.config_mut().solver.cold_live_iter = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("MULT_INIT") {
+        mpc.config_mut().solver.cold_live_mult_init = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("SCALED_ITER") {
         mpc.config_mut().solver.cold_live_scaled_iter = v.parse().unwrap();
     }

@@ -296,6 +296,9 @@ fn a_warm_start_far_from_the_central_path_starts_at_the_cold_barrier() {
     let resolve = |i: u64, far: f64| {
         let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
         no_deadline(&mut mpc);
+        // the cold solutions these warm starts were traced from (5e10fd7)
+        no_mult_init(&mut mpc);
+        mpc.config_mut().solver.cold_live_scaled_iter = 200;
         mpc.warm_settings.far_product = far;
         let obs = situation(1, i);
         let r = mpc.solve(&obs, false);
@@ -483,14 +486,19 @@ fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
 }
 
 /// Cold solves without a deadline of `sicnav verify` situations (seed 11)
-/// with IPOPT's objectives: the shipped settings converge to an exact
-/// bilevel solution at or below IPOPT's objective (1e-4 relative), and
-/// with `without` applied to the settings stay above it by 1e-3.
-fn reaches_ipopt_only_with_the_default(cases: &[(&str, u64, f64)], without: impl Fn(&mut Mpc)) {
+/// with IPOPT's objectives: the shipped settings with `common` applied
+/// converge to an exact bilevel solution at or below IPOPT's objective
+/// (1e-4 relative), and with `without` applied too stay above it by 1e-3.
+fn reaches_ipopt_only_with_the_default(
+    cases: &[(&str, u64, f64)],
+    common: impl Fn(&mut Mpc),
+    without: impl Fn(&mut Mpc),
+) {
     for &(model, i, ipopt) in cases {
         let obs = situation(11, i);
         let mut mpc = Mpc::new(model).unwrap();
         no_deadline(&mut mpc);
+        common(&mut mpc);
         let on = mpc.solve(&obs, false);
         let err = lower_level_error(&mpc, &obs, &on).velocity_error;
         assert_eq!(on.status, Status::Converged, "{model} {i}");
@@ -502,6 +510,7 @@ fn reaches_ipopt_only_with_the_default(cases: &[(&str, u64, f64)], without: impl
         );
         let mut mpc = Mpc::new(model).unwrap();
         no_deadline(&mut mpc);
+        common(&mut mpc);
         without(&mut mpc);
         let off = mpc.solve(&obs, false);
         assert!(
@@ -512,8 +521,15 @@ fn reaches_ipopt_only_with_the_default(cases: &[(&str, u64, f64)], without: impl
     }
 }
 
+/// The cold path without the whole NLP from IPOPT's initial multipliers
+/// (`solver.cold_live_mult_init`), which reaches some of the solutions the
+/// scaled one does.
+fn no_mult_init(m: &mut Mpc) {
+    m.config_mut().solver.cold_live_mult_init = 0.0;
+}
+
 /// `solver.cold_live_scaled`: the whole NLP solved again with IPOPT's
-/// objective scaling. `sicnav verify` situations (seed 11) where IPOPT's
+/// objective scaling (the whole NLP from IPOPT's multipliers off). `sicnav verify` situations (seed 11) where IPOPT's
 /// objective had been lower than ours: `h1` 60 (2534.3 against IPOPT's
 /// 2483.6; the whole NLP converges), `h3` 61 (579.2 against 490.5) and `h4`
 /// 91 (49.9 against 0.42; the whole NLP stalls). The scaled solve reaches
@@ -534,12 +550,14 @@ fn the_scaled_whole_nlp_reaches_ipopts_solutions() {
             ("sicnav_h3_k8", 61, 490.4900),
             ("sicnav_h4_k8", 91, 0.4202769),
         ],
+        no_mult_init,
         |m| m.config_mut().solver.cold_live_scaled = 0.0,
     );
 }
 
 /// `solver.cold_live_scaled_iter`: the scaled whole NLP has its own
-/// iteration cap (500). In `sicnav verify` situations (seed 11) `h1` 40,
+/// iteration cap (500; the whole NLP from IPOPT's multipliers off: it
+/// reaches 1117.1 in `h2` 73 too). In `sicnav verify` situations (seed 11) `h1` 40,
 /// `h2` 73 and `h3` 74 its path to a solution at or below IPOPT's (143.6625,
 /// 1987.758, 60.10852) takes 207, 411 and 300 iterations; with the whole
 /// NLP's cap of 200 it stopped short and the pieces' higher solutions were
@@ -560,7 +578,37 @@ fn the_scaled_whole_nlp_has_an_iteration_cap_of_its_own() {
             ("sicnav_h2_k8", 73, 1987.758),
             ("sicnav_h3_k8", 74, 60.10852),
         ],
+        no_mult_init,
         |m| m.config_mut().solver.cold_live_scaled_iter = 200,
+    );
+}
+
+/// `solver.cold_live_mult_init`: after the scaled one, the whole NLP from
+/// the cold guess with every multiplier started at 1, as IPOPT starts them.
+/// `sicnav verify` situations (seed 11) where IPOPT's objective had been
+/// lower than ours: `h1` 52 (6605.1 against IPOPT's 6297.1), `h2` 99
+/// (119.692 against 119.558), `h3` 59 (10.05 against 0.1143) and `h4` 58
+/// (763.0 against 637.0); from IPOPT's start ours reaches 6297.1, 119.558,
+/// 0.1143 and 488.8.
+#[test]
+fn the_whole_nlp_from_ipopts_initial_multipliers_reaches_ipopts_solutions() {
+    assert_eq!(
+        Mpc::new("sicnav_h1_k8")
+            .unwrap()
+            .config()
+            .solver
+            .cold_live_mult_init,
+        1.0
+    );
+    reaches_ipopt_only_with_the_default(
+        &[
+            ("sicnav_h1_k8", 52, 6297.103),
+            ("sicnav_h2_k8", 99, 119.5580),
+            ("sicnav_h3_k8", 59, 0.1142625),
+            ("sicnav_h4_k8", 58, 637.0308),
+        ],
+        |_| {},
+        no_mult_init,
     );
 }
 

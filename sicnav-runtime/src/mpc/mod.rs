@@ -246,8 +246,8 @@ pub struct Mpc {
     /// The whole NLP's best iterate ([`Ipm::best_iterate`]), the second
     /// start of the pieces after it fails.
     live_best: Vec<f64>,
-    /// The cold guess `(x, y, p)` of the whole NLP, for its scaled solve
-    /// (`solver.cold_live_scaled`).
+    /// The cold guess `(x, y, p)` of the whole NLP, for its variants
+    /// ([`Self::live_again`]).
     cold_copy: (Vec<f64>, Vec<f64>, Vec<f64>),
     /// Per ORCA slot: the indices (into the segments used) of its
     /// lower-level segments, in its slot order.
@@ -403,6 +403,7 @@ impl Mpc {
             far_product: 0.0,
             mu_init_far: s.mu_init,
             obj_scale_grad: 0.0,
+            mult_init: 0.0,
         };
         let warm_settings = Settings {
             mu_init: s.mu_init_warm,
@@ -1410,9 +1411,9 @@ impl Mpc {
             restarted_cold,
             mut from_cold_guess,
         } = chain;
-        if live_work.is_some() && self.cfg.solver.cold_live_scaled > 0.0 {
-            // the whole NLP stalled: its scaled solve against the pieces'
-            (status, info) = self.scaled_live(status, info, t_start, budget);
+        if live_work.is_some() {
+            // the whole NLP stalled: its variants against the pieces'
+            (status, info) = self.live_again(status, info, t_start, budget);
         }
         // (on frozen pieces only: a kept scaled whole NLP is live)
         if rounds > 0
@@ -1618,45 +1619,60 @@ impl Mpc {
         }
     }
 
-    /// `solver.cold_live_scaled`: the whole NLP again from the cold guess
-    /// kept by [`Self::solve_live`], the objective scaled as IPOPT scales
-    /// it, within half of the time left; kept where it converges to a lower
-    /// objective than the current solution (`status`, `info`) by more than
-    /// 1e-6 relative, or where that one did not converge. Returns the
-    /// status and info of the solution kept, with the work of both.
-    fn scaled_live(
+    /// The whole NLP again from the cold guess kept by [`Self::solve_live`],
+    /// in each of the variants that are on: `solver.cold_live_scaled` (the
+    /// objective scaled as IPOPT scales it), then `solver.cold_live_mult_init`
+    /// (every multiplier started at that value, as IPOPT starts them), each
+    /// within half of the time left. One is kept where it converges to a
+    /// lower objective than the solution so far (`status`, `info`) by more
+    /// than 1e-6 relative, or where that one did not converge. Returns the
+    /// status and info of the solution kept, with the work of all.
+    fn live_again(
         &mut self,
-        status: Status,
-        info: Info,
+        mut status: Status,
+        mut info: Info,
         t_start: std::time::Instant,
         budget: Option<Duration>,
     ) -> (Status, Info) {
-        let Some(rest) = time_left(t_start, budget.or(self.settings.deadline)) else {
-            return (status, info);
-        };
-        self.save(status, &info);
-        self.x.copy_from_slice(&self.cold_copy.0);
-        self.y.copy_from_slice(&self.cold_copy.1);
-        self.p.copy_from_slice(&self.cold_copy.2);
-        let mut again = self.settings.clone();
-        again.max_iter = self.cfg.solver.cold_live_scaled_iter;
-        again.obj_scale_grad = self.cfg.solver.cold_live_scaled;
-        again.deadline = budget.or(self.settings.deadline).map(|_| rest / 2);
-        let (s2, i2) = self.solve_piece(&again);
-        let keep = second_is_better((status, &info), (s2, &i2));
-        if self.settings.trace {
-            eprintln!(
-                "scaled whole NLP: {s2:?} it {} f {:.6e} (before: {status:?} f {:.6e}): keep {keep}",
-                i2.iterations, i2.objective, info.objective
-            );
+        let v = &self.cfg.solver;
+        let (scaled, mult) = (v.cold_live_scaled, v.cold_live_mult_init);
+        let mut variants = [None, None];
+        if scaled > 0.0 {
+            variants[0] = Some((v.cold_live_scaled_iter, scaled, 0.0, "scaled"));
         }
-        let total = i2.after(&info);
-        if keep {
-            (s2, total)
-        } else {
-            self.restore();
-            (status, info.with_work_of(&total))
+        if mult > 0.0 {
+            variants[1] = Some((v.cold_live_iter, 0.0, mult, "multipliers at IPOPT's start"));
         }
+        for (max_iter, scale, mult_init, what) in variants.into_iter().flatten() {
+            let Some(rest) = time_left(t_start, budget.or(self.settings.deadline)) else {
+                break;
+            };
+            self.save(status, &info);
+            self.x.copy_from_slice(&self.cold_copy.0);
+            self.y.copy_from_slice(&self.cold_copy.1);
+            self.p.copy_from_slice(&self.cold_copy.2);
+            let mut again = self.settings.clone();
+            again.max_iter = max_iter;
+            again.obj_scale_grad = scale;
+            again.mult_init = mult_init;
+            again.deadline = budget.or(self.settings.deadline).map(|_| rest / 2);
+            let (s2, i2) = self.solve_piece(&again);
+            let keep = second_is_better((status, &info), (s2, &i2));
+            if self.settings.trace {
+                eprintln!(
+                    "whole NLP again ({what}): {s2:?} it {} f {:.6e} (before: {status:?} f {:.6e}): keep {keep}",
+                    i2.iterations, i2.objective, info.objective
+                );
+            }
+            let total = i2.after(&info);
+            if keep {
+                (status, info) = (s2, total);
+            } else {
+                self.restore();
+                info = info.with_work_of(&total);
+            }
+        }
+        (status, info)
     }
 
     /// `solver.cold_live_iter`: the whole NLP from the cold guess that
@@ -1681,8 +1697,9 @@ impl Mpc {
         set.deadline = budget
             .or(set.deadline)
             .map(|d| d.saturating_sub(t_start.elapsed()) / 2);
-        let scaled = self.cfg.solver.cold_live_scaled;
-        if scaled > 0.0 {
+        let again =
+            self.cfg.solver.cold_live_scaled > 0.0 || self.cfg.solver.cold_live_mult_init > 0.0;
+        if again {
             self.cold_copy.0.copy_from_slice(&self.x);
             self.cold_copy.1.copy_from_slice(&self.y);
             self.cold_copy.2.copy_from_slice(&self.p);
@@ -1692,8 +1709,8 @@ impl Mpc {
             eprintln!("whole NLP: {status:?} it {}", info.iterations);
         }
         if status == Status::Converged {
-            if scaled > 0.0 {
-                (_, info) = self.scaled_live(status, info, t_start, budget);
+            if again {
+                (_, info) = self.live_again(status, info, t_start, budget);
             }
             self.last_from_cold_guess = true;
             return Ok(self.finish(obs, prep.clone(), status, info));

@@ -73,6 +73,12 @@ pub struct Settings {
     /// `min(1, obj_scale_grad / max|grad f(x0)|)` (IPOPT's
     /// `nlp_scaling_max_gradient`); the reported objective is unscaled.
     pub obj_scale_grad: f64,
+    /// When positive, a solve without given bound duals starts every bound
+    /// dual and inequality multiplier (that the caller left at zero) at
+    /// this value (IPOPT's `bound_mult_init_val`, 1, with
+    /// `bound_mult_init_method` constant); else at `mu / distance`, on the
+    /// central path.
+    pub mult_init: f64,
 }
 
 impl Default for Settings {
@@ -92,6 +98,7 @@ impl Default for Settings {
             far_product: 0.0,
             mu_init_far: 1e-1,
             obj_scale_grad: 0.0,
+            mult_init: 0.0,
         }
     }
 }
@@ -116,6 +123,7 @@ impl Settings {
         for (n, v) in [
             ("obj_scale_grad", self.obj_scale_grad),
             ("far_product", self.far_product),
+            ("mult_init", self.mult_init),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!(
@@ -633,6 +641,8 @@ impl Ipm {
         let te = Instant::now();
         self.ev.eval_fg_loaded(x, &mut self.g);
         info.time_eval += te.elapsed();
+        // IPOPT's constant initial multipliers, or `mu / distance`
+        let zc = if self.z_given { 0.0 } else { set.mult_init };
         for r in 0..m {
             if self.kinds[r] != EQ {
                 self.s[r] = self.g[r].max(set.bound_push * self.g[r].abs().max(1.0));
@@ -641,7 +651,7 @@ impl Ipm {
                 }
                 // y_I must be <= 0 (y_I = -v)
                 if y[r] > -1e-8 {
-                    y[r] = -mu / self.s[r];
+                    y[r] = if zc > 0.0 { -zc } else { -mu / self.s[r] };
                 }
                 self.v[r] = -y[r];
             } else {
@@ -653,6 +663,8 @@ impl Ipm {
         let start = |given: f64, central: f64| {
             if z_given && given.is_finite() {
                 given.max(central)
+            } else if zc > 0.0 {
+                zc
             } else {
                 central
             }
