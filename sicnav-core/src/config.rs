@@ -365,17 +365,18 @@ pub struct SolverSettings {
     /// ends at another local solution, nearer IPOPT's (README, "Checked
     /// against IPOPT"). 0: off.
     pub cold_live_scaled: f64,
-    /// The iteration cap of the scaled whole NLP of
-    /// [`Self::cold_live_scaled`] (within half of the time left, as
-    /// before). Its path is longer than the unscaled one's: with the cap
-    /// of [`Self::cold_live_iter`] (200) it stopped short of solutions
-    /// below IPOPT's in `sicnav verify`'s situations `h1` 40, `h2` 73 and
-    /// `h3` 74, which it reaches in 207, 411 and 300 iterations (README,
-    /// "Checked against IPOPT").
-    pub cold_live_scaled_iter: usize,
+    /// The iteration cap of each repeat of the whole NLP, the scaled one
+    /// of [`Self::cold_live_scaled`] and the one of
+    /// [`Self::cold_live_mult_init`] (each within half of the time left).
+    /// Their paths are longer than the first one's: with the cap of
+    /// [`Self::cold_live_iter`] (200) they stopped short of solutions at or
+    /// below IPOPT's in `sicnav verify`'s situations `h1` 40, `h2` 73, 75,
+    /// `h3` 74 and `h4` 36, which they reach in 207, 411, 439, 300 and
+    /// 221 iterations (README, "Checked against IPOPT").
+    pub cold_live_again_iter: usize,
     /// After the scaled whole NLP of [`Self::cold_live_scaled`], the whole
     /// NLP once more from the cold guess (unscaled, at most
-    /// [`Self::cold_live_iter`] iterations, within half of the time left)
+    /// [`Self::cold_live_again_iter`] iterations, within half of the time left)
     /// with every bound dual and inequality multiplier started at this
     /// value, as IPOPT starts them (`bound_mult_init_val` 1), instead of
     /// `mu / distance`; the converged solution of lowest objective is kept,
@@ -442,7 +443,7 @@ impl Default for SolverSettings {
             cold_live_iter: 200,
             live_best_primal: 0.1,
             cold_live_scaled: 100.0,
-            cold_live_scaled_iter: 500,
+            cold_live_again_iter: 500,
             cold_live_mult_init: 1.0,
         }
     }
@@ -650,10 +651,12 @@ impl ModelConfig {
         nonneg("solver.live_best_primal", v.live_best_primal)?;
         nonneg("solver.cold_live_scaled", v.cold_live_scaled)?;
         nonneg("solver.cold_live_mult_init", v.cold_live_mult_init)?;
-        if v.cold_live_scaled > 0.0 && v.cold_live_scaled_iter == 0 {
+        if (v.cold_live_scaled > 0.0 || v.cold_live_mult_init > 0.0) && v.cold_live_again_iter == 0
+        {
             return Err((
-                "solver.cold_live_scaled_iter".into(),
-                "must be >= 1 while solver.cold_live_scaled is on (got 0)".into(),
+                "solver.cold_live_again_iter".into(),
+                "must be >= 1 while solver.cold_live_scaled or solver.cold_live_mult_init is on (got 0)"
+                    .into(),
             ));
         }
         for (i, g) in v.contact_restart_guesses.iter().enumerate() {
@@ -785,13 +788,16 @@ n_seg = 4
     }
 
     #[test]
-    fn the_scaled_whole_nlp_needs_iterations_while_it_is_on() {
-        let e = with_solver("cold_live_scaled_iter = 0").unwrap_err();
-        assert_eq!(e.field, "solver.cold_live_scaled_iter");
-        let c = with_solver("cold_live_scaled_iter = 0\ncold_live_scaled = 0").unwrap();
-        assert_eq!(c.solver.cold_live_scaled_iter, 0);
+    fn the_whole_nlps_repeats_need_iterations_while_one_is_on() {
+        for on in ["cold_live_scaled = 0", "cold_live_mult_init = 0", ""] {
+            let e = with_solver(&format!("cold_live_again_iter = 0\n{on}")).unwrap_err();
+            assert_eq!(e.field, "solver.cold_live_again_iter", "{on}");
+        }
+        let off = "cold_live_again_iter = 0\ncold_live_scaled = 0\ncold_live_mult_init = 0";
+        let c = with_solver(off).unwrap();
+        assert_eq!(c.solver.cold_live_again_iter, 0);
         let c = ModelConfig::from_str_named(OK, "m.toml").unwrap();
-        assert_eq!(c.solver.cold_live_scaled_iter, 500);
+        assert_eq!(c.solver.cold_live_again_iter, 500);
     }
 
     #[test]

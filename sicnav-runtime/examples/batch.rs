@@ -54,8 +54,8 @@ fn main() {
     if let Ok(v) = std::env::var("MULT_INIT") {
         mpc.config_mut().solver.cold_live_mult_init = v.parse().unwrap();
     }
-    if let Ok(v) = std::env::var("SCALED_ITER") {
-        mpc.config_mut().solver.cold_live_scaled_iter = v.parse().unwrap();
+    if let Ok(v) = std::env::var("AGAIN_ITER") {
+        mpc.config_mut().solver.cold_live_again_iter = v.parse().unwrap();
     }
     if let Ok(v) = std::env::var("CASE_ROUNDS") {
         mpc.config_mut().solver.case_rounds = v.parse().unwrap();

@@ -298,7 +298,7 @@ fn a_warm_start_far_from_the_central_path_starts_at_the_cold_barrier() {
         no_deadline(&mut mpc);
         // the cold solutions these warm starts were traced from (5e10fd7)
         no_mult_init(&mut mpc);
-        mpc.config_mut().solver.cold_live_scaled_iter = 200;
+        mpc.config_mut().solver.cold_live_again_iter = 200;
         mpc.warm_settings.far_product = far;
         let obs = situation(1, i);
         let r = mpc.solve(&obs, false);
@@ -555,23 +555,20 @@ fn the_scaled_whole_nlp_reaches_ipopts_solutions() {
     );
 }
 
-/// `solver.cold_live_scaled_iter`: the scaled whole NLP has its own
-/// iteration cap (500; the whole NLP from IPOPT's multipliers off: it
-/// reaches 1117.1 in `h2` 73 too). In `sicnav verify` situations (seed 11) `h1` 40,
-/// `h2` 73 and `h3` 74 its path to a solution at or below IPOPT's (143.6625,
-/// 1987.758, 60.10852) takes 207, 411 and 300 iterations; with the whole
-/// NLP's cap of 200 it stopped short and the pieces' higher solutions were
-/// kept (144.35, 2490.7, 121.88).
+/// `solver.cold_live_again_iter`: the repeats of the whole NLP have an
+/// iteration cap of their own (500). In `sicnav verify` situations (seed
+/// 11) the scaled one's path to a solution at or below IPOPT's takes 207,
+/// 411 and 300 iterations in `h1` 40, `h2` 73 and `h3` 74 (IPOPT 143.6625,
+/// 1987.758, 60.10852; the one from IPOPT's multipliers off, it reaches
+/// 1117.1 in `h2` 73 too), the one from IPOPT's multipliers 439 and 221 in
+/// `h2` 75 and `h4` 36 (IPOPT 260.8166, 0.8680198; the scaled one off);
+/// with the whole NLP's cap of 200 they stopped short and the pieces'
+/// higher solutions were kept (144.35, 2490.7, 121.88, 302.75, 1.3888).
 #[test]
-fn the_scaled_whole_nlp_has_an_iteration_cap_of_its_own() {
-    assert_eq!(
-        Mpc::new("sicnav_h1_k8")
-            .unwrap()
-            .config()
-            .solver
-            .cold_live_scaled_iter,
-        500
-    );
+fn the_whole_nlps_repeats_have_an_iteration_cap_of_their_own() {
+    let cfg = Mpc::new("sicnav_h1_k8").unwrap().config().solver.clone();
+    assert_eq!((cfg.cold_live_again_iter, cfg.cold_live_iter), (500, 200));
+    let short = |m: &mut Mpc| m.config_mut().solver.cold_live_again_iter = 200;
     reaches_ipopt_only_with_the_default(
         &[
             ("sicnav_h1_k8", 40, 143.6625),
@@ -579,7 +576,15 @@ fn the_scaled_whole_nlp_has_an_iteration_cap_of_its_own() {
             ("sicnav_h3_k8", 74, 60.10852),
         ],
         no_mult_init,
-        |m| m.config_mut().solver.cold_live_scaled_iter = 200,
+        short,
+    );
+    reaches_ipopt_only_with_the_default(
+        &[
+            ("sicnav_h2_k8", 75, 260.8166),
+            ("sicnav_h4_k8", 36, 0.8680198),
+        ],
+        |m| m.config_mut().solver.cold_live_scaled = 0.0,
+        short,
     );
 }
 

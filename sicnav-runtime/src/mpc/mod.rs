@@ -1623,7 +1623,8 @@ impl Mpc {
     /// in each of the variants that are on: `solver.cold_live_scaled` (the
     /// objective scaled as IPOPT scales it), then `solver.cold_live_mult_init`
     /// (every multiplier started at that value, as IPOPT starts them), each
-    /// within half of the time left. One is kept where it converges to a
+    /// within half of the time left and `solver.cold_live_again_iter`
+    /// iterations. One is kept where it converges to a
     /// lower objective than the solution so far (`status`, `info`) by more
     /// than 1e-6 relative, or where that one did not converge. Returns the
     /// status and info of the solution kept, with the work of all.
@@ -1636,14 +1637,15 @@ impl Mpc {
     ) -> (Status, Info) {
         let v = &self.cfg.solver;
         let (scaled, mult) = (v.cold_live_scaled, v.cold_live_mult_init);
-        let mut variants = [None, None];
-        if scaled > 0.0 {
-            variants[0] = Some((v.cold_live_scaled_iter, scaled, 0.0, "scaled"));
-        }
-        if mult > 0.0 {
-            variants[1] = Some((v.cold_live_iter, 0.0, mult, "multipliers at IPOPT's start"));
-        }
-        for (max_iter, scale, mult_init, what) in variants.into_iter().flatten() {
+        let max_iter = v.cold_live_again_iter;
+        let variants = [
+            (scaled, 0.0, "scaled"),
+            (0.0, mult, "multipliers at IPOPT's start"),
+        ];
+        for (scale, mult_init, what) in variants {
+            if scale <= 0.0 && mult_init <= 0.0 {
+                continue;
+            }
             let Some(rest) = time_left(t_start, budget.or(self.settings.deadline)) else {
                 break;
             };
