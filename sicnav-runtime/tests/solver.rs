@@ -528,6 +528,11 @@ fn no_mult_init(m: &mut Mpc) {
     m.config_mut().solver.cold_live_mult_init = 0.0;
 }
 
+/// The shipped solver settings of the SICNav models.
+fn shipped_solver() -> sicnav_core::config::SolverSettings {
+    Mpc::new("sicnav_h1_k8").unwrap().config().solver.clone()
+}
+
 /// `solver.cold_live_scaled`: the whole NLP solved again with IPOPT's
 /// objective scaling (the whole NLP from IPOPT's multipliers off). `sicnav verify` situations (seed 11) where IPOPT's
 /// objective had been lower than ours: `h1` 60 (2534.3 against IPOPT's
@@ -536,14 +541,7 @@ fn no_mult_init(m: &mut Mpc) {
 /// IPOPT's objective there, an exact bilevel solution.
 #[test]
 fn the_scaled_whole_nlp_reaches_ipopts_solutions() {
-    assert_eq!(
-        Mpc::new("sicnav_h1_k8")
-            .unwrap()
-            .config()
-            .solver
-            .cold_live_scaled,
-        100.0
-    );
+    assert_eq!(shipped_solver().cold_live_scaled, 100.0);
     reaches_ipopt_only_with_the_default(
         &[
             ("sicnav_h1_k8", 60, 2483.568),
@@ -566,7 +564,7 @@ fn the_scaled_whole_nlp_reaches_ipopts_solutions() {
 /// higher solutions were kept (144.35, 2490.7, 121.88, 302.75, 1.3888).
 #[test]
 fn the_whole_nlps_repeats_have_an_iteration_cap_of_their_own() {
-    let cfg = Mpc::new("sicnav_h1_k8").unwrap().config().solver.clone();
+    let cfg = shipped_solver();
     assert_eq!((cfg.cold_live_again_iter, cfg.cold_live_iter), (500, 200));
     let short = |m: &mut Mpc| m.config_mut().solver.cold_live_again_iter = 200;
     reaches_ipopt_only_with_the_default(
@@ -597,14 +595,7 @@ fn the_whole_nlps_repeats_have_an_iteration_cap_of_their_own() {
 /// 0.1143 and 488.8.
 #[test]
 fn the_whole_nlp_from_ipopts_initial_multipliers_reaches_ipopts_solutions() {
-    assert_eq!(
-        Mpc::new("sicnav_h1_k8")
-            .unwrap()
-            .config()
-            .solver
-            .cold_live_mult_init,
-        1.0
-    );
+    assert_eq!(shipped_solver().cold_live_mult_init, 1.0);
     reaches_ipopt_only_with_the_default(
         &[
             ("sicnav_h1_k8", 52, 6297.103),

@@ -1415,7 +1415,7 @@ impl Mpc {
             // the whole NLP stalled: its variants against the pieces'
             (status, info) = self.live_again(status, info, t_start, budget);
         }
-        // (on frozen pieces only: a kept scaled whole NLP is live)
+        // (on frozen pieces only: a kept repeat of the whole NLP is live)
         if rounds > 0
             && status == Status::Converged
             && self.cfg.solver.neighbour_pieces > 0
@@ -1699,9 +1699,8 @@ impl Mpc {
         set.deadline = budget
             .or(set.deadline)
             .map(|d| d.saturating_sub(t_start.elapsed()) / 2);
-        let again =
-            self.cfg.solver.cold_live_scaled > 0.0 || self.cfg.solver.cold_live_mult_init > 0.0;
-        if again {
+        // the cold guess, for the repeats of `live_again` (none when both are off)
+        if self.cfg.solver.cold_live_scaled > 0.0 || self.cfg.solver.cold_live_mult_init > 0.0 {
             self.cold_copy.0.copy_from_slice(&self.x);
             self.cold_copy.1.copy_from_slice(&self.y);
             self.cold_copy.2.copy_from_slice(&self.p);
@@ -1711,9 +1710,7 @@ impl Mpc {
             eprintln!("whole NLP: {status:?} it {}", info.iterations);
         }
         if status == Status::Converged {
-            if again {
-                (_, info) = self.live_again(status, info, t_start, budget);
-            }
+            (_, info) = self.live_again(status, info, t_start, budget);
             self.last_from_cold_guess = true;
             return Ok(self.finish(obs, prep.clone(), status, info));
         }
