@@ -74,6 +74,10 @@ pub struct LdlNumeric {
     row_ptr: Vec<usize>,
     row_col: Vec<u32>,
     row_pos: Vec<u32>,
+    /// Column of every entry of L, so that the forward solve is one flat
+    /// loop over the entries (no short loop per column, whose varying
+    /// lengths the branch predictor cannot learn).
+    lcol: Vec<u32>,
     y: Vec<f64>,
 }
 
@@ -124,6 +128,10 @@ impl LdlNumeric {
             }
             row_ptr.push(row_col.len());
         }
+        let mut lcol = vec![0u32; nnz];
+        for c in 0..n {
+            lcol[lp[c]..lp[c + 1]].fill(c as u32);
+        }
         LdlNumeric {
             n,
             lp,
@@ -134,6 +142,7 @@ impl LdlNumeric {
             row_ptr,
             row_col,
             row_pos,
+            lcol,
             y: vec![0.0; n],
         }
     }
@@ -218,12 +227,16 @@ impl LdlNumeric {
     pub fn solve(&self, x: &mut [f64]) {
         let n = self.n;
         let x = &mut x[..n];
-        for i in 0..n {
-            let xi = x[i];
-            let (a, b) = (self.lp[i], self.lp[i + 1]);
-            for (&r, &l) in self.li[a..b].iter().zip(&self.lx[a..b]) {
-                x[r as usize] -= l * xi;
-            }
+        // L y = b, column by column: x[c] is final once the columns before
+        // c are done, the same operations in the same order as a loop per
+        // column
+        let nnz = self.lp[n];
+        for ((&r, &l), &c) in self.li[..nnz]
+            .iter()
+            .zip(&self.lx[..nnz])
+            .zip(&self.lcol[..nnz])
+        {
+            x[r as usize] -= l * x[c as usize];
         }
         for (xi, di) in x.iter_mut().zip(&self.dinv) {
             *xi *= di;
