@@ -383,6 +383,16 @@ pub struct SolverSettings {
     /// as for the scaled one. Another start, another local solution
     /// (README, "Checked against IPOPT"). 0: off.
     pub cold_live_mult_init: f64,
+    /// After the repeats of [`Self::cold_live_scaled`] and
+    /// [`Self::cold_live_mult_init`], the whole NLP once more from the cold
+    /// guess (unscaled, the multipliers on the central path, at most
+    /// [`Self::cold_live_again_iter`] iterations, within half of the time
+    /// left) with this barrier tolerance factor, IPOPT's
+    /// `barrier_tol_factor` 10, in place of [`Self::barrier_tol_factor`]:
+    /// each barrier problem is then solved to 10 `mu` before `mu` falls,
+    /// a slower path that ends at other local solutions; the converged
+    /// solution of lowest objective is kept. 0: off.
+    pub cold_live_barrier_tol: f64,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -445,7 +455,19 @@ impl Default for SolverSettings {
             cold_live_scaled: 100.0,
             cold_live_again_iter: 500,
             cold_live_mult_init: 1.0,
+            cold_live_barrier_tol: 10.0,
         }
+    }
+}
+
+impl SolverSettings {
+    /// Whether any repeat of the whole NLP of a cold solve is on
+    /// ([`Self::cold_live_scaled`], [`Self::cold_live_mult_init`],
+    /// [`Self::cold_live_barrier_tol`]).
+    pub fn any_live_repeat(&self) -> bool {
+        self.cold_live_scaled > 0.0
+            || self.cold_live_mult_init > 0.0
+            || self.cold_live_barrier_tol > 0.0
     }
 }
 
@@ -651,11 +673,12 @@ impl ModelConfig {
         nonneg("solver.live_best_primal", v.live_best_primal)?;
         nonneg("solver.cold_live_scaled", v.cold_live_scaled)?;
         nonneg("solver.cold_live_mult_init", v.cold_live_mult_init)?;
-        if (v.cold_live_scaled > 0.0 || v.cold_live_mult_init > 0.0) && v.cold_live_again_iter == 0
-        {
+        nonneg("solver.cold_live_barrier_tol", v.cold_live_barrier_tol)?;
+        if v.any_live_repeat() && v.cold_live_again_iter == 0 {
             return Err((
                 "solver.cold_live_again_iter".into(),
-                "must be >= 1 while solver.cold_live_scaled or solver.cold_live_mult_init is on (got 0)"
+                "must be >= 1 while solver.cold_live_scaled, solver.cold_live_mult_init or \
+                 solver.cold_live_barrier_tol is on (got 0)"
                     .into(),
             ));
         }
@@ -789,11 +812,24 @@ n_seg = 4
 
     #[test]
     fn the_whole_nlps_repeats_need_iterations_while_one_is_on() {
-        for on in ["cold_live_scaled = 0", "cold_live_mult_init = 0", ""] {
-            let e = with_solver(&format!("cold_live_again_iter = 0\n{on}")).unwrap_err();
+        // any one of the three repeats on needs the cap
+        let repeats = [
+            "cold_live_scaled",
+            "cold_live_mult_init",
+            "cold_live_barrier_tol",
+        ];
+        for on in repeats {
+            let others: Vec<String> = repeats
+                .iter()
+                .filter(|r| **r != on)
+                .map(|r| format!("{r} = 0"))
+                .collect();
+            let e = with_solver(&format!("cold_live_again_iter = 0\n{}", others.join("\n")))
+                .unwrap_err();
             assert_eq!(e.field, "solver.cold_live_again_iter", "{on}");
         }
-        let off = "cold_live_again_iter = 0\ncold_live_scaled = 0\ncold_live_mult_init = 0";
+        let off = "cold_live_again_iter = 0\ncold_live_scaled = 0\ncold_live_mult_init = 0\n\
+                   cold_live_barrier_tol = 0";
         let c = with_solver(off).unwrap();
         assert_eq!(c.solver.cold_live_again_iter, 0);
         let c = ModelConfig::from_str_named(OK, "m.toml").unwrap();

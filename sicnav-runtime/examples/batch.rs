@@ -54,6 +54,9 @@ fn main() {
     if let Ok(v) = std::env::var("MULT_INIT") {
         mpc.config_mut().solver.cold_live_mult_init = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("BARRIER_AGAIN") {
+        mpc.config_mut().solver.cold_live_barrier_tol = v.parse().unwrap();
+    }
     if let Ok(v) = std::env::var("AGAIN_ITER") {
         mpc.config_mut().solver.cold_live_again_iter = v.parse().unwrap();
     }

@@ -522,10 +522,19 @@ fn reaches_ipopt_only_with_the_default(
 }
 
 /// The cold path without the whole NLP from IPOPT's initial multipliers
-/// (`solver.cold_live_mult_init`), which reaches some of the solutions the
-/// scaled one does.
+/// (`solver.cold_live_mult_init`) and without the one with IPOPT's barrier
+/// tolerance (`solver.cold_live_barrier_tol`), which reach some of the
+/// solutions the scaled one does.
 fn no_mult_init(m: &mut Mpc) {
     m.config_mut().solver.cold_live_mult_init = 0.0;
+    no_barrier_again(m);
+}
+
+/// The cold path without the whole NLP with IPOPT's barrier tolerance
+/// (`solver.cold_live_barrier_tol`), which reaches some of the solutions
+/// the other repeats do.
+fn no_barrier_again(m: &mut Mpc) {
+    m.config_mut().solver.cold_live_barrier_tol = 0.0;
 }
 
 /// The shipped solver settings of the SICNav models.
@@ -581,7 +590,10 @@ fn the_whole_nlps_repeats_have_an_iteration_cap_of_their_own() {
             ("sicnav_h2_k8", 75, 260.8166),
             ("sicnav_h4_k8", 36, 0.8680198),
         ],
-        |m| m.config_mut().solver.cold_live_scaled = 0.0,
+        |m| {
+            m.config_mut().solver.cold_live_scaled = 0.0;
+            no_barrier_again(m);
+        },
         short,
     );
 }
@@ -603,8 +615,44 @@ fn the_whole_nlp_from_ipopts_initial_multipliers_reaches_ipopts_solutions() {
             ("sicnav_h3_k8", 59, 0.1142625),
             ("sicnav_h4_k8", 58, 637.0308),
         ],
-        |_| {},
+        no_barrier_again,
         no_mult_init,
+    );
+}
+
+/// `solver.cold_live_barrier_tol`: after the other two repeats, the whole
+/// NLP from the cold guess with IPOPT's barrier tolerance factor (10: each
+/// barrier problem solved to 10 `mu` before `mu` falls). `sicnav verify`
+/// situation `h1` 75 (seed 11), where IPOPT's objective had been lower than
+/// ours (1649.12 against 1624.868), and `h2` 60, where every other start
+/// ended at the iteration cap (IPOPT at its CPU cap): with it ours reaches
+/// IPOPT's objective in the one and converges in the other.
+#[test]
+fn the_whole_nlp_with_ipopts_barrier_tolerance_reaches_ipopts_solutions() {
+    assert_eq!(shipped_solver().cold_live_barrier_tol, 10.0);
+    reaches_ipopt_only_with_the_default(
+        &[("sicnav_h1_k8", 75, 1624.868)],
+        |_| {},
+        no_barrier_again,
+    );
+    let obs = situation(11, 60);
+    let solve = |off: bool| {
+        let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
+        no_deadline(&mut mpc);
+        if off {
+            no_barrier_again(&mut mpc);
+        }
+        let r = mpc.solve(&obs, false);
+        let err = lower_level_error(&mpc, &obs, &r).velocity_error;
+        (r.status, err)
+    };
+    let (on, err) = solve(false);
+    assert_eq!(on, Status::Converged, "h2 60 with it");
+    assert!(err <= 1e-4, "h2 60: lower level off by {err:.2e} m/s");
+    assert_ne!(
+        solve(true).0,
+        Status::Converged,
+        "h2 60 converges without it"
     );
 }
 

@@ -1622,8 +1622,9 @@ impl Mpc {
     /// The whole NLP again from the cold guess kept by [`Self::solve_live`],
     /// in each of the variants that are on: `solver.cold_live_scaled` (the
     /// objective scaled as IPOPT scales it), then `solver.cold_live_mult_init`
-    /// (every multiplier started at that value, as IPOPT starts them), each
-    /// within half of the time left and `solver.cold_live_again_iter`
+    /// (every multiplier started at that value, as IPOPT starts them), then
+    /// `solver.cold_live_barrier_tol` (IPOPT's barrier tolerance factor),
+    /// each within half of the time left and `solver.cold_live_again_iter`
     /// iterations. One is kept where it converges to a
     /// lower objective than the solution so far (`status`, `info`) by more
     /// than 1e-6 relative, or where that one did not converge. Returns the
@@ -1636,14 +1637,25 @@ impl Mpc {
         budget: Option<Duration>,
     ) -> (Status, Info) {
         let v = &self.cfg.solver;
-        let (scaled, mult) = (v.cold_live_scaled, v.cold_live_mult_init);
         let max_iter = v.cold_live_again_iter;
+        // (objective scaling, initial multipliers, barrier tolerance factor)
         let variants = [
-            (scaled, 0.0, "scaled"),
-            (0.0, mult, "multipliers at IPOPT's start"),
+            (v.cold_live_scaled, 0.0, 0.0, "scaled"),
+            (
+                0.0,
+                v.cold_live_mult_init,
+                0.0,
+                "multipliers at IPOPT's start",
+            ),
+            (
+                0.0,
+                0.0,
+                v.cold_live_barrier_tol,
+                "IPOPT's barrier tolerance",
+            ),
         ];
-        for (scale, mult_init, what) in variants {
-            if scale <= 0.0 && mult_init <= 0.0 {
+        for (scale, mult_init, barrier_tol, what) in variants {
+            if scale <= 0.0 && mult_init <= 0.0 && barrier_tol <= 0.0 {
                 continue;
             }
             let Some(rest) = time_left(t_start, budget.or(self.settings.deadline)) else {
@@ -1657,6 +1669,9 @@ impl Mpc {
             again.max_iter = max_iter;
             again.obj_scale_grad = scale;
             again.mult_init = mult_init;
+            if barrier_tol > 0.0 {
+                again.barrier_tol_factor = barrier_tol;
+            }
             again.deadline = budget.or(self.settings.deadline).map(|_| rest / 2);
             let (s2, i2) = self.solve_piece(&again);
             let keep = second_is_better((status, &info), (s2, &i2));
@@ -1700,7 +1715,7 @@ impl Mpc {
             .or(set.deadline)
             .map(|d| d.saturating_sub(t_start.elapsed()) / 2);
         // the cold guess, for the repeats of `live_again` (none when both are off)
-        if self.cfg.solver.cold_live_scaled > 0.0 || self.cfg.solver.cold_live_mult_init > 0.0 {
+        if self.cfg.solver.any_live_repeat() {
             self.cold_copy.0.copy_from_slice(&self.x);
             self.cold_copy.1.copy_from_slice(&self.y);
             self.cold_copy.2.copy_from_slice(&self.p);
