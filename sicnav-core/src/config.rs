@@ -393,6 +393,17 @@ pub struct SolverSettings {
     /// a slower path that ends at other local solutions; the converged
     /// solution of lowest objective is kept. 0: off.
     pub cold_live_barrier_tol: f64,
+    /// A cold solve of a SICNav model (the whole NLP and its repeats)
+    /// whose converged plan still uses a robot-human clearance slack above
+    /// [`Self::contact_restart_slack`] solves the whole cold path again from
+    /// each of [`Self::contact_restart_guesses`] other than straight ahead
+    /// (the cold guess itself) as its cold guess, keeping the converged
+    /// solution of lowest objective, until a kept one plans clear of the
+    /// humans: the straight guess runs into the human, and all of the
+    /// whole NLP's variants from it can end at the same touching solution
+    /// while one from a sidestep passes the human (README, "Checked against
+    /// IPOPT"). Within the time left. False: off.
+    pub cold_contact_restart: bool,
 }
 
 /// A robot motion from the initial state, the initial guess of a piece:
@@ -456,6 +467,7 @@ impl Default for SolverSettings {
             cold_live_again_iter: 500,
             cold_live_mult_init: 1.0,
             cold_live_barrier_tol: 10.0,
+            cold_contact_restart: true,
         }
     }
 }

@@ -54,6 +54,9 @@ fn main() {
     if let Ok(v) = std::env::var("MULT_INIT") {
         mpc.config_mut().solver.cold_live_mult_init = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("COLD_RESTART") {
+        mpc.config_mut().solver.cold_contact_restart = v != "0";
+    }
     if let Ok(v) = std::env::var("BARRIER_AGAIN") {
         mpc.config_mut().solver.cold_live_barrier_tol = v.parse().unwrap();
     }
@@ -94,6 +97,26 @@ fn main() {
         }
         if let Ok(k) = std::env::var("MAX_HUMANS") {
             obs.humans.truncate(k.parse().unwrap());
+        }
+        if let Ok(w) = std::env::var("EXP_SIDESTEP") {
+            let w: f64 = w.parse().unwrap();
+            let (k, v) = (mpc.config().sizes.horizon, obs.robot.v);
+            let third = k.div_ceil(3);
+            let u = (0..k)
+                .map(|t| {
+                    [
+                        0.5 * v,
+                        if t < third {
+                            w
+                        } else if t < 2 * third {
+                            -w
+                        } else {
+                            0.0
+                        },
+                    ]
+                })
+                .collect();
+            mpc.set_cold_guess(Some(u));
         }
         mpc.reset();
         let cr_cold = mpc.contact_restarts;

@@ -298,6 +298,7 @@ fn a_warm_start_far_from_the_central_path_starts_at_the_cold_barrier() {
         no_deadline(&mut mpc);
         // the cold solutions these warm starts were traced from (5e10fd7)
         no_mult_init(&mut mpc);
+        no_cold_restart(&mut mpc);
         mpc.config_mut().solver.cold_live_again_iter = 200;
         mpc.warm_settings.far_product = far;
         let obs = situation(1, i);
@@ -460,6 +461,7 @@ fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
         let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
         no_deadline(&mut mpc);
         mpc.config_mut().solver.live_best_primal = best;
+        no_cold_restart(&mut mpc);
         mpc.solve(&situation(11, i), false)
     };
     let mut lower = 0;
@@ -487,8 +489,10 @@ fn a_stalled_whole_nlp_also_starts_the_pieces_from_its_best_iterate() {
 
 /// Cold solves without a deadline of `sicnav verify` situations (seed 11)
 /// with IPOPT's objectives: the shipped settings with `common` applied
-/// converge to an exact bilevel solution at or below IPOPT's objective
-/// (1e-4 relative), and with `without` applied too stay above it by 1e-3.
+/// (and the cold contact restart off, which runs the whole cold path
+/// again from other guesses) converge to an exact bilevel solution at or
+/// below IPOPT's objective (1e-4 relative), and with `without` applied too
+/// stay above it by 1e-3.
 fn reaches_ipopt_only_with_the_default(
     cases: &[(&str, u64, f64)],
     common: impl Fn(&mut Mpc),
@@ -498,6 +502,7 @@ fn reaches_ipopt_only_with_the_default(
         let obs = situation(11, i);
         let mut mpc = Mpc::new(model).unwrap();
         no_deadline(&mut mpc);
+        no_cold_restart(&mut mpc);
         common(&mut mpc);
         let on = mpc.solve(&obs, false);
         let err = lower_level_error(&mpc, &obs, &on).velocity_error;
@@ -510,6 +515,7 @@ fn reaches_ipopt_only_with_the_default(
         );
         let mut mpc = Mpc::new(model).unwrap();
         no_deadline(&mut mpc);
+        no_cold_restart(&mut mpc);
         common(&mut mpc);
         without(&mut mpc);
         let off = mpc.solve(&obs, false);
@@ -528,6 +534,12 @@ fn reaches_ipopt_only_with_the_default(
 fn no_mult_init(m: &mut Mpc) {
     m.config_mut().solver.cold_live_mult_init = 0.0;
     no_barrier_again(m);
+}
+
+/// The cold path without its runs from other guesses
+/// (`solver.cold_contact_restart`).
+fn no_cold_restart(m: &mut Mpc) {
+    m.config_mut().solver.cold_contact_restart = false;
 }
 
 /// The cold path without the whole NLP with IPOPT's barrier tolerance
@@ -639,6 +651,7 @@ fn the_whole_nlp_with_ipopts_barrier_tolerance_reaches_ipopts_solutions() {
     let solve = |off: bool| {
         let mut mpc = Mpc::new("sicnav_h2_k8").unwrap();
         no_deadline(&mut mpc);
+        no_cold_restart(&mut mpc);
         if off {
             no_barrier_again(&mut mpc);
         }
@@ -691,4 +704,57 @@ fn the_ipm_remembers_its_best_nearly_feasible_iterate() {
         "{fb} above the last iterate's {}",
         info.objective
     );
+}
+
+/// `solver.cold_contact_restart`: a cold solve whose plan still runs into
+/// a human solves the whole cold path again from the sidestep guesses.
+/// `sicnav verify` situations `h1` 71 and 83 (seed 11): from straight
+/// ahead every variant of the whole NLP ends at a touching solution above
+/// IPOPT's objective (350.62 against 335.54; 2660.6 against 411.75, where
+/// IPOPT's plan keeps the clearance and ours ran 0.2 m into it); from a
+/// sidestep ours reaches IPOPT's solutions. A cold solve that plans clear
+/// of the humans (situation 0) does not restart.
+#[test]
+fn a_touching_cold_solve_runs_again_from_the_sidesteps() {
+    assert!(shipped_solver().cold_contact_restart);
+    let solve = |i: u64, on: bool| {
+        let obs = situation(11, i);
+        let mut mpc = Mpc::new("sicnav_h1_k8").unwrap();
+        no_deadline(&mut mpc);
+        mpc.config_mut().solver.cold_contact_restart = on;
+        let r = mpc.solve(&obs, false);
+        let err = lower_level_error(&mpc, &obs, &r).velocity_error;
+        (r, err, mpc.contact_restarts)
+    };
+    for (i, ipopt) in [(71, 335.5420), (83, 411.7498)] {
+        let (on, err, tried) = solve(i, true);
+        assert_eq!(on.status, Status::Converged, "situation {i}");
+        assert!(
+            err <= 1e-4,
+            "situation {i}: lower level off by {err:.2e} m/s"
+        );
+        assert!(tried.0 >= 1 && tried.1 >= 1, "situation {i}: {tried:?}");
+        assert!(
+            on.info.objective <= ipopt * (1.0 + 1e-4),
+            "situation {i}: {} with it, IPOPT {ipopt}",
+            on.info.objective
+        );
+        let (off, _, _) = solve(i, false);
+        assert!(
+            off.info.objective > ipopt * (1.0 + 1e-3),
+            "situation {i}: {} without it, already at IPOPT's {ipopt}",
+            off.info.objective
+        );
+        if i == 83 {
+            assert!(
+                on.clearance_violation <= 1e-6 && off.clearance_violation > 0.1,
+                "situation 83: clearance violated by {} with it, {} without",
+                on.clearance_violation,
+                off.clearance_violation
+            );
+        }
+    }
+    let (clear, _, tried) = solve(0, true);
+    assert_eq!(clear.status, Status::Converged);
+    assert_eq!(tried, (0, 0), "a clear cold plan restarted");
 }

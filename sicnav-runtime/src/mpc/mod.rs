@@ -262,6 +262,9 @@ pub struct Mpc {
     last_from_cold_guess: bool,
     /// The robot inputs of the cold guess ([`Mpc::set_cold_guess`]).
     cold_inputs: Option<Vec<[f64; 2]>>,
+    /// The manoeuvre that replaces the cold guess while the cold path runs
+    /// again from it (`solver.cold_contact_restart`).
+    cold_manoeuvre: Option<Manoeuvre>,
     /// Known intents by human id ([`Mpc::set_intents`]).
     intents: Vec<(u64, [f64; 2], f64)>,
     /// The next [`Self::prepare`] packs the whole NLP, not a piece
@@ -440,6 +443,7 @@ impl Mpc {
             last_sides: Vec::new(),
             contact_restarts: (0, 0),
             last_from_cold_guess: false,
+            cold_manoeuvre: None,
             cold_inputs: None,
             intents: Vec::new(),
             live: false,
@@ -827,6 +831,10 @@ impl Mpc {
     /// Rolls the robot out from `x0` with inputs from `src`, clipped to the
     /// bounds, into `self.x`.
     fn robot_rollout(&mut self, x0: &[f64; 7], src: InputSource) {
+        let src = match (src, self.cold_manoeuvre) {
+            (InputSource::Manoeuvre(Manoeuvre::Straight), Some(g)) => InputSource::Manoeuvre(g),
+            (src, _) => src,
+        };
         let l = &self.lay;
         let rb = &self.cfg.robot;
         let dt = self.cfg.sizes.dt;
@@ -1358,6 +1366,106 @@ impl Mpc {
     /// The solve; `budget` of the cycle started at `t_start`, or (`None`)
     /// the settings' deadlines.
     fn solve_from(
+        &mut self,
+        obs: &Observation,
+        warm: bool,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+    ) -> MpcResult {
+        let cold_live = self.case_rounds() > 0
+            && self.cfg.solver.cold_live_iter > 0
+            && !(warm && self.prev.is_some());
+        // what the cold path starts from, for its runs from other guesses
+        let before = (cold_live
+            && self.cfg.solver.cold_contact_restart
+            && self.cfg.solver.contact_restart_slack > 0.0)
+            .then(|| (self.prev.clone(), self.last_sides.clone()));
+        let first = self.solve_chain(obs, warm, t_start, budget);
+        match before {
+            Some(before) => self.cold_contact_restart(obs, t_start, budget, first, before),
+            None => first,
+        }
+    }
+
+    /// `solver.cold_contact_restart`: the cold solve `first` plans a
+    /// contact; runs the whole cold path again from each of
+    /// `solver.contact_restart_guesses` but straight ahead as its cold
+    /// guess, from the state the first run started from (`before`: the
+    /// previous solution and the walls' sides), and keeps the converged
+    /// solution of lowest objective ([`second_is_better`]) with the state
+    /// it left, until a kept one plans clear of the humans. The result
+    /// kept, with the work of all.
+    fn cold_contact_restart(
+        &mut self,
+        obs: &Observation,
+        t_start: std::time::Instant,
+        budget: Option<Duration>,
+        first: MpcResult,
+        before: (Option<Prev>, Vec<(Segment, f64, u8)>),
+    ) -> MpcResult {
+        let slack = self.cfg.solver.contact_restart_slack;
+        if first.status != Status::Converged || self.human_slack() <= slack {
+            return first;
+        }
+        let snapshot = |m: &Mpc| {
+            (
+                m.prev.clone(),
+                m.last_sides.clone(),
+                m.x.clone(),
+                m.y.clone(),
+                m.p.clone(),
+                m.last_from_cold_guess,
+            )
+        };
+        let mut kept = snapshot(self);
+        let mut total = first.info.clone();
+        let mut best = first;
+        for i in 0..self.cfg.solver.contact_restart_guesses.len() {
+            let g = self.cfg.solver.contact_restart_guesses[i];
+            if g == Manoeuvre::Straight {
+                continue;
+            }
+            if time_left(t_start, budget.or(self.settings.deadline)).is_none() {
+                break;
+            }
+            (self.prev, self.last_sides) = before.clone();
+            self.cold_manoeuvre = Some(g);
+            let r = self.solve_chain(obs, false, t_start, budget);
+            self.cold_manoeuvre = None;
+            total = r.info.after(&total);
+            let keep = second_is_better((best.status, &best.info), (r.status, &r.info));
+            self.contact_restarts.0 += 1;
+            self.contact_restarts.1 += usize::from(keep);
+            if self.settings.trace {
+                eprintln!(
+                    "cold contact restart {g:?}: best f {:.6e}, {:?} f {:.6e}: keep {keep}",
+                    best.info.objective, r.status, r.info.objective
+                );
+            }
+            if keep {
+                best = r;
+                kept = snapshot(self);
+                if self.human_slack() <= slack {
+                    break;
+                }
+            }
+        }
+        (
+            self.prev,
+            self.last_sides,
+            self.x,
+            self.y,
+            self.p,
+            self.last_from_cold_guess,
+        ) = kept;
+        best.info = best.info.with_work_of(&total);
+        best
+    }
+
+    /// One run of the solve: the whole NLP and its repeats on a cold start
+    /// of a SICNav model, pieces and their rounds, the contact restart of
+    /// a warm one.
+    fn solve_chain(
         &mut self,
         obs: &Observation,
         warm: bool,
