@@ -146,7 +146,7 @@ fn main() {
         its.push(r.info.iterations);
         if args.len() > 3 {
             println!(
-                "{i}: {:?} it {} f {:.6e} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} restarts {:?} worst {}",
+                "{i}: {:?} it {} f {:.6e} reg {} t {:.2}ms (eval {:.2} factor {:.2}) prim {:.1e} llc {:.1e} restarts {:?} clr {:.2e} worst {}",
                 r.status,
                 r.info.iterations,
                 r.info.objective,
@@ -160,6 +160,7 @@ fn main() {
                     mpc.contact_restarts.0 - cr0.0,
                     mpc.contact_restarts.1 - cr0.1
                 ),
+                r.clearance_violation,
                 mpc.row_name(r.info.worst_row)
             );
         }
