@@ -141,6 +141,29 @@ fn main() {
                 println!("  y[{r}] = {:.3e} {}", y[r], names[r]);
             }
         }
+        if std::env::var_os("CLR_DETAIL").is_some() {
+            let cfg = mpc.config().clone();
+            for h in &r.humans {
+                let w = sicnav_runtime::mpc::clearance_violation(
+                    &r.robot_plan,
+                    std::slice::from_ref(h),
+                    &[],
+                    obs.robot_radius,
+                    &cfg,
+                );
+                println!("  human {} {:?}: {:.3e}", h.id, h.role, w);
+            }
+            for sg in &r.segments_used {
+                let w = sicnav_runtime::mpc::clearance_violation(
+                    &r.robot_plan,
+                    &[],
+                    std::slice::from_ref(sg),
+                    obs.robot_radius,
+                    &cfg,
+                );
+                println!("  segment {:?}: {:.3e}", sg, w);
+            }
+        }
         *counts.entry(format!("{:?}", r.status)).or_insert(0) += 1;
         times.push(r.info.time_total.as_secs_f64() * 1e3);
         its.push(r.info.iterations);
