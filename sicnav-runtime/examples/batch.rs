@@ -54,6 +54,14 @@ fn main() {
     if let Ok(v) = std::env::var("MULT_INIT") {
         mpc.config_mut().solver.cold_live_mult_init = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("EXTRA_SIDESTEP") {
+        // more sidestep guesses (both sides), e.g. for the cold contact restart
+        let w: f64 = v.parse().unwrap();
+        let g = &mut mpc.config_mut().solver.contact_restart_guesses;
+        for omega in [w, -w] {
+            g.push(sicnav_core::config::Manoeuvre::Sidestep { omega, speed: 0.5 });
+        }
+    }
     if let Ok(v) = std::env::var("COLD_RESTART") {
         mpc.config_mut().solver.cold_contact_restart = v != "0";
     }
