@@ -106,26 +106,6 @@ fn main() {
         if let Ok(k) = std::env::var("MAX_HUMANS") {
             obs.humans.truncate(k.parse().unwrap());
         }
-        if let Ok(w) = std::env::var("EXP_SIDESTEP") {
-            let w: f64 = w.parse().unwrap();
-            let (k, v) = (mpc.config().sizes.horizon, obs.robot.v);
-            let third = k.div_ceil(3);
-            let u = (0..k)
-                .map(|t| {
-                    [
-                        0.5 * v,
-                        if t < third {
-                            w
-                        } else if t < 2 * third {
-                            -w
-                        } else {
-                            0.0
-                        },
-                    ]
-                })
-                .collect();
-            mpc.set_cold_guess(Some(u));
-        }
         mpc.reset();
         let cr_cold = mpc.contact_restarts;
         let mut r = mpc.solve(&obs, false);

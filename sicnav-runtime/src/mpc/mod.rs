@@ -1372,14 +1372,12 @@ impl Mpc {
         t_start: std::time::Instant,
         budget: Option<Duration>,
     ) -> MpcResult {
-        let cold_live = self.case_rounds() > 0
-            && self.cfg.solver.cold_live_iter > 0
-            && !(warm && self.prev.is_some());
-        // what the cold path starts from, for its runs from other guesses
-        let before = (cold_live
+        // the walls' sides the cold path starts from, for its runs from
+        // other guesses (a cold start reads no previous solution)
+        let before = (self.whole_nlp_first(warm)
             && self.cfg.solver.cold_contact_restart
             && self.cfg.solver.contact_restart_slack > 0.0)
-            .then(|| (self.prev.clone(), self.last_sides.clone()));
+            .then(|| self.last_sides.clone());
         let first = self.solve_chain(obs, warm, t_start, budget);
         match before {
             Some(before) => self.cold_contact_restart(obs, t_start, budget, first, before),
@@ -1387,11 +1385,19 @@ impl Mpc {
         }
     }
 
+    /// Whether a solve (`warm` asked for) is a cold one of a SICNav model
+    /// that starts with the whole NLP (`solver.cold_live_iter`).
+    fn whole_nlp_first(&self, warm: bool) -> bool {
+        self.case_rounds() > 0
+            && self.cfg.solver.cold_live_iter > 0
+            && !(warm && self.prev.is_some())
+    }
+
     /// `solver.cold_contact_restart`: the cold solve `first` plans a
     /// contact; runs the whole cold path again from each of
     /// `solver.contact_restart_guesses` but straight ahead as its cold
-    /// guess, from the state the first run started from (`before`: the
-    /// previous solution and the walls' sides), and keeps the converged
+    /// guess, from the walls' sides the first run started from (`before`),
+    /// and keeps the converged
     /// solution of lowest objective ([`second_is_better`]) with the state
     /// it left, until a kept one plans clear of the humans. The result
     /// kept, with the work of all.
@@ -1401,7 +1407,7 @@ impl Mpc {
         t_start: std::time::Instant,
         budget: Option<Duration>,
         first: MpcResult,
-        before: (Option<Prev>, Vec<(Segment, f64, u8)>),
+        before: Vec<(Segment, f64, u8)>,
     ) -> MpcResult {
         let slack = self.cfg.solver.contact_restart_slack;
         if first.status != Status::Converged || self.human_slack() <= slack {
@@ -1428,7 +1434,7 @@ impl Mpc {
             if time_left(t_start, budget.or(self.settings.deadline)).is_none() {
                 break;
             }
-            (self.prev, self.last_sides) = before.clone();
+            self.last_sides.clone_from(&before);
             self.cold_manoeuvre = Some(g);
             let r = self.solve_chain(obs, false, t_start, budget);
             self.cold_manoeuvre = None;
@@ -1473,8 +1479,7 @@ impl Mpc {
         budget: Option<Duration>,
     ) -> MpcResult {
         let rounds = self.case_rounds();
-        let live_iter = self.cfg.solver.cold_live_iter;
-        self.live = rounds > 0 && live_iter > 0 && !(warm && self.prev.is_some());
+        self.live = self.whole_nlp_first(warm);
         let prep = self.prepare(obs, warm);
         let mut live_work = None;
         if std::mem::take(&mut self.live) {
